@@ -1,0 +1,202 @@
+//! The nonlinear PI and PID predictive controllers (section 6): NGPC with integral action for
+//! relative degree 1 (eq. 40) and 2 (eq. 41), written in their PI/PID form.
+//!
+//! Convention (ERRATA E4): `p0` is the paper's observer constant of eq. (25); the observer's
+//! convergence rate is `p0·G2` (`p0/m` for the slider). Eq. (43) prints the same law with its
+//! `p0` standing for `p0·G2`.
+
+use super::ngpc::check_p0;
+use super::{ControlError, ControlInput, ControlOutput, Controller, ControllerKind, Gains, Start};
+use crate::model::{ControlAffineModel, DuffingModel, DuffingParams};
+
+/// The nonlinear PID predictive controller for the Duffing slider (eq. 41 with ERRATA E3, E4):
+///
+/// ```text
+/// u = P·e + I·∫e + D·ė − N(x) + m·ÿ_d/kt
+/// P = (m·k0 + k1·p0)/kt,  I = k0·p0/kt,  D = (m·k1 + p0)/kt,
+/// N(x) = −(c·ẋ + f1·x + f3·x³)/kt
+/// ```
+///
+/// written with the closed forms of the slider's nominal parameters (not through the generic
+/// model), so it is a second formulation of `ngpc-integral` on this plant. The last term is the
+/// reference feed-forward the paper drops by considering regulation (zero for a step).
+#[derive(Clone, Debug)]
+pub struct PidPredictive {
+    params: DuffingParams,
+    k0: f64,
+    k1: f64,
+    p0: f64,
+    start: Start,
+    gain_p: f64,
+    gain_i: f64,
+    gain_d: f64,
+    inv_kt: f64,
+}
+
+impl PidPredictive {
+    /// Builds the controller from the nominal slider model, gains with ρ = 2, and p0 > 0.
+    pub fn new(model: &DuffingModel, gains: &Gains, p0: f64, start: Start) -> Result<Self, ControlError> {
+        let params = *model.params();
+        if gains.rho != 2 {
+            return Err(ControlError::RelativeDegree { kind: ControllerKind::PidPredictive, needed: 2, got: gains.rho });
+        }
+        if !gains.hurwitz {
+            return Err(super::GainError::NotHurwitz { rho: 2, order: gains.order, poles: gains.poles_string() }.into());
+        }
+        let kt = params.kt_n_per_u;
+        if !(kt.is_finite() && kt != 0.0) {
+            return Err(ControlError::InputGain { g1: kt / params.mass_kg, x: vec![0.0, 0.0] });
+        }
+        check_p0(p0, 1.0 / params.mass_kg)?;
+        let (k0, k1, m) = (gains.k[0], gains.k[1], params.mass_kg);
+        Ok(Self {
+            params,
+            k0,
+            k1,
+            p0,
+            start,
+            gain_p: (m * k0 + k1 * p0) / kt,
+            gain_i: k0 * p0 / kt,
+            gain_d: (m * k1 + p0) / kt,
+            inv_kt: 1.0 / kt,
+        })
+    }
+
+    /// The coefficients `(P, I, D)`; constant for the slider.
+    pub fn pid(&self) -> (f64, f64, f64) {
+        (self.gain_p, self.gain_i, self.gain_d)
+    }
+}
+
+impl Controller for PidPredictive {
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::PidPredictive
+    }
+    fn has_state(&self) -> bool {
+        true
+    }
+    fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
+        match self.start {
+            Start::Paper => 0.0,
+            Start::Bumpless => {
+                let e = input.reference.d[0] - input.state[0];
+                let de = input.reference.d[1] - input.state[1];
+                -(self.k1 * e + de) / self.k0
+            }
+        }
+    }
+    #[inline]
+    fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
+        let (x, v) = (input.state[0], input.state[1]);
+        let r = &input.reference.d;
+        let e = r[0] - x;
+        let de = r[1] - v;
+        // N(x) = −(c·ẋ + f1·x + f3·x³)/kt (ERRATA E3: c times the velocity).
+        let pred_n = self.params.internal_force_n(x, v) * self.inv_kt;
+        let p = self.gain_p * e;
+        let i = self.gain_i * xi;
+        let d = self.gain_d * de;
+        let ff = self.params.mass_kg * r[2] * self.inv_kt;
+        let n = -pred_n;
+        ControlOutput {
+            u: p + i + d + ff + n,
+            p,
+            i,
+            d,
+            ff,
+            n,
+            gain_p: self.gain_p,
+            gain_i: self.gain_i,
+            gain_d: self.gain_d,
+            pred_n,
+            // The estimate implied by (29): b̂ = −p0·(k0·∫e + k1·e + ė).
+            disturbance_estimate: Some(-self.p0 * (self.k0 * xi + self.k1 * e + de)),
+        }
+    }
+    #[inline]
+    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
+        input.reference.d[0] - input.state[0]
+    }
+}
+
+/// The nonlinear PI predictive controller (eq. 40) for any model of relative degree 1:
+///
+/// ```text
+/// u = P(x)·e + I(x)·∫e − N(x) + ẏ_d/G1
+/// P = (k0 + p0·G2)/G1,  I = G2·k0·p0/G1,  N = L_f h/G1
+/// ```
+#[derive(Clone, Debug)]
+pub struct PiPredictive<M> {
+    model: M,
+    k0: f64,
+    p0: f64,
+    start: Start,
+}
+
+impl<M: ControlAffineModel> PiPredictive<M> {
+    /// Builds the controller; the model must have relative degree 1.
+    pub fn new(model: M, gains: &Gains, p0: f64, start: Start) -> Result<Self, ControlError> {
+        let rho = model.relative_degree();
+        if rho != 1 || gains.rho != 1 {
+            return Err(ControlError::RelativeDegree { kind: ControllerKind::PiPredictive, needed: 1, got: rho });
+        }
+        let x0 = [0.0; crate::model::MAX_STATE];
+        let x0 = &x0[..model.state_dim()];
+        let g1 = model.input_gain(x0);
+        if !(g1.is_finite() && g1 != 0.0) {
+            return Err(ControlError::InputGain { g1, x: x0.to_vec() });
+        }
+        check_p0(p0, model.disturbance_gain(x0))?;
+        Ok(Self { model, k0: gains.k[0], p0, start })
+    }
+}
+
+impl<M: ControlAffineModel> Controller for PiPredictive<M> {
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::PiPredictive
+    }
+    fn has_state(&self) -> bool {
+        true
+    }
+    fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
+        match self.start {
+            Start::Paper => 0.0,
+            Start::Bumpless => {
+                let mut lie = [0.0; 2];
+                self.model.lie_derivatives(input.state, &mut lie);
+                -(input.reference.d[0] - lie[0]) / self.k0
+            }
+        }
+    }
+    fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
+        let x = input.state;
+        let mut lie = [0.0; 2];
+        self.model.lie_derivatives(x, &mut lie);
+        let g1 = self.model.input_gain(x);
+        let g2 = self.model.disturbance_gain(x);
+        let e = input.reference.d[0] - lie[0];
+        let gain_p = (self.k0 + self.p0 * g2) / g1;
+        let gain_i = g2 * self.k0 * self.p0 / g1;
+        let pred_n = lie[1] / g1;
+        let p = gain_p * e;
+        let i = gain_i * xi;
+        let ff = input.reference.d[1] / g1;
+        let n = -pred_n;
+        ControlOutput {
+            u: p + i + ff + n,
+            p,
+            i,
+            d: 0.0,
+            ff,
+            n,
+            gain_p,
+            gain_i,
+            gain_d: 0.0,
+            pred_n,
+            disturbance_estimate: Some(-self.p0 * (self.k0 * xi + e)),
+        }
+    }
+    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
+        input.reference.d[0] - input.state[0]
+    }
+}

@@ -1,0 +1,331 @@
+//! `ngpc`: the testbed's command line. Parsing, printing and exit codes only; the work is in
+//! the library.
+//!
+//! Exit codes: 0 success; 2 bad input (usage, scenario, URDF); 1 a run that failed (diverged,
+//! non-finite state) or an output that could not be written.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use ngpc_testbed::control::Gains;
+use ngpc_testbed::plant::PlantKind;
+use ngpc_testbed::runs::{RunResult, Summary, run_one, write_csv};
+use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::telemetry::{self, Sink};
+
+mod bench;
+
+const RUN_EXAMPLES: &str = "Examples:
+  ngpc run                                    # models/scenarios/default.toml on the engine
+  ngpc run models/scenarios/model-error.toml --plant model --plant engine
+  ngpc run models/scenarios/coulomb-friction.toml --controller ngpc --summary out.json --csv out.csv
+  ngpc run --spawn                            # also open the Rerun viewer on the recording
+  ngpc run --save /some/where/run.rrd --duration 3";
+
+const COMPARE_EXAMPLES: &str = "Examples:
+  ngpc compare models/scenarios/coulomb-friction.toml     # the paper's Figure 5
+  ngpc compare models/scenarios/model-error.toml --summary fig6.json";
+
+#[derive(Parser, Debug)]
+#[command(name = "ngpc", version, about = "Nonlinear PID predictive control on a URDF slider in rapier, recorded for Rerun")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum PlantArg {
+    Engine,
+    Model,
+}
+
+impl From<PlantArg> for PlantKind {
+    fn from(p: PlantArg) -> Self {
+        match p {
+            PlantArg::Engine => PlantKind::Engine,
+            PlantArg::Model => PlantKind::Model,
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+struct Outputs {
+    /// Write the recording to FILE.rrd (default: recordings/<scenario>.rrd).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect"])]
+    save: Option<PathBuf>,
+    /// Save the recording, then open it in the Rerun viewer (must match rerun 0.36.3).
+    #[arg(long, conflicts_with_all = ["connect"])]
+    spawn: bool,
+    /// Stream the recording to a running viewer instead of a file (default URL if none given).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+    connect: Option<String>,
+    /// Write the summary as a JSON array, one object per run.
+    #[arg(long, value_name = "FILE.json")]
+    summary: Option<PathBuf>,
+    /// Write every logged signal, one row per control tick.
+    #[arg(long, value_name = "FILE.csv")]
+    csv: Option<PathBuf>,
+    /// Override the scenario's duration (s).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scenario: one run per (plant, controller), a recording, and a summary table.
+    #[command(after_help = RUN_EXAMPLES)]
+    Run {
+        /// The scenario file (default: models/scenarios/default.toml).
+        scenario: Option<PathBuf>,
+        /// Plant(s) to run on; repeat for both.
+        #[arg(long, value_enum, default_values_t = [PlantArg::Engine])]
+        plant: Vec<PlantArg>,
+        /// Only the named controller(s) of the scenario (by label); repeatable.
+        #[arg(long, value_name = "NAME")]
+        controller: Vec<String>,
+        #[command(flatten)]
+        out: Outputs,
+    },
+    /// Every controller of a scenario on both plants, overlaid in one recording, with metrics.
+    #[command(after_help = COMPARE_EXAMPLES)]
+    Compare {
+        /// The scenario file.
+        scenario: PathBuf,
+        #[command(flatten)]
+        out: Outputs,
+    },
+    /// Print the NGPC gains k_0..k_{rho-1}, the error polynomial's poles and its stability.
+    #[command(after_help = "Examples:\n  ngpc gains --rho 2 --order 3 --horizon 1\n  ngpc gains --rho 5 --order 0 --horizon 1 --json")]
+    Gains {
+        /// Relative degree rho (1..=8).
+        #[arg(long)]
+        rho: usize,
+        /// Control order r (0..=16).
+        #[arg(long)]
+        order: usize,
+        /// Predictive time T in seconds (> 0).
+        #[arg(long)]
+        horizon: f64,
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Closed-loop steps per second on both plants, with and without recording.
+    #[command(after_help = "Examples:\n  ngpc bench\n  ngpc bench --json --steps 200000")]
+    Bench(bench::BenchArgs),
+}
+
+/// A failure with its exit code.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+fn bad_input(e: impl std::fmt::Display) -> Failure {
+    Failure { code: 2, message: e.to_string() }
+}
+
+fn failed(e: impl std::fmt::Display) -> Failure {
+    Failure { code: 1, message: e.to_string() }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Gains { rho, order, horizon, json } => gains(rho, order, horizon, json),
+        Command::Run { scenario, plant, controller, out } => {
+            let path = scenario.unwrap_or_else(default_scenario);
+            let plants: Vec<PlantKind> = dedup(plant.into_iter().map(Into::into).collect());
+            run(&path, &plants, &controller, &out)
+        }
+        Command::Compare { scenario, out } => run(&scenario, &[PlantKind::Engine, PlantKind::Model], &[], &out),
+        Command::Bench(args) => bench::bench(&args).map_err(failed),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn dedup(mut v: Vec<PlantKind>) -> Vec<PlantKind> {
+    let mut seen = Vec::new();
+    v.retain(|p| {
+        let new = !seen.contains(p);
+        seen.push(*p);
+        new
+    });
+    v
+}
+
+/// `models/scenarios/default.toml` of this checkout (the binary's build-time manifest folder),
+/// or of the current folder when the binary was moved.
+fn default_scenario() -> PathBuf {
+    let local = Path::new("models/scenarios/default.toml");
+    if local.exists() {
+        return local.to_owned();
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(local)
+}
+
+fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failure> {
+    let g = Gains::new(rho, order, horizon).map_err(bad_input)?;
+    if json {
+        println!("{}", serde_json::to_string(&g).map_err(failed)?);
+    } else {
+        println!("NGPC gains for rho = {}, r = {}, T = {} s (ERRATA E1: first row of M1^-1 M2)", g.rho, g.order, g.horizon_s);
+        println!("{:>4}  {:>24}", "i", "k_i");
+        for (i, k) in g.k.iter().enumerate() {
+            println!("{:>4}  {:>24.17e}", i, k);
+        }
+        println!("{:>4}  {:>24}", g.rho, "1 (k_rho)");
+        println!("error polynomial poles: {}", g.poles_string());
+        println!("Hurwitz: {}", if g.hurwitz { "yes" } else { "NO: the error dynamics are unstable" });
+    }
+    Ok(())
+}
+
+fn run(path: &Path, plants: &[PlantKind], only: &[String], out: &Outputs) -> Result<(), Failure> {
+    let sc = Scenario::load(path).map_err(bad_input)?;
+    if let Some(d) = out.duration
+        && !(d.is_finite() && d > 0.0 && d >= sc.period_s())
+    {
+        return Err(bad_input(format!("--duration {d}: must be finite and at least one control period ({} s)", sc.period_s())));
+    }
+    let duration = out.duration.unwrap_or(sc.duration_s);
+    for name in only {
+        if !sc.controllers.iter().any(|c| &c.label == name) {
+            return Err(bad_input(format!(
+                "--controller {name}: {} has no such controller (it has: {})",
+                path.display(),
+                sc.controllers.iter().map(|c| c.label.as_str()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+    }
+    let specs: Vec<_> = sc.controllers.iter().filter(|c| only.is_empty() || only.contains(&c.label)).collect();
+
+    let mut runs: Vec<RunResult> = Vec::new();
+    for &plant in plants {
+        for spec in &specs {
+            let r = run_one(&sc, plant, spec, duration).map_err(failed)?;
+            runs.push(r);
+        }
+    }
+    let summaries: Vec<Summary> = runs
+        .iter()
+        .zip(plants.iter().flat_map(|_| specs.iter()))
+        .map(|(r, spec)| r.summary(&sc.name, spec.kind.name()))
+        .collect();
+
+    // Outputs: written to a temporary name and renamed, so a failure never leaves a half file
+    // under the real name.
+    let sink = match (&out.connect, &out.save) {
+        (Some(url), _) => Sink::Connect(if url.is_empty() { None } else { Some(url.clone()) }),
+        (None, Some(p)) => Sink::File(p.clone()),
+        (None, None) => Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", sc.name))),
+    };
+    match &sink {
+        Sink::File(p) => write_atomically(p, |tmp| telemetry::save(&sc, &runs, tmp))?,
+        other => {
+            let (rec, _) = telemetry::open(&sc, other).map_err(failed)?;
+            telemetry::record(&rec, &sc, &runs).map_err(failed)?;
+        }
+    }
+    if let Some(p) = &out.summary {
+        write_atomically(p, |tmp| {
+            let json = serde_json::to_string_pretty(&summaries)?;
+            std::fs::write(tmp, json + "\n")?;
+            Ok(())
+        })?;
+    }
+    if let Some(p) = &out.csv {
+        write_atomically(p, |tmp| {
+            let mut f = std::io::BufWriter::new(std::fs::File::create(tmp)?);
+            write_csv(&runs, &mut f)?;
+            std::io::Write::flush(&mut f)?;
+            Ok(())
+        })?;
+    }
+    print_table(&sc, &summaries);
+    if let Sink::File(p) = &sink {
+        println!("recording: {}", p.display());
+        if out.spawn {
+            spawn_viewer(p);
+        }
+    }
+    Ok(())
+}
+
+fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> Result<(), Failure> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| failed(format!("{}: cannot create the folder: {e}", dir.display())))?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
+    match write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(Into::into)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(failed(format!("{}: cannot write: {e:#}", path.display())))
+        }
+    }
+}
+
+fn spawn_viewer(path: &Path) {
+    match std::process::Command::new("rerun").arg(path).spawn() {
+        Ok(_) => println!("viewer: started `rerun {}`", path.display()),
+        Err(e) => {
+            eprintln!(
+                "warning: could not start the Rerun viewer ({e}); the recording is saved at {}.\n\
+                 Install the matching viewer (0.36.3) with one of:\n  \
+                 pip install rerun-sdk==0.36.3\n  \
+                 cargo install rerun-cli --version 0.36.3 --locked\n\
+                 then open it with: rerun {}",
+                path.display(),
+                path.display()
+            );
+        }
+    }
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    match v {
+        Some(x) => format!("{x:.prec$}"),
+        None => "-".into(),
+    }
+}
+
+fn print_table(sc: &Scenario, rows: &[Summary]) {
+    println!("scenario {} ({}), {} s, physics step {} s, control period {} s", sc.name, sc.source.display(), rows.first().map(|r| r.sim_time_s).unwrap_or(0.0), sc.step_s, sc.period_s());
+    println!(
+        "{:<7} {:<16} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}",
+        "plant", "controller", "final x [m]", "ss |e| [m]", "peak [m]", "overshoot%", "settle [s]", "IAE [m*s]", "max|u|", "b_hat [N]", "b_true [N]"
+    );
+    for r in rows {
+        println!(
+            "{:<7} {:<16} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}",
+            r.plant.name(),
+            r.controller,
+            r.final_position_m,
+            r.steady_state_error_m,
+            r.peak_position_m,
+            opt(r.overshoot_pct, 2),
+            opt(r.settling_time_s, 3),
+            r.iae,
+            r.max_abs_u_n,
+            opt(r.final_disturbance_estimate_n, 4),
+            opt(r.final_true_disturbance_n, 4),
+        );
+    }
+}

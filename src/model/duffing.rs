@@ -1,0 +1,206 @@
+//! The controlled Duffing equation of the paper's example (eq. 42), and a first-order cousin
+//! (relative degree 1) for the PI predictive controller.
+
+use super::{ControlAffineModel, ModelError, check_param};
+
+/// Parameters of the Duffing slider `m·ẍ + c·ẋ + f1·x + f3·x³ = kt·u + b` (eq. 42).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DuffingParams {
+    /// Mass m in kg (> 0).
+    pub mass_kg: f64,
+    /// Viscous damping c in N·s/m (≥ 0).
+    pub damping_ns_m: f64,
+    /// Linear spring stiffness f1 in N/m (≥ 0).
+    pub f1_n_m: f64,
+    /// Cubic spring stiffness f3 in N/m³ (≥ 0).
+    pub f3_n_m3: f64,
+    /// Actuator constant kt in N per unit of u (the paper's "torque constant"; finite).
+    pub kt_n_per_u: f64,
+}
+
+impl DuffingParams {
+    /// The paper's example plant (section 7): m = 1 kg, c = 5 N·s/m, f1 = 100 N/m,
+    /// f3 = 500 000 N/m³, kt = 1.
+    pub const PAPER: DuffingParams = DuffingParams {
+        mass_kg: 1.0,
+        damping_ns_m: 5.0,
+        f1_n_m: 100.0,
+        f3_n_m3: 500_000.0,
+        kt_n_per_u: 1.0,
+    };
+
+    /// The paper's modelling-error case: every plant parameter but kt scaled by +20 %
+    /// (m = 1.2, c = 6, f1 = 120, f3 = 600 000).
+    pub const PAPER_PLUS_20: DuffingParams = DuffingParams {
+        mass_kg: 1.2,
+        damping_ns_m: 6.0,
+        f1_n_m: 120.0,
+        f3_n_m3: 600_000.0,
+        kt_n_per_u: 1.0,
+    };
+
+    /// Checks that every parameter is finite and physical.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        check_param("mass_kg", self.mass_kg, self.mass_kg > 0.0, "finite and > 0")?;
+        check_param("damping_ns_m", self.damping_ns_m, self.damping_ns_m >= 0.0, "finite and >= 0")?;
+        check_param("f1_n_m", self.f1_n_m, self.f1_n_m >= 0.0, "finite and >= 0")?;
+        check_param("f3_n_m3", self.f3_n_m3, self.f3_n_m3 >= 0.0, "finite and >= 0")?;
+        check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
+        Ok(())
+    }
+
+    /// Every parameter except kt multiplied by `factor` (1.2 gives the paper's +20 % plant).
+    pub fn scaled(&self, factor: f64) -> DuffingParams {
+        DuffingParams {
+            mass_kg: self.mass_kg * factor,
+            damping_ns_m: self.damping_ns_m * factor,
+            f1_n_m: self.f1_n_m * factor,
+            f3_n_m3: self.f3_n_m3 * factor,
+            kt_n_per_u: self.kt_n_per_u,
+        }
+    }
+
+    /// The spring force `f1·x + f3·x³` in N at position `x_m`.
+    #[inline]
+    pub fn spring_force_n(&self, x_m: f64) -> f64 {
+        x_m * (self.f1_n_m + self.f3_n_m3 * x_m * x_m)
+    }
+
+    /// Everything the model explains of `m·ẍ`: `-(c·ẋ + f1·x + f3·x³)` in N.
+    #[inline]
+    pub fn internal_force_n(&self, x_m: f64, v_m_s: f64) -> f64 {
+        -(self.damping_ns_m * v_m_s + self.spring_force_n(x_m))
+    }
+
+    /// The lumped disturbance b that makes eq. (42) hold for an observed motion:
+    /// `b = m·a − kt·u + c·ẋ + f1·x + f3·x³`.
+    #[inline]
+    pub fn lumped_disturbance_n(&self, x_m: f64, v_m_s: f64, a_m_s2: f64, u: f64) -> f64 {
+        self.mass_kg * a_m_s2 - self.kt_n_per_u * u - self.internal_force_n(x_m, v_m_s)
+    }
+}
+
+impl Default for DuffingParams {
+    fn default() -> Self {
+        Self::PAPER
+    }
+}
+
+/// The nominal Duffing slider as a control-affine model: state `x = [position, velocity]`,
+/// output `y = position`, relative degree 2, `G1 = kt/m`, `G2 = 1/m`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DuffingModel {
+    params: DuffingParams,
+}
+
+impl DuffingModel {
+    /// Builds the model from validated parameters.
+    pub fn new(params: DuffingParams) -> Result<Self, ModelError> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    /// The parameters this model was built with.
+    pub fn params(&self) -> &DuffingParams {
+        &self.params
+    }
+}
+
+impl ControlAffineModel for DuffingModel {
+    fn state_dim(&self) -> usize {
+        2
+    }
+    fn relative_degree(&self) -> usize {
+        2
+    }
+    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = x[0];
+        out[1] = x[1];
+        out[2] = self.params.internal_force_n(x[0], x[1]) / self.params.mass_kg;
+    }
+    fn input_gain(&self, _x: &[f64]) -> f64 {
+        self.params.kt_n_per_u / self.params.mass_kg
+    }
+    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
+        1.0 / self.params.mass_kg
+    }
+    fn drift(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = x[1];
+        out[1] = self.params.internal_force_n(x[0], x[1]) / self.params.mass_kg;
+    }
+    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = self.params.kt_n_per_u / self.params.mass_kg;
+    }
+    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = 1.0 / self.params.mass_kg;
+    }
+    fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
+        // L_f^{ρ-1} h = L_f h = velocity.
+        out[0] = 0.0;
+        out[1] = 1.0;
+    }
+}
+
+/// A first-order system of relative degree 1, for the PI predictive controller (eq. 40): a mass
+/// with linear and cubic drag whose *velocity* is the output,
+/// `m·v̇ = −c·v − c3·v³ + kt·u + b`, `y = v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CubicDamper {
+    /// Mass in kg (> 0).
+    pub mass_kg: f64,
+    /// Linear drag in N·s/m (≥ 0).
+    pub drag_ns_m: f64,
+    /// Cubic drag in N·s³/m³ (≥ 0).
+    pub drag3_ns3_m3: f64,
+    /// Actuator constant in N per unit of u.
+    pub kt_n_per_u: f64,
+}
+
+impl CubicDamper {
+    /// Checks that every parameter is finite and physical.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        check_param("mass_kg", self.mass_kg, self.mass_kg > 0.0, "finite and > 0")?;
+        check_param("drag_ns_m", self.drag_ns_m, self.drag_ns_m >= 0.0, "finite and >= 0")?;
+        check_param("drag3_ns3_m3", self.drag3_ns3_m3, self.drag3_ns3_m3 >= 0.0, "finite and >= 0")?;
+        check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
+        Ok(())
+    }
+
+    fn accel(&self, v: f64) -> f64 {
+        -(self.drag_ns_m * v + self.drag3_ns3_m3 * v * v * v) / self.mass_kg
+    }
+}
+
+impl ControlAffineModel for CubicDamper {
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn relative_degree(&self) -> usize {
+        1
+    }
+    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = x[0];
+        out[1] = self.accel(x[0]);
+    }
+    fn input_gain(&self, _x: &[f64]) -> f64 {
+        self.kt_n_per_u / self.mass_kg
+    }
+    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
+        1.0 / self.mass_kg
+    }
+    fn drift(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = self.accel(x[0]);
+    }
+    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = self.kt_n_per_u / self.mass_kg;
+    }
+    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 1.0 / self.mass_kg;
+    }
+    fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 1.0;
+    }
+}

@@ -1,0 +1,290 @@
+//! The engine plant: the URDF slider in rapier (`rapier3d-f64`, without `block-solver`), with
+//! the cubic spring, the joint's viscous damping and the actuator added as forces each step,
+//! and real contact friction from the slider resting on the rail.
+//!
+//! # How the prismatic joint is realised
+//!
+//! The stock prismatic joint locks the axis normal to the contact, so the joint carries the
+//! weight and the contact's normal force, hence its friction, is zero (ENGINE-NOTES). Here a
+//! generic joint locks only the lateral axis and all rotations, leaving both the slide axis
+//! (with the URDF limits) and the contact normal free: gravity presses the carriage on the
+//! rail, the contact carries `m·g`, and Coulomb friction is `μ·m·g` with `μ = b0/(m·g)`.
+//! Both colliders get that `μ` with the `Max` combine rule, so the effective coefficient is
+//! exactly `μ` whatever the rail's own material would say.
+
+use rapier3d_f64::glamx::{DMat3, DQuat};
+use rapier3d_f64::prelude::*;
+
+use super::{Measurement, Plant, PlantKind, Truth};
+use crate::model::DuffingParams;
+use crate::model::urdf::{PoseSpec, SliderSpec};
+
+/// Standard gravity in m/s².
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// Default number of solver iterations (see the README's measurements).
+pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
+
+/// Configuration of an [`EnginePlant`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineConfig {
+    /// The validated URDF slider.
+    pub spec: SliderSpec,
+    /// Linear spring f1 in N/m.
+    pub f1_n_m: f64,
+    /// Cubic spring f3 in N/m³.
+    pub f3_n_m3: f64,
+    /// Coulomb friction level b0 in N (sets μ = b0/(m·g)); 0 for a frictionless contact.
+    pub coulomb_n: f64,
+    /// Actuator constant kt in N per unit of u.
+    pub kt_n_per_u: f64,
+    /// The nominal model against which the true lumped disturbance is reported.
+    pub nominal: DuffingParams,
+    /// Physics step in s.
+    pub step_s: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Initial joint position in m.
+    pub initial_position_m: f64,
+    /// Initial joint velocity in m/s.
+    pub initial_velocity_m_s: f64,
+}
+
+impl EngineConfig {
+    /// A configuration from a slider description, with the spring, friction and kt taken from
+    /// its `<ngpc_testbed>` element (f1 = f3 = b0 = 0 and kt = 1 where it is silent).
+    pub fn from_spec(spec: SliderSpec, step_s: f64) -> Self {
+        let ext = spec.extension;
+        Self {
+            f1_n_m: ext.f1_n_m.unwrap_or(0.0),
+            f3_n_m3: ext.f3_n_m3.unwrap_or(0.0),
+            coulomb_n: ext.coulomb_n.unwrap_or(0.0),
+            kt_n_per_u: ext.kt_n_per_u.unwrap_or(1.0),
+            nominal: DuffingParams::PAPER,
+            step_s,
+            solver_iterations: DEFAULT_SOLVER_ITERATIONS,
+            initial_position_m: 0.0,
+            initial_velocity_m_s: 0.0,
+            spec,
+        }
+    }
+
+    /// The Duffing parameters this plant realises (mass and damping from the URDF).
+    pub fn true_params(&self) -> DuffingParams {
+        DuffingParams {
+            mass_kg: self.spec.mass_kg,
+            damping_ns_m: self.spec.damping_ns_m,
+            f1_n_m: self.f1_n_m,
+            f3_n_m3: self.f3_n_m3,
+            kt_n_per_u: self.kt_n_per_u,
+        }
+    }
+}
+
+/// The rapier slider.
+pub struct EnginePlant {
+    cfg: EngineConfig,
+    params: DuffingParams,
+    world: PhysicsWorld,
+    slider: RigidBodyHandle,
+    rail_collider: ColliderHandle,
+    slider_collider: ColliderHandle,
+    /// The joint origin in the world, and the slide axis and up direction in the world.
+    origin: Vector,
+    axis: Vector,
+    up: Vector,
+    u: f64,
+    force_n: f64,
+    steps: u64,
+    truth: Truth,
+}
+
+fn to_vec(v: [f64; 3]) -> Vector {
+    Vector::new(v[0], v[1], v[2])
+}
+
+fn rotation_of(p: &PoseSpec) -> Rotation {
+    let m = p.rotation();
+    let cols = DMat3::from_cols(
+        to_vec([m[0][0], m[1][0], m[2][0]]),
+        to_vec([m[0][1], m[1][1], m[2][1]]),
+        to_vec([m[0][2], m[1][2], m[2][2]]),
+    );
+    DQuat::from_mat3(&cols).normalize()
+}
+
+fn pose_of(p: &PoseSpec) -> Pose {
+    Pose::from_parts(to_vec(p.xyz), rotation_of(p))
+}
+
+impl EnginePlant {
+    /// Builds the scene: the rail as a fixed body, the carriage as a dynamic body resting on
+    /// it at the joint origin (plus the initial position along the axis), and the joint.
+    pub fn new(cfg: EngineConfig) -> Self {
+        let spec = &cfg.spec;
+        let params = cfg.true_params();
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
+        world.integration_parameters.dt = cfg.step_s;
+        world.integration_parameters.num_solver_iterations = cfg.solver_iterations.max(1);
+
+        let mu = if cfg.coulomb_n > 0.0 { cfg.coulomb_n / (spec.mass_kg * GRAVITY_M_S2) } else { 0.0 };
+        let joint_pose = pose_of(&spec.joint_origin);
+        // Joint frame rotation: local x = the URDF axis, local z = up (made orthogonal).
+        let axis_j = to_vec(spec.axis);
+        let up_j = joint_pose.rotation.inverse() * Vector::Z;
+        let up_j = (up_j - axis_j * up_j.dot(axis_j)).normalize();
+        let lateral_j = up_j.cross(axis_j);
+        let frame_rot = DQuat::from_mat3(&DMat3::from_cols(axis_j, lateral_j, up_j)).normalize();
+
+        let rail = world.insert_body(RigidBodyBuilder::fixed());
+        let b = &spec.base_box;
+        let rail_collider = world.insert_collider(
+            ColliderBuilder::cuboid(b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.size_m[2] / 2.0)
+                .position(pose_of(&b.origin))
+                .friction(mu)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .restitution(0.0),
+            Some(rail),
+        );
+
+        let axis_w = joint_pose.rotation * axis_j;
+        let up_w = Vector::Z;
+        let i = spec.inertia;
+        let inertia = DMat3::from_cols(
+            Vector::new(i[0], i[1], i[2]),
+            Vector::new(i[1], i[3], i[4]),
+            Vector::new(i[2], i[4], i[5]),
+        );
+        let start = joint_pose.translation + axis_w * cfg.initial_position_m;
+        let slider = world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .pose(Pose::from_parts(start, joint_pose.rotation))
+                .linvel(axis_w * cfg.initial_velocity_m_s)
+                .additional_mass_properties(MassProperties::with_inertia_matrix(to_vec(spec.com_m), spec.mass_kg, inertia))
+                .can_sleep(false),
+        );
+        let s = &spec.slider_box;
+        let slider_collider = world.insert_collider(
+            ColliderBuilder::cuboid(s.size_m[0] / 2.0, s.size_m[1] / 2.0, s.size_m[2] / 2.0)
+                .position(pose_of(&s.origin))
+                .density(0.0)
+                .friction(mu)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .restitution(0.0),
+            Some(slider),
+        );
+        let joint = GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::ANG_AXES)
+            .local_frame1(Pose::from_parts(joint_pose.translation, joint_pose.rotation * frame_rot))
+            .local_frame2(Pose::from_parts(Vector::ZERO, frame_rot))
+            .limits(JointAxis::LinX, [spec.lower_m, spec.upper_m])
+            .contacts_enabled(true)
+            .build();
+        world.insert_impulse_joint(rail, slider, joint);
+
+        let origin = joint_pose.translation;
+        Self {
+            params,
+            world,
+            slider,
+            rail_collider,
+            slider_collider,
+            origin,
+            axis: axis_w,
+            up: up_w,
+            u: 0.0,
+            force_n: 0.0,
+            steps: 0,
+            truth: Truth::default(),
+            cfg,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EngineConfig {
+        &self.cfg
+    }
+
+    /// The Duffing parameters this plant realises.
+    pub fn true_params(&self) -> DuffingParams {
+        self.params
+    }
+
+    /// The carriage's world position (its link frame origin), for drawing.
+    pub fn slider_translation(&self) -> [f64; 3] {
+        let t = self.world.bodies[self.slider].translation();
+        [t.x, t.y, t.z]
+    }
+
+    /// Contact forces on the carriage from the rail over the last step: `(friction along the
+    /// axis, normal along up)` in N. The normal impulses are accumulated over the solver's
+    /// substeps; the friction impulse of the last substep is divided by the substep length.
+    fn contact_forces(&self) -> (f64, f64) {
+        let Some(pair) = self.world.narrow_phase.contact_pair(self.rail_collider, self.slider_collider) else {
+            return (0.0, 0.0);
+        };
+        // Impulses are applied to collider1's body; flip if the carriage is collider2.
+        let sign = if pair.collider1 == self.slider_collider { 1.0 } else { -1.0 };
+        let h = self.cfg.step_s;
+        let substeps = self.world.integration_parameters.num_solver_iterations.max(1) as f64;
+        let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
+        for m in pair.solver_manifolds() {
+            for c in &m.points {
+                normal += m.data.normal * c.data.impulse;
+                friction += c.data.warmstart_tangent_world;
+            }
+        }
+        let normal = normal * (sign / h);
+        let friction = friction * (sign * substeps / h);
+        (friction.dot(self.axis), normal.dot(self.up))
+    }
+}
+
+impl Plant for EnginePlant {
+    fn kind(&self) -> PlantKind {
+        PlantKind::Engine
+    }
+    fn step_s(&self) -> f64 {
+        self.cfg.step_s
+    }
+    fn time_s(&self) -> f64 {
+        self.steps as f64 * self.cfg.step_s
+    }
+    fn measure(&self) -> Measurement {
+        let b = &self.world.bodies[self.slider];
+        Measurement {
+            position_m: (b.translation() - self.origin).dot(self.axis),
+            velocity_m_s: b.linvel().dot(self.axis),
+        }
+    }
+    fn command(&mut self, u: f64) -> f64 {
+        let kt = self.params.kt_n_per_u;
+        let lim = self.cfg.spec.effort_n;
+        let f = (kt * u).clamp(-lim, lim);
+        self.force_n = f;
+        self.u = if f == kt * u { u } else { f / kt };
+        self.u
+    }
+    fn step(&mut self) {
+        let m = self.measure();
+        let p = &self.params;
+        let force = self.force_n - p.spring_force_n(m.position_m) - p.damping_ns_m * m.velocity_m_s;
+        let body = &mut self.world.bodies[self.slider];
+        body.reset_forces(false);
+        body.add_force(self.axis * force, false);
+        self.world.step();
+        self.steps += 1;
+        let after = self.measure();
+        let a = (after.velocity_m_s - m.velocity_m_s) / self.cfg.step_s;
+        let (friction, normal) = self.contact_forces();
+        self.truth = Truth {
+            actuator_force_n: self.force_n,
+            friction_force_n: friction,
+            normal_force_n: normal,
+            lumped_disturbance_n: self.cfg.nominal.lumped_disturbance_n(m.position_m, m.velocity_m_s, a, self.u),
+        };
+    }
+    fn truth(&self) -> Truth {
+        self.truth
+    }
+}

@@ -1,0 +1,127 @@
+//! Reference signals with analytic derivatives: step, smooth step, sine.
+
+use crate::control::RefSample;
+use crate::model::MAX_RELATIVE_DEGREE;
+
+/// Smoothness of [`Reference::SmoothStep`]: derivatives up to this order are continuous
+/// everywhere (the transition is the degree-`2n+1` "smoothstep" polynomial).
+pub const SMOOTH_STEP_CONTINUITY: usize = MAX_RELATIVE_DEGREE;
+
+/// A reference trajectory `y_d(t)`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reference {
+    /// `initial` before `time_s`, `initial + amplitude` from `time_s` on; derivatives zero.
+    Step {
+        /// Height of the step in m.
+        amplitude_m: f64,
+        /// When it happens, in s.
+        time_s: f64,
+        /// The value before the step, in m.
+        initial_m: f64,
+    },
+    /// A transition from `initial` to `initial + amplitude` over `[start, start + duration]`
+    /// whose derivatives up to [`SMOOTH_STEP_CONTINUITY`] are continuous.
+    SmoothStep {
+        /// Height in m.
+        amplitude_m: f64,
+        /// Start of the transition in s.
+        start_s: f64,
+        /// Length of the transition in s (> 0).
+        duration_s: f64,
+        /// The value before the transition, in m.
+        initial_m: f64,
+    },
+    /// `offset + amplitude·sin(2π·f·t + phase)`.
+    Sine {
+        /// Amplitude in m.
+        amplitude_m: f64,
+        /// Frequency in Hz.
+        frequency_hz: f64,
+        /// Phase in rad.
+        phase_rad: f64,
+        /// Offset in m.
+        offset_m: f64,
+    },
+}
+
+impl Reference {
+    /// A step of `amplitude_m` at t = 0 from 0.
+    pub fn step(amplitude_m: f64) -> Self {
+        Reference::Step { amplitude_m, time_s: 0.0, initial_m: 0.0 }
+    }
+
+    /// The value the reference settles at (its last value for a sine: the offset).
+    pub fn final_value(&self) -> f64 {
+        match *self {
+            Reference::Step { amplitude_m, initial_m, .. } | Reference::SmoothStep { amplitude_m, initial_m, .. } => {
+                initial_m + amplitude_m
+            }
+            Reference::Sine { offset_m, .. } => offset_m,
+        }
+    }
+
+    /// Whether the reference settles at a constant (step-response metrics apply).
+    pub fn is_step_like(&self) -> bool {
+        !matches!(self, Reference::Sine { .. })
+    }
+
+    /// `y_d` and its derivatives at `t_s`.
+    pub fn sample(&self, t_s: f64) -> RefSample {
+        let mut out = RefSample::default();
+        match *self {
+            Reference::Step { amplitude_m, time_s, initial_m } => {
+                out.d[0] = if t_s >= time_s { initial_m + amplitude_m } else { initial_m };
+            }
+            Reference::SmoothStep { amplitude_m, start_s, duration_s, initial_m } => {
+                let tau = (t_s - start_s) / duration_s;
+                if tau <= 0.0 {
+                    out.d[0] = initial_m;
+                } else if tau >= 1.0 {
+                    out.d[0] = initial_m + amplitude_m;
+                } else {
+                    let c = smoothstep_coefficients();
+                    let mut scale = amplitude_m;
+                    for (j, dj) in out.d.iter_mut().enumerate() {
+                        *dj = scale * poly_derivative(&c, j, tau);
+                        scale /= duration_s;
+                    }
+                    out.d[0] += initial_m;
+                }
+            }
+            Reference::Sine { amplitude_m, frequency_hz, phase_rad, offset_m } => {
+                let w = std::f64::consts::TAU * frequency_hz;
+                let arg = w * t_s + phase_rad;
+                let mut amp = amplitude_m;
+                for (j, dj) in out.d.iter_mut().enumerate() {
+                    *dj = amp * (arg + j as f64 * std::f64::consts::FRAC_PI_2).sin();
+                    amp *= w;
+                }
+                out.d[0] += offset_m;
+            }
+        }
+        out
+    }
+}
+
+/// Coefficients `c[m]` of `S_n(τ) = Σ_k C(n+k,k)·C(2n+1,n−k)·(−1)^k·τ^{n+1+k}` with
+/// `n = SMOOTH_STEP_CONTINUITY`: 0 at τ = 0, 1 at τ = 1, derivatives 1..=n zero at both ends.
+fn smoothstep_coefficients() -> [f64; 2 * SMOOTH_STEP_CONTINUITY + 2] {
+    let n = SMOOTH_STEP_CONTINUITY;
+    let binom = |a: usize, b: usize| -> f64 { (0..b).fold(1.0, |acc, i| acc * (a - i) as f64 / (i + 1) as f64) };
+    let mut c = [0.0; 2 * SMOOTH_STEP_CONTINUITY + 2];
+    for k in 0..=n {
+        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        c[n + 1 + k] = sign * binom(n + k, k) * binom(2 * n + 1, n - k);
+    }
+    c
+}
+
+/// The j-th derivative of `Σ c[m]·τ^m` at τ, by Horner's rule.
+fn poly_derivative(c: &[f64], j: usize, tau: f64) -> f64 {
+    let mut acc = 0.0;
+    for m in (j..c.len()).rev() {
+        let falling: f64 = ((m - j + 1)..=m).map(|q| q as f64).product();
+        acc = acc * tau + c[m] * falling;
+    }
+    acc
+}

@@ -1,0 +1,149 @@
+//! Running a scenario: one closed-loop run per (plant, controller) pair, with its metrics and
+//! the summary row other tools read.
+
+use std::time::Instant;
+
+use crate::metrics::{self, Metrics};
+use crate::plant::PlantKind;
+use crate::scenario::{ControllerSpec, Scenario, build_controller};
+use crate::sim::{LoopConfig, LoopMode, MeasurementNoise, RunError, Signal, Trace, run_continuous, run_sampled_noisy};
+
+/// One finished run.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// The plant.
+    pub plant: PlantKind,
+    /// The controller's label.
+    pub label: String,
+    /// The trace.
+    pub trace: Trace,
+    /// Its metrics.
+    pub metrics: Metrics,
+    /// Wall-clock time the run took, in s (not part of any comparison).
+    pub wall_time_s: f64,
+}
+
+/// The summary row of a run (`--summary FILE.json` writes an array of these).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// `engine` or `model`.
+    pub plant: PlantKind,
+    /// Controller label.
+    pub controller: String,
+    /// Controller kind.
+    pub kind: String,
+    /// Physics steps taken.
+    pub steps: u64,
+    /// Simulated time in s.
+    pub sim_time_s: f64,
+    /// Final position in m.
+    pub final_position_m: f64,
+    /// Final error in m.
+    pub final_error_m: f64,
+    /// Mean |e| over the last 10 % of the run, in m.
+    pub steady_state_error_m: f64,
+    /// Peak position in m.
+    pub peak_position_m: f64,
+    /// Overshoot in % of the step.
+    pub overshoot_pct: Option<f64>,
+    /// 2 % settling time in s (null if it never settles).
+    pub settling_time_s: Option<f64>,
+    /// ∫|e| dt.
+    pub iae: f64,
+    /// ∫e² dt.
+    pub ise: f64,
+    /// max |u|.
+    pub max_abs_u_n: f64,
+    /// Final disturbance estimate in N (null where the controller has none).
+    pub final_disturbance_estimate_n: Option<f64>,
+    /// The engine's true lumped disturbance at the end, in N (null on the model plant).
+    pub final_true_disturbance_n: Option<f64>,
+    /// Wall-clock time of the run in s.
+    pub wall_time_s: f64,
+}
+
+impl RunResult {
+    /// The summary row.
+    pub fn summary(&self, scenario: &str, kind: &str) -> Summary {
+        let m = &self.metrics;
+        Summary {
+            scenario: scenario.to_owned(),
+            plant: self.plant,
+            controller: self.label.clone(),
+            kind: kind.to_owned(),
+            steps: self.trace.steps,
+            sim_time_s: self.trace.end_time_s,
+            final_position_m: m.final_position_m,
+            final_error_m: m.final_error_m,
+            steady_state_error_m: m.steady_state_error_m,
+            peak_position_m: m.peak_position_m,
+            overshoot_pct: m.overshoot_pct,
+            settling_time_s: m.settling_time_s,
+            iae: m.iae,
+            ise: m.ise,
+            max_abs_u_n: m.max_abs_u_n,
+            final_disturbance_estimate_n: m.final_disturbance_estimate_n,
+            final_true_disturbance_n: match self.plant {
+                PlantKind::Engine => self.trace.col(Signal::TrueLumpedDisturbance).last().copied(),
+                PlantKind::Model => None,
+            },
+            wall_time_s: self.wall_time_s,
+        }
+    }
+}
+
+/// Runs one controller of the scenario on one plant.
+pub fn run_one(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, duration_s: f64) -> Result<RunResult, RunError> {
+    let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Timing(e.to_string()))?;
+    let cfg = LoopConfig { period_steps: sc.period_steps, duration_s, mode: sc.model_loop };
+    let start = Instant::now();
+    let mut trace = match (plant, sc.model_loop) {
+        (PlantKind::Model, LoopMode::Continuous) => {
+            let mut p = sc.model_plant();
+            run_continuous(&mut p, ctrl.as_ref(), &sc.reference, &cfg)?
+        }
+        _ => {
+            let mut p = sc.plant(plant);
+            let mut noise = MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s);
+            let noisy = sc.noise != Default::default();
+            run_sampled_noisy(p.as_mut(), ctrl, &sc.reference, &cfg, if noisy { noise.as_mut() } else { None })?
+        }
+    };
+    let wall_time_s = start.elapsed().as_secs_f64();
+    trace.controller = spec.label.clone();
+    let metrics = metrics::compute(&trace, &sc.reference);
+    Ok(RunResult { plant, label: spec.label.clone(), trace, metrics, wall_time_s })
+}
+
+/// Writes the runs as CSV: one row per control tick, `plant,controller` then every signal;
+/// the header names the units.
+pub fn write_csv(runs: &[RunResult], out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let mut header = String::from("plant,controller");
+    for s in Signal::ALL {
+        header.push_str(&format!(",{}[{}]", s.name(), s.unit()));
+    }
+    writeln!(out, "{header}")?;
+    let mut line = String::new();
+    for r in runs {
+        let cols: Vec<&[f64]> = Signal::ALL.iter().map(|s| r.trace.col(*s)).collect();
+        for k in 0..r.trace.len() {
+            line.clear();
+            line.push_str(r.plant.name());
+            line.push(',');
+            line.push_str(&r.label);
+            for c in &cols {
+                line.push(',');
+                let v = c[k];
+                if v.is_finite() {
+                    line.push_str(&v.to_string());
+                } else {
+                    line.push_str("nan");
+                }
+            }
+            writeln!(out, "{line}")?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,271 @@
+//! Rerun recordings of runs: every logged signal as a time series on the `sim_time` timeline,
+//! a 3D view of the rail, the carriage and the spring, and a blueprint that opens on the 3D view
+//! beside linked plots. Samples are sent in columns after a run (never one `log` per sample),
+//! so recording never feeds back into, or slows, the loop.
+
+use std::path::Path;
+
+use rerun::blueprint::{Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
+use rerun::{RecordingStream, RecordingStreamBuilder};
+
+use crate::runs::RunResult;
+use crate::scenario::Scenario;
+use crate::sim::Signal;
+
+/// The application id of every recording.
+pub const APP_ID: &str = "ngpc_testbed";
+
+/// The timeline all samples live on.
+pub const TIMELINE: &str = "sim_time";
+
+/// Where a logged signal goes under `/<plant>/<controller>/`, or `None` if it is not logged as
+/// a series (time is the timeline itself; the gains are in `coefficients/`).
+pub fn entity_suffix(s: Signal) -> Option<&'static str> {
+    Some(match s {
+        Signal::Time => return None,
+        Signal::Position => "position",
+        Signal::Velocity => "velocity",
+        Signal::Reference => "reference",
+        Signal::Error => "error",
+        Signal::UCommanded => "control/commanded",
+        Signal::UApplied => "control/applied",
+        Signal::TermP => "control/p",
+        Signal::TermI => "control/i",
+        Signal::TermD => "control/d",
+        Signal::TermFf => "control/ff",
+        Signal::TermN => "control/n",
+        Signal::GainP => "coefficients/P",
+        Signal::GainI => "coefficients/I",
+        Signal::GainD => "coefficients/D",
+        Signal::PredictionN => "coefficients/N",
+        Signal::DisturbanceEstimate => "disturbance/estimate",
+        Signal::ActuatorForce => "actuator_force",
+        Signal::FrictionForce => "disturbance/contact_friction",
+        Signal::NormalForce => "contact/normal_force",
+        Signal::TrueLumpedDisturbance => "disturbance/true_lumped",
+        Signal::ControllerState => "controller_state",
+        Signal::MeasuredPosition => "measured/position",
+        Signal::MeasuredVelocity => "measured/velocity",
+    })
+}
+
+/// Whether a signal is logged for this run (no estimate for controllers without one, no
+/// normal force on the model plant).
+fn logged(run: &RunResult, s: Signal) -> bool {
+    match s {
+        Signal::DisturbanceEstimate => run.trace.has_estimate,
+        Signal::NormalForce => run.plant == crate::plant::PlantKind::Engine,
+        _ => entity_suffix(s).is_some(),
+    }
+}
+
+/// The entity path of a signal of a run.
+pub fn entity_path(run: &RunResult, s: Signal) -> Option<String> {
+    entity_suffix(s).map(|suf| format!("{}/{}/{}", run.plant.name(), run.label, suf))
+}
+
+/// A stable recording id: the scenario's name and an FNV-1a hash of its file and seed, so
+/// reruns of one scenario are recognised as the same recording.
+pub fn recording_id(sc: &Scenario) -> String {
+    let text = std::fs::read(&sc.source).unwrap_or_default();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.iter().chain(&sc.seed.to_le_bytes()) {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{}-{h:016x}", sc.name)
+}
+
+/// Where a recording goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sink {
+    /// An `.rrd` file.
+    File(std::path::PathBuf),
+    /// A running viewer's gRPC endpoint (`None`: rerun's default URL).
+    Connect(Option<String>),
+    /// Kept in memory (tests).
+    Memory,
+}
+
+/// Opens a recording stream for a scenario.
+pub fn open(sc: &Scenario, sink: &Sink) -> anyhow::Result<(RecordingStream, Option<rerun::sink::MemorySinkStorage>)> {
+    let b = RecordingStreamBuilder::new(APP_ID).recording_id(recording_id(sc));
+    let (rec, mem) = match sink {
+        Sink::File(p) => (b.save(p)?, None),
+        Sink::Connect(None) => (b.connect_grpc()?, None),
+        Sink::Connect(Some(url)) => (b.connect_grpc_opts(url.clone())?, None),
+        Sink::Memory => {
+            let (rec, storage) = b.memory()?;
+            (rec, Some(storage))
+        }
+    };
+    rec.set_log_time_enabled(false);
+    Ok((rec, mem))
+}
+
+fn color(i: usize) -> rerun::Color {
+    const PALETTE: [[u8; 3]; 8] = [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [23, 190, 207],
+    ];
+    let [r, g, b] = PALETTE[i % PALETTE.len()];
+    rerun::Color::from_rgb(r, g, b)
+}
+
+/// Logs the scenario's static scene and every run, then the blueprint.
+pub fn record(rec: &RecordingStream, sc: &Scenario, runs: &[RunResult]) -> anyhow::Result<()> {
+    log_scene(rec, sc)?;
+    for (i, run) in runs.iter().enumerate() {
+        log_run(rec, sc, run, i)?;
+    }
+    blueprint(runs).send(rec, BlueprintActivation { make_active: true, make_default: true })?;
+    rec.flush_blocking()?;
+    Ok(())
+}
+
+fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
+    let s = &sc.slider;
+    let b = &s.base_box;
+    rec.log_static(
+        "world",
+        &rerun::ViewCoordinates::RIGHT_HAND_Z_UP(),
+    )?;
+    rec.log_static(
+        "world/rail",
+        &rerun::Boxes3D::from_centers_and_sizes(
+            [[b.origin.xyz[0] as f32, b.origin.xyz[1] as f32, b.origin.xyz[2] as f32]],
+            [[b.size_m[0] as f32, b.size_m[1] as f32, b.size_m[2] as f32]],
+        )
+        .with_colors([rerun::Color::from_rgb(120, 120, 120)])
+        .with_fill_mode(rerun::FillMode::Solid)
+        .with_labels([format!("rail ({})", s.base_link)]),
+    )?;
+    let text = format!(
+        "# {}\n\n{}\n\n- URDF: `{}` (joint `{}`)\n- plant: m = {} kg, c = {} N s/m, f1 = {} N/m, f3 = {} N/m^3, kt = {}, Coulomb b0 = {} N\n- nominal model: m = {} kg, c = {} N s/m, f1 = {} N/m, f3 = {} N/m^3, kt = {}\n- physics step {} s, control period {} s, duration {} s\n",
+        sc.name,
+        sc.description,
+        s.source.display(),
+        s.joint_name,
+        sc.plant.mass_kg,
+        sc.plant.damping_ns_m,
+        sc.plant.f1_n_m,
+        sc.plant.f3_n_m3,
+        sc.plant.kt_n_per_u,
+        sc.coulomb_n,
+        sc.nominal.mass_kg,
+        sc.nominal.damping_ns_m,
+        sc.nominal.f1_n_m,
+        sc.nominal.f3_n_m3,
+        sc.nominal.kt_n_per_u,
+        sc.step_s,
+        sc.period_s(),
+        sc.duration_s,
+    );
+    rec.log_static("scenario", &rerun::TextDocument::from_markdown(text))?;
+    Ok(())
+}
+
+fn log_run(rec: &RecordingStream, sc: &Scenario, run: &RunResult, index: usize) -> anyhow::Result<()> {
+    let tr = &run.trace;
+    let times = || rerun::TimeColumn::new_duration_secs(TIMELINE, tr.col(Signal::Time).iter().copied());
+    let base = format!("{}/{}", run.plant.name(), run.label);
+    let c = color(index);
+    for s in Signal::ALL {
+        if !logged(run, s) {
+            continue;
+        }
+        let Some(path) = entity_path(run, s) else { continue };
+        let name = format!("{base}: {} [{}]", s.name(), s.unit());
+        let style = rerun::SeriesLines::new().with_names([name]).with_colors([c]).with_widths([1.5]);
+        rec.log_static(path.as_str(), &style)?;
+        rec.send_columns(path.as_str(), [times()], rerun::Scalars::new(tr.col(s).iter().copied()).columns_of_unit_batches()?)?;
+    }
+
+    // 3D: the carriage moving along the rail (each run on its own lateral lane so overlays do
+    // not hide each other), and the spring from an anchor at the rail's end to the carriage.
+    let spec = &sc.slider;
+    let sb = &spec.slider_box;
+    let axis = spec.axis_in_base();
+    let lane = index as f64 * (sb.size_m[1] * 1.5);
+    let lateral = [-axis[1], axis[0], 0.0];
+    let origin = spec.joint_origin.xyz;
+    let at = |x: f64| -> [f32; 3] { [0, 1, 2].map(|k| (origin[k] + axis[k] * x + lateral[k] * lane) as f32) };
+    let carriage = format!("world/{base}/carriage");
+    rec.log_static(
+        carriage.as_str(),
+        &rerun::Boxes3D::from_centers_and_sizes(
+            [[sb.origin.xyz[0] as f32, sb.origin.xyz[1] as f32, sb.origin.xyz[2] as f32]],
+            [[sb.size_m[0] as f32, sb.size_m[1] as f32, sb.size_m[2] as f32]],
+        )
+        .with_colors([c])
+        .with_fill_mode(rerun::FillMode::Solid)
+        .with_labels([base.clone()]),
+    )?;
+    let xs = tr.col(Signal::Position);
+    let translations: Vec<[f32; 3]> = xs.iter().map(|x| at(*x)).collect();
+    rec.send_columns(
+        carriage.as_str(),
+        [times()],
+        rerun::Transform3D::update_fields().with_many_translation(translations).columns_of_unit_batches()?,
+    )?;
+    let anchor_x = spec.lower_m.max(-0.3);
+    let half = sb.size_m[0] / 2.0;
+    let strips: Vec<Vec<[f32; 3]>> = xs
+        .iter()
+        .map(|x| {
+            let (a, b) = (anchor_x, x - half);
+            let coils = 12;
+            (0..=2 * coils)
+                .map(|k| {
+                    let f = k as f64 / (2 * coils) as f64;
+                    let mut p = at(a + (b - a) * f);
+                    if k != 0 && k != 2 * coils {
+                        p[2] += if k % 2 == 0 { -0.01 } else { 0.01 };
+                    }
+                    p
+                })
+                .collect()
+        })
+        .collect();
+    let spring = format!("world/{base}/spring");
+    rec.log_static(spring.as_str(), &rerun::LineStrips3D::update_fields().with_colors([c]).with_radii([0.002]))?;
+    rec.send_columns(spring.as_str(), [times()], rerun::LineStrips3D::update_fields().with_strips(strips).columns_of_unit_batches()?)?;
+    Ok(())
+}
+
+/// The layout: the 3D view beside three linked plots (position with reference; disturbance
+/// estimate with its truths; control effort).
+pub fn blueprint(runs: &[RunResult]) -> Blueprint {
+    let paths = |sig: &[Signal]| -> Vec<String> {
+        runs.iter()
+            .flat_map(|r| sig.iter().filter(|s| logged(r, **s)).filter_map(|s| entity_path(r, *s)).map(|p| format!("+ /{p}")))
+            .collect()
+    };
+    let position = TimeSeriesView::new("position and reference").with_contents(paths(&[Signal::Position, Signal::Reference]));
+    let disturbance = TimeSeriesView::new("disturbance: estimate and truths").with_contents(paths(&[
+        Signal::DisturbanceEstimate,
+        Signal::TrueLumpedDisturbance,
+        Signal::FrictionForce,
+    ]));
+    let control = TimeSeriesView::new("control effort").with_contents(paths(&[Signal::UCommanded, Signal::UApplied]));
+    let view3d = Spatial3DView::new("slider").with_origin("/world");
+    Blueprint::new(Horizontal::new([view3d.into(), Vertical::new([position.into(), disturbance.into(), control.into()]).into()]))
+        .with_auto_views(false)
+}
+
+/// Writes a recording of `runs` to `path` (creating its folder).
+pub fn save(sc: &Scenario, runs: &[RunResult], path: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    let (rec, _) = open(sc, &Sink::File(path.to_owned()))?;
+    record(&rec, sc, runs)?;
+    drop(rec);
+    Ok(())
+}

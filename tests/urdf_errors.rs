@@ -1,0 +1,196 @@
+//! Each malformed-URDF case gets one clear error naming the file and the element.
+
+use std::path::Path;
+
+use ngpc_testbed::model::urdf::{UrdfError, load_slider, parse_slider};
+
+fn shipped() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/slider.urdf")).unwrap()
+}
+
+fn err(text: &str) -> String {
+    let e = parse_slider(text, Path::new("bad.urdf"), None).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.starts_with("bad.urdf"), "the message names the file: {msg}");
+    msg
+}
+
+fn with(from: &str, to: &str) -> String {
+    let s = shipped();
+    assert!(s.contains(from), "fixture has {from}");
+    s.replacen(from, to, 1)
+}
+
+#[test]
+fn the_shipped_urdfs_load() {
+    for (f, m, c, f1) in [("slider.urdf", 1.0, 5.0, 100.0), ("slider-plus20.urdf", 1.2, 6.0, 120.0)] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(f);
+        let s = load_slider(&p, None).unwrap();
+        assert_eq!(s.mass_kg, m);
+        assert_eq!(s.damping_ns_m, c);
+        assert_eq!(s.extension.f1_n_m, Some(f1));
+        assert_eq!(s.axis, [1.0, 0.0, 0.0]);
+        assert_eq!(s.joint_name, "slide");
+        assert_eq!((s.lower_m, s.upper_m, s.effort_n), (-0.5, 0.5, 50.0));
+    }
+}
+
+#[test]
+fn missing_file() {
+    let e = load_slider(Path::new("no/such/file.urdf"), None).unwrap_err();
+    assert!(matches!(e, UrdfError::Io { .. }));
+    assert!(e.to_string().contains("no/such/file.urdf"), "{e}");
+}
+
+#[test]
+fn not_xml() {
+    let m = err("this is not <xml");
+    assert!(m.contains("not well-formed XML"), "{m}");
+}
+
+#[test]
+fn root_is_not_robot() {
+    let m = err("<model name='x'/>");
+    assert!(m.contains("root element must be <robot>"), "{m}");
+}
+
+#[test]
+fn no_prismatic_joint() {
+    let m = err(&with("type=\"prismatic\"", "type=\"fixed\""));
+    assert!(m.contains("no prismatic joint"), "{m}");
+}
+
+#[test]
+fn two_prismatic_joints() {
+    let extra = r#"<link name="second"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="slide2" type="prismatic"><parent link="rail"/><child link="second"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <ngpc_testbed>"#;
+    let text = with("<ngpc_testbed>", extra);
+    let m = err(&text);
+    assert!(m.contains("2 prismatic joints (slide, slide2)"), "{m}");
+    // Naming one resolves it.
+    assert!(parse_slider(&text, Path::new("bad.urdf"), Some("slide")).is_ok());
+}
+
+#[test]
+fn named_joint_missing() {
+    let e = parse_slider(&shipped(), Path::new("bad.urdf"), Some("slyde")).unwrap_err();
+    assert!(e.to_string().contains("<joint name=\"slyde\">: no such joint"), "{e}");
+}
+
+#[test]
+fn missing_parent_link() {
+    let m = err(&with("<parent link=\"rail\"/>", "<parent link=\"rial\"/>"));
+    assert!(m.contains("<joint name=\"slide\">/<parent>: link `rial` does not exist"), "{m}");
+}
+
+#[test]
+fn duplicate_link_names() {
+    let m = err(&with("<link name=\"carriage\">", "<link name=\"rail\">"));
+    assert!(m.contains("link names must be unique"), "{m}");
+}
+
+#[test]
+fn mass_zero() {
+    let m = err(&with("<mass value=\"1.0\"/>", "<mass value=\"0\"/>"));
+    assert!(m.contains("<link name=\"carriage\">/<inertial>/<mass>: value = 0 kg"), "{m}");
+}
+
+#[test]
+fn non_finite_inertia() {
+    let m = err(&with("izz=\"0.00166667\"", "izz=\"inf\""));
+    assert!(m.contains("<inertia>"), "{m}");
+}
+
+#[test]
+fn zero_axis() {
+    let m = err(&with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 0\"/>"));
+    assert!(m.contains("<joint name=\"slide\">/<axis>: xyz = [0.0, 0.0, 0.0]"), "{m}");
+}
+
+#[test]
+fn vertical_axis() {
+    let m = err(&with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 1\"/>"));
+    assert!(m.contains("must be horizontal"), "{m}");
+}
+
+#[test]
+fn non_unit_axis_is_normalised() {
+    let s = parse_slider(&with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 3 0\"/>"), Path::new("ok.urdf"), None).unwrap();
+    assert_eq!(s.axis, [0.0, 1.0, 0.0]);
+}
+
+#[test]
+fn lower_above_upper() {
+    let m = err(&with("lower=\"-0.5\" upper=\"0.5\"", "lower=\"0.5\" upper=\"-0.5\""));
+    assert!(m.contains("<limit>: lower = 0.5 m is above upper = -0.5 m"), "{m}");
+}
+
+#[test]
+fn missing_limit() {
+    let m = err(&with("<limit lower=\"-0.5\" upper=\"0.5\" effort=\"50\" velocity=\"2\"/>", ""));
+    assert!(m.contains("has no <limit"), "{m}");
+}
+
+#[test]
+fn zero_effort() {
+    let m = err(&with("effort=\"50\"", "effort=\"0\""));
+    assert!(m.contains("effort = 0 N"), "{m}");
+}
+
+#[test]
+fn negative_damping() {
+    let m = err(&with("<dynamics damping=\"5\"/>", "<dynamics damping=\"-5\"/>"));
+    assert!(m.contains("<dynamics>: damping = -5"), "{m}");
+}
+
+#[test]
+fn unsupported_collision_geometry() {
+    let m = err(&with("<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>", "<collision>\n      <geometry><sphere radius=\"0.05\"/></geometry>"));
+    assert!(m.contains("<link name=\"carriage\">/<collision>: geometry <sphere> is not supported"), "{m}");
+}
+
+#[test]
+fn missing_collision() {
+    let m = err(&with("<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>\n    </collision>", ""));
+    assert!(m.contains("<link name=\"carriage\">/<collision>: missing"), "{m}");
+}
+
+#[test]
+fn unknown_extension_element() {
+    let m = err(&with("<coulomb_friction level=\"0.2\"/>", "<colomb_friction level=\"0.2\"/>"));
+    assert!(m.contains("unknown element <colomb_friction> inside <ngpc_testbed>"), "{m}");
+    assert!(m.contains("<coulomb_friction>"), "lists what is allowed: {m}");
+    assert!(m.starts_with("bad.urdf:"), "names the line: {m}");
+}
+
+#[test]
+fn misspelt_extension_block() {
+    let m = err(&with("<ngpc_testbed>", "<ngpc_testbd>").replacen("</ngpc_testbed>", "</ngpc_testbd>", 1));
+    assert!(m.contains("unknown element <ngpc_testbd> inside <robot>"), "{m}");
+}
+
+#[test]
+fn unknown_extension_attribute() {
+    let m = err(&with("f3=\"500000\"", "f5=\"500000\""));
+    assert!(m.contains("unknown attribute `f5` on <cubic_spring>: allowed are joint, f1, f3"), "{m}");
+}
+
+#[test]
+fn extension_value_not_a_number() {
+    let m = err(&with("level=\"0.2\"", "level=\"lots\""));
+    assert!(m.contains("level = \"lots\" is not a number"), "{m}");
+}
+
+#[test]
+fn extension_names_another_joint() {
+    let m = err(&with("<actuator joint=\"slide\"", "<actuator joint=\"elbow\""));
+    assert!(m.contains("joint = \"elbow\" but the slider joint is `slide`"), "{m}");
+}
+
+#[test]
+fn misspelt_joint_child() {
+    let m = err(&with("<dynamics damping=\"5\"/>", "<dynamic damping=\"5\"/>"));
+    assert!(m.contains("unknown element <dynamic> inside <joint>"), "{m}");
+}
