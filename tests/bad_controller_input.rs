@@ -35,6 +35,7 @@ fn zero_input_gain_is_refused() {
 }
 
 /// `y^{[n]} = u + b`: an integrator chain of relative degree n.
+#[derive(Debug)]
 struct Chain(usize);
 
 impl ControlAffineModel for Chain {

@@ -77,8 +77,17 @@ fn bumpless_observer_reproduces_plain_ngpc_on_the_nominal_plant() {
         let b = run(observer(Start::Bumpless));
         let worst =
             a.col(Signal::Position).iter().zip(b.col(Signal::Position)).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-        assert!(worst < 1e-12, "continuous {continuous_mode}: {worst:e}");
-        assert!(b.col(Signal::DisturbanceEstimate).iter().all(|v| v.abs() < 1e-9));
+        let est = b.col(Signal::DisturbanceEstimate).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if continuous_mode {
+            // Lemma 1 with e1(0) = 0 and b = 0: the estimate stays zero and the laws coincide.
+            assert!(worst < 1e-12, "continuous: {worst:e}");
+            assert!(est < 1e-9, "continuous: b̂ up to {est:e}");
+        } else {
+            // Sampled, the observer sees the zero-order hold's error (the plant's acceleration
+            // changes within a period, the observer's model holds it) as a small disturbance.
+            assert!(worst < 1e-4, "sampled: {worst:e}");
+            assert!(est < 0.05, "sampled: b̂ up to {est:e}");
+        }
     }
 }
 
@@ -166,9 +175,9 @@ fn pid_predictive_equals_ngpc_integral_term_by_term() {
 fn the_paper_start_overshoots_on_the_exact_nominal_plant_and_the_bumpless_start_does_not() {
     let g = gains();
     let r = Reference::step(0.01);
-    let run = |c| {
-        let mut p = model_plant(DuffingParams::PAPER, 1e-3);
-        let tr = sampled(&mut p, c, 1, 10.0);
+    let run = |c: Box<dyn Controller>| {
+        let mut p = model_plant(DuffingParams::PAPER, 1e-4);
+        let tr = continuous(&mut p, c.as_ref(), 10, 10.0);
         metrics::compute(&tr, &r)
     };
     let bumpless = run(observer(Start::Bumpless));
@@ -178,6 +187,7 @@ fn the_paper_start_overshoots_on_the_exact_nominal_plant_and_the_bumpless_start_
     let zeta = g.k[1] / (2.0 * g.k[0].sqrt());
     let analytic = 100.0 * (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp();
     let ob = bumpless.overshoot_pct.unwrap();
+    eprintln!("overshoot: bumpless {ob:.3} % (analytic {analytic:.3} %), paper start {:.3} % (integral form), {:.3} % (observer)", paper.overshoot_pct.unwrap(), paper_obs.overshoot_pct.unwrap());
     assert!((ob - analytic).abs() < 0.02, "bumpless {ob} % vs analytic {analytic} %");
     let op = paper.overshoot_pct.unwrap();
     assert!(op > ob + 5.0, "paper start {op} % vs bumpless {ob} %");

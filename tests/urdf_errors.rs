@@ -65,8 +65,9 @@ fn two_prismatic_joints() {
     let extra = r#"<link name="second"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
   <joint name="slide2" type="prismatic"><parent link="rail"/><child link="second"/><axis xyz="1 0 0"/>
     <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <ngpc_testbed>"#;
-    let text = with("<ngpc_testbed>", extra);
+  <ngpc_testbed>
+"#;
+    let text = with("  <ngpc_testbed>\n", extra);
     let m = err(&text);
     assert!(m.contains("2 prismatic joints (slide, slide2)"), "{m}");
     // Naming one resolves it.
@@ -167,7 +168,7 @@ fn unknown_extension_element() {
 
 #[test]
 fn misspelt_extension_block() {
-    let m = err(&with("<ngpc_testbed>", "<ngpc_testbd>").replacen("</ngpc_testbed>", "</ngpc_testbd>", 1));
+    let m = err(&with("  <ngpc_testbed>\n", "  <ngpc_testbd>\n").replacen("</ngpc_testbed>", "</ngpc_testbd>", 1));
     assert!(m.contains("unknown element <ngpc_testbd> inside <robot>"), "{m}");
 }
 

@@ -22,7 +22,13 @@ use crate::model::urdf::{PoseSpec, SliderSpec};
 /// Standard gravity in m/s².
 pub const GRAVITY_M_S2: f64 = 9.81;
 
-/// Default number of solver iterations (see the README's measurements).
+/// How long the carriage settles on the rail before t = 0, in s.
+pub const SETTLE_S: f64 = 0.2;
+
+/// Default number of solver iterations (rapier's substeps). One: the spring, damping and
+/// actuator forces are computed once per step from the measured state and held over the
+/// substeps, and holding them over several substeps pumps energy into the oscillation (the
+/// README's table); with one the step is symplectic Euler.
 pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
 
 /// Configuration of an [`EnginePlant`].
@@ -42,8 +48,10 @@ pub struct EngineConfig {
     pub nominal: DuffingParams,
     /// Physics step in s.
     pub step_s: f64,
-    /// Solver iterations per step.
+    /// Solver iterations per step (rapier's substeps).
     pub solver_iterations: usize,
+    /// Further solver settings.
+    pub solver: SolverSettings,
     /// Initial joint position in m.
     pub initial_position_m: f64,
     /// Initial joint velocity in m/s.
@@ -63,6 +71,7 @@ impl EngineConfig {
             nominal: DuffingParams::PAPER,
             step_s,
             solver_iterations: DEFAULT_SOLVER_ITERATIONS,
+            solver: SolverSettings::default(),
             initial_position_m: 0.0,
             initial_velocity_m_s: 0.0,
             spec,
@@ -77,6 +86,58 @@ impl EngineConfig {
             f1_n_m: self.f1_n_m,
             f3_n_m3: self.f3_n_m3,
             kt_n_per_u: self.kt_n_per_u,
+        }
+    }
+}
+
+/// Solver settings beyond the iteration count (rapier's defaults unless changed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    /// PGS iterations inside each solver iteration.
+    pub pgs_iterations: usize,
+    /// Stabilisation iterations inside each solver iteration.
+    pub stabilization_iterations: usize,
+    /// Natural frequency of contacts with the fixed rail, Hz.
+    pub static_contact_hz: f64,
+    /// Damping ratio of contacts with the fixed rail.
+    pub static_contact_damping: f64,
+    /// Warm-start the joint constraints.
+    pub warmstart_joints: bool,
+    /// Let rapier reuse a contact pair's points while the pair has moved little.
+    pub contact_recycling: bool,
+    /// How little: the relative drift below which a pair is reused, in m.
+    pub contact_recycle_distance_m: f64,
+    /// Let rapier merge manifolds of one normal into clusters.
+    pub contact_clustering: bool,
+    /// Use rapier's per-point Coulomb friction model instead of the simplified one.
+    pub coulomb_friction_model: bool,
+    /// Solve friction in the biased (position-correcting) pass too, not only in the relax pass.
+    pub friction_in_bias_pass: bool,
+}
+
+impl Default for SolverSettings {
+    /// The testbed's defaults, chosen by measurement (README, "Engine solver settings"); they
+    /// depart from rapier's in four places:
+    /// - contact recycling off: a recycled sliding contact keeps its stale friction after the
+    ///   carriage stops (in a coast-down it went on pushing at −b0 and drove the carriage
+    ///   backwards, or let it drift with no friction at all);
+    /// - 3 stabilisation iterations (rapier: 1) and 1 PGS iteration: a push below the
+    ///   Coulomb level then holds the carriage to |v| ≤ 1e-8 m/s after a 10 ms onset
+    ///   (0.4 µm of pre-sliding slip), where rapier's 1 gives 6e-5 m/s of steady creep;
+    /// - a contact damping ratio of 1 (rapier: 10), which keeps the normal force at m·g
+    ///   instead of ringing by ~10 %.
+    fn default() -> Self {
+        Self {
+            pgs_iterations: 1,
+            stabilization_iterations: 3,
+            static_contact_hz: 60.0,
+            static_contact_damping: 1.0,
+            warmstart_joints: false,
+            contact_recycling: false,
+            contact_recycle_distance_m: 0.05,
+            contact_clustering: true,
+            coulomb_friction_model: false,
+            friction_in_bias_pass: false,
         }
     }
 }
@@ -126,7 +187,19 @@ impl EnginePlant {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
         world.integration_parameters.dt = cfg.step_s;
-        world.integration_parameters.num_solver_iterations = cfg.solver_iterations.max(1);
+        let ip = &mut world.integration_parameters;
+        ip.num_solver_iterations = cfg.solver_iterations.max(1);
+        ip.num_internal_pgs_iterations = cfg.solver.pgs_iterations.max(1);
+        ip.num_internal_stabilization_iterations = cfg.solver.stabilization_iterations;
+        ip.static_contact_softness = SpringCoefficients::new(cfg.solver.static_contact_hz, cfg.solver.static_contact_damping);
+        ip.warmstart_joints = cfg.solver.warmstart_joints;
+        ip.contact_recycling = cfg.solver.contact_recycling;
+        ip.normalized_contact_recycle_distance = cfg.solver.contact_recycle_distance_m / ip.length_unit;
+        ip.contact_clustering = cfg.solver.contact_clustering;
+        ip.friction_in_bias_pass = cfg.solver.friction_in_bias_pass;
+        if cfg.solver.coulomb_friction_model {
+            ip.friction_model = FrictionModel::Coulomb;
+        }
 
         let mu = if cfg.coulomb_n > 0.0 { cfg.coulomb_n / (spec.mass_kg * GRAVITY_M_S2) } else { 0.0 };
         let joint_pose = pose_of(&spec.joint_origin);
@@ -183,6 +256,23 @@ impl EnginePlant {
         world.insert_impulse_joint(rail, slider, joint);
 
         let origin = joint_pose.translation;
+        // Let the contact take the weight before t = 0 (as a rig is set down before a test):
+        // the carriage starts exactly on the rail's face, and the first steps of a fresh
+        // contact would otherwise carry less than m·g, hence less friction, and let a push
+        // below the Coulomb level creep. Then put it back at the initial position and
+        // velocity along the axis, keeping the settled height and the warm-started impulses.
+        let settle = (SETTLE_S / cfg.step_s).ceil() as usize;
+        for _ in 0..settle {
+            world.step();
+        }
+        {
+            let body = &mut world.bodies[slider];
+            let t = body.translation();
+            let along = (t - origin).dot(axis_w);
+            body.set_translation(t + axis_w * (cfg.initial_position_m - along), true);
+            body.set_linvel(axis_w * cfg.initial_velocity_m_s, true);
+            body.set_angvel(Vector::ZERO, true);
+        }
         Self {
             params,
             world,
@@ -223,15 +313,21 @@ impl EnginePlant {
         let Some(pair) = self.world.narrow_phase.contact_pair(self.rail_collider, self.slider_collider) else {
             return (0.0, 0.0);
         };
-        // Impulses are applied to collider1's body; flip if the carriage is collider2.
-        let sign = if pair.collider1 == self.slider_collider { 1.0 } else { -1.0 };
+        // The normal impulse pushes collider2 along the manifold normal (from 1 to 2); the
+        // friction impulse (one per manifold, world-space, last substep) is the one applied
+        // to collider1.
+        let sign = if pair.collider2 == self.slider_collider { 1.0 } else { -1.0 };
         let h = self.cfg.step_s;
         let substeps = self.world.integration_parameters.num_solver_iterations.max(1) as f64;
         let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
         for m in pair.solver_manifolds() {
+            let mut n = 0.0;
             for c in &m.points {
-                normal += m.data.normal * c.data.impulse;
-                friction += c.data.warmstart_tangent_world;
+                n += c.data.impulse;
+            }
+            normal += m.data.normal * n;
+            if let Some(c) = m.points.first() {
+                friction -= c.data.warmstart_tangent_world;
             }
         }
         let normal = normal * (sign / h);
