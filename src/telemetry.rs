@@ -118,6 +118,20 @@ fn color(i: usize) -> rerun::Color {
     rerun::Color::from_rgb(r, g, b)
 }
 
+/// The run's colour, shaded by the signal's role so that a plot of one run's signals stays
+/// readable: the reference grey, truths darker, commanded and friction lighter.
+fn shade(c: rerun::Color, s: Signal) -> rerun::Color {
+    let [r, g, b, _] = c.to_array();
+    let (target, f) = match s {
+        Signal::Reference => return rerun::Color::from_rgb(150, 150, 150),
+        Signal::TrueLumpedDisturbance | Signal::UApplied => (0, 0.45),
+        Signal::FrictionForce | Signal::UCommanded | Signal::MeasuredPosition | Signal::MeasuredVelocity => (255, 0.45),
+        _ => return c,
+    };
+    let m = |ch: u8| (ch as f32 * (1.0 - f) + target as f32 * f).round() as u8;
+    rerun::Color::from_rgb(m(r), m(g), m(b))
+}
+
 /// Logs the scenario's static scene and every run, then the blueprint.
 pub fn record(rec: &RecordingStream, sc: &Scenario, runs: &[RunResult]) -> anyhow::Result<()> {
     log_scene(rec, sc)?;
@@ -182,7 +196,7 @@ fn log_run(rec: &RecordingStream, sc: &Scenario, run: &RunResult, index: usize) 
         }
         let Some(path) = entity_path(run, s) else { continue };
         let name = format!("{base}: {} [{}]", s.name(), s.unit());
-        let style = rerun::SeriesLines::new().with_names([name]).with_colors([c]).with_widths([1.5]);
+        let style = rerun::SeriesLines::new().with_names([name]).with_colors([shade(c, s)]).with_widths([1.5]);
         rec.log_static(path.as_str(), &style)?;
         rec.send_columns(path.as_str(), [times()], rerun::Scalars::new(tr.col(s).iter().copied()).columns_of_unit_batches()?)?;
     }
@@ -207,7 +221,10 @@ fn log_run(rec: &RecordingStream, sc: &Scenario, run: &RunResult, index: usize) 
         .with_fill_mode(rerun::FillMode::Solid)
         .with_labels([base.clone()]),
     )?;
-    let xs = tr.col(Signal::Position);
+    // The 3D scene at no more than 100 frames per simulated second (the plots keep every tick).
+    let every = ((0.01 / tr.period_s).round() as usize).max(1);
+    let xs: Vec<f64> = tr.col(Signal::Position).iter().step_by(every).copied().collect();
+    let times = || rerun::TimeColumn::new_duration_secs(TIMELINE, tr.col(Signal::Time).iter().step_by(every).copied());
     let translations: Vec<[f32; 3]> = xs.iter().map(|x| at(*x)).collect();
     rec.send_columns(
         carriage.as_str(),

@@ -1,0 +1,185 @@
+//! The `ngpc` binary end to end: exit codes, outputs, determinism, and the paper's two cases
+//! as assertions on the shipped scenarios.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn ngpc() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ngpc"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn scenario(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios").join(format!("{name}.toml"))
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let out = ngpc().args(args).output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn gains_json_has_the_documented_fields() {
+    let out = run_ok(&["gains", "--rho", "2", "--order", "3", "--horizon", "1", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["rho"], 2);
+    assert_eq!(v["order"], 3);
+    assert_eq!(v["horizon_s"], 1.0);
+    assert_eq!(v["k"][0].as_f64().unwrap(), 280.0 / 3.0);
+    assert_eq!(v["k"][1].as_f64().unwrap(), 16.0);
+    assert_eq!(v["hurwitz"], true);
+    assert_eq!(v["poles"].as_array().unwrap().len(), 2);
+    let table = run_ok(&["gains", "--rho", "5", "--order", "0", "--horizon", "1"]);
+    assert!(table.contains("Hurwitz: NO"), "{table}");
+}
+
+#[test]
+fn bad_input_exits_2_with_one_message() {
+    for args in [
+        vec!["gains", "--rho", "0", "--order", "3", "--horizon", "1"],
+        vec!["gains", "--rho", "2", "--order", "3", "--horizon", "-1"],
+        vec!["run", "no/such/scenario.toml"],
+        vec!["run", "--plant", "moon"],
+        vec!["run", "--controller", "nope"],
+        vec!["run", "--duration", "-1"],
+        vec!["run", "--save", "a.rrd", "--connect"],
+        vec!["frobnicate"],
+    ] {
+        let out = ngpc().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("error"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_diverging_run_exits_1_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf");
+    // A plant with a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m),
+    // no friction, and a controller whose model has no cubic term: a 10 ms RK4 step is far
+    // outside its stability region and the state overflows to infinity within a few steps.
+    let text = format!(
+        "[plant]\nurdf = \"{}\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 30.0\n",
+        urdf.display().to_string().replace('\\', "/")
+    );
+    let sc = dir.path().join("diverge.toml");
+    std::fs::write(&sc, text).unwrap();
+    let rrd = dir.path().join("out.rrd");
+    let json = dir.path().join("out.json");
+    let out = ngpc()
+        .args(["run", sc.to_str().unwrap(), "--plant", "model", "--save", rrd.to_str().unwrap(), "--summary", json.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("diverged"), "{err}");
+    assert!(!rrd.exists() && !json.exists(), "no half-written output");
+}
+
+#[test]
+fn summary_and_csv_are_bit_identical_across_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut outs = Vec::new();
+    for k in 0..2 {
+        let j = dir.path().join(format!("s{k}.json"));
+        let c = dir.path().join(format!("s{k}.csv"));
+        let r = dir.path().join(format!("s{k}.rrd"));
+        let sc = scenario("coulomb-friction");
+        run_ok(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--plant",
+            "engine",
+            "--plant",
+            "model",
+            "--duration",
+            "2",
+            "--summary",
+            j.to_str().unwrap(),
+            "--csv",
+            c.to_str().unwrap(),
+            "--save",
+            r.to_str().unwrap(),
+        ]);
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+        let arr = v.as_array_mut().unwrap();
+        assert_eq!(arr.len(), 4);
+        for o in arr.iter_mut() {
+            assert!(o["wall_time_s"].as_f64().unwrap() >= 0.0);
+            o.as_object_mut().unwrap().remove("wall_time_s");
+        }
+        outs.push((v, std::fs::read(&c).unwrap()));
+    }
+    assert_eq!(outs[0].0, outs[1].0);
+    assert!(outs[0].1 == outs[1].1, "CSV differs");
+    // The CSV: a header with units, then one row per control tick of each run.
+    let csv = String::from_utf8(outs[0].1.clone()).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("plant,controller,time[s],position[m],velocity[m/s]"), "{header}");
+    assert!(header.contains("disturbance_estimate[N]") && header.contains("contact_friction[N]"), "{header}");
+    assert_eq!(lines.count(), 4 * 2000);
+    // Every documented summary field is there.
+    let o = &outs[0].0[0];
+    for k in [
+        "scenario",
+        "plant",
+        "controller",
+        "steps",
+        "sim_time_s",
+        "final_position_m",
+        "final_error_m",
+        "steady_state_error_m",
+        "peak_position_m",
+        "overshoot_pct",
+        "settling_time_s",
+        "iae",
+        "ise",
+        "max_abs_u_n",
+        "final_disturbance_estimate_n",
+        "final_true_disturbance_n",
+    ] {
+        assert!(o.get(k).is_some(), "missing {k}");
+    }
+}
+
+/// Runs a shipped scenario on both plants and returns the summary rows.
+fn compare(name: &str) -> Vec<serde_json::Value> {
+    let dir = tempfile::tempdir().unwrap();
+    let j = dir.path().join("s.json");
+    let r = dir.path().join("s.rrd");
+    run_ok(&["compare", scenario(name).to_str().unwrap(), "--summary", j.to_str().unwrap(), "--save", r.to_str().unwrap()]);
+    assert!(r.exists());
+    serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&j).unwrap()).unwrap().as_array().unwrap().clone()
+}
+
+fn row<'a>(rows: &'a [serde_json::Value], plant: &str, ctrl: &str) -> &'a serde_json::Value {
+    rows.iter().find(|r| r["plant"] == plant && r["controller"] == ctrl).unwrap()
+}
+
+#[test]
+fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
+    let rows = compare("model-error");
+    for plant in ["engine", "model"] {
+        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"].as_f64().unwrap();
+        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"].as_f64().unwrap();
+        assert!(ngpc > 2e-3, "{plant}: ngpc offset {ngpc}");
+        assert!(pid < 1e-6, "{plant}: pid-predictive offset {pid}");
+    }
+}
+
+#[test]
+fn paper_figure_5_contact_friction_ngpc_keeps_an_offset_pid_predictive_removes_it() {
+    let rows = compare("coulomb-friction");
+    for plant in ["engine", "model"] {
+        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"].as_f64().unwrap();
+        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"].as_f64().unwrap();
+        // ngpc sticks where k0·m·|e| no longer beats b0: |e| up to b0/(m·k0) = 2.14 mm.
+        assert!(ngpc > 1e-3 && ngpc <= 0.2 / (280.0 / 3.0) * 1.01, "{plant}: ngpc offset {ngpc}");
+        assert!(pid < 0.05 * ngpc, "{plant}: pid-predictive offset {pid} vs ngpc {ngpc}");
+    }
+}
