@@ -1,16 +1,194 @@
-//! `ngpc bench`: closed-loop steps per second (placeholder filled in by the benchmarks issue).
+//! `ngpc bench`: closed-loop steps per second on the engine and the model plant, with the
+//! recording off and on, and each controller's update time. Medians of several repetitions;
+//! the numbers are measurements of this machine, never assertions.
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Instant;
+
+use ngpc_testbed::control::{ControlInput, ControllerKind, RefSample, Running};
+use ngpc_testbed::plant::PlantKind;
+use ngpc_testbed::runs::{run_one_streamed, run_one_with};
+use ngpc_testbed::scenario::{ControllerSpec, Scenario, build_controller};
+use ngpc_testbed::telemetry;
 
 /// Arguments of `ngpc bench`.
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// Print one JSON object.
+    /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Closed-loop steps per measurement.
-    #[arg(long, default_value_t = 100_000)]
+    /// Closed-loop steps per repetition (engine; the model plant runs 20 times as many).
+    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1000..=100_000_000))]
     pub steps: u64,
+    /// Repetitions; the median is reported.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeat: u32,
+    /// The scenario (default: models/scenarios/default.toml); its first controller is used.
+    #[arg(long)]
+    pub scenario: Option<std::path::PathBuf>,
 }
 
-pub fn bench(_args: &BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+#[derive(serde::Serialize)]
+struct Report {
+    scenario: String,
+    controller: String,
+    steps: u64,
+    repeat: u32,
+    engine_steps_per_s: f64,
+    engine_recorded_steps_per_s: f64,
+    recording_overhead_pct: f64,
+    model_steps_per_s: f64,
+    controller_ns_per_update: std::collections::BTreeMap<String, f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs the closed loop for `steps` physics steps and returns steps per second.
+fn loop_rate(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    steps: u64,
+    record: Option<&Path>,
+) -> anyhow::Result<f64> {
+    let duration = steps as f64 * sc.step_s;
+    let t = Instant::now();
+    let steps = match record {
+        None => run_one_with(sc, plant, spec, duration, false)?.trace.steps,
+        Some(p) => {
+            // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
+            let streamer = telemetry::Streamer::start(sc, &telemetry::Sink::File(p.to_owned()))?;
+            let mut rows = streamer.run_sink(plant, &spec.label, 0);
+            let run = run_one_streamed(sc, plant, spec, duration, true, Some(&mut rows))?;
+            drop(rows); // the recording thread ends when every sink is gone
+            streamer.finish(std::slice::from_ref(&run))?;
+            run.trace.steps
+        }
+    };
+    Ok(steps as f64 / t.elapsed().as_secs_f64())
+}
+
+/// Nanoseconds per `update` + `commit` of one controller, over a sweep of states.
+fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Result<f64> {
+    let spec = ControllerSpec {
+        kind,
+        label: kind.name().into(),
+        order: 3,
+        horizon_s: 1.0,
+        p0: 20.0,
+        start: Default::default(),
+        disturbance_n: 0.0,
+        pid: None,
+    };
+    let mut c = Running::new(build_controller(&spec, &sc.nominal)?);
+    let reference = RefSample::constant(0.01);
+    let states: Vec<[f64; 2]> = (0..1024)
+        .map(|i| {
+            [
+                0.01 * ((i as f64) * 0.37).sin(),
+                0.1 * ((i as f64) * 0.11).cos(),
+            ]
+        })
+        .collect();
+    let t = Instant::now();
+    let mut acc = 0.0;
+    for k in 0..n {
+        let state = &states[k & 1023];
+        let input = ControlInput {
+            time_s: k as f64 * 1e-3,
+            period_s: 1e-3,
+            state,
+            reference: &reference,
+        };
+        let out = c.update(black_box(&input));
+        c.commit(&input, out.u);
+        acc += out.u;
+    }
+    black_box(acc);
+    Ok(t.elapsed().as_secs_f64() * 1e9 / n as f64)
+}
+
+pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    let path = args.scenario.clone().unwrap_or_else(|| {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml")
+    });
+    let sc = Scenario::load(&path)?;
+    let spec = sc.controllers[0].clone();
+    let dir = tempfile_dir()?;
+    let rrd = dir.join("bench.rrd");
+    let (mut engine, mut recorded, mut model) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..args.repeat {
+        engine.push(loop_rate(&sc, PlantKind::Engine, &spec, args.steps, None)?);
+        recorded.push(loop_rate(
+            &sc,
+            PlantKind::Engine,
+            &spec,
+            args.steps,
+            Some(&rrd),
+        )?);
+        model.push(loop_rate(
+            &sc,
+            PlantKind::Model,
+            &spec,
+            args.steps * 20,
+            None,
+        )?);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut ns = std::collections::BTreeMap::new();
+    for kind in ControllerKind::ALL {
+        if kind == ControllerKind::PiPredictive {
+            continue; // needs a relative-degree-1 model; the slider has 2
+        }
+        let reps: Vec<f64> = (0..args.repeat)
+            .map(|_| controller_ns(&sc, kind, 2_000_000))
+            .collect::<anyhow::Result<_>>()?;
+        ns.insert(kind.name().to_owned(), median(reps));
+    }
+    let (e, r) = (median(engine), median(recorded));
+    let report = Report {
+        scenario: sc.name.clone(),
+        controller: spec.label.clone(),
+        steps: args.steps,
+        repeat: args.repeat,
+        engine_steps_per_s: e,
+        engine_recorded_steps_per_s: r,
+        recording_overhead_pct: (e / r - 1.0) * 100.0,
+        model_steps_per_s: median(model),
+        controller_ns_per_update: ns,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "ngpc bench: scenario {}, controller {}, {} steps x {} (median)",
+            report.scenario, report.controller, report.steps, report.repeat
+        );
+        println!(
+            "  engine closed loop, recording off : {:>12.0} steps/s",
+            report.engine_steps_per_s
+        );
+        println!(
+            "  engine closed loop, recording on  : {:>12.0} steps/s ({:+.1} % time)",
+            report.engine_recorded_steps_per_s, report.recording_overhead_pct
+        );
+        println!(
+            "  model plant closed loop           : {:>12.0} steps/s",
+            report.model_steps_per_s
+        );
+        for (k, v) in &report.controller_ns_per_update {
+            println!("  {k:<16} update + commit     : {v:>12.1} ns");
+        }
+    }
+    Ok(())
+}
+
+fn tempfile_dir() -> anyhow::Result<std::path::PathBuf> {
+    let d = std::env::temp_dir().join(format!("ngpc-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d)?;
+    Ok(d)
 }

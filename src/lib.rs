@@ -33,7 +33,7 @@
 //! let model = DuffingModel::new(DuffingParams::PAPER)?;
 //! let ngpc = Ngpc::new(model, gains, DisturbanceMode::Known { b_n: 0.0 })?;
 //! let mut plant = ModelPlant::new(ModelPlantConfig::new(DuffingParams::PAPER, 1e-3));
-//! let cfg = LoopConfig { period_steps: 1, duration_s: 3.0, mode: LoopMode::Sampled };
+//! let cfg = LoopConfig { period_steps: 1, duration_s: 3.0, mode: LoopMode::Sampled, keep_trace: true };
 //! let trace = run_sampled(&mut plant, Box::new(ngpc), &Reference::step(0.01), &cfg)?;
 //! assert!((trace.final_measurement.position_m - 0.01).abs() < 1e-6);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
@@ -46,7 +46,7 @@ pub mod metrics;
 pub mod model;
 pub mod plant;
 pub mod reference;
-pub mod sim;
-pub mod scenario;
 pub mod runs;
+pub mod scenario;
+pub mod sim;
 pub mod telemetry;

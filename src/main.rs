@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use ngpc_testbed::control::Gains;
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunResult, Summary, run_one, write_csv};
+use ngpc_testbed::runs::{RunResult, Summary, run_one_streamed, write_csv};
 use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::telemetry::{self, Sink};
 
@@ -28,7 +28,11 @@ const COMPARE_EXAMPLES: &str = "Examples:
   ngpc compare models/scenarios/model-error.toml --summary fig6.json";
 
 #[derive(Parser, Debug)]
-#[command(name = "ngpc", version, about = "Nonlinear PID predictive control on a URDF slider in rapier, recorded for Rerun")]
+#[command(
+    name = "ngpc",
+    version,
+    about = "Nonlinear PID predictive control on a URDF slider in rapier, recorded for Rerun"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -96,7 +100,9 @@ enum Command {
         out: Outputs,
     },
     /// Print the NGPC gains k_0..k_{rho-1}, the error polynomial's poles and its stability.
-    #[command(after_help = "Examples:\n  ngpc gains --rho 2 --order 3 --horizon 1\n  ngpc gains --rho 5 --order 0 --horizon 1 --json")]
+    #[command(
+        after_help = "Examples:\n  ngpc gains --rho 2 --order 3 --horizon 1\n  ngpc gains --rho 5 --order 0 --horizon 1 --json"
+    )]
     Gains {
         /// Relative degree rho (1..=8).
         #[arg(long)]
@@ -123,11 +129,17 @@ struct Failure {
 }
 
 fn bad_input(e: impl std::fmt::Display) -> Failure {
-    Failure { code: 2, message: e.to_string() }
+    Failure {
+        code: 2,
+        message: e.to_string(),
+    }
 }
 
 fn failed(e: impl std::fmt::Display) -> Failure {
-    Failure { code: 1, message: e.to_string() }
+    Failure {
+        code: 1,
+        message: e.to_string(),
+    }
 }
 
 fn main() -> ExitCode {
@@ -140,13 +152,25 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Gains { rho, order, horizon, json } => gains(rho, order, horizon, json),
-        Command::Run { scenario, plant, controller, out } => {
+        Command::Gains {
+            rho,
+            order,
+            horizon,
+            json,
+        } => gains(rho, order, horizon, json),
+        Command::Run {
+            scenario,
+            plant,
+            controller,
+            out,
+        } => {
             let path = scenario.unwrap_or_else(default_scenario);
             let plants: Vec<PlantKind> = dedup(plant.into_iter().map(Into::into).collect());
             run(&path, &plants, &controller, &out)
         }
-        Command::Compare { scenario, out } => run(&scenario, &[PlantKind::Engine, PlantKind::Model], &[], &out),
+        Command::Compare { scenario, out } => {
+            run(&scenario, &[PlantKind::Engine, PlantKind::Model], &[], &out)
+        }
         Command::Bench(args) => bench::bench(&args).map_err(failed),
     };
     match result {
@@ -183,14 +207,24 @@ fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failu
     if json {
         println!("{}", serde_json::to_string(&g).map_err(failed)?);
     } else {
-        println!("NGPC gains for rho = {}, r = {}, T = {} s (ERRATA E1: first row of M1^-1 M2)", g.rho, g.order, g.horizon_s);
+        println!(
+            "NGPC gains for rho = {}, r = {}, T = {} s (ERRATA E1: first row of M1^-1 M2)",
+            g.rho, g.order, g.horizon_s
+        );
         println!("{:>4}  {:>24}", "i", "k_i");
         for (i, k) in g.k.iter().enumerate() {
             println!("{:>4}  {:>24.17e}", i, k);
         }
         println!("{:>4}  {:>24}", g.rho, "1 (k_rho)");
         println!("error polynomial poles: {}", g.poles_string());
-        println!("Hurwitz: {}", if g.hurwitz { "yes" } else { "NO: the error dynamics are unstable" });
+        println!(
+            "Hurwitz: {}",
+            if g.hurwitz {
+                "yes"
+            } else {
+                "NO: the error dynamics are unstable"
+            }
+        );
     }
     Ok(())
 }
@@ -200,7 +234,10 @@ fn run(path: &Path, plants: &[PlantKind], only: &[String], out: &Outputs) -> Res
     if let Some(d) = out.duration
         && !(d.is_finite() && d > 0.0 && d >= sc.period_s())
     {
-        return Err(bad_input(format!("--duration {d}: must be finite and at least one control period ({} s)", sc.period_s())));
+        return Err(bad_input(format!(
+            "--duration {d}: must be finite and at least one control period ({} s)",
+            sc.period_s()
+        )));
     }
     let duration = out.duration.unwrap_or(sc.duration_s);
     for name in only {
@@ -208,39 +245,80 @@ fn run(path: &Path, plants: &[PlantKind], only: &[String], out: &Outputs) -> Res
             return Err(bad_input(format!(
                 "--controller {name}: {} has no such controller (it has: {})",
                 path.display(),
-                sc.controllers.iter().map(|c| c.label.as_str()).collect::<Vec<_>>().join(", ")
+                sc.controllers
+                    .iter()
+                    .map(|c| c.label.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )));
         }
     }
-    let specs: Vec<_> = sc.controllers.iter().filter(|c| only.is_empty() || only.contains(&c.label)).collect();
+    let specs: Vec<_> = sc
+        .controllers
+        .iter()
+        .filter(|c| only.is_empty() || only.contains(&c.label))
+        .collect();
 
-    let mut runs: Vec<RunResult> = Vec::new();
-    for &plant in plants {
-        for spec in &specs {
-            let r = run_one(&sc, plant, spec, duration).map_err(failed)?;
-            runs.push(r);
+    let sink = match (&out.connect, &out.save) {
+        (Some(url), _) => Sink::Connect(if url.is_empty() {
+            None
+        } else {
+            Some(url.clone())
+        }),
+        (None, Some(p)) => Sink::File(p.clone()),
+        (None, None) => Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", sc.name))),
+    };
+    // The recording is streamed while the runs run; a file goes to a temporary name first and
+    // is renamed only when every run succeeded, so a failure never leaves a half recording.
+    let (stream_to, file) = match &sink {
+        Sink::File(p) => {
+            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    failed(format!("{}: cannot create the folder: {e}", dir.display()))
+                })?;
+            }
+            let tmp = partial(p);
+            (Sink::File(tmp.clone()), Some((tmp, p.clone())))
         }
-    }
+        other => (other.clone(), None),
+    };
+    let recorded = (|| -> Result<Vec<RunResult>, Failure> {
+        let streamer = telemetry::Streamer::start(&sc, &stream_to)
+            .map_err(|e| failed(format!("cannot start the recording: {e:#}")))?;
+        let mut runs: Vec<RunResult> = Vec::new();
+        for &plant in plants {
+            for spec in &specs {
+                let mut rows = streamer.run_sink(plant, &spec.label, runs.len());
+                let r = run_one_streamed(&sc, plant, spec, duration, true, Some(&mut rows))
+                    .map_err(failed)?;
+                runs.push(r);
+            }
+        }
+        streamer
+            .finish(&runs)
+            .map_err(|e| failed(format!("cannot write the recording: {e:#}")))?;
+        Ok(runs)
+    })();
+    let runs = match (recorded, &file) {
+        (Ok(runs), Some((tmp, path))) => {
+            std::fs::rename(tmp, path)
+                .map_err(|e| failed(format!("{}: cannot write: {e}", path.display())))?;
+            runs
+        }
+        (Ok(runs), None) => runs,
+        (Err(e), file) => {
+            if let Some((tmp, _)) = file {
+                let _ = std::fs::remove_file(tmp);
+            }
+            return Err(e);
+        }
+    };
     let summaries: Vec<Summary> = runs
         .iter()
         .zip(plants.iter().flat_map(|_| specs.iter()))
         .map(|(r, spec)| r.summary(&sc.name, spec.kind.name()))
         .collect();
 
-    // Outputs: written to a temporary name and renamed, so a failure never leaves a half file
-    // under the real name.
-    let sink = match (&out.connect, &out.save) {
-        (Some(url), _) => Sink::Connect(if url.is_empty() { None } else { Some(url.clone()) }),
-        (None, Some(p)) => Sink::File(p.clone()),
-        (None, None) => Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", sc.name))),
-    };
-    match &sink {
-        Sink::File(p) => write_atomically(p, |tmp| telemetry::save(&sc, &runs, tmp))?,
-        other => {
-            let (rec, _) = telemetry::open(&sc, other).map_err(failed)?;
-            telemetry::record(&rec, &sc, &runs).map_err(failed)?;
-        }
-    }
     if let Some(p) = &out.summary {
         write_atomically(p, |tmp| {
             let json = serde_json::to_string_pretty(&summaries)?;
@@ -266,13 +344,21 @@ fn run(path: &Path, plants: &[PlantKind], only: &[String], out: &Outputs) -> Res
     Ok(())
 }
 
-fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> Result<(), Failure> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| failed(format!("{}: cannot create the folder: {e}", dir.display())))?;
-    }
+fn partial(path: &Path) -> PathBuf {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".partial");
-    let tmp = PathBuf::from(tmp);
+    PathBuf::from(tmp)
+}
+
+fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> anyhow::Result<()>,
+) -> Result<(), Failure> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| failed(format!("{}: cannot create the folder: {e}", dir.display())))?;
+    }
+    let tmp = partial(path);
     match write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(Into::into)) {
         Ok(()) => Ok(()),
         Err(e) => {
@@ -307,10 +393,27 @@ fn opt(v: Option<f64>, prec: usize) -> String {
 }
 
 fn print_table(sc: &Scenario, rows: &[Summary]) {
-    println!("scenario {} ({}), {} s, physics step {} s, control period {} s", sc.name, sc.source.display(), rows.first().map(|r| r.sim_time_s).unwrap_or(0.0), sc.step_s, sc.period_s());
+    println!(
+        "scenario {} ({}), {} s, physics step {} s, control period {} s",
+        sc.name,
+        sc.source.display(),
+        rows.first().map(|r| r.sim_time_s).unwrap_or(0.0),
+        sc.step_s,
+        sc.period_s()
+    );
     println!(
         "{:<7} {:<16} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}",
-        "plant", "controller", "final x [m]", "ss |e| [m]", "peak [m]", "overshoot%", "settle [s]", "IAE [m*s]", "max|u|", "b_hat [N]", "b_true [N]"
+        "plant",
+        "controller",
+        "final x [m]",
+        "ss |e| [m]",
+        "peak [m]",
+        "overshoot%",
+        "settle [s]",
+        "IAE [m*s]",
+        "max|u|",
+        "b_hat [N]",
+        "b_true [N]"
     );
     for r in rows {
         println!(

@@ -1,5 +1,6 @@
 //! Metrics of a run: final and steady-state error, peak, overshoot, 2 % settling time, IAE,
-//! ISE, max |u| and the final disturbance estimate.
+//! ISE, max |u| and the final disturbance estimate. They are accumulated online, one control
+//! tick at a time, so a run needs no stored trace to be scored.
 
 use crate::reference::Reference;
 use crate::sim::{Signal, Trace};
@@ -11,87 +12,173 @@ pub struct Metrics {
     pub final_position_m: f64,
     /// Reference minus position at the end, in m.
     pub final_error_m: f64,
-    /// Mean |e| over the last 10 % of the run, in m.
+    /// Mean |e| over the control ticks in the last 10 % of the run, in m.
     pub steady_state_error_m: f64,
     /// The position furthest in the direction of the step, in m.
     pub peak_position_m: f64,
     /// Overshoot beyond the final reference as a percentage of the step (0 if none; `None` for
     /// a reference that does not settle, or a zero step).
     pub overshoot_pct: Option<f64>,
-    /// First time after which the position stays within 2 % of the step of its final value
-    /// (`None` if it never settles, or the reference does not settle).
+    /// The first tick after which the position stays within 2 % of the step of its final
+    /// value (`None` if it is outside at the end, or the reference does not settle).
     pub settling_time_s: Option<f64>,
-    /// ∫|e| dt in m·s.
+    /// ∫|e| dt in m·s (rectangle rule over the ticks).
     pub iae: f64,
     /// ∫e² dt in m²·s.
     pub ise: f64,
     /// max |u| over the run (commanded), in units of u (N for kt = 1).
     pub max_abs_u_n: f64,
-    /// The controller's disturbance estimate at the end, in N.
+    /// The controller's disturbance estimate at the last tick, in N.
     pub final_disturbance_estimate_n: Option<f64>,
 }
 
-/// Computes the metrics of `trace` for `reference`.
+/// Accumulates [`Metrics`] tick by tick.
+#[derive(Clone, Debug)]
+pub struct MetricsAccumulator {
+    t0: f64,
+    period_s: f64,
+    tail_from_s: f64,
+    r_final: f64,
+    step_like: bool,
+    y0: Option<f64>,
+    n: usize,
+    sum_abs_e: f64,
+    sum_sq_e: f64,
+    max_u: f64,
+    peak: f64,
+    tail_sum: f64,
+    tail_n: usize,
+    last_outside: Option<usize>,
+    last_estimate: Option<f64>,
+}
+
+impl MetricsAccumulator {
+    /// For a run of `reference` from `t0` to `t_end` with ticks every `period_s`.
+    pub fn new(reference: &Reference, t0: f64, t_end: f64, period_s: f64) -> Self {
+        Self {
+            t0,
+            period_s,
+            tail_from_s: t0 + 0.9 * (t_end - t0),
+            r_final: reference.final_value(),
+            step_like: reference.is_step_like(),
+            y0: None,
+            n: 0,
+            sum_abs_e: 0.0,
+            sum_sq_e: 0.0,
+            max_u: 0.0,
+            peak: f64::NAN,
+            tail_sum: 0.0,
+            tail_n: 0,
+            last_outside: None,
+            last_estimate: None,
+        }
+    }
+
+    #[inline]
+    fn dir(&self) -> f64 {
+        if self.r_final - self.y0.unwrap_or(0.0) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
+    /// One tick: time, position, error, commanded u, disturbance estimate.
+    #[inline]
+    pub fn push(&mut self, t: f64, x: f64, e: f64, u: f64, estimate: Option<f64>) {
+        let y0 = *self.y0.get_or_insert(x);
+        self.sum_abs_e += e.abs();
+        self.sum_sq_e += e * e;
+        self.max_u = self.max_u.max(u.abs());
+        let dir = self.dir();
+        if self.peak.is_nan() || (x - self.peak) * dir > 0.0 {
+            self.peak = x;
+        }
+        if t >= self.tail_from_s {
+            self.tail_sum += e.abs();
+            self.tail_n += 1;
+        }
+        if (x - self.r_final).abs() > 0.02 * (self.r_final - y0).abs() {
+            self.last_outside = Some(self.n);
+        }
+        if estimate.is_some() {
+            self.last_estimate = estimate;
+        }
+        self.n += 1;
+    }
+
+    /// The metrics, given the measurement and reference at the end of the run.
+    pub fn finish(
+        &self,
+        final_position_m: f64,
+        final_reference_m: f64,
+        end_time_s: f64,
+    ) -> Metrics {
+        let final_error_m = final_reference_m - final_position_m;
+        let steady_state_error_m = if self.tail_n == 0 {
+            final_error_m.abs()
+        } else {
+            self.tail_sum / self.tail_n as f64
+        };
+        let y0 = self.y0.unwrap_or(final_position_m);
+        let step = self.r_final - y0;
+        let dir = self.dir();
+        let peak_position_m = if self.peak.is_nan() || (final_position_m - self.peak) * dir > 0.0 {
+            final_position_m
+        } else {
+            self.peak
+        };
+        let step_like = self.step_like && step != 0.0;
+        let overshoot_pct = step_like
+            .then(|| (((peak_position_m - self.r_final) * dir).max(0.0) / step.abs()) * 100.0);
+        let settling_time_s =
+            if !step_like || (final_position_m - self.r_final).abs() > 0.02 * step.abs() {
+                None
+            } else {
+                Some(match self.last_outside {
+                    None => self.t0,
+                    Some(k) if k + 1 < self.n => self.t0 + (k + 1) as f64 * self.period_s,
+                    Some(_) => end_time_s,
+                })
+            };
+        Metrics {
+            final_position_m,
+            final_error_m,
+            steady_state_error_m,
+            peak_position_m,
+            overshoot_pct,
+            settling_time_s,
+            iae: self.sum_abs_e * self.period_s,
+            ise: self.sum_sq_e * self.period_s,
+            max_abs_u_n: self.max_u,
+            final_disturbance_estimate_n: self.last_estimate,
+        }
+    }
+}
+
+/// Recomputes the metrics of a stored trace (the same accumulation as the loop's).
 pub fn compute(trace: &Trace, reference: &Reference) -> Metrics {
     let t = trace.col(Signal::Time);
-    let x = trace.col(Signal::Position);
-    let e = trace.col(Signal::Error);
-    let u = trace.col(Signal::UCommanded);
-    let dt = trace.period_s;
-    let n = trace.len();
-    let final_position_m = trace.final_measurement.position_m;
-    let r_end = reference.sample(trace.end_time_s).d[0];
-    let final_error_m = r_end - final_position_m;
-
-    let t_end = trace.end_time_s;
     let t0 = t.first().copied().unwrap_or(0.0);
-    let tail_from = t0 + 0.9 * (t_end - t0);
-    let tail: Vec<f64> = t.iter().zip(e).filter(|(ti, _)| **ti >= tail_from).map(|(_, ei)| ei.abs()).collect();
-    let steady_state_error_m = if tail.is_empty() { final_error_m.abs() } else { tail.iter().sum::<f64>() / tail.len() as f64 };
-
-    let y0 = x.first().copied().unwrap_or(final_position_m);
-    let r_final = reference.final_value();
-    let step = r_final - y0;
-    let dir = if step < 0.0 { -1.0 } else { 1.0 };
-    let peak_position_m = x
-        .iter()
-        .copied()
-        .chain(std::iter::once(final_position_m))
-        .fold(f64::NAN, |best, xi| if best.is_nan() || (xi - best) * dir > 0.0 { xi } else { best });
-
-    let step_like = reference.is_step_like() && step != 0.0;
-    let overshoot_pct = step_like.then(|| (((peak_position_m - r_final) * dir).max(0.0) / step.abs()) * 100.0);
-    let settling_time_s = if step_like {
-        let band = 0.02 * step.abs();
-        if (final_position_m - r_final).abs() > band {
-            None
+    let mut acc = MetricsAccumulator::new(reference, t0, trace.end_time_s, trace.period_s);
+    let est = trace.col(Signal::DisturbanceEstimate);
+    for k in 0..trace.len() {
+        let e = if trace.has_estimate {
+            Some(est[k])
         } else {
-            // The sample after the last one outside the band.
-            match (0..n).rev().find(|&k| (x[k] - r_final).abs() > band) {
-                None => Some(t0),
-                Some(k) if k + 1 < n => Some(t[k + 1]),
-                Some(_) => Some(t_end),
-            }
-        }
-    } else {
-        None
-    };
-
-    let iae = e.iter().map(|v| v.abs()).sum::<f64>() * dt;
-    let ise = e.iter().map(|v| v * v).sum::<f64>() * dt;
-    let max_abs_u_n = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let final_disturbance_estimate_n =
-        if trace.has_estimate { trace.col(Signal::DisturbanceEstimate).last().copied() } else { None };
-    Metrics {
-        final_position_m,
-        final_error_m,
-        steady_state_error_m,
-        peak_position_m,
-        overshoot_pct,
-        settling_time_s,
-        iae,
-        ise,
-        max_abs_u_n,
-        final_disturbance_estimate_n,
+            None
+        };
+        acc.push(
+            t[k],
+            trace.col(Signal::Position)[k],
+            trace.col(Signal::Error)[k],
+            trace.col(Signal::UCommanded)[k],
+            e,
+        );
     }
+    acc.finish(
+        trace.final_measurement.position_m,
+        reference.sample(trace.end_time_s).d[0],
+        trace.end_time_s,
+    )
 }

@@ -47,15 +47,26 @@ pub enum Reference {
 impl Reference {
     /// A step of `amplitude_m` at t = 0 from 0.
     pub fn step(amplitude_m: f64) -> Self {
-        Reference::Step { amplitude_m, time_s: 0.0, initial_m: 0.0 }
+        Reference::Step {
+            amplitude_m,
+            time_s: 0.0,
+            initial_m: 0.0,
+        }
     }
 
     /// The value the reference settles at (its last value for a sine: the offset).
     pub fn final_value(&self) -> f64 {
         match *self {
-            Reference::Step { amplitude_m, initial_m, .. } | Reference::SmoothStep { amplitude_m, initial_m, .. } => {
-                initial_m + amplitude_m
+            Reference::Step {
+                amplitude_m,
+                initial_m,
+                ..
             }
+            | Reference::SmoothStep {
+                amplitude_m,
+                initial_m,
+                ..
+            } => initial_m + amplitude_m,
             Reference::Sine { offset_m, .. } => offset_m,
         }
     }
@@ -66,13 +77,27 @@ impl Reference {
     }
 
     /// `y_d` and its derivatives at `t_s`.
+    #[inline]
     pub fn sample(&self, t_s: f64) -> RefSample {
         let mut out = RefSample::default();
         match *self {
-            Reference::Step { amplitude_m, time_s, initial_m } => {
-                out.d[0] = if t_s >= time_s { initial_m + amplitude_m } else { initial_m };
+            Reference::Step {
+                amplitude_m,
+                time_s,
+                initial_m,
+            } => {
+                out.d[0] = if t_s >= time_s {
+                    initial_m + amplitude_m
+                } else {
+                    initial_m
+                };
             }
-            Reference::SmoothStep { amplitude_m, start_s, duration_s, initial_m } => {
+            Reference::SmoothStep {
+                amplitude_m,
+                start_s,
+                duration_s,
+                initial_m,
+            } => {
                 let tau = (t_s - start_s) / duration_s;
                 if tau <= 0.0 {
                     out.d[0] = initial_m;
@@ -88,7 +113,12 @@ impl Reference {
                     out.d[0] += initial_m;
                 }
             }
-            Reference::Sine { amplitude_m, frequency_hz, phase_rad, offset_m } => {
+            Reference::Sine {
+                amplitude_m,
+                frequency_hz,
+                phase_rad,
+                offset_m,
+            } => {
                 let w = std::f64::consts::TAU * frequency_hz;
                 let arg = w * t_s + phase_rad;
                 let mut amp = amplitude_m;
@@ -107,7 +137,9 @@ impl Reference {
 /// `n = SMOOTH_STEP_CONTINUITY`: 0 at τ = 0, 1 at τ = 1, derivatives 1..=n zero at both ends.
 fn smoothstep_coefficients() -> [f64; 2 * SMOOTH_STEP_CONTINUITY + 2] {
     let n = SMOOTH_STEP_CONTINUITY;
-    let binom = |a: usize, b: usize| -> f64 { (0..b).fold(1.0, |acc, i| acc * (a - i) as f64 / (i + 1) as f64) };
+    let binom = |a: usize, b: usize| -> f64 {
+        (0..b).fold(1.0, |acc, i| acc * (a - i) as f64 / (i + 1) as f64)
+    };
     let mut c = [0.0; 2 * SMOOTH_STEP_CONTINUITY + 2];
     for k in 0..=n {
         let sign = if k % 2 == 0 { 1.0 } else { -1.0 };

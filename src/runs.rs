@@ -3,10 +3,13 @@
 
 use std::time::Instant;
 
-use crate::metrics::{self, Metrics};
+use crate::metrics::Metrics;
 use crate::plant::PlantKind;
 use crate::scenario::{ControllerSpec, Scenario, build_controller};
-use crate::sim::{LoopConfig, LoopMode, MeasurementNoise, RunError, Signal, Trace, run_continuous, run_sampled_noisy};
+use crate::sim::{
+    LoopConfig, LoopMode, MeasurementNoise, RowSink, RunError, Signal, Trace, run_continuous,
+    run_sampled_streamed,
+};
 
 /// One finished run.
 #[derive(Clone, Debug)]
@@ -86,7 +89,7 @@ impl RunResult {
             max_abs_u_n: m.max_abs_u_n,
             final_disturbance_estimate_n: m.final_disturbance_estimate_n,
             final_true_disturbance_n: match self.plant {
-                PlantKind::Engine => self.trace.col(Signal::TrueLumpedDisturbance).last().copied(),
+                PlantKind::Engine => Some(self.trace.final_truth.lumped_disturbance_n),
                 PlantKind::Model => None,
             },
             wall_time_s: self.wall_time_s,
@@ -95,26 +98,92 @@ impl RunResult {
 }
 
 /// Runs one controller of the scenario on one plant.
-pub fn run_one(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, duration_s: f64) -> Result<RunResult, RunError> {
+pub fn run_one(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    duration_s: f64,
+) -> Result<RunResult, RunError> {
+    run_one_with(sc, plant, spec, duration_s, true)
+}
+
+/// Runs one controller on one plant; `keep_trace = false` keeps only the metrics (no per-tick
+/// storage: what a sweep or a benchmark wants).
+pub fn run_one_with(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    duration_s: f64,
+    keep_trace: bool,
+) -> Result<RunResult, RunError> {
+    run_one_streamed(sc, plant, spec, duration_s, keep_trace, None)
+}
+
+/// Runs one controller on one plant, handing the rows to `sink` (a recorder) while it runs.
+pub fn run_one_streamed(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    duration_s: f64,
+    keep_trace: bool,
+    mut sink: Option<&mut dyn RowSink>,
+) -> Result<RunResult, RunError> {
+    let keep_trace = keep_trace || sink.is_some();
     let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Timing(e.to_string()))?;
-    let cfg = LoopConfig { period_steps: sc.period_steps, duration_s, mode: sc.model_loop };
+    let cfg = LoopConfig {
+        period_steps: sc.period_steps,
+        duration_s,
+        mode: sc.model_loop,
+        keep_trace,
+    };
     let start = Instant::now();
     let mut trace = match (plant, sc.model_loop) {
         (PlantKind::Model, LoopMode::Continuous) => {
             let mut p = sc.model_plant();
-            run_continuous(&mut p, ctrl.as_ref(), &sc.reference, &cfg)?
+            let tr = run_continuous(&mut p, ctrl.as_ref(), &sc.reference, &cfg)?;
+            if let Some(s) = sink.as_deref_mut() {
+                s.rows(&tr, 0..tr.len());
+            }
+            tr
         }
         _ => {
-            let mut p = sc.plant(plant);
-            let mut noise = MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s);
-            let noisy = sc.noise != Default::default();
-            run_sampled_noisy(p.as_mut(), ctrl, &sc.reference, &cfg, if noisy { noise.as_mut() } else { None })?
+            let mut noise =
+                MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s);
+            let noise = if sc.noise != Default::default() {
+                noise.as_mut()
+            } else {
+                None
+            };
+            match plant {
+                PlantKind::Engine => run_sampled_streamed(
+                    &mut sc.engine_plant(),
+                    ctrl,
+                    &sc.reference,
+                    &cfg,
+                    noise,
+                    sink,
+                )?,
+                PlantKind::Model => run_sampled_streamed(
+                    &mut sc.model_plant(),
+                    ctrl,
+                    &sc.reference,
+                    &cfg,
+                    noise,
+                    sink,
+                )?,
+            }
         }
     };
     let wall_time_s = start.elapsed().as_secs_f64();
     trace.controller = spec.label.clone();
-    let metrics = metrics::compute(&trace, &sc.reference);
-    Ok(RunResult { plant, label: spec.label.clone(), trace, metrics, wall_time_s })
+    let metrics = trace.metrics().clone();
+    Ok(RunResult {
+        plant,
+        label: spec.label.clone(),
+        trace,
+        metrics,
+        wall_time_s,
+    })
 }
 
 /// Writes the runs as CSV: one row per control tick, `plant,controller` then every signal;

@@ -12,11 +12,12 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::control::{
-    Controller, ControllerKind, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive, Start,
+    Controller, ControllerKind, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive,
+    Start,
 };
 use crate::model::urdf::{SliderSpec, UrdfError, load_slider};
 use crate::model::{DuffingModel, DuffingParams};
-use crate::plant::engine::DEFAULT_SOLVER_ITERATIONS;
+use crate::plant::engine::{DEFAULT_SOLVER_ITERATIONS, SolverSettings};
 use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant, PlantKind};
 use crate::reference::Reference;
 use crate::sim::LoopMode;
@@ -215,6 +216,8 @@ pub struct Scenario {
     pub coulomb_n: f64,
     /// Engine solver iterations.
     pub solver_iterations: usize,
+    /// Further engine solver settings (the measured defaults; not part of the file format).
+    pub solver: SolverSettings,
     /// Initial position in m.
     pub initial_position_m: f64,
     /// The nominal model the controllers know.
@@ -245,10 +248,18 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn line(&self, span: Range<usize>) -> usize {
-        self.text[..span.start.min(self.text.len())].matches('\n').count() + 1
+        self.text[..span.start.min(self.text.len())]
+            .matches('\n')
+            .count()
+            + 1
     }
 
-    fn bad<T: std::fmt::Display>(&self, key: &str, v: &Spanned<T>, allowed: impl Into<String>) -> ScenarioError {
+    fn bad<T: std::fmt::Display>(
+        &self,
+        key: &str,
+        v: &Spanned<T>,
+        allowed: impl Into<String>,
+    ) -> ScenarioError {
         ScenarioError::Value {
             file: self.file.to_owned(),
             line: self.line(v.span()),
@@ -259,7 +270,13 @@ impl Ctx<'_> {
     }
 
     /// A finite number satisfying `ok`.
-    fn num(&self, key: &str, v: &Spanned<f64>, ok: impl Fn(f64) -> bool, allowed: &str) -> Result<f64, ScenarioError> {
+    fn num(
+        &self,
+        key: &str,
+        v: &Spanned<f64>,
+        ok: impl Fn(f64) -> bool,
+        allowed: &str,
+    ) -> Result<f64, ScenarioError> {
         let x = *v.get_ref();
         if !x.is_finite() {
             return Err(self.bad(key, v, format!("must be a finite number ({allowed})")));
@@ -270,7 +287,14 @@ impl Ctx<'_> {
         Ok(x)
     }
 
-    fn opt(&self, key: &str, v: &Option<Spanned<f64>>, default: f64, ok: impl Fn(f64) -> bool, allowed: &str) -> Result<f64, ScenarioError> {
+    fn opt(
+        &self,
+        key: &str,
+        v: &Option<Spanned<f64>>,
+        default: f64,
+        ok: impl Fn(f64) -> bool,
+        allowed: &str,
+    ) -> Result<f64, ScenarioError> {
         match v {
             Some(v) => self.num(key, v, ok, allowed),
             None => Ok(default),
@@ -281,21 +305,35 @@ impl Ctx<'_> {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { file: path.to_owned(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: path.to_owned(),
+            reason: e.to_string(),
+        })?;
         Self::parse(&text, path)
     }
 
     /// Validates scenario text; `path` is used for messages and to resolve the URDF.
     pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-        let raw: RawScenario = toml::from_str(text)
-            .map_err(|e| ScenarioError::Syntax { file: path.to_owned(), message: e.to_string().trim_end().to_owned() })?;
+        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
+            file: path.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
         let cx = Ctx { file: path, text };
 
         // Timing.
         let t = &raw.timing;
-        let step_s = cx.num("timing.step_s", &t.step_s, |x| x > 0.0 && x <= 0.1, "the physics step must be > 0 and <= 0.1 s")?;
-        let period_s = cx.num("timing.control_period_s", &t.control_period_s, |x| x > 0.0, "the control period must be > 0 s")?;
+        let step_s = cx.num(
+            "timing.step_s",
+            &t.step_s,
+            |x| x > 0.0 && x <= 0.1,
+            "the physics step must be > 0 and <= 0.1 s",
+        )?;
+        let period_s = cx.num(
+            "timing.control_period_s",
+            &t.control_period_s,
+            |x| x > 0.0,
+            "the control period must be > 0 s",
+        )?;
         let ratio = period_s / step_s;
         let n = ratio.round();
         if n < 1.0 || (ratio - n).abs() > 1e-9 * n || n > 1e6 {
@@ -305,32 +343,95 @@ impl Scenario {
                 format!("must be an integer multiple (1..=1e6) of timing.step_s = {step_s} s (it is {ratio} steps)"),
             ));
         }
-        let duration_s =
-            cx.num("timing.duration_s", &t.duration_s, |x| x > 0.0 && x <= 1e6, "the duration must be > 0 and <= 1e6 s")?;
+        let duration_s = cx.num(
+            "timing.duration_s",
+            &t.duration_s,
+            |x| x > 0.0 && x <= 1e6,
+            "the duration must be > 0 and <= 1e6 s",
+        )?;
         if duration_s < period_s {
-            return Err(cx.bad("timing.duration_s", &t.duration_s, format!("must be at least one control period ({period_s} s)")));
+            return Err(cx.bad(
+                "timing.duration_s",
+                &t.duration_s,
+                format!("must be at least one control period ({period_s} s)"),
+            ));
         }
 
         // Plant.
         let p = &raw.plant;
-        let urdf_path = path.parent().unwrap_or(Path::new(".")).join(p.urdf.get_ref());
-        let slider = load_slider(&urdf_path, p.joint.as_deref()).map_err(|source| ScenarioError::Urdf { file: path.to_owned(), source })?;
+        let urdf_path = path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(p.urdf.get_ref());
+        let slider =
+            load_slider(&urdf_path, p.joint.as_deref()).map_err(|source| ScenarioError::Urdf {
+                file: path.to_owned(),
+                source,
+            })?;
         let ext = slider.extension;
         let nonneg = |x: f64| x >= 0.0;
-        let scale = cx.opt("plant.scale", &p.scale, 1.0, |x| x > 0.0 && x <= 100.0, "the parameter scale must be > 0 and <= 100")?;
+        let scale = cx.opt(
+            "plant.scale",
+            &p.scale,
+            1.0,
+            |x| x > 0.0 && x <= 100.0,
+            "the parameter scale must be > 0 and <= 100",
+        )?;
         let base = DuffingParams {
-            mass_kg: cx.opt("plant.mass_kg", &p.mass_kg, slider.mass_kg, |x| x > 0.0, "the mass must be > 0 kg")?,
-            damping_ns_m: cx.opt("plant.damping_ns_m", &p.damping_ns_m, slider.damping_ns_m, nonneg, "damping must be >= 0 N*s/m")?,
-            f1_n_m: cx.opt("plant.f1_n_m", &p.f1_n_m, ext.f1_n_m.unwrap_or(0.0), nonneg, "f1 must be >= 0 N/m")?,
-            f3_n_m3: cx.opt("plant.f3_n_m3", &p.f3_n_m3, ext.f3_n_m3.unwrap_or(0.0), nonneg, "f3 must be >= 0 N/m^3")?,
-            kt_n_per_u: cx.opt("plant.kt_n_per_u", &p.kt_n_per_u, ext.kt_n_per_u.unwrap_or(1.0), |x| x != 0.0, "kt must be non-zero")?,
+            mass_kg: cx.opt(
+                "plant.mass_kg",
+                &p.mass_kg,
+                slider.mass_kg,
+                |x| x > 0.0,
+                "the mass must be > 0 kg",
+            )?,
+            damping_ns_m: cx.opt(
+                "plant.damping_ns_m",
+                &p.damping_ns_m,
+                slider.damping_ns_m,
+                nonneg,
+                "damping must be >= 0 N*s/m",
+            )?,
+            f1_n_m: cx.opt(
+                "plant.f1_n_m",
+                &p.f1_n_m,
+                ext.f1_n_m.unwrap_or(0.0),
+                nonneg,
+                "f1 must be >= 0 N/m",
+            )?,
+            f3_n_m3: cx.opt(
+                "plant.f3_n_m3",
+                &p.f3_n_m3,
+                ext.f3_n_m3.unwrap_or(0.0),
+                nonneg,
+                "f3 must be >= 0 N/m^3",
+            )?,
+            kt_n_per_u: cx.opt(
+                "plant.kt_n_per_u",
+                &p.kt_n_per_u,
+                ext.kt_n_per_u.unwrap_or(1.0),
+                |x| x != 0.0,
+                "kt must be non-zero",
+            )?,
         };
         let plant = base.scaled(scale);
-        let coulomb_n = cx.opt("plant.coulomb_n", &p.coulomb_n, ext.coulomb_n.unwrap_or(0.0), nonneg, "the Coulomb level must be >= 0 N")?;
+        let coulomb_n = cx.opt(
+            "plant.coulomb_n",
+            &p.coulomb_n,
+            ext.coulomb_n.unwrap_or(0.0),
+            nonneg,
+            "the Coulomb level must be >= 0 N",
+        )?;
         let solver_iterations = match &p.solver_iterations {
             None => DEFAULT_SOLVER_ITERATIONS,
             Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
-            Some(v) => return Err(cx.bad("plant.solver_iterations", v, "must be an integer from 1 to 64")),
+            Some(v) => {
+                return Err(cx.bad(
+                    "plant.solver_iterations",
+                    v,
+                    "must be an integer from 1 to 64",
+                ));
+            }
         };
         let initial_position_m = cx.opt(
             "plant.initial_position_m",
@@ -344,11 +445,26 @@ impl Scenario {
         let nominal = match &raw.model {
             None => DuffingParams::PAPER,
             Some(m) => DuffingParams {
-                mass_kg: cx.num("model.mass_kg", &m.mass_kg, |x| x > 0.0, "the mass must be > 0 kg")?,
-                damping_ns_m: cx.num("model.damping_ns_m", &m.damping_ns_m, nonneg, "damping must be >= 0 N*s/m")?,
+                mass_kg: cx.num(
+                    "model.mass_kg",
+                    &m.mass_kg,
+                    |x| x > 0.0,
+                    "the mass must be > 0 kg",
+                )?,
+                damping_ns_m: cx.num(
+                    "model.damping_ns_m",
+                    &m.damping_ns_m,
+                    nonneg,
+                    "damping must be >= 0 N*s/m",
+                )?,
                 f1_n_m: cx.num("model.f1_n_m", &m.f1_n_m, nonneg, "f1 must be >= 0 N/m")?,
                 f3_n_m3: cx.num("model.f3_n_m3", &m.f3_n_m3, nonneg, "f3 must be >= 0 N/m^3")?,
-                kt_n_per_u: cx.num("model.kt_n_per_u", &m.kt_n_per_u, |x| x != 0.0, "kt must be non-zero (G1 = kt/m must not vanish)")?,
+                kt_n_per_u: cx.num(
+                    "model.kt_n_per_u",
+                    &m.kt_n_per_u,
+                    |x| x != 0.0,
+                    "kt must be non-zero (G1 = kt/m must not vanish)",
+                )?,
             },
         };
 
@@ -378,12 +494,30 @@ impl Scenario {
             }
             let order = match &c.order {
                 None => 3,
-                Some(v) if (0..=crate::control::gains::MAX_CONTROL_ORDER as i64).contains(v.get_ref()) => *v.get_ref() as usize,
+                Some(v)
+                    if (0..=crate::control::gains::MAX_CONTROL_ORDER as i64)
+                        .contains(v.get_ref()) =>
+                {
+                    *v.get_ref() as usize
+                }
                 Some(v) => {
-                    return Err(cx.bad(&key("order"), v, format!("the control order r must be an integer from 0 to {}", crate::control::gains::MAX_CONTROL_ORDER)));
+                    return Err(cx.bad(
+                        &key("order"),
+                        v,
+                        format!(
+                            "the control order r must be an integer from 0 to {}",
+                            crate::control::gains::MAX_CONTROL_ORDER
+                        ),
+                    ));
                 }
             };
-            let horizon_s = cx.opt(&key("horizon_s"), &c.horizon_s, 1.0, |x| x > 0.0, "the predictive time T must be > 0 s")?;
+            let horizon_s = cx.opt(
+                &key("horizon_s"),
+                &c.horizon_s,
+                1.0,
+                |x| x > 0.0,
+                "the predictive time T must be > 0 s",
+            )?;
             let p0 = cx.opt(
                 &key("p0"),
                 &c.p0,
@@ -391,7 +525,13 @@ impl Scenario {
                 |x| x * nominal.mass_kg.recip().signum() > 0.0,
                 "p0 must be non-zero with the sign of G2 = 1/m > 0 (Lemma 1), e.g. 20",
             )?;
-            let disturbance_n = cx.opt(&key("disturbance_n"), &c.disturbance_n, 0.0, |_| true, "any finite force in N")?;
+            let disturbance_n = cx.opt(
+                &key("disturbance_n"),
+                &c.disturbance_n,
+                0.0,
+                |_| true,
+                "any finite force in N",
+            )?;
             let pid = match (&c.kp, &c.ki, &c.kd) {
                 (None, None, None) => None,
                 (Some(kp), Some(ki), Some(kd)) => Some(PidGains {
@@ -402,10 +542,17 @@ impl Scenario {
                 _ => {
                     return Err(ScenarioError::Value {
                         file: path.to_owned(),
-                        line: cx.line(c.kp.as_ref().or(c.ki.as_ref()).or(c.kd.as_ref()).map(|v| v.span()).unwrap_or(0..0)),
+                        line: cx.line(
+                            c.kp.as_ref()
+                                .or(c.ki.as_ref())
+                                .or(c.kd.as_ref())
+                                .map(|v| v.span())
+                                .unwrap_or(0..0),
+                        ),
                         key: key("kp/ki/kd"),
                         value: "partly given".into(),
-                        allowed: "give all three of kp, ki, kd, or none (pole-matched tuning)".into(),
+                        allowed: "give all three of kp, ki, kd, or none (pole-matched tuning)"
+                            .into(),
                     });
                 }
             };
@@ -419,7 +566,11 @@ impl Scenario {
                 });
             }
             let label = c.label.clone().unwrap_or_else(|| c.kind.name().to_owned());
-            if label.is_empty() || !label.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_') {
+            if label.is_empty()
+                || !label
+                    .chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
+            {
                 return Err(ScenarioError::Value {
                     file: path.to_owned(),
                     line: 0,
@@ -439,8 +590,23 @@ impl Scenario {
             }
             // The observer starts bumpless by default; the integral forms start their integrator at
             // zero, as the printed laws (32), (41) do.
-            let start = c.start.unwrap_or(if c.kind == ControllerKind::NgpcObserver { Start::Bumpless } else { Start::Paper });
-            let spec = ControllerSpec { kind: c.kind, label, order, horizon_s, p0, start, disturbance_n, pid };
+            let start = c
+                .start
+                .unwrap_or(if c.kind == ControllerKind::NgpcObserver {
+                    Start::Bumpless
+                } else {
+                    Start::Paper
+                });
+            let spec = ControllerSpec {
+                kind: c.kind,
+                label,
+                order,
+                horizon_s,
+                p0,
+                start,
+                disturbance_n,
+                pid,
+            };
             // Build it once now, so gain and model errors surface here with the key.
             if let Err(e) = build_controller(&spec, &nominal) {
                 let v = c.order.as_ref().map(|o| o.span()).unwrap_or(0..0);
@@ -457,19 +623,47 @@ impl Scenario {
 
         // Reference.
         let r = &raw.reference;
-        let amplitude_m = cx.num("reference.amplitude_m", &r.amplitude_m, |x| x.abs() <= 1.0, "the amplitude must be within ±1 m")?;
-        let initial_m = cx.opt("reference.initial_m", &r.initial_m, 0.0, |x| x.abs() <= 1.0, "within ±1 m")?;
+        let amplitude_m = cx.num(
+            "reference.amplitude_m",
+            &r.amplitude_m,
+            |x| x.abs() <= 1.0,
+            "the amplitude must be within ±1 m",
+        )?;
+        let initial_m = cx.opt(
+            "reference.initial_m",
+            &r.initial_m,
+            0.0,
+            |x| x.abs() <= 1.0,
+            "within ±1 m",
+        )?;
         let reference = match r.kind {
             RawRefKind::Step => Reference::Step {
                 amplitude_m,
-                time_s: cx.opt("reference.time_s", &r.time_s, 0.0, |x| x >= 0.0, "the step time must be >= 0 s")?,
+                time_s: cx.opt(
+                    "reference.time_s",
+                    &r.time_s,
+                    0.0,
+                    |x| x >= 0.0,
+                    "the step time must be >= 0 s",
+                )?,
                 initial_m,
             },
             RawRefKind::SmoothStep => Reference::SmoothStep {
                 amplitude_m,
-                start_s: cx.opt("reference.time_s", &r.time_s, 0.0, |x| x >= 0.0, "the start time must be >= 0 s")?,
+                start_s: cx.opt(
+                    "reference.time_s",
+                    &r.time_s,
+                    0.0,
+                    |x| x >= 0.0,
+                    "the start time must be >= 0 s",
+                )?,
                 duration_s: match &r.duration_s {
-                    Some(v) => cx.num("reference.duration_s", v, |x| x > 0.0, "the transition must last > 0 s")?,
+                    Some(v) => cx.num(
+                        "reference.duration_s",
+                        v,
+                        |x| x > 0.0,
+                        "the transition must last > 0 s",
+                    )?,
                     None => {
                         return Err(ScenarioError::Value {
                             file: path.to_owned(),
@@ -484,7 +678,13 @@ impl Scenario {
             },
             RawRefKind::Sine => Reference::Sine {
                 amplitude_m,
-                frequency_hz: cx.opt("reference.frequency_hz", &r.frequency_hz, 1.0, |x| x >= 0.0, "the frequency must be >= 0 Hz")?,
+                frequency_hz: cx.opt(
+                    "reference.frequency_hz",
+                    &r.frequency_hz,
+                    1.0,
+                    |x| x >= 0.0,
+                    "the frequency must be >= 0 Hz",
+                )?,
                 phase_rad: cx.opt("reference.phase_rad", &r.phase_rad, 0.0, |_| true, "finite")?,
                 offset_m: initial_m,
             },
@@ -493,8 +693,20 @@ impl Scenario {
         let noise = match &raw.noise {
             None => NoiseSpec::default(),
             Some(n) => NoiseSpec {
-                position_std_m: cx.opt("noise.position_std_m", &n.position_std_m, 0.0, nonneg, "a standard deviation >= 0 m")?,
-                velocity_std_m_s: cx.opt("noise.velocity_std_m_s", &n.velocity_std_m_s, 0.0, nonneg, "a standard deviation >= 0 m/s")?,
+                position_std_m: cx.opt(
+                    "noise.position_std_m",
+                    &n.position_std_m,
+                    0.0,
+                    nonneg,
+                    "a standard deviation >= 0 m",
+                )?,
+                velocity_std_m_s: cx.opt(
+                    "noise.velocity_std_m_s",
+                    &n.velocity_std_m_s,
+                    0.0,
+                    nonneg,
+                    "a standard deviation >= 0 m/s",
+                )?,
             },
         };
 
@@ -508,7 +720,11 @@ impl Scenario {
                 allowed: "measurement noise needs timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)".into(),
             });
         }
-        let name = raw.name.clone().unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into()));
+        let name = raw.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scenario".into())
+        });
         Ok(Scenario {
             name,
             description: raw.description.clone().unwrap_or_default(),
@@ -518,6 +734,7 @@ impl Scenario {
             plant,
             coulomb_n,
             solver_iterations,
+            solver: SolverSettings::default(),
             initial_position_m,
             nominal,
             controllers,
@@ -550,6 +767,7 @@ impl Scenario {
         cfg.coulomb_n = self.coulomb_n;
         cfg.nominal = self.nominal;
         cfg.solver_iterations = self.solver_iterations;
+        cfg.solver = self.solver;
         cfg.initial_position_m = self.initial_position_m;
         EnginePlant::new(cfg)
     }
@@ -574,18 +792,39 @@ impl Scenario {
 }
 
 /// Builds a controller for the slider's nominal model.
-pub fn build_controller(spec: &ControllerSpec, nominal: &DuffingParams) -> Result<Box<dyn Controller>, crate::control::ControlError> {
+pub fn build_controller(
+    spec: &ControllerSpec,
+    nominal: &DuffingParams,
+) -> Result<Box<dyn Controller>, crate::control::ControlError> {
     let model = DuffingModel::new(*nominal)?;
     let gains = Gains::new(2, spec.order, spec.horizon_s)?;
     Ok(match spec.kind {
-        ControllerKind::Ngpc => Box::new(Ngpc::new(model, gains, DisturbanceMode::Known { b_n: spec.disturbance_n })?),
-        ControllerKind::NgpcObserver => {
-            Box::new(Ngpc::new(model, gains, DisturbanceMode::Observer { p0: spec.p0, start: spec.start })?)
+        ControllerKind::Ngpc => Box::new(Ngpc::new(
+            model,
+            gains,
+            DisturbanceMode::Known {
+                b_n: spec.disturbance_n,
+            },
+        )?),
+        ControllerKind::NgpcObserver => Box::new(Ngpc::new(
+            model,
+            gains,
+            DisturbanceMode::Observer {
+                p0: spec.p0,
+                start: spec.start,
+            },
+        )?),
+        ControllerKind::NgpcIntegral => Box::new(Ngpc::new(
+            model,
+            gains,
+            DisturbanceMode::Integral {
+                p0: spec.p0,
+                start: spec.start,
+            },
+        )?),
+        ControllerKind::PidPredictive => {
+            Box::new(PidPredictive::new(&model, &gains, spec.p0, spec.start)?)
         }
-        ControllerKind::NgpcIntegral => {
-            Box::new(Ngpc::new(model, gains, DisturbanceMode::Integral { p0: spec.p0, start: spec.start })?)
-        }
-        ControllerKind::PidPredictive => Box::new(PidPredictive::new(&model, &gains, spec.p0, spec.start)?),
         ControllerKind::Pid => {
             let g = match spec.pid {
                 Some(g) => g,
@@ -594,7 +833,11 @@ pub fn build_controller(spec: &ControllerSpec, nominal: &DuffingParams) -> Resul
             Box::new(LinearPid::new(g)?)
         }
         ControllerKind::PiPredictive => {
-            return Err(crate::control::ControlError::RelativeDegree { kind: spec.kind, needed: 1, got: 2 });
+            return Err(crate::control::ControlError::RelativeDegree {
+                kind: spec.kind,
+                needed: 1,
+                got: 2,
+            });
         }
     })
 }

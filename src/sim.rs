@@ -3,6 +3,7 @@
 //! continuous loop of the paper's simulations (the law evaluated inside the integrator).
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
+use crate::metrics::MetricsAccumulator;
 use crate::plant::model_plant::{Aug, Drive};
 use crate::plant::{Measurement, ModelPlant, Plant, PlantKind, Truth};
 use crate::reference::Reference;
@@ -27,6 +28,9 @@ pub struct LoopConfig {
     pub duration_s: f64,
     /// Sampled or continuous.
     pub mode: LoopMode,
+    /// Keep every signal of every tick in the trace (for recordings and CSV). Without it the
+    /// trace holds only the metrics, accumulated online.
+    pub keep_trace: bool,
 }
 
 /// One logged signal of a run: a column of the trace, a column of the CSV, a Rerun series.
@@ -167,11 +171,22 @@ pub struct Trace {
     pub final_measurement: Measurement,
     /// Simulated time at the end, in s.
     pub end_time_s: f64,
+    /// The run's metrics, accumulated tick by tick.
+    pub metrics: Option<crate::metrics::Metrics>,
+    /// The truths of the last physics step of the run.
+    pub final_truth: Truth,
     cols: Vec<Vec<f64>>,
 }
 
 impl Trace {
-    fn with_capacity(plant: PlantKind, controller: &str, period_s: f64, n: usize) -> Self {
+    fn with_capacity(
+        plant: PlantKind,
+        controller: &str,
+        period_s: f64,
+        n: usize,
+        keep: bool,
+    ) -> Self {
+        let n = if keep { n } else { 0 };
         Self {
             plant,
             controller: controller.to_owned(),
@@ -180,23 +195,41 @@ impl Trace {
             has_estimate: false,
             final_measurement: Measurement::default(),
             end_time_s: 0.0,
-            cols: (0..Signal::ALL.len()).map(|_| Vec::with_capacity(n)).collect(),
+            metrics: None,
+            final_truth: Truth::default(),
+            cols: if keep {
+                (0..Signal::ALL.len())
+                    .map(|_| Vec::with_capacity(n))
+                    .collect()
+            } else {
+                Vec::new()
+            },
         }
     }
 
-    /// A column.
+    /// A column (empty when the run kept no trace).
     pub fn col(&self, s: Signal) -> &[f64] {
-        &self.cols[s.index()]
+        self.cols.get(s.index()).map(Vec::as_slice).unwrap_or(&[])
     }
 
-    /// Number of rows (control ticks).
+    /// Number of rows kept (control ticks; 0 when the run kept no trace).
     pub fn len(&self) -> usize {
-        self.cols[0].len()
+        self.cols.first().map(Vec::len).unwrap_or(0)
+    }
+
+    /// The metrics of the run.
+    pub fn metrics(&self) -> &crate::metrics::Metrics {
+        self.metrics.as_ref().expect("a finished run has metrics")
     }
 
     /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    #[inline]
+    fn keeps(&self) -> bool {
+        !self.cols.is_empty()
     }
 
     #[inline]
@@ -267,13 +300,20 @@ pub enum RunError {
 
 fn ticks(step_s: f64, cfg: &LoopConfig) -> Result<(f64, usize), RunError> {
     if cfg.period_steps == 0 {
-        return Err(RunError::Timing("the control period must be at least one physics step".into()));
+        return Err(RunError::Timing(
+            "the control period must be at least one physics step".into(),
+        ));
     }
     if !(step_s.is_finite() && step_s > 0.0) {
-        return Err(RunError::Timing(format!("physics step {step_s} s must be finite and > 0")));
+        return Err(RunError::Timing(format!(
+            "physics step {step_s} s must be finite and > 0"
+        )));
     }
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
-        return Err(RunError::Timing(format!("duration {} s must be finite and > 0", cfg.duration_s)));
+        return Err(RunError::Timing(format!(
+            "duration {} s must be finite and > 0",
+            cfg.duration_s
+        )));
     }
     let period = step_s * cfg.period_steps as f64;
     let n = (cfg.duration_s / period).round();
@@ -296,7 +336,21 @@ fn check(plant: PlantKind, ctrl: &str, t: f64, m: &Measurement, u: f64) -> Resul
     } else {
         return Ok(());
     };
-    Err(RunError::Diverged { plant, controller: ctrl.to_owned(), time_s: t, what })
+    Err(RunError::Diverged {
+        plant,
+        controller: ctrl.to_owned(),
+        time_s: t,
+        what,
+    })
+}
+
+/// Receives a run's rows while it runs (a recorder): every `batch_rows()` ticks and at the
+/// end, with the range of new rows of the trace. It only reads; nothing flows back.
+pub trait RowSink {
+    /// How many rows to gather before a call.
+    fn batch_rows(&self) -> usize;
+    /// New rows `range` of `trace`.
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>);
 }
 
 /// Gaussian measurement noise from a seeded ChaCha generator: the same seed gives the same
@@ -328,8 +382,8 @@ impl MeasurementNoise {
 }
 
 /// Runs a sampled closed loop on any plant.
-pub fn run_sampled(
-    plant: &mut dyn Plant,
+pub fn run_sampled<P: Plant + ?Sized>(
+    plant: &mut P,
     controller: Box<dyn Controller>,
     reference: &Reference,
     cfg: &LoopConfig,
@@ -339,18 +393,40 @@ pub fn run_sampled(
 
 /// Runs a sampled closed loop; the controller sees the measurement plus `noise` (if any),
 /// the trace keeps both the plant's truth and what the controller saw.
-pub fn run_sampled_noisy(
-    plant: &mut dyn Plant,
+///
+/// Generic over the plant so that a concrete plant's step is inlined into the loop; a
+/// `&mut dyn Plant` works as well.
+pub fn run_sampled_noisy<P: Plant + ?Sized>(
+    plant: &mut P,
+    controller: Box<dyn Controller>,
+    reference: &Reference,
+    cfg: &LoopConfig,
+    noise: Option<&mut MeasurementNoise>,
+) -> Result<Trace, RunError> {
+    run_sampled_streamed(plant, controller, reference, cfg, noise, None)
+}
+
+/// As [`run_sampled_noisy`], handing the rows to `sink` while the loop runs (the trace must
+/// be kept: `cfg.keep_trace`).
+pub fn run_sampled_streamed<P: Plant + ?Sized>(
+    plant: &mut P,
     controller: Box<dyn Controller>,
     reference: &Reference,
     cfg: &LoopConfig,
     mut noise: Option<&mut MeasurementNoise>,
+    mut sink: Option<&mut dyn RowSink>,
 ) -> Result<Trace, RunError> {
     let (period, n) = ticks(plant.step_s(), cfg)?;
+    let batch = sink
+        .as_ref()
+        .map(|s| s.batch_rows().max(1))
+        .unwrap_or(usize::MAX);
+    let mut sent = 0;
     let name = controller.kind().name();
     let mut ctrl = Running::new(controller);
-    let mut trace = Trace::with_capacity(plant.kind(), name, period, n);
+    let mut trace = Trace::with_capacity(plant.kind(), name, period, n, cfg.keep_trace);
     let t0 = plant.time_s();
+    let mut acc = MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period);
     for k in 0..n {
         let t = t0 + k as f64 * period;
         let m = plant.measure();
@@ -360,7 +436,12 @@ pub fn run_sampled_noisy(
         };
         let r = reference.sample(t);
         let state = seen.state();
-        let input = ControlInput { time_s: t, period_s: period, state: &state, reference: &r };
+        let input = ControlInput {
+            time_s: t,
+            period_s: period,
+            state: &state,
+            reference: &r,
+        };
         let out = ctrl.update(&input);
         check(plant.kind(), name, t, &m, out.u)?;
         let xi = ctrl.state();
@@ -370,12 +451,46 @@ pub fn run_sampled_noisy(
             plant.step();
         }
         trace.has_estimate |= out.disturbance_estimate.is_some();
-        trace.push(&Row { t, m, seen, r: r.d[0], out, u_applied, truth: plant.truth(), xi });
+        acc.push(
+            t,
+            m.position_m,
+            r.d[0] - m.position_m,
+            out.u,
+            out.disturbance_estimate,
+        );
+        if trace.keeps() {
+            trace.push(&Row {
+                t,
+                m,
+                seen,
+                r: r.d[0],
+                out,
+                u_applied,
+                truth: plant.truth(),
+                xi,
+            });
+            if let Some(s) = sink.as_deref_mut()
+                && trace.len() - sent >= batch
+            {
+                s.rows(&trace, sent..trace.len());
+                sent = trace.len();
+            }
+        }
     }
-    trace.steps = n as u64 * cfg.period_steps as u64;
-    trace.final_measurement = plant.measure();
-    trace.end_time_s = plant.time_s();
-    check(plant.kind(), name, trace.end_time_s, &trace.final_measurement, 0.0)?;
+    if let Some(s) = sink.as_deref_mut()
+        && trace.len() > sent
+    {
+        s.rows(&trace, sent..trace.len());
+    }
+    finish(
+        &mut trace,
+        &acc,
+        reference,
+        plant.measure(),
+        plant.truth(),
+        plant.time_s(),
+        n as u64 * cfg.period_steps as u64,
+    )?;
     Ok(trace)
 }
 
@@ -392,10 +507,19 @@ impl Continuous<'_> {
     fn at(&self, t: f64, s: &Aug) -> (ControlOutput, f64, f64, f64) {
         let r = self.reference.sample(t);
         let state = [s.x, s.v];
-        let input = ControlInput { time_s: t, period_s: self.period_s, state: &state, reference: &r };
+        let input = ControlInput {
+            time_s: t,
+            period_s: self.period_s,
+            state: &state,
+            reference: &r,
+        };
         let out = self.ctrl.law(&input, s.xi);
         let f = (self.kt * out.u).clamp(-self.limit, self.limit);
-        let applied = if f == self.kt * out.u { out.u } else { f / self.kt };
+        let applied = if f == self.kt * out.u {
+            out.u
+        } else {
+            f / self.kt
+        };
         let rate = self.ctrl.state_rate(&input, s.xi, applied);
         (out, f, applied, rate)
     }
@@ -418,17 +542,32 @@ pub fn run_continuous(
 ) -> Result<Trace, RunError> {
     let (period, n) = ticks(plant.step_s(), cfg)?;
     let name = controller.kind().name();
-    let mut trace = Trace::with_capacity(PlantKind::Model, name, period, n);
-    let (kt, limit) = (plant.config().params.kt_n_per_u, plant.config().effort_limit_n);
-    let mut drive = Continuous { ctrl: controller, reference, period_s: period, kt, limit };
+    let mut trace = Trace::with_capacity(PlantKind::Model, name, period, n, cfg.keep_trace);
+    let (kt, limit) = (
+        plant.config().params.kt_n_per_u,
+        plant.config().effort_limit_n,
+    );
+    let mut drive = Continuous {
+        ctrl: controller,
+        reference,
+        period_s: period,
+        kt,
+        limit,
+    };
     let t0 = plant.time_s();
     {
         let m = plant.measure();
         let r = reference.sample(t0);
         let state = m.state();
-        let input = ControlInput { time_s: t0, period_s: period, state: &state, reference: &r };
+        let input = ControlInput {
+            time_s: t0,
+            period_s: period,
+            state: &state,
+            reference: &r,
+        };
         plant.set_xi(controller.initial_state(&input));
     }
+    let mut acc = MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period);
     for k in 0..n {
         let t = t0 + k as f64 * period;
         let s = plant.aug();
@@ -439,11 +578,54 @@ pub fn run_continuous(
             plant.advance(&mut drive);
         }
         trace.has_estimate |= out.disturbance_estimate.is_some();
-        trace.push(&Row { t, m, seen: m, r: reference.sample(t).d[0], out, u_applied, truth: plant.truth(), xi: s.xi });
+        let r = reference.sample(t).d[0];
+        acc.push(
+            t,
+            m.position_m,
+            r - m.position_m,
+            out.u,
+            out.disturbance_estimate,
+        );
+        if trace.keeps() {
+            trace.push(&Row {
+                t,
+                m,
+                seen: m,
+                r,
+                out,
+                u_applied,
+                truth: plant.truth(),
+                xi: s.xi,
+            });
+        }
     }
-    trace.steps = n as u64 * cfg.period_steps as u64;
-    trace.final_measurement = plant.measure();
-    trace.end_time_s = plant.time_s();
-    check(PlantKind::Model, name, trace.end_time_s, &trace.final_measurement, 0.0)?;
+    let (m, truth, end) = (plant.measure(), plant.truth(), plant.time_s());
+    finish(
+        &mut trace,
+        &acc,
+        reference,
+        m,
+        truth,
+        end,
+        n as u64 * cfg.period_steps as u64,
+    )?;
     Ok(trace)
+}
+
+fn finish(
+    trace: &mut Trace,
+    acc: &MetricsAccumulator,
+    reference: &Reference,
+    m: Measurement,
+    truth: Truth,
+    end: f64,
+    steps: u64,
+) -> Result<(), RunError> {
+    trace.steps = steps;
+    trace.final_measurement = m;
+    trace.final_truth = truth;
+    trace.end_time_s = end;
+    check(trace.plant, &trace.controller, end, &m, 0.0)?;
+    trace.metrics = Some(acc.finish(m.position_m, reference.sample(end).d[0], end));
+    Ok(())
 }

@@ -5,9 +5,12 @@
 
 use std::path::Path;
 
-use rerun::blueprint::{Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
+};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
+use crate::plant::PlantKind;
 use crate::runs::RunResult;
 use crate::scenario::Scenario;
 use crate::sim::Signal;
@@ -52,11 +55,7 @@ pub fn entity_suffix(s: Signal) -> Option<&'static str> {
 /// Whether a signal is logged for this run (no estimate for controllers without one, no
 /// normal force on the model plant).
 fn logged(run: &RunResult, s: Signal) -> bool {
-    match s {
-        Signal::DisturbanceEstimate => run.trace.has_estimate,
-        Signal::NormalForce => run.plant == crate::plant::PlantKind::Engine,
-        _ => entity_suffix(s).is_some(),
-    }
+    logged_for(run.plant, run.trace.has_estimate, s)
 }
 
 /// The entity path of a signal of a run.
@@ -88,7 +87,10 @@ pub enum Sink {
 }
 
 /// Opens a recording stream for a scenario.
-pub fn open(sc: &Scenario, sink: &Sink) -> anyhow::Result<(RecordingStream, Option<rerun::sink::MemorySinkStorage>)> {
+pub fn open(
+    sc: &Scenario,
+    sink: &Sink,
+) -> anyhow::Result<(RecordingStream, Option<rerun::sink::MemorySinkStorage>)> {
     let b = RecordingStreamBuilder::new(APP_ID).recording_id(recording_id(sc));
     let (rec, mem) = match sink {
         Sink::File(p) => (b.save(p)?, None),
@@ -125,35 +127,56 @@ fn shade(c: rerun::Color, s: Signal) -> rerun::Color {
     let (target, f) = match s {
         Signal::Reference => return rerun::Color::from_rgb(150, 150, 150),
         Signal::TrueLumpedDisturbance | Signal::UApplied => (0, 0.45),
-        Signal::FrictionForce | Signal::UCommanded | Signal::MeasuredPosition | Signal::MeasuredVelocity => (255, 0.45),
+        Signal::FrictionForce
+        | Signal::UCommanded
+        | Signal::MeasuredPosition
+        | Signal::MeasuredVelocity => (255, 0.45),
         _ => return c,
     };
     let m = |ch: u8| (ch as f32 * (1.0 - f) + target as f32 * f).round() as u8;
     rerun::Color::from_rgb(m(r), m(g), m(b))
 }
 
-/// Logs the scenario's static scene and every run, then the blueprint.
+/// Logs the scenario's static scene and every run, then the blueprint, and waits until the
+/// sink has it all.
 pub fn record(rec: &RecordingStream, sc: &Scenario, runs: &[RunResult]) -> anyhow::Result<()> {
+    record_without_flush(rec, sc, runs)?;
+    rec.flush_blocking()?;
+    Ok(())
+}
+
+#[doc(hidden)]
+pub fn record_without_flush(
+    rec: &RecordingStream,
+    sc: &Scenario,
+    runs: &[RunResult],
+) -> anyhow::Result<()> {
     log_scene(rec, sc)?;
     for (i, run) in runs.iter().enumerate() {
         log_run(rec, sc, run, i)?;
     }
-    blueprint(runs).send(rec, BlueprintActivation { make_active: true, make_default: true })?;
-    rec.flush_blocking()?;
+    blueprint(runs).send(
+        rec,
+        BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        },
+    )?;
     Ok(())
 }
 
 fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
     let s = &sc.slider;
     let b = &s.base_box;
-    rec.log_static(
-        "world",
-        &rerun::ViewCoordinates::RIGHT_HAND_Z_UP(),
-    )?;
+    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     rec.log_static(
         "world/rail",
         &rerun::Boxes3D::from_centers_and_sizes(
-            [[b.origin.xyz[0] as f32, b.origin.xyz[1] as f32, b.origin.xyz[2] as f32]],
+            [[
+                b.origin.xyz[0] as f32,
+                b.origin.xyz[1] as f32,
+                b.origin.xyz[2] as f32,
+            ]],
             [[b.size_m[0] as f32, b.size_m[1] as f32, b.size_m[2] as f32]],
         )
         .with_colors([rerun::Color::from_rgb(120, 120, 120)])
@@ -185,20 +208,97 @@ fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn log_run(rec: &RecordingStream, sc: &Scenario, run: &RunResult, index: usize) -> anyhow::Result<()> {
+/// Rows of one run to log: columns for ticks `first_tick..first_tick + len`.
+pub struct Rows<'a> {
+    /// Plant.
+    pub plant: PlantKind,
+    /// Controller label.
+    pub label: &'a str,
+    /// Position of the run in the recording (its colour and lane).
+    pub index: usize,
+    /// Whether the controller has a disturbance estimate.
+    pub has_estimate: bool,
+    /// Control period in s.
+    pub period_s: f64,
+    /// Tick number of the first row.
+    pub first_tick: usize,
+    /// Whether these are the run's first rows (the series styles are logged with them).
+    pub first: bool,
+    /// The columns, in [`Signal::ALL`] order, all of one length.
+    pub cols: Vec<&'a [f64]>,
+}
+
+impl Rows<'_> {
+    fn col(&self, s: Signal) -> &[f64] {
+        self.cols[Signal::ALL
+            .iter()
+            .position(|x| *x == s)
+            .expect("every signal has a column")]
+    }
+}
+
+fn logged_for(plant: PlantKind, has_estimate: bool, s: Signal) -> bool {
+    match s {
+        Signal::DisturbanceEstimate => has_estimate,
+        Signal::NormalForce => plant == PlantKind::Engine,
+        _ => entity_suffix(s).is_some(),
+    }
+}
+
+fn log_run(
+    rec: &RecordingStream,
+    sc: &Scenario,
+    run: &RunResult,
+    index: usize,
+) -> anyhow::Result<()> {
     let tr = &run.trace;
-    let times = || rerun::TimeColumn::new_duration_secs(TIMELINE, tr.col(Signal::Time).iter().copied());
-    let base = format!("{}/{}", run.plant.name(), run.label);
-    let c = color(index);
+    log_rows(
+        rec,
+        sc,
+        &Rows {
+            plant: run.plant,
+            label: &run.label,
+            index,
+            has_estimate: tr.has_estimate,
+            period_s: tr.period_s,
+            first_tick: 0,
+            first: true,
+            cols: Signal::ALL.iter().map(|s| tr.col(*s)).collect(),
+        },
+    )
+}
+
+/// Logs a batch of rows of one run: every series, and the 3D scene at ≤ 100 frames per
+/// simulated second.
+pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow::Result<()> {
+    let t = rows.col(Signal::Time);
+    if t.is_empty() {
+        return Ok(());
+    }
+    let times = || rerun::TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+    let base = format!("{}/{}", rows.plant.name(), rows.label);
+    let c = color(rows.index);
     for s in Signal::ALL {
-        if !logged(run, s) {
+        if !logged_for(rows.plant, rows.has_estimate, s) {
             continue;
         }
-        let Some(path) = entity_path(run, s) else { continue };
-        let name = format!("{base}: {} [{}]", s.name(), s.unit());
-        let style = rerun::SeriesLines::new().with_names([name]).with_colors([shade(c, s)]).with_widths([1.5]);
-        rec.log_static(path.as_str(), &style)?;
-        rec.send_columns(path.as_str(), [times()], rerun::Scalars::new(tr.col(s).iter().copied()).columns_of_unit_batches()?)?;
+        let Some(suffix) = entity_suffix(s) else {
+            continue;
+        };
+        let path = format!("{base}/{suffix}");
+        if rows.first {
+            let name = format!("{base}: {} [{}]", s.name(), s.unit());
+            let style = rerun::SeriesLines::new()
+                .with_names([name])
+                .with_colors([shade(c, s)])
+                .with_widths([1.5]);
+            rec.log_static(path.as_str(), &style)?;
+        }
+        rec.send_columns(
+            path.as_str(),
+            [times()],
+            rerun::Scalars::new(rows.col(s).iter().copied()).columns_of_unit_batches()?,
+        )?;
     }
 
     // 3D: the carriage moving along the rail (each run on its own lateral lane so overlays do
@@ -206,54 +306,202 @@ fn log_run(rec: &RecordingStream, sc: &Scenario, run: &RunResult, index: usize) 
     let spec = &sc.slider;
     let sb = &spec.slider_box;
     let axis = spec.axis_in_base();
-    let lane = index as f64 * (sb.size_m[1] * 1.5);
+    let lane = rows.index as f64 * (sb.size_m[1] * 1.5);
     let lateral = [-axis[1], axis[0], 0.0];
     let origin = spec.joint_origin.xyz;
-    let at = |x: f64| -> [f32; 3] { [0, 1, 2].map(|k| (origin[k] + axis[k] * x + lateral[k] * lane) as f32) };
+    let at = |x: f64| -> [f32; 3] {
+        [0, 1, 2].map(|k| (origin[k] + axis[k] * x + lateral[k] * lane) as f32)
+    };
     let carriage = format!("world/{base}/carriage");
-    rec.log_static(
-        carriage.as_str(),
-        &rerun::Boxes3D::from_centers_and_sizes(
-            [[sb.origin.xyz[0] as f32, sb.origin.xyz[1] as f32, sb.origin.xyz[2] as f32]],
-            [[sb.size_m[0] as f32, sb.size_m[1] as f32, sb.size_m[2] as f32]],
-        )
-        .with_colors([c])
-        .with_fill_mode(rerun::FillMode::Solid)
-        .with_labels([base.clone()]),
-    )?;
-    // The 3D scene at no more than 100 frames per simulated second (the plots keep every tick).
-    let every = ((0.01 / tr.period_s).round() as usize).max(1);
-    let xs: Vec<f64> = tr.col(Signal::Position).iter().step_by(every).copied().collect();
-    let times = || rerun::TimeColumn::new_duration_secs(TIMELINE, tr.col(Signal::Time).iter().step_by(every).copied());
-    let translations: Vec<[f32; 3]> = xs.iter().map(|x| at(*x)).collect();
+    let spring = format!("world/{base}/spring");
+    if rows.first {
+        rec.log_static(
+            carriage.as_str(),
+            &rerun::Boxes3D::from_centers_and_sizes(
+                [[
+                    sb.origin.xyz[0] as f32,
+                    sb.origin.xyz[1] as f32,
+                    sb.origin.xyz[2] as f32,
+                ]],
+                [[
+                    sb.size_m[0] as f32,
+                    sb.size_m[1] as f32,
+                    sb.size_m[2] as f32,
+                ]],
+            )
+            .with_colors([c])
+            .with_fill_mode(rerun::FillMode::Solid)
+            .with_labels([base.clone()]),
+        )?;
+        rec.log_static(
+            spring.as_str(),
+            &rerun::LineStrips3D::update_fields()
+                .with_colors([c])
+                .with_radii([0.002]),
+        )?;
+    }
+    let every = ((0.01 / rows.period_s).round() as usize).max(1);
+    let picked: Vec<usize> = (0..t.len())
+        .filter(|k| (rows.first_tick + k) % every == 0)
+        .collect();
+    if picked.is_empty() {
+        return Ok(());
+    }
+    let x = rows.col(Signal::Position);
+    let times3d = || rerun::TimeColumn::new_duration_secs(TIMELINE, picked.iter().map(|k| t[*k]));
+    let translations: Vec<[f32; 3]> = picked.iter().map(|k| at(x[*k])).collect();
     rec.send_columns(
         carriage.as_str(),
-        [times()],
-        rerun::Transform3D::update_fields().with_many_translation(translations).columns_of_unit_batches()?,
+        [times3d()],
+        rerun::Transform3D::update_fields()
+            .with_many_translation(translations)
+            .columns_of_unit_batches()?,
     )?;
     let anchor_x = spec.lower_m.max(-0.3);
     let half = sb.size_m[0] / 2.0;
-    let strips: Vec<Vec<[f32; 3]>> = xs
+    let strips: Vec<Vec<[f32; 3]>> = picked
         .iter()
-        .map(|x| {
-            let (a, b) = (anchor_x, x - half);
+        .map(|k| {
+            let (a, b) = (anchor_x, x[*k] - half);
             let coils = 12;
             (0..=2 * coils)
-                .map(|k| {
-                    let f = k as f64 / (2 * coils) as f64;
+                .map(|q| {
+                    let f = q as f64 / (2 * coils) as f64;
                     let mut p = at(a + (b - a) * f);
-                    if k != 0 && k != 2 * coils {
-                        p[2] += if k % 2 == 0 { -0.01 } else { 0.01 };
+                    if q != 0 && q != 2 * coils {
+                        p[2] += if q % 2 == 0 { -0.01 } else { 0.01 };
                     }
                     p
                 })
                 .collect()
         })
         .collect();
-    let spring = format!("world/{base}/spring");
-    rec.log_static(spring.as_str(), &rerun::LineStrips3D::update_fields().with_colors([c]).with_radii([0.002]))?;
-    rec.send_columns(spring.as_str(), [times()], rerun::LineStrips3D::update_fields().with_strips(strips).columns_of_unit_batches()?)?;
+    rec.send_columns(
+        spring.as_str(),
+        [times3d()],
+        rerun::LineStrips3D::update_fields()
+            .with_strips(strips)
+            .columns_of_unit_batches()?,
+    )?;
     Ok(())
+}
+
+/// Records runs while they run: batches of rows are handed to a recording thread, which
+/// converts and sends them (and rerun's writer thread compresses them) while the loop goes
+/// on, so on two cores the recording costs the loop little more than a copy of its rows.
+pub struct Streamer {
+    tx: Option<std::sync::mpsc::SyncSender<Batch>>,
+    handle: Option<std::thread::JoinHandle<anyhow::Result<RecordingStream>>>,
+}
+
+/// An owned batch of rows for the recording thread.
+struct Batch {
+    plant: PlantKind,
+    label: String,
+    index: usize,
+    has_estimate: bool,
+    period_s: f64,
+    first_tick: usize,
+    cols: Vec<Vec<f64>>,
+}
+
+/// Rows per batch handed to the recording thread.
+pub const BATCH_ROWS: usize = 4096;
+
+impl Streamer {
+    /// Opens the sink and logs the static scene.
+    pub fn start(sc: &Scenario, sink: &Sink) -> anyhow::Result<Self> {
+        let (rec, _) = open(sc, sink)?;
+        log_scene(&rec, sc)?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(64);
+        let sc2 = sc.clone();
+        let handle = std::thread::Builder::new()
+            .name("ngpc-recorder".into())
+            .spawn(move || {
+                for b in rx {
+                    log_rows(
+                        &rec,
+                        &sc2,
+                        &Rows {
+                            plant: b.plant,
+                            label: &b.label,
+                            index: b.index,
+                            has_estimate: b.has_estimate,
+                            period_s: b.period_s,
+                            first_tick: b.first_tick,
+                            first: b.first_tick == 0,
+                            cols: b.cols.iter().map(Vec::as_slice).collect(),
+                        },
+                    )?;
+                }
+                Ok(rec)
+            })?;
+        Ok(Self {
+            tx: Some(tx),
+            handle: Some(handle),
+        })
+    }
+
+    /// A row sink for run number `index`.
+    pub fn run_sink(&self, plant: PlantKind, label: &str, index: usize) -> StreamSink {
+        StreamSink {
+            tx: self.tx.clone().expect("streamer is open"),
+            plant,
+            label: label.to_owned(),
+            index,
+        }
+    }
+
+    /// Sends the blueprint for `runs`, waits for the recording thread and the sink. Drop every
+    /// [`StreamSink`] first: the thread ends when the last one is gone.
+    pub fn finish(mut self, runs: &[RunResult]) -> anyhow::Result<()> {
+        drop(self.tx.take());
+        let rec = self
+            .handle
+            .take()
+            .expect("joined once")
+            .join()
+            .map_err(|_| anyhow::anyhow!("the recording thread panicked"))??;
+        blueprint(runs).send(
+            &rec,
+            BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        )?;
+        rec.flush_blocking()?;
+        Ok(())
+    }
+}
+
+/// The [`crate::sim::RowSink`] of one run, feeding a [`Streamer`].
+pub struct StreamSink {
+    tx: std::sync::mpsc::SyncSender<Batch>,
+    plant: PlantKind,
+    label: String,
+    index: usize,
+}
+
+impl crate::sim::RowSink for StreamSink {
+    fn batch_rows(&self) -> usize {
+        BATCH_ROWS
+    }
+    fn rows(&mut self, trace: &crate::sim::Trace, range: std::ops::Range<usize>) {
+        let cols = Signal::ALL
+            .iter()
+            .map(|s| trace.col(*s)[range.clone()].to_vec())
+            .collect();
+        // A closed channel means the recorder failed; `finish` reports why.
+        let _ = self.tx.send(Batch {
+            plant: self.plant,
+            label: self.label.clone(),
+            index: self.index,
+            has_estimate: trace.has_estimate,
+            period_s: trace.period_s,
+            first_tick: range.start,
+            cols,
+        });
+    }
 }
 
 /// The layout: the 3D view beside three linked plots (position with reference; disturbance
@@ -261,19 +509,30 @@ fn log_run(rec: &RecordingStream, sc: &Scenario, run: &RunResult, index: usize) 
 pub fn blueprint(runs: &[RunResult]) -> Blueprint {
     let paths = |sig: &[Signal]| -> Vec<String> {
         runs.iter()
-            .flat_map(|r| sig.iter().filter(|s| logged(r, **s)).filter_map(|s| entity_path(r, *s)).map(|p| format!("+ /{p}")))
+            .flat_map(|r| {
+                sig.iter()
+                    .filter(|s| logged(r, **s))
+                    .filter_map(|s| entity_path(r, *s))
+                    .map(|p| format!("+ /{p}"))
+            })
             .collect()
     };
-    let position = TimeSeriesView::new("position and reference").with_contents(paths(&[Signal::Position, Signal::Reference]));
-    let disturbance = TimeSeriesView::new("disturbance: estimate and truths").with_contents(paths(&[
-        Signal::DisturbanceEstimate,
-        Signal::TrueLumpedDisturbance,
-        Signal::FrictionForce,
-    ]));
-    let control = TimeSeriesView::new("control effort").with_contents(paths(&[Signal::UCommanded, Signal::UApplied]));
+    let position = TimeSeriesView::new("position and reference")
+        .with_contents(paths(&[Signal::Position, Signal::Reference]));
+    let disturbance =
+        TimeSeriesView::new("disturbance: estimate and truths").with_contents(paths(&[
+            Signal::DisturbanceEstimate,
+            Signal::TrueLumpedDisturbance,
+            Signal::FrictionForce,
+        ]));
+    let control = TimeSeriesView::new("control effort")
+        .with_contents(paths(&[Signal::UCommanded, Signal::UApplied]));
     let view3d = Spatial3DView::new("slider").with_origin("/world");
-    Blueprint::new(Horizontal::new([view3d.into(), Vertical::new([position.into(), disturbance.into(), control.into()]).into()]))
-        .with_auto_views(false)
+    Blueprint::new(Horizontal::new([
+        view3d.into(),
+        Vertical::new([position.into(), disturbance.into(), control.into()]).into(),
+    ]))
+    .with_auto_views(false)
 }
 
 /// Writes a recording of `runs` to `path` (creating its folder).

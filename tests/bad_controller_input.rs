@@ -1,17 +1,32 @@
 //! Bad controller input gives clear errors, never a panic.
 
-use ngpc_testbed::control::{ControlError, DisturbanceMode, Gains, Ngpc, PiPredictive, PidPredictive, Start};
+use ngpc_testbed::control::{
+    ControlError, DisturbanceMode, Gains, Ngpc, PiPredictive, PidPredictive, Start,
+};
 use ngpc_testbed::model::{ControlAffineModel, CubicDamper, DuffingModel, DuffingParams};
 
 fn model(kt: f64) -> DuffingModel {
-    DuffingModel::new(DuffingParams { kt_n_per_u: kt, ..DuffingParams::PAPER }).unwrap()
+    DuffingModel::new(DuffingParams {
+        kt_n_per_u: kt,
+        ..DuffingParams::PAPER
+    })
+    .unwrap()
 }
 
 #[test]
 fn p0_of_the_wrong_sign_or_zero_is_refused() {
     let g = Gains::new(2, 3, 1.0).unwrap();
     for p0 in [-20.0, 0.0, f64::NAN] {
-        for mode in [DisturbanceMode::Observer { p0, start: Start::Bumpless }, DisturbanceMode::Integral { p0, start: Start::Paper }] {
+        for mode in [
+            DisturbanceMode::Observer {
+                p0,
+                start: Start::Bumpless,
+            },
+            DisturbanceMode::Integral {
+                p0,
+                start: Start::Paper,
+            },
+        ] {
             let e = Ngpc::new(model(1.0), g.clone(), mode).unwrap_err();
             assert!(matches!(e, ControlError::ObserverGain { .. }), "{e}");
             assert!(e.to_string().contains("sign of G2"), "{e}");
@@ -29,8 +44,14 @@ fn zero_input_gain_is_refused() {
     assert!(e.to_string().contains("G1"), "{e}");
     let e = PidPredictive::new(&model(0.0), &g, 20.0, Start::Paper).unwrap_err();
     assert!(e.to_string().contains("G1"), "{e}");
-    let damper = CubicDamper { mass_kg: 1.0, drag_ns_m: 1.0, drag3_ns3_m3: 0.0, kt_n_per_u: 0.0 };
-    let e = PiPredictive::new(damper, &Gains::new(1, 0, 1.0).unwrap(), 1.0, Start::Paper).unwrap_err();
+    let damper = CubicDamper {
+        mass_kg: 1.0,
+        drag_ns_m: 1.0,
+        drag3_ns3_m3: 0.0,
+        kt_n_per_u: 0.0,
+    };
+    let e =
+        PiPredictive::new(damper, &Gains::new(1, 0, 1.0).unwrap(), 1.0, Start::Paper).unwrap_err();
     assert!(e.to_string().contains("G1"), "{e}");
 }
 
@@ -80,7 +101,12 @@ fn non_hurwitz_gains_are_refused_unless_allowed() {
     assert!(e.to_string().contains("not Hurwitz"), "{e}");
     assert!(Ngpc::new_allow_unstable(Chain(5), g5, DisturbanceMode::Known { b_n: 0.0 }).is_ok());
     // A degree mismatch between the gains and the model is its own error.
-    let e = Ngpc::new(model(1.0), Gains::new(3, 1, 1.0).unwrap(), DisturbanceMode::Known { b_n: 0.0 }).unwrap_err();
+    let e = Ngpc::new(
+        model(1.0),
+        Gains::new(3, 1, 1.0).unwrap(),
+        DisturbanceMode::Known { b_n: 0.0 },
+    )
+    .unwrap_err();
     assert!(matches!(e, ControlError::RelativeDegree { .. }), "{e}");
 }
 
@@ -96,10 +122,34 @@ fn wrong_relative_degree_is_refused() {
 #[test]
 fn invalid_model_parameters_are_refused() {
     for (p, field) in [
-        (DuffingParams { mass_kg: 0.0, ..DuffingParams::PAPER }, "mass_kg"),
-        (DuffingParams { mass_kg: f64::NAN, ..DuffingParams::PAPER }, "mass_kg"),
-        (DuffingParams { damping_ns_m: -1.0, ..DuffingParams::PAPER }, "damping_ns_m"),
-        (DuffingParams { f3_n_m3: f64::INFINITY, ..DuffingParams::PAPER }, "f3_n_m3"),
+        (
+            DuffingParams {
+                mass_kg: 0.0,
+                ..DuffingParams::PAPER
+            },
+            "mass_kg",
+        ),
+        (
+            DuffingParams {
+                mass_kg: f64::NAN,
+                ..DuffingParams::PAPER
+            },
+            "mass_kg",
+        ),
+        (
+            DuffingParams {
+                damping_ns_m: -1.0,
+                ..DuffingParams::PAPER
+            },
+            "damping_ns_m",
+        ),
+        (
+            DuffingParams {
+                f3_n_m3: f64::INFINITY,
+                ..DuffingParams::PAPER
+            },
+            "f3_n_m3",
+        ),
     ] {
         let e = DuffingModel::new(p).unwrap_err();
         assert!(e.to_string().contains(field), "{e}");

@@ -11,18 +11,33 @@ fn ngpc() -> Command {
 }
 
 fn scenario(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios").join(format!("{name}.toml"))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/scenarios")
+        .join(format!("{name}.toml"))
 }
 
 fn run_ok(args: &[&str]) -> String {
     let out = ngpc().args(args).output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
 #[test]
 fn gains_json_has_the_documented_fields() {
-    let out = run_ok(&["gains", "--rho", "2", "--order", "3", "--horizon", "1", "--json"]);
+    let out = run_ok(&[
+        "gains",
+        "--rho",
+        "2",
+        "--order",
+        "3",
+        "--horizon",
+        "1",
+        "--json",
+    ]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["rho"], 2);
     assert_eq!(v["order"], 3);
@@ -48,7 +63,12 @@ fn bad_input_exits_2_with_one_message() {
         vec!["frobnicate"],
     ] {
         let out = ngpc().args(&args).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("error"), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
@@ -71,7 +91,16 @@ fn a_diverging_run_exits_1_and_writes_nothing() {
     let rrd = dir.path().join("out.rrd");
     let json = dir.path().join("out.json");
     let out = ngpc()
-        .args(["run", sc.to_str().unwrap(), "--plant", "model", "--save", rrd.to_str().unwrap(), "--summary", json.to_str().unwrap()])
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--plant",
+            "model",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--summary",
+            json.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -105,7 +134,8 @@ fn summary_and_csv_are_bit_identical_across_runs() {
             "--save",
             r.to_str().unwrap(),
         ]);
-        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
         let arr = v.as_array_mut().unwrap();
         assert_eq!(arr.len(), 4);
         for o in arr.iter_mut() {
@@ -120,8 +150,14 @@ fn summary_and_csv_are_bit_identical_across_runs() {
     let csv = String::from_utf8(outs[0].1.clone()).unwrap();
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
-    assert!(header.starts_with("plant,controller,time[s],position[m],velocity[m/s]"), "{header}");
-    assert!(header.contains("disturbance_estimate[N]") && header.contains("contact_friction[N]"), "{header}");
+    assert!(
+        header.starts_with("plant,controller,time[s],position[m],velocity[m/s]"),
+        "{header}"
+    );
+    assert!(
+        header.contains("disturbance_estimate[N]") && header.contains("contact_friction[N]"),
+        "{header}"
+    );
     assert_eq!(lines.count(), 4 * 2000);
     // Every documented summary field is there.
     let o = &outs[0].0[0];
@@ -152,21 +188,38 @@ fn compare(name: &str) -> Vec<serde_json::Value> {
     let dir = tempfile::tempdir().unwrap();
     let j = dir.path().join("s.json");
     let r = dir.path().join("s.rrd");
-    run_ok(&["compare", scenario(name).to_str().unwrap(), "--summary", j.to_str().unwrap(), "--save", r.to_str().unwrap()]);
+    run_ok(&[
+        "compare",
+        scenario(name).to_str().unwrap(),
+        "--summary",
+        j.to_str().unwrap(),
+        "--save",
+        r.to_str().unwrap(),
+    ]);
     assert!(r.exists());
-    serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&j).unwrap()).unwrap().as_array().unwrap().clone()
+    serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&j).unwrap())
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .clone()
 }
 
 fn row<'a>(rows: &'a [serde_json::Value], plant: &str, ctrl: &str) -> &'a serde_json::Value {
-    rows.iter().find(|r| r["plant"] == plant && r["controller"] == ctrl).unwrap()
+    rows.iter()
+        .find(|r| r["plant"] == plant && r["controller"] == ctrl)
+        .unwrap()
 }
 
 #[test]
 fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("model-error");
     for plant in ["engine", "model"] {
-        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"].as_f64().unwrap();
-        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"].as_f64().unwrap();
+        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"]
+            .as_f64()
+            .unwrap();
+        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"]
+            .as_f64()
+            .unwrap();
         assert!(ngpc > 2e-3, "{plant}: ngpc offset {ngpc}");
         assert!(pid < 1e-6, "{plant}: pid-predictive offset {pid}");
     }
@@ -176,10 +229,20 @@ fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
 fn paper_figure_5_contact_friction_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("coulomb-friction");
     for plant in ["engine", "model"] {
-        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"].as_f64().unwrap();
-        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"].as_f64().unwrap();
+        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"]
+            .as_f64()
+            .unwrap();
+        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"]
+            .as_f64()
+            .unwrap();
         // ngpc sticks where k0·m·|e| no longer beats b0: |e| up to b0/(m·k0) = 2.14 mm.
-        assert!(ngpc > 1e-3 && ngpc <= 0.2 / (280.0 / 3.0) * 1.01, "{plant}: ngpc offset {ngpc}");
-        assert!(pid < 0.05 * ngpc, "{plant}: pid-predictive offset {pid} vs ngpc {ngpc}");
+        assert!(
+            ngpc > 1e-3 && ngpc <= 0.2 / (280.0 / 3.0) * 1.01,
+            "{plant}: ngpc offset {ngpc}"
+        );
+        assert!(
+            pid < 0.05 * ngpc,
+            "{plant}: pid-predictive offset {pid} vs ngpc {ngpc}"
+        );
     }
 }

@@ -14,14 +14,25 @@ use ngpc_testbed::reference::Reference;
 use ngpc_testbed::sim::{LoopConfig, LoopMode, Signal, Trace, run_sampled};
 
 fn engine(file: &str, coulomb_n: f64, step_s: f64) -> EnginePlant {
-    let s = load_slider(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file), None).unwrap();
+    let s = load_slider(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(file),
+        None,
+    )
+    .unwrap();
     let mut cfg = EngineConfig::from_spec(s, step_s);
     cfg.coulomb_n = coulomb_n;
     EnginePlant::new(cfg)
 }
 
 fn run(plant: &mut EnginePlant, c: Box<dyn Controller>, duration_s: f64) -> Trace {
-    let cfg = LoopConfig { period_steps: 1, duration_s, mode: LoopMode::Sampled };
+    let cfg = LoopConfig {
+        period_steps: 1,
+        duration_s,
+        mode: LoopMode::Sampled,
+        keep_trace: true,
+    };
     run_sampled(plant, c, &Reference::step(0.01), &cfg).unwrap()
 }
 
@@ -47,11 +58,23 @@ fn nominal_engine_follows_the_analytic_error_dynamics_and_converges_with_the_ste
 #[test]
 fn model_error_on_the_engine_ngpc_settles_at_the_static_balance_integral_forms_at_the_setpoint() {
     let g = gains();
-    let xs = ngpc_static_position(&DuffingParams::PAPER, &DuffingParams::PAPER_PLUS_20, g.k[0], 0.01);
+    let xs = ngpc_static_position(
+        &DuffingParams::PAPER,
+        &DuffingParams::PAPER_PLUS_20,
+        g.k[0],
+        0.01,
+    );
     let tr = run(&mut engine("slider-plus20.urdf", 0.0, 1e-3), ngpc(), 10.0);
     let x = tr.final_measurement.position_m;
-    assert!(((x - xs) / xs).abs() < 1e-3, "ngpc {x} vs static balance {xs}");
-    for c in [integral(Start::Paper), observer(Start::Bumpless), pid_predictive(Start::Paper)] {
+    assert!(
+        ((x - xs) / xs).abs() < 1e-3,
+        "ngpc {x} vs static balance {xs}"
+    );
+    for c in [
+        integral(Start::Paper),
+        observer(Start::Bumpless),
+        pid_predictive(Start::Paper),
+    ] {
         let name = c.kind();
         let tr = run(&mut engine("slider-plus20.urdf", 0.0, 1e-3), c, 10.0);
         let e = 0.01 - tr.final_measurement.position_m;
@@ -65,22 +88,46 @@ fn with_contact_friction_the_integral_forms_remove_the_offset_ngpc_leaves() {
     let ngpc_offset = 0.01 - tr.final_measurement.position_m;
     // Stuck inside the friction band: |k0·m·e| ≤ b0 (plus what the spring model leaves).
     assert!(ngpc_offset.abs() > 1e-4, "ngpc offset {ngpc_offset:e}");
-    assert!(ngpc_offset.abs() <= 0.2 / (gains().k[0] * 1.0) * 1.01, "ngpc offset {ngpc_offset:e}");
-    for c in [pid_predictive(Start::Paper), integral(Start::Paper), observer(Start::Bumpless)] {
+    assert!(
+        ngpc_offset.abs() <= 0.2 / (gains().k[0] * 1.0) * 1.01,
+        "ngpc offset {ngpc_offset:e}"
+    );
+    for c in [
+        pid_predictive(Start::Paper),
+        integral(Start::Paper),
+        observer(Start::Bumpless),
+    ] {
         let name = c.kind();
         let tr = run(&mut engine("slider.urdf", 0.2, 1e-3), c, 10.0);
         let sse = ngpc_testbed::metrics::compute(&tr, &Reference::step(0.01)).steady_state_error_m;
-        eprintln!("{name}: steady-state |e| {sse:e} m (ngpc {:e} m)", ngpc_offset.abs());
-        assert!(sse < 0.05 * ngpc_offset.abs(), "{name}: {sse:e} vs ngpc {ngpc_offset:e}");
+        eprintln!(
+            "{name}: steady-state |e| {sse:e} m (ngpc {:e} m)",
+            ngpc_offset.abs()
+        );
+        assert!(
+            sse < 0.05 * ngpc_offset.abs(),
+            "{name}: {sse:e} vs ngpc {ngpc_offset:e}"
+        );
     }
 }
 
 #[test]
 fn two_engine_runs_are_bit_identical() {
-    let a = run(&mut engine("slider.urdf", 0.2, 1e-3), pid_predictive(Start::Paper), 2.0);
-    let b = run(&mut engine("slider.urdf", 0.2, 1e-3), pid_predictive(Start::Paper), 2.0);
+    let a = run(
+        &mut engine("slider.urdf", 0.2, 1e-3),
+        pid_predictive(Start::Paper),
+        2.0,
+    );
+    let b = run(
+        &mut engine("slider.urdf", 0.2, 1e-3),
+        pid_predictive(Start::Paper),
+        2.0,
+    );
     for s in Signal::ALL {
         let (x, y) = (a.col(s), b.col(s));
-        assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()), "{s:?} differs");
+        assert!(
+            x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()),
+            "{s:?} differs"
+        );
     }
 }

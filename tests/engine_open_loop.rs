@@ -9,7 +9,13 @@ use ngpc_testbed::plant::engine::GRAVITY_M_S2;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
 
 fn spec(file: &str) -> ngpc_testbed::model::urdf::SliderSpec {
-    load_slider(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file), None).unwrap()
+    load_slider(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(file),
+        None,
+    )
+    .unwrap()
 }
 
 /// A free carriage: no spring, no damping, contact friction b0.
@@ -39,7 +45,11 @@ fn pushes_below_the_coulomb_level_leave_the_carriage_stuck() {
         assert!(worst <= 1e-6, "push {f} N: |v| up to {worst:e} m/s");
         let fr = p.truth().friction_force_n;
         assert!((fr + f).abs() <= 0.01 * f, "push {f} N: friction {fr} N");
-        assert!(p.measure().position_m.abs() < 1e-5, "{}", p.measure().position_m);
+        assert!(
+            p.measure().position_m.abs() < 1e-5,
+            "{}",
+            p.measure().position_m
+        );
     }
 }
 
@@ -61,10 +71,16 @@ fn pushes_above_it_accelerate_at_f_minus_b0_over_m_with_friction_b0_and_normal_m
         }
         let a = (p.measure().velocity_m_s - v0) / 1.0;
         let expect = (f - 0.2) / m;
-        assert!(((a - expect) / expect).abs() < 0.01, "push {f}: a = {a} vs {expect}");
+        assert!(
+            ((a - expect) / expect).abs() < 0.01,
+            "push {f}: a = {a} vs {expect}"
+        );
         for (x, y) in fr.iter().zip(&nf) {
             assert!((x + 0.2).abs() < 0.002, "push {f}: friction {x}");
-            assert!((y - m * GRAVITY_M_S2).abs() < 0.005 * m * GRAVITY_M_S2, "push {f}: normal {y}");
+            assert!(
+                (y - m * GRAVITY_M_S2).abs() < 0.005 * m * GRAVITY_M_S2,
+                "push {f}: normal {y}"
+            );
         }
     }
 }
@@ -142,7 +158,10 @@ fn spring_only_the_engine_follows_the_model_plant_first_order_in_the_step() {
     let steps = [1e-3, 5e-4, 2.5e-4, 1.25e-4];
     let devs: Vec<f64> = steps.iter().map(|h| spring_deviation(*h)).collect();
     for (h, d) in steps.iter().zip(&devs) {
-        eprintln!("step {h:e} s: max |x_engine - x_model| over 2 s = {d:.3e} m ({:.3} % of 10 mm)", d / 0.01 * 100.0);
+        eprintln!(
+            "step {h:e} s: max |x_engine - x_model| over 2 s = {d:.3e} m ({:.3} % of 10 mm)",
+            d / 0.01 * 100.0
+        );
     }
     // First order: each halving of the step halves the deviation.
     for w in devs.windows(2) {
@@ -157,7 +176,11 @@ fn spring_only_the_engine_follows_the_model_plant_first_order_in_the_step() {
     let a0 = (f1 * x0 + f3 * x0 * x0 * x0) / m;
     let w = ((f1 + 0.75 * f3 * x0 * x0) / m).sqrt();
     let predicted = 1e-3 * a0 / 2.0 / w;
-    assert!((devs[0] / predicted - 1.0).abs() < 0.2, "1 ms: {:e} vs predicted {predicted:e}", devs[0]);
+    assert!(
+        (devs[0] / predicted - 1.0).abs() < 0.2,
+        "1 ms: {:e} vs predicted {predicted:e}",
+        devs[0]
+    );
     // Within 0.5 % of the amplitude from 0.5 ms on.
     assert!(devs[1] < 0.005 * 0.01, "0.5 ms: {:e}", devs[1]);
 }

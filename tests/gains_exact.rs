@@ -34,7 +34,11 @@ fn gains_scale_as_t_to_the_minus_rho_minus_i() {
                 for i in 0..rho {
                     let expect = base.k[i] * t.powi(-((rho - i) as i32));
                     let rel = (g.k[i] - expect).abs() / expect.abs();
-                    assert!(rel < 1e-14, "rho {rho} r {r} T {t} i {i}: {} vs {expect}", g.k[i]);
+                    assert!(
+                        rel < 1e-14,
+                        "rho {rho} r {r} T {t} i {i}: {} vs {expect}",
+                        g.k[i]
+                    );
                 }
             }
         }
@@ -65,7 +69,10 @@ fn q(n: i64, d: i64) -> BigRational {
 }
 
 fn fact(n: usize) -> BigInt {
-    (1..=n).map(BigInt::from).product::<BigInt>().max(BigInt::from(1))
+    (1..=n)
+        .map(BigInt::from)
+        .product::<BigInt>()
+        .max(BigInt::from(1))
 }
 
 /// A second, independent exact derivation from the cost (55) for the integrator chain
@@ -91,7 +98,10 @@ fn gains_from_cost(rho: usize, r: usize) -> Vec<BigRational> {
         .map(|k| {
             (0..rho)
                 .map(|j| {
-                    -BigRational::new(BigInt::from(1), BigInt::from((rho + k + j + 1) as i64) * fact(rho + k) * fact(j))
+                    -BigRational::new(
+                        BigInt::from(1),
+                        BigInt::from((rho + k + j + 1) as i64) * fact(rho + k) * fact(j),
+                    )
                 })
                 .collect()
         })
@@ -158,7 +168,13 @@ fn gains_by_least_squares(rho: usize, r: usize, t: f64) -> Vec<f64> {
     let mut w = vec![0.0; m];
     for s in 0..m {
         let tau = s as f64 * h;
-        let simpson = if s == 0 || s == m - 1 { 1.0 } else if s % 2 == 1 { 4.0 } else { 2.0 };
+        let simpson = if s == 0 || s == m - 1 {
+            1.0
+        } else if s % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
         w[s] = (simpson * h / 3.0).sqrt();
         for k in 0..=r {
             a[(s, k)] = w[s] * tau.powi((rho + k) as i32) / factorial(rho + k);
@@ -167,7 +183,10 @@ fn gains_by_least_squares(rho: usize, r: usize, t: f64) -> Vec<f64> {
     let svd = a.clone().svd(true, true);
     (0..rho)
         .map(|j| {
-            let b = DVector::from_iterator(m, (0..m).map(|s| -w[s] * (s as f64 * h).powi(j as i32) / factorial(j)));
+            let b = DVector::from_iterator(
+                m,
+                (0..m).map(|s| -w[s] * (s as f64 * h).powi(j as i32) / factorial(j)),
+            );
             let u = svd.solve(&b, 1e-300).unwrap();
             -u[0]
         })
@@ -183,7 +202,12 @@ fn exact_gains_agree_with_numerical_minimisation_of_the_cost() {
                 let ls = gains_by_least_squares(rho, r, t);
                 for i in 0..rho {
                     let rel = (g.k[i] - ls[i]).abs() / g.k[i].abs();
-                    assert!(rel < 1e-6, "rho {rho} r {r} T {t} i {i}: exact {} vs numerical {}", g.k[i], ls[i]);
+                    assert!(
+                        rel < 1e-6,
+                        "rho {rho} r {r} T {t} i {i}: exact {} vs numerical {}",
+                        g.k[i],
+                        ls[i]
+                    );
                 }
             }
         }
@@ -196,14 +220,21 @@ fn rho_up_to_4_is_hurwitz_for_every_order_up_to_8_and_rho5_r0_is_not() {
         for r in 0..=8 {
             let g = Gains::new(rho, r, 1.0).unwrap();
             assert!(g.hurwitz, "rho {rho} r {r}");
-            assert!(g.poles.iter().all(|p| p[0] < 0.0), "rho {rho} r {r}: poles {:?}", g.poles);
+            assert!(
+                g.poles.iter().all(|p| p[0] < 0.0),
+                "rho {rho} r {r}: poles {:?}",
+                g.poles
+            );
             assert_eq!(g.poles.len(), rho);
         }
     }
     let g = Gains::new(5, 0, 1.0).unwrap();
     assert!(!g.hurwitz);
     assert!(g.poles.iter().any(|p| p[0] >= 0.0), "poles {:?}", g.poles);
-    assert!(matches!(Gains::stable(5, 0, 1.0, false), Err(GainError::NotHurwitz { .. })));
+    assert!(matches!(
+        Gains::stable(5, 0, 1.0, false),
+        Err(GainError::NotHurwitz { .. })
+    ));
     assert!(Gains::stable(5, 0, 1.0, true).is_ok());
 }
 

@@ -45,7 +45,10 @@ fn sampled_ngpc_at_1ms_is_within_2e_5_and_first_order_in_the_period() {
     let d2 = sampled_deviation(5, 1e-4);
     assert!(d1 < 2e-5, "1 ms: {d1:e}");
     let ratio = d1 / d2;
-    assert!((1.8..2.2).contains(&ratio), "1 ms {d1:e}, 0.5 ms {d2:e}, ratio {ratio}");
+    assert!(
+        (1.8..2.2).contains(&ratio),
+        "1 ms {d1:e}, 0.5 ms {d2:e}, ratio {ratio}"
+    );
 }
 
 #[test]
@@ -53,9 +56,24 @@ fn observer_with_paper_start_equals_integral_form_in_continuous_mode() {
     // +20 % plant and an unknown constant force, so the estimate has work to do.
     let mut cfg = ModelPlantConfig::new(DuffingParams::PAPER_PLUS_20, 1e-3);
     cfg.constant_force_n = 0.3;
-    let a = continuous(&mut ModelPlant::new(cfg), observer(Start::Paper).as_ref(), 1, 5.0);
-    let b = continuous(&mut ModelPlant::new(cfg), integral(Start::Paper).as_ref(), 1, 5.0);
-    let worst = a.col(Signal::Position).iter().zip(b.col(Signal::Position)).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    let a = continuous(
+        &mut ModelPlant::new(cfg),
+        observer(Start::Paper).as_ref(),
+        1,
+        5.0,
+    );
+    let b = continuous(
+        &mut ModelPlant::new(cfg),
+        integral(Start::Paper).as_ref(),
+        1,
+        5.0,
+    );
+    let worst = a
+        .col(Signal::Position)
+        .iter()
+        .zip(b.col(Signal::Position))
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max);
     assert!(worst < 1e-9, "worst {worst:e}");
     let est = a
         .col(Signal::DisturbanceEstimate)
@@ -71,13 +89,24 @@ fn bumpless_observer_reproduces_plain_ngpc_on_the_nominal_plant() {
     for continuous_mode in [false, true] {
         let run = |c: Box<dyn Controller>| {
             let mut p = model_plant(DuffingParams::PAPER, 1e-3);
-            if continuous_mode { continuous(&mut p, c.as_ref(), 1, 3.0) } else { sampled(&mut p, c, 1, 3.0) }
+            if continuous_mode {
+                continuous(&mut p, c.as_ref(), 1, 3.0)
+            } else {
+                sampled(&mut p, c, 1, 3.0)
+            }
         };
         let a = run(ngpc());
         let b = run(observer(Start::Bumpless));
-        let worst =
-            a.col(Signal::Position).iter().zip(b.col(Signal::Position)).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-        let est = b.col(Signal::DisturbanceEstimate).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = a
+            .col(Signal::Position)
+            .iter()
+            .zip(b.col(Signal::Position))
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        let est = b
+            .col(Signal::DisturbanceEstimate)
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
         if continuous_mode {
             // Lemma 1 with e1(0) = 0 and b = 0: the estimate stays zero and the laws coincide.
             assert!(worst < 1e-12, "continuous: {worst:e}");
@@ -97,9 +126,18 @@ fn estimate_converges_to_a_constant_force_at_rate_p0_g2() {
     let b = 0.5;
     let mut cfg = ModelPlantConfig::new(DuffingParams::PAPER, 1e-4);
     cfg.constant_force_n = b;
-    let tr = continuous(&mut ModelPlant::new(cfg), observer(Start::Bumpless).as_ref(), 10, 1.0);
+    let tr = continuous(
+        &mut ModelPlant::new(cfg),
+        observer(Start::Bumpless).as_ref(),
+        10,
+        1.0,
+    );
     let rate = P0 / DuffingParams::PAPER.mass_kg;
-    for (t, est) in tr.col(Signal::Time).iter().zip(tr.col(Signal::DisturbanceEstimate)) {
+    for (t, est) in tr
+        .col(Signal::Time)
+        .iter()
+        .zip(tr.col(Signal::DisturbanceEstimate))
+    {
         let expect = b * (1.0 - (-rate * t).exp());
         assert!((est - expect).abs() < 1e-9, "t {t}: b̂ {est} vs {expect}");
     }
@@ -108,13 +146,26 @@ fn estimate_converges_to_a_constant_force_at_rate_p0_g2() {
 #[test]
 fn model_error_ngpc_settles_at_the_static_balance_and_integral_forms_at_the_setpoint() {
     let g = gains();
-    let xs = ngpc_static_position(&DuffingParams::PAPER, &DuffingParams::PAPER_PLUS_20, g.k[0], 0.01);
+    let xs = ngpc_static_position(
+        &DuffingParams::PAPER,
+        &DuffingParams::PAPER_PLUS_20,
+        g.k[0],
+        0.01,
+    );
     let mut plant = model_plant(DuffingParams::PAPER_PLUS_20, 1e-3);
     let tr = sampled(&mut plant, ngpc(), 1, 10.0);
     let x = tr.final_measurement.position_m;
-    assert!(((x - xs) / xs).abs() < 1e-3, "ngpc {x} vs static balance {xs}");
+    assert!(
+        ((x - xs) / xs).abs() < 1e-3,
+        "ngpc {x} vs static balance {xs}"
+    );
     assert!((0.01 - x) > 1e-3, "ngpc keeps a visible offset: {x}");
-    for c in [integral(Start::Paper), integral(Start::Bumpless), observer(Start::Bumpless), pid_predictive(Start::Paper)] {
+    for c in [
+        integral(Start::Paper),
+        integral(Start::Bumpless),
+        observer(Start::Bumpless),
+        pid_predictive(Start::Paper),
+    ] {
         let name = c.kind();
         let mut plant = model_plant(DuffingParams::PAPER_PLUS_20, 1e-3);
         let tr = sampled(&mut plant, c, 1, 10.0);
@@ -137,9 +188,15 @@ fn pid_predictive_equals_ngpc_integral_term_by_term() {
                         refs.d[1] = rd;
                         refs.d[2] = -0.4;
                         let state = [x, v];
-                        let input = ControlInput { time_s: 0.3, period_s: 1e-3, state: &state, reference: &refs };
+                        let input = ControlInput {
+                            time_s: 0.3,
+                            period_s: 1e-3,
+                            state: &state,
+                            reference: &refs,
+                        };
                         let (p, q) = (a.law(&input, xi), b.law(&input, xi));
-                        let close = |u: f64, w: f64| (u - w).abs() <= 1e-12 * (1.0 + u.abs().max(w.abs()));
+                        let close =
+                            |u: f64, w: f64| (u - w).abs() <= 1e-12 * (1.0 + u.abs().max(w.abs()));
                         for (name, u, w) in [
                             ("u", p.u, q.u),
                             ("P·e", p.p, q.p),
@@ -151,11 +208,21 @@ fn pid_predictive_equals_ngpc_integral_term_by_term() {
                             ("I", p.gain_i, q.gain_i),
                             ("D", p.gain_d, q.gain_d),
                             ("N", p.pred_n, q.pred_n),
-                            ("b̂", p.disturbance_estimate.unwrap(), q.disturbance_estimate.unwrap()),
+                            (
+                                "b̂",
+                                p.disturbance_estimate.unwrap(),
+                                q.disturbance_estimate.unwrap(),
+                            ),
                         ] {
-                            assert!(close(u, w), "{name}: {u} vs {w} at x {x} v {v} r {r} ξ {xi}");
+                            assert!(
+                                close(u, w),
+                                "{name}: {u} vs {w} at x {x} v {v} r {r} ξ {xi}"
+                            );
                         }
-                        assert!(close(a.state_rate(&input, xi, p.u), b.state_rate(&input, xi, q.u)));
+                        assert!(close(
+                            a.state_rate(&input, xi, p.u),
+                            b.state_rate(&input, xi, q.u)
+                        ));
                         assert!(close(a.initial_state(&input), b.initial_state(&input)));
                         n += 1;
                     }
@@ -165,9 +232,24 @@ fn pid_predictive_equals_ngpc_integral_term_by_term() {
     }
     assert_eq!(n, 270);
     // And in closed loop the trajectories coincide.
-    let ta = sampled(&mut model_plant(DuffingParams::PAPER_PLUS_20, 1e-3), pid_predictive(Start::Paper), 1, 3.0);
-    let tb = sampled(&mut model_plant(DuffingParams::PAPER_PLUS_20, 1e-3), integral(Start::Paper), 1, 3.0);
-    let worst = ta.col(Signal::Position).iter().zip(tb.col(Signal::Position)).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    let ta = sampled(
+        &mut model_plant(DuffingParams::PAPER_PLUS_20, 1e-3),
+        pid_predictive(Start::Paper),
+        1,
+        3.0,
+    );
+    let tb = sampled(
+        &mut model_plant(DuffingParams::PAPER_PLUS_20, 1e-3),
+        integral(Start::Paper),
+        1,
+        3.0,
+    );
+    let worst = ta
+        .col(Signal::Position)
+        .iter()
+        .zip(tb.col(Signal::Position))
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max);
     assert!(worst < 1e-12, "{worst:e}");
 }
 
@@ -187,8 +269,15 @@ fn the_paper_start_overshoots_on_the_exact_nominal_plant_and_the_bumpless_start_
     let zeta = g.k[1] / (2.0 * g.k[0].sqrt());
     let analytic = 100.0 * (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp();
     let ob = bumpless.overshoot_pct.unwrap();
-    eprintln!("overshoot: bumpless {ob:.3} % (analytic {analytic:.3} %), paper start {:.3} % (integral form), {:.3} % (observer)", paper.overshoot_pct.unwrap(), paper_obs.overshoot_pct.unwrap());
-    assert!((ob - analytic).abs() < 0.02, "bumpless {ob} % vs analytic {analytic} %");
+    eprintln!(
+        "overshoot: bumpless {ob:.3} % (analytic {analytic:.3} %), paper start {:.3} % (integral form), {:.3} % (observer)",
+        paper.overshoot_pct.unwrap(),
+        paper_obs.overshoot_pct.unwrap()
+    );
+    assert!(
+        (ob - analytic).abs() < 0.02,
+        "bumpless {ob} % vs analytic {analytic} %"
+    );
     let op = paper.overshoot_pct.unwrap();
     assert!(op > ob + 5.0, "paper start {op} % vs bumpless {ob} %");
     assert!((paper_obs.overshoot_pct.unwrap() - op).abs() < 0.5);
@@ -211,9 +300,14 @@ fn metrics_match_the_analytic_second_order_response() {
         t += 1e-6;
     }
     let ts = m.settling_time_s.unwrap();
-    assert!((ts - last_out).abs() <= 1.1e-3, "settling {ts} vs analytic {last_out}");
+    assert!(
+        (ts - last_out).abs() <= 1.1e-3,
+        "settling {ts} vs analytic {last_out}"
+    );
     // IAE of the closed form, by the same rectangle rule on a much finer grid.
-    let iae: f64 = (0..5_000_000).map(|k| analytic_error(g.k[0], g.k[1], 0.01, k as f64 * 1e-6).abs() * 1e-6).sum();
+    let iae: f64 = (0..5_000_000)
+        .map(|k| analytic_error(g.k[0], g.k[1], 0.01, k as f64 * 1e-6).abs() * 1e-6)
+        .sum();
     assert!(((m.iae - iae) / iae).abs() < 1e-2, "IAE {} vs {iae}", m.iae);
     assert!(m.steady_state_error_m < 1e-9);
     assert!(m.final_disturbance_estimate_n.is_none());
@@ -227,19 +321,45 @@ fn metrics_match_the_analytic_second_order_response() {
 fn pi_predictive_equals_the_integral_form_for_relative_degree_one() {
     use ngpc_testbed::control::{DisturbanceMode, Gains, Ngpc, PiPredictive};
     use ngpc_testbed::model::CubicDamper;
-    let m = CubicDamper { mass_kg: 2.0, drag_ns_m: 3.0, drag3_ns3_m3: 40.0, kt_n_per_u: 0.5 };
+    let m = CubicDamper {
+        mass_kg: 2.0,
+        drag_ns_m: 3.0,
+        drag3_ns3_m3: 40.0,
+        kt_n_per_u: 0.5,
+    };
     let g = Gains::new(1, 2, 0.5).unwrap();
     let pi = PiPredictive::new(m, &g, 6.0, Start::Paper).unwrap();
-    let ng = Ngpc::new(m, g.clone(), DisturbanceMode::Integral { p0: 6.0, start: Start::Paper }).unwrap();
+    let ng = Ngpc::new(
+        m,
+        g.clone(),
+        DisturbanceMode::Integral {
+            p0: 6.0,
+            start: Start::Paper,
+        },
+    )
+    .unwrap();
     for v in [-0.5, 0.0, 0.2, 1.3] {
         for r in [0.0, 0.7] {
             for xi in [-0.2, 0.0, 0.4] {
                 let mut refs = RefSample::constant(r);
                 refs.d[1] = 0.1;
                 let state = [v];
-                let input = ControlInput { time_s: 0.0, period_s: 1e-3, state: &state, reference: &refs };
+                let input = ControlInput {
+                    time_s: 0.0,
+                    period_s: 1e-3,
+                    state: &state,
+                    reference: &refs,
+                };
                 let (a, b) = (pi.law(&input, xi), ng.law(&input, xi));
-                for (u, w) in [(a.u, b.u), (a.p, b.p), (a.i, b.i), (a.n, b.n), (a.ff, b.ff), (a.gain_p, b.gain_p), (a.gain_i, b.gain_i)] {
+                for (u, w) in [
+                    (a.u, b.u),
+                    (a.p, b.p),
+                    (a.i, b.i),
+                    (a.n, b.n),
+                    (a.ff, b.ff),
+                    (a.gain_p, b.gain_p),
+                    (a.gain_i, b.gain_i),
+                ] {
                     assert!((u - w).abs() <= 1e-12 * (1.0 + u.abs()), "{u} vs {w}");
                 }
                 // P = (k0 + p0·G2)/G1 and I = G2·k0·p0/G1 (eq. 40) with G1 = kt/m, G2 = 1/m.
@@ -268,13 +388,23 @@ fn observer_terms_satisfy_the_paper_identities() {
 
 #[test]
 fn smooth_step_reference_has_continuous_derivatives_and_analytic_values() {
-    let r = Reference::SmoothStep { amplitude_m: 0.02, start_s: 0.5, duration_s: 0.4, initial_m: 0.001 };
+    let r = Reference::SmoothStep {
+        amplitude_m: 0.02,
+        start_s: 0.5,
+        duration_s: 0.4,
+        initial_m: 0.001,
+    };
     // Ends: value and all derivatives continuous.
     for t in [0.5, 0.9] {
         let (a, b) = (r.sample(t - 1e-9), r.sample(t + 1e-9));
         for j in 0..=4 {
             let scale = 0.02 / 0.4f64.powi(j as i32);
-            assert!((a.d[j] - b.d[j]).abs() < 1e-6 * scale.max(1.0), "t {t} j {j}: {} vs {}", a.d[j], b.d[j]);
+            assert!(
+                (a.d[j] - b.d[j]).abs() < 1e-6 * scale.max(1.0),
+                "t {t} j {j}: {} vs {}",
+                a.d[j],
+                b.d[j]
+            );
         }
     }
     // Derivatives agree with central differences of the value.
@@ -283,12 +413,20 @@ fn smooth_step_reference_has_continuous_derivatives_and_analytic_values() {
         for j in 0..4 {
             let fd = (r.sample(t + h).d[j] - r.sample(t - h).d[j]) / (2.0 * h);
             let an = r.sample(t).d[j + 1];
-            assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "t {t} j {j}: fd {fd} vs {an}");
+            assert!(
+                (fd - an).abs() < 1e-5 * (1.0 + an.abs()),
+                "t {t} j {j}: fd {fd} vs {an}"
+            );
         }
     }
     // Midpoint is half-way by symmetry.
     assert!((r.sample(0.7).d[0] - (0.001 + 0.01)).abs() < 1e-15);
-    let s = Reference::Sine { amplitude_m: 0.01, frequency_hz: 2.0, phase_rad: 0.3, offset_m: 0.0 };
+    let s = Reference::Sine {
+        amplitude_m: 0.01,
+        frequency_hz: 2.0,
+        phase_rad: 0.3,
+        offset_m: 0.0,
+    };
     let w = std::f64::consts::TAU * 2.0;
     let v = s.sample(0.1);
     assert!((v.d[2] + w * w * v.d[0]).abs() < 1e-12);
@@ -297,7 +435,12 @@ fn smooth_step_reference_has_continuous_derivatives_and_analytic_values() {
 #[test]
 fn coulomb_friction_on_the_model_plant_sticks_below_and_slides_above_b0() {
     use ngpc_testbed::plant::Plant;
-    let free = DuffingParams { damping_ns_m: 0.0, f1_n_m: 0.0, f3_n_m3: 0.0, ..DuffingParams::PAPER };
+    let free = DuffingParams {
+        damping_ns_m: 0.0,
+        f1_n_m: 0.0,
+        f3_n_m3: 0.0,
+        ..DuffingParams::PAPER
+    };
     let mut cfg = ModelPlantConfig::new(free, 1e-3);
     cfg.coulomb_n = 0.2;
     // Below b0: stuck, friction equal and opposite.
@@ -329,5 +472,9 @@ fn coulomb_friction_on_the_model_plant_sticks_below_and_slides_above_b0() {
     }
     assert!((stop.unwrap() - 1.5).abs() <= 1e-3 + 1e-12, "{stop:?}");
     // Distance v0²/(2·b0/m) = 0.225 m, exact at the located stop.
-    assert!((p.measure().position_m - 0.225).abs() < 1e-9, "{}", p.measure().position_m);
+    assert!(
+        (p.measure().position_m - 0.225).abs() < 1e-9,
+        "{}",
+        p.measure().position_m
+    );
 }

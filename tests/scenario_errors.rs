@@ -6,7 +6,11 @@ use std::path::{Path, PathBuf};
 use ngpc_testbed::scenario::{Scenario, ScenarioError};
 
 fn urdf() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf").display().to_string().replace('\\', "/")
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/slider.urdf")
+        .display()
+        .to_string()
+        .replace('\\', "/")
 }
 
 fn good() -> String {
@@ -58,11 +62,17 @@ fn the_good_fixture_and_the_shipped_scenarios_load() {
     let s = parse(&good()).unwrap();
     assert_eq!(s.period_steps, 1);
     for f in ["default", "coulomb-friction", "model-error"] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios").join(format!("{f}.toml"));
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models/scenarios")
+            .join(format!("{f}.toml"));
         let s = Scenario::load(&p).unwrap();
         assert_eq!(s.name, f);
         assert_eq!((s.step_s, s.period_steps, s.duration_s), (0.001, 1, 10.0));
-        assert!(s.controllers.iter().all(|c| c.order == 3 && c.horizon_s == 1.0));
+        assert!(
+            s.controllers
+                .iter()
+                .all(|c| c.order == 3 && c.horizon_s == 1.0)
+        );
     }
 }
 
@@ -89,33 +99,60 @@ fn wrong_type() {
 #[test]
 fn negative_step() {
     let m = err(&with("step_s = 0.001", "step_s = -0.001"));
-    assert!(m.contains("bad.toml:19: `timing.step_s` = -0.001: the physics step must be > 0"), "{m}");
+    assert!(
+        m.contains("bad.toml:19: `timing.step_s` = -0.001: the physics step must be > 0"),
+        "{m}"
+    );
 }
 
 #[test]
 fn period_not_a_multiple_of_the_step() {
-    let m = err(&with("control_period_s = 0.001", "control_period_s = 0.0025"));
-    assert!(m.contains("`timing.control_period_s` = 0.0025: must be an integer multiple"), "{m}");
+    let m = err(&with(
+        "control_period_s = 0.001",
+        "control_period_s = 0.0025",
+    ));
+    assert!(
+        m.contains("`timing.control_period_s` = 0.0025: must be an integer multiple"),
+        "{m}"
+    );
 }
 
 #[test]
 fn missing_urdf() {
     let m = err(&with(&urdf(), "no/such.urdf"));
-    assert!(m.contains("plant.urdf") && m.contains("no/such.urdf") && m.contains("cannot read"), "{m}");
+    assert!(
+        m.contains("plant.urdf") && m.contains("no/such.urdf") && m.contains("cannot read"),
+        "{m}"
+    );
 }
 
 #[test]
 fn malformed_urdf_is_reported_through_the_scenario() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.urdf");
-    std::fs::write(&bad, std::fs::read_to_string(urdf()).unwrap().replace("<mass value=\"1.0\"/>", "<mass value=\"0\"/>")).unwrap();
-    let m = err(&with(&urdf(), &bad.display().to_string().replace('\\', "/")));
-    assert!(m.contains("plant.urdf") && m.contains("<mass>: value = 0 kg"), "{m}");
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(urdf())
+            .unwrap()
+            .replace("<mass value=\"1.0\"/>", "<mass value=\"0\"/>"),
+    )
+    .unwrap();
+    let m = err(&with(
+        &urdf(),
+        &bad.display().to_string().replace('\\', "/"),
+    ));
+    assert!(
+        m.contains("plant.urdf") && m.contains("<mass>: value = 0 kg"),
+        "{m}"
+    );
 }
 
 #[test]
 fn unknown_controller_name() {
-    let m = err(&with("kind = \"pid-predictive\"", "kind = \"pid-predictor\""));
+    let m = err(&with(
+        "kind = \"pid-predictive\"",
+        "kind = \"pid-predictor\"",
+    ));
     assert!(m.contains("unknown variant `pid-predictor`"), "{m}");
     assert!(m.contains("ngpc-integral"), "lists what is allowed: {m}");
 }
@@ -123,40 +160,66 @@ fn unknown_controller_name() {
 #[test]
 fn control_order_too_large() {
     let m = err(&with("order = 3", "order = 40"));
-    assert!(m.contains("`controller[0].order` = 40: the control order r must be an integer from 0 to 16"), "{m}");
+    assert!(
+        m.contains(
+            "`controller[0].order` = 40: the control order r must be an integer from 0 to 16"
+        ),
+        "{m}"
+    );
 }
 
 #[test]
 fn non_finite_number() {
     let m = err(&with("horizon_s = 1.0", "horizon_s = inf"));
-    assert!(m.contains("`controller[0].horizon_s` = inf: must be a finite number"), "{m}");
+    assert!(
+        m.contains("`controller[0].horizon_s` = inf: must be a finite number"),
+        "{m}"
+    );
     let m = err(&with("amplitude_m = 0.01", "amplitude_m = nan"));
-    assert!(m.contains("`reference.amplitude_m` = NaN: must be a finite number"), "{m}");
+    assert!(
+        m.contains("`reference.amplitude_m` = NaN: must be a finite number"),
+        "{m}"
+    );
 }
 
 #[test]
 fn p0_of_the_wrong_sign() {
     let m = err(&with("p0 = 20.0", "p0 = -20.0"));
-    assert!(m.contains("`controller[0].p0` = -20: p0 must be non-zero with the sign of G2"), "{m}");
+    assert!(
+        m.contains("`controller[0].p0` = -20: p0 must be non-zero with the sign of G2"),
+        "{m}"
+    );
 }
 
 #[test]
 fn duration_not_positive() {
     for d in ["0.0", "-5.0"] {
         let m = err(&with("duration_s = 1.0", &format!("duration_s = {d}")));
-        assert!(m.contains("`timing.duration_s`") && m.contains("must be > 0"), "{m}");
+        assert!(
+            m.contains("`timing.duration_s`") && m.contains("must be > 0"),
+            "{m}"
+        );
     }
 }
 
 #[test]
 fn pi_predictive_on_the_slider() {
-    let m = err(&with("kind = \"pid-predictive\"", "kind = \"pi-predictive\""));
+    let m = err(&with(
+        "kind = \"pid-predictive\"",
+        "kind = \"pi-predictive\"",
+    ));
     assert!(m.contains("relative degree 1"), "{m}");
 }
 
 #[test]
 fn two_controllers_with_one_label() {
-    let m = err(&format!("{}\n[[controller]]\nkind = \"pid-predictive\"\n", good()).replacen("[reference]", "[reference]", 1));
+    let m = err(
+        &format!("{}\n[[controller]]\nkind = \"pid-predictive\"\n", good()).replacen(
+            "[reference]",
+            "[reference]",
+            1,
+        ),
+    );
     assert!(m.contains("distinct label"), "{m}");
 }
 
@@ -172,22 +235,37 @@ fn no_controller() {
 
 #[test]
 fn pid_gains_on_another_kind_or_partly_given() {
-    let m = err(&with("p0 = 20.0", "p0 = 20.0\nkp = 1.0\nki = 1.0\nkd = 1.0"));
+    let m = err(&with(
+        "p0 = 20.0",
+        "p0 = 20.0\nkp = 1.0\nki = 1.0\nkd = 1.0",
+    ));
     assert!(m.contains("kp, ki, kd are for kind = \"pid\""), "{m}");
-    let m = err(&with("kind = \"pid-predictive\"", "kind = \"pid\"\nkp = 3.0"));
+    let m = err(&with(
+        "kind = \"pid-predictive\"",
+        "kind = \"pid\"\nkp = 3.0",
+    ));
     assert!(m.contains("give all three"), "{m}");
 }
 
 #[test]
 fn noise_with_the_continuous_loop() {
-    let m = err(&format!("{}model_loop = \"continuous\"\n\n[noise]\nposition_std_m = 1e-5\n", good()));
+    let m = err(&format!(
+        "{}model_loop = \"continuous\"\n\n[noise]\nposition_std_m = 1e-5\n",
+        good()
+    ));
     assert!(m.contains("noise"), "{m}");
 }
 
 #[test]
 fn initial_position_outside_the_joint_limits() {
-    let m = err(&with("coulomb_n = 0.2", "coulomb_n = 0.2\ninitial_position_m = 0.7"));
-    assert!(m.contains("`plant.initial_position_m` = 0.7: must lie within the URDF joint limits"), "{m}");
+    let m = err(&with(
+        "coulomb_n = 0.2",
+        "coulomb_n = 0.2\ninitial_position_m = 0.7",
+    ));
+    assert!(
+        m.contains("`plant.initial_position_m` = 0.7: must lie within the URDF joint limits"),
+        "{m}"
+    );
 }
 
 #[test]

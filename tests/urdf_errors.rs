@@ -11,7 +11,10 @@ fn shipped() -> String {
 fn err(text: &str) -> String {
     let e = parse_slider(text, Path::new("bad.urdf"), None).unwrap_err();
     let msg = e.to_string();
-    assert!(msg.starts_with("bad.urdf"), "the message names the file: {msg}");
+    assert!(
+        msg.starts_with("bad.urdf"),
+        "the message names the file: {msg}"
+    );
     msg
 }
 
@@ -23,7 +26,10 @@ fn with(from: &str, to: &str) -> String {
 
 #[test]
 fn the_shipped_urdfs_load() {
-    for (f, m, c, f1) in [("slider.urdf", 1.0, 5.0, 100.0), ("slider-plus20.urdf", 1.2, 6.0, 120.0)] {
+    for (f, m, c, f1) in [
+        ("slider.urdf", 1.0, 5.0, 100.0),
+        ("slider-plus20.urdf", 1.2, 6.0, 120.0),
+    ] {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(f);
         let s = load_slider(&p, None).unwrap();
         assert_eq!(s.mass_kg, m);
@@ -77,13 +83,20 @@ fn two_prismatic_joints() {
 #[test]
 fn named_joint_missing() {
     let e = parse_slider(&shipped(), Path::new("bad.urdf"), Some("slyde")).unwrap_err();
-    assert!(e.to_string().contains("<joint name=\"slyde\">: no such joint"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("<joint name=\"slyde\">: no such joint"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_parent_link() {
     let m = err(&with("<parent link=\"rail\"/>", "<parent link=\"rial\"/>"));
-    assert!(m.contains("<joint name=\"slide\">/<parent>: link `rial` does not exist"), "{m}");
+    assert!(
+        m.contains("<joint name=\"slide\">/<parent>: link `rial` does not exist"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -95,7 +108,10 @@ fn duplicate_link_names() {
 #[test]
 fn mass_zero() {
     let m = err(&with("<mass value=\"1.0\"/>", "<mass value=\"0\"/>"));
-    assert!(m.contains("<link name=\"carriage\">/<inertial>/<mass>: value = 0 kg"), "{m}");
+    assert!(
+        m.contains("<link name=\"carriage\">/<inertial>/<mass>: value = 0 kg"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -107,7 +123,10 @@ fn non_finite_inertia() {
 #[test]
 fn zero_axis() {
     let m = err(&with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 0\"/>"));
-    assert!(m.contains("<joint name=\"slide\">/<axis>: xyz = [0.0, 0.0, 0.0]"), "{m}");
+    assert!(
+        m.contains("<joint name=\"slide\">/<axis>: xyz = [0.0, 0.0, 0.0]"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -118,19 +137,33 @@ fn vertical_axis() {
 
 #[test]
 fn non_unit_axis_is_normalised() {
-    let s = parse_slider(&with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 3 0\"/>"), Path::new("ok.urdf"), None).unwrap();
+    let s = parse_slider(
+        &with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 3 0\"/>"),
+        Path::new("ok.urdf"),
+        None,
+    )
+    .unwrap();
     assert_eq!(s.axis, [0.0, 1.0, 0.0]);
 }
 
 #[test]
 fn lower_above_upper() {
-    let m = err(&with("lower=\"-0.5\" upper=\"0.5\"", "lower=\"0.5\" upper=\"-0.5\""));
-    assert!(m.contains("<limit>: lower = 0.5 m is above upper = -0.5 m"), "{m}");
+    let m = err(&with(
+        "lower=\"-0.5\" upper=\"0.5\"",
+        "lower=\"0.5\" upper=\"-0.5\"",
+    ));
+    assert!(
+        m.contains("<limit>: lower = 0.5 m is above upper = -0.5 m"),
+        "{m}"
+    );
 }
 
 #[test]
 fn missing_limit() {
-    let m = err(&with("<limit lower=\"-0.5\" upper=\"0.5\" effort=\"50\" velocity=\"2\"/>", ""));
+    let m = err(&with(
+        "<limit lower=\"-0.5\" upper=\"0.5\" effort=\"50\" velocity=\"2\"/>",
+        "",
+    ));
     assert!(m.contains("has no <limit"), "{m}");
 }
 
@@ -142,40 +175,74 @@ fn zero_effort() {
 
 #[test]
 fn negative_damping() {
-    let m = err(&with("<dynamics damping=\"5\"/>", "<dynamics damping=\"-5\"/>"));
+    let m = err(&with(
+        "<dynamics damping=\"5\"/>",
+        "<dynamics damping=\"-5\"/>",
+    ));
     assert!(m.contains("<dynamics>: damping = -5"), "{m}");
 }
 
 #[test]
 fn unsupported_collision_geometry() {
-    let m = err(&with("<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>", "<collision>\n      <geometry><sphere radius=\"0.05\"/></geometry>"));
-    assert!(m.contains("<link name=\"carriage\">/<collision>: geometry <sphere> is not supported"), "{m}");
+    let m = err(&with(
+        "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>",
+        "<collision>\n      <geometry><sphere radius=\"0.05\"/></geometry>",
+    ));
+    assert!(
+        m.contains("<link name=\"carriage\">/<collision>: geometry <sphere> is not supported"),
+        "{m}"
+    );
 }
 
 #[test]
 fn missing_collision() {
-    let m = err(&with("<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>\n    </collision>", ""));
-    assert!(m.contains("<link name=\"carriage\">/<collision>: missing"), "{m}");
+    let m = err(&with(
+        "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>\n    </collision>",
+        "",
+    ));
+    assert!(
+        m.contains("<link name=\"carriage\">/<collision>: missing"),
+        "{m}"
+    );
 }
 
 #[test]
 fn unknown_extension_element() {
-    let m = err(&with("<coulomb_friction level=\"0.2\"/>", "<colomb_friction level=\"0.2\"/>"));
-    assert!(m.contains("unknown element <colomb_friction> inside <ngpc_testbed>"), "{m}");
-    assert!(m.contains("<coulomb_friction>"), "lists what is allowed: {m}");
+    let m = err(&with(
+        "<coulomb_friction level=\"0.2\"/>",
+        "<colomb_friction level=\"0.2\"/>",
+    ));
+    assert!(
+        m.contains("unknown element <colomb_friction> inside <ngpc_testbed>"),
+        "{m}"
+    );
+    assert!(
+        m.contains("<coulomb_friction>"),
+        "lists what is allowed: {m}"
+    );
     assert!(m.starts_with("bad.urdf:"), "names the line: {m}");
 }
 
 #[test]
 fn misspelt_extension_block() {
-    let m = err(&with("  <ngpc_testbed>\n", "  <ngpc_testbd>\n").replacen("</ngpc_testbed>", "</ngpc_testbd>", 1));
-    assert!(m.contains("unknown element <ngpc_testbd> inside <robot>"), "{m}");
+    let m = err(&with("  <ngpc_testbed>\n", "  <ngpc_testbd>\n").replacen(
+        "</ngpc_testbed>",
+        "</ngpc_testbd>",
+        1,
+    ));
+    assert!(
+        m.contains("unknown element <ngpc_testbd> inside <robot>"),
+        "{m}"
+    );
 }
 
 #[test]
 fn unknown_extension_attribute() {
     let m = err(&with("f3=\"500000\"", "f5=\"500000\""));
-    assert!(m.contains("unknown attribute `f5` on <cubic_spring>: allowed are joint, f1, f3"), "{m}");
+    assert!(
+        m.contains("unknown attribute `f5` on <cubic_spring>: allowed are joint, f1, f3"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -186,12 +253,24 @@ fn extension_value_not_a_number() {
 
 #[test]
 fn extension_names_another_joint() {
-    let m = err(&with("<actuator joint=\"slide\"", "<actuator joint=\"elbow\""));
-    assert!(m.contains("joint = \"elbow\" but the slider joint is `slide`"), "{m}");
+    let m = err(&with(
+        "<actuator joint=\"slide\"",
+        "<actuator joint=\"elbow\"",
+    ));
+    assert!(
+        m.contains("joint = \"elbow\" but the slider joint is `slide`"),
+        "{m}"
+    );
 }
 
 #[test]
 fn misspelt_joint_child() {
-    let m = err(&with("<dynamics damping=\"5\"/>", "<dynamic damping=\"5\"/>"));
-    assert!(m.contains("unknown element <dynamic> inside <joint>"), "{m}");
+    let m = err(&with(
+        "<dynamics damping=\"5\"/>",
+        "<dynamic damping=\"5\"/>",
+    ));
+    assert!(
+        m.contains("unknown element <dynamic> inside <joint>"),
+        "{m}"
+    );
 }

@@ -83,14 +83,30 @@ impl Gains {
         let k: Vec<f64> = exact.iter().map(rational_to_f64).collect();
         let hurwitz = routh_hurwitz(&exact);
         let poles = error_poles(&k);
-        Ok(Self { rho, order, horizon_s, k, hurwitz, poles })
+        Ok(Self {
+            rho,
+            order,
+            horizon_s,
+            k,
+            hurwitz,
+            poles,
+        })
     }
 
     /// The same as [`Gains::new`], but refuses a non-Hurwitz choice unless `allow_unstable`.
-    pub fn stable(rho: usize, order: usize, horizon_s: f64, allow_unstable: bool) -> Result<Self, GainError> {
+    pub fn stable(
+        rho: usize,
+        order: usize,
+        horizon_s: f64,
+        allow_unstable: bool,
+    ) -> Result<Self, GainError> {
         let g = Self::new(rho, order, horizon_s)?;
         if !g.hurwitz && !allow_unstable {
-            return Err(GainError::NotHurwitz { rho, order, poles: g.poles_string() });
+            return Err(GainError::NotHurwitz {
+                rho,
+                order,
+                poles: g.poles_string(),
+            });
         }
         Ok(g)
     }
@@ -103,7 +119,11 @@ impl Gains {
 
     /// The poles as `a±bi` text.
     pub fn poles_string(&self) -> String {
-        self.poles.iter().map(|[re, im]| format_complex(*re, *im)).collect::<Vec<_>>().join(", ")
+        self.poles
+            .iter()
+            .map(|[re, im]| format_complex(*re, *im))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
@@ -119,10 +139,16 @@ fn format_complex(re: f64, im: f64) -> String {
 
 fn check_args(rho: usize, order: usize, horizon_s: f64) -> Result<(), GainError> {
     if rho == 0 || rho > MAX_RELATIVE_DEGREE {
-        return Err(GainError::RelativeDegree { got: rho, max: MAX_RELATIVE_DEGREE });
+        return Err(GainError::RelativeDegree {
+            got: rho,
+            max: MAX_RELATIVE_DEGREE,
+        });
     }
     if order > MAX_CONTROL_ORDER {
-        return Err(GainError::ControlOrder { got: order, max: MAX_CONTROL_ORDER });
+        return Err(GainError::ControlOrder {
+            got: order,
+            max: MAX_CONTROL_ORDER,
+        });
     }
     if !(horizon_s.is_finite() && horizon_s > 0.0) {
         return Err(GainError::Horizon { got: horizon_s });
@@ -140,14 +166,24 @@ pub fn exact_z(rho: usize, order: usize) -> Result<Vec<BigRational>, GainError> 
     let n = order + 1;
     // M1 = {1/(i+j+2ρ-1)} (r+1)x(r+1), M2 = {1/(i+j+ρ-1)} (r+1)xρ, with 1-based i, j (eqs. 7, 8).
     let mut a: Vec<Vec<BigRational>> = (1..=n)
-        .map(|i| (1..=n).map(|j| ratio(1, (i + j + 2 * rho - 1) as i64)).collect())
+        .map(|i| {
+            (1..=n)
+                .map(|j| ratio(1, (i + j + 2 * rho - 1) as i64))
+                .collect()
+        })
         .collect();
     let mut b: Vec<Vec<BigRational>> = (1..=n)
-        .map(|i| (1..=rho).map(|j| ratio(1, (i + j + rho - 1) as i64)).collect())
+        .map(|i| {
+            (1..=rho)
+                .map(|j| ratio(1, (i + j + rho - 1) as i64))
+                .collect()
+        })
         .collect();
     // Gauss–Jordan elimination; M1 is symmetric positive definite, so every pivot is non-zero.
     for col in 0..n {
-        let piv = (col..n).find(|&r| !a[r][col].is_zero()).expect("M1 is non-singular");
+        let piv = (col..n)
+            .find(|&r| !a[r][col].is_zero())
+            .expect("M1 is non-singular");
         a.swap(col, piv);
         b.swap(col, piv);
         let inv = a[col][col].recip();
@@ -176,7 +212,11 @@ pub fn exact_z(rho: usize, order: usize) -> Result<Vec<BigRational>, GainError> 
 }
 
 /// The exact gains `k_i = z_i·T^{i-ρ}·ρ!/i!` (eq. 5) for `i = 0..ρ-1`.
-pub fn exact_gains(rho: usize, order: usize, horizon_s: f64) -> Result<Vec<BigRational>, GainError> {
+pub fn exact_gains(
+    rho: usize,
+    order: usize,
+    horizon_s: f64,
+) -> Result<Vec<BigRational>, GainError> {
     check_args(rho, order, horizon_s)?;
     let z = exact_z(rho, order)?;
     // Every f64 is a dyadic rational, so T enters exactly.
@@ -204,11 +244,15 @@ fn rational_to_f64(q: &BigRational) -> f64 {
 pub fn routh_hurwitz(k: &[BigRational]) -> bool {
     let n = k.len();
     // Coefficients from the highest power down: a_0 = 1, a_j = k_{n-j}.
-    let coeffs: Vec<BigRational> = std::iter::once(BigRational::one()).chain(k.iter().rev().cloned()).collect();
+    let coeffs: Vec<BigRational> = std::iter::once(BigRational::one())
+        .chain(k.iter().rev().cloned())
+        .collect();
     let mut prev: Vec<BigRational> = coeffs.iter().step_by(2).cloned().collect();
     let mut cur: Vec<BigRational> = coeffs.iter().skip(1).step_by(2).cloned().collect();
     for _ in 0..n {
-        let Some(c0) = cur.first().cloned() else { return false };
+        let Some(c0) = cur.first().cloned() else {
+            return false;
+        };
         if !c0.is_positive() {
             return false;
         }
@@ -236,7 +280,11 @@ pub fn error_poles(k: &[f64]) -> Vec<[f64; 2]> {
     for (i, ki) in k.iter().enumerate() {
         c[(i, n - 1)] = -ki;
     }
-    let mut poles: Vec<[f64; 2]> = c.complex_eigenvalues().iter().map(|z| [z.re, z.im]).collect();
+    let mut poles: Vec<[f64; 2]> = c
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| [z.re, z.im])
+        .collect();
     poles.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     poles
 }

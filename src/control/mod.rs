@@ -89,7 +89,9 @@ impl ControlOutput {
 }
 
 /// Names of the controllers, as used in scenario files and on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
     /// NGPC (eqs. 3/9) with the disturbance taken as zero or as given.
@@ -179,7 +181,9 @@ pub enum ControlError {
         x: Vec<f64>,
     },
     /// The controller needs a model of another relative degree.
-    #[error("{kind} needs a model of relative degree {needed}; this model has relative degree {got}")]
+    #[error(
+        "{kind} needs a model of relative degree {needed}; this model has relative degree {got}"
+    )]
     RelativeDegree {
         /// The controller.
         kind: ControllerKind,
@@ -242,7 +246,11 @@ pub struct Running {
 impl Running {
     /// Wraps a controller; its state is set from the first input.
     pub fn new(ctrl: Box<dyn Controller>) -> Self {
-        Self { ctrl, xi: 0.0, started: false }
+        Self {
+            ctrl,
+            xi: 0.0,
+            started: false,
+        }
     }
 
     /// The wrapped controller.

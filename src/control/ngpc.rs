@@ -67,18 +67,36 @@ impl<M: ControlAffineModel> Ngpc<M> {
     }
 
     /// Builds the controller, accepting non-Hurwitz gains (for studies of instability).
-    pub fn new_allow_unstable(model: M, gains: Gains, mode: DisturbanceMode) -> Result<Self, ControlError> {
+    pub fn new_allow_unstable(
+        model: M,
+        gains: Gains,
+        mode: DisturbanceMode,
+    ) -> Result<Self, ControlError> {
         Self::build(model, gains, mode, true)
     }
 
-    fn build(model: M, gains: Gains, mode: DisturbanceMode, allow_unstable: bool) -> Result<Self, ControlError> {
+    fn build(
+        model: M,
+        gains: Gains,
+        mode: DisturbanceMode,
+        allow_unstable: bool,
+    ) -> Result<Self, ControlError> {
         let rho = model.relative_degree();
         let kind = kind_of(&mode);
         if gains.rho != rho {
-            return Err(ControlError::RelativeDegree { kind, needed: gains.rho, got: rho });
+            return Err(ControlError::RelativeDegree {
+                kind,
+                needed: gains.rho,
+                got: rho,
+            });
         }
         if !gains.hurwitz && !allow_unstable {
-            return Err(super::GainError::NotHurwitz { rho, order: gains.order, poles: gains.poles_string() }.into());
+            return Err(super::GainError::NotHurwitz {
+                rho,
+                order: gains.order,
+                poles: gains.poles_string(),
+            }
+            .into());
         }
         let x0 = [0.0; MAX_STATE];
         let x0 = &x0[..model.state_dim()];
@@ -88,7 +106,11 @@ impl<M: ControlAffineModel> Ngpc<M> {
         }
         match mode {
             DisturbanceMode::Known { b_n } if !b_n.is_finite() => {
-                return Err(ControlError::Tuning { name: "b_n", value: b_n, allowed: "finite" });
+                return Err(ControlError::Tuning {
+                    name: "b_n",
+                    value: b_n,
+                    allowed: "finite",
+                });
             }
             DisturbanceMode::Observer { p0, .. } | DisturbanceMode::Integral { p0, .. } => {
                 check_p0(p0, model.disturbance_gain(x0))?;
@@ -98,7 +120,13 @@ impl<M: ControlAffineModel> Ngpc<M> {
         let mut k = [0.0; MAX_RELATIVE_DEGREE + 1];
         k[..rho].copy_from_slice(&gains.k);
         k[rho] = 1.0;
-        Ok(Self { model, gains, k, rho, mode })
+        Ok(Self {
+            model,
+            gains,
+            k,
+            rho,
+            mode,
+        })
     }
 
     /// The gains in use.
@@ -120,7 +148,11 @@ impl<M: ControlAffineModel> Ngpc<M> {
     fn eval(&self, x: &[f64]) -> Eval {
         let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
         self.model.lie_derivatives(x, &mut lie[..=self.rho]);
-        Eval { lie, g1: self.model.input_gain(x), g2: self.model.disturbance_gain(x) }
+        Eval {
+            lie,
+            g1: self.model.input_gain(x),
+            g2: self.model.disturbance_gain(x),
+        }
     }
 
     /// `e^{[i]} = y_d^{[i]} − L_f^i h(x)` for `i < ρ`.
@@ -146,7 +178,9 @@ impl<M: ControlAffineModel> Ngpc<M> {
         match self.mode {
             DisturbanceMode::Known { .. } => None,
             DisturbanceMode::Observer { p0, .. } => Some(xi + p0 * ev.lie[self.rho - 1]),
-            DisturbanceMode::Integral { p0, .. } => Some(-p0 * (self.k[0] * xi + self.weighted_error_sum(&e))),
+            DisturbanceMode::Integral { p0, .. } => {
+                Some(-p0 * (self.k[0] * xi + self.weighted_error_sum(&e)))
+            }
         }
     }
 }
@@ -256,7 +290,9 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
                     gain_i,
                     gain_d: if rho >= 2 { coef(2) } else { 0.0 },
                     pred_n: -n,
-                    disturbance_estimate: Some(-p0 * (self.k[0] * xi + self.weighted_error_sum(&e))),
+                    disturbance_estimate: Some(
+                        -p0 * (self.k[0] * xi + self.weighted_error_sum(&e)),
+                    ),
                 }
             }
         }
@@ -265,7 +301,9 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
     fn state_rate(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         match self.mode {
             DisturbanceMode::Known { .. } => 0.0,
-            DisturbanceMode::Integral { .. } => input.reference.d[0] - self.eval(input.state).lie[0],
+            DisturbanceMode::Integral { .. } => {
+                input.reference.d[0] - self.eval(input.state).lie[0]
+            }
             DisturbanceMode::Observer { p0, .. } => {
                 let (a, c) = self.observer_coeffs(input, p0, u_applied);
                 -a * xi - c
@@ -276,13 +314,19 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
     fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         match self.mode {
             DisturbanceMode::Known { .. } => xi,
-            DisturbanceMode::Integral { .. } => xi + input.period_s * self.state_rate(input, xi, u_applied),
+            DisturbanceMode::Integral { .. } => {
+                xi + input.period_s * self.state_rate(input, xi, u_applied)
+            }
             DisturbanceMode::Observer { p0, .. } => {
                 // ż = −a·z − c with x and u held over the period: solved exactly, so the
                 // discrete observer is stable for any p0·G2·period.
                 let (a, c) = self.observer_coeffs(input, p0, u_applied);
                 let h = input.period_s;
-                let phi = if (a * h).abs() < 1e-12 { h } else { -(-a * h).exp_m1() / a };
+                let phi = if (a * h).abs() < 1e-12 {
+                    h
+                } else {
+                    -(-a * h).exp_m1() / a
+                };
                 xi + (-a * xi - c) * phi
             }
         }

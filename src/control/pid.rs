@@ -24,13 +24,30 @@ impl PidGains {
     /// `Kp = (m·k0 + k1·p0 − f1)/kt`, `Ki = k0·p0/kt`, `Kd = (m·k1 + p0 − c)/kt`.
     /// The two controllers then differ only in what the PID does not model: the cubic spring
     /// and the spring's steady load (which its integral has to build up).
-    pub fn pole_matched(nominal: &DuffingParams, gains: &Gains, p0: f64) -> Result<Self, ControlError> {
+    pub fn pole_matched(
+        nominal: &DuffingParams,
+        gains: &Gains,
+        p0: f64,
+    ) -> Result<Self, ControlError> {
         if gains.rho != 2 {
-            return Err(ControlError::RelativeDegree { kind: ControllerKind::Pid, needed: 2, got: gains.rho });
+            return Err(ControlError::RelativeDegree {
+                kind: ControllerKind::Pid,
+                needed: 2,
+                got: gains.rho,
+            });
         }
-        let (m, c, f1, kt) = (nominal.mass_kg, nominal.damping_ns_m, nominal.f1_n_m, nominal.kt_n_per_u);
+        let (m, c, f1, kt) = (
+            nominal.mass_kg,
+            nominal.damping_ns_m,
+            nominal.f1_n_m,
+            nominal.kt_n_per_u,
+        );
         let (k0, k1) = (gains.k[0], gains.k[1]);
-        let g = PidGains { kp: (m * k0 + k1 * p0 - f1) / kt, ki: k0 * p0 / kt, kd: (m * k1 + p0 - c) / kt };
+        let g = PidGains {
+            kp: (m * k0 + k1 * p0 - f1) / kt,
+            ki: k0 * p0 / kt,
+            kd: (m * k1 + p0 - c) / kt,
+        };
         g.validate()?;
         Ok(g)
     }
@@ -39,7 +56,11 @@ impl PidGains {
     pub fn validate(&self) -> Result<(), ControlError> {
         for (name, value) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
             if !value.is_finite() {
-                return Err(ControlError::Tuning { name, value, allowed: "finite" });
+                return Err(ControlError::Tuning {
+                    name,
+                    value,
+                    allowed: "finite",
+                });
             }
         }
         Ok(())

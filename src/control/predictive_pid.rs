@@ -35,17 +35,34 @@ pub struct PidPredictive {
 
 impl PidPredictive {
     /// Builds the controller from the nominal slider model, gains with ρ = 2, and p0 > 0.
-    pub fn new(model: &DuffingModel, gains: &Gains, p0: f64, start: Start) -> Result<Self, ControlError> {
+    pub fn new(
+        model: &DuffingModel,
+        gains: &Gains,
+        p0: f64,
+        start: Start,
+    ) -> Result<Self, ControlError> {
         let params = *model.params();
         if gains.rho != 2 {
-            return Err(ControlError::RelativeDegree { kind: ControllerKind::PidPredictive, needed: 2, got: gains.rho });
+            return Err(ControlError::RelativeDegree {
+                kind: ControllerKind::PidPredictive,
+                needed: 2,
+                got: gains.rho,
+            });
         }
         if !gains.hurwitz {
-            return Err(super::GainError::NotHurwitz { rho: 2, order: gains.order, poles: gains.poles_string() }.into());
+            return Err(super::GainError::NotHurwitz {
+                rho: 2,
+                order: gains.order,
+                poles: gains.poles_string(),
+            }
+            .into());
         }
         let kt = params.kt_n_per_u;
         if !(kt.is_finite() && kt != 0.0) {
-            return Err(ControlError::InputGain { g1: kt / params.mass_kg, x: vec![0.0, 0.0] });
+            return Err(ControlError::InputGain {
+                g1: kt / params.mass_kg,
+                x: vec![0.0, 0.0],
+            });
         }
         check_p0(p0, 1.0 / params.mass_kg)?;
         let (k0, k1, m) = (gains.k[0], gains.k[1], params.mass_kg);
@@ -138,7 +155,11 @@ impl<M: ControlAffineModel> PiPredictive<M> {
     pub fn new(model: M, gains: &Gains, p0: f64, start: Start) -> Result<Self, ControlError> {
         let rho = model.relative_degree();
         if rho != 1 || gains.rho != 1 {
-            return Err(ControlError::RelativeDegree { kind: ControllerKind::PiPredictive, needed: 1, got: rho });
+            return Err(ControlError::RelativeDegree {
+                kind: ControllerKind::PiPredictive,
+                needed: 1,
+                got: rho,
+            });
         }
         let x0 = [0.0; crate::model::MAX_STATE];
         let x0 = &x0[..model.state_dim()];
@@ -147,7 +168,12 @@ impl<M: ControlAffineModel> PiPredictive<M> {
             return Err(ControlError::InputGain { g1, x: x0.to_vec() });
         }
         check_p0(p0, model.disturbance_gain(x0))?;
-        Ok(Self { model, k0: gains.k[0], p0, start })
+        Ok(Self {
+            model,
+            k0: gains.k[0],
+            p0,
+            start,
+        })
     }
 }
 

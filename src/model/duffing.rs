@@ -42,10 +42,25 @@ impl DuffingParams {
 
     /// Checks that every parameter is finite and physical.
     pub fn validate(&self) -> Result<(), ModelError> {
-        check_param("mass_kg", self.mass_kg, self.mass_kg > 0.0, "finite and > 0")?;
-        check_param("damping_ns_m", self.damping_ns_m, self.damping_ns_m >= 0.0, "finite and >= 0")?;
+        check_param(
+            "mass_kg",
+            self.mass_kg,
+            self.mass_kg > 0.0,
+            "finite and > 0",
+        )?;
+        check_param(
+            "damping_ns_m",
+            self.damping_ns_m,
+            self.damping_ns_m >= 0.0,
+            "finite and >= 0",
+        )?;
         check_param("f1_n_m", self.f1_n_m, self.f1_n_m >= 0.0, "finite and >= 0")?;
-        check_param("f3_n_m3", self.f3_n_m3, self.f3_n_m3 >= 0.0, "finite and >= 0")?;
+        check_param(
+            "f3_n_m3",
+            self.f3_n_m3,
+            self.f3_n_m3 >= 0.0,
+            "finite and >= 0",
+        )?;
         check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
         Ok(())
     }
@@ -162,9 +177,24 @@ pub struct CubicDamper {
 impl CubicDamper {
     /// Checks that every parameter is finite and physical.
     pub fn validate(&self) -> Result<(), ModelError> {
-        check_param("mass_kg", self.mass_kg, self.mass_kg > 0.0, "finite and > 0")?;
-        check_param("drag_ns_m", self.drag_ns_m, self.drag_ns_m >= 0.0, "finite and >= 0")?;
-        check_param("drag3_ns3_m3", self.drag3_ns3_m3, self.drag3_ns3_m3 >= 0.0, "finite and >= 0")?;
+        check_param(
+            "mass_kg",
+            self.mass_kg,
+            self.mass_kg > 0.0,
+            "finite and > 0",
+        )?;
+        check_param(
+            "drag_ns_m",
+            self.drag_ns_m,
+            self.drag_ns_m >= 0.0,
+            "finite and >= 0",
+        )?;
+        check_param(
+            "drag3_ns3_m3",
+            self.drag3_ns3_m3,
+            self.drag3_ns3_m3 >= 0.0,
+            "finite and >= 0",
+        )?;
         check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
         Ok(())
     }

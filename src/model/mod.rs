@@ -60,7 +60,11 @@ pub struct ObserverTerms {
 
 /// Computes [`ObserverTerms`] from the vector fields, by the dot products of the paper's
 /// observer (not through the identities `l·f = p0·L_f^ρ h` etc., which tests check).
-pub fn observer_terms<M: ControlAffineModel + ?Sized>(model: &M, p0: f64, x: &[f64]) -> ObserverTerms {
+pub fn observer_terms<M: ControlAffineModel + ?Sized>(
+    model: &M,
+    p0: f64,
+    x: &[f64],
+) -> ObserverTerms {
     let n = model.state_dim();
     let mut grad = [0.0; MAX_STATE];
     let mut v = [0.0; MAX_STATE];
@@ -100,6 +104,10 @@ pub(crate) fn check_param(
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err(ModelError::Parameter { name, value, allowed })
+        Err(ModelError::Parameter {
+            name,
+            value,
+            allowed,
+        })
     }
 }

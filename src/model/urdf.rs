@@ -191,16 +191,34 @@ pub enum UrdfError {
     },
 }
 
-const ROBOT_CHILDREN: &[&str] = &["link", "joint", "material", "transmission", "gazebo", "ngpc_testbed"];
+const ROBOT_CHILDREN: &[&str] = &[
+    "link",
+    "joint",
+    "material",
+    "transmission",
+    "gazebo",
+    "ngpc_testbed",
+];
 const LINK_CHILDREN: &[&str] = &["inertial", "visual", "collision"];
-const JOINT_CHILDREN: &[&str] =
-    &["origin", "parent", "child", "axis", "limit", "dynamics", "calibration", "mimic", "safety_controller"];
+const JOINT_CHILDREN: &[&str] = &[
+    "origin",
+    "parent",
+    "child",
+    "axis",
+    "limit",
+    "dynamics",
+    "calibration",
+    "mimic",
+    "safety_controller",
+];
 const EXT_CHILDREN: &[&str] = &["cubic_spring", "coulomb_friction", "actuator"];
 
 /// Reads and validates `path`, taking the only prismatic joint, or the one named `joint`.
 pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| UrdfError::Io { file: path.to_owned(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| UrdfError::Io {
+        file: path.to_owned(),
+        reason: e.to_string(),
+    })?;
     parse_slider(&text, path, joint)
 }
 
@@ -208,63 +226,109 @@ pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfE
 pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
     let file_buf = file.to_owned();
     let extension = check_xml(text, file)?;
-    let robot =
-        urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse { file: file_buf.clone(), reason: e.to_string() })?;
-    let invalid = |element: String, problem: String| UrdfError::Invalid { file: file_buf.clone(), element, problem };
+    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse {
+        file: file_buf.clone(),
+        reason: e.to_string(),
+    })?;
+    let invalid = |element: String, problem: String| UrdfError::Invalid {
+        file: file_buf.clone(),
+        element,
+        problem,
+    };
 
     let mut names = HashSet::new();
     for l in &robot.links {
         if !names.insert(l.name.as_str()) {
-            return Err(invalid(format!("<link name=\"{}\">", l.name), "link names must be unique".into()));
+            return Err(invalid(
+                format!("<link name=\"{}\">", l.name),
+                "link names must be unique".into(),
+            ));
         }
     }
     let mut jnames = HashSet::new();
     for j in &robot.joints {
         if !jnames.insert(j.name.as_str()) {
-            return Err(invalid(format!("<joint name=\"{}\">", j.name), "joint names must be unique".into()));
+            return Err(invalid(
+                format!("<joint name=\"{}\">", j.name),
+                "joint names must be unique".into(),
+            ));
         }
         for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
             if !names.contains(link.as_str()) {
                 return Err(invalid(
                     format!("<joint name=\"{}\">/<{role}>", j.name),
-                    format!("link `{link}` does not exist (links: {})", robot.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", ")),
+                    format!(
+                        "link `{link}` does not exist (links: {})",
+                        robot
+                            .links
+                            .iter()
+                            .map(|l| l.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
                 ));
             }
         }
     }
-    let prismatic: Vec<&urdf_rs::Joint> =
-        robot.joints.iter().filter(|j| j.joint_type == urdf_rs::JointType::Prismatic).collect();
-    let j = match joint {
-        Some(name) => {
-            let j = robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
-                invalid(
-                    format!("<joint name=\"{name}\">"),
-                    format!(
-                        "no such joint (joints: {})",
-                        robot.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                )
-            })?;
-            if j.joint_type != urdf_rs::JointType::Prismatic {
-                return Err(invalid(format!("<joint name=\"{name}\">"), format!("type is {:?}; the slider needs type=\"prismatic\"", j.joint_type)));
+    let prismatic: Vec<&urdf_rs::Joint> = robot
+        .joints
+        .iter()
+        .filter(|j| j.joint_type == urdf_rs::JointType::Prismatic)
+        .collect();
+    let j =
+        match joint {
+            Some(name) => {
+                let j = robot
+                    .joints
+                    .iter()
+                    .find(|j| j.name == name)
+                    .ok_or_else(|| {
+                        invalid(
+                            format!("<joint name=\"{name}\">"),
+                            format!(
+                                "no such joint (joints: {})",
+                                robot
+                                    .joints
+                                    .iter()
+                                    .map(|j| j.name.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        )
+                    })?;
+                if j.joint_type != urdf_rs::JointType::Prismatic {
+                    return Err(invalid(
+                        format!("<joint name=\"{name}\">"),
+                        format!(
+                            "type is {:?}; the slider needs type=\"prismatic\"",
+                            j.joint_type
+                        ),
+                    ));
+                }
+                j
             }
-            j
-        }
-        None => match prismatic.as_slice() {
-            [j] => *j,
-            [] => return Err(invalid("<robot>".into(), "no prismatic joint: the slider needs exactly one <joint type=\"prismatic\">".into())),
-            many => {
-                return Err(invalid(
+            None => match prismatic.as_slice() {
+                [j] => *j,
+                [] => return Err(invalid(
                     "<robot>".into(),
-                    format!(
-                        "{} prismatic joints ({}): name the one to use",
-                        many.len(),
-                        many.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                ));
-            }
-        },
-    };
+                    "no prismatic joint: the slider needs exactly one <joint type=\"prismatic\">"
+                        .into(),
+                )),
+                many => {
+                    return Err(invalid(
+                        "<robot>".into(),
+                        format!(
+                            "{} prismatic joints ({}): name the one to use",
+                            many.len(),
+                            many.iter()
+                                .map(|j| j.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    ));
+                }
+            },
+        };
     let jel = format!("<joint name=\"{}\">", j.name);
     if let Some((name, tag, line)) = extension.ext_joints.iter().find(|(n, _, _)| *n != j.name) {
         return Err(invalid(
@@ -273,16 +337,33 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
         ));
     }
     if robot.joints.iter().any(|o| o.child.link == j.parent.link) {
-        return Err(invalid(jel, format!("parent link `{}` must be the fixed base (the child of no joint)", j.parent.link)));
+        return Err(invalid(
+            jel,
+            format!(
+                "parent link `{}` must be the fixed base (the child of no joint)",
+                j.parent.link
+            ),
+        ));
     }
-    let base = robot.links.iter().find(|l| l.name == j.parent.link).expect("checked above");
-    let slider = robot.links.iter().find(|l| l.name == j.child.link).expect("checked above");
+    let base = robot
+        .links
+        .iter()
+        .find(|l| l.name == j.parent.link)
+        .expect("checked above");
+    let slider = robot
+        .links
+        .iter()
+        .find(|l| l.name == j.child.link)
+        .expect("checked above");
 
     // Axis: non-zero and finite, normalised.
     let a = j.axis.xyz.0;
     let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     if !(norm.is_finite() && norm > 1e-9) {
-        return Err(invalid(format!("{jel}/<axis>"), format!("xyz = {a:?} must be a finite non-zero vector")));
+        return Err(invalid(
+            format!("{jel}/<axis>"),
+            format!("xyz = {a:?} must be a finite non-zero vector"),
+        ));
     }
     let axis = a.map(|v| v / norm);
     let joint_origin = pose(&j.origin);
@@ -292,7 +373,9 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
     if axis_base[2].abs() > 1e-9 {
         return Err(invalid(
             format!("{jel}/<axis>"),
-            format!("the slide axis in the base frame is {axis_base:?}; it must be horizontal (z = 0) so the contact carries the weight"),
+            format!(
+                "the slide axis in the base frame is {axis_base:?}; it must be horizontal (z = 0) so the contact carries the weight"
+            ),
         ));
     }
 
@@ -300,26 +383,53 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
     let lim = &j.limit;
     let has_limit = extension.joints_with_limit.contains(&j.name);
     if !has_limit {
-        return Err(invalid(jel, "has no <limit lower upper effort velocity>: a prismatic slider needs one".into()));
+        return Err(invalid(
+            jel,
+            "has no <limit lower upper effort velocity>: a prismatic slider needs one".into(),
+        ));
     }
     if !(lim.lower.is_finite() && lim.upper.is_finite()) {
-        return Err(invalid(format!("{jel}/<limit>"), format!("lower = {} and upper = {} must be finite (m)", lim.lower, lim.upper)));
+        return Err(invalid(
+            format!("{jel}/<limit>"),
+            format!(
+                "lower = {} and upper = {} must be finite (m)",
+                lim.lower, lim.upper
+            ),
+        ));
     }
     if lim.lower > lim.upper {
-        return Err(invalid(format!("{jel}/<limit>"), format!("lower = {} m is above upper = {} m", lim.lower, lim.upper)));
+        return Err(invalid(
+            format!("{jel}/<limit>"),
+            format!("lower = {} m is above upper = {} m", lim.lower, lim.upper),
+        ));
     }
     if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
-        return Err(invalid(format!("{jel}/<limit>"), format!("the range [{}, {}] m must contain the joint origin 0", lim.lower, lim.upper)));
+        return Err(invalid(
+            format!("{jel}/<limit>"),
+            format!(
+                "the range [{}, {}] m must contain the joint origin 0",
+                lim.lower, lim.upper
+            ),
+        ));
     }
     if !(lim.effort.is_finite() && lim.effort > 0.0) {
-        return Err(invalid(format!("{jel}/<limit>"), format!("effort = {} N must be finite and > 0", lim.effort)));
+        return Err(invalid(
+            format!("{jel}/<limit>"),
+            format!("effort = {} N must be finite and > 0", lim.effort),
+        ));
     }
     if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
-        return Err(invalid(format!("{jel}/<limit>"), format!("velocity = {} m/s must be finite and >= 0", lim.velocity)));
+        return Err(invalid(
+            format!("{jel}/<limit>"),
+            format!("velocity = {} m/s must be finite and >= 0", lim.velocity),
+        ));
     }
     let damping = j.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0);
     if !(damping.is_finite() && damping >= 0.0) {
-        return Err(invalid(format!("{jel}/<dynamics>"), format!("damping = {damping} N*s/m must be finite and >= 0")));
+        return Err(invalid(
+            format!("{jel}/<dynamics>"),
+            format!("damping = {damping} N*s/m must be finite and >= 0"),
+        ));
     }
 
     // The slider's inertia.
@@ -328,13 +438,18 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
     if !(mass.is_finite() && mass > 0.0) {
         return Err(invalid(
             format!("{lel}/<inertial>/<mass>"),
-            format!("value = {mass} kg must be finite and > 0 (a link without <inertial> has mass 0)"),
+            format!(
+                "value = {mass} kg must be finite and > 0 (a link without <inertial> has mass 0)"
+            ),
         ));
     }
     let i = &slider.inertial.inertia;
     let inertia = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
     if inertia.iter().any(|v| !v.is_finite()) || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
-        return Err(invalid(format!("{lel}/<inertial>/<inertia>"), format!("{inertia:?} must be finite with ixx, iyy, izz >= 0")));
+        return Err(invalid(
+            format!("{lel}/<inertial>/<inertia>"),
+            format!("{inertia:?} must be finite with ixx, iyy, izz >= 0"),
+        ));
     }
     let com = pose(&slider.inertial.origin);
     finite_pose(&com).map_err(|p| invalid(format!("{lel}/<inertial>/<origin>"), p))?;
@@ -365,31 +480,48 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
 }
 
 fn pose(p: &urdf_rs::Pose) -> PoseSpec {
-    PoseSpec { xyz: p.xyz.0, rpy: p.rpy.0 }
+    PoseSpec {
+        xyz: p.xyz.0,
+        rpy: p.rpy.0,
+    }
 }
 
 fn finite_pose(p: &PoseSpec) -> Result<(), String> {
     if p.xyz.iter().chain(&p.rpy).all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(format!("xyz = {:?}, rpy = {:?} must be finite", p.xyz, p.rpy))
+        Err(format!(
+            "xyz = {:?}, rpy = {:?} must be finite",
+            p.xyz, p.rpy
+        ))
     }
 }
 
 fn one_box(link: &urdf_rs::Link, file: &Path) -> Result<BoxSpec, UrdfError> {
     let el = format!("<link name=\"{}\">/<collision>", link.name);
-    let invalid = |problem: String| UrdfError::Invalid { file: file.to_owned(), element: el.clone(), problem };
+    let invalid = |problem: String| UrdfError::Invalid {
+        file: file.to_owned(),
+        element: el.clone(),
+        problem,
+    };
     match link.collision.as_slice() {
-        [] => Err(invalid("missing: the slider and its base each need one <collision> with a <box>".into())),
+        [] => Err(invalid(
+            "missing: the slider and its base each need one <collision> with a <box>".into(),
+        )),
         [c] => match &c.geometry {
             urdf_rs::Geometry::Box { size } => {
                 let size = size.0;
                 if size.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-                    return Err(invalid(format!("<box size> = {size:?}: every edge must be finite and > 0 m")));
+                    return Err(invalid(format!(
+                        "<box size> = {size:?}: every edge must be finite and > 0 m"
+                    )));
                 }
                 let origin = pose(&c.origin);
                 finite_pose(&origin).map_err(invalid)?;
-                Ok(BoxSpec { size_m: size, origin })
+                Ok(BoxSpec {
+                    size_m: size,
+                    origin,
+                })
             }
             other => Err(invalid(format!(
                 "geometry {} is not supported: the contact model needs a <box>",
@@ -402,7 +534,10 @@ fn one_box(link: &urdf_rs::Link, file: &Path) -> Result<BoxSpec, UrdfError> {
                 }
             ))),
         },
-        many => Err(invalid(format!("{} collisions; exactly one <box> is supported", many.len()))),
+        many => Err(invalid(format!(
+            "{} collisions; exactly one <box> is supported",
+            many.len()
+        ))),
     }
 }
 
@@ -415,7 +550,10 @@ struct XmlFacts {
 
 /// The second pass: element names, `<limit>` presence, and the extension element.
 fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| UrdfError::Xml { file: file.to_owned(), reason: e.to_string() })?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| UrdfError::Xml {
+        file: file.to_owned(),
+        reason: e.to_string(),
+    })?;
     let root = doc.root_element();
     let line = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row;
     let unknown = |n: roxmltree::Node, parent: &str, allowed: &[&str]| UrdfError::UnknownElement {
@@ -423,7 +561,11 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
         line: line(n),
         element: n.tag_name().name().to_owned(),
         parent: parent.to_owned(),
-        allowed: allowed.iter().map(|a| format!("<{a}>")).collect::<Vec<_>>().join(", "),
+        allowed: allowed
+            .iter()
+            .map(|a| format!("<{a}>"))
+            .collect::<Vec<_>>()
+            .join(", "),
     };
     if root.tag_name().name() != "robot" {
         return Err(UrdfError::Invalid {
@@ -432,7 +574,11 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
             problem: "the root element must be <robot>".into(),
         });
     }
-    let mut facts = XmlFacts { values: SliderExtension::default(), joints_with_limit: HashSet::new(), ext_joints: Vec::new() };
+    let mut facts = XmlFacts {
+        values: SliderExtension::default(),
+        joints_with_limit: HashSet::new(),
+        ext_joints: Vec::new(),
+    };
     let mut seen_ext = false;
     for n in root.children().filter(|n| n.is_element()) {
         let name = n.tag_name().name();
@@ -451,7 +597,9 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
                     }
                 }
                 if n.children().any(|c| c.has_tag_name("limit")) {
-                    facts.joints_with_limit.insert(n.attribute("name").unwrap_or_default().to_owned());
+                    facts
+                        .joints_with_limit
+                        .insert(n.attribute("name").unwrap_or_default().to_owned());
                 }
             }
             "ngpc_testbed" => {
@@ -500,31 +648,40 @@ fn read_extension<'a>(
             }
         }
         if let Some(jn) = c.attribute("joint") {
-            facts.ext_joints.push((jn.to_owned(), tag.to_owned(), line(c)));
+            facts
+                .ext_joints
+                .push((jn.to_owned(), tag.to_owned(), line(c)));
         }
-        let num = |attr: &str, check: fn(f64) -> bool, what: &str| -> Result<Option<f64>, UrdfError> {
-            let Some(s) = c.attribute(attr) else { return Ok(None) };
-            let v: f64 = s.trim().parse().map_err(|_| UrdfError::Invalid {
-                file: file.to_owned(),
-                element: format!("<ngpc_testbed>/<{tag}> (line {})", line(c)),
-                problem: format!("{attr} = \"{s}\" is not a number"),
-            })?;
-            if !(v.is_finite() && check(v)) {
-                return Err(UrdfError::Invalid {
+        let num =
+            |attr: &str, check: fn(f64) -> bool, what: &str| -> Result<Option<f64>, UrdfError> {
+                let Some(s) = c.attribute(attr) else {
+                    return Ok(None);
+                };
+                let v: f64 = s.trim().parse().map_err(|_| UrdfError::Invalid {
                     file: file.to_owned(),
                     element: format!("<ngpc_testbed>/<{tag}> (line {})", line(c)),
-                    problem: format!("{attr} = {v} must be {what}"),
-                });
-            }
-            Ok(Some(v))
-        };
+                    problem: format!("{attr} = \"{s}\" is not a number"),
+                })?;
+                if !(v.is_finite() && check(v)) {
+                    return Err(UrdfError::Invalid {
+                        file: file.to_owned(),
+                        element: format!("<ngpc_testbed>/<{tag}> (line {})", line(c)),
+                        problem: format!("{attr} = {v} must be {what}"),
+                    });
+                }
+                Ok(Some(v))
+            };
         match tag {
             "cubic_spring" => {
                 out.f1_n_m = num("f1", |v| v >= 0.0, "finite and >= 0 (N/m)")?;
                 out.f3_n_m3 = num("f3", |v| v >= 0.0, "finite and >= 0 (N/m^3)")?;
             }
-            "coulomb_friction" => out.coulomb_n = num("level", |v| v >= 0.0, "finite and >= 0 (N)")?,
-            "actuator" => out.kt_n_per_u = num("kt", |v| v != 0.0, "finite and non-zero (N per unit of u)")?,
+            "coulomb_friction" => {
+                out.coulomb_n = num("level", |v| v >= 0.0, "finite and >= 0 (N)")?
+            }
+            "actuator" => {
+                out.kt_n_per_u = num("kt", |v| v != 0.0, "finite and non-zero (N per unit of u)")?
+            }
             _ => unreachable!(),
         }
     }

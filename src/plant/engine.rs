@@ -191,17 +191,25 @@ impl EnginePlant {
         ip.num_solver_iterations = cfg.solver_iterations.max(1);
         ip.num_internal_pgs_iterations = cfg.solver.pgs_iterations.max(1);
         ip.num_internal_stabilization_iterations = cfg.solver.stabilization_iterations;
-        ip.static_contact_softness = SpringCoefficients::new(cfg.solver.static_contact_hz, cfg.solver.static_contact_damping);
+        ip.static_contact_softness = SpringCoefficients::new(
+            cfg.solver.static_contact_hz,
+            cfg.solver.static_contact_damping,
+        );
         ip.warmstart_joints = cfg.solver.warmstart_joints;
         ip.contact_recycling = cfg.solver.contact_recycling;
-        ip.normalized_contact_recycle_distance = cfg.solver.contact_recycle_distance_m / ip.length_unit;
+        ip.normalized_contact_recycle_distance =
+            cfg.solver.contact_recycle_distance_m / ip.length_unit;
         ip.contact_clustering = cfg.solver.contact_clustering;
         ip.friction_in_bias_pass = cfg.solver.friction_in_bias_pass;
         if cfg.solver.coulomb_friction_model {
             ip.friction_model = FrictionModel::Coulomb;
         }
 
-        let mu = if cfg.coulomb_n > 0.0 { cfg.coulomb_n / (spec.mass_kg * GRAVITY_M_S2) } else { 0.0 };
+        let mu = if cfg.coulomb_n > 0.0 {
+            cfg.coulomb_n / (spec.mass_kg * GRAVITY_M_S2)
+        } else {
+            0.0
+        };
         let joint_pose = pose_of(&spec.joint_origin);
         // Joint frame rotation: local x = the URDF axis, local z = up (made orthogonal).
         let axis_j = to_vec(spec.axis);
@@ -234,7 +242,11 @@ impl EnginePlant {
             RigidBodyBuilder::dynamic()
                 .pose(Pose::from_parts(start, joint_pose.rotation))
                 .linvel(axis_w * cfg.initial_velocity_m_s)
-                .additional_mass_properties(MassProperties::with_inertia_matrix(to_vec(spec.com_m), spec.mass_kg, inertia))
+                .additional_mass_properties(MassProperties::with_inertia_matrix(
+                    to_vec(spec.com_m),
+                    spec.mass_kg,
+                    inertia,
+                ))
                 .can_sleep(false),
         );
         let s = &spec.slider_box;
@@ -248,7 +260,10 @@ impl EnginePlant {
             Some(slider),
         );
         let joint = GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::ANG_AXES)
-            .local_frame1(Pose::from_parts(joint_pose.translation, joint_pose.rotation * frame_rot))
+            .local_frame1(Pose::from_parts(
+                joint_pose.translation,
+                joint_pose.rotation * frame_rot,
+            ))
             .local_frame2(Pose::from_parts(Vector::ZERO, frame_rot))
             .limits(JointAxis::LinX, [spec.lower_m, spec.upper_m])
             .contacts_enabled(true)
@@ -310,15 +325,27 @@ impl EnginePlant {
     /// axis, normal along up)` in N. The normal impulses are accumulated over the solver's
     /// substeps; the friction impulse of the last substep is divided by the substep length.
     fn contact_forces(&self) -> (f64, f64) {
-        let Some(pair) = self.world.narrow_phase.contact_pair(self.rail_collider, self.slider_collider) else {
+        let Some(pair) = self
+            .world
+            .narrow_phase
+            .contact_pair(self.rail_collider, self.slider_collider)
+        else {
             return (0.0, 0.0);
         };
         // The normal impulse pushes collider2 along the manifold normal (from 1 to 2); the
         // friction impulse (one per manifold, world-space, last substep) is the one applied
         // to collider1.
-        let sign = if pair.collider2 == self.slider_collider { 1.0 } else { -1.0 };
+        let sign = if pair.collider2 == self.slider_collider {
+            1.0
+        } else {
+            -1.0
+        };
         let h = self.cfg.step_s;
-        let substeps = self.world.integration_parameters.num_solver_iterations.max(1) as f64;
+        let substeps = self
+            .world
+            .integration_parameters
+            .num_solver_iterations
+            .max(1) as f64;
         let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
         for m in pair.solver_manifolds() {
             let mut n = 0.0;
@@ -377,7 +404,12 @@ impl Plant for EnginePlant {
             actuator_force_n: self.force_n,
             friction_force_n: friction,
             normal_force_n: normal,
-            lumped_disturbance_n: self.cfg.nominal.lumped_disturbance_n(m.position_m, m.velocity_m_s, a, self.u),
+            lumped_disturbance_n: self.cfg.nominal.lumped_disturbance_n(
+                m.position_m,
+                m.velocity_m_s,
+                a,
+                self.u,
+            ),
         };
     }
     fn truth(&self) -> Truth {

@@ -63,6 +63,10 @@ pub(crate) struct Aug {
 pub(crate) trait Drive {
     /// `(actuator force in N, applied u, dξ/dt)` at time `t` and state `s`.
     fn eval(&mut self, t: f64, s: &Aug) -> (f64, f64, f64);
+    /// Whether ξ moves at all (a held force has no ξ to integrate).
+    fn moves_state(&self) -> bool {
+        true
+    }
 }
 
 /// A constant held force (the sampled loop).
@@ -76,6 +80,10 @@ impl Drive for Held {
     fn eval(&mut self, _t: f64, _s: &Aug) -> (f64, f64, f64) {
         (self.force_n, self.u, 0.0)
     }
+    #[inline]
+    fn moves_state(&self) -> bool {
+        false
+    }
 }
 
 /// The Duffing plant integrated by RK4.
@@ -87,14 +95,27 @@ pub struct ModelPlant {
     steps: u64,
     u: f64,
     force_n: f64,
-    truth: Truth,
+    /// The last step's start state, actuator force and applied u.
+    last: (Aug, f64, f64),
 }
 
 impl ModelPlant {
     /// Builds the plant (the configuration is validated by the caller, e.g. the scenario).
     pub fn new(cfg: ModelPlantConfig) -> Self {
-        let s = Aug { x: cfg.initial_position_m, v: cfg.initial_velocity_m_s, xi: 0.0 };
-        Self { cfg, s, t: 0.0, steps: 0, u: 0.0, force_n: 0.0, truth: Truth { normal_force_n: f64::NAN, ..Truth::default() } }
+        let s = Aug {
+            x: cfg.initial_position_m,
+            v: cfg.initial_velocity_m_s,
+            xi: 0.0,
+        };
+        Self {
+            cfg,
+            s,
+            t: 0.0,
+            steps: 0,
+            u: 0.0,
+            force_n: 0.0,
+            last: (s, 0.0, 0.0),
+        }
     }
 
     /// The configuration.
@@ -130,12 +151,20 @@ impl ModelPlant {
     #[inline]
     fn deriv<D: Drive>(&self, drive: &mut D, t: f64, s: &Aug, friction: f64) -> Aug {
         let (f, _, dxi) = drive.eval(t, s);
-        Aug { x: s.v, v: (self.applied_force(s, f) + friction) / self.cfg.params.mass_kg, xi: dxi }
+        Aug {
+            x: s.v,
+            v: (self.applied_force(s, f) + friction) / self.cfg.params.mass_kg,
+            xi: dxi,
+        }
     }
 
     #[inline]
     fn rk4<D: Drive>(&self, drive: &mut D, t: f64, s: &Aug, h: f64, friction: f64) -> Aug {
-        let add = |a: &Aug, k: &Aug, c: f64| Aug { x: a.x + c * k.x, v: a.v + c * k.v, xi: a.xi + c * k.xi };
+        let add = |a: &Aug, k: &Aug, c: f64| Aug {
+            x: a.x + c * k.x,
+            v: a.v + c * k.v,
+            xi: a.xi + c * k.xi,
+        };
         let k1 = self.deriv(drive, t, s, friction);
         let k2 = self.deriv(drive, t + 0.5 * h, &add(s, &k1, 0.5 * h), friction);
         let k3 = self.deriv(drive, t + 0.5 * h, &add(s, &k2, 0.5 * h), friction);
@@ -154,33 +183,21 @@ impl ModelPlant {
         let k2 = rate(drive, t + 0.5 * h, s.xi + 0.5 * h * k1);
         let k3 = rate(drive, t + 0.5 * h, s.xi + 0.5 * h * k2);
         let k4 = rate(drive, t + h, s.xi + h * k3);
-        Aug { xi: s.xi + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), ..*s }
+        Aug {
+            xi: s.xi + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4),
+            ..*s
+        }
     }
 
     /// Advances one step of length `step_s` under `drive`, applying the stick/slip rule.
+    #[inline]
     pub(crate) fn advance<D: Drive>(&mut self, drive: &mut D) {
         let h = self.cfg.step_s;
         let b0 = self.cfg.coulomb_n;
-        let m = self.cfg.params.mass_kg;
         let start = self.s;
+        // The truths of this step are derived from its start on demand (`Plant::truth`).
         let (f0, u0, _) = drive.eval(self.t, &start);
-        // Truth at the step start (the model plant knows its exact acceleration).
-        let mut friction0 = 0.0;
-        if b0 > 0.0 {
-            friction0 = if start.v != 0.0 {
-                -b0 * start.v.signum()
-            } else {
-                let f = self.applied_force(&start, f0);
-                if f.abs() <= b0 { -f } else { -b0 * f.signum() }
-            };
-        }
-        let a0 = (self.applied_force(&start, f0) + friction0) / m;
-        self.truth = Truth {
-            actuator_force_n: f0,
-            friction_force_n: friction0,
-            normal_force_n: f64::NAN,
-            lumped_disturbance_n: self.cfg.nominal.lumped_disturbance_n(start.x, start.v, a0, u0),
-        };
+        self.last = (start, f0, u0);
 
         let mut t = self.t;
         let mut s = start;
@@ -199,7 +216,9 @@ impl ModelPlant {
                     let (f, _, _) = drive.eval(t, &s);
                     let net = self.applied_force(&s, f);
                     if net.abs() <= b0 {
-                        s = self.rk4_stuck(drive, t, &s, remaining);
+                        if drive.moves_state() {
+                            s = self.rk4_stuck(drive, t, &s, remaining);
+                        }
                         s.v = 0.0;
                         break;
                     }
@@ -244,20 +263,49 @@ impl Plant for ModelPlant {
     fn time_s(&self) -> f64 {
         self.t
     }
+    #[inline]
     fn measure(&self) -> Measurement {
-        Measurement { position_m: self.s.x, velocity_m_s: self.s.v }
+        Measurement {
+            position_m: self.s.x,
+            velocity_m_s: self.s.v,
+        }
     }
+    #[inline]
     fn command(&mut self, u: f64) -> f64 {
         let (f, applied) = self.actuate(u);
         self.force_n = f;
         self.u = applied;
         applied
     }
+    #[inline]
     fn step(&mut self) {
-        let mut held = Held { force_n: self.force_n, u: self.u };
+        let mut held = Held {
+            force_n: self.force_n,
+            u: self.u,
+        };
         self.advance(&mut held);
     }
+    /// The truths at the start of the last step (the model plant knows its exact acceleration).
     fn truth(&self) -> Truth {
-        self.truth
+        let (start, f0, u0) = self.last;
+        let b0 = self.cfg.coulomb_n;
+        let friction = if b0 <= 0.0 {
+            0.0
+        } else if start.v != 0.0 {
+            -b0 * start.v.signum()
+        } else {
+            let f = self.applied_force(&start, f0);
+            if f.abs() <= b0 { -f } else { -b0 * f.signum() }
+        };
+        let a0 = (self.applied_force(&start, f0) + friction) / self.cfg.params.mass_kg;
+        Truth {
+            actuator_force_n: f0,
+            friction_force_n: friction,
+            normal_force_n: f64::NAN,
+            lumped_disturbance_n: self
+                .cfg
+                .nominal
+                .lumped_disturbance_n(start.x, start.v, a0, u0),
+        }
     }
 }

@@ -1,7 +1,9 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use ngpc_testbed::control::{Controller, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive, Start};
+use ngpc_testbed::control::{
+    Controller, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive, Start,
+};
 use ngpc_testbed::model::{DuffingModel, DuffingParams};
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig};
 use ngpc_testbed::reference::Reference;
@@ -22,11 +24,25 @@ pub fn ngpc() -> Box<dyn Controller> {
 }
 
 pub fn observer(start: Start) -> Box<dyn Controller> {
-    Box::new(Ngpc::new(nominal(), gains(), DisturbanceMode::Observer { p0: P0, start }).unwrap())
+    Box::new(
+        Ngpc::new(
+            nominal(),
+            gains(),
+            DisturbanceMode::Observer { p0: P0, start },
+        )
+        .unwrap(),
+    )
 }
 
 pub fn integral(start: Start) -> Box<dyn Controller> {
-    Box::new(Ngpc::new(nominal(), gains(), DisturbanceMode::Integral { p0: P0, start }).unwrap())
+    Box::new(
+        Ngpc::new(
+            nominal(),
+            gains(),
+            DisturbanceMode::Integral { p0: P0, start },
+        )
+        .unwrap(),
+    )
 }
 
 pub fn pid_predictive(start: Start) -> Box<dyn Controller> {
@@ -34,20 +50,43 @@ pub fn pid_predictive(start: Start) -> Box<dyn Controller> {
 }
 
 pub fn pid() -> Box<dyn Controller> {
-    Box::new(LinearPid::new(PidGains::pole_matched(&DuffingParams::PAPER, &gains(), P0).unwrap()).unwrap())
+    Box::new(
+        LinearPid::new(PidGains::pole_matched(&DuffingParams::PAPER, &gains(), P0).unwrap())
+            .unwrap(),
+    )
 }
 
 pub fn model_plant(params: DuffingParams, step_s: f64) -> ModelPlant {
     ModelPlant::new(ModelPlantConfig::new(params, step_s))
 }
 
-pub fn sampled(plant: &mut ModelPlant, c: Box<dyn Controller>, period_steps: u32, duration_s: f64) -> Trace {
-    let cfg = LoopConfig { period_steps, duration_s, mode: LoopMode::Sampled };
+pub fn sampled(
+    plant: &mut ModelPlant,
+    c: Box<dyn Controller>,
+    period_steps: u32,
+    duration_s: f64,
+) -> Trace {
+    let cfg = LoopConfig {
+        period_steps,
+        duration_s,
+        mode: LoopMode::Sampled,
+        keep_trace: true,
+    };
     run_sampled(plant, c, &Reference::step(0.01), &cfg).unwrap()
 }
 
-pub fn continuous(plant: &mut ModelPlant, c: &dyn Controller, period_steps: u32, duration_s: f64) -> Trace {
-    let cfg = LoopConfig { period_steps, duration_s, mode: LoopMode::Continuous };
+pub fn continuous(
+    plant: &mut ModelPlant,
+    c: &dyn Controller,
+    period_steps: u32,
+    duration_s: f64,
+) -> Trace {
+    let cfg = LoopConfig {
+        period_steps,
+        duration_s,
+        mode: LoopMode::Continuous,
+        keep_trace: true,
+    };
     run_continuous(plant, c, &Reference::step(0.01), &cfg).unwrap()
 }
 
@@ -63,7 +102,8 @@ pub fn analytic_error(k0: f64, k1: f64, e0: f64, t: f64) -> f64 {
 /// the static balance `m_n·k0·(r − x) + f1_n·x + f3_n·x³ = f1·x + f3·x³`, solved by bisection.
 pub fn ngpc_static_position(nom: &DuffingParams, true_p: &DuffingParams, k0: f64, r: f64) -> f64 {
     let f = |x: f64| {
-        nom.mass_kg * k0 * (r - x) + nom.spring_force_n(x) - true_p.spring_force_n(x) * nom.kt_n_per_u / true_p.kt_n_per_u
+        nom.mass_kg * k0 * (r - x) + nom.spring_force_n(x)
+            - true_p.spring_force_n(x) * nom.kt_n_per_u / true_p.kt_n_per_u
     };
     let (mut lo, mut hi) = (0.0, r);
     assert!(f(lo) > 0.0 && f(hi) < 0.0);
