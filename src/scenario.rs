@@ -62,7 +62,7 @@ pub enum ScenarioError {
         /// Scenario file.
         file: PathBuf,
         /// The URDF's own error.
-        source: UrdfError,
+        source: Box<UrdfError>,
     },
 }
 
@@ -366,7 +366,7 @@ impl Scenario {
         let slider =
             load_slider(&urdf_path, p.joint.as_deref()).map_err(|source| ScenarioError::Urdf {
                 file: path.to_owned(),
-                source,
+                source: Box::new(source),
             })?;
         let ext = slider.extension;
         let nonneg = |x: f64| x >= 0.0;

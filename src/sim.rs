@@ -317,7 +317,7 @@ fn ticks(step_s: f64, cfg: &LoopConfig) -> Result<(f64, usize), RunError> {
     }
     let period = step_s * cfg.period_steps as f64;
     let n = (cfg.duration_s / period).round();
-    if n < 1.0 || n > 1e9 {
+    if !(1.0..=1e9).contains(&n) {
         return Err(RunError::Timing(format!(
             "duration {} s at a control period of {period} s gives {n} ticks (allowed 1..=1e9)",
             cfg.duration_s
@@ -477,7 +477,7 @@ pub fn run_sampled_streamed<P: Plant + ?Sized>(
             }
         }
     }
-    if let Some(s) = sink.as_deref_mut()
+    if let Some(s) = sink
         && trace.len() > sent
     {
         s.rows(&trace, sent..trace.len());

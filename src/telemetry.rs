@@ -342,7 +342,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
     }
     let every = ((0.01 / rows.period_s).round() as usize).max(1);
     let picked: Vec<usize> = (0..t.len())
-        .filter(|k| (rows.first_tick + k) % every == 0)
+        .filter(|k| (rows.first_tick + k).is_multiple_of(every))
         .collect();
     if picked.is_empty() {
         return Ok(());

@@ -2,6 +2,8 @@
 //! values, closed forms, the normal equations of the cost (55) solved exactly in a separate
 //! formulation, and a numerical least-squares minimisation of (55).
 
+#![allow(clippy::needless_range_loop)] // matrix code reads best with indices
+
 use nalgebra::{DMatrix, DVector};
 use ngpc_testbed::control::gains::{GainError, Gains, exact_gains, routh_hurwitz};
 use num_bigint::BigInt;

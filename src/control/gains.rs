@@ -198,13 +198,12 @@ pub fn exact_z(rho: usize, order: usize) -> Result<Vec<BigRational>, GainError> 
                 continue;
             }
             let f = a[row][col].clone();
-            for j in 0..n {
-                let t = &a[col][j] * &f;
-                a[row][j] -= t;
+            let (pivot_a, pivot_b) = (a[col].clone(), b[col].clone());
+            for (v, p) in a[row].iter_mut().zip(&pivot_a) {
+                *v -= p * &f;
             }
-            for j in 0..rho {
-                let t = &b[col][j] * &f;
-                b[row][j] -= t;
+            for (v, p) in b[row].iter_mut().zip(&pivot_b) {
+                *v -= p * &f;
             }
         }
     }
