@@ -41,26 +41,9 @@ pub struct Summary {
     pub steps: u64,
     /// Simulated time in s.
     pub sim_time_s: f64,
-    /// Final position in m.
-    pub final_position_m: f64,
-    /// Final error in m.
-    pub final_error_m: f64,
-    /// Mean |e| over the last 10 % of the run, in m.
-    pub steady_state_error_m: f64,
-    /// Peak position in m.
-    pub peak_position_m: f64,
-    /// Overshoot in % of the step.
-    pub overshoot_pct: Option<f64>,
-    /// 2 % settling time in s (null if it never settles).
-    pub settling_time_s: Option<f64>,
-    /// ∫|e| dt.
-    pub iae: f64,
-    /// ∫e² dt.
-    pub ise: f64,
-    /// max |u|.
-    pub max_abs_u_n: f64,
-    /// Final disturbance estimate in N (null where the controller has none).
-    pub final_disturbance_estimate_n: Option<f64>,
+    /// The metrics (`final_position_m`, `steady_state_error_m`, …; flattened into the object).
+    #[serde(flatten)]
+    pub metrics: Metrics,
     /// The engine's true lumped disturbance at the end, in N (null on the model plant).
     pub final_true_disturbance_n: Option<f64>,
     /// Wall-clock time of the run in s.
@@ -70,7 +53,6 @@ pub struct Summary {
 impl RunResult {
     /// The summary row.
     pub fn summary(&self, scenario: &str, kind: &str) -> Summary {
-        let m = &self.metrics;
         Summary {
             scenario: scenario.to_owned(),
             plant: self.plant,
@@ -78,16 +60,7 @@ impl RunResult {
             kind: kind.to_owned(),
             steps: self.trace.steps,
             sim_time_s: self.trace.end_time_s,
-            final_position_m: m.final_position_m,
-            final_error_m: m.final_error_m,
-            steady_state_error_m: m.steady_state_error_m,
-            peak_position_m: m.peak_position_m,
-            overshoot_pct: m.overshoot_pct,
-            settling_time_s: m.settling_time_s,
-            iae: m.iae,
-            ise: m.ise,
-            max_abs_u_n: m.max_abs_u_n,
-            final_disturbance_estimate_n: m.final_disturbance_estimate_n,
+            metrics: self.metrics.clone(),
             final_true_disturbance_n: match self.plant {
                 PlantKind::Engine => Some(self.trace.final_truth.lumped_disturbance_n),
                 PlantKind::Model => None,
