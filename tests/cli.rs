@@ -246,3 +246,29 @@ fn paper_figure_5_contact_friction_ngpc_keeps_an_offset_pid_predictive_removes_i
         );
     }
 }
+
+#[test]
+fn spawn_without_a_viewer_says_how_to_install_it_and_keeps_the_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("spawned.rrd");
+    let out = ngpc()
+        .env("PATH", dir.path()) // no `rerun` on this PATH
+        .args([
+            "run",
+            "--duration",
+            "0.2",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--spawn",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("pip install rerun-sdk==0.36.3")
+            && err.contains("cargo install rerun-cli --version 0.36.3"),
+        "{err}"
+    );
+    assert!(rrd.exists() && std::fs::metadata(&rrd).unwrap().len() > 0);
+}
