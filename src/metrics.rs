@@ -41,6 +41,9 @@ pub struct MetricsAccumulator {
     r_final: f64,
     step_like: bool,
     y0: Option<f64>,
+    /// Direction of the step and the 2 % band, fixed by the first position.
+    dir: f64,
+    band: f64,
     n: usize,
     sum_abs_e: f64,
     sum_sq_e: f64,
@@ -62,6 +65,8 @@ impl MetricsAccumulator {
             r_final: reference.final_value(),
             step_like: reference.is_step_like(),
             y0: None,
+            dir: 1.0,
+            band: 0.0,
             n: 0,
             sum_abs_e: 0.0,
             sum_sq_e: 0.0,
@@ -86,19 +91,23 @@ impl MetricsAccumulator {
     /// One tick: time, position, error, commanded u, disturbance estimate.
     #[inline]
     pub fn push(&mut self, t: f64, x: f64, e: f64, u: f64, estimate: Option<f64>) {
-        let y0 = *self.y0.get_or_insert(x);
+        if self.y0.is_none() {
+            self.y0 = Some(x);
+            self.dir = self.dir();
+            self.band = 0.02 * (self.r_final - x).abs();
+            self.peak = x;
+        }
         self.sum_abs_e += e.abs();
         self.sum_sq_e += e * e;
         self.max_u = self.max_u.max(u.abs());
-        let dir = self.dir();
-        if self.peak.is_nan() || (x - self.peak) * dir > 0.0 {
+        if (x - self.peak) * self.dir > 0.0 {
             self.peak = x;
         }
         if t >= self.tail_from_s {
             self.tail_sum += e.abs();
             self.tail_n += 1;
         }
-        if (x - self.r_final).abs() > 0.02 * (self.r_final - y0).abs() {
+        if (x - self.r_final).abs() > self.band {
             self.last_outside = Some(self.n);
         }
         if estimate.is_some() {
