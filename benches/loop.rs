@@ -26,16 +26,7 @@ fn controllers(c: &mut Criterion) {
         if kind == ControllerKind::PiPredictive {
             continue;
         }
-        let spec = ControllerSpec {
-            kind,
-            label: kind.name().into(),
-            order: 3,
-            horizon_s: 1.0,
-            p0: 20.0,
-            start: Default::default(),
-            disturbance_n: 0.0,
-            pid: None,
-        };
+        let spec = ControllerSpec::with_defaults(kind);
         let ctrl = build_controller(&spec, &sc.nominal).unwrap();
         let mut xi = 0.0;
         let mut k = 0u32;

@@ -74,16 +74,7 @@ fn loop_rate(
 
 /// Nanoseconds per `update` + `commit` of one controller, over a sweep of states.
 fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Result<f64> {
-    let spec = ControllerSpec {
-        kind,
-        label: kind.name().into(),
-        order: 3,
-        horizon_s: 1.0,
-        p0: 20.0,
-        start: Default::default(),
-        disturbance_n: 0.0,
-        pid: None,
-    };
+    let spec = ControllerSpec::with_defaults(kind);
     let mut c = Running::new(build_controller(&spec, &sc.nominal)?);
     let reference = RefSample::constant(0.01);
     let states: Vec<[f64; 2]> = (0..1024)

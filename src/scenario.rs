@@ -188,6 +188,28 @@ pub struct ControllerSpec {
     pub pid: Option<PidGains>,
 }
 
+impl ControllerSpec {
+    /// A controller of `kind` with the scenario file's defaults: r = 3, T = 1 s, p0 = 20, the
+    /// observer started bumpless and the integral forms with their integrator at zero (as the
+    /// printed laws (32), (41)), no assumed disturbance, pole-matched PID gains.
+    pub fn with_defaults(kind: ControllerKind) -> Self {
+        Self {
+            kind,
+            label: kind.name().to_owned(),
+            order: 3,
+            horizon_s: 1.0,
+            p0: 20.0,
+            start: if kind == ControllerKind::NgpcObserver {
+                Start::Bumpless
+            } else {
+                Start::Paper
+            },
+            disturbance_n: 0.0,
+            pid: None,
+        }
+    }
+}
+
 /// Measurement noise added to what the controller sees (the plant's truth is logged).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NoiseSpec {
@@ -492,8 +514,9 @@ impl Scenario {
                         .into(),
                 });
             }
+            let defaults = ControllerSpec::with_defaults(c.kind);
             let order = match &c.order {
-                None => 3,
+                None => defaults.order,
                 Some(v)
                     if (0..=crate::control::gains::MAX_CONTROL_ORDER as i64)
                         .contains(v.get_ref()) =>
@@ -514,14 +537,14 @@ impl Scenario {
             let horizon_s = cx.opt(
                 &key("horizon_s"),
                 &c.horizon_s,
-                1.0,
+                defaults.horizon_s,
                 |x| x > 0.0,
                 "the predictive time T must be > 0 s",
             )?;
             let p0 = cx.opt(
                 &key("p0"),
                 &c.p0,
-                20.0,
+                defaults.p0,
                 |x| x * nominal.mass_kg.recip().signum() > 0.0,
                 "p0 must be non-zero with the sign of G2 = 1/m > 0 (Lemma 1), e.g. 20",
             )?;
@@ -588,15 +611,7 @@ impl Scenario {
                     allowed: "each controller needs a distinct label (set `label` to tell two of one kind apart)".into(),
                 });
             }
-            // The observer starts bumpless by default; the integral forms start their integrator at
-            // zero, as the printed laws (32), (41) do.
-            let start = c
-                .start
-                .unwrap_or(if c.kind == ControllerKind::NgpcObserver {
-                    Start::Bumpless
-                } else {
-                    Start::Paper
-                });
+            let start = c.start.unwrap_or(defaults.start);
             let spec = ControllerSpec {
                 kind: c.kind,
                 label,

@@ -68,19 +68,12 @@ fn observer_with_paper_start_equals_integral_form_in_continuous_mode() {
         1,
         5.0,
     );
-    let worst = a
-        .col(Signal::Position)
-        .iter()
-        .zip(b.col(Signal::Position))
-        .map(|(p, q)| (p - q).abs())
-        .fold(0.0, f64::max);
+    let worst = max_abs_diff(a.col(Signal::Position), b.col(Signal::Position));
     assert!(worst < 1e-9, "worst {worst:e}");
-    let est = a
-        .col(Signal::DisturbanceEstimate)
-        .iter()
-        .zip(b.col(Signal::DisturbanceEstimate))
-        .map(|(p, q)| (p - q).abs())
-        .fold(0.0, f64::max);
+    let est = max_abs_diff(
+        a.col(Signal::DisturbanceEstimate),
+        b.col(Signal::DisturbanceEstimate),
+    );
     assert!(est < 1e-6, "b̂ differs by {est:e} N");
 }
 
@@ -97,12 +90,7 @@ fn bumpless_observer_reproduces_plain_ngpc_on_the_nominal_plant() {
         };
         let a = run(ngpc());
         let b = run(observer(Start::Bumpless));
-        let worst = a
-            .col(Signal::Position)
-            .iter()
-            .zip(b.col(Signal::Position))
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max);
+        let worst = max_abs_diff(a.col(Signal::Position), b.col(Signal::Position));
         let est = b
             .col(Signal::DisturbanceEstimate)
             .iter()
@@ -244,12 +232,7 @@ fn pid_predictive_equals_ngpc_integral_term_by_term() {
         1,
         3.0,
     );
-    let worst = ta
-        .col(Signal::Position)
-        .iter()
-        .zip(tb.col(Signal::Position))
-        .map(|(p, q)| (p - q).abs())
-        .fold(0.0, f64::max);
+    let worst = max_abs_diff(ta.col(Signal::Position), tb.col(Signal::Position));
     assert!(worst < 1e-12, "{worst:e}");
 }
 

@@ -113,3 +113,16 @@ pub fn ngpc_static_position(nom: &DuffingParams, true_p: &DuffingParams, k0: f64
     }
     0.5 * (lo + hi)
 }
+
+/// The largest |a − b| over two equally long columns.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(
+        a.len(),
+        b.len(),
+        "columns of different runs differ in length"
+    );
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max)
+}
