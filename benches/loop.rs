@@ -7,10 +7,14 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ngpc_testbed::control::{ControlInput, ControllerKind, RefSample};
+use ngpc_testbed::control::{
+    ControlInput, ControllerKind, ControllerSpec, RefSample, build_controller,
+};
+use ngpc_testbed::model::ModelSpec;
+use ngpc_testbed::plant::ModelPlant;
 use ngpc_testbed::plant::{Plant, PlantKind};
-use ngpc_testbed::runs::{run_one_streamed, run_one_with};
-use ngpc_testbed::scenario::{ControllerSpec, Scenario, build_controller};
+use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::telemetry;
 
 fn scenario() -> Scenario {
@@ -55,10 +59,20 @@ fn plant_steps(c: &mut Criterion) {
     let mut e = sc.engine_plant();
     e.command(0.1);
     g.bench_function("engine", |b| b.iter(|| e.step()));
-    let mut m = sc.model_plant();
+    let ModelSpec::Duffing(model) = sc.plant.clone() else {
+        panic!("the default scenario is a Duffing slider")
+    };
+    let mut m = ModelPlant::new(sc.model_plant_config(model));
     m.command(0.1);
     g.bench_function("model", |b| b.iter(|| m.step()));
     g.finish();
+}
+
+fn metrics_only(duration_s: f64) -> RunOptions<'static> {
+    RunOptions {
+        keep_trace: false,
+        ..RunOptions::new(duration_s)
+    }
 }
 
 fn scenario_end_to_end(c: &mut Criterion) {
@@ -67,7 +81,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
     let mut g = c.benchmark_group("default_scenario_10s");
     g.sample_size(10);
     g.bench_function("engine_no_recording", |b| {
-        b.iter(|| run_one_with(&sc, PlantKind::Engine, &spec, 10.0, false).unwrap())
+        b.iter(|| run(&sc, PlantKind::Engine, &spec, metrics_only(10.0)).unwrap())
     });
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bench.rrd");
@@ -75,15 +89,18 @@ fn scenario_end_to_end(c: &mut Criterion) {
         b.iter(|| {
             let streamer =
                 telemetry::Streamer::start(&sc, &telemetry::Sink::File(path.clone())).unwrap();
-            let mut rows = streamer.run_sink(PlantKind::Engine, &spec.label, 0);
-            let run = run_one_streamed(&sc, PlantKind::Engine, &spec, 10.0, true, Some(&mut rows))
-                .unwrap();
+            let mut rows = streamer.run_sink(&spec.label, 0);
+            let opts = RunOptions {
+                sink: Some(&mut rows),
+                ..RunOptions::new(10.0)
+            };
+            let r = run(&sc, PlantKind::Engine, &spec, opts).unwrap();
             drop(rows);
-            streamer.finish(std::slice::from_ref(&run)).unwrap();
+            streamer.finish(std::slice::from_ref(&r)).unwrap();
         })
     });
     g.bench_function("model_no_recording", |b| {
-        b.iter(|| run_one_with(&sc, PlantKind::Model, &spec, 10.0, false).unwrap())
+        b.iter(|| run(&sc, PlantKind::Model, &spec, metrics_only(10.0)).unwrap())
     });
     g.finish();
 }

@@ -7,9 +7,9 @@
 use std::path::PathBuf;
 
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::run_one;
+use ngpc_testbed::runs::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::sim::Signal;
+use ngpc_testbed::signals::Signal;
 
 fn main() -> anyhow::Result<()> {
     let path = std::env::args()
@@ -25,8 +25,8 @@ fn main() -> anyhow::Result<()> {
         "controller", "engine x [m]", "model x [m]", "max |dx| [m]", "at t [s]"
     );
     for spec in &sc.controllers {
-        let e = run_one(&sc, PlantKind::Engine, spec, sc.duration_s)?;
-        let m = run_one(&sc, PlantKind::Model, spec, sc.duration_s)?;
+        let e = run(&sc, PlantKind::Engine, spec, RunOptions::new(sc.duration_s))?;
+        let m = run(&sc, PlantKind::Model, spec, RunOptions::new(sc.duration_s))?;
         let (mut worst, mut at) = (0.0f64, 0.0);
         for ((a, b), t) in e
             .trace
@@ -42,7 +42,7 @@ fn main() -> anyhow::Result<()> {
         }
         println!(
             "{:<16} {:>14.6e} {:>14.6e} {:>18.3e} {:>14.3}",
-            spec.label, e.metrics.final_position_m, m.metrics.final_position_m, worst, at
+            spec.label, e.metrics.final_output, m.metrics.final_output, worst, at
         );
         // The two plants realise one set of equations: they must agree to a fraction of the step.
         anyhow::ensure!(

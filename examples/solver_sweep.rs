@@ -8,10 +8,11 @@
 use std::path::Path;
 use std::time::Instant;
 
-use ngpc_testbed::model::urdf::load_slider;
+use ngpc_testbed::model::{DuffingModel, DuffingParams, ModelSpec};
 use ngpc_testbed::plant::engine::{GRAVITY_M_S2, SolverSettings};
+use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
-use ngpc_testbed::runs::run_one_with;
+use ngpc_testbed::runs::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
 
 fn root() -> &'static Path {
@@ -22,8 +23,14 @@ fn free(b0: f64, iters: usize, s: SolverSettings) -> EnginePlant {
     let mut spec = load_slider(&root().join("models/slider.urdf"), None).unwrap();
     spec.damping_ns_m = 0.0;
     let mut cfg = EngineConfig::from_spec(spec, 1e-3);
-    cfg.f1_n_m = 0.0;
-    cfg.f3_n_m3 = 0.0;
+    cfg.model = ModelSpec::Duffing(
+        DuffingModel::new(DuffingParams {
+            f1_n_m: 0.0,
+            f3_n_m3: 0.0,
+            ..cfg.duffing_params().unwrap()
+        })
+        .unwrap(),
+    );
     cfg.coulomb_n = b0;
     cfg.solver_iterations = iters;
     cfg.solver = s;
@@ -39,7 +46,7 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
         for k in 0..2000 {
             p.step();
             if k >= 10 {
-                creep = creep.max(p.measure().velocity_m_s.abs());
+                creep = creep.max(p.measure().velocity_m_s().abs());
                 stuck_err = stuck_err.max((p.truth().friction_force_n + f).abs() / f);
             }
         }
@@ -66,8 +73,8 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
     cfg.initial_position_m = 0.01;
     cfg.solver_iterations = iters;
     cfg.solver = s;
-    let mut mc = ModelPlantConfig::new(cfg.true_params(), 1e-5);
-    mc.initial_position_m = 0.01;
+    let mut mc = ModelPlantConfig::new(cfg.duffing_params().unwrap(), 1e-5);
+    mc.initial_state[0] = 0.01;
     let (mut e, mut m) = (EnginePlant::new(cfg), ModelPlant::new(mc));
     e.command(0.0);
     m.command(0.0);
@@ -77,7 +84,7 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
         for _ in 0..100 {
             m.step();
         }
-        spring = spring.max((e.measure().position_m - m.measure().position_m).abs());
+        spring = spring.max((e.measure().position_m() - m.measure().position_m()).abs());
     }
     // Closed-loop speed on the default scenario (median of 3 runs of 20 s, no trace kept).
     let mut sc = Scenario::load(&root().join("models/scenarios/default.toml"))?;
@@ -109,12 +116,15 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
 fn run_one_with_settings(sc: &Scenario, s: SolverSettings) -> anyhow::Result<u64> {
     let mut sc = sc.clone();
     sc.solver = s;
-    let r = run_one_with(
+    let opts = RunOptions {
+        keep_trace: false,
+        ..RunOptions::new(sc.duration_s)
+    };
+    let r = run(
         &sc,
         ngpc_testbed::plant::PlantKind::Engine,
         &sc.controllers[0],
-        sc.duration_s,
-        false,
+        opts,
     )?;
     Ok(r.trace.steps)
 }

@@ -8,31 +8,31 @@ use std::path::Path;
 
 use ngpc_testbed::metrics;
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::run_one;
+use ngpc_testbed::runs::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::sim::Signal;
+use ngpc_testbed::signals::Signal;
 
 fn main() -> anyhow::Result<()> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml");
     let sc = Scenario::load(&path)?;
     let spec = &sc.controllers[0];
-    let run = run_one(&sc, PlantKind::Engine, spec, sc.duration_s)?;
+    let run = run(&sc, PlantKind::Engine, spec, RunOptions::new(sc.duration_s))?;
     let m = metrics::compute(&run.trace, &sc.reference);
     println!(
         "{} on the engine: final x = {:.6e} m, steady-state |e| = {:.3e} m, overshoot {:.2} %, settling {:?} s",
         spec.label,
-        m.final_position_m,
-        m.steady_state_error_m,
+        m.final_output,
+        m.steady_state_error,
         m.overshoot_pct.unwrap_or(0.0),
         m.settling_time_s
     );
 
     // Without integral action, friction would hold the carriage up to b0/(m·k0) = 2.1 mm short.
-    let ngpc_band = sc.coulomb_n / (sc.nominal.mass_kg * 280.0 / 3.0);
+    let ngpc_band = sc.coulomb_n / (sc.nominal.get("mass_kg").unwrap() * 280.0 / 3.0);
     anyhow::ensure!(
-        m.steady_state_error_m < 0.05 * ngpc_band,
+        m.steady_state_error < 0.05 * ngpc_band,
         "offset {} not removed",
-        m.steady_state_error_m
+        m.steady_state_error
     );
     anyhow::ensure!(m.settling_time_s.is_some(), "did not settle");
 

@@ -6,10 +6,12 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
 
-use ngpc_testbed::control::{ControlInput, ControllerKind, RefSample, Running};
+use ngpc_testbed::control::{
+    ControlInput, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
+};
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{run_one_streamed, run_one_with};
-use ngpc_testbed::scenario::{ControllerSpec, Scenario, build_controller};
+use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::telemetry;
 
 /// Arguments of `ngpc bench`.
@@ -58,15 +60,25 @@ fn loop_rate(
     let duration = steps as f64 * sc.step_s;
     let t = Instant::now();
     let steps = match record {
-        None => run_one_with(sc, plant, spec, duration, false)?.trace.steps,
+        None => {
+            let opts = RunOptions {
+                keep_trace: false,
+                ..RunOptions::new(duration)
+            };
+            run(sc, plant, spec, opts)?.trace.steps
+        }
         Some(p) => {
             // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
             let streamer = telemetry::Streamer::start(sc, &telemetry::Sink::File(p.to_owned()))?;
-            let mut rows = streamer.run_sink(plant, &spec.label, 0);
-            let run = run_one_streamed(sc, plant, spec, duration, true, Some(&mut rows))?;
+            let mut rows = streamer.run_sink(&spec.label, 0);
+            let opts = RunOptions {
+                sink: Some(&mut rows),
+                ..RunOptions::new(duration)
+            };
+            let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(std::slice::from_ref(&run))?;
-            run.trace.steps
+            streamer.finish(std::slice::from_ref(&r))?;
+            r.trace.steps
         }
     };
     Ok(steps as f64 / t.elapsed().as_secs_f64())

@@ -3,28 +3,32 @@
 //! A testbed for the nonlinear PID predictive controller family of Chen, Ballance and Gawthrop
 //! (*Nonlinear PID Predictive Controller*): nonlinear generalised predictive control (NGPC), a
 //! nonlinear disturbance observer that turns into integral action, and the nonlinear PI/PID
-//! predictive controllers, driving a Duffing slider.
+//! predictive controllers, driving sliders of several model families.
 //!
 //! The loop:
 //!
 //! ```text
 //!  plant description + scenario ─▶ plant ─▶ measurement ─▶ controller ─▶ u ─▶ actuator ─▶ plant
-//!                                    │       (x, ẋ)        (nominal model     (effort clamp)
-//!                                    │                      only)
+//!                                    │    (state in the   (nominal model     (effort clamp)
+//!                                    │    model's layout)  only)
 //!                                    └─▶ truths (friction, normal force, lumped b) ─▶ recordings
 //! ```
 //!
-//! - [`model`]: the control-affine abstraction and the nominal Duffing model (eq. 42).
-//! - [`control`]: exact gains and the controllers, behind [`control::Controller`].
-//! - [`plant`]: the [`plant::Plant`] trait and the RK4 model plant.
-//! - [`sim`]: the fixed-step loop, sampled or continuous; [`metrics`]: what a run scored.
+//! - [`model`]: the control-affine abstraction, the model families (Duffing slider, lagged
+//!   Duffing slider, damper) and their registry.
+//! - [`control`]: exact gains and the controllers, behind [`control::Controller`]; the
+//!   scenario's per-kind [`control::ControllerSpec`].
+//! - [`plant`]: the [`plant::Plant`] trait, the actuator, the RK4 model plant, the rapier
+//!   engine plant and URDF loading.
+//! - [`sim`]: the fixed-step loop, sampled or continuous; [`signals`]: the one table of logged
+//!   signals; [`metrics`]: what a run scored; [`runs`]: a scenario's runs and outputs.
 //!
 //! ```
 //! use ngpc_testbed::control::{Controller, DisturbanceMode, Gains, Ngpc};
 //! use ngpc_testbed::model::{DuffingModel, DuffingParams};
 //! use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig};
 //! use ngpc_testbed::reference::Reference;
-//! use ngpc_testbed::sim::{run_sampled, LoopConfig, LoopMode};
+//! use ngpc_testbed::sim::{LoopOptions, run_loop};
 //!
 //! // The paper's example: rho = 2, r = 3, T = 1 s gives k0 = 280/3, k1 = 16 (ERRATA E1, E2).
 //! let gains = Gains::new(2, 3, 1.0)?;
@@ -33,9 +37,8 @@
 //! let model = DuffingModel::new(DuffingParams::PAPER)?;
 //! let ngpc = Ngpc::new(model, gains, DisturbanceMode::Known { b_n: 0.0 })?;
 //! let mut plant = ModelPlant::new(ModelPlantConfig::new(DuffingParams::PAPER, 1e-3));
-//! let cfg = LoopConfig { period_steps: 1, duration_s: 3.0, mode: LoopMode::Sampled, keep_trace: true };
-//! let trace = run_sampled(&mut plant, Box::new(ngpc), &Reference::step(0.01), &cfg)?;
-//! assert!((trace.final_measurement.position_m - 0.01).abs() < 1e-6);
+//! let trace = run_loop(&mut plant, Box::new(ngpc), &Reference::step(0.01), LoopOptions::new(1, 3.0))?;
+//! assert!((trace.final_output - 0.01).abs() < 1e-6);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -48,5 +51,6 @@ pub mod plant;
 pub mod reference;
 pub mod runs;
 pub mod scenario;
+pub mod signals;
 pub mod sim;
 pub mod telemetry;

@@ -10,9 +10,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use ngpc_testbed::control::Gains;
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunResult, Summary, run_one_streamed, write_csv};
+use ngpc_testbed::runs::{self, Job, Summary};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::telemetry::{self, Sink};
+use ngpc_testbed::telemetry::Sink;
 
 mod bench;
 
@@ -166,11 +166,14 @@ fn main() -> ExitCode {
         } => {
             let path = scenario.unwrap_or_else(default_scenario);
             let plants: Vec<PlantKind> = dedup(plant.into_iter().map(Into::into).collect());
-            run(&path, &plants, &controller, &out)
+            run(&path, plants, controller, &out)
         }
-        Command::Compare { scenario, out } => {
-            run(&scenario, &[PlantKind::Engine, PlantKind::Model], &[], &out)
-        }
+        Command::Compare { scenario, out } => run(
+            &scenario,
+            vec![PlantKind::Engine, PlantKind::Model],
+            Vec::new(),
+            &out,
+        ),
         Command::Bench(args) => bench::bench(&args).map_err(failed),
     };
     match result {
@@ -229,143 +232,44 @@ fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failu
     Ok(())
 }
 
-fn run(path: &Path, plants: &[PlantKind], only: &[String], out: &Outputs) -> Result<(), Failure> {
+fn run(
+    path: &Path,
+    plants: Vec<PlantKind>,
+    only: Vec<String>,
+    out: &Outputs,
+) -> Result<(), Failure> {
     let sc = Scenario::load(path).map_err(bad_input)?;
-    if let Some(d) = out.duration
-        && !(d.is_finite() && d > 0.0 && d >= sc.period_s())
-    {
-        return Err(bad_input(format!(
-            "--duration {d}: must be finite and at least one control period ({} s)",
-            sc.period_s()
-        )));
-    }
-    let duration = out.duration.unwrap_or(sc.duration_s);
-    for name in only {
-        if !sc.controllers.iter().any(|c| &c.label == name) {
-            return Err(bad_input(format!(
-                "--controller {name}: {} has no such controller (it has: {})",
-                path.display(),
-                sc.controllers
-                    .iter()
-                    .map(|c| c.label.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )));
-        }
-    }
-    let specs: Vec<_> = sc
-        .controllers
-        .iter()
-        .filter(|c| only.is_empty() || only.contains(&c.label))
-        .collect();
-
-    let sink = match (&out.connect, &out.save) {
-        (Some(url), _) => Sink::Connect(if url.is_empty() {
+    let recording = match (&out.connect, &out.save) {
+        (Some(url), _) => Some(Sink::Connect(if url.is_empty() {
             None
         } else {
             Some(url.clone())
-        }),
-        (None, Some(p)) => Sink::File(p.clone()),
-        (None, None) => Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", sc.name))),
+        })),
+        (None, Some(p)) => Some(Sink::File(p.clone())),
+        (None, None) => None,
     };
-    // The recording is streamed while the runs run; a file goes to a temporary name first and
-    // is renamed only when every run succeeded, so a failure never leaves a half recording.
-    let (stream_to, file) = match &sink {
-        Sink::File(p) => {
-            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|e| {
-                    failed(format!("{}: cannot create the folder: {e}", dir.display()))
-                })?;
-            }
-            let tmp = partial(p);
-            (Sink::File(tmp.clone()), Some((tmp, p.clone())))
-        }
-        other => (other.clone(), None),
+    let job = Job {
+        plants,
+        only,
+        duration_s: out.duration,
+        outputs: runs::Outputs {
+            recording,
+            summary: out.summary.clone(),
+            csv: out.csv.clone(),
+        },
     };
-    let recorded = (|| -> Result<Vec<RunResult>, Failure> {
-        let streamer = telemetry::Streamer::start(&sc, &stream_to)
-            .map_err(|e| failed(format!("cannot start the recording: {e:#}")))?;
-        let mut runs: Vec<RunResult> = Vec::new();
-        for &plant in plants {
-            for spec in &specs {
-                let mut rows = streamer.run_sink(plant, &spec.label, runs.len());
-                let r = run_one_streamed(&sc, plant, spec, duration, true, Some(&mut rows))
-                    .map_err(failed)?;
-                runs.push(r);
-            }
-        }
-        streamer
-            .finish(&runs)
-            .map_err(|e| failed(format!("cannot write the recording: {e:#}")))?;
-        Ok(runs)
-    })();
-    let runs = match (recorded, &file) {
-        (Ok(runs), Some((tmp, path))) => {
-            std::fs::rename(tmp, path)
-                .map_err(|e| failed(format!("{}: cannot write: {e}", path.display())))?;
-            runs
-        }
-        (Ok(runs), None) => runs,
-        (Err(e), file) => {
-            if let Some((tmp, _)) = file {
-                let _ = std::fs::remove_file(tmp);
-            }
-            return Err(e);
-        }
-    };
-    let summaries: Vec<Summary> = runs
-        .iter()
-        .zip(plants.iter().flat_map(|_| specs.iter()))
-        .map(|(r, spec)| r.summary(&sc.name, spec.kind.name()))
-        .collect();
-
-    if let Some(p) = &out.summary {
-        write_atomically(p, |tmp| {
-            let json = serde_json::to_string_pretty(&summaries)?;
-            std::fs::write(tmp, json + "\n")?;
-            Ok(())
-        })?;
-    }
-    if let Some(p) = &out.csv {
-        write_atomically(p, |tmp| {
-            let mut f = std::io::BufWriter::new(std::fs::File::create(tmp)?);
-            write_csv(&runs, &mut f)?;
-            std::io::Write::flush(&mut f)?;
-            Ok(())
-        })?;
-    }
-    print_table(&sc, &summaries);
-    if let Sink::File(p) = &sink {
+    let done = runs::execute(&sc, &job).map_err(|e| Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
+    })?;
+    print_table(&sc, &done.summaries);
+    if let Some(p) = &done.recording {
         println!("recording: {}", p.display());
         if out.spawn {
             spawn_viewer(p);
         }
     }
     Ok(())
-}
-
-fn partial(path: &Path) -> PathBuf {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".partial");
-    PathBuf::from(tmp)
-}
-
-fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&Path) -> anyhow::Result<()>,
-) -> Result<(), Failure> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| failed(format!("{}: cannot create the folder: {e}", dir.display())))?;
-    }
-    let tmp = partial(path);
-    match write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(Into::into)) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(failed(format!("{}: cannot write: {e:#}", path.display())))
-        }
-    }
 }
 
 fn spawn_viewer(path: &Path) {
@@ -401,16 +305,18 @@ fn print_table(sc: &Scenario, rows: &[Summary]) {
         sc.step_s,
         sc.period_s()
     );
+    let unit = rows.first().map(|r| r.output_unit.as_str()).unwrap_or("m");
+    let y = if unit == "m" { "x" } else { "v" };
     println!(
         "{:<7} {:<16} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}",
         "plant",
         "controller",
-        "final x [m]",
-        "ss |e| [m]",
-        "peak [m]",
+        format!("final {y} [{unit}]"),
+        format!("ss |e| [{unit}]"),
+        format!("peak [{unit}]"),
         "overshoot%",
         "settle [s]",
-        "IAE [m*s]",
+        format!("IAE [{unit}*s]"),
         "max|u|",
         "b_hat [N]",
         "b_true [N]"
@@ -420,13 +326,13 @@ fn print_table(sc: &Scenario, rows: &[Summary]) {
             "{:<7} {:<16} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}",
             r.plant.name(),
             r.controller,
-            r.metrics.final_position_m,
-            r.metrics.steady_state_error_m,
-            r.metrics.peak_position_m,
+            r.metrics.final_output,
+            r.metrics.steady_state_error,
+            r.metrics.peak_output,
             opt(r.metrics.overshoot_pct, 2),
             opt(r.metrics.settling_time_s, 3),
             r.metrics.iae,
-            r.metrics.max_abs_u_n,
+            r.metrics.max_abs_u,
             opt(r.metrics.final_disturbance_estimate_n, 4),
             opt(r.final_true_disturbance_n, 4),
         );

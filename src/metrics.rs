@@ -2,32 +2,34 @@
 //! ISE, max |u| and the final disturbance estimate. They are accumulated online, one control
 //! tick at a time, so a run needs no stored trace to be scored.
 
+use crate::model::SliderOutput;
 use crate::reference::Reference;
-use crate::sim::{Signal, Trace};
+use crate::signals::{Signal, Trace};
 
-/// Step-response and effort metrics of one run.
+/// Step-response and effort metrics of one run, on the model's output y (the position in m,
+/// or the velocity in m/s for a velocity-output model such as `damper`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Metrics {
-    /// Position at the end of the run, in m.
-    pub final_position_m: f64,
-    /// Reference minus position at the end, in m.
-    pub final_error_m: f64,
-    /// Mean |e| over the control ticks in the last 10 % of the run, in m.
-    pub steady_state_error_m: f64,
-    /// The position furthest in the direction of the step, in m.
-    pub peak_position_m: f64,
+    /// The output at the end of the run, in its unit.
+    pub final_output: f64,
+    /// Reference minus output at the end.
+    pub final_error: f64,
+    /// Mean |e| over the control ticks in the last 10 % of the run.
+    pub steady_state_error: f64,
+    /// The output furthest in the direction of the step.
+    pub peak_output: f64,
     /// Overshoot beyond the final reference as a percentage of the step (0 if none; `None` for
     /// a reference that does not settle, or a zero step).
     pub overshoot_pct: Option<f64>,
-    /// The first tick after which the position stays within 2 % of the step of its final
+    /// The first tick after which the output stays within 2 % of the step of its final
     /// value (`None` if it is outside at the end, or the reference does not settle).
     pub settling_time_s: Option<f64>,
-    /// ∫|e| dt in m·s (rectangle rule over the ticks).
+    /// ∫|e| dt in (unit of y)·s (rectangle rule over the ticks).
     pub iae: f64,
-    /// ∫e² dt in m²·s.
+    /// ∫e² dt in (unit of y)²·s.
     pub ise: f64,
-    /// max |u| over the run (commanded), in units of u (N for kt = 1).
-    pub max_abs_u_n: f64,
+    /// max |u| over the run (commanded), in units of u (kt converts it to N).
+    pub max_abs_u: f64,
     /// The controller's disturbance estimate at the last tick, in N.
     pub final_disturbance_estimate_n: Option<f64>,
 }
@@ -88,7 +90,7 @@ impl MetricsAccumulator {
         }
     }
 
-    /// One tick: time, position, error, commanded u, disturbance estimate.
+    /// One tick: time, output, error, commanded u, disturbance estimate.
     #[inline]
     pub fn push(&mut self, t: f64, x: f64, e: f64, u: f64, estimate: Option<f64>) {
         if self.y0.is_none() {
@@ -116,32 +118,27 @@ impl MetricsAccumulator {
         self.n += 1;
     }
 
-    /// The metrics, given the measurement and reference at the end of the run.
-    pub fn finish(
-        &self,
-        final_position_m: f64,
-        final_reference_m: f64,
-        end_time_s: f64,
-    ) -> Metrics {
-        let final_error_m = final_reference_m - final_position_m;
-        let steady_state_error_m = if self.tail_n == 0 {
-            final_error_m.abs()
+    /// The metrics, given the output and reference at the end of the run.
+    pub fn finish(&self, final_output: f64, final_reference: f64, end_time_s: f64) -> Metrics {
+        let final_error = final_reference - final_output;
+        let steady_state_error = if self.tail_n == 0 {
+            final_error.abs()
         } else {
             self.tail_sum / self.tail_n as f64
         };
-        let y0 = self.y0.unwrap_or(final_position_m);
+        let y0 = self.y0.unwrap_or(final_output);
         let step = self.r_final - y0;
         let dir = self.dir();
-        let peak_position_m = if self.peak.is_nan() || (final_position_m - self.peak) * dir > 0.0 {
-            final_position_m
+        let peak_output = if self.peak.is_nan() || (final_output - self.peak) * dir > 0.0 {
+            final_output
         } else {
             self.peak
         };
         let step_like = self.step_like && step != 0.0;
-        let overshoot_pct = step_like
-            .then(|| (((peak_position_m - self.r_final) * dir).max(0.0) / step.abs()) * 100.0);
+        let overshoot_pct =
+            step_like.then(|| (((peak_output - self.r_final) * dir).max(0.0) / step.abs()) * 100.0);
         let settling_time_s =
-            if !step_like || (final_position_m - self.r_final).abs() > 0.02 * step.abs() {
+            if !step_like || (final_output - self.r_final).abs() > 0.02 * step.abs() {
                 None
             } else {
                 Some(match self.last_outside {
@@ -151,15 +148,15 @@ impl MetricsAccumulator {
                 })
             };
         Metrics {
-            final_position_m,
-            final_error_m,
-            steady_state_error_m,
-            peak_position_m,
+            final_output,
+            final_error,
+            steady_state_error,
+            peak_output,
             overshoot_pct,
             settling_time_s,
             iae: self.sum_abs_e * self.period_s,
             ise: self.sum_sq_e * self.period_s,
-            max_abs_u_n: self.max_u,
+            max_abs_u: self.max_u,
             final_disturbance_estimate_n: self.last_estimate,
         }
     }
@@ -171,22 +168,22 @@ pub fn compute(trace: &Trace, reference: &Reference) -> Metrics {
     let t0 = t.first().copied().unwrap_or(0.0);
     let mut acc = MetricsAccumulator::new(reference, t0, trace.end_time_s, trace.period_s);
     let est = trace.col(Signal::DisturbanceEstimate);
+    let y = match trace.info.output {
+        SliderOutput::Position => trace.col(Signal::Position),
+        SliderOutput::Velocity => trace.col(Signal::Velocity),
+    };
     for k in 0..trace.len() {
-        let e = if trace.has_estimate {
-            Some(est[k])
-        } else {
-            None
-        };
+        let e = trace.info.has_estimate.then(|| est[k]);
         acc.push(
             t[k],
-            trace.col(Signal::Position)[k],
+            y[k],
             trace.col(Signal::Error)[k],
             trace.col(Signal::UCommanded)[k],
             e,
         );
     }
     acc.finish(
-        trace.final_measurement.position_m,
+        trace.final_output,
         reference.sample(trace.end_time_s).d[0],
         trace.end_time_s,
     )

@@ -7,50 +7,51 @@ use crate::model::MAX_RELATIVE_DEGREE;
 /// everywhere (the transition is the degree-`2n+1` "smoothstep" polynomial).
 pub const SMOOTH_STEP_CONTINUITY: usize = MAX_RELATIVE_DEGREE;
 
-/// A reference trajectory `y_d(t)`.
+/// A reference trajectory `y_d(t)` for the model's output, in the output's unit (m for a
+/// position, m/s for a velocity).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Reference {
     /// `initial` before `time_s`, `initial + amplitude` from `time_s` on; derivatives zero.
     Step {
-        /// Height of the step in m.
-        amplitude_m: f64,
+        /// Height of the step.
+        amplitude: f64,
         /// When it happens, in s.
         time_s: f64,
-        /// The value before the step, in m.
-        initial_m: f64,
+        /// The value before the step, in the output's unit.
+        initial: f64,
     },
     /// A transition from `initial` to `initial + amplitude` over `[start, start + duration]`
     /// whose derivatives up to [`SMOOTH_STEP_CONTINUITY`] are continuous.
     SmoothStep {
-        /// Height in m.
-        amplitude_m: f64,
+        /// Height in the output's unit.
+        amplitude: f64,
         /// Start of the transition in s.
         start_s: f64,
         /// Length of the transition in s (> 0).
         duration_s: f64,
-        /// The value before the transition, in m.
-        initial_m: f64,
+        /// The value before the transition, in the output's unit.
+        initial: f64,
     },
     /// `offset + amplitude·sin(2π·f·t + phase)`.
     Sine {
-        /// Amplitude in m.
-        amplitude_m: f64,
+        /// Amplitude in the output's unit.
+        amplitude: f64,
         /// Frequency in Hz.
         frequency_hz: f64,
         /// Phase in rad.
         phase_rad: f64,
-        /// Offset in m.
-        offset_m: f64,
+        /// Offset in the output's unit.
+        offset: f64,
     },
 }
 
 impl Reference {
-    /// A step of `amplitude_m` at t = 0 from 0.
-    pub fn step(amplitude_m: f64) -> Self {
+    /// A step of `amplitude` at t = 0 from 0.
+    pub fn step(amplitude: f64) -> Self {
         Reference::Step {
-            amplitude_m,
+            amplitude,
             time_s: 0.0,
-            initial_m: 0.0,
+            initial: 0.0,
         }
     }
 
@@ -58,16 +59,12 @@ impl Reference {
     pub fn final_value(&self) -> f64 {
         match *self {
             Reference::Step {
-                amplitude_m,
-                initial_m,
-                ..
+                amplitude, initial, ..
             }
             | Reference::SmoothStep {
-                amplitude_m,
-                initial_m,
-                ..
-            } => initial_m + amplitude_m,
-            Reference::Sine { offset_m, .. } => offset_m,
+                amplitude, initial, ..
+            } => initial + amplitude,
+            Reference::Sine { offset, .. } => offset,
         }
     }
 
@@ -82,51 +79,51 @@ impl Reference {
         let mut out = RefSample::default();
         match *self {
             Reference::Step {
-                amplitude_m,
+                amplitude,
                 time_s,
-                initial_m,
+                initial,
             } => {
                 out.d[0] = if t_s >= time_s {
-                    initial_m + amplitude_m
+                    initial + amplitude
                 } else {
-                    initial_m
+                    initial
                 };
             }
             Reference::SmoothStep {
-                amplitude_m,
+                amplitude,
                 start_s,
                 duration_s,
-                initial_m,
+                initial,
             } => {
                 let tau = (t_s - start_s) / duration_s;
                 if tau <= 0.0 {
-                    out.d[0] = initial_m;
+                    out.d[0] = initial;
                 } else if tau >= 1.0 {
-                    out.d[0] = initial_m + amplitude_m;
+                    out.d[0] = initial + amplitude;
                 } else {
                     let c = smoothstep_coefficients();
-                    let mut scale = amplitude_m;
+                    let mut scale = amplitude;
                     for (j, dj) in out.d.iter_mut().enumerate() {
                         *dj = scale * poly_derivative(&c, j, tau);
                         scale /= duration_s;
                     }
-                    out.d[0] += initial_m;
+                    out.d[0] += initial;
                 }
             }
             Reference::Sine {
-                amplitude_m,
+                amplitude,
                 frequency_hz,
                 phase_rad,
-                offset_m,
+                offset,
             } => {
                 let w = std::f64::consts::TAU * frequency_hz;
                 let arg = w * t_s + phase_rad;
-                let mut amp = amplitude_m;
+                let mut amp = amplitude;
                 for (j, dj) in out.d.iter_mut().enumerate() {
                     *dj = amp * (arg + j as f64 * std::f64::consts::FRAC_PI_2).sin();
                     amp *= w;
                 }
-                out.d[0] += offset_m;
+                out.d[0] += offset;
             }
         }
         out

@@ -1,24 +1,23 @@
 //! Scenario files (TOML) → a validated [`Scenario`]: the plant, the nominal model the
 //! controllers know, the controllers, the reference, the timing and a seed.
 //!
-//! An unknown key or a wrong type is an error naming the file, the line and the key (serde's
-//! `deny_unknown_fields` with toml's spans); a value out of range is an error naming the file,
-//! the line of the key and what is allowed.
+//! One validator per table. An unknown key or a wrong type is an error naming the file, the
+//! line and the key (with what is allowed); a value out of range is an error naming the file,
+//! the line of the key and what is allowed. The keys a `[model]`, `[plant]` or
+//! `[[controller]]` table may have depend on its `kind`, so those tables are read as maps
+//! with spans and checked against the kind's own key list.
 
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::control::{
-    Controller, ControllerKind, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive,
-    Start,
-};
-use crate::model::urdf::{SliderSpec, UrdfError, load_slider};
-use crate::model::{DuffingModel, DuffingParams};
+use crate::control::{ControllerKind, ControllerSpec, Law, PidGains, Start, build_controller};
+use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderOutput};
 use crate::plant::engine::{DEFAULT_SOLVER_ITERATIONS, SolverSettings};
-use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant, PlantKind};
+use crate::plant::urdf::{SliderSpec, UrdfError, load_slider};
 use crate::reference::Reference;
 use crate::sim::LoopMode;
 
@@ -47,7 +46,7 @@ pub enum ScenarioError {
     Value {
         /// File.
         file: PathBuf,
-        /// Line of the key (1-based; 0 when the key is absent).
+        /// Line of the key (1-based; the table's line when the key is absent).
         line: usize,
         /// Dotted key, e.g. `timing.step_s`.
         key: String,
@@ -69,6 +68,9 @@ pub enum ScenarioError {
 // ---------------------------------------------------------------------------------------------
 // The file as written.
 
+/// A table whose keys depend on its kind: read with spans, checked by its validator.
+type RawTable = BTreeMap<String, Spanned<toml::Value>>;
+
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
@@ -76,56 +78,15 @@ struct RawScenario {
     description: Option<String>,
     #[serde(default)]
     seed: u64,
-    plant: RawPlant,
+    plant: Spanned<RawTable>,
     #[serde(default)]
-    model: Option<RawModel>,
+    model: Option<Spanned<RawTable>>,
     #[serde(rename = "controller")]
-    controllers: Vec<RawController>,
+    controllers: Spanned<Vec<Spanned<RawTable>>>,
     reference: RawReference,
     timing: RawTiming,
     #[serde(default)]
     noise: Option<RawNoise>,
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields)]
-struct RawPlant {
-    urdf: Spanned<String>,
-    joint: Option<String>,
-    f1_n_m: Option<Spanned<f64>>,
-    f3_n_m3: Option<Spanned<f64>>,
-    coulomb_n: Option<Spanned<f64>>,
-    kt_n_per_u: Option<Spanned<f64>>,
-    mass_kg: Option<Spanned<f64>>,
-    damping_ns_m: Option<Spanned<f64>>,
-    scale: Option<Spanned<f64>>,
-    solver_iterations: Option<Spanned<i64>>,
-    initial_position_m: Option<Spanned<f64>>,
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields)]
-struct RawModel {
-    mass_kg: Spanned<f64>,
-    damping_ns_m: Spanned<f64>,
-    f1_n_m: Spanned<f64>,
-    f3_n_m3: Spanned<f64>,
-    kt_n_per_u: Spanned<f64>,
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields)]
-struct RawController {
-    kind: ControllerKind,
-    label: Option<String>,
-    order: Option<Spanned<i64>>,
-    horizon_s: Option<Spanned<f64>>,
-    p0: Option<Spanned<f64>>,
-    start: Option<Start>,
-    disturbance_n: Option<Spanned<f64>>,
-    kp: Option<Spanned<f64>>,
-    ki: Option<Spanned<f64>>,
-    kd: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -139,11 +100,13 @@ enum RawRefKind {
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawReference {
-    kind: RawRefKind,
-    amplitude_m: Spanned<f64>,
+    kind: Spanned<RawRefKind>,
+    amplitude_m: Option<Spanned<f64>>,
+    amplitude_m_s: Option<Spanned<f64>>,
     time_s: Option<Spanned<f64>>,
     duration_s: Option<Spanned<f64>>,
     initial_m: Option<Spanned<f64>>,
+    initial_m_s: Option<Spanned<f64>>,
     frequency_hz: Option<Spanned<f64>>,
     phase_rad: Option<Spanned<f64>>,
 }
@@ -167,49 +130,6 @@ struct RawNoise {
 // ---------------------------------------------------------------------------------------------
 // The validated scenario.
 
-/// One controller of a scenario.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerSpec {
-    /// Kind.
-    pub kind: ControllerKind,
-    /// Label used in entity paths and tables (the kind's name unless given).
-    pub label: String,
-    /// Control order r.
-    pub order: usize,
-    /// Predictive time T in s.
-    pub horizon_s: f64,
-    /// Observer constant p0 (eq. 25).
-    pub p0: f64,
-    /// Start rule.
-    pub start: Start,
-    /// The disturbance plain NGPC assumes, in N.
-    pub disturbance_n: f64,
-    /// Linear PID gains (pole-matched unless given).
-    pub pid: Option<PidGains>,
-}
-
-impl ControllerSpec {
-    /// A controller of `kind` with the scenario file's defaults: r = 3, T = 1 s, p0 = 20, the
-    /// observer started bumpless and the integral forms with their integrator at zero (as the
-    /// printed laws (32), (41)), no assumed disturbance, pole-matched PID gains.
-    pub fn with_defaults(kind: ControllerKind) -> Self {
-        Self {
-            kind,
-            label: kind.name().to_owned(),
-            order: 3,
-            horizon_s: 1.0,
-            p0: 20.0,
-            start: if kind == ControllerKind::NgpcObserver {
-                Start::Bumpless
-            } else {
-                Start::Paper
-            },
-            disturbance_n: 0.0,
-            pid: None,
-        }
-    }
-}
-
 /// Measurement noise added to what the controller sees (the plant's truth is logged).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NoiseSpec {
@@ -230,10 +150,11 @@ pub struct Scenario {
     pub source: PathBuf,
     /// Seed of the noise generator.
     pub seed: u64,
-    /// The URDF slider.
+    /// The URDF slider (its mass is the plant model's).
     pub slider: SliderSpec,
-    /// The plant's true parameters (URDF, then overrides, then scale).
-    pub plant: DuffingParams,
+    /// The plant's true model: the nominal model's family with the URDF's values, then the
+    /// `[plant]` overrides, then the scale.
+    pub plant: ModelSpec,
     /// Coulomb friction level in N.
     pub coulomb_n: f64,
     /// Engine solver iterations.
@@ -243,10 +164,10 @@ pub struct Scenario {
     /// Initial position in m.
     pub initial_position_m: f64,
     /// The nominal model the controllers know.
-    pub nominal: DuffingParams,
+    pub nominal: ModelSpec,
     /// The controllers.
     pub controllers: Vec<ControllerSpec>,
-    /// The reference.
+    /// The reference for the model's output.
     pub reference: Reference,
     /// Physics step in s.
     pub step_s: f64,
@@ -276,19 +197,36 @@ impl Ctx<'_> {
             + 1
     }
 
+    fn err(
+        &self,
+        line: usize,
+        key: &str,
+        value: impl Into<String>,
+        allowed: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Value {
+            file: self.file.to_owned(),
+            line,
+            key: key.to_owned(),
+            value: value.into(),
+            allowed: allowed.into(),
+        }
+    }
+
+    fn syntax(&self, span: Range<usize>, message: impl std::fmt::Display) -> ScenarioError {
+        ScenarioError::Syntax {
+            file: self.file.to_owned(),
+            message: format!("line {}: {message}", self.line(span)),
+        }
+    }
+
     fn bad<T: std::fmt::Display>(
         &self,
         key: &str,
         v: &Spanned<T>,
         allowed: impl Into<String>,
     ) -> ScenarioError {
-        ScenarioError::Value {
-            file: self.file.to_owned(),
-            line: self.line(v.span()),
-            key: key.to_owned(),
-            value: v.get_ref().to_string(),
-            allowed: allowed.into(),
-        }
+        self.err(self.line(v.span()), key, v.get_ref().to_string(), allowed)
     }
 
     /// A finite number satisfying `ok`.
@@ -324,6 +262,123 @@ impl Ctx<'_> {
     }
 }
 
+/// A kind-dependent table being read: typed getters that name the key and line, and a final
+/// check that every key was one the kind has.
+struct Entries<'a> {
+    cx: &'a Ctx<'a>,
+    /// The dotted prefix of its keys, e.g. `plant` or `controller[1]`.
+    prefix: String,
+    line: usize,
+    map: RawTable,
+}
+
+impl<'a> Entries<'a> {
+    fn new(cx: &'a Ctx<'a>, prefix: impl Into<String>, table: Spanned<RawTable>) -> Self {
+        let line = cx.line(table.span());
+        Self {
+            cx,
+            prefix: prefix.into(),
+            line,
+            map: table.into_inner(),
+        }
+    }
+
+    fn key(&self, k: &str) -> String {
+        format!("{}.{k}", self.prefix)
+    }
+
+    fn type_error(&self, k: &str, v: &Spanned<toml::Value>, expected: &str) -> ScenarioError {
+        self.cx.syntax(
+            v.span(),
+            format!(
+                "`{}`: invalid type: {}, expected {expected}",
+                self.key(k),
+                v.get_ref().type_str()
+            ),
+        )
+    }
+
+    fn f64(&mut self, k: &str) -> Result<Option<Spanned<f64>>, ScenarioError> {
+        let Some(v) = self.map.remove(k) else {
+            return Ok(None);
+        };
+        let x = match v.get_ref() {
+            toml::Value::Float(x) => *x,
+            toml::Value::Integer(i) => *i as f64,
+            _ => return Err(self.type_error(k, &v, "a number")),
+        };
+        Ok(Some(Spanned::new(v.span(), x)))
+    }
+
+    fn i64(&mut self, k: &str) -> Result<Option<Spanned<i64>>, ScenarioError> {
+        let Some(v) = self.map.remove(k) else {
+            return Ok(None);
+        };
+        match v.get_ref() {
+            toml::Value::Integer(i) => Ok(Some(Spanned::new(v.span(), *i))),
+            _ => Err(self.type_error(k, &v, "an integer")),
+        }
+    }
+
+    fn string(&mut self, k: &str) -> Result<Option<Spanned<String>>, ScenarioError> {
+        let Some(v) = self.map.remove(k) else {
+            return Ok(None);
+        };
+        match v.get_ref() {
+            toml::Value::String(s) => Ok(Some(Spanned::new(v.span(), s.clone()))),
+            _ => Err(self.type_error(k, &v, "a string")),
+        }
+    }
+
+    /// One of `names`, as a string.
+    fn choice<T>(
+        &mut self,
+        k: &str,
+        parse: impl Fn(&str) -> Option<T>,
+        names: &[&str],
+    ) -> Result<Option<Spanned<T>>, ScenarioError> {
+        let Some(s) = self.string(k)? else {
+            return Ok(None);
+        };
+        match parse(s.get_ref()) {
+            Some(t) => Ok(Some(Spanned::new(s.span(), t))),
+            None => Err(self.cx.syntax(
+                s.span(),
+                format!(
+                    "`{}`: unknown variant `{}`, expected one of {}",
+                    self.key(k),
+                    s.get_ref(),
+                    quoted(names)
+                ),
+            )),
+        }
+    }
+
+    /// Every key left must have been one of `allowed` (which were all taken).
+    fn finish(self, allowed: &[&str], of_what: &str) -> Result<(), ScenarioError> {
+        let first = self.map.iter().min_by_key(|(_, v)| v.span().start);
+        match first {
+            None => Ok(()),
+            Some((k, v)) => Err(self.cx.syntax(
+                v.span(),
+                format!(
+                    "unknown field `{k}` in [{}] ({of_what}), expected one of {}",
+                    self.prefix,
+                    quoted(allowed)
+                ),
+            )),
+        }
+    }
+}
+
+fn quoted(names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
@@ -341,399 +396,21 @@ impl Scenario {
             message: e.to_string().trim_end().to_owned(),
         })?;
         let cx = Ctx { file: path, text };
-
-        // Timing.
-        let t = &raw.timing;
-        let step_s = cx.num(
-            "timing.step_s",
-            &t.step_s,
-            |x| x > 0.0 && x <= 0.1,
-            "the physics step must be > 0 and <= 0.1 s",
-        )?;
-        let period_s = cx.num(
-            "timing.control_period_s",
-            &t.control_period_s,
-            |x| x > 0.0,
-            "the control period must be > 0 s",
-        )?;
-        let ratio = period_s / step_s;
-        let n = ratio.round();
-        if n < 1.0 || (ratio - n).abs() > 1e-9 * n || n > 1e6 {
-            return Err(cx.bad(
-                "timing.control_period_s",
-                &t.control_period_s,
-                format!("must be an integer multiple (1..=1e6) of timing.step_s = {step_s} s (it is {ratio} steps)"),
-            ));
-        }
-        let duration_s = cx.num(
-            "timing.duration_s",
-            &t.duration_s,
-            |x| x > 0.0 && x <= 1e6,
-            "the duration must be > 0 and <= 1e6 s",
-        )?;
-        if duration_s < period_s {
-            return Err(cx.bad(
-                "timing.duration_s",
-                &t.duration_s,
-                format!("must be at least one control period ({period_s} s)"),
-            ));
-        }
-
-        // Plant.
-        let p = &raw.plant;
-        let urdf_path = path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(p.urdf.get_ref());
-        let slider =
-            load_slider(&urdf_path, p.joint.as_deref()).map_err(|source| ScenarioError::Urdf {
-                file: path.to_owned(),
-                source: Box::new(source),
-            })?;
-        let ext = slider.extension;
-        let nonneg = |x: f64| x >= 0.0;
-        let scale = cx.opt(
-            "plant.scale",
-            &p.scale,
-            1.0,
-            |x| x > 0.0 && x <= 100.0,
-            "the parameter scale must be > 0 and <= 100",
-        )?;
-        let base = DuffingParams {
-            mass_kg: cx.opt(
-                "plant.mass_kg",
-                &p.mass_kg,
-                slider.mass_kg,
-                |x| x > 0.0,
-                "the mass must be > 0 kg",
-            )?,
-            damping_ns_m: cx.opt(
-                "plant.damping_ns_m",
-                &p.damping_ns_m,
-                slider.damping_ns_m,
-                nonneg,
-                "damping must be >= 0 N*s/m",
-            )?,
-            f1_n_m: cx.opt(
-                "plant.f1_n_m",
-                &p.f1_n_m,
-                ext.f1_n_m.unwrap_or(0.0),
-                nonneg,
-                "f1 must be >= 0 N/m",
-            )?,
-            f3_n_m3: cx.opt(
-                "plant.f3_n_m3",
-                &p.f3_n_m3,
-                ext.f3_n_m3.unwrap_or(0.0),
-                nonneg,
-                "f3 must be >= 0 N/m^3",
-            )?,
-            kt_n_per_u: cx.opt(
-                "plant.kt_n_per_u",
-                &p.kt_n_per_u,
-                ext.kt_n_per_u.unwrap_or(1.0),
-                |x| x != 0.0,
-                "kt must be non-zero",
-            )?,
-        };
-        let plant = base.scaled(scale);
-        let coulomb_n = cx.opt(
-            "plant.coulomb_n",
-            &p.coulomb_n,
-            ext.coulomb_n.unwrap_or(0.0),
-            nonneg,
-            "the Coulomb level must be >= 0 N",
-        )?;
-        let solver_iterations = match &p.solver_iterations {
-            None => DEFAULT_SOLVER_ITERATIONS,
-            Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
-            Some(v) => {
-                return Err(cx.bad(
-                    "plant.solver_iterations",
-                    v,
-                    "must be an integer from 1 to 64",
-                ));
-            }
-        };
-        let initial_position_m = cx.opt(
-            "plant.initial_position_m",
-            &p.initial_position_m,
-            0.0,
-            |x| x >= slider.lower_m && x <= slider.upper_m,
-            "must lie within the URDF joint limits",
-        )?;
-
-        // The nominal model.
-        let nominal = match &raw.model {
-            None => DuffingParams::PAPER,
-            Some(m) => DuffingParams {
-                mass_kg: cx.num(
-                    "model.mass_kg",
-                    &m.mass_kg,
-                    |x| x > 0.0,
-                    "the mass must be > 0 kg",
-                )?,
-                damping_ns_m: cx.num(
-                    "model.damping_ns_m",
-                    &m.damping_ns_m,
-                    nonneg,
-                    "damping must be >= 0 N*s/m",
-                )?,
-                f1_n_m: cx.num("model.f1_n_m", &m.f1_n_m, nonneg, "f1 must be >= 0 N/m")?,
-                f3_n_m3: cx.num("model.f3_n_m3", &m.f3_n_m3, nonneg, "f3 must be >= 0 N/m^3")?,
-                kt_n_per_u: cx.num(
-                    "model.kt_n_per_u",
-                    &m.kt_n_per_u,
-                    |x| x != 0.0,
-                    "kt must be non-zero (G1 = kt/m must not vanish)",
-                )?,
-            },
-        };
-
-        // Controllers.
-        if raw.controllers.is_empty() || raw.controllers.len() > MAX_CONTROLLERS {
-            return Err(ScenarioError::Value {
-                file: path.to_owned(),
-                line: 0,
-                key: "controller".into(),
-                value: format!("{} entries", raw.controllers.len()),
-                allowed: format!("give 1 to {MAX_CONTROLLERS} [[controller]] tables"),
-            });
-        }
-        let mut controllers: Vec<ControllerSpec> = Vec::new();
-        for (idx, c) in raw.controllers.iter().enumerate() {
-            let key = |k: &str| format!("controller[{idx}].{k}");
-            if c.kind == ControllerKind::PiPredictive {
-                return Err(ScenarioError::Value {
-                    file: path.to_owned(),
-                    line: cx.line(c.order.as_ref().map(|o| o.span()).unwrap_or(0..0)),
-                    key: key("kind"),
-                    value: "\"pi-predictive\"".into(),
-                    allowed: "pi-predictive needs relative degree 1; the slider's position has relative degree 2 \
-                              (use pid-predictive)"
-                        .into(),
-                });
-            }
-            let defaults = ControllerSpec::with_defaults(c.kind);
-            let order = match &c.order {
-                None => defaults.order,
-                Some(v)
-                    if (0..=crate::control::gains::MAX_CONTROL_ORDER as i64)
-                        .contains(v.get_ref()) =>
-                {
-                    *v.get_ref() as usize
-                }
-                Some(v) => {
-                    return Err(cx.bad(
-                        &key("order"),
-                        v,
-                        format!(
-                            "the control order r must be an integer from 0 to {}",
-                            crate::control::gains::MAX_CONTROL_ORDER
-                        ),
-                    ));
-                }
-            };
-            let horizon_s = cx.opt(
-                &key("horizon_s"),
-                &c.horizon_s,
-                defaults.horizon_s,
-                |x| x > 0.0,
-                "the predictive time T must be > 0 s",
-            )?;
-            let p0 = cx.opt(
-                &key("p0"),
-                &c.p0,
-                defaults.p0,
-                |x| x * nominal.mass_kg.recip().signum() > 0.0,
-                "p0 must be non-zero with the sign of G2 = 1/m > 0 (Lemma 1), e.g. 20",
-            )?;
-            let disturbance_n = cx.opt(
-                &key("disturbance_n"),
-                &c.disturbance_n,
-                0.0,
-                |_| true,
-                "any finite force in N",
-            )?;
-            let pid = match (&c.kp, &c.ki, &c.kd) {
-                (None, None, None) => None,
-                (Some(kp), Some(ki), Some(kd)) => Some(PidGains {
-                    kp: cx.num(&key("kp"), kp, |_| true, "finite")?,
-                    ki: cx.num(&key("ki"), ki, |_| true, "finite")?,
-                    kd: cx.num(&key("kd"), kd, |_| true, "finite")?,
-                }),
-                _ => {
-                    return Err(ScenarioError::Value {
-                        file: path.to_owned(),
-                        line: cx.line(
-                            c.kp.as_ref()
-                                .or(c.ki.as_ref())
-                                .or(c.kd.as_ref())
-                                .map(|v| v.span())
-                                .unwrap_or(0..0),
-                        ),
-                        key: key("kp/ki/kd"),
-                        value: "partly given".into(),
-                        allowed: "give all three of kp, ki, kd, or none (pole-matched tuning)"
-                            .into(),
-                    });
-                }
-            };
-            if pid.is_some() && c.kind != ControllerKind::Pid {
-                return Err(ScenarioError::Value {
-                    file: path.to_owned(),
-                    line: cx.line(c.kp.as_ref().map(|v| v.span()).unwrap_or(0..0)),
-                    key: key("kp"),
-                    value: "given".into(),
-                    allowed: format!("kp, ki, kd are for kind = \"pid\", not \"{}\"", c.kind),
-                });
-            }
-            let label = c.label.clone().unwrap_or_else(|| c.kind.name().to_owned());
-            if label.is_empty()
-                || !label
-                    .chars()
-                    .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
-            {
-                return Err(ScenarioError::Value {
-                    file: path.to_owned(),
-                    line: 0,
-                    key: key("label"),
-                    value: format!("{label:?}"),
-                    allowed: "letters, digits, '-' and '_' only (it is an entity path part)".into(),
-                });
-            }
-            if controllers.iter().any(|o| o.label == label) {
-                return Err(ScenarioError::Value {
-                    file: path.to_owned(),
-                    line: 0,
-                    key: key("label"),
-                    value: format!("{label:?}"),
-                    allowed: "each controller needs a distinct label (set `label` to tell two of one kind apart)".into(),
-                });
-            }
-            let start = c.start.unwrap_or(defaults.start);
-            let spec = ControllerSpec {
-                kind: c.kind,
-                label,
-                order,
-                horizon_s,
-                p0,
-                start,
-                disturbance_n,
-                pid,
-            };
-            // Build it once now, so gain and model errors surface here with the key.
-            if let Err(e) = build_controller(&spec, &nominal) {
-                let v = c.order.as_ref().map(|o| o.span()).unwrap_or(0..0);
-                return Err(ScenarioError::Value {
-                    file: path.to_owned(),
-                    line: if v.is_empty() { 0 } else { cx.line(v) },
-                    key: key("kind"),
-                    value: format!("\"{}\"", spec.kind),
-                    allowed: e.to_string(),
-                });
-            }
-            controllers.push(spec);
-        }
-
-        // Reference.
-        let r = &raw.reference;
-        let amplitude_m = cx.num(
-            "reference.amplitude_m",
-            &r.amplitude_m,
-            |x| x.abs() <= 1.0,
-            "the amplitude must be within ±1 m",
-        )?;
-        let initial_m = cx.opt(
-            "reference.initial_m",
-            &r.initial_m,
-            0.0,
-            |x| x.abs() <= 1.0,
-            "within ±1 m",
-        )?;
-        let reference = match r.kind {
-            RawRefKind::Step => Reference::Step {
-                amplitude_m,
-                time_s: cx.opt(
-                    "reference.time_s",
-                    &r.time_s,
-                    0.0,
-                    |x| x >= 0.0,
-                    "the step time must be >= 0 s",
-                )?,
-                initial_m,
-            },
-            RawRefKind::SmoothStep => Reference::SmoothStep {
-                amplitude_m,
-                start_s: cx.opt(
-                    "reference.time_s",
-                    &r.time_s,
-                    0.0,
-                    |x| x >= 0.0,
-                    "the start time must be >= 0 s",
-                )?,
-                duration_s: match &r.duration_s {
-                    Some(v) => cx.num(
-                        "reference.duration_s",
-                        v,
-                        |x| x > 0.0,
-                        "the transition must last > 0 s",
-                    )?,
-                    None => {
-                        return Err(ScenarioError::Value {
-                            file: path.to_owned(),
-                            line: cx.line(r.amplitude_m.span()),
-                            key: "reference.duration_s".into(),
-                            value: "missing".into(),
-                            allowed: "a smooth-step needs duration_s > 0".into(),
-                        });
-                    }
-                },
-                initial_m,
-            },
-            RawRefKind::Sine => Reference::Sine {
-                amplitude_m,
-                frequency_hz: cx.opt(
-                    "reference.frequency_hz",
-                    &r.frequency_hz,
-                    1.0,
-                    |x| x >= 0.0,
-                    "the frequency must be >= 0 Hz",
-                )?,
-                phase_rad: cx.opt("reference.phase_rad", &r.phase_rad, 0.0, |_| true, "finite")?,
-                offset_m: initial_m,
-            },
-        };
-
-        let noise = match &raw.noise {
-            None => NoiseSpec::default(),
-            Some(n) => NoiseSpec {
-                position_std_m: cx.opt(
-                    "noise.position_std_m",
-                    &n.position_std_m,
-                    0.0,
-                    nonneg,
-                    "a standard deviation >= 0 m",
-                )?,
-                velocity_std_m_s: cx.opt(
-                    "noise.velocity_std_m_s",
-                    &n.velocity_std_m_s,
-                    0.0,
-                    nonneg,
-                    "a standard deviation >= 0 m/s",
-                )?,
-            },
-        };
-
-        let model_loop = t.model_loop.unwrap_or_default();
+        let timing = timing(&cx, &raw.timing)?;
+        let nominal = model(&cx, raw.model)?;
+        let plant = plant(&cx, raw.plant, &nominal)?;
+        let controllers = controllers(&cx, raw.controllers, &nominal)?;
+        let output = nominal.slider().output();
+        let reference = reference(&cx, &raw.reference, output)?;
+        let noise = noise(&cx, raw.noise.as_ref())?;
+        let model_loop = raw.timing.model_loop.unwrap_or_default();
         if model_loop == LoopMode::Continuous && noise != NoiseSpec::default() {
-            return Err(ScenarioError::Value {
-                file: path.to_owned(),
-                line: 0,
-                key: "noise".into(),
-                value: "given".into(),
-                allowed: "measurement noise needs timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)".into(),
-            });
+            return Err(cx.err(
+                0,
+                "noise",
+                "given",
+                "measurement noise needs timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)",
+            ));
         }
         let name = raw.name.clone().unwrap_or_else(|| {
             path.file_stem()
@@ -745,18 +422,18 @@ impl Scenario {
             description: raw.description.clone().unwrap_or_default(),
             source: path.to_owned(),
             seed: raw.seed,
-            slider,
-            plant,
-            coulomb_n,
-            solver_iterations,
+            slider: plant.slider,
+            plant: plant.model,
+            coulomb_n: plant.coulomb_n,
+            solver_iterations: plant.solver_iterations,
             solver: SolverSettings::default(),
-            initial_position_m,
+            initial_position_m: plant.initial_position_m,
             nominal,
             controllers,
             reference,
-            step_s,
-            period_steps: n as u32,
-            duration_s,
+            step_s: timing.step_s,
+            period_steps: timing.period_steps,
+            duration_s: timing.duration_s,
             model_loop,
             noise,
         })
@@ -767,92 +444,580 @@ impl Scenario {
         self.step_s * self.period_steps as f64
     }
 
-    /// The engine plant of this scenario.
-    pub fn engine_plant(&self) -> EnginePlant {
-        let mut spec = self.slider.clone();
-        // The engine takes mass and damping from the description: apply overrides and scale.
-        let s = self.plant.mass_kg / spec.mass_kg;
-        spec.mass_kg = self.plant.mass_kg;
-        spec.inertia = spec.inertia.map(|v| v * s);
-        spec.damping_ns_m = self.plant.damping_ns_m;
-        let mut cfg = EngineConfig::from_spec(spec, self.step_s);
-        cfg.f1_n_m = self.plant.f1_n_m;
-        cfg.f3_n_m3 = self.plant.f3_n_m3;
-        cfg.kt_n_per_u = self.plant.kt_n_per_u;
-        cfg.coulomb_n = self.coulomb_n;
-        cfg.nominal = self.nominal;
-        cfg.solver_iterations = self.solver_iterations;
-        cfg.solver = self.solver;
-        cfg.initial_position_m = self.initial_position_m;
-        EnginePlant::new(cfg)
-    }
-
-    /// The model plant of this scenario (same true parameters, ideal Coulomb friction).
-    pub fn model_plant(&self) -> ModelPlant {
-        let mut cfg = ModelPlantConfig::new(self.plant, self.step_s);
-        cfg.nominal = self.nominal;
-        cfg.coulomb_n = self.coulomb_n;
-        cfg.effort_limit_n = self.slider.effort_n;
-        cfg.initial_position_m = self.initial_position_m;
-        ModelPlant::new(cfg)
-    }
-
-    /// A plant of either kind.
-    pub fn plant(&self, kind: PlantKind) -> Box<dyn Plant> {
-        match kind {
-            PlantKind::Engine => Box::new(self.engine_plant()),
-            PlantKind::Model => Box::new(self.model_plant()),
-        }
+    /// The initial state of the plant, in the model's layout.
+    pub fn initial_state(&self) -> [f64; MAX_STATE] {
+        let mut s = [0.0; MAX_STATE];
+        s[0] = self.initial_position_m;
+        s
     }
 }
 
-/// Builds a controller for the slider's nominal model.
-pub fn build_controller(
-    spec: &ControllerSpec,
-    nominal: &DuffingParams,
-) -> Result<Box<dyn Controller>, crate::control::ControlError> {
-    let model = DuffingModel::new(*nominal)?;
-    let gains = Gains::new(2, spec.order, spec.horizon_s)?;
-    Ok(match spec.kind {
-        ControllerKind::Ngpc => Box::new(Ngpc::new(
-            model,
-            gains,
-            DisturbanceMode::Known {
-                b_n: spec.disturbance_n,
-            },
-        )?),
-        ControllerKind::NgpcObserver => Box::new(Ngpc::new(
-            model,
-            gains,
-            DisturbanceMode::Observer {
-                p0: spec.p0,
-                start: spec.start,
-            },
-        )?),
-        ControllerKind::NgpcIntegral => Box::new(Ngpc::new(
-            model,
-            gains,
-            DisturbanceMode::Integral {
-                p0: spec.p0,
-                start: spec.start,
-            },
-        )?),
-        ControllerKind::PidPredictive => {
-            Box::new(PidPredictive::new(&model, &gains, spec.p0, spec.start)?)
+struct Timing {
+    step_s: f64,
+    period_steps: u32,
+    duration_s: f64,
+}
+
+fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioError> {
+    let step_s = cx.num(
+        "timing.step_s",
+        &t.step_s,
+        |x| x > 0.0 && x <= 0.1,
+        "the physics step must be > 0 and <= 0.1 s",
+    )?;
+    let period_s = cx.num(
+        "timing.control_period_s",
+        &t.control_period_s,
+        |x| x > 0.0,
+        "the control period must be > 0 s",
+    )?;
+    let ratio = period_s / step_s;
+    let n = ratio.round();
+    if n < 1.0 || (ratio - n).abs() > 1e-9 * n || n > 1e6 {
+        return Err(cx.bad(
+            "timing.control_period_s",
+            &t.control_period_s,
+            format!("must be an integer multiple (1..=1e6) of timing.step_s = {step_s} s (it is {ratio} steps)"),
+        ));
+    }
+    let duration_s = cx.num(
+        "timing.duration_s",
+        &t.duration_s,
+        |x| x > 0.0 && x <= 1e6,
+        "the duration must be > 0 and <= 1e6 s",
+    )?;
+    if duration_s < period_s {
+        return Err(cx.bad(
+            "timing.duration_s",
+            &t.duration_s,
+            format!("must be at least one control period ({period_s} s)"),
+        ));
+    }
+    Ok(Timing {
+        step_s,
+        period_steps: n as u32,
+        duration_s,
+    })
+}
+
+/// `[model]`: the family (`kind`, default `duffing`) and every one of its parameters; absent,
+/// the paper's Duffing slider.
+fn model(cx: &Ctx<'_>, table: Option<Spanned<RawTable>>) -> Result<ModelSpec, ScenarioError> {
+    let Some(table) = table else {
+        return Ok(ModelSpec::default());
+    };
+    let mut e = Entries::new(cx, "model", table);
+    let kind = e.choice(
+        "kind",
+        |s| ModelSpec::KINDS.iter().find(|k| **k == s).copied(),
+        ModelSpec::KINDS,
+    )?;
+    let kind = kind.map(Spanned::into_inner).unwrap_or("duffing");
+    let params = ModelSpec::params_of(kind).expect("a registered kind");
+    let mut values = Vec::with_capacity(params.len());
+    for p in params {
+        let key = e.key(p.key);
+        let v = e.f64(p.key)?.ok_or_else(|| {
+            cx.err(
+                e.line,
+                &key,
+                "missing",
+                format!(
+                    "the nominal model of kind \"{kind}\" needs every one of {} ({})",
+                    quoted(&params.iter().map(|p| p.key).collect::<Vec<_>>()),
+                    p.what
+                ),
+            )
+        })?;
+        values.push(cx.num(&key, &v, p.check, p.allowed)?);
+    }
+    let mut allowed = vec!["kind"];
+    allowed.extend(params.iter().map(|p| p.key));
+    e.finish(&allowed, &format!("the parameters of kind \"{kind}\""))?;
+    ModelSpec::from_values(kind, &values)
+        .expect("a registered kind")
+        .map_err(|err| cx.err(0, "model", kind, err.to_string()))
+}
+
+struct PlantSetup {
+    slider: SliderSpec,
+    model: ModelSpec,
+    coulomb_n: f64,
+    solver_iterations: usize,
+    initial_position_m: f64,
+}
+
+/// The keys every `[plant]` table may have, whatever the model's family.
+const PLANT_KEYS: &[&str] = &[
+    "urdf",
+    "joint",
+    "coulomb_n",
+    "scale",
+    "solver_iterations",
+    "initial_position_m",
+];
+
+/// The URDF's value for a model parameter, where the URDF has one.
+fn urdf_value(slider: &SliderSpec, key: &str) -> Option<f64> {
+    let ext = &slider.extension;
+    match key {
+        "mass_kg" => Some(slider.mass_kg),
+        "damping_ns_m" => Some(slider.damping_ns_m),
+        "f1_n_m" => Some(ext.f1_n_m.unwrap_or(0.0)),
+        "f3_n_m3" => Some(ext.f3_n_m3.unwrap_or(0.0)),
+        "kt_n_per_u" => Some(ext.kt_n_per_u.unwrap_or(1.0)),
+        _ => None,
+    }
+}
+
+/// `[plant]`: the URDF and the plant's own values of the nominal family's parameters (the
+/// URDF's where it has them, else the nominal model's), then the scale.
+fn plant(
+    cx: &Ctx<'_>,
+    table: Spanned<RawTable>,
+    nominal: &ModelSpec,
+) -> Result<PlantSetup, ScenarioError> {
+    let mut e = Entries::new(cx, "plant", table);
+    let urdf = e.string("urdf")?.ok_or_else(|| {
+        cx.syntax(
+            0..0,
+            format!("missing field `urdf` in [plant] (line {})", e.line),
+        )
+    })?;
+    let joint = e.string("joint")?;
+    let urdf_path = cx
+        .file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(urdf.get_ref());
+    let mut slider = load_slider(&urdf_path, joint.as_ref().map(|j| j.get_ref().as_str()))
+        .map_err(|source| ScenarioError::Urdf {
+            file: cx.file.to_owned(),
+            source: Box::new(source),
+        })?;
+    let kind = nominal.kind();
+    let params = nominal.params();
+    let has = |k: &str| params.iter().any(|p| p.key == k);
+    if !has("f1_n_m") && (slider.extension.f1_n_m.is_some() || slider.extension.f3_n_m3.is_some()) {
+        return Err(cx.err(
+            cx.line(urdf.span()),
+            "plant.urdf",
+            format!("\"{}\"", urdf.get_ref()),
+            format!(
+                "the URDF declares a <cubic_spring>, but a plant of kind \"{kind}\" has none; \
+                 use a URDF without it"
+            ),
+        ));
+    }
+    let scale_v = e.f64("scale")?;
+    let scale = cx.opt(
+        "plant.scale",
+        &scale_v,
+        1.0,
+        |x| x > 0.0 && x <= 100.0,
+        "the parameter scale must be > 0 and <= 100",
+    )?;
+    let mut values = Vec::with_capacity(params.len());
+    for p in params {
+        let default = urdf_value(&slider, p.key)
+            .or_else(|| nominal.get(p.key))
+            .expect("a value for every parameter");
+        let v = e.f64(p.key)?;
+        values.push(cx.opt(&e.key(p.key), &v, default, p.check, p.allowed)?);
+    }
+    let base = ModelSpec::from_values(kind, &values)
+        .expect("a registered kind")
+        .map_err(|err| cx.err(e.line, "plant", kind, err.to_string()))?;
+    let model = base
+        .scaled(scale)
+        .map_err(|err| cx.err(e.line, "plant.scale", scale.to_string(), err.to_string()))?;
+    let coulomb_v = e.f64("coulomb_n")?;
+    let coulomb_n = cx.opt(
+        "plant.coulomb_n",
+        &coulomb_v,
+        slider.extension.coulomb_n.unwrap_or(0.0),
+        |x| x >= 0.0,
+        "the Coulomb level must be >= 0 N",
+    )?;
+    let solver_iterations = match e.i64("solver_iterations")? {
+        None => DEFAULT_SOLVER_ITERATIONS,
+        Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
+        Some(v) => {
+            return Err(cx.bad(
+                "plant.solver_iterations",
+                &v,
+                "must be an integer from 1 to 64",
+            ));
         }
-        ControllerKind::Pid => {
-            let g = match spec.pid {
-                Some(g) => g,
-                None => PidGains::pole_matched(nominal, &gains, spec.p0)?,
-            };
-            Box::new(LinearPid::new(g)?)
+    };
+    let init_v = e.f64("initial_position_m")?;
+    let initial_position_m = cx.opt(
+        "plant.initial_position_m",
+        &init_v,
+        0.0,
+        |x| x >= slider.lower_m && x <= slider.upper_m,
+        "must lie within the URDF joint limits",
+    )?;
+    let mut allowed = PLANT_KEYS.to_vec();
+    allowed.extend(params.iter().map(|p| p.key));
+    e.finish(
+        &allowed,
+        &format!("the URDF, friction, solver and the parameters of kind \"{kind}\""),
+    )?;
+    // The engine takes the carriage's mass (and inertia, scaled alike) from the description.
+    let m = model.slider().mass_kg();
+    let s = m / slider.mass_kg;
+    slider.mass_kg = m;
+    slider.inertia = slider.inertia.map(|v| v * s);
+    if let Some(c) = model.get("damping_ns_m") {
+        slider.damping_ns_m = c;
+    }
+    Ok(PlantSetup {
+        slider,
+        model,
+        coulomb_n,
+        solver_iterations,
+        initial_position_m,
+    })
+}
+
+/// `[[controller]]` tables: the kind, its own keys, and a build for the nominal model.
+fn controllers(
+    cx: &Ctx<'_>,
+    tables: Spanned<Vec<Spanned<RawTable>>>,
+    nominal: &ModelSpec,
+) -> Result<Vec<ControllerSpec>, ScenarioError> {
+    let line = cx.line(tables.span());
+    let tables = tables.into_inner();
+    if tables.is_empty() || tables.len() > MAX_CONTROLLERS {
+        return Err(cx.err(
+            line,
+            "controller",
+            format!("{} entries", tables.len()),
+            format!("give 1 to {MAX_CONTROLLERS} [[controller]] tables"),
+        ));
+    }
+    let zeros = [0.0; MAX_STATE];
+    let g2 = nominal
+        .slider()
+        .disturbance_gain(&zeros[..nominal.slider().state_dim()]);
+    let mut out: Vec<ControllerSpec> = Vec::new();
+    for (idx, table) in tables.into_iter().enumerate() {
+        let mut e = Entries::new(cx, format!("controller[{idx}]"), table);
+        let key = |k: &str| format!("controller[{idx}].{k}");
+        let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+        let kind_v = e
+            .choice("kind", ControllerKind::from_name, &names)?
+            .ok_or_else(|| {
+                cx.err(
+                    e.line,
+                    &key("kind"),
+                    "missing",
+                    format!("every controller needs a kind: one of {}", quoted(&names)),
+                )
+            })?;
+        let kind = *kind_v.get_ref();
+        let defaults = ControllerSpec::with_defaults(kind);
+        let order = match e.i64("order")? {
+            None => defaults.order,
+            Some(v)
+                if (0..=crate::control::gains::MAX_CONTROL_ORDER as i64).contains(v.get_ref()) =>
+            {
+                *v.get_ref() as usize
+            }
+            Some(v) => {
+                return Err(cx.bad(
+                    &key("order"),
+                    &v,
+                    format!(
+                        "the control order r must be an integer from 0 to {}",
+                        crate::control::gains::MAX_CONTROL_ORDER
+                    ),
+                ));
+            }
+        };
+        let hv = e.f64("horizon_s")?;
+        let horizon_s = cx.opt(
+            &key("horizon_s"),
+            &hv,
+            defaults.horizon_s,
+            |x| x > 0.0,
+            "the predictive time T must be > 0 s",
+        )?;
+        let label_v = e.string("label")?;
+        let label_line = label_v
+            .as_ref()
+            .map(|l| cx.line(l.span()))
+            .unwrap_or(cx.line(kind_v.span()));
+        let label = label_v
+            .map(Spanned::into_inner)
+            .unwrap_or_else(|| kind.name().to_owned());
+        if label.is_empty()
+            || label.len() > 64
+            || !label
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
+        {
+            return Err(cx.err(
+                label_line,
+                &key("label"),
+                format!("{label:?}"),
+                "1 to 64 letters, digits, '-' and '_' (it is an entity path part)",
+            ));
         }
-        ControllerKind::PiPredictive => {
-            return Err(crate::control::ControlError::RelativeDegree {
-                kind: spec.kind,
-                needed: 1,
-                got: 2,
-            });
+        if out.iter().any(|o| o.label == label) {
+            return Err(cx.err(
+                label_line,
+                &key("label"),
+                format!("{label:?}"),
+                "each controller needs a distinct label (set `label` to tell two of one kind apart)",
+            ));
         }
+        // Keys of other kinds are named as such before the generic unknown-key check.
+        for (k, others) in [("kp", "pid"), ("ki", "pid"), ("kd", "pid")] {
+            if kind != ControllerKind::Pid
+                && let Some(v) = e.map.get(k)
+            {
+                return Err(cx.err(
+                    cx.line(v.span()),
+                    &key(k),
+                    "given",
+                    format!("kp, ki, kd are for kind = \"{others}\", not \"{kind}\""),
+                ));
+            }
+        }
+        let p0_allowed = format!(
+            "p0 must be non-zero with the sign of G2 = {g2} (Lemma 1: the estimate converges \
+             at the rate p0·G2 > 0), e.g. 20"
+        );
+        let p0 = |e: &mut Entries<'_>| -> Result<f64, ScenarioError> {
+            let v = e.f64("p0")?;
+            cx.opt(
+                &key("p0"),
+                &v,
+                defaults.law.p0().unwrap_or(20.0),
+                |x| x * g2.signum() > 0.0,
+                &p0_allowed,
+            )
+        };
+        let start = |e: &mut Entries<'_>, default: Start| -> Result<Start, ScenarioError> {
+            Ok(e.choice(
+                "start",
+                |s| match s {
+                    "bumpless" => Some(Start::Bumpless),
+                    "paper" => Some(Start::Paper),
+                    _ => None,
+                },
+                &["bumpless", "paper"],
+            )?
+            .map(Spanned::into_inner)
+            .unwrap_or(default))
+        };
+        let law = match defaults.law {
+            Law::Ngpc { .. } => {
+                let v = e.f64("disturbance_n")?;
+                Law::Ngpc {
+                    disturbance_n: cx.opt(
+                        &key("disturbance_n"),
+                        &v,
+                        0.0,
+                        |_| true,
+                        "any finite force in N",
+                    )?,
+                }
+            }
+            Law::NgpcObserver { start: s0, .. } => Law::NgpcObserver {
+                p0: p0(&mut e)?,
+                start: start(&mut e, s0)?,
+            },
+            Law::NgpcIntegral { start: s0, .. } => Law::NgpcIntegral {
+                p0: p0(&mut e)?,
+                start: start(&mut e, s0)?,
+            },
+            Law::PiPredictive { start: s0, .. } => Law::PiPredictive {
+                p0: p0(&mut e)?,
+                start: start(&mut e, s0)?,
+            },
+            Law::PidPredictive { start: s0, .. } => Law::PidPredictive {
+                p0: p0(&mut e)?,
+                start: start(&mut e, s0)?,
+            },
+            Law::Pid { .. } => {
+                let p0 = p0(&mut e)?;
+                let (kp, ki, kd) = (e.f64("kp")?, e.f64("ki")?, e.f64("kd")?);
+                let gains = match (&kp, &ki, &kd) {
+                    (None, None, None) => None,
+                    (Some(kp), Some(ki), Some(kd)) => Some(PidGains {
+                        kp: cx.num(&key("kp"), kp, |_| true, "finite")?,
+                        ki: cx.num(&key("ki"), ki, |_| true, "finite")?,
+                        kd: cx.num(&key("kd"), kd, |_| true, "finite")?,
+                    }),
+                    _ => {
+                        let span = kp
+                            .as_ref()
+                            .or(ki.as_ref())
+                            .or(kd.as_ref())
+                            .map(|v| v.span())
+                            .expect("one is given");
+                        return Err(cx.err(
+                            cx.line(span),
+                            &key("kp/ki/kd"),
+                            "partly given",
+                            "give all three of kp, ki, kd, or none (pole-matched tuning)",
+                        ));
+                    }
+                };
+                Law::Pid { p0, gains }
+            }
+        };
+        e.finish(kind.keys(), &format!("the keys of kind \"{kind}\""))?;
+        let spec = ControllerSpec {
+            label,
+            order,
+            horizon_s,
+            law,
+        };
+        // Build it once now, so gain and model errors surface here with the key.
+        if let Err(err) = build_controller(&spec, nominal) {
+            return Err(cx.err(
+                cx.line(kind_v.span()),
+                &key("kind"),
+                format!("\"{kind}\""),
+                format!("for the nominal model \"{}\": {err}", nominal.kind()),
+            ));
+        }
+        out.push(spec);
+    }
+    Ok(out)
+}
+
+/// `[reference]`, for the model's output (keys in m for a position, m/s for a velocity).
+fn reference(
+    cx: &Ctx<'_>,
+    r: &RawReference,
+    output: SliderOutput,
+) -> Result<Reference, ScenarioError> {
+    let (amp_key, init_key, amp, init, wrong) = match output {
+        SliderOutput::Position => (
+            "reference.amplitude_m",
+            "reference.initial_m",
+            &r.amplitude_m,
+            &r.initial_m,
+            r.amplitude_m_s.as_ref().or(r.initial_m_s.as_ref()),
+        ),
+        SliderOutput::Velocity => (
+            "reference.amplitude_m_s",
+            "reference.initial_m_s",
+            &r.amplitude_m_s,
+            &r.initial_m_s,
+            r.amplitude_m.as_ref().or(r.initial_m.as_ref()),
+        ),
+    };
+    let unit = output.unit();
+    if let Some(w) = wrong {
+        return Err(cx.bad(
+            "reference",
+            w,
+            format!(
+                "the model's output is the {} in {unit}: write {} and {}",
+                output.name(),
+                amp_key.trim_start_matches("reference."),
+                init_key.trim_start_matches("reference.")
+            ),
+        ));
+    }
+    let limit = 1.0;
+    let within = format!("within ±{limit} {unit}");
+    let amplitude = match amp {
+        Some(v) => cx.num(
+            amp_key,
+            v,
+            |x| x.abs() <= limit,
+            &format!("the amplitude must be {within}"),
+        )?,
+        None => {
+            return Err(cx.err(
+                cx.line(r.kind.span()),
+                amp_key,
+                "missing",
+                format!("the reference needs its amplitude in {unit}"),
+            ));
+        }
+    };
+    let initial = cx.opt(init_key, init, 0.0, |x| x.abs() <= limit, &within)?;
+    Ok(match r.kind.get_ref() {
+        RawRefKind::Step => Reference::Step {
+            amplitude,
+            time_s: cx.opt(
+                "reference.time_s",
+                &r.time_s,
+                0.0,
+                |x| x >= 0.0,
+                "the step time must be >= 0 s",
+            )?,
+            initial,
+        },
+        RawRefKind::SmoothStep => Reference::SmoothStep {
+            amplitude,
+            start_s: cx.opt(
+                "reference.time_s",
+                &r.time_s,
+                0.0,
+                |x| x >= 0.0,
+                "the start time must be >= 0 s",
+            )?,
+            duration_s: match &r.duration_s {
+                Some(v) => cx.num(
+                    "reference.duration_s",
+                    v,
+                    |x| x > 0.0,
+                    "the transition must last > 0 s",
+                )?,
+                None => {
+                    return Err(cx.err(
+                        cx.line(r.kind.span()),
+                        "reference.duration_s",
+                        "missing",
+                        "a smooth-step needs duration_s > 0",
+                    ));
+                }
+            },
+            initial,
+        },
+        RawRefKind::Sine => Reference::Sine {
+            amplitude,
+            frequency_hz: cx.opt(
+                "reference.frequency_hz",
+                &r.frequency_hz,
+                1.0,
+                |x| x >= 0.0,
+                "the frequency must be >= 0 Hz",
+            )?,
+            phase_rad: cx.opt("reference.phase_rad", &r.phase_rad, 0.0, |_| true, "finite")?,
+            offset: initial,
+        },
+    })
+}
+
+fn noise(cx: &Ctx<'_>, n: Option<&RawNoise>) -> Result<NoiseSpec, ScenarioError> {
+    let Some(n) = n else {
+        return Ok(NoiseSpec::default());
+    };
+    let nonneg = |x: f64| x >= 0.0;
+    Ok(NoiseSpec {
+        position_std_m: cx.opt(
+            "noise.position_std_m",
+            &n.position_std_m,
+            0.0,
+            nonneg,
+            "a standard deviation >= 0 m",
+        )?,
+        velocity_std_m_s: cx.opt(
+            "noise.velocity_std_m_s",
+            &n.velocity_std_m_s,
+            0.0,
+            nonneg,
+            "a standard deviation >= 0 m/s",
+        )?,
     })
 }

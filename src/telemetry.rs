@@ -1,7 +1,9 @@
-//! Rerun recordings of runs: every logged signal as a time series on the `sim_time` timeline,
-//! a 3D view of the rail, the carriage and the spring, and a blueprint that opens on the 3D view
-//! beside linked plots. Samples are sent in columns after a run (never one `log` per sample),
-//! so recording never feeds back into, or slows, the loop.
+//! Rerun recordings of runs: every signal a run has (the table in [`crate::signals`]) as a
+//! time series on the `sim_time` timeline, a 3D view of the rail, the carriage and the spring,
+//! and a blueprint that opens on the 3D view beside linked plots. Samples are sent in columns,
+//! never one `log` per sample: while the runs run, [`Streamer`] hands batches of rows to a
+//! recorder thread, so recording never feeds back into the loop and costs it little more than
+//! a copy of its rows.
 
 use std::path::Path;
 
@@ -10,10 +12,10 @@ use rerun::blueprint::{
 };
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
-use crate::plant::PlantKind;
+use crate::model::{SliderDynamics, SliderOutput};
 use crate::runs::RunResult;
 use crate::scenario::Scenario;
-use crate::sim::Signal;
+use crate::signals::{RunInfo, Shade, Signal, Trace};
 
 /// The application id of every recording.
 pub const APP_ID: &str = "ngpc_testbed";
@@ -21,46 +23,10 @@ pub const APP_ID: &str = "ngpc_testbed";
 /// The timeline all samples live on.
 pub const TIMELINE: &str = "sim_time";
 
-/// Where a logged signal goes under `/<plant>/<controller>/`, or `None` if it is not logged as
-/// a series (time is the timeline itself; the gains are in `coefficients/`).
-pub fn entity_suffix(s: Signal) -> Option<&'static str> {
-    Some(match s {
-        Signal::Time => return None,
-        Signal::Position => "position",
-        Signal::Velocity => "velocity",
-        Signal::Reference => "reference",
-        Signal::Error => "error",
-        Signal::UCommanded => "control/commanded",
-        Signal::UApplied => "control/applied",
-        Signal::TermP => "control/p",
-        Signal::TermI => "control/i",
-        Signal::TermD => "control/d",
-        Signal::TermFf => "control/ff",
-        Signal::TermN => "control/n",
-        Signal::GainP => "coefficients/P",
-        Signal::GainI => "coefficients/I",
-        Signal::GainD => "coefficients/D",
-        Signal::PredictionN => "coefficients/N",
-        Signal::DisturbanceEstimate => "disturbance/estimate",
-        Signal::ActuatorForce => "actuator_force",
-        Signal::FrictionForce => "disturbance/contact_friction",
-        Signal::NormalForce => "contact/normal_force",
-        Signal::TrueLumpedDisturbance => "disturbance/true_lumped",
-        Signal::ControllerState => "controller_state",
-        Signal::MeasuredPosition => "measured/position",
-        Signal::MeasuredVelocity => "measured/velocity",
-    })
-}
-
-/// Whether a signal is logged for this run (no estimate for controllers without one, no
-/// normal force on the model plant).
-fn logged(run: &RunResult, s: Signal) -> bool {
-    logged_for(run.plant, run.trace.has_estimate, s)
-}
-
-/// The entity path of a signal of a run.
+/// The entity path of a signal of a run (`None` for the time, which is the timeline).
 pub fn entity_path(run: &RunResult, s: Signal) -> Option<String> {
-    entity_suffix(s).map(|suf| format!("{}/{}/{}", run.plant.name(), run.label, suf))
+    s.entity()
+        .map(|suf| format!("{}/{}/{}", run.plant.name(), run.label, suf))
 }
 
 /// A stable recording id: the scenario's name and an FNV-1a hash of its file and seed, so
@@ -120,18 +86,16 @@ fn color(i: usize) -> rerun::Color {
     rerun::Color::from_rgb(r, g, b)
 }
 
-/// The run's colour, shaded by the signal's role so that a plot of one run's signals stays
-/// readable: the reference grey, truths darker, commanded and friction lighter.
+/// The run's colour, shaded by the signal's role (its [`Shade`] in the table) so that a plot
+/// of one run's signals stays readable: the reference grey, truths darker, commanded and
+/// friction lighter.
 fn shade(c: rerun::Color, s: Signal) -> rerun::Color {
     let [r, g, b, _] = c.to_array();
-    let (target, f) = match s {
-        Signal::Reference => return rerun::Color::from_rgb(150, 150, 150),
-        Signal::TrueLumpedDisturbance | Signal::UApplied => (0, 0.45),
-        Signal::FrictionForce
-        | Signal::UCommanded
-        | Signal::MeasuredPosition
-        | Signal::MeasuredVelocity => (255, 0.45),
-        _ => return c,
+    let (target, f) = match s.def().shade {
+        Shade::Grey => return rerun::Color::from_rgb(150, 150, 150),
+        Shade::Dark => (0, 0.45),
+        Shade::Light => (255, 0.45),
+        Shade::Plain => return c,
     };
     let m = |ch: u8| (ch as f32 * (1.0 - f) + target as f32 * f).round() as u8;
     rerun::Color::from_rgb(m(r), m(g), m(b))
@@ -184,22 +148,14 @@ fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
         .with_labels([format!("rail ({})", s.base_link)]),
     )?;
     let text = format!(
-        "# {}\n\n{}\n\n- URDF: `{}` (joint `{}`)\n- plant: m = {} kg, c = {} N s/m, f1 = {} N/m, f3 = {} N/m^3, kt = {}, Coulomb b0 = {} N\n- nominal model: m = {} kg, c = {} N s/m, f1 = {} N/m, f3 = {} N/m^3, kt = {}\n- physics step {} s, control period {} s, duration {} s\n",
+        "# {}\n\n{}\n\n- URDF: `{}` (joint `{}`)\n- plant: {}, Coulomb b0 = {} N\n- nominal model: {}\n- physics step {} s, control period {} s, duration {} s\n",
         sc.name,
         sc.description,
         s.source.display(),
         s.joint_name,
-        sc.plant.mass_kg,
-        sc.plant.damping_ns_m,
-        sc.plant.f1_n_m,
-        sc.plant.f3_n_m3,
-        sc.plant.kt_n_per_u,
+        sc.plant.describe(),
         sc.coulomb_n,
-        sc.nominal.mass_kg,
-        sc.nominal.damping_ns_m,
-        sc.nominal.f1_n_m,
-        sc.nominal.f3_n_m3,
-        sc.nominal.kt_n_per_u,
+        sc.nominal.describe(),
         sc.step_s,
         sc.period_s(),
         sc.duration_s,
@@ -210,39 +166,31 @@ fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
 
 /// Rows of one run to log: columns for ticks `first_tick..first_tick + len`.
 pub struct Rows<'a> {
-    /// Plant.
-    pub plant: PlantKind,
     /// Controller label.
     pub label: &'a str,
     /// Position of the run in the recording (its colour and lane).
     pub index: usize,
-    /// Whether the controller has a disturbance estimate.
-    pub has_estimate: bool,
+    /// Which signals the run has.
+    pub info: RunInfo,
     /// Control period in s.
     pub period_s: f64,
     /// Tick number of the first row.
     pub first_tick: usize,
     /// Whether these are the run's first rows (the series styles are logged with them).
     pub first: bool,
-    /// The columns, in [`Signal::ALL`] order, all of one length.
+    /// The columns, in [`Signal::ALL`] order (empty for a signal the run does not have), all
+    /// the signals it has of one length.
     pub cols: Vec<&'a [f64]>,
 }
 
 impl Rows<'_> {
     fn col(&self, s: Signal) -> &[f64] {
-        self.cols[Signal::ALL
-            .iter()
-            .position(|x| *x == s)
-            .expect("every signal has a column")]
+        self.cols[s as usize]
     }
 }
 
-fn logged_for(plant: PlantKind, has_estimate: bool, s: Signal) -> bool {
-    match s {
-        Signal::DisturbanceEstimate => has_estimate,
-        Signal::NormalForce => plant == PlantKind::Engine,
-        _ => entity_suffix(s).is_some(),
-    }
+fn cols_of(tr: &Trace) -> Vec<&[f64]> {
+    Signal::ALL.iter().map(|s| tr.col(*s)).collect()
 }
 
 fn log_run(
@@ -256,14 +204,13 @@ fn log_run(
         rec,
         sc,
         &Rows {
-            plant: run.plant,
             label: &run.label,
             index,
-            has_estimate: tr.has_estimate,
+            info: tr.info,
             period_s: tr.period_s,
             first_tick: 0,
             first: true,
-            cols: Signal::ALL.iter().map(|s| tr.col(*s)).collect(),
+            cols: cols_of(tr),
         },
     )
 }
@@ -276,18 +223,18 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
         return Ok(());
     }
     let times = || rerun::TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
-    let base = format!("{}/{}", rows.plant.name(), rows.label);
+    let base = format!("{}/{}", rows.info.plant.name(), rows.label);
     let c = color(rows.index);
-    for s in Signal::ALL {
-        if !logged_for(rows.plant, rows.has_estimate, s) {
+    for &s in Signal::ALL {
+        if !s.present(&rows.info) {
             continue;
         }
-        let Some(suffix) = entity_suffix(s) else {
+        let Some(suffix) = s.entity() else {
             continue;
         };
         let path = format!("{base}/{suffix}");
         if rows.first {
-            let name = format!("{base}: {} [{}]", s.name(), s.unit());
+            let name = format!("{base}: {} [{}]", s.name(), s.unit(rows.info.output));
             let style = rerun::SeriesLines::new()
                 .with_names([name])
                 .with_colors([shade(c, s)])
@@ -314,6 +261,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
     };
     let carriage = format!("world/{base}/carriage");
     let spring = format!("world/{base}/spring");
+    let has_spring = sc.plant.slider().has_spring();
     if rows.first {
         rec.log_static(
             carriage.as_str(),
@@ -333,12 +281,14 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
             .with_fill_mode(rerun::FillMode::Solid)
             .with_labels([base.clone()]),
         )?;
-        rec.log_static(
-            spring.as_str(),
-            &rerun::LineStrips3D::update_fields()
-                .with_colors([c])
-                .with_radii([0.002]),
-        )?;
+        if has_spring {
+            rec.log_static(
+                spring.as_str(),
+                &rerun::LineStrips3D::update_fields()
+                    .with_colors([c])
+                    .with_radii([0.002]),
+            )?;
+        }
     }
     let every = ((0.01 / rows.period_s).round() as usize).max(1);
     let picked: Vec<usize> = (0..t.len())
@@ -357,6 +307,9 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
             .with_many_translation(translations)
             .columns_of_unit_batches()?,
     )?;
+    if !has_spring {
+        return Ok(());
+    }
     let anchor_x = spec.lower_m.max(-0.3);
     let half = sb.size_m[0] / 2.0;
     let strips: Vec<Vec<[f32; 3]>> = picked
@@ -396,10 +349,9 @@ pub struct Streamer {
 
 /// An owned batch of rows for the recording thread.
 struct Batch {
-    plant: PlantKind,
     label: String,
     index: usize,
-    has_estimate: bool,
+    info: RunInfo,
     period_s: f64,
     first_tick: usize,
     cols: Vec<Vec<f64>>,
@@ -423,10 +375,9 @@ impl Streamer {
                         &rec,
                         &sc2,
                         &Rows {
-                            plant: b.plant,
                             label: &b.label,
                             index: b.index,
-                            has_estimate: b.has_estimate,
+                            info: b.info,
                             period_s: b.period_s,
                             first_tick: b.first_tick,
                             first: b.first_tick == 0,
@@ -443,10 +394,9 @@ impl Streamer {
     }
 
     /// A row sink for run number `index`.
-    pub fn run_sink(&self, plant: PlantKind, label: &str, index: usize) -> StreamSink {
+    pub fn run_sink(&self, label: &str, index: usize) -> StreamSink {
         StreamSink {
             tx: self.tx.clone().expect("streamer is open"),
-            plant,
             label: label.to_owned(),
             index,
         }
@@ -474,29 +424,33 @@ impl Streamer {
     }
 }
 
-/// The [`crate::sim::RowSink`] of one run, feeding a [`Streamer`].
+/// The [`crate::signals::RowSink`] of one run, feeding a [`Streamer`].
 pub struct StreamSink {
     tx: std::sync::mpsc::SyncSender<Batch>,
-    plant: PlantKind,
     label: String,
     index: usize,
 }
 
-impl crate::sim::RowSink for StreamSink {
+impl crate::signals::RowSink for StreamSink {
     fn batch_rows(&self) -> usize {
         BATCH_ROWS
     }
-    fn rows(&mut self, trace: &crate::sim::Trace, range: std::ops::Range<usize>) {
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
         let cols = Signal::ALL
             .iter()
-            .map(|s| trace.col(*s)[range.clone()].to_vec())
+            .map(|s| {
+                if trace.has(*s) {
+                    trace.col(*s)[range.clone()].to_vec()
+                } else {
+                    Vec::new()
+                }
+            })
             .collect();
         // A closed channel means the recorder failed; `finish` reports why.
         let _ = self.tx.send(Batch {
-            plant: self.plant,
             label: self.label.clone(),
             index: self.index,
-            has_estimate: trace.has_estimate,
+            info: trace.info,
             period_s: trace.period_s,
             first_tick: range.start,
             cols,
@@ -511,14 +465,17 @@ pub fn blueprint(runs: &[RunResult]) -> Blueprint {
         runs.iter()
             .flat_map(|r| {
                 sig.iter()
-                    .filter(|s| logged(r, **s))
+                    .filter(|s| r.trace.has(**s))
                     .filter_map(|s| entity_path(r, *s))
                     .map(|p| format!("+ /{p}"))
             })
             .collect()
     };
-    let position = TimeSeriesView::new("position and reference")
-        .with_contents(paths(&[Signal::Position, Signal::Reference]));
+    let (title, output) = match runs.first().map(|r| r.trace.info.output) {
+        Some(SliderOutput::Velocity) => ("velocity and reference", Signal::Velocity),
+        _ => ("position and reference", Signal::Position),
+    };
+    let position = TimeSeriesView::new(title).with_contents(paths(&[output, Signal::Reference]));
     let disturbance =
         TimeSeriesView::new("disturbance: estimate and truths").with_contents(paths(&[
             Signal::DisturbanceEstimate,

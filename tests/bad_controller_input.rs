@@ -46,8 +46,8 @@ fn zero_input_gain_is_refused() {
     assert!(e.to_string().contains("G1"), "{e}");
     let damper = CubicDamper {
         mass_kg: 1.0,
-        drag_ns_m: 1.0,
-        drag3_ns3_m3: 0.0,
+        damping_ns_m: 1.0,
+        damping3_ns3_m3: 0.0,
         kt_n_per_u: 0.0,
     };
     let e =

@@ -167,15 +167,15 @@ fn summary_and_csv_are_bit_identical_across_runs() {
         "controller",
         "steps",
         "sim_time_s",
-        "final_position_m",
-        "final_error_m",
-        "steady_state_error_m",
-        "peak_position_m",
+        "final_output",
+        "final_error",
+        "steady_state_error",
+        "peak_output",
         "overshoot_pct",
         "settling_time_s",
         "iae",
         "ise",
-        "max_abs_u_n",
+        "max_abs_u",
         "final_disturbance_estimate_n",
         "final_true_disturbance_n",
     ] {
@@ -214,10 +214,10 @@ fn row<'a>(rows: &'a [serde_json::Value], plant: &str, ctrl: &str) -> &'a serde_
 fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("model-error");
     for plant in ["engine", "model"] {
-        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"]
+        let ngpc = row(&rows, plant, "ngpc")["steady_state_error"]
             .as_f64()
             .unwrap();
-        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"]
+        let pid = row(&rows, plant, "pid-predictive")["steady_state_error"]
             .as_f64()
             .unwrap();
         assert!(ngpc > 2e-3, "{plant}: ngpc offset {ngpc}");
@@ -229,10 +229,10 @@ fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
 fn paper_figure_5_contact_friction_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("coulomb-friction");
     for plant in ["engine", "model"] {
-        let ngpc = row(&rows, plant, "ngpc")["steady_state_error_m"]
+        let ngpc = row(&rows, plant, "ngpc")["steady_state_error"]
             .as_f64()
             .unwrap();
-        let pid = row(&rows, plant, "pid-predictive")["steady_state_error_m"]
+        let pid = row(&rows, plant, "pid-predictive")["steady_state_error"]
             .as_f64()
             .unwrap();
         // ngpc sticks where k0·m·|e| no longer beats b0: |e| up to b0/(m·k0) = 2.14 mm.

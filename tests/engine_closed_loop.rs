@@ -8,10 +8,11 @@ use std::path::Path;
 
 use ngpc_testbed::control::{Controller, Start};
 use ngpc_testbed::model::DuffingParams;
-use ngpc_testbed::model::urdf::load_slider;
+use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::sim::{LoopConfig, LoopMode, Signal, Trace, run_sampled};
+use ngpc_testbed::signals::{Signal, Trace};
+use ngpc_testbed::sim::{LoopOptions, run_loop};
 
 fn engine(file: &str, coulomb_n: f64, step_s: f64) -> EnginePlant {
     let s = load_slider(
@@ -27,13 +28,13 @@ fn engine(file: &str, coulomb_n: f64, step_s: f64) -> EnginePlant {
 }
 
 fn run(plant: &mut EnginePlant, c: Box<dyn Controller>, duration_s: f64) -> Trace {
-    let cfg = LoopConfig {
-        period_steps: 1,
-        duration_s,
-        mode: LoopMode::Sampled,
-        keep_trace: true,
-    };
-    run_sampled(plant, c, &Reference::step(0.01), &cfg).unwrap()
+    run_loop(
+        plant,
+        c,
+        &Reference::step(0.01),
+        LoopOptions::new(1, duration_s),
+    )
+    .unwrap()
 }
 
 fn analytic_deviation(step_s: f64) -> f64 {
@@ -65,7 +66,7 @@ fn model_error_on_the_engine_ngpc_settles_at_the_static_balance_integral_forms_a
         0.01,
     );
     let tr = run(&mut engine("slider-plus20.urdf", 0.0, 1e-3), ngpc(), 10.0);
-    let x = tr.final_measurement.position_m;
+    let x = tr.final_output;
     assert!(
         ((x - xs) / xs).abs() < 1e-3,
         "ngpc {x} vs static balance {xs}"
@@ -77,7 +78,7 @@ fn model_error_on_the_engine_ngpc_settles_at_the_static_balance_integral_forms_a
     ] {
         let name = c.kind();
         let tr = run(&mut engine("slider-plus20.urdf", 0.0, 1e-3), c, 10.0);
-        let e = 0.01 - tr.final_measurement.position_m;
+        let e = 0.01 - tr.final_output;
         assert!(e.abs() < 1e-6, "{name}: offset {e:e}");
     }
 }
@@ -85,7 +86,7 @@ fn model_error_on_the_engine_ngpc_settles_at_the_static_balance_integral_forms_a
 #[test]
 fn with_contact_friction_the_integral_forms_remove_the_offset_ngpc_leaves() {
     let tr = run(&mut engine("slider.urdf", 0.2, 1e-3), ngpc(), 10.0);
-    let ngpc_offset = 0.01 - tr.final_measurement.position_m;
+    let ngpc_offset = 0.01 - tr.final_output;
     // Stuck inside the friction band: |k0·m·e| ≤ b0 (plus what the spring model leaves).
     assert!(ngpc_offset.abs() > 1e-4, "ngpc offset {ngpc_offset:e}");
     assert!(
@@ -99,7 +100,7 @@ fn with_contact_friction_the_integral_forms_remove_the_offset_ngpc_leaves() {
     ] {
         let name = c.kind();
         let tr = run(&mut engine("slider.urdf", 0.2, 1e-3), c, 10.0);
-        let sse = ngpc_testbed::metrics::compute(&tr, &Reference::step(0.01)).steady_state_error_m;
+        let sse = ngpc_testbed::metrics::compute(&tr, &Reference::step(0.01)).steady_state_error;
         eprintln!(
             "{name}: steady-state |e| {sse:e} m (ngpc {:e} m)",
             ngpc_offset.abs()
@@ -123,7 +124,7 @@ fn two_engine_runs_are_bit_identical() {
         pid_predictive(Start::Paper),
         2.0,
     );
-    for s in Signal::ALL {
+    for &s in Signal::ALL {
         let (x, y) = (a.col(s), b.col(s));
         assert!(
             x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()),

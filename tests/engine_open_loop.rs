@@ -4,11 +4,12 @@
 
 use std::path::Path;
 
-use ngpc_testbed::model::urdf::load_slider;
+use ngpc_testbed::model::{DuffingModel, DuffingParams, ModelSpec};
 use ngpc_testbed::plant::engine::GRAVITY_M_S2;
+use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
 
-fn spec(file: &str) -> ngpc_testbed::model::urdf::SliderSpec {
+fn spec(file: &str) -> ngpc_testbed::plant::urdf::SliderSpec {
     load_slider(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("models")
@@ -23,8 +24,14 @@ fn free(b0: f64, v0: f64) -> EnginePlant {
     let mut s = spec("slider.urdf");
     s.damping_ns_m = 0.0;
     let mut cfg = EngineConfig::from_spec(s, 1e-3);
-    cfg.f1_n_m = 0.0;
-    cfg.f3_n_m3 = 0.0;
+    cfg.model = ModelSpec::Duffing(
+        DuffingModel::new(DuffingParams {
+            f1_n_m: 0.0,
+            f3_n_m3: 0.0,
+            ..cfg.duffing_params().unwrap()
+        })
+        .unwrap(),
+    );
     cfg.coulomb_n = b0;
     cfg.initial_velocity_m_s = v0;
     EnginePlant::new(cfg)
@@ -39,16 +46,16 @@ fn pushes_below_the_coulomb_level_leave_the_carriage_stuck() {
         for k in 0..2000 {
             p.step();
             if k > 10 {
-                worst = worst.max(p.measure().velocity_m_s.abs());
+                worst = worst.max(p.measure().velocity_m_s().abs());
             }
         }
         assert!(worst <= 1e-6, "push {f} N: |v| up to {worst:e} m/s");
         let fr = p.truth().friction_force_n;
         assert!((fr + f).abs() <= 0.01 * f, "push {f} N: friction {fr} N");
         assert!(
-            p.measure().position_m.abs() < 1e-5,
+            p.measure().position_m().abs() < 1e-5,
             "{}",
-            p.measure().position_m
+            p.measure().position_m()
         );
     }
 }
@@ -62,14 +69,14 @@ fn pushes_above_it_accelerate_at_f_minus_b0_over_m_with_friction_b0_and_normal_m
         for _ in 0..100 {
             p.step();
         }
-        let v0 = p.measure().velocity_m_s;
+        let v0 = p.measure().velocity_m_s();
         let (mut fr, mut nf) = (Vec::new(), Vec::new());
         for _ in 0..1000 {
             p.step();
             fr.push(p.truth().friction_force_n);
             nf.push(p.truth().normal_force_n);
         }
-        let a = (p.measure().velocity_m_s - v0) / 1.0;
+        let a = (p.measure().velocity_m_s() - v0) / 1.0;
         let expect = (f - 0.2) / m;
         assert!(
             ((a - expect) / expect).abs() < 0.01,
@@ -94,9 +101,9 @@ fn coast_down_decelerates_at_b0_over_m_and_stops_at_v0_m_over_b0() {
     for k in 1..=2500 {
         p.step();
         if k == 500 {
-            v_at_half = p.measure().velocity_m_s;
+            v_at_half = p.measure().velocity_m_s();
         }
-        if stop.is_none() && p.measure().velocity_m_s.abs() < 1e-6 {
+        if stop.is_none() && p.measure().velocity_m_s().abs() < 1e-6 {
             stop = Some(k as f64 * 1e-3);
         }
     }
@@ -104,7 +111,7 @@ fn coast_down_decelerates_at_b0_over_m_and_stops_at_v0_m_over_b0() {
     assert!(((decel - 0.2) / 0.2).abs() < 0.01, "deceleration {decel}");
     let t = stop.expect("stops");
     assert!(((t - 1.5) / 1.5).abs() < 0.01, "stopped at {t} s");
-    assert!(p.measure().velocity_m_s.abs() < 1e-6);
+    assert!(p.measure().velocity_m_s().abs() < 1e-6);
 }
 
 #[test]
@@ -114,7 +121,7 @@ fn joint_limits_hold() {
     for _ in 0..3000 {
         p.step();
     }
-    let x = p.measure().position_m;
+    let x = p.measure().position_m();
     assert!(x <= 0.5 + 1e-3 && x > 0.49, "{x}");
 }
 
@@ -133,10 +140,10 @@ fn spring_deviation(step_s: f64) -> f64 {
     let mut cfg = EngineConfig::from_spec(s, step_s);
     cfg.coulomb_n = 0.0;
     cfg.initial_position_m = 0.01;
-    let params = cfg.true_params();
+    let params = cfg.duffing_params().unwrap();
     let mut e = EnginePlant::new(cfg);
     let mut mc = ModelPlantConfig::new(params, step_s / 100.0);
-    mc.initial_position_m = 0.01;
+    mc.initial_state[0] = 0.01;
     let mut m = ModelPlant::new(mc);
     e.command(0.0);
     m.command(0.0);
@@ -148,7 +155,7 @@ fn spring_deviation(step_s: f64) -> f64 {
         for _ in 0..ratio {
             m.step();
         }
-        worst = worst.max((e.measure().position_m - m.measure().position_m).abs());
+        worst = worst.max((e.measure().position_m() - m.measure().position_m()).abs());
     }
     worst
 }

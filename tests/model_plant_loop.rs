@@ -9,21 +9,21 @@ use ngpc_testbed::metrics;
 use ngpc_testbed::model::DuffingParams;
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::sim::Signal;
+use ngpc_testbed::signals::Signal;
 
 #[test]
 fn continuous_ngpc_matches_closed_form_error_dynamics_within_1e_8() {
     let g = gains();
     let mut plant = model_plant(DuffingParams::PAPER, 1e-3);
     let c = ngpc();
-    let tr = continuous(&mut plant, c.as_ref(), 1, 5.0);
+    let tr = continuous(&mut plant, c, 1, 5.0);
     let mut worst: f64 = 0.0;
     for (t, x) in tr.col(Signal::Time).iter().zip(tr.col(Signal::Position)) {
         let expect = 0.01 - analytic_error(g.k[0], g.k[1], 0.01, *t);
         worst = worst.max((x - expect).abs());
     }
     let end = 0.01 - analytic_error(g.k[0], g.k[1], 0.01, tr.end_time_s);
-    worst = worst.max((tr.final_measurement.position_m - end).abs());
+    worst = worst.max((tr.final_output - end).abs());
     assert!(worst < 1e-8, "worst deviation {worst:e} m");
 }
 
@@ -55,19 +55,14 @@ fn sampled_ngpc_at_1ms_is_within_2e_5_and_first_order_in_the_period() {
 fn observer_with_paper_start_equals_integral_form_in_continuous_mode() {
     // +20 % plant and an unknown constant force, so the estimate has work to do.
     let mut cfg = ModelPlantConfig::new(DuffingParams::PAPER_PLUS_20, 1e-3);
-    cfg.constant_force_n = 0.3;
+    cfg.load_n = 0.3;
     let a = continuous(
-        &mut ModelPlant::new(cfg),
-        observer(Start::Paper).as_ref(),
+        &mut ModelPlant::new(cfg.clone()),
+        observer(Start::Paper),
         1,
         5.0,
     );
-    let b = continuous(
-        &mut ModelPlant::new(cfg),
-        integral(Start::Paper).as_ref(),
-        1,
-        5.0,
-    );
+    let b = continuous(&mut ModelPlant::new(cfg), integral(Start::Paper), 1, 5.0);
     let worst = max_abs_diff(a.col(Signal::Position), b.col(Signal::Position));
     assert!(worst < 1e-9, "worst {worst:e}");
     let est = max_abs_diff(
@@ -83,7 +78,7 @@ fn bumpless_observer_reproduces_plain_ngpc_on_the_nominal_plant() {
         let run = |c: Box<dyn Controller>| {
             let mut p = model_plant(DuffingParams::PAPER, 1e-3);
             if continuous_mode {
-                continuous(&mut p, c.as_ref(), 1, 3.0)
+                continuous(&mut p, c, 1, 3.0)
             } else {
                 sampled(&mut p, c, 1, 3.0)
             }
@@ -113,10 +108,10 @@ fn estimate_converges_to_a_constant_force_at_rate_p0_g2() {
     // Lemma 1: d(b − b̂)/dt = −p0·G2·(b − b̂) along any trajectory; G2 = 1/m (nominal m = 1).
     let b = 0.5;
     let mut cfg = ModelPlantConfig::new(DuffingParams::PAPER, 1e-4);
-    cfg.constant_force_n = b;
+    cfg.load_n = b;
     let tr = continuous(
         &mut ModelPlant::new(cfg),
-        observer(Start::Bumpless).as_ref(),
+        observer(Start::Bumpless),
         10,
         1.0,
     );
@@ -142,7 +137,7 @@ fn model_error_ngpc_settles_at_the_static_balance_and_integral_forms_at_the_setp
     );
     let mut plant = model_plant(DuffingParams::PAPER_PLUS_20, 1e-3);
     let tr = sampled(&mut plant, ngpc(), 1, 10.0);
-    let x = tr.final_measurement.position_m;
+    let x = tr.final_output;
     assert!(
         ((x - xs) / xs).abs() < 1e-3,
         "ngpc {x} vs static balance {xs}"
@@ -157,7 +152,7 @@ fn model_error_ngpc_settles_at_the_static_balance_and_integral_forms_at_the_setp
         let name = c.kind();
         let mut plant = model_plant(DuffingParams::PAPER_PLUS_20, 1e-3);
         let tr = sampled(&mut plant, c, 1, 10.0);
-        let e = 0.01 - tr.final_measurement.position_m;
+        let e = 0.01 - tr.final_output;
         assert!(e.abs() < 1e-6, "{name}: offset {e:e}");
     }
 }
@@ -242,7 +237,7 @@ fn the_paper_start_overshoots_on_the_exact_nominal_plant_and_the_bumpless_start_
     let r = Reference::step(0.01);
     let run = |c: Box<dyn Controller>| {
         let mut p = model_plant(DuffingParams::PAPER, 1e-4);
-        let tr = continuous(&mut p, c.as_ref(), 10, 10.0);
+        let tr = continuous(&mut p, c, 10, 10.0);
         metrics::compute(&tr, &r)
     };
     let bumpless = run(observer(Start::Bumpless));
@@ -270,7 +265,7 @@ fn the_paper_start_overshoots_on_the_exact_nominal_plant_and_the_bumpless_start_
 fn metrics_match_the_analytic_second_order_response() {
     let g = gains();
     let mut plant = model_plant(DuffingParams::PAPER, 1e-4);
-    let tr = continuous(&mut plant, ngpc().as_ref(), 10, 5.0);
+    let tr = continuous(&mut plant, ngpc(), 10, 5.0);
     let m = metrics::compute(&tr, &Reference::step(0.01));
     // Settling: the last time |e(t)| leaves 2 % of the step, from the closed form on a fine grid.
     let band = 0.02 * 0.01;
@@ -292,12 +287,12 @@ fn metrics_match_the_analytic_second_order_response() {
         .map(|k| analytic_error(g.k[0], g.k[1], 0.01, k as f64 * 1e-6).abs() * 1e-6)
         .sum();
     assert!(((m.iae - iae) / iae).abs() < 1e-2, "IAE {} vs {iae}", m.iae);
-    assert!(m.steady_state_error_m < 1e-9);
+    assert!(m.steady_state_error < 1e-9);
     assert!(m.final_disturbance_estimate_n.is_none());
     // At rest at the setpoint the actuator holds the spring: u = f1·r + f3·r³ = 1.5.
     let u_end = *tr.col(Signal::UCommanded).last().unwrap();
     assert!((u_end - 1.5).abs() < 1e-6, "{u_end}");
-    assert!(m.max_abs_u_n >= u_end);
+    assert!(m.max_abs_u >= u_end);
 }
 
 #[test]
@@ -306,8 +301,8 @@ fn pi_predictive_equals_the_integral_form_for_relative_degree_one() {
     use ngpc_testbed::model::CubicDamper;
     let m = CubicDamper {
         mass_kg: 2.0,
-        drag_ns_m: 3.0,
-        drag3_ns3_m3: 40.0,
+        damping_ns_m: 3.0,
+        damping3_ns3_m3: 40.0,
         kt_n_per_u: 0.5,
     };
     let g = Gains::new(1, 2, 0.5).unwrap();
@@ -326,7 +321,7 @@ fn pi_predictive_equals_the_integral_form_for_relative_degree_one() {
             for xi in [-0.2, 0.0, 0.4] {
                 let mut refs = RefSample::constant(r);
                 refs.d[1] = 0.1;
-                let state = [v];
+                let state = [0.3, v]; // (position, velocity): the output is v
                 let input = ControlInput {
                     time_s: 0.0,
                     period_s: 1e-3,
@@ -372,10 +367,10 @@ fn observer_terms_satisfy_the_paper_identities() {
 #[test]
 fn smooth_step_reference_has_continuous_derivatives_and_analytic_values() {
     let r = Reference::SmoothStep {
-        amplitude_m: 0.02,
+        amplitude: 0.02,
         start_s: 0.5,
         duration_s: 0.4,
-        initial_m: 0.001,
+        initial: 0.001,
     };
     // Ends: value and all derivatives continuous.
     for t in [0.5, 0.9] {
@@ -405,10 +400,10 @@ fn smooth_step_reference_has_continuous_derivatives_and_analytic_values() {
     // Midpoint is half-way by symmetry.
     assert!((r.sample(0.7).d[0] - (0.001 + 0.01)).abs() < 1e-15);
     let s = Reference::Sine {
-        amplitude_m: 0.01,
+        amplitude: 0.01,
         frequency_hz: 2.0,
         phase_rad: 0.3,
-        offset_m: 0.0,
+        offset: 0.0,
     };
     let w = std::f64::consts::TAU * 2.0;
     let v = s.sample(0.1);
@@ -427,37 +422,37 @@ fn coulomb_friction_on_the_model_plant_sticks_below_and_slides_above_b0() {
     let mut cfg = ModelPlantConfig::new(free, 1e-3);
     cfg.coulomb_n = 0.2;
     // Below b0: stuck, friction equal and opposite.
-    let mut p = ModelPlant::new(cfg);
+    let mut p = ModelPlant::new(cfg.clone());
     p.command(0.19);
     for _ in 0..1000 {
         p.step();
     }
-    assert_eq!(p.measure().velocity_m_s, 0.0);
+    assert_eq!(p.measure().velocity_m_s(), 0.0);
     assert!((p.truth().friction_force_n + 0.19).abs() < 1e-15);
     // Above: a = (F − b0)/m.
-    let mut p = ModelPlant::new(cfg);
+    let mut p = ModelPlant::new(cfg.clone());
     p.command(0.5);
     for _ in 0..1000 {
         p.step();
     }
-    assert!((p.measure().velocity_m_s - 0.3).abs() < 1e-12);
+    assert!((p.measure().velocity_m_s() - 0.3).abs() < 1e-12);
     // Coast-down from 0.3 m/s stops at v0·m/b0 = 1.5 s and stays.
     let mut c2 = cfg;
-    c2.initial_velocity_m_s = 0.3;
+    c2.initial_state[1] = 0.3;
     let mut p = ModelPlant::new(c2);
     p.command(0.0);
     let mut stop = None;
     for k in 0..3000 {
         p.step();
-        if stop.is_none() && p.measure().velocity_m_s == 0.0 {
+        if stop.is_none() && p.measure().velocity_m_s() == 0.0 {
             stop = Some((k + 1) as f64 * 1e-3);
         }
     }
     assert!((stop.unwrap() - 1.5).abs() <= 1e-3 + 1e-12, "{stop:?}");
     // Distance v0²/(2·b0/m) = 0.225 m, exact at the located stop.
     assert!(
-        (p.measure().position_m - 0.225).abs() < 1e-9,
+        (p.measure().position_m() - 0.225).abs() < 1e-9,
         "{}",
-        p.measure().position_m
+        p.measure().position_m()
     );
 }

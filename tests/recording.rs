@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::run_one;
+use ngpc_testbed::runs::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::telemetry;
 use rerun::external::re_log_encoding::DecoderApp;
@@ -73,7 +73,7 @@ fn every_documented_entity_path_has_one_sample_per_control_tick() {
     let mut runs = Vec::new();
     for plant in [PlantKind::Engine, PlantKind::Model] {
         for c in &sc.controllers {
-            runs.push(run_one(&sc, plant, c, duration).unwrap());
+            runs.push(run(&sc, plant, c, RunOptions::new(duration)).unwrap());
         }
     }
     let ticks = 250;

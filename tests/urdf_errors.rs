@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use ngpc_testbed::model::urdf::{UrdfError, load_slider, parse_slider};
+use ngpc_testbed::plant::urdf::{UrdfError, load_slider, parse_slider};
 
 fn shipped() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/slider.urdf")).unwrap()

@@ -9,11 +9,13 @@ pub mod gains;
 mod ngpc;
 mod pid;
 mod predictive_pid;
+mod spec;
 
 pub use gains::{GainError, Gains};
 pub use ngpc::{DisturbanceMode, Ngpc, Start};
 pub use pid::{LinearPid, PidGains};
 pub use predictive_pid::{PiPredictive, PidPredictive};
+pub use spec::{ControllerSpec, Law, build_controller, build_for};
 
 use crate::model::{MAX_RELATIVE_DEGREE, ModelError};
 
@@ -192,6 +194,19 @@ pub enum ControlError {
         /// The model's degree.
         got: usize,
     },
+    /// The controller is written for another model family.
+    #[error(
+        "{kind} is written for the model kind \"{needs}\"; this nominal model is \"{got}\" \
+         (the ngpc, ngpc-observer and ngpc-integral forms work for every model)"
+    )]
+    ModelKind {
+        /// The controller.
+        kind: ControllerKind,
+        /// The family it needs.
+        needs: &'static str,
+        /// The family it was given.
+        got: &'static str,
+    },
     /// A tuning value is invalid.
     #[error("{name} = {value} is invalid: {allowed}")]
     Tuning {
@@ -261,12 +276,6 @@ impl Running {
     /// The internal state ξ.
     pub fn state(&self) -> f64 {
         self.xi
-    }
-
-    /// Forgets the state; the next update starts afresh.
-    pub fn reset(&mut self) {
-        self.started = false;
-        self.xi = 0.0;
     }
 
     /// Computes u for this tick (initialising the state at the first tick).

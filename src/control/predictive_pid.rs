@@ -187,11 +187,7 @@ impl<M: ControlAffineModel> Controller for PiPredictive<M> {
     fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
         match self.start {
             Start::Paper => 0.0,
-            Start::Bumpless => {
-                let mut lie = [0.0; 2];
-                self.model.lie_derivatives(input.state, &mut lie);
-                -(input.reference.d[0] - lie[0]) / self.k0
-            }
+            Start::Bumpless => -(input.reference.d[0] - self.output(input.state)) / self.k0,
         }
     }
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
@@ -223,6 +219,16 @@ impl<M: ControlAffineModel> Controller for PiPredictive<M> {
         }
     }
     fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
-        input.reference.d[0] - input.state[0]
+        input.reference.d[0] - self.output(input.state)
+    }
+}
+
+impl<M: ControlAffineModel> PiPredictive<M> {
+    /// `y = h(x) = L_f^0 h(x)`.
+    #[inline]
+    fn output(&self, x: &[f64]) -> f64 {
+        let mut lie = [0.0; 2];
+        self.model.lie_derivatives(x, &mut lie);
+        lie[0]
     }
 }

@@ -1,7 +1,10 @@
-//! The controlled Duffing equation of the paper's example (eq. 42), and a first-order cousin
-//! (relative degree 1) for the PI predictive controller.
+//! The controlled Duffing equation of the paper's example (eq. 42): `kind = "duffing"`.
 
-use super::{ControlAffineModel, ModelError, check_param};
+use super::common_params::{DAMPING, F1, F3, KT, MASS};
+use super::{
+    ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
+    check_param, check_values,
+};
 
 /// Parameters of the Duffing slider `m·ẍ + c·ẋ + f1·x + f3·x³ = kt·u + b` (eq. 42).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -157,80 +160,48 @@ impl ControlAffineModel for DuffingModel {
         out[0] = 0.0;
         out[1] = 1.0;
     }
-}
-
-/// A first-order system of relative degree 1, for the PI predictive controller (eq. 40): a mass
-/// with linear and cubic drag whose *velocity* is the output,
-/// `m·v̇ = −c·v − c3·v³ + kt·u + b`, `y = v`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CubicDamper {
-    /// Mass in kg (> 0).
-    pub mass_kg: f64,
-    /// Linear drag in N·s/m (≥ 0).
-    pub drag_ns_m: f64,
-    /// Cubic drag in N·s³/m³ (≥ 0).
-    pub drag3_ns3_m3: f64,
-    /// Actuator constant in N per unit of u.
-    pub kt_n_per_u: f64,
-}
-
-impl CubicDamper {
-    /// Checks that every parameter is finite and physical.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        check_param(
-            "mass_kg",
-            self.mass_kg,
-            self.mass_kg > 0.0,
-            "finite and > 0",
-        )?;
-        check_param(
-            "drag_ns_m",
-            self.drag_ns_m,
-            self.drag_ns_m >= 0.0,
-            "finite and >= 0",
-        )?;
-        check_param(
-            "drag3_ns3_m3",
-            self.drag3_ns3_m3,
-            self.drag3_ns3_m3 >= 0.0,
-            "finite and >= 0",
-        )?;
-        check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
-        Ok(())
-    }
-
-    fn accel(&self, v: f64) -> f64 {
-        -(self.drag_ns_m * v + self.drag3_ns3_m3 * v * v * v) / self.mass_kg
+    /// The closed form `b = m·a − kt·u + c·ẋ + f1·x + f3·x³` (the generic formula divides by
+    /// G2 = 1/m; a test checks the two agree).
+    fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
+        self.params.lumped_disturbance_n(x[0], x[1], y_rho, u)
     }
 }
 
-impl ControlAffineModel for CubicDamper {
-    fn state_dim(&self) -> usize {
-        1
+impl SliderDynamics for DuffingModel {
+    fn mass_kg(&self) -> f64 {
+        self.params.mass_kg
     }
-    fn relative_degree(&self) -> usize {
-        1
+    fn kt_n_per_u(&self) -> f64 {
+        self.params.kt_n_per_u
     }
-    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
-        out[0] = x[0];
-        out[1] = self.accel(x[0]);
+    fn output(&self) -> SliderOutput {
+        SliderOutput::Position
     }
-    fn input_gain(&self, _x: &[f64]) -> f64 {
-        self.kt_n_per_u / self.mass_kg
+    #[inline]
+    fn spring_force_n(&self, x_m: f64) -> f64 {
+        self.params.spring_force_n(x_m)
     }
-    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
-        1.0 / self.mass_kg
+    #[inline]
+    fn damping_force_n(&self, v_m_s: f64) -> f64 {
+        self.params.damping_ns_m * v_m_s
     }
-    fn drift(&self, x: &[f64], out: &mut [f64]) {
-        out[0] = self.accel(x[0]);
+}
+
+impl ModelFamily for DuffingModel {
+    const KIND: &'static str = "duffing";
+    const PARAMS: &'static [ParamDef] = &[MASS, DAMPING, F1, F3, KT];
+    fn from_values(v: &[f64]) -> Result<Self, ModelError> {
+        check_values(Self::PARAMS, v)?;
+        DuffingModel::new(DuffingParams {
+            mass_kg: v[0],
+            damping_ns_m: v[1],
+            f1_n_m: v[2],
+            f3_n_m3: v[3],
+            kt_n_per_u: v[4],
+        })
     }
-    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = self.kt_n_per_u / self.mass_kg;
-    }
-    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 1.0 / self.mass_kg;
-    }
-    fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 1.0;
+    fn values(&self) -> Vec<f64> {
+        let p = &self.params;
+        vec![p.mass_kg, p.damping_ns_m, p.f1_n_m, p.f3_n_m3, p.kt_n_per_u]
     }
 }

@@ -1,11 +1,19 @@
-//! The nominal models the controllers know: a SISO control-affine abstraction and the Duffing
-//! slider of the paper's eq. (42), the only home of its equations. URDF loading lives in
-//! [`urdf`].
+//! The models: a SISO control-affine abstraction (what the controllers know), its mechanical
+//! reading as a slider (what the plants simulate), and the registry of model families that
+//! scenarios name with `[model] kind = "..."`.
+//!
+//! One model file describes one family for both sides: its [`ControlAffineModel`] vector fields
+//! and Lie derivatives for the controllers, its [`SliderDynamics`] for the plants, and its
+//! parameter table ([`ModelFamily::PARAMS`]) for scenario files. Adding a model is that file
+//! plus one line in [`model_registry!`]'s invocation below.
 
+mod damper;
 mod duffing;
-pub mod urdf;
+mod duffing_lag;
 
-pub use duffing::{CubicDamper, DuffingModel, DuffingParams};
+pub use damper::CubicDamper;
+pub use duffing::{DuffingModel, DuffingParams};
+pub use duffing_lag::DuffingLagModel;
 
 /// Largest state dimension a [`ControlAffineModel`] may have (stack buffers are this size).
 pub const MAX_STATE: usize = 8;
@@ -43,6 +51,308 @@ pub trait ControlAffineModel: Send + Sync {
     /// The gradient `∂(L_f^{ρ-1} h)/∂x`, so that the observer gain is
     /// `l(x) = p0·∂(L_f^{ρ-1} h)/∂x` (eq. 26, ERRATA E6).
     fn observer_gradient(&self, x: &[f64], out: &mut [f64]);
+
+    /// The lumped disturbance b that makes this model explain an observed motion: the b of
+    /// `y^{(ρ)} = L_f^ρ h(x) + G1(x)·u + G2(x)·b`, given the true `y^{(ρ)}` at the state `x`
+    /// under the applied `u`. This is what a disturbance observer estimates; plants report it
+    /// against the nominal model as the *true lumped disturbance*.
+    fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
+        let rho = self.relative_degree();
+        let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
+        self.lie_derivatives(x, &mut lie[..=rho]);
+        (y_rho - lie[rho] - self.input_gain(x) * u) / self.disturbance_gain(x)
+    }
+}
+
+impl<M: ControlAffineModel + ?Sized> ControlAffineModel for Box<M> {
+    fn state_dim(&self) -> usize {
+        (**self).state_dim()
+    }
+    fn relative_degree(&self) -> usize {
+        (**self).relative_degree()
+    }
+    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+        (**self).lie_derivatives(x, out)
+    }
+    fn input_gain(&self, x: &[f64]) -> f64 {
+        (**self).input_gain(x)
+    }
+    fn disturbance_gain(&self, x: &[f64]) -> f64 {
+        (**self).disturbance_gain(x)
+    }
+    fn drift(&self, x: &[f64], out: &mut [f64]) {
+        (**self).drift(x, out)
+    }
+    fn input_field(&self, x: &[f64], out: &mut [f64]) {
+        (**self).input_field(x, out)
+    }
+    fn disturbance_field(&self, x: &[f64], out: &mut [f64]) {
+        (**self).disturbance_field(x, out)
+    }
+    fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
+        (**self).observer_gradient(x, out)
+    }
+    fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
+        (**self).lumped_disturbance(x, y_rho, u)
+    }
+}
+
+/// Which state a slider model's output is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SliderOutput {
+    /// `y = x[0]`, the carriage position in m.
+    Position,
+    /// `y = x[1]`, the carriage velocity in m/s.
+    Velocity,
+}
+
+impl SliderOutput {
+    /// The state index of the output.
+    pub fn index(self) -> usize {
+        match self {
+            SliderOutput::Position => 0,
+            SliderOutput::Velocity => 1,
+        }
+    }
+    /// The output's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            SliderOutput::Position => "position",
+            SliderOutput::Velocity => "velocity",
+        }
+    }
+    /// The output's unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            SliderOutput::Position => "m",
+            SliderOutput::Velocity => "m/s",
+        }
+    }
+}
+
+/// The mechanical reading of a model as a carriage on a rail — what the plants simulate.
+///
+/// The state layout is fixed: `x[0]` the position along the axis in m, `x[1]` the velocity in
+/// m/s, `x[2..]` the actuator's own states (e.g. a lagged force). The motion is
+///
+/// ```text
+/// m·v̇ = F_act(x, F_cmd) − spring(x0) − damping(x1) + F_ext,    ẋ[2..] = actuator_rates(x, F_cmd)
+/// ```
+///
+/// where `F_cmd = kt·u` after the effort limit and `F_ext` is what the world adds (friction,
+/// loads). A test checks, for every registered family, that this equals the control-affine
+/// `f(x) + g1(x)·u + g2(x)·b` of the same model.
+pub trait SliderDynamics: ControlAffineModel {
+    /// Mass in kg.
+    fn mass_kg(&self) -> f64;
+    /// Actuator constant kt in N per unit of u.
+    fn kt_n_per_u(&self) -> f64;
+    /// Which state is the output.
+    fn output(&self) -> SliderOutput;
+    /// The spring's restoring force at position `x_m`, in N (acts as `−spring`).
+    fn spring_force_n(&self, x_m: f64) -> f64;
+    /// Whether the model has a spring at all (the 3D view draws one).
+    fn has_spring(&self) -> bool {
+        true
+    }
+    /// The damper's force at velocity `v_m_s`, in N (acts as `−damping`).
+    fn damping_force_n(&self, v_m_s: f64) -> f64;
+    /// Index of a state that is the actuator's force on the carriage, if it has one (a lag).
+    fn force_state(&self) -> Option<usize> {
+        None
+    }
+    /// The force the actuator exerts on the carriage, in N: the held command for a direct
+    /// actuator, the lag's force state for a lagged one.
+    #[inline]
+    fn actuator_force_n(&self, x: &[f64], command_n: f64) -> f64 {
+        match self.force_state() {
+            Some(i) => x[i],
+            None => command_n,
+        }
+    }
+    /// The rates of the actuator states `x[2..]` under the command, written to `out` (one per
+    /// actuator state; nothing for a direct actuator).
+    fn actuator_rates(&self, _x: &[f64], _command_n: f64, _out: &mut [f64]) {}
+    /// The model's own forces on the carriage, `−(damping(v) + spring(x))`, in N.
+    #[inline]
+    fn internal_force_n(&self, x: &[f64]) -> f64 {
+        -(self.damping_force_n(x[1]) + self.spring_force_n(x[0]))
+    }
+}
+
+impl<M: SliderDynamics + ?Sized> SliderDynamics for Box<M> {
+    fn mass_kg(&self) -> f64 {
+        (**self).mass_kg()
+    }
+    fn kt_n_per_u(&self) -> f64 {
+        (**self).kt_n_per_u()
+    }
+    fn output(&self) -> SliderOutput {
+        (**self).output()
+    }
+    fn spring_force_n(&self, x_m: f64) -> f64 {
+        (**self).spring_force_n(x_m)
+    }
+    fn has_spring(&self) -> bool {
+        (**self).has_spring()
+    }
+    fn damping_force_n(&self, v_m_s: f64) -> f64 {
+        (**self).damping_force_n(v_m_s)
+    }
+    fn force_state(&self) -> Option<usize> {
+        (**self).force_state()
+    }
+    fn actuator_force_n(&self, x: &[f64], command_n: f64) -> f64 {
+        (**self).actuator_force_n(x, command_n)
+    }
+    fn actuator_rates(&self, x: &[f64], command_n: f64, out: &mut [f64]) {
+        (**self).actuator_rates(x, command_n, out)
+    }
+    fn internal_force_n(&self, x: &[f64]) -> f64 {
+        (**self).internal_force_n(x)
+    }
+}
+
+/// One parameter of a model family, as scenario files write it.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDef {
+    /// The key, with its unit (`mass_kg`).
+    pub key: &'static str,
+    /// What it is, for messages and docs.
+    pub what: &'static str,
+    /// Whether a value is allowed (the value is known to be finite).
+    pub check: fn(f64) -> bool,
+    /// What is allowed, in words.
+    pub allowed: &'static str,
+    /// Whether `[plant] scale` multiplies it (the paper's +20 % plant scales the mechanics).
+    pub scales: bool,
+}
+
+/// A model family: a model type with its parameter table, buildable from scenario values.
+pub trait ModelFamily: SliderDynamics + Clone + std::fmt::Debug + PartialEq + 'static {
+    /// The `kind` a scenario names it by.
+    const KIND: &'static str;
+    /// Its parameters, in the order of [`ModelFamily::values`].
+    const PARAMS: &'static [ParamDef];
+    /// Builds the model from values in [`ModelFamily::PARAMS`] order (validated).
+    fn from_values(values: &[f64]) -> Result<Self, ModelError>;
+    /// Its parameter values in [`ModelFamily::PARAMS`] order.
+    fn values(&self) -> Vec<f64>;
+}
+
+/// Something done with a model of whatever family a [`ModelSpec`] holds, statically typed.
+pub trait ModelVisitor {
+    /// What it returns.
+    type Output;
+    /// Does it with the model.
+    fn visit<M: ModelFamily>(self, model: M) -> Self::Output;
+}
+
+/// Declares the registry: the enum of families and its dispatch.
+macro_rules! model_registry {
+    ($($variant:ident => $ty:ty),* $(,)?) => {
+        /// A model of one registered family with its parameters: the nominal model the
+        /// controllers know, or the true model a plant simulates.
+        #[derive(Clone, Debug, PartialEq)]
+        #[non_exhaustive]
+        pub enum ModelSpec {
+            $(
+                #[doc = concat!("`kind = \"", stringify!($variant), "\"`: [`", stringify!($ty), "`].")]
+                $variant($ty),
+            )*
+        }
+
+        impl ModelSpec {
+            /// The names of every registered family.
+            pub const KINDS: &'static [&'static str] = &[$(<$ty as ModelFamily>::KIND),*];
+
+            /// The family's name.
+            pub fn kind(&self) -> &'static str {
+                match self { $(ModelSpec::$variant(_) => <$ty as ModelFamily>::KIND),* }
+            }
+
+            /// The parameter table of the family named `kind`.
+            pub fn params_of(kind: &str) -> Option<&'static [ParamDef]> {
+                $(if kind == <$ty as ModelFamily>::KIND { return Some(<$ty as ModelFamily>::PARAMS); })*
+                None
+            }
+
+            /// Builds a model of the family named `kind` from values in its table's order.
+            pub fn from_values(kind: &str, values: &[f64]) -> Option<Result<Self, ModelError>> {
+                $(if kind == <$ty as ModelFamily>::KIND {
+                    return Some(<$ty as ModelFamily>::from_values(values).map(ModelSpec::$variant));
+                })*
+                None
+            }
+
+            /// Its parameter values, in its table's order.
+            pub fn values(&self) -> Vec<f64> {
+                match self { $(ModelSpec::$variant(m) => m.values()),* }
+            }
+
+            /// Runs `v` with the model, statically typed.
+            pub fn visit<V: ModelVisitor>(&self, v: V) -> V::Output {
+                match self { $(ModelSpec::$variant(m) => v.visit(m.clone())),* }
+            }
+
+            /// The model behind a pointer, for code that needs no static type.
+            pub fn slider(&self) -> Box<dyn SliderDynamics> {
+                match self { $(ModelSpec::$variant(m) => Box::new(m.clone())),* }
+            }
+        }
+    };
+}
+
+// The registry: one line per model family.
+model_registry! {
+    Duffing => DuffingModel,
+    DuffingLag => DuffingLagModel,
+    Damper => CubicDamper,
+}
+
+impl ModelSpec {
+    /// The family's parameter table.
+    pub fn params(&self) -> &'static [ParamDef] {
+        Self::params_of(self.kind()).expect("a registered family")
+    }
+
+    /// The same family with every parameter marked `scales` multiplied by `factor`.
+    pub fn scaled(&self, factor: f64) -> Result<ModelSpec, ModelError> {
+        let v: Vec<f64> = self
+            .values()
+            .iter()
+            .zip(self.params())
+            .map(|(v, p)| if p.scales { v * factor } else { *v })
+            .collect();
+        Self::from_values(self.kind(), &v).expect("a registered family")
+    }
+
+    /// The value of parameter `key`, if the family has it.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        self.params()
+            .iter()
+            .position(|p| p.key == key)
+            .map(|i| self.values()[i])
+    }
+
+    /// `key = value, …` for reports.
+    pub fn describe(&self) -> String {
+        let body: Vec<String> = self
+            .params()
+            .iter()
+            .zip(self.values())
+            .map(|(p, v)| format!("{} = {v}", p.key))
+            .collect();
+        format!("{} ({})", self.kind(), body.join(", "))
+    }
+}
+
+impl Default for ModelSpec {
+    /// The paper's example (eq. 42 with section 7's values).
+    fn default() -> Self {
+        ModelSpec::Duffing(DuffingModel::new(DuffingParams::PAPER).expect("valid"))
+    }
 }
 
 /// The observer's terms `l(x)f(x)`, `l(x)g1(x)` and `l(x)g2(x)` with
@@ -95,6 +405,21 @@ pub enum ModelError {
     },
 }
 
+/// Checks `values` against a family's table.
+pub(crate) fn check_values(params: &[ParamDef], values: &[f64]) -> Result<(), ModelError> {
+    assert_eq!(params.len(), values.len(), "one value per parameter");
+    for (p, &v) in params.iter().zip(values) {
+        if !(v.is_finite() && (p.check)(v)) {
+            return Err(ModelError::Parameter {
+                name: p.key,
+                value: v,
+                allowed: p.allowed,
+            });
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn check_param(
     name: &'static str,
     value: f64,
@@ -110,4 +435,54 @@ pub(crate) fn check_param(
             allowed,
         })
     }
+}
+
+pub(crate) fn positive(x: f64) -> bool {
+    x > 0.0
+}
+pub(crate) fn non_negative(x: f64) -> bool {
+    x >= 0.0
+}
+pub(crate) fn non_zero(x: f64) -> bool {
+    x != 0.0
+}
+
+/// Parameter definitions shared by the slider families.
+pub(crate) mod common_params {
+    use super::{ParamDef, non_negative, non_zero, positive};
+    pub const MASS: ParamDef = ParamDef {
+        key: "mass_kg",
+        what: "mass",
+        check: positive,
+        allowed: "finite and > 0 kg",
+        scales: true,
+    };
+    pub const DAMPING: ParamDef = ParamDef {
+        key: "damping_ns_m",
+        what: "viscous damping",
+        check: non_negative,
+        allowed: "finite and >= 0 N*s/m",
+        scales: true,
+    };
+    pub const F1: ParamDef = ParamDef {
+        key: "f1_n_m",
+        what: "linear spring stiffness",
+        check: non_negative,
+        allowed: "finite and >= 0 N/m",
+        scales: true,
+    };
+    pub const F3: ParamDef = ParamDef {
+        key: "f3_n_m3",
+        what: "cubic spring stiffness",
+        check: non_negative,
+        allowed: "finite and >= 0 N/m^3",
+        scales: true,
+    };
+    pub const KT: ParamDef = ParamDef {
+        key: "kt_n_per_u",
+        what: "actuator constant",
+        check: non_zero,
+        allowed: "finite and non-zero (G1 must not vanish)",
+        scales: false,
+    };
 }

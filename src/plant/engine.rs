@@ -15,9 +15,11 @@
 use rapier3d_f64::glamx::{DMat3, DQuat};
 use rapier3d_f64::prelude::*;
 
-use super::{Measurement, Plant, PlantKind, Truth};
-use crate::model::DuffingParams;
-use crate::model::urdf::{PoseSpec, SliderSpec};
+use super::urdf::{PoseSpec, SliderSpec};
+use super::{Actuator, Measurement, Plant, PlantKind, Truth};
+use crate::model::{
+    ControlAffineModel, DuffingModel, DuffingParams, MAX_STATE, ModelSpec, SliderDynamics,
+};
 
 /// Standard gravity in m/s².
 pub const GRAVITY_M_S2: f64 = 9.81;
@@ -34,18 +36,16 @@ pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
 /// Configuration of an [`EnginePlant`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineConfig {
-    /// The validated URDF slider.
+    /// The validated URDF slider (its mass is the carriage's; keep it equal to the model's).
     pub spec: SliderSpec,
-    /// Linear spring f1 in N/m.
-    pub f1_n_m: f64,
-    /// Cubic spring f3 in N/m³.
-    pub f3_n_m3: f64,
+    /// The plant's true model: the engine integrates its mechanics (inertia, contact, limits);
+    /// the testbed adds its spring, damping and actuator (with the actuator's own states, e.g. a
+    /// lag) as forces each step.
+    pub model: ModelSpec,
     /// Coulomb friction level b0 in N (sets μ = b0/(m·g)); 0 for a frictionless contact.
     pub coulomb_n: f64,
-    /// Actuator constant kt in N per unit of u.
-    pub kt_n_per_u: f64,
     /// The nominal model against which the true lumped disturbance is reported.
-    pub nominal: DuffingParams,
+    pub nominal: ModelSpec,
     /// Physics step in s.
     pub step_s: f64,
     /// Solver iterations per step (rapier's substeps).
@@ -59,16 +59,22 @@ pub struct EngineConfig {
 }
 
 impl EngineConfig {
-    /// A configuration from a slider description, with the spring, friction and kt taken from
-    /// its `<ngpc_testbed>` element (f1 = f3 = b0 = 0 and kt = 1 where it is silent).
+    /// A Duffing slider from a slider description: mass and damping from the URDF, the
+    /// spring, friction and kt from its `<ngpc_testbed>` element (f1 = f3 = b0 = 0 and kt = 1
+    /// where it is silent), reported against the paper's nominal model.
     pub fn from_spec(spec: SliderSpec, step_s: f64) -> Self {
         let ext = spec.extension;
-        Self {
+        let params = DuffingParams {
+            mass_kg: spec.mass_kg,
+            damping_ns_m: spec.damping_ns_m,
             f1_n_m: ext.f1_n_m.unwrap_or(0.0),
             f3_n_m3: ext.f3_n_m3.unwrap_or(0.0),
-            coulomb_n: ext.coulomb_n.unwrap_or(0.0),
             kt_n_per_u: ext.kt_n_per_u.unwrap_or(1.0),
-            nominal: DuffingParams::PAPER,
+        };
+        Self {
+            model: ModelSpec::Duffing(DuffingModel::new(params).expect("a validated URDF")),
+            coulomb_n: ext.coulomb_n.unwrap_or(0.0),
+            nominal: ModelSpec::default(),
             step_s,
             solver_iterations: DEFAULT_SOLVER_ITERATIONS,
             solver: SolverSettings::default(),
@@ -78,14 +84,11 @@ impl EngineConfig {
         }
     }
 
-    /// The Duffing parameters this plant realises (mass and damping from the URDF).
-    pub fn true_params(&self) -> DuffingParams {
-        DuffingParams {
-            mass_kg: self.spec.mass_kg,
-            damping_ns_m: self.spec.damping_ns_m,
-            f1_n_m: self.f1_n_m,
-            f3_n_m3: self.f3_n_m3,
-            kt_n_per_u: self.kt_n_per_u,
+    /// The Duffing parameters this plant realises, if its model is a Duffing slider.
+    pub fn duffing_params(&self) -> Option<DuffingParams> {
+        match &self.model {
+            ModelSpec::Duffing(m) => Some(*m.params()),
+            _ => None,
         }
     }
 }
@@ -117,7 +120,7 @@ pub struct SolverSettings {
 
 impl Default for SolverSettings {
     /// The testbed's defaults, chosen by measurement (README, "Engine solver settings"); they
-    /// depart from rapier's in four places:
+    /// depart from rapier's in these:
     /// - contact recycling off: a recycled sliding contact keeps its stale friction after the
     ///   carriage stops (in a coast-down it went on pushing at −b0 and drove the carriage
     ///   backwards, or let it drift with no friction at all);
@@ -145,7 +148,17 @@ impl Default for SolverSettings {
 /// The rapier slider.
 pub struct EnginePlant {
     cfg: EngineConfig,
-    params: DuffingParams,
+    model: Box<dyn SliderDynamics>,
+    nominal: Box<dyn SliderDynamics>,
+    actuator: Actuator,
+    /// State dimension of the model, and its actuator states `x[2..n]` (integrated by the
+    /// testbed, not the engine).
+    n: usize,
+    actuator_state: [f64; MAX_STATE],
+    /// How many times the position is differentiated for the output's ρ-th derivative (2: the
+    /// acceleration, 3: the jerk), and the last step's acceleration for the jerk.
+    y_rho_order: usize,
+    last_accel: f64,
     world: PhysicsWorld,
     slider: RigidBodyHandle,
     rail_collider: ColliderHandle,
@@ -155,7 +168,7 @@ pub struct EnginePlant {
     axis: Vector,
     up: Vector,
     u: f64,
-    force_n: f64,
+    command_n: f64,
     steps: u64,
     truth: Truth,
 }
@@ -183,7 +196,13 @@ impl EnginePlant {
     /// it at the joint origin (plus the initial position along the axis), and the joint.
     pub fn new(cfg: EngineConfig) -> Self {
         let spec = &cfg.spec;
-        let params = cfg.true_params();
+        let model = cfg.model.slider();
+        let actuator = Actuator {
+            kt_n_per_u: model.kt_n_per_u(),
+            effort_limit_n: spec.effort_n,
+        };
+        let n = model.state_dim();
+        let y_rho_order = model.relative_degree() + model.output().index();
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
         world.integration_parameters.dt = cfg.step_s;
@@ -289,7 +308,13 @@ impl EnginePlant {
             body.set_angvel(Vector::ZERO, true);
         }
         Self {
-            params,
+            nominal: cfg.nominal.slider(),
+            model,
+            actuator,
+            n,
+            actuator_state: [0.0; MAX_STATE],
+            y_rho_order,
+            last_accel: 0.0,
             world,
             slider,
             rail_collider,
@@ -298,7 +323,7 @@ impl EnginePlant {
             axis: axis_w,
             up: up_w,
             u: 0.0,
-            force_n: 0.0,
+            command_n: 0.0,
             steps: 0,
             truth: Truth::default(),
             cfg,
@@ -310,9 +335,41 @@ impl EnginePlant {
         &self.cfg
     }
 
-    /// The Duffing parameters this plant realises.
-    pub fn true_params(&self) -> DuffingParams {
-        self.params
+    /// The true model this plant realises.
+    pub fn model(&self) -> &ModelSpec {
+        &self.cfg.model
+    }
+
+    /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
+    /// position and velocity held at the step's start (the lag does not depend on them).
+    fn advance_actuator(&mut self, x: &[f64]) {
+        let n = self.n;
+        if n <= 2 {
+            return;
+        }
+        let h = self.cfg.step_s;
+        let mut s = [0.0; MAX_STATE];
+        s[..n].copy_from_slice(x);
+        let rate = |st: &[f64; MAX_STATE]| {
+            let mut k = [0.0; MAX_STATE];
+            self.model
+                .actuator_rates(&st[..n], self.command_n, &mut k[2..n]);
+            k
+        };
+        let add = |a: &[f64; MAX_STATE], k: &[f64; MAX_STATE], c: f64| {
+            let mut o = *a;
+            for i in 2..n {
+                o[i] = a[i] + c * k[i];
+            }
+            o
+        };
+        let k1 = rate(&s);
+        let k2 = rate(&add(&s, &k1, 0.5 * h));
+        let k3 = rate(&add(&s, &k2, 0.5 * h));
+        let k4 = rate(&add(&s, &k3, h));
+        for i in 2..n {
+            self.actuator_state[i] = s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
     }
 
     /// The carriage's world position (its link frame origin), for drawing.
@@ -375,42 +432,53 @@ impl Plant for EnginePlant {
     }
     fn measure(&self) -> Measurement {
         let b = &self.world.bodies[self.slider];
-        Measurement {
-            position_m: (b.translation() - self.origin).dot(self.axis),
-            velocity_m_s: b.linvel().dot(self.axis),
-        }
+        let mut x = self.actuator_state;
+        x[0] = (b.translation() - self.origin).dot(self.axis);
+        x[1] = b.linvel().dot(self.axis);
+        Measurement::new(&x[..self.n])
     }
     fn command(&mut self, u: f64) -> f64 {
-        let kt = self.params.kt_n_per_u;
-        let lim = self.cfg.spec.effort_n;
-        let f = (kt * u).clamp(-lim, lim);
-        self.force_n = f;
-        self.u = if f == kt * u { u } else { f / kt };
-        self.u
+        let (f, applied) = self.actuator.apply(u);
+        self.command_n = f;
+        self.u = applied;
+        applied
     }
     fn step(&mut self) {
         let m = self.measure();
-        let p = &self.params;
-        let force = self.force_n - p.spring_force_n(m.position_m) - p.damping_ns_m * m.velocity_m_s;
+        let x = m.state();
+        let act = self.model.actuator_force_n(x, self.command_n);
+        let force = act
+            - self.model.spring_force_n(m.position_m())
+            - self.model.damping_force_n(m.velocity_m_s());
         let body = &mut self.world.bodies[self.slider];
         body.reset_forces(false);
         body.add_force(self.axis * force, false);
         self.world.step();
         self.steps += 1;
+        self.advance_actuator(x);
         let after = self.measure();
-        let a = (after.velocity_m_s - m.velocity_m_s) / self.cfg.step_s;
+        let h = self.cfg.step_s;
+        let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
+        // The output's ρ-th derivative by finite differences of the engine's motion.
+        let y_rho = match self.y_rho_order {
+            2 => a,
+            3 => (a - self.last_accel) / h,
+            _ => f64::NAN,
+        };
+        self.last_accel = a;
         let (friction, normal) = self.contact_forces();
         self.truth = Truth {
-            actuator_force_n: self.force_n,
+            actuator_force_n: act,
             friction_force_n: friction,
             normal_force_n: normal,
-            lumped_disturbance_n: self.cfg.nominal.lumped_disturbance_n(
-                m.position_m,
-                m.velocity_m_s,
-                a,
-                self.u,
-            ),
+            lumped_disturbance_n: self.nominal.lumped_disturbance(x, y_rho, self.u),
         };
+    }
+    fn output(&self) -> crate::model::SliderOutput {
+        self.model.output()
+    }
+    fn force_state(&self) -> Option<usize> {
+        self.model.force_state()
     }
     fn truth(&self) -> Truth {
         self.truth

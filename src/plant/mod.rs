@@ -1,39 +1,82 @@
-//! Plants the controllers drive: the model plant (RK4 over the Duffing equation) and the engine
-//! plant (a URDF slider in rapier), behind one [`Plant`] trait.
+//! Plants the controllers drive — the model plant (RK4 over a model family's true dynamics)
+//! and the engine plant (a URDF slider in rapier) — behind one [`Plant`] trait, with the one
+//! [`Actuator`] both use, and the URDF loading that describes the engine's slider.
 
+mod actuator;
 pub mod engine;
 pub(crate) mod model_plant;
+pub mod urdf;
 
+pub use actuator::Actuator;
 pub use engine::{EngineConfig, EnginePlant};
 pub use model_plant::{ModelPlant, ModelPlantConfig};
 
-/// What a controller may see: the slider's joint position and velocity.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+use crate::model::{MAX_STATE, SliderOutput};
+
+/// What a controller may see: the state in the model's layout (for every slider model
+/// `x[0]` is the joint position in m, `x[1]` the joint velocity in m/s, then the actuator's
+/// states, e.g. a lag's force in N).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Measurement {
-    /// Joint position in m (0 at the joint origin).
-    pub position_m: f64,
-    /// Joint velocity in m/s.
-    pub velocity_m_s: f64,
+    state: [f64; MAX_STATE],
+    dim: usize,
 }
 
 impl Measurement {
-    /// As the state vector `[position, velocity]` of the Duffing model.
-    pub fn state(&self) -> [f64; 2] {
-        [self.position_m, self.velocity_m_s]
+    /// A measurement of `state` (at most [`MAX_STATE`] entries).
+    pub fn new(state: &[f64]) -> Self {
+        let mut s = [0.0; MAX_STATE];
+        s[..state.len()].copy_from_slice(state);
+        Self {
+            state: s,
+            dim: state.len(),
+        }
+    }
+
+    /// The state, in the model's layout.
+    #[inline]
+    pub fn state(&self) -> &[f64] {
+        &self.state[..self.dim]
+    }
+
+    /// The state, writable (noise, sensors).
+    #[inline]
+    pub fn state_mut(&mut self) -> &mut [f64] {
+        &mut self.state[..self.dim]
+    }
+
+    /// The joint position in m (`x[0]`).
+    #[inline]
+    pub fn position_m(&self) -> f64 {
+        self.state[0]
+    }
+
+    /// The joint velocity in m/s (`x[1]`).
+    #[inline]
+    pub fn velocity_m_s(&self) -> f64 {
+        self.state[1]
+    }
+
+    /// The first entry that is not finite, by index.
+    pub fn first_non_finite(&self) -> Option<usize> {
+        self.state().iter().position(|v| !v.is_finite())
     }
 }
 
 /// What only recordings and tests see: the truths of the last physics step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Truth {
-    /// Actuator force applied, in N (after the effort clamp).
+    /// Actuator force on the carriage, in N (after the effort limit, and after the lag where
+    /// the actuator has one).
     pub actuator_force_n: f64,
     /// Friction force on the slider along the joint axis, in N.
     pub friction_force_n: f64,
     /// Contact normal force on the slider, in N (NaN where the plant has no contact).
     pub normal_force_n: f64,
-    /// The true lumped disturbance `b = m_nom·a − kt·u + c_nom·ẋ + f1_nom·x + f3_nom·x³`: all
-    /// that the nominal model does not explain, which is what an observer estimates.
+    /// The true lumped disturbance against the nominal model: the b of
+    /// `y^{(ρ)} = L_f^ρ h(x) + G1·u + G2·b` for the true `y^{(ρ)}` (for the Duffing slider
+    /// `b = m_nom·a − kt·u + c_nom·ẋ + f1_nom·x + f3_nom·x³`): all that the nominal model does not
+    /// explain, which is what an observer estimates.
     pub lumped_disturbance_n: f64,
 }
 
@@ -85,4 +128,37 @@ pub trait Plant {
     fn step(&mut self);
     /// The truths of the last physics step.
     fn truth(&self) -> Truth;
+    /// Which state of its model is the output.
+    fn output(&self) -> SliderOutput;
+    /// Which state of its model is an actuator force (a lag), if any.
+    fn force_state(&self) -> Option<usize>;
+    /// The plant as one that can integrate a controller's state with its own (the continuous
+    /// loop of the paper's simulations), if it can.
+    fn continuous(&mut self) -> Option<&mut dyn ContinuousPlant> {
+        None
+    }
+}
+
+/// What drives a plant within a step in the continuous loop: the control law evaluated at the
+/// integrator's stages.
+pub trait Drive {
+    /// `(actuator command in N after the limit, applied u, dξ/dt)` at time `t`, plant state
+    /// `x` and controller state `xi`.
+    fn eval(&mut self, t: f64, x: &[f64], xi: f64) -> (f64, f64, f64);
+    /// Whether ξ moves at all (a held command has no ξ to integrate).
+    fn moves_state(&self) -> bool {
+        true
+    }
+}
+
+/// A plant that integrates the controller's state ξ together with its own.
+pub trait ContinuousPlant: Plant {
+    /// The actuator (the law's u is limited by it inside the stages).
+    fn actuator(&self) -> Actuator;
+    /// ξ now.
+    fn controller_state(&self) -> f64;
+    /// Sets ξ (at start-up).
+    fn set_controller_state(&mut self, xi: f64);
+    /// Advances one physics step under `drive`.
+    fn step_driven(&mut self, drive: &mut dyn Drive);
 }

@@ -1,84 +1,81 @@
-//! The model plant: the Duffing equation with its own (true) parameters, integrated by RK4 at a
-//! fixed step, with an optional constant unknown force and ideal Coulomb friction with stiction.
+//! The model plant: a model family's true dynamics ([`SliderDynamics`], with the plant's own
+//! parameters) integrated by RK4 at a fixed step, with an optional constant load and ideal
+//! Coulomb friction with stiction.
 //!
 //! # The stick/slip rule
 //!
 //! Friction is `−b0·sign(ẋ)` while sliding. When the velocity crosses zero inside a step, the
 //! crossing time is located (bisection on the RK4 solution) and the slider stops there. At
-//! rest, the net applied force `F = kt·u + b_const − f1·x − f3·x³` is compared with `b0`: if
-//! `|F| ≤ b0` the slider sticks (friction `−F`, velocity exactly 0) for the rest of the step,
-//! otherwise it breaks away in the direction of `F` with friction `−b0·sign(F)`. Break-away is
-//! decided at the start of each step and after each stop.
+//! rest, the net force `F = F_act + load − spring(x) − damping(0)` is compared with `b0`: if
+//! `|F| ≤ b0` the slider sticks (friction `−F`, velocity exactly 0) for the rest of the step
+//! while the actuator's and the controller's states go on, otherwise it breaks away in the
+//! direction of `F` with friction `−b0·sign(F)`. Break-away is decided at the start of each
+//! step and after each stop.
 
-use super::{Measurement, Plant, PlantKind, Truth};
-use crate::model::DuffingParams;
+use super::{Actuator, ContinuousPlant, Drive, Measurement, Plant, PlantKind, Truth};
+use crate::model::{
+    ControlAffineModel, DuffingModel, DuffingParams, MAX_STATE, ModelSpec, SliderDynamics,
+};
 
-/// Configuration of a [`ModelPlant`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ModelPlantConfig {
-    /// The plant's true parameters.
-    pub params: DuffingParams,
-    /// The nominal parameters against which the true lumped disturbance is reported.
-    pub nominal: DuffingParams,
+/// Configuration of a [`ModelPlant`] of model family `M`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelPlantConfig<M> {
+    /// The plant's true model.
+    pub model: M,
+    /// The nominal model against which the true lumped disturbance is reported.
+    pub nominal: ModelSpec,
     /// Integration step in s.
     pub step_s: f64,
-    /// A constant unknown force in N.
-    pub constant_force_n: f64,
+    /// A constant load on the carriage along the axis, in N.
+    pub load_n: f64,
     /// Coulomb friction level b0 in N (0 for none).
     pub coulomb_n: f64,
     /// Actuator force limit in N (infinite for none).
     pub effort_limit_n: f64,
-    /// Initial position in m.
-    pub initial_position_m: f64,
-    /// Initial velocity in m/s.
-    pub initial_velocity_m_s: f64,
+    /// Initial state in the model's layout (zeros beyond what is given).
+    pub initial_state: [f64; MAX_STATE],
 }
 
-impl ModelPlantConfig {
-    /// A plant with the given true parameters, no disturbance, no friction, unlimited effort,
+impl ModelPlantConfig<DuffingModel> {
+    /// A Duffing plant with the given true parameters, no load, no friction, unlimited effort,
     /// starting at rest at 0, with the paper's nominal model for reporting.
     pub fn new(params: DuffingParams, step_s: f64) -> Self {
-        Self {
-            params,
-            nominal: DuffingParams::PAPER,
+        Self::for_model(
+            DuffingModel::new(params).expect("valid Duffing parameters"),
             step_s,
-            constant_force_n: 0.0,
+        )
+    }
+}
+
+impl<M: SliderDynamics> ModelPlantConfig<M> {
+    /// A plant of `model`, no load, no friction, unlimited effort, at rest at 0, reported
+    /// against the paper's nominal model (set `nominal` for another).
+    pub fn for_model(model: M, step_s: f64) -> Self {
+        Self {
+            model,
+            nominal: ModelSpec::default(),
+            step_s,
+            load_n: 0.0,
             coulomb_n: 0.0,
             effort_limit_n: f64::INFINITY,
-            initial_position_m: 0.0,
-            initial_velocity_m_s: 0.0,
+            initial_state: [0.0; MAX_STATE],
         }
     }
 }
 
-/// A state of the integrator: position, velocity and the controller's state ξ.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(crate) struct Aug {
-    pub x: f64,
-    pub v: f64,
-    pub xi: f64,
-}
+/// Integrator state: the model's state `x[0..n]`, then the controller's state ξ at `x[n]`.
+type Aug = [f64; MAX_STATE + 1];
 
-/// What drives the plant during a step: the actuator force and ξ̇ at a state.
-pub(crate) trait Drive {
-    /// `(actuator force in N, applied u, dξ/dt)` at time `t` and state `s`.
-    fn eval(&mut self, t: f64, s: &Aug) -> (f64, f64, f64);
-    /// Whether ξ moves at all (a held force has no ξ to integrate).
-    fn moves_state(&self) -> bool {
-        true
-    }
-}
-
-/// A constant held force (the sampled loop).
+/// A constant held command (the sampled loop).
 struct Held {
-    force_n: f64,
+    command_n: f64,
     u: f64,
 }
 
 impl Drive for Held {
     #[inline]
-    fn eval(&mut self, _t: f64, _s: &Aug) -> (f64, f64, f64) {
-        (self.force_n, self.u, 0.0)
+    fn eval(&mut self, _t: f64, _x: &[f64], _xi: f64) -> (f64, f64, f64) {
+        (self.command_n, self.u, 0.0)
     }
     #[inline]
     fn moves_state(&self) -> bool {
@@ -86,117 +83,137 @@ impl Drive for Held {
     }
 }
 
-/// The Duffing plant integrated by RK4.
-#[derive(Clone, Debug)]
-pub struct ModelPlant {
-    cfg: ModelPlantConfig,
+/// A model family's plant integrated by RK4.
+pub struct ModelPlant<M> {
+    cfg: ModelPlantConfig<M>,
+    nominal: Box<dyn SliderDynamics>,
+    actuator: Actuator,
+    n: usize,
     s: Aug,
     t: f64,
     steps: u64,
     u: f64,
-    force_n: f64,
-    /// The last step's start state, actuator force and applied u.
+    command_n: f64,
+    /// The last step's start state, actuator command and applied u.
     last: (Aug, f64, f64),
 }
 
-impl ModelPlant {
+impl<M: SliderDynamics> ModelPlant<M> {
     /// Builds the plant (the configuration is validated by the caller, e.g. the scenario).
-    pub fn new(cfg: ModelPlantConfig) -> Self {
-        let s = Aug {
-            x: cfg.initial_position_m,
-            v: cfg.initial_velocity_m_s,
-            xi: 0.0,
+    pub fn new(cfg: ModelPlantConfig<M>) -> Self {
+        let n = cfg.model.state_dim();
+        let mut s = [0.0; MAX_STATE + 1];
+        s[..n].copy_from_slice(&cfg.initial_state[..n]);
+        let actuator = Actuator {
+            kt_n_per_u: cfg.model.kt_n_per_u(),
+            effort_limit_n: cfg.effort_limit_n,
         };
         Self {
-            cfg,
+            nominal: cfg.nominal.slider(),
+            actuator,
+            n,
             s,
             t: 0.0,
             steps: 0,
             u: 0.0,
-            force_n: 0.0,
+            command_n: 0.0,
             last: (s, 0.0, 0.0),
+            cfg,
         }
     }
 
     /// The configuration.
-    pub fn config(&self) -> &ModelPlantConfig {
+    pub fn config(&self) -> &ModelPlantConfig<M> {
         &self.cfg
     }
 
-    /// Clamps `kt·u` to the effort limit: `(force, applied u)`.
+    /// Net force on the carriage except friction.
     #[inline]
-    pub fn actuate(&self, u: f64) -> (f64, f64) {
-        let kt = self.cfg.params.kt_n_per_u;
-        let lim = self.cfg.effort_limit_n;
-        let f = (kt * u).clamp(-lim, lim);
-        let applied = if f == kt * u { u } else { f / kt };
-        (f, applied)
+    fn applied_force(&self, s: &[f64], command_n: f64) -> f64 {
+        let m = &self.cfg.model;
+        m.actuator_force_n(s, command_n) + self.cfg.load_n + m.internal_force_n(s)
     }
 
-    pub(crate) fn aug(&self) -> Aug {
-        self.s
-    }
-
-    pub(crate) fn set_xi(&mut self, xi: f64) {
-        self.s.xi = xi;
-    }
-
-    /// Net force on the slider except friction.
+    /// Derivative of the integrator state with a fixed friction force.
     #[inline]
-    fn applied_force(&self, s: &Aug, force_n: f64) -> f64 {
-        force_n + self.cfg.constant_force_n + self.cfg.params.internal_force_n(s.x, s.v)
-    }
-
-    /// Derivative of the augmented state with a fixed friction force.
-    #[inline]
-    fn deriv<D: Drive>(&self, drive: &mut D, t: f64, s: &Aug, friction: f64) -> Aug {
-        let (f, _, dxi) = drive.eval(t, s);
-        Aug {
-            x: s.v,
-            v: (self.applied_force(s, f) + friction) / self.cfg.params.mass_kg,
-            xi: dxi,
+    fn deriv<D: Drive + ?Sized>(&self, drive: &mut D, t: f64, s: &Aug, friction: f64) -> Aug {
+        let n = self.n;
+        let (f, _, dxi) = drive.eval(t, &s[..n], s[n]);
+        let mut d = [0.0; MAX_STATE + 1];
+        d[0] = s[1];
+        d[1] = (self.applied_force(&s[..n], f) + friction) / self.cfg.model.mass_kg();
+        if n > 2 {
+            self.cfg.model.actuator_rates(&s[..n], f, &mut d[2..n]);
         }
+        d[n] = dxi;
+        d
     }
 
     #[inline]
-    fn rk4<D: Drive>(&self, drive: &mut D, t: f64, s: &Aug, h: f64, friction: f64) -> Aug {
-        let add = |a: &Aug, k: &Aug, c: f64| Aug {
-            x: a.x + c * k.x,
-            v: a.v + c * k.v,
-            xi: a.xi + c * k.xi,
+    fn rk4<D: Drive + ?Sized>(&self, drive: &mut D, t: f64, s: &Aug, h: f64, friction: f64) -> Aug {
+        let m = self.n + 1;
+        let add = |a: &Aug, k: &Aug, c: f64| {
+            let mut o = *a;
+            for i in 0..m {
+                o[i] = a[i] + c * k[i];
+            }
+            o
         };
         let k1 = self.deriv(drive, t, s, friction);
         let k2 = self.deriv(drive, t + 0.5 * h, &add(s, &k1, 0.5 * h), friction);
         let k3 = self.deriv(drive, t + 0.5 * h, &add(s, &k2, 0.5 * h), friction);
         let k4 = self.deriv(drive, t + h, &add(s, &k3, h), friction);
-        Aug {
-            x: s.x + h / 6.0 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
-            v: s.v + h / 6.0 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
-            xi: s.xi + h / 6.0 * (k1.xi + 2.0 * k2.xi + 2.0 * k3.xi + k4.xi),
+        let mut o = *s;
+        for i in 0..m {
+            o[i] = s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
+        o
     }
 
-    /// Integrates the rigid motion with ξ while stuck: x and v frozen, ξ by RK4.
-    fn rk4_stuck<D: Drive>(&self, drive: &mut D, t: f64, s: &Aug, h: f64) -> Aug {
-        let rate = |d: &mut D, tt: f64, xi: f64| d.eval(tt, &Aug { xi, ..*s }).2;
-        let k1 = rate(drive, t, s.xi);
-        let k2 = rate(drive, t + 0.5 * h, s.xi + 0.5 * h * k1);
-        let k3 = rate(drive, t + 0.5 * h, s.xi + 0.5 * h * k2);
-        let k4 = rate(drive, t + h, s.xi + h * k3);
-        Aug {
-            xi: s.xi + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4),
-            ..*s
+    /// While stuck: position and velocity frozen, the actuator's states (and ξ, if it moves)
+    /// by RK4.
+    fn rk4_stuck<D: Drive + ?Sized>(&self, drive: &mut D, t: f64, s: &Aug, h: f64) -> Aug {
+        let n = self.n;
+        let moves = drive.moves_state();
+        if n <= 2 && !moves {
+            return *s;
         }
+        let rate = |d: &mut D, tt: f64, st: &Aug| -> Aug {
+            let (f, _, dxi) = d.eval(tt, &st[..n], st[n]);
+            let mut k = [0.0; MAX_STATE + 1];
+            if n > 2 {
+                self.cfg.model.actuator_rates(&st[..n], f, &mut k[2..n]);
+            }
+            k[n] = if moves { dxi } else { 0.0 };
+            k
+        };
+        let add = |a: &Aug, k: &Aug, c: f64| {
+            let mut o = *a;
+            for i in 2..=n {
+                o[i] = a[i] + c * k[i];
+            }
+            o
+        };
+        let k1 = rate(drive, t, s);
+        let k2 = rate(drive, t + 0.5 * h, &add(s, &k1, 0.5 * h));
+        let k3 = rate(drive, t + 0.5 * h, &add(s, &k2, 0.5 * h));
+        let k4 = rate(drive, t + h, &add(s, &k3, h));
+        let mut o = *s;
+        for i in 2..=n {
+            o[i] = s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        o
     }
 
     /// Advances one step of length `step_s` under `drive`, applying the stick/slip rule.
     #[inline]
-    pub(crate) fn advance<D: Drive>(&mut self, drive: &mut D) {
+    fn advance<D: Drive + ?Sized>(&mut self, drive: &mut D) {
         let h = self.cfg.step_s;
         let b0 = self.cfg.coulomb_n;
+        let n = self.n;
         let start = self.s;
         // The truths of this step are derived from its start on demand (`Plant::truth`).
-        let (f0, u0, _) = drive.eval(self.t, &start);
+        let (f0, u0, _) = drive.eval(self.t, &start[..n], start[n]);
         self.last = (start, f0, u0);
 
         let mut t = self.t;
@@ -210,23 +227,21 @@ impl ModelPlant {
                 if remaining <= 0.0 {
                     break;
                 }
-                let dir = if s.v != 0.0 {
-                    s.v.signum()
+                let dir = if s[1] != 0.0 {
+                    s[1].signum()
                 } else {
-                    let (f, _, _) = drive.eval(t, &s);
-                    let net = self.applied_force(&s, f);
+                    let (f, _, _) = drive.eval(t, &s[..n], s[n]);
+                    let net = self.applied_force(&s[..n], f);
                     if net.abs() <= b0 {
-                        if drive.moves_state() {
-                            s = self.rk4_stuck(drive, t, &s, remaining);
-                        }
-                        s.v = 0.0;
+                        s = self.rk4_stuck(drive, t, &s, remaining);
+                        s[1] = 0.0;
                         break;
                     }
                     net.signum()
                 };
                 let friction = -b0 * dir;
                 let end = self.rk4(drive, t, &s, remaining, friction);
-                if end.v * dir > 0.0 {
+                if end[1] * dir > 0.0 {
                     s = end;
                     break;
                 }
@@ -234,14 +249,14 @@ impl ModelPlant {
                 let (mut lo, mut hi) = (0.0, remaining);
                 for _ in 0..60 {
                     let mid = 0.5 * (lo + hi);
-                    if self.rk4(drive, t, &s, mid, friction).v * dir > 0.0 {
+                    if self.rk4(drive, t, &s, mid, friction)[1] * dir > 0.0 {
                         lo = mid;
                     } else {
                         hi = mid;
                     }
                 }
                 let mut stop = self.rk4(drive, t, &s, hi, friction);
-                stop.v = 0.0;
+                stop[1] = 0.0;
                 s = stop;
                 t += hi;
                 remaining -= hi;
@@ -251,9 +266,26 @@ impl ModelPlant {
         self.steps += 1;
         self.t = self.steps as f64 * h;
     }
+
+    /// Friction at the start of a step, and whether the carriage is stuck there.
+    fn friction_at(&self, start: &Aug, command_n: f64) -> (f64, bool) {
+        let b0 = self.cfg.coulomb_n;
+        if b0 <= 0.0 {
+            (0.0, false)
+        } else if start[1] != 0.0 {
+            (-b0 * start[1].signum(), false)
+        } else {
+            let f = self.applied_force(&start[..self.n], command_n);
+            if f.abs() <= b0 {
+                (-f, true)
+            } else {
+                (-b0 * f.signum(), false)
+            }
+        }
+    }
 }
 
-impl Plant for ModelPlant {
+impl<M: SliderDynamics> Plant for ModelPlant<M> {
     fn kind(&self) -> PlantKind {
         PlantKind::Model
     }
@@ -265,47 +297,73 @@ impl Plant for ModelPlant {
     }
     #[inline]
     fn measure(&self) -> Measurement {
-        Measurement {
-            position_m: self.s.x,
-            velocity_m_s: self.s.v,
-        }
+        Measurement::new(&self.s[..self.n])
     }
     #[inline]
     fn command(&mut self, u: f64) -> f64 {
-        let (f, applied) = self.actuate(u);
-        self.force_n = f;
+        let (f, applied) = self.actuator.apply(u);
+        self.command_n = f;
         self.u = applied;
         applied
     }
     #[inline]
     fn step(&mut self) {
         let mut held = Held {
-            force_n: self.force_n,
+            command_n: self.command_n,
             u: self.u,
         };
         self.advance(&mut held);
     }
-    /// The truths at the start of the last step (the model plant knows its exact acceleration).
+    fn output(&self) -> crate::model::SliderOutput {
+        self.cfg.model.output()
+    }
+    fn force_state(&self) -> Option<usize> {
+        self.cfg.model.force_state()
+    }
+    /// The truths at the start of the last step (the model plant knows its exact derivatives).
     fn truth(&self) -> Truth {
         let (start, f0, u0) = self.last;
-        let b0 = self.cfg.coulomb_n;
-        let friction = if b0 <= 0.0 {
-            0.0
-        } else if start.v != 0.0 {
-            -b0 * start.v.signum()
-        } else {
-            let f = self.applied_force(&start, f0);
-            if f.abs() <= b0 { -f } else { -b0 * f.signum() }
+        let n = self.n;
+        let (friction, stuck) = self.friction_at(&start, f0);
+        let model = &self.cfg.model;
+        let mut held = Held {
+            command_n: f0,
+            u: u0,
         };
-        let a0 = (self.applied_force(&start, f0) + friction) / self.cfg.params.mass_kg;
+        let d = self.deriv(&mut held, self.t, &start, friction);
+        // y^(ρ) of the true motion: ∇(L_f^{ρ-1} h)·ẋ along the true dynamics (the external
+        // forces are constant while sliding); zero while stuck, when every derivative of the
+        // carriage's motion is.
+        let y_rho = if stuck {
+            0.0
+        } else {
+            let mut grad = [0.0; MAX_STATE];
+            model.observer_gradient(&start[..n], &mut grad[..n]);
+            grad[..n].iter().zip(&d[..n]).map(|(g, v)| g * v).sum()
+        };
         Truth {
-            actuator_force_n: f0,
+            actuator_force_n: model.actuator_force_n(&start[..n], f0),
             friction_force_n: friction,
             normal_force_n: f64::NAN,
-            lumped_disturbance_n: self
-                .cfg
-                .nominal
-                .lumped_disturbance_n(start.x, start.v, a0, u0),
+            lumped_disturbance_n: self.nominal.lumped_disturbance(&start[..n], y_rho, u0),
         }
+    }
+    fn continuous(&mut self) -> Option<&mut dyn ContinuousPlant> {
+        Some(self)
+    }
+}
+
+impl<M: SliderDynamics> ContinuousPlant for ModelPlant<M> {
+    fn actuator(&self) -> Actuator {
+        self.actuator
+    }
+    fn controller_state(&self) -> f64 {
+        self.s[self.n]
+    }
+    fn set_controller_state(&mut self, xi: f64) {
+        self.s[self.n] = xi;
+    }
+    fn step_driven(&mut self, drive: &mut dyn Drive) {
+        self.advance(drive);
     }
 }

@@ -5,9 +5,10 @@ use ngpc_testbed::control::{
     Controller, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive, Start,
 };
 use ngpc_testbed::model::{DuffingModel, DuffingParams};
-use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig};
+use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, Plant};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::sim::{LoopConfig, LoopMode, Trace, run_continuous, run_sampled};
+use ngpc_testbed::signals::Trace;
+use ngpc_testbed::sim::{LoopMode, LoopOptions, run_loop};
 
 pub const P0: f64 = 20.0;
 
@@ -56,38 +57,38 @@ pub fn pid() -> Box<dyn Controller> {
     )
 }
 
-pub fn model_plant(params: DuffingParams, step_s: f64) -> ModelPlant {
+pub fn model_plant(params: DuffingParams, step_s: f64) -> ModelPlant<DuffingModel> {
     ModelPlant::new(ModelPlantConfig::new(params, step_s))
 }
 
-pub fn sampled(
-    plant: &mut ModelPlant,
+pub fn sampled<P: Plant>(
+    plant: &mut P,
     c: Box<dyn Controller>,
     period_steps: u32,
     duration_s: f64,
 ) -> Trace {
-    let cfg = LoopConfig {
-        period_steps,
-        duration_s,
-        mode: LoopMode::Sampled,
-        keep_trace: true,
-    };
-    run_sampled(plant, c, &Reference::step(0.01), &cfg).unwrap()
+    run_loop(
+        plant,
+        c,
+        &Reference::step(0.01),
+        LoopOptions::new(period_steps, duration_s),
+    )
+    .unwrap()
 }
 
-pub fn continuous(
-    plant: &mut ModelPlant,
-    c: &dyn Controller,
+pub fn continuous<P: Plant>(
+    plant: &mut P,
+    c: Box<dyn Controller>,
     period_steps: u32,
     duration_s: f64,
 ) -> Trace {
-    let cfg = LoopConfig {
-        period_steps,
-        duration_s,
-        mode: LoopMode::Continuous,
-        keep_trace: true,
-    };
-    run_continuous(plant, c, &Reference::step(0.01), &cfg).unwrap()
+    run_loop(
+        plant,
+        c,
+        &Reference::step(0.01),
+        LoopOptions::new(period_steps, duration_s).mode(LoopMode::Continuous),
+    )
+    .unwrap()
 }
 
 /// The closed-form solution of `e'' + k1 e' + k0 e = 0`, `e(0) = e0`, `e'(0) = 0`

@@ -1,0 +1,154 @@
+//! A carriage with linear and cubic drag and no spring, whose *velocity* is the output:
+//! `kind = "damper"`, relative degree 1, for the PI predictive controller (eq. 40).
+//!
+//! ```text
+//! ẋ = v
+//! m·v̇ = kt·u − c·v − c3·v³ + b
+//! y = v
+//! ```
+//!
+//! The position is carried in the state (it does not enter the dynamics or the output) so that
+//! the plants can hold the joint limits and draw the carriage.
+
+use super::common_params::{DAMPING, KT, MASS};
+use super::{
+    ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
+    check_param, check_values, non_negative,
+};
+
+const DAMPING3: ParamDef = ParamDef {
+    key: "damping3_ns3_m3",
+    what: "cubic drag",
+    check: non_negative,
+    allowed: "finite and >= 0 N*s^3/m^3",
+    scales: true,
+};
+
+/// The velocity loop of a carriage with drag: state `(x, v)`, output `v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CubicDamper {
+    /// Mass in kg (> 0).
+    pub mass_kg: f64,
+    /// Linear drag c in N·s/m (≥ 0).
+    pub damping_ns_m: f64,
+    /// Cubic drag c3 in N·s³/m³ (≥ 0).
+    pub damping3_ns3_m3: f64,
+    /// Actuator constant in N per unit of u.
+    pub kt_n_per_u: f64,
+}
+
+impl CubicDamper {
+    /// Checks that every parameter is finite and physical.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        check_param(
+            "mass_kg",
+            self.mass_kg,
+            self.mass_kg > 0.0,
+            "finite and > 0",
+        )?;
+        check_param(
+            "damping_ns_m",
+            self.damping_ns_m,
+            self.damping_ns_m >= 0.0,
+            "finite and >= 0",
+        )?;
+        check_param(
+            "damping3_ns3_m3",
+            self.damping3_ns3_m3,
+            self.damping3_ns3_m3 >= 0.0,
+            "finite and >= 0",
+        )?;
+        check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
+        Ok(())
+    }
+
+    #[inline]
+    fn drag(&self, v: f64) -> f64 {
+        self.damping_ns_m * v + self.damping3_ns3_m3 * v * v * v
+    }
+
+    #[inline]
+    fn accel(&self, v: f64) -> f64 {
+        -self.drag(v) / self.mass_kg
+    }
+}
+
+impl ControlAffineModel for CubicDamper {
+    fn state_dim(&self) -> usize {
+        2
+    }
+    fn relative_degree(&self) -> usize {
+        1
+    }
+    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = x[1];
+        out[1] = self.accel(x[1]);
+    }
+    fn input_gain(&self, _x: &[f64]) -> f64 {
+        self.kt_n_per_u / self.mass_kg
+    }
+    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
+        1.0 / self.mass_kg
+    }
+    fn drift(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = x[1];
+        out[1] = self.accel(x[1]);
+    }
+    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = self.kt_n_per_u / self.mass_kg;
+    }
+    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = 1.0 / self.mass_kg;
+    }
+    fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
+        // L_f^0 h = v.
+        out[0] = 0.0;
+        out[1] = 1.0;
+    }
+}
+
+impl SliderDynamics for CubicDamper {
+    fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+    fn kt_n_per_u(&self) -> f64 {
+        self.kt_n_per_u
+    }
+    fn output(&self) -> SliderOutput {
+        SliderOutput::Velocity
+    }
+    fn spring_force_n(&self, _x_m: f64) -> f64 {
+        0.0
+    }
+    fn has_spring(&self) -> bool {
+        false
+    }
+    #[inline]
+    fn damping_force_n(&self, v_m_s: f64) -> f64 {
+        self.drag(v_m_s)
+    }
+}
+
+impl ModelFamily for CubicDamper {
+    const KIND: &'static str = "damper";
+    const PARAMS: &'static [ParamDef] = &[MASS, DAMPING, DAMPING3, KT];
+    fn from_values(v: &[f64]) -> Result<Self, ModelError> {
+        check_values(Self::PARAMS, v)?;
+        Ok(CubicDamper {
+            mass_kg: v[0],
+            damping_ns_m: v[1],
+            damping3_ns3_m3: v[2],
+            kt_n_per_u: v[3],
+        })
+    }
+    fn values(&self) -> Vec<f64> {
+        vec![
+            self.mass_kg,
+            self.damping_ns_m,
+            self.damping3_ns3_m3,
+            self.kt_n_per_u,
+        ]
+    }
+}

@@ -1,0 +1,177 @@
+//! The Duffing slider driven through a first-order actuator lag: `kind = "duffing-lag"`,
+//! relative degree 3.
+//!
+//! ```text
+//! ẋ = v
+//! m·v̇ = F − c·v − f1·x − f3·x³
+//! τ·Ḟ = kt·u − F + b
+//! y = x
+//! ```
+//!
+//! The modelled disturbance b enters with the input (an actuator-level offset, ρ_b = ρ = 3):
+//! the paper treats only that case (section 2: "the case where the disturbance relative degree
+//! is less than the input relative degree is not considered"). Friction, loads and model error
+//! act at the force level and are unmatched: the observer form leaves an offset for them, the
+//! integral form removes their constant part (its state integrates `y_d − y` itself).
+
+use super::common_params::{DAMPING, F1, F3, KT, MASS};
+use super::{
+    ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
+    check_values, positive,
+};
+
+/// The lag's time constant τ.
+const TAU: ParamDef = ParamDef {
+    key: "tau_s",
+    what: "actuator lag time constant",
+    check: positive,
+    allowed: "finite and > 0 s",
+    scales: false,
+};
+
+/// The lagged Duffing slider: state `(x, v, F)`, output `x`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DuffingLagModel {
+    /// Mass m in kg (> 0).
+    pub mass_kg: f64,
+    /// Viscous damping c in N·s/m (≥ 0).
+    pub damping_ns_m: f64,
+    /// Linear spring f1 in N/m (≥ 0).
+    pub f1_n_m: f64,
+    /// Cubic spring f3 in N/m³ (≥ 0).
+    pub f3_n_m3: f64,
+    /// Actuator constant kt in N per unit of u (≠ 0).
+    pub kt_n_per_u: f64,
+    /// Lag time constant τ in s (> 0).
+    pub tau_s: f64,
+}
+
+impl DuffingLagModel {
+    /// The paper's slider (section 7) behind a 20 ms lag.
+    pub const PAPER_20MS: DuffingLagModel = DuffingLagModel {
+        mass_kg: 1.0,
+        damping_ns_m: 5.0,
+        f1_n_m: 100.0,
+        f3_n_m3: 500_000.0,
+        kt_n_per_u: 1.0,
+        tau_s: 0.02,
+    };
+
+    #[inline]
+    fn spring(&self, x: f64) -> f64 {
+        x * (self.f1_n_m + self.f3_n_m3 * x * x)
+    }
+
+    /// `L_f² h = (F − c·v − f1·x − f3·x³)/m`: the acceleration the model predicts.
+    #[inline]
+    fn accel(&self, x: &[f64]) -> f64 {
+        (x[2] - self.damping_ns_m * x[1] - self.spring(x[0])) / self.mass_kg
+    }
+
+    /// `∂(L_f² h)/∂x = (−(f1 + 3·f3·x²)/m, −c/m, 1/m)`.
+    #[inline]
+    fn grad(&self, x: &[f64]) -> [f64; 3] {
+        let m = self.mass_kg;
+        [
+            -(self.f1_n_m + 3.0 * self.f3_n_m3 * x[0] * x[0]) / m,
+            -self.damping_ns_m / m,
+            1.0 / m,
+        ]
+    }
+}
+
+impl ControlAffineModel for DuffingLagModel {
+    fn state_dim(&self) -> usize {
+        3
+    }
+    fn relative_degree(&self) -> usize {
+        3
+    }
+    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+        let a = self.accel(x);
+        let g = self.grad(x);
+        out[0] = x[0];
+        out[1] = x[1];
+        out[2] = a;
+        // L_f³ h = ∇(L_f² h)·f with f = (v, L_f² h, −F/τ).
+        out[3] = g[0] * x[1] + g[1] * a + g[2] * (-x[2] / self.tau_s);
+    }
+    fn input_gain(&self, _x: &[f64]) -> f64 {
+        self.kt_n_per_u / (self.mass_kg * self.tau_s)
+    }
+    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
+        1.0 / (self.mass_kg * self.tau_s)
+    }
+    fn drift(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = x[1];
+        out[1] = self.accel(x);
+        out[2] = -x[2] / self.tau_s;
+    }
+    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = 0.0;
+        out[2] = self.kt_n_per_u / self.tau_s;
+    }
+    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = 0.0;
+        out[2] = 1.0 / self.tau_s;
+    }
+    fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
+        out[..3].copy_from_slice(&self.grad(x));
+    }
+}
+
+impl SliderDynamics for DuffingLagModel {
+    fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+    fn kt_n_per_u(&self) -> f64 {
+        self.kt_n_per_u
+    }
+    fn output(&self) -> SliderOutput {
+        SliderOutput::Position
+    }
+    #[inline]
+    fn spring_force_n(&self, x_m: f64) -> f64 {
+        self.spring(x_m)
+    }
+    #[inline]
+    fn damping_force_n(&self, v_m_s: f64) -> f64 {
+        self.damping_ns_m * v_m_s
+    }
+    fn force_state(&self) -> Option<usize> {
+        Some(2)
+    }
+    /// `Ḟ = (F_cmd − F)/τ` with `F_cmd = kt·u` after the effort limit.
+    #[inline]
+    fn actuator_rates(&self, x: &[f64], command_n: f64, out: &mut [f64]) {
+        out[0] = (command_n - x[2]) / self.tau_s;
+    }
+}
+
+impl ModelFamily for DuffingLagModel {
+    const KIND: &'static str = "duffing-lag";
+    const PARAMS: &'static [ParamDef] = &[MASS, DAMPING, F1, F3, KT, TAU];
+    fn from_values(v: &[f64]) -> Result<Self, ModelError> {
+        check_values(Self::PARAMS, v)?;
+        Ok(DuffingLagModel {
+            mass_kg: v[0],
+            damping_ns_m: v[1],
+            f1_n_m: v[2],
+            f3_n_m3: v[3],
+            kt_n_per_u: v[4],
+            tau_s: v[5],
+        })
+    }
+    fn values(&self) -> Vec<f64> {
+        vec![
+            self.mass_kg,
+            self.damping_ns_m,
+            self.f1_n_m,
+            self.f3_n_m3,
+            self.kt_n_per_u,
+            self.tau_s,
+        ]
+    }
+}

@@ -1,0 +1,338 @@
+//! The logged signals of a run, defined once: one row per signal in [`signals!`]'s invocation
+//! below (name, units, entity path, shade, how it is read from a tick, when a run has it), from
+//! which the CSV columns, the recording's entity paths and styles, and the README's table
+//! follow. A signal a run does not have (a lag force on a slider without a lag, a contact normal
+//! on the model plant, an estimate of a controller without one) is absent, not zero.
+
+use crate::control::ControlOutput;
+use crate::model::SliderOutput;
+use crate::plant::{Measurement, PlantKind, Truth};
+
+/// What one control tick produced: the row every signal is read from.
+#[derive(Clone, Copy, Debug)]
+pub struct Tick {
+    /// Time of the tick in s.
+    pub t: f64,
+    /// The plant's true state at the tick, in the model's layout.
+    pub state: Measurement,
+    /// What the controller saw (the state with noise, where there is noise).
+    pub seen: Measurement,
+    /// The true output y at the tick.
+    pub y: f64,
+    /// The reference y_d at the tick.
+    pub r: f64,
+    /// The controller's output, with its terms.
+    pub out: ControlOutput,
+    /// The u the actuator applied (after the effort limit).
+    pub u_applied: f64,
+    /// The plant's truths of the last physics step of the tick's period.
+    pub truth: Truth,
+    /// The controller's internal state ξ at the tick.
+    pub xi: f64,
+}
+
+/// What decides which signals a run has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunInfo {
+    /// The plant.
+    pub plant: PlantKind,
+    /// The model's output.
+    pub output: SliderOutput,
+    /// Whether the controller has a disturbance estimate.
+    pub has_estimate: bool,
+    /// Whether the model's actuator has a force state (a lag), at this index.
+    pub force_state: Option<usize>,
+}
+
+/// How a signal is coloured relative to its run's colour in the recording.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shade {
+    /// The run's colour.
+    Plain,
+    /// Grey, whatever the run (the reference).
+    Grey,
+    /// Darker: truths and the applied u.
+    Dark,
+    /// Lighter: what was commanded or seen, and friction.
+    Light,
+}
+
+/// One row of the signal table.
+#[derive(Clone, Copy, Debug)]
+pub struct SignalDef {
+    /// Column name (CSV header, without the unit).
+    pub name: &'static str,
+    /// Unit for a model whose output is the position, and for one whose output is the
+    /// velocity (they differ for the reference, the error and the coefficients).
+    pub unit: (&'static str, &'static str),
+    /// Entity path under `/<plant>/<controller>/`, or `None` if it is not a series (time is
+    /// the timeline itself).
+    pub entity: Option<&'static str>,
+    /// Colour relative to the run's.
+    pub shade: Shade,
+    /// What it means (README).
+    pub doc: &'static str,
+    /// How it is read from a tick.
+    pub read: fn(&Tick) -> f64,
+    /// Whether a run has it.
+    pub present: fn(&RunInfo) -> bool,
+}
+
+fn always(_: &RunInfo) -> bool {
+    true
+}
+fn with_estimate(i: &RunInfo) -> bool {
+    i.has_estimate
+}
+fn on_engine(i: &RunInfo) -> bool {
+    i.plant == PlantKind::Engine
+}
+fn with_lag(i: &RunInfo) -> bool {
+    i.force_state.is_some()
+}
+fn lag_force(k: &Tick) -> f64 {
+    k.state.state().get(2).copied().unwrap_or(f64::NAN)
+}
+fn seen_lag_force(k: &Tick) -> f64 {
+    k.seen.state().get(2).copied().unwrap_or(f64::NAN)
+}
+
+macro_rules! signals {
+    ($($variant:ident {
+        name: $name:literal, unit: $unit:expr, entity: $entity:expr, shade: $shade:ident,
+        doc: $doc:literal, read: $read:expr, present: $present:expr $(,)?
+    })*) => {
+        /// One logged signal of a run: a column of the trace, a column of the CSV, a Rerun
+        /// series. Its definition is [`Signal::def`].
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        #[allow(missing_docs)]
+        pub enum Signal { $($variant),* }
+
+        impl Signal {
+            /// Every signal, in column order.
+            pub const ALL: &'static [Signal] = &[$(Signal::$variant),*];
+            /// The signal table, in [`Signal::ALL`] order.
+            pub const TABLE: &'static [SignalDef] = &[$(SignalDef {
+                name: $name,
+                unit: $unit,
+                entity: $entity,
+                shade: Shade::$shade,
+                doc: $doc,
+                read: $read,
+                present: $present,
+            }),*];
+        }
+    };
+}
+
+signals! {
+    Time { name: "time", unit: ("s", "s"), entity: None, shade: Plain,
+        doc: "time of the control tick", read: |k| k.t, present: always }
+    Position { name: "position", unit: ("m", "m"), entity: Some("position"), shade: Plain,
+        doc: "joint position (the plant's truth)", read: |k| k.state.position_m(), present: always }
+    Velocity { name: "velocity", unit: ("m/s", "m/s"), entity: Some("velocity"), shade: Plain,
+        doc: "joint velocity (the plant's truth)", read: |k| k.state.velocity_m_s(), present: always }
+    Reference { name: "reference", unit: ("m", "m/s"), entity: Some("reference"), shade: Grey,
+        doc: "y_d: the reference for the model's output", read: |k| k.r, present: always }
+    Error { name: "error", unit: ("m", "m/s"), entity: Some("error"), shade: Plain,
+        doc: "e = y_d − y", read: |k| k.r - k.y, present: always }
+    UCommanded { name: "u_commanded", unit: ("u", "u"), entity: Some("control/commanded"), shade: Light,
+        doc: "u before the effort limit", read: |k| k.out.u, present: always }
+    UApplied { name: "u_applied", unit: ("u", "u"), entity: Some("control/applied"), shade: Dark,
+        doc: "u after the effort limit", read: |k| k.u_applied, present: always }
+    TermP { name: "term_p", unit: ("u", "u"), entity: Some("control/p"), shade: Plain,
+        doc: "P·e", read: |k| k.out.p, present: always }
+    TermI { name: "term_i", unit: ("u", "u"), entity: Some("control/i"), shade: Plain,
+        doc: "I·∫e (or −G2·b̂/G1)", read: |k| k.out.i, present: always }
+    TermD { name: "term_d", unit: ("u", "u"), entity: Some("control/d"), shade: Plain,
+        doc: "D·ė (and the higher error derivatives for ρ > 2)", read: |k| k.out.d, present: always }
+    TermFf { name: "term_ff", unit: ("u", "u"), entity: Some("control/ff"), shade: Plain,
+        doc: "y_d^[ρ]/G1; the terms sum to u", read: |k| k.out.ff, present: always }
+    TermN { name: "term_n", unit: ("u", "u"), entity: Some("control/n"), shade: Plain,
+        doc: "−N(x), the prediction", read: |k| k.out.n, present: always }
+    GainP { name: "gain_p", unit: ("u/m", "u/(m/s)"), entity: Some("coefficients/P"), shade: Plain,
+        doc: "P(x) of eq. (41) (analogues for NGPC)", read: |k| k.out.gain_p, present: always }
+    GainI { name: "gain_i", unit: ("u/(m*s)", "u/m"), entity: Some("coefficients/I"), shade: Plain,
+        doc: "I(x)", read: |k| k.out.gain_i, present: always }
+    GainD { name: "gain_d", unit: ("u/(m/s)", "u/(m/s^2)"), entity: Some("coefficients/D"), shade: Plain,
+        doc: "D(x)", read: |k| k.out.gain_d, present: always }
+    PredictionN { name: "prediction_n", unit: ("u", "u"), entity: Some("coefficients/N"), shade: Plain,
+        doc: "N(x)", read: |k| k.out.pred_n, present: always }
+    DisturbanceEstimate { name: "disturbance_estimate", unit: ("N", "N"), entity: Some("disturbance/estimate"), shade: Plain,
+        doc: "b̂ (controllers with an observer or integral action only)",
+        read: |k| k.out.disturbance_estimate.unwrap_or(f64::NAN), present: with_estimate }
+    ActuatorForce { name: "actuator_force", unit: ("N", "N"), entity: Some("actuator_force"), shade: Plain,
+        doc: "the actuator's force on the carriage (kt·u after the limit, after the lag where there is one)",
+        read: |k| k.truth.actuator_force_n, present: always }
+    FrictionForce { name: "contact_friction", unit: ("N", "N"), entity: Some("disturbance/contact_friction"), shade: Light,
+        doc: "friction on the carriage along the axis", read: |k| k.truth.friction_force_n, present: always }
+    NormalForce { name: "normal_force", unit: ("N", "N"), entity: Some("contact/normal_force"), shade: Plain,
+        doc: "contact normal force (engine only)", read: |k| k.truth.normal_force_n, present: on_engine }
+    TrueLumpedDisturbance { name: "true_lumped_disturbance", unit: ("N", "N"), entity: Some("disturbance/true_lumped"), shade: Dark,
+        doc: "b of y^(ρ) = L_f^ρ h + G1·u + G2·b for the true motion, against the nominal model",
+        read: |k| k.truth.lumped_disturbance_n, present: always }
+    ControllerState { name: "controller_state", unit: ("state", "state"), entity: Some("controller_state"), shade: Plain,
+        doc: "the controller's internal state (observer z or ∫e)", read: |k| k.xi, present: always }
+    MeasuredPosition { name: "measured_position", unit: ("m", "m"), entity: Some("measured/position"), shade: Light,
+        doc: "the position the controller saw", read: |k| k.seen.position_m(), present: always }
+    MeasuredVelocity { name: "measured_velocity", unit: ("m/s", "m/s"), entity: Some("measured/velocity"), shade: Light,
+        doc: "the velocity the controller saw", read: |k| k.seen.velocity_m_s(), present: always }
+    LagForce { name: "lag_force", unit: ("N", "N"), entity: Some("actuator/lag_force"), shade: Plain,
+        doc: "the lagged actuator's force state F (lagged models only)", read: lag_force, present: with_lag }
+    MeasuredLagForce { name: "measured_lag_force", unit: ("N", "N"), entity: Some("measured/lag_force"), shade: Light,
+        doc: "the lag force the controller saw (lagged models only)", read: seen_lag_force, present: with_lag }
+}
+
+impl Signal {
+    /// The signal's row of the table.
+    #[inline]
+    pub fn def(self) -> &'static SignalDef {
+        &Self::TABLE[self as usize]
+    }
+    /// Column name.
+    pub fn name(self) -> &'static str {
+        self.def().name
+    }
+    /// Unit for a model with this output.
+    pub fn unit(self, output: SliderOutput) -> &'static str {
+        match output {
+            SliderOutput::Position => self.def().unit.0,
+            SliderOutput::Velocity => self.def().unit.1,
+        }
+    }
+    /// Entity path suffix, if it is a series.
+    pub fn entity(self) -> Option<&'static str> {
+        self.def().entity
+    }
+    /// Whether a run with `info` has it.
+    pub fn present(self, info: &RunInfo) -> bool {
+        (self.def().present)(info)
+    }
+}
+
+/// The record of one run: one row per control tick (time `k·period`, the state at the tick,
+/// the u computed from it, and the truths of the last physics step of that period), for the
+/// signals the run has.
+#[derive(Clone, Debug)]
+pub struct Trace {
+    /// What decides its signals.
+    pub info: RunInfo,
+    /// Controller name.
+    pub controller: String,
+    /// Physics steps taken.
+    pub steps: u64,
+    /// Control period in s.
+    pub period_s: f64,
+    /// The true state at the end of the run.
+    pub final_state: Measurement,
+    /// The true output at the end.
+    pub final_output: f64,
+    /// Simulated time at the end, in s.
+    pub end_time_s: f64,
+    /// The run's metrics, accumulated tick by tick.
+    pub metrics: Option<crate::metrics::Metrics>,
+    /// The truths of the last physics step of the run.
+    pub final_truth: Truth,
+    keep: bool,
+    /// Which signals the run has, by [`Signal`] index (from `info`).
+    mask: Vec<bool>,
+    cols: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    /// An empty trace; `keep` decides whether rows are stored.
+    pub(crate) fn new(
+        info: RunInfo,
+        controller: &str,
+        period_s: f64,
+        capacity: usize,
+        keep: bool,
+    ) -> Self {
+        Self {
+            info,
+            controller: controller.to_owned(),
+            steps: 0,
+            period_s,
+            final_state: Measurement::default(),
+            final_output: f64::NAN,
+            end_time_s: 0.0,
+            metrics: None,
+            final_truth: Truth::default(),
+            keep,
+            mask: Signal::ALL.iter().map(|s| s.present(&info)).collect(),
+            cols: Signal::ALL.iter().map(|_| Vec::new()).collect(),
+        }
+        .with_capacity(capacity)
+    }
+
+    fn with_capacity(mut self, n: usize) -> Self {
+        if self.keep {
+            for (c, on) in self.cols.iter_mut().zip(&self.mask) {
+                if *on {
+                    c.reserve_exact(n);
+                }
+            }
+        }
+        self
+    }
+
+    /// Sets whether the controller has an estimate (known from its first output, before the
+    /// first row is pushed).
+    pub(crate) fn set_has_estimate(&mut self, has: bool) {
+        self.info.has_estimate = has;
+        self.mask = Signal::ALL.iter().map(|s| s.present(&self.info)).collect();
+    }
+
+    /// The plant it ran on.
+    pub fn plant(&self) -> PlantKind {
+        self.info.plant
+    }
+
+    /// A column (empty when the run kept no trace or does not have the signal).
+    pub fn col(&self, s: Signal) -> &[f64] {
+        &self.cols[s as usize]
+    }
+
+    /// Whether the run has the signal.
+    pub fn has(&self, s: Signal) -> bool {
+        self.mask[s as usize]
+    }
+
+    /// Number of rows kept (control ticks; 0 when the run kept no trace).
+    pub fn len(&self) -> usize {
+        self.cols[Signal::Time as usize].len()
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The metrics of the run.
+    pub fn metrics(&self) -> &crate::metrics::Metrics {
+        self.metrics.as_ref().expect("a finished run has metrics")
+    }
+
+    #[inline]
+    pub(crate) fn keeps(&self) -> bool {
+        self.keep
+    }
+
+    #[inline]
+    pub(crate) fn push(&mut self, tick: &Tick) {
+        for ((c, on), def) in self.cols.iter_mut().zip(&self.mask).zip(Signal::TABLE) {
+            if *on {
+                c.push((def.read)(tick));
+            }
+        }
+    }
+}
+
+/// Receives a run's rows while it runs (a recorder): every `batch_rows()` ticks and at the
+/// end, with the range of new rows of the trace. It only reads; nothing flows back.
+pub trait RowSink {
+    /// How many rows to gather before a call.
+    fn batch_rows(&self) -> usize;
+    /// New rows `range` of `trace`.
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>);
+}
