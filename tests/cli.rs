@@ -211,6 +211,38 @@ fn row<'a>(rows: &'a [serde_json::Value], plant: &str, ctrl: &str) -> &'a serde_
 }
 
 #[test]
+fn the_lagged_slider_and_the_damper_run_on_both_plants() {
+    for (name, output, unit) in [
+        ("duffing-lag", "position", "m"),
+        ("damper", "velocity", "m/s"),
+    ] {
+        let rows = compare(name);
+        assert!(rows.len() >= 4, "{name}");
+        for r in &rows {
+            assert_eq!(r["model"], name);
+            assert_eq!(
+                (r["output"].as_str(), r["output_unit"].as_str()),
+                (Some(output), Some(unit))
+            );
+            assert!(
+                r["final_true_disturbance_n"].as_f64().unwrap().is_finite(),
+                "{name} {r}"
+            );
+        }
+    }
+    // The integral form removes the lag slider's friction offset that ngpc and the observer
+    // form (the friction is unmatched at ρ = 3) keep.
+    let rows = compare("duffing-lag");
+    for plant in ["engine", "model"] {
+        let e = |c: &str| row(&rows, plant, c)["steady_state_error"].as_f64().unwrap();
+        assert!(
+            e("ngpc-integral") < 0.01 * e("ngpc").min(e("ngpc-observer")),
+            "{plant}"
+        );
+    }
+}
+
+#[test]
 fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("model-error");
     for plant in ["engine", "model"] {

@@ -12,7 +12,7 @@ use nalgebra::Matrix3;
 use ngpc_testbed::control::{ControllerKind, ControllerSpec, Law, Start, build_controller};
 use ngpc_testbed::model::{
     ControlAffineModel, CubicDamper, DuffingLagModel, MAX_STATE, ModelFamily, ModelSpec,
-    ModelVisitor, SliderDynamics,
+    ModelVisitor,
 };
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, PlantKind};
 use ngpc_testbed::reference::Reference;

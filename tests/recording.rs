@@ -132,3 +132,48 @@ fn the_recording_id_is_derived_from_the_scenario() {
     c.seed += 1;
     assert_ne!(telemetry::recording_id(&a), telemetry::recording_id(&c));
 }
+
+#[test]
+fn each_model_family_records_the_signals_it_has_and_no_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let ticks = 200;
+    for (file, lag, spring) in [
+        ("duffing-lag", true, true),
+        ("damper", false, false),
+        ("default", false, true),
+    ] {
+        let sc = Scenario::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("models/scenarios")
+                .join(format!("{file}.toml")),
+        )
+        .unwrap();
+        let mut runs = Vec::new();
+        for plant in [PlantKind::Engine, PlantKind::Model] {
+            for c in &sc.controllers {
+                runs.push(run(&sc, plant, c, RunOptions::new(0.2)).unwrap());
+            }
+        }
+        let path = dir.path().join(format!("{file}.rrd"));
+        telemetry::save(&sc, &runs, &path).unwrap();
+        let (rows, _) = decode(&path);
+        for r in &runs {
+            let base = format!("/{}/{}", r.plant.name(), r.label);
+            for suffix in ["actuator/lag_force", "measured/lag_force"] {
+                let got = rows.get(&format!("{base}/{suffix}"));
+                if lag {
+                    assert_eq!(got, Some(&ticks), "{file} {base}/{suffix}");
+                } else {
+                    assert_eq!(got, None, "{file}: {base}/{suffix} is absent, not zero");
+                }
+            }
+            assert_eq!(rows.get(&format!("{base}/reference")), Some(&ticks));
+            let spring_rows = rows.get(&format!("/world{base}/spring"));
+            assert_eq!(
+                spring_rows.is_some(),
+                spring,
+                "{file}: spring drawn only with one"
+            );
+        }
+    }
+}

@@ -273,3 +273,107 @@ fn not_toml() {
     let m = err("this is = = not toml");
     assert!(m.contains("line 1"), "{m}");
 }
+
+fn lag_model() -> &'static str {
+    "[model]\nkind = \"duffing-lag\"\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 500000.0\nkt_n_per_u = 1.0\ntau_s = 0.02\n"
+}
+
+fn with_model(model: &str) -> String {
+    with("[[controller]]", &format!("{model}\n[[controller]]"))
+}
+
+#[test]
+fn the_new_model_scenarios_load_with_their_kinds() {
+    for (f, kind, keys) in [("duffing-lag", "duffing-lag", 6), ("damper", "damper", 4)] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models/scenarios")
+            .join(format!("{f}.toml"));
+        let s = Scenario::load(&p).unwrap();
+        assert_eq!((s.nominal.kind(), s.plant.kind()), (kind, kind));
+        assert_eq!(s.nominal.values().len(), keys);
+    }
+    // No `kind` is the paper's Duffing slider, as before.
+    assert_eq!(parse(&good()).unwrap().nominal.kind(), "duffing");
+}
+
+#[test]
+fn an_unknown_model_kind_lists_the_registered_ones() {
+    let m = err(&with_model(
+        "[model]\nkind = \"duffing-lagg\"\nmass_kg = 1.0",
+    ));
+    assert!(m.contains("unknown variant `duffing-lagg`"), "{m}");
+    assert!(m.contains("`duffing`, `duffing-lag`, `damper`"), "{m}");
+    assert!(m.contains("line 9"), "{m}");
+}
+
+#[test]
+fn a_parameter_of_another_kind_names_the_kind_and_its_keys() {
+    let m = err(&with_model(
+        "[model]\nkind = \"damper\"\nmass_kg = 1.0\ndamping_ns_m = 5.0\ndamping3_ns3_m3 = 1.0\nkt_n_per_u = 1.0\nf1_n_m = 100.0",
+    ));
+    assert!(m.contains("unknown field `f1_n_m` in [model]"), "{m}");
+    assert!(m.contains("kind \"damper\""), "{m}");
+    assert!(
+        m.contains("`damping3_ns3_m3`"),
+        "lists what is allowed: {m}"
+    );
+    assert!(m.contains("line 14"), "{m}");
+    // A missing parameter names it and the kind's full list.
+    let m = err(&with_model(
+        "[model]\nkind = \"duffing-lag\"\nmass_kg = 1.0",
+    ));
+    assert!(m.contains("`model.damping_ns_m` = missing"), "{m}");
+    assert!(m.contains("`tau_s`"), "{m}");
+    // A plant override follows the same names.
+    let m = err(&with_model(
+        &lag_model().replace("tau_s = 0.02", "tau_s = -0.02"),
+    ));
+    assert!(m.contains("`model.tau_s` = -0.02: finite and > 0 s"), "{m}");
+    let m = err(&with_model(lag_model()).replacen(
+        "coulomb_n = 0.2",
+        "coulomb_n = 0.2\ndamping3_ns3_m3 = 1.0",
+        1,
+    ));
+    assert!(
+        m.contains("unknown field `damping3_ns3_m3` in [plant]"),
+        "{m}"
+    );
+    assert!(m.contains("`tau_s`"), "{m}");
+}
+
+#[test]
+fn a_controller_that_does_not_fit_the_model_says_which_does() {
+    // pid-predictive is written for the Duffing slider (eq. 41).
+    let m = err(&with_model(lag_model()));
+    assert!(
+        m.contains("`controller[0].kind` = \"pid-predictive\""),
+        "{m}"
+    );
+    assert!(m.contains("written for the model kind \"duffing\""), "{m}");
+    assert!(m.contains("ngpc-integral"), "{m}");
+    // A key of another controller kind is named as such.
+    let m = err(&with("p0 = 20.0", "p0 = 20.0\ndisturbance_n = 0.1"));
+    assert!(
+        m.contains("unknown field `disturbance_n` in [controller[0]]"),
+        "{m}"
+    );
+    assert!(m.contains("kind \"pid-predictive\""), "{m}");
+}
+
+#[test]
+fn a_damper_with_a_spring_in_its_urdf_or_a_position_reference_is_refused() {
+    let damper = "[model]\nkind = \"damper\"\nmass_kg = 1.0\ndamping_ns_m = 5.0\ndamping3_ns3_m3 = 1.0\nkt_n_per_u = 1.0\n";
+    let m = err(&with_model(damper).replace("pid-predictive", "pi-predictive"));
+    assert!(
+        m.contains("<cubic_spring>") && m.contains("\"damper\" has none"),
+        "{m}"
+    );
+    let free = urdf().replace("slider.urdf", "slider-free.urdf");
+    let m = err(&with_model(damper)
+        .replace("pid-predictive", "pi-predictive")
+        .replace(&urdf(), &free));
+    assert!(
+        m.contains("`reference` = 0.01") && m.contains("write amplitude_m_s"),
+        "{m}"
+    );
+}
