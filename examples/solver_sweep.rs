@@ -8,7 +8,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-use ngpc_testbed::model::{DuffingModel, DuffingParams, ModelSpec};
 use ngpc_testbed::plant::engine::{GRAVITY_M_S2, SolverSettings};
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
@@ -22,15 +21,10 @@ fn root() -> &'static Path {
 fn free(b0: f64, iters: usize, s: SolverSettings) -> EnginePlant {
     let mut spec = load_slider(&root().join("models/slider.urdf"), None).unwrap();
     spec.damping_ns_m = 0.0;
-    let mut cfg = EngineConfig::from_spec(spec, 1e-3);
-    cfg.model = ModelSpec::Duffing(
-        DuffingModel::new(DuffingParams {
-            f1_n_m: 0.0,
-            f3_n_m3: 0.0,
-            ..cfg.duffing_params().unwrap()
-        })
-        .unwrap(),
-    );
+    let mut cfg = EngineConfig::from_spec(spec, 1e-3).with_duffing(|p| {
+        p.f1_n_m = 0.0;
+        p.f3_n_m3 = 0.0;
+    });
     cfg.coulomb_n = b0;
     cfg.solver_iterations = iters;
     cfg.solver = s;

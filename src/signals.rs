@@ -336,3 +336,24 @@ pub trait RowSink {
     /// New rows `range` of `trace`.
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>);
 }
+
+/// The README's entity table, rendered from the signal table (a test keeps the README equal
+/// to it).
+pub fn markdown_table() -> String {
+    let mut s = String::from(
+        "| path (under `/<plant>/<controller>/`) | CSV column | meaning | unit |\n|---|---|---|---|\n",
+    );
+    for def in Signal::TABLE {
+        let Some(entity) = def.entity else { continue };
+        let unit = if def.unit.0 == def.unit.1 {
+            def.unit.0.to_owned()
+        } else {
+            format!("{} ({} for a velocity output)", def.unit.0, def.unit.1)
+        };
+        s.push_str(&format!(
+            "| `{entity}` | `{}` | {} | {unit} |\n",
+            def.name, def.doc
+        ));
+    }
+    s
+}

@@ -4,7 +4,6 @@
 
 use std::path::Path;
 
-use ngpc_testbed::model::{DuffingModel, DuffingParams, ModelSpec};
 use ngpc_testbed::plant::engine::GRAVITY_M_S2;
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
@@ -23,15 +22,10 @@ fn spec(file: &str) -> ngpc_testbed::plant::urdf::SliderSpec {
 fn free(b0: f64, v0: f64) -> EnginePlant {
     let mut s = spec("slider.urdf");
     s.damping_ns_m = 0.0;
-    let mut cfg = EngineConfig::from_spec(s, 1e-3);
-    cfg.model = ModelSpec::Duffing(
-        DuffingModel::new(DuffingParams {
-            f1_n_m: 0.0,
-            f3_n_m3: 0.0,
-            ..cfg.duffing_params().unwrap()
-        })
-        .unwrap(),
-    );
+    let mut cfg = EngineConfig::from_spec(s, 1e-3).with_duffing(|p| {
+        p.f1_n_m = 0.0;
+        p.f3_n_m3 = 0.0;
+    });
     cfg.coulomb_n = b0;
     cfg.initial_velocity_m_s = v0;
     EnginePlant::new(cfg)

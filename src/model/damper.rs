@@ -13,7 +13,7 @@
 use super::common_params::{DAMPING, KT, MASS};
 use super::{
     ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
-    check_param, check_values, non_negative,
+    check_values, non_negative,
 };
 
 const DAMPING3: ParamDef = ParamDef {
@@ -38,30 +38,6 @@ pub struct CubicDamper {
 }
 
 impl CubicDamper {
-    /// Checks that every parameter is finite and physical.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        check_param(
-            "mass_kg",
-            self.mass_kg,
-            self.mass_kg > 0.0,
-            "finite and > 0",
-        )?;
-        check_param(
-            "damping_ns_m",
-            self.damping_ns_m,
-            self.damping_ns_m >= 0.0,
-            "finite and >= 0",
-        )?;
-        check_param(
-            "damping3_ns3_m3",
-            self.damping3_ns3_m3,
-            self.damping3_ns3_m3 >= 0.0,
-            "finite and >= 0",
-        )?;
-        check_param("kt_n_per_u", self.kt_n_per_u, true, "finite")?;
-        Ok(())
-    }
-
     #[inline]
     fn drag(&self, v: f64) -> f64 {
         self.damping_ns_m * v + self.damping3_ns3_m3 * v * v * v

@@ -84,6 +84,16 @@ impl EngineConfig {
         }
     }
 
+    /// The same plant with its Duffing parameters changed by `change` (a Duffing slider only).
+    pub fn with_duffing(mut self, change: impl FnOnce(&mut DuffingParams)) -> Self {
+        let mut p = self
+            .duffing_params()
+            .expect("with_duffing needs a Duffing slider");
+        change(&mut p);
+        self.model = ModelSpec::Duffing(DuffingModel::new(p).expect("valid Duffing parameters"));
+        self
+    }
+
     /// The Duffing parameters this plant realises, if its model is a Duffing slider.
     pub fn duffing_params(&self) -> Option<DuffingParams> {
         match &self.model {

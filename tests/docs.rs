@@ -1,0 +1,62 @@
+//! The README tells the truth about the code: its signal table is the one the code logs, its
+//! layout section names the files that exist, and it lists every shipped scenario.
+
+use std::path::Path;
+
+fn readme() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap()
+}
+
+#[test]
+fn the_readme_entity_table_is_the_signal_table() {
+    let table = ngpc_testbed::signals::markdown_table();
+    assert!(
+        readme().contains(&table),
+        "README.md's entity table differs from the signal table; replace it with:\n{table}"
+    );
+}
+
+#[test]
+fn the_readme_layout_names_the_tree() {
+    let text = readme();
+    let start = text.find("## Layout").expect("a layout section");
+    let block = &text[start..];
+    let block = &block[block.find("```text").unwrap() + 7..];
+    let block = &block[..block.find("```").unwrap()];
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut named = Vec::new();
+    for line in block.lines() {
+        // A line that starts with a space continues the one above.
+        if line.starts_with(' ') {
+            continue;
+        }
+        let Some(path) = line.split_whitespace().next() else {
+            continue;
+        };
+        assert!(
+            root.join(path).exists(),
+            "README layout names {path}, which does not exist"
+        );
+        named.push(path.trim_end_matches('/').to_owned());
+    }
+    // Every source file and folder is named (a folder covers what is inside it).
+    for entry in std::fs::read_dir(root.join("src")).unwrap() {
+        let p = entry.unwrap().path();
+        let rel = p.strip_prefix(root).unwrap().display().to_string();
+        assert!(named.contains(&rel), "README layout does not name {rel}");
+    }
+}
+
+#[test]
+fn the_readme_lists_every_shipped_scenario() {
+    let text = readme();
+    for entry in
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios")).unwrap()
+    {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(
+            text.contains(&format!("`{name}`")),
+            "README does not list {name}"
+        );
+    }
+}
