@@ -96,7 +96,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
             };
             let r = run(&sc, PlantKind::Engine, &spec, opts).unwrap();
             drop(rows);
-            streamer.finish(std::slice::from_ref(&r)).unwrap();
+            streamer.finish(&[telemetry::RunDesc::from(&r)]).unwrap();
         })
     });
     g.bench_function("model_no_recording", |b| {

@@ -77,7 +77,7 @@ fn loop_rate(
             };
             let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(std::slice::from_ref(&r))?;
+            streamer.finish(&[telemetry::RunDesc::from(&r)])?;
             r.trace.steps
         }
     };

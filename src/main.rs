@@ -1,9 +1,12 @@
 //! `ngpc`: the testbed's command line. Parsing, printing and exit codes only; the work is in
 //! the library.
 //!
-//! Exit codes: 0 success; 2 bad input (usage, scenario, URDF); 1 a run that failed (diverged,
-//! non-finite state) or an output that could not be written.
+//! Exit codes: 0 success; 2 bad input (usage, scenario, URDF, colliding outputs); 1 a run that
+//! failed (diverged, non-finite state) or an output that could not be written; 130/143 a run
+//! stopped by SIGINT/SIGTERM (its outputs are kept).
 
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -17,7 +20,7 @@ use ngpc_testbed::telemetry::Sink;
 mod bench;
 
 const RUN_EXAMPLES: &str = "Examples:
-  ngpc run                                    # models/scenarios/default.toml on the engine
+  ngpc run                                    # the built-in default scenario on the engine
   ngpc run models/scenarios/model-error.toml --plant model --plant engine
   ngpc run models/scenarios/coulomb-friction.toml --controller ngpc --summary out.json --csv out.csv
   ngpc run --spawn                            # also open the Rerun viewer on the recording
@@ -56,8 +59,11 @@ impl From<PlantArg> for PlantKind {
 #[derive(clap::Args, Debug)]
 struct Outputs {
     /// Write the recording to FILE.rrd (default: recordings/<scenario>.rrd).
-    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect"])]
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "no_save"])]
     save: Option<PathBuf>,
+    /// Write no recording at all.
+    #[arg(long, conflicts_with_all = ["connect", "spawn"])]
+    no_save: bool,
     /// Save the recording, then open it in the Rerun viewer (must match rerun 0.36.3).
     #[arg(long, conflicts_with_all = ["connect"])]
     spawn: bool,
@@ -80,7 +86,7 @@ enum Command {
     /// Run a scenario: one run per (plant, controller), a recording, and a summary table.
     #[command(after_help = RUN_EXAMPLES)]
     Run {
-        /// The scenario file (default: models/scenarios/default.toml).
+        /// The scenario file (default: the built-in models/scenarios/default.toml).
         scenario: Option<PathBuf>,
         /// Plant(s) to run on; repeat for both.
         #[arg(long, value_enum, default_values_t = [PlantArg::Engine])]
@@ -164,12 +170,11 @@ fn main() -> ExitCode {
             controller,
             out,
         } => {
-            let path = scenario.unwrap_or_else(default_scenario);
             let plants: Vec<PlantKind> = dedup(plant.into_iter().map(Into::into).collect());
-            run(&path, plants, controller, &out)
+            run(scenario.as_deref(), plants, controller, &out)
         }
         Command::Compare { scenario, out } => run(
-            &scenario,
+            Some(&scenario),
             vec![PlantKind::Engine, PlantKind::Model],
             Vec::new(),
             &out,
@@ -179,9 +184,25 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {}", f.message);
+            if !f.message.is_empty() {
+                eprintln!("error: {}", f.message);
+            }
             ExitCode::from(f.code)
         }
+    }
+}
+
+/// Writes to stdout; a closed pipe (`ngpc … | head -1`) ends the program quietly, any other
+/// error (a full disk) is exit 1.
+fn emit(text: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure {
+            code: 0,
+            message: String::new(),
+        }),
+        Err(e) => Err(failed(format!("cannot write to stdout: {e}"))),
     }
 }
 
@@ -195,32 +216,25 @@ fn dedup(mut v: Vec<PlantKind>) -> Vec<PlantKind> {
     v
 }
 
-/// `models/scenarios/default.toml` of this checkout (the binary's build-time manifest folder),
-/// or of the current folder when the binary was moved.
-fn default_scenario() -> PathBuf {
-    let local = Path::new("models/scenarios/default.toml");
-    if local.exists() {
-        return local.to_owned();
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(local)
-}
-
 fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failure> {
     let g = Gains::new(rho, order, horizon).map_err(bad_input)?;
+    let mut o = String::new();
     if json {
-        println!("{}", serde_json::to_string(&g).map_err(failed)?);
+        o = serde_json::to_string(&g).map_err(failed)? + "\n";
     } else {
-        println!(
+        let _ = writeln!(
+            o,
             "NGPC gains for rho = {}, r = {}, T = {} s (ERRATA E1: first row of M1^-1 M2)",
             g.rho, g.order, g.horizon_s
         );
-        println!("{:>4}  {:>24}", "i", "k_i");
+        let _ = writeln!(o, "{:>4}  {:>24}", "i", "k_i");
         for (i, k) in g.k.iter().enumerate() {
-            println!("{:>4}  {:>24.17e}", i, k);
+            let _ = writeln!(o, "{:>4}  {:>24.17e}", i, k);
         }
-        println!("{:>4}  {:>24}", g.rho, "1 (k_rho)");
-        println!("error polynomial poles: {}", g.poles_string());
-        println!(
+        let _ = writeln!(o, "{:>4}  {:>24}", g.rho, "1 (k_rho)");
+        let _ = writeln!(o, "error polynomial poles: {}", g.poles_string());
+        let _ = writeln!(
+            o,
             "Hurwitz: {}",
             if g.hurwitz {
                 "yes"
@@ -229,16 +243,20 @@ fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failu
             }
         );
     }
-    Ok(())
+    emit(&o)
 }
 
 fn run(
-    path: &Path,
+    path: Option<&Path>,
     plants: Vec<PlantKind>,
     only: Vec<String>,
     out: &Outputs,
 ) -> Result<(), Failure> {
-    let sc = Scenario::load(path).map_err(bad_input)?;
+    let sc = match path {
+        Some(p) => Scenario::load(p),
+        None => Scenario::builtin_default(),
+    }
+    .map_err(bad_input)?;
     let recording = match (&out.connect, &out.save) {
         (Some(url), _) => Some(Sink::Connect(if url.is_empty() {
             None
@@ -248,26 +266,51 @@ fn run(
         (None, Some(p)) => Some(Sink::File(p.clone())),
         (None, None) => None,
     };
+    let interrupt = runs::Interrupt::install()
+        .map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))?;
     let job = Job {
         plants,
         only,
         duration_s: out.duration,
         outputs: runs::Outputs {
             recording,
+            no_recording: out.no_save,
             summary: out.summary.clone(),
             csv: out.csv.clone(),
         },
+        interrupt: Some(interrupt),
     };
     let done = runs::execute(&sc, &job).map_err(|e| Failure {
         code: e.exit_code(),
         message: e.to_string(),
     })?;
-    print_table(&sc, &done.summaries);
+    let mut o = table(&sc, &done.summaries);
     if let Some(p) = &done.recording {
-        println!("recording: {}", p.display());
-        if out.spawn {
-            spawn_viewer(p);
-        }
+        let _ = writeln!(o, "recording: {}", p.display());
+    }
+    emit(&o)?;
+    if let Some(sig) = done.interrupted {
+        let t = done.summaries.last().map(|s| s.sim_time_s).unwrap_or(0.0);
+        eprintln!(
+            "interrupted by {} at t = {t} s: the outputs hold the runs up to there",
+            runs::signal_name(sig)
+        );
+        return Err(Failure {
+            code: (128 + sig) as u8,
+            message: String::new(),
+        });
+    }
+    if !done.failures.is_empty() {
+        let all: Vec<String> = done.failures.iter().map(|e| e.to_string()).collect();
+        return Err(failed(format!(
+            "{} (the other runs' results and the outputs up to the failure are kept)",
+            all.join("; ")
+        )));
+    }
+    if out.spawn
+        && let Some(p) = &done.recording
+    {
+        spawn_viewer(p);
     }
     Ok(())
 }
@@ -296,8 +339,10 @@ fn opt(v: Option<f64>, prec: usize) -> String {
     }
 }
 
-fn print_table(sc: &Scenario, rows: &[Summary]) {
-    println!(
+fn table(sc: &Scenario, rows: &[Summary]) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
         "scenario {} ({}), {} s, physics step {} s, control period {} s",
         sc.name,
         sc.source.display(),
@@ -307,7 +352,8 @@ fn print_table(sc: &Scenario, rows: &[Summary]) {
     );
     let unit = rows.first().map(|r| r.output_unit.as_str()).unwrap_or("m");
     let y = if unit == "m" { "x" } else { "v" };
-    println!(
+    let _ = writeln!(
+        o,
         "{:<7} {:<16} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}",
         "plant",
         "controller",
@@ -322,19 +368,36 @@ fn print_table(sc: &Scenario, rows: &[Summary]) {
         "b_true [N]"
     );
     for r in rows {
-        println!(
-            "{:<7} {:<16} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}",
+        let Some(m) = &r.metrics else {
+            let _ = writeln!(
+                o,
+                "{:<7} {:<16} {:?}: {}",
+                r.plant.name(),
+                r.controller,
+                r.status,
+                r.reason.as_deref().unwrap_or("")
+            );
+            continue;
+        };
+        let _ = writeln!(
+            o,
+            "{:<7} {:<16} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}",
             r.plant.name(),
             r.controller,
-            r.metrics.final_output,
-            r.metrics.steady_state_error,
-            r.metrics.peak_output,
-            opt(r.metrics.overshoot_pct, 2),
-            opt(r.metrics.settling_time_s, 3),
-            r.metrics.iae,
-            r.metrics.max_abs_u,
-            opt(r.metrics.final_disturbance_estimate_n, 4),
+            m.final_output,
+            m.steady_state_error,
+            m.peak_output,
+            opt(m.overshoot_pct, 2),
+            opt(m.settling_time_s, 3),
+            m.iae,
+            m.max_abs_u,
+            opt(m.final_disturbance_estimate_n, 4),
             opt(r.final_true_disturbance_n, 4),
+            match r.status {
+                runs::Status::Interrupted => format!("  (interrupted at t = {} s)", r.sim_time_s),
+                _ => String::new(),
+            }
         );
     }
+    o
 }

@@ -3,7 +3,10 @@
 //! recording streamed while the runs run, every output written under a temporary name and
 //! renamed only when complete.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{ControllerKind, ControllerSpec, build_controller};
@@ -11,9 +14,9 @@ use crate::metrics::Metrics;
 use crate::model::{ModelFamily, ModelVisitor, SliderDynamics};
 use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, PlantKind};
 use crate::scenario::Scenario;
-use crate::signals::{RowSink, Signal, Trace};
+use crate::signals::{RowSink, RunInfo, Signal, Trace};
 use crate::sim::{LoopMode, LoopOptions, MeasurementNoise, RunError, run_loop};
-use crate::telemetry::{self, Sink};
+use crate::telemetry::{self, RunDesc, Sink};
 
 /// One finished run.
 #[derive(Clone, Debug)]
@@ -30,6 +33,20 @@ pub struct RunResult {
     pub metrics: Metrics,
     /// Wall-clock time the run took, in s (not part of any comparison).
     pub wall_time_s: f64,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    /// It ran its whole duration.
+    Ok,
+    /// A signal stopped it; its metrics are of the time reached.
+    Interrupted,
+    /// Its state, control or a metric stopped being finite, or the engine left its limits.
+    Diverged,
+    /// It could not be set up.
+    Failed,
 }
 
 /// The summary row of a run (`--summary FILE.json` writes an array of these).
@@ -49,13 +66,18 @@ pub struct Summary {
     pub output: String,
     /// Its unit (`m` or `m/s`).
     pub output_unit: String,
+    /// How it ended.
+    pub status: Status,
+    /// Why it did not end `ok`.
+    pub reason: Option<String>,
     /// Physics steps taken.
     pub steps: u64,
-    /// Simulated time in s.
+    /// Simulated time reached, in s.
     pub sim_time_s: f64,
-    /// The metrics (`final_output`, `steady_state_error`, …; flattened into the object).
+    /// The metrics (`final_output`, `steady_state_error`, …; flattened into the object; absent
+    /// for a run that failed).
     #[serde(flatten)]
-    pub metrics: Metrics,
+    pub metrics: Option<Metrics>,
     /// The true lumped disturbance at the end against the nominal model, in N.
     pub final_true_disturbance_n: Option<f64>,
     /// Wall-clock time of the run in s.
@@ -74,9 +96,17 @@ impl RunResult {
             model: sc.nominal.kind().to_owned(),
             output: out.name().to_owned(),
             output_unit: out.unit().to_owned(),
+            status: match self.trace.interrupted {
+                None => Status::Ok,
+                Some(_) => Status::Interrupted,
+            },
+            reason: self
+                .trace
+                .interrupted
+                .map(|sig| format!("interrupted by {}", signal_name(sig))),
             steps: self.trace.steps,
             sim_time_s: self.trace.end_time_s,
-            metrics: self.metrics.clone(),
+            metrics: Some(self.metrics.clone()),
             final_true_disturbance_n: Some(self.trace.final_truth.lumped_disturbance_n),
             wall_time_s: self.wall_time_s,
         }
@@ -87,10 +117,13 @@ impl RunResult {
 pub struct RunOptions<'a> {
     /// Simulated time in s.
     pub duration_s: f64,
-    /// Keep every row (for CSV and recordings); without it only the metrics.
+    /// Keep every row in the result's trace; without it the trace keeps only the metrics (a
+    /// sink still sees every row).
     pub keep_trace: bool,
-    /// Receives the rows while the run runs (a recorder).
+    /// Receives the rows while the run runs (a recorder, a CSV).
     pub sink: Option<&'a mut dyn RowSink>,
+    /// Stops the run at its next tick when set non-zero (a signal number).
+    pub stop: Option<&'a AtomicUsize>,
 }
 
 impl RunOptions<'_> {
@@ -100,12 +133,13 @@ impl RunOptions<'_> {
             duration_s,
             keep_trace: true,
             sink: None,
+            stop: None,
         }
     }
 }
 
 impl Scenario {
-    /// The engine plant of this scenario (its true model; the URDF's mass, damping and limits).
+    /// The engine plant of this scenario (its true model; the URDF's geometry and limits).
     pub fn engine_plant(&self) -> EnginePlant {
         let mut cfg = EngineConfig::from_spec(self.slider.clone(), self.step_s);
         cfg.model = self.plant.clone();
@@ -125,6 +159,7 @@ impl Scenario {
         cfg.coulomb_n = self.coulomb_n;
         cfg.effort_limit_n = self.slider.effort_n;
         cfg.initial_state = self.initial_state();
+        cfg.limits_m = [self.slider.lower_m, self.slider.upper_m];
         cfg
     }
 }
@@ -136,6 +171,13 @@ pub fn run(
     spec: &ControllerSpec,
     opts: RunOptions<'_>,
 ) -> Result<RunResult, RunError> {
+    if sc.plant.kind() != sc.nominal.kind() {
+        return Err(RunError::Setup(format!(
+            "the plant is a \"{}\" and the nominal model a \"{}\": they must be one family",
+            sc.plant.kind(),
+            sc.nominal.kind()
+        )));
+    }
     let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
     let mut noise =
         MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s);
@@ -154,6 +196,7 @@ pub fn run(
             Some(s) => Some(s as &mut dyn RowSink),
             None => None,
         },
+        stop: opts.stop,
     };
     let start = Instant::now();
     let mut trace = match plant {
@@ -187,48 +230,67 @@ pub fn run(
     })
 }
 
-/// The signals any of `runs` has, in column order.
-fn columns(runs: &[RunResult]) -> Vec<Signal> {
+/// The signals any of `infos` has, in column order.
+fn columns(infos: &[RunInfo]) -> Vec<Signal> {
     Signal::ALL
         .iter()
         .copied()
-        .filter(|s| runs.iter().any(|r| r.trace.has(*s)))
+        .filter(|s| infos.iter().any(|i| s.present(i)))
         .collect()
 }
 
-/// Writes the runs as CSV: one row per control tick, `plant,controller` then every signal any
-/// run has (an empty cell where a run does not have it); the header names the units.
-pub fn write_csv(runs: &[RunResult], out: &mut dyn std::io::Write) -> std::io::Result<()> {
-    let cols = columns(runs);
-    let output = runs
-        .first()
-        .map(|r| r.trace.info.output)
-        .unwrap_or(crate::model::SliderOutput::Position);
+fn csv_header(cols: &[Signal], output: crate::model::SliderOutput) -> String {
     let mut header = String::from("plant,controller");
-    for s in &cols {
+    for s in cols {
         header.push_str(&format!(",{}[{}]", s.name(), s.unit(output)));
     }
-    writeln!(out, "{header}")?;
+    header
+}
+
+/// Row `k` of `trace` as a CSV line (an empty cell for a signal the run does not have).
+fn csv_line(
+    line: &mut String,
+    plant: PlantKind,
+    label: &str,
+    trace: &Trace,
+    cols: &[Signal],
+    k: usize,
+) {
+    use std::fmt::Write as _;
+    line.clear();
+    line.push_str(plant.name());
+    line.push(',');
+    line.push_str(label);
+    for s in cols {
+        line.push(',');
+        if trace.has(*s) {
+            let v = trace.col(*s)[k];
+            if v.is_finite() {
+                let _ = write!(line, "{v}");
+            } else {
+                line.push_str("nan");
+            }
+        }
+    }
+    line.push('\n');
+}
+
+/// Writes the runs as CSV: one row per control tick, `plant,controller` then every signal any
+/// run has (an empty cell where a run does not have it); the header names the units. The runs
+/// must have kept their traces.
+pub fn write_csv(runs: &[RunResult], out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let infos: Vec<RunInfo> = runs.iter().map(|r| r.trace.info).collect();
+    let cols = columns(&infos);
+    let output = infos
+        .first()
+        .map(|i| i.output)
+        .unwrap_or(crate::model::SliderOutput::Position);
+    writeln!(out, "{}", csv_header(&cols, output))?;
     let mut line = String::new();
     for r in runs {
-        let data: Vec<Option<&[f64]>> = cols
-            .iter()
-            .map(|s| r.trace.has(*s).then(|| r.trace.col(*s)))
-            .collect();
         for k in 0..r.trace.len() {
-            line.clear();
-            line.push_str(r.plant.name());
-            line.push(',');
-            line.push_str(&r.label);
-            for c in &data {
-                line.push(',');
-                match c {
-                    Some(c) if c[k].is_finite() => line.push_str(&c[k].to_string()),
-                    Some(_) => line.push_str("nan"),
-                    None => {}
-                }
-            }
-            writeln!(out, "{line}")?;
+            csv_line(&mut line, r.plant, &r.label, &r.trace, &cols, k);
+            out.write_all(line.as_bytes())?;
         }
     }
     Ok(())
@@ -237,7 +299,7 @@ pub fn write_csv(runs: &[RunResult], out: &mut dyn std::io::Write) -> std::io::R
 /// Why a job failed, with the exit code it means.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Failure {
-    /// Bad input: usage, scenario, URDF (exit 2).
+    /// Bad input: usage, scenario, URDF, outputs that collide (exit 2).
     #[error("{0}")]
     BadInput(String),
     /// A run that failed, or an output that could not be written (exit 1).
@@ -260,14 +322,63 @@ impl Failure {
 pub struct Outputs {
     /// Where the recording goes (`None`: `recordings/<scenario>.rrd`).
     pub recording: Option<Sink>,
+    /// No recording at all.
+    pub no_recording: bool,
     /// The summary as a JSON array.
     pub summary: Option<PathBuf>,
     /// Every signal, one row per control tick.
     pub csv: Option<PathBuf>,
 }
 
-/// What `ngpc run` and `ngpc compare` ask for.
+/// SIGINT and SIGTERM, caught: the loop stops at its next tick and the job finishes its
+/// outputs. A second SIGINT while the first is being handled exits at once (status 130).
 #[derive(Clone, Debug)]
+pub struct Interrupt(Arc<AtomicUsize>);
+
+impl Interrupt {
+    /// Installs the handlers (once per process).
+    pub fn install() -> std::io::Result<Self> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let which = Arc::new(AtomicUsize::new(0));
+        let armed = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        for sig in [SIGINT, SIGTERM] {
+            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, armed.clone())?;
+            signal_hook::flag::register(sig, armed.clone())?;
+            signal_hook::flag::register_usize(sig, which.clone(), sig as usize)?;
+        }
+        Ok(Self(which))
+    }
+
+    /// A token no signal sets (tests set it by hand).
+    pub fn manual() -> Self {
+        Self(Arc::new(AtomicUsize::new(0)))
+    }
+
+    /// The token the loop reads.
+    pub fn token(&self) -> &AtomicUsize {
+        &self.0
+    }
+
+    /// The signal caught, if one was.
+    pub fn caught(&self) -> Option<i32> {
+        match self.0.load(std::sync::atomic::Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+}
+
+/// The signal's name.
+pub fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+/// What `ngpc run` and `ngpc compare` ask for.
+#[derive(Clone, Debug, Default)]
 pub struct Job {
     /// The plants, in order.
     pub plants: Vec<PlantKind>,
@@ -277,31 +388,309 @@ pub struct Job {
     pub duration_s: Option<f64>,
     /// Its outputs.
     pub outputs: Outputs,
+    /// Stops the runs when a signal comes.
+    pub interrupt: Option<Interrupt>,
 }
 
 /// A job done: its runs and their summaries, and where the recording went.
 pub struct Done {
-    /// Every run, plant by plant, controller by controller.
+    /// Every run that finished (or was interrupted), plant by plant, controller by controller.
     pub runs: Vec<RunResult>,
-    /// Their summary rows.
+    /// One row per run asked for, failed ones included, in order.
     pub summaries: Vec<Summary>,
     /// The recording's file, if it went to one.
     pub recording: Option<PathBuf>,
+    /// The runs that failed, with why.
+    pub failures: Vec<RunError>,
+    /// The signal that stopped the job, if one did.
+    pub interrupted: Option<i32>,
 }
 
-/// Runs a job: every (plant, controller) run, the recording streamed while they run, then the
-/// summary and CSV. Every file is written under a temporary name beside its target and renamed
-/// when complete, so a failure never leaves a half-written output.
-pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
-    if let Some(d) = job.duration_s
-        && !(d.is_finite() && d > 0.0 && d >= sc.period_s())
-    {
-        return Err(Failure::BadInput(format!(
-            "--duration {d}: must be finite and at least one control period ({} s)",
-            sc.period_s()
-        )));
+/// The longest file name derived from a scenario's name (without the extension).
+pub const MAX_DERIVED_NAME: usize = 100;
+
+/// A scenario name made safe as a file name: ASCII letters, digits, `-`, `_` and `.`, no
+/// leading dot, at most [`MAX_DERIVED_NAME`] characters (`scenario` if nothing is left).
+pub fn file_name_for(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    while s.contains("..") {
+        s = s.replace("..", "_");
     }
-    let duration = job.duration_s.unwrap_or(sc.duration_s);
+    let s = s.trim_start_matches('.');
+    let s: String = s.chars().take(MAX_DERIVED_NAME).collect();
+    if s.is_empty() { "scenario".into() } else { s }
+}
+
+/// Where one output goes: a temporary file beside its target, renamed over it when every
+/// output is complete, or — for a target that exists and is not a regular file (a device, a
+/// pipe) — the target itself.
+enum Target {
+    Temp {
+        tmp: tempfile::NamedTempFile,
+        path: PathBuf,
+    },
+    Direct {
+        path: PathBuf,
+    },
+}
+
+impl Target {
+    fn plan(path: &Path) -> Result<Self, Failure> {
+        match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => Err(Failure::BadInput(format!(
+                "{}: is a folder; give a file name",
+                path.display()
+            ))),
+            Ok(m) if !m.is_file() => Ok(Target::Direct {
+                path: path.to_owned(),
+            }),
+            _ => {
+                create_parent(path)?;
+                let dir = match path.parent() {
+                    Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+                    _ => PathBuf::from("."),
+                };
+                let name = path
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                let tmp = tempfile::Builder::new()
+                    .prefix(&format!(".{name}."))
+                    .suffix(".partial")
+                    .permissions(std::os::unix::fs::PermissionsExt::from_mode(
+                        0o666 & !umask(),
+                    ))
+                    .tempfile_in(&dir)
+                    .map_err(|e| {
+                        Failure::Failed(format!(
+                            "{}: cannot create a file in {}: {e}",
+                            path.display(),
+                            dir.display()
+                        ))
+                    })?;
+                Ok(Target::Temp {
+                    tmp,
+                    path: path.to_owned(),
+                })
+            }
+        }
+    }
+
+    /// Where to write.
+    fn write_path(&self) -> &Path {
+        match self {
+            Target::Temp { tmp, .. } => tmp.path(),
+            Target::Direct { path } => path,
+        }
+    }
+
+    fn path(&self) -> &Path {
+        match self {
+            Target::Temp { path, .. } | Target::Direct { path } => path,
+        }
+    }
+
+    fn open(&self) -> Result<std::fs::File, Failure> {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .truncate(matches!(self, Target::Temp { .. }))
+            .open(self.write_path())
+            .map_err(|e| Failure::Failed(format!("{}: cannot write: {e}", self.path().display())))
+    }
+
+    /// Renames the temporary file over the target.
+    fn commit(self) -> Result<(), Failure> {
+        match self {
+            Target::Temp { tmp, path } => tmp.persist(&path).map(|_| ()).map_err(|e| {
+                Failure::Failed(format!("{}: cannot write: {}", path.display(), e.error))
+            }),
+            Target::Direct { .. } => Ok(()),
+        }
+    }
+}
+
+/// The process's umask (what a plain `File::create` would apply).
+fn umask() -> u32 {
+    static MASK: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+    *MASK.get_or_init(|| {
+        // SAFETY: umask(2) cannot fail; it is set back at once, before any file is created.
+        let m = unsafe { libc::umask(0o022) };
+        unsafe { libc::umask(m) };
+        m as u32
+    })
+}
+
+/// `p` made absolute with its folder's links resolved, for comparing paths that may not exist.
+fn canonical(p: &Path) -> PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
+    }
+    let parent = match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let base = std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_owned());
+    match p.file_name() {
+        Some(n) => base.join(n),
+        None => base,
+    }
+}
+
+/// Refuses two outputs on one path, or an output on an input.
+fn check_distinct(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<(), Failure> {
+    for (i, (what, p)) in outputs.iter().enumerate() {
+        let c = canonical(p);
+        for (other, q) in &outputs[..i] {
+            if canonical(q) == c {
+                return Err(Failure::BadInput(format!(
+                    "{other} {} and {what} {} are the same file: give each output its own path",
+                    q.display(),
+                    p.display()
+                )));
+            }
+        }
+        for (input, q) in inputs {
+            if canonical(q) == c {
+                return Err(Failure::BadInput(format!(
+                    "{what} {} is {input} ({}): an output must not overwrite an input",
+                    p.display(),
+                    q.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A CSV written while the runs run.
+struct CsvWriter {
+    out: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
+    cols: Vec<Signal>,
+    line: String,
+    error: Option<std::io::Error>,
+}
+
+impl CsvWriter {
+    fn write(&mut self, bytes: &[u8]) {
+        if self.error.is_none()
+            && let Err(e) = self.out.write_all(bytes)
+        {
+            self.error = Some(e);
+        }
+    }
+
+    fn finish(mut self) -> Result<(), Failure> {
+        let fail = |e: std::io::Error, p: &Path| {
+            Failure::Failed(format!("{}: cannot write: {e}", p.display()))
+        };
+        if let Some(e) = self.error.take() {
+            return Err(fail(e, &self.path));
+        }
+        let file = self
+            .out
+            .into_inner()
+            .map_err(|e| fail(e.into_error(), &self.path))?;
+        match file.sync_all() {
+            Err(e) if !matches!(e.raw_os_error(), Some(libc::EINVAL) | Some(libc::ENOTSUP)) => {
+                Err(fail(e, &self.path))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// The CSV's sink for one run.
+struct CsvRun<'a> {
+    csv: &'a mut CsvWriter,
+    plant: PlantKind,
+    label: String,
+}
+
+impl RowSink for CsvRun<'_> {
+    fn batch_rows(&self) -> usize {
+        telemetry::BATCH_ROWS
+    }
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
+        for k in range {
+            let mut line = std::mem::take(&mut self.csv.line);
+            csv_line(&mut line, self.plant, &self.label, trace, &self.csv.cols, k);
+            self.csv.write(line.as_bytes());
+            self.csv.line = line;
+        }
+    }
+}
+
+/// Two sinks as one.
+struct Tee<'a> {
+    a: Option<&'a mut dyn RowSink>,
+    b: Option<&'a mut dyn RowSink>,
+}
+
+impl RowSink for Tee<'_> {
+    fn batch_rows(&self) -> usize {
+        let n = |s: &Option<&mut dyn RowSink>| s.as_ref().map_or(usize::MAX, |s| s.batch_rows());
+        n(&self.a).min(n(&self.b))
+    }
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
+        for s in [self.a.as_deref_mut(), self.b.as_deref_mut()]
+            .into_iter()
+            .flatten()
+        {
+            s.rows(trace, range.clone());
+        }
+    }
+}
+
+/// The row of a run that failed.
+fn failed_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, e: &RunError) -> Summary {
+    let out = sc.nominal.slider().output();
+    let (status, time) = match e {
+        RunError::Diverged { time_s, .. } => (Status::Diverged, *time_s),
+        _ => (Status::Failed, 0.0),
+    };
+    Summary {
+        scenario: sc.name.clone(),
+        plant,
+        controller: spec.label.clone(),
+        kind: spec.kind().name().to_owned(),
+        model: sc.nominal.kind().to_owned(),
+        output: out.name().to_owned(),
+        output_unit: out.unit().to_owned(),
+        status,
+        reason: Some(e.to_string()),
+        steps: (time / sc.step_s).round() as u64,
+        sim_time_s: time,
+        metrics: None,
+        final_true_disturbance_n: None,
+        wall_time_s: 0.0,
+    }
+}
+
+/// Runs a job: every (plant, controller) run, the recording and the CSV streamed while they
+/// run (memory does not grow with the duration), then the summary. Every output is written to
+/// a temporary file beside its target and renamed over it only when every output is complete
+/// and flushed; a write error (a full disk at the last flush included) fails the job and
+/// leaves no partial file. A run that diverges keeps its rows up to the failure and the other
+/// runs go on; an interrupt stops the current run at its next tick and finishes the outputs.
+pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
+    let duration = match job.duration_s {
+        Some(d) => {
+            crate::scenario::check_duration(d, sc.step_s, sc.period_s())
+                .map_err(|e| Failure::BadInput(format!("--duration {d}: {e}")))?;
+            d
+        }
+        None => sc.duration_s,
+    };
     for name in &job.only {
         if !sc.controllers.iter().any(|c| &c.label == name) {
             return Err(Failure::BadInput(format!(
@@ -320,75 +709,190 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         .iter()
         .filter(|c| job.only.is_empty() || job.only.contains(&c.label))
         .collect();
-    let sink = job.outputs.recording.clone().unwrap_or_else(|| {
-        Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", sc.name)))
-    });
-    let (stream_to, file) = match &sink {
-        Sink::File(p) => {
-            create_parent(p)?;
-            let tmp = partial(p);
-            (Sink::File(tmp.clone()), Some((tmp, p.clone())))
-        }
-        other => (other.clone(), None),
+    let sink = if job.outputs.no_recording {
+        None
+    } else {
+        Some(job.outputs.recording.clone().unwrap_or_else(|| {
+            Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", file_name_for(&sc.name))))
+        }))
     };
-    let recorded = (|| -> Result<Vec<RunResult>, Failure> {
-        let streamer = telemetry::Streamer::start(sc, &stream_to)
-            .map_err(|e| Failure::Failed(format!("cannot start the recording: {e:#}")))?;
-        let mut runs: Vec<RunResult> = Vec::new();
-        for &plant in &job.plants {
-            for spec in &specs {
-                let mut rows = streamer.run_sink(&spec.label, runs.len());
-                let opts = RunOptions {
-                    duration_s: duration,
-                    keep_trace: true,
-                    sink: Some(&mut rows),
-                };
-                let r = run(sc, plant, spec, opts).map_err(|e| Failure::Failed(e.to_string()))?;
-                runs.push(r);
-            }
-        }
-        streamer
-            .finish(&runs)
-            .map_err(|e| Failure::Failed(format!("cannot write the recording: {e:#}")))?;
-        Ok(runs)
-    })();
-    let runs = match (recorded, &file) {
-        (Ok(runs), Some((tmp, path))) => {
-            std::fs::rename(tmp, path)
-                .map_err(|e| Failure::Failed(format!("{}: cannot write: {e}", path.display())))?;
-            runs
-        }
-        (Ok(runs), None) => runs,
-        (Err(e), file) => {
-            if let Some((tmp, _)) = file {
-                let _ = std::fs::remove_file(tmp);
-            }
-            return Err(e);
-        }
-    };
-    let summaries: Vec<Summary> = runs.iter().map(|r| r.summary(sc)).collect();
-    if let Some(p) = &job.outputs.summary {
-        write_atomically(p, |tmp| {
-            let json = serde_json::to_string_pretty(&summaries)?;
-            std::fs::write(tmp, json + "\n")?;
-            Ok(())
+    if let Some(Sink::Connect(Some(url))) = &sink {
+        url.parse::<rerun::external::re_uri::ProxyUri>().map_err(|e| {
+            Failure::BadInput(format!(
+                "--connect {url}: not a viewer address ({e}); e.g. rerun+http://127.0.0.1:9876/proxy"
+            ))
         })?;
     }
+
+    // Plan the outputs: distinct from each other and from the inputs, each beside its target.
+    let rec_path = match &sink {
+        Some(Sink::File(p)) => Some(p.clone()),
+        _ => None,
+    };
+    let mut named: Vec<(&str, &Path)> = Vec::new();
+    if let Some(p) = &rec_path {
+        let what = if job.outputs.recording.is_some() {
+            "--save"
+        } else {
+            "the recording"
+        };
+        named.push((what, p));
+    }
+    if let Some(p) = &job.outputs.summary {
+        named.push(("--summary", p));
+    }
     if let Some(p) = &job.outputs.csv {
-        write_atomically(p, |tmp| {
-            let mut f = std::io::BufWriter::new(std::fs::File::create(tmp)?);
-            write_csv(&runs, &mut f)?;
-            std::io::Write::flush(&mut f)?;
-            Ok(())
-        })?;
+        named.push(("--csv", p));
+    }
+    let mut inputs: Vec<(&str, &Path)> = vec![("the URDF", &sc.slider.source)];
+    if sc.source.exists() {
+        inputs.push(("the scenario", &sc.source));
+    }
+    check_distinct(&named, &inputs)?;
+    let rec_target = rec_path.as_deref().map(Target::plan).transpose()?;
+    let summary_target = job
+        .outputs
+        .summary
+        .as_deref()
+        .map(Target::plan)
+        .transpose()?;
+    let csv_target = job.outputs.csv.as_deref().map(Target::plan).transpose()?;
+
+    // The runs, with what each will log, known before they run.
+    let plan: Vec<(PlantKind, &ControllerSpec, RunInfo)> = job
+        .plants
+        .iter()
+        .flat_map(|&plant| {
+            specs.iter().map(move |spec| {
+                let info = RunInfo {
+                    plant,
+                    output: sc.nominal.slider().output(),
+                    has_estimate: spec.kind().has_estimate(),
+                    force_state: sc.plant.slider().force_state(),
+                };
+                (plant, *spec, info)
+            })
+        })
+        .collect();
+    let mut csv = match &csv_target {
+        Some(t) => {
+            let infos: Vec<RunInfo> = plan.iter().map(|p| p.2).collect();
+            let cols = columns(&infos);
+            let mut w = CsvWriter {
+                out: std::io::BufWriter::with_capacity(1 << 20, t.open()?),
+                path: t.path().to_owned(),
+                cols,
+                line: String::new(),
+                error: None,
+            };
+            let header = csv_header(&w.cols, sc.nominal.slider().output()) + "\n";
+            w.write(header.as_bytes());
+            Some(w)
+        }
+        None => None,
+    };
+    let streamer = match (&sink, &rec_target) {
+        (Some(Sink::File(_)), Some(t)) => Some(Sink::File(t.write_path().to_owned())),
+        (Some(other), _) => Some(other.clone()),
+        (None, _) => None,
+    }
+    .map(|s| telemetry::Streamer::start(sc, &s).map_err(|e| Failure::Failed(format!("{e:#}"))))
+    .transpose()?;
+
+    let mut runs: Vec<RunResult> = Vec::new();
+    let mut summaries: Vec<Summary> = Vec::new();
+    let mut failures: Vec<RunError> = Vec::new();
+    let mut interrupted = None;
+    for (index, (plant, spec, _)) in plan.iter().enumerate() {
+        if let Some(sig) = job.interrupt.as_ref().and_then(Interrupt::caught) {
+            interrupted = Some(sig);
+            break;
+        }
+        let mut rec_rows = streamer.as_ref().map(|s| s.run_sink(&spec.label, index));
+        let mut csv_rows = csv.as_mut().map(|w| CsvRun {
+            csv: w,
+            plant: *plant,
+            label: spec.label.clone(),
+        });
+        let mut tee = Tee {
+            a: rec_rows.as_mut().map(|s| s as &mut dyn RowSink),
+            b: csv_rows.as_mut().map(|s| s as &mut dyn RowSink),
+        };
+        let opts = RunOptions {
+            duration_s: duration,
+            keep_trace: false,
+            sink: Some(&mut tee),
+            stop: job.interrupt.as_ref().map(Interrupt::token),
+        };
+        match run(sc, *plant, spec, opts) {
+            Ok(r) => {
+                summaries.push(r.summary(sc));
+                let stopped = r.trace.interrupted;
+                runs.push(r);
+                if let Some(sig) = stopped {
+                    interrupted = Some(sig);
+                    break;
+                }
+            }
+            Err(e) => {
+                summaries.push(failed_row(sc, *plant, spec, &e));
+                failures.push(e);
+            }
+        }
+    }
+
+    // Finish every output, then commit them all, or none.
+    let descs: Vec<RunDesc> = plan
+        .iter()
+        .take(summaries.len())
+        .map(|(plant, spec, info)| RunDesc {
+            plant: *plant,
+            label: spec.label.clone(),
+            info: *info,
+        })
+        .collect();
+    let mut errors: Vec<Failure> = Vec::new();
+    if let Some(s) = streamer
+        && let Err(e) = s.finish(&descs)
+    {
+        errors.push(Failure::Failed(format!("{e:#}")));
+    }
+    if let Some(w) = csv.take()
+        && let Err(e) = w.finish()
+    {
+        errors.push(e);
+    }
+    if let Some(t) = &summary_target {
+        let json = serde_json::to_string_pretty(&summaries).expect("summaries serialise") + "\n";
+        let written = t.open().and_then(|mut f| {
+            f.write_all(json.as_bytes())
+                .and_then(|()| {
+                    f.sync_all().or_else(|e| match e.raw_os_error() {
+                        Some(libc::EINVAL) | Some(libc::ENOTSUP) => Ok(()),
+                        _ => Err(e),
+                    })
+                })
+                .map_err(|e| Failure::Failed(format!("{}: cannot write: {e}", t.path().display())))
+        });
+        if let Err(e) = written {
+            errors.push(e);
+        }
+    }
+    if let Some(e) = errors.into_iter().next() {
+        return Err(e); // the temporary files are removed as they drop
+    }
+    for t in [rec_target, summary_target, csv_target]
+        .into_iter()
+        .flatten()
+    {
+        t.commit()?;
     }
     Ok(Done {
         runs,
         summaries,
-        recording: match sink {
-            Sink::File(p) => Some(p),
-            _ => None,
-        },
+        recording: rec_path,
+        failures,
+        interrupted,
     })
 }
 
@@ -399,28 +903,4 @@ fn create_parent(path: &Path) -> Result<(), Failure> {
         })?;
     }
     Ok(())
-}
-
-fn partial(path: &Path) -> PathBuf {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".partial");
-    PathBuf::from(tmp)
-}
-
-fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&Path) -> anyhow::Result<()>,
-) -> Result<(), Failure> {
-    create_parent(path)?;
-    let tmp = partial(path);
-    match write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(Into::into)) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(Failure::Failed(format!(
-                "{}: cannot write: {e:#}",
-                path.display()
-            )))
-        }
-    }
 }

@@ -17,7 +17,7 @@ use toml::Spanned;
 use crate::control::{ControllerKind, ControllerSpec, Law, PidGains, Start, build_controller};
 use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderOutput};
 use crate::plant::engine::{DEFAULT_SOLVER_ITERATIONS, SolverSettings};
-use crate::plant::urdf::{SliderSpec, UrdfError, load_slider};
+use crate::plant::urdf::{SliderSpec, UrdfError, load_slider, parse_slider};
 use crate::reference::Reference;
 use crate::sim::LoopMode;
 
@@ -148,6 +148,8 @@ pub struct Scenario {
     pub description: String,
     /// The file it came from.
     pub source: PathBuf,
+    /// An FNV-1a hash of the scenario's text (the recording id is derived from it).
+    pub text_hash: u64,
     /// Seed of the noise generator.
     pub seed: u64,
     /// The URDF slider (its mass is the plant model's).
@@ -184,9 +186,85 @@ pub struct Scenario {
 /// Maximum number of controllers in one scenario.
 pub const MAX_CONTROLLERS: usize = 16;
 
+/// The default scenario and its URDF, built into the binary.
+const BUILTIN_SCENARIO: &str = include_str!("../models/scenarios/default.toml");
+const BUILTIN_URDF: &str = include_str!("../models/slider.urdf");
+
+/// The largest scenario file, in bytes.
+pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
+
+/// The widest line of input a message echoes, in characters.
+const MAX_ECHO_CHARS: usize = 120;
+
+/// toml's message with every echoed line cut to a window around the error's column (its `^`
+/// marker on the next line), so that a 1 MB line gives a short message.
+fn shorten_snippet(message: &str) -> String {
+    let lines: Vec<&str> = message.lines().collect();
+    let mut out: Vec<String> = Vec::with_capacity(lines.len());
+    let mut i = 0;
+    while i < lines.len() {
+        let line = lines[i];
+        let chars: Vec<char> = line.chars().collect();
+        if chars.len() <= MAX_ECHO_CHARS {
+            out.push(line.to_owned());
+            i += 1;
+            continue;
+        }
+        let next: Option<Vec<char>> = lines.get(i + 1).map(|l| l.chars().collect());
+        let caret = next.as_ref().and_then(|n| n.iter().position(|c| *c == '^'));
+        // Keep a "  N | " gutter, then a window around the caret.
+        let gutter = chars
+            .iter()
+            .position(|c| *c == '|')
+            .filter(|p| *p < 12)
+            .map_or(0, |p| p + 2);
+        let col = caret.unwrap_or(gutter).max(gutter);
+        let half = MAX_ECHO_CHARS / 2;
+        let from = col.saturating_sub(half).max(gutter);
+        let to = (from + MAX_ECHO_CHARS).min(chars.len());
+        let mut cut: String = chars[..gutter].iter().collect();
+        if from > gutter {
+            cut.push('…');
+        }
+        cut.extend(&chars[from..to]);
+        if to < chars.len() {
+            cut.push('…');
+        }
+        out.push(cut);
+        if let (Some(n), Some(c)) = (next, caret) {
+            let shift = from - gutter - usize::from(from > gutter);
+            let mut m: String = n[..gutter.min(n.len())].iter().collect();
+            m.extend(std::iter::repeat_n(' ', c.saturating_sub(gutter + shift)));
+            let marks: String = n[c..]
+                .iter()
+                .take_while(|ch| **ch == '^')
+                .take(MAX_ECHO_CHARS)
+                .collect();
+            m.push_str(&marks);
+            out.push(m);
+            i += 2;
+        } else {
+            i += 1;
+        }
+    }
+    out.join("\n")
+}
+
+/// FNV-1a over `bytes`.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
 struct Ctx<'a> {
     file: &'a Path,
     text: &'a str,
+    /// The built-in URDF, for the built-in scenario.
+    builtin_urdf: Option<&'a str>,
 }
 
 impl Ctx<'_> {
@@ -391,11 +469,42 @@ impl Scenario {
 
     /// Validates scenario text; `path` is used for messages and to resolve the URDF.
     pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        Self::parse_with(text, path, None)
+    }
+
+    /// The default scenario (`models/scenarios/default.toml` with `models/slider.urdf`), built
+    /// into the binary so that `ngpc run` works from any folder.
+    pub fn builtin_default() -> Result<Scenario, ScenarioError> {
+        Self::parse_with(
+            BUILTIN_SCENARIO,
+            Path::new("models/scenarios/default.toml (built in)"),
+            Some(BUILTIN_URDF),
+        )
+    }
+
+    fn parse_with(
+        text: &str,
+        path: &Path,
+        builtin_urdf: Option<&str>,
+    ) -> Result<Scenario, ScenarioError> {
+        if text.len() > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::Io {
+                file: path.to_owned(),
+                reason: format!(
+                    "{} bytes; a scenario may have at most {MAX_SCENARIO_BYTES}",
+                    text.len()
+                ),
+            });
+        }
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
             file: path.to_owned(),
-            message: e.to_string().trim_end().to_owned(),
+            message: shorten_snippet(e.to_string().trim_end()),
         })?;
-        let cx = Ctx { file: path, text };
+        let cx = Ctx {
+            file: path,
+            text,
+            builtin_urdf,
+        };
         let timing = timing(&cx, &raw.timing)?;
         let nominal = model(&cx, raw.model)?;
         let plant = plant(&cx, raw.plant, &nominal)?;
@@ -421,6 +530,7 @@ impl Scenario {
             name,
             description: raw.description.clone().unwrap_or_default(),
             source: path.to_owned(),
+            text_hash: fnv1a(text.as_bytes()),
             seed: raw.seed,
             slider: plant.slider,
             plant: plant.model,
@@ -458,12 +568,44 @@ struct Timing {
     duration_s: f64,
 }
 
+/// The shortest physics step, in s (a bound on the settle phase and on the run's steps).
+pub const MIN_STEP_S: f64 = 1e-6;
+/// The longest physics step, in s.
+pub const MAX_STEP_S: f64 = 0.1;
+/// The longest run, in s.
+pub const MAX_DURATION_S: f64 = 1e6;
+/// The most physics steps one run may take.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Checks a duration against the physics step and the control period: at least one period,
+/// at most [`MAX_DURATION_S`] and [`MAX_STEPS`] steps.
+pub fn check_duration(duration_s: f64, step_s: f64, period_s: f64) -> Result<(), String> {
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= MAX_DURATION_S) {
+        return Err(format!(
+            "the duration must be > 0 and <= {MAX_DURATION_S} s"
+        ));
+    }
+    if duration_s < period_s {
+        return Err(format!(
+            "must be at least one control period ({period_s} s)"
+        ));
+    }
+    let steps = (duration_s / step_s).round();
+    if steps > MAX_STEPS {
+        return Err(format!(
+            "{duration_s} s at a physics step of {step_s} s is {steps:e} steps; allowed up to \
+             {MAX_STEPS:e} (a longer step or a shorter run)"
+        ));
+    }
+    Ok(())
+}
+
 fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioError> {
     let step_s = cx.num(
         "timing.step_s",
         &t.step_s,
-        |x| x > 0.0 && x <= 0.1,
-        "the physics step must be > 0 and <= 0.1 s",
+        |x| (MIN_STEP_S..=MAX_STEP_S).contains(&x),
+        &format!("the physics step must be > 0 and from {MIN_STEP_S} to {MAX_STEP_S} s"),
     )?;
     let period_s = cx.num(
         "timing.control_period_s",
@@ -480,19 +622,16 @@ fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioError> {
             format!("must be an integer multiple (1..=1e6) of timing.step_s = {step_s} s (it is {ratio} steps)"),
         ));
     }
-    let duration_s = cx.num(
-        "timing.duration_s",
-        &t.duration_s,
-        |x| x > 0.0 && x <= 1e6,
-        "the duration must be > 0 and <= 1e6 s",
-    )?;
-    if duration_s < period_s {
+    let duration_s = *t.duration_s.get_ref();
+    if !duration_s.is_finite() {
         return Err(cx.bad(
             "timing.duration_s",
             &t.duration_s,
-            format!("must be at least one control period ({period_s} s)"),
+            "must be a finite number",
         ));
     }
+    check_duration(duration_s, step_s, period_s)
+        .map_err(|e| cx.bad("timing.duration_s", &t.duration_s, e))?;
     Ok(Timing {
         step_s,
         period_steps: n as u32,
@@ -579,9 +718,11 @@ fn plant(
 ) -> Result<PlantSetup, ScenarioError> {
     let mut e = Entries::new(cx, "plant", table);
     let urdf = e.string("urdf")?.ok_or_else(|| {
-        cx.syntax(
-            0..0,
-            format!("missing field `urdf` in [plant] (line {})", e.line),
+        cx.err(
+            e.line,
+            "plant.urdf",
+            "missing",
+            "every plant needs its URDF: urdf = \"path/relative/to/this/file.urdf\"",
         )
     })?;
     let joint = e.string("joint")?;
@@ -590,11 +731,15 @@ fn plant(
         .parent()
         .unwrap_or(Path::new("."))
         .join(urdf.get_ref());
-    let mut slider = load_slider(&urdf_path, joint.as_ref().map(|j| j.get_ref().as_str()))
-        .map_err(|source| ScenarioError::Urdf {
-            file: cx.file.to_owned(),
-            source: Box::new(source),
-        })?;
+    let joint_name = joint.as_ref().map(|j| j.get_ref().as_str());
+    let loaded = match cx.builtin_urdf {
+        Some(text) => parse_slider(text, Path::new("models/slider.urdf (built in)"), joint_name),
+        None => load_slider(&urdf_path, joint_name),
+    };
+    let mut slider = loaded.map_err(|source| ScenarioError::Urdf {
+        file: cx.file.to_owned(),
+        source: Box::new(source),
+    })?;
     let kind = nominal.kind();
     let params = nominal.params();
     let has = |k: &str| params.iter().any(|p| p.key == k);

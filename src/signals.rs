@@ -29,6 +29,8 @@ pub struct Tick {
     pub truth: Truth,
     /// The controller's internal state ξ at the tick.
     pub xi: f64,
+    /// Which state is the actuator's force (a lag), if the model has one.
+    pub force_state: Option<usize>,
 }
 
 /// What decides which signals a run has.
@@ -91,10 +93,10 @@ fn with_lag(i: &RunInfo) -> bool {
     i.force_state.is_some()
 }
 fn lag_force(k: &Tick) -> f64 {
-    k.state.state().get(2).copied().unwrap_or(f64::NAN)
+    k.force_state.map_or(f64::NAN, |i| k.state.state()[i])
 }
 fn seen_lag_force(k: &Tick) -> f64 {
-    k.seen.state().get(2).copied().unwrap_or(f64::NAN)
+    k.force_state.map_or(f64::NAN, |i| k.seen.state()[i])
 }
 
 macro_rules! signals {
@@ -234,6 +236,10 @@ pub struct Trace {
     /// The truths of the last physics step of the run.
     pub final_truth: Truth,
     keep: bool,
+    /// The tick number of the first row held (rows handed to a sink may be dropped).
+    first_tick: usize,
+    /// Why the run ended before its duration, if it did (an interrupt).
+    pub interrupted: Option<i32>,
     /// Which signals the run has, by [`Signal`] index (from `info`).
     mask: Vec<bool>,
     cols: Vec<Vec<f64>>,
@@ -259,6 +265,8 @@ impl Trace {
             metrics: None,
             final_truth: Truth::default(),
             keep,
+            first_tick: 0,
+            interrupted: None,
             mask: Signal::ALL.iter().map(|s| s.present(&info)).collect(),
             cols: Signal::ALL.iter().map(|_| Vec::new()).collect(),
         }
@@ -298,7 +306,21 @@ impl Trace {
         self.mask[s as usize]
     }
 
-    /// Number of rows kept (control ticks; 0 when the run kept no trace).
+    /// The tick number of the first row held.
+    pub fn first_tick(&self) -> usize {
+        self.first_tick
+    }
+
+    /// Drops the rows held (after a sink has them), so that memory does not grow with the
+    /// run's length.
+    pub(crate) fn drop_rows(&mut self) {
+        self.first_tick += self.len();
+        for c in &mut self.cols {
+            c.clear();
+        }
+    }
+
+    /// Number of rows held (control ticks; 0 when the run kept no trace).
     pub fn len(&self) -> usize {
         self.cols[Signal::Time as usize].len()
     }

@@ -3,6 +3,8 @@
 //! loop of the paper's simulations (the law evaluated inside the integrator's stages). One call,
 //! [`run_loop`], for both, on any [`Plant`].
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
 use crate::metrics::MetricsAccumulator;
 use crate::plant::{Actuator, ContinuousPlant, Drive, Measurement, Plant, PlantKind};
@@ -33,8 +35,13 @@ pub struct LoopOptions<'a> {
     pub keep_trace: bool,
     /// Noise on what the controller sees (sampled loop only).
     pub noise: Option<&'a mut MeasurementNoise>,
-    /// Receives the rows while the loop runs (needs `keep_trace`).
+    /// Receives the rows while the loop runs. With a sink the trace gathers rows for it; without
+    /// `keep_trace` it drops each batch once the sink has it, so memory does not grow with the
+    /// run.
     pub sink: Option<&'a mut dyn RowSink>,
+    /// Set to a signal number (non-zero) to stop the loop at its next tick; the trace then
+    /// ends there with `interrupted` set.
+    pub stop: Option<&'a AtomicUsize>,
 }
 
 impl LoopOptions<'_> {
@@ -47,6 +54,7 @@ impl LoopOptions<'_> {
             keep_trace: true,
             noise: None,
             sink: None,
+            stop: None,
         }
     }
 
@@ -61,7 +69,7 @@ impl LoopOptions<'_> {
 #[non_exhaustive]
 pub enum RunError {
     /// A state or control became non-finite (the loop diverged).
-    #[error("the {plant}/{controller} run diverged at t = {time_s} s: {what} is not finite")]
+    #[error("the {plant}/{controller} run diverged at t = {time_s} s: {what}")]
     Diverged {
         /// Plant.
         plant: PlantKind,
@@ -69,8 +77,8 @@ pub enum RunError {
         controller: String,
         /// When.
         time_s: f64,
-        /// Which quantity.
-        what: &'static str,
+        /// What went wrong.
+        what: String,
     },
     /// The timing is impossible.
     #[error("invalid loop timing: {0}")]
@@ -111,18 +119,31 @@ fn ticks(step_s: f64, o: &LoopOptions<'_>) -> Result<(f64, usize), RunError> {
 
 const STATE_NAMES: [&str; 3] = ["the position", "the velocity", "the actuator force"];
 
+fn diverged(plant: PlantKind, ctrl: &str, t: f64, what: String) -> RunError {
+    RunError::Diverged {
+        plant,
+        controller: ctrl.to_owned(),
+        time_s: t,
+        what,
+    }
+}
+
 fn check(plant: PlantKind, ctrl: &str, t: f64, m: &Measurement, u: f64) -> Result<(), RunError> {
     let what = match m.first_non_finite() {
         Some(i) => STATE_NAMES.get(i).copied().unwrap_or("an actuator state"),
         None if !u.is_finite() => "the control signal",
         None => return Ok(()),
     };
-    Err(RunError::Diverged {
-        plant,
-        controller: ctrl.to_owned(),
-        time_s: t,
-        what,
-    })
+    Err(diverged(plant, ctrl, t, format!("{what} is not finite")))
+}
+
+/// The signal that asked the loop to stop, if one did.
+#[inline]
+fn stopped(stop: Option<&AtomicUsize>) -> Option<i32> {
+    match stop.map(|s| s.load(Ordering::Relaxed)) {
+        Some(0) | None => None,
+        Some(sig) => Some(sig as i32),
+    }
 }
 
 /// Gaussian measurement noise from a seeded ChaCha generator on the position and velocity the
@@ -194,13 +215,24 @@ fn info_of<P: Plant + ?Sized>(plant: &P) -> RunInfo {
     }
 }
 
-/// Hands the rows gathered since `sent` to the sink when a batch is full (or `flush`).
-fn feed(sink: &mut Option<&mut dyn RowSink>, trace: &Trace, sent: &mut usize, flush: bool) {
+/// Hands the rows gathered since `sent` to the sink when a batch is full (or `flush`); drops
+/// them afterwards unless the trace keeps its rows.
+fn feed(
+    sink: &mut Option<&mut dyn RowSink>,
+    trace: &mut Trace,
+    sent: &mut usize,
+    flush: bool,
+    keep: bool,
+) {
     if let Some(s) = sink.as_deref_mut() {
         let batch = s.batch_rows().max(1);
         if trace.len() > *sent && (flush || trace.len() - *sent >= batch) {
             s.rows(trace, *sent..trace.len());
             *sent = trace.len();
+            if !keep {
+                trace.drop_rows();
+                *sent = 0;
+            }
         }
     }
 }
@@ -216,11 +248,17 @@ fn run_sampled<P: Plant + ?Sized>(
     let mut sent = 0;
     let name = controller.kind().name();
     let mut ctrl = Running::new(controller);
-    let mut trace = Trace::new(info_of(plant), name, period, n, keep);
+    let cap = if opts.keep_trace { n } else { 0 };
+    let mut trace = Trace::new(info_of(plant), name, period, cap, keep);
     let yi = plant.output().index();
     let t0 = plant.time_s();
     let mut acc = MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period);
+    let mut done = 0;
     for k in 0..n {
+        if let Some(sig) = stopped(opts.stop) {
+            trace.interrupted = Some(sig);
+            break;
+        }
         let t = t0 + k as f64 * period;
         let m = plant.measure();
         let seen = match opts.noise.as_deref_mut() {
@@ -235,13 +273,21 @@ fn run_sampled<P: Plant + ?Sized>(
             reference: &r,
         };
         let out = ctrl.update(&input);
-        check(plant.kind(), name, t, &m, out.u)?;
+        if let Err(e) = check(plant.kind(), name, t, &m, out.u) {
+            feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
+            return Err(e);
+        }
         let xi = ctrl.state();
         let u_applied = plant.command(out.u);
         ctrl.commit(&input, u_applied);
         for _ in 0..opts.period_steps {
             plant.step();
         }
+        if let Some(what) = plant.fault() {
+            feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
+            return Err(diverged(plant.kind(), name, t + period, what));
+        }
+        done = k + 1;
         if k == 0 {
             trace.set_has_estimate(out.disturbance_estimate.is_some());
         }
@@ -258,12 +304,19 @@ fn run_sampled<P: Plant + ?Sized>(
                 u_applied,
                 truth: plant.truth(),
                 xi,
+                force_state: trace.info.force_state,
             });
-            feed(&mut opts.sink, &trace, &mut sent, false);
+            feed(
+                &mut opts.sink,
+                &mut trace,
+                &mut sent,
+                false,
+                opts.keep_trace,
+            );
         }
     }
-    feed(&mut opts.sink, &trace, &mut sent, true);
-    let steps = n as u64 * opts.period_steps as u64;
+    feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
+    let steps = done as u64 * opts.period_steps as u64;
     finish(plant, &mut trace, &acc, reference, steps)?;
     Ok(trace)
 }
@@ -311,7 +364,8 @@ fn run_continuous(
     let keep = opts.keep_trace || opts.sink.is_some();
     let mut sent = 0;
     let name = controller.kind().name();
-    let mut trace = Trace::new(info_of(plant), name, period, n, keep);
+    let cap = if opts.keep_trace { n } else { 0 };
+    let mut trace = Trace::new(info_of(plant), name, period, cap, keep);
     let yi = plant.output().index();
     let mut drive = Continuous {
         ctrl: controller,
@@ -332,15 +386,24 @@ fn run_continuous(
         plant.set_controller_state(controller.initial_state(&input));
     }
     let mut acc = MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period);
+    let mut done = 0;
     for k in 0..n {
+        if let Some(sig) = stopped(opts.stop) {
+            trace.interrupted = Some(sig);
+            break;
+        }
         let t = t0 + k as f64 * period;
         let m = plant.measure();
         let xi = plant.controller_state();
         let (out, _, u_applied, _) = drive.at(t, m.state(), xi);
-        check(PlantKind::Model, name, t, &m, out.u)?;
+        if let Err(e) = check(PlantKind::Model, name, t, &m, out.u) {
+            feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
+            return Err(e);
+        }
         for _ in 0..opts.period_steps {
             plant.step_driven(&mut drive);
         }
+        done = k + 1;
         if k == 0 {
             trace.set_has_estimate(out.disturbance_estimate.is_some());
         }
@@ -358,12 +421,19 @@ fn run_continuous(
                 u_applied,
                 truth: plant.truth(),
                 xi,
+                force_state: trace.info.force_state,
             });
-            feed(&mut opts.sink, &trace, &mut sent, false);
+            feed(
+                &mut opts.sink,
+                &mut trace,
+                &mut sent,
+                false,
+                opts.keep_trace,
+            );
         }
     }
-    feed(&mut opts.sink, &trace, &mut sent, true);
-    let steps = n as u64 * opts.period_steps as u64;
+    feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
+    let steps = done as u64 * opts.period_steps as u64;
     finish(plant, &mut trace, &acc, reference, steps)?;
     Ok(trace)
 }
@@ -383,6 +453,22 @@ fn finish<P: Plant + ?Sized>(
     check(trace.plant(), &trace.controller, end, &m, 0.0)?;
     let y = m.state()[plant.output().index()];
     trace.final_output = y;
-    trace.metrics = Some(acc.finish(y, reference.sample(end).d[0], end));
+    let metrics = acc.finish(y, reference.sample(end).d[0], end);
+    // A state that stays finite can still drive a metric past f64's range.
+    for (name, v) in [
+        ("the IAE (∫|e| dt)", metrics.iae),
+        ("the ISE (∫e² dt)", metrics.ise),
+        ("max |u|", metrics.max_abs_u),
+    ] {
+        if !v.is_finite() {
+            return Err(diverged(
+                trace.plant(),
+                &trace.controller,
+                end,
+                format!("{name} overflowed"),
+            ));
+        }
+    }
+    trace.metrics = Some(metrics);
     Ok(())
 }

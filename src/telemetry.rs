@@ -6,13 +6,18 @@
 //! a copy of its rows.
 
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 use rerun::blueprint::{
     Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
 };
+use rerun::external::re_log_encoding::{CrateVersion, Encoder, EncodingOptions};
+use rerun::log::LogMsg;
+use rerun::sink::{LogSink, SinkFlushError};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
 use crate::model::{SliderDynamics, SliderOutput};
+use crate::plant::PlantKind;
 use crate::runs::RunResult;
 use crate::scenario::Scenario;
 use crate::signals::{RunInfo, Shade, Signal, Trace};
@@ -23,8 +28,29 @@ pub const APP_ID: &str = "ngpc_testbed";
 /// The timeline all samples live on.
 pub const TIMELINE: &str = "sim_time";
 
+/// What the recording's layout needs to know of a run (finished or not).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunDesc {
+    /// The plant.
+    pub plant: PlantKind,
+    /// The controller's label.
+    pub label: String,
+    /// Which signals it has.
+    pub info: RunInfo,
+}
+
+impl From<&RunResult> for RunDesc {
+    fn from(r: &RunResult) -> Self {
+        Self {
+            plant: r.plant,
+            label: r.label.clone(),
+            info: r.trace.info,
+        }
+    }
+}
+
 /// The entity path of a signal of a run (`None` for the time, which is the timeline).
-pub fn entity_path(run: &RunResult, s: Signal) -> Option<String> {
+pub fn entity_path(run: &RunDesc, s: Signal) -> Option<String> {
     s.entity()
         .map(|suf| format!("{}/{}/{}", run.plant.name(), run.label, suf))
 }
@@ -32,13 +58,9 @@ pub fn entity_path(run: &RunResult, s: Signal) -> Option<String> {
 /// A stable recording id: the scenario's name and an FNV-1a hash of its file and seed, so
 /// reruns of one scenario are recognised as the same recording.
 pub fn recording_id(sc: &Scenario) -> String {
-    let text = std::fs::read(&sc.source).unwrap_or_default();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.iter().chain(&sc.seed.to_le_bytes()) {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{}-{h:016x}", sc.name)
+    let mut bytes = sc.text_hash.to_le_bytes().to_vec();
+    bytes.extend_from_slice(&sc.seed.to_le_bytes());
+    format!("{}-{:016x}", sc.name, crate::scenario::fnv1a(&bytes))
 }
 
 /// Where a recording goes.
@@ -52,23 +74,162 @@ pub enum Sink {
     Memory,
 }
 
+/// An open recording: the stream, and what must be closed to complete it.
+pub struct Recording {
+    /// The stream to log to.
+    pub rec: RecordingStream,
+    /// The in-memory store ([`Sink::Memory`]).
+    pub memory: Option<rerun::sink::MemorySinkStorage>,
+    file: Option<Arc<RrdFile>>,
+}
+
+impl Recording {
+    /// Flushes the stream and, for a file, writes its footer and syncs it: an error here (a
+    /// full disk at the last write, say) names the file and the OS error, and the file is not
+    /// complete.
+    pub fn close(self) -> anyhow::Result<()> {
+        let flushed = self.rec.flush_blocking();
+        if let Some(f) = &self.file {
+            f.finish()?;
+        }
+        flushed?;
+        Ok(())
+    }
+}
+
 /// Opens a recording stream for a scenario.
-pub fn open(
-    sc: &Scenario,
-    sink: &Sink,
-) -> anyhow::Result<(RecordingStream, Option<rerun::sink::MemorySinkStorage>)> {
+pub fn open(sc: &Scenario, sink: &Sink) -> anyhow::Result<Recording> {
     let b = RecordingStreamBuilder::new(APP_ID).recording_id(recording_id(sc));
-    let (rec, mem) = match sink {
-        Sink::File(p) => (b.save(p)?, None),
-        Sink::Connect(None) => (b.connect_grpc()?, None),
-        Sink::Connect(Some(url)) => (b.connect_grpc_opts(url.clone())?, None),
+    let (rec, memory, file) = match sink {
+        Sink::File(p) => {
+            // rerun's own file sink logs write errors and carries on; this one keeps the first
+            // and reports it when the recording is closed.
+            let file = RrdFile::create(p)?;
+            let rec = b.buffered()?;
+            rec.set_sink(Box::new(RrdSink(file.clone())));
+            (rec, None, Some(file))
+        }
+        Sink::Connect(None) => (b.connect_grpc()?, None, None),
+        Sink::Connect(Some(url)) => (b.connect_grpc_opts(url.clone())?, None, None),
         Sink::Memory => {
             let (rec, storage) = b.memory()?;
-            (rec, Some(storage))
+            (rec, Some(storage), None)
         }
     };
     rec.set_log_time_enabled(false);
-    Ok((rec, mem))
+    Ok(Recording { rec, memory, file })
+}
+
+/// An `.rrd` file being written: the encoder and the first error it met.
+struct RrdFile {
+    path: std::path::PathBuf,
+    state: Mutex<RrdState>,
+}
+
+struct RrdState {
+    encoder: Option<Encoder<std::io::BufWriter<std::fs::File>>>,
+    error: Option<String>,
+}
+
+impl RrdFile {
+    fn create(path: &Path) -> anyhow::Result<Arc<Self>> {
+        let file = std::fs::File::create(path)
+            .map_err(|e| anyhow::anyhow!("{}: cannot create the recording: {e}", path.display()))?;
+        let encoder = Encoder::new_eager(
+            CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_COMPRESSED,
+            std::io::BufWriter::with_capacity(1 << 20, file),
+        )
+        .map_err(|e| anyhow::anyhow!("{}: cannot write the recording: {e}", path.display()))?;
+        Ok(Arc::new(Self {
+            path: path.to_owned(),
+            state: Mutex::new(RrdState {
+                encoder: Some(encoder),
+                error: None,
+            }),
+        }))
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, RrdState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Writes the footer, flushes and syncs; the first error of the whole recording, if any.
+    fn finish(&self) -> anyhow::Result<()> {
+        let mut st = self.lock();
+        let fail =
+            |e: String| anyhow::anyhow!("{}: cannot write the recording: {e}", self.path.display());
+        if let Some(e) = st.error.take() {
+            return Err(fail(e));
+        }
+        let Some(mut enc) = st.encoder.take() else {
+            return Ok(());
+        };
+        enc.finish().map_err(|e| fail(e.to_string()))?;
+        let buf = enc.into_inner().map_err(|e| fail(e.to_string()))?;
+        let file = buf.into_inner().map_err(|e| fail(e.error().to_string()))?;
+        match file.sync_all() {
+            Ok(()) => Ok(()),
+            // A device or a pipe has nothing to sync.
+            Err(e) if matches!(e.raw_os_error(), Some(libc::EINVAL) | Some(libc::ENOTSUP)) => {
+                Ok(())
+            }
+            Err(e) => Err(fail(e.to_string())),
+        }
+    }
+}
+
+/// The rerun sink that feeds an [`RrdFile`].
+struct RrdSink(Arc<RrdFile>);
+
+impl LogSink for RrdSink {
+    fn send(&self, msg: LogMsg) {
+        let mut st = self.0.lock();
+        if st.error.is_some() {
+            return;
+        }
+        if let Some(enc) = st.encoder.as_mut()
+            && let Err(e) = enc.append(&msg)
+        {
+            st.error = Some(e.to_string());
+        }
+    }
+
+    fn flush_blocking(&self, _timeout: std::time::Duration) -> Result<(), SinkFlushError> {
+        let mut st = self.0.lock();
+        if st.error.is_none()
+            && let Some(enc) = st.encoder.as_mut()
+            && let Err(e) = enc.flush_blocking()
+        {
+            st.error = Some(e.to_string());
+        }
+        match &st.error {
+            Some(e) => Err(SinkFlushError::failed(format!(
+                "{}: cannot write the recording: {e}",
+                self.0.path.display()
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Checks that an `.rrd` file is complete: every message decodes and the stream footer is at
+/// its end (what `rerun rrd verify` needs). Returns the number of messages.
+pub fn verify(path: &Path) -> anyhow::Result<usize> {
+    use rerun::external::re_log_encoding::{Decodable, DecoderApp, StreamFooter};
+    let bytes = std::fs::read(path)?;
+    let n = StreamFooter::ENCODED_SIZE_BYTES;
+    if bytes.len() < n {
+        anyhow::bail!("{}: too short to be a recording", path.display());
+    }
+    StreamFooter::from_rrd_bytes(&bytes[bytes.len() - n..])
+        .map_err(|e| anyhow::anyhow!("{}: no stream footer: {e}", path.display()))?;
+    let mut count = 0;
+    for msg in DecoderApp::decode_lazy(std::io::Cursor::new(&bytes)) {
+        let _msg = msg.map_err(|e| anyhow::anyhow!("{}: message {count}: {e}", path.display()))?;
+        count += 1;
+    }
+    Ok(count)
 }
 
 fn color(i: usize) -> rerun::Color {
@@ -119,7 +280,8 @@ pub fn record_without_flush(
     for (i, run) in runs.iter().enumerate() {
         log_run(rec, sc, run, i)?;
     }
-    blueprint(runs).send(
+    let descs: Vec<RunDesc> = runs.iter().map(RunDesc::from).collect();
+    blueprint(&descs).send(
         rec,
         BlueprintActivation {
             make_active: true,
@@ -344,7 +506,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
 /// on, so on two cores the recording costs the loop little more than a copy of its rows.
 pub struct Streamer {
     tx: Option<std::sync::mpsc::SyncSender<Batch>>,
-    handle: Option<std::thread::JoinHandle<anyhow::Result<RecordingStream>>>,
+    handle: Option<std::thread::JoinHandle<anyhow::Result<Recording>>>,
 }
 
 /// An owned batch of rows for the recording thread.
@@ -363,16 +525,17 @@ pub const BATCH_ROWS: usize = 4096;
 impl Streamer {
     /// Opens the sink and logs the static scene.
     pub fn start(sc: &Scenario, sink: &Sink) -> anyhow::Result<Self> {
-        let (rec, _) = open(sc, sink)?;
-        log_scene(&rec, sc)?;
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(64);
+        let recording = open(sc, sink)?;
+        log_scene(&recording.rec, sc)?;
+        // A few batches in flight: enough to keep both threads busy, little memory.
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(4);
         let sc2 = sc.clone();
         let handle = std::thread::Builder::new()
             .name("ngpc-recorder".into())
             .spawn(move || {
                 for b in rx {
                     log_rows(
-                        &rec,
+                        &recording.rec,
                         &sc2,
                         &Rows {
                             label: &b.label,
@@ -385,7 +548,7 @@ impl Streamer {
                         },
                     )?;
                 }
-                Ok(rec)
+                Ok(recording)
             })?;
         Ok(Self {
             tx: Some(tx),
@@ -404,23 +567,22 @@ impl Streamer {
 
     /// Sends the blueprint for `runs`, waits for the recording thread and the sink. Drop every
     /// [`StreamSink`] first: the thread ends when the last one is gone.
-    pub fn finish(mut self, runs: &[RunResult]) -> anyhow::Result<()> {
+    pub fn finish(mut self, runs: &[RunDesc]) -> anyhow::Result<()> {
         drop(self.tx.take());
-        let rec = self
+        let recording = self
             .handle
             .take()
             .expect("joined once")
             .join()
             .map_err(|_| anyhow::anyhow!("the recording thread panicked"))??;
         blueprint(runs).send(
-            &rec,
+            &recording.rec,
             BlueprintActivation {
                 make_active: true,
                 make_default: true,
             },
         )?;
-        rec.flush_blocking()?;
-        Ok(())
+        recording.close()
     }
 }
 
@@ -452,7 +614,7 @@ impl crate::signals::RowSink for StreamSink {
             index: self.index,
             info: trace.info,
             period_s: trace.period_s,
-            first_tick: range.start,
+            first_tick: trace.first_tick() + range.start,
             cols,
         });
     }
@@ -460,18 +622,18 @@ impl crate::signals::RowSink for StreamSink {
 
 /// The layout: the 3D view beside three linked plots (position with reference; disturbance
 /// estimate with its truths; control effort).
-pub fn blueprint(runs: &[RunResult]) -> Blueprint {
+pub fn blueprint(runs: &[RunDesc]) -> Blueprint {
     let paths = |sig: &[Signal]| -> Vec<String> {
         runs.iter()
             .flat_map(|r| {
                 sig.iter()
-                    .filter(|s| r.trace.has(**s))
+                    .filter(|s| s.present(&r.info))
                     .filter_map(|s| entity_path(r, *s))
                     .map(|p| format!("+ /{p}"))
             })
             .collect()
     };
-    let (title, output) = match runs.first().map(|r| r.trace.info.output) {
+    let (title, output) = match runs.first().map(|r| r.info.output) {
         Some(SliderOutput::Velocity) => ("velocity and reference", Signal::Velocity),
         _ => ("position and reference", Signal::Position),
     };
@@ -497,8 +659,7 @@ pub fn save(sc: &Scenario, runs: &[RunResult], path: &Path) -> anyhow::Result<()
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let (rec, _) = open(sc, &Sink::File(path.to_owned()))?;
-    record(&rec, sc, runs)?;
-    drop(rec);
-    Ok(())
+    let recording = open(sc, &Sink::File(path.to_owned()))?;
+    record_without_flush(&recording.rec, sc, runs)?;
+    recording.close()
 }

@@ -40,6 +40,20 @@ pub enum GainError {
         /// The value given.
         got: f64,
     },
+    /// T is so small or large that a gain or a pole does not fit an `f64`, or the poles
+    /// computed in `f64` are not roots of the polynomial any more.
+    #[error(
+        "predictive time T = {horizon_s:e} s gives {what} for rho = {rho}: choose T within a \
+         few decades of 1 s (the gains scale as T^-(rho-i))"
+    )]
+    Numerics {
+        /// Relative degree.
+        rho: usize,
+        /// The T given.
+        horizon_s: f64,
+        /// What went wrong.
+        what: String,
+    },
     /// A controller was asked to use a non-Hurwitz error polynomial.
     #[error(
         "rho = {rho}, r = {order} gives an error polynomial that is not Hurwitz (poles {poles}); \
@@ -75,6 +89,50 @@ pub struct Gains {
     pub poles: Vec<[f64; 2]>,
 }
 
+/// Refuses gains or poles that are not finite, and poles whose backward error is not small:
+/// `|p(λ)| ≤ 1e-6·Σ|k_i||λ|^i` for each pole λ of `p(s) = s^ρ + k_{ρ-1}s^{ρ-1} + … + k_0`.
+fn check_numerics(
+    rho: usize,
+    horizon_s: f64,
+    k: &[f64],
+    poles: &[[f64; 2]],
+) -> Result<(), GainError> {
+    let fail = |what: String| GainError::Numerics {
+        rho,
+        horizon_s,
+        what,
+    };
+    if let Some((i, v)) = k
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v != 0.0))
+    {
+        return Err(fail(format!("k_{i} = {v}")));
+    }
+    for &[re, im] in poles {
+        if !(re.is_finite() && im.is_finite()) {
+            return Err(fail(format!("a pole {re}{im:+}i")));
+        }
+        // p(λ) by Horner in complex arithmetic, and the scale Σ|k_i||λ|^i.
+        let (mut pr, mut pi) = (1.0f64, 0.0f64);
+        let mut scale = 1.0f64;
+        let r = (re * re + im * im).sqrt();
+        for i in (0..rho).rev() {
+            let (nr, ni) = (pr * re - pi * im + k[i], pr * im + pi * re);
+            pr = nr;
+            pi = ni;
+            scale = scale * r + k[i].abs();
+        }
+        let resid = (pr * pr + pi * pi).sqrt();
+        if !(resid.is_finite() && scale.is_finite()) || resid > 1e-6 * scale {
+            return Err(fail(format!(
+                "poles the f64 eigen-solver cannot resolve (|p(λ)| = {resid:e} at λ = {re}{im:+}i)"
+            )));
+        }
+    }
+    Ok(())
+}
+
 impl Gains {
     /// Computes the gains for relative degree `rho`, control order `order` and predictive time
     /// `horizon_s`.
@@ -82,7 +140,21 @@ impl Gains {
         let exact = exact_gains(rho, order, horizon_s)?;
         let k: Vec<f64> = exact.iter().map(rational_to_f64).collect();
         let hurwitz = routh_hurwitz(&exact);
-        let poles = error_poles(&k);
+        // k_i(T) = k_i(1)·T^-(ρ-i), so the poles are those at T = 1 divided by T: computed
+        // there, where the companion matrix is well scaled whatever T is.
+        let poles = if horizon_s == 1.0 {
+            error_poles(&k)
+        } else {
+            let unit: Vec<f64> = exact_gains(rho, order, 1.0)?
+                .iter()
+                .map(rational_to_f64)
+                .collect();
+            error_poles(&unit)
+                .into_iter()
+                .map(|[re, im]| [re / horizon_s, im / horizon_s])
+                .collect()
+        };
+        check_numerics(rho, horizon_s, &k, &poles)?;
         Ok(Self {
             rho,
             order,

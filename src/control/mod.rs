@@ -197,7 +197,8 @@ pub enum ControlError {
     /// The controller is written for another model family.
     #[error(
         "{kind} is written for the model kind \"{needs}\"; this nominal model is \"{got}\" \
-         (the ngpc, ngpc-observer and ngpc-integral forms work for every model)"
+         (ngpc, ngpc-observer and ngpc-integral work for every model, pi-predictive for every \
+         model of relative degree 1)"
     )]
     ModelKind {
         /// The controller.

@@ -8,7 +8,7 @@ use super::{
     ControlError, Controller, ControllerKind, DisturbanceMode, Gains, LinearPid, Ngpc,
     PiPredictive, PidGains, PidPredictive, Start,
 };
-use crate::model::{DuffingModel, ModelFamily, ModelSpec, ModelVisitor};
+use crate::model::{DuffingModel, ModelFamily, ModelSpec, ModelVisitor, SliderOutput};
 
 /// One controller of a scenario.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -97,6 +97,11 @@ impl Law {
 }
 
 impl ControllerKind {
+    /// Whether the kind has a disturbance estimate b̂ (an observer or integral action).
+    pub fn has_estimate(self) -> bool {
+        !matches!(self, ControllerKind::Ngpc | ControllerKind::Pid)
+    }
+
     /// The keys a `[[controller]]` table of this kind may have.
     pub fn keys(self) -> &'static [&'static str] {
         match self {
@@ -225,7 +230,9 @@ pub fn build_for<M: ModelFamily>(
             Box::new(PidPredictive::new(&d, &gains()?, p0, start)?)
         }
         Law::Pid { p0, gains: given } => {
-            if model.relative_degree() < 2 {
+            // e = y_d − x and ė = ẏ_d − ẋ from the measured position and velocity: a position
+            // output of relative degree ≥ 2.
+            if model.output() != SliderOutput::Position || model.relative_degree() < 2 {
                 return Err(ControlError::RelativeDegree {
                     kind,
                     needed: 2,

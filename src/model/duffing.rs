@@ -68,17 +68,6 @@ impl DuffingParams {
         Ok(())
     }
 
-    /// Every parameter except kt multiplied by `factor` (1.2 gives the paper's +20 % plant).
-    pub fn scaled(&self, factor: f64) -> DuffingParams {
-        DuffingParams {
-            mass_kg: self.mass_kg * factor,
-            damping_ns_m: self.damping_ns_m * factor,
-            f1_n_m: self.f1_n_m * factor,
-            f3_n_m3: self.f3_n_m3 * factor,
-            kt_n_per_u: self.kt_n_per_u,
-        }
-    }
-
     /// The spring force `f1·x + f3·x³` in N at position `x_m`.
     #[inline]
     pub fn spring_force_n(&self, x_m: f64) -> f64 {

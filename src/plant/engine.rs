@@ -24,6 +24,10 @@ use crate::model::{
 /// Standard gravity in m/s².
 pub const GRAVITY_M_S2: f64 = 9.81;
 
+/// How far the engine may let the carriage past a joint limit before the run fails, in m
+/// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
+pub const LIMIT_TOLERANCE_M: f64 = 0.01;
+
 /// How long the carriage settles on the rail before t = 0, in s.
 pub const SETTLE_S: f64 = 0.2;
 
@@ -165,10 +169,6 @@ pub struct EnginePlant {
     /// testbed, not the engine).
     n: usize,
     actuator_state: [f64; MAX_STATE],
-    /// How many times the position is differentiated for the output's ρ-th derivative (2: the
-    /// acceleration, 3: the jerk), and the last step's acceleration for the jerk.
-    y_rho_order: usize,
-    last_accel: f64,
     world: PhysicsWorld,
     slider: RigidBodyHandle,
     rail_collider: ColliderHandle,
@@ -212,7 +212,6 @@ impl EnginePlant {
             effort_limit_n: spec.effort_n,
         };
         let n = model.state_dim();
-        let y_rho_order = model.relative_degree() + model.output().index();
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
         world.integration_parameters.dt = cfg.step_s;
@@ -234,8 +233,11 @@ impl EnginePlant {
             ip.friction_model = FrictionModel::Coulomb;
         }
 
+        // The carriage's mass is the true model's (the URDF's inertia scaled alike).
+        let mass_kg = model.mass_kg();
+        let inertia_scale = mass_kg / spec.mass_kg;
         let mu = if cfg.coulomb_n > 0.0 {
-            cfg.coulomb_n / (spec.mass_kg * GRAVITY_M_S2)
+            cfg.coulomb_n / (mass_kg * GRAVITY_M_S2)
         } else {
             0.0
         };
@@ -260,7 +262,7 @@ impl EnginePlant {
 
         let axis_w = joint_pose.rotation * axis_j;
         let up_w = Vector::Z;
-        let i = spec.inertia;
+        let i = spec.inertia.map(|v| v * inertia_scale);
         let inertia = DMat3::from_cols(
             Vector::new(i[0], i[1], i[2]),
             Vector::new(i[1], i[3], i[4]),
@@ -273,7 +275,7 @@ impl EnginePlant {
                 .linvel(axis_w * cfg.initial_velocity_m_s)
                 .additional_mass_properties(MassProperties::with_inertia_matrix(
                     to_vec(spec.com_m),
-                    spec.mass_kg,
+                    mass_kg,
                     inertia,
                 ))
                 .can_sleep(false),
@@ -323,8 +325,6 @@ impl EnginePlant {
             actuator,
             n,
             actuator_state: [0.0; MAX_STATE],
-            y_rho_order,
-            last_accel: 0.0,
             world,
             slider,
             rail_collider,
@@ -469,13 +469,19 @@ impl Plant for EnginePlant {
         let after = self.measure();
         let h = self.cfg.step_s;
         let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
-        // The output's ρ-th derivative by finite differences of the engine's motion.
-        let y_rho = match self.y_rho_order {
-            2 => a,
-            3 => (a - self.last_accel) / h,
-            _ => f64::NAN,
-        };
-        self.last_accel = a;
+        // The output's ρ-th derivative: ∇(L_f^{ρ-1} h)·ẋ of the true model along the engine's
+        // motion over the step (its measured acceleration, the actuator's own rates).
+        let n = self.n;
+        let mut xdot = [0.0; MAX_STATE];
+        xdot[0] = m.velocity_m_s();
+        xdot[1] = a;
+        if n > 2 {
+            self.model
+                .actuator_rates(x, self.command_n, &mut xdot[2..n]);
+        }
+        let mut grad = [0.0; MAX_STATE];
+        self.model.observer_gradient(x, &mut grad[..n]);
+        let y_rho: f64 = grad[..n].iter().zip(&xdot[..n]).map(|(g, v)| g * v).sum();
         let (friction, normal) = self.contact_forces();
         self.truth = Truth {
             actuator_force_n: act,
@@ -483,6 +489,16 @@ impl Plant for EnginePlant {
             normal_force_n: normal,
             lumped_disturbance_n: self.nominal.lumped_disturbance(x, y_rho, self.u),
         };
+    }
+    fn fault(&self) -> Option<String> {
+        let x = (self.world.bodies[self.slider].translation() - self.origin).dot(self.axis);
+        let (lo, hi) = (self.cfg.spec.lower_m, self.cfg.spec.upper_m);
+        let tol = LIMIT_TOLERANCE_M;
+        (x < lo - tol || x > hi + tol).then(|| {
+            format!(
+                "the carriage is at x = {x:.4} m, outside its joint limits [{lo}, {hi}] m by more                  than {tol} m (the engine's solution exploded)"
+            )
+        })
     }
     fn output(&self) -> crate::model::SliderOutput {
         self.model.output()

@@ -132,6 +132,11 @@ pub trait Plant {
     fn output(&self) -> SliderOutput;
     /// Which state of its model is an actuator force (a lag), if any.
     fn force_state(&self) -> Option<usize>;
+    /// What is wrong with the plant's state, if something is that a finite state does not show
+    /// (the engine's carriage far outside its joint limits: the simulation exploded).
+    fn fault(&self) -> Option<String> {
+        None
+    }
     /// The plant as one that can integrate a controller's state with its own (the continuous
     /// loop of the paper's simulations), if it can.
     fn continuous(&mut self) -> Option<&mut dyn ContinuousPlant> {

@@ -34,6 +34,8 @@ pub struct ModelPlantConfig<M> {
     pub effort_limit_n: f64,
     /// Initial state in the model's layout (zeros beyond what is given).
     pub initial_state: [f64; MAX_STATE],
+    /// The joint limits `[lower, upper]` in m (a hard, inelastic stop, as the engine's joint).
+    pub limits_m: [f64; 2],
 }
 
 impl ModelPlantConfig<DuffingModel> {
@@ -59,6 +61,7 @@ impl<M: SliderDynamics> ModelPlantConfig<M> {
             coulomb_n: 0.0,
             effort_limit_n: f64::INFINITY,
             initial_state: [0.0; MAX_STATE],
+            limits_m: [f64::NEG_INFINITY, f64::INFINITY],
         }
     }
 }
@@ -261,6 +264,15 @@ impl<M: SliderDynamics> ModelPlant<M> {
                 t += hi;
                 remaining -= hi;
             }
+        }
+        // The joint limits: an inelastic stop.
+        let [lo, hi] = self.cfg.limits_m;
+        if s[0] > hi {
+            s[0] = hi;
+            s[1] = s[1].min(0.0);
+        } else if s[0] < lo {
+            s[0] = lo;
+            s[1] = s[1].max(0.0);
         }
         self.s = s;
         self.steps += 1;

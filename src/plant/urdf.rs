@@ -171,6 +171,20 @@ pub enum UrdfError {
         /// What is allowed.
         allowed: String,
     },
+    /// An attribute of a URDF element is missing or not what URDF allows.
+    #[error("{file}:{line}: <{element}> attribute `{attribute}`: {problem}")]
+    Attribute {
+        /// File.
+        file: PathBuf,
+        /// Line.
+        line: u32,
+        /// The element.
+        element: String,
+        /// The attribute.
+        attribute: String,
+        /// What is wrong and what is allowed.
+        problem: String,
+    },
     /// urdf-rs refused the document.
     #[error("{file}: invalid URDF: {reason}")]
     Parse {
@@ -213,18 +227,98 @@ const JOINT_CHILDREN: &[&str] = &[
 ];
 const EXT_CHILDREN: &[&str] = &["cubic_spring", "coulomb_friction", "actuator"];
 
+/// The largest URDF file, in bytes.
+pub const MAX_URDF_BYTES: u64 = 8 << 20;
+/// The deepest element nesting a URDF may have (real files nest a handful deep).
+pub const MAX_XML_DEPTH: usize = 64;
+
 /// Reads and validates `path`, taking the only prismatic joint, or the one named `joint`.
 pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|e| UrdfError::Io {
+    let io = |reason: String| UrdfError::Io {
         file: path.to_owned(),
-        reason: e.to_string(),
-    })?;
+        reason,
+    };
+    let len = std::fs::metadata(path)
+        .map_err(|e| io(e.to_string()))?
+        .len();
+    if len > MAX_URDF_BYTES {
+        return Err(io(format!(
+            "{len} bytes; a URDF may have at most {MAX_URDF_BYTES}"
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
     parse_slider(&text, path, joint)
+}
+
+/// The deepest element nesting of XML text, by a lexical scan that needs no stack (comments,
+/// CDATA, declarations and quoted attribute values are skipped).
+fn xml_depth(text: &str) -> usize {
+    let b = text.as_bytes();
+    let find = |from: usize, pat: &[u8]| -> usize {
+        b[from..]
+            .windows(pat.len())
+            .position(|w| w == pat)
+            .map_or(b.len(), |p| from + p + pat.len())
+    };
+    let (mut i, mut depth, mut max) = (0usize, 0usize, 0usize);
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i + 1..];
+        if rest.starts_with(b"!--") {
+            i = find(i, b"-->");
+        } else if rest.starts_with(b"![CDATA[") {
+            i = find(i, b"]]>");
+        } else if rest.first().is_some_and(|c| *c == b'?' || *c == b'!') {
+            i = find(i, b">");
+        } else if rest.first() == Some(&b'/') {
+            depth = depth.saturating_sub(1);
+            i = find(i, b">");
+        } else {
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, q @ (b'"' | b'\'')) => quote = Some(q),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            if !(j > 0 && j < b.len() && b[j - 1] == b'/') {
+                depth += 1;
+                max = max.max(depth);
+            }
+            i = j + 1;
+        }
+    }
+    max
 }
 
 /// Validates URDF text; `file` is used in messages.
 pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
     let file_buf = file.to_owned();
+    if text.len() as u64 > MAX_URDF_BYTES {
+        return Err(UrdfError::Io {
+            file: file_buf,
+            reason: format!(
+                "{} bytes; a URDF may have at most {MAX_URDF_BYTES}",
+                text.len()
+            ),
+        });
+    }
+    let depth = xml_depth(text);
+    if depth > MAX_XML_DEPTH {
+        return Err(UrdfError::Xml {
+            file: file_buf,
+            reason: format!(
+                "elements nested {depth} deep; a URDF may nest at most {MAX_XML_DEPTH} deep"
+            ),
+        });
+    }
     let extension = check_xml(text, file)?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse {
         file: file_buf.clone(),
@@ -549,8 +643,160 @@ struct XmlFacts {
 }
 
 /// The second pass: element names, `<limit>` presence, and the extension element.
+/// What an attribute of a URDF element must be.
+#[derive(Clone, Copy)]
+enum Attr {
+    /// Any text.
+    Text,
+    /// One of these words.
+    Word(&'static [&'static str]),
+    /// This many numbers, separated by spaces.
+    Numbers(usize),
+}
+
+/// URDF's own elements and their attributes (name, kind, required): urdf-rs names neither the
+/// element, the attribute nor the line when one is wrong, so they are checked here first.
+const URDF_ATTRS: &[(&str, &[(&str, Attr, bool)])] = &[
+    ("link", &[("name", Attr::Text, true)]),
+    (
+        "joint",
+        &[
+            ("name", Attr::Text, true),
+            (
+                "type",
+                Attr::Word(&[
+                    "revolute",
+                    "continuous",
+                    "prismatic",
+                    "fixed",
+                    "floating",
+                    "planar",
+                    "spherical",
+                ]),
+                true,
+            ),
+        ],
+    ),
+    (
+        "origin",
+        &[
+            ("xyz", Attr::Numbers(3), false),
+            ("rpy", Attr::Numbers(3), false),
+        ],
+    ),
+    ("parent", &[("link", Attr::Text, true)]),
+    ("child", &[("link", Attr::Text, true)]),
+    ("axis", &[("xyz", Attr::Numbers(3), false)]),
+    (
+        "limit",
+        &[
+            ("lower", Attr::Numbers(1), false),
+            ("upper", Attr::Numbers(1), false),
+            ("effort", Attr::Numbers(1), true),
+            ("velocity", Attr::Numbers(1), true),
+        ],
+    ),
+    (
+        "dynamics",
+        &[
+            ("damping", Attr::Numbers(1), false),
+            ("friction", Attr::Numbers(1), false),
+        ],
+    ),
+    ("mass", &[("value", Attr::Numbers(1), true)]),
+    (
+        "inertia",
+        &[
+            ("ixx", Attr::Numbers(1), true),
+            ("ixy", Attr::Numbers(1), true),
+            ("ixz", Attr::Numbers(1), true),
+            ("iyy", Attr::Numbers(1), true),
+            ("iyz", Attr::Numbers(1), true),
+            ("izz", Attr::Numbers(1), true),
+        ],
+    ),
+    ("box", &[("size", Attr::Numbers(3), true)]),
+    (
+        "cylinder",
+        &[
+            ("radius", Attr::Numbers(1), true),
+            ("length", Attr::Numbers(1), true),
+        ],
+    ),
+    ("sphere", &[("radius", Attr::Numbers(1), true)]),
+    (
+        "mesh",
+        &[
+            ("filename", Attr::Text, true),
+            ("scale", Attr::Numbers(3), false),
+        ],
+    ),
+    ("color", &[("rgba", Attr::Numbers(4), true)]),
+];
+
+/// Checks the attributes of URDF's own elements under a `<link>` or `<joint>`.
+fn check_attributes(
+    top: roxmltree::Node,
+    file: &Path,
+    line: &dyn Fn(roxmltree::Node) -> u32,
+) -> Result<(), UrdfError> {
+    for n in top.descendants().filter(|n| n.is_element()) {
+        let tag = n.tag_name().name();
+        let Some((_, attrs)) = URDF_ATTRS.iter().find(|(t, _)| *t == tag) else {
+            continue;
+        };
+        // <origin>, <axis> and friends inside <mimic>/<safety_controller> are not URDF's.
+        for &(name, kind, required) in *attrs {
+            let err = |problem: String| UrdfError::Attribute {
+                file: file.to_owned(),
+                line: line(n),
+                element: tag.to_owned(),
+                attribute: name.to_owned(),
+                problem,
+            };
+            let Some(v) = n.attribute(name) else {
+                if required {
+                    return Err(err("missing (URDF requires it)".into()));
+                }
+                continue;
+            };
+            let shown: String = v.chars().take(40).collect();
+            match kind {
+                Attr::Text => {}
+                Attr::Word(words) => {
+                    if !words.contains(&v) {
+                        return Err(err(format!(
+                            "\"{shown}\" is not one of {}",
+                            words.join(", ")
+                        )));
+                    }
+                }
+                Attr::Numbers(count) => {
+                    let parts: Vec<&str> = v.split_whitespace().collect();
+                    let bad = parts.iter().find(|p| p.parse::<f64>().is_err());
+                    if let Some(b) = bad {
+                        let b: String = b.chars().take(40).collect();
+                        return Err(err(format!("\"{b}\" is not a number")));
+                    }
+                    if parts.len() != count {
+                        return Err(err(format!(
+                            "\"{shown}\" has {} number(s); it needs {count}",
+                            parts.len()
+                        )));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| UrdfError::Xml {
+    let opts = roxmltree::ParsingOptions {
+        allow_dtd: false,
+        nodes_limit: 1 << 20,
+    };
+    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| UrdfError::Xml {
         file: file.to_owned(),
         reason: e.to_string(),
     })?;
@@ -589,6 +835,7 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
                         return Err(unknown(c, "link", LINK_CHILDREN));
                     }
                 }
+                check_attributes(n, file, &line)?;
             }
             "joint" => {
                 for c in n.children().filter(|c| c.is_element()) {
@@ -596,6 +843,7 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
                         return Err(unknown(c, "joint", JOINT_CHILDREN));
                     }
                 }
+                check_attributes(n, file, &line)?;
                 if n.children().any(|c| c.has_tag_name("limit")) {
                     facts
                         .joints_with_limit
