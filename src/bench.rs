@@ -26,9 +26,13 @@ pub struct BenchArgs {
     /// Repetitions; the median is reported.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub repeat: u32,
-    /// The scenario (default: models/scenarios/default.toml); its first controller is used.
+    /// The scenario (default: the built-in default scenario); its first controller is used.
     #[arg(long)]
     pub scenario: Option<std::path::PathBuf>,
+    /// Instead: the peak resident memory of `ngpc run` over a long simulated run on the engine,
+    /// with the recording and the CSV, and with neither (`--no-save`); S simulated seconds.
+    #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "3600")]
+    pub rss: Option<f64>,
 }
 
 #[derive(serde::Serialize)]
@@ -115,11 +119,90 @@ fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Resul
     Ok(t.elapsed().as_secs_f64() * 1e9 / n as f64)
 }
 
+/// Runs `ngpc run ARGS` as a child and returns its peak resident set in MiB and its wall time.
+fn child_peak_rss(args: &[&str]) -> anyhow::Result<(f64, f64)> {
+    let exe = std::env::current_exe()?;
+    let t = Instant::now();
+    let child = std::process::Command::new(exe)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .spawn()?;
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value; wait4 fills it for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    anyhow::ensure!(pid > 0, "wait4: {}", std::io::Error::last_os_error());
+    anyhow::ensure!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "ngpc {} failed (status {status})",
+        args.join(" ")
+    );
+    // ru_maxrss is in KiB on Linux.
+    Ok((usage.ru_maxrss as f64 / 1024.0, t.elapsed().as_secs_f64()))
+}
+
+fn rss(args: &BenchArgs, seconds: f64) -> anyhow::Result<()> {
+    let dir = tempfile_dir()?;
+    let d = seconds.to_string();
+    let rrd = dir.join("rss.rrd");
+    let csv = dir.join("rss.csv");
+    let scenario: Vec<String> = args
+        .scenario
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    let mut base: Vec<&str> = vec!["run"];
+    base.extend(scenario.iter().map(String::as_str));
+    base.extend(["--plant", "engine", "--duration", &d]);
+    let mut plain = base.clone();
+    plain.push("--no-save");
+    let (bare, t_bare) = child_peak_rss(&plain)?;
+    let mut full = base.clone();
+    full.extend([
+        "--save",
+        rrd.to_str().unwrap_or_default(),
+        "--csv",
+        csv.to_str().unwrap_or_default(),
+    ]);
+    let (with, t_with) = child_peak_rss(&full)?;
+    let size = |p: &Path| {
+        std::fs::metadata(p)
+            .map(|m| m.len() as f64 / (1 << 20) as f64)
+            .unwrap_or(0.0)
+    };
+    let (rrd_mib, csv_mib) = (size(&rrd), size(&csv));
+    let _ = std::fs::remove_dir_all(&dir);
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "simulated_s": seconds,
+                "peak_rss_mib_no_outputs": bare,
+                "peak_rss_mib_recording_and_csv": with,
+                "wall_s_no_outputs": t_bare,
+                "wall_s_recording_and_csv": t_with,
+                "recording_mib": rrd_mib,
+                "csv_mib": csv_mib,
+            })
+        );
+    } else {
+        println!("ngpc bench --rss: {seconds} s simulated on the engine (ngpc run)");
+        println!("  --no-save               : peak RSS {bare:>8.1} MiB ({t_bare:.1} s)");
+        println!(
+            "  recording + CSV         : peak RSS {with:>8.1} MiB ({t_with:.1} s; recording {rrd_mib:.0} MiB, CSV {csv_mib:.0} MiB)"
+        );
+    }
+    Ok(())
+}
+
 pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
-    let path = args.scenario.clone().unwrap_or_else(|| {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml")
-    });
-    let sc = Scenario::load(&path)?;
+    if let Some(seconds) = args.rss {
+        return rss(args, seconds);
+    }
+    let sc = match &args.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::builtin_default()?,
+    };
     let spec = sc.controllers[0].clone();
     let dir = tempfile_dir()?;
     let rrd = dir.join("bench.rrd");

@@ -818,10 +818,11 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
             a: rec_rows.as_mut().map(|s| s as &mut dyn RowSink),
             b: csv_rows.as_mut().map(|s| s as &mut dyn RowSink),
         };
+        let any = tee.a.is_some() || tee.b.is_some();
         let opts = RunOptions {
             duration_s: duration,
             keep_trace: false,
-            sink: Some(&mut tee),
+            sink: if any { Some(&mut tee) } else { None },
             stop: job.interrupt.as_ref().map(Interrupt::token),
         };
         match run(sc, *plant, spec, opts) {

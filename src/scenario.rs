@@ -83,32 +83,10 @@ struct RawScenario {
     model: Option<Spanned<RawTable>>,
     #[serde(rename = "controller")]
     controllers: Spanned<Vec<Spanned<RawTable>>>,
-    reference: RawReference,
+    reference: Spanned<RawTable>,
     timing: RawTiming,
     #[serde(default)]
-    noise: Option<RawNoise>,
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-enum RawRefKind {
-    Step,
-    SmoothStep,
-    Sine,
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields)]
-struct RawReference {
-    kind: Spanned<RawRefKind>,
-    amplitude_m: Option<Spanned<f64>>,
-    amplitude_m_s: Option<Spanned<f64>>,
-    time_s: Option<Spanned<f64>>,
-    duration_s: Option<Spanned<f64>>,
-    initial_m: Option<Spanned<f64>>,
-    initial_m_s: Option<Spanned<f64>>,
-    frequency_hz: Option<Spanned<f64>>,
-    phase_rad: Option<Spanned<f64>>,
+    noise: Option<Spanned<RawNoise>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -117,7 +95,7 @@ struct RawTiming {
     step_s: Spanned<f64>,
     control_period_s: Spanned<f64>,
     duration_s: Spanned<f64>,
-    model_loop: Option<LoopMode>,
+    model_loop: Option<Spanned<LoopMode>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -510,12 +488,18 @@ impl Scenario {
         let plant = plant(&cx, raw.plant, &nominal)?;
         let controllers = controllers(&cx, raw.controllers, &nominal)?;
         let output = nominal.slider().output();
-        let reference = reference(&cx, &raw.reference, output)?;
-        let noise = noise(&cx, raw.noise.as_ref())?;
-        let model_loop = raw.timing.model_loop.unwrap_or_default();
+        let reference = reference(&cx, raw.reference, output)?;
+        let noise_line = raw.noise.as_ref().map(|n| cx.line(n.span()));
+        let noise = noise(&cx, raw.noise.as_ref().map(|n| n.get_ref()))?;
+        let model_loop = raw
+            .timing
+            .model_loop
+            .as_ref()
+            .map(|m| *m.get_ref())
+            .unwrap_or_default();
         if model_loop == LoopMode::Continuous && noise != NoiseSpec::default() {
             return Err(cx.err(
-                0,
+                noise_line.unwrap_or(0),
                 "noise",
                 "given",
                 "measurement noise needs timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)",
@@ -1036,112 +1020,134 @@ fn controllers(
     Ok(out)
 }
 
-/// `[reference]`, for the model's output (keys in m for a position, m/s for a velocity).
+/// `[reference]`, for the model's output (keys in m for a position, m/s for a velocity), with
+/// the keys of its kind only.
 fn reference(
     cx: &Ctx<'_>,
-    r: &RawReference,
+    table: Spanned<RawTable>,
     output: SliderOutput,
 ) -> Result<Reference, ScenarioError> {
-    let (amp_key, init_key, amp, init, wrong) = match output {
-        SliderOutput::Position => (
-            "reference.amplitude_m",
-            "reference.initial_m",
-            &r.amplitude_m,
-            &r.initial_m,
-            r.amplitude_m_s.as_ref().or(r.initial_m_s.as_ref()),
-        ),
-        SliderOutput::Velocity => (
-            "reference.amplitude_m_s",
-            "reference.initial_m_s",
-            &r.amplitude_m_s,
-            &r.initial_m_s,
-            r.amplitude_m.as_ref().or(r.initial_m.as_ref()),
-        ),
+    let mut e = Entries::new(cx, "reference", table);
+    let kinds = ["step", "smooth-step", "sine"];
+    let kind_v = e
+        .choice("kind", |s| kinds.iter().find(|k| **k == s).copied(), &kinds)?
+        .ok_or_else(|| {
+            cx.err(
+                e.line,
+                "reference.kind",
+                "missing",
+                format!("the reference needs a kind: one of {}", quoted(&kinds)),
+            )
+        })?;
+    let kind = *kind_v.get_ref();
+    let (amp, init, other_amp, other_init) = match output {
+        SliderOutput::Position => ("amplitude_m", "initial_m", "amplitude_m_s", "initial_m_s"),
+        SliderOutput::Velocity => ("amplitude_m_s", "initial_m_s", "amplitude_m", "initial_m"),
     };
     let unit = output.unit();
-    if let Some(w) = wrong {
-        return Err(cx.bad(
-            "reference",
-            w,
-            format!(
-                "the model's output is the {} in {unit}: write {} and {}",
-                output.name(),
-                amp_key.trim_start_matches("reference."),
-                init_key.trim_start_matches("reference.")
-            ),
-        ));
+    for k in [other_amp, other_init] {
+        if let Some(v) = e.map.get(k) {
+            return Err(cx.err(
+                cx.line(v.span()),
+                &e.key(k),
+                v.get_ref().to_string(),
+                format!(
+                    "the model's output is the {} in {unit}: write {amp} and {init}",
+                    output.name()
+                ),
+            ));
+        }
     }
     let limit = 1.0;
     let within = format!("within ±{limit} {unit}");
-    let amplitude = match amp {
+    let amp_v = e.f64(amp)?;
+    let amplitude = match &amp_v {
         Some(v) => cx.num(
-            amp_key,
+            &e.key(amp),
             v,
             |x| x.abs() <= limit,
             &format!("the amplitude must be {within}"),
         )?,
         None => {
             return Err(cx.err(
-                cx.line(r.kind.span()),
-                amp_key,
+                cx.line(kind_v.span()),
+                &e.key(amp),
                 "missing",
                 format!("the reference needs its amplitude in {unit}"),
             ));
         }
     };
-    let initial = cx.opt(init_key, init, 0.0, |x| x.abs() <= limit, &within)?;
-    Ok(match r.kind.get_ref() {
-        RawRefKind::Step => Reference::Step {
-            amplitude,
-            time_s: cx.opt(
-                "reference.time_s",
-                &r.time_s,
-                0.0,
-                |x| x >= 0.0,
-                "the step time must be >= 0 s",
-            )?,
-            initial,
-        },
-        RawRefKind::SmoothStep => Reference::SmoothStep {
-            amplitude,
-            start_s: cx.opt(
-                "reference.time_s",
-                &r.time_s,
-                0.0,
-                |x| x >= 0.0,
-                "the start time must be >= 0 s",
-            )?,
-            duration_s: match &r.duration_s {
-                Some(v) => cx.num(
-                    "reference.duration_s",
-                    v,
-                    |x| x > 0.0,
-                    "the transition must last > 0 s",
+    let init_v = e.f64(init)?;
+    let initial = cx.opt(&e.key(init), &init_v, 0.0, |x| x.abs() <= limit, &within)?;
+    let mut keys = vec!["kind", amp, init];
+    let reference = match kind {
+        "step" => {
+            keys.push("time_s");
+            let t = e.f64("time_s")?;
+            Reference::Step {
+                amplitude,
+                time_s: cx.opt(
+                    "reference.time_s",
+                    &t,
+                    0.0,
+                    |x| x >= 0.0,
+                    "the step time must be >= 0 s",
                 )?,
-                None => {
-                    return Err(cx.err(
-                        cx.line(r.kind.span()),
+                initial,
+            }
+        }
+        "smooth-step" => {
+            keys.extend(["time_s", "duration_s"]);
+            let t = e.f64("time_s")?;
+            let d = e.f64("duration_s")?;
+            Reference::SmoothStep {
+                amplitude,
+                start_s: cx.opt(
+                    "reference.time_s",
+                    &t,
+                    0.0,
+                    |x| x >= 0.0,
+                    "the start time must be >= 0 s",
+                )?,
+                duration_s: match &d {
+                    Some(v) => cx.num(
                         "reference.duration_s",
-                        "missing",
-                        "a smooth-step needs duration_s > 0",
-                    ));
-                }
-            },
-            initial,
-        },
-        RawRefKind::Sine => Reference::Sine {
-            amplitude,
-            frequency_hz: cx.opt(
-                "reference.frequency_hz",
-                &r.frequency_hz,
-                1.0,
-                |x| x >= 0.0,
-                "the frequency must be >= 0 Hz",
-            )?,
-            phase_rad: cx.opt("reference.phase_rad", &r.phase_rad, 0.0, |_| true, "finite")?,
-            offset: initial,
-        },
-    })
+                        v,
+                        |x| x > 0.0,
+                        "the transition must last > 0 s",
+                    )?,
+                    None => {
+                        return Err(cx.err(
+                            cx.line(kind_v.span()),
+                            "reference.duration_s",
+                            "missing",
+                            "a smooth-step needs duration_s > 0",
+                        ));
+                    }
+                },
+                initial,
+            }
+        }
+        _ => {
+            keys.extend(["frequency_hz", "phase_rad"]);
+            let f = e.f64("frequency_hz")?;
+            let ph = e.f64("phase_rad")?;
+            Reference::Sine {
+                amplitude,
+                frequency_hz: cx.opt(
+                    "reference.frequency_hz",
+                    &f,
+                    1.0,
+                    |x| x >= 0.0,
+                    "the frequency must be >= 0 Hz",
+                )?,
+                phase_rad: cx.opt("reference.phase_rad", &ph, 0.0, |_| true, "finite")?,
+                offset: initial,
+            }
+        }
+    };
+    e.finish(&keys, &format!("the keys of a \"{kind}\" reference"))?;
+    Ok(reference)
 }
 
 fn noise(cx: &Ctx<'_>, n: Option<&RawNoise>) -> Result<NoiseSpec, ScenarioError> {

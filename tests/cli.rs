@@ -76,12 +76,12 @@ fn bad_input_exits_2_with_one_message() {
 }
 
 #[test]
-fn a_diverging_run_exits_1_and_writes_nothing() {
+fn a_diverging_run_exits_1_and_keeps_what_was_good() {
     let dir = tempfile::tempdir().unwrap();
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf");
-    // A plant with a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m),
-    // no friction, and a controller whose model has no cubic term: a 10 ms RK4 step is far
-    // outside its stability region and the state overflows to infinity within a few steps.
+    // A plant with a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m)
+    // and a 10 ms step: far outside the engine's stability region, its carriage flies through
+    // the joint limits within a step. The model plant holds its end stop and runs to the end.
     let text = format!(
         "[plant]\nurdf = \"{}\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 30.0\n",
         urdf.display().to_string().replace('\\', "/")
@@ -96,6 +96,8 @@ fn a_diverging_run_exits_1_and_writes_nothing() {
             sc.to_str().unwrap(),
             "--plant",
             "model",
+            "--plant",
+            "engine",
             "--save",
             rrd.to_str().unwrap(),
             "--summary",
@@ -105,8 +107,27 @@ fn a_diverging_run_exits_1_and_writes_nothing() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("diverged"), "{err}");
-    assert!(!rrd.exists() && !json.exists(), "no half-written output");
+    assert!(
+        err.contains("engine/ngpc run diverged at t = 0.01 s") && err.contains("joint limits"),
+        "names plant, controller, time and what: {err}"
+    );
+    // The other run's row, and the failed one's with its status, reason and time.
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["status"], "ok");
+    assert_eq!(rows[0]["sim_time_s"], 30.0);
+    assert_eq!(rows[1]["status"], "diverged");
+    assert_eq!(rows[1]["sim_time_s"], 0.01);
+    assert!(rows[1]["reason"].as_str().unwrap().contains("joint limits"));
+    assert!(
+        rows[1].get("final_output").is_none(),
+        "no metrics for a failed run"
+    );
+    // The recording is complete and holds both runs up to where they got.
+    let n = ngpc_testbed::telemetry::verify(&rrd).unwrap();
+    assert!(n > 10, "{n} messages");
 }
 
 #[test]

@@ -373,7 +373,23 @@ fn a_damper_with_a_spring_in_its_urdf_or_a_position_reference_is_refused() {
         .replace("pid-predictive", "pi-predictive")
         .replace(&urdf(), &free));
     assert!(
-        m.contains("`reference` = 0.01") && m.contains("write amplitude_m_s"),
+        m.contains("`reference.amplitude_m` = 0.01") && m.contains("write amplitude_m_s"),
+        "{m}"
+    );
+}
+
+#[test]
+fn a_reference_key_of_another_kind_is_refused() {
+    let m = err(&with(
+        "amplitude_m = 0.01",
+        "amplitude_m = 0.01\nfrequency_hz = 2.0",
+    ));
+    assert!(
+        m.contains("unknown field `frequency_hz` in [reference]"),
+        "{m}"
+    );
+    assert!(
+        m.contains("\"step\" reference") && m.contains("`time_s`"),
         "{m}"
     );
 }

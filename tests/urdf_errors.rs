@@ -274,3 +274,13 @@ fn misspelt_joint_child() {
         "{m}"
     );
 }
+
+#[test]
+fn an_effort_beyond_what_the_engine_can_integrate_is_refused() {
+    // With 1e300 N the engine integrated nothing and left the carriage at 0 with exit 0.
+    let m = err(&with("effort=\"50\"", "effort=\"1e300\""));
+    assert!(
+        m.contains("effort = 1e300 N") && m.contains("<= 1e6 N"),
+        "{m}"
+    );
+}

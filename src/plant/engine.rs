@@ -207,6 +207,12 @@ impl EnginePlant {
     pub fn new(cfg: EngineConfig) -> Self {
         let spec = &cfg.spec;
         let model = cfg.model.slider();
+        assert_eq!(
+            cfg.nominal.slider().state_dim(),
+            model.state_dim(),
+            "the nominal model ({}) must have the plant model's state layout",
+            cfg.nominal.kind()
+        );
         let actuator = Actuator {
             kt_n_per_u: model.kt_n_per_u(),
             effort_limit_n: spec.effort_n,
@@ -496,7 +502,8 @@ impl Plant for EnginePlant {
         let tol = LIMIT_TOLERANCE_M;
         (x < lo - tol || x > hi + tol).then(|| {
             format!(
-                "the carriage is at x = {x:.4} m, outside its joint limits [{lo}, {hi}] m by more                  than {tol} m (the engine's solution exploded)"
+                "the carriage is at x = {x:.4} m, outside its joint limits [{lo}, {hi}] m by \
+                 more than {tol} m (the engine's solution exploded)"
             )
         })
     }

@@ -105,6 +105,12 @@ impl<M: SliderDynamics> ModelPlant<M> {
     /// Builds the plant (the configuration is validated by the caller, e.g. the scenario).
     pub fn new(cfg: ModelPlantConfig<M>) -> Self {
         let n = cfg.model.state_dim();
+        assert_eq!(
+            cfg.nominal.slider().state_dim(),
+            n,
+            "the nominal model ({}) must have the plant model's state layout",
+            cfg.nominal.kind()
+        );
         let mut s = [0.0; MAX_STATE + 1];
         s[..n].copy_from_slice(&cfg.initial_state[..n]);
         let actuator = Actuator {
@@ -225,7 +231,10 @@ impl<M: SliderDynamics> ModelPlant<M> {
         if b0 <= 0.0 {
             s = self.rk4(drive, t, &s, remaining, 0.0);
         } else {
-            // At most a few stick/slip events per step; the last one takes the rest of it.
+            // At most four stick/slip events per step (a stop, a break-away, …); a fifth in one
+            // step is not resolved and the rest of that step is dropped. Sticking is decided at
+            // the step's start: with a lag or the continuous loop the force changes within the
+            // step, so a break-away may come up to one step late.
             for _ in 0..4 {
                 if remaining <= 0.0 {
                     break;

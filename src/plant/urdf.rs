@@ -227,6 +227,9 @@ const JOINT_CHILDREN: &[&str] = &[
 ];
 const EXT_CHILDREN: &[&str] = &["cubic_spring", "coulomb_friction", "actuator"];
 
+/// The largest actuator force a URDF `<limit effort>` may give, in N.
+pub const MAX_EFFORT_N: f64 = 1e6;
+
 /// The largest URDF file, in bytes.
 pub const MAX_URDF_BYTES: u64 = 8 << 20;
 /// The deepest element nesting a URDF may have (real files nest a handful deep).
@@ -506,10 +509,14 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
             ),
         ));
     }
-    if !(lim.effort.is_finite() && lim.effort > 0.0) {
+    if !(lim.effort.is_finite() && lim.effort > 0.0 && lim.effort <= MAX_EFFORT_N) {
         return Err(invalid(
             format!("{jel}/<limit>"),
-            format!("effort = {} N must be finite and > 0", lim.effort),
+            format!(
+                "effort = {} N must be finite, > 0 and <= {MAX_EFFORT_N:e} N (beyond that the \
+                 engine cannot integrate the force)",
+                lim.effort
+            ),
         ));
     }
     if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
@@ -656,7 +663,10 @@ enum Attr {
 
 /// URDF's own elements and their attributes (name, kind, required): urdf-rs names neither the
 /// element, the attribute nor the line when one is wrong, so they are checked here first.
-const URDF_ATTRS: &[(&str, &[(&str, Attr, bool)])] = &[
+/// An attribute's name, kind and whether URDF requires it.
+type AttrSpec = (&'static str, Attr, bool);
+
+const URDF_ATTRS: &[(&str, &[AttrSpec])] = &[
     ("link", &[("name", Attr::Text, true)]),
     (
         "joint",

@@ -1,0 +1,493 @@
+//! Nothing lost, nothing silently wrong: outputs are all or nothing and never overwrite an
+//! input or each other, devices are written, not replaced, a full disk is an error naming the
+//! file, interrupts finish the outputs, and hostile input gets one short message.
+
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use ngpc_testbed::telemetry;
+
+fn ngpc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ngpc"))
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenario(name: &str) -> String {
+    root()
+        .join("models/scenarios")
+        .join(format!("{name}.toml"))
+        .display()
+        .to_string()
+}
+
+/// Runs `ngpc` in `dir`; (exit code, stdout, stderr).
+fn run_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = ngpc().current_dir(dir).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn leftovers(dir: &Path) -> Vec<String> {
+    let mut v = Vec::new();
+    for e in walk(dir) {
+        let name = e.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with(".partial") {
+            v.push(name);
+        }
+    }
+    v
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+#[test]
+fn two_outputs_on_one_path_or_an_output_on_an_input_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let x = d.join("x");
+    let xs = x.to_str().unwrap();
+    for args in [
+        vec!["run", "--save", xs, "--csv", xs],
+        vec!["run", "--save", xs, "--summary", xs],
+        vec!["run", "--summary", xs, "--csv", "./x"],
+    ] {
+        let (code, _, err) = run_in(d, &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("are the same file"), "{err}");
+        assert!(!x.exists(), "nothing written");
+    }
+    // Onto the scenario or the URDF it reads.
+    let sc = d.join("s.toml");
+    let text = std::fs::read_to_string(scenario("default"))
+        .unwrap()
+        .replace(
+            "../slider.urdf",
+            &root().join("models/slider.urdf").display().to_string(),
+        );
+    std::fs::write(&sc, &text).unwrap();
+    let (code, _, err) = run_in(d, &["run", "s.toml", "--csv", "s.toml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is the scenario"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(&sc).unwrap(),
+        text,
+        "the input is untouched"
+    );
+    let copy = d.join("slider.urdf");
+    std::fs::copy(root().join("models/slider.urdf"), &copy).unwrap();
+    std::fs::write(
+        &sc,
+        text.replace(
+            &root().join("models/slider.urdf").display().to_string(),
+            "slider.urdf",
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = run_in(d, &["run", "s.toml", "--save", "slider.urdf"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is the URDF"), "{err}");
+    // A folder is not a file.
+    let (code, _, err) = run_in(d, &["run", "--summary", d.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is a folder"), "{err}");
+}
+
+#[test]
+fn two_processes_saving_to_one_path_each_leave_a_complete_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spawn = || {
+        ngpc()
+            .current_dir(d)
+            .args([
+                "run",
+                "--duration",
+                "2",
+                "--save",
+                "same.rrd",
+                "--summary",
+                "same.json",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    for c in [a, b] {
+        let out = c.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert!(telemetry::verify(&d.join("same.rrd")).unwrap() > 10);
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("same.json")).unwrap()).unwrap();
+    assert_eq!(rows[0]["status"], "ok");
+    assert!(leftovers(d).is_empty(), "{:?}", leftovers(d));
+}
+
+#[test]
+fn a_device_is_written_not_replaced_and_a_full_disk_is_an_error_naming_the_file() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (code, _, err) = run_in(d, &["run", "--duration", "0.5", "--save", "/dev/null"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    // ENOSPC on every write, the last flush included: exit 1, the file and the OS error named,
+    // and no other output committed.
+    for (flag, what) in [
+        ("--save", "recording"),
+        ("--csv", "csv"),
+        ("--summary", "summary"),
+    ] {
+        let mut args = vec!["run", "--duration", "0.5", flag, "/dev/full"];
+        if flag != "--save" {
+            args.extend(["--save", "kept.rrd"]);
+        }
+        let (code, _, err) = run_in(d, &args);
+        assert_eq!(code, 1, "{what}: {err}");
+        assert!(
+            err.contains("/dev/full") && err.contains("No space left on device"),
+            "{err}"
+        );
+        assert!(!d.join("kept.rrd").exists(), "{what}: all outputs or none");
+        assert!(leftovers(d).is_empty(), "{:?}", leftovers(d));
+    }
+    assert!(
+        std::fs::metadata("/dev/full")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[test]
+fn file_names_from_scenario_names_stay_in_their_folder() {
+    use ngpc_testbed::runs::file_name_for;
+    assert_eq!(file_name_for("../../etc/passwd"), "____etc_passwd");
+    assert_eq!(file_name_for("/abs/name"), "_abs_name");
+    assert_eq!(file_name_for(".hidden"), "hidden");
+    assert_eq!(file_name_for(""), "scenario");
+    assert_eq!(file_name_for(&"x".repeat(300)).len(), 100);
+    assert_eq!(file_name_for("Fig. 5: b0=0.2 N"), "Fig._5__b0_0.2_N");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = std::fs::read_to_string(scenario("default"))
+        .unwrap()
+        .replace(
+            "../slider.urdf",
+            &root().join("models/slider.urdf").display().to_string(),
+        )
+        .replace(
+            "name = \"default\"",
+            &format!("name = \"../../{}\"", "n".repeat(300)),
+        );
+    std::fs::write(d.join("s.toml"), text).unwrap();
+    let sub = d.join("work");
+    std::fs::create_dir(&sub).unwrap();
+    let (code, out, err) = run_in(&sub, &["run", "../s.toml", "--duration", "0.2"]);
+    assert_eq!(code, 0, "{err}");
+    let files = walk(d);
+    assert!(
+        files
+            .iter()
+            .all(|f| f.starts_with(&sub) || f.ends_with("s.toml")),
+        "{files:?}"
+    );
+    let rec: Vec<_> = walk(&sub.join("recordings"));
+    assert_eq!(rec.len(), 1, "{rec:?} {out}");
+    assert!(rec[0].file_name().unwrap().len() <= 104);
+}
+
+fn signal(pid: u32, sig: i32) {
+    // SAFETY: kill(2) on a child we spawned.
+    assert_eq!(unsafe { libc::kill(pid as i32, sig) }, 0);
+}
+
+#[test]
+fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv() {
+    for (sig, code, name) in [
+        (libc::SIGINT, 130, "SIGINT"),
+        (libc::SIGTERM, 143, "SIGTERM"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let mut child = ngpc()
+            .current_dir(d)
+            .args([
+                "run",
+                "--duration",
+                "600",
+                "--save",
+                "r.rrd",
+                "--summary",
+                "s.json",
+                "--csv",
+                "c.csv",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Let it run into the loop.
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        signal(child.id(), sig);
+        let status = child.wait().unwrap();
+        let mut err = String::new();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        assert_eq!(status.code(), Some(code), "{name}: {err}");
+        assert_eq!(err.lines().count(), 1, "one line: {err}");
+        assert!(err.contains(&format!("interrupted by {name}")), "{err}");
+        assert!(
+            telemetry::verify(&d.join("r.rrd")).unwrap() > 10,
+            "{name}: the recording verifies"
+        );
+        let rows: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+        let row = &rows[0];
+        assert_eq!(row["status"], "interrupted");
+        let t = row["sim_time_s"].as_f64().unwrap();
+        assert!(t > 0.0 && t < 600.0, "{t}");
+        // The CSV holds every tick up to the time reached.
+        let csv = std::fs::read_to_string(d.join("c.csv")).unwrap();
+        let ticks = csv.lines().count() - 1;
+        assert_eq!(ticks as f64, (t / 0.001).round(), "{ticks} rows for {t} s");
+        assert!(leftovers(d).is_empty());
+    }
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = ngpc()
+        .args(["gains", "--rho", "2", "--order", "3", "--horizon", "1"])
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    // A full stdout is an error.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = ngpc()
+        .args(["gains", "--rho", "2", "--order", "3", "--horizon", "1"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("stdout"));
+}
+
+#[test]
+fn timing_and_gain_ranges_are_usage_errors_with_the_allowed_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = std::fs::read_to_string(scenario("default"))
+        .unwrap()
+        .replace(
+            "../slider.urdf",
+            &root().join("models/slider.urdf").display().to_string(),
+        );
+    for (from, to, says) in [
+        (
+            "step_s = 0.001",
+            "step_s = 1e-308",
+            "from 0.000001 to 0.1 s",
+        ),
+        ("duration_s = 10.0", "duration_s = 1e7", "<= 1000000 s"),
+        (
+            "duration_s = 10.0\n",
+            "duration_s = 5000.0\n",
+            "allowed up to 1e9",
+        ),
+    ] {
+        let text = if to.contains("5000") {
+            base.replace(
+                "step_s = 0.001\ncontrol_period_s = 0.001",
+                "step_s = 0.000001\ncontrol_period_s = 0.000001",
+            )
+            .replace(from, to)
+        } else {
+            base.replace(from, to)
+        };
+        std::fs::write(d.join("t.toml"), text).unwrap();
+        let (code, _, err) = run_in(d, &["run", "t.toml"]);
+        assert_eq!(code, 2, "{to}: {err}");
+        assert!(
+            err.contains("t.toml") && err.contains("timing.") && err.contains(says),
+            "{err}"
+        );
+    }
+    for args in [
+        vec!["run", "--duration", "1e7"],
+        vec!["run", "--duration", "inf"],
+        vec!["run", "--connect", "notaurl"],
+        vec!["gains", "--rho", "2", "--order", "3", "--horizon", "1e-300"],
+        vec!["gains", "--rho", "2", "--order", "3", "--horizon", "nan"],
+    ] {
+        let (code, _, err) = run_in(d, &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "one message: {err}");
+    }
+    // Tiny and huge T that f64 can carry still work (the poles are scaled from T = 1).
+    for t in ["1e-6", "1e6"] {
+        let (code, _, err) = run_in(d, &["gains", "--rho", "4", "--order", "3", "--horizon", t]);
+        assert_eq!(code, 0, "{t}: {err}");
+    }
+}
+
+#[test]
+fn hostile_input_gets_one_short_message_naming_the_file() {
+    use ngpc_testbed::plant::urdf::parse_slider;
+    use ngpc_testbed::scenario::Scenario;
+    // A 1 MB line: the message shows a window around the error.
+    let text = format!("name = \"{}\" = 3\n", "a".repeat(1 << 20));
+    let e = Scenario::parse(&text, Path::new("long.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("long.toml") && e.len() < 600,
+        "{} bytes",
+        e.len()
+    );
+    // 15,000 nested elements: refused before any recursive parser sees them.
+    let deep = format!(
+        "<robot name=\"r\">{}{}</robot>",
+        "<a>".repeat(15_000),
+        "</a>".repeat(15_000)
+    );
+    let e = parse_slider(&deep, Path::new("deep.urdf"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("deep.urdf") && e.contains("nested 15001 deep"),
+        "{e}"
+    );
+    // urdf-rs's vague errors get their element, attribute and line.
+    let urdf = std::fs::read_to_string(root().join("models/slider.urdf")).unwrap();
+    for (from, to, says) in [
+        (
+            "<mass value=\"1.0\"/>",
+            "<mass value=\"one\"/>",
+            "s.urdf:20: <mass> attribute `value`: \"one\" is not a number",
+        ),
+        (
+            "<mass value=\"1.0\"/>",
+            "<mass/>",
+            "s.urdf:20: <mass> attribute `value`: missing",
+        ),
+        (
+            "ixx=\"0.00104167\" ",
+            "",
+            "<inertia> attribute `ixx`: missing",
+        ),
+        (
+            "<axis xyz=\"1 0 0\"/>",
+            "<axis xyz=\"1 0\"/>",
+            "<axis> attribute `xyz`: \"1 0\" has 2 number(s); it needs 3",
+        ),
+        (
+            "type=\"prismatic\"",
+            "type=\"prismatc\"",
+            "<joint> attribute `type`: \"prismatc\" is not one of",
+        ),
+        (
+            "<link name=\"carriage\">",
+            "<link>",
+            "<link> attribute `name`: missing",
+        ),
+        (
+            "effort=\"50\"",
+            "effort=\"lots\"",
+            "<limit> attribute `effort`",
+        ),
+    ] {
+        assert!(urdf.contains(from), "{from}");
+        let e = parse_slider(&urdf.replacen(from, to, 1), Path::new("s.urdf"), None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(says), "{to}: {e}");
+    }
+}
+
+#[test]
+fn the_default_scenario_is_built_in_and_runs_from_any_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, out, err) = run_in(dir.path(), &["run", "--duration", "0.2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("(built in)"), "{out}");
+    assert!(telemetry::verify(&dir.path().join("recordings/default.rrd")).unwrap() > 0);
+}
+
+#[test]
+fn no_save_writes_no_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, out, err) = run_in(dir.path(), &["run", "--duration", "0.2", "--no-save"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.contains("recording:"), "{out}");
+    assert!(walk(dir.path()).is_empty());
+}
+
+#[test]
+fn the_model_plant_holds_the_joint_limits_as_the_engine_does() {
+    use ngpc_testbed::model::DuffingParams;
+    use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, Plant};
+    let free = DuffingParams {
+        damping_ns_m: 0.0,
+        f1_n_m: 0.0,
+        f3_n_m3: 0.0,
+        ..DuffingParams::PAPER
+    };
+    let mut cfg = ModelPlantConfig::new(free, 1e-3);
+    cfg.limits_m = [-0.5, 0.5];
+    cfg.initial_state[0] = 0.45;
+    let mut p = ModelPlant::new(cfg);
+    p.command(10.0);
+    for _ in 0..2000 {
+        p.step();
+        assert!(p.measure().position_m() <= 0.5);
+    }
+    assert_eq!(p.measure().position_m(), 0.5);
+    assert_eq!(p.measure().velocity_m_s(), 0.0, "an inelastic stop");
+    // Pulled back, it leaves the stop at once.
+    p.command(-10.0);
+    p.step();
+    assert!(p.measure().position_m() < 0.5 && p.measure().velocity_m_s() < 0.0);
+}
