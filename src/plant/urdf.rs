@@ -227,6 +227,15 @@ const JOINT_CHILDREN: &[&str] = &[
 ];
 const EXT_CHILDREN: &[&str] = &["cubic_spring", "coulomb_friction", "actuator"];
 
+/// A number as a person writes it: `50`, `0.2`, `1e300`.
+fn short_num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && (v.abs() >= 1e6 || v.abs() < 1e-4) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// The largest actuator force a URDF `<limit effort>` may give, in N.
 pub const MAX_EFFORT_N: f64 = 1e6;
 
@@ -515,7 +524,7 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
             format!(
                 "effort = {} N must be finite, > 0 and <= {MAX_EFFORT_N:e} N (beyond that the \
                  engine cannot integrate the force)",
-                lim.effort
+                short_num(lim.effort)
             ),
         ));
     }
