@@ -266,6 +266,9 @@ fn run(
         (None, Some(p)) => Some(Sink::File(p.clone())),
         (None, None) => None,
     };
+    for w in &sc.warnings {
+        eprintln!("warning: {w}");
+    }
     let interrupt = runs::Interrupt::install()
         .map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))?;
     let job = Job {
@@ -284,7 +287,8 @@ fn run(
         code: e.exit_code(),
         message: e.to_string(),
     })?;
-    let mut o = table(&sc, &done.summaries);
+    let mut o = sc.describe_plant().join("\n") + "\n";
+    o.push_str(&table(&sc, &done.summaries));
     if let Some(p) = &done.recording {
         let _ = writeln!(o, "recording: {}", p.display());
     }

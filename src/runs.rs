@@ -82,6 +82,8 @@ pub struct Summary {
     pub final_true_disturbance_n: Option<f64>,
     /// Wall-clock time of the run in s.
     pub wall_time_s: f64,
+    /// The scenario's warnings (skipped URDF elements, assumptions, plant/model mismatches).
+    pub warnings: Vec<String>,
 }
 
 impl RunResult {
@@ -109,6 +111,7 @@ impl RunResult {
             metrics: Some(self.metrics.clone()),
             final_true_disturbance_n: Some(self.trace.final_truth.lumped_disturbance_n),
             wall_time_s: self.wall_time_s,
+            warnings: sc.warnings.clone(),
         }
     }
 }
@@ -140,7 +143,15 @@ impl RunOptions<'_> {
 
 impl Scenario {
     /// The engine plant of this scenario (its true model; the URDF's geometry and limits).
+    ///
+    /// # Panics
+    /// Where the carriage does not rest on the rail ([`Scenario::try_engine_plant`] says why).
     pub fn engine_plant(&self) -> EnginePlant {
+        self.try_engine_plant().unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// The engine plant, or why it cannot be built (the carriage does not rest on the rail).
+    pub fn try_engine_plant(&self) -> Result<EnginePlant, String> {
         let mut cfg = EngineConfig::from_spec(self.slider.clone(), self.step_s);
         cfg.model = self.plant.clone();
         cfg.coulomb_n = self.coulomb_n;
@@ -148,7 +159,7 @@ impl Scenario {
         cfg.solver_iterations = self.solver_iterations;
         cfg.solver = self.solver;
         cfg.initial_position_m = self.initial_position_m;
-        EnginePlant::new(cfg)
+        EnginePlant::try_new(cfg)
     }
 
     /// The model plant's configuration for `model` (the scenario's true model, statically
@@ -160,6 +171,12 @@ impl Scenario {
         cfg.effort_limit_n = self.slider.effort_n;
         cfg.initial_state = self.initial_state();
         cfg.limits_m = [self.slider.lower_m, self.slider.upper_m];
+        cfg.velocity_limit_m_s = self.slider.velocity_m_s;
+        // Gravity along the axis (a vertical or inclined slide) is a constant load.
+        cfg.load_n = cfg.model.mass_kg()
+            * self
+                .slider
+                .gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2);
         cfg
     }
 }
@@ -200,7 +217,12 @@ pub fn run(
     };
     let start = Instant::now();
     let mut trace = match plant {
-        PlantKind::Engine => run_loop(&mut sc.engine_plant(), ctrl, &sc.reference, lo)?,
+        PlantKind::Engine => run_loop(
+            &mut sc.try_engine_plant().map_err(RunError::Setup)?,
+            ctrl,
+            &sc.reference,
+            lo,
+        )?,
         PlantKind::Model => {
             struct OnModel<'s, 'a> {
                 sc: &'s Scenario,
@@ -673,6 +695,7 @@ fn failed_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, e: &RunErr
         metrics: None,
         final_true_disturbance_n: None,
         wall_time_s: 0.0,
+        warnings: sc.warnings.clone(),
     }
 }
 
@@ -722,6 +745,12 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
                 "--connect {url}: not a viewer address ({e}); e.g. rerun+http://127.0.0.1:9876/proxy"
             ))
         })?;
+    }
+
+    // A carriage that does not rest on its rail is bad input, found before anything runs.
+    if job.plants.contains(&PlantKind::Engine) {
+        sc.try_engine_plant()
+            .map_err(|e| Failure::BadInput(format!("{}: plant.urdf: {e}", sc.source.display())))?;
     }
 
     // Plan the outputs: distinct from each other and from the inputs, each beside its target.

@@ -17,7 +17,9 @@ use toml::Spanned;
 use crate::control::{ControllerKind, ControllerSpec, Law, PidGains, Start, build_controller};
 use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderOutput};
 use crate::plant::engine::{DEFAULT_SOLVER_ITERATIONS, SolverSettings};
-use crate::plant::urdf::{SliderSpec, UrdfError, load_slider, parse_slider};
+use crate::plant::urdf::{
+    SliderOptions, SliderSpec, Support, UrdfError, load_slider_with, parse_slider_with,
+};
 use crate::reference::Reference;
 use crate::sim::LoopMode;
 
@@ -135,8 +137,14 @@ pub struct Scenario {
     /// The plant's true model: the nominal model's family with the URDF's values, then the
     /// `[plant]` overrides, then the scale.
     pub plant: ModelSpec,
-    /// Coulomb friction level in N.
+    /// Coulomb friction level in N (the contact's, or the joint's where the joint carries the
+    /// weight).
     pub coulomb_n: f64,
+    /// Where the friction level came from.
+    pub friction_source: &'static str,
+    /// What was skipped, assumed or looks wrong (the URDF's, and a plant that differs from the
+    /// nominal model in kind).
+    pub warnings: Vec<String>,
     /// Engine solver iterations.
     pub solver_iterations: usize,
     /// Further engine solver settings (the measured defaults; not part of the file format).
@@ -386,6 +394,19 @@ impl<'a> Entries<'a> {
         }
     }
 
+    fn strings(&mut self, k: &str) -> Result<Vec<String>, ScenarioError> {
+        let Some(v) = self.map.remove(k) else {
+            return Ok(Vec::new());
+        };
+        match v.get_ref() {
+            toml::Value::Array(a) if a.iter().all(|x| x.is_str()) => Ok(a
+                .iter()
+                .filter_map(|x| x.as_str().map(str::to_owned))
+                .collect()),
+            _ => Err(self.type_error(k, &v, "an array of strings")),
+        }
+    }
+
     /// One of `names`, as a string.
     fn choice<T>(
         &mut self,
@@ -487,6 +508,8 @@ impl Scenario {
         let nominal = model(&cx, raw.model)?;
         let plant = plant(&cx, raw.plant, &nominal)?;
         let controllers = controllers(&cx, raw.controllers, &nominal)?;
+        let mut warnings = plant.slider.warnings.clone();
+        warnings.extend(mismatches(&plant.model, &nominal));
         let output = nominal.slider().output();
         let reference = reference(&cx, raw.reference, output)?;
         let noise_line = raw.noise.as_ref().map(|n| cx.line(n.span()));
@@ -519,6 +542,8 @@ impl Scenario {
             slider: plant.slider,
             plant: plant.model,
             coulomb_n: plant.coulomb_n,
+            friction_source: plant.friction_source,
+            warnings,
             solver_iterations: plant.solver_iterations,
             solver: SolverSettings::default(),
             initial_position_m: plant.initial_position_m,
@@ -536,6 +561,50 @@ impl Scenario {
     /// Control period in s.
     pub fn period_s(&self) -> f64 {
         self.step_s * self.period_steps as f64
+    }
+
+    /// What plant was built, beside the nominal model, one line each (the run's header).
+    pub fn describe_plant(&self) -> Vec<String> {
+        let s = &self.slider;
+        let m = self.plant.slider();
+        let lumped = if s.carriage_links.len() > 1 {
+            format!(" (carriage links lumped: {})", s.carriage_links.join(", "))
+        } else {
+            String::new()
+        };
+        let limits = if s.has_limit {
+            format!("travel [{}, {}] m", s.lower_m, s.upper_m)
+        } else {
+            "unlimited travel".into()
+        };
+        let axis = s.axis_in_base();
+        vec![
+            format!("plant:   {}{lumped}", self.plant.describe()),
+            format!(
+                "         {} `{}` on `{}`: carried by the {}, friction {} N ({}), effort <= {} N, \
+                 velocity <= {} m/s, {limits}",
+                s.robot_name,
+                s.joint_name,
+                s.base_link,
+                match s.support {
+                    Support::Contact => "contact with the rail",
+                    Support::Joint => "joint",
+                },
+                self.coulomb_n,
+                self.friction_source,
+                s.effort_n,
+                s.velocity_m_s,
+            ),
+            format!(
+                "         axis ({:.3}, {:.3}, {:.3}), gravity along it {:.4} m/s^2, m = {} kg",
+                axis[0],
+                axis[1],
+                axis[2],
+                s.gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2),
+                m.mass_kg()
+            ),
+            format!("nominal: {}", self.nominal.describe()),
+        ]
     }
 
     /// The initial state of the plant, in the model's layout.
@@ -666,6 +735,7 @@ struct PlantSetup {
     slider: SliderSpec,
     model: ModelSpec,
     coulomb_n: f64,
+    friction_source: &'static str,
     solver_iterations: usize,
     initial_position_m: f64,
 }
@@ -674,6 +744,8 @@ struct PlantSetup {
 const PLANT_KEYS: &[&str] = &[
     "urdf",
     "joint",
+    "lock",
+    "support",
     "coulomb_n",
     "scale",
     "solver_iterations",
@@ -710,15 +782,29 @@ fn plant(
         )
     })?;
     let joint = e.string("joint")?;
+    let lock = e.strings("lock")?;
+    let support = e.choice(
+        "support",
+        |s| match s {
+            "contact" => Some(Support::Contact),
+            "joint" => Some(Support::Joint),
+            _ => None,
+        },
+        &["contact", "joint"],
+    )?;
     let urdf_path = cx
         .file
         .parent()
         .unwrap_or(Path::new("."))
         .join(urdf.get_ref());
-    let joint_name = joint.as_ref().map(|j| j.get_ref().as_str());
+    let opts = SliderOptions {
+        joint: joint.as_ref().map(|j| j.get_ref().as_str()),
+        lock: &lock,
+        support: support.map(Spanned::into_inner),
+    };
     let loaded = match cx.builtin_urdf {
-        Some(text) => parse_slider(text, Path::new("models/slider.urdf (built in)"), joint_name),
-        None => load_slider(&urdf_path, joint_name),
+        Some(text) => parse_slider_with(text, Path::new("models/slider.urdf (built in)"), &opts),
+        None => load_slider_with(&urdf_path, &opts),
     };
     let mut slider = loaded.map_err(|source| ScenarioError::Urdf {
         file: cx.file.to_owned(),
@@ -761,13 +847,26 @@ fn plant(
         .scaled(scale)
         .map_err(|err| cx.err(e.line, "plant.scale", scale.to_string(), err.to_string()))?;
     let coulomb_v = e.f64("coulomb_n")?;
+    // The friction level: the scenario's, else the testbed's extension, else URDF's own
+    // <dynamics friction>.
+    let (default_friction, friction_source) =
+        match (slider.extension.coulomb_n, slider.joint_friction_n) {
+            (Some(v), _) => (v, "<ngpc_testbed><coulomb_friction>"),
+            (None, Some(v)) => (v, "<dynamics friction>"),
+            (None, None) => (0.0, "none given"),
+        };
     let coulomb_n = cx.opt(
         "plant.coulomb_n",
         &coulomb_v,
-        slider.extension.coulomb_n.unwrap_or(0.0),
+        default_friction,
         |x| x >= 0.0,
         "the Coulomb level must be >= 0 N",
     )?;
+    let friction_source = if coulomb_v.is_some() {
+        "[plant] coulomb_n"
+    } else {
+        friction_source
+    };
     let solver_iterations = match e.i64("solver_iterations")? {
         None => DEFAULT_SOLVER_ITERATIONS,
         Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
@@ -805,9 +904,34 @@ fn plant(
         slider,
         model,
         coulomb_n,
+        friction_source,
         solver_iterations,
         initial_position_m,
     })
+}
+
+/// Where the plant differs from the nominal model in kind, not degree: a parameter one of
+/// them has and the other not (the URDF has no spring while the nominal model has one), or one
+/// more than twice the other.
+fn mismatches(plant: &ModelSpec, nominal: &ModelSpec) -> Vec<String> {
+    let mut out = Vec::new();
+    for ((p, v), n) in plant
+        .params()
+        .iter()
+        .zip(plant.values())
+        .zip(nominal.values())
+    {
+        let differs =
+            (v == 0.0) != (n == 0.0) || (v != 0.0 && n != 0.0 && (v / n > 2.0 || n / v > 2.0));
+        if differs {
+            out.push(format!(
+                "the plant's {} ({}) is {v} but the nominal model's is {n}: the controllers will \
+                 see the difference as a disturbance",
+                p.what, p.key
+            ));
+        }
+    }
+    out
 }
 
 /// `[[controller]]` tables: the kind, its own keys, and a build for the nominal model.

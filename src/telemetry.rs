@@ -291,24 +291,28 @@ pub fn record_without_flush(
     Ok(())
 }
 
+/// Shapes drawn as their bounding boxes, placed by their origins (rotations not drawn).
+fn boxes(shapes: &[crate::plant::urdf::ShapeSpec]) -> rerun::Boxes3D {
+    let f = |v: [f64; 3]| v.map(|x| x as f32);
+    rerun::Boxes3D::from_centers_and_sizes(
+        shapes.iter().map(|s| f(s.origin.xyz)),
+        shapes.iter().map(|s| f(s.geometry.extent_m())),
+    )
+}
+
 fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
     let s = &sc.slider;
-    let b = &s.base_box;
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    rec.log_static(
-        "world/rail",
-        &rerun::Boxes3D::from_centers_and_sizes(
-            [[
-                b.origin.xyz[0] as f32,
-                b.origin.xyz[1] as f32,
-                b.origin.xyz[2] as f32,
-            ]],
-            [[b.size_m[0] as f32, b.size_m[1] as f32, b.size_m[2] as f32]],
-        )
-        .with_colors([rerun::Color::from_rgb(120, 120, 120)])
-        .with_fill_mode(rerun::FillMode::Solid)
-        .with_labels([format!("rail ({})", s.base_link)]),
-    )?;
+    // Each collision of the base as its bounding box.
+    if !s.base_shapes.is_empty() {
+        rec.log_static(
+            "world/rail",
+            &boxes(&s.base_shapes)
+                .with_colors([rerun::Color::from_rgb(120, 120, 120)])
+                .with_fill_mode(rerun::FillMode::Solid)
+                .with_labels([format!("rail ({})", s.base_link)]),
+        )?;
+    }
     let text = format!(
         "# {}\n\n{}\n\n- URDF: `{}` (joint `{}`)\n- plant: {}, Coulomb b0 = {} N\n- nominal model: {}\n- physics step {} s, control period {} s, duration {} s\n",
         sc.name,
@@ -413,9 +417,9 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
     // 3D: the carriage moving along the rail (each run on its own lateral lane so overlays do
     // not hide each other), and the spring from an anchor at the rail's end to the carriage.
     let spec = &sc.slider;
-    let sb = &spec.slider_box;
+    let extent = spec.carriage_extent_m();
     let axis = spec.axis_in_base();
-    let lane = rows.index as f64 * (sb.size_m[1] * 1.5);
+    let lane = rows.index as f64 * (extent[1].max(0.05) * 1.5);
     let lateral = [-axis[1], axis[0], 0.0];
     let origin = spec.joint_origin.xyz;
     let at = |x: f64| -> [f32; 3] {
@@ -427,21 +431,10 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
     if rows.first {
         rec.log_static(
             carriage.as_str(),
-            &rerun::Boxes3D::from_centers_and_sizes(
-                [[
-                    sb.origin.xyz[0] as f32,
-                    sb.origin.xyz[1] as f32,
-                    sb.origin.xyz[2] as f32,
-                ]],
-                [[
-                    sb.size_m[0] as f32,
-                    sb.size_m[1] as f32,
-                    sb.size_m[2] as f32,
-                ]],
-            )
-            .with_colors([c])
-            .with_fill_mode(rerun::FillMode::Solid)
-            .with_labels([base.clone()]),
+            &boxes(&spec.carriage_shapes)
+                .with_colors([c])
+                .with_fill_mode(rerun::FillMode::Solid)
+                .with_labels([base.clone()]),
         )?;
         if has_spring {
             rec.log_static(
@@ -473,7 +466,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
         return Ok(());
     }
     let anchor_x = spec.lower_m.max(-0.3);
-    let half = sb.size_m[0] / 2.0;
+    let half = extent[0] / 2.0;
     let strips: Vec<Vec<[f32; 3]>> = picked
         .iter()
         .map(|k| {

@@ -130,9 +130,15 @@ fn zero_axis() {
 }
 
 #[test]
-fn vertical_axis() {
-    let m = err(&with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 1\"/>"));
-    assert!(m.contains("must be horizontal"), "{m}");
+fn a_vertical_axis_is_carried_by_the_joint_with_gravity_along_it() {
+    let s = parse_slider(
+        &with("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 1\"/>"),
+        Path::new("v.urdf"),
+        None,
+    )
+    .unwrap();
+    assert_eq!(s.support, ngpc_testbed::plant::urdf::Support::Joint);
+    assert_eq!(s.gravity_along_axis_m_s2(9.81), -9.81);
 }
 
 #[test]
@@ -159,12 +165,22 @@ fn lower_above_upper() {
 }
 
 #[test]
-fn missing_limit() {
-    let m = err(&with(
-        "<limit lower=\"-0.5\" upper=\"0.5\" effort=\"50\" velocity=\"2\"/>",
-        "",
-    ));
-    assert!(m.contains("has no <limit"), "{m}");
+fn a_missing_limit_is_unlimited_travel_with_a_warning() {
+    let s = parse_slider(
+        &with(
+            "<limit lower=\"-0.5\" upper=\"0.5\" effort=\"50\" velocity=\"2\"/>",
+            "",
+        ),
+        Path::new("l.urdf"),
+        None,
+    )
+    .unwrap();
+    assert!(!s.has_limit && s.lower_m == f64::NEG_INFINITY && s.upper_m == f64::INFINITY);
+    assert!(
+        s.warnings.iter().any(|w| w.contains("no <limit>")),
+        "{:?}",
+        s.warnings
+    );
 }
 
 #[test]
@@ -183,23 +199,45 @@ fn negative_damping() {
 }
 
 #[test]
-fn unsupported_collision_geometry() {
+fn a_mesh_collision_is_refused_with_a_primitive_suggested() {
     let m = err(&with(
         "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>",
-        "<collision>\n      <geometry><sphere radius=\"0.05\"/></geometry>",
+        "<collision>\n      <geometry><mesh filename=\"package://cart/cart.stl\"/></geometry>",
     ));
     assert!(
-        m.contains("<link name=\"carriage\">/<collision>: geometry <sphere> is not supported"),
+        m.contains(
+            "<link name=\"carriage\">/<collision>: a <mesh filename=\"package://cart/cart.stl\">"
+        ) && m.contains("<box>, <cylinder> or <sphere>"),
         "{m}"
     );
 }
 
 #[test]
-fn missing_collision() {
-    let m = err(&with(
-        "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>\n    </collision>",
-        "",
-    ));
+fn a_carriage_without_collision_is_carried_by_its_joint() {
+    let s = parse_slider(
+        &with(
+            "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>\n    </collision>",
+            "",
+        ),
+        Path::new("c.urdf"),
+        None,
+    )
+    .unwrap();
+    assert_eq!(s.support, ngpc_testbed::plant::urdf::Support::Joint);
+    // Asking for a contact names what is missing.
+    let m = ngpc_testbed::plant::urdf::parse_slider_with(
+        &with(
+            "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>\n    </collision>",
+            "",
+        ),
+        Path::new("c.urdf"),
+        &ngpc_testbed::plant::urdf::SliderOptions {
+            support: Some(ngpc_testbed::plant::urdf::Support::Contact),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         m.contains("<link name=\"carriage\">/<collision>: missing"),
         "{m}"

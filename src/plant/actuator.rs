@@ -21,4 +21,16 @@ impl Actuator {
         let applied = if f == kt * u { u } else { f / kt };
         (f, applied)
     }
+
+    /// The force the actuator can give at velocity `v_m_s` under a velocity limit: none in the
+    /// direction that would exceed it (as ros2_control's effort saturation does), `force_n`
+    /// otherwise.
+    #[inline]
+    pub fn within_velocity_limit(&self, v_m_s: f64, force_n: f64, limit_m_s: f64) -> f64 {
+        if v_m_s.abs() >= limit_m_s && force_n * v_m_s > 0.0 {
+            0.0
+        } else {
+            force_n
+        }
+    }
 }

@@ -15,7 +15,7 @@
 use rapier3d_f64::glamx::{DMat3, DQuat};
 use rapier3d_f64::prelude::*;
 
-use super::urdf::{PoseSpec, SliderSpec};
+use super::urdf::{Geometry, PoseSpec, ShapeSpec, SliderSpec, Support};
 use super::{Actuator, Measurement, Plant, PlantKind, Truth};
 use crate::model::{
     ControlAffineModel, DuffingModel, DuffingParams, MAX_STATE, ModelSpec, SliderDynamics,
@@ -27,6 +27,63 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 /// How far the engine may let the carriage past a joint limit before the run fails, in m
 /// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
 pub const LIMIT_TOLERANCE_M: f64 = 0.01;
+
+/// How far the carriage may start above the rail, or inside it, in m.
+pub const REST_TOLERANCE_M: f64 = 1e-3;
+
+/// The joint-friction motor's gain (force-based: N per m/s of slide velocity, bounded by the
+/// friction level). High enough that a push below the level holds the carriage still.
+pub const JOINT_FRICTION_GAIN: f64 = 1e6;
+
+/// The signed gap between the carriage and the rail at the start (negative: penetration).
+fn check_rest(
+    world: &PhysicsWorld,
+    rail: &[ColliderHandle],
+    carriage: &[ColliderHandle],
+    spec: &SliderSpec,
+) -> Result<(), String> {
+    use rapier3d_f64::parry::query;
+    let mut gap = f64::INFINITY;
+    let mut pair = (String::new(), String::new());
+    for (ri, r) in rail.iter().enumerate() {
+        for (ci, c) in carriage.iter().enumerate() {
+            let (cr, cc) = (&world.colliders[*r], &world.colliders[*c]);
+            let d = match query::contact(cr.position(), cr.shape(), cc.position(), cc.shape(), 0.0)
+            {
+                Ok(Some(k)) if k.dist < 0.0 => k.dist,
+                _ => query::distance(cr.position(), cr.shape(), cc.position(), cc.shape())
+                    .map(|d| d.distance)
+                    .unwrap_or(f64::INFINITY),
+            };
+            if d < gap {
+                gap = d;
+                pair = (
+                    spec.base_shapes[ri].link.clone(),
+                    spec.carriage_shapes[ci].link.clone(),
+                );
+            }
+        }
+    }
+    if gap > REST_TOLERANCE_M {
+        return Err(format!(
+            "the carriage `{}` is {gap:.4} m above the rail `{}`: it would fall (it must rest \
+             on the rail within {REST_TOLERANCE_M} m; set [plant] support = \"joint\" if the \
+             joint carries it)",
+            pair.1, pair.0
+        ));
+    }
+    if gap < -REST_TOLERANCE_M {
+        return Err(format!(
+            "the carriage collision `{}` starts {:.1} mm inside the rail `{}` (it must rest on \
+             it within {} mm)",
+            pair.1,
+            -gap * 1e3,
+            pair.0,
+            REST_TOLERANCE_M * 1e3
+        ));
+    }
+    Ok(())
+}
 
 /// How long the carriage settles on the rail before t = 0, in s.
 pub const SETTLE_S: f64 = 0.2;
@@ -171,8 +228,10 @@ pub struct EnginePlant {
     actuator_state: [f64; MAX_STATE],
     world: PhysicsWorld,
     slider: RigidBodyHandle,
-    rail_collider: ColliderHandle,
-    slider_collider: ColliderHandle,
+    rail_colliders: Vec<ColliderHandle>,
+    slider_colliders: Vec<ColliderHandle>,
+    /// The rail's extent along the axis where the travel is unlimited (in joint coordinates).
+    rail_span: Option<(f64, f64)>,
     /// The joint origin in the world, and the slide axis and up direction in the world.
     origin: Vector,
     axis: Vector,
@@ -202,9 +261,22 @@ fn pose_of(p: &PoseSpec) -> Pose {
 }
 
 impl EnginePlant {
-    /// Builds the scene: the rail as a fixed body, the carriage as a dynamic body resting on
-    /// it at the joint origin (plus the initial position along the axis), and the joint.
+    /// Builds the scene (see [`EnginePlant::try_new`]).
+    ///
+    /// # Panics
+    /// When the carriage does not rest on the rail; a scenario checks that first.
     pub fn new(cfg: EngineConfig) -> Self {
+        Self::try_new(cfg).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Builds the scene: the rail (every collision of the base) as a fixed body, the carriage
+    /// (every collision of its links) as a dynamic body at the joint origin plus the initial
+    /// position along the axis, and the joint; settles the carriage for [`SETTLE_S`] and checks
+    /// that it rests on the rail: the initial gap or penetration within [`REST_TOLERANCE_M`]
+    /// and, after the settle, the contact carrying the weight within 1 %. A slider whose joint
+    /// carries the weight has no contact; its joint friction is a velocity motor with target 0
+    /// whose force is bounded by the friction level.
+    pub fn try_new(cfg: EngineConfig) -> Result<Self, String> {
         let spec = &cfg.spec;
         let model = cfg.model.slider();
         assert_eq!(
@@ -218,6 +290,7 @@ impl EnginePlant {
             effort_limit_n: spec.effort_n,
         };
         let n = model.state_dim();
+        let contact = spec.support == Support::Contact;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
         world.integration_parameters.dt = cfg.step_s;
@@ -242,7 +315,7 @@ impl EnginePlant {
         // The carriage's mass is the true model's (the URDF's inertia scaled alike).
         let mass_kg = model.mass_kg();
         let inertia_scale = mass_kg / spec.mass_kg;
-        let mu = if cfg.coulomb_n > 0.0 {
+        let mu = if contact && cfg.coulomb_n > 0.0 {
             cfg.coulomb_n / (mass_kg * GRAVITY_M_S2)
         } else {
             0.0
@@ -251,20 +324,46 @@ impl EnginePlant {
         // Joint frame rotation: local x = the URDF axis, local z = up (made orthogonal).
         let axis_j = to_vec(spec.axis);
         let up_j = joint_pose.rotation.inverse() * Vector::Z;
-        let up_j = (up_j - axis_j * up_j.dot(axis_j)).normalize();
+        let up_j = up_j - axis_j * up_j.dot(axis_j);
+        // A vertical axis has no "up" across it: any perpendicular will do.
+        let up_j = if up_j.length() > 1e-9 {
+            up_j.normalize()
+        } else {
+            axis_j.any_orthonormal_vector()
+        };
         let lateral_j = up_j.cross(axis_j);
         let frame_rot = DQuat::from_mat3(&DMat3::from_cols(axis_j, lateral_j, up_j)).normalize();
 
         let rail = world.insert_body(RigidBodyBuilder::fixed());
-        let b = &spec.base_box;
-        let rail_collider = world.insert_collider(
-            ColliderBuilder::cuboid(b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.size_m[2] / 2.0)
-                .position(pose_of(&b.origin))
+        let collider = |shape: &ShapeSpec| {
+            let (builder, fix) = match shape.geometry {
+                Geometry::Box(s) => (
+                    ColliderBuilder::cuboid(s[0] / 2.0, s[1] / 2.0, s[2] / 2.0),
+                    None,
+                ),
+                // rapier's cylinder stands on its y axis, URDF's on z.
+                Geometry::Cylinder { radius_m, length_m } => (
+                    ColliderBuilder::cylinder(length_m / 2.0, radius_m),
+                    Some(DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2)),
+                ),
+                Geometry::Sphere(r) => (ColliderBuilder::ball(r), None),
+            };
+            let mut pose = pose_of(&shape.origin);
+            if let Some(q) = fix {
+                pose = Pose::from_parts(pose.translation, pose.rotation * q);
+            }
+            builder
+                .position(pose)
                 .friction(mu)
                 .friction_combine_rule(CoefficientCombineRule::Max)
-                .restitution(0.0),
-            Some(rail),
-        );
+                .restitution(0.0)
+        };
+        let mut rail_colliders = Vec::new();
+        if contact {
+            for shape in &spec.base_shapes {
+                rail_colliders.push(world.insert_collider(collider(shape), Some(rail)));
+            }
+        }
 
         let axis_w = joint_pose.rotation * axis_j;
         let up_w = Vector::Z;
@@ -286,26 +385,38 @@ impl EnginePlant {
                 ))
                 .can_sleep(false),
         );
-        let s = &spec.slider_box;
-        let slider_collider = world.insert_collider(
-            ColliderBuilder::cuboid(s.size_m[0] / 2.0, s.size_m[1] / 2.0, s.size_m[2] / 2.0)
-                .position(pose_of(&s.origin))
-                .density(0.0)
-                .friction(mu)
-                .friction_combine_rule(CoefficientCombineRule::Max)
-                .restitution(0.0),
-            Some(slider),
-        );
-        let joint = GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::ANG_AXES)
+        let mut slider_colliders = Vec::new();
+        if contact {
+            for shape in &spec.carriage_shapes {
+                slider_colliders
+                    .push(world.insert_collider(collider(shape).density(0.0), Some(slider)));
+            }
+            check_rest(&world, &rail_colliders, &slider_colliders, spec)?;
+        }
+        let free = if contact {
+            JointAxesMask::LIN_Y | JointAxesMask::ANG_AXES
+        } else {
+            JointAxesMask::LIN_Y | JointAxesMask::LIN_Z | JointAxesMask::ANG_AXES
+        };
+        let mut joint = GenericJointBuilder::new(free)
             .local_frame1(Pose::from_parts(
                 joint_pose.translation,
                 joint_pose.rotation * frame_rot,
             ))
             .local_frame2(Pose::from_parts(Vector::ZERO, frame_rot))
-            .limits(JointAxis::LinX, [spec.lower_m, spec.upper_m])
-            .contacts_enabled(true)
-            .build();
-        world.insert_impulse_joint(rail, slider, joint);
+            .contacts_enabled(true);
+        if spec.has_limit {
+            joint = joint.limits(JointAxis::LinX, [spec.lower_m, spec.upper_m]);
+        }
+        if !contact && cfg.coulomb_n > 0.0 {
+            // Coulomb friction of the joint: a motor that drives the slide's velocity to 0
+            // with at most the friction level.
+            joint = joint
+                .motor_model(JointAxis::LinX, MotorModel::ForceBased)
+                .motor_velocity(JointAxis::LinX, 0.0, JOINT_FRICTION_GAIN)
+                .motor_max_force(JointAxis::LinX, cfg.coulomb_n);
+        }
+        world.insert_impulse_joint(rail, slider, joint.build());
 
         let origin = joint_pose.translation;
         // Let the contact take the weight before t = 0 (as a rig is set down before a test):
@@ -325,7 +436,19 @@ impl EnginePlant {
             body.set_linvel(axis_w * cfg.initial_velocity_m_s, true);
             body.set_angvel(Vector::ZERO, true);
         }
-        Self {
+        // The rail's extent along the axis, for "the carriage left the rail".
+        let rail_span = (contact && !spec.has_limit).then(|| {
+            let mut span = (f64::INFINITY, f64::NEG_INFINITY);
+            for h in &rail_colliders {
+                let aabb = world.colliders[*h].compute_aabb();
+                for c in [aabb.mins, aabb.maxs] {
+                    let x = (c - origin).dot(axis_w);
+                    span = (span.0.min(x), span.1.max(x));
+                }
+            }
+            span
+        });
+        let mut plant = Self {
             nominal: cfg.nominal.slider(),
             model,
             actuator,
@@ -333,8 +456,9 @@ impl EnginePlant {
             actuator_state: [0.0; MAX_STATE],
             world,
             slider,
-            rail_collider,
-            slider_collider,
+            rail_colliders,
+            slider_colliders,
+            rail_span,
             origin,
             axis: axis_w,
             up: up_w,
@@ -343,7 +467,25 @@ impl EnginePlant {
             steps: 0,
             truth: Truth::default(),
             cfg,
+        };
+        if contact {
+            let (_, normal) = plant.contact_forces();
+            let weight = mass_kg * GRAVITY_M_S2;
+            if (normal - weight).abs() > 0.01 * weight {
+                return Err(format!(
+                    "after settling for {SETTLE_S} s the contact carries {normal:.3} N, not the \
+                     carriage's weight m·g = {weight:.3} N (±1 %): it does not rest on the rail \
+                     `{}`",
+                    plant.cfg.spec.base_link
+                ));
+            }
         }
+        plant.truth.normal_force_n = if contact {
+            plant.truth.normal_force_n
+        } else {
+            f64::NAN
+        };
+        Ok(plant)
     }
 
     /// The configuration.
@@ -398,21 +540,6 @@ impl EnginePlant {
     /// axis, normal along up)` in N. The normal impulses are accumulated over the solver's
     /// substeps; the friction impulse of the last substep is divided by the substep length.
     fn contact_forces(&self) -> (f64, f64) {
-        let Some(pair) = self
-            .world
-            .narrow_phase
-            .contact_pair(self.rail_collider, self.slider_collider)
-        else {
-            return (0.0, 0.0);
-        };
-        // The normal impulse pushes collider2 along the manifold normal (from 1 to 2); the
-        // friction impulse (one per manifold, world-space, last substep) is the one applied
-        // to collider1.
-        let sign = if pair.collider2 == self.slider_collider {
-            1.0
-        } else {
-            -1.0
-        };
         let h = self.cfg.step_s;
         let substeps = self
             .world
@@ -420,18 +547,29 @@ impl EnginePlant {
             .num_solver_iterations
             .max(1) as f64;
         let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
-        for m in pair.solver_manifolds() {
-            let mut n = 0.0;
-            for c in &m.points {
-                n += c.data.impulse;
-            }
-            normal += m.data.normal * n;
-            if let Some(c) = m.points.first() {
-                friction -= c.data.warmstart_tangent_world;
+        for r in &self.rail_colliders {
+            for c in &self.slider_colliders {
+                let Some(pair) = self.world.narrow_phase.contact_pair(*r, *c) else {
+                    continue;
+                };
+                // The normal impulse pushes collider2 along the manifold normal (from 1 to 2);
+                // the friction impulse (one per manifold, world-space, last substep) is the
+                // one applied to collider1.
+                let sign = if pair.collider2 == *c { 1.0 } else { -1.0 };
+                for m in pair.solver_manifolds() {
+                    let mut n = 0.0;
+                    for p in &m.points {
+                        n += p.data.impulse;
+                    }
+                    normal += m.data.normal * (n * sign);
+                    if let Some(p) = m.points.first() {
+                        friction -= p.data.warmstart_tangent_world * sign;
+                    }
+                }
             }
         }
-        let normal = normal * (sign / h);
-        let friction = friction * (sign * substeps / h);
+        let normal = normal * (1.0 / h);
+        let friction = friction * (substeps / h);
         (friction.dot(self.axis), normal.dot(self.up))
     }
 }
@@ -462,7 +600,12 @@ impl Plant for EnginePlant {
     fn step(&mut self) {
         let m = self.measure();
         let x = m.state();
-        let act = self.model.actuator_force_n(x, self.command_n);
+        let command_n = self.actuator.within_velocity_limit(
+            m.velocity_m_s(),
+            self.command_n,
+            self.cfg.spec.velocity_m_s,
+        );
+        let act = self.model.actuator_force_n(x, command_n);
         let force = act
             - self.model.spring_force_n(m.position_m())
             - self.model.damping_force_n(m.velocity_m_s());
@@ -488,7 +631,14 @@ impl Plant for EnginePlant {
         let mut grad = [0.0; MAX_STATE];
         self.model.observer_gradient(x, &mut grad[..n]);
         let y_rho: f64 = grad[..n].iter().zip(&xdot[..n]).map(|(g, v)| g * v).sum();
-        let (friction, normal) = self.contact_forces();
+        let (friction, normal) = if self.cfg.spec.support == Support::Contact {
+            self.contact_forces()
+        } else {
+            // The joint's friction: what the motion shows beyond the applied and gravity forces.
+            let m_kg = self.model.mass_kg();
+            let g = m_kg * self.cfg.spec.gravity_along_axis_m_s2(GRAVITY_M_S2);
+            (m_kg * a - force - g, f64::NAN)
+        };
         self.truth = Truth {
             actuator_force_n: act,
             friction_force_n: friction,
@@ -498,6 +648,15 @@ impl Plant for EnginePlant {
     }
     fn fault(&self) -> Option<String> {
         let x = (self.world.bodies[self.slider].translation() - self.origin).dot(self.axis);
+        if let Some((lo, hi)) = self.rail_span {
+            let half = self.cfg.spec.carriage_extent_m()[0] / 2.0;
+            if x + half < lo || x - half > hi {
+                return Some(format!(
+                    "the carriage is at x = {x:.4} m, off the rail (it spans [{lo:.3}, {hi:.3}] m \
+                     along the axis; the joint has no <limit>)"
+                ));
+            }
+        }
         let (lo, hi) = (self.cfg.spec.lower_m, self.cfg.spec.upper_m);
         let tol = LIMIT_TOLERANCE_M;
         (x < lo - tol || x > hi + tol).then(|| {

@@ -36,6 +36,9 @@ pub struct ModelPlantConfig<M> {
     pub initial_state: [f64; MAX_STATE],
     /// The joint limits `[lower, upper]` in m (a hard, inelastic stop, as the engine's joint).
     pub limits_m: [f64; 2],
+    /// The velocity limit in m/s: no actuator force in the direction that exceeds it (decided
+    /// at each step's start; infinite for none).
+    pub velocity_limit_m_s: f64,
 }
 
 impl ModelPlantConfig<DuffingModel> {
@@ -62,6 +65,7 @@ impl<M: SliderDynamics> ModelPlantConfig<M> {
             effort_limit_n: f64::INFINITY,
             initial_state: [0.0; MAX_STATE],
             limits_m: [f64::NEG_INFINITY, f64::INFINITY],
+            velocity_limit_m_s: f64::INFINITY,
         }
     }
 }
@@ -330,7 +334,11 @@ impl<M: SliderDynamics> Plant for ModelPlant<M> {
     #[inline]
     fn step(&mut self) {
         let mut held = Held {
-            command_n: self.command_n,
+            command_n: self.actuator.within_velocity_limit(
+                self.s[1],
+                self.command_n,
+                self.cfg.velocity_limit_m_s,
+            ),
             u: self.u,
         };
         self.advance(&mut held);

@@ -62,6 +62,55 @@ pub struct BoxSpec {
     pub origin: PoseSpec,
 }
 
+/// A collision primitive.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum Geometry {
+    /// Edge lengths in m.
+    Box([f64; 3]),
+    /// Radius and length in m, the axis along the shape's z (URDF's convention).
+    Cylinder {
+        /// Radius in m.
+        radius_m: f64,
+        /// Length in m.
+        length_m: f64,
+    },
+    /// Radius in m.
+    Sphere(f64),
+}
+
+impl Geometry {
+    /// The edge lengths of the axis-aligned box around the shape (in its own frame).
+    pub fn extent_m(&self) -> [f64; 3] {
+        match *self {
+            Geometry::Box(s) => s,
+            Geometry::Cylinder { radius_m, length_m } => [2.0 * radius_m, 2.0 * radius_m, length_m],
+            Geometry::Sphere(r) => [2.0 * r; 3],
+        }
+    }
+}
+
+/// A collision element of the carriage or the base, in the carriage's or the base's frame.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ShapeSpec {
+    /// The link it belongs to.
+    pub link: String,
+    /// The primitive.
+    pub geometry: Geometry,
+    /// Its pose in the carriage frame (carriage shapes) or the base frame (base shapes).
+    pub origin: PoseSpec,
+}
+
+/// What carries the carriage's weight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Support {
+    /// It rests on the rail: the contact carries the weight and gives the friction.
+    Contact,
+    /// The joint carries it (a vertical or inclined axis, a finger, a stage without a rail
+    /// collision): gravity along the axis acts on it, friction is the joint's.
+    Joint,
+}
+
 /// The testbed quantities that URDF has no element for.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct SliderExtension {
@@ -84,31 +133,46 @@ pub struct SliderSpec {
     pub robot_name: String,
     /// The prismatic joint's name.
     pub joint_name: String,
-    /// The base (parent) link: fixed, its box is the rail/ground surface.
+    /// The base (parent) link of the slide joint; with every link fixed to it (a `world` link,
+    /// fixed chains up to the root) it is the base, whose collisions are the rail.
     pub base_link: String,
-    /// The base's collision box.
-    pub base_box: BoxSpec,
+    /// The base's links.
+    pub base_links: Vec<String>,
+    /// The base's collision shapes, in the base frame (the root link's).
+    pub base_shapes: Vec<ShapeSpec>,
     /// The slider (child) link.
     pub slider_link: String,
-    /// The slider's collision box.
-    pub slider_box: BoxSpec,
-    /// Slider mass in kg.
+    /// The carriage's links: the slider link and every link fixed (or locked) to it, lumped.
+    pub carriage_links: Vec<String>,
+    /// The carriage's collision shapes, in the slider link's frame.
+    pub carriage_shapes: Vec<ShapeSpec>,
+    /// Carriage mass in kg (every lumped link).
     pub mass_kg: f64,
-    /// Slider centre of mass in its link frame, m.
+    /// Carriage centre of mass in the slider link's frame, m.
     pub com_m: [f64; 3],
-    /// Slider inertia `[ixx, ixy, ixz, iyy, iyz, izz]` in kg·m².
+    /// Carriage inertia about its centre of mass, `[ixx, ixy, ixz, iyy, iyz, izz]` in kg·m², in
+    /// the slider link's axes.
     pub inertia: [f64; 6],
-    /// The joint origin: the child frame in the parent frame at joint position 0.
+    /// The joint origin: the slider link's frame in the base frame at joint position 0.
     pub joint_origin: PoseSpec,
+    /// What carries the weight.
+    pub support: Support,
+    /// Coulomb friction of `<dynamics friction>` in N, if given.
+    pub joint_friction_n: Option<f64>,
+    /// Whether the joint has a `<limit>` (without one the travel is unlimited).
+    pub has_limit: bool,
+    /// What was skipped or assumed, one line each (element and line).
+    pub warnings: Vec<String>,
     /// The slide axis, unit length, in the joint frame.
     pub axis: [f64; 3],
-    /// Lower joint limit in m.
+    /// Lower joint limit in m (−∞ without a `<limit>`).
     pub lower_m: f64,
-    /// Upper joint limit in m.
+    /// Upper joint limit in m (+∞ without a `<limit>`).
     pub upper_m: f64,
     /// Actuator force limit in N.
     pub effort_n: f64,
-    /// Velocity limit in m/s (recorded, not enforced by the engine).
+    /// Velocity limit in m/s (∞ for none): the actuator cannot push further in the direction
+    /// that exceeds it.
     pub velocity_m_s: f64,
     /// Viscous damping c of `<dynamics damping>` in N·s/m.
     pub damping_ns_m: f64,
@@ -120,6 +184,19 @@ impl SliderSpec {
     /// The slide axis in the base (world) frame.
     pub fn axis_in_base(&self) -> [f64; 3] {
         self.joint_origin.rotate(self.axis)
+    }
+
+    /// Gravity's component along the slide axis, in m/s² (0 for a horizontal axis).
+    pub fn gravity_along_axis_m_s2(&self, g: f64) -> f64 {
+        -g * self.axis_in_base()[2]
+    }
+
+    /// The edge lengths of the box around the carriage's shapes (for drawing), in m.
+    pub fn carriage_extent_m(&self) -> [f64; 3] {
+        self.carriage_shapes
+            .iter()
+            .map(|s| s.geometry.extent_m())
+            .fold([0.0f64; 3], |a, e| [0, 1, 2].map(|k| a[k].max(e[k])))
     }
 }
 
@@ -205,14 +282,12 @@ pub enum UrdfError {
     },
 }
 
-const ROBOT_CHILDREN: &[&str] = &[
-    "link",
-    "joint",
-    "material",
-    "transmission",
-    "gazebo",
-    "ngpc_testbed",
-];
+/// The elements `<robot>` may hold that are read: URDF's own and the testbed's extension.
+/// Anything else (`<gazebo>`, `<transmission>`, `<ros2_control>`, xacro leftovers, toolbox
+/// extensions) is skipped with a warning, unless it is a near miss of one of these.
+const ROBOT_CHILDREN: &[&str] = &["link", "joint", "material", "ngpc_testbed"];
+/// Elements of the ecosystem whose names are close to URDF's own.
+const ECOSYSTEM: &[&str] = &["contact", "plugin", "sensor", "limits"];
 const LINK_CHILDREN: &[&str] = &["inertial", "visual", "collision"];
 const JOINT_CHILDREN: &[&str] = &[
     "origin",
@@ -244,8 +319,31 @@ pub const MAX_URDF_BYTES: u64 = 8 << 20;
 /// The deepest element nesting a URDF may have (real files nest a handful deep).
 pub const MAX_XML_DEPTH: usize = 64;
 
+/// How to read the slide out of a URDF.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SliderOptions<'a> {
+    /// The slide joint, where the file has several prismatic joints.
+    pub joint: Option<&'a str>,
+    /// Moving joints under the carriage to weld at their zero position (lumped).
+    pub lock: &'a [String],
+    /// What carries the weight (default: the contact for a horizontal axis with rail and
+    /// carriage collisions, the joint otherwise).
+    pub support: Option<Support>,
+}
+
 /// Reads and validates `path`, taking the only prismatic joint, or the one named `joint`.
 pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
+    load_slider_with(
+        path,
+        &SliderOptions {
+            joint,
+            ..Default::default()
+        },
+    )
+}
+
+/// Reads and validates `path` with `opts`.
+pub fn load_slider_with(path: &Path, opts: &SliderOptions<'_>) -> Result<SliderSpec, UrdfError> {
     let io = |reason: String| UrdfError::Io {
         file: path.to_owned(),
         reason,
@@ -259,7 +357,7 @@ pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfE
         )));
     }
     let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
-    parse_slider(&text, path, joint)
+    parse_slider_with(&text, path, opts)
 }
 
 /// The deepest element nesting of XML text, by a lexical scan that needs no stack (comments,
@@ -312,6 +410,22 @@ fn xml_depth(text: &str) -> usize {
 
 /// Validates URDF text; `file` is used in messages.
 pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
+    parse_slider_with(
+        text,
+        file,
+        &SliderOptions {
+            joint,
+            ..Default::default()
+        },
+    )
+}
+
+/// Validates URDF text with `opts`; `file` is used in messages.
+pub fn parse_slider_with(
+    text: &str,
+    file: &Path,
+    opts: &SliderOptions<'_>,
+) -> Result<SliderSpec, UrdfError> {
     let file_buf = file.to_owned();
     if text.len() as u64 > MAX_URDF_BYTES {
         return Err(UrdfError::Io {
@@ -332,7 +446,19 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
         });
     }
     let extension = check_xml(text, file)?;
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse {
+    // urdf-rs reads the text without what was skipped.
+    let mut cleaned = String::with_capacity(text.len());
+    let mut at = 0;
+    let mut ranges = extension.skipped.clone();
+    ranges.sort_by_key(|r| r.start);
+    for r in ranges {
+        if r.start >= at {
+            cleaned.push_str(&text[at..r.start]);
+            at = r.end;
+        }
+    }
+    cleaned.push_str(&text[at..]);
+    let robot = urdf_rs::read_from_string(&cleaned).map_err(|e| UrdfError::Parse {
         file: file_buf.clone(),
         reason: e.to_string(),
     })?;
@@ -381,27 +507,26 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
         .iter()
         .filter(|j| j.joint_type == urdf_rs::JointType::Prismatic)
         .collect();
+    let names_of = |v: &[&urdf_rs::Joint]| {
+        v.iter()
+            .map(|j| j.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let j =
-        match joint {
+        match opts.joint {
             Some(name) => {
-                let j = robot
-                    .joints
-                    .iter()
-                    .find(|j| j.name == name)
-                    .ok_or_else(|| {
-                        invalid(
-                            format!("<joint name=\"{name}\">"),
-                            format!(
-                                "no such joint (joints: {})",
-                                robot
-                                    .joints
-                                    .iter()
-                                    .map(|j| j.name.as_str())
-                                    .collect::<Vec<_>>()
-                                    .join(", ")
-                            ),
-                        )
-                    })?;
+                let j = robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
+                invalid(
+                    format!("<joint name=\"{name}\">"),
+                    format!(
+                        "no such joint (joints: {}; set [plant] joint to one of the prismatic \
+                         ones: {})",
+                        robot.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", "),
+                        names_of(&prismatic)
+                    ),
+                )
+            })?;
                 if j.joint_type != urdf_rs::JointType::Prismatic {
                     return Err(invalid(
                         format!("<joint name=\"{name}\">"),
@@ -415,21 +540,21 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
             }
             None => match prismatic.as_slice() {
                 [j] => *j,
-                [] => return Err(invalid(
-                    "<robot>".into(),
-                    "no prismatic joint: the slider needs exactly one <joint type=\"prismatic\">"
-                        .into(),
-                )),
+                [] => {
+                    return Err(invalid(
+                        "<robot>".into(),
+                        "no prismatic joint: the slider needs a <joint type=\"prismatic\">".into(),
+                    ));
+                }
                 many => {
                     return Err(invalid(
                         "<robot>".into(),
                         format!(
-                            "{} prismatic joints ({}): name the one to use",
+                            "{} prismatic joints ({}): name the slide with [plant] joint = \"{}\" \
+                         in the scenario",
                             many.len(),
-                            many.iter()
-                                .map(|j| j.name.as_str())
-                                .collect::<Vec<_>>()
-                                .join(", ")
+                            names_of(many),
+                            many[0].name
                         ),
                     ));
                 }
@@ -442,25 +567,152 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
             format!("joint = \"{name}\" but the slider joint is `{}`", j.name),
         ));
     }
-    if robot.joints.iter().any(|o| o.child.link == j.parent.link) {
+    for l in opts.lock {
+        if !robot.joints.iter().any(|o| o.name == *l) {
+            return Err(invalid(
+                format!("[plant] lock = \"{l}\""),
+                format!(
+                    "no such joint (joints: {})",
+                    robot
+                        .joints
+                        .iter()
+                        .map(|j| j.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+    }
+    let mut warnings = extension.warnings.clone();
+
+    // The base: the root and every link fixed to it. The slide's parent must be one of them.
+    let parent_of: std::collections::HashMap<&str, &urdf_rs::Joint> = robot
+        .joints
+        .iter()
+        .map(|j| (j.child.link.as_str(), j))
+        .collect();
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_of.contains_key(n))
+        .collect();
+    let root = match roots.as_slice() {
+        [r] => *r,
+        _ => {
+            return Err(invalid(
+                "<robot>".into(),
+                format!(
+                    "the links must form one tree; its roots are {}",
+                    roots.join(", ")
+                ),
+            ));
+        }
+    };
+    let children_of = |link: &str| -> Vec<&urdf_rs::Joint> {
+        robot
+            .joints
+            .iter()
+            .filter(|j| j.parent.link == link)
+            .collect()
+    };
+    let mut base: Vec<(String, Option<Frame>)> = vec![(root.to_owned(), None)];
+    let mut k = 0;
+    while k < base.len() {
+        let (link, frame) = base[k].clone();
+        for c in children_of(&link) {
+            if c.joint_type == urdf_rs::JointType::Fixed && c.name != j.name {
+                base.push((
+                    c.child.link.clone(),
+                    Frame::compose(frame, &pose(&c.origin)),
+                ));
+            }
+        }
+        k += 1;
+    }
+    let Some(parent_frame) = base.iter().find(|(l, _)| *l == j.parent.link).map(|b| b.1) else {
+        let mut moving = Vec::new();
+        let mut at = j.parent.link.as_str();
+        while let Some(pj) = parent_of.get(at) {
+            if pj.joint_type != urdf_rs::JointType::Fixed {
+                moving.push(format!("`{}` ({:?})", pj.name, pj.joint_type));
+            }
+            at = pj.parent.link.as_str();
+        }
         return Err(invalid(
             jel,
             format!(
-                "parent link `{}` must be the fixed base (the child of no joint)",
-                j.parent.link
+                "parent link `{}` moves (joint {} above it): the slide needs a fixed base, \
+                 joined to the root `{root}` by fixed joints only",
+                j.parent.link,
+                moving.join(", ")
+            ),
+        ));
+    };
+    let base_names: Vec<String> = base.iter().map(|b| b.0.clone()).collect();
+
+    // The carriage: the slide's child and every link fixed or locked to it, lumped.
+    let mut carriage: Vec<(String, Option<Frame>)> = vec![(j.child.link.clone(), None)];
+    let mut moving: Vec<String> = Vec::new();
+    let mut k = 0;
+    while k < carriage.len() {
+        let (link, frame) = carriage[k].clone();
+        for c in children_of(&link) {
+            let locked = opts.lock.contains(&c.name);
+            if c.joint_type == urdf_rs::JointType::Fixed || locked {
+                if locked {
+                    warnings.push(format!(
+                        "joint `{}` ({:?}) is locked at 0 by [plant] lock: its links are lumped into the carriage",
+                        c.name, c.joint_type
+                    ));
+                }
+                carriage.push((
+                    c.child.link.clone(),
+                    Frame::compose(frame, &pose(&c.origin)),
+                ));
+            } else {
+                moving.push(format!(
+                    "`{}` ({:?}, child `{}`)",
+                    c.name, c.joint_type, c.child.link
+                ));
+            }
+        }
+        k += 1;
+    }
+    if !moving.is_empty() {
+        return Err(invalid(
+            jel.clone(),
+            format!(
+                "the carriage carries moving joints {}: the testbed simulates one slide; weld \
+                 them at their zero position with [plant] lock = [{}]",
+                moving.join(", "),
+                moving
+                    .iter()
+                    .map(|m| format!("\"{}\"", m.split('`').nth(1).unwrap_or("")))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         ));
     }
-    let base = robot
-        .links
-        .iter()
-        .find(|l| l.name == j.parent.link)
-        .expect("checked above");
-    let slider = robot
-        .links
-        .iter()
-        .find(|l| l.name == j.child.link)
-        .expect("checked above");
+    let carriage_names: Vec<String> = carriage.iter().map(|c| c.0.clone()).collect();
+    // Everything else is a branch the slide does not carry.
+    for o in &robot.joints {
+        let known = base_names.contains(&o.child.link) || carriage_names.contains(&o.child.link);
+        if !known {
+            warnings.push(format!(
+                "joint `{}` ({:?}, child `{}`) is not part of the slide or its base: ignored",
+                o.name, o.joint_type, o.child.link
+            ));
+        }
+    }
+    let link_of = |name: &str| {
+        robot
+            .links
+            .iter()
+            .find(|l| l.name == name)
+            .expect("checked above")
+    };
+    let slider = link_of(&j.child.link);
 
     // Axis: non-zero and finite, normalised.
     let a = j.axis.xyz.0;
@@ -472,121 +724,376 @@ pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<Slid
         ));
     }
     let axis = a.map(|v| v / norm);
-    let joint_origin = pose(&j.origin);
-    finite_pose(&joint_origin).map_err(|p| invalid(format!("{jel}/<origin>"), p))?;
-    // The contact must carry the weight: the slide axis must be horizontal (base z is up).
+    finite_pose(&pose(&j.origin)).map_err(|p| invalid(format!("{jel}/<origin>"), p))?;
+    let joint_origin =
+        Frame::compose(parent_frame, &pose(&j.origin)).pose_or(&pose(&j.origin), parent_frame);
     let axis_base = joint_origin.rotate(axis);
-    if axis_base[2].abs() > 1e-9 {
-        return Err(invalid(
-            format!("{jel}/<axis>"),
-            format!(
-                "the slide axis in the base frame is {axis_base:?}; it must be horizontal (z = 0) so the contact carries the weight"
-            ),
-        ));
-    }
 
-    // Limits: <limit> must be present (urdf-rs would give zeros), lower <= upper, effort > 0.
+    // Limits.
     let lim = &j.limit;
     let has_limit = extension.joints_with_limit.contains(&j.name);
-    if !has_limit {
-        return Err(invalid(
-            jel,
-            "has no <limit lower upper effort velocity>: a prismatic slider needs one".into(),
+    let (lower, upper, effort, velocity) = if !has_limit {
+        warnings.push(format!(
+            "{jel} has no <limit>: unlimited travel, effort capped at {MAX_EFFORT_N:e} N, no \
+             velocity limit"
         ));
-    }
-    if !(lim.lower.is_finite() && lim.upper.is_finite()) {
-        return Err(invalid(
-            format!("{jel}/<limit>"),
-            format!(
-                "lower = {} and upper = {} must be finite (m)",
-                lim.lower, lim.upper
-            ),
-        ));
-    }
-    if lim.lower > lim.upper {
-        return Err(invalid(
-            format!("{jel}/<limit>"),
-            format!("lower = {} m is above upper = {} m", lim.lower, lim.upper),
-        ));
-    }
-    if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
-        return Err(invalid(
-            format!("{jel}/<limit>"),
-            format!(
-                "the range [{}, {}] m must contain the joint origin 0",
-                lim.lower, lim.upper
-            ),
-        ));
-    }
-    if !(lim.effort.is_finite() && lim.effort > 0.0 && lim.effort <= MAX_EFFORT_N) {
-        return Err(invalid(
-            format!("{jel}/<limit>"),
-            format!(
-                "effort = {} N must be finite, > 0 and <= {MAX_EFFORT_N:e} N (beyond that the \
-                 engine cannot integrate the force)",
-                short_num(lim.effort)
-            ),
-        ));
-    }
-    if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
-        return Err(invalid(
-            format!("{jel}/<limit>"),
-            format!("velocity = {} m/s must be finite and >= 0", lim.velocity),
-        ));
-    }
-    let damping = j.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0);
+        (
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            MAX_EFFORT_N,
+            f64::INFINITY,
+        )
+    } else {
+        if !(lim.lower.is_finite() && lim.upper.is_finite()) {
+            return Err(invalid(
+                format!("{jel}/<limit>"),
+                format!(
+                    "lower = {} and upper = {} must be finite (m)",
+                    lim.lower, lim.upper
+                ),
+            ));
+        }
+        if lim.lower > lim.upper {
+            return Err(invalid(
+                format!("{jel}/<limit>"),
+                format!(
+                    "lower = {} m is above upper = {} m: that is Bullet's \"no limit\" \
+                     convention, not URDF's; leave <limit> out (or give a wide range) for \
+                     unlimited travel",
+                    lim.lower, lim.upper
+                ),
+            ));
+        }
+        if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
+            return Err(invalid(
+                format!("{jel}/<limit>"),
+                format!(
+                    "the range [{}, {}] m must contain the joint origin 0",
+                    lim.lower, lim.upper
+                ),
+            ));
+        }
+        if lim.effort == 0.0 {
+            return Err(invalid(
+                format!("{jel}/<limit>"),
+                "effort = 0 N: some toolchains read 0 as \"unlimited\", URDF as an actuator \
+                 that cannot push; give the actuator's force limit in N (> 0)"
+                    .into(),
+            ));
+        }
+        if !(lim.effort.is_finite() && lim.effort > 0.0 && lim.effort <= MAX_EFFORT_N) {
+            return Err(invalid(
+                format!("{jel}/<limit>"),
+                format!(
+                    "effort = {} N must be finite, > 0 and <= {MAX_EFFORT_N:e} N (beyond that \
+                     the engine cannot integrate the force)",
+                    short_num(lim.effort)
+                ),
+            ));
+        }
+        if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
+            return Err(invalid(
+                format!("{jel}/<limit>"),
+                format!("velocity = {} m/s must be finite and >= 0", lim.velocity),
+            ));
+        }
+        let v = if lim.velocity == 0.0 {
+            warnings.push(format!(
+                "{jel}/<limit> velocity = 0: read as no velocity limit"
+            ));
+            f64::INFINITY
+        } else {
+            lim.velocity
+        };
+        (lim.lower, lim.upper, lim.effort, v)
+    };
+    let dynamics = j.dynamics.as_ref();
+    let damping = dynamics.map(|d| d.damping).unwrap_or(0.0);
     if !(damping.is_finite() && damping >= 0.0) {
         return Err(invalid(
             format!("{jel}/<dynamics>"),
             format!("damping = {damping} N*s/m must be finite and >= 0"),
         ));
     }
+    let friction = dynamics.map(|d| d.friction).filter(|f| *f != 0.0);
+    if let Some(f) = friction
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(invalid(
+            format!("{jel}/<dynamics>"),
+            format!("friction = {f} N must be finite and >= 0"),
+        ));
+    }
 
-    // The slider's inertia.
-    let lel = format!("<link name=\"{}\">", slider.name);
-    let mass = slider.inertial.mass.value;
+    // The carriage's inertia, every lumped link about the common centre of mass.
+    let mut parts = Vec::new();
+    for (name, frame) in &carriage {
+        let l = link_of(name);
+        let lel = format!("<link name=\"{}\">", l.name);
+        let m = l.inertial.mass.value;
+        if !(m.is_finite() && m >= 0.0) {
+            return Err(invalid(
+                format!("{lel}/<inertial>/<mass>"),
+                format!("value = {m} kg must be finite and >= 0"),
+            ));
+        }
+        let i = &l.inertial.inertia;
+        let inertia = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+        if inertia.iter().any(|v| !v.is_finite()) || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
+            return Err(invalid(
+                format!("{lel}/<inertial>/<inertia>"),
+                format!("{inertia:?} must be finite with ixx, iyy, izz >= 0"),
+            ));
+        }
+        let origin = pose(&l.inertial.origin);
+        finite_pose(&origin).map_err(|p| invalid(format!("{lel}/<inertial>/<origin>"), p))?;
+        parts.push((
+            m,
+            Frame::compose(*frame, &origin),
+            origin,
+            inertia,
+            frame.is_none(),
+        ));
+    }
+    let mass: f64 = parts.iter().map(|p| p.0).sum();
+    let slel = format!("<link name=\"{}\">", slider.name);
     if !(mass.is_finite() && mass > 0.0) {
         return Err(invalid(
-            format!("{lel}/<inertial>/<mass>"),
+            format!("{slel}/<inertial>/<mass>"),
             format!(
                 "value = {mass} kg must be finite and > 0 (a link without <inertial> has mass 0)"
             ),
         ));
     }
-    let i = &slider.inertial.inertia;
-    let inertia = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
-    if inertia.iter().any(|v| !v.is_finite()) || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
-        return Err(invalid(
-            format!("{lel}/<inertial>/<inertia>"),
-            format!("{inertia:?} must be finite with ixx, iyy, izz >= 0"),
-        ));
-    }
-    let com = pose(&slider.inertial.origin);
-    finite_pose(&com).map_err(|p| invalid(format!("{lel}/<inertial>/<origin>"), p))?;
+    let (com, inertia) = lump(&parts, mass);
 
-    let slider_box = one_box(slider, &file_buf)?;
-    let base_box = one_box(base, &file_buf)?;
+    let base_shapes = base
+        .iter()
+        .map(|(name, frame)| shapes_of(link_of(name), *frame, &file_buf))
+        .collect::<Result<Vec<_>, _>>()?
+        .concat();
+    let carriage_shapes = carriage
+        .iter()
+        .map(|(name, frame)| shapes_of(link_of(name), *frame, &file_buf))
+        .collect::<Result<Vec<_>, _>>()?
+        .concat();
+    let horizontal = axis_base[2].abs() <= 1e-9;
+    let support = match opts.support {
+        Some(s) => s,
+        None if horizontal && !base_shapes.is_empty() && !carriage_shapes.is_empty() => {
+            Support::Contact
+        }
+        None => Support::Joint,
+    };
+    if support == Support::Contact {
+        if !horizontal {
+            return Err(invalid(
+                format!("{jel}/<axis>"),
+                format!(
+                    "the slide axis in the base frame is {axis_base:?}: a carriage resting on a \
+                     rail needs a horizontal axis (z = 0); set [plant] support = \"joint\" for a \
+                     joint that carries the weight"
+                ),
+            ));
+        }
+        for (what, shapes, link) in [
+            ("the carriage", &carriage_shapes, &slider.name),
+            ("the rail", &base_shapes, &j.parent.link),
+        ] {
+            if shapes.is_empty() {
+                return Err(invalid(
+                    format!("<link name=\"{link}\">/<collision>"),
+                    format!(
+                        "missing: {what} needs a <collision> (box, cylinder or sphere) for the \
+                         contact; set [plant] support = \"joint\" if the joint carries the weight"
+                    ),
+                ));
+            }
+        }
+    }
 
     Ok(SliderSpec {
         source: file_buf,
         robot_name: robot.name.clone(),
         joint_name: j.name.clone(),
-        base_link: base.name.clone(),
-        base_box,
+        base_link: j.parent.link.clone(),
+        base_links: base_names,
+        base_shapes,
         slider_link: slider.name.clone(),
-        slider_box,
+        carriage_links: carriage_names,
+        carriage_shapes,
         mass_kg: mass,
-        com_m: com.xyz,
+        com_m: com,
         inertia,
         joint_origin,
+        support,
+        joint_friction_n: friction,
+        has_limit,
+        warnings,
         axis,
-        lower_m: lim.lower,
-        upper_m: lim.upper,
-        effort_n: lim.effort,
-        velocity_m_s: lim.velocity,
+        lower_m: lower,
+        upper_m: upper,
+        effort_n: effort,
+        velocity_m_s: velocity,
         damping_ns_m: damping,
         extension: extension.values,
     })
+}
+
+/// A rigid transform: rotation and translation.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    r: nalgebra::Matrix3<f64>,
+    t: nalgebra::Vector3<f64>,
+}
+
+impl Frame {
+    fn of(p: &PoseSpec) -> Self {
+        let m = p.rotation();
+        Self {
+            r: nalgebra::Matrix3::new(
+                m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2],
+            ),
+            t: nalgebra::Vector3::from(p.xyz),
+        }
+    }
+
+    /// `parent ∘ p` (`None` is the identity, kept exact).
+    fn compose(parent: Option<Frame>, p: &PoseSpec) -> Option<Frame> {
+        let child = Frame::of(p);
+        Some(match parent {
+            None => child,
+            Some(f) => Frame {
+                r: f.r * child.r,
+                t: f.r * child.t + f.t,
+            },
+        })
+    }
+
+    /// As a pose (rpy by the URDF convention).
+    fn pose(&self) -> PoseSpec {
+        let r = &self.r;
+        let pitch = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
+        let (roll, yaw) = if r[(2, 0)].abs() < 1.0 - 1e-12 {
+            (r[(2, 1)].atan2(r[(2, 2)]), r[(1, 0)].atan2(r[(0, 0)]))
+        } else {
+            (0.0, (-r[(0, 1)]).atan2(r[(1, 1)]))
+        };
+        PoseSpec {
+            xyz: [self.t[0], self.t[1], self.t[2]],
+            rpy: [roll, pitch, yaw],
+        }
+    }
+}
+
+trait PoseOr {
+    fn pose_or(self, raw: &PoseSpec, parent: Option<Frame>) -> PoseSpec;
+}
+
+impl PoseOr for Option<Frame> {
+    /// The composed pose, or the raw one where nothing was composed (kept bit for bit).
+    fn pose_or(self, raw: &PoseSpec, parent: Option<Frame>) -> PoseSpec {
+        match (parent, self) {
+            (None, _) | (_, None) => *raw,
+            (Some(_), Some(f)) => f.pose(),
+        }
+    }
+}
+
+/// The lumped centre of mass and inertia about it, in the slider link's frame, of
+/// `(mass, inertial frame in the slider frame, raw inertial origin, inertia, is the slider link)`.
+fn lump(
+    parts: &[(f64, Option<Frame>, PoseSpec, [f64; 6], bool)],
+    mass: f64,
+) -> ([f64; 3], [f64; 6]) {
+    // One link with an unrotated inertial: its own values, bit for bit.
+    if let [(_, _, origin, inertia, true)] = parts
+        && origin.rpy == [0.0; 3]
+    {
+        return (origin.xyz, *inertia);
+    }
+    let frames: Vec<Frame> = parts
+        .iter()
+        .map(|p| p.1.unwrap_or(Frame::of(&PoseSpec::default())))
+        .collect();
+    let mut com = nalgebra::Vector3::zeros();
+    for (p, f) in parts.iter().zip(&frames) {
+        com += f.t * p.0;
+    }
+    com /= mass;
+    let mut total = nalgebra::Matrix3::zeros();
+    for (p, f) in parts.iter().zip(&frames) {
+        let [xx, xy, xz, yy, yz, zz] = p.3;
+        let i = nalgebra::Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+        let d = f.t - com;
+        total += f.r * i * f.r.transpose()
+            + (nalgebra::Matrix3::identity() * d.dot(&d) - d * d.transpose()) * p.0;
+    }
+    (
+        [com[0], com[1], com[2]],
+        [
+            total[(0, 0)],
+            total[(0, 1)],
+            total[(0, 2)],
+            total[(1, 1)],
+            total[(1, 2)],
+            total[(2, 2)],
+        ],
+    )
+}
+
+/// A link's collision elements as primitives placed in the frame `frame` is the link's pose in.
+fn shapes_of(
+    link: &urdf_rs::Link,
+    frame: Option<Frame>,
+    file: &Path,
+) -> Result<Vec<ShapeSpec>, UrdfError> {
+    let el = format!("<link name=\"{}\">/<collision>", link.name);
+    let invalid = |problem: String| UrdfError::Invalid {
+        file: file.to_owned(),
+        element: el.clone(),
+        problem,
+    };
+    let positive = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
+    let mut out = Vec::new();
+    for c in &link.collision {
+        let geometry = match &c.geometry {
+            urdf_rs::Geometry::Box { size } if positive(&size.0) => Geometry::Box(size.0),
+            urdf_rs::Geometry::Cylinder { radius, length } if positive(&[*radius, *length]) => {
+                Geometry::Cylinder {
+                    radius_m: *radius,
+                    length_m: *length,
+                }
+            }
+            urdf_rs::Geometry::Sphere { radius } if positive(&[*radius]) => {
+                Geometry::Sphere(*radius)
+            }
+            urdf_rs::Geometry::Mesh { filename, .. } => {
+                return Err(invalid(format!(
+                    "a <mesh filename=\"{filename}\"> cannot be a contact surface here: give the \
+                     link a <box>, <cylinder> or <sphere> collision that bounds it"
+                )));
+            }
+            urdf_rs::Geometry::Capsule { .. } => {
+                return Err(invalid(
+                    "<capsule> is not supported: use a <cylinder> or <sphere>".into(),
+                ));
+            }
+            other => {
+                return Err(invalid(format!(
+                    "{other:?}: every size must be finite and > 0 m"
+                )));
+            }
+        };
+        let origin = pose(&c.origin);
+        finite_pose(&origin).map_err(invalid)?;
+        out.push(ShapeSpec {
+            link: link.name.clone(),
+            geometry,
+            origin: Frame::compose(frame, &origin).pose_or(&origin, frame),
+        });
+    }
+    Ok(out)
 }
 
 fn pose(p: &urdf_rs::Pose) -> PoseSpec {
@@ -607,55 +1114,33 @@ fn finite_pose(p: &PoseSpec) -> Result<(), String> {
     }
 }
 
-fn one_box(link: &urdf_rs::Link, file: &Path) -> Result<BoxSpec, UrdfError> {
-    let el = format!("<link name=\"{}\">/<collision>", link.name);
-    let invalid = |problem: String| UrdfError::Invalid {
-        file: file.to_owned(),
-        element: el.clone(),
-        problem,
-    };
-    match link.collision.as_slice() {
-        [] => Err(invalid(
-            "missing: the slider and its base each need one <collision> with a <box>".into(),
-        )),
-        [c] => match &c.geometry {
-            urdf_rs::Geometry::Box { size } => {
-                let size = size.0;
-                if size.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-                    return Err(invalid(format!(
-                        "<box size> = {size:?}: every edge must be finite and > 0 m"
-                    )));
-                }
-                let origin = pose(&c.origin);
-                finite_pose(&origin).map_err(invalid)?;
-                Ok(BoxSpec {
-                    size_m: size,
-                    origin,
-                })
-            }
-            other => Err(invalid(format!(
-                "geometry {} is not supported: the contact model needs a <box>",
-                match other {
-                    urdf_rs::Geometry::Cylinder { .. } => "<cylinder>",
-                    urdf_rs::Geometry::Capsule { .. } => "<capsule>",
-                    urdf_rs::Geometry::Sphere { .. } => "<sphere>",
-                    urdf_rs::Geometry::Mesh { .. } => "<mesh>",
-                    urdf_rs::Geometry::Box { .. } => "<box>",
-                }
-            ))),
-        },
-        many => Err(invalid(format!(
-            "{} collisions; exactly one <box> is supported",
-            many.len()
-        ))),
-    }
-}
-
 struct XmlFacts {
     values: SliderExtension,
     joints_with_limit: HashSet<String>,
     /// `(joint named by an extension element, element, line)`.
     ext_joints: Vec<(String, String, u32)>,
+    /// One line per element skipped (not URDF's, not ours).
+    warnings: Vec<String>,
+    /// The byte ranges of the skipped elements (cut out before urdf-rs reads the text).
+    skipped: Vec<std::ops::Range<usize>>,
+}
+
+/// Levenshtein distance, for telling a misspelt URDF element from an extension.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur.push(
+                (prev[j] + usize::from(ca != *cb))
+                    .min(prev[j + 1] + 1)
+                    .min(cur[j] + 1),
+            );
+        }
+        prev = cur;
+    }
+    prev[b.len()]
 }
 
 /// The second pass: element names, `<limit>` presence, and the extension element.
@@ -843,14 +1328,33 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
         values: SliderExtension::default(),
         joints_with_limit: HashSet::new(),
         ext_joints: Vec::new(),
+        warnings: Vec::new(),
+        skipped: Vec::new(),
+    };
+    let skip = |n: roxmltree::Node, facts: &mut XmlFacts| {
+        let tag = match n.tag_name().namespace().and_then(|ns| n.lookup_prefix(ns)) {
+            Some(prefix) => format!("{prefix}:{}", n.tag_name().name()),
+            None => n.tag_name().name().to_owned(),
+        };
+        facts.warnings.push(format!(
+            "skipped <{tag}> at line {}: not part of URDF (simulator, control or xacro markup)",
+            line(n)
+        ));
+        facts.skipped.push(n.range());
     };
     let mut seen_ext = false;
     for n in root.children().filter(|n| n.is_element()) {
         let name = n.tag_name().name();
+        if n.tag_name().namespace().is_some() {
+            skip(n, &mut facts);
+            continue;
+        }
         match name {
             "link" => {
                 for c in n.children().filter(|c| c.is_element()) {
-                    if !LINK_CHILDREN.contains(&c.tag_name().name()) {
+                    if c.tag_name().namespace().is_some() {
+                        skip(c, &mut facts);
+                    } else if !LINK_CHILDREN.contains(&c.tag_name().name()) {
                         return Err(unknown(c, "link", LINK_CHILDREN));
                     }
                 }
@@ -858,7 +1362,9 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
             }
             "joint" => {
                 for c in n.children().filter(|c| c.is_element()) {
-                    if !JOINT_CHILDREN.contains(&c.tag_name().name()) {
+                    if c.tag_name().namespace().is_some() {
+                        skip(c, &mut facts);
+                    } else if !JOINT_CHILDREN.contains(&c.tag_name().name()) {
                         return Err(unknown(c, "joint", JOINT_CHILDREN));
                     }
                 }
@@ -880,8 +1386,14 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
                 seen_ext = true;
                 read_extension(n, file, &line, &unknown, &mut facts)?;
             }
-            _ if ROBOT_CHILDREN.contains(&name) => {}
-            _ => return Err(unknown(n, "robot", ROBOT_CHILDREN)),
+            "material" => {}
+            // A near miss of one of URDF's elements (or ours) is a typo, not an extension.
+            _ if ROBOT_CHILDREN.iter().any(|k| edit_distance(name, k) <= 2)
+                && !ECOSYSTEM.contains(&name) =>
+            {
+                return Err(unknown(n, "robot", ROBOT_CHILDREN));
+            }
+            _ => skip(n, &mut facts),
         }
     }
     Ok(facts)
