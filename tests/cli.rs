@@ -264,6 +264,31 @@ fn the_lagged_slider_and_the_damper_run_on_both_plants() {
 }
 
 #[test]
+fn a_vertical_stage_ngpc_keeps_gravity_s_offset_pid_predictive_removes_it() {
+    let rows = compare("vertical-stage");
+    for plant in ["engine", "model"] {
+        let e = |c: &str| row(&rows, plant, c)["steady_state_error"].as_f64().unwrap();
+        // About g/k0 = 9.81/1037 m, less what the spring takes.
+        assert!(e("ngpc") > 5e-3, "{plant}: ngpc {}", e("ngpc"));
+        assert!(
+            e("pid-predictive") < 1e-6,
+            "{plant}: pid-predictive {}",
+            e("pid-predictive")
+        );
+        // The estimate is gravity plus the friction that holds: the true lumped disturbance.
+        let r = row(&rows, plant, "pid-predictive");
+        let (b, t) = (
+            r["final_disturbance_estimate_n"].as_f64().unwrap(),
+            r["final_true_disturbance_n"].as_f64().unwrap(),
+        );
+        assert!(
+            (b - t).abs() < 0.01 && (t + 0.2 * 9.81).abs() < 0.06,
+            "{plant}: {b} vs {t}"
+        );
+    }
+}
+
+#[test]
 fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("model-error");
     for plant in ["engine", "model"] {

@@ -260,6 +260,15 @@ fn pose_of(p: &PoseSpec) -> Pose {
     Pose::from_parts(to_vec(p.xyz), rotation_of(p))
 }
 
+impl std::fmt::Debug for EnginePlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnginePlant")
+            .field("joint", &self.cfg.spec.joint_name)
+            .field("steps", &self.steps)
+            .finish_non_exhaustive()
+    }
+}
+
 impl EnginePlant {
     /// Builds the scene (see [`EnginePlant::try_new`]).
     ///

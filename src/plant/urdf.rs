@@ -1000,12 +1000,12 @@ impl PoseOr for Option<Frame> {
     }
 }
 
-/// The lumped centre of mass and inertia about it, in the slider link's frame, of
-/// `(mass, inertial frame in the slider frame, raw inertial origin, inertia, is the slider link)`.
-fn lump(
-    parts: &[(f64, Option<Frame>, PoseSpec, [f64; 6], bool)],
-    mass: f64,
-) -> ([f64; 3], [f64; 6]) {
+/// One link's inertial: `(mass, inertial frame in the slider frame, raw inertial origin,
+/// inertia, is the slider link)`.
+type InertialPart = (f64, Option<Frame>, PoseSpec, [f64; 6], bool);
+
+/// The lumped centre of mass and inertia about it, in the slider link's frame.
+fn lump(parts: &[InertialPart], mass: f64) -> ([f64; 3], [f64; 6]) {
     // One link with an unrotated inertial: its own values, bit for bit.
     if let [(_, _, origin, inertia, true)] = parts
         && origin.rpy == [0.0; 3]
