@@ -271,10 +271,12 @@ pub enum UrdfError {
         reason: String,
     },
     /// A structural or value check failed.
-    #[error("{file}: {element}: {problem}")]
+    #[error("{file}{}: {element}: {problem}", at_line(.line))]
     Invalid {
         /// File.
         file: PathBuf,
+        /// Line of the element (0 where the element string says it).
+        line: u32,
         /// The element, e.g. `<joint name="slide">/<limit>`.
         element: String,
         /// What is wrong and what is allowed.
@@ -318,6 +320,14 @@ pub const MAX_EFFORT_N: f64 = 1e6;
 pub const MAX_URDF_BYTES: u64 = 8 << 20;
 /// The deepest element nesting a URDF may have (real files nest a handful deep).
 pub const MAX_XML_DEPTH: usize = 64;
+
+fn at_line(line: &u32) -> String {
+    if *line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
+    }
+}
 
 /// How to read the slide out of a URDF.
 #[derive(Clone, Copy, Debug, Default)]
@@ -462,8 +472,16 @@ pub fn parse_slider_with(
         file: file_buf.clone(),
         reason: e.to_string(),
     })?;
+    // The line of the `<joint name=…>` or `<link name=…>` an element string starts with.
     let invalid = |element: String, problem: String| UrdfError::Invalid {
         file: file_buf.clone(),
+        line: extension
+            .lines
+            .iter()
+            .filter(|(k, _)| element.starts_with(k.as_str()))
+            .map(|(_, l)| *l)
+            .next()
+            .unwrap_or(0),
         element,
         problem,
     };
@@ -1051,6 +1069,7 @@ fn shapes_of(
     let el = format!("<link name=\"{}\">/<collision>", link.name);
     let invalid = |problem: String| UrdfError::Invalid {
         file: file.to_owned(),
+        line: 0,
         element: el.clone(),
         problem,
     };
@@ -1123,6 +1142,8 @@ struct XmlFacts {
     warnings: Vec<String>,
     /// The byte ranges of the skipped elements (cut out before urdf-rs reads the text).
     skipped: Vec<std::ops::Range<usize>>,
+    /// The line of each `<link name="…">` and `<joint name="…">`, by that text.
+    lines: Vec<(String, u32)>,
 }
 
 /// Levenshtein distance, for telling a misspelt URDF element from an extension.
@@ -1320,6 +1341,7 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
     if root.tag_name().name() != "robot" {
         return Err(UrdfError::Invalid {
             file: file.to_owned(),
+            line: 0,
             element: format!("<{}>", root.tag_name().name()),
             problem: "the root element must be <robot>".into(),
         });
@@ -1330,6 +1352,7 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
         ext_joints: Vec::new(),
         warnings: Vec::new(),
         skipped: Vec::new(),
+        lines: Vec::new(),
     };
     let skip = |n: roxmltree::Node, facts: &mut XmlFacts| {
         let tag = match n.tag_name().namespace().and_then(|ns| n.lookup_prefix(ns)) {
@@ -1348,6 +1371,13 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
         if n.tag_name().namespace().is_some() {
             skip(n, &mut facts);
             continue;
+        }
+        if matches!(name, "link" | "joint")
+            && let Some(id) = n.attribute("name")
+        {
+            facts
+                .lines
+                .push((format!("<{name} name=\"{id}\">"), line(n)));
         }
         match name {
             "link" => {
@@ -1379,6 +1409,7 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
                 if seen_ext {
                     return Err(UrdfError::Invalid {
                         file: file.to_owned(),
+                        line: 0,
                         element: format!("<ngpc_testbed> (line {})", line(n)),
                         problem: "given twice; merge them into one".into(),
                     });
@@ -1438,12 +1469,14 @@ fn read_extension<'a>(
                 };
                 let v: f64 = s.trim().parse().map_err(|_| UrdfError::Invalid {
                     file: file.to_owned(),
+                    line: 0,
                     element: format!("<ngpc_testbed>/<{tag}> (line {})", line(c)),
                     problem: format!("{attr} = \"{s}\" is not a number"),
                 })?;
                 if !(v.is_finite() && check(v)) {
                     return Err(UrdfError::Invalid {
                         file: file.to_owned(),
+                        line: 0,
                         element: format!("<ngpc_testbed>/<{tag}> (line {})", line(c)),
                         problem: format!("{attr} = {v} must be {what}"),
                     });
