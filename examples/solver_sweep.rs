@@ -28,6 +28,8 @@ fn free(b0: f64, iters: usize, s: SolverSettings) -> EnginePlant {
     cfg.coulomb_n = b0;
     cfg.solver_iterations = iters;
     cfg.solver = s;
+    // The table is of the joint-locked construction, whose stabilisation passes it sweeps.
+    cfg.construction = ngpc_testbed::plant::Construction::JointLocked;
     EnginePlant::new(cfg)
 }
 
@@ -67,6 +69,8 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
     cfg.initial_position_m = 0.01;
     cfg.solver_iterations = iters;
     cfg.solver = s;
+    // The table is of the joint-locked construction, whose stabilisation passes it sweeps.
+    cfg.construction = ngpc_testbed::plant::Construction::JointLocked;
     let mut mc = ModelPlantConfig::new(cfg.duffing_params().unwrap(), 1e-5);
     mc.initial_state[0] = 0.01;
     let (mut e, mut m) = (EnginePlant::new(cfg), ModelPlant::new(mc));
@@ -110,6 +114,7 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
 fn run_one_with_settings(sc: &Scenario, s: SolverSettings) -> anyhow::Result<u64> {
     let mut sc = sc.clone();
     sc.solver = s;
+    sc.construction = ngpc_testbed::plant::Construction::JointLocked;
     let opts = RunOptions {
         keep_trace: false,
         ..RunOptions::new(sc.duration_s)

@@ -42,6 +42,9 @@ struct Report {
     steps: u64,
     repeat: u32,
     engine_steps_per_s: f64,
+    engine_joint_locked_steps_per_s: f64,
+    engine_speedup_over_joint_locked: f64,
+    parallel_speedup: f64,
     engine_recorded_steps_per_s: f64,
     recording_overhead_pct: f64,
     model_steps_per_s: f64,
@@ -86,6 +89,27 @@ fn loop_rate(
         }
     };
     Ok(steps as f64 / t.elapsed().as_secs_f64())
+}
+
+/// Engine steps per second of 8 independent runs on `threads` threads.
+fn parallel_rate(
+    sc: &Scenario,
+    spec: &ControllerSpec,
+    steps: u64,
+    threads: usize,
+) -> anyhow::Result<f64> {
+    let duration = steps as f64 * sc.step_s;
+    let jobs: Vec<(PlantKind, &ControllerSpec)> =
+        (0..8).map(|_| (PlantKind::Engine, spec)).collect();
+    let t = Instant::now();
+    let results = ngpc_testbed::runs::run_many(sc, &jobs, duration, threads);
+    let total: u64 = results
+        .into_iter()
+        .map(|r| r.map(|r| r.trace.steps))
+        .collect::<Result<Vec<_>, _>>()?
+        .iter()
+        .sum();
+    Ok(total as f64 / t.elapsed().as_secs_f64())
 }
 
 /// Nanoseconds per `update` + `commit` of one controller, over a sweep of states.
@@ -206,9 +230,21 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     let spec = sc.controllers[0].clone();
     let dir = tempfile_dir()?;
     let rrd = dir.join("bench.rrd");
+    let mut old_sc = sc.clone();
+    old_sc.construction = ngpc_testbed::plant::Construction::JointLocked;
     let (mut engine, mut recorded, mut model) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut old, mut par1, mut par2) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..args.repeat {
         engine.push(loop_rate(&sc, PlantKind::Engine, &spec, args.steps, None)?);
+        old.push(loop_rate(
+            &old_sc,
+            PlantKind::Engine,
+            &spec,
+            args.steps,
+            None,
+        )?);
+        par1.push(parallel_rate(&sc, &spec, args.steps, 1)?);
+        par2.push(parallel_rate(&sc, &spec, args.steps, 2)?);
         recorded.push(loop_rate(
             &sc,
             PlantKind::Engine,
@@ -242,6 +278,9 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         steps: args.steps,
         repeat: args.repeat,
         engine_steps_per_s: e,
+        engine_joint_locked_steps_per_s: median(old.clone()),
+        engine_speedup_over_joint_locked: e / median(old),
+        parallel_speedup: median(par2) / median(par1),
         engine_recorded_steps_per_s: r,
         recording_overhead_pct: (e / r - 1.0) * 100.0,
         model_steps_per_s: median(model),
@@ -257,6 +296,14 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         println!(
             "  engine closed loop, recording off : {:>12.0} steps/s",
             report.engine_steps_per_s
+        );
+        println!(
+            "  engine, old joint-locked build    : {:>12.0} steps/s (new is {:.2}x)",
+            report.engine_joint_locked_steps_per_s, report.engine_speedup_over_joint_locked
+        );
+        println!(
+            "  8 independent runs, 2 threads / 1 : {:>12.2}x",
+            report.parallel_speedup
         );
         println!(
             "  engine closed loop, recording on  : {:>12.0} steps/s ({:+.1} % time)",

@@ -79,6 +79,9 @@ struct Outputs {
     /// Override the scenario's duration (s).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
+    /// Threads for the runs (0: one per core); the results do not depend on it.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=256))]
+    threads: u16,
 }
 
 #[derive(Subcommand, Debug)]
@@ -282,6 +285,7 @@ fn run(
             csv: out.csv.clone(),
         },
         interrupt: Some(interrupt),
+        threads: out.threads as usize,
     };
     let done = runs::execute(&sc, &job).map_err(|e| Failure {
         code: e.exit_code(),

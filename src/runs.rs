@@ -159,6 +159,7 @@ impl Scenario {
         cfg.solver_iterations = self.solver_iterations;
         cfg.solver = self.solver;
         cfg.initial_position_m = self.initial_position_m;
+        cfg.construction = self.construction;
         EnginePlant::try_new(cfg)
     }
 
@@ -250,6 +251,33 @@ pub fn run(
         metrics,
         wall_time_s,
     })
+}
+
+/// Runs independent (plant, controller) pairs of `sc` on a pool of `threads` threads (0: one
+/// per core), metrics only; the results come back in the order asked, and are the same
+/// whatever the thread count (each run is deterministic and shares nothing).
+pub fn run_many(
+    sc: &Scenario,
+    jobs: &[(PlantKind, &ControllerSpec)],
+    duration_s: f64,
+    threads: usize,
+) -> Vec<Result<RunResult, RunError>> {
+    use rayon::prelude::*;
+    let go = || {
+        jobs.par_iter()
+            .map(|(plant, spec)| {
+                let opts = RunOptions {
+                    keep_trace: false,
+                    ..RunOptions::new(duration_s)
+                };
+                run(sc, *plant, spec, opts)
+            })
+            .collect()
+    };
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(go),
+        Err(_) => go(),
+    }
 }
 
 /// The signals any of `infos` has, in column order.
@@ -412,6 +440,8 @@ pub struct Job {
     pub outputs: Outputs,
     /// Stops the runs when a signal comes.
     pub interrupt: Option<Interrupt>,
+    /// Threads for the runs (0: one per core); the results are the same whatever it is.
+    pub threads: usize,
 }
 
 /// A job done: its runs and their summaries, and where the recording went.
@@ -521,6 +551,10 @@ impl Target {
         }
     }
 
+    fn is_temp(&self) -> bool {
+        matches!(self, Target::Temp { .. })
+    }
+
     fn open(&self) -> Result<std::fs::File, Failure> {
         std::fs::OpenOptions::new()
             .write(true)
@@ -627,6 +661,50 @@ impl CsvWriter {
                 Err(fail(e, &self.path))
             }
             _ => Ok(()),
+        }
+    }
+}
+
+/// One run's CSV rows, in a temporary file of their own until they are joined.
+struct CsvSegment {
+    file: tempfile::NamedTempFile,
+    writer: CsvWriter,
+}
+
+impl CsvSegment {
+    fn create(dir: &Path, cols: &[Signal]) -> std::io::Result<Self> {
+        let file = tempfile::Builder::new()
+            .prefix(".ngpc-csv-run.")
+            .suffix(".partial")
+            .tempfile_in(dir)?;
+        let writer = CsvWriter {
+            out: std::io::BufWriter::with_capacity(1 << 20, file.reopen()?),
+            path: file.path().to_owned(),
+            cols: cols.to_vec(),
+            line: String::new(),
+            error: None,
+        };
+        Ok(Self { file, writer })
+    }
+}
+
+impl CsvWriter {
+    /// Appends a run's segment (and removes it).
+    fn append(&mut self, seg: CsvSegment) {
+        if self.error.is_some() {
+            return;
+        }
+        let CsvSegment { file, writer } = seg;
+        let copied = match writer.out.into_inner() {
+            Ok(_) => writer
+                .error
+                .map_or(Ok(()), Err)
+                .and_then(|()| std::fs::File::open(file.path()))
+                .and_then(|mut f| std::io::copy(&mut f, &mut self.out).map(|_| ())),
+            Err(e) => Err(e.into_error()),
+        };
+        if let Err(e) = copied {
+            self.error = Some(e);
         }
     }
 }
@@ -828,53 +906,105 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     .map(|s| telemetry::Streamer::start(sc, &s).map_err(|e| Failure::Failed(format!("{e:#}"))))
     .transpose()?;
 
+    // Each run on the pool, its CSV rows to a segment of its own (joined in order after);
+    // its recording rows to the recorder, tagged with its index.
+    let csv_dir = csv_target.as_ref().map(|t| match t.path().parent() {
+        Some(d) if !d.as_os_str().is_empty() && t.is_temp() => d.to_owned(),
+        _ => std::env::temp_dir(),
+    });
+    let cols = csv.as_ref().map(|w| w.cols.clone()).unwrap_or_default();
+    let rec_sinks: Vec<Option<telemetry::StreamSink>> = plan
+        .iter()
+        .enumerate()
+        .map(|(i, (_, spec, _))| streamer.as_ref().map(|s| s.run_sink(&spec.label, i)))
+        .collect();
+    let one = |(plant, spec, rec): (PlantKind, &ControllerSpec, Option<telemetry::StreamSink>)| {
+        if job.interrupt.as_ref().and_then(Interrupt::caught).is_some() {
+            return None;
+        }
+        let mut rec_rows = rec;
+        let segment = csv_dir.as_ref().map(|dir| {
+            CsvSegment::create(dir, &cols).map_err(|e| {
+                RunError::Setup(format!(
+                    "{}: cannot write a CSV segment: {e}",
+                    dir.display()
+                ))
+            })
+        });
+        let mut segment = match segment.transpose() {
+            Ok(s) => s,
+            Err(e) => return Some((Err(e), None)),
+        };
+        let result = {
+            let mut csv_rows = segment.as_mut().map(|w| CsvRun {
+                csv: &mut w.writer,
+                plant,
+                label: spec.label.clone(),
+            });
+            let mut tee = Tee {
+                a: rec_rows.as_mut().map(|s| s as &mut dyn RowSink),
+                b: csv_rows.as_mut().map(|s| s as &mut dyn RowSink),
+            };
+            let any = tee.a.is_some() || tee.b.is_some();
+            let opts = RunOptions {
+                duration_s: duration,
+                keep_trace: false,
+                sink: if any { Some(&mut tee) } else { None },
+                stop: job.interrupt.as_ref().map(Interrupt::token),
+            };
+            run(sc, plant, spec, opts)
+        };
+        Some((result, segment))
+    };
+    let work: Vec<(PlantKind, &ControllerSpec, Option<telemetry::StreamSink>)> = plan
+        .iter()
+        .zip(rec_sinks)
+        .map(|((plant, spec, _), rec)| (*plant, *spec, rec))
+        .collect();
+    let outcomes: Vec<_> = {
+        use rayon::prelude::*;
+        let go = || work.into_par_iter().map(one).collect::<Vec<_>>();
+        match rayon::ThreadPoolBuilder::new()
+            .num_threads(job.threads)
+            .build()
+        {
+            Ok(pool) => pool.install(go),
+            Err(_) => go(),
+        }
+    };
     let mut runs: Vec<RunResult> = Vec::new();
     let mut summaries: Vec<Summary> = Vec::new();
     let mut failures: Vec<RunError> = Vec::new();
-    let mut interrupted = None;
-    for (index, (plant, spec, _)) in plan.iter().enumerate() {
-        if let Some(sig) = job.interrupt.as_ref().and_then(Interrupt::caught) {
-            interrupted = Some(sig);
-            break;
-        }
-        let mut rec_rows = streamer.as_ref().map(|s| s.run_sink(&spec.label, index));
-        let mut csv_rows = csv.as_mut().map(|w| CsvRun {
-            csv: w,
-            plant: *plant,
-            label: spec.label.clone(),
-        });
-        let mut tee = Tee {
-            a: rec_rows.as_mut().map(|s| s as &mut dyn RowSink),
-            b: csv_rows.as_mut().map(|s| s as &mut dyn RowSink),
+    let mut interrupted = job.interrupt.as_ref().and_then(Interrupt::caught);
+    let mut ran = Vec::new();
+    for (k, outcome) in outcomes.into_iter().enumerate() {
+        let Some((result, segment)) = outcome else {
+            continue;
         };
-        let any = tee.a.is_some() || tee.b.is_some();
-        let opts = RunOptions {
-            duration_s: duration,
-            keep_trace: false,
-            sink: if any { Some(&mut tee) } else { None },
-            stop: job.interrupt.as_ref().map(Interrupt::token),
-        };
-        match run(sc, *plant, spec, opts) {
+        let (plant, spec, _) = plan[k];
+        match result {
             Ok(r) => {
                 summaries.push(r.summary(sc));
-                let stopped = r.trace.interrupted;
-                runs.push(r);
-                if let Some(sig) = stopped {
+                if let Some(sig) = r.trace.interrupted {
                     interrupted = Some(sig);
-                    break;
                 }
+                runs.push(r);
             }
             Err(e) => {
-                summaries.push(failed_row(sc, *plant, spec, &e));
+                summaries.push(failed_row(sc, plant, spec, &e));
                 failures.push(e);
             }
+        }
+        ran.push(k);
+        if let (Some(w), Some(seg)) = (csv.as_mut(), segment) {
+            w.append(seg);
         }
     }
 
     // Finish every output, then commit them all, or none.
-    let descs: Vec<RunDesc> = plan
+    let descs: Vec<RunDesc> = ran
         .iter()
-        .take(summaries.len())
+        .map(|k| &plan[*k])
         .map(|(plant, spec, info)| RunDesc {
             plant: *plant,
             label: spec.label.clone(),

@@ -16,7 +16,7 @@ use toml::Spanned;
 
 use crate::control::{ControllerKind, ControllerSpec, Law, PidGains, Start, build_controller};
 use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderOutput};
-use crate::plant::engine::{DEFAULT_SOLVER_ITERATIONS, SolverSettings};
+use crate::plant::engine::{Construction, DEFAULT_SOLVER_ITERATIONS, SolverSettings};
 use crate::plant::urdf::{
     SliderOptions, SliderSpec, Support, UrdfError, load_slider_with, parse_slider_with,
 };
@@ -137,6 +137,8 @@ pub struct Scenario {
     /// The plant's true model: the nominal model's family with the URDF's values, then the
     /// `[plant]` overrides, then the scale.
     pub plant: ModelSpec,
+    /// How the engine builds the slide (`[plant] construction`).
+    pub construction: Construction,
     /// Coulomb friction level in N (the contact's, or the joint's where the joint carries the
     /// weight).
     pub coulomb_n: f64,
@@ -541,6 +543,7 @@ impl Scenario {
             seed: raw.seed,
             slider: plant.slider,
             plant: plant.model,
+            construction: plant.construction,
             coulomb_n: plant.coulomb_n,
             friction_source: plant.friction_source,
             warnings,
@@ -734,6 +737,7 @@ fn model(cx: &Ctx<'_>, table: Option<Spanned<RawTable>>) -> Result<ModelSpec, Sc
 struct PlantSetup {
     slider: SliderSpec,
     model: ModelSpec,
+    construction: Construction,
     coulomb_n: f64,
     friction_source: &'static str,
     solver_iterations: usize,
@@ -743,6 +747,7 @@ struct PlantSetup {
 /// The keys every `[plant]` table may have, whatever the model's family.
 const PLANT_KEYS: &[&str] = &[
     "urdf",
+    "construction",
     "joint",
     "lock",
     "support",
@@ -878,6 +883,18 @@ fn plant(
             ));
         }
     };
+    let construction = e
+        .choice(
+            "construction",
+            |s| match s {
+                "body-locked" => Some(Construction::BodyLocked),
+                "joint-locked" => Some(Construction::JointLocked),
+                _ => None,
+            },
+            &["body-locked", "joint-locked"],
+        )?
+        .map(Spanned::into_inner)
+        .unwrap_or_default();
     let init_v = e.f64("initial_position_m")?;
     let initial_position_m = cx.opt(
         "plant.initial_position_m",
@@ -903,6 +920,7 @@ fn plant(
     Ok(PlantSetup {
         slider,
         model,
+        construction,
         coulomb_n,
         friction_source,
         solver_iterations,

@@ -491,3 +491,44 @@ fn the_model_plant_holds_the_joint_limits_as_the_engine_does() {
     p.step();
     assert!(p.measure().position_m() < 0.5 && p.measure().velocity_m_s() < 0.0);
 }
+
+#[test]
+fn runs_on_one_or_two_threads_give_the_same_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let (code, _, err) = run_in(
+            d,
+            &[
+                "compare",
+                &scenario("coulomb-friction"),
+                "--duration",
+                "2",
+                "--threads",
+                threads,
+                "--summary",
+                &format!("s{threads}.json"),
+                "--csv",
+                &format!("c{threads}.csv"),
+                "--save",
+                &format!("r{threads}.rrd"),
+            ],
+        );
+        assert_eq!(code, 0, "{err}");
+        let mut rows: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join(format!("s{threads}.json"))).unwrap(),
+        )
+        .unwrap();
+        for r in rows.as_array_mut().unwrap() {
+            r.as_object_mut().unwrap().remove("wall_time_s");
+        }
+        let csv = std::fs::read(d.join(format!("c{threads}.csv"))).unwrap();
+        assert!(telemetry::verify(&d.join(format!("r{threads}.rrd"))).unwrap() > 10);
+        outs.push((rows, csv));
+    }
+    assert_eq!(outs[0].0, outs[1].0, "summaries");
+    assert!(outs[0].1 == outs[1].1, "CSV bytes");
+    assert_eq!(outs[0].0.as_array().unwrap().len(), 4);
+    assert!(leftovers(d).is_empty(), "{:?}", leftovers(d));
+}

@@ -117,6 +117,22 @@ pub struct EngineConfig {
     pub initial_position_m: f64,
     /// Initial joint velocity in m/s.
     pub initial_velocity_m_s: f64,
+    /// How the slide is built in rapier.
+    pub construction: Construction,
+}
+
+/// How the slider is built in rapier (both give the same contact physics within the accuracy
+/// bars of `tests/engine_open_loop.rs`; the README's engine table compares them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Construction {
+    /// The carriage's rotations locked on the body, gyroscopic forces and CCD off, no
+    /// stabilisation passes; a joint holds only the lateral axis and the travel limits.
+    #[default]
+    BodyLocked,
+    /// The first construction: a generic joint locks the lateral axis and every rotation, three
+    /// stabilisation passes hold a stuck carriage. Kept for one release for comparison.
+    JointLocked,
 }
 
 impl EngineConfig {
@@ -141,6 +157,7 @@ impl EngineConfig {
             solver: SolverSettings::default(),
             initial_position_m: 0.0,
             initial_velocity_m_s: 0.0,
+            construction: Construction::default(),
             spec,
         }
     }
@@ -306,7 +323,12 @@ impl EnginePlant {
         let ip = &mut world.integration_parameters;
         ip.num_solver_iterations = cfg.solver_iterations.max(1);
         ip.num_internal_pgs_iterations = cfg.solver.pgs_iterations.max(1);
-        ip.num_internal_stabilization_iterations = cfg.solver.stabilization_iterations;
+        let body_locked = cfg.construction == Construction::BodyLocked && contact;
+        ip.num_internal_stabilization_iterations = if body_locked {
+            0
+        } else {
+            cfg.solver.stabilization_iterations
+        };
         ip.static_contact_softness = SpringCoefficients::new(
             cfg.solver.static_contact_hz,
             cfg.solver.static_contact_damping,
@@ -383,17 +405,24 @@ impl EnginePlant {
             Vector::new(i[2], i[4], i[5]),
         );
         let start = joint_pose.translation + axis_w * cfg.initial_position_m;
-        let slider = world.insert_body(
-            RigidBodyBuilder::dynamic()
-                .pose(Pose::from_parts(start, joint_pose.rotation))
-                .linvel(axis_w * cfg.initial_velocity_m_s)
-                .additional_mass_properties(MassProperties::with_inertia_matrix(
-                    to_vec(spec.com_m),
-                    mass_kg,
-                    inertia,
-                ))
-                .can_sleep(false),
-        );
+        let mut body = RigidBodyBuilder::dynamic()
+            .pose(Pose::from_parts(start, joint_pose.rotation))
+            .linvel(axis_w * cfg.initial_velocity_m_s)
+            .additional_mass_properties(MassProperties::with_inertia_matrix(
+                to_vec(spec.com_m),
+                mass_kg,
+                inertia,
+            ))
+            .can_sleep(false);
+        if body_locked {
+            // Only the rotations: with the lateral translation locked on the body, rapier's
+            // two-direction friction solve loses its diagonal and friction is exactly 0.
+            body = body
+                .locked_axes(LockedAxes::ROTATION_LOCKED)
+                .gyroscopic_forces_enabled(false)
+                .ccd_enabled(false);
+        }
+        let slider = world.insert_body(body);
         let mut slider_colliders = Vec::new();
         if contact {
             for shape in &spec.carriage_shapes {
@@ -402,7 +431,9 @@ impl EnginePlant {
             }
             check_rest(&world, &rail_colliders, &slider_colliders, spec)?;
         }
-        let free = if contact {
+        let free = if body_locked {
+            JointAxesMask::LIN_Y
+        } else if contact {
             JointAxesMask::LIN_Y | JointAxesMask::ANG_AXES
         } else {
             JointAxesMask::LIN_Y | JointAxesMask::LIN_Z | JointAxesMask::ANG_AXES
