@@ -500,7 +500,12 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
 pub struct Streamer {
     tx: Option<std::sync::mpsc::SyncSender<Batch>>,
     handle: Option<std::thread::JoinHandle<anyhow::Result<Recording>>>,
+    pool: ColumnPool,
 }
+
+/// Column buffers the recorder hands back once logged, so that the loop reuses them instead
+/// of allocating (and faulting in) fresh ones for every batch.
+type ColumnPool = Arc<Mutex<Vec<Vec<Vec<f64>>>>>;
 
 /// An owned batch of rows for the recording thread.
 struct Batch {
@@ -522,6 +527,8 @@ impl Streamer {
         log_scene(&recording.rec, sc)?;
         // A few batches in flight: enough to keep both threads busy, little memory.
         let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(4);
+        let pool: ColumnPool = Arc::new(Mutex::new(Vec::new()));
+        let back = pool.clone();
         let sc2 = sc.clone();
         let handle = std::thread::Builder::new()
             .name("ngpc-recorder".into())
@@ -540,12 +547,17 @@ impl Streamer {
                             cols: b.cols.iter().map(Vec::as_slice).collect(),
                         },
                     )?;
+                    let mut free = back.lock().unwrap_or_else(|p| p.into_inner());
+                    if free.len() < 8 {
+                        free.push(b.cols);
+                    }
                 }
                 Ok(recording)
             })?;
         Ok(Self {
             tx: Some(tx),
             handle: Some(handle),
+            pool,
         })
     }
 
@@ -555,6 +567,7 @@ impl Streamer {
             tx: self.tx.clone().expect("streamer is open"),
             label: label.to_owned(),
             index,
+            pool: self.pool.clone(),
         }
     }
 
@@ -584,6 +597,7 @@ pub struct StreamSink {
     tx: std::sync::mpsc::SyncSender<Batch>,
     label: String,
     index: usize,
+    pool: ColumnPool,
 }
 
 impl crate::signals::RowSink for StreamSink {
@@ -591,16 +605,14 @@ impl crate::signals::RowSink for StreamSink {
         BATCH_ROWS
     }
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
-        let cols = Signal::ALL
-            .iter()
-            .map(|s| {
-                if trace.has(*s) {
-                    trace.col(*s)[range.clone()].to_vec()
-                } else {
-                    Vec::new()
-                }
-            })
-            .collect();
+        let reused = self.pool.lock().unwrap_or_else(|p| p.into_inner()).pop();
+        let mut cols = reused.unwrap_or_else(|| vec![Vec::new(); Signal::ALL.len()]);
+        for (c, s) in cols.iter_mut().zip(Signal::ALL) {
+            c.clear();
+            if trace.has(*s) {
+                c.extend_from_slice(&trace.col(*s)[range.clone()]);
+            }
+        }
         // A closed channel means the recorder failed; `finish` reports why.
         let _ = self.tx.send(Batch {
             label: self.label.clone(),
