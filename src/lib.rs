@@ -44,6 +44,7 @@
 
 #![warn(missing_docs)]
 
+pub mod check;
 pub mod control;
 pub mod metrics;
 pub mod model;

@@ -126,6 +126,43 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Regression baselines: run scenarios and compare every summary metric with its stored
+    /// baseline (exit 1 when any moved beyond its tolerance), or --bless them.
+    #[command(
+        after_help = "Examples:\n  ngpc check --baseline models/baselines            # every baseline there\n  ngpc check models/scenarios/default.toml --baseline models/baselines\n  ngpc check models/scenarios/*.toml --baseline models/baselines --bless"
+    )]
+    Check {
+        /// Scenarios to check (default: every baseline in the folder).
+        scenarios: Vec<PathBuf>,
+        /// The folder of baseline files (one JSON per scenario).
+        #[arg(long, value_name = "DIR")]
+        baseline: PathBuf,
+        /// Write (or update) the baselines instead of checking them.
+        #[arg(long)]
+        bless: bool,
+    },
+    /// The design look-up tables: the nominal error dynamics' step response per (rho, r) in
+    /// units of T, or the (r, T) that meet a specification.
+    #[command(
+        after_help = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json"
+    )]
+    Tune {
+        /// Relative degree (1..=4; default: all four).
+        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+        rho: Option<u8>,
+        /// Largest control order r in the table.
+        #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=16))]
+        max_order: u8,
+        /// With --settling-s: the largest overshoot allowed, %.
+        #[arg(long, value_name = "PCT", requires = "settling_s")]
+        overshoot_max: Option<f64>,
+        /// The 2 % settling time wanted, s: lists the (r, T) that meet it, best first.
+        #[arg(long, value_name = "S")]
+        settling_s: Option<f64>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Closed-loop steps per second on both plants, with and without recording.
     #[command(after_help = "Examples:\n  ngpc bench\n  ngpc bench --json --steps 200000")]
     Bench(bench::BenchArgs),
@@ -182,6 +219,18 @@ fn main() -> ExitCode {
             Vec::new(),
             &out,
         ),
+        Command::Check {
+            scenarios,
+            baseline,
+            bless,
+        } => check(&scenarios, &baseline, bless),
+        Command::Tune {
+            rho,
+            max_order,
+            overshoot_max,
+            settling_s,
+            json,
+        } => tune(rho, max_order, overshoot_max, settling_s, json),
         Command::Bench(args) => bench::bench(&args).map_err(failed),
     };
     match result {
@@ -245,6 +294,174 @@ fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failu
                 "NO: the error dynamics are unstable"
             }
         );
+    }
+    emit(&o)
+}
+
+fn check(scenarios: &[PathBuf], dir: &Path, bless: bool) -> Result<(), Failure> {
+    use ngpc_testbed::check;
+    let fail = |e: runs::Failure| Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
+    };
+    let mut o = String::new();
+    if bless {
+        if scenarios.is_empty() {
+            return Err(bad_input("--bless needs the scenario files to bless"));
+        }
+        for s in scenarios {
+            let p = check::bless(s, dir).map_err(fail)?;
+            let _ = writeln!(o, "blessed {}", p.display());
+        }
+        return emit(&o);
+    }
+    let files: Vec<PathBuf> = if scenarios.is_empty() {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| bad_input(format!("{}: {e}", dir.display())))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        v.sort();
+        v
+    } else {
+        scenarios
+            .iter()
+            .map(|s| {
+                Scenario::load(s)
+                    .map(|sc| check::baseline_path(dir, &sc))
+                    .map_err(bad_input)
+            })
+            .collect::<Result<_, _>>()?
+    };
+    if files.is_empty() {
+        return Err(bad_input(format!("{}: no baselines", dir.display())));
+    }
+    let mut moved = Vec::new();
+    for f in &files {
+        let m = check::check(f).map_err(fail)?;
+        let _ = writeln!(
+            o,
+            "{:<4} {}",
+            if m.is_empty() { "ok" } else { "MOVED" },
+            f.display()
+        );
+        moved.extend(m);
+    }
+    if !moved.is_empty() {
+        let _ = writeln!(
+            o,
+            "\n{:<18} {:<7} {:<16} {:<30} {:>24} {:>24}  allowed",
+            "scenario", "plant", "controller", "metric", "baseline", "now"
+        );
+        for m in &moved {
+            let _ = writeln!(
+                o,
+                "{:<18} {:<7} {:<16} {:<30} {:>24} {:>24}  {}",
+                m.scenario, m.plant, m.controller, m.metric, m.baseline, m.now, m.allowed
+            );
+        }
+    }
+    emit(&o)?;
+    if moved.is_empty() {
+        Ok(())
+    } else {
+        Err(failed(format!(
+            "{} metric(s) moved beyond their tolerance",
+            moved.len()
+        )))
+    }
+}
+
+fn tune(
+    rho: Option<u8>,
+    max_order: u8,
+    overshoot_max: Option<f64>,
+    settling_s: Option<f64>,
+    json: bool,
+) -> Result<(), Failure> {
+    use ngpc_testbed::control::tune;
+    let rhos: Vec<usize> = match rho {
+        Some(r) => vec![r as usize],
+        None => (1..=4).collect(),
+    };
+    let mut o = String::new();
+    if let Some(s) = settling_s {
+        let max = overshoot_max.unwrap_or(f64::INFINITY);
+        if !(s.is_finite() && s > 0.0) || max.is_nan() || max < 0.0 {
+            return Err(bad_input(format!(
+                "--settling-s {s} must be finite and > 0, --overshoot-max >= 0"
+            )));
+        }
+        let mut all = Vec::new();
+        for r in &rhos {
+            all.extend(tune::choose(*r, max_order as usize, max, s).map_err(bad_input)?);
+        }
+        if json {
+            o = serde_json::to_string_pretty(&all).map_err(failed)? + "\n";
+        } else {
+            let _ = writeln!(
+                o,
+                "(r, T) meeting overshoot <= {max} % and 2 % settling <= {s} s, best (smallest k0 at T) first"
+            );
+            let _ = writeln!(
+                o,
+                "{:>4} {:>3} {:>10} {:>11} {:>10} {:>10}  gains at T",
+                "rho", "r", "T [s]", "overshoot%", "settle [s]", "rise [s]"
+            );
+            for c in &all {
+                let t = c.horizon_s;
+                let k: Vec<String> = c
+                    .shape
+                    .k
+                    .iter()
+                    .enumerate()
+                    .map(|(i, k)| format!("{:.4e}", k * t.powi(-((c.shape.rho - i) as i32))))
+                    .collect();
+                let _ = writeln!(
+                    o,
+                    "{:>4} {:>3} {:>10.4} {:>11.3} {:>10.4} {:>10.4}  [{}]",
+                    c.shape.rho,
+                    c.shape.order,
+                    t,
+                    c.shape.overshoot_pct,
+                    c.settling_s,
+                    c.rise_s,
+                    k.join(", ")
+                );
+            }
+            if all.is_empty() {
+                let _ = writeln!(o, "(none: relax the overshoot bound)");
+            }
+        }
+        return emit(&o);
+    }
+    let mut tables = Vec::new();
+    for r in &rhos {
+        tables.push(tune::table(*r, max_order as usize).map_err(bad_input)?);
+    }
+    if json {
+        o = serde_json::to_string_pretty(&tables.concat()).map_err(failed)? + "\n";
+    } else {
+        for t in &tables {
+            let Some(first) = t.first() else { continue };
+            let _ = writeln!(
+                o,
+                "rho = {}: step response of the nominal error dynamics, times in units of T",
+                first.rho
+            );
+            let _ = writeln!(
+                o,
+                "{:>3} {:>11} {:>12} {:>10}",
+                "r", "overshoot%", "settle 2%/T", "rise/T"
+            );
+            for s in t {
+                let _ = writeln!(
+                    o,
+                    "{:>3} {:>11.3} {:>12.4} {:>10.4}",
+                    s.order, s.overshoot_pct, s.settling_per_t, s.rise_per_t
+                );
+            }
+        }
     }
     emit(&o)
 }

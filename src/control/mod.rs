@@ -10,6 +10,7 @@ mod ngpc;
 mod pid;
 mod predictive_pid;
 mod spec;
+pub mod tune;
 
 pub use gains::{GainError, Gains};
 pub use ngpc::{DisturbanceMode, Ngpc, Start};

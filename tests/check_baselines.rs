@@ -1,0 +1,58 @@
+//! `ngpc check`: the shipped baselines hold, and a perturbed one fails with exit 1 naming the
+//! metric that moved.
+
+use std::path::Path;
+use std::process::Command;
+
+fn ngpc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ngpc"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_shipped_baselines_hold_and_a_perturbed_one_fails_naming_the_metric() {
+    let (code, out, err) = ngpc(&[
+        "check",
+        "models/scenarios/default.toml",
+        "models/scenarios/damper.toml",
+        "--baseline",
+        "models/baselines",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert_eq!(out.matches("ok ").count(), 2, "{out}");
+    // Perturb one metric of a copy of a baseline by 1e-3 (far beyond 1e-12 + 1e-6·|x|).
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut b: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("models/baselines/default.json")).unwrap(),
+    )
+    .unwrap();
+    b["scenario_file"] = root
+        .join("models/scenarios/default.toml")
+        .display()
+        .to_string()
+        .into();
+    let v = b["runs"][0]["metrics"]["final_output"].as_f64().unwrap();
+    b["runs"][0]["metrics"]["final_output"] = (v + 1e-3).into();
+    std::fs::write(dir.path().join("default.json"), b.to_string()).unwrap();
+    let (code, out, err) = ngpc(&["check", "--baseline", dir.path().to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        out.contains("MOVED") && out.contains("final_output"),
+        "{out}"
+    );
+    assert!(err.contains("1 metric(s) moved"), "{err}");
+    // A wider tolerance in the file lets it hold.
+    b["tolerances"]["final_output"]["abs"] = 2e-3.into();
+    std::fs::write(dir.path().join("default.json"), b.to_string()).unwrap();
+    let (code, out, err) = ngpc(&["check", "--baseline", dir.path().to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+}

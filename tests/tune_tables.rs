@@ -1,0 +1,118 @@
+//! `ngpc tune`'s look-up tables against independent computations: the closed forms of ρ = 1 and
+//! of the underdamped ρ = 2 response, and an RK4 integration of the error dynamics for ρ ≤ 4.
+
+use ngpc_testbed::control::Gains;
+use ngpc_testbed::control::tune::{StepShape, choose, shape_of, table};
+
+/// RK4 of the error dynamics with gains `k` from e = 1, on a grid of 1e-4 (T = 1).
+fn rk4_response(k: &[f64], t_end: f64) -> Vec<f64> {
+    let rho = k.len();
+    let h = 1e-4;
+    let f = |z: &[f64]| -> Vec<f64> {
+        let mut d = vec![0.0; rho];
+        d[..rho - 1].copy_from_slice(&z[1..rho]);
+        d[rho - 1] = -(0..rho).map(|i| k[i] * z[i]).sum::<f64>();
+        d
+    };
+    let mut z = vec![0.0; rho];
+    z[0] = 1.0;
+    let n = (t_end / h).ceil() as usize;
+    let mut y = Vec::with_capacity(n + 1);
+    // 10 RK4 substeps per grid step.
+    for _ in 0..=n {
+        y.push(1.0 - z[0]);
+        for _ in 0..10 {
+            let s = h / 10.0;
+            let add = |a: &[f64], b: &[f64], c: f64| {
+                a.iter().zip(b).map(|(x, y)| x + c * y).collect::<Vec<_>>()
+            };
+            let k1 = f(&z);
+            let k2 = f(&add(&z, &k1, s / 2.0));
+            let k3 = f(&add(&z, &k2, s / 2.0));
+            let k4 = f(&add(&z, &k3, s));
+            for i in 0..rho {
+                z[i] += s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+    }
+    y
+}
+
+#[test]
+fn rho_1_is_a_first_order_lag() {
+    // k0 = 3/(2T) for r = 0: y = 1 − exp(−k0 t), settling ln(50)/k0, rise ln(9)/k0.
+    let s = StepShape::of(1, 0).unwrap().unwrap();
+    let k0 = 1.5;
+    assert_eq!(s.overshoot_pct, 0.0);
+    assert!(
+        (s.settling_per_t - 50f64.ln() / k0).abs() < 2e-4,
+        "{}",
+        s.settling_per_t
+    );
+    assert!(
+        (s.rise_per_t - 9f64.ln() / k0).abs() < 1e-6,
+        "{}",
+        s.rise_per_t
+    );
+}
+
+#[test]
+fn rho_2_r_3_has_the_underdamped_closed_form_overshoot() {
+    // e'' + 16 e' + 280/3 e = 0: overshoot exp(−ζπ/√(1−ζ²)) with ζ = k1/(2√k0).
+    let s = StepShape::of(2, 3).unwrap().unwrap();
+    let (k0, k1) = (280.0f64 / 3.0, 16.0f64);
+    let zeta = k1 / (2.0 * k0.sqrt());
+    let expect = (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp() * 100.0;
+    assert!(
+        (s.overshoot_pct - expect).abs() < 1e-6,
+        "{} vs {expect}",
+        s.overshoot_pct
+    );
+    assert!((s.overshoot_pct - 0.965).abs() < 0.001);
+}
+
+#[test]
+fn the_matrix_exponential_agrees_with_an_rk4_integration_for_rho_up_to_4() {
+    for rho in 1..=4 {
+        for s in table(rho, 8).unwrap() {
+            let g = Gains::new(rho, s.order, 1.0).unwrap();
+            let y = rk4_response(&g.k, (s.settling_per_t * 3.0).max(1.0));
+            let (o, st, r) = shape_of(&y);
+            assert!(
+                (o - s.overshoot_pct).abs() < 1e-6,
+                "rho {rho} r {}: {o} vs {}",
+                s.order,
+                s.overshoot_pct
+            );
+            assert!(
+                (st - s.settling_per_t).abs() <= 1.01e-4,
+                "rho {rho} r {}: {st} vs {}",
+                s.order,
+                s.settling_per_t
+            );
+            assert!(
+                (r - s.rise_per_t).abs() < 1e-6,
+                "rho {rho} r {}: {r} vs {}",
+                s.order,
+                s.rise_per_t
+            );
+        }
+    }
+}
+
+#[test]
+fn the_inverse_meets_the_spec_best_first() {
+    let c = choose(2, 8, 1.0, 0.8).unwrap();
+    assert!(!c.is_empty());
+    for ch in &c {
+        assert!(ch.shape.overshoot_pct <= 1.0);
+        // The response at the chosen T settles at the spec: 0.8 s.
+        assert!((ch.shape.settling_per_t * ch.horizon_s - 0.8).abs() < 1e-12);
+    }
+    let k0 = |i: usize| c[i].shape.k[0] * c[i].horizon_s.powi(-2);
+    for i in 1..c.len() {
+        assert!(k0(i - 1) <= k0(i), "sorted by k0");
+    }
+    // r = 0, 1, 2 overshoot more than 1 %: not offered.
+    assert!(c.iter().all(|ch| ch.shape.order >= 3));
+}
