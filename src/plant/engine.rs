@@ -233,8 +233,14 @@ impl Default for SolverSettings {
     }
 }
 
-/// The rapier slider.
+/// The rapier slider: a world with one slider in it.
 pub struct EnginePlant {
+    world: PhysicsWorld,
+    s: Slider,
+}
+
+/// One slider in a rapier world (its rail, carriage and joint), with the testbed's state of it.
+struct Slider {
     cfg: EngineConfig,
     model: Box<dyn SliderDynamics>,
     nominal: Box<dyn SliderDynamics>,
@@ -243,7 +249,6 @@ pub struct EnginePlant {
     /// testbed, not the engine).
     n: usize,
     actuator_state: [f64; MAX_STATE],
-    world: PhysicsWorld,
     slider: RigidBodyHandle,
     rail_colliders: Vec<ColliderHandle>,
     slider_colliders: Vec<ColliderHandle>,
@@ -257,6 +262,8 @@ pub struct EnginePlant {
     command_n: f64,
     steps: u64,
     truth: Truth,
+    /// What the step in progress started from: the state, the force added, the actuator's.
+    pending: Option<(Measurement, f64, f64)>,
 }
 
 fn to_vec(v: [f64; 3]) -> Vector {
@@ -280,8 +287,8 @@ fn pose_of(p: &PoseSpec) -> Pose {
 impl std::fmt::Debug for EnginePlant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("EnginePlant")
-            .field("joint", &self.cfg.spec.joint_name)
-            .field("steps", &self.steps)
+            .field("joint", &self.s.cfg.spec.joint_name)
+            .field("steps", &self.s.steps)
             .finish_non_exhaustive()
     }
 }
@@ -303,6 +310,77 @@ impl EnginePlant {
     /// carries the weight has no contact; its joint friction is a velocity motor with target 0
     /// whose force is bounded by the friction level.
     pub fn try_new(cfg: EngineConfig) -> Result<Self, String> {
+        let mut world = world_for(&cfg);
+        let mut s = Slider::build(&mut world, cfg, Vector::ZERO)?;
+        settle(&mut world, std::slice::from_mut(&mut s));
+        s.after_settle(&mut world)?;
+        Ok(Self { world, s })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EngineConfig {
+        &self.s.cfg
+    }
+
+    /// The true model this plant realises.
+    pub fn model(&self) -> &ModelSpec {
+        &self.s.cfg.model
+    }
+
+    /// The carriage's world position (its link frame origin), for drawing.
+    pub fn slider_translation(&self) -> [f64; 3] {
+        self.s.slider_translation(&self.world)
+    }
+}
+
+/// A rapier world with the integration parameters of `cfg` (shared by every slider in it).
+fn world_for(cfg: &EngineConfig) -> PhysicsWorld {
+    let contact = cfg.spec.support == Support::Contact;
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
+    world.integration_parameters.dt = cfg.step_s;
+    let ip = &mut world.integration_parameters;
+    ip.num_solver_iterations = cfg.solver_iterations.max(1);
+    ip.num_internal_pgs_iterations = cfg.solver.pgs_iterations.max(1);
+    let body_locked = cfg.construction == Construction::BodyLocked && contact;
+    ip.num_internal_stabilization_iterations = if body_locked {
+        0
+    } else {
+        cfg.solver.stabilization_iterations
+    };
+    ip.static_contact_softness = SpringCoefficients::new(
+        cfg.solver.static_contact_hz,
+        cfg.solver.static_contact_damping,
+    );
+    ip.warmstart_joints = cfg.solver.warmstart_joints;
+    ip.contact_recycling = cfg.solver.contact_recycling;
+    ip.normalized_contact_recycle_distance = cfg.solver.contact_recycle_distance_m / ip.length_unit;
+    ip.contact_clustering = cfg.solver.contact_clustering;
+    ip.friction_in_bias_pass = cfg.solver.friction_in_bias_pass;
+    if cfg.solver.coulomb_friction_model {
+        ip.friction_model = FrictionModel::Coulomb;
+    }
+
+    world
+}
+
+/// Lets every contact take its carriage's weight before t = 0 (as a rig is set down before a
+/// test): a carriage starts exactly on the rail's face, and the first steps of a fresh contact
+/// would otherwise carry less than m·g, hence less friction, and let a push below the Coulomb
+/// level creep. Each carriage is then put back at its initial position and velocity along its
+/// axis ([`Slider::after_settle`]), keeping the settled height and the warm-started impulses.
+fn settle(world: &mut PhysicsWorld, sliders: &mut [Slider]) {
+    let step_s = sliders.first().map_or(1e-3, |s| s.cfg.step_s);
+    let n = (SETTLE_S / step_s).ceil() as usize;
+    for _ in 0..n {
+        world.step();
+    }
+    let _ = sliders;
+}
+
+impl Slider {
+    /// Adds the slider of `cfg` to `world`, shifted by `offset` (see [`EnginePlant::try_new`]).
+    fn build(world: &mut PhysicsWorld, cfg: EngineConfig, offset: Vector) -> Result<Self, String> {
         let spec = &cfg.spec;
         let model = cfg.model.slider();
         assert_eq!(
@@ -317,32 +395,7 @@ impl EnginePlant {
         };
         let n = model.state_dim();
         let contact = spec.support == Support::Contact;
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
-        world.integration_parameters.dt = cfg.step_s;
-        let ip = &mut world.integration_parameters;
-        ip.num_solver_iterations = cfg.solver_iterations.max(1);
-        ip.num_internal_pgs_iterations = cfg.solver.pgs_iterations.max(1);
         let body_locked = cfg.construction == Construction::BodyLocked && contact;
-        ip.num_internal_stabilization_iterations = if body_locked {
-            0
-        } else {
-            cfg.solver.stabilization_iterations
-        };
-        ip.static_contact_softness = SpringCoefficients::new(
-            cfg.solver.static_contact_hz,
-            cfg.solver.static_contact_damping,
-        );
-        ip.warmstart_joints = cfg.solver.warmstart_joints;
-        ip.contact_recycling = cfg.solver.contact_recycling;
-        ip.normalized_contact_recycle_distance =
-            cfg.solver.contact_recycle_distance_m / ip.length_unit;
-        ip.contact_clustering = cfg.solver.contact_clustering;
-        ip.friction_in_bias_pass = cfg.solver.friction_in_bias_pass;
-        if cfg.solver.coulomb_friction_model {
-            ip.friction_model = FrictionModel::Coulomb;
-        }
-
         // The carriage's mass is the true model's (the URDF's inertia scaled alike).
         let mass_kg = model.mass_kg();
         let inertia_scale = mass_kg / spec.mass_kg;
@@ -365,7 +418,7 @@ impl EnginePlant {
         let lateral_j = up_j.cross(axis_j);
         let frame_rot = DQuat::from_mat3(&DMat3::from_cols(axis_j, lateral_j, up_j)).normalize();
 
-        let rail = world.insert_body(RigidBodyBuilder::fixed());
+        let rail = world.insert_body(RigidBodyBuilder::fixed().translation(offset));
         let collider = |shape: &ShapeSpec| {
             let (builder, fix) = match shape.geometry {
                 Geometry::Box(s) => (
@@ -404,7 +457,7 @@ impl EnginePlant {
             Vector::new(i[1], i[3], i[4]),
             Vector::new(i[2], i[4], i[5]),
         );
-        let start = joint_pose.translation + axis_w * cfg.initial_position_m;
+        let start = offset + joint_pose.translation + axis_w * cfg.initial_position_m;
         let mut body = RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(start, joint_pose.rotation))
             .linvel(axis_w * cfg.initial_velocity_m_s)
@@ -429,7 +482,7 @@ impl EnginePlant {
                 slider_colliders
                     .push(world.insert_collider(collider(shape).density(0.0), Some(slider)));
             }
-            check_rest(&world, &rail_colliders, &slider_colliders, spec)?;
+            check_rest(world, &rail_colliders, &slider_colliders, spec)?;
         }
         let free = if body_locked {
             JointAxesMask::LIN_Y
@@ -458,28 +511,46 @@ impl EnginePlant {
         }
         world.insert_impulse_joint(rail, slider, joint.build());
 
-        let origin = joint_pose.translation;
-        // Let the contact take the weight before t = 0 (as a rig is set down before a test):
-        // the carriage starts exactly on the rail's face, and the first steps of a fresh
-        // contact would otherwise carry less than m·g, hence less friction, and let a push
-        // below the Coulomb level creep. Then put it back at the initial position and
-        // velocity along the axis, keeping the settled height and the warm-started impulses.
-        let settle = (SETTLE_S / cfg.step_s).ceil() as usize;
-        for _ in 0..settle {
-            world.step();
-        }
+        let origin = offset + joint_pose.translation;
+        Ok(Self {
+            nominal: cfg.nominal.slider(),
+            model,
+            actuator,
+            n,
+            actuator_state: [0.0; MAX_STATE],
+            slider,
+            rail_colliders,
+            slider_colliders,
+            rail_span: None,
+            origin,
+            axis: axis_w,
+            up: up_w,
+            u: 0.0,
+            command_n: 0.0,
+            steps: 0,
+            truth: Truth::default(),
+            pending: None,
+            cfg,
+        })
+    }
+
+    /// After the settle: the carriage back at its initial position and velocity, the rail's
+    /// span, and the check that the contact carries the weight.
+    fn after_settle(&mut self, world: &mut PhysicsWorld) -> Result<(), String> {
+        let (origin, axis_w) = (self.origin, self.axis);
         {
-            let body = &mut world.bodies[slider];
+            let body = &mut world.bodies[self.slider];
             let t = body.translation();
             let along = (t - origin).dot(axis_w);
-            body.set_translation(t + axis_w * (cfg.initial_position_m - along), true);
-            body.set_linvel(axis_w * cfg.initial_velocity_m_s, true);
+            body.set_translation(t + axis_w * (self.cfg.initial_position_m - along), true);
+            body.set_linvel(axis_w * self.cfg.initial_velocity_m_s, true);
             body.set_angvel(Vector::ZERO, true);
         }
+        let contact = self.cfg.spec.support == Support::Contact;
         // The rail's extent along the axis, for "the carriage left the rail".
-        let rail_span = (contact && !spec.has_limit).then(|| {
+        self.rail_span = (contact && !self.cfg.spec.has_limit).then(|| {
             let mut span = (f64::INFINITY, f64::NEG_INFINITY);
-            for h in &rail_colliders {
+            for h in &self.rail_colliders {
                 let aabb = world.colliders[*h].compute_aabb();
                 for c in [aabb.mins, aabb.maxs] {
                     let x = (c - origin).dot(axis_w);
@@ -488,54 +559,21 @@ impl EnginePlant {
             }
             span
         });
-        let mut plant = Self {
-            nominal: cfg.nominal.slider(),
-            model,
-            actuator,
-            n,
-            actuator_state: [0.0; MAX_STATE],
-            world,
-            slider,
-            rail_colliders,
-            slider_colliders,
-            rail_span,
-            origin,
-            axis: axis_w,
-            up: up_w,
-            u: 0.0,
-            command_n: 0.0,
-            steps: 0,
-            truth: Truth::default(),
-            cfg,
-        };
         if contact {
-            let (_, normal) = plant.contact_forces();
-            let weight = mass_kg * GRAVITY_M_S2;
+            let (_, normal) = self.contact_forces(world);
+            let weight = self.model.mass_kg() * GRAVITY_M_S2;
             if (normal - weight).abs() > 0.01 * weight {
                 return Err(format!(
                     "after settling for {SETTLE_S} s the contact carries {normal:.3} N, not the \
                      carriage's weight m·g = {weight:.3} N (±1 %): it does not rest on the rail \
                      `{}`",
-                    plant.cfg.spec.base_link
+                    self.cfg.spec.base_link
                 ));
             }
-        }
-        plant.truth.normal_force_n = if contact {
-            plant.truth.normal_force_n
         } else {
-            f64::NAN
-        };
-        Ok(plant)
-    }
-
-    /// The configuration.
-    pub fn config(&self) -> &EngineConfig {
-        &self.cfg
-    }
-
-    /// The true model this plant realises.
-    pub fn model(&self) -> &ModelSpec {
-        &self.cfg.model
+            self.truth.normal_force_n = f64::NAN;
+        }
+        Ok(())
     }
 
     /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
@@ -571,25 +609,21 @@ impl EnginePlant {
     }
 
     /// The carriage's world position (its link frame origin), for drawing.
-    pub fn slider_translation(&self) -> [f64; 3] {
-        let t = self.world.bodies[self.slider].translation();
+    fn slider_translation(&self, world: &PhysicsWorld) -> [f64; 3] {
+        let t = world.bodies[self.slider].translation();
         [t.x, t.y, t.z]
     }
 
     /// Contact forces on the carriage from the rail over the last step: `(friction along the
     /// axis, normal along up)` in N. The normal impulses are accumulated over the solver's
     /// substeps; the friction impulse of the last substep is divided by the substep length.
-    fn contact_forces(&self) -> (f64, f64) {
+    fn contact_forces(&self, world: &PhysicsWorld) -> (f64, f64) {
         let h = self.cfg.step_s;
-        let substeps = self
-            .world
-            .integration_parameters
-            .num_solver_iterations
-            .max(1) as f64;
+        let substeps = world.integration_parameters.num_solver_iterations.max(1) as f64;
         let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
         for r in &self.rail_colliders {
             for c in &self.slider_colliders {
-                let Some(pair) = self.world.narrow_phase.contact_pair(*r, *c) else {
+                let Some(pair) = world.narrow_phase.contact_pair(*r, *c) else {
                     continue;
                 };
                 // The normal impulse pushes collider2 along the manifold normal (from 1 to 2);
@@ -614,18 +648,12 @@ impl EnginePlant {
     }
 }
 
-impl Plant for EnginePlant {
-    fn kind(&self) -> PlantKind {
-        PlantKind::Engine
-    }
-    fn step_s(&self) -> f64 {
-        self.cfg.step_s
-    }
+impl Slider {
     fn time_s(&self) -> f64 {
         self.steps as f64 * self.cfg.step_s
     }
-    fn measure(&self) -> Measurement {
-        let b = &self.world.bodies[self.slider];
+    fn measure(&self, world: &PhysicsWorld) -> Measurement {
+        let b = &world.bodies[self.slider];
         let mut x = self.actuator_state;
         x[0] = (b.translation() - self.origin).dot(self.axis);
         x[1] = b.linvel().dot(self.axis);
@@ -637,8 +665,9 @@ impl Plant for EnginePlant {
         self.u = applied;
         applied
     }
-    fn step(&mut self) {
-        let m = self.measure();
+    /// Before the world steps: the forces of this step, from the state at its start.
+    fn pre_step(&mut self, world: &mut PhysicsWorld) {
+        let m = self.measure(world);
         let x = m.state();
         let command_n = self.actuator.within_velocity_limit(
             m.velocity_m_s(),
@@ -649,13 +678,19 @@ impl Plant for EnginePlant {
         let force = act
             - self.model.spring_force_n(m.position_m())
             - self.model.damping_force_n(m.velocity_m_s());
-        let body = &mut self.world.bodies[self.slider];
+        let body = &mut world.bodies[self.slider];
         body.reset_forces(false);
         body.add_force(self.axis * force, false);
-        self.world.step();
+        self.pending = Some((m, force, act));
+    }
+
+    /// After the world stepped: the actuator's own states, and the truths of the step.
+    fn post_step(&mut self, world: &PhysicsWorld) {
+        let (m, force, act) = self.pending.take().expect("pre_step before post_step");
+        let x = m.state();
         self.steps += 1;
         self.advance_actuator(x);
-        let after = self.measure();
+        let after = self.measure(world);
         let h = self.cfg.step_s;
         let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
         // The output's ρ-th derivative: ∇(L_f^{ρ-1} h)·ẋ of the true model along the engine's
@@ -672,7 +707,7 @@ impl Plant for EnginePlant {
         self.model.observer_gradient(x, &mut grad[..n]);
         let y_rho: f64 = grad[..n].iter().zip(&xdot[..n]).map(|(g, v)| g * v).sum();
         let (friction, normal) = if self.cfg.spec.support == Support::Contact {
-            self.contact_forces()
+            self.contact_forces(world)
         } else {
             // The joint's friction: what the motion shows beyond the applied and gravity forces.
             let m_kg = self.model.mass_kg();
@@ -686,8 +721,8 @@ impl Plant for EnginePlant {
             lumped_disturbance_n: self.nominal.lumped_disturbance(x, y_rho, self.u),
         };
     }
-    fn fault(&self) -> Option<String> {
-        let x = (self.world.bodies[self.slider].translation() - self.origin).dot(self.axis);
+    fn fault(&self, world: &PhysicsWorld) -> Option<String> {
+        let x = (world.bodies[self.slider].translation() - self.origin).dot(self.axis);
         if let Some((lo, hi)) = self.rail_span {
             let half = self.cfg.spec.carriage_extent_m()[0] / 2.0;
             if x + half < lo || x - half > hi {
@@ -714,5 +749,40 @@ impl Plant for EnginePlant {
     }
     fn truth(&self) -> Truth {
         self.truth
+    }
+}
+
+impl Plant for EnginePlant {
+    fn kind(&self) -> PlantKind {
+        PlantKind::Engine
+    }
+    fn step_s(&self) -> f64 {
+        self.s.cfg.step_s
+    }
+    fn time_s(&self) -> f64 {
+        self.s.time_s()
+    }
+    fn measure(&self) -> Measurement {
+        self.s.measure(&self.world)
+    }
+    fn command(&mut self, u: f64) -> f64 {
+        self.s.command(u)
+    }
+    fn step(&mut self) {
+        self.s.pre_step(&mut self.world);
+        self.world.step();
+        self.s.post_step(&self.world);
+    }
+    fn fault(&self) -> Option<String> {
+        self.s.fault(&self.world)
+    }
+    fn output(&self) -> crate::model::SliderOutput {
+        self.s.output()
+    }
+    fn force_state(&self) -> Option<usize> {
+        self.s.force_state()
+    }
+    fn truth(&self) -> Truth {
+        self.s.truth()
     }
 }
