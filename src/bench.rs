@@ -45,6 +45,9 @@ struct Report {
     engine_joint_locked_steps_per_s: f64,
     engine_speedup_over_joint_locked: f64,
     parallel_speedup: f64,
+    engine_batch_sliders: usize,
+    engine_batch_slider_steps_per_s: f64,
+    engine_batch_over_single: f64,
     engine_recorded_steps_per_s: f64,
     recording_overhead_pct: f64,
     model_steps_per_s: f64,
@@ -89,6 +92,35 @@ fn loop_rate(
         }
     };
     Ok(steps as f64 / t.elapsed().as_secs_f64())
+}
+
+/// Sliders in the batch benchmark.
+const BATCH: usize = 64;
+
+/// Slider-steps per second of `n` copies of the run as one engine batch.
+fn batch_rate(sc: &Scenario, spec: &ControllerSpec, steps: u64, n: usize) -> anyhow::Result<f64> {
+    let duration = steps as f64 * sc.step_s;
+    let items = (0..n)
+        .map(|_| {
+            (
+                sc,
+                spec,
+                RunOptions {
+                    keep_trace: false,
+                    ..RunOptions::new(duration)
+                },
+            )
+        })
+        .collect();
+    let t = Instant::now();
+    let results = ngpc_testbed::runs::run_engine_batch(items)?;
+    let total: u64 = results
+        .into_iter()
+        .map(|r| r.map(|r| r.trace.steps))
+        .collect::<Result<Vec<_>, _>>()?
+        .iter()
+        .sum();
+    Ok(total as f64 / t.elapsed().as_secs_f64())
 }
 
 /// Engine steps per second of 8 independent runs on `threads` threads.
@@ -234,6 +266,7 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     old_sc.construction = ngpc_testbed::plant::Construction::JointLocked;
     let (mut engine, mut recorded, mut model) = (Vec::new(), Vec::new(), Vec::new());
     let (mut old, mut par1, mut par2) = (Vec::new(), Vec::new(), Vec::new());
+    let mut batch = Vec::new();
     for _ in 0..args.repeat {
         engine.push(loop_rate(&sc, PlantKind::Engine, &spec, args.steps, None)?);
         old.push(loop_rate(
@@ -244,6 +277,7 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
             None,
         )?);
         par1.push(parallel_rate(&sc, &spec, args.steps, 1)?);
+        batch.push(batch_rate(&sc, &spec, args.steps, BATCH)?);
         par2.push(parallel_rate(&sc, &spec, args.steps, 2)?);
         recorded.push(loop_rate(
             &sc,
@@ -281,6 +315,9 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         engine_joint_locked_steps_per_s: median(old.clone()),
         engine_speedup_over_joint_locked: e / median(old),
         parallel_speedup: median(par2) / median(par1),
+        engine_batch_sliders: BATCH,
+        engine_batch_slider_steps_per_s: median(batch.clone()),
+        engine_batch_over_single: median(batch) / e,
         engine_recorded_steps_per_s: r,
         recording_overhead_pct: (e / r - 1.0) * 100.0,
         model_steps_per_s: median(model),
@@ -304,6 +341,12 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         println!(
             "  8 independent runs, 2 threads / 1 : {:>12.2}x",
             report.parallel_speedup
+        );
+        println!(
+            "  engine batch of {} sliders         : {:>12.0} slider-steps/s ({:.2}x one alone)",
+            report.engine_batch_sliders,
+            report.engine_batch_slider_steps_per_s,
+            report.engine_batch_over_single
         );
         println!(
             "  engine closed loop, recording on  : {:>12.0} steps/s ({:+.1} % time)",

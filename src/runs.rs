@@ -152,6 +152,11 @@ impl Scenario {
 
     /// The engine plant, or why it cannot be built (the carriage does not rest on the rail).
     pub fn try_engine_plant(&self) -> Result<EnginePlant, String> {
+        EnginePlant::try_new(self.engine_config())
+    }
+
+    /// The engine plant's configuration of this scenario.
+    pub fn engine_config(&self) -> EngineConfig {
         let mut cfg = EngineConfig::from_spec(self.slider.clone(), self.step_s);
         cfg.model = self.plant.clone();
         cfg.coulomb_n = self.coulomb_n;
@@ -160,7 +165,7 @@ impl Scenario {
         cfg.solver = self.solver;
         cfg.initial_position_m = self.initial_position_m;
         cfg.construction = self.construction;
-        EnginePlant::try_new(cfg)
+        cfg
     }
 
     /// The model plant's configuration for `model` (the scenario's true model, statically
@@ -251,6 +256,72 @@ pub fn run(
         metrics,
         wall_time_s,
     })
+}
+
+/// Runs one controller each of several scenario variants on the engine, as sliders of one
+/// batch world ([`crate::plant::EngineBatch`]): each result is bit for bit the result of the
+/// same run alone. The variants must share the physics step, the solver, the control period
+/// and the duration.
+pub fn run_engine_batch(
+    items: Vec<(&Scenario, &ControllerSpec, RunOptions<'_>)>,
+) -> Result<Vec<Result<RunResult, RunError>>, RunError> {
+    let mut batch = crate::plant::EngineBatch::try_new(
+        items.iter().map(|(sc, _, _)| sc.engine_config()).collect(),
+    )
+    .map_err(RunError::Setup)?;
+    let mut noises: Vec<Option<MeasurementNoise>> = items
+        .iter()
+        .map(|(sc, _, _)| {
+            (sc.noise != Default::default())
+                .then(|| {
+                    MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s)
+                })
+                .flatten()
+        })
+        .collect();
+    let mut runs = Vec::with_capacity(items.len());
+    let mut meta = Vec::with_capacity(items.len());
+    for ((sc, spec, opts), noise) in items.into_iter().zip(noises.iter_mut()) {
+        let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
+        meta.push((spec.label.clone(), spec.kind()));
+        runs.push(crate::sim::BatchRun {
+            controller: ctrl,
+            reference: &sc.reference,
+            opts: LoopOptions {
+                period_steps: sc.period_steps,
+                duration_s: opts.duration_s,
+                mode: LoopMode::Sampled,
+                keep_trace: opts.keep_trace,
+                noise: noise.as_mut(),
+                sink: match opts.sink {
+                    Some(s) => Some(s as &mut dyn RowSink),
+                    None => None,
+                },
+                stop: opts.stop,
+            },
+        });
+    }
+    let start = Instant::now();
+    let traces = crate::sim::run_batch(&mut batch, runs);
+    let wall = start.elapsed().as_secs_f64();
+    Ok(traces
+        .into_iter()
+        .zip(meta)
+        .map(|(t, (label, kind))| {
+            t.map(|mut trace| {
+                trace.controller = label.clone();
+                let metrics = trace.metrics().clone();
+                RunResult {
+                    plant: PlantKind::Engine,
+                    label,
+                    kind,
+                    trace,
+                    metrics,
+                    wall_time_s: wall,
+                }
+            })
+        })
+        .collect())
 }
 
 /// Runs independent (plant, controller) pairs of `sc` on a pool of `threads` threads (0: one

@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
 use crate::metrics::MetricsAccumulator;
-use crate::plant::{Actuator, ContinuousPlant, Drive, Measurement, Plant, PlantKind};
+use crate::plant::{
+    Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind,
+};
 use crate::reference::Reference;
 use crate::signals::{RowSink, RunInfo, Tick, Trace};
 
@@ -241,84 +243,228 @@ fn run_sampled<P: Plant + ?Sized>(
     plant: &mut P,
     controller: Box<dyn Controller>,
     reference: &Reference,
-    mut opts: LoopOptions<'_>,
+    opts: LoopOptions<'_>,
 ) -> Result<Trace, RunError> {
-    let (period, n) = ticks(plant.step_s(), &opts)?;
-    let keep = opts.keep_trace || opts.sink.is_some();
-    let mut sent = 0;
-    let name = controller.kind().name();
-    let mut ctrl = Running::new(controller);
-    let cap = if opts.keep_trace { n } else { 0 };
-    let mut trace = Trace::new(info_of(plant), name, period, cap, keep);
-    let yi = plant.output().index();
-    let t0 = plant.time_s();
-    let mut acc = MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period);
-    let mut done = 0;
-    for k in 0..n {
-        if let Some(sig) = stopped(opts.stop) {
-            trace.interrupted = Some(sig);
+    let mut run = Sampled::new(&*plant, controller, reference, opts)?;
+    for k in 0..run.n {
+        if !run.before(k, plant)? {
             break;
         }
-        let t = t0 + k as f64 * period;
+        for _ in 0..run.opts.period_steps {
+            plant.step();
+        }
+        run.after(plant)?;
+    }
+    run.finish(plant)
+}
+
+/// One run of a batch: its controller, reference and options (noise, sink, stop).
+pub struct BatchRun<'a> {
+    /// The controller.
+    pub controller: Box<dyn Controller>,
+    /// The reference.
+    pub reference: &'a Reference,
+    /// Timing, noise, sink and stop (every run of a batch shares the period and duration).
+    pub opts: LoopOptions<'a>,
+}
+
+/// Runs one sampled loop per slider of `batch`, all stepped together: each slider's trace is
+/// the trace of the same run alone, bit for bit. A run that fails stops being controlled (its
+/// command held at 0) while the others go on.
+pub fn run_batch(
+    batch: &mut EngineBatch,
+    runs: Vec<BatchRun<'_>>,
+) -> Vec<Result<Trace, RunError>> {
+    assert_eq!(batch.len(), runs.len(), "one run per slider");
+    let mut states: Vec<Result<Sampled<'_, '_>, RunError>> = runs
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| Sampled::new(&batch.slider(i), r.controller, r.reference, r.opts))
+        .collect();
+    let shape = states.iter().find_map(|s| s.as_ref().ok().map(|s| (s.ticks(), s.period_steps())));
+    let Some((n, period_steps)) = shape else {
+        return states.into_iter().map(|s| s.map(|_| unreachable!())).collect();
+    };
+    for s in &mut states {
+        if let Ok(st) = s
+            && (st.ticks(), st.period_steps()) != (n, period_steps)
+        {
+            *s = Err(RunError::Setup(
+                "the runs of a batch must share the control period and the duration".into(),
+            ));
+        }
+    }
+    let mut active: Vec<bool> = states.iter().map(|s| s.is_ok()).collect();
+    for k in 0..n {
+        for (i, s) in states.iter_mut().enumerate() {
+            if !active[i] {
+                continue;
+            }
+            let Ok(st) = s else { continue };
+            match st.before(k, &mut batch.slider(i)) {
+                Ok(true) => {}
+                Ok(false) => active[i] = false,
+                Err(e) => {
+                    batch.slider(i).command(0.0);
+                    *s = Err(e);
+                    active[i] = false;
+                }
+            }
+        }
+        if !active.iter().any(|a| *a) {
+            break;
+        }
+        for _ in 0..period_steps {
+            batch.step();
+        }
+        for (i, s) in states.iter_mut().enumerate() {
+            if !active[i] {
+                continue;
+            }
+            let Ok(st) = s else { continue };
+            if let Err(e) = st.after(&batch.slider(i)) {
+                batch.slider(i).command(0.0);
+                *s = Err(e);
+                active[i] = false;
+            }
+        }
+    }
+    states
+        .into_iter()
+        .enumerate()
+        .map(|(i, s)| s.and_then(|st| st.finish(&batch.slider(i))))
+        .collect()
+}
+
+/// One sampled run in progress: what a control tick does before the plant's steps
+/// ([`Sampled::before`]: measure, control, command) and after them ([`Sampled::after`]: check,
+/// score, log), so that one plant or a batch of sliders stepped together drive it alike.
+pub(crate) struct Sampled<'r, 'o> {
+    opts: LoopOptions<'o>,
+    reference: &'r Reference,
+    ctrl: Running,
+    trace: Trace,
+    acc: MetricsAccumulator,
+    name: &'static str,
+    period: f64,
+    n: usize,
+    t0: f64,
+    yi: usize,
+    sent: usize,
+    done: usize,
+    /// The tick in progress: `(k, t, state, seen, reference, output, ξ, applied u)`.
+    tick: Option<(usize, f64, Measurement, Measurement, f64, ControlOutput, f64, f64)>,
+}
+
+impl<'r, 'o> Sampled<'r, 'o> {
+    pub(crate) fn new<P: Plant + ?Sized>(
+        plant: &P,
+        controller: Box<dyn Controller>,
+        reference: &'r Reference,
+        opts: LoopOptions<'o>,
+    ) -> Result<Self, RunError> {
+        let (period, n) = ticks(plant.step_s(), &opts)?;
+        let keep = opts.keep_trace || opts.sink.is_some();
+        let name = controller.kind().name();
+        let cap = if opts.keep_trace { n } else { 0 };
+        let trace = Trace::new(info_of(plant), name, period, cap, keep);
+        let t0 = plant.time_s();
+        Ok(Self {
+            acc: MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period),
+            ctrl: Running::new(controller),
+            yi: plant.output().index(),
+            reference,
+            trace,
+            name,
+            period,
+            n,
+            t0,
+            sent: 0,
+            done: 0,
+            tick: None,
+            opts,
+        })
+    }
+
+    /// The number of control ticks.
+    pub(crate) fn ticks(&self) -> usize {
+        self.n
+    }
+
+    /// Physics steps per control tick.
+    pub(crate) fn period_steps(&self) -> u32 {
+        self.opts.period_steps
+    }
+
+    /// Tick `k` up to the plant's steps; `false` when a signal stopped the run.
+    pub(crate) fn before<P: Plant + ?Sized>(&mut self, k: usize, plant: &mut P) -> Result<bool, RunError> {
+        if let Some(sig) = stopped(self.opts.stop) {
+            self.trace.interrupted = Some(sig);
+            return Ok(false);
+        }
+        let t = self.t0 + k as f64 * self.period;
         let m = plant.measure();
-        let seen = match opts.noise.as_deref_mut() {
+        let seen = match self.opts.noise.as_deref_mut() {
             Some(n) => n.apply(&m),
             None => m,
         };
-        let r = reference.sample(t);
+        let r = self.reference.sample(t);
         let input = ControlInput {
             time_s: t,
-            period_s: period,
+            period_s: self.period,
             state: seen.state(),
             reference: &r,
         };
-        let out = ctrl.update(&input);
-        if let Err(e) = check(plant.kind(), name, t, &m, out.u) {
-            feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
+        let out = self.ctrl.update(&input);
+        if let Err(e) = check(plant.kind(), self.name, t, &m, out.u) {
+            feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, true, self.opts.keep_trace);
             return Err(e);
         }
-        let xi = ctrl.state();
+        let xi = self.ctrl.state();
         let u_applied = plant.command(out.u);
-        ctrl.commit(&input, u_applied);
-        for _ in 0..opts.period_steps {
-            plant.step();
-        }
+        self.ctrl.commit(&input, u_applied);
+        self.tick = Some((k, t, m, seen, r.d[0], out, xi, u_applied));
+        Ok(true)
+    }
+
+    /// Tick in progress, after the plant's steps.
+    pub(crate) fn after<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<(), RunError> {
+        let (k, t, m, seen, r, out, xi, u_applied) = self.tick.take().expect("before, then after");
         if let Some(what) = plant.fault() {
-            feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
-            return Err(diverged(plant.kind(), name, t + period, what));
+            feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, true, self.opts.keep_trace);
+            return Err(diverged(plant.kind(), self.name, t + self.period, what));
         }
-        done = k + 1;
+        self.done = k + 1;
         if k == 0 {
-            trace.set_has_estimate(out.disturbance_estimate.is_some());
+            self.trace.set_has_estimate(out.disturbance_estimate.is_some());
         }
-        let y = m.state()[yi];
-        acc.push(t, y, r.d[0] - y, out.u, out.disturbance_estimate);
-        if trace.keeps() {
-            trace.push(&Tick {
+        let y = m.state()[self.yi];
+        self.acc.push(t, y, r - y, out.u, out.disturbance_estimate);
+        if self.trace.keeps() {
+            self.trace.push(&Tick {
                 t,
                 state: m,
                 seen,
                 y,
-                r: r.d[0],
+                r,
                 out,
                 u_applied,
                 truth: plant.truth(),
                 xi,
-                force_state: trace.info.force_state,
+                force_state: self.trace.info.force_state,
             });
-            feed(
-                &mut opts.sink,
-                &mut trace,
-                &mut sent,
-                false,
-                opts.keep_trace,
-            );
+            feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, false, self.opts.keep_trace);
         }
+        Ok(())
     }
-    feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
-    let steps = done as u64 * opts.period_steps as u64;
-    finish(plant, &mut trace, &acc, reference, steps)?;
-    Ok(trace)
+
+    /// The run's trace, with its metrics.
+    pub(crate) fn finish<P: Plant + ?Sized>(mut self, plant: &P) -> Result<Trace, RunError> {
+        feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, true, self.opts.keep_trace);
+        let steps = self.done as u64 * self.opts.period_steps as u64;
+        finish(plant, &mut self.trace, &self.acc, self.reference, steps)?;
+        Ok(self.trace)
+    }
 }
 
 /// The law evaluated at every integrator stage.

@@ -8,7 +8,7 @@ pub(crate) mod model_plant;
 pub mod urdf;
 
 pub use actuator::Actuator;
-pub use engine::{Construction, EngineConfig, EnginePlant};
+pub use engine::{BatchSlider, Construction, EngineBatch, EngineConfig, EnginePlant};
 pub use model_plant::{ModelPlant, ModelPlantConfig};
 
 use crate::model::{MAX_STATE, SliderOutput};
