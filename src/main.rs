@@ -513,7 +513,8 @@ fn run(
     if let Some(p) = &done.recording {
         let _ = writeln!(o, "recording: {}", p.display());
     }
-    emit(&o)?;
+    // A closed stdout does not hide a failure or an interrupt: they decide the exit first.
+    let emitted = emit(&o);
     if let Some(sig) = done.interrupted {
         let t = done.summaries.last().map(|s| s.sim_time_s).unwrap_or(0.0);
         eprintln!(
@@ -532,6 +533,7 @@ fn run(
             all.join("; ")
         )));
     }
+    emitted?;
     if out.spawn
         && let Some(p) = &done.recording
     {

@@ -274,7 +274,11 @@ pub fn run_engine_batch(
         .map(|(sc, _, _)| {
             (sc.noise != Default::default())
                 .then(|| {
-                    MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s)
+                    MeasurementNoise::new(
+                        sc.seed,
+                        sc.noise.position_std_m,
+                        sc.noise.velocity_std_m_s,
+                    )
                 })
                 .flatten()
         })
@@ -282,7 +286,8 @@ pub fn run_engine_batch(
     let mut runs = Vec::with_capacity(items.len());
     let mut meta = Vec::with_capacity(items.len());
     for ((sc, spec, opts), noise) in items.into_iter().zip(noises.iter_mut()) {
-        let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
+        let ctrl =
+            build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
         meta.push((spec.label.clone(), spec.kind()));
         runs.push(crate::sim::BatchRun {
             controller: ctrl,
@@ -645,15 +650,16 @@ impl Target {
     }
 }
 
-/// The process's umask (what a plain `File::create` would apply).
+/// The process's umask (what a plain `File::create` would apply), read without changing it.
 fn umask() -> u32 {
-    static MASK: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
-    *MASK.get_or_init(|| {
-        // SAFETY: umask(2) cannot fail; it is set back at once, before any file is created.
-        let m = unsafe { libc::umask(0o022) };
-        unsafe { libc::umask(m) };
-        m as u32
-    })
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Umask:"))
+                .and_then(|v| u32::from_str_radix(v.trim(), 8).ok())
+        })
+        .unwrap_or(0o022)
 }
 
 /// `p` made absolute with its folder's links resolved, for comparing paths that may not exist.
@@ -980,8 +986,9 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     // Each run on the pool, its CSV rows to a segment of its own (joined in order after);
     // its recording rows to the recorder, tagged with its index.
     let csv_dir = csv_target.as_ref().map(|t| match t.path().parent() {
-        Some(d) if !d.as_os_str().is_empty() && t.is_temp() => d.to_owned(),
-        _ => std::env::temp_dir(),
+        _ if !t.is_temp() => std::env::temp_dir(),
+        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+        _ => PathBuf::from("."),
     });
     let cols = csv.as_ref().map(|w| w.cols.clone()).unwrap_or_default();
     let rec_sinks: Vec<Option<telemetry::StreamSink>> = plan
@@ -989,6 +996,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         .enumerate()
         .map(|(i, (_, spec, _))| streamer.as_ref().map(|s| s.run_sink(&spec.label, i)))
         .collect();
+    let segment_error: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
     let one = |(plant, spec, rec): (PlantKind, &ControllerSpec, Option<telemetry::StreamSink>)| {
         if job.interrupt.as_ref().and_then(Interrupt::caught).is_some() {
             return None;
@@ -1004,7 +1012,10 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         });
         let mut segment = match segment.transpose() {
             Ok(s) => s,
-            Err(e) => return Some((Err(e), None)),
+            Err(e) => {
+                *segment_error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
+                return None;
+            }
         };
         let result = {
             let mut csv_rows = segment.as_mut().map(|w| CsvRun {
@@ -1083,6 +1094,12 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         })
         .collect();
     let mut errors: Vec<Failure> = Vec::new();
+    if let Some(e) = segment_error
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+    {
+        errors.push(Failure::Failed(e));
+    }
     if let Some(s) = streamer
         && let Err(e) = s.finish(&descs)
     {

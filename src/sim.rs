@@ -7,9 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
 use crate::metrics::MetricsAccumulator;
-use crate::plant::{
-    Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind,
-};
+use crate::plant::{Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind};
 use crate::reference::Reference;
 use crate::signals::{RowSink, RunInfo, Tick, Trace};
 
@@ -271,19 +269,21 @@ pub struct BatchRun<'a> {
 /// Runs one sampled loop per slider of `batch`, all stepped together: each slider's trace is
 /// the trace of the same run alone, bit for bit. A run that fails stops being controlled (its
 /// command held at 0) while the others go on.
-pub fn run_batch(
-    batch: &mut EngineBatch,
-    runs: Vec<BatchRun<'_>>,
-) -> Vec<Result<Trace, RunError>> {
+pub fn run_batch(batch: &mut EngineBatch, runs: Vec<BatchRun<'_>>) -> Vec<Result<Trace, RunError>> {
     assert_eq!(batch.len(), runs.len(), "one run per slider");
     let mut states: Vec<Result<Sampled<'_, '_>, RunError>> = runs
         .into_iter()
         .enumerate()
         .map(|(i, r)| Sampled::new(&batch.slider(i), r.controller, r.reference, r.opts))
         .collect();
-    let shape = states.iter().find_map(|s| s.as_ref().ok().map(|s| (s.ticks(), s.period_steps())));
+    let shape = states
+        .iter()
+        .find_map(|s| s.as_ref().ok().map(|s| (s.ticks(), s.period_steps())));
     let Some((n, period_steps)) = shape else {
-        return states.into_iter().map(|s| s.map(|_| unreachable!())).collect();
+        return states
+            .into_iter()
+            .map(|s| s.map(|_| unreachable!()))
+            .collect();
     };
     for s in &mut states {
         if let Ok(st) = s
@@ -336,6 +336,19 @@ pub fn run_batch(
         .collect()
 }
 
+/// A control tick between its command and the plant's steps: `(k, t, state, seen,
+/// reference, output, ξ, applied u)`.
+type PendingTick = (
+    usize,
+    f64,
+    Measurement,
+    Measurement,
+    f64,
+    ControlOutput,
+    f64,
+    f64,
+);
+
 /// One sampled run in progress: what a control tick does before the plant's steps
 /// ([`Sampled::before`]: measure, control, command) and after them ([`Sampled::after`]: check,
 /// score, log), so that one plant or a batch of sliders stepped together drive it alike.
@@ -352,8 +365,8 @@ pub(crate) struct Sampled<'r, 'o> {
     yi: usize,
     sent: usize,
     done: usize,
-    /// The tick in progress: `(k, t, state, seen, reference, output, ξ, applied u)`.
-    tick: Option<(usize, f64, Measurement, Measurement, f64, ControlOutput, f64, f64)>,
+    /// The tick in progress.
+    tick: Option<PendingTick>,
 }
 
 impl<'r, 'o> Sampled<'r, 'o> {
@@ -397,7 +410,11 @@ impl<'r, 'o> Sampled<'r, 'o> {
     }
 
     /// Tick `k` up to the plant's steps; `false` when a signal stopped the run.
-    pub(crate) fn before<P: Plant + ?Sized>(&mut self, k: usize, plant: &mut P) -> Result<bool, RunError> {
+    pub(crate) fn before<P: Plant + ?Sized>(
+        &mut self,
+        k: usize,
+        plant: &mut P,
+    ) -> Result<bool, RunError> {
         if let Some(sig) = stopped(self.opts.stop) {
             self.trace.interrupted = Some(sig);
             return Ok(false);
@@ -417,7 +434,13 @@ impl<'r, 'o> Sampled<'r, 'o> {
         };
         let out = self.ctrl.update(&input);
         if let Err(e) = check(plant.kind(), self.name, t, &m, out.u) {
-            feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, true, self.opts.keep_trace);
+            feed(
+                &mut self.opts.sink,
+                &mut self.trace,
+                &mut self.sent,
+                true,
+                self.opts.keep_trace,
+            );
             return Err(e);
         }
         let xi = self.ctrl.state();
@@ -431,12 +454,19 @@ impl<'r, 'o> Sampled<'r, 'o> {
     pub(crate) fn after<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<(), RunError> {
         let (k, t, m, seen, r, out, xi, u_applied) = self.tick.take().expect("before, then after");
         if let Some(what) = plant.fault() {
-            feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, true, self.opts.keep_trace);
+            feed(
+                &mut self.opts.sink,
+                &mut self.trace,
+                &mut self.sent,
+                true,
+                self.opts.keep_trace,
+            );
             return Err(diverged(plant.kind(), self.name, t + self.period, what));
         }
         self.done = k + 1;
         if k == 0 {
-            self.trace.set_has_estimate(out.disturbance_estimate.is_some());
+            self.trace
+                .set_has_estimate(out.disturbance_estimate.is_some());
         }
         let y = m.state()[self.yi];
         self.acc.push(t, y, r - y, out.u, out.disturbance_estimate);
@@ -453,14 +483,26 @@ impl<'r, 'o> Sampled<'r, 'o> {
                 xi,
                 force_state: self.trace.info.force_state,
             });
-            feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, false, self.opts.keep_trace);
+            feed(
+                &mut self.opts.sink,
+                &mut self.trace,
+                &mut self.sent,
+                false,
+                self.opts.keep_trace,
+            );
         }
         Ok(())
     }
 
     /// The run's trace, with its metrics.
     pub(crate) fn finish<P: Plant + ?Sized>(mut self, plant: &P) -> Result<Trace, RunError> {
-        feed(&mut self.opts.sink, &mut self.trace, &mut self.sent, true, self.opts.keep_trace);
+        feed(
+            &mut self.opts.sink,
+            &mut self.trace,
+            &mut self.sent,
+            true,
+            self.opts.keep_trace,
+        );
         let steps = self.done as u64 * self.opts.period_steps as u64;
         finish(plant, &mut self.trace, &self.acc, self.reference, steps)?;
         Ok(self.trace)
@@ -473,6 +515,7 @@ struct Continuous<'a> {
     reference: &'a Reference,
     period_s: f64,
     actuator: Actuator,
+    velocity_limit_m_s: f64,
 }
 
 impl Continuous<'_> {
@@ -486,6 +529,9 @@ impl Continuous<'_> {
         };
         let out = self.ctrl.law(&input, xi);
         let (f, applied) = self.actuator.apply(out.u);
+        let f = self
+            .actuator
+            .within_velocity_limit(x[1], f, self.velocity_limit_m_s);
         let rate = self.ctrl.state_rate(&input, xi, applied);
         (out, f, applied, rate)
     }
@@ -518,6 +564,7 @@ fn run_continuous(
         reference,
         period_s: period,
         actuator: plant.actuator(),
+        velocity_limit_m_s: plant.velocity_limit_m_s(),
     };
     let t0 = plant.time_s();
     {

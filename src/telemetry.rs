@@ -99,7 +99,10 @@ impl Recording {
 
 /// Opens a recording stream for a scenario.
 pub fn open(sc: &Scenario, sink: &Sink) -> anyhow::Result<Recording> {
-    let b = RecordingStreamBuilder::new(APP_ID).recording_id(recording_id(sc));
+    // Enabled whatever the RERUN environment variable says: a recording asked for is written.
+    let b = RecordingStreamBuilder::new(APP_ID)
+        .recording_id(recording_id(sc))
+        .enabled(true);
     let (rec, memory, file) = match sink {
         Sink::File(p) => {
             // rerun's own file sink logs write errors and carries on; this one keeps the first

@@ -20,7 +20,7 @@ fn variant(i: usize) -> (Scenario, ControllerSpec) {
         ControllerKind::Pid,
     ];
     let kind = kinds[i % kinds.len()];
-    let noise = if i % 3 == 0 {
+    let noise = if i.is_multiple_of(3) {
         "\n[noise]\nposition_std_m = 1e-6\nvelocity_std_m_s = 1e-5\n"
     } else {
         ""
@@ -69,14 +69,28 @@ fn sixteen_variants_in_one_world_are_each_bit_identical_to_the_run_alone() {
 #[test]
 fn a_batch_refuses_variants_with_another_physics_step() {
     let (a, sa) = variant(0);
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml"))
-        .unwrap()
-        .replace("../slider.urdf", &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf").display().to_string())
-        .replace("step_s = 0.001\ncontrol_period_s = 0.001", "step_s = 0.0005\ncontrol_period_s = 0.001");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml"),
+    )
+    .unwrap()
+    .replace(
+        "../slider.urdf",
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models/slider.urdf")
+            .display()
+            .to_string(),
+    )
+    .replace(
+        "step_s = 0.001\ncontrol_period_s = 0.001",
+        "step_s = 0.0005\ncontrol_period_s = 0.001",
+    );
     let b = Scenario::parse(&text, Path::new("b.toml")).unwrap();
     let sb = b.controllers[0].clone();
-    let e = run_engine_batch(vec![(&a, &sa, RunOptions::new(1.0)), (&b, &sb, RunOptions::new(1.0))])
-        .err()
-        .unwrap();
+    let e = run_engine_batch(vec![
+        (&a, &sa, RunOptions::new(1.0)),
+        (&b, &sb, RunOptions::new(1.0)),
+    ])
+    .err()
+    .unwrap();
     assert!(e.to_string().contains("another physics step"), "{e}");
 }

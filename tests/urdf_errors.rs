@@ -322,3 +322,43 @@ fn an_effort_beyond_what_the_engine_can_integrate_is_refused() {
         "{m}"
     );
 }
+
+#[test]
+fn a_typo_in_an_attribute_or_a_nested_element_of_urdf_s_own_is_an_error_with_its_line() {
+    let m = err(&with(
+        "<limit lower=\"-0.5\" upper=\"0.5\"",
+        "<limit lower=\"-0.5\" uppr=\"0.5\"",
+    ));
+    assert!(
+        m.contains("<limit> attribute `uppr`: not an attribute of <limit>"),
+        "{m}"
+    );
+    assert!(m.contains("bad.urdf:"), "{m}");
+    let m = err(&with(
+        "<origin xyz=\"0 0 0\"/>\n      <mass",
+        "<orgin xyz=\"0 0 0\"/>\n      <mass",
+    ));
+    assert!(
+        m.contains("unknown element <orgin> inside <inertial>"),
+        "{m}"
+    );
+}
+
+#[test]
+fn links_that_do_not_form_a_tree_are_refused_not_walked_forever() {
+    // A second parent for the carriage.
+    let m = err(&with(
+        "</robot>",
+        "<link name=\"extra\"/><joint name=\"again\" type=\"fixed\"><parent link=\"extra\"/><child link=\"carriage\"/></joint></robot>",
+    ));
+    assert!(m.contains("already the child of joint `slide`"), "{m}");
+    // A cycle of joints beside the root.
+    let m = err(&with(
+        "</robot>",
+        "<link name=\"a\"/><link name=\"b\"/><joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint><joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>",
+    ));
+    assert!(
+        m.contains("do not hang from the root") || m.contains("form one tree"),
+        "{m}"
+    );
+}

@@ -263,7 +263,7 @@ struct Slider {
     steps: u64,
     truth: Truth,
     /// What the step in progress started from: the state, the force added, the actuator's.
-    pending: Option<(Measurement, f64, f64)>,
+    pending: Option<(Measurement, f64, f64, f64)>,
 }
 
 fn to_vec(v: [f64; 3]) -> Vector {
@@ -696,7 +696,7 @@ impl Slider {
 
     /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
     /// position and velocity held at the step's start (the lag does not depend on them).
-    fn advance_actuator(&mut self, x: &[f64]) {
+    fn advance_actuator(&mut self, x: &[f64], command_n: f64) {
         let n = self.n;
         if n <= 2 {
             return;
@@ -706,8 +706,7 @@ impl Slider {
         s[..n].copy_from_slice(x);
         let rate = |st: &[f64; MAX_STATE]| {
             let mut k = [0.0; MAX_STATE];
-            self.model
-                .actuator_rates(&st[..n], self.command_n, &mut k[2..n]);
+            self.model.actuator_rates(&st[..n], command_n, &mut k[2..n]);
             k
         };
         let add = |a: &[f64; MAX_STATE], k: &[f64; MAX_STATE], c: f64| {
@@ -799,15 +798,15 @@ impl Slider {
         let body = &mut world.bodies[self.slider];
         body.reset_forces(false);
         body.add_force(self.axis * force, false);
-        self.pending = Some((m, force, act));
+        self.pending = Some((m, force, act, command_n));
     }
 
     /// After the world stepped: the actuator's own states, and the truths of the step.
     fn post_step(&mut self, world: &PhysicsWorld) {
-        let (m, force, act) = self.pending.take().expect("pre_step before post_step");
+        let (m, force, act, command_n) = self.pending.take().expect("pre_step before post_step");
         let x = m.state();
         self.steps += 1;
-        self.advance_actuator(x);
+        self.advance_actuator(x, command_n);
         let after = self.measure(world);
         let h = self.cfg.step_s;
         let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
@@ -818,8 +817,7 @@ impl Slider {
         xdot[0] = m.velocity_m_s();
         xdot[1] = a;
         if n > 2 {
-            self.model
-                .actuator_rates(x, self.command_n, &mut xdot[2..n]);
+            self.model.actuator_rates(x, command_n, &mut xdot[2..n]);
         }
         let mut grad = [0.0; MAX_STATE];
         self.model.observer_gradient(x, &mut grad[..n]);

@@ -160,6 +160,8 @@ pub trait Drive {
 pub trait ContinuousPlant: Plant {
     /// The actuator (the law's u is limited by it inside the stages).
     fn actuator(&self) -> Actuator;
+    /// The velocity limit in m/s (no actuator force beyond it; infinite for none).
+    fn velocity_limit_m_s(&self) -> f64;
     /// ξ now.
     fn controller_state(&self) -> f64;
     /// Sets ξ (at start-up).

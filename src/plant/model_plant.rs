@@ -386,6 +386,9 @@ impl<M: SliderDynamics> ContinuousPlant for ModelPlant<M> {
     fn actuator(&self) -> Actuator {
         self.actuator
     }
+    fn velocity_limit_m_s(&self) -> f64 {
+        self.cfg.velocity_limit_m_s
+    }
     fn controller_state(&self) -> f64 {
         self.s[self.n]
     }

@@ -615,6 +615,19 @@ pub fn parse_slider_with(
         .map(|l| l.name.as_str())
         .filter(|n| !parent_of.contains_key(n))
         .collect();
+    // Each link has at most one parent, and every link hangs from the root: a tree (no cycle).
+    let mut parents: std::collections::HashMap<&str, &str> = std::collections::HashMap::new();
+    for jt in &robot.joints {
+        if let Some(first) = parents.insert(jt.child.link.as_str(), jt.name.as_str()) {
+            return Err(invalid(
+                format!("<joint name=\"{}\">", jt.name),
+                format!(
+                    "link `{}` is already the child of joint `{first}`: the links must form a tree",
+                    jt.child.link
+                ),
+            ));
+        }
+    }
     let root = match roots.as_slice() {
         [r] => *r,
         _ => {
@@ -634,6 +647,33 @@ pub fn parse_slider_with(
             .filter(|j| j.parent.link == link)
             .collect()
     };
+    {
+        let mut reached: HashSet<&str> = HashSet::from([root]);
+        let mut todo = vec![root];
+        while let Some(l) = todo.pop() {
+            for c in children_of(l) {
+                if reached.insert(c.child.link.as_str()) {
+                    todo.push(c.child.link.as_str());
+                }
+            }
+        }
+        let lost: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !reached.contains(n))
+            .collect();
+        if !lost.is_empty() {
+            return Err(invalid(
+                "<robot>".into(),
+                format!(
+                    "links {} do not hang from the root `{root}` (a cycle of joints): the links \
+                     must form a tree",
+                    lost.join(", ")
+                ),
+            ));
+        }
+    }
     let mut base: Vec<(String, Option<Frame>)> = vec![(root.to_owned(), None)];
     let mut k = 0;
     while k < base.len() {
@@ -1270,7 +1310,26 @@ fn check_attributes(
         let Some((_, attrs)) = URDF_ATTRS.iter().find(|(t, _)| *t == tag) else {
             continue;
         };
-        // <origin>, <axis> and friends inside <mimic>/<safety_controller> are not URDF's.
+        // An attribute URDF does not have on this element is a typo (`uppr`, `rpyy`).
+        if let Some(a) = n
+            .attributes()
+            .find(|a| a.namespace().is_none() && !attrs.iter().any(|(k, _, _)| *k == a.name()))
+        {
+            return Err(UrdfError::Attribute {
+                file: file.to_owned(),
+                line: line(n),
+                element: tag.to_owned(),
+                attribute: a.name().to_owned(),
+                problem: format!(
+                    "not an attribute of <{tag}>: allowed are {}",
+                    attrs
+                        .iter()
+                        .map(|(k, _, _)| *k)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
+        }
         for &(name, kind, required) in *attrs {
             let err = |problem: String| UrdfError::Attribute {
                 file: file.to_owned(),
@@ -1386,6 +1445,25 @@ fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> {
                         skip(c, &mut facts);
                     } else if !LINK_CHILDREN.contains(&c.tag_name().name()) {
                         return Err(unknown(c, "link", LINK_CHILDREN));
+                    }
+                }
+                // One level further: <inertial>, <visual>, <collision>, <geometry>.
+                for d in n.descendants().filter(|d| d.is_element() && *d != n) {
+                    let Some(parent) = d.parent_element() else {
+                        continue;
+                    };
+                    let allowed: &[&str] = match parent.tag_name().name() {
+                        "inertial" => &["origin", "mass", "inertia"],
+                        "visual" => &["origin", "geometry", "material"],
+                        "collision" => &["origin", "geometry"],
+                        "geometry" => &["box", "cylinder", "sphere", "mesh", "capsule"],
+                        _ => continue,
+                    };
+                    if parent.tag_name().namespace().is_none()
+                        && d.tag_name().namespace().is_none()
+                        && !allowed.contains(&d.tag_name().name())
+                    {
+                        return Err(unknown(d, parent.tag_name().name(), allowed));
                     }
                 }
                 check_attributes(n, file, &line)?;
