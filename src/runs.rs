@@ -997,55 +997,109 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         .map(|(i, (_, spec, _))| streamer.as_ref().map(|s| s.run_sink(&spec.label, i)))
         .collect();
     let segment_error: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
-    let one = |(plant, spec, rec): (PlantKind, &ControllerSpec, Option<telemetry::StreamSink>)| {
-        if job.interrupt.as_ref().and_then(Interrupt::caught).is_some() {
-            return None;
+    // The engine runs share one world (a batch, each bit for bit as alone) where there are
+    // several; every model run is a work item of its own.
+    type Item<'s> = (
+        usize,
+        PlantKind,
+        &'s ControllerSpec,
+        Option<telemetry::StreamSink>,
+    );
+    let mut engine_group: Vec<Item<'_>> = Vec::new();
+    let mut groups: Vec<Vec<Item<'_>>> = Vec::new();
+    for (i, ((plant, spec, _), rec)) in plan.iter().zip(rec_sinks).enumerate() {
+        if *plant == PlantKind::Engine {
+            engine_group.push((i, *plant, *spec, rec));
+        } else {
+            groups.push(vec![(i, *plant, *spec, rec)]);
         }
-        let mut rec_rows = rec;
-        let segment = csv_dir.as_ref().map(|dir| {
-            CsvSegment::create(dir, &cols).map_err(|e| {
-                RunError::Setup(format!(
-                    "{}: cannot write a CSV segment: {e}",
-                    dir.display()
-                ))
-            })
-        });
-        let mut segment = match segment.transpose() {
-            Ok(s) => s,
-            Err(e) => {
-                *segment_error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
-                return None;
+    }
+    if engine_group.len() > 1 {
+        groups.insert(0, engine_group);
+    } else {
+        groups.splice(0..0, engine_group.into_iter().map(|it| vec![it]));
+    }
+    let batch = |items: Vec<Item<'_>>| -> Vec<(
+        usize,
+        Option<(Result<RunResult, RunError>, Option<CsvSegment>)>,
+    )> {
+        if job.interrupt.as_ref().and_then(Interrupt::caught).is_some() {
+            return items.into_iter().map(|it| (it.0, None)).collect();
+        }
+        let mut segments: Vec<Option<CsvSegment>> = Vec::with_capacity(items.len());
+        for _ in &items {
+            match csv_dir
+                .as_ref()
+                .map(|dir| CsvSegment::create(dir, &cols))
+                .transpose()
+            {
+                Ok(seg) => segments.push(seg),
+                Err(e) => {
+                    *segment_error.lock().unwrap_or_else(|p| p.into_inner()) =
+                        Some(format!("cannot write a CSV segment: {e}"));
+                    return items.into_iter().map(|it| (it.0, None)).collect();
+                }
+            }
+        }
+        let index: Vec<usize> = items.iter().map(|it| it.0).collect();
+        let specs: Vec<(PlantKind, &ControllerSpec)> =
+            items.iter().map(|it| (it.1, it.2)).collect();
+        let mut recs: Vec<Option<telemetry::StreamSink>> =
+            items.into_iter().map(|it| it.3).collect();
+        let results = {
+            let mut csv_runs: Vec<Option<CsvRun<'_>>> = segments
+                .iter_mut()
+                .zip(&specs)
+                .map(|(seg, (plant, spec))| {
+                    seg.as_mut().map(|w| CsvRun {
+                        csv: &mut w.writer,
+                        plant: *plant,
+                        label: spec.label.clone(),
+                    })
+                })
+                .collect();
+            let mut tees: Vec<Tee<'_>> = recs
+                .iter_mut()
+                .zip(csv_runs.iter_mut())
+                .map(|(r, c)| Tee {
+                    a: r.as_mut().map(|s| s as &mut dyn RowSink),
+                    b: c.as_mut().map(|s| s as &mut dyn RowSink),
+                })
+                .collect();
+            let stop = job.interrupt.as_ref().map(Interrupt::token);
+            let opts = |tee| opts_for(tee, duration, stop);
+            if specs.len() > 1 {
+                let items: Vec<(&Scenario, &ControllerSpec, RunOptions<'_>)> = tees
+                    .iter_mut()
+                    .zip(&specs)
+                    .map(|(t, (_, spec))| (sc, *spec, opts(t)))
+                    .collect();
+                match run_engine_batch(items) {
+                    Ok(r) => r,
+                    Err(e) => specs.iter().map(|_| Err(e.clone())).collect(),
+                }
+            } else {
+                let (plant, spec) = specs[0];
+                vec![run(sc, plant, spec, opts(&mut tees[0]))]
             }
         };
-        let result = {
-            let mut csv_rows = segment.as_mut().map(|w| CsvRun {
-                csv: &mut w.writer,
-                plant,
-                label: spec.label.clone(),
-            });
-            let mut tee = Tee {
-                a: rec_rows.as_mut().map(|s| s as &mut dyn RowSink),
-                b: csv_rows.as_mut().map(|s| s as &mut dyn RowSink),
-            };
-            let any = tee.a.is_some() || tee.b.is_some();
-            let opts = RunOptions {
-                duration_s: duration,
-                keep_trace: false,
-                sink: if any { Some(&mut tee) } else { None },
-                stop: job.interrupt.as_ref().map(Interrupt::token),
-            };
-            run(sc, plant, spec, opts)
-        };
-        Some((result, segment))
+        index
+            .into_iter()
+            .zip(results.into_iter().zip(segments))
+            .map(|(i, (r, seg))| (i, Some((r, seg))))
+            .collect()
     };
-    let work: Vec<(PlantKind, &ControllerSpec, Option<telemetry::StreamSink>)> = plan
-        .iter()
-        .zip(rec_sinks)
-        .map(|((plant, spec, _), rec)| (*plant, *spec, rec))
-        .collect();
-    let outcomes: Vec<_> = {
+    let mut outcomes: Vec<(
+        usize,
+        Option<(Result<RunResult, RunError>, Option<CsvSegment>)>,
+    )> = {
         use rayon::prelude::*;
-        let go = || work.into_par_iter().map(one).collect::<Vec<_>>();
+        let go = || {
+            groups
+                .into_par_iter()
+                .flat_map_iter(batch)
+                .collect::<Vec<_>>()
+        };
         match rayon::ThreadPoolBuilder::new()
             .num_threads(job.threads)
             .build()
@@ -1054,6 +1108,8 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
             Err(_) => go(),
         }
     };
+    outcomes.sort_by_key(|o| o.0);
+    let outcomes: Vec<_> = outcomes.into_iter().map(|o| o.1).collect();
     let mut runs: Vec<RunResult> = Vec::new();
     let mut summaries: Vec<Summary> = Vec::new();
     let mut failures: Vec<RunError> = Vec::new();
@@ -1142,6 +1198,25 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         failures,
         interrupted,
     })
+}
+
+/// A job's run options with `tee` as the sink (none when it feeds nothing).
+fn opts_for<'t, 'a: 't>(
+    tee: &'t mut Tee<'a>,
+    duration_s: f64,
+    stop: Option<&'t AtomicUsize>,
+) -> RunOptions<'t> {
+    let any = tee.a.is_some() || tee.b.is_some();
+    RunOptions {
+        duration_s,
+        keep_trace: false,
+        sink: if any {
+            Some(tee as &mut dyn RowSink)
+        } else {
+            None
+        },
+        stop,
+    }
 }
 
 fn create_parent(path: &Path) -> Result<(), Failure> {
