@@ -742,6 +742,13 @@ impl CsvWriter {
     }
 }
 
+/// What became of a run of a job: its index, and (unless an interrupt came first) its result
+/// and its CSV rows.
+type Outcome = (
+    usize,
+    Option<(Result<RunResult, RunError>, Option<CsvSegment>)>,
+);
+
 /// One run's CSV rows, in a temporary file of their own until they are joined.
 struct CsvSegment {
     file: tempfile::NamedTempFile,
@@ -1019,10 +1026,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     } else {
         groups.splice(0..0, engine_group.into_iter().map(|it| vec![it]));
     }
-    let batch = |items: Vec<Item<'_>>| -> Vec<(
-        usize,
-        Option<(Result<RunResult, RunError>, Option<CsvSegment>)>,
-    )> {
+    let batch = |items: Vec<Item<'_>>| -> Vec<Outcome> {
         if job.interrupt.as_ref().and_then(Interrupt::caught).is_some() {
             return items.into_iter().map(|it| (it.0, None)).collect();
         }
@@ -1089,10 +1093,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
             .map(|(i, (r, seg))| (i, Some((r, seg))))
             .collect()
     };
-    let mut outcomes: Vec<(
-        usize,
-        Option<(Result<RunResult, RunError>, Option<CsvSegment>)>,
-    )> = {
+    let mut outcomes: Vec<Outcome> = {
         use rayon::prelude::*;
         let go = || {
             groups
