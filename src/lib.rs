@@ -54,4 +54,5 @@ pub mod runs;
 pub mod scenario;
 pub mod signals;
 pub mod sim;
+pub mod sweep;
 pub mod telemetry;

@@ -126,6 +126,37 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A study: a grid over scenario keys and/or Monte Carlo over distributions, one row per
+    /// (variant, plant, controller); `ngpc sweep merge SHARD.csv... --csv OUT` joins shards.
+    #[command(
+        after_help = "Examples:\n  ngpc sweep models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0:0.5:11 --plant engine --plant model --csv b0.csv\n  ngpc sweep models/scenarios/model-error.toml --set plant.scale=0.7,0.85,1,1.15,1.3 --json scale.json\n  ngpc sweep models/scenarios/default.toml --set 'plant.mass_kg~normal(1,0.05)' --monte-carlo 100 --csv mc.csv\n  ngpc sweep models/scenarios/default.toml --set controller.horizon_s=0.5:2:4 --shard 1/4 --csv part1.csv\n  ngpc sweep merge part1.csv part2.csv part3.csv part4.csv --csv all.csv"
+    )]
+    Sweep {
+        /// The scenario file (or `merge` followed by shard CSV files).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// KEY=SPEC (start:stop:count, a,b,c, or a value) or KEY~normal(m,s) / KEY~uniform(a,b).
+        #[arg(long = "set", value_name = "KEY=SPEC")]
+        settings: Vec<String>,
+        /// Monte Carlo runs per grid point (the distributions are drawn per run).
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        monte_carlo: usize,
+        /// Plant(s); repeat for both (default engine).
+        #[arg(long, value_enum, default_values_t = [PlantArg::Engine])]
+        plant: Vec<PlantArg>,
+        /// Only the K-th of N deterministic slices of the sweep ("K/N").
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Write the rows as CSV.
+        #[arg(long, value_name = "FILE.csv")]
+        csv: Option<PathBuf>,
+        /// Write the rows as JSON.
+        #[arg(long, value_name = "FILE.json")]
+        json: Option<PathBuf>,
+        /// Threads (0: one per core); the rows do not depend on it.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
     /// Regression baselines: run scenarios and compare every summary metric with its stored
     /// baseline (exit 1 when any moved beyond its tolerance), or --bless them.
     #[command(
@@ -224,6 +255,25 @@ fn main() -> ExitCode {
             baseline,
             bless,
         } => check(&scenarios, &baseline, bless),
+        Command::Sweep {
+            inputs,
+            settings,
+            monte_carlo,
+            plant,
+            shard,
+            csv,
+            json,
+            threads,
+        } => sweep(
+            inputs,
+            settings,
+            monte_carlo,
+            plant,
+            shard,
+            csv,
+            json,
+            threads,
+        ),
         Command::Tune {
             rho,
             max_order,
@@ -294,6 +344,115 @@ fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failu
                 "NO: the error dynamics are unstable"
             }
         );
+    }
+    emit(&o)
+}
+
+/// Writes `text` to `path` through a temporary file beside it.
+fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    let fail = |e: String| failed(format!("{}: cannot write: {e}", path.display()));
+    let mut tmp = tempfile::NamedTempFile::new_in(&dir).map_err(|e| fail(e.to_string()))?;
+    tmp.write_all(text.as_bytes())
+        .map_err(|e| fail(e.to_string()))?;
+    tmp.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
+    tmp.persist(path).map_err(|e| fail(e.error.to_string()))?;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sweep(
+    inputs: Vec<PathBuf>,
+    settings: Vec<String>,
+    monte_carlo: usize,
+    plant: Vec<PlantArg>,
+    shard: Option<String>,
+    csv: Option<PathBuf>,
+    json: Option<PathBuf>,
+    threads: usize,
+) -> Result<(), Failure> {
+    use ngpc_testbed::sweep;
+    let fail = |e: runs::Failure| Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
+    };
+    if inputs.first().is_some_and(|p| p.as_os_str() == "merge") {
+        let out = csv.ok_or_else(|| bad_input("sweep merge needs --csv OUT"))?;
+        let text = sweep::merge(&inputs[1..]).map_err(fail)?;
+        return write_file(&out, &text);
+    }
+    let [scenario] = inputs.as_slice() else {
+        return Err(bad_input(
+            "sweep takes one scenario file (or `merge` and shard files)",
+        ));
+    };
+    let shard = match shard {
+        None => None,
+        Some(s) => {
+            let parsed = s
+                .split_once('/')
+                .and_then(|(k, n)| Some((k.parse::<usize>().ok()?, n.parse::<usize>().ok()?)));
+            match parsed {
+                Some((k, n)) if n >= 1 && (1..=n).contains(&k) => Some((k, n)),
+                _ => {
+                    return Err(bad_input(format!(
+                        "--shard {s}: write K/N with 1 <= K <= N"
+                    )));
+                }
+            }
+        }
+    };
+    let sw = sweep::Sweep {
+        scenario: scenario.clone(),
+        settings: settings
+            .iter()
+            .map(|a| sweep::parse_setting(a))
+            .collect::<Result<_, _>>()
+            .map_err(fail)?,
+        monte_carlo,
+        plants: dedup(plant.into_iter().map(Into::into).collect()),
+        shard,
+        threads,
+    };
+    let n = sweep::count(&sw).map_err(fail)?;
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} variants, {per_sec}, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let rows = sweep::run(&sw, &|| bar.inc(1)).map_err(fail)?;
+    bar.finish_and_clear();
+    if let Some(p) = &csv {
+        let mut buf = Vec::new();
+        sweep::write_csv(&rows, &mut buf).map_err(failed)?;
+        write_file(p, &String::from_utf8_lossy(&buf))?;
+    }
+    if let Some(p) = &json {
+        let text = serde_json::to_string_pretty(&rows).map_err(failed)? + "\n";
+        write_file(p, &text)?;
+    }
+    let mut o = String::new();
+    let _ = writeln!(o, "{} variants, {} rows", n, rows.len());
+    for r in rows.iter().take(50) {
+        let v: Vec<String> = r.values.iter().map(|(k, x)| format!("{k}={x}")).collect();
+        let m = r.summary.metrics.as_ref();
+        let _ = writeln!(
+            o,
+            "{:>5} {:<40} {:<7} {:<16} ss |e| {}",
+            r.variant,
+            v.join(" "),
+            r.summary.plant.name(),
+            r.summary.controller,
+            m.map_or("-".into(), |m| format!("{:.3e}", m.steady_state_error))
+        );
+    }
+    if rows.len() > 50 {
+        let _ = writeln!(o, "… ({} more rows in the outputs)", rows.len() - 50);
     }
     emit(&o)
 }
