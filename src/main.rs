@@ -668,14 +668,24 @@ fn run(
         message: e.to_string(),
     })?;
     let mut o = sc.describe_plant().join("\n") + "\n";
-    o.push_str(&table(&sc, &done.summaries));
+    o.push_str(&table(
+        &sc,
+        out.duration.unwrap_or(sc.duration_s),
+        &done.summaries,
+    ));
     if let Some(p) = &done.recording {
         let _ = writeln!(o, "recording: {}", p.display());
     }
     // A closed stdout does not hide a failure or an interrupt: they decide the exit first.
     let emitted = emit(&o);
     if let Some(sig) = done.interrupted {
-        let t = done.summaries.last().map(|s| s.sim_time_s).unwrap_or(0.0);
+        // The time the interrupted runs reached (the skipped ones did not start).
+        let t = done
+            .summaries
+            .iter()
+            .filter(|s| s.status == runs::Status::Interrupted)
+            .map(|s| s.sim_time_s)
+            .fold(0.0, f64::max);
         eprintln!(
             "interrupted by {} at t = {t} s: the outputs hold the runs up to there",
             runs::signal_name(sig)
@@ -725,14 +735,15 @@ fn opt(v: Option<f64>, prec: usize) -> String {
     }
 }
 
-fn table(sc: &Scenario, rows: &[Summary]) -> String {
+/// The run header and one line per summary row; `duration_s` is the simulated time asked for.
+fn table(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
         "scenario {} ({}), {} s, physics step {} s, control period {} s",
         sc.name,
         sc.source.display(),
-        rows.first().map(|r| r.sim_time_s).unwrap_or(0.0),
+        duration_s,
         sc.step_s,
         sc.period_s()
     );
@@ -757,10 +768,10 @@ fn table(sc: &Scenario, rows: &[Summary]) -> String {
         let Some(m) = &r.metrics else {
             let _ = writeln!(
                 o,
-                "{:<7} {:<16} {:?}: {}",
+                "{:<7} {:<16} {}: {}",
                 r.plant.name(),
                 r.controller,
-                r.status,
+                r.status.name(),
                 r.reason.as_deref().unwrap_or("")
             );
             continue;

@@ -47,6 +47,21 @@ pub enum Status {
     Diverged,
     /// It could not be set up.
     Failed,
+    /// A signal came before it started: it did not run (no metrics, `sim_time_s` 0).
+    Skipped,
+}
+
+impl Status {
+    /// Its name in the summary (`ok`, `interrupted`, `diverged`, `failed`, `skipped`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Interrupted => "interrupted",
+            Status::Diverged => "diverged",
+            Status::Failed => "failed",
+            Status::Skipped => "skipped",
+        }
+    }
 }
 
 /// The summary row of a run (`--summary FILE.json` writes an array of these).
@@ -837,11 +852,32 @@ impl RowSink for Tee<'_> {
 
 /// The row of a run that failed.
 fn failed_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, e: &RunError) -> Summary {
-    let out = sc.nominal.slider().output();
     let (status, time) = match e {
         RunError::Diverged { time_s, .. } => (Status::Diverged, *time_s),
         _ => (Status::Failed, 0.0),
     };
+    row_without_metrics(sc, plant, spec, status, e.to_string(), time)
+}
+
+/// The row of a run that a signal kept from starting.
+fn skipped_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, sig: i32) -> Summary {
+    let reason = format!(
+        "not run: interrupted by {} before it started",
+        signal_name(sig)
+    );
+    row_without_metrics(sc, plant, spec, Status::Skipped, reason, 0.0)
+}
+
+/// A summary row with a status and a reason but no metrics, at simulated time `time` (s).
+fn row_without_metrics(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    status: Status,
+    reason: String,
+    time: f64,
+) -> Summary {
+    let out = sc.nominal.slider().output();
     Summary {
         scenario: sc.name.clone(),
         plant,
@@ -851,7 +887,7 @@ fn failed_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, e: &RunErr
         output: out.name().to_owned(),
         output_unit: out.unit().to_owned(),
         status,
-        reason: Some(e.to_string()),
+        reason: Some(reason),
         steps: (time / sc.step_s).round() as u64,
         sim_time_s: time,
         metrics: None,
@@ -1117,10 +1153,14 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     let mut interrupted = job.interrupt.as_ref().and_then(Interrupt::caught);
     let mut ran = Vec::new();
     for (k, outcome) in outcomes.into_iter().enumerate() {
+        let (plant, spec, _) = plan[k];
         let Some((result, segment)) = outcome else {
+            // Not started: an interrupt came first (or a CSV segment failed, which fails the job).
+            if let Some(sig) = job.interrupt.as_ref().and_then(Interrupt::caught) {
+                summaries.push(skipped_row(sc, plant, spec, sig));
+            }
             continue;
         };
-        let (plant, spec, _) = plan[k];
         match result {
             Ok(r) => {
                 summaries.push(r.summary(sc));
@@ -1227,4 +1267,22 @@ fn create_parent(path: &Path) -> Result<(), Failure> {
         })?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Status;
+
+    #[test]
+    fn status_names_are_the_names_the_summary_writes() {
+        for s in [
+            Status::Ok,
+            Status::Interrupted,
+            Status::Diverged,
+            Status::Failed,
+            Status::Skipped,
+        ] {
+            assert_eq!(serde_json::to_value(s).unwrap(), s.name());
+        }
+    }
 }

@@ -289,6 +289,70 @@ fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv()
 }
 
 #[test]
+fn an_interrupt_leaves_a_row_for_every_planned_run_the_unstarted_ones_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let both = ["--plant", "engine", "--plant", "model", "--no-save"];
+    // How many runs the job plans: the same job, short enough to finish.
+    let (code, _, err) = run_in(
+        d,
+        &[
+            &["run", "--duration", "0.01", "--summary", "all.json"][..],
+            &both[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let all: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("all.json")).unwrap()).unwrap();
+    let planned = all.as_array().unwrap().len();
+    assert!(planned >= 2, "{all}");
+    // One thread: the engine runs (one batch) go first and take seconds, so the model runs
+    // have not started when the signal comes.
+    let mut child = ngpc()
+        .current_dir(d)
+        .args([
+            "run",
+            "--duration",
+            "600",
+            "--threads",
+            "1",
+            "--summary",
+            "s.json",
+        ])
+        .args(both)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    signal(child.id(), libc::SIGINT);
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), planned, "{rows:?}");
+    let mut skipped = 0;
+    for (row, full) in rows.iter().zip(all.as_array().unwrap()) {
+        assert_eq!(row["plant"], full["plant"]);
+        assert_eq!(row["controller"], full["controller"]);
+        match row["status"].as_str().unwrap() {
+            "interrupted" => assert!(row["sim_time_s"].as_f64().unwrap() > 0.0, "{row}"),
+            "skipped" => {
+                skipped += 1;
+                assert_eq!(row["sim_time_s"].as_f64(), Some(0.0), "{row}");
+                assert!(row.get("final_output").is_none(), "no metrics: {row}");
+                let reason = row["reason"].as_str().unwrap();
+                assert!(reason.contains("SIGINT before it started"), "{reason}");
+            }
+            other => panic!("status {other}: {row}"),
+        }
+    }
+    assert!(skipped >= 1, "{rows:?}");
+    assert!(leftovers(d).is_empty());
+}
+
+#[test]
 fn a_closed_stdout_ends_quietly() {
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
