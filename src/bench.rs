@@ -114,13 +114,7 @@ fn batch_rate(sc: &Scenario, spec: &ControllerSpec, steps: u64, n: usize) -> any
         .collect();
     let t = Instant::now();
     let results = ngpc_testbed::runs::run_engine_batch(items)?;
-    let total: u64 = results
-        .into_iter()
-        .map(|r| r.map(|r| r.trace.steps))
-        .collect::<Result<Vec<_>, _>>()?
-        .iter()
-        .sum();
-    Ok(total as f64 / t.elapsed().as_secs_f64())
+    steps_per_s(results, t)
 }
 
 /// Engine steps per second of 8 independent runs on `threads` threads.
@@ -135,13 +129,21 @@ fn parallel_rate(
         (0..8).map(|_| (PlantKind::Engine, spec)).collect();
     let t = Instant::now();
     let results = ngpc_testbed::runs::run_many(sc, &jobs, duration, threads);
-    let total: u64 = results
-        .into_iter()
-        .map(|r| r.map(|r| r.trace.steps))
-        .collect::<Result<Vec<_>, _>>()?
-        .iter()
-        .sum();
-    Ok(total as f64 / t.elapsed().as_secs_f64())
+    steps_per_s(results, t)
+}
+
+/// Physics steps per second of `results`, all of them timed from `since`; the first failed run
+/// fails the measurement.
+fn steps_per_s(
+    results: Vec<Result<ngpc_testbed::runs::RunResult, ngpc_testbed::sim::RunError>>,
+    since: Instant,
+) -> anyhow::Result<f64> {
+    let elapsed = since.elapsed().as_secs_f64();
+    let mut total = 0u64;
+    for r in results {
+        total += r?.trace.steps;
+    }
+    Ok(total as f64 / elapsed)
 }
 
 /// Nanoseconds per `update` + `commit` of one controller, over a sweep of states.

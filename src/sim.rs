@@ -434,13 +434,7 @@ impl<'r, 'o> Sampled<'r, 'o> {
         };
         let out = self.ctrl.update(&input);
         if let Err(e) = check(plant.kind(), self.name, t, &m, out.u) {
-            feed(
-                &mut self.opts.sink,
-                &mut self.trace,
-                &mut self.sent,
-                true,
-                self.opts.keep_trace,
-            );
+            self.feed(true);
             return Err(e);
         }
         let xi = self.ctrl.state();
@@ -450,17 +444,22 @@ impl<'r, 'o> Sampled<'r, 'o> {
         Ok(true)
     }
 
+    /// Hands the rows not yet sent to the sink (all of them with `flush`, else whole batches).
+    fn feed(&mut self, flush: bool) {
+        feed(
+            &mut self.opts.sink,
+            &mut self.trace,
+            &mut self.sent,
+            flush,
+            self.opts.keep_trace,
+        );
+    }
+
     /// Tick in progress, after the plant's steps.
     pub(crate) fn after<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<(), RunError> {
         let (k, t, m, seen, r, out, xi, u_applied) = self.tick.take().expect("before, then after");
         if let Some(what) = plant.fault() {
-            feed(
-                &mut self.opts.sink,
-                &mut self.trace,
-                &mut self.sent,
-                true,
-                self.opts.keep_trace,
-            );
+            self.feed(true);
             return Err(diverged(plant.kind(), self.name, t + self.period, what));
         }
         self.done = k + 1;
@@ -483,26 +482,14 @@ impl<'r, 'o> Sampled<'r, 'o> {
                 xi,
                 force_state: self.trace.info.force_state,
             });
-            feed(
-                &mut self.opts.sink,
-                &mut self.trace,
-                &mut self.sent,
-                false,
-                self.opts.keep_trace,
-            );
+            self.feed(false);
         }
         Ok(())
     }
 
     /// The run's trace, with its metrics.
     pub(crate) fn finish<P: Plant + ?Sized>(mut self, plant: &P) -> Result<Trace, RunError> {
-        feed(
-            &mut self.opts.sink,
-            &mut self.trace,
-            &mut self.sent,
-            true,
-            self.opts.keep_trace,
-        );
+        self.feed(true);
         let steps = self.done as u64 * self.opts.period_steps as u64;
         finish(plant, &mut self.trace, &self.acc, self.reference, steps)?;
         Ok(self.trace)
