@@ -49,6 +49,7 @@ pub mod control;
 pub mod metrics;
 pub mod model;
 pub mod plant;
+pub mod plot;
 pub mod reference;
 pub mod runs;
 pub mod scenario;

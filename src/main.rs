@@ -76,6 +76,9 @@ struct Outputs {
     /// Write every logged signal, one row per control tick.
     #[arg(long, value_name = "FILE.csv")]
     csv: Option<PathBuf>,
+    /// Draw the runs as the paper's Figures 5/6 (output, disturbance, effort) to FILE.png or .svg.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
     /// Override the scenario's duration (s).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
@@ -153,9 +156,39 @@ enum Command {
         /// Write the rows as JSON.
         #[arg(long, value_name = "FILE.json")]
         json: Option<PathBuf>,
+        /// Keep each variant's recording in this folder (`<scenario>-v<index>.rrd`).
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
         /// Threads (0: one per core); the rows do not depend on it.
         #[arg(long, default_value_t = 0)]
         threads: usize,
+    },
+    /// A picture (PNG or SVG) of a run CSV (as the paper's Figures 5/6) or of a sweep CSV (a
+    /// metric against the swept value, or a heat map for two swept keys).
+    #[command(
+        after_help = "Examples:\n  ngpc compare models/scenarios/coulomb-friction.toml --csv fig5.csv && ngpc plot fig5.csv -o fig5.png\n  ngpc sweep models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0:0.5:11 --plant engine --plant model --csv b0.csv && ngpc plot b0.csv -o b0.svg\n  ngpc plot grid.csv --metric overshoot_pct --x controller.horizon_s --y controller.order"
+    )]
+    Plot {
+        /// A CSV of `ngpc run/compare --csv` or of `ngpc sweep --csv`.
+        input: PathBuf,
+        /// The picture: FILE.png or FILE.svg (default: the input's name with .png).
+        #[arg(short, long, value_name = "FILE.png")]
+        out: Option<PathBuf>,
+        /// Sweeps: the summary metric to draw.
+        #[arg(long, default_value = "steady_state_error")]
+        metric: String,
+        /// Sweeps: the swept key on the x axis (default: the one that varies).
+        #[arg(long, value_name = "KEY")]
+        x: Option<String>,
+        /// Sweeps: a second swept key, for a heat map.
+        #[arg(long, value_name = "KEY")]
+        y: Option<String>,
+        /// Sweeps: a logarithmic metric axis (default: when the values span > 2 decades).
+        #[arg(long, conflicts_with = "linear")]
+        log: bool,
+        /// Sweeps: a linear metric axis.
+        #[arg(long)]
+        linear: bool,
     },
     /// Regression baselines: run scenarios and compare every summary metric with its stored
     /// baseline (exit 1 when any moved beyond its tolerance), or --bless them.
@@ -263,6 +296,7 @@ fn main() -> ExitCode {
             shard,
             csv,
             json,
+            record,
             threads,
         } => sweep(
             inputs,
@@ -270,10 +304,18 @@ fn main() -> ExitCode {
             monte_carlo,
             plant,
             shard,
-            csv,
-            json,
+            (csv, json, record),
             threads,
         ),
+        Command::Plot {
+            input,
+            out,
+            metric,
+            x,
+            y,
+            log,
+            linear,
+        } => plot(&input, out, metric, x, y, (log, linear)),
         Command::Tune {
             rho,
             max_order,
@@ -349,18 +391,62 @@ fn gains(rho: usize, order: usize, horizon: f64, json: bool) -> Result<(), Failu
 }
 
 /// Writes `text` to `path` through a temporary file beside it.
-fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
-        _ => PathBuf::from("."),
+fn plot(
+    input: &Path,
+    out: Option<PathBuf>,
+    metric: String,
+    x: Option<String>,
+    y: Option<String>,
+    (log, linear): (bool, bool),
+) -> Result<(), Failure> {
+    use ngpc_testbed::plot;
+    let fail = |e: runs::Failure| Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
     };
-    let fail = |e: String| failed(format!("{}: cannot write: {e}", path.display()));
-    let mut tmp = tempfile::NamedTempFile::new_in(&dir).map_err(|e| fail(e.to_string()))?;
-    tmp.write_all(text.as_bytes())
-        .map_err(|e| fail(e.to_string()))?;
-    tmp.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
-    tmp.persist(path).map_err(|e| fail(e.error.to_string()))?;
-    Ok(())
+    let out = out.unwrap_or_else(|| input.with_extension("png"));
+    let format = plot::Format::of(&out).map_err(fail)?;
+    if out == input
+        || std::fs::canonicalize(&out)
+            .ok()
+            .is_some_and(|o| std::fs::canonicalize(input).ok() == Some(o))
+    {
+        return Err(bad_input(format!(
+            "-o {}: is the input; give the picture another name",
+            out.display()
+        )));
+    }
+    let bytes = match plot::read_csv(input).map_err(fail)? {
+        plot::Table::Runs(fig) => plot::run_picture(&fig, format).map_err(fail)?,
+        plot::Table::Sweep(t) => {
+            let how = plot::SweepPlot {
+                metric: Some(metric),
+                x,
+                y,
+                log: if log {
+                    Some(true)
+                } else if linear {
+                    Some(false)
+                } else {
+                    None
+                },
+            };
+            plot::sweep_picture(input, &t, &how, format).map_err(fail)?
+        }
+    };
+    write_bytes(&out, &bytes)?;
+    emit(&format!("wrote {}\n", out.display()))
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
+    write_bytes(path, text.as_bytes())
+}
+
+fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
+    runs::write_file(path, bytes).map_err(|e| Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -370,8 +456,7 @@ fn sweep(
     monte_carlo: usize,
     plant: Vec<PlantArg>,
     shard: Option<String>,
-    csv: Option<PathBuf>,
-    json: Option<PathBuf>,
+    (csv, json, record): (Option<PathBuf>, Option<PathBuf>, Option<PathBuf>),
     threads: usize,
 ) -> Result<(), Failure> {
     use ngpc_testbed::sweep;
@@ -416,6 +501,11 @@ fn sweep(
         plants: dedup(plant.into_iter().map(Into::into).collect()),
         shard,
         threads,
+        interrupt: Some(
+            runs::Interrupt::install()
+                .map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))?,
+        ),
+        record,
     };
     let n = sweep::count(&sw).map_err(fail)?;
     let bar = indicatif::ProgressBar::new(n as u64);
@@ -425,8 +515,9 @@ fn sweep(
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let rows = sweep::run(&sw, &|| bar.inc(1)).map_err(fail)?;
+    let done = sweep::run(&sw, &|| bar.inc(1)).map_err(fail)?;
     bar.finish_and_clear();
+    let rows = done.rows;
     if let Some(p) = &csv {
         let mut buf = Vec::new();
         sweep::write_csv(&rows, &mut buf).map_err(failed)?;
@@ -454,7 +545,23 @@ fn sweep(
     if rows.len() > 50 {
         let _ = writeln!(o, "… ({} more rows in the outputs)", rows.len() - 50);
     }
-    emit(&o)
+    let emitted = emit(&o);
+    if let Some(sig) = done.interrupted {
+        let complete = rows
+            .iter()
+            .filter(|r| r.summary.status == runs::Status::Ok)
+            .count();
+        eprintln!(
+            "interrupted by {}: {complete} of {} rows complete; the outputs keep every row, the unfinished ones marked `interrupted` or `skipped` in their status",
+            runs::signal_name(sig),
+            rows.len()
+        );
+        return Err(Failure {
+            code: (128 + sig) as u8,
+            message: String::new(),
+        });
+    }
+    emitted
 }
 
 fn check(scenarios: &[PathBuf], dir: &Path, bless: bool) -> Result<(), Failure> {
@@ -659,6 +766,7 @@ fn run(
             no_recording: out.no_save,
             summary: out.summary.clone(),
             csv: out.csv.clone(),
+            plot: out.plot.clone(),
         },
         interrupt: Some(interrupt),
         threads: out.threads as usize,

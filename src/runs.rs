@@ -469,6 +469,8 @@ pub struct Outputs {
     pub summary: Option<PathBuf>,
     /// Every signal, one row per control tick.
     pub csv: Option<PathBuf>,
+    /// A picture of the runs (PNG or SVG by the extension): [`crate::plot`].
+    pub plot: Option<PathBuf>,
 }
 
 /// SIGINT and SIGTERM, caught: the loop stops at its next tick and the job finishes its
@@ -665,6 +667,23 @@ impl Target {
     }
 }
 
+/// Writes `bytes` to `path` as a whole or not at all: under a temporary name beside it (with
+/// the permissions a plain create would give), synced, then renamed over it; a device such as
+/// `/dev/null` is written directly.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
+    let t = Target::plan(path)?;
+    let mut f = t.open()?;
+    f.write_all(bytes)
+        .and_then(|()| {
+            f.sync_all().or_else(|e| match e.raw_os_error() {
+                Some(libc::EINVAL) | Some(libc::ENOTSUP) => Ok(()),
+                _ => Err(e),
+            })
+        })
+        .map_err(|e| Failure::Failed(format!("{}: cannot write: {e}", path.display())))?;
+    t.commit()
+}
+
 /// The process's umask (what a plain `File::create` would apply), read without changing it.
 fn umask() -> u32 {
     std::fs::read_to_string("/proc/self/status")
@@ -761,7 +780,11 @@ impl CsvWriter {
 /// and its CSV rows.
 type Outcome = (
     usize,
-    Option<(Result<RunResult, RunError>, Option<CsvSegment>)>,
+    Option<(
+        Result<RunResult, RunError>,
+        Option<CsvSegment>,
+        Option<crate::plot::Curves>,
+    )>,
 );
 
 /// One run's CSV rows, in a temporary file of their own until they are joined.
@@ -829,22 +852,22 @@ impl RowSink for CsvRun<'_> {
     }
 }
 
-/// Two sinks as one.
+/// Several sinks as one: the recorder, the CSV, the plot's curves.
 struct Tee<'a> {
-    a: Option<&'a mut dyn RowSink>,
-    b: Option<&'a mut dyn RowSink>,
+    sinks: [Option<&'a mut dyn RowSink>; 3],
 }
 
 impl RowSink for Tee<'_> {
     fn batch_rows(&self) -> usize {
-        let n = |s: &Option<&mut dyn RowSink>| s.as_ref().map_or(usize::MAX, |s| s.batch_rows());
-        n(&self.a).min(n(&self.b))
+        self.sinks
+            .iter()
+            .flatten()
+            .map(|s| s.batch_rows())
+            .min()
+            .unwrap_or(usize::MAX)
     }
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
-        for s in [self.a.as_deref_mut(), self.b.as_deref_mut()]
-            .into_iter()
-            .flatten()
-        {
+        for s in self.sinks.iter_mut().flatten() {
             s.rows(trace, range.clone());
         }
     }
@@ -971,6 +994,15 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     if let Some(p) = &job.outputs.csv {
         named.push(("--csv", p));
     }
+    let plot_format = job
+        .outputs
+        .plot
+        .as_deref()
+        .map(crate::plot::Format::of)
+        .transpose()?;
+    if let Some(p) = &job.outputs.plot {
+        named.push(("--plot", p));
+    }
     let mut inputs: Vec<(&str, &Path)> = vec![("the URDF", &sc.slider.source)];
     if sc.source.exists() {
         inputs.push(("the scenario", &sc.source));
@@ -984,6 +1016,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         .map(Target::plan)
         .transpose()?;
     let csv_target = job.outputs.csv.as_deref().map(Target::plan).transpose()?;
+    let plot_target = job.outputs.plot.as_deref().map(Target::plan).transpose()?;
 
     // The runs, with what each will log, known before they run.
     let plan: Vec<(PlantKind, &ControllerSpec, RunInfo)> = job
@@ -1086,6 +1119,14 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
             items.iter().map(|it| (it.1, it.2)).collect();
         let mut recs: Vec<Option<telemetry::StreamSink>> =
             items.into_iter().map(|it| it.3).collect();
+        let mut curves: Vec<Option<crate::plot::CurveSink>> = specs
+            .iter()
+            .map(|(plant, spec)| {
+                plot_target
+                    .as_ref()
+                    .map(|_| crate::plot::CurveSink::new(plant.name(), &spec.label))
+            })
+            .collect();
         let results = {
             let mut csv_runs: Vec<Option<CsvRun<'_>>> = segments
                 .iter_mut()
@@ -1101,9 +1142,13 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
             let mut tees: Vec<Tee<'_>> = recs
                 .iter_mut()
                 .zip(csv_runs.iter_mut())
-                .map(|(r, c)| Tee {
-                    a: r.as_mut().map(|s| s as &mut dyn RowSink),
-                    b: c.as_mut().map(|s| s as &mut dyn RowSink),
+                .zip(curves.iter_mut())
+                .map(|((r, c), p)| Tee {
+                    sinks: [
+                        r.as_mut().map(|s| s as &mut dyn RowSink),
+                        c.as_mut().map(|s| s as &mut dyn RowSink),
+                        p.as_mut().map(|s| s as &mut dyn RowSink),
+                    ],
                 })
                 .collect();
             let stop = job.interrupt.as_ref().map(Interrupt::token);
@@ -1125,11 +1170,15 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         };
         index
             .into_iter()
-            .zip(results.into_iter().zip(segments))
-            .map(|(i, (r, seg))| (i, Some((r, seg))))
+            .zip(results.into_iter().zip(segments).zip(curves))
+            .map(|(i, ((r, seg), c))| (i, Some((r, seg, c.map(|c| c.curves)))))
             .collect()
     };
-    let mut outcomes: Vec<Outcome> = {
+    let mut outcomes: Vec<Outcome> = if job.threads == 1 || groups.len() == 1 {
+        // On the calling thread: a sweep runs its variants' jobs from its own pool, and a
+        // pool built here would let the waiting worker start other variants meanwhile.
+        groups.into_iter().flat_map(batch).collect()
+    } else {
         use rayon::prelude::*;
         let go = || {
             groups
@@ -1152,9 +1201,19 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     let mut failures: Vec<RunError> = Vec::new();
     let mut interrupted = job.interrupt.as_ref().and_then(Interrupt::caught);
     let mut ran = Vec::new();
+    let mut figure = crate::plot::RunFigure {
+        title: sc.name.clone(),
+        y_unit: Signal::Reference
+            .unit(sc.nominal.slider().output())
+            .to_owned(),
+        u_unit: Signal::UApplied
+            .unit(sc.nominal.slider().output())
+            .to_owned(),
+        runs: Vec::new(),
+    };
     for (k, outcome) in outcomes.into_iter().enumerate() {
         let (plant, spec, _) = plan[k];
-        let Some((result, segment)) = outcome else {
+        let Some((result, segment, run_curves)) = outcome else {
             // Not started: an interrupt came first (or a CSV segment failed, which fails the job).
             if let Some(sig) = job.interrupt.as_ref().and_then(Interrupt::caught) {
                 summaries.push(skipped_row(sc, plant, spec, sig));
@@ -1164,6 +1223,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         match result {
             Ok(r) => {
                 summaries.push(r.summary(sc));
+                figure.runs.extend(run_curves);
                 if let Some(sig) = r.trace.interrupted {
                     interrupted = Some(sig);
                 }
@@ -1223,10 +1283,29 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
             errors.push(e);
         }
     }
+    if let (Some(t), Some(format)) = (&plot_target, plot_format) {
+        let written = if figure.runs.is_empty() {
+            Err(Failure::Failed(format!(
+                "{}: no run finished; nothing to plot",
+                t.path().display()
+            )))
+        } else {
+            crate::plot::run_picture(&figure, format).and_then(|bytes| {
+                t.open().and_then(|mut f| {
+                    f.write_all(&bytes).map_err(|e| {
+                        Failure::Failed(format!("{}: cannot write: {e}", t.path().display()))
+                    })
+                })
+            })
+        };
+        if let Err(e) = written {
+            errors.push(e);
+        }
+    }
     if let Some(e) = errors.into_iter().next() {
         return Err(e); // the temporary files are removed as they drop
     }
-    for t in [rec_target, summary_target, csv_target]
+    for t in [rec_target, summary_target, csv_target, plot_target]
         .into_iter()
         .flatten()
     {
@@ -1247,7 +1326,7 @@ fn opts_for<'t, 'a: 't>(
     duration_s: f64,
     stop: Option<&'t AtomicUsize>,
 ) -> RunOptions<'t> {
-    let any = tee.a.is_some() || tee.b.is_some();
+    let any = tee.sinks.iter().any(Option::is_some);
     RunOptions {
         duration_s,
         keep_trace: false,

@@ -229,6 +229,19 @@ pub struct Sweep {
     pub shard: Option<(usize, usize)>,
     /// Threads (0: one per core).
     pub threads: usize,
+    /// Stops the sweep when a signal comes: the variants running finish their rows as
+    /// `interrupted`, those not started are `skipped`.
+    pub interrupt: Option<runs::Interrupt>,
+    /// A folder for each variant's recording (`<scenario>-v<index>.rrd`); `None`: no recordings.
+    pub record: Option<PathBuf>,
+}
+
+/// A sweep's rows, and the signal that stopped it if one did.
+pub struct SweepDone {
+    /// One row per (variant, plant, controller), in that order.
+    pub rows: Vec<Row>,
+    /// The signal caught, if the sweep was interrupted (its rows are then incomplete).
+    pub interrupted: Option<i32>,
 }
 
 /// One variant: its index, its swept values (key, value as text), the scenario.
@@ -342,19 +355,39 @@ pub struct Row {
 /// Runs every variant on the plants (variants on the pool; each variant's runs as in `ngpc
 /// run`, without recording); rows in (variant, plant, controller) order whatever the threads.
 /// `progress` is told each finished variant.
-pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<Vec<Row>, Failure> {
+pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<SweepDone, Failure> {
     use rayon::prelude::*;
     let vs = variants(sw)?;
+    if let Some(dir) = &sw.record {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Failure::BadInput(format!(
+                "--record {}: not a folder; give a folder for the recordings",
+                dir.display()
+            )));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| {
+            Failure::Failed(format!("--record {}: cannot create: {e}", dir.display()))
+        })?;
+    }
     let go = || {
         vs.par_iter()
             .map(|v| {
+                let recording = sw.record.as_ref().map(|dir| {
+                    crate::telemetry::Sink::File(dir.join(format!(
+                        "{}-v{}.rrd",
+                        runs::file_name_for(&v.scenario.name),
+                        v.index
+                    )))
+                });
                 let job = Job {
                     plants: sw.plants.clone(),
                     outputs: runs::Outputs {
-                        no_recording: true,
+                        no_recording: recording.is_none(),
+                        recording,
                         ..Default::default()
                     },
                     threads: 1,
+                    interrupt: sw.interrupt.clone(),
                     ..Default::default()
                 };
                 let done = runs::execute(&v.scenario, &job);
@@ -383,7 +416,10 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<Vec<Row>, Failure
     for r in results {
         rows.extend(r?);
     }
-    Ok(rows)
+    Ok(SweepDone {
+        rows,
+        interrupted: sw.interrupt.as_ref().and_then(runs::Interrupt::caught),
+    })
 }
 
 /// The number of variants (after the shard), for a progress bar.

@@ -300,3 +300,114 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
             && k8s.contains("--shard $((JOB_COMPLETION_INDEX + 1))/$SLICES")
     );
 }
+
+#[test]
+fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
+    use ngpc_testbed::runs::{Interrupt, Status};
+    use ngpc_testbed::sweep::{Sweep, run};
+    use std::sync::atomic::Ordering;
+    let interrupt = Interrupt::manual();
+    let sw = Sweep {
+        scenario: scenario("coulomb-friction").into(),
+        settings: vec![parse_setting("plant.coulomb_n=0:0.5:6").unwrap()],
+        monte_carlo: 0,
+        plants: vec![ngpc_testbed::plant::PlantKind::Model],
+        shard: None,
+        threads: 1,
+        interrupt: Some(interrupt.clone()),
+        record: None,
+    };
+    // The "signal" comes when the second variant has finished.
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let out = run(&sw, &|| {
+        if done.fetch_add(1, Ordering::SeqCst) == 1 {
+            interrupt
+                .token()
+                .store(libc::SIGINT as usize, Ordering::SeqCst);
+        }
+    })
+    .unwrap();
+    assert_eq!(out.interrupted, Some(libc::SIGINT));
+    // Every planned row is there, in order: 6 variants × 2 controllers.
+    assert_eq!(out.rows.len(), 12);
+    for (k, r) in out.rows.iter().enumerate() {
+        assert_eq!(r.variant, k / 2);
+        let want = if k < 4 { Status::Ok } else { Status::Skipped };
+        assert_eq!(r.summary.status, want, "row {k}");
+        assert_eq!(r.summary.metrics.is_some(), k < 4, "row {k}");
+    }
+    // The finished rows are the rows of the whole sweep.
+    let whole = run(
+        &Sweep {
+            interrupt: None,
+            ..sw.clone()
+        },
+        &|| {},
+    )
+    .unwrap();
+    for k in 0..4 {
+        let row = |r: &ngpc_testbed::sweep::Row| {
+            let mut v = serde_json::to_value(&r.summary).unwrap();
+            v.as_object_mut().unwrap().remove("wall_time_s");
+            v
+        };
+        assert_eq!(row(&out.rows[k]), row(&whole.rows[k]));
+    }
+}
+
+#[test]
+fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ngpc"))
+        .current_dir(dir.path())
+        .args([
+            "sweep",
+            &scenario("coulomb-friction"),
+            "--set",
+            "plant.coulomb_n=0:0.5:400",
+            "--csv",
+            "s.csv",
+            "--json",
+            "s.json",
+            "--threads",
+            "1",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1200));
+    // SAFETY: kill(2) on a child we spawned.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted by SIGINT"), "{err}");
+    let csv = std::fs::read_to_string(dir.path().join("s.csv")).unwrap();
+    let statuses: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(5).unwrap())
+        .collect();
+    assert_eq!(statuses.len(), 800, "a row per planned run");
+    let ok = statuses.iter().filter(|s| **s == "ok").count();
+    assert!(ok > 0 && ok < 800, "{ok} ok");
+    // Finished rows first, then at most one variant in flight, then the skipped ones.
+    assert!(statuses[..ok].iter().all(|s| *s == "ok"));
+    assert!(
+        statuses[ok..]
+            .iter()
+            .all(|s| *s == "interrupted" || *s == "skipped")
+    );
+    assert!(
+        statuses[ok..]
+            .iter()
+            .filter(|s| **s == "interrupted")
+            .count()
+            <= 2
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(json.as_array().unwrap().len(), 800);
+}

@@ -1,0 +1,229 @@
+//! `ngpc plot` and `--plot`: pictures of runs (the paper's Figures 5/6) and of sweeps, in PNG
+//! and SVG, of the expected size, with every run's colour and the axes' units on them; bad
+//! input is exit 2 naming what is wrong.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ngpc"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn scenario(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/scenarios")
+        .join(format!("{name}.toml"))
+        .display()
+        .to_string()
+}
+
+/// Width, height and RGB pixels of a PNG.
+fn decode(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let px = buf[..info.buffer_size()]
+        .chunks(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    (info.width, info.height, px)
+}
+
+fn count(px: &[[u8; 3]], c: [u8; 3]) -> usize {
+    px.iter().filter(|p| **p == c).count()
+}
+
+/// The first four colours a figure gives its runs (Tableau 10).
+const RUN_COLOURS: [[u8; 3]; 4] = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40]];
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+#[test]
+fn a_comparison_picture_from_the_run_and_from_its_csv_is_the_same_figure() {
+    let dir = tmp();
+    // The CSV named as the scenario, so the CSV's figure carries the same title.
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &[
+            "compare",
+            &scenario("coulomb-friction"),
+            "--no-save",
+            "--duration",
+            "3",
+            "--csv",
+            "coulomb-friction.csv",
+            "--plot",
+            "direct.png",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = ngpc(
+        dir.path(),
+        &["plot", "coulomb-friction.csv", "-o", "from-csv.png"],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("from-csv.png"), "{out}");
+    let direct = std::fs::read(dir.path().join("direct.png")).unwrap();
+    let from_csv = std::fs::read(dir.path().join("from-csv.png")).unwrap();
+    assert!(direct == from_csv, "the CSV round trip changed the picture");
+
+    let (w, h, px) = decode(&dir.path().join("direct.png"));
+    assert_eq!((w, h), (1200, 900));
+    let white = count(&px, [255, 255, 255]);
+    let inked = px.len() - white;
+    assert!(
+        inked > px.len() / 50 && inked < px.len() / 2,
+        "{inked} of {} pixels inked",
+        px.len()
+    );
+    // Four runs, four colours on the picture (curves and legend swatches).
+    for c in RUN_COLOURS {
+        assert!(
+            count(&px, c) > 300,
+            "colour {c:?}: {} pixels",
+            count(&px, c)
+        );
+    }
+    assert!(count(&px, [0, 0, 0]) > 500, "no black (reference, text)");
+}
+
+#[test]
+fn an_svg_carries_the_legend_and_the_units() {
+    let dir = tmp();
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &[
+            "compare",
+            &scenario("model-error"),
+            "--no-save",
+            "--duration",
+            "2",
+            "--plot",
+            "fig6.svg",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(dir.path().join("fig6.svg")).unwrap();
+    assert!(svg.starts_with("<svg"), "{}", &svg[..80.min(svg.len())]);
+    for text in [
+        "engine / ngpc",
+        "model / pid-predictive",
+        "reference y_d",
+        "y [m]",
+        "b [N]",
+        "time [s]",
+        "u [u]",
+    ] {
+        assert!(svg.contains(text), "no `{text}` in the SVG");
+    }
+}
+
+fn sweep_csv(dir: &Path, name: &str, sets: &[&str]) -> PathBuf {
+    let mut args = vec![
+        "sweep".to_owned(),
+        scenario("coulomb-friction"),
+        "--plant".into(),
+        "model".into(),
+        "--csv".into(),
+        name.into(),
+    ];
+    for s in sets {
+        args.push("--set".into());
+        args.push(s.to_string());
+    }
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = ngpc(dir, &a);
+    assert_eq!(code, 0, "{err}");
+    dir.join(name)
+}
+
+#[test]
+fn a_sweep_picture_a_curve_per_controller_or_a_heat_map() {
+    let dir = tmp();
+    sweep_csv(dir.path(), "b0.csv", &["plant.coulomb_n=0:0.5:6"]);
+    let (code, _, err) = ngpc(dir.path(), &["plot", "b0.csv"]);
+    assert_eq!(code, 0, "{err}");
+    let (w, h, px) = decode(&dir.path().join("b0.png"));
+    assert_eq!((w, h), (1100, 650));
+    for c in &RUN_COLOURS[..2] {
+        assert!(
+            count(&px, *c) > 200,
+            "colour {c:?}: {} pixels",
+            count(&px, *c)
+        );
+    }
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &["plot", "b0.csv", "-o", "b0.svg", "--metric", "iae"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(dir.path().join("b0.svg")).unwrap();
+    assert!(svg.contains("plant.coulomb_n [N]"), "the swept key's unit");
+    assert!(svg.contains("iae [m·s]"), "the metric's unit");
+
+    sweep_csv(
+        dir.path(),
+        "grid.csv",
+        &["plant.coulomb_n=0,0.25,0.5", "controller.horizon_s=0.5,1"],
+    );
+    let (code, _, err) = ngpc(dir.path(), &["plot", "grid.csv", "-o", "grid.png"]);
+    assert_eq!(code, 0, "{err}");
+    let (w, h, px) = decode(&dir.path().join("grid.png"));
+    assert_eq!((w, h), (1100, 650));
+    // A heat map is mostly colour: far more inked pixels than a line plot.
+    let inked = px.iter().filter(|p| **p != [255, 255, 255]).count();
+    assert!(inked > px.len() / 4, "{inked} of {} inked", px.len());
+}
+
+#[test]
+fn bad_plot_input_is_exit_2_naming_what_is_wrong() {
+    let dir = tmp();
+    sweep_csv(dir.path(), "s.csv", &["plant.coulomb_n=0,0.5"]);
+    std::fs::write(dir.path().join("junk.csv"), "a,b\n1,2\n").unwrap();
+    std::fs::copy(dir.path().join("s.csv"), dir.path().join("s.png")).unwrap();
+    std::fs::write(
+        dir.path().join("short.csv"),
+        "plant,controller,time[s]\nengine,x\n",
+    )
+    .unwrap();
+    for (args, needle) in [
+        (vec!["plot", "s.csv", "--metric", "nope"], "--metric nope"),
+        (
+            vec!["plot", "s.csv", "--x", "plant.mass_kg"],
+            "--x plant.mass_kg",
+        ),
+        (
+            vec!["plot", "s.csv", "-o", "s.jpg"],
+            "s.jpg: a picture is .png or .svg",
+        ),
+        (vec!["plot", "s.png"], "is the input"),
+        (vec!["plot", "junk.csv"], "junk.csv: line 1"),
+        (vec!["plot", "short.csv"], "short.csv"),
+        (vec!["plot", "missing.csv"], "missing.csv: cannot read"),
+    ] {
+        let (code, _, err) = ngpc(dir.path(), &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // `--plot` with a wrong extension is refused before anything runs.
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &["run", &scenario("default"), "--no-save", "--plot", "x.gif"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("x.gif"), "{err}");
+}
