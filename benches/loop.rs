@@ -96,7 +96,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
             };
             let r = run(&sc, PlantKind::Engine, &spec, opts).unwrap();
             drop(rows);
-            streamer.finish(&[telemetry::RunDesc::from(&r)]).unwrap();
+            streamer.finish(&[telemetry::RunDesc::of(&r, 0)]).unwrap();
         })
     });
     g.bench_function("model_no_recording", |b| {

@@ -87,7 +87,7 @@ fn loop_rate(
             };
             let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(&[telemetry::RunDesc::from(&r)])?;
+            streamer.finish(&[telemetry::RunDesc::of(&r, 0)])?;
             r.trace.steps
         }
     };

@@ -1243,8 +1243,9 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     // Finish every output, then commit them all, or none.
     let descs: Vec<RunDesc> = ran
         .iter()
-        .map(|k| &plan[*k])
-        .map(|(plant, spec, info)| RunDesc {
+        .map(|k| (*k, &plan[*k]))
+        .map(|(index, (plant, spec, info))| RunDesc {
+            index,
             plant: *plant,
             label: spec.label.clone(),
             info: *info,

@@ -8,9 +8,6 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-use rerun::blueprint::{
-    Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
-};
 use rerun::external::re_log_encoding::{CrateVersion, Encoder, EncodingOptions};
 use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
@@ -31,6 +28,8 @@ pub const TIMELINE: &str = "sim_time";
 /// What the recording's layout needs to know of a run (finished or not).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunDesc {
+    /// Its position in the recording (its colour and lane).
+    pub index: usize,
     /// The plant.
     pub plant: PlantKind,
     /// The controller's label.
@@ -39,9 +38,11 @@ pub struct RunDesc {
     pub info: RunInfo,
 }
 
-impl From<&RunResult> for RunDesc {
-    fn from(r: &RunResult) -> Self {
+impl RunDesc {
+    /// Run `r`, number `index` in its recording.
+    pub fn of(r: &RunResult, index: usize) -> Self {
         Self {
+            index,
             plant: r.plant,
             label: r.label.clone(),
             info: r.trace.info,
@@ -280,17 +281,16 @@ pub fn record_without_flush(
     runs: &[RunResult],
 ) -> anyhow::Result<()> {
     log_scene(rec, sc)?;
+    let mut extents = Extents::default();
     for (i, run) in runs.iter().enumerate() {
-        log_run(rec, sc, run, i)?;
+        log_run(rec, sc, run, i, &mut extents)?;
     }
-    let descs: Vec<RunDesc> = runs.iter().map(RunDesc::from).collect();
-    blueprint(&descs).send(
-        rec,
-        BlueprintActivation {
-            make_active: true,
-            make_default: true,
-        },
-    )?;
+    let descs: Vec<RunDesc> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| RunDesc::of(r, i))
+        .collect();
+    send_blueprint(rec, &descs, &extents)?;
     Ok(())
 }
 
@@ -367,21 +367,20 @@ fn log_run(
     sc: &Scenario,
     run: &RunResult,
     index: usize,
+    extents: &mut Extents,
 ) -> anyhow::Result<()> {
     let tr = &run.trace;
-    log_rows(
-        rec,
-        sc,
-        &Rows {
-            label: &run.label,
-            index,
-            info: tr.info,
-            period_s: tr.period_s,
-            first_tick: 0,
-            first: true,
-            cols: cols_of(tr),
-        },
-    )
+    let rows = Rows {
+        label: &run.label,
+        index,
+        info: tr.info,
+        period_s: tr.period_s,
+        first_tick: 0,
+        first: true,
+        cols: cols_of(tr),
+    };
+    extents.add(&rows);
+    log_rows(rec, sc, &rows)
 }
 
 /// Logs a batch of rows of one run: every series, and the 3D scene at ≤ 100 frames per
@@ -502,7 +501,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
 /// on, so on two cores the recording costs the loop little more than a copy of its rows.
 pub struct Streamer {
     tx: Option<std::sync::mpsc::SyncSender<Batch>>,
-    handle: Option<std::thread::JoinHandle<anyhow::Result<Recording>>>,
+    handle: Option<std::thread::JoinHandle<anyhow::Result<(Recording, Extents)>>>,
     pool: ColumnPool,
 }
 
@@ -536,26 +535,26 @@ impl Streamer {
         let handle = std::thread::Builder::new()
             .name("ngpc-recorder".into())
             .spawn(move || {
+                let mut extents = Extents::default();
                 for b in rx {
-                    log_rows(
-                        &recording.rec,
-                        &sc2,
-                        &Rows {
-                            label: &b.label,
-                            index: b.index,
-                            info: b.info,
-                            period_s: b.period_s,
-                            first_tick: b.first_tick,
-                            first: b.first_tick == 0,
-                            cols: b.cols.iter().map(Vec::as_slice).collect(),
-                        },
-                    )?;
+                    let rows = Rows {
+                        label: &b.label,
+                        index: b.index,
+                        info: b.info,
+                        period_s: b.period_s,
+                        first_tick: b.first_tick,
+                        first: b.first_tick == 0,
+                        cols: b.cols.iter().map(Vec::as_slice).collect(),
+                    };
+                    extents.add(&rows);
+                    log_rows(&recording.rec, &sc2, &rows)?;
+                    drop(rows);
                     let mut free = back.lock().unwrap_or_else(|p| p.into_inner());
                     if free.len() < 8 {
                         free.push(b.cols);
                     }
                 }
-                Ok(recording)
+                Ok((recording, extents))
             })?;
         Ok(Self {
             tx: Some(tx),
@@ -578,19 +577,13 @@ impl Streamer {
     /// [`StreamSink`] first: the thread ends when the last one is gone.
     pub fn finish(mut self, runs: &[RunDesc]) -> anyhow::Result<()> {
         drop(self.tx.take());
-        let recording = self
+        let (recording, extents) = self
             .handle
             .take()
             .expect("joined once")
             .join()
             .map_err(|_| anyhow::anyhow!("the recording thread panicked"))??;
-        blueprint(runs).send(
-            &recording.rec,
-            BlueprintActivation {
-                make_active: true,
-                make_default: true,
-            },
-        )?;
+        send_blueprint(&recording.rec, runs, &extents)?;
         recording.close()
     }
 }
@@ -628,38 +621,408 @@ impl crate::signals::RowSink for StreamSink {
     }
 }
 
-/// The layout: the 3D view beside three linked plots (position with reference; disturbance
-/// estimate with its truths; control effort).
-pub fn blueprint(runs: &[RunDesc]) -> Blueprint {
-    let paths = |sig: &[Signal]| -> Vec<String> {
-        runs.iter()
+/// The three plots: their titles and signals (the output's plot shows the position, or the
+/// velocity for a velocity-output model, with the reference). Some signals are drawn for
+/// some runs only, so that a comparison's legends stay small: see [`Drawn`].
+fn plots(output: SliderOutput) -> [(&'static str, &'static [Signal]); 3] {
+    [
+        match output {
+            SliderOutput::Velocity => (
+                "velocity and reference",
+                &[Signal::Velocity, Signal::Reference],
+            ),
+            SliderOutput::Position => (
+                "position and reference",
+                &[Signal::Position, Signal::Reference],
+            ),
+        },
+        (
+            "disturbance: estimate and true lumped",
+            &[Signal::DisturbanceEstimate, Signal::TrueLumpedDisturbance],
+        ),
+        ("control effort", &[Signal::UApplied, Signal::UCommanded]),
+    ]
+}
+
+/// Which runs a plot draws a signal for: the reference once (every run of a recording shares
+/// it), the commanded effort only for the runs whose limit cut it (elsewhere it is the applied
+/// one), every other signal for every run that has it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Drawn {
+    All,
+    FirstRun,
+    Saturated,
+}
+
+fn drawn(s: Signal) -> Drawn {
+    match s {
+        Signal::Reference => Drawn::FirstRun,
+        Signal::UCommanded => Drawn::Saturated,
+        _ => Drawn::All,
+    }
+}
+
+/// The disturbance plot's range is set by the data from this fraction of the run on: the
+/// start-up transient of b̂ (many times the steady state) is left above or below it.
+pub const DISTURBANCE_RANGE_FROM: f64 = 0.1;
+
+/// Buckets of an [`Envelope`] at most (their width doubles when time outgrows them).
+const ENVELOPE_BUCKETS: usize = 256;
+
+/// The range of a plot's values in each bucket of time, every run together.
+#[derive(Clone, Debug, Default)]
+pub struct Envelope {
+    width_s: f64,
+    t_end: f64,
+    /// (lowest, highest) per bucket; (∞, −∞) where it has no value.
+    buckets: Vec<(f64, f64)>,
+}
+
+impl Envelope {
+    fn add(&mut self, t: f64, v: f64, period_s: f64) {
+        if !(t.is_finite() && v.is_finite() && t >= 0.0) {
+            return;
+        }
+        if self.width_s <= 0.0 {
+            self.width_s = (period_s * 8.0).max(1e-9);
+        }
+        let mut i = (t / self.width_s) as usize;
+        while i >= ENVELOPE_BUCKETS {
+            let merged = self
+                .buckets
+                .chunks(2)
+                .map(|c| {
+                    c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, b| {
+                        (a.0.min(b.0), a.1.max(b.1))
+                    })
+                })
+                .collect();
+            self.buckets = merged;
+            self.width_s *= 2.0;
+            i = (t / self.width_s) as usize;
+        }
+        if self.buckets.len() <= i {
+            self.buckets
+                .resize(i + 1, (f64::INFINITY, f64::NEG_INFINITY));
+        }
+        let b = &mut self.buckets[i];
+        *b = (b.0.min(v), b.1.max(v));
+        self.t_end = self.t_end.max(t);
+    }
+
+    /// The lowest and highest value from time `from_s` on (`None`: no value).
+    pub fn range_from(&self, from_s: f64) -> Option<(f64, f64)> {
+        let (lo, hi) = self
+            .buckets
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| (*i as f64 + 1.0) * self.width_s > from_s)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, (_, b)| {
+                (a.0.min(b.0), a.1.max(b.1))
+            });
+        (lo <= hi).then_some((lo, hi))
+    }
+
+    /// The corner of the plot (time 0…end across, `y` up) whose quarter-box the data crosses
+    /// least: where the legend hides the least. Ties go right-bottom, right-top, left-bottom,
+    /// left-top.
+    pub fn emptiest_corner(&self, y: (f64, f64)) -> Corner {
+        let span = (y.1 - y.0).max(f64::MIN_POSITIVE);
+        let corners = [
+            Corner::RightBottom,
+            Corner::RightTop,
+            Corner::LeftBottom,
+            Corner::LeftTop,
+        ];
+        let score = |c: Corner| {
+            let (right, top) = match c {
+                Corner::RightBottom => (true, false),
+                Corner::RightTop => (true, true),
+                Corner::LeftBottom => (false, false),
+                Corner::LeftTop => (false, true),
+            };
+            let (t0, t1) = if right {
+                (0.6 * self.t_end, self.t_end)
+            } else {
+                (0.0, 0.4 * self.t_end)
+            };
+            let (y0, y1) = if top {
+                (y.1 - 0.45 * span, y.1)
+            } else {
+                (y.0, y.0 + 0.45 * span)
+            };
+            self.buckets
+                .iter()
+                .enumerate()
+                .filter(|(i, b)| {
+                    let (a, z) = (*i as f64 * self.width_s, (*i as f64 + 1.0) * self.width_s);
+                    b.0 <= b.1 && z > t0 && a < t1 && b.1.min(y.1) >= y0 && b.0.max(y.0) <= y1
+                })
+                .count()
+        };
+        let mut best = corners[0];
+        for c in corners {
+            if score(c) < score(best) {
+                best = c;
+            }
+        }
+        best
+    }
+}
+
+/// A plot's corner (where rerun puts its legend).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Corner {
+    LeftTop,
+    RightTop,
+    LeftBottom,
+    RightBottom,
+}
+
+/// Where each plot's data lies, gathered as the rows are logged: for the legends' corners and
+/// the disturbance plot's range; and which runs' effort the limit cut.
+#[derive(Clone, Debug, Default)]
+pub struct Extents {
+    /// One per plot of [`plots`], in order.
+    pub plots: [Envelope; 3],
+    /// The runs (by index) whose commanded effort differed from the applied one.
+    pub saturated: std::collections::BTreeSet<usize>,
+}
+
+impl Extents {
+    fn add(&mut self, rows: &Rows<'_>) {
+        let t = rows.col(Signal::Time);
+        if rows
+            .col(Signal::UCommanded)
+            .iter()
+            .zip(rows.col(Signal::UApplied))
+            .any(|(c, a)| c != a)
+        {
+            self.saturated.insert(rows.index);
+        }
+        let saturated = self.saturated.contains(&rows.index);
+        for (env, (_, signals)) in self.plots.iter_mut().zip(plots(rows.info.output)) {
+            for s in signals {
+                // The reference is the same for every run: each run's adds nothing new.
+                if !s.present(&rows.info) || (drawn(*s) == Drawn::Saturated && !saturated) {
+                    continue;
+                }
+                for (t, v) in t.iter().zip(rows.col(*s)) {
+                    env.add(*t, *v, rows.period_s);
+                }
+            }
+        }
+    }
+
+    /// Whether the plots draw `s` of `run`, `first` the recording's first run.
+    fn draws(&self, s: Signal, run: &RunDesc, first: &RunDesc) -> bool {
+        match drawn(s) {
+            Drawn::All => true,
+            Drawn::FirstRun => run.index == first.index,
+            Drawn::Saturated => self.saturated.contains(&run.index),
+        }
+    }
+
+    /// The disturbance plot's range: its data from [`DISTURBANCE_RANGE_FROM`] of the run on,
+    /// padded by 10 % (at least 1 mN).
+    pub fn disturbance_range(&self) -> Option<(f64, f64)> {
+        let env = &self.plots[1];
+        let (lo, hi) = env.range_from(DISTURBANCE_RANGE_FROM * env.t_end)?;
+        let pad = (0.1 * (hi - lo)).max(1e-3);
+        Some((lo - pad, hi + pad))
+    }
+
+    /// Each plot's legend corner.
+    pub fn legend_corners(&self) -> [Corner; 3] {
+        let mut out = [Corner::RightBottom; 3];
+        for (k, env) in self.plots.iter().enumerate() {
+            let y = if k == 1 {
+                self.disturbance_range()
+            } else {
+                env.range_from(0.0)
+            };
+            if let Some(y) = y {
+                out[k] = env.emptiest_corner(y);
+            }
+        }
+        out
+    }
+}
+
+/// A blueprint id: a UUID's text and bytes, derived from the recording id and a counter, so
+/// the same scenario's recording has the same layout ids.
+fn blueprint_uuid(seed: &str, k: u64) -> (String, [u8; 16]) {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in seed.bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+    }
+    let mix = |mut z: u64| {
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let (a, b) = (
+        mix(h ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
+        mix(h.wrapping_add(k) ^ 0x5555),
+    );
+    let mut bytes = [0u8; 16];
+    bytes[..8].copy_from_slice(&a.to_be_bytes());
+    bytes[8..].copy_from_slice(&b.to_be_bytes());
+    bytes[6] = (bytes[6] & 0x0f) | 0x40; // version 4
+    bytes[8] = (bytes[8] & 0x3f) | 0x80; // RFC 4122 variant
+    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    let text = format!(
+        "{}-{}-{}-{}-{}",
+        &hex[..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..]
+    );
+    (text, bytes)
+}
+
+/// The layout, logged to a blueprint store of its own and sent through `rec`: the 3D view
+/// beside three linked plots (the output with its reference; the disturbance estimate with
+/// its truths; the control effort), each plot's legend in the corner its data crosses least,
+/// the disturbance plot's range on its steady state. Written with the blueprint archetypes
+/// (rerun 0.36's `TimeSeriesView` has no setter for a legend or an axis).
+pub fn send_blueprint(
+    rec: &RecordingStream,
+    runs: &[RunDesc],
+    extents: &Extents,
+) -> anyhow::Result<()> {
+    use rerun::blueprint::components::{
+        AutoViews, ColumnShare, ContainerKind, Corner2D, IncludedContent, QueryExpression,
+        RootContainer, ViewClass,
+    };
+    use rerun::external::re_sdk_types::blueprint::archetypes::{
+        ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, ViewBlueprint, ViewContents,
+        ViewportBlueprint,
+    };
+    let seed = rec
+        .store_info()
+        .map(|i| i.store_id.recording_id().to_string())
+        .unwrap_or_default();
+    let (bp, storage) = RecordingStreamBuilder::new(APP_ID)
+        .recording_id(format!("{seed}-blueprint"))
+        .blueprint()
+        .memory()?;
+    bp.set_time_sequence("blueprint", 0);
+    let mut next = 0u64;
+    let mut id = || {
+        next += 1;
+        blueprint_uuid(&seed, next)
+    };
+    let view = |id: &(String, [u8; 16]),
+                class: &str,
+                name: &str,
+                origin: &str,
+                contents: Vec<String>|
+     -> anyhow::Result<String> {
+        let path = format!("view/{}", id.0);
+        bp.log(
+            format!("{path}/ViewContents"),
+            &ViewContents::new(contents.into_iter().map(|q| QueryExpression(q.into()))),
+        )?;
+        bp.log(
+            path.as_str(),
+            &ViewBlueprint::new(ViewClass(class.into()))
+                .with_display_name(name)
+                .with_space_origin(origin),
+        )?;
+        Ok(path)
+    };
+    let output = runs
+        .first()
+        .map_or(SliderOutput::Position, |r| r.info.output);
+    let corners = extents.legend_corners();
+    let mut plot_paths = Vec::new();
+    for (k, (title, signals)) in plots(output).into_iter().enumerate() {
+        let contents: Vec<String> = runs
+            .iter()
             .flat_map(|r| {
-                sig.iter()
-                    .filter(|s| s.present(&r.info))
+                signals
+                    .iter()
+                    .filter(move |s| s.present(&r.info) && extents.draws(**s, r, &runs[0]))
                     .filter_map(|s| entity_path(r, *s))
                     .map(|p| format!("+ /{p}"))
             })
-            .collect()
-    };
-    let (title, output) = match runs.first().map(|r| r.info.output) {
-        Some(SliderOutput::Velocity) => ("velocity and reference", Signal::Velocity),
-        _ => ("position and reference", Signal::Position),
-    };
-    let position = TimeSeriesView::new(title).with_contents(paths(&[output, Signal::Reference]));
-    let disturbance =
-        TimeSeriesView::new("disturbance: estimate and truths").with_contents(paths(&[
-            Signal::DisturbanceEstimate,
-            Signal::TrueLumpedDisturbance,
-            Signal::FrictionForce,
-        ]));
-    let control = TimeSeriesView::new("control effort")
-        .with_contents(paths(&[Signal::UCommanded, Signal::UApplied]));
-    let view3d = Spatial3DView::new("slider").with_origin("/world");
-    Blueprint::new(Horizontal::new([
-        view3d.into(),
-        Vertical::new([position.into(), disturbance.into(), control.into()]).into(),
-    ]))
-    .with_auto_views(false)
+            .collect();
+        let path = view(&id(), "TimeSeries", title, "/", contents)?;
+        let corner = match corners[k] {
+            Corner::LeftTop => Corner2D::LeftTop,
+            Corner::RightTop => Corner2D::RightTop,
+            Corner::LeftBottom => Corner2D::LeftBottom,
+            Corner::RightBottom => Corner2D::RightBottom,
+        };
+        bp.log(
+            format!("{path}/PlotLegend"),
+            &PlotLegend::new().with_corner(corner).with_visible(true),
+        )?;
+        if k == 1
+            && let Some((lo, hi)) = extents.disturbance_range()
+        {
+            bp.log(
+                format!("{path}/ScalarAxis"),
+                &ScalarAxis::new().with_range(rerun::components::Range1D::new(lo, hi)),
+            )?;
+        }
+        plot_paths.push(path);
+    }
+    let view3d = view(&id(), "3D", "slider", "/world", vec!["$origin/**".into()])?;
+    let column = id();
+    let column_path = format!("container/{}", column.0);
+    bp.log(
+        column_path.as_str(),
+        &ContainerBlueprint::new(ContainerKind::Vertical).with_contents(
+            plot_paths
+                .iter()
+                .map(|p| IncludedContent(p.as_str().into())),
+        ),
+    )?;
+    let root = id();
+    bp.log(
+        format!("container/{}", root.0),
+        &ContainerBlueprint::new(ContainerKind::Horizontal)
+            .with_contents([
+                IncludedContent(view3d.as_str().into()),
+                IncludedContent(column_path.as_str().into()),
+            ])
+            .with_col_shares([ColumnShare(1.0.into()), ColumnShare(2.0.into())]),
+    )?;
+    bp.log(
+        "viewport",
+        &ViewportBlueprint::new()
+            .with_root_container(RootContainer(
+                rerun::external::re_sdk_types::datatypes::Uuid { bytes: root.1 },
+            ))
+            .with_auto_views(AutoViews(false.into())),
+    )?;
+    // The plots get the room: the selection panel and the time panel start collapsed (one
+    // click opens them; the collapsed time panel keeps its play controls).
+    for panel in ["selection_panel", "time_panel"] {
+        bp.log(
+            panel,
+            &PanelBlueprint::new().with_state(rerun::blueprint::components::PanelState::Collapsed),
+        )?;
+    }
+    bp.flush_blocking()?;
+    let msgs = storage.take();
+    let blueprint_id = msgs
+        .first()
+        .map(|m| m.store_id().clone())
+        .ok_or_else(|| anyhow::anyhow!("the blueprint stream is empty"))?;
+    rec.send_blueprint(
+        msgs,
+        rerun::external::re_log_types::BlueprintActivationCommand {
+            blueprint_id,
+            make_active: true,
+            make_default: true,
+        },
+    );
+    Ok(())
 }
 
 /// Writes a recording of `runs` to `path` (creating its folder).
@@ -670,4 +1033,59 @@ pub fn save(sc: &Scenario, runs: &[RunResult], path: &Path) -> anyhow::Result<()
     let recording = open(sc, &Sink::File(path.to_owned()))?;
     record_without_flush(&recording.rec, sc, runs)?;
     recording.close()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_envelope_keeps_the_extremes_in_few_buckets() {
+        let mut e = Envelope::default();
+        let n = 100_000;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..n {
+            let t = k as f64 * 1e-3;
+            let v = (3.0 * t).sin() * (-0.01 * t).exp();
+            lo = lo.min(v);
+            hi = hi.max(v);
+            e.add(t, v, 1e-3);
+        }
+        assert!(e.buckets.len() <= ENVELOPE_BUCKETS, "{}", e.buckets.len());
+        assert_eq!(e.range_from(0.0), Some((lo, hi)));
+        // From half-way on: within the late data's bounds (bucket-aligned, so no tighter
+        // than the data from one bucket earlier).
+        let (a, b) = e.range_from(50.0).unwrap();
+        assert!(a > lo && b < hi && b > 0.5, "{a} {b}");
+    }
+
+    #[test]
+    fn the_legend_goes_where_the_data_is_not() {
+        // A step response settles at the top: the bottom right is empty.
+        let mut step = Envelope::default();
+        // A decay from the top left to the bottom right: the top right is empty.
+        let mut decay = Envelope::default();
+        // A rise to the top right from the bottom left: the top left is empty.
+        let mut ramp = Envelope::default();
+        for k in 0..10_000 {
+            let t = k as f64 * 1e-3;
+            step.add(t, 1.0 - (-5.0 * t).exp(), 1e-3);
+            decay.add(t, (-0.5 * t).exp(), 1e-3);
+            ramp.add(t, t * t, 1e-3);
+        }
+        assert_eq!(step.emptiest_corner((0.0, 1.0)), Corner::RightBottom);
+        assert_eq!(decay.emptiest_corner((0.0, 1.0)), Corner::RightTop);
+        assert_eq!(ramp.emptiest_corner((0.0, 100.0)), Corner::LeftTop);
+    }
+
+    #[test]
+    fn blueprint_ids_are_uuids_derived_from_the_recording() {
+        let (a, bytes) = blueprint_uuid("default-0123", 1);
+        assert_eq!(a.len(), 36);
+        assert_eq!(a.matches('-').count(), 4);
+        assert_eq!(bytes[6] >> 4, 4, "version 4");
+        assert_eq!(blueprint_uuid("default-0123", 1).0, a);
+        assert_ne!(blueprint_uuid("default-0123", 2).0, a);
+        assert_ne!(blueprint_uuid("other-0123", 1).0, a);
+    }
 }

@@ -177,3 +177,160 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
         }
     }
 }
+
+/// The blueprint store's entities, each with its components' names and values as text.
+fn blueprint_of(path: &Path) -> BTreeMap<String, Vec<(String, String)>> {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut out: BTreeMap<String, Vec<(String, String)>> = BTreeMap::new();
+    for msg in DecoderApp::decode_lazy(file) {
+        let LogMsg::ArrowMsg(store, arrow) = &msg.unwrap() else {
+            continue;
+        };
+        if store.kind() != rerun::StoreKind::Blueprint {
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+        let entry = out.entry(chunk.entity_path().to_string()).or_default();
+        for (component, list) in chunk.components().iter() {
+            entry.push((component.to_string(), format!("{:?}", list.list_array)));
+        }
+    }
+    out
+}
+
+/// The numbers of a one-row component's Debug text (the innermost list's values).
+fn values(debug: &str) -> Vec<f64> {
+    debug[debug.rfind('[').unwrap() + 1..]
+        .split([',', ']', ' ', '\n'])
+        .filter_map(|x| x.parse().ok())
+        .collect()
+}
+
+fn strings(debug: &str) -> Vec<String> {
+    debug
+        .split('"')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_owned)
+        .collect()
+}
+
+#[test]
+fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("fig5.rrd");
+    let csv = dir.path().join("fig5.csv");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ngpc"))
+        .args([
+            "compare",
+            "models/scenarios/coulomb-friction.toml",
+            "--save",
+        ])
+        .arg(&rrd)
+        .arg("--csv")
+        .arg(&csv)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bp = blueprint_of(&rrd);
+    let component = |path: &str, name: &str| -> Option<String> {
+        bp.get(path)?
+            .iter()
+            .find(|(c, _)| c == name)
+            .map(|(_, v)| v.clone())
+    };
+    let mut views = BTreeMap::new();
+    for path in bp
+        .keys()
+        .filter(|p| p.starts_with("/view/") && p.matches('/').count() == 2)
+    {
+        let name = strings(&component(path, "ViewBlueprint:display_name").unwrap())[0].clone();
+        views.insert(name, path.clone());
+    }
+    assert_eq!(
+        views.keys().cloned().collect::<Vec<_>>(),
+        [
+            "control effort",
+            "disturbance: estimate and true lumped",
+            "position and reference",
+            "slider"
+        ]
+    );
+    // Every plot has a legend; the position plot's, for a step response that settles at the
+    // top of the plot, in the right-bottom corner (Corner2D 4).
+    for (name, path) in &views {
+        if name == "slider" {
+            continue;
+        }
+        let legend = component(&format!("{path}/PlotLegend"), "PlotLegend:corner")
+            .unwrap_or_else(|| panic!("{name}: no legend"));
+        assert!(legend.contains("UInt8"), "{legend}");
+    }
+    let corner = component(
+        &format!("{}/PlotLegend", views["position and reference"]),
+        "PlotLegend:corner",
+    )
+    .unwrap();
+    assert_eq!(values(&corner), [4.0], "{corner}");
+    // The reference is drawn once; no run here saturates, so no commanded effort is drawn.
+    let contents = |v: &str| {
+        strings(&component(&format!("{}/ViewContents", views[v]), "ViewContents:query").unwrap())
+    };
+    let pos = contents("position and reference");
+    assert_eq!(
+        pos.iter().filter(|q| q.ends_with("/reference")).count(),
+        1,
+        "{pos:?}"
+    );
+    assert_eq!(
+        pos.iter().filter(|q| q.ends_with("/position")).count(),
+        4,
+        "{pos:?}"
+    );
+    let u = contents("control effort");
+    assert!(u.iter().all(|q| q.ends_with("/control/applied")), "{u:?}");
+    // The disturbance range holds every b and b_est from 10 % of the run on, and not the
+    // start-up transient of b_est (read from the CSV, an independent path).
+    let range = component(
+        &format!(
+            "{}/ScalarAxis",
+            views["disturbance: estimate and true lumped"]
+        ),
+        "ScalarAxis:range",
+    )
+    .unwrap();
+    let [lo, hi] = values(&range)[..] else {
+        panic!("{range}")
+    };
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| h.starts_with(n)).unwrap();
+    let (t, est, truth) = (
+        col("time["),
+        col("disturbance_estimate["),
+        col("true_lumped_disturbance["),
+    );
+    let mut early_min = f64::INFINITY;
+    for l in lines {
+        let c: Vec<&str> = l.split(',').collect();
+        let tv: f64 = c[t].parse().unwrap();
+        for i in [est, truth] {
+            let Ok(v) = c[i].parse::<f64>() else { continue };
+            if tv >= 1.0 {
+                assert!(v >= lo && v <= hi, "{v} at t = {tv} outside [{lo}, {hi}]");
+            } else if i == est {
+                early_min = early_min.min(v);
+            }
+        }
+    }
+    assert!(
+        early_min < lo,
+        "the transient ({early_min}) is clipped below {lo}"
+    );
+}
