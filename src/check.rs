@@ -24,6 +24,8 @@ pub const METRICS: &[&str] = &[
     "max_abs_u",
     "final_disturbance_estimate_n",
     "final_true_disturbance_n",
+    "saturated_fraction",
+    "saturated_time_s",
 ];
 
 /// How far a metric may move: `|now − baseline| ≤ abs + rel·|baseline|`.

@@ -53,6 +53,7 @@ pub mod plot;
 pub mod reference;
 pub mod runs;
 pub mod scenario;
+pub mod sensor;
 pub mod signals;
 pub mod sim;
 pub mod sweep;

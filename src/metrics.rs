@@ -32,6 +32,10 @@ pub struct Metrics {
     pub max_abs_u: f64,
     /// The controller's disturbance estimate at the last tick, in N.
     pub final_disturbance_estimate_n: Option<f64>,
+    /// The fraction of control ticks at which the actuator's limit cut u (applied ≠ commanded).
+    pub saturated_fraction: f64,
+    /// The time in saturation: those ticks times the control period, in s.
+    pub saturated_time_s: f64,
 }
 
 /// Accumulates [`Metrics`] tick by tick.
@@ -55,6 +59,7 @@ pub struct MetricsAccumulator {
     tail_n: usize,
     last_outside: Option<usize>,
     last_estimate: Option<f64>,
+    saturated: usize,
 }
 
 impl MetricsAccumulator {
@@ -78,6 +83,7 @@ impl MetricsAccumulator {
             tail_n: 0,
             last_outside: None,
             last_estimate: None,
+            saturated: 0,
         }
     }
 
@@ -90,9 +96,19 @@ impl MetricsAccumulator {
         }
     }
 
-    /// One tick: time, output, error, commanded u, disturbance estimate.
+    /// One tick: time, output, error, commanded u, applied u, disturbance estimate.
     #[inline]
-    pub fn push(&mut self, t: f64, x: f64, e: f64, u: f64, estimate: Option<f64>) {
+    pub fn push(
+        &mut self,
+        t: f64,
+        x: f64,
+        e: f64,
+        (u, u_applied): (f64, f64),
+        estimate: Option<f64>,
+    ) {
+        if u != u_applied {
+            self.saturated += 1;
+        }
         if self.y0.is_none() {
             self.y0 = Some(x);
             self.dir = self.dir();
@@ -158,6 +174,12 @@ impl MetricsAccumulator {
             ise: self.sum_sq_e * self.period_s,
             max_abs_u: self.max_u,
             final_disturbance_estimate_n: self.last_estimate,
+            saturated_fraction: if self.n == 0 {
+                0.0
+            } else {
+                self.saturated as f64 / self.n as f64
+            },
+            saturated_time_s: self.saturated as f64 * self.period_s,
         }
     }
 }
@@ -178,7 +200,10 @@ pub fn compute(trace: &Trace, reference: &Reference) -> Metrics {
             t[k],
             y[k],
             trace.col(Signal::Error)[k],
-            trace.col(Signal::UCommanded)[k],
+            (
+                trace.col(Signal::UCommanded)[k],
+                trace.col(Signal::UApplied)[k],
+            ),
             e,
         );
     }

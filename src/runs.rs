@@ -14,8 +14,9 @@ use crate::metrics::Metrics;
 use crate::model::{ModelFamily, ModelVisitor, SliderDynamics};
 use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, PlantKind};
 use crate::scenario::Scenario;
+use crate::sensor::Sensor;
 use crate::signals::{RowSink, RunInfo, Signal, Trace};
-use crate::sim::{LoopMode, LoopOptions, MeasurementNoise, RunError, run_loop};
+use crate::sim::{LoopMode, LoopOptions, RunError, run_loop};
 use crate::telemetry::{self, RunDesc, Sink};
 
 /// One finished run.
@@ -157,6 +158,15 @@ impl RunOptions<'_> {
 }
 
 impl Scenario {
+    /// The sensor of this scenario (`None` for an ideal one: the controller sees the truth).
+    pub fn sensor(&self) -> Option<Sensor> {
+        if self.sensor.is_ideal() {
+            None
+        } else {
+            Sensor::new(self.sensor, self.period_s(), self.seed)
+        }
+    }
+
     /// The engine plant of this scenario (its true model; the URDF's geometry and limits).
     ///
     /// # Panics
@@ -180,6 +190,7 @@ impl Scenario {
         cfg.solver = self.solver;
         cfg.initial_position_m = self.initial_position_m;
         cfg.construction = self.construction;
+        cfg.load = self.load.clone();
         cfg
     }
 
@@ -193,6 +204,7 @@ impl Scenario {
         cfg.initial_state = self.initial_state();
         cfg.limits_m = [self.slider.lower_m, self.slider.upper_m];
         cfg.velocity_limit_m_s = self.slider.velocity_m_s;
+        cfg.load = self.load.clone();
         // Gravity along the axis (a vertical or inclined slide) is a constant load.
         cfg.load_n = cfg.model.mass_kg()
             * self
@@ -217,9 +229,7 @@ pub fn run(
         )));
     }
     let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
-    let mut noise =
-        MeasurementNoise::new(sc.seed, sc.noise.position_std_m, sc.noise.velocity_std_m_s);
-    let with_noise = sc.noise != Default::default();
+    let mut sensor = sc.sensor();
     let mode = match plant {
         PlantKind::Engine => LoopMode::Sampled,
         PlantKind::Model => sc.model_loop,
@@ -229,7 +239,7 @@ pub fn run(
         duration_s: opts.duration_s,
         mode,
         keep_trace: opts.keep_trace,
-        noise: if with_noise { noise.as_mut() } else { None },
+        sensor: sensor.as_mut(),
         sink: match opts.sink {
             Some(s) => Some(s as &mut dyn RowSink),
             None => None,
@@ -284,23 +294,10 @@ pub fn run_engine_batch(
         items.iter().map(|(sc, _, _)| sc.engine_config()).collect(),
     )
     .map_err(RunError::Setup)?;
-    let mut noises: Vec<Option<MeasurementNoise>> = items
-        .iter()
-        .map(|(sc, _, _)| {
-            (sc.noise != Default::default())
-                .then(|| {
-                    MeasurementNoise::new(
-                        sc.seed,
-                        sc.noise.position_std_m,
-                        sc.noise.velocity_std_m_s,
-                    )
-                })
-                .flatten()
-        })
-        .collect();
+    let mut sensors: Vec<Option<Sensor>> = items.iter().map(|(sc, _, _)| sc.sensor()).collect();
     let mut runs = Vec::with_capacity(items.len());
     let mut meta = Vec::with_capacity(items.len());
-    for ((sc, spec, opts), noise) in items.into_iter().zip(noises.iter_mut()) {
+    for ((sc, spec, opts), sensor) in items.into_iter().zip(sensors.iter_mut()) {
         let ctrl =
             build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
         meta.push((spec.label.clone(), spec.kind()));
@@ -312,7 +309,7 @@ pub fn run_engine_batch(
                 duration_s: opts.duration_s,
                 mode: LoopMode::Sampled,
                 keep_trace: opts.keep_trace,
-                noise: noise.as_mut(),
+                sensor: sensor.as_mut(),
                 sink: match opts.sink {
                     Some(s) => Some(s as &mut dyn RowSink),
                     None => None,
@@ -1029,6 +1026,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
                     output: sc.nominal.slider().output(),
                     has_estimate: spec.kind().has_estimate(),
                     force_state: sc.plant.slider().force_state(),
+                    has_load: !sc.load.is_empty(),
                 };
                 (plant, *spec, info)
             })

@@ -14,13 +14,17 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::control::{ControllerKind, ControllerSpec, Law, PidGains, Start, build_controller};
+use crate::control::{
+    AntiWindup, ControllerKind, ControllerSpec, Law, PidGains, Start, build_controller,
+};
 use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderOutput};
 use crate::plant::engine::{Construction, DEFAULT_SOLVER_ITERATIONS, SolverSettings};
 use crate::plant::urdf::{
     SliderOptions, SliderSpec, Support, UrdfError, load_slider_with, parse_slider_with,
 };
+use crate::plant::{Load, LoadProfile};
 use crate::reference::Reference;
+use crate::sensor::{SensorSpec, VelocitySource};
 use crate::sim::LoopMode;
 
 /// Why a scenario was refused.
@@ -89,6 +93,10 @@ struct RawScenario {
     timing: RawTiming,
     #[serde(default)]
     noise: Option<Spanned<RawNoise>>,
+    #[serde(default)]
+    sensor: Option<Spanned<RawTable>>,
+    #[serde(rename = "load", default)]
+    loads: Vec<Spanned<RawTable>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -167,8 +175,11 @@ pub struct Scenario {
     pub duration_s: f64,
     /// Loop mode on the model plant.
     pub model_loop: LoopMode,
-    /// Measurement noise.
-    pub noise: NoiseSpec,
+    /// What the controller sees: noise (`[noise]`), encoder, velocity source, bias, delay
+    /// (`[sensor]`).
+    pub sensor: SensorSpec,
+    /// External loads on the carriage (`[[load]]`).
+    pub load: LoadProfile,
 }
 
 /// Maximum number of controllers in one scenario.
@@ -253,6 +264,8 @@ struct Ctx<'a> {
     text: &'a str,
     /// The built-in URDF, for the built-in scenario.
     builtin_urdf: Option<&'a str>,
+    /// The control period in s (known once `[timing]` is read; 0 before).
+    period_s: f64,
 }
 
 impl Ctx<'_> {
@@ -501,12 +514,15 @@ impl Scenario {
             file: path.to_owned(),
             message: shorten_snippet(e.to_string().trim_end()),
         })?;
-        let cx = Ctx {
+        let mut cx = Ctx {
             file: path,
             text,
             builtin_urdf,
+            period_s: 0.0,
         };
         let timing = timing(&cx, &raw.timing)?;
+        cx.period_s = timing.step_s * timing.period_steps as f64;
+        let cx = cx;
         let nominal = model(&cx, raw.model)?;
         let plant = plant(&cx, raw.plant, &nominal)?;
         let controllers = controllers(&cx, raw.controllers, &nominal)?;
@@ -516,18 +532,26 @@ impl Scenario {
         let reference = reference(&cx, raw.reference, output)?;
         let noise_line = raw.noise.as_ref().map(|n| cx.line(n.span()));
         let noise = noise(&cx, raw.noise.as_ref().map(|n| n.get_ref()))?;
+        let sensor_line = raw.sensor.as_ref().map(|n| cx.line(n.span()));
+        let sensor = sensor(&cx, raw.sensor, noise, noise_line)?;
+        let load = loads(&cx, raw.loads, timing.duration_s)?;
         let model_loop = raw
             .timing
             .model_loop
             .as_ref()
             .map(|m| *m.get_ref())
             .unwrap_or_default();
-        if model_loop == LoopMode::Continuous && noise != NoiseSpec::default() {
+        if model_loop == LoopMode::Continuous && !sensor.is_ideal() {
+            let (line, what) = if noise != NoiseSpec::default() {
+                (noise_line, "noise")
+            } else {
+                (sensor_line, "sensor")
+            };
             return Err(cx.err(
-                noise_line.unwrap_or(0),
-                "noise",
+                line.unwrap_or(0),
+                what,
                 "given",
-                "measurement noise needs timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)",
+                "a sensor model (noise, encoder, estimated velocity, bias, delay) needs timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)",
             ));
         }
         let name = raw.name.clone().unwrap_or_else(|| {
@@ -557,7 +581,8 @@ impl Scenario {
             period_steps: timing.period_steps,
             duration_s: timing.duration_s,
             model_loop,
-            noise,
+            sensor,
+            load,
         })
     }
 
@@ -581,7 +606,7 @@ impl Scenario {
             "unlimited travel".into()
         };
         let axis = s.axis_in_base();
-        vec![
+        let mut out = vec![
             format!("plant:   {}{lumped}", self.plant.describe()),
             format!(
                 "         {} `{}` on `{}`: carried by the {}, friction {} N ({}), effort <= {} N, \
@@ -607,7 +632,15 @@ impl Scenario {
                 m.mass_kg()
             ),
             format!("nominal: {}", self.nominal.describe()),
-        ]
+        ];
+        if !self.load.is_empty() {
+            let parts: Vec<String> = self.load.parts.iter().map(|l| l.describe()).collect();
+            out.push(format!("load:    {}", parts.join(" + ")));
+        }
+        if let Some(s) = self.sensor.describe() {
+            out.push(format!("sensor:  {s}"));
+        }
+        out
     }
 
     /// The initial state of the plant, in the model's layout.
@@ -755,6 +788,7 @@ const PLANT_KEYS: &[&str] = &[
     "scale",
     "solver_iterations",
     "initial_position_m",
+    "effort_limit_n",
 ];
 
 /// The URDF's value for a model parameter, where the URDF has one.
@@ -903,6 +937,19 @@ fn plant(
         |x| x >= slider.lower_m && x <= slider.upper_m,
         "must lie within the URDF joint limits",
     )?;
+    let effort_v = e.f64("effort_limit_n")?;
+    let urdf_effort = slider.effort_n;
+    let effort_limit_n = cx.opt(
+        "plant.effort_limit_n",
+        &effort_v,
+        urdf_effort,
+        |x| x > 0.0 && x <= urdf_effort,
+        &format!(
+            "the actuator's force limit may only be lowered: > 0 N and at most the URDF's \
+             <limit effort> ({urdf_effort} N)"
+        ),
+    )?;
+    slider.effort_n = effort_limit_n;
     let mut allowed = PLANT_KEYS.to_vec();
     allowed.extend(params.iter().map(|p| p.key));
     e.finish(
@@ -1141,12 +1188,66 @@ fn controllers(
                 Law::Pid { p0, gains }
             }
         };
+        // Anti-windup: for the integral forms only.
+        if !kind.is_integral_form()
+            && let Some(v) = e.map.get("anti_windup").or(e.map.get("tracking_time_s"))
+        {
+            return Err(cx.err(
+                cx.line(v.span()),
+                &key("anti_windup"),
+                "given",
+                format!(
+                    "anti-windup is for the integral forms (ngpc-integral, pi-predictive, \
+                     pid-predictive, pid); \"{kind}\" {}",
+                    if kind == ControllerKind::NgpcObserver {
+                        "is driven by the applied u and needs none"
+                    } else {
+                        "has no integral"
+                    }
+                ),
+            ));
+        }
+        let aw_v = e.choice(
+            "anti_windup",
+            |s| AntiWindup::NAMES.contains(&s).then_some(s.to_owned()),
+            &AntiWindup::NAMES,
+        )?;
+        let tt_v = e.f64("tracking_time_s")?;
+        let period = cx.period_s;
+        let anti_windup = match aw_v.as_ref().map(|v| v.get_ref().as_str()) {
+            Some("back-calculation") => AntiWindup::BackCalculation {
+                tracking_time_s: cx.opt(
+                    &key("tracking_time_s"),
+                    &tt_v,
+                    (0.1 * horizon_s).max(period),
+                    |x| x >= period,
+                    &format!(
+                        "the tracking time T_t must be at least the control period ({period} s) \
+                         for the sampled back-calculation to be stable (default 0.1·horizon_s)"
+                    ),
+                )?,
+            },
+            other => {
+                if let Some(v) = &tt_v {
+                    return Err(cx.bad(
+                        &key("tracking_time_s"),
+                        v,
+                        "tracking_time_s is the back-calculation's: set anti_windup = \"back-calculation\"".to_owned(),
+                    ));
+                }
+                match other {
+                    Some("conditional") => AntiWindup::Conditional,
+                    _ => AntiWindup::None,
+                }
+            }
+        };
         e.finish(kind.keys(), &format!("the keys of kind \"{kind}\""))?;
         let spec = ControllerSpec {
             label,
             order,
             horizon_s,
             law,
+            anti_windup,
         };
         // Build it once now, so gain and model errors surface here with the key.
         if let Err(err) = build_controller(&spec, nominal) {
@@ -1313,4 +1414,310 @@ fn noise(cx: &Ctx<'_>, n: Option<&RawNoise>) -> Result<NoiseSpec, ScenarioError>
             "a standard deviation >= 0 m/s",
         )?,
     })
+}
+
+/// `[sensor]`, with the `[noise]` already read: the encoder, the velocity's source, the
+/// biases and the delay.
+fn sensor(
+    cx: &Ctx<'_>,
+    table: Option<Spanned<RawTable>>,
+    noise: NoiseSpec,
+    noise_line: Option<usize>,
+) -> Result<SensorSpec, ScenarioError> {
+    let mut spec = SensorSpec {
+        position_std_m: noise.position_std_m,
+        velocity_std_m_s: noise.velocity_std_m_s,
+        ..Default::default()
+    };
+    let Some(table) = table else {
+        return Ok(spec);
+    };
+    let mut e = Entries::new(cx, "sensor", table);
+    let counts = e.f64("counts_per_m")?;
+    if let Some(c) = &counts {
+        spec.counts_per_m = Some(cx.num(
+            "sensor.counts_per_m",
+            c,
+            |x| x > 0.0 && x <= 1e12,
+            "the encoder resolution in counts per m, > 0 (e.g. 1e5 for 10 µm counts)",
+        )?);
+    }
+    let bias = e.f64("position_bias_m")?;
+    spec.position_bias_m = cx.opt(
+        "sensor.position_bias_m",
+        &bias,
+        0.0,
+        |x| x.abs() <= 1.0,
+        "a constant offset in m, |bias| <= 1",
+    )?;
+    let vbias = e.f64("velocity_bias_m_s")?;
+    let source = e.choice(
+        "velocity",
+        |s| match s {
+            "measured" | "backward-difference" | "filtered-difference" => Some(s.to_owned()),
+            _ => None,
+        },
+        &["measured", "backward-difference", "filtered-difference"],
+    )?;
+    let cutoff = e.f64("velocity_cutoff_hz")?;
+    let period = cx.period_s;
+    let nyquist = 0.5 / period;
+    spec.velocity = match source.as_ref().map(|s| s.get_ref().as_str()) {
+        Some("filtered-difference") => {
+            let c = cutoff.as_ref().ok_or_else(|| {
+                cx.err(
+                    e.line,
+                    "sensor.velocity_cutoff_hz",
+                    "missing",
+                    "a filtered difference needs its cut-off frequency in Hz",
+                )
+            })?;
+            VelocitySource::FilteredDifference {
+                cutoff_hz: cx.num(
+                    "sensor.velocity_cutoff_hz",
+                    c,
+                    |x| x > 0.0 && x <= nyquist,
+                    &format!(
+                        "the cut-off must be > 0 Hz and at most half the control rate ({nyquist} Hz)"
+                    ),
+                )?,
+            }
+        }
+        other => {
+            if let Some(c) = &cutoff {
+                return Err(cx.bad(
+                    "sensor.velocity_cutoff_hz",
+                    c,
+                    "the cut-off is the filtered difference's: set velocity = \"filtered-difference\"".to_owned(),
+                ));
+            }
+            match other {
+                Some("backward-difference") => VelocitySource::BackwardDifference,
+                _ => VelocitySource::Measured,
+            }
+        }
+    };
+    if spec.velocity != VelocitySource::Measured {
+        if let Some(v) = &vbias {
+            return Err(cx.bad(
+                "sensor.velocity_bias_m_s",
+                v,
+                "a velocity bias is for a measured velocity; an estimated one carries the position's".to_owned(),
+            ));
+        }
+        if spec.velocity_std_m_s != 0.0 {
+            return Err(cx.err(
+                noise_line.unwrap_or(e.line),
+                "noise.velocity_std_m_s",
+                spec.velocity_std_m_s.to_string(),
+                "velocity noise is for a measured velocity; an estimated one carries the position's noise",
+            ));
+        }
+    }
+    spec.velocity_bias_m_s = cx.opt(
+        "sensor.velocity_bias_m_s",
+        &vbias,
+        0.0,
+        |x| x.abs() <= 10.0,
+        "a constant offset in m/s, |bias| <= 10",
+    )?;
+    spec.delay_ticks = match e.i64("delay_ticks")? {
+        None => 0,
+        Some(v) if (0..=10_000).contains(v.get_ref()) => *v.get_ref() as u32,
+        Some(v) => {
+            return Err(cx.bad(
+                "sensor.delay_ticks",
+                &v,
+                "the delay in whole control ticks, an integer from 0 to 10000",
+            ));
+        }
+    };
+    e.finish(
+        &[
+            "counts_per_m",
+            "position_bias_m",
+            "velocity",
+            "velocity_cutoff_hz",
+            "velocity_bias_m_s",
+            "delay_ticks",
+        ],
+        "the sensor; its noise is in [noise]",
+    )?;
+    Ok(spec)
+}
+
+/// The keys of each kind of `[[load]]`.
+const LOAD_KINDS: &[(&str, &[&str])] = &[
+    ("step", &["kind", "time_s", "force_n"]),
+    ("ramp", &["kind", "start_s", "end_s", "force_n"]),
+    (
+        "sine",
+        &[
+            "kind",
+            "amplitude_n",
+            "frequency_hz",
+            "phase_rad",
+            "start_s",
+        ],
+    ),
+    ("table", &["kind", "time_s", "force_n"]),
+];
+
+/// The largest load force a scenario may give, in N.
+const MAX_LOAD_N: f64 = 1e6;
+
+/// The `[[load]]` entries.
+fn loads(
+    cx: &Ctx<'_>,
+    tables: Vec<Spanned<RawTable>>,
+    duration_s: f64,
+) -> Result<LoadProfile, ScenarioError> {
+    if tables.len() > 64 {
+        return Err(cx.err(
+            cx.line(tables[64].span()),
+            "load",
+            format!("{} entries", tables.len()),
+            "at most 64 [[load]] entries",
+        ));
+    }
+    let names: Vec<&str> = LOAD_KINDS.iter().map(|k| k.0).collect();
+    let force_ok = |x: f64| x.abs() <= MAX_LOAD_N;
+    let force_allowed = format!("a force in N along the axis, |F| <= {MAX_LOAD_N}");
+    let time_allowed = format!("a time in s, 0 to the duration ({duration_s} s)");
+    let time_ok = |x: f64| (0.0..=duration_s).contains(&x);
+    let mut parts = Vec::new();
+    for (i, table) in tables.into_iter().enumerate() {
+        let mut e = Entries::new(cx, format!("load[{i}]"), table);
+        let key = |k: &str| format!("load[{i}].{k}");
+        let kind = e
+            .choice("kind", |s| names.contains(&s).then(|| s.to_owned()), &names)?
+            .ok_or_else(|| {
+                cx.err(
+                    e.line,
+                    &key("kind"),
+                    "missing",
+                    format!("every load needs a kind: one of {}", quoted(&names)),
+                )
+            })?
+            .into_inner();
+        let need = |e: &mut Entries<'_>, k: &str| -> Result<Spanned<f64>, ScenarioError> {
+            e.f64(k)?.ok_or_else(|| {
+                cx.err(
+                    e.line,
+                    &key(k),
+                    "missing",
+                    format!("a \"{kind}\" load needs `{k}`"),
+                )
+            })
+        };
+        let load = match kind.as_str() {
+            "step" => {
+                let t = need(&mut e, "time_s")?;
+                let f = need(&mut e, "force_n")?;
+                Load::Step {
+                    time_s: cx.num(&key("time_s"), &t, time_ok, &time_allowed)?,
+                    force_n: cx.num(&key("force_n"), &f, force_ok, &force_allowed)?,
+                }
+            }
+            "ramp" => {
+                let (a, b) = (need(&mut e, "start_s")?, need(&mut e, "end_s")?);
+                let f = need(&mut e, "force_n")?;
+                let start_s = cx.num(&key("start_s"), &a, time_ok, &time_allowed)?;
+                Load::Ramp {
+                    start_s,
+                    end_s: cx.num(
+                        &key("end_s"),
+                        &b,
+                        |x| x > start_s,
+                        &format!("the ramp's end must come after its start ({start_s} s)"),
+                    )?,
+                    force_n: cx.num(&key("force_n"), &f, force_ok, &force_allowed)?,
+                }
+            }
+            "sine" => {
+                let a = need(&mut e, "amplitude_n")?;
+                let fr = need(&mut e, "frequency_hz")?;
+                let ph = e.f64("phase_rad")?;
+                let st = e.f64("start_s")?;
+                Load::Sine {
+                    amplitude_n: cx.num(&key("amplitude_n"), &a, force_ok, &force_allowed)?,
+                    frequency_hz: cx.num(
+                        &key("frequency_hz"),
+                        &fr,
+                        |x| x > 0.0 && x <= 1e6,
+                        "a frequency in Hz, > 0",
+                    )?,
+                    phase_rad: cx.opt(&key("phase_rad"), &ph, 0.0, |_| true, "a phase in rad")?,
+                    start_s: cx.opt(&key("start_s"), &st, 0.0, time_ok, &time_allowed)?,
+                }
+            }
+            _ => {
+                let list =
+                    |e: &mut Entries<'_>, k: &str| -> Result<(usize, Vec<f64>), ScenarioError> {
+                        let v = e.map.remove(k).ok_or_else(|| {
+                            cx.err(
+                                e.line,
+                                &key(k),
+                                "missing",
+                                format!("a \"table\" load needs `{k}` = [ ... ]"),
+                            )
+                        })?;
+                        let line = cx.line(v.span());
+                        let xs: Option<Vec<f64>> = v.get_ref().as_array().and_then(|a| {
+                            a.iter()
+                                .map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
+                                .collect()
+                        });
+                        match xs {
+                            Some(xs) if !xs.is_empty() && xs.len() <= 100_000 => Ok((line, xs)),
+                            _ => Err(cx.err(
+                                line,
+                                &key(k),
+                                v.get_ref().type_str(),
+                                "an array of 1 to 100000 numbers",
+                            )),
+                        }
+                    };
+                let (tl, times) = list(&mut e, "time_s")?;
+                let (fl, forces) = list(&mut e, "force_n")?;
+                if times.len() != forces.len() {
+                    return Err(cx.err(
+                        fl,
+                        &key("force_n"),
+                        format!("{} values", forces.len()),
+                        format!("one force per time: time_s has {}", times.len()),
+                    ));
+                }
+                if let Some(w) = times
+                    .windows(2)
+                    .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+                {
+                    return Err(cx.err(
+                        tl,
+                        &key("time_s"),
+                        format!("{} then {}", times[w], times[w + 1]),
+                        "the times must increase",
+                    ));
+                }
+                if let Some(t) = times.iter().find(|t| !(t.is_finite() && time_ok(**t))) {
+                    return Err(cx.err(tl, &key("time_s"), t.to_string(), &time_allowed));
+                }
+                if let Some(f) = forces.iter().find(|f| !(f.is_finite() && force_ok(**f))) {
+                    return Err(cx.err(fl, &key("force_n"), f.to_string(), &force_allowed));
+                }
+                Load::Table {
+                    times_s: times,
+                    forces_n: forces,
+                }
+            }
+        };
+        let allowed = LOAD_KINDS
+            .iter()
+            .find(|k| k.0 == kind)
+            .map(|k| k.1)
+            .unwrap_or_default();
+        e.finish(allowed, &format!("the keys of a \"{kind}\" load"))?;
+        parts.push(load);
+    }
+    Ok(LoadProfile { parts })
 }

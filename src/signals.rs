@@ -44,6 +44,8 @@ pub struct RunInfo {
     pub has_estimate: bool,
     /// Whether the model's actuator has a force state (a lag), at this index.
     pub force_state: Option<usize>,
+    /// Whether the plant has an external load profile (`[[load]]`).
+    pub has_load: bool,
 }
 
 /// How a signal is coloured relative to its run's colour in the recording.
@@ -88,6 +90,9 @@ fn with_estimate(i: &RunInfo) -> bool {
 }
 fn on_engine(i: &RunInfo) -> bool {
     i.plant == PlantKind::Engine
+}
+fn with_load(i: &RunInfo) -> bool {
+    i.has_load
 }
 fn with_lag(i: &RunInfo) -> bool {
     i.force_state.is_some()
@@ -170,6 +175,9 @@ signals! {
         doc: "friction on the carriage along the axis", read: |k| k.truth.friction_force_n, present: always }
     NormalForce { name: "normal_force", unit: ("N", "N"), entity: Some("contact/normal_force"), shade: Plain,
         doc: "contact normal force (engine only)", read: |k| k.truth.normal_force_n, present: on_engine }
+    LoadForce { name: "load", unit: ("N", "N"), entity: Some("disturbance/load"), shade: Light,
+        doc: "the external load on the carriage along the axis (the scenario's `[[load]]`; part of the true lumped disturbance)",
+        read: |k| k.truth.load_force_n, present: with_load }
     TrueLumpedDisturbance { name: "true_lumped_disturbance", unit: ("N", "N"), entity: Some("disturbance/true_lumped"), shade: Dark,
         doc: "b of y^(ρ) = L_f^ρ h + G1·u + G2·b for the true motion, against the nominal model",
         read: |k| k.truth.lumped_disturbance_n, present: always }

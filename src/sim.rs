@@ -33,8 +33,9 @@ pub struct LoopOptions<'a> {
     /// Keep every signal of every tick in the trace (for recordings and CSV). Without it the
     /// trace holds only the metrics, accumulated online.
     pub keep_trace: bool,
-    /// Noise on what the controller sees (sampled loop only).
-    pub noise: Option<&'a mut MeasurementNoise>,
+    /// The sensor between the plant's truth and the controller (sampled loop only; `None`:
+    /// the controller sees the truth).
+    pub sensor: Option<&'a mut crate::sensor::Sensor>,
     /// Receives the rows while the loop runs. With a sink the trace gathers rows for it; without
     /// `keep_trace` it drops each batch once the sink has it, so memory does not grow with the
     /// run.
@@ -52,7 +53,7 @@ impl LoopOptions<'_> {
             duration_s,
             mode: LoopMode::Sampled,
             keep_trace: true,
-            noise: None,
+            sensor: None,
             sink: None,
             stop: None,
         }
@@ -146,38 +147,9 @@ fn stopped(stop: Option<&AtomicUsize>) -> Option<i32> {
     }
 }
 
-/// Gaussian measurement noise from a seeded ChaCha generator on the position and velocity the
-/// controller sees: the same seed gives the same noise, bit for bit.
-pub struct MeasurementNoise {
-    rng: rand_chacha::ChaCha8Rng,
-    position: rand_distr::Normal<f64>,
-    velocity: rand_distr::Normal<f64>,
-}
-
-impl MeasurementNoise {
-    /// Noise with the given standard deviations (≥ 0, finite).
-    pub fn new(seed: u64, position_std_m: f64, velocity_std_m_s: f64) -> Option<Self> {
-        use rand::SeedableRng;
-        Some(Self {
-            rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed),
-            position: rand_distr::Normal::new(0.0, position_std_m).ok()?,
-            velocity: rand_distr::Normal::new(0.0, velocity_std_m_s).ok()?,
-        })
-    }
-
-    fn apply(&mut self, m: &Measurement) -> Measurement {
-        use rand::Rng;
-        let mut seen = *m;
-        let s = seen.state_mut();
-        s[0] += self.rng.sample(self.position);
-        s[1] += self.rng.sample(self.velocity);
-        seen
-    }
-}
-
 /// Runs a closed loop on any plant: sampled (the controller at its period, u held) or, where
-/// the plant supports it, continuous. The controller sees the measurement plus the noise (if
-/// any); the trace keeps both the plant's truth and what the controller saw.
+/// the plant supports it, continuous. The controller sees what the sensor makes of the
+/// measurement (if there is one); the trace keeps both the plant's truth and what it saw.
 ///
 /// Generic over the plant so that a concrete plant's step is inlined into the loop; a
 /// `&mut dyn Plant` works as well.
@@ -190,9 +162,9 @@ pub fn run_loop<P: Plant + ?Sized>(
     match opts.mode {
         LoopMode::Sampled => run_sampled(plant, controller, reference, opts),
         LoopMode::Continuous => {
-            if opts.noise.is_some() {
+            if opts.sensor.is_some() {
                 return Err(RunError::Setup(
-                    "measurement noise needs the sampled loop".into(),
+                    "a sensor model (noise, encoder, estimated velocity, delay) needs the sampled loop".into(),
                 ));
             }
             let kind = plant.kind();
@@ -212,6 +184,7 @@ fn info_of<P: Plant + ?Sized>(plant: &P) -> RunInfo {
         output: plant.output(),
         has_estimate: false,
         force_state: plant.force_state(),
+        has_load: plant.has_load(),
     }
 }
 
@@ -421,8 +394,8 @@ impl<'r, 'o> Sampled<'r, 'o> {
         }
         let t = self.t0 + k as f64 * self.period;
         let m = plant.measure();
-        let seen = match self.opts.noise.as_deref_mut() {
-            Some(n) => n.apply(&m),
+        let seen = match self.opts.sensor.as_deref_mut() {
+            Some(s) => s.read(&m),
             None => m,
         };
         let r = self.reference.sample(t);
@@ -468,7 +441,8 @@ impl<'r, 'o> Sampled<'r, 'o> {
                 .set_has_estimate(out.disturbance_estimate.is_some());
         }
         let y = m.state()[self.yi];
-        self.acc.push(t, y, r - y, out.u, out.disturbance_estimate);
+        self.acc
+            .push(t, y, r - y, (out.u, u_applied), out.disturbance_estimate);
         if self.trace.keeps() {
             self.trace.push(&Tick {
                 t,
@@ -589,7 +563,7 @@ fn run_continuous(
         }
         let r = reference.sample(t).d[0];
         let y = m.state()[yi];
-        acc.push(t, y, r - y, out.u, out.disturbance_estimate);
+        acc.push(t, y, r - y, (out.u, u_applied), out.disturbance_estimate);
         if trace.keeps() {
             trace.push(&Tick {
                 t,

@@ -393,3 +393,183 @@ fn a_reference_key_of_another_kind_is_refused() {
         "{m}"
     );
 }
+
+/// The fixture with `extra` appended (new tables go at the end of the file).
+fn plus(extra: &str) -> String {
+    format!("{}\n{extra}", good())
+}
+
+/// The line of `needle` in `text`, 1-based.
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn bad_loads_name_the_entry_the_key_the_line_and_what_is_allowed() {
+    for (extra, needle, key, allowed) in [
+        (
+            "[[load]]\nkind = \"step\"\ntime_s = 2.0\nforce_n = 0.5\n",
+            "time_s = 2.0",
+            "load[0].time_s",
+            "0 to the duration",
+        ),
+        (
+            "[[load]]\nkind = \"ramp\"\nstart_s = 0.5\nend_s = 0.2\nforce_n = 1\n",
+            "end_s = 0.2",
+            "load[0].end_s",
+            "after its start",
+        ),
+        (
+            "[[load]]\nkind = \"step\"\ntime_s = 0.5\nforce_n = 2e9\n",
+            "force_n = 2e9",
+            "load[0].force_n",
+            "|F| <=",
+        ),
+        (
+            "[[load]]\nkind = \"table\"\ntime_s = [0.1, 0.1]\nforce_n = [1, 2]\n",
+            "time_s = [0.1, 0.1]",
+            "load[0].time_s",
+            "increase",
+        ),
+        (
+            "[[load]]\nkind = \"table\"\ntime_s = [0.1, 0.2]\nforce_n = [1]\n",
+            "force_n = [1]",
+            "load[0].force_n",
+            "one force per time",
+        ),
+        (
+            "[[load]]\nkind = \"sine\"\namplitude_n = 1\nfrequency_hz = 0\n",
+            "frequency_hz = 0",
+            "load[0].frequency_hz",
+            "> 0",
+        ),
+    ] {
+        let text = plus(extra);
+        let m = err(&text);
+        let line = line_of(&text, needle);
+        assert!(
+            m.contains(key) && m.contains(allowed) && m.contains(&format!(":{line}")),
+            "{extra}: {m}"
+        );
+    }
+    // A key of another kind, and a missing one.
+    let m = err(&plus(
+        "[[load]]\nkind = \"step\"\ntime_s = 0.5\nforce_n = 1\nend_s = 2\n",
+    ));
+    assert!(
+        m.contains("unknown field `end_s`") && m.contains("\"step\" load"),
+        "{m}"
+    );
+    let m = err(&plus("[[load]]\nkind = \"step\"\nforce_n = 1\n"));
+    assert!(
+        m.contains("load[0].time_s") && m.contains("needs `time_s`"),
+        "{m}"
+    );
+    let m = err(&plus("[[load]]\nkind = \"pulse\"\n"));
+    assert!(m.contains("`step`") && m.contains("`table`"), "{m}");
+}
+
+#[test]
+fn bad_sensors_name_the_key_the_line_and_what_is_allowed() {
+    for (extra, needle, key, allowed) in [
+        (
+            "[sensor]\ncounts_per_m = 0\n",
+            "counts_per_m = 0",
+            "sensor.counts_per_m",
+            "> 0",
+        ),
+        (
+            "[sensor]\nvelocity = \"filtered-difference\"\nvelocity_cutoff_hz = 900\n",
+            "velocity_cutoff_hz = 900",
+            "sensor.velocity_cutoff_hz",
+            "half the control rate (500 Hz)",
+        ),
+        (
+            "[sensor]\nvelocity_cutoff_hz = 50\n",
+            "velocity_cutoff_hz = 50",
+            "sensor.velocity_cutoff_hz",
+            "filtered-difference",
+        ),
+        (
+            "[sensor]\ndelay_ticks = -1\n",
+            "delay_ticks = -1",
+            "sensor.delay_ticks",
+            "0 to 10000",
+        ),
+        (
+            "[sensor]\nvelocity = \"backward-difference\"\nvelocity_bias_m_s = 0.1\n",
+            "velocity_bias_m_s = 0.1",
+            "sensor.velocity_bias_m_s",
+            "measured velocity",
+        ),
+    ] {
+        let text = plus(extra);
+        let m = err(&text);
+        let line = line_of(&text, needle);
+        assert!(
+            m.contains(key) && m.contains(allowed) && m.contains(&format!(":{line}")),
+            "{extra}: {m}"
+        );
+    }
+    let m = err(&plus("[sensor]\nvelocity = \"estimated\"\n"));
+    assert!(m.contains("`backward-difference`"), "{m}");
+    let m = err(&plus("[sensor]\nposition_std_m = 1e-6\n"));
+    assert!(
+        m.contains("unknown field `position_std_m`") && m.contains("[noise]"),
+        "{m}"
+    );
+    let m = err(&plus(
+        "[noise]\nvelocity_std_m_s = 0.01\n[sensor]\nvelocity = \"backward-difference\"\n",
+    ));
+    assert!(
+        m.contains("noise.velocity_std_m_s") && m.contains("measured velocity"),
+        "{m}"
+    );
+}
+
+#[test]
+fn the_effort_limit_may_only_be_lowered_and_anti_windup_is_for_integral_forms() {
+    let text = with("coulomb_n = 0.2", "coulomb_n = 0.2\neffort_limit_n = 80");
+    let m = err(&text);
+    assert!(
+        m.contains("plant.effort_limit_n")
+            && m.contains("at most the URDF's <limit effort> (50 N)")
+            && m.contains(&format!(":{}", line_of(&text, "effort_limit_n"))),
+        "{m}"
+    );
+    let sc = parse(&with(
+        "coulomb_n = 0.2",
+        "coulomb_n = 0.2\neffort_limit_n = 3",
+    ))
+    .unwrap();
+    assert_eq!(sc.slider.effort_n, 3.0);
+
+    let text = with("p0 = 20.0", "p0 = 20.0\nanti_windup = \"clamp\"");
+    let m = err(&text);
+    assert!(
+        m.contains("`conditional`") && m.contains("`back-calculation`"),
+        "{m}"
+    );
+    let text = with("p0 = 20.0", "p0 = 20.0\ntracking_time_s = 0.1");
+    let m = err(&text);
+    assert!(
+        m.contains("controller[0].tracking_time_s") && m.contains("back-calculation"),
+        "{m}"
+    );
+    let text = with(
+        "p0 = 20.0",
+        "p0 = 20.0\nanti_windup = \"back-calculation\"\ntracking_time_s = 0.0001",
+    );
+    let m = err(&text);
+    assert!(m.contains("at least the control period (0.001 s)"), "{m}");
+    let text = with(
+        "kind = \"pid-predictive\"",
+        "kind = \"ngpc-observer\"\nanti_windup = \"conditional\"",
+    )
+    .replace("order = 3\n", "");
+    let m = err(&text);
+    assert!(
+        m.contains("anti-windup is for the integral forms") && m.contains("needs none"),
+        "{m}"
+    );
+}

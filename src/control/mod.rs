@@ -11,12 +11,14 @@ mod pid;
 mod predictive_pid;
 mod spec;
 pub mod tune;
+mod windup;
 
 pub use gains::{GainError, Gains};
 pub use ngpc::{DisturbanceMode, Ngpc, Start};
 pub use pid::{LinearPid, PidGains};
 pub use predictive_pid::{PiPredictive, PidPredictive};
 pub use spec::{ControllerSpec, Law, build_controller, build_for};
+pub use windup::{AntiWindup, WithAntiWindup};
 
 use crate::model::{MAX_RELATIVE_DEGREE, ModelError};
 

@@ -22,6 +22,9 @@ pub struct ControllerSpec {
     /// The kind and its own tuning.
     #[serde(flatten)]
     pub law: Law,
+    /// Anti-windup of an integral form (none by default, and for the other kinds).
+    #[serde(flatten)]
+    pub anti_windup: super::AntiWindup,
 }
 
 /// A controller kind with the tuning only it has (`kind = "..."` in a scenario).
@@ -106,12 +109,19 @@ impl ControllerKind {
     pub fn keys(self) -> &'static [&'static str] {
         match self {
             ControllerKind::Ngpc => &["kind", "label", "order", "horizon_s", "disturbance_n"],
-            ControllerKind::NgpcObserver
-            | ControllerKind::NgpcIntegral
+            ControllerKind::NgpcObserver => &["kind", "label", "order", "horizon_s", "p0", "start"],
+            ControllerKind::NgpcIntegral
             | ControllerKind::PiPredictive
-            | ControllerKind::PidPredictive => {
-                &["kind", "label", "order", "horizon_s", "p0", "start"]
-            }
+            | ControllerKind::PidPredictive => &[
+                "kind",
+                "label",
+                "order",
+                "horizon_s",
+                "p0",
+                "start",
+                "anti_windup",
+                "tracking_time_s",
+            ],
             ControllerKind::Pid => &[
                 "kind",
                 "label",
@@ -121,6 +131,8 @@ impl ControllerKind {
                 "kp",
                 "ki",
                 "kd",
+                "anti_windup",
+                "tracking_time_s",
             ],
         }
     }
@@ -157,6 +169,7 @@ impl ControllerSpec {
             order: 3,
             horizon_s: 1.0,
             law,
+            anti_windup: super::AntiWindup::None,
         }
     }
 
@@ -178,7 +191,11 @@ pub fn build_controller(
             build_for(self.0, model)
         }
     }
-    nominal.visit(Build(spec))
+    let ctrl = nominal.visit(Build(spec))?;
+    Ok(match spec.anti_windup {
+        super::AntiWindup::None => ctrl,
+        mode => Box::new(super::WithAntiWindup::new(ctrl, mode)),
+    })
 }
 
 /// Builds a controller for a nominal model of family `M` (statically typed, so the law's calls

@@ -119,6 +119,8 @@ pub struct EngineConfig {
     pub initial_velocity_m_s: f64,
     /// How the slide is built in rapier.
     pub construction: Construction,
+    /// An external load profile along the axis, sampled at each step's start (none by default).
+    pub load: crate::plant::LoadProfile,
 }
 
 /// How the slider is built in rapier (both give the same contact physics within the accuracy
@@ -158,6 +160,7 @@ impl EngineConfig {
             initial_position_m: 0.0,
             initial_velocity_m_s: 0.0,
             construction: Construction::default(),
+            load: Default::default(),
             spec,
         }
     }
@@ -263,7 +266,7 @@ struct Slider {
     steps: u64,
     truth: Truth,
     /// What the step in progress started from: the state, the force added, the actuator's.
-    pending: Option<(Measurement, f64, f64, f64)>,
+    pending: Option<(Measurement, f64, f64, f64, f64)>,
 }
 
 fn to_vec(v: [f64; 3]) -> Vector {
@@ -420,6 +423,9 @@ pub struct BatchSlider<'a> {
 }
 
 impl Plant for BatchSlider<'_> {
+    fn has_load(&self) -> bool {
+        !self.s.cfg.load.is_empty()
+    }
     fn kind(&self) -> PlantKind {
         PlantKind::Engine
     }
@@ -792,18 +798,25 @@ impl Slider {
             self.cfg.spec.velocity_m_s,
         );
         let act = self.model.actuator_force_n(x, command_n);
+        let load = if self.cfg.load.is_empty() {
+            0.0
+        } else {
+            self.cfg.load.at(self.time_s())
+        };
         let force = act
             - self.model.spring_force_n(m.position_m())
-            - self.model.damping_force_n(m.velocity_m_s());
+            - self.model.damping_force_n(m.velocity_m_s())
+            + load;
         let body = &mut world.bodies[self.slider];
         body.reset_forces(false);
         body.add_force(self.axis * force, false);
-        self.pending = Some((m, force, act, command_n));
+        self.pending = Some((m, force, act, command_n, load));
     }
 
     /// After the world stepped: the actuator's own states, and the truths of the step.
     fn post_step(&mut self, world: &PhysicsWorld) {
-        let (m, force, act, command_n) = self.pending.take().expect("pre_step before post_step");
+        let (m, force, act, command_n, load) =
+            self.pending.take().expect("pre_step before post_step");
         let x = m.state();
         self.steps += 1;
         self.advance_actuator(x, command_n);
@@ -834,6 +847,7 @@ impl Slider {
             actuator_force_n: act,
             friction_force_n: friction,
             normal_force_n: normal,
+            load_force_n: load,
             lumped_disturbance_n: self.nominal.lumped_disturbance(x, y_rho, self.u),
         };
     }
@@ -869,6 +883,9 @@ impl Slider {
 }
 
 impl Plant for EnginePlant {
+    fn has_load(&self) -> bool {
+        !self.s.cfg.load.is_empty()
+    }
     fn kind(&self) -> PlantKind {
         PlantKind::Engine
     }

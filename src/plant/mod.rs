@@ -4,11 +4,13 @@
 
 mod actuator;
 pub mod engine;
+pub mod load;
 pub(crate) mod model_plant;
 pub mod urdf;
 
 pub use actuator::Actuator;
 pub use engine::{BatchSlider, Construction, EngineBatch, EngineConfig, EnginePlant};
+pub use load::{Load, LoadProfile};
 pub use model_plant::{ModelPlant, ModelPlantConfig};
 
 use crate::model::{MAX_STATE, SliderOutput};
@@ -73,6 +75,8 @@ pub struct Truth {
     pub friction_force_n: f64,
     /// Contact normal force on the slider, in N (NaN where the plant has no contact).
     pub normal_force_n: f64,
+    /// The external load profile's force on the carriage along the axis, in N (0 without one).
+    pub load_force_n: f64,
     /// The true lumped disturbance against the nominal model: the b of
     /// `y^{(ρ)} = L_f^ρ h(x) + G1·u + G2·b` for the true `y^{(ρ)}` (for the Duffing slider
     /// `b = m_nom·a − kt·u + c_nom·ẋ + f1_nom·x + f3_nom·x³`): all that the nominal model does not
@@ -132,6 +136,10 @@ pub trait Plant {
     fn output(&self) -> SliderOutput;
     /// Which state of its model is an actuator force (a lag), if any.
     fn force_state(&self) -> Option<usize>;
+    /// Whether an external load profile acts on it.
+    fn has_load(&self) -> bool {
+        false
+    }
     /// What is wrong with the plant's state, if something is that a finite state does not show
     /// (the engine's carriage far outside its joint limits: the simulation exploded).
     fn fault(&self) -> Option<String> {

@@ -26,8 +26,10 @@ pub struct ModelPlantConfig<M> {
     pub nominal: ModelSpec,
     /// Integration step in s.
     pub step_s: f64,
-    /// A constant load on the carriage along the axis, in N.
+    /// A constant load on the carriage along the axis, in N (gravity along an inclined axis).
     pub load_n: f64,
+    /// An external load profile over time, sampled at each step's start and held over it.
+    pub load: crate::plant::LoadProfile,
     /// Coulomb friction level b0 in N (0 for none).
     pub coulomb_n: f64,
     /// Actuator force limit in N (infinite for none).
@@ -61,6 +63,7 @@ impl<M: SliderDynamics> ModelPlantConfig<M> {
             nominal: ModelSpec::default(),
             step_s,
             load_n: 0.0,
+            load: Default::default(),
             coulomb_n: 0.0,
             effort_limit_n: f64::INFINITY,
             initial_state: [0.0; MAX_STATE],
@@ -103,6 +106,8 @@ pub struct ModelPlant<M> {
     command_n: f64,
     /// The last step's start state, actuator command and applied u.
     last: (Aug, f64, f64),
+    /// The load profile's force over the current step, N.
+    profile_n: f64,
 }
 
 impl<M: SliderDynamics> ModelPlant<M> {
@@ -131,6 +136,7 @@ impl<M: SliderDynamics> ModelPlant<M> {
             u: 0.0,
             command_n: 0.0,
             last: (s, 0.0, 0.0),
+            profile_n: cfg.load.at(0.0),
             cfg,
         }
     }
@@ -144,7 +150,7 @@ impl<M: SliderDynamics> ModelPlant<M> {
     #[inline]
     fn applied_force(&self, s: &[f64], command_n: f64) -> f64 {
         let m = &self.cfg.model;
-        m.actuator_force_n(s, command_n) + self.cfg.load_n + m.internal_force_n(s)
+        m.actuator_force_n(s, command_n) + self.cfg.load_n + self.profile_n + m.internal_force_n(s)
     }
 
     /// Derivative of the integrator state with a fixed friction force.
@@ -225,6 +231,9 @@ impl<M: SliderDynamics> ModelPlant<M> {
         let b0 = self.cfg.coulomb_n;
         let n = self.n;
         let start = self.s;
+        if !self.cfg.load.is_empty() {
+            self.profile_n = self.cfg.load.at(self.t);
+        }
         // The truths of this step are derived from its start on demand (`Plant::truth`).
         let (f0, u0, _) = drive.eval(self.t, &start[..n], start[n]);
         self.last = (start, f0, u0);
@@ -311,6 +320,9 @@ impl<M: SliderDynamics> ModelPlant<M> {
 }
 
 impl<M: SliderDynamics> Plant for ModelPlant<M> {
+    fn has_load(&self) -> bool {
+        !self.cfg.load.is_empty()
+    }
     fn kind(&self) -> PlantKind {
         PlantKind::Model
     }
@@ -374,6 +386,7 @@ impl<M: SliderDynamics> Plant for ModelPlant<M> {
             actuator_force_n: model.actuator_force_n(&start[..n], f0),
             friction_force_n: friction,
             normal_force_n: f64::NAN,
+            load_force_n: self.profile_n,
             lumped_disturbance_n: self.nominal.lumped_disturbance(&start[..n], y_rho, u0),
         }
     }
