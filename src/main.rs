@@ -857,9 +857,20 @@ fn table(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
     );
     let unit = rows.first().map(|r| r.output_unit.as_str()).unwrap_or("m");
     let y = if unit == "m" { "x" } else { "v" };
+    // The controller column fits the longest label; the time in saturation shows where any
+    // run's effort was cut.
+    let w = rows
+        .iter()
+        .map(|r| r.controller.len())
+        .max()
+        .unwrap_or(0)
+        .max(16);
+    let saturated = rows
+        .iter()
+        .any(|r| r.metrics.as_ref().is_some_and(|m| m.saturated_time_s > 0.0));
     let _ = writeln!(
         o,
-        "{:<7} {:<16} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}",
+        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}",
         "plant",
         "controller",
         format!("final {y} [{unit}]"),
@@ -870,13 +881,14 @@ fn table(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
         format!("IAE [{unit}*s]"),
         "max|u|",
         "b_hat [N]",
-        "b_true [N]"
+        "b_true [N]",
+        if saturated { "    sat [s]" } else { "" }
     );
     for r in rows {
         let Some(m) = &r.metrics else {
             let _ = writeln!(
                 o,
-                "{:<7} {:<16} {}: {}",
+                "{:<7} {:<w$} {}: {}",
                 r.plant.name(),
                 r.controller,
                 r.status.name(),
@@ -886,7 +898,7 @@ fn table(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
         };
         let _ = writeln!(
             o,
-            "{:<7} {:<16} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}",
+            "{:<7} {:<w$} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}{}",
             r.plant.name(),
             r.controller,
             m.final_output,
@@ -898,6 +910,11 @@ fn table(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
             m.max_abs_u,
             opt(m.final_disturbance_estimate_n, 4),
             opt(r.final_true_disturbance_n, 4),
+            if saturated {
+                format!(" {:>10.3}", m.saturated_time_s)
+            } else {
+                String::new()
+            },
             match r.status {
                 runs::Status::Interrupted => format!("  (interrupted at t = {} s)", r.sim_time_s),
                 _ => String::new(),

@@ -852,16 +852,25 @@ impl RowSink for CsvRun<'_> {
 /// Several sinks as one: the recorder, the CSV, the plot's curves.
 struct Tee<'a> {
     sinks: [Option<&'a mut dyn RowSink>; 3],
+    /// The smallest batch of the sinks (asked at every tick: computed once).
+    batch: usize,
 }
 
-impl RowSink for Tee<'_> {
-    fn batch_rows(&self) -> usize {
-        self.sinks
+impl<'a> Tee<'a> {
+    fn new(sinks: [Option<&'a mut dyn RowSink>; 3]) -> Self {
+        let batch = sinks
             .iter()
             .flatten()
             .map(|s| s.batch_rows())
             .min()
-            .unwrap_or(usize::MAX)
+            .unwrap_or(usize::MAX);
+        Self { sinks, batch }
+    }
+}
+
+impl RowSink for Tee<'_> {
+    fn batch_rows(&self) -> usize {
+        self.batch
     }
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
         for s in self.sinks.iter_mut().flatten() {
@@ -1141,12 +1150,12 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
                 .iter_mut()
                 .zip(csv_runs.iter_mut())
                 .zip(curves.iter_mut())
-                .map(|((r, c), p)| Tee {
-                    sinks: [
+                .map(|((r, c), p)| {
+                    Tee::new([
                         r.as_mut().map(|s| s as &mut dyn RowSink),
                         c.as_mut().map(|s| s as &mut dyn RowSink),
                         p.as_mut().map(|s| s as &mut dyn RowSink),
-                    ],
+                    ])
                 })
                 .collect();
             let stop = job.interrupt.as_ref().map(Interrupt::token);

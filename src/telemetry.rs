@@ -409,11 +409,24 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
                 .with_widths([1.5]);
             rec.log_static(path.as_str(), &style)?;
         }
-        rec.send_columns(
-            path.as_str(),
-            [times()],
-            rerun::Scalars::new(rows.col(s).iter().copied()).columns_of_unit_batches()?,
-        )?;
+        let v = rows.col(s);
+        let keep = kept_samples(v);
+        if keep.len() == v.len() {
+            rec.send_columns(
+                path.as_str(),
+                [times()],
+                rerun::Scalars::new(v.iter().copied()).columns_of_unit_batches()?,
+            )?;
+        } else {
+            rec.send_columns(
+                path.as_str(),
+                [rerun::TimeColumn::new_duration_secs(
+                    TIMELINE,
+                    keep.iter().map(|k| t[*k]),
+                )],
+                rerun::Scalars::new(keep.iter().map(|k| v[*k])).columns_of_unit_batches()?,
+            )?;
+        }
     }
 
     // 3D: the carriage moving along the rail (each run on its own lateral lane so overlays do
@@ -447,7 +460,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
             )?;
         }
     }
-    let every = ((0.01 / rows.period_s).round() as usize).max(1);
+    let every = ((FRAME_PERIOD_S / rows.period_s).round() as usize).max(1);
     let picked: Vec<usize> = (0..t.len())
         .filter(|k| (rows.first_tick + k).is_multiple_of(every))
         .collect();
@@ -496,6 +509,18 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
     Ok(())
 }
 
+/// The samples of a batch a recording keeps: every one but those inside a run of equal
+/// values (bit for bit) — the first and the last of each run stay, and the batch's first and
+/// last. Lossless for rerun: the latest-at value at every tick is the tick's own value, and the
+/// line drawn between kept samples is the line through all of them.
+fn kept_samples(v: &[f64]) -> Vec<usize> {
+    let n = v.len();
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+    (0..n)
+        .filter(|&k| k == 0 || k + 1 == n || !same(v[k], v[k - 1]) || !same(v[k], v[k + 1]))
+        .collect()
+}
+
 /// Records runs while they run: batches of rows are handed to a recording thread, which
 /// converts and sends them (and rerun's writer thread compresses them) while the loop goes
 /// on, so on two cores the recording costs the loop little more than a copy of its rows.
@@ -518,6 +543,10 @@ struct Batch {
     first_tick: usize,
     cols: Vec<Vec<f64>>,
 }
+
+/// The 3D scene's frame period in simulated s (0.01: 100 frames per simulated second; the
+/// series keep every tick). Measured: 50 frames instead saves < 1 % of the file and no time.
+pub const FRAME_PERIOD_S: f64 = 0.01;
 
 /// Rows per batch handed to the recording thread.
 pub const BATCH_ROWS: usize = 4096;
@@ -638,14 +667,18 @@ fn plots(output: SliderOutput) -> [(&'static str, &'static [Signal]); 3] {
         },
         (
             "disturbance: estimate and true lumped",
-            &[Signal::DisturbanceEstimate, Signal::TrueLumpedDisturbance],
+            &[
+                Signal::DisturbanceEstimate,
+                Signal::TrueLumpedDisturbance,
+                Signal::LoadForce,
+            ],
         ),
         ("control effort", &[Signal::UApplied, Signal::UCommanded]),
     ]
 }
 
-/// Which runs a plot draws a signal for: the reference once (every run of a recording shares
-/// it), the commanded effort only for the runs whose limit cut it (elsewhere it is the applied
+/// Which runs a plot draws a signal for: the reference and the load once (every run of a
+/// recording shares them), the commanded effort only for the runs whose limit cut it (elsewhere it is the applied
 /// one), every other signal for every run that has it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Drawn {
@@ -656,7 +689,8 @@ enum Drawn {
 
 fn drawn(s: Signal) -> Drawn {
     match s {
-        Signal::Reference => Drawn::FirstRun,
+        // The load profile is the scenario's: the same for every run.
+        Signal::Reference | Signal::LoadForce => Drawn::FirstRun,
         Signal::UCommanded => Drawn::Saturated,
         _ => Drawn::All,
     }

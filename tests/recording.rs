@@ -64,7 +64,7 @@ fn decode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>) {
 }
 
 #[test]
-fn every_documented_entity_path_has_one_sample_per_control_tick() {
+fn every_documented_entity_path_has_at_most_one_sample_per_control_tick() {
     let sc = Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/coulomb-friction.toml"),
     )
@@ -99,7 +99,9 @@ fn every_documented_entity_path_has_one_sample_per_control_tick() {
                 expected.push(format!("/{plant}/{ctrl}/contact/normal_force"));
             }
             for e in &expected {
-                assert_eq!(rows.get(e), Some(&ticks), "{e}: {:?}", rows.get(e));
+                let n = rows.get(e).copied().unwrap_or(0);
+                // At most one sample per tick: a run of equal values keeps its ends only.
+                assert!((2..=ticks).contains(&n), "{e}: {n} samples");
             }
             // ngpc has no estimate, the model plant no contact normal: not logged as zeros.
             if ctrl == "ngpc" {
@@ -162,12 +164,20 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
             for suffix in ["actuator/lag_force", "measured/lag_force"] {
                 let got = rows.get(&format!("{base}/{suffix}"));
                 if lag {
+                    // The lag's force changes at every tick.
                     assert_eq!(got, Some(&ticks), "{file} {base}/{suffix}");
                 } else {
                     assert_eq!(got, None, "{file}: {base}/{suffix} is absent, not zero");
                 }
             }
-            assert_eq!(rows.get(&format!("{base}/reference")), Some(&ticks));
+            // A step reference is constant after t = 0: its two ends are kept; the damper's
+            // sine changes at every tick.
+            let want = if file == "damper" { ticks } else { 2 };
+            assert_eq!(
+                rows.get(&format!("{base}/reference")),
+                Some(&want),
+                "{file}"
+            );
             let spring_rows = rows.get(&format!("/world{base}/spring"));
             assert_eq!(
                 spring_rows.is_some(),
@@ -333,4 +343,82 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
         early_min < lo,
         "the transient ({early_min}) is clipped below {lo}"
     );
+}
+
+/// Every scalar series of the recording: entity path → (time in ns, value), in time order.
+fn series(path: &Path) -> BTreeMap<String, Vec<(i64, f64)>> {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let scalars: rerun::ComponentIdentifier = "Scalars:scalars".into();
+    let timeline = rerun::TimelineName::from("sim_time");
+    let mut out: BTreeMap<String, Vec<(i64, f64)>> = BTreeMap::new();
+    for msg in DecoderApp::decode_lazy(file) {
+        let LogMsg::ArrowMsg(store, arrow) = &msg.unwrap() else {
+            continue;
+        };
+        if store.kind() != rerun::StoreKind::Recording {
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+        let Some(times) = chunk.timelines().get(&timeline) else {
+            continue;
+        };
+        let values: Vec<f64> = chunk.iter_slices::<f64>(scalars).map(|s| s[0]).collect();
+        if values.is_empty() {
+            continue;
+        }
+        let entry = out.entry(chunk.entity_path().to_string()).or_default();
+        entry.extend(times.times_raw().iter().copied().zip(values));
+    }
+    for v in out.values_mut() {
+        v.sort_by_key(|p| p.0);
+    }
+    out
+}
+
+#[test]
+fn the_recording_holds_every_tick_s_value_as_its_latest_at() {
+    // A run that sticks (long runs of equal values) and one that moves: the recording keeps
+    // the ends of each run of equal values, and the latest sample at or before every tick's
+    // time is that tick's value, bit for bit.
+    let sc = Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/coulomb-friction.toml"),
+    )
+    .unwrap();
+    let runs: Vec<_> = sc
+        .controllers
+        .iter()
+        .map(|c| run(&sc, PlantKind::Engine, c, RunOptions::new(3.0)).unwrap())
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("r.rrd");
+    telemetry::save(&sc, &runs, &path).unwrap();
+    let rec = series(&path);
+    let (mut kept, mut ticks) = (0usize, 0usize);
+    for r in &runs {
+        let t = r.trace.col(ngpc_testbed::signals::Signal::Time);
+        for s in ngpc_testbed::signals::Signal::ALL {
+            let Some(suffix) = s.entity() else { continue };
+            if !r.trace.has(*s) {
+                continue;
+            }
+            let entity = format!("/engine/{}/{suffix}", r.label);
+            let samples = &rec[&entity];
+            let v = r.trace.col(*s);
+            let mut j = 0;
+            for k in 0..t.len() {
+                let ns = (t[k] * 1e9).round() as i64;
+                while j + 1 < samples.len() && samples[j + 1].0 <= ns {
+                    j += 1;
+                }
+                assert!(
+                    samples[j].0 <= ns,
+                    "{entity}: nothing at or before tick {k}"
+                );
+                assert_eq!(samples[j].1.to_bits(), v[k].to_bits(), "{entity} tick {k}");
+            }
+            kept += samples.len();
+            ticks += t.len();
+        }
+    }
+    assert!(kept < ticks, "{kept} samples for {ticks} tick values");
 }
