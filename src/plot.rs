@@ -163,24 +163,49 @@ fn bad(path: &Path, what: impl std::fmt::Display) -> Failure {
     Failure::BadInput(format!("{}: {what}", path.display()))
 }
 
-/// Reads a run CSV or a sweep CSV (told apart by their header).
+/// The cells of line number `line_no` of a CSV whose header has `width` columns.
+fn cells_of<'l>(
+    path: &Path,
+    line: &'l str,
+    line_no: usize,
+    width: usize,
+) -> Result<Vec<&'l str>, Failure> {
+    let cells: Vec<&str> = line.split(',').collect();
+    if cells.len() == width {
+        Ok(cells)
+    } else {
+        Err(bad(
+            path,
+            format!(
+                "line {line_no}: {} cells, the header has {width}",
+                cells.len()
+            ),
+        ))
+    }
+}
+
+/// Reads a run CSV or a sweep CSV (told apart by their header), line by line (a CSV of an
+/// hour's run is gigabytes; only the curves are kept).
 pub fn read_csv(path: &Path) -> Result<Table, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| {
-            bad(
+    use std::io::BufRead;
+    let file = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
+    let mut lines = std::io::BufReader::new(file).lines();
+    let first = match lines.next() {
+        Some(Ok(l)) => l,
+        Some(Err(e)) => return Err(bad(path, format!("cannot read: {e}"))),
+        None => {
+            return Err(bad(
                 path,
                 "empty; expected the CSV of `ngpc run --csv` or `ngpc sweep --csv`",
-            )
-        })?
-        .split(',')
-        .collect();
+            ));
+        }
+    };
+    let header: Vec<&str> = first.split(',').collect();
+    let rest = lines.map(|l| l.map_err(|e| bad(path, format!("cannot read: {e}"))));
     if header.first() == Some(&"plant") {
-        read_runs(path, &header, lines).map(Table::Runs)
+        read_runs(path, &header, rest).map(Table::Runs)
     } else if header.first() == Some(&"variant") {
-        read_sweep(path, &header, lines).map(Table::Sweep)
+        read_sweep(path, &header, rest).map(Table::Sweep)
     } else {
         Err(bad(
             path,
@@ -189,10 +214,10 @@ pub fn read_csv(path: &Path) -> Result<Table, Failure> {
     }
 }
 
-fn read_runs<'a>(
+fn read_runs(
     path: &Path,
     header: &[&str],
-    lines: impl Iterator<Item = &'a str>,
+    lines: impl Iterator<Item = Result<String, Failure>>,
 ) -> Result<RunFigure, Failure> {
     let find = |name: &str| {
         header
@@ -222,18 +247,8 @@ fn read_runs<'a>(
         runs: Vec::new(),
     };
     for (n, line) in lines.enumerate() {
-        let cells: Vec<&str> = line.split(',').collect();
-        if cells.len() != header.len() {
-            return Err(bad(
-                path,
-                format!(
-                    "line {}: {} cells, the header has {}",
-                    n + 2,
-                    cells.len(),
-                    header.len()
-                ),
-            ));
-        }
+        let line = line?;
+        let cells = cells_of(path, &line, n + 2, header.len())?;
         let num = |i: usize| -> Result<f64, Failure> {
             if cells[i].is_empty() {
                 return Ok(f64::NAN);
@@ -282,10 +297,10 @@ fn read_runs<'a>(
     Ok(fig)
 }
 
-fn read_sweep<'a>(
+fn read_sweep(
     path: &Path,
     header: &[&str],
-    lines: impl Iterator<Item = &'a str>,
+    lines: impl Iterator<Item = Result<String, Failure>>,
 ) -> Result<SweepTable, Failure> {
     let plant = header
         .iter()
@@ -303,18 +318,8 @@ fn read_sweep<'a>(
         rows: Vec::new(),
     };
     for (n, line) in lines.enumerate() {
-        let cells: Vec<&str> = line.split(',').collect();
-        if cells.len() != header.len() {
-            return Err(bad(
-                path,
-                format!(
-                    "line {}: {} cells, the header has {}",
-                    n + 2,
-                    cells.len(),
-                    header.len()
-                ),
-            ));
-        }
+        let line = line?;
+        let cells = cells_of(path, &line, n + 2, header.len())?;
         let metrics = cells[plant + 4..]
             .iter()
             .enumerate()

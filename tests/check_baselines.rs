@@ -2,19 +2,11 @@
 //! metric that moved.
 
 use std::path::Path;
-use std::process::Command;
+
+mod common;
 
 fn ngpc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ngpc"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::ngpc_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
 }
 
 #[test]

@@ -3,27 +3,15 @@
 //! input is exit 2 naming what is wrong.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
 
 fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ngpc"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::ngpc_in(dir, args)
 }
 
 fn scenario(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("models/scenarios")
-        .join(format!("{name}.toml"))
-        .display()
-        .to_string()
+    common::scenario_file(name)
 }
 
 /// Width, height and RGB pixels of a PNG.

@@ -36,19 +36,24 @@ const PER_RUN: &[&str] = &[
     "measured/velocity",
 ];
 
-fn decode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>) {
+/// The chunks of a recording's store of `kind`, decoded with the rerun crate's own decoder.
+fn chunks(path: &Path, kind: rerun::StoreKind) -> Vec<Chunk> {
     let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    DecoderApp::decode_lazy(file)
+        .filter_map(|msg| match msg.unwrap() {
+            LogMsg::ArrowMsg(store, arrow) if store.kind() == kind => {
+                Some(Chunk::from_arrow_msg(&arrow).unwrap())
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Rows per entity path of the time series (static chunks left out), and the timelines.
+fn decode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>) {
     let mut rows: BTreeMap<String, usize> = BTreeMap::new();
     let mut timelines = Vec::new();
-    for msg in DecoderApp::decode_lazy(file) {
-        let msg = msg.unwrap();
-        let LogMsg::ArrowMsg(store, arrow) = &msg else {
-            continue;
-        };
-        if store.kind() != rerun::StoreKind::Recording {
-            continue;
-        }
-        let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+    for chunk in chunks(path, rerun::StoreKind::Recording) {
         if chunk.is_static() {
             continue;
         }
@@ -190,16 +195,8 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
 
 /// The blueprint store's entities, each with its components' names and values as text.
 fn blueprint_of(path: &Path) -> BTreeMap<String, Vec<(String, String)>> {
-    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
     let mut out: BTreeMap<String, Vec<(String, String)>> = BTreeMap::new();
-    for msg in DecoderApp::decode_lazy(file) {
-        let LogMsg::ArrowMsg(store, arrow) = &msg.unwrap() else {
-            continue;
-        };
-        if store.kind() != rerun::StoreKind::Blueprint {
-            continue;
-        }
-        let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+    for chunk in chunks(path, rerun::StoreKind::Blueprint) {
         let entry = out.entry(chunk.entity_path().to_string()).or_default();
         for (component, list) in chunk.components().iter() {
             entry.push((component.to_string(), format!("{:?}", list.list_array)));
@@ -347,18 +344,10 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
 
 /// Every scalar series of the recording: entity path → (time in ns, value), in time order.
 fn series(path: &Path) -> BTreeMap<String, Vec<(i64, f64)>> {
-    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
     let scalars: rerun::ComponentIdentifier = "Scalars:scalars".into();
     let timeline = rerun::TimelineName::from("sim_time");
     let mut out: BTreeMap<String, Vec<(i64, f64)>> = BTreeMap::new();
-    for msg in DecoderApp::decode_lazy(file) {
-        let LogMsg::ArrowMsg(store, arrow) = &msg.unwrap() else {
-            continue;
-        };
-        if store.kind() != rerun::StoreKind::Recording {
-            continue;
-        }
-        let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+    for chunk in chunks(path, rerun::StoreKind::Recording) {
         let Some(times) = chunk.timelines().get(&timeline) else {
             continue;
         };

@@ -399,6 +399,17 @@ fn plus(extra: &str) -> String {
     format!("{}\n{extra}", good())
 }
 
+/// The fixture plus `extra` is refused naming `key`, the line of `needle` and `allowed`.
+fn value_error(extra: &str, needle: &str, key: &str, allowed: &str) {
+    let text = plus(extra);
+    let m = err(&text);
+    let line = line_of(&text, needle);
+    assert!(
+        m.contains(key) && m.contains(allowed) && m.contains(&format!(":{line}")),
+        "{extra}: {m}"
+    );
+}
+
 /// The line of `needle` in `text`, 1-based.
 fn line_of(text: &str, needle: &str) -> usize {
     text.lines().position(|l| l.contains(needle)).unwrap() + 1
@@ -444,13 +455,7 @@ fn bad_loads_name_the_entry_the_key_the_line_and_what_is_allowed() {
             "> 0",
         ),
     ] {
-        let text = plus(extra);
-        let m = err(&text);
-        let line = line_of(&text, needle);
-        assert!(
-            m.contains(key) && m.contains(allowed) && m.contains(&format!(":{line}")),
-            "{extra}: {m}"
-        );
+        value_error(extra, needle, key, allowed);
     }
     // A key of another kind, and a missing one.
     let m = err(&plus(
@@ -503,13 +508,7 @@ fn bad_sensors_name_the_key_the_line_and_what_is_allowed() {
             "measured velocity",
         ),
     ] {
-        let text = plus(extra);
-        let m = err(&text);
-        let line = line_of(&text, needle);
-        assert!(
-            m.contains(key) && m.contains(allowed) && m.contains(&format!(":{line}")),
-            "{extra}: {m}"
-        );
+        value_error(extra, needle, key, allowed);
     }
     let m = err(&plus("[sensor]\nvelocity = \"estimated\"\n"));
     assert!(m.contains("`backward-difference`"), "{m}");

@@ -6,25 +6,14 @@ use std::process::Command;
 
 use ngpc_testbed::sweep::{Spec, parse_setting};
 
+mod common;
+
 fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ngpc"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::ngpc_in(dir, args)
 }
 
 fn scenario(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("models/scenarios")
-        .join(format!("{name}.toml"))
-        .display()
-        .to_string()
+    common::scenario_file(name)
 }
 
 #[test]
@@ -410,4 +399,46 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), 800);
+}
+
+#[test]
+fn record_keeps_each_variant_s_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &[
+            "sweep",
+            &scenario("coulomb-friction"),
+            "--set",
+            "plant.coulomb_n=0,0.2",
+            "--plant",
+            "model",
+            "--record",
+            "recs",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    for v in 0..2 {
+        let p = dir.path().join(format!("recs/coulomb-friction-v{v}.rrd"));
+        assert!(
+            ngpc_testbed::telemetry::verify(&p).unwrap() > 10,
+            "{}",
+            p.display()
+        );
+    }
+    // A file where the folder should be is refused before anything runs.
+    std::fs::write(dir.path().join("file"), "x").unwrap();
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &[
+            "sweep",
+            &scenario("coulomb-friction"),
+            "--set",
+            "plant.coulomb_n=0",
+            "--record",
+            "file",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--record file: not a folder"), "{err}");
 }

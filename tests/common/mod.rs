@@ -127,3 +127,26 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .map(|(p, q)| (p - q).abs())
         .fold(0.0, f64::max)
 }
+
+/// Runs the `ngpc` binary in `dir`: (exit code, stdout, stderr).
+pub fn ngpc_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ngpc"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The path of shipped scenario `name` (`models/scenarios/<name>.toml`), as text.
+pub fn scenario_file(name: &str) -> String {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/scenarios")
+        .join(format!("{name}.toml"))
+        .display()
+        .to_string()
+}
