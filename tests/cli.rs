@@ -80,10 +80,11 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
     let dir = tempfile::tempdir().unwrap();
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf");
     // A plant with a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m)
-    // and a 10 ms step: far outside the engine's stability region, its carriage flies through
-    // the joint limits within a step. The model plant holds its end stop and runs to the end.
+    // and a 10 ms step: far outside the engine's stability region, the joint-locked carriage
+    // flies through its joint limits within a step. The model plant holds its end stop and runs
+    // to the end (so does the body-locked engine plant, whose end stops are walls: below).
     let text = format!(
-        "[plant]\nurdf = \"{}\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 30.0\n",
+        "[plant]\nurdf = \"{}\"\nconstruction = \"joint-locked\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 30.0\n",
         urdf.display().to_string().replace('\\', "/")
     );
     let sc = dir.path().join("diverge.toml");
@@ -128,6 +129,36 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
     // The recording is complete and holds both runs up to where they got.
     let n = ngpc_testbed::telemetry::verify(&rrd).unwrap();
     assert!(n > 10, "{n} messages");
+
+    // The body-locked construction's end stops hold the same carriage: it runs to the end and
+    // rests against the upper stop (0.5 m) like the model plant.
+    std::fs::write(
+        &sc,
+        std::fs::read_to_string(&sc)
+            .unwrap()
+            .replace("construction = \"joint-locked\"\n", ""),
+    )
+    .unwrap();
+    let out = ngpc()
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--no-save",
+            "--summary",
+            json.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let x = rows[0]["final_output"].as_f64().unwrap();
+    assert!((x - 0.5).abs() < 0.01, "at the stop: {x}");
 }
 
 #[test]

@@ -28,6 +28,13 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 /// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
 pub const LIMIT_TOLERANCE_M: f64 = 0.01;
 
+/// Half the thickness of an end stop along the axis, m.
+const END_STOP_HALF_M: f64 = 0.05;
+
+/// How far the body-locked carriage may leave its axis (laterally or vertically off its rest)
+/// before it is a fault, m.
+const OFF_AXIS_TOLERANCE_M: f64 = 1e-3;
+
 /// How far the carriage may start above the rail, or inside it, in m.
 pub const REST_TOLERANCE_M: f64 = 1e-3;
 
@@ -129,7 +136,9 @@ pub struct EngineConfig {
 #[serde(rename_all = "kebab-case")]
 pub enum Construction {
     /// The carriage's rotations locked on the body, gyroscopic forces and CCD off, no
-    /// stabilisation passes; a joint holds only the lateral axis and the travel limits.
+    /// stabilisation passes, and no joint: the travel limits are end stops (frictionless walls
+    /// across the axis at the rail's ends), the lateral axis is free (nothing pushes across it;
+    /// a carriage more than 1 mm off its axis is a fault).
     #[default]
     BodyLocked,
     /// The first construction: a generic joint locks the lateral axis and every rotation, three
@@ -257,6 +266,8 @@ struct Slider {
     slider_colliders: Vec<ColliderHandle>,
     /// The rail's extent along the axis where the travel is unlimited (in joint coordinates).
     rail_span: Option<(f64, f64)>,
+    /// The body-locked carriage's offset across its axis at rest (after the settle).
+    rest_across: Option<Vector>,
     /// The joint origin in the world, and the slide axis and up direction in the world.
     origin: Vector,
     axis: Vector,
@@ -575,6 +586,30 @@ impl Slider {
 
         let axis_w = joint_pose.rotation * axis_j;
         let up_w = Vector::Z;
+        if body_locked && spec.has_limit {
+            // End stops: the carriage's faces along the axis touch a wall at each limit.
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for sh in &spec.carriage_shapes {
+                let c = to_vec(sh.origin.xyz).dot(axis_j);
+                let e = sh.geometry.extent_m();
+                let half =
+                    0.5 * (axis_j.x.abs() * e[0] + axis_j.y.abs() * e[1] + axis_j.z.abs() * e[2]);
+                lo = lo.min(c - half);
+                hi = hi.max(c + half);
+            }
+            let rot = joint_pose.rotation * frame_rot;
+            for at in [
+                spec.lower_m + lo - END_STOP_HALF_M,
+                spec.upper_m + hi + END_STOP_HALF_M,
+            ] {
+                let wall = ColliderBuilder::cuboid(END_STOP_HALF_M, 0.5, 0.5)
+                    .position(Pose::from_parts(joint_pose.translation + axis_w * at, rot))
+                    .friction(0.0)
+                    .friction_combine_rule(CoefficientCombineRule::Min)
+                    .restitution(0.0);
+                world.insert_collider(wall, Some(rail));
+            }
+        }
         let i = spec.inertia.map(|v| v * inertia_scale);
         let inertia = DMat3::from_cols(
             Vector::new(i[0], i[1], i[2]),
@@ -603,8 +638,16 @@ impl Slider {
         let mut slider_colliders = Vec::new();
         if contact {
             for shape in &spec.carriage_shapes {
-                slider_colliders
-                    .push(world.insert_collider(collider(shape).density(0.0), Some(slider)));
+                slider_colliders.push(
+                    world.insert_collider(
+                        // Min against the rail's Max gives the rail's μ; against an end stop's 0
+                        // (also Min), a frictionless stop.
+                        collider(shape)
+                            .density(0.0)
+                            .friction_combine_rule(CoefficientCombineRule::Min),
+                        Some(slider),
+                    ),
+                );
             }
             check_rest(world, &rail_colliders, &slider_colliders, spec)?;
         }
@@ -633,7 +676,9 @@ impl Slider {
                 .motor_velocity(JointAxis::LinX, 0.0, JOINT_FRICTION_GAIN)
                 .motor_max_force(JointAxis::LinX, cfg.coulomb_n);
         }
-        world.insert_impulse_joint(rail, slider, joint.build());
+        if !body_locked {
+            world.insert_impulse_joint(rail, slider, joint.build());
+        }
 
         let origin = offset + joint_pose.translation;
         Ok(Self {
@@ -646,6 +691,7 @@ impl Slider {
             rail_colliders,
             slider_colliders,
             rail_span: None,
+            rest_across: None,
             origin,
             axis: axis_w,
             up: up_w,
@@ -671,6 +717,10 @@ impl Slider {
             body.set_angvel(Vector::ZERO, true);
         }
         let contact = self.cfg.spec.support == Support::Contact;
+        if contact && self.cfg.construction == Construction::BodyLocked {
+            let d = world.bodies[self.slider].translation() - origin;
+            self.rest_across = Some(d - axis_w * d.dot(axis_w));
+        }
         // The rail's extent along the axis, for "the carriage left the rail".
         self.rail_span = (contact && !self.cfg.spec.has_limit).then(|| {
             let mut span = (f64::INFINITY, f64::NEG_INFINITY);
@@ -852,7 +902,17 @@ impl Slider {
         };
     }
     fn fault(&self, world: &PhysicsWorld) -> Option<String> {
-        let x = (world.bodies[self.slider].translation() - self.origin).dot(self.axis);
+        let d = world.bodies[self.slider].translation() - self.origin;
+        let x = d.dot(self.axis);
+        if let Some(rest) = self.rest_across {
+            let off = (d - self.axis * x - rest).length();
+            if off > OFF_AXIS_TOLERANCE_M {
+                return Some(format!(
+                    "the carriage is {off:.4} m off its axis (more than {OFF_AXIS_TOLERANCE_M} m \
+                     across it from where it rested; the engine's solution exploded)"
+                ));
+            }
+        }
         if let Some((lo, hi)) = self.rail_span {
             let half = self.cfg.spec.carriage_extent_m()[0] / 2.0;
             if x + half < lo || x - half > hi {
