@@ -12,6 +12,7 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor as text;
 
@@ -565,6 +566,34 @@ fn range_of<'a>(values: impl Iterator<Item = &'a f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// One of a run figure's plots against time: its caption, the y axis's label, the time axis's
+/// label on the `last` one only.
+fn time_panel<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    y_desc: &str,
+    last: bool,
+    t: (f64, f64),
+    y: (f64, f64),
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, String> {
+    let mut ch = ChartBuilder::on(area)
+        .margin(8)
+        .x_label_area_size(if last { 40 } else { 30 })
+        .y_label_area_size(80)
+        .caption(caption, ("sans-serif", 17))
+        .build_cartesian_2d(t.0..t.1, y.0..y.1)
+        .map_err(err)?;
+    let mut mesh = ch.configure_mesh();
+    mesh.y_desc(y_desc)
+        .label_style(("sans-serif", 13))
+        .light_line_style(RGBColor(235, 235, 235));
+    if last {
+        mesh.x_desc("time [s]");
+    }
+    mesh.draw().map_err(err)?;
+    Ok(ch)
+}
+
 fn draw_runs<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &RunFigure) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let (w, _) = root.dim_in_pixel();
@@ -589,20 +618,15 @@ fn draw_runs<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &RunFigure)
     let width = |i: usize| if fig.runs[i].plant == "model" { 1 } else { 3 };
 
     // (a) The output and the reference.
-    let (y0, y1) = range_of(fig.runs.iter().flat_map(|c| c.y.iter().chain(&c.r)));
-    let mut ch = ChartBuilder::on(&panels[0])
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(80)
-        .caption("output y and reference y_d", ("sans-serif", 17))
-        .build_cartesian_2d(t_range.0..t_range.1, y0..y1)
-        .map_err(err)?;
-    ch.configure_mesh()
-        .y_desc(format!("y [{}]", fig.y_unit))
-        .label_style(("sans-serif", 13))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
+    let y = range_of(fig.runs.iter().flat_map(|c| c.y.iter().chain(&c.r)));
+    let mut ch = time_panel(
+        &panels[0],
+        "output y and reference y_d",
+        &format!("y [{}]", fig.y_unit),
+        false,
+        t_range,
+        y,
+    )?;
     let reference = &fig.runs[0];
     ch.draw_series(DashedLineSeries::new(
         envelope(&reference.t, &reference.r),
@@ -640,24 +664,16 @@ fn draw_runs<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &RunFigure)
     };
     let late_all: Vec<f64> = fig.runs.iter().flat_map(late).collect();
     let (b0, b1) = range_of(late_all.iter());
-    let mut ch = ChartBuilder::on(&panels[1])
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(80)
-        .caption(
-            format!(
-                "disturbance: estimate b_est (solid), true lumped b (dashed); range from t ≥ {t_skip:.3} s"
-            ),
-            ("sans-serif", 17),
-        )
-        .build_cartesian_2d(t_range.0..t_range.1, b0..b1)
-        .map_err(err)?;
-    ch.configure_mesh()
-        .y_desc("b [N]")
-        .label_style(("sans-serif", 13))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
+    let mut ch = time_panel(
+        &panels[1],
+        &format!(
+            "disturbance: estimate b_est (solid), true lumped b (dashed); range from t ≥ {t_skip:.3} s"
+        ),
+        "b [N]",
+        false,
+        t_range,
+        (b0, b1),
+    )?;
     let clip = |pts: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
         pts.into_iter().map(|(t, b)| (t, b.clamp(b0, b1))).collect()
     };
@@ -679,21 +695,15 @@ fn draw_runs<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &RunFigure)
     }
 
     // (c) The applied effort.
-    let (u0, u1) = range_of(fig.runs.iter().flat_map(|c| c.u.iter()));
-    let mut ch = ChartBuilder::on(&panels[2])
-        .margin(8)
-        .x_label_area_size(40)
-        .y_label_area_size(80)
-        .caption("control effort u (applied)", ("sans-serif", 17))
-        .build_cartesian_2d(t_range.0..t_range.1, u0..u1)
-        .map_err(err)?;
-    ch.configure_mesh()
-        .x_desc("time [s]")
-        .y_desc(format!("u [{}]", fig.u_unit))
-        .label_style(("sans-serif", 13))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
+    let u = range_of(fig.runs.iter().flat_map(|c| c.u.iter()));
+    let mut ch = time_panel(
+        &panels[2],
+        "control effort u (applied)",
+        &format!("u [{}]", fig.u_unit),
+        true,
+        t_range,
+        u,
+    )?;
     for (i, c) in fig.runs.iter().enumerate() {
         ch.draw_series(LineSeries::new(
             envelope(&c.t, &c.u),
