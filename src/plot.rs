@@ -944,6 +944,17 @@ fn shown(v: f64, log: bool, floor: f64) -> f64 {
     if log { v.max(floor).log10() } else { v }
 }
 
+/// Each row's metric as drawn (see [`shown`]; the floor is the smallest positive value).
+fn shown_metric(t: &SweepTable, plan: &SweepPlan) -> Vec<f64> {
+    let ms: Vec<f64> = t.rows.iter().map(|r| r.metrics[plan.metric]).collect();
+    let floor = ms
+        .iter()
+        .copied()
+        .filter(|v| *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    ms.iter().map(|&v| shown(v, plan.log, floor)).collect()
+}
+
 fn draw_sweep_curves<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     t: &SweepTable,
@@ -956,13 +967,7 @@ fn draw_sweep_curves<DB: DrawingBackend>(
         .iter()
         .map(|r| r.values[plan.x].parse().unwrap_or(f64::NAN))
         .collect();
-    let ms: Vec<f64> = t.rows.iter().map(|r| r.metrics[plan.metric]).collect();
-    let floor = ms
-        .iter()
-        .copied()
-        .filter(|v| *v > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let shown_ms: Vec<f64> = ms.iter().map(|&v| shown(v, plan.log, floor)).collect();
+    let shown_ms = shown_metric(t, plan);
     let (x0, x1) = range_of(xs.iter());
     let (y0, y1) = range_of(shown_ms.iter());
     let key = &t.keys[plan.x];
@@ -1105,13 +1110,7 @@ fn draw_heat_maps<DB: DrawingBackend>(
         v
     };
     let (xv, yv) = (axis(plan.x), axis(yk));
-    let ms: Vec<f64> = t.rows.iter().map(|r| r.metrics[plan.metric]).collect();
-    let floor = ms
-        .iter()
-        .copied()
-        .filter(|v| *v > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let shown_ms: Vec<f64> = ms.iter().map(|&v| shown(v, plan.log, floor)).collect();
+    let shown_ms = shown_metric(t, plan);
     let lo = shown_ms
         .iter()
         .copied()

@@ -145,7 +145,31 @@ pub struct RunOptions<'a> {
     pub stop: Option<&'a AtomicUsize>,
 }
 
-impl RunOptions<'_> {
+impl<'a> RunOptions<'a> {
+    /// The loop's options for a run of `sc` in `mode`, the controller seeing through `sensor`.
+    fn loop_options<'b>(
+        self,
+        sc: &Scenario,
+        mode: LoopMode,
+        sensor: Option<&'b mut Sensor>,
+    ) -> LoopOptions<'b>
+    where
+        'a: 'b,
+    {
+        LoopOptions {
+            period_steps: sc.period_steps,
+            duration_s: self.duration_s,
+            mode,
+            keep_trace: self.keep_trace,
+            sensor,
+            sink: match self.sink {
+                Some(s) => Some(s as &mut dyn RowSink),
+                None => None,
+            },
+            stop: self.stop,
+        }
+    }
+
     /// A run of `duration_s` that keeps its trace, without a sink.
     pub fn new(duration_s: f64) -> Self {
         Self {
@@ -234,18 +258,7 @@ pub fn run(
         PlantKind::Engine => LoopMode::Sampled,
         PlantKind::Model => sc.model_loop,
     };
-    let lo = LoopOptions {
-        period_steps: sc.period_steps,
-        duration_s: opts.duration_s,
-        mode,
-        keep_trace: opts.keep_trace,
-        sensor: sensor.as_mut(),
-        sink: match opts.sink {
-            Some(s) => Some(s as &mut dyn RowSink),
-            None => None,
-        },
-        stop: opts.stop,
-    };
+    let lo = opts.loop_options(sc, mode, sensor.as_mut());
     let start = Instant::now();
     let mut trace = match plant {
         PlantKind::Engine => run_loop(
@@ -304,18 +317,7 @@ pub fn run_engine_batch(
         runs.push(crate::sim::BatchRun {
             controller: ctrl,
             reference: &sc.reference,
-            opts: LoopOptions {
-                period_steps: sc.period_steps,
-                duration_s: opts.duration_s,
-                mode: LoopMode::Sampled,
-                keep_trace: opts.keep_trace,
-                sensor: sensor.as_mut(),
-                sink: match opts.sink {
-                    Some(s) => Some(s as &mut dyn RowSink),
-                    None => None,
-                },
-                stop: opts.stop,
-            },
+            opts: opts.loop_options(sc, LoopMode::Sampled, sensor.as_mut()),
         });
     }
     let start = Instant::now();

@@ -435,7 +435,7 @@ pub struct BatchSlider<'a> {
 
 impl Plant for BatchSlider<'_> {
     fn has_load(&self) -> bool {
-        !self.s.cfg.load.is_empty()
+        self.s.has_load()
     }
     fn kind(&self) -> PlantKind {
         PlantKind::Engine
@@ -822,6 +822,9 @@ impl Slider {
 }
 
 impl Slider {
+    fn has_load(&self) -> bool {
+        !self.cfg.load.is_empty()
+    }
     fn time_s(&self) -> f64 {
         self.steps as f64 * self.cfg.step_s
     }
@@ -944,7 +947,7 @@ impl Slider {
 
 impl Plant for EnginePlant {
     fn has_load(&self) -> bool {
-        !self.s.cfg.load.is_empty()
+        self.s.has_load()
     }
     fn kind(&self) -> PlantKind {
         PlantKind::Engine
