@@ -13,9 +13,9 @@ use ngpc_testbed::control::{
 use ngpc_testbed::model::ModelSpec;
 use ngpc_testbed::plant::ModelPlant;
 use ngpc_testbed::plant::{Plant, PlantKind};
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::telemetry;
+use ngpc_testbed::output::recording;
 
 fn scenario() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml"))

@@ -7,9 +7,9 @@
 use std::path::PathBuf;
 
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::signals::Signal;
+use ngpc_testbed::sim::signals::Signal;
 
 fn main() -> anyhow::Result<()> {
     let path = std::env::args()

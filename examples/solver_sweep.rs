@@ -11,7 +11,7 @@ use std::time::Instant;
 use ngpc_testbed::plant::engine::{GRAVITY_M_S2, SolverSettings};
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
 
 fn root() -> &'static Path {

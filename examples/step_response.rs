@@ -6,11 +6,11 @@
 
 use std::path::Path;
 
-use ngpc_testbed::metrics;
+use ngpc_testbed::sim::metrics;
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::signals::Signal;
+use ngpc_testbed::sim::signals::Signal;
 
 fn main() -> anyhow::Result<()> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml");

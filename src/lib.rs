@@ -44,17 +44,12 @@
 
 #![warn(missing_docs)]
 
-pub mod check;
 pub mod control;
-pub mod metrics;
 pub mod model;
+pub mod output;
 pub mod plant;
-pub mod plot;
 pub mod reference;
-pub mod runs;
+pub mod run;
 pub mod scenario;
-pub mod sensor;
-pub mod signals;
 pub mod sim;
-pub mod sweep;
-pub mod telemetry;
+pub mod study;

@@ -24,7 +24,7 @@ use crate::plant::urdf::{
 };
 use crate::plant::{Load, LoadProfile};
 use crate::reference::Reference;
-use crate::sensor::{SensorSpec, VelocitySource};
+use crate::sim::sensor::{SensorSpec, VelocitySource};
 use crate::sim::LoopMode;
 
 /// Why a scenario was refused.

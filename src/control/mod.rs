@@ -10,7 +10,6 @@ mod ngpc;
 mod pid;
 mod predictive_pid;
 mod spec;
-pub mod tune;
 mod windup;
 
 pub use gains::{GainError, Gains};

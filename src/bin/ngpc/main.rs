@@ -13,9 +13,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use ngpc_testbed::control::Gains;
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{self, Job, Summary};
+use ngpc_testbed::run::{self, Job, Summary};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::telemetry::Sink;
+use ngpc_testbed::output::recording::Sink;
 
 mod bench;
 
@@ -399,8 +399,8 @@ fn plot(
     y: Option<String>,
     (log, linear): (bool, bool),
 ) -> Result<(), Failure> {
-    use ngpc_testbed::plot;
-    let fail = |e: runs::Failure| Failure {
+    use ngpc_testbed::output::plot;
+    let fail = |e: run::Failure| Failure {
         code: e.exit_code(),
         message: e.to_string(),
     };
@@ -443,7 +443,7 @@ fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
 }
 
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
-    runs::write_file(path, bytes).map_err(|e| Failure {
+    run::write_file(path, bytes).map_err(|e| Failure {
         code: e.exit_code(),
         message: e.to_string(),
     })
@@ -459,8 +459,8 @@ fn sweep(
     (csv, json, record): (Option<PathBuf>, Option<PathBuf>, Option<PathBuf>),
     threads: usize,
 ) -> Result<(), Failure> {
-    use ngpc_testbed::sweep;
-    let fail = |e: runs::Failure| Failure {
+    use ngpc_testbed::study::sweep;
+    let fail = |e: run::Failure| Failure {
         code: e.exit_code(),
         message: e.to_string(),
     };
@@ -502,7 +502,7 @@ fn sweep(
         shard,
         threads,
         interrupt: Some(
-            runs::Interrupt::install()
+            run::Interrupt::install()
                 .map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))?,
         ),
         record,
@@ -549,11 +549,11 @@ fn sweep(
     if let Some(sig) = done.interrupted {
         let complete = rows
             .iter()
-            .filter(|r| r.summary.status == runs::Status::Ok)
+            .filter(|r| r.summary.status == run::Status::Ok)
             .count();
         eprintln!(
             "interrupted by {}: {complete} of {} rows complete; the outputs keep every row, the unfinished ones marked `interrupted` or `skipped` in their status",
-            runs::signal_name(sig),
+            run::signal_name(sig),
             rows.len()
         );
         return Err(Failure {
@@ -565,8 +565,8 @@ fn sweep(
 }
 
 fn check(scenarios: &[PathBuf], dir: &Path, bless: bool) -> Result<(), Failure> {
-    use ngpc_testbed::check;
-    let fail = |e: runs::Failure| Failure {
+    use ngpc_testbed::study::check;
+    let fail = |e: run::Failure| Failure {
         code: e.exit_code(),
         message: e.to_string(),
     };
@@ -645,7 +645,7 @@ fn tune(
     settling_s: Option<f64>,
     json: bool,
 ) -> Result<(), Failure> {
-    use ngpc_testbed::control::tune;
+    use ngpc_testbed::study::tune;
     let rhos: Vec<usize> = match rho {
         Some(r) => vec![r as usize],
         None => (1..=4).collect(),
@@ -755,13 +755,13 @@ fn run(
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
-    let interrupt = runs::Interrupt::install()
+    let interrupt = run::Interrupt::install()
         .map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))?;
     let job = Job {
         plants,
         only,
         duration_s: out.duration,
-        outputs: runs::Outputs {
+        outputs: run::Outputs {
             recording,
             no_recording: out.no_save,
             summary: out.summary.clone(),
@@ -771,7 +771,7 @@ fn run(
         interrupt: Some(interrupt),
         threads: out.threads as usize,
     };
-    let done = runs::execute(&sc, &job).map_err(|e| Failure {
+    let done = run::execute(&sc, &job).map_err(|e| Failure {
         code: e.exit_code(),
         message: e.to_string(),
     })?;
@@ -791,12 +791,12 @@ fn run(
         let t = done
             .summaries
             .iter()
-            .filter(|s| s.status == runs::Status::Interrupted)
+            .filter(|s| s.status == run::Status::Interrupted)
             .map(|s| s.sim_time_s)
             .fold(0.0, f64::max);
         eprintln!(
             "interrupted by {} at t = {t} s: the outputs hold the runs up to there",
-            runs::signal_name(sig)
+            run::signal_name(sig)
         );
         return Err(Failure {
             code: (128 + sig) as u8,
@@ -916,7 +916,7 @@ fn table(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
                 String::new()
             },
             match r.status {
-                runs::Status::Interrupted => format!("  (interrupted at t = {} s)", r.sim_time_s),
+                run::Status::Interrupted => format!("  (interrupted at t = {} s)", r.sim_time_s),
                 _ => String::new(),
             }
         );

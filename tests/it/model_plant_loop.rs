@@ -1,15 +1,15 @@
 //! Closed loops on the RK4 model plant against analytic error dynamics (eq. 59), the paper's
 //! identities (eqs. 29, 33, Lemma 1) and static force balances.
 
-mod common;
-use common::*;
+
+use crate::common::*;
 
 use ngpc_testbed::control::{ControlInput, Controller, RefSample, Start};
-use ngpc_testbed::metrics;
+use ngpc_testbed::sim::metrics;
 use ngpc_testbed::model::DuffingParams;
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::signals::Signal;
+use ngpc_testbed::sim::signals::Signal;
 
 #[test]
 fn continuous_ngpc_matches_closed_form_error_dynamics_within_1e_8() {

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::plant::PlantKind;
-use crate::runs::{self, Failure, Job, Summary};
+use crate::run::{self, Failure, Job, Summary};
 use crate::scenario::Scenario;
 
 /// The summary fields a baseline holds.
@@ -96,13 +96,13 @@ pub struct Moved {
 fn summaries(sc: &Scenario) -> Result<Vec<Summary>, Failure> {
     let job = Job {
         plants: vec![PlantKind::Engine, PlantKind::Model],
-        outputs: runs::Outputs {
+        outputs: run::Outputs {
             no_recording: true,
             ..Default::default()
         },
         ..Default::default()
     };
-    Ok(runs::execute(sc, &job)?.summaries)
+    Ok(run::execute(sc, &job)?.summaries)
 }
 
 fn runs_of(rows: &[Summary]) -> Vec<BaselineRun> {
@@ -141,7 +141,7 @@ fn relative(from: &Path, to: &Path) -> String {
 
 /// The baseline file of `sc` in `dir`.
 pub fn baseline_path(dir: &Path, sc: &Scenario) -> PathBuf {
-    dir.join(format!("{}.json", runs::file_name_for(&sc.name)))
+    dir.join(format!("{}.json", run::file_name_for(&sc.name)))
 }
 
 /// Runs `scenario_path` and writes its baseline into `dir` (tolerances kept where the file

@@ -7,9 +7,9 @@ use std::path::Path;
 
 use ngpc_testbed::control::{ControllerSpec, Gains};
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunOptions, RunResult, run};
+use ngpc_testbed::run::{RunOptions, RunResult, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::signals::Signal;
+use ngpc_testbed::sim::signals::Signal;
 
 fn scenario(name: &str) -> Scenario {
     Scenario::load(

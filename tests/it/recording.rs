@@ -5,9 +5,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::telemetry;
+use ngpc_testbed::output::recording;
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
@@ -384,8 +384,8 @@ fn the_recording_holds_every_tick_s_value_as_its_latest_at() {
     let rec = series(&path);
     let (mut kept, mut ticks) = (0usize, 0usize);
     for r in &runs {
-        let t = r.trace.col(ngpc_testbed::signals::Signal::Time);
-        for s in ngpc_testbed::signals::Signal::ALL {
+        let t = r.trace.col(ngpc_testbed::sim::signals::Signal::Time);
+        for s in ngpc_testbed::sim::signals::Signal::ALL {
             let Some(suffix) = s.entity() else { continue };
             if !r.trace.has(*s) {
                 continue;

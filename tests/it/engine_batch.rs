@@ -6,9 +6,9 @@ use std::path::Path;
 
 use ngpc_testbed::control::{ControllerKind, ControllerSpec};
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunOptions, run, run_engine_batch};
+use ngpc_testbed::run::{RunOptions, run, run_engine_batch};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::signals::Signal;
+use ngpc_testbed::sim::signals::Signal;
 
 fn variant(i: usize) -> (Scenario, ControllerSpec) {
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf");

@@ -127,7 +127,7 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
         "no metrics for a failed run"
     );
     // The recording is complete and holds both runs up to where they got.
-    let n = ngpc_testbed::telemetry::verify(&rrd).unwrap();
+    let n = ngpc_testbed::output::recording::verify(&rrd).unwrap();
     assert!(n > 10, "{n} messages");
 
     // The body-locked construction's end stops hold the same carriage: it runs to the end and

@@ -1,9 +1,10 @@
 //! `ngpc check`: the shipped baselines hold, and a perturbed one fails with exit 1 naming the
 //! metric that moved.
 
+use crate::common;
 use std::path::Path;
 
-mod common;
+
 
 fn ngpc(args: &[&str]) -> (i32, String, String) {
     common::ngpc_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)

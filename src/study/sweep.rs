@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rand_distr::Distribution;
 
 use crate::plant::PlantKind;
-use crate::runs::{self, Failure, Job, Summary};
+use crate::run::{self, Failure, Job, Summary};
 use crate::scenario::Scenario;
 
 /// How one key varies.
@@ -231,7 +231,7 @@ pub struct Sweep {
     pub threads: usize,
     /// Stops the sweep when a signal comes: the variants running finish their rows as
     /// `interrupted`, those not started are `skipped`.
-    pub interrupt: Option<runs::Interrupt>,
+    pub interrupt: Option<run::Interrupt>,
     /// A folder for each variant's recording (`<scenario>-v<index>.rrd`); `None`: no recordings.
     pub record: Option<PathBuf>,
 }
@@ -373,15 +373,15 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<SweepDone, Failur
         vs.par_iter()
             .map(|v| {
                 let recording = sw.record.as_ref().map(|dir| {
-                    crate::telemetry::Sink::File(dir.join(format!(
+                    crate::output::recording::Sink::File(dir.join(format!(
                         "{}-v{}.rrd",
-                        runs::file_name_for(&v.scenario.name),
+                        run::file_name_for(&v.scenario.name),
                         v.index
                     )))
                 });
                 let job = Job {
                     plants: sw.plants.clone(),
-                    outputs: runs::Outputs {
+                    outputs: run::Outputs {
                         no_recording: recording.is_none(),
                         recording,
                         ..Default::default()
@@ -390,7 +390,7 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<SweepDone, Failur
                     interrupt: sw.interrupt.clone(),
                     ..Default::default()
                 };
-                let done = runs::execute(&v.scenario, &job);
+                let done = run::execute(&v.scenario, &job);
                 progress();
                 done.map(|d| {
                     d.summaries
@@ -418,7 +418,7 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<SweepDone, Failur
     }
     Ok(SweepDone {
         rows,
-        interrupted: sw.interrupt.as_ref().and_then(runs::Interrupt::caught),
+        interrupted: sw.interrupt.as_ref().and_then(run::Interrupt::caught),
     })
 }
 
@@ -428,7 +428,7 @@ pub fn count(sw: &Sweep) -> Result<usize, Failure> {
 }
 
 /// The metrics columns of a sweep's CSV.
-const METRICS: &[&str] = crate::check::METRICS;
+const METRICS: &[&str] = crate::study::check::METRICS;
 
 /// Writes rows as CSV: `variant`, the swept keys, `plant,controller,kind,status`, the metrics.
 pub fn write_csv(rows: &[Row], out: &mut dyn std::io::Write) -> std::io::Result<()> {

@@ -3,13 +3,18 @@
 //! loop of the paper's simulations (the law evaluated inside the integrator's stages). One call,
 //! [`run_loop`], for both, on any [`Plant`].
 
+
+pub mod metrics;
+pub mod sensor;
+pub mod signals;
+
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
-use crate::metrics::MetricsAccumulator;
+use crate::sim::metrics::MetricsAccumulator;
 use crate::plant::{Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind};
 use crate::reference::Reference;
-use crate::signals::{RowSink, RunInfo, Tick, Trace};
+use crate::sim::signals::{RowSink, RunInfo, Tick, Trace};
 
 /// How the controller is connected to the plant.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -35,7 +40,7 @@ pub struct LoopOptions<'a> {
     pub keep_trace: bool,
     /// The sensor between the plant's truth and the controller (sampled loop only; `None`:
     /// the controller sees the truth).
-    pub sensor: Option<&'a mut crate::sensor::Sensor>,
+    pub sensor: Option<&'a mut crate::sim::sensor::Sensor>,
     /// Receives the rows while the loop runs. With a sink the trace gathers rows for it; without
     /// `keep_trace` it drops each batch once the sink has it, so memory does not grow with the
     /// run.

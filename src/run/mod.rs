@@ -10,14 +10,14 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{ControllerKind, ControllerSpec, build_controller};
-use crate::metrics::Metrics;
+use crate::sim::metrics::Metrics;
 use crate::model::{ModelFamily, ModelVisitor, SliderDynamics};
 use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, PlantKind};
 use crate::scenario::Scenario;
-use crate::sensor::Sensor;
-use crate::signals::{RowSink, RunInfo, Signal, Trace};
+use crate::sim::sensor::Sensor;
+use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
 use crate::sim::{LoopMode, LoopOptions, RunError, run_loop};
-use crate::telemetry::{self, RunDesc, Sink};
+use crate::output::recording::{self, RunDesc, Sink};
 
 /// One finished run.
 #[derive(Clone, Debug)]
@@ -468,7 +468,7 @@ pub struct Outputs {
     pub summary: Option<PathBuf>,
     /// Every signal, one row per control tick.
     pub csv: Option<PathBuf>,
-    /// A picture of the runs (PNG or SVG by the extension): [`crate::plot`].
+    /// A picture of the runs (PNG or SVG by the extension): [`crate::output::plot`].
     pub plot: Option<PathBuf>,
 }
 
@@ -782,7 +782,7 @@ type Outcome = (
     Option<(
         Result<RunResult, RunError>,
         Option<CsvSegment>,
-        Option<crate::plot::Curves>,
+        Option<crate::output::plot::Curves>,
     )>,
 );
 
@@ -839,7 +839,7 @@ struct CsvRun<'a> {
 
 impl RowSink for CsvRun<'_> {
     fn batch_rows(&self) -> usize {
-        telemetry::BATCH_ROWS
+        recording::BATCH_ROWS
     }
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
         for k in range {
@@ -1006,7 +1006,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         .outputs
         .plot
         .as_deref()
-        .map(crate::plot::Format::of)
+        .map(crate::output::plot::Format::of)
         .transpose()?;
     if let Some(p) = &job.outputs.plot {
         named.push(("--plot", p));
@@ -1065,7 +1065,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         (Some(other), _) => Some(other.clone()),
         (None, _) => None,
     }
-    .map(|s| telemetry::Streamer::start(sc, &s).map_err(|e| Failure::Failed(format!("{e:#}"))))
+    .map(|s| recording::Streamer::start(sc, &s).map_err(|e| Failure::Failed(format!("{e:#}"))))
     .transpose()?;
 
     // Each run on the pool, its CSV rows to a segment of its own (joined in order after);
@@ -1076,7 +1076,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         _ => PathBuf::from("."),
     });
     let cols = csv.as_ref().map(|w| w.cols.clone()).unwrap_or_default();
-    let rec_sinks: Vec<Option<telemetry::StreamSink>> = plan
+    let rec_sinks: Vec<Option<recording::StreamSink>> = plan
         .iter()
         .enumerate()
         .map(|(i, (_, spec, _))| streamer.as_ref().map(|s| s.run_sink(&spec.label, i)))
@@ -1088,7 +1088,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         usize,
         PlantKind,
         &'s ControllerSpec,
-        Option<telemetry::StreamSink>,
+        Option<recording::StreamSink>,
     );
     let mut engine_group: Vec<Item<'_>> = Vec::new();
     let mut groups: Vec<Vec<Item<'_>>> = Vec::new();
@@ -1126,14 +1126,14 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         let index: Vec<usize> = items.iter().map(|it| it.0).collect();
         let specs: Vec<(PlantKind, &ControllerSpec)> =
             items.iter().map(|it| (it.1, it.2)).collect();
-        let mut recs: Vec<Option<telemetry::StreamSink>> =
+        let mut recs: Vec<Option<recording::StreamSink>> =
             items.into_iter().map(|it| it.3).collect();
-        let mut curves: Vec<Option<crate::plot::CurveSink>> = specs
+        let mut curves: Vec<Option<crate::output::plot::CurveSink>> = specs
             .iter()
             .map(|(plant, spec)| {
                 plot_target
                     .as_ref()
-                    .map(|_| crate::plot::CurveSink::new(plant.name(), &spec.label))
+                    .map(|_| crate::output::plot::CurveSink::new(plant.name(), &spec.label))
             })
             .collect();
         let results = {
@@ -1210,7 +1210,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     let mut failures: Vec<RunError> = Vec::new();
     let mut interrupted = job.interrupt.as_ref().and_then(Interrupt::caught);
     let mut ran = Vec::new();
-    let mut figure = crate::plot::RunFigure {
+    let mut figure = crate::output::plot::RunFigure {
         title: sc.name.clone(),
         y_unit: Signal::Reference
             .unit(sc.nominal.slider().output())
@@ -1300,7 +1300,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
                 t.path().display()
             )))
         } else {
-            crate::plot::run_picture(&figure, format).and_then(|bytes| {
+            crate::output::plot::run_picture(&figure, format).and_then(|bytes| {
                 t.open().and_then(|mut f| {
                     f.write_all(&bytes).map_err(|e| {
                         Failure::Failed(format!("{}: cannot write: {e}", t.path().display()))

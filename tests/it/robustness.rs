@@ -6,7 +6,7 @@ use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use ngpc_testbed::telemetry;
+use ngpc_testbed::output::recording;
 
 fn ngpc() -> Command {
     Command::new(env!("CARGO_BIN_EXE_ngpc"))
@@ -190,7 +190,7 @@ fn a_device_is_written_not_replaced_and_a_full_disk_is_an_error_naming_the_file(
 
 #[test]
 fn file_names_from_scenario_names_stay_in_their_folder() {
-    use ngpc_testbed::runs::file_name_for;
+    use ngpc_testbed::run::file_name_for;
     assert_eq!(file_name_for("../../etc/passwd"), "____etc_passwd");
     assert_eq!(file_name_for("/abs/name"), "_abs_name");
     assert_eq!(file_name_for(".hidden"), "hidden");

@@ -12,7 +12,7 @@
 
 use nalgebra::DMatrix;
 
-use super::{GainError, Gains};
+use crate::control::{GainError, Gains};
 
 /// Grid step of the response, in units of T.
 const GRID: f64 = 1e-4;

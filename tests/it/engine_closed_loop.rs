@@ -1,8 +1,8 @@
 //! Closed loops on the engine plant: the same controllers and loop as on the model plant, with
 //! one line changed.
 
-mod common;
-use common::*;
+
+use crate::common::*;
 
 use std::path::Path;
 
@@ -11,7 +11,7 @@ use ngpc_testbed::model::DuffingParams;
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::signals::{Signal, Trace};
+use ngpc_testbed::sim::signals::{Signal, Trace};
 use ngpc_testbed::sim::{LoopOptions, run_loop};
 
 fn engine(file: &str, coulomb_n: f64, step_s: f64) -> EnginePlant {
@@ -100,7 +100,7 @@ fn with_contact_friction_the_integral_forms_remove_the_offset_ngpc_leaves() {
     ] {
         let name = c.kind();
         let tr = run(&mut engine("slider.urdf", 0.2, 1e-3), c, 10.0);
-        let sse = ngpc_testbed::metrics::compute(&tr, &Reference::step(0.01)).steady_state_error;
+        let sse = ngpc_testbed::sim::metrics::compute(&tr, &Reference::step(0.01)).steady_state_error;
         eprintln!(
             "{name}: steady-state |e| {sse:e} m (ngpc {:e} m)",
             ngpc_offset.abs()

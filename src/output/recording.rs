@@ -1,4 +1,4 @@
-//! Rerun recordings of runs: every signal a run has (the table in [`crate::signals`]) as a
+//! Rerun recordings of runs: every signal a run has (the table in [`crate::sim::signals`]) as a
 //! time series on the `sim_time` timeline, a 3D view of the rail, the carriage and the spring,
 //! and a blueprint that opens on the 3D view beside linked plots. Samples are sent in columns,
 //! never one `log` per sample: while the runs run, [`Streamer`] hands batches of rows to a
@@ -15,9 +15,9 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 
 use crate::model::{SliderDynamics, SliderOutput};
 use crate::plant::PlantKind;
-use crate::runs::RunResult;
+use crate::run::RunResult;
 use crate::scenario::Scenario;
-use crate::signals::{RunInfo, Shade, Signal, Trace};
+use crate::sim::signals::{RunInfo, Shade, Signal, Trace};
 
 /// The application id of every recording.
 pub const APP_ID: &str = "ngpc_testbed";
@@ -617,7 +617,7 @@ impl Streamer {
     }
 }
 
-/// The [`crate::signals::RowSink`] of one run, feeding a [`Streamer`].
+/// The [`crate::sim::signals::RowSink`] of one run, feeding a [`Streamer`].
 pub struct StreamSink {
     tx: std::sync::mpsc::SyncSender<Batch>,
     label: String,
@@ -625,7 +625,7 @@ pub struct StreamSink {
     pool: ColumnPool,
 }
 
-impl crate::signals::RowSink for StreamSink {
+impl crate::sim::signals::RowSink for StreamSink {
     fn batch_rows(&self) -> usize {
         BATCH_ROWS
     }

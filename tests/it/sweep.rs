@@ -1,12 +1,13 @@
 //! `ngpc sweep`: the grammar, validation of every variant, determinism across thread counts and
 //! reruns, Monte Carlo reproducible from the seed, and shards that merge into exactly the whole.
 
+use crate::common;
 use std::path::Path;
 use std::process::Command;
 
-use ngpc_testbed::sweep::{Spec, parse_setting};
+use ngpc_testbed::study::sweep::{Spec, parse_setting};
 
-mod common;
+
 
 fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
     common::ngpc_in(dir, args)
@@ -292,8 +293,8 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
 
 #[test]
 fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
-    use ngpc_testbed::runs::{Interrupt, Status};
-    use ngpc_testbed::sweep::{Sweep, run};
+    use ngpc_testbed::run::{Interrupt, Status};
+    use ngpc_testbed::study::sweep::{Sweep, run};
     use std::sync::atomic::Ordering;
     let interrupt = Interrupt::manual();
     let sw = Sweep {
@@ -335,7 +336,7 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
     )
     .unwrap();
     for k in 0..4 {
-        let row = |r: &ngpc_testbed::sweep::Row| {
+        let row = |r: &ngpc_testbed::study::sweep::Row| {
             let mut v = serde_json::to_value(&r.summary).unwrap();
             v.as_object_mut().unwrap().remove("wall_time_s");
             v
@@ -421,7 +422,7 @@ fn record_keeps_each_variant_s_recording() {
     for v in 0..2 {
         let p = dir.path().join(format!("recs/coulomb-friction-v{v}.rrd"));
         assert!(
-            ngpc_testbed::telemetry::verify(&p).unwrap() > 10,
+            ngpc_testbed::output::recording::verify(&p).unwrap() > 10,
             "{}",
             p.display()
         );

@@ -2,9 +2,10 @@
 //! and SVG, of the expected size, with every run's colour and the axes' units on them; bad
 //! input is exit 2 naming what is wrong.
 
+use crate::common;
 use std::path::{Path, PathBuf};
 
-mod common;
+
 
 fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
     common::ngpc_in(dir, args)

@@ -2,7 +2,7 @@
 //! of the underdamped ρ = 2 response, and an RK4 integration of the error dynamics for ρ ≤ 4.
 
 use ngpc_testbed::control::Gains;
-use ngpc_testbed::control::tune::{StepShape, choose, shape_of, table};
+use ngpc_testbed::study::tune::{StepShape, choose, shape_of, table};
 
 /// RK4 of the error dynamics with gains `k` from e = 1, on a grid of 1e-4 (T = 1).
 fn rk4_response(k: &[f64], t_end: f64) -> Vec<f64> {

@@ -9,7 +9,7 @@ fn readme() -> String {
 
 #[test]
 fn the_readme_entity_table_is_the_signal_table() {
-    let table = ngpc_testbed::signals::markdown_table();
+    let table = ngpc_testbed::sim::signals::markdown_table();
     assert!(
         readme().contains(&table),
         "README.md's entity table differs from the signal table; replace it with:\n{table}"

@@ -10,9 +10,9 @@ use ngpc_testbed::control::{
     ControlInput, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
 };
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::telemetry;
+use ngpc_testbed::output::recording;
 
 /// Arguments of `ngpc bench`.
 #[derive(clap::Args, Debug)]
@@ -113,7 +113,7 @@ fn batch_rate(sc: &Scenario, spec: &ControllerSpec, steps: u64, n: usize) -> any
         })
         .collect();
     let t = Instant::now();
-    let results = ngpc_testbed::runs::run_engine_batch(items)?;
+    let results = ngpc_testbed::run::run_engine_batch(items)?;
     steps_per_s(results, t)
 }
 
@@ -128,14 +128,14 @@ fn parallel_rate(
     let jobs: Vec<(PlantKind, &ControllerSpec)> =
         (0..8).map(|_| (PlantKind::Engine, spec)).collect();
     let t = Instant::now();
-    let results = ngpc_testbed::runs::run_many(sc, &jobs, duration, threads);
+    let results = ngpc_testbed::run::run_many(sc, &jobs, duration, threads);
     steps_per_s(results, t)
 }
 
 /// Physics steps per second of `results`, all of them timed from `since`; the first failed run
 /// fails the measurement.
 fn steps_per_s(
-    results: Vec<Result<ngpc_testbed::runs::RunResult, ngpc_testbed::sim::RunError>>,
+    results: Vec<Result<ngpc_testbed::run::RunResult, ngpc_testbed::sim::RunError>>,
     since: Instant,
 ) -> anyhow::Result<f64> {
     let elapsed = since.elapsed().as_secs_f64();

@@ -7,7 +7,7 @@ use ngpc_testbed::control::{
 use ngpc_testbed::model::{DuffingModel, DuffingParams};
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, Plant};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::signals::Trace;
+use ngpc_testbed::sim::signals::Trace;
 use ngpc_testbed::sim::{LoopMode, LoopOptions, run_loop};
 
 pub const P0: f64 = 20.0;

@@ -10,7 +10,7 @@ use std::path::Path;
 use ngpc_testbed::plant::engine::GRAVITY_M_S2;
 use ngpc_testbed::plant::urdf::Support;
 use ngpc_testbed::plant::{Plant, PlantKind};
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
 
 /// A cart on a rail in the style of a ros2_control demo: `world` → fixed → `base` (the rail),

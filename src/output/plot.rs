@@ -16,8 +16,8 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor as text;
 
-use crate::runs::Failure;
-use crate::signals::{RowSink, Signal, Trace};
+use crate::run::Failure;
+use crate::sim::signals::{RowSink, Signal, Trace};
 
 /// The picture's size in pixels, width × height (default for a run: 1200 × 900).
 pub const RUN_SIZE: (u32, u32) = (1200, 900);
@@ -102,7 +102,7 @@ impl CurveSink {
 
 impl RowSink for CurveSink {
     fn batch_rows(&self) -> usize {
-        crate::telemetry::BATCH_ROWS
+        crate::output::recording::BATCH_ROWS
     }
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
         let c = &mut self.curves;

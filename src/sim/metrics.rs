@@ -4,7 +4,7 @@
 
 use crate::model::SliderOutput;
 use crate::reference::Reference;
-use crate::signals::{Signal, Trace};
+use crate::sim::signals::{Signal, Trace};
 
 /// Step-response and effort metrics of one run, on the model's output y (the position in m,
 /// or the velocity in m/s for a velocity-output model such as `damper`).

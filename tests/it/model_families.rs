@@ -4,7 +4,7 @@
 //! dynamics on the nominal model plant, and the integral action removes the offset of a +20 %
 //! plant on both plants.
 
-mod common;
+
 
 use std::path::{Path, PathBuf};
 
@@ -16,9 +16,9 @@ use ngpc_testbed::model::{
 };
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, PlantKind};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::runs::{RunOptions, run};
+use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::signals::Signal;
+use ngpc_testbed::sim::signals::Signal;
 use ngpc_testbed::sim::{LoopMode, LoopOptions, run_loop};
 
 const DAMPER: CubicDamper = CubicDamper {

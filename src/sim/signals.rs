@@ -240,7 +240,7 @@ pub struct Trace {
     /// Simulated time at the end, in s.
     pub end_time_s: f64,
     /// The run's metrics, accumulated tick by tick.
-    pub metrics: Option<crate::metrics::Metrics>,
+    pub metrics: Option<crate::sim::metrics::Metrics>,
     /// The truths of the last physics step of the run.
     pub final_truth: Truth,
     keep: bool,
@@ -339,7 +339,7 @@ impl Trace {
     }
 
     /// The metrics of the run.
-    pub fn metrics(&self) -> &crate::metrics::Metrics {
+    pub fn metrics(&self) -> &crate::sim::metrics::Metrics {
         self.metrics.as_ref().expect("a finished run has metrics")
     }
 

@@ -1,0 +1,25 @@
+//! The integration tests, in one binary: each module is one behaviour, `common` holds the
+//! shared helpers. One binary links rapier and rerun once (twenty binaries linked them twenty
+//! times, for tests that themselves run in seconds).
+
+mod bad_controller_input;
+mod check_baselines;
+mod cli;
+mod common;
+mod docs;
+mod engine_batch;
+mod engine_closed_loop;
+mod engine_open_loop;
+mod fuzz_parsers;
+mod gains_exact;
+mod harsh_world;
+mod model_families;
+mod model_plant_loop;
+mod plot;
+mod real_urdfs;
+mod recording;
+mod robustness;
+mod scenario_errors;
+mod sweep;
+mod tune_tables;
+mod urdf_errors;
