@@ -11,11 +11,11 @@ use ngpc_testbed::control::{
     ControlInput, ControllerKind, ControllerSpec, RefSample, build_controller,
 };
 use ngpc_testbed::model::ModelSpec;
+use ngpc_testbed::output::recording;
 use ngpc_testbed::plant::ModelPlant;
 use ngpc_testbed::plant::{Plant, PlantKind};
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::output::recording;
 
 fn scenario() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml"))
@@ -88,7 +88,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
     g.bench_function("engine_recorded", |b| {
         b.iter(|| {
             let streamer =
-                telemetry::Streamer::start(&sc, &telemetry::Sink::File(path.clone())).unwrap();
+                recording::Streamer::start(&sc, &recording::Sink::File(path.clone())).unwrap();
             let mut rows = streamer.run_sink(&spec.label, 0);
             let opts = RunOptions {
                 sink: Some(&mut rows),
@@ -96,7 +96,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
             };
             let r = run(&sc, PlantKind::Engine, &spec, opts).unwrap();
             drop(rows);
-            streamer.finish(&[telemetry::RunDesc::of(&r, 0)]).unwrap();
+            streamer.finish(&[recording::RunDesc::of(&r, 0)]).unwrap();
         })
     });
     g.bench_function("model_no_recording", |b| {

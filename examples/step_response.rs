@@ -6,7 +6,6 @@
 
 use std::path::Path;
 
-use ngpc_testbed::sim::metrics;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
@@ -17,7 +16,7 @@ fn main() -> anyhow::Result<()> {
     let sc = Scenario::load(&path)?;
     let spec = &sc.controllers[0];
     let run = run(&sc, PlantKind::Engine, spec, RunOptions::new(sc.duration_s))?;
-    let m = metrics::compute(&run.trace, &sc.reference);
+    let m = run.trace.recompute_metrics(&sc.reference);
     println!(
         "{} on the engine: final x = {:.6e} m, steady-state |e| = {:.3e} m, overshoot {:.2} %, settling {:?} s",
         spec.label,

@@ -48,7 +48,7 @@ pub mod control;
 pub mod model;
 pub mod output;
 pub mod plant;
-pub mod reference;
+pub use ngpc_core::reference;
 pub mod run;
 pub mod scenario;
 pub mod sim;

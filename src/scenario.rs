@@ -24,8 +24,8 @@ use crate::plant::urdf::{
 };
 use crate::plant::{Load, LoadProfile};
 use crate::reference::Reference;
-use crate::sim::sensor::{SensorSpec, VelocitySource};
 use crate::sim::LoopMode;
+use crate::sim::sensor::{SensorSpec, VelocitySource};
 
 /// Why a scenario was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -1241,7 +1241,10 @@ fn controllers(
                 }
             }
         };
-        e.finish(kind.keys(), &format!("the keys of kind \"{kind}\""))?;
+        e.finish(
+            crate::control::scenario_keys(kind),
+            &format!("the keys of kind \"{kind}\""),
+        )?;
         let spec = ControllerSpec {
             label,
             order,

@@ -89,6 +89,23 @@ pub struct Gains {
     pub poles: Vec<[f64; 2]>,
 }
 
+impl From<&Gains> for ngpc_core::control::LawGains {
+    /// The design as the laws run it (its order and poles kept for messages).
+    fn from(g: &Gains) -> Self {
+        let mut law = ngpc_core::control::LawGains::new(g.rho, &g.k);
+        law.order = Some(g.order);
+        law.hurwitz = g.hurwitz;
+        law.poles = ngpc_core::control::Poles::new(&g.poles);
+        law
+    }
+}
+
+impl From<Gains> for ngpc_core::control::LawGains {
+    fn from(g: Gains) -> Self {
+        (&g).into()
+    }
+}
+
 /// Refuses gains or poles that are not finite, and poles whose backward error is not small:
 /// `|p(λ)| ≤ 1e-6·Σ|k_i||λ|^i` for each pole λ of `p(s) = s^ρ + k_{ρ-1}s^{ρ-1} + … + k_0`.
 fn check_numerics(
@@ -181,12 +198,6 @@ impl Gains {
             });
         }
         Ok(g)
-    }
-
-    /// `k_i` for `i = 0..=ρ`, with `k_ρ = 1`.
-    #[inline]
-    pub fn k_ext(&self, i: usize) -> f64 {
-        if i == self.rho { 1.0 } else { self.k[i] }
     }
 
     /// The poles as `a±bi` text.

@@ -5,7 +5,7 @@
 use std::any::Any;
 
 use super::{
-    ControlError, Controller, ControllerKind, DisturbanceMode, Gains, LinearPid, Ngpc,
+    ControlError, Controller, ControllerKind, DisturbanceMode, GainError, Gains, LinearPid, Ngpc,
     PiPredictive, PidGains, PidPredictive, Start,
 };
 use crate::model::{DuffingModel, ModelFamily, ModelSpec, ModelVisitor, SliderOutput};
@@ -99,42 +99,35 @@ impl Law {
     }
 }
 
-impl ControllerKind {
-    /// Whether the kind has a disturbance estimate b̂ (an observer or integral action).
-    pub fn has_estimate(self) -> bool {
-        !matches!(self, ControllerKind::Ngpc | ControllerKind::Pid)
-    }
-
-    /// The keys a `[[controller]]` table of this kind may have.
-    pub fn keys(self) -> &'static [&'static str] {
-        match self {
-            ControllerKind::Ngpc => &["kind", "label", "order", "horizon_s", "disturbance_n"],
-            ControllerKind::NgpcObserver => &["kind", "label", "order", "horizon_s", "p0", "start"],
-            ControllerKind::NgpcIntegral
-            | ControllerKind::PiPredictive
-            | ControllerKind::PidPredictive => &[
-                "kind",
-                "label",
-                "order",
-                "horizon_s",
-                "p0",
-                "start",
-                "anti_windup",
-                "tracking_time_s",
-            ],
-            ControllerKind::Pid => &[
-                "kind",
-                "label",
-                "order",
-                "horizon_s",
-                "p0",
-                "kp",
-                "ki",
-                "kd",
-                "anti_windup",
-                "tracking_time_s",
-            ],
-        }
+/// The keys a `[[controller]]` table of `kind` may have.
+pub fn scenario_keys(kind: ControllerKind) -> &'static [&'static str] {
+    match kind {
+        ControllerKind::Ngpc => &["kind", "label", "order", "horizon_s", "disturbance_n"],
+        ControllerKind::NgpcObserver => &["kind", "label", "order", "horizon_s", "p0", "start"],
+        ControllerKind::NgpcIntegral
+        | ControllerKind::PiPredictive
+        | ControllerKind::PidPredictive => &[
+            "kind",
+            "label",
+            "order",
+            "horizon_s",
+            "p0",
+            "start",
+            "anti_windup",
+            "tracking_time_s",
+        ],
+        ControllerKind::Pid => &[
+            "kind",
+            "label",
+            "order",
+            "horizon_s",
+            "p0",
+            "kp",
+            "ki",
+            "kd",
+            "anti_windup",
+            "tracking_time_s",
+        ],
     }
 }
 
@@ -179,14 +172,26 @@ impl ControllerSpec {
     }
 }
 
+/// Why a scenario's controller could not be built: its gains, or the law with them.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// The gains could not be designed.
+    #[error(transparent)]
+    Gains(#[from] GainError),
+    /// The law refused the model or its tuning.
+    #[error(transparent)]
+    Control(#[from] ControlError),
+}
+
 /// Builds a controller for the nominal model of whatever family `nominal` is.
 pub fn build_controller(
     spec: &ControllerSpec,
     nominal: &ModelSpec,
-) -> Result<Box<dyn Controller>, ControlError> {
+) -> Result<Box<dyn Controller>, BuildError> {
     struct Build<'a>(&'a ControllerSpec);
     impl ModelVisitor for Build<'_> {
-        type Output = Result<Box<dyn Controller>, ControlError>;
+        type Output = Result<Box<dyn Controller>, BuildError>;
         fn visit<M: ModelFamily>(self, model: M) -> Self::Output {
             build_for(self.0, model)
         }
@@ -203,7 +208,7 @@ pub fn build_controller(
 pub fn build_for<M: ModelFamily>(
     spec: &ControllerSpec,
     model: M,
-) -> Result<Box<dyn Controller>, ControlError> {
+) -> Result<Box<dyn Controller>, BuildError> {
     let kind = spec.kind();
     let gains = || Gains::new(model.relative_degree(), spec.order, spec.horizon_s);
     let duffing = |model: &M| -> Result<DuffingModel, ControlError> {
@@ -238,7 +243,8 @@ pub fn build_for<M: ModelFamily>(
                     kind,
                     needed: 1,
                     got: model.relative_degree(),
-                });
+                }
+                .into());
             }
             Box::new(PiPredictive::new(model.clone(), &gains()?, p0, start)?)
         }
@@ -254,7 +260,8 @@ pub fn build_for<M: ModelFamily>(
                     kind,
                     needed: 2,
                     got: model.relative_degree(),
-                });
+                }
+                .into());
             }
             let g = match given {
                 Some(g) => g,

@@ -10,14 +10,14 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{ControllerKind, ControllerSpec, build_controller};
-use crate::sim::metrics::Metrics;
 use crate::model::{ModelFamily, ModelVisitor, SliderDynamics};
+use crate::output::recording::{self, RunDesc, Sink};
 use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, PlantKind};
 use crate::scenario::Scenario;
+use crate::sim::metrics::Metrics;
 use crate::sim::sensor::Sensor;
 use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
 use crate::sim::{LoopMode, LoopOptions, RunError, run_loop};
-use crate::output::recording::{self, RunDesc, Sink};
 
 /// One finished run.
 #[derive(Clone, Debug)]
@@ -167,6 +167,7 @@ impl<'a> RunOptions<'a> {
                 None => None,
             },
             stop: self.stop,
+            label: None,
         }
     }
 
@@ -258,9 +259,11 @@ pub fn run(
         PlantKind::Engine => LoopMode::Sampled,
         PlantKind::Model => sc.model_loop,
     };
-    let lo = opts.loop_options(sc, mode, sensor.as_mut());
+    let lo = opts
+        .loop_options(sc, mode, sensor.as_mut())
+        .label(&spec.label);
     let start = Instant::now();
-    let mut trace = match plant {
+    let trace = match plant {
         PlantKind::Engine => run_loop(
             &mut sc.try_engine_plant().map_err(RunError::Setup)?,
             ctrl,
@@ -284,7 +287,6 @@ pub fn run(
         }
     };
     let wall_time_s = start.elapsed().as_secs_f64();
-    trace.controller = spec.label.clone();
     let metrics = trace.metrics().clone();
     Ok(RunResult {
         plant,
@@ -317,7 +319,9 @@ pub fn run_engine_batch(
         runs.push(crate::sim::BatchRun {
             controller: ctrl,
             reference: &sc.reference,
-            opts: opts.loop_options(sc, LoopMode::Sampled, sensor.as_mut()),
+            opts: opts
+                .loop_options(sc, LoopMode::Sampled, sensor.as_mut())
+                .label(&spec.label),
         });
     }
     let start = Instant::now();
@@ -327,8 +331,7 @@ pub fn run_engine_batch(
         .into_iter()
         .zip(meta)
         .map(|(t, (label, kind))| {
-            t.map(|mut trace| {
-                trace.controller = label.clone();
+            t.map(|trace| {
                 let metrics = trace.metrics().clone();
                 RunResult {
                     plant: PlantKind::Engine,

@@ -2,9 +2,7 @@
 //! ISE, max |u| and the final disturbance estimate. They are accumulated online, one control
 //! tick at a time, so a run needs no stored trace to be scored.
 
-use crate::model::SliderOutput;
 use crate::reference::Reference;
-use crate::sim::signals::{Signal, Trace};
 
 /// Step-response and effort metrics of one run, on the model's output y (the position in m,
 /// or the velocity in m/s for a velocity-output model such as `damper`).
@@ -47,7 +45,7 @@ pub struct MetricsAccumulator {
     r_final: f64,
     step_like: bool,
     y0: Option<f64>,
-    /// Direction of the step and the 2 % band, fixed by the first position.
+    /// Direction of the step and the 2 % band, fixed by the first output.
     dir: f64,
     band: f64,
     n: usize,
@@ -101,7 +99,7 @@ impl MetricsAccumulator {
     pub fn push(
         &mut self,
         t: f64,
-        x: f64,
+        y: f64,
         e: f64,
         (u, u_applied): (f64, f64),
         estimate: Option<f64>,
@@ -110,22 +108,22 @@ impl MetricsAccumulator {
             self.saturated += 1;
         }
         if self.y0.is_none() {
-            self.y0 = Some(x);
+            self.y0 = Some(y);
             self.dir = self.dir();
-            self.band = 0.02 * (self.r_final - x).abs();
-            self.peak = x;
+            self.band = 0.02 * (self.r_final - y).abs();
+            self.peak = y;
         }
         self.sum_abs_e += e.abs();
         self.sum_sq_e += e * e;
         self.max_u = self.max_u.max(u.abs());
-        if (x - self.peak) * self.dir > 0.0 {
-            self.peak = x;
+        if (y - self.peak) * self.dir > 0.0 {
+            self.peak = y;
         }
         if t >= self.tail_from_s {
             self.tail_sum += e.abs();
             self.tail_n += 1;
         }
-        if (x - self.r_final).abs() > self.band {
+        if (y - self.r_final).abs() > self.band {
             self.last_outside = Some(self.n);
         }
         if estimate.is_some() {
@@ -182,34 +180,4 @@ impl MetricsAccumulator {
             saturated_time_s: self.saturated as f64 * self.period_s,
         }
     }
-}
-
-/// Recomputes the metrics of a stored trace (the same accumulation as the loop's).
-pub fn compute(trace: &Trace, reference: &Reference) -> Metrics {
-    let t = trace.col(Signal::Time);
-    let t0 = t.first().copied().unwrap_or(0.0);
-    let mut acc = MetricsAccumulator::new(reference, t0, trace.end_time_s, trace.period_s);
-    let est = trace.col(Signal::DisturbanceEstimate);
-    let y = match trace.info.output {
-        SliderOutput::Position => trace.col(Signal::Position),
-        SliderOutput::Velocity => trace.col(Signal::Velocity),
-    };
-    for k in 0..trace.len() {
-        let e = trace.info.has_estimate.then(|| est[k]);
-        acc.push(
-            t[k],
-            y[k],
-            trace.col(Signal::Error)[k],
-            (
-                trace.col(Signal::UCommanded)[k],
-                trace.col(Signal::UApplied)[k],
-            ),
-            e,
-        );
-    }
-    acc.finish(
-        trace.final_output,
-        reference.sample(trace.end_time_s).d[0],
-        trace.end_time_s,
-    )
 }

@@ -3,7 +3,6 @@
 //! loop of the paper's simulations (the law evaluated inside the integrator's stages). One call,
 //! [`run_loop`], for both, on any [`Plant`].
 
-
 pub mod metrics;
 pub mod sensor;
 pub mod signals;
@@ -11,9 +10,11 @@ pub mod signals;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
-use crate::sim::metrics::MetricsAccumulator;
-use crate::plant::{Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind};
+use crate::plant::{
+    Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind, Truth,
+};
 use crate::reference::Reference;
+use crate::sim::metrics::MetricsAccumulator;
 use crate::sim::signals::{RowSink, RunInfo, Tick, Trace};
 
 /// How the controller is connected to the plant.
@@ -48,9 +49,12 @@ pub struct LoopOptions<'a> {
     /// Set to a signal number (non-zero) to stop the loop at its next tick; the trace then
     /// ends there with `interrupted` set.
     pub stop: Option<&'a AtomicUsize>,
+    /// The controller's label in the trace and in errors (`None`: its kind's name). A scenario
+    /// with several controllers of one kind tells them apart by it.
+    pub label: Option<&'a str>,
 }
 
-impl LoopOptions<'_> {
+impl<'a> LoopOptions<'a> {
     /// A sampled run that keeps its trace, without noise or sink.
     pub fn new(period_steps: u32, duration_s: f64) -> Self {
         Self {
@@ -61,12 +65,21 @@ impl LoopOptions<'_> {
             sensor: None,
             sink: None,
             stop: None,
+            label: None,
         }
     }
 
     /// The same in `mode`.
     pub fn mode(self, mode: LoopMode) -> Self {
         Self { mode, ..self }
+    }
+
+    /// The same with the controller labelled `label`.
+    pub fn label(self, label: &'a str) -> Self {
+        Self {
+            label: Some(label),
+            ..self
+        }
     }
 }
 
@@ -193,28 +206,6 @@ fn info_of<P: Plant + ?Sized>(plant: &P) -> RunInfo {
     }
 }
 
-/// Hands the rows gathered since `sent` to the sink when a batch is full (or `flush`); drops
-/// them afterwards unless the trace keeps its rows.
-fn feed(
-    sink: &mut Option<&mut dyn RowSink>,
-    trace: &mut Trace,
-    sent: &mut usize,
-    flush: bool,
-    keep: bool,
-) {
-    if let Some(s) = sink.as_deref_mut() {
-        let batch = s.batch_rows().max(1);
-        if trace.len() > *sent && (flush || trace.len() - *sent >= batch) {
-            s.rows(trace, *sent..trace.len());
-            *sent = trace.len();
-            if !keep {
-                trace.drop_rows();
-                *sent = 0;
-            }
-        }
-    }
-}
-
 fn run_sampled<P: Plant + ?Sized>(
     plant: &mut P,
     controller: Box<dyn Controller>,
@@ -314,18 +305,130 @@ pub fn run_batch(batch: &mut EngineBatch, runs: Vec<BatchRun<'_>>) -> Vec<Result
         .collect()
 }
 
-/// A control tick between its command and the plant's steps: `(k, t, state, seen,
-/// reference, output, ξ, applied u)`.
-type PendingTick = (
-    usize,
-    f64,
-    Measurement,
-    Measurement,
-    f64,
-    ControlOutput,
-    f64,
-    f64,
-);
+/// What every loop does with its ticks: score each one, keep its row, hand rows to the sink,
+/// and finish the trace with the metrics. The sampled and the continuous loop differ only in
+/// how a tick's control is computed.
+struct TickLog<'o> {
+    trace: Trace,
+    acc: MetricsAccumulator,
+    sink: Option<&'o mut dyn RowSink>,
+    keep_trace: bool,
+    /// Rows of the trace already handed to the sink.
+    sent: usize,
+    /// Ticks completed.
+    done: usize,
+    /// The output's index in the state.
+    yi: usize,
+}
+
+/// One finished control tick, as the log takes it.
+struct TickRow {
+    k: usize,
+    t: f64,
+    state: Measurement,
+    seen: Measurement,
+    r: f64,
+    out: ControlOutput,
+    xi: f64,
+    u_applied: f64,
+}
+
+impl<'o> TickLog<'o> {
+    /// For a run of `n` ticks of `period` from the plant's present time.
+    fn new<P: Plant + ?Sized>(
+        plant: &P,
+        label: &str,
+        reference: &Reference,
+        (period, n): (f64, usize),
+        opts: &mut LoopOptions<'o>,
+    ) -> Self {
+        let keep = opts.keep_trace || opts.sink.is_some();
+        let cap = if opts.keep_trace { n } else { 0 };
+        let t0 = plant.time_s();
+        Self {
+            trace: Trace::new(info_of(plant), label, period, cap, keep),
+            acc: MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period),
+            sink: opts.sink.take(),
+            keep_trace: opts.keep_trace,
+            sent: 0,
+            done: 0,
+            yi: plant.output().index(),
+        }
+    }
+
+    fn label(&self) -> &str {
+        &self.trace.label
+    }
+
+    /// Hands the rows gathered since the last call to the sink when a batch is full (or
+    /// `flush`); drops them afterwards unless the trace keeps its rows.
+    fn feed(&mut self, flush: bool) {
+        if let Some(s) = self.sink.as_deref_mut() {
+            let batch = s.batch_rows().max(1);
+            let len = self.trace.len();
+            if len > self.sent && (flush || len - self.sent >= batch) {
+                s.rows(&self.trace, self.sent..len);
+                self.sent = len;
+                if !self.keep_trace {
+                    self.trace.drop_rows();
+                    self.sent = 0;
+                }
+            }
+        }
+    }
+
+    /// A tick whose plant steps are done, with the truths after them.
+    fn tick(&mut self, row: TickRow, truth: Truth) {
+        self.done = row.k + 1;
+        if row.k == 0 {
+            self.trace
+                .set_has_estimate(row.out.disturbance_estimate.is_some());
+        }
+        let y = row.state.state()[self.yi];
+        let out = row.out;
+        self.acc.push(
+            row.t,
+            y,
+            row.r - y,
+            (out.u, row.u_applied),
+            out.disturbance_estimate,
+        );
+        if self.trace.keeps() {
+            self.trace.push(&Tick {
+                t: row.t,
+                state: row.state,
+                seen: row.seen,
+                y,
+                r: row.r,
+                out,
+                u_applied: row.u_applied,
+                truth,
+                xi: row.xi,
+                force_state: self.trace.info.force_state,
+            });
+            self.feed(false);
+        }
+    }
+
+    /// Ends the run early with `e`, handing the sink what there is.
+    fn fail(&mut self, e: RunError) -> RunError {
+        self.feed(true);
+        e
+    }
+
+    /// The trace with its metrics, after `period_steps` physics steps per completed tick.
+    fn finish<P: Plant + ?Sized>(
+        mut self,
+        plant: &P,
+        reference: &Reference,
+        period_steps: u32,
+    ) -> Result<Trace, RunError> {
+        self.feed(true);
+        let steps = self.done as u64 * period_steps as u64;
+        finish(plant, &mut self.trace, &self.acc, reference, steps)?;
+        Ok(self.trace)
+    }
+}
 
 /// One sampled run in progress: what a control tick does before the plant's steps
 /// ([`Sampled::before`]: measure, control, command) and after them ([`Sampled::after`]: check,
@@ -334,17 +437,12 @@ pub(crate) struct Sampled<'r, 'o> {
     opts: LoopOptions<'o>,
     reference: &'r Reference,
     ctrl: Running,
-    trace: Trace,
-    acc: MetricsAccumulator,
-    name: &'static str,
+    log: TickLog<'o>,
     period: f64,
     n: usize,
     t0: f64,
-    yi: usize,
-    sent: usize,
-    done: usize,
     /// The tick in progress.
-    tick: Option<PendingTick>,
+    tick: Option<TickRow>,
 }
 
 impl<'r, 'o> Sampled<'r, 'o> {
@@ -352,26 +450,18 @@ impl<'r, 'o> Sampled<'r, 'o> {
         plant: &P,
         controller: Box<dyn Controller>,
         reference: &'r Reference,
-        opts: LoopOptions<'o>,
+        mut opts: LoopOptions<'o>,
     ) -> Result<Self, RunError> {
         let (period, n) = ticks(plant.step_s(), &opts)?;
-        let keep = opts.keep_trace || opts.sink.is_some();
-        let name = controller.kind().name();
-        let cap = if opts.keep_trace { n } else { 0 };
-        let trace = Trace::new(info_of(plant), name, period, cap, keep);
-        let t0 = plant.time_s();
+        let label = opts.label.unwrap_or(controller.kind().name());
+        let log = TickLog::new(plant, label, reference, (period, n), &mut opts);
         Ok(Self {
-            acc: MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period),
             ctrl: Running::new(controller),
-            yi: plant.output().index(),
+            t0: plant.time_s(),
             reference,
-            trace,
-            name,
+            log,
             period,
             n,
-            t0,
-            sent: 0,
-            done: 0,
             tick: None,
             opts,
         })
@@ -394,7 +484,7 @@ impl<'r, 'o> Sampled<'r, 'o> {
         plant: &mut P,
     ) -> Result<bool, RunError> {
         if let Some(sig) = stopped(self.opts.stop) {
-            self.trace.interrupted = Some(sig);
+            self.log.trace.interrupted = Some(sig);
             return Ok(false);
         }
         let t = self.t0 + k as f64 * self.period;
@@ -411,67 +501,40 @@ impl<'r, 'o> Sampled<'r, 'o> {
             reference: &r,
         };
         let out = self.ctrl.update(&input);
-        if let Err(e) = check(plant.kind(), self.name, t, &m, out.u) {
-            self.feed(true);
-            return Err(e);
+        if let Err(e) = check(plant.kind(), self.log.label(), t, &m, out.u) {
+            return Err(self.log.fail(e));
         }
         let xi = self.ctrl.state();
         let u_applied = plant.command(out.u);
         self.ctrl.commit(&input, u_applied);
-        self.tick = Some((k, t, m, seen, r.d[0], out, xi, u_applied));
+        self.tick = Some(TickRow {
+            k,
+            t,
+            state: m,
+            seen,
+            r: r.d[0],
+            out,
+            xi,
+            u_applied,
+        });
         Ok(true)
-    }
-
-    /// Hands the rows not yet sent to the sink (all of them with `flush`, else whole batches).
-    fn feed(&mut self, flush: bool) {
-        feed(
-            &mut self.opts.sink,
-            &mut self.trace,
-            &mut self.sent,
-            flush,
-            self.opts.keep_trace,
-        );
     }
 
     /// Tick in progress, after the plant's steps.
     pub(crate) fn after<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<(), RunError> {
-        let (k, t, m, seen, r, out, xi, u_applied) = self.tick.take().expect("before, then after");
+        let row = self.tick.take().expect("before, then after");
         if let Some(what) = plant.fault() {
-            self.feed(true);
-            return Err(diverged(plant.kind(), self.name, t + self.period, what));
+            let e = diverged(plant.kind(), self.log.label(), row.t + self.period, what);
+            return Err(self.log.fail(e));
         }
-        self.done = k + 1;
-        if k == 0 {
-            self.trace
-                .set_has_estimate(out.disturbance_estimate.is_some());
-        }
-        let y = m.state()[self.yi];
-        self.acc
-            .push(t, y, r - y, (out.u, u_applied), out.disturbance_estimate);
-        if self.trace.keeps() {
-            self.trace.push(&Tick {
-                t,
-                state: m,
-                seen,
-                y,
-                r,
-                out,
-                u_applied,
-                truth: plant.truth(),
-                xi,
-                force_state: self.trace.info.force_state,
-            });
-            self.feed(false);
-        }
+        self.log.tick(row, plant.truth());
         Ok(())
     }
 
     /// The run's trace, with its metrics.
-    pub(crate) fn finish<P: Plant + ?Sized>(mut self, plant: &P) -> Result<Trace, RunError> {
-        self.feed(true);
-        let steps = self.done as u64 * self.opts.period_steps as u64;
-        finish(plant, &mut self.trace, &self.acc, self.reference, steps)?;
-        Ok(self.trace)
+    pub(crate) fn finish<P: Plant + ?Sized>(self, plant: &P) -> Result<Trace, RunError> {
+        self.log
+            .finish(plant, self.reference, self.opts.period_steps)
     }
 }
 
@@ -519,12 +582,8 @@ fn run_continuous(
     mut opts: LoopOptions<'_>,
 ) -> Result<Trace, RunError> {
     let (period, n) = ticks(plant.step_s(), &opts)?;
-    let keep = opts.keep_trace || opts.sink.is_some();
-    let mut sent = 0;
-    let name = controller.kind().name();
-    let cap = if opts.keep_trace { n } else { 0 };
-    let mut trace = Trace::new(info_of(plant), name, period, cap, keep);
-    let yi = plant.output().index();
+    let label = opts.label.unwrap_or(controller.kind().name());
+    let mut log = TickLog::new(&*plant, label, reference, (period, n), &mut opts);
     let mut drive = Continuous {
         ctrl: controller,
         reference,
@@ -544,57 +603,34 @@ fn run_continuous(
         };
         plant.set_controller_state(controller.initial_state(&input));
     }
-    let mut acc = MetricsAccumulator::new(reference, t0, t0 + n as f64 * period, period);
-    let mut done = 0;
     for k in 0..n {
         if let Some(sig) = stopped(opts.stop) {
-            trace.interrupted = Some(sig);
+            log.trace.interrupted = Some(sig);
             break;
         }
         let t = t0 + k as f64 * period;
         let m = plant.measure();
         let xi = plant.controller_state();
         let (out, _, u_applied, _) = drive.at(t, m.state(), xi);
-        if let Err(e) = check(PlantKind::Model, name, t, &m, out.u) {
-            feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
-            return Err(e);
+        if let Err(e) = check(PlantKind::Model, log.label(), t, &m, out.u) {
+            return Err(log.fail(e));
         }
         for _ in 0..opts.period_steps {
             plant.step_driven(&mut drive);
         }
-        done = k + 1;
-        if k == 0 {
-            trace.set_has_estimate(out.disturbance_estimate.is_some());
-        }
-        let r = reference.sample(t).d[0];
-        let y = m.state()[yi];
-        acc.push(t, y, r - y, (out.u, u_applied), out.disturbance_estimate);
-        if trace.keeps() {
-            trace.push(&Tick {
-                t,
-                state: m,
-                seen: m,
-                y,
-                r,
-                out,
-                u_applied,
-                truth: plant.truth(),
-                xi,
-                force_state: trace.info.force_state,
-            });
-            feed(
-                &mut opts.sink,
-                &mut trace,
-                &mut sent,
-                false,
-                opts.keep_trace,
-            );
-        }
+        let row = TickRow {
+            k,
+            t,
+            state: m,
+            seen: m,
+            r: reference.sample(t).d[0],
+            out,
+            xi,
+            u_applied,
+        };
+        log.tick(row, plant.truth());
     }
-    feed(&mut opts.sink, &mut trace, &mut sent, true, opts.keep_trace);
-    let steps = done as u64 * opts.period_steps as u64;
-    finish(plant, &mut trace, &acc, reference, steps)?;
-    Ok(trace)
+    log.finish(&*plant, reference, opts.period_steps)
 }
 
 fn finish<P: Plant + ?Sized>(
@@ -609,7 +645,7 @@ fn finish<P: Plant + ?Sized>(
     trace.final_state = m;
     trace.final_truth = plant.truth();
     trace.end_time_s = end;
-    check(trace.plant(), &trace.controller, end, &m, 0.0)?;
+    check(trace.plant(), &trace.label, end, &m, 0.0)?;
     let y = m.state()[plant.output().index()];
     trace.final_output = y;
     let metrics = acc.finish(y, reference.sample(end).d[0], end);
@@ -622,7 +658,7 @@ fn finish<P: Plant + ?Sized>(
         if !v.is_finite() {
             return Err(diverged(
                 trace.plant(),
-                &trace.controller,
+                &trace.label,
                 end,
                 format!("{name} overflowed"),
             ));

@@ -7,6 +7,8 @@
 use crate::control::ControlOutput;
 use crate::model::SliderOutput;
 use crate::plant::{Measurement, PlantKind, Truth};
+use crate::reference::Reference;
+use crate::sim::metrics::{Metrics, MetricsAccumulator};
 
 /// What one control tick produced: the row every signal is read from.
 #[derive(Clone, Copy, Debug)]
@@ -227,8 +229,8 @@ impl Signal {
 pub struct Trace {
     /// What decides its signals.
     pub info: RunInfo,
-    /// Controller name.
-    pub controller: String,
+    /// The controller's label (its kind's name unless the scenario named it).
+    pub label: String,
     /// Physics steps taken.
     pub steps: u64,
     /// Control period in s.
@@ -240,7 +242,7 @@ pub struct Trace {
     /// Simulated time at the end, in s.
     pub end_time_s: f64,
     /// The run's metrics, accumulated tick by tick.
-    pub metrics: Option<crate::sim::metrics::Metrics>,
+    pub metrics: Option<Metrics>,
     /// The truths of the last physics step of the run.
     pub final_truth: Truth,
     keep: bool,
@@ -257,14 +259,14 @@ impl Trace {
     /// An empty trace; `keep` decides whether rows are stored.
     pub(crate) fn new(
         info: RunInfo,
-        controller: &str,
+        label: &str,
         period_s: f64,
         capacity: usize,
         keep: bool,
     ) -> Self {
         Self {
             info,
-            controller: controller.to_owned(),
+            label: label.to_owned(),
             steps: 0,
             period_s,
             final_state: Measurement::default(),
@@ -338,8 +340,35 @@ impl Trace {
         self.len() == 0
     }
 
+    /// Recomputes the metrics from the stored rows (the same accumulation as the loop's), for
+    /// `reference`, the run's reference.
+    pub fn recompute_metrics(&self, reference: &Reference) -> Metrics {
+        let t = self.col(Signal::Time);
+        let t0 = t.first().copied().unwrap_or(0.0);
+        let mut acc = MetricsAccumulator::new(reference, t0, self.end_time_s, self.period_s);
+        let est = self.col(Signal::DisturbanceEstimate);
+        let y = match self.info.output {
+            SliderOutput::Position => self.col(Signal::Position),
+            SliderOutput::Velocity => self.col(Signal::Velocity),
+        };
+        let (e, u, applied) = (
+            self.col(Signal::Error),
+            self.col(Signal::UCommanded),
+            self.col(Signal::UApplied),
+        );
+        for k in 0..self.len() {
+            let estimate = self.info.has_estimate.then(|| est[k]);
+            acc.push(t[k], y[k], e[k], (u[k], applied[k]), estimate);
+        }
+        acc.finish(
+            self.final_output,
+            reference.sample(self.end_time_s).d[0],
+            self.end_time_s,
+        )
+    }
+
     /// The metrics of the run.
-    pub fn metrics(&self) -> &crate::sim::metrics::Metrics {
+    pub fn metrics(&self) -> &Metrics {
         self.metrics.as_ref().expect("a finished run has metrics")
     }
 

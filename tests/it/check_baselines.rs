@@ -4,8 +4,6 @@
 use crate::common;
 use std::path::Path;
 
-
-
 fn ngpc(args: &[&str]) -> (i32, String, String) {
     common::ngpc_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
 }

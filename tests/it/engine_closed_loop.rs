@@ -1,7 +1,6 @@
 //! Closed loops on the engine plant: the same controllers and loop as on the model plant, with
 //! one line changed.
 
-
 use crate::common::*;
 
 use std::path::Path;
@@ -100,7 +99,9 @@ fn with_contact_friction_the_integral_forms_remove_the_offset_ngpc_leaves() {
     ] {
         let name = c.kind();
         let tr = run(&mut engine("slider.urdf", 0.2, 1e-3), c, 10.0);
-        let sse = ngpc_testbed::sim::metrics::compute(&tr, &Reference::step(0.01)).steady_state_error;
+        let sse = tr
+            .recompute_metrics(&Reference::step(0.01))
+            .steady_state_error;
         eprintln!(
             "{name}: steady-state |e| {sse:e} m (ngpc {:e} m)",
             ngpc_offset.abs()

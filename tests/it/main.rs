@@ -6,6 +6,7 @@ mod bad_controller_input;
 mod check_baselines;
 mod cli;
 mod common;
+mod core_loop;
 mod docs;
 mod engine_batch;
 mod engine_closed_loop;

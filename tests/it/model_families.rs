@@ -4,8 +4,6 @@
 //! dynamics on the nominal model plant, and the integral action removes the offset of a +20 %
 //! plant on both plants.
 
-
-
 use std::path::{Path, PathBuf};
 
 use nalgebra::Matrix3;

@@ -1,11 +1,9 @@
 //! Closed loops on the RK4 model plant against analytic error dynamics (eq. 59), the paper's
 //! identities (eqs. 29, 33, Lemma 1) and static force balances.
 
-
 use crate::common::*;
 
 use ngpc_testbed::control::{ControlInput, Controller, RefSample, Start};
-use ngpc_testbed::sim::metrics;
 use ngpc_testbed::model::DuffingParams;
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig};
 use ngpc_testbed::reference::Reference;
@@ -238,7 +236,7 @@ fn the_paper_start_overshoots_on_the_exact_nominal_plant_and_the_bumpless_start_
     let run = |c: Box<dyn Controller>| {
         let mut p = model_plant(DuffingParams::PAPER, 1e-4);
         let tr = continuous(&mut p, c, 10, 10.0);
-        metrics::compute(&tr, &r)
+        tr.recompute_metrics(&r)
     };
     let bumpless = run(observer(Start::Bumpless));
     let paper = run(integral(Start::Paper));
@@ -266,7 +264,7 @@ fn metrics_match_the_analytic_second_order_response() {
     let g = gains();
     let mut plant = model_plant(DuffingParams::PAPER, 1e-4);
     let tr = continuous(&mut plant, ngpc(), 10, 5.0);
-    let m = metrics::compute(&tr, &Reference::step(0.01));
+    let m = tr.recompute_metrics(&Reference::step(0.01));
     // Settling: the last time |e(t)| leaves 2 % of the step, from the closed form on a fine grid.
     let band = 0.02 * 0.01;
     let mut last_out = 0.0;

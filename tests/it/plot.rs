@@ -5,8 +5,6 @@
 use crate::common;
 use std::path::{Path, PathBuf};
 
-
-
 fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
     common::ngpc_in(dir, args)
 }

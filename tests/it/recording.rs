@@ -4,10 +4,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use ngpc_testbed::output::recording;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::output::recording;
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
@@ -84,7 +84,7 @@ fn every_documented_entity_path_has_at_most_one_sample_per_control_tick() {
     let ticks = 250;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("r.rrd");
-    telemetry::save(&sc, &runs, &path).unwrap();
+    recording::save(&sc, &runs, &path).unwrap();
     let (rows, timelines) = decode(&path);
     assert_eq!(
         timelines,
@@ -133,11 +133,11 @@ fn the_recording_id_is_derived_from_the_scenario() {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/model-error.toml");
     let a = Scenario::load(&p).unwrap();
     let b = Scenario::load(&p).unwrap();
-    assert_eq!(telemetry::recording_id(&a), telemetry::recording_id(&b));
-    assert!(telemetry::recording_id(&a).starts_with("model-error-"));
+    assert_eq!(recording::recording_id(&a), recording::recording_id(&b));
+    assert!(recording::recording_id(&a).starts_with("model-error-"));
     let mut c = Scenario::load(&p).unwrap();
     c.seed += 1;
-    assert_ne!(telemetry::recording_id(&a), telemetry::recording_id(&c));
+    assert_ne!(recording::recording_id(&a), recording::recording_id(&c));
 }
 
 #[test]
@@ -162,7 +162,7 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
             }
         }
         let path = dir.path().join(format!("{file}.rrd"));
-        telemetry::save(&sc, &runs, &path).unwrap();
+        recording::save(&sc, &runs, &path).unwrap();
         let (rows, _) = decode(&path);
         for r in &runs {
             let base = format!("/{}/{}", r.plant.name(), r.label);
@@ -380,7 +380,7 @@ fn the_recording_holds_every_tick_s_value_as_its_latest_at() {
         .collect();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("r.rrd");
-    telemetry::save(&sc, &runs, &path).unwrap();
+    recording::save(&sc, &runs, &path).unwrap();
     let rec = series(&path);
     let (mut kept, mut ticks) = (0usize, 0usize);
     for r in &runs {

@@ -7,8 +7,6 @@ use std::process::Command;
 
 use ngpc_testbed::study::sweep::{Spec, parse_setting};
 
-
-
 fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
     common::ngpc_in(dir, args)
 }

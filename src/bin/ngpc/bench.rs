@@ -9,10 +9,10 @@ use std::time::Instant;
 use ngpc_testbed::control::{
     ControlInput, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
 };
+use ngpc_testbed::output::recording;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::output::recording;
 
 /// Arguments of `ngpc bench`.
 #[derive(clap::Args, Debug)]
@@ -79,7 +79,7 @@ fn loop_rate(
         }
         Some(p) => {
             // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
-            let streamer = telemetry::Streamer::start(sc, &telemetry::Sink::File(p.to_owned()))?;
+            let streamer = recording::Streamer::start(sc, &recording::Sink::File(p.to_owned()))?;
             let mut rows = streamer.run_sink(&spec.label, 0);
             let opts = RunOptions {
                 sink: Some(&mut rows),
@@ -87,7 +87,7 @@ fn loop_rate(
             };
             let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(&[telemetry::RunDesc::of(&r, 0)])?;
+            streamer.finish(&[recording::RunDesc::of(&r, 0)])?;
             r.trace.steps
         }
     };

@@ -12,10 +12,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use ngpc_testbed::control::Gains;
+use ngpc_testbed::output::recording::Sink;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{self, Job, Summary};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::output::recording::Sink;
 
 mod bench;
 

@@ -119,12 +119,13 @@ impl ModelFamily for CubicDamper {
             kt_n_per_u: v[3],
         })
     }
-    fn values(&self) -> Vec<f64> {
-        vec![
+    fn write_values(&self, out: &mut [f64]) {
+        let v = [
             self.mass_kg,
             self.damping_ns_m,
             self.damping3_ns3_m3,
             self.kt_n_per_u,
-        ]
+        ];
+        out[..v.len()].copy_from_slice(&v);
     }
 }

@@ -6,7 +6,10 @@
 //! `p0` standing for `p0·G2`.
 
 use super::ngpc::check_p0;
-use super::{ControlError, ControlInput, ControlOutput, Controller, ControllerKind, Gains, Start};
+use super::{
+    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, Start,
+    StateProbe,
+};
 use crate::model::{ControlAffineModel, DuffingModel, DuffingParams};
 
 /// The nonlinear PID predictive controller for the Duffing slider (eq. 41 with ERRATA E3, E4):
@@ -37,10 +40,11 @@ impl PidPredictive {
     /// Builds the controller from the nominal slider model, gains with ρ = 2, and p0 > 0.
     pub fn new(
         model: &DuffingModel,
-        gains: &Gains,
+        gains: impl Into<LawGains>,
         p0: f64,
         start: Start,
     ) -> Result<Self, ControlError> {
+        let gains = gains.into();
         let params = *model.params();
         if gains.rho != 2 {
             return Err(ControlError::RelativeDegree {
@@ -49,19 +53,17 @@ impl PidPredictive {
                 got: gains.rho,
             });
         }
+        if !gains.is_well_formed() {
+            return Err(ControlError::GainSet { gains });
+        }
         if !gains.hurwitz {
-            return Err(super::GainError::NotHurwitz {
-                rho: 2,
-                order: gains.order,
-                poles: gains.poles_string(),
-            }
-            .into());
+            return Err(ControlError::NotHurwitz { gains });
         }
         let kt = params.kt_n_per_u;
         if !(kt.is_finite() && kt != 0.0) {
             return Err(ControlError::InputGain {
                 g1: kt / params.mass_kg,
-                x: vec![0.0, 0.0],
+                x: StateProbe::new(&[0.0, 0.0]),
             });
         }
         check_p0(p0, 1.0 / params.mass_kg)?;
@@ -152,7 +154,13 @@ pub struct PiPredictive<M> {
 
 impl<M: ControlAffineModel> PiPredictive<M> {
     /// Builds the controller; the model must have relative degree 1.
-    pub fn new(model: M, gains: &Gains, p0: f64, start: Start) -> Result<Self, ControlError> {
+    pub fn new(
+        model: M,
+        gains: impl Into<LawGains>,
+        p0: f64,
+        start: Start,
+    ) -> Result<Self, ControlError> {
+        let gains = gains.into();
         let rho = model.relative_degree();
         if rho != 1 || gains.rho != 1 {
             return Err(ControlError::RelativeDegree {
@@ -161,11 +169,17 @@ impl<M: ControlAffineModel> PiPredictive<M> {
                 got: rho,
             });
         }
+        if !gains.is_well_formed() {
+            return Err(ControlError::GainSet { gains });
+        }
         let x0 = [0.0; crate::model::MAX_STATE];
         let x0 = &x0[..model.state_dim()];
         let g1 = model.input_gain(x0);
         if !(g1.is_finite() && g1 != 0.0) {
-            return Err(ControlError::InputGain { g1, x: x0.to_vec() });
+            return Err(ControlError::InputGain {
+                g1,
+                x: StateProbe::new(x0),
+            });
         }
         check_p0(p0, model.disturbance_gain(x0))?;
         Ok(Self {

@@ -1,7 +1,9 @@
 //! NGPC (eqs. 3/9), NGPC with the nonlinear disturbance observer (eqs. 20, 21, 23) and NGPC
 //! with integral action (eq. 32), for any control-affine model of relative degree ρ.
 
-use super::{ControlError, ControlInput, ControlOutput, Controller, ControllerKind, Gains};
+use super::{
+    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, StateProbe,
+};
 use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE, observer_terms};
 
 /// How the start-up value of the disturbance estimate is chosen.
@@ -46,7 +48,7 @@ pub enum DisturbanceMode {
 #[derive(Clone, Debug)]
 pub struct Ngpc<M> {
     model: M,
-    gains: Gains,
+    gains: LawGains,
     /// `k_0 … k_ρ` with `k_ρ = 1`.
     k: [f64; MAX_RELATIVE_DEGREE + 1],
     rho: usize,
@@ -62,22 +64,26 @@ struct Eval {
 
 impl<M: ControlAffineModel> Ngpc<M> {
     /// Builds the controller; refuses non-Hurwitz gains.
-    pub fn new(model: M, gains: Gains, mode: DisturbanceMode) -> Result<Self, ControlError> {
-        Self::build(model, gains, mode, false)
+    pub fn new(
+        model: M,
+        gains: impl Into<LawGains>,
+        mode: DisturbanceMode,
+    ) -> Result<Self, ControlError> {
+        Self::build(model, gains.into(), mode, false)
     }
 
     /// Builds the controller, accepting non-Hurwitz gains (for studies of instability).
     pub fn new_allow_unstable(
         model: M,
-        gains: Gains,
+        gains: impl Into<LawGains>,
         mode: DisturbanceMode,
     ) -> Result<Self, ControlError> {
-        Self::build(model, gains, mode, true)
+        Self::build(model, gains.into(), mode, true)
     }
 
     fn build(
         model: M,
-        gains: Gains,
+        gains: LawGains,
         mode: DisturbanceMode,
         allow_unstable: bool,
     ) -> Result<Self, ControlError> {
@@ -90,19 +96,20 @@ impl<M: ControlAffineModel> Ngpc<M> {
                 got: rho,
             });
         }
+        if !gains.is_well_formed() {
+            return Err(ControlError::GainSet { gains });
+        }
         if !gains.hurwitz && !allow_unstable {
-            return Err(super::GainError::NotHurwitz {
-                rho,
-                order: gains.order,
-                poles: gains.poles_string(),
-            }
-            .into());
+            return Err(ControlError::NotHurwitz { gains });
         }
         let x0 = [0.0; MAX_STATE];
         let x0 = &x0[..model.state_dim()];
         let g1 = model.input_gain(x0);
         if !(g1.is_finite() && g1 != 0.0) {
-            return Err(ControlError::InputGain { g1, x: x0.to_vec() });
+            return Err(ControlError::InputGain {
+                g1,
+                x: StateProbe::new(x0),
+            });
         }
         match mode {
             DisturbanceMode::Known { b_n } if !b_n.is_finite() => {
@@ -118,7 +125,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
             DisturbanceMode::Known { .. } => {}
         }
         let mut k = [0.0; MAX_RELATIVE_DEGREE + 1];
-        k[..rho].copy_from_slice(&gains.k);
+        k[..rho].copy_from_slice(gains.k());
         k[rho] = 1.0;
         Ok(Self {
             model,
@@ -130,7 +137,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
     }
 
     /// The gains in use.
-    pub fn gains(&self) -> &Gains {
+    pub fn gains(&self) -> &LawGains {
         &self.gains
     }
 
@@ -325,7 +332,7 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
                 let phi = if (a * h).abs() < 1e-12 {
                     h
                 } else {
-                    -(-a * h).exp_m1() / a
+                    -crate::math::exp_m1(-a * h) / a
                 };
                 xi + (-a * xi - c) * phi
             }

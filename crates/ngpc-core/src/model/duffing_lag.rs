@@ -164,14 +164,15 @@ impl ModelFamily for DuffingLagModel {
             tau_s: v[5],
         })
     }
-    fn values(&self) -> Vec<f64> {
-        vec![
+    fn write_values(&self, out: &mut [f64]) {
+        let v = [
             self.mass_kg,
             self.damping_ns_m,
             self.f1_n_m,
             self.f3_n_m3,
             self.kt_n_per_u,
             self.tau_s,
-        ]
+        ];
+        out[..v.len()].copy_from_slice(&v);
     }
 }

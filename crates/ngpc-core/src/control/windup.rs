@@ -86,19 +86,20 @@ impl ControllerKind {
 }
 
 /// An integral form with anti-windup.
-pub struct WithAntiWindup {
-    inner: Box<dyn Controller>,
+#[derive(Clone, Debug)]
+pub struct WithAntiWindup<C> {
+    inner: C,
     mode: AntiWindup,
 }
 
-impl WithAntiWindup {
+impl<C: Controller> WithAntiWindup<C> {
     /// `inner` (an integral form) with `mode`.
-    pub fn new(inner: Box<dyn Controller>, mode: AntiWindup) -> Self {
+    pub fn new(inner: C, mode: AntiWindup) -> Self {
         Self { inner, mode }
     }
 }
 
-impl Controller for WithAntiWindup {
+impl<C: Controller> Controller for WithAntiWindup<C> {
     fn kind(&self) -> ControllerKind {
         self.inner.kind()
     }

@@ -1,6 +1,6 @@
 //! A baseline linear PID, for comparison with the model-based controllers.
 
-use super::{ControlError, ControlInput, ControlOutput, Controller, ControllerKind, Gains};
+use super::{ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains};
 use crate::model::DuffingParams;
 
 /// Gains of the linear PID `u = Kp·e + Ki·∫e + Kd·ė`.
@@ -26,9 +26,10 @@ impl PidGains {
     /// and the spring's steady load (which its integral has to build up).
     pub fn pole_matched(
         nominal: &DuffingParams,
-        gains: &Gains,
+        gains: impl Into<LawGains>,
         p0: f64,
     ) -> Result<Self, ControlError> {
+        let gains = gains.into();
         if gains.rho != 2 {
             return Err(ControlError::RelativeDegree {
                 kind: ControllerKind::Pid,

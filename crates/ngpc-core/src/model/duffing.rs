@@ -189,8 +189,9 @@ impl ModelFamily for DuffingModel {
             kt_n_per_u: v[4],
         })
     }
-    fn values(&self) -> Vec<f64> {
+    fn write_values(&self, out: &mut [f64]) {
         let p = &self.params;
-        vec![p.mass_kg, p.damping_ns_m, p.f1_n_m, p.f3_n_m3, p.kt_n_per_u]
+        let v = [p.mass_kg, p.damping_ns_m, p.f1_n_m, p.f3_n_m3, p.kt_n_per_u];
+        out[..v.len()].copy_from_slice(&v);
     }
 }

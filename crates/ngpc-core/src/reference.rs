@@ -116,11 +116,11 @@ impl Reference {
                 phase_rad,
                 offset,
             } => {
-                let w = std::f64::consts::TAU * frequency_hz;
+                let w = core::f64::consts::TAU * frequency_hz;
                 let arg = w * t_s + phase_rad;
                 let mut amp = amplitude;
                 for (j, dj) in out.d.iter_mut().enumerate() {
-                    *dj = amp * (arg + j as f64 * std::f64::consts::FRAC_PI_2).sin();
+                    *dj = amp * crate::math::sin(arg + j as f64 * core::f64::consts::FRAC_PI_2);
                     amp *= w;
                 }
                 out.d[0] += offset;

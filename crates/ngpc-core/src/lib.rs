@@ -1,0 +1,42 @@
+//! # ngpc-core
+//!
+//! The controller side of the ngpc-testbed, as a `no_std` crate: the model families the
+//! controllers know (control-affine models with their Lie derivatives and their slider
+//! reading), the control laws of Chen, Ballance and Gawthrop's *Nonlinear PID Predictive
+//! Controller* — NGPC (eqs. 3/9), NGPC with the nonlinear disturbance observer (eqs. 20, 21,
+//! 23), NGPC with integral action (eq. 32), the nonlinear PI/PID predictive controllers (eqs.
+//! 40, 41) and a baseline linear PID — anti-windup, and references with analytic derivatives.
+//!
+//! A control update allocates nothing: states are fixed-size arrays (at most
+//! [`model::MAX_STATE`] entries), the gains a fixed-size [`control::LawGains`]. Without the
+//! default `std` feature the crate needs neither std nor an allocator (floats through `libm`);
+//! `alloc` adds `Box<dyn Controller>` and boxed models. The exact gain design (big rationals)
+//! lives in the testbed; a deployed controller is given its gains as numbers.
+//!
+//! ```
+//! use ngpc_core::control::{Controller, ControlInput, DisturbanceMode, LawGains, Ngpc, RefSample};
+//! use ngpc_core::model::{DuffingModel, DuffingParams};
+//!
+//! // The paper's example: rho = 2, r = 3, T = 1 s gives k0 = 280/3, k1 = 16 (ERRATA E1, E2).
+//! let gains = LawGains::new(2, &[280.0 / 3.0, 16.0]);
+//! let model = DuffingModel::new(DuffingParams::PAPER)?;
+//! let ngpc = Ngpc::new(model, gains, DisturbanceMode::Known { b_n: 0.0 })?;
+//! let reference = RefSample::constant(0.01);
+//! let input = ControlInput { time_s: 0.0, period_s: 1e-3, state: &[0.0, 0.0], reference: &reference };
+//! // At rest, 10 mm short of the reference: u = k0·e/G1 = 280/3 · 0.01.
+//! assert!((ngpc.law(&input, 0.0).u - 280.0 / 3.0 * 0.01).abs() < 1e-12);
+//! # Ok::<(), ngpc_core::control::ControlError>(())
+//! ```
+
+#![no_std]
+#![warn(missing_docs)]
+
+#[cfg(feature = "alloc")]
+extern crate alloc;
+#[cfg(feature = "std")]
+extern crate std;
+
+pub mod control;
+mod math;
+pub mod model;
+pub mod reference;
