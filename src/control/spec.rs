@@ -179,9 +179,16 @@ pub enum BuildError {
     /// The gains could not be designed.
     #[error(transparent)]
     Gains(#[from] GainError),
-    /// The law refused the model or its tuning.
+    /// The law refused the model or its tuning (boxed: the core crate's errors carry the
+    /// gains by value).
     #[error(transparent)]
-    Control(#[from] ControlError),
+    Control(Box<ControlError>),
+}
+
+impl From<ControlError> for BuildError {
+    fn from(e: ControlError) -> Self {
+        BuildError::Control(Box::new(e))
+    }
 }
 
 /// Builds a controller for the nominal model of whatever family `nominal` is.
@@ -211,14 +218,17 @@ pub fn build_for<M: ModelFamily>(
 ) -> Result<Box<dyn Controller>, BuildError> {
     let kind = spec.kind();
     let gains = || Gains::new(model.relative_degree(), spec.order, spec.horizon_s);
-    let duffing = |model: &M| -> Result<DuffingModel, ControlError> {
+    let duffing = |model: &M| -> Result<DuffingModel, BuildError> {
         (model as &dyn Any)
             .downcast_ref::<DuffingModel>()
             .copied()
-            .ok_or(ControlError::ModelKind {
-                kind,
-                needs: DuffingModel::KIND,
-                got: M::KIND,
+            .ok_or_else(|| {
+                ControlError::ModelKind {
+                    kind,
+                    needs: DuffingModel::KIND,
+                    got: M::KIND,
+                }
+                .into()
             })
     };
     Ok(match spec.law {

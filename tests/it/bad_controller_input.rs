@@ -51,7 +51,7 @@ fn zero_input_gain_is_refused() {
         kt_n_per_u: 0.0,
     };
     let e =
-        PiPredictive::new(damper, &Gains::new(1, 0, 1.0).unwrap(), 1.0, Start::Paper).unwrap_err();
+        PiPredictive::new(damper, Gains::new(1, 0, 1.0).unwrap(), 1.0, Start::Paper).unwrap_err();
     assert!(e.to_string().contains("G1"), "{e}");
 }
 

@@ -47,12 +47,12 @@ pub fn integral(start: Start) -> Box<dyn Controller> {
 }
 
 pub fn pid_predictive(start: Start) -> Box<dyn Controller> {
-    Box::new(PidPredictive::new(&nominal(), &gains(), P0, start).unwrap())
+    Box::new(PidPredictive::new(&nominal(), gains(), P0, start).unwrap())
 }
 
 pub fn pid() -> Box<dyn Controller> {
     Box::new(
-        LinearPid::new(PidGains::pole_matched(&DuffingParams::PAPER, &gains(), P0).unwrap())
+        LinearPid::new(PidGains::pole_matched(&DuffingParams::PAPER, gains(), P0).unwrap())
             .unwrap(),
     )
 }

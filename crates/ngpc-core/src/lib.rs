@@ -30,6 +30,9 @@
 
 #![no_std]
 #![warn(missing_docs)]
+// A refusal carries the offending gains and poles by value: without an allocator they cannot
+// be boxed, and errors are returned only when a controller is built, never in an update.
+#![allow(clippy::result_large_err)]
 
 #[cfg(feature = "alloc")]
 extern crate alloc;

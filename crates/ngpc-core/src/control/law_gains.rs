@@ -133,7 +133,8 @@ fn routh_hurwitz(k: &[f64]) -> bool {
         return false;
     }
     for _ in 0..rho {
-        if !(cur[0] > 0.0) {
+        // NaN is not > 0: a NaN entry is not Hurwitz either.
+        if cur[0].is_nan() || cur[0] <= 0.0 {
             return false;
         }
         let mut next = [0.0; MAX_RELATIVE_DEGREE / 2 + 2];
