@@ -14,6 +14,7 @@ mod engine_open_loop;
 mod fuzz_parsers;
 mod gains_exact;
 mod harsh_world;
+mod layout;
 mod model_families;
 mod model_plant_loop;
 mod plot;
