@@ -14,14 +14,19 @@
 //!                                    └─▶ truths (friction, normal force, lumped b) ─▶ recordings
 //! ```
 //!
-//! - [`model`]: the control-affine abstraction, the model families (Duffing slider, lagged
-//!   Duffing slider, damper) and their registry.
-//! - [`control`]: exact gains and the controllers, behind [`control::Controller`]; the
-//!   scenario's per-kind [`control::ControllerSpec`].
-//! - [`plant`]: the [`plant::Plant`] trait, the actuator, the RK4 model plant, the rapier
-//!   engine plant and URDF loading.
-//! - [`sim`]: the fixed-step loop, sampled or continuous; [`signals`]: the one table of logged
-//!   signals; [`metrics`]: what a run scored; [`runs`]: a scenario's runs and outputs.
+//! The layers, each a folder, dependencies pointing down only (a test checks there is no import
+//! cycle):
+//!
+//! | layer | what it is |
+//! |---|---|
+//! | [`model`], [`reference`] | the `no_std` core crate's ([`ngpc_core`]): the control-affine abstraction, the model families (Duffing slider, lagged Duffing slider, damper), their registry; references with analytic derivatives |
+//! | [`control`] | the core crate's laws behind [`control::Controller`], with the exact gain design and the scenario's per-kind [`control::ControllerSpec`] |
+//! | [`plant`] | the [`plant::Plant`] trait, the actuator, load profiles, the RK4 model plant, the rapier engine plant and URDF loading |
+//! | [`sim`] | the fixed-step loop (sampled or continuous), the sensor, the one table of logged signals and the trace, metrics accumulated online |
+//! | [`scenario`] | scenario files → a validated [`scenario::Scenario`] |
+//! | [`output`] | what a run leaves behind: CSV, summary, Rerun recording, pictures |
+//! | [`run`] | a run per (plant, controller), and the job of `run` and `compare` |
+//! | [`study`] | sweeps, regression baselines, tuning tables |
 //!
 //! ```
 //! use ngpc_testbed::control::{Controller, DisturbanceMode, Gains, Ngpc};
@@ -45,7 +50,7 @@
 #![warn(missing_docs)]
 
 pub mod control;
-pub mod model;
+pub use ngpc_core::model;
 pub mod output;
 pub mod plant;
 pub use ngpc_core::reference;

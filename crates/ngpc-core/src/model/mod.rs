@@ -1,18 +1,23 @@
 //! The models: a SISO control-affine abstraction (what the controllers know), its mechanical
-//! reading as a slider (what the plants simulate), and the model families.
+//! reading as a slider (what the plants simulate), the model families and (with `alloc`) their
+//! registry, which scenarios name with `[model] kind = "..."`.
 //!
 //! One model file describes one family for both sides: its [`ControlAffineModel`] vector fields
 //! and Lie derivatives for the controllers, its [`SliderDynamics`] for the plants, and its
-//! parameter table ([`ModelFamily::PARAMS`]) for scenario files. The testbed's registry (which
-//! `[model] kind = "..."` names which family) is one line per family in the testbed crate.
+//! parameter table ([`ModelFamily::PARAMS`]) for scenario files. Adding a model is that file,
+//! its `mod`/`pub use` here, and one line in the registry (`registry.rs`).
 
 mod damper;
 mod duffing;
 mod duffing_lag;
+#[cfg(feature = "alloc")]
+mod registry;
 
 pub use damper::CubicDamper;
 pub use duffing::{DuffingModel, DuffingParams};
 pub use duffing_lag::DuffingLagModel;
+#[cfg(feature = "alloc")]
+pub use registry::{ModelSpec, ModelVisitor};
 
 /// Largest state dimension a [`ControlAffineModel`] may have (stack buffers are this size).
 pub const MAX_STATE: usize = 8;

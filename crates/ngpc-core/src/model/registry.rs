@@ -1,11 +1,7 @@
-//! The models: the control-affine abstraction, its slider reading and the model families live
-//! in the `no_std` core crate ([`ngpc_core::model`], re-exported here); this module adds the
-//! registry of families that scenarios name with `[model] kind = "..."`.
-//!
-//! Adding a model is its family file in `crates/ngpc-core/src/model/` plus one line in
-//! [`model_registry!`]'s invocation below.
+//! The registry of model families that scenarios name with `[model] kind = "..."`: one line
+//! per family in [`model_registry!`]'s invocation below (needs `alloc`).
 
-pub use ngpc_core::model::*;
+use super::{DuffingModel, DuffingParams, CubicDamper, DuffingLagModel, ModelError, ModelFamily, ParamDef, SliderDynamics};
 
 /// Something done with a model of whatever family a [`ModelSpec`] holds, statically typed.
 pub trait ModelVisitor {
@@ -53,7 +49,7 @@ macro_rules! model_registry {
             }
 
             /// Its parameter values, in its table's order.
-            pub fn values(&self) -> Vec<f64> {
+            pub fn values(&self) -> alloc::vec::Vec<f64> {
                 match self { $(ModelSpec::$variant(m) => family_values(m)),* }
             }
 
@@ -63,8 +59,8 @@ macro_rules! model_registry {
             }
 
             /// The model behind a pointer, for code that needs no static type.
-            pub fn slider(&self) -> Box<dyn SliderDynamics> {
-                match self { $(ModelSpec::$variant(m) => Box::new(m.clone())),* }
+            pub fn slider(&self) -> alloc::boxed::Box<dyn SliderDynamics> {
+                match self { $(ModelSpec::$variant(m) => alloc::boxed::Box::new(m.clone())),* }
             }
         }
     };
@@ -85,7 +81,7 @@ impl ModelSpec {
 
     /// The same family with every parameter marked `scales` multiplied by `factor`.
     pub fn scaled(&self, factor: f64) -> Result<ModelSpec, ModelError> {
-        let v: Vec<f64> = self
+        let v: alloc::vec::Vec<f64> = self
             .values()
             .iter()
             .zip(self.params())
@@ -103,14 +99,14 @@ impl ModelSpec {
     }
 
     /// `key = value, …` for reports.
-    pub fn describe(&self) -> String {
-        let body: Vec<String> = self
+    pub fn describe(&self) -> alloc::string::String {
+        let body: alloc::vec::Vec<alloc::string::String> = self
             .params()
             .iter()
             .zip(self.values())
-            .map(|(p, v)| format!("{} = {v}", p.key))
+            .map(|(p, v)| alloc::format!("{} = {v}", p.key))
             .collect();
-        format!("{} ({})", self.kind(), body.join(", "))
+        alloc::format!("{} ({})", self.kind(), body.join(", "))
     }
 }
 
@@ -121,8 +117,8 @@ impl Default for ModelSpec {
     }
 }
 
-fn family_values<M: ModelFamily>(m: &M) -> Vec<f64> {
-    let mut v = vec![0.0; M::PARAMS.len()];
+fn family_values<M: ModelFamily>(m: &M) -> alloc::vec::Vec<f64> {
+    let mut v = alloc::vec![0.0; M::PARAMS.len()];
     m.write_values(&mut v);
     v
 }
