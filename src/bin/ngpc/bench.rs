@@ -9,30 +9,34 @@ use std::time::Instant;
 use ngpc_testbed::control::{
     ControlInput, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
 };
+use ngpc_testbed::output::recording;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::output::recording;
 
-/// Arguments of `ngpc bench`.
+use crate::cli::{self, Failure};
+
+pub const EXAMPLES: &str = "Examples:\n  ngpc bench\n  ngpc bench --json --steps 200000";
+
+// Arguments of `ngpc bench` (a plain comment: the variant's doc comment is the help text).
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
-    pub json: bool,
+    json: bool,
     /// Closed-loop steps per repetition (engine; the model plant runs 20 times as many).
     #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1000..=100_000_000))]
-    pub steps: u64,
+    steps: u64,
     /// Repetitions; the median is reported.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
-    pub repeat: u32,
+    repeat: u32,
     /// The scenario (default: the built-in default scenario); its first controller is used.
     #[arg(long)]
-    pub scenario: Option<std::path::PathBuf>,
+    scenario: Option<std::path::PathBuf>,
     /// Instead: the peak resident memory of `ngpc run` over a long simulated run on the engine,
     /// with the recording and the CSV, and with neither (`--no-save`); S simulated seconds.
     #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "3600")]
-    pub rss: Option<f64>,
+    rss: Option<f64>,
 }
 
 #[derive(serde::Serialize)]
@@ -79,7 +83,7 @@ fn loop_rate(
         }
         Some(p) => {
             // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
-            let streamer = telemetry::Streamer::start(sc, &telemetry::Sink::File(p.to_owned()))?;
+            let streamer = recording::Streamer::start(sc, &recording::Sink::File(p.to_owned()))?;
             let mut rows = streamer.run_sink(&spec.label, 0);
             let opts = RunOptions {
                 sink: Some(&mut rows),
@@ -87,7 +91,7 @@ fn loop_rate(
             };
             let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(&[telemetry::RunDesc::of(&r, 0)])?;
+            streamer.finish(&[recording::RunDesc::of(&r, 0)])?;
             r.trace.steps
         }
     };
@@ -253,7 +257,12 @@ fn rss(args: &BenchArgs, seconds: f64) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+/// `ngpc bench`; any failure is exit 1 with its message.
+pub fn exec(args: BenchArgs) -> Result<(), Failure> {
+    bench(&args).map_err(cli::failed)
+}
+
+fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     if let Some(seconds) = args.rss {
         return rss(args, seconds);
     }
@@ -325,8 +334,13 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         model_steps_per_s: median(model),
         controller_ns_per_update: ns,
     };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+    print_report(&report, args.json)
+}
+
+/// The report as one JSON object or as a table.
+fn print_report(report: &Report, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(report)?);
     } else {
         println!(
             "ngpc bench: scenario {}, controller {}, {} steps x {} (median)",

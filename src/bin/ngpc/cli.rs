@@ -1,0 +1,102 @@
+//! What every subcommand shares: the failure that becomes the exit code, stdout, atomic files,
+//! the `--plant` choice and the signal handlers.
+
+use std::io::Write as _;
+use std::path::Path;
+
+use clap::ValueEnum;
+use ngpc_testbed::plant::PlantKind;
+use ngpc_testbed::run;
+
+/// A failure with its exit code; an empty message prints nothing (a closed pipe, a signal).
+pub struct Failure {
+    pub code: u8,
+    pub message: String,
+}
+
+/// Bad input: usage, scenario, URDF, colliding outputs (exit 2).
+pub fn bad_input(e: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: 2,
+        message: e.to_string(),
+    }
+}
+
+/// A run or an output that failed (exit 1).
+pub fn failed(e: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: 1,
+        message: e.to_string(),
+    }
+}
+
+impl From<run::Failure> for Failure {
+    fn from(e: run::Failure) -> Self {
+        Failure {
+            code: e.exit_code(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// Stopped by signal `sig`: the shell's 128 + sig, with nothing more to say (the handler has
+/// already said what the outputs keep).
+pub fn interrupted(sig: i32) -> Failure {
+    Failure {
+        code: (128 + sig) as u8,
+        message: String::new(),
+    }
+}
+
+/// Writes to stdout; a closed pipe (`ngpc … | head -1`) ends the program quietly, any other
+/// error (a full disk) is exit 1.
+pub fn emit(text: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure {
+            code: 0,
+            message: String::new(),
+        }),
+        Err(e) => Err(failed(format!("cannot write to stdout: {e}"))),
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file beside it.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
+    Ok(run::write_file(path, bytes)?)
+}
+
+/// Catches SIGINT/SIGTERM for a job that keeps its outputs when stopped.
+pub fn catch_signals() -> Result<run::Interrupt, Failure> {
+    run::Interrupt::install().map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))
+}
+
+/// `--plant engine|model`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PlantArg {
+    Engine,
+    Model,
+}
+
+impl From<PlantArg> for PlantKind {
+    fn from(p: PlantArg) -> Self {
+        match p {
+            PlantArg::Engine => PlantKind::Engine,
+            PlantArg::Model => PlantKind::Model,
+        }
+    }
+}
+
+/// The plants asked for, each once, in the order first given (`--plant model --plant model`
+/// runs once).
+pub fn plants(args: &[PlantArg]) -> Vec<PlantKind> {
+    let mut v: Vec<PlantKind> = Vec::new();
+    for p in args {
+        let p = PlantKind::from(*p);
+        if !v.contains(&p) {
+            v.push(p);
+        }
+    }
+    v
+}

@@ -1,0 +1,71 @@
+//! `ngpc plot`: a picture of a run CSV (Figures 5/6) or of a sweep CSV (a metric against the
+//! swept key, or a heat map over two).
+
+use std::path::PathBuf;
+
+use ngpc_testbed::output::plot;
+
+use crate::cli::{self, Failure};
+
+pub const EXAMPLES: &str = "Examples:\n  ngpc compare models/scenarios/coulomb-friction.toml --csv fig5.csv && ngpc plot fig5.csv -o fig5.png\n  ngpc sweep models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0:0.5:11 --plant engine --plant model --csv b0.csv && ngpc plot b0.csv -o b0.svg\n  ngpc plot grid.csv --metric overshoot_pct --x controller.horizon_s --y controller.order";
+
+#[derive(clap::Args, Debug)]
+pub struct PlotArgs {
+    /// A CSV of `ngpc run/compare --csv` or of `ngpc sweep --csv`.
+    input: PathBuf,
+    /// The picture: FILE.png or FILE.svg (default: the input's name with .png).
+    #[arg(short, long, value_name = "FILE.png")]
+    out: Option<PathBuf>,
+    /// Sweeps: the summary metric to draw.
+    #[arg(long, default_value = "steady_state_error")]
+    metric: String,
+    /// Sweeps: the swept key on the x axis (default: the one that varies).
+    #[arg(long, value_name = "KEY")]
+    x: Option<String>,
+    /// Sweeps: a second swept key, for a heat map.
+    #[arg(long, value_name = "KEY")]
+    y: Option<String>,
+    /// Sweeps: a logarithmic metric axis (default: when the values span > 2 decades).
+    #[arg(long, conflicts_with = "linear")]
+    log: bool,
+    /// Sweeps: a linear metric axis.
+    #[arg(long)]
+    linear: bool,
+}
+
+pub fn exec(args: PlotArgs) -> Result<(), Failure> {
+    let input = args.input.as_path();
+    let out = args.out.unwrap_or_else(|| input.with_extension("png"));
+    let format = plot::Format::of(&out)?;
+    if out == input
+        || std::fs::canonicalize(&out)
+            .ok()
+            .is_some_and(|o| std::fs::canonicalize(input).ok() == Some(o))
+    {
+        return Err(cli::bad_input(format!(
+            "-o {}: is the input; give the picture another name",
+            out.display()
+        )));
+    }
+    let bytes = match plot::read_csv(input)? {
+        plot::Table::Runs(fig) => plot::run_picture(&fig, format)?,
+        plot::Table::Sweep(t) => {
+            let how = plot::SweepPlot {
+                metric: Some(args.metric),
+                x: args.x,
+                y: args.y,
+                // Neither flag: the plot decides from the values' span.
+                log: if args.log {
+                    Some(true)
+                } else if args.linear {
+                    Some(false)
+                } else {
+                    None
+                },
+            };
+            plot::sweep_picture(input, &t, &how, format)?
+        }
+    };
+    cli::write_file(&out, &bytes)?;
+    cli::emit(&format!("wrote {}\n", out.display()))
+}

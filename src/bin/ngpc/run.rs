@@ -1,0 +1,194 @@
+//! `ngpc run` and `ngpc compare`: one job of runs (a scenario on some plants, some
+//! controllers), the summary table, and the exit the runs decide.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use ngpc_testbed::output::recording::Sink;
+use ngpc_testbed::plant::PlantKind;
+use ngpc_testbed::run::{self, Job};
+use ngpc_testbed::scenario::Scenario;
+
+use crate::cli::{self, Failure, PlantArg};
+use crate::table;
+
+pub const RUN_EXAMPLES: &str = "Examples:
+  ngpc run                                    # the built-in default scenario on the engine
+  ngpc run models/scenarios/model-error.toml --plant model --plant engine
+  ngpc run models/scenarios/coulomb-friction.toml --controller ngpc --summary out.json --csv out.csv
+  ngpc run --spawn                            # also open the Rerun viewer on the recording
+  ngpc run --save /some/where/run.rrd --duration 3";
+
+pub const COMPARE_EXAMPLES: &str = "Examples:
+  ngpc compare models/scenarios/coulomb-friction.toml     # the paper's Figure 5
+  ngpc compare models/scenarios/model-error.toml --summary fig6.json";
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The scenario file (default: the built-in models/scenarios/default.toml).
+    scenario: Option<PathBuf>,
+    /// Plant(s) to run on; repeat for both.
+    #[arg(long, value_enum, default_values_t = [PlantArg::Engine])]
+    plant: Vec<PlantArg>,
+    /// Only the named controller(s) of the scenario (by label); repeatable.
+    #[arg(long, value_name = "NAME")]
+    controller: Vec<String>,
+    #[command(flatten)]
+    out: Outputs,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct CompareArgs {
+    /// The scenario file.
+    scenario: PathBuf,
+    #[command(flatten)]
+    out: Outputs,
+}
+
+// The outputs and run options `run` and `compare` share (a plain comment: a doc comment on a
+// flattened struct could become the command's about text).
+#[derive(clap::Args, Debug)]
+struct Outputs {
+    /// Write the recording to FILE.rrd (default: recordings/<scenario>.rrd).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "no_save"])]
+    save: Option<PathBuf>,
+    /// Write no recording at all.
+    #[arg(long, conflicts_with_all = ["connect", "spawn"])]
+    no_save: bool,
+    /// Save the recording, then open it in the Rerun viewer (must match rerun 0.36.3).
+    #[arg(long, conflicts_with_all = ["connect"])]
+    spawn: bool,
+    /// Stream the recording to a running viewer instead of a file (default URL if none given).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+    connect: Option<String>,
+    /// Write the summary as a JSON array, one object per run.
+    #[arg(long, value_name = "FILE.json")]
+    summary: Option<PathBuf>,
+    /// Write every logged signal, one row per control tick.
+    #[arg(long, value_name = "FILE.csv")]
+    csv: Option<PathBuf>,
+    /// Draw the runs as the paper's Figures 5/6 (output, disturbance, effort) to FILE.png or .svg.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+    /// Override the scenario's duration (s).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Threads for the runs (0: one per core); the results do not depend on it.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=256))]
+    threads: u16,
+}
+
+impl Outputs {
+    /// What the job writes: `--connect` wins over `--save` (clap keeps them apart anyway).
+    fn job_outputs(&self) -> run::Outputs {
+        let recording = match (&self.connect, &self.save) {
+            (Some(url), _) => Some(Sink::Connect(if url.is_empty() {
+                None
+            } else {
+                Some(url.clone())
+            })),
+            (None, Some(p)) => Some(Sink::File(p.clone())),
+            (None, None) => None,
+        };
+        run::Outputs {
+            recording,
+            no_recording: self.no_save,
+            summary: self.summary.clone(),
+            csv: self.csv.clone(),
+            plot: self.plot.clone(),
+        }
+    }
+}
+
+/// `ngpc run`.
+pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
+    let plants = cli::plants(&args.plant);
+    execute(args.scenario.as_deref(), plants, args.controller, &args.out)
+}
+
+/// `ngpc compare`: every controller on both plants.
+pub fn exec_compare(args: CompareArgs) -> Result<(), Failure> {
+    let plants = vec![PlantKind::Engine, PlantKind::Model];
+    execute(Some(&args.scenario), plants, Vec::new(), &args.out)
+}
+
+fn execute(
+    path: Option<&Path>,
+    plants: Vec<PlantKind>,
+    only: Vec<String>,
+    out: &Outputs,
+) -> Result<(), Failure> {
+    let sc = match path {
+        Some(p) => Scenario::load(p),
+        None => Scenario::builtin_default(),
+    }
+    .map_err(cli::bad_input)?;
+    for w in &sc.warnings {
+        eprintln!("warning: {w}");
+    }
+    let job = Job {
+        plants,
+        only,
+        duration_s: out.duration,
+        outputs: out.job_outputs(),
+        interrupt: Some(cli::catch_signals()?),
+        threads: out.threads as usize,
+    };
+    let done = run::execute(&sc, &job)?;
+    let mut o = sc.describe_plant().join("\n") + "\n";
+    o.push_str(&table::runs(
+        &sc,
+        out.duration.unwrap_or(sc.duration_s),
+        &done.summaries,
+    ));
+    if let Some(p) = &done.recording {
+        let _ = writeln!(o, "recording: {}", p.display());
+    }
+    // A closed stdout does not hide a failure or an interrupt: they decide the exit first.
+    let emitted = cli::emit(&o);
+    if let Some(sig) = done.interrupted {
+        // The time the interrupted runs reached (the skipped ones did not start).
+        let t = done
+            .summaries
+            .iter()
+            .filter(|s| s.status == run::Status::Interrupted)
+            .map(|s| s.sim_time_s)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "interrupted by {} at t = {t} s: the outputs hold the runs up to there",
+            run::signal_name(sig)
+        );
+        return Err(cli::interrupted(sig));
+    }
+    if !done.failures.is_empty() {
+        let all: Vec<String> = done.failures.iter().map(|e| e.to_string()).collect();
+        return Err(cli::failed(format!(
+            "{} (the other runs' results and the outputs up to the failure are kept)",
+            all.join("; ")
+        )));
+    }
+    emitted?;
+    if out.spawn
+        && let Some(p) = &done.recording
+    {
+        spawn_viewer(p);
+    }
+    Ok(())
+}
+
+fn spawn_viewer(path: &Path) {
+    match std::process::Command::new("rerun").arg(path).spawn() {
+        Ok(_) => println!("viewer: started `rerun {}`", path.display()),
+        Err(e) => {
+            eprintln!(
+                "warning: could not start the Rerun viewer ({e}); the recording is saved at {}.\n\
+                 Install the matching viewer (0.36.3) with one of:\n  \
+                 pip install rerun-sdk==0.36.3\n  \
+                 cargo install rerun-cli --version 0.36.3 --locked\n\
+                 then open it with: rerun {}",
+                path.display(),
+                path.display()
+            );
+        }
+    }
+}

@@ -1,0 +1,101 @@
+//! The summary table `ngpc run` and `ngpc compare` print.
+
+use std::fmt::Write as _;
+
+use ngpc_testbed::run::{Status, Summary};
+use ngpc_testbed::scenario::Scenario;
+
+/// `v` with `prec` decimals, or `-` when the metric is undefined (no overshoot, never settled).
+fn opt(v: Option<f64>, prec: usize) -> String {
+    match v {
+        Some(x) => format!("{x:.prec$}"),
+        None => "-".into(),
+    }
+}
+
+/// The run header and one line per summary row; `duration_s` is the simulated time asked for.
+pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "scenario {} ({}), {} s, physics step {} s, control period {} s",
+        sc.name,
+        sc.source.display(),
+        duration_s,
+        sc.step_s,
+        sc.period_s()
+    );
+    let unit = rows.first().map(|r| r.output_unit.as_str()).unwrap_or("m");
+    let y = if unit == "m" { "x" } else { "v" };
+    // The controller column fits the longest label; the time in saturation shows where any
+    // run's effort was cut.
+    let w = rows
+        .iter()
+        .map(|r| r.controller.len())
+        .max()
+        .unwrap_or(0)
+        .max(16);
+    let saturated = rows
+        .iter()
+        .any(|r| r.metrics.as_ref().is_some_and(|m| m.saturated_time_s > 0.0));
+    let _ = writeln!(
+        o,
+        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}",
+        "plant",
+        "controller",
+        format!("final {y} [{unit}]"),
+        format!("ss |e| [{unit}]"),
+        format!("peak [{unit}]"),
+        "overshoot%",
+        "settle [s]",
+        format!("IAE [{unit}*s]"),
+        "max|u|",
+        "b_hat [N]",
+        "b_true [N]",
+        if saturated { "    sat [s]" } else { "" }
+    );
+    for r in rows {
+        row(&mut o, r, w, saturated);
+    }
+    o
+}
+
+/// One summary row, `w` wide in the controller column; a run without metrics shows its status
+/// and reason instead.
+fn row(o: &mut String, r: &Summary, w: usize, saturated: bool) {
+    let Some(m) = &r.metrics else {
+        let _ = writeln!(
+            o,
+            "{:<7} {:<w$} {}: {}",
+            r.plant.name(),
+            r.controller,
+            r.status.name(),
+            r.reason.as_deref().unwrap_or("")
+        );
+        return;
+    };
+    let _ = writeln!(
+        o,
+        "{:<7} {:<w$} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}{}",
+        r.plant.name(),
+        r.controller,
+        m.final_output,
+        m.steady_state_error,
+        m.peak_output,
+        opt(m.overshoot_pct, 2),
+        opt(m.settling_time_s, 3),
+        m.iae,
+        m.max_abs_u,
+        opt(m.final_disturbance_estimate_n, 4),
+        opt(r.final_true_disturbance_n, 4),
+        if saturated {
+            format!(" {:>10.3}", m.saturated_time_s)
+        } else {
+            String::new()
+        },
+        match r.status {
+            Status::Interrupted => format!("  (interrupted at t = {} s)", r.sim_time_s),
+            _ => String::new(),
+        }
+    );
+}

@@ -1,0 +1,142 @@
+//! `ngpc tune`: the step-response look-up tables per (rho, r) in units of T, or the (r, T)
+//! that meet an overshoot and settling specification.
+
+use std::fmt::Write as _;
+
+use ngpc_testbed::study::tune::{self, Choice, StepShape};
+
+use crate::cli::{self, Failure};
+
+pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json";
+
+#[derive(clap::Args, Debug)]
+pub struct TuneArgs {
+    /// Relative degree (1..=4; default: all four).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+    rho: Option<u8>,
+    /// Largest control order r in the table.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=16))]
+    max_order: u8,
+    /// With --settling-s: the largest overshoot allowed, %.
+    #[arg(long, value_name = "PCT", requires = "settling_s")]
+    overshoot_max: Option<f64>,
+    /// The 2 % settling time wanted, s: lists the (r, T) that meet it, best first.
+    #[arg(long, value_name = "S")]
+    settling_s: Option<f64>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn exec(args: TuneArgs) -> Result<(), Failure> {
+    let rhos: Vec<usize> = match args.rho {
+        Some(r) => vec![r as usize],
+        None => (1..=4).collect(),
+    };
+    let max_order = args.max_order as usize;
+    if let Some(s) = args.settling_s {
+        return choices(&rhos, max_order, args.overshoot_max, s, args.json);
+    }
+    let mut tables = Vec::new();
+    for r in &rhos {
+        tables.push(tune::table(*r, max_order).map_err(cli::bad_input)?);
+    }
+    let o = if args.json {
+        serde_json::to_string_pretty(&tables.concat()).map_err(cli::failed)? + "\n"
+    } else {
+        shape_tables(&tables)
+    };
+    cli::emit(&o)
+}
+
+/// `--settling-s S [--overshoot-max PCT]`: the (r, T) meeting them for each rho, best first.
+fn choices(
+    rhos: &[usize],
+    max_order: usize,
+    overshoot_max: Option<f64>,
+    settling_s: f64,
+    json: bool,
+) -> Result<(), Failure> {
+    let s = settling_s;
+    let max = overshoot_max.unwrap_or(f64::INFINITY);
+    if !(s.is_finite() && s > 0.0) || max.is_nan() || max < 0.0 {
+        return Err(cli::bad_input(format!(
+            "--settling-s {s} must be finite and > 0, --overshoot-max >= 0"
+        )));
+    }
+    let mut all = Vec::new();
+    for r in rhos {
+        all.extend(tune::choose(*r, max_order, max, s).map_err(cli::bad_input)?);
+    }
+    let o = if json {
+        serde_json::to_string_pretty(&all).map_err(cli::failed)? + "\n"
+    } else {
+        choice_table(&all, max, s)
+    };
+    cli::emit(&o)
+}
+
+fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "(r, T) meeting overshoot <= {overshoot_max} % and 2 % settling <= {settling_s} s, best (smallest k0 at T) first"
+    );
+    let _ = writeln!(
+        o,
+        "{:>4} {:>3} {:>10} {:>11} {:>10} {:>10}  gains at T",
+        "rho", "r", "T [s]", "overshoot%", "settle [s]", "rise [s]"
+    );
+    for c in all {
+        let t = c.horizon_s;
+        // The table's gains are for T = 1; k_i at T scales as T^-(rho - i).
+        let k: Vec<String> = c
+            .shape
+            .k
+            .iter()
+            .enumerate()
+            .map(|(i, k)| format!("{:.4e}", k * t.powi(-((c.shape.rho - i) as i32))))
+            .collect();
+        let _ = writeln!(
+            o,
+            "{:>4} {:>3} {:>10.4} {:>11.3} {:>10.4} {:>10.4}  [{}]",
+            c.shape.rho,
+            c.shape.order,
+            t,
+            c.shape.overshoot_pct,
+            c.settling_s,
+            c.rise_s,
+            k.join(", ")
+        );
+    }
+    if all.is_empty() {
+        let _ = writeln!(o, "(none: relax the overshoot bound)");
+    }
+    o
+}
+
+/// One table per rho of the step response's shape, times in units of T.
+fn shape_tables(tables: &[Vec<StepShape>]) -> String {
+    let mut o = String::new();
+    for t in tables {
+        let Some(first) = t.first() else { continue };
+        let _ = writeln!(
+            o,
+            "rho = {}: step response of the nominal error dynamics, times in units of T",
+            first.rho
+        );
+        let _ = writeln!(
+            o,
+            "{:>3} {:>11} {:>12} {:>10}",
+            "r", "overshoot%", "settle 2%/T", "rise/T"
+        );
+        for s in t {
+            let _ = writeln!(
+                o,
+                "{:>3} {:>11.3} {:>12.4} {:>10.4}",
+                s.order, s.overshoot_pct, s.settling_per_t, s.rise_per_t
+            );
+        }
+    }
+    o
+}
