@@ -7,8 +7,7 @@ use ngpc_testbed::control::Gains;
 
 use crate::cli::{self, Failure};
 
-pub const EXAMPLES: &str =
-    "Examples:\n  ngpc gains --rho 2 --order 3 --horizon 1\n  ngpc gains --rho 5 --order 0 --horizon 1 --json";
+pub const EXAMPLES: &str = "Examples:\n  ngpc gains --rho 2 --order 3 --horizon 1\n  ngpc gains --rho 5 --order 0 --horizon 1 --json";
 
 #[derive(clap::Args, Debug)]
 pub struct GainsArgs {

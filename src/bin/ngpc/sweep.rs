@@ -46,7 +46,11 @@ pub struct SweepArgs {
 }
 
 pub fn exec(args: SweepArgs) -> Result<(), Failure> {
-    if args.inputs.first().is_some_and(|p| p.as_os_str() == "merge") {
+    if args
+        .inputs
+        .first()
+        .is_some_and(|p| p.as_os_str() == "merge")
+    {
         let out = args
             .csv
             .ok_or_else(|| cli::bad_input("sweep merge needs --csv OUT"))?;
@@ -147,7 +151,11 @@ fn shown_rows(variants: usize, rows: &[Row]) -> String {
         );
     }
     if rows.len() > SHOWN_ROWS {
-        let _ = writeln!(o, "… ({} more rows in the outputs)", rows.len() - SHOWN_ROWS);
+        let _ = writeln!(
+            o,
+            "… ({} more rows in the outputs)",
+            rows.len() - SHOWN_ROWS
+        );
     }
     o
 }
