@@ -1,6 +1,7 @@
 //! `ngpc`: the testbed's command line. Parsing, printing and exit codes only; the work is in
 //! the library. This file holds the command table; each subcommand is a file with its
-//! arguments and an `exec`, the pieces they share are in [`cli`].
+//! arguments and an `exec` (run.rs: `exec_run`, `exec_compare`); what they share is in
+//! [`cli`], the run summary table in [`table`].
 //!
 //! Exit codes: 0 success; 2 bad input (usage, scenario, URDF, colliding outputs); 1 a run that
 //! failed (diverged, non-finite state) or an output that could not be written; 130/143 a run
