@@ -1,13 +1,10 @@
 //! `ngpc check`: the shipped baselines hold, and a perturbed one fails with exit 1 naming the
 //! metric that moved.
 
-use crate::common;
-use std::path::Path;
-
-
+use crate::common::{ngpc_in, root};
 
 fn ngpc(args: &[&str]) -> (i32, String, String) {
-    common::ngpc_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+    ngpc_in(&root(), args)
 }
 
 #[test]
@@ -23,7 +20,7 @@ fn the_shipped_baselines_hold_and_a_perturbed_one_fails_naming_the_metric() {
     assert_eq!(out.matches("ok ").count(), 2, "{out}");
     // Perturb one metric of a copy of a baseline by 1e-3 (far beyond 1e-12 + 1e-6·|x|).
     let dir = tempfile::tempdir().unwrap();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = root();
     let mut b: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(root.join("models/baselines/default.json")).unwrap(),
     )

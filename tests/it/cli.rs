@@ -1,29 +1,16 @@
 //! The `ngpc` binary end to end: exit codes, outputs, determinism, and the paper's two cases
 //! as assertions on the shipped scenarios.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::time::Instant;
 
-fn ngpc() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_ngpc"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+use crate::common::{ngpc_cmd, ngpc_ok, read_json, root, scenario_path};
 
-fn scenario(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("models/scenarios")
-        .join(format!("{name}.toml"))
+fn ngpc() -> std::process::Command {
+    ngpc_cmd(&root())
 }
 
 fn run_ok(args: &[&str]) -> String {
-    let out = ngpc().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    ngpc_ok(&root(), args)
 }
 
 #[test]
@@ -78,7 +65,7 @@ fn bad_input_exits_2_with_one_message() {
 #[test]
 fn a_diverging_run_exits_1_and_keeps_what_was_good() {
     let dir = tempfile::tempdir().unwrap();
-    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf");
+    let urdf = root().join("models/slider.urdf");
     // A plant with a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m)
     // and a 10 ms step: far outside the engine's stability region, the joint-locked carriage
     // flies through its joint limits within a step. The model plant holds its end stop and runs
@@ -113,8 +100,7 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
         "names plant, controller, time and what: {err}"
     );
     // The other run's row, and the failed one's with its status, reason and time.
-    let rows: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = read_json(&json);
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 2);
     assert_eq!(rows[0]["status"], "ok");
@@ -155,9 +141,7 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let rows: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let x = rows[0]["final_output"].as_f64().unwrap();
+    let x = read_json(&json)[0]["final_output"].as_f64().unwrap();
     assert!((x - 0.5).abs() < 0.01, "at the stop: {x}");
 }
 
@@ -169,7 +153,8 @@ fn summary_and_csv_are_bit_identical_across_runs() {
         let j = dir.path().join(format!("s{k}.json"));
         let c = dir.path().join(format!("s{k}.csv"));
         let r = dir.path().join(format!("s{k}.rrd"));
-        let sc = scenario("coulomb-friction");
+        let sc = scenario_path("coulomb-friction");
+        let started = Instant::now();
         run_ok(&[
             "run",
             sc.to_str().unwrap(),
@@ -186,12 +171,14 @@ fn summary_and_csv_are_bit_identical_across_runs() {
             "--save",
             r.to_str().unwrap(),
         ]);
-        let mut v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+        let elapsed_s = started.elapsed().as_secs_f64();
+        let mut v = read_json(&j);
         let arr = v.as_array_mut().unwrap();
         assert_eq!(arr.len(), 4);
         for o in arr.iter_mut() {
-            assert!(o["wall_time_s"].as_f64().unwrap() >= 0.0);
+            // A run's wall time is its own: some time, within what the whole process took.
+            let wall = o["wall_time_s"].as_f64().unwrap();
+            assert!(wall > 0.0 && wall <= elapsed_s, "{wall} s of {elapsed_s} s");
             o.as_object_mut().unwrap().remove("wall_time_s");
         }
         outs.push((v, std::fs::read(&c).unwrap()));
@@ -242,23 +229,26 @@ fn compare(name: &str) -> Vec<serde_json::Value> {
     let r = dir.path().join("s.rrd");
     run_ok(&[
         "compare",
-        scenario(name).to_str().unwrap(),
+        scenario_path(name).to_str().unwrap(),
         "--summary",
         j.to_str().unwrap(),
         "--save",
         r.to_str().unwrap(),
     ]);
     assert!(r.exists());
-    serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&j).unwrap())
-        .unwrap()
-        .as_array()
-        .unwrap()
-        .clone()
+    read_json(&j).as_array().unwrap().clone()
 }
 
 fn row<'a>(rows: &'a [serde_json::Value], plant: &str, ctrl: &str) -> &'a serde_json::Value {
     rows.iter()
         .find(|r| r["plant"] == plant && r["controller"] == ctrl)
+        .unwrap()
+}
+
+/// The steady-state |e| of `ctrl` on `plant`.
+fn offset(rows: &[serde_json::Value], plant: &str, ctrl: &str) -> f64 {
+    row(rows, plant, ctrl)["steady_state_error"]
+        .as_f64()
         .unwrap()
 }
 
@@ -286,7 +276,7 @@ fn the_lagged_slider_and_the_damper_run_on_both_plants() {
     // form (the friction is unmatched at ρ = 3) keep.
     let rows = compare("duffing-lag");
     for plant in ["engine", "model"] {
-        let e = |c: &str| row(&rows, plant, c)["steady_state_error"].as_f64().unwrap();
+        let e = |c: &str| offset(&rows, plant, c);
         assert!(
             e("ngpc-integral") < 0.01 * e("ngpc").min(e("ngpc-observer")),
             "{plant}"
@@ -298,7 +288,7 @@ fn the_lagged_slider_and_the_damper_run_on_both_plants() {
 fn a_vertical_stage_ngpc_keeps_gravity_s_offset_pid_predictive_removes_it() {
     let rows = compare("vertical-stage");
     for plant in ["engine", "model"] {
-        let e = |c: &str| row(&rows, plant, c)["steady_state_error"].as_f64().unwrap();
+        let e = |c: &str| offset(&rows, plant, c);
         // About g/k0 = 9.81/1037 m, less what the spring takes.
         assert!(e("ngpc") > 5e-3, "{plant}: ngpc {}", e("ngpc"));
         assert!(
@@ -323,12 +313,7 @@ fn a_vertical_stage_ngpc_keeps_gravity_s_offset_pid_predictive_removes_it() {
 fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("model-error");
     for plant in ["engine", "model"] {
-        let ngpc = row(&rows, plant, "ngpc")["steady_state_error"]
-            .as_f64()
-            .unwrap();
-        let pid = row(&rows, plant, "pid-predictive")["steady_state_error"]
-            .as_f64()
-            .unwrap();
+        let (ngpc, pid) = (offset(&rows, plant, "ngpc"), offset(&rows, plant, "pid-predictive"));
         assert!(ngpc > 2e-3, "{plant}: ngpc offset {ngpc}");
         assert!(pid < 1e-6, "{plant}: pid-predictive offset {pid}");
     }
@@ -338,12 +323,7 @@ fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
 fn paper_figure_5_contact_friction_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("coulomb-friction");
     for plant in ["engine", "model"] {
-        let ngpc = row(&rows, plant, "ngpc")["steady_state_error"]
-            .as_f64()
-            .unwrap();
-        let pid = row(&rows, plant, "pid-predictive")["steady_state_error"]
-            .as_f64()
-            .unwrap();
+        let (ngpc, pid) = (offset(&rows, plant, "ngpc"), offset(&rows, plant, "pid-predictive"));
         // ngpc sticks where k0·m·|e| no longer beats b0: |e| up to b0/(m·k0) = 2.14 mm.
         assert!(
             ngpc > 1e-3 && ngpc <= 0.2 / (280.0 / 3.0) * 1.01,

@@ -1,10 +1,10 @@
 //! The README tells the truth about the code: its signal table is the one the code logs, its
 //! layout section names the files that exist, and it lists every shipped scenario.
 
-use std::path::Path;
+use crate::common::root;
 
 fn readme() -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap()
+    std::fs::read_to_string(root().join("README.md")).unwrap()
 }
 
 #[test]
@@ -23,7 +23,8 @@ fn the_readme_layout_names_the_tree() {
     let block = &text[start..];
     let block = &block[block.find("```text").unwrap() + 7..];
     let block = &block[..block.find("```").unwrap()];
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = root();
+    let root = root.as_path();
     let mut named = Vec::new();
     for line in block.lines() {
         // A line that starts with a space continues the one above.
@@ -50,9 +51,7 @@ fn the_readme_layout_names_the_tree() {
 #[test]
 fn the_readme_lists_every_shipped_scenario() {
     let text = readme();
-    for entry in
-        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios")).unwrap()
-    {
+    for entry in std::fs::read_dir(root().join("models/scenarios")).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
         assert!(
             text.contains(&format!("`{name}`")),

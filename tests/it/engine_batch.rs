@@ -8,10 +8,11 @@ use ngpc_testbed::control::{ControllerKind, ControllerSpec};
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{RunOptions, run, run_engine_batch};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::sim::signals::Signal;
+
+use crate::common::{assert_bit_identical, root, scenario_text};
 
 fn variant(i: usize) -> (Scenario, ControllerSpec) {
-    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/slider.urdf");
+    let urdf = root().join("models/slider.urdf");
     let kinds = [
         ControllerKind::Ngpc,
         ControllerKind::NgpcObserver,
@@ -53,15 +54,10 @@ fn sixteen_variants_in_one_world_are_each_bit_identical_to_the_run_alone() {
     for (i, ((sc, spec), b)) in variants.iter().zip(batch).enumerate() {
         let b = b.unwrap();
         let alone = run(sc, PlantKind::Engine, spec, RunOptions::new(sc.duration_s)).unwrap();
-        assert_eq!(b.trace.len(), alone.trace.len());
-        for &s in Signal::ALL {
-            let (x, y) = (b.trace.col(s), alone.trace.col(s));
-            assert!(
-                x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()),
-                "variant {i} ({}): {s:?} differs",
-                spec.kind()
-            );
-        }
+        // One second at a 2 ms control period.
+        assert_eq!(alone.trace.len(), 500, "variant {i}");
+        let what = format!("variant {i} ({})", spec.kind());
+        assert_bit_identical(&b.trace, &alone.trace, &what);
         assert_eq!(b.metrics, alone.metrics, "variant {i}");
     }
 }
@@ -69,20 +65,12 @@ fn sixteen_variants_in_one_world_are_each_bit_identical_to_the_run_alone() {
 #[test]
 fn a_batch_refuses_variants_with_another_physics_step() {
     let (a, sa) = variant(0);
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/default.toml"),
-    )
-    .unwrap()
-    .replace(
-        "../slider.urdf",
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models/slider.urdf")
-            .display()
-            .to_string(),
-    )
-    .replace(
-        "step_s = 0.001\ncontrol_period_s = 0.001",
-        "step_s = 0.0005\ncontrol_period_s = 0.001",
+    let text = scenario_text(
+        "default",
+        &[(
+            "step_s = 0.001\ncontrol_period_s = 0.001",
+            "step_s = 0.0005\ncontrol_period_s = 0.001",
+        )],
     );
     let b = Scenario::parse(&text, Path::new("b.toml")).unwrap();
     let sb = b.controllers[0].clone();

@@ -1,56 +1,35 @@
 //! Closed loops on the engine plant: the same controllers and loop as on the model plant, with
 //! one line changed.
 
-
 use crate::common::*;
-
-use std::path::Path;
 
 use ngpc_testbed::control::{Controller, Start};
 use ngpc_testbed::model::DuffingParams;
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant};
 use ngpc_testbed::reference::Reference;
-use ngpc_testbed::sim::signals::{Signal, Trace};
-use ngpc_testbed::sim::{LoopOptions, run_loop};
+use ngpc_testbed::sim::LoopOptions;
+use ngpc_testbed::sim::signals::Trace;
 
 fn engine(file: &str, coulomb_n: f64, step_s: f64) -> EnginePlant {
-    let s = load_slider(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models")
-            .join(file),
-        None,
-    )
-    .unwrap();
+    let s = load_slider(&root().join("models").join(file), None).unwrap();
     let mut cfg = EngineConfig::from_spec(s, step_s);
     cfg.coulomb_n = coulomb_n;
     EnginePlant::new(cfg)
 }
 
 fn run(plant: &mut EnginePlant, c: Box<dyn Controller>, duration_s: f64) -> Trace {
-    run_loop(
-        plant,
-        c,
-        &Reference::step(0.01),
-        LoopOptions::new(1, duration_s),
-    )
-    .unwrap()
+    step_response(plant, c, LoopOptions::new(1, duration_s))
 }
 
-fn analytic_deviation(step_s: f64) -> f64 {
-    let g = gains();
-    let tr = run(&mut engine("slider.urdf", 0.0, step_s), ngpc(), 3.0);
-    tr.col(Signal::Time)
-        .iter()
-        .zip(tr.col(Signal::Position))
-        .map(|(t, x)| (x - (0.01 - analytic_error(g.k[0], g.k[1], 0.01, *t))).abs())
-        .fold(0.0, f64::max)
+fn analytic_deviation_at(step_s: f64) -> f64 {
+    analytic_deviation(&run(&mut engine("slider.urdf", 0.0, step_s), ngpc(), 3.0))
 }
 
 #[test]
 fn nominal_engine_follows_the_analytic_error_dynamics_and_converges_with_the_step() {
-    let d1 = analytic_deviation(1e-3);
-    let d2 = analytic_deviation(5e-4);
+    let d1 = analytic_deviation_at(1e-3);
+    let d2 = analytic_deviation_at(5e-4);
     eprintln!("ngpc on the engine vs e'' + k1 e' + k0 e = 0: 1 ms {d1:e} m, 0.5 ms {d2:e} m");
     assert!(d1 < 0.005 * 0.01, "1 ms: {d1:e}");
     assert!(d2 < 0.7 * d1, "0.5 ms {d2:e} vs 1 ms {d1:e}");
@@ -114,21 +93,15 @@ fn with_contact_friction_the_integral_forms_remove_the_offset_ngpc_leaves() {
 
 #[test]
 fn two_engine_runs_are_bit_identical() {
-    let a = run(
-        &mut engine("slider.urdf", 0.2, 1e-3),
-        pid_predictive(Start::Paper),
-        2.0,
-    );
-    let b = run(
-        &mut engine("slider.urdf", 0.2, 1e-3),
-        pid_predictive(Start::Paper),
-        2.0,
-    );
-    for &s in Signal::ALL {
-        let (x, y) = (a.col(s), b.col(s));
-        assert!(
-            x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()),
-            "{s:?} differs"
-        );
-    }
+    let go = || {
+        run(
+            &mut engine("slider.urdf", 0.2, 1e-3),
+            pid_predictive(Start::Paper),
+            2.0,
+        )
+    };
+    let (a, b) = (go(), go());
+    // Two seconds at 1 ms: a row per control tick, a physics step each.
+    assert_eq!((a.len(), a.steps), (2000, 2000));
+    assert_bit_identical(&a, &b, "two engine runs");
 }

@@ -2,20 +2,12 @@
 //! contact carrying the weight, coast-down, joint limits, and the spring against the model
 //! plant.
 
-use std::path::Path;
-
 use ngpc_testbed::plant::engine::GRAVITY_M_S2;
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, Plant};
 
 fn spec(file: &str) -> ngpc_testbed::plant::urdf::SliderSpec {
-    load_slider(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models")
-            .join(file),
-        None,
-    )
-    .unwrap()
+    load_slider(&crate::common::root().join("models").join(file), None).unwrap()
 }
 
 /// A free carriage: no spring, no damping, contact friction b0.

@@ -108,15 +108,8 @@ fn mutate(text: &str, rng: &mut ChaCha8Rng) -> String {
 
 #[test]
 fn thousands_of_mutants_never_panic_and_every_refusal_names_the_file() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    let urdf_path = root.join("slider.urdf");
-    let urdf = std::fs::read_to_string(&urdf_path).unwrap();
-    let scenario = std::fs::read_to_string(root.join("scenarios/duffing-lag.toml"))
-        .unwrap()
-        .replace(
-            "../slider.urdf",
-            &urdf_path.display().to_string().replace('\\', "/"),
-        );
+    let urdf = std::fs::read_to_string(crate::common::root().join("models/slider.urdf")).unwrap();
+    let scenario = crate::common::scenario_text("duffing-lag", &[]);
     let mut rng = ChaCha8Rng::seed_from_u64(20261214);
     let (mut refused, mut accepted) = (0, 0);
     let start = std::time::Instant::now();

@@ -3,30 +3,21 @@
 //! longer than the physics step. Checked against the analytic offset of NGPC under a load, the
 //! ordering anti-windup must give, and the sensor's definition applied to the plant's truth.
 
-use std::path::Path;
-
 use ngpc_testbed::control::{ControllerSpec, Gains};
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{RunOptions, RunResult, run};
 use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::sim::signals::Signal;
 
+use crate::common::{scenario_path, scenario_text};
+
 fn scenario(name: &str) -> Scenario {
-    Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models/scenarios")
-            .join(format!("{name}.toml")),
-    )
-    .unwrap()
+    Scenario::load(&scenario_path(name)).unwrap()
 }
 
+/// Shipped scenario `name` with `from` replaced by `to` once.
 fn edited(name: &str, from: &str, to: &str) -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("models/scenarios")
-        .join(format!("{name}.toml"));
-    let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains(from), "{name} has {from}");
-    Scenario::parse(&text.replacen(from, to, 1), &path).unwrap()
+    Scenario::parse(&scenario_text(name, &[(from, to)]), &scenario_path(name)).unwrap()
 }
 
 fn spec<'a>(sc: &'a Scenario, label: &str) -> &'a ControllerSpec {

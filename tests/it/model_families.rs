@@ -4,8 +4,6 @@
 //! dynamics on the nominal model plant, and the integral action removes the offset of a +20 %
 //! plant on both plants.
 
-
-
 use std::path::{Path, PathBuf};
 
 use nalgebra::Matrix3;
@@ -268,7 +266,7 @@ fn damper_follows_its_first_order_error_dynamics_on_the_nominal_model_plant() {
 }
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
+    crate::common::root().join("models")
 }
 
 /// A scenario for `kind` with a +20 % plant and no friction.
@@ -292,6 +290,25 @@ fn plus20(kind: &str, urdf: &str, reference: &str, controllers: &[&str]) -> Scen
     Scenario::parse(&text, Path::new("plus20.toml")).unwrap()
 }
 
+/// The steady velocity of plain NGPC on the damper scenario `sc` (ρ = 1, no friction): the
+/// law's `kt_n·u = m_n·k0·(r − v) + drag_n(v)` against the plant's `kt·u = drag(v)`.
+fn damper_static_velocity(sc: &Scenario, c: &ControllerSpec, r: f64) -> f64 {
+    let k0 = ngpc_testbed::control::Gains::new(1, c.order, c.horizon_s)
+        .unwrap()
+        .k[0];
+    let value = |m: &ModelSpec, key: &str| m.get(key).unwrap();
+    let drag = |m: &ModelSpec, v: f64| {
+        value(m, "damping_ns_m") * v + value(m, "damping3_ns3_m3") * v * v * v
+    };
+    let (nom, plant) = (&sc.nominal, &sc.plant);
+    let kt_ratio = value(nom, "kt_n_per_u") / value(plant, "kt_n_per_u");
+    crate::common::bisect(
+        |v| value(nom, "mass_kg") * k0 * (r - v) + drag(nom, v) - drag(plant, v) * kt_ratio,
+        0.0,
+        r,
+    )
+}
+
 #[test]
 fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_plants() {
     // ρ = 1: every disturbance is matched, so the observer and the integral forms both remove
@@ -310,13 +327,9 @@ fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_p
         "amplitude_m = 0.01",
         &["ngpc", "ngpc-observer", "ngpc-integral"],
     );
-    for (sc, removes, keeps) in [
-        (
-            &sc,
-            &["pi-predictive", "ngpc-observer", "ngpc-integral"][..],
-            &["ngpc"][..],
-        ),
-        (&lag, &["ngpc-integral"][..], &["ngpc", "ngpc-observer"][..]),
+    for (sc, removes) in [
+        (&sc, &["pi-predictive", "ngpc-observer", "ngpc-integral"][..]),
+        (&lag, &["ngpc-integral"][..]),
     ] {
         for plant in [PlantKind::Model, PlantKind::Engine] {
             for c in &sc.controllers {
@@ -339,12 +352,19 @@ fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_p
                     );
                     assert!(m.steady_state_error <= 1e-6, "{}", c.label);
                 } else {
-                    assert!(keeps.contains(&c.label.as_str()));
                     assert!(
                         m.final_error.abs() > 1e-4,
                         "{}: {:e}",
                         c.label,
                         m.final_error
+                    );
+                }
+                if sc.nominal.kind() == "damper" && c.label == "ngpc" {
+                    let want = damper_static_velocity(sc, c, 0.02);
+                    let v = m.final_output;
+                    assert!(
+                        ((v - want) / want).abs() < 1e-3,
+                        "{plant} ngpc: {v} m/s vs the static balance {want} m/s"
                     );
                 }
             }

@@ -1,7 +1,6 @@
 //! Closed loops on the RK4 model plant against analytic error dynamics (eq. 59), the paper's
 //! identities (eqs. 29, 33, Lemma 1) and static force balances.
 
-
 use crate::common::*;
 
 use ngpc_testbed::control::{ControlInput, Controller, RefSample, Start};
@@ -17,25 +16,14 @@ fn continuous_ngpc_matches_closed_form_error_dynamics_within_1e_8() {
     let mut plant = model_plant(DuffingParams::PAPER, 1e-3);
     let c = ngpc();
     let tr = continuous(&mut plant, c, 1, 5.0);
-    let mut worst: f64 = 0.0;
-    for (t, x) in tr.col(Signal::Time).iter().zip(tr.col(Signal::Position)) {
-        let expect = 0.01 - analytic_error(g.k[0], g.k[1], 0.01, *t);
-        worst = worst.max((x - expect).abs());
-    }
     let end = 0.01 - analytic_error(g.k[0], g.k[1], 0.01, tr.end_time_s);
-    worst = worst.max((tr.final_output - end).abs());
+    let worst = analytic_deviation(&tr).max((tr.final_output - end).abs());
     assert!(worst < 1e-8, "worst deviation {worst:e} m");
 }
 
 fn sampled_deviation(period_steps: u32, step_s: f64) -> f64 {
-    let g = gains();
     let mut plant = model_plant(DuffingParams::PAPER, step_s);
-    let tr = sampled(&mut plant, ngpc(), period_steps, 5.0);
-    tr.col(Signal::Time)
-        .iter()
-        .zip(tr.col(Signal::Position))
-        .map(|(t, x)| (x - (0.01 - analytic_error(g.k[0], g.k[1], 0.01, *t))).abs())
-        .fold(0.0, f64::max)
+    analytic_deviation(&sampled(&mut plant, ngpc(), period_steps, 5.0))
 }
 
 #[test]
@@ -161,7 +149,6 @@ fn model_error_ngpc_settles_at_the_static_balance_and_integral_forms_at_the_setp
 fn pid_predictive_equals_ngpc_integral_term_by_term() {
     let a = pid_predictive(Start::Paper);
     let b = integral(Start::Paper);
-    let mut n = 0;
     for x in [-0.02, -0.004, 0.0, 0.003, 0.011] {
         for v in [-0.3, 0.0, 0.07] {
             for r in [0.0, 0.01, -0.005] {
@@ -207,13 +194,21 @@ fn pid_predictive_equals_ngpc_integral_term_by_term() {
                             b.state_rate(&input, xi, q.u)
                         ));
                         assert!(close(a.initial_state(&input), b.initial_state(&input)));
-                        n += 1;
+                        // And u is the sum of its terms (eq. 41: P·e + I·∫e + D·ė − N + ff),
+                        // to the rounding of the terms.
+                        let terms = [p.p, p.i, p.d, p.n, p.ff];
+                        let sum: f64 = terms.iter().sum();
+                        let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+                        assert!(
+                            (p.u - sum).abs() <= 1e-12 * (1.0 + scale),
+                            "u {} vs its terms' sum {sum} at x {x} v {v} r {r} ξ {xi}",
+                            p.u
+                        );
                     }
                 }
             }
         }
     }
-    assert_eq!(n, 270);
     // And in closed loop the trajectories coincide.
     let ta = sampled(
         &mut model_plant(DuffingParams::PAPER_PLUS_20, 1e-3),
@@ -413,13 +408,7 @@ fn smooth_step_reference_has_continuous_derivatives_and_analytic_values() {
 #[test]
 fn coulomb_friction_on_the_model_plant_sticks_below_and_slides_above_b0() {
     use ngpc_testbed::plant::Plant;
-    let free = DuffingParams {
-        damping_ns_m: 0.0,
-        f1_n_m: 0.0,
-        f3_n_m3: 0.0,
-        ..DuffingParams::PAPER
-    };
-    let mut cfg = ModelPlantConfig::new(free, 1e-3);
+    let mut cfg = ModelPlantConfig::new(free_params(), 1e-3);
     cfg.coulomb_n = 0.2;
     // Below b0: stuck, friction equal and opposite.
     let mut p = ModelPlant::new(cfg.clone());

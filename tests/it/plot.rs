@@ -2,18 +2,9 @@
 //! and SVG, of the expected size, with every run's colour and the axes' units on them; bad
 //! input is exit 2 naming what is wrong.
 
-use crate::common;
 use std::path::{Path, PathBuf};
 
-
-
-fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    common::ngpc_in(dir, args)
-}
-
-fn scenario(name: &str) -> String {
-    common::scenario_file(name)
-}
+use crate::common::{ngpc_in as ngpc, scenario_file as scenario, short_scenario};
 
 /// Width, height and RGB pixels of a PNG.
 fn decode(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
@@ -120,10 +111,11 @@ fn an_svg_carries_the_legend_and_the_units() {
     }
 }
 
+/// A sweep of (a 2 s copy of) the Figure 5 scenario on the model plant, as CSV `dir/name`.
 fn sweep_csv(dir: &Path, name: &str, sets: &[&str]) -> PathBuf {
     let mut args = vec![
         "sweep".to_owned(),
-        scenario("coulomb-friction"),
+        short_scenario(dir, "coulomb-friction", 2.0),
         "--plant".into(),
         "model".into(),
         "--csv".into(),

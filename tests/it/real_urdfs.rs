@@ -331,13 +331,9 @@ fn a_carriage_inside_or_above_its_rail_is_refused_with_what_was_found() {
         "{e}"
     );
     // Through the command line it is bad input (exit 2), found before anything runs.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ngpc"))
-        .current_dir(dir.path())
-        .args(["run", "s.toml", "--no-save"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("it would fall"));
+    let (code, _, err) = crate::common::ngpc_in(dir.path(), &["run", "s.toml", "--no-save"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("it would fall"), "{err}");
 }
 
 #[test]

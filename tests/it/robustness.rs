@@ -2,60 +2,33 @@
 //! input or each other, devices are written, not replaced, a full disk is an error naming the
 //! file, interrupts finish the outputs, and hostile input gets one short message.
 
-use std::io::Read as _;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+use std::path::Path;
+use std::process::{Child, Stdio};
 
 use ngpc_testbed::output::recording;
 
-fn ngpc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ngpc"))
+use crate::common::{
+    grown, ngpc_cmd, ngpc_in, partial_files, read_json, root, scenario_copy, scenario_file,
+    scenario_text, signal, stderr_of, wait_until, walk, without_wall_time,
+};
+
+/// `ngpc ARGS` in `dir`, stdout and stderr piped.
+fn spawn(dir: &Path, args: &[&str]) -> Child {
+    ngpc_cmd(dir)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn scenario(name: &str) -> String {
-    root()
-        .join("models/scenarios")
-        .join(format!("{name}.toml"))
-        .display()
-        .to_string()
-}
-
-/// Runs `ngpc` in `dir`; (exit code, stdout, stderr).
-fn run_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = ngpc().current_dir(dir).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn leftovers(dir: &Path) -> Vec<String> {
-    let mut v = Vec::new();
-    for e in walk(dir) {
-        let name = e.file_name().unwrap().to_string_lossy().into_owned();
-        if name.ends_with(".partial") {
-            v.push(name);
-        }
-    }
-    v
-}
-
-fn walk(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            out.extend(walk(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out
+/// Waits until a run has written its first megabyte of CSV rows (the rows go through a 1 MiB
+/// buffer into a `.ngpc-csv-run.*.partial` segment beside the CSV): it is in its loop.
+fn wait_in_the_loop(child: &mut Child, dir: &Path) {
+    wait_until(child, "CSV rows of the running loop", || {
+        grown(dir, ".ngpc-csv-run.", 0)
+    });
 }
 
 #[test]
@@ -69,21 +42,15 @@ fn two_outputs_on_one_path_or_an_output_on_an_input_are_refused() {
         vec!["run", "--save", xs, "--summary", xs],
         vec!["run", "--summary", xs, "--csv", "./x"],
     ] {
-        let (code, _, err) = run_in(d, &args);
+        let (code, _, err) = ngpc_in(d, &args);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains("are the same file"), "{err}");
         assert!(!x.exists(), "nothing written");
     }
     // Onto the scenario or the URDF it reads.
-    let sc = d.join("s.toml");
-    let text = std::fs::read_to_string(scenario("default"))
-        .unwrap()
-        .replace(
-            "../slider.urdf",
-            &root().join("models/slider.urdf").display().to_string(),
-        );
-    std::fs::write(&sc, &text).unwrap();
-    let (code, _, err) = run_in(d, &["run", "s.toml", "--csv", "s.toml"]);
+    let sc = scenario_copy(d, "default", &[]);
+    let text = std::fs::read_to_string(&sc).unwrap();
+    let (code, _, err) = ngpc_in(d, &["run", "default.toml", "--csv", "default.toml"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("is the scenario"), "{err}");
     assert_eq!(
@@ -91,21 +58,14 @@ fn two_outputs_on_one_path_or_an_output_on_an_input_are_refused() {
         text,
         "the input is untouched"
     );
-    let copy = d.join("slider.urdf");
-    std::fs::copy(root().join("models/slider.urdf"), &copy).unwrap();
-    std::fs::write(
-        &sc,
-        text.replace(
-            &root().join("models/slider.urdf").display().to_string(),
-            "slider.urdf",
-        ),
-    )
-    .unwrap();
-    let (code, _, err) = run_in(d, &["run", "s.toml", "--save", "slider.urdf"]);
+    std::fs::copy(root().join("models/slider.urdf"), d.join("slider.urdf")).unwrap();
+    let urdf = root().join("models/slider.urdf").display().to_string();
+    std::fs::write(&sc, text.replace(&urdf, "slider.urdf")).unwrap();
+    let (code, _, err) = ngpc_in(d, &["run", "default.toml", "--save", "slider.urdf"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("is the URDF"), "{err}");
     // A folder is not a file.
-    let (code, _, err) = run_in(d, &["run", "--summary", d.to_str().unwrap()]);
+    let (code, _, err) = ngpc_in(d, &["run", "--summary", d.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("is a folder"), "{err}");
 }
@@ -114,24 +74,16 @@ fn two_outputs_on_one_path_or_an_output_on_an_input_are_refused() {
 fn two_processes_saving_to_one_path_each_leave_a_complete_file() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let spawn = || {
-        ngpc()
-            .current_dir(d)
-            .args([
-                "run",
-                "--duration",
-                "2",
-                "--save",
-                "same.rrd",
-                "--summary",
-                "same.json",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap()
-    };
-    let (a, b) = (spawn(), spawn());
+    let args = [
+        "run",
+        "--duration",
+        "2",
+        "--save",
+        "same.rrd",
+        "--summary",
+        "same.json",
+    ];
+    let (a, b) = (spawn(d, &args), spawn(d, &args));
     for c in [a, b] {
         let out = c.wait_with_output().unwrap();
         assert!(
@@ -140,26 +92,46 @@ fn two_processes_saving_to_one_path_each_leave_a_complete_file() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
-    assert!(telemetry::verify(&d.join("same.rrd")).unwrap() > 10);
-    let rows: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("same.json")).unwrap()).unwrap();
-    assert_eq!(rows[0]["status"], "ok");
-    assert!(leftovers(d).is_empty(), "{:?}", leftovers(d));
+    assert!(recording::verify(&d.join("same.rrd")).unwrap() > 10);
+    assert_eq!(read_json(&d.join("same.json"))[0]["status"], "ok");
+    assert!(partial_files(d).is_empty(), "{:?}", partial_files(d));
 }
 
 #[test]
 fn a_device_is_written_not_replaced_and_a_full_disk_is_an_error_naming_the_file() {
-    use std::os::unix::fs::FileTypeExt;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (code, _, err) = run_in(d, &["run", "--duration", "0.5", "--save", "/dev/null"]);
+    let (code, _, err) = ngpc_in(d, &["run", "--duration", "0.5", "--save", "/dev/null"]);
+    assert_eq!(code, 0, "{err}");
+    // A FIFO of our own (replaceable by anyone, root or not, unlike a node in /dev): the rows
+    // come out of it, and it is still a FIFO after.
+    let fifo = d.join("rows.csv");
+    let c_path = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo(3) on a NUL-terminated path in our temporary folder.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let (code, _, err) = ngpc_in(
+        d,
+        &["run", "--duration", "0.5", "--no-save", "--csv", "rows.csv"],
+    );
+    // Should the binary not have opened the FIFO, open its other end so the reader sees EOF.
+    let _ = std::fs::OpenOptions::new()
+        .write(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(&fifo);
+    let rows = reader.join().unwrap();
     assert_eq!(code, 0, "{err}");
     assert!(
-        std::fs::metadata("/dev/null")
-            .unwrap()
-            .file_type()
-            .is_char_device()
+        rows.starts_with("plant,controller,time[s],position[m]"),
+        "{}",
+        &rows[..rows.len().min(200)]
     );
+    assert_eq!(rows.lines().count(), 1 + 500, "a header and 500 ticks");
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(partial_files(d).is_empty(), "{:?}", partial_files(d));
     // ENOSPC on every write, the last flush included: exit 1, the file and the OS error named,
     // and no other output committed.
     for (flag, what) in [
@@ -171,21 +143,15 @@ fn a_device_is_written_not_replaced_and_a_full_disk_is_an_error_naming_the_file(
         if flag != "--save" {
             args.extend(["--save", "kept.rrd"]);
         }
-        let (code, _, err) = run_in(d, &args);
+        let (code, _, err) = ngpc_in(d, &args);
         assert_eq!(code, 1, "{what}: {err}");
         assert!(
             err.contains("/dev/full") && err.contains("No space left on device"),
             "{err}"
         );
         assert!(!d.join("kept.rrd").exists(), "{what}: all outputs or none");
-        assert!(leftovers(d).is_empty(), "{:?}", leftovers(d));
+        assert!(partial_files(d).is_empty(), "{:?}", partial_files(d));
     }
-    assert!(
-        std::fs::metadata("/dev/full")
-            .unwrap()
-            .file_type()
-            .is_char_device()
-    );
 }
 
 #[test]
@@ -199,20 +165,12 @@ fn file_names_from_scenario_names_stay_in_their_folder() {
     assert_eq!(file_name_for("Fig. 5: b0=0.2 N"), "Fig._5__b0_0.2_N");
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let text = std::fs::read_to_string(scenario("default"))
-        .unwrap()
-        .replace(
-            "../slider.urdf",
-            &root().join("models/slider.urdf").display().to_string(),
-        )
-        .replace(
-            "name = \"default\"",
-            &format!("name = \"../../{}\"", "n".repeat(300)),
-        );
+    let long = format!("name = \"../../{}\"", "n".repeat(300));
+    let text = scenario_text("default", &[("name = \"default\"", &long)]);
     std::fs::write(d.join("s.toml"), text).unwrap();
     let sub = d.join("work");
     std::fs::create_dir(&sub).unwrap();
-    let (code, out, err) = run_in(&sub, &["run", "../s.toml", "--duration", "0.2"]);
+    let (code, out, err) = ngpc_in(&sub, &["run", "../s.toml", "--duration", "0.2"]);
     assert_eq!(code, 0, "{err}");
     let files = walk(d);
     assert!(
@@ -226,11 +184,6 @@ fn file_names_from_scenario_names_stay_in_their_folder() {
     assert!(rec[0].file_name().unwrap().len() <= 104);
 }
 
-fn signal(pid: u32, sig: i32) {
-    // SAFETY: kill(2) on a child we spawned.
-    assert_eq!(unsafe { libc::kill(pid as i32, sig) }, 0);
-}
-
 #[test]
 fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv() {
     for (sig, code, name) in [
@@ -239,9 +192,9 @@ fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv()
     ] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let mut child = ngpc()
-            .current_dir(d)
-            .args([
+        let mut child = spawn(
+            d,
+            &[
                 "run",
                 "--duration",
                 "600",
@@ -251,32 +204,20 @@ fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv()
                 "s.json",
                 "--csv",
                 "c.csv",
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        // Let it run into the loop.
-        std::thread::sleep(std::time::Duration::from_millis(1500));
-        signal(child.id(), sig);
+            ],
+        );
+        wait_in_the_loop(&mut child, d);
+        signal(&child, sig);
         let status = child.wait().unwrap();
-        let mut err = String::new();
-        child
-            .stderr
-            .take()
-            .unwrap()
-            .read_to_string(&mut err)
-            .unwrap();
+        let err = stderr_of(&mut child);
         assert_eq!(status.code(), Some(code), "{name}: {err}");
         assert_eq!(err.lines().count(), 1, "one line: {err}");
         assert!(err.contains(&format!("interrupted by {name}")), "{err}");
         assert!(
-            telemetry::verify(&d.join("r.rrd")).unwrap() > 10,
+            recording::verify(&d.join("r.rrd")).unwrap() > 10,
             "{name}: the recording verifies"
         );
-        let rows: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
-        let row = &rows[0];
+        let row = &read_json(&d.join("s.json"))[0];
         assert_eq!(row["status"], "interrupted");
         let t = row["sim_time_s"].as_f64().unwrap();
         assert!(t > 0.0 && t < 600.0, "{t}");
@@ -284,7 +225,7 @@ fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv()
         let csv = std::fs::read_to_string(d.join("c.csv")).unwrap();
         let ticks = csv.lines().count() - 1;
         assert_eq!(ticks as f64, (t / 0.001).round(), "{ticks} rows for {t} s");
-        assert!(leftovers(d).is_empty());
+        assert!(partial_files(d).is_empty(), "{:?}", partial_files(d));
     }
 }
 
@@ -294,7 +235,7 @@ fn an_interrupt_leaves_a_row_for_every_planned_run_the_unstarted_ones_skipped() 
     let d = dir.path();
     let both = ["--plant", "engine", "--plant", "model", "--no-save"];
     // How many runs the job plans: the same job, short enough to finish.
-    let (code, _, err) = run_in(
+    let (code, _, err) = ngpc_in(
         d,
         &[
             &["run", "--duration", "0.01", "--summary", "all.json"][..],
@@ -303,33 +244,33 @@ fn an_interrupt_leaves_a_row_for_every_planned_run_the_unstarted_ones_skipped() 
         .concat(),
     );
     assert_eq!(code, 0, "{err}");
-    let all: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("all.json")).unwrap()).unwrap();
+    let all = read_json(&d.join("all.json"));
     let planned = all.as_array().unwrap().len();
     assert!(planned >= 2, "{all}");
-    // One thread: the engine runs (one batch) go first and take seconds, so the model runs
-    // have not started when the signal comes.
-    let mut child = ngpc()
-        .current_dir(d)
-        .args([
-            "run",
-            "--duration",
-            "600",
-            "--threads",
-            "1",
-            "--summary",
-            "s.json",
-        ])
-        .args(both)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    signal(child.id(), libc::SIGINT);
-    assert_eq!(child.wait().unwrap().code(), Some(130));
-    let rows: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+    // One thread: the engine runs (one batch) go first and last for minutes, so the model runs
+    // have not started when the signal comes (the CSV is there to show the batch has begun).
+    let mut child = spawn(
+        d,
+        &[
+            &[
+                "run",
+                "--duration",
+                "600",
+                "--threads",
+                "1",
+                "--summary",
+                "s.json",
+                "--csv",
+                "c.csv",
+            ][..],
+            &both[..],
+        ]
+        .concat(),
+    );
+    wait_in_the_loop(&mut child, d);
+    signal(&child, libc::SIGINT);
+    assert_eq!(child.wait().unwrap().code(), Some(130), "{}", stderr_of(&mut child));
+    let rows = read_json(&d.join("s.json"));
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), planned, "{rows:?}");
     let mut skipped = 0;
@@ -349,15 +290,16 @@ fn an_interrupt_leaves_a_row_for_every_planned_run_the_unstarted_ones_skipped() 
         }
     }
     assert!(skipped >= 1, "{rows:?}");
-    assert!(leftovers(d).is_empty());
+    assert!(partial_files(d).is_empty(), "{:?}", partial_files(d));
 }
 
 #[test]
 fn a_closed_stdout_ends_quietly() {
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
-    let out = ngpc()
-        .args(["gains", "--rho", "2", "--order", "3", "--horizon", "1"])
+    let gains = ["gains", "--rho", "2", "--order", "3", "--horizon", "1"];
+    let out = ngpc_cmd(&root())
+        .args(gains)
         .stdout(writer)
         .stderr(Stdio::piped())
         .output()
@@ -370,9 +312,7 @@ fn a_closed_stdout_ends_quietly() {
         .write(true)
         .open("/dev/full")
         .unwrap();
-    let out = ngpc()
-        .args(["gains", "--rho", "2", "--order", "3", "--horizon", "1"])
-        .stdout(full)
+    let out = ngpc_cmd(&root()).args(gains).stdout(full)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
@@ -383,12 +323,7 @@ fn a_closed_stdout_ends_quietly() {
 fn timing_and_gain_ranges_are_usage_errors_with_the_allowed_range() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let base = std::fs::read_to_string(scenario("default"))
-        .unwrap()
-        .replace(
-            "../slider.urdf",
-            &root().join("models/slider.urdf").display().to_string(),
-        );
+    let base = scenario_text("default", &[]);
     for (from, to, says) in [
         (
             "step_s = 0.001",
@@ -412,7 +347,7 @@ fn timing_and_gain_ranges_are_usage_errors_with_the_allowed_range() {
             base.replace(from, to)
         };
         std::fs::write(d.join("t.toml"), text).unwrap();
-        let (code, _, err) = run_in(d, &["run", "t.toml"]);
+        let (code, _, err) = ngpc_in(d, &["run", "t.toml"]);
         assert_eq!(code, 2, "{to}: {err}");
         assert!(
             err.contains("t.toml") && err.contains("timing.") && err.contains(says),
@@ -426,13 +361,13 @@ fn timing_and_gain_ranges_are_usage_errors_with_the_allowed_range() {
         vec!["gains", "--rho", "2", "--order", "3", "--horizon", "1e-300"],
         vec!["gains", "--rho", "2", "--order", "3", "--horizon", "nan"],
     ] {
-        let (code, _, err) = run_in(d, &args);
+        let (code, _, err) = ngpc_in(d, &args);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert_eq!(err.lines().count(), 1, "one message: {err}");
     }
     // Tiny and huge T that f64 can carry still work (the poles are scaled from T = 1).
     for t in ["1e-6", "1e6"] {
-        let (code, _, err) = run_in(d, &["gains", "--rho", "4", "--order", "3", "--horizon", t]);
+        let (code, _, err) = ngpc_in(d, &["gains", "--rho", "4", "--order", "3", "--horizon", t]);
         assert_eq!(code, 0, "{t}: {err}");
     }
 }
@@ -514,16 +449,16 @@ fn hostile_input_gets_one_short_message_naming_the_file() {
 #[test]
 fn the_default_scenario_is_built_in_and_runs_from_any_folder() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, out, err) = run_in(dir.path(), &["run", "--duration", "0.2"]);
+    let (code, out, err) = ngpc_in(dir.path(), &["run", "--duration", "0.2"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("(built in)"), "{out}");
-    assert!(telemetry::verify(&dir.path().join("recordings/default.rrd")).unwrap() > 0);
+    assert!(recording::verify(&dir.path().join("recordings/default.rrd")).unwrap() > 0);
 }
 
 #[test]
 fn no_save_writes_no_recording() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, out, err) = run_in(dir.path(), &["run", "--duration", "0.2", "--no-save"]);
+    let (code, out, err) = ngpc_in(dir.path(), &["run", "--duration", "0.2", "--no-save"]);
     assert_eq!(code, 0, "{err}");
     assert!(!out.contains("recording:"), "{out}");
     assert!(walk(dir.path()).is_empty());
@@ -531,15 +466,8 @@ fn no_save_writes_no_recording() {
 
 #[test]
 fn the_model_plant_holds_the_joint_limits_as_the_engine_does() {
-    use ngpc_testbed::model::DuffingParams;
     use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, Plant};
-    let free = DuffingParams {
-        damping_ns_m: 0.0,
-        f1_n_m: 0.0,
-        f3_n_m3: 0.0,
-        ..DuffingParams::PAPER
-    };
-    let mut cfg = ModelPlantConfig::new(free, 1e-3);
+    let mut cfg = ModelPlantConfig::new(crate::common::free_params(), 1e-3);
     cfg.limits_m = [-0.5, 0.5];
     cfg.initial_state[0] = 0.45;
     let mut p = ModelPlant::new(cfg);
@@ -562,11 +490,11 @@ fn runs_on_one_or_two_threads_give_the_same_results() {
     let d = dir.path();
     let mut outs = Vec::new();
     for threads in ["1", "2"] {
-        let (code, _, err) = run_in(
+        let (code, _, err) = ngpc_in(
             d,
             &[
                 "compare",
-                &scenario("coulomb-friction"),
+                &scenario_file("coulomb-friction"),
                 "--duration",
                 "2",
                 "--threads",
@@ -580,19 +508,13 @@ fn runs_on_one_or_two_threads_give_the_same_results() {
             ],
         );
         assert_eq!(code, 0, "{err}");
-        let mut rows: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(d.join(format!("s{threads}.json"))).unwrap(),
-        )
-        .unwrap();
-        for r in rows.as_array_mut().unwrap() {
-            r.as_object_mut().unwrap().remove("wall_time_s");
-        }
+        let rows = without_wall_time(read_json(&d.join(format!("s{threads}.json"))));
         let csv = std::fs::read(d.join(format!("c{threads}.csv"))).unwrap();
-        assert!(telemetry::verify(&d.join(format!("r{threads}.rrd"))).unwrap() > 10);
+        assert!(recording::verify(&d.join(format!("r{threads}.rrd"))).unwrap() > 10);
         outs.push((rows, csv));
     }
     assert_eq!(outs[0].0, outs[1].0, "summaries");
     assert!(outs[0].1 == outs[1].1, "CSV bytes");
     assert_eq!(outs[0].0.as_array().unwrap().len(), 4);
-    assert!(leftovers(d).is_empty(), "{:?}", leftovers(d));
+    assert!(partial_files(d).is_empty(), "{:?}", partial_files(d));
 }

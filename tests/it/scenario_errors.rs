@@ -1,12 +1,14 @@
 //! Bad scenario files: one clear error each, naming the file, the key and (where it has one)
 //! the line, and what is allowed.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use ngpc_testbed::scenario::{Scenario, ScenarioError};
 
+use crate::common::{root, scenario_path};
+
 fn urdf() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    root()
         .join("models/slider.urdf")
         .display()
         .to_string()
@@ -62,10 +64,7 @@ fn the_good_fixture_and_the_shipped_scenarios_load() {
     let s = parse(&good()).unwrap();
     assert_eq!(s.period_steps, 1);
     for f in ["default", "coulomb-friction", "model-error"] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models/scenarios")
-            .join(format!("{f}.toml"));
-        let s = Scenario::load(&p).unwrap();
+        let s = Scenario::load(&scenario_path(f)).unwrap();
         assert_eq!(s.name, f);
         assert_eq!((s.step_s, s.period_steps, s.duration_s), (0.001, 1, 10.0));
         assert!(
@@ -213,14 +212,25 @@ fn pi_predictive_on_the_slider() {
 
 #[test]
 fn two_controllers_with_one_label() {
-    let m = err(
-        &format!("{}\n[[controller]]\nkind = \"pid-predictive\"\n", good()).replacen(
-            "[reference]",
-            "[reference]",
-            1,
-        ),
+    let text = with(
+        "[reference]",
+        "[[controller]]\nkind = \"pid-predictive\"\n\n[reference]",
     );
-    assert!(m.contains("distinct label"), "{m}");
+    // The second table's kind is the label they share.
+    let line = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| *l == "kind = \"pid-predictive\"")
+        .map(|(i, _)| i + 1)
+        .nth(1)
+        .unwrap();
+    let m = err(&text);
+    assert!(
+        m.contains(&format!(
+            "bad.toml:{line}: `controller[1].label` = \"pid-predictive\": each controller needs a distinct label"
+        )),
+        "{m}"
+    );
 }
 
 #[test]
@@ -229,8 +239,9 @@ fn no_controller() {
     let start = g.find("[[controller]]").unwrap();
     let end = g.find("[reference]").unwrap();
     let text = format!("{}{}", &g[..start], &g[end..]);
+    assert!(!text.contains("controller"), "the input names no controller");
     let m = err(&text);
-    assert!(m.contains("controller"), "{m}");
+    assert!(m.contains("NO_CONTROLLER_MESSAGE"), "{m}");
 }
 
 #[test]
@@ -249,11 +260,17 @@ fn pid_gains_on_another_kind_or_partly_given() {
 
 #[test]
 fn noise_with_the_continuous_loop() {
-    let m = err(&format!(
+    let text = format!(
         "{}model_loop = \"continuous\"\n\n[noise]\nposition_std_m = 1e-5\n",
         good()
-    ));
-    assert!(m.contains("noise"), "{m}");
+    );
+    let m = err(&text);
+    let line = line_of(&text, "[noise]");
+    assert!(
+        m.contains(&format!("bad.toml:{line}: `noise` = given"))
+            && m.contains("needs timing.model_loop = \"sampled\""),
+        "{m}"
+    );
 }
 
 #[test]
@@ -285,10 +302,7 @@ fn with_model(model: &str) -> String {
 #[test]
 fn the_new_model_scenarios_load_with_their_kinds() {
     for (f, kind, keys) in [("duffing-lag", "duffing-lag", 6), ("damper", "damper", 4)] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models/scenarios")
-            .join(format!("{f}.toml"));
-        let s = Scenario::load(&p).unwrap();
+        let s = Scenario::load(&scenario_path(f)).unwrap();
         assert_eq!((s.nominal.kind(), s.plant.kind()), (kind, kind));
         assert_eq!(s.nominal.values().len(), keys);
     }

@@ -1,20 +1,29 @@
 //! `ngpc sweep`: the grammar, validation of every variant, determinism across thread counts and
 //! reruns, Monte Carlo reproducible from the seed, and shards that merge into exactly the whole.
+//! The sweeps run short copies of the scenarios: what they test is what a sweep does with its
+//! runs, which a second of simulated time shows as well as ten.
 
-use crate::common;
 use std::path::Path;
-use std::process::Command;
+use std::process::Stdio;
 
 use ngpc_testbed::study::sweep::{Spec, parse_setting};
 
+use crate::common::{
+    grown, ngpc_cmd, ngpc_in as ngpc, read_json, root, scenario_copy, scenario_file,
+    short_scenario, signal, stderr_of, wait_until,
+};
 
-
-fn ngpc(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    common::ngpc_in(dir, args)
-}
-
-fn scenario(name: &str) -> String {
-    common::scenario_file(name)
+/// `ngpc sweep SCENARIO --set S…` in `dir` and `extra` after, which must be refused with exit
+/// 2; its stderr.
+fn refused(dir: &Path, scenario: &str, sets: &[&str], extra: &[&str]) -> String {
+    let mut args = vec!["sweep", scenario];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    args.extend(extra);
+    let (code, _, err) = ngpc(dir, &args);
+    assert_eq!(code, 2, "{args:?}: {err}");
+    err
 }
 
 #[test]
@@ -59,36 +68,15 @@ fn the_sweep_grammar() {
 #[test]
 fn a_bad_key_or_value_in_a_variant_is_exit_2_naming_it() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, _, err) = ngpc(
-        dir.path(),
-        &[
-            "sweep",
-            &scenario("default"),
-            "--set",
-            "plant.coulomb_n=0.1,-1",
-        ],
-    );
-    assert_eq!(code, 2, "{err}");
+    let (d, sc) = (dir.path(), scenario_file("default"));
+    let err = refused(d, &sc, &["plant.coulomb_n=0.1,-1"], &[]);
     assert!(
         err.contains("variant 1 (plant.coulomb_n=-1)") && err.contains("plant.coulomb_n"),
         "{err}"
     );
-    let (code, _, err) = ngpc(
-        dir.path(),
-        &["sweep", &scenario("default"), "--set", "plant.colomb_n=0.1"],
-    );
-    assert_eq!(code, 2, "{err}");
+    let err = refused(d, &sc, &["plant.colomb_n=0.1"], &[]);
     assert!(err.contains("unknown field `colomb_n`"), "{err}");
-    let (code, _, err) = ngpc(
-        dir.path(),
-        &[
-            "sweep",
-            &scenario("default"),
-            "--set",
-            "controller[nope].p0=3",
-        ],
-    );
-    assert_eq!(code, 2, "{err}");
+    let err = refused(d, &sc, &["controller[nope].p0=3"], &[]);
     assert!(err.contains("no controller labelled `nope`"), "{err}");
 }
 
@@ -96,7 +84,7 @@ fn a_bad_key_or_value_in_a_variant_is_exit_2_naming_it() {
 fn shards_merge_into_the_whole_sweep_bit_for_bit_whatever_the_threads() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = scenario("coulomb-friction");
+    let sc = short_scenario(d, "coulomb-friction", 1.0);
     let base = [
         "sweep",
         sc.as_str(),
@@ -110,9 +98,7 @@ fn shards_merge_into_the_whole_sweep_bit_for_bit_whatever_the_threads() {
         "model",
     ];
     let run = |extra: &[&str]| {
-        let mut a: Vec<&str> = base.to_vec();
-        a.extend_from_slice(extra);
-        let (code, _, err) = ngpc(d, &a);
+        let (code, _, err) = ngpc(d, &[&base[..], extra].concat());
         assert_eq!(code, 0, "{extra:?}: {err}");
     };
     run(&["--threads", "1", "--csv", "one.csv", "--json", "one.json"]);
@@ -126,18 +112,8 @@ fn shards_merge_into_the_whole_sweep_bit_for_bit_whatever_the_threads() {
             &format!("part{k}.csv"),
         ]);
     }
-    let (code, _, err) = ngpc(
-        d,
-        &[
-            "sweep",
-            "merge",
-            "part2.csv",
-            "part1.csv",
-            "part3.csv",
-            "--csv",
-            "merged.csv",
-        ],
-    );
+    let merge = ["sweep", "merge", "part2.csv", "part1.csv", "part3.csv"];
+    let (code, _, err) = ngpc(d, &[&merge[..], &["--csv", "merged.csv"]].concat());
     assert_eq!(code, 0, "{err}");
     let read = |f: &str| std::fs::read(d.join(f)).unwrap();
     let one = read("one.csv");
@@ -156,22 +132,19 @@ fn shards_merge_into_the_whole_sweep_bit_for_bit_whatever_the_threads() {
             .unwrap()
             .starts_with("variant,plant.coulomb_n,controller.horizon_s,plant,controller")
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&String::from_utf8(read("one.json")).unwrap()).unwrap();
-    assert_eq!(json.as_array().unwrap().len(), 32);
+    assert_eq!(read_json(&d.join("one.json")).as_array().unwrap().len(), 32);
 }
 
 #[test]
 fn monte_carlo_is_reproducible_from_the_seed() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = scenario("default");
-    for f in ["a.csv", "b.csv"] {
+    let draws = |sc: &str, csv: &str| {
         let (code, _, err) = ngpc(
             d,
             &[
                 "sweep",
-                &sc,
+                sc,
                 "--set",
                 "plant.mass_kg~normal(1,0.05)",
                 "--set",
@@ -181,16 +154,15 @@ fn monte_carlo_is_reproducible_from_the_seed() {
                 "--plant",
                 "model",
                 "--csv",
-                f,
+                csv,
             ],
         );
         assert_eq!(code, 0, "{err}");
-    }
-    let (a, b) = (
-        std::fs::read_to_string(d.join("a.csv")).unwrap(),
-        std::fs::read_to_string(d.join("b.csv")).unwrap(),
-    );
-    assert_eq!(a, b);
+        std::fs::read_to_string(d.join(csv)).unwrap()
+    };
+    let sc = short_scenario(d, "default", 0.5);
+    let a = draws(&sc, "a.csv");
+    assert_eq!(a, draws(&sc, "b.csv"));
     let masses: Vec<f64> = a
         .lines()
         .skip(1)
@@ -205,45 +177,20 @@ fn monte_carlo_is_reproducible_from_the_seed() {
     // Another scenario seed draws other values.
     let other = std::fs::read_to_string(&sc)
         .unwrap()
-        .replace("seed = 0", "seed = 7")
-        .replace(
-            "../slider.urdf",
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("models/slider.urdf")
-                .display()
-                .to_string(),
-        );
+        .replacen("seed = 0", "seed = 7", 1);
     std::fs::write(d.join("s7.toml"), other).unwrap();
-    let (code, _, err) = ngpc(
-        d,
-        &[
-            "sweep",
-            "s7.toml",
-            "--set",
-            "plant.mass_kg~normal(1,0.05)",
-            "--set",
-            "plant.coulomb_n~uniform(0.1,0.3)",
-            "--monte-carlo",
-            "6",
-            "--plant",
-            "model",
-            "--csv",
-            "c.csv",
-        ],
-    );
-    assert_eq!(code, 0, "{err}");
-    assert_ne!(std::fs::read_to_string(d.join("c.csv")).unwrap(), a);
+    assert_ne!(draws("s7.toml", "c.csv"), a);
 }
 
 #[test]
 fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/cluster/sweep.slurm");
-    let sc = scenario("model-error");
+    let script = root().join("examples/cluster/sweep.slurm");
+    let sc = short_scenario(d, "model-error", 1.0);
     let args = "--set plant.scale=0.9,1,1.1 --plant model";
     for k in 1..=2 {
-        let out = Command::new("bash")
+        let out = std::process::Command::new("bash")
             .arg(&script)
             .current_dir(d)
             .env("SCENARIO", &sc)
@@ -259,17 +206,8 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
-    let (code, _, err) = ngpc(
-        d,
-        &[
-            "sweep",
-            "merge",
-            "shards/part-1.csv",
-            "shards/part-2.csv",
-            "--csv",
-            "merged.csv",
-        ],
-    );
+    let merge = ["sweep", "merge", "shards/part-1.csv", "shards/part-2.csv"];
+    let (code, _, err) = ngpc(d, &[&merge[..], &["--csv", "merged.csv"]].concat());
     assert_eq!(code, 0, "{err}");
     let mut whole: Vec<&str> = vec!["sweep", sc.as_str()];
     whole.extend(args.split(' '));
@@ -281,10 +219,7 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
         std::fs::read(d.join("whole.csv")).unwrap()
     );
     // The Kubernetes manifest is an Indexed Job that passes the 1-based shard.
-    let k8s = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/cluster/sweep-job.yaml"),
-    )
-    .unwrap();
+    let k8s = std::fs::read_to_string(root().join("examples/cluster/sweep-job.yaml")).unwrap();
     assert!(
         k8s.contains("completionMode: Indexed")
             && k8s.contains("--shard $((JOB_COMPLETION_INDEX + 1))/$SLICES")
@@ -294,11 +229,12 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
 #[test]
 fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
     use ngpc_testbed::run::{Interrupt, Status};
-    use ngpc_testbed::study::sweep::{Sweep, run};
+    use ngpc_testbed::study::sweep::{Row, Sweep, run};
     use std::sync::atomic::Ordering;
+    let dir = tempfile::tempdir().unwrap();
     let interrupt = Interrupt::manual();
     let sw = Sweep {
-        scenario: scenario("coulomb-friction").into(),
+        scenario: short_scenario(dir.path(), "coulomb-friction", 1.0).into(),
         settings: vec![parse_setting("plant.coulomb_n=0:0.5:6").unwrap()],
         monte_carlo: 0,
         plants: vec![ngpc_testbed::plant::PlantKind::Model],
@@ -335,12 +271,12 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
         &|| {},
     )
     .unwrap();
+    let row = |r: &Row| {
+        let mut v = serde_json::to_value(&r.summary).unwrap();
+        v.as_object_mut().unwrap().remove("wall_time_s");
+        v
+    };
     for k in 0..4 {
-        let row = |r: &ngpc_testbed::study::sweep::Row| {
-            let mut v = serde_json::to_value(&r.summary).unwrap();
-            v.as_object_mut().unwrap().remove("wall_time_s");
-            v
-        };
         assert_eq!(row(&out.rows[k]), row(&whole.rows[k]));
     }
 }
@@ -348,33 +284,37 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
 #[test]
 fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
     let dir = tempfile::tempdir().unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ngpc"))
-        .current_dir(dir.path())
+    let d = dir.path();
+    let sc = scenario_copy(d, "coulomb-friction", &[]);
+    // The variants' recordings show how far it got: one appears when its variant is done.
+    let mut child = ngpc_cmd(d)
         .args([
             "sweep",
-            &scenario("coulomb-friction"),
+            &sc,
             "--set",
             "plant.coulomb_n=0:0.5:400",
             "--csv",
             "s.csv",
             "--json",
             "s.json",
+            "--record",
+            "recs",
             "--threads",
             "1",
         ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1200));
-    // SAFETY: kill(2) on a child we spawned.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    wait_until(&mut child, "a finished variant's recording", || {
+        grown(&d.join("recs"), "coulomb-friction-v", 0)
+    });
+    signal(&child, libc::SIGINT);
     let status = child.wait().unwrap();
-    let mut err = String::new();
-    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    let err = stderr_of(&mut child);
     assert_eq!(status.code(), Some(130), "{err}");
     assert!(err.contains("interrupted by SIGINT"), "{err}");
-    let csv = std::fs::read_to_string(dir.path().join("s.csv")).unwrap();
+    let csv = std::fs::read_to_string(d.join("s.csv")).unwrap();
     let statuses: Vec<&str> = csv
         .lines()
         .skip(1)
@@ -397,19 +337,19 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
             .count()
             <= 2
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
-    assert_eq!(json.as_array().unwrap().len(), 800);
+    assert_eq!(read_json(&d.join("s.json")).as_array().unwrap().len(), 800);
 }
 
 #[test]
 fn record_keeps_each_variant_s_recording() {
     let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = short_scenario(d, "coulomb-friction", 1.0);
     let (code, _, err) = ngpc(
-        dir.path(),
+        d,
         &[
             "sweep",
-            &scenario("coulomb-friction"),
+            &sc,
             "--set",
             "plant.coulomb_n=0,0.2",
             "--plant",
@@ -420,7 +360,7 @@ fn record_keeps_each_variant_s_recording() {
     );
     assert_eq!(code, 0, "{err}");
     for v in 0..2 {
-        let p = dir.path().join(format!("recs/coulomb-friction-v{v}.rrd"));
+        let p = d.join(format!("recs/coulomb-friction-v{v}.rrd"));
         assert!(
             ngpc_testbed::output::recording::verify(&p).unwrap() > 10,
             "{}",
@@ -428,18 +368,7 @@ fn record_keeps_each_variant_s_recording() {
         );
     }
     // A file where the folder should be is refused before anything runs.
-    std::fs::write(dir.path().join("file"), "x").unwrap();
-    let (code, _, err) = ngpc(
-        dir.path(),
-        &[
-            "sweep",
-            &scenario("coulomb-friction"),
-            "--set",
-            "plant.coulomb_n=0",
-            "--record",
-            "file",
-        ],
-    );
-    assert_eq!(code, 2, "{err}");
+    std::fs::write(d.join("file"), "x").unwrap();
+    let err = refused(d, &sc, &["plant.coulomb_n=0"], &["--record", "file"]);
     assert!(err.contains("--record file: not a folder"), "{err}");
 }

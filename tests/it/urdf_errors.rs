@@ -30,7 +30,7 @@ fn the_shipped_urdfs_load() {
         ("slider.urdf", 1.0, 5.0, 100.0),
         ("slider-plus20.urdf", 1.2, 6.0, 120.0),
     ] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(f);
+        let p = crate::common::root().join("models").join(f);
         let s = load_slider(&p, None).unwrap();
         assert_eq!(s.mass_kg, m);
         assert_eq!(s.damping_ns_m, c);
