@@ -313,7 +313,10 @@ fn a_vertical_stage_ngpc_keeps_gravity_s_offset_pid_predictive_removes_it() {
 fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("model-error");
     for plant in ["engine", "model"] {
-        let (ngpc, pid) = (offset(&rows, plant, "ngpc"), offset(&rows, plant, "pid-predictive"));
+        let (ngpc, pid) = (
+            offset(&rows, plant, "ngpc"),
+            offset(&rows, plant, "pid-predictive"),
+        );
         assert!(ngpc > 2e-3, "{plant}: ngpc offset {ngpc}");
         assert!(pid < 1e-6, "{plant}: pid-predictive offset {pid}");
     }
@@ -323,7 +326,10 @@ fn paper_figure_6_model_error_ngpc_keeps_an_offset_pid_predictive_removes_it() {
 fn paper_figure_5_contact_friction_ngpc_keeps_an_offset_pid_predictive_removes_it() {
     let rows = compare("coulomb-friction");
     for plant in ["engine", "model"] {
-        let (ngpc, pid) = (offset(&rows, plant, "ngpc"), offset(&rows, plant, "pid-predictive"));
+        let (ngpc, pid) = (
+            offset(&rows, plant, "ngpc"),
+            offset(&rows, plant, "pid-predictive"),
+        );
         // ngpc sticks where k0·m·|e| no longer beats b0: |e| up to b0/(m·k0) = 2.14 mm.
         assert!(
             ngpc > 1e-3 && ngpc <= 0.2 / (280.0 / 3.0) * 1.01,

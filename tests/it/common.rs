@@ -34,11 +34,25 @@ pub fn ngpc() -> Box<dyn Controller> {
 }
 
 pub fn observer(start: Start) -> Box<dyn Controller> {
-    Box::new(Ngpc::new(nominal(), gains(), DisturbanceMode::Observer { p0: P0, start }).unwrap())
+    Box::new(
+        Ngpc::new(
+            nominal(),
+            gains(),
+            DisturbanceMode::Observer { p0: P0, start },
+        )
+        .unwrap(),
+    )
 }
 
 pub fn integral(start: Start) -> Box<dyn Controller> {
-    Box::new(Ngpc::new(nominal(), gains(), DisturbanceMode::Integral { p0: P0, start }).unwrap())
+    Box::new(
+        Ngpc::new(
+            nominal(),
+            gains(),
+            DisturbanceMode::Integral { p0: P0, start },
+        )
+        .unwrap(),
+    )
 }
 
 pub fn pid_predictive(start: Start) -> Box<dyn Controller> {
@@ -120,6 +134,17 @@ pub fn ngpc_static_position(nom: &DuffingParams, true_p: &DuffingParams, k0: f64
     bisect(f, 0.0, r)
 }
 
+/// Where plain NGPC designed for the paper's plant settles on the +20 % plant after a step of
+/// [`STEP_M`] (Figure 6's offset, from the static balance).
+pub fn plus20_ngpc_static_position() -> f64 {
+    ngpc_static_position(
+        &DuffingParams::PAPER,
+        &DuffingParams::PAPER_PLUS_20,
+        gains().k[0],
+        STEP_M,
+    )
+}
+
 /// The root of `f` in `[lo, hi]`, where `f(lo) > 0 > f(hi)`, by bisection.
 pub fn bisect(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
     let (mut lo, mut hi) = (lo, hi);
@@ -133,7 +158,11 @@ pub fn bisect(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
 
 /// The largest |a − b| over two equally long columns.
 pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len(), "columns of different runs differ in length");
+    assert_eq!(
+        a.len(),
+        b.len(),
+        "columns of different runs differ in length"
+    );
     a.iter()
         .zip(b)
         .map(|(p, q)| (p - q).abs())
@@ -183,6 +212,16 @@ pub fn ngpc_ok(dir: &Path, args: &[&str]) -> String {
     out
 }
 
+/// A finished child's output, which must be a success (else its stderr is the message).
+pub fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The path of shipped scenario `name` (`models/scenarios/<name>.toml`).
 pub fn scenario_path(name: &str) -> PathBuf {
     root().join("models/scenarios").join(format!("{name}.toml"))
@@ -196,7 +235,11 @@ pub fn scenario_file(name: &str) -> String {
 /// The text of shipped scenario `name`, its URDF path made absolute (so that a copy runs
 /// from any folder), with each `(from, to)` applied once (every `from` must be there).
 pub fn scenario_text(name: &str, edits: &[(&str, &str)]) -> String {
-    let models = root().join("models").display().to_string().replace('\\', "/");
+    let models = root()
+        .join("models")
+        .display()
+        .to_string()
+        .replace('\\', "/");
     let mut text = std::fs::read_to_string(scenario_path(name))
         .unwrap()
         .replace("urdf = \"../", &format!("urdf = \"{models}/"));
@@ -223,7 +266,11 @@ pub fn short_scenario(dir: &Path, name: &str, duration_s: f64) -> String {
         .lines()
         .find(|l| l.starts_with("duration_s = "))
         .unwrap_or_else(|| panic!("{name}.toml has no duration_s"));
-    scenario_copy(dir, name, &[(line, &format!("duration_s = {duration_s:?}"))])
+    scenario_copy(
+        dir,
+        name,
+        &[(line, &format!("duration_s = {duration_s:?}"))],
+    )
 }
 
 /// A JSON output of the binary.

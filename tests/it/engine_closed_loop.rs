@@ -4,7 +4,6 @@
 use crate::common::*;
 
 use ngpc_testbed::control::{Controller, Start};
-use ngpc_testbed::model::DuffingParams;
 use ngpc_testbed::plant::urdf::load_slider;
 use ngpc_testbed::plant::{EngineConfig, EnginePlant};
 use ngpc_testbed::reference::Reference;
@@ -37,13 +36,7 @@ fn nominal_engine_follows_the_analytic_error_dynamics_and_converges_with_the_ste
 
 #[test]
 fn model_error_on_the_engine_ngpc_settles_at_the_static_balance_integral_forms_at_the_setpoint() {
-    let g = gains();
-    let xs = ngpc_static_position(
-        &DuffingParams::PAPER,
-        &DuffingParams::PAPER_PLUS_20,
-        g.k[0],
-        0.01,
-    );
+    let xs = plus20_ngpc_static_position();
     let tr = run(&mut engine("slider-plus20.urdf", 0.0, 1e-3), ngpc(), 10.0);
     let x = tr.final_output;
     assert!(

@@ -10,13 +10,13 @@ use nalgebra::Matrix3;
 use ngpc_testbed::control::{ControllerKind, ControllerSpec, Law, Start, build_controller};
 use ngpc_testbed::model::{
     ControlAffineModel, CubicDamper, DuffingLagModel, MAX_STATE, ModelFamily, ModelSpec,
-    ModelVisitor,
+    ModelVisitor, SliderDynamics,
 };
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, PlantKind};
 use ngpc_testbed::reference::Reference;
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::sim::signals::Signal;
+use ngpc_testbed::sim::signals::{Signal, Trace};
 use ngpc_testbed::sim::{LoopMode, LoopOptions, run_loop};
 
 const DAMPER: CubicDamper = CubicDamper {
@@ -201,6 +201,27 @@ fn cubic_error(k: &[f64], e0: f64, t: f64) -> f64 {
     ((a * t).exp() * nalgebra::Vector3::new(e0, 0.0, 0.0))[0]
 }
 
+/// `kind` (bumpless) designed for `nominal` on a model plant of exactly that `model`, in the
+/// continuous loop: a step of `step` in the output for `duration_s`.
+fn on_its_nominal_plant<M: SliderDynamics>(
+    model: M,
+    nominal: &ModelSpec,
+    kind: ControllerKind,
+    step: f64,
+    duration_s: f64,
+) -> Trace {
+    let ctrl = build_controller(&bumpless(kind), nominal).unwrap();
+    let mut cfg = ModelPlantConfig::for_model(model, 1e-3);
+    cfg.nominal = nominal.clone();
+    run_loop(
+        &mut ModelPlant::new(cfg),
+        ctrl,
+        &Reference::step(step),
+        LoopOptions::new(1, duration_s).mode(LoopMode::Continuous),
+    )
+    .unwrap()
+}
+
 #[test]
 fn duffing_lag_follows_its_third_order_error_dynamics_on_the_nominal_model_plant() {
     let model = DuffingLagModel::PAPER_20MS;
@@ -211,16 +232,7 @@ fn duffing_lag_follows_its_third_order_error_dynamics_on_the_nominal_model_plant
         ControllerKind::NgpcObserver,
         ControllerKind::NgpcIntegral,
     ] {
-        let ctrl = build_controller(&bumpless(kind), &nominal).unwrap();
-        let mut cfg = ModelPlantConfig::for_model(model, 1e-3);
-        cfg.nominal = nominal.clone();
-        let tr = run_loop(
-            &mut ModelPlant::new(cfg),
-            ctrl,
-            &Reference::step(0.01),
-            LoopOptions::new(1, 3.0).mode(LoopMode::Continuous),
-        )
-        .unwrap();
+        let tr = on_its_nominal_plant(model, &nominal, kind, 0.01, 3.0);
         let worst = tr
             .col(Signal::Time)
             .iter()
@@ -243,16 +255,7 @@ fn damper_follows_its_first_order_error_dynamics_on_the_nominal_model_plant() {
         ControllerKind::NgpcObserver,
         ControllerKind::NgpcIntegral,
     ] {
-        let ctrl = build_controller(&bumpless(kind), &nominal).unwrap();
-        let mut cfg = ModelPlantConfig::for_model(DAMPER, 1e-3);
-        cfg.nominal = nominal.clone();
-        let tr = run_loop(
-            &mut ModelPlant::new(cfg),
-            ctrl,
-            &Reference::step(0.02),
-            LoopOptions::new(1, 2.0).mode(LoopMode::Continuous),
-        )
-        .unwrap();
+        let tr = on_its_nominal_plant(DAMPER, &nominal, kind, 0.02, 2.0);
         let worst = tr
             .col(Signal::Time)
             .iter()
@@ -328,7 +331,10 @@ fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_p
         &["ngpc", "ngpc-observer", "ngpc-integral"],
     );
     for (sc, removes) in [
-        (&sc, &["pi-predictive", "ngpc-observer", "ngpc-integral"][..]),
+        (
+            &sc,
+            &["pi-predictive", "ngpc-observer", "ngpc-integral"][..],
+        ),
         (&lag, &["ngpc-integral"][..]),
     ] {
         for plant in [PlantKind::Model, PlantKind::Engine] {

@@ -115,13 +115,7 @@ fn estimate_converges_to_a_constant_force_at_rate_p0_g2() {
 
 #[test]
 fn model_error_ngpc_settles_at_the_static_balance_and_integral_forms_at_the_setpoint() {
-    let g = gains();
-    let xs = ngpc_static_position(
-        &DuffingParams::PAPER,
-        &DuffingParams::PAPER_PLUS_20,
-        g.k[0],
-        0.01,
-    );
+    let xs = plus20_ngpc_static_position();
     let mut plant = model_plant(DuffingParams::PAPER_PLUS_20, 1e-3);
     let tr = sampled(&mut plant, ngpc(), 1, 10.0);
     let x = tr.final_output;

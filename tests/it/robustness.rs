@@ -9,8 +9,8 @@ use std::process::{Child, Stdio};
 use ngpc_testbed::output::recording;
 
 use crate::common::{
-    grown, ngpc_cmd, ngpc_in, partial_files, read_json, root, scenario_copy, scenario_file,
-    scenario_text, signal, stderr_of, wait_until, walk, without_wall_time,
+    assert_success, grown, ngpc_cmd, ngpc_in, partial_files, read_json, root, scenario_copy,
+    scenario_file, scenario_text, signal, stderr_of, wait_until, walk, without_wall_time,
 };
 
 /// `ngpc ARGS` in `dir`, stdout and stderr piped.
@@ -85,12 +85,7 @@ fn two_processes_saving_to_one_path_each_leave_a_complete_file() {
     ];
     let (a, b) = (spawn(d, &args), spawn(d, &args));
     for c in [a, b] {
-        let out = c.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&c.wait_with_output().unwrap());
     }
     assert!(recording::verify(&d.join("same.rrd")).unwrap() > 10);
     assert_eq!(read_json(&d.join("same.json"))[0]["status"], "ok");
@@ -269,7 +264,12 @@ fn an_interrupt_leaves_a_row_for_every_planned_run_the_unstarted_ones_skipped() 
     );
     wait_in_the_loop(&mut child, d);
     signal(&child, libc::SIGINT);
-    assert_eq!(child.wait().unwrap().code(), Some(130), "{}", stderr_of(&mut child));
+    assert_eq!(
+        child.wait().unwrap().code(),
+        Some(130),
+        "{}",
+        stderr_of(&mut child)
+    );
     let rows = read_json(&d.join("s.json"));
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), planned, "{rows:?}");
@@ -312,9 +312,7 @@ fn a_closed_stdout_ends_quietly() {
         .write(true)
         .open("/dev/full")
         .unwrap();
-    let out = ngpc_cmd(&root()).args(gains).stdout(full)
-        .output()
-        .unwrap();
+    let out = ngpc_cmd(&root()).args(gains).stdout(full).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("stdout"));
 }

@@ -239,9 +239,18 @@ fn no_controller() {
     let start = g.find("[[controller]]").unwrap();
     let end = g.find("[reference]").unwrap();
     let text = format!("{}{}", &g[..start], &g[end..]);
-    assert!(!text.contains("controller"), "the input names no controller");
+    assert!(
+        !text.contains("controller"),
+        "the input names no controller"
+    );
     let m = err(&text);
-    assert!(m.contains("NO_CONTROLLER_MESSAGE"), "{m}");
+    assert!(m.contains("missing field `controller`"), "{m}");
+    // An empty array of them says how many to give.
+    let m = err(&text.replacen("seed = 1", "seed = 1\ncontroller = []", 1));
+    assert!(
+        m.contains("`controller` = 0 entries: give 1 to") && m.contains("[[controller]] tables"),
+        "{m}"
+    );
 }
 
 #[test]

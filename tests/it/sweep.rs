@@ -9,8 +9,8 @@ use std::process::Stdio;
 use ngpc_testbed::study::sweep::{Spec, parse_setting};
 
 use crate::common::{
-    grown, ngpc_cmd, ngpc_in as ngpc, read_json, root, scenario_copy, scenario_file,
-    short_scenario, signal, stderr_of, wait_until,
+    assert_success, grown, ngpc_cmd, ngpc_in as ngpc, read_json, root, scenario_copy,
+    scenario_file, short_scenario, signal, stderr_of, wait_until,
 };
 
 /// `ngpc sweep SCENARIO --set S…` in `dir` and `extra` after, which must be refused with exit
@@ -200,11 +200,7 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
             .env("SLURM_ARRAY_TASK_COUNT", "2")
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
     }
     let merge = ["sweep", "merge", "shards/part-1.csv", "shards/part-2.csv"];
     let (code, _, err) = ngpc(d, &[&merge[..], &["--csv", "merged.csv"]].concat());
@@ -286,13 +282,14 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sc = scenario_copy(d, "coulomb-friction", &[]);
-    // The variants' recordings show how far it got: one appears when its variant is done.
+    // The variants' recordings show how far it got: one appears when its variant is done. On
+    // one thread the other 39 variants take seconds, time enough for the signal to come first.
     let mut child = ngpc_cmd(d)
         .args([
             "sweep",
             &sc,
             "--set",
-            "plant.coulomb_n=0:0.5:400",
+            "plant.coulomb_n=0:0.5:40",
             "--csv",
             "s.csv",
             "--json",
@@ -320,9 +317,9 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
         .skip(1)
         .map(|l| l.split(',').nth(5).unwrap())
         .collect();
-    assert_eq!(statuses.len(), 800, "a row per planned run");
+    assert_eq!(statuses.len(), 80, "a row per planned run");
     let ok = statuses.iter().filter(|s| **s == "ok").count();
-    assert!(ok > 0 && ok < 800, "{ok} ok");
+    assert!(ok > 0 && ok < 80, "{ok} ok");
     // Finished rows first, then at most one variant in flight, then the skipped ones.
     assert!(statuses[..ok].iter().all(|s| *s == "ok"));
     assert!(
@@ -337,7 +334,7 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
             .count()
             <= 2
     );
-    assert_eq!(read_json(&d.join("s.json")).as_array().unwrap().len(), 800);
+    assert_eq!(read_json(&d.join("s.json")).as_array().unwrap().len(), 80);
 }
 
 #[test]

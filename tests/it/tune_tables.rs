@@ -4,17 +4,27 @@
 use ngpc_testbed::control::Gains;
 use ngpc_testbed::study::tune::{StepShape, choose, shape_of, table};
 
-/// RK4 of the error dynamics with gains `k` from e = 1, on a grid of 1e-4 (T = 1).
+/// RK4 of the error dynamics with gains `k` from e = 1, on a grid of 1e-4 (T = 1). The state
+/// lives in a fixed array (ρ ≤ 4): the same arithmetic as on vectors, without an allocation
+/// per stage.
 fn rk4_response(k: &[f64], t_end: f64) -> Vec<f64> {
     let rho = k.len();
+    assert!(rho <= 4);
     let h = 1e-4;
-    let f = |z: &[f64]| -> Vec<f64> {
-        let mut d = vec![0.0; rho];
+    let f = |z: &[f64; 4]| -> [f64; 4] {
+        let mut d = [0.0; 4];
         d[..rho - 1].copy_from_slice(&z[1..rho]);
         d[rho - 1] = -(0..rho).map(|i| k[i] * z[i]).sum::<f64>();
         d
     };
-    let mut z = vec![0.0; rho];
+    let add = |a: &[f64; 4], b: &[f64; 4], c: f64| {
+        let mut out = [0.0; 4];
+        for i in 0..rho {
+            out[i] = a[i] + c * b[i];
+        }
+        out
+    };
+    let mut z = [0.0; 4];
     z[0] = 1.0;
     let n = (t_end / h).ceil() as usize;
     let mut y = Vec::with_capacity(n + 1);
@@ -23,9 +33,6 @@ fn rk4_response(k: &[f64], t_end: f64) -> Vec<f64> {
         y.push(1.0 - z[0]);
         for _ in 0..10 {
             let s = h / 10.0;
-            let add = |a: &[f64], b: &[f64], c: f64| {
-                a.iter().zip(b).map(|(x, y)| x + c * y).collect::<Vec<_>>()
-            };
             let k1 = f(&z);
             let k2 = f(&add(&z, &k1, s / 2.0));
             let k3 = f(&add(&z, &k2, s / 2.0));
