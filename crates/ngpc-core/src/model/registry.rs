@@ -1,7 +1,10 @@
 //! The registry of model families that scenarios name with `[model] kind = "..."`: one line
 //! per family in [`model_registry!`]'s invocation below (needs `alloc`).
 
-use super::{DuffingModel, DuffingParams, CubicDamper, DuffingLagModel, ModelError, ModelFamily, ParamDef, SliderDynamics};
+use super::{
+    CubicDamper, DuffingLagModel, DuffingModel, DuffingParams, ModelError, ModelFamily, ParamDef,
+    SliderDynamics,
+};
 
 /// Something done with a model of whatever family a [`ModelSpec`] holds, statically typed.
 pub trait ModelVisitor {

@@ -1,0 +1,327 @@
+//! `ngpc bench`'s measurements: closed-loop steps per second on the engine and the model
+//! plant, with the recording off and on, the engine batch, the parallel speedup, each
+//! controller's update time, and the peak memory of a long `ngpc run`. Medians of several
+//! repetitions; the numbers are measurements of this machine, never assertions.
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::control::{
+    ControlInput, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
+};
+use crate::output::recording;
+use crate::plant::PlantKind;
+use crate::run::{RunOptions, run};
+use crate::scenario::Scenario;
+
+/// What to measure: closed-loop steps per repetition (engine; the model plant runs 20 times
+/// as many) and repetitions (the median is reported).
+#[derive(Clone, Copy, Debug)]
+pub struct BenchOptions {
+    /// Physics steps per repetition on the engine.
+    pub steps: u64,
+    /// Repetitions.
+    pub repeat: u32,
+}
+
+/// Sliders in the batch benchmark.
+pub const BATCH: usize = 64;
+
+/// The measurements of [`measure`], medians over the repetitions.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Report {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The label of its first controller, the one measured.
+    pub controller: String,
+    /// Engine steps per repetition.
+    pub steps: u64,
+    /// Repetitions.
+    pub repeat: u32,
+    /// Engine closed loop, recording off.
+    pub engine_steps_per_s: f64,
+    /// The same with the joint-locked construction.
+    pub engine_joint_locked_steps_per_s: f64,
+    /// Their ratio.
+    pub engine_speedup_over_joint_locked: f64,
+    /// 8 independent runs on 2 threads over 1.
+    pub parallel_speedup: f64,
+    /// Sliders in the batch.
+    pub engine_batch_sliders: usize,
+    /// Slider-steps per second of the batch.
+    pub engine_batch_slider_steps_per_s: f64,
+    /// The batch over one slider alone.
+    pub engine_batch_over_single: f64,
+    /// Engine closed loop, recording on (streamed to a file, as `ngpc run` does).
+    pub engine_recorded_steps_per_s: f64,
+    /// The recording's cost in wall time, in %.
+    pub recording_overhead_pct: f64,
+    /// Model plant closed loop.
+    pub model_steps_per_s: f64,
+    /// ns per `update` + `commit` of each controller kind.
+    pub controller_ns_per_update: std::collections::BTreeMap<String, f64>,
+}
+
+/// The peak memory of a long `ngpc run` on the engine, with and without outputs.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RssReport {
+    /// Simulated seconds.
+    pub simulated_s: f64,
+    /// Peak resident set of `--no-save`, in MiB.
+    pub peak_rss_mib_no_outputs: f64,
+    /// Peak resident set with the recording and the CSV, in MiB.
+    pub peak_rss_mib_recording_and_csv: f64,
+    /// Wall time of `--no-save`, in s.
+    pub wall_s_no_outputs: f64,
+    /// Wall time with the recording and the CSV, in s.
+    pub wall_s_recording_and_csv: f64,
+    /// The recording's size in MiB.
+    pub recording_mib: f64,
+    /// The CSV's size in MiB.
+    pub csv_mib: f64,
+}
+
+/// Measures the scenario's first controller (every kind for the update time).
+pub fn measure(sc: &Scenario, o: BenchOptions) -> anyhow::Result<Report> {
+    let spec = sc.controllers[0].clone();
+    let dir = temp_dir()?;
+    let rrd = dir.join("bench.rrd");
+    let mut old_sc = sc.clone();
+    old_sc.construction = crate::plant::Construction::JointLocked;
+    let (mut engine, mut recorded, mut model) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut old, mut par1, mut par2) = (Vec::new(), Vec::new(), Vec::new());
+    let mut batch = Vec::new();
+    for _ in 0..o.repeat {
+        engine.push(loop_rate(sc, PlantKind::Engine, &spec, o.steps, None)?);
+        old.push(loop_rate(&old_sc, PlantKind::Engine, &spec, o.steps, None)?);
+        par1.push(parallel_rate(sc, &spec, o.steps, 1)?);
+        batch.push(batch_rate(sc, &spec, o.steps, BATCH)?);
+        par2.push(parallel_rate(sc, &spec, o.steps, 2)?);
+        recorded.push(loop_rate(
+            sc,
+            PlantKind::Engine,
+            &spec,
+            o.steps,
+            Some(&rrd),
+        )?);
+        model.push(loop_rate(sc, PlantKind::Model, &spec, o.steps * 20, None)?);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut ns = std::collections::BTreeMap::new();
+    for kind in ControllerKind::ALL {
+        if kind == ControllerKind::PiPredictive {
+            continue; // needs a relative-degree-1 model; the slider has 2
+        }
+        let reps: Vec<f64> = (0..o.repeat)
+            .map(|_| controller_ns(sc, kind, 2_000_000))
+            .collect::<anyhow::Result<_>>()?;
+        ns.insert(kind.name().to_owned(), median(reps));
+    }
+    let (e, r) = (median(engine), median(recorded));
+    Ok(Report {
+        scenario: sc.name.clone(),
+        controller: spec.label.clone(),
+        steps: o.steps,
+        repeat: o.repeat,
+        engine_steps_per_s: e,
+        engine_joint_locked_steps_per_s: median(old.clone()),
+        engine_speedup_over_joint_locked: e / median(old),
+        parallel_speedup: median(par2) / median(par1),
+        engine_batch_sliders: BATCH,
+        engine_batch_slider_steps_per_s: median(batch.clone()),
+        engine_batch_over_single: median(batch) / e,
+        engine_recorded_steps_per_s: r,
+        recording_overhead_pct: (e / r - 1.0) * 100.0,
+        model_steps_per_s: median(model),
+        controller_ns_per_update: ns,
+    })
+}
+
+/// The peak memory and wall time of `ngpc run [SCENARIO] --plant engine --duration SECONDS`,
+/// run as a child of `exe` (the `ngpc` binary), with `--no-save` and with a recording and CSV.
+pub fn rss(exe: &Path, scenario: Option<&Path>, seconds: f64) -> anyhow::Result<RssReport> {
+    let dir = temp_dir()?;
+    let d = seconds.to_string();
+    let rrd = dir.join("rss.rrd");
+    let csv = dir.join("rss.csv");
+    let scenario: Vec<String> = scenario.iter().map(|p| p.display().to_string()).collect();
+    let mut base: Vec<&str> = vec!["run"];
+    base.extend(scenario.iter().map(String::as_str));
+    base.extend(["--plant", "engine", "--duration", &d]);
+    let mut plain = base.clone();
+    plain.push("--no-save");
+    let measured = child_peak_rss(exe, &plain).and_then(|(bare, t_bare)| {
+        let mut full = base.clone();
+        full.extend([
+            "--save",
+            rrd.to_str().unwrap_or_default(),
+            "--csv",
+            csv.to_str().unwrap_or_default(),
+        ]);
+        let (with, t_with) = child_peak_rss(exe, &full)?;
+        let size = |p: &Path| {
+            std::fs::metadata(p)
+                .map(|m| m.len() as f64 / (1 << 20) as f64)
+                .unwrap_or(0.0)
+        };
+        Ok(RssReport {
+            simulated_s: seconds,
+            peak_rss_mib_no_outputs: bare,
+            peak_rss_mib_recording_and_csv: with,
+            wall_s_no_outputs: t_bare,
+            wall_s_recording_and_csv: t_with,
+            recording_mib: size(&rrd),
+            csv_mib: size(&csv),
+        })
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    measured
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs the closed loop for `steps` physics steps and returns steps per second.
+fn loop_rate(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    steps: u64,
+    record: Option<&Path>,
+) -> anyhow::Result<f64> {
+    let duration = steps as f64 * sc.step_s;
+    let t = Instant::now();
+    let steps = match record {
+        None => {
+            let opts = RunOptions {
+                keep_trace: false,
+                ..RunOptions::new(duration)
+            };
+            run(sc, plant, spec, opts)?.trace.steps
+        }
+        Some(p) => {
+            // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
+            let streamer = recording::Streamer::start(sc, &recording::Sink::File(p.to_owned()))?;
+            let mut rows = streamer.run_sink(&spec.label, 0);
+            let opts = RunOptions {
+                sink: Some(&mut rows),
+                ..RunOptions::new(duration)
+            };
+            let r = run(sc, plant, spec, opts)?;
+            drop(rows); // the recording thread ends when every sink is gone
+            streamer.finish(&[recording::RunDesc::of(&r, 0)])?;
+            r.trace.steps
+        }
+    };
+    Ok(steps as f64 / t.elapsed().as_secs_f64())
+}
+
+/// Slider-steps per second of `n` copies of the run as one engine batch.
+fn batch_rate(sc: &Scenario, spec: &ControllerSpec, steps: u64, n: usize) -> anyhow::Result<f64> {
+    let duration = steps as f64 * sc.step_s;
+    let items = (0..n)
+        .map(|_| {
+            (
+                sc,
+                spec,
+                RunOptions {
+                    keep_trace: false,
+                    ..RunOptions::new(duration)
+                },
+            )
+        })
+        .collect();
+    let t = Instant::now();
+    let results = crate::run::run_engine_batch(items)?;
+    steps_per_s(results, t)
+}
+
+/// Engine steps per second of 8 independent runs on `threads` threads.
+fn parallel_rate(
+    sc: &Scenario,
+    spec: &ControllerSpec,
+    steps: u64,
+    threads: usize,
+) -> anyhow::Result<f64> {
+    let duration = steps as f64 * sc.step_s;
+    let jobs: Vec<(PlantKind, &ControllerSpec)> =
+        (0..8).map(|_| (PlantKind::Engine, spec)).collect();
+    let t = Instant::now();
+    let results = crate::run::run_many(sc, &jobs, duration, threads);
+    steps_per_s(results, t)
+}
+
+/// Physics steps per second of `results`, all of them timed from `since`; the first failed run
+/// fails the measurement.
+fn steps_per_s(
+    results: Vec<Result<crate::run::RunResult, crate::sim::RunError>>,
+    since: Instant,
+) -> anyhow::Result<f64> {
+    let elapsed = since.elapsed().as_secs_f64();
+    let mut total = 0u64;
+    for r in results {
+        total += r?.trace.steps;
+    }
+    Ok(total as f64 / elapsed)
+}
+
+/// Nanoseconds per `update` + `commit` of one controller, over a sweep of states.
+fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Result<f64> {
+    let spec = ControllerSpec::with_defaults(kind);
+    let mut c = Running::new(build_controller(&spec, &sc.nominal)?);
+    let reference = RefSample::constant(0.01);
+    let states: Vec<[f64; 2]> = (0..1024)
+        .map(|i| {
+            [
+                0.01 * ((i as f64) * 0.37).sin(),
+                0.1 * ((i as f64) * 0.11).cos(),
+            ]
+        })
+        .collect();
+    let t = Instant::now();
+    let mut acc = 0.0;
+    for k in 0..n {
+        let state = &states[k & 1023];
+        let input = ControlInput {
+            time_s: k as f64 * 1e-3,
+            period_s: 1e-3,
+            state,
+            reference: &reference,
+        };
+        let out = c.update(black_box(&input));
+        c.commit(&input, out.u);
+        acc += out.u;
+    }
+    black_box(acc);
+    Ok(t.elapsed().as_secs_f64() * 1e9 / n as f64)
+}
+
+/// Runs `exe ARGS` as a child and returns its peak resident set in MiB and its wall time.
+fn child_peak_rss(exe: &Path, args: &[&str]) -> anyhow::Result<(f64, f64)> {
+    let t = Instant::now();
+    let child = std::process::Command::new(exe)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .spawn()?;
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value; wait4 fills it for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    anyhow::ensure!(pid > 0, "wait4: {}", std::io::Error::last_os_error());
+    anyhow::ensure!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "ngpc {} failed (status {status})",
+        args.join(" ")
+    );
+    // ru_maxrss is in KiB on Linux.
+    Ok((usage.ru_maxrss as f64 / 1024.0, t.elapsed().as_secs_f64()))
+}
+
+fn temp_dir() -> anyhow::Result<PathBuf> {
+    let d = std::env::temp_dir().join(format!("ngpc-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d)?;
+    Ok(d)
+}
