@@ -620,8 +620,8 @@ impl Scenario {
                 },
                 self.coulomb_n,
                 self.friction_source,
-                s.effort_n,
-                s.velocity_m_s,
+                s.effort_limit_n,
+                s.velocity_limit_m_s,
             ),
             format!(
                 "         axis ({:.3}, {:.3}, {:.3}), gravity along it {:.4} m/s^2, m = {} kg",
@@ -938,7 +938,7 @@ fn plant(
         "must lie within the URDF joint limits",
     )?;
     let effort_v = e.f64("effort_limit_n")?;
-    let urdf_effort = slider.effort_n;
+    let urdf_effort = slider.effort_limit_n;
     let effort_limit_n = cx.opt(
         "plant.effort_limit_n",
         &effort_v,
@@ -949,7 +949,7 @@ fn plant(
              <limit effort> ({urdf_effort} N)"
         ),
     )?;
-    slider.effort_n = effort_limit_n;
+    slider.effort_limit_n = effort_limit_n;
     let mut allowed = PLANT_KEYS.to_vec();
     allowed.extend(params.iter().map(|p| p.key));
     e.finish(

@@ -6,6 +6,7 @@ mod actuator;
 pub mod engine;
 pub mod load;
 pub(crate) mod model_plant;
+mod rk4;
 pub mod urdf;
 
 pub use actuator::Actuator;

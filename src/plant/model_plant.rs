@@ -1,6 +1,6 @@
 //! The model plant: a model family's true dynamics ([`SliderDynamics`], with the plant's own
-//! parameters) integrated by RK4 at a fixed step, with an optional constant load and ideal
-//! Coulomb friction with stiction.
+//! parameters) integrated by RK4 at a fixed step, with gravity along the axis, an optional load
+//! profile and ideal Coulomb friction with stiction.
 //!
 //! # The stick/slip rule
 //!
@@ -26,8 +26,9 @@ pub struct ModelPlantConfig<M> {
     pub nominal: ModelSpec,
     /// Integration step in s.
     pub step_s: f64,
-    /// A constant load on the carriage along the axis, in N (gravity along an inclined axis).
-    pub load_n: f64,
+    /// Gravity's force on the carriage along the axis, in N (non-zero on an inclined or vertical
+    /// axis), constant beside the load profile `load`.
+    pub gravity_n: f64,
     /// An external load profile over time, sampled at each step's start and held over it.
     pub load: crate::plant::LoadProfile,
     /// Coulomb friction level b0 in N (0 for none).
@@ -62,7 +63,7 @@ impl<M: SliderDynamics> ModelPlantConfig<M> {
             model,
             nominal: ModelSpec::default(),
             step_s,
-            load_n: 0.0,
+            gravity_n: 0.0,
             load: Default::default(),
             coulomb_n: 0.0,
             effort_limit_n: f64::INFINITY,
@@ -150,7 +151,7 @@ impl<M: SliderDynamics> ModelPlant<M> {
     #[inline]
     fn applied_force(&self, s: &[f64], command_n: f64) -> f64 {
         let m = &self.cfg.model;
-        m.actuator_force_n(s, command_n) + self.cfg.load_n + self.profile_n + m.internal_force_n(s)
+        m.actuator_force_n(s, command_n) + self.cfg.gravity_n + self.profile_n + m.internal_force_n(s)
     }
 
     /// Derivative of the integrator state with a fixed friction force.
@@ -168,25 +169,12 @@ impl<M: SliderDynamics> ModelPlant<M> {
         d
     }
 
+    /// One RK4 step of the model's state and ξ with a fixed friction force.
     #[inline]
     fn rk4<D: Drive + ?Sized>(&self, drive: &mut D, t: f64, s: &Aug, h: f64, friction: f64) -> Aug {
-        let m = self.n + 1;
-        let add = |a: &Aug, k: &Aug, c: f64| {
-            let mut o = *a;
-            for i in 0..m {
-                o[i] = a[i] + c * k[i];
-            }
-            o
-        };
-        let k1 = self.deriv(drive, t, s, friction);
-        let k2 = self.deriv(drive, t + 0.5 * h, &add(s, &k1, 0.5 * h), friction);
-        let k3 = self.deriv(drive, t + 0.5 * h, &add(s, &k2, 0.5 * h), friction);
-        let k4 = self.deriv(drive, t + h, &add(s, &k3, h), friction);
-        let mut o = *s;
-        for i in 0..m {
-            o[i] = s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        o
+        super::rk4::step(s, 0..self.n + 1, t, h, |tt, st| {
+            self.deriv(drive, tt, st, friction)
+        })
     }
 
     /// While stuck: position and velocity frozen, the actuator's states (and ξ, if it moves)
@@ -197,31 +185,15 @@ impl<M: SliderDynamics> ModelPlant<M> {
         if n <= 2 && !moves {
             return *s;
         }
-        let rate = |d: &mut D, tt: f64, st: &Aug| -> Aug {
-            let (f, _, dxi) = d.eval(tt, &st[..n], st[n]);
+        super::rk4::step(s, 2..n + 1, t, h, |tt, st| {
+            let (f, _, dxi) = drive.eval(tt, &st[..n], st[n]);
             let mut k = [0.0; MAX_STATE + 1];
             if n > 2 {
                 self.cfg.model.actuator_rates(&st[..n], f, &mut k[2..n]);
             }
             k[n] = if moves { dxi } else { 0.0 };
             k
-        };
-        let add = |a: &Aug, k: &Aug, c: f64| {
-            let mut o = *a;
-            for i in 2..=n {
-                o[i] = a[i] + c * k[i];
-            }
-            o
-        };
-        let k1 = rate(drive, t, s);
-        let k2 = rate(drive, t + 0.5 * h, &add(s, &k1, 0.5 * h));
-        let k3 = rate(drive, t + 0.5 * h, &add(s, &k2, 0.5 * h));
-        let k4 = rate(drive, t + h, &add(s, &k3, h));
-        let mut o = *s;
-        for i in 2..=n {
-            o[i] = s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        o
+        })
     }
 
     /// Advances one step of length `step_s` under `drive`, applying the stick/slip rule.

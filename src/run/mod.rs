@@ -224,13 +224,13 @@ impl Scenario {
         let mut cfg = ModelPlantConfig::for_model(model, self.step_s);
         cfg.nominal = self.nominal.clone();
         cfg.coulomb_n = self.coulomb_n;
-        cfg.effort_limit_n = self.slider.effort_n;
+        cfg.effort_limit_n = self.slider.effort_limit_n;
         cfg.initial_state = self.initial_state();
         cfg.limits_m = [self.slider.lower_m, self.slider.upper_m];
-        cfg.velocity_limit_m_s = self.slider.velocity_m_s;
+        cfg.velocity_limit_m_s = self.slider.velocity_limit_m_s;
         cfg.load = self.load.clone();
         // Gravity along the axis (a vertical or inclined slide) is a constant load.
-        cfg.load_n = cfg.model.mass_kg()
+        cfg.gravity_n = cfg.model.mass_kg()
             * self
                 .slider
                 .gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2);

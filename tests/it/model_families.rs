@@ -359,7 +359,7 @@ fn an_unmatched_constant_load_on_the_lagged_slider_is_removed_by_the_integral_fo
     let offset = |kind: ControllerKind| {
         let mut cfg = ModelPlantConfig::for_model(model, 1e-3);
         cfg.nominal = nominal.clone();
-        cfg.load_n = 0.3;
+        cfg.gravity_n = 0.3;
         let ctrl = build_controller(&bumpless(kind), &nominal).unwrap();
         let tr = run_loop(
             &mut ModelPlant::new(cfg),

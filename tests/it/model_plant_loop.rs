@@ -55,7 +55,7 @@ fn sampled_ngpc_at_1ms_is_within_2e_5_and_first_order_in_the_period() {
 fn observer_with_paper_start_equals_integral_form_in_continuous_mode() {
     // +20 % plant and an unknown constant force, so the estimate has work to do.
     let mut cfg = ModelPlantConfig::new(DuffingParams::PAPER_PLUS_20, 1e-3);
-    cfg.load_n = 0.3;
+    cfg.gravity_n = 0.3;
     let a = continuous(
         &mut ModelPlant::new(cfg.clone()),
         observer(Start::Paper),
@@ -108,7 +108,7 @@ fn estimate_converges_to_a_constant_force_at_rate_p0_g2() {
     // Lemma 1: d(b − b̂)/dt = −p0·G2·(b − b̂) along any trajectory; G2 = 1/m (nominal m = 1).
     let b = 0.5;
     let mut cfg = ModelPlantConfig::new(DuffingParams::PAPER, 1e-4);
-    cfg.load_n = b;
+    cfg.gravity_n = b;
     let tr = continuous(
         &mut ModelPlant::new(cfg),
         observer(Start::Bumpless),

@@ -541,7 +541,7 @@ fn the_effort_limit_may_only_be_lowered_and_anti_windup_is_for_integral_forms() 
         "coulomb_n = 0.2\neffort_limit_n = 3",
     ))
     .unwrap();
-    assert_eq!(sc.slider.effort_n, 3.0);
+    assert_eq!(sc.slider.effort_limit_n, 3.0);
 
     let text = with("p0 = 20.0", "p0 = 20.0\nanti_windup = \"clamp\"");
     let m = err(&text);

@@ -37,7 +37,7 @@ fn the_shipped_urdfs_load() {
         assert_eq!(s.extension.f1_n_m, Some(f1));
         assert_eq!(s.axis, [1.0, 0.0, 0.0]);
         assert_eq!(s.joint_name, "slide");
-        assert_eq!((s.lower_m, s.upper_m, s.effort_n), (-0.5, 0.5, 50.0));
+        assert_eq!((s.lower_m, s.upper_m, s.effort_limit_n), (-0.5, 0.5, 50.0));
     }
 }
 

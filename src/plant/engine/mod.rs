@@ -1,0 +1,155 @@
+//! The engine plant: the URDF slider in rapier (`rapier3d-f64`, without `block-solver`), with
+//! the true model's spring and damping and the actuator added as forces each step, and real
+//! contact friction from the carriage resting on the rail.
+//!
+//! # How the slide is built
+//!
+//! The stock prismatic joint locks the axis normal to the contact, so the joint carries the
+//! weight and the contact's normal force, hence its friction, is zero (ENGINE-NOTES). The slide
+//! is built so that the contact normal stays free: gravity presses the carriage on the rail,
+//! the contact carries `m·g`, and Coulomb friction is `μ·m·g` with `μ = b0/(m·g)` on both the
+//! rail and the carriage; the rail's `Max` combine rule makes the effective coefficient exactly
+//! `μ` whatever the rail's own material would say. Two constructions, chosen with
+//! `[plant] construction` ([`Construction`]):
+//!
+//! - **body-locked** (the default): no joint. The carriage's rotations are locked on the body
+//!   (gyroscopic forces and CCD off) and there are no stabilisation passes; the travel limits
+//!   are end stops, frictionless walls across the axis that the carriage's faces touch at
+//!   `lower` and `upper`; the lateral axis is free — nothing pushes across it, and a carriage
+//!   more than 1 mm off its axis is a fault. The lateral translation is never locked on the
+//!   body (rapier's two-direction friction solve would lose its diagonal and give exactly 0
+//!   friction).
+//! - **joint-locked** (the first construction, kept for comparison): a generic joint locks the
+//!   lateral axis and every rotation, leaving the slide (with the URDF limits) and the contact
+//!   normal free; three stabilisation passes hold a stuck carriage.
+//!
+//! A slider whose joint carries the weight (no rail contact, `[plant] support = "joint"`) has
+//! a joint in either construction, locking everything but the slide; its Coulomb friction is a
+//! velocity motor with target 0 whose force is bounded by the friction level.
+//!
+//! Files: `config` (what a slider is built from), `build` (the world and the slider's
+//! construction), `contact` (rest check, contact forces), `slider` (one slider's step),
+//! `batch` (many sliders in one world).
+
+mod batch;
+mod build;
+mod config;
+mod contact;
+mod slider;
+
+pub use batch::{BATCH_LANE_M, BatchSlider, EngineBatch};
+pub use config::{Construction, EngineConfig, SolverSettings};
+
+use rapier3d_f64::prelude::*;
+
+use super::{Measurement, Plant, PlantKind, Truth};
+use crate::model::SliderOutput;
+use build::{settle, world_for};
+use slider::Slider;
+
+/// Standard gravity in m/s².
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// How far the engine may let the carriage past a joint limit before the run fails, in m
+/// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
+pub const LIMIT_TOLERANCE_M: f64 = 0.01;
+
+/// How far the carriage may start above the rail, or inside it, in m.
+pub const REST_TOLERANCE_M: f64 = 1e-3;
+
+/// The joint-friction motor's gain (force-based: N per m/s of slide velocity, bounded by the
+/// friction level). High enough that a push below the level holds the carriage still.
+pub const JOINT_FRICTION_GAIN: f64 = 1e6;
+
+/// How long the carriage settles on the rail before t = 0, in s.
+pub const SETTLE_S: f64 = 0.2;
+
+/// Default number of solver iterations (rapier's substeps). One: the spring, damping and
+/// actuator forces are computed once per step from the measured state and held over the
+/// substeps, and holding them over several substeps pumps energy into the oscillation (the
+/// README's table); with one the step is symplectic Euler.
+pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
+
+/// The rapier slider: a world with one slider in it.
+pub struct EnginePlant {
+    world: PhysicsWorld,
+    s: Slider,
+}
+
+impl std::fmt::Debug for EnginePlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnginePlant")
+            .field("joint", &self.s.cfg.spec.joint_name)
+            .field("steps", &self.s.steps)
+            .finish_non_exhaustive()
+    }
+}
+
+impl EnginePlant {
+    /// Builds the scene (see [`EnginePlant::try_new`]).
+    ///
+    /// # Panics
+    /// When the carriage does not rest on the rail; a scenario checks that first.
+    pub fn new(cfg: EngineConfig) -> Self {
+        Self::try_new(cfg).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Builds the scene: the rail (every collision of the base) as a fixed body, the carriage
+    /// (every collision of its links) as a dynamic body at the joint origin plus the initial
+    /// position along the axis, and the end stops or the joint of its [`Construction`];
+    /// settles the carriage for [`SETTLE_S`] and checks that it rests on the rail: the initial
+    /// gap or penetration within [`REST_TOLERANCE_M`] and, after the settle, the contact
+    /// carrying the weight within 1 %. A slider whose joint carries the weight has no contact;
+    /// its joint friction is a velocity motor with target 0 whose force is bounded by the
+    /// friction level.
+    pub fn try_new(cfg: EngineConfig) -> Result<Self, String> {
+        let mut world = world_for(&cfg);
+        let mut s = Slider::build(&mut world, cfg, Vector::ZERO)?;
+        settle(&mut world, std::slice::from_ref(&s));
+        s.after_settle(&mut world)?;
+        Ok(Self { world, s })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EngineConfig {
+        &self.s.cfg
+    }
+}
+
+impl Plant for EnginePlant {
+    fn has_load(&self) -> bool {
+        self.s.has_load()
+    }
+    fn kind(&self) -> PlantKind {
+        PlantKind::Engine
+    }
+    fn step_s(&self) -> f64 {
+        self.s.cfg.step_s
+    }
+    fn time_s(&self) -> f64 {
+        self.s.time_s()
+    }
+    fn measure(&self) -> Measurement {
+        self.s.measure(&self.world)
+    }
+    fn command(&mut self, u: f64) -> f64 {
+        self.s.command(u)
+    }
+    fn step(&mut self) {
+        self.s.pre_step(&mut self.world);
+        self.world.step();
+        self.s.post_step(&self.world);
+    }
+    fn fault(&self) -> Option<String> {
+        self.s.fault(&self.world)
+    }
+    fn output(&self) -> SliderOutput {
+        self.s.output()
+    }
+    fn force_state(&self) -> Option<usize> {
+        self.s.force_state()
+    }
+    fn truth(&self) -> Truth {
+        self.s.truth()
+    }
+}

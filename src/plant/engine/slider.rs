@@ -1,0 +1,211 @@
+//! One slider in a rapier world and its step: the testbed's forces before the world steps, the
+//! actuator's states and the truths after it, and the faults a finite state does not show.
+
+use rapier3d_f64::prelude::*;
+
+use super::{EngineConfig, GRAVITY_M_S2, LIMIT_TOLERANCE_M};
+use crate::model::{ControlAffineModel, MAX_STATE, SliderDynamics, SliderOutput};
+use crate::plant::urdf::Support;
+use crate::plant::{Actuator, Measurement, Truth};
+
+/// How far the body-locked carriage may leave its axis (laterally or vertically off its rest)
+/// before it is a fault, m.
+const OFF_AXIS_TOLERANCE_M: f64 = 1e-3;
+
+/// What a step in progress started from (set before the world steps, read after it).
+#[derive(Clone, Copy)]
+pub(super) struct Pending {
+    /// The state at the step's start.
+    start: Measurement,
+    /// The net force the testbed added along the axis, N.
+    force_n: f64,
+    /// The actuator's force on the carriage, N.
+    actuator_n: f64,
+    /// The actuator command after the velocity limit, N.
+    command_n: f64,
+    /// The load profile's force, N.
+    load_n: f64,
+}
+
+/// One slider in a rapier world (its rail, carriage and joint), with the testbed's state of it.
+pub(super) struct Slider {
+    pub(super) cfg: EngineConfig,
+    pub(super) model: Box<dyn SliderDynamics>,
+    pub(super) nominal: Box<dyn SliderDynamics>,
+    pub(super) actuator: Actuator,
+    /// State dimension of the model, and its actuator states `x[2..n]` (integrated by the
+    /// testbed, not the engine).
+    pub(super) n: usize,
+    pub(super) actuator_state: [f64; MAX_STATE],
+    pub(super) slider: RigidBodyHandle,
+    pub(super) rail_colliders: Vec<ColliderHandle>,
+    pub(super) slider_colliders: Vec<ColliderHandle>,
+    /// The rail's extent along the axis where the travel is unlimited (in joint coordinates).
+    pub(super) rail_span: Option<(f64, f64)>,
+    /// The body-locked carriage's offset across its axis at rest (after the settle).
+    pub(super) rest_across: Option<Vector>,
+    /// The joint origin in the world, and the slide axis and up direction in the world.
+    pub(super) origin: Vector,
+    pub(super) axis: Vector,
+    pub(super) up: Vector,
+    pub(super) u: f64,
+    pub(super) command_n: f64,
+    pub(super) steps: u64,
+    pub(super) truth: Truth,
+    pub(super) pending: Option<Pending>,
+}
+
+impl Slider {
+    pub(super) fn has_load(&self) -> bool {
+        !self.cfg.load.is_empty()
+    }
+
+    pub(super) fn time_s(&self) -> f64 {
+        self.steps as f64 * self.cfg.step_s
+    }
+
+    pub(super) fn measure(&self, world: &PhysicsWorld) -> Measurement {
+        let b = &world.bodies[self.slider];
+        let mut x = self.actuator_state;
+        x[0] = (b.translation() - self.origin).dot(self.axis);
+        x[1] = b.linvel().dot(self.axis);
+        Measurement::new(&x[..self.n])
+    }
+
+    pub(super) fn command(&mut self, u: f64) -> f64 {
+        let (f, applied) = self.actuator.apply(u);
+        self.command_n = f;
+        self.u = applied;
+        applied
+    }
+
+    /// Before the world steps: the forces of this step, from the state at its start.
+    pub(super) fn pre_step(&mut self, world: &mut PhysicsWorld) {
+        let m = self.measure(world);
+        let x = m.state();
+        let command_n = self.actuator.within_velocity_limit(
+            m.velocity_m_s(),
+            self.command_n,
+            self.cfg.spec.velocity_limit_m_s,
+        );
+        let act = self.model.actuator_force_n(x, command_n);
+        let load = if self.cfg.load.is_empty() {
+            0.0
+        } else {
+            self.cfg.load.at(self.time_s())
+        };
+        let force = act
+            - self.model.spring_force_n(m.position_m())
+            - self.model.damping_force_n(m.velocity_m_s())
+            + load;
+        let body = &mut world.bodies[self.slider];
+        body.reset_forces(false);
+        body.add_force(self.axis * force, false);
+        self.pending = Some(Pending {
+            start: m,
+            force_n: force,
+            actuator_n: act,
+            command_n,
+            load_n: load,
+        });
+    }
+
+    /// After the world stepped: the actuator's own states, and the truths of the step.
+    pub(super) fn post_step(&mut self, world: &PhysicsWorld) {
+        let p = self.pending.take().expect("pre_step before post_step");
+        let m = p.start;
+        let x = m.state();
+        self.steps += 1;
+        self.advance_actuator(x, p.command_n);
+        let after = self.measure(world);
+        let h = self.cfg.step_s;
+        let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
+        // The output's ρ-th derivative: ∇(L_f^{ρ-1} h)·ẋ of the true model along the engine's
+        // motion over the step (its measured acceleration, the actuator's own rates).
+        let n = self.n;
+        let mut xdot = [0.0; MAX_STATE];
+        xdot[0] = m.velocity_m_s();
+        xdot[1] = a;
+        if n > 2 {
+            self.model.actuator_rates(x, p.command_n, &mut xdot[2..n]);
+        }
+        let mut grad = [0.0; MAX_STATE];
+        self.model.observer_gradient(x, &mut grad[..n]);
+        let y_rho: f64 = grad[..n].iter().zip(&xdot[..n]).map(|(g, v)| g * v).sum();
+        let (friction, normal) = if self.cfg.spec.support == Support::Contact {
+            self.contact_forces(world)
+        } else {
+            // The joint's friction: what the motion shows beyond the applied and gravity forces.
+            let m_kg = self.model.mass_kg();
+            let g = m_kg * self.cfg.spec.gravity_along_axis_m_s2(GRAVITY_M_S2);
+            (m_kg * a - p.force_n - g, f64::NAN)
+        };
+        self.truth = Truth {
+            actuator_force_n: p.actuator_n,
+            friction_force_n: friction,
+            normal_force_n: normal,
+            load_force_n: p.load_n,
+            lumped_disturbance_n: self.nominal.lumped_disturbance(x, y_rho, self.u),
+        };
+    }
+
+    /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
+    /// position and velocity held at the step's start (the lag does not depend on them).
+    fn advance_actuator(&mut self, x: &[f64], command_n: f64) {
+        let n = self.n;
+        if n <= 2 {
+            return;
+        }
+        let mut s = [0.0; MAX_STATE];
+        s[..n].copy_from_slice(x);
+        let next = crate::plant::rk4::step(&s, 2..n, 0.0, self.cfg.step_s, |_, st| {
+            let mut k = [0.0; MAX_STATE];
+            self.model.actuator_rates(&st[..n], command_n, &mut k[2..n]);
+            k
+        });
+        self.actuator_state[2..n].copy_from_slice(&next[2..n]);
+    }
+
+    pub(super) fn fault(&self, world: &PhysicsWorld) -> Option<String> {
+        let d = world.bodies[self.slider].translation() - self.origin;
+        let x = d.dot(self.axis);
+        if let Some(rest) = self.rest_across {
+            let off = (d - self.axis * x - rest).length();
+            if off > OFF_AXIS_TOLERANCE_M {
+                return Some(format!(
+                    "the carriage is {off:.4} m off its axis (more than {OFF_AXIS_TOLERANCE_M} m \
+                     across it from where it rested; the engine's solution exploded)"
+                ));
+            }
+        }
+        if let Some((lo, hi)) = self.rail_span {
+            let half = self.cfg.spec.carriage_extent_m()[0] / 2.0;
+            if x + half < lo || x - half > hi {
+                return Some(format!(
+                    "the carriage is at x = {x:.4} m, off the rail (it spans [{lo:.3}, {hi:.3}] m \
+                     along the axis; the joint has no <limit>)"
+                ));
+            }
+        }
+        let (lo, hi) = (self.cfg.spec.lower_m, self.cfg.spec.upper_m);
+        let tol = LIMIT_TOLERANCE_M;
+        (x < lo - tol || x > hi + tol).then(|| {
+            format!(
+                "the carriage is at x = {x:.4} m, outside its joint limits [{lo}, {hi}] m by \
+                 more than {tol} m (the engine's solution exploded)"
+            )
+        })
+    }
+
+    pub(super) fn output(&self) -> SliderOutput {
+        self.model.output()
+    }
+
+    pub(super) fn force_state(&self) -> Option<usize> {
+        self.model.force_state()
+    }
+
+    pub(super) fn truth(&self) -> Truth {
+        self.truth
+    }
+}

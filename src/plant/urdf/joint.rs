@@ -1,0 +1,177 @@
+//! The slide joint's own values: its axis and origin, its `<limit>` and its `<dynamics>`.
+
+use super::frame::{Frame, finite_pose, pose};
+use super::slider::Cx;
+use super::xml::XmlFacts;
+use super::{MAX_EFFORT_N, PoseSpec, UrdfError};
+
+/// The slide joint, checked.
+pub(super) struct Slide {
+    /// The slide axis, unit length, in the joint frame.
+    pub(super) axis: [f64; 3],
+    /// The slide axis in the base frame.
+    pub(super) axis_base: [f64; 3],
+    /// The joint origin in the base frame.
+    pub(super) joint_origin: PoseSpec,
+    /// Whether the joint has a `<limit>`.
+    pub(super) has_limit: bool,
+    /// Travel limits in m (±∞ without a `<limit>`).
+    pub(super) lower_m: f64,
+    pub(super) upper_m: f64,
+    /// Actuator force limit in N.
+    pub(super) effort_limit_n: f64,
+    /// Velocity limit in m/s (∞ for none).
+    pub(super) velocity_limit_m_s: f64,
+    /// Viscous damping in N·s/m.
+    pub(super) damping_ns_m: f64,
+    /// Coulomb friction in N, if given and non-zero.
+    pub(super) friction_n: Option<f64>,
+}
+
+/// The travel and actuator limits: `(lower_m, upper_m, effort_limit_n, velocity_limit_m_s)`.
+type Limits = (f64, f64, f64, f64);
+
+/// Checks the slide joint `j`, whose parent link sits at `parent_frame` in the base frame.
+pub(super) fn slide(
+    j: &urdf_rs::Joint,
+    parent_frame: Option<Frame>,
+    facts: &XmlFacts,
+    warnings: &mut Vec<String>,
+    cx: &Cx<'_>,
+) -> Result<Slide, UrdfError> {
+    let jel = format!("<joint name=\"{}\">", j.name);
+    // Axis: non-zero and finite, normalised.
+    let a = j.axis.xyz.0;
+    let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if !(norm.is_finite() && norm > 1e-9) {
+        return Err(cx.invalid(
+            format!("{jel}/<axis>"),
+            format!("xyz = {a:?} must be a finite non-zero vector"),
+        ));
+    }
+    let axis = a.map(|v| v / norm);
+    let origin = pose(&j.origin);
+    finite_pose(&origin).map_err(|p| cx.invalid(format!("{jel}/<origin>"), p))?;
+    let joint_origin = Frame::place(parent_frame, &origin);
+    let has_limit = facts.joints_with_limit.contains(&j.name);
+    let (lower_m, upper_m, effort_limit_n, velocity_limit_m_s) = if has_limit {
+        limits(&j.limit, &jel, warnings, cx)?
+    } else {
+        warnings.push(format!(
+            "{jel} has no <limit>: unlimited travel, effort capped at {MAX_EFFORT_N:e} N, no \
+             velocity limit"
+        ));
+        (
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            MAX_EFFORT_N,
+            f64::INFINITY,
+        )
+    };
+    let (damping_ns_m, friction_n) = dynamics(j.dynamics.as_ref(), &jel, cx)?;
+    Ok(Slide {
+        axis,
+        axis_base: joint_origin.rotate(axis),
+        joint_origin,
+        has_limit,
+        lower_m,
+        upper_m,
+        effort_limit_n,
+        velocity_limit_m_s,
+        damping_ns_m,
+        friction_n,
+    })
+}
+
+/// A `<limit>` as URDF means it: finite travel around 0, an effort in (0, [`MAX_EFFORT_N`]],
+/// a velocity ≥ 0 (0: none).
+fn limits(
+    lim: &urdf_rs::JointLimit,
+    jel: &str,
+    warnings: &mut Vec<String>,
+    cx: &Cx<'_>,
+) -> Result<Limits, UrdfError> {
+    let err = |problem: String| cx.invalid(format!("{jel}/<limit>"), problem);
+    if !(lim.lower.is_finite() && lim.upper.is_finite()) {
+        return Err(err(format!(
+            "lower = {} and upper = {} must be finite (m)",
+            lim.lower, lim.upper
+        )));
+    }
+    if lim.lower > lim.upper {
+        return Err(err(format!(
+            "lower = {} m is above upper = {} m: that is Bullet's \"no limit\" convention, not \
+             URDF's; leave <limit> out (or give a wide range) for unlimited travel",
+            lim.lower, lim.upper
+        )));
+    }
+    if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
+        return Err(err(format!(
+            "the range [{}, {}] m must contain the joint origin 0",
+            lim.lower, lim.upper
+        )));
+    }
+    if lim.effort == 0.0 {
+        return Err(err(
+            "effort = 0 N: some toolchains read 0 as \"unlimited\", URDF as an actuator that \
+             cannot push; give the actuator's force limit in N (> 0)"
+                .into(),
+        ));
+    }
+    if !(lim.effort.is_finite() && lim.effort > 0.0 && lim.effort <= MAX_EFFORT_N) {
+        return Err(err(format!(
+            "effort = {} N must be finite, > 0 and <= {MAX_EFFORT_N:e} N (beyond that the engine \
+             cannot integrate the force)",
+            short_num(lim.effort)
+        )));
+    }
+    if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
+        return Err(err(format!(
+            "velocity = {} m/s must be finite and >= 0",
+            lim.velocity
+        )));
+    }
+    let velocity_limit_m_s = if lim.velocity == 0.0 {
+        warnings.push(format!(
+            "{jel}/<limit> velocity = 0: read as no velocity limit"
+        ));
+        f64::INFINITY
+    } else {
+        lim.velocity
+    };
+    Ok((lim.lower, lim.upper, lim.effort, velocity_limit_m_s))
+}
+
+/// `<dynamics>`: `(damping in N·s/m, Coulomb friction in N if non-zero)`, both finite and ≥ 0.
+fn dynamics(
+    dynamics: Option<&urdf_rs::Dynamics>,
+    jel: &str,
+    cx: &Cx<'_>,
+) -> Result<(f64, Option<f64>), UrdfError> {
+    let damping = dynamics.map(|d| d.damping).unwrap_or(0.0);
+    if !(damping.is_finite() && damping >= 0.0) {
+        return Err(cx.invalid(
+            format!("{jel}/<dynamics>"),
+            format!("damping = {damping} N*s/m must be finite and >= 0"),
+        ));
+    }
+    let friction = dynamics.map(|d| d.friction).filter(|f| *f != 0.0);
+    if let Some(f) = friction
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(cx.invalid(
+            format!("{jel}/<dynamics>"),
+            format!("friction = {f} N must be finite and >= 0"),
+        ));
+    }
+    Ok((damping, friction))
+}
+
+/// A number as a person writes it: `50`, `0.2`, `1e300`.
+fn short_num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && (v.abs() >= 1e6 || v.abs() < 1e-4) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}

@@ -1,0 +1,106 @@
+//! URDF → a validated slider description. Every conversion from urdf-rs types lives in
+//! this folder.
+//!
+//! urdf-rs does not check that joint parents exist, that link names are unique or that
+//! `lower <= upper`, gives a link without `<inertial>` mass 0 and a joint without `<limit>`
+//! zero limits, and drops unknown elements silently. A second pass over the XML (roxmltree)
+//! therefore checks the element names and reads the testbed's extension element, so a typo
+//! is an error that names the file, the element and its line.
+//!
+//! # The extension element
+//!
+//! Quantities URDF has no element for are given in one `<ngpc_testbed>` element under
+//! `<robot>` (all optional; the caller's configuration may override them):
+//!
+//! ```xml
+//! <ngpc_testbed>
+//!   <cubic_spring joint="slide" f1="100" f3="500000"/>   <!-- N/m, N/m^3 -->
+//!   <coulomb_friction level="0.2"/>                      <!-- N, sets mu = level/(m g) -->
+//!   <actuator joint="slide" kt="1"/>                     <!-- N per unit of u -->
+//! </ngpc_testbed>
+//! ```
+//!
+//! # Layout
+//!
+//! `xml` and `attributes` are the pass over the XML; `slider` reads urdf-rs's robot into a
+//! [`SliderSpec`] over one link tree (`tree`), with a section per concern: the slide joint
+//! (`joint`), the lumped inertia (`inertia`), the shapes and the support (`collision`); `frame`
+//! composes the poses, `spec` and `error` hold what comes out.
+
+mod attributes;
+mod collision;
+mod error;
+mod frame;
+mod inertia;
+mod joint;
+mod slider;
+mod spec;
+mod tree;
+mod xml;
+
+use std::path::Path;
+
+pub use error::UrdfError;
+pub use slider::parse_slider_with;
+pub use spec::{Geometry, PoseSpec, ShapeSpec, SliderExtension, SliderSpec, Support};
+
+/// The largest actuator force a URDF `<limit effort>` may give, in N.
+pub const MAX_EFFORT_N: f64 = 1e6;
+
+/// The largest URDF file, in bytes.
+pub const MAX_URDF_BYTES: u64 = 8 << 20;
+/// The deepest element nesting a URDF may have (real files nest a handful deep).
+pub const MAX_XML_DEPTH: usize = 64;
+
+/// How to read the slide out of a URDF.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SliderOptions<'a> {
+    /// The slide joint, where the file has several prismatic joints.
+    pub joint: Option<&'a str>,
+    /// Moving joints under the carriage to weld at their zero position (lumped).
+    pub lock: &'a [String],
+    /// What carries the weight (default: the contact for a horizontal axis with rail and
+    /// carriage collisions, the joint otherwise).
+    pub support: Option<Support>,
+}
+
+/// Reads and validates `path`, taking the only prismatic joint, or the one named `joint`.
+pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
+    load_slider_with(
+        path,
+        &SliderOptions {
+            joint,
+            ..Default::default()
+        },
+    )
+}
+
+/// Reads and validates `path` with `opts`.
+pub fn load_slider_with(path: &Path, opts: &SliderOptions<'_>) -> Result<SliderSpec, UrdfError> {
+    let io = |reason: String| UrdfError::Io {
+        file: path.to_owned(),
+        reason,
+    };
+    let len = std::fs::metadata(path)
+        .map_err(|e| io(e.to_string()))?
+        .len();
+    if len > MAX_URDF_BYTES {
+        return Err(io(format!(
+            "{len} bytes; a URDF may have at most {MAX_URDF_BYTES}"
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
+    parse_slider_with(&text, path, opts)
+}
+
+/// Validates URDF text; `file` is used in messages.
+pub fn parse_slider(text: &str, file: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {
+    parse_slider_with(
+        text,
+        file,
+        &SliderOptions {
+            joint,
+            ..Default::default()
+        },
+    )
+}

@@ -1,0 +1,355 @@
+//! URDF text → a [`SliderSpec`]: small conversions over one link tree, in the order their
+//! checks run (the first problem found is the one reported).
+
+use std::collections::HashSet;
+use std::path::Path;
+
+use super::tree::{LinkTree, Placed};
+use super::xml::{XmlFacts, check_xml, xml_depth};
+use super::{
+    MAX_URDF_BYTES, MAX_XML_DEPTH, SliderOptions, SliderSpec, UrdfError, collision, inertia, joint,
+};
+
+/// What every section's messages need: the file, and the line of each `<link name="…">` and
+/// `<joint name="…">` (by that text).
+pub(super) struct Cx<'a> {
+    pub(super) file: &'a Path,
+    lines: &'a [(String, u32)],
+}
+
+impl Cx<'_> {
+    /// A structural or value error on `element`, at the line of the `<joint name=…>` or
+    /// `<link name=…>` the element string starts with (none where it starts with neither).
+    pub(super) fn invalid(&self, element: String, problem: String) -> UrdfError {
+        let line = self
+            .lines
+            .iter()
+            .filter(|(k, _)| element.starts_with(k.as_str()))
+            .map(|(_, l)| *l)
+            .next()
+            .unwrap_or(0);
+        UrdfError::Invalid {
+            file: self.file.to_owned(),
+            line,
+            element,
+            problem,
+        }
+    }
+
+    /// A structural or value error on `element`, without a line.
+    pub(super) fn unlined(&self, element: String, problem: String) -> UrdfError {
+        UrdfError::Invalid {
+            file: self.file.to_owned(),
+            line: 0,
+            element,
+            problem,
+        }
+    }
+}
+
+/// Validates URDF text with `opts`; `file` is used in messages.
+pub fn parse_slider_with(
+    text: &str,
+    file: &Path,
+    opts: &SliderOptions<'_>,
+) -> Result<SliderSpec, UrdfError> {
+    check_size(text, file)?;
+    let facts = check_xml(text, file)?;
+    let robot = read_cleaned(text, file, &facts)?;
+    let cx = Cx {
+        file,
+        lines: &facts.lines,
+    };
+    check_names(&robot, &cx)?;
+    let j = choose_joint(&robot, opts.joint, &cx)?;
+    check_references(&robot, j, &facts, opts.lock, &cx)?;
+    let mut warnings = facts.warnings.clone();
+
+    let tree = LinkTree::new(&robot, &cx)?;
+    let (base, parent_frame) = base_of(&tree, j, &cx)?;
+    let carriage = carriage_of(&tree, j, opts.lock, &mut warnings, &cx)?;
+    warn_unused_branches(&robot, &base, &carriage, &mut warnings);
+    let slide = joint::slide(j, parent_frame, &facts, &mut warnings, &cx)?;
+    let lumped = inertia::lumped(&tree, &carriage, &j.child.link, &cx)?;
+    let contact = collision::contact(&tree, &base, &carriage, j, slide.axis_base, opts, &cx)?;
+
+    Ok(SliderSpec {
+        source: file.to_owned(),
+        robot_name: robot.name.clone(),
+        joint_name: j.name.clone(),
+        base_link: j.parent.link.clone(),
+        base_links: base.into_iter().map(|b| b.0).collect(),
+        base_shapes: contact.base_shapes,
+        slider_link: j.child.link.clone(),
+        carriage_links: carriage.into_iter().map(|c| c.0).collect(),
+        carriage_shapes: contact.carriage_shapes,
+        mass_kg: lumped.mass_kg,
+        com_m: lumped.com_m,
+        inertia: lumped.inertia,
+        joint_origin: slide.joint_origin,
+        support: contact.support,
+        joint_friction_n: slide.friction_n,
+        has_limit: slide.has_limit,
+        warnings,
+        axis: slide.axis,
+        lower_m: slide.lower_m,
+        upper_m: slide.upper_m,
+        effort_limit_n: slide.effort_limit_n,
+        velocity_limit_m_s: slide.velocity_limit_m_s,
+        damping_ns_m: slide.damping_ns_m,
+        extension: facts.values,
+    })
+}
+
+/// The guards before any parsing: the text's size and its nesting depth.
+fn check_size(text: &str, file: &Path) -> Result<(), UrdfError> {
+    if text.len() as u64 > MAX_URDF_BYTES {
+        return Err(UrdfError::Io {
+            file: file.to_owned(),
+            reason: format!(
+                "{} bytes; a URDF may have at most {MAX_URDF_BYTES}",
+                text.len()
+            ),
+        });
+    }
+    let depth = xml_depth(text);
+    if depth > MAX_XML_DEPTH {
+        return Err(UrdfError::Xml {
+            file: file.to_owned(),
+            reason: format!(
+                "elements nested {depth} deep; a URDF may nest at most {MAX_XML_DEPTH} deep"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// urdf-rs's reading of the text without the elements the XML pass skipped.
+fn read_cleaned(text: &str, file: &Path, facts: &XmlFacts) -> Result<urdf_rs::Robot, UrdfError> {
+    let mut cleaned = String::with_capacity(text.len());
+    let mut at = 0;
+    let mut ranges = facts.skipped.clone();
+    ranges.sort_by_key(|r| r.start);
+    for r in ranges {
+        if r.start >= at {
+            cleaned.push_str(&text[at..r.start]);
+            at = r.end;
+        }
+    }
+    cleaned.push_str(&text[at..]);
+    urdf_rs::read_from_string(&cleaned).map_err(|e| UrdfError::Parse {
+        file: file.to_owned(),
+        reason: e.to_string(),
+    })
+}
+
+/// `a, b, c` of the links' names.
+fn link_names(robot: &urdf_rs::Robot) -> String {
+    let names: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+    names.join(", ")
+}
+
+/// `a, b, c` of the joints' names.
+fn joint_names<'j>(joints: impl IntoIterator<Item = &'j urdf_rs::Joint>) -> String {
+    let names: Vec<&str> = joints.into_iter().map(|j| j.name.as_str()).collect();
+    names.join(", ")
+}
+
+/// Unique link and joint names, and every joint's parent and child an existing link (what
+/// urdf-rs does not check), joint by joint in file order.
+fn check_names(robot: &urdf_rs::Robot, cx: &Cx<'_>) -> Result<(), UrdfError> {
+    let mut names = HashSet::new();
+    for l in &robot.links {
+        if !names.insert(l.name.as_str()) {
+            return Err(cx.invalid(
+                format!("<link name=\"{}\">", l.name),
+                "link names must be unique".into(),
+            ));
+        }
+    }
+    let mut jnames = HashSet::new();
+    for j in &robot.joints {
+        if !jnames.insert(j.name.as_str()) {
+            return Err(cx.invalid(
+                format!("<joint name=\"{}\">", j.name),
+                "joint names must be unique".into(),
+            ));
+        }
+        for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+            if !names.contains(link.as_str()) {
+                return Err(cx.invalid(
+                    format!("<joint name=\"{}\">/<{role}>", j.name),
+                    format!("link `{link}` does not exist (links: {})", link_names(robot)),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The slide: the joint named `name`, which must be prismatic, or else the only prismatic
+/// joint.
+fn choose_joint<'r>(
+    robot: &'r urdf_rs::Robot,
+    name: Option<&str>,
+    cx: &Cx<'_>,
+) -> Result<&'r urdf_rs::Joint, UrdfError> {
+    let prismatic: Vec<&urdf_rs::Joint> = robot
+        .joints
+        .iter()
+        .filter(|j| j.joint_type == urdf_rs::JointType::Prismatic)
+        .collect();
+    let Some(name) = name else {
+        return match prismatic.as_slice() {
+            [j] => Ok(*j),
+            [] => Err(cx.invalid(
+                "<robot>".into(),
+                "no prismatic joint: the slider needs a <joint type=\"prismatic\">".into(),
+            )),
+            many => Err(cx.invalid(
+                "<robot>".into(),
+                format!(
+                    "{} prismatic joints ({}): name the slide with [plant] joint = \"{}\" in the \
+                     scenario",
+                    many.len(),
+                    joint_names(many.iter().copied()),
+                    many[0].name
+                ),
+            )),
+        };
+    };
+    let j = robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
+        cx.invalid(
+            format!("<joint name=\"{name}\">"),
+            format!(
+                "no such joint (joints: {}; set [plant] joint to one of the prismatic ones: {})",
+                joint_names(&robot.joints),
+                joint_names(prismatic.iter().copied())
+            ),
+        )
+    })?;
+    if j.joint_type != urdf_rs::JointType::Prismatic {
+        return Err(cx.invalid(
+            format!("<joint name=\"{name}\">"),
+            format!(
+                "type is {:?}; the slider needs type=\"prismatic\"",
+                j.joint_type
+            ),
+        ));
+    }
+    Ok(j)
+}
+
+/// The joints the extension element and `[plant] lock` name: the slide, and existing joints.
+fn check_references(
+    robot: &urdf_rs::Robot,
+    j: &urdf_rs::Joint,
+    facts: &XmlFacts,
+    lock: &[String],
+    cx: &Cx<'_>,
+) -> Result<(), UrdfError> {
+    if let Some((name, tag, line)) = facts.ext_joints.iter().find(|(n, _, _)| *n != j.name) {
+        return Err(cx.invalid(
+            format!("<ngpc_testbed>/<{tag}> (line {line})"),
+            format!("joint = \"{name}\" but the slider joint is `{}`", j.name),
+        ));
+    }
+    for l in lock {
+        if !robot.joints.iter().any(|o| o.name == *l) {
+            return Err(cx.invalid(
+                format!("[plant] lock = \"{l}\""),
+                format!("no such joint (joints: {})", joint_names(&robot.joints)),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The base: the root and every link fixed to it, with the slide's parent among them (its
+/// frame in the root's is returned beside).
+fn base_of(
+    tree: &LinkTree<'_>,
+    j: &urdf_rs::Joint,
+    cx: &Cx<'_>,
+) -> Result<(Vec<Placed>, Option<super::frame::Frame>), UrdfError> {
+    let base = tree.closure(tree.root(), |c| {
+        c.joint_type == urdf_rs::JointType::Fixed && c.name != j.name
+    });
+    let Some(parent_frame) = base.iter().find(|(l, _)| *l == j.parent.link).map(|b| b.1) else {
+        return Err(cx.invalid(
+            format!("<joint name=\"{}\">", j.name),
+            format!(
+                "parent link `{}` moves (joint {} above it): the slide needs a fixed base, \
+                 joined to the root `{}` by fixed joints only",
+                j.parent.link,
+                tree.moving_above(&j.parent.link).join(", "),
+                tree.root()
+            ),
+        ));
+    };
+    Ok((base, parent_frame))
+}
+
+/// The carriage: the slide's child and every link fixed or locked (`lock`) to it, lumped; a
+/// moving joint under it is refused with the lock that would weld it.
+fn carriage_of(
+    tree: &LinkTree<'_>,
+    j: &urdf_rs::Joint,
+    lock: &[String],
+    warnings: &mut Vec<String>,
+    cx: &Cx<'_>,
+) -> Result<Vec<Placed>, UrdfError> {
+    let mut moving: Vec<String> = Vec::new();
+    let carriage = tree.closure(&j.child.link, |c| {
+        let locked = lock.contains(&c.name);
+        if locked {
+            warnings.push(format!(
+                "joint `{}` ({:?}) is locked at 0 by [plant] lock: its links are lumped into the carriage",
+                c.name, c.joint_type
+            ));
+        }
+        let follow = c.joint_type == urdf_rs::JointType::Fixed || locked;
+        if !follow {
+            moving.push(format!(
+                "`{}` ({:?}, child `{}`)",
+                c.name, c.joint_type, c.child.link
+            ));
+        }
+        follow
+    });
+    if moving.is_empty() {
+        return Ok(carriage);
+    }
+    let locks: Vec<String> = moving
+        .iter()
+        .map(|m| format!("\"{}\"", m.split('`').nth(1).unwrap_or("")))
+        .collect();
+    Err(cx.invalid(
+        format!("<joint name=\"{}\">", j.name),
+        format!(
+            "the carriage carries moving joints {}: the testbed simulates one slide; weld them at \
+             their zero position with [plant] lock = [{}]",
+            moving.join(", "),
+            locks.join(", ")
+        ),
+    ))
+}
+
+/// A warning for each joint whose child is in neither the base nor the carriage: a branch the
+/// slide does not carry.
+fn warn_unused_branches(
+    robot: &urdf_rs::Robot,
+    base: &[Placed],
+    carriage: &[Placed],
+    warnings: &mut Vec<String>,
+) {
+    let has = |links: &[Placed], name: &str| links.iter().any(|(l, _)| l == name);
+    for o in &robot.joints {
+        if !(has(base, &o.child.link) || has(carriage, &o.child.link)) {
+            warnings.push(format!(
+                "joint `{}` ({:?}, child `{}`) is not part of the slide or its base: ignored",
+                o.name, o.joint_type, o.child.link
+            ));
+        }
+    }
+}
