@@ -151,7 +151,10 @@ impl<M: SliderDynamics> ModelPlant<M> {
     #[inline]
     fn applied_force(&self, s: &[f64], command_n: f64) -> f64 {
         let m = &self.cfg.model;
-        m.actuator_force_n(s, command_n) + self.cfg.gravity_n + self.profile_n + m.internal_force_n(s)
+        m.actuator_force_n(s, command_n)
+            + self.cfg.gravity_n
+            + self.profile_n
+            + m.internal_force_n(s)
     }
 
     /// Derivative of the integrator state with a fixed friction force.

@@ -2,9 +2,9 @@
 
 use rapier3d_f64::prelude::*;
 
+use super::EngineConfig;
 use super::build::{settle, world_for};
 use super::slider::Slider;
-use super::EngineConfig;
 use crate::model::SliderOutput;
 use crate::plant::{Measurement, Plant, PlantKind, Truth};
 

@@ -144,7 +144,12 @@ fn shape_collider(shape: &ShapeSpec, mu: f64) -> ColliderBuilder {
 
 /// The end stops of the body-locked construction: a frictionless wall across the axis at each
 /// limit, placed so that the carriage's faces along the axis touch it there.
-fn add_end_stops(world: &mut PhysicsWorld, rail: RigidBodyHandle, spec: &SliderSpec, f: &SlideFrame) {
+fn add_end_stops(
+    world: &mut PhysicsWorld,
+    rail: RigidBodyHandle,
+    spec: &SliderSpec,
+    f: &SlideFrame,
+) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for sh in &spec.carriage_shapes {
         let c = to_vec(sh.origin.xyz).dot(f.axis_j);
@@ -217,7 +222,10 @@ fn slide_joint(cfg: &EngineConfig, f: &SlideFrame, contact: bool) -> GenericJoin
         JointAxesMask::LIN_Y | JointAxesMask::LIN_Z | JointAxesMask::ANG_AXES
     };
     let mut joint = GenericJointBuilder::new(locked)
-        .local_frame1(Pose::from_parts(f.joint.translation, f.joint.rotation * f.axes))
+        .local_frame1(Pose::from_parts(
+            f.joint.translation,
+            f.joint.rotation * f.axes,
+        ))
         .local_frame2(Pose::from_parts(Vector::ZERO, f.axes))
         .contacts_enabled(true);
     if cfg.spec.has_limit {

@@ -179,7 +179,10 @@ fn check_names(robot: &urdf_rs::Robot, cx: &Cx<'_>) -> Result<(), UrdfError> {
             if !names.contains(link.as_str()) {
                 return Err(cx.invalid(
                     format!("<joint name=\"{}\">/<{role}>", j.name),
-                    format!("link `{link}` does not exist (links: {})", link_names(robot)),
+                    format!(
+                        "link `{link}` does not exist (links: {})",
+                        link_names(robot)
+                    ),
                 ));
             }
         }
@@ -218,8 +221,12 @@ fn choose_joint<'r>(
             )),
         };
     };
-    let j = robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
-        cx.invalid(
+    let j = robot
+        .joints
+        .iter()
+        .find(|j| j.name == name)
+        .ok_or_else(|| {
+            cx.invalid(
             format!("<joint name=\"{name}\">"),
             format!(
                 "no such joint (joints: {}; set [plant] joint to one of the prismatic ones: {})",
@@ -227,7 +234,7 @@ fn choose_joint<'r>(
                 joint_names(prismatic.iter().copied())
             ),
         )
-    })?;
+        })?;
     if j.joint_type != urdf_rs::JointType::Prismatic {
         return Err(cx.invalid(
             format!("<joint name=\"{name}\">"),

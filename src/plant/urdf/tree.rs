@@ -37,7 +37,10 @@ impl<'r> LinkTree<'r> {
                     ),
                 ));
             }
-            children.entry(jt.parent.link.as_str()).or_default().push(jt);
+            children
+                .entry(jt.parent.link.as_str())
+                .or_default()
+                .push(jt);
         }
         let roots: Vec<&str> = robot
             .links
@@ -145,7 +148,10 @@ impl<'r> LinkTree<'r> {
             let (link, frame) = out[k].clone();
             for c in self.children(&link) {
                 if follow(c) {
-                    out.push((c.child.link.clone(), Frame::compose(frame, &pose(&c.origin))));
+                    out.push((
+                        c.child.link.clone(),
+                        Frame::compose(frame, &pose(&c.origin)),
+                    ));
                 }
             }
             k += 1;

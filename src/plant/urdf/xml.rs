@@ -245,7 +245,11 @@ impl Doc<'_, '_> {
         let invalid = |problem: String| UrdfError::Invalid {
             file: self.file.to_owned(),
             line: 0,
-            element: format!("<ngpc_testbed>/<{}> (line {})", c.tag_name().name(), self.line(c)),
+            element: format!(
+                "<ngpc_testbed>/<{}> (line {})",
+                c.tag_name().name(),
+                self.line(c)
+            ),
             problem,
         };
         let v: f64 = s
