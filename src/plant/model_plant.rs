@@ -12,7 +12,10 @@
 //! direction of `F` with friction `−b0·sign(F)`. Break-away is decided at the start of each
 //! step and after each stop.
 
-use super::{Actuator, ContinuousPlant, Drive, Measurement, Plant, PlantKind, Truth};
+use super::actuator::Actuator;
+use super::interface::{ContinuousPlant, Drive, Measurement, Plant, PlantKind, Truth};
+use super::load::LoadProfile;
+use super::rk4;
 use crate::model::{
     ControlAffineModel, DuffingModel, DuffingParams, MAX_STATE, ModelSpec, SliderDynamics,
 };
@@ -30,7 +33,7 @@ pub struct ModelPlantConfig<M> {
     /// axis), constant beside the load profile `load`.
     pub gravity_n: f64,
     /// An external load profile over time, sampled at each step's start and held over it.
-    pub load: crate::plant::LoadProfile,
+    pub load: LoadProfile,
     /// Coulomb friction level b0 in N (0 for none).
     pub coulomb_n: f64,
     /// Actuator force limit in N (infinite for none).
@@ -175,7 +178,7 @@ impl<M: SliderDynamics> ModelPlant<M> {
     /// One RK4 step of the model's state and ξ with a fixed friction force.
     #[inline]
     fn rk4<D: Drive + ?Sized>(&self, drive: &mut D, t: f64, s: &Aug, h: f64, friction: f64) -> Aug {
-        super::rk4::step(s, 0..self.n + 1, t, h, |tt, st| {
+        rk4::step(s, 0..self.n + 1, t, h, |tt, st| {
             self.deriv(drive, tt, st, friction)
         })
     }
@@ -188,7 +191,7 @@ impl<M: SliderDynamics> ModelPlant<M> {
         if n <= 2 && !moves {
             return *s;
         }
-        super::rk4::step(s, 2..n + 1, t, h, |tt, st| {
+        rk4::step(s, 2..n + 1, t, h, |tt, st| {
             let (f, _, dxi) = drive.eval(tt, &st[..n], st[n]);
             let mut k = [0.0; MAX_STATE + 1];
             if n > 2 {

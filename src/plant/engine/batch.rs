@@ -2,11 +2,11 @@
 
 use rapier3d_f64::prelude::*;
 
-use super::EngineConfig;
 use super::build::{settle, world_for};
+use super::config::EngineConfig;
 use super::slider::Slider;
 use crate::model::SliderOutput;
-use crate::plant::{Measurement, Plant, PlantKind, Truth};
+use crate::plant::interface::{Measurement, Plant, PlantKind, Truth};
 
 /// Lateral spacing of the sliders of a batch along the world's y axis, in m: a power of two, so
 /// that a slider's coordinates relative to its own rail stay what they are at the origin, and

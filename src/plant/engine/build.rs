@@ -8,12 +8,20 @@
 use rapier3d_f64::glamx::{DMat3, DQuat};
 use rapier3d_f64::prelude::*;
 
-use super::contact::check_rest;
+use super::config::{Construction, EngineConfig, GRAVITY_M_S2};
+use super::contact::{check_rest, contact_forces};
 use super::slider::Slider;
-use super::{Construction, EngineConfig, GRAVITY_M_S2, JOINT_FRICTION_GAIN, SETTLE_S};
 use crate::model::{ControlAffineModel, MAX_STATE};
+use crate::plant::actuator::Actuator;
+use crate::plant::interface::Truth;
 use crate::plant::urdf::{Geometry, PoseSpec, ShapeSpec, SliderSpec, Support};
-use crate::plant::{Actuator, Truth};
+
+/// The joint-friction motor's gain (force-based: N per m/s of slide velocity, bounded by the
+/// friction level). High enough that a push below the level holds the carriage still.
+pub const JOINT_FRICTION_GAIN: f64 = 1e6;
+
+/// How long the carriage settles on the rail before t = 0, in s.
+pub const SETTLE_S: f64 = 0.2;
 
 /// Half the thickness of an end stop along the axis, m.
 const END_STOP_HALF_M: f64 = 0.05;
@@ -353,7 +361,7 @@ impl Slider {
             span
         });
         if contact {
-            let (_, normal) = self.contact_forces(world);
+            let (_, normal) = contact_forces(world, &self.contacts());
             let weight = self.model.mass_kg() * GRAVITY_M_S2;
             if (normal - weight).abs() > 0.01 * weight {
                 return Err(format!(

@@ -1,9 +1,18 @@
 //! What an engine slider is built from: the URDF slider, the true and nominal models, the step,
 //! the solver settings and the construction.
 
-use super::DEFAULT_SOLVER_ITERATIONS;
 use crate::model::{DuffingModel, DuffingParams, ModelSpec};
+use crate::plant::load::LoadProfile;
 use crate::plant::urdf::SliderSpec;
+
+/// Standard gravity in m/s².
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// Default number of solver iterations (rapier's substeps). One: the spring, damping and
+/// actuator forces are computed once per step from the measured state and held over the
+/// substeps, and holding them over several substeps pumps energy into the oscillation (the
+/// README's table); with one the step is symplectic Euler.
+pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
 
 /// Configuration of an [`EnginePlant`](super::EnginePlant).
 #[derive(Clone, Debug, PartialEq)]
@@ -31,7 +40,7 @@ pub struct EngineConfig {
     /// How the slide is built in rapier.
     pub construction: Construction,
     /// An external load profile along the axis, sampled at each step's start (none by default).
-    pub load: crate::plant::LoadProfile,
+    pub load: LoadProfile,
 }
 
 /// How the slider is built in rapier (both give the same contact physics within the accuracy

@@ -3,9 +3,10 @@
 
 use rapier3d_f64::prelude::*;
 
-use super::REST_TOLERANCE_M;
-use super::slider::Slider;
 use crate::plant::urdf::SliderSpec;
+
+/// How far the carriage may start above the rail, or inside it, in m.
+pub const REST_TOLERANCE_M: f64 = 1e-3;
 
 /// Checks the signed gap between the carriage and the rail at the start (negative:
 /// penetration): within [`REST_TOLERANCE_M`] either way.
@@ -58,37 +59,49 @@ pub(super) fn check_rest(
     Ok(())
 }
 
-impl Slider {
-    /// Contact forces on the carriage from the rail over the last step: `(friction along the
-    /// axis, normal along up)` in N. The normal impulses are accumulated over the solver's
-    /// substeps; the friction impulse of the last substep is divided by the substep length.
-    pub(super) fn contact_forces(&self, world: &PhysicsWorld) -> (f64, f64) {
-        let h = self.cfg.step_s;
-        let substeps = world.integration_parameters.num_solver_iterations.max(1) as f64;
-        let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
-        for r in &self.rail_colliders {
-            for c in &self.slider_colliders {
-                let Some(pair) = world.narrow_phase.contact_pair(*r, *c) else {
-                    continue;
-                };
-                // The normal impulse pushes collider2 along the manifold normal (from 1 to 2);
-                // the friction impulse (one per manifold, world-space, last substep) is the
-                // one applied to collider1.
-                let sign = if pair.collider2 == *c { 1.0 } else { -1.0 };
-                for m in pair.solver_manifolds() {
-                    let mut n = 0.0;
-                    for p in &m.points {
-                        n += p.data.impulse;
-                    }
-                    normal += m.data.normal * (n * sign);
-                    if let Some(p) = m.points.first() {
-                        friction -= p.data.warmstart_tangent_world * sign;
-                    }
+/// A carriage's contact pairs with its rail, and the directions its forces are read in.
+pub(super) struct Contacts<'a> {
+    /// The rail's colliders.
+    pub(super) rail: &'a [ColliderHandle],
+    /// The carriage's colliders.
+    pub(super) carriage: &'a [ColliderHandle],
+    /// The physics step, s.
+    pub(super) step_s: f64,
+    /// The slide axis in the world.
+    pub(super) axis: Vector,
+    /// Up in the world.
+    pub(super) up: Vector,
+}
+
+/// Contact forces on the carriage from the rail over the last step: `(friction along the
+/// axis, normal along up)` in N. The normal impulses are accumulated over the solver's
+/// substeps; the friction impulse of the last substep is divided by the substep length.
+pub(super) fn contact_forces(world: &PhysicsWorld, c: &Contacts<'_>) -> (f64, f64) {
+    let h = c.step_s;
+    let substeps = world.integration_parameters.num_solver_iterations.max(1) as f64;
+    let (mut normal, mut friction) = (Vector::ZERO, Vector::ZERO);
+    for r in c.rail {
+        for k in c.carriage {
+            let Some(pair) = world.narrow_phase.contact_pair(*r, *k) else {
+                continue;
+            };
+            // The normal impulse pushes collider2 along the manifold normal (from 1 to 2);
+            // the friction impulse (one per manifold, world-space, last substep) is the
+            // one applied to collider1.
+            let sign = if pair.collider2 == *k { 1.0 } else { -1.0 };
+            for m in pair.solver_manifolds() {
+                let mut n = 0.0;
+                for p in &m.points {
+                    n += p.data.impulse;
+                }
+                normal += m.data.normal * (n * sign);
+                if let Some(p) = m.points.first() {
+                    friction -= p.data.warmstart_tangent_world * sign;
                 }
             }
         }
-        let normal = normal * (1.0 / h);
-        let friction = friction * (substeps / h);
-        (friction.dot(self.axis), normal.dot(self.up))
     }
+    let normal = normal * (1.0 / h);
+    let friction = friction * (substeps / h);
+    (friction.dot(c.axis), normal.dot(c.up))
 }

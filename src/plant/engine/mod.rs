@@ -38,37 +38,19 @@ mod contact;
 mod slider;
 
 pub use batch::{BATCH_LANE_M, BatchSlider, EngineBatch};
-pub use config::{Construction, EngineConfig, SolverSettings};
+pub use build::{JOINT_FRICTION_GAIN, SETTLE_S};
+pub use config::{
+    Construction, DEFAULT_SOLVER_ITERATIONS, EngineConfig, GRAVITY_M_S2, SolverSettings,
+};
+pub use contact::REST_TOLERANCE_M;
+pub use slider::LIMIT_TOLERANCE_M;
 
 use rapier3d_f64::prelude::*;
 
-use super::{Measurement, Plant, PlantKind, Truth};
 use crate::model::SliderOutput;
+use crate::plant::interface::{Measurement, Plant, PlantKind, Truth};
 use build::{settle, world_for};
 use slider::Slider;
-
-/// Standard gravity in m/s².
-pub const GRAVITY_M_S2: f64 = 9.81;
-
-/// How far the engine may let the carriage past a joint limit before the run fails, in m
-/// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
-pub const LIMIT_TOLERANCE_M: f64 = 0.01;
-
-/// How far the carriage may start above the rail, or inside it, in m.
-pub const REST_TOLERANCE_M: f64 = 1e-3;
-
-/// The joint-friction motor's gain (force-based: N per m/s of slide velocity, bounded by the
-/// friction level). High enough that a push below the level holds the carriage still.
-pub const JOINT_FRICTION_GAIN: f64 = 1e6;
-
-/// How long the carriage settles on the rail before t = 0, in s.
-pub const SETTLE_S: f64 = 0.2;
-
-/// Default number of solver iterations (rapier's substeps). One: the spring, damping and
-/// actuator forces are computed once per step from the measured state and held over the
-/// substeps, and holding them over several substeps pumps energy into the oscillation (the
-/// README's table); with one the step is symplectic Euler.
-pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
 
 /// The rapier slider: a world with one slider in it.
 pub struct EnginePlant {

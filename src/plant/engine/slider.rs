@@ -3,10 +3,17 @@
 
 use rapier3d_f64::prelude::*;
 
-use super::{EngineConfig, GRAVITY_M_S2, LIMIT_TOLERANCE_M};
+use super::config::{EngineConfig, GRAVITY_M_S2};
+use super::contact::{Contacts, contact_forces};
 use crate::model::{ControlAffineModel, MAX_STATE, SliderDynamics, SliderOutput};
+use crate::plant::actuator::Actuator;
+use crate::plant::interface::{Measurement, Truth};
+use crate::plant::rk4;
 use crate::plant::urdf::Support;
-use crate::plant::{Actuator, Measurement, Truth};
+
+/// How far the engine may let the carriage past a joint limit before the run fails, in m
+/// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
+pub const LIMIT_TOLERANCE_M: f64 = 0.01;
 
 /// How far the body-locked carriage may leave its axis (laterally or vertically off its rest)
 /// before it is a fault, m.
@@ -56,6 +63,17 @@ pub(super) struct Slider {
 }
 
 impl Slider {
+    /// The carriage's contact pairs with the rail, and the directions the forces are read in.
+    pub(super) fn contacts(&self) -> Contacts<'_> {
+        Contacts {
+            rail: &self.rail_colliders,
+            carriage: &self.slider_colliders,
+            step_s: self.cfg.step_s,
+            axis: self.axis,
+            up: self.up,
+        }
+    }
+
     pub(super) fn has_load(&self) -> bool {
         !self.cfg.load.is_empty()
     }
@@ -133,7 +151,7 @@ impl Slider {
         self.model.observer_gradient(x, &mut grad[..n]);
         let y_rho: f64 = grad[..n].iter().zip(&xdot[..n]).map(|(g, v)| g * v).sum();
         let (friction, normal) = if self.cfg.spec.support == Support::Contact {
-            self.contact_forces(world)
+            contact_forces(world, &self.contacts())
         } else {
             // The joint's friction: what the motion shows beyond the applied and gravity forces.
             let m_kg = self.model.mass_kg();
@@ -158,7 +176,7 @@ impl Slider {
         }
         let mut s = [0.0; MAX_STATE];
         s[..n].copy_from_slice(x);
-        let next = crate::plant::rk4::step(&s, 2..n, 0.0, self.cfg.step_s, |_, st| {
+        let next = rk4::step(&s, 2..n, 0.0, self.cfg.step_s, |_, st| {
             let mut k = [0.0; MAX_STATE];
             self.model.actuator_rates(&st[..n], command_n, &mut k[2..n]);
             k

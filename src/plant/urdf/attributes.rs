@@ -1,9 +1,6 @@
 //! The attributes of URDF's own elements: urdf-rs names neither the element, the attribute nor
 //! the line when one is wrong, so they are checked here first, against one table.
 
-use super::UrdfError;
-use super::xml::Doc;
-
 /// What an attribute of a URDF element must be.
 #[derive(Clone, Copy)]
 enum Attr {
@@ -97,47 +94,51 @@ const URDF_ATTRS: &[(&str, &[AttrSpec])] = &[
     ("color", &[("rgba", Attr::Numbers(4), true)]),
 ];
 
-impl Doc<'_, '_> {
-    /// Checks the attributes of URDF's own elements in and under a `<link>` or `<joint>`.
-    pub(super) fn check_attributes(&self, top: roxmltree::Node) -> Result<(), UrdfError> {
-        for n in top.descendants().filter(|n| n.is_element()) {
-            let tag = n.tag_name().name();
-            let Some((_, attrs)) = URDF_ATTRS.iter().find(|(t, _)| *t == tag) else {
-                continue;
-            };
-            let err = |attribute: &str, problem: String| UrdfError::Attribute {
-                file: self.file.to_owned(),
-                line: self.line(n),
-                element: tag.to_owned(),
-                attribute: attribute.to_owned(),
-                problem,
-            };
-            // An attribute URDF does not have on this element is a typo (`uppr`, `rpyy`).
-            if let Some(a) = n
-                .attributes()
-                .find(|a| a.namespace().is_none() && !attrs.iter().any(|(k, _, _)| *k == a.name()))
-            {
-                let names: Vec<&str> = attrs.iter().map(|(k, _, _)| *k).collect();
-                return Err(err(
-                    a.name(),
-                    format!(
-                        "not an attribute of <{tag}>: allowed are {}",
-                        names.join(", ")
-                    ),
-                ));
-            }
-            for &(name, kind, required) in *attrs {
-                match n.attribute(name) {
-                    Some(v) => check_value(v, kind).map_err(|p| err(name, p))?,
-                    None if required => {
-                        return Err(err(name, "missing (URDF requires it)".into()));
-                    }
-                    None => {}
-                }
+/// An attribute of one of URDF's own elements that is wrong: on which element, which
+/// attribute, and what is wrong and what is allowed.
+pub(super) struct BadAttribute<'a, 'input> {
+    pub(super) element: roxmltree::Node<'a, 'input>,
+    pub(super) attribute: String,
+    pub(super) problem: String,
+}
+
+/// Checks the attributes of URDF's own elements in and under `top` (a `<link>` or `<joint>`).
+pub(super) fn check_attributes<'a, 'input>(
+    top: roxmltree::Node<'a, 'input>,
+) -> Result<(), BadAttribute<'a, 'input>> {
+    for n in top.descendants().filter(|n| n.is_element()) {
+        let tag = n.tag_name().name();
+        let Some((_, attrs)) = URDF_ATTRS.iter().find(|(t, _)| *t == tag) else {
+            continue;
+        };
+        let bad = |attribute: &str, problem: String| BadAttribute {
+            element: n,
+            attribute: attribute.to_owned(),
+            problem,
+        };
+        // An attribute URDF does not have on this element is a typo (`uppr`, `rpyy`).
+        if let Some(a) = n
+            .attributes()
+            .find(|a| a.namespace().is_none() && !attrs.iter().any(|(k, _, _)| *k == a.name()))
+        {
+            let names: Vec<&str> = attrs.iter().map(|(k, _, _)| *k).collect();
+            return Err(bad(
+                a.name(),
+                format!(
+                    "not an attribute of <{tag}>: allowed are {}",
+                    names.join(", ")
+                ),
+            ));
+        }
+        for &(name, kind, required) in *attrs {
+            match n.attribute(name) {
+                Some(v) => check_value(v, kind).map_err(|p| bad(name, p))?,
+                None if required => return Err(bad(name, "missing (URDF requires it)".into())),
+                None => {}
             }
         }
-        Ok(())
     }
+    Ok(())
 }
 
 /// What is wrong with the value `v` of an attribute of kind `kind`, if anything.

@@ -1,9 +1,10 @@
 //! The base's and the carriage's collision shapes, and what carries the carriage's weight.
 
+use super::context::Context;
+use super::error::UrdfError;
 use super::frame::{Frame, finite_pose, pose};
-use super::slider::Cx;
+use super::spec::{Geometry, ShapeSpec, Support};
 use super::tree::{LinkTree, Placed};
-use super::{Geometry, ShapeSpec, SliderOptions, Support, UrdfError};
 
 /// The shapes of the rail and the carriage, and the support they allow.
 pub(super) struct Contact {
@@ -12,7 +13,7 @@ pub(super) struct Contact {
     pub(super) support: Support,
 }
 
-/// The base's and the carriage's shapes, and the support: the asked one, or the contact for a
+/// The base's and the carriage's shapes, and the support: the `asked` one, or the contact for a
 /// horizontal axis (`axis_base`, the slide axis in the base frame) with rail and carriage
 /// collisions, the joint otherwise. A contact needs both and a horizontal axis.
 pub(super) fn contact(
@@ -21,8 +22,8 @@ pub(super) fn contact(
     carriage: &[Placed],
     j: &urdf_rs::Joint,
     axis_base: [f64; 3],
-    opts: &SliderOptions<'_>,
-    cx: &Cx<'_>,
+    asked: Option<Support>,
+    cx: &Context<'_>,
 ) -> Result<Contact, UrdfError> {
     let shapes = |links: &[Placed]| -> Result<Vec<ShapeSpec>, UrdfError> {
         let per_link = links
@@ -34,7 +35,7 @@ pub(super) fn contact(
     let base_shapes = shapes(base)?;
     let carriage_shapes = shapes(carriage)?;
     let horizontal = axis_base[2].abs() <= 1e-9;
-    let support = match opts.support {
+    let support = match asked {
         Some(s) => s,
         None if horizontal && !base_shapes.is_empty() && !carriage_shapes.is_empty() => {
             Support::Contact
@@ -78,7 +79,7 @@ pub(super) fn contact(
 fn shapes_of(
     link: &urdf_rs::Link,
     frame: Option<Frame>,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<Vec<ShapeSpec>, UrdfError> {
     let el = format!("<link name=\"{}\">/<collision>", link.name);
     let invalid = |problem: String| cx.unlined(el.clone(), problem);

@@ -1,6 +1,6 @@
 //! Rigid transforms for lumping fixed chains of links into one frame.
 
-use super::PoseSpec;
+use super::spec::PoseSpec;
 
 /// A rigid transform: rotation and translation.
 #[derive(Clone, Copy, Debug)]

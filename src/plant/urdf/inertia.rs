@@ -1,10 +1,11 @@
 //! The carriage's mass, centre of mass and inertia: every lumped link's `<inertial>`, checked,
 //! about the common centre of mass.
 
+use super::context::Context;
+use super::error::UrdfError;
 use super::frame::{Frame, finite_pose, pose};
-use super::slider::Cx;
+use super::spec::PoseSpec;
 use super::tree::{LinkTree, Placed};
-use super::{PoseSpec, UrdfError};
 
 /// The lumped carriage, in the slider link's frame.
 pub(super) struct Lumped {
@@ -34,7 +35,7 @@ pub(super) fn lumped(
     tree: &LinkTree<'_>,
     carriage: &[Placed],
     slider_link: &str,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<Lumped, UrdfError> {
     let mut parts = Vec::new();
     for (name, frame) in carriage {
@@ -58,7 +59,7 @@ pub(super) fn lumped(
 }
 
 /// A link's `<inertial>`, checked, placed by `frame`.
-fn part(l: &urdf_rs::Link, frame: Option<Frame>, cx: &Cx<'_>) -> Result<Part, UrdfError> {
+fn part(l: &urdf_rs::Link, frame: Option<Frame>, cx: &Context<'_>) -> Result<Part, UrdfError> {
     let lel = format!("<link name=\"{}\">", l.name);
     let m = l.inertial.mass.value;
     if !(m.is_finite() && m >= 0.0) {

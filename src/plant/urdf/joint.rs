@@ -1,9 +1,12 @@
 //! The slide joint's own values: its axis and origin, its `<limit>` and its `<dynamics>`.
 
+use super::context::Context;
+use super::error::UrdfError;
 use super::frame::{Frame, finite_pose, pose};
-use super::slider::Cx;
-use super::xml::XmlFacts;
-use super::{MAX_EFFORT_N, PoseSpec, UrdfError};
+use super::spec::PoseSpec;
+
+/// The largest actuator force a URDF `<limit effort>` may give, in N.
+pub const MAX_EFFORT_N: f64 = 1e6;
 
 /// The slide joint, checked.
 pub(super) struct Slide {
@@ -31,13 +34,14 @@ pub(super) struct Slide {
 /// The travel and actuator limits: `(lower_m, upper_m, effort_limit_n, velocity_limit_m_s)`.
 type Limits = (f64, f64, f64, f64);
 
-/// Checks the slide joint `j`, whose parent link sits at `parent_frame` in the base frame.
+/// Checks the slide joint `j`, whose parent link sits at `parent_frame` in the base frame
+/// (`has_limit`: whether it has a `<limit>`, which urdf-rs does not tell).
 pub(super) fn slide(
     j: &urdf_rs::Joint,
     parent_frame: Option<Frame>,
-    facts: &XmlFacts,
+    has_limit: bool,
     warnings: &mut Vec<String>,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<Slide, UrdfError> {
     let jel = format!("<joint name=\"{}\">", j.name);
     // Axis: non-zero and finite, normalised.
@@ -53,7 +57,6 @@ pub(super) fn slide(
     let origin = pose(&j.origin);
     finite_pose(&origin).map_err(|p| cx.invalid(format!("{jel}/<origin>"), p))?;
     let joint_origin = Frame::place(parent_frame, &origin);
-    let has_limit = facts.joints_with_limit.contains(&j.name);
     let (lower_m, upper_m, effort_limit_n, velocity_limit_m_s) = if has_limit {
         limits(&j.limit, &jel, warnings, cx)?
     } else {
@@ -89,7 +92,7 @@ fn limits(
     lim: &urdf_rs::JointLimit,
     jel: &str,
     warnings: &mut Vec<String>,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<Limits, UrdfError> {
     let err = |problem: String| cx.invalid(format!("{jel}/<limit>"), problem);
     if !(lim.lower.is_finite() && lim.upper.is_finite()) {
@@ -146,7 +149,7 @@ fn limits(
 fn dynamics(
     dynamics: Option<&urdf_rs::Dynamics>,
     jel: &str,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<(f64, Option<f64>), UrdfError> {
     let damping = dynamics.map(|d| d.damping).unwrap_or(0.0);
     if !(damping.is_finite() && damping >= 0.0) {

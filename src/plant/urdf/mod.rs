@@ -29,6 +29,7 @@
 
 mod attributes;
 mod collision;
+mod context;
 mod error;
 mod frame;
 mod inertia;
@@ -41,28 +42,9 @@ mod xml;
 use std::path::Path;
 
 pub use error::UrdfError;
-pub use slider::parse_slider_with;
+pub use joint::MAX_EFFORT_N;
+pub use slider::{MAX_URDF_BYTES, MAX_XML_DEPTH, SliderOptions, parse_slider_with};
 pub use spec::{Geometry, PoseSpec, ShapeSpec, SliderExtension, SliderSpec, Support};
-
-/// The largest actuator force a URDF `<limit effort>` may give, in N.
-pub const MAX_EFFORT_N: f64 = 1e6;
-
-/// The largest URDF file, in bytes.
-pub const MAX_URDF_BYTES: u64 = 8 << 20;
-/// The deepest element nesting a URDF may have (real files nest a handful deep).
-pub const MAX_XML_DEPTH: usize = 64;
-
-/// How to read the slide out of a URDF.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct SliderOptions<'a> {
-    /// The slide joint, where the file has several prismatic joints.
-    pub joint: Option<&'a str>,
-    /// Moving joints under the carriage to weld at their zero position (lumped).
-    pub lock: &'a [String],
-    /// What carries the weight (default: the contact for a horizontal axis with rail and
-    /// carriage collisions, the joint otherwise).
-    pub support: Option<Support>,
-}
 
 /// Reads and validates `path`, taking the only prismatic joint, or the one named `joint`.
 pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfError> {

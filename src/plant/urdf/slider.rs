@@ -4,47 +4,29 @@
 use std::collections::HashSet;
 use std::path::Path;
 
+use super::context::Context;
+use super::error::UrdfError;
+use super::frame::Frame;
+use super::spec::{SliderSpec, Support};
 use super::tree::{LinkTree, Placed};
 use super::xml::{XmlFacts, check_xml, xml_depth};
-use super::{
-    MAX_URDF_BYTES, MAX_XML_DEPTH, SliderOptions, SliderSpec, UrdfError, collision, inertia, joint,
-};
+use super::{collision, inertia, joint};
 
-/// What every section's messages need: the file, and the line of each `<link name="…">` and
-/// `<joint name="…">` (by that text).
-pub(super) struct Cx<'a> {
-    pub(super) file: &'a Path,
-    lines: &'a [(String, u32)],
-}
+/// The largest URDF file, in bytes.
+pub const MAX_URDF_BYTES: u64 = 8 << 20;
+/// The deepest element nesting a URDF may have (real files nest a handful deep).
+pub const MAX_XML_DEPTH: usize = 64;
 
-impl Cx<'_> {
-    /// A structural or value error on `element`, at the line of the `<joint name=…>` or
-    /// `<link name=…>` the element string starts with (none where it starts with neither).
-    pub(super) fn invalid(&self, element: String, problem: String) -> UrdfError {
-        let line = self
-            .lines
-            .iter()
-            .filter(|(k, _)| element.starts_with(k.as_str()))
-            .map(|(_, l)| *l)
-            .next()
-            .unwrap_or(0);
-        UrdfError::Invalid {
-            file: self.file.to_owned(),
-            line,
-            element,
-            problem,
-        }
-    }
-
-    /// A structural or value error on `element`, without a line.
-    pub(super) fn unlined(&self, element: String, problem: String) -> UrdfError {
-        UrdfError::Invalid {
-            file: self.file.to_owned(),
-            line: 0,
-            element,
-            problem,
-        }
-    }
+/// How to read the slide out of a URDF.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SliderOptions<'a> {
+    /// The slide joint, where the file has several prismatic joints.
+    pub joint: Option<&'a str>,
+    /// Moving joints under the carriage to weld at their zero position (lumped).
+    pub lock: &'a [String],
+    /// What carries the weight (default: the contact for a horizontal axis with rail and
+    /// carriage collisions, the joint otherwise).
+    pub support: Option<Support>,
 }
 
 /// Validates URDF text with `opts`; `file` is used in messages.
@@ -56,7 +38,7 @@ pub fn parse_slider_with(
     check_size(text, file)?;
     let facts = check_xml(text, file)?;
     let robot = read_cleaned(text, file, &facts)?;
-    let cx = Cx {
+    let cx = Context {
         file,
         lines: &facts.lines,
     };
@@ -69,9 +51,18 @@ pub fn parse_slider_with(
     let (base, parent_frame) = base_of(&tree, j, &cx)?;
     let carriage = carriage_of(&tree, j, opts.lock, &mut warnings, &cx)?;
     warn_unused_branches(&robot, &base, &carriage, &mut warnings);
-    let slide = joint::slide(j, parent_frame, &facts, &mut warnings, &cx)?;
+    let has_limit = facts.joints_with_limit.contains(&j.name);
+    let slide = joint::slide(j, parent_frame, has_limit, &mut warnings, &cx)?;
     let lumped = inertia::lumped(&tree, &carriage, &j.child.link, &cx)?;
-    let contact = collision::contact(&tree, &base, &carriage, j, slide.axis_base, opts, &cx)?;
+    let contact = collision::contact(
+        &tree,
+        &base,
+        &carriage,
+        j,
+        slide.axis_base,
+        opts.support,
+        &cx,
+    )?;
 
     Ok(SliderSpec {
         source: file.to_owned(),
@@ -157,7 +148,7 @@ fn joint_names<'j>(joints: impl IntoIterator<Item = &'j urdf_rs::Joint>) -> Stri
 
 /// Unique link and joint names, and every joint's parent and child an existing link (what
 /// urdf-rs does not check), joint by joint in file order.
-fn check_names(robot: &urdf_rs::Robot, cx: &Cx<'_>) -> Result<(), UrdfError> {
+fn check_names(robot: &urdf_rs::Robot, cx: &Context<'_>) -> Result<(), UrdfError> {
     let mut names = HashSet::new();
     for l in &robot.links {
         if !names.insert(l.name.as_str()) {
@@ -195,7 +186,7 @@ fn check_names(robot: &urdf_rs::Robot, cx: &Cx<'_>) -> Result<(), UrdfError> {
 fn choose_joint<'r>(
     robot: &'r urdf_rs::Robot,
     name: Option<&str>,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<&'r urdf_rs::Joint, UrdfError> {
     let prismatic: Vec<&urdf_rs::Joint> = robot
         .joints
@@ -253,7 +244,7 @@ fn check_references(
     j: &urdf_rs::Joint,
     facts: &XmlFacts,
     lock: &[String],
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<(), UrdfError> {
     if let Some((name, tag, line)) = facts.ext_joints.iter().find(|(n, _, _)| *n != j.name) {
         return Err(cx.invalid(
@@ -277,8 +268,8 @@ fn check_references(
 fn base_of(
     tree: &LinkTree<'_>,
     j: &urdf_rs::Joint,
-    cx: &Cx<'_>,
-) -> Result<(Vec<Placed>, Option<super::frame::Frame>), UrdfError> {
+    cx: &Context<'_>,
+) -> Result<(Vec<Placed>, Option<Frame>), UrdfError> {
     let base = tree.closure(tree.root(), |c| {
         c.joint_type == urdf_rs::JointType::Fixed && c.name != j.name
     });
@@ -304,7 +295,7 @@ fn carriage_of(
     j: &urdf_rs::Joint,
     lock: &[String],
     warnings: &mut Vec<String>,
-    cx: &Cx<'_>,
+    cx: &Context<'_>,
 ) -> Result<Vec<Placed>, UrdfError> {
     let mut moving: Vec<String> = Vec::new();
     let carriage = tree.closure(&j.child.link, |c| {

@@ -4,9 +4,9 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::UrdfError;
+use super::context::Context;
+use super::error::UrdfError;
 use super::frame::{Frame, pose};
-use super::slider::Cx;
 
 /// A link and its pose in the frame of the closure's first link (`None`: it is that link).
 pub(super) type Placed = (String, Option<Frame>);
@@ -24,7 +24,7 @@ pub(super) struct LinkTree<'r> {
 
 impl<'r> LinkTree<'r> {
     /// The tree of `robot`, whose link names are unique and whose joints name existing links.
-    pub(super) fn new(robot: &'r urdf_rs::Robot, cx: &Cx<'_>) -> Result<Self, UrdfError> {
+    pub(super) fn new(robot: &'r urdf_rs::Robot, cx: &Context<'_>) -> Result<Self, UrdfError> {
         let mut parent: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
         let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
         for jt in &robot.joints {
@@ -72,7 +72,7 @@ impl<'r> LinkTree<'r> {
 
     /// Every link hangs from the root (one parent each and one root still allow a cycle of
     /// joints beside the tree).
-    fn check_reached(&self, cx: &Cx<'_>) -> Result<(), UrdfError> {
+    fn check_reached(&self, cx: &Context<'_>) -> Result<(), UrdfError> {
         let mut reached: HashSet<&str> = HashSet::from([self.root]);
         let mut todo = vec![self.root];
         while let Some(l) = todo.pop() {

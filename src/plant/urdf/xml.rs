@@ -4,7 +4,9 @@
 use std::collections::HashSet;
 use std::path::Path;
 
-use super::{SliderExtension, UrdfError};
+use super::attributes::{BadAttribute, check_attributes};
+use super::error::UrdfError;
+use super::spec::SliderExtension;
 
 /// The elements `<robot>` may hold that are read: URDF's own and the testbed's extension.
 /// Anything else (`<gazebo>`, `<transmission>`, `<ros2_control>`, xacro leftovers, toolbox
@@ -44,14 +46,14 @@ pub(super) struct XmlFacts {
 }
 
 /// The parsed document and its file, for messages that name an element's line.
-pub(super) struct Doc<'a, 'input> {
+struct Doc<'a, 'input> {
     doc: &'a roxmltree::Document<'input>,
-    pub(super) file: &'a Path,
+    file: &'a Path,
 }
 
 impl Doc<'_, '_> {
     /// The line `n` starts on.
-    pub(super) fn line(&self, n: roxmltree::Node) -> u32 {
+    fn line(&self, n: roxmltree::Node) -> u32 {
         self.doc.text_pos_at(n.range().start).row
     }
 
@@ -67,6 +69,17 @@ impl Doc<'_, '_> {
                 .map(|a| format!("<{a}>"))
                 .collect::<Vec<_>>()
                 .join(", "),
+        }
+    }
+
+    /// A wrong attribute of one of URDF's own elements, with its line.
+    fn bad_attribute(&self, b: BadAttribute) -> UrdfError {
+        UrdfError::Attribute {
+            file: self.file.to_owned(),
+            line: self.line(b.element),
+            element: b.element.tag_name().name().to_owned(),
+            attribute: b.attribute,
+            problem: b.problem,
         }
     }
 
@@ -123,13 +136,13 @@ impl Doc<'_, '_> {
                 return Err(self.unknown(d, parent.tag_name().name(), allowed));
             }
         }
-        self.check_attributes(n)
+        check_attributes(n).map_err(|b| self.bad_attribute(b))
     }
 
     /// A `<joint>`: its children and attributes, and whether it has a `<limit>`.
     fn check_joint(&self, n: roxmltree::Node, facts: &mut XmlFacts) -> Result<(), UrdfError> {
         self.check_children(n, "joint", JOINT_CHILDREN, facts)?;
-        self.check_attributes(n)?;
+        check_attributes(n).map_err(|b| self.bad_attribute(b))?;
         if n.children().any(|c| c.has_tag_name("limit")) {
             facts
                 .joints_with_limit
