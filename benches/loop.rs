@@ -59,7 +59,7 @@ fn plant_steps(c: &mut Criterion) {
     let mut e = sc.engine_plant();
     e.command(0.1);
     g.bench_function("engine", |b| b.iter(|| e.step()));
-    let ModelSpec::Duffing(model) = sc.plant.clone() else {
+    let ModelSpec::Duffing(model) = sc.true_model.clone() else {
         panic!("the default scenario is a Duffing slider")
     };
     let mut m = ModelPlant::new(sc.model_plant_config(model));

@@ -14,7 +14,7 @@ pub use ngpc_core::control::{
     DisturbanceMode, LawGains, LinearPid, Ngpc, PiPredictive, PidGains, PidPredictive, Poles,
     RefSample, Start, StateProbe, WithAntiWindup,
 };
-pub use spec::{BuildError, ControllerSpec, Law, build_controller, build_for, scenario_keys};
+pub use spec::{BuildError, ControllerSpec, KindKeys, Law, Tuning, build_controller, build_for};
 
 /// A controller picked at run time, with its state, run sampled (see
 /// [`ngpc_core::control::Running`]).

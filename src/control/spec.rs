@@ -97,16 +97,76 @@ impl Law {
             | Law::Pid { p0, .. } => Some(p0),
         }
     }
+
+    /// The law of `kind` with `tuning` (the parts `kind` has no use for are dropped).
+    pub fn new(kind: ControllerKind, tuning: Tuning) -> Law {
+        let Tuning {
+            disturbance_n,
+            p0,
+            start,
+            gains,
+        } = tuning;
+        match kind {
+            ControllerKind::Ngpc => Law::Ngpc { disturbance_n },
+            ControllerKind::NgpcObserver => Law::NgpcObserver { p0, start },
+            ControllerKind::NgpcIntegral => Law::NgpcIntegral { p0, start },
+            ControllerKind::PiPredictive => Law::PiPredictive { p0, start },
+            ControllerKind::PidPredictive => Law::PidPredictive { p0, start },
+            ControllerKind::Pid => Law::Pid { p0, gains },
+        }
+    }
 }
 
-/// The keys a `[[controller]]` table of `kind` may have.
-pub fn scenario_keys(kind: ControllerKind) -> &'static [&'static str] {
-    match kind {
-        ControllerKind::Ngpc => &["kind", "label", "order", "horizon_s", "disturbance_n"],
-        ControllerKind::NgpcObserver => &["kind", "label", "order", "horizon_s", "p0", "start"],
-        ControllerKind::NgpcIntegral
-        | ControllerKind::PiPredictive
-        | ControllerKind::PidPredictive => &[
+/// A kind's own tuning before it becomes its [`Law`]: every part any kind has, of which
+/// [`Law::new`] keeps the ones its kind has.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tuning {
+    /// The assumed disturbance in N (`ngpc`).
+    pub disturbance_n: f64,
+    /// The observer constant p0 of eq. (25).
+    pub p0: f64,
+    /// The start rule of the disturbance estimate.
+    pub start: Start,
+    /// Given PID gains (`pid`; pole-matched when `None`).
+    pub gains: Option<PidGains>,
+}
+
+/// What a scenario's `[[controller]]` table of one kind may hold, and the defaults that differ
+/// by kind: one row of [`KindKeys::all`]. The defaults every kind shares are
+/// [`KindKeys::DEFAULT_ORDER`], [`KindKeys::DEFAULT_HORIZON_S`], [`KindKeys::DEFAULT_P0`], no
+/// assumed disturbance, pole-matched PID gains and no anti-windup.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KindKeys {
+    /// The kind (`kind = "..."`).
+    pub kind: ControllerKind,
+    /// Every key its table may have, in the order an unknown key's message lists them.
+    pub keys: &'static [&'static str],
+    /// The start rule when `start` is not given (`None`: the kind has no estimate b̂).
+    pub start: Option<Start>,
+    /// Why the kind takes no anti-windup (`None`: an integral form, which does).
+    pub no_anti_windup: Option<&'static str>,
+}
+
+/// The keys of each controller kind, in [`ControllerKind::ALL`] order: a plain data table, in
+/// one piece so that a kind's keys and defaults are read in one place. The observer starts
+/// bumpless; the integral forms start with their integrator at zero, as the printed laws (32),
+/// (40), (41).
+static KIND_KEYS: [KindKeys; 6] = [
+    KindKeys {
+        kind: ControllerKind::Ngpc,
+        keys: &["kind", "label", "order", "horizon_s", "disturbance_n"],
+        start: None,
+        no_anti_windup: Some("has no integral"),
+    },
+    KindKeys {
+        kind: ControllerKind::NgpcObserver,
+        keys: &["kind", "label", "order", "horizon_s", "p0", "start"],
+        start: Some(Start::Bumpless),
+        no_anti_windup: Some("is driven by the applied u and needs none"),
+    },
+    KindKeys {
+        kind: ControllerKind::NgpcIntegral,
+        keys: &[
             "kind",
             "label",
             "order",
@@ -116,7 +176,42 @@ pub fn scenario_keys(kind: ControllerKind) -> &'static [&'static str] {
             "anti_windup",
             "tracking_time_s",
         ],
-        ControllerKind::Pid => &[
+        start: Some(Start::Paper),
+        no_anti_windup: None,
+    },
+    KindKeys {
+        kind: ControllerKind::PiPredictive,
+        keys: &[
+            "kind",
+            "label",
+            "order",
+            "horizon_s",
+            "p0",
+            "start",
+            "anti_windup",
+            "tracking_time_s",
+        ],
+        start: Some(Start::Paper),
+        no_anti_windup: None,
+    },
+    KindKeys {
+        kind: ControllerKind::PidPredictive,
+        keys: &[
+            "kind",
+            "label",
+            "order",
+            "horizon_s",
+            "p0",
+            "start",
+            "anti_windup",
+            "tracking_time_s",
+        ],
+        start: Some(Start::Paper),
+        no_anti_windup: None,
+    },
+    KindKeys {
+        kind: ControllerKind::Pid,
+        keys: &[
             "kind",
             "label",
             "order",
@@ -128,40 +223,56 @@ pub fn scenario_keys(kind: ControllerKind) -> &'static [&'static str] {
             "anti_windup",
             "tracking_time_s",
         ],
+        start: None,
+        no_anti_windup: None,
+    },
+];
+
+impl KindKeys {
+    /// The control order r when a table gives none.
+    pub const DEFAULT_ORDER: usize = 3;
+    /// The predictive time T in s when a table gives none.
+    pub const DEFAULT_HORIZON_S: f64 = 1.0;
+    /// The observer constant p0 when a table gives none.
+    pub const DEFAULT_P0: f64 = 20.0;
+
+    /// Every kind's row, in [`ControllerKind::ALL`] order.
+    pub fn all() -> &'static [KindKeys] {
+        &KIND_KEYS
+    }
+
+    /// The row of `kind`.
+    pub fn of(kind: ControllerKind) -> &'static KindKeys {
+        KIND_KEYS
+            .iter()
+            .find(|k| k.kind == kind)
+            .expect("a row per controller kind")
+    }
+
+    /// Whether a table of this kind may have `key`.
+    pub fn takes(&self, key: &str) -> bool {
+        self.keys.contains(&key)
+    }
+
+    /// The tuning of a table of this kind that gives none of its own keys.
+    pub fn default_tuning(&self) -> Tuning {
+        Tuning {
+            disturbance_n: 0.0,
+            p0: Self::DEFAULT_P0,
+            start: self.start.unwrap_or_default(),
+            gains: None,
+        }
     }
 }
 
 impl ControllerSpec {
-    /// A controller of `kind` with the scenario file's defaults: r = 3, T = 1 s, p0 = 20, the
-    /// observer started bumpless and the integral forms with their integrator at zero (as the
-    /// printed laws (32), (40), (41)), no assumed disturbance, pole-matched PID gains.
+    /// A controller of `kind` with the scenario file's defaults ([`KindKeys`]).
     pub fn with_defaults(kind: ControllerKind) -> Self {
-        let p0 = 20.0;
-        let law = match kind {
-            ControllerKind::Ngpc => Law::Ngpc { disturbance_n: 0.0 },
-            ControllerKind::NgpcObserver => Law::NgpcObserver {
-                p0,
-                start: Start::Bumpless,
-            },
-            ControllerKind::NgpcIntegral => Law::NgpcIntegral {
-                p0,
-                start: Start::Paper,
-            },
-            ControllerKind::PiPredictive => Law::PiPredictive {
-                p0,
-                start: Start::Paper,
-            },
-            ControllerKind::PidPredictive => Law::PidPredictive {
-                p0,
-                start: Start::Paper,
-            },
-            ControllerKind::Pid => Law::Pid { p0, gains: None },
-        };
         Self {
             label: kind.name().to_owned(),
-            order: 3,
-            horizon_s: 1.0,
-            law,
+            order: KindKeys::DEFAULT_ORDER,
+            horizon_s: KindKeys::DEFAULT_HORIZON_S,
+            law: Law::new(kind, KindKeys::of(kind).default_tuning()),
             anti_windup: super::AntiWindup::None,
         }
     }
@@ -280,4 +391,32 @@ pub fn build_for<M: ModelFamily>(
             Box::new(LinearPid::new(g)?)
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_row_per_kind_in_order() {
+        let kinds: Vec<ControllerKind> = KindKeys::all().iter().map(|r| r.kind).collect();
+        assert_eq!(kinds, ControllerKind::ALL);
+    }
+
+    #[test]
+    fn rows_agree_with_the_kinds() {
+        for row in KindKeys::all() {
+            let k = row.kind;
+            assert_eq!(row.keys[..4], ["kind", "label", "order", "horizon_s"], "{k}");
+            assert_eq!(row.start.is_some(), row.takes("start"), "{k}");
+            assert_eq!(row.start.is_some(), k.has_estimate(), "{k}");
+            assert_eq!(row.no_anti_windup.is_none(), row.takes("anti_windup"), "{k}");
+            assert_eq!(row.no_anti_windup.is_none(), k.is_integral_form(), "{k}");
+            assert_eq!(row.takes("anti_windup"), row.takes("tracking_time_s"), "{k}");
+            assert_eq!(row.takes("kp"), row.takes("ki"), "{k}");
+            assert_eq!(row.takes("kp"), row.takes("kd"), "{k}");
+            assert_eq!(row.takes("p0"), Law::new(k, row.default_tuning()).p0().is_some(), "{k}");
+            assert_eq!(Law::new(k, row.default_tuning()).kind(), k);
+        }
+    }
 }

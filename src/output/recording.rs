@@ -322,7 +322,7 @@ fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
         sc.description,
         s.source.display(),
         s.joint_name,
-        sc.plant.describe(),
+        sc.true_model.describe(),
         sc.coulomb_n,
         sc.nominal.describe(),
         sc.step_s,
@@ -442,7 +442,7 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
     };
     let carriage = format!("world/{base}/carriage");
     let spring = format!("world/{base}/spring");
-    let has_spring = sc.plant.slider().has_spring();
+    let has_spring = sc.true_model.slider().has_spring();
     if rows.first {
         rec.log_static(
             carriage.as_str(),

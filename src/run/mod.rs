@@ -185,10 +185,10 @@ impl<'a> RunOptions<'a> {
 impl Scenario {
     /// The sensor of this scenario (`None` for an ideal one: the controller sees the truth).
     pub fn sensor(&self) -> Option<Sensor> {
-        if self.sensor.is_ideal() {
+        if self.sensor_spec.is_ideal() {
             None
         } else {
-            Sensor::new(self.sensor, self.period_s(), self.seed)
+            Sensor::new(self.sensor_spec, self.period_s(), self.seed)
         }
     }
 
@@ -208,7 +208,7 @@ impl Scenario {
     /// The engine plant's configuration of this scenario.
     pub fn engine_config(&self) -> EngineConfig {
         let mut cfg = EngineConfig::from_spec(self.slider.clone(), self.step_s);
-        cfg.model = self.plant.clone();
+        cfg.model = self.true_model.clone();
         cfg.coulomb_n = self.coulomb_n;
         cfg.nominal = self.nominal.clone();
         cfg.solver_iterations = self.solver_iterations;
@@ -246,10 +246,10 @@ pub fn run(
     spec: &ControllerSpec,
     opts: RunOptions<'_>,
 ) -> Result<RunResult, RunError> {
-    if sc.plant.kind() != sc.nominal.kind() {
+    if sc.true_model.kind() != sc.nominal.kind() {
         return Err(RunError::Setup(format!(
             "the plant is a \"{}\" and the nominal model a \"{}\": they must be one family",
-            sc.plant.kind(),
+            sc.true_model.kind(),
             sc.nominal.kind()
         )));
     }
@@ -283,7 +283,7 @@ pub fn run(
                     run_loop(&mut p, self.ctrl, &self.sc.reference, self.lo)
                 }
             }
-            sc.plant.visit(OnModel { sc, ctrl, lo })?
+            sc.true_model.visit(OnModel { sc, ctrl, lo })?
         }
     };
     let wall_time_s = start.elapsed().as_secs_f64();
@@ -1039,7 +1039,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
                     plant,
                     output: sc.nominal.slider().output(),
                     has_estimate: spec.kind().has_estimate(),
-                    force_state: sc.plant.slider().force_state(),
+                    force_state: sc.true_model.slider().force_state(),
                     has_load: !sc.load.is_empty(),
                 };
                 (plant, *spec, info)

@@ -418,7 +418,7 @@ fn dynamics_friction_a_missing_limit_and_a_velocity_limit_mean_what_urdf_says() 
     let slow = cart(BOX, "", "").replace("velocity=\"3\"", "velocity=\"0.05\"");
     let sc = scenario(dir.path(), &slow, "").unwrap();
     let mut e = sc.try_engine_plant().unwrap();
-    let ngpc_testbed::model::ModelSpec::Duffing(m) = sc.plant.clone() else {
+    let ngpc_testbed::model::ModelSpec::Duffing(m) = sc.true_model.clone() else {
         unreachable!()
     };
     let mut mp = ngpc_testbed::plant::ModelPlant::new(sc.model_plant_config(m));

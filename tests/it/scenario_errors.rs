@@ -289,7 +289,7 @@ fn the_new_model_scenarios_load_with_their_kinds() {
             .join("models/scenarios")
             .join(format!("{f}.toml"));
         let s = Scenario::load(&p).unwrap();
-        assert_eq!((s.nominal.kind(), s.plant.kind()), (kind, kind));
+        assert_eq!((s.nominal.kind(), s.true_model.kind()), (kind, kind));
         assert_eq!(s.nominal.values().len(), keys);
     }
     // No `kind` is the paper's Duffing slider, as before.

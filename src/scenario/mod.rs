@@ -1,0 +1,299 @@
+//! Scenario files (TOML) → a validated [`Scenario`]: the plant, the nominal model the
+//! controllers know, the controllers, the reference, the sensor, the loads, the timing and a
+//! seed.
+//!
+//! One file per table (`timing.rs`, `model.rs`, `plant.rs`, `controllers.rs`, `reference.rs`,
+//! `sensor.rs`, `loads.rs`), over `read.rs`: an unknown key or a wrong type is an error naming the
+//! file, the line and the key (with what is allowed); a value out of range is an error naming
+//! the file, the line of the key and what is allowed. The keys a `[model]`, `[plant]`,
+//! `[[controller]]`, `[reference]`, `[sensor]` or `[[load]]` table may have depend on its
+//! `kind` (or on the nominal model's), so those tables are read as maps with spans and checked
+//! against the kind's own key list.
+
+mod controllers;
+mod error;
+mod loads;
+mod model;
+mod plant;
+mod read;
+mod reference;
+mod sensor;
+mod timing;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::control::ControllerSpec;
+use crate::model::{MAX_STATE, ModelSpec};
+use crate::plant::LoadProfile;
+use crate::plant::engine::{Construction, SolverSettings};
+use crate::plant::urdf::{SliderSpec, Support};
+use crate::reference::Reference;
+use crate::sim::LoopMode;
+use crate::sim::sensor::SensorSpec;
+
+pub use controllers::MAX_CONTROLLERS;
+pub use error::ScenarioError;
+pub use timing::{MAX_DURATION_S, MAX_STEP_S, MAX_STEPS, MIN_STEP_S, check_duration};
+
+use read::{Ctx, RawTable};
+
+/// The file as written: the tables whose keys do not depend on a kind are typed (serde checks
+/// them); the others are read with spans by their validators. The field order is the order
+/// serde lists the allowed keys in.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: Option<String>,
+    description: Option<String>,
+    #[serde(default)]
+    seed: u64,
+    plant: Spanned<RawTable>,
+    #[serde(default)]
+    model: Option<Spanned<RawTable>>,
+    #[serde(rename = "controller")]
+    controllers: Spanned<Vec<Spanned<RawTable>>>,
+    reference: Spanned<RawTable>,
+    timing: timing::RawTiming,
+    #[serde(default)]
+    noise: Option<Spanned<sensor::RawNoise>>,
+    #[serde(default)]
+    sensor: Option<Spanned<RawTable>>,
+    #[serde(rename = "load", default)]
+    loads: Vec<Spanned<RawTable>>,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Name (the file stem unless given).
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// The file it came from.
+    pub source: PathBuf,
+    /// An FNV-1a hash of the scenario's text (the recording id is derived from it).
+    pub text_hash: u64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+    /// The URDF slider (its mass is the plant model's).
+    pub slider: SliderSpec,
+    /// The plant's true model: the nominal model's family with the URDF's values, then the
+    /// `[plant]` overrides, then the scale.
+    pub true_model: ModelSpec,
+    /// How the engine builds the slide (`[plant] construction`).
+    pub construction: Construction,
+    /// Coulomb friction level in N (the contact's, or the joint's where the joint carries the
+    /// weight).
+    pub coulomb_n: f64,
+    /// Where the friction level came from.
+    pub friction_source: &'static str,
+    /// What was skipped, assumed or looks wrong (the URDF's, and a plant that differs from the
+    /// nominal model in kind).
+    pub warnings: Vec<String>,
+    /// Engine solver iterations.
+    pub solver_iterations: usize,
+    /// Further engine solver settings (the measured defaults; not part of the file format).
+    pub solver: SolverSettings,
+    /// Initial position in m.
+    pub initial_position_m: f64,
+    /// The nominal model the controllers know.
+    pub nominal: ModelSpec,
+    /// The controllers.
+    pub controllers: Vec<ControllerSpec>,
+    /// The reference for the model's output.
+    pub reference: Reference,
+    /// Physics step in s.
+    pub step_s: f64,
+    /// Control period in physics steps.
+    pub period_steps: u32,
+    /// Duration in s.
+    pub duration_s: f64,
+    /// Loop mode on the model plant.
+    pub model_loop: LoopMode,
+    /// What the controller sees: noise (`[noise]`), encoder, velocity source, bias, delay
+    /// (`[sensor]`); [`Scenario::sensor`] builds the sensor from it.
+    pub sensor_spec: SensorSpec,
+    /// External loads on the carriage (`[[load]]`).
+    pub load: LoadProfile,
+}
+
+/// The default scenario and its URDF, built into the binary.
+const BUILTIN_SCENARIO: &str = include_str!("../../models/scenarios/default.toml");
+const BUILTIN_URDF: &str = include_str!("../../models/slider.urdf");
+
+/// The largest scenario file, in bytes.
+pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
+
+/// FNV-1a over `bytes`.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: path.to_owned(),
+            reason: e.to_string(),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Validates scenario text; `path` is used for messages and to resolve the URDF.
+    pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        Self::parse_with(text, path, None)
+    }
+
+    /// The default scenario (`models/scenarios/default.toml` with `models/slider.urdf`), built
+    /// into the binary so that `ngpc run` works from any folder.
+    pub fn builtin_default() -> Result<Scenario, ScenarioError> {
+        Self::parse_with(
+            BUILTIN_SCENARIO,
+            Path::new("models/scenarios/default.toml (built in)"),
+            Some(BUILTIN_URDF),
+        )
+    }
+
+    /// The tables in the order their errors take precedence: timing first (the control period
+    /// bounds the sensor and anti-windup keys), the nominal model before what depends on it.
+    fn parse_with(
+        text: &str,
+        path: &Path,
+        builtin_urdf: Option<&str>,
+    ) -> Result<Scenario, ScenarioError> {
+        if text.len() > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::Io {
+                file: path.to_owned(),
+                reason: format!(
+                    "{} bytes; a scenario may have at most {MAX_SCENARIO_BYTES}",
+                    text.len()
+                ),
+            });
+        }
+        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
+            file: path.to_owned(),
+            message: error::shorten_snippet(e.to_string().trim_end()),
+        })?;
+        let mut cx = Ctx {
+            file: path,
+            text,
+            builtin_urdf,
+            period_s: 0.0,
+        };
+        let timing = timing::timing(&cx, &raw.timing)?;
+        cx.period_s = timing.period_s();
+        let cx = cx;
+        let nominal = model::model(&cx, raw.model)?;
+        let plant = plant::plant(&cx, raw.plant, &nominal)?;
+        let controllers = controllers::controllers(&cx, raw.controllers, &nominal)?;
+        let mut warnings = plant.slider.warnings.clone();
+        warnings.extend(plant::mismatches(&plant.true_model, &nominal));
+        let output = nominal.slider().output();
+        let reference = reference::reference(&cx, raw.reference, output)?;
+        let sensor = sensor::SensorTables::read(&cx, raw.noise, raw.sensor)?;
+        let load = loads::loads(&cx, raw.loads, timing.duration_s)?;
+        sensor.check_loop(&cx, timing.model_loop)?;
+        let name = raw.name.unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scenario".into())
+        });
+        Ok(Scenario {
+            name,
+            description: raw.description.unwrap_or_default(),
+            source: path.to_owned(),
+            text_hash: fnv1a(text.as_bytes()),
+            seed: raw.seed,
+            slider: plant.slider,
+            true_model: plant.true_model,
+            construction: plant.construction,
+            coulomb_n: plant.coulomb_n,
+            friction_source: plant.friction_source,
+            warnings,
+            solver_iterations: plant.solver_iterations,
+            solver: SolverSettings::default(),
+            initial_position_m: plant.initial_position_m,
+            nominal,
+            controllers,
+            reference,
+            step_s: timing.step_s,
+            period_steps: timing.period_steps,
+            duration_s: timing.duration_s,
+            model_loop: timing.model_loop,
+            sensor_spec: sensor.spec,
+            load,
+        })
+    }
+
+    /// Control period in s.
+    pub fn period_s(&self) -> f64 {
+        self.step_s * self.period_steps as f64
+    }
+
+    /// What plant was built, beside the nominal model, one line each (the run's header).
+    pub fn describe_plant(&self) -> Vec<String> {
+        let s = &self.slider;
+        let m = self.true_model.slider();
+        let lumped = if s.carriage_links.len() > 1 {
+            format!(" (carriage links lumped: {})", s.carriage_links.join(", "))
+        } else {
+            String::new()
+        };
+        let limits = if s.has_limit {
+            format!("travel [{}, {}] m", s.lower_m, s.upper_m)
+        } else {
+            "unlimited travel".into()
+        };
+        let axis = s.axis_in_base();
+        let mut out = vec![
+            format!("plant:   {}{lumped}", self.true_model.describe()),
+            format!(
+                "         {} `{}` on `{}`: carried by the {}, friction {} N ({}), effort <= {} N, \
+                 velocity <= {} m/s, {limits}",
+                s.robot_name,
+                s.joint_name,
+                s.base_link,
+                match s.support {
+                    Support::Contact => "contact with the rail",
+                    Support::Joint => "joint",
+                },
+                self.coulomb_n,
+                self.friction_source,
+                s.effort_n,
+                s.velocity_m_s,
+            ),
+            format!(
+                "         axis ({:.3}, {:.3}, {:.3}), gravity along it {:.4} m/s^2, m = {} kg",
+                axis[0],
+                axis[1],
+                axis[2],
+                s.gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2),
+                m.mass_kg()
+            ),
+            format!("nominal: {}", self.nominal.describe()),
+        ];
+        if !self.load.is_empty() {
+            let parts: Vec<String> = self.load.parts.iter().map(|l| l.describe()).collect();
+            out.push(format!("load:    {}", parts.join(" + ")));
+        }
+        if let Some(s) = self.sensor_spec.describe() {
+            out.push(format!("sensor:  {s}"));
+        }
+        out
+    }
+
+    /// The initial state of the plant, in the model's layout.
+    pub fn initial_state(&self) -> [f64; MAX_STATE] {
+        let mut s = [0.0; MAX_STATE];
+        s[0] = self.initial_position_m;
+        s
+    }
+}

@@ -1,0 +1,255 @@
+//! `[plant]`: the URDF, and the plant's true model — the nominal family with the URDF's values,
+//! the table's overrides and a scale — with its friction, solver and actuator limit.
+
+use std::path::Path;
+
+use toml::Spanned;
+
+use super::ScenarioError;
+use super::read::{Ctx, Entries, RawTable};
+use crate::model::ModelSpec;
+use crate::plant::engine::{Construction, DEFAULT_SOLVER_ITERATIONS};
+use crate::plant::urdf::{SliderOptions, SliderSpec, Support, load_slider_with, parse_slider_with};
+
+/// `[plant]`, validated.
+pub(super) struct PlantSetup {
+    pub(super) slider: SliderSpec,
+    pub(super) true_model: ModelSpec,
+    pub(super) construction: Construction,
+    pub(super) coulomb_n: f64,
+    pub(super) friction_source: &'static str,
+    pub(super) solver_iterations: usize,
+    pub(super) initial_position_m: f64,
+}
+
+/// The keys every `[plant]` table may have, whatever the model's family.
+const PLANT_KEYS: &[&str] = &[
+    "urdf",
+    "construction",
+    "joint",
+    "lock",
+    "support",
+    "coulomb_n",
+    "scale",
+    "solver_iterations",
+    "initial_position_m",
+    "effort_limit_n",
+];
+
+/// `[plant]`: the URDF and the plant's own values of the nominal family's parameters (the
+/// URDF's where it has them, else the nominal model's), then the scale.
+pub(super) fn plant(
+    cx: &Ctx<'_>,
+    table: Spanned<RawTable>,
+    nominal: &ModelSpec,
+) -> Result<PlantSetup, ScenarioError> {
+    let mut e = Entries::new(cx, "plant", table);
+    let mut slider = slider(&mut e, nominal)?;
+    let true_model = true_model(&mut e, &slider, nominal)?;
+    let (coulomb_n, friction_source) = friction(&mut e, &slider)?;
+    let solver_iterations = e
+        .int_in("solver_iterations", 1..=64, "must be an integer from 1 to 64")?
+        .map_or(DEFAULT_SOLVER_ITERATIONS, |n| n as usize);
+    let construction = e
+        .named(
+            "construction",
+            &[
+                ("body-locked", Construction::BodyLocked),
+                ("joint-locked", Construction::JointLocked),
+            ],
+        )?
+        .map(Spanned::into_inner)
+        .unwrap_or_default();
+    let initial_position_m = e.opt_num(
+        "initial_position_m",
+        0.0,
+        |x| x >= slider.lower_m && x <= slider.upper_m,
+        "must lie within the URDF joint limits",
+    )?;
+    slider.effort_n = effort_limit_n(&mut e, &slider)?;
+    let mut allowed = PLANT_KEYS.to_vec();
+    allowed.extend(nominal.params().iter().map(|p| p.key));
+    e.finish(
+        &allowed,
+        &format!(
+            "the URDF, friction, solver and the parameters of kind \"{}\"",
+            nominal.kind()
+        ),
+    )?;
+    carry_model(&mut slider, &true_model);
+    Ok(PlantSetup {
+        slider,
+        true_model,
+        construction,
+        coulomb_n,
+        friction_source,
+        solver_iterations,
+        initial_position_m,
+    })
+}
+
+/// `urdf`, `joint`, `lock` and `support`: the slider the URDF describes (the built-in one for
+/// the built-in scenario), refused when it has a spring the nominal family lacks.
+fn slider(e: &mut Entries<'_>, nominal: &ModelSpec) -> Result<SliderSpec, ScenarioError> {
+    let cx = e.cx;
+    let urdf = e.string("urdf")?.ok_or_else(|| {
+        cx.err(
+            e.line,
+            "plant.urdf",
+            "missing",
+            "every plant needs its URDF: urdf = \"path/relative/to/this/file.urdf\"",
+        )
+    })?;
+    let joint = e.string("joint")?;
+    let lock = e.strings("lock")?;
+    let support = e.named(
+        "support",
+        &[("contact", Support::Contact), ("joint", Support::Joint)],
+    )?;
+    let urdf_path = cx
+        .file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(urdf.get_ref());
+    let opts = SliderOptions {
+        joint: joint.as_ref().map(|j| j.get_ref().as_str()),
+        lock: &lock,
+        support: support.map(Spanned::into_inner),
+    };
+    let loaded = match cx.builtin_urdf {
+        Some(text) => parse_slider_with(text, Path::new("models/slider.urdf (built in)"), &opts),
+        None => load_slider_with(&urdf_path, &opts),
+    };
+    let slider = loaded.map_err(|source| ScenarioError::Urdf {
+        file: cx.file.to_owned(),
+        source: Box::new(source),
+    })?;
+    let has_spring = nominal.params().iter().any(|p| p.key == "f1_n_m");
+    if !has_spring && (slider.extension.f1_n_m.is_some() || slider.extension.f3_n_m3.is_some()) {
+        return Err(cx.err(
+            cx.line(urdf.span()),
+            "plant.urdf",
+            format!("\"{}\"", urdf.get_ref()),
+            format!(
+                "the URDF declares a <cubic_spring>, but a plant of kind \"{}\" has none; \
+                 use a URDF without it",
+                nominal.kind()
+            ),
+        ));
+    }
+    Ok(slider)
+}
+
+/// The URDF's value for a model parameter, where the URDF has one.
+fn urdf_value(slider: &SliderSpec, key: &str) -> Option<f64> {
+    let ext = &slider.extension;
+    match key {
+        "mass_kg" => Some(slider.mass_kg),
+        "damping_ns_m" => Some(slider.damping_ns_m),
+        "f1_n_m" => Some(ext.f1_n_m.unwrap_or(0.0)),
+        "f3_n_m3" => Some(ext.f3_n_m3.unwrap_or(0.0)),
+        "kt_n_per_u" => Some(ext.kt_n_per_u.unwrap_or(1.0)),
+        _ => None,
+    }
+}
+
+/// `scale` and the nominal family's parameters: the plant's true model.
+fn true_model(
+    e: &mut Entries<'_>,
+    slider: &SliderSpec,
+    nominal: &ModelSpec,
+) -> Result<ModelSpec, ScenarioError> {
+    let cx = e.cx;
+    let kind = nominal.kind();
+    let scale = e.opt_num(
+        "scale",
+        1.0,
+        |x| x > 0.0 && x <= 100.0,
+        "the parameter scale must be > 0 and <= 100",
+    )?;
+    let params = nominal.params();
+    let mut values = Vec::with_capacity(params.len());
+    for p in params {
+        let default = urdf_value(slider, p.key)
+            .or_else(|| nominal.get(p.key))
+            .expect("a value for every parameter");
+        values.push(e.opt_num(p.key, default, p.check, p.allowed)?);
+    }
+    let base = ModelSpec::from_values(kind, &values)
+        .expect("a registered kind")
+        .map_err(|err| cx.err(e.line, "plant", kind, err.to_string()))?;
+    base.scaled(scale)
+        .map_err(|err| cx.err(e.line, "plant.scale", scale.to_string(), err.to_string()))
+}
+
+/// `coulomb_n`: the friction level and where it came from — the scenario's, else the
+/// testbed's URDF extension, else the URDF's own `<dynamics friction>`.
+fn friction(
+    e: &mut Entries<'_>,
+    slider: &SliderSpec,
+) -> Result<(f64, &'static str), ScenarioError> {
+    let given = e.f64("coulomb_n")?;
+    let (default_n, source) = match (slider.extension.coulomb_n, slider.joint_friction_n) {
+        (Some(v), _) => (v, "<ngpc_testbed><coulomb_friction>"),
+        (None, Some(v)) => (v, "<dynamics friction>"),
+        (None, None) => (0.0, "none given"),
+    };
+    let coulomb_n = e.cx.opt(
+        "plant.coulomb_n",
+        &given,
+        default_n,
+        |x| x >= 0.0,
+        "the Coulomb level must be >= 0 N",
+    )?;
+    Ok((coulomb_n, if given.is_some() { "[plant] coulomb_n" } else { source }))
+}
+
+/// `effort_limit_n`: the actuator's force limit, the URDF's or lower.
+fn effort_limit_n(e: &mut Entries<'_>, slider: &SliderSpec) -> Result<f64, ScenarioError> {
+    let urdf_effort = slider.effort_n;
+    e.opt_num(
+        "effort_limit_n",
+        urdf_effort,
+        |x| x > 0.0 && x <= urdf_effort,
+        &format!(
+            "the actuator's force limit may only be lowered: > 0 N and at most the URDF's \
+             <limit effort> ({urdf_effort} N)"
+        ),
+    )
+}
+
+/// The engine takes the carriage's mass (and inertia, scaled alike) and damping from the
+/// description, so the description carries the true model's.
+fn carry_model(slider: &mut SliderSpec, true_model: &ModelSpec) {
+    let m = true_model.slider().mass_kg();
+    let s = m / slider.mass_kg;
+    slider.mass_kg = m;
+    slider.inertia = slider.inertia.map(|v| v * s);
+    if let Some(c) = true_model.get("damping_ns_m") {
+        slider.damping_ns_m = c;
+    }
+}
+
+/// Where the plant differs from the nominal model in kind, not degree: a parameter one of
+/// them has and the other not (the URDF has no spring while the nominal model has one), or one
+/// more than twice the other.
+pub(super) fn mismatches(true_model: &ModelSpec, nominal: &ModelSpec) -> Vec<String> {
+    let mut out = Vec::new();
+    for ((p, v), n) in true_model
+        .params()
+        .iter()
+        .zip(true_model.values())
+        .zip(nominal.values())
+    {
+        let differs =
+            (v == 0.0) != (n == 0.0) || (v != 0.0 && n != 0.0 && (v / n > 2.0 || n / v > 2.0));
+        if differs {
+            out.push(format!(
+                "the plant's {} ({}) is {v} but the nominal model's is {n}: the controllers will \
+                 see the difference as a disturbance",
+                p.what, p.key
+            ));
+        }
+    }
+    out
+}

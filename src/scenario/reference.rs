@@ -1,0 +1,169 @@
+//! `[reference]`: a step, a smooth step or a sine for the model's output, in m for a position
+//! and m/s for a velocity.
+
+use toml::Spanned;
+
+use super::ScenarioError;
+use super::read::{Ctx, Entries, RawTable, quoted};
+use crate::model::SliderOutput;
+use crate::reference::Reference;
+
+/// The kinds of reference and the keys each has beside `kind`, its amplitude and its initial
+/// value.
+const REFERENCE_KINDS: [(&str, &[&str]); 3] = [
+    ("step", &["time_s"]),
+    ("smooth-step", &["time_s", "duration_s"]),
+    ("sine", &["frequency_hz", "phase_rad"]),
+];
+
+/// The largest amplitude and initial value, in the output's unit.
+const LIMIT: f64 = 1.0;
+
+/// `[reference]`, for the model's output (keys in m for a position, m/s for a velocity), with
+/// the keys of its kind only.
+pub(super) fn reference(
+    cx: &Ctx<'_>,
+    table: Spanned<RawTable>,
+    output: SliderOutput,
+) -> Result<Reference, ScenarioError> {
+    let mut e = Entries::new(cx, "reference", table);
+    let kinds: Vec<&str> = REFERENCE_KINDS.iter().map(|k| k.0).collect();
+    let kind_v = e
+        .choice("kind", |s| kinds.iter().find(|k| **k == s).copied(), &kinds)?
+        .ok_or_else(|| {
+            cx.err(
+                e.line,
+                "reference.kind",
+                "missing",
+                format!("the reference needs a kind: one of {}", quoted(&kinds)),
+            )
+        })?;
+    let kind = *kind_v.get_ref();
+    let kind_line = cx.line(kind_v.span());
+    let (amp, init) = level_keys(&e, output)?;
+    let unit = output.unit();
+    let within = format!("within ±{LIMIT} {unit}");
+    let amplitude = match e.f64(amp)? {
+        Some(v) => cx.num(
+            &e.key(amp),
+            &v,
+            |x| x.abs() <= LIMIT,
+            &format!("the amplitude must be {within}"),
+        )?,
+        None => {
+            return Err(cx.err(
+                kind_line,
+                &e.key(amp),
+                "missing",
+                format!("the reference needs its amplitude in {unit}"),
+            ));
+        }
+    };
+    let initial = e.opt_num(init, 0.0, |x| x.abs() <= LIMIT, &within)?;
+    let reference = match kind {
+        "step" => Reference::Step {
+            amplitude,
+            time_s: e.opt_num("time_s", 0.0, |x| x >= 0.0, "the step time must be >= 0 s")?,
+            initial,
+        },
+        "smooth-step" => smooth_step(&mut e, amplitude, initial, kind_line)?,
+        _ => sine(&mut e, amplitude, initial)?,
+    };
+    let mut keys = vec!["kind", amp, init];
+    keys.extend(
+        REFERENCE_KINDS
+            .iter()
+            .find(|k| k.0 == kind)
+            .map_or(&[][..], |k| k.1),
+    );
+    e.finish(&keys, &format!("the keys of a \"{kind}\" reference"))?;
+    Ok(reference)
+}
+
+/// The keys of the amplitude and the initial value in the output's unit; those in the other
+/// unit are refused, naming the right ones.
+fn level_keys(
+    e: &Entries<'_>,
+    output: SliderOutput,
+) -> Result<(&'static str, &'static str), ScenarioError> {
+    let (amp, init, other_amp, other_init) = match output {
+        SliderOutput::Position => ("amplitude_m", "initial_m", "amplitude_m_s", "initial_m_s"),
+        SliderOutput::Velocity => ("amplitude_m_s", "initial_m_s", "amplitude_m", "initial_m"),
+    };
+    for k in [other_amp, other_init] {
+        if let Some(v) = e.map.get(k) {
+            return Err(e.cx.err(
+                e.cx.line(v.span()),
+                &e.key(k),
+                v.get_ref().to_string(),
+                format!(
+                    "the model's output is the {} in {}: write {amp} and {init}",
+                    output.name(),
+                    output.unit()
+                ),
+            ));
+        }
+    }
+    Ok((amp, init))
+}
+
+/// A smooth step's start (`time_s`) and the `duration_s` it needs (missing: at the kind's
+/// line).
+fn smooth_step(
+    e: &mut Entries<'_>,
+    amplitude: f64,
+    initial: f64,
+    kind_line: usize,
+) -> Result<Reference, ScenarioError> {
+    let cx = e.cx;
+    // Both are read before either is checked: a wrong type is reported before a bad value.
+    let t = e.f64("time_s")?;
+    let d = e.f64("duration_s")?;
+    let start_s = cx.opt(
+        "reference.time_s",
+        &t,
+        0.0,
+        |x| x >= 0.0,
+        "the start time must be >= 0 s",
+    )?;
+    let Some(d) = d else {
+        return Err(cx.err(
+            kind_line,
+            "reference.duration_s",
+            "missing",
+            "a smooth-step needs duration_s > 0",
+        ));
+    };
+    let duration_s = cx.num(
+        "reference.duration_s",
+        &d,
+        |x| x > 0.0,
+        "the transition must last > 0 s",
+    )?;
+    Ok(Reference::SmoothStep {
+        amplitude,
+        start_s,
+        duration_s,
+        initial,
+    })
+}
+
+/// A sine's `frequency_hz` (default 1) and `phase_rad` (default 0), about the initial value.
+fn sine(e: &mut Entries<'_>, amplitude: f64, initial: f64) -> Result<Reference, ScenarioError> {
+    let cx = e.cx;
+    // Both are read before either is checked: a wrong type is reported before a bad value.
+    let f = e.f64("frequency_hz")?;
+    let ph = e.f64("phase_rad")?;
+    Ok(Reference::Sine {
+        amplitude,
+        frequency_hz: cx.opt(
+            "reference.frequency_hz",
+            &f,
+            1.0,
+            |x| x >= 0.0,
+            "the frequency must be >= 0 Hz",
+        )?,
+        phase_rad: cx.opt("reference.phase_rad", &ph, 0.0, |_| true, "finite")?,
+        offset: initial,
+    })
+}
