@@ -407,15 +407,31 @@ mod tests {
     fn rows_agree_with_the_kinds() {
         for row in KindKeys::all() {
             let k = row.kind;
-            assert_eq!(row.keys[..4], ["kind", "label", "order", "horizon_s"], "{k}");
+            assert_eq!(
+                row.keys[..4],
+                ["kind", "label", "order", "horizon_s"],
+                "{k}"
+            );
             assert_eq!(row.start.is_some(), row.takes("start"), "{k}");
             assert_eq!(row.start.is_some(), k.has_estimate(), "{k}");
-            assert_eq!(row.no_anti_windup.is_none(), row.takes("anti_windup"), "{k}");
+            assert_eq!(
+                row.no_anti_windup.is_none(),
+                row.takes("anti_windup"),
+                "{k}"
+            );
             assert_eq!(row.no_anti_windup.is_none(), k.is_integral_form(), "{k}");
-            assert_eq!(row.takes("anti_windup"), row.takes("tracking_time_s"), "{k}");
+            assert_eq!(
+                row.takes("anti_windup"),
+                row.takes("tracking_time_s"),
+                "{k}"
+            );
             assert_eq!(row.takes("kp"), row.takes("ki"), "{k}");
             assert_eq!(row.takes("kp"), row.takes("kd"), "{k}");
-            assert_eq!(row.takes("p0"), Law::new(k, row.default_tuning()).p0().is_some(), "{k}");
+            assert_eq!(
+                row.takes("p0"),
+                Law::new(k, row.default_tuning()).p0().is_some(),
+                "{k}"
+            );
             assert_eq!(Law::new(k, row.default_tuning()).kind(), k);
         }
     }

@@ -121,7 +121,9 @@ fn label(
     let label_v = e.string("label")?;
     let line = label_v.as_ref().map_or(kind_line, |l| e.cx.line(l.span()));
     let label = label_v.map_or_else(|| kind.name().to_owned(), Spanned::into_inner);
-    let refuse = |allowed: &str| e.cx.err(line, &e.key("label"), format!("{label:?}"), allowed);
+    let refuse = |allowed: &str| {
+        e.cx.err(line, &e.key("label"), format!("{label:?}"), allowed)
+    };
     if label.is_empty()
         || label.len() > 64
         || !label
@@ -146,12 +148,18 @@ fn refuse_gains(e: &Entries<'_>, row: &KindKeys) -> Result<(), ScenarioError> {
         if !row.takes(k)
             && let Some(line) = e.line_of(k)
         {
-            let owner = KindKeys::all().iter().find(|r| r.takes(k)).map_or("", |r| r.kind.name());
+            let owner = KindKeys::all()
+                .iter()
+                .find(|r| r.takes(k))
+                .map_or("", |r| r.kind.name());
             return Err(e.cx.err(
                 line,
                 &e.key(k),
                 "given",
-                format!("kp, ki, kd are for kind = \"{owner}\", not \"{}\"", row.kind),
+                format!(
+                    "kp, ki, kd are for kind = \"{owner}\", not \"{}\"",
+                    row.kind
+                ),
             ));
         }
     }
@@ -169,7 +177,12 @@ fn tuning(e: &mut Entries<'_>, row: &KindKeys, g2: f64) -> Result<Tuning, Scenar
             "p0 must be non-zero with the sign of G2 = {g2} (Lemma 1: the estimate converges \
              at the rate p0·G2 > 0), e.g. 20"
         );
-        t.p0 = e.opt_num("p0", KindKeys::DEFAULT_P0, |x| x * g2.signum() > 0.0, &allowed)?;
+        t.p0 = e.opt_num(
+            "p0",
+            KindKeys::DEFAULT_P0,
+            |x| x * g2.signum() > 0.0,
+            &allowed,
+        )?;
     }
     if row.takes("start") {
         let rules = [("bumpless", Start::Bumpless), ("paper", Start::Paper)];

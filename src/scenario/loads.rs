@@ -197,10 +197,16 @@ fn table(e: &mut Entries<'_>, limits: &Limits) -> Result<Load, ScenarioError> {
             "the times must increase",
         ));
     }
-    if let Some(t) = times.iter().find(|t| !(t.is_finite() && limits.time_ok(**t))) {
+    if let Some(t) = times
+        .iter()
+        .find(|t| !(t.is_finite() && limits.time_ok(**t)))
+    {
         return Err(cx.err(tl, &e.key("time_s"), t.to_string(), &limits.time_allowed));
     }
-    if let Some(f) = forces.iter().find(|f| !(f.is_finite() && Limits::force_ok(**f))) {
+    if let Some(f) = forces
+        .iter()
+        .find(|f| !(f.is_finite() && Limits::force_ok(**f)))
+    {
         return Err(cx.err(fl, &e.key("force_n"), f.to_string(), &limits.force_allowed));
     }
     Ok(Load::Table {

@@ -9,7 +9,10 @@ use crate::model::ModelSpec;
 
 /// `[model]`: the family (`kind`, default `duffing`) and every one of its parameters; absent,
 /// the paper's Duffing slider.
-pub(super) fn model(cx: &Ctx<'_>, table: Option<Spanned<RawTable>>) -> Result<ModelSpec, ScenarioError> {
+pub(super) fn model(
+    cx: &Ctx<'_>,
+    table: Option<Spanned<RawTable>>,
+) -> Result<ModelSpec, ScenarioError> {
     let Some(table) = table else {
         return Ok(ModelSpec::default());
     };

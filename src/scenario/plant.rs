@@ -48,7 +48,11 @@ pub(super) fn plant(
     let true_model = true_model(&mut e, &slider, nominal)?;
     let (coulomb_n, friction_source) = friction(&mut e, &slider)?;
     let solver_iterations = e
-        .int_in("solver_iterations", 1..=64, "must be an integer from 1 to 64")?
+        .int_in(
+            "solver_iterations",
+            1..=64,
+            "must be an integer from 1 to 64",
+        )?
         .map_or(DEFAULT_SOLVER_ITERATIONS, |n| n as usize);
     let construction = e
         .named(
@@ -201,7 +205,14 @@ fn friction(
         |x| x >= 0.0,
         "the Coulomb level must be >= 0 N",
     )?;
-    Ok((coulomb_n, if given.is_some() { "[plant] coulomb_n" } else { source }))
+    Ok((
+        coulomb_n,
+        if given.is_some() {
+            "[plant] coulomb_n"
+        } else {
+            source
+        },
+    ))
 }
 
 /// `effort_limit_n`: the actuator's force limit, the URDF's or lower.

@@ -47,7 +47,11 @@ impl Ctx<'_> {
         }
     }
 
-    pub(super) fn syntax(&self, span: Range<usize>, message: impl std::fmt::Display) -> ScenarioError {
+    pub(super) fn syntax(
+        &self,
+        span: Range<usize>,
+        message: impl std::fmt::Display,
+    ) -> ScenarioError {
         ScenarioError::Syntax {
             file: self.file.to_owned(),
             message: format!("line {}: {message}", self.line(span)),
@@ -111,7 +115,11 @@ pub(super) struct Entries<'a> {
 }
 
 impl<'a> Entries<'a> {
-    pub(super) fn new(cx: &'a Ctx<'a>, prefix: impl Into<String>, table: Spanned<RawTable>) -> Self {
+    pub(super) fn new(
+        cx: &'a Ctx<'a>,
+        prefix: impl Into<String>,
+        table: Spanned<RawTable>,
+    ) -> Self {
         let line = cx.line(table.span());
         Self {
             cx,
@@ -163,7 +171,11 @@ impl<'a> Entries<'a> {
     }
 
     /// A number the table must have: `missing` says why when it is absent (at the table's line).
-    pub(super) fn need_f64(&mut self, k: &str, missing: &str) -> Result<Spanned<f64>, ScenarioError> {
+    pub(super) fn need_f64(
+        &mut self,
+        k: &str,
+        missing: &str,
+    ) -> Result<Spanned<f64>, ScenarioError> {
         match self.f64(k)? {
             Some(v) => Ok(v),
             None => Err(self.cx.err(self.line, &self.key(k), "missing", missing)),

@@ -54,7 +54,11 @@ impl SensorTables {
     }
 
     /// A sensor model needs the sampled loop: the continuous one has no samples to corrupt.
-    pub(super) fn check_loop(&self, cx: &Ctx<'_>, model_loop: LoopMode) -> Result<(), ScenarioError> {
+    pub(super) fn check_loop(
+        &self,
+        cx: &Ctx<'_>,
+        model_loop: LoopMode,
+    ) -> Result<(), ScenarioError> {
         if model_loop != LoopMode::Continuous || self.spec.is_ideal() {
             return Ok(());
         }

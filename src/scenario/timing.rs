@@ -103,6 +103,10 @@ pub(super) fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioErro
         step_s,
         period_steps: n as u32,
         duration_s,
-        model_loop: t.model_loop.as_ref().map(|m| *m.get_ref()).unwrap_or_default(),
+        model_loop: t
+            .model_loop
+            .as_ref()
+            .map(|m| *m.get_ref())
+            .unwrap_or_default(),
     })
 }
