@@ -4,7 +4,7 @@
 
 use toml::Spanned;
 
-use super::ScenarioError;
+use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable, quoted};
 use crate::control::gains::MAX_CONTROL_ORDER;
 use crate::control::{

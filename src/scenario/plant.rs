@@ -5,7 +5,7 @@ use std::path::Path;
 
 use toml::Spanned;
 
-use super::ScenarioError;
+use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable};
 use crate::model::ModelSpec;
 use crate::plant::engine::{Construction, DEFAULT_SOLVER_ITERATIONS};

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use toml::Spanned;
 
-use super::ScenarioError;
+use super::error::ScenarioError;
 
 /// A table whose keys depend on its kind: read with spans, checked by its validator.
 pub(super) type RawTable = BTreeMap<String, Spanned<toml::Value>>;
@@ -107,7 +107,7 @@ impl Ctx<'_> {
 pub(super) struct Entries<'a> {
     pub(super) cx: &'a Ctx<'a>,
     /// The dotted prefix of its keys, e.g. `plant` or `controller[1]`.
-    pub(super) prefix: String,
+    prefix: String,
     /// The line of the table's header.
     pub(super) line: usize,
     /// The keys not taken yet.

@@ -3,7 +3,7 @@
 
 use toml::Spanned;
 
-use super::ScenarioError;
+use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable, quoted};
 use crate::model::SliderOutput;
 use crate::reference::Reference;

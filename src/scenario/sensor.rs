@@ -4,7 +4,7 @@
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::ScenarioError;
+use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable};
 use crate::sim::LoopMode;
 use crate::sim::sensor::{SensorSpec, VelocitySource};

@@ -4,7 +4,7 @@
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::ScenarioError;
+use super::error::ScenarioError;
 use super::read::Ctx;
 use crate::sim::LoopMode;
 
