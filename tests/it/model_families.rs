@@ -10,13 +10,13 @@ use nalgebra::Matrix3;
 use ngpc_testbed::control::{ControllerKind, ControllerSpec, Law, Start, build_controller};
 use ngpc_testbed::model::{
     ControlAffineModel, CubicDamper, DuffingLagModel, MAX_STATE, ModelFamily, ModelSpec,
-    ModelVisitor,
+    ModelVisitor, SliderDynamics,
 };
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, PlantKind};
 use ngpc_testbed::reference::Reference;
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::sim::signals::Signal;
+use ngpc_testbed::sim::signals::{Signal, Trace};
 use ngpc_testbed::sim::{LoopMode, LoopOptions, run_loop};
 
 const DAMPER: CubicDamper = CubicDamper {
@@ -201,6 +201,27 @@ fn cubic_error(k: &[f64], e0: f64, t: f64) -> f64 {
     ((a * t).exp() * nalgebra::Vector3::new(e0, 0.0, 0.0))[0]
 }
 
+/// `kind` (bumpless) designed for `nominal` on a model plant of exactly that `model`, in the
+/// continuous loop: a step of `step` in the output for `duration_s`.
+fn on_its_nominal_plant<M: SliderDynamics>(
+    model: M,
+    nominal: &ModelSpec,
+    kind: ControllerKind,
+    step: f64,
+    duration_s: f64,
+) -> Trace {
+    let ctrl = build_controller(&bumpless(kind), nominal).unwrap();
+    let mut cfg = ModelPlantConfig::for_model(model, 1e-3);
+    cfg.nominal = nominal.clone();
+    run_loop(
+        &mut ModelPlant::new(cfg),
+        ctrl,
+        &Reference::step(step),
+        LoopOptions::new(1, duration_s).mode(LoopMode::Continuous),
+    )
+    .unwrap()
+}
+
 #[test]
 fn duffing_lag_follows_its_third_order_error_dynamics_on_the_nominal_model_plant() {
     let model = DuffingLagModel::PAPER_20MS;
@@ -211,16 +232,7 @@ fn duffing_lag_follows_its_third_order_error_dynamics_on_the_nominal_model_plant
         ControllerKind::NgpcObserver,
         ControllerKind::NgpcIntegral,
     ] {
-        let ctrl = build_controller(&bumpless(kind), &nominal).unwrap();
-        let mut cfg = ModelPlantConfig::for_model(model, 1e-3);
-        cfg.nominal = nominal.clone();
-        let tr = run_loop(
-            &mut ModelPlant::new(cfg),
-            ctrl,
-            &Reference::step(0.01),
-            LoopOptions::new(1, 3.0).mode(LoopMode::Continuous),
-        )
-        .unwrap();
+        let tr = on_its_nominal_plant(model, &nominal, kind, 0.01, 3.0);
         let worst = tr
             .col(Signal::Time)
             .iter()
@@ -243,16 +255,7 @@ fn damper_follows_its_first_order_error_dynamics_on_the_nominal_model_plant() {
         ControllerKind::NgpcObserver,
         ControllerKind::NgpcIntegral,
     ] {
-        let ctrl = build_controller(&bumpless(kind), &nominal).unwrap();
-        let mut cfg = ModelPlantConfig::for_model(DAMPER, 1e-3);
-        cfg.nominal = nominal.clone();
-        let tr = run_loop(
-            &mut ModelPlant::new(cfg),
-            ctrl,
-            &Reference::step(0.02),
-            LoopOptions::new(1, 2.0).mode(LoopMode::Continuous),
-        )
-        .unwrap();
+        let tr = on_its_nominal_plant(DAMPER, &nominal, kind, 0.02, 2.0);
         let worst = tr
             .col(Signal::Time)
             .iter()
@@ -266,7 +269,7 @@ fn damper_follows_its_first_order_error_dynamics_on_the_nominal_model_plant() {
 }
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
+    crate::common::root().join("models")
 }
 
 /// A scenario for `kind` with a +20 % plant and no friction.
@@ -290,6 +293,25 @@ fn plus20(kind: &str, urdf: &str, reference: &str, controllers: &[&str]) -> Scen
     Scenario::parse(&text, Path::new("plus20.toml")).unwrap()
 }
 
+/// The steady velocity of plain NGPC on the damper scenario `sc` (ρ = 1, no friction): the
+/// law's `kt_n·u = m_n·k0·(r − v) + drag_n(v)` against the plant's `kt·u = drag(v)`.
+fn damper_static_velocity(sc: &Scenario, c: &ControllerSpec, r: f64) -> f64 {
+    let k0 = ngpc_testbed::control::Gains::new(1, c.order, c.horizon_s)
+        .unwrap()
+        .k[0];
+    let value = |m: &ModelSpec, key: &str| m.get(key).unwrap();
+    let drag = |m: &ModelSpec, v: f64| {
+        value(m, "damping_ns_m") * v + value(m, "damping3_ns3_m3") * v * v * v
+    };
+    let (nom, plant) = (&sc.nominal, &sc.true_model);
+    let kt_ratio = value(nom, "kt_n_per_u") / value(plant, "kt_n_per_u");
+    crate::common::bisect(
+        |v| value(nom, "mass_kg") * k0 * (r - v) + drag(nom, v) - drag(plant, v) * kt_ratio,
+        0.0,
+        r,
+    )
+}
+
 #[test]
 fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_plants() {
     // ρ = 1: every disturbance is matched, so the observer and the integral forms both remove
@@ -308,13 +330,12 @@ fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_p
         "amplitude_m = 0.01",
         &["ngpc", "ngpc-observer", "ngpc-integral"],
     );
-    for (sc, removes, keeps) in [
+    for (sc, removes) in [
         (
             &sc,
             &["pi-predictive", "ngpc-observer", "ngpc-integral"][..],
-            &["ngpc"][..],
         ),
-        (&lag, &["ngpc-integral"][..], &["ngpc", "ngpc-observer"][..]),
+        (&lag, &["ngpc-integral"][..]),
     ] {
         for plant in [PlantKind::Model, PlantKind::Engine] {
             for c in &sc.controllers {
@@ -337,12 +358,19 @@ fn with_a_plus_20_percent_plant_the_integral_action_removes_the_offset_on_both_p
                     );
                     assert!(m.steady_state_error <= 1e-6, "{}", c.label);
                 } else {
-                    assert!(keeps.contains(&c.label.as_str()));
                     assert!(
                         m.final_error.abs() > 1e-4,
                         "{}: {:e}",
                         c.label,
                         m.final_error
+                    );
+                }
+                if sc.nominal.kind() == "damper" && c.label == "ngpc" {
+                    let want = damper_static_velocity(sc, c, 0.02);
+                    let v = m.final_output;
+                    assert!(
+                        ((v - want) / want).abs() < 1e-3,
+                        "{plant} ngpc: {v} m/s vs the static balance {want} m/s"
                     );
                 }
             }
