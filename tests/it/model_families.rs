@@ -303,7 +303,7 @@ fn damper_static_velocity(sc: &Scenario, c: &ControllerSpec, r: f64) -> f64 {
     let drag = |m: &ModelSpec, v: f64| {
         value(m, "damping_ns_m") * v + value(m, "damping3_ns3_m3") * v * v * v
     };
-    let (nom, plant) = (&sc.nominal, &sc.plant);
+    let (nom, plant) = (&sc.nominal, &sc.true_model);
     let kt_ratio = value(nom, "kt_n_per_u") / value(plant, "kt_n_per_u");
     crate::common::bisect(
         |v| value(nom, "mass_kg") * k0 * (r - v) + drag(nom, v) - drag(plant, v) * kt_ratio,

@@ -312,7 +312,7 @@ fn with_model(model: &str) -> String {
 fn the_new_model_scenarios_load_with_their_kinds() {
     for (f, kind, keys) in [("duffing-lag", "duffing-lag", 6), ("damper", "damper", 4)] {
         let s = Scenario::load(&scenario_path(f)).unwrap();
-        assert_eq!((s.nominal.kind(), s.plant.kind()), (kind, kind));
+        assert_eq!((s.nominal.kind(), s.true_model.kind()), (kind, kind));
         assert_eq!(s.nominal.values().len(), keys);
     }
     // No `kind` is the paper's Duffing slider, as before.
