@@ -1,20 +1,21 @@
-//! What the loop sees of a plant: the [`Plant`] trait (and its continuous form), the
-//! measurement a controller may use and the truths only recordings and tests see.
+//! What the loop sees of a plant: the [`Plant`] trait (and its continuous form), its true
+//! state (which a sensor turns into what the controller sees) and the truths only recordings
+//! and tests see.
 
 use super::actuator::Actuator;
 use crate::model::{MAX_STATE, SliderOutput};
 
-/// What a controller may see: the state in the model's layout (for every slider model
-/// `x[0]` is the joint position in m, `x[1]` the joint velocity in m/s, then the actuator's
-/// states, e.g. a lag's force in N).
+/// A state in the model's layout: the plant's true state ([`Plant::measure`]), or what a sensor
+/// makes of it for the controller. For every slider model `x[0]` is the joint position in m,
+/// `x[1]` the joint velocity in m/s, then the actuator's states (e.g. a lag's force in N).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Measurement {
+pub struct StateVector {
     state: [f64; MAX_STATE],
     dim: usize,
 }
 
-impl Measurement {
-    /// A measurement of `state` (at most [`MAX_STATE`] entries).
+impl StateVector {
+    /// The state vector `state` (at most [`MAX_STATE`] entries).
     pub fn new(state: &[f64]) -> Self {
         let mut s = [0.0; MAX_STATE];
         s[..state.len()].copy_from_slice(state);
@@ -113,8 +114,9 @@ pub trait Plant {
     fn step_s(&self) -> f64;
     /// Simulated time in s.
     fn time_s(&self) -> f64;
-    /// The measurement a controller may use.
-    fn measure(&self) -> Measurement;
+    /// The true state, in the model's layout (a sensor, if any, turns it into what the
+    /// controller sees).
+    fn measure(&self) -> StateVector;
     /// Holds the control signal `u` from now on; returns the applied u (after saturation).
     fn command(&mut self, u: f64) -> f64;
     /// Advances one physics step.

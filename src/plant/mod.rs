@@ -12,6 +12,6 @@ pub mod urdf;
 
 pub use actuator::Actuator;
 pub use engine::{BatchSlider, Construction, EngineBatch, EngineConfig, EnginePlant};
-pub use interface::{ContinuousPlant, Drive, Measurement, Plant, PlantKind, Truth};
+pub use interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
 pub use load::{Load, LoadProfile};
 pub use model_plant::{ModelPlant, ModelPlantConfig};

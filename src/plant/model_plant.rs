@@ -13,7 +13,7 @@
 //! step and after each stop.
 
 use super::actuator::Actuator;
-use super::interface::{ContinuousPlant, Drive, Measurement, Plant, PlantKind, Truth};
+use super::interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
 use super::load::LoadProfile;
 use super::rk4;
 use crate::model::{
@@ -311,8 +311,8 @@ impl<M: SliderDynamics> Plant for ModelPlant<M> {
         self.t
     }
     #[inline]
-    fn measure(&self) -> Measurement {
-        Measurement::new(&self.s[..self.n])
+    fn measure(&self) -> StateVector {
+        StateVector::new(&self.s[..self.n])
     }
     #[inline]
     fn command(&mut self, u: f64) -> f64 {

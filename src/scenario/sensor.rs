@@ -17,7 +17,7 @@ pub(super) struct RawNoise {
     velocity_std_m_s: Option<Spanned<f64>>,
 }
 
-/// Measurement noise added to what the controller sees (the plant's truth is logged).
+/// StateVector noise added to what the controller sees (the plant's truth is logged).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct NoiseSpec {
     /// Standard deviation of the position noise in m.

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
 use crate::plant::{
-    Actuator, ContinuousPlant, Drive, EngineBatch, Measurement, Plant, PlantKind, Truth,
+    Actuator, ContinuousPlant, Drive, EngineBatch, Plant, PlantKind, StateVector, Truth,
 };
 use crate::reference::Reference;
 use crate::sim::metrics::MetricsAccumulator;
@@ -147,7 +147,7 @@ fn diverged(plant: PlantKind, ctrl: &str, t: f64, what: String) -> RunError {
     }
 }
 
-fn check(plant: PlantKind, ctrl: &str, t: f64, m: &Measurement, u: f64) -> Result<(), RunError> {
+fn check(plant: PlantKind, ctrl: &str, t: f64, m: &StateVector, u: f64) -> Result<(), RunError> {
     let what = match m.first_non_finite() {
         Some(i) => STATE_NAMES.get(i).copied().unwrap_or("an actuator state"),
         None if !u.is_finite() => "the control signal",
@@ -325,8 +325,8 @@ struct TickLog<'o> {
 struct TickRow {
     k: usize,
     t: f64,
-    state: Measurement,
-    seen: Measurement,
+    state: StateVector,
+    seen: StateVector,
     r: f64,
     out: ControlOutput,
     xi: f64,

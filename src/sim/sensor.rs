@@ -16,7 +16,7 @@
 
 use std::collections::VecDeque;
 
-use crate::plant::Measurement;
+use crate::plant::StateVector;
 
 /// How the controller's velocity is obtained.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -50,7 +50,7 @@ pub struct SensorSpec {
     pub velocity_bias_m_s: f64,
     /// Where the velocity comes from (default measured).
     pub velocity: VelocitySource,
-    /// Measurement delay in control ticks (default 0).
+    /// StateVector delay in control ticks (default 0).
     pub delay_ticks: u32,
 }
 
@@ -108,7 +108,7 @@ pub struct Sensor {
     velocity: Option<rand_distr::Normal<f64>>,
     last_position: Option<f64>,
     filtered: f64,
-    line: VecDeque<Measurement>,
+    line: VecDeque<StateVector>,
 }
 
 impl Sensor {
@@ -155,7 +155,7 @@ impl Sensor {
     }
 
     /// What the controller sees at this tick of the true state `m`.
-    pub fn read(&mut self, m: &Measurement) -> Measurement {
+    pub fn read(&mut self, m: &StateVector) -> StateVector {
         use rand::Rng;
         let s = &self.spec;
         let mut seen = *m;
@@ -197,8 +197,8 @@ impl Sensor {
 mod tests {
     use super::*;
 
-    fn m(x: f64, v: f64) -> Measurement {
-        Measurement::new(&[x, v])
+    fn m(x: f64, v: f64) -> StateVector {
+        StateVector::new(&[x, v])
     }
 
     #[test]

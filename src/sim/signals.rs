@@ -6,7 +6,7 @@
 
 use crate::control::ControlOutput;
 use crate::model::SliderOutput;
-use crate::plant::{Measurement, PlantKind, Truth};
+use crate::plant::{PlantKind, StateVector, Truth};
 use crate::reference::Reference;
 use crate::sim::metrics::{Metrics, MetricsAccumulator};
 
@@ -16,9 +16,9 @@ pub struct Tick {
     /// Time of the tick in s.
     pub t: f64,
     /// The plant's true state at the tick, in the model's layout.
-    pub state: Measurement,
+    pub state: StateVector,
     /// What the controller saw (the state with noise, where there is noise).
-    pub seen: Measurement,
+    pub seen: StateVector,
     /// The true output y at the tick.
     pub y: f64,
     /// The reference y_d at the tick.
@@ -236,7 +236,7 @@ pub struct Trace {
     /// Control period in s.
     pub period_s: f64,
     /// The true state at the end of the run.
-    pub final_state: Measurement,
+    pub final_state: StateVector,
     /// The true output at the end.
     pub final_output: f64,
     /// Simulated time at the end, in s.
@@ -269,7 +269,7 @@ impl Trace {
             label: label.to_owned(),
             steps: 0,
             period_s,
-            final_state: Measurement::default(),
+            final_state: StateVector::default(),
             final_output: f64::NAN,
             end_time_s: 0.0,
             metrics: None,

@@ -6,7 +6,7 @@ use super::build::{settle, world_for};
 use super::config::EngineConfig;
 use super::slider::Slider;
 use crate::model::SliderOutput;
-use crate::plant::interface::{Measurement, Plant, PlantKind, Truth};
+use crate::plant::interface::{Plant, PlantKind, StateVector, Truth};
 
 /// Lateral spacing of the sliders of a batch along the world's y axis, in m: a power of two, so
 /// that a slider's coordinates relative to its own rail stay what they are at the origin, and
@@ -107,7 +107,7 @@ impl Plant for BatchSlider<'_> {
     fn time_s(&self) -> f64 {
         self.s.time_s()
     }
-    fn measure(&self) -> Measurement {
+    fn measure(&self) -> StateVector {
         self.s.measure(self.world)
     }
     fn command(&mut self, u: f64) -> f64 {

@@ -48,7 +48,7 @@ pub use slider::LIMIT_TOLERANCE_M;
 use rapier3d_f64::prelude::*;
 
 use crate::model::SliderOutput;
-use crate::plant::interface::{Measurement, Plant, PlantKind, Truth};
+use crate::plant::interface::{Plant, PlantKind, StateVector, Truth};
 use build::{settle, world_for};
 use slider::Slider;
 
@@ -111,7 +111,7 @@ impl Plant for EnginePlant {
     fn time_s(&self) -> f64 {
         self.s.time_s()
     }
-    fn measure(&self) -> Measurement {
+    fn measure(&self) -> StateVector {
         self.s.measure(&self.world)
     }
     fn command(&mut self, u: f64) -> f64 {

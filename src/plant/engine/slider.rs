@@ -7,7 +7,7 @@ use super::config::{EngineConfig, GRAVITY_M_S2};
 use super::contact::{Contacts, contact_forces};
 use crate::model::{ControlAffineModel, MAX_STATE, SliderDynamics, SliderOutput};
 use crate::plant::actuator::Actuator;
-use crate::plant::interface::{Measurement, Truth};
+use crate::plant::interface::{StateVector, Truth};
 use crate::plant::rk4;
 use crate::plant::urdf::Support;
 
@@ -23,7 +23,7 @@ const OFF_AXIS_TOLERANCE_M: f64 = 1e-3;
 #[derive(Clone, Copy)]
 pub(super) struct Pending {
     /// The state at the step's start.
-    start: Measurement,
+    start: StateVector,
     /// The net force the testbed added along the axis, N.
     force_n: f64,
     /// The actuator's force on the carriage, N.
@@ -82,12 +82,12 @@ impl Slider {
         self.steps as f64 * self.cfg.step_s
     }
 
-    pub(super) fn measure(&self, world: &PhysicsWorld) -> Measurement {
+    pub(super) fn measure(&self, world: &PhysicsWorld) -> StateVector {
         let b = &world.bodies[self.slider];
         let mut x = self.actuator_state;
         x[0] = (b.translation() - self.origin).dot(self.axis);
         x[1] = b.linvel().dot(self.axis);
-        Measurement::new(&x[..self.n])
+        StateVector::new(&x[..self.n])
     }
 
     pub(super) fn command(&mut self, u: f64) -> f64 {
