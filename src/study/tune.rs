@@ -121,6 +121,20 @@ pub struct Choice {
     pub rise_s: f64,
 }
 
+impl Choice {
+    /// The gains `k_0 … k_{ρ-1}` at its T: the table's are for T = 1, and `k_i` scales as
+    /// `T^-(ρ-i)`.
+    pub fn gains_at_horizon(&self) -> Vec<f64> {
+        let rho = self.shape.rho;
+        self.shape
+            .k
+            .iter()
+            .enumerate()
+            .map(|(i, k)| k * self.horizon_s.powi(-((rho - i) as i32)))
+            .collect()
+    }
+}
+
 /// The (r, T) meeting `overshoot ≤ overshoot_max_pct` and `settling ≤ settling_s`: for each r
 /// whose overshoot meets the bound, the largest T that meets the settling time; best first =
 /// the smallest stiffness gain `k_0` at that T (the least control effort and noise gain for

@@ -89,13 +89,10 @@ fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
     );
     for c in all {
         let t = c.horizon_s;
-        // The table's gains are for T = 1; k_i at T scales as T^-(rho - i).
         let k: Vec<String> = c
-            .shape
-            .k
+            .gains_at_horizon()
             .iter()
-            .enumerate()
-            .map(|(i, k)| format!("{:.4e}", k * t.powi(-((c.shape.rho - i) as i32))))
+            .map(|k| format!("{k:.4e}"))
             .collect();
         let _ = writeln!(
             o,
