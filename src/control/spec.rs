@@ -147,6 +147,19 @@ pub struct KindKeys {
     pub no_anti_windup: Option<&'static str>,
 }
 
+/// The keys of the integral forms with the start rule (ngpc-integral, pi-predictive,
+/// pid-predictive).
+const INTEGRAL_FORM_KEYS: &[&str] = &[
+    "kind",
+    "label",
+    "order",
+    "horizon_s",
+    "p0",
+    "start",
+    "anti_windup",
+    "tracking_time_s",
+];
+
 /// The keys of each controller kind, in [`ControllerKind::ALL`] order: a plain data table, in
 /// one piece so that a kind's keys and defaults are read in one place. The observer starts
 /// bumpless; the integral forms start with their integrator at zero, as the printed laws (32),
@@ -166,46 +179,19 @@ static KIND_KEYS: [KindKeys; 6] = [
     },
     KindKeys {
         kind: ControllerKind::NgpcIntegral,
-        keys: &[
-            "kind",
-            "label",
-            "order",
-            "horizon_s",
-            "p0",
-            "start",
-            "anti_windup",
-            "tracking_time_s",
-        ],
+        keys: INTEGRAL_FORM_KEYS,
         start: Some(Start::Paper),
         no_anti_windup: None,
     },
     KindKeys {
         kind: ControllerKind::PiPredictive,
-        keys: &[
-            "kind",
-            "label",
-            "order",
-            "horizon_s",
-            "p0",
-            "start",
-            "anti_windup",
-            "tracking_time_s",
-        ],
+        keys: INTEGRAL_FORM_KEYS,
         start: Some(Start::Paper),
         no_anti_windup: None,
     },
     KindKeys {
         kind: ControllerKind::PidPredictive,
-        keys: &[
-            "kind",
-            "label",
-            "order",
-            "horizon_s",
-            "p0",
-            "start",
-            "anti_windup",
-            "tracking_time_s",
-        ],
+        keys: INTEGRAL_FORM_KEYS,
         start: Some(Start::Paper),
         no_anti_windup: None,
     },

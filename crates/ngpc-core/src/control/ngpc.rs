@@ -104,13 +104,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
         }
         let x0 = [0.0; MAX_STATE];
         let x0 = &x0[..model.state_dim()];
-        let g1 = model.input_gain(x0);
-        if !(g1.is_finite() && g1 != 0.0) {
-            return Err(ControlError::InputGain {
-                g1,
-                x: StateProbe::new(x0),
-            });
-        }
+        check_input_gain(&model, x0)?;
         match mode {
             DisturbanceMode::Known { b_n } if !b_n.is_finite() => {
                 return Err(ControlError::Tuning {
@@ -197,6 +191,23 @@ fn kind_of(mode: &DisturbanceMode) -> ControllerKind {
         DisturbanceMode::Known { .. } => ControllerKind::Ngpc,
         DisturbanceMode::Observer { .. } => ControllerKind::NgpcObserver,
         DisturbanceMode::Integral { .. } => ControllerKind::NgpcIntegral,
+    }
+}
+
+/// Refuses a model whose input does not reach the output at the probe state `x0`:
+/// `G1(x0) = 0` or not finite (assumption A2).
+pub(super) fn check_input_gain<M: ControlAffineModel>(
+    model: &M,
+    x0: &[f64],
+) -> Result<(), ControlError> {
+    let g1 = model.input_gain(x0);
+    if g1.is_finite() && g1 != 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::InputGain {
+            g1,
+            x: StateProbe::new(x0),
+        })
     }
 }
 

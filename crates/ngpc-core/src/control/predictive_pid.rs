@@ -5,7 +5,7 @@
 //! convergence rate is `p0·G2` (`p0/m` for the slider). Eq. (43) prints the same law with its
 //! `p0` standing for `p0·G2`.
 
-use super::ngpc::check_p0;
+use super::ngpc::{check_input_gain, check_p0};
 use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, Start,
     StateProbe,
@@ -174,13 +174,7 @@ impl<M: ControlAffineModel> PiPredictive<M> {
         }
         let x0 = [0.0; crate::model::MAX_STATE];
         let x0 = &x0[..model.state_dim()];
-        let g1 = model.input_gain(x0);
-        if !(g1.is_finite() && g1 != 0.0) {
-            return Err(ControlError::InputGain {
-                g1,
-                x: StateProbe::new(x0),
-            });
-        }
+        check_input_gain(&model, x0)?;
         check_p0(p0, model.disturbance_gain(x0))?;
         Ok(Self {
             model,
