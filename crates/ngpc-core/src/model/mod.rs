@@ -5,19 +5,28 @@
 //! One model file describes one family for both sides: its [`ControlAffineModel`] vector fields
 //! and Lie derivatives for the controllers, its [`SliderDynamics`] for the plants, and its
 //! parameter table ([`ModelFamily::PARAMS`]) for scenario files. Adding a model is that file,
-//! its `mod`/`pub use` here, and one line in the registry (`registry.rs`).
+//! its `mod`/`pub use` here, and one line in the registry below.
 
 mod damper;
 mod duffing;
 mod duffing_lag;
 #[cfg(feature = "alloc")]
+#[macro_use]
 mod registry;
 
 pub use damper::CubicDamper;
 pub use duffing::{DuffingModel, DuffingParams};
 pub use duffing_lag::DuffingLagModel;
 #[cfg(feature = "alloc")]
-pub use registry::{ModelSpec, ModelVisitor};
+pub use registry::ModelVisitor;
+
+// The registry: one line per model family (`[model] kind = "..."`).
+#[cfg(feature = "alloc")]
+model_registry! {
+    Duffing => DuffingModel,
+    DuffingLag => DuffingLagModel,
+    Damper => CubicDamper,
+}
 
 /// Largest state dimension a [`ControlAffineModel`] may have (stack buffers are this size).
 pub const MAX_STATE: usize = 8;

@@ -1,10 +1,8 @@
-//! The registry of model families that scenarios name with `[model] kind = "..."`: one line
-//! per family in [`model_registry!`]'s invocation below (needs `alloc`).
+//! The registry of model families that scenarios name with `[model] kind = "..."` (needs
+//! `alloc`): the macro that declares [`ModelSpec`] and its dispatch, and what every
+//! [`ModelSpec`] can do; the invocation, one line per family, is in `model/mod.rs`.
 
-use super::{
-    CubicDamper, DuffingLagModel, DuffingModel, DuffingParams, ModelError, ModelFamily, ParamDef,
-    SliderDynamics,
-};
+use super::{DuffingModel, DuffingParams, ModelError, ModelFamily, ModelSpec, ParamDef};
 
 /// Something done with a model of whatever family a [`ModelSpec`] holds, statically typed.
 pub trait ModelVisitor {
@@ -53,7 +51,7 @@ macro_rules! model_registry {
 
             /// Its parameter values, in its table's order.
             pub fn values(&self) -> alloc::vec::Vec<f64> {
-                match self { $(ModelSpec::$variant(m) => family_values(m)),* }
+                match self { $(ModelSpec::$variant(m) => $crate::model::registry::family_values(m)),* }
             }
 
             /// Runs `v` with the model, statically typed.
@@ -67,13 +65,6 @@ macro_rules! model_registry {
             }
         }
     };
-}
-
-// The registry: one line per model family.
-model_registry! {
-    Duffing => DuffingModel,
-    DuffingLag => DuffingLagModel,
-    Damper => CubicDamper,
 }
 
 impl ModelSpec {
@@ -120,7 +111,7 @@ impl Default for ModelSpec {
     }
 }
 
-fn family_values<M: ModelFamily>(m: &M) -> alloc::vec::Vec<f64> {
+pub(crate) fn family_values<M: ModelFamily>(m: &M) -> alloc::vec::Vec<f64> {
     let mut v = alloc::vec![0.0; M::PARAMS.len()];
     m.write_values(&mut v);
     v
