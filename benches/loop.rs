@@ -88,7 +88,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
     g.bench_function("engine_recorded", |b| {
         b.iter(|| {
             let streamer =
-                telemetry::Streamer::start(&sc, &telemetry::Sink::File(path.clone())).unwrap();
+                recording::Streamer::start(&sc, &recording::Sink::File(path.clone())).unwrap();
             let mut rows = streamer.run_sink(&spec.label, 0);
             let opts = RunOptions {
                 sink: Some(&mut rows),
@@ -96,7 +96,7 @@ fn scenario_end_to_end(c: &mut Criterion) {
             };
             let r = run(&sc, PlantKind::Engine, &spec, opts).unwrap();
             drop(rows);
-            streamer.finish(&[telemetry::RunDesc::of(&r, 0)]).unwrap();
+            streamer.finish(&[r.desc(0)]).unwrap();
         })
     });
     g.bench_function("model_no_recording", |b| {

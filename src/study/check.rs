@@ -9,24 +9,8 @@ use crate::plant::PlantKind;
 use crate::run::{self, Failure, Job, Summary};
 use crate::scenario::Scenario;
 
-/// The summary fields a baseline holds.
-pub const METRICS: &[&str] = &[
-    "steps",
-    "sim_time_s",
-    "final_output",
-    "final_error",
-    "steady_state_error",
-    "peak_output",
-    "overshoot_pct",
-    "settling_time_s",
-    "iae",
-    "ise",
-    "max_abs_u",
-    "final_disturbance_estimate_n",
-    "final_true_disturbance_n",
-    "saturated_fraction",
-    "saturated_time_s",
-];
+/// The summary fields a baseline holds (the summary's metrics, [`Summary::METRICS`]).
+pub const METRICS: &[&str] = Summary::METRICS;
 
 /// How far a metric may move: `|now − baseline| ≤ abs + rel·|baseline|`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use rand::SeedableRng;
 use rand_distr::Distribution;
 
+use crate::output::csv;
 use crate::plant::PlantKind;
 use crate::run::{self, Failure, Job, Summary};
 use crate::scenario::Scenario;
@@ -405,13 +406,7 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn() + Sync)) -> Result<SweepDone, Failur
             })
             .collect::<Vec<_>>()
     };
-    let results = match rayon::ThreadPoolBuilder::new()
-        .num_threads(sw.threads)
-        .build()
-    {
-        Ok(pool) => pool.install(go),
-        Err(_) => go(),
-    };
+    let results = run::on_pool(sw.threads, go);
     let mut rows = Vec::new();
     for r in results {
         rows.extend(r?);
@@ -427,20 +422,15 @@ pub fn count(sw: &Sweep) -> Result<usize, Failure> {
     Ok(variants(sw)?.len())
 }
 
-/// The metrics columns of a sweep's CSV.
-const METRICS: &[&str] = crate::study::check::METRICS;
-
-/// Writes rows as CSV: `variant`, the swept keys, `plant,controller,kind,status`, the metrics.
+/// Writes rows as CSV: `variant`, the swept keys, `plant,controller,kind,status`, the metrics
+/// (the columns of [`csv::sweep_header`]; a swept value with a comma is quoted).
 pub fn write_csv(rows: &[Row], out: &mut dyn std::io::Write) -> std::io::Result<()> {
     let keys: Vec<String> = rows
         .first()
         .map(|r| r.values.iter().map(|(k, _)| k.clone()).collect())
         .unwrap_or_default();
-    let mut header = vec!["variant".to_owned()];
-    header.extend(keys.iter().cloned());
-    header.extend(["plant", "controller", "kind", "status"].map(String::from));
-    header.extend(METRICS.iter().map(|m| m.to_string()));
-    writeln!(out, "{}", header.join(","))?;
+    let mut w = csv::writer(out);
+    w.write_record(csv::sweep_header(&keys))?;
     for r in rows {
         let v = serde_json::to_value(&r.summary).expect("serialises");
         let mut cells = vec![r.variant.to_string()];
@@ -449,33 +439,32 @@ pub fn write_csv(rows: &[Row], out: &mut dyn std::io::Write) -> std::io::Result<
             r.summary.plant.to_string(),
             r.summary.controller.clone(),
             r.summary.kind.clone(),
-            v["status"].as_str().unwrap_or_default().to_owned(),
+            r.summary.status.name().to_owned(),
         ]);
-        for m in METRICS {
+        for m in Summary::METRICS {
             cells.push(match v.get(*m) {
                 Some(serde_json::Value::Number(n)) => n.to_string(),
                 _ => String::new(),
             });
         }
-        writeln!(out, "{}", cells.join(","))?;
+        w.write_record(&cells)?;
     }
-    Ok(())
+    w.flush()
 }
 
 /// Joins shard CSVs into what the whole sweep writes: one header, rows by variant.
 pub fn merge(files: &[PathBuf]) -> Result<String, Failure> {
-    let mut header: Option<String> = None;
-    let mut rows: Vec<(usize, usize, String)> = Vec::new();
+    let mut header: Option<::csv::StringRecord> = None;
+    let mut rows: Vec<(usize, usize, ::csv::StringRecord)> = Vec::new();
     for (fi, f) in files.iter().enumerate() {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| Failure::BadInput(format!("{}: cannot read: {e}", f.display())))?;
-        let mut lines = text.lines();
-        let h = lines
-            .next()
+        let mut r = csv::CsvReader::open(f)?;
+        let h = r
+            .next_any()?
+            .cloned()
             .ok_or_else(|| Failure::BadInput(format!("{}: empty", f.display())))?;
         match &header {
-            None => header = Some(h.to_owned()),
-            Some(x) if x != h => {
+            None => header = Some(h),
+            Some(x) if *x != h => {
                 return Err(Failure::BadInput(format!(
                     "{}: its columns differ from {}'s: shards of one sweep share them",
                     f.display(),
@@ -484,23 +473,18 @@ pub fn merge(files: &[PathBuf]) -> Result<String, Failure> {
             }
             _ => {}
         }
-        for (li, l) in lines.enumerate() {
-            let v: usize = l
-                .split(',')
-                .next()
-                .and_then(|x| x.parse().ok())
-                .ok_or_else(|| {
-                    Failure::BadInput(format!("{}:{}: no variant index", f.display(), li + 2))
-                })?;
-            rows.push((v, fi * 1_000_000_000 + li, l.to_owned()));
+        while let Some(rec) = r.next_any()?.cloned() {
+            let line = r.line();
+            let v: usize = rec.get(0).and_then(|x| x.parse().ok()).ok_or_else(|| {
+                Failure::BadInput(format!("{}:{line}: no variant index", f.display()))
+            })?;
+            rows.push((v, fi * 1_000_000_000 + line, rec));
         }
     }
     rows.sort_by_key(|r| (r.0, r.1));
-    let mut out = header.unwrap_or_default();
-    out.push('\n');
+    let mut out = header.map_or_else(|| "\n".to_owned(), |h| csv::line(&h));
     for r in rows {
-        out.push_str(&r.2);
-        out.push('\n');
+        out.push_str(&csv::line(&r.2));
     }
     Ok(out)
 }

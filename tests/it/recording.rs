@@ -1,13 +1,17 @@
-//! A recording decoded with the rerun crate's own decoder: every documented entity path is
-//! there with one sample per control tick on the `sim_time` timeline, and no wall clock.
+//! Recordings written the way `ngpc run` writes them (the job streams each run's rows to the
+//! recorder in batches of `BATCH_ROWS` ticks while it runs), decoded with the rerun crate's own
+//! decoder and checked against the job's CSV: every documented entity path is there, every
+//! tick's value is the recording's latest-at value at that tick, and no wall clock.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use ngpc_testbed::output::BATCH_ROWS;
+use ngpc_testbed::output::recording::{self, Sink};
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::run::{RunOptions, run};
+use ngpc_testbed::run::{self, Done, Job, Outputs};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::output::recording;
+use ngpc_testbed::sim::signals::Signal;
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
@@ -35,6 +39,46 @@ const PER_RUN: &[&str] = &[
     "measured/position",
     "measured/velocity",
 ];
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models/scenarios")
+            .join(format!("{name}.toml")),
+    )
+    .unwrap()
+}
+
+/// A recording and a CSV of `sc` on `plants`, written by the job `ngpc run` runs.
+struct Recorded {
+    _dir: tempfile::TempDir,
+    rrd: PathBuf,
+    csv: PathBuf,
+    done: Done,
+}
+
+fn record(sc: &Scenario, plants: &[PlantKind], duration_s: f64) -> Recorded {
+    let dir = tempfile::tempdir().unwrap();
+    let (rrd, csv) = (dir.path().join("r.rrd"), dir.path().join("r.csv"));
+    let job = Job {
+        plants: plants.to_vec(),
+        duration_s: Some(duration_s),
+        outputs: Outputs {
+            recording: Some(Sink::File(rrd.clone())),
+            csv: Some(csv.clone()),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let done = run::execute(sc, &job).unwrap();
+    assert!(done.failures.is_empty(), "{:?}", done.failures);
+    Recorded {
+        _dir: dir,
+        rrd,
+        csv,
+        done,
+    }
+}
 
 /// The chunks of a recording's store of `kind`, decoded with the rerun crate's own decoder.
 fn chunks(path: &Path, kind: rerun::StoreKind) -> Vec<Chunk> {
@@ -68,24 +112,20 @@ fn decode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>) {
     (rows, timelines)
 }
 
+/// The control ticks of a run of `duration_s` at 1 ms, and the batches the job sends them in.
+fn ticks_and_batches(duration_s: f64) -> (usize, usize) {
+    let ticks = (duration_s * 1e3).round() as usize;
+    (ticks, ticks.div_ceil(BATCH_ROWS))
+}
+
 #[test]
 fn every_documented_entity_path_has_at_most_one_sample_per_control_tick() {
-    let sc = Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/coulomb-friction.toml"),
-    )
-    .unwrap();
-    let duration = 0.25;
-    let mut runs = Vec::new();
-    for plant in [PlantKind::Engine, PlantKind::Model] {
-        for c in &sc.controllers {
-            runs.push(run(&sc, plant, c, RunOptions::new(duration)).unwrap());
-        }
-    }
-    let ticks = 250;
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("r.rrd");
-    telemetry::save(&sc, &runs, &path).unwrap();
-    let (rows, timelines) = decode(&path);
+    let sc = scenario("coulomb-friction");
+    let duration = 4.5;
+    let (ticks, batches) = ticks_and_batches(duration);
+    assert!(batches > 1, "longer than one batch");
+    let r = record(&sc, &[PlantKind::Engine, PlantKind::Model], duration);
+    let (rows, timelines) = decode(&r.rrd);
     assert_eq!(
         timelines,
         vec!["sim_time".to_string()],
@@ -105,8 +145,9 @@ fn every_documented_entity_path_has_at_most_one_sample_per_control_tick() {
             }
             for e in &expected {
                 let n = rows.get(e).copied().unwrap_or(0);
-                // At most one sample per tick: a run of equal values keeps its ends only.
-                assert!((2..=ticks).contains(&n), "{e}: {n} samples");
+                // At most one sample per tick: a run of equal values keeps its ends only (in
+                // each batch).
+                assert!((2 * batches..=ticks).contains(&n), "{e}: {n} samples");
             }
             // ngpc has no estimate, the model plant no contact normal: not logged as zeros.
             if ctrl == "ngpc" {
@@ -115,57 +156,74 @@ fn every_documented_entity_path_has_at_most_one_sample_per_control_tick() {
             if plant == "model" {
                 assert!(!rows.contains_key(&format!("/{plant}/{ctrl}/contact/normal_force")));
             }
-            // The 3D scene: the carriage and the spring, at 100 frames per simulated second.
-            assert_eq!(
-                rows.get(&format!("/world/{plant}/{ctrl}/carriage")),
-                Some(&25)
-            );
-            assert_eq!(
-                rows.get(&format!("/world/{plant}/{ctrl}/spring")),
-                Some(&25)
-            );
+            // The 3D scene: the carriage and the spring, at 100 frames per simulated second
+            // (ticks 0, 10, 20, … across the batches' seams).
+            for part in ["carriage", "spring"] {
+                assert_eq!(
+                    rows.get(&format!("/world/{plant}/{ctrl}/{part}")),
+                    Some(&ticks.div_ceil(10)),
+                    "{plant}/{ctrl} {part}"
+                );
+            }
         }
     }
 }
 
+/// The recording id of every store in a recording file.
+fn store_ids(path: &Path) -> Vec<String> {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut ids: Vec<String> = DecoderApp::decode_lazy(file)
+        .filter_map(|msg| match msg.unwrap() {
+            LogMsg::ArrowMsg(store, _) if store.kind() == rerun::StoreKind::Recording => {
+                Some(store.recording_id().to_string())
+            }
+            _ => None,
+        })
+        .collect();
+    ids.dedup();
+    ids
+}
+
 #[test]
-fn the_recording_id_is_derived_from_the_scenario() {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/model-error.toml");
-    let a = Scenario::load(&p).unwrap();
-    let b = Scenario::load(&p).unwrap();
-    assert_eq!(telemetry::recording_id(&a), telemetry::recording_id(&b));
-    assert!(telemetry::recording_id(&a).starts_with("model-error-"));
-    let mut c = Scenario::load(&p).unwrap();
-    c.seed += 1;
-    assert_ne!(telemetry::recording_id(&a), telemetry::recording_id(&c));
+fn a_scenario_s_recordings_share_its_recording_id_and_another_seed_changes_it() {
+    let a = scenario("model-error");
+    let mut b = scenario("model-error");
+    b.seed += 1;
+    let (first, again, other) = (
+        record(&a, &[PlantKind::Model], 0.05),
+        record(&a, &[PlantKind::Model], 0.05),
+        record(&b, &[PlantKind::Model], 0.05),
+    );
+    let id = store_ids(&first.rrd);
+    assert_eq!(id.len(), 1, "one recording store: {id:?}");
+    assert!(id[0].starts_with("model-error-"), "{id:?}");
+    assert_eq!(
+        store_ids(&again.rrd),
+        id,
+        "a rerun is the same recording in the viewer"
+    );
+    assert_ne!(
+        store_ids(&other.rrd),
+        id,
+        "another seed is another recording"
+    );
+    assert_eq!(recording::recording_id(&a), id[0]);
 }
 
 #[test]
 fn each_model_family_records_the_signals_it_has_and_no_others() {
-    let dir = tempfile::tempdir().unwrap();
-    let ticks = 200;
+    let duration = 4.2;
+    let (ticks, batches) = ticks_and_batches(duration);
     for (file, lag, spring) in [
         ("duffing-lag", true, true),
         ("damper", false, false),
         ("default", false, true),
     ] {
-        let sc = Scenario::load(
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("models/scenarios")
-                .join(format!("{file}.toml")),
-        )
-        .unwrap();
-        let mut runs = Vec::new();
-        for plant in [PlantKind::Engine, PlantKind::Model] {
-            for c in &sc.controllers {
-                runs.push(run(&sc, plant, c, RunOptions::new(0.2)).unwrap());
-            }
-        }
-        let path = dir.path().join(format!("{file}.rrd"));
-        telemetry::save(&sc, &runs, &path).unwrap();
-        let (rows, _) = decode(&path);
-        for r in &runs {
-            let base = format!("/{}/{}", r.plant.name(), r.label);
+        let sc = scenario(file);
+        let r = record(&sc, &[PlantKind::Engine, PlantKind::Model], duration);
+        let (rows, _) = decode(&r.rrd);
+        for s in &r.done.summaries {
+            let base = format!("/{}/{}", s.plant.name(), s.controller);
             for suffix in ["actuator/lag_force", "measured/lag_force"] {
                 let got = rows.get(&format!("{base}/{suffix}"));
                 if lag {
@@ -175,9 +233,9 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
                     assert_eq!(got, None, "{file}: {base}/{suffix} is absent, not zero");
                 }
             }
-            // A step reference is constant after t = 0: its two ends are kept; the damper's
-            // sine changes at every tick.
-            let want = if file == "damper" { ticks } else { 2 };
+            // A step reference is constant after t = 0: each batch keeps its two ends; the
+            // damper's sine changes at every tick.
+            let want = if file == "damper" { ticks } else { 2 * batches };
             assert_eq!(
                 rows.get(&format!("{base}/reference")),
                 Some(&want),
@@ -195,8 +253,18 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
 
 /// The blueprint store's entities, each with its components' names and values as text.
 fn blueprint_of(path: &Path) -> BTreeMap<String, Vec<(String, String)>> {
+    components_of(path, rerun::StoreKind::Blueprint, |_| true)
+}
+
+/// Every entity of a store's chunks that `keep` keeps, with its components' names and values
+/// as text.
+fn components_of(
+    path: &Path,
+    kind: rerun::StoreKind,
+    keep: impl Fn(&Chunk) -> bool,
+) -> BTreeMap<String, Vec<(String, String)>> {
     let mut out: BTreeMap<String, Vec<(String, String)>> = BTreeMap::new();
-    for chunk in chunks(path, rerun::StoreKind::Blueprint) {
+    for chunk in chunks(path, kind).iter().filter(|c| keep(c)) {
         let entry = out.entry(chunk.entity_path().to_string()).or_default();
         for (component, list) in chunk.components().iter() {
             entry.push((component.to_string(), format!("{:?}", list.list_array)));
@@ -314,24 +382,17 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
     let [lo, hi] = values(&range)[..] else {
         panic!("{range}")
     };
-    let text = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| h.starts_with(n)).unwrap();
-    let (t, est, truth) = (
-        col("time["),
-        col("disturbance_estimate["),
-        col("true_lumped_disturbance["),
-    );
+    let table = read_csv(&csv);
     let mut early_min = f64::INFINITY;
-    for l in lines {
-        let c: Vec<&str> = l.split(',').collect();
-        let tv: f64 = c[t].parse().unwrap();
-        for i in [est, truth] {
-            let Ok(v) = c[i].parse::<f64>() else { continue };
+    for row in &table.rows {
+        let tv: f64 = row.cells[table.col("time")].parse().unwrap();
+        for name in ["disturbance_estimate", "true_lumped_disturbance"] {
+            let Ok(v) = row.cells[table.col(name)].parse::<f64>() else {
+                continue;
+            };
             if tv >= 1.0 {
                 assert!(v >= lo && v <= hi, "{v} at t = {tv} outside [{lo}, {hi}]");
-            } else if i == est {
+            } else if name == "disturbance_estimate" {
                 early_min = early_min.min(v);
             }
         }
@@ -340,6 +401,46 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
         early_min < lo,
         "the transient ({early_min}) is clipped below {lo}"
     );
+}
+
+/// A run CSV read with a plain split (no cell of these scenarios needs quoting).
+struct CsvTable {
+    /// The header's cells: (name, unit).
+    header: Vec<(String, String)>,
+    rows: Vec<CsvRow>,
+}
+
+struct CsvRow {
+    cells: Vec<String>,
+}
+
+impl CsvTable {
+    fn col(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    }
+}
+
+fn read_csv(path: &Path) -> CsvTable {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|h| match h.split_once('[') {
+            Some((n, u)) => (n.to_owned(), u.trim_end_matches(']').to_owned()),
+            None => (h.to_owned(), String::new()),
+        })
+        .collect();
+    let rows = lines
+        .map(|l| CsvRow {
+            cells: l.split(',').map(str::to_owned).collect(),
+        })
+        .collect();
+    CsvTable { header, rows }
 }
 
 /// Every scalar series of the recording: entity path → (time in ns, value), in time order.
@@ -364,50 +465,129 @@ fn series(path: &Path) -> BTreeMap<String, Vec<(i64, f64)>> {
     out
 }
 
-#[test]
-fn the_recording_holds_every_tick_s_value_as_its_latest_at() {
-    // A run that sticks (long runs of equal values) and one that moves: the recording keeps
-    // the ends of each run of equal values, and the latest sample at or before every tick's
-    // time is that tick's value, bit for bit.
-    let sc = Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/coulomb-friction.toml"),
-    )
-    .unwrap();
-    let runs: Vec<_> = sc
-        .controllers
-        .iter()
-        .map(|c| run(&sc, PlantKind::Engine, c, RunOptions::new(3.0)).unwrap())
-        .collect();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("r.rrd");
-    telemetry::save(&sc, &runs, &path).unwrap();
-    let rec = series(&path);
-    let (mut kept, mut ticks) = (0usize, 0usize);
-    for r in &runs {
-        let t = r.trace.col(ngpc_testbed::sim::signals::Signal::Time);
-        for s in ngpc_testbed::sim::signals::Signal::ALL {
-            let Some(suffix) = s.entity() else { continue };
-            if !r.trace.has(*s) {
-                continue;
-            }
-            let entity = format!("/engine/{}/{suffix}", r.label);
-            let samples = &rec[&entity];
-            let v = r.trace.col(*s);
-            let mut j = 0;
-            for k in 0..t.len() {
-                let ns = (t[k] * 1e9).round() as i64;
-                while j + 1 < samples.len() && samples[j + 1].0 <= ns {
-                    j += 1;
-                }
-                assert!(
-                    samples[j].0 <= ns,
-                    "{entity}: nothing at or before tick {k}"
-                );
-                assert_eq!(samples[j].1.to_bits(), v[k].to_bits(), "{entity} tick {k}");
-            }
-            kept += samples.len();
-            ticks += t.len();
+/// The CSV's time column in ns, as rerun stores a `sim_time` of that many seconds.
+fn ns(t: f64) -> i64 {
+    (t * 1e9).round() as i64
+}
+
+/// Checks one signal's series against its CSV column, tick by tick: the latest sample at or
+/// before each tick's time is that tick's value, bit for bit. Returns the samples kept.
+fn check_latest_at(entity: &str, samples: &[(i64, f64)], ticks: &[(i64, &str)]) -> usize {
+    let mut j = 0;
+    for (k, (t, cell)) in ticks.iter().enumerate() {
+        while j + 1 < samples.len() && samples[j + 1].0 <= *t {
+            j += 1;
+        }
+        assert!(
+            samples[j].0 <= *t,
+            "{entity}: nothing at or before tick {k}"
+        );
+        let got = samples[j].1;
+        if *cell == "nan" {
+            assert!(
+                !got.is_finite(),
+                "{entity} tick {k}: {got}, the CSV has nan"
+            );
+        } else {
+            let want: f64 = cell.parse().unwrap();
+            assert_eq!(got.to_bits(), want.to_bits(), "{entity} tick {k}");
         }
     }
-    assert!(kept < ticks, "{kept} samples for {ticks} tick values");
+    samples.len()
+}
+
+#[test]
+fn the_recording_holds_every_tick_s_csv_value_as_its_latest_at() {
+    // Runs that stick (long runs of equal values) and runs that move, longer than a batch: the
+    // recording keeps the ends of each run of equal values, and the latest sample at or before
+    // every tick's time is that tick's value in the CSV, bit for bit, across the batches' seams.
+    let sc = scenario("coulomb-friction");
+    let duration = 4.5;
+    let (ticks, batches) = ticks_and_batches(duration);
+    assert!(batches > 1);
+    let r = record(&sc, &[PlantKind::Engine, PlantKind::Model], duration);
+    let rec = series(&r.rrd);
+    let table = read_csv(&r.csv);
+    let (plant_col, ctrl_col, time_col) = (
+        table.col("plant"),
+        table.col("controller"),
+        table.col("time"),
+    );
+    let (mut kept, mut values, mut checked) = (0usize, 0usize, 0usize);
+    for s in &r.done.summaries {
+        let rows: Vec<&CsvRow> = table
+            .rows
+            .iter()
+            .filter(|row| {
+                row.cells[plant_col] == s.plant.name() && row.cells[ctrl_col] == s.controller
+            })
+            .collect();
+        assert_eq!(rows.len(), ticks, "{} / {}", s.plant.name(), s.controller);
+        let base = format!("/{}/{}", s.plant.name(), s.controller);
+        for sig in Signal::ALL {
+            let Some(suffix) = sig.entity() else { continue };
+            let entity = format!("{base}/{suffix}");
+            let col = table.col(sig.name());
+            if rows[0].cells[col].is_empty() {
+                // The run does not have it: the CSV cell is empty, the recording has no series.
+                assert!(
+                    !rec.contains_key(&entity),
+                    "{entity} recorded without a value"
+                );
+                continue;
+            }
+            let column: Vec<(i64, &str)> = rows
+                .iter()
+                .map(|row| {
+                    (
+                        ns(row.cells[time_col].parse().unwrap()),
+                        row.cells[col].as_str(),
+                    )
+                })
+                .collect();
+            kept += check_latest_at(&entity, &rec[&entity], &column);
+            values += ticks;
+            checked += 1;
+        }
+    }
+    assert!(checked >= 4 * 20, "{checked} series checked");
+    assert!(kept < values, "{kept} samples for {values} tick values");
+}
+
+#[test]
+fn each_series_is_styled_once_with_its_csv_name_and_unit_and_the_carriage_starts_at_tick_0() {
+    let sc = scenario("damper");
+    let r = record(&sc, &[PlantKind::Engine], 4.2);
+    let table = read_csv(&r.csv);
+    let styles = components_of(&r.rrd, rerun::StoreKind::Recording, Chunk::is_static);
+    let rec = series(&r.rrd);
+    for s in &r.done.summaries {
+        let base = format!("{}/{}", s.plant.name(), s.controller);
+        for sig in Signal::ALL {
+            let Some(suffix) = sig.entity() else { continue };
+            let entity = format!("/{base}/{suffix}");
+            if !rec.contains_key(&entity) {
+                continue;
+            }
+            let (_, unit) = &table.header[table.col(sig.name())];
+            let names: Vec<String> = styles[&entity]
+                .iter()
+                .filter(|(c, _)| c == "SeriesLines:names")
+                .flat_map(|(_, v)| strings(v))
+                .collect();
+            assert_eq!(
+                names,
+                [format!("{base}: {} [{unit}]", sig.name())],
+                "{entity}: one style, logged with the first batch"
+            );
+        }
+        // The first frame of the 3D scene is the first tick's.
+        let timeline = rerun::TimelineName::from("sim_time");
+        let first = chunks(&r.rrd, rerun::StoreKind::Recording)
+            .iter()
+            .filter(|c| c.entity_path().to_string() == format!("/world/{base}/carriage"))
+            .filter_map(|c| c.timelines().get(&timeline).map(|t| t.times_raw()[0]))
+            .min();
+        assert_eq!(first, Some(0), "{base}: the carriage is drawn from t = 0");
+    }
 }

@@ -140,7 +140,7 @@ fn two_processes_saving_to_one_path_each_leave_a_complete_file() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
-    assert!(telemetry::verify(&d.join("same.rrd")).unwrap() > 10);
+    assert!(recording::verify(&d.join("same.rrd")).unwrap() > 10);
     let rows: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("same.json")).unwrap()).unwrap();
     assert_eq!(rows[0]["status"], "ok");
@@ -271,7 +271,7 @@ fn sigint_and_sigterm_finish_a_recording_that_verifies_and_the_summary_and_csv()
         assert_eq!(err.lines().count(), 1, "one line: {err}");
         assert!(err.contains(&format!("interrupted by {name}")), "{err}");
         assert!(
-            telemetry::verify(&d.join("r.rrd")).unwrap() > 10,
+            recording::verify(&d.join("r.rrd")).unwrap() > 10,
             "{name}: the recording verifies"
         );
         let rows: serde_json::Value =
@@ -517,7 +517,7 @@ fn the_default_scenario_is_built_in_and_runs_from_any_folder() {
     let (code, out, err) = run_in(dir.path(), &["run", "--duration", "0.2"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("(built in)"), "{out}");
-    assert!(telemetry::verify(&dir.path().join("recordings/default.rrd")).unwrap() > 0);
+    assert!(recording::verify(&dir.path().join("recordings/default.rrd")).unwrap() > 0);
 }
 
 #[test]
@@ -588,7 +588,7 @@ fn runs_on_one_or_two_threads_give_the_same_results() {
             r.as_object_mut().unwrap().remove("wall_time_s");
         }
         let csv = std::fs::read(d.join(format!("c{threads}.csv"))).unwrap();
-        assert!(telemetry::verify(&d.join(format!("r{threads}.rrd"))).unwrap() > 10);
+        assert!(recording::verify(&d.join(format!("r{threads}.rrd"))).unwrap() > 10);
         outs.push((rows, csv));
     }
     assert_eq!(outs[0].0, outs[1].0, "summaries");

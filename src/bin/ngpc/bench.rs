@@ -79,7 +79,7 @@ fn loop_rate(
         }
         Some(p) => {
             // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
-            let streamer = telemetry::Streamer::start(sc, &telemetry::Sink::File(p.to_owned()))?;
+            let streamer = recording::Streamer::start(sc, &recording::Sink::File(p.to_owned()))?;
             let mut rows = streamer.run_sink(&spec.label, 0);
             let opts = RunOptions {
                 sink: Some(&mut rows),
@@ -87,7 +87,7 @@ fn loop_rate(
             };
             let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(&[telemetry::RunDesc::of(&r, 0)])?;
+            streamer.finish(&[r.desc(0)])?;
             r.trace.steps
         }
     };

@@ -1,0 +1,357 @@
+//! The CSVs: their columns in one table (the run CSV `ngpc run --csv` writes while the runs run,
+//! and the sweep CSV of `ngpc sweep --csv`), the run CSV's output, and the reader `ngpc plot`
+//! and `ngpc sweep merge` read them back with. Written and read through the `csv` crate: a
+//! cell that needs quoting (a label or a swept string with a comma) is quoted.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use super::atomic::Target;
+use super::{Failure, Output, RunDesc, RunSink, Status, Summary, sink_as};
+use crate::model::SliderOutput;
+use crate::plant::PlantKind;
+use crate::scenario::Scenario;
+use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
+
+/// The run CSV's first columns; one column per signal follows, headed `name[unit]`.
+pub const RUN_KEYS: [&str; 2] = ["plant", "controller"];
+
+/// The sweep CSV's first column; the swept keys follow, then [`SWEEP_RUN`], then the summary's
+/// [`Summary::METRICS`].
+pub const SWEEP_VARIANT: &str = "variant";
+
+/// The sweep CSV's columns after the swept keys, before the metrics.
+pub const SWEEP_RUN: [&str; 4] = ["plant", "controller", "kind", "status"];
+
+/// A signal's column heading in the run CSV: `name[unit]`.
+pub fn heading(s: Signal, output: SliderOutput) -> String {
+    format!("{}[{}]", s.name(), s.unit(output))
+}
+
+/// A heading's name and unit: `time[s]` → (`time`, `s`); (`plant`, ``) without a unit.
+pub fn parse_heading(h: &str) -> (&str, &str) {
+    match h.split_once('[') {
+        Some((name, unit)) => (name, unit.trim_end_matches(']')),
+        None => (h, ""),
+    }
+}
+
+/// The signals any of `infos` has, in column order.
+pub fn columns(infos: &[RunInfo]) -> Vec<Signal> {
+    Signal::ALL
+        .iter()
+        .copied()
+        .filter(|s| infos.iter().any(|i| s.present(i)))
+        .collect()
+}
+
+/// The run CSV's header: [`RUN_KEYS`], then a heading per column.
+pub fn run_header(cols: &[Signal], output: SliderOutput) -> Vec<String> {
+    let mut h: Vec<String> = RUN_KEYS.iter().map(|k| k.to_string()).collect();
+    h.extend(cols.iter().map(|s| heading(*s, output)));
+    h
+}
+
+/// The sweep CSV's header for the swept `keys`.
+pub fn sweep_header(keys: &[String]) -> Vec<String> {
+    let mut h = vec![SWEEP_VARIANT.to_owned()];
+    h.extend(keys.iter().cloned());
+    h.extend(SWEEP_RUN.map(String::from));
+    h.extend(Summary::METRICS.iter().map(|m| m.to_string()));
+    h
+}
+
+/// A CSV writer as this crate writes them (`,`, `\n`, quoting only where a cell needs it).
+pub fn writer<W: Write>(out: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(out)
+}
+
+/// One record as a CSV line (its newline included).
+pub fn line<I, T>(cells: I) -> String
+where
+    I: IntoIterator<Item = T>,
+    T: AsRef<[u8]>,
+{
+    let mut w = writer(Vec::new());
+    w.write_record(cells).expect("writing to memory");
+    String::from_utf8(w.into_inner().expect("writing to memory")).expect("cells are text")
+}
+
+/// The run CSV (`--csv`): one row per control tick, [`RUN_KEYS`] then every signal any run of
+/// the job has (an empty cell where a run does not have it); the header names the units. Each
+/// run writes to a segment of its own while it runs; the segments are joined in order.
+pub struct RunCsv {
+    path: PathBuf,
+    target: Option<Target>,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    cols: Vec<Signal>,
+    error: Option<std::io::Error>,
+}
+
+impl RunCsv {
+    /// The CSV to `path`.
+    pub fn new(path: &Path) -> Self {
+        Self {
+            path: path.to_owned(),
+            target: None,
+            out: None,
+            cols: Vec::new(),
+            error: None,
+        }
+    }
+
+    /// Writes `bytes`, keeping the first error for [`Output::finish`].
+    fn write(&mut self, bytes: &[u8]) {
+        if self.error.is_none()
+            && let Some(out) = self.out.as_mut()
+            && let Err(e) = out.write_all(bytes)
+        {
+            self.error = Some(e);
+        }
+    }
+
+    /// Appends a run's segment (and removes it).
+    fn append(&mut self, seg: CsvSegment) {
+        if self.error.is_some() {
+            return;
+        }
+        let CsvSegment { file, rows, .. } = seg;
+        let copied = match rows.into_inner() {
+            Ok(_) => std::fs::File::open(file.path()).and_then(|mut f| {
+                let out = self.out.as_mut().expect("planned");
+                std::io::copy(&mut f, out).map(|_| ())
+            }),
+            Err(e) => Err(e.into_error()),
+        };
+        if let Err(e) = copied {
+            self.error = Some(e);
+        }
+    }
+}
+
+impl Output for RunCsv {
+    fn file(&self) -> Option<(&str, &Path)> {
+        Some(("--csv", &self.path))
+    }
+
+    fn plan(&mut self, sc: &Scenario, runs: &[RunDesc]) -> Result<(), Failure> {
+        let target = Target::plan(&self.path)?;
+        let infos: Vec<RunInfo> = runs.iter().map(|r| r.info).collect();
+        self.cols = columns(&infos);
+        self.out = Some(std::io::BufWriter::with_capacity(1 << 20, target.open()?));
+        self.target = Some(target);
+        let header = line(run_header(&self.cols, sc.nominal.slider().output()));
+        self.write(header.as_bytes());
+        Ok(())
+    }
+
+    fn sink(&mut self, run: &RunDesc) -> Result<Option<Box<dyn RunSink>>, Failure> {
+        let dir = self.target.as_ref().expect("planned").scratch_dir();
+        let seg = CsvSegment::create(&dir, &self.cols, run)
+            .map_err(|e| Failure::Failed(format!("cannot write a CSV segment: {e}")))?;
+        Ok(Some(Box::new(seg)))
+    }
+
+    fn collect(&mut self, _: &RunDesc, row: &Summary, sink: Option<Box<dyn RunSink>>) {
+        if row.status != Status::Skipped
+            && let Some(seg) = sink_as::<CsvSegment>(sink)
+        {
+            self.append(seg);
+        }
+    }
+
+    fn finish(&mut self) -> Result<(), Failure> {
+        if let Some(e) = self.error.take() {
+            return Err(Failure::cannot_write(&self.path, e));
+        }
+        let file = self
+            .out
+            .take()
+            .expect("planned")
+            .into_inner()
+            .map_err(|e| Failure::cannot_write(&self.path, e.into_error()))?;
+        super::atomic::sync(&file).map_err(|e| Failure::cannot_write(&self.path, e))
+    }
+
+    fn commit(self: Box<Self>) -> Result<(), Failure> {
+        self.target.map_or(Ok(()), Target::commit)
+    }
+}
+
+/// One run's CSV rows, in a temporary file of their own until they are joined (its row sink).
+pub struct CsvSegment {
+    file: tempfile::NamedTempFile,
+    rows: csv::Writer<std::fs::File>,
+    cols: Vec<Signal>,
+    plant: PlantKind,
+    label: String,
+    /// A cell's text, reused.
+    cell: String,
+}
+
+impl CsvSegment {
+    fn create(dir: &Path, cols: &[Signal], run: &RunDesc) -> std::io::Result<Self> {
+        let file = tempfile::Builder::new()
+            .prefix(".ngpc-csv-run.")
+            .suffix(".partial")
+            .tempfile_in(dir)?;
+        let rows = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .buffer_capacity(1 << 20)
+            .from_writer(file.reopen()?);
+        Ok(Self {
+            file,
+            rows,
+            cols: cols.to_vec(),
+            plant: run.plant,
+            label: run.label.clone(),
+            cell: String::new(),
+        })
+    }
+
+    /// Row `k` of `trace` (an empty cell for a signal the run does not have, `nan` for a value
+    /// that is not finite).
+    fn write_row(&mut self, trace: &Trace, k: usize) -> csv::Result<()> {
+        use std::fmt::Write as _;
+        self.rows.write_field(self.plant.name())?;
+        self.rows.write_field(&self.label)?;
+        for s in &self.cols {
+            self.cell.clear();
+            if trace.has(*s) {
+                let v = trace.col(*s)[k];
+                if v.is_finite() {
+                    let _ = write!(self.cell, "{v}");
+                } else {
+                    self.cell.push_str("nan");
+                }
+            }
+            self.rows.write_field(&self.cell)?;
+        }
+        self.rows.write_record(None::<&[u8]>)
+    }
+}
+
+impl RowSink for CsvSegment {
+    fn batch_rows(&self) -> usize {
+        super::BATCH_ROWS
+    }
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
+        // A write error shows again when the segment is joined (its last flush), which fails
+        // the job.
+        for k in range {
+            if self.write_row(trace, k).is_err() {
+                return;
+            }
+        }
+    }
+}
+
+/// A CSV read back record by record (a CSV of an hour's run is gigabytes: nothing is kept
+/// beyond the record at hand); errors name the file and the line.
+pub struct CsvReader {
+    path: PathBuf,
+    inner: csv::Reader<std::io::BufReader<std::fs::File>>,
+    record: csv::StringRecord,
+    /// The line of the record at hand (1: the header).
+    line: usize,
+}
+
+impl CsvReader {
+    /// Opens `path`.
+    pub fn open(path: &Path) -> Result<Self, Failure> {
+        let file = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
+        let inner = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(std::io::BufReader::new(file));
+        Ok(Self {
+            path: path.to_owned(),
+            inner,
+            record: csv::StringRecord::new(),
+            line: 0,
+        })
+    }
+
+    /// "`path`: `what`" (bad input, exit 2).
+    pub fn bad(&self, what: impl std::fmt::Display) -> Failure {
+        bad(&self.path, what)
+    }
+
+    /// The line number of the record at hand.
+    pub fn line(&self) -> usize {
+        self.line
+    }
+
+    /// Reads the next record into place: `false` at the end.
+    fn advance(&mut self) -> Result<bool, Failure> {
+        match self.inner.read_record(&mut self.record) {
+            Ok(more) => {
+                self.line += usize::from(more);
+                Ok(more)
+            }
+            Err(e) => Err(self.bad(format!("cannot read: {}", read_error(&e)))),
+        }
+    }
+
+    /// The next record, any width (`None` at the end).
+    pub fn next_any(&mut self) -> Result<Option<&csv::StringRecord>, Failure> {
+        Ok(self.advance()?.then_some(&self.record))
+    }
+
+    /// The next record, which must have `width` cells like the header.
+    pub fn next(&mut self, width: usize) -> Result<Option<&csv::StringRecord>, Failure> {
+        if !self.advance()? {
+            return Ok(None);
+        }
+        if self.record.len() != width {
+            return Err(self.bad(format!(
+                "line {}: {} cells, the header has {width}",
+                self.line,
+                self.record.len()
+            )));
+        }
+        Ok(Some(&self.record))
+    }
+}
+
+fn bad(path: &Path, what: impl std::fmt::Display) -> Failure {
+    Failure::BadInput(format!("{}: {what}", path.display()))
+}
+
+/// A read error as the OS or the text states it.
+fn read_error(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::Io(io) => io.to_string(),
+        csv::ErrorKind::Utf8 { .. } => "stream did not contain valid UTF-8".into(),
+        _ => e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cell_with_a_comma_or_a_quote_is_quoted_and_reads_back_whole() {
+        let l = line(["engine", "pid, tuned", "say \"hi\"", "", "1.5"]);
+        assert_eq!(l, "engine,\"pid, tuned\",\"say \"\"hi\"\"\",,1.5\n");
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(l.as_bytes());
+        let rec = r.records().next().unwrap().unwrap();
+        assert_eq!(
+            rec.iter().collect::<Vec<_>>(),
+            ["engine", "pid, tuned", "say \"hi\"", "", "1.5"]
+        );
+    }
+
+    #[test]
+    fn headings_carry_their_units() {
+        assert_eq!(parse_heading("time[s]"), ("time", "s"));
+        assert_eq!(parse_heading("plant"), ("plant", ""));
+        let h = heading(Signal::Velocity, SliderOutput::Position);
+        assert_eq!(parse_heading(&h).0, Signal::Velocity.name());
+    }
+}

@@ -1,0 +1,286 @@
+//! A heat map per (plant, controller) of a sweep over two keys on a grid: the metric's mean in
+//! each cell, in viridis, with a colour bar.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor as text;
+
+use super::sweep::{SweepPlan, shown_metric};
+use super::{DrawResult, SweepTable, axis_label, err, unit_of};
+
+/// Viridis, by linear interpolation between nine of its colours; `f` in [0, 1].
+fn viridis(f: f64) -> RGBColor {
+    const V: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let f = if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = f * (V.len() - 1) as f64;
+    let i = (x.floor() as usize).min(V.len() - 2);
+    let a = x - i as f64;
+    let mix = |p: u8, q: u8| (p as f64 + a * (q as f64 - p as f64)).round() as u8;
+    RGBColor(
+        mix(V[i].0, V[i + 1].0),
+        mix(V[i].1, V[i + 1].1),
+        mix(V[i].2, V[i + 1].2),
+    )
+}
+
+/// The grid's values and the metric's range, shared by every panel.
+struct Grid<'a> {
+    t: &'a SweepTable,
+    plan: &'a SweepPlan,
+    /// The y axis's key.
+    yk: usize,
+    /// The distinct values on each axis, sorted.
+    xv: Vec<f64>,
+    yv: Vec<f64>,
+    /// Each row's metric as drawn.
+    shown: Vec<f64>,
+    /// The lowest and highest metric as drawn.
+    lo: f64,
+    hi: f64,
+}
+
+impl Grid<'_> {
+    /// Where `v` lies in the metric's range (0.5 for a flat one).
+    fn frac(&self, v: f64) -> f64 {
+        if self.hi > self.lo {
+            (v - self.lo) / (self.hi - self.lo)
+        } else {
+            0.5
+        }
+    }
+
+    /// The metric's (sum, count) over the runs of series `s` in each cell, row by row of y.
+    fn cells(&self, s: &(String, String)) -> Vec<(f64, usize)> {
+        let (xv, yv) = (&self.xv, &self.yv);
+        let mut cells = vec![(0.0, 0usize); xv.len() * yv.len()];
+        for (r, m) in self.t.rows.iter().zip(&self.shown) {
+            if r.plant != s.0 || r.controller != s.1 || !m.is_finite() {
+                continue;
+            }
+            let (Ok(x), Ok(y)) = (
+                r.values[self.plan.x].parse::<f64>(),
+                r.values[self.yk].parse::<f64>(),
+            ) else {
+                continue;
+            };
+            let (Some(i), Some(j)) = (
+                xv.iter().position(|v| *v == x),
+                yv.iter().position(|v| *v == y),
+            ) else {
+                continue;
+            };
+            cells[j * xv.len() + i].0 += m;
+            cells[j * xv.len() + i].1 += 1;
+        }
+        cells
+    }
+}
+
+pub(super) fn draw_heat_maps<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    t: &SweepTable,
+    plan: &SweepPlan,
+    yk: usize,
+) -> DrawResult {
+    let (w, _) = root.dim_in_pixel();
+    let (plots, bar) = root.split_horizontally(w.saturating_sub(170));
+    let n = plan.series.len().max(1);
+    let cols = (n as f64).sqrt().ceil() as usize;
+    let rows = n.div_ceil(cols);
+    let panels = plots.split_evenly((rows, cols));
+    let axis = |k: usize| {
+        let mut v: Vec<f64> = t
+            .rows
+            .iter()
+            .filter_map(|r| r.values[k].parse().ok())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let shown = shown_metric(t, plan);
+    let finite = || shown.iter().copied().filter(|v| v.is_finite());
+    let (lo, hi) = (
+        finite().fold(f64::INFINITY, f64::min),
+        finite().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let grid = Grid {
+        t,
+        plan,
+        yk,
+        xv: axis(plan.x),
+        yv: axis(yk),
+        shown,
+        lo,
+        hi,
+    };
+    for (si, s) in plan.series.iter().enumerate() {
+        draw_panel(&panels[si], &grid, s)?;
+    }
+    draw_colour_bar(&bar, &grid)
+}
+
+/// The heat map of one series.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    g: &Grid<'_>,
+    s: &(String, String),
+) -> DrawResult {
+    let (xv, yv) = (&g.xv, &g.yv);
+    let mut ch = ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .caption(format!("{} / {}", s.0, s.1), ("sans-serif", 16))
+        .build_cartesian_2d(
+            // A segmented 0..n has n + 1 cells: one per value is 0..n − 1.
+            (0..xv.len().saturating_sub(1)).into_segmented(),
+            (0..yv.len().saturating_sub(1)).into_segmented(),
+        )
+        .map_err(err)?;
+    let fmt = |vals: &[f64], i: &SegmentValue<usize>| match i {
+        SegmentValue::CenterOf(i) => vals.get(*i).map_or(String::new(), |v| format!("{v}")),
+        _ => String::new(),
+    };
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_desc(axis_label(&g.t.keys[g.plan.x]))
+        .y_desc(axis_label(&g.t.keys[g.yk]))
+        .x_labels(xv.len())
+        .y_labels(yv.len())
+        .x_label_formatter(&|i| fmt(xv, i))
+        .y_label_formatter(&|i| fmt(yv, i))
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    // The mean of the runs in each cell.
+    let cells = g.cells(s);
+    ch.draw_series(
+        (0..xv.len())
+            .flat_map(|i| (0..yv.len()).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (sum, k) = cells[j * xv.len() + i];
+                let c = if k == 0 {
+                    RGBColor(230, 230, 230)
+                } else {
+                    viridis(g.frac(sum / k as f64))
+                };
+                Rectangle::new(
+                    [
+                        (SegmentValue::Exact(i), SegmentValue::Exact(j)),
+                        (SegmentValue::Exact(i + 1), SegmentValue::Exact(j + 1)),
+                    ],
+                    c.filled(),
+                )
+            }),
+    )
+    .map_err(err)?;
+    // The value in each cell, where they fit.
+    if xv.len() * yv.len() > 144 {
+        return Ok(());
+    }
+    for i in 0..xv.len() {
+        for j in 0..yv.len() {
+            let (sum, k) = cells[j * xv.len() + i];
+            if k == 0 {
+                continue;
+            }
+            let m = sum / k as f64;
+            let text = if g.plan.log {
+                format!("{:.1e}", 10f64.powf(m))
+            } else {
+                format!("{m:.2e}")
+            };
+            let ink = if g.frac(m) > 0.6 { BLACK } else { WHITE };
+            ch.draw_series(std::iter::once(Text::new(
+                text,
+                (SegmentValue::CenterOf(i), SegmentValue::CenterOf(j)),
+                ("sans-serif", 11)
+                    .into_font()
+                    .color(&ink)
+                    .pos(text::Pos::new(text::HPos::Center, text::VPos::Center)),
+            )))
+            .map_err(err)?;
+        }
+    }
+    Ok(())
+}
+
+/// The colour bar, with five labels and the metric's name and unit.
+fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_>) -> DrawResult {
+    let plan = g.plan;
+    let (lo, hi) = (g.lo, g.hi);
+    let (_, bh) = bar.dim_in_pixel();
+    let (top, bottom) = (60_i32, bh as i32 - 60);
+    let steps = 100;
+    for k in 0..steps {
+        let y = bottom - (bottom - top) * (k + 1) / steps;
+        let y2 = bottom - (bottom - top) * k / steps;
+        bar.draw(&Rectangle::new(
+            [(20, y), (45, y2)],
+            viridis(k as f64 / (steps - 1) as f64).filled(),
+        ))
+        .map_err(err)?;
+    }
+    let label = |v: f64| {
+        if plan.log {
+            format!("1e{v:.1}")
+        } else {
+            format!("{v:.3e}")
+        }
+    };
+    let font = ("sans-serif", 13).into_font();
+    for k in 0..=4 {
+        let f = k as f64 / 4.0;
+        let y = bottom - ((bottom - top) as f64 * f) as i32;
+        bar.draw(&Text::new(
+            label(lo + f * (hi - lo)),
+            (50, y - 6),
+            font.clone(),
+        ))
+        .map_err(err)?;
+    }
+    bar.draw(&Text::new(
+        plan.metric_name.clone(),
+        (5, top - 40),
+        ("sans-serif", 14).into_font(),
+    ))
+    .map_err(err)?;
+    bar.draw(&Text::new(
+        format!(
+            "[{}]{}",
+            unit_of(&plan.metric_name).split(' ').next().unwrap_or(""),
+            if plan.log { " log" } else { "" }
+        ),
+        (5, top - 22),
+        ("sans-serif", 13).into_font(),
+    ))
+    .map_err(err)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn viridis_runs_from_purple_to_yellow() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(f64::NAN), viridis(0.0));
+    }
+}

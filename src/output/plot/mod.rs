@@ -1,0 +1,322 @@
+//! Pictures without a viewer (plotters; PNG or SVG by the file's extension):
+//!
+//! - a run or a comparison as the paper's Figures 5/6: the output with its reference, the
+//!   disturbance estimate b̂ against the true lumped disturbance b, and the applied control
+//!   effort, one colour per run, the legend in a column of its own beside the plots;
+//! - a sweep: a summary metric against the swept value, one curve per (plant, controller)
+//!   (Monte Carlo points as dots around their mean), or a heat map per (plant, controller)
+//!   when two keys are swept on a grid.
+//!
+//! The font (DejaVu Sans) is embedded, so a picture is the same on every machine.
+
+mod heat_map;
+mod output;
+mod read;
+mod runs;
+mod sweep;
+
+pub use output::RunPlot;
+pub use read::{Table, read_csv};
+pub use runs::{CurveSink, Curves, RunFigure};
+pub use sweep::{SweepPlot, SweepRow, SweepTable};
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::output::Failure;
+
+/// The picture's size in pixels, width × height (default for a run: 1200 × 900).
+pub const RUN_SIZE: (u32, u32) = (1200, 900);
+/// The picture's size for a sweep, in pixels.
+pub const SWEEP_SIZE: (u32, u32) = (1100, 650);
+/// Width of the legend column, in pixels.
+const LEGEND_W: u32 = 250;
+/// At most this many points per curve are drawn: beyond it, each bucket of ticks is drawn as
+/// its minimum and maximum (the envelope stays exact, the file stays small).
+const MAX_POINTS: usize = 3000;
+
+/// The colour of run (or series) number `i`: the recording's colour of the same run.
+fn colour(i: usize) -> RGBColor {
+    let [r, g, b] = crate::output::style::run_colour(i);
+    RGBColor(r, g, b)
+}
+
+/// The unit of a scenario key or a metric, from its name's suffix (`coulomb_n` → N).
+pub fn unit_of(name: &str) -> &'static str {
+    const SUFFIXES: &[(&str, &str)] = &[
+        ("_ns3_m3", "N·s³/m³"),
+        ("_ns_m", "N·s/m"),
+        ("_n_m3", "N/m³"),
+        ("_n_per_u", "N/u"),
+        ("_n_m", "N/m"),
+        ("_m_s", "m/s"),
+        ("_pct", "%"),
+        ("_kg", "kg"),
+        ("_hz", "Hz"),
+        ("_rad", "rad"),
+        ("_s", "s"),
+        ("_n", "N"),
+        ("_m", "m"),
+    ];
+    match name {
+        "final_output" | "final_error" | "steady_state_error" | "peak_output" => {
+            return "m or m/s";
+        }
+        "iae" => return "m·s",
+        "ise" => return "m²·s",
+        "max_abs_u" => return "u",
+        "steps" => return "ticks",
+        _ => {}
+    }
+    let last = name.rsplit('.').next().unwrap_or(name);
+    SUFFIXES
+        .iter()
+        .find(|(s, _)| last.ends_with(s))
+        .map_or("", |(_, u)| u)
+}
+
+fn axis_label(name: &str) -> String {
+    match unit_of(name) {
+        "" => name.to_owned(),
+        u => format!("{name} [{u}]"),
+    }
+}
+
+/// The picture's format, from the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// PNG.
+    Png,
+    /// SVG.
+    Svg,
+}
+
+impl Format {
+    /// From `path`'s extension (`.png` or `.svg`, any case).
+    pub fn of(path: &Path) -> Result<Self, Failure> {
+        match path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .as_deref()
+        {
+            Some("png") => Ok(Format::Png),
+            Some("svg") => Ok(Format::Svg),
+            _ => Err(Failure::BadInput(format!(
+                "{}: a picture is .png or .svg",
+                path.display()
+            ))),
+        }
+    }
+}
+
+fn font_once() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is a valid TrueType file: it cannot fail.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+macro_rules! render_with {
+    ($format:expr, $size:expr, $draw:path $(, $arg:expr)*) => {{
+        font_once();
+        let (w, h) = $size;
+        match $format {
+            Format::Svg => {
+                let mut s = String::new();
+                {
+                    let root = SVGBackend::with_string(&mut s, (w, h)).into_drawing_area();
+                    $draw(&root $(, $arg)*).map_err(|e| Failure::Failed(format!("drawing: {e}")))?;
+                    root.present().map_err(|e| Failure::Failed(format!("drawing: {e}")))?;
+                }
+                Ok::<Vec<u8>, Failure>(s.into_bytes())
+            }
+            Format::Png => {
+                let mut buf = vec![0u8; (w * h * 3) as usize];
+                {
+                    let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+                    $draw(&root $(, $arg)*).map_err(|e| Failure::Failed(format!("drawing: {e}")))?;
+                    root.present().map_err(|e| Failure::Failed(format!("drawing: {e}")))?;
+                }
+                encode_png(&buf, w, h)
+            }
+        }
+    }};
+}
+
+fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, Failure> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let fail = |e: png::EncodingError| Failure::Failed(format!("PNG encoding: {e}"));
+        let mut wr = enc.write_header().map_err(fail)?;
+        wr.write_image_data(rgb).map_err(fail)?;
+        wr.finish().map_err(fail)?;
+    }
+    Ok(out)
+}
+
+/// The run figure as a picture in `format`: its bytes.
+pub fn run_picture(fig: &RunFigure, format: Format) -> Result<Vec<u8>, Failure> {
+    if fig.runs.is_empty() {
+        return Err(Failure::BadInput("nothing to plot: no runs".into()));
+    }
+    render_with!(format, RUN_SIZE, runs::draw_runs, fig)
+}
+
+/// The sweep picture in `format`: its bytes.
+pub fn sweep_picture(
+    path: &Path,
+    t: &SweepTable,
+    how: &SweepPlot,
+    format: Format,
+) -> Result<Vec<u8>, Failure> {
+    let plan = sweep::plan_sweep(path, t, how)?;
+    render_with!(format, SWEEP_SIZE, sweep::draw_sweep, t, &plan)
+}
+
+type DrawResult = Result<(), String>;
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("{e:?}")
+}
+
+/// Min and max of every bucket of ticks, in time order: at most [`MAX_POINTS`] points that
+/// keep the curve's envelope.
+fn envelope(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
+    let n = t.len().min(v.len());
+    if n <= MAX_POINTS {
+        return (0..n)
+            .filter(|&k| v[k].is_finite())
+            .map(|k| (t[k], v[k]))
+            .collect();
+    }
+    let per = n.div_ceil(MAX_POINTS / 2);
+    let mut out = Vec::with_capacity(MAX_POINTS + 2);
+    for start in (0..n).step_by(per) {
+        let end = (start + per).min(n);
+        let (mut lo, mut hi) = (None::<usize>, None::<usize>);
+        for k in start..end {
+            if !v[k].is_finite() {
+                continue;
+            }
+            if lo.is_none_or(|l| v[k] < v[l]) {
+                lo = Some(k);
+            }
+            if hi.is_none_or(|h| v[k] > v[h]) {
+                hi = Some(k);
+            }
+        }
+        if let (Some(a), Some(b)) = (lo, hi) {
+            let (a, b) = (a.min(b), a.max(b));
+            out.push((t[a], v[a]));
+            if b != a {
+                out.push((t[b], v[b]));
+            }
+        }
+    }
+    out
+}
+
+/// A padded range over the finite values (a flat or empty one widened to be drawable).
+fn range_of<'a>(values: impl Iterator<Item = &'a f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &v in values {
+        if v.is_finite() {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
+        0.06 * span
+    } else {
+        0.5 * hi.abs().max(1e-9)
+    };
+    (lo - pad, hi + pad)
+}
+
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    entries: &[(String, ShapeStyle, bool)],
+    notes: &[&str],
+) -> DrawResult {
+    let font = ("sans-serif", 15).into_font();
+    let mut y = 40;
+    area.draw(&Text::new(title.to_owned(), (10, y), font.clone()))
+        .map_err(err)?;
+    y += 26;
+    for (text, style, dashed) in entries {
+        let line: Vec<(i32, i32)> = if *dashed {
+            vec![(10, y + 8), (20, y + 8)]
+        } else {
+            vec![(10, y + 8), (40, y + 8)]
+        };
+        area.draw(&PathElement::new(line, *style)).map_err(err)?;
+        if *dashed {
+            area.draw(&PathElement::new(vec![(26, y + 8), (40, y + 8)], *style))
+                .map_err(err)?;
+        }
+        area.draw(&Text::new(text.clone(), (48, y), font.clone()))
+            .map_err(err)?;
+        y += 24;
+    }
+    y += 10;
+    for n in notes {
+        area.draw(&Text::new(
+            n.to_string(),
+            (10, y),
+            ("sans-serif", 13).into_font(),
+        ))
+        .map_err(err)?;
+        y += 20;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_envelope_keeps_every_bucket_s_extremes() {
+        let n = 1_000_000;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+        let v: Vec<f64> = t
+            .iter()
+            .map(|t| (7.0 * t).sin() + 0.01 * (997.0 * t).sin())
+            .collect();
+        let e = envelope(&t, &v);
+        assert!(e.len() <= MAX_POINTS + 2, "{} points", e.len());
+        let max = v.iter().copied().fold(f64::MIN, f64::max);
+        let min = v.iter().copied().fold(f64::MAX, f64::min);
+        assert_eq!(e.iter().map(|p| p.1).fold(f64::MIN, f64::max), max);
+        assert_eq!(e.iter().map(|p| p.1).fold(f64::MAX, f64::min), min);
+        assert!(e.windows(2).all(|w| w[0].0 < w[1].0), "in time order");
+        // Short curves are drawn whole.
+        assert_eq!(envelope(&t[..10], &v[..10]).len(), 10);
+    }
+
+    #[test]
+    fn units_come_from_the_key_s_suffix() {
+        assert_eq!(unit_of("plant.coulomb_n"), "N");
+        assert_eq!(unit_of("controller.horizon_s"), "s");
+        assert_eq!(unit_of("plant.damping_ns_m"), "N·s/m");
+        assert_eq!(unit_of("reference.amplitude_m_s"), "m/s");
+        assert_eq!(unit_of("plant.kt_n_per_u"), "N/u");
+        assert_eq!(unit_of("overshoot_pct"), "%");
+        assert_eq!(unit_of("plant.scale"), "");
+    }
+}

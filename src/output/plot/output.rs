@@ -1,0 +1,75 @@
+//! The run picture as a job's output (`--plot FILE.png|svg`): each run's curves gathered
+//! while it runs, drawn when the job finishes.
+
+use std::path::{Path, PathBuf};
+
+use super::{CurveSink, Format, RunFigure, run_picture};
+use crate::output::atomic::Target;
+use crate::output::{Failure, Output, RunDesc, RunSink, Status, Summary, sink_as};
+use crate::scenario::Scenario;
+use crate::sim::signals::Signal;
+
+/// The runs drawn as the paper's Figures 5/6, every run that finished (or was interrupted).
+pub struct RunPlot {
+    path: PathBuf,
+    format: Format,
+    target: Option<Target>,
+    figure: RunFigure,
+}
+
+impl RunPlot {
+    /// The picture to `path`, its format from the extension (refused before anything runs).
+    pub fn new(path: &Path) -> Result<Self, Failure> {
+        Ok(Self {
+            path: path.to_owned(),
+            format: Format::of(path)?,
+            target: None,
+            figure: RunFigure::default(),
+        })
+    }
+}
+
+impl Output for RunPlot {
+    fn file(&self) -> Option<(&str, &Path)> {
+        Some(("--plot", &self.path))
+    }
+
+    fn plan(&mut self, sc: &Scenario, _: &[RunDesc]) -> Result<(), Failure> {
+        self.target = Some(Target::plan(&self.path)?);
+        let output = sc.nominal.slider().output();
+        self.figure = RunFigure {
+            title: sc.name.clone(),
+            y_unit: Signal::Reference.unit(output).to_owned(),
+            u_unit: Signal::UApplied.unit(output).to_owned(),
+            runs: Vec::new(),
+        };
+        Ok(())
+    }
+
+    fn sink(&mut self, run: &RunDesc) -> Result<Option<Box<dyn RunSink>>, Failure> {
+        Ok(Some(Box::new(CurveSink::new(run.plant.name(), &run.label))))
+    }
+
+    fn collect(&mut self, _: &RunDesc, row: &Summary, sink: Option<Box<dyn RunSink>>) {
+        if matches!(row.status, Status::Ok | Status::Interrupted)
+            && let Some(c) = sink_as::<CurveSink>(sink)
+        {
+            self.figure.runs.push(c.curves);
+        }
+    }
+
+    fn finish(&mut self) -> Result<(), Failure> {
+        if self.figure.runs.is_empty() {
+            return Err(Failure::Failed(format!(
+                "{}: no run finished; nothing to plot",
+                self.path.display()
+            )));
+        }
+        let bytes = run_picture(&self.figure, self.format)?;
+        self.target.as_ref().expect("planned").write_all(&bytes)
+    }
+
+    fn commit(self: Box<Self>) -> Result<(), Failure> {
+        self.target.map_or(Ok(()), Target::commit)
+    }
+}

@@ -1,0 +1,161 @@
+//! Reading back the CSVs `ngpc run --csv` and `ngpc sweep --csv` write, for `ngpc plot`:
+//! their columns found by the table the writers use ([`crate::output::csv`]).
+
+use std::path::Path;
+
+use super::{Curves, RunFigure, SweepRow, SweepTable};
+use crate::output::Failure;
+use crate::output::csv::{CsvReader, RUN_KEYS, SWEEP_RUN, SWEEP_VARIANT, parse_heading};
+use crate::sim::signals::Signal;
+
+/// What a CSV holds: the ticks of runs (`ngpc run/compare --csv`) or a sweep's rows.
+pub enum Table {
+    /// Runs.
+    Runs(RunFigure),
+    /// A sweep.
+    Sweep(SweepTable),
+}
+
+/// Reads a run CSV or a sweep CSV (told apart by their header), record by record (a CSV of an
+/// hour's run is gigabytes; only the curves are kept).
+pub fn read_csv(path: &Path) -> Result<Table, Failure> {
+    let mut r = CsvReader::open(path)?;
+    let header: Vec<String> = match r.next_any()? {
+        Some(h) => h.iter().map(str::to_owned).collect(),
+        None => {
+            return Err(r.bad("empty; expected the CSV of `ngpc run --csv` or `ngpc sweep --csv`"));
+        }
+    };
+    match header.first().map(String::as_str) {
+        Some(first) if first == RUN_KEYS[0] => read_runs(path, &header, r).map(Table::Runs),
+        Some(SWEEP_VARIANT) => read_sweep(&header, r).map(Table::Sweep),
+        _ => Err(r.bad(format!(
+            "line 1: not a CSV of `ngpc run --csv` (first column `{}`) or `ngpc sweep --csv` (first column `{SWEEP_VARIANT}`)",
+            RUN_KEYS[0]
+        ))),
+    }
+}
+
+/// A cell as a number (NaN where it is empty).
+fn number(r: &CsvReader, column: &str, cell: &str) -> Result<f64, Failure> {
+    if cell.is_empty() {
+        return Ok(f64::NAN);
+    }
+    cell.parse().map_err(|_| {
+        r.bad(format!(
+            "line {}: column {column}: `{cell}` is not a number",
+            r.line()
+        ))
+    })
+}
+
+fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigure, Failure> {
+    let find = |s: Signal| {
+        header
+            .iter()
+            .position(|h| parse_heading(h).0 == s.name())
+            .ok_or_else(|| r.bad(format!("line 1: no column `{}`", s.name())))
+    };
+    let unit = |i: usize| parse_heading(&header[i]).1.to_owned();
+    let (t, ref_col, e) = (
+        find(Signal::Time)?,
+        find(Signal::Reference)?,
+        find(Signal::Error)?,
+    );
+    let (est, truth, u) = (
+        find(Signal::DisturbanceEstimate)?,
+        find(Signal::TrueLumpedDisturbance)?,
+        find(Signal::UApplied)?,
+    );
+    let mut fig = RunFigure {
+        title: path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        y_unit: unit(ref_col),
+        u_unit: unit(u),
+        runs: Vec::new(),
+    };
+    while let Some(cells) = r.next(header.len())? {
+        let cells = cells.clone();
+        let num = |i: usize| number(&r, &header[i], &cells[i]);
+        let pos = fig
+            .runs
+            .iter()
+            .position(|c| c.plant == cells[0] && c.label == cells[1]);
+        let c = match pos {
+            Some(p) => &mut fig.runs[p],
+            None => {
+                fig.runs.push(Curves {
+                    plant: cells[0].to_owned(),
+                    label: cells[1].to_owned(),
+                    ..Default::default()
+                });
+                fig.runs.last_mut().expect("just pushed")
+            }
+        };
+        let (rv, ev) = (num(ref_col)?, num(e)?);
+        c.t.push(num(t)?);
+        c.r.push(rv);
+        c.y.push(rv - ev);
+        let b = num(est)?;
+        if !cells[est].is_empty() {
+            c.estimate.get_or_insert_with(Vec::new).push(b);
+        }
+        c.truth.push(num(truth)?);
+        c.u.push(num(u)?);
+    }
+    if fig.runs.is_empty() {
+        return Err(r.bad("no rows"));
+    }
+    Ok(fig)
+}
+
+fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, Failure> {
+    let plant = header
+        .iter()
+        .position(|h| h == SWEEP_RUN[0])
+        .ok_or_else(|| r.bad(format!("line 1: no column `{}`", SWEEP_RUN[0])))?;
+    if header.get(plant..plant + SWEEP_RUN.len()) != Some(&SWEEP_RUN.map(String::from)[..]) {
+        return Err(r.bad(format!(
+            "line 1: expected `{}` after the swept keys",
+            SWEEP_RUN.join(",")
+        )));
+    }
+    let first_metric = plant + SWEEP_RUN.len();
+    let mut t = SweepTable {
+        keys: header[1..plant].to_vec(),
+        metrics: header[first_metric..].to_vec(),
+        rows: Vec::new(),
+    };
+    while let Some(cells) = r.next(header.len())? {
+        let cells = cells.clone();
+        let metrics = cells
+            .iter()
+            .skip(first_metric)
+            .zip(&t.metrics)
+            .map(|(c, name)| {
+                if c.is_empty() {
+                    Ok(f64::NAN)
+                } else {
+                    c.parse().map_err(|_| {
+                        r.bad(format!("line {}: {name}: `{c}` is not a number", r.line()))
+                    })
+                }
+            })
+            .collect::<Result<Vec<f64>, Failure>>()?;
+        t.rows.push(SweepRow {
+            values: cells
+                .iter()
+                .take(plant)
+                .skip(1)
+                .map(str::to_owned)
+                .collect(),
+            plant: cells[plant].to_owned(),
+            controller: cells[plant + 1].to_owned(),
+            status: cells[plant + 3].to_owned(),
+            metrics,
+        });
+    }
+    Ok(t)
+}

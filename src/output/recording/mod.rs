@@ -1,0 +1,22 @@
+//! Rerun recordings of runs: every signal a run has (the table in [`crate::sim::signals`]) as a
+//! time series on the `sim_time` timeline, a 3D view of the rail, the carriage and the spring,
+//! and a blueprint that opens on the 3D view beside linked plots. Samples are sent in columns,
+//! never one `log` per sample: while the runs run, [`Streamer`] hands batches of rows to a
+//! recorder thread, so recording never feeds back into the loop and costs it little more than
+//! a copy of its rows.
+
+mod blueprint;
+mod file;
+mod legend;
+mod output;
+mod scene;
+mod stream;
+
+pub use crate::output::style::DISTURBANCE_RANGE_FROM;
+pub use crate::output::{BATCH_ROWS, RunDesc};
+pub use blueprint::send_blueprint;
+pub use file::{APP_ID, Recording, Sink, open, recording_id, verify};
+pub use legend::{Corner, Envelope, Extents};
+pub use output::RecordingOutput;
+pub use scene::{FRAME_PERIOD_S, Rows, TIMELINE, entity_path, log_rows};
+pub use stream::{StreamSink, Streamer};

@@ -1,0 +1,537 @@
+//! The job of `ngpc run` and `ngpc compare`: plan (check the request, plan every output's
+//! target, list the runs) → dispatch (the runs on the pool, their rows streamed to the outputs)
+//! → collect (the runs' results and rows in order) → finish (every output complete, then all
+//! of them committed, or none).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicUsize;
+
+use super::{
+    Interrupt, RunOptions, RunResult, Status, Summary, on_pool, run, run_engine_batch, signal_name,
+};
+use crate::control::ControllerSpec;
+use crate::output::atomic::check_distinct;
+use crate::output::csv::RunCsv;
+use crate::output::plot::RunPlot;
+use crate::output::recording::{RecordingOutput, Sink};
+use crate::output::{Failure, Output, RunDesc, RunSink, SummaryJson};
+use crate::plant::PlantKind;
+use crate::scenario::Scenario;
+use crate::sim::RunError;
+use crate::sim::signals::{RowSink, RunInfo, Trace};
+
+/// What a job writes: each output asked for becomes an [`Output`] ([`Outputs::list`]).
+#[derive(Clone, Debug, Default)]
+pub struct Outputs {
+    /// Where the recording goes (`None`: `recordings/<scenario>.rrd`).
+    pub recording: Option<Sink>,
+    /// No recording at all.
+    pub no_recording: bool,
+    /// The summary as a JSON array.
+    pub summary: Option<PathBuf>,
+    /// Every signal, one row per control tick.
+    pub csv: Option<PathBuf>,
+    /// A picture of the runs (PNG or SVG by the extension): [`crate::output::plot`].
+    pub plot: Option<PathBuf>,
+}
+
+impl Outputs {
+    /// The outputs asked for, in the order they are checked, planned and finished (the
+    /// recording goes to `recording`, checked by [`recording_sink`]).
+    fn list(&self, recording: Option<Sink>) -> Result<Vec<Box<dyn Output>>, Failure> {
+        let mut list: Vec<Box<dyn Output>> = Vec::new();
+        if let Some(sink) = recording {
+            let what = if self.recording.is_some() {
+                "--save"
+            } else {
+                "the recording"
+            };
+            list.push(Box::new(RecordingOutput::new(sink, what)));
+        }
+        if let Some(p) = &self.summary {
+            list.push(Box::new(SummaryJson::new(p)));
+        }
+        if let Some(p) = &self.csv {
+            list.push(Box::new(RunCsv::new(p)));
+        }
+        if let Some(p) = &self.plot {
+            list.push(Box::new(RunPlot::new(p)?));
+        }
+        Ok(list)
+    }
+}
+
+/// What `ngpc run` and `ngpc compare` ask for.
+#[derive(Clone, Debug, Default)]
+pub struct Job {
+    /// The plants, in order.
+    pub plants: Vec<PlantKind>,
+    /// The controllers by label (empty: all of the scenario's).
+    pub only: Vec<String>,
+    /// Overrides the scenario's duration, in s.
+    pub duration_s: Option<f64>,
+    /// Its outputs.
+    pub outputs: Outputs,
+    /// Stops the runs when a signal comes.
+    pub interrupt: Option<Interrupt>,
+    /// Threads for the runs (0: one per core); the results are the same whatever it is.
+    pub threads: usize,
+}
+
+/// A job done: its runs and their summaries, and where the recording went.
+pub struct Done {
+    /// Every run that finished (or was interrupted), plant by plant, controller by controller.
+    pub runs: Vec<RunResult>,
+    /// One row per run asked for, failed ones included, in order.
+    pub summaries: Vec<Summary>,
+    /// The recording's file, if it went to one.
+    pub recording: Option<PathBuf>,
+    /// The runs that failed, with why.
+    pub failures: Vec<RunError>,
+    /// The signal that stopped the job, if one did.
+    pub interrupted: Option<i32>,
+}
+
+/// The longest file name derived from a scenario's name (without the extension).
+pub const MAX_DERIVED_NAME: usize = 100;
+
+/// A scenario name made safe as a file name: ASCII letters, digits, `-`, `_` and `.`, no
+/// leading dot, at most [`MAX_DERIVED_NAME`] characters (`scenario` if nothing is left).
+pub fn file_name_for(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    while s.contains("..") {
+        s = s.replace("..", "_");
+    }
+    let s = s.trim_start_matches('.');
+    let s: String = s.chars().take(MAX_DERIVED_NAME).collect();
+    if s.is_empty() { "scenario".into() } else { s }
+}
+
+/// The row of a run that failed.
+fn failed_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, e: &RunError) -> Summary {
+    let (status, time) = match e {
+        RunError::Diverged { time_s, .. } => (Status::Diverged, *time_s),
+        _ => (Status::Failed, 0.0),
+    };
+    row_without_metrics(sc, plant, spec, status, e.to_string(), time)
+}
+
+/// The row of a run that a signal kept from starting.
+fn skipped_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, sig: i32) -> Summary {
+    let reason = format!(
+        "not run: interrupted by {} before it started",
+        signal_name(sig)
+    );
+    row_without_metrics(sc, plant, spec, Status::Skipped, reason, 0.0)
+}
+
+/// A summary row with a status and a reason but no metrics, at simulated time `time` (s).
+fn row_without_metrics(
+    sc: &Scenario,
+    plant: PlantKind,
+    spec: &ControllerSpec,
+    status: Status,
+    reason: String,
+    time: f64,
+) -> Summary {
+    let out = sc.nominal.slider().output();
+    Summary {
+        scenario: sc.name.clone(),
+        plant,
+        controller: spec.label.clone(),
+        kind: spec.kind().name().to_owned(),
+        model: sc.nominal.kind().to_owned(),
+        output: out.name().to_owned(),
+        output_unit: out.unit().to_owned(),
+        status,
+        reason: Some(reason),
+        steps: (time / sc.step_s).round() as u64,
+        sim_time_s: time,
+        metrics: None,
+        final_true_disturbance_n: None,
+        wall_time_s: 0.0,
+        warnings: sc.warnings.clone(),
+    }
+}
+
+/// The job's request checked: the duration and the controllers to run.
+fn check_request<'s>(
+    sc: &'s Scenario,
+    job: &Job,
+) -> Result<(f64, Vec<&'s ControllerSpec>), Failure> {
+    let duration = match job.duration_s {
+        Some(d) => {
+            crate::scenario::check_duration(d, sc.step_s, sc.period_s())
+                .map_err(|e| Failure::BadInput(format!("--duration {d}: {e}")))?;
+            d
+        }
+        None => sc.duration_s,
+    };
+    for name in &job.only {
+        if !sc.controllers.iter().any(|c| &c.label == name) {
+            return Err(Failure::BadInput(format!(
+                "--controller {name}: {} has no such controller (it has: {})",
+                sc.source.display(),
+                sc.controllers
+                    .iter()
+                    .map(|c| c.label.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
+    let specs = sc
+        .controllers
+        .iter()
+        .filter(|c| job.only.is_empty() || job.only.contains(&c.label))
+        .collect();
+    Ok((duration, specs))
+}
+
+/// Where the recording goes (`None`: nowhere), its address checked.
+fn recording_sink(sc: &Scenario, job: &Job) -> Result<Option<Sink>, Failure> {
+    let sink = if job.outputs.no_recording {
+        None
+    } else {
+        Some(job.outputs.recording.clone().unwrap_or_else(|| {
+            Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", file_name_for(&sc.name))))
+        }))
+    };
+    if let Some(Sink::Connect(Some(url))) = &sink {
+        url.parse::<rerun::external::re_uri::ProxyUri>().map_err(|e| {
+            Failure::BadInput(format!(
+                "--connect {url}: not a viewer address ({e}); e.g. rerun+http://127.0.0.1:9876/proxy"
+            ))
+        })?;
+    }
+    Ok(sink)
+}
+
+/// One run of the job's plan: its controller and what the outputs need to know of it.
+struct Planned<'s> {
+    spec: &'s ControllerSpec,
+    desc: RunDesc,
+}
+
+/// The runs, with what each will log, known before they run.
+fn plan_runs<'s>(sc: &Scenario, job: &Job, specs: &[&'s ControllerSpec]) -> Vec<Planned<'s>> {
+    job.plants
+        .iter()
+        .flat_map(|&plant| specs.iter().map(move |spec| (plant, *spec)))
+        .enumerate()
+        .map(|(index, (plant, spec))| Planned {
+            spec,
+            desc: RunDesc {
+                index,
+                plant,
+                label: spec.label.clone(),
+                info: RunInfo {
+                    plant,
+                    output: sc.nominal.slider().output(),
+                    has_estimate: spec.kind().has_estimate(),
+                    force_state: sc.plant.slider().force_state(),
+                    has_load: !sc.load.is_empty(),
+                },
+            },
+        })
+        .collect()
+}
+
+/// Plans the outputs: distinct from each other and from the inputs, each beside its target.
+fn plan_outputs(
+    sc: &Scenario,
+    outputs: &mut [Box<dyn Output>],
+    plan: &[Planned<'_>],
+) -> Result<(), Failure> {
+    let named: Vec<(&str, &Path)> = outputs.iter().filter_map(|o| o.file()).collect();
+    let mut inputs: Vec<(&str, &Path)> = vec![("the URDF", &sc.slider.source)];
+    if sc.source.exists() {
+        inputs.push(("the scenario", &sc.source));
+    }
+    check_distinct(&named, &inputs)?;
+    let descs: Vec<RunDesc> = plan.iter().map(|p| p.desc.clone()).collect();
+    for o in outputs.iter_mut() {
+        o.plan(sc, &descs)?;
+    }
+    Ok(())
+}
+
+/// A run's sinks, one slot per output (empty where an output does not watch rows), as one.
+struct Tee {
+    sinks: Vec<Option<Box<dyn RunSink>>>,
+    /// The smallest batch of the sinks (asked at every tick: computed once).
+    batch: usize,
+}
+
+impl Tee {
+    fn new(sinks: Vec<Option<Box<dyn RunSink>>>) -> Self {
+        let batch = sinks
+            .iter()
+            .flatten()
+            .map(|s| s.batch_rows())
+            .min()
+            .unwrap_or(usize::MAX);
+        Self { sinks, batch }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.sinks.iter().all(Option::is_none)
+    }
+}
+
+impl RowSink for Tee {
+    fn batch_rows(&self) -> usize {
+        self.batch
+    }
+    fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>) {
+        for s in self.sinks.iter_mut().flatten() {
+            s.rows(trace, range.clone());
+        }
+    }
+}
+
+/// How a run of the job went: skipped (a signal came before it started), or its result.
+enum Ran {
+    Skipped(i32),
+    Done(Result<RunResult, RunError>),
+}
+
+/// A run handed to the pool: its index in the plan, its plant and controller, its sinks.
+struct Item<'s> {
+    index: usize,
+    plant: PlantKind,
+    spec: &'s ControllerSpec,
+    tee: Tee,
+}
+
+/// A run back from the pool.
+struct Ended {
+    index: usize,
+    ran: Ran,
+    tee: Tee,
+}
+
+/// Every run's sinks, made before any run (an output that cannot take a run fails the job
+/// before anything runs).
+fn items<'s>(
+    outputs: &mut [Box<dyn Output>],
+    plan: &[Planned<'s>],
+) -> Result<Vec<Item<'s>>, Failure> {
+    plan.iter()
+        .map(|p| {
+            let sinks = outputs
+                .iter_mut()
+                .map(|o| o.sink(&p.desc))
+                .collect::<Result<Vec<_>, Failure>>()?;
+            Ok(Item {
+                index: p.desc.index,
+                plant: p.desc.plant,
+                spec: p.spec,
+                tee: Tee::new(sinks),
+            })
+        })
+        .collect()
+}
+
+/// The work items: the engine runs share one world (a batch, each bit for bit as alone) where
+/// there are several; every model run is a work item of its own.
+fn groups(items: Vec<Item<'_>>) -> Vec<Vec<Item<'_>>> {
+    let (engine, model): (Vec<Item<'_>>, Vec<Item<'_>>) = items
+        .into_iter()
+        .partition(|it| it.plant == PlantKind::Engine);
+    let mut groups: Vec<Vec<Item<'_>>> = Vec::new();
+    if engine.len() > 1 {
+        groups.push(engine);
+    } else {
+        groups.extend(engine.into_iter().map(|it| vec![it]));
+    }
+    groups.extend(model.into_iter().map(|it| vec![it]));
+    groups
+}
+
+/// What every work item shares.
+struct Dispatch<'a> {
+    sc: &'a Scenario,
+    job: &'a Job,
+    duration_s: f64,
+}
+
+impl Dispatch<'_> {
+    fn caught(&self) -> Option<i32> {
+        self.job.interrupt.as_ref().and_then(Interrupt::caught)
+    }
+
+    /// A run's options with `tee` as its sink (none when it feeds nothing).
+    fn opts<'t>(&self, tee: &'t mut Tee, stop: Option<&'t AtomicUsize>) -> RunOptions<'t> {
+        RunOptions {
+            duration_s: self.duration_s,
+            keep_trace: false,
+            sink: if tee.is_empty() {
+                None
+            } else {
+                Some(tee as &mut dyn RowSink)
+            },
+            stop,
+        }
+    }
+
+    /// Runs one work item: a batch of engine runs, or one run, each feeding its tee.
+    fn run_group(&self, mut items: Vec<Item<'_>>) -> Vec<Ended> {
+        let results: Vec<Ran> = if let Some(sig) = self.caught() {
+            items.iter().map(|_| Ran::Skipped(sig)).collect()
+        } else {
+            let stop = self.job.interrupt.as_ref().map(Interrupt::token);
+            if items.len() > 1 {
+                let specs: Vec<&ControllerSpec> = items.iter().map(|it| it.spec).collect();
+                let batch: Vec<(&Scenario, &ControllerSpec, RunOptions<'_>)> = items
+                    .iter_mut()
+                    .map(|it| (self.sc, it.spec, self.opts(&mut it.tee, stop)))
+                    .collect();
+                match run_engine_batch(batch) {
+                    Ok(r) => r.into_iter().map(Ran::Done).collect(),
+                    Err(e) => specs.iter().map(|_| Ran::Done(Err(e.clone()))).collect(),
+                }
+            } else {
+                let it = &mut items[0];
+                let opts = self.opts(&mut it.tee, stop);
+                vec![Ran::Done(run(self.sc, it.plant, it.spec, opts))]
+            }
+        };
+        items
+            .into_iter()
+            .zip(results)
+            .map(|(it, ran)| Ended {
+                index: it.index,
+                ran,
+                tee: it.tee,
+            })
+            .collect()
+    }
+}
+
+/// Runs every work item, on the pool unless the job runs on one thread; the runs back in order.
+fn dispatch(d: &Dispatch<'_>, groups: Vec<Vec<Item<'_>>>) -> Vec<Ended> {
+    let mut ended: Vec<Ended> = if d.job.threads == 1 || groups.len() == 1 {
+        // On the calling thread: a sweep runs its variants' jobs from its own pool, and a
+        // pool built here would let the waiting worker start other variants meanwhile.
+        groups.into_iter().flat_map(|g| d.run_group(g)).collect()
+    } else {
+        use rayon::prelude::*;
+        on_pool(d.job.threads, || {
+            groups
+                .into_par_iter()
+                .flat_map_iter(|g| d.run_group(g))
+                .collect::<Vec<_>>()
+        })
+    };
+    ended.sort_by_key(|e| e.index);
+    ended
+}
+
+/// Hands each run's summary row and sinks to the outputs, in order, and gathers the job's
+/// results.
+fn collect(
+    sc: &Scenario,
+    plan: &[Planned<'_>],
+    outputs: &mut [Box<dyn Output>],
+    ended: Vec<Ended>,
+    interrupted: Option<i32>,
+) -> Done {
+    let mut done = Done {
+        runs: Vec::new(),
+        summaries: Vec::new(),
+        recording: None,
+        failures: Vec::new(),
+        interrupted,
+    };
+    for e in ended {
+        let p = &plan[e.index];
+        let row = match e.ran {
+            Ran::Skipped(sig) => skipped_row(sc, p.desc.plant, p.spec, sig),
+            Ran::Done(Ok(r)) => {
+                if let Some(sig) = r.trace.interrupted {
+                    done.interrupted = Some(sig);
+                }
+                let row = r.summary(sc);
+                done.runs.push(r);
+                row
+            }
+            Ran::Done(Err(err)) => {
+                let row = failed_row(sc, p.desc.plant, p.spec, &err);
+                done.failures.push(err);
+                row
+            }
+        };
+        for (o, sink) in outputs.iter_mut().zip(e.tee.sinks) {
+            o.collect(&p.desc, &row, sink);
+        }
+        done.summaries.push(row);
+    }
+    done
+}
+
+/// Finishes every output, then commits them all, or none (the temporary files of an output
+/// not committed are removed as it drops).
+fn finish(outputs: Vec<Box<dyn Output>>) -> Result<(), Failure> {
+    let mut outputs = outputs;
+    let mut first_error = None;
+    for o in outputs.iter_mut() {
+        if let Err(e) = o.finish()
+            && first_error.is_none()
+        {
+            first_error = Some(e);
+        }
+    }
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    for o in outputs {
+        o.commit()?;
+    }
+    Ok(())
+}
+
+/// Runs a job: every (plant, controller) run, the recording and the CSV streamed while they
+/// run (memory does not grow with the duration), then the summary. Every output is written to
+/// a temporary file beside its target and renamed over it only when every output is complete
+/// and flushed; a write error (a full disk at the last flush included) fails the job and
+/// leaves no partial file. A run that diverges keeps its rows up to the failure and the other
+/// runs go on; an interrupt stops the current run at its next tick and finishes the outputs.
+pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
+    // Plan: the request, the outputs, the runs.
+    let (duration_s, specs) = check_request(sc, job)?;
+    let sink = recording_sink(sc, job)?;
+    // A carriage that does not rest on its rail is bad input, found before anything runs.
+    if job.plants.contains(&PlantKind::Engine) {
+        sc.try_engine_plant()
+            .map_err(|e| Failure::BadInput(format!("{}: plant.urdf: {e}", sc.source.display())))?;
+    }
+    let recording = match &sink {
+        Some(Sink::File(p)) => Some(p.clone()),
+        _ => None,
+    };
+    let mut outputs = job.outputs.list(sink)?;
+    let plan = plan_runs(sc, job, &specs);
+    plan_outputs(sc, &mut outputs, &plan)?;
+
+    // Dispatch, collect in order, finish.
+    let d = Dispatch {
+        sc,
+        job,
+        duration_s,
+    };
+    let ended = dispatch(&d, groups(items(&mut outputs, &plan)?));
+    let mut done = collect(sc, &plan, &mut outputs, ended, d.caught());
+    finish(outputs)?;
+    done.recording = recording;
+    Ok(done)
+}
