@@ -227,8 +227,12 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
             for suffix in ["actuator/lag_force", "measured/lag_force"] {
                 let got = rows.get(&format!("{base}/{suffix}"));
                 if lag {
-                    // The lag's force changes at every tick.
-                    assert_eq!(got, Some(&ticks), "{file} {base}/{suffix}");
+                    // Recorded (a run of equal values keeps its ends, in each batch).
+                    let n = got.copied().unwrap_or(0);
+                    assert!(
+                        (2 * batches..=ticks).contains(&n),
+                        "{file} {base}/{suffix}: {n} samples"
+                    );
                 } else {
                     assert_eq!(got, None, "{file}: {base}/{suffix} is absent, not zero");
                 }
@@ -416,10 +420,13 @@ struct CsvRow {
 
 impl CsvTable {
     fn col(&self, name: &str) -> usize {
-        self.header
-            .iter()
-            .position(|(n, _)| n == name)
+        self.find(name)
             .unwrap_or_else(|| panic!("no column {name}"))
+    }
+
+    /// The column of `name`, if any run has it.
+    fn find(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|(n, _)| n == name)
     }
 }
 
@@ -527,15 +534,15 @@ fn the_recording_holds_every_tick_s_csv_value_as_its_latest_at() {
         for sig in Signal::ALL {
             let Some(suffix) = sig.entity() else { continue };
             let entity = format!("{base}/{suffix}");
-            let col = table.col(sig.name());
-            if rows[0].cells[col].is_empty() {
-                // The run does not have it: the CSV cell is empty, the recording has no series.
+            let col = table.find(sig.name());
+            let Some(col) = col.filter(|c| !rows[0].cells[*c].is_empty()) else {
+                // The run does not have it: no column or an empty cell, and no series.
                 assert!(
                     !rec.contains_key(&entity),
                     "{entity} recorded without a value"
                 );
                 continue;
-            }
+            };
             let column: Vec<(i64, &str)> = rows
                 .iter()
                 .map(|row| {

@@ -159,3 +159,60 @@ fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, Failure
     }
     Ok(t)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::SliderOutput;
+    use crate::output::csv::{line, run_header, sweep_header};
+    use crate::output::Summary;
+
+    fn read_text(text: &str) -> Table {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        std::fs::write(&p, text).unwrap();
+        read_csv(&p).unwrap()
+    }
+
+    #[test]
+    fn a_swept_string_with_a_comma_keeps_its_columns() {
+        let keys = ["reference.kind".to_owned(), "plant.coulomb_n".to_owned()];
+        let mut text = line(sweep_header(&keys));
+        let mut row = vec!["0", "\"sine, slow\"", "0.2", "engine", "pid, tuned", "pid", "ok"];
+        let metrics: Vec<String> = (0..Summary::METRICS.len()).map(|i| i.to_string()).collect();
+        row.extend(metrics.iter().map(String::as_str));
+        text.push_str(&line(&row));
+        let Table::Sweep(t) = read_text(&text) else {
+            panic!("a sweep")
+        };
+        assert_eq!(t.keys, keys);
+        assert_eq!(t.metrics, Summary::METRICS);
+        let r = &t.rows[0];
+        assert_eq!(r.values, ["\"sine, slow\"", "0.2"]);
+        assert_eq!((r.plant.as_str(), r.controller.as_str()), ("engine", "pid, tuned"));
+        assert_eq!(r.status, "ok");
+        assert_eq!(r.metrics[3], 3.0);
+    }
+
+    #[test]
+    fn a_run_csv_reads_back_by_the_writer_s_headings() {
+        let cols = [
+            Signal::Time,
+            Signal::Reference,
+            Signal::Error,
+            Signal::DisturbanceEstimate,
+            Signal::TrueLumpedDisturbance,
+            Signal::UApplied,
+        ];
+        let mut text = line(run_header(&cols, SliderOutput::Velocity));
+        text.push_str(&line(["model", "pid, tuned", "0", "1", "0.25", "", "0.5", "2"]));
+        let Table::Runs(fig) = read_text(&text) else {
+            panic!("runs")
+        };
+        assert_eq!((fig.y_unit.as_str(), fig.u_unit.as_str()), ("m/s", "u"));
+        let c = &fig.runs[0];
+        assert_eq!(c.label, "pid, tuned");
+        assert_eq!((c.t[0], c.r[0], c.y[0], c.truth[0], c.u[0]), (0.0, 1.0, 0.75, 0.5, 2.0));
+        assert!(c.estimate.is_none(), "an empty cell is no estimate");
+    }
+}
