@@ -302,7 +302,7 @@ impl RowSink for Tee {
 /// How a run of the job went: skipped (a signal came before it started), or its result.
 enum Ran {
     Skipped(i32),
-    Done(Result<RunResult, RunError>),
+    Done(Box<Result<RunResult, RunError>>),
 }
 
 /// A run handed to the pool: its index in the plan, its plant and controller, its sinks.
@@ -397,13 +397,16 @@ impl Dispatch<'_> {
                     .map(|it| (self.sc, it.spec, self.opts(&mut it.tee, stop)))
                     .collect();
                 match run_engine_batch(batch) {
-                    Ok(r) => r.into_iter().map(Ran::Done).collect(),
-                    Err(e) => specs.iter().map(|_| Ran::Done(Err(e.clone()))).collect(),
+                    Ok(r) => r.into_iter().map(|r| Ran::Done(Box::new(r))).collect(),
+                    Err(e) => specs
+                        .iter()
+                        .map(|_| Ran::Done(Box::new(Err(e.clone()))))
+                        .collect(),
                 }
             } else {
                 let it = &mut items[0];
                 let opts = self.opts(&mut it.tee, stop);
-                vec![Ran::Done(run(self.sc, it.plant, it.spec, opts))]
+                vec![Ran::Done(Box::new(run(self.sc, it.plant, it.spec, opts)))]
             }
         };
         items
@@ -455,9 +458,13 @@ fn collect(
     };
     for e in ended {
         let p = &plan[e.index];
-        let row = match e.ran {
-            Ran::Skipped(sig) => skipped_row(sc, p.desc.plant, p.spec, sig),
-            Ran::Done(Ok(r)) => {
+        let ran = match e.ran {
+            Ran::Skipped(sig) => Err(sig),
+            Ran::Done(result) => Ok(*result),
+        };
+        let row = match ran {
+            Err(sig) => skipped_row(sc, p.desc.plant, p.spec, sig),
+            Ok(Ok(r)) => {
                 if let Some(sig) = r.trace.interrupted {
                     done.interrupted = Some(sig);
                 }
@@ -465,7 +472,7 @@ fn collect(
                 done.runs.push(r);
                 row
             }
-            Ran::Done(Err(err)) => {
+            Ok(Err(err)) => {
                 let row = failed_row(sc, p.desc.plant, p.spec, &err);
                 done.failures.push(err);
                 row

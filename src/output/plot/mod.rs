@@ -180,7 +180,20 @@ pub fn sweep_picture(
     format: Format,
 ) -> Result<Vec<u8>, Failure> {
     let plan = sweep::plan_sweep(path, t, how)?;
-    render_with!(format, SWEEP_SIZE, sweep::draw_sweep, t, &plan)
+    render_with!(format, SWEEP_SIZE, draw_sweep, t, &plan)
+}
+
+/// A sweep: its metric against one key, or a heat map per series for two.
+fn draw_sweep<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    t: &SweepTable,
+    plan: &sweep::SweepPlan,
+) -> DrawResult {
+    root.fill(&WHITE).map_err(err)?;
+    match plan.y {
+        None => sweep::draw_sweep_curves(root, t, plan),
+        Some(y) => heat_map::draw_heat_maps(root, t, plan, y),
+    }
 }
 
 type DrawResult = Result<(), String>;

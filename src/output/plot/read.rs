@@ -164,8 +164,8 @@ fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, Failure
 mod tests {
     use super::*;
     use crate::model::SliderOutput;
-    use crate::output::csv::{line, run_header, sweep_header};
     use crate::output::Summary;
+    use crate::output::csv::{line, run_header, sweep_header};
 
     fn read_text(text: &str) -> Table {
         let dir = tempfile::tempdir().unwrap();
@@ -178,7 +178,15 @@ mod tests {
     fn a_swept_string_with_a_comma_keeps_its_columns() {
         let keys = ["reference.kind".to_owned(), "plant.coulomb_n".to_owned()];
         let mut text = line(sweep_header(&keys));
-        let mut row = vec!["0", "\"sine, slow\"", "0.2", "engine", "pid, tuned", "pid", "ok"];
+        let mut row = vec![
+            "0",
+            "\"sine, slow\"",
+            "0.2",
+            "engine",
+            "pid, tuned",
+            "pid",
+            "ok",
+        ];
         let metrics: Vec<String> = (0..Summary::METRICS.len()).map(|i| i.to_string()).collect();
         row.extend(metrics.iter().map(String::as_str));
         text.push_str(&line(&row));
@@ -189,7 +197,10 @@ mod tests {
         assert_eq!(t.metrics, Summary::METRICS);
         let r = &t.rows[0];
         assert_eq!(r.values, ["\"sine, slow\"", "0.2"]);
-        assert_eq!((r.plant.as_str(), r.controller.as_str()), ("engine", "pid, tuned"));
+        assert_eq!(
+            (r.plant.as_str(), r.controller.as_str()),
+            ("engine", "pid, tuned")
+        );
         assert_eq!(r.status, "ok");
         assert_eq!(r.metrics[3], 3.0);
     }
@@ -205,14 +216,26 @@ mod tests {
             Signal::UApplied,
         ];
         let mut text = line(run_header(&cols, SliderOutput::Velocity));
-        text.push_str(&line(["model", "pid, tuned", "0", "1", "0.25", "", "0.5", "2"]));
+        text.push_str(&line([
+            "model",
+            "pid, tuned",
+            "0",
+            "1",
+            "0.25",
+            "",
+            "0.5",
+            "2",
+        ]));
         let Table::Runs(fig) = read_text(&text) else {
             panic!("runs")
         };
         assert_eq!((fig.y_unit.as_str(), fig.u_unit.as_str()), ("m/s", "u"));
         let c = &fig.runs[0];
         assert_eq!(c.label, "pid, tuned");
-        assert_eq!((c.t[0], c.r[0], c.y[0], c.truth[0], c.u[0]), (0.0, 1.0, 0.75, 0.5, 2.0));
+        assert_eq!(
+            (c.t[0], c.r[0], c.y[0], c.truth[0], c.u[0]),
+            (0.0, 1.0, 0.75, 0.5, 2.0)
+        );
         assert!(c.estimate.is_none(), "an empty cell is no estimate");
     }
 }

@@ -1,5 +1,6 @@
 //! A sweep's picture: a summary metric against the swept value, one curve per (plant,
-//! controller), Monte Carlo points as dots around their mean (a heat map: [`super::heat_map`]).
+//! controller), Monte Carlo points as dots around their mean (a heat map of two keys:
+//! `heat_map`).
 
 use std::path::Path;
 
@@ -214,18 +215,6 @@ fn distinct_pairs(t: &SweepTable, x: usize, y: usize) -> usize {
     pairs.len()
 }
 
-pub(super) fn draw_sweep<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    t: &SweepTable,
-    plan: &SweepPlan,
-) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
-    match plan.y {
-        None => draw_sweep_curves(root, t, plan),
-        Some(y) => super::heat_map::draw_heat_maps(root, t, plan, y),
-    }
-}
-
 /// The metric as drawn: its log10 on a log axis (non-positive values at the floor).
 fn shown(v: f64, log: bool, floor: f64) -> f64 {
     if log { v.max(floor).log10() } else { v }
@@ -242,7 +231,7 @@ pub(super) fn shown_metric(t: &SweepTable, plan: &SweepPlan) -> Vec<f64> {
     ms.iter().map(|&v| shown(v, plan.log, floor)).collect()
 }
 
-fn draw_sweep_curves<DB: DrawingBackend>(
+pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     t: &SweepTable,
     plan: &SweepPlan,

@@ -14,9 +14,7 @@ mod stream;
 
 pub use crate::output::style::DISTURBANCE_RANGE_FROM;
 pub use crate::output::{BATCH_ROWS, RunDesc};
-pub use blueprint::send_blueprint;
-pub use file::{APP_ID, Recording, Sink, open, recording_id, verify};
-pub use legend::{Corner, Envelope, Extents};
+pub use file::{APP_ID, Sink, recording_id, verify};
 pub use output::RecordingOutput;
-pub use scene::{FRAME_PERIOD_S, Rows, TIMELINE, entity_path, log_rows};
+pub use scene::{FRAME_PERIOD_S, TIMELINE, entity_path};
 pub use stream::{StreamSink, Streamer};

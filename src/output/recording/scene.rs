@@ -42,8 +42,6 @@ fn shade(c: rerun::Color, s: Signal) -> rerun::Color {
     rerun::Color::from_rgb(m(r), m(g), m(b))
 }
 
-/// Logs the scenario's static scene and every run, then the blueprint, and waits until the
-
 /// Shapes drawn as their bounding boxes, placed by their origins (rotations not drawn).
 fn boxes(shapes: &[crate::plant::urdf::ShapeSpec]) -> rerun::Boxes3D {
     let f = |v: [f64; 3]| v.map(|x| x as f32);
