@@ -423,7 +423,8 @@ pub fn count(sw: &Sweep) -> Result<usize, Failure> {
 }
 
 /// Writes rows as CSV: `variant`, the swept keys, `plant,controller,kind,status`, the metrics
-/// (the columns of [`csv::sweep_header`]; a swept value with a comma is quoted).
+/// (the columns of [`csv::sweep_header`]); a swept string is its text, quoted where it must be
+/// (a comma, a quote).
 pub fn write_csv(rows: &[Row], out: &mut dyn std::io::Write) -> std::io::Result<()> {
     let keys: Vec<String> = rows
         .first()
@@ -434,7 +435,7 @@ pub fn write_csv(rows: &[Row], out: &mut dyn std::io::Write) -> std::io::Result<
     for r in rows {
         let v = serde_json::to_value(&r.summary).expect("serialises");
         let mut cells = vec![r.variant.to_string()];
-        cells.extend(r.values.iter().map(|(_, x)| x.clone()));
+        cells.extend(r.values.iter().map(|(_, x)| cell_of(x)));
         cells.extend([
             r.summary.plant.to_string(),
             r.summary.controller.clone(),
@@ -450,6 +451,18 @@ pub fn write_csv(rows: &[Row], out: &mut dyn std::io::Write) -> std::io::Result<
         w.write_record(&cells)?;
     }
     w.flush()
+}
+
+/// A swept value's CSV cell: a string as itself (the writer quotes it where it must), any
+/// other value as its TOML text.
+fn cell_of(text: &str) -> String {
+    if !text.starts_with(['"', '\'']) {
+        return text.to_owned();
+    }
+    toml::from_str::<toml::Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|t| t.get("v")?.as_str().map(str::to_owned))
+        .unwrap_or_else(|| text.to_owned())
 }
 
 /// Joins shard CSVs into what the whole sweep writes: one header, rows by variant.
@@ -487,4 +500,18 @@ pub fn merge(files: &[PathBuf]) -> Result<String, Failure> {
         out.push_str(&csv::line(&r.2));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cell_of;
+
+    #[test]
+    fn a_swept_string_is_its_text_in_the_csv() {
+        let s = |x: &str| toml::Value::String(x.into()).to_string();
+        assert_eq!(cell_of(&s("body-locked")), "body-locked");
+        assert_eq!(cell_of(&s("a, \"b\"")), "a, \"b\"");
+        assert_eq!(cell_of("0.25"), "0.25");
+        assert_eq!(cell_of("true"), "true");
+    }
 }
