@@ -7,7 +7,8 @@
 //! summary row when the run has ended ([`Output::collect`]), and writes what is left into its
 //! target ([`Output::finish`]); the job commits every target only when every output has
 //! finished ([`Output::commit`]), so a job leaves all of its outputs or none. A new output is
-//! a file implementing the trait and a flag that asks for it.
+//! a file implementing the trait and a flag that asks for it (a field of the job's `Outputs`,
+//! which lists it).
 
 pub mod atomic;
 pub mod csv;
