@@ -212,7 +212,7 @@ fn loop_rate(
             };
             let r = run(sc, plant, spec, opts)?;
             drop(rows); // the recording thread ends when every sink is gone
-            streamer.finish(&[recording::RunDesc::of(&r, 0)])?;
+            streamer.finish(&[r.desc(0)])?;
             r.trace.steps
         }
     };
