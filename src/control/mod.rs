@@ -14,7 +14,9 @@ pub use ngpc_core::control::{
     DisturbanceMode, LawGains, LinearPid, Ngpc, PiPredictive, PidGains, PidPredictive, Poles,
     RefSample, Start, StateProbe, WithAntiWindup,
 };
-pub use spec::{BuildError, ControllerSpec, KindKeys, Law, Tuning, build_controller, build_for};
+pub use spec::{
+    BuildError, ControllerSpec, Estimate, KindKeys, Law, Tuning, build_controller, build_for,
+};
 
 /// A controller picked at run time, with its state, run sampled (see
 /// [`ngpc_core::control::Running`]).

@@ -27,6 +27,15 @@ pub struct ControllerSpec {
     pub anti_windup: super::AntiWindup,
 }
 
+/// The tuning every kind with a disturbance estimate b̂ shares.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Estimate {
+    /// Observer constant p0 of eq. (25) (default 20; the estimate converges at p0·G2).
+    pub p0: f64,
+    /// Start rule of b̂.
+    pub start: Start,
+}
+
 /// A controller kind with the tuning only it has (`kind = "..."` in a scenario).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
@@ -36,34 +45,16 @@ pub enum Law {
         /// The disturbance it assumes, in N (0 by default).
         disturbance_n: f64,
     },
-    /// NGPC with the nonlinear disturbance observer (eqs. 20, 21, 23).
-    NgpcObserver {
-        /// Observer constant p0 of eq. (25) (default 20; rate p0·G2).
-        p0: f64,
-        /// Start rule (default bumpless).
-        start: Start,
-    },
-    /// NGPC with integral action (eq. 32), any relative degree.
-    NgpcIntegral {
-        /// Observer constant p0 of eq. (25) (default 20).
-        p0: f64,
-        /// Start rule (default paper: the integrator at 0, as printed).
-        start: Start,
-    },
+    /// NGPC with the nonlinear disturbance observer (eqs. 20, 21, 23); starts bumpless by
+    /// default.
+    NgpcObserver(Estimate),
+    /// NGPC with integral action (eq. 32), any relative degree; starts with the integrator at
+    /// zero by default, as printed.
+    NgpcIntegral(Estimate),
     /// The nonlinear PI predictive controller (eq. 40), relative degree 1.
-    PiPredictive {
-        /// Observer constant p0 of eq. (25) (default 20).
-        p0: f64,
-        /// Start rule (default paper).
-        start: Start,
-    },
+    PiPredictive(Estimate),
     /// The nonlinear PID predictive controller (eq. 41 with ERRATA E3, E4), the Duffing slider.
-    PidPredictive {
-        /// Observer constant p0 of eq. (25) (default 20).
-        p0: f64,
-        /// Start rule (default paper).
-        start: Start,
-    },
+    PidPredictive(Estimate),
     /// A linear PID: given gains, or pole-matched to pid-predictive on the Duffing slider.
     Pid {
         /// p0 of the pid-predictive it is matched to (default 20).
@@ -78,23 +69,42 @@ impl Law {
     pub fn kind(&self) -> ControllerKind {
         match self {
             Law::Ngpc { .. } => ControllerKind::Ngpc,
-            Law::NgpcObserver { .. } => ControllerKind::NgpcObserver,
-            Law::NgpcIntegral { .. } => ControllerKind::NgpcIntegral,
-            Law::PiPredictive { .. } => ControllerKind::PiPredictive,
-            Law::PidPredictive { .. } => ControllerKind::PidPredictive,
+            Law::NgpcObserver(_) => ControllerKind::NgpcObserver,
+            Law::NgpcIntegral(_) => ControllerKind::NgpcIntegral,
+            Law::PiPredictive(_) => ControllerKind::PiPredictive,
+            Law::PidPredictive(_) => ControllerKind::PidPredictive,
             Law::Pid { .. } => ControllerKind::Pid,
         }
     }
 
-    /// The observer constant p0, for the kinds that have one.
+    /// The estimate's tuning, for the kinds with a disturbance estimate.
+    pub fn estimate(&self) -> Option<&Estimate> {
+        match self {
+            Law::NgpcObserver(e)
+            | Law::NgpcIntegral(e)
+            | Law::PiPredictive(e)
+            | Law::PidPredictive(e) => Some(e),
+            Law::Ngpc { .. } | Law::Pid { .. } => None,
+        }
+    }
+
+    /// The same, writable.
+    pub fn estimate_mut(&mut self) -> Option<&mut Estimate> {
+        match self {
+            Law::NgpcObserver(e)
+            | Law::NgpcIntegral(e)
+            | Law::PiPredictive(e)
+            | Law::PidPredictive(e) => Some(e),
+            Law::Ngpc { .. } | Law::Pid { .. } => None,
+        }
+    }
+
+    /// The observer constant p0, for the kinds that have one (pid: of the pid-predictive it is
+    /// matched to).
     pub fn p0(&self) -> Option<f64> {
         match *self {
-            Law::Ngpc { .. } => None,
-            Law::NgpcObserver { p0, .. }
-            | Law::NgpcIntegral { p0, .. }
-            | Law::PiPredictive { p0, .. }
-            | Law::PidPredictive { p0, .. }
-            | Law::Pid { p0, .. } => Some(p0),
+            Law::Pid { p0, .. } => Some(p0),
+            _ => self.estimate().map(|e| e.p0),
         }
     }
 
@@ -108,10 +118,10 @@ impl Law {
         } = tuning;
         match kind {
             ControllerKind::Ngpc => Law::Ngpc { disturbance_n },
-            ControllerKind::NgpcObserver => Law::NgpcObserver { p0, start },
-            ControllerKind::NgpcIntegral => Law::NgpcIntegral { p0, start },
-            ControllerKind::PiPredictive => Law::PiPredictive { p0, start },
-            ControllerKind::PidPredictive => Law::PidPredictive { p0, start },
+            ControllerKind::NgpcObserver => Law::NgpcObserver(Estimate { p0, start }),
+            ControllerKind::NgpcIntegral => Law::NgpcIntegral(Estimate { p0, start }),
+            ControllerKind::PiPredictive => Law::PiPredictive(Estimate { p0, start }),
+            ControllerKind::PidPredictive => Law::PidPredictive(Estimate { p0, start }),
             ControllerKind::Pid => Law::Pid { p0, gains },
         }
     }
@@ -334,17 +344,17 @@ pub fn build_for<M: ModelFamily>(
             gains()?,
             DisturbanceMode::Known { b_n: disturbance_n },
         )?),
-        Law::NgpcObserver { p0, start } => Box::new(Ngpc::new(
+        Law::NgpcObserver(Estimate { p0, start }) => Box::new(Ngpc::new(
             model.clone(),
             gains()?,
             DisturbanceMode::Observer { p0, start },
         )?),
-        Law::NgpcIntegral { p0, start } => Box::new(Ngpc::new(
+        Law::NgpcIntegral(Estimate { p0, start }) => Box::new(Ngpc::new(
             model.clone(),
             gains()?,
             DisturbanceMode::Integral { p0, start },
         )?),
-        Law::PiPredictive { p0, start } => {
+        Law::PiPredictive(Estimate { p0, start }) => {
             if model.relative_degree() != 1 {
                 return Err(ControlError::RelativeDegree {
                     kind,
@@ -355,7 +365,7 @@ pub fn build_for<M: ModelFamily>(
             }
             Box::new(PiPredictive::new(model.clone(), &gains()?, p0, start)?)
         }
-        Law::PidPredictive { p0, start } => {
+        Law::PidPredictive(Estimate { p0, start }) => {
             let d = duffing(&model)?;
             Box::new(PidPredictive::new(&d, &gains()?, p0, start)?)
         }
@@ -382,6 +392,16 @@ pub fn build_for<M: ModelFamily>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spec_serialises_flat_with_its_kind_and_tuning() {
+        let spec = ControllerSpec::with_defaults(ControllerKind::NgpcObserver);
+        let v = serde_json::to_value(&spec).unwrap();
+        assert_eq!(v["kind"], "ngpc-observer");
+        assert_eq!(v["p0"], 20.0);
+        assert_eq!(v["start"], "bumpless");
+        assert_eq!(v["order"], 3);
+    }
 
     #[test]
     fn one_row_per_kind_in_order() {

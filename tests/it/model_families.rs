@@ -176,21 +176,9 @@ fn spec(kind: ControllerKind, order: usize, horizon_s: f64) -> ControllerSpec {
 
 fn bumpless(kind: ControllerKind) -> ControllerSpec {
     let mut s = spec(kind, 3, 1.0);
-    s.law = match s.law {
-        Law::NgpcObserver { p0, .. } => Law::NgpcObserver {
-            p0,
-            start: Start::Bumpless,
-        },
-        Law::NgpcIntegral { p0, .. } => Law::NgpcIntegral {
-            p0,
-            start: Start::Bumpless,
-        },
-        Law::PiPredictive { p0, .. } => Law::PiPredictive {
-            p0,
-            start: Start::Bumpless,
-        },
-        other => other,
-    };
+    if let Law::NgpcObserver(e) | Law::NgpcIntegral(e) | Law::PiPredictive(e) = &mut s.law {
+        e.start = Start::Bumpless;
+    }
     s
 }
 
