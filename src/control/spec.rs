@@ -88,17 +88,6 @@ impl Law {
         }
     }
 
-    /// The same, writable.
-    pub fn estimate_mut(&mut self) -> Option<&mut Estimate> {
-        match self {
-            Law::NgpcObserver(e)
-            | Law::NgpcIntegral(e)
-            | Law::PiPredictive(e)
-            | Law::PidPredictive(e) => Some(e),
-            Law::Ngpc { .. } | Law::Pid { .. } => None,
-        }
-    }
-
     /// The observer constant p0, for the kinds that have one (pid: of the pid-predictive it is
     /// matched to).
     pub fn p0(&self) -> Option<f64> {
