@@ -377,8 +377,10 @@ impl<'o> TickLog<'o> {
         }
     }
 
-    /// A tick whose plant steps are done, with the truths after them.
-    fn tick(&mut self, row: TickRow, truth: Truth) {
+    /// A tick whose plant steps are done, with the truths after them (asked for only when the
+    /// row is kept: they cost a contact query on the engine).
+    #[inline]
+    fn tick(&mut self, row: &TickRow, truth: impl FnOnce() -> Truth) {
         self.done = row.k + 1;
         if row.k == 0 {
             self.trace
@@ -402,7 +404,7 @@ impl<'o> TickLog<'o> {
                 r: row.r,
                 out,
                 u_applied: row.u_applied,
-                truth,
+                truth: truth(),
                 xi: row.xi,
                 force_state: self.trace.info.force_state,
             });
@@ -522,12 +524,14 @@ impl<'r, 'o> Sampled<'r, 'o> {
 
     /// Tick in progress, after the plant's steps.
     pub(crate) fn after<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<(), RunError> {
-        let row = self.tick.take().expect("before, then after");
+        // Read in place: the row is a few hundred bytes, moving it out costs a memcpy a tick.
+        let row = self.tick.as_ref().expect("before, then after");
         if let Some(what) = plant.fault() {
             let e = diverged(plant.kind(), self.log.label(), row.t + self.period, what);
             return Err(self.log.fail(e));
         }
-        self.log.tick(row, plant.truth());
+        self.log.tick(row, || plant.truth());
+        self.tick = None;
         Ok(())
     }
 
@@ -628,7 +632,7 @@ fn run_continuous(
             xi,
             u_applied,
         };
-        log.tick(row, plant.truth());
+        log.tick(&row, || plant.truth());
     }
     log.finish(&*plant, reference, opts.period_steps)
 }

@@ -50,34 +50,43 @@ impl CubicDamper {
 }
 
 impl ControlAffineModel for CubicDamper {
+    #[inline]
     fn state_dim(&self) -> usize {
         2
     }
+    #[inline]
     fn relative_degree(&self) -> usize {
         1
     }
+    #[inline]
     fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
         out[0] = x[1];
         out[1] = self.accel(x[1]);
     }
+    #[inline]
     fn input_gain(&self, _x: &[f64]) -> f64 {
         self.kt_n_per_u / self.mass_kg
     }
+    #[inline]
     fn disturbance_gain(&self, _x: &[f64]) -> f64 {
         1.0 / self.mass_kg
     }
+    #[inline]
     fn drift(&self, x: &[f64], out: &mut [f64]) {
         out[0] = x[1];
         out[1] = self.accel(x[1]);
     }
+    #[inline]
     fn input_field(&self, _x: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = self.kt_n_per_u / self.mass_kg;
     }
+    #[inline]
     fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = 1.0 / self.mass_kg;
     }
+    #[inline]
     fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
         // L_f^0 h = v.
         out[0] = 0.0;
@@ -86,18 +95,23 @@ impl ControlAffineModel for CubicDamper {
 }
 
 impl SliderDynamics for CubicDamper {
+    #[inline]
     fn mass_kg(&self) -> f64 {
         self.mass_kg
     }
+    #[inline]
     fn kt_n_per_u(&self) -> f64 {
         self.kt_n_per_u
     }
+    #[inline]
     fn output(&self) -> SliderOutput {
         SliderOutput::Velocity
     }
+    #[inline]
     fn spring_force_n(&self, _x_m: f64) -> f64 {
         0.0
     }
+    #[inline]
     fn has_spring(&self) -> bool {
         false
     }

@@ -89,6 +89,7 @@ impl DuffingParams {
 }
 
 impl Default for DuffingParams {
+    #[inline]
     fn default() -> Self {
         Self::PAPER
     }
@@ -109,41 +110,51 @@ impl DuffingModel {
     }
 
     /// The parameters this model was built with.
+    #[inline]
     pub fn params(&self) -> &DuffingParams {
         &self.params
     }
 }
 
 impl ControlAffineModel for DuffingModel {
+    #[inline]
     fn state_dim(&self) -> usize {
         2
     }
+    #[inline]
     fn relative_degree(&self) -> usize {
         2
     }
+    #[inline]
     fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
         out[0] = x[0];
         out[1] = x[1];
         out[2] = self.params.internal_force_n(x[0], x[1]) / self.params.mass_kg;
     }
+    #[inline]
     fn input_gain(&self, _x: &[f64]) -> f64 {
         self.params.kt_n_per_u / self.params.mass_kg
     }
+    #[inline]
     fn disturbance_gain(&self, _x: &[f64]) -> f64 {
         1.0 / self.params.mass_kg
     }
+    #[inline]
     fn drift(&self, x: &[f64], out: &mut [f64]) {
         out[0] = x[1];
         out[1] = self.params.internal_force_n(x[0], x[1]) / self.params.mass_kg;
     }
+    #[inline]
     fn input_field(&self, _x: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = self.params.kt_n_per_u / self.params.mass_kg;
     }
+    #[inline]
     fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = 1.0 / self.params.mass_kg;
     }
+    #[inline]
     fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
         // L_f^{ρ-1} h = L_f h = velocity.
         out[0] = 0.0;
@@ -151,18 +162,22 @@ impl ControlAffineModel for DuffingModel {
     }
     /// The closed form `b = m·a − kt·u + c·ẋ + f1·x + f3·x³` (the generic formula divides by
     /// G2 = 1/m; a test checks the two agree).
+    #[inline]
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         self.params.lumped_disturbance_n(x[0], x[1], y_rho, u)
     }
 }
 
 impl SliderDynamics for DuffingModel {
+    #[inline]
     fn mass_kg(&self) -> f64 {
         self.params.mass_kg
     }
+    #[inline]
     fn kt_n_per_u(&self) -> f64 {
         self.params.kt_n_per_u
     }
+    #[inline]
     fn output(&self) -> SliderOutput {
         SliderOutput::Position
     }

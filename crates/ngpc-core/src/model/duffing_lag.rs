@@ -81,12 +81,15 @@ impl DuffingLagModel {
 }
 
 impl ControlAffineModel for DuffingLagModel {
+    #[inline]
     fn state_dim(&self) -> usize {
         3
     }
+    #[inline]
     fn relative_degree(&self) -> usize {
         3
     }
+    #[inline]
     fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
         let a = self.accel(x);
         let g = self.grad(x);
@@ -96,39 +99,48 @@ impl ControlAffineModel for DuffingLagModel {
         // L_f³ h = ∇(L_f² h)·f with f = (v, L_f² h, −F/τ).
         out[3] = g[0] * x[1] + g[1] * a + g[2] * (-x[2] / self.tau_s);
     }
+    #[inline]
     fn input_gain(&self, _x: &[f64]) -> f64 {
         self.kt_n_per_u / (self.mass_kg * self.tau_s)
     }
+    #[inline]
     fn disturbance_gain(&self, _x: &[f64]) -> f64 {
         1.0 / (self.mass_kg * self.tau_s)
     }
+    #[inline]
     fn drift(&self, x: &[f64], out: &mut [f64]) {
         out[0] = x[1];
         out[1] = self.accel(x);
         out[2] = -x[2] / self.tau_s;
     }
+    #[inline]
     fn input_field(&self, _x: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = 0.0;
         out[2] = self.kt_n_per_u / self.tau_s;
     }
+    #[inline]
     fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = 0.0;
         out[2] = 1.0 / self.tau_s;
     }
+    #[inline]
     fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
         out[..3].copy_from_slice(&self.grad(x));
     }
 }
 
 impl SliderDynamics for DuffingLagModel {
+    #[inline]
     fn mass_kg(&self) -> f64 {
         self.mass_kg
     }
+    #[inline]
     fn kt_n_per_u(&self) -> f64 {
         self.kt_n_per_u
     }
+    #[inline]
     fn output(&self) -> SliderOutput {
         SliderOutput::Position
     }
@@ -140,6 +152,7 @@ impl SliderDynamics for DuffingLagModel {
     fn damping_force_n(&self, v_m_s: f64) -> f64 {
         self.damping_ns_m * v_m_s
     }
+    #[inline]
     fn force_state(&self) -> Option<usize> {
         Some(2)
     }
