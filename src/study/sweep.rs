@@ -16,7 +16,7 @@ use rand_distr::Distribution;
 
 use crate::output::csv;
 use crate::plant::PlantKind;
-use crate::run::{self, Failure, Job, Summary};
+use crate::run::{self, Failure, Job, Status, Summary};
 use crate::scenario::Scenario;
 
 /// How one key varies.
@@ -243,6 +243,34 @@ pub struct SweepDone {
     pub rows: Vec<Row>,
     /// The signal caught, if the sweep was interrupted (its rows are then incomplete).
     pub interrupted: Option<i32>,
+}
+
+impl SweepDone {
+    /// What went wrong in the rows that ran, as one line, if any did not run to the end:
+    /// diverged or failed (a sweep exits 1 then, as `ngpc run` does for a failed run, with every
+    /// row in its outputs). `None` when every row that ran is `ok` (interrupted and skipped rows
+    /// are the interrupt's, reported by it).
+    pub fn failures(&self) -> Option<String> {
+        let bad: Vec<&Row> = self
+            .rows
+            .iter()
+            .filter(|r| matches!(r.summary.status, Status::Diverged | Status::Failed))
+            .collect();
+        let first = bad.first()?;
+        let count = |st: Status| bad.iter().filter(|r| r.summary.status == st).count();
+        Some(format!(
+            "{} of {} rows did not run to the end ({} diverged, {} failed); the first: variant {} \
+             {}/{}: {}; every row is in the outputs with its status",
+            bad.len(),
+            self.rows.len(),
+            count(Status::Diverged),
+            count(Status::Failed),
+            first.variant,
+            first.summary.plant,
+            first.summary.controller,
+            first.summary.reason.as_deref().unwrap_or("no reason given"),
+        ))
+    }
 }
 
 /// One variant: its index, its swept values (key, value as text), the scenario.

@@ -369,3 +369,68 @@ fn record_keeps_each_variant_s_recording() {
     let err = refused(d, &sc, &["plant.coulomb_n=0"], &["--record", "file"]);
     assert!(err.contains("--record file: not a folder"), "{err}");
 }
+
+/// A scenario whose joint-locked engine carriage flies through its joint limits within a step
+/// (cli.rs has the same run alone), while the model plant holds its end stop.
+fn diverging_scenario(dir: &std::path::Path) -> String {
+    let urdf = crate::common::root().join("models/slider.urdf");
+    let text = format!(
+        "[plant]\nurdf = \"{}\"\nconstruction = \"joint-locked\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 0.5\n",
+        urdf.display().to_string().replace('\\', "/")
+    );
+    let path = dir.join("diverge.toml");
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn a_sweep_with_a_diverged_row_exits_1_and_keeps_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = diverging_scenario(dir.path());
+    let csv = dir.path().join("rows.csv");
+    let set = "plant.initial_position_m=0.3,0.31";
+    let args = [
+        "sweep",
+        &sc,
+        "--set",
+        set,
+        "--plant",
+        "engine",
+        "--plant",
+        "model",
+        "--csv",
+        csv.to_str().unwrap(),
+    ];
+    let (code, _, err) = crate::common::ngpc_in(dir.path(), &args);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("2 of 4 rows did not run to the end (2 diverged, 0 failed)")
+            && err.contains("variant 0 engine/ngpc")
+            && err.contains("joint limits"),
+        "{err}"
+    );
+    // Every row is written, each with its own status.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.starts_with('#'))
+        .collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    assert_eq!(
+        rows.iter().filter(|r| r.contains(",diverged,")).count(),
+        2,
+        "{text}"
+    );
+    assert_eq!(
+        rows.iter().filter(|r| r.contains(",ok,")).count(),
+        2,
+        "{text}"
+    );
+    // The same sweep on the model plant alone, where every run holds, succeeds.
+    let (code, _, err) = crate::common::ngpc_in(
+        dir.path(),
+        &["sweep", &sc, "--set", set, "--plant", "model"],
+    );
+    assert_eq!(code, 0, "{err}");
+}

@@ -88,9 +88,9 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
     );
     let done = sweep::run(&sw, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    let rows = done.rows;
-    write_rows(&rows, args.csv.as_deref(), args.json.as_deref())?;
-    let emitted = cli::emit(&shown_rows(n, &rows));
+    let rows = &done.rows;
+    write_rows(rows, args.csv.as_deref(), args.json.as_deref())?;
+    let emitted = cli::emit(&shown_rows(n, rows));
     if let Some(sig) = done.interrupted {
         let complete = rows
             .iter()
@@ -103,7 +103,11 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         );
         return Err(cli::interrupted(sig));
     }
-    emitted
+    emitted?;
+    match done.failures() {
+        Some(what) => Err(cli::failed(what)),
+        None => Ok(()),
+    }
 }
 
 /// `--shard K/N` with 1 <= K <= N.
