@@ -133,7 +133,13 @@ pub fn baseline_path(dir: &Path, sc: &Scenario) -> PathBuf {
 pub fn bless(scenario_path: &Path, dir: &Path) -> Result<PathBuf, Failure> {
     let sc = Scenario::load(scenario_path).map_err(|e| Failure::BadInput(e.to_string()))?;
     let path = baseline_path(dir, &sc);
-    let old = read(&path).ok();
+    // A baseline that is there but unreadable (a typo in a tolerance) is refused, not
+    // overwritten with the defaults.
+    let old = if path.exists() {
+        Some(read(&path)?)
+    } else {
+        None
+    };
     let mut tolerances: BTreeMap<String, Tolerance> = METRICS
         .iter()
         .map(|m| (m.to_string(), DEFAULT_TOLERANCE))
@@ -154,13 +160,32 @@ pub fn bless(scenario_path: &Path, dir: &Path) -> Result<PathBuf, Failure> {
     Ok(path)
 }
 
-/// Reads a baseline file.
+/// Reads a baseline file; its tolerances must name metrics the summary has, each with a finite
+/// `abs` and `rel` ≥ 0.
 pub fn read(path: &Path) -> Result<Baseline, Failure> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         Failure::BadInput(format!("{}: cannot read the baseline: {e}", path.display()))
     })?;
-    serde_json::from_str(&text)
-        .map_err(|e| Failure::BadInput(format!("{}: not a baseline: {e}", path.display())))
+    let b: Baseline = serde_json::from_str(&text)
+        .map_err(|e| Failure::BadInput(format!("{}: not a baseline: {e}", path.display())))?;
+    for (key, t) in &b.tolerances {
+        if !METRICS.contains(&key.as_str()) {
+            return Err(Failure::BadInput(format!(
+                "{}: tolerances.{key}: not a metric of the summary; allowed: {}",
+                path.display(),
+                METRICS.join(", ")
+            )));
+        }
+        for (field, v) in [("abs", t.abs), ("rel", t.rel)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Failure::BadInput(format!(
+                    "{}: tolerances.{key}.{field} = {v}: must be finite and >= 0",
+                    path.display()
+                )));
+            }
+        }
+    }
+    Ok(b)
 }
 
 /// Runs the scenario a baseline names and lists what moved.
@@ -204,7 +229,16 @@ pub fn check(path: &Path) -> Result<Vec<Moved>, Failure> {
                 "equal".into(),
             ));
         }
+        // Both ways: a metric the baseline lacks, or one the run does not produce, is a move.
+        for m in new.metrics.keys().filter(|m| !old.metrics.contains_key(*m)) {
+            let cur = new.metrics.get(m).copied().flatten();
+            moved.push(mv(old, m, "absent".into(), show(cur), "-".into()));
+        }
         for (m, base) in &old.metrics {
+            if !new.metrics.contains_key(m) {
+                moved.push(mv(old, m, show(*base), "absent".into(), "-".into()));
+                continue;
+            }
             let tol = b.tolerances.get(m).copied().unwrap_or(DEFAULT_TOLERANCE);
             let cur = new.metrics.get(m).copied().flatten();
             let ok = match (base, cur) {
