@@ -367,3 +367,42 @@ fn spawn_without_a_viewer_says_how_to_install_it_and_keeps_the_recording() {
     );
     assert!(rrd.exists() && std::fs::metadata(&rrd).unwrap().len() > 0);
 }
+
+#[test]
+fn impossible_bench_and_sweep_limits_are_bad_input_before_any_work() {
+    let bench_dirs = || {
+        std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with("ngpc-bench-"))
+            .count()
+    };
+    let before = bench_dirs();
+    for v in ["0", "NaN", "1e308", "inf"] {
+        let (code, _, err) = crate::common::ngpc_in(&crate::common::root(), &["bench", "--rss", v]);
+        assert_eq!(code, 2, "--rss {v}: {err}");
+        assert!(
+            err.contains("--rss") && err.contains("finite, > 0 and <= 86400"),
+            "{err}"
+        );
+        assert!(err.len() < 200, "a short message: {err}");
+    }
+    assert_eq!(bench_dirs(), before, "no temporary folder left behind");
+    let sc = crate::common::scenario_path("default");
+    let (code, _, err) = crate::common::ngpc_in(
+        &crate::common::root(),
+        &[
+            "sweep",
+            sc.to_str().unwrap(),
+            "--set",
+            "plant.coulomb_n=0,0.1",
+            "--threads",
+            "5000",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--threads") && err.contains("0..=256"),
+        "{err}"
+    );
+}

@@ -28,8 +28,19 @@ pub struct BenchArgs {
     rss: Option<f64>,
 }
 
+/// The longest `--rss` run, in simulated s (the default hour is 3600; a day is the most).
+const MAX_RSS_SECONDS: f64 = 86_400.0;
+
 /// `ngpc bench`; any failure is exit 1 with its message.
 pub fn exec(args: BenchArgs) -> Result<(), Failure> {
+    // Bad input before any child or temporary folder: exit 2, as `run` refuses a duration.
+    if let Some(seconds) = args.rss
+        && !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_RSS_SECONDS)
+    {
+        return Err(cli::bad_input(format!(
+            "--rss {seconds:e}: the simulated seconds must be finite, > 0 and <= {MAX_RSS_SECONDS}"
+        )));
+    }
     run(&args).map_err(cli::failed)
 }
 

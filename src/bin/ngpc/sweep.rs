@@ -41,8 +41,8 @@ pub struct SweepArgs {
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
     /// Threads (0: one per core); the rows do not depend on it.
-    #[arg(long, default_value_t = 0)]
-    threads: usize,
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=256))]
+    threads: u16,
 }
 
 pub fn exec(args: SweepArgs) -> Result<(), Failure> {
@@ -74,7 +74,7 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         monte_carlo: args.monte_carlo,
         plants: cli::plants(&args.plant),
         shard,
-        threads: args.threads,
+        threads: args.threads as usize,
         interrupt: Some(cli::catch_signals()?),
         record: args.record,
     };
