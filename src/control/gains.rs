@@ -200,23 +200,9 @@ impl Gains {
         Ok(g)
     }
 
-    /// The poles as `a±bi` text.
+    /// The poles as `a±bi` text (the laws' [`ngpc_core::control::Poles`] format them).
     pub fn poles_string(&self) -> String {
-        self.poles
-            .iter()
-            .map(|[re, im]| format_complex(*re, *im))
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
-}
-
-fn format_complex(re: f64, im: f64) -> String {
-    if im == 0.0 {
-        format!("{re:.6}")
-    } else if im > 0.0 {
-        format!("{re:.6}+{im:.6}i")
-    } else {
-        format!("{re:.6}-{:.6}i", -im)
+        ngpc_core::control::Poles::new(&self.poles).to_string()
     }
 }
 

@@ -65,17 +65,10 @@ fn bad_input_exits_2_with_one_message() {
 #[test]
 fn a_diverging_run_exits_1_and_keeps_what_was_good() {
     let dir = tempfile::tempdir().unwrap();
-    let urdf = root().join("models/slider.urdf");
-    // A plant with a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m)
-    // and a 10 ms step: far outside the engine's stability region, the joint-locked carriage
-    // flies through its joint limits within a step. The model plant holds its end stop and runs
-    // to the end (so does the body-locked engine plant, whose end stops are walls: below).
-    let text = format!(
-        "[plant]\nurdf = \"{}\"\nconstruction = \"joint-locked\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 30.0\n",
-        urdf.display().to_string().replace('\\', "/")
-    );
-    let sc = dir.path().join("diverge.toml");
-    std::fs::write(&sc, text).unwrap();
+    // The joint-locked carriage flies through its joint limits within a step; the model plant
+    // holds its end stop and runs to the end (so does the body-locked engine plant, whose end
+    // stops are walls: below).
+    let sc = crate::common::diverging_scenario(dir.path(), 30.0);
     let rrd = dir.path().join("out.rrd");
     let json = dir.path().join("out.json");
     let out = ngpc()

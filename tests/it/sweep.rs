@@ -370,28 +370,16 @@ fn record_keeps_each_variant_s_recording() {
     assert!(err.contains("--record file: not a folder"), "{err}");
 }
 
-/// A scenario whose joint-locked engine carriage flies through its joint limits within a step
-/// (cli.rs has the same run alone), while the model plant holds its end stop.
-fn diverging_scenario(dir: &std::path::Path) -> String {
-    let urdf = crate::common::root().join("models/slider.urdf");
-    let text = format!(
-        "[plant]\nurdf = \"{}\"\nconstruction = \"joint-locked\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = 0.5\n",
-        urdf.display().to_string().replace('\\', "/")
-    );
-    let path = dir.join("diverge.toml");
-    std::fs::write(&path, text).unwrap();
-    path.display().to_string()
-}
-
 #[test]
 fn a_sweep_with_a_diverged_row_exits_1_and_keeps_every_row() {
     let dir = tempfile::tempdir().unwrap();
-    let sc = diverging_scenario(dir.path());
+    let sc = crate::common::diverging_scenario(dir.path(), 0.5);
+    let sc = sc.to_str().unwrap();
     let csv = dir.path().join("rows.csv");
     let set = "plant.initial_position_m=0.3,0.31";
     let args = [
         "sweep",
-        &sc,
+        sc,
         "--set",
         set,
         "--plant",
@@ -428,9 +416,7 @@ fn a_sweep_with_a_diverged_row_exits_1_and_keeps_every_row() {
         "{text}"
     );
     // The same sweep on the model plant alone, where every run holds, succeeds.
-    let (code, _, err) = crate::common::ngpc_in(
-        dir.path(),
-        &["sweep", &sc, "--set", set, "--plant", "model"],
-    );
+    let (code, _, err) =
+        crate::common::ngpc_in(dir.path(), &["sweep", sc, "--set", set, "--plant", "model"]);
     assert_eq!(code, 0, "{err}");
 }

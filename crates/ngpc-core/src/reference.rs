@@ -47,7 +47,6 @@ pub enum Reference {
 
 impl Reference {
     /// A step of `amplitude` at t = 0 from 0.
-    #[inline]
     pub fn step(amplitude: f64) -> Self {
         Reference::Step {
             amplitude,
@@ -57,7 +56,6 @@ impl Reference {
     }
 
     /// The value the reference settles at (its last value for a sine: the offset).
-    #[inline]
     pub fn final_value(&self) -> f64 {
         match *self {
             Reference::Step {
@@ -71,7 +69,6 @@ impl Reference {
     }
 
     /// Whether the reference settles at a constant (step-response metrics apply).
-    #[inline]
     pub fn is_step_like(&self) -> bool {
         !matches!(self, Reference::Sine { .. })
     }

@@ -28,7 +28,6 @@ pub struct RefSample {
 
 impl RefSample {
     /// A constant reference (all derivatives zero).
-    #[inline]
     pub fn constant(y: f64) -> Self {
         let mut d = [0.0; MAX_RELATIVE_DEGREE + 1];
         d[0] = y;
@@ -116,7 +115,6 @@ impl ControllerKind {
     ];
 
     /// The kebab-case name.
-    #[inline]
     pub fn name(self) -> &'static str {
         match self {
             ControllerKind::Ngpc => "ngpc",
@@ -129,7 +127,6 @@ impl ControllerKind {
     }
 
     /// Whether the kind has a disturbance estimate b̂ (an observer or integral action).
-    #[inline]
     pub fn has_estimate(self) -> bool {
         !matches!(self, ControllerKind::Ngpc | ControllerKind::Pid)
     }
@@ -249,7 +246,6 @@ impl StateProbe {
     }
 
     /// The values.
-    #[inline]
     pub fn as_slice(&self) -> &[f64] {
         &self.values[..self.len]
     }
@@ -272,25 +268,21 @@ pub trait Controller: Send {
     /// Which controller this is.
     fn kind(&self) -> ControllerKind;
     /// Whether the controller has an internal state ξ.
-    #[inline]
     fn has_state(&self) -> bool {
         false
     }
     /// ξ at start-up, from the first input (the start rule).
-    #[inline]
     fn initial_state(&self, _input: &ControlInput<'_>) -> f64 {
         0.0
     }
     /// The control law.
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput;
     /// `dξ/dt` given the *applied* control (after any saturation).
-    #[inline]
     fn state_rate(&self, _input: &ControlInput<'_>, _xi: f64, _u_applied: f64) -> f64 {
         0.0
     }
     /// ξ after one control period of length `input.period_s` with `u_applied` held.
     /// The default is a forward-Euler step of [`Controller::state_rate`].
-    #[inline]
     fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         xi + input.period_s * self.state_rate(input, xi, u_applied)
     }
@@ -315,13 +307,11 @@ impl<C: Controller> Running<C> {
     }
 
     /// The wrapped controller.
-    #[inline]
     pub fn controller(&self) -> &C {
         &self.ctrl
     }
 
     /// The internal state ξ.
-    #[inline]
     pub fn state(&self) -> f64 {
         self.xi
     }
@@ -347,15 +337,12 @@ impl<C: Controller> Running<C> {
 
 #[cfg(feature = "alloc")]
 impl<C: Controller + ?Sized> Controller for alloc::boxed::Box<C> {
-    #[inline]
     fn kind(&self) -> ControllerKind {
         (**self).kind()
     }
-    #[inline]
     fn has_state(&self) -> bool {
         (**self).has_state()
     }
-    #[inline]
     fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
         (**self).initial_state(input)
     }
@@ -363,11 +350,9 @@ impl<C: Controller + ?Sized> Controller for alloc::boxed::Box<C> {
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
         (**self).law(input, xi)
     }
-    #[inline]
     fn state_rate(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         (**self).state_rate(input, xi, u_applied)
     }
-    #[inline]
     fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         (**self).advance(input, xi, u_applied)
     }

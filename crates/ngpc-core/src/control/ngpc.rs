@@ -131,19 +131,16 @@ impl<M: ControlAffineModel> Ngpc<M> {
     }
 
     /// The gains in use.
-    #[inline]
     pub fn gains(&self) -> &LawGains {
         &self.gains
     }
 
     /// The nominal model.
-    #[inline]
     pub fn model(&self) -> &M {
         &self.model
     }
 
     /// The disturbance mode.
-    #[inline]
     pub fn mode(&self) -> DisturbanceMode {
         self.mode
     }
@@ -176,7 +173,6 @@ impl<M: ControlAffineModel> Ngpc<M> {
     }
 
     /// The disturbance estimate b̂ for the state ξ, if the mode has one (eq. 21 or 29).
-    #[inline]
     pub fn disturbance_estimate(&self, input: &ControlInput<'_>, xi: f64) -> Option<f64> {
         let ev = self.eval(input.state);
         let e = self.errors(&ev, input);
@@ -224,17 +220,14 @@ pub(super) fn check_p0(p0: f64, g2: f64) -> Result<(), ControlError> {
 }
 
 impl<M: ControlAffineModel> Controller for Ngpc<M> {
-    #[inline]
     fn kind(&self) -> ControllerKind {
         kind_of(&self.mode)
     }
 
-    #[inline]
     fn has_state(&self) -> bool {
         !matches!(self.mode, DisturbanceMode::Known { .. })
     }
 
-    #[inline]
     fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
         let ev = self.eval(input.state);
         let e = self.errors(&ev, input);
@@ -256,7 +249,6 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
         }
     }
 
-    #[inline]
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
         let rho = self.rho;
         let ev = self.eval(input.state);
@@ -324,7 +316,6 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
         }
     }
 
-    #[inline]
     fn state_rate(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         match self.mode {
             DisturbanceMode::Known { .. } => 0.0,
@@ -338,7 +329,6 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
         }
     }
 
-    #[inline]
     fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         match self.mode {
             DisturbanceMode::Known { .. } => xi,

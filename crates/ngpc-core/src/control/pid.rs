@@ -83,18 +83,15 @@ impl LinearPid {
     }
 
     /// Its gains.
-    #[inline]
     pub fn gains(&self) -> PidGains {
         self.gains
     }
 }
 
 impl Controller for LinearPid {
-    #[inline]
     fn kind(&self) -> ControllerKind {
         ControllerKind::Pid
     }
-    #[inline]
     fn has_state(&self) -> bool {
         true
     }

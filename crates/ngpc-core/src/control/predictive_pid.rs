@@ -82,22 +82,18 @@ impl PidPredictive {
     }
 
     /// The coefficients `(P, I, D)`; constant for the slider.
-    #[inline]
     pub fn pid(&self) -> (f64, f64, f64) {
         (self.gain_p, self.gain_i, self.gain_d)
     }
 }
 
 impl Controller for PidPredictive {
-    #[inline]
     fn kind(&self) -> ControllerKind {
         ControllerKind::PidPredictive
     }
-    #[inline]
     fn has_state(&self) -> bool {
         true
     }
-    #[inline]
     fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
         match self.start {
             Start::Paper => 0.0,
@@ -190,22 +186,18 @@ impl<M: ControlAffineModel> PiPredictive<M> {
 }
 
 impl<M: ControlAffineModel> Controller for PiPredictive<M> {
-    #[inline]
     fn kind(&self) -> ControllerKind {
         ControllerKind::PiPredictive
     }
-    #[inline]
     fn has_state(&self) -> bool {
         true
     }
-    #[inline]
     fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
         match self.start {
             Start::Paper => 0.0,
             Start::Bumpless => -(input.reference.d[0] - self.output(input.state)) / self.k0,
         }
     }
-    #[inline]
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
         let x = input.state;
         let mut lie = [0.0; 2];
@@ -234,7 +226,6 @@ impl<M: ControlAffineModel> Controller for PiPredictive<M> {
             disturbance_estimate: Some(-self.p0 * (self.k0 * xi + e)),
         }
     }
-    #[inline]
     fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
         input.reference.d[0] - self.output(input.state)
     }

@@ -36,7 +36,6 @@ impl AntiWindup {
     pub const NAMES: [&'static str; 3] = ["none", "conditional", "back-calculation"];
 
     /// Its name.
-    #[inline]
     pub fn name(&self) -> &'static str {
         match self {
             AntiWindup::None => "none",
@@ -75,7 +74,6 @@ impl AntiWindup {
 
 impl ControllerKind {
     /// Whether the kind's state is an integral of the error (so anti-windup applies).
-    #[inline]
     pub fn is_integral_form(self) -> bool {
         matches!(
             self,
@@ -102,15 +100,12 @@ impl<C: Controller> WithAntiWindup<C> {
 }
 
 impl<C: Controller> Controller for WithAntiWindup<C> {
-    #[inline]
     fn kind(&self) -> ControllerKind {
         self.inner.kind()
     }
-    #[inline]
     fn has_state(&self) -> bool {
         self.inner.has_state()
     }
-    #[inline]
     fn initial_state(&self, input: &ControlInput<'_>) -> f64 {
         self.inner.initial_state(input)
     }
@@ -118,7 +113,6 @@ impl<C: Controller> Controller for WithAntiWindup<C> {
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
         self.inner.law(input, xi)
     }
-    #[inline]
     fn state_rate(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         let rate = self.inner.state_rate(input, xi, u_applied);
         let out = self.inner.law(input, xi);

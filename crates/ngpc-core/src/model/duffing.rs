@@ -89,7 +89,6 @@ impl DuffingParams {
 }
 
 impl Default for DuffingParams {
-    #[inline]
     fn default() -> Self {
         Self::PAPER
     }
@@ -110,7 +109,6 @@ impl DuffingModel {
     }
 
     /// The parameters this model was built with.
-    #[inline]
     pub fn params(&self) -> &DuffingParams {
         &self.params
     }
@@ -160,9 +158,9 @@ impl ControlAffineModel for DuffingModel {
         out[0] = 0.0;
         out[1] = 1.0;
     }
+    #[inline]
     /// The closed form `b = m·a − kt·u + c·ẋ + f1·x + f3·x³` (the generic formula divides by
     /// G2 = 1/m; a test checks the two agree).
-    #[inline]
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         self.params.lumped_disturbance_n(x[0], x[1], y_rho, u)
     }

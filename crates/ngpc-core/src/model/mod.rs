@@ -69,7 +69,6 @@ pub trait ControlAffineModel: Send + Sync {
     /// `y^{(ρ)} = L_f^ρ h(x) + G1(x)·u + G2(x)·b`, given the true `y^{(ρ)}` at the state `x`
     /// under the applied `u`. This is what a disturbance observer estimates; plants report it
     /// against the nominal model as the *true lumped disturbance*.
-    #[inline]
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         let rho = self.relative_degree();
         let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
@@ -80,43 +79,33 @@ pub trait ControlAffineModel: Send + Sync {
 
 #[cfg(feature = "alloc")]
 impl<M: ControlAffineModel + ?Sized> ControlAffineModel for alloc::boxed::Box<M> {
-    #[inline]
     fn state_dim(&self) -> usize {
         (**self).state_dim()
     }
-    #[inline]
     fn relative_degree(&self) -> usize {
         (**self).relative_degree()
     }
-    #[inline]
     fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
         (**self).lie_derivatives(x, out)
     }
-    #[inline]
     fn input_gain(&self, x: &[f64]) -> f64 {
         (**self).input_gain(x)
     }
-    #[inline]
     fn disturbance_gain(&self, x: &[f64]) -> f64 {
         (**self).disturbance_gain(x)
     }
-    #[inline]
     fn drift(&self, x: &[f64], out: &mut [f64]) {
         (**self).drift(x, out)
     }
-    #[inline]
     fn input_field(&self, x: &[f64], out: &mut [f64]) {
         (**self).input_field(x, out)
     }
-    #[inline]
     fn disturbance_field(&self, x: &[f64], out: &mut [f64]) {
         (**self).disturbance_field(x, out)
     }
-    #[inline]
     fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
         (**self).observer_gradient(x, out)
     }
-    #[inline]
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         (**self).lumped_disturbance(x, y_rho, u)
     }
@@ -134,7 +123,6 @@ pub enum SliderOutput {
 
 impl SliderOutput {
     /// The state index of the output.
-    #[inline]
     pub fn index(self) -> usize {
         match self {
             SliderOutput::Position => 0,
@@ -142,7 +130,6 @@ impl SliderOutput {
         }
     }
     /// The output's name.
-    #[inline]
     pub fn name(self) -> &'static str {
         match self {
             SliderOutput::Position => "position",
@@ -150,7 +137,6 @@ impl SliderOutput {
         }
     }
     /// The output's unit.
-    #[inline]
     pub fn unit(self) -> &'static str {
         match self {
             SliderOutput::Position => "m",
@@ -181,14 +167,12 @@ pub trait SliderDynamics: ControlAffineModel {
     /// The spring's restoring force at position `x_m`, in N (acts as `−spring`).
     fn spring_force_n(&self, x_m: f64) -> f64;
     /// Whether the model has a spring at all (the 3D view draws one).
-    #[inline]
     fn has_spring(&self) -> bool {
         true
     }
     /// The damper's force at velocity `v_m_s`, in N (acts as `−damping`).
     fn damping_force_n(&self, v_m_s: f64) -> f64;
     /// Index of a state that is the actuator's force on the carriage, if it has one (a lag).
-    #[inline]
     fn force_state(&self) -> Option<usize> {
         None
     }
@@ -203,7 +187,6 @@ pub trait SliderDynamics: ControlAffineModel {
     }
     /// The rates of the actuator states `x[2..]` under the command, written to `out` (one per
     /// actuator state; nothing for a direct actuator).
-    #[inline]
     fn actuator_rates(&self, _x: &[f64], _command_n: f64, _out: &mut [f64]) {}
     /// The model's own forces on the carriage, `−(damping(v) + spring(x))`, in N.
     #[inline]
@@ -214,43 +197,33 @@ pub trait SliderDynamics: ControlAffineModel {
 
 #[cfg(feature = "alloc")]
 impl<M: SliderDynamics + ?Sized> SliderDynamics for alloc::boxed::Box<M> {
-    #[inline]
     fn mass_kg(&self) -> f64 {
         (**self).mass_kg()
     }
-    #[inline]
     fn kt_n_per_u(&self) -> f64 {
         (**self).kt_n_per_u()
     }
-    #[inline]
     fn output(&self) -> SliderOutput {
         (**self).output()
     }
-    #[inline]
     fn spring_force_n(&self, x_m: f64) -> f64 {
         (**self).spring_force_n(x_m)
     }
-    #[inline]
     fn has_spring(&self) -> bool {
         (**self).has_spring()
     }
-    #[inline]
     fn damping_force_n(&self, v_m_s: f64) -> f64 {
         (**self).damping_force_n(v_m_s)
     }
-    #[inline]
     fn force_state(&self) -> Option<usize> {
         (**self).force_state()
     }
-    #[inline]
     fn actuator_force_n(&self, x: &[f64], command_n: f64) -> f64 {
         (**self).actuator_force_n(x, command_n)
     }
-    #[inline]
     fn actuator_rates(&self, x: &[f64], command_n: f64, out: &mut [f64]) {
         (**self).actuator_rates(x, command_n, out)
     }
-    #[inline]
     fn internal_force_n(&self, x: &[f64]) -> f64 {
         (**self).internal_force_n(x)
     }
