@@ -165,7 +165,7 @@ fn create_parent(path: &Path) -> Result<(), Failure> {
 }
 
 /// `p` made absolute with its folder's links resolved, for comparing paths that may not exist.
-fn canonical(p: &Path) -> PathBuf {
+pub fn canonical(p: &Path) -> PathBuf {
     if let Ok(c) = std::fs::canonicalize(p) {
         return c;
     }

@@ -223,9 +223,9 @@ fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
 }
 
 #[test]
-fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
+fn an_interrupted_sweep_keeps_the_rows_finished_and_runs_no_more_variants() {
     use ngpc_testbed::run::{Interrupt, Status};
-    use ngpc_testbed::study::sweep::{Row, Sweep, run};
+    use ngpc_testbed::study::sweep::{Progress, Row, Sweep, run};
     use std::sync::atomic::Ordering;
     let dir = tempfile::tempdir().unwrap();
     let interrupt = Interrupt::manual();
@@ -237,12 +237,13 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
         shard: None,
         threads: 1,
         interrupt: Some(interrupt.clone()),
-        record: None,
+        outputs: Default::default(),
+        keep_rows: usize::MAX,
     };
     // The "signal" comes when the second variant has finished.
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let out = run(&sw, &|| {
-        if done.fetch_add(1, Ordering::SeqCst) == 1 {
+    let out = run(&sw, &|p| {
+        if p == Progress::Ran && done.fetch_add(1, Ordering::SeqCst) == 1 {
             interrupt
                 .token()
                 .store(libc::SIGINT as usize, Ordering::SeqCst);
@@ -250,13 +251,24 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
     })
     .unwrap();
     assert_eq!(out.interrupted, Some(libc::SIGINT));
-    // Every planned row is there, in order: 6 variants × 2 controllers.
-    assert_eq!(out.rows.len(), 12);
+    // The two variants finished, and at most the one that had started when the signal came
+    // (its runs stopped at their next tick): 2 controllers each; no variant after it ran.
+    assert!((2..=3).contains(&out.started), "{}", out.started);
+    assert_eq!(out.rows.len(), 2 * out.started);
+    assert_eq!(out.row_count, out.rows.len());
+    assert_eq!(out.variants, 6);
     for (k, r) in out.rows.iter().enumerate() {
         assert_eq!(r.variant, k / 2);
-        let want = if k < 4 { Status::Ok } else { Status::Skipped };
-        assert_eq!(r.summary.status, want, "row {k}");
-        assert_eq!(r.summary.metrics.is_some(), k < 4, "row {k}");
+        if k < 4 {
+            assert_eq!(r.summary.status, Status::Ok, "row {k}");
+            assert!(r.summary.metrics.is_some(), "row {k}");
+        } else {
+            assert!(
+                matches!(r.summary.status, Status::Interrupted | Status::Skipped),
+                "row {k}: {:?}",
+                r.summary.status
+            );
+        }
     }
     // The finished rows are the rows of the whole sweep.
     let whole = run(
@@ -264,9 +276,13 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
             interrupt: None,
             ..sw.clone()
         },
-        &|| {},
+        &|_| {},
     )
     .unwrap();
+    assert_eq!(
+        (whole.row_count, whole.started, whole.interrupted),
+        (12, 6, None)
+    );
     let row = |r: &Row| {
         let mut v = serde_json::to_value(&r.summary).unwrap();
         v.as_object_mut().unwrap().remove("wall_time_s");
@@ -278,12 +294,13 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_marks_the_others() {
 }
 
 #[test]
-fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
+fn sigint_to_a_sweep_keeps_the_variants_started_and_exits_130() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sc = scenario_copy(d, "coulomb-friction", &[]);
-    // The variants' recordings show how far it got: one appears when its variant is done. On
-    // one thread the other 39 variants take seconds, time enough for the signal to come first.
+    // The variants' recordings show how far it got: one appears (in the folder the sweep fills
+    // before it puts it in place) when its variant is done. On one thread the other 39
+    // variants take seconds, time enough for the signal to come first.
     let mut child = ngpc_cmd(d)
         .args([
             "sweep",
@@ -304,7 +321,7 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
         .spawn()
         .unwrap();
     wait_until(&mut child, "a finished variant's recording", || {
-        grown(&d.join("recs"), "coulomb-friction-v", 0)
+        grown(d, "coulomb-friction-v", 0)
     });
     signal(&child, libc::SIGINT);
     let status = child.wait().unwrap();
@@ -312,29 +329,56 @@ fn sigint_to_a_sweep_writes_every_row_and_exits_130() {
     assert_eq!(status.code(), Some(130), "{err}");
     assert!(err.contains("interrupted by SIGINT"), "{err}");
     let csv = std::fs::read_to_string(d.join("s.csv")).unwrap();
-    let statuses: Vec<&str> = csv
+    let rows: Vec<(usize, &str)> = csv
         .lines()
         .skip(1)
-        .map(|l| l.split(',').nth(5).unwrap())
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c[0].parse().unwrap(), c[5])
+        })
         .collect();
-    assert_eq!(statuses.len(), 80, "a row per planned run");
-    let ok = statuses.iter().filter(|s| **s == "ok").count();
-    assert!(ok > 0 && ok < 80, "{ok} ok");
-    // Finished rows first, then at most one variant in flight, then the skipped ones.
-    assert!(statuses[..ok].iter().all(|s| *s == "ok"));
+    // Two rows (controllers) per variant started, in order from variant 0, none after.
+    let started = rows.len() / 2;
+    assert!(started > 0 && started < 40, "{started} variants started");
+    assert_eq!(rows.len(), 2 * started);
+    assert!(rows.iter().enumerate().all(|(k, r)| r.0 == k / 2));
     assert!(
-        statuses[ok..]
-            .iter()
-            .all(|s| *s == "interrupted" || *s == "skipped")
+        err.contains(&format!("{started} of 40 variants started"))
+            && err.contains(&format!("the {} variants not started", 40 - started)),
+        "{err}"
     );
+    // Finished rows first, then at most the one variant in flight.
+    let ok = rows.iter().filter(|r| r.1 == "ok").count();
+    assert!(rows[..ok].iter().all(|r| r.1 == "ok"));
     assert!(
-        statuses[ok..]
+        rows[ok..]
             .iter()
-            .filter(|s| **s == "interrupted")
-            .count()
-            <= 2
+            .all(|r| r.1 == "interrupted" || r.1 == "skipped")
     );
-    assert_eq!(read_json(&d.join("s.json")).as_array().unwrap().len(), 80);
+    assert!(rows.len() - ok <= 2, "{rows:?}");
+    assert_eq!(
+        read_json(&d.join("s.json")).as_array().unwrap().len(),
+        rows.len()
+    );
+    // The folder holds a recording per variant started, and nothing is left half-made.
+    let mut recs: Vec<String> = std::fs::read_dir(d.join("recs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    recs.sort();
+    assert_eq!(recs.len(), started + 1, "{recs:?}");
+    assert!(recs.contains(&".ngpc-sweep".to_owned()), "{recs:?}");
+    let partial = std::fs::read_dir(d)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".partial")
+        })
+        .count();
+    assert_eq!(partial, 0);
 }
 
 #[test]

@@ -2,10 +2,10 @@
 //! CSV/JSON and the first of them printed; `ngpc sweep merge` joins shard CSVs.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use ngpc_testbed::run;
-use ngpc_testbed::study::sweep::{self, Row};
+use ngpc_testbed::study::sweep::{self, Progress};
 
 use crate::cli::{self, Failure, PlantArg};
 
@@ -51,11 +51,7 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         .first()
         .is_some_and(|p| p.as_os_str() == "merge")
     {
-        let out = args
-            .csv
-            .ok_or_else(|| cli::bad_input("sweep merge needs --csv OUT"))?;
-        let text = sweep::merge(&args.inputs[1..])?;
-        return cli::write_file(&out, text.as_bytes());
+        return merge(&args);
     }
     let [scenario] = args.inputs.as_slice() else {
         return Err(cli::bad_input(
@@ -76,31 +72,36 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         shard,
         threads: args.threads as usize,
         interrupt: Some(cli::catch_signals()?),
-        record: args.record,
+        outputs: sweep::SweepOutputs {
+            csv: args.csv,
+            json: args.json,
+            record: args.record,
+        },
+        keep_rows: SHOWN_ROWS,
     };
-    let n = sweep::count(&sw)?;
-    let bar = indicatif::ProgressBar::new(n as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} variants, {per_sec}, ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let done = sweep::run(&sw, &|| bar.inc(1))?;
+    let bar = indicatif::ProgressBar::new(0);
+    let style = |what: &str| {
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} variants {what}, {{per_sec}}, ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+    };
+    let done = sweep::run(&sw, &|p| match p {
+        Progress::Checking(n) | Progress::Running(n) => {
+            bar.set_style(style(if matches!(p, Progress::Checking(_)) {
+                "checked"
+            } else {
+                "run"
+            }));
+            bar.set_length(n as u64);
+            bar.set_position(0);
+        }
+        Progress::Checked | Progress::Ran => bar.inc(1),
+    })?;
     bar.finish_and_clear();
-    let rows = &done.rows;
-    write_rows(rows, args.csv.as_deref(), args.json.as_deref())?;
-    let emitted = cli::emit(&shown_rows(n, rows));
+    let emitted = cli::emit(&shown_rows(&done));
     if let Some(sig) = done.interrupted {
-        let complete = rows
-            .iter()
-            .filter(|r| r.summary.status == run::Status::Ok)
-            .count();
-        eprintln!(
-            "interrupted by {}: {complete} of {} rows complete; the outputs keep every row, the unfinished ones marked `interrupted` or `skipped` in their status",
-            run::signal_name(sig),
-            rows.len()
-        );
+        eprintln!("{}", interrupted_note(sig, &done));
         return Err(cli::interrupted(sig));
     }
     emitted?;
@@ -108,6 +109,41 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         Some(what) => Err(cli::failed(what)),
         None => Ok(()),
     }
+}
+
+/// `sweep merge SHARDS… --csv OUT`.
+fn merge(args: &SweepArgs) -> Result<(), Failure> {
+    let out = args
+        .csv
+        .as_deref()
+        .ok_or_else(|| cli::bad_input("sweep merge needs --csv OUT"))?;
+    let m = sweep::merge(&args.inputs[1..], out)?;
+    cli::emit(&format!(
+        "{} shards merged: {} variants, {} rows in {}\n",
+        m.shards,
+        m.variants,
+        m.rows,
+        out.display()
+    ))
+}
+
+/// What an interrupted sweep kept.
+fn interrupted_note(sig: i32, done: &sweep::SweepDone) -> String {
+    let sig = run::signal_name(sig);
+    if done.started == 0 && done.row_count == 0 {
+        return format!("interrupted by {sig} before any variant ran: nothing written");
+    }
+    format!(
+        "interrupted by {sig}: {} of {} variants started; the outputs keep their {} rows \
+         ({} ok, {} interrupted, the unfinished marked `interrupted` in their status); the {} \
+         variants not started are not in them",
+        done.started,
+        done.variants,
+        done.row_count,
+        done.count(run::Status::Ok),
+        done.count(run::Status::Interrupted),
+        done.variants - done.started
+    )
 }
 
 /// `--shard K/N` with 1 <= K <= N.
@@ -123,25 +159,11 @@ fn parse_shard(s: &str) -> Result<(usize, usize), Failure> {
     }
 }
 
-/// `--csv` and `--json`, each written whole or not at all.
-fn write_rows(rows: &[Row], csv: Option<&Path>, json: Option<&Path>) -> Result<(), Failure> {
-    if let Some(p) = csv {
-        let mut buf = Vec::new();
-        sweep::write_csv(rows, &mut buf).map_err(cli::failed)?;
-        cli::write_file(p, String::from_utf8_lossy(&buf).as_bytes())?;
-    }
-    if let Some(p) = json {
-        let text = serde_json::to_string_pretty(rows).map_err(cli::failed)? + "\n";
-        cli::write_file(p, text.as_bytes())?;
-    }
-    Ok(())
-}
-
 /// The count line and the first [`SHOWN_ROWS`] rows: swept values, plant, controller, ss |e|.
-fn shown_rows(variants: usize, rows: &[Row]) -> String {
+fn shown_rows(done: &sweep::SweepDone) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "{} variants, {} rows", variants, rows.len());
-    for r in rows.iter().take(SHOWN_ROWS) {
+    let _ = writeln!(o, "{} variants, {} rows", done.variants, done.row_count);
+    for r in &done.rows {
         let v: Vec<String> = r.values.iter().map(|(k, x)| format!("{k}={x}")).collect();
         let m = r.summary.metrics.as_ref();
         let _ = writeln!(
@@ -154,11 +176,11 @@ fn shown_rows(variants: usize, rows: &[Row]) -> String {
             m.map_or("-".into(), |m| format!("{:.3e}", m.steady_state_error))
         );
     }
-    if rows.len() > SHOWN_ROWS {
+    if done.row_count > done.rows.len() {
         let _ = writeln!(
             o,
             "… ({} more rows in the outputs)",
-            rows.len() - SHOWN_ROWS
+            done.row_count - done.rows.len()
         );
     }
     o

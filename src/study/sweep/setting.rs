@@ -1,0 +1,149 @@
+//! The `--set` grammar: `KEY=SPEC` (a grid axis: `start:stop:count`, `a,b,c` or one value) and
+//! `KEY~normal(m,s)` / `KEY~uniform(a,b)` (a Monte Carlo draw per run).
+
+use crate::run::Failure;
+
+/// How one key varies.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Spec {
+    /// These values, one variant each (a grid axis).
+    Values(Vec<toml::Value>),
+    /// A normal distribution (Monte Carlo).
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation (≥ 0).
+        std: f64,
+    },
+    /// A uniform distribution on `[low, high)` (Monte Carlo).
+    Uniform {
+        /// Low end.
+        low: f64,
+        /// High end.
+        high: f64,
+    },
+}
+
+/// `KEY=SPEC` or `KEY~DIST`, parsed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The dotted key as written.
+    pub key: String,
+    /// How it varies.
+    pub spec: Spec,
+    /// The argument as given (`plant.coulomb_n=0:0.5:11`), for messages.
+    pub arg: String,
+}
+
+fn bad(arg: &str, why: impl std::fmt::Display) -> Failure {
+    Failure::BadInput(format!("--set {arg}: {why}"))
+}
+
+fn value(s: &str) -> toml::Value {
+    let s = s.trim();
+    if let Ok(i) = s.parse::<i64>() {
+        return toml::Value::Integer(i);
+    }
+    if let Ok(x) = s.parse::<f64>() {
+        return toml::Value::Float(x);
+    }
+    match s {
+        "true" => toml::Value::Boolean(true),
+        "false" => toml::Value::Boolean(false),
+        _ => toml::Value::String(s.trim_matches('"').to_owned()),
+    }
+}
+
+/// Parses `KEY=SPEC` / `KEY~normal(m,s)` / `KEY~uniform(a,b)`.
+pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
+    let (key, spec) = if let Some((k, d)) = arg.split_once('~') {
+        let d = d.trim();
+        let args = |name: &str| -> Result<(f64, f64), Failure> {
+            let inner = d
+                .strip_prefix(name)
+                .and_then(|r| r.strip_prefix('('))
+                .and_then(|r| r.strip_suffix(')'))
+                .ok_or_else(|| bad(arg, format!("write {name}(a,b)")))?;
+            let v: Vec<f64> = inner
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad(arg, format!("{name}(a,b) takes two numbers")))?;
+            match v.as_slice() {
+                [a, b] if a.is_finite() && b.is_finite() => Ok((*a, *b)),
+                _ => Err(bad(arg, format!("{name}(a,b) takes two finite numbers"))),
+            }
+        };
+        let spec = if d.starts_with("normal") {
+            let (mean, std) = args("normal")?;
+            if std < 0.0 {
+                return Err(bad(arg, "the standard deviation must be >= 0"));
+            }
+            Spec::Normal { mean, std }
+        } else if d.starts_with("uniform") {
+            let (low, high) = args("uniform")?;
+            if low >= high {
+                return Err(bad(arg, "uniform(low,high) needs low < high"));
+            }
+            Spec::Uniform { low, high }
+        } else {
+            return Err(bad(
+                arg,
+                "the distributions are normal(mean,std) and uniform(low,high)",
+            ));
+        };
+        (k, spec)
+    } else if let Some((k, v)) = arg.split_once('=') {
+        let parts: Vec<&str> = v.split(':').collect();
+        let spec = if parts.len() == 3 {
+            let nums: Vec<f64> = parts
+                .iter()
+                .map(|p| p.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad(arg, "start:stop:count takes three numbers"))?;
+            let n = nums[2];
+            if !(nums[0].is_finite() && nums[1].is_finite())
+                || n.fract() != 0.0
+                || !(1.0..=100_000.0).contains(&n)
+            {
+                return Err(bad(
+                    arg,
+                    "start:stop:count needs finite ends and a count from 1 to 100000",
+                ));
+            }
+            let n = n as usize;
+            Spec::Values(
+                (0..n)
+                    .map(|i| {
+                        let f = if n == 1 {
+                            0.0
+                        } else {
+                            i as f64 / (n - 1) as f64
+                        };
+                        toml::Value::Float(nums[0] + (nums[1] - nums[0]) * f)
+                    })
+                    .collect(),
+            )
+        } else {
+            Spec::Values(v.split(',').map(value).collect())
+        };
+        (k, spec)
+    } else {
+        return Err(bad(
+            arg,
+            "write KEY=SPEC (a:b:n, a list a,b,c, or a value) or KEY~normal(m,s) / KEY~uniform(a,b)",
+        ));
+    };
+    let key = key.trim();
+    if key.is_empty() || !key.contains('.') {
+        return Err(bad(
+            arg,
+            "the key is a dotted path such as plant.coulomb_n or controller.horizon_s",
+        ));
+    }
+    Ok(Setting {
+        key: key.to_owned(),
+        spec,
+        arg: arg.to_owned(),
+    })
+}
