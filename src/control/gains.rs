@@ -230,8 +230,23 @@ fn ratio(n: i64, d: i64) -> BigRational {
 }
 
 /// `[z_0 … z_{ρ-1}]`: the first **row** of `M1^{-1} M2` (eq. 6 with ERRATA E1), exactly.
+/// Computed once per `(ρ, r)` in a process (the elimination in big rationals costs 0.7 M
+/// instructions, most of a scenario's validation; a sweep validates a scenario per variant).
 pub fn exact_z(rho: usize, order: usize) -> Result<Vec<BigRational>, GainError> {
     check_args(rho, order, 1.0)?;
+    type Known = std::collections::BTreeMap<(usize, usize), Vec<BigRational>>;
+    static KNOWN: std::sync::Mutex<Known> = std::sync::Mutex::new(Known::new());
+    let known = || KNOWN.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(z) = known().get(&(rho, order)) {
+        return Ok(z.clone());
+    }
+    let z = eliminate_z(rho, order)?;
+    known().insert((rho, order), z.clone());
+    Ok(z)
+}
+
+/// [`exact_z`] by exact Gaussian elimination.
+fn eliminate_z(rho: usize, order: usize) -> Result<Vec<BigRational>, GainError> {
     let n = order + 1;
     // M1 = {1/(i+j+2ρ-1)} (r+1)x(r+1), M2 = {1/(i+j+ρ-1)} (r+1)xρ, with 1-based i, j (eqs. 7, 8).
     let mut a: Vec<Vec<BigRational>> = (1..=n)

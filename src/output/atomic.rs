@@ -164,16 +164,21 @@ fn create_parent(path: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-/// `p` made absolute with its folder's links resolved, for comparing paths that may not exist.
+/// `p` made absolute with its folders' links resolved as far as they exist, for comparing
+/// paths that may not exist yet.
 pub fn canonical(p: &Path) -> PathBuf {
     if let Ok(c) = std::fs::canonicalize(p) {
         return c;
     }
     let parent = match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
+        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+        _ => std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")),
     };
-    let base = std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_owned());
+    let base = if parent == p {
+        parent
+    } else {
+        canonical(&parent)
+    };
     match p.file_name() {
         Some(n) => base.join(n),
         None => base,

@@ -23,5 +23,6 @@ mod recording;
 mod robustness;
 mod scenario_errors;
 mod sweep;
+mod sweep_promise;
 mod tune_tables;
 mod urdf_errors;
