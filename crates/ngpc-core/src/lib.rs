@@ -39,6 +39,7 @@ extern crate alloc;
 #[cfg(feature = "std")]
 extern crate std;
 
+pub mod ad;
 pub mod control;
 mod math;
 pub mod model;
