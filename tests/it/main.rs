@@ -2,6 +2,7 @@
 //! shared helpers. One binary links rapier and rerun once (twenty binaries linked them twenty
 //! times, for tests that themselves run in seconds).
 
+mod ad_lie;
 mod bad_controller_input;
 mod check_baselines;
 mod cli;

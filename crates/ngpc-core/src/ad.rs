@@ -505,15 +505,15 @@ pub trait Fields {
     /// n, the state's dimension (at most [`MAX_STATE`]).
     fn state_dim(&self) -> usize;
     /// The drift f(x) into `out[..n]`.
-    fn drift<S: Scalar>(&self, x: &[S], out: &mut [S]);
+    fn f<S: Scalar>(&self, x: &[S], out: &mut [S]);
     /// The input field g(x) into `out[..n]`.
-    fn input_field<S: Scalar>(&self, x: &[S], out: &mut [S]);
+    fn g<S: Scalar>(&self, x: &[S], out: &mut [S]);
     /// The disturbance field p(x) into `out[..n]` (g unless the model says otherwise).
-    fn disturbance_field<S: Scalar>(&self, x: &[S], out: &mut [S]) {
-        self.input_field(x, out)
+    fn p<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        self.g(x, out)
     }
     /// The output h(x).
-    fn output<S: Scalar>(&self, x: &[S]) -> S;
+    fn h<S: Scalar>(&self, x: &[S]) -> S;
 }
 
 /// Everything the controllers need of a model at one state, from one AD pass.
@@ -547,7 +547,7 @@ fn output_jet<M: Fields + ?Sized, const N: usize, const K: usize>(
         xi.c[0] = Grad::var(x[i], i);
     }
     let mut f0 = [Grad::<N>::cst(0.0); N];
-    m.drift(&xs.map(|j| j.c[0])[..], &mut f0[..]);
+    m.f(&xs.map(|j| j.c[0])[..], &mut f0[..]);
     let mut fx = [Jet::<Grad<N>, K>::cst(0.0); N];
     for k in 0..K.saturating_sub(1) {
         if k == 0 {
@@ -556,12 +556,12 @@ fn output_jet<M: Fields + ?Sized, const N: usize, const K: usize>(
             }
             continue;
         }
-        m.drift(&xs[..], &mut fx[..]);
+        m.f(&xs[..], &mut fx[..]);
         for i in 0..N {
             xs[i].c[k + 1] = fx[i].c[k].mul_cst(1.0 / (k + 1) as f64);
         }
     }
-    (m.output(&xs[..]), f0)
+    (m.h(&xs[..]), f0)
 }
 
 /// `n!` for the small n of a relative degree.
@@ -599,8 +599,8 @@ pub fn derivatives<M: Fields + ?Sized, const N: usize, const K: usize>(
         out.grad[i] = y.c[K - 1].d[i] * scale;
         out.f[i] = f0[i].v;
     }
-    m.input_field(&x[..N], &mut out.g[..N]);
-    m.disturbance_field(&x[..N], &mut out.p[..N]);
+    m.g(&x[..N], &mut out.g[..N]);
+    m.p(&x[..N], &mut out.p[..N]);
     out.lie[K] = dot(&out.grad[..N], &out.f[..N]);
     out.g1 = dot(&out.grad[..N], &out.g[..N]);
     out.g2 = dot(&out.grad[..N], &out.p[..N]);
@@ -634,15 +634,15 @@ mod tests {
         fn state_dim(&self) -> usize {
             2
         }
-        fn drift<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {
             out[0] = x[1];
             out[1] = -x[0].powi(3);
         }
-        fn input_field<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        fn g<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
             out[0] = S::cst(0.0);
             out[1] = S::cst(1.0);
         }
-        fn output<S: Scalar>(&self, x: &[S]) -> S {
+        fn h<S: Scalar>(&self, x: &[S]) -> S {
             x[0].sin() * x[1]
         }
     }

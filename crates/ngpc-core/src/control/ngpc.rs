@@ -4,7 +4,7 @@
 use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, StateProbe,
 };
-use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE, observer_terms};
+use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE, ObserverTerms};
 
 /// How the start-up value of the disturbance estimate is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -147,12 +147,11 @@ impl<M: ControlAffineModel> Ngpc<M> {
 
     #[inline]
     fn eval(&self, x: &[f64]) -> Eval {
-        let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
-        self.model.lie_derivatives(x, &mut lie[..=self.rho]);
+        let d = self.model.derivatives(x);
         Eval {
-            lie,
-            g1: self.model.input_gain(x),
-            g2: self.model.disturbance_gain(x),
+            lie: d.lie,
+            g1: d.g1,
+            g2: d.g2,
         }
     }
 
@@ -356,10 +355,9 @@ impl<M: ControlAffineModel> Ngpc<M> {
     #[inline]
     fn observer_coeffs(&self, input: &ControlInput<'_>, p0: f64, u: f64) -> (f64, f64) {
         let x = input.state;
-        let t = observer_terms(&self.model, p0, x);
-        let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
-        self.model.lie_derivatives(x, &mut lie[..=self.rho]);
-        let p = p0 * lie[self.rho - 1];
+        let d = self.model.derivatives(x);
+        let t = ObserverTerms::of(&d, self.model.state_dim(), p0);
+        let p = p0 * d.lie[self.rho - 1];
         (t.lg2, t.lg2 * p + t.lf + t.lg1 * u)
     }
 }

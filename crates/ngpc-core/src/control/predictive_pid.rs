@@ -200,10 +200,8 @@ impl<M: ControlAffineModel> Controller for PiPredictive<M> {
     }
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
         let x = input.state;
-        let mut lie = [0.0; 2];
-        self.model.lie_derivatives(x, &mut lie);
-        let g1 = self.model.input_gain(x);
-        let g2 = self.model.disturbance_gain(x);
+        let dv = self.model.derivatives(x);
+        let (lie, g1, g2) = (dv.lie, dv.g1, dv.g2);
         let e = input.reference.d[0] - lie[0];
         let gain_p = (self.k0 + self.p0 * g2) / g1;
         let gain_i = g2 * self.k0 * self.p0 / g1;
@@ -235,8 +233,6 @@ impl<M: ControlAffineModel> PiPredictive<M> {
     /// `y = h(x) = L_f^0 h(x)`.
     #[inline]
     fn output(&self, x: &[f64]) -> f64 {
-        let mut lie = [0.0; 2];
-        self.model.lie_derivatives(x, &mut lie);
-        lie[0]
+        self.model.output_of(x)
     }
 }

@@ -12,9 +12,10 @@
 
 use super::common_params::{DAMPING, KT, MASS};
 use super::{
-    ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
-    check_values, non_negative,
+    Fields, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput, check_values,
+    non_negative,
 };
+use crate::ad::Scalar;
 
 const DAMPING3: ParamDef = ParamDef {
     key: "damping3_ns3_m3",
@@ -38,59 +39,46 @@ pub struct CubicDamper {
 }
 
 impl CubicDamper {
+    /// The drag `c·v + c3·v³` in N at velocity `v` in m/s.
     #[inline]
     fn drag(&self, v: f64) -> f64 {
         self.damping_ns_m * v + self.damping3_ns3_m3 * v * v * v
     }
-
-    #[inline]
-    fn accel(&self, v: f64) -> f64 {
-        -self.drag(v) / self.mass_kg
-    }
 }
 
-impl ControlAffineModel for CubicDamper {
+control_affine_by_ad!(CubicDamper, 2, 1);
+
+impl Fields for CubicDamper {
     #[inline]
     fn state_dim(&self) -> usize {
         2
     }
+    /// `f = (v, −(c·v + c3·v³)/m)`.
     #[inline]
-    fn relative_degree(&self) -> usize {
-        1
-    }
-    #[inline]
-    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+    fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        let drag = x[1]
+            * (x[1] * x[1])
+                .mul_cst(self.damping3_ns3_m3)
+                .add_cst(self.damping_ns_m);
         out[0] = x[1];
-        out[1] = self.accel(x[1]);
+        out[1] = -drag / S::cst(self.mass_kg);
     }
+    /// `g = (0, kt/m)`.
     #[inline]
-    fn input_gain(&self, _x: &[f64]) -> f64 {
-        self.kt_n_per_u / self.mass_kg
+    fn g<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        out[0] = S::cst(0.0);
+        out[1] = S::cst(self.kt_n_per_u / self.mass_kg);
     }
+    /// `p = (0, 1/m)`.
     #[inline]
-    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
-        1.0 / self.mass_kg
+    fn p<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        out[0] = S::cst(0.0);
+        out[1] = S::cst(1.0 / self.mass_kg);
     }
+    /// `y = v`.
     #[inline]
-    fn drift(&self, x: &[f64], out: &mut [f64]) {
-        out[0] = x[1];
-        out[1] = self.accel(x[1]);
-    }
-    #[inline]
-    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-        out[1] = self.kt_n_per_u / self.mass_kg;
-    }
-    #[inline]
-    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-        out[1] = 1.0 / self.mass_kg;
-    }
-    #[inline]
-    fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
-        // L_f^0 h = v.
-        out[0] = 0.0;
-        out[1] = 1.0;
+    fn h<S: Scalar>(&self, x: &[S]) -> S {
+        x[1]
     }
 }
 

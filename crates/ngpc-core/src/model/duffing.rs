@@ -2,9 +2,10 @@
 
 use super::common_params::{DAMPING, F1, F3, KT, MASS};
 use super::{
-    ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
-    check_param, check_values,
+    Fields, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput, check_param,
+    check_values,
 };
+use crate::ad::Scalar;
 
 /// Parameters of the Duffing slider `m·ẍ + c·ẋ + f1·x + f3·x³ = kt·u + b` (eq. 42).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -114,55 +115,37 @@ impl DuffingModel {
     }
 }
 
-impl ControlAffineModel for DuffingModel {
+control_affine_by_ad!(DuffingModel, 2, 2);
+
+impl Fields for DuffingModel {
     #[inline]
     fn state_dim(&self) -> usize {
         2
     }
+    /// `f = (v, −(c·v + f1·x + f3·x³)/m)`.
     #[inline]
-    fn relative_degree(&self) -> usize {
-        2
-    }
-    #[inline]
-    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
-        out[0] = x[0];
-        out[1] = x[1];
-        out[2] = self.params.internal_force_n(x[0], x[1]) / self.params.mass_kg;
-    }
-    #[inline]
-    fn input_gain(&self, _x: &[f64]) -> f64 {
-        self.params.kt_n_per_u / self.params.mass_kg
-    }
-    #[inline]
-    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
-        1.0 / self.params.mass_kg
-    }
-    #[inline]
-    fn drift(&self, x: &[f64], out: &mut [f64]) {
+    fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        let p = &self.params;
+        let spring = x[0] * (x[0] * x[0]).mul_cst(p.f3_n_m3).add_cst(p.f1_n_m);
         out[0] = x[1];
-        out[1] = self.params.internal_force_n(x[0], x[1]) / self.params.mass_kg;
+        out[1] = -(x[1].mul_cst(p.damping_ns_m) + spring) / S::cst(p.mass_kg);
     }
+    /// `g = (0, kt/m)`.
     #[inline]
-    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-        out[1] = self.params.kt_n_per_u / self.params.mass_kg;
+    fn g<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        out[0] = S::cst(0.0);
+        out[1] = S::cst(self.params.kt_n_per_u / self.params.mass_kg);
     }
+    /// `p = (0, 1/m)`: b is a force on the carriage.
     #[inline]
-    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-        out[1] = 1.0 / self.params.mass_kg;
+    fn p<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        out[0] = S::cst(0.0);
+        out[1] = S::cst(1.0 / self.params.mass_kg);
     }
+    /// `y = x`.
     #[inline]
-    fn observer_gradient(&self, _x: &[f64], out: &mut [f64]) {
-        // L_f^{ρ-1} h = L_f h = velocity.
-        out[0] = 0.0;
-        out[1] = 1.0;
-    }
-    #[inline]
-    /// The closed form `b = m·a − kt·u + c·ẋ + f1·x + f3·x³` (the generic formula divides by
-    /// G2 = 1/m; a test checks the two agree).
-    fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
-        self.params.lumped_disturbance_n(x[0], x[1], y_rho, u)
+    fn h<S: Scalar>(&self, x: &[S]) -> S {
+        x[0]
     }
 }
 

@@ -16,9 +16,9 @@
 
 use super::common_params::{DAMPING, F1, F3, KT, MASS};
 use super::{
-    ControlAffineModel, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput,
-    check_values, positive,
+    Fields, ModelError, ModelFamily, ParamDef, SliderDynamics, SliderOutput, check_values, positive,
 };
+use crate::ad::Scalar;
 
 /// The lag's time constant τ.
 const TAU: ParamDef = ParamDef {
@@ -61,73 +61,41 @@ impl DuffingLagModel {
     fn spring(&self, x: f64) -> f64 {
         x * (self.f1_n_m + self.f3_n_m3 * x * x)
     }
-
-    /// `L_f² h = (F − c·v − f1·x − f3·x³)/m`: the acceleration the model predicts.
-    #[inline]
-    fn accel(&self, x: &[f64]) -> f64 {
-        (x[2] - self.damping_ns_m * x[1] - self.spring(x[0])) / self.mass_kg
-    }
-
-    /// `∂(L_f² h)/∂x = (−(f1 + 3·f3·x²)/m, −c/m, 1/m)`.
-    #[inline]
-    fn grad(&self, x: &[f64]) -> [f64; 3] {
-        let m = self.mass_kg;
-        [
-            -(self.f1_n_m + 3.0 * self.f3_n_m3 * x[0] * x[0]) / m,
-            -self.damping_ns_m / m,
-            1.0 / m,
-        ]
-    }
 }
 
-impl ControlAffineModel for DuffingLagModel {
+control_affine_by_ad!(DuffingLagModel, 3, 3);
+
+impl Fields for DuffingLagModel {
     #[inline]
     fn state_dim(&self) -> usize {
         3
     }
+    /// `f = (v, (F − c·v − f1·x − f3·x³)/m, −F/τ)`.
     #[inline]
-    fn relative_degree(&self) -> usize {
-        3
-    }
-    #[inline]
-    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
-        let a = self.accel(x);
-        let g = self.grad(x);
-        out[0] = x[0];
-        out[1] = x[1];
-        out[2] = a;
-        // L_f³ h = ∇(L_f² h)·f with f = (v, L_f² h, −F/τ).
-        out[3] = g[0] * x[1] + g[1] * a + g[2] * (-x[2] / self.tau_s);
-    }
-    #[inline]
-    fn input_gain(&self, _x: &[f64]) -> f64 {
-        self.kt_n_per_u / (self.mass_kg * self.tau_s)
-    }
-    #[inline]
-    fn disturbance_gain(&self, _x: &[f64]) -> f64 {
-        1.0 / (self.mass_kg * self.tau_s)
-    }
-    #[inline]
-    fn drift(&self, x: &[f64], out: &mut [f64]) {
+    fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        let spring = x[0] * (x[0] * x[0]).mul_cst(self.f3_n_m3).add_cst(self.f1_n_m);
         out[0] = x[1];
-        out[1] = self.accel(x);
-        out[2] = -x[2] / self.tau_s;
+        out[1] = (x[2] - x[1].mul_cst(self.damping_ns_m) - spring) / S::cst(self.mass_kg);
+        out[2] = -x[2] / S::cst(self.tau_s);
     }
+    /// `g = (0, 0, kt/τ)`.
     #[inline]
-    fn input_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-        out[1] = 0.0;
-        out[2] = self.kt_n_per_u / self.tau_s;
+    fn g<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        out[0] = S::cst(0.0);
+        out[1] = S::cst(0.0);
+        out[2] = S::cst(self.kt_n_per_u / self.tau_s);
     }
+    /// `p = (0, 0, 1/τ)`: b enters with the input, at the actuator.
     #[inline]
-    fn disturbance_field(&self, _x: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-        out[1] = 0.0;
-        out[2] = 1.0 / self.tau_s;
+    fn p<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+        out[0] = S::cst(0.0);
+        out[1] = S::cst(0.0);
+        out[2] = S::cst(1.0 / self.tau_s);
     }
+    /// `y = x`.
     #[inline]
-    fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
-        out[..3].copy_from_slice(&self.grad(x));
+    fn h<S: Scalar>(&self, x: &[S]) -> S {
+        x[0]
     }
 }
 

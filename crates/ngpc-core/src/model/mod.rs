@@ -7,6 +7,60 @@
 //! parameter table ([`ModelFamily::PARAMS`]) for scenario files. Adding a model is that file,
 //! its `mod`/`pub use` here, and one line in the registry below.
 
+/// Implements [`ControlAffineModel`] for a family from its [`Fields`] (f, g, p, h written once,
+/// generic over the scalar): every derivative by automatic differentiation, for `$n` states and
+/// relative degree `$rho`.
+macro_rules! control_affine_by_ad {
+    ($t:ty, $n:literal, $rho:literal) => {
+        impl $crate::model::ControlAffineModel for $t {
+            #[inline]
+            fn state_dim(&self) -> usize {
+                $n
+            }
+            #[inline]
+            fn relative_degree(&self) -> usize {
+                $rho
+            }
+            #[inline]
+            fn derivatives(&self, x: &[f64]) -> $crate::ad::Derivatives {
+                $crate::ad::derivatives::<Self, $n, $rho>(self, x)
+            }
+            #[inline]
+            fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+                out[..=$rho].copy_from_slice(&self.derivatives(x).lie[..=$rho]);
+            }
+            #[inline]
+            fn output_of(&self, x: &[f64]) -> f64 {
+                $crate::ad::Fields::h::<f64>(self, &x[..$n])
+            }
+            #[inline]
+            fn input_gain(&self, x: &[f64]) -> f64 {
+                self.derivatives(x).g1
+            }
+            #[inline]
+            fn disturbance_gain(&self, x: &[f64]) -> f64 {
+                self.derivatives(x).g2
+            }
+            #[inline]
+            fn drift(&self, x: &[f64], out: &mut [f64]) {
+                $crate::ad::Fields::f::<f64>(self, &x[..$n], &mut out[..$n]);
+            }
+            #[inline]
+            fn input_field(&self, x: &[f64], out: &mut [f64]) {
+                $crate::ad::Fields::g::<f64>(self, &x[..$n], &mut out[..$n]);
+            }
+            #[inline]
+            fn disturbance_field(&self, x: &[f64], out: &mut [f64]) {
+                $crate::ad::Fields::p::<f64>(self, &x[..$n], &mut out[..$n]);
+            }
+            #[inline]
+            fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
+                out[..$n].copy_from_slice(&self.derivatives(x).grad[..$n]);
+            }
+        }
+    };
+}
+
 mod damper;
 mod duffing;
 mod duffing_lag;
@@ -14,6 +68,7 @@ mod duffing_lag;
 #[macro_use]
 mod registry;
 
+pub use crate::ad::{Derivatives, Fields};
 pub use damper::CubicDamper;
 pub use duffing::{DuffingModel, DuffingParams};
 pub use duffing_lag::DuffingLagModel;
@@ -65,15 +120,44 @@ pub trait ControlAffineModel: Send + Sync {
     /// `l(x) = p0·∂(L_f^{ρ-1} h)/∂x` (eq. 26, ERRATA E6).
     fn observer_gradient(&self, x: &[f64], out: &mut [f64]);
 
+    /// The output `y = h(x)`.
+    fn output_of(&self, x: &[f64]) -> f64 {
+        let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
+        self.lie_derivatives(x, &mut lie[..=self.relative_degree()]);
+        lie[0]
+    }
+
+    /// Everything a control update needs at `x` at once: the Lie derivatives, G1, G2, the
+    /// observer's gradient and the three fields. The families compute it in one automatic
+    /// differentiation pass ([`ad::derivatives`]); this default assembles it from the methods
+    /// above, for a model written by hand.
+    fn derivatives(&self, x: &[f64]) -> Derivatives {
+        let n = self.state_dim();
+        let rho = self.relative_degree();
+        let mut d = Derivatives {
+            lie: [0.0; MAX_RELATIVE_DEGREE + 1],
+            g1: self.input_gain(x),
+            g2: self.disturbance_gain(x),
+            grad: [0.0; MAX_STATE],
+            f: [0.0; MAX_STATE],
+            g: [0.0; MAX_STATE],
+            p: [0.0; MAX_STATE],
+        };
+        self.lie_derivatives(x, &mut d.lie[..=rho]);
+        self.observer_gradient(x, &mut d.grad[..n]);
+        self.drift(x, &mut d.f[..n]);
+        self.input_field(x, &mut d.g[..n]);
+        self.disturbance_field(x, &mut d.p[..n]);
+        d
+    }
+
     /// The lumped disturbance b that makes this model explain an observed motion: the b of
     /// `y^{(ρ)} = L_f^ρ h(x) + G1(x)·u + G2(x)·b`, given the true `y^{(ρ)}` at the state `x`
     /// under the applied `u`. This is what a disturbance observer estimates; plants report it
     /// against the nominal model as the *true lumped disturbance*.
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
-        let rho = self.relative_degree();
-        let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
-        self.lie_derivatives(x, &mut lie[..=rho]);
-        (y_rho - lie[rho] - self.input_gain(x) * u) / self.disturbance_gain(x)
+        let d = self.derivatives(x);
+        (y_rho - d.lie[self.relative_degree()] - d.g1 * u) / d.g2
     }
 }
 
@@ -105,6 +189,12 @@ impl<M: ControlAffineModel + ?Sized> ControlAffineModel for alloc::boxed::Box<M>
     }
     fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
         (**self).observer_gradient(x, out)
+    }
+    fn derivatives(&self, x: &[f64]) -> Derivatives {
+        (**self).derivatives(x)
+    }
+    fn output_of(&self, x: &[f64]) -> f64 {
+        (**self).output_of(x)
     }
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         (**self).lumped_disturbance(x, y_rho, u)
@@ -270,24 +360,26 @@ pub struct ObserverTerms {
 }
 
 /// Computes [`ObserverTerms`] from the vector fields, by the dot products of the paper's
-/// observer (not through the identities `l·f = p0·L_f^ρ h` etc., which tests check).
+/// observer: `l(x) = p0·∂(L_f^{ρ-1} h)/∂x` against f, g1 and g2.
 pub fn observer_terms<M: ControlAffineModel + ?Sized>(
     model: &M,
     p0: f64,
     x: &[f64],
 ) -> ObserverTerms {
-    let n = model.state_dim();
-    let mut grad = [0.0; MAX_STATE];
-    let mut v = [0.0; MAX_STATE];
-    model.observer_gradient(x, &mut grad[..n]);
-    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-    model.drift(x, &mut v[..n]);
-    let lf = p0 * dot(&grad[..n], &v[..n]);
-    model.input_field(x, &mut v[..n]);
-    let lg1 = p0 * dot(&grad[..n], &v[..n]);
-    model.disturbance_field(x, &mut v[..n]);
-    let lg2 = p0 * dot(&grad[..n], &v[..n]);
-    ObserverTerms { lf, lg1, lg2 }
+    ObserverTerms::of(&model.derivatives(x), model.state_dim(), p0)
+}
+
+impl ObserverTerms {
+    /// The terms from derivatives already at hand, for a model of `n` states.
+    #[inline]
+    pub fn of(d: &Derivatives, n: usize, p0: f64) -> Self {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        Self {
+            lf: p0 * dot(&d.grad[..n], &d.f[..n]),
+            lg1: p0 * dot(&d.grad[..n], &d.g[..n]),
+            lg2: p0 * dot(&d.grad[..n], &d.p[..n]),
+        }
+    }
 }
 
 /// Why a model's parameters were refused.
