@@ -40,6 +40,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod control;
+pub mod echo;
 mod math;
 pub mod model;
 pub mod reference;

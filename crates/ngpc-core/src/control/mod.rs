@@ -171,8 +171,9 @@ pub enum ControlError {
     Model(#[from] ModelError),
     /// `p0` is zero, not finite, or of the wrong sign.
     #[error(
-        "observer gain p0 = {p0} is invalid: it must be finite, non-zero and have the sign of \
-         G2(x) = {g2} (Lemma 1: the estimate converges at the rate p0·G2 > 0)"
+        "observer gain p0 = {} is invalid: it must be finite, non-zero and have the sign of \
+         G2(x) = {} (Lemma 1: the estimate converges at the rate p0·G2 > 0)",
+        crate::echo::Num(*.p0), crate::echo::Num(*.g2)
     )]
     ObserverGain {
         /// The given p0.
@@ -182,8 +183,9 @@ pub enum ControlError {
     },
     /// The input does not reach the output: `G1(x) = 0` (or not finite).
     #[error(
-        "G1(x) = L_g1 L_f^(rho-1) h(x) = {g1} at x = {x:?}: the input must reach the output at \
-         the relative degree (assumption A2); check kt and the mass"
+        "G1(x) = L_g1 L_f^(rho-1) h(x) = {} at x = {x:?}: the input must reach the output at \
+         the relative degree (assumption A2); check kt and the mass",
+        crate::echo::Num(*.g1)
     )]
     InputGain {
         /// G1 at the probe state.
@@ -218,7 +220,7 @@ pub enum ControlError {
         got: &'static str,
     },
     /// A tuning value is invalid.
-    #[error("{name} = {value} is invalid: {allowed}")]
+    #[error("{name} = {} is invalid: {allowed}", crate::echo::Num(*.value))]
     Tuning {
         /// The parameter.
         name: &'static str,

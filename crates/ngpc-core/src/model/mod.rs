@@ -295,7 +295,7 @@ pub fn observer_terms<M: ControlAffineModel + ?Sized>(
 #[non_exhaustive]
 pub enum ModelError {
     /// A parameter is not finite or outside its physical range.
-    #[error("model parameter `{name}` = {value} is invalid: {allowed}")]
+    #[error("model parameter `{name}` = {} is invalid: {allowed}", crate::echo::Num(*.value))]
     Parameter {
         /// The parameter's name, with its unit.
         name: &'static str,

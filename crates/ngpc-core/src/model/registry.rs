@@ -98,7 +98,7 @@ impl ModelSpec {
             .params()
             .iter()
             .zip(self.values())
-            .map(|(p, v)| alloc::format!("{} = {v}", p.key))
+            .map(|(p, v)| alloc::format!("{} = {}", p.key, crate::echo::Num(v)))
             .collect();
         alloc::format!("{} ({})", self.kind(), body.join(", "))
     }
