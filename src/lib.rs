@@ -23,6 +23,7 @@
 //! | [`control`] | the core crate's laws behind [`control::Controller`], with the exact gain design and the scenario's per-kind [`control::ControllerSpec`] |
 //! | [`plant`] | the [`plant::Plant`] trait, the actuator, load profiles, the RK4 model plant, the rapier engine plant and URDF loading |
 //! | [`sim`] | the fixed-step loop (sampled or continuous), the sensor, the one table of logged signals and the trace, metrics accumulated online |
+//! | [`input`] | every input file read within its limit (UTF-8, a BOM skipped), and numbers echoed back in messages |
 //! | [`scenario`] | scenario files → a validated [`scenario::Scenario`] |
 //! | [`output`] | what a run leaves behind: CSV, summary, Rerun recording, pictures |
 //! | [`run`] | a run per (plant, controller), and the job of `run` and `compare` |
@@ -50,6 +51,7 @@
 #![warn(missing_docs)]
 
 pub mod control;
+pub mod input;
 pub use ngpc_core::model;
 pub mod output;
 pub mod plant;

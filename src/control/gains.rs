@@ -35,7 +35,10 @@ pub enum GainError {
         max: usize,
     },
     /// T not finite or not positive.
-    #[error("predictive time T = {got} s is invalid: it must be finite and > 0")]
+    #[error(
+        "predictive time T = {} s is invalid: it must be finite and > 0",
+        crate::input::Num(*.got)
+    )]
     Horizon {
         /// The value given.
         got: f64,
@@ -124,7 +127,7 @@ fn check_numerics(
         .enumerate()
         .find(|(_, v)| !(v.is_finite() && **v != 0.0))
     {
-        return Err(fail(format!("k_{i} = {v}")));
+        return Err(fail(format!("k_{i} = {}", crate::input::Num(*v))));
     }
     for &[re, im] in poles {
         if !(re.is_finite() && im.is_finite()) {

@@ -248,24 +248,39 @@ impl RowSink for CsvSegment {
     }
 }
 
+/// The largest CSV read back (by `ngpc plot` and `ngpc sweep merge`), in bytes (1 GiB): about
+/// 3 million ticks of a run CSV (some 330 bytes a row with every signal: two plants for 25 min
+/// at 1 kHz), or 4 million sweep rows. It bounds what reading costs: `plot` keeps six numbers
+/// of every tick for its curves (measured: 33 MB of peak RSS for a 133 MB run CSV, so some
+/// 270 MB at the limit).
+pub const MAX_CSV_BYTES: u64 = 1 << 30;
+
+/// The longest record read back, in bytes (1 MiB): a run CSV's row is under 1 kB, a sweep
+/// row's length grows with its swept values only; it bounds the one record a reader holds
+/// (`/dev/zero` is one endless record).
+pub const MAX_CSV_RECORD_BYTES: u64 = 1 << 20;
+
 /// A CSV read back record by record (a CSV of an hour's run is gigabytes: nothing is kept
-/// beyond the record at hand); errors name the file and the line.
+/// beyond the record at hand), within [`MAX_CSV_BYTES`] and [`MAX_CSV_RECORD_BYTES`] (see
+/// [`crate::input`]); errors name the file and the line.
 pub struct CsvReader {
     path: PathBuf,
-    inner: csv::Reader<std::io::BufReader<std::fs::File>>,
+    inner: csv::Reader<crate::input::Bounded>,
     record: csv::StringRecord,
     /// The line of the record at hand (1: the header).
     line: usize,
 }
 
 impl CsvReader {
-    /// Opens `path`.
+    /// Opens `path`, a CSV of at most [`MAX_CSV_BYTES`].
     pub fn open(path: &Path) -> Result<Self, Failure> {
-        let file = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
+        let file = crate::input::open(path, "CSV", MAX_CSV_BYTES)
+            .map_err(|e| Failure::BadInput(e.to_string()))?
+            .with_record_limit(MAX_CSV_RECORD_BYTES);
         let inner = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
-            .from_reader(std::io::BufReader::new(file));
+            .from_reader(file);
         Ok(Self {
             path: path.to_owned(),
             inner,
@@ -286,12 +301,25 @@ impl CsvReader {
 
     /// Reads the next record into place: `false` at the end.
     fn advance(&mut self) -> Result<bool, Failure> {
+        self.inner.get_mut().mark();
         match self.inner.read_record(&mut self.record) {
             Ok(more) => {
                 self.line += usize::from(more);
                 Ok(more)
             }
-            Err(e) => Err(self.bad(format!("cannot read: {}", read_error(&e)))),
+            Err(e) => Err(match e.kind() {
+                csv::ErrorKind::Io(io) => {
+                    Failure::BadInput(self.inner.get_ref().error(io, self.line + 1).to_string())
+                }
+                csv::ErrorKind::Utf8 { pos, err } => self.bad(format!(
+                    "cannot read the CSV: line {}, cell {}: not UTF-8 after {} bytes of the \
+                     cell; a CSV is UTF-8 text",
+                    pos.as_ref().map_or(self.line as u64 + 1, |p| p.line()),
+                    err.field() + 1,
+                    err.valid_up_to()
+                )),
+                _ => self.bad(format!("cannot read the CSV: {e}")),
+            }),
         }
     }
 
@@ -318,15 +346,6 @@ impl CsvReader {
 
 fn bad(path: &Path, what: impl std::fmt::Display) -> Failure {
     Failure::BadInput(format!("{}: {what}", path.display()))
-}
-
-/// A read error as the OS or the text states it.
-fn read_error(e: &csv::Error) -> String {
-    match e.kind() {
-        csv::ErrorKind::Io(io) => io.to_string(),
-        csv::ErrorKind::Utf8 { .. } => "stream did not contain valid UTF-8".into(),
-        _ => e.to_string(),
-    }
 }
 
 #[cfg(test)]

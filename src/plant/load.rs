@@ -95,19 +95,27 @@ impl Load {
 
     /// A short description for the run header.
     pub fn describe(&self) -> String {
-        match self {
-            Load::Step { time_s, force_n } => format!("step {force_n} N at {time_s} s"),
+        use crate::input::Num;
+        match *self {
+            Load::Step { time_s, force_n } => {
+                format!("step {} N at {} s", Num(force_n), Num(time_s))
+            }
             Load::Ramp {
                 start_s,
                 end_s,
                 force_n,
-            } => format!("ramp to {force_n} N over {start_s}–{end_s} s"),
+            } => format!(
+                "ramp to {} N over {}–{} s",
+                Num(force_n),
+                Num(start_s),
+                Num(end_s)
+            ),
             Load::Sine {
                 amplitude_n,
                 frequency_hz,
                 ..
-            } => format!("sine {amplitude_n} N at {frequency_hz} Hz"),
-            Load::Table { times_s, .. } => format!("table of {} steps", times_s.len()),
+            } => format!("sine {} N at {} Hz", Num(amplitude_n), Num(frequency_hz)),
+            Load::Table { ref times_s, .. } => format!("table of {} steps", times_s.len()),
         }
     }
 }

@@ -170,8 +170,9 @@ fn check_request<'s>(
 ) -> Result<(f64, Vec<&'s ControllerSpec>), Failure> {
     let duration = match job.duration_s {
         Some(d) => {
-            crate::scenario::check_duration(d, sc.step_s, sc.period_s())
-                .map_err(|e| Failure::BadInput(format!("--duration {d}: {e}")))?;
+            crate::scenario::check_duration(d, sc.step_s, sc.period_s()).map_err(|e| {
+                Failure::BadInput(format!("--duration {}: {e}", crate::input::Num(d)))
+            })?;
             d
         }
         None => sc.duration_s,

@@ -174,8 +174,9 @@ fn tuning(e: &mut Entries<'_>, row: &KindKeys, g2: f64) -> Result<Tuning, Scenar
     }
     if row.takes("p0") {
         let allowed = format!(
-            "p0 must be non-zero with the sign of G2 = {g2} (Lemma 1: the estimate converges \
-             at the rate p0·G2 > 0), e.g. 20"
+            "p0 must be non-zero with the sign of G2 = {} (Lemma 1: the estimate converges at \
+             the rate p0·G2 > 0), e.g. 20",
+            crate::input::Num(g2)
         );
         t.p0 = e.opt_num(
             "p0",
@@ -268,8 +269,9 @@ fn anti_windup(e: &mut Entries<'_>, horizon_s: f64) -> Result<AntiWindup, Scenar
                 (0.1 * horizon_s).max(period),
                 |x| x >= period,
                 &format!(
-                    "the tracking time T_t must be at least the control period ({period} s) \
-                     for the sampled back-calculation to be stable (default 0.1·horizon_s)"
+                    "the tracking time T_t must be at least the control period ({} s) for the \
+                     sampled back-calculation to be stable (default 0.1·horizon_s)",
+                    crate::input::Num(period)
                 ),
             )?,
         }),

@@ -5,6 +5,7 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable, quoted};
+use crate::input::Num;
 use crate::plant::{Load, LoadProfile};
 
 /// The keys of each kind of `[[load]]`.
@@ -44,7 +45,7 @@ impl Limits {
     fn new(duration_s: f64) -> Self {
         Self {
             duration_s,
-            time_allowed: format!("a time in s, 0 to the duration ({duration_s} s)"),
+            time_allowed: format!("a time in s, 0 to the duration ({} s)", Num(duration_s)),
             force_allowed: format!("a force in N along the axis, |F| <= {MAX_LOAD_N}"),
         }
     }
@@ -142,7 +143,10 @@ fn ramp(e: &mut Entries<'_>, limits: &Limits) -> Result<Load, ScenarioError> {
             &e.key("end_s"),
             &b,
             |x| x > start_s,
-            &format!("the ramp's end must come after its start ({start_s} s)"),
+            &format!(
+                "the ramp's end must come after its start ({} s)",
+                Num(start_s)
+            ),
         )?,
         force_n: limits.force(e, "force_n", &f)?,
     })
@@ -154,13 +158,18 @@ fn sine(e: &mut Entries<'_>, limits: &Limits) -> Result<Load, ScenarioError> {
     let fr = need(e, "sine", "frequency_hz")?;
     let ph = e.f64("phase_rad")?;
     let st = e.f64("start_s")?;
+    let nyquist = 0.5 / cx.step_s;
     Ok(Load::Sine {
         amplitude_n: limits.force(e, "amplitude_n", &a)?,
         frequency_hz: cx.num(
             &e.key("frequency_hz"),
             &fr,
-            |x| x > 0.0 && x <= 1e6,
-            "a frequency in Hz, > 0",
+            |x| x > 0.0 && x < nyquist,
+            &format!(
+                "a frequency in Hz, > 0 and below half the physics rate ({} Hz): the load is \
+                 sampled at each physics step",
+                Num(nyquist)
+            ),
         )?,
         phase_rad: cx.opt(&e.key("phase_rad"), &ph, 0.0, |_| true, "a phase in rad")?,
         start_s: cx.opt(
@@ -193,7 +202,7 @@ fn table(e: &mut Entries<'_>, limits: &Limits) -> Result<Load, ScenarioError> {
         return Err(cx.err(
             tl,
             &e.key("time_s"),
-            format!("{} then {}", times[w], times[w + 1]),
+            format!("{} then {}", Num(times[w]), Num(times[w + 1])),
             "the times must increase",
         ));
     }
@@ -201,13 +210,23 @@ fn table(e: &mut Entries<'_>, limits: &Limits) -> Result<Load, ScenarioError> {
         .iter()
         .find(|t| !(t.is_finite() && limits.time_ok(**t)))
     {
-        return Err(cx.err(tl, &e.key("time_s"), t.to_string(), &limits.time_allowed));
+        return Err(cx.err(
+            tl,
+            &e.key("time_s"),
+            Num(*t).to_string(),
+            &limits.time_allowed,
+        ));
     }
     if let Some(f) = forces
         .iter()
         .find(|f| !(f.is_finite() && Limits::force_ok(**f)))
     {
-        return Err(cx.err(fl, &e.key("force_n"), f.to_string(), &limits.force_allowed));
+        return Err(cx.err(
+            fl,
+            &e.key("force_n"),
+            Num(*f).to_string(),
+            &limits.force_allowed,
+        ));
     }
     Ok(Load::Table {
         times_s: times,

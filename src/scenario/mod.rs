@@ -26,6 +26,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::control::ControllerSpec;
+use crate::input::Num;
 use crate::model::{MAX_STATE, ModelSpec};
 use crate::plant::LoadProfile;
 use crate::plant::engine::{Construction, SolverSettings};
@@ -124,8 +125,20 @@ pub struct Scenario {
 const BUILTIN_SCENARIO: &str = include_str!("../../models/scenarios/default.toml");
 const BUILTIN_URDF: &str = include_str!("../../models/slider.urdf");
 
-/// The largest scenario file, in bytes.
+/// The largest scenario file, in bytes (1 MiB): the shipped ones are under 2 kB, and 1 MiB
+/// still holds a `table` load of tens of thousands of points; it bounds what reading costs.
 pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
+
+/// The text of a scenario file, read within [`MAX_SCENARIO_BYTES`] (see [`crate::input`]):
+/// UTF-8, a leading byte-order mark skipped.
+pub fn read_file(path: &Path) -> Result<String, ScenarioError> {
+    crate::input::read_text(path, "scenario", MAX_SCENARIO_BYTES as u64).map_err(|e| {
+        ScenarioError::Io {
+            file: path.to_owned(),
+            reason: e.reason(),
+        }
+    })
+}
 
 /// FNV-1a over `bytes`.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
@@ -140,11 +153,7 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            file: path.to_owned(),
-            reason: e.to_string(),
-        })?;
-        Self::parse(&text, path)
+        Self::parse(&read_file(path)?, path)
     }
 
     /// Validates scenario text; `path` is used for messages and to resolve the URDF.
@@ -170,14 +179,19 @@ impl Scenario {
         builtin_urdf: Option<&str>,
     ) -> Result<Scenario, ScenarioError> {
         if text.len() > MAX_SCENARIO_BYTES {
+            let e = crate::input::InputError::TooLarge {
+                file: path.to_owned(),
+                what: "scenario",
+                size: Some(text.len() as u64),
+                max_bytes: MAX_SCENARIO_BYTES as u64,
+            };
             return Err(ScenarioError::Io {
                 file: path.to_owned(),
-                reason: format!(
-                    "{} bytes; a scenario may have at most {MAX_SCENARIO_BYTES}",
-                    text.len()
-                ),
+                reason: e.reason(),
             });
         }
+        // As a file is read (`crate::input`): a leading byte-order mark is not part of the text.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
             file: path.to_owned(),
             message: error::shorten_snippet(e.to_string().trim_end()),
@@ -187,9 +201,13 @@ impl Scenario {
             text,
             builtin_urdf,
             period_s: 0.0,
+            step_s: 0.0,
+            duration_s: 0.0,
         };
         let timing = timing::timing(&cx, &raw.timing)?;
         cx.period_s = timing.period_s();
+        cx.step_s = timing.step_s;
+        cx.duration_s = timing.duration_s;
         let cx = cx;
         let nominal = model::model(&cx, raw.model)?;
         let plant = plant::plant(&cx, raw.plant, &nominal)?;
@@ -197,8 +215,8 @@ impl Scenario {
         let mut warnings = plant.slider.warnings.clone();
         warnings.extend(plant::mismatches(&plant.true_model, &nominal));
         let output = nominal.slider().output();
-        let reference = reference::reference(&cx, raw.reference, output)?;
-        let sensor = sensor::SensorTables::read(&cx, raw.noise, raw.sensor)?;
+        let reference = reference::reference(&cx, raw.reference, output, &plant.slider)?;
+        let sensor = sensor::SensorTables::read(&cx, raw.noise, raw.sensor, &plant.slider)?;
         let load = loads::loads(&cx, raw.loads, timing.duration_s)?;
         sensor.check_loop(&cx, timing.model_loop)?;
         let name = raw.name.unwrap_or_else(|| {
@@ -248,7 +266,7 @@ impl Scenario {
             String::new()
         };
         let limits = if s.has_limit {
-            format!("travel [{}, {}] m", s.lower_m, s.upper_m)
+            format!("travel [{}, {}] m", Num(s.lower_m), Num(s.upper_m))
         } else {
             "unlimited travel".into()
         };
@@ -265,10 +283,10 @@ impl Scenario {
                     Support::Contact => "contact with the rail",
                     Support::Joint => "joint",
                 },
-                self.coulomb_n,
+                Num(self.coulomb_n),
                 self.friction_source,
-                s.effort_limit_n,
-                s.velocity_limit_m_s,
+                Num(s.effort_limit_n),
+                Num(s.velocity_limit_m_s),
             ),
             format!(
                 "         axis ({:.3}, {:.3}, {:.3}), gravity along it {:.4} m/s^2, m = {} kg",
@@ -276,7 +294,7 @@ impl Scenario {
                 axis[1],
                 axis[2],
                 s.gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2),
-                m.mass_kg()
+                Num(m.mass_kg())
             ),
             format!("nominal: {}", self.nominal.describe()),
         ];

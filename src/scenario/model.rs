@@ -43,8 +43,9 @@ pub(super) fn model(
     }
     let mut allowed = vec!["kind"];
     allowed.extend(params.iter().map(|p| p.key));
+    let line = e.line;
     e.finish(&allowed, &format!("the parameters of kind \"{kind}\""))?;
     ModelSpec::from_values(kind, &values)
         .expect("a registered kind")
-        .map_err(|err| cx.err(0, "model", kind, err.to_string()))
+        .map_err(|err| cx.err(line, "model", kind, err.to_string()))
 }

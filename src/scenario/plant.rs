@@ -7,6 +7,7 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable};
+use crate::input::Num;
 use crate::model::ModelSpec;
 use crate::plant::engine::{Construction, DEFAULT_SOLVER_ITERATIONS};
 use crate::plant::urdf::{SliderOptions, SliderSpec, Support, load_slider_with, parse_slider_with};
@@ -173,6 +174,7 @@ fn true_model(
     )?;
     let params = nominal.params();
     let mut values = Vec::with_capacity(params.len());
+    let tau_line = e.line_of("tau_s");
     for p in params {
         let default = urdf_value(slider, p.key)
             .or_else(|| nominal.get(p.key))
@@ -182,8 +184,53 @@ fn true_model(
     let base = ModelSpec::from_values(kind, &values)
         .expect("a registered kind")
         .map_err(|err| cx.err(e.line, "plant", kind, err.to_string()))?;
-    base.scaled(scale)
-        .map_err(|err| cx.err(e.line, "plant.scale", scale.to_string(), err.to_string()))
+    let model = base.scaled(scale).map_err(|err| {
+        cx.err(
+            e.line,
+            "plant.scale",
+            Num(scale).to_string(),
+            err.to_string(),
+        )
+    })?;
+    check_lag(cx, &model, tau_line.unwrap_or(e.line), tau_line.is_some())?;
+    Ok(model)
+}
+
+/// The real-axis stability bound of the classical RK4 step: on `ẋ = −x/τ` a step `h` keeps
+/// `|1 + z + z²/2 + z³/6 + z⁴/24| ≤ 1` (`z = −h/τ`) while `h/τ ≤ 2.785` (2.7853 to five
+/// figures); beyond it every step multiplies the lag's error.
+const RK4_REAL_STABILITY: f64 = 2.785;
+
+/// The plant's actuator lag (`tau_s`) against the physics step: both plants advance the lag
+/// by RK4 at the step, which diverges for `step_s / tau_s` beyond [`RK4_REAL_STABILITY`].
+fn check_lag(
+    cx: &Ctx<'_>,
+    model: &ModelSpec,
+    line: usize,
+    given: bool,
+) -> Result<(), ScenarioError> {
+    let Some(tau_s) = model.get("tau_s") else {
+        return Ok(());
+    };
+    let min_s = cx.step_s / RK4_REAL_STABILITY;
+    if tau_s >= min_s {
+        return Ok(());
+    }
+    let whose = if given {
+        ""
+    } else {
+        " (the nominal model's, which [plant] does not override)"
+    };
+    Err(cx.err(
+        line,
+        "plant.tau_s",
+        Num(tau_s).to_string(),
+        format!(
+            "the plant's lag{whose} must be at least timing.step_s / {RK4_REAL_STABILITY} = \
+             {min_s:.3e} s: both plants advance it by RK4 at the physics step, which is unstable \
+             for a shorter lag"
+        ),
+    ))
 }
 
 /// `coulomb_n`: the friction level and where it came from — the scenario's, else the
@@ -224,7 +271,8 @@ fn effort_limit_n(e: &mut Entries<'_>, slider: &SliderSpec) -> Result<f64, Scena
         |x| x > 0.0 && x <= urdf_effort,
         &format!(
             "the actuator's force limit may only be lowered: > 0 N and at most the URDF's \
-             <limit effort> ({urdf_effort} N)"
+             <limit effort> ({} N)",
+            Num(urdf_effort)
         ),
     )
 }
@@ -256,9 +304,12 @@ pub(super) fn mismatches(true_model: &ModelSpec, nominal: &ModelSpec) -> Vec<Str
             (v == 0.0) != (n == 0.0) || (v != 0.0 && n != 0.0 && (v / n > 2.0 || n / v > 2.0));
         if differs {
             out.push(format!(
-                "the plant's {} ({}) is {v} but the nominal model's is {n}: the controllers will \
+                "the plant's {} ({}) is {} but the nominal model's is {}: the controllers will \
                  see the difference as a disturbance",
-                p.what, p.key
+                p.what,
+                p.key,
+                Num(v),
+                Num(n)
             ));
         }
     }

@@ -8,6 +8,7 @@ use std::path::Path;
 use toml::Spanned;
 
 use super::error::ScenarioError;
+use crate::input::Num;
 
 /// A table whose keys depend on its kind: read with spans, checked by its validator.
 pub(super) type RawTable = BTreeMap<String, Spanned<toml::Value>>;
@@ -20,6 +21,10 @@ pub(super) struct Ctx<'a> {
     pub(super) builtin_urdf: Option<&'a str>,
     /// The control period in s (known once `[timing]` is read; 0 before).
     pub(super) period_s: f64,
+    /// The physics step in s (known once `[timing]` is read; 0 before).
+    pub(super) step_s: f64,
+    /// The run's duration in s (known once `[timing]` is read; 0 before).
+    pub(super) duration_s: f64,
 }
 
 impl Ctx<'_> {
@@ -58,14 +63,31 @@ impl Ctx<'_> {
         }
     }
 
-    /// `v` is not allowed: the error names its line and echoes it.
-    pub(super) fn bad<T: std::fmt::Display>(
+    /// The Nyquist frequency of the control rate, in Hz: what the controller's samples can
+    /// carry (known once `[timing]` is read).
+    pub(super) fn control_nyquist_hz(&self) -> f64 {
+        0.5 / self.period_s
+    }
+
+    /// The control ticks of the run (known once `[timing]` is read).
+    pub(super) fn run_ticks(&self) -> f64 {
+        (self.duration_s / self.period_s).round()
+    }
+
+    /// `v` is not allowed: the error names its line and echoes it (through [`Num`], so 1e308
+    /// is not 309 digits).
+    pub(super) fn bad(
         &self,
         key: &str,
-        v: &Spanned<T>,
+        v: &Spanned<f64>,
         allowed: impl Into<String>,
     ) -> ScenarioError {
-        self.err(self.line(v.span()), key, v.get_ref().to_string(), allowed)
+        self.err(
+            self.line(v.span()),
+            key,
+            Num(*v.get_ref()).to_string(),
+            allowed,
+        )
     }
 
     /// A finite number satisfying `ok`.
@@ -202,7 +224,12 @@ impl<'a> Entries<'a> {
         match self.i64(k)? {
             None => Ok(None),
             Some(v) if range.contains(v.get_ref()) => Ok(Some(*v.get_ref())),
-            Some(v) => Err(self.cx.bad(&self.key(k), &v, allowed)),
+            Some(v) => Err(self.cx.err(
+                self.cx.line(v.span()),
+                &self.key(k),
+                v.get_ref().to_string(),
+                allowed,
+            )),
         }
     }
 

@@ -5,7 +5,9 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable, quoted};
+use crate::input::Num;
 use crate::model::SliderOutput;
+use crate::plant::urdf::SliderSpec;
 use crate::reference::Reference;
 
 /// The kinds of reference and the keys each has beside `kind`, its amplitude and its initial
@@ -20,11 +22,12 @@ const REFERENCE_KINDS: [(&str, &[&str]); 3] = [
 const LIMIT: f64 = 1.0;
 
 /// `[reference]`, for the model's output (keys in m for a position, m/s for a velocity), with
-/// the keys of its kind only.
+/// the keys of its kind only, at levels the plant `slider` can reach.
 pub(super) fn reference(
     cx: &Ctx<'_>,
     table: Spanned<RawTable>,
     output: SliderOutput,
+    slider: &SliderSpec,
 ) -> Result<Reference, ScenarioError> {
     let mut e = Entries::new(cx, "reference", table);
     let kinds: Vec<&str> = REFERENCE_KINDS.iter().map(|k| k.0).collect();
@@ -43,27 +46,35 @@ pub(super) fn reference(
     let (amp, init) = level_keys(&e, output)?;
     let unit = output.unit();
     let within = format!("within ±{LIMIT} {unit}");
-    let amplitude = match e.f64(amp)? {
-        Some(v) => cx.num(
+    let Some(amp_v) = e.f64(amp)? else {
+        return Err(cx.err(
+            kind_line,
             &e.key(amp),
-            &v,
-            |x| x.abs() <= LIMIT,
-            &format!("the amplitude must be {within}"),
-        )?,
-        None => {
-            return Err(cx.err(
-                kind_line,
-                &e.key(amp),
-                "missing",
-                format!("the reference needs its amplitude in {unit}"),
-            ));
-        }
+            "missing",
+            format!("the reference needs its amplitude in {unit}"),
+        ));
     };
-    let initial = e.opt_num(init, 0.0, |x| x.abs() <= LIMIT, &within)?;
+    let amplitude = cx.num(
+        &e.key(amp),
+        &amp_v,
+        |x| x.abs() <= LIMIT,
+        &format!("the amplitude must be {within}"),
+    )?;
+    let init_v = e.f64(init)?;
+    let initial = cx.opt(&e.key(init), &init_v, 0.0, |x| x.abs() <= LIMIT, &within)?;
+    let in_run = format!(
+        "from 0 s to before the end of the run (timing.duration_s = {} s)",
+        Num(cx.duration_s)
+    );
     let reference = match kind {
         "step" => Reference::Step {
             amplitude,
-            time_s: e.opt_num("time_s", 0.0, |x| x >= 0.0, "the step time must be >= 0 s")?,
+            time_s: e.opt_num(
+                "time_s",
+                0.0,
+                |x| (0.0..cx.duration_s).contains(&x),
+                &format!("the step time must be {in_run}"),
+            )?,
             initial,
         },
         "smooth-step" => smooth_step(&mut e, amplitude, initial, kind_line)?,
@@ -76,8 +87,98 @@ pub(super) fn reference(
             .find(|k| k.0 == kind)
             .map_or(&[][..], |k| k.1),
     );
+    let lines = Levels {
+        amplitude: (e.key(amp), cx.line(amp_v.span()), amplitude),
+        initial: (
+            e.key(init),
+            init_v.as_ref().map_or(kind_line, |v| cx.line(v.span())),
+        ),
+    };
     e.finish(&keys, &format!("the keys of a \"{kind}\" reference"))?;
+    reach(cx, &reference, output, slider, &lines)?;
     Ok(reference)
+}
+
+/// The dotted keys of the reference's levels with their lines (the kind's line where the
+/// initial value is not given), and the amplitude.
+struct Levels {
+    amplitude: (String, usize, f64),
+    initial: (String, usize),
+}
+
+/// The levels the reference asks for during the run must be ones the plant can reach: a
+/// position within the joint's travel (its `<limit>`: end stops on both plants), a velocity
+/// within the joint's velocity limit (beyond it the actuator's force is cut).
+fn reach(
+    cx: &Ctx<'_>,
+    r: &Reference,
+    output: SliderOutput,
+    slider: &SliderSpec,
+    lines: &Levels,
+) -> Result<(), ScenarioError> {
+    let (lo, hi, what) = match output {
+        SliderOutput::Position => (
+            slider.lower_m,
+            slider.upper_m,
+            format!(
+                "the joint's travel [{}, {}] m (its <limit>)",
+                Num(slider.lower_m),
+                Num(slider.upper_m)
+            ),
+        ),
+        SliderOutput::Velocity => {
+            let v = slider.velocity_limit_m_s;
+            (
+                -v,
+                v,
+                format!(
+                    "the joint's velocity limit ±{} m/s (its <limit velocity>; the actuator's \
+                     force is cut beyond it)",
+                    Num(v)
+                ),
+            )
+        }
+    };
+    let inside = |x: f64| x >= lo && x <= hi;
+    // The initial level is asked for before a step's time, throughout a smooth step's
+    // transition and as a sine's centre; the final level (or the sine's peaks) after.
+    let (initial, asked_first, finals) = match *r {
+        Reference::Step {
+            amplitude,
+            time_s,
+            initial,
+        } => (initial, time_s > 0.0, [initial + amplitude; 2]),
+        Reference::SmoothStep {
+            amplitude, initial, ..
+        } => (initial, true, [initial + amplitude; 2]),
+        Reference::Sine {
+            amplitude, offset, ..
+        } => (
+            offset,
+            true,
+            [offset - amplitude.abs(), offset + amplitude.abs()],
+        ),
+    };
+    let unit = output.unit();
+    if asked_first && !inside(initial) {
+        let (key, line) = &lines.initial;
+        return Err(cx.err(
+            *line,
+            key,
+            Num(initial).to_string(),
+            format!("the initial level must lie within {what}"),
+        ));
+    }
+    if let Some(x) = finals.iter().find(|x| !inside(**x)) {
+        let (key, line, amplitude) = &lines.amplitude;
+        return Err(cx.err(
+            *line,
+            key,
+            Num(*amplitude).to_string(),
+            format!("the reference reaches {} {unit}, outside {what}", Num(*x)),
+        ));
+    }
+    Ok(())
 }
 
 /// The keys of the amplitude and the initial value in the output's unit; those in the other
@@ -123,8 +224,12 @@ fn smooth_step(
         "reference.time_s",
         &t,
         0.0,
-        |x| x >= 0.0,
-        "the start time must be >= 0 s",
+        |x| (0.0..cx.duration_s).contains(&x),
+        &format!(
+            "the start time must be from 0 s to before the end of the run (timing.duration_s = \
+             {} s)",
+            Num(cx.duration_s)
+        ),
     )?;
     let Some(d) = d else {
         return Err(cx.err(
@@ -148,20 +253,27 @@ fn smooth_step(
     })
 }
 
-/// A sine's `frequency_hz` (default 1) and `phase_rad` (default 0), about the initial value.
+/// A sine's `frequency_hz` (default 1), below the Nyquist frequency of the control rate (the
+/// controller sees the reference at its ticks: a faster sine aliases), and `phase_rad`
+/// (default 0), about the initial value.
 fn sine(e: &mut Entries<'_>, amplitude: f64, initial: f64) -> Result<Reference, ScenarioError> {
     let cx = e.cx;
     // Both are read before either is checked: a wrong type is reported before a bad value.
     let f = e.f64("frequency_hz")?;
     let ph = e.f64("phase_rad")?;
+    let nyquist = cx.control_nyquist_hz();
     Ok(Reference::Sine {
         amplitude,
         frequency_hz: cx.opt(
             "reference.frequency_hz",
             &f,
             1.0,
-            |x| x >= 0.0,
-            "the frequency must be >= 0 Hz",
+            |x| x >= 0.0 && x < nyquist,
+            &format!(
+                "the frequency must be >= 0 Hz and below half the control rate ({} Hz): the \
+                 controller samples the reference at its ticks",
+                Num(nyquist)
+            ),
         )?,
         phase_rad: cx.opt("reference.phase_rad", &ph, 0.0, |_| true, "finite")?,
         offset: initial,

@@ -6,6 +6,8 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable};
+use crate::input::Num;
+use crate::plant::urdf::SliderSpec;
 use crate::sim::LoopMode;
 use crate::sim::sensor::{SensorSpec, VelocitySource};
 
@@ -35,16 +37,19 @@ pub(super) struct SensorTables {
 }
 
 impl SensorTables {
-    /// `[noise]`, then `[sensor]` (which refuses velocity noise on an estimated velocity).
+    /// `[noise]`, then `[sensor]` (which refuses velocity noise on an estimated velocity) on
+    /// the plant `slider` (whose travel bounds the encoder's count).
     pub(super) fn read(
         cx: &Ctx<'_>,
         noise: Option<Spanned<RawNoise>>,
         sensor: Option<Spanned<RawTable>>,
+        slider: &SliderSpec,
     ) -> Result<Self, ScenarioError> {
         let noise_line = noise.as_ref().map(|n| cx.line(n.span()));
         let noise = read_noise(cx, noise.as_ref().map(|n| n.get_ref()))?;
         let sensor_line = sensor.as_ref().map(|n| cx.line(n.span()));
-        let spec = read_sensor(cx, sensor, noise, noise_line)?;
+        let travel_m = slider.upper_m - slider.lower_m;
+        let spec = read_sensor(cx, sensor, noise, noise_line, travel_m)?;
         Ok(Self {
             spec,
             noise,
@@ -109,13 +114,21 @@ const SENSOR_KEYS: &[&str] = &[
     "delay_ticks",
 ];
 
-/// `[sensor]`, with the `[noise]` already read: the encoder, the velocity's source, the
-/// biases and the delay.
+/// The finest encoder, in counts per m: a count of 1 pm (the bound keeps `x·counts_per_m`, a
+/// count number, an exact integer of f64 for positions up to 9 km).
+const MAX_COUNTS_PER_M: f64 = 1e12;
+
+/// The longest sensor delay, in control ticks.
+const MAX_DELAY_TICKS: i64 = 10_000;
+
+/// `[sensor]`, with the `[noise]` already read: the encoder (one count shorter than the
+/// joint's `travel_m`), the velocity's source, the biases and the delay (shorter than the run).
 fn read_sensor(
     cx: &Ctx<'_>,
     table: Option<Spanned<RawTable>>,
     noise: NoiseSpec,
     noise_line: Option<usize>,
+    travel_m: f64,
 ) -> Result<SensorSpec, ScenarioError> {
     let mut spec = SensorSpec {
         position_std_m: noise.position_std_m,
@@ -127,11 +140,27 @@ fn read_sensor(
     };
     let mut e = Entries::new(cx, "sensor", table);
     if let Some(c) = e.f64("counts_per_m")? {
+        // One count (1/c m) shorter than the travel: a coarser encoder reads one value, or two,
+        // over the whole travel.
+        let (min, from) = if travel_m.is_finite() {
+            let min = 1.0 / travel_m;
+            let from = format!(
+                "more than 1/travel = {} (one count shorter than the joint's travel, {} m)",
+                Num(min),
+                Num(travel_m)
+            );
+            (min, from)
+        } else {
+            (0.0, "> 0".to_owned())
+        };
         spec.counts_per_m = Some(cx.num(
             "sensor.counts_per_m",
             &c,
-            |x| x > 0.0 && x <= 1e12,
-            "the encoder resolution in counts per m, > 0 (e.g. 1e5 for 10 µm counts)",
+            |x| x > min && x <= MAX_COUNTS_PER_M,
+            &format!(
+                "the encoder resolution in counts per m, {from} and at most {MAX_COUNTS_PER_M:e} \
+                 (a count of 1 pm); e.g. 1e5 for 10 µm counts"
+            ),
         )?);
     }
     spec.position_bias_m = e.opt_num(
@@ -155,7 +184,7 @@ fn read_sensor(
             return Err(cx.err(
                 noise_line.unwrap_or(e.line),
                 "noise.velocity_std_m_s",
-                spec.velocity_std_m_s.to_string(),
+                Num(spec.velocity_std_m_s).to_string(),
                 "velocity noise is for a measured velocity; an estimated one carries the position's noise",
             ));
         }
@@ -167,11 +196,19 @@ fn read_sensor(
         |x| x.abs() <= 10.0,
         "a constant offset in m/s, |bias| <= 10",
     )?;
+    // A delay of the run's length or more hands the controller its first measurement only.
+    let run_ticks = cx.run_ticks();
+    let max_delay = MAX_DELAY_TICKS.min(run_ticks as i64 - 1).max(0);
     spec.delay_ticks = e
         .int_in(
             "delay_ticks",
-            0..=10_000,
-            "the delay in whole control ticks, an integer from 0 to 10000",
+            0..=max_delay,
+            &format!(
+                "the delay in whole control ticks, an integer from 0 to {MAX_DELAY_TICKS} and \
+                 shorter than the run ({} ticks of {} s): here at most {max_delay}",
+                Num(run_ticks),
+                Num(cx.period_s)
+            ),
         )?
         .map_or(0, |n| n as u32);
     e.finish(SENSOR_KEYS, "the sensor; its noise is in [noise]")?;
@@ -194,7 +231,7 @@ fn velocity_source(e: &mut Entries<'_>) -> Result<VelocitySource, ScenarioError>
         ],
     )?;
     let cutoff = e.f64("velocity_cutoff_hz")?;
-    let nyquist = 0.5 / cx.period_s;
+    let nyquist = cx.control_nyquist_hz();
     match source.map(Spanned::into_inner) {
         Some(VelocitySource::FilteredDifference { .. }) => {
             let c = cutoff.as_ref().ok_or_else(|| {
@@ -211,7 +248,8 @@ fn velocity_source(e: &mut Entries<'_>) -> Result<VelocitySource, ScenarioError>
                     c,
                     |x| x > 0.0 && x <= nyquist,
                     &format!(
-                        "the cut-off must be > 0 Hz and at most half the control rate ({nyquist} Hz)"
+                        "the cut-off must be > 0 Hz and at most half the control rate ({} Hz)",
+                        Num(nyquist)
                     ),
                 )?,
             })

@@ -6,6 +6,7 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use super::read::Ctx;
+use crate::input::Num;
 use crate::sim::LoopMode;
 
 /// `[timing]` as written (its keys do not depend on a kind, so serde checks them).
@@ -52,14 +53,17 @@ pub fn check_duration(duration_s: f64, step_s: f64, period_s: f64) -> Result<(),
     }
     if duration_s < period_s {
         return Err(format!(
-            "must be at least one control period ({period_s} s)"
+            "must be at least one control period ({} s)",
+            Num(period_s)
         ));
     }
     let steps = (duration_s / step_s).round();
     if steps > MAX_STEPS {
         return Err(format!(
-            "{duration_s} s at a physics step of {step_s} s is {steps:e} steps; allowed up to \
-             {MAX_STEPS:e} (a longer step or a shorter run)"
+            "{} s at a physics step of {} s is {steps:e} steps; allowed up to {MAX_STEPS:e} (a \
+             longer step or a shorter run)",
+            Num(duration_s),
+            Num(step_s)
         ));
     }
     Ok(())
@@ -86,7 +90,11 @@ pub(super) fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioErro
         return Err(cx.bad(
             "timing.control_period_s",
             &t.control_period_s,
-            format!("must be an integer multiple (1..=1e6) of timing.step_s = {step_s} s (it is {ratio} steps)"),
+            format!(
+                "must be an integer multiple (1..=1e6) of timing.step_s = {} s (it is {} steps)",
+                Num(step_s),
+                Num(ratio)
+            ),
         ));
     }
     let duration_s = *t.duration_s.get_ref();

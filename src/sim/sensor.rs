@@ -16,6 +16,7 @@
 
 use std::collections::VecDeque;
 
+use crate::input::Num;
 use crate::plant::StateVector;
 
 /// How the controller's velocity is obtained.
@@ -67,28 +68,31 @@ impl SensorSpec {
         }
         let mut parts = Vec::new();
         if let Some(c) = self.counts_per_m {
-            parts.push(format!("encoder {c} counts/m ({:.3e} m)", 1.0 / c));
+            parts.push(format!("encoder {} counts/m ({:.3e} m)", Num(c), 1.0 / c));
         }
         if self.position_std_m > 0.0 {
-            parts.push(format!("position noise σ = {} m", self.position_std_m));
+            parts.push(format!("position noise σ = {} m", Num(self.position_std_m)));
         }
         if self.position_bias_m != 0.0 {
-            parts.push(format!("position bias {} m", self.position_bias_m));
+            parts.push(format!("position bias {} m", Num(self.position_bias_m)));
         }
         parts.push(match self.velocity {
             VelocitySource::Measured => {
                 let mut s = "velocity measured".to_owned();
                 if self.velocity_std_m_s > 0.0 {
-                    s += &format!(" (σ = {} m/s)", self.velocity_std_m_s);
+                    s += &format!(" (σ = {} m/s)", Num(self.velocity_std_m_s));
                 }
                 if self.velocity_bias_m_s != 0.0 {
-                    s += &format!(" (bias {} m/s)", self.velocity_bias_m_s);
+                    s += &format!(" (bias {} m/s)", Num(self.velocity_bias_m_s));
                 }
                 s
             }
             VelocitySource::BackwardDifference => "velocity from a backward difference".into(),
             VelocitySource::FilteredDifference { cutoff_hz } => {
-                format!("velocity from a difference filtered at {cutoff_hz} Hz")
+                format!(
+                    "velocity from a difference filtered at {} Hz",
+                    Num(cutoff_hz)
+                )
             }
         });
         if self.delay_ticks > 0 {

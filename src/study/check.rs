@@ -160,12 +160,15 @@ pub fn bless(scenario_path: &Path, dir: &Path) -> Result<PathBuf, Failure> {
     Ok(path)
 }
 
-/// Reads a baseline file; its tolerances must name metrics the summary has, each with a finite
-/// `abs` and `rel` ≥ 0.
+/// The largest baseline file, in bytes (1 MiB): `--bless` writes about 1 kB per run, so 16
+/// controllers on both plants take some 30 kB; it bounds what reading costs.
+pub const MAX_BASELINE_BYTES: u64 = 1 << 20;
+
+/// Reads a baseline file (within [`MAX_BASELINE_BYTES`], see [`crate::input`]); its tolerances
+/// must name metrics the summary has, each with a finite `abs` and `rel` ≥ 0.
 pub fn read(path: &Path) -> Result<Baseline, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Failure::BadInput(format!("{}: cannot read the baseline: {e}", path.display()))
-    })?;
+    let text = crate::input::read_text(path, "baseline", MAX_BASELINE_BYTES)
+        .map_err(|e| Failure::BadInput(e.to_string()))?;
     let b: Baseline = serde_json::from_str(&text)
         .map_err(|e| Failure::BadInput(format!("{}: not a baseline: {e}", path.display())))?;
     for (key, t) in &b.tolerances {
@@ -179,8 +182,9 @@ pub fn read(path: &Path) -> Result<Baseline, Failure> {
         for (field, v) in [("abs", t.abs), ("rel", t.rel)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Failure::BadInput(format!(
-                    "{}: tolerances.{key}.{field} = {v}: must be finite and >= 0",
-                    path.display()
+                    "{}: tolerances.{key}.{field} = {}: must be finite and >= 0",
+                    path.display(),
+                    crate::input::Num(v)
                 )));
             }
         }

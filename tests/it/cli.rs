@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use crate::common::{ngpc_cmd, ngpc_ok, read_json, root, scenario_path};
+use crate::common::{ngpc_cmd, ngpc_in, ngpc_ok, read_json, root, scenario_copy, scenario_path};
 
 fn ngpc() -> std::process::Command {
     ngpc_cmd(&root())
@@ -60,6 +60,109 @@ fn bad_input_exits_2_with_one_message() {
         assert!(err.contains("error"), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
+}
+
+/// The longest run of decimal digits in `s`.
+fn longest_digit_run(s: &str) -> usize {
+    s.split(|c: char| !c.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
+}
+
+// 16 cases: 1e308, -1e308 and 1e-300 in ten scenario keys, a URDF attribute, `--duration`,
+// `gains --horizon` and a baseline's tolerance are echoed in exponent form, in one short line;
+// an accepted 1e300 N friction is shown so in the run's header; `tune` names the flag that is
+// wrong.
+#[test]
+fn huge_and_tiny_numbers_are_echoed_in_exponent_form_and_the_right_flag_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let short = |err: &str, echo: &str, what: &str| {
+        assert_eq!(err.trim_end().lines().count(), 1, "{what}: {err}");
+        assert!(
+            err.contains(echo) && err.len() < 500 && longest_digit_run(err) < 20,
+            "{what}: echoes {echo} shortly: {err}"
+        );
+    };
+    let sensor = "[sensor]\ncounts_per_m = 1e15\n\n[timing]";
+    let load = "[[load]]\nkind = \"step\"\ntime_s = 1\nforce_n = 1e308\n\n[timing]";
+    for (from, to, echo) in [
+        (
+            "control_period_s = 0.001",
+            "control_period_s = 1e308",
+            "= 1e308",
+        ),
+        ("duration_s = 10.0", "duration_s = 1e308", "= 1e308"),
+        ("amplitude_m = 0.01", "amplitude_m = 1e308", "= 1e308"),
+        ("p0 = 20.0", "p0 = -1e308", "= -1e308"),
+        ("coulomb_n = 0.2", "coulomb_n = -1e308", "= -1e308"),
+        ("step_s = 0.001", "step_s = 1e-300", "= 1e-300"),
+        ("mass_kg = 1.0", "mass_kg = -1e308", "= -1e308"),
+        ("horizon_s = 1.0", "horizon_s = -1e308", "= -1e308"),
+        ("[timing]", sensor, "at most 1e12"),
+        ("[timing]", load, "= 1e308"),
+    ] {
+        let sc = scenario_copy(d, "default", &[(from, to)]);
+        let (code, _, err) = ngpc_in(d, &["run", &sc, "--no-save", "--plant", "model"]);
+        assert_eq!(code, 2, "{to}: {err}");
+        short(&err, echo, to);
+    }
+    let urdf = std::fs::read_to_string(root().join("models/slider.urdf"))
+        .unwrap()
+        .replace("damping=\"5\"", "damping=\"-1e308\"");
+    std::fs::write(d.join("s.urdf"), urdf).unwrap();
+    let sc = scenario_copy(d, "default", &[]);
+    let text = std::fs::read_to_string(&sc).unwrap();
+    let line = text.lines().find(|l| l.starts_with("urdf = ")).unwrap();
+    std::fs::write(&sc, text.replacen(line, "urdf = \"s.urdf\"", 1)).unwrap();
+    let (code, _, err) = ngpc_in(d, &["run", &sc, "--no-save"]);
+    assert_eq!(code, 2, "{err}");
+    short(&err, "damping = -1e308", "URDF damping");
+    for args in [
+        vec!["run", "--duration", "1e308", "--no-save"],
+        vec!["gains", "--rho", "2", "--order", "3", "--horizon=-1e308"],
+    ] {
+        let (code, _, err) = ngpc_in(d, &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        short(&err, "1e308", &args.join(" "));
+    }
+    // A baseline's tolerance.
+    let mut b: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("models/baselines/default.json")).unwrap(),
+    )
+    .unwrap();
+    b["tolerances"]["iae"]["abs"] = (-1e308).into();
+    std::fs::create_dir(d.join("b")).unwrap();
+    std::fs::write(d.join("b/default.json"), b.to_string()).unwrap();
+    let (code, _, err) = ngpc_in(d, &["check", "--baseline", "b"]);
+    assert_eq!(code, 2, "{err}");
+    short(&err, "tolerances.iae.abs = -1e308", "tolerance");
+    // An accepted huge value in the run's header (the carriage never breaks away).
+    let sc = scenario_copy(d, "default", &[("coulomb_n = 0.2", "coulomb_n = 1e300")]);
+    let out = ngpc_ok(
+        d,
+        &[
+            "run",
+            &sc,
+            "--no-save",
+            "--plant",
+            "model",
+            "--duration",
+            "0.01",
+        ],
+    );
+    assert!(
+        out.contains("friction 1e300 N") && longest_digit_run(&out) < 20,
+        "{out}"
+    );
+    // Each of tune's flags is named by its own message.
+    let (code, _, err) = ngpc_in(d, &["tune", "--settling-s", "1", "--overshoot-max", "NaN"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--overshoot-max NaN") && !err.contains("--settling-s"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -106,6 +106,14 @@ fn mutate(text: &str, rng: &mut ChaCha8Rng) -> String {
     s
 }
 
+/// The longest run of decimal digits in `s`.
+fn digit_run(s: &str) -> usize {
+    s.split(|c: char| !c.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
+}
+
 #[test]
 fn thousands_of_mutants_never_panic_and_every_refusal_names_the_file() {
     let urdf = std::fs::read_to_string(crate::common::root().join("models/slider.urdf")).unwrap();
@@ -143,6 +151,13 @@ fn thousands_of_mutants_never_panic_and_every_refusal_names_the_file() {
                     msg.len() < 2000,
                     "mutant {i}: a short message ({} bytes)",
                     msg.len()
+                );
+                // A number is echoed in exponent form once its digits run long (1e308, not 309
+                // digits): no longer run of digits than the mutant itself has.
+                assert!(
+                    digit_run(&msg) <= digit_run(&text).max(24),
+                    "mutant {i}: a number echoed in {} digits: {msg}",
+                    digit_run(&msg)
                 );
             }
         }

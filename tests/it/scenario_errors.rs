@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use ngpc_testbed::scenario::{Scenario, ScenarioError};
 
-use crate::common::{root, scenario_path};
+use crate::common::{ngpc_in, ngpc_ok, root, scenario_copy, scenario_path};
 
 fn urdf() -> String {
     root()
@@ -504,7 +504,7 @@ fn bad_sensors_name_the_key_the_line_and_what_is_allowed() {
             "[sensor]\ncounts_per_m = 0\n",
             "counts_per_m = 0",
             "sensor.counts_per_m",
-            "> 0",
+            "more than 1/travel = 1",
         ),
         (
             "[sensor]\nvelocity = \"filtered-difference\"\nvelocity_cutoff_hz = 900\n",
@@ -594,4 +594,132 @@ fn the_effort_limit_may_only_be_lowered_and_anti_windup_is_for_integral_forms() 
         m.contains("anti-windup is for the integral forms") && m.contains("needs none"),
         "{m}"
     );
+}
+
+/// A copy of shipped scenario `name` with `edits`, run by the binary (the model plant, no
+/// recording, `run_s` of its duration): (exit code, stderr, the copy's text).
+fn run_edited(
+    dir: &std::path::Path,
+    name: &str,
+    edits: &[(&str, &str)],
+    run_s: &str,
+) -> (i32, String, String) {
+    let sc = scenario_copy(dir, name, edits);
+    let args = [
+        "run",
+        &sc,
+        "--no-save",
+        "--plant",
+        "model",
+        "--duration",
+        run_s,
+    ];
+    let (code, _, err) = ngpc_in(dir, &args);
+    (code, err, std::fs::read_to_string(&sc).unwrap())
+}
+
+/// A refused edit: the shipped scenario, the edits, the key refused, a needle of its line, and
+/// what the message says is allowed.
+type Refusal<'a> = (&'a str, Vec<(&'a str, &'a str)>, &'a str, &'a str, &'a str);
+
+// 13 refused, 7 accepted at the edge: a reference sine at the control Nyquist frequency (1 kHz
+// and 100 Hz control; just below it runs), a load sine at the physics Nyquist frequency (just
+// below runs), a step or a smooth step starting at the end of the run (just before runs), a
+// step, an initial level and a sine peak beyond the joint's travel (the travel's end runs), a
+// velocity reference beyond the joint's velocity limit, an encoder count longer than the
+// travel (just shorter runs), a delay as long as the run (one tick shorter runs), and an
+// actuator lag too short for RK4 at the physics step, given or inherited (just long enough
+// runs).
+#[test]
+fn values_the_sampling_or_the_physics_cannot_carry_are_refused_with_key_line_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The default's reference, and control-period's.
+    let step = "kind = \"step\"\namplitude_m = 0.01\ntime_s = 0.0";
+    let step_cp = "kind = \"step\"\namplitude_m = 0.01";
+    let sine = |a: &str, f: &str| format!("kind = \"sine\"\n{a}\nfrequency_hz = {f}");
+    let load = |f: &str| {
+        format!("[[load]]\nkind = \"sine\"\namplitude_n = 0.1\nfrequency_hz = {f}\n\n[timing]")
+    };
+    let sensor = |k: &str| format!("[sensor]\n{k}\n\n[timing]");
+    let small = "amplitude_m = 0.01";
+    let (s500, s499, s50) = (sine(small, "500"), sine(small, "499"), sine(small, "50"));
+    let peak = sine("amplitude_m = 0.1\ninitial_m = 0.45", "5");
+    let (l500, l499) = (load("500"), load("499.9"));
+    let (c05, c15) = (sensor("counts_per_m = 0.5"), sensor("counts_per_m = 1.5"));
+    let (d10k, d9999) = (sensor("delay_ticks = 10000"), sensor("delay_ticks = 9999"));
+    let initial = "kind = \"step\"\namplitude_m = -0.9\ninitial_m = 0.6\ntime_s = 1.0";
+    let smooth = "kind = \"smooth-step\"\nduration_s = 0.5\namplitude_m = 0.01\ntime_s = 12";
+    let models = root()
+        .join("models")
+        .display()
+        .to_string()
+        .replace('\\', "/");
+    let free = format!("{models}/slider-free.urdf");
+    let slow_path = d.join("slow.urdf").display().to_string().replace('\\', "/");
+    let slow = std::fs::read_to_string(root().join("models/slider-free.urdf"))
+        .unwrap()
+        .replace("velocity=\"2\"", "velocity=\"0.05\"");
+    std::fs::write(&slow_path, slow).unwrap();
+    let lag = "tau_s = 0.02              #";
+    #[rustfmt::skip]
+    let refused: &[Refusal<'_>] = &[
+        ("default", vec![(step, &s500)], "reference.frequency_hz", "frequency_hz", "below half the control rate (500 Hz)"),
+        ("control-period", vec![(step_cp, &s50)], "reference.frequency_hz", "frequency_hz", "below half the control rate (50 Hz)"),
+        ("default", vec![("[timing]", &l500)], "load[0].frequency_hz", "frequency_hz", "below half the physics rate (500 Hz)"),
+        ("default", vec![("time_s = 0.0", "time_s = 10.0")], "reference.time_s", "time_s = 10.0", "before the end of the run (timing.duration_s = 10 s)"),
+        ("default", vec![(step, smooth)], "reference.time_s", "time_s = 12", "before the end of the run"),
+        ("default", vec![(small, "amplitude_m = 0.6")], "reference.amplitude_m", "amplitude_m", "reaches 0.6 m, outside the joint's travel [-0.5, 0.5] m"),
+        ("default", vec![(step, initial)], "reference.initial_m", "initial_m", "the initial level must lie within the joint's travel"),
+        ("default", vec![(step, &peak)], "reference.amplitude_m", "amplitude_m", "reaches 0.55 m, outside"),
+        ("damper", vec![(&free, &slow_path)], "reference.amplitude_m_s", "amplitude_m_s", "velocity limit ±0.05 m/s"),
+        ("default", vec![("[timing]", &c05)], "sensor.counts_per_m", "counts_per_m", "one count shorter than the joint's travel, 1 m"),
+        ("default", vec![("[timing]", &d10k)], "sensor.delay_ticks", "delay_ticks", "shorter than the run (10000 ticks of 0.001 s): here at most 9999"),
+        ("duffing-lag", vec![(lag, "tau_s = 0.0003 #")], "plant.tau_s", "tau_s = 0.0003", "at least timing.step_s / 2.785 = 3.591e-4 s"),
+        ("duffing-lag", vec![(lag, "#"), ("tau_s = 0.02", "tau_s = 0.0003")], "plant.tau_s", "[plant]", "(the nominal model's, which [plant] does not override)"),
+    ];
+    for (name, edits, key, needle, allowed) in refused {
+        let (code, err, text) = run_edited(d, name, edits, "0.01");
+        assert_eq!(code, 2, "{key}: {err}");
+        let line = line_of(&text, needle);
+        assert!(
+            err.contains(&format!(":{line}: `{key}`")) && err.contains(allowed),
+            "{key} at line {line}, {allowed}: {err}"
+        );
+    }
+    let accepted: &[(&str, Vec<(&str, &str)>)] = &[
+        ("default", vec![(step, &s499)]),
+        ("default", vec![("[timing]", &l499)]),
+        ("default", vec![("time_s = 0.0", "time_s = 9.999")]),
+        ("default", vec![(small, "amplitude_m = 0.5")]),
+        ("default", vec![("[timing]", &c15)]),
+        ("default", vec![("[timing]", &d9999)]),
+        ("duffing-lag", vec![(lag, "tau_s = 0.00036 #")]),
+    ];
+    for (name, edits) in accepted {
+        let (code, err, _) = run_edited(d, name, edits, "0.01");
+        assert_eq!(code, 0, "{name} {edits:?}: {err}");
+    }
+    // The shipped scenarios stand as they are.
+    for name in [
+        "default",
+        "damper",
+        "duffing-lag",
+        "encoder-quantisation",
+        "control-period",
+    ] {
+        let sc = crate::common::scenario_file(name);
+        ngpc_ok(
+            d,
+            &[
+                "run",
+                &sc,
+                "--no-save",
+                "--plant",
+                "model",
+                "--duration",
+                "0.01",
+            ],
+        );
+    }
 }

@@ -34,7 +34,9 @@ pub fn exec(args: GainsArgs) -> Result<(), Failure> {
         let _ = writeln!(
             o,
             "NGPC gains for rho = {}, r = {}, T = {} s (ERRATA E1: first row of M1^-1 M2)",
-            g.rho, g.order, g.horizon_s
+            g.rho,
+            g.order,
+            ngpc_testbed::input::Num(g.horizon_s)
         );
         let _ = writeln!(o, "{:>4}  {:>24}", "i", "k_i");
         for (i, k) in g.k.iter().enumerate() {

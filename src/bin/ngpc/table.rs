@@ -2,13 +2,15 @@
 
 use std::fmt::Write as _;
 
+use ngpc_testbed::input::Num;
 use ngpc_testbed::run::{Status, Summary};
 use ngpc_testbed::scenario::Scenario;
 
-/// `v` with `prec` decimals, or `-` when the metric is undefined (no overshoot, never settled).
+/// `v` with `prec` decimals (an exponent where it is huge), or `-` when the metric is
+/// undefined (no overshoot, never settled).
 fn opt(v: Option<f64>, prec: usize) -> String {
     match v {
-        Some(x) => format!("{x:.prec$}"),
+        Some(x) => format!("{:.prec$}", Num(x)),
         None => "-".into(),
     }
 }
@@ -21,9 +23,9 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
         "scenario {} ({}), {} s, physics step {} s, control period {} s",
         sc.name,
         sc.source.display(),
-        duration_s,
-        sc.step_s,
-        sc.period_s()
+        Num(duration_s),
+        Num(sc.step_s),
+        Num(sc.period_s())
     );
     let unit = rows.first().map(|r| r.output_unit.as_str()).unwrap_or("m");
     let y = if unit == "m" { "x" } else { "v" };
@@ -81,20 +83,20 @@ fn row(o: &mut String, r: &Summary, w: usize, saturated: bool) {
         r.controller,
         m.final_output,
         m.steady_state_error,
-        m.peak_output,
+        Num(m.peak_output),
         opt(m.overshoot_pct, 2),
         opt(m.settling_time_s, 3),
         m.iae,
-        m.max_abs_u,
+        Num(m.max_abs_u),
         opt(m.final_disturbance_estimate_n, 4),
         opt(r.final_true_disturbance_n, 4),
         if saturated {
-            format!(" {:>10.3}", m.saturated_time_s)
+            format!(" {:>10.3}", Num(m.saturated_time_s))
         } else {
             String::new()
         },
         match r.status {
-            Status::Interrupted => format!("  (interrupted at t = {} s)", r.sim_time_s),
+            Status::Interrupted => format!("  (interrupted at t = {} s)", Num(r.sim_time_s)),
             _ => String::new(),
         }
     );

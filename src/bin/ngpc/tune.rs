@@ -3,6 +3,7 @@
 
 use std::fmt::Write as _;
 
+use ngpc_testbed::input::Num;
 use ngpc_testbed::study::tune::{self, Choice, StepShape};
 
 use crate::cli::{self, Failure};
@@ -59,9 +60,17 @@ fn choices(
 ) -> Result<(), Failure> {
     let s = settling_s;
     let max = overshoot_max.unwrap_or(f64::INFINITY);
-    if !(s.is_finite() && s > 0.0) || max.is_nan() || max < 0.0 {
+    // Each flag is named by its own message.
+    if !(s.is_finite() && s > 0.0) {
         return Err(cli::bad_input(format!(
-            "--settling-s {s} must be finite and > 0, --overshoot-max >= 0"
+            "--settling-s {}: must be finite and > 0 s",
+            Num(s)
+        )));
+    }
+    if max.is_nan() || max < 0.0 {
+        return Err(cli::bad_input(format!(
+            "--overshoot-max {}: must be >= 0 %",
+            Num(max)
         )));
     }
     let mut all = Vec::new();

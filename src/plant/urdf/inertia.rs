@@ -6,6 +6,7 @@ use super::error::UrdfError;
 use super::frame::{Frame, finite_pose, pose};
 use super::spec::PoseSpec;
 use super::tree::{LinkTree, Placed};
+use crate::input::Num;
 
 /// The lumped carriage, in the slider link's frame.
 pub(super) struct Lumped {
@@ -46,7 +47,8 @@ pub(super) fn lumped(
         return Err(cx.invalid(
             format!("<link name=\"{slider_link}\">/<inertial>/<mass>"),
             format!(
-                "value = {mass} kg must be finite and > 0 (a link without <inertial> has mass 0)"
+                "value = {} kg must be finite and > 0 (a link without <inertial> has mass 0)",
+                Num(mass)
             ),
         ));
     }
@@ -65,7 +67,7 @@ fn part(l: &urdf_rs::Link, frame: Option<Frame>, cx: &Context<'_>) -> Result<Par
     if !(m.is_finite() && m >= 0.0) {
         return Err(cx.invalid(
             format!("{lel}/<inertial>/<mass>"),
-            format!("value = {m} kg must be finite and >= 0"),
+            format!("value = {} kg must be finite and >= 0", Num(m)),
         ));
     }
     let i = &l.inertial.inertia;

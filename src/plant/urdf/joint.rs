@@ -4,6 +4,7 @@ use super::context::Context;
 use super::error::UrdfError;
 use super::frame::{Frame, finite_pose, pose};
 use super::spec::PoseSpec;
+use crate::input::Num;
 
 /// The largest actuator force a URDF `<limit effort>` may give, in N.
 pub const MAX_EFFORT_N: f64 = 1e6;
@@ -98,20 +99,23 @@ fn limits(
     if !(lim.lower.is_finite() && lim.upper.is_finite()) {
         return Err(err(format!(
             "lower = {} and upper = {} must be finite (m)",
-            lim.lower, lim.upper
+            Num(lim.lower),
+            Num(lim.upper)
         )));
     }
     if lim.lower > lim.upper {
         return Err(err(format!(
             "lower = {} m is above upper = {} m: that is Bullet's \"no limit\" convention, not \
              URDF's; leave <limit> out (or give a wide range) for unlimited travel",
-            lim.lower, lim.upper
+            Num(lim.lower),
+            Num(lim.upper)
         )));
     }
     if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
         return Err(err(format!(
             "the range [{}, {}] m must contain the joint origin 0",
-            lim.lower, lim.upper
+            Num(lim.lower),
+            Num(lim.upper)
         )));
     }
     if lim.effort == 0.0 {
@@ -125,13 +129,13 @@ fn limits(
         return Err(err(format!(
             "effort = {} N must be finite, > 0 and <= {MAX_EFFORT_N:e} N (beyond that the engine \
              cannot integrate the force)",
-            short_num(lim.effort)
+            Num(lim.effort)
         )));
     }
     if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
         return Err(err(format!(
             "velocity = {} m/s must be finite and >= 0",
-            lim.velocity
+            Num(lim.velocity)
         )));
     }
     let velocity_limit_m_s = if lim.velocity == 0.0 {
@@ -155,7 +159,7 @@ fn dynamics(
     if !(damping.is_finite() && damping >= 0.0) {
         return Err(cx.invalid(
             format!("{jel}/<dynamics>"),
-            format!("damping = {damping} N*s/m must be finite and >= 0"),
+            format!("damping = {} N*s/m must be finite and >= 0", Num(damping)),
         ));
     }
     let friction = dynamics.map(|d| d.friction).filter(|f| *f != 0.0);
@@ -164,17 +168,8 @@ fn dynamics(
     {
         return Err(cx.invalid(
             format!("{jel}/<dynamics>"),
-            format!("friction = {f} N must be finite and >= 0"),
+            format!("friction = {} N must be finite and >= 0", Num(f)),
         ));
     }
     Ok((damping, friction))
-}
-
-/// A number as a person writes it: `50`, `0.2`, `1e300`.
-fn short_num(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && (v.abs() >= 1e6 || v.abs() < 1e-4) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
 }

@@ -59,19 +59,11 @@ pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfE
 
 /// Reads and validates `path` with `opts`.
 pub fn load_slider_with(path: &Path, opts: &SliderOptions<'_>) -> Result<SliderSpec, UrdfError> {
-    let io = |reason: String| UrdfError::Io {
-        file: path.to_owned(),
-        reason,
-    };
-    let len = std::fs::metadata(path)
-        .map_err(|e| io(e.to_string()))?
-        .len();
-    if len > MAX_URDF_BYTES {
-        return Err(io(format!(
-            "{len} bytes; a URDF may have at most {MAX_URDF_BYTES}"
-        )));
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
+    let text =
+        crate::input::read_text(path, "URDF", MAX_URDF_BYTES).map_err(|e| UrdfError::Io {
+            file: path.to_owned(),
+            reason: e.reason(),
+        })?;
     parse_slider_with(&text, path, opts)
 }
 

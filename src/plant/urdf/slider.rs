@@ -12,7 +12,8 @@ use super::tree::{LinkTree, Placed};
 use super::xml::{XmlFacts, check_xml, xml_depth};
 use super::{collision, inertia, joint};
 
-/// The largest URDF file, in bytes.
+/// The largest URDF file, in bytes (8 MiB): exported robot descriptions with every link's
+/// inertia and collision run to a few hundred kB; it bounds what reading costs.
 pub const MAX_URDF_BYTES: u64 = 8 << 20;
 /// The deepest element nesting a URDF may have (real files nest a handful deep).
 pub const MAX_XML_DEPTH: usize = 64;
@@ -36,6 +37,8 @@ pub fn parse_slider_with(
     opts: &SliderOptions<'_>,
 ) -> Result<SliderSpec, UrdfError> {
     check_size(text, file)?;
+    // As a file is read (`crate::input`): a leading byte-order mark is not part of the text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let facts = check_xml(text, file)?;
     let robot = read_cleaned(text, file, &facts)?;
     let cx = Context {
@@ -95,12 +98,15 @@ pub fn parse_slider_with(
 /// The guards before any parsing: the text's size and its nesting depth.
 fn check_size(text: &str, file: &Path) -> Result<(), UrdfError> {
     if text.len() as u64 > MAX_URDF_BYTES {
+        let e = crate::input::InputError::TooLarge {
+            file: file.to_owned(),
+            what: "URDF",
+            size: Some(text.len() as u64),
+            max_bytes: MAX_URDF_BYTES,
+        };
         return Err(UrdfError::Io {
             file: file.to_owned(),
-            reason: format!(
-                "{} bytes; a URDF may have at most {MAX_URDF_BYTES}",
-                text.len()
-            ),
+            reason: e.reason(),
         });
     }
     let depth = xml_depth(text);

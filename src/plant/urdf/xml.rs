@@ -270,7 +270,10 @@ impl Doc<'_, '_> {
             .parse()
             .map_err(|_| invalid(format!("{attr} = \"{s}\" is not a number")))?;
         if !(v.is_finite() && check(v)) {
-            return Err(invalid(format!("{attr} = {v} must be {what}")));
+            return Err(invalid(format!(
+                "{attr} = {} must be {what}",
+                crate::input::Num(v)
+            )));
         }
         Ok(Some(v))
     }
