@@ -4,6 +4,7 @@
 
 mod ad_lie;
 mod bad_controller_input;
+mod bounded_input;
 mod check_baselines;
 mod cli;
 mod common;

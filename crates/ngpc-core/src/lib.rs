@@ -41,6 +41,7 @@ extern crate std;
 
 pub mod ad;
 pub mod control;
+pub mod echo;
 mod math;
 pub mod model;
 pub mod reference;
