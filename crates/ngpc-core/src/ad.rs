@@ -595,9 +595,9 @@ pub fn derivatives<M: Fields + ?Sized, const N: usize, const K: usize>(
         out.lie[i] = y.c[i].v * factorial(i);
     }
     let scale = factorial(K - 1);
-    for i in 0..N {
+    for (i, fi) in f0.iter().enumerate() {
         out.grad[i] = y.c[K - 1].d[i] * scale;
-        out.f[i] = f0[i].v;
+        out.f[i] = fi.v;
     }
     m.g(&x[..N], &mut out.g[..N]);
     m.p(&x[..N], &mut out.p[..N]);
@@ -673,8 +673,8 @@ mod tests {
             c: [0.4, 1.0, 0.0, 0.0],
         };
         let close = |j: Jet<f64, 4>, d: [f64; 4]| {
-            for k in 0..4 {
-                let want = d[k] / factorial(k);
+            for (k, dk) in d.iter().enumerate() {
+                let want = dk / factorial(k);
                 assert!((j.c[k] - want).abs() < 1e-14, "{k}: {} vs {want}", j.c[k]);
             }
         };

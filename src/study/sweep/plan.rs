@@ -25,25 +25,6 @@ pub struct Variant {
     pub scenario: Scenario,
 }
 
-/// The scenario's text, at most [`scenario::MAX_SCENARIO_BYTES`] read.
-fn read_scenario(path: &Path) -> Result<String, Failure> {
-    use std::io::Read;
-    let bad =
-        |e: String| Failure::BadInput(format!("{}: cannot read the scenario: {e}", path.display()));
-    let f = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
-    let mut text = String::new();
-    f.take(scenario::MAX_SCENARIO_BYTES as u64 + 1)
-        .read_to_string(&mut text)
-        .map_err(|e| bad(e.to_string()))?;
-    if text.len() > scenario::MAX_SCENARIO_BYTES {
-        return Err(bad(format!(
-            "more than {} bytes; a scenario may have at most that",
-            scenario::MAX_SCENARIO_BYTES
-        )));
-    }
-    Ok(text)
-}
-
 /// The sweep laid out.
 pub struct Plan {
     template: Template,
@@ -72,7 +53,8 @@ pub struct Plan {
 impl Plan {
     /// Lays out `sw`, reading its scenario (no variant is made yet).
     pub fn new(sw: &Sweep) -> Result<Self, Failure> {
-        let text = read_scenario(&sw.scenario)?;
+        let text =
+            scenario::read_file(&sw.scenario).map_err(|e| Failure::BadInput(e.to_string()))?;
         let keys: Vec<(&str, &str)> = sw
             .settings
             .iter()
