@@ -296,6 +296,9 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
         format!("{t}{last}\n")
     });
     let plain = "whole.csv".to_owned();
+    // Inputs that never end or are too big: read within their limits, refused.
+    let sparse = std::fs::File::create(d.join("sparse.csv")).unwrap();
+    sparse.set_len((1 << 30) + 1).unwrap();
     assert!(lines("p2.csv") > 2);
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec![], "no shard files given"),
@@ -323,12 +326,14 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
             "a row after the shard's last variant",
         ),
         (vec!["p1.csv", &plain], "not a shard"),
+        (vec!["p1.csv", "sparse.csv"], "a CSV may have at most"),
+        (vec!["p1.csv", "/dev/zero"], "a record of more than"),
         (
             vec!["p1.csv", "p2.csv", "--csv", "p1.csv"],
             "an output must not overwrite an input",
         ),
     ];
-    assert!(cases.len() >= 17);
+    assert!(cases.len() >= 19);
     for (files_, says) in cases {
         let mut args = vec!["sweep", "merge"];
         args.extend(&files_);

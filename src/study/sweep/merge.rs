@@ -40,8 +40,8 @@ const FINISHED: [&str; 3] = ["ok", "diverged", "failed"];
 
 impl Shard {
     fn open(path: &Path) -> Result<Self, Failure> {
-        ends_with_a_line_end(path)?;
         let mut reader = CsvReader::open(path)?;
+        ends_with_a_line_end(path)?;
         let not_a_shard = || {
             bad(
                 path,
@@ -123,8 +123,12 @@ impl Shard {
     }
 }
 
-/// A file whose last byte is not a line end was cut mid-row.
+/// A file whose last byte is not a line end was cut mid-row (a device or a pipe is read as
+/// a stream: its rows are checked as they come).
 fn ends_with_a_line_end(path: &Path) -> Result<(), Failure> {
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return Ok(());
+    }
     let mut f = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
     if f.seek(SeekFrom::End(-1)).is_ok() {
         let mut last = [0u8];
