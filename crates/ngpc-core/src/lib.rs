@@ -42,6 +42,8 @@ extern crate std;
 pub mod ad;
 pub mod control;
 pub mod echo;
+#[cfg(feature = "alloc")]
+pub mod formula;
 mod math;
 pub mod model;
 pub mod reference;

@@ -1,0 +1,528 @@
+//! A model written as formulas (`[model] kind = "formula"`): the states, the parameters, the
+//! vector fields f, g, p and the output h as text; every derivative by automatic
+//! differentiation, the relative degrees found, not declared (the paper's design Step 1).
+
+use alloc::format;
+use alloc::string::String;
+use alloc::vec::Vec;
+
+use super::expr::{FUNCTIONS, Names, ParseError, Program};
+use crate::ad::{self, Derivatives, Fields, Scalar};
+use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE};
+
+/// A formula model as written: names and formula texts.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FormulaText {
+    /// The state names, in order.
+    pub states: Vec<String>,
+    /// The parameters: names and values.
+    pub params: Vec<(String, f64)>,
+    /// The drift, one formula per state.
+    pub f: Vec<String>,
+    /// The input field, one per state.
+    pub g: Vec<String>,
+    /// The disturbance field, one per state (`None`: g).
+    pub disturbance: Option<Vec<String>>,
+    /// The output.
+    pub h: String,
+}
+
+/// Which formula of a model an error is in.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Where {
+    /// `states[i]`.
+    State(usize),
+    /// `params.NAME`.
+    Param(String),
+    /// `f[i]`, `g[i]`, `disturbance[i]`.
+    Entry(&'static str, usize),
+    /// `h`.
+    Output,
+    /// The whole key (a vector of the wrong length).
+    Key(&'static str),
+}
+
+/// Why a formula model was refused: where, and what (with the column in the formula when the
+/// formula itself is wrong).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FormulaError {
+    /// Which formula or key.
+    pub at: Where,
+    /// The formula's text, where one is at fault.
+    pub text: Option<String>,
+    /// The parse error's column in that text.
+    pub column: Option<usize>,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl FormulaError {
+    fn key(at: Where, message: String) -> Self {
+        Self {
+            at,
+            text: None,
+            column: None,
+            message,
+        }
+    }
+}
+
+/// The model compiled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FormulaModel {
+    states: Vec<String>,
+    param_names: Vec<String>,
+    values: Vec<f64>,
+    f: Vec<Program>,
+    g: Vec<Program>,
+    p: Vec<Program>,
+    h: Program,
+    /// Whether p was given (otherwise it is g).
+    p_given: bool,
+    rho: usize,
+}
+
+/// A name a state or parameter may have: a letter or `_`, then letters, digits, `_`; not a
+/// function's or a constant's name.
+fn check_name(name: &str, at: Where) -> Result<(), FormulaError> {
+    let ok = name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_alphabetic() || c == '_')
+        && name.chars().all(|c| c.is_alphanumeric() || c == '_');
+    if !ok {
+        return Err(FormulaError::key(
+            at,
+            format!("`{name}` is not a name: a letter or `_`, then letters, digits or `_`"),
+        ));
+    }
+    if FUNCTIONS.iter().any(|f| f.0 == name) || name == "pi" || name == "e" {
+        return Err(FormulaError::key(
+            at,
+            format!(
+                "`{name}` is a function's or a constant's name; call the state or parameter otherwise"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn compile(
+    key: &'static str,
+    texts: &[String],
+    n: usize,
+    names: &Names<'_>,
+) -> Result<Vec<Program>, FormulaError> {
+    if texts.len() != n {
+        return Err(FormulaError::key(
+            Where::Key(key),
+            format!(
+                "{} formulas for {n} states; give one per state, in the order of `states`",
+                texts.len()
+            ),
+        ));
+    }
+    texts
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            Program::parse(t, names).map_err(|e: ParseError| FormulaError {
+                at: Where::Entry(key, i),
+                text: Some(t.clone()),
+                column: Some(e.column),
+                message: e.message,
+            })
+        })
+        .collect()
+}
+
+impl FormulaModel {
+    /// Compiles the formulas (relative degree not yet known: see [`FormulaModel::with_relative_degree`]).
+    pub fn compile(def: &FormulaText) -> Result<Self, FormulaError> {
+        let n = def.states.len();
+        if n == 0 || n > MAX_STATE {
+            return Err(FormulaError::key(
+                Where::Key("states"),
+                format!("{n} states; a model has 1 to {MAX_STATE}"),
+            ));
+        }
+        for (i, s) in def.states.iter().enumerate() {
+            check_name(s, Where::State(i))?;
+            if def.states[..i].contains(s) {
+                return Err(FormulaError::key(
+                    Where::State(i),
+                    format!("`{s}` is named twice"),
+                ));
+            }
+        }
+        let param_names: Vec<String> = def.params.iter().map(|(k, _)| k.clone()).collect();
+        for (k, v) in &def.params {
+            check_name(k, Where::Param(k.clone()))?;
+            if def.states.contains(k) {
+                return Err(FormulaError::key(
+                    Where::Param(k.clone()),
+                    format!("`{k}` is a state's name too; give the parameter another"),
+                ));
+            }
+            if !v.is_finite() {
+                return Err(FormulaError::key(
+                    Where::Param(k.clone()),
+                    format!("{v}: a parameter is a finite number"),
+                ));
+            }
+        }
+        let names = Names {
+            states: &def.states,
+            params: &param_names,
+        };
+        let f = compile("f", &def.f, n, &names)?;
+        let g = compile("g", &def.g, n, &names)?;
+        let p = match &def.disturbance {
+            Some(d) => compile("disturbance", d, n, &names)?,
+            None => g.clone(),
+        };
+        let h = Program::parse(&def.h, &names).map_err(|e| FormulaError {
+            at: Where::Output,
+            text: Some(def.h.clone()),
+            column: Some(e.column),
+            message: e.message,
+        })?;
+        Ok(Self {
+            states: def.states.clone(),
+            param_names,
+            values: def.params.iter().map(|(_, v)| *v).collect(),
+            f,
+            g,
+            p,
+            h,
+            p_given: def.disturbance.is_some(),
+            rho: 1,
+        })
+    }
+
+    /// The same model with relative degree `rho` (found by [`relative_degrees`]).
+    pub fn with_relative_degree(mut self, rho: usize) -> Self {
+        self.rho = rho.clamp(1, self.states.len().min(MAX_RELATIVE_DEGREE));
+        self
+    }
+
+    /// The state names.
+    pub fn states(&self) -> &[String] {
+        &self.states
+    }
+
+    /// The parameter names and values.
+    pub fn params(&self) -> impl Iterator<Item = (&str, f64)> {
+        self.param_names
+            .iter()
+            .map(String::as_str)
+            .zip(self.values.iter().copied())
+    }
+
+    /// The value of parameter `name`.
+    pub fn param(&self, name: &str) -> Option<f64> {
+        self.param_names
+            .iter()
+            .position(|k| k == name)
+            .map(|i| self.values[i])
+    }
+
+    /// The same model with parameter `name` set to `value` (`false` if it has none so named).
+    pub fn set_param(&mut self, name: &str, value: f64) -> bool {
+        match self.param_names.iter().position(|k| k == name) {
+            Some(i) => {
+                self.values[i] = value;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Whether the disturbance field was given (otherwise it is g).
+    pub fn has_own_disturbance_field(&self) -> bool {
+        self.p_given
+    }
+
+    /// The output formula.
+    pub fn output_formula(&self) -> &Program {
+        &self.h
+    }
+}
+
+impl Fields for FormulaModel {
+    fn state_dim(&self) -> usize {
+        self.states.len()
+    }
+    #[inline]
+    fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        for (o, e) in out.iter_mut().zip(&self.f) {
+            *o = e.eval(x, &self.values);
+        }
+    }
+    #[inline]
+    fn g<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        for (o, e) in out.iter_mut().zip(&self.g) {
+            *o = e.eval(x, &self.values);
+        }
+    }
+    #[inline]
+    fn p<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+        for (o, e) in out.iter_mut().zip(&self.p) {
+            *o = e.eval(x, &self.values);
+        }
+    }
+    #[inline]
+    fn h<S: Scalar>(&self, x: &[S]) -> S {
+        self.h.eval(x, &self.values)
+    }
+}
+
+/// [`ad::derivatives`] for a model of `n` states and relative degree `k` known only at run time:
+/// one statically sized pass per (n, ρ) with ρ ≤ n ≤ [`MAX_STATE`].
+fn derivatives_sized(m: &FormulaModel, n: usize, k: usize, x: &[f64]) -> Derivatives {
+    macro_rules! sized {
+        ($(($n:literal, $k:literal)),* $(,)?) => {
+            match (n, k) {
+                $(($n, $k) => ad::derivatives::<FormulaModel, $n, $k>(m, x),)*
+                _ => unreachable!("1 <= rho <= n <= MAX_STATE"),
+            }
+        };
+    }
+    sized!(
+        (1, 1),
+        (2, 1),
+        (2, 2),
+        (3, 1),
+        (3, 2),
+        (3, 3),
+        (4, 1),
+        (4, 2),
+        (4, 3),
+        (4, 4),
+        (5, 1),
+        (5, 2),
+        (5, 3),
+        (5, 4),
+        (5, 5),
+        (6, 1),
+        (6, 2),
+        (6, 3),
+        (6, 4),
+        (6, 5),
+        (6, 6),
+        (7, 1),
+        (7, 2),
+        (7, 3),
+        (7, 4),
+        (7, 5),
+        (7, 6),
+        (7, 7),
+        (8, 1),
+        (8, 2),
+        (8, 3),
+        (8, 4),
+        (8, 5),
+        (8, 6),
+        (8, 7),
+        (8, 8),
+    )
+}
+
+/// `L_v L_f^i h(x)` for `i < MAX_RELATIVE_DEGREE` along g (`disturbance` false) or p.
+pub fn field_gains(m: &FormulaModel, x: &[f64], disturbance: bool) -> [f64; MAX_RELATIVE_DEGREE] {
+    macro_rules! sized {
+        ($($n:literal),*) => {
+            match m.states.len() {
+                $($n => if disturbance {
+                    ad::field_gains::<FormulaModel, $n>(m, x, |m, x, o| Fields::p(m, x, o))
+                } else {
+                    ad::field_gains::<FormulaModel, $n>(m, x, |m, x, o| Fields::g(m, x, o))
+                },)*
+                _ => unreachable!("1 <= n <= MAX_STATE"),
+            }
+        };
+    }
+    sized!(1, 2, 3, 4, 5, 6, 7, 8)
+}
+
+/// The relative degree found at a set of states: the first `i` with `L_v L_f^{i−1} h ≠ 0`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Degree {
+    /// ρ, the same at every state sampled.
+    Is(usize),
+    /// The field does not reach the output within [`MAX_RELATIVE_DEGREE`] derivatives at any
+    /// state sampled.
+    Never,
+    /// It differs between states: the first state where it is not that of the first state,
+    /// the degrees there, and the value of `L_v L_f^{ρ−1} h` of the first state's ρ there.
+    Differs {
+        /// The state where it differs.
+        state: Vec<f64>,
+        /// ρ at the first state sampled (`None`: never).
+        first: Option<usize>,
+        /// ρ at `state` (`None`: never).
+        here: Option<usize>,
+        /// `L_v L_f^{first−1} h` at `state`.
+        value: f64,
+    },
+}
+
+/// The relative degree of the field `v` (g: `disturbance` false; p: true) at every state of
+/// `samples`.
+pub fn relative_degree(m: &FormulaModel, samples: &[Vec<f64>], disturbance: bool) -> Degree {
+    let first_nonzero = |x: &[f64]| -> (Option<usize>, [f64; MAX_RELATIVE_DEGREE]) {
+        let gains = field_gains(m, x, disturbance);
+        (gains.iter().position(|v| *v != 0.0).map(|i| i + 1), gains)
+    };
+    let Some(x0) = samples.first() else {
+        return Degree::Never;
+    };
+    let (first, _) = first_nonzero(x0);
+    for x in &samples[1..] {
+        let (here, gains) = first_nonzero(x);
+        if here != first || gains.iter().any(|v| !v.is_finite()) {
+            return Degree::Differs {
+                state: x.clone(),
+                first,
+                here,
+                value: first.map_or(f64::NAN, |r| gains[r - 1]),
+            };
+        }
+    }
+    match first {
+        Some(r) => Degree::Is(r),
+        None => Degree::Never,
+    }
+}
+
+impl ControlAffineModel for FormulaModel {
+    fn state_dim(&self) -> usize {
+        self.states.len()
+    }
+    fn relative_degree(&self) -> usize {
+        self.rho
+    }
+    #[inline]
+    fn derivatives(&self, x: &[f64]) -> Derivatives {
+        derivatives_sized(self, self.states.len(), self.rho, x)
+    }
+    fn lie_derivatives(&self, x: &[f64], out: &mut [f64]) {
+        let d = self.derivatives(x);
+        out[..=self.rho].copy_from_slice(&d.lie[..=self.rho]);
+    }
+    fn input_gain(&self, x: &[f64]) -> f64 {
+        self.derivatives(x).g1
+    }
+    fn disturbance_gain(&self, x: &[f64]) -> f64 {
+        self.derivatives(x).g2
+    }
+    fn drift(&self, x: &[f64], out: &mut [f64]) {
+        Fields::f::<f64>(self, x, out)
+    }
+    fn input_field(&self, x: &[f64], out: &mut [f64]) {
+        Fields::g::<f64>(self, x, out)
+    }
+    fn disturbance_field(&self, x: &[f64], out: &mut [f64]) {
+        Fields::p::<f64>(self, x, out)
+    }
+    fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
+        let n = self.states.len();
+        out[..n].copy_from_slice(&self.derivatives(x).grad[..n]);
+    }
+    fn output_of(&self, x: &[f64]) -> f64 {
+        self.h.eval(x, &self.values)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{DuffingModel, DuffingParams};
+    use alloc::string::ToString;
+    use alloc::vec;
+
+    fn s(v: &[&str]) -> Vec<String> {
+        v.iter().map(|x| x.to_string()).collect()
+    }
+
+    /// The Duffing slider as formulas (the paper's values).
+    pub(crate) fn duffing_text() -> FormulaText {
+        FormulaText {
+            states: s(&["x", "v"]),
+            params: [
+                ("m", 1.0),
+                ("c", 5.0),
+                ("k1", 100.0),
+                ("k3", 500000.0),
+                ("kt", 1.0),
+            ]
+            .iter()
+            .map(|(k, v)| (k.to_string(), *v))
+            .collect(),
+            f: s(&["v", "(-c*v - k1*x - k3*x^3)/m"]),
+            g: s(&["0", "kt/m"]),
+            disturbance: Some(s(&["0", "1/m"])),
+            h: "x".into(),
+        }
+    }
+
+    #[test]
+    fn the_duffing_slider_as_formulas_is_the_duffing_family() {
+        let m = FormulaModel::compile(&duffing_text()).unwrap();
+        let samples: Vec<Vec<f64>> = vec![vec![0.0, 0.0], vec![0.01, 0.2], vec![-0.03, -1.0]];
+        assert_eq!(relative_degree(&m, &samples, false), Degree::Is(2));
+        assert_eq!(relative_degree(&m, &samples, true), Degree::Is(2));
+        let m = m.with_relative_degree(2);
+        let d = DuffingModel::new(DuffingParams::PAPER).unwrap();
+        for x in &samples {
+            let (a, b) = (m.derivatives(x), d.derivatives(x));
+            for i in 0..=2 {
+                assert!(
+                    (a.lie[i] - b.lie[i]).abs() <= 1e-12 * b.lie[i].abs().max(1e-300),
+                    "{i}"
+                );
+            }
+            assert!((a.g1 - b.g1).abs() <= 1e-15 && (a.g2 - b.g2).abs() <= 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_relative_degree_that_vanishes_somewhere_is_reported_with_the_state() {
+        // y = x, ẋ = x·u: the input gain x vanishes at x = 0.
+        let t = FormulaText {
+            states: s(&["x"]),
+            params: vec![],
+            f: s(&["0"]),
+            g: s(&["x"]),
+            disturbance: None,
+            h: "x".into(),
+        };
+        let m = FormulaModel::compile(&t).unwrap();
+        let got = relative_degree(&m, &[vec![1.0], vec![0.0]], false);
+        assert!(
+            matches!(got, Degree::Differs { ref state, first: Some(1), here: None, .. } if state == &vec![0.0]),
+            "{got:?}"
+        );
+    }
+
+    #[test]
+    fn bad_definitions_are_refused_naming_the_formula() {
+        let mut t = duffing_text();
+        t.f[1] = "(-c*v - k1*x - k9*x^3)/m".into();
+        let e = FormulaModel::compile(&t).unwrap_err();
+        assert_eq!((e.at.clone(), e.column), (Where::Entry("f", 1), Some(16)));
+        assert!(e.message.contains("unknown name `k9`"), "{e:?}");
+        let mut t = duffing_text();
+        t.g = s(&["kt/m"]);
+        assert_eq!(FormulaModel::compile(&t).unwrap_err().at, Where::Key("g"));
+        let mut t = duffing_text();
+        t.states[1] = "sin".into();
+        assert_eq!(FormulaModel::compile(&t).unwrap_err().at, Where::State(1));
+        let mut t = duffing_text();
+        t.params.push(("x".into(), 1.0));
+        assert_eq!(
+            FormulaModel::compile(&t).unwrap_err().at,
+            Where::Param("x".into())
+        );
+    }
+}
