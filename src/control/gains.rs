@@ -106,7 +106,9 @@ impl From<Gains> for ngpc_core::control::LawGains {
     }
 }
 
-/// Refuses gains or poles that are not finite, and poles whose backward error is not small:
+/// Refuses gains that are not normal `f64`s (zero, not finite, or subnormal: too few digits
+/// left to check the poles with, which made the T accepted not one interval), poles that are
+/// not finite, and poles whose backward error is not small:
 /// `|p(λ)| ≤ 1e-6·Σ|k_i||λ|^i` for each pole λ of `p(s) = s^ρ + k_{ρ-1}s^{ρ-1} + … + k_0`.
 fn check_numerics(
     rho: usize,
@@ -119,31 +121,29 @@ fn check_numerics(
         horizon_s,
         what,
     };
-    if let Some((i, v)) = k
-        .iter()
-        .enumerate()
-        .find(|(_, v)| !(v.is_finite() && **v != 0.0))
-    {
+    if let Some((i, v)) = k.iter().enumerate().find(|(_, v)| !v.is_normal()) {
         return Err(fail(format!("k_{i} = {v}")));
     }
     for &[re, im] in poles {
         if !(re.is_finite() && im.is_finite()) {
-            return Err(fail(format!("a pole {re}{im:+}i")));
+            return Err(fail(format!("a pole {re:e}{im:+e}i")));
         }
         // p(λ) by Horner in complex arithmetic, and the scale Σ|k_i||λ|^i.
         let (mut pr, mut pi) = (1.0f64, 0.0f64);
         let mut scale = 1.0f64;
-        let r = (re * re + im * im).sqrt();
+        // |·| by hypot: squaring first overflows for |λ| > 1e154, which refused some T and
+        // accepted smaller ones (the accepted T were not one interval).
+        let r = re.hypot(im);
         for i in (0..rho).rev() {
             let (nr, ni) = (pr * re - pi * im + k[i], pr * im + pi * re);
             pr = nr;
             pi = ni;
             scale = scale * r + k[i].abs();
         }
-        let resid = (pr * pr + pi * pi).sqrt();
+        let resid = pr.hypot(pi);
         if !(resid.is_finite() && scale.is_finite()) || resid > 1e-6 * scale {
             return Err(fail(format!(
-                "poles the f64 eigen-solver cannot resolve (|p(λ)| = {resid:e} at λ = {re}{im:+}i)"
+                "poles the f64 eigen-solver cannot resolve (|p(λ)| = {resid:e} at λ = {re:e}{im:+e}i)"
             )));
         }
     }

@@ -122,29 +122,68 @@ pub struct Choice {
 }
 
 impl Choice {
-    /// The gains `k_0 … k_{ρ-1}` at its T: the table's are for T = 1, and `k_i` scales as
-    /// `T^-(ρ-i)`.
+    /// The gains `k_0 … k_{ρ-1}` at its T, as [`Gains::new`] (and `ngpc gains`) computes
+    /// them: exact, rounded once (scaling the table's T = 1 gains by `T^-(ρ-i)` in `f64` would
+    /// flush a tiny one to 0). A T the gains refuse, which [`choose`] never offers, falls back
+    /// to that scaling.
     pub fn gains_at_horizon(&self) -> Vec<f64> {
         let rho = self.shape.rho;
-        self.shape
-            .k
-            .iter()
-            .enumerate()
-            .map(|(i, k)| k * self.horizon_s.powi(-((rho - i) as i32)))
-            .collect()
+        match Gains::new(rho, self.shape.order, self.horizon_s) {
+            Ok(g) => g.k,
+            Err(_) => self
+                .shape
+                .k
+                .iter()
+                .enumerate()
+                .map(|(i, k)| k * self.horizon_s.powi(-((rho - i) as i32)))
+                .collect(),
+        }
     }
+}
+
+/// Why [`choose`] found no answer it can stand by.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TuneError {
+    /// ρ or r out of range.
+    #[error(transparent)]
+    Gains(#[from] GainError),
+    /// The settling time asks for a predictive time T whose gains [`Gains::new`] refuses (the
+    /// check `ngpc gains --horizon T` makes): they do not fit an `f64`.
+    #[error(
+        "the 2 % settling time {settling_s:e} s gives T = {horizon_s:.4e} s for rho = {rho}, \
+         r = {order}, whose gains do not fit an f64 (`ngpc gains` refuses that T); for \
+         rho = {rho}, r = {order} the settling time must be within {:.3e} and {:.3e} s",
+        settling_range_s.0, settling_range_s.1
+    )]
+    Horizon {
+        /// Relative degree.
+        rho: usize,
+        /// Control order.
+        order: usize,
+        /// The settling time asked for, in s.
+        settling_s: f64,
+        /// The predictive time it gives, in s.
+        horizon_s: f64,
+        /// Why the gains at that T are refused.
+        reason: GainError,
+        /// The settling times, in s, whose T the gains of this (ρ, r) accept (0.1 % inside).
+        settling_range_s: (f64, f64),
+    },
 }
 
 /// The (r, T) meeting `overshoot ≤ overshoot_max_pct` and `settling ≤ settling_s`: for each r
 /// whose overshoot meets the bound, the largest T that meets the settling time; best first =
 /// the smallest stiffness gain `k_0` at that T (the least control effort and noise gain for
-/// the same settling), then the smaller overshoot.
+/// the same settling), then the smaller overshoot. Every T offered is one whose gains
+/// [`Gains::new`] accepts (as `ngpc gains` would); a settling time that gives another is
+/// [`TuneError::Horizon`], with the settling times that would do.
 pub fn choose(
     rho: usize,
     max_order: usize,
     overshoot_max_pct: f64,
     settling_s: f64,
-) -> Result<Vec<Choice>, GainError> {
+) -> Result<Vec<Choice>, TuneError> {
     let mut out: Vec<Choice> = table(rho, max_order)?
         .into_iter()
         .filter(|s| s.overshoot_pct <= overshoot_max_pct && s.settling_per_t > 0.0)
@@ -158,6 +197,20 @@ pub fn choose(
             }
         })
         .collect();
+    for c in &out {
+        if let Err(reason) = Gains::new(rho, c.shape.order, c.horizon_s) {
+            let (lo, hi) = accepted_horizons_s(rho, c.shape.order);
+            let per_t = c.shape.settling_per_t;
+            return Err(TuneError::Horizon {
+                rho,
+                order: c.shape.order,
+                settling_s,
+                horizon_s: c.horizon_s,
+                reason,
+                settling_range_s: (per_t * lo * 1.001, (per_t * hi * 0.999).min(f64::MAX)),
+            });
+        }
+    }
     let k0 = |c: &Choice| c.shape.k[0] * c.horizon_s.powi(-(rho as i32));
     out.sort_by(|a, b| {
         k0(a)
@@ -165,4 +218,52 @@ pub fn choose(
             .then(a.shape.overshoot_pct.total_cmp(&b.shape.overshoot_pct))
     });
     Ok(out)
+}
+
+/// The smallest and the largest predictive time T, in s, whose gains [`Gains::new`] accepts
+/// for (ρ, r), found by bisection on log T (to 1e-4 of a decade) between T = 1 s, which it
+/// accepts (the tables are computed there), and the ends of the positive `f64`s (subnormal
+/// ones included).
+pub fn accepted_horizons_s(rho: usize, order: usize) -> (f64, f64) {
+    let ok = |log_t: f64| Gains::new(rho, order, 10f64.powf(log_t)).is_ok();
+    // From the accepted log T = 0 towards `far`: the last accepted point.
+    let edge = |far: f64| {
+        let (mut good, mut bad) = (0.0, far);
+        if ok(bad) {
+            return bad;
+        }
+        while (bad - good).abs() > 1e-4 {
+            let mid = 0.5 * (good + bad);
+            if ok(mid) { good = mid } else { bad = mid }
+        }
+        good
+    };
+    (
+        10f64.powf(edge(f64::from_bits(1).log10())),
+        10f64.powf(edge(f64::MAX.log10())),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_horizons_the_gains_accept_are_one_interval_with_the_ends_found() {
+        for (rho, order) in [(1, 0), (2, 0), (2, 8), (4, 3), (8, 16)] {
+            let (lo, hi) = accepted_horizons_s(rho, order);
+            let ok = |t: f64| Gains::new(rho, order, t).is_ok();
+            assert!(ok(lo) && ok(hi), "rho {rho} r {order}: [{lo:e}, {hi:e}]");
+            assert!(
+                !ok(lo / 1.01) && !ok(hi * 1.01),
+                "rho {rho} r {order}: [{lo:e}, {hi:e}]"
+            );
+            // Every T between, on a grid of 1/50 of the span in log T, is accepted too.
+            let (a, b) = (lo.log10(), hi.log10());
+            for i in 0..=50 {
+                let t = 10f64.powf(a + (b - a) * i as f64 / 50.0).clamp(lo, hi);
+                assert!(ok(t), "rho {rho} r {order}: T = {t:e} refused inside");
+            }
+        }
+    }
 }

@@ -123,3 +123,162 @@ fn the_inverse_meets_the_spec_best_first() {
     // r = 0, 1, 2 overshoot more than 1 %: not offered.
     assert!(c.iter().all(|ch| ch.shape.order >= 3));
 }
+
+/// `ngpc tune ARGS` from the crate's folder: (exit code, stdout, stderr).
+fn tune(args: &[&str]) -> (i32, String, String) {
+    let mut all = vec!["tune"];
+    all.extend_from_slice(args);
+    crate::common::ngpc_in(&crate::common::root(), &all)
+}
+
+#[test]
+fn each_tune_flag_out_of_its_range_is_exit_2_naming_that_flag() {
+    // 14 cases: each flag's own message, never another flag's.
+    for (args, flag, other) in [
+        (
+            &["--overshoot-max", "NaN", "--settling-s", "1"][..],
+            "--overshoot-max",
+            "--settling-s",
+        ),
+        (
+            &["--overshoot-max", "-1", "--settling-s", "1"],
+            "--overshoot-max",
+            "--settling-s",
+        ),
+        (
+            &["--overshoot-max", "inf", "--settling-s", "1"],
+            "--overshoot-max",
+            "--settling-s",
+        ),
+        (
+            &["--overshoot-max", "5%", "--settling-s", "1"],
+            "--overshoot-max",
+            "--settling-s",
+        ),
+        (&["--overshoot-max", "5"], "--settling-s", "--rho"),
+        (&["--settling-s", "NaN"], "--settling-s", "--overshoot-max"),
+        (&["--settling-s", "0"], "--settling-s", "--overshoot-max"),
+        (&["--settling-s", "-1"], "--settling-s", "--overshoot-max"),
+        (&["--settling-s=-1e-3"], "--settling-s", "--overshoot-max"),
+        (&["--settling-s", "inf"], "--settling-s", "--overshoot-max"),
+        (
+            &["--overshoot-max", "5", "--settling-s", "1e-400"],
+            "--settling-s",
+            "--overshoot-max",
+        ),
+        (&["--rho", "9"], "--rho", "--max-order"),
+        (&["--rho", "0"], "--rho", "--max-order"),
+        (&["--max-order", "17"], "--max-order", "--rho"),
+    ] {
+        let (code, out, err) = tune(args);
+        assert_eq!(code, 2, "{args:?}: {out}{err}");
+        assert!(err.contains(flag), "{args:?}: {err}");
+        assert!(!err.contains(other), "{args:?} blames {other}: {err}");
+        assert!(out.is_empty(), "{args:?}: nothing printed: {out}");
+    }
+}
+
+/// The (rho, r, T) rows of `ngpc tune ARGS --json`.
+fn choices(args: &[&str]) -> Vec<(u64, u64, f64)> {
+    let mut all = args.to_vec();
+    all.push("--json");
+    let (code, out, err) = tune(&all);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let s = &c["shape"];
+            let t = c["horizon_s"].as_f64().unwrap();
+            (s["rho"].as_u64().unwrap(), s["order"].as_u64().unwrap(), t)
+        })
+        .collect()
+}
+
+/// Whether `ngpc gains` accepts (rho, r, T), with every gain finite.
+fn gains_accept(rho: u64, order: u64, t: f64) -> bool {
+    let (rho, order, t) = (rho.to_string(), order.to_string(), format!("{t:e}"));
+    let (code, out, _) = crate::common::ngpc_in(
+        &crate::common::root(),
+        &[
+            "gains",
+            "--rho",
+            &rho,
+            "--order",
+            &order,
+            "--horizon",
+            &t,
+            "--json",
+        ],
+    );
+    code == 0 && {
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["k"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|k| k.as_f64().is_some_and(f64::is_finite))
+    }
+}
+
+#[test]
+fn a_settling_time_whose_t_gains_refuses_is_exit_2_and_the_range_it_names_holds() {
+    // 1e308 s and 1e-300 s used to print infinite and zero gains with exit 0.
+    for (rho, s) in [
+        ("2", "1e308"),
+        ("2", "1e-300"),
+        ("1", "1e308"),
+        ("4", "1e-300"),
+    ] {
+        let (code, out, err) = tune(&["--rho", rho, "--settling-s", s]);
+        assert_eq!(code, 2, "--rho {rho} --settling-s {s}: {out}{err}");
+        assert!(
+            err.contains("--settling-s") && err.contains("refuses that T"),
+            "{err}"
+        );
+        assert!(
+            err.len() < 400,
+            "one short message, no 300-digit numbers: {err}"
+        );
+        // The T it names is one `ngpc gains` refuses: the bound is gains' own.
+        let t: f64 = err
+            .split("gives T = ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .unwrap()
+            .parse()
+            .unwrap();
+        let order: u64 = err
+            .split(", r = ")
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(!gains_accept(rho.parse().unwrap(), order, t), "{err}");
+        // The range it names: at both ends every T offered is one `ngpc gains` accepts.
+        let range = err.rsplit("must be within ").next().unwrap();
+        let (lo, hi) = range.trim().trim_end_matches(" s").split_once(" and ").unwrap();
+        for end in [lo, hi.trim()] {
+            let c = choices(&[
+                "--rho",
+                rho,
+                "--max-order",
+                &order.to_string(),
+                "--settling-s",
+                end,
+            ]);
+            let row = c
+                .iter()
+                .find(|c| c.1 == order)
+                .unwrap_or_else(|| panic!("{c:?}"));
+            assert!(
+                gains_accept(row.0, row.1, row.2),
+                "--settling-s {end}: {row:?}"
+            );
+        }
+    }
+}

@@ -11,21 +11,39 @@ pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 
 
 #[derive(clap::Args, Debug)]
 pub struct TuneArgs {
-    /// Relative degree (1..=4; default: all four).
+    /// Relative degree (1..=8; default: 1 to 4).
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
     rho: Option<u8>,
-    /// Largest control order r in the table.
+    /// Largest control order r in the table (0..=16).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=16))]
     max_order: u8,
-    /// With --settling-s: the largest overshoot allowed, %.
-    #[arg(long, value_name = "PCT", requires = "settling_s")]
+    /// With --settling-s: the largest overshoot allowed, % (finite, >= 0; default: no bound).
+    #[arg(long, value_name = "PCT", requires = "settling_s", value_parser = overshoot_pct, allow_negative_numbers = true)]
     overshoot_max: Option<f64>,
-    /// The 2 % settling time wanted, s: lists the (r, T) that meet it, best first.
-    #[arg(long, value_name = "S")]
+    /// The 2 % settling time wanted, s (finite, > 0, and giving a T whose gains `ngpc gains`
+    /// accepts): lists the (r, T) that meet it, best first.
+    #[arg(long, value_name = "S", value_parser = settling_s, allow_negative_numbers = true)]
     settling_s: Option<f64>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// `--overshoot-max PCT`: a finite percentage >= 0 (clap names the flag in its error).
+fn overshoot_pct(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err("the overshoot bound must be a finite percentage >= 0".into()),
+    }
+}
+
+/// `--settling-s S`: a finite time > 0 in s (whether its T gives usable gains is checked
+/// per (rho, r) by [`tune::choose`]).
+fn settling_s(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err("the 2 % settling time must be finite and > 0 s".into()),
+    }
 }
 
 pub fn exec(args: TuneArgs) -> Result<(), Failure> {
@@ -58,15 +76,14 @@ fn choices(
     json: bool,
 ) -> Result<(), Failure> {
     let s = settling_s;
+    // Both ranges were checked by clap; no bound is an infinite one.
     let max = overshoot_max.unwrap_or(f64::INFINITY);
-    if !(s.is_finite() && s > 0.0) || max.is_nan() || max < 0.0 {
-        return Err(cli::bad_input(format!(
-            "--settling-s {s} must be finite and > 0, --overshoot-max >= 0"
-        )));
-    }
     let mut all = Vec::new();
     for r in rhos {
-        all.extend(tune::choose(*r, max_order, max, s).map_err(cli::bad_input)?);
+        all.extend(tune::choose(*r, max_order, max, s).map_err(|e| match e {
+            e @ tune::TuneError::Horizon { .. } => cli::bad_input(format!("--settling-s: {e}")),
+            e => cli::bad_input(e),
+        })?);
     }
     let o = if json {
         serde_json::to_string_pretty(&all).map_err(cli::failed)? + "\n"
@@ -78,9 +95,15 @@ fn choices(
 
 fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
     let mut o = String::new();
+    let bound = if overshoot_max.is_finite() {
+        format!("overshoot <= {} %", num(overshoot_max))
+    } else {
+        "any overshoot".to_owned()
+    };
     let _ = writeln!(
         o,
-        "(r, T) meeting overshoot <= {overshoot_max} % and 2 % settling <= {settling_s} s, best (smallest k0 at T) first"
+        "(r, T) meeting {bound} and 2 % settling <= {} s, best (smallest k0 at T) first",
+        num(settling_s)
     );
     let _ = writeln!(
         o,
@@ -96,13 +119,13 @@ fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
             .collect();
         let _ = writeln!(
             o,
-            "{:>4} {:>3} {:>10.4} {:>11.3} {:>10.4} {:>10.4}  [{}]",
+            "{:>4} {:>3} {:>10} {:>11.3} {:>10} {:>10}  [{}]",
             c.shape.rho,
             c.shape.order,
-            t,
+            fixed4(t),
             c.shape.overshoot_pct,
-            c.settling_s,
-            c.rise_s,
+            fixed4(c.settling_s),
+            fixed4(c.rise_s),
             k.join(", ")
         );
     }
@@ -110,6 +133,24 @@ fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
         let _ = writeln!(o, "(none: relax the overshoot bound)");
     }
     o
+}
+
+/// A number as typed, in exponent form beyond 1e-3..1e6 (1e300 is not 301 digits).
+fn num(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Four decimals, in exponent form beyond 1e-3..1e6.
+fn fixed4(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.4e}")
+    }
 }
 
 /// One table per rho of the step response's shape, times in units of T.
