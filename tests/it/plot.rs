@@ -208,3 +208,166 @@ fn bad_plot_input_is_exit_2_naming_what_is_wrong() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("x.gif"), "{err}");
 }
+
+/// A run CSV with the columns a figure draws: each run's rows `(time, reference, error,
+/// estimate, truth, u)` as cells.
+fn run_csv(dir: &Path, name: &str, runs: &[(&str, [&str; 6])]) -> PathBuf {
+    let mut text = "plant,controller,time[s],reference[m],error[m],disturbance_estimate[N],\
+                    true_lumped_disturbance[N],u_applied[u]\n"
+        .to_owned();
+    for (label, cells) in runs {
+        for k in 0..3 {
+            // Three ticks; a cell `x` stands for a finite value of its own.
+            let row: Vec<String> = cells
+                .iter()
+                .map(|c| match *c {
+                    "x" => format!("{}", 0.001 * k as f64 + 0.5),
+                    c => c.to_owned(),
+                })
+                .collect();
+            text.push_str(&format!("engine,{label},{}\n", row.join(",")));
+        }
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn a_run_csv_curve_with_nothing_finite_is_exit_2_naming_the_file_and_column() {
+    let dir = tmp();
+    let d = dir.path();
+    let good = ["x"; 6];
+    // The control: finite everywhere draws.
+    run_csv(d, "good.csv", &[("a", good)]);
+    let (code, _, err) = ngpc(d, &["plot", "good.csv", "-o", "good.png"]);
+    assert_eq!(code, 0, "{err}");
+    // 9 cases: (the runs, the column named, the run named).
+    let cases: [(&[(&str, [&str; 6])], &str, &str); 9] = [
+        (&[("a", ["x", "x", "x", "x", "x", "NaN"])], "u_applied", "a"),
+        (&[("a", ["x", "inf", "x", "x", "x", "x"])], "reference", "a"),
+        (
+            &[("a", ["x", "x", "x", "x", "", "x"])],
+            "true_lumped_disturbance",
+            "a",
+        ),
+        (&[("a", ["NaN", "x", "x", "x", "x", "x"])], "time", "a"),
+        (
+            &[("a", ["x", "x", "x", "NaN", "x", "x"])],
+            "disturbance_estimate",
+            "a",
+        ),
+        (&[("a", ["x", "x", "-inf", "x", "x", "x"])], "error", "a"),
+        (
+            &[("a", good), ("b", ["x", "x", "x", "x", "x", "NaN"])],
+            "u_applied",
+            "b",
+        ),
+        (&[("a", ["", "", "", "", "", ""])], "time", "a"),
+        (
+            &[("a", ["x", "x", "x", "", "x", "1e999"])],
+            "u_applied",
+            "a",
+        ),
+    ];
+    for (i, (runs, column, run)) in cases.iter().enumerate() {
+        let name = format!("bad{i}.csv");
+        run_csv(d, &name, runs);
+        let png = format!("bad{i}.png");
+        let (code, out, err) = ngpc(d, &["plot", &name, "-o", &png]);
+        assert_eq!(code, 2, "{name} {runs:?}: {out}{err}");
+        assert!(
+            err.contains(&name) && err.contains(&format!("column `{column}")),
+            "{runs:?}: {err}"
+        );
+        assert!(err.contains(&format!("engine / {run}")), "{runs:?}: {err}");
+        assert!(err.contains("nothing finite to draw"), "{err}");
+        assert!(!d.join(&png).exists(), "no picture");
+    }
+}
+
+#[test]
+fn the_picture_never_overwrites_its_input_and_sweep_flags_need_a_sweep() {
+    let dir = tmp();
+    let d = dir.path();
+    let csv = run_csv(d, "r.csv", &[("a", ["x"; 6])]);
+    let before = std::fs::read(&csv).unwrap();
+    std::os::unix::fs::symlink(&csv, d.join("link.png")).unwrap();
+    std::fs::copy(&csv, d.join("r.png")).unwrap();
+    // 4 cases: the same name, ./, an absolute path, a link to the input.
+    let abs = d.join("r.png").display().to_string();
+    for (input, out) in [
+        ("r.png", None),
+        ("r.png", Some("./r.png")),
+        ("r.png", Some(abs.as_str())),
+        ("r.csv", Some("link.png")),
+    ] {
+        let mut args = vec!["plot", input];
+        if let Some(o) = out {
+            args.extend(["-o", o]);
+        }
+        let (code, _, err) = ngpc(d, &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("is the input") && err.contains("-o"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read(&csv).unwrap(),
+        before,
+        "the input is untouched"
+    );
+    assert_eq!(std::fs::read(d.join("r.png")).unwrap(), before);
+    // 5 cases: a flag only a sweep picture reads, given with a run CSV, is refused by name.
+    for flags in [
+        &["--metric", "iae"][..],
+        &["--x", "plant.coulomb_n"],
+        &["--y", "plant.coulomb_n"],
+        &["--log"],
+        &["--linear"],
+    ] {
+        let mut args = vec!["plot", "r.csv", "-o", "p.png"];
+        args.extend_from_slice(flags);
+        let (code, _, err) = ngpc(d, &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("{}: only for a sweep CSV", flags[0])) && err.contains("r.csv"),
+            "{err}"
+        );
+        assert!(!d.join("p.png").exists());
+    }
+}
+
+#[test]
+fn a_heat_map_of_more_cells_than_pixels_is_refused() {
+    let dir = tmp();
+    let d = dir.path();
+    // 1001 rows on the diagonal: 1001 × 1001 cells asked for by --x and --y.
+    let metrics = ngpc_testbed::output::Summary::METRICS;
+    let mut text = format!(
+        "variant,plant.coulomb_n,controller.horizon_s,plant,controller,kind,status,{}\n",
+        metrics.join(",")
+    );
+    for v in 0..1001 {
+        let m = vec!["1"; metrics.len()].join(",");
+        text.push_str(&format!("{v},{v},{v},model,ngpc,ngpc,ok,{m}\n"));
+    }
+    std::fs::write(d.join("diag.csv"), text).unwrap();
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "plot",
+            "diag.csv",
+            "--x",
+            "plant.coulomb_n",
+            "--y",
+            "controller.horizon_s",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("1001 × 1001 cells") && err.contains("--x plant.coulomb_n"),
+        "{err}"
+    );
+    // One key against the metric draws.
+    let (code, _, err) = ngpc(d, &["plot", "diag.csv", "--x", "plant.coulomb_n"]);
+    assert_eq!(code, 0, "{err}");
+}

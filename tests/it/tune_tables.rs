@@ -261,7 +261,11 @@ fn a_settling_time_whose_t_gains_refuses_is_exit_2_and_the_range_it_names_holds(
         assert!(!gains_accept(rho.parse().unwrap(), order, t), "{err}");
         // The range it names: at both ends every T offered is one `ngpc gains` accepts.
         let range = err.rsplit("must be within ").next().unwrap();
-        let (lo, hi) = range.trim().trim_end_matches(" s").split_once(" and ").unwrap();
+        let (lo, hi) = range
+            .trim()
+            .trim_end_matches(" s")
+            .split_once(" and ")
+            .unwrap();
         for end in [lo, hi.trim()] {
             let c = choices(&[
                 "--rho",

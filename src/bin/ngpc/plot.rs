@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use ngpc_testbed::output::atomic::check_distinct;
 use ngpc_testbed::output::plot;
 
 use crate::cli::{self, Failure};
@@ -16,9 +17,9 @@ pub struct PlotArgs {
     /// The picture: FILE.png or FILE.svg (default: the input's name with .png).
     #[arg(short, long, value_name = "FILE.png")]
     out: Option<PathBuf>,
-    /// Sweeps: the summary metric to draw.
-    #[arg(long, default_value = "steady_state_error")]
-    metric: String,
+    /// Sweeps: the summary metric to draw (default: steady_state_error).
+    #[arg(long, value_name = "METRIC")]
+    metric: Option<String>,
     /// Sweeps: the swept key on the x axis (default: the one that varies).
     #[arg(long, value_name = "KEY")]
     x: Option<String>,
@@ -35,23 +36,20 @@ pub struct PlotArgs {
 
 pub fn exec(args: PlotArgs) -> Result<(), Failure> {
     let input = args.input.as_path();
-    let out = args.out.unwrap_or_else(|| input.with_extension("png"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| input.with_extension("png"));
     let format = plot::Format::of(&out)?;
-    if out == input
-        || std::fs::canonicalize(&out)
-            .ok()
-            .is_some_and(|o| std::fs::canonicalize(input).ok() == Some(o))
-    {
-        return Err(cli::bad_input(format!(
-            "-o {}: is the input; give the picture another name",
-            out.display()
-        )));
-    }
+    check_distinct(&[("-o", &out)], &[("the input", input)])?;
     let bytes = match plot::read_csv(input)? {
-        plot::Table::Runs(fig) => plot::run_picture(&fig, format)?,
+        plot::Table::Runs(fig) => {
+            refuse_sweep_flags(&args)?;
+            plot::run_picture(&fig, format)?
+        }
         plot::Table::Sweep(t) => {
             let how = plot::SweepPlot {
-                metric: Some(args.metric),
+                metric: args.metric,
                 x: args.x,
                 y: args.y,
                 // Neither flag: the plot decides from the values' span.
@@ -68,4 +66,23 @@ pub fn exec(args: PlotArgs) -> Result<(), Failure> {
     };
     cli::write_file(&out, &bytes)?;
     cli::emit(&format!("wrote {}\n", out.display()))
+}
+
+/// A run CSV draws the paper's figure: the sweep flags would be ignored, so they are refused.
+fn refuse_sweep_flags(args: &PlotArgs) -> Result<(), Failure> {
+    let given = [
+        ("--metric", args.metric.is_some()),
+        ("--x", args.x.is_some()),
+        ("--y", args.y.is_some()),
+        ("--log", args.log),
+        ("--linear", args.linear),
+    ];
+    match given.iter().find(|(_, on)| *on) {
+        Some((flag, _)) => Err(cli::bad_input(format!(
+            "{flag}: only for a sweep CSV; {} is a run CSV (`ngpc run --csv`), drawn as the \
+             paper's figure",
+            args.input.display()
+        ))),
+        None => Ok(()),
+    }
 }

@@ -5,7 +5,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor as text;
 
-use super::sweep::{SweepPlan, shown_metric};
+use super::sweep::{SweepPlan, axis_values, shown_metric};
 use super::{DrawResult, SweepTable, axis_label, err, unit_of};
 
 /// Viridis, by linear interpolation between nine of its colours; `f` in [0, 1].
@@ -63,12 +63,19 @@ impl Grid<'_> {
         }
     }
 
-    /// The metric's (sum, count) over the runs of series `s` in each cell, row by row of y.
-    fn cells(&self, s: &(String, String)) -> Vec<(f64, usize)> {
+    /// Each series' metric (sum, count) over its runs in each cell, row by row of y, in one
+    /// pass over the rows (each sum in the rows' order).
+    fn cells(&self) -> Vec<Vec<(f64, usize)>> {
         let (xv, yv) = (&self.xv, &self.yv);
-        let mut cells = vec![(0.0, 0usize); xv.len() * yv.len()];
-        for (r, m) in self.t.rows.iter().zip(&self.shown) {
-            if r.plant != s.0 || r.controller != s.1 || !m.is_finite() {
+        let mut cells = vec![vec![(0.0, 0usize); xv.len() * yv.len()]; self.plan.series.len()];
+        for ((r, m), &s) in self
+            .t
+            .rows
+            .iter()
+            .zip(&self.shown)
+            .zip(&self.plan.series_of)
+        {
+            if !m.is_finite() {
                 continue;
             }
             let (Ok(x), Ok(y)) = (
@@ -77,17 +84,27 @@ impl Grid<'_> {
             ) else {
                 continue;
             };
-            let (Some(i), Some(j)) = (
-                xv.iter().position(|v| *v == x),
-                yv.iter().position(|v| *v == y),
-            ) else {
+            let (Some(i), Some(j)) = (index_of(xv, x), index_of(yv, y)) else {
                 continue;
             };
-            cells[j * xv.len() + i].0 += m;
-            cells[j * xv.len() + i].1 += 1;
+            cells[s][j * xv.len() + i].0 += m;
+            cells[s][j * xv.len() + i].1 += 1;
         }
         cells
     }
+}
+
+/// The first place where `v == x` in `values` (sorted by `total_cmp`, equal values removed),
+/// by binary search: a NaN matches nothing, 0 and −0 match each other.
+fn index_of(values: &[f64], x: f64) -> Option<usize> {
+    if x.is_nan() {
+        return None;
+    }
+    // NaNs sort to the ends (by their sign); between them the values rise strictly.
+    let start = values.partition_point(|v| v.is_nan() && v.is_sign_negative());
+    let end = start + values[start..].partition_point(|v| !v.is_nan());
+    let i = start + values[start..end].partition_point(|v| *v < x);
+    (i < end && values[i] == x).then_some(i)
 }
 
 pub(super) fn draw_heat_maps<DB: DrawingBackend>(
@@ -102,16 +119,6 @@ pub(super) fn draw_heat_maps<DB: DrawingBackend>(
     let cols = (n as f64).sqrt().ceil() as usize;
     let rows = n.div_ceil(cols);
     let panels = plots.split_evenly((rows, cols));
-    let axis = |k: usize| {
-        let mut v: Vec<f64> = t
-            .rows
-            .iter()
-            .filter_map(|r| r.values[k].parse().ok())
-            .collect();
-        v.sort_by(f64::total_cmp);
-        v.dedup();
-        v
-    };
     let shown = shown_metric(t, plan);
     let finite = || shown.iter().copied().filter(|v| v.is_finite());
     let (lo, hi) = (
@@ -122,14 +129,14 @@ pub(super) fn draw_heat_maps<DB: DrawingBackend>(
         t,
         plan,
         yk,
-        xv: axis(plan.x),
-        yv: axis(yk),
+        xv: axis_values(t, plan.x),
+        yv: axis_values(t, yk),
         shown,
         lo,
         hi,
     };
-    for (si, s) in plan.series.iter().enumerate() {
-        draw_panel(&panels[si], &grid, s)?;
+    for ((si, s), cells) in plan.series.iter().enumerate().zip(grid.cells()) {
+        draw_panel(&panels[si], &grid, s, &cells)?;
     }
     draw_colour_bar(&bar, &grid)
 }
@@ -139,6 +146,7 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     g: &Grid<'_>,
     s: &(String, String),
+    cells: &[(f64, usize)],
 ) -> DrawResult {
     let (xv, yv) = (&g.xv, &g.yv);
     let mut ch = ChartBuilder::on(area)
@@ -168,7 +176,6 @@ fn draw_panel<DB: DrawingBackend>(
         .draw()
         .map_err(err)?;
     // The mean of the runs in each cell.
-    let cells = g.cells(s);
     ch.draw_series(
         (0..xv.len())
             .flat_map(|i| (0..yv.len()).map(move |j| (i, j)))
@@ -276,6 +283,40 @@ fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cell_is_found_where_the_search_of_the_axis_finds_it() {
+        // An axis as `axis_values` makes it: sorted by total_cmp, equal values once; with the
+        // NaNs of a text "NaN" or "-NaN" at its ends.
+        let mut axis = vec![
+            f64::NAN,
+            -f64::NAN,
+            -1.0,
+            -0.0,
+            0.0,
+            0.25,
+            1e300,
+            f64::INFINITY,
+        ];
+        axis.sort_by(f64::total_cmp);
+        axis.dedup();
+        let probes = [
+            -1.0,
+            -0.0,
+            0.0,
+            0.25,
+            0.5,
+            1e300,
+            f64::INFINITY,
+            -f64::INFINITY,
+            f64::NAN,
+        ];
+        for x in probes {
+            let search = axis.iter().position(|v| *v == x);
+            assert_eq!(index_of(&axis, x), search, "x = {x}");
+        }
+        assert_eq!(index_of(&[], 1.0), None);
+    }
 
     #[test]
     fn viridis_runs_from_purple_to_yellow() {

@@ -1,6 +1,7 @@
 //! Reading back the CSVs `ngpc run --csv` and `ngpc sweep --csv` write, for `ngpc plot`:
 //! their columns found by the table the writers use ([`crate::output::csv`]).
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use super::{Curves, RunFigure, SweepRow, SweepTable};
@@ -76,24 +77,22 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
         u_unit: unit(u),
         runs: Vec::new(),
     };
+    // Each run's place in the figure by (plant, label): one look-up a row, whatever the count.
+    let mut index: HashMap<(String, String), usize> = HashMap::new();
     while let Some(cells) = r.next(header.len())? {
         let cells = cells.clone();
         let num = |i: usize| number(&r, &header[i], &cells[i]);
-        let pos = fig
-            .runs
-            .iter()
-            .position(|c| c.plant == cells[0] && c.label == cells[1]);
-        let c = match pos {
-            Some(p) => &mut fig.runs[p],
-            None => {
-                fig.runs.push(Curves {
-                    plant: cells[0].to_owned(),
-                    label: cells[1].to_owned(),
-                    ..Default::default()
-                });
-                fig.runs.last_mut().expect("just pushed")
-            }
-        };
+        let key = (cells[0].to_owned(), cells[1].to_owned());
+        let next = fig.runs.len();
+        let p = *index.entry(key).or_insert(next);
+        if p == next {
+            fig.runs.push(Curves {
+                plant: cells[0].to_owned(),
+                label: cells[1].to_owned(),
+                ..Default::default()
+            });
+        }
+        let c = &mut fig.runs[p];
         let (rv, ev) = (num(ref_col)?, num(e)?);
         c.t.push(num(t)?);
         c.r.push(rv);
@@ -108,7 +107,49 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
     if fig.runs.is_empty() {
         return Err(r.bad("no rows"));
     }
+    let columns = [t, ref_col, e, est, truth, u].map(|i| header[i].as_str());
+    for c in &fig.runs {
+        drawable(c, columns).map_err(|what| r.bad(what))?;
+    }
     Ok(fig)
+}
+
+/// Refuses a run with a curve that has no point to draw: no tick where the time and the value
+/// are both finite (every cell empty, NaN or inf), which would draw a blank plot. `columns` are
+/// the headings of time, reference, error, estimate, truth and effort.
+fn drawable(c: &Curves, columns: [&str; 6]) -> Result<(), String> {
+    let [time, reference, error, estimate, truth, u] = columns;
+    let none = |v: &[f64]| {
+        !c.t.iter()
+            .zip(v)
+            .any(|(t, v)| t.is_finite() && v.is_finite())
+    };
+    let mut curves: Vec<(&str, &[f64])> = vec![
+        (time, &c.t),
+        (reference, &c.r),
+        // The output is drawn as reference − error.
+        (error, &c.y),
+        (truth, &c.truth),
+        (u, &c.u),
+    ];
+    if let Some(b) = &c.estimate {
+        curves.insert(3, (estimate, b));
+    }
+    match curves.iter().find(|(_, v)| none(v)) {
+        Some((column, _)) => Err(format!(
+            "column `{column}` of run {} / {}: nothing finite to draw ({} rows, each empty, NaN \
+             or inf{})",
+            c.plant,
+            c.label,
+            c.t.len(),
+            if *column == time {
+                ""
+            } else {
+                " where the time is finite"
+            }
+        )),
+        None => Ok(()),
+    }
 }
 
 fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, Failure> {

@@ -2,6 +2,7 @@
 //! controller), Monte Carlo points as dots around their mean (a heat map of two keys:
 //! `heat_map`).
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use plotters::coord::Shift;
@@ -49,6 +50,23 @@ pub struct SweepPlot {
     pub log: Option<bool>,
 }
 
+/// The most cells a heat map has (x values × y values): the picture has 1100 × 650 pixels,
+/// and each series keeps a sum and a count per cell.
+pub const MAX_HEAT_MAP_CELLS: usize = 1_000_000;
+
+/// The distinct numbers key `k` takes, sorted (`total_cmp`; equal ones once): a heat map's
+/// axis.
+pub(super) fn axis_values(t: &SweepTable, k: usize) -> Vec<f64> {
+    let mut v: Vec<f64> = t
+        .rows
+        .iter()
+        .filter_map(|r| r.values[k].parse().ok())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
 /// What a sweep picture draws, decided from the table and the options.
 pub(super) struct SweepPlan {
     pub(super) metric: usize,
@@ -58,6 +76,8 @@ pub(super) struct SweepPlan {
     pub(super) log: bool,
     /// The series: (plant, controller), in first-appearance order.
     pub(super) series: Vec<(String, String)>,
+    /// Each row's series (an index into `series`).
+    pub(super) series_of: Vec<usize>,
 }
 
 pub(super) fn plan_sweep(
@@ -97,6 +117,18 @@ pub(super) fn plan_sweep(
             )));
         }
     }
+    if let Some(y) = y {
+        let (nx, ny) = (axis_values(t, x).len(), axis_values(t, y).len());
+        if nx.saturating_mul(ny) > MAX_HEAT_MAP_CELLS {
+            return Err(Failure::BadInput(format!(
+                "--x {} --y {}: a heat map of {nx} × {ny} cells in {}; at most \
+                 {MAX_HEAT_MAP_CELLS} (more than the picture has pixels)",
+                t.keys[x],
+                t.keys[y],
+                path.display()
+            )));
+        }
+    }
     let values: Vec<f64> = t
         .rows
         .iter()
@@ -110,13 +142,7 @@ pub(super) fn plan_sweep(
         )));
     }
     let log = how.log.unwrap_or_else(|| spans_decades(&values));
-    let mut series: Vec<(String, String)> = Vec::new();
-    for r in &t.rows {
-        let s = (r.plant.clone(), r.controller.clone());
-        if !series.contains(&s) {
-            series.push(s);
-        }
-    }
+    let (series, series_of) = series_of_rows(t);
     Ok(SweepPlan {
         metric,
         metric_name,
@@ -124,7 +150,59 @@ pub(super) fn plan_sweep(
         y,
         log,
         series,
+        series_of,
     })
+}
+
+/// The series (plant, controller) in first-appearance order, and each row's series: one hash
+/// look-up a row.
+fn series_of_rows(t: &SweepTable) -> (Vec<(String, String)>, Vec<usize>) {
+    let mut series: Vec<(String, String)> = Vec::new();
+    let mut index: HashMap<(&str, &str), usize> = HashMap::new();
+    let of = t
+        .rows
+        .iter()
+        .map(|r| {
+            *index
+                .entry((r.plant.as_str(), r.controller.as_str()))
+                .or_insert_with(|| {
+                    series.push((r.plant.clone(), r.controller.clone()));
+                    series.len() - 1
+                })
+        })
+        .collect();
+    (series, of)
+}
+
+/// The rows of each series, in row order.
+pub(super) fn rows_by_series(plan: &SweepPlan) -> Vec<Vec<usize>> {
+    let mut rows = vec![Vec::new(); plan.series.len()];
+    for (i, &s) in plan.series_of.iter().enumerate() {
+        rows[s].push(i);
+    }
+    rows
+}
+
+/// The mean of the points at each x, sorted by x: `(x, sum, count)`, each sum in the points'
+/// order. Points whose x are equal (`==`: 0 and −0 are one x, shown as the first seen) are one
+/// group; a stable sort on the x with −0 made 0 keeps each group's points in their order, so
+/// this is n·log n where a search of the groups per point was quadratic.
+pub(super) fn means_by_x(pts: &[(f64, f64)]) -> Vec<(f64, f64, usize)> {
+    let key = |x: f64| x + 0.0; // −0 + 0 = +0
+    let mut order: Vec<usize> = (0..pts.len()).collect();
+    order.sort_by(|&a, &b| key(pts[a].0).total_cmp(&key(pts[b].0)));
+    let mut out: Vec<(f64, f64, usize)> = Vec::new();
+    for i in order {
+        let (x, m) = pts[i];
+        match out.last_mut() {
+            Some(e) if e.0 == x => {
+                e.1 += m;
+                e.2 += 1;
+            }
+            _ => out.push((x, m, 1)),
+        }
+    }
+    out
 }
 
 /// Log when no value is negative and the positive ones span more than two decades (zeros,
@@ -278,29 +356,15 @@ pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
         .draw()
         .map_err(err)?;
     let mut entries = Vec::new();
-    for (si, s) in plan.series.iter().enumerate() {
+    for ((si, s), rows) in plan.series.iter().enumerate().zip(rows_by_series(plan)) {
         let c = colour(si);
-        let pts: Vec<(f64, f64)> = t
-            .rows
+        let pts: Vec<(f64, f64)> = rows
             .iter()
-            .zip(xs.iter().zip(&shown_ms))
-            .filter(|(r, (x, m))| {
-                r.plant == s.0 && r.controller == s.1 && x.is_finite() && m.is_finite()
-            })
-            .map(|(_, (x, m))| (*x, *m))
+            .map(|&i| (xs[i], shown_ms[i]))
+            .filter(|(x, m)| x.is_finite() && m.is_finite())
             .collect();
         // The mean at each x (Monte Carlo points around it).
-        let mut by_x: Vec<(f64, f64, usize)> = Vec::new();
-        for &(x, m) in &pts {
-            match by_x.iter_mut().find(|e| e.0 == x) {
-                Some(e) => {
-                    e.1 += m;
-                    e.2 += 1;
-                }
-                None => by_x.push((x, m, 1)),
-            }
-        }
-        by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let by_x = means_by_x(&pts);
         let several = by_x.iter().any(|e| e.2 > 1);
         if several {
             ch.draw_series(pts.iter().map(|&p| Circle::new(p, 2, c.mix(0.35).filled())))
@@ -332,4 +396,83 @@ pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
         notes.push("dots: Monte Carlo runs; line: their mean");
     }
     draw_legend(&legend, "plant / controller", &entries, &notes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The means as the picture computed them before (a search of the groups per point:
+    /// quadratic): the second formulation the grouping is checked against.
+    fn means_by_search(pts: &[(f64, f64)]) -> Vec<(f64, f64, usize)> {
+        let mut by_x: Vec<(f64, f64, usize)> = Vec::new();
+        for &(x, m) in pts {
+            match by_x.iter_mut().find(|e| e.0 == x) {
+                Some(e) => {
+                    e.1 += m;
+                    e.2 += 1;
+                }
+                None => by_x.push((x, m, 1)),
+            }
+        }
+        by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
+        by_x
+    }
+
+    #[test]
+    fn the_means_by_x_are_those_of_the_search_bit_for_bit() {
+        // Repeated x in any order (Monte Carlo), 0 and −0, infinities, sums whose order shows.
+        let xs = [
+            0.5,
+            -0.0,
+            0.0,
+            1e-300,
+            -2.0,
+            0.5,
+            f64::INFINITY,
+            0.1 + 0.2,
+            0.3,
+            -0.0,
+        ];
+        let pts: Vec<(f64, f64)> = (0..5000)
+            .map(|i| {
+                let x = xs[(i * 7 + i / 13) % xs.len()];
+                (x, (i as f64 * 0.37).sin() * 10f64.powi((i % 9) as i32 - 4))
+            })
+            .collect();
+        let (a, b) = (means_by_x(&pts), means_by_search(&pts));
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(&b) {
+            assert_eq!(
+                (p.0.to_bits(), p.1.to_bits(), p.2),
+                (q.0.to_bits(), q.1.to_bits(), q.2)
+            );
+        }
+        assert!(means_by_x(&[]).is_empty());
+    }
+
+    #[test]
+    fn each_row_has_its_series_in_first_appearance_order() {
+        let row = |p: &str, c: &str| SweepRow {
+            plant: p.into(),
+            controller: c.into(),
+            ..Default::default()
+        };
+        let t = SweepTable {
+            rows: vec![
+                row("model", "b"),
+                row("engine", "a"),
+                row("model", "b"),
+                row("model", "a"),
+            ],
+            ..Default::default()
+        };
+        let (series, of) = series_of_rows(&t);
+        let names: Vec<(&str, &str)> = series
+            .iter()
+            .map(|(p, c)| (p.as_str(), c.as_str()))
+            .collect();
+        assert_eq!(names, [("model", "b"), ("engine", "a"), ("model", "a")]);
+        assert_eq!(of, [0, 1, 0, 2]);
+    }
 }
