@@ -209,9 +209,12 @@ fn bad_plot_input_is_exit_2_naming_what_is_wrong() {
     assert!(err.contains("x.gif"), "{err}");
 }
 
+/// A run's label and its cells `(time, reference, error, estimate, truth, u)`.
+type RunCells<'a> = (&'a str, [&'a str; 6]);
+
 /// A run CSV with the columns a figure draws: each run's rows `(time, reference, error,
 /// estimate, truth, u)` as cells.
-fn run_csv(dir: &Path, name: &str, runs: &[(&str, [&str; 6])]) -> PathBuf {
+fn run_csv(dir: &Path, name: &str, runs: &[RunCells<'_>]) -> PathBuf {
     let mut text = "plant,controller,time[s],reference[m],error[m],disturbance_estimate[N],\
                     true_lumped_disturbance[N],u_applied[u]\n"
         .to_owned();
@@ -243,7 +246,7 @@ fn a_run_csv_curve_with_nothing_finite_is_exit_2_naming_the_file_and_column() {
     let (code, _, err) = ngpc(d, &["plot", "good.csv", "-o", "good.png"]);
     assert_eq!(code, 0, "{err}");
     // 9 cases: (the runs, the column named, the run named).
-    let cases: [(&[(&str, [&str; 6])], &str, &str); 9] = [
+    let cases: [(&[RunCells<'_>], &str, &str); 9] = [
         (&[("a", ["x", "x", "x", "x", "x", "NaN"])], "u_applied", "a"),
         (&[("a", ["x", "inf", "x", "x", "x", "x"])], "reference", "a"),
         (
