@@ -4,7 +4,8 @@
 //! repetitions; the numbers are measurements of this machine, never assertions.
 
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{
@@ -12,7 +13,7 @@ use crate::control::{
 };
 use crate::output::recording;
 use crate::plant::PlantKind;
-use crate::run::{RunOptions, run};
+use crate::run::{Interrupt, RunOptions, on_pool, run, signal_name};
 use crate::scenario::Scenario;
 
 /// What to measure: closed-loop steps per repetition (engine; the model plant runs 20 times
@@ -82,40 +83,75 @@ pub struct RssReport {
     pub csv_mib: f64,
 }
 
-/// Measures the scenario's first controller (every kind for the update time).
-pub fn measure(sc: &Scenario, o: BenchOptions) -> anyhow::Result<Report> {
+/// Why a measurement has no report.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// A signal stopped it: the runs stopped at their next tick, a child was killed and
+    /// reaped, and the temporary folder removed.
+    #[error("interrupted by {}", signal_name(*.0))]
+    Interrupted(i32),
+    /// A run or a child failed, or a file could not be written.
+    #[error(transparent)]
+    Failed(#[from] anyhow::Error),
+}
+
+impl From<std::io::Error> for BenchError {
+    fn from(e: std::io::Error) -> Self {
+        BenchError::Failed(e.into())
+    }
+}
+
+/// The signal `interrupt` caught, as the error that ends a measurement.
+fn stopped(interrupt: &Interrupt) -> Result<(), BenchError> {
+    match interrupt.caught() {
+        Some(sig) => Err(BenchError::Interrupted(sig)),
+        None => Ok(()),
+    }
+}
+
+/// Measures the scenario's first controller (every kind for the update time). A signal
+/// caught by `interrupt` stops the run at hand at its next tick and the measurement with it.
+pub fn measure(
+    sc: &Scenario,
+    o: BenchOptions,
+    interrupt: &Interrupt,
+) -> Result<Report, BenchError> {
     let spec = sc.controllers[0].clone();
     let dir = temp_dir()?;
-    let rrd = dir.join("bench.rrd");
+    let rrd = dir.path().join("bench.rrd");
+    let stop = Some(interrupt.token());
     let mut old_sc = sc.clone();
     old_sc.construction = crate::plant::Construction::JointLocked;
     let (mut engine, mut recorded, mut model) = (Vec::new(), Vec::new(), Vec::new());
     let (mut old, mut par1, mut par2) = (Vec::new(), Vec::new(), Vec::new());
     let mut batch = Vec::new();
+    // Each measurement, then whether a signal cut it short.
+    let take = |v: &mut Vec<f64>, rate: anyhow::Result<f64>| {
+        v.push(rate?);
+        stopped(interrupt)
+    };
     for _ in 0..o.repeat {
-        engine.push(loop_rate(sc, PlantKind::Engine, &spec, o.steps, None)?);
-        old.push(loop_rate(&old_sc, PlantKind::Engine, &spec, o.steps, None)?);
-        par1.push(parallel_rate(sc, &spec, o.steps, 1)?);
-        batch.push(batch_rate(sc, &spec, o.steps, BATCH)?);
-        par2.push(parallel_rate(sc, &spec, o.steps, 2)?);
-        recorded.push(loop_rate(
-            sc,
-            PlantKind::Engine,
-            &spec,
-            o.steps,
-            Some(&rrd),
-        )?);
-        model.push(loop_rate(sc, PlantKind::Model, &spec, o.steps * 20, None)?);
+        let e = PlantKind::Engine;
+        take(&mut engine, loop_rate(sc, e, &spec, o.steps, None, stop))?;
+        take(&mut old, loop_rate(&old_sc, e, &spec, o.steps, None, stop))?;
+        take(&mut par1, parallel_rate(sc, &spec, o.steps, 1, stop))?;
+        take(&mut batch, batch_rate(sc, &spec, o.steps, BATCH, stop))?;
+        take(&mut par2, parallel_rate(sc, &spec, o.steps, 2, stop))?;
+        let r = loop_rate(sc, e, &spec, o.steps, Some(&rrd), stop);
+        take(&mut recorded, r)?;
+        let m = loop_rate(sc, PlantKind::Model, &spec, o.steps * 20, None, stop);
+        take(&mut model, m)?;
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    dir.close()?;
     let mut ns = std::collections::BTreeMap::new();
     for kind in ControllerKind::ALL {
         if kind == ControllerKind::PiPredictive {
             continue; // needs a relative-degree-1 model; the slider has 2
         }
-        let reps: Vec<f64> = (0..o.repeat)
-            .map(|_| controller_ns(sc, kind, 2_000_000))
-            .collect::<anyhow::Result<_>>()?;
+        let mut reps = Vec::new();
+        for _ in 0..o.repeat {
+            take(&mut reps, controller_ns(sc, kind, 2_000_000))?;
+        }
         ns.insert(kind.name().to_owned(), median(reps));
     }
     let (e, r) = (median(engine), median(recorded));
@@ -139,44 +175,51 @@ pub fn measure(sc: &Scenario, o: BenchOptions) -> anyhow::Result<Report> {
 }
 
 /// The peak memory and wall time of `ngpc run [SCENARIO] --plant engine --duration SECONDS`,
-/// run as a child of `exe` (the `ngpc` binary), with `--no-save` and with a recording and CSV.
-pub fn rss(exe: &Path, scenario: Option<&Path>, seconds: f64) -> anyhow::Result<RssReport> {
+/// run as a child of `exe` (the `ngpc` binary), with `--no-save` and with a recording and CSV
+/// into a temporary folder. A signal caught by `interrupt` kills the child, waits for it and
+/// removes the folder before it returns [`BenchError::Interrupted`]; the child dies with this
+/// process too, however that ends (`PR_SET_PDEATHSIG`).
+pub fn rss(
+    exe: &Path,
+    scenario: Option<&Path>,
+    seconds: f64,
+    interrupt: &Interrupt,
+) -> Result<RssReport, BenchError> {
     let dir = temp_dir()?;
     let d = seconds.to_string();
-    let rrd = dir.join("rss.rrd");
-    let csv = dir.join("rss.csv");
+    let rrd = dir.path().join("rss.rrd");
+    let csv = dir.path().join("rss.csv");
     let scenario: Vec<String> = scenario.iter().map(|p| p.display().to_string()).collect();
     let mut base: Vec<&str> = vec!["run"];
     base.extend(scenario.iter().map(String::as_str));
     base.extend(["--plant", "engine", "--duration", &d]);
     let mut plain = base.clone();
     plain.push("--no-save");
-    let measured = child_peak_rss(exe, &plain).and_then(|(bare, t_bare)| {
-        let mut full = base.clone();
-        full.extend([
-            "--save",
-            rrd.to_str().unwrap_or_default(),
-            "--csv",
-            csv.to_str().unwrap_or_default(),
-        ]);
-        let (with, t_with) = child_peak_rss(exe, &full)?;
-        let size = |p: &Path| {
-            std::fs::metadata(p)
-                .map(|m| m.len() as f64 / (1 << 20) as f64)
-                .unwrap_or(0.0)
-        };
-        Ok(RssReport {
-            simulated_s: seconds,
-            peak_rss_mib_no_outputs: bare,
-            peak_rss_mib_recording_and_csv: with,
-            wall_s_no_outputs: t_bare,
-            wall_s_recording_and_csv: t_with,
-            recording_mib: size(&rrd),
-            csv_mib: size(&csv),
-        })
-    });
-    let _ = std::fs::remove_dir_all(&dir);
-    measured
+    let (bare, t_bare) = child_peak_rss(exe, &plain, interrupt)?;
+    let mut full = base.clone();
+    full.extend([
+        "--save",
+        rrd.to_str().unwrap_or_default(),
+        "--csv",
+        csv.to_str().unwrap_or_default(),
+    ]);
+    let (with, t_with) = child_peak_rss(exe, &full, interrupt)?;
+    let size = |p: &Path| {
+        std::fs::metadata(p)
+            .map(|m| m.len() as f64 / (1 << 20) as f64)
+            .unwrap_or(0.0)
+    };
+    let report = RssReport {
+        simulated_s: seconds,
+        peak_rss_mib_no_outputs: bare,
+        peak_rss_mib_recording_and_csv: with,
+        wall_s_no_outputs: t_bare,
+        wall_s_recording_and_csv: t_with,
+        recording_mib: size(&rrd),
+        csv_mib: size(&csv),
+    };
+    dir.close()?;
+    Ok(report)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -191,16 +234,15 @@ fn loop_rate(
     spec: &ControllerSpec,
     steps: u64,
     record: Option<&Path>,
+    stop: Stop<'_>,
 ) -> anyhow::Result<f64> {
     let duration = steps as f64 * sc.step_s;
     let t = Instant::now();
     let steps = match record {
         None => {
-            let opts = RunOptions {
-                keep_trace: false,
-                ..RunOptions::new(duration)
-            };
-            run(sc, plant, spec, opts)?.trace.steps
+            run(sc, plant, spec, metrics_only(duration, stop))?
+                .trace
+                .steps
         }
         Some(p) => {
             // Exactly what `ngpc run` does: every stream, streamed to a file while it runs.
@@ -208,6 +250,7 @@ fn loop_rate(
             let mut rows = streamer.run_sink(&spec.label, 0);
             let opts = RunOptions {
                 sink: Some(&mut rows),
+                stop,
                 ..RunOptions::new(duration)
             };
             let r = run(sc, plant, spec, opts)?;
@@ -219,20 +262,29 @@ fn loop_rate(
     Ok(steps as f64 / t.elapsed().as_secs_f64())
 }
 
+/// The stop token the runs read (a signal number when set; `None`: never stopped).
+type Stop<'a> = Option<&'a AtomicUsize>;
+
+/// A run of `duration_s` that keeps only its metrics and stops at `stop`.
+fn metrics_only(duration_s: f64, stop: Stop<'_>) -> RunOptions<'_> {
+    RunOptions {
+        keep_trace: false,
+        stop,
+        ..RunOptions::new(duration_s)
+    }
+}
+
 /// Slider-steps per second of `n` copies of the run as one engine batch.
-fn batch_rate(sc: &Scenario, spec: &ControllerSpec, steps: u64, n: usize) -> anyhow::Result<f64> {
+fn batch_rate(
+    sc: &Scenario,
+    spec: &ControllerSpec,
+    steps: u64,
+    n: usize,
+    stop: Stop<'_>,
+) -> anyhow::Result<f64> {
     let duration = steps as f64 * sc.step_s;
     let items = (0..n)
-        .map(|_| {
-            (
-                sc,
-                spec,
-                RunOptions {
-                    keep_trace: false,
-                    ..RunOptions::new(duration)
-                },
-            )
-        })
+        .map(|_| (sc, spec, metrics_only(duration, stop)))
         .collect();
     let t = Instant::now();
     let results = crate::run::run_engine_batch(items)?;
@@ -245,12 +297,18 @@ fn parallel_rate(
     spec: &ControllerSpec,
     steps: u64,
     threads: usize,
+    stop: Stop<'_>,
 ) -> anyhow::Result<f64> {
+    use rayon::prelude::*;
     let duration = steps as f64 * sc.step_s;
-    let jobs: Vec<(PlantKind, &ControllerSpec)> =
-        (0..8).map(|_| (PlantKind::Engine, spec)).collect();
     let t = Instant::now();
-    let results = crate::run::run_many(sc, &jobs, duration, threads);
+    // `run::run_many` as it runs them, each run with the stop token.
+    let results = on_pool(threads, || {
+        (0..8)
+            .into_par_iter()
+            .map(|_| run(sc, PlantKind::Engine, spec, metrics_only(duration, stop)))
+            .collect()
+    });
     steps_per_s(results, t)
 }
 
@@ -299,29 +357,78 @@ fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Resul
     Ok(t.elapsed().as_secs_f64() * 1e9 / n as f64)
 }
 
-/// Runs `exe ARGS` as a child and returns its peak resident set in MiB and its wall time.
-fn child_peak_rss(exe: &Path, args: &[&str]) -> anyhow::Result<(f64, f64)> {
+/// How often the wait for a child looks for a signal, in ms (default 20: a signal is acted on
+/// within that).
+const CHILD_POLL_MS: u64 = 20;
+
+/// Runs `exe ARGS` as a child and returns its peak resident set in MiB and its wall time; a
+/// signal caught by `interrupt` meanwhile kills the child and waits for it.
+fn child_peak_rss(
+    exe: &Path,
+    args: &[&str],
+    interrupt: &Interrupt,
+) -> Result<(f64, f64), BenchError> {
+    use std::os::unix::process::CommandExt as _;
+    stopped(interrupt)?;
     let t = Instant::now();
-    let child = std::process::Command::new(exe)
-        .args(args)
-        .stdout(std::process::Stdio::null())
-        .spawn()?;
+    // SAFETY: getpid is async-signal-safe.
+    let parent = unsafe { libc::getpid() };
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(args).stdout(std::process::Stdio::null());
+    // SAFETY: between fork and exec the child calls only prctl, getppid and raise, which are
+    // async-signal-safe. It dies with its parent, also when the parent is killed outright or
+    // exits at a second signal; a parent gone before the prctl is seen by getppid.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            if libc::getppid() != parent {
+                libc::raise(libc::SIGKILL);
+            }
+            Ok(())
+        });
+    }
+    let child = cmd.spawn().map_err(anyhow::Error::from)?;
+    let pid = child.id() as i32;
     let mut status = 0;
     // SAFETY: an all-zero rusage is a valid value; wait4 fills it for our own child.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
-    anyhow::ensure!(pid > 0, "wait4: {}", std::io::Error::last_os_error());
-    anyhow::ensure!(
-        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-        "ngpc {} failed (status {status})",
-        args.join(" ")
-    );
+    loop {
+        // SAFETY: wait4 on our own child, with valid out-pointers.
+        let got = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut usage) };
+        if got < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == std::io::ErrorKind::Interrupted {
+                continue;
+            }
+            return Err(anyhow::anyhow!("wait4: {e}").into());
+        }
+        if let Some(sig) = interrupt.caught() {
+            if got == 0 {
+                // SAFETY: kill and a blocking wait4 on our own child, not yet reaped.
+                unsafe {
+                    libc::kill(pid, libc::SIGKILL);
+                    while libc::wait4(pid, &mut status, 0, &mut usage) < 0
+                        && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted
+                    {
+                    }
+                }
+            }
+            return Err(BenchError::Interrupted(sig));
+        }
+        if got == pid {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(CHILD_POLL_MS));
+    }
+    if !(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0) {
+        return Err(anyhow::anyhow!("ngpc {} failed (status {status})", args.join(" ")).into());
+    }
     // ru_maxrss is in KiB on Linux.
     Ok((usage.ru_maxrss as f64 / 1024.0, t.elapsed().as_secs_f64()))
 }
 
-fn temp_dir() -> anyhow::Result<PathBuf> {
-    let d = std::env::temp_dir().join(format!("ngpc-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&d)?;
-    Ok(d)
+/// A temporary folder `ngpc-bench-*` in the system's temporary folder (`TMPDIR`), removed
+/// when it drops (an error or a signal included).
+fn temp_dir() -> std::io::Result<tempfile::TempDir> {
+    tempfile::Builder::new().prefix("ngpc-bench-").tempdir()
 }

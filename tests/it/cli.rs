@@ -399,3 +399,99 @@ fn impossible_bench_and_sweep_limits_are_bad_input_before_any_work() {
         "{err}"
     );
 }
+
+/// The processes whose parent is `pid`, each with its start time (field 22 of its stat, which
+/// tells a reused pid from the one seen).
+fn children_of(pid: u32) -> Vec<(u32, String)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(child) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        if let Some(f) = stat_fields(child)
+            && f[1] == pid.to_string()
+        {
+            out.push((child, f[19].clone()));
+        }
+    }
+    out
+}
+
+/// The fields of /proc/PID/stat after the command name: state, ppid, … (None once it is gone).
+fn stat_fields(pid: u32) -> Option<Vec<String>> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let after = stat.rsplit_once(')')?.1;
+    Some(after.split_whitespace().map(str::to_owned).collect())
+}
+
+/// Whether the process `(pid, start)` still exists (a zombie counts: it was not reaped).
+fn alive(pid: u32, start: &str) -> bool {
+    stat_fields(pid).is_some_and(|f| f[19] == start)
+}
+
+/// The `ngpc-bench-*` folders in `dir`.
+fn bench_dirs(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("ngpc-bench-")
+        })
+        .collect()
+}
+
+#[test]
+fn sigterm_to_bench_kills_and_reaps_its_child_and_removes_the_temporary_folder() {
+    use crate::common::{signal, stderr_of, wait_until};
+    let tmp = tempfile::tempdir().unwrap();
+    // 2 cases: `--rss` (a child `ngpc run` of an hour) and the in-process measurements.
+    for (args, kept) in [
+        (
+            &["bench", "--rss", "3600"][..],
+            "child `ngpc run` killed and reaped",
+        ),
+        (
+            &["bench", "--steps", "100000000", "--repeat", "1"],
+            "run at hand stopped",
+        ),
+    ] {
+        let mut child = ngpc()
+            .args(args)
+            .env("TMPDIR", tmp.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (rss, parent) = (args[1] == "--rss", child.id());
+        let mut grandchild = None;
+        wait_until(&mut child, "the measurement under way", || {
+            if rss {
+                grandchild = children_of(parent).pop();
+                grandchild.is_some()
+            } else {
+                !bench_dirs(tmp.path()).is_empty()
+            }
+        });
+        signal(&child, libc::SIGTERM);
+        let status = child.wait().unwrap();
+        let err = stderr_of(&mut child);
+        assert_eq!(status.code(), Some(143), "{args:?}: {err}");
+        assert!(
+            err.contains("interrupted by SIGTERM") && err.contains(kept),
+            "{err}"
+        );
+        assert_eq!(err.lines().count(), 1, "one line: {err}");
+        if let Some((pid, start)) = &grandchild {
+            assert!(!alive(*pid, start), "the child {pid} outlived its parent");
+        }
+        assert!(
+            bench_dirs(tmp.path()).is_empty(),
+            "{:?}",
+            bench_dirs(tmp.path())
+        );
+    }
+}

@@ -1,7 +1,8 @@
 //! `ngpc bench`: parses its flags and prints what `ngpc_testbed::study::bench` measures.
 
+use ngpc_testbed::run::{Interrupt, signal_name};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::study::bench::{self, BenchOptions, Report, RssReport};
+use ngpc_testbed::study::bench::{self, BenchError, BenchOptions, Report, RssReport};
 
 use crate::cli::{self, Failure};
 
@@ -14,10 +15,10 @@ pub struct BenchArgs {
     #[arg(long)]
     json: bool,
     /// Closed-loop steps per repetition (engine; the model plant runs 20 times as many).
-    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1000..=100_000_000))]
+    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1000..=100_000_000), conflicts_with = "rss")]
     steps: u64,
     /// Repetitions; the median is reported.
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100), conflicts_with = "rss")]
     repeat: u32,
     /// The scenario (default: the built-in default scenario); its first controller is used.
     #[arg(long)]
@@ -31,7 +32,8 @@ pub struct BenchArgs {
 /// The longest `--rss` run, in simulated s (the default hour is 3600; a day is the most).
 const MAX_RSS_SECONDS: f64 = 86_400.0;
 
-/// `ngpc bench`; any failure is exit 1 with its message.
+/// `ngpc bench`; any failure is exit 1 with its message, a signal 128 + its number (the runs
+/// stopped, a child killed and reaped, the temporary folder removed).
 pub fn exec(args: BenchArgs) -> Result<(), Failure> {
     // Bad input before any child or temporary folder: exit 2, as `run` refuses a duration.
     if let Some(seconds) = args.rss
@@ -41,24 +43,45 @@ pub fn exec(args: BenchArgs) -> Result<(), Failure> {
             "--rss {seconds:e}: the simulated seconds must be finite, > 0 and <= {MAX_RSS_SECONDS}"
         )));
     }
-    run(&args).map_err(cli::failed)
+    // The scenario too (the --rss child would refuse it only after the folder is made).
+    let sc = match &args.scenario {
+        Some(p) => Scenario::load(p),
+        None => Scenario::builtin_default(),
+    }
+    .map_err(cli::bad_input)?;
+    let interrupt = cli::catch_signals()?;
+    match run(&args, &sc, &interrupt) {
+        Ok(()) => Ok(()),
+        Err(BenchError::Interrupted(sig)) => {
+            let kept = if args.rss.is_some() {
+                "the child `ngpc run` killed and reaped, its temporary folder removed"
+            } else {
+                "the run at hand stopped, the temporary folder removed"
+            };
+            eprintln!(
+                "interrupted by {}: nothing measured; {kept}",
+                signal_name(sig)
+            );
+            Err(cli::interrupted(sig))
+        }
+        Err(BenchError::Failed(e)) => Err(cli::failed(e)),
+    }
 }
 
-fn run(args: &BenchArgs) -> anyhow::Result<()> {
+fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), BenchError> {
     if let Some(seconds) = args.rss {
         let exe = std::env::current_exe()?;
-        let report = bench::rss(&exe, args.scenario.as_deref(), seconds)?;
-        return print_rss(&report, args.json);
+        let report = bench::rss(&exe, args.scenario.as_deref(), seconds, interrupt)?;
+        return Ok(print_rss(&report, args.json)?);
     }
-    let sc = match &args.scenario {
-        Some(p) => Scenario::load(p)?,
-        None => Scenario::builtin_default()?,
-    };
     let options = BenchOptions {
         steps: args.steps,
         repeat: args.repeat,
     };
-    print_report(&bench::measure(&sc, options)?, args.json)
+    Ok(print_report(
+        &bench::measure(sc, options, interrupt)?,
+        args.json,
+    )?)
 }
 
 /// The memory report as one JSON object or as three lines.
