@@ -1,13 +1,26 @@
 //! Regression baselines for headless test suites: `ngpc check` runs scenarios and compares
 //! every summary metric with a stored baseline (one JSON file per scenario, with an absolute
 //! and a relative tolerance per metric written in the file); `--bless` writes or updates them.
+//!
+//! Both plan before they run, as `ngpc run` does: every baseline is read and every scenario
+//! loaded first ([`plan_check`]), and `--bless` refuses two scenarios that would share one
+//! baseline or a baseline on an input, then plans every baseline's file
+//! ([`crate::output::atomic::Target`]) and renames them into place only when every scenario
+//! has run ([`bless_all`]: all the baselines or none). A signal stops the run at hand at its
+//! next tick and the rest are not run; what was checked is kept, nothing is blessed.
 
 use std::collections::BTreeMap;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
+use crate::output::atomic::{Target, check_distinct};
 use crate::plant::PlantKind;
-use crate::run::{self, Failure, Job, Summary};
+use crate::run::{self, Failure, Interrupt, Job, Summary};
 use crate::scenario::Scenario;
+
+/// The largest baseline file read, in bytes (1 MiB, as a scenario; one of the shipped ones
+/// is 8 KiB).
+pub const MAX_BASELINE_BYTES: u64 = 1 << 20;
 
 /// The summary fields a baseline holds (the summary's metrics, [`Summary::METRICS`]).
 pub const METRICS: &[&str] = Summary::METRICS;
@@ -77,16 +90,27 @@ pub struct Moved {
     pub allowed: String,
 }
 
-fn summaries(sc: &Scenario) -> Result<Vec<Summary>, Failure> {
+/// How a scenario's runs went: every run's metrics, or a signal that stopped them.
+enum Ran {
+    Done(Vec<BaselineRun>),
+    Interrupted(i32),
+}
+
+fn summaries(sc: &Scenario, interrupt: Option<&Interrupt>) -> Result<Ran, Failure> {
     let job = Job {
         plants: vec![PlantKind::Engine, PlantKind::Model],
         outputs: run::Outputs {
             no_recording: true,
             ..Default::default()
         },
+        interrupt: interrupt.cloned(),
         ..Default::default()
     };
-    Ok(run::execute(sc, &job)?.summaries)
+    let done = run::execute(sc, &job)?;
+    Ok(match done.interrupted {
+        Some(sig) => Ran::Interrupted(sig),
+        None => Ran::Done(runs_of(&done.summaries)),
+    })
 }
 
 fn runs_of(rows: &[Summary]) -> Vec<BaselineRun> {
@@ -128,45 +152,297 @@ pub fn baseline_path(dir: &Path, sc: &Scenario) -> PathBuf {
     dir.join(format!("{}.json", run::file_name_for(&sc.name)))
 }
 
-/// Runs `scenario_path` and writes its baseline into `dir` (tolerances kept where the file
-/// already had them).
-pub fn bless(scenario_path: &Path, dir: &Path) -> Result<PathBuf, Failure> {
-    let sc = Scenario::load(scenario_path).map_err(|e| Failure::BadInput(e.to_string()))?;
-    let path = baseline_path(dir, &sc);
-    // A baseline that is there but unreadable (a typo in a tolerance) is refused, not
-    // overwritten with the defaults.
-    let old = if path.exists() {
-        Some(read(&path)?)
-    } else {
-        None
-    };
-    let mut tolerances: BTreeMap<String, Tolerance> = METRICS
-        .iter()
-        .map(|m| (m.to_string(), DEFAULT_TOLERANCE))
-        .collect();
-    if let Some(old) = &old {
-        tolerances.extend(old.tolerances.clone());
-    }
-    let b = Baseline {
-        scenario: sc.name.clone(),
-        scenario_file: relative(dir, scenario_path),
-        tolerances,
-        runs: runs_of(&summaries(&sc)?),
-    };
-    std::fs::create_dir_all(dir).map_err(|e| Failure::Failed(format!("{}: {e}", dir.display())))?;
-    let text = serde_json::to_string_pretty(&b).expect("serialises") + "\n";
-    std::fs::write(&path, text)
-        .map_err(|e| Failure::Failed(format!("{}: cannot write: {e}", path.display())))?;
-    Ok(path)
+fn bad(e: impl std::fmt::Display) -> Failure {
+    Failure::BadInput(e.to_string())
 }
 
-/// Reads a baseline file; its tolerances must name metrics the summary has, each with a finite
-/// `abs` and `rel` ≥ 0.
+/// The scenarios named, loaded, each file once (one named twice is refused).
+fn load_scenarios(paths: &[PathBuf]) -> Result<Vec<Scenario>, Failure> {
+    let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
+    let mut out = Vec::new();
+    for p in paths {
+        let sc = Scenario::load(p).map_err(bad)?;
+        let c = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+        if let Some((_, first)) = seen.iter().find(|(q, _)| *q == c) {
+            return Err(bad(format!(
+                "{}: the scenario {} is named twice; name each scenario once",
+                p.display(),
+                first.display()
+            )));
+        }
+        seen.push((c, p));
+        out.push(sc);
+    }
+    Ok(out)
+}
+
+/// One baseline to check: its file, what it holds, and the scenario it was blessed from.
+pub struct Planned {
+    /// The baseline file.
+    pub path: PathBuf,
+    baseline: Baseline,
+    scenario: Scenario,
+}
+
+/// The baselines to check: those of the scenarios named (each must be the scenario its
+/// baseline was blessed from, else the check would run another one), or every `*.json` in
+/// `dir`, sorted; each read and its scenario loaded before anything runs.
+pub fn plan_check(scenarios: &[PathBuf], dir: &Path) -> Result<Vec<Planned>, Failure> {
+    let files: Vec<(PathBuf, Option<&Path>)> = if scenarios.is_empty() {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| bad(format!("{}: {e}", dir.display())))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        v.sort();
+        v.into_iter().map(|p| (p, None)).collect()
+    } else {
+        let loaded = load_scenarios(scenarios)?;
+        loaded
+            .iter()
+            .zip(scenarios)
+            .map(|(sc, p)| (baseline_path(dir, sc), Some(p.as_path())))
+            .collect()
+    };
+    if files.is_empty() {
+        return Err(bad(format!("{}: no baselines", dir.display())));
+    }
+    files
+        .into_iter()
+        .map(|(path, named)| {
+            let baseline = read(&path)?;
+            let folder = path.parent().unwrap_or(Path::new("."));
+            let blessed_from = folder.join(&baseline.scenario_file);
+            if let Some(named) = named {
+                let same = |p: &Path| std::fs::canonicalize(p).ok();
+                if same(named) != same(&blessed_from) {
+                    return Err(bad(format!(
+                        "{}: its baseline {} was blessed from {}, another file; name that \
+                         scenario, or bless this one into another folder",
+                        named.display(),
+                        path.display(),
+                        blessed_from.display()
+                    )));
+                }
+            }
+            let scenario = Scenario::load(&blessed_from).map_err(bad)?;
+            Ok(Planned {
+                path,
+                baseline,
+                scenario,
+            })
+        })
+        .collect()
+}
+
+/// What [`check_all`] did.
+pub struct Checked {
+    /// Each baseline checked, in order, with what moved.
+    pub results: Vec<(PathBuf, Vec<Moved>)>,
+    /// The baselines planned.
+    pub planned: usize,
+    /// The signal that stopped it, if one did (the baseline at hand is not in `results`).
+    pub interrupted: Option<i32>,
+}
+
+/// Runs each planned baseline's scenario and lists what moved, calling `each` as each is
+/// done; a signal caught by `interrupt` stops the run at hand and the rest.
+pub fn check_all(
+    plan: &[Planned],
+    interrupt: Option<&Interrupt>,
+    each: &mut dyn FnMut(&Path, &[Moved]),
+) -> Result<Checked, Failure> {
+    let mut done = Checked {
+        results: Vec::new(),
+        planned: plan.len(),
+        interrupted: None,
+    };
+    for p in plan {
+        if let Some(sig) = interrupt.and_then(Interrupt::caught) {
+            done.interrupted = Some(sig);
+            break;
+        }
+        match summaries(&p.scenario, interrupt)? {
+            Ran::Interrupted(sig) => {
+                done.interrupted = Some(sig);
+                break;
+            }
+            Ran::Done(now) => {
+                let moved = compare(&p.baseline, &now);
+                each(&p.path, &moved);
+                done.results.push((p.path.clone(), moved));
+            }
+        }
+    }
+    Ok(done)
+}
+
+/// Runs the scenario a baseline names and lists what moved.
+pub fn check(path: &Path) -> Result<Vec<Moved>, Failure> {
+    let b = read(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let sc = Scenario::load(&dir.join(&b.scenario_file)).map_err(bad)?;
+    match summaries(&sc, None)? {
+        Ran::Done(now) => Ok(compare(&b, &now)),
+        Ran::Interrupted(sig) => Err(Failure::Failed(format!(
+            "interrupted by {}",
+            run::signal_name(sig)
+        ))),
+    }
+}
+
+/// What [`bless_all`] did.
+pub struct Blessed {
+    /// The baselines written, in the scenarios' order (none when interrupted).
+    pub written: Vec<PathBuf>,
+    /// The scenarios whose runs finished.
+    pub run: usize,
+    /// The scenarios named.
+    pub planned: usize,
+    /// The signal that stopped it, if one did.
+    pub interrupted: Option<i32>,
+}
+
+/// A baseline `--bless` will write: its file planned, its scenario and its tolerances.
+struct ToBless {
+    target: Target,
+    scenario: Scenario,
+    scenario_file: String,
+    tolerances: BTreeMap<String, Tolerance>,
+}
+
+/// Checks and plans every baseline `--bless` writes, before anything runs: no two scenarios
+/// on one baseline, no baseline on a scenario or a URDF, no unreadable baseline overwritten
+/// (a typo in a tolerance is refused, not replaced with the defaults), each file planned
+/// beside its target.
+fn plan_bless(paths: &[PathBuf], dir: &Path) -> Result<Vec<ToBless>, Failure> {
+    if paths.is_empty() {
+        return Err(bad("--bless needs the scenario files to bless"));
+    }
+    let scenarios = load_scenarios(paths)?;
+    let targets: Vec<PathBuf> = scenarios.iter().map(|sc| baseline_path(dir, sc)).collect();
+    for (i, t) in targets.iter().enumerate() {
+        if let Some(j) = targets[..i].iter().position(|u| u == t) {
+            return Err(bad(format!(
+                "{} and {} are both scenario `{}`: one baseline {} cannot hold both; give one \
+                 another `name`, or bless them into separate folders",
+                paths[j].display(),
+                paths[i].display(),
+                scenarios[i].name,
+                t.display()
+            )));
+        }
+    }
+    let outputs: Vec<(&str, &Path)> = targets
+        .iter()
+        .map(|t| ("the baseline", t.as_path()))
+        .collect();
+    let mut inputs: Vec<(&str, &Path)> = Vec::new();
+    for (sc, p) in scenarios.iter().zip(paths) {
+        inputs.push(("a scenario", p));
+        inputs.push(("a URDF", &sc.slider.source));
+    }
+    check_distinct(&outputs, &inputs)?;
+    let mut out = Vec::new();
+    for ((sc, p), path) in scenarios.into_iter().zip(paths).zip(targets) {
+        let mut tolerances: BTreeMap<String, Tolerance> = METRICS
+            .iter()
+            .map(|m| (m.to_string(), DEFAULT_TOLERANCE))
+            .collect();
+        // A folder there is refused by the plan, before it is read as a baseline.
+        let target = Target::plan(&path)?;
+        if path.exists() {
+            tolerances.extend(read(&path)?.tolerances);
+        }
+        out.push(ToBless {
+            target,
+            scenario_file: relative(dir, p),
+            scenario: sc,
+            tolerances,
+        });
+    }
+    Ok(out)
+}
+
+/// Runs every scenario and writes their baselines into `dir` (tolerances kept where a file
+/// already had them): all of them, renamed into place once every scenario has run, or none
+/// (bad input before any run; a signal caught by `interrupt` leaves every baseline as it was).
+pub fn bless_all(
+    paths: &[PathBuf],
+    dir: &Path,
+    interrupt: Option<&Interrupt>,
+) -> Result<Blessed, Failure> {
+    let plan = plan_bless(paths, dir)?;
+    let mut done = Blessed {
+        written: Vec::new(),
+        run: 0,
+        planned: plan.len(),
+        interrupted: None,
+    };
+    let mut texts = Vec::new();
+    for b in &plan {
+        let caught = interrupt.and_then(Interrupt::caught);
+        let ran = match caught {
+            Some(sig) => Ran::Interrupted(sig),
+            None => summaries(&b.scenario, interrupt)?,
+        };
+        let runs = match ran {
+            Ran::Interrupted(sig) => {
+                done.interrupted = Some(sig);
+                // The planned files are removed as they drop.
+                return Ok(done);
+            }
+            Ran::Done(runs) => runs,
+        };
+        done.run += 1;
+        let baseline = Baseline {
+            scenario: b.scenario.name.clone(),
+            scenario_file: b.scenario_file.clone(),
+            tolerances: b.tolerances.clone(),
+            runs,
+        };
+        texts.push(serde_json::to_string_pretty(&baseline).expect("serialises") + "\n");
+    }
+    for (b, text) in plan.iter().zip(&texts) {
+        b.target.write_all(text.as_bytes())?;
+    }
+    for b in plan {
+        let path = b.target.path().to_owned();
+        b.target.commit()?;
+        done.written.push(path);
+    }
+    Ok(done)
+}
+
+/// Runs `scenario_path` and writes its baseline into `dir` ([`bless_all`] of one).
+pub fn bless(scenario_path: &Path, dir: &Path) -> Result<PathBuf, Failure> {
+    let done = bless_all(&[scenario_path.to_owned()], dir, None)?;
+    Ok(done
+        .written
+        .into_iter()
+        .next()
+        .expect("one scenario, no interrupt"))
+}
+
+/// Reads a baseline file (at most [`MAX_BASELINE_BYTES`], UTF-8, a byte-order mark allowed as
+/// in a scenario); its tolerances must name metrics the summary has, each with a finite `abs`
+/// and `rel` ≥ 0.
 pub fn read(path: &Path) -> Result<Baseline, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let cannot = |e: &dyn std::fmt::Display| {
         Failure::BadInput(format!("{}: cannot read the baseline: {e}", path.display()))
-    })?;
-    let b: Baseline = serde_json::from_str(&text)
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_BASELINE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| cannot(&e))?;
+    if bytes.len() as u64 > MAX_BASELINE_BYTES {
+        return Err(cannot(&format!(
+            "more than {MAX_BASELINE_BYTES} bytes; a baseline may have at most that"
+        )));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| cannot(&e))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let b: Baseline = serde_json::from_str(text)
         .map_err(|e| Failure::BadInput(format!("{}: not a baseline: {e}", path.display())))?;
     for (key, t) in &b.tolerances {
         if !METRICS.contains(&key.as_str()) {
@@ -188,13 +464,8 @@ pub fn read(path: &Path) -> Result<Baseline, Failure> {
     Ok(b)
 }
 
-/// Runs the scenario a baseline names and lists what moved.
-pub fn check(path: &Path) -> Result<Vec<Moved>, Failure> {
-    let b = read(path)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let sc = Scenario::load(&dir.join(&b.scenario_file))
-        .map_err(|e| Failure::BadInput(e.to_string()))?;
-    let now = runs_of(&summaries(&sc)?);
+/// What moved between a baseline and the runs of its scenario now.
+fn compare(b: &Baseline, now: &[BaselineRun]) -> Vec<Moved> {
     let mut moved = Vec::new();
     let show = |v: Option<f64>| v.map_or("null".to_owned(), |x| format!("{x:e}"));
     let mv = |r: &BaselineRun, metric: &str, base: String, now: String, allowed: String| Moved {
@@ -257,7 +528,7 @@ pub fn check(path: &Path) -> Result<Vec<Moved>, Failure> {
             }
         }
     }
-    for new in &now {
+    for new in now {
         if !b
             .runs
             .iter()
@@ -272,5 +543,5 @@ pub fn check(path: &Path) -> Result<Vec<Moved>, Failure> {
             ));
         }
     }
-    Ok(moved)
+    moved
 }

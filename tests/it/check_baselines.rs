@@ -123,3 +123,235 @@ fn unknown_or_negative_tolerances_are_refused_naming_the_key() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("tolerances.iae.rel"), "{err}");
 }
+
+/// The `.json` and `.partial` files in `dir`.
+fn written(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json") || n.ends_with(".partial"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn bless_refuses_a_shared_baseline_or_one_on_an_input_and_writes_all_or_none() {
+    use crate::common::{scenario_copy, short_scenario};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (a, b, bl) = (d.join("a"), d.join("b"), d.join("bl"));
+    for f in [&a, &b, &bl] {
+        std::fs::create_dir(f).unwrap();
+    }
+    let sa = short_scenario(&a, "default", 0.05);
+    let sb = scenario_copy(&b, "default", &[("duration_s = 10.0", "duration_s = 0.06")]);
+    let damper = short_scenario(&a, "damper", 0.05);
+    let bl_s = bl.to_str().unwrap();
+    let bless = |scenarios: &[&str]| {
+        let mut args = vec!["check"];
+        args.extend_from_slice(scenarios);
+        args.extend(["--baseline", bl_s, "--bless"]);
+        ngpc(&args)
+    };
+    // 1: two scenarios named `default` would share bl/default.json.
+    let (code, _, err) = bless(&[&sa, &sb]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(&sa) && err.contains(&sb) && err.contains("bl/default.json"),
+        "{err}"
+    );
+    // 2: the same scenario twice.
+    let (code, _, err) = bless(&[&sa, &damper, &sa]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("named twice"), "{err}");
+    // 3: a baseline onto its own scenario (a TOML named default.json in the baseline folder).
+    let on_itself = bl.join("default.json");
+    std::fs::copy(&sa, &on_itself).unwrap();
+    let (code, _, err) = bless(&[on_itself.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("must not overwrite an input"), "{err}");
+    assert_eq!(
+        std::fs::read(&on_itself).unwrap(),
+        std::fs::read(&sa).unwrap()
+    );
+    std::fs::remove_file(&on_itself).unwrap();
+    // 4: a baseline onto the URDF the scenario reads (bl/slider.json, scenario `slider`).
+    std::fs::copy(root().join("models/slider.urdf"), bl.join("slider.json")).unwrap();
+    let text = std::fs::read_to_string(&sa).unwrap();
+    let urdf_line = text.lines().find(|l| l.starts_with("urdf = ")).unwrap();
+    let slider = a.join("slider.toml");
+    let text = text
+        .replace(urdf_line, "urdf = \"../bl/slider.json\"")
+        .replace("name = \"default\"", "name = \"slider\"");
+    std::fs::write(&slider, text).unwrap();
+    let (code, _, err) = bless(&[slider.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is a URDF"), "{err}");
+    std::fs::remove_file(bl.join("slider.json")).unwrap();
+    // 5–7: the second baseline a folder, unreadable, or its scenario broken: refused before
+    // any run, and the first not written either.
+    let broken = a.join("broken.toml");
+    std::fs::write(&broken, "[plant\n").unwrap();
+    for (second, setup, needle) in [
+        (&damper, "folder", "is a folder"),
+        (&damper, "bad-tolerance", "tolerances.iae.rel"),
+        (&broken.to_str().unwrap().to_owned(), "", "broken.toml"),
+    ] {
+        let target = bl.join("damper.json");
+        match setup {
+            "folder" => std::fs::create_dir(&target).unwrap(),
+            "bad-tolerance" => {
+                let mut v = read_json_file(&root().join("models/baselines/damper.json"));
+                v["tolerances"]["iae"]["rel"] = (-1.0).into();
+                std::fs::write(&target, v.to_string()).unwrap();
+            }
+            _ => {}
+        }
+        let before = written(&bl);
+        let (code, out, err) = bless(&[&sa, second]);
+        assert_eq!(code, 2, "{setup}: {out}{err}");
+        assert!(err.contains(needle), "{setup}: {err}");
+        assert_eq!(written(&bl), before, "{setup}: nothing written");
+        let _ = std::fs::remove_dir(&target);
+        let _ = std::fs::remove_file(&target);
+    }
+    // The control: both blessed, both there, nothing partial left.
+    let (code, out, err) = bless(&[&sa, &damper]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.matches("blessed").count(), 2, "{out}");
+    assert_eq!(written(&bl), ["damper.json", "default.json"]);
+}
+
+fn read_json_file(p: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+#[test]
+fn check_refuses_a_baseline_blessed_from_another_file_and_reads_a_bom_but_not_a_huge_one() {
+    use crate::common::scenario_copy;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 1: another `default` scenario checked against the shipped default's baseline.
+    let other = scenario_copy(d, "default", &[("duration_s = 10.0", "duration_s = 0.06")]);
+    let (code, _, err) = ngpc(&[
+        "check",
+        "models/scenarios/default.toml",
+        &other,
+        "--baseline",
+        "models/baselines",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(&other) && err.contains("blessed from"),
+        "{err}"
+    );
+    // 2: a byte-order mark, as a scenario may have one.
+    let bl = d.join("bl");
+    std::fs::create_dir(&bl).unwrap();
+    edited_baseline(&bl, |_| {});
+    let p = bl.join("default.json");
+    let text = std::fs::read_to_string(&p).unwrap();
+    std::fs::write(&p, format!("\u{feff}{text}")).unwrap();
+    let (code, out, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.starts_with("ok "), "{out}");
+    // 3: more than 1 MiB (whitespace the JSON would allow) is refused, not read whole.
+    let mut big = text.clone();
+    big.push_str(&" ".repeat(1 << 20));
+    std::fs::write(&p, big).unwrap();
+    let (code, _, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("at most"), "{err}");
+}
+
+/// Spawns `ngpc ARGS` in the crate's folder; its stdout lines gathered as they come.
+fn spawn_watched(
+    args: &[&str],
+) -> (
+    std::process::Child,
+    std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+) {
+    use std::io::BufRead as _;
+    let mut child = crate::common::ngpc_cmd(&root())
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let (out, sink) = (child.stdout.take().unwrap(), lines.clone());
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+            sink.lock().unwrap().push(l);
+        }
+    });
+    (child, lines)
+}
+
+#[test]
+fn a_signal_stops_check_and_bless_saying_what_they_kept() {
+    use crate::common::{partial_files, short_scenario, signal, stderr_of, wait_until};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let long = short_scenario(d, "damper", 600.0);
+    // Check: the shipped default's baseline (checked in a second), then one of 600 s.
+    let bl = d.join("bl");
+    std::fs::create_dir(&bl).unwrap();
+    edited_baseline(&bl, |_| {});
+    std::fs::rename(bl.join("default.json"), bl.join("a.json")).unwrap();
+    edited_baseline(&bl, |b| b["scenario_file"] = long.clone().into());
+    std::fs::rename(bl.join("default.json"), bl.join("b.json")).unwrap();
+    let (mut child, lines) = spawn_watched(&["check", "--baseline", bl.to_str().unwrap()]);
+    wait_until(&mut child, "the first baseline's line", || {
+        !lines.lock().unwrap().is_empty()
+    });
+    signal(&child, libc::SIGTERM);
+    let status = child.wait().unwrap();
+    let err = stderr_of(&mut child);
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(
+        err.contains("interrupted by SIGTERM: 1 of 2 baselines checked"),
+        "{err}"
+    );
+    assert!(lines.lock().unwrap()[0].starts_with("ok "), "{lines:?}");
+    // Bless: a short scenario and the long one; an old baseline of the long one stays as it was.
+    let short = short_scenario(d, "default", 0.05);
+    let out = d.join("out");
+    std::fs::create_dir(&out).unwrap();
+    let kept = out.join("damper.json");
+    std::fs::copy(root().join("models/baselines/damper.json"), &kept).unwrap();
+    let before = std::fs::read(&kept).unwrap();
+    let (mut child, _) = spawn_watched(&[
+        "check",
+        &short,
+        &long,
+        "--baseline",
+        out.to_str().unwrap(),
+        "--bless",
+    ]);
+    wait_until(&mut child, "the baselines planned", || {
+        !partial_files(&out).is_empty()
+    });
+    signal(&child, libc::SIGINT);
+    let status = child.wait().unwrap();
+    let err = stderr_of(&mut child);
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(
+        err.contains("interrupted by SIGINT") && err.contains("of 2 scenarios run, none blessed"),
+        "{err}"
+    );
+    assert_eq!(
+        written(&out),
+        ["damper.json"],
+        "nothing new, nothing partial"
+    );
+    assert_eq!(
+        std::fs::read(&kept).unwrap(),
+        before,
+        "the old baseline as it was"
+    );
+}

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::run;
 use ngpc_testbed::study::check::{self, Moved};
 
 use crate::cli::{self, Failure};
@@ -28,67 +28,62 @@ pub fn exec(args: CheckArgs) -> Result<(), Failure> {
     if args.bless {
         return bless(&args.scenarios, dir);
     }
-    let files = baseline_files(&args.scenarios, dir)?;
+    let interrupt = cli::catch_signals()?;
+    let plan = check::plan_check(&args.scenarios, dir)?;
+    // Each baseline's line as it is checked; a closed stdout does not stop the check, and
+    // does not hide what moved or an interrupt.
+    let mut emitted = Ok(());
+    let mut each = |f: &Path, m: &[Moved]| {
+        if emitted.is_ok() {
+            let ok = if m.is_empty() { "ok" } else { "MOVED" };
+            emitted = cli::emit(&format!("{ok:<4} {}\n", f.display()));
+        }
+    };
+    let done = check::check_all(&plan, Some(&interrupt), &mut each)?;
+    let checked = done.results.len();
+    let moved: Vec<Moved> = done.results.into_iter().flat_map(|(_, m)| m).collect();
     let mut o = String::new();
-    let mut moved = Vec::new();
-    for f in &files {
-        let m = check::check(f)?;
-        let _ = writeln!(
-            o,
-            "{:<4} {}",
-            if m.is_empty() { "ok" } else { "MOVED" },
-            f.display()
-        );
-        moved.extend(m);
-    }
     moved_table(&mut o, &moved);
-    cli::emit(&o)?;
-    if moved.is_empty() {
-        Ok(())
-    } else {
-        Err(cli::failed(format!(
+    if emitted.is_ok() {
+        emitted = cli::emit(&o);
+    }
+    if let Some(sig) = done.interrupted {
+        eprintln!(
+            "interrupted by {}: {} of {} baselines checked ({} metric(s) moved), the rest not run",
+            run::signal_name(sig),
+            checked,
+            done.planned,
+            moved.len()
+        );
+        return Err(cli::interrupted(sig));
+    }
+    if !moved.is_empty() {
+        return Err(cli::failed(format!(
             "{} metric(s) moved beyond their tolerance",
             moved.len()
-        )))
+        )));
     }
+    emitted
 }
 
+/// `--bless`: every scenario run, then all their baselines written, or none.
 fn bless(scenarios: &[PathBuf], dir: &Path) -> Result<(), Failure> {
-    if scenarios.is_empty() {
-        return Err(cli::bad_input("--bless needs the scenario files to bless"));
+    let interrupt = cli::catch_signals()?;
+    let done = check::bless_all(scenarios, dir, Some(&interrupt))?;
+    if let Some(sig) = done.interrupted {
+        eprintln!(
+            "interrupted by {}: {} of {} scenarios run, none blessed (every baseline is as it was)",
+            run::signal_name(sig),
+            done.run,
+            done.planned
+        );
+        return Err(cli::interrupted(sig));
     }
     let mut o = String::new();
-    for s in scenarios {
-        let p = check::bless(s, dir)?;
+    for p in &done.written {
         let _ = writeln!(o, "blessed {}", p.display());
     }
     cli::emit(&o)
-}
-
-/// The baselines to check: those of the scenarios named, or every `*.json` in `dir`, sorted.
-fn baseline_files(scenarios: &[PathBuf], dir: &Path) -> Result<Vec<PathBuf>, Failure> {
-    let files: Vec<PathBuf> = if scenarios.is_empty() {
-        let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-            .map_err(|e| cli::bad_input(format!("{}: {e}", dir.display())))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "json"))
-            .collect();
-        v.sort();
-        v
-    } else {
-        scenarios
-            .iter()
-            .map(|s| {
-                Scenario::load(s)
-                    .map(|sc| check::baseline_path(dir, &sc))
-                    .map_err(cli::bad_input)
-            })
-            .collect::<Result<_, _>>()?
-    };
-    if files.is_empty() {
-        return Err(cli::bad_input(format!("{}: no baselines", dir.display())));
-    }
-    Ok(files)
 }
 
 /// The metrics that moved, one line each, after a blank line; nothing when none did.
