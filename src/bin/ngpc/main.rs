@@ -4,8 +4,8 @@
 //! [`cli`], the run summary table in [`table`].
 //!
 //! Exit codes: 0 success; 2 bad input (usage, scenario, URDF, colliding outputs); 1 a run that
-//! failed (diverged, non-finite state) or an output that could not be written; 130/143 a run
-//! stopped by SIGINT/SIGTERM (its outputs are kept).
+//! failed (diverged, non-finite state) or an output that could not be written; 130/143
+//! stopped by SIGINT/SIGTERM (each command says on stderr what it kept).
 
 use std::process::ExitCode;
 
