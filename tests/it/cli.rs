@@ -496,112 +496,118 @@ fn sigterm_to_bench_kills_and_reaps_its_child_and_removes_the_temporary_folder()
     }
 }
 
+/// (A command line, what its message must name): 13 contradictions, 10 repeats; `SC` stands
+/// for the default scenario.
+const FLAG_CASES: &[(&[&str], &[&str])] = &[
+    (
+        &["run", "SC", "--no-save", "--save", "x.rrd"],
+        &["--no-save", "--save"],
+    ),
+    (
+        &["run", "SC", "--save", "x.rrd", "--connect"],
+        &["--save", "--connect"],
+    ),
+    (
+        &["run", "SC", "--no-save", "--connect"],
+        &["--no-save", "--connect"],
+    ),
+    (
+        &["run", "SC", "--no-save", "--spawn"],
+        &["--no-save", "--spawn"],
+    ),
+    (
+        &["run", "SC", "--spawn", "--connect"],
+        &["--spawn", "--connect"],
+    ),
+    (
+        &["compare", "SC", "--no-save", "--save", "x.rrd"],
+        &["--no-save", "--save"],
+    ),
+    (
+        &["compare", "SC", "--connect", "--spawn"],
+        &["--connect", "--spawn"],
+    ),
+    (
+        &["bench", "--rss", "1", "--steps", "5000"],
+        &["--rss", "--steps"],
+    ),
+    (
+        &["bench", "--rss", "1", "--repeat", "2"],
+        &["--rss", "--repeat"],
+    ),
+    (
+        &["bench", "--steps", "5000", "--rss"],
+        &["--rss", "--steps"],
+    ),
+    (
+        &["plot", "x.csv", "--log", "--linear"],
+        &["--log", "--linear"],
+    ),
+    (&["tune", "--overshoot-max", "5"], &["--settling-s"]),
+    (&["run", "SC", "SC"], &["unexpected argument"]),
+    (
+        &["run", "SC", "--no-save", "--no-save"],
+        &["--no-save", "multiple times"],
+    ),
+    (
+        &["run", "SC", "--csv", "a.csv", "--csv", "b.csv"],
+        &["--csv", "multiple times"],
+    ),
+    (
+        &["run", "SC", "--duration", "1", "--duration", "2"],
+        &["--duration", "multiple times"],
+    ),
+    (
+        &["run", "SC", "--connect", "--connect"],
+        &["--connect", "multiple times"],
+    ),
+    (
+        &["bench", "--rss", "1", "--rss", "2"],
+        &["--rss", "multiple times"],
+    ),
+    (
+        &[
+            "gains",
+            "--rho",
+            "2",
+            "--rho",
+            "3",
+            "--order",
+            "1",
+            "--horizon",
+            "1",
+        ],
+        &["--rho", "multiple times"],
+    ),
+    (
+        &["tune", "--settling-s", "1", "--settling-s", "2"],
+        &["--settling-s", "multiple times"],
+    ),
+    (
+        &["plot", "x.csv", "-o", "a.png", "-o", "b.png"],
+        &["--out", "multiple times"],
+    ),
+    (
+        &["plot", "x.csv", "--metric", "iae", "--metric", "ise"],
+        &["--metric", "multiple times"],
+    ),
+    (
+        &["check", "--baseline", "a", "--baseline", "b"],
+        &["--baseline", "multiple times"],
+    ),
+];
+
 #[test]
 fn contradictory_or_repeated_flags_are_exit_2_naming_them_before_any_work() {
     let tmp = tempfile::tempdir().unwrap();
     let sc = scenario_path("default").display().to_string();
     let sc = sc.as_str();
-    // (the command line, what the message must name): 13 contradictions, 10 repeats.
-    let cases: &[(&[&str], &[&str])] = &[
-        (
-            &["run", sc, "--no-save", "--save", "x.rrd"],
-            &["--no-save", "--save"],
-        ),
-        (
-            &["run", sc, "--save", "x.rrd", "--connect"],
-            &["--save", "--connect"],
-        ),
-        (
-            &["run", sc, "--no-save", "--connect"],
-            &["--no-save", "--connect"],
-        ),
-        (
-            &["run", sc, "--no-save", "--spawn"],
-            &["--no-save", "--spawn"],
-        ),
-        (
-            &["run", sc, "--spawn", "--connect"],
-            &["--spawn", "--connect"],
-        ),
-        (
-            &["compare", sc, "--no-save", "--save", "x.rrd"],
-            &["--no-save", "--save"],
-        ),
-        (
-            &["compare", sc, "--connect", "--spawn"],
-            &["--connect", "--spawn"],
-        ),
-        (
-            &["bench", "--rss", "1", "--steps", "5000"],
-            &["--rss", "--steps"],
-        ),
-        (
-            &["bench", "--rss", "1", "--repeat", "2"],
-            &["--rss", "--repeat"],
-        ),
-        (
-            &["bench", "--steps", "5000", "--rss"],
-            &["--rss", "--steps"],
-        ),
-        (
-            &["plot", "x.csv", "--log", "--linear"],
-            &["--log", "--linear"],
-        ),
-        (&["tune", "--overshoot-max", "5"], &["--settling-s"]),
-        (&["run", sc, sc], &["unexpected argument"]),
-        (
-            &["run", sc, "--no-save", "--no-save"],
-            &["--no-save", "multiple times"],
-        ),
-        (
-            &["run", sc, "--csv", "a.csv", "--csv", "b.csv"],
-            &["--csv", "multiple times"],
-        ),
-        (
-            &["run", sc, "--duration", "1", "--duration", "2"],
-            &["--duration", "multiple times"],
-        ),
-        (
-            &["run", sc, "--connect", "--connect"],
-            &["--connect", "multiple times"],
-        ),
-        (
-            &["bench", "--rss", "1", "--rss", "2"],
-            &["--rss", "multiple times"],
-        ),
-        (
-            &[
-                "gains",
-                "--rho",
-                "2",
-                "--rho",
-                "3",
-                "--order",
-                "1",
-                "--horizon",
-                "1",
-            ],
-            &["--rho", "multiple times"],
-        ),
-        (
-            &["tune", "--settling-s", "1", "--settling-s", "2"],
-            &["--settling-s", "multiple times"],
-        ),
-        (
-            &["plot", "x.csv", "-o", "a.png", "-o", "b.png"],
-            &["--out", "multiple times"],
-        ),
-        (
-            &["plot", "x.csv", "--metric", "iae", "--metric", "ise"],
-            &["--metric", "multiple times"],
-        ),
-        (
-            &["check", "--baseline", "a", "--baseline", "b"],
-            &["--baseline", "multiple times"],
-        ),
-    ];
-    for (args, names) in cases {
-        let (code, out, err) = crate::common::ngpc_in(tmp.path(), args);
+    for (args, names) in FLAG_CASES {
+        let args: Vec<&str> = args
+            .iter()
+            .map(|a| if *a == "SC" { sc } else { a })
+            .collect();
+        let (code, out, err) = crate::common::ngpc_in(tmp.path(), &args);
         assert_eq!(code, 2, "{args:?}: {out}{err}");
         for n in *names {
             assert!(err.contains(n), "{args:?}: no `{n}` in {err}");
