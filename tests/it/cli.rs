@@ -160,7 +160,7 @@ fn huge_and_tiny_numbers_are_echoed_in_exponent_form_and_the_right_flag_is_named
     let (code, _, err) = ngpc_in(d, &["tune", "--settling-s", "1", "--overshoot-max", "NaN"]);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("--overshoot-max NaN") && !err.contains("--settling-s"),
+        err.contains("'NaN' for '--overshoot-max") && !err.contains("--settling-s"),
         "{err}"
     );
 }
@@ -501,4 +501,238 @@ fn impossible_bench_and_sweep_limits_are_bad_input_before_any_work() {
         err.contains("--threads") && err.contains("0..=256"),
         "{err}"
     );
+}
+
+/// The processes whose parent is `pid`, each with its start time (field 22 of its stat, which
+/// tells a reused pid from the one seen).
+fn children_of(pid: u32) -> Vec<(u32, String)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(child) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        if let Some(f) = stat_fields(child)
+            && f[1] == pid.to_string()
+        {
+            out.push((child, f[19].clone()));
+        }
+    }
+    out
+}
+
+/// The fields of /proc/PID/stat after the command name: state, ppid, … (None once it is gone).
+fn stat_fields(pid: u32) -> Option<Vec<String>> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let after = stat.rsplit_once(')')?.1;
+    Some(after.split_whitespace().map(str::to_owned).collect())
+}
+
+/// Whether the process `(pid, start)` still exists (a zombie counts: it was not reaped).
+fn alive(pid: u32, start: &str) -> bool {
+    stat_fields(pid).is_some_and(|f| f[19] == start)
+}
+
+/// The `ngpc-bench-*` folders in `dir`.
+fn bench_dirs(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("ngpc-bench-")
+        })
+        .collect()
+}
+
+#[test]
+fn sigterm_to_bench_kills_and_reaps_its_child_and_removes_the_temporary_folder() {
+    use crate::common::{signal, stderr_of, wait_until};
+    let tmp = tempfile::tempdir().unwrap();
+    // 2 cases: `--rss` (a child `ngpc run` of an hour) and the in-process measurements.
+    for (args, kept) in [
+        (
+            &["bench", "--rss", "3600"][..],
+            "child `ngpc run` killed and reaped",
+        ),
+        (
+            &["bench", "--steps", "100000000", "--repeat", "1"],
+            "run at hand stopped",
+        ),
+    ] {
+        let mut child = ngpc()
+            .args(args)
+            .env("TMPDIR", tmp.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (rss, parent) = (args[1] == "--rss", child.id());
+        let mut grandchild = None;
+        wait_until(&mut child, "the measurement under way", || {
+            if rss {
+                grandchild = children_of(parent).pop();
+                grandchild.is_some()
+            } else {
+                !bench_dirs(tmp.path()).is_empty()
+            }
+        });
+        signal(&child, libc::SIGTERM);
+        let status = child.wait().unwrap();
+        let err = stderr_of(&mut child);
+        assert_eq!(status.code(), Some(143), "{args:?}: {err}");
+        assert!(
+            err.contains("interrupted by SIGTERM") && err.contains(kept),
+            "{err}"
+        );
+        assert_eq!(err.lines().count(), 1, "one line: {err}");
+        if let Some((pid, start)) = &grandchild {
+            assert!(!alive(*pid, start), "the child {pid} outlived its parent");
+        }
+        assert!(
+            bench_dirs(tmp.path()).is_empty(),
+            "{:?}",
+            bench_dirs(tmp.path())
+        );
+    }
+}
+
+/// (A command line, what its message must name): 13 contradictions, 10 repeats; `SC` stands
+/// for the default scenario.
+const FLAG_CASES: &[(&[&str], &[&str])] = &[
+    (
+        &["run", "SC", "--no-save", "--save", "x.rrd"],
+        &["--no-save", "--save"],
+    ),
+    (
+        &["run", "SC", "--save", "x.rrd", "--connect"],
+        &["--save", "--connect"],
+    ),
+    (
+        &["run", "SC", "--no-save", "--connect"],
+        &["--no-save", "--connect"],
+    ),
+    (
+        &["run", "SC", "--no-save", "--spawn"],
+        &["--no-save", "--spawn"],
+    ),
+    (
+        &["run", "SC", "--spawn", "--connect"],
+        &["--spawn", "--connect"],
+    ),
+    (
+        &["compare", "SC", "--no-save", "--save", "x.rrd"],
+        &["--no-save", "--save"],
+    ),
+    (
+        &["compare", "SC", "--connect", "--spawn"],
+        &["--connect", "--spawn"],
+    ),
+    (
+        &["bench", "--rss", "1", "--steps", "5000"],
+        &["--rss", "--steps"],
+    ),
+    (
+        &["bench", "--rss", "1", "--repeat", "2"],
+        &["--rss", "--repeat"],
+    ),
+    (
+        &["bench", "--steps", "5000", "--rss"],
+        &["--rss", "--steps"],
+    ),
+    (
+        &["plot", "x.csv", "--log", "--linear"],
+        &["--log", "--linear"],
+    ),
+    (&["tune", "--overshoot-max", "5"], &["--settling-s"]),
+    (&["run", "SC", "SC"], &["unexpected argument"]),
+    (
+        &["run", "SC", "--no-save", "--no-save"],
+        &["--no-save", "multiple times"],
+    ),
+    (
+        &["run", "SC", "--csv", "a.csv", "--csv", "b.csv"],
+        &["--csv", "multiple times"],
+    ),
+    (
+        &["run", "SC", "--duration", "1", "--duration", "2"],
+        &["--duration", "multiple times"],
+    ),
+    (
+        &["run", "SC", "--connect", "--connect"],
+        &["--connect", "multiple times"],
+    ),
+    (
+        &["bench", "--rss", "1", "--rss", "2"],
+        &["--rss", "multiple times"],
+    ),
+    (
+        &[
+            "gains",
+            "--rho",
+            "2",
+            "--rho",
+            "3",
+            "--order",
+            "1",
+            "--horizon",
+            "1",
+        ],
+        &["--rho", "multiple times"],
+    ),
+    (
+        &["tune", "--settling-s", "1", "--settling-s", "2"],
+        &["--settling-s", "multiple times"],
+    ),
+    (
+        &["plot", "x.csv", "-o", "a.png", "-o", "b.png"],
+        &["--out", "multiple times"],
+    ),
+    (
+        &["plot", "x.csv", "--metric", "iae", "--metric", "ise"],
+        &["--metric", "multiple times"],
+    ),
+    (
+        &["check", "--baseline", "a", "--baseline", "b"],
+        &["--baseline", "multiple times"],
+    ),
+];
+
+#[test]
+fn contradictory_or_repeated_flags_are_exit_2_naming_them_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sc = scenario_path("default").display().to_string();
+    let sc = sc.as_str();
+    for (args, names) in FLAG_CASES {
+        let args: Vec<&str> = args
+            .iter()
+            .map(|a| if *a == "SC" { sc } else { a })
+            .collect();
+        let (code, out, err) = crate::common::ngpc_in(tmp.path(), &args);
+        assert_eq!(code, 2, "{args:?}: {out}{err}");
+        for n in *names {
+            assert!(err.contains(n), "{args:?}: no `{n}` in {err}");
+        }
+        assert!(out.is_empty(), "{args:?}: {out}");
+    }
+    // Nothing was written, no folder made.
+    assert!(crate::common::walk(tmp.path()).is_empty());
+    // A repeatable flag stays repeatable.
+    let (code, _, err) = crate::common::ngpc_in(
+        tmp.path(),
+        &[
+            "run",
+            sc,
+            "--no-save",
+            "--duration",
+            "0.01",
+            "--plant",
+            "model",
+            "--plant",
+            "model",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
 }
