@@ -332,8 +332,36 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
             vec!["p1.csv", "p2.csv", "--csv", "p1.csv"],
             "an output must not overwrite an input",
         ),
+        (
+            vec!["p1.csv", "p2.csv", "--set", "plant.x=1"],
+            "--set is for the sweep",
+        ),
+        (
+            vec!["p1.csv", "p2.csv", "--plant", "model"],
+            "--plant is for the sweep",
+        ),
+        (
+            vec!["p1.csv", "p2.csv", "--shard", "1/2"],
+            "--shard is for the sweep",
+        ),
+        (
+            vec!["p1.csv", "p2.csv", "--json", "m.json"],
+            "--json is for the sweep",
+        ),
+        (
+            vec!["p1.csv", "p2.csv", "--record", "r"],
+            "--record is for the sweep",
+        ),
+        (
+            vec!["p1.csv", "p2.csv", "--threads", "1"],
+            "--threads is for the sweep",
+        ),
+        (
+            vec!["p1.csv", "p2.csv", "--monte-carlo", "2"],
+            "--monte-carlo is for the sweep",
+        ),
     ];
-    assert!(cases.len() >= 19);
+    assert_eq!(cases.len(), 26);
     for (files_, says) in cases {
         let mut args = vec!["sweep", "merge"];
         args.extend(&files_);

@@ -22,11 +22,11 @@ pub struct SweepArgs {
     /// KEY=SPEC (start:stop:count, a,b,c, or a value) or KEY~normal(m,s) / KEY~uniform(a,b).
     #[arg(long = "set", value_name = "KEY=SPEC")]
     settings: Vec<String>,
-    /// Monte Carlo runs per grid point (the distributions are drawn per run).
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    monte_carlo: usize,
+    /// Monte Carlo runs per grid point (the distributions are drawn per run; default none).
+    #[arg(long, value_name = "N")]
+    monte_carlo: Option<usize>,
     /// Plant(s); repeat for both (default engine).
-    #[arg(long, value_enum, default_values_t = [PlantArg::Engine])]
+    #[arg(long, value_enum)]
     plant: Vec<PlantArg>,
     /// Only the K-th of N deterministic slices of the sweep ("K/N").
     #[arg(long, value_name = "K/N")]
@@ -40,9 +40,9 @@ pub struct SweepArgs {
     /// Keep each variant's recording in this folder (`<scenario>-v<index>.rrd`).
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
-    /// Threads (0: one per core); the rows do not depend on it.
-    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=256))]
-    threads: u16,
+    /// Threads (default 0: one per core); the rows do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(0..=256))]
+    threads: Option<u16>,
 }
 
 pub fn exec(args: SweepArgs) -> Result<(), Failure> {
@@ -67,10 +67,14 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
             .iter()
             .map(|a| sweep::parse_setting(a))
             .collect::<Result<_, _>>()?,
-        monte_carlo: args.monte_carlo,
-        plants: cli::plants(&args.plant),
+        monte_carlo: args.monte_carlo.unwrap_or(0),
+        plants: if args.plant.is_empty() {
+            vec![ngpc_testbed::plant::PlantKind::Engine]
+        } else {
+            cli::plants(&args.plant)
+        },
         shard,
-        threads: args.threads as usize,
+        threads: args.threads.map_or(0, usize::from),
         interrupt: Some(cli::catch_signals()?),
         outputs: sweep::SweepOutputs {
             csv: args.csv,
@@ -111,8 +115,24 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
     }
 }
 
-/// `sweep merge SHARDS… --csv OUT`.
+/// `sweep merge SHARDS… --csv OUT`: the flags of a sweep that runs are refused (a merge runs
+/// nothing; each shard already says which sweep it is of).
 fn merge(args: &SweepArgs) -> Result<(), Failure> {
+    let given = [
+        ("--set", !args.settings.is_empty()),
+        ("--monte-carlo", args.monte_carlo.is_some()),
+        ("--plant", !args.plant.is_empty()),
+        ("--shard", args.shard.is_some()),
+        ("--json", args.json.is_some()),
+        ("--record", args.record.is_some()),
+        ("--threads", args.threads.is_some()),
+    ];
+    if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
+        return Err(cli::bad_input(format!(
+            "sweep merge takes shard files and --csv OUT only; {flag} is for the sweep that \
+             wrote the shards"
+        )));
+    }
     let out = args
         .csv
         .as_deref()
