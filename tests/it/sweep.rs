@@ -231,7 +231,7 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_runs_no_more_variants() {
     let interrupt = Interrupt::manual();
     let sw = Sweep {
         scenario: short_scenario(dir.path(), "coulomb-friction", 1.0).into(),
-        settings: vec![parse_setting("plant.coulomb_n=0:0.5:6").unwrap()],
+        settings: vec![parse_setting("plant.coulomb_n=0:0.5:40").unwrap()],
         monte_carlo: 0,
         plants: vec![ngpc_testbed::plant::PlantKind::Model],
         shard: None,
@@ -251,18 +251,28 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_runs_no_more_variants() {
     })
     .unwrap();
     assert_eq!(out.interrupted, Some(libc::SIGINT));
-    // The two variants finished, and at most the one that had started when the signal came
-    // (its runs stopped at their next tick): 2 controllers each; no variant after it ran.
-    assert!((2..=3).contains(&out.started), "{}", out.started);
+    // The two variants finished, and at most those the worker had taken when the signal came
+    // (it runs at most 4 variants ahead of the rows written; their runs stop at their next
+    // tick): 2 controllers each; no variant after them ran.
+    assert!((2..=2 + 4).contains(&out.started), "{}", out.started);
     assert_eq!(out.rows.len(), 2 * out.started);
     assert_eq!(out.row_count, out.rows.len());
-    assert_eq!(out.variants, 6);
+    assert_eq!(out.variants, 40);
+    // Every row of the variants started, in order: those finished `ok` (the first two at
+    // least), then those the signal stopped.
+    let ok = out
+        .rows
+        .iter()
+        .take_while(|r| r.summary.status == Status::Ok)
+        .count();
+    assert!(ok >= 4, "{ok}");
     for (k, r) in out.rows.iter().enumerate() {
         assert_eq!(r.variant, k / 2);
-        if k < 4 {
-            assert_eq!(r.summary.status, Status::Ok, "row {k}");
-            assert!(r.summary.metrics.is_some(), "row {k}");
-        } else {
+        assert_eq!(
+            r.summary.metrics.is_some(),
+            k < ok || r.summary.status == Status::Interrupted
+        );
+        if k >= ok {
             assert!(
                 matches!(r.summary.status, Status::Interrupted | Status::Skipped),
                 "row {k}: {:?}",
@@ -281,7 +291,7 @@ fn an_interrupted_sweep_keeps_the_rows_finished_and_runs_no_more_variants() {
     .unwrap();
     assert_eq!(
         (whole.row_count, whole.started, whole.interrupted),
-        (12, 6, None)
+        (80, 40, None)
     );
     let row = |r: &Row| {
         let mut v = serde_json::to_value(&r.summary).unwrap();
