@@ -12,6 +12,7 @@
 
 mod controllers;
 mod error;
+mod formula;
 mod loads;
 mod model;
 mod plant;
@@ -37,6 +38,7 @@ use crate::sim::sensor::SensorSpec;
 
 pub use controllers::MAX_CONTROLLERS;
 pub use error::ScenarioError;
+pub use formula::{FormulaSetup, read_formula, warnings as formula_warnings};
 pub use timing::{MAX_DURATION_S, MAX_STEP_S, MAX_STEPS, MIN_STEP_S, check_duration};
 
 use read::{Ctx, RawTable};
@@ -192,6 +194,26 @@ impl Scenario {
         }
         // As a file is read (`crate::input`): a leading byte-order mark is not part of the text.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        // A formula model is refused as such, whatever else the file lacks.
+        if text.contains("formula")
+            && let Ok(t) = toml::from_str::<toml::Table>(text)
+            && t.get("model")
+                .and_then(|m| m.get("kind"))
+                .and_then(|k| k.as_str())
+                == Some("formula")
+        {
+            let at = text.find("\"formula\"").unwrap_or(0);
+            return Err(ScenarioError::Value {
+                file: path.to_owned(),
+                line: text[..at].matches('\n').count() + 1,
+                key: "model.kind".into(),
+                value: "\"formula\"".into(),
+                allowed: "a formula model is checked by `ngpc model FILE` (its relative degrees, \
+                          Lie derivatives and gains); running one on a plant is not built yet — \
+                          use a registered family to run"
+                    .into(),
+            });
+        }
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
             file: path.to_owned(),
             message: error::shorten_snippet(e.to_string().trim_end()),

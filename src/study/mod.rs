@@ -4,5 +4,6 @@
 
 pub mod bench;
 pub mod check;
+pub mod model;
 pub mod sweep;
 pub mod tune;

@@ -13,6 +13,7 @@ mod docs;
 mod engine_batch;
 mod engine_closed_loop;
 mod engine_open_loop;
+mod formula_models;
 mod fuzz_parsers;
 mod gains_exact;
 mod harsh_world;

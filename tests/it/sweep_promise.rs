@@ -231,18 +231,11 @@ fn edited(d: &Path, from: &str, name: &str, edit: impl Fn(String) -> String) -> 
     name.to_owned()
 }
 
-#[test]
-fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let (base, whole) = shards(d);
-    // The good merge first: the whole sweep, byte for byte, and the shards left as they were.
-    let p1 = std::fs::read(d.join("p1.csv")).unwrap();
-    let (code, _, err) = ngpc(d, &["sweep", "merge", "p1.csv", "p2.csv", "--csv", "m.csv"]);
-    assert_eq!(code, 0, "{err}");
-    assert_eq!(std::fs::read_to_string(d.join("m.csv")).unwrap(), whole);
+/// Shards that must not merge, beside the good ones in `d`: of other sweeps, cut, edited,
+/// too big or endless.
+fn hostile_shards(d: &Path, base: &[String]) {
     // A shard of another sweep: other values, other plants.
-    let mut other = base.clone();
+    let mut other = base.to_vec();
     other[3] = "plant.coulomb_n=0,0.1,0.2,0.4".into();
     run(d, &other, &["--shard", "2/2", "--csv", "values.csv"]);
     let (code, err) = run(
@@ -260,23 +253,22 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
         ],
     );
     assert_eq!(code, 0, "{err}");
-    let lines = |f: &str| std::fs::read_to_string(d.join(f)).unwrap().lines().count();
-    let cut = edited(d, "p2.csv", "cut.csv", |t| t[..t.len() - 3].to_owned());
-    let header_only = edited(d, "p2.csv", "header.csv", |t| {
+    edited(d, "p2.csv", "cut.csv", |t| t[..t.len() - 3].to_owned());
+    edited(d, "p2.csv", "header.csv", |t| {
         t.lines().take(2).map(|l| l.to_owned() + "\n").collect()
     });
-    let status = edited(d, "p2.csv", "status.csv", |t| {
+    edited(d, "p2.csv", "status.csv", |t| {
         t.replacen(",ok,", ",okay,", 1)
     });
-    let interrupted = edited(d, "p2.csv", "int.csv", |t| {
+    edited(d, "p2.csv", "int.csv", |t| {
         t.replacen(",ok,", ",interrupted,", 1)
     });
-    let index = edited(d, "p2.csv", "index.csv", |t| {
+    edited(d, "p2.csv", "index.csv", |t| {
         let mut l: Vec<String> = t.lines().map(str::to_owned).collect();
         l[2] = l[2].replacen("1,", "9,", 1);
         l.join("\n") + "\n"
     });
-    let metric = edited(d, "p2.csv", "metric.csv", |t| {
+    edited(d, "p2.csv", "metric.csv", |t| {
         let mut l: Vec<String> = t.lines().map(str::to_owned).collect();
         let cells: Vec<&str> = l[2].split(',').collect();
         let mut c: Vec<String> = cells.iter().map(|s| s.to_string()).collect();
@@ -285,21 +277,32 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
         l[2] = c.join(",");
         l.join("\n") + "\n"
     });
-    let short = edited(d, "p2.csv", "short.csv", |t| {
+    edited(d, "p2.csv", "short.csv", |t| {
         let mut l: Vec<String> = t.lines().map(str::to_owned).collect();
         let k = l[2].rfind(',').unwrap();
         l[2].truncate(k);
         l.join("\n") + "\n"
     });
-    let extra = edited(d, "p2.csv", "extra.csv", |t| {
+    edited(d, "p2.csv", "extra.csv", |t| {
         let last = t.lines().last().unwrap().to_owned();
         format!("{t}{last}\n")
     });
-    let plain = "whole.csv".to_owned();
     // Inputs that never end or are too big: read within their limits, refused.
     let sparse = std::fs::File::create(d.join("sparse.csv")).unwrap();
     sparse.set_len((1 << 30) + 1).unwrap();
-    assert!(lines("p2.csv") > 2);
+}
+
+#[test]
+fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (base, whole) = shards(d);
+    // The good merge first: the whole sweep, byte for byte, and the shards left as they were.
+    let p1 = std::fs::read(d.join("p1.csv")).unwrap();
+    let (code, _, err) = ngpc(d, &["sweep", "merge", "p1.csv", "p2.csv", "--csv", "m.csv"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(d.join("m.csv")).unwrap(), whole);
+    hostile_shards(d, &base);
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec![], "no shard files given"),
         (vec!["p1.csv", "p1.csv"], "given twice"),
@@ -308,24 +311,24 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
         (vec!["p2.csv"], "shard 1/2 missing"),
         (vec!["p1.csv", "values.csv"], "a shard of another sweep"),
         (vec!["p1.csv", "plants.csv"], "a shard of another sweep"),
-        (vec!["p1.csv", &cut], "cut mid-row"),
-        (vec!["p1.csv", &header_only], "ends before variant 1's rows"),
+        (vec!["p1.csv", "cut.csv"], "cut mid-row"),
+        (vec!["p1.csv", "header.csv"], "ends before variant 1's rows"),
         (
-            vec!["p1.csv", &status],
+            vec!["p1.csv", "status.csv"],
             "status `okay`; a row's status is one of ok, diverged, failed",
         ),
-        (vec!["p1.csv", &interrupted], "the shard was interrupted"),
+        (vec!["p1.csv", "int.csv"], "the shard was interrupted"),
         (
-            vec!["p1.csv", &index],
+            vec!["p1.csv", "index.csv"],
             "variant `9` where variant 1's row is due",
         ),
-        (vec!["p1.csv", &metric], "`fast` in column"),
-        (vec!["p1.csv", &short], "cells, the header has"),
+        (vec!["p1.csv", "metric.csv"], "`fast` in column"),
+        (vec!["p1.csv", "short.csv"], "cells, the header has"),
         (
-            vec!["p1.csv", &extra],
+            vec!["p1.csv", "extra.csv"],
             "a row after the shard's last variant",
         ),
-        (vec!["p1.csv", &plain], "not a shard"),
+        (vec!["p1.csv", "whole.csv"], "not a shard"),
         (vec!["p1.csv", "sparse.csv"], "a CSV may have at most"),
         (vec!["p1.csv", "/dev/zero"], "a record of more than"),
         (

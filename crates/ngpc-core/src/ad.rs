@@ -503,7 +503,7 @@ impl<S: Scalar, const K: usize> Jet<S, K> {
 /// What a model writes once, generic over the scalar: `ẋ = f(x) + g(x)·u + p(x)·b`, `y = h(x)`.
 pub trait Fields {
     /// n, the state's dimension (at most [`MAX_STATE`]).
-    fn state_dim(&self) -> usize;
+    fn dim(&self) -> usize;
     /// The drift f(x) into `out[..n]`.
     fn f<S: Scalar>(&self, x: &[S], out: &mut [S]);
     /// The input field g(x) into `out[..n]`.
@@ -624,6 +624,80 @@ pub fn field_gains<M: Fields + ?Sized, const N: usize>(
     out
 }
 
+/// [`field_gains`] for a model whose state dimension is known only at run time.
+fn field_gains_sized<M: Fields + ?Sized>(
+    m: &M,
+    x: &[f64],
+    disturbance: bool,
+) -> [f64; MAX_RELATIVE_DEGREE] {
+    macro_rules! sized {
+        ($($n:literal),*) => {
+            match m.dim() {
+                $($n => if disturbance {
+                    field_gains::<M, $n>(m, x, |m, x, o| m.p(x, o))
+                } else {
+                    field_gains::<M, $n>(m, x, |m, x, o| m.g(x, o))
+                },)*
+                _ => [0.0; MAX_RELATIVE_DEGREE],
+            }
+        };
+    }
+    sized!(1, 2, 3, 4, 5, 6, 7, 8)
+}
+
+/// A field's relative degree found at a set of states: the first `i` with
+/// `L_v L_f^{i−1} h ≠ 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Degree {
+    /// ρ, the same at every state sampled.
+    Is(usize),
+    /// The field does not reach the output within [`MAX_RELATIVE_DEGREE`] derivatives at any
+    /// state sampled.
+    Never,
+    /// It differs between the states sampled (or is not finite at one).
+    Differs {
+        /// The first state where it is not that of the first state.
+        state: [f64; MAX_STATE],
+        /// ρ at the first state sampled (`None`: never).
+        first: Option<usize>,
+        /// ρ at `state` (`None`: never there).
+        here: Option<usize>,
+        /// `L_v L_f^{first−1} h` at `state` (the first nonzero there when `first` is `None`).
+        value: f64,
+    },
+}
+
+/// The relative degree of the input field (`disturbance` false) or of the disturbance field at
+/// every state of `samples`: the same first `i` with `L_v L_f^{i−1} h ≠ 0` everywhere, or
+/// where it is not.
+pub fn relative_degree<M: Fields + ?Sized>(m: &M, samples: &[&[f64]], disturbance: bool) -> Degree {
+    let first_nonzero = |x: &[f64]| {
+        let gains = field_gains_sized(m, x, disturbance);
+        (gains.iter().position(|v| *v != 0.0).map(|i| i + 1), gains)
+    };
+    let Some(x0) = samples.first() else {
+        return Degree::Never;
+    };
+    let (first, _) = first_nonzero(x0);
+    let mut all = samples.iter().map(|x| (*x, first_nonzero(x)));
+    let bad = all.find(|(_, (here, gains))| *here != first || gains.iter().any(|v| !v.is_finite()));
+    match (bad, first) {
+        (Some((x, (here, gains))), _) => {
+            let mut state = [0.0; MAX_STATE];
+            state[..x.len().min(MAX_STATE)].copy_from_slice(&x[..x.len().min(MAX_STATE)]);
+            let at = first.or(here).map_or(0, |r| r - 1);
+            Degree::Differs {
+                state,
+                first,
+                here,
+                value: gains[at],
+            }
+        }
+        (None, Some(r)) => Degree::Is(r),
+        (None, None) => Degree::Never,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -631,7 +705,7 @@ mod tests {
     /// `y = sin(x0)·x1`, `ẋ0 = x1`, `ẋ1 = −x0³`: L_f h and L_f² h by hand.
     struct Toy;
     impl Fields for Toy {
-        fn state_dim(&self) -> usize {
+        fn dim(&self) -> usize {
             2
         }
         fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {

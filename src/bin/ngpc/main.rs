@@ -15,6 +15,7 @@ mod bench;
 mod check;
 mod cli;
 mod gains;
+mod model;
 mod plot;
 mod run;
 mod sweep;
@@ -59,6 +60,10 @@ enum Command {
     /// units of T, or the (r, T) that meet a specification.
     #[command(after_help = tune::EXAMPLES)]
     Tune(tune::TuneArgs),
+    /// A scenario's nominal model as the design's Step 1 sees it: its relative degrees found by
+    /// automatic differentiation, n − ρ, and its Lie derivatives and gains at a state.
+    #[command(after_help = model::EXAMPLES)]
+    Model(model::ModelArgs),
     /// Closed-loop steps per second on both plants, with and without recording.
     #[command(after_help = bench::EXAMPLES)]
     Bench(bench::BenchArgs),
@@ -82,6 +87,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => plot::exec(args),
         Command::Check(args) => check::exec(args),
         Command::Tune(args) => tune::exec(args),
+        Command::Model(args) => model::exec(args),
         Command::Bench(args) => bench::exec(args),
     };
     match result {

@@ -8,6 +8,8 @@ use alloc::vec::Vec;
 
 use super::expr::{FUNCTIONS, Names, ParseError, Program};
 use crate::ad::{self, Derivatives, Fields, Scalar};
+#[cfg(test)]
+use crate::ad::{Degree, relative_degree};
 use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE};
 
 /// A formula model as written: names and formula texts.
@@ -250,7 +252,7 @@ impl FormulaModel {
 }
 
 impl Fields for FormulaModel {
-    fn state_dim(&self) -> usize {
+    fn dim(&self) -> usize {
         self.states.len()
     }
     #[inline]
@@ -328,73 +330,6 @@ fn derivatives_sized(m: &FormulaModel, n: usize, k: usize, x: &[f64]) -> Derivat
     )
 }
 
-/// `L_v L_f^i h(x)` for `i < MAX_RELATIVE_DEGREE` along g (`disturbance` false) or p.
-pub fn field_gains(m: &FormulaModel, x: &[f64], disturbance: bool) -> [f64; MAX_RELATIVE_DEGREE] {
-    macro_rules! sized {
-        ($($n:literal),*) => {
-            match m.states.len() {
-                $($n => if disturbance {
-                    ad::field_gains::<FormulaModel, $n>(m, x, |m, x, o| Fields::p(m, x, o))
-                } else {
-                    ad::field_gains::<FormulaModel, $n>(m, x, |m, x, o| Fields::g(m, x, o))
-                },)*
-                _ => unreachable!("1 <= n <= MAX_STATE"),
-            }
-        };
-    }
-    sized!(1, 2, 3, 4, 5, 6, 7, 8)
-}
-
-/// The relative degree found at a set of states: the first `i` with `L_v L_f^{i−1} h ≠ 0`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Degree {
-    /// ρ, the same at every state sampled.
-    Is(usize),
-    /// The field does not reach the output within [`MAX_RELATIVE_DEGREE`] derivatives at any
-    /// state sampled.
-    Never,
-    /// It differs between states: the first state where it is not that of the first state,
-    /// the degrees there, and the value of `L_v L_f^{ρ−1} h` of the first state's ρ there.
-    Differs {
-        /// The state where it differs.
-        state: Vec<f64>,
-        /// ρ at the first state sampled (`None`: never).
-        first: Option<usize>,
-        /// ρ at `state` (`None`: never).
-        here: Option<usize>,
-        /// `L_v L_f^{first−1} h` at `state`.
-        value: f64,
-    },
-}
-
-/// The relative degree of the field `v` (g: `disturbance` false; p: true) at every state of
-/// `samples`.
-pub fn relative_degree(m: &FormulaModel, samples: &[Vec<f64>], disturbance: bool) -> Degree {
-    let first_nonzero = |x: &[f64]| -> (Option<usize>, [f64; MAX_RELATIVE_DEGREE]) {
-        let gains = field_gains(m, x, disturbance);
-        (gains.iter().position(|v| *v != 0.0).map(|i| i + 1), gains)
-    };
-    let Some(x0) = samples.first() else {
-        return Degree::Never;
-    };
-    let (first, _) = first_nonzero(x0);
-    for x in &samples[1..] {
-        let (here, gains) = first_nonzero(x);
-        if here != first || gains.iter().any(|v| !v.is_finite()) {
-            return Degree::Differs {
-                state: x.clone(),
-                first,
-                here,
-                value: first.map_or(f64::NAN, |r| gains[r - 1]),
-            };
-        }
-    }
-    match first {
-        Some(r) => Degree::Is(r),
-        None => Degree::Never,
-    }
-}
-
 impl ControlAffineModel for FormulaModel {
     fn state_dim(&self) -> usize {
         self.states.len()
@@ -469,7 +404,8 @@ mod tests {
     #[test]
     fn the_duffing_slider_as_formulas_is_the_duffing_family() {
         let m = FormulaModel::compile(&duffing_text()).unwrap();
-        let samples: Vec<Vec<f64>> = vec![vec![0.0, 0.0], vec![0.01, 0.2], vec![-0.03, -1.0]];
+        let samples = [[0.0, 0.0], [0.01, 0.2], [-0.03, -1.0]];
+        let samples: Vec<&[f64]> = samples.iter().map(|s| &s[..]).collect();
         assert_eq!(relative_degree(&m, &samples, false), Degree::Is(2));
         assert_eq!(relative_degree(&m, &samples, true), Degree::Is(2));
         let m = m.with_relative_degree(2);
@@ -498,9 +434,9 @@ mod tests {
             h: "x".into(),
         };
         let m = FormulaModel::compile(&t).unwrap();
-        let got = relative_degree(&m, &[vec![1.0], vec![0.0]], false);
+        let got = relative_degree(&m, &[&[1.0][..], &[0.0][..]], false);
         assert!(
-            matches!(got, Degree::Differs { ref state, first: Some(1), here: None, .. } if state == &vec![0.0]),
+            matches!(got, Degree::Differs { ref state, first: Some(1), here: None, .. } if state[..1] == [0.0]),
             "{got:?}"
         );
     }

@@ -50,7 +50,7 @@ control_affine_by_ad!(CubicDamper, 2, 1);
 
 impl Fields for CubicDamper {
     #[inline]
-    fn state_dim(&self) -> usize {
+    fn dim(&self) -> usize {
         2
     }
     /// `f = (v, −(c·v + c3·v³)/m)`.

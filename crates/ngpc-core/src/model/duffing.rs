@@ -119,7 +119,7 @@ control_affine_by_ad!(DuffingModel, 2, 2);
 
 impl Fields for DuffingModel {
     #[inline]
-    fn state_dim(&self) -> usize {
+    fn dim(&self) -> usize {
         2
     }
     /// `f = (v, −(c·v + f1·x + f3·x³)/m)`.

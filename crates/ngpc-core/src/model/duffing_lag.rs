@@ -67,7 +67,7 @@ control_affine_by_ad!(DuffingLagModel, 3, 3);
 
 impl Fields for DuffingLagModel {
     #[inline]
-    fn state_dim(&self) -> usize {
+    fn dim(&self) -> usize {
         3
     }
     /// `f = (v, (F − c·v − f1·x − f3·x³)/m, −F/τ)`.

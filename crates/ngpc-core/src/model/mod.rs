@@ -335,7 +335,9 @@ pub struct ParamDef {
 }
 
 /// A model family: a model type with its parameter table, buildable from scenario values.
-pub trait ModelFamily: SliderDynamics + Clone + core::fmt::Debug + PartialEq + 'static {
+pub trait ModelFamily:
+    SliderDynamics + Fields + Clone + core::fmt::Debug + PartialEq + 'static
+{
     /// The `kind` a scenario names it by.
     const KIND: &'static str;
     /// Its parameters, in the order of [`ModelFamily::values`].

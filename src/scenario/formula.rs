@@ -1,0 +1,378 @@
+//! `[model] kind = "formula"`: a model written as formulas in the scenario file, read with every
+//! error located (file, line, the formula, its column, what is allowed), its relative degrees
+//! found at sampled states (the paper's design Step 1), `[plant] params` giving the true
+//! plant's own parameter values.
+//!
+//! The states sampled: the initial state x0 (`initial`, zeros by default); x0 with each state
+//! moved by ±10 % of its value (±0.01 where it is 0); and, when the output is a state and
+//! `[reference]` gives `initial_*` / `amplitude_*` levels, that state at five points across the
+//! levels' range (the others at x0).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use ngpc_core::ad::{Degree, relative_degree};
+use ngpc_core::formula::{FormulaError, FormulaModel, FormulaText, Where};
+use toml::Spanned;
+
+use super::error::ScenarioError;
+use crate::input::Num;
+use crate::model::{ControlAffineModel, MAX_STATE};
+
+/// What `[model] kind = "formula"` describes, checked.
+#[derive(Clone, Debug)]
+pub struct FormulaSetup {
+    /// The nominal model (the controllers'), its relative degree set.
+    pub nominal: FormulaModel,
+    /// The true plant's model: the nominal one with `[plant] params`.
+    pub true_model: FormulaModel,
+    /// The initial state.
+    pub initial: Vec<f64>,
+    /// Units by state name (as given; none by default).
+    pub units: BTreeMap<String, String>,
+    /// ρ, the input's relative degree.
+    pub rho: usize,
+    /// ρ_d, the disturbance's (`None`: it never reaches the output).
+    pub disturbance_rho: Option<usize>,
+    /// The states the relative degrees were checked at.
+    pub samples: Vec<Vec<f64>>,
+    /// What the user should know (internal dynamics, a disturbance the observer cannot remove).
+    pub warnings: Vec<String>,
+}
+
+type Strings = Spanned<Vec<Spanned<String>>>;
+type Numbers = Spanned<BTreeMap<String, Spanned<f64>>>;
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFormula {
+    #[allow(dead_code)]
+    kind: Spanned<String>,
+    states: Strings,
+    #[serde(default)]
+    params: Option<Numbers>,
+    f: Strings,
+    g: Strings,
+    h: Spanned<String>,
+    #[serde(default)]
+    disturbance: Option<Strings>,
+    #[serde(default)]
+    initial: Option<Spanned<Vec<Spanned<f64>>>>,
+    #[serde(default)]
+    units: Option<Spanned<BTreeMap<String, Spanned<String>>>>,
+}
+
+#[derive(serde::Deserialize)]
+struct RawPlant {
+    #[serde(default)]
+    params: Option<Numbers>,
+}
+
+#[derive(serde::Deserialize)]
+struct RawDoc {
+    model: Spanned<RawFormula>,
+    #[serde(default)]
+    plant: Option<RawPlant>,
+    #[serde(default)]
+    reference: Option<toml::Table>,
+}
+
+struct Cx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Cx<'_> {
+    fn line(&self, span: std::ops::Range<usize>) -> usize {
+        self.text[..span.start.min(self.text.len())]
+            .matches('\n')
+            .count()
+            + 1
+    }
+    fn err(
+        &self,
+        span: std::ops::Range<usize>,
+        key: &str,
+        value: String,
+        allowed: String,
+    ) -> ScenarioError {
+        ScenarioError::Value {
+            file: self.file.to_owned(),
+            line: self.line(span),
+            key: key.to_owned(),
+            value,
+            allowed,
+        }
+    }
+}
+
+fn texts(v: &Strings) -> Vec<String> {
+    v.get_ref().iter().map(|s| s.get_ref().clone()).collect()
+}
+
+/// A formula error at its key's line, the formula quoted, its column named.
+fn locate(cx: &Cx<'_>, raw: &RawFormula, e: FormulaError) -> ScenarioError {
+    let elem = |v: &Strings, i: usize| v.get_ref().get(i).map_or(v.span(), |s| s.span());
+    let (key, span) = match &e.at {
+        Where::State(i) => (format!("model.states[{i}]"), elem(&raw.states, *i)),
+        Where::Param(p) => (
+            format!("model.params.{p}"),
+            raw.params.as_ref().map_or(raw.states.span(), |t| {
+                t.get_ref().get(p).map_or(t.span(), |v| v.span())
+            }),
+        ),
+        Where::Entry(k, i) => {
+            let v = match *k {
+                "f" => &raw.f,
+                "g" => &raw.g,
+                _ => raw.disturbance.as_ref().unwrap_or(&raw.g),
+            };
+            (format!("model.{k}[{i}]"), elem(v, *i))
+        }
+        Where::Output => ("model.h".to_owned(), raw.h.span()),
+        Where::Key(k) => {
+            let span = match *k {
+                "f" => raw.f.span(),
+                "g" => raw.g.span(),
+                "disturbance" => raw.disturbance.as_ref().map_or(raw.g.span(), |d| d.span()),
+                _ => raw.states.span(),
+            };
+            (format!("model.{k}"), span)
+        }
+    };
+    let value = e.text.as_ref().map_or_else(
+        || "…".to_owned(),
+        |t| toml::Value::String(t.clone()).to_string(),
+    );
+    let allowed = match e.column {
+        Some(c) => format!("column {c}: {}", e.message),
+        None => e.message,
+    };
+    cx.err(span, &key, value, allowed)
+}
+
+/// The states the relative degrees are checked at (see the module's documentation).
+fn samples(
+    x0: &[f64],
+    output_state: Option<usize>,
+    reference: Option<&toml::Table>,
+) -> Vec<Vec<f64>> {
+    let mut out = vec![x0.to_vec()];
+    for i in 0..x0.len() {
+        let d = if x0[i] == 0.0 {
+            0.01
+        } else {
+            0.1 * x0[i].abs()
+        };
+        for s in [-1.0, 1.0] {
+            let mut x = x0.to_vec();
+            x[i] += s * d;
+            out.push(x);
+        }
+    }
+    if let (Some(j), Some(r)) = (output_state, reference) {
+        let level = |prefix: &str| {
+            r.iter()
+                .find(|(k, _)| k.starts_with(prefix))
+                .and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+        };
+        let from = level("initial_").unwrap_or(x0[j]);
+        let to = from + level("amplitude_").unwrap_or(0.0);
+        if to != from && from.is_finite() && to.is_finite() {
+            for k in 0..5 {
+                let mut x = x0.to_vec();
+                x[j] = from + (to - from) * k as f64 / 4.0;
+                out.push(x);
+            }
+        }
+    }
+    out
+}
+
+/// What a relative degree that cannot be used says.
+fn degree_error(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    which: &str,
+    d: &Degree,
+    names: &[String],
+) -> ScenarioError {
+    let allowed = match d {
+        Degree::Differs {
+            state,
+            first,
+            here,
+            value,
+        } => {
+            let at: Vec<String> = names
+                .iter()
+                .zip(state)
+                .map(|(n, v)| format!("{n} = {}", Num(*v)))
+                .collect();
+            let deg = |r: &Option<usize>| r.map_or("none".to_owned(), |r| r.to_string());
+            format!(
+                "the {which} relative degree is not the same at every state sampled: {} at the \
+                 initial state, {} at ({}), where L_{{g}} L_f^{{{}}} h = {}; a controller needs \
+                 one relative degree over the states it meets",
+                deg(first),
+                deg(here),
+                at.join(", "),
+                first.or(*here).map_or(0, |r| r - 1),
+                Num(*value)
+            )
+        }
+        _ => format!(
+            "the input does not reach the output: L_g L_f^i h = 0 for every i below {} at every \
+             state sampled; h must depend on the states g moves",
+            ngpc_core::model::MAX_RELATIVE_DEGREE
+        ),
+    };
+    cx.err(
+        raw.h.span(),
+        "model.h",
+        toml::Value::String(raw.h.get_ref().clone()).to_string(),
+        allowed,
+    )
+}
+
+/// Reads `[model] kind = "formula"` of scenario `text` (read from `file`).
+pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioError> {
+    let cx = Cx { file, text };
+    let doc: RawDoc = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
+        file: file.to_owned(),
+        message: super::error::shorten_snippet(e.to_string().trim_end()),
+    })?;
+    let raw = doc.model.get_ref();
+    let def = FormulaText {
+        states: texts(&raw.states),
+        params: raw
+            .params
+            .as_ref()
+            .map(|t| {
+                t.get_ref()
+                    .iter()
+                    .map(|(k, v)| (k.clone(), *v.get_ref()))
+                    .collect()
+            })
+            .unwrap_or_default(),
+        f: texts(&raw.f),
+        g: texts(&raw.g),
+        disturbance: raw.disturbance.as_ref().map(texts),
+        h: raw.h.get_ref().clone(),
+    };
+    let model = FormulaModel::compile(&def).map_err(|e| locate(&cx, raw, e))?;
+    let n = def.states.len();
+    let initial = match &raw.initial {
+        Some(v) if v.get_ref().len() != n => {
+            return Err(cx.err(
+                v.span(),
+                "model.initial",
+                format!("{} values", v.get_ref().len()),
+                format!("one value per state ({n}: {})", def.states.join(", ")),
+            ));
+        }
+        Some(v) => v.get_ref().iter().map(|x| *x.get_ref()).collect(),
+        None => vec![0.0; n],
+    };
+    if let Some(bad) = raw
+        .initial
+        .iter()
+        .flat_map(|v| v.get_ref())
+        .find(|x| !x.get_ref().is_finite())
+    {
+        return Err(cx.err(
+            bad.span(),
+            "model.initial",
+            Num(*bad.get_ref()).to_string(),
+            "finite numbers".into(),
+        ));
+    }
+    let mut units = BTreeMap::new();
+    if let Some(u) = &raw.units {
+        for (k, v) in u.get_ref() {
+            if !def.states.contains(k) {
+                return Err(cx.err(
+                    v.span(),
+                    &format!("model.units.{k}"),
+                    toml::Value::String(v.get_ref().clone()).to_string(),
+                    format!("units are given for states: {}", def.states.join(", ")),
+                ));
+            }
+            units.insert(k.clone(), v.get_ref().clone());
+        }
+    }
+    let xs = samples(
+        &initial,
+        model.output_formula().as_state(),
+        doc.reference.as_ref(),
+    );
+    let refs: Vec<&[f64]> = xs.iter().map(Vec::as_slice).collect();
+    let rho = match relative_degree(&model, &refs, false) {
+        Degree::Is(r) if r <= n => r,
+        d => return Err(degree_error(&cx, raw, "input's", &d, &def.states)),
+    };
+    let disturbance_rho = match relative_degree(&model, &refs, true) {
+        Degree::Is(r) => Some(r),
+        Degree::Never => None,
+        d => return Err(degree_error(&cx, raw, "disturbance's", &d, &def.states)),
+    };
+    let nominal = model.with_relative_degree(rho);
+    let mut true_model = nominal.clone();
+    if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
+        for (k, v) in p.get_ref() {
+            if !true_model.set_param(k, *v.get_ref()) || !v.get_ref().is_finite() {
+                let names: Vec<&str> = nominal.params().map(|(k, _)| k).collect();
+                return Err(cx.err(
+                    v.span(),
+                    &format!("plant.params.{k}"),
+                    Num(*v.get_ref()).to_string(),
+                    format!(
+                        "a finite value of a parameter of [model] params ({})",
+                        if names.is_empty() {
+                            "none".to_owned()
+                        } else {
+                            names.join(", ")
+                        }
+                    ),
+                ));
+            }
+        }
+    }
+    let warnings = warnings(n, rho, disturbance_rho);
+    debug_assert!(n <= MAX_STATE && nominal.state_dim() == n);
+    Ok(FormulaSetup {
+        nominal,
+        true_model,
+        initial,
+        units,
+        rho,
+        disturbance_rho,
+        samples: xs,
+        warnings,
+    })
+}
+
+/// What a formula model's relative degrees mean for its control.
+pub fn warnings(n: usize, rho: usize, rho_d: Option<usize>) -> Vec<String> {
+    let mut w = Vec::new();
+    if n > rho {
+        w.push(format!(
+            "n − ρ = {} internal state(s): their dynamics (the zero dynamics) must be stable for \
+             the loop to be; they are not checked",
+            n - rho
+        ));
+    }
+    match rho_d {
+        Some(d) if d < rho => w.push(format!(
+            "the disturbance's relative degree ρ_d = {d} is below ρ = {rho}: the observer cannot \
+             remove that disturbance (the paper, section 8, leaves this case open)"
+        )),
+        Some(d) if d > rho => w.push(format!(
+            "ρ_d = {d} > ρ = {rho}: the disturbance does not reach y^(ρ), so NGPC rejects it \
+             completely (Theorem 1); the observer has nothing to estimate (G2 = 0)"
+        )),
+        None => w.push("the disturbance field does not reach the output at all".to_owned()),
+        _ => {}
+    }
+    w
+}

@@ -1,0 +1,211 @@
+//! Models written as formulas (`[model] kind = "formula"`) through `ngpc model`: the relative
+//! degrees found by automatic differentiation and the Lie derivatives and gains, each against
+//! the model's derivatives worked by hand; and every bad definition refused with its file,
+//! line, formula and column.
+
+use std::path::Path;
+
+use crate::common::{ngpc_in, ngpc_ok, root};
+
+fn report(dir: &Path, file: &str, at: Option<&str>) -> serde_json::Value {
+    let mut args = vec!["model", file, "--json"];
+    if let Some(a) = at {
+        args.extend(["--at", a]);
+    }
+    serde_json::from_str(&ngpc_ok(dir, &args)).unwrap()
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn close(what: &str, got: f64, want: f64) {
+    assert!(
+        (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
+        "{what}: {got:e} against {want:e} by hand"
+    );
+}
+
+#[test]
+fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
+    let d = root();
+    // Duffing: y = x, ρ = 2, L_f² h = −(c·v + k1·x + k3·x³)/m, G1 = kt/m, G2 = 1/m.
+    let r = report(&d, "models/formula/duffing.toml", Some("x=0.01,v=0.2"));
+    assert_eq!(
+        (r["rho"].as_u64(), r["disturbance_rho"].as_u64()),
+        (Some(2), Some(2))
+    );
+    let lie = numbers(&r["lie_derivatives"]);
+    close(
+        "duffing L_f^2 h",
+        lie[2],
+        -(5.0 * 0.2 + 100.0 * 0.01 + 5e5 * 1e-6),
+    );
+    assert_eq!((lie[0], lie[1]), (0.01, 0.2));
+    close("duffing G1", r["input_gain"].as_f64().unwrap(), 1.0);
+    // The same numbers as the registered family's (the default scenario's nominal model).
+    let fam = report(
+        &d,
+        "models/scenarios/default.toml",
+        Some("position=0.01,velocity=0.2"),
+    );
+    assert_eq!(numbers(&fam["lie_derivatives"]), lie);
+    assert_eq!(fam["input_gain"], r["input_gain"]);
+    // Tank: A·ḣ = q·u − a·√(2·g0·h), ρ = 1, L_f h = −a·√(2·g0·h)/A, G1 = q/A.
+    let r = report(&d, "models/formula/tank.toml", Some("h=0.3"));
+    assert_eq!(r["rho"].as_u64(), Some(1));
+    let lie = numbers(&r["lie_derivatives"]);
+    close(
+        "tank L_f h",
+        lie[1],
+        -0.002 * (2.0_f64 * 9.81 * 0.3).sqrt() / 0.5,
+    );
+    close("tank G1", r["input_gain"].as_f64().unwrap(), 0.01 / 0.5);
+    // Maglev: ẍ = g0 − k·u/(m·x²), ρ = 2, G1 = −k/(m·x²) depends on the gap.
+    for x in [0.008, 0.01, 0.012] {
+        let r = report(&d, "models/formula/maglev.toml", Some(&format!("x={x}")));
+        assert_eq!(r["rho"].as_u64(), Some(2));
+        close(
+            "maglev G1",
+            r["input_gain"].as_f64().unwrap(),
+            -1e-4 / (0.05 * x * x),
+        );
+        close("maglev L_f^2 h", numbers(&r["lie_derivatives"])[2], 9.81);
+    }
+    // Decoupling: the disturbance enters two integrators behind, ρ_d = 3 > ρ = 2 (Theorem 1),
+    // so G2 = 0; one internal state.
+    let r = report(
+        &d,
+        "models/formula/decoupling.toml",
+        Some("x=0.01,v=0.1,w=0.5"),
+    );
+    assert_eq!(
+        (r["rho"].as_u64(), r["disturbance_rho"].as_u64()),
+        (Some(2), Some(3))
+    );
+    assert_eq!(
+        (
+            r["internal_states"].as_u64(),
+            r["disturbance_gain"].as_f64()
+        ),
+        (Some(1), Some(0.0))
+    );
+    close(
+        "decoupling L_f^2 h",
+        numbers(&r["lie_derivatives"])[2],
+        -5.0 * 0.1 - 100.0 * 0.01 + 0.5,
+    );
+    let w = r["warnings"].to_string();
+    assert!(
+        w.contains("Theorem 1") && w.contains("internal state"),
+        "{w}"
+    );
+    // A family: duffing-lag's declared ρ = 3 is what AD finds.
+    let r = report(&d, "models/scenarios/duffing-lag.toml", None);
+    assert_eq!(r["rho"].as_u64(), Some(3));
+    close("lag G1", r["input_gain"].as_f64().unwrap(), 1.0 / 0.02);
+}
+
+#[test]
+fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = std::fs::read_to_string(root().join("models/formula/duffing.toml")).unwrap();
+    let line_of = |needle: &str| text.lines().position(|l| l.starts_with(needle)).unwrap() + 1;
+    let cases: Vec<(&str, &str, String)> = vec![
+        (
+            "(-c*v - k1*x - k3*x^3)/m",
+            "(-c*v - k1*x - k9*x^3)/m",
+            format!(
+                ":{}: `model.f[1]` = \"(-c*v - k1*x - k9*x^3)/m\": column 16: unknown name `k9`",
+                line_of("f = ")
+            ),
+        ),
+        (
+            "g = [\"0\", \"kt/m\"]",
+            "g = [\"kt/m\"]",
+            format!(":{}: `model.g`", line_of("g = ")),
+        ),
+        (
+            "states = [\"x\", \"v\"]",
+            "states = [\"x\", \"sin\"]",
+            "`model.states[1]`".into(),
+        ),
+        (
+            "kt = 1.0 }",
+            "kt = 1.0, x = 2.0 }",
+            "`model.params.x`".into(),
+        ),
+        (
+            "h = \"x\"",
+            "h = \"x +\"",
+            "column 4: the formula ends".into(),
+        ),
+        ("h = \"x\"", "h = \"v*(x\"", "column 5: expected `)`".into()),
+        ("h = \"x\"", "h = \"sqrt x\"", "is a function".into()),
+        (
+            "initial = [0.0, 0.0]",
+            "initial = [0.0]",
+            "`model.initial`".into(),
+        ),
+        (
+            "units = { x = \"m\", v = \"m/s\" }",
+            "units = { q = \"m\" }",
+            "`model.units.q`".into(),
+        ),
+        ("m = 1.2,", "mass = 1.2,", "`plant.params.mass`".into()),
+        // The input gain kt/m·x vanishes at x = 0, a state sampled.
+        (
+            "g = [\"0\", \"kt/m\"]",
+            "g = [\"0\", \"x*kt/m\"]",
+            "not the same at every state sampled".into(),
+        ),
+        // h does not see the input at all.
+        (
+            "h = \"x\"",
+            "h = \"1\"",
+            "the input does not reach the output".into(),
+        ),
+        (
+            "kind = \"formula\"",
+            "kind = \"formula\"\nnope = 1",
+            "unknown field `nope`".into(),
+        ),
+    ];
+    let n = cases.len();
+    for (from, to, says) in cases {
+        assert!(text.contains(from), "{from}");
+        let path = d.join("bad.toml");
+        std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+        let (code, _, err) = ngpc_in(d, &["model", path.to_str().unwrap()]);
+        assert_eq!(code, 2, "{to}: {err}");
+        // One line, but toml's own messages, which quote the line with a marker under it.
+        let one_line = err.lines().count() == 1 || err.contains("TOML parse error at line 8");
+        assert!(err.contains(&says) && one_line, "{to}: {err}\nwant: {says}");
+        assert!(err.contains("bad.toml"), "{err}");
+    }
+    assert_eq!(n, 13);
+    let (code, _, err) = ngpc_in(
+        &root(),
+        &["model", "models/formula/duffing.toml", "--at", "q=1"],
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("`q` is not a state; the states: x, v"),
+        "{err}"
+    );
+    // Running one is refused, naming the key and what does work.
+    let (code, _, err) = ngpc_in(
+        &root(),
+        &["run", "models/formula/duffing.toml", "--no-save"],
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("`model.kind` = \"formula\"") && err.contains("ngpc model"),
+        "{err}"
+    );
+}
