@@ -8,7 +8,10 @@ use super::{
     ControlError, Controller, ControllerKind, DisturbanceMode, GainError, Gains, LinearPid, Ngpc,
     PiPredictive, PidGains, PidPredictive, Start,
 };
-use crate::model::{DuffingModel, ModelFamily, ModelSpec, ModelVisitor, SliderOutput};
+use crate::model::{
+    DuffingModel, ModelFamily, ModelSpec, ModelVisitor, SliderDynamics, SliderOutput,
+};
+use ngpc_core::formula::FormulaModel;
 
 /// One controller of a scenario.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -298,6 +301,9 @@ pub fn build_controller(
         fn visit<M: ModelFamily>(self, model: M) -> Self::Output {
             build_for(self.0, model)
         }
+        fn visit_formula(self, model: std::sync::Arc<FormulaModel>) -> Self::Output {
+            build_law(self.0, (*model).clone(), "formula")
+        }
     }
     let ctrl = nominal.visit(Build(spec))?;
     Ok(match spec.anti_windup {
@@ -312,6 +318,15 @@ pub fn build_for<M: ModelFamily>(
     spec: &ControllerSpec,
     model: M,
 ) -> Result<Box<dyn Controller>, BuildError> {
+    build_law(spec, model, M::KIND)
+}
+
+/// [`build_for`] for any model the laws can use, named `model_kind` in messages.
+fn build_law<M: SliderDynamics + Clone + 'static>(
+    spec: &ControllerSpec,
+    model: M,
+    model_kind: &'static str,
+) -> Result<Box<dyn Controller>, BuildError> {
     let kind = spec.kind();
     let gains = || Gains::new(model.relative_degree(), spec.order, spec.horizon_s);
     let duffing = |model: &M| -> Result<DuffingModel, BuildError> {
@@ -322,7 +337,7 @@ pub fn build_for<M: ModelFamily>(
                 ControlError::ModelKind {
                     kind,
                     needs: DuffingModel::KIND,
-                    got: M::KIND,
+                    got: model_kind,
                 }
                 .into()
             })

@@ -4,6 +4,7 @@
 
 mod actuator;
 pub mod engine;
+mod formula_plant;
 mod interface;
 pub mod load;
 pub(crate) mod model_plant;
@@ -12,6 +13,7 @@ pub mod urdf;
 
 pub use actuator::Actuator;
 pub use engine::{BatchSlider, Construction, EngineBatch, EngineConfig, EnginePlant};
+pub use formula_plant::{FormulaPlant, FormulaPlantConfig};
 pub use interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
 pub use load::{Load, LoadProfile};
 pub use model_plant::{ModelPlant, ModelPlantConfig};

@@ -518,6 +518,14 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     // Plan: the request, the outputs, the runs.
     let (duration_s, specs) = check_request(sc, job)?;
     let sink = recording_sink(sc, job)?;
+    // The engine simulates a slider; a formula model runs on the model plant.
+    if job.plants.contains(&PlantKind::Engine) && sc.nominal.kind() == "formula" {
+        return Err(Failure::BadInput(format!(
+            "--plant engine: {} has a formula model, which runs on the model plant \
+             (--plant model): the engine simulates a slider, which formulas do not declare",
+            sc.source.display()
+        )));
+    }
     // A carriage that does not rest on its rail is bad input, found before anything runs.
     if job.plants.contains(&PlantKind::Engine) {
         sc.try_engine_plant()

@@ -229,6 +229,21 @@ pub fn run(
                     let mut p = ModelPlant::new(self.sc.model_plant_config(model));
                     run_loop(&mut p, self.ctrl, &self.sc.reference, self.lo)
                 }
+                fn visit_formula(
+                    self,
+                    model: std::sync::Arc<ngpc_core::formula::FormulaModel>,
+                ) -> Self::Output {
+                    let sc = self.sc;
+                    let mut p = crate::plant::FormulaPlant::new(crate::plant::FormulaPlantConfig {
+                        model,
+                        nominal: sc.nominal.clone(),
+                        step_s: sc.step_s,
+                        load: sc.load.clone(),
+                        effort_limit: sc.slider.effort_limit_n,
+                        initial_state: sc.initial_state().to_vec(),
+                    });
+                    run_loop(&mut p, self.ctrl, &sc.reference, self.lo)
+                }
             }
             sc.true_model.visit(OnModel { sc, ctrl, lo })?
         }

@@ -4,7 +4,7 @@
 //! plant's own parameter values.
 //!
 //! The states sampled: the initial state x0 (`initial`, zeros by default); x0 with each state
-//! moved by ±10 % of its value (±0.01 where it is 0); and, when the output is a state and
+//! moved by ±10 % of its value (±0.001 where it is 0); and, when the output is a state and
 //! `[reference]` gives `initial_*` / `amplitude_*` levels, that state at five points across the
 //! levels' range (the others at x0).
 
@@ -160,7 +160,7 @@ fn samples(
     let mut out = vec![x0.to_vec()];
     for i in 0..x0.len() {
         let d = if x0[i] == 0.0 {
-            0.01
+            0.001
         } else {
             0.1 * x0[i].abs()
         };

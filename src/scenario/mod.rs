@@ -121,6 +121,9 @@ pub struct Scenario {
     pub sensor_spec: SensorSpec,
     /// External loads on the carriage (`[[load]]`).
     pub load: LoadProfile,
+    /// A formula model's initial state (`[model] initial`; empty for a registered family,
+    /// whose initial state is `initial_position_m` and zeros).
+    pub formula_initial: Vec<f64>,
 }
 
 /// The default scenario and its URDF, built into the binary.
@@ -140,6 +143,17 @@ pub fn read_file(path: &Path) -> Result<String, ScenarioError> {
             reason: e.reason(),
         }
     })
+}
+
+/// Whether the text's `[model]` is `kind = "formula"`.
+pub(crate) fn is_formula(text: &str) -> bool {
+    text.contains("formula")
+        && toml::from_str::<toml::Table>(text).ok().is_some_and(|t| {
+            t.get("model")
+                .and_then(|m| m.get("kind"))
+                .and_then(|k| k.as_str())
+                == Some("formula")
+        })
 }
 
 /// FNV-1a over `bytes`.
@@ -194,26 +208,12 @@ impl Scenario {
         }
         // As a file is read (`crate::input`): a leading byte-order mark is not part of the text.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        // A formula model is refused as such, whatever else the file lacks.
-        if text.contains("formula")
-            && let Ok(t) = toml::from_str::<toml::Table>(text)
-            && t.get("model")
-                .and_then(|m| m.get("kind"))
-                .and_then(|k| k.as_str())
-                == Some("formula")
-        {
-            let at = text.find("\"formula\"").unwrap_or(0);
-            return Err(ScenarioError::Value {
-                file: path.to_owned(),
-                line: text[..at].matches('\n').count() + 1,
-                key: "model.kind".into(),
-                value: "\"formula\"".into(),
-                allowed: "a formula model is checked by `ngpc model FILE` (its relative degrees, \
-                          Lie derivatives and gains); running one on a plant is not built yet — \
-                          use a registered family to run"
-                    .into(),
-            });
-        }
+        // A model written as formulas is read (and its relative degrees found) first.
+        let formula = if is_formula(text) {
+            Some(formula::read_formula(text, path)?)
+        } else {
+            None
+        };
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
             file: path.to_owned(),
             message: error::shorten_snippet(e.to_string().trim_end()),
@@ -231,10 +231,11 @@ impl Scenario {
         cx.step_s = timing.step_s;
         cx.duration_s = timing.duration_s;
         let cx = cx;
-        let nominal = model::model(&cx, raw.model)?;
-        let plant = plant::plant(&cx, raw.plant, &nominal)?;
+        let nominal = model::model(&cx, raw.model, formula.as_ref())?;
+        let plant = plant::plant(&cx, raw.plant, &nominal, formula.as_ref())?;
         let controllers = controllers::controllers(&cx, raw.controllers, &nominal)?;
         let mut warnings = plant.slider.warnings.clone();
+        warnings.extend(formula.iter().flat_map(|f| f.warnings.iter().cloned()));
         warnings.extend(plant::mismatches(&plant.true_model, &nominal));
         let output = nominal.slider().output();
         let reference = reference::reference(&cx, raw.reference, output, &plant.slider)?;
@@ -270,6 +271,7 @@ impl Scenario {
             model_loop: timing.model_loop,
             sensor_spec: sensor.spec,
             load,
+            formula_initial: formula.map(|f| f.initial).unwrap_or_default(),
         })
     }
 
@@ -280,6 +282,12 @@ impl Scenario {
 
     /// What plant was built, beside the nominal model, one line each (the run's header).
     pub fn describe_plant(&self) -> Vec<String> {
+        if let crate::model::ModelSpec::Formula(_) = &self.true_model {
+            return vec![format!(
+                "plant:   {} on the formula plant (RK4 of f + g·u + p·d; no slider)",
+                self.true_model.describe()
+            )];
+        }
         let s = &self.slider;
         let m = self.true_model.slider();
         let lumped = if s.carriage_links.len() > 1 {
@@ -333,7 +341,11 @@ impl Scenario {
     /// The initial state of the plant, in the model's layout.
     pub fn initial_state(&self) -> [f64; MAX_STATE] {
         let mut s = [0.0; MAX_STATE];
-        s[0] = self.initial_position_m;
+        if self.formula_initial.is_empty() {
+            s[0] = self.initial_position_m;
+        } else {
+            s[..self.formula_initial.len()].copy_from_slice(&self.formula_initial);
+        }
         s
     }
 }

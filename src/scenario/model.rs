@@ -12,7 +12,12 @@ use crate::model::ModelSpec;
 pub(super) fn model(
     cx: &Ctx<'_>,
     table: Option<Spanned<RawTable>>,
+    formula: Option<&super::FormulaSetup>,
 ) -> Result<ModelSpec, ScenarioError> {
+    // A model written as formulas was read whole by `formula::read_formula`.
+    if let Some(f) = formula {
+        return Ok(ModelSpec::Formula(std::sync::Arc::new(f.nominal.clone())));
+    }
     let Some(table) = table else {
         return Ok(ModelSpec::default());
     };

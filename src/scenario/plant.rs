@@ -43,8 +43,12 @@ pub(super) fn plant(
     cx: &Ctx<'_>,
     table: Spanned<RawTable>,
     nominal: &ModelSpec,
+    formula: Option<&super::FormulaSetup>,
 ) -> Result<PlantSetup, ScenarioError> {
     let mut e = Entries::new(cx, "plant", table);
+    if let Some(f) = formula {
+        return formula_plant(e, f);
+    }
     let mut slider = slider(&mut e, nominal)?;
     let true_model = true_model(&mut e, &slider, nominal)?;
     let (coulomb_n, friction_source) = friction(&mut e, &slider)?;
@@ -90,6 +94,40 @@ pub(super) fn plant(
         friction_source,
         solver_iterations,
         initial_position_m,
+    })
+}
+
+/// The plant of a model written as formulas: its `params` (read with the model), nothing of a
+/// slider's. The built-in slider stands in where a run asks for one (the 3D view), its limits
+/// lifted: a formula model's states are not a joint's.
+fn formula_plant(mut e: Entries<'_>, f: &super::FormulaSetup) -> Result<PlantSetup, ScenarioError> {
+    let cx = e.cx;
+    e.map.remove("params");
+    e.finish(
+        &["params"],
+        "a formula model's plant: its `params`, the true values of [model] params",
+    )?;
+    let mut slider = parse_slider_with(
+        include_str!("../../models/slider.urdf"),
+        Path::new("models/slider.urdf (built in)"),
+        &SliderOptions::default(),
+    )
+    .map_err(|err| ScenarioError::Urdf {
+        file: cx.file.to_owned(),
+        source: Box::new(err),
+    })?;
+    slider.lower_m = f64::NEG_INFINITY;
+    slider.upper_m = f64::INFINITY;
+    slider.velocity_limit_m_s = f64::INFINITY;
+    slider.effort_limit_n = f64::INFINITY;
+    Ok(PlantSetup {
+        slider,
+        true_model: ModelSpec::Formula(std::sync::Arc::new(f.true_model.clone())),
+        construction: Construction::default(),
+        coulomb_n: 0.0,
+        friction_source: "none (a formula model's friction is in its formulas)",
+        solver_iterations: DEFAULT_SOLVER_ITERATIONS,
+        initial_position_m: f.initial[0],
     })
 }
 

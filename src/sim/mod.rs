@@ -562,9 +562,11 @@ impl Continuous<'_> {
         };
         let out = self.ctrl.law(&input, xi);
         let (f, applied) = self.actuator.apply(out.u);
-        let f = self
-            .actuator
-            .within_velocity_limit(x[1], f, self.velocity_limit_m_s);
+        let f = self.actuator.within_velocity_limit(
+            x.get(1).copied().unwrap_or(0.0),
+            f,
+            self.velocity_limit_m_s,
+        );
         let rate = self.ctrl.state_rate(&input, xi, applied);
         (out, f, applied, rate)
     }

@@ -199,6 +199,15 @@ fn family_report(sc: &Scenario, at: Option<&str>) -> Result<ModelReport, Failure
             fill(&mut r, &m, &x);
             Ok(r)
         }
+        fn visit_formula(
+            self,
+            _: std::sync::Arc<ngpc_core::formula::FormulaModel>,
+        ) -> Self::Output {
+            // A formula model's report is `formula_report`'s, made from its file.
+            Err(Failure::Failed(
+                "a formula model is reported from its file".into(),
+            ))
+        }
     }
     sc.nominal.visit(Report(sc, at))
 }

@@ -157,6 +157,9 @@ impl ModelVisitor for Readings {
             }
         }
     }
+    fn visit_formula(self, _: std::sync::Arc<ngpc_testbed::model::FormulaModel>) {
+        // Registered families only: a formula model has its own tests (formula_models).
+    }
 }
 
 #[test]

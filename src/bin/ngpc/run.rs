@@ -27,8 +27,9 @@ pub const COMPARE_EXAMPLES: &str = "Examples:
 pub struct RunArgs {
     /// The scenario file (default: the built-in models/scenarios/default.toml).
     scenario: Option<PathBuf>,
-    /// Plant(s) to run on; repeat for both.
-    #[arg(long, value_enum, default_values_t = [PlantArg::Engine])]
+    /// Plant(s) to run on; repeat for both (default engine; model for a formula model, which
+    /// runs on the model plant only).
+    #[arg(long, value_enum)]
     plant: Vec<PlantArg>,
     /// Only the named controller(s) of the scenario (by label); repeatable.
     #[arg(long, value_name = "NAME")]
@@ -102,19 +103,32 @@ impl Outputs {
 
 /// `ngpc run`.
 pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
-    let plants = cli::plants(&args.plant);
+    let plants = if args.plant.is_empty() {
+        Plants::Default
+    } else {
+        Plants::Given(cli::plants(&args.plant))
+    };
     execute(args.scenario.as_deref(), plants, args.controller, &args.out)
 }
 
-/// `ngpc compare`: every controller on both plants.
+/// `ngpc compare`: every controller on both plants (a formula model's on the model plant).
 pub fn exec_compare(args: CompareArgs) -> Result<(), Failure> {
-    let plants = vec![PlantKind::Engine, PlantKind::Model];
-    execute(Some(&args.scenario), plants, Vec::new(), &args.out)
+    execute(Some(&args.scenario), Plants::All, Vec::new(), &args.out)
+}
+
+/// Which plants a job runs on.
+enum Plants {
+    /// Those asked for.
+    Given(Vec<PlantKind>),
+    /// The engine (the model plant for a formula model).
+    Default,
+    /// Every plant the scenario's model runs on.
+    All,
 }
 
 fn execute(
     path: Option<&Path>,
-    plants: Vec<PlantKind>,
+    plants: Plants,
     only: Vec<String>,
     out: &Outputs,
 ) -> Result<(), Failure> {
@@ -123,6 +137,14 @@ fn execute(
         None => Scenario::builtin_default(),
     }
     .map_err(cli::bad_input)?;
+    let formula = sc.nominal.kind() == "formula";
+    let plants = match plants {
+        Plants::Given(p) => p,
+        Plants::Default if formula => vec![PlantKind::Model],
+        Plants::Default => vec![PlantKind::Engine],
+        Plants::All if formula => vec![PlantKind::Model],
+        Plants::All => vec![PlantKind::Engine, PlantKind::Model],
+    };
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }

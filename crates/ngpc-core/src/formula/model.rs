@@ -10,7 +10,9 @@ use super::expr::{FUNCTIONS, Names, ParseError, Program};
 use crate::ad::{self, Derivatives, Fields, Scalar};
 #[cfg(test)]
 use crate::ad::{Degree, relative_degree};
-use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE};
+use crate::model::{
+    ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE, SliderDynamics, SliderOutput,
+};
 
 /// A formula model as written: names and formula texts.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -366,6 +368,31 @@ impl ControlAffineModel for FormulaModel {
     }
     fn output_of(&self, x: &[f64]) -> f64 {
         self.h.eval(x, &self.values)
+    }
+}
+
+/// A formula model read as a slider, for what the plants and outputs ask of every model: its
+/// output is its first state (logged in the position's place), its input u acts as itself (no
+/// mass, no actuator constant: the formulas carry them), it has no spring or damper of a
+/// slider's (its forces are in f).
+impl SliderDynamics for FormulaModel {
+    fn mass_kg(&self) -> f64 {
+        1.0
+    }
+    fn kt_n_per_u(&self) -> f64 {
+        1.0
+    }
+    fn output(&self) -> SliderOutput {
+        SliderOutput::Position
+    }
+    fn spring_force_n(&self, _x_m: f64) -> f64 {
+        0.0
+    }
+    fn has_spring(&self) -> bool {
+        false
+    }
+    fn damping_force_n(&self, _v_m_s: f64) -> f64 {
+        0.0
     }
 }
 

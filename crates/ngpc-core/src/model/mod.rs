@@ -69,6 +69,8 @@ mod duffing_lag;
 mod registry;
 
 pub use crate::ad::{Derivatives, Fields};
+#[cfg(feature = "alloc")]
+pub use crate::formula::FormulaModel;
 pub use damper::CubicDamper;
 pub use duffing::{DuffingModel, DuffingParams};
 pub use duffing_lag::DuffingLagModel;

@@ -10,6 +10,8 @@ pub trait ModelVisitor {
     type Output;
     /// Does it with the model.
     fn visit<M: ModelFamily>(self, model: M) -> Self::Output;
+    /// Does it with a model written as formulas (not a family: its parameters are its own).
+    fn visit_formula(self, model: alloc::sync::Arc<crate::formula::FormulaModel>) -> Self::Output;
 }
 
 /// Declares the registry: the enum of families and its dispatch.
@@ -24,6 +26,8 @@ macro_rules! model_registry {
                 #[doc = concat!("`kind = \"", stringify!($variant), "\"`: [`", stringify!($ty), "`].")]
                 $variant($ty),
             )*
+            /// `kind = "formula"`: a model written as formulas in the scenario.
+            Formula(alloc::sync::Arc<$crate::formula::FormulaModel>),
         }
 
         impl ModelSpec {
@@ -32,7 +36,10 @@ macro_rules! model_registry {
 
             /// The family's name.
             pub fn kind(&self) -> &'static str {
-                match self { $(ModelSpec::$variant(_) => <$ty as ModelFamily>::KIND),* }
+                match self {
+                    $(ModelSpec::$variant(_) => <$ty as ModelFamily>::KIND,)*
+                    ModelSpec::Formula(_) => "formula",
+                }
             }
 
             /// The parameter table of the family named `kind`.
@@ -51,30 +58,43 @@ macro_rules! model_registry {
 
             /// Its parameter values, in its table's order.
             pub fn values(&self) -> alloc::vec::Vec<f64> {
-                match self { $(ModelSpec::$variant(m) => $crate::model::registry::family_values(m)),* }
+                match self {
+                    $(ModelSpec::$variant(m) => $crate::model::registry::family_values(m),)*
+                    ModelSpec::Formula(m) => m.params().map(|(_, v)| v).collect(),
+                }
             }
 
             /// Runs `v` with the model, statically typed.
             pub fn visit<V: ModelVisitor>(&self, v: V) -> V::Output {
-                match self { $(ModelSpec::$variant(m) => v.visit(m.clone())),* }
+                match self {
+                    $(ModelSpec::$variant(m) => v.visit(m.clone()),)*
+                    ModelSpec::Formula(m) => v.visit_formula(m.clone()),
+                }
             }
 
             /// The model behind a pointer, for code that needs no static type.
             pub fn slider(&self) -> alloc::boxed::Box<dyn SliderDynamics> {
-                match self { $(ModelSpec::$variant(m) => alloc::boxed::Box::new(m.clone())),* }
+                match self {
+                    $(ModelSpec::$variant(m) => alloc::boxed::Box::new(m.clone()),)*
+                    ModelSpec::Formula(m) => alloc::boxed::Box::new((**m).clone()),
+                }
             }
         }
     };
 }
 
 impl ModelSpec {
-    /// The family's parameter table.
+    /// The family's parameter table (none for a formula model: its parameters are its own).
     pub fn params(&self) -> &'static [ParamDef] {
-        Self::params_of(self.kind()).expect("a registered family")
+        Self::params_of(self.kind()).unwrap_or(&[])
     }
 
-    /// The same family with every parameter marked `scales` multiplied by `factor`.
+    /// The same family with every parameter marked `scales` multiplied by `factor` (a formula
+    /// model is returned as it is: it says which of its parameters are the mechanics').
     pub fn scaled(&self, factor: f64) -> Result<ModelSpec, ModelError> {
+        if let ModelSpec::Formula(_) = self {
+            return Ok(self.clone());
+        }
         let v: alloc::vec::Vec<f64> = self
             .values()
             .iter()
@@ -86,6 +106,9 @@ impl ModelSpec {
 
     /// The value of parameter `key`, if the family has it.
     pub fn get(&self, key: &str) -> Option<f64> {
+        if let ModelSpec::Formula(m) = self {
+            return m.param(key);
+        }
         self.params()
             .iter()
             .position(|p| p.key == key)
@@ -94,6 +117,13 @@ impl ModelSpec {
 
     /// `key = value, …` for reports.
     pub fn describe(&self) -> alloc::string::String {
+        if let ModelSpec::Formula(m) = self {
+            let body: alloc::vec::Vec<alloc::string::String> = m
+                .params()
+                .map(|(k, v)| alloc::format!("{k} = {}", crate::echo::Num(v)))
+                .collect();
+            return alloc::format!("formula ({})", body.join(", "));
+        }
         let body: alloc::vec::Vec<alloc::string::String> = self
             .params()
             .iter()
