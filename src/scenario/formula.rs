@@ -376,3 +376,31 @@ pub fn warnings(n: usize, rho: usize, rho_d: Option<usize>) -> Vec<String> {
     }
     w
 }
+
+/// What a run needs of a formula model beyond `ngpc model`: its output is its first state (the
+/// loop logs and scores the first state as the output).
+pub(super) fn check_runnable(
+    f: &FormulaSetup,
+    text: &str,
+    file: &Path,
+) -> Result<(), ScenarioError> {
+    let h = f.nominal.output_formula();
+    if h.as_state() == Some(0) {
+        return Ok(());
+    }
+    let at = text
+        .find("\nh ")
+        .or_else(|| text.find("\nh="))
+        .map_or(0, |k| k + 1);
+    Err(ScenarioError::Value {
+        file: file.to_owned(),
+        line: text[..at].matches('\n').count() + 1,
+        key: "model.h".into(),
+        value: toml::Value::String(h.text.clone()).to_string(),
+        allowed: format!(
+            "to run, the output is the first state (h = \"{}\"; order `states` so): the loop logs \
+             and scores the first state as the output; `ngpc model` checks any h",
+            f.nominal.states()[0]
+        ),
+    })
+}

@@ -210,7 +210,9 @@ impl Scenario {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         // A model written as formulas is read (and its relative degrees found) first.
         let formula = if is_formula(text) {
-            Some(formula::read_formula(text, path)?)
+            let f = formula::read_formula(text, path)?;
+            formula::check_runnable(&f, text, path)?;
+            Some(f)
         } else {
             None
         };

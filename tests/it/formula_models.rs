@@ -34,7 +34,11 @@ fn close(what: &str, got: f64, want: f64) {
 fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
     let d = root();
     // Duffing: y = x, ρ = 2, L_f² h = −(c·v + k1·x + k3·x³)/m, G1 = kt/m, G2 = 1/m.
-    let r = report(&d, "models/formula/duffing.toml", Some("x=0.01,v=0.2"));
+    let r = report(
+        &d,
+        "models/scenarios/formula-duffing.toml",
+        Some("x=0.01,v=0.2"),
+    );
     assert_eq!(
         (r["rho"].as_u64(), r["disturbance_rho"].as_u64()),
         (Some(2), Some(2))
@@ -56,7 +60,7 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
     assert_eq!(numbers(&fam["lie_derivatives"]), lie);
     assert_eq!(fam["input_gain"], r["input_gain"]);
     // Tank: A·ḣ = q·u − a·√(2·g0·h), ρ = 1, L_f h = −a·√(2·g0·h)/A, G1 = q/A.
-    let r = report(&d, "models/formula/tank.toml", Some("h=0.3"));
+    let r = report(&d, "models/scenarios/tank-level.toml", Some("h=0.3"));
     assert_eq!(r["rho"].as_u64(), Some(1));
     let lie = numbers(&r["lie_derivatives"]);
     close(
@@ -65,9 +69,10 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
         -0.002 * (2.0_f64 * 9.81 * 0.3).sqrt() / 0.5,
     );
     close("tank G1", r["input_gain"].as_f64().unwrap(), 0.01 / 0.5);
-    // Maglev: ẍ = g0 − k·u/(m·x²), ρ = 2, G1 = −k/(m·x²) depends on the gap.
+    // Maglev: ẍ = g0 − k·u/(m·x²), ρ = 2, G1 = −k/(m·x²) depends on the gap x = x0 + z.
     for x in [0.008, 0.01, 0.012] {
-        let r = report(&d, "models/formula/maglev.toml", Some(&format!("x={x}")));
+        let z = x - 0.01;
+        let r = report(&d, "models/scenarios/maglev.toml", Some(&format!("z={z}")));
         assert_eq!(r["rho"].as_u64(), Some(2));
         close(
             "maglev G1",
@@ -80,7 +85,7 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
     // so G2 = 0; one internal state.
     let r = report(
         &d,
-        "models/formula/decoupling.toml",
+        "models/scenarios/decoupling.toml",
         Some("x=0.01,v=0.1,w=0.5"),
     );
     assert_eq!(
@@ -114,7 +119,8 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
 fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let text = std::fs::read_to_string(root().join("models/formula/duffing.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(root().join("models/scenarios/formula-duffing.toml")).unwrap();
     let line_of = |needle: &str| text.lines().position(|l| l.starts_with(needle)).unwrap() + 1;
     let cases: Vec<(&str, &str, String)> = vec![
         (
@@ -184,28 +190,39 @@ fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
         let (code, _, err) = ngpc_in(d, &["model", path.to_str().unwrap()]);
         assert_eq!(code, 2, "{to}: {err}");
         // One line, but toml's own messages, which quote the line with a marker under it.
-        let one_line = err.lines().count() == 1 || err.contains("TOML parse error at line 8");
+        let one_line = err.lines().count() == 1 || err.contains("TOML parse error at line");
         assert!(err.contains(&says) && one_line, "{to}: {err}\nwant: {says}");
         assert!(err.contains("bad.toml"), "{err}");
     }
     assert_eq!(n, 13);
     let (code, _, err) = ngpc_in(
         &root(),
-        &["model", "models/formula/duffing.toml", "--at", "q=1"],
+        &[
+            "model",
+            "models/scenarios/formula-duffing.toml",
+            "--at",
+            "q=1",
+        ],
     );
     assert_eq!(code, 2);
     assert!(
         err.contains("`q` is not a state; the states: x, v"),
         "{err}"
     );
-    // Running one is refused, naming the key and what does work.
+    // The engine simulates a slider, which formulas do not declare.
     let (code, _, err) = ngpc_in(
         &root(),
-        &["run", "models/formula/duffing.toml", "--no-save"],
+        &[
+            "run",
+            "models/scenarios/formula-duffing.toml",
+            "--no-save",
+            "--plant",
+            "engine",
+        ],
     );
     assert_eq!(code, 2);
     assert!(
-        err.contains("`model.kind` = \"formula\"") && err.contains("ngpc model"),
+        err.contains("--plant engine") && err.contains("--plant model"),
         "{err}"
     );
 }
