@@ -519,10 +519,14 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
     let (duration_s, specs) = check_request(sc, job)?;
     let sink = recording_sink(sc, job)?;
     // The engine simulates a slider; a formula model runs on the model plant.
-    if job.plants.contains(&PlantKind::Engine) && sc.nominal.kind() == "formula" {
+    if job.plants.contains(&PlantKind::Engine)
+        && let crate::model::ModelSpec::Formula(m) = &sc.nominal
+        && !m.has_slider()
+    {
         return Err(Failure::BadInput(format!(
-            "--plant engine: {} has a formula model, which runs on the model plant \
-             (--plant model): the engine simulates a slider, which formulas do not declare",
+            "--plant engine: {} has a formula model without `slider`, which runs on the model \
+             plant (--plant model): the engine simulates a slider, and `[model] slider = \
+             {{ position, velocity, mass, force }}` says which states are the carriage's",
             sc.source.display()
         )));
     }

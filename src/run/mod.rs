@@ -234,6 +234,12 @@ pub fn run(
                     model: std::sync::Arc<ngpc_core::formula::FormulaModel>,
                 ) -> Self::Output {
                     let sc = self.sc;
+                    // A slider reading runs on the slider's model plant (its friction, joint
+                    // and gravity as the families'); formulas alone on the formula plant.
+                    if model.has_slider() {
+                        let mut p = ModelPlant::new(sc.model_plant_config((*model).clone()));
+                        return run_loop(&mut p, self.ctrl, &sc.reference, self.lo);
+                    }
                     let mut p = crate::plant::FormulaPlant::new(crate::plant::FormulaPlantConfig {
                         model,
                         nominal: sc.nominal.clone(),

@@ -60,6 +60,17 @@ struct RawFormula {
     initial: Option<Spanned<Vec<Spanned<f64>>>>,
     #[serde(default)]
     units: Option<Spanned<BTreeMap<String, Spanned<String>>>>,
+    #[serde(default)]
+    slider: Option<Spanned<RawSlider>>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSlider {
+    position: Spanned<String>,
+    velocity: Spanned<String>,
+    mass: Spanned<String>,
+    force: Spanned<String>,
 }
 
 #[derive(serde::Deserialize)]
@@ -130,6 +141,18 @@ fn locate(cx: &Cx<'_>, raw: &RawFormula, e: FormulaError) -> ScenarioError {
             (format!("model.{k}[{i}]"), elem(v, *i))
         }
         Where::Output => ("model.h".to_owned(), raw.h.span()),
+        Where::Slider(k) => {
+            let span = raw.slider.as_ref().map_or(raw.h.span(), |sl| {
+                let s = sl.get_ref();
+                match *k {
+                    "position" => s.position.span(),
+                    "velocity" => s.velocity.span(),
+                    "mass" => s.mass.span(),
+                    _ => s.force.span(),
+                }
+            });
+            (format!("model.slider.{k}"), span)
+        }
         Where::Key(k) => {
             let span = match *k {
                 "f" => raw.f.span(),
@@ -235,15 +258,9 @@ fn degree_error(
     )
 }
 
-/// Reads `[model] kind = "formula"` of scenario `text` (read from `file`).
-pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioError> {
-    let cx = Cx { file, text };
-    let doc: RawDoc = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
-        file: file.to_owned(),
-        message: super::error::shorten_snippet(e.to_string().trim_end()),
-    })?;
-    let raw = doc.model.get_ref();
-    let def = FormulaText {
+/// The formulas as written.
+fn text_of(raw: &RawFormula) -> FormulaText {
+    FormulaText {
         states: texts(&raw.states),
         params: raw
             .params
@@ -259,7 +276,50 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         g: texts(&raw.g),
         disturbance: raw.disturbance.as_ref().map(texts),
         h: raw.h.get_ref().clone(),
-    };
+        slider: raw.slider.as_ref().map(|sl| {
+            let s = sl.get_ref();
+            ngpc_core::formula::SliderText {
+                position: s.position.get_ref().clone(),
+                velocity: s.velocity.get_ref().clone(),
+                mass: s.mass.get_ref().clone(),
+                force: s.force.get_ref().clone(),
+            }
+        }),
+    }
+}
+
+/// `units`, each for a state.
+fn units_of(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    states: &[String],
+) -> Result<BTreeMap<String, String>, ScenarioError> {
+    let mut units = BTreeMap::new();
+    if let Some(u) = &raw.units {
+        for (k, v) in u.get_ref() {
+            if !states.contains(k) {
+                return Err(cx.err(
+                    v.span(),
+                    &format!("model.units.{k}"),
+                    toml::Value::String(v.get_ref().clone()).to_string(),
+                    format!("units are given for states: {}", states.join(", ")),
+                ));
+            }
+            units.insert(k.clone(), v.get_ref().clone());
+        }
+    }
+    Ok(units)
+}
+
+/// Reads `[model] kind = "formula"` of scenario `text` (read from `file`).
+pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioError> {
+    let cx = Cx { file, text };
+    let doc: RawDoc = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
+        file: file.to_owned(),
+        message: super::error::shorten_snippet(e.to_string().trim_end()),
+    })?;
+    let raw = doc.model.get_ref();
+    let def = text_of(raw);
     let model = FormulaModel::compile(&def).map_err(|e| locate(&cx, raw, e))?;
     let n = def.states.len();
     let initial = match &raw.initial {
@@ -287,20 +347,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
             "finite numbers".into(),
         ));
     }
-    let mut units = BTreeMap::new();
-    if let Some(u) = &raw.units {
-        for (k, v) in u.get_ref() {
-            if !def.states.contains(k) {
-                return Err(cx.err(
-                    v.span(),
-                    &format!("model.units.{k}"),
-                    toml::Value::String(v.get_ref().clone()).to_string(),
-                    format!("units are given for states: {}", def.states.join(", ")),
-                ));
-            }
-            units.insert(k.clone(), v.get_ref().clone());
-        }
-    }
+    let units = units_of(&cx, raw, &def.states)?;
     let xs = samples(
         &initial,
         model.output_formula().as_state(),
@@ -316,6 +363,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         Degree::Never => None,
         d => return Err(degree_error(&cx, raw, "disturbance's", &d, &def.states)),
     };
+    check_slider(&cx, raw, &model, &xs, &def.states)?;
     let nominal = model.with_relative_degree(rho);
     let mut true_model = nominal.clone();
     if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
@@ -350,6 +398,56 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         samples: xs,
         warnings,
     })
+}
+
+/// A slider's declared force must be the model's own force on the carriage, `m·f_v(x)` (the
+/// input's part is the actuator's, `m·g_v(x)·u`), at every state sampled; its mass > 0.
+fn check_slider(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    m: &FormulaModel,
+    samples: &[Vec<f64>],
+    names: &[String],
+) -> Result<(), ScenarioError> {
+    let Some(sl) = raw.slider.as_ref() else {
+        return Ok(());
+    };
+    use crate::model::SliderDynamics;
+    let mass = m.mass_kg();
+    if !(mass.is_finite() && mass > 0.0) {
+        let t = sl.get_ref().mass.get_ref().clone();
+        return Err(cx.err(
+            sl.get_ref().mass.span(),
+            "model.slider.mass",
+            toml::Value::String(t).to_string(),
+            format!("{}: a carriage's mass is finite and > 0 kg", Num(mass)),
+        ));
+    }
+    for x in samples {
+        let Some((gap, size)) = m.slider_mismatch(x) else {
+            continue;
+        };
+        if gap.abs() > 1e-9 * size.max(1e-12) {
+            let at: Vec<String> = names
+                .iter()
+                .zip(x)
+                .map(|(n, v)| format!("{n} = {}", Num(*v)))
+                .collect();
+            let t = sl.get_ref().force.get_ref().clone();
+            return Err(cx.err(
+                sl.get_ref().force.span(),
+                "model.slider.force",
+                toml::Value::String(t).to_string(),
+                format!(
+                    "it must be the model's own force on the carriage, mass·f[1] ({} off at {}): \
+                     the engine applies it beside the actuator's mass·g[1]·u",
+                    Num(gap),
+                    at.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// What a formula model's relative degrees mean for its control.

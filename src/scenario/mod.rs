@@ -284,7 +284,9 @@ impl Scenario {
 
     /// What plant was built, beside the nominal model, one line each (the run's header).
     pub fn describe_plant(&self) -> Vec<String> {
-        if let crate::model::ModelSpec::Formula(_) = &self.true_model {
+        if let crate::model::ModelSpec::Formula(m) = &self.true_model
+            && !m.has_slider()
+        {
             return vec![format!(
                 "plant:   {} on the formula plant (RK4 of f + g·u + p·d; no slider)",
                 self.true_model.describe()

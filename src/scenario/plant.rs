@@ -46,11 +46,20 @@ pub(super) fn plant(
     formula: Option<&super::FormulaSetup>,
 ) -> Result<PlantSetup, ScenarioError> {
     let mut e = Entries::new(cx, "plant", table);
-    if let Some(f) = formula {
+    if let Some(f) = formula
+        && !f.nominal.has_slider()
+    {
         return formula_plant(e, f);
     }
     let mut slider = slider(&mut e, nominal)?;
-    let true_model = true_model(&mut e, &slider, nominal)?;
+    // A formula model's true plant is its `[plant] params` (read with the model).
+    let true_model = match formula {
+        Some(f) => {
+            e.map.remove("params");
+            ModelSpec::Formula(std::sync::Arc::new(f.true_model.clone()))
+        }
+        None => true_model(&mut e, &slider, nominal)?,
+    };
     let (coulomb_n, friction_source) = friction(&mut e, &slider)?;
     let solver_iterations = e
         .int_in(
@@ -78,6 +87,10 @@ pub(super) fn plant(
     slider.effort_limit_n = effort_limit_n(&mut e, &slider)?;
     let mut allowed = PLANT_KEYS.to_vec();
     allowed.extend(nominal.params().iter().map(|p| p.key));
+    if formula.is_some() {
+        allowed.retain(|k| *k != "scale");
+        allowed.push("params");
+    }
     e.finish(
         &allowed,
         &format!(
@@ -167,7 +180,9 @@ fn slider(e: &mut Entries<'_>, nominal: &ModelSpec) -> Result<SliderSpec, Scenar
         file: cx.file.to_owned(),
         source: Box::new(source),
     })?;
-    let has_spring = nominal.params().iter().any(|p| p.key == "f1_n_m");
+    // A formula model's force law is its `slider.force`: the URDF's spring is the families'.
+    let has_spring =
+        nominal.kind() == "formula" || nominal.params().iter().any(|p| p.key == "f1_n_m");
     if !has_spring && (slider.extension.f1_n_m.is_some() || slider.extension.f3_n_m3.is_some()) {
         return Err(cx.err(
             cx.line(urdf.span()),

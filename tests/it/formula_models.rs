@@ -115,14 +115,9 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
     close("lag G1", r["input_gain"].as_f64().unwrap(), 1.0 / 0.02);
 }
 
-#[test]
-fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let text =
-        std::fs::read_to_string(root().join("models/scenarios/formula-duffing.toml")).unwrap();
-    let line_of = |needle: &str| text.lines().position(|l| l.starts_with(needle)).unwrap() + 1;
-    let cases: Vec<(&str, &str, String)> = vec![
+/// Edits of formula-duffing.toml that must be refused: (from, to, what the message says).
+fn bad_definitions(line_of: &dyn Fn(&str) -> usize) -> Vec<(&'static str, &'static str, String)> {
+    vec![
         (
             "(-c*v - k1*x - k3*x^3)/m",
             "(-c*v - k1*x - k9*x^3)/m",
@@ -181,7 +176,39 @@ fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
             "kind = \"formula\"\nnope = 1",
             "unknown field `nope`".into(),
         ),
-    ];
+        // The engine's reading: position and velocity first, a constant mass, the model's own
+        // force on the carriage.
+        (
+            "position = \"x\", velocity = \"v\"",
+            "position = \"v\", velocity = \"x\"",
+            "`model.slider.position`".into(),
+        ),
+        (
+            "mass = \"m\"",
+            "mass = \"m*x\"",
+            "the mass is a constant".into(),
+        ),
+        (
+            "force = \"-c*v - k1*x - k3*x^3\"",
+            "force = \"-c*v - k1*x\"",
+            "it must be the model's own force on the carriage".into(),
+        ),
+        (
+            "mass = \"m\"",
+            "mass = \"-m\"",
+            "a carriage's mass is finite and > 0".into(),
+        ),
+    ]
+}
+
+#[test]
+fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text =
+        std::fs::read_to_string(root().join("models/scenarios/formula-duffing.toml")).unwrap();
+    let line_of = |needle: &str| text.lines().position(|l| l.starts_with(needle)).unwrap() + 1;
+    let cases = bad_definitions(&line_of);
     let n = cases.len();
     for (from, to, says) in cases {
         assert!(text.contains(from), "{from}");
@@ -194,7 +221,7 @@ fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
         assert!(err.contains(&says) && one_line, "{to}: {err}\nwant: {says}");
         assert!(err.contains("bad.toml"), "{err}");
     }
-    assert_eq!(n, 13);
+    assert_eq!(n, 17);
     let (code, _, err) = ngpc_in(
         &root(),
         &[
@@ -214,7 +241,7 @@ fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
         &root(),
         &[
             "run",
-            "models/scenarios/formula-duffing.toml",
+            "models/scenarios/tank-level.toml",
             "--no-save",
             "--plant",
             "engine",

@@ -60,10 +60,11 @@ fn theorem_1_a_disturbance_of_higher_relative_degree_leaves_the_output_untouched
 }
 
 #[test]
-fn the_duffing_slider_written_as_formulas_runs_as_kind_duffing() {
+fn the_duffing_slider_written_as_formulas_runs_as_kind_duffing_on_both_plants() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // The same nominal and true plant (the paper's), controller, reference and timing.
+    // The same nominal and true plant (the paper's, with 0.2 N of contact friction),
+    // controller, reference and timing; the formula model read as a slider for the engine.
     let formula = load(
         d,
         "formula-duffing",
@@ -72,31 +73,45 @@ fn the_duffing_slider_written_as_formulas_runs_as_kind_duffing() {
             "",
         )],
     );
-    for (loop_mode, steps) in [("continuous", 1), ("sampled", 1)] {
+    for (plant, loop_mode) in [
+        (PlantKind::Model, "continuous"),
+        (PlantKind::Model, "sampled"),
+        (PlantKind::Engine, "sampled"),
+    ] {
         let fam_text = format!(
-            "name = \"f\"\n[plant]\nurdf = \"{}\"\ncoulomb_n = 0.0\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 500000.0\nkt_n_per_u = 1.0\n[[controller]]\nkind = \"ngpc-observer\"\norder = 3\nhorizon_s = 1.0\np0 = 20.0\n[reference]\nkind = \"step\"\ninitial_m = 0.0\namplitude_m = 0.01\ntime_s = 0.0\n[timing]\nstep_s = 0.001\ncontrol_period_s = {}\nduration_s = 5.0\nmodel_loop = \"{loop_mode}\"\n",
+            "name = \"f\"\n[plant]\nurdf = \"{}\"\ncoulomb_n = 0.2\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 500000.0\nkt_n_per_u = 1.0\n[[controller]]\nkind = \"ngpc-observer\"\norder = 3\nhorizon_s = 1.0\np0 = 20.0\n[reference]\nkind = \"step\"\ninitial_m = 0.0\namplitude_m = 0.01\ntime_s = 0.0\n[timing]\nstep_s = 0.001\ncontrol_period_s = 0.001\nduration_s = 5.0\nmodel_loop = \"{loop_mode}\"\n",
             crate::common::root().join("models/slider.urdf").display(),
-            0.001 * steps as f64
         );
         let fam_path = d.join("fam.toml");
         std::fs::write(&fam_path, fam_text).unwrap();
         let family = Scenario::load(&fam_path).unwrap();
         let mut formula = formula.clone();
         formula.model_loop = family.model_loop;
-        let (a, b) = (trace(&formula, 0), trace(&family, 0));
+        let run_on = |sc: &Scenario| {
+            run(
+                sc,
+                plant,
+                &sc.controllers[0],
+                RunOptions::new(sc.duration_s),
+            )
+            .unwrap()
+            .trace
+        };
+        let (a, b) = (run_on(&formula), run_on(&family));
         assert_eq!(a.len(), b.len());
         let mut worst: f64 = 0.0;
         for s in [Signal::Position, Signal::Velocity, Signal::UApplied] {
             for (x, y) in a.col(s).iter().zip(b.col(s)) {
-                let e = (x - y).abs() / y.abs().max(1e-3);
-                worst = worst.max(e);
+                worst = worst.max((x - y).abs() / y.abs().max(1e-3));
             }
         }
         assert!(
             worst <= 1e-12,
-            "{loop_mode}: formula against duffing {worst:e} relative"
+            "{plant} {loop_mode}: formula against duffing {worst:e} relative"
         );
-        eprintln!("formula-duffing against kind = duffing ({loop_mode}): {worst:e} relative");
+        eprintln!(
+            "formula-duffing against kind = duffing ({plant}, {loop_mode}): {worst:e} relative"
+        );
     }
 }
 
@@ -145,6 +160,7 @@ fn each_formula_model_follows_the_nominal_error_dynamics_in_the_continuous_loop(
                 ),
                 ("kind = \"ngpc-observer\"", "kind = \"ngpc\""),
                 ("p0 = 20.0", ""),
+                ("coulomb_n = 0.2", "coulomb_n = 0.0"),
             ],
             rho: 2,
             order: 3,

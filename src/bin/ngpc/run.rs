@@ -137,7 +137,9 @@ fn execute(
         None => Scenario::builtin_default(),
     }
     .map_err(cli::bad_input)?;
-    let formula = sc.nominal.kind() == "formula";
+    // A formula model without a slider reading runs on the model plant only.
+    let formula =
+        matches!(&sc.nominal, ngpc_testbed::model::ModelSpec::Formula(m) if !m.has_slider());
     let plants = match plants {
         Plants::Given(p) => p,
         Plants::Default if formula => vec![PlantKind::Model],

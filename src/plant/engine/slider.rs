@@ -112,10 +112,7 @@ impl Slider {
         } else {
             self.cfg.load.at(self.time_s())
         };
-        let force = act
-            - self.model.spring_force_n(m.position_m())
-            - self.model.damping_force_n(m.velocity_m_s())
-            + load;
+        let force = self.model.carriage_force_n(x, act) + load;
         let body = &mut world.bodies[self.slider];
         body.reset_forces(false);
         body.add_force(self.axis * force, false);

@@ -7,4 +7,4 @@ pub mod expr;
 mod model;
 
 pub use expr::{ParseError, Program};
-pub use model::{FormulaError, FormulaModel, FormulaText, Where};
+pub use model::{FormulaError, FormulaModel, FormulaText, SliderText, Where};

@@ -29,6 +29,30 @@ pub struct FormulaText {
     pub disturbance: Option<Vec<String>>,
     /// The output.
     pub h: String,
+    /// Its reading as a slider on a rail, for the engine plant.
+    pub slider: Option<SliderText>,
+}
+
+/// `slider = { position, velocity, mass, force }`: which states are the carriage's, its mass,
+/// and the force the testbed applies to it beside the actuator's (the model's own: springs,
+/// dampers; the world adds friction and contact).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SliderText {
+    /// The position state's name (the first state).
+    pub position: String,
+    /// The velocity state's name (the second state).
+    pub velocity: String,
+    /// The mass, a constant (parameters and numbers).
+    pub mass: String,
+    /// The model's own force on the carriage.
+    pub force: String,
+}
+
+/// The slider reading compiled.
+#[derive(Clone, Debug, PartialEq)]
+struct SliderMap {
+    mass: Program,
+    force: Program,
 }
 
 /// Which formula of a model an error is in.
@@ -44,6 +68,8 @@ pub enum Where {
     Output,
     /// The whole key (a vector of the wrong length).
     Key(&'static str),
+    /// `slider.KEY`.
+    Slider(&'static str),
 }
 
 /// Why a formula model was refused: where, and what (with the column in the formula when the
@@ -84,6 +110,7 @@ pub struct FormulaModel {
     /// Whether p was given (otherwise it is g).
     p_given: bool,
     rho: usize,
+    slider: Option<SliderMap>,
 }
 
 /// A name a state or parameter may have: a letter or `_`, then letters, digits, `_`; not a
@@ -191,6 +218,11 @@ impl FormulaModel {
             column: Some(e.column),
             message: e.message,
         })?;
+        let slider = def
+            .slider
+            .as_ref()
+            .map(|sl| compile_slider(sl, &def.states, &names))
+            .transpose()?;
         Ok(Self {
             states: def.states.clone(),
             param_names,
@@ -201,7 +233,25 @@ impl FormulaModel {
             h,
             p_given: def.disturbance.is_some(),
             rho: 1,
+            slider,
         })
+    }
+
+    /// Whether it reads as a slider (it declares `slider`): the engine can run it.
+    pub fn has_slider(&self) -> bool {
+        self.slider.is_some()
+    }
+
+    /// `m·f_v(x) − force(x)` at `x`: what the slider reading leaves of the velocity's drift
+    /// (0 when `force` is the model's own force on the carriage), and `m·|f_v(x)|` for scale.
+    pub fn slider_mismatch(&self, x: &[f64]) -> Option<(f64, f64)> {
+        let sl = self.slider.as_ref()?;
+        let m = sl.mass.eval::<f64>(x, &self.values);
+        let fv = self.f[1].eval::<f64>(x, &self.values);
+        Some((
+            m * fv - sl.force.eval::<f64>(x, &self.values),
+            (m * fv).abs(),
+        ))
     }
 
     /// The same model with relative degree `rho` (found by [`relative_degrees`]).
@@ -251,6 +301,47 @@ impl FormulaModel {
     pub fn output_formula(&self) -> &Program {
         &self.h
     }
+}
+
+/// `slider`: its position the first state, its velocity the second (the engine's layout), its
+/// mass a constant.
+fn compile_slider(
+    sl: &SliderText,
+    states: &[String],
+    names: &Names<'_>,
+) -> Result<SliderMap, FormulaError> {
+    let key = |k: &'static str, m: String| FormulaError::key(Where::Slider(k), m);
+    for (k, name, i) in [("position", &sl.position, 0), ("velocity", &sl.velocity, 1)] {
+        if states.get(i) != Some(name) {
+            return Err(key(
+                k,
+                format!(
+                    "`{name}`: the slider's {k} is the {} state (the engine's layout: position, \
+                     velocity, then the others); order `states` so",
+                    if i == 0 { "first" } else { "second" }
+                ),
+            ));
+        }
+    }
+    let parse = |k: &'static str, t: &String| {
+        Program::parse(t, names).map_err(|e| FormulaError {
+            at: Where::Slider(k),
+            text: Some(t.clone()),
+            column: Some(e.column),
+            message: e.message,
+        })
+    };
+    let mass = parse("mass", &sl.mass)?;
+    if (0..states.len()).any(|i| mass.reads_state(i)) {
+        return Err(key(
+            "mass",
+            "the mass is a constant: parameters and numbers only".into(),
+        ));
+    }
+    Ok(SliderMap {
+        mass,
+        force: parse("force", &sl.force)?,
+    })
 }
 
 impl Fields for FormulaModel {
@@ -371,13 +462,16 @@ impl ControlAffineModel for FormulaModel {
     }
 }
 
-/// A formula model read as a slider, for what the plants and outputs ask of every model: its
-/// output is its first state (logged in the position's place), its input u acts as itself (no
-/// mass, no actuator constant: the formulas carry them), it has no spring or damper of a
-/// slider's (its forces are in f).
+/// A formula model read as a slider. With `slider` declared: its mass, the actuator's force
+/// `m·g_v(x)·u` (u acts as itself: `kt` = 1), the declared force on the carriage, and the other
+/// states' rates `f_i + g_i·u` integrated beside the engine. Without it (the formula plant
+/// only): its output is its first state (logged in the position's place), no mass, spring or
+/// damper of a slider's.
 impl SliderDynamics for FormulaModel {
     fn mass_kg(&self) -> f64 {
-        1.0
+        self.slider.as_ref().map_or(1.0, |sl| {
+            sl.mass.eval::<f64>(&[0.0; MAX_STATE], &self.values)
+        })
     }
     fn kt_n_per_u(&self) -> f64 {
         1.0
@@ -393,6 +487,24 @@ impl SliderDynamics for FormulaModel {
     }
     fn damping_force_n(&self, _v_m_s: f64) -> f64 {
         0.0
+    }
+    fn actuator_force_n(&self, x: &[f64], command_n: f64) -> f64 {
+        self.mass_kg() * self.g[1].eval::<f64>(x, &self.values) * command_n
+    }
+    fn actuator_rates(&self, x: &[f64], command_n: f64, out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            let i = k + 2;
+            *o = self.f[i].eval::<f64>(x, &self.values)
+                + self.g[i].eval::<f64>(x, &self.values) * command_n;
+        }
+    }
+    fn internal_force_n(&self, x: &[f64]) -> f64 {
+        self.slider
+            .as_ref()
+            .map_or(0.0, |sl| sl.force.eval::<f64>(x, &self.values))
+    }
+    fn carriage_force_n(&self, x: &[f64], actuator_n: f64) -> f64 {
+        actuator_n + self.internal_force_n(x)
     }
 }
 
@@ -425,6 +537,7 @@ mod tests {
             g: s(&["0", "kt/m"]),
             disturbance: Some(s(&["0", "1/m"])),
             h: "x".into(),
+            slider: None,
         }
     }
 
@@ -459,6 +572,7 @@ mod tests {
             g: s(&["x"]),
             disturbance: None,
             h: "x".into(),
+            slider: None,
         };
         let m = FormulaModel::compile(&t).unwrap();
         let got = relative_degree(&m, &[&[1.0][..], &[0.0][..]], false);

@@ -285,6 +285,12 @@ pub trait SliderDynamics: ControlAffineModel {
     fn internal_force_n(&self, x: &[f64]) -> f64 {
         -(self.damping_force_n(x[1]) + self.spring_force_n(x[0]))
     }
+    /// The force the engine applies to the carriage beside what the world adds: the
+    /// actuator's `actuator_n`, less the spring and the damper, in N.
+    #[inline]
+    fn carriage_force_n(&self, x: &[f64], actuator_n: f64) -> f64 {
+        actuator_n - self.spring_force_n(x[0]) - self.damping_force_n(x[1])
+    }
 }
 
 #[cfg(feature = "alloc")]
@@ -318,6 +324,9 @@ impl<M: SliderDynamics + ?Sized> SliderDynamics for alloc::boxed::Box<M> {
     }
     fn internal_force_n(&self, x: &[f64]) -> f64 {
         (**self).internal_force_n(x)
+    }
+    fn carriage_force_n(&self, x: &[f64], actuator_n: f64) -> f64 {
+        (**self).carriage_force_n(x, actuator_n)
     }
 }
 
