@@ -109,6 +109,43 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
         w.contains("Theorem 1") && w.contains("internal state"),
         "{w}"
     );
+    // A disturbance entering the position (ρ_d = 1 < ρ = 2): the run warns, naming both.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(d.join("models/scenarios/formula-duffing.toml")).unwrap();
+    let lower = dir.path().join("lower.toml");
+    std::fs::write(
+        &lower,
+        text.replace(
+            "disturbance = [\"0\", \"1/m\"]",
+            "disturbance = [\"1\", \"0\"]",
+        )
+        .replace(
+            "urdf = \"../slider.urdf\"",
+            &format!("urdf = \"{}\"", d.join("models/slider.urdf").display()),
+        )
+        .replace("kind = \"ngpc-observer\"", "kind = \"ngpc\"")
+        .replace("p0 = 20.0", ""),
+    )
+    .unwrap();
+    let r = report(&d, lower.to_str().unwrap(), None);
+    assert_eq!(r["disturbance_rho"].as_u64(), Some(1));
+    let (code, _, err) = ngpc_in(
+        &d,
+        &[
+            "run",
+            lower.to_str().unwrap(),
+            "--no-save",
+            "--plant",
+            "model",
+            "--duration",
+            "0.01",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning: the disturbance's relative degree ρ_d = 1 is below ρ = 2"),
+        "{err}"
+    );
     // A family: duffing-lag's declared ρ = 3 is what AD finds.
     let r = report(&d, "models/scenarios/duffing-lag.toml", None);
     assert_eq!(r["rho"].as_u64(), Some(3));
