@@ -335,35 +335,25 @@ fn merge_proves_it_rebuilt_the_whole_sweep_or_refuses() {
             vec!["p1.csv", "p2.csv", "--csv", "p1.csv"],
             "an output must not overwrite an input",
         ),
-        (
-            vec!["p1.csv", "p2.csv", "--set", "plant.x=1"],
-            "--set is for the sweep",
-        ),
-        (
-            vec!["p1.csv", "p2.csv", "--plant", "model"],
-            "--plant is for the sweep",
-        ),
-        (
-            vec!["p1.csv", "p2.csv", "--shard", "1/2"],
-            "--shard is for the sweep",
-        ),
-        (
-            vec!["p1.csv", "p2.csv", "--json", "m.json"],
-            "--json is for the sweep",
-        ),
-        (
-            vec!["p1.csv", "p2.csv", "--record", "r"],
-            "--record is for the sweep",
-        ),
-        (
-            vec!["p1.csv", "p2.csv", "--threads", "1"],
-            "--threads is for the sweep",
-        ),
-        (
-            vec!["p1.csv", "p2.csv", "--monte-carlo", "2"],
-            "--monte-carlo is for the sweep",
-        ),
     ];
+    // The flags of a sweep that runs, each refused by a merge.
+    let mut cases = cases;
+    let flags = [
+        ("--set", "plant.x=1"),
+        ("--plant", "model"),
+        ("--shard", "1/2"),
+        ("--json", "m.json"),
+        ("--record", "r"),
+        ("--threads", "1"),
+        ("--monte-carlo", "2"),
+    ];
+    let says: Vec<String> = flags
+        .iter()
+        .map(|(f, _)| format!("{f} is for the sweep"))
+        .collect();
+    for ((flag, value), says) in flags.iter().zip(&says) {
+        cases.push((vec!["p1.csv", "p2.csv", flag, value], says));
+    }
     assert_eq!(cases.len(), 26);
     for (files_, says) in cases {
         let mut args = vec!["sweep", "merge"];
