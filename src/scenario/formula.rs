@@ -226,6 +226,7 @@ fn degree_error(
             first,
             here,
             value,
+            order,
         } => {
             let at: Vec<String> = names
                 .iter()
@@ -233,16 +234,25 @@ fn degree_error(
                 .map(|(n, v)| format!("{n} = {}", Num(*v)))
                 .collect();
             let deg = |r: &Option<usize>| r.map_or("none".to_owned(), |r| r.to_string());
-            format!(
-                "the {which} relative degree is not the same at every state sampled: {} at the \
-                 initial state, {} at ({}), where L_{{g}} L_f^{{{}}} h = {}; a controller needs \
-                 one relative degree over the states it meets",
-                deg(first),
-                deg(here),
-                at.join(", "),
-                first.or(*here).map_or(0, |r| r - 1),
-                Num(*value)
-            )
+            let field = if which == "input's" { "g" } else { "p" };
+            if !value.is_finite() {
+                format!(
+                    "L_{field} L_f^{order} h is not finite at ({}): a formula's derivative is \
+                     not finite there (a square root at 0, a division by 0, …); write the model \
+                     so that it is smooth over the states it meets",
+                    at.join(", ")
+                )
+            } else {
+                format!(
+                    "the {which} relative degree is not the same at every state sampled: {} at \
+                     the initial state, {} at ({}), where L_{field} L_f^{order} h = {}; a \
+                     controller needs one relative degree over the states it meets",
+                    deg(first),
+                    deg(here),
+                    at.join(", "),
+                    Num(*value)
+                )
+            }
         }
         _ => format!(
             "the input does not reach the output: L_g L_f^i h = 0 for every i below {} at every \
@@ -353,6 +363,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         model.output_formula().as_state(),
         doc.reference.as_ref(),
     );
+    check_finite(&cx, raw, &model, &xs, &def.states)?;
     let refs: Vec<&[f64]> = xs.iter().map(Vec::as_slice).collect();
     let rho = match relative_degree(&model, &refs, false) {
         Degree::Is(r) if r <= n => r,
@@ -363,7 +374,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         Degree::Never => None,
         d => return Err(degree_error(&cx, raw, "disturbance's", &d, &def.states)),
     };
-    check_slider(&cx, raw, &model, &xs, &def.states)?;
+    check_slider(&cx, raw, &model, &xs, &def.states, "model.slider")?;
     let nominal = model.with_relative_degree(rho);
     let mut true_model = nominal.clone();
     if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
@@ -386,7 +397,24 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
             }
         }
     }
-    let warnings = warnings(n, rho, disturbance_rho);
+    if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
+        check_finite(&cx, raw, &true_model, &xs, &def.states)?;
+        check_slider(&cx, raw, &true_model, &xs, &def.states, "plant.params")
+            .map_err(|e| retarget(e, &cx, p.span()))?;
+    }
+    let mut warnings = warnings(n, rho, disturbance_rho);
+    let unused: Vec<&str> = nominal
+        .params()
+        .enumerate()
+        .filter(|(i, _)| !nominal.reads_param(*i))
+        .map(|(_, (k, _))| k)
+        .collect();
+    if !unused.is_empty() {
+        warnings.push(format!(
+            "[model] params {} are used by no formula",
+            unused.join(", ")
+        ));
+    }
     debug_assert!(n <= MAX_STATE && nominal.state_dim() == n);
     Ok(FormulaSetup {
         nominal,
@@ -400,6 +428,80 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
     })
 }
 
+/// An error about the true plant's model told at `[plant] params`.
+fn retarget(e: ScenarioError, cx: &Cx<'_>, span: std::ops::Range<usize>) -> ScenarioError {
+    match e {
+        ScenarioError::Value {
+            file,
+            key,
+            value,
+            allowed,
+            ..
+        } => ScenarioError::Value {
+            file,
+            line: cx.line(span),
+            key: format!("plant.params ({key} of the true plant)"),
+            value,
+            allowed,
+        },
+        e => e,
+    }
+}
+
+/// Every formula finite at every state sampled; the first that is not is named with the state.
+fn check_finite(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    m: &FormulaModel,
+    samples: &[Vec<f64>],
+    names: &[String],
+) -> Result<(), ScenarioError> {
+    use crate::model::ControlAffineModel;
+    let n = names.len();
+    for x in samples {
+        let (mut f, mut g, mut p) = ([0.0; MAX_STATE], [0.0; MAX_STATE], [0.0; MAX_STATE]);
+        m.drift(x, &mut f[..n]);
+        m.input_field(x, &mut g[..n]);
+        m.disturbance_field(x, &mut p[..n]);
+        let h = m.output_of(x);
+        let bad = (0..n)
+            .find_map(|i| (!f[i].is_finite()).then_some((Where::Entry("f", i), f[i])))
+            .or_else(|| {
+                (0..n).find_map(|i| (!g[i].is_finite()).then_some((Where::Entry("g", i), g[i])))
+            })
+            .or_else(|| {
+                (0..n).find_map(|i| {
+                    (!p[i].is_finite()).then_some((Where::Entry("disturbance", i), p[i]))
+                })
+            })
+            .or_else(|| (!h.is_finite()).then_some((Where::Output, h)));
+        if let Some((at, v)) = bad {
+            let state: Vec<String> = names
+                .iter()
+                .zip(x)
+                .map(|(k, v)| format!("{k} = {}", Num(*v)))
+                .collect();
+            let e = FormulaError {
+                at,
+                text: None,
+                column: None,
+                message: format!(
+                    "{} at the state ({}), one of those sampled (the initial state and beside \
+                     it); a model's formulas must be finite over the states it meets",
+                    Num(v),
+                    state.join(", ")
+                ),
+            };
+            let mut e = locate(cx, raw, e);
+            if let ScenarioError::Value { value, .. } = &mut e {
+                *value = "…".into();
+            }
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
 /// A slider's declared force must be the model's own force on the carriage, `m·f_v(x)` (the
 /// input's part is the actuator's, `m·g_v(x)·u`), at every state sampled; its mass > 0.
 fn check_slider(
@@ -408,6 +510,7 @@ fn check_slider(
     m: &FormulaModel,
     samples: &[Vec<f64>],
     names: &[String],
+    _whose: &str,
 ) -> Result<(), ScenarioError> {
     let Some(sl) = raw.slider.as_ref() else {
         return Ok(());

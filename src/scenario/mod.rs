@@ -273,8 +273,27 @@ impl Scenario {
             model_loop: timing.model_loop,
             sensor_spec: sensor.spec,
             load,
-            formula_initial: formula.map(|f| f.initial).unwrap_or_default(),
+            // A slider reading starts where `[plant] initial_position_m` says, at rest.
+            formula_initial: formula
+                .map(|f| {
+                    let mut x = f.initial;
+                    if f.nominal.has_slider() {
+                        x[0] = plant.initial_position_m;
+                    }
+                    x
+                })
+                .unwrap_or_default(),
         })
+    }
+
+    /// The plants its model runs on: both, but a formula model without a `slider` reading
+    /// runs on the model plant only.
+    pub fn plants(&self) -> Vec<crate::plant::PlantKind> {
+        use crate::plant::PlantKind;
+        match &self.nominal {
+            crate::model::ModelSpec::Formula(m) if !m.has_slider() => vec![PlantKind::Model],
+            _ => vec![PlantKind::Engine, PlantKind::Model],
+        }
     }
 
     /// Control period in s.

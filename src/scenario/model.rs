@@ -22,10 +22,13 @@ pub(super) fn model(
         return Ok(ModelSpec::default());
     };
     let mut e = Entries::new(cx, "model", table);
+    // The names a `kind` may have: the families', and `formula` (read before this table).
+    let mut kinds = ModelSpec::KINDS.to_vec();
+    kinds.push("formula");
     let kind = e.choice(
         "kind",
         |s| ModelSpec::KINDS.iter().find(|k| **k == s).copied(),
-        ModelSpec::KINDS,
+        &kinds,
     )?;
     let kind = kind.map(Spanned::into_inner).unwrap_or("duffing");
     let params = ModelSpec::params_of(kind).expect("a registered kind");

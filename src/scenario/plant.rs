@@ -78,12 +78,16 @@ pub(super) fn plant(
         )?
         .map(Spanned::into_inner)
         .unwrap_or_default();
+    let given = e.map.contains_key("initial_position_m");
     let initial_position_m = e.opt_num(
         "initial_position_m",
-        0.0,
+        formula.map_or(0.0, |f| f.initial[0]),
         |x| x >= slider.lower_m && x <= slider.upper_m,
         "must lie within the URDF joint limits",
     )?;
+    if let Some(f) = formula {
+        slider_start(cx, e.line, f, given)?;
+    }
     slider.effort_limit_n = effort_limit_n(&mut e, &slider)?;
     let mut allowed = PLANT_KEYS.to_vec();
     allowed.extend(nominal.params().iter().map(|p| p.key));
@@ -108,6 +112,37 @@ pub(super) fn plant(
         solver_iterations,
         initial_position_m,
     })
+}
+
+/// A slider reading starts at rest, as the engine's carriage does: one initial position, from
+/// `[plant] initial_position_m` or `[model] initial`, not both; the other states at 0.
+fn slider_start(
+    cx: &Ctx<'_>,
+    line: usize,
+    f: &super::FormulaSetup,
+    position_given: bool,
+) -> Result<(), ScenarioError> {
+    let bad = |why: &str| {
+        Err(cx.err(
+            line,
+            "model.initial",
+            format!("{:?}", f.initial),
+            why.to_owned(),
+        ))
+    };
+    if f.initial[1..].iter().any(|v| *v != 0.0) {
+        return bad(
+            "a model with a `slider` reading starts at rest, as the engine's carriage does: its \
+             velocity and other states start at 0; give the position only",
+        );
+    }
+    if position_given && f.initial[0] != 0.0 {
+        return bad(
+            "the initial position is given twice, by [model] initial and [plant] \
+             initial_position_m; give it once",
+        );
+    }
+    Ok(())
 }
 
 /// The plant of a model written as formulas: its `params` (read with the model), nothing of a

@@ -171,7 +171,9 @@ impl Sensor {
             x = (x * c).round() / c;
         }
         let h = self.period_s;
+        // A one-state model (a formula model's) has no velocity to measure.
         let v = match s.velocity {
+            _ if state.len() < 2 => 0.0,
             VelocitySource::Measured => state[1] + s.velocity_bias_m_s + nv,
             VelocitySource::BackwardDifference => self.last_position.map_or(0.0, |p| (x - p) / h),
             VelocitySource::FilteredDifference { cutoff_hz } => {
@@ -183,7 +185,9 @@ impl Sensor {
         };
         self.last_position = Some(x);
         state[0] = x;
-        state[1] = v;
+        if let Some(sv) = state.get_mut(1) {
+            *sv = v;
+        }
         let delay = s.delay_ticks as usize;
         if delay == 0 {
             return seen;

@@ -97,7 +97,7 @@ enum Ran {
 
 fn summaries(sc: &Scenario, interrupt: Option<&Interrupt>) -> Result<Ran, Failure> {
     let job = Job {
-        plants: vec![PlantKind::Engine, PlantKind::Model],
+        plants: sc.plants(),
         outputs: run::Outputs {
             no_recording: true,
             ..Default::default()

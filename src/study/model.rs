@@ -50,6 +50,7 @@ pub struct ModelReport {
 /// `x=0.01,v=0` as a state: named states set, the others from `x0`.
 fn state_at(arg: &str, names: &[String], x0: &[f64]) -> Result<Vec<f64>, Failure> {
     let mut x = x0.to_vec();
+    let mut seen: Vec<usize> = Vec::new();
     for part in arg.split(',').filter(|p| !p.trim().is_empty()) {
         let bad = |why: String| Failure::BadInput(format!("--at {arg}: {why}"));
         let (k, v) = part
@@ -62,6 +63,13 @@ fn state_at(arg: &str, names: &[String], x0: &[f64]) -> Result<Vec<f64>, Failure
                 names.join(", ")
             ))
         })?;
+        if seen.contains(&i) {
+            return Err(bad(format!(
+                "`{}` is given twice; give each state once",
+                k.trim()
+            )));
+        }
+        seen.push(i);
         x[i] = v
             .trim()
             .parse::<f64>()

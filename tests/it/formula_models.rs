@@ -290,3 +290,143 @@ fn a_bad_formula_model_is_refused_with_its_file_line_formula_and_column() {
         "{err}"
     );
 }
+
+/// A copy of shipped scenario `name` in `dir` (its URDF path absolute) with `edits`; its path.
+fn edited(dir: &Path, name: &str, edits: &[(&str, &str)]) -> String {
+    crate::common::scenario_copy(dir, name, edits)
+}
+
+#[test]
+fn what_a_review_found_is_refused_or_runs_as_it_should() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // (scenario, edits, command after the file, exit code, what stderr says)
+    let noisy = "time_s = 1.0\n\n[noise]\nposition_std_m = 0.001\n";
+    let sampled = ("model_loop = \"continuous\"", "model_loop = \"sampled\"");
+    let cases: Vec<(&str, Vec<(&str, &str)>, Vec<&str>, i32, &str)> = vec![
+        // Sensor noise on a one-state model ran into a velocity it does not have.
+        (
+            "tank-level",
+            vec![sampled, ("time_s = 1.0", noisy)],
+            vec!["run", "--no-save", "--duration", "0.2"],
+            0,
+            "",
+        ),
+        // A true carriage of negative mass panicked the engine and ran "ok" on the model plant.
+        (
+            "formula-duffing",
+            vec![("m = 1.2,", "m = -1.2,")],
+            vec!["run", "--no-save"],
+            2,
+            "a carriage's mass is finite and > 0",
+        ),
+        // A slider force that is not mass·f[1] for the true plant's parameters.
+        (
+            "formula-duffing",
+            vec![("mass = \"m\"", "mass = \"1\"")],
+            vec!["run", "--no-save"],
+            2,
+            "plant.params",
+        ),
+        // A formula not finite where the model starts names itself, not the relative degree.
+        (
+            "formula-duffing",
+            vec![("k3*x^3)/m\"]", "k3*x^3)/m + sqrt(x - 1)\"]")],
+            vec!["model"],
+            2,
+            "`model.f[1]` = …: NaN at the state (x = 0, v = 0)",
+        ),
+        (
+            "tank-level",
+            vec![("amplitude_m = 0.2", "amplitude_m = -0.5")],
+            vec!["model"],
+            2,
+            "L_g L_f^1 h is not finite at (h = 0)",
+        ),
+        // One start for both plants: the engine's carriage starts at rest.
+        (
+            "formula-duffing",
+            vec![("initial = [0.0, 0.0]", "initial = [0.0, 0.3]")],
+            vec!["run", "--no-save"],
+            2,
+            "starts at rest",
+        ),
+        (
+            "formula-duffing",
+            vec![
+                ("initial = [0.0, 0.0]", "initial = [0.005, 0.0]"),
+                (
+                    "coulomb_n = 0.2",
+                    "coulomb_n = 0.2\ninitial_position_m = 0.003",
+                ),
+            ],
+            vec!["run", "--no-save"],
+            2,
+            "given twice",
+        ),
+        // A non-slider formula model is checked (and blessed) on the model plant it runs on.
+        (
+            "tank-level",
+            vec![],
+            vec!["check", "--baseline", "b", "--bless"],
+            0,
+            "",
+        ),
+        // The sweep of one defaults to the model plant too.
+        (
+            "tank-level",
+            vec![("duration_s = 20.0", "duration_s = 2.0")],
+            vec!["sweep", "--set", "model.params.q=0.01,0.02"],
+            0,
+            "",
+        ),
+        (
+            "tank-level",
+            vec![],
+            vec!["model", "--at", "h=1,h=2"],
+            2,
+            "`h` is given twice",
+        ),
+        (
+            "tank-level",
+            vec![("kind = \"formula\"", "kind = \"Formula\"")],
+            vec!["run"],
+            2,
+            "`formula`",
+        ),
+        (
+            "formula-duffing",
+            vec![("position = \"x\"", "position = \"q\"")],
+            vec!["model"],
+            2,
+            "`q` is not a state",
+        ),
+        (
+            "tank-level",
+            vec![("q = 0.01 }", "q = 0.01, unused = 3.0 }")],
+            vec!["model"],
+            0,
+            "",
+        ),
+    ];
+    let n = cases.len();
+    for (name, edits, cmd, code, says) in cases {
+        let path = edited(d, name, &edits);
+        let mut args = vec![cmd[0], path.as_str()];
+        args.extend(&cmd[1..]);
+        let (got, out, err) = ngpc_in(d, &args);
+        assert_eq!(got, code, "{name} {edits:?} {cmd:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(err.contains(says), "{name} {edits:?}: {err}\nwant: {says}");
+        if code == 2 {
+            assert_eq!(err.lines().count(), 1, "{err}");
+        }
+        if edits.iter().any(|e| e.1.contains("unused")) {
+            assert!(
+                out.contains("warning: [model] params unused are used by no formula"),
+                "{out}"
+            );
+        }
+    }
+    assert_eq!(n, 13);
+}

@@ -662,8 +662,11 @@ pub enum Degree {
         first: Option<usize>,
         /// ρ at `state` (`None`: never there).
         here: Option<usize>,
-        /// `L_v L_f^{first−1} h` at `state` (the first nonzero there when `first` is `None`).
+        /// `L_v L_f^{i} h` at `state` for the lower of the two orders `i + 1` (the one that is
+        /// zero at one state and not at the other; not finite where a derivative is not).
         value: f64,
+        /// That order minus one: the `i` of `value`.
+        order: usize,
     },
 }
 
@@ -685,12 +688,20 @@ pub fn relative_degree<M: Fields + ?Sized>(m: &M, samples: &[&[f64]], disturbanc
         (Some((x, (here, gains))), _) => {
             let mut state = [0.0; MAX_STATE];
             state[..x.len().min(MAX_STATE)].copy_from_slice(&x[..x.len().min(MAX_STATE)]);
-            let at = first.or(here).map_or(0, |r| r - 1);
+            // Where the orders agree, the first gain that is not finite; else the lower of
+            // the two orders, where one state has a zero and the other not.
+            let at = match (first, here) {
+                _ if first == here => gains.iter().position(|v| !v.is_finite()).unwrap_or(0),
+                (Some(a), Some(b)) => a.min(b) - 1,
+                (Some(a), None) | (None, Some(a)) => a - 1,
+                (None, None) => 0,
+            };
             Degree::Differs {
                 state,
                 first,
                 here,
                 value: gains[at],
+                order: at,
             }
         }
         (None, Some(r)) => Degree::Is(r),

@@ -138,14 +138,10 @@ fn execute(
     }
     .map_err(cli::bad_input)?;
     // A formula model without a slider reading runs on the model plant only.
-    let formula =
-        matches!(&sc.nominal, ngpc_testbed::model::ModelSpec::Formula(m) if !m.has_slider());
     let plants = match plants {
         Plants::Given(p) => p,
-        Plants::Default if formula => vec![PlantKind::Model],
-        Plants::Default => vec![PlantKind::Engine],
-        Plants::All if formula => vec![PlantKind::Model],
-        Plants::All => vec![PlantKind::Engine, PlantKind::Model],
+        Plants::Default => sc.plants()[..1].to_vec(),
+        Plants::All => sc.plants(),
     };
     for w in &sc.warnings {
         eprintln!("warning: {w}");

@@ -25,7 +25,7 @@ pub struct SweepArgs {
     /// Monte Carlo runs per grid point (the distributions are drawn per run; default none).
     #[arg(long, value_name = "N")]
     monte_carlo: Option<usize>,
-    /// Plant(s); repeat for both (default engine).
+    /// Plant(s); repeat for both (default engine; model for a formula model without `slider`).
     #[arg(long, value_enum)]
     plant: Vec<PlantArg>,
     /// Only the K-th of N deterministic slices of the sweep ("K/N").
@@ -69,7 +69,7 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
             .collect::<Result<_, _>>()?,
         monte_carlo: args.monte_carlo.unwrap_or(0),
         plants: if args.plant.is_empty() {
-            vec![ngpc_testbed::plant::PlantKind::Engine]
+            sweep::default_plants(scenario)
         } else {
             cli::plants(&args.plant)
         },

@@ -141,6 +141,23 @@ impl SweepDone {
     }
 }
 
+/// The plant a sweep of `scenario` runs on when none is asked for: the engine, but the model
+/// plant for a formula model without a `slider` reading (the engine refuses it).
+pub fn default_plants(scenario: &Path) -> Vec<PlantKind> {
+    let model_only = crate::scenario::read_file(scenario)
+        .ok()
+        .and_then(|t| toml::from_str::<toml::Table>(&t).ok())
+        .and_then(|t| t.get("model").and_then(|m| m.as_table()).cloned())
+        .is_some_and(|m| {
+            m.get("kind").and_then(|k| k.as_str()) == Some("formula") && !m.contains_key("slider")
+        });
+    vec![if model_only {
+        PlantKind::Model
+    } else {
+        PlantKind::Engine
+    }]
+}
+
 /// The threads a sweep of `n` variants runs on.
 fn thread_count(asked: usize, n: usize) -> usize {
     let t = if asked == 0 {

@@ -182,6 +182,8 @@ fn tokens(text: &str) -> Result<Vec<(usize, Tok)>, ParseError> {
 struct Parser<'a> {
     toks: Vec<(usize, Tok)>,
     at: usize,
+    /// How deep the parse is nested (parentheses, arguments, unary minus, exponents).
+    depth: usize,
     end_col: usize,
     names: &'a Names<'a>,
     ops: Vec<Op>,
@@ -209,8 +211,26 @@ impl Parser<'_> {
         }
     }
 
+    /// One level deeper, refused beyond [`MAX_DEPTH`].
+    fn deeper(&mut self) -> Result<(), ParseError> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return self.err(alloc::format!(
+                "nested too deep; at most {MAX_DEPTH} levels"
+            ));
+        }
+        Ok(())
+    }
+
     /// sum := term (('+'|'-') term)*
     fn sum(&mut self) -> Result<(), ParseError> {
+        self.deeper()?;
+        let r = self.sum_inner();
+        self.depth -= 1;
+        r
+    }
+
+    fn sum_inner(&mut self) -> Result<(), ParseError> {
         self.term()?;
         while self.peek_sym('+') || self.peek_sym('-') {
             let add = self.peek_sym('+');
@@ -235,17 +255,18 @@ impl Parser<'_> {
 
     /// unary := '-' unary | power
     fn unary(&mut self) -> Result<(), ParseError> {
-        if self.peek_sym('-') {
-            self.at += 1;
-            self.unary()?;
+        if !(self.peek_sym('-') || self.peek_sym('+')) {
+            return self.power();
+        }
+        self.deeper()?;
+        let neg = self.peek_sym('-');
+        self.at += 1;
+        let r = self.unary();
+        if neg && r.is_ok() {
             self.ops.push(Op::Neg);
-            return Ok(());
         }
-        if self.peek_sym('+') {
-            self.at += 1;
-            return self.unary();
-        }
-        self.power()
+        self.depth -= 1;
+        r
     }
 
     /// power := atom ('^' unary)?   (right-associative: `a^b^c = a^(b^c)`, `a^-1` allowed)
@@ -260,6 +281,22 @@ impl Parser<'_> {
                 let i = k as i32;
                 (i as f64 == k && (-64..=64).contains(&i)).then_some(i)
             };
+            // A constant exponent is computed now (`3^2` in `2^3^2` is 9, so `2^9` a product).
+            if !self.ops[mark..]
+                .iter()
+                .any(|o| matches!(o, Op::State(_) | Op::Param(_)))
+                && self.ops.len() > mark + 1
+            {
+                let p = Program {
+                    text: String::new(),
+                    ops: self.ops[mark..].to_vec(),
+                };
+                let v = p.eval::<f64>(&[], &[]);
+                if v.is_finite() {
+                    self.ops.truncate(mark);
+                    self.ops.push(Op::Const(v));
+                }
+            }
             let exponent = match self.ops[mark..] {
                 [Op::Const(k)] => small_int(k),
                 [Op::Const(k), Op::Neg] => small_int(k).map(|i| -i),
@@ -399,6 +436,7 @@ impl Program {
         let mut p = Parser {
             toks,
             at: 0,
+            depth: 0,
             end_col: chars + 1,
             names,
             ops: Vec::new(),
@@ -524,6 +562,7 @@ mod tests {
         };
         ok("(-5*v - 100*x - k3*x^3)/m", (15.0 - 10.0 - 500.0) / 2.0);
         ok("2^3^2", 512.0);
+        assert_eq!(eval("2^3^2", [0.0, 0.0]).unwrap(), 512.0);
         ok("-x^2", -0.01);
         ok("x^-2", 100.0);
         ok("x^2.5 + 1", 0.1_f64.powf(2.5) + 1.0);
@@ -552,5 +591,8 @@ mod tests {
         bad("x v", 3, "unexpected here");
         bad("", 1, "empty");
         bad("*x", 1, "`*` where");
+        let deep = "(".repeat(70) + "x" + &")".repeat(70);
+        bad(&deep, 65, "nested too deep");
+        bad(&"-".repeat(100), 64, "nested too deep");
     }
 }

@@ -292,6 +292,17 @@ impl FormulaModel {
         }
     }
 
+    /// Whether some formula reads parameter `i`.
+    pub fn reads_param(&self, i: usize) -> bool {
+        self.f
+            .iter()
+            .chain(&self.g)
+            .chain(&self.p)
+            .chain(core::iter::once(&self.h))
+            .chain(self.slider.iter().flat_map(|s| [&s.mass, &s.force]))
+            .any(|e| e.reads_param(i))
+    }
+
     /// Whether the disturbance field was given (otherwise it is g).
     pub fn has_own_disturbance_field(&self) -> bool {
         self.p_given
@@ -312,6 +323,12 @@ fn compile_slider(
 ) -> Result<SliderMap, FormulaError> {
     let key = |k: &'static str, m: String| FormulaError::key(Where::Slider(k), m);
     for (k, name, i) in [("position", &sl.position, 0), ("velocity", &sl.velocity, 1)] {
+        if !states.contains(name) {
+            return Err(key(
+                k,
+                format!("`{name}` is not a state; the states: {}", states.join(", ")),
+            ));
+        }
         if states.get(i) != Some(name) {
             return Err(key(
                 k,
