@@ -296,14 +296,21 @@ fn edited(dir: &Path, name: &str, edits: &[(&str, &str)]) -> String {
     crate::common::scenario_copy(dir, name, edits)
 }
 
-#[test]
-fn what_a_review_found_is_refused_or_runs_as_it_should() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// A case of the review: (scenario, edits, command after the file, exit code, what stderr says).
+type Case = (
+    &'static str,
+    Vec<(&'static str, &'static str)>,
+    Vec<&'static str>,
+    i32,
+    &'static str,
+);
+
+// A plain table of the cases a hostile review found, one per defect.
+fn review_cases() -> Vec<Case> {
     // (scenario, edits, command after the file, exit code, what stderr says)
     let noisy = "time_s = 1.0\n\n[noise]\nposition_std_m = 0.001\n";
     let sampled = ("model_loop = \"continuous\"", "model_loop = \"sampled\"");
-    let cases: Vec<(&str, Vec<(&str, &str)>, Vec<&str>, i32, &str)> = vec![
+    vec![
         // Sensor noise on a one-state model ran into a velocity it does not have.
         (
             "tank-level",
@@ -408,7 +415,14 @@ fn what_a_review_found_is_refused_or_runs_as_it_should() {
             0,
             "",
         ),
-    ];
+    ]
+}
+
+#[test]
+fn what_a_review_found_is_refused_or_runs_as_it_should() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases = review_cases();
     let n = cases.len();
     for (name, edits, cmd, code, says) in cases {
         let path = edited(d, name, &edits);
