@@ -324,9 +324,20 @@ fn units_of(
 /// Reads `[model] kind = "formula"` of scenario `text` (read from `file`).
 pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioError> {
     let cx = Cx { file, text };
+    // toml's message on one line: the line and column of its span, then what it says.
     let doc: RawDoc = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
         file: file.to_owned(),
-        message: super::error::shorten_snippet(e.to_string().trim_end()),
+        message: match e.span() {
+            Some(sp) => {
+                let line = cx.line(sp.clone());
+                let col = text[..sp.start.min(text.len())]
+                    .rsplit('\n')
+                    .next()
+                    .map_or(1, |l| l.chars().count() + 1);
+                format!("line {line}, column {col}: {}", e.message().trim())
+            }
+            None => super::error::shorten_snippet(e.to_string().trim_end()),
+        },
     })?;
     let raw = doc.model.get_ref();
     let def = text_of(raw);

@@ -408,6 +408,22 @@ fn review_cases() -> Vec<Case> {
             2,
             "`q` is not a state",
         ),
+        // An observer where the disturbance cannot reach y^(ρ) blamed p0.
+        (
+            "decoupling",
+            vec![("kind = \"ngpc\"", "kind = \"ngpc-observer\"\np0 = 20.0")],
+            vec!["run", "--no-save"],
+            2,
+            "the disturbance does not reach y^(rho)",
+        ),
+        // A value of the wrong type: toml's message on one line, with its line and column.
+        (
+            "tank-level",
+            vec![("q = 0.01 }", "q = \"x\" }")],
+            vec!["model"],
+            2,
+            "line 9, column 47: invalid type: string \"x\", expected f64",
+        ),
         (
             "tank-level",
             vec![("q = 0.01 }", "q = 0.01, unused = 3.0 }")],
@@ -442,5 +458,5 @@ fn what_a_review_found_is_refused_or_runs_as_it_should() {
             );
         }
     }
-    assert_eq!(n, 13);
+    assert_eq!(n, 15);
 }

@@ -181,6 +181,14 @@ pub enum ControlError {
         /// G2 at the probe state.
         g2: f64,
     },
+    /// The disturbance does not reach `y^(ρ)`: `G2(x) = 0`, so there is nothing for an observer
+    /// or an integral to estimate whatever `p0` is.
+    #[error(
+        "G2(x) = L_p L_f^(rho-1) h(x) = 0: the disturbance does not reach y^(rho) (its relative \
+         degree is not the input's), so an observer or integral has nothing to estimate whatever \
+         p0 is; use ngpc (for rho_d > rho NGPC rejects the disturbance completely, Theorem 1)"
+    )]
+    NoDisturbanceGain,
     /// The input does not reach the output: `G1(x) = 0` (or not finite).
     #[error(
         "G1(x) = L_g1 L_f^(rho-1) h(x) = {} at x = {x:?}: the input must reach the output at \

@@ -211,6 +211,9 @@ pub(super) fn check_input_gain<M: ControlAffineModel>(
 }
 
 pub(super) fn check_p0(p0: f64, g2: f64) -> Result<(), ControlError> {
+    if g2 == 0.0 {
+        return Err(ControlError::NoDisturbanceGain);
+    }
     if p0.is_finite() && p0 != 0.0 && g2.is_finite() && g2 != 0.0 && p0.signum() == g2.signum() {
         Ok(())
     } else {
