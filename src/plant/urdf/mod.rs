@@ -39,7 +39,7 @@ mod spec;
 mod tree;
 mod xml;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub use error::UrdfError;
 pub use joint::MAX_EFFORT_N;
@@ -57,6 +57,18 @@ pub fn load_slider(path: &Path, joint: Option<&str>) -> Result<SliderSpec, UrdfE
     )
 }
 
+/// The last URDF read: its file, text and options, and what it gave. A sweep reads one URDF
+/// for each of its variants, and its parsing is most of a variant's check (1.2 M of 2.15 M
+/// instructions, callgrind): the text is still read and compared each time, so an edited file
+/// is parsed again.
+type LastRead = Option<(
+    PathBuf,
+    String,
+    (Option<String>, Vec<String>, Option<Support>),
+    SliderSpec,
+)>;
+static LAST_READ: std::sync::Mutex<LastRead> = std::sync::Mutex::new(None);
+
 /// Reads and validates `path` with `opts`.
 pub fn load_slider_with(path: &Path, opts: &SliderOptions<'_>) -> Result<SliderSpec, UrdfError> {
     let text =
@@ -64,7 +76,22 @@ pub fn load_slider_with(path: &Path, opts: &SliderOptions<'_>) -> Result<SliderS
             file: path.to_owned(),
             reason: e.reason(),
         })?;
-    parse_slider_with(&text, path, opts)
+    let key = (
+        opts.joint.map(str::to_owned),
+        opts.lock.to_vec(),
+        opts.support,
+    );
+    let last = || LAST_READ.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((p, t, k, spec)) = last().as_ref()
+        && p == path
+        && *t == text
+        && *k == key
+    {
+        return Ok(spec.clone());
+    }
+    let spec = parse_slider_with(&text, path, opts)?;
+    *last() = Some((path.to_owned(), text, key, spec.clone()));
+    Ok(spec)
 }
 
 /// Validates URDF text; `file` is used in messages.
