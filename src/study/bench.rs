@@ -1,6 +1,7 @@
 //! `ngpc bench`'s measurements: closed-loop steps per second on the engine and the model
 //! plant, with the recording off and on, the engine batch, the parallel speedup, each
-//! controller's update time, and the peak memory of a long `ngpc run`. Medians of several
+//! controller's update time (on the model family and on the same model written as formulas),
+//! and the peak memory of a long `ngpc run`. Medians of several
 //! repetitions; the numbers are measurements of this machine, never assertions.
 
 use std::hint::black_box;
@@ -9,12 +10,15 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{
-    ControlInput, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
+    ControlInput, Controller, ControllerKind, ControllerSpec, DisturbanceMode, Estimate, Gains,
+    Law, Ngpc, RefSample, Running, build_controller,
 };
+use crate::model::ControlAffineModel as _;
 use crate::output::recording;
 use crate::plant::PlantKind;
 use crate::run::{Interrupt, RunOptions, on_pool, run, signal_name};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, read_formula};
+use ngpc_core::formula::FormulaModel;
 
 /// What to measure: closed-loop steps per repetition (engine; the model plant runs 20 times
 /// as many) and repetitions (the median is reported).
@@ -28,6 +32,15 @@ pub struct BenchOptions {
 
 /// Sliders in the batch benchmark.
 pub const BATCH: usize = 64;
+
+/// The controller kinds measured on the formula model: those a model of relative degree 2
+/// that is not the Duffing family takes (pid-predictive and the pole-matched pid need the
+/// family's parameters; pi-predictive needs relative degree 1).
+pub const FORMULA_KINDS: [ControllerKind; 3] = [
+    ControllerKind::Ngpc,
+    ControllerKind::NgpcObserver,
+    ControllerKind::NgpcIntegral,
+];
 
 /// The measurements of [`measure`], medians over the repetitions.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -62,6 +75,10 @@ pub struct Report {
     pub model_steps_per_s: f64,
     /// ns per `update` + `commit` of each controller kind.
     pub controller_ns_per_update: std::collections::BTreeMap<String, f64>,
+    /// ns per `update` + `commit` of each kind of [`FORMULA_KINDS`] on the nominal model of
+    /// `models/formula/duffing.toml` (every derivative by AD, sized at run time), at the same
+    /// states as `controller_ns_per_update`.
+    pub formula_controller_ns_per_update: std::collections::BTreeMap<String, f64>,
 }
 
 /// The peak memory of a long `ngpc run` on the engine, with and without outputs.
@@ -148,11 +165,23 @@ pub fn measure(
         if kind == ControllerKind::PiPredictive {
             continue; // needs a relative-degree-1 model; the slider has 2
         }
+        let spec = ControllerSpec::with_defaults(kind);
         let mut reps = Vec::new();
         for _ in 0..o.repeat {
-            take(&mut reps, controller_ns(sc, kind, 2_000_000))?;
+            let ctrl = build_controller(&spec, &sc.nominal).map_err(anyhow::Error::from);
+            take(&mut reps, ctrl.map(|c| controller_ns(c, UPDATES)))?;
         }
         ns.insert(kind.name().to_owned(), median(reps));
+    }
+    let formula = formula_nominal()?;
+    let mut formula_ns = std::collections::BTreeMap::new();
+    for kind in FORMULA_KINDS {
+        let mut reps = Vec::new();
+        for _ in 0..o.repeat {
+            let ctrl = formula_controller(kind, &formula);
+            take(&mut reps, ctrl.map(|c| controller_ns(c, UPDATES)))?;
+        }
+        formula_ns.insert(kind.name().to_owned(), median(reps));
     }
     let (e, r) = (median(engine), median(recorded));
     Ok(Report {
@@ -171,6 +200,7 @@ pub fn measure(
         recording_overhead_pct: (e / r - 1.0) * 100.0,
         model_steps_per_s: median(model),
         controller_ns_per_update: ns,
+        formula_controller_ns_per_update: formula_ns,
     })
 }
 
@@ -326,19 +356,55 @@ fn steps_per_s(
     Ok(total as f64 / elapsed)
 }
 
-/// Nanoseconds per `update` + `commit` of one controller, over a sweep of states.
-fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Result<f64> {
+/// Updates per repetition of an update-time measurement (default 2 000 000: about 0.1 s for
+/// the slowest kind, long enough that the clock's resolution does not matter).
+const UPDATES: usize = 2_000_000;
+
+/// The scenario whose nominal model [`Report::formula_controller_ns_per_update`] measures: the
+/// Duffing slider written as formulas, built in so that `ngpc bench` runs from any folder.
+const FORMULA_SCENARIO: &str = include_str!("../../models/formula/duffing.toml");
+
+/// The nominal model of `models/formula/duffing.toml`, its relative degree found.
+fn formula_nominal() -> anyhow::Result<FormulaModel> {
+    let file = Path::new("models/formula/duffing.toml");
+    Ok(read_formula(FORMULA_SCENARIO, file)?.nominal)
+}
+
+/// A controller of `kind` with the scenario file's defaults for a formula model, built with the
+/// core's law directly (`build_for` takes only the model families).
+fn formula_controller(
+    kind: ControllerKind,
+    model: &FormulaModel,
+) -> anyhow::Result<Box<dyn Controller>> {
     let spec = ControllerSpec::with_defaults(kind);
-    let mut c = Running::new(build_controller(&spec, &sc.nominal)?);
-    let reference = RefSample::constant(0.01);
-    let states: Vec<[f64; 2]> = (0..1024)
+    let mode = match spec.law {
+        Law::Ngpc { disturbance_n } => DisturbanceMode::Known { b_n: disturbance_n },
+        Law::NgpcObserver(Estimate { p0, start }) => DisturbanceMode::Observer { p0, start },
+        Law::NgpcIntegral(Estimate { p0, start }) => DisturbanceMode::Integral { p0, start },
+        _ => anyhow::bail!("{} is not measured on a formula model", kind.name()),
+    };
+    let gains = Gains::new(model.relative_degree(), spec.order, spec.horizon_s)?;
+    Ok(Box::new(Ngpc::new(model.clone(), gains, mode)?))
+}
+
+/// The states every update-time measurement cycles through: position within ±10 mm and
+/// velocity within ±0.1 m/s, the range of the default step.
+fn bench_states() -> Vec<[f64; 2]> {
+    (0..1024)
         .map(|i| {
             [
                 0.01 * ((i as f64) * 0.37).sin(),
                 0.1 * ((i as f64) * 0.11).cos(),
             ]
         })
-        .collect();
+        .collect()
+}
+
+/// Nanoseconds per `update` + `commit` of `ctrl`, over `n` updates at [`bench_states`].
+fn controller_ns(ctrl: Box<dyn Controller>, n: usize) -> f64 {
+    let mut c = Running::new(ctrl);
+    let reference = RefSample::constant(0.01);
+    let states = bench_states();
     let t = Instant::now();
     let mut acc = 0.0;
     for k in 0..n {
@@ -354,7 +420,7 @@ fn controller_ns(sc: &Scenario, kind: ControllerKind, n: usize) -> anyhow::Resul
         acc += out.u;
     }
     black_box(acc);
-    Ok(t.elapsed().as_secs_f64() * 1e9 / n as f64)
+    t.elapsed().as_secs_f64() * 1e9 / n as f64
 }
 
 /// How often the wait for a child looks for a signal, in ms (default 20: a signal is acted on
@@ -431,4 +497,42 @@ fn child_peak_rss(
 /// when it drops (an error or a signal included).
 fn temp_dir() -> std::io::Result<tempfile::TempDir> {
     tempfile::Builder::new().prefix("ngpc-bench-").tempdir()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What the formula measurement times is the law the family measurement times, on an equal
+    /// model: at every bench state each kind gives the u of the same kind built for the Duffing
+    /// family (`[model]` of the default scenario, the paper's values), its derivatives
+    /// hand-written there and taken by AD from the formulas here.
+    #[test]
+    fn the_formula_controllers_give_the_family_controllers_u() {
+        let sc = Scenario::builtin_default().unwrap();
+        let formula = formula_nominal().unwrap();
+        assert_eq!(formula.relative_degree(), 2);
+        let reference = RefSample::constant(0.01);
+        for kind in FORMULA_KINDS {
+            let spec = ControllerSpec::with_defaults(kind);
+            let mut family = Running::new(build_controller(&spec, &sc.nominal).unwrap());
+            let mut by_formula = Running::new(formula_controller(kind, &formula).unwrap());
+            for (k, state) in bench_states().iter().enumerate() {
+                let input = ControlInput {
+                    time_s: k as f64 * 1e-3,
+                    period_s: 1e-3,
+                    state,
+                    reference: &reference,
+                };
+                let (a, b) = (family.update(&input).u, by_formula.update(&input).u);
+                assert!(
+                    (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+                    "{}: u {a} (family) against {b} (formula) at {state:?}",
+                    kind.name()
+                );
+                family.commit(&input, a);
+                by_formula.commit(&input, a);
+            }
+        }
+    }
 }

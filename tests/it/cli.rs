@@ -736,3 +736,42 @@ fn contradictory_or_repeated_flags_are_exit_2_naming_them_before_any_work() {
     );
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn bench_json_reports_the_formula_models_update_time_per_kind_from_any_folder() {
+    // Run in an empty folder: the formula scenario is built in, not looked up beside the user.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = crate::common::ngpc_ok(
+        tmp.path(),
+        &["bench", "--json", "--steps", "1000", "--repeat", "1"],
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // 2 fields: the families' kinds (pi-predictive needs relative degree 1) and the formula
+    // model's (the kinds a relative-degree-2 model other than the Duffing family takes).
+    for (field, kinds) in [
+        (
+            "controller_ns_per_update",
+            &[
+                "ngpc",
+                "ngpc-integral",
+                "ngpc-observer",
+                "pid",
+                "pid-predictive",
+            ][..],
+        ),
+        (
+            "formula_controller_ns_per_update",
+            &["ngpc", "ngpc-integral", "ngpc-observer"][..],
+        ),
+    ] {
+        let map = v[field]
+            .as_object()
+            .unwrap_or_else(|| panic!("{field}: {out}"));
+        let keys: Vec<&str> = map.keys().map(String::as_str).collect();
+        assert_eq!(keys, kinds, "{field}");
+        for (k, ns) in map {
+            let ns = ns.as_f64().unwrap();
+            assert!(ns.is_finite() && ns > 0.0, "{field}.{k} = {ns}");
+        }
+    }
+}
