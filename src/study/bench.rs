@@ -76,7 +76,7 @@ pub struct Report {
     /// ns per `update` + `commit` of each controller kind.
     pub controller_ns_per_update: std::collections::BTreeMap<String, f64>,
     /// ns per `update` + `commit` of each kind of [`FORMULA_KINDS`] on the nominal model of
-    /// `models/formula/duffing.toml` (every derivative by AD, sized at run time), at the same
+    /// `models/scenarios/formula-duffing.toml` (every derivative by AD, sized at run time), at the same
     /// states as `controller_ns_per_update`.
     pub formula_controller_ns_per_update: std::collections::BTreeMap<String, f64>,
 }
@@ -362,11 +362,11 @@ const UPDATES: usize = 2_000_000;
 
 /// The scenario whose nominal model [`Report::formula_controller_ns_per_update`] measures: the
 /// Duffing slider written as formulas, built in so that `ngpc bench` runs from any folder.
-const FORMULA_SCENARIO: &str = include_str!("../../models/formula/duffing.toml");
+const FORMULA_SCENARIO: &str = include_str!("../../models/scenarios/formula-duffing.toml");
 
-/// The nominal model of `models/formula/duffing.toml`, its relative degree found.
+/// The nominal model of `models/scenarios/formula-duffing.toml`, its relative degree found.
 fn formula_nominal() -> anyhow::Result<FormulaModel> {
-    let file = Path::new("models/formula/duffing.toml");
+    let file = Path::new("models/scenarios/formula-duffing.toml");
     Ok(read_formula(FORMULA_SCENARIO, file)?.nominal)
 }
 

@@ -466,8 +466,10 @@ fn spawn_without_a_viewer_says_how_to_install_it_and_keeps_the_recording() {
 
 #[test]
 fn impossible_bench_and_sweep_limits_are_bad_input_before_any_work() {
+    // A temporary folder of its own, so that no other bench on the machine is counted.
+    let tmp = tempfile::tempdir().unwrap();
     let bench_dirs = || {
-        std::fs::read_dir(std::env::temp_dir())
+        std::fs::read_dir(tmp.path())
             .unwrap()
             .filter_map(|e| e.ok())
             .filter(|e| e.file_name().to_string_lossy().starts_with("ngpc-bench-"))
@@ -475,7 +477,15 @@ fn impossible_bench_and_sweep_limits_are_bad_input_before_any_work() {
     };
     let before = bench_dirs();
     for v in ["0", "NaN", "1e308", "inf"] {
-        let (code, _, err) = crate::common::ngpc_in(&crate::common::root(), &["bench", "--rss", v]);
+        let out = crate::common::ngpc_cmd(&crate::common::root())
+            .args(["bench", "--rss", v])
+            .env("TMPDIR", tmp.path())
+            .output()
+            .unwrap();
+        let (code, err) = (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stderr),
+        );
         assert_eq!(code, 2, "--rss {v}: {err}");
         assert!(
             err.contains("--rss") && err.contains("finite, > 0 and <= 86400"),

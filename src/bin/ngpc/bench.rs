@@ -146,7 +146,7 @@ fn print_report(report: &Report, json: bool) -> anyhow::Result<()> {
         for (k, v) in &report.controller_ns_per_update {
             println!("  {k:<16} update + commit     : {v:>12.1} ns");
         }
-        // The same laws on the Duffing slider written as formulas (models/formula/duffing.toml).
+        // The same laws on the Duffing slider written as formulas (models/scenarios/formula-duffing.toml).
         for (k, v) in &report.formula_controller_ns_per_update {
             println!("  {k:<16} on formula-duffing  : {v:>12.1} ns");
         }
