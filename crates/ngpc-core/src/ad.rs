@@ -525,14 +525,9 @@ pub struct Derivatives {
     pub g1: f64,
     /// `G2 = L_p L_f^{ρ−1} h(x)`.
     pub g2: f64,
-    /// `∂(L_f^{ρ−1} h)/∂x` in `[..n]`.
+    /// `∂(L_f^{ρ−1} h)/∂x` in `[..n]`: with it the observer's `l(x)·f = p0·L_f^ρ h`,
+    /// `l(x)·g = p0·G1`, `l(x)·p = p0·G2` are the three numbers above.
     pub grad: [f64; MAX_STATE],
-    /// f(x), g(x), p(x) in `[..n]`.
-    pub f: [f64; MAX_STATE],
-    /// g(x).
-    pub g: [f64; MAX_STATE],
-    /// p(x).
-    pub p: [f64; MAX_STATE],
 }
 
 /// The flow's Taylor coefficients to order K − 1 with gradients, and h along it: the jet of
@@ -587,23 +582,21 @@ pub fn derivatives<M: Fields + ?Sized, const N: usize, const K: usize>(
         g1: 0.0,
         g2: 0.0,
         grad: [0.0; MAX_STATE],
-        f: [0.0; MAX_STATE],
-        g: [0.0; MAX_STATE],
-        p: [0.0; MAX_STATE],
     };
     for i in 0..K {
         out.lie[i] = y.c[i].v * factorial(i);
     }
     let scale = factorial(K - 1);
+    let (mut f, mut g, mut p) = ([0.0; N], [0.0; N], [0.0; N]);
     for (i, fi) in f0.iter().enumerate() {
         out.grad[i] = y.c[K - 1].d[i] * scale;
-        out.f[i] = fi.v;
+        f[i] = fi.v;
     }
-    m.g(&x[..N], &mut out.g[..N]);
-    m.p(&x[..N], &mut out.p[..N]);
-    out.lie[K] = dot(&out.grad[..N], &out.f[..N]);
-    out.g1 = dot(&out.grad[..N], &out.g[..N]);
-    out.g2 = dot(&out.grad[..N], &out.p[..N]);
+    m.g(&x[..N], &mut g);
+    m.p(&x[..N], &mut p);
+    out.lie[K] = dot(&out.grad[..N], &f);
+    out.g1 = dot(&out.grad[..N], &g);
+    out.g2 = dot(&out.grad[..N], &p);
     out
 }
 

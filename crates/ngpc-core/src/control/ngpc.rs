@@ -359,7 +359,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
     fn observer_coeffs(&self, input: &ControlInput<'_>, p0: f64, u: f64) -> (f64, f64) {
         let x = input.state;
         let d = self.model.derivatives(x);
-        let t = ObserverTerms::of(&d, self.model.state_dim(), p0);
+        let t = ObserverTerms::of(&d, self.rho, p0);
         let p = p0 * d.lie[self.rho - 1];
         (t.lg2, t.lg2 * p + t.lf + t.lg1 * u)
     }

@@ -141,15 +141,9 @@ pub trait ControlAffineModel: Send + Sync {
             g1: self.input_gain(x),
             g2: self.disturbance_gain(x),
             grad: [0.0; MAX_STATE],
-            f: [0.0; MAX_STATE],
-            g: [0.0; MAX_STATE],
-            p: [0.0; MAX_STATE],
         };
         self.lie_derivatives(x, &mut d.lie[..=rho]);
         self.observer_gradient(x, &mut d.grad[..n]);
-        self.drift(x, &mut d.f[..n]);
-        self.input_field(x, &mut d.g[..n]);
-        self.disturbance_field(x, &mut d.p[..n]);
         d
     }
 
@@ -372,25 +366,36 @@ pub struct ObserverTerms {
     pub lg2: f64,
 }
 
-/// Computes [`ObserverTerms`] from the vector fields, by the dot products of the paper's
-/// observer: `l(x) = p0·∂(L_f^{ρ-1} h)/∂x` against f, g1 and g2.
+/// Computes [`ObserverTerms`] by the dot products of the paper's observer:
+/// `l(x) = p0·∂(L_f^{ρ-1} h)/∂x` against f, g1 and g2 (eqs. 20, 26).
 pub fn observer_terms<M: ControlAffineModel + ?Sized>(
     model: &M,
     p0: f64,
     x: &[f64],
 ) -> ObserverTerms {
-    ObserverTerms::of(&model.derivatives(x), model.state_dim(), p0)
+    let n = model.state_dim();
+    let d = model.derivatives(x);
+    let (mut f, mut g, mut p) = ([0.0; MAX_STATE], [0.0; MAX_STATE], [0.0; MAX_STATE]);
+    model.drift(x, &mut f[..n]);
+    model.input_field(x, &mut g[..n]);
+    model.disturbance_field(x, &mut p[..n]);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    ObserverTerms {
+        lf: p0 * dot(&d.grad[..n], &f[..n]),
+        lg1: p0 * dot(&d.grad[..n], &g[..n]),
+        lg2: p0 * dot(&d.grad[..n], &p[..n]),
+    }
 }
 
 impl ObserverTerms {
-    /// The terms from derivatives already at hand, for a model of `n` states.
+    /// The terms from derivatives already at hand, for relative degree `rho`: the same dot
+    /// products, which the AD pass has already made (`L_f^ρ h`, G1 and G2 are them).
     #[inline]
-    pub fn of(d: &Derivatives, n: usize, p0: f64) -> Self {
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    pub fn of(d: &Derivatives, rho: usize, p0: f64) -> Self {
         Self {
-            lf: p0 * dot(&d.grad[..n], &d.f[..n]),
-            lg1: p0 * dot(&d.grad[..n], &d.g[..n]),
-            lg2: p0 * dot(&d.grad[..n], &d.p[..n]),
+            lf: p0 * d.lie[rho],
+            lg1: p0 * d.g1,
+            lg2: p0 * d.g2,
         }
     }
 }
