@@ -98,6 +98,9 @@ pub struct Program {
     /// The text as written.
     pub text: String,
     ops: Vec<Op>,
+    /// The deepest its stack gets (the evaluation's stack is sized by it, not zeroed at
+    /// [`MAX_DEPTH`] entries on every call).
+    depth: usize,
 }
 
 /// Why a formula was refused: what, and at which character (1-based column of the text).
@@ -287,9 +290,11 @@ impl Parser<'_> {
                 .any(|o| matches!(o, Op::State(_) | Op::Param(_)))
                 && self.ops.len() > mark + 1
             {
+                let ops = self.ops[mark..].to_vec();
                 let p = Program {
                     text: String::new(),
-                    ops: self.ops[mark..].to_vec(),
+                    depth: depth(&ops).unwrap_or(MAX_DEPTH).min(MAX_DEPTH),
+                    ops,
                 };
                 let v = p.eval::<f64>(&[], &[]);
                 if v.is_finite() {
@@ -449,6 +454,7 @@ impl Program {
             Some(d) if d <= MAX_DEPTH => Ok(Self {
                 text: text.to_string(),
                 ops: p.ops,
+                depth: d,
             }),
             _ => Err(ParseError {
                 column: 1,
@@ -478,7 +484,17 @@ impl Program {
     /// Its value at the states `x` with the parameters `params`.
     #[inline]
     pub fn eval<S: Scalar>(&self, x: &[S], params: &[f64]) -> S {
-        let mut stack = [S::cst(0.0); MAX_DEPTH];
+        match self.depth {
+            0..=8 => self.eval_on::<S, 8>(x, params),
+            9..=16 => self.eval_on::<S, 16>(x, params),
+            _ => self.eval_on::<S, MAX_DEPTH>(x, params),
+        }
+    }
+
+    /// [`Program::eval`] on a stack of `D` entries (at least the program's depth).
+    #[inline]
+    fn eval_on<S: Scalar, const D: usize>(&self, x: &[S], params: &[f64]) -> S {
+        let mut stack = [S::cst(0.0); D];
         let mut n = 0;
         for op in &self.ops {
             match *op {
