@@ -9,7 +9,7 @@ use super::actuator::Actuator;
 use super::interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
 use super::load::LoadProfile;
 use super::rk4;
-use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderOutput};
+use crate::model::{ControlAffineModel, MAX_STATE, ModelSpec, SliderDynamics, SliderOutput};
 use ngpc_core::formula::FormulaModel;
 
 /// Configuration of a [`FormulaPlant`].
@@ -47,6 +47,8 @@ impl Drive for Held {
 /// A formula model's plant integrated by RK4.
 pub struct FormulaPlant {
     cfg: FormulaPlantConfig,
+    /// The nominal model, boxed once (the truths are read every logged tick).
+    nominal: Box<dyn SliderDynamics>,
     actuator: Actuator,
     n: usize,
     s: Aug,
@@ -77,6 +79,7 @@ impl FormulaPlant {
             u: 0.0,
             last: (s, 0.0),
             d: cfg.load.at(0.0),
+            nominal: cfg.nominal.slider(),
             cfg,
         }
     }
@@ -137,7 +140,7 @@ impl Plant for FormulaPlant {
         // y^(ρ) of the true model over the last step, told against the nominal model.
         let t = self.cfg.model.derivatives(x);
         let y_rho = t.lie[self.cfg.model.relative_degree()] + t.g1 * u + t.g2 * self.d;
-        let nominal = self.cfg.nominal.slider();
+        let nominal = &self.nominal;
         let g2 = nominal.derivatives(x).g2;
         Truth {
             actuator_force_n: u,

@@ -385,7 +385,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         Degree::Never => None,
         d => return Err(degree_error(&cx, raw, "disturbance's", &d, &def.states)),
     };
-    check_slider(&cx, raw, &model, &xs, &def.states, "model.slider")?;
+    check_slider(&cx, raw, &model, &xs, &def.states)?;
     let nominal = model.with_relative_degree(rho);
     let mut true_model = nominal.clone();
     if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
@@ -410,7 +410,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
     }
     if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
         check_finite(&cx, raw, &true_model, &xs, &def.states)?;
-        check_slider(&cx, raw, &true_model, &xs, &def.states, "plant.params")
+        check_slider(&cx, raw, &true_model, &xs, &def.states)
             .map_err(|e| retarget(e, &cx, p.span()))?;
     }
     let mut warnings = warnings(n, rho, disturbance_rho);
@@ -521,7 +521,6 @@ fn check_slider(
     m: &FormulaModel,
     samples: &[Vec<f64>],
     names: &[String],
-    _whose: &str,
 ) -> Result<(), ScenarioError> {
     let Some(sl) = raw.slider.as_ref() else {
         return Ok(());

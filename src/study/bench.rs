@@ -10,10 +10,8 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{
-    ControlInput, Controller, ControllerKind, ControllerSpec, DisturbanceMode, Estimate, Gains,
-    Law, Ngpc, RefSample, Running, build_controller,
+    ControlInput, Controller, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
 };
-use crate::model::ControlAffineModel as _;
 use crate::output::recording;
 use crate::plant::PlantKind;
 use crate::run::{Interrupt, RunOptions, on_pool, run, signal_name};
@@ -370,21 +368,17 @@ fn formula_nominal() -> anyhow::Result<FormulaModel> {
     Ok(read_formula(FORMULA_SCENARIO, file)?.nominal)
 }
 
-/// A controller of `kind` with the scenario file's defaults for a formula model, built with the
-/// core's law directly (`build_for` takes only the model families).
+/// A controller of `kind` with the defaults of a scenario file, for a formula model: built as
+/// a scenario's is ([`build_controller`]).
 fn formula_controller(
     kind: ControllerKind,
     model: &FormulaModel,
 ) -> anyhow::Result<Box<dyn Controller>> {
-    let spec = ControllerSpec::with_defaults(kind);
-    let mode = match spec.law {
-        Law::Ngpc { disturbance_n } => DisturbanceMode::Known { b_n: disturbance_n },
-        Law::NgpcObserver(Estimate { p0, start }) => DisturbanceMode::Observer { p0, start },
-        Law::NgpcIntegral(Estimate { p0, start }) => DisturbanceMode::Integral { p0, start },
-        _ => anyhow::bail!("{} is not measured on a formula model", kind.name()),
-    };
-    let gains = Gains::new(model.relative_degree(), spec.order, spec.horizon_s)?;
-    Ok(Box::new(Ngpc::new(model.clone(), gains, mode)?))
+    let nominal = crate::model::ModelSpec::Formula(std::sync::Arc::new(model.clone()));
+    Ok(build_controller(
+        &ControllerSpec::with_defaults(kind),
+        &nominal,
+    )?)
 }
 
 /// The states every update-time measurement cycles through: position within ±10 mm and
@@ -511,7 +505,10 @@ mod tests {
     fn the_formula_controllers_give_the_family_controllers_u() {
         let sc = Scenario::builtin_default().unwrap();
         let formula = formula_nominal().unwrap();
-        assert_eq!(formula.relative_degree(), 2);
+        assert_eq!(
+            crate::model::ControlAffineModel::relative_degree(&formula),
+            2
+        );
         let reference = RefSample::constant(0.01);
         for kind in FORMULA_KINDS {
             let spec = ControllerSpec::with_defaults(kind);

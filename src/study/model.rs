@@ -8,7 +8,7 @@ use std::path::Path;
 
 use ngpc_core::ad::{Degree, Fields, relative_degree};
 
-use crate::model::{ControlAffineModel, MAX_STATE, ModelFamily, ModelVisitor};
+use crate::model::{ControlAffineModel, ModelFamily, ModelVisitor};
 use crate::run::Failure;
 use crate::scenario::{self, Scenario};
 
@@ -233,7 +233,6 @@ pub fn report(path: &Path, at: Option<&str>) -> Result<ModelReport, Failure> {
         return formula_report(path, &text, at);
     }
     let sc = Scenario::parse(&text, path).map_err(|e| Failure::BadInput(e.to_string()))?;
-    debug_assert!(sc.nominal.slider().state_dim() <= MAX_STATE);
     family_report(&sc, at)
 }
 

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use ngpc_testbed::scenario::{Scenario, ScenarioError};
 
-use crate::common::{ngpc_in, ngpc_ok, root, scenario_copy, scenario_path};
+use crate::common::{ngpc_in, root, scenario_copy, scenario_path};
 
 fn urdf() -> String {
     root()
@@ -708,18 +708,7 @@ fn values_the_sampling_or_the_physics_cannot_carry_are_refused_with_key_line_and
         "encoder-quantisation",
         "control-period",
     ] {
-        let sc = crate::common::scenario_file(name);
-        ngpc_ok(
-            d,
-            &[
-                "run",
-                &sc,
-                "--no-save",
-                "--plant",
-                "model",
-                "--duration",
-                "0.01",
-            ],
-        );
+        let (code, err, _) = run_edited(d, name, &[], "0.01");
+        assert_eq!(code, 0, "{name}: {err}");
     }
 }
