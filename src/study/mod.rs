@@ -2,6 +2,7 @@
 //! regression baselines (`ngpc check`), the design look-up tables (`ngpc tune`) and the
 //! benchmarks (`ngpc bench`).
 
+pub mod analyze;
 pub mod bench;
 pub mod check;
 pub mod model;

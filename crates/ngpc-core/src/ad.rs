@@ -58,6 +58,10 @@ pub trait Scalar:
     fn tan(self) -> Self {
         self.sin() / self.cos()
     }
+    /// `eˣ − 1`, accurate for small x.
+    fn exp_m1(self) -> Self {
+        self.exp().add_cst(-1.0)
+    }
     /// `xⁿ` by repeated products (any sign of x; n < 0 divides).
     fn powi(self, n: i32) -> Self {
         let mut base = self;
@@ -119,6 +123,10 @@ impl Scalar for f64 {
     #[inline]
     fn exp(self) -> Self {
         math::exp(self)
+    }
+    #[inline]
+    fn exp_m1(self) -> Self {
+        math::exp_m1(self)
     }
     #[inline]
     fn ln(self) -> Self {
@@ -266,6 +274,10 @@ impl<const N: usize> Scalar for Grad<N> {
     fn exp(self) -> Self {
         let e = math::exp(self.v);
         self.chain(e, e)
+    }
+    #[inline]
+    fn exp_m1(self) -> Self {
+        self.chain(math::exp_m1(self.v), math::exp(self.v))
     }
     #[inline]
     fn ln(self) -> Self {
@@ -438,6 +450,12 @@ impl<S: Scalar, const K: usize> Scalar for Jet<S, K> {
     }
     fn exp(self) -> Self {
         self.integrate(self.c[0].exp(), |g, k| g[k])
+    }
+    fn exp_m1(self) -> Self {
+        // The series of eˣ; only its constant term differs.
+        let mut e = self.exp();
+        e.c[0] = self.c[0].exp_m1();
+        e
     }
     fn ln(self) -> Self {
         // l' = a'/a.

@@ -47,3 +47,4 @@ pub mod formula;
 mod math;
 pub mod model;
 pub mod reference;
+pub mod tangent;

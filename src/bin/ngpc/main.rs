@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod analyze;
 mod bench;
 mod check;
 mod cli;
@@ -64,6 +65,10 @@ enum Command {
     /// automatic differentiation, n − ρ, and its Lie derivatives and gains at a state.
     #[command(after_help = model::EXAMPLES)]
     Model(model::ModelArgs),
+    /// Each controller's loop at an operating point: gain, phase, delay and disk margins, the
+    /// closed-loop poles and the frequency response, linearised exactly (AD).
+    #[command(after_help = analyze::EXAMPLES)]
+    Analyze(analyze::AnalyzeArgs),
     /// Closed-loop steps per second on both plants, with and without recording.
     #[command(after_help = bench::EXAMPLES)]
     Bench(bench::BenchArgs),
@@ -88,6 +93,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::exec(args),
         Command::Tune(args) => tune::exec(args),
         Command::Model(args) => model::exec(args),
+        Command::Analyze(args) => analyze::exec(args),
         Command::Bench(args) => bench::exec(args),
     };
     match result {

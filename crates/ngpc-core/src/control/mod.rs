@@ -18,6 +18,7 @@ pub use predictive_pid::{PiPredictive, PidPredictive};
 pub use windup::{AntiWindup, WithAntiWindup};
 
 use crate::model::{MAX_RELATIVE_DEGREE, MAX_STATE, ModelError};
+use crate::tangent::{Tangent, TangentInput};
 
 /// The reference and its time derivatives at one instant: `d[i]` is `y_d^{[i]}(t)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -56,31 +57,34 @@ pub struct ControlInput<'a> {
 /// - `d`: the derivative terms (`k_1·ė/G1 + …`, or `D(x)·ė`);
 /// - `ff`: the reference feed-forward `y_d^{[ρ]}/G1` (zero for a step);
 /// - `n`: the prediction term `−N(x) = −L_f^ρ h/G1` (zero for the linear PID).
+///
+/// Every law is written once, generic over the scalar `T`: `f64` in a control update, a
+/// [`Dual`](crate::tangent::Dual) in its exact linearisation ([`Controller::tangent`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
-pub struct ControlOutput {
+pub struct ControlOutput<T = f64> {
     /// The commanded control signal.
-    pub u: f64,
+    pub u: T,
     /// Proportional contribution to u.
-    pub p: f64,
+    pub p: T,
     /// Integral or disturbance-compensation contribution to u.
-    pub i: f64,
+    pub i: T,
     /// Derivative contribution(s) to u.
-    pub d: f64,
+    pub d: T,
     /// Reference feed-forward contribution to u.
-    pub ff: f64,
+    pub ff: T,
     /// Prediction contribution to u (`−N(x)`).
-    pub n: f64,
+    pub n: T,
     /// The coefficient `P(x)` (or its analogue `k_0/G1`).
-    pub gain_p: f64,
+    pub gain_p: T,
     /// The coefficient `I(x)` (zero where there is no integral).
-    pub gain_i: f64,
+    pub gain_i: T,
     /// The coefficient `D(x)` (or `k_1/G1`).
-    pub gain_d: f64,
+    pub gain_d: T,
     /// `N(x)` itself (the prediction; `n = −N`).
-    pub pred_n: f64,
+    pub pred_n: T,
     /// The disturbance estimate b̂ in N (the observer's, or the one implied by eq. 29), if the
     /// controller has one.
-    pub disturbance_estimate: Option<f64>,
+    pub disturbance_estimate: Option<T>,
 }
 
 /// Names of the controllers, as used in scenario files and on the command line.
@@ -296,6 +300,13 @@ pub trait Controller: Send {
     fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         xi + input.period_s * self.state_rate(input, xi, u_applied)
     }
+    /// The law, the rate and the update of ξ along one direction of (state, ξ, applied u), by
+    /// forward-mode AD of the same code: the exact linearisation's columns. `None` where the
+    /// controller or its model cannot be differentiated (a model written by hand without
+    /// [`Fields`](crate::ad::Fields)).
+    fn tangent(&self, _input: &TangentInput<'_>) -> Option<Tangent> {
+        None
+    }
 }
 
 /// A controller together with its state, run sampled: [`Running::update`] each control tick,
@@ -365,5 +376,8 @@ impl<C: Controller + ?Sized> Controller for alloc::boxed::Box<C> {
     }
     fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
         (**self).advance(input, xi, u_applied)
+    }
+    fn tangent(&self, input: &TangentInput<'_>) -> Option<Tangent> {
+        (**self).tangent(input)
     }
 }

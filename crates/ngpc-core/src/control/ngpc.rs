@@ -2,9 +2,14 @@
 //! with integral action (eq. 32), for any control-affine model of relative degree ρ.
 
 use super::{
-    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, StateProbe,
+    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
+    StateProbe,
 };
-use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE, ObserverTerms};
+use crate::ad::Scalar;
+#[cfg(doc)]
+use crate::model::ObserverTerms;
+use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE};
+use crate::tangent::{Quantities, Tangent, TangentInput};
 
 /// How the start-up value of the disturbance estimate is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -55,11 +60,9 @@ pub struct Ngpc<M> {
     mode: DisturbanceMode,
 }
 
-/// The model's quantities at one state.
+/// The model's Lie derivatives at one state.
 struct Eval {
     lie: [f64; MAX_RELATIVE_DEGREE + 1],
-    g1: f64,
-    g2: f64,
 }
 
 impl<M: ControlAffineModel> Ngpc<M> {
@@ -147,11 +150,8 @@ impl<M: ControlAffineModel> Ngpc<M> {
 
     #[inline]
     fn eval(&self, x: &[f64]) -> Eval {
-        let d = self.model.derivatives(x);
         Eval {
-            lie: d.lie,
-            g1: d.g1,
-            g2: d.g2,
+            lie: self.model.derivatives(x).lie,
         }
     }
 
@@ -251,25 +251,63 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
         }
     }
 
+    #[inline]
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
+        let q = Quantities::from(&self.model.derivatives(input.state));
+        self.law_in(&q, input.reference, xi)
+    }
+
+    fn state_rate(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
+        if let DisturbanceMode::Known { .. } = self.mode {
+            return 0.0;
+        }
+        let q = Quantities::from(&self.model.derivatives(input.state));
+        self.rate_in(&q, input.reference, xi, u_applied)
+    }
+
+    fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
+        if let DisturbanceMode::Known { .. } = self.mode {
+            return xi;
+        }
+        let q = Quantities::from(&self.model.derivatives(input.state));
+        self.next_in(&q, input.reference, input.period_s, xi, u_applied)
+    }
+
+    fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
+        let q = self.model.tangent_quantities(t.state)?;
+        Some(Tangent {
+            out: self.law_in(&q, t.reference, t.xi),
+            rate: self.rate_in(&q, t.reference, t.xi, t.u_applied),
+            next: self.next_in(&q, t.reference, t.period_s, t.xi, t.u_applied),
+        })
+    }
+}
+
+impl<M: ControlAffineModel> Ngpc<M> {
+    /// The law in any scalar, from the model's quantities at the measured state.
+    #[inline]
+    fn law_in<T: Scalar>(&self, q: &Quantities<T>, r: &RefSample, xi: T) -> ControlOutput<T> {
         let rho = self.rho;
-        let ev = self.eval(input.state);
-        let e = self.errors(&ev, input);
-        let inv_g1 = 1.0 / ev.g1;
-        let ff = input.reference.d[rho] * inv_g1;
-        let n = -ev.lie[rho] * inv_g1;
+        let zero = T::cst(0.0);
+        let mut e = [zero; MAX_RELATIVE_DEGREE];
+        for (i, ei) in e.iter_mut().enumerate().take(rho) {
+            *ei = T::cst(r.d[i]) - q.lie[i];
+        }
+        let inv_g1 = T::cst(1.0) / q.g1;
+        let ff = inv_g1.mul_cst(r.d[rho]);
+        let n = -q.lie[rho] * inv_g1;
         match self.mode {
             DisturbanceMode::Known { .. } | DisturbanceMode::Observer { .. } => {
                 // u = −G1⁻¹(Σ_{i=0..ρ} k_i(L_f^i h − y_d^{[i]}) + G2·b) (eq. 9 / 23, ERRATA E8:
                 // G2·b̂ once, outside the sum).
                 let b = match self.mode {
-                    DisturbanceMode::Known { b_n } => b_n,
-                    DisturbanceMode::Observer { p0, .. } => xi + p0 * ev.lie[rho - 1],
+                    DisturbanceMode::Known { b_n } => T::cst(b_n),
+                    DisturbanceMode::Observer { p0, .. } => xi + q.lie[rho - 1].mul_cst(p0),
                     DisturbanceMode::Integral { .. } => unreachable!(),
                 };
-                let p = self.k[0] * e[0] * inv_g1;
-                let d: f64 = (1..rho).map(|i| self.k[i] * e[i]).sum::<f64>() * inv_g1;
-                let i = -ev.g2 * b * inv_g1;
+                let p = e[0].mul_cst(self.k[0]) * inv_g1;
+                let d = (1..rho).fold(zero, |s, i| s + e[i].mul_cst(self.k[i])) * inv_g1;
+                let i = -q.g2 * b * inv_g1;
                 ControlOutput {
                     u: p + i + d + ff + n,
                     p,
@@ -277,9 +315,13 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
                     d,
                     ff,
                     n,
-                    gain_p: self.k[0] * inv_g1,
-                    gain_i: 0.0,
-                    gain_d: if rho >= 2 { self.k[1] * inv_g1 } else { 0.0 },
+                    gain_p: inv_g1.mul_cst(self.k[0]),
+                    gain_i: zero,
+                    gain_d: if rho >= 2 {
+                        inv_g1.mul_cst(self.k[1])
+                    } else {
+                        zero
+                    },
                     pred_n: -n,
                     disturbance_estimate: match self.mode {
                         DisturbanceMode::Observer { .. } => Some(b),
@@ -293,12 +335,13 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
                 // This is (31) with b̄(0) = 0; the printed (32) flips the signs of the
                 // y_d^{[ρ]} and L_f^ρ h terms, which (31), (41) and the substitution of (29)
                 // into (23) do not.
-                let coef = |i: usize| (self.k[i - 1] + p0 * self.k[i] * ev.g2) * inv_g1;
+                let coef = |i: usize| q.g2.mul_cst(p0 * self.k[i]).add_cst(self.k[i - 1]) * inv_g1;
                 let gain_p = coef(1);
-                let gain_i = ev.g2 * p0 * self.k[0] * inv_g1;
+                let gain_i = q.g2.mul_cst(p0).mul_cst(self.k[0]) * inv_g1;
                 let p = gain_p * e[0];
-                let d: f64 = (2..=rho).map(|i| coef(i) * e[i - 1]).sum();
+                let d = (2..=rho).fold(zero, |s, i| s + coef(i) * e[i - 1]);
                 let i = gain_i * xi;
+                let weighted = (1..=rho).fold(zero, |s, i| s + e[i - 1].mul_cst(self.k[i]));
                 ControlOutput {
                     u: p + i + d + ff + n,
                     p,
@@ -308,59 +351,57 @@ impl<M: ControlAffineModel> Controller for Ngpc<M> {
                     n,
                     gain_p,
                     gain_i,
-                    gain_d: if rho >= 2 { coef(2) } else { 0.0 },
+                    gain_d: if rho >= 2 { coef(2) } else { zero },
                     pred_n: -n,
-                    disturbance_estimate: Some(
-                        -p0 * (self.k[0] * xi + self.weighted_error_sum(&e)),
-                    ),
+                    disturbance_estimate: Some((xi.mul_cst(self.k[0]) + weighted).mul_cst(-p0)),
                 }
             }
         }
     }
 
-    fn state_rate(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
+    /// `dξ/dt` in any scalar: the error for the integral, eq. (20) for the observer.
+    #[inline]
+    fn rate_in<T: Scalar>(&self, q: &Quantities<T>, r: &RefSample, xi: T, u: T) -> T {
         match self.mode {
-            DisturbanceMode::Known { .. } => 0.0,
-            DisturbanceMode::Integral { .. } => {
-                input.reference.d[0] - self.eval(input.state).lie[0]
-            }
+            DisturbanceMode::Known { .. } => T::cst(0.0),
+            DisturbanceMode::Integral { .. } => T::cst(r.d[0]) - q.lie[0],
             DisturbanceMode::Observer { p0, .. } => {
-                let (a, c) = self.observer_coeffs(input, p0, u_applied);
+                let (a, c) = self.observer_coeffs(q, p0, u);
                 -a * xi - c
             }
         }
     }
 
-    fn advance(&self, input: &ControlInput<'_>, xi: f64, u_applied: f64) -> f64 {
+    /// ξ one period `h` later in any scalar.
+    #[inline]
+    fn next_in<T: Scalar>(&self, q: &Quantities<T>, r: &RefSample, h: f64, xi: T, u: T) -> T {
         match self.mode {
             DisturbanceMode::Known { .. } => xi,
-            DisturbanceMode::Integral { .. } => {
-                xi + input.period_s * self.state_rate(input, xi, u_applied)
-            }
+            DisturbanceMode::Integral { .. } => xi + self.rate_in(q, r, xi, u).mul_cst(h),
             DisturbanceMode::Observer { p0, .. } => {
                 // ż = −a·z − c with x and u held over the period: solved exactly, so the
                 // discrete observer is stable for any p0·G2·period.
-                let (a, c) = self.observer_coeffs(input, p0, u_applied);
-                let h = input.period_s;
-                let phi = if (a * h).abs() < 1e-12 {
-                    h
+                let (a, c) = self.observer_coeffs(q, p0, u);
+                let phi = if (a.value() * h).abs() < 1e-12 {
+                    T::cst(h)
                 } else {
-                    -crate::math::exp_m1(-a * h) / a
+                    -(-a).mul_cst(h).exp_m1() / a
                 };
                 xi + (-a * xi - c) * phi
             }
         }
     }
-}
 
-impl<M: ControlAffineModel> Ngpc<M> {
-    /// `ż = −a·z − c` with `a = l·g2`, `c = l·g2·p(x) + l·f + l·g1·u` (eq. 20, ERRATA E5).
+    /// `ż = −a·z − c` with `a = l·g2`, `c = l·g2·p(x) + l·f + l·g1·u` (eq. 20, ERRATA E5), where
+    /// `l·f = p0·L_f^ρ h`, `l·g1 = p0·G1`, `l·g2 = p0·G2` ([`ObserverTerms::of`]).
     #[inline]
-    fn observer_coeffs(&self, input: &ControlInput<'_>, p0: f64, u: f64) -> (f64, f64) {
-        let x = input.state;
-        let d = self.model.derivatives(x);
-        let t = ObserverTerms::of(&d, self.rho, p0);
-        let p = p0 * d.lie[self.rho - 1];
-        (t.lg2, t.lg2 * p + t.lf + t.lg1 * u)
+    fn observer_coeffs<T: Scalar>(&self, q: &Quantities<T>, p0: f64, u: T) -> (T, T) {
+        let (lf, lg1, lg2) = (
+            q.lie[self.rho].mul_cst(p0),
+            q.g1.mul_cst(p0),
+            q.g2.mul_cst(p0),
+        );
+        let p = q.lie[self.rho - 1].mul_cst(p0);
+        (lg2, lg2 * p + lf + lg1 * u)
     }
 }

@@ -1,7 +1,11 @@
 //! A baseline linear PID, for comparison with the model-based controllers.
 
-use super::{ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains};
+use super::{
+    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
+};
+use crate::ad::Scalar;
 use crate::model::DuffingParams;
+use crate::tangent::{Dual, Tangent, TangentInput};
 
 /// Gains of the linear PID `u = Kp·e + Ki·∫e + Kd·ė`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -97,27 +101,44 @@ impl Controller for LinearPid {
     }
     #[inline]
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
-        let e = input.reference.d[0] - input.state[0];
-        let de = input.reference.d[1] - input.state[1];
-        let p = self.gains.kp * e;
-        let i = self.gains.ki * xi;
-        let d = self.gains.kd * de;
+        self.law_in(input.state[0], input.state[1], input.reference, xi)
+    }
+    #[inline]
+    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
+        input.reference.d[0] - input.state[0]
+    }
+    fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
+        let rate = Dual::cst(t.reference.d[0]) - t.state[0];
+        Some(Tangent {
+            out: self.law_in(t.state[0], t.state[1], t.reference, t.xi),
+            rate,
+            next: t.xi + rate.mul_cst(t.period_s),
+        })
+    }
+}
+
+impl LinearPid {
+    /// The law in any scalar at position `x` and velocity `v`.
+    #[inline]
+    fn law_in<S: Scalar>(&self, x: S, v: S, r: &RefSample, xi: S) -> ControlOutput<S> {
+        let e = S::cst(r.d[0]) - x;
+        let de = S::cst(r.d[1]) - v;
+        let p = e.mul_cst(self.gains.kp);
+        let i = xi.mul_cst(self.gains.ki);
+        let d = de.mul_cst(self.gains.kd);
+        let zero = S::cst(0.0);
         ControlOutput {
             u: p + i + d,
             p,
             i,
             d,
-            ff: 0.0,
-            n: 0.0,
-            gain_p: self.gains.kp,
-            gain_i: self.gains.ki,
-            gain_d: self.gains.kd,
-            pred_n: 0.0,
+            ff: zero,
+            n: zero,
+            gain_p: S::cst(self.gains.kp),
+            gain_i: S::cst(self.gains.ki),
+            gain_d: S::cst(self.gains.kd),
+            pred_n: zero,
             disturbance_estimate: None,
         }
-    }
-    #[inline]
-    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
-        input.reference.d[0] - input.state[0]
     }
 }

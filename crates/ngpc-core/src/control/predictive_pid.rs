@@ -7,10 +7,12 @@
 
 use super::ngpc::{check_input_gain, check_p0};
 use super::{
-    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, Start,
-    StateProbe,
+    ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
+    Start, StateProbe,
 };
+use crate::ad::Scalar;
 use crate::model::{ControlAffineModel, DuffingModel, DuffingParams};
+use crate::tangent::{Dual, Quantities, Tangent, TangentInput};
 
 /// The nonlinear PID predictive controller for the Duffing slider (eq. 41 with ERRATA E3, E4):
 ///
@@ -106,16 +108,37 @@ impl Controller for PidPredictive {
     }
     #[inline]
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
-        let (x, v) = (input.state[0], input.state[1]);
-        let r = &input.reference.d;
-        let e = r[0] - x;
-        let de = r[1] - v;
+        self.law_in(input.state[0], input.state[1], input.reference, xi)
+    }
+    #[inline]
+    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
+        input.reference.d[0] - input.state[0]
+    }
+    fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
+        let rate = T::cst(t.reference.d[0]) - t.state[0];
+        Some(Tangent {
+            out: self.law_in(t.state[0], t.state[1], t.reference, t.xi),
+            rate,
+            next: t.xi + rate.mul_cst(t.period_s),
+        })
+    }
+}
+
+type T = Dual;
+
+impl PidPredictive {
+    /// The law in any scalar at position `x` and velocity `v`.
+    #[inline]
+    fn law_in<S: Scalar>(&self, x: S, v: S, r: &RefSample, xi: S) -> ControlOutput<S> {
+        let r = &r.d;
+        let e = S::cst(r[0]) - x;
+        let de = S::cst(r[1]) - v;
         // N(x) = −(c·ẋ + f1·x + f3·x³)/kt (ERRATA E3: c times the velocity).
-        let pred_n = self.params.internal_force_n(x, v) * self.inv_kt;
-        let p = self.gain_p * e;
-        let i = self.gain_i * xi;
-        let d = self.gain_d * de;
-        let ff = self.params.mass_kg * r[2] * self.inv_kt;
+        let pred_n = self.params.internal_force(x, v).mul_cst(self.inv_kt);
+        let p = e.mul_cst(self.gain_p);
+        let i = xi.mul_cst(self.gain_i);
+        let d = de.mul_cst(self.gain_d);
+        let ff = S::cst(self.params.mass_kg * r[2] * self.inv_kt);
         let n = -pred_n;
         ControlOutput {
             u: p + i + d + ff + n,
@@ -124,17 +147,15 @@ impl Controller for PidPredictive {
             d,
             ff,
             n,
-            gain_p: self.gain_p,
-            gain_i: self.gain_i,
-            gain_d: self.gain_d,
+            gain_p: S::cst(self.gain_p),
+            gain_i: S::cst(self.gain_i),
+            gain_d: S::cst(self.gain_d),
             pred_n,
             // The estimate implied by (29): b̂ = −p0·(k0·∫e + k1·e + ė).
-            disturbance_estimate: Some(-self.p0 * (self.k0 * xi + self.k1 * e + de)),
+            disturbance_estimate: Some(
+                (xi.mul_cst(self.k0) + e.mul_cst(self.k1) + de).mul_cst(-self.p0),
+            ),
         }
-    }
-    #[inline]
-    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
-        input.reference.d[0] - input.state[0]
     }
 }
 
@@ -199,33 +220,50 @@ impl<M: ControlAffineModel> Controller for PiPredictive<M> {
         }
     }
     fn law(&self, input: &ControlInput<'_>, xi: f64) -> ControlOutput {
-        let x = input.state;
-        let dv = self.model.derivatives(x);
-        let (lie, g1, g2) = (dv.lie, dv.g1, dv.g2);
-        let e = input.reference.d[0] - lie[0];
-        let gain_p = (self.k0 + self.p0 * g2) / g1;
-        let gain_i = g2 * self.k0 * self.p0 / g1;
+        let q = Quantities::from(&self.model.derivatives(input.state));
+        self.law_in(&q, input.reference, xi)
+    }
+    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
+        input.reference.d[0] - self.output(input.state)
+    }
+    fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
+        let q = self.model.tangent_quantities(t.state)?;
+        let rate = T::cst(t.reference.d[0]) - q.lie[0];
+        Some(Tangent {
+            out: self.law_in(&q, t.reference, t.xi),
+            rate,
+            next: t.xi + rate.mul_cst(t.period_s),
+        })
+    }
+}
+
+impl<M: ControlAffineModel> PiPredictive<M> {
+    /// The law in any scalar, from the model's quantities at the measured state.
+    #[inline]
+    fn law_in<S: Scalar>(&self, q: &Quantities<S>, r: &RefSample, xi: S) -> ControlOutput<S> {
+        let (lie, g1, g2) = (q.lie, q.g1, q.g2);
+        let e = S::cst(r.d[0]) - lie[0];
+        let gain_p = g2.mul_cst(self.p0).add_cst(self.k0) / g1;
+        let gain_i = g2.mul_cst(self.k0).mul_cst(self.p0) / g1;
         let pred_n = lie[1] / g1;
         let p = gain_p * e;
         let i = gain_i * xi;
-        let ff = input.reference.d[1] / g1;
+        let ff = S::cst(r.d[1]) / g1;
         let n = -pred_n;
+        let zero = S::cst(0.0);
         ControlOutput {
             u: p + i + ff + n,
             p,
             i,
-            d: 0.0,
+            d: zero,
             ff,
             n,
             gain_p,
             gain_i,
-            gain_d: 0.0,
+            gain_d: zero,
             pred_n,
-            disturbance_estimate: Some(-self.p0 * (self.k0 * xi + e)),
+            disturbance_estimate: Some((xi.mul_cst(self.k0) + e).mul_cst(-self.p0)),
         }
-    }
-    fn state_rate(&self, input: &ControlInput<'_>, _xi: f64, _u: f64) -> f64 {
-        input.reference.d[0] - self.output(input.state)
     }
 }
 

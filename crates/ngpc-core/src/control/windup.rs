@@ -13,6 +13,8 @@
 //!   term back towards what the actuator gives with time constant `T_t`.
 
 use super::{ControlInput, ControlOutput, Controller, ControllerKind};
+use crate::ad::Scalar;
+use crate::tangent::{Tangent, TangentInput};
 
 /// The anti-windup of an integral form (`anti_windup` in a scenario).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -119,4 +121,20 @@ impl<C: Controller> Controller for WithAntiWindup<C> {
         self.mode.rate(rate, &out, u_applied)
     }
     // `advance` is the trait's explicit Euler step of `state_rate`, as the integral forms'.
+
+    /// The inner form's tangent with the anti-windup's change of the rate. Back-calculation
+    /// is smooth and differentiated as it is; conditional integration switches on the sign of
+    /// `e·(u − u_applied)`, a product of two small quantities at an operating point (where
+    /// the rate e is zero), so its first-order change is none: the inner form's.
+    fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
+        let mut tan = self.inner.tangent(t)?;
+        if let AntiWindup::BackCalculation { tracking_time_s } = self.mode {
+            let gain_i = tan.out.gain_i;
+            if gain_i.value() != 0.0 && gain_i.value().is_finite() {
+                tan.rate = tan.rate - (tan.out.u - t.u_applied) / gain_i.mul_cst(tracking_time_s);
+            }
+            tan.next = t.xi + tan.rate.mul_cst(t.period_s);
+        }
+        Some(tan)
+    }
 }

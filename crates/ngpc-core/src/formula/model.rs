@@ -477,6 +477,20 @@ impl ControlAffineModel for FormulaModel {
     fn output_of(&self, x: &[f64]) -> f64 {
         self.h.eval(x, &self.values)
     }
+    fn tangent_quantities(
+        &self,
+        x: &[crate::tangent::Dual],
+    ) -> Option<crate::tangent::Quantities<crate::tangent::Dual>> {
+        Some(crate::tangent::quantities(self, x, self.rho))
+    }
+    fn tangent_fields(
+        &self,
+        x: &[crate::tangent::Dual],
+        out: crate::tangent::FieldsOut<'_>,
+    ) -> bool {
+        crate::tangent::fields(self, x, out);
+        true
+    }
 }
 
 /// A formula model read as a slider. With `slider` declared: its mass, the actuator's force

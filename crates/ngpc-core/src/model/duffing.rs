@@ -78,7 +78,15 @@ impl DuffingParams {
     /// Everything the model explains of `m·ẍ`: `-(c·ẋ + f1·x + f3·x³)` in N.
     #[inline]
     pub fn internal_force_n(&self, x_m: f64, v_m_s: f64) -> f64 {
-        -(self.damping_ns_m * v_m_s + self.spring_force_n(x_m))
+        self.internal_force(x_m, v_m_s)
+    }
+
+    /// [`DuffingParams::internal_force_n`] in any scalar (the same operations in the same
+    /// order, so the f64 values are bit for bit those of the f64 formulas).
+    #[inline]
+    pub fn internal_force<T: Scalar>(&self, x_m: T, v_m_s: T) -> T {
+        -(v_m_s.mul_cst(self.damping_ns_m)
+            + x_m * (x_m.mul_cst(self.f3_n_m3) * x_m).add_cst(self.f1_n_m))
     }
 
     /// The lumped disturbance b that makes eq. (42) hold for an observed motion:

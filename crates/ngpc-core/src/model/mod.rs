@@ -57,6 +57,20 @@ macro_rules! control_affine_by_ad {
             fn observer_gradient(&self, x: &[f64], out: &mut [f64]) {
                 out[..$n].copy_from_slice(&self.derivatives(x).grad[..$n]);
             }
+            fn tangent_quantities(
+                &self,
+                x: &[$crate::tangent::Dual],
+            ) -> Option<$crate::tangent::Quantities<$crate::tangent::Dual>> {
+                Some($crate::tangent::quantities(self, x, $rho))
+            }
+            fn tangent_fields(
+                &self,
+                x: &[$crate::tangent::Dual],
+                out: $crate::tangent::FieldsOut<'_>,
+            ) -> bool {
+                $crate::tangent::fields(self, x, out);
+                true
+            }
         }
     };
 }
@@ -71,6 +85,7 @@ mod registry;
 pub use crate::ad::{Derivatives, Fields};
 #[cfg(feature = "alloc")]
 pub use crate::formula::FormulaModel;
+use crate::tangent::{Dual, FieldsOut, Quantities};
 pub use damper::CubicDamper;
 pub use duffing::{DuffingModel, DuffingParams};
 pub use duffing_lag::DuffingLagModel;
@@ -155,6 +170,17 @@ pub trait ControlAffineModel: Send + Sync {
         let d = self.derivatives(x);
         (y_rho - d.lie[self.relative_degree()] - d.g1 * u) / d.g2
     }
+
+    /// The law's quantities at a dual state (their derivative parts along its direction), for
+    /// the exact linearisation; `None` for a model without [`Fields`].
+    fn tangent_quantities(&self, _x: &[Dual]) -> Option<Quantities<Dual>> {
+        None
+    }
+
+    /// f, g and p at a dual state into `out`; `false` for a model without [`Fields`].
+    fn tangent_fields(&self, _x: &[Dual], _out: FieldsOut<'_>) -> bool {
+        false
+    }
 }
 
 #[cfg(feature = "alloc")]
@@ -194,6 +220,12 @@ impl<M: ControlAffineModel + ?Sized> ControlAffineModel for alloc::boxed::Box<M>
     }
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         (**self).lumped_disturbance(x, y_rho, u)
+    }
+    fn tangent_quantities(&self, x: &[Dual]) -> Option<Quantities<Dual>> {
+        (**self).tangent_quantities(x)
+    }
+    fn tangent_fields(&self, x: &[Dual], out: FieldsOut<'_>) -> bool {
+        (**self).tangent_fields(x, out)
     }
 }
 

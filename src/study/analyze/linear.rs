@@ -1,0 +1,522 @@
+//! The exact linearisation of a loop at an operating point: the nominal model's f, g and each
+//! controller's law, rate and update differentiated by forward-mode AD
+//! ([`ngpc_core::tangent`]), never by finite differences, and assembled into the loop transfer
+//! broken at the plant input.
+//!
+//! The loop: the plant receives `u_p`, the controller commands `u_c` (its own state reads the
+//! u it commanded, as the actuator applies it when nothing saturates), and
+//! `L = −u_c/u_p`, so the closed loop's sensitivity from an input disturbance to u_p is
+//! `(1 + L)⁻¹` (python-control's `margin(L)` convention). Run sampled (the default) the loop
+//! is linearised in discrete time at the control period: the plant by zero-order hold
+//! (`e^{A·T}`, exact), the controller's update as the code advances it, the sensor's
+//! difference and filter and its delay line exactly (one state per delayed value); run
+//! continuous (`model_loop = "continuous"`) it is the continuous loop.
+
+use nalgebra::{Complex, DMatrix, DVector};
+use ngpc_core::ad::Scalar;
+use ngpc_core::control::{Controller, RefSample};
+use ngpc_core::model::{MAX_STATE, SliderDynamics};
+use ngpc_core::tangent::{Dual, TangentInput, dual};
+
+use crate::input::Num;
+use crate::sim::sensor::{SensorSpec, VelocitySource};
+
+/// Why a loop could not be linearised.
+#[derive(Debug, thiserror::Error)]
+pub enum LinearError {
+    /// The model has no [`ngpc_core::ad::Fields`] to differentiate.
+    #[error("the nominal model cannot be differentiated (it is not written with Fields)")]
+    NotDifferentiable,
+    /// Newton's method found no equilibrium.
+    #[error(
+        "no equilibrium with the output at {} found near the state {guess:?} (f + g·u = 0 and \
+         h = {} from the initial state, {iterations} Newton steps: {why})",
+        Num(*.output), Num(*.output)
+    )]
+    NoEquilibrium {
+        /// The output asked for.
+        output: f64,
+        /// The start of the search.
+        guess: Vec<f64>,
+        /// Steps taken.
+        iterations: usize,
+        /// What stopped it.
+        why: String,
+    },
+    /// The input gain vanishes at the operating point.
+    #[error(
+        "the input gain G1 = L_g L_f^(rho-1) h vanishes at the operating point {state:?} \
+         (G1 = {}): u does not reach the output there, so no controller of the family can hold it",
+        Num(*.g1)
+    )]
+    InputGain {
+        /// The state.
+        state: Vec<f64>,
+        /// G1 there.
+        g1: f64,
+    },
+    /// The controller cannot be differentiated.
+    #[error("{0} cannot be linearised (its law is not written for automatic differentiation)")]
+    Controller(String),
+    /// The controller does not hold the operating point.
+    #[error(
+        "{controller} does not hold the operating point: at rest there it commands u = {} where \
+         the equilibrium needs u = {} (its state cannot make up the difference)",
+        Num(*.commanded), Num(*.needed)
+    )]
+    NotHeld {
+        /// The controller's label.
+        controller: String,
+        /// u it commands.
+        commanded: f64,
+        /// u the equilibrium needs.
+        needed: f64,
+    },
+}
+
+/// An equilibrium of the nominal model: `f(x) + g(x)·u = 0` with the output at its value.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct OperatingPoint {
+    /// The state x*.
+    pub state: Vec<f64>,
+    /// The input u* that holds it.
+    pub u: f64,
+    /// The output h(x*).
+    pub output: f64,
+}
+
+/// A linear state-space system `x⁺ = A·x + B·u`, `y = C·x + D·u` (x⁺ = ẋ when continuous).
+#[derive(Clone, Debug)]
+pub struct StateSpace {
+    /// A.
+    pub a: DMatrix<f64>,
+    /// B (one column).
+    pub b: DMatrix<f64>,
+    /// C (one row).
+    pub c: DMatrix<f64>,
+    /// D (1×1).
+    pub d: DMatrix<f64>,
+    /// The sample time in s; `None` when continuous.
+    pub sample_time_s: Option<f64>,
+}
+
+impl StateSpace {
+    /// The transfer at the angular frequency ω: `C·(sI − A)⁻¹·B + D` at `s = jω`, or at
+    /// `z = e^{jωT}` when sampled.
+    pub fn response(&self, omega_rad_s: f64) -> Complex<f64> {
+        let n = self.a.nrows();
+        let s = match self.sample_time_s {
+            None => Complex::new(0.0, omega_rad_s),
+            Some(t) => Complex::from_polar(1.0, omega_rad_s * t),
+        };
+        let d = Complex::new(self.d[(0, 0)], 0.0);
+        if n == 0 {
+            return d;
+        }
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            let v = Complex::new(-self.a[(i, j)], 0.0);
+            if i == j { v + s } else { v }
+        });
+        let b = DVector::from_fn(n, |i, _| Complex::new(self.b[(i, 0)], 0.0));
+        match m.lu().solve(&b) {
+            Some(x) => (0..n).map(|i| x[i] * self.c[(0, i)]).sum::<Complex<f64>>() + d,
+            None => Complex::new(f64::INFINITY, 0.0),
+        }
+    }
+
+    /// The closed loop's state matrix with `u = −y` (negative unity feedback; D = 0).
+    pub fn closed_loop(&self) -> DMatrix<f64> {
+        &self.a - &self.b * &self.c
+    }
+
+    /// Eigenvalues of a square matrix, sorted by real then imaginary part.
+    pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
+        if a.nrows() == 0 {
+            return Vec::new();
+        }
+        let mut v: Vec<Complex<f64>> = a.clone().complex_eigenvalues().iter().copied().collect();
+        v.sort_by(|p, q| p.re.total_cmp(&q.re).then(p.im.total_cmp(&q.im)));
+        v
+    }
+}
+
+/// Newton's method on `F(x, u) = (f(x) + g(x)·u, h(x) − output) = 0` from `guess` (u from 0),
+/// every Jacobian by forward-mode AD.
+pub fn operating_point(
+    model: &dyn SliderDynamics,
+    output: f64,
+    guess: &[f64],
+) -> Result<OperatingPoint, LinearError> {
+    let n = model.state_dim();
+    let mut z: Vec<f64> = guess[..n].iter().copied().chain([0.0]).collect();
+    let fail = |iterations: usize, why: String| LinearError::NoEquilibrium {
+        output,
+        guess: guess[..n].to_vec(),
+        iterations,
+        why,
+    };
+    const STEPS: usize = 60;
+    for it in 0..STEPS {
+        let (value, jac) = residual(model, &z, output)?;
+        let size = value.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let scale = 1.0 + z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if !size.is_finite() {
+            return Err(fail(it, "the model is not finite there".into()));
+        }
+        if size <= 1e-13 * scale {
+            let op = OperatingPoint {
+                state: z[..n].to_vec(),
+                u: z[n],
+                output,
+            };
+            return check_input_gain(model, op);
+        }
+        let Some(step) = jac.lu().solve(&value) else {
+            return Err(fail(it, "the Jacobian of (f + g·u, h) is singular".into()));
+        };
+        for (zi, si) in z.iter_mut().zip(step.iter()) {
+            *zi -= si;
+        }
+    }
+    Err(fail(STEPS, "it did not converge".into()))
+}
+
+/// `F(z)` and its Jacobian at `z = (x, u)`, one dual pass per column.
+fn residual(
+    model: &dyn SliderDynamics,
+    z: &[f64],
+    output: f64,
+) -> Result<(DVector<f64>, DMatrix<f64>), LinearError> {
+    let n = model.state_dim();
+    let mut value = DVector::zeros(n + 1);
+    let mut jac = DMatrix::zeros(n + 1, n + 1);
+    for col in 0..=n {
+        let x: Vec<Dual> = (0..n)
+            .map(|i| dual(z[i], if i == col { 1.0 } else { 0.0 }))
+            .collect();
+        let u = dual(z[n], if col == n { 1.0 } else { 0.0 });
+        let (f, g, _) = fields(model, &x)?;
+        let q = model
+            .tangent_quantities(&x)
+            .ok_or(LinearError::NotDifferentiable)?;
+        for i in 0..n {
+            let r = f[i] + g[i] * u;
+            value[i] = r.c[0];
+            jac[(i, col)] = r.c[1];
+        }
+        value[n] = q.lie[0].c[0] - output;
+        jac[(n, col)] = q.lie[0].c[1];
+    }
+    Ok((value, jac))
+}
+
+type Fields3 = (Vec<Dual>, Vec<Dual>, Vec<Dual>);
+
+/// f, g, p at a dual state.
+fn fields(model: &dyn SliderDynamics, x: &[Dual]) -> Result<Fields3, LinearError> {
+    let n = x.len();
+    let zero = dual(0.0, 0.0);
+    let (mut f, mut g, mut p) = (vec![zero; n], vec![zero; n], vec![zero; n]);
+    if !model.tangent_fields(x, (&mut f, &mut g, &mut p)) {
+        return Err(LinearError::NotDifferentiable);
+    }
+    Ok((f, g, p))
+}
+
+fn check_input_gain(
+    model: &dyn SliderDynamics,
+    op: OperatingPoint,
+) -> Result<OperatingPoint, LinearError> {
+    let g1 = model.input_gain(&op.state);
+    if g1.is_finite() && g1.abs() > 1e-12 * (1.0 + model.output_of(&op.state).abs()) {
+        Ok(op)
+    } else {
+        Err(LinearError::InputGain {
+            state: op.state,
+            g1,
+        })
+    }
+}
+
+/// The plant linearised at the operating point: `ẋ = A·x + B·u`, `A = ∂(f + g·u*)/∂x`, `B = g`.
+pub fn plant(
+    model: &dyn SliderDynamics,
+    op: &OperatingPoint,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), LinearError> {
+    let n = op.state.len();
+    let mut a = DMatrix::zeros(n, n);
+    let mut b = DMatrix::zeros(n, 1);
+    for col in 0..n {
+        let x: Vec<Dual> = (0..n)
+            .map(|i| dual(op.state[i], if i == col { 1.0 } else { 0.0 }))
+            .collect();
+        let (f, g, _) = fields(model, &x)?;
+        for i in 0..n {
+            a[(i, col)] = (f[i] + g[i].mul_cst(op.u)).c[1];
+            b[(i, 0)] = g[i].c[0];
+        }
+    }
+    Ok((a, b))
+}
+
+/// A controller linearised at an operating point, with `s` the state it measures:
+/// `u = Kx·s + Kξ·ξ`, `ξ̇ = Rx·s + Rξ·ξ + Ru·u`, `ξ⁺ = Nx·s + Nξ·ξ + Nu·u`.
+#[derive(Clone, Debug)]
+pub struct ControllerJacobian {
+    /// Whether the controller has a state ξ.
+    pub has_state: bool,
+    /// ξ at the operating point.
+    pub xi: f64,
+    /// ∂u/∂s.
+    pub kx: Vec<f64>,
+    /// ∂u/∂ξ.
+    pub kxi: f64,
+    /// ∂ξ̇/∂s.
+    pub rx: Vec<f64>,
+    /// ∂ξ̇/∂ξ.
+    pub rxi: f64,
+    /// ∂ξ̇/∂u.
+    pub ru: f64,
+    /// ∂ξ⁺/∂s.
+    pub nx: Vec<f64>,
+    /// ∂ξ⁺/∂ξ.
+    pub nxi: f64,
+    /// ∂ξ⁺/∂u.
+    pub nu: f64,
+}
+
+/// The controller's Jacobian at the operating point, its state ξ* set so that it commands u*
+/// there (the law is affine in ξ: one Newton step, checked).
+pub fn controller(
+    ctrl: &dyn Controller,
+    label: &str,
+    op: &OperatingPoint,
+    period_s: f64,
+) -> Result<ControllerJacobian, LinearError> {
+    let n = op.state.len();
+    let reference = RefSample::constant(op.output);
+    let eval = |xi: f64, dir: Option<usize>| {
+        let d = |k: usize| if dir == Some(k) { 1.0 } else { 0.0 };
+        let mut x = [dual(0.0, 0.0); MAX_STATE];
+        for (i, xi) in x.iter_mut().enumerate().take(n) {
+            *xi = dual(op.state[i], d(i));
+        }
+        let input = TangentInput {
+            time_s: 0.0,
+            period_s,
+            state: &x[..n],
+            reference: &reference,
+            xi: dual(xi, d(n)),
+            u_applied: dual(op.u, d(n + 1)),
+        };
+        ctrl.tangent(&input)
+            .ok_or_else(|| LinearError::Controller(label.to_owned()))
+    };
+    let has_state = ctrl.has_state();
+    let mut xi = 0.0;
+    if has_state {
+        for _ in 0..3 {
+            let t = eval(xi, Some(n))?;
+            if t.out.u.c[1] == 0.0 || !t.out.u.c[1].is_finite() {
+                break;
+            }
+            xi -= (t.out.u.c[0] - op.u) / t.out.u.c[1];
+        }
+    }
+    let at = eval(xi, None)?;
+    let commanded = at.out.u.c[0];
+    if !(commanded - op.u).abs().le(&(1e-9 * (1.0 + op.u.abs()))) {
+        return Err(LinearError::NotHeld {
+            controller: label.to_owned(),
+            commanded,
+            needed: op.u,
+        });
+    }
+    let cols: Vec<_> = (0..n + 2)
+        .map(|k| eval(xi, Some(k)))
+        .collect::<Result<_, _>>()?;
+    let part = |k: usize| &cols[k];
+    Ok(ControllerJacobian {
+        has_state,
+        xi,
+        kx: (0..n).map(|k| part(k).out.u.c[1]).collect(),
+        kxi: part(n).out.u.c[1],
+        rx: (0..n).map(|k| part(k).rate.c[1]).collect(),
+        rxi: part(n).rate.c[1],
+        ru: part(n + 1).rate.c[1],
+        nx: (0..n).map(|k| part(k).next.c[1]).collect(),
+        nxi: part(n).next.c[1],
+        nu: part(n + 1).next.c[1],
+    })
+}
+
+/// The sensor as a discrete linear system from the true state x (n) to the state the
+/// controller sees (n): `σ⁺ = Aσ·σ + Bσ·x`, `s = Cσ·σ + Dσ·x`. The position and the other
+/// states pass; the velocity is measured, differenced or filtered; then the delay line.
+/// Bias, noise and the encoder's rounding are not linear and are left out (the caller notes
+/// them).
+pub fn sensor(spec: &SensorSpec, n: usize, period_s: f64) -> StateSpaceMimo {
+    // The measurement before the delay: states [last position, filter] as needed.
+    let mut m = StateSpaceMimo::pass(n);
+    if n >= 2 {
+        match spec.velocity {
+            VelocitySource::Measured => {}
+            VelocitySource::BackwardDifference => {
+                // q⁺ = x0; v = (x0 − q)/T.
+                m = StateSpaceMimo::zeros(1, n, n);
+                m.b[(0, 0)] = 1.0;
+                m.d = DMatrix::identity(n, n);
+                m.d[(1, 1)] = 0.0;
+                m.d[(1, 0)] = 1.0 / period_s;
+                m.c[(1, 0)] = -1.0 / period_s;
+            }
+            VelocitySource::FilteredDifference { cutoff_hz } => {
+                // v = α·F + (1 − α)(x0 − q)/T, F⁺ = v, q⁺ = x0 (the code's filter).
+                let alpha = (-2.0 * std::f64::consts::PI * cutoff_hz * period_s).exp();
+                let k = (1.0 - alpha) / period_s;
+                m = StateSpaceMimo::zeros(2, n, n);
+                m.d = DMatrix::identity(n, n);
+                m.d[(1, 1)] = 0.0;
+                m.d[(1, 0)] = k;
+                m.c[(1, 0)] = -k;
+                m.c[(1, 1)] = alpha;
+                m.b[(0, 0)] = 1.0;
+                m.a[(1, 0)] = -k;
+                m.a[(1, 1)] = alpha;
+                m.b[(1, 0)] = k;
+            }
+        }
+    }
+    let delay = spec.delay_ticks as usize;
+    if delay == 0 {
+        return m;
+    }
+    // Delay line: D_1⁺ = meas, D_{j+1}⁺ = D_j, seen = D_d.
+    let (ns, nd) = (m.a.nrows(), n * delay);
+    let mut out = StateSpaceMimo::zeros(ns + nd, n, n);
+    out.a.view_mut((0, 0), (ns, ns)).copy_from(&m.a);
+    out.b.view_mut((0, 0), (ns, n)).copy_from(&m.b);
+    out.a.view_mut((ns, 0), (n, ns)).copy_from(&m.c);
+    out.b.view_mut((ns, 0), (n, n)).copy_from(&m.d);
+    for j in 1..delay {
+        for i in 0..n {
+            out.a[(ns + j * n + i, ns + (j - 1) * n + i)] = 1.0;
+        }
+    }
+    for i in 0..n {
+        out.c[(i, ns + (delay - 1) * n + i)] = 1.0;
+    }
+    out
+}
+
+/// A linear system with several inputs and outputs (the sensor).
+#[derive(Clone, Debug)]
+pub struct StateSpaceMimo {
+    /// A.
+    pub a: DMatrix<f64>,
+    /// B.
+    pub b: DMatrix<f64>,
+    /// C.
+    pub c: DMatrix<f64>,
+    /// D.
+    pub d: DMatrix<f64>,
+}
+
+impl StateSpaceMimo {
+    fn zeros(states: usize, inputs: usize, outputs: usize) -> Self {
+        Self {
+            a: DMatrix::zeros(states, states),
+            b: DMatrix::zeros(states, inputs),
+            c: DMatrix::zeros(outputs, states),
+            d: DMatrix::zeros(outputs, inputs),
+        }
+    }
+
+    /// The identity, no state.
+    fn pass(n: usize) -> Self {
+        let mut s = Self::zeros(0, n, n);
+        s.d = DMatrix::identity(n, n);
+        s
+    }
+}
+
+/// `e^{A·T}` and `∫₀ᵀ e^{A·s} ds·B`: the zero-order hold, from the exponential of
+/// `[[A, B], [0, 0]]·T`.
+pub fn zero_order_hold(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = a.nrows();
+    let mut m = DMatrix::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&(a * t));
+    m.view_mut((0, n), (n, 1)).copy_from(&(b * t));
+    let e = m.exp();
+    (
+        e.view((0, 0), (n, n)).into_owned(),
+        e.view((0, n), (n, 1)).into_owned(),
+    )
+}
+
+/// The loop transfer `L = −u_c/u_p` of the plant `(A, B)` (continuous) under the controller
+/// `k` seeing the state through `sensor`, sampled at `period_s` or continuous.
+///
+/// State: `[x; ξ; σ]`. Sampled: `x⁺ = Ad·x + Bd·u_p`, `s = Cσ·σ + Dσ·x`,
+/// `u_c = Kx·s + Kξ·ξ`, `ξ⁺ = Nx·s + Nξ·ξ + Nu·u_c`, `σ⁺ = Aσ·σ + Bσ·x`. Continuous: the same
+/// with the rates (no sensor dynamics).
+pub fn loop_transfer(
+    plant: (&DMatrix<f64>, &DMatrix<f64>),
+    k: &ControllerJacobian,
+    sensor: &StateSpaceMimo,
+    period_s: Option<f64>,
+) -> StateSpace {
+    let (a, b) = plant;
+    let n = a.nrows();
+    let nx = usize::from(k.has_state);
+    let ns = sensor.a.nrows();
+    let size = n + nx + ns;
+    let kx = DMatrix::from_row_slice(1, n, &k.kx);
+    // u_c as a row over [x; ξ; σ].
+    let mut u_row = DMatrix::zeros(1, size);
+    u_row.view_mut((0, 0), (1, n)).copy_from(&(&kx * &sensor.d));
+    if nx == 1 {
+        u_row[(0, n)] = k.kxi;
+    }
+    if ns > 0 {
+        u_row
+            .view_mut((0, n + nx), (1, ns))
+            .copy_from(&(&kx * &sensor.c));
+    }
+    let (ap, bp, gx, gxi, gu) = match period_s {
+        Some(t) => {
+            let (ad, bd) = zero_order_hold(a, b, t);
+            (ad, bd, &k.nx, k.nxi, k.nu)
+        }
+        None => (a.clone(), b.clone(), &k.rx, k.rxi, k.ru),
+    };
+    let mut big = DMatrix::zeros(size, size);
+    let mut bb = DMatrix::zeros(size, 1);
+    big.view_mut((0, 0), (n, n)).copy_from(&ap);
+    bb.view_mut((0, 0), (n, 1)).copy_from(&bp);
+    if nx == 1 {
+        // ξ's row: G_s·s + G_ξ·ξ + G_u·u_c, with s and u_c expanded over the state.
+        let gs = DMatrix::from_row_slice(1, n, gx);
+        let mut row = DMatrix::zeros(1, size);
+        row.view_mut((0, 0), (1, n)).copy_from(&(&gs * &sensor.d));
+        if ns > 0 {
+            row.view_mut((0, n + 1), (1, ns))
+                .copy_from(&(&gs * &sensor.c));
+        }
+        row[(0, n)] += gxi;
+        row += &u_row * gu;
+        big.view_mut((n, 0), (1, size)).copy_from(&row);
+    }
+    if ns > 0 {
+        big.view_mut((n + nx, n + nx), (ns, ns))
+            .copy_from(&sensor.a);
+        big.view_mut((n + nx, 0), (ns, n)).copy_from(&sensor.b);
+    }
+    StateSpace {
+        a: big,
+        b: bb,
+        c: -u_row,
+        d: DMatrix::zeros(1, 1),
+        sample_time_s: period_s,
+    }
+}

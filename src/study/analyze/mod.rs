@@ -1,0 +1,480 @@
+//! `ngpc analyze`: the loop's frequency response and stability margins at an operating point —
+//! the exact linearisation of the nominal model and each controller ([`linear`], by AD), its
+//! margins and poles ([`margins`]), and the response measured on the plants by stepped-sine
+//! injection ([`measure`]).
+
+pub mod linear;
+pub mod margins;
+
+use nalgebra::{Complex, DMatrix};
+
+use crate::control::{ControllerSpec, Gains, build_controller};
+use crate::input::Num;
+use crate::run::Failure;
+use crate::scenario::Scenario;
+use crate::sim::LoopMode;
+use linear::{LinearError, OperatingPoint, StateSpace};
+use margins::Margins;
+
+/// Frequencies of the linear table when none are asked for.
+pub const DEFAULT_FREQUENCIES: usize = 30;
+
+/// What to analyse.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Controllers by label or kind (empty: all of the scenario's).
+    pub controllers: Vec<String>,
+    /// `(lo, hi, n)` in rad/s, log-spaced (None: around each loop's crossover, see
+    /// [`auto_frequencies`]).
+    pub frequencies: Option<(f64, f64, usize)>,
+}
+
+/// A point of a frequency response.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct FrequencyPoint {
+    /// ω in rad/s.
+    pub omega_rad_s: f64,
+    /// 20·log10|L| in dB.
+    pub gain_db: f64,
+    /// ∠L in degrees, unwrapped along frequency from the lowest.
+    pub phase_deg: f64,
+    /// L itself (re, im).
+    #[serde(skip)]
+    pub l: Complex<f64>,
+}
+
+/// The loop's matrices, row-major nested lists (python-control's `ss(a, b, c, d[, dt])`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LoopMatrices {
+    /// A.
+    pub a: Vec<Vec<f64>>,
+    /// B.
+    pub b: Vec<Vec<f64>>,
+    /// C.
+    pub c: Vec<Vec<f64>>,
+    /// D.
+    pub d: Vec<Vec<f64>>,
+    /// The sample time in s (`null`: continuous).
+    pub dt: Option<f64>,
+}
+
+/// One controller's loop.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LoopReport {
+    /// The controller's label.
+    pub controller: String,
+    /// The loop transfer L = −u_c/u_p broken at the plant input.
+    #[serde(rename = "loop")]
+    pub matrices: LoopMatrices,
+    /// ξ at the operating point (the controller's state; `null` without one).
+    pub controller_state: Option<f64>,
+    /// Closed-loop poles in s (rad/s) as `[re, im]`; a sampled loop's z-poles mapped by
+    /// `s = ln(z)/T` (those at z = 0, the delay line's, left out).
+    pub closed_loop_poles: Vec<[f64; 2]>,
+    /// A sampled loop's poles in z.
+    pub closed_loop_poles_z: Option<Vec<[f64; 2]>>,
+    /// The roots of the design polynomial `s^ρ + k_{ρ−1}s^{ρ−1} + … + k_0` (the NGPC family's).
+    pub design_poles: Option<Vec<[f64; 2]>>,
+    /// Margins, peaks, bandwidth and notes.
+    #[serde(flatten)]
+    pub margins: Margins,
+    /// L at the table's frequencies.
+    pub linear: Vec<FrequencyPoint>,
+    /// The state-space loop (for the measured comparison and pictures).
+    #[serde(skip)]
+    pub system: Option<StateSpace>,
+}
+
+/// The analysis of a scenario.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Report {
+    /// The scenario's name.
+    pub scenario: String,
+    /// Where the loop is linearised.
+    pub operating_point: OperatingPoint,
+    /// The control period in s (the sampled loop's sample time).
+    pub period_s: f64,
+    /// "sampled" or "continuous".
+    pub loop_mode: &'static str,
+    /// One per controller.
+    pub controllers: Vec<LoopReport>,
+    /// Remarks that hold for every loop (what the linearisation leaves out).
+    pub notes: Vec<String>,
+}
+
+impl From<LinearError> for Failure {
+    fn from(e: LinearError) -> Self {
+        Failure::BadInput(e.to_string())
+    }
+}
+
+/// The controllers `names` picks (all when empty), each name a label or a kind.
+pub fn pick_controllers<'a>(
+    sc: &'a Scenario,
+    names: &[String],
+) -> Result<Vec<&'a ControllerSpec>, Failure> {
+    if names.is_empty() {
+        return Ok(sc.controllers.iter().collect());
+    }
+    names
+        .iter()
+        .map(|n| {
+            sc.controllers
+                .iter()
+                .find(|c| c.label == *n)
+                .or_else(|| sc.controllers.iter().find(|c| c.kind().name() == n))
+                .ok_or_else(|| {
+                    let have: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
+                    Failure::BadInput(format!(
+                        "--controller {n}: {} has no such controller (it has: {})",
+                        sc.source.display(),
+                        have.join(", ")
+                    ))
+                })
+        })
+        .collect()
+}
+
+/// The operating point of the default analysis: at rest with the output at the reference's
+/// final value, u holding it (Newton from the initial state with the output state moved
+/// there).
+pub fn rest_point(sc: &Scenario) -> Result<OperatingPoint, Failure> {
+    let model = sc.nominal.slider();
+    let n = model.state_dim();
+    let mut guess = sc.initial_state()[..n].to_vec();
+    guess[0] = sc.reference.final_value();
+    Ok(linear::operating_point(
+        model.as_ref(),
+        sc.reference.final_value(),
+        &guess,
+    )?)
+}
+
+/// `n` log-spaced frequencies from `lo` to `hi`.
+pub fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if n <= 1 {
+        return vec![lo];
+    }
+    (0..n)
+        .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
+        .collect()
+}
+
+/// The default table: [`DEFAULT_FREQUENCIES`] from a twentieth of the gain crossover (or of
+/// the closed loop's slowest pole) to twenty times it, below 0.9 of the Nyquist frequency.
+pub fn auto_frequencies(m: &Margins, poles: &[[f64; 2]], nyquist: Option<f64>) -> (f64, f64) {
+    let slow = poles
+        .iter()
+        .map(|p| p[0].hypot(p[1]))
+        .filter(|r| *r > 0.0 && r.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let centre = m
+        .gain_crossover_rad_s
+        .or(m.bandwidth_rad_s)
+        .unwrap_or(if slow.is_finite() { slow } else { 1.0 });
+    let hi = (centre * 20.0).min(nyquist.map_or(f64::INFINITY, |w| 0.9 * w));
+    ((centre / 20.0).min(hi / 10.0), hi)
+}
+
+/// The search range of the margins: wide around the loop's poles, up to the Nyquist frequency
+/// when sampled.
+fn search_range(sys: &StateSpace, closed: &[[f64; 2]]) -> (f64, f64) {
+    let mags: Vec<f64> = StateSpace::eigenvalues(&sys.a)
+        .iter()
+        .map(|p| match sys.sample_time_s {
+            Some(t) => p.ln().norm() / t,
+            None => p.norm(),
+        })
+        .chain(closed.iter().map(|p| p[0].hypot(p[1])))
+        .filter(|r| *r > 1e-9 && r.is_finite())
+        .collect();
+    let lo = mags.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = mags.iter().copied().fold(0.0, f64::max);
+    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+        (lo * 1e-3, hi * 1e3)
+    } else {
+        (1e-3, 1e4)
+    };
+    match sys.sample_time_s {
+        Some(t) => (lo.min(0.1 / t), (std::f64::consts::PI / t) * (1.0 - 1e-9)),
+        None => (lo, hi),
+    }
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+/// L at `omegas` with its phase unwrapped along them.
+pub fn response(sys: &StateSpace, omegas: &[f64]) -> Vec<FrequencyPoint> {
+    let mut last: Option<f64> = None;
+    omegas
+        .iter()
+        .map(|&w| {
+            let l = sys.response(w);
+            let mut ph = l.im.atan2(l.re).to_degrees();
+            if let Some(p) = last {
+                ph -= 360.0 * ((ph - p) / 360.0).round();
+            }
+            last = Some(ph);
+            FrequencyPoint {
+                omega_rad_s: w,
+                gain_db: 20.0 * l.norm().log10(),
+                phase_deg: ph,
+                l,
+            }
+        })
+        .collect()
+}
+
+/// What the linear loop leaves out of this scenario, said once.
+fn scenario_notes(sc: &Scenario, sampled: bool) -> Vec<String> {
+    let mut notes = vec![
+        "linearised on the nominal model (the plant's [plant] values, friction, limits and \
+         loads are not in L; the measured response shows them)"
+            .to_owned(),
+    ];
+    let s = &sc.sensor_spec;
+    if s.position_std_m != 0.0 || s.velocity_std_m_s != 0.0 {
+        notes.push("sensor noise is not in the linear loop".into());
+    }
+    if s.counts_per_m.is_some() {
+        notes.push("the encoder's rounding is not in the linear loop (a quantiser)".into());
+    }
+    if s.position_bias_m != 0.0 || s.velocity_bias_m_s != 0.0 {
+        notes.push("sensor bias moves the operating point; it is not in the linear loop".into());
+    }
+    if sampled {
+        notes.push(format!(
+            "sampled loop at T = {} s: the plant by zero-order hold, exact; L is L(e^(jwT)), \
+             up to the Nyquist frequency {} rad/s; the delay margin is a continuous delay added \
+             to it",
+            Num(sc.period_s()),
+            Num(std::f64::consts::PI / sc.period_s())
+        ));
+    }
+    notes
+}
+
+/// The closed-loop poles: in s, and in z when sampled.
+type Poles = (Vec<[f64; 2]>, Option<Vec<[f64; 2]>>);
+
+fn closed_poles(sys: &StateSpace) -> Poles {
+    let eig = StateSpace::eigenvalues(&sys.closed_loop());
+    match sys.sample_time_s {
+        None => (eig.iter().map(|p| [p.re, p.im]).collect(), None),
+        Some(t) => {
+            let s = eig
+                .iter()
+                .filter(|z| z.norm() > 1e-12)
+                .map(|z| {
+                    let s = z.ln() / t;
+                    [s.re, s.im]
+                })
+                .collect();
+            (s, Some(eig.iter().map(|p| [p.re, p.im]).collect()))
+        }
+    }
+}
+
+/// Analyses each chosen controller's loop at rest at the reference's final value.
+pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
+    let op = rest_point(sc)?;
+    let sampled = sc.model_loop != LoopMode::Continuous;
+    let period = sc.period_s();
+    if let Some((lo, hi, n)) = opts.frequencies {
+        check_frequencies(lo, hi, n, sampled.then_some(period))?;
+    }
+    let model = sc.nominal.slider();
+    let (a, b) = linear::plant(model.as_ref(), &op)?;
+    let n = op.state.len();
+    let sensor = if sampled {
+        linear::sensor(&sc.sensor_spec, n, period)
+    } else {
+        linear::sensor(&Default::default(), n, period)
+    };
+    let mut loops = Vec::new();
+    for spec in pick_controllers(sc, &opts.controllers)? {
+        let ctrl = build_controller(spec, &sc.nominal)
+            .map_err(|e| Failure::BadInput(format!("{}: {e}", spec.label)))?;
+        let k = linear::controller(ctrl.as_ref(), &spec.label, &op, period)?;
+        let sys = linear::loop_transfer((&a, &b), &k, &sensor, sampled.then_some(period));
+        let (poles, poles_z) = closed_poles(&sys);
+        let (lo, hi) = search_range(&sys, &poles);
+        let mut m = margins::margins(&|w| sys.response(w), lo, hi);
+        if poles.iter().any(|p| p[0] >= 0.0)
+            || poles_z.iter().flatten().any(|z| z[0].hypot(z[1]) >= 1.0)
+        {
+            m.notes.push("the closed loop is unstable at this point (a pole in the right half-plane or outside the unit circle)".into());
+        }
+        let (flo, fhi, fnum) = opts.frequencies.unwrap_or_else(|| {
+            let (lo, hi) =
+                auto_frequencies(&m, &poles, sampled.then(|| std::f64::consts::PI / period));
+            (lo, hi, DEFAULT_FREQUENCIES)
+        });
+        let design_poles = Gains::new(model.relative_degree(), spec.order, spec.horizon_s)
+            .ok()
+            .filter(|_| spec.kind() != ngpc_core::control::ControllerKind::Pid)
+            .map(|g| g.poles);
+        loops.push(LoopReport {
+            controller: spec.label.clone(),
+            matrices: LoopMatrices {
+                a: rows(&sys.a),
+                b: rows(&sys.b),
+                c: rows(&sys.c),
+                d: rows(&sys.d),
+                dt: sys.sample_time_s,
+            },
+            controller_state: k.has_state.then_some(k.xi),
+            closed_loop_poles: poles,
+            closed_loop_poles_z: poles_z,
+            design_poles,
+            margins: m,
+            linear: response(&sys, &log_space(flo, fhi, fnum)),
+            system: Some(sys),
+        });
+    }
+    Ok(Report {
+        scenario: sc.name.clone(),
+        operating_point: op,
+        period_s: period,
+        loop_mode: if sampled { "sampled" } else { "continuous" },
+        controllers: loops,
+        notes: scenario_notes(sc, sampled),
+    })
+}
+
+/// `--frequencies LO:HI:N`: 0 < LO < HI, N ≥ 1, HI below the Nyquist frequency π/T of a
+/// sampled loop.
+pub fn check_frequencies(lo: f64, hi: f64, n: usize, period: Option<f64>) -> Result<(), Failure> {
+    let bad = |why: String| {
+        Failure::BadInput(format!("--frequencies {}:{}:{n}: {why}", Num(lo), Num(hi)))
+    };
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
+        return Err(bad(
+            "LO and HI must be finite with 0 < LO <= HI (rad/s)".into()
+        ));
+    }
+    if n == 0 || n > 10_000 {
+        return Err(bad("N must be 1 to 10000".into()));
+    }
+    if let Some(t) = period {
+        let nyq = std::f64::consts::PI / t;
+        if hi >= nyq {
+            return Err(bad(format!(
+                "HI must be below the control rate's Nyquist frequency pi/T = {} rad/s (T = {} s)",
+                Num(nyq),
+                Num(t)
+            )));
+        }
+    }
+    Ok(())
+}
+
+impl Report {
+    /// The table `ngpc analyze` prints.
+    pub fn text(&self) -> String {
+        let mut out = String::new();
+        let op = &self.operating_point;
+        let state: Vec<String> = op.state.iter().map(|v| Num(*v).to_string()).collect();
+        out += &format!(
+            "{}: {} loop, T = {} s, linearised at rest: output {}, state [{}], u = {}\n",
+            self.scenario,
+            self.loop_mode,
+            Num(self.period_s),
+            Num(op.output),
+            state.join(", "),
+            Num(op.u)
+        );
+        for n in &self.notes {
+            out += &format!("note: {n}\n");
+        }
+        for l in &self.controllers {
+            out += &l.text();
+        }
+        out
+    }
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("inf".to_owned(), |v| format!("{v:.4} {unit}"))
+}
+
+impl LoopReport {
+    fn text(&self) -> String {
+        let m = &self.margins;
+        let mut out = format!("\n{}\n", self.controller);
+        out += &format!(
+            "  gain margin   {} at {}\n  phase margin  {} at {}\n  delay margin  {}\n",
+            opt(m.gain_margin_db, "dB"),
+            opt(m.phase_crossover_rad_s, "rad/s"),
+            opt(m.phase_margin_deg, "deg"),
+            opt(m.gain_crossover_rad_s, "rad/s"),
+            opt(m.delay_margin_s, "s"),
+        );
+        out += &format!(
+            "  disk margin   {:.4} (gain {}, phase +/-{:.2} deg)\n  Ms {:.4} at {:.4} rad/s, Mt {:.4}, bandwidth {}\n",
+            m.disk_margin,
+            m.disk_gain_margin_db
+                .map_or("any".to_owned(), |g| format!("+/-{g:.2} dB")),
+            m.disk_phase_margin_deg,
+            m.ms,
+            m.ms_rad_s,
+            m.mt,
+            opt(m.bandwidth_rad_s, "rad/s"),
+        );
+        let poles: Vec<String> = self
+            .closed_loop_poles
+            .iter()
+            .map(|p| format!("{:.4}{:+.4}i", p[0], p[1]))
+            .collect();
+        out += &format!("  closed-loop poles  {}\n", poles.join("  "));
+        if let Some(d) = &self.design_poles {
+            let d: Vec<String> = d
+                .iter()
+                .map(|p| format!("{:.4}{:+.4}i", p[0], p[1]))
+                .collect();
+            out += &format!("  design poles       {}\n", d.join("  "));
+        }
+        for n in &m.notes {
+            out += &format!("  note: {n}\n");
+        }
+        out += "  omega [rad/s]   |L| [dB]   phase [deg]\n";
+        for p in &self.linear {
+            out += &format!(
+                "  {:>13.4}  {:>9.3}  {:>12.3}\n",
+                p.omega_rad_s, p.gain_db, p.phase_deg
+            );
+        }
+        out
+    }
+}
+
+/// `ngpc analyze`: reads the scenario, analyses it, and writes the JSON (atomically, never over
+/// an input).
+pub fn run(
+    path: &std::path::Path,
+    opts: &Options,
+    json: Option<&std::path::Path>,
+) -> Result<Report, Failure> {
+    let sc = Scenario::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
+    if let Some(j) = json {
+        crate::output::atomic::check_distinct(
+            &[("--json", j)],
+            &[
+                ("the scenario", &sc.source),
+                ("the URDF", &sc.slider.source),
+            ],
+        )?;
+    }
+    let report = analyze(&sc, opts)?;
+    if let Some(j) = json {
+        let text = serde_json::to_string_pretty(&report)
+            .map_err(|e| Failure::Failed(e.to_string()))?
+            + "\n";
+        crate::output::atomic::write_file(j, text.as_bytes())?;
+    }
+    Ok(report)
+}

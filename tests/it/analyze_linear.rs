@@ -1,0 +1,323 @@
+//! `ngpc analyze`'s exact linearisation against closed forms: the loop transfer of the PI
+//! predictive law on a first-order plant and of a PID on the (linearised) Duffing slider,
+//! derived by hand; the NGPC family's closed-loop poles against the design polynomial's roots;
+//! the sampled loop's phase margin against the control period; the CLI's refusals and JSON.
+
+use nalgebra::Complex;
+use ngpc_testbed::control::Gains;
+use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::study::analyze::{self, LoopReport, Options, Report};
+
+use crate::common::{bisect, ngpc_in, root, scenario_text};
+
+fn analyse(text: &str) -> Report {
+    let sc = Scenario::parse(text, &root().join("models/scenarios/test.toml")).unwrap();
+    analyze::analyze(&sc, &Options::default()).unwrap()
+}
+
+fn loop_of<'a>(r: &'a Report, label: &str) -> &'a LoopReport {
+    r.controllers
+        .iter()
+        .find(|l| l.controller == label)
+        .unwrap()
+}
+
+fn l_of(l: &LoopReport, w: f64) -> Complex<f64> {
+    l.system.as_ref().unwrap().response(w)
+}
+
+fn rel(a: Complex<f64>, b: Complex<f64>) -> f64 {
+    (a - b).norm() / b.norm()
+}
+
+/// ẋ = −a·x + b·u, y = x, with pi-predictive (eq. 40): k0 from the design, p0·G2 = p0·b.
+fn first_order(a: f64, b: f64, p0: f64) -> String {
+    format!(
+        r#"name = "first-order"
+[model]
+kind = "formula"
+states = ["x"]
+params = {{ a = {a}, b = {b} }}
+f = ["-a*x"]
+g = ["b"]
+h = "x"
+[plant]
+[[controller]]
+kind = "pi-predictive"
+order = 2
+horizon_s = 0.5
+p0 = {p0}
+[reference]
+kind = "step"
+amplitude_m = 1.0
+[timing]
+step_s = 0.001
+control_period_s = 0.001
+duration_s = 1.0
+model_loop = "continuous"
+"#
+    )
+}
+
+#[test]
+fn pi_predictive_on_a_first_order_plant_has_the_closed_form_loop_and_margins() {
+    let (a, b, p0) = (2.0, 0.5, 20.0);
+    let r = analyse(&first_order(a, b, p0));
+    let l = loop_of(&r, "pi-predictive");
+    let k0 = Gains::new(1, 2, 0.5).unwrap().k[0];
+    // By hand: δu_c = −(P − a/b)·δx + I·δξ, δξ = −δx/s, δx = b/(s + a)·δu_p, so
+    // L(s) = ((k0 + p0·b − a)·s + k0·p0·b) / (s·(s + a)).
+    let (c1, c0) = (k0 + p0 * b - a, k0 * p0 * b);
+    let closed = |w: f64| {
+        let s = Complex::new(0.0, w);
+        (s * c1 + c0) / (s * (s + a))
+    };
+    for w in [0.01, 0.3, 1.0, 7.0, 40.0, 900.0] {
+        assert!(rel(l_of(l, w), closed(w)) < 1e-12, "L at {w} rad/s");
+    }
+    // |L(jω)| = 1: ω⁴ + (a² − c1²)·ω² − c0² = 0; PM = 180° + ∠(c1·jω + c0) − 90° − ∠(jω + a).
+    let q = a * a - c1 * c1;
+    let wc = ((-q + (q * q + 4.0 * c0 * c0).sqrt()) / 2.0).sqrt();
+    let pm = 180.0 + (c1 * wc).atan2(c0).to_degrees() - 90.0 - wc.atan2(a).to_degrees();
+    let m = &l.margins;
+    assert!((m.gain_crossover_rad_s.unwrap() - wc).abs() < 1e-9 * wc);
+    assert!(
+        (m.phase_margin_deg.unwrap() - pm).abs() < 1e-8,
+        "{:?} vs {pm}",
+        m.phase_margin_deg
+    );
+    assert!((m.delay_margin_s.unwrap() - pm.to_radians() / wc).abs() < 1e-10);
+    // The phase runs from −90° to −90° and never reaches −180°: no gain margin, and why.
+    assert_eq!(m.gain_margin_db, None);
+    assert!(m.notes.iter().any(|n| n.contains("gain margin: infinite")));
+    // 1 + L = 0: s² + (k0 + p0·b)·s + k0·p0·b = (s + k0)(s + p0·b).
+    let mut poles: Vec<f64> = l.closed_loop_poles.iter().map(|p| p[0]).collect();
+    poles.sort_by(f64::total_cmp);
+    let mut want = [-k0, -p0 * b];
+    want.sort_by(f64::total_cmp);
+    for (p, w) in poles.iter().zip(want) {
+        assert!((p - w).abs() < 1e-9 * w.abs(), "{poles:?} vs {want:?}");
+    }
+    assert!(l.closed_loop_poles.iter().all(|p| p[1].abs() < 1e-9));
+}
+
+#[test]
+fn a_pid_on_the_duffing_slider_sees_the_spring_linearised_at_the_operating_point() {
+    let (kp, ki, kd) = (300.0, 900.0, 20.0);
+    let text = scenario_text(
+        "default",
+        &[
+            (
+                "kind = \"pid-predictive\"\norder = 3          # control order r\nhorizon_s = 1.0    # predictive time T\np0 = 20.0",
+                &format!("kind = \"pid\"\nkp = {kp}\nki = {ki}\nkd = {kd}"),
+            ),
+            (
+                "duration_s = 10.0",
+                "duration_s = 1.0\nmodel_loop = \"continuous\"",
+            ),
+        ],
+    );
+    let r = analyse(&text);
+    let l = loop_of(&r, "pid");
+    // m·ẍ + c·ẋ + (f1 + 3·f3·r²)·x = kt·u about x = r; L = kt(Kd s² + Kp s + Ki)/(s·(m s² + c s + k)).
+    let (m, c, k, kt) = (1.0, 5.0, 100.0 + 3.0 * 500_000.0 * 0.01f64.powi(2), 1.0);
+    assert!((r.operating_point.u - (100.0 * 0.01 + 500_000.0 * 1e-6)).abs() < 1e-12);
+    let closed = |w: f64| {
+        let s = Complex::new(0.0, w);
+        (s * s * kd + s * kp + ki) * kt / (s * (s * s * m + s * c + k))
+    };
+    for w in [0.05, 1.0, 15.8, 100.0, 4000.0] {
+        assert!(rel(l_of(l, w), closed(w)) < 1e-12, "L at {w} rad/s");
+    }
+    // The crossover and the margins of the closed form, found independently (bisection on
+    // the formula above; the phase crosses −180° nowhere, so only |L| = 1 matters).
+    let wc = bisect(|w| closed(w).norm() - 1.0, 1.0, 1e4);
+    let pm = 180.0 + closed(wc).arg().to_degrees();
+    assert!((l.margins.gain_crossover_rad_s.unwrap() - wc).abs() < 1e-8 * wc);
+    assert!((l.margins.phase_margin_deg.unwrap() - pm).abs() < 1e-7);
+    let ms = (0..20000)
+        .map(|i| 1e-2 * 1e6f64.powf(i as f64 / 19999.0))
+        .map(|w| 1.0 / (1.0 + closed(w)).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        (l.margins.ms - ms).abs() < 1e-6 * ms,
+        "{} vs {ms}",
+        l.margins.ms
+    );
+}
+
+#[test]
+fn the_ngpc_family_places_the_design_polynomials_roots_among_the_closed_loop_poles() {
+    // Continuous loops on the nominal model: the error dynamics are exactly the design's.
+    let cases = [
+        scenario_text(
+            "default",
+            &[(
+                "duration_s = 10.0",
+                "duration_s = 1.0\nmodel_loop = \"continuous\"",
+            )],
+        ),
+        scenario_text("maglev", &[]),
+        scenario_text(
+            "duffing-lag",
+            &[("[timing]", "[timing]\nmodel_loop = \"continuous\"")],
+        ),
+        first_order(2.0, 0.5, 20.0),
+    ];
+    for text in cases {
+        let r = analyse(&text);
+        for l in &r.controllers {
+            let Some(design) = &l.design_poles else {
+                continue;
+            };
+            for d in design {
+                let near = l
+                    .closed_loop_poles
+                    .iter()
+                    .map(|p| (p[0] - d[0]).hypot(p[1] - d[1]))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    near < 1e-8 * (1.0 + d[0].hypot(d[1])),
+                    "{}: {} has no closed-loop pole at {d:?}: {:?}",
+                    r.scenario,
+                    l.controller,
+                    l.closed_loop_poles
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_sampled_loops_phase_margin_falls_with_the_control_period() {
+    // control-period.toml's two controllers at 1, 5, 10 and 20 ms (1 ms physics steps).
+    let mut last: Option<[f64; 2]> = None;
+    for ms in [1, 5, 10, 20] {
+        let text = scenario_text(
+            "control-period",
+            &[(
+                "control_period_s = 0.01",
+                &format!("control_period_s = {}", ms as f64 / 1000.0),
+            )],
+        );
+        let r = analyse(&text);
+        let pm: Vec<f64> = r
+            .controllers
+            .iter()
+            .map(|l| l.margins.phase_margin_deg.unwrap())
+            .collect();
+        if let Some(prev) = last {
+            assert!(
+                pm[0] < prev[0] && pm[1] < prev[1],
+                "{ms} ms: {pm:?} after {prev:?}"
+            );
+        }
+        last = Some([pm[0], pm[1]]);
+        assert_eq!(r.controllers[0].matrices.dt, Some(ms as f64 / 1000.0));
+    }
+}
+
+#[test]
+fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
+    let at = |period: &str, mode: &str| {
+        let text = scenario_text(
+            "default",
+            &[
+                ("step_s = 0.001", &format!("step_s = {period}")),
+                (
+                    "control_period_s = 0.001",
+                    &format!("control_period_s = {period}"),
+                ),
+                (
+                    "duration_s = 10.0",
+                    &format!("duration_s = 1.0\nmodel_loop = \"{mode}\""),
+                ),
+            ],
+        );
+        analyse(&text)
+    };
+    let cont = at("0.001", "continuous");
+    let lc = loop_of(&cont, "pid-predictive");
+    // The sampled loop's extra phase lag at ω is about ω·T/2 (the hold) plus the Euler
+    // integral's; both vanish with T: the error shrinks about tenfold with T.
+    let err = |period: &str| {
+        let r = at(period, "sampled");
+        let ls = loop_of(&r, "pid-predictive");
+        [1.0, 10.0, 50.0]
+            .iter()
+            .map(|&w| rel(l_of(ls, w), l_of(lc, w)))
+            .fold(0.0, f64::max)
+    };
+    let (e1, e01) = (err("0.001"), err("0.0001"));
+    assert!(e1 < 0.05, "{e1}");
+    assert!(e01 < e1 / 5.0, "{e01} vs {e1}");
+}
+
+#[test]
+fn analyze_refuses_frequencies_above_nyquist_and_unknown_controllers() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = root().join("models/scenarios/default.toml");
+    let sc = sc.to_str().unwrap();
+    let (code, _, err) = ngpc_in(dir.path(), &["analyze", sc, "--frequencies", "1:4000:10"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("Nyquist") && err.contains("3141.59"), "{err}");
+    let (code, _, err) = ngpc_in(dir.path(), &["analyze", sc, "--controller", "nope"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--controller nope") && err.contains("pid-predictive"),
+        "{err}"
+    );
+    let (code, _, err) = ngpc_in(dir.path(), &["analyze", sc, "--frequencies", "10:1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("LO:HI:N"), "{err}");
+}
+
+#[test]
+fn the_json_has_the_loop_the_margins_and_null_for_an_infinite_margin() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("first-order.toml");
+    std::fs::write(&sc, first_order(2.0, 0.5, 20.0)).unwrap();
+    let json = dir.path().join("loop.json");
+    let (code, out, err) = ngpc_in(
+        dir.path(),
+        &[
+            "analyze",
+            sc.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("phase margin"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["scenario"], "first-order");
+    assert_eq!(v["operating_point"]["state"][0], 1.0);
+    let c = &v["controllers"][0];
+    for key in [
+        "controller",
+        "loop",
+        "closed_loop_poles",
+        "gain_margin_db",
+        "phase_crossover_rad_s",
+        "phase_margin_deg",
+        "gain_crossover_rad_s",
+        "delay_margin_s",
+        "disk_margin",
+        "ms",
+        "mt",
+        "bandwidth_rad_s",
+        "linear",
+        "notes",
+    ] {
+        assert!(c.get(key).is_some(), "no {key} in {c}");
+    }
+    assert!(c["gain_margin_db"].is_null());
+    // The loop's A is 2×2 (x and ∫e), B a column, C a row: python-control's ss(a, b, c, d).
+    assert_eq!(c["loop"]["a"].as_array().unwrap().len(), 2);
+    assert_eq!(c["loop"]["b"][1].as_array().unwrap().len(), 1);
+    assert_eq!(
+        c["linear"].as_array().unwrap().len(),
+        analyze::DEFAULT_FREQUENCIES
+    );
+}
