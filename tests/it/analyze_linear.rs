@@ -321,3 +321,70 @@ fn the_json_has_the_loop_the_margins_and_null_for_an_infinite_margin() {
         analyze::DEFAULT_FREQUENCIES
     );
 }
+
+#[test]
+fn a_sensor_delay_of_d_ticks_multiplies_the_sampled_loop_by_z_to_the_minus_d() {
+    // The controller is linear time-invariant at the point: delaying all it measures by d
+    // ticks delays its output by d ticks, L_d(z) = z^(−d)·L(z), exactly.
+    let base = |delay: &str| {
+        scenario_text(
+            "control-period",
+            &[(
+                "duration_s = 5.0",
+                &format!("duration_s = 1.0\n[sensor]\ndelay_ticks = {delay}"),
+            )],
+        )
+    };
+    let (r0, r3) = (analyse(&base("0")), analyse(&base("3")));
+    let t = r0.period_s;
+    for (l0, l3) in r0.controllers.iter().zip(&r3.controllers) {
+        for w in [0.5, 5.0, 50.0, 250.0] {
+            let want = l_of(l0, w) * Complex::from_polar(1.0, -3.0 * w * t);
+            assert!(rel(l_of(l3, w), want) < 1e-9, "{} at {w}", l0.controller);
+        }
+        // The delay line adds 3 ticks × 2 states (which the loop moves off z = 0).
+        let (z0, z3) = (
+            l0.closed_loop_poles_z.as_ref().unwrap(),
+            l3.closed_loop_poles_z.as_ref().unwrap(),
+        );
+        assert_eq!(z3.len(), z0.len() + 6, "{}", l3.controller);
+    }
+}
+
+#[test]
+fn analyze_refuses_a_point_where_the_input_gain_vanishes() {
+    // ẋ = x·u: at the reference's final value x = 0 the input cannot move the output.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("vanishing.toml");
+    std::fs::write(
+        &sc,
+        r#"name = "vanishing"
+[model]
+kind = "formula"
+states = ["x"]
+f = ["-x"]
+g = ["x"]
+h = "x"
+initial = [1.0]
+[plant]
+[[controller]]
+kind = "ngpc"
+[reference]
+kind = "step"
+initial_m = 1.0
+amplitude_m = -1.0
+[timing]
+step_s = 0.001
+control_period_s = 0.001
+duration_s = 1.0
+"#,
+    )
+    .unwrap();
+    let (code, _, err) = ngpc_in(dir.path(), &["analyze", sc.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    // The scenario's own check finds it first, over the states the run meets.
+    assert!(
+        err.contains("relative degree") && err.contains("x = 0"),
+        "{err}"
+    );
+}

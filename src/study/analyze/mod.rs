@@ -69,7 +69,7 @@ pub struct LoopReport {
     /// ξ at the operating point (the controller's state; `null` without one).
     pub controller_state: Option<f64>,
     /// Closed-loop poles in s (rad/s) as `[re, im]`; a sampled loop's z-poles mapped by
-    /// `s = ln(z)/T` (those at z = 0, the delay line's, left out).
+    /// `s = ln(z)/T` (those at z ≈ 0, |z| < 1e-4, the delay line's, left out).
     pub closed_loop_poles: Vec<[f64; 2]>,
     /// A sampled loop's poles in z.
     pub closed_loop_poles_z: Option<Vec<[f64; 2]>>,
@@ -258,6 +258,10 @@ fn scenario_notes(sc: &Scenario, sampled: bool) -> Vec<String> {
     notes
 }
 
+/// z-poles this close to 0 are the delay line's (a nilpotent block, whose computed eigenvalues
+/// scatter to about ε^(1/d)): left out of the s-plane list, where they would be s → −∞.
+const ZERO_Z: f64 = 1e-4;
+
 /// The closed-loop poles: in s, and in z when sampled.
 type Poles = (Vec<[f64; 2]>, Option<Vec<[f64; 2]>>);
 
@@ -268,7 +272,7 @@ fn closed_poles(sys: &StateSpace) -> Poles {
         Some(t) => {
             let s = eig
                 .iter()
-                .filter(|z| z.norm() > 1e-12)
+                .filter(|z| z.norm() > ZERO_Z)
                 .map(|z| {
                     let s = z.ln() / t;
                     [s.re, s.im]
