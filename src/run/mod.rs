@@ -14,7 +14,7 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 use crate::control::{ControllerKind, ControllerSpec, build_controller};
-use crate::model::{ModelFamily, ModelVisitor, SliderDynamics};
+use crate::model::{MAX_STATE, ModelFamily, ModelVisitor, SliderDynamics};
 use crate::plant::{EngineConfig, EnginePlant, ModelPlant, ModelPlantConfig, PlantKind};
 use crate::scenario::Scenario;
 use crate::sim::metrics::Metrics;
@@ -115,6 +115,7 @@ impl<'a> RunOptions<'a> {
             },
             stop: self.stop,
             label: None,
+            injection: None,
         }
     }
 
@@ -217,42 +218,7 @@ pub fn run(
             &sc.reference,
             lo,
         )?,
-        PlantKind::Model => {
-            struct OnModel<'s, 'a> {
-                sc: &'s Scenario,
-                ctrl: Box<dyn crate::control::Controller>,
-                lo: LoopOptions<'a>,
-            }
-            impl ModelVisitor for OnModel<'_, '_> {
-                type Output = Result<Trace, RunError>;
-                fn visit<M: ModelFamily>(self, model: M) -> Self::Output {
-                    let mut p = ModelPlant::new(self.sc.model_plant_config(model));
-                    run_loop(&mut p, self.ctrl, &self.sc.reference, self.lo)
-                }
-                fn visit_formula(
-                    self,
-                    model: std::sync::Arc<ngpc_core::formula::FormulaModel>,
-                ) -> Self::Output {
-                    let sc = self.sc;
-                    // A slider reading runs on the slider's model plant (its friction, joint
-                    // and gravity as the families'); formulas alone on the formula plant.
-                    if model.has_slider() {
-                        let mut p = ModelPlant::new(sc.model_plant_config((*model).clone()));
-                        return run_loop(&mut p, self.ctrl, &sc.reference, self.lo);
-                    }
-                    let mut p = crate::plant::FormulaPlant::new(crate::plant::FormulaPlantConfig {
-                        model,
-                        nominal: sc.nominal.clone(),
-                        step_s: sc.step_s,
-                        load: sc.load.clone(),
-                        effort_limit: sc.slider.effort_limit_n,
-                        initial_state: sc.initial_state().to_vec(),
-                    });
-                    run_loop(&mut p, self.ctrl, &sc.reference, self.lo)
-                }
-            }
-            sc.true_model.visit(OnModel { sc, ctrl, lo })?
-        }
+        PlantKind::Model => run_model_loop(sc, sc.initial_state(), ctrl, &sc.reference, lo)?,
     };
     let wall_time_s = start.elapsed().as_secs_f64();
     let metrics = trace.metrics().clone();
@@ -266,10 +232,71 @@ pub fn run(
     })
 }
 
+/// Runs `ctrl` on the model plant of `sc` — the family's, a formula model's slider plant or,
+/// for formulas alone, the formula plant — from the state `initial` (in the model's layout),
+/// following `reference`.
+pub(crate) fn run_model_loop(
+    sc: &Scenario,
+    initial: [f64; MAX_STATE],
+    ctrl: Box<dyn crate::control::Controller>,
+    reference: &crate::reference::Reference,
+    lo: LoopOptions<'_>,
+) -> Result<Trace, RunError> {
+    struct OnModel<'s, 'a> {
+        sc: &'s Scenario,
+        initial: [f64; MAX_STATE],
+        ctrl: Box<dyn crate::control::Controller>,
+        reference: &'s crate::reference::Reference,
+        lo: LoopOptions<'a>,
+    }
+    impl OnModel<'_, '_> {
+        fn slider_plant<M: SliderDynamics>(&self, model: M) -> ModelPlant<M> {
+            let mut cfg = self.sc.model_plant_config(model);
+            cfg.initial_state = self.initial;
+            ModelPlant::new(cfg)
+        }
+    }
+    impl ModelVisitor for OnModel<'_, '_> {
+        type Output = Result<Trace, RunError>;
+        fn visit<M: ModelFamily>(self, model: M) -> Self::Output {
+            let mut p = self.slider_plant(model);
+            run_loop(&mut p, self.ctrl, self.reference, self.lo)
+        }
+        fn visit_formula(
+            self,
+            model: std::sync::Arc<ngpc_core::formula::FormulaModel>,
+        ) -> Self::Output {
+            let sc = self.sc;
+            // A slider reading runs on the slider's model plant (its friction, joint and
+            // gravity as the families'); formulas alone on the formula plant.
+            if model.has_slider() {
+                let mut p = self.slider_plant((*model).clone());
+                return run_loop(&mut p, self.ctrl, self.reference, self.lo);
+            }
+            let mut p = crate::plant::FormulaPlant::new(crate::plant::FormulaPlantConfig {
+                model,
+                nominal: sc.nominal.clone(),
+                step_s: sc.step_s,
+                load: sc.load.clone(),
+                effort_limit: sc.slider.effort_limit_n,
+                initial_state: self.initial.to_vec(),
+            });
+            run_loop(&mut p, self.ctrl, self.reference, self.lo)
+        }
+    }
+    sc.true_model.visit(OnModel {
+        sc,
+        initial,
+        ctrl,
+        reference,
+        lo,
+    })
+}
+
 /// Runs one controller each of several scenario variants on the engine, as sliders of one
 /// batch world ([`crate::plant::EngineBatch`]): each result is bit for bit the result of the
-/// same run alone. The variants must share the physics step, the solver, the control period
-/// and the duration.
+/// same run alone. The variants must share the physics step, the solver and the control
+/// period (their durations may differ).
 pub fn run_engine_batch(
     items: Vec<(&Scenario, &ControllerSpec, RunOptions<'_>)>,
 ) -> Result<Vec<Result<RunResult, RunError>>, RunError> {

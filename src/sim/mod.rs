@@ -52,6 +52,30 @@ pub struct LoopOptions<'a> {
     /// The controller's label in the trace and in errors (`None`: its kind's name). A scenario
     /// with several controllers of one kind tells them apart by it.
     pub label: Option<&'a str>,
+    /// A sine added to the controller's u at the plant input (sampled loop only; `None`: the
+    /// plant gets the controller's u). With it the trace's `u_commanded` is the controller's
+    /// u and `u_applied` the plant's: the injection added, then the effort limit.
+    pub injection: Option<Injection>,
+}
+
+/// A sine injected at the plant input, for measuring the loop's frequency response: at tick
+/// k the plant is commanded `u_controller + amplitude·sin(ω·k·period)` (the sine sampled at
+/// the tick's time since the run's start and held over the period, a zero-order hold), and the
+/// controller's state advances with the u really applied, injection included.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Injection {
+    /// Amplitude, in u's unit.
+    pub amplitude: f64,
+    /// Angular frequency in rad/s.
+    pub omega_rad_s: f64,
+}
+
+impl Injection {
+    /// The injection `since_start_s` after the run's start.
+    #[inline]
+    pub fn at(&self, since_start_s: f64) -> f64 {
+        self.amplitude * (self.omega_rad_s * since_start_s).sin()
+    }
 }
 
 impl<'a> LoopOptions<'a> {
@@ -66,6 +90,7 @@ impl<'a> LoopOptions<'a> {
             sink: None,
             stop: None,
             label: None,
+            injection: None,
         }
     }
 
@@ -185,6 +210,11 @@ pub fn run_loop<P: Plant + ?Sized>(
                     "a sensor model (noise, encoder, estimated velocity, delay) needs the sampled loop".into(),
                 ));
             }
+            if opts.injection.is_some() {
+                return Err(RunError::Setup(
+                    "an injection at the plant input needs the sampled loop".into(),
+                ));
+            }
             let kind = plant.kind();
             match plant.continuous() {
                 Some(p) => run_continuous(p, controller.as_ref(), reference, opts),
@@ -231,77 +261,99 @@ pub struct BatchRun<'a> {
     pub controller: Box<dyn Controller>,
     /// The reference.
     pub reference: &'a Reference,
-    /// Timing, noise, sink and stop (every run of a batch shares the period and duration).
+    /// Timing, noise, sink and stop (every run of a batch shares the control period; the
+    /// durations may differ).
     pub opts: LoopOptions<'a>,
 }
 
 /// Runs one sampled loop per slider of `batch`, all stepped together: each slider's trace is
-/// the trace of the same run alone, bit for bit. A run that fails stops being controlled (its
-/// command held at 0) while the others go on.
+/// the trace of the same run alone, bit for bit. A run ends after its own ticks (the runs may
+/// differ in duration, not in control period), or when it fails; its slider is then retired
+/// ([`EngineBatch::retire`]) while the others go on.
 pub fn run_batch(batch: &mut EngineBatch, runs: Vec<BatchRun<'_>>) -> Vec<Result<Trace, RunError>> {
     assert_eq!(batch.len(), runs.len(), "one run per slider");
-    let mut states: Vec<Result<Sampled<'_, '_>, RunError>> = runs
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| Sampled::new(&batch.slider(i), r.controller, r.reference, r.opts))
-        .collect();
-    let shape = states
-        .iter()
-        .find_map(|s| s.as_ref().ok().map(|s| (s.ticks(), s.period_steps())));
-    let Some((n, period_steps)) = shape else {
-        return states
-            .into_iter()
-            .map(|s| s.map(|_| unreachable!()))
-            .collect();
-    };
-    for s in &mut states {
-        if let Ok(st) = s
-            && (st.ticks(), st.period_steps()) != (n, period_steps)
-        {
-            *s = Err(RunError::Setup(
-                "the runs of a batch must share the control period and the duration".into(),
-            ));
+    let mut results: Vec<Option<Result<Trace, RunError>>> = Vec::with_capacity(runs.len());
+    let mut states: Vec<Option<Sampled<'_, '_>>> = Vec::with_capacity(runs.len());
+    for (i, r) in runs.into_iter().enumerate() {
+        match Sampled::new(&batch.slider(i), r.controller, r.reference, r.opts) {
+            Ok(st) => {
+                states.push(Some(st));
+                results.push(None);
+            }
+            Err(e) => {
+                states.push(None);
+                results.push(Some(Err(e)));
+            }
         }
     }
-    let mut active: Vec<bool> = states.iter().map(|s| s.is_ok()).collect();
+    let period_steps = states.iter().flatten().map(Sampled::period_steps).next();
+    let Some(period_steps) = period_steps else {
+        return results.into_iter().flatten().collect();
+    };
+    for (st, res) in states.iter_mut().zip(results.iter_mut()) {
+        if st
+            .as_ref()
+            .is_some_and(|s| s.period_steps() != period_steps)
+        {
+            *st = None;
+            *res = Some(Err(RunError::Setup(
+                "the runs of a batch must share the control period".into(),
+            )));
+        }
+    }
+    let n = states
+        .iter()
+        .flatten()
+        .map(Sampled::ticks)
+        .max()
+        .unwrap_or(0);
+    // Ends run `i` now (its slider's state and time are the run's own end), with `err` if it
+    // failed, and retires its slider.
+    let end = |batch: &mut EngineBatch, i: usize, st: Sampled<'_, '_>, err: Option<RunError>| {
+        let r = match err {
+            Some(e) => Err(e),
+            None => st.finish(&batch.slider(i)),
+        };
+        batch.retire(i);
+        r
+    };
     for k in 0..n {
-        for (i, s) in states.iter_mut().enumerate() {
-            if !active[i] {
+        for i in 0..states.len() {
+            let Some(st) = states[i].as_mut() else {
                 continue;
-            }
-            let Ok(st) = s else { continue };
+            };
             match st.before(k, &mut batch.slider(i)) {
                 Ok(true) => {}
-                Ok(false) => active[i] = false,
+                Ok(false) => {
+                    let st = states[i].take().expect("running");
+                    results[i] = Some(end(batch, i, st, None));
+                }
                 Err(e) => {
-                    batch.slider(i).command(0.0);
-                    *s = Err(e);
-                    active[i] = false;
+                    let st = states[i].take().expect("running");
+                    results[i] = Some(end(batch, i, st, Some(e)));
                 }
             }
         }
-        if !active.iter().any(|a| *a) {
+        if states.iter().all(Option::is_none) {
             break;
         }
         for _ in 0..period_steps {
             batch.step();
         }
-        for (i, s) in states.iter_mut().enumerate() {
-            if !active[i] {
+        for i in 0..states.len() {
+            let Some(st) = states[i].as_mut() else {
                 continue;
-            }
-            let Ok(st) = s else { continue };
-            if let Err(e) = st.after(&batch.slider(i)) {
-                batch.slider(i).command(0.0);
-                *s = Err(e);
-                active[i] = false;
+            };
+            let after = st.after(&batch.slider(i));
+            if after.is_err() || k + 1 == st.ticks() {
+                let st = states[i].take().expect("running");
+                results[i] = Some(end(batch, i, st, after.err()));
             }
         }
     }
-    states
+    results
         .into_iter()
-        .enumerate()
-        .map(|(i, s)| s.and_then(|st| st.finish(&batch.slider(i))))
+        .map(|r| r.expect("every run ends within the longest run's ticks"))
         .collect()
 }
 
@@ -507,7 +559,11 @@ impl<'r, 'o> Sampled<'r, 'o> {
             return Err(self.log.fail(e));
         }
         let xi = self.ctrl.state();
-        let u_applied = plant.command(out.u);
+        let u_plant = match self.opts.injection {
+            None => out.u,
+            Some(inj) => out.u + inj.at(k as f64 * self.period),
+        };
+        let u_applied = plant.command(u_plant);
         self.ctrl.commit(&input, u_applied);
         self.tick = Some(TickRow {
             k,

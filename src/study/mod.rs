@@ -1,7 +1,8 @@
 //! Studies that run many loops: sweeps (grids, Monte Carlo, shards and their merge),
-//! regression baselines (`ngpc check`), the design look-up tables (`ngpc tune`) and the
-//! benchmarks (`ngpc bench`).
+//! regression baselines (`ngpc check`), the design look-up tables (`ngpc tune`), the
+//! benchmarks (`ngpc bench`) and the loop's frequency response (`analyze`).
 
+pub mod analyze;
 pub mod bench;
 pub mod check;
 pub mod model;

@@ -3,6 +3,7 @@
 //! times, for tests that themselves run in seconds).
 
 mod ad_lie;
+mod analyze_measure;
 mod bad_controller_input;
 mod bounded_input;
 mod check_baselines;

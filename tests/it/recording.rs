@@ -451,7 +451,7 @@ fn read_csv(path: &Path) -> CsvTable {
 }
 
 /// Every scalar series of the recording: entity path → (time in ns, value), in time order.
-fn series(path: &Path) -> BTreeMap<String, Vec<(i64, f64)>> {
+pub(crate) fn series(path: &Path) -> BTreeMap<String, Vec<(i64, f64)>> {
     let scalars: rerun::ComponentIdentifier = "Scalars:scalars".into();
     let timeline = rerun::TimelineName::from("sim_time");
     let mut out: BTreeMap<String, Vec<(i64, f64)>> = BTreeMap::new();

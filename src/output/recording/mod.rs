@@ -17,4 +17,4 @@ pub use crate::output::{BATCH_ROWS, RunDesc};
 pub use file::{APP_ID, Sink, recording_id, verify};
 pub use output::RecordingOutput;
 pub use scene::{FRAME_PERIOD_S, TIMELINE, entity_path};
-pub use stream::{StreamSink, Streamer};
+pub use stream::{LogFn, StreamSink, Streamer};

@@ -15,7 +15,7 @@ use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
 /// converts and sends them (and rerun's writer thread compresses them) while the loop goes
 /// on, so on two cores the recording costs the loop little more than a copy of its rows.
 pub struct Streamer {
-    tx: Option<std::sync::mpsc::SyncSender<Batch>>,
+    tx: Option<std::sync::mpsc::SyncSender<Msg>>,
     handle: Option<std::thread::JoinHandle<anyhow::Result<(Recording, Extents)>>>,
     pool: ColumnPool,
 }
@@ -23,6 +23,16 @@ pub struct Streamer {
 /// Column buffers the recorder hands back once logged, so that the loop reuses them instead
 /// of allocating (and faulting in) fresh ones for every batch.
 type ColumnPool = Arc<Mutex<Vec<Vec<Vec<f64>>>>>;
+
+/// What the recording thread is handed: rows of a run, or something else to log in order
+/// with them.
+enum Msg {
+    Rows(Batch),
+    Other(LogFn),
+}
+
+/// Something to log on the recording thread, given the recording's stream.
+pub type LogFn = Box<dyn FnOnce(&rerun::RecordingStream) -> anyhow::Result<()> + Send>;
 
 /// An owned batch of rows for the recording thread.
 struct Batch {
@@ -40,7 +50,7 @@ impl Streamer {
         let recording = open(sc, sink)?;
         log_scene(&recording.rec, sc)?;
         // A few batches in flight: enough to keep both threads busy, little memory.
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(4);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Msg>(4);
         let pool: ColumnPool = Arc::new(Mutex::new(Vec::new()));
         let back = pool.clone();
         let sc2 = sc.clone();
@@ -48,7 +58,14 @@ impl Streamer {
             .name("ngpc-recorder".into())
             .spawn(move || {
                 let mut extents = Extents::default();
-                for b in rx {
+                for m in rx {
+                    let b = match m {
+                        Msg::Rows(b) => b,
+                        Msg::Other(f) => {
+                            f(&recording.rec)?;
+                            continue;
+                        }
+                    };
                     let rows = Rows {
                         label: &b.label,
                         index: b.index,
@@ -85,6 +102,17 @@ impl Streamer {
         }
     }
 
+    /// Logs what `f` logs on the recording thread, after every row sent before it (series
+    /// that are not signals of a run: a measurement's injection, its results).
+    pub fn log_with(&self, f: LogFn) {
+        // A closed channel means the recorder failed; `finish` reports why.
+        let _ = self
+            .tx
+            .as_ref()
+            .expect("streamer is open")
+            .send(Msg::Other(f));
+    }
+
     /// Sends the blueprint for `runs`, waits for the recording thread and the sink. Drop every
     /// [`StreamSink`] first: the thread ends when the last one is gone.
     pub fn finish(mut self, runs: &[RunDesc]) -> anyhow::Result<()> {
@@ -102,7 +130,7 @@ impl Streamer {
 
 /// The [`RowSink`] of one run, feeding a [`Streamer`].
 pub struct StreamSink {
-    tx: std::sync::mpsc::SyncSender<Batch>,
+    tx: std::sync::mpsc::SyncSender<Msg>,
     label: String,
     index: usize,
     pool: ColumnPool,
@@ -122,13 +150,13 @@ impl RowSink for StreamSink {
             }
         }
         // A closed channel means the recorder failed; `finish` reports why.
-        let _ = self.tx.send(Batch {
+        let _ = self.tx.send(Msg::Rows(Batch {
             label: self.label.clone(),
             index: self.index,
             info: trace.info,
             period_s: trace.period_s,
             first_tick: trace.first_tick() + range.start,
             cols,
-        });
+        }));
     }
 }

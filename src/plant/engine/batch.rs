@@ -20,6 +20,8 @@ pub const BATCH_LANE_M: f64 = 16.0;
 pub struct EngineBatch {
     world: PhysicsWorld,
     sliders: Vec<Slider>,
+    /// The sliders taken out of the simulation ([`EngineBatch::retire`]).
+    retired: Vec<bool>,
 }
 
 impl EngineBatch {
@@ -54,7 +56,12 @@ impl EngineBatch {
         for s in &mut sliders {
             s.after_settle(&mut world)?;
         }
-        Ok(Self { world, sliders })
+        let retired = vec![false; sliders.len()];
+        Ok(Self {
+            world,
+            sliders,
+            retired,
+        })
     }
 
     /// How many sliders.
@@ -67,14 +74,35 @@ impl EngineBatch {
         self.sliders.is_empty()
     }
 
-    /// One physics step of every slider.
+    /// One physics step of every slider not retired.
     pub fn step(&mut self) {
-        for s in &mut self.sliders {
+        for (s, _) in self
+            .sliders
+            .iter_mut()
+            .zip(&self.retired)
+            .filter(|(_, r)| !**r)
+        {
             s.pre_step(&mut self.world);
         }
         self.world.step();
-        for s in &mut self.sliders {
+        for (s, _) in self
+            .sliders
+            .iter_mut()
+            .zip(&self.retired)
+            .filter(|(_, r)| !**r)
+        {
             s.post_step(&self.world);
+        }
+    }
+
+    /// Takes slider `i` out of the simulation for good: its carriage becomes a fixed body
+    /// where it is (the solver no longer works on it; the others' motion is unchanged, bit for
+    /// bit), and it is no longer stepped. A batch of runs of different durations retires each
+    /// slider at its run's end, so the short runs cost nothing while the long ones go on.
+    pub fn retire(&mut self, i: usize) {
+        if !self.retired[i] {
+            self.retired[i] = true;
+            self.world.bodies[self.sliders[i].slider].set_body_type(RigidBodyType::Fixed, false);
         }
     }
 

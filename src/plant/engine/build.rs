@@ -11,7 +11,7 @@ use rapier3d_f64::prelude::*;
 use super::config::{Construction, EngineConfig, GRAVITY_M_S2};
 use super::contact::{check_rest, contact_forces};
 use super::slider::Slider;
-use crate::model::{ControlAffineModel, MAX_STATE};
+use crate::model::ControlAffineModel;
 use crate::plant::actuator::Actuator;
 use crate::plant::interface::Truth;
 use crate::plant::urdf::{Geometry, PoseSpec, ShapeSpec, SliderSpec, Support};
@@ -313,7 +313,7 @@ impl Slider {
             n: model.state_dim(),
             model,
             actuator,
-            actuator_state: [0.0; MAX_STATE],
+            actuator_state: cfg.initial_actuator_state,
             slider,
             rail_colliders,
             slider_colliders,

@@ -1,7 +1,7 @@
 //! What an engine slider is built from: the URDF slider, the true and nominal models, the step,
 //! the solver settings and the construction.
 
-use crate::model::{DuffingModel, DuffingParams, ModelSpec};
+use crate::model::{DuffingModel, DuffingParams, MAX_STATE, ModelSpec};
 use crate::plant::load::LoadProfile;
 use crate::plant::urdf::SliderSpec;
 
@@ -37,6 +37,9 @@ pub struct EngineConfig {
     pub initial_position_m: f64,
     /// Initial joint velocity in m/s.
     pub initial_velocity_m_s: f64,
+    /// The actuator's own states at t = 0 (a lag's force, N), in the model's layout: entries
+    /// 2.. are used, 0 and 1 are the position and velocity above; zeros by default.
+    pub initial_actuator_state: [f64; MAX_STATE],
     /// How the slide is built in rapier.
     pub construction: Construction,
     /// An external load profile along the axis, sampled at each step's start (none by default).
@@ -81,6 +84,7 @@ impl EngineConfig {
             solver: SolverSettings::default(),
             initial_position_m: 0.0,
             initial_velocity_m_s: 0.0,
+            initial_actuator_state: [0.0; MAX_STATE],
             construction: Construction::default(),
             load: Default::default(),
             spec,
