@@ -4,6 +4,7 @@
 
 mod ad_lie;
 mod analyze_linear;
+mod analyze_measure;
 mod bad_controller_input;
 mod bounded_input;
 mod check_baselines;

@@ -50,7 +50,12 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
     let opts = analyze::Options {
         controllers: args.controllers,
         frequencies: args.frequencies.as_deref().map(frequencies).transpose()?,
+        ..Default::default()
     };
-    let report = analyze::run(&args.scenario, &opts, args.json.as_deref())?;
+    let out = analyze::Outputs {
+        json: args.json,
+        save: None,
+    };
+    let report = analyze::run(&args.scenario, &opts, &out)?;
     cli::emit(&report.text())
 }

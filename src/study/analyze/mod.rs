@@ -5,6 +5,9 @@
 
 pub mod linear;
 pub mod margins;
+pub mod measure;
+
+use std::sync::atomic::AtomicUsize;
 
 use nalgebra::{Complex, DMatrix};
 
@@ -12,6 +15,7 @@ use crate::control::{ControllerSpec, Gains, build_controller};
 use crate::input::Num;
 use crate::run::Failure;
 use crate::scenario::Scenario;
+use crate::plant::PlantKind;
 use crate::sim::LoopMode;
 use linear::{LinearError, OperatingPoint, StateSpace};
 use margins::Margins;
@@ -19,14 +23,28 @@ use margins::Margins;
 /// Frequencies of the linear table when none are asked for.
 pub const DEFAULT_FREQUENCIES: usize = 30;
 
+/// The default injection amplitude as a share of the loop's u scale: 5 % of
+/// `max(|u*|, k0·|Δr|/|G1|)`, the holding u and the first controller's first command on the
+/// reference's step ([`default_amplitude`]).
+pub const DEFAULT_AMPLITUDE_SHARE: f64 = 0.05;
+
 /// What to analyse.
 #[derive(Clone, Debug, Default)]
-pub struct Options {
+pub struct Options<'a> {
     /// Controllers by label or kind (empty: all of the scenario's).
     pub controllers: Vec<String>,
     /// `(lo, hi, n)` in rad/s, log-spaced (None: around each loop's crossover, see
     /// [`auto_frequencies`]).
     pub frequencies: Option<(f64, f64, usize)>,
+    /// The plants to measure the response on by stepped-sine injection (empty: none, the
+    /// linearisation only).
+    pub plants: Vec<PlantKind>,
+    /// The injection's amplitudes in u's unit (empty: [`default_amplitude`]).
+    pub amplitudes: Vec<f64>,
+    /// Threads for the measurement (0: one per core).
+    pub threads: usize,
+    /// Set non-zero by a signal: the measurement stops.
+    pub stop: Option<&'a AtomicUsize>,
 }
 
 /// A point of a frequency response.
@@ -80,6 +98,8 @@ pub struct LoopReport {
     pub margins: Margins,
     /// L at the table's frequencies.
     pub linear: Vec<FrequencyPoint>,
+    /// L measured on the plants at the table's frequencies, per plant and amplitude.
+    pub measured: Vec<measure::Measured>,
     /// The state-space loop (for the measured comparison and pictures).
     #[serde(skip)]
     pub system: Option<StateSpace>,
@@ -337,6 +357,7 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
             design_poles,
             margins: m,
             linear: response(&sys, &log_space(flo, fhi, fnum)),
+            measured: Vec::new(),
             system: Some(sys),
         });
     }
@@ -348,6 +369,85 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
         controllers: loops,
         notes: scenario_notes(sc, sampled),
     })
+}
+
+/// The default injection amplitude: [`DEFAULT_AMPLITUDE_SHARE`] of `max(|u*|, k0·|Δr|/|G1|)`,
+/// with Δr the reference's move from the initial output and k0 the first controller's design
+/// gain (the u scale of the loop: what holds it, and what the step first asks for).
+pub fn default_amplitude(sc: &Scenario, op: &OperatingPoint) -> f64 {
+    let model = sc.nominal.slider();
+    let n = model.state_dim();
+    let x0 = sc.initial_state();
+    let dr = (sc.reference.final_value() - model.output_of(&x0[..n])).abs();
+    let k0 = sc
+        .controllers
+        .first()
+        .and_then(|c| Gains::new(model.relative_degree(), c.order, c.horizon_s).ok())
+        .map_or(0.0, |g| g.k[0]);
+    let g1 = model.input_gain(&op.state).abs();
+    let scale = op.u.abs().max(if g1 > 0.0 { k0 * dr / g1 } else { 0.0 });
+    let a = DEFAULT_AMPLITUDE_SHARE * scale;
+    if a.is_finite() && a > 0.0 { a } else { 0.01 }
+}
+
+/// The time a measurement discards before its window: six time constants of the closed
+/// loop's slowest pole (e⁻⁶ ≈ 0.25 % of the start-up transient left), within 0.2 to 30 s.
+fn settle_s(poles: &[[f64; 2]]) -> f64 {
+    let slowest = poles
+        .iter()
+        .map(|p| -p[0])
+        .filter(|r| *r > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    (6.0 / slowest).clamp(0.2, 30.0)
+}
+
+/// Measures each loop of `report` on `opts.plants` at its table's frequencies and each
+/// amplitude, recorded by `rec` when given.
+pub fn measure_loops(
+    sc: &Scenario,
+    report: &mut Report,
+    opts: &Options<'_>,
+    mut rec: Option<&mut measure::Recorder>,
+) -> Result<(), Failure> {
+    if opts.plants.is_empty() {
+        return Ok(());
+    }
+    let op = report.operating_point.clone();
+    let amplitudes = if opts.amplitudes.is_empty() {
+        vec![default_amplitude(sc, &op)]
+    } else {
+        opts.amplitudes.clone()
+    };
+    for lp in &mut report.controllers {
+        let spec = sc
+            .controllers
+            .iter()
+            .find(|c| c.label == lp.controller)
+            .expect("the report's controllers are the scenario's");
+        let points: Vec<measure::Point> = amplitudes
+            .iter()
+            .flat_map(|&a| {
+                lp.linear.iter().map(move |f| measure::Point {
+                    omega_rad_s: f.omega_rad_s,
+                    amplitude: a,
+                })
+            })
+            .collect();
+        let mopts = measure::MeasureOptions {
+            settle_s: settle_s(&lp.closed_loop_poles),
+            threads: opts.threads,
+            stop: opts.stop,
+            ..Default::default()
+        };
+        for &plant in &opts.plants {
+            let m = match rec.as_deref_mut() {
+                Some(r) => r.measure(sc, spec, plant, &op, &points, &mopts)?,
+                None => measure::measure(sc, spec, plant, &op, &points, &mopts)?,
+            };
+            lp.measured.extend(m);
+        }
+    }
+    Ok(())
 }
 
 /// `--frequencies LO:HI:N`: 0 < LO < HI, N ≥ 1, HI below the Nyquist frequency π/T of a
@@ -456,29 +556,65 @@ impl LoopReport {
     }
 }
 
-/// `ngpc analyze`: reads the scenario, analyses it, and writes the JSON (atomically, never over
-/// an input).
-pub fn run(
-    path: &std::path::Path,
-    opts: &Options,
-    json: Option<&std::path::Path>,
-) -> Result<Report, Failure> {
+/// Where `ngpc analyze` writes: each output planned (distinct, never an input) before any
+/// work, and written whole or not at all.
+#[derive(Clone, Debug, Default)]
+pub struct Outputs {
+    /// The analysis as JSON.
+    pub json: Option<std::path::PathBuf>,
+    /// The recording of the measurement's runs (`--save`).
+    pub save: Option<std::path::PathBuf>,
+}
+
+/// `ngpc analyze`: reads the scenario, linearises and measures its loops, and writes the
+/// outputs.
+pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<Report, Failure> {
     let sc = Scenario::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
-    if let Some(j) = json {
-        crate::output::atomic::check_distinct(
-            &[("--json", j)],
-            &[
-                ("the scenario", &sc.source),
-                ("the URDF", &sc.slider.source),
-            ],
-        )?;
+    let mut inputs: Vec<(&str, &std::path::Path)> = vec![("the URDF", &sc.slider.source)];
+    if sc.source.exists() {
+        inputs.push(("the scenario", &sc.source));
     }
-    let report = analyze(&sc, opts)?;
-    if let Some(j) = json {
-        let text = serde_json::to_string_pretty(&report)
-            .map_err(|e| Failure::Failed(e.to_string()))?
+    let named: Vec<(&str, &std::path::Path)> = [("--json", &out.json), ("--save", &out.save)]
+        .into_iter()
+        .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+        .collect();
+    crate::output::atomic::check_distinct(&named, &inputs)?;
+    for p in &opts.plants {
+        if !sc.plants().contains(p) {
+            return Err(Failure::BadInput(format!(
+                "--plant {}: {} runs on the {} plant only (a formula model without `slider`)",
+                p.name(),
+                sc.source.display(),
+                sc.plants().iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+    }
+    if out.save.is_some() && opts.plants.is_empty() {
+        return Err(Failure::BadInput(
+            "--save records the measurement's runs: give a --plant to measure on".into(),
+        ));
+    }
+    let mut report = analyze(&sc, opts)?;
+    match &out.save {
+        Some(p) => {
+            let mut rec = measure::Recorder::create(&sc, p, measure::Record::All)?;
+            measure_loops(&sc, &mut report, opts, Some(&mut rec))?;
+            write_json(&report, out)?;
+            rec.finish()?;
+        }
+        None => {
+            measure_loops(&sc, &mut report, opts, None)?;
+            write_json(&report, out)?;
+        }
+    }
+    Ok(report)
+}
+
+fn write_json(report: &Report, out: &Outputs) -> Result<(), Failure> {
+    if let Some(j) = &out.json {
+        let text = serde_json::to_string_pretty(report).map_err(|e| Failure::Failed(e.to_string()))?
             + "\n";
         crate::output::atomic::write_file(j, text.as_bytes())?;
     }
-    Ok(report)
+    Ok(())
 }
