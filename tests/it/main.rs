@@ -4,6 +4,7 @@
 
 mod ad_lie;
 mod bad_controller_input;
+mod bode_plot;
 mod bounded_input;
 mod check_baselines;
 mod cli;

@@ -5,16 +5,23 @@
 //!   effort, one colour per run, the legend in a column of its own beside the plots;
 //! - a sweep: a summary metric against the swept value, one curve per (plant, controller)
 //!   (Monte Carlo points as dots around their mean), or a heat map per (plant, controller)
-//!   when two keys are swept on a grid.
+//!   when two keys are swept on a grid;
+//! - a loop's frequency response (`ngpc analyze`): Bode and Nyquist side by side, the linear
+//!   prediction as lines, the measured points as markers, the margins marked.
 //!
 //! The font (DejaVu Sans) is embedded, so a picture is the same on every machine.
 
+mod bode;
 mod heat_map;
 mod output;
 mod read;
 mod runs;
 mod sweep;
 
+pub use bode::{
+    Complex64, DiskRegion, FREQUENCY_SIZE, LoopCurve, Margins, MeasuredPoint, NYQUIST_MAX_ABS,
+    disk_margin_region, frequency_pictures, unwrap_phase_deg,
+};
 pub use output::RunPlot;
 pub use read::{Table, read_csv};
 pub use runs::{CurveSink, Curves, RunFigure};
@@ -181,6 +188,18 @@ pub fn sweep_picture(
 ) -> Result<Vec<u8>, Failure> {
     let plan = sweep::plan_sweep(path, t, how)?;
     render_with!(format, SWEEP_SIZE, draw_sweep, t, &plan)
+}
+
+/// The loops' Bode and Nyquist picture in `format`: its bytes (see [`frequency_pictures`],
+/// which writes it to a file).
+pub fn frequency_picture(
+    title: &str,
+    amplitude_unit: &str,
+    curves: &[LoopCurve],
+    format: Format,
+) -> Result<Vec<u8>, Failure> {
+    let fig = bode::Figure::new(title, amplitude_unit, curves)?;
+    render_with!(format, FREQUENCY_SIZE, bode::draw_frequency, &fig)
 }
 
 /// A sweep: its metric against one key, or a heat map per series for two.

@@ -1,0 +1,557 @@
+//! The loop's Bode and Nyquist picture (`frequency_pictures`), drawn for loops whose response
+//! and margins are known in closed form (an integrator ω_c/s, k/(s(s + a)), k/(s + 1)³) and
+//! read back from the SVG: the axes and the legend are named, each marked crossover lies on
+//! its curve, the unit circle is round and passes through the critical point, the
+//! integrator's Nyquist curve is the imaginary axis, the disk-margin exclusion disk spans the
+//! real-axis interval of its definition; PNG works, the same input gives the same bytes, bad
+//! paths are one clear error.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use ngpc_testbed::output::Failure;
+use ngpc_testbed::output::plot::{
+    Complex64, FREQUENCY_SIZE, Format, LoopCurve, Margins, MeasuredPoint, frequency_picture,
+    frequency_pictures,
+};
+
+type Response = Vec<(f64, Complex64)>;
+
+/// `n` log-spaced frequencies from `lo` to `hi`, rad/s.
+fn omegas(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1) as f64))
+        .collect()
+}
+
+fn response(l: impl Fn(Complex64) -> Complex64) -> Response {
+    omegas(0.01, 100.0, 241)
+        .into_iter()
+        .map(|w| (w, l(Complex64::new(0.0, w))))
+        .collect()
+}
+
+/// The symmetric disk margin on the grid: 1 / max |S − 1/2|, S = 1/(1 + L).
+fn disk_margin(r: &Response) -> f64 {
+    let one = Complex64::new(1.0, 0.0);
+    1.0 / r
+        .iter()
+        .map(|(_, l)| (one / (one + l) - 0.5).norm())
+        .fold(0.0, f64::max)
+}
+
+/// The loops drawn, with their closed-form margins.
+struct Loops {
+    integrator: Response,
+    second: Response,
+    third: Response,
+    measured: Vec<MeasuredPoint<'static>>,
+    /// 4/(s + 1)³: the gain crossover, where (1 + ω²)^{3/2} = 4.
+    third_gc: f64,
+    alpha_third: f64,
+}
+
+impl Loops {
+    fn new() -> Self {
+        let integrator = response(|s| 2.0 / s);
+        let second = response(|s| 4.0 / (s * (s + 1.0)));
+        let third = response(|s| 4.0 / ((s + 1.0) * (s + 1.0) * (s + 1.0)));
+        // Measured on the third-order loop: exact on the model, 10 % more gain and 5° more
+        // lag on the engine, at two amplitudes.
+        let mut measured = Vec::new();
+        for w in omegas(0.3, 3.0, 5) {
+            let l = 4.0 / (Complex64::new(1.0, w).powi(3));
+            for (plant, f) in [
+                ("model", Complex64::new(1.0, 0.0)),
+                ("engine", Complex64::from_polar(1.1, -5f64.to_radians())),
+            ] {
+                for amplitude in [0.1, 0.5] {
+                    measured.push(MeasuredPoint {
+                        plant,
+                        amplitude,
+                        omega_rad_s: w,
+                        l: l * f,
+                    });
+                }
+            }
+        }
+        let alpha_third = disk_margin(&third);
+        Loops {
+            integrator,
+            second,
+            third,
+            measured,
+            third_gc: (4f64.powf(2.0 / 3.0) - 1.0).sqrt(),
+            alpha_third,
+        }
+    }
+
+    fn curves(&self) -> Vec<LoopCurve<'_>> {
+        // k/(s(s + a)), k = 4, a = 1: |L| = 1 where ω² = (√(a⁴ + 4k²) − a²)/2.
+        let gc2 = ((1.0f64 + 64.0).sqrt() - 1.0) / 2.0;
+        let gc2 = gc2.sqrt();
+        vec![
+            LoopCurve {
+                controller: "integrator",
+                linear: &self.integrator,
+                measured: &[],
+                margins: Margins {
+                    phase_margin_deg: Some(90.0),
+                    gain_crossover_rad_s: Some(2.0),
+                    disk_margin: Some(2.0),
+                    ..Margins::default()
+                },
+            },
+            LoopCurve {
+                controller: "third-order",
+                linear: &self.third,
+                measured: &self.measured,
+                margins: Margins {
+                    gain_margin_db: Some(20.0 * 2f64.log10()),
+                    phase_crossover_rad_s: Some(3f64.sqrt()),
+                    phase_margin_deg: Some(180.0 - 3.0 * self.third_gc.atan().to_degrees()),
+                    gain_crossover_rad_s: Some(self.third_gc),
+                    disk_margin: Some(self.alpha_third),
+                },
+            },
+            LoopCurve {
+                controller: "second-order",
+                linear: &self.second,
+                measured: &[],
+                margins: Margins {
+                    phase_margin_deg: Some(90.0 - gc2.atan().to_degrees()),
+                    gain_crossover_rad_s: Some(gc2),
+                    disk_margin: Some(disk_margin(&self.second)),
+                    ..Margins::default()
+                },
+            },
+            LoopCurve {
+                controller: "pid-predictive",
+                linear: &self.second[..120],
+                measured: &[],
+                margins: Margins::default(),
+            },
+            LoopCurve {
+                controller: "a-controller-whose-name-is-far-too-long-for-the-legend-column",
+                linear: &self.integrator[200..],
+                measured: &[],
+                margins: Margins::default(),
+            },
+        ]
+    }
+}
+
+/// An SVG element: its tag, its attributes, its text (for `<text>`).
+#[derive(Debug)]
+struct El {
+    tag: String,
+    attr: HashMap<String, String>,
+    text: String,
+}
+
+impl El {
+    fn get(&self, k: &str) -> &str {
+        self.attr.get(k).map_or("", String::as_str)
+    }
+    fn num(&self, k: &str) -> f64 {
+        self.get(k).parse().unwrap_or(f64::NAN)
+    }
+    fn points(&self) -> Vec<(f64, f64)> {
+        self.get("points")
+            .split_whitespace()
+            .map(|p| {
+                let (x, y) = p.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect()
+    }
+}
+
+/// The SVG's elements in drawing order (plotters writes one element per tag, attributes in
+/// double quotes).
+fn elements(svg: &str) -> Vec<El> {
+    let mut out = Vec::new();
+    let mut rest = svg;
+    while let Some(start) = rest.find('<') {
+        rest = &rest[start + 1..];
+        let end = rest.find('>').unwrap();
+        let (head, after) = (&rest[..end], &rest[end + 1..]);
+        rest = after;
+        if head.starts_with('/') || head.starts_with('?') {
+            continue;
+        }
+        let tag: String = head.chars().take_while(|c| c.is_alphanumeric()).collect();
+        let mut attr = HashMap::new();
+        let mut a = &head[tag.len()..];
+        while let Some(eq) = a.find("=\"") {
+            let name = a[..eq].trim().to_owned();
+            let v = &a[eq + 2..];
+            let close = v.find('"').unwrap();
+            attr.insert(name, v[..close].to_owned());
+            a = &v[close + 1..];
+        }
+        let text = if tag == "text" {
+            rest[..rest.find("</text>").unwrap()].trim().to_owned()
+        } else {
+            String::new()
+        };
+        out.push(El { tag, attr, text });
+    }
+    out
+}
+
+/// The polyline's y at pixel x (linear between its points), None outside it.
+fn y_at(pts: &[(f64, f64)], x: f64) -> Option<f64> {
+    pts.windows(2).find_map(|w| {
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        (x >= x0.min(x1) && x <= x0.max(x1)).then(|| {
+            if x1 == x0 {
+                y0
+            } else {
+                y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+            }
+        })
+    })
+}
+
+const BLUE: &str = "#1F77B4";
+const ORANGE: &str = "#FF7F0E";
+
+fn svg_of(loops: &Loops) -> String {
+    let bytes = frequency_picture(
+        "L(jω) of three closed forms",
+        "N",
+        &loops.curves(),
+        Format::Svg,
+    )
+    .unwrap();
+    String::from_utf8(bytes).unwrap()
+}
+
+#[test]
+fn the_svg_names_its_axes_legend_margins_and_the_critical_point() {
+    let loops = Loops::new();
+    let svg = svg_of(&loops);
+    assert!(svg.starts_with("<svg"), "{}", &svg[..80.min(svg.len())]);
+    let texts: Vec<String> = elements(&svg)
+        .into_iter()
+        .filter(|e| e.tag == "text")
+        .map(|e| e.text)
+        .collect();
+    let has = |t: &str| texts.iter().any(|x| x.contains(t));
+    for t in [
+        "L(jω) of three closed forms",
+        "gain [dB]",
+        "phase [deg]",
+        "frequency ω [rad/s] (log scale)",
+        "Re L",
+        "Im L",
+        "integrator",
+        "third-order",
+        "second-order",
+        "pid-predictive",
+        "|L| = 1",
+        "−1",
+        "critical point −1",
+        "plant: model",
+        "plant: engine",
+        "amplitude 0.1 N",
+        "amplitude 0.5 N",
+        // GM 20·log10 2 = 6.02 dB at √3 rad/s; the integrator's PM 90° at ω_c = 2.
+        "GM 6.02 dB at 1.73 rad/s",
+        "PM 90° at 2 rad/s",
+        "GM ∞ (no crossing)",
+        "disk margin α 2",
+    ] {
+        assert!(has(t), "no `{t}` in the SVG's texts");
+    }
+    // The long name is cut to the legend's column, not run off the picture.
+    let long = texts
+        .iter()
+        .find(|t| t.starts_with("a-controller-whose"))
+        .unwrap();
+    assert!(long.ends_with('…') && long.chars().count() < 40, "{long}");
+}
+
+/// The elements of `colour` with `tag` and stroke width `w` (polylines and circles).
+fn stroked<'a>(els: &'a [El], tag: &str, colour: &str, w: &str) -> Vec<&'a El> {
+    els.iter()
+        .filter(|e| e.tag == tag && e.get("stroke") == colour && e.get("stroke-width") == w)
+        .collect()
+}
+
+/// The curves of `colour` in drawing order: its polylines of width 2 with more than two points
+/// (the two-point ones are the margin bars' end ticks).
+fn curves_of(els: &[El], colour: &str) -> Vec<Vec<(f64, f64)>> {
+    stroked(els, "polyline", colour, "2")
+        .into_iter()
+        .map(El::points)
+        .filter(|p| p.len() > 2)
+        .collect()
+}
+
+/// A vertical bar (a margin): its x and its two ends' y.
+fn bar(e: &El) -> (f64, (f64, f64)) {
+    let p = e.points();
+    assert_eq!(p.len(), 2);
+    assert_eq!(p[0].0, p[1].0, "a margin bar is vertical");
+    (p[0].0, (p[0].1, p[1].1))
+}
+
+#[test]
+fn each_marked_crossover_and_margin_lies_on_its_curve() {
+    let loops = Loops::new();
+    let els = elements(&svg_of(&loops));
+    // The integrator: gain, then phase; the crossover's ring on the gain line at 0 dB.
+    let blue = curves_of(&els, BLUE);
+    let (gain, phase) = (&blue[0], &blue[1]);
+    let ring = stroked(&els, "circle", BLUE, "2")[0];
+    let (cx, cy) = (ring.num("cx"), ring.num("cy"));
+    let at = y_at(gain, cx).unwrap();
+    assert!(
+        (at - cy).abs() <= 1.0,
+        "gain at the crossover {at}, ring at {cy}"
+    );
+    // −20 dB a decade is a straight line; the phase is flat at −90°.
+    let (a, b) = (gain[0], *gain.last().unwrap());
+    for p in gain {
+        let on = a.1 + (b.1 - a.1) * (p.0 - a.0) / (b.0 - a.0);
+        assert!(
+            (p.1 - on).abs() <= 1.0,
+            "integrator gain not straight at {p:?}"
+        );
+    }
+    assert!(phase.iter().all(|p| p.1 == phase[0].1), "phase not flat");
+    // PM 90°: the bar at the crossover's x from the −180° line up to the phase line.
+    let (bx, (from, to)) = bar(stroked(&els, "polyline", BLUE, "3")[0]);
+    assert!((bx - cx).abs() <= 1.0, "bar at {bx}, crossover at {cx}");
+    assert!(
+        (to - phase[0].1).abs() <= 1.0,
+        "bar ends at {to}, phase at {}",
+        phase[0].1
+    );
+    let guide_ys: Vec<f64> = els
+        .iter()
+        .filter(|e| e.get("stroke") == "#000000" && e.get("opacity") == "0.7")
+        .flat_map(|e| e.points().into_iter().map(|p| p.1))
+        .collect();
+    assert!(
+        guide_ys.iter().any(|y| (y - from).abs() <= 1.0),
+        "bar foot off −180°"
+    );
+    assert!(
+        guide_ys.iter().any(|y| (y - cy).abs() <= 1.0),
+        "ring off 0 dB"
+    );
+
+    // 4/(s + 1)³: the GM bar at √3 ends on the gain line (−6.02 dB); the phase crossover's
+    // ring lies on the phase line; the PM bar at the gain crossover ends on the phase line.
+    let orange = curves_of(&els, ORANGE);
+    let (gain, phase) = (&orange[0], &orange[1]);
+    let bars = stroked(&els, "polyline", ORANGE, "3");
+    let (gx, (g0, g1)) = bar(bars[0]);
+    let on = y_at(gain, gx).unwrap();
+    assert!((g1 - on).abs() <= 1.0, "GM bar ends at {g1}, gain {on}");
+    assert!(
+        guide_ys.iter().any(|y| (y - g0).abs() <= 1.0),
+        "GM bar foot off 0 dB"
+    );
+    let (px, (_, p1)) = bar(bars[1]);
+    let on = y_at(phase, px).unwrap();
+    assert!((p1 - on).abs() <= 1.0, "PM bar ends at {p1}, phase {on}");
+    let rings = stroked(&els, "circle", ORANGE, "2");
+    let pc = rings[1];
+    let on = y_at(phase, pc.num("cx")).unwrap();
+    assert!(
+        (pc.num("cy") - on).abs() <= 1.0,
+        "phase crossover off the phase line"
+    );
+    // The crossovers' order on the ω axis: ω_gc = 1.23 < ω_pc = √3.
+    assert!(rings[0].num("cx") < pc.num("cx"));
+    assert!((rings[0].num("cx") - px).abs() <= 1.0);
+
+    // Measured points: filled markers of two sizes (the amplitudes) on both panels.
+    for r in ["3", "8"] {
+        let n = els
+            .iter()
+            .filter(|e| e.tag == "circle" && e.get("fill") == ORANGE && e.get("r") == r)
+            .count();
+        assert!(n >= 10, "{n} circles of radius {r}");
+    }
+    assert!(
+        els.iter()
+            .any(|e| e.tag == "polygon" && e.get("fill") == ORANGE)
+    );
+}
+
+/// Centre and radius of a closed polyline that should be a circle; panics if it is not round.
+fn round(pts: &[(f64, f64)]) -> ((f64, f64), f64) {
+    let (x0, x1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let (y0, y1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let c = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let r = 0.25 * (x1 - x0 + y1 - y0);
+    for p in pts {
+        let d = (p.0 - c.0).hypot(p.1 - c.1);
+        assert!((d - r).abs() <= 1.0, "not round: {d} against {r} at {p:?}");
+    }
+    (c, r)
+}
+
+#[test]
+fn the_nyquist_planes_are_round_and_hold_the_critical_point_and_the_exclusion_disk() {
+    let loops = Loops::new();
+    let els = elements(&svg_of(&loops));
+    // The unit circle, once per plane (the whole plane and the zoom), round in pixels.
+    let circles: Vec<((f64, f64), f64)> = els
+        .iter()
+        .filter(|e| e.tag == "polyline" && e.get("stroke") == "#5A5A5A")
+        .map(El::points)
+        .filter(|p| p.len() > 100)
+        .map(|p| round(&p))
+        .collect();
+    assert_eq!(circles.len(), 2, "{circles:?}");
+    let (zoom, whole) = (circles[1], circles[0]);
+    assert!(
+        zoom.1 > 1.5 * whole.1,
+        "the zoom is not closer: {zoom:?} {whole:?}"
+    );
+    // The critical point's cross (two red lines) on each circle's left end, −1.
+    let red: Vec<&El> = els
+        .iter()
+        .filter(|e| e.tag == "line" && e.get("stroke") == "#FF0000")
+        .collect();
+    for ((cx, cy), r) in &circles {
+        let hit = red.iter().any(|l| {
+            let mx = 0.5 * (l.num("x1") + l.num("x2"));
+            let my = 0.5 * (l.num("y1") + l.num("y2"));
+            (mx - (cx - r)).abs() <= 1.5 && (my - cy).abs() <= 1.5
+        });
+        assert!(hit, "no critical point at −1 of the circle at ({cx}, {cy})");
+    }
+    // The integrator's Nyquist curve: Re L = 0, the vertical through the circle's centre.
+    let nyquist: Vec<(f64, f64)> = curves_of(&els, BLUE)[2..].concat();
+    assert!(!nyquist.is_empty());
+    let (xs, xz) = (whole.0.0, zoom.0.0);
+    for p in &nyquist {
+        assert!(
+            (p.0 - xs).abs() <= 1.0 || (p.0 - xz).abs() <= 1.0,
+            "integrator's Nyquist point {p:?} off Re L = 0"
+        );
+    }
+    // The third-order loop's exclusion disk in the zoom: its shade spans the real-axis
+    // interval [−(2 + α)/(2 − α), −(2 − α)/(2 + α)] (pixels from the unit circle: its centre
+    // is 0, its radius 1).
+    let a = loops.alpha_third;
+    assert!(a > 0.2 && a < 1.5, "α {a}");
+    let shade = els
+        .iter()
+        .rfind(|e| e.tag == "polygon" && e.get("fill") == ORANGE && e.num("opacity") < 0.5)
+        .expect("a shaded exclusion disk");
+    let xs: Vec<f64> = shade
+        .points()
+        .iter()
+        .map(|p| (p.0 - zoom.0.0) / zoom.1)
+        .collect();
+    let lo = xs.iter().copied().fold(f64::MAX, f64::min);
+    let hi = xs.iter().copied().fold(f64::MIN, f64::max);
+    let px = 1.5 / zoom.1;
+    assert!(
+        (lo + (2.0 + a) / (2.0 - a)).abs() <= px,
+        "left end {lo}, α {a}"
+    );
+    assert!(
+        (hi + (2.0 - a) / (2.0 + a)).abs() <= px,
+        "right end {hi}, α {a}"
+    );
+}
+
+/// Width, height and RGB pixels of a PNG.
+fn decode(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
+    let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = buf[..info.buffer_size()]
+        .chunks(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    (info.width, info.height, px)
+}
+
+#[test]
+fn a_png_is_written_whole_with_every_controller_s_colour_and_the_same_each_time() {
+    let loops = Loops::new();
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (
+        dir.path().join("bode.png"),
+        dir.path().join("sub/again.PNG"),
+    );
+    for p in [&a, &b] {
+        frequency_pictures(p, "L(jω)", "N", &loops.curves()).unwrap();
+    }
+    let (pa, pb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert!(pa == pb, "the same input drew two pictures");
+    let (w, h, px) = decode(&pa);
+    assert_eq!((w, h), FREQUENCY_SIZE);
+    let count = |c: [u8; 3]| px.iter().filter(|p| **p == c).count();
+    for c in [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+    ] {
+        assert!(count(c) > 100, "colour {c:?}: {} pixels", count(c));
+    }
+    assert!(count([255, 0, 0]) > 20, "no critical point");
+    // No partial file is left beside it.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
+}
+
+fn refused(path: &Path, curves: &[LoopCurve]) -> Failure {
+    frequency_pictures(path, "t", "N", curves).unwrap_err()
+}
+
+#[test]
+fn a_bad_path_or_no_curves_is_one_clear_error() {
+    let loops = Loops::new();
+    let curves = loops.curves();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A picture is .png or .svg: exit 2, naming the file.
+    let e = refused(&d.join("bode.jpg"), &curves);
+    assert_eq!(e.exit_code(), 2);
+    assert!(
+        e.to_string()
+            .contains("bode.jpg: a picture is .png or .svg"),
+        "{e}"
+    );
+    let e = refused(&d.join("bode"), &curves);
+    assert_eq!(e.exit_code(), 2, "{e}");
+    // A folder of that name: exit 2.
+    std::fs::create_dir(d.join("dir.svg")).unwrap();
+    let e = refused(&d.join("dir.svg"), &curves);
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("is a folder"), "{e}");
+    // Under a regular file: cannot be written (exit 1), naming what is in the way.
+    std::fs::write(d.join("file"), "x").unwrap();
+    let e = refused(&d.join("file/bode.png"), &curves);
+    assert_eq!(e.exit_code(), 1);
+    assert!(
+        e.to_string().contains("file: cannot create the folder"),
+        "{e}"
+    );
+    // Nothing to draw.
+    let e = refused(&d.join("empty.png"), &[]);
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("no loop curves"), "{e}");
+    assert!(!d.join("empty.png").exists() && !d.join("bode.jpg").exists());
+}
