@@ -6,6 +6,7 @@ mod ad_lie;
 mod analyze_linear;
 mod analyze_measure;
 mod bad_controller_input;
+mod bode_plot;
 mod bounded_input;
 mod check_baselines;
 mod cli;
