@@ -561,7 +561,10 @@ impl<'r, 'o> Sampled<'r, 'o> {
             return Err(self.log.fail(e));
         }
         let xi = self.ctrl.state();
-        let w = self.opts.injection.map_or(0.0, |inj| inj.at(k as f64 * self.period));
+        let w = self
+            .opts
+            .injection
+            .map_or(0.0, |inj| inj.at(k as f64 * self.period));
         let u_applied = plant.command(out.u + w);
         // The loop is broken at the plant input: the controller's state reads the u it
         // commanded, as the actuator applied it (w = 0 without an injection: u_applied itself).

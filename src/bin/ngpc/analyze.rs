@@ -23,9 +23,28 @@ pub struct AnalyzeArgs {
     /// Linearise at rest with the output at the reference's final value (the default).
     #[arg(long)]
     at_rest: bool,
+    /// Measure the loop on this plant by stepped-sine injection (repeatable; default: every
+    /// plant the scenario runs on).
+    #[arg(long = "plant", value_name = "PLANT")]
+    plants: Vec<cli::PlantArg>,
+    /// The linearisation only: measure on no plant.
+    #[arg(long, conflicts_with = "plants")]
+    linear_only: bool,
+    /// The injection's amplitude in u's unit (repeatable; default 5 % of the loop's u scale).
+    #[arg(long = "amplitude", value_name = "A")]
+    amplitudes: Vec<f64>,
+    /// Threads for the measurement (default: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
     /// Write the analysis as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// Draw Bode and Nyquist (PNG or SVG by the extension).
+    #[arg(long, value_name = "FILE.png|svg")]
+    plot: Option<PathBuf>,
+    /// Record the measurement's runs (injection and response) for the Rerun viewer.
+    #[arg(long, value_name = "FILE.rrd")]
+    save: Option<PathBuf>,
 }
 
 /// `LO:HI:N`.
@@ -47,15 +66,43 @@ fn frequencies(s: &str) -> Result<(f64, f64, usize), Failure> {
 }
 
 pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
+    let interrupt = cli::catch_signals()?;
+    let plants = if args.linear_only {
+        Vec::new()
+    } else if args.plants.is_empty() {
+        analyze::default_plants(&args.scenario)
+    } else {
+        cli::plants(&args.plants)
+    };
     let opts = analyze::Options {
         controllers: args.controllers,
         frequencies: args.frequencies.as_deref().map(frequencies).transpose()?,
-        ..Default::default()
+        plants,
+        amplitudes: args.amplitudes,
+        threads: args.threads,
+        stop: Some(interrupt.token()),
     };
     let out = analyze::Outputs {
-        json: args.json,
-        save: None,
+        json: args.json.clone(),
+        plot: args.plot.clone(),
+        save: args.save.clone(),
     };
-    let report = analyze::run(&args.scenario, &opts, &out)?;
-    cli::emit(&report.text())
+    let report = match analyze::run(&args.scenario, &opts, &out) {
+        Err(_) if interrupt.caught().is_some() => {
+            eprintln!("interrupted: nothing written");
+            return Err(cli::interrupted(interrupt.caught().unwrap_or(2)));
+        }
+        r => r?,
+    };
+    let mut text = report.text();
+    for (what, p) in [
+        ("json", &args.json),
+        ("picture", &args.plot),
+        ("recording", &args.save),
+    ] {
+        if let Some(p) = p {
+            text += &format!("{what}: {}\n", p.display());
+        }
+    }
+    cli::emit(&text)
 }

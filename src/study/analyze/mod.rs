@@ -13,9 +13,9 @@ use nalgebra::{Complex, DMatrix};
 
 use crate::control::{ControllerSpec, Gains, build_controller};
 use crate::input::Num;
+use crate::plant::PlantKind;
 use crate::run::Failure;
 use crate::scenario::Scenario;
-use crate::plant::PlantKind;
 use crate::sim::LoopMode;
 use linear::{LinearError, OperatingPoint, StateSpace};
 use margins::Margins;
@@ -371,6 +371,12 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
     })
 }
 
+/// The plants `ngpc analyze` measures on when none are named: every plant the scenario runs
+/// on (none if it cannot be read: the error comes when it is analysed).
+pub fn default_plants(path: &std::path::Path) -> Vec<PlantKind> {
+    Scenario::load(path).map(|s| s.plants()).unwrap_or_default()
+}
+
 /// The default injection amplitude: [`DEFAULT_AMPLITUDE_SHARE`] of `max(|u*|, k0·|Δr|/|G1|)`,
 /// with Δr the reference's move from the initial output and k0 the first controller's design
 /// gain (the u scale of the loop: what holds it, and what the step first asks for).
@@ -388,6 +394,26 @@ pub fn default_amplitude(sc: &Scenario, op: &OperatingPoint) -> f64 {
     let scale = op.u.abs().max(if g1 > 0.0 { k0 * dr / g1 } else { 0.0 });
     let a = DEFAULT_AMPLITUDE_SHARE * scale;
     if a.is_finite() && a > 0.0 { a } else { 0.01 }
+}
+
+/// The default amplitudes: [`default_amplitude`]; with Coulomb friction b0 on the slider
+/// also `b0/(2·kt)`, `2·b0/kt` and `8·b0/kt` (below breakaway, near it, well above), where the
+/// loop's amplitude dependence shows — sorted, the 5 % one dropped when below the friction
+/// (the carriage would not move).
+pub fn default_amplitudes(sc: &Scenario, op: &OperatingPoint) -> Vec<f64> {
+    let base = default_amplitude(sc, op);
+    let kt = sc.nominal.slider().kt_n_per_u().abs();
+    if sc.coulomb_n > 0.0 && kt > 0.0 && sc.plants().contains(&PlantKind::Engine) {
+        let b = sc.coulomb_n / kt;
+        let mut v = vec![0.5 * b, 2.0 * b, 8.0 * b];
+        if base > b {
+            v.push(base);
+        }
+        v.sort_by(f64::total_cmp);
+        v
+    } else {
+        vec![base]
+    }
 }
 
 /// The time a measurement discards before its window: six time constants of the closed
@@ -414,7 +440,7 @@ pub fn measure_loops(
     }
     let op = report.operating_point.clone();
     let amplitudes = if opts.amplitudes.is_empty() {
-        vec![default_amplitude(sc, &op)]
+        default_amplitudes(sc, &op)
     } else {
         opts.amplitudes.clone()
     };
@@ -556,36 +582,114 @@ impl LoopReport {
     }
 }
 
-/// Where `ngpc analyze` writes: each output planned (distinct, never an input) before any
-/// work, and written whole or not at all.
+/// Where `ngpc analyze` writes: each output planned (distinct, never an input, a PNG or SVG
+/// name for the picture) before any work, and all written or none.
 #[derive(Clone, Debug, Default)]
 pub struct Outputs {
     /// The analysis as JSON.
     pub json: Option<std::path::PathBuf>,
+    /// The Bode and Nyquist picture (PNG or SVG).
+    pub plot: Option<std::path::PathBuf>,
     /// The recording of the measurement's runs (`--save`).
     pub save: Option<std::path::PathBuf>,
 }
 
+/// Points of each linear curve in the picture (log-spaced over the table's range).
+pub const PICTURE_POINTS: usize = 600;
+
+/// The picture of `report`: each loop's linear L over its table's range, measured points.
+pub fn picture(report: &Report, format: crate::output::plot::Format) -> Result<Vec<u8>, Failure> {
+    use crate::output::plot::{
+        LoopCurve, Margins as PlotMargins, MeasuredPoint, frequency_picture,
+    };
+    let lines: Vec<Vec<(f64, Complex<f64>)>> = report
+        .controllers
+        .iter()
+        .map(|l| {
+            let (lo, hi) = match (l.linear.first(), l.linear.last()) {
+                (Some(a), Some(b)) => (a.omega_rad_s, b.omega_rad_s),
+                _ => (1.0, 10.0),
+            };
+            let sys = l.system.as_ref().expect("an analysed loop has its system");
+            log_space(lo, hi, PICTURE_POINTS)
+                .into_iter()
+                .map(|w| (w, sys.response(w)))
+                .collect()
+        })
+        .collect();
+    let points: Vec<Vec<MeasuredPoint<'_>>> = report
+        .controllers
+        .iter()
+        .map(|l| {
+            l.measured
+                .iter()
+                .filter(|m| m.gain_db.is_finite())
+                .map(|m| MeasuredPoint {
+                    plant: m.plant.name(),
+                    amplitude: m.amplitude,
+                    omega_rad_s: m.omega_rad_s,
+                    l: Complex::new(m.loop_re, m.loop_im),
+                })
+                .collect()
+        })
+        .collect();
+    let curves: Vec<LoopCurve<'_>> = report
+        .controllers
+        .iter()
+        .zip(&lines)
+        .zip(&points)
+        .map(|((l, line), pts)| LoopCurve {
+            controller: &l.controller,
+            linear: line,
+            measured: pts,
+            margins: PlotMargins {
+                gain_margin_db: l.margins.gain_margin_db,
+                phase_crossover_rad_s: l.margins.phase_crossover_rad_s,
+                phase_margin_deg: l.margins.phase_margin_deg,
+                gain_crossover_rad_s: l.margins.gain_crossover_rad_s,
+                disk_margin: Some(l.margins.disk_margin),
+            },
+        })
+        .collect();
+    let title = format!(
+        "{}: loop L = -u_c/u_p at rest at {} ({} loop, T = {} s)",
+        report.scenario,
+        Num(report.operating_point.output),
+        report.loop_mode,
+        Num(report.period_s)
+    );
+    frequency_picture(&title, "u", &curves, format)
+}
+
 /// `ngpc analyze`: reads the scenario, linearises and measures its loops, and writes the
-/// outputs.
+/// outputs (each to a temporary name first; all renamed into place once all are written).
 pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<Report, Failure> {
+    use crate::output::atomic::{Target, check_distinct};
     let sc = Scenario::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
     let mut inputs: Vec<(&str, &std::path::Path)> = vec![("the URDF", &sc.slider.source)];
     if sc.source.exists() {
         inputs.push(("the scenario", &sc.source));
     }
-    let named: Vec<(&str, &std::path::Path)> = [("--json", &out.json), ("--save", &out.save)]
-        .into_iter()
-        .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
-        .collect();
-    crate::output::atomic::check_distinct(&named, &inputs)?;
+    let named: Vec<(&str, &std::path::Path)> = [
+        ("--json", &out.json),
+        ("--plot", &out.plot),
+        ("--save", &out.save),
+    ]
+    .into_iter()
+    .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+    .collect();
+    check_distinct(&named, &inputs)?;
+    let format = out
+        .plot
+        .as_deref()
+        .map(crate::output::plot::Format::of)
+        .transpose()?;
     for p in &opts.plants {
         if !sc.plants().contains(p) {
             return Err(Failure::BadInput(format!(
-                "--plant {}: {} runs on the {} plant only (a formula model without `slider`)",
+                "--plant {}: {} runs on the model plant only (a formula model without `slider`)",
                 p.name(),
                 sc.source.display(),
-                sc.plants().iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")
             )));
         }
     }
@@ -594,27 +698,28 @@ pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<
             "--save records the measurement's runs: give a --plant to measure on".into(),
         ));
     }
+    let json = out.json.as_deref().map(Target::plan).transpose()?;
+    let plot = out.plot.as_deref().map(Target::plan).transpose()?;
+    let mut rec = out
+        .save
+        .as_deref()
+        .map(|p| measure::Recorder::create(&sc, p, measure::Record::All))
+        .transpose()?;
     let mut report = analyze(&sc, opts)?;
-    match &out.save {
-        Some(p) => {
-            let mut rec = measure::Recorder::create(&sc, p, measure::Record::All)?;
-            measure_loops(&sc, &mut report, opts, Some(&mut rec))?;
-            write_json(&report, out)?;
-            rec.finish()?;
-        }
-        None => {
-            measure_loops(&sc, &mut report, opts, None)?;
-            write_json(&report, out)?;
-        }
+    measure_loops(&sc, &mut report, opts, rec.as_mut())?;
+    if let Some(t) = &json {
+        let text =
+            serde_json::to_string_pretty(&report).map_err(|e| Failure::Failed(e.to_string()))?;
+        t.write_all((text + "\n").as_bytes())?;
+    }
+    if let (Some(t), Some(f)) = (&plot, format) {
+        t.write_all(&picture(&report, f)?)?;
+    }
+    if let Some(r) = rec {
+        r.finish()?;
+    }
+    for t in [json, plot].into_iter().flatten() {
+        t.commit()?;
     }
     Ok(report)
-}
-
-fn write_json(report: &Report, out: &Outputs) -> Result<(), Failure> {
-    if let Some(j) = &out.json {
-        let text = serde_json::to_string_pretty(report).map_err(|e| Failure::Failed(e.to_string()))?
-            + "\n";
-        crate::output::atomic::write_file(j, text.as_bytes())?;
-    }
-    Ok(())
 }
