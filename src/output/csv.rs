@@ -8,13 +8,11 @@ use std::path::{Path, PathBuf};
 
 use super::atomic::Target;
 use super::{Failure, Output, RunDesc, RunSink, Status, Summary, sink_as};
-use crate::model::SliderOutput;
 use crate::plant::PlantKind;
 use crate::scenario::Scenario;
+use crate::sim::naming::Naming;
+pub use crate::sim::naming::RUN_KEYS;
 use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
-
-/// The run CSV's first columns; one column per signal follows, headed `name[unit]`.
-pub const RUN_KEYS: [&str; 2] = ["plant", "controller"];
 
 /// The sweep CSV's first column; the swept keys follow, then [`SWEEP_RUN`], then the summary's
 /// [`Summary::METRICS`].
@@ -23,9 +21,10 @@ pub const SWEEP_VARIANT: &str = "variant";
 /// The sweep CSV's columns after the swept keys, before the metrics.
 pub const SWEEP_RUN: [&str; 4] = ["plant", "controller", "kind", "status"];
 
-/// A signal's column heading in the run CSV: `name[unit]`.
-pub fn heading(s: Signal, output: SliderOutput) -> String {
-    format!("{}[{}]", s.name(), s.unit(output))
+/// A signal's column heading in the run CSV: `name[unit]` (`name` where a formula model gives
+/// no unit), named as `naming` names it.
+pub fn heading(s: Signal, naming: &Naming) -> String {
+    naming.heading(s)
 }
 
 /// A heading's name and unit: `time[s]` → (`time`, `s`); (`plant`, ``) without a unit.
@@ -46,9 +45,9 @@ pub fn columns(infos: &[RunInfo]) -> Vec<Signal> {
 }
 
 /// The run CSV's header: [`RUN_KEYS`], then a heading per column.
-pub fn run_header(cols: &[Signal], output: SliderOutput) -> Vec<String> {
+pub fn run_header(cols: &[Signal], naming: &Naming) -> Vec<String> {
     let mut h: Vec<String> = RUN_KEYS.iter().map(|k| k.to_string()).collect();
-    h.extend(cols.iter().map(|s| heading(*s, output)));
+    h.extend(cols.iter().map(|s| heading(*s, naming)));
     h
 }
 
@@ -142,7 +141,7 @@ impl Output for RunCsv {
         self.cols = columns(&infos);
         self.out = Some(std::io::BufWriter::with_capacity(1 << 20, target.open()?));
         self.target = Some(target);
-        let header = line(run_header(&self.cols, sc.nominal.slider().output()));
+        let header = line(run_header(&self.cols, &sc.naming));
         self.write(header.as_bytes());
         Ok(())
     }
@@ -370,7 +369,7 @@ mod tests {
     fn headings_carry_their_units() {
         assert_eq!(parse_heading("time[s]"), ("time", "s"));
         assert_eq!(parse_heading("plant"), ("plant", ""));
-        let h = heading(Signal::Velocity, SliderOutput::Position);
-        assert_eq!(parse_heading(&h).0, Signal::Velocity.name());
+        let h = heading(Signal::Velocity, &Naming::default());
+        assert_eq!(parse_heading(&h), (Signal::Velocity.name(), "m/s"));
     }
 }

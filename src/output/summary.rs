@@ -49,12 +49,18 @@ pub struct Summary {
     pub controller: String,
     /// Controller kind.
     pub kind: String,
-    /// The model family (`duffing`, `duffing-lag`, `damper`).
+    /// The model family (`duffing`, `duffing-lag`, `damper`, `formula`).
     pub model: String,
-    /// The output the metrics are of (`position` or `velocity`).
+    /// The output the metrics are of (`position` or `velocity`; a formula model's first
+    /// state's name).
     pub output: String,
-    /// Its unit (`m` or `m/s`).
+    /// Its unit (`m` or `m/s`; a formula model's `units` for it, empty without one).
     pub output_unit: String,
+    /// The unit of u, `max_abs_u` and the terms (`u`; a formula model's `units.u`).
+    pub input_unit: String,
+    /// The unit of the disturbance estimate and the true lumped disturbance (`N`; a formula
+    /// model's d, empty where it is not known).
+    pub disturbance_unit: String,
     /// How it ended.
     pub status: Status,
     /// Why it did not end `ok`.
@@ -67,7 +73,8 @@ pub struct Summary {
     /// for a run that failed).
     #[serde(flatten)]
     pub metrics: Option<Metrics>,
-    /// The true lumped disturbance at the end against the nominal model, in N.
+    /// The true lumped disturbance at the end against the nominal model, in N (a formula
+    /// model's: in `disturbance_unit`).
     pub final_true_disturbance_n: Option<f64>,
     /// Wall-clock time of the run in s.
     pub wall_time_s: f64,

@@ -164,6 +164,9 @@ impl Plant for FormulaPlant {
     fn has_load(&self) -> bool {
         !self.cfg.load.is_empty()
     }
+    fn carriage(&self) -> bool {
+        false
+    }
     fn continuous(&mut self) -> Option<&mut dyn ContinuousPlant> {
         Some(self)
     }

@@ -131,6 +131,12 @@ pub trait Plant {
     fn has_load(&self) -> bool {
         false
     }
+    /// Whether it is a carriage on a rail (whose actuator and friction forces are logged): the
+    /// engine and the families' model plant are; a formula model's plant without `slider` is
+    /// not.
+    fn carriage(&self) -> bool {
+        true
+    }
     /// What is wrong with the plant's state, if something is that a finite state does not show
     /// (the engine's carriage far outside its joint limits: the simulation exploded).
     fn fault(&self) -> Option<String> {

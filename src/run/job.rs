@@ -143,15 +143,17 @@ fn row_without_metrics(
     reason: String,
     time: f64,
 ) -> Summary {
-    let out = sc.nominal.slider().output();
+    let n = &sc.naming;
     Summary {
         scenario: sc.name.clone(),
         plant,
         controller: spec.label.clone(),
         kind: spec.kind().name().to_owned(),
         model: sc.nominal.kind().to_owned(),
-        output: out.name().to_owned(),
-        output_unit: out.unit().to_owned(),
+        output: n.output_name().to_owned(),
+        output_unit: n.output_unit().to_owned(),
+        input_unit: n.input_unit().to_owned(),
+        disturbance_unit: n.disturbance_unit().to_owned(),
         status,
         reason: Some(reason),
         steps: (time / sc.step_s).round() as u64,
@@ -241,6 +243,11 @@ fn plan_runs<'s>(sc: &Scenario, job: &Job, specs: &[&'s ControllerSpec]) -> Vec<
                     has_estimate: spec.kind().has_estimate(),
                     force_state: sc.true_model.slider().force_state(),
                     has_load: !sc.load.is_empty(),
+                    states: RunInfo::logged_states(
+                        sc.true_model.slider().state_dim(),
+                        sc.true_model.slider().force_state(),
+                    ),
+                    carriage: sc.has_carriage(),
                 },
             },
         })

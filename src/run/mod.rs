@@ -52,15 +52,17 @@ impl RunResult {
 
     /// The summary row.
     pub fn summary(&self, sc: &Scenario) -> Summary {
-        let out = self.trace.info.output;
+        let n = &sc.naming;
         Summary {
             scenario: sc.name.clone(),
             plant: self.plant,
             controller: self.label.clone(),
             kind: self.kind.name().to_owned(),
             model: sc.nominal.kind().to_owned(),
-            output: out.name().to_owned(),
-            output_unit: out.unit().to_owned(),
+            output: n.output_name().to_owned(),
+            output_unit: n.output_unit().to_owned(),
+            input_unit: n.input_unit().to_owned(),
+            disturbance_unit: n.disturbance_unit().to_owned(),
             status: match self.trace.interrupted {
                 None => Status::Ok,
                 Some(_) => Status::Interrupted,

@@ -8,8 +8,8 @@ use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable, quoted};
 use crate::control::gains::MAX_CONTROL_ORDER;
 use crate::control::{
-    AntiWindup, ControllerKind, ControllerSpec, KindKeys, Law, PidGains, Start, Tuning,
-    build_controller,
+    AntiWindup, BuildError, ControlError, ControllerKind, ControllerSpec, GainError, KindKeys, Law,
+    PidGains, Start, Tuning, build_controller,
 };
 use crate::model::{MAX_STATE, ModelSpec};
 
@@ -54,6 +54,11 @@ fn controller(
     earlier: &[ControllerSpec],
 ) -> Result<ControllerSpec, ScenarioError> {
     let cx = e.cx;
+    // Where a build error is told: the line of the key it is about (taken below).
+    let lines: Vec<(&str, Option<usize>)> = ["order", "horizon_s", "p0"]
+        .into_iter()
+        .map(|k| (k, e.line_of(k)))
+        .collect();
     let kind_v = kind(&mut e)?;
     let kind = *kind_v.get_ref();
     let row = KindKeys::of(kind);
@@ -84,16 +89,56 @@ fn controller(
         law,
         anti_windup,
     };
-    // Build it once now, so gain and model errors surface here with the key.
+    // Build it once now, so gain and model errors surface here with the key they are about:
+    // the order, the horizon or p0 at its line (the kind's line when it is the default), the
+    // kind where the model does not fit it.
     if let Err(err) = build_controller(&spec, nominal) {
-        return Err(cx.err(
-            cx.line(kind_v.span()),
-            &kind_key,
-            format!("\"{kind}\""),
-            format!("for the nominal model \"{}\": {err}", nominal.kind()),
-        ));
+        let kind_line = cx.line(kind_v.span());
+        let allowed = format!("for the nominal model \"{}\": {err}", nominal.kind());
+        let (line, key, value) = match key_of(&err) {
+            "kind" => (kind_line, kind_key, format!("\"{kind}\"")),
+            k => {
+                let value = match k {
+                    "order" => spec.order.to_string(),
+                    "horizon_s" => crate::input::Num(spec.horizon_s).to_string(),
+                    _ => crate::input::Num(spec.law.p0().unwrap_or(f64::NAN)).to_string(),
+                };
+                match lines.iter().find(|(n, _)| *n == k).and_then(|(_, l)| *l) {
+                    Some(line) => (line, sibling_key(&kind_key, k), value),
+                    None => (
+                        kind_line,
+                        sibling_key(&kind_key, k),
+                        format!("{value} (the default)"),
+                    ),
+                }
+            }
+        };
+        return Err(cx.err(line, &key, value, allowed));
     }
     Ok(spec)
+}
+
+/// `controller[i].k` from `controller[i].kind`.
+fn sibling_key(kind_key: &str, k: &str) -> String {
+    match kind_key.strip_suffix("kind") {
+        Some(prefix) => format!("{prefix}{k}"),
+        None => k.to_owned(),
+    }
+}
+
+/// The key a build error is about: the control order (its error polynomial), the predictive
+/// time (its numerics), the observer constant, or else the kind (the model does not fit it).
+fn key_of(err: &BuildError) -> &'static str {
+    match err {
+        BuildError::Gains(GainError::ControlOrder { .. } | GainError::NotHurwitz { .. }) => "order",
+        BuildError::Gains(GainError::Horizon { .. } | GainError::Numerics { .. }) => "horizon_s",
+        BuildError::Control(c) => match **c {
+            ControlError::NotHurwitz { .. } | ControlError::GainSet { .. } => "order",
+            ControlError::ObserverGain { .. } => "p0",
+            _ => "kind",
+        },
+        _ => "kind",
+    }
 }
 
 /// `kind`, which every controller needs.

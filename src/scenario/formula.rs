@@ -18,6 +18,7 @@ use toml::Spanned;
 use super::error::ScenarioError;
 use crate::input::Num;
 use crate::model::{ControlAffineModel, MAX_STATE};
+use crate::sim::naming::{ModelNames, Naming};
 
 /// What `[model] kind = "formula"` describes, checked.
 #[derive(Clone, Debug)]
@@ -28,7 +29,8 @@ pub struct FormulaSetup {
     pub true_model: FormulaModel,
     /// The initial state.
     pub initial: Vec<f64>,
-    /// Units by state name (as given; none by default).
+    /// Units by state name, and of the input (`u`) and the disturbance (`d`) where no state
+    /// has that name (as given; none by default).
     pub units: BTreeMap<String, String>,
     /// ρ, the input's relative degree.
     pub rho: usize,
@@ -298,27 +300,108 @@ fn text_of(raw: &RawFormula) -> FormulaText {
     }
 }
 
-/// `units`, each for a state.
+/// The longest unit text, in characters.
+const MAX_UNIT_CHARS: usize = 32;
+
+/// `units`: each for a state, or for the input (`u`) and the disturbance (`d`) where no state
+/// has that name; each 1 to [`MAX_UNIT_CHARS`] characters, no brackets (a CSV heading is
+/// `name[unit]`) and no control character.
 fn units_of(
     cx: &Cx<'_>,
     raw: &RawFormula,
     states: &[String],
 ) -> Result<BTreeMap<String, String>, ScenarioError> {
     let mut units = BTreeMap::new();
-    if let Some(u) = &raw.units {
-        for (k, v) in u.get_ref() {
-            if !states.contains(k) {
-                return Err(cx.err(
-                    v.span(),
-                    &format!("model.units.{k}"),
-                    toml::Value::String(v.get_ref().clone()).to_string(),
-                    format!("units are given for states: {}", states.join(", ")),
-                ));
-            }
-            units.insert(k.clone(), v.get_ref().clone());
+    let Some(u) = &raw.units else {
+        return Ok(units);
+    };
+    let mut keys: Vec<&str> = states.iter().map(String::as_str).collect();
+    for k in [INPUT_UNIT, DISTURBANCE_UNIT] {
+        if !keys.contains(&k) {
+            keys.push(k);
         }
     }
+    for (k, v) in u.get_ref() {
+        let text = v.get_ref();
+        let bad = |allowed: String| {
+            cx.err(
+                v.span(),
+                &format!("model.units.{k}"),
+                toml::Value::String(text.clone()).to_string(),
+                allowed,
+            )
+        };
+        if !keys.contains(&k.as_str()) {
+            return Err(bad(format!(
+                "units are given for the states, the input `u` and the disturbance `d` (where \
+                 no state has that name): {}",
+                keys.join(", ")
+            )));
+        }
+        let n = text.chars().count();
+        if n == 0 || n > MAX_UNIT_CHARS || text.chars().any(|c| c.is_control() || "[]".contains(c))
+        {
+            return Err(bad(format!(
+                "a unit is 1 to {MAX_UNIT_CHARS} characters, without `[`, `]` or control \
+                 characters (a CSV heading is name[unit]); leave the key out for none"
+            )));
+        }
+        units.insert(k.clone(), text.clone());
+    }
     Ok(units)
+}
+
+/// The `units` key of the input's unit.
+const INPUT_UNIT: &str = "u";
+/// The `units` key of the disturbance's unit.
+const DISTURBANCE_UNIT: &str = "d";
+
+impl FormulaSetup {
+    /// The names and units its signals carry: the states', the input's (`units.u`), the
+    /// disturbance's (`units.d`, or the input's where p is g: then d is in u's units).
+    pub fn names(&self) -> ModelNames {
+        let states = self.nominal.states();
+        let extra = |k: &str| {
+            (!states.iter().any(|s| s == k))
+                .then(|| self.units.get(k).cloned())
+                .flatten()
+        };
+        let input = extra(INPUT_UNIT);
+        let disturbance = extra(DISTURBANCE_UNIT).or_else(|| {
+            (!self.nominal.has_own_disturbance_field())
+                .then(|| input.clone().unwrap_or_else(|| "u".to_owned()))
+        });
+        ModelNames {
+            states: states.to_vec(),
+            units: states.iter().map(|s| self.units.get(s).cloned()).collect(),
+            input,
+            disturbance,
+            slider: self.nominal.has_slider(),
+        }
+    }
+}
+
+/// A state whose signals would carry another signal's name (a CSV column, an entity of the
+/// recording) is refused at its name.
+fn check_names(cx: &Cx<'_>, raw: &RawFormula, names: ModelNames) -> Result<(), ScenarioError> {
+    let Some((i, what)) = Naming::formula(names.clone()).clash() else {
+        return Ok(());
+    };
+    let span = raw
+        .states
+        .get_ref()
+        .get(i)
+        .map_or(raw.states.span(), |s| s.span());
+    Err(cx.err(
+        span,
+        &format!("model.states[{i}]"),
+        toml::Value::String(names.states[i].clone()).to_string(),
+        format!(
+            "its signals would be {what} as well: a run logs each state under its name (the CSV \
+             column `{0}`, the entity `{0}`, `measured_{0}`); call the state otherwise",
+            names.states[i]
+        ),
+    ))
 }
 
 /// Reads `[model] kind = "formula"` of scenario `text` (read from `file`).
@@ -427,7 +510,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         ));
     }
     debug_assert!(n <= MAX_STATE && nominal.state_dim() == n);
-    Ok(FormulaSetup {
+    let setup = FormulaSetup {
         nominal,
         true_model,
         initial,
@@ -436,7 +519,9 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         disturbance_rho,
         samples: xs,
         warnings,
-    })
+    };
+    check_names(&cx, raw, setup.names())?;
+    Ok(setup)
 }
 
 /// An error about the true plant's model told at `[plant] params`.

@@ -34,6 +34,7 @@ use crate::plant::engine::{Construction, SolverSettings};
 use crate::plant::urdf::{SliderSpec, Support};
 use crate::reference::Reference;
 use crate::sim::LoopMode;
+use crate::sim::naming::Naming;
 use crate::sim::sensor::SensorSpec;
 
 pub use controllers::MAX_CONTROLLERS;
@@ -124,6 +125,9 @@ pub struct Scenario {
     /// A formula model's initial state (`[model] initial`; empty for a registered family,
     /// whose initial state is `initial_position_m` and zeros).
     pub formula_initial: Vec<f64>,
+    /// What its runs' signals are called and what units they carry (a family's, or a formula
+    /// model's states and `units`).
+    pub naming: Naming,
 }
 
 /// The default scenario and its URDF, built into the binary.
@@ -244,6 +248,9 @@ impl Scenario {
         let sensor = sensor::SensorTables::read(&cx, raw.noise, raw.sensor, &plant.slider)?;
         let load = loads::loads(&cx, raw.loads, timing.duration_s)?;
         sensor.check_loop(&cx, timing.model_loop)?;
+        let naming = formula
+            .as_ref()
+            .map_or(Naming::family(output), |f| Naming::formula(f.names()));
         let name = raw.name.unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -283,7 +290,14 @@ impl Scenario {
                     x
                 })
                 .unwrap_or_default(),
+            naming,
         })
+    }
+
+    /// Whether its plant is a carriage on a rail: a family's, or a formula model's `slider`
+    /// reading (a formula model without one is its formulas alone).
+    pub fn has_carriage(&self) -> bool {
+        !matches!(&self.true_model, crate::model::ModelSpec::Formula(m) if !m.has_slider())
     }
 
     /// The plants its model runs on: both, but a formula model without a `slider` reading

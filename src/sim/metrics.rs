@@ -28,7 +28,8 @@ pub struct Metrics {
     pub ise: f64,
     /// max |u| over the run (commanded), in units of u (kt converts it to N).
     pub max_abs_u: f64,
-    /// The controller's disturbance estimate at the last tick, in N.
+    /// The controller's disturbance estimate at the last tick, in N (a formula model's: in
+    /// d's unit).
     pub final_disturbance_estimate_n: Option<f64>,
     /// The fraction of control ticks at which the actuator's limit cut u (applied ≠ commanded).
     pub saturated_fraction: f64,

@@ -4,6 +4,7 @@
 //! [`run_loop`], for both, on any [`Plant`].
 
 pub mod metrics;
+pub mod naming;
 pub mod sensor;
 pub mod signals;
 
@@ -203,6 +204,8 @@ fn info_of<P: Plant + ?Sized>(plant: &P) -> RunInfo {
         has_estimate: false,
         force_state: plant.force_state(),
         has_load: plant.has_load(),
+        states: RunInfo::logged_states(plant.measure().state().len(), plant.force_state()),
+        carriage: plant.carriage(),
     }
 }
 

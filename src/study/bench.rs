@@ -12,6 +12,7 @@ use std::time::Instant;
 use crate::control::{
     ControlInput, Controller, ControllerKind, ControllerSpec, RefSample, Running, build_controller,
 };
+use crate::model::MAX_STATE;
 use crate::output::recording;
 use crate::plant::PlantKind;
 use crate::run::{Interrupt, RunOptions, on_pool, run, signal_name};
@@ -40,48 +41,62 @@ pub const FORMULA_KINDS: [ControllerKind; 3] = [
     ControllerKind::NgpcIntegral,
 ];
 
-/// The measurements of [`measure`], medians over the repetitions.
+/// The measurements of [`measure`], medians over the repetitions. The engine's are `None`
+/// (JSON `null`) for a scenario that does not run on the engine (a formula model without
+/// `slider`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Report {
     /// The scenario's name.
     pub scenario: String,
-    /// The label of its first controller, the one measured.
+    /// The label of its first controller, the one the closed loops run.
     pub controller: String,
+    /// That controller's kind.
+    pub controller_kind: String,
+    /// The plants the closed loops ran on (the scenario's: a formula model without `slider`
+    /// runs on the model plant only).
+    pub plants: Vec<PlantKind>,
     /// Engine steps per repetition.
     pub steps: u64,
     /// Repetitions.
     pub repeat: u32,
     /// Engine closed loop, recording off.
-    pub engine_steps_per_s: f64,
+    pub engine_steps_per_s: Option<f64>,
     /// The same with the joint-locked construction.
-    pub engine_joint_locked_steps_per_s: f64,
+    pub engine_joint_locked_steps_per_s: Option<f64>,
     /// Their ratio.
-    pub engine_speedup_over_joint_locked: f64,
+    pub engine_speedup_over_joint_locked: Option<f64>,
     /// 8 independent runs on 2 threads over 1.
-    pub parallel_speedup: f64,
+    pub parallel_speedup: Option<f64>,
     /// Sliders in the batch.
     pub engine_batch_sliders: usize,
     /// Slider-steps per second of the batch.
-    pub engine_batch_slider_steps_per_s: f64,
+    pub engine_batch_slider_steps_per_s: Option<f64>,
     /// The batch over one slider alone.
-    pub engine_batch_over_single: f64,
+    pub engine_batch_over_single: Option<f64>,
     /// Engine closed loop, recording on (streamed to a file, as `ngpc run` does).
-    pub engine_recorded_steps_per_s: f64,
+    pub engine_recorded_steps_per_s: Option<f64>,
     /// The recording's cost in wall time, in %.
-    pub recording_overhead_pct: f64,
+    pub recording_overhead_pct: Option<f64>,
     /// Model plant closed loop.
     pub model_steps_per_s: f64,
-    /// ns per `update` + `commit` of each controller kind.
+    /// ns per `update` + `commit` of each controller kind the scenario's nominal model takes,
+    /// tuned as the scenario's controller of that kind where it has one (else the defaults of
+    /// a scenario file), at states around the scenario's start ([`bench_states`]).
     pub controller_ns_per_update: std::collections::BTreeMap<String, f64>,
+    /// The kinds the nominal model does not take, each with the law's reason (not measured).
+    pub controllers_refused: std::collections::BTreeMap<String, String>,
     /// ns per `update` + `commit` of each kind of [`FORMULA_KINDS`] on the nominal model of
     /// `models/scenarios/formula-duffing.toml` (every derivative by AD, sized at run time), at the same
-    /// states as `controller_ns_per_update`.
+    /// states as the Duffing family's `controller_ns_per_update`.
     pub formula_controller_ns_per_update: std::collections::BTreeMap<String, f64>,
 }
 
-/// The peak memory of a long `ngpc run` on the engine, with and without outputs.
+/// The peak memory of a long `ngpc run` on the engine (the model plant for a scenario that
+/// does not run on the engine), with and without outputs.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RssReport {
+    /// The plant it ran on.
+    pub plant: PlantKind,
     /// Simulated seconds.
     pub simulated_s: f64,
     /// Peak resident set of `--no-save`, in MiB.
@@ -124,7 +139,20 @@ fn stopped(interrupt: &Interrupt) -> Result<(), BenchError> {
     }
 }
 
-/// Measures the scenario's first controller (every kind for the update time). A signal
+/// The engine's measurements, medians: closed loop, joint-locked, 1 and 2 threads, the
+/// batch, recorded.
+#[derive(Default)]
+struct EngineRates {
+    single: Vec<f64>,
+    joint_locked: Vec<f64>,
+    threads_1: Vec<f64>,
+    threads_2: Vec<f64>,
+    batch: Vec<f64>,
+    recorded: Vec<f64>,
+}
+
+/// Measures the scenario's first controller in closed loop on the plants the scenario runs
+/// on, and every controller kind its nominal model takes for the update time. A signal
 /// caught by `interrupt` stops the run at hand at its next tick and the measurement with it.
 pub fn measure(
     sc: &Scenario,
@@ -132,77 +160,129 @@ pub fn measure(
     interrupt: &Interrupt,
 ) -> Result<Report, BenchError> {
     let spec = sc.controllers[0].clone();
+    let plants = sc.plants();
+    let on_engine = plants.contains(&PlantKind::Engine);
     let dir = temp_dir()?;
     let rrd = dir.path().join("bench.rrd");
     let stop = Some(interrupt.token());
     let mut old_sc = sc.clone();
     old_sc.construction = crate::plant::Construction::JointLocked;
-    let (mut engine, mut recorded, mut model) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut old, mut par1, mut par2) = (Vec::new(), Vec::new(), Vec::new());
-    let mut batch = Vec::new();
+    let (mut e, mut model) = (EngineRates::default(), Vec::new());
     // Each measurement, then whether a signal cut it short.
     let take = |v: &mut Vec<f64>, rate: anyhow::Result<f64>| {
         v.push(rate?);
         stopped(interrupt)
     };
     for _ in 0..o.repeat {
-        let e = PlantKind::Engine;
-        take(&mut engine, loop_rate(sc, e, &spec, o.steps, None, stop))?;
-        take(&mut old, loop_rate(&old_sc, e, &spec, o.steps, None, stop))?;
-        take(&mut par1, parallel_rate(sc, &spec, o.steps, 1, stop))?;
-        take(&mut batch, batch_rate(sc, &spec, o.steps, BATCH, stop))?;
-        take(&mut par2, parallel_rate(sc, &spec, o.steps, 2, stop))?;
-        let r = loop_rate(sc, e, &spec, o.steps, Some(&rrd), stop);
-        take(&mut recorded, r)?;
+        if on_engine {
+            let en = PlantKind::Engine;
+            take(&mut e.single, loop_rate(sc, en, &spec, o.steps, None, stop))?;
+            take(
+                &mut e.joint_locked,
+                loop_rate(&old_sc, en, &spec, o.steps, None, stop),
+            )?;
+            take(&mut e.threads_1, parallel_rate(sc, &spec, o.steps, 1, stop))?;
+            take(&mut e.batch, batch_rate(sc, &spec, o.steps, BATCH, stop))?;
+            take(&mut e.threads_2, parallel_rate(sc, &spec, o.steps, 2, stop))?;
+            let r = loop_rate(sc, en, &spec, o.steps, Some(&rrd), stop);
+            take(&mut e.recorded, r)?;
+        }
         let m = loop_rate(sc, PlantKind::Model, &spec, o.steps * 20, None, stop);
         take(&mut model, m)?;
     }
     dir.close()?;
-    let mut ns = std::collections::BTreeMap::new();
-    for kind in ControllerKind::ALL {
-        if kind == ControllerKind::PiPredictive {
-            continue; // needs a relative-degree-1 model; the slider has 2
-        }
-        let spec = ControllerSpec::with_defaults(kind);
-        let mut reps = Vec::new();
-        for _ in 0..o.repeat {
-            let ctrl = build_controller(&spec, &sc.nominal).map_err(anyhow::Error::from);
-            take(&mut reps, ctrl.map(|c| controller_ns(c, UPDATES)))?;
-        }
-        ns.insert(kind.name().to_owned(), median(reps));
-    }
+    let updates = (o.steps * 20) as usize;
+    let (ns, refused) = controller_times(sc, o.repeat, updates, interrupt)?;
     let formula = formula_nominal()?;
     let mut formula_ns = std::collections::BTreeMap::new();
     for kind in FORMULA_KINDS {
         let mut reps = Vec::new();
         for _ in 0..o.repeat {
             let ctrl = formula_controller(kind, &formula);
-            take(&mut reps, ctrl.map(|c| controller_ns(c, UPDATES)))?;
+            take(
+                &mut reps,
+                ctrl.map(|c| controller_ns(c, &family_states(2), updates)),
+            )?;
         }
         formula_ns.insert(kind.name().to_owned(), median(reps));
     }
-    let (e, r) = (median(engine), median(recorded));
+    let med = |v: Vec<f64>| on_engine.then(|| median(v));
+    let (single, recorded) = (med(e.single), med(e.recorded));
+    let ratio = |a: Option<f64>, b: Option<f64>| Some(a? / b?);
+    let batch = med(e.batch);
     Ok(Report {
         scenario: sc.name.clone(),
         controller: spec.label.clone(),
+        controller_kind: spec.kind().name().to_owned(),
+        plants,
         steps: o.steps,
         repeat: o.repeat,
-        engine_steps_per_s: e,
-        engine_joint_locked_steps_per_s: median(old.clone()),
-        engine_speedup_over_joint_locked: e / median(old),
-        parallel_speedup: median(par2) / median(par1),
+        engine_steps_per_s: single,
+        engine_speedup_over_joint_locked: ratio(single, med(e.joint_locked.clone())),
+        engine_joint_locked_steps_per_s: med(e.joint_locked),
+        parallel_speedup: ratio(med(e.threads_2), med(e.threads_1)),
         engine_batch_sliders: BATCH,
-        engine_batch_slider_steps_per_s: median(batch.clone()),
-        engine_batch_over_single: median(batch) / e,
-        engine_recorded_steps_per_s: r,
-        recording_overhead_pct: (e / r - 1.0) * 100.0,
+        engine_batch_slider_steps_per_s: batch,
+        engine_batch_over_single: ratio(batch, single),
+        engine_recorded_steps_per_s: recorded,
+        recording_overhead_pct: ratio(single, recorded).map(|r| (r - 1.0) * 100.0),
         model_steps_per_s: median(model),
         controller_ns_per_update: ns,
+        controllers_refused: refused,
         formula_controller_ns_per_update: formula_ns,
     })
 }
 
-/// The peak memory and wall time of `ngpc run [SCENARIO] --plant engine --duration SECONDS`,
+/// The update-time measurements, keyed by kind.
+type ByKind<T> = std::collections::BTreeMap<String, T>;
+
+/// The controller kinds the scenario's nominal model takes and those it does not (each with
+/// the law's reason): each kind tuned as the scenario's controller of that kind where it has
+/// one, else with the defaults of a scenario file. `Ok` holds the specs to measure.
+pub fn controller_kinds(sc: &Scenario) -> (Vec<ControllerSpec>, ByKind<String>) {
+    let mut take = Vec::new();
+    let mut refused = ByKind::new();
+    for kind in ControllerKind::ALL {
+        let spec = sc
+            .controllers
+            .iter()
+            .find(|c| c.kind() == kind)
+            .cloned()
+            .unwrap_or_else(|| ControllerSpec::with_defaults(kind));
+        match build_controller(&spec, &sc.nominal) {
+            Ok(_) => take.push(spec),
+            Err(e) => {
+                refused.insert(kind.name().to_owned(), e.to_string());
+            }
+        }
+    }
+    (take, refused)
+}
+
+/// ns per update + commit of every kind of [`controller_kinds`], `updates` a repetition, at
+/// [`bench_states`] of the scenario; and the kinds refused.
+fn controller_times(
+    sc: &Scenario,
+    repeat: u32,
+    updates: usize,
+    interrupt: &Interrupt,
+) -> Result<(ByKind<f64>, ByKind<String>), BenchError> {
+    let (specs, refused) = controller_kinds(sc);
+    let states = bench_states(sc);
+    let mut ns = ByKind::new();
+    for spec in specs {
+        let mut reps = Vec::new();
+        for _ in 0..repeat {
+            let ctrl = build_controller(&spec, &sc.nominal).map_err(anyhow::Error::from)?;
+            reps.push(controller_ns(ctrl, &states, updates));
+            stopped(interrupt)?;
+        }
+        ns.insert(spec.kind().name().to_owned(), median(reps));
+    }
+    Ok((ns, refused))
+}
+
+/// The peak memory and wall time of `ngpc run [SCENARIO] --plant PLANT --duration SECONDS`,
 /// run as a child of `exe` (the `ngpc` binary), with `--no-save` and with a recording and CSV
 /// into a temporary folder. A signal caught by `interrupt` kills the child, waits for it and
 /// removes the folder before it returns [`BenchError::Interrupted`]; the child dies with this
@@ -210,6 +290,7 @@ pub fn measure(
 pub fn rss(
     exe: &Path,
     scenario: Option<&Path>,
+    plant: PlantKind,
     seconds: f64,
     interrupt: &Interrupt,
 ) -> Result<RssReport, BenchError> {
@@ -220,7 +301,7 @@ pub fn rss(
     let scenario: Vec<String> = scenario.iter().map(|p| p.display().to_string()).collect();
     let mut base: Vec<&str> = vec!["run"];
     base.extend(scenario.iter().map(String::as_str));
-    base.extend(["--plant", "engine", "--duration", &d]);
+    base.extend(["--plant", plant.name(), "--duration", &d]);
     let mut plain = base.clone();
     plain.push("--no-save");
     let (bare, t_bare) = child_peak_rss(exe, &plain, interrupt)?;
@@ -238,6 +319,7 @@ pub fn rss(
             .unwrap_or(0.0)
     };
     let report = RssReport {
+        plant,
         simulated_s: seconds,
         peak_rss_mib_no_outputs: bare,
         peak_rss_mib_recording_and_csv: with,
@@ -354,10 +436,6 @@ fn steps_per_s(
     Ok(total as f64 / elapsed)
 }
 
-/// Updates per repetition of an update-time measurement (default 2 000 000: about 0.1 s for
-/// the slowest kind, long enough that the clock's resolution does not matter).
-const UPDATES: usize = 2_000_000;
-
 /// The scenario whose nominal model [`Report::formula_controller_ns_per_update`] measures: the
 /// Duffing slider written as formulas, built in so that `ngpc bench` runs from any folder.
 const FORMULA_SCENARIO: &str = include_str!("../../models/scenarios/formula-duffing.toml");
@@ -381,32 +459,80 @@ fn formula_controller(
     )?)
 }
 
-/// The states every update-time measurement cycles through: position within ±10 mm and
-/// velocity within ±0.1 m/s, the range of the default step.
-fn bench_states() -> Vec<[f64; 2]> {
-    (0..1024)
-        .map(|i| {
-            [
-                0.01 * ((i as f64) * 0.37).sin(),
-                0.1 * ((i as f64) * 0.11).cos(),
-            ]
-        })
-        .collect()
+/// The states an update-time measurement cycles through: [`STATES`] of `dim` values each,
+/// one after the other.
+struct States {
+    dim: usize,
+    values: Vec<f64>,
 }
 
-/// Nanoseconds per `update` + `commit` of `ctrl`, over `n` updates at [`bench_states`].
-fn controller_ns(ctrl: Box<dyn Controller>, n: usize) -> f64 {
+/// States per update-time measurement.
+const STATES: usize = 1024;
+
+impl States {
+    /// State number `k` (modulo [`STATES`]).
+    #[inline]
+    fn get(&self, k: usize) -> &[f64] {
+        let i = (k % STATES) * self.dim;
+        &self.values[i..i + self.dim]
+    }
+}
+
+/// The states every family's update-time measurement cycles through: position within ±10 mm,
+/// velocity within ±0.1 m/s (the range of the default step), a further state (a lag force)
+/// within ±1 N; `n` states each.
+fn family_states(n: usize) -> States {
+    let spread = [0.01, 0.1, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+    around(&[0.0; MAX_STATE][..n], &spread[..n])
+}
+
+/// The states a measurement on scenario `sc` cycles through: a family's [`family_states`]; a
+/// formula model's around its initial state, each state within ±10 % of its value there
+/// (±0.001 where it is 0: the spread the relative degree is checked over).
+fn bench_states(sc: &Scenario) -> States {
+    let n = sc.nominal.slider().state_dim();
+    if sc.formula_initial.is_empty() {
+        return family_states(n);
+    }
+    let x0 = &sc.initial_state()[..n];
+    let spread: Vec<f64> = x0
+        .iter()
+        .map(|x| if *x == 0.0 { 0.001 } else { 0.1 * x.abs() })
+        .collect();
+    around(x0, &spread)
+}
+
+/// [`STATES`] states `x0 + spread·wave`, each state's wave of its own frequency.
+fn around(x0: &[f64], spread: &[f64]) -> States {
+    let mut values = Vec::with_capacity(STATES * x0.len());
+    for i in 0..STATES {
+        let i = i as f64;
+        for (j, (a, d)) in x0.iter().zip(spread).enumerate() {
+            let wave = match j {
+                0 => (i * 0.37).sin(),
+                1 => (i * 0.11).cos(),
+                _ => (i * 0.23 * j as f64).sin(),
+            };
+            values.push(a + d * wave);
+        }
+    }
+    States {
+        dim: x0.len(),
+        values,
+    }
+}
+
+/// Nanoseconds per `update` + `commit` of `ctrl`, over `n` updates cycling through `states`.
+fn controller_ns(ctrl: Box<dyn Controller>, states: &States, n: usize) -> f64 {
     let mut c = Running::new(ctrl);
     let reference = RefSample::constant(0.01);
-    let states = bench_states();
     let t = Instant::now();
     let mut acc = 0.0;
     for k in 0..n {
-        let state = &states[k & 1023];
         let input = ControlInput {
             time_s: k as f64 * 1e-3,
             period_s: 1e-3,
-            state,
+            state: states.get(k),
             reference: &reference,
         };
         let out = c.update(black_box(&input));
@@ -514,7 +640,9 @@ mod tests {
             let spec = ControllerSpec::with_defaults(kind);
             let mut family = Running::new(build_controller(&spec, &sc.nominal).unwrap());
             let mut by_formula = Running::new(formula_controller(kind, &formula).unwrap());
-            for (k, state) in bench_states().iter().enumerate() {
+            let states = family_states(2);
+            for k in 0..STATES {
+                let state = states.get(k);
                 let input = ControlInput {
                     time_s: k as f64 * 1e-3,
                     period_s: 1e-3,

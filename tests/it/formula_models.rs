@@ -191,7 +191,7 @@ fn bad_definitions(line_of: &dyn Fn(&str) -> usize) -> Vec<(&'static str, &'stat
             "`model.initial`".into(),
         ),
         (
-            "units = { x = \"m\", v = \"m/s\" }",
+            "units = { x = \"m\", v = \"m/s\", d = \"N\" }",
             "units = { q = \"m\" }",
             "`model.units.q`".into(),
         ),

@@ -14,6 +14,7 @@ mod engine_batch;
 mod engine_closed_loop;
 mod engine_open_loop;
 mod formula_models;
+mod formula_outputs;
 mod formula_runs;
 mod fuzz_parsers;
 mod gains_exact;

@@ -81,7 +81,7 @@ fn record(sc: &Scenario, plants: &[PlantKind], duration_s: f64) -> Recorded {
 }
 
 /// The chunks of a recording's store of `kind`, decoded with the rerun crate's own decoder.
-fn chunks(path: &Path, kind: rerun::StoreKind) -> Vec<Chunk> {
+pub(crate) fn chunks(path: &Path, kind: rerun::StoreKind) -> Vec<Chunk> {
     let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
     DecoderApp::decode_lazy(file)
         .filter_map(|msg| match msg.unwrap() {
@@ -94,7 +94,7 @@ fn chunks(path: &Path, kind: rerun::StoreKind) -> Vec<Chunk> {
 }
 
 /// Rows per entity path of the time series (static chunks left out), and the timelines.
-fn decode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>) {
+pub(crate) fn decode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>) {
     let mut rows: BTreeMap<String, usize> = BTreeMap::new();
     let mut timelines = Vec::new();
     for chunk in chunks(path, rerun::StoreKind::Recording) {
@@ -256,13 +256,13 @@ fn each_model_family_records_the_signals_it_has_and_no_others() {
 }
 
 /// The blueprint store's entities, each with its components' names and values as text.
-fn blueprint_of(path: &Path) -> BTreeMap<String, Vec<(String, String)>> {
+pub(crate) fn blueprint_of(path: &Path) -> BTreeMap<String, Vec<(String, String)>> {
     components_of(path, rerun::StoreKind::Blueprint, |_| true)
 }
 
 /// Every entity of a store's chunks that `keep` keeps, with its components' names and values
 /// as text.
-fn components_of(
+pub(crate) fn components_of(
     path: &Path,
     kind: rerun::StoreKind,
     keep: impl Fn(&Chunk) -> bool,
@@ -285,7 +285,7 @@ fn values(debug: &str) -> Vec<f64> {
         .collect()
 }
 
-fn strings(debug: &str) -> Vec<String> {
+pub(crate) fn strings(debug: &str) -> Vec<String> {
     debug
         .split('"')
         .skip(1)

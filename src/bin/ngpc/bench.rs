@@ -14,17 +14,21 @@ pub struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
-    /// Closed-loop steps per repetition (engine; the model plant runs 20 times as many).
+    /// Closed-loop steps per repetition (engine; the model plant runs 20 times as many, and
+    /// each update-time measurement as many updates).
     #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1000..=100_000_000), conflicts_with = "rss")]
     steps: u64,
     /// Repetitions; the median is reported.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100), conflicts_with = "rss")]
     repeat: u32,
-    /// The scenario (default: the built-in default scenario); its first controller is used.
+    /// The scenario (default: the built-in default scenario): its first controller runs the
+    /// closed loops, on the plants the scenario runs on; every controller kind its model takes
+    /// is timed.
     #[arg(long)]
     scenario: Option<std::path::PathBuf>,
-    /// Instead: the peak resident memory of `ngpc run` over a long simulated run on the engine,
-    /// with the recording and the CSV, and with neither (`--no-save`); S simulated seconds.
+    /// Instead: the peak resident memory of `ngpc run` over a long simulated run on the engine
+    /// (the model plant for a formula model without `slider`), with the recording and the CSV,
+    /// and with neither (`--no-save`); S simulated seconds.
     #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "3600")]
     rss: Option<f64>,
 }
@@ -71,7 +75,8 @@ pub fn exec(args: BenchArgs) -> Result<(), Failure> {
 fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), BenchError> {
     if let Some(seconds) = args.rss {
         let exe = std::env::current_exe()?;
-        let report = bench::rss(&exe, args.scenario.as_deref(), seconds, interrupt)?;
+        let plant = sc.plants()[0];
+        let report = bench::rss(&exe, args.scenario.as_deref(), plant, seconds, interrupt)?;
         return Ok(print_rss(&report, args.json)?);
     }
     let options = BenchOptions {
@@ -96,8 +101,8 @@ fn print_rss(r: &RssReport, json: bool) -> anyhow::Result<()> {
             r.wall_s_recording_and_csv,
         );
         println!(
-            "ngpc bench --rss: {} s simulated on the engine (ngpc run)",
-            r.simulated_s
+            "ngpc bench --rss: {} s simulated on the {} plant (ngpc run)",
+            r.simulated_s, r.plant
         );
         println!("  --no-save               : peak RSS {bare:>8.1} MiB ({t_bare:.1} s)");
         println!(
@@ -112,44 +117,57 @@ fn print_rss(r: &RssReport, json: bool) -> anyhow::Result<()> {
 fn print_report(report: &Report, json: bool) -> anyhow::Result<()> {
     if json {
         println!("{}", serde_json::to_string_pretty(report)?);
-    } else {
-        println!(
-            "ngpc bench: scenario {}, controller {}, {} steps x {} (median)",
-            report.scenario, report.controller, report.steps, report.repeat
-        );
-        println!(
-            "  engine closed loop, recording off : {:>12.0} steps/s",
-            report.engine_steps_per_s
-        );
-        println!(
-            "  engine, old joint-locked build    : {:>12.0} steps/s (new is {:.2}x)",
-            report.engine_joint_locked_steps_per_s, report.engine_speedup_over_joint_locked
-        );
-        println!(
-            "  8 independent runs, 2 threads / 1 : {:>12.2}x",
-            report.parallel_speedup
-        );
-        println!(
-            "  engine batch of {} sliders         : {:>12.0} slider-steps/s ({:.2}x one alone)",
-            report.engine_batch_sliders,
-            report.engine_batch_slider_steps_per_s,
-            report.engine_batch_over_single
-        );
-        println!(
-            "  engine closed loop, recording on  : {:>12.0} steps/s ({:+.1} % time)",
-            report.engine_recorded_steps_per_s, report.recording_overhead_pct
-        );
-        println!(
-            "  model plant closed loop           : {:>12.0} steps/s",
-            report.model_steps_per_s
-        );
-        for (k, v) in &report.controller_ns_per_update {
-            println!("  {k:<16} update + commit     : {v:>12.1} ns");
+        return Ok(());
+    }
+    println!(
+        "ngpc bench: scenario {}, controller {} ({}) in the closed loops, {} steps x {} (median)",
+        report.scenario, report.controller, report.controller_kind, report.steps, report.repeat
+    );
+    match (
+        report.engine_steps_per_s,
+        report.engine_joint_locked_steps_per_s,
+        report.engine_batch_slider_steps_per_s,
+        report.engine_recorded_steps_per_s,
+    ) {
+        (Some(single), Some(old), Some(batch), Some(recorded)) => {
+            let or_nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+            println!("  engine closed loop, recording off : {single:>12.0} steps/s");
+            println!(
+                "  engine, old joint-locked build    : {old:>12.0} steps/s (new is {:.2}x)",
+                or_nan(report.engine_speedup_over_joint_locked)
+            );
+            println!(
+                "  8 independent runs, 2 threads / 1 : {:>12.2}x",
+                or_nan(report.parallel_speedup)
+            );
+            println!(
+                "  engine batch of {} sliders         : {batch:>12.0} slider-steps/s ({:.2}x one alone)",
+                report.engine_batch_sliders,
+                or_nan(report.engine_batch_over_single)
+            );
+            println!(
+                "  engine closed loop, recording on  : {recorded:>12.0} steps/s ({:+.1} % time)",
+                or_nan(report.recording_overhead_pct)
+            );
         }
-        // The same laws on the Duffing slider written as formulas (models/scenarios/formula-duffing.toml).
-        for (k, v) in &report.formula_controller_ns_per_update {
-            println!("  {k:<16} on formula-duffing  : {v:>12.1} ns");
-        }
+        _ => println!(
+            "  engine: not measured (the scenario runs on the model plant only: a formula model \
+             without `slider`)"
+        ),
+    }
+    println!(
+        "  model plant closed loop           : {:>12.0} steps/s",
+        report.model_steps_per_s
+    );
+    for (k, v) in &report.controller_ns_per_update {
+        println!("  {k:<16} update + commit     : {v:>12.1} ns");
+    }
+    for (k, why) in &report.controllers_refused {
+        println!("  {k:<16} not measured        : {why}");
+    }
+    // The same laws on the Duffing slider written as formulas (models/scenarios/formula-duffing.toml).
+    for (k, v) in &report.formula_controller_ns_per_update {
+        println!("  {k:<16} on formula-duffing  : {v:>12.1} ns");
     }
     Ok(())
 }

@@ -27,8 +27,26 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
         Num(sc.step_s),
         Num(sc.period_s())
     );
-    let unit = rows.first().map(|r| r.output_unit.as_str()).unwrap_or("m");
-    let y = if unit == "m" { "x" } else { "v" };
+    // A family's output is x or v; a formula model's has its state's name and `units`.
+    let first = rows.first();
+    let unit = first.map_or("m", |r| r.output_unit.as_str());
+    let y = match first.map(|r| r.output.as_str()) {
+        None | Some("position") => "x",
+        Some("velocity") => "v",
+        Some(name) => name,
+    };
+    let with = |name: &str, unit: &str| {
+        if unit.is_empty() {
+            name.to_owned()
+        } else {
+            format!("{name} [{unit}]")
+        }
+    };
+    let b_unit = first.map_or("N", |r| r.disturbance_unit.as_str());
+    let u_name = match first.map_or("u", |r| r.input_unit.as_str()) {
+        "u" => "max|u|".to_owned(),
+        u => with("max|u|", u),
+    };
     // The controller column fits the longest label; the time in saturation shows where any
     // run's effort was cut.
     let w = rows
@@ -45,15 +63,22 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
         "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}",
         "plant",
         "controller",
-        format!("final {y} [{unit}]"),
-        format!("ss |e| [{unit}]"),
-        format!("peak [{unit}]"),
+        with(&format!("final {y}"), unit),
+        with("ss |e|", unit),
+        with("peak", unit),
         "overshoot%",
         "settle [s]",
-        format!("IAE [{unit}*s]"),
-        "max|u|",
-        "b_hat [N]",
-        "b_true [N]",
+        with(
+            "IAE",
+            &if unit.is_empty() {
+                String::new()
+            } else {
+                format!("{unit}*s")
+            }
+        ),
+        u_name,
+        with("b_hat", b_unit),
+        with("b_true", b_unit),
         if saturated { "    sat [s]" } else { "" }
     );
     for r in rows {

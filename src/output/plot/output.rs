@@ -36,11 +36,14 @@ impl Output for RunPlot {
 
     fn plan(&mut self, sc: &Scenario, _: &[RunDesc]) -> Result<(), Failure> {
         self.target = Some(Target::plan(&self.path)?);
-        let output = sc.nominal.slider().output();
+        let n = &sc.naming;
         self.figure = RunFigure {
             title: sc.name.clone(),
-            y_unit: Signal::Reference.unit(output).to_owned(),
-            u_unit: Signal::UApplied.unit(output).to_owned(),
+            // A family's output is y on the axis; a formula model's has its state's name.
+            y_name: n.model().map_or("y", |_| n.output_name()).to_owned(),
+            y_unit: n.unit(Signal::Reference).into_owned(),
+            b_unit: n.unit(Signal::TrueLumpedDisturbance).into_owned(),
+            u_unit: n.unit(Signal::UApplied).into_owned(),
             runs: Vec::new(),
         };
         Ok(())

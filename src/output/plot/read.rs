@@ -68,12 +68,20 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
         find(Signal::TrueLumpedDisturbance)?,
         find(Signal::UApplied)?,
     );
+    // The first state's column follows the time: a family's is `position` (its output is y on
+    // the axis), a formula model's is named after the state, which is its output.
+    let first_state = header
+        .get(t + 1)
+        .map(|h| parse_heading(h).0)
+        .filter(|n| *n != Signal::Position.name() && *n != Signal::Reference.name());
     let mut fig = RunFigure {
         title: path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
+        y_name: first_state.unwrap_or("y").to_owned(),
         y_unit: unit(ref_col),
+        b_unit: unit(truth),
         u_unit: unit(u),
         runs: Vec::new(),
     };
@@ -207,6 +215,7 @@ mod tests {
     use crate::model::SliderOutput;
     use crate::output::Summary;
     use crate::output::csv::{line, run_header, sweep_header};
+    use crate::sim::naming::Naming;
 
     fn read_text(text: &str) -> Table {
         let dir = tempfile::tempdir().unwrap();
@@ -256,7 +265,7 @@ mod tests {
             Signal::TrueLumpedDisturbance,
             Signal::UApplied,
         ];
-        let mut text = line(run_header(&cols, SliderOutput::Velocity));
+        let mut text = line(run_header(&cols, &Naming::family(SliderOutput::Velocity)));
         text.push_str(&line([
             "model",
             "pid, tuned",

@@ -30,13 +30,17 @@ pub struct Curves {
     pub u: Vec<f64>,
 }
 
-/// A run figure: its title, units and runs.
+/// A run figure: its title, names, units and runs.
 #[derive(Clone, Debug, Default)]
 pub struct RunFigure {
     /// Drawn above the plots.
     pub title: String,
-    /// The output's unit (m, or m/s for a velocity output).
+    /// The output's name on its axis: `y` for a family, a formula model's first state's name.
+    pub y_name: String,
+    /// The output's unit (m, or m/s for a velocity output; a formula model's, empty if none).
     pub y_unit: String,
+    /// The disturbance's unit (N; a formula model's d, empty if not known).
+    pub b_unit: String,
     /// The effort's unit.
     pub u_unit: String,
     /// The runs, in legend order.
@@ -86,6 +90,15 @@ impl RowSink for CurveSink {
         c.truth
             .extend_from_slice(col(Signal::TrueLumpedDisturbance));
         c.u.extend_from_slice(col(Signal::UApplied));
+    }
+}
+
+/// An axis's label: `name [unit]`, or `name` without a unit.
+fn axis(name: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        name.to_owned()
+    } else {
+        format!("{name} [{unit}]")
     }
 }
 
@@ -189,8 +202,8 @@ fn draw_output<DB: DrawingBackend>(
     let y = range_of(fig.runs.iter().flat_map(|c| c.y.iter().chain(&c.r)));
     let mut ch = time_panel(
         area,
-        "output y and reference y_d",
-        &format!("y [{}]", fig.y_unit),
+        &format!("output {} and reference y_d", fig.y_name),
+        &axis(&fig.y_name, &fig.y_unit),
         false,
         axes.t,
         y,
@@ -245,7 +258,7 @@ fn draw_disturbance<DB: DrawingBackend>(
         &format!(
             "disturbance: estimate b_est (solid), true lumped b (dashed); range from t ≥ {t_skip:.3} s"
         ),
-        "b [N]",
+        &axis("b", &fig.b_unit),
         false,
         t_range,
         (b0, b1),
@@ -282,7 +295,7 @@ fn draw_effort<DB: DrawingBackend>(
     let mut ch = time_panel(
         area,
         "control effort u (applied)",
-        &format!("u [{}]", fig.u_unit),
+        &axis("u", &fig.u_unit),
         true,
         axes.t,
         u,

@@ -14,8 +14,8 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 use super::file::APP_ID;
 use super::legend::{Corner, Extents, plots};
 use super::scene::entity_path;
-use crate::model::SliderOutput;
 use crate::output::RunDesc;
+use crate::sim::naming::Naming;
 
 /// A blueprint id: a UUID's text and bytes, derived from the recording id and a counter, so
 /// the same scenario's recording has the same layout ids.
@@ -84,24 +84,26 @@ impl Layout {
 
     /// The three plots, each with its legend in its corner (and the disturbance plot's
     /// range): their paths.
-    fn plots(&mut self, runs: &[RunDesc], extents: &Extents) -> anyhow::Result<Vec<String>> {
-        let output = runs
-            .first()
-            .map_or(SliderOutput::Position, |r| r.info.output);
+    fn plots(
+        &mut self,
+        runs: &[RunDesc],
+        extents: &Extents,
+        naming: &Naming,
+    ) -> anyhow::Result<Vec<String>> {
         let corners = extents.legend_corners();
         let mut paths = Vec::new();
-        for (k, (title, signals)) in plots(output).into_iter().enumerate() {
+        for (k, (title, signals)) in plots(naming).into_iter().enumerate() {
             let contents: Vec<String> = runs
                 .iter()
                 .flat_map(|r| {
                     signals
                         .iter()
                         .filter(move |s| s.present(&r.info) && extents.draws(**s, r, &runs[0]))
-                        .filter_map(|s| entity_path(r, *s))
+                        .filter_map(|s| entity_path(r, *s, naming))
                         .map(|p| format!("+ /{p}"))
                 })
                 .collect();
-            let path = self.view("TimeSeries", title, "/", contents)?;
+            let path = self.view("TimeSeries", &title, "/", contents)?;
             let corner = match corners[k] {
                 Corner::LeftTop => Corner2D::LeftTop,
                 Corner::RightTop => Corner2D::RightTop,
@@ -125,8 +127,9 @@ impl Layout {
         Ok(paths)
     }
 
-    /// The containers: the 3D view beside a column of the plots, the panels collapsed.
-    fn arrange(&mut self, view3d: &str, plot_paths: &[String]) -> anyhow::Result<()> {
+    /// The containers: the 3D view (if there is one) beside a column of the plots, the panels
+    /// collapsed.
+    fn arrange(&mut self, view3d: Option<&str>, plot_paths: &[String]) -> anyhow::Result<()> {
         let column = self.id();
         let column_path = format!("container/{}", column.0);
         self.bp.log(
@@ -138,15 +141,17 @@ impl Layout {
             ),
         )?;
         let root = self.id();
-        self.bp.log(
-            format!("container/{}", root.0),
-            &ContainerBlueprint::new(ContainerKind::Horizontal)
+        let row = match view3d {
+            Some(view3d) => ContainerBlueprint::new(ContainerKind::Horizontal)
                 .with_contents([
                     IncludedContent(view3d.into()),
                     IncludedContent(column_path.as_str().into()),
                 ])
                 .with_col_shares([ColumnShare(1.0.into()), ColumnShare(2.0.into())]),
-        )?;
+            None => ContainerBlueprint::new(ContainerKind::Horizontal)
+                .with_contents([IncludedContent(column_path.as_str().into())]),
+        };
+        self.bp.log(format!("container/{}", root.0), &row)?;
         self.bp.log(
             "viewport",
             &ViewportBlueprint::new()
@@ -169,14 +174,17 @@ impl Layout {
 }
 
 /// The layout, logged to a blueprint store of its own and sent through `rec`: the 3D view
-/// beside three linked plots (the output with its reference; the disturbance estimate with
-/// its truths; the control effort), each plot's legend in the corner its data crosses least,
-/// the disturbance plot's range on its steady state. Written with the blueprint archetypes
+/// (where `scene`: a carriage on a rail) beside three linked plots (the output with its
+/// reference; the disturbance estimate with its truths; the control effort), named as
+/// `naming` names the signals, each plot's legend in the corner its data crosses least, the
+/// disturbance plot's range on its steady state. Written with the blueprint archetypes
 /// (rerun 0.36's `TimeSeriesView` has no setter for a legend or an axis).
 pub fn send_blueprint(
     rec: &RecordingStream,
     runs: &[RunDesc],
     extents: &Extents,
+    naming: &Naming,
+    scene: bool,
 ) -> anyhow::Result<()> {
     let seed = rec
         .store_info()
@@ -188,9 +196,13 @@ pub fn send_blueprint(
         .memory()?;
     bp.set_time_sequence("blueprint", 0);
     let mut layout = Layout { bp, seed, next: 0 };
-    let plot_paths = layout.plots(runs, extents)?;
-    let view3d = layout.view("3D", "slider", "/world", vec!["$origin/**".into()])?;
-    layout.arrange(&view3d, &plot_paths)?;
+    let plot_paths = layout.plots(runs, extents, naming)?;
+    let view3d = if scene {
+        Some(layout.view("3D", "slider", "/world", vec!["$origin/**".into()])?)
+    } else {
+        None
+    };
+    layout.arrange(view3d.as_deref(), &plot_paths)?;
     layout.bp.flush_blocking()?;
     let msgs = storage.take();
     let blueprint_id = msgs

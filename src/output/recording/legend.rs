@@ -5,32 +5,34 @@ use super::scene::Rows;
 use crate::model::SliderOutput;
 use crate::output::RunDesc;
 use crate::output::style::DISTURBANCE_RANGE_FROM;
+use crate::sim::naming::Naming;
 use crate::sim::signals::Signal;
 
 /// The three plots: their titles and signals (the output's plot shows the position, or the
-/// velocity for a velocity-output model, with the reference). Some signals are drawn for
-/// some runs only, so that a comparison's legends stay small: see [`Drawn`].
-pub(super) fn plots(output: SliderOutput) -> [(&'static str, &'static [Signal]); 3] {
+/// velocity for a velocity-output model, with the reference; titled after the output, a
+/// formula model's first state). Some signals are drawn for some runs only, so that a
+/// comparison's legends stay small: see [`Drawn`].
+pub(super) fn plots(naming: &Naming) -> [(String, &'static [Signal]); 3] {
     [
-        match output {
-            SliderOutput::Velocity => (
-                "velocity and reference",
-                &[Signal::Velocity, Signal::Reference],
-            ),
-            SliderOutput::Position => (
-                "position and reference",
-                &[Signal::Position, Signal::Reference],
-            ),
-        },
         (
-            "disturbance: estimate and true lumped",
+            naming.output_plot_title(),
+            match naming.output() {
+                SliderOutput::Velocity => &[Signal::Velocity, Signal::Reference],
+                SliderOutput::Position => &[Signal::Position, Signal::Reference],
+            },
+        ),
+        (
+            "disturbance: estimate and true lumped".to_owned(),
             &[
                 Signal::DisturbanceEstimate,
                 Signal::TrueLumpedDisturbance,
                 Signal::LoadForce,
             ],
         ),
-        ("control effort", &[Signal::UApplied, Signal::UCommanded]),
+        (
+            "control effort".to_owned(),
+            &[Signal::UApplied, Signal::UCommanded],
+        ),
     ]
 }
 
@@ -178,7 +180,7 @@ pub struct Extents {
 }
 
 impl Extents {
-    pub(super) fn add(&mut self, rows: &Rows<'_>) {
+    pub(super) fn add(&mut self, rows: &Rows<'_>, naming: &Naming) {
         let t = rows.col(Signal::Time);
         if rows
             .col(Signal::UCommanded)
@@ -189,7 +191,7 @@ impl Extents {
             self.saturated.insert(rows.index);
         }
         let saturated = self.saturated.contains(&rows.index);
-        for (env, (_, signals)) in self.plots.iter_mut().zip(plots(rows.info.output)) {
+        for (env, (_, signals)) in self.plots.iter_mut().zip(plots(naming)) {
             for s in signals {
                 // The reference is the same for every run: each run's adds nothing new.
                 if !s.present(&rows.info) || (drawn(*s) == Drawn::Saturated && !saturated) {

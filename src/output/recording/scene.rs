@@ -6,6 +6,7 @@ use rerun::RecordingStream;
 
 use crate::output::RunDesc;
 use crate::scenario::Scenario;
+use crate::sim::naming::Naming;
 use crate::sim::signals::{RunInfo, Shade, Signal};
 
 /// The timeline all samples live on.
@@ -15,9 +16,11 @@ pub const TIMELINE: &str = "sim_time";
 /// series keep every tick). Measured: 50 frames instead saves < 1 % of the file and no time.
 pub const FRAME_PERIOD_S: f64 = 0.01;
 
-/// The entity path of a signal of a run (`None` for the time, which is the timeline).
-pub fn entity_path(run: &RunDesc, s: Signal) -> Option<String> {
-    s.entity()
+/// The entity path of a signal of a run, as `naming` names it (`None` for the time, which is
+/// the timeline).
+pub fn entity_path(run: &RunDesc, s: Signal, naming: &Naming) -> Option<String> {
+    naming
+        .entity(s)
         .map(|suf| format!("{}/{}/{}", run.plant.name(), run.label, suf))
 }
 
@@ -51,12 +54,15 @@ fn boxes(shapes: &[crate::plant::urdf::ShapeSpec]) -> rerun::Boxes3D {
     )
 }
 
-/// Logs the scenario's static scene: the axes, the rail, the scenario's description.
+/// Logs the scenario's static scene: the axes, the rail, the scenario's description (a model
+/// that is not a carriage on a rail, a formula model without `slider`, has no 3D scene).
 pub(super) fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<()> {
     let s = &sc.slider;
-    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    if sc.has_carriage() {
+        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    }
     // Each collision of the base as its bounding box.
-    if !s.base_shapes.is_empty() {
+    if sc.has_carriage() && !s.base_shapes.is_empty() {
         rec.log_static(
             "world/rail",
             &boxes(&s.base_shapes)
@@ -65,14 +71,24 @@ pub(super) fn log_scene(rec: &RecordingStream, sc: &Scenario) -> anyhow::Result<
                 .with_labels([format!("rail ({})", s.base_link)]),
         )?;
     }
+    let plant = if sc.has_carriage() {
+        format!(
+            "- URDF: `{}` (joint `{}`)\n- plant: {}, Coulomb b0 = {} N\n",
+            s.source.display(),
+            s.joint_name,
+            sc.true_model.describe(),
+            sc.coulomb_n,
+        )
+    } else {
+        format!(
+            "- plant: {} (its formulas alone)\n",
+            sc.true_model.describe()
+        )
+    };
     let text = format!(
-        "# {}\n\n{}\n\n- URDF: `{}` (joint `{}`)\n- plant: {}, Coulomb b0 = {} N\n- nominal model: {}\n- physics step {} s, control period {} s, duration {} s\n",
+        "# {}\n\n{}\n\n{plant}- nominal model: {}\n- physics step {} s, control period {} s, duration {} s\n",
         sc.name,
         sc.description,
-        s.source.display(),
-        s.joint_name,
-        sc.true_model.describe(),
-        sc.coulomb_n,
         sc.nominal.describe(),
         sc.step_s,
         sc.period_s(),
@@ -114,24 +130,33 @@ pub fn log_rows(rec: &RecordingStream, sc: &Scenario, rows: &Rows<'_>) -> anyhow
         return Ok(());
     }
     let base = format!("{}/{}", rows.info.plant.name(), rows.label);
-    log_series(rec, rows, &base)?;
+    log_series(rec, rows, &base, &sc.naming)?;
+    if !rows.info.carriage {
+        return Ok(());
+    }
     log_slider(rec, sc, rows, &base)
 }
 
-/// Every series the run has (styled with its first rows), each thinned by [`kept_samples`].
-fn log_series(rec: &RecordingStream, rows: &Rows<'_>, base: &str) -> anyhow::Result<()> {
+/// Every series the run has (styled with its first rows, named and united as `naming` says),
+/// each thinned by [`kept_samples`].
+fn log_series(
+    rec: &RecordingStream,
+    rows: &Rows<'_>,
+    base: &str,
+    naming: &Naming,
+) -> anyhow::Result<()> {
     let t = rows.col(Signal::Time);
     let c = color(rows.index);
     for &s in Signal::ALL {
         if !s.present(&rows.info) {
             continue;
         }
-        let Some(suffix) = s.entity() else {
+        let Some(suffix) = naming.entity(s) else {
             continue;
         };
         let path = format!("{base}/{suffix}");
         if rows.first {
-            let name = format!("{base}: {} [{}]", s.name(), s.unit(rows.info.output));
+            let name = format!("{base}: {}", naming.label(s));
             let style = rerun::SeriesLines::new()
                 .with_names([name])
                 .with_colors([shade(c, s)])

@@ -15,6 +15,10 @@ use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
 /// converts and sends them (and rerun's writer thread compresses them) while the loop goes
 /// on, so on two cores the recording costs the loop little more than a copy of its rows.
 pub struct Streamer {
+    /// What the runs' signals are called (the blueprint's plots name them).
+    naming: crate::sim::naming::Naming,
+    /// Whether the scenario has a 3D scene (a carriage on a rail).
+    scene: bool,
     tx: Option<std::sync::mpsc::SyncSender<Batch>>,
     handle: Option<std::thread::JoinHandle<anyhow::Result<(Recording, Extents)>>>,
     pool: ColumnPool,
@@ -58,7 +62,7 @@ impl Streamer {
                         first: b.first_tick == 0,
                         cols: b.cols.iter().map(Vec::as_slice).collect(),
                     };
-                    extents.add(&rows);
+                    extents.add(&rows, &sc2.naming);
                     log_rows(&recording.rec, &sc2, &rows)?;
                     drop(rows);
                     let mut free = back.lock().unwrap_or_else(|p| p.into_inner());
@@ -69,6 +73,8 @@ impl Streamer {
                 Ok((recording, extents))
             })?;
         Ok(Self {
+            naming: sc.naming.clone(),
+            scene: sc.has_carriage(),
             tx: Some(tx),
             handle: Some(handle),
             pool,
@@ -95,7 +101,7 @@ impl Streamer {
             .expect("joined once")
             .join()
             .map_err(|_| anyhow::anyhow!("the recording thread panicked"))??;
-        send_blueprint(&recording.rec, runs, &extents)?;
+        send_blueprint(&recording.rec, runs, &extents, &self.naming, self.scene)?;
         recording.close()
     }
 }
