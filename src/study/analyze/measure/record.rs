@@ -16,7 +16,6 @@ use crate::output::atomic::Target;
 use crate::output::recording::{RunDesc, Sink, StreamSink, Streamer, TIMELINE};
 use crate::plant::PlantKind;
 use crate::scenario::Scenario;
-use crate::sim::signals::RunInfo;
 
 /// Which points' runs a recording gets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -122,13 +121,7 @@ impl Recorder {
                 index,
                 plant,
                 label: label.clone(),
-                info: RunInfo {
-                    plant,
-                    output: sc.nominal.slider().output(),
-                    has_estimate: spec.kind().has_estimate(),
-                    force_state: sc.true_model.slider().force_state(),
-                    has_load: !sc.load.is_empty(),
-                },
+                info: sc.run_info(plant, spec),
             });
             let streamer = self.streamer();
             streamer.log_with(injection_series(plant, &label, index, p, period_s));
