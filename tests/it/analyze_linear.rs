@@ -388,3 +388,44 @@ duration_s = 1.0
         "{err}"
     );
 }
+
+#[test]
+fn the_loop_measured_on_the_frictionless_model_plant_is_the_linearisation() {
+    // The default slider without friction (its cubic spring kept: the small amplitude keeps
+    // it linear), four controllers — two with an observer that reads u — measured by
+    // stepped-sine injection and predicted by the exact linearisation.
+    let mut text = scenario_text("default", &[("coulomb_n = 0.2", "coulomb_n = 0.0")]);
+    for kind in ["ngpc", "ngpc-observer", "ngpc-integral"] {
+        text += &format!("\n[[controller]]\nkind = \"{kind}\"\norder = 3\nhorizon_s = 1.0\n");
+    }
+    let sc = Scenario::parse(&text, &root().join("models/scenarios/test.toml")).unwrap();
+    let opts = Options {
+        frequencies: Some((2.0, 600.0, 7)),
+        plants: vec![ngpc_testbed::plant::PlantKind::Model],
+        amplitudes: vec![0.02],
+        ..Default::default()
+    };
+    let mut r = analyze::analyze(&sc, &opts).unwrap();
+    analyze::measure_loops(&sc, &mut r, &opts, None).unwrap();
+    let mut worst = (0.0_f64, 0.0_f64);
+    for l in &r.controllers {
+        assert_eq!(l.measured.len(), 7, "{}", l.controller);
+        for (m, p) in l.measured.iter().zip(&l.linear) {
+            assert_eq!(m.omega_rad_s, p.omega_rad_s);
+            let lm = Complex::new(m.loop_re, m.loop_im);
+            let gain = (lm.norm() / p.l.norm() - 1.0).abs();
+            let phase = (lm / p.l).arg().to_degrees().abs();
+            worst = (worst.0.max(gain), worst.1.max(phase));
+            assert!(
+                gain < 0.01 && phase < 1.0,
+                "{} at {} rad/s: {gain} {phase} deg",
+                l.controller,
+                m.omega_rad_s
+            );
+        }
+    }
+    eprintln!(
+        "measured vs linear: worst gain {:.2e}, worst phase {:.2e} deg",
+        worst.0, worst.1
+    );
+}
