@@ -578,6 +578,37 @@ impl LoopReport {
                 p.omega_rad_s, p.gain_db, p.phase_deg
             );
         }
+        if !self.measured.is_empty() {
+            out += &self.measured_text();
+        }
+        out
+    }
+
+    /// The measured points beside the linear prediction at their frequency (the measured
+    /// phase on the turn nearest the linear one).
+    fn measured_text(&self) -> String {
+        let mut out = String::from(
+            "  measured (stepped sine): plant  amplitude  omega [rad/s]  |L| [dB] (linear)  phase [deg] (linear)  distortion\n",
+        );
+        for m in &self.measured {
+            let lin = self.linear.iter().find(|p| p.omega_rad_s == m.omega_rad_s);
+            let (lg, lp) = lin.map_or((f64::NAN, f64::NAN), |p| (p.gain_db, p.phase_deg));
+            let row = if m.gain_db.is_finite() {
+                let ph = m.phase_deg - 360.0 * ((m.phase_deg - lp) / 360.0).round();
+                format!(
+                    "{:>9.3} ({:>8.3})  {:>10.3} ({:>9.3})  {:>9.4}",
+                    m.gain_db, lg, ph, lp, m.distortion
+                )
+            } else {
+                format!("    stuck: the controller's u has no fundamental (linear {lg:.3} dB)")
+            };
+            out += &format!(
+                "  {:>6} {:>10.4} {:>14.4}  {row}\n",
+                m.plant.name(),
+                m.amplitude,
+                m.omega_rad_s
+            );
+        }
         out
     }
 }
