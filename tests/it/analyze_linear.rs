@@ -429,3 +429,77 @@ fn the_loop_measured_on_the_frictionless_model_plant_is_the_linearisation() {
         worst.0, worst.1
     );
 }
+
+#[test]
+fn frozen_at_the_end_of_a_settled_run_the_loop_is_the_rest_loop() {
+    // The frictionless nominal slider settles on the reference within its 10 s: frozen at
+    // t = 10 s its loop is the loop at rest, to how far the run has settled.
+    let text = scenario_text("default", &[("coulomb_n = 0.2", "coulomb_n = 0.0")]);
+    let sc = Scenario::parse(&text, &root().join("models/scenarios/test.toml")).unwrap();
+    let rest = analyze::analyze(&sc, &Options::default()).unwrap();
+    let at = |t: f64| {
+        let o = Options {
+            at: analyze::At::Time(t),
+            ..Default::default()
+        };
+        analyze::analyze(&sc, &o).unwrap()
+    };
+    let end = at(10.0);
+    let (lr, le) = (&rest.controllers[0], &end.controllers[0]);
+    assert!(
+        (le.operating_point.state[0] - 0.01).abs() < 1e-9,
+        "{:?}",
+        le.operating_point
+    );
+    assert!((le.operating_point.u - rest.operating_point.u).abs() < 1e-6);
+    for w in [1.0, 10.0, 100.0] {
+        assert!(rel(l_of(le, w), l_of(lr, w)) < 1e-6, "at {w} rad/s");
+    }
+    // At t = 0 the point is the initial state: at rest at 0, the spring slack.
+    let start = at(0.0);
+    assert_eq!(start.operating_point.state, vec![0.0, 0.0]);
+    assert_eq!(start.at_time_s, Some(0.0));
+    // The loop at 0 sees the linear spring f1 alone, at 10 mm the stiffened one: they differ.
+    assert!(rel(l_of(&start.controllers[0], 15.0), l_of(lr, 15.0)) > 0.1);
+}
+
+#[test]
+fn at_a_moment_is_refused_for_the_continuous_loop_and_for_a_measurement() {
+    let dir = tempfile::tempdir().unwrap();
+    let tank = root().join("models/scenarios/tank-level.toml");
+    let (code, _, err) = ngpc_in(
+        dir.path(),
+        &["analyze", tank.to_str().unwrap(), "--at", "t=2"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("continuous loop") && err.contains("--at-rest"),
+        "{err}"
+    );
+    let sc = root().join("models/scenarios/default.toml");
+    let (code, _, err) = ngpc_in(
+        dir.path(),
+        &[
+            "analyze",
+            sc.to_str().unwrap(),
+            "--at",
+            "t=0.2",
+            "--plant",
+            "model",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--at t=S"), "{err}");
+    let (code, _, err) = ngpc_in(
+        dir.path(),
+        &["analyze", sc.to_str().unwrap(), "--at", "0.2"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("expected t=S"), "{err}");
+    let (code, _, err) = ngpc_in(
+        dir.path(),
+        &["analyze", sc.to_str().unwrap(), "--at", "t=11"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("duration 10 s"), "{err}");
+}

@@ -21,8 +21,12 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "LO:HI:N")]
     frequencies: Option<String>,
     /// Linearise at rest with the output at the reference's final value (the default).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "at")]
     at_rest: bool,
+    /// Linearise each loop frozen at time S of its run on the model plant, `t=S` (sampled
+    /// loops; the linearisation only).
+    #[arg(long, value_name = "t=S")]
+    at: Option<String>,
     /// Measure the loop on this plant by stepped-sine injection (repeatable; default: every
     /// plant the scenario runs on).
     #[arg(long = "plant", value_name = "PLANT")]
@@ -65,9 +69,29 @@ fn frequencies(s: &str) -> Result<(f64, f64, usize), Failure> {
     ))
 }
 
+/// `t=S`.
+fn at_time(s: &str) -> Result<f64, Failure> {
+    s.strip_prefix("t=")
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .ok_or_else(|| {
+            cli::bad_input(format!(
+                "--at {s}: expected t=S, a time of the run in s (e.g. t=0.2)"
+            ))
+        })
+}
+
 pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
     let interrupt = cli::catch_signals()?;
-    let plants = if args.linear_only {
+    let at = match args.at.as_deref().map(at_time).transpose()? {
+        Some(t) => analyze::At::Time(t),
+        None => analyze::At::Rest,
+    };
+    if at != analyze::At::Rest && !args.plants.is_empty() {
+        return Err(cli::bad_input(
+            "--at t=S freezes a moving loop, which has no steady sine response to measure: drop --plant (the linearisation only), or measure --at-rest",
+        ));
+    }
+    let plants = if args.linear_only || at != analyze::At::Rest {
         Vec::new()
     } else if args.plants.is_empty() {
         analyze::default_plants(&args.scenario)
@@ -81,6 +105,7 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
         amplitudes: args.amplitudes,
         threads: args.threads,
         stop: Some(interrupt.token()),
+        at,
     };
     let out = analyze::Outputs {
         json: args.json.clone(),

@@ -285,6 +285,72 @@ pub struct ControllerJacobian {
     pub nu: f64,
 }
 
+/// Where a controller is linearised: the state it measures, its reference, its state ξ and
+/// the u it applied.
+#[derive(Clone, Copy, Debug)]
+pub struct ControllerPoint<'a> {
+    /// The measured state.
+    pub state: &'a [f64],
+    /// The reference and its derivatives.
+    pub reference: &'a RefSample,
+    /// ξ.
+    pub xi: f64,
+    /// The applied u.
+    pub u: f64,
+    /// The control period in s.
+    pub period_s: f64,
+}
+
+/// The law, rate and update along direction `dir` (state components, then ξ, then u).
+fn tangent_at(
+    ctrl: &dyn Controller,
+    label: &str,
+    at: &ControllerPoint<'_>,
+    dir: Option<usize>,
+) -> Result<ngpc_core::tangent::Tangent, LinearError> {
+    let n = at.state.len();
+    let d = |k: usize| if dir == Some(k) { 1.0 } else { 0.0 };
+    let mut x = [dual(0.0, 0.0); MAX_STATE];
+    for (i, xi) in x.iter_mut().enumerate().take(n) {
+        *xi = dual(at.state[i], d(i));
+    }
+    let input = TangentInput {
+        time_s: 0.0,
+        period_s: at.period_s,
+        state: &x[..n],
+        reference: at.reference,
+        xi: dual(at.xi, d(n)),
+        u_applied: dual(at.u, d(n + 1)),
+    };
+    ctrl.tangent(&input)
+        .ok_or_else(|| LinearError::Controller(label.to_owned()))
+}
+
+/// The controller's Jacobian at `at` (any point: an equilibrium or a moment of a run).
+pub fn controller_at(
+    ctrl: &dyn Controller,
+    label: &str,
+    at: &ControllerPoint<'_>,
+) -> Result<ControllerJacobian, LinearError> {
+    let n = at.state.len();
+    let cols: Vec<_> = (0..n + 2)
+        .map(|k| tangent_at(ctrl, label, at, Some(k)))
+        .collect::<Result<_, _>>()?;
+    let part = |k: usize| &cols[k];
+    Ok(ControllerJacobian {
+        has_state: ctrl.has_state(),
+        xi: at.xi,
+        kx: (0..n).map(|k| part(k).out.u.c[1]).collect(),
+        kxi: part(n).out.u.c[1],
+        rx: (0..n).map(|k| part(k).rate.c[1]).collect(),
+        rxi: part(n).rate.c[1],
+        ru: part(n + 1).rate.c[1],
+        nx: (0..n).map(|k| part(k).next.c[1]).collect(),
+        nxi: part(n).next.c[1],
+        nu: part(n + 1).next.c[1],
+    })
+}
+
 /// The controller's Jacobian at the operating point, its state ξ* set so that it commands u*
 /// there (the law is affine in ξ: one Newton step, checked).
 pub fn controller(
@@ -295,36 +361,23 @@ pub fn controller(
 ) -> Result<ControllerJacobian, LinearError> {
     let n = op.state.len();
     let reference = RefSample::constant(op.output);
-    let eval = |xi: f64, dir: Option<usize>| {
-        let d = |k: usize| if dir == Some(k) { 1.0 } else { 0.0 };
-        let mut x = [dual(0.0, 0.0); MAX_STATE];
-        for (i, xi) in x.iter_mut().enumerate().take(n) {
-            *xi = dual(op.state[i], d(i));
-        }
-        let input = TangentInput {
-            time_s: 0.0,
-            period_s,
-            state: &x[..n],
-            reference: &reference,
-            xi: dual(xi, d(n)),
-            u_applied: dual(op.u, d(n + 1)),
-        };
-        ctrl.tangent(&input)
-            .ok_or_else(|| LinearError::Controller(label.to_owned()))
+    let mut at = ControllerPoint {
+        state: &op.state,
+        reference: &reference,
+        xi: 0.0,
+        u: op.u,
+        period_s,
     };
-    let has_state = ctrl.has_state();
-    let mut xi = 0.0;
-    if has_state {
+    if ctrl.has_state() {
         for _ in 0..3 {
-            let t = eval(xi, Some(n))?;
+            let t = tangent_at(ctrl, label, &at, Some(n))?;
             if t.out.u.c[1] == 0.0 || !t.out.u.c[1].is_finite() {
                 break;
             }
-            xi -= (t.out.u.c[0] - op.u) / t.out.u.c[1];
+            at.xi -= (t.out.u.c[0] - op.u) / t.out.u.c[1];
         }
     }
-    let at = eval(xi, None)?;
-    let commanded = at.out.u.c[0];
+    let commanded = tangent_at(ctrl, label, &at, None)?.out.u.c[0];
     if !(commanded - op.u).abs().le(&(1e-9 * (1.0 + op.u.abs()))) {
         return Err(LinearError::NotHeld {
             controller: label.to_owned(),
@@ -332,22 +385,7 @@ pub fn controller(
             needed: op.u,
         });
     }
-    let cols: Vec<_> = (0..n + 2)
-        .map(|k| eval(xi, Some(k)))
-        .collect::<Result<_, _>>()?;
-    let part = |k: usize| &cols[k];
-    Ok(ControllerJacobian {
-        has_state,
-        xi,
-        kx: (0..n).map(|k| part(k).out.u.c[1]).collect(),
-        kxi: part(n).out.u.c[1],
-        rx: (0..n).map(|k| part(k).rate.c[1]).collect(),
-        rxi: part(n).rate.c[1],
-        ru: part(n + 1).rate.c[1],
-        nx: (0..n).map(|k| part(k).next.c[1]).collect(),
-        nxi: part(n).next.c[1],
-        nu: part(n + 1).next.c[1],
-    })
+    controller_at(ctrl, label, &at)
 }
 
 /// The sensor as a discrete linear system from the true state x (n) to the state the

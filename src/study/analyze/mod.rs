@@ -6,6 +6,7 @@
 pub mod linear;
 pub mod margins;
 pub mod measure;
+pub mod moment;
 
 use std::sync::atomic::AtomicUsize;
 
@@ -45,6 +46,19 @@ pub struct Options<'a> {
     pub threads: usize,
     /// Set non-zero by a signal: the measurement stops.
     pub stop: Option<&'a AtomicUsize>,
+    /// Where the loops are linearised.
+    pub at: At,
+}
+
+/// Where the loops are linearised.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum At {
+    /// At rest with the output at the reference's final value (an equilibrium).
+    #[default]
+    Rest,
+    /// Frozen at this time of each controller's run on the model plant, in s
+    /// ([`moment::moment`]).
+    Time(f64),
 }
 
 /// A point of a frequency response.
@@ -84,6 +98,8 @@ pub struct LoopReport {
     /// The loop transfer L = −u_c/u_p broken at the plant input.
     #[serde(rename = "loop")]
     pub matrices: LoopMatrices,
+    /// Where this loop is linearised (the report's point at rest; its own run's at `--at`).
+    pub operating_point: OperatingPoint,
     /// ξ at the operating point (the controller's state; `null` without one).
     pub controller_state: Option<f64>,
     /// Closed-loop poles in s (rad/s) as `[re, im]`; a sampled loop's z-poles mapped by
@@ -110,8 +126,10 @@ pub struct LoopReport {
 pub struct Report {
     /// The scenario's name.
     pub scenario: String,
-    /// Where the loop is linearised.
+    /// Where the loop is linearised: at rest, or (`--at t=S`) the first controller's point.
     pub operating_point: OperatingPoint,
+    /// The moment the loops are frozen at (`--at t=S`; `null`: at rest).
+    pub at_time_s: Option<f64>,
     /// The control period in s (the sampled loop's sample time).
     pub period_s: f64,
     /// "sampled" or "continuous".
@@ -305,15 +323,17 @@ fn closed_poles(sys: &StateSpace) -> Poles {
 
 /// Analyses each chosen controller's loop at rest at the reference's final value.
 pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
-    let op = rest_point(sc)?;
     let sampled = sc.model_loop != LoopMode::Continuous;
     let period = sc.period_s();
     if let Some((lo, hi, n)) = opts.frequencies {
         check_frequencies(lo, hi, n, sampled.then_some(period))?;
     }
+    let rest = match opts.at {
+        At::Rest => Some(rest_point(sc)?),
+        At::Time(_) => None,
+    };
     let model = sc.nominal.slider();
-    let (a, b) = linear::plant(model.as_ref(), &op)?;
-    let n = op.state.len();
+    let n = model.state_dim();
     let sensor = if sampled {
         linear::sensor(&sc.sensor_spec, n, period)
     } else {
@@ -323,51 +343,106 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
     for spec in pick_controllers(sc, &opts.controllers)? {
         let ctrl = build_controller(spec, &sc.nominal)
             .map_err(|e| Failure::BadInput(format!("{}: {e}", spec.label)))?;
-        let k = linear::controller(ctrl.as_ref(), &spec.label, &op, period)?;
-        let sys = linear::loop_transfer((&a, &b), &k, &sensor, sampled.then_some(period));
-        let (poles, poles_z) = closed_poles(&sys);
-        let (lo, hi) = search_range(&sys, &poles);
-        let mut m = margins::margins(&|w| sys.response(w), lo, hi);
-        if poles.iter().any(|p| p[0] >= 0.0)
-            || poles_z.iter().flatten().any(|z| z[0].hypot(z[1]) >= 1.0)
-        {
-            m.notes.push("the closed loop is unstable at this point (a pole in the right half-plane or outside the unit circle)".into());
-        }
-        let (flo, fhi, fnum) = opts.frequencies.unwrap_or_else(|| {
-            let (lo, hi) =
-                auto_frequencies(&m, &poles, sampled.then(|| std::f64::consts::PI / period));
-            (lo, hi, DEFAULT_FREQUENCIES)
-        });
-        let design_poles = Gains::new(model.relative_degree(), spec.order, spec.horizon_s)
-            .ok()
-            .filter(|_| spec.kind() != ngpc_core::control::ControllerKind::Pid)
-            .map(|g| g.poles);
-        loops.push(LoopReport {
-            controller: spec.label.clone(),
-            matrices: LoopMatrices {
-                a: rows(&sys.a),
-                b: rows(&sys.b),
-                c: rows(&sys.c),
-                d: rows(&sys.d),
-                dt: sys.sample_time_s,
-            },
-            controller_state: k.has_state.then_some(k.xi),
-            closed_loop_poles: poles,
-            closed_loop_poles_z: poles_z,
-            design_poles,
-            margins: m,
-            linear: response(&sys, &log_space(flo, fhi, fnum)),
-            measured: Vec::new(),
-            system: Some(sys),
-        });
+        let (op, k) = match (&rest, opts.at) {
+            (Some(op), _) => (
+                op.clone(),
+                linear::controller(ctrl.as_ref(), &spec.label, op, period)?,
+            ),
+            (None, at) => {
+                let (op, xi, reference) = moment::moment(sc, spec, t_of(at).unwrap_or(0.0))?;
+                let at = linear::ControllerPoint {
+                    state: &op.state,
+                    reference: &reference,
+                    xi,
+                    u: op.u,
+                    period_s: period,
+                };
+                let k = linear::controller_at(ctrl.as_ref(), &spec.label, &at)?;
+                (op, k)
+            }
+        };
+        let (a, b) = linear::plant(model.as_ref(), &op)?;
+        loops.push(loop_report(
+            spec,
+            model.relative_degree(),
+            op,
+            &k,
+            (&a, &b),
+            &sensor,
+            sampled.then_some(period),
+            opts,
+        )?);
     }
+    let operating_point = match (rest, loops.first()) {
+        (Some(op), _) => op,
+        (None, Some(l)) => l.operating_point.clone(),
+        (None, None) => unreachable!("a scenario has a controller"),
+    };
     Ok(Report {
         scenario: sc.name.clone(),
-        operating_point: op,
+        operating_point,
+        at_time_s: t_of(opts.at),
         period_s: period,
         loop_mode: if sampled { "sampled" } else { "continuous" },
         controllers: loops,
         notes: scenario_notes(sc, sampled),
+    })
+}
+
+fn t_of(at: At) -> Option<f64> {
+    match at {
+        At::Rest => None,
+        At::Time(t) => Some(t),
+    }
+}
+
+/// One loop's report: the loop, its poles and margins, the table's response.
+#[allow(clippy::too_many_arguments)]
+fn loop_report(
+    spec: &ControllerSpec,
+    rho: usize,
+    op: OperatingPoint,
+    k: &linear::ControllerJacobian,
+    plant: (&DMatrix<f64>, &DMatrix<f64>),
+    sensor: &linear::StateSpaceMimo,
+    period: Option<f64>,
+    opts: &Options<'_>,
+) -> Result<LoopReport, Failure> {
+    let sys = linear::loop_transfer(plant, k, sensor, period);
+    let (poles, poles_z) = closed_poles(&sys);
+    let (lo, hi) = search_range(&sys, &poles);
+    let mut m = margins::margins(&|w| sys.response(w), lo, hi);
+    if poles.iter().any(|p| p[0] >= 0.0)
+        || poles_z.iter().flatten().any(|z| z[0].hypot(z[1]) >= 1.0)
+    {
+        m.notes.push("the closed loop is unstable at this point (a pole in the right half-plane or outside the unit circle)".into());
+    }
+    let (flo, fhi, fnum) = opts.frequencies.unwrap_or_else(|| {
+        let (lo, hi) = auto_frequencies(&m, &poles, period.map(|t| std::f64::consts::PI / t));
+        (lo, hi, DEFAULT_FREQUENCIES)
+    });
+    let design_poles = Gains::new(rho, spec.order, spec.horizon_s)
+        .ok()
+        .filter(|_| spec.kind() != ngpc_core::control::ControllerKind::Pid)
+        .map(|g| g.poles);
+    Ok(LoopReport {
+        controller: spec.label.clone(),
+        matrices: LoopMatrices {
+            a: rows(&sys.a),
+            b: rows(&sys.b),
+            c: rows(&sys.c),
+            d: rows(&sys.d),
+            dt: sys.sample_time_s,
+        },
+        operating_point: op,
+        controller_state: k.has_state.then_some(k.xi),
+        closed_loop_poles: poles,
+        closed_loop_poles_z: poles_z,
+        design_poles,
+        margins: m,
+        linear: response(&sys, &log_space(flo, fhi, fnum)),
+        measured: Vec::new(),
+        system: Some(sys),
     })
 }
 
@@ -509,8 +584,12 @@ impl Report {
         let mut out = String::new();
         let op = &self.operating_point;
         let state: Vec<String> = op.state.iter().map(|v| Num(*v).to_string()).collect();
+        let at = match self.at_time_s {
+            None => "at rest".to_owned(),
+            Some(t) => format!("frozen at t = {} s of each run (the first's point)", Num(t)),
+        };
         out += &format!(
-            "{}: {} loop, T = {} s, linearised at rest: output {}, state [{}], u = {}\n",
+            "{}: {} loop, T = {} s, linearised {at}: output {}, state [{}], u = {}\n",
             self.scenario,
             self.loop_mode,
             Num(self.period_s),
@@ -536,6 +615,16 @@ impl LoopReport {
     fn text(&self) -> String {
         let m = &self.margins;
         let mut out = format!("\n{}\n", self.controller);
+        let op = &self.operating_point;
+        let state: Vec<String> = op.state.iter().map(|v| Num(*v).to_string()).collect();
+        out += &format!(
+            "  at: output {}, state [{}], u = {}{}\n",
+            Num(op.output),
+            state.join(", "),
+            Num(op.u),
+            self.controller_state
+                .map_or(String::new(), |x| format!(", controller state {}", Num(x)))
+        );
         out += &format!(
             "  gain margin   {} at {}\n  phase margin  {} at {}\n  delay margin  {}\n",
             opt(m.gain_margin_db, "dB"),
