@@ -54,7 +54,10 @@ struct RawScenario {
     description: Option<String>,
     #[serde(default)]
     seed: u64,
-    plant: Spanned<RawTable>,
+    /// Optional for a formula model without `slider` (its true plant is the nominal one);
+    /// a slider's needs its `urdf`, which the plant's reader asks for.
+    #[serde(default)]
+    plant: Option<Spanned<RawTable>>,
     #[serde(default)]
     model: Option<Spanned<RawTable>>,
     #[serde(rename = "controller")]
@@ -238,7 +241,10 @@ impl Scenario {
         cx.duration_s = timing.duration_s;
         let cx = cx;
         let nominal = model::model(&cx, raw.model, formula.as_ref())?;
-        let plant = plant::plant(&cx, raw.plant, &nominal, formula.as_ref())?;
+        let plant_table = raw
+            .plant
+            .unwrap_or_else(|| Spanned::new(0..0, RawTable::new()));
+        let plant = plant::plant(&cx, plant_table, &nominal, formula.as_ref())?;
         let controllers = controllers::controllers(&cx, raw.controllers, &nominal)?;
         let mut warnings = plant.slider.warnings.clone();
         warnings.extend(formula.iter().flat_map(|f| f.warnings.iter().cloned()));

@@ -712,3 +712,35 @@ fn values_the_sampling_or_the_physics_cannot_carry_are_refused_with_key_line_and
         assert_eq!(code, 0, "{name}: {err}");
     }
 }
+
+#[test]
+fn plant_may_be_left_out_of_a_formula_model_but_not_of_a_slider() {
+    let dir = tempfile::tempdir().unwrap();
+    let tank = crate::common::scenario_text(
+        "tank-level",
+        &[(
+            "[plant]                  # the true tank is the nominal one\n",
+            "",
+        )],
+    );
+    let path = dir.path().join("tank.toml");
+    std::fs::write(&path, &tank).unwrap();
+    let sc = ngpc_testbed::scenario::Scenario::load(&path).unwrap();
+    assert_eq!(sc.plants(), vec![ngpc_testbed::plant::PlantKind::Model]);
+    let slider = crate::common::scenario_text("default", &[("[plant]\n", "[other]\n")]);
+    let slider = slider.replace("[other]\n", "");
+    let slider: String = slider
+        .lines()
+        .filter(|l| !l.starts_with("urdf") && !l.starts_with("coulomb_n"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let path = dir.path().join("slider.toml");
+    std::fs::write(&path, slider).unwrap();
+    let e = ngpc_testbed::scenario::Scenario::load(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("slider.toml:1") && e.contains("plant.urdf") && e.contains("URDF"),
+        "{e}"
+    );
+}
