@@ -503,3 +503,72 @@ fn at_a_moment_is_refused_for_the_continuous_loop_and_for_a_measurement() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("duration 10 s"), "{err}");
 }
+
+#[test]
+fn measured_points_cut_by_the_effort_limit_are_saturated_and_a_limit_below_the_hold_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    // Holding 10 mm takes 1.5 N: a 1.52 N limit cuts the larger injections.
+    let sc = crate::common::scenario_copy(
+        dir.path(),
+        "default",
+        &[("coulomb_n = 0.2", "coulomb_n = 0.0\neffort_limit_n = 1.52")],
+    );
+    let json = dir.path().join("a.json");
+    let (code, out, err) = ngpc_in(
+        dir.path(),
+        &[
+            "analyze",
+            &sc,
+            "--plant",
+            "model",
+            "--frequencies",
+            "5:50:3",
+            "--amplitude",
+            "0.001",
+            "--amplitude",
+            "1.6",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("saturated: the effort limit cut u_plant"),
+        "{out}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for m in v["controllers"][0]["measured"].as_array().unwrap() {
+        let cut = m["saturated_fraction"].as_f64().unwrap() > 0.0;
+        assert_eq!(m["gain_db"].is_null(), cut, "{m}");
+        if !cut {
+            // The small injection measures the linear loop; its phase is on the linear turn.
+            assert!(m["gain_db"].as_f64().unwrap().is_finite());
+        }
+    }
+    let low = crate::common::scenario_copy(
+        dir.path(),
+        "default",
+        &[("coulomb_n = 0.2", "coulomb_n = 0.0\neffort_limit_n = 1.0")],
+    );
+    let (code, _, err) = ngpc_in(dir.path(), &["analyze", &low, "--plant", "model"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("effort limit 1 N") && err.contains("1.5 N"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_continuous_loop_is_measured_below_the_control_rates_nyquist_frequency() {
+    // maglev's continuous loop crosses over near 480 rad/s: the default table stays below
+    // π/T = 3141.6 rad/s, where the (sampled) measurement can go.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = root().join("models/scenarios/maglev.toml");
+    let (code, out, err) = ngpc_in(dir.path(), &["analyze", sc.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("the measurement runs the sampled loop"),
+        "{out}"
+    );
+}

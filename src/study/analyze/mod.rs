@@ -146,7 +146,8 @@ impl From<LinearError> for Failure {
     }
 }
 
-/// The controllers `names` picks (all when empty), each name a label or a kind.
+/// The controllers `names` picks (all when empty), in the scenario's order, each once: a name
+/// is a label, or else a kind (every controller of that kind).
 pub fn pick_controllers<'a>(
     sc: &'a Scenario,
     names: &[String],
@@ -154,23 +155,36 @@ pub fn pick_controllers<'a>(
     if names.is_empty() {
         return Ok(sc.controllers.iter().collect());
     }
-    names
+    let mut picked = vec![false; sc.controllers.len()];
+    for n in names {
+        let by_label: Vec<usize> = (0..sc.controllers.len())
+            .filter(|&i| sc.controllers[i].label == *n)
+            .collect();
+        let hits = if by_label.is_empty() {
+            (0..sc.controllers.len())
+                .filter(|&i| sc.controllers[i].kind().name() == n)
+                .collect()
+        } else {
+            by_label
+        };
+        if hits.is_empty() {
+            let have: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
+            return Err(Failure::BadInput(format!(
+                "--controller {n}: {} has no such controller (it has: {})",
+                sc.source.display(),
+                have.join(", ")
+            )));
+        }
+        for i in hits {
+            picked[i] = true;
+        }
+    }
+    Ok(sc
+        .controllers
         .iter()
-        .map(|n| {
-            sc.controllers
-                .iter()
-                .find(|c| c.label == *n)
-                .or_else(|| sc.controllers.iter().find(|c| c.kind().name() == n))
-                .ok_or_else(|| {
-                    let have: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
-                    Failure::BadInput(format!(
-                        "--controller {n}: {} has no such controller (it has: {})",
-                        sc.source.display(),
-                        have.join(", ")
-                    ))
-                })
-        })
-        .collect()
+        .zip(picked)
+        .filter_map(|(c, p)| p.then_some(c))
+        .collect())
 }
 
 /// The operating point of the default analysis: at rest with the output at the reference's
@@ -256,7 +270,9 @@ pub fn response(sys: &StateSpace, omegas: &[f64]) -> Vec<FrequencyPoint> {
             if let Some(p) = last {
                 ph -= 360.0 * ((ph - p) / 360.0).round();
             }
-            last = Some(ph);
+            if ph.is_finite() {
+                last = Some(ph);
+            }
             FrequencyPoint {
                 omega_rad_s: w,
                 gain_db: 20.0 * l.norm().log10(),
@@ -369,7 +385,7 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
             &k,
             (&a, &b),
             &sensor,
-            sampled.then_some(period),
+            (period, sampled),
             opts,
         )?);
     }
@@ -405,9 +421,10 @@ fn loop_report(
     k: &linear::ControllerJacobian,
     plant: (&DMatrix<f64>, &DMatrix<f64>),
     sensor: &linear::StateSpaceMimo,
-    period: Option<f64>,
+    (period_s, sampled): (f64, bool),
     opts: &Options<'_>,
 ) -> Result<LoopReport, Failure> {
+    let period = sampled.then_some(period_s);
     let sys = linear::loop_transfer(plant, k, sensor, period);
     let (poles, poles_z) = closed_poles(&sys);
     let (lo, hi) = search_range(&sys, &poles);
@@ -418,7 +435,9 @@ fn loop_report(
         m.notes.push("the closed loop is unstable at this point (a pole in the right half-plane or outside the unit circle)".into());
     }
     let (flo, fhi, fnum) = opts.frequencies.unwrap_or_else(|| {
-        let (lo, hi) = auto_frequencies(&m, &poles, period.map(|t| std::f64::consts::PI / t));
+        // Below the control rate's Nyquist frequency even for a continuous loop, whose
+        // measurement is of the sampled loop.
+        let (lo, hi) = auto_frequencies(&m, &poles, Some(std::f64::consts::PI / period_s));
         (lo, hi, DEFAULT_FREQUENCIES)
     });
     let design_poles = Gains::new(rho, spec.order, spec.horizon_s)
@@ -471,6 +490,53 @@ pub fn default_amplitude(sc: &Scenario, op: &OperatingPoint) -> f64 {
     if a.is_finite() && a > 0.0 { a } else { 0.01 }
 }
 
+/// Refuses to measure a slider whose effort limit is below the force that holds the point:
+/// the loop would sit on the limit, with nothing of the injection passing.
+fn check_effort(sc: &Scenario, opts: &Options<'_>) -> Result<(), Failure> {
+    if opts.plants.is_empty() || !sc.has_carriage() {
+        return Ok(());
+    }
+    let op = rest_point(sc)?;
+    let hold = (op.u * sc.nominal.slider().kt_n_per_u()).abs();
+    let limit = sc.slider.effort_limit_n;
+    if hold >= limit {
+        return Err(Failure::BadInput(format!(
+            "{}: the effort limit {} N is not above the force that holds the operating point ({} N): the \
+             actuator is saturated at rest, so no injection reaches the plant; raise effort_limit_n, or \
+             analyse --linear-only",
+            sc.source.display(),
+            Num(limit),
+            Num(hold)
+        )));
+    }
+    Ok(())
+}
+
+/// A measured gain below this (1e-10 of the injection) is a carriage that did not move:
+/// what is left of u_c's fundamental is rounding, and the point reads "stuck".
+pub const STUCK_BELOW_DB: f64 = -200.0;
+
+/// A measured point as reported: its phase put on the turn of the linear curve at its
+/// frequency (so JSON, table and picture agree), a gain below [`STUCK_BELOW_DB`] made −∞
+/// ("stuck"), and a point at which the effort limit cut u_plant (`saturated_fraction` > 0)
+/// given no gain or phase: the loop measured there is not the linear one.
+fn settle_point(mut m: measure::Measured, linear: &[FrequencyPoint]) -> measure::Measured {
+    if m.saturated_fraction > 0.0 || m.gain_db < STUCK_BELOW_DB {
+        m.gain_db = f64::NEG_INFINITY;
+        m.phase_deg = f64::NAN;
+        m.loop_re = f64::NAN;
+        m.loop_im = f64::NAN;
+        return m;
+    }
+    if let Some(p) = linear.iter().find(|p| p.omega_rad_s == m.omega_rad_s)
+        && p.phase_deg.is_finite()
+        && m.phase_deg.is_finite()
+    {
+        m.phase_deg -= 360.0 * ((m.phase_deg - p.phase_deg) / 360.0).round();
+    }
+    m
+}
+
 /// The default amplitudes: [`default_amplitude`]; with Coulomb friction b0 on the slider
 /// also `b0/(2·kt)`, `2·b0/kt` and `8·b0/kt` (below breakaway, near it, well above), where the
 /// loop's amplitude dependence shows — sorted, the 5 % one dropped when below the friction
@@ -513,6 +579,11 @@ pub fn measure_loops(
     if opts.plants.is_empty() {
         return Ok(());
     }
+    if report.loop_mode == "continuous" {
+        report.notes.push(
+            "the measurement runs the sampled loop at T (an injection is held over each control period), the linearisation the continuous one: they part at high frequency; set model_loop = \"sampled\" to compare like with like".into(),
+        );
+    }
     let op = report.operating_point.clone();
     let amplitudes = if opts.amplitudes.is_empty() {
         default_amplitudes(sc, &op)
@@ -536,7 +607,8 @@ pub fn measure_loops(
             .collect();
         let mopts = measure::MeasureOptions {
             settle_s: settle_s(&lp.closed_loop_poles),
-            threads: opts.threads,
+            // More threads than points cannot help (and thousands would only cost memory).
+            threads: opts.threads.min(points.len()),
             stop: opts.stop,
             ..Default::default()
         };
@@ -545,7 +617,8 @@ pub fn measure_loops(
                 Some(r) => r.measure(sc, spec, plant, &op, &points, &mopts)?,
                 None => measure::measure(sc, spec, plant, &op, &points, &mopts)?,
             };
-            lp.measured.extend(m);
+            lp.measured
+                .extend(m.into_iter().map(|m| settle_point(m, &lp.linear)));
         }
     }
     Ok(())
@@ -682,8 +755,13 @@ impl LoopReport {
         for m in &self.measured {
             let lin = self.linear.iter().find(|p| p.omega_rad_s == m.omega_rad_s);
             let (lg, lp) = lin.map_or((f64::NAN, f64::NAN), |p| (p.gain_db, p.phase_deg));
-            let row = if m.gain_db.is_finite() {
-                let ph = m.phase_deg - 360.0 * ((m.phase_deg - lp) / 360.0).round();
+            let row = if m.saturated_fraction > 0.0 {
+                format!(
+                    "    saturated: the effort limit cut u_plant at {:.0} % of the window's ticks (linear {lg:.3} dB)",
+                    100.0 * m.saturated_fraction
+                )
+            } else if m.gain_db.is_finite() {
+                let ph = m.phase_deg;
                 format!(
                     "{:>9.3} ({:>8.3})  {:>10.3} ({:>9.3})  {:>9.4}",
                     m.gain_db, lg, ph, lp, m.distortion
@@ -815,9 +893,10 @@ pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<
     }
     if out.save.is_some() && opts.plants.is_empty() {
         return Err(Failure::BadInput(
-            "--save records the measurement's runs: give a --plant to measure on".into(),
+            "--save records the measurement's runs, and there is none: drop --linear-only or --at (or --save)".into(),
         ));
     }
+    check_effort(&sc, opts)?;
     let json = out.json.as_deref().map(Target::plan).transpose()?;
     let plot = out.plot.as_deref().map(Target::plan).transpose()?;
     let mut rec = out
