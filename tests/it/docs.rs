@@ -59,3 +59,35 @@ fn the_readme_lists_every_shipped_scenario() {
         );
     }
 }
+
+#[test]
+fn the_readme_synopsis_lists_every_flag_of_every_subcommand() {
+    // The synopsis is the README's "Command line" block; each subcommand's flags are what its
+    // own --help lists (clap's, so the synopsis cannot drift from the parser).
+    let readme = readme();
+    let start = readme.find("## Command line").unwrap();
+    let block = &readme[start..];
+    let block = &block[block.find("```text").unwrap()..];
+    let block = &block[..block[7..].find("```").unwrap() + 7];
+    let dir = tempfile::tempdir().unwrap();
+    for cmd in [
+        "run", "compare", "gains", "tune", "sweep", "plot", "check", "bench", "model", "analyze",
+    ] {
+        let help = crate::common::ngpc_ok(dir.path(), &[cmd, "--help"]);
+        let options = &help[help.find("Options:").unwrap_or(0)..];
+        let flags: Vec<&str> = options
+            .split(|c: char| c.is_whitespace() || c == ',' || c == '[' || c == '=' || c == '<')
+            .filter(|w| w.starts_with("--") && w.len() > 2 && *w != "--help" && *w != "--version")
+            .collect();
+        for f in flags {
+            let f = f.trim_end_matches(['.', ']', ')', ':']);
+            let said = block.contains(&format!("{f} "))
+                || block.contains(&format!("{f}]"))
+                || block.contains(&format!("{f}\n"))
+                || block.contains(&format!("{f}|"))
+                || block.contains(&format!("{f}="));
+            let same = cmd == "compare"; // "[same outputs]" as run's
+            assert!(said || same, "the README's synopsis lacks `ngpc {cmd} {f}`");
+        }
+    }
+}

@@ -374,3 +374,29 @@ fn a_heat_map_of_more_cells_than_pixels_is_refused() {
     let (code, _, err) = ngpc(d, &["plot", "diag.csv", "--x", "plant.coulomb_n"]);
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn run_names_the_picture_and_the_tables_it_wrote_as_it_names_the_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = crate::common::scenario_file("default");
+    let out = crate::common::ngpc_ok(
+        dir.path(),
+        &[
+            "run",
+            &sc,
+            "--no-save",
+            "--duration",
+            "0.2",
+            "--plot",
+            "p.svg",
+            "--csv",
+            "c.csv",
+            "--summary",
+            "s.json",
+        ],
+    );
+    for line in ["picture: p.svg", "csv: c.csv", "summary: s.json"] {
+        assert!(out.lines().any(|l| l == line), "no `{line}` in\n{out}");
+    }
+    assert!(dir.path().join("p.svg").is_file());
+}

@@ -164,6 +164,16 @@ fn execute(
     if let Some(p) = &done.recording {
         let _ = writeln!(o, "recording: {}", p.display());
     }
+    // Every file the job wrote, as the recording is named.
+    for (what, p) in [
+        ("picture", &out.plot),
+        ("csv", &out.csv),
+        ("summary", &out.summary),
+    ] {
+        if let Some(p) = p {
+            let _ = writeln!(o, "{what}: {}", p.display());
+        }
+    }
     // A closed stdout does not hide a failure or an interrupt: they decide the exit first.
     let emitted = cli::emit(&o);
     if let Some(sig) = done.interrupted {
