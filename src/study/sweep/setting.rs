@@ -55,6 +55,14 @@ fn value(s: &str) -> toml::Value {
 }
 
 /// Parses `KEY=SPEC` / `KEY~normal(m,s)` / `KEY~uniform(a,b)`.
+/// The grid point a share `f` of the way from `start` to `stop`, rounded to 15 significant
+/// digits: `0.1:0.5:5` gives 0.3, not the 0.30000000000000004 of the arithmetic (the rounding
+/// moves a value by at most 5e-15 of it, and lands on the decimal a user typed the ends in).
+pub fn grid_point(start: f64, stop: f64, f: f64) -> f64 {
+    let v = start + (stop - start) * f;
+    format!("{v:.14e}").parse().unwrap_or(v)
+}
+
 pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
     let (key, spec) = if let Some((k, d)) = arg.split_once('~') {
         let d = d.trim();
@@ -120,7 +128,7 @@ pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
                         } else {
                             i as f64 / (n - 1) as f64
                         };
-                        toml::Value::Float(nums[0] + (nums[1] - nums[0]) * f)
+                        toml::Value::Float(grid_point(nums[0], nums[1], f))
                     })
                     .collect(),
             )
@@ -146,4 +154,29 @@ pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
         spec,
         arg: arg.to_owned(),
     })
+}
+
+#[cfg(test)]
+mod grid_tests {
+    use super::*;
+
+    #[test]
+    fn grid_points_land_on_the_decimals_of_their_ends() {
+        let s = parse_setting("plant.coulomb_n=0.1:0.5:5").unwrap();
+        let Spec::Values(v) = s.spec else { panic!() };
+        let text: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+        assert_eq!(text, ["0.1", "0.2", "0.3", "0.4", "0.5"]);
+        // Ends exactly; a value the arithmetic gets exactly stays exact.
+        assert_eq!(grid_point(0.0, 1e-3, 1.0), 1e-3);
+        assert_eq!(grid_point(-2.0, 2.0, 0.25), -1.0);
+        // Within 5e-15 relative of the arithmetic everywhere (15 significant digits).
+        for i in 0..=100 {
+            let f = i as f64 / 100.0;
+            let (a, b) = (
+                grid_point(1.234e-7, 9.87e5, f),
+                1.234e-7 + (9.87e5 - 1.234e-7) * f,
+            );
+            assert!((a - b).abs() <= 5e-15 * b.abs().max(1e-300), "{a} {b}");
+        }
+    }
 }
