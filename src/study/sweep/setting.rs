@@ -54,7 +54,6 @@ fn value(s: &str) -> toml::Value {
     }
 }
 
-/// Parses `KEY=SPEC` / `KEY~normal(m,s)` / `KEY~uniform(a,b)`.
 /// The grid point a share `f` of the way from `start` to `stop`, rounded to 15 significant
 /// digits: `0.1:0.5:5` gives 0.3, not the 0.30000000000000004 of the arithmetic (the rounding
 /// moves a value by at most 5e-15 of it, and lands on the decimal a user typed the ends in).
@@ -63,6 +62,7 @@ pub fn grid_point(start: f64, stop: f64, f: f64) -> f64 {
     format!("{v:.14e}").parse().unwrap_or(v)
 }
 
+/// Parses `KEY=SPEC` / `KEY~normal(m,s)` / `KEY~uniform(a,b)`.
 pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
     let (key, spec) = if let Some((k, d)) = arg.split_once('~') {
         let d = d.trim();
