@@ -400,3 +400,50 @@ fn run_names_the_picture_and_the_tables_it_wrote_as_it_names_the_recording() {
     }
     assert!(dir.path().join("p.svg").is_file());
 }
+
+#[test]
+fn a_log_heat_maps_colour_bar_reads_whole_decades_or_1_2_5_steps() {
+    let dir = tmp();
+    sweep_csv(
+        dir.path(),
+        "grid.csv",
+        &["plant.coulomb_n=0,0.25,0.5", "controller.horizon_s=0.5,1"],
+    );
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &[
+            "plot", "grid.csv", "-o", "grid.svg", "--metric", "iae", "--log",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(dir.path().join("grid.svg")).unwrap();
+    // Every label of the form <digits>e<exponent> has a whole exponent (no "1e-1.4").
+    let texts: Vec<&str> = svg
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| t.split('>').nth(1)?.split('<').next())
+        .map(str::trim)
+        .collect();
+    // The colour bar's: 8.8e-4 to 1.1e-2 spans the decades 1e-3 and 1e-2.
+    assert!(
+        texts.contains(&"1e-3") && texts.contains(&"1e-2"),
+        "{texts:?}"
+    );
+    let ticks: Vec<&&str> = texts
+        .iter()
+        .filter(|t| {
+            t.split_once('e').is_some_and(|(m, e)| {
+                m.parse::<f64>().is_ok()
+                    && e.trim_start_matches('-')
+                        .chars()
+                        .all(|c| c.is_ascii_digit() || c == '.')
+            })
+        })
+        .collect();
+    assert!(!ticks.is_empty(), "no tick labels in {texts:?}");
+    for t in ticks {
+        let (m, e) = t.split_once('e').unwrap();
+        assert!(e.parse::<i32>().is_ok() || m.contains('.'), "tick {t}");
+        assert!(!e.contains('.'), "a fractional exponent: {t}");
+    }
+}

@@ -227,7 +227,38 @@ fn draw_panel<DB: DrawingBackend>(
     Ok(())
 }
 
-/// The colour bar, with five labels and the metric's name and unit.
+/// Ticks of a log10 axis from `lo` to `hi` (in decades), at values a reader can read: every
+/// integer exponent (`1e-3`), thinned to at most 6; where fewer than two fit, the 1-2-5 steps;
+/// where fewer than two of those fit either, the ends, each the value to 2 digits. Each is
+/// (its log10, its label).
+pub(super) fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
+    if !(lo.is_finite() && hi.is_finite()) || hi < lo {
+        return Vec::new();
+    }
+    let decades: Vec<i32> = ((lo.ceil() as i32)..=(hi.floor() as i32)).collect();
+    if decades.len() >= 2 {
+        let every = decades.len().div_ceil(6);
+        return decades
+            .iter()
+            .step_by(every)
+            .map(|&e| (e as f64, format!("1e{e}")))
+            .collect();
+    }
+    let steps: Vec<(f64, String)> = ((lo.floor() as i32)..=(hi.ceil() as i32))
+        .flat_map(|e| [1.0, 2.0, 5.0].map(|d: f64| (e, d)))
+        .map(|(e, d)| ((d.log10() + e as f64), format!("{d}e{e}")))
+        .filter(|(v, _)| *v >= lo - 1e-12 && *v <= hi + 1e-12)
+        .collect();
+    if steps.len() >= 2 {
+        return steps;
+    }
+    [lo, hi]
+        .iter()
+        .map(|&v| (v, format!("{:.1e}", 10f64.powf(v))))
+        .collect()
+}
+
+/// The colour bar, with its ticks and the metric's name and unit.
 fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_>) -> DrawResult {
     let plan = g.plan;
     let (lo, hi) = (g.lo, g.hi);
@@ -243,23 +274,22 @@ fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_
         ))
         .map_err(err)?;
     }
-    let label = |v: f64| {
-        if plan.log {
-            format!("1e{v:.1}")
-        } else {
-            format!("{v:.3e}")
-        }
-    };
     let font = ("sans-serif", 13).into_font();
-    for k in 0..=4 {
-        let f = k as f64 / 4.0;
+    let ticks: Vec<(f64, String)> = if plan.log {
+        log_ticks(lo, hi)
+    } else {
+        (0..=4)
+            .map(|k| {
+                let v = lo + k as f64 / 4.0 * (hi - lo);
+                (v, format!("{v:.3e}"))
+            })
+            .collect()
+    };
+    for (v, text) in ticks {
+        let f = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
         let y = bottom - ((bottom - top) as f64 * f) as i32;
-        bar.draw(&Text::new(
-            label(lo + f * (hi - lo)),
-            (50, y - 6),
-            font.clone(),
-        ))
-        .map_err(err)?;
+        bar.draw(&Text::new(text, (50, y - 6), font.clone()))
+            .map_err(err)?;
     }
     bar.draw(&Text::new(
         plan.metric_name.clone(),
@@ -316,6 +346,23 @@ mod tests {
             assert_eq!(index_of(&axis, x), search, "x = {x}");
         }
         assert_eq!(index_of(&[], 1.0), None);
+    }
+
+    #[test]
+    fn log_ticks_are_whole_decades_or_1_2_5_steps() {
+        let labels = |lo: f64, hi: f64| -> Vec<String> {
+            log_ticks(lo, hi).into_iter().map(|(_, l)| l).collect()
+        };
+        assert_eq!(labels(-1.4, 2.6), ["1e-1", "1e0", "1e1", "1e2"]);
+        assert_eq!(labels(-3.2, -2.1), ["1e-3", "2e-3", "5e-3"]);
+        assert_eq!(labels(-12.0, 12.0).len(), 5);
+        // Less than a factor 2: the ends, to 2 digits.
+        assert_eq!(labels(0.1, 0.2), ["1.3e0", "1.6e0"]);
+        for (v, l) in log_ticks(-3.2, -2.1) {
+            let (d, e) = l.split_once('e').unwrap();
+            let want = d.parse::<f64>().unwrap().log10() + e.parse::<f64>().unwrap();
+            assert!((v - want).abs() < 1e-12);
+        }
     }
 
     #[test]
