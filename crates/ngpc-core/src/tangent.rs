@@ -146,6 +146,19 @@ pub struct Tangent {
     pub next: Dual,
 }
 
+impl Tangent {
+    /// The tangent of a form whose state is an integral advanced by explicit Euler (the
+    /// trait's default `advance`): `ξ⁺ = ξ + T·ξ̇`.
+    #[inline]
+    pub fn euler(out: ControlOutput<Dual>, rate: Dual, input: &TangentInput<'_>) -> Self {
+        Self {
+            out,
+            rate,
+            next: input.xi + rate.mul_cst(input.period_s),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -30,13 +30,13 @@
 //! ([`crate::run::on_pool`]); on the engine as sliders of [`crate::plant::EngineBatch`]es
 //! stepped together, one batch per thread. Every run is the same as alone, bit for bit, so
 //! the results do not depend on the thread count or on which other points are measured.
-//! [`save`] and [`Recorder`] record the runs, their injection and the results for the Rerun
+//! [`Recorder`] records the runs, their injection and the results for the Rerun
 //! viewer.
 
 mod fit;
 mod record;
 
-pub use record::{Record, Recorder, save};
+pub use record::{Record, Recorder};
 
 use std::sync::atomic::AtomicUsize;
 

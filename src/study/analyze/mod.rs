@@ -492,11 +492,10 @@ pub fn default_amplitude(sc: &Scenario, op: &OperatingPoint) -> f64 {
 
 /// Refuses to measure a slider whose effort limit is below the force that holds the point:
 /// the loop would sit on the limit, with nothing of the injection passing.
-fn check_effort(sc: &Scenario, opts: &Options<'_>) -> Result<(), Failure> {
-    if opts.plants.is_empty() || !sc.has_carriage() {
+fn check_effort(sc: &Scenario, op: &OperatingPoint) -> Result<(), Failure> {
+    if !sc.has_carriage() {
         return Ok(());
     }
-    let op = rest_point(sc)?;
     let hold = (op.u * sc.nominal.slider().kt_n_per_u()).abs();
     let limit = sc.slider.effort_limit_n;
     if hold >= limit {
@@ -585,6 +584,7 @@ pub fn measure_loops(
         );
     }
     let op = report.operating_point.clone();
+    check_effort(sc, &op)?;
     let amplitudes = if opts.amplitudes.is_empty() {
         default_amplitudes(sc, &op)
     } else {
@@ -896,7 +896,6 @@ pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<
             "--save records the measurement's runs, and there is none: drop --linear-only or --at (or --save)".into(),
         ));
     }
-    check_effort(&sc, opts)?;
     let json = out.json.as_deref().map(Target::plan).transpose()?;
     let plot = out.plot.as_deref().map(Target::plan).transpose()?;
     let mut rec = out

@@ -109,11 +109,8 @@ impl Controller for LinearPid {
     }
     fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
         let rate = Dual::cst(t.reference.d[0]) - t.state[0];
-        Some(Tangent {
-            out: self.law_in(t.state[0], t.state[1], t.reference, t.xi),
-            rate,
-            next: t.xi + rate.mul_cst(t.period_s),
-        })
+        let out = self.law_in(t.state[0], t.state[1], t.reference, t.xi);
+        Some(Tangent::euler(out, rate, t))
     }
 }
 

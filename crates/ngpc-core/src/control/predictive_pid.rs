@@ -115,16 +115,11 @@ impl Controller for PidPredictive {
         input.reference.d[0] - input.state[0]
     }
     fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
-        let rate = T::cst(t.reference.d[0]) - t.state[0];
-        Some(Tangent {
-            out: self.law_in(t.state[0], t.state[1], t.reference, t.xi),
-            rate,
-            next: t.xi + rate.mul_cst(t.period_s),
-        })
+        let rate = Dual::cst(t.reference.d[0]) - t.state[0];
+        let out = self.law_in(t.state[0], t.state[1], t.reference, t.xi);
+        Some(Tangent::euler(out, rate, t))
     }
 }
-
-type T = Dual;
 
 impl PidPredictive {
     /// The law in any scalar at position `x` and velocity `v`.
@@ -228,12 +223,8 @@ impl<M: ControlAffineModel> Controller for PiPredictive<M> {
     }
     fn tangent(&self, t: &TangentInput<'_>) -> Option<Tangent> {
         let q = self.model.tangent_quantities(t.state)?;
-        let rate = T::cst(t.reference.d[0]) - q.lie[0];
-        Some(Tangent {
-            out: self.law_in(&q, t.reference, t.xi),
-            rate,
-            next: t.xi + rate.mul_cst(t.period_s),
-        })
+        let rate = Dual::cst(t.reference.d[0]) - q.lie[0];
+        Some(Tangent::euler(self.law_in(&q, t.reference, t.xi), rate, t))
     }
 }
 

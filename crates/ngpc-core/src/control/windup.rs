@@ -133,7 +133,7 @@ impl<C: Controller> Controller for WithAntiWindup<C> {
             if gain_i.value() != 0.0 && gain_i.value().is_finite() {
                 tan.rate = tan.rate - (tan.out.u - t.u_applied) / gain_i.mul_cst(tracking_time_s);
             }
-            tan.next = t.xi + tan.rate.mul_cst(t.period_s);
+            tan = Tangent::euler(tan.out, tan.rate, t);
         }
         Some(tan)
     }

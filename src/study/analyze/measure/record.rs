@@ -190,20 +190,3 @@ fn results_table(m: &[Measured]) -> String {
     }
     s
 }
-
-/// [`super::measure`] with every point's run recorded to `path` (see the module's
-/// documentation; [`Recorder`] records several measurements, or one point's run, in one file).
-pub fn save(
-    sc: &Scenario,
-    controller: &ControllerSpec,
-    plant: PlantKind,
-    op: &OperatingPoint,
-    points: &[Point],
-    opts: &MeasureOptions<'_>,
-    path: &Path,
-) -> Result<Vec<Measured>, MeasureError> {
-    let mut rec = Recorder::create(sc, path, Record::All)?;
-    let m = rec.measure(sc, controller, plant, op, points, opts)?;
-    rec.finish()?;
-    Ok(m)
-}
