@@ -102,6 +102,28 @@ impl Summary {
         "saturated_fraction",
         "saturated_time_s",
     ];
+
+    /// A run whose effort was cut by the actuator's limit for more than this fraction of its
+    /// control ticks (0.5: most of its duration) gets [`Summary::saturation_warning`]: its
+    /// metrics describe the actuator's limit more than the controller's design.
+    pub const MOSTLY_SATURATED: f64 = 0.5;
+
+    /// The warning for a run saturated for most of its duration, if this one was.
+    pub fn saturation_warning(&self) -> Option<String> {
+        let m = self.metrics.as_ref()?;
+        (m.saturated_fraction > Self::MOSTLY_SATURATED).then(|| {
+            format!(
+                "{} on {}: the effort limit cut u for {:.0} % of the run ({} s of {} s): its \
+                 metrics describe the actuator's limit more than the controller; raise \
+                 [plant] effort_limit_n or slow the design (a longer horizon_s)",
+                self.controller,
+                self.plant.name(),
+                100.0 * m.saturated_fraction,
+                crate::input::Num((m.saturated_time_s * 1e3).round() / 1e3),
+                crate::input::Num(self.sim_time_s)
+            )
+        })
+    }
 }
 
 /// The summary as a JSON array, one object per run asked for (failed and skipped ones

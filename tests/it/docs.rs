@@ -91,3 +91,85 @@ fn the_readme_synopsis_lists_every_flag_of_every_subcommand() {
         }
     }
 }
+
+/// "Adding a model" is a complete checklist: every shipped family sits in every place it names
+/// (so a new family that follows it passes, and one that misses a place fails here or in the
+/// test the place feeds), and the checklist names each of those places.
+#[test]
+fn every_shipped_family_sits_in_every_place_the_model_checklist_names() {
+    use ngpc_testbed::model::ModelSpec;
+    use ngpc_testbed::scenario::Scenario;
+    let text = readme();
+    let section = section_of(&text, "## Adding a model");
+    for place in [
+        "crates/ngpc-core/src/model/my_model.rs",
+        "Fields for MyModel",
+        "control_affine_by_ad!",
+        "SliderDynamics for MyModel",
+        "ModelFamily for MyModel",
+        "common_params",
+        "crates/ngpc-core/src/model/mod.rs",
+        "pub use my_model::MyModel;",
+        "model_registry!",
+        "models/scenarios/my-model.toml",
+        "model kinds table",
+        "`[model] kind = …` line",
+        "shipped scenarios table",
+        "tests/it/model_families.rs",
+        "models/baselines/my-model.json",
+    ] {
+        assert!(
+            section.contains(place),
+            "the checklist does not name {place}"
+        );
+    }
+    let model_dir = root().join("crates/ngpc-core/src/model");
+    let mod_rs = std::fs::read_to_string(model_dir.join("mod.rs")).unwrap();
+    let shipped: Vec<Scenario> = std::fs::read_dir(root().join("models/scenarios"))
+        .unwrap()
+        .map(|e| Scenario::load(&e.unwrap().path()).unwrap())
+        .collect();
+    let kind_line = text
+        .lines()
+        .find(|l| l.starts_with("kind = \"duffing\""))
+        .expect("the scenario keys' [model] kind line");
+    for kind in ModelSpec::KINDS {
+        let file = kind.replace('-', "_");
+        assert!(
+            model_dir.join(format!("{file}.rs")).is_file(),
+            "{kind}: no {file}.rs"
+        );
+        assert!(
+            mod_rs.contains(&format!("\nmod {file};")),
+            "{kind}: no `mod {file};`"
+        );
+        assert!(
+            mod_rs.contains(&format!("\npub use {file}::")),
+            "{kind}: no `pub use`"
+        );
+        assert!(
+            text.contains(&format!("\n| `{kind}`")),
+            "{kind}: no row in the kinds table"
+        );
+        assert!(kind_line.contains(kind), "{kind}: not in `{kind_line}`");
+        // A shipped scenario of the kind, with a baseline.
+        let blessed = shipped
+            .iter()
+            .filter(|s| s.nominal.kind() == *kind)
+            .any(|s| {
+                root()
+                    .join(format!("models/baselines/{}.json", s.name))
+                    .is_file()
+            });
+        assert!(blessed, "{kind}: no shipped scenario with a baseline");
+        // families() in tests/it/model_families.rs: its own test holds it to ModelSpec::KINDS.
+    }
+}
+
+/// The README's text from the heading `head` to the next heading of the same level.
+fn section_of<'a>(text: &'a str, head: &str) -> &'a str {
+    let start = text.find(&format!("\n{head}\n")).expect(head) + 1;
+    let rest = &text[start + head.len()..];
+    let end = rest.find("\n## ").map_or(rest.len(), |i| i + 1);
+    &rest[..end]
+}

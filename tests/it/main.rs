@@ -32,5 +32,6 @@ mod robustness;
 mod scenario_errors;
 mod sweep;
 mod sweep_promise;
+mod tune_scenario;
 mod tune_tables;
 mod urdf_errors;

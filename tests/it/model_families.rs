@@ -41,6 +41,16 @@ fn families() -> Vec<ModelSpec> {
     ]
 }
 
+/// Every registered family is among those held to their identities below (the checklist's
+/// step 5, "Adding a model" in the README).
+#[test]
+fn families_holds_every_registered_kind() {
+    let held: Vec<&str> = families().iter().map(|f| f.kind()).collect();
+    for kind in ModelSpec::KINDS {
+        assert!(held.contains(kind), "families() lacks {kind}: add it");
+    }
+}
+
 /// States spread over where the slider goes (positions ±30 mm, velocities ±0.3 m/s, lag
 /// forces ±3 N).
 fn states(n: usize) -> Vec<[f64; MAX_STATE]> {

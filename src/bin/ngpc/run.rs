@@ -155,6 +155,9 @@ fn execute(
         threads: out.threads as usize,
     };
     let done = run::execute(&sc, &job)?;
+    for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {
+        eprintln!("warning: {w}");
+    }
     let mut o = sc.describe_plant().join("\n") + "\n";
     o.push_str(&table::runs(
         &sc,

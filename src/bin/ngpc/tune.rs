@@ -3,16 +3,20 @@
 
 use std::fmt::Write as _;
 
+use std::path::PathBuf;
+
+use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::study::tune::scenario::{self as on_scenario, DEFAULT_MARGIN_PCT};
 use ngpc_testbed::study::tune::{self, Choice, StepShape};
 
 use crate::cli::{self, Failure};
 
-pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json";
+pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json\n  ngpc tune --scenario models/scenarios/default.toml\n  ngpc tune --scenario models/scenarios/coulomb-friction.toml --settling-s 1 --overshoot-max 5";
 
 #[derive(clap::Args, Debug)]
 pub struct TuneArgs {
-    /// Relative degree (1..=8; default: 1 to 4).
-    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+    /// Relative degree (1..=8; default: 1 to 4; with --scenario: its model's).
+    #[arg(long, conflicts_with = "scenario", value_parser = clap::value_parser!(u8).range(1..=8))]
     rho: Option<u8>,
     /// Largest control order r in the table (0..=16).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=16))]
@@ -24,9 +28,34 @@ pub struct TuneArgs {
     /// accepts): lists the (r, T) that meet it, best first.
     #[arg(long, value_name = "S", value_parser = settling_s, allow_negative_numbers = true)]
     settling_s: Option<f64>,
+    /// The table for this scenario: its model's rho, each of its controllers tuned by (r, T)
+    /// run on its plants, the measured overshoot and settling beside the table's, and warnings
+    /// for friction and effort the table cannot see. With --settling-s: every (r, T) meeting
+    /// the spec less --margin, each checked on the plants, and the best per controller.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// With --scenario --settling-s: the safety margin on the settling time, % (0 <= PCT <
+    /// 100): the design aims at settling within (1 - PCT/100)·S, the runs must meet S.
+    #[arg(long, value_name = "PCT", default_value_t = DEFAULT_MARGIN_PCT, requires = "scenario", value_parser = margin_pct, allow_negative_numbers = true)]
+    margin: f64,
+    /// With --scenario: run on this plant (repeatable; default: every plant the scenario runs
+    /// on).
+    #[arg(long = "plant", value_name = "PLANT", requires = "scenario")]
+    plants: Vec<cli::PlantArg>,
+    /// With --scenario: threads for the runs (0: one per core).
+    #[arg(long, default_value_t = 0, value_name = "N", requires = "scenario")]
+    threads: usize,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// `--margin PCT`: a finite percentage in [0, 100).
+fn margin_pct(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..100.0).contains(&v) => Ok(v),
+        _ => Err("the safety margin must be a percentage >= 0 and < 100".into()),
+    }
 }
 
 /// `--overshoot-max PCT`: a finite percentage >= 0 (clap names the flag in its error).
@@ -47,6 +76,9 @@ fn settling_s(text: &str) -> Result<f64, String> {
 }
 
 pub fn exec(args: TuneArgs) -> Result<(), Failure> {
+    if let Some(path) = &args.scenario {
+        return scenario_table(path, &args);
+    }
     let rhos: Vec<usize> = match args.rho {
         Some(r) => vec![r as usize],
         None => (1..=4).collect(),
@@ -65,6 +97,46 @@ pub fn exec(args: TuneArgs) -> Result<(), Failure> {
         shape_tables(&tables)
     };
     cli::emit(&o)
+}
+
+/// `--scenario FILE [--settling-s S [--overshoot-max PCT] [--margin PCT]]`.
+fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
+    let sc = Scenario::load(path).map_err(cli::bad_input)?;
+    for w in &sc.warnings {
+        eprintln!("warning: {w}");
+    }
+    let plants = if args.plants.is_empty() {
+        sc.plants()
+    } else {
+        cli::plants(&args.plants)
+    };
+    if let Some(p) = plants.iter().find(|p| !sc.plants().contains(p)) {
+        return Err(cli::bad_input(format!(
+            "--plant {}: {} runs on the model plant only (its model has no slider)",
+            p.name(),
+            path.display()
+        )));
+    }
+    let req = on_scenario::Request {
+        scenario: &sc,
+        plants,
+        spec: args.settling_s.map(|settling_s| on_scenario::Spec {
+            settling_s,
+            overshoot_max_pct: args.overshoot_max,
+            margin_pct: args.margin,
+        }),
+        max_order: args.max_order as usize,
+        threads: args.threads,
+    };
+    let report = on_scenario::scenario_table(&req)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    if args.json {
+        cli::emit(&(serde_json::to_string_pretty(&report).map_err(cli::failed)? + "\n"))
+    } else {
+        cli::emit(&report.text())
+    }
 }
 
 /// `--settling-s S [--overshoot-max PCT]`: the (r, T) meeting them for each rho, best first.

@@ -8,9 +8,12 @@
 //! T = 1 with time stretched by T: the tables are computed once, at T = 1, from the exact gains.
 //! The response is the matrix exponential of the companion matrix applied to
 //! `(e, ė, …) = (1, 0, …)` (exact to rounding; propagated on a grid by the exponential of one
-//! grid step); a test checks it against an RK4 integration.
+//! grid step); a test checks it against an RK4 integration. [`scenario`] holds the tables'
+//! promise against a scenario's own plants (`ngpc tune --scenario`).
 
 use nalgebra::DMatrix;
+
+pub mod scenario;
 
 use crate::control::{GainError, Gains};
 
