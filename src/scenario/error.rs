@@ -38,11 +38,16 @@ pub enum ScenarioError {
         /// What is allowed.
         allowed: String,
     },
-    /// The URDF the scenario names is invalid.
-    #[error("{file}: plant.urdf: {source}")]
+    /// The URDF the scenario names is invalid, or does not have what `[plant] joint`, `lock`
+    /// or `support` asks for.
+    #[error("{file}:{line}: plant.{key}: {source}")]
     Urdf {
         /// Scenario file.
         file: PathBuf,
+        /// The line of the key (`urdf`, or the `joint`, `lock` or `support` that asked).
+        line: usize,
+        /// The key: `urdf`, `joint`, `lock` or `support`.
+        key: &'static str,
         /// The URDF's own error.
         source: Box<UrdfError>,
     },

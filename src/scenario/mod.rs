@@ -96,7 +96,7 @@ pub struct Scenario {
     /// weight).
     pub coulomb_n: f64,
     /// Where the friction level came from.
-    pub friction_source: &'static str,
+    pub friction_source: String,
     /// What was skipped, assumed or looks wrong (the URDF's, and a plant that differs from the
     /// nominal model in kind).
     pub warnings: Vec<String>,
@@ -333,11 +333,18 @@ impl Scenario {
         }
         let s = &self.slider;
         let m = self.true_model.slider();
-        let lumped = if s.carriage_links.len() > 1 {
+        let mut lumped = if s.carriage_links.len() > 1 {
             format!(" (carriage links lumped: {})", s.carriage_links.join(", "))
         } else {
             String::new()
         };
+        if !s.mimic_links.is_empty() {
+            lumped.push_str(&format!(
+                " (mimic links lumped as k^2*m = {} kg: {})",
+                Num(s.mimic_mass_kg),
+                s.mimic_links.join(", ")
+            ));
+        }
         let limits = if s.has_limit {
             format!("travel [{}, {}] m", Num(s.lower_m), Num(s.upper_m))
         } else {

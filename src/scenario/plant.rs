@@ -18,7 +18,7 @@ pub(super) struct PlantSetup {
     pub(super) true_model: ModelSpec,
     pub(super) construction: Construction,
     pub(super) coulomb_n: f64,
-    pub(super) friction_source: &'static str,
+    pub(super) friction_source: String,
     pub(super) solver_iterations: usize,
     pub(super) initial_position_m: f64,
 }
@@ -60,7 +60,7 @@ pub(super) fn plant(
         }
         None => true_model(&mut e, &slider, nominal)?,
     };
-    let (coulomb_n, friction_source) = friction(&mut e, &slider)?;
+    let (coulomb_n, friction_source) = friction(&mut e, &slider, true_model.slider().mass_kg())?;
     let solver_iterations = e
         .int_in(
             "solver_iterations",
@@ -150,6 +150,7 @@ fn slider_start(
 /// lifted: a formula model's states are not a joint's.
 fn formula_plant(mut e: Entries<'_>, f: &super::FormulaSetup) -> Result<PlantSetup, ScenarioError> {
     let cx = e.cx;
+    let line = e.line;
     e.map.remove("params");
     e.finish(
         &["params"],
@@ -162,6 +163,8 @@ fn formula_plant(mut e: Entries<'_>, f: &super::FormulaSetup) -> Result<PlantSet
     )
     .map_err(|err| ScenarioError::Urdf {
         file: cx.file.to_owned(),
+        line,
+        key: "urdf",
         source: Box::new(err),
     })?;
     slider.lower_m = f64::NEG_INFINITY;
@@ -173,7 +176,7 @@ fn formula_plant(mut e: Entries<'_>, f: &super::FormulaSetup) -> Result<PlantSet
         true_model: ModelSpec::Formula(std::sync::Arc::new(f.true_model.clone())),
         construction: Construction::default(),
         coulomb_n: 0.0,
-        friction_source: "none (a formula model's friction is in its formulas)",
+        friction_source: "none (a formula model's friction is in its formulas)".into(),
         solver_iterations: DEFAULT_SOLVER_ITERATIONS,
         initial_position_m: f.initial[0],
     })
@@ -192,6 +195,7 @@ fn slider(e: &mut Entries<'_>, nominal: &ModelSpec) -> Result<SliderSpec, Scenar
         )
     })?;
     let joint = e.string("joint")?;
+    let lock_line = e.line_of("lock");
     let lock = e.strings("lock")?;
     let support = e.named(
         "support",
@@ -205,15 +209,31 @@ fn slider(e: &mut Entries<'_>, nominal: &ModelSpec) -> Result<SliderSpec, Scenar
     let opts = SliderOptions {
         joint: joint.as_ref().map(|j| j.get_ref().as_str()),
         lock: &lock,
-        support: support.map(Spanned::into_inner),
+        support: support.as_ref().map(|s| *s.get_ref()),
     };
     let loaded = match cx.builtin_urdf {
         Some(text) => parse_slider_with(text, Path::new("models/slider.urdf (built in)"), &opts),
         None => load_slider_with(&urdf_path, &opts),
     };
-    let slider = loaded.map_err(|source| ScenarioError::Urdf {
-        file: cx.file.to_owned(),
-        source: Box::new(source),
+    // The refusal names the scenario's line: the key that asked for what the URDF lacks
+    // (`joint`, `lock`, `support`), else `urdf`.
+    let slider = loaded.map_err(|source| {
+        let line_of = |key: &str| match key {
+            "joint" => joint.as_ref().map(|j| cx.line(j.span())),
+            "support" => support.as_ref().map(|s| cx.line(s.span())),
+            "lock" => lock_line,
+            _ => None,
+        };
+        let (key, line) = match source.asked_key() {
+            Some(k) if line_of(k).is_some() => (k, line_of(k).unwrap_or(0)),
+            _ => ("urdf", cx.line(urdf.span())),
+        };
+        ScenarioError::Urdf {
+            file: cx.file.to_owned(),
+            line,
+            key,
+            source: Box::new(source),
+        }
     })?;
     // A formula model's force law is its `slider.force`: the URDF's spring is the families'.
     let has_spring =
@@ -322,16 +342,30 @@ fn check_lag(
 }
 
 /// `coulomb_n`: the friction level and where it came from — the scenario's, else the
-/// testbed's URDF extension, else the URDF's own `<dynamics friction>`.
+/// testbed's URDF extension, else PyBullet's `<contact><lateral_friction>` μ (b0 = μ·m·g with
+/// the plant's mass `mass_kg`), else the URDF's own `<dynamics friction>`.
 fn friction(
     e: &mut Entries<'_>,
     slider: &SliderSpec,
-) -> Result<(f64, &'static str), ScenarioError> {
+    mass_kg: f64,
+) -> Result<(f64, String), ScenarioError> {
     let given = e.f64("coulomb_n")?;
-    let (default_n, source) = match (slider.extension.coulomb_n, slider.joint_friction_n) {
-        (Some(v), _) => (v, "<ngpc_testbed><coulomb_friction>"),
-        (None, Some(v)) => (v, "<dynamics friction>"),
-        (None, None) => (0.0, "none given"),
+    let g = crate::plant::engine::GRAVITY_M_S2;
+    let (default_n, source) = match (
+        slider.extension.coulomb_n,
+        &slider.lateral_friction,
+        slider.joint_friction_n,
+    ) {
+        (Some(v), _, _) => (v, "<ngpc_testbed><coulomb_friction>".to_owned()),
+        (None, Some((mu, from)), _) => (
+            mu * mass_kg * g,
+            format!(
+                "<contact><lateral_friction> mu = {} of {from}: b0 = mu*m*g",
+                Num(*mu)
+            ),
+        ),
+        (None, None, Some(v)) => (v, "<dynamics friction>".to_owned()),
+        (None, None, None) => (0.0, "none given".to_owned()),
     };
     let coulomb_n = e.cx.opt(
         "plant.coulomb_n",
@@ -343,7 +377,7 @@ fn friction(
     Ok((
         coulomb_n,
         if given.is_some() {
-            "[plant] coulomb_n"
+            "[plant] coulomb_n".to_owned()
         } else {
             source
         },

@@ -108,10 +108,13 @@ fn a_ros2_control_cart_with_gazebo_markup_and_a_world_link_runs_with_its_contact
         "<transmission>",
         "<xacro:property>",
     ] {
-        assert!(
-            w.contains(&format!("skipped {skipped} at line")),
-            "{skipped}: {w}"
-        );
+        // Each warning names the file and the line (issue 23): `robot.urdf:LINE: <gazebo> …`.
+        let line = w
+            .lines()
+            .find(|l| l.contains(&format!("{skipped} ")) && l.contains("skipped"))
+            .unwrap_or_else(|| panic!("{skipped}: {w}"));
+        let (_, at) = line.split_once("robot.urdf:").expect("names the file");
+        assert!(at.starts_with(|c: char| c.is_ascii_digit()), "{line}");
     }
     assert_eq!(sc.slider.base_links, ["world", "base"]);
     assert_eq!(sc.slider.support, Support::Contact);
@@ -250,14 +253,18 @@ fn two_gripper_fingers_need_the_joint_named_and_the_finger_is_carried_by_it() {
     let sc = Scenario::load(&dir.path().join("g.toml")).unwrap();
     assert_eq!(sc.slider.support, Support::Joint);
     assert_eq!(
-        (sc.coulomb_n, sc.friction_source),
+        (sc.coulomb_n, sc.friction_source.as_str()),
         (0.05, "<dynamics friction>")
     );
+    // The other finger mimics it (multiplier 1): lumped as 1^2 * 0.05 kg.
     assert!(
         sc.warnings
             .iter()
-            .any(|w| w.contains("right_finger_joint") && w.contains("ignored"))
+            .any(|w| w.contains("right_finger_joint") && w.contains("mimics")),
+        "{:?}",
+        sc.warnings
     );
+    assert!((sc.slider.mass_kg - 0.1).abs() < 1e-15, "{}", sc.slider.mass_kg);
     let r = run(
         &sc,
         PlantKind::Engine,
@@ -378,7 +385,7 @@ fn dynamics_friction_a_missing_limit_and_a_velocity_limit_mean_what_urdf_says() 
     std::fs::write(dir.path().join("f.toml"), text).unwrap();
     let sc = Scenario::load(&dir.path().join("f.toml")).unwrap();
     assert_eq!(
-        (sc.coulomb_n, sc.friction_source),
+        (sc.coulomb_n, sc.friction_source.as_str()),
         (0.3, "<dynamics friction>")
     );
     let (_, _, friction) = push(&sc, 1.0, 300);

@@ -325,15 +325,31 @@ fn an_effort_beyond_what_the_engine_can_integrate_is_refused() {
 
 #[test]
 fn a_typo_in_an_attribute_or_a_nested_element_of_urdf_s_own_is_an_error_with_its_line() {
-    let m = err(&with(
-        "<limit lower=\"-0.5\" upper=\"0.5\"",
-        "<limit lower=\"-0.5\" uppr=\"0.5\"",
-    ));
+    // A near miss of a missing required attribute loses a value: an error.
+    let m = err(&with("effort=\"50\"", "efort=\"50\""));
     assert!(
-        m.contains("<limit> attribute `uppr`: not an attribute of <limit>"),
+        m.contains("<limit> attribute `efort`: not an attribute of <limit>, and `effort` is missing"),
         "{m}"
     );
-    assert!(m.contains("bad.urdf:"), "{m}");
+    assert!(m.starts_with("bad.urdf:"), "{m}");
+    // Of an optional one (urdfdom reads `upper` as 0 then): a warning that names the line and
+    // the attribute it may have meant.
+    let s = parse_slider(
+        &with(
+            "<limit lower=\"-0.5\" upper=\"0.5\"",
+            "<limit lower=\"-0.5\" uppr=\"0.5\"",
+        ),
+        Path::new("w.urdf"),
+        None,
+    )
+    .unwrap();
+    assert!(
+        s.warnings.iter().any(|w| w.starts_with("w.urdf:")
+            && w.contains("attribute `uppr`")
+            && w.contains("did you mean `upper`")),
+        "{:?}",
+        s.warnings
+    );
     let m = err(&with(
         "<origin xyz=\"0 0 0\"/>\n      <mass",
         "<orgin xyz=\"0 0 0\"/>\n      <mass",

@@ -42,9 +42,14 @@ pub(super) fn contact(
         }
         None => Support::Joint,
     };
+    // Where the scenario asked for the contact, the refusal names its `support` key too.
+    let refuse = |element: String, problem: String| match asked {
+        Some(_) => cx.asked("support", element, problem),
+        None => cx.invalid(element, problem),
+    };
     if support == Support::Contact {
         if !horizontal {
-            return Err(cx.invalid(
+            return Err(refuse(
                 format!("<joint name=\"{}\">/<axis>", j.name),
                 format!(
                     "the slide axis in the base frame is {axis_base:?}: a carriage resting on a \
@@ -58,7 +63,7 @@ pub(super) fn contact(
             ("the rail", &base_shapes, &j.parent.link),
         ] {
             if shapes.is_empty() {
-                return Err(cx.invalid(
+                return Err(refuse(
                     format!("<link name=\"{link}\">/<collision>"),
                     format!(
                         "missing: {what} needs a <collision> (box, cylinder or sphere) for the \
@@ -82,10 +87,11 @@ fn shapes_of(
     cx: &Context<'_>,
 ) -> Result<Vec<ShapeSpec>, UrdfError> {
     let el = format!("<link name=\"{}\">/<collision>", link.name);
-    let invalid = |problem: String| cx.unlined(el.clone(), problem);
     let positive = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
     let mut out = Vec::new();
-    for c in &link.collision {
+    for (i, c) in link.collision.iter().enumerate() {
+        let invalid =
+            |problem: String| cx.invalid_at(cx.collision_line(&link.name, i), el.clone(), problem);
         let geometry = match &c.geometry {
             urdf_rs::Geometry::Box { size } if positive(&size.0) => Geometry::Box(size.0),
             urdf_rs::Geometry::Cylinder { radius, length } if positive(&[*radius, *length]) => {

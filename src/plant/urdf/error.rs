@@ -15,10 +15,12 @@ pub enum UrdfError {
         reason: String,
     },
     /// Not well-formed XML.
-    #[error("{file}: not well-formed XML: {reason}")]
+    #[error("{file}:{line}: not well-formed XML: {reason}")]
     Xml {
         /// File.
         file: PathBuf,
+        /// Line where the parser stopped.
+        line: u32,
         /// The parser's message (with line and column).
         reason: String,
     },
@@ -64,13 +66,19 @@ pub enum UrdfError {
         /// What is wrong and what is allowed.
         problem: String,
     },
-    /// urdf-rs refused the document.
-    #[error("{file}: invalid URDF: {reason}")]
-    Parse {
+    /// What the caller asked for (`[plant] joint`, `lock` or `support`) does not fit the URDF.
+    #[error("{file}:{line}: {element}: {problem}")]
+    Asked {
+        /// The scenario's key that asked: `joint`, `lock` or `support`.
+        key: &'static str,
         /// File.
         file: PathBuf,
-        /// urdf-rs's message.
-        reason: String,
+        /// Line of the element (the `<robot>`'s where the element does not exist).
+        line: u32,
+        /// The element.
+        element: String,
+        /// What is wrong and what is allowed.
+        problem: String,
     },
     /// A structural or value check failed.
     #[error("{file}{}: {element}: {problem}", at_line(.line))]
@@ -84,6 +92,16 @@ pub enum UrdfError {
         /// What is wrong and what is allowed.
         problem: String,
     },
+}
+
+impl UrdfError {
+    /// The scenario key (`joint`, `lock`, `support`) whose value the error is about, if any.
+    pub fn asked_key(&self) -> Option<&'static str> {
+        match self {
+            UrdfError::Asked { key, .. } => Some(key),
+            _ => None,
+        }
+    }
 }
 
 fn at_line(line: &u32) -> String {

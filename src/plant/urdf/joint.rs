@@ -62,8 +62,9 @@ pub(super) fn slide(
         limits(&j.limit, &jel, warnings, cx)?
     } else {
         warnings.push(format!(
-            "{jel} has no <limit>: unlimited travel, effort capped at {MAX_EFFORT_N:e} N, no \
-             velocity limit"
+            "{}: {jel} has no <limit>: unlimited travel, effort capped at {MAX_EFFORT_N:e} N, \
+             no velocity limit",
+            cx.at(&jel)
         ));
         (
             f64::NEG_INFINITY,
@@ -132,15 +133,17 @@ fn limits(
             Num(lim.effort)
         )));
     }
-    if !(lim.velocity.is_finite() && lim.velocity >= 0.0) {
+    // A missing velocity is read as +∞ (the XML pass warned): no limit.
+    if lim.velocity.is_nan() || lim.velocity < 0.0 {
         return Err(err(format!(
-            "velocity = {} m/s must be finite and >= 0",
+            "velocity = {} m/s must be >= 0",
             Num(lim.velocity)
         )));
     }
     let velocity_limit_m_s = if lim.velocity == 0.0 {
         warnings.push(format!(
-            "{jel}/<limit> velocity = 0: read as no velocity limit"
+            "{}: {jel}/<limit> velocity = 0: read as no velocity limit",
+            cx.at(jel)
         ));
         f64::INFINITY
     } else {

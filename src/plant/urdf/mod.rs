@@ -1,11 +1,13 @@
 //! URDF → a validated slider description. Every conversion from urdf-rs types lives in
 //! this folder.
 //!
-//! urdf-rs does not check that joint parents exist, that link names are unique or that
-//! `lower <= upper`, gives a link without `<inertial>` mass 0 and a joint without `<limit>`
-//! zero limits, and drops unknown elements silently. A second pass over the XML (roxmltree)
-//! therefore checks the element names and reads the testbed's extension element, so a typo
-//! is an error that names the file, the element and its line.
+//! The file is read by our own pass over the XML (roxmltree) into urdf-rs's types: urdf-rs
+//! does not check that joint parents exist, that link names are unique or that
+//! `lower <= upper`, drops unknown elements silently, loses every element under a default
+//! namespace, and its serde messages name neither the line nor the element. Our pass checks
+//! every element and attribute of URDF's own with its line, so a typo is an error that names
+//! the file, the element and its line, and what it skips (other tools' extensions, unknown
+//! attributes, elements in the wrong place) is a warning with file and line.
 //!
 //! # The extension element
 //!
@@ -22,18 +24,21 @@
 //!
 //! # Layout
 //!
-//! `xml` and `attributes` are the pass over the XML; `slider` reads urdf-rs's robot into a
+//! `xml`, `attributes` and `build` are the pass over the XML; `slider` reads the robot into a
 //! [`SliderSpec`] over one link tree (`tree`), with a section per concern: the slide joint
-//! (`joint`), the lumped inertia (`inertia`), the shapes and the support (`collision`); `frame`
-//! composes the poses, `spec` and `error` hold what comes out.
+//! (`joint`), the lumped inertia (`inertia`), the shapes and the support (`collision`), what
+//! moves with the carriage besides its links and PyBullet's friction (`mimic`); `frame`
+//! composes the poses, `context` locates messages, `spec` and `error` hold what comes out.
 
 mod attributes;
+mod build;
 mod collision;
 mod context;
 mod error;
 mod frame;
 mod inertia;
 mod joint;
+mod mimic;
 mod slider;
 mod spec;
 mod tree;

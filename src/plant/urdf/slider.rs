@@ -10,7 +10,7 @@ use super::frame::Frame;
 use super::spec::{SliderSpec, Support};
 use super::tree::{LinkTree, Placed};
 use super::xml::{XmlFacts, check_xml, xml_depth};
-use super::{collision, inertia, joint};
+use super::{collision, inertia, joint, mimic};
 
 /// The largest URDF file, in bytes (8 MiB): exported robot descriptions with every link's
 /// inertia and collision run to a few hundred kB; it bounds what reading costs.
@@ -39,11 +39,18 @@ pub fn parse_slider_with(
     check_size(text, file)?;
     // As a file is read (`crate::input`): a leading byte-order mark is not part of the text.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let facts = check_xml(text, file)?;
-    let robot = read_cleaned(text, file, &facts)?;
+    let mut facts = check_xml(text, file)?;
+    let robot = facts.robot.take().unwrap_or_else(|| urdf_rs::Robot {
+        name: String::new(),
+        version: None,
+        links: Vec::new(),
+        joints: Vec::new(),
+        materials: Vec::new(),
+    });
     let cx = Context {
         file,
         lines: &facts.lines,
+        collision_lines: &facts.collision_lines,
     };
     check_names(&robot, &cx)?;
     let j = choose_joint(&robot, opts.joint, &cx)?;
@@ -53,7 +60,8 @@ pub fn parse_slider_with(
     let tree = LinkTree::new(&robot, &cx)?;
     let (base, parent_frame) = base_of(&tree, j, &cx)?;
     let carriage = carriage_of(&tree, j, opts.lock, &mut warnings, &cx)?;
-    warn_unused_branches(&robot, &base, &carriage, &mut warnings);
+    let mimic = mimic::mimics(&robot, &tree, j, &base, &mut warnings, &cx)?;
+    warn_unused_branches(&robot, &base, &carriage, &mimic.links, &mut warnings, &cx);
     let has_limit = facts.joints_with_limit.contains(&j.name);
     let slide = joint::slide(j, parent_frame, has_limit, &mut warnings, &cx)?;
     let lumped = inertia::lumped(&tree, &carriage, &j.child.link, &cx)?;
@@ -66,6 +74,8 @@ pub fn parse_slider_with(
         opts.support,
         &cx,
     )?;
+    let lateral_friction =
+        mimic::lateral_friction(&facts, &base, &carriage, contact.support, &mut warnings, &cx);
 
     Ok(SliderSpec {
         source: file.to_owned(),
@@ -77,7 +87,10 @@ pub fn parse_slider_with(
         slider_link: j.child.link.clone(),
         carriage_links: carriage.into_iter().map(|c| c.0).collect(),
         carriage_shapes: contact.carriage_shapes,
-        mass_kg: lumped.mass_kg,
+        mass_kg: lumped.mass_kg + mimic.mass_kg,
+        mimic_links: mimic.links,
+        mimic_mass_kg: mimic.mass_kg,
+        lateral_friction,
         com_m: lumped.com_m,
         inertia: lumped.inertia,
         joint_origin: slide.joint_origin,
@@ -109,35 +122,17 @@ fn check_size(text: &str, file: &Path) -> Result<(), UrdfError> {
             reason: e.reason(),
         });
     }
-    let depth = xml_depth(text);
+    let (depth, at) = xml_depth(text);
     if depth > MAX_XML_DEPTH {
         return Err(UrdfError::Xml {
             file: file.to_owned(),
+            line: text[..at].matches('\n').count() as u32 + 1,
             reason: format!(
                 "elements nested {depth} deep; a URDF may nest at most {MAX_XML_DEPTH} deep"
             ),
         });
     }
     Ok(())
-}
-
-/// urdf-rs's reading of the text without the elements the XML pass skipped.
-fn read_cleaned(text: &str, file: &Path, facts: &XmlFacts) -> Result<urdf_rs::Robot, UrdfError> {
-    let mut cleaned = String::with_capacity(text.len());
-    let mut at = 0;
-    let mut ranges = facts.skipped.clone();
-    ranges.sort_by_key(|r| r.start);
-    for r in ranges {
-        if r.start >= at {
-            cleaned.push_str(&text[at..r.start]);
-            at = r.end;
-        }
-    }
-    cleaned.push_str(&text[at..]);
-    urdf_rs::read_from_string(&cleaned).map_err(|e| UrdfError::Parse {
-        file: file.to_owned(),
-        reason: e.to_string(),
-    })
 }
 
 /// `a, b, c` of the links' names.
@@ -223,7 +218,8 @@ fn choose_joint<'r>(
         .iter()
         .find(|j| j.name == name)
         .ok_or_else(|| {
-            cx.invalid(
+            cx.asked(
+                "joint",
             format!("<joint name=\"{name}\">"),
             format!(
                 "no such joint (joints: {}; set [plant] joint to one of the prismatic ones: {})",
@@ -233,7 +229,8 @@ fn choose_joint<'r>(
         )
         })?;
     if j.joint_type != urdf_rs::JointType::Prismatic {
-        return Err(cx.invalid(
+        return Err(cx.asked(
+            "joint",
             format!("<joint name=\"{name}\">"),
             format!(
                 "type is {:?}; the slider needs type=\"prismatic\"",
@@ -253,14 +250,16 @@ fn check_references(
     cx: &Context<'_>,
 ) -> Result<(), UrdfError> {
     if let Some((name, tag, line)) = facts.ext_joints.iter().find(|(n, _, _)| *n != j.name) {
-        return Err(cx.invalid(
-            format!("<ngpc_testbed>/<{tag}> (line {line})"),
+        return Err(cx.invalid_at(
+            *line,
+            format!("<ngpc_testbed>/<{tag}>"),
             format!("joint = \"{name}\" but the slider joint is `{}`", j.name),
         ));
     }
     for l in lock {
         if !robot.joints.iter().any(|o| o.name == *l) {
-            return Err(cx.invalid(
+            return Err(cx.asked(
+                "lock",
                 format!("[plant] lock = \"{l}\""),
                 format!("no such joint (joints: {})", joint_names(&robot.joints)),
             ));
@@ -308,8 +307,11 @@ fn carriage_of(
         let locked = lock.contains(&c.name);
         if locked {
             warnings.push(format!(
-                "joint `{}` ({:?}) is locked at 0 by [plant] lock: its links are lumped into the carriage",
-                c.name, c.joint_type
+                "{}: joint `{}` ({:?}) is locked at 0 by [plant] lock: its links are lumped into \
+                 the carriage",
+                cx.at(&format!("<joint name=\"{}\">", c.name)),
+                c.name,
+                c.joint_type
             ));
         }
         let follow = c.joint_type == urdf_rs::JointType::Fixed || locked;
@@ -339,20 +341,28 @@ fn carriage_of(
     ))
 }
 
-/// A warning for each joint whose child is in neither the base nor the carriage: a branch the
-/// slide does not carry.
+/// A warning for each joint whose child is in neither the base, the carriage nor a link that
+/// mimics it (`mimic`): a branch the slide does not carry.
 fn warn_unused_branches(
     robot: &urdf_rs::Robot,
     base: &[Placed],
     carriage: &[Placed],
+    mimic: &[String],
     warnings: &mut Vec<String>,
+    cx: &Context<'_>,
 ) {
     let has = |links: &[Placed], name: &str| links.iter().any(|(l, _)| l == name);
     for o in &robot.joints {
-        if !(has(base, &o.child.link) || has(carriage, &o.child.link)) {
+        let carried = has(base, &o.child.link)
+            || has(carriage, &o.child.link)
+            || mimic.contains(&o.child.link);
+        if !carried {
             warnings.push(format!(
-                "joint `{}` ({:?}, child `{}`) is not part of the slide or its base: ignored",
-                o.name, o.joint_type, o.child.link
+                "{}: joint `{}` ({:?}, child `{}`) is not part of the slide or its base: ignored",
+                cx.at(&format!("<joint name=\"{}\">", o.name)),
+                o.name,
+                o.joint_type,
+                o.child.link
             ));
         }
     }

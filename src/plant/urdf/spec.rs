@@ -117,8 +117,16 @@ pub struct SliderSpec {
     pub carriage_links: Vec<String>,
     /// The carriage's collision shapes, in the slider link's frame.
     pub carriage_shapes: Vec<ShapeSpec>,
-    /// Carriage mass in kg (every lumped link).
+    /// Carriage mass in kg (every lumped link, and the effective mass of the links that
+    /// mimic the slide).
     pub mass_kg: f64,
+    /// The links whose joint mimics the slide, lumped into the carriage as k²·m.
+    pub mimic_links: Vec<String>,
+    /// Their effective mass Σ k²·m in kg (part of `mass_kg`).
+    pub mimic_mass_kg: f64,
+    /// PyBullet's `<contact><lateral_friction>`: the contact's friction coefficient μ, and
+    /// where it came from (none where the joint carries the carriage).
+    pub lateral_friction: Option<(f64, String)>,
     /// Carriage centre of mass in the slider link's frame, m.
     pub com_m: [f64; 3],
     /// Carriage inertia about its centre of mass, `[ixx, ixy, ixz, iyy, iyz, izz]` in kg·m², in
@@ -132,7 +140,7 @@ pub struct SliderSpec {
     pub joint_friction_n: Option<f64>,
     /// Whether the joint has a `<limit>` (without one the travel is unlimited).
     pub has_limit: bool,
-    /// What was skipped or assumed, one line each (element and line).
+    /// What was skipped or assumed, one line each (`file:line: element …`).
     pub warnings: Vec<String>,
     /// The slide axis, unit length, in the joint frame.
     pub axis: [f64; 3],
