@@ -33,4 +33,5 @@ mod scenario_errors;
 mod sweep;
 mod sweep_promise;
 mod tune_tables;
+mod urdf_ecosystems;
 mod urdf_errors;

@@ -264,7 +264,11 @@ fn two_gripper_fingers_need_the_joint_named_and_the_finger_is_carried_by_it() {
         "{:?}",
         sc.warnings
     );
-    assert!((sc.slider.mass_kg - 0.1).abs() < 1e-15, "{}", sc.slider.mass_kg);
+    assert!(
+        (sc.slider.mass_kg - 0.1).abs() < 1e-15,
+        "{}",
+        sc.slider.mass_kg
+    );
     let r = run(
         &sc,
         PlantKind::Engine,

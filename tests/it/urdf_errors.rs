@@ -328,7 +328,9 @@ fn a_typo_in_an_attribute_or_a_nested_element_of_urdf_s_own_is_an_error_with_its
     // A near miss of a missing required attribute loses a value: an error.
     let m = err(&with("effort=\"50\"", "efort=\"50\""));
     assert!(
-        m.contains("<limit> attribute `efort`: not an attribute of <limit>, and `effort` is missing"),
+        m.contains(
+            "<limit> attribute `efort`: not an attribute of <limit>, and `effort` is missing"
+        ),
         "{m}"
     );
     assert!(m.starts_with("bad.urdf:"), "{m}");

@@ -87,7 +87,10 @@ const URDF_ATTRS: &[(&str, &[AttrSpec])] = &[
     ),
     (
         "dynamics",
-        &[("damping", N1, Need::Optional), ("friction", N1, Need::Optional)],
+        &[
+            ("damping", N1, Need::Optional),
+            ("friction", N1, Need::Optional),
+        ],
     ),
     ("mass", &[("value", N1, Need::Required)]),
     (
@@ -108,11 +111,17 @@ const URDF_ATTRS: &[(&str, &[AttrSpec])] = &[
     ("box", &[("size", Attr::Numbers(3), Need::Required)]),
     (
         "cylinder",
-        &[("radius", N1, Need::Required), ("length", N1, Need::Required)],
+        &[
+            ("radius", N1, Need::Required),
+            ("length", N1, Need::Required),
+        ],
     ),
     (
         "capsule",
-        &[("radius", N1, Need::Required), ("length", N1, Need::Required)],
+        &[
+            ("radius", N1, Need::Required),
+            ("length", N1, Need::Required),
+        ],
     ),
     ("sphere", &[("radius", N1, Need::Required)]),
     (
@@ -225,9 +234,9 @@ pub(super) fn check_attributes(n: roxmltree::Node) -> Result<Vec<String>, BadAtt
         match (n.attribute(name), need) {
             (Some(v), _) => check_value(v, kind).map_err(|p| bad(name, p))?,
             (None, Need::Required) => return Err(bad(name, "missing (URDF requires it)".into())),
-            (None, Need::Defaulted(what)) => {
-                notes.push(format!("<{tag}> attribute `{name}` missing: read as {what}"))
-            }
+            (None, Need::Defaulted(what)) => notes.push(format!(
+                "<{tag}> attribute `{name}` missing: read as {what}"
+            )),
             (None, Need::Optional) => {}
         }
     }

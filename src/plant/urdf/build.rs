@@ -55,7 +55,11 @@ fn quaternion_to_rpy([x, y, z, w]: [f64; 4]) -> [f64; 3] {
 impl<'a, 'i> Doc<'a, 'i> {
     /// An `<origin>` (the identity where there is none); `quat_xyzw` is read from URDF 1.1 on
     /// and ignored before, as urdfdom does.
-    fn pose(&self, o: Option<Node<'a, 'i>>, facts: &mut XmlFacts) -> Result<urdf_rs::Pose, UrdfError> {
+    fn pose(
+        &self,
+        o: Option<Node<'a, 'i>>,
+        facts: &mut XmlFacts,
+    ) -> Result<urdf_rs::Pose, UrdfError> {
         let Some(o) = o else {
             return Ok(urdf_rs::Pose::default());
         };
@@ -65,7 +69,11 @@ impl<'a, 'i> Doc<'a, 'i> {
             if self.version < (1, 1) {
                 self.warn(o, facts, "<origin> attribute `quat_xyzw` ignored: URDF reads it from version 1.1 on (<robot version=\"1.1\">)");
             } else if o.attribute("rpy").is_some() {
-                return Err(self.invalid(o, "<origin>".into(), "both rpy and quat_xyzw are given; give one".into()));
+                return Err(self.invalid(
+                    o,
+                    "<origin>".into(),
+                    "both rpy and quat_xyzw are given; give one".into(),
+                ));
             } else {
                 rpy = quaternion_to_rpy(q);
             }
@@ -77,7 +85,11 @@ impl<'a, 'i> Doc<'a, 'i> {
     }
 
     /// A `<link>`: its inertial, visuals, collisions and PyBullet's `<contact>`.
-    pub(super) fn link(&self, n: Node<'a, 'i>, facts: &mut XmlFacts) -> Result<urdf_rs::Link, UrdfError> {
+    pub(super) fn link(
+        &self,
+        n: Node<'a, 'i>,
+        facts: &mut XmlFacts,
+    ) -> Result<urdf_rs::Link, UrdfError> {
         self.attrs(n, facts)?;
         let name = n.attribute("name").unwrap_or_default().to_owned();
         let el = format!("<link name=\"{name}\">");
@@ -110,7 +122,11 @@ impl<'a, 'i> Doc<'a, 'i> {
                 "collision" => {
                     self.attrs(k, facts)?;
                     let c = self.children(k, facts)?;
-                    facts.collision_lines.entry(name.clone()).or_default().push(self.line(k));
+                    facts
+                        .collision_lines
+                        .entry(name.clone())
+                        .or_default()
+                        .push(self.line(k));
                     link.collision.push(urdf_rs::Collision {
                         name: k.attribute("name").map(str::to_owned),
                         origin: self.pose(child(&c, "origin"), facts)?,
@@ -126,7 +142,12 @@ impl<'a, 'i> Doc<'a, 'i> {
 
     /// An `<inertial>`: `<mass>` required, `<inertia>` read as zero where it or any of its
     /// values is missing (with a warning).
-    fn inertial(&self, n: Node<'a, 'i>, el: &str, facts: &mut XmlFacts) -> Result<urdf_rs::Inertial, UrdfError> {
+    fn inertial(
+        &self,
+        n: Node<'a, 'i>,
+        el: &str,
+        facts: &mut XmlFacts,
+    ) -> Result<urdf_rs::Inertial, UrdfError> {
         self.attrs(n, facts)?;
         let kids = self.children(n, facts)?;
         let Some(mass) = child(&kids, "mass") else {
@@ -161,7 +182,13 @@ impl<'a, 'i> Doc<'a, 'i> {
     }
 
     /// The one shape of the `<geometry>` among `kids` of `owner` (a `<visual>` or `<collision>`).
-    fn geometry(&self, owner: Node<'a, 'i>, kids: &[Node<'a, 'i>], el: &str, facts: &mut XmlFacts) -> Result<urdf_rs::Geometry, UrdfError> {
+    fn geometry(
+        &self,
+        owner: Node<'a, 'i>,
+        kids: &[Node<'a, 'i>],
+        el: &str,
+        facts: &mut XmlFacts,
+    ) -> Result<urdf_rs::Geometry, UrdfError> {
         let what = format!("{el}/<{}>", owner.tag_name().name());
         let Some(g) = child(kids, "geometry") else {
             return Err(self.invalid(owner, what, "missing <geometry> (URDF requires it)".into()));
@@ -185,7 +212,9 @@ impl<'a, 'i> Doc<'a, 'i> {
                 radius: n1("radius"),
                 length: n1("length"),
             },
-            "sphere" => urdf_rs::Geometry::Sphere { radius: n1("radius") },
+            "sphere" => urdf_rs::Geometry::Sphere {
+                radius: n1("radius"),
+            },
             _ => urdf_rs::Geometry::Mesh {
                 filename: s.attribute("filename").unwrap_or_default().to_owned(),
                 scale: numbers::<3>(*s, "scale").map(urdf_rs::Vec3),
@@ -194,7 +223,11 @@ impl<'a, 'i> Doc<'a, 'i> {
     }
 
     /// A `<material>` (under `<robot>` or a `<visual>`).
-    pub(super) fn material(&self, n: Node<'a, 'i>, facts: &mut XmlFacts) -> Result<urdf_rs::Material, UrdfError> {
+    pub(super) fn material(
+        &self,
+        n: Node<'a, 'i>,
+        facts: &mut XmlFacts,
+    ) -> Result<urdf_rs::Material, UrdfError> {
         self.attrs(n, facts)?;
         let kids = self.children(n, facts)?;
         for k in &kids {
@@ -224,16 +257,29 @@ impl<'a, 'i> Doc<'a, 'i> {
             self.leaf(k, facts)?;
             let mu = number(k, "value").unwrap_or(0.0);
             if !(mu.is_finite() && mu >= 0.0) {
-                return Err(self.invalid(k, format!("<link name=\"{link}\">/<contact>/<lateral_friction>"), format!("value = {} must be a finite friction coefficient >= 0", crate::input::Num(mu))));
+                return Err(self.invalid(
+                    k,
+                    format!("<link name=\"{link}\">/<contact>/<lateral_friction>"),
+                    format!(
+                        "value = {} must be a finite friction coefficient >= 0",
+                        crate::input::Num(mu)
+                    ),
+                ));
             }
-            facts.lateral_friction.push((link.to_owned(), mu, self.line(k)));
+            facts
+                .lateral_friction
+                .push((link.to_owned(), mu, self.line(k)));
         }
         Ok(())
     }
 
     /// A `<joint>`: its kind, frames, links, axis, limits and dynamics; `<mimic>` is read,
     /// `<calibration>` and `<safety_controller>` read and warned as ignored.
-    pub(super) fn joint(&self, n: Node<'a, 'i>, facts: &mut XmlFacts) -> Result<urdf_rs::Joint, UrdfError> {
+    pub(super) fn joint(
+        &self,
+        n: Node<'a, 'i>,
+        facts: &mut XmlFacts,
+    ) -> Result<urdf_rs::Joint, UrdfError> {
         self.attrs(n, facts)?;
         let name = n.attribute("name").unwrap_or_default().to_owned();
         let el = format!("<joint name=\"{name}\">");
@@ -245,7 +291,11 @@ impl<'a, 'i> Doc<'a, 'i> {
         }
         let link_of = |role: &str| -> Result<urdf_rs::LinkName, UrdfError> {
             let k = child(&kids, role).ok_or_else(|| {
-                self.invalid(n, el.clone(), format!("missing <{role} link=\"…\"> (URDF requires it)"))
+                self.invalid(
+                    n,
+                    el.clone(),
+                    format!("missing <{role} link=\"…\"> (URDF requires it)"),
+                )
             })?;
             Ok(urdf_rs::LinkName {
                 link: k.attribute("link").unwrap_or_default().to_owned(),
@@ -279,8 +329,14 @@ impl<'a, 'i> Doc<'a, 'i> {
             None => urdf_rs::JointLimit::default(),
         };
         for (k, what) in [
-            ("calibration", "the testbed has no encoder reference to calibrate"),
-            ("safety_controller", "the testbed's limits are <limit>'s, not the safety controller's soft ones"),
+            (
+                "calibration",
+                "the testbed has no encoder reference to calibrate",
+            ),
+            (
+                "safety_controller",
+                "the testbed's limits are <limit>'s, not the safety controller's soft ones",
+            ),
         ] {
             if let Some(c) = child(&kids, k) {
                 self.warn(c, facts, format!("{el}/<{k}> read but ignored: {what}"));
@@ -319,5 +375,38 @@ impl<'a, 'i> Doc<'a, 'i> {
                 }
             }),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    /// A second formulation: where urdf-rs reads a file (no namespaces, every attribute given),
+    /// it reads the same robot, field for field.
+    #[test]
+    fn the_robot_read_is_urdf_rs_s_reading_where_urdf_rs_reads_it() {
+        let gripper = r#"<robot name="g"><material name="grey"><color rgba="0.5 0.5 0.5 1"/></material>
+  <link name="palm"><visual><origin xyz="0 0 0.01" rpy="0.1 0 0"/><geometry><mesh filename="p.stl" scale="1 1 2"/></geometry><material name="grey"/></visual>
+    <collision name="c"><geometry><cylinder radius="0.02" length="0.1"/></geometry></collision></link>
+  <link name="f"><inertial><origin xyz="0 0 0.02"/><mass value="0.05"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="2e-6" iyz="0" izz="3e-6"/></inertial>
+    <collision><geometry><sphere radius="0.01"/></geometry></collision></link>
+  <link name="g2"><inertial><mass value="0.05"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="j" type="prismatic"><parent link="palm"/><child link="f"/><axis xyz="0 1 0"/><limit lower="-0.1" upper="0.2" effort="10" velocity="0.5"/><dynamics damping="0.5" friction="0.05"/><calibration rising="0.1"/><safety_controller soft_lower_limit="-0.05" soft_upper_limit="0.1" k_position="10" k_velocity="1"/></joint>
+  <joint name="m" type="prismatic"><parent link="palm"/><child link="g2"/><limit effort="1" velocity="1"/><mimic joint="j" multiplier="-2" offset="0.1"/></joint>
+</robot>"#;
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/models/");
+        let mut texts = vec![gripper.to_owned()];
+        for f in ["slider.urdf", "slider-plus20.urdf", "vertical-stage.urdf"] {
+            texts.push(std::fs::read_to_string(format!("{root}{f}")).unwrap());
+        }
+        for text in texts {
+            let ours = super::super::xml::check_xml(&text, Path::new("t.urdf"))
+                .unwrap()
+                .robot
+                .unwrap();
+            let theirs = urdf_rs::read_from_string(&text).unwrap();
+            assert_eq!(format!("{ours:?}"), format!("{theirs:?}"));
+        }
     }
 }

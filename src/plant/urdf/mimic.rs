@@ -34,7 +34,11 @@ pub(super) fn mimics(
         mass_kg: 0.0,
     };
     for o in &robot.joints {
-        let Some(m) = o.mimic.as_ref().filter(|m| m.joint == j.name && o.name != j.name) else {
+        let Some(m) = o
+            .mimic
+            .as_ref()
+            .filter(|m| m.joint == j.name && o.name != j.name)
+        else {
             continue;
         };
         let on_base = base.iter().any(|(l, _)| *l == o.parent.link);
@@ -49,9 +53,7 @@ pub(super) fn mimics(
                 format!("multiplier = {} must be finite", Num(k)),
             ));
         }
-        let links = tree.closure(&o.child.link, |c| {
-            c.joint_type == urdf_rs::JointType::Fixed
-        });
+        let links = tree.closure(&o.child.link, |c| c.joint_type == urdf_rs::JointType::Fixed);
         let mut mass = 0.0;
         for (name, _) in &links {
             let v = tree.link(name).inertial.mass.value;

@@ -74,8 +74,14 @@ pub fn parse_slider_with(
         opts.support,
         &cx,
     )?;
-    let lateral_friction =
-        mimic::lateral_friction(&facts, &base, &carriage, contact.support, &mut warnings, &cx);
+    let lateral_friction = mimic::lateral_friction(
+        &facts,
+        &base,
+        &carriage,
+        contact.support,
+        &mut warnings,
+        &cx,
+    );
 
     Ok(SliderSpec {
         source: file.to_owned(),
@@ -150,22 +156,26 @@ fn joint_names<'j>(joints: impl IntoIterator<Item = &'j urdf_rs::Joint>) -> Stri
 /// Unique link and joint names, and every joint's parent and child an existing link (what
 /// urdf-rs does not check), joint by joint in file order.
 fn check_names(robot: &urdf_rs::Robot, cx: &Context<'_>) -> Result<(), UrdfError> {
+    // A second element of a name: the error is at its line, naming the first's.
+    let again = |el: String, what: &str| {
+        let mut at = cx.lines.iter().filter(|(k, _)| *k == el).map(|l| l.1);
+        let (first, second) = (at.next().unwrap_or(0), at.next().unwrap_or(0));
+        cx.invalid_at(
+            second,
+            el,
+            format!("{what} names must be unique (the first is at line {first})"),
+        )
+    };
     let mut names = HashSet::new();
     for l in &robot.links {
         if !names.insert(l.name.as_str()) {
-            return Err(cx.invalid(
-                format!("<link name=\"{}\">", l.name),
-                "link names must be unique".into(),
-            ));
+            return Err(again(format!("<link name=\"{}\">", l.name), "link"));
         }
     }
     let mut jnames = HashSet::new();
     for j in &robot.joints {
         if !jnames.insert(j.name.as_str()) {
-            return Err(cx.invalid(
-                format!("<joint name=\"{}\">", j.name),
-                "joint names must be unique".into(),
-            ));
+            return Err(again(format!("<joint name=\"{}\">", j.name), "joint"));
         }
         for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
             if !names.contains(link.as_str()) {

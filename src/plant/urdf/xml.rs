@@ -21,7 +21,10 @@ const PLACES: &[(&str, &[&str])] = &[
     ("inertial", &["origin", "mass", "inertia"]),
     ("visual", &["origin", "geometry", "material"]),
     ("collision", &["origin", "geometry"]),
-    ("geometry", &["box", "cylinder", "sphere", "mesh", "capsule"]),
+    (
+        "geometry",
+        &["box", "cylinder", "sphere", "mesh", "capsule"],
+    ),
     ("material", &["color", "texture"]),
     (
         "joint",
@@ -111,12 +114,22 @@ impl<'a, 'input> Doc<'a, 'input> {
     }
 
     /// A warning at `n`'s line.
-    pub(super) fn warn(&self, n: roxmltree::Node, facts: &mut XmlFacts, msg: impl std::fmt::Display) {
+    pub(super) fn warn(
+        &self,
+        n: roxmltree::Node,
+        facts: &mut XmlFacts,
+        msg: impl std::fmt::Display,
+    ) {
         facts.warnings.push(format!("{}: {msg}", self.at(n)));
     }
 
     /// A structural or value error at `n`'s line.
-    pub(super) fn invalid(&self, n: roxmltree::Node, element: String, problem: String) -> UrdfError {
+    pub(super) fn invalid(
+        &self,
+        n: roxmltree::Node,
+        element: String,
+        problem: String,
+    ) -> UrdfError {
         UrdfError::Invalid {
             file: self.file.to_owned(),
             line: self.line(n),
@@ -159,7 +172,11 @@ impl<'a, 'input> Doc<'a, 'input> {
             let name = c.tag_name().name();
             if self.qname(c).contains(':') {
                 let q = self.qname(c);
-                self.warn(c, facts, format!("<{q}> skipped: an extension element (namespace prefix), not URDF's"));
+                self.warn(
+                    c,
+                    facts,
+                    format!("<{q}> skipped: an extension element (namespace prefix), not URDF's"),
+                );
                 continue;
             }
             if allowed.contains(&name) {
@@ -168,7 +185,10 @@ impl<'a, 'input> Doc<'a, 'input> {
                     return Err(self.invalid(
                         c,
                         format!("<{tag}>/<{name}>"),
-                        format!("given twice (first at line {}); URDF reads one", self.line(*first)),
+                        format!(
+                            "given twice (first at line {}); URDF reads one",
+                            self.line(*first)
+                        ),
                     ));
                 }
                 out.push(c);
@@ -209,7 +229,10 @@ impl<'a, 'input> Doc<'a, 'input> {
             });
         }
         let why = if !homes.is_empty() {
-            format!("URDF reads it inside {}, not inside <{tag}>", homes.join(" or "))
+            format!(
+                "URDF reads it inside {}, not inside <{tag}>",
+                homes.join(" or ")
+            )
         } else if tag == "robot" {
             match name {
                 "gazebo" => "Gazebo's simulator markup, not URDF's".to_owned(),
@@ -227,7 +250,11 @@ impl<'a, 'input> Doc<'a, 'input> {
 
     /// A URDF element without children of its own: its attributes, and warnings for whatever
     /// stands inside it.
-    pub(super) fn leaf(&self, n: roxmltree::Node<'a, 'input>, facts: &mut XmlFacts) -> Result<(), UrdfError> {
+    pub(super) fn leaf(
+        &self,
+        n: roxmltree::Node<'a, 'input>,
+        facts: &mut XmlFacts,
+    ) -> Result<(), UrdfError> {
         self.attrs(n, facts)?;
         self.children(n, facts).map(|_| ())
     }
@@ -302,7 +329,11 @@ impl<'a, 'input> Doc<'a, 'input> {
         };
         let element = format!("<ngpc_testbed>/<{}>", c.tag_name().name());
         let v: f64 = s.trim().parse().map_err(|_| {
-            self.invalid(c, element.clone(), format!("{attr} = \"{s}\" is not a number"))
+            self.invalid(
+                c,
+                element.clone(),
+                format!("{attr} = \"{s}\" is not a number"),
+            )
         })?;
         if !(v.is_finite() && check(v)) {
             return Err(self.invalid(
