@@ -428,6 +428,14 @@ pub(super) fn check_xml(text: &str, file: &Path) -> Result<XmlFacts, UrdfError> 
         d.robot_child(n, &mut robot, &mut facts, &mut seen_ext)?;
     }
     facts.robot = Some(robot);
+    // In the file's order (the robot's own children are checked before the links are read).
+    let prefix = file.display().to_string().len() + 1;
+    facts.warnings.sort_by_key(|w| {
+        w.get(prefix..)
+            .and_then(|r| r.split(':').next())
+            .and_then(|n| n.parse::<u32>().ok())
+            .unwrap_or(0)
+    });
     Ok(facts)
 }
 
