@@ -411,9 +411,11 @@ fn hostile_input_gets_one_short_message_naming_the_file() {
             "s.urdf:20: <mass> attribute `value`: missing",
         ),
         (
-            "ixx=\"0.00104167\" ",
-            "",
-            "<inertia> attribute `ixx`: missing",
+            // (A missing inertia value reads as zero with a warning, as Drake and PyBullet
+            // read it: tests/it/urdf_ecosystems.rs.)
+            "<child link=\"carriage\"/>",
+            "<child/>",
+            "<child> attribute `link`: missing",
         ),
         (
             "<axis xyz=\"1 0 0\"/>",

@@ -272,6 +272,11 @@ fn warned<'w>(warnings: &'w [String], file: &str, text: &str, needle: &str, what
         .unwrap_or_else(|| panic!("no warning `{at}… {what} …` in\n{}", warnings.join("\n")))
 }
 
+/// How many of `warnings` are the URDF's (name `file`), not the scenario's.
+fn urdf_warnings(warnings: &[String], file: &str) -> usize {
+    warnings.iter().filter(|w| w.starts_with(file)).count()
+}
+
 /// A scenario on `urdf` with extra `[plant]` keys (from line 3 on), written beside it; the
 /// scenario's path.
 fn write(dir: &Path, urdf: &str, plant: &str) -> std::path::PathBuf {
@@ -409,7 +414,7 @@ fn ros_urdfdom_extras_are_warned_with_their_lines_and_its_values_are_read() {
 fn ros_typos_that_would_lose_a_value_are_refused_at_their_line() {
     let dir = tempfile::tempdir().unwrap();
     let f = urdf_name(dir.path());
-    let warnings = load(dir.path(), ROS, "").unwrap().warnings.len();
+    let warnings = urdf_warnings(&load(dir.path(), ROS, "").unwrap().warnings, &f);
     // Typos that lose a value, and malformed values, are refused at their line.
     let n = refused(
         dir.path(),
@@ -541,7 +546,7 @@ fn gazebo_markup_is_warned_with_its_lines_and_a_mesh_contact_is_refused_at_its_l
     eprintln!(
         "Gazebo: {} elements, {} warnings, {n} variants refused",
         elements(GAZEBO),
-        w.len()
+        urdf_warnings(w, &f)
     );
 }
 
@@ -610,7 +615,7 @@ fn pybullet_contact_friction_is_read_overridden_by_coulomb_n_and_named_in_the_he
     eprintln!(
         "PyBullet: {} elements, {} warnings",
         elements(&cart_only),
-        w.len()
+        urdf_warnings(w, &f)
     );
 }
 
@@ -761,7 +766,7 @@ fn drake_s_default_namespace_and_prefixed_elements_do_not_hide_its_joints() {
     eprintln!(
         "Drake: {} elements, {} warnings, {n} variants refused",
         elements(DRAKE),
-        w.len()
+        urdf_warnings(w, &f)
     );
 }
 
@@ -785,7 +790,7 @@ fn isaac_s_cart_pole_and_a_mimic_finger_lumped_with_k_squared_m() {
         normal.is_nan() && (a - 0.5).abs() < 0.005,
         "a = F/m = 0.5: {a}"
     );
-    let cartpole_warnings = sc.warnings.len();
+    let cartpole_warnings = urdf_warnings(&sc.warnings, &urdf_name(dir.path()));
     // The hand: the second finger mimics the slide with k = -2, so it (0.2 kg) and its pad
     // (0.05 kg) move twice as far: kinetic energy 1/2 (M + k^2 m) v^2, effective mass
     // 0.3 + 4 * 0.25 = 1.3 kg (not 0.3 without it, 0.8 with |k|*m).
@@ -842,7 +847,7 @@ fn isaac_s_cart_pole_and_a_mimic_finger_lumped_with_k_squared_m() {
         elements(ISAAC_CARTPOLE),
         elements(ISAAC_HAND),
         cartpole_warnings,
-        w.len()
+        urdf_warnings(w, &f)
     );
 }
 
