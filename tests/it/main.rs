@@ -34,4 +34,5 @@ mod sweep;
 mod sweep_promise;
 mod tune_scenario;
 mod tune_tables;
+mod urdf_ecosystems;
 mod urdf_errors;
