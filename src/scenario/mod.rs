@@ -131,6 +131,9 @@ pub struct Scenario {
     /// What its runs' signals are called and what units they carry (a family's, or a formula
     /// model's states and `units`).
     pub naming: Naming,
+    /// The `--set KEY=VALUE` overrides it was loaded with, as `key = value` (empty for a file
+    /// as written; see `study::sweep::load_with`).
+    pub set: Vec<String>,
 }
 
 /// The default scenario and its URDF, built into the binary.
@@ -187,8 +190,19 @@ impl Scenario {
     /// The default scenario (`models/scenarios/default.toml` with `models/slider.urdf`), built
     /// into the binary so that `ngpc run` works from any folder.
     pub fn builtin_default() -> Result<Scenario, ScenarioError> {
+        Self::parse_builtin(BUILTIN_SCENARIO)
+    }
+
+    /// The text of the built-in default scenario (`models/scenarios/default.toml`).
+    pub fn builtin_text() -> &'static str {
+        BUILTIN_SCENARIO
+    }
+
+    /// Validates `text` as the built-in scenario is: its URDF the built-in
+    /// `models/slider.urdf` (for the built-in text with overrides spliced in).
+    pub fn parse_builtin(text: &str) -> Result<Scenario, ScenarioError> {
         Self::parse_with(
-            BUILTIN_SCENARIO,
+            text,
             Path::new("models/scenarios/default.toml (built in)"),
             Some(BUILTIN_URDF),
         )
@@ -297,6 +311,7 @@ impl Scenario {
                 })
                 .unwrap_or_default(),
             naming,
+            set: Vec::new(),
         })
     }
 
@@ -326,10 +341,14 @@ impl Scenario {
         if let crate::model::ModelSpec::Formula(m) = &self.true_model
             && !m.has_slider()
         {
-            return vec![format!(
+            let mut out = vec![format!(
                 "plant:   {} on the formula plant (RK4 of f + g·u + p·d; no slider)",
                 self.true_model.describe()
             )];
+            if !self.set.is_empty() {
+                out.push(format!("set:     {}", self.set.join(", ")));
+            }
+            return out;
         }
         let s = &self.slider;
         let m = self.true_model.slider();
@@ -377,6 +396,9 @@ impl Scenario {
         }
         if let Some(s) = self.sensor_spec.describe() {
             out.push(format!("sensor:  {s}"));
+        }
+        if !self.set.is_empty() {
+            out.push(format!("set:     {}", self.set.join(", ")));
         }
         out
     }

@@ -282,7 +282,8 @@ fn controller_times(
     Ok((ns, refused))
 }
 
-/// The peak memory and wall time of `ngpc run [SCENARIO] --plant PLANT --duration SECONDS`,
+/// The peak memory and wall time of `ngpc run [SCENARIO] [--set KEY=VALUE]... --plant PLANT
+/// --duration SECONDS`,
 /// run as a child of `exe` (the `ngpc` binary), with `--no-save` and with a recording and CSV
 /// into a temporary folder. A signal caught by `interrupt` kills the child, waits for it and
 /// removes the folder before it returns [`BenchError::Interrupted`]; the child dies with this
@@ -290,6 +291,7 @@ fn controller_times(
 pub fn rss(
     exe: &Path,
     scenario: Option<&Path>,
+    set: &[String],
     plant: PlantKind,
     seconds: f64,
     interrupt: &Interrupt,
@@ -301,6 +303,9 @@ pub fn rss(
     let scenario: Vec<String> = scenario.iter().map(|p| p.display().to_string()).collect();
     let mut base: Vec<&str> = vec!["run"];
     base.extend(scenario.iter().map(String::as_str));
+    for s in set {
+        base.extend(["--set", s.as_str()]);
+    }
     base.extend(["--plant", plant.name(), "--duration", &d]);
     let mut plain = base.clone();
     plain.push("--no-save");

@@ -2,6 +2,14 @@
 //! every summary metric with a stored baseline (one JSON file per scenario, with an absolute
 //! and a relative tolerance per metric written in the file); `--bless` writes or updates them.
 //!
+//! A baseline names its scenario by a path relative to the baseline's own folder (so a folder
+//! of baselines and scenarios moved together still checks), the `--set` overrides it was
+//! blessed with, and a hash of what makes the runs (the scenario's keys and values with the
+//! overrides and its URDF's text: [`Overridden::content_hash`], no absolute path in it). When
+//! the hash differs the check still compares, and says the scenario changed since it was
+//! blessed, so that a move is read as the scenario's and not the code's; the exit code is the
+//! comparison's alone.
+//!
 //! Both plan before they run, as `ngpc run` does: every baseline is read and every scenario
 //! loaded first ([`plan_check`]), and `--bless` refuses two scenarios that would share one
 //! baseline or a baseline on an input, then plans every baseline's file
@@ -12,6 +20,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use super::sweep::{Overridden, Setting, parse_fixed, relative_path};
 use crate::output::atomic::{Target, check_distinct};
 use crate::plant::PlantKind;
 use crate::run::{self, Failure, Interrupt, Job, Summary};
@@ -24,7 +33,8 @@ pub const MAX_BASELINE_BYTES: u64 = 1 << 20;
 /// The summary fields a baseline holds (the summary's metrics, [`Summary::METRICS`]).
 pub const METRICS: &[&str] = Summary::METRICS;
 
-/// How far a metric may move: `|now − baseline| ≤ abs + rel·|baseline|`.
+/// How far a metric may move: `|now − baseline| ≤ abs + rel·max(|baseline|, |now|)` (near zero
+/// the relative part vanishes and the absolute tolerance alone decides).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tolerance {
@@ -34,12 +44,32 @@ pub struct Tolerance {
     pub rel: f64,
 }
 
-/// The tolerance `--bless` writes for every metric: results are deterministic on one machine
-/// (bit for bit), so this only absorbs another CPU's or compiler's rounding.
+/// The tolerance `--bless` writes for a metric (but [`default_tolerance`]'s exceptions):
+/// results are deterministic on one machine (bit for bit), so this only absorbs another CPU's
+/// or compiler's rounding: 1e-12 in the metric's unit, and 1e-6 of its value.
 pub const DEFAULT_TOLERANCE: Tolerance = Tolerance {
     abs: 1e-12,
     rel: 1e-6,
 };
+
+/// The tolerance `--bless` writes for `metric`: [`DEFAULT_TOLERANCE`], but for
+/// `overshoot_pct` an absolute 1e-6 (%, i.e. 1e-8 of the step): a run that does not overshoot
+/// has an overshoot of rounding (7e-13 % on one machine, 2e-12 % on another), which is not a
+/// move.
+pub fn default_tolerance(metric: &str) -> Tolerance {
+    match metric {
+        "overshoot_pct" => Tolerance {
+            abs: 1e-6,
+            rel: DEFAULT_TOLERANCE.rel,
+        },
+        _ => DEFAULT_TOLERANCE,
+    }
+}
+
+/// The bound `now` must stay within of `base`: `abs + rel·max(|base|, |now|)`.
+pub fn bound(t: Tolerance, base: f64, now: f64) -> f64 {
+    t.abs + t.rel * base.abs().max(now.abs())
+}
 
 /// One run of a baseline.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -63,6 +93,13 @@ pub struct Baseline {
     pub scenario: String,
     /// The scenario file, relative to the baseline's folder.
     pub scenario_file: String,
+    /// The `--set KEY=VALUE` overrides it was blessed with (none: the file as written).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set: Vec<String>,
+    /// What makes the runs, hashed ([`Overridden::content_hash`], 16 hex digits); absent in a
+    /// baseline blessed before it was stored (then no change is reported).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_hash: Option<String>,
     /// The tolerance of each metric.
     pub tolerances: BTreeMap<String, Tolerance>,
     /// Every controller on both plants.
@@ -85,8 +122,19 @@ pub struct Moved {
     pub baseline: String,
     /// Now.
     pub now: String,
-    /// How much it may move.
-    pub allowed: String,
+    /// `(now − baseline)/|baseline|`, e.g. `+3.10e-4` (`±inf` from 0, `-` where either is not a
+    /// number).
+    pub change: String,
+    /// The bound it broke, in the metric's unit (`-` for a run or a status).
+    pub bound: String,
+    /// How many bounds it moved (infinite for a run, a status or a metric that appeared or
+    /// vanished): [`worst_first`] orders by it.
+    pub excess: f64,
+}
+
+/// The moves, the largest (in bounds) first; equal ones in the order found.
+pub fn worst_first(moved: &mut [Moved]) {
+    moved.sort_by(|a, b| b.excess.total_cmp(&a.excess));
 }
 
 /// How a scenario's runs went: every run's metrics, or a signal that stopped them.
@@ -129,23 +177,6 @@ fn runs_of(rows: &[Summary]) -> Vec<BaselineRun> {
         .collect()
 }
 
-fn relative(from: &Path, to: &Path) -> String {
-    let (a, b) = (
-        std::fs::canonicalize(from).unwrap_or_else(|_| from.to_owned()),
-        std::fs::canonicalize(to).unwrap_or_else(|_| to.to_owned()),
-    );
-    let (ac, bc): (Vec<_>, Vec<_>) = (a.components().collect(), b.components().collect());
-    let common = ac.iter().zip(&bc).take_while(|(x, y)| x == y).count();
-    let mut p = PathBuf::new();
-    for _ in common..ac.len() {
-        p.push("..");
-    }
-    for c in &bc[common..] {
-        p.push(c);
-    }
-    p.display().to_string()
-}
-
 /// The baseline file of `sc` in `dir`.
 pub fn baseline_path(dir: &Path, sc: &Scenario) -> PathBuf {
     dir.join(format!("{}.json", run::file_name_for(&sc.name)))
@@ -155,12 +186,34 @@ fn bad(e: impl std::fmt::Display) -> Failure {
     Failure::BadInput(e.to_string())
 }
 
-/// The scenarios named, loaded, each file once (one named twice is refused).
-fn load_scenarios(paths: &[PathBuf]) -> Result<Vec<Scenario>, Failure> {
+/// `e` told as baseline `path`'s (its exit code kept).
+fn of_baseline(path: &Path, e: Failure) -> Failure {
+    let say = |m: String| format!("baseline {}: {m}", path.display());
+    match e {
+        Failure::BadInput(m) => Failure::BadInput(say(m)),
+        Failure::Failed(m) => Failure::Failed(say(m)),
+    }
+}
+
+/// A scenario loaded with its overrides, and the hash of what makes its runs.
+struct Loaded {
+    scenario: Scenario,
+    hash: String,
+}
+
+fn load(path: &Path, settings: &[Setting]) -> Result<Loaded, Failure> {
+    let o = Overridden::read(Some(path), settings)?;
+    let scenario = o.scenario()?;
+    let hash = format!("{:016x}", o.content_hash(&scenario));
+    Ok(Loaded { scenario, hash })
+}
+
+/// The scenarios named, loaded with `settings`, each file once (one named twice is refused).
+fn load_scenarios(paths: &[PathBuf], settings: &[Setting]) -> Result<Vec<Loaded>, Failure> {
     let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
     let mut out = Vec::new();
     for p in paths {
-        let sc = Scenario::load(p).map_err(bad)?;
+        let sc = load(p, settings)?;
         let c = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
         if let Some((_, first)) = seen.iter().find(|(q, _)| *q == c) {
             return Err(bad(format!(
@@ -181,63 +234,135 @@ pub struct Planned {
     pub path: PathBuf,
     baseline: Baseline,
     scenario: Scenario,
+    /// Whether the scenario changed since it was blessed (its hash differs).
+    pub changed: bool,
+}
+
+/// How to write the baselines of `scenarios` into `dir`, for a message.
+fn bless_hint(scenarios: &str, dir: &Path) -> String {
+    format!(
+        "write it with: ngpc check {scenarios} --baseline {} --bless",
+        dir.display()
+    )
+}
+
+/// Baseline `path` planned: read, its overrides parsed, its scenario (relative to the
+/// baseline's folder) loaded and hashed; `named`, the scenario the user named for it, must be
+/// that file. Every error names the baseline.
+fn plan_one(path: PathBuf, named: Option<&Path>) -> Result<Planned, Failure> {
+    let baseline = read(&path)?;
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let blessed_from = folder.join(&baseline.scenario_file);
+    if let Some(named) = named {
+        let same = |p: &Path| std::fs::canonicalize(p).ok();
+        if same(named) != same(&blessed_from) {
+            return Err(bad(format!(
+                "{}: its baseline {} was blessed from {}, another file; name that \
+                 scenario, or bless this one into another folder",
+                named.display(),
+                path.display(),
+                blessed_from.display()
+            )));
+        }
+    }
+    let settings: Vec<Setting> = baseline
+        .set
+        .iter()
+        .map(|a| parse_fixed(a))
+        .collect::<Result<_, _>>()
+        .map_err(|e| bad(format!("baseline {}: set: {e}", path.display())))?;
+    let hint = if blessed_from.exists() {
+        String::new()
+    } else {
+        format!(
+            " (scenario_file is relative to the baseline's folder: move the scenario with its \
+             baseline, or bless it again: {})",
+            bless_hint("SCENARIO", folder)
+        )
+    };
+    let loaded = load(&blessed_from, &settings).map_err(|e| {
+        bad(format!(
+            "baseline {}: scenario_file = \"{}\": {e}{hint}",
+            path.display(),
+            baseline.scenario_file
+        ))
+    })?;
+    let changed = baseline
+        .scenario_hash
+        .as_ref()
+        .is_some_and(|h| *h != loaded.hash);
+    Ok(Planned {
+        path,
+        baseline,
+        scenario: loaded.scenario,
+        changed,
+    })
 }
 
 /// The baselines to check: those of the scenarios named (each must be the scenario its
 /// baseline was blessed from, else the check would run another one), or every `*.json` in
-/// `dir`, sorted; each read and its scenario loaded before anything runs.
+/// `dir`, sorted; each read and its scenario loaded before anything runs. A missing baseline
+/// says how to bless it.
 pub fn plan_check(scenarios: &[PathBuf], dir: &Path) -> Result<Vec<Planned>, Failure> {
     let files: Vec<(PathBuf, Option<&Path>)> = if scenarios.is_empty() {
         let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-            .map_err(|e| bad(format!("{}: {e}", dir.display())))?
+            .map_err(|e| {
+                bad(format!(
+                    "--baseline {}: {e}; {}",
+                    dir.display(),
+                    bless_hint("SCENARIO...", dir).replace("write it", "write baselines")
+                ))
+            })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "json"))
             .collect();
         v.sort();
         v.into_iter().map(|p| (p, None)).collect()
     } else {
-        let loaded = load_scenarios(scenarios)?;
-        loaded
-            .iter()
-            .zip(scenarios)
-            .map(|(sc, p)| (baseline_path(dir, sc), Some(p.as_path())))
-            .collect()
+        let loaded = load_scenarios(scenarios, &[])?;
+        let mut v = Vec::new();
+        for (sc, p) in loaded.iter().zip(scenarios) {
+            let b = baseline_path(dir, &sc.scenario);
+            if !b.exists() {
+                return Err(bad(format!(
+                    "{}: no baseline for scenario `{}` ({}); {}",
+                    b.display(),
+                    sc.scenario.name,
+                    p.display(),
+                    bless_hint(&p.display().to_string(), dir)
+                )));
+            }
+            v.push((b, Some(p.as_path())));
+        }
+        v
     };
     if files.is_empty() {
-        return Err(bad(format!("{}: no baselines", dir.display())));
+        return Err(bad(format!(
+            "{}: no baselines (*.json); {}",
+            dir.display(),
+            bless_hint("SCENARIO...", dir).replace("write it", "write them")
+        )));
     }
     files
         .into_iter()
-        .map(|(path, named)| {
-            let baseline = read(&path)?;
-            let folder = path.parent().unwrap_or(Path::new("."));
-            let blessed_from = folder.join(&baseline.scenario_file);
-            if let Some(named) = named {
-                let same = |p: &Path| std::fs::canonicalize(p).ok();
-                if same(named) != same(&blessed_from) {
-                    return Err(bad(format!(
-                        "{}: its baseline {} was blessed from {}, another file; name that \
-                         scenario, or bless this one into another folder",
-                        named.display(),
-                        path.display(),
-                        blessed_from.display()
-                    )));
-                }
-            }
-            let scenario = Scenario::load(&blessed_from).map_err(bad)?;
-            Ok(Planned {
-                path,
-                baseline,
-                scenario,
-            })
-        })
+        .map(|(path, named)| plan_one(path, named))
         .collect()
+}
+
+/// One baseline checked.
+pub struct CheckResult {
+    /// The baseline file.
+    pub path: PathBuf,
+    /// What moved, in the order found ([`worst_first`] orders them).
+    pub moved: Vec<Moved>,
+    /// Whether its scenario changed since it was blessed.
+    pub changed: bool,
 }
 
 /// What [`check_all`] did.
 pub struct Checked {
     /// Each baseline checked, in order, with what moved.
-    pub results: Vec<(PathBuf, Vec<Moved>)>,
+    pub results: Vec<CheckResult>,
     /// The baselines planned.
     pub planned: usize,
     /// The signal that stopped it, if one did (the baseline at hand is not in `results`).
@@ -249,7 +374,7 @@ pub struct Checked {
 pub fn check_all(
     plan: &[Planned],
     interrupt: Option<&Interrupt>,
-    each: &mut dyn FnMut(&Path, &[Moved]),
+    each: &mut dyn FnMut(&CheckResult),
 ) -> Result<Checked, Failure> {
     let mut done = Checked {
         results: Vec::new(),
@@ -261,15 +386,19 @@ pub fn check_all(
             done.interrupted = Some(sig);
             break;
         }
-        match summaries(&p.scenario, interrupt)? {
+        match summaries(&p.scenario, interrupt).map_err(|e| of_baseline(&p.path, e))? {
             Ran::Interrupted(sig) => {
                 done.interrupted = Some(sig);
                 break;
             }
             Ran::Done(now) => {
-                let moved = compare(&p.baseline, &now);
-                each(&p.path, &moved);
-                done.results.push((p.path.clone(), moved));
+                let r = CheckResult {
+                    path: p.path.clone(),
+                    moved: compare(&p.baseline, &now),
+                    changed: p.changed,
+                };
+                each(&r);
+                done.results.push(r);
             }
         }
     }
@@ -278,11 +407,9 @@ pub fn check_all(
 
 /// Runs the scenario a baseline names and lists what moved.
 pub fn check(path: &Path) -> Result<Vec<Moved>, Failure> {
-    let b = read(path)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let sc = Scenario::load(&dir.join(&b.scenario_file)).map_err(bad)?;
-    match summaries(&sc, None)? {
-        Ran::Done(now) => Ok(compare(&b, &now)),
+    let p = plan_one(path.to_owned(), None)?;
+    match summaries(&p.scenario, None).map_err(|e| of_baseline(path, e))? {
+        Ran::Done(now) => Ok(compare(&p.baseline, &now)),
         Ran::Interrupted(sig) => Err(Failure::Failed(format!(
             "interrupted by {}",
             run::signal_name(sig)
@@ -307,6 +434,7 @@ struct ToBless {
     target: Target,
     scenario: Scenario,
     scenario_file: String,
+    hash: String,
     tolerances: BTreeMap<String, Tolerance>,
 }
 
@@ -314,12 +442,19 @@ struct ToBless {
 /// on one baseline, no baseline on a scenario or a URDF, no unreadable baseline overwritten
 /// (a typo in a tolerance is refused, not replaced with the defaults), each file planned
 /// beside its target.
-fn plan_bless(paths: &[PathBuf], dir: &Path) -> Result<Vec<ToBless>, Failure> {
+fn plan_bless(
+    paths: &[PathBuf],
+    dir: &Path,
+    settings: &[Setting],
+) -> Result<Vec<ToBless>, Failure> {
     if paths.is_empty() {
         return Err(bad("--bless needs the scenario files to bless"));
     }
-    let scenarios = load_scenarios(paths)?;
-    let targets: Vec<PathBuf> = scenarios.iter().map(|sc| baseline_path(dir, sc)).collect();
+    let scenarios = load_scenarios(paths, settings)?;
+    let targets: Vec<PathBuf> = scenarios
+        .iter()
+        .map(|sc| baseline_path(dir, &sc.scenario))
+        .collect();
     for (i, t) in targets.iter().enumerate() {
         if let Some(j) = targets[..i].iter().position(|u| u == t) {
             return Err(bad(format!(
@@ -327,7 +462,7 @@ fn plan_bless(paths: &[PathBuf], dir: &Path) -> Result<Vec<ToBless>, Failure> {
                  another `name`, or bless them into separate folders",
                 paths[j].display(),
                 paths[i].display(),
-                scenarios[i].name,
+                scenarios[i].scenario.name,
                 t.display()
             )));
         }
@@ -339,14 +474,14 @@ fn plan_bless(paths: &[PathBuf], dir: &Path) -> Result<Vec<ToBless>, Failure> {
     let mut inputs: Vec<(&str, &Path)> = Vec::new();
     for (sc, p) in scenarios.iter().zip(paths) {
         inputs.push(("a scenario", p));
-        inputs.push(("a URDF", &sc.slider.source));
+        inputs.push(("a URDF", &sc.scenario.slider.source));
     }
     check_distinct(&outputs, &inputs)?;
     let mut out = Vec::new();
     for ((sc, p), path) in scenarios.into_iter().zip(paths).zip(targets) {
         let mut tolerances: BTreeMap<String, Tolerance> = METRICS
             .iter()
-            .map(|m| (m.to_string(), DEFAULT_TOLERANCE))
+            .map(|m| (m.to_string(), default_tolerance(m)))
             .collect();
         // A folder there is refused by the plan, before it is read as a baseline.
         let target = Target::plan(&path)?;
@@ -355,23 +490,30 @@ fn plan_bless(paths: &[PathBuf], dir: &Path) -> Result<Vec<ToBless>, Failure> {
         }
         out.push(ToBless {
             target,
-            scenario_file: relative(dir, p),
-            scenario: sc,
+            // Relative to the baseline's folder, whether or not it exists yet.
+            scenario_file: relative_path(dir, p)
+                .display()
+                .to_string()
+                .replace('\\', "/"),
+            scenario: sc.scenario,
+            hash: sc.hash,
             tolerances,
         });
     }
     Ok(out)
 }
 
-/// Runs every scenario and writes their baselines into `dir` (tolerances kept where a file
-/// already had them): all of them, renamed into place once every scenario has run, or none
-/// (bad input before any run; a signal caught by `interrupt` leaves every baseline as it was).
+/// Runs every scenario (with the `--set` overrides `settings`, stored in each baseline) and
+/// writes their baselines into `dir` (tolerances kept where a file already had them): all of
+/// them, renamed into place once every scenario has run, or none (bad input before any run; a
+/// signal caught by `interrupt` leaves every baseline as it was).
 pub fn bless_all(
     paths: &[PathBuf],
     dir: &Path,
+    settings: &[Setting],
     interrupt: Option<&Interrupt>,
 ) -> Result<Blessed, Failure> {
-    let plan = plan_bless(paths, dir)?;
+    let plan = plan_bless(paths, dir, settings)?;
     let mut done = Blessed {
         written: Vec::new(),
         run: 0,
@@ -397,6 +539,8 @@ pub fn bless_all(
         let baseline = Baseline {
             scenario: b.scenario.name.clone(),
             scenario_file: b.scenario_file.clone(),
+            set: settings.iter().map(|s| s.arg.clone()).collect(),
+            scenario_hash: Some(b.hash.clone()),
             tolerances: b.tolerances.clone(),
             runs,
         };
@@ -415,7 +559,7 @@ pub fn bless_all(
 
 /// Runs `scenario_path` and writes its baseline into `dir` ([`bless_all`] of one).
 pub fn bless(scenario_path: &Path, dir: &Path) -> Result<PathBuf, Failure> {
-    let done = bless_all(&[scenario_path.to_owned()], dir, None)?;
+    let done = bless_all(&[scenario_path.to_owned()], dir, &[], None)?;
     Ok(done
         .written
         .into_iter()
@@ -452,67 +596,81 @@ pub fn read(path: &Path) -> Result<Baseline, Failure> {
     Ok(b)
 }
 
+/// A metric's baseline and current values compared: `None` when within its tolerance, else
+/// (change, bound, excess) as [`Moved`] shows them.
+fn judge(t: Tolerance, base: Option<f64>, now: Option<f64>) -> Option<(String, String, f64)> {
+    match (base, now) {
+        (None, None) => None,
+        (Some(x), Some(y)) => {
+            let b = bound(t, x, y);
+            let d = (y - x).abs();
+            if d <= b {
+                return None;
+            }
+            // From 0 the relative change is infinite, signed.
+            let change = if x != 0.0 {
+                format!("{:+.2e}", (y - x) / x.abs())
+            } else if y > 0.0 {
+                "+inf".into()
+            } else {
+                "-inf".into()
+            };
+            let excess = if b > 0.0 { d / b } else { f64::INFINITY };
+            Some((change, format!("{b:.1e}"), excess))
+        }
+        _ => Some(("-".into(), "-".into(), f64::INFINITY)),
+    }
+}
+
 /// What moved between a baseline and the runs of its scenario now.
 fn compare(b: &Baseline, now: &[BaselineRun]) -> Vec<Moved> {
     let mut moved = Vec::new();
     let show = |v: Option<f64>| v.map_or("null".to_owned(), |x| format!("{x:e}"));
-    let mv = |r: &BaselineRun, metric: &str, base: String, now: String, allowed: String| Moved {
+    let mv = |r: &BaselineRun, metric: &str, base: String, now: String| Moved {
         scenario: b.scenario.clone(),
         plant: r.plant.to_string(),
         controller: r.controller.clone(),
         metric: metric.to_owned(),
         baseline: base,
         now,
-        allowed,
+        change: "-".into(),
+        bound: "-".into(),
+        excess: f64::INFINITY,
     };
     for old in &b.runs {
         let Some(new) = now
             .iter()
             .find(|n| n.plant == old.plant && n.controller == old.controller)
         else {
-            moved.push(mv(
-                old,
-                "run",
-                "present".into(),
-                "absent".into(),
-                "-".into(),
-            ));
+            moved.push(mv(old, "run", "present".into(), "absent".into()));
             continue;
         };
         if new.status != old.status {
-            moved.push(mv(
-                old,
-                "status",
-                old.status.clone(),
-                new.status.clone(),
-                "equal".into(),
-            ));
+            moved.push(mv(old, "status", old.status.clone(), new.status.clone()));
         }
         // Both ways: a metric the baseline lacks, or one the run does not produce, is a move.
         for m in new.metrics.keys().filter(|m| !old.metrics.contains_key(*m)) {
             let cur = new.metrics.get(m).copied().flatten();
-            moved.push(mv(old, m, "absent".into(), show(cur), "-".into()));
+            moved.push(mv(old, m, "absent".into(), show(cur)));
         }
         for (m, base) in &old.metrics {
             if !new.metrics.contains_key(m) {
-                moved.push(mv(old, m, show(*base), "absent".into(), "-".into()));
+                moved.push(mv(old, m, show(*base), "absent".into()));
                 continue;
             }
-            let tol = b.tolerances.get(m).copied().unwrap_or(DEFAULT_TOLERANCE);
+            let tol = b
+                .tolerances
+                .get(m)
+                .copied()
+                .unwrap_or_else(|| default_tolerance(m));
             let cur = new.metrics.get(m).copied().flatten();
-            let ok = match (base, cur) {
-                (None, None) => true,
-                (Some(x), Some(y)) => (y - x).abs() <= tol.abs + tol.rel * x.abs(),
-                _ => false,
-            };
-            if !ok {
-                moved.push(mv(
-                    old,
-                    m,
-                    show(*base),
-                    show(cur),
-                    format!("{:e} + {:e}·|baseline|", tol.abs, tol.rel),
-                ));
+            if let Some((change, bound, excess)) = judge(tol, *base, cur) {
+                moved.push(Moved {
+                    change,
+                    bound,
+                    excess,
+                    ..mv(old, m, show(*base), show(cur))
+                });
             }
         }
     }
@@ -522,14 +680,33 @@ fn compare(b: &Baseline, now: &[BaselineRun]) -> Vec<Moved> {
             .iter()
             .any(|o| o.plant == new.plant && o.controller == new.controller)
         {
-            moved.push(mv(
-                new,
-                "run",
-                "absent".into(),
-                "present".into(),
-                "-".into(),
-            ));
+            moved.push(mv(new, "run", "absent".into(), "present".into()));
         }
     }
     moved
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_zero_values_meet_the_absolute_tolerance_and_others_the_relative() {
+        let o = default_tolerance("overshoot_pct");
+        // Rounding around 0 % overshoot is not a move.
+        assert!(judge(o, Some(7e-13), Some(2e-12)).is_none());
+        // A real overshoot moving by 1e-5 of itself is.
+        let (change, bound, excess) = judge(o, Some(24.3), Some(24.3 * (1.0 + 1e-5))).unwrap();
+        assert_eq!(change, "+1.00e-5");
+        assert_eq!(bound, format!("{:.1e}", 1e-6 + 1e-6 * 24.3 * (1.0 + 1e-5)));
+        assert!(excess > 9.0 && excess < 10.0, "{excess}");
+        // 1e-6 of a value is within, 1e-12 absolute near zero is within, 2e-12 is not.
+        let d = DEFAULT_TOLERANCE;
+        assert!(judge(d, Some(0.01), Some(0.01 * (1.0 + 0.9e-6))).is_none());
+        assert!(judge(d, Some(0.0), Some(0.9e-12)).is_none());
+        let (change, _, _) = judge(d, Some(0.0), Some(2e-12)).unwrap();
+        assert_eq!(change, "+inf");
+        // A metric that appears or vanishes is always a move, and the worst.
+        assert_eq!(judge(d, Some(1.0), None).unwrap().2, f64::INFINITY);
+    }
 }

@@ -4,10 +4,10 @@
 //! `L_f^i h`, the gains `G1`, `G2` and the observer's gradient.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use ngpc_core::ad::{Degree, Fields, relative_degree};
 
+use super::sweep::Overridden;
 use crate::model::{ControlAffineModel, ModelFamily, ModelVisitor};
 use crate::run::Failure;
 use crate::scenario::{self, Scenario};
@@ -93,8 +93,9 @@ fn fill<M: ControlAffineModel + ?Sized>(r: &mut ModelReport, m: &M, x: &[f64]) {
 }
 
 /// The report for a formula model.
-fn formula_report(path: &Path, text: &str, at: Option<&str>) -> Result<ModelReport, Failure> {
-    let s = scenario::read_formula(text, path).map_err(|e| Failure::BadInput(e.to_string()))?;
+fn formula_report(o: &Overridden, at: Option<&str>) -> Result<ModelReport, Failure> {
+    let path = o.file();
+    let s = scenario::read_formula(o.text(), path).map_err(|e| o.explain(e))?;
     let m = &s.nominal;
     let mut r = ModelReport {
         scenario: path.display().to_string(),
@@ -220,20 +221,19 @@ fn family_report(sc: &Scenario, at: Option<&str>) -> Result<ModelReport, Failure
     sc.nominal.visit(Report(sc, at))
 }
 
-/// The report for the scenario at `path`: a formula model's, or a registered family's.
-pub fn report(path: &Path, at: Option<&str>) -> Result<ModelReport, Failure> {
-    let text = scenario::read_file(path).map_err(|e| Failure::BadInput(e.to_string()))?;
-    let is_formula = toml::from_str::<toml::Table>(&text).ok().is_some_and(|t| {
+/// The report for a scenario (its `--set` overrides spliced in: [`Overridden`]): a formula
+/// model's, or a registered family's.
+pub fn report(o: &Overridden, at: Option<&str>) -> Result<ModelReport, Failure> {
+    let is_formula = toml::from_str::<toml::Table>(o.text()).ok().is_some_and(|t| {
         t.get("model")
             .and_then(|m| m.get("kind"))
             .and_then(|k| k.as_str())
             == Some("formula")
     });
     if is_formula {
-        return formula_report(path, &text, at);
+        return formula_report(o, at);
     }
-    let sc = Scenario::parse(&text, path).map_err(|e| Failure::BadInput(e.to_string()))?;
-    family_report(&sc, at)
+    family_report(&o.scenario()?, at)
 }
 
 impl ModelReport {

@@ -355,3 +355,167 @@ fn a_signal_stops_check_and_bless_saying_what_they_kept() {
         "the old baseline as it was"
     );
 }
+
+#[test]
+fn a_baseline_blessed_into_a_new_folder_survives_a_move_and_tells_a_changed_scenario() {
+    use crate::common::ngpc_in;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The scenario and its URDF in a folder of their own, as a project would keep them.
+    let proj = d.join("proj");
+    std::fs::create_dir_all(proj.join("scenarios")).unwrap();
+    std::fs::copy(root().join("models/slider.urdf"), proj.join("slider.urdf")).unwrap();
+    let text = std::fs::read_to_string(root().join("models/scenarios/default.toml"))
+        .unwrap()
+        .replace("duration_s = 10.0", "duration_s = 0.5");
+    std::fs::write(proj.join("scenarios/default.toml"), &text).unwrap();
+    // Blessed (with an override) into a folder that does not exist yet, two levels deep.
+    let (code, out, err) = ngpc_in(
+        &proj,
+        &[
+            "check",
+            "scenarios/default.toml",
+            "--baseline",
+            "ci/baselines",
+            "--bless",
+            "--set",
+            "plant.coulomb_n=0.3",
+        ],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let b = read_json_file(&proj.join("ci/baselines/default.json"));
+    assert_eq!(b["scenario_file"], "../../scenarios/default.toml", "{b}");
+    assert_eq!(b["set"], serde_json::json!(["plant.coulomb_n=0.3"]));
+    assert_eq!(b["scenario_hash"].as_str().map(str::len), Some(16), "{b}");
+    // The whole project moved elsewhere: the check runs (with the override) and holds.
+    let moved = d.join("elsewhere/checkout");
+    std::fs::create_dir_all(moved.parent().unwrap()).unwrap();
+    std::fs::rename(&proj, &moved).unwrap();
+    let bl = moved.join("ci/baselines");
+    let (code, out, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.starts_with("ok ") && !out.contains("changed"), "{out}");
+    assert!(err.is_empty(), "{err}");
+    // A comment added is no change of the scenario.
+    std::fs::write(
+        moved.join("scenarios/default.toml"),
+        format!("# my copy\n{text}\n# the end\n"),
+    )
+    .unwrap();
+    let (code, out, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(!out.contains("changed") && err.is_empty(), "{out}{err}");
+    // The scenario edited: the check still compares, says why the numbers moved, and lists the
+    // largest moves first with old, new, change and bound, one screen at most.
+    std::fs::write(
+        moved.join("scenarios/default.toml"),
+        text.replace("duration_s = 0.5", "duration_s = 0.6"),
+    )
+    .unwrap();
+    let (code, out, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        out.lines().next().unwrap().contains("the scenario changed since it was blessed"),
+        "{out}"
+    );
+    assert!(err.contains("the scenario changed since it was blessed"), "{err}");
+    let table: Vec<&str> = out.lines().skip_while(|l| !l.starts_with("scenario ")).collect();
+    assert!(table[0].contains("change") && table[0].contains("bound"), "{out}");
+    assert!(table.len() <= 22, "at most a screen: {out}");
+    // Worst first: each row's |now − baseline| / bound is no larger than the row before's
+    // (a row without a numeric bound, a metric that appeared or vanished, counts as infinite).
+    let excess = |l: &str| {
+        let w: Vec<&str> = l.split_whitespace().collect();
+        let num = |s: &str| s.parse::<f64>().ok();
+        match (num(w[4]), num(w[5]), num(w[7])) {
+            (Some(base), Some(now), Some(bound)) => (now - base).abs() / bound,
+            _ => f64::INFINITY,
+        }
+    };
+    let rows: Vec<f64> = table[1..]
+        .iter()
+        .filter(|l| !l.starts_with('…'))
+        .map(|l| excess(l))
+        .collect();
+    assert!(rows.len() >= 2, "{out}");
+    assert!(
+        rows.windows(2).all(|w| w[0] >= w[1] * 0.9),
+        "not largest first ({rows:?}): {out}"
+    );
+    // The scenario gone: the error names the baseline and its scenario_file.
+    std::fs::remove_file(moved.join("scenarios/default.toml")).unwrap();
+    let (code, _, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("ci/baselines/default.json")
+            && err.contains("scenario_file = \"../../scenarios/default.toml\"")
+            && err.contains("--bless"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_missing_baseline_suggests_bless() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let (code, _, err) = ngpc(&["check", "models/scenarios/default.toml", "--baseline", d]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("no baseline for scenario `default`")
+            && err.contains(&format!(
+                "ngpc check models/scenarios/default.toml --baseline {d} --bless"
+            )),
+        "{err}"
+    );
+    let (code, _, err) = ngpc(&["check", "--baseline", d]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no baselines") && err.contains("--bless"), "{err}");
+}
+
+/// Copies the files of `from` whose names end in one of `exts` into `to`, folders and all.
+fn copy_tree(from: &std::path::Path, to: &std::path::Path, exts: &[&str]) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let dest = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_tree(&p, &dest, exts);
+        } else if exts.iter().any(|x| p.extension().is_some_and(|e| e == *x)) {
+            std::fs::copy(&p, &dest).unwrap();
+        }
+    }
+}
+
+#[test]
+fn the_shipped_baselines_copied_to_another_place_still_hold() {
+    // Another checkout: models/ (scenarios, URDFs, baselines) copied into a temporary folder,
+    // checked from a third folder; nothing refers back to this repository.
+    let dir = tempfile::tempdir().unwrap();
+    let models = dir.path().join("checkout/models");
+    copy_tree(&root().join("models"), &models, &["json", "toml", "urdf"]);
+    let cwd = tempfile::tempdir().unwrap();
+    let bl = models.join("baselines");
+    for name in ["default", "coulomb-friction"] {
+        let b = read_json_file(&bl.join(format!("{name}.json")));
+        let file = b["scenario_file"].as_str().unwrap();
+        assert_eq!(file, format!("../scenarios/{name}.toml"), "not relative: {b}");
+        assert!(b["scenario_hash"].is_string(), "no hash: {b}");
+        let sc = models.join(format!("scenarios/{name}.toml"));
+        let (code, out, err) = ngpc_in(
+            cwd.path(),
+            &["check", sc.to_str().unwrap(), "--baseline", bl.to_str().unwrap()],
+        );
+        assert_eq!(code, 0, "{name}: {out}{err}");
+        assert!(out.starts_with("ok ") && !out.contains("changed"), "{out}");
+        assert!(err.is_empty(), "{name}: {err}");
+    }
+    // The original is gone from the copy's point of view: a baseline pointing into the
+    // repository would have been found; this one names its own folder's scenario.
+    std::fs::remove_file(models.join("scenarios/default.toml")).unwrap();
+    let (code, _, err) = ngpc_in(
+        cwd.path(),
+        &["check", "--baseline", bl.to_str().unwrap()],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("default.json") && err.contains("--bless"), "{err}");
+}

@@ -72,6 +72,7 @@ fn the_readme_synopsis_lists_every_flag_of_every_subcommand() {
     let dir = tempfile::tempdir().unwrap();
     for cmd in [
         "run", "compare", "gains", "tune", "sweep", "plot", "check", "bench", "model", "analyze",
+        "scenario",
     ] {
         let help = crate::common::ngpc_ok(dir.path(), &[cmd, "--help"]);
         let options = &help[help.find("Options:").unwrap_or(0)..];

@@ -11,8 +11,9 @@ pub const EXAMPLES: &str = "Examples:\n  ngpc analyze models/scenarios/default.t
 
 #[derive(clap::Args, Debug)]
 pub struct AnalyzeArgs {
-    /// The scenario file.
-    scenario: PathBuf,
+    // The scenario file and its --set overrides.
+    #[command(flatten)]
+    scenario: cli::ScenarioArg,
     /// A controller to analyse, by label or kind (repeatable; default: all of the scenario's).
     #[arg(long = "controller", value_name = "NAME")]
     controllers: Vec<String>,
@@ -81,6 +82,7 @@ fn at_time(s: &str) -> Result<f64, Failure> {
 }
 
 pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
+    let sc = args.scenario.load()?;
     let interrupt = cli::catch_signals()?;
     let at = match args.at.as_deref().map(at_time).transpose()? {
         Some(t) => analyze::At::Time(t),
@@ -94,7 +96,7 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
     let plants = if args.linear_only || at != analyze::At::Rest {
         Vec::new()
     } else if args.plants.is_empty() {
-        analyze::default_plants(&args.scenario)
+        sc.plants()
     } else {
         cli::plants(&args.plants)
     };
@@ -112,7 +114,7 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
         plot: args.plot.clone(),
         save: args.save.clone(),
     };
-    let report = match analyze::run(&args.scenario, &opts, &out) {
+    let report = match analyze::run(&sc, &opts, &out) {
         Err(_) if interrupt.caught().is_some() => {
             eprintln!("interrupted: nothing written");
             return Err(cli::interrupted(interrupt.caught().unwrap_or(2)));

@@ -26,6 +26,8 @@ pub struct BenchArgs {
     /// is timed.
     #[arg(long)]
     scenario: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    set: cli::SetArgs,
     /// Instead: the peak resident memory of `ngpc run` over a long simulated run on the engine
     /// (the model plant for a formula model without `slider`), with the recording and the CSV,
     /// and with neither (`--no-save`); S simulated seconds.
@@ -48,11 +50,7 @@ pub fn exec(args: BenchArgs) -> Result<(), Failure> {
         )));
     }
     // The scenario too (the --rss child would refuse it only after the folder is made).
-    let sc = match &args.scenario {
-        Some(p) => Scenario::load(p),
-        None => Scenario::builtin_default(),
-    }
-    .map_err(cli::bad_input)?;
+    let sc = args.set.load(args.scenario.as_deref())?;
     let interrupt = cli::catch_signals()?;
     match run(&args, &sc, &interrupt) {
         Ok(()) => Ok(()),
@@ -76,7 +74,14 @@ fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), Ben
     if let Some(seconds) = args.rss {
         let exe = std::env::current_exe()?;
         let plant = sc.plants()[0];
-        let report = bench::rss(&exe, args.scenario.as_deref(), plant, seconds, interrupt)?;
+        let report = bench::rss(
+            &exe,
+            args.scenario.as_deref(),
+            &args.set.set,
+            plant,
+            seconds,
+            interrupt,
+        )?;
         return Ok(print_rss(&report, args.json)?);
     }
     let options = BenchOptions {

@@ -1,15 +1,18 @@
 //! `ngpc check`: scenarios against their stored baselines (a table of the metrics that moved,
-//! exit 1 when any did), or `--bless` to write them.
+//! the largest first, exit 1 when any did), or `--bless` to write them.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use ngpc_testbed::run;
-use ngpc_testbed::study::check::{self, Moved};
+use ngpc_testbed::study::check::{self, CheckResult, Moved};
 
 use crate::cli::{self, Failure};
 
-pub const EXAMPLES: &str = "Examples:\n  ngpc check --baseline models/baselines            # every baseline there\n  ngpc check models/scenarios/default.toml --baseline models/baselines\n  ngpc check models/scenarios/*.toml --baseline models/baselines --bless";
+pub const EXAMPLES: &str = "Examples:\n  ngpc check --baseline models/baselines            # every baseline there\n  ngpc check models/scenarios/default.toml --baseline models/baselines\n  ngpc check models/scenarios/*.toml --baseline models/baselines --bless\n  ngpc check models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0.3 --baseline my-baselines --bless";
+
+/// The most moves the table shows (about one screen); the rest are counted.
+const SHOWN_MOVES: usize = 20;
 
 #[derive(clap::Args, Debug)]
 pub struct CheckArgs {
@@ -18,30 +21,52 @@ pub struct CheckArgs {
     /// The folder of baseline files (one JSON per scenario).
     #[arg(long, value_name = "DIR")]
     baseline: PathBuf,
-    /// Write (or update) the baselines instead of checking them.
+    /// Write (or update) the baselines instead of checking them (with --set: every scenario
+    /// blessed with those overrides, stored in its baseline, so its check runs with them too).
     #[arg(long)]
     bless: bool,
+    // --set KEY=VALUE, with --bless only.
+    #[command(flatten)]
+    set: cli::SetArgs,
 }
 
 pub fn exec(args: CheckArgs) -> Result<(), Failure> {
     let dir = args.baseline.as_path();
     if args.bless {
-        return bless(&args.scenarios, dir);
+        return bless(&args.scenarios, dir, &args.set);
+    }
+    if let Some(first) = args.set.set.first() {
+        return Err(cli::bad_input(format!(
+            "--set {first}: goes with --bless only (a baseline stores the overrides it was \
+             blessed with, and its check runs with them)"
+        )));
     }
     let interrupt = cli::catch_signals()?;
     let plan = check::plan_check(&args.scenarios, dir)?;
     // Each baseline's line as it is checked; a closed stdout does not stop the check, and
     // does not hide what moved or an interrupt.
     let mut emitted = Ok(());
-    let mut each = |f: &Path, m: &[Moved]| {
+    let mut each = |r: &CheckResult| {
         if emitted.is_ok() {
-            let ok = if m.is_empty() { "ok" } else { "MOVED" };
-            emitted = cli::emit(&format!("{ok:<4} {}\n", f.display()));
+            let ok = if r.moved.is_empty() { "ok" } else { "MOVED" };
+            let note = if r.changed {
+                "  (the scenario changed since it was blessed)"
+            } else {
+                ""
+            };
+            emitted = cli::emit(&format!("{ok:<4} {}{note}\n", r.path.display()));
         }
     };
     let done = check::check_all(&plan, Some(&interrupt), &mut each)?;
     let checked = done.results.len();
-    let moved: Vec<Moved> = done.results.into_iter().flat_map(|(_, m)| m).collect();
+    let named = |keep: fn(&CheckResult) -> bool| -> Vec<String> {
+        let r = done.results.iter().filter(|r| keep(r));
+        r.map(|r| r.path.display().to_string()).collect()
+    };
+    let changed = named(|r| r.changed);
+    let moved_in = named(|r| !r.moved.is_empty());
+    let mut moved: Vec<Moved> = done.results.into_iter().flat_map(|r| r.moved).collect();
+    check::worst_first(&mut moved);
     let mut o = String::new();
     moved_table(&mut o, &moved);
     if emitted.is_ok() {
@@ -57,19 +82,29 @@ pub fn exec(args: CheckArgs) -> Result<(), Failure> {
         );
         return Err(cli::interrupted(sig));
     }
+    if !changed.is_empty() {
+        eprintln!(
+            "warning: the scenario changed since it was blessed (its keys and values, its \
+             --set or its URDF): {}; the check compared all the same, and a move may be the scenario's: \
+             bless again if the change is intended",
+            changed.join(", ")
+        );
+    }
     if !moved.is_empty() {
         return Err(cli::failed(format!(
-            "{} metric(s) moved beyond their tolerance",
-            moved.len()
+            "{} metric(s) moved beyond their tolerance, in {}",
+            moved.len(),
+            moved_in.join(", ")
         )));
     }
     emitted
 }
 
 /// `--bless`: every scenario run, then all their baselines written, or none.
-fn bless(scenarios: &[PathBuf], dir: &Path) -> Result<(), Failure> {
+fn bless(scenarios: &[PathBuf], dir: &Path, set: &cli::SetArgs) -> Result<(), Failure> {
+    let settings = set.settings()?;
     let interrupt = cli::catch_signals()?;
-    let done = check::bless_all(scenarios, dir, Some(&interrupt))?;
+    let done = check::bless_all(scenarios, dir, &settings, Some(&interrupt))?;
     if let Some(sig) = done.interrupted {
         eprintln!(
             "interrupted by {}: {} of {} scenarios run, none blessed (every baseline is as it was)",
@@ -86,21 +121,25 @@ fn bless(scenarios: &[PathBuf], dir: &Path) -> Result<(), Failure> {
     cli::emit(&o)
 }
 
-/// The metrics that moved, one line each, after a blank line; nothing when none did.
+/// The metrics that moved (in the order given: the largest first), one line each, after a
+/// blank line, at most [`SHOWN_MOVES`] and the number of the rest; nothing when none did.
 fn moved_table(o: &mut String, moved: &[Moved]) {
     if moved.is_empty() {
         return;
     }
     let _ = writeln!(
         o,
-        "\n{:<18} {:<7} {:<16} {:<30} {:>24} {:>24}  allowed",
-        "scenario", "plant", "controller", "metric", "baseline", "now"
+        "\n{:<18} {:<7} {:<16} {:<28} {:>22} {:>22} {:>9}  bound",
+        "scenario", "plant", "controller", "metric", "baseline", "now", "change"
     );
-    for m in moved {
+    for m in moved.iter().take(SHOWN_MOVES) {
         let _ = writeln!(
             o,
-            "{:<18} {:<7} {:<16} {:<30} {:>24} {:>24}  {}",
-            m.scenario, m.plant, m.controller, m.metric, m.baseline, m.now, m.allowed
+            "{:<18} {:<7} {:<16} {:<28} {:>22} {:>22} {:>9}  {}",
+            m.scenario, m.plant, m.controller, m.metric, m.baseline, m.now, m.change, m.bound
         );
+    }
+    if moved.len() > SHOWN_MOVES {
+        let _ = writeln!(o, "… and {} more", moved.len() - SHOWN_MOVES);
     }
 }

@@ -2,11 +2,13 @@
 //! the `--plant` choice and the signal handlers.
 
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use clap::ValueEnum;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run;
+use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::study::sweep::{self, Overridden, Setting};
 
 /// A failure with its exit code; an empty message prints nothing (a closed pipe, a signal).
 pub struct Failure {
@@ -99,4 +101,53 @@ pub fn plants(args: &[PlantArg]) -> Vec<PlantKind> {
         }
     }
     v
+}
+
+// `--set KEY=VALUE`, repeatable, for every command that reads a scenario: flatten it into the
+// command's arguments (one line) and load the scenario with [`SetArgs::load`]. (A plain comment:
+// a doc comment on a flattened struct could become the command's about text.)
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct SetArgs {
+    /// Override one key of the scenario (the dotted keys of `ngpc sweep`, one value each:
+    /// plant.coulomb_n=0.3, controller.horizon_s=2, controller[pid-predictive].p0=30);
+    /// repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl SetArgs {
+    /// The settings, each checked to be one value.
+    pub fn settings(&self) -> Result<Vec<Setting>, Failure> {
+        Ok(self
+            .set
+            .iter()
+            .map(|a| sweep::parse_fixed(a))
+            .collect::<Result<_, _>>()?)
+    }
+
+    /// The scenario at `path` (the built-in default for `None`) with the overrides.
+    pub fn overridden(&self, path: Option<&Path>) -> Result<Overridden, Failure> {
+        Ok(Overridden::read(path, &self.settings()?)?)
+    }
+
+    /// The validated scenario at `path` (the built-in default for `None`) with the overrides.
+    pub fn load(&self, path: Option<&Path>) -> Result<Scenario, Failure> {
+        Ok(self.overridden(path)?.scenario()?)
+    }
+}
+
+// A scenario file and its `--set` overrides (a plain comment, as for [`SetArgs`]).
+#[derive(clap::Args, Debug)]
+pub struct ScenarioArg {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub set: SetArgs,
+}
+
+impl ScenarioArg {
+    /// The validated scenario with its overrides.
+    pub fn load(&self) -> Result<Scenario, Failure> {
+        self.set.load(Some(&self.scenario))
+    }
 }

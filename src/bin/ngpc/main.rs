@@ -19,6 +19,7 @@ mod gains;
 mod model;
 mod plot;
 mod run;
+mod scenario;
 mod sweep;
 mod table;
 mod tune;
@@ -72,6 +73,10 @@ enum Command {
     /// Closed-loop steps per second on both plants, with and without recording.
     #[command(after_help = bench::EXAMPLES)]
     Bench(bench::BenchArgs),
+    /// A scenario resolved: its --set overrides spliced in, the program's defaults filled in and
+    /// the URDF path written for where it goes, printed as TOML (or written with --out).
+    #[command(after_help = scenario::EXAMPLES)]
+    Scenario(scenario::ScenarioArgs),
 }
 
 fn main() -> ExitCode {
@@ -95,6 +100,7 @@ fn main() -> ExitCode {
         Command::Model(args) => model::exec(args),
         Command::Analyze(args) => analyze::exec(args),
         Command::Bench(args) => bench::exec(args),
+        Command::Scenario(args) => scenario::exec(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

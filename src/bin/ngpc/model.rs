@@ -1,8 +1,6 @@
 //! `ngpc model`: the paper's design Step 1 for a scenario's nominal model — its relative
 //! degrees, internal dimension, and its Lie derivatives and gains at a state.
 
-use std::path::PathBuf;
-
 use ngpc_testbed::study::model;
 
 use crate::cli::{self, Failure};
@@ -11,8 +9,9 @@ pub const EXAMPLES: &str = "Examples:\n  ngpc model models/scenarios/formula-duf
 
 #[derive(clap::Args, Debug)]
 pub struct ModelArgs {
-    /// The scenario file (a `[model] kind = "formula"` or a registered family).
-    scenario: PathBuf,
+    // The scenario file (a `[model] kind = "formula"` or a registered family) and --set.
+    #[command(flatten)]
+    scenario: cli::ScenarioArg,
     /// The state to evaluate at, `NAME=VALUE,...` (the others at the initial state).
     #[arg(long, value_name = "NAME=VALUE,...")]
     at: Option<String>,
@@ -22,7 +21,11 @@ pub struct ModelArgs {
 }
 
 pub fn exec(args: ModelArgs) -> Result<(), Failure> {
-    let r = model::report(&args.scenario, args.at.as_deref())?;
+    let o = args
+        .scenario
+        .set
+        .overridden(Some(&args.scenario.scenario))?;
+    let r = model::report(&o, args.at.as_deref())?;
     let text = if args.json {
         serde_json::to_string_pretty(&r).map_err(cli::failed)? + "\n"
     } else {

@@ -17,7 +17,8 @@ pub const RUN_EXAMPLES: &str = "Examples:
   ngpc run models/scenarios/model-error.toml --plant model --plant engine
   ngpc run models/scenarios/coulomb-friction.toml --controller ngpc --summary out.json --csv out.csv
   ngpc run --spawn                            # also open the Rerun viewer on the recording
-  ngpc run --save /some/where/run.rrd --duration 3";
+  ngpc run --save /some/where/run.rrd --duration 3
+  ngpc run models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0.3 --set controller.horizon_s=0.8";
 
 pub const COMPARE_EXAMPLES: &str = "Examples:
   ngpc compare models/scenarios/coulomb-friction.toml     # the paper's Figure 5
@@ -35,6 +36,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "NAME")]
     controller: Vec<String>,
     #[command(flatten)]
+    set: cli::SetArgs,
+    #[command(flatten)]
     out: Outputs,
 }
 
@@ -42,6 +45,8 @@ pub struct RunArgs {
 pub struct CompareArgs {
     /// The scenario file.
     scenario: PathBuf,
+    #[command(flatten)]
+    set: cli::SetArgs,
     #[command(flatten)]
     out: Outputs,
 }
@@ -108,12 +113,14 @@ pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
     } else {
         Plants::Given(cli::plants(&args.plant))
     };
-    execute(args.scenario.as_deref(), plants, args.controller, &args.out)
+    let sc = args.set.load(args.scenario.as_deref())?;
+    execute(&sc, plants, args.controller, &args.out)
 }
 
 /// `ngpc compare`: every controller on both plants (a formula model's on the model plant).
 pub fn exec_compare(args: CompareArgs) -> Result<(), Failure> {
-    execute(Some(&args.scenario), Plants::All, Vec::new(), &args.out)
+    let sc = args.set.load(Some(&args.scenario))?;
+    execute(&sc, Plants::All, Vec::new(), &args.out)
 }
 
 /// Which plants a job runs on.
@@ -126,17 +133,7 @@ enum Plants {
     All,
 }
 
-fn execute(
-    path: Option<&Path>,
-    plants: Plants,
-    only: Vec<String>,
-    out: &Outputs,
-) -> Result<(), Failure> {
-    let sc = match path {
-        Some(p) => Scenario::load(p),
-        None => Scenario::builtin_default(),
-    }
-    .map_err(cli::bad_input)?;
+fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> Result<(), Failure> {
     // A formula model without a slider reading runs on the model plant only.
     let plants = match plants {
         Plants::Given(p) => p,
@@ -154,10 +151,10 @@ fn execute(
         interrupt: Some(cli::catch_signals()?),
         threads: out.threads as usize,
     };
-    let done = run::execute(&sc, &job)?;
+    let done = run::execute(sc, &job)?;
     let mut o = sc.describe_plant().join("\n") + "\n";
     o.push_str(&table::runs(
-        &sc,
+        sc,
         out.duration.unwrap_or(sc.duration_s),
         &done.summaries,
     ));

@@ -465,12 +465,6 @@ fn loop_report(
     })
 }
 
-/// The plants `ngpc analyze` measures on when none are named: every plant the scenario runs
-/// on (none if it cannot be read: the error comes when it is analysed).
-pub fn default_plants(path: &std::path::Path) -> Vec<PlantKind> {
-    Scenario::load(path).map(|s| s.plants()).unwrap_or_default()
-}
-
 /// The default injection amplitude: [`DEFAULT_AMPLITUDE_SHARE`] of `max(|u*|, k0·|Δr|/|G1|)`,
 /// with Δr the reference's move from the initial output and k0 the first controller's design
 /// gain (the u scale of the loop: what holds it, and what the step first asks for).
@@ -859,11 +853,10 @@ pub fn picture(report: &Report, format: crate::output::plot::Format) -> Result<V
     frequency_picture(&title, "u", &curves, format)
 }
 
-/// `ngpc analyze`: reads the scenario, linearises and measures its loops, and writes the
+/// `ngpc analyze` of a loaded scenario: linearises and measures its loops, and writes the
 /// outputs (each to a temporary name first; all renamed into place once all are written).
-pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<Report, Failure> {
+pub fn run(sc: &Scenario, opts: &Options<'_>, out: &Outputs) -> Result<Report, Failure> {
     use crate::output::atomic::{Target, check_distinct};
-    let sc = Scenario::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
     let mut inputs: Vec<(&str, &std::path::Path)> = vec![("the URDF", &sc.slider.source)];
     if sc.source.exists() {
         inputs.push(("the scenario", &sc.source));
@@ -901,10 +894,10 @@ pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<
     let mut rec = out
         .save
         .as_deref()
-        .map(|p| measure::Recorder::create(&sc, p, measure::Record::All))
+        .map(|p| measure::Recorder::create(sc, p, measure::Record::All))
         .transpose()?;
-    let mut report = analyze(&sc, opts)?;
-    measure_loops(&sc, &mut report, opts, rec.as_mut())?;
+    let mut report = analyze(sc, opts)?;
+    measure_loops(sc, &mut report, opts, rec.as_mut())?;
     if let Some(t) = &json {
         let text =
             serde_json::to_string_pretty(&report).map_err(|e| Failure::Failed(e.to_string()))?;

@@ -14,6 +14,7 @@
 //! bounded queue (memory does not grow with the sweep), all outputs or none, a signal heard
 //! within a tick.
 
+mod fixed;
 mod merge;
 mod outputs;
 mod plan;
@@ -21,6 +22,7 @@ mod rows;
 mod setting;
 mod splice;
 
+pub use fixed::{Overridden, absolute, load_with, parse_fixed, relative_path};
 pub use merge::{Merged, merge};
 pub use outputs::{RECORD_MARKER, SweepOutputs};
 pub use plan::{MAX_VARIANTS, Plan, Variant};
