@@ -224,12 +224,14 @@ fn family_report(sc: &Scenario, at: Option<&str>) -> Result<ModelReport, Failure
 /// The report for a scenario (its `--set` overrides spliced in: [`Overridden`]): a formula
 /// model's, or a registered family's.
 pub fn report(o: &Overridden, at: Option<&str>) -> Result<ModelReport, Failure> {
-    let is_formula = toml::from_str::<toml::Table>(o.text()).ok().is_some_and(|t| {
-        t.get("model")
-            .and_then(|m| m.get("kind"))
-            .and_then(|k| k.as_str())
-            == Some("formula")
-    });
+    let is_formula = toml::from_str::<toml::Table>(o.text())
+        .ok()
+        .is_some_and(|t| {
+            t.get("model")
+                .and_then(|m| m.get("kind"))
+                .and_then(|k| k.as_str())
+                == Some("formula")
+        });
     if is_formula {
         return formula_report(o, at);
     }

@@ -415,12 +415,24 @@ fn a_baseline_blessed_into_a_new_folder_survives_a_move_and_tells_a_changed_scen
     let (code, out, err) = ngpc(&["check", "--baseline", bl.to_str().unwrap()]);
     assert_eq!(code, 1, "{out}{err}");
     assert!(
-        out.lines().next().unwrap().contains("the scenario changed since it was blessed"),
+        out.lines()
+            .next()
+            .unwrap()
+            .contains("the scenario changed since it was blessed"),
         "{out}"
     );
-    assert!(err.contains("the scenario changed since it was blessed"), "{err}");
-    let table: Vec<&str> = out.lines().skip_while(|l| !l.starts_with("scenario ")).collect();
-    assert!(table[0].contains("change") && table[0].contains("bound"), "{out}");
+    assert!(
+        err.contains("the scenario changed since it was blessed"),
+        "{err}"
+    );
+    let table: Vec<&str> = out
+        .lines()
+        .skip_while(|l| !l.starts_with("scenario "))
+        .collect();
+    assert!(
+        table[0].contains("change") && table[0].contains("bound"),
+        "{out}"
+    );
     assert!(table.len() <= 22, "at most a screen: {out}");
     // Worst first: each row's |now − baseline| / bound is no larger than the row before's
     // (a row without a numeric bound, a metric that appeared or vanished, counts as infinite).
@@ -469,7 +481,10 @@ fn a_missing_baseline_suggests_bless() {
     );
     let (code, _, err) = ngpc(&["check", "--baseline", d]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("no baselines") && err.contains("--bless"), "{err}");
+    assert!(
+        err.contains("no baselines") && err.contains("--bless"),
+        "{err}"
+    );
 }
 
 /// Copies the files of `from` whose names end in one of `exts` into `to`, folders and all.
@@ -498,12 +513,21 @@ fn the_shipped_baselines_copied_to_another_place_still_hold() {
     for name in ["default", "coulomb-friction"] {
         let b = read_json_file(&bl.join(format!("{name}.json")));
         let file = b["scenario_file"].as_str().unwrap();
-        assert_eq!(file, format!("../scenarios/{name}.toml"), "not relative: {b}");
+        assert_eq!(
+            file,
+            format!("../scenarios/{name}.toml"),
+            "not relative: {b}"
+        );
         assert!(b["scenario_hash"].is_string(), "no hash: {b}");
         let sc = models.join(format!("scenarios/{name}.toml"));
         let (code, out, err) = ngpc_in(
             cwd.path(),
-            &["check", sc.to_str().unwrap(), "--baseline", bl.to_str().unwrap()],
+            &[
+                "check",
+                sc.to_str().unwrap(),
+                "--baseline",
+                bl.to_str().unwrap(),
+            ],
         );
         assert_eq!(code, 0, "{name}: {out}{err}");
         assert!(out.starts_with("ok ") && !out.contains("changed"), "{out}");
@@ -512,10 +536,10 @@ fn the_shipped_baselines_copied_to_another_place_still_hold() {
     // The original is gone from the copy's point of view: a baseline pointing into the
     // repository would have been found; this one names its own folder's scenario.
     std::fs::remove_file(models.join("scenarios/default.toml")).unwrap();
-    let (code, _, err) = ngpc_in(
-        cwd.path(),
-        &["check", "--baseline", bl.to_str().unwrap()],
-    );
+    let (code, _, err) = ngpc_in(cwd.path(), &["check", "--baseline", bl.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("default.json") && err.contains("--bless"), "{err}");
+    assert!(
+        err.contains("default.json") && err.contains("--bless"),
+        "{err}"
+    );
 }

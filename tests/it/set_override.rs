@@ -25,7 +25,15 @@ fn layout(dir: &Path) -> PathBuf {
 fn csv_of(cwd: &Path, scenario: &str, args: &[&str], out: &Path) -> Vec<u8> {
     let o = out.display().to_string();
     let mut a = vec![
-        "run", scenario, "--plant", "engine", "--plant", "model", "--no-save", "--csv", &o,
+        "run",
+        scenario,
+        "--plant",
+        "engine",
+        "--plant",
+        "model",
+        "--no-save",
+        "--csv",
+        &o,
     ];
     a.extend_from_slice(args);
     ngpc_ok(cwd, &a);
@@ -87,12 +95,20 @@ fn a_bad_set_is_one_error_naming_it_and_what_is_allowed() {
         (
             "run",
             "plant.coulumb_n=0.3",
-            &["--set plant.coulumb_n=0.3", "unknown field `coulumb_n`", "`coulomb_n`"][..],
+            &[
+                "--set plant.coulumb_n=0.3",
+                "unknown field `coulumb_n`",
+                "`coulomb_n`",
+            ][..],
         ),
         (
             "compare",
             "plant.coulomb_n=-1",
-            &["--set plant.coulomb_n=-1", "coulomb-friction.toml", "must be >= 0"][..],
+            &[
+                "--set plant.coulomb_n=-1",
+                "coulomb-friction.toml",
+                "must be >= 0",
+            ][..],
         ),
         (
             "run",
@@ -102,13 +118,24 @@ fn a_bad_set_is_one_error_naming_it_and_what_is_allowed() {
         (
             "model",
             "controller[nope].p0=3",
-            &["--set controller[nope].p0=3", "no controller labelled `nope`"][..],
+            &[
+                "--set controller[nope].p0=3",
+                "no controller labelled `nope`",
+            ][..],
         ),
-        ("analyze", "coulomb_n=1", &["--set coulomb_n=1", "dotted"][..]),
+        (
+            "analyze",
+            "coulomb_n=1",
+            &["--set coulomb_n=1", "dotted"][..],
+        ),
         (
             "scenario",
             "timing.duration_s=\"long\"",
-            &["--set timing.duration_s=\"long\"", "line 36", "expected f64"][..],
+            &[
+                "--set timing.duration_s=\"long\"",
+                "line 36",
+                "expected f64",
+            ][..],
         ),
     ] {
         let (code, out, err) = ngpc_in(dir.path(), &[cmd, s, "--set", set, "--no-save"]);
@@ -155,11 +182,23 @@ fn the_printed_scenario_runs_to_the_same_bytes_from_stdout_or_out() {
         "an absolute path: {printed}"
     );
     assert!(printed.contains("urdf = \"slider.urdf\""), "{printed}");
-    for filled in ["solver_iterations = 1", "model_loop = \"sampled\"", "seed = 0"] {
-        assert!(printed.contains(filled), "`{filled}` not filled in: {printed}");
+    for filled in [
+        "solver_iterations = 1",
+        "model_loop = \"sampled\"",
+        "seed = 0",
+    ] {
+        assert!(
+            printed.contains(filled),
+            "`{filled}` not filled in: {printed}"
+        );
     }
     std::fs::write(d.join("printed.toml"), &printed).unwrap();
-    let want = csv_of(d, "scenarios/coulomb-friction.toml", &sets, &d.join("a.csv"));
+    let want = csv_of(
+        d,
+        "scenarios/coulomb-friction.toml",
+        &sets,
+        &d.join("a.csv"),
+    );
     let got = csv_of(d, "printed.toml", &[], &d.join("b.csv"));
     assert!(want == got, "the printed scenario runs otherwise");
     // With --out FILE: the URDF relative to FILE's folder, run from yet another folder.
@@ -177,7 +216,12 @@ fn the_printed_scenario_runs_to_the_same_bytes_from_stdout_or_out() {
     assert!(written.contains("urdf = \"../slider.urdf\""), "{written}");
     let elsewhere = tempfile::tempdir().unwrap();
     let mine = d.join("deep/mine.toml");
-    let got = csv_of(elsewhere.path(), mine.to_str().unwrap(), &[], &d.join("c.csv"));
+    let got = csv_of(
+        elsewhere.path(),
+        mine.to_str().unwrap(),
+        &[],
+        &d.join("c.csv"),
+    );
     assert!(want == got, "the written scenario runs otherwise");
     // It refuses to write over the scenario it reads.
     let (code, _, err) = ngpc_in(

@@ -217,7 +217,10 @@ impl Overridden {
         let t = Template::new(text, self.file(), &pairs).map_err(Failure::BadInput)?;
         let values: Vec<String> = sites.into_iter().map(|(_, v)| v).collect();
         let body = t.splice(&values).text;
-        let mut out = format!("# Resolved by `ngpc scenario` from {}", self.file().display());
+        let mut out = format!(
+            "# Resolved by `ngpc scenario` from {}",
+            self.file().display()
+        );
         for a in &self.args {
             out.push_str(&format!("\n#   --set {}", a.replace(['\n', '\r'], " ")));
         }
@@ -234,6 +237,9 @@ impl Overridden {
         }
         if !doc.contains_key("seed") {
             out.push_str(&format!("seed = {}\n", sc.seed));
+        }
+        if !(doc.contains_key("name") && doc.contains_key("seed")) && body.starts_with('[') {
+            out.push('\n');
         }
         out.push_str(&body);
         Ok(out)
