@@ -129,14 +129,29 @@ fn moved_table(o: &mut String, moved: &[Moved]) {
     }
     let _ = writeln!(
         o,
-        "\n{:<18} {:<7} {:<16} {:<28} {:>22} {:>22} {:>9}  bound",
-        "scenario", "plant", "controller", "metric", "baseline", "now", "change"
+        "\n{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>9} {:>8} {:>7}",
+        "scenario", "plant", "controller", "metric", "baseline", "now", "change", "bound", "×bound"
     );
     for m in moved.iter().take(SHOWN_MOVES) {
+        // How many times its bound it moved (what orders the table); `-` for a run, a status
+        // or a metric that appeared or vanished.
+        let times = if m.excess.is_finite() {
+            format!("{:.1e}", m.excess)
+        } else {
+            "-".into()
+        };
         let _ = writeln!(
             o,
-            "{:<18} {:<7} {:<16} {:<28} {:>22} {:>22} {:>9}  {}",
-            m.scenario, m.plant, m.controller, m.metric, m.baseline, m.now, m.change, m.bound
+            "{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>9} {:>8} {:>7}",
+            m.scenario,
+            m.plant,
+            m.controller,
+            m.metric,
+            m.baseline,
+            m.now,
+            m.change,
+            m.bound,
+            times
         );
     }
     if moved.len() > SHOWN_MOVES {
