@@ -33,5 +33,6 @@ mod scenario_errors;
 mod set_override;
 mod sweep;
 mod sweep_promise;
+mod tune_scenario;
 mod tune_tables;
 mod urdf_errors;

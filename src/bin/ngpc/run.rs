@@ -152,6 +152,9 @@ fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> R
         threads: out.threads as usize,
     };
     let done = run::execute(sc, &job)?;
+    for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {
+        eprintln!("warning: {w}");
+    }
     let mut o = sc.describe_plant().join("\n") + "\n";
     o.push_str(&table::runs(
         sc,
