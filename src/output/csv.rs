@@ -11,11 +11,11 @@ use super::{Failure, Output, RunDesc, RunSink, Status, Summary, sink_as};
 use crate::plant::PlantKind;
 use crate::scenario::Scenario;
 use crate::sim::naming::Naming;
-pub use crate::sim::naming::RUN_KEYS;
+pub use crate::sim::naming::{RUN_KEYS, RUN_SCENARIO};
 use crate::sim::signals::{RowSink, RunInfo, Signal, Trace};
 
 /// The sweep CSV's first column; the swept keys follow, then [`SWEEP_RUN`], then the summary's
-/// [`Summary::METRICS`].
+/// [`Summary::METRICS`], then [`SWEEP_TAIL`].
 pub const SWEEP_VARIANT: &str = "variant";
 
 /// The sweep CSV's columns after the swept keys, before the metrics.
@@ -44,12 +44,23 @@ pub fn columns(infos: &[RunInfo]) -> Vec<Signal> {
         .collect()
 }
 
-/// The run CSV's header: [`RUN_KEYS`], then a heading per column.
+/// The run CSV's header: [`RUN_KEYS`], then a heading per column, then [`RUN_SCENARIO`].
 pub fn run_header(cols: &[Signal], naming: &Naming) -> Vec<String> {
     let mut h: Vec<String> = RUN_KEYS.iter().map(|k| k.to_string()).collect();
     h.extend(cols.iter().map(|s| heading(*s, naming)));
+    h.push(RUN_SCENARIO.to_owned());
     h
 }
+
+/// The sweep CSV's last columns, after the metrics: the run's scenario and what its metrics
+/// are of and in (the summary's fields of these names), so a picture of the CSV names them.
+pub const SWEEP_TAIL: [&str; 5] = [
+    "scenario",
+    "output",
+    "output_unit",
+    "input_unit",
+    "disturbance_unit",
+];
 
 /// The sweep CSV's header for the swept `keys`.
 pub fn sweep_header(keys: &[String]) -> Vec<String> {
@@ -57,6 +68,7 @@ pub fn sweep_header(keys: &[String]) -> Vec<String> {
     h.extend(keys.iter().cloned());
     h.extend(SWEEP_RUN.map(String::from));
     h.extend(Summary::METRICS.iter().map(|m| m.to_string()));
+    h.extend(SWEEP_TAIL.map(String::from));
     h
 }
 
@@ -79,13 +91,16 @@ where
 }
 
 /// The run CSV (`--csv`): one row per control tick, [`RUN_KEYS`] then every signal any run of
-/// the job has (an empty cell where a run does not have it); the header names the units. Each
+/// the job has (an empty cell where a run does not have it), then the scenario's name
+/// ([`RUN_SCENARIO`]); the header names the units. Each
 /// run writes to a segment of its own while it runs; the segments are joined in order.
 pub struct RunCsv {
     path: PathBuf,
     target: Option<Target>,
     out: Option<std::io::BufWriter<std::fs::File>>,
     cols: Vec<Signal>,
+    /// The scenario's name, the last cell of every row.
+    scenario: String,
     error: Option<std::io::Error>,
 }
 
@@ -97,6 +112,7 @@ impl RunCsv {
             target: None,
             out: None,
             cols: Vec::new(),
+            scenario: String::new(),
             error: None,
         }
     }
@@ -139,6 +155,7 @@ impl Output for RunCsv {
         let target = Target::plan(&self.path)?;
         let infos: Vec<RunInfo> = runs.iter().map(|r| r.info).collect();
         self.cols = columns(&infos);
+        self.scenario = sc.name.clone();
         self.out = Some(std::io::BufWriter::with_capacity(1 << 20, target.open()?));
         self.target = Some(target);
         let header = line(run_header(&self.cols, &sc.naming));
@@ -148,7 +165,7 @@ impl Output for RunCsv {
 
     fn sink(&mut self, run: &RunDesc) -> Result<Option<Box<dyn RunSink>>, Failure> {
         let dir = self.target.as_ref().expect("planned").scratch_dir();
-        let seg = CsvSegment::create(&dir, &self.cols, run)
+        let seg = CsvSegment::create(&dir, &self.cols, &self.scenario, run)
             .map_err(|e| Failure::Failed(format!("cannot write a CSV segment: {e}")))?;
         Ok(Some(Box::new(seg)))
     }
@@ -186,12 +203,18 @@ pub struct CsvSegment {
     cols: Vec<Signal>,
     plant: PlantKind,
     label: String,
+    scenario: String,
     /// A cell's text, reused.
     cell: String,
 }
 
 impl CsvSegment {
-    fn create(dir: &Path, cols: &[Signal], run: &RunDesc) -> std::io::Result<Self> {
+    fn create(
+        dir: &Path,
+        cols: &[Signal],
+        scenario: &str,
+        run: &RunDesc,
+    ) -> std::io::Result<Self> {
         let file = tempfile::Builder::new()
             .prefix(".ngpc-csv-run.")
             .suffix(".partial")
@@ -206,6 +229,7 @@ impl CsvSegment {
             cols: cols.to_vec(),
             plant: run.plant,
             label: run.label.clone(),
+            scenario: scenario.to_owned(),
             cell: String::new(),
         })
     }
@@ -228,6 +252,7 @@ impl CsvSegment {
             }
             self.rows.write_field(&self.cell)?;
         }
+        self.rows.write_field(&self.scenario)?;
         self.rows.write_record(None::<&[u8]>)
     }
 }

@@ -11,6 +11,10 @@ use crate::plant::PlantKind;
 /// The run CSV's first columns (`plant`, `controller`); one column per signal follows.
 pub const RUN_KEYS: [&str; 2] = ["plant", "controller"];
 
+/// The run CSV's last column: the scenario's name, on every row (so `ngpc plot` titles the
+/// picture as `--plot` does, whatever the CSV is called).
+pub const RUN_SCENARIO: &str = "scenario";
+
 /// The names and units of a formula model, as its signals carry them.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ModelNames {
@@ -215,7 +219,7 @@ impl Naming {
                 .filter(|s| matches!(s.def().role, Role::State(j) | Role::Measured(j) if j == i));
             for &own in own_signals {
                 let name = self.name(own);
-                if RUN_KEYS.contains(&name.as_ref()) {
+                if RUN_KEYS.contains(&name.as_ref()) || name == RUN_SCENARIO {
                     return Some((i, format!("the CSV's `{name}` column")));
                 }
                 let entity = self.entity(own);

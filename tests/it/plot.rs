@@ -34,7 +34,7 @@ fn tmp() -> tempfile::TempDir {
 #[test]
 fn a_comparison_picture_from_the_run_and_from_its_csv_is_the_same_figure() {
     let dir = tmp();
-    // The CSV named as the scenario, so the CSV's figure carries the same title.
+    // The CSV carries the scenario's name, so its figure has the same title.
     let (code, _, err) = ngpc(
         dir.path(),
         &[
@@ -69,12 +69,13 @@ fn a_comparison_picture_from_the_run_and_from_its_csv_is_the_same_figure() {
         "{inked} of {} pixels inked",
         px.len()
     );
-    // Four runs, four colours on the picture (curves and legend swatches).
-    for c in RUN_COLOURS {
+    // Two controllers, two colours on the picture (curves and legend swatches), each on both
+    // plants.
+    for c in &RUN_COLOURS[..2] {
         assert!(
-            count(&px, c) > 300,
+            count(&px, *c) > 300,
             "colour {c:?}: {} pixels",
-            count(&px, c)
+            count(&px, *c)
         );
     }
     assert!(count(&px, [0, 0, 0]) > 500, "no black (reference, text)");
@@ -99,13 +100,15 @@ fn an_svg_carries_the_legend_and_the_units() {
     let svg = std::fs::read_to_string(dir.path().join("fig6.svg")).unwrap();
     assert!(svg.starts_with("<svg"), "{}", &svg[..80.min(svg.len())]);
     for text in [
-        "engine / ngpc",
-        "model / pid-predictive",
+        "ngpc",
+        "pid-predictive",
+        "engine plant",
+        "model plant",
         "reference y_d",
-        "y [m]",
+        "position [m]",
         "b [N]",
         "time [s]",
-        "u [u]",
+        "u (actuator command, no unit)",
     ] {
         assert!(svg.contains(text), "no `{text}` in the SVG");
     }
@@ -153,7 +156,7 @@ fn a_sweep_picture_a_curve_per_controller_or_a_heat_map() {
     assert_eq!(code, 0, "{err}");
     let svg = std::fs::read_to_string(dir.path().join("b0.svg")).unwrap();
     assert!(svg.contains("plant.coulomb_n [N]"), "the swept key's unit");
-    assert!(svg.contains("iae [m·s]"), "the metric's unit");
+    assert!(svg.contains("iae of position [m·s]"), "the metric's unit");
 
     sweep_csv(
         dir.path(),
@@ -446,4 +449,550 @@ fn a_log_heat_maps_colour_bar_reads_whole_decades_or_1_2_5_steps() {
         assert!(e.parse::<i32>().is_ok() || m.contains('.'), "tick {t}");
         assert!(!e.contains('.'), "a fractional exponent: {t}");
     }
+}
+
+// ---- Read back from the SVG: what a picture says, where its labels lie, how its lines are
+// drawn (plotters' SVG: `<text x y dy text-anchor font-size [transform=rotate]>`, one
+// `<polyline stroke stroke-width points>` per solid line or per dash).
+
+/// A text of an SVG picture: its anchor, its box estimated from the font size, its text.
+#[derive(Debug, Clone)]
+struct SvgText {
+    x: f64,
+    y: f64,
+    /// Left, top, right, bottom, in pixels.
+    bbox: (f64, f64, f64, f64),
+    text: String,
+}
+
+fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let at = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+    tag[at..].split('"').next()
+}
+
+/// The width of `text` at `px` pixels in DejaVu Sans, estimated per character (digits and
+/// capitals 0.64 em, narrow marks 0.32 em, the rest 0.6 em): independent of the font metrics
+/// the picture is laid out with.
+fn estimated_width(text: &str, px: f64) -> f64 {
+    text.chars()
+        .map(|c| match c {
+            '.' | ',' | ':' | ';' | 'i' | 'l' | 'j' | ' ' | '|' | '\'' | '(' | ')' | '[' | ']'
+            | 't' | 'f' | 'r' => 0.4,
+            c if c.is_ascii_digit() || c.is_ascii_uppercase() => 0.64,
+            _ => 0.6,
+        })
+        .sum::<f64>()
+        * px
+}
+
+fn svg_texts(svg: &str) -> Vec<SvgText> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|chunk| {
+            let (tag, rest) = chunk.split_once('>')?;
+            let text = rest.split("</text>").next()?.trim().replace("&amp;", "&");
+            let num = |n: &str| attr(tag, n).and_then(|v| v.parse::<f64>().ok());
+            let (x, y) = (num("x")?, num("y")?);
+            // The size in the SVG's user units: pixels (plotters writes a size asked for in
+            // points as px = pt / 1.24).
+            let px = num("font-size")?;
+            let w = estimated_width(&text, px);
+            let (h0, h1) = match attr(tag, "text-anchor") {
+                Some("middle") => (-w / 2.0, w / 2.0),
+                Some("end") => (-w, 0.0),
+                _ => (0.0, w),
+            };
+            let (v0, v1) = match attr(tag, "dy") {
+                Some("0.76em") => (0.0, px),
+                Some("0.5ex") => (-px / 2.0, px / 2.0),
+                Some("-0.5ex") => (-px, 0.0),
+                _ => (-0.8 * px, 0.2 * px),
+            };
+            let bbox = if attr(tag, "transform").is_some_and(|t| t.starts_with("rotate(270")) {
+                (x + v0, y - h1, x + v1, y - h0)
+            } else {
+                (x + h0, y + v0, x + h1, y + v1)
+            };
+            Some(SvgText { x, y, bbox, text })
+        })
+        .collect()
+}
+
+/// A polyline of an SVG picture: its stroke colour, width, opacity and points.
+#[derive(Debug)]
+struct SvgLine {
+    stroke: String,
+    width: u32,
+    opacity: f64,
+    points: Vec<(f64, f64)>,
+}
+
+fn svg_lines(svg: &str) -> Vec<SvgLine> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter_map(|chunk| {
+            let tag = chunk.split("/>").next()?;
+            let points = attr(tag, "points")?
+                .split_whitespace()
+                .filter_map(|p| {
+                    let (a, b) = p.split_once(',')?;
+                    Some((a.parse().ok()?, b.parse().ok()?))
+                })
+                .collect();
+            Some(SvgLine {
+                stroke: attr(tag, "stroke")?.to_owned(),
+                width: attr(tag, "stroke-width")?.parse().ok()?,
+                opacity: attr(tag, "opacity").and_then(|o| o.parse().ok()).unwrap_or(1.0),
+                points,
+            })
+        })
+        .collect()
+}
+
+fn hex([r, g, b]: [u8; 3]) -> String {
+    format!("#{r:02X}{g:02X}{b:02X}")
+}
+
+/// The first five colours a figure gives its controllers (Tableau 10).
+const CONTROLLER_COLOURS: [[u8; 3]; 5] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+];
+
+/// A sweep CSV as `ngpc sweep --csv` writes it, over `plant.coulomb_n` (x) and
+/// `controller.horizon_s` (y), for each (plant, controller) of `series`: the steady-state
+/// error and the settling time of each cell by `cell(i, j, series)` (`""`: no value), every
+/// other metric 1.
+fn grid_csv(
+    dir: &Path,
+    name: &str,
+    xs: &[&str],
+    ys: &[&str],
+    series: &[(&str, &str)],
+    cell: impl Fn(usize, usize, usize) -> (String, String),
+) -> PathBuf {
+    let metrics = ngpc_testbed::output::Summary::METRICS;
+    let mut text = format!(
+        "variant,plant.coulomb_n,controller.horizon_s,plant,controller,kind,status,{},scenario,\
+         output,output_unit,input_unit,disturbance_unit\n",
+        metrics.join(",")
+    );
+    let mut v = 0;
+    for (i, x) in xs.iter().enumerate() {
+        for (j, y) in ys.iter().enumerate() {
+            for (s, (plant, controller)) in series.iter().enumerate() {
+                let (sse, settle) = cell(i, j, s);
+                let m: Vec<String> = metrics
+                    .iter()
+                    .map(|m| match *m {
+                        "steady_state_error" => sse.clone(),
+                        "settling_time_s" => settle.clone(),
+                        _ => "1".into(),
+                    })
+                    .collect();
+                text.push_str(&format!(
+                    "{v},{x},{y},{plant},\"{controller}\",ngpc,ok,{},grid-study,position,m,u,N\n",
+                    m.join(",")
+                ));
+            }
+            v += 1;
+        }
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn plot_svg(dir: &Path, args: &[&str]) -> String {
+    let out = args
+        .iter()
+        .position(|a| *a == "-o")
+        .map(|i| args[i + 1])
+        .expect("-o");
+    let (code, _, err) = ngpc(dir, args);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    std::fs::read_to_string(dir.join(out)).unwrap()
+}
+
+#[test]
+fn a_log_heat_map_writes_a_zero_cell_as_0_and_hatches_it() {
+    let dir = tmp();
+    let d = dir.path();
+    // 3 × 2 cells; the cell (0, 0) is exactly 0, the others 10^-(1 + i + 3j) · 1.5 (each
+    // value once).
+    let value = |i: usize, j: usize| -> f64 {
+        if (i, j) == (0, 0) {
+            0.0
+        } else {
+            1.5 * 10f64.powi(-(1 + i as i32 + 3 * j as i32))
+        }
+    };
+    grid_csv(
+        d,
+        "g.csv",
+        &["0.05", "0.1", "0.2"],
+        &["0.5", "1"],
+        &[("model", "ngpc")],
+        |i, j, _| (format!("{}", value(i, j)), "0.5".into()),
+    );
+    let svg = plot_svg(d, &["plot", "g.csv", "-o", "g.svg", "--log"]);
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    // Each cell says its own value: 0 as 0, the others to 2 digits; none says the floor
+    // twice (the value the log scale puts 0 at, 1.5e-6, is the smallest positive one's).
+    for i in 0..3 {
+        for j in 0..2 {
+            let want = match value(i, j) {
+                0.0 => "0".to_owned(),
+                v => format!("{v:.1e}"),
+            };
+            assert_eq!(
+                texts.iter().filter(|t| **t == want).count(),
+                1,
+                "cell ({i}, {j}) = {want}: {texts:?}"
+            );
+        }
+    }
+    // The zero cell is hatched, and only it: every hatch line lies inside the one pale cell.
+    let rects: Vec<(f64, f64, f64, f64)> = svg
+        .split("<rect")
+        .skip(1)
+        .filter_map(|c| {
+            let tag = c.split("/>").next()?;
+            (attr(tag, "fill")? == "#F5F5F5").then(|| {
+                let n = |k| attr(tag, k).unwrap().parse::<f64>().unwrap();
+                (n("x"), n("y"), n("x") + n("width"), n("y") + n("height"))
+            })
+        })
+        .collect();
+    assert_eq!(rects.len(), 1, "one cell off the log scale: {rects:?}");
+    let (x0, y0, x1, y1) = rects[0];
+    let hatch: Vec<SvgLine> = svg_lines(&svg)
+        .into_iter()
+        .filter(|l| l.stroke == "#969696")
+        .collect();
+    assert!(hatch.len() >= 5, "{} hatch lines", hatch.len());
+    for l in &hatch {
+        for &(x, y) in &l.points {
+            assert!(
+                x >= x0 - 1.0 && x <= x1 + 1.0 && y >= y0 - 1.0 && y <= y1 + 1.0,
+                "a hatch point ({x}, {y}) outside the zero cell {:?}",
+                rects[0]
+            );
+        }
+    }
+    // The "0" is written inside that cell, and the legend says what the hatch means.
+    let zero = svg_texts(&svg).into_iter().find(|t| t.text == "0").unwrap();
+    assert!(zero.x > x0 && zero.x < x1 && zero.y > y0 && zero.y < y1, "{zero:?}");
+    assert!(
+        texts.iter().any(|t| t.contains("hatched")),
+        "no note on the hatch: {texts:?}"
+    );
+}
+
+/// Whether box `a` lies inside box `b`, to `tol` pixels.
+fn inside(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64), tol: f64) -> bool {
+    a.0 >= b.0 - tol && a.1 >= b.1 - tol && a.2 <= b.2 + tol && a.3 <= b.3 + tol
+}
+
+/// How far boxes `a` and `b` overlap: the lesser of the overlaps along x and y (≤ 0: apart).
+fn overlap(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> f64 {
+    let dx = a.2.min(b.2) - a.0.max(b.0);
+    let dy = a.3.min(b.3) - a.1.max(b.1);
+    dx.min(dy)
+}
+
+#[test]
+fn heat_map_labels_stay_inside_their_panels_and_clear_of_each_other() {
+    let dir = tmp();
+    let d = dir.path();
+    // Long grid values, many of them, and long controller labels, in 2 × 2 panels.
+    let xs: Vec<String> = (0..14)
+        .map(|k| format!("{}", 0.123456789 + k as f64 * 1.0000001))
+        .collect();
+    let ys: Vec<String> = (0..9).map(|k| format!("{}", 1e-7 * (k + 1) as f64 / 3.0)).collect();
+    let xr: Vec<&str> = xs.iter().map(String::as_str).collect();
+    let yr: Vec<&str> = ys.iter().map(String::as_str).collect();
+    let series = [
+        ("engine", "ngpc-integral, back-calculation with a long label"),
+        ("engine", "pid-predictive"),
+        ("model", "ngpc-integral, back-calculation with a long label"),
+        ("model", "pid-predictive"),
+    ];
+    grid_csv(d, "long.csv", &xr, &yr, &series, |i, j, s| {
+        (format!("{}", 1e-3 * (1 + i + j + s) as f64), "0.5".into())
+    });
+    let svg = plot_svg(d, &["plot", "long.csv", "-o", "long.svg"]);
+    let texts = svg_texts(&svg);
+    assert!(texts.len() > 40, "{} texts", texts.len());
+    // The picture: 1100 × 650, the colour bar the last 170 px, the panels 2 × 2 beside it.
+    let (pw, ph) = (930.0 / 2.0, 650.0 / 2.0);
+    for t in &texts {
+        let panel = if t.x >= 930.0 {
+            (930.0, 0.0, 1100.0, 650.0)
+        } else {
+            let (c, r) = ((t.x / pw).floor(), (t.y / ph).floor());
+            (c * pw, r * ph, (c + 1.0) * pw, (r + 1.0) * ph)
+        };
+        assert!(
+            inside(t.bbox, panel, 1.0),
+            "`{}` at {:?} leaves its panel {panel:?}",
+            t.text,
+            t.bbox
+        );
+    }
+    for (k, a) in texts.iter().enumerate() {
+        for b in &texts[k + 1..] {
+            assert!(
+                overlap(a.bbox, b.bbox) <= 1.0,
+                "`{}` {:?} runs into `{}` {:?}",
+                a.text,
+                a.bbox,
+                b.text,
+                b.bbox
+            );
+        }
+    }
+    // The grid values that are written read back as the values (their shortest form).
+    for t in texts.iter().filter(|t| t.text.starts_with("0.123")) {
+        assert_eq!(t.text, xs[0], "a grid value shortened or rounded");
+    }
+}
+
+#[test]
+fn a_runs_picture_gives_each_controller_a_colour_and_each_plant_a_line_style() {
+    let dir = tmp();
+    let d = dir.path();
+    // Figure 5 with five controllers.
+    let extra = "[[controller]]\nkind = \"ngpc-observer\"\norder = 3\nhorizon_s = 1.0\np0 = 20.0\n\n\
+                 [[controller]]\nkind = \"ngpc-integral\"\norder = 3\nhorizon_s = 1.0\n\n\
+                 [[controller]]\nkind = \"pid\"\norder = 3\nhorizon_s = 1.0\n\n[reference]";
+    let sc = crate::common::scenario_copy(
+        d,
+        "coulomb-friction",
+        &[("[reference]", extra), ("duration_s = 10.0", "duration_s = 1.0")],
+    );
+    let (code, _, err) = ngpc(
+        d,
+        &["compare", &sc, "--no-save", "--plot", "five.svg", "--csv", "five.csv"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(d.join("five.svg")).unwrap();
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    let names = ["ngpc", "pid-predictive", "ngpc-observer", "ngpc-integral", "pid"];
+    for n in names {
+        assert_eq!(
+            texts.iter().filter(|t| *t == n).count(),
+            1,
+            "one legend entry for {n}: {texts:?}"
+        );
+    }
+    for t in ["engine plant", "model plant", "true b, engine", "true b, model"] {
+        assert!(texts.iter().any(|x| x == t), "no `{t}` in {texts:?}");
+    }
+    let lines = svg_lines(&svg);
+    for (i, c) in CONTROLLER_COLOURS.iter().enumerate() {
+        let mine: Vec<&SvgLine> = lines
+            .iter()
+            .filter(|l| l.stroke == hex(*c) && l.width == 2 && l.opacity == 1.0)
+            .collect();
+        // The engine's curves solid: each one polyline of hundreds of points (the output,
+        // the effort, and the estimate where there is one).
+        let solid = mine.iter().filter(|l| l.points.len() > 100).count();
+        assert!(
+            (2..=3).contains(&solid),
+            "{}: {solid} solid curves",
+            names[i]
+        );
+        // The model's dashed: many short pieces (and the true b's dots).
+        let dashes = mine.iter().filter(|l| l.points.len() <= 12).count();
+        assert!(dashes > 100, "{}: {dashes} dashes", names[i]);
+        // The engine's true b as a pale band of the controller's colour, wider than a curve.
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.stroke == hex(*c) && l.width == 6 && l.opacity < 0.5),
+            "{}: no band",
+            names[i]
+        );
+    }
+    // `ngpc plot` of the CSV draws the same picture.
+    let (code, _, err) = ngpc(d, &["plot", "five.csv", "-o", "again.svg"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(d.join("again.svg")).unwrap(), svg);
+}
+
+#[test]
+fn runs_that_never_settle_are_marked_never_on_a_settling_time_plot() {
+    let dir = tmp();
+    let d = dir.path();
+    // One key, two controllers: `b` never settles at the two larger values.
+    let never = |i: usize, s: usize| s == 1 && i >= 1;
+    grid_csv(
+        d,
+        "s.csv",
+        &["0", "0.1", "0.2"],
+        &["1"],
+        &[("model", "a"), ("model", "b")],
+        |i, _, s| {
+            let settle = if never(i, s) {
+                String::new()
+            } else {
+                format!("{}", 0.3 + 0.1 * i as f64)
+            };
+            ("1e-3".into(), settle)
+        },
+    );
+    let svg = plot_svg(
+        d,
+        &["plot", "s.csv", "-o", "s.svg", "--metric", "settling_time_s"],
+    );
+    let texts = svg_texts(&svg);
+    let mark = texts.iter().find(|t| t.text == "never").expect("a `never` mark");
+    // At the top of the axis: above every numeric tick label.
+    let ticks: Vec<&SvgText> = texts
+        .iter()
+        .filter(|t| t.text.parse::<f64>().is_ok() && (t.x - mark.x).abs() < 15.0)
+        .collect();
+    assert!(!ticks.is_empty());
+    assert!(ticks.iter().all(|t| t.y > mark.y), "{mark:?} {ticks:?}");
+    // One triangle per run that never settled, at the mark's height, in b's colour.
+    let triangles: Vec<&str> = svg
+        .split("<polygon")
+        .skip(1)
+        .filter_map(|c| c.split("/>").next())
+        .filter(|t| attr(t, "fill") == Some(hex(CONTROLLER_COLOURS[1]).as_str()))
+        .collect();
+    assert_eq!(triangles.len(), 2, "{triangles:?}");
+    assert!(
+        texts.iter().any(|t| t.text.contains("never settle")),
+        "no note"
+    );
+    // On a heat map: the cell says `never`.
+    grid_csv(
+        d,
+        "h.csv",
+        &["0", "0.1"],
+        &["0.5", "1"],
+        &[("model", "b")],
+        |i, j, _| {
+            let s = if (i, j) == (1, 1) { "" } else { "0.4" };
+            ("1e-3".into(), s.into())
+        },
+    );
+    let svg = plot_svg(
+        d,
+        &["plot", "h.csv", "-o", "h.svg", "--metric", "settling_time_s"],
+    );
+    // In the panel (left of the colour bar, whose one tick is the flat metric's 0.400).
+    let texts: Vec<String> = svg_texts(&svg)
+        .into_iter()
+        .filter(|t| t.x < 930.0)
+        .map(|t| t.text)
+        .collect();
+    assert_eq!(texts.iter().filter(|t| *t == "never").count(), 1, "{texts:?}");
+    assert_eq!(texts.iter().filter(|t| *t == "0.400").count(), 3, "{texts:?}");
+}
+
+#[test]
+fn a_second_swept_key_is_one_curve_per_value_or_refused_by_name() {
+    let dir = tmp();
+    let d = dir.path();
+    grid_csv(
+        d,
+        "two.csv",
+        &["0", "0.1", "0.2"],
+        &["0.5", "1"],
+        &[("engine", "ngpc"), ("model", "ngpc")],
+        |i, j, _| (format!("{}", 1e-3 * (1 + i + 3 * j) as f64), "0.5".into()),
+    );
+    let svg = plot_svg(
+        d,
+        &["plot", "two.csv", "-o", "c.svg", "--x", "plant.coulomb_n"],
+    );
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    for t in ["ngpc, horizon_s = 0.5", "ngpc, horizon_s = 1"] {
+        assert!(texts.iter().any(|x| x == t), "no `{t}` in {texts:?}");
+    }
+    // Two colours, one per value, each drawn on both plants (engine solid, model dashed).
+    let lines = svg_lines(&svg);
+    for c in &CONTROLLER_COLOURS[..2] {
+        let mine: Vec<&SvgLine> = lines
+            .iter()
+            .filter(|l| l.stroke == hex(*c) && l.width == 2)
+            .collect();
+        assert!(mine.iter().any(|l| l.points.len() == 3), "a solid curve");
+        assert!(mine.iter().filter(|l| l.points.len() == 2).count() > 10, "dashes");
+    }
+    // No Monte Carlo note: nothing was pooled.
+    assert!(!texts.iter().any(|t| t.contains("Monte Carlo")), "{texts:?}");
+    // More values than curves can be told apart: refused, naming the key and --y.
+    let nine: Vec<String> = (0..9).map(|k| format!("{}", 0.5 + 0.1 * k as f64)).collect();
+    let nr: Vec<&str> = nine.iter().map(String::as_str).collect();
+    grid_csv(d, "nine.csv", &["0", "0.1"], &nr, &[("model", "ngpc")], |_, _, _| {
+        ("1e-3".into(), "0.5".into())
+    });
+    let (code, _, err) = ngpc(d, &["plot", "nine.csv", "--x", "plant.coulomb_n"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("controller.horizon_s (9 values)") && err.contains("--y controller.horizon_s"),
+        "{err}"
+    );
+    assert!(!d.join("nine.png").exists());
+}
+
+#[test]
+fn axes_carry_the_model_s_names_and_units_and_whole_ticks() {
+    let dir = tmp();
+    let d = dir.path();
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "compare",
+            &scenario("coulomb-friction"),
+            "--no-save",
+            "--duration",
+            "2",
+            "--csv",
+            "not-the-scenario-name.csv",
+            "--plot",
+            "direct.svg",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(d.join("direct.svg")).unwrap();
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    for t in [
+        "coulomb-friction",
+        "position [m]",
+        "b [N]",
+        "time [s]",
+        "u (actuator command, no unit)",
+    ] {
+        assert!(texts.iter().any(|x| x == t), "no `{t}` in {texts:?}");
+    }
+    for bad in ["u [u]", "y [m]", "-0.0", "-0", "m or m/s"] {
+        assert!(!texts.iter().any(|x| x == bad), "`{bad}` in {texts:?}");
+    }
+    // The time axis ends on its last tick: 2 s is labelled.
+    assert!(texts.iter().any(|x| x == "2.0"), "no tick at 2 s: {texts:?}");
+    // `ngpc plot` takes the scenario's name from the CSV, not the file's: the same picture.
+    let (code, _, err) = ngpc(d, &["plot", "not-the-scenario-name.csv", "-o", "csv.svg"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(d.join("csv.svg")).unwrap(), svg);
+    // A sweep names the output its metric is of, in its unit.
+    sweep_csv(d, "b0.csv", &["plant.coulomb_n=0,0.5"]);
+    let svg = plot_svg(d, &["plot", "b0.csv", "-o", "b0.svg", "--linear"]);
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    assert!(
+        texts.iter().any(|t| t == "steady_state_error of position [m]"),
+        "{texts:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t.starts_with("coulomb-friction:")),
+        "the scenario's name: {texts:?}"
+    );
+    assert!(!texts.iter().any(|t| t.contains("m or m/s")), "{texts:?}");
 }

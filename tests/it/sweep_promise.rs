@@ -272,7 +272,8 @@ fn hostile_shards(d: &Path, base: &[String]) {
         let mut l: Vec<String> = t.lines().map(str::to_owned).collect();
         let cells: Vec<&str> = l[2].split(',').collect();
         let mut c: Vec<String> = cells.iter().map(|s| s.to_string()).collect();
-        let last = c.len() - 1;
+        // The last metric: the scenario's name and units follow it.
+        let last = c.len() - 1 - ngpc_testbed::output::csv::SWEEP_TAIL.len();
         c[last] = "fast".into();
         l[2] = c.join(",");
         l.join("\n") + "\n"

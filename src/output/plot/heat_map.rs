@@ -5,8 +5,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor as text;
 
-use super::sweep::{SweepPlan, axis_values, shown_metric};
-use super::{DrawResult, SweepTable, axis_label, err, unit_of};
+use super::sweep::{Series, SweepPlan, axis_values, never_settled, shown_metric};
+use super::{
+    DrawResult, SweepTable, axis_label, cut_to, err, fitting_size, log_ticks, text_width, wrap,
+};
 
 /// Viridis, by linear interpolation between nine of its colours; `f` in [0, 1].
 fn viridis(f: f64) -> RGBColor {
@@ -46,16 +48,37 @@ struct Grid<'a> {
     /// The distinct values on each axis, sorted.
     xv: Vec<f64>,
     yv: Vec<f64>,
-    /// Each row's metric as drawn.
-    shown: Vec<f64>,
     /// The lowest and highest metric as drawn.
     lo: f64,
     hi: f64,
+    /// The smallest positive metric: where a log scale draws the values ≤ 0.
+    floor: f64,
+}
+
+/// One cell of a series: the metric's sum over its runs (the values as they are, not as
+/// drawn), how many runs have one, and how many never settled.
+#[derive(Clone, Copy, Debug, Default)]
+struct Cell {
+    sum: f64,
+    n: usize,
+    never: usize,
+}
+
+impl Cell {
+    /// The mean of the cell's runs (`None`: none has a value).
+    fn mean(&self) -> Option<f64> {
+        (self.n > 0).then(|| self.sum / self.n as f64)
+    }
 }
 
 impl Grid<'_> {
-    /// Where `v` lies in the metric's range (0.5 for a flat one).
+    /// Where the metric `v` (as it is) lies on the colour scale (0.5 for a flat one).
     fn frac(&self, v: f64) -> f64 {
+        let v = if self.plan.log {
+            v.max(self.floor).log10()
+        } else {
+            v
+        };
         if self.hi > self.lo {
             (v - self.lo) / (self.hi - self.lo)
         } else {
@@ -63,19 +86,20 @@ impl Grid<'_> {
         }
     }
 
-    /// Each series' metric (sum, count) over its runs in each cell, row by row of y, in one
-    /// pass over the rows (each sum in the rows' order).
-    fn cells(&self) -> Vec<Vec<(f64, usize)>> {
+    /// Whether `v` is off a log scale (≤ 0): drawn hatched, labelled with its value.
+    fn off_scale(&self, v: f64) -> bool {
+        self.plan.log && v <= 0.0
+    }
+
+    /// Each series' cells, row by row of y, in one pass over the rows (each sum in the rows'
+    /// order).
+    fn cells(&self) -> Vec<Vec<Cell>> {
         let (xv, yv) = (&self.xv, &self.yv);
-        let mut cells = vec![vec![(0.0, 0usize); xv.len() * yv.len()]; self.plan.series.len()];
-        for ((r, m), &s) in self
-            .t
-            .rows
-            .iter()
-            .zip(&self.shown)
-            .zip(&self.plan.series_of)
-        {
-            if !m.is_finite() {
+        let mut cells = vec![vec![Cell::default(); xv.len() * yv.len()]; self.plan.series.len()];
+        for (r, &s) in self.t.rows.iter().zip(&self.plan.series_of) {
+            let m = r.metrics[self.plan.metric];
+            let never = never_settled(self.plan, r);
+            if !m.is_finite() && !never {
                 continue;
             }
             let (Ok(x), Ok(y)) = (
@@ -87,8 +111,13 @@ impl Grid<'_> {
             let (Some(i), Some(j)) = (index_of(xv, x), index_of(yv, y)) else {
                 continue;
             };
-            cells[s][j * xv.len() + i].0 += m;
-            cells[s][j * xv.len() + i].1 += 1;
+            let c = &mut cells[s][j * xv.len() + i];
+            if never {
+                c.never += 1;
+            } else {
+                c.sum += m;
+                c.n += 1;
+            }
         }
         cells
     }
@@ -131,60 +160,184 @@ pub(super) fn draw_heat_maps<DB: DrawingBackend>(
         yk,
         xv: axis_values(t, plan.x),
         yv: axis_values(t, yk),
-        shown,
         lo,
         hi,
+        floor: t
+            .rows
+            .iter()
+            .map(|r| r.metrics[plan.metric])
+            .filter(|v| *v > 0.0)
+            .fold(f64::INFINITY, f64::min),
     };
-    for ((si, s), cells) in plan.series.iter().enumerate().zip(grid.cells()) {
-        draw_panel(&panels[si], &grid, s, &cells)?;
+    let all = grid.cells();
+    for ((si, s), cells) in plan.series.iter().enumerate().zip(&all) {
+        draw_panel(&panels[si], &grid, s, cells)?;
     }
-    draw_colour_bar(&bar, &grid)
+    let cells = || all.iter().flatten();
+    let mut notes = Vec::new();
+    if cells().any(|c| c.mean().is_some_and(|m| grid.off_scale(m))) {
+        notes.push("hatched: ≤ 0, off the log scale (its value written)".to_owned());
+    }
+    if cells().any(|c| c.n == 0 && c.never > 0) {
+        notes.push("never: no run in the cell settles".to_owned());
+    }
+    if cells().any(|c| c.n > 0 && c.never > 0) {
+        notes.push("*: some runs never settle (the mean of the others)".to_owned());
+    }
+    draw_colour_bar(&bar, &grid, &notes)
 }
 
-/// The heat map of one series.
+/// The font size of a heat map's tick labels, px, before they are shrunk to fit.
+const TICK_SIZE: u32 = 12;
+/// The smallest font size a label is shrunk to, px (below it, labels are thinned or left out).
+const MIN_SIZE: u32 = 8;
+
+/// A value on a heat map's axis: its shortest text that reads back as the value (plain, or in
+/// exponent form where that is shorter: `3.3333333333333334e-8`).
+fn value_text(v: f64) -> String {
+    let (plain, exp) = (format!("{v}"), format!("{v:e}"));
+    if exp.len() < plain.len() { exp } else { plain }
+}
+
+/// The labels of an axis with `values` along `length` px: the font size at which the widest
+/// fits its share (`room`: the px each label may take; `across`: the labels lie side by side
+/// along the axis), and every how many-th value is labelled (1: all).
+fn fit_axis<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    values: &[f64],
+    length: u32,
+    across: bool,
+) -> (u32, usize) {
+    let n = values.len().max(1);
+    let widest = |size: u32| {
+        values
+            .iter()
+            .map(|v| text_width(area, &value_text(*v), size))
+            .max()
+            .unwrap_or(0)
+    };
+    for size in (MIN_SIZE..=TICK_SIZE).rev() {
+        let need = if across { widest(size) + 6 } else { size + 2 };
+        if need as usize * n <= length as usize {
+            return (size, 1);
+        }
+    }
+    let need = if across {
+        widest(MIN_SIZE) + 6
+    } else {
+        MIN_SIZE + 2
+    } as usize;
+    (MIN_SIZE, (need * n).div_ceil(length.max(1) as usize).max(1))
+}
+
+/// The heat map of one series: every label sized to stay inside the panel (the caption to its
+/// width, the tick labels to their cells or thinned, the axis titles to their axis, the values
+/// to their cells or left out); a cell off the log scale (≤ 0) hatched and labelled with its
+/// value; a cell whose runs never settle labelled `never`.
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     g: &Grid<'_>,
-    s: &(String, String),
-    cells: &[(f64, usize)],
+    s: &Series,
+    cells: &[Cell],
 ) -> DrawResult {
     let (xv, yv) = (&g.xv, &g.yv);
+    let (pw, _) = area.dim_in_pixel();
+    let caption = format!("{} / {}", s.0, s.1);
+    let cap_size = fitting_size(area, &caption, 16, 9, pw.saturating_sub(24)).unwrap_or(9);
+    let caption = cut_to(area, &caption, cap_size, pw.saturating_sub(24));
+    // The y labels' width sets their area (a quarter of the panel at most), the title beside.
+    let y_room = pw / 4;
+    let y_size = (MIN_SIZE..=TICK_SIZE)
+        .rev()
+        .find(|&sz| {
+            yv.iter()
+                .all(|v| text_width(area, &value_text(*v), sz) + 28 <= y_room)
+        })
+        .unwrap_or(MIN_SIZE);
+    let y_label_w = yv
+        .iter()
+        .map(|v| text_width(area, &value_text(*v), y_size))
+        .max()
+        .unwrap_or(0)
+        .min(y_room.saturating_sub(28));
     let mut ch = ChartBuilder::on(area)
         .margin(10)
         .x_label_area_size(40)
-        .y_label_area_size(70)
-        .caption(format!("{} / {}", s.0, s.1), ("sans-serif", 16))
+        .y_label_area_size(y_label_w + 30)
+        .caption(caption, ("sans-serif", cap_size))
         .build_cartesian_2d(
             // A segmented 0..n has n + 1 cells: one per value is 0..n − 1.
             (0..xv.len().saturating_sub(1)).into_segmented(),
             (0..yv.len().saturating_sub(1)).into_segmented(),
         )
         .map_err(err)?;
-    let fmt = |vals: &[f64], i: &SegmentValue<usize>| match i {
-        SegmentValue::CenterOf(i) => vals.get(*i).map_or(String::new(), |v| format!("{v}")),
+    let (plot_w, plot_h) = ch.plotting_area().dim_in_pixel();
+    let (x_size, x_every) = fit_axis(area, xv, plot_w, true);
+    let (_, y_every) = fit_axis(area, yv, plot_h, false);
+    // Every `every`-th value labelled; a y label cut to its area's width. Measured here: while
+    // the mesh is drawn, the backend cannot measure text.
+    let x_texts: Vec<String> = xv.iter().map(|v| value_text(*v)).collect();
+    let y_texts: Vec<String> = yv
+        .iter()
+        .map(|v| cut_to(area, &value_text(*v), y_size, y_label_w))
+        .collect();
+    let label = |texts: &[String], every: usize, i: &SegmentValue<usize>| match i {
+        SegmentValue::CenterOf(i) if i % every == 0 => texts.get(*i).cloned().unwrap_or_default(),
         _ => String::new(),
     };
+    let x_fmt = |i: &SegmentValue<usize>| label(&x_texts, x_every, i);
+    let y_fmt = |i: &SegmentValue<usize>| label(&y_texts, y_every, i);
+    let (x_desc, y_desc) = (
+        axis_label(&g.t.keys[g.plan.x]),
+        axis_label(&g.t.keys[g.yk]),
+    );
+    let x_desc_size = fitting_size(area, &x_desc, 12, MIN_SIZE, plot_w).unwrap_or(MIN_SIZE);
+    let y_desc_size = fitting_size(area, &y_desc, 12, MIN_SIZE, plot_h).unwrap_or(MIN_SIZE);
+    let desc_size = x_desc_size.min(y_desc_size);
     ch.configure_mesh()
         .disable_mesh()
-        .x_desc(axis_label(&g.t.keys[g.plan.x]))
-        .y_desc(axis_label(&g.t.keys[g.yk]))
+        .x_desc(cut_to(area, &x_desc, desc_size, plot_w))
+        .y_desc(cut_to(area, &y_desc, desc_size, plot_h))
+        .axis_desc_style(("sans-serif", desc_size))
         .x_labels(xv.len())
         .y_labels(yv.len())
-        .x_label_formatter(&|i| fmt(xv, i))
-        .y_label_formatter(&|i| fmt(yv, i))
-        .label_style(("sans-serif", 12))
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .x_label_style(("sans-serif", x_size))
+        .y_label_style(("sans-serif", y_size))
         .draw()
         .map_err(err)?;
-    // The mean of the runs in each cell.
+    fill_cells(area, &mut ch, g, cells)?;
+    write_values(area, &mut ch, g, cells, (plot_w, plot_h))
+}
+
+/// A heat map's chart: a segment per value on each axis.
+type HeatChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<
+        plotters::coord::ranged1d::SegmentedCoord<plotters::coord::types::RangedCoordusize>,
+        plotters::coord::ranged1d::SegmentedCoord<plotters::coord::types::RangedCoordusize>,
+    >,
+>;
+
+/// Each cell filled with its mean's colour; off the log scale: pale and hatched; no run with a
+/// value (or only runs that never settle): grey.
+fn fill_cells<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    ch: &mut HeatChart<'_, DB>,
+    g: &Grid<'_>,
+    cells: &[Cell],
+) -> DrawResult {
+    let (xv, yv) = (&g.xv, &g.yv);
     ch.draw_series(
         (0..xv.len())
             .flat_map(|i| (0..yv.len()).map(move |j| (i, j)))
             .map(|(i, j)| {
-                let (sum, k) = cells[j * xv.len() + i];
-                let c = if k == 0 {
-                    RGBColor(230, 230, 230)
-                } else {
-                    viridis(g.frac(sum / k as f64))
+                let c = match cells[j * xv.len() + i].mean() {
+                    Some(m) if !g.off_scale(m) => viridis(g.frac(m)),
+                    Some(_) => OFF_SCALE,
+                    None => RGBColor(230, 230, 230),
                 };
                 Rectangle::new(
                     [
@@ -196,74 +349,136 @@ fn draw_panel<DB: DrawingBackend>(
             }),
     )
     .map_err(err)?;
-    // The value in each cell, where they fit.
-    if xv.len() * yv.len() > 144 {
-        return Ok(());
-    }
+    let corner = |i: usize, j: usize| {
+        let (x, y) = ch.backend_coord(&(SegmentValue::Exact(i), SegmentValue::Exact(j)));
+        let (bx, by) = area.get_base_pixel();
+        (x - bx, y - by)
+    };
     for i in 0..xv.len() {
         for j in 0..yv.len() {
-            let (sum, k) = cells[j * xv.len() + i];
-            if k == 0 {
-                continue;
+            if cells[j * xv.len() + i].mean().is_some_and(|m| g.off_scale(m)) {
+                hatch(area, corner(i, j + 1), corner(i + 1, j))?;
             }
-            let m = sum / k as f64;
-            let text = if g.plan.log {
-                format!("{:.1e}", 10f64.powf(m))
-            } else {
-                format!("{m:.2e}")
-            };
-            let ink = if g.frac(m) > 0.6 { BLACK } else { WHITE };
-            ch.draw_series(std::iter::once(Text::new(
-                text,
-                (SegmentValue::CenterOf(i), SegmentValue::CenterOf(j)),
-                ("sans-serif", 11)
-                    .into_font()
-                    .color(&ink)
-                    .pos(text::Pos::new(text::HPos::Center, text::VPos::Center)),
-            )))
-            .map_err(err)?;
         }
     }
     Ok(())
 }
 
-/// Ticks of a log10 axis from `lo` to `hi` (in decades), at values a reader can read: every
-/// integer exponent (`1e-3`), thinned to at most 6; where fewer than two fit, the 1-2-5 steps;
-/// where fewer than two of those fit either, the ends, each the value to 2 digits. Each is
-/// (its log10, its label).
-pub(super) fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
-    if !(lo.is_finite() && hi.is_finite()) || hi < lo {
-        return Vec::new();
-    }
-    let decades: Vec<i32> = ((lo.ceil() as i32)..=(hi.floor() as i32)).collect();
-    if decades.len() >= 2 {
-        let every = decades.len().div_ceil(6);
-        return decades
-            .iter()
-            .step_by(every)
-            .map(|&e| (e as f64, format!("1e{e}")))
-            .collect();
-    }
-    let steps: Vec<(f64, String)> = ((lo.floor() as i32)..=(hi.ceil() as i32))
-        .flat_map(|e| [1.0, 2.0, 5.0].map(|d: f64| (e, d)))
-        .map(|(e, d)| ((d.log10() + e as f64), format!("{d}e{e}")))
-        .filter(|(v, _)| *v >= lo - 1e-12 && *v <= hi + 1e-12)
+/// The value in each cell (`0` for a zero, `never` where no run settles, a `*` where some do
+/// not), all at one size at which every one fits its cell, or none.
+fn write_values<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    ch: &mut HeatChart<'_, DB>,
+    g: &Grid<'_>,
+    cells: &[Cell],
+    (plot_w, plot_h): (u32, u32),
+) -> DrawResult {
+    let (xv, yv) = (&g.xv, &g.yv);
+    let cell_w = plot_w / xv.len().max(1) as u32;
+    let cell_h = plot_h / yv.len().max(1) as u32;
+    let texts: Vec<(usize, usize, String, RGBColor)> = (0..xv.len())
+        .flat_map(|i| (0..yv.len()).map(move |j| (i, j)))
+        .filter_map(|(i, j)| {
+            let c = cells[j * xv.len() + i];
+            let (text, ink) = match c.mean() {
+                None if c.never > 0 => ("never".to_owned(), BLACK),
+                None => return None,
+                Some(m) if g.off_scale(m) => (cell_text(m, g.plan.log), BLACK),
+                Some(m) => (
+                    cell_text(m, g.plan.log),
+                    if g.frac(m) > 0.6 { BLACK } else { WHITE },
+                ),
+            };
+            let text = if c.never > 0 && c.n > 0 {
+                format!("{text}*")
+            } else {
+                text
+            };
+            Some((i, j, text, ink))
+        })
         .collect();
-    if steps.len() >= 2 {
-        return steps;
+    let size = (MIN_SIZE..=11).rev().find(|&sz| {
+        sz + 2 <= cell_h
+            && texts
+                .iter()
+                .all(|(_, _, t, _)| text_width(area, t, sz) + 4 <= cell_w)
+    });
+    let Some(size) = size else {
+        return Ok(());
+    };
+    for (i, j, text, ink) in texts {
+        ch.draw_series(std::iter::once(Text::new(
+            text,
+            (SegmentValue::CenterOf(i), SegmentValue::CenterOf(j)),
+            ("sans-serif", size)
+                .into_font()
+                .color(&ink)
+                .pos(text::Pos::new(text::HPos::Center, text::VPos::Center)),
+        )))
+        .map_err(err)?;
     }
-    [lo, hi]
-        .iter()
-        .map(|&v| (v, format!("{:.1e}", 10f64.powf(v))))
-        .collect()
+    Ok(())
 }
 
-/// The colour bar, with its ticks and the metric's name and unit.
-fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_>) -> DrawResult {
+/// The fill of a cell off the log scale (its mean ≤ 0), under the hatch.
+const OFF_SCALE: RGBColor = RGBColor(245, 245, 245);
+/// The hatch of a cell off the log scale.
+pub const HATCH: RGBColor = RGBColor(150, 150, 150);
+
+/// A cell's value as written in it: `0` for zero, else to 2 significant digits on a log
+/// scale, 3 on a linear one (plain from 0.01 to 1e4, else in exponent form).
+fn cell_text(m: f64, log: bool) -> String {
+    if m == 0.0 {
+        "0".into()
+    } else if log {
+        format!("{m:.1e}")
+    } else if (1e-2..1e4).contains(&m.abs()) {
+        let d = (2 - m.abs().log10().floor() as i32).max(0) as usize;
+        format!("{m:.d$}")
+    } else {
+        format!("{m:.2e}")
+    }
+}
+
+/// Diagonal lines 7 px apart across the box from `(x0, y0)` (top left) to `(x1, y1)`, in
+/// `area`'s pixels.
+fn hatch<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (x0, y0): (i32, i32),
+    (x1, y1): (i32, i32),
+) -> DrawResult {
+    let (w, h) = (x1 - x0, y1 - y0);
+    // The line through (x0 + c, y1) rising to the right, clipped to the box.
+    for c in (-h..w).step_by(7) {
+        let (s0, s1) = ((-c).max(0), h.min(w - c));
+        if s1 <= s0 {
+            continue;
+        }
+        area.draw(&PathElement::new(
+            vec![(x0 + c + s0, y1 - s0), (x0 + c + s1, y1 - s1)],
+            HATCH.stroke_width(1),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The colour bar, with its ticks, the metric's name and unit (shrunk to the bar's column),
+/// and the notes on the cells that are not on it.
+fn draw_colour_bar<DB: DrawingBackend>(
+    bar: &DrawingArea<DB, Shift>,
+    g: &Grid<'_>,
+    notes: &[String],
+) -> DrawResult {
     let plan = g.plan;
     let (lo, hi) = (g.lo, g.hi);
-    let (_, bh) = bar.dim_in_pixel();
-    let (top, bottom) = (60_i32, bh as i32 - 60);
+    let (bw, bh) = bar.dim_in_pixel();
+    let room = bw.saturating_sub(10);
+    let note_lines: Vec<String> = notes
+        .iter()
+        .flat_map(|n| wrap(bar, n, 11, room))
+        .collect();
+    let (top, bottom) = (60_i32, bh as i32 - 40 - 14 * note_lines.len() as i32);
     let steps = 100;
     for k in 0..steps {
         let y = bottom - (bottom - top) * (k + 1) / steps;
@@ -278,10 +493,12 @@ fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_
     let ticks: Vec<(f64, String)> = if plan.log {
         log_ticks(lo, hi)
     } else {
-        (0..=4)
+        // Five ticks; a flat metric has one.
+        let n = if hi > lo { 4 } else { 0 };
+        (0..=n)
             .map(|k| {
-                let v = lo + k as f64 / 4.0 * (hi - lo);
-                (v, format!("{v:.3e}"))
+                let v = lo + k as f64 / n.max(1) as f64 * (hi - lo);
+                (v, cell_text(v, false))
             })
             .collect()
     };
@@ -291,28 +508,56 @@ fn draw_colour_bar<DB: DrawingBackend>(bar: &DrawingArea<DB, Shift>, g: &Grid<'_
         bar.draw(&Text::new(text, (50, y - 6), font.clone()))
             .map_err(err)?;
     }
+    let name = &plan.metric_name;
+    let size = fitting_size(bar, name, 14, MIN_SIZE, room).unwrap_or(MIN_SIZE);
     bar.draw(&Text::new(
-        plan.metric_name.clone(),
+        cut_to(bar, name, size, room),
         (5, top - 40),
-        ("sans-serif", 14).into_font(),
+        ("sans-serif", size).into_font(),
     ))
     .map_err(err)?;
+    let unit = match (g.t.about.unit(name).as_str(), plan.log) {
+        ("", false) => String::new(),
+        ("", true) => "log scale".into(),
+        (u, false) => format!("[{u}]"),
+        (u, true) => format!("[{u}], log scale"),
+    };
+    let size = fitting_size(bar, &unit, 13, MIN_SIZE, room).unwrap_or(MIN_SIZE);
     bar.draw(&Text::new(
-        format!(
-            "[{}]{}",
-            unit_of(&plan.metric_name).split(' ').next().unwrap_or(""),
-            if plan.log { " log" } else { "" }
-        ),
+        cut_to(bar, &unit, size, room),
         (5, top - 22),
-        ("sans-serif", 13).into_font(),
+        ("sans-serif", size).into_font(),
     ))
     .map_err(err)?;
+    for (k, line) in note_lines.into_iter().enumerate() {
+        bar.draw(&Text::new(
+            line,
+            (5, bottom + 22 + 14 * k as i32),
+            ("sans-serif", 11).into_font(),
+        ))
+        .map_err(err)?;
+    }
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_axis_value_is_its_shortest_text_that_reads_back() {
+        for (v, want) in [
+            (0.3, "0.3"),
+            (0.1 + 0.2, "0.30000000000000004"),
+            (1e-7 / 3.0, "3.3333333333333334e-8"),
+            (2.0, "2"),
+            (1e21, "1e21"),
+            (-0.25, "-0.25"),
+        ] {
+            assert_eq!(value_text(v), want);
+            assert_eq!(value_text(v).parse::<f64>().unwrap(), v);
+        }
+    }
 
     #[test]
     fn a_cell_is_found_where_the_search_of_the_axis_finds_it() {

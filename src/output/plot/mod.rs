@@ -25,7 +25,7 @@ pub use bode::{
 pub use output::RunPlot;
 pub use read::{Table, read_csv};
 pub use runs::{CurveSink, Curves, RunFigure};
-pub use sweep::{SweepPlot, SweepRow, SweepTable};
+pub use sweep::{SweepAbout, SweepPlot, SweepRow, SweepTable};
 
 use std::path::Path;
 
@@ -50,7 +50,8 @@ fn colour(i: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-/// The unit of a scenario key or a metric, from its name's suffix (`coulomb_n` → N).
+/// The unit of a scenario key or a metric, from its name's suffix (`coulomb_n` → N); the
+/// metrics of the output and of u by what the sweep says ([`SweepAbout::unit`]).
 pub fn unit_of(name: &str) -> &'static str {
     const SUFFIXES: &[(&str, &str)] = &[
         ("_ns3_m3", "N·s³/m³"),
@@ -67,15 +68,8 @@ pub fn unit_of(name: &str) -> &'static str {
         ("_n", "N"),
         ("_m", "m"),
     ];
-    match name {
-        "final_output" | "final_error" | "steady_state_error" | "peak_output" => {
-            return "m or m/s";
-        }
-        "iae" => return "m·s",
-        "ise" => return "m²·s",
-        "max_abs_u" => return "u",
-        "steps" => return "ticks",
-        _ => {}
+    if name == "steps" {
+        return "ticks";
     }
     let last = name.rsplit('.').next().unwrap_or(name);
     SUFFIXES
@@ -279,43 +273,258 @@ fn range_of<'a>(values: impl Iterator<Item = &'a f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// Ticks of a log10 axis from `lo` to `hi` (in decades), at values a reader can read: every
+/// integer exponent (`1e-3`), thinned to at most 6; where fewer than two fit, the 1-2-5 steps;
+/// where fewer than two of those fit either, the ends, each the value to 2 digits. Each is
+/// (its log10, its label).
+pub(crate) fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
+    if !(lo.is_finite() && hi.is_finite()) || hi < lo {
+        return Vec::new();
+    }
+    let decades: Vec<i32> = ((lo.ceil() as i32)..=(hi.floor() as i32)).collect();
+    if decades.len() >= 2 {
+        let every = decades.len().div_ceil(6);
+        return decades
+            .iter()
+            .step_by(every)
+            .map(|&e| (e as f64, format!("1e{e}")))
+            .collect();
+    }
+    let steps: Vec<(f64, String)> = ((lo.floor() as i32)..=(hi.ceil() as i32))
+        .flat_map(|e| [1.0, 2.0, 5.0].map(|d: f64| (e, d)))
+        .map(|(e, d)| ((d.log10() + e as f64), format!("{d}e{e}")))
+        .filter(|(v, _)| *v >= lo - 1e-12 && *v <= hi + 1e-12)
+        .collect();
+    if steps.len() >= 2 {
+        return steps;
+    }
+    [lo, hi]
+        .iter()
+        .map(|&v| (v, format!("{:.1e}", 10f64.powf(v))))
+        .collect()
+}
+
+/// How a line is drawn: the plant of a run by its style (engine solid, model dashed), the true
+/// disturbance as a pale band (engine) or dotted (model).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Stroke {
+    /// A solid line.
+    Solid,
+    /// Dashes of 8 px, gaps of 5 px.
+    Dashed,
+    /// Dots: dashes of 2 px, gaps of 4 px.
+    Dotted,
+    /// A wide, pale band (4 px wider than the line, a quarter of its colour).
+    Band,
+}
+
+impl Stroke {
+    /// A plant's line: `engine` solid, `model` (and anything else) dashed.
+    pub(crate) fn of_plant(plant: &str) -> Self {
+        if plant == "engine" {
+            Stroke::Solid
+        } else {
+            Stroke::Dashed
+        }
+    }
+}
+
+/// The chart every plot of a run or a sweep draws on.
+pub(crate) type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws `pts` on `ch` in `colour`, `width` px wide, as `stroke`.
+pub(crate) fn draw_line<DB: DrawingBackend>(
+    ch: &mut Chart<'_, DB>,
+    pts: Vec<(f64, f64)>,
+    colour: RGBColor,
+    width: u32,
+    stroke: Stroke,
+) -> DrawResult {
+    let style = colour.stroke_width(width);
+    match stroke {
+        Stroke::Solid => ch.draw_series(LineSeries::new(pts, style)).map(|_| ()),
+        Stroke::Dashed => ch
+            .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+            .map(|_| ()),
+        Stroke::Dotted => ch
+            .draw_series(DashedLineSeries::new(pts, 2, 4, style))
+            .map(|_| ()),
+        Stroke::Band => ch
+            .draw_series(LineSeries::new(
+                pts,
+                colour.mix(0.25).stroke_width(width + 4),
+            ))
+            .map(|_| ()),
+    }
+    .map_err(err)
+}
+
+/// The width in pixels of `text` at `size` px (DejaVu Sans, the embedded font's metrics).
+pub(crate) fn text_width<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    size: u32,
+) -> u32 {
+    let style: TextStyle = ("sans-serif", size).into_font().into();
+    area.estimate_text_size(text, &style)
+        .map_or(text.chars().count() as u32 * size, |(w, _)| w)
+}
+
+/// The largest font size from `size` down to `min` px at which `text` is at most `width` px
+/// wide (`None`: not even at `min`).
+pub(crate) fn fitting_size<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    size: u32,
+    min: u32,
+    width: u32,
+) -> Option<u32> {
+    (min..=size)
+        .rev()
+        .find(|&s| text_width(area, text, s) <= width)
+}
+
+/// `text` cut (with `…`) to at most `width` px at `size` px.
+pub(crate) fn cut_to<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    size: u32,
+    width: u32,
+) -> String {
+    if text_width(area, text, size) <= width {
+        return text.to_owned();
+    }
+    let chars: Vec<char> = text.chars().collect();
+    (0..chars.len())
+        .rev()
+        .map(|n| format!("{}…", chars[..n].iter().collect::<String>()))
+        .find(|t| text_width(area, t, size) <= width)
+        .unwrap_or_default()
+}
+
+/// A tick's label on a linear axis spanning `span`: as many decimals as the ticks' spacing
+/// (about a tenth of the span) needs, more where the value needs them (a 0.25 step), in
+/// exponent form for a span below 1e-3 or values beyond 1e5; a value that rounds to zero is
+/// `0` (never `-0.0`).
+pub(crate) fn tick_label(v: f64, span: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    let span = if span.is_finite() && span > 0.0 {
+        span
+    } else {
+        v.abs().max(1.0)
+    };
+    if v.abs() <= span * 1e-9 {
+        return "0".into();
+    }
+    if span < 1e-3 || v.abs() >= 1e5 {
+        return format!("{v:.2e}");
+    }
+    let base = (-(span / 10.0).log10()).ceil().max(0.0) as usize;
+    (base..base + 4)
+        .map(|d| format!("{v:.d$}"))
+        .find(|t| t.parse::<f64>().is_ok_and(|p| (p - v).abs() <= span * 1e-6))
+        .unwrap_or_else(|| format!("{v:.*}", base + 3))
+}
+
+/// A legend entry: its text, colour, line width and stroke.
+pub(crate) type Entry = (String, RGBColor, u32, Stroke);
+
+/// The legend in its own column: `title`, an entry per line (its text shrunk to fit the
+/// column, cut with `…` below 10 px), then `notes` (each wrapped at the column's width).
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
-    entries: &[(String, ShapeStyle, bool)],
-    notes: &[&str],
+    entries: &[Entry],
+    notes: &[String],
 ) -> DrawResult {
-    let font = ("sans-serif", 15).into_font();
+    let (w, _) = area.dim_in_pixel();
+    let room = w.saturating_sub(58);
     let mut y = 40;
-    area.draw(&Text::new(title.to_owned(), (10, y), font.clone()))
-        .map_err(err)?;
+    let title_size = fitting_size(area, title, 15, 10, w.saturating_sub(14)).unwrap_or(10);
+    let title = cut_to(area, title, title_size, w.saturating_sub(14));
+    area.draw(&Text::new(
+        title,
+        (10, y),
+        ("sans-serif", title_size).into_font(),
+    ))
+    .map_err(err)?;
     y += 26;
-    for (text, style, dashed) in entries {
-        let line: Vec<(i32, i32)> = if *dashed {
-            vec![(10, y + 8), (20, y + 8)]
-        } else {
-            vec![(10, y + 8), (40, y + 8)]
+    for (text, colour, width, stroke) in entries {
+        let mid = y + 8;
+        let style = colour.stroke_width(*width);
+        let segment = |a: i32, b: i32, style: ShapeStyle| {
+            area.draw(&PathElement::new(vec![(a, mid), (b, mid)], style))
+                .map_err(err)
         };
-        area.draw(&PathElement::new(line, *style)).map_err(err)?;
-        if *dashed {
-            area.draw(&PathElement::new(vec![(26, y + 8), (40, y + 8)], *style))
-                .map_err(err)?;
+        match stroke {
+            Stroke::Solid => segment(10, 40, style)?,
+            Stroke::Dashed => {
+                segment(10, 18, style)?;
+                segment(23, 31, style)?;
+                segment(36, 40, style)?;
+            }
+            Stroke::Dotted => {
+                for a in (10..40).step_by(6) {
+                    segment(a, a + 2, style)?;
+                }
+            }
+            Stroke::Band => segment(10, 40, colour.mix(0.25).stroke_width(width + 4))?,
         }
-        area.draw(&Text::new(text.clone(), (48, y), font.clone()))
-            .map_err(err)?;
+        let size = fitting_size(area, text, 15, 10, room).unwrap_or(10);
+        area.draw(&Text::new(
+            cut_to(area, text, size, room),
+            (48, y + (15 - size as i32) / 2),
+            ("sans-serif", size).into_font(),
+        ))
+        .map_err(err)?;
         y += 24;
     }
     y += 10;
     for n in notes {
-        area.draw(&Text::new(
-            n.to_string(),
-            (10, y),
-            ("sans-serif", 13).into_font(),
-        ))
-        .map_err(err)?;
-        y += 20;
+        for line in wrap(area, n, 13, w.saturating_sub(14)) {
+            area.draw(&Text::new(line, (10, y), ("sans-serif", 13).into_font()))
+                .map_err(err)?;
+            y += 18;
+        }
+        y += 4;
     }
     Ok(())
+}
+
+/// `text` in lines of at most `width` px at `size` px, broken at spaces.
+pub(crate) fn wrap<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    size: u32,
+    width: u32,
+) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        let longer = if line.is_empty() {
+            word.to_owned()
+        } else {
+            format!("{line} {word}")
+        };
+        if !line.is_empty() && text_width(area, &longer, size) > width {
+            lines.push(std::mem::replace(&mut line, word.to_owned()));
+        } else {
+            line = longer;
+        }
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
+        .into_iter()
+        .map(|l| cut_to(area, &l, size, width))
+        .collect()
 }
 
 #[cfg(test)]

@@ -39,8 +39,8 @@ impl Output for RunPlot {
         let n = &sc.naming;
         self.figure = RunFigure {
             title: sc.name.clone(),
-            // A family's output is y on the axis; a formula model's has its state's name.
-            y_name: n.model().map_or("y", |_| n.output_name()).to_owned(),
+            // A family's output is `position` or `velocity`, a formula model's its state's name.
+            y_name: n.output_name().to_owned(),
             y_unit: n.unit(Signal::Reference).into_owned(),
             b_unit: n.unit(Signal::TrueLumpedDisturbance).into_owned(),
             u_unit: n.unit(Signal::UApplied).into_owned(),

@@ -4,9 +4,12 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::{Curves, RunFigure, SweepRow, SweepTable};
+use super::{Curves, RunFigure, SweepAbout, SweepRow, SweepTable};
 use crate::output::Failure;
-use crate::output::csv::{CsvReader, RUN_KEYS, SWEEP_RUN, SWEEP_VARIANT, parse_heading};
+use crate::model::SliderOutput;
+use crate::output::csv::{
+    CsvReader, RUN_KEYS, RUN_SCENARIO, SWEEP_RUN, SWEEP_TAIL, SWEEP_VARIANT, parse_heading,
+};
 use crate::sim::signals::Signal;
 
 /// What a CSV holds: the ticks of runs (`ngpc run/compare --csv`) or a sweep's rows.
@@ -74,12 +77,20 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
         .get(t + 1)
         .map(|h| parse_heading(h).0)
         .filter(|n| *n != Signal::Position.name() && *n != Signal::Reference.name());
+    // A family's output by its unit: `velocity` in m/s, else `position`.
+    let family_output = if unit(ref_col) == SliderOutput::Velocity.unit() {
+        SliderOutput::Velocity
+    } else {
+        SliderOutput::Position
+    };
+    // The scenario's name (the last column; a CSV written before it was there: the file's).
+    let scenario = header.iter().rposition(|h| h == RUN_SCENARIO);
     let mut fig = RunFigure {
         title: path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
-        y_name: first_state.unwrap_or("y").to_owned(),
+        y_name: first_state.unwrap_or(family_output.name()).to_owned(),
         y_unit: unit(ref_col),
         b_unit: unit(truth),
         u_unit: unit(u),
@@ -92,6 +103,11 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
         let num = |i: usize| number(&r, &header[i], &cells[i]);
         let key = (cells[0].to_owned(), cells[1].to_owned());
         let next = fig.runs.len();
+        if next == 0
+            && let Some(name) = scenario.map(|i| &cells[i]).filter(|n| !n.is_empty())
+        {
+            fig.title = name.to_owned();
+        }
         let p = *index.entry(key).or_insert(next);
         if p == next {
             fig.runs.push(Curves {
@@ -172,15 +188,35 @@ fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, Failure
         )));
     }
     let first_metric = plant + SWEEP_RUN.len();
+    // The scenario and units after the metrics (a CSV written before them has none).
+    let tail = header.len() >= first_metric + SWEEP_TAIL.len()
+        && header[header.len() - SWEEP_TAIL.len()..]
+            .iter()
+            .eq(SWEEP_TAIL.iter());
+    let end = header.len() - if tail { SWEEP_TAIL.len() } else { 0 };
     let mut t = SweepTable {
         keys: header[1..plant].to_vec(),
-        metrics: header[first_metric..].to_vec(),
+        metrics: header[first_metric..end].to_vec(),
         rows: Vec::new(),
+        about: SweepAbout::default(),
     };
+    // Each column's value while every row agrees (`Some(None)` once two differ).
+    let mut seen: [Option<Option<String>>; SWEEP_TAIL.len()] = Default::default();
     while let Some(cells) = r.next(header.len())? {
         let cells = cells.clone();
+        if tail {
+            for (k, s) in seen.iter_mut().enumerate() {
+                let v = &cells[end + k];
+                match s {
+                    None => *s = Some(Some(v.to_owned())),
+                    Some(Some(x)) if x != v => *s = Some(None),
+                    _ => {}
+                }
+            }
+        }
         let metrics = cells
             .iter()
+            .take(end)
             .skip(first_metric)
             .zip(&t.metrics)
             .map(|(c, name)| {
@@ -206,13 +242,20 @@ fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, Failure
             metrics,
         });
     }
+    let [scenario, output, output_unit, input_unit, disturbance_unit] = seen.map(Option::flatten);
+    t.about = SweepAbout {
+        scenario,
+        output,
+        output_unit,
+        input_unit,
+        disturbance_unit,
+    };
     Ok(t)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::SliderOutput;
     use crate::output::Summary;
     use crate::output::csv::{line, run_header, sweep_header};
     use crate::sim::naming::Naming;
@@ -239,6 +282,7 @@ mod tests {
         ];
         let metrics: Vec<String> = (0..Summary::METRICS.len()).map(|i| i.to_string()).collect();
         row.extend(metrics.iter().map(String::as_str));
+        row.extend(["friction", "velocity", "m/s", "V", "N"]);
         text.push_str(&line(&row));
         let Table::Sweep(t) = read_text(&text) else {
             panic!("a sweep")
@@ -253,6 +297,10 @@ mod tests {
         );
         assert_eq!(r.status, "ok");
         assert_eq!(r.metrics[3], 3.0);
+        assert_eq!(r.metrics.len(), Summary::METRICS.len(), "the tail is not a metric");
+        assert_eq!(t.about.scenario.as_deref(), Some("friction"));
+        assert_eq!(t.about.unit("iae"), "(m/s)·s");
+        assert_eq!(t.about.unit("max_abs_u"), "V");
     }
 
     #[test]
@@ -275,11 +323,14 @@ mod tests {
             "",
             "0.5",
             "2",
+            "my scenario",
         ]));
         let Table::Runs(fig) = read_text(&text) else {
             panic!("runs")
         };
         assert_eq!((fig.y_unit.as_str(), fig.u_unit.as_str()), ("m/s", "u"));
+        assert_eq!(fig.y_name, "velocity");
+        assert_eq!(fig.title, "my scenario", "the scenario's name, not the file's");
         let c = &fig.runs[0];
         assert_eq!(c.label, "pid, tuned");
         assert_eq!(

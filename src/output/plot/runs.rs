@@ -1,11 +1,14 @@
 //! The run figure (the paper's Figures 5/6): the output with its reference, the disturbance
-//! estimate against the true lumped disturbance, the applied effort, one colour per run.
+//! estimate against the true lumped disturbance, the applied effort: one colour per controller,
+//! the plant by the line's style (engine solid, model dashed).
 
 use plotters::coord::Shift;
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-use super::{DrawResult, LEGEND_W, colour, draw_legend, envelope, err, range_of};
+use super::{
+    Chart, DrawResult, Entry, LEGEND_W, Stroke, colour, cut_to, draw_legend, draw_line, envelope,
+    err, fitting_size, range_of, tick_label,
+};
 use crate::output::style::DISTURBANCE_RANGE_FROM;
 use crate::sim::signals::{RowSink, Signal, Trace};
 
@@ -102,8 +105,18 @@ fn axis(name: &str, unit: &str) -> String {
     }
 }
 
-/// One of a run figure's plots against time: its caption, the y axis's label, the time axis's
-/// label on the `last` one only.
+/// The effort's axis label: `u [V]` where the model gives u a unit; a family's u (and a formula
+/// model's without `units.u`) is a command without one.
+fn effort_axis(unit: &str) -> String {
+    match unit {
+        "" | "u" => "u (actuator command, no unit)".into(),
+        u => axis("u", u),
+    }
+}
+
+/// One of a run figure's plots against time: its caption (shrunk to the panel's width), the y
+/// axis's label, the time axis's label on the `last` one only; ticks labelled by
+/// [`tick_label`].
 fn time_panel<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     caption: &str,
@@ -111,16 +124,25 @@ fn time_panel<'a, DB: DrawingBackend>(
     last: bool,
     t: (f64, f64),
     y: (f64, f64),
-) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, String> {
+) -> Result<Chart<'a, DB>, String> {
+    let (w, _) = area.dim_in_pixel();
+    let size = fitting_size(area, caption, 17, 11, w.saturating_sub(20)).unwrap_or(11);
     let mut ch = ChartBuilder::on(area)
         .margin(8)
         .x_label_area_size(if last { 40 } else { 30 })
         .y_label_area_size(80)
-        .caption(caption, ("sans-serif", 17))
+        .caption(cut_to(area, caption, size, w.saturating_sub(20)), ("sans-serif", size))
         .build_cartesian_2d(t.0..t.1, y.0..y.1)
         .map_err(err)?;
+    let (t_span, y_span) = (t.1 - t.0, y.1 - y.0);
+    let (x_fmt, y_fmt) = (
+        |v: &f64| tick_label(*v, t_span),
+        |v: &f64| tick_label(*v, y_span),
+    );
     let mut mesh = ch.configure_mesh();
     mesh.y_desc(y_desc)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 13))
         .light_line_style(RGBColor(235, 235, 235));
     if last {
@@ -130,14 +152,45 @@ fn time_panel<'a, DB: DrawingBackend>(
     Ok(ch)
 }
 
-/// What the three plots share: the time axis and how each run is drawn.
+/// What the three plots share: the time axis and each run's colour (its controller's).
 struct Axes {
     t: (f64, f64),
+    /// Each run's colour index: its controller's place among the figure's controllers.
+    colour: Vec<usize>,
 }
 
-/// The model plant's curves narrower than the engine's: where the two agree, both show.
-fn width(c: &Curves) -> u32 {
-    if c.plant == "model" { 1 } else { 3 }
+impl Axes {
+    fn colour(&self, run: usize) -> RGBColor {
+        colour(self.colour[run])
+    }
+}
+
+/// The line width of every run's curve, px.
+const WIDTH: u32 = 2;
+
+/// The controllers of `fig` in first-appearance order, and each run's index among them.
+fn controllers(fig: &RunFigure) -> (Vec<&str>, Vec<usize>) {
+    let mut names: Vec<&str> = Vec::new();
+    let of = fig
+        .runs
+        .iter()
+        .map(|c| match names.iter().position(|n| *n == c.label) {
+            Some(i) => i,
+            None => {
+                names.push(&c.label);
+                names.len() - 1
+            }
+        })
+        .collect();
+    (names, of)
+}
+
+/// The runs in drawing order: the engine's first, so the model's dashes lie on them and the
+/// engine shows through the gaps where the two agree.
+fn drawing_order(fig: &RunFigure) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..fig.runs.len()).collect();
+    order.sort_by_key(|&i| Stroke::of_plant(&fig.runs[i].plant) == Stroke::Dashed);
+    order
 }
 
 pub(super) fn draw_runs<DB: DrawingBackend>(
@@ -146,14 +199,23 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
 ) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let (w, _) = root.dim_in_pixel();
-    let root = root.titled(&fig.title, ("sans-serif", 24)).map_err(err)?;
+    let title_size = fitting_size(root, &fig.title, 24, 12, w.saturating_sub(20)).unwrap_or(12);
+    let root = root
+        .titled(
+            &cut_to(root, &fig.title, title_size, w.saturating_sub(20)),
+            ("sans-serif", title_size),
+        )
+        .map_err(err)?;
     let (plots, legend) = root.split_horizontally(w.saturating_sub(LEGEND_W));
     let panels = plots.split_evenly((3, 1));
-    let t_end = fig
-        .runs
-        .iter()
-        .filter_map(|c| c.t.last().copied())
-        .fold(0.0_f64, f64::max);
+    let last = |c: &Curves| {
+        // The run's end: its last tick plus one period (so the duration's tick shows).
+        let n = c.t.len();
+        let dt = if n >= 2 { c.t[n - 1] - c.t[n - 2] } else { 0.0 };
+        c.t.last().map(|t| t + dt.max(0.0))
+    };
+    let t_end = fig.runs.iter().filter_map(last).fold(0.0_f64, f64::max);
+    let (names, of) = controllers(fig);
     let axes = Axes {
         t: (
             fig.runs
@@ -163,35 +225,42 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
                 .min(t_end),
             t_end.max(1e-9),
         ),
+        colour: of,
     };
     draw_output(&panels[0], fig, &axes)?;
     draw_disturbance(&panels[1], fig, &axes)?;
     draw_effort(&panels[2], fig, &axes)?;
 
-    // The legend: its own column, off the data.
-    let mut entries: Vec<(String, ShapeStyle, bool)> = fig
-        .runs
+    // The legend: its own column, off the data; a colour per controller, a style per plant.
+    let mut entries: Vec<Entry> = names
         .iter()
         .enumerate()
-        .map(|(i, c)| {
-            (
-                format!("{} / {}", c.plant, c.label),
-                colour(i).stroke_width(width(c) + 1),
-                false,
-            )
-        })
+        .map(|(i, n)| (n.to_string(), colour(i), WIDTH + 1, Stroke::Solid))
         .collect();
-    entries.push(("reference y_d".into(), BLACK.stroke_width(1), true));
+    let mut plants: Vec<&str> = fig.runs.iter().map(|c| c.plant.as_str()).collect();
+    plants.sort_unstable();
+    plants.dedup();
+    for p in plants {
+        entries.push((
+            format!("{p} plant"),
+            BLACK,
+            WIDTH,
+            Stroke::of_plant(p),
+        ));
+    }
+    entries.push(("reference y_d".into(), REFERENCE, 1, Stroke::Solid));
+    entries.push(("true b, engine".into(), BLACK, 1, Stroke::Band));
+    entries.push(("true b, model".into(), BLACK, 1, Stroke::Dotted));
     draw_legend(
         &legend,
-        "runs",
+        "controller",
         &entries,
-        &[
-            "b_est solid, true b dashed",
-            "model plant: the narrower line",
-        ],
+        &["b_est: the run's own line; true b: a pale band (engine), dots (model)".into()],
     )
 }
+
+/// The reference's colour: grey, under the runs.
+const REFERENCE: RGBColor = RGBColor(120, 120, 120);
 
 /// (a) The output and the reference.
 fn draw_output<DB: DrawingBackend>(
@@ -209,24 +278,28 @@ fn draw_output<DB: DrawingBackend>(
         y,
     )?;
     let reference = &fig.runs[0];
-    ch.draw_series(DashedLineSeries::new(
+    draw_line(
+        &mut ch,
         envelope(&reference.t, &reference.r),
-        6,
-        4,
-        BLACK.stroke_width(1),
-    ))
-    .map_err(err)?;
-    for (i, c) in fig.runs.iter().enumerate() {
-        ch.draw_series(LineSeries::new(
+        REFERENCE,
+        1,
+        Stroke::Solid,
+    )?;
+    for i in drawing_order(fig) {
+        let c = &fig.runs[i];
+        draw_line(
+            &mut ch,
             envelope(&c.t, &c.y),
-            colour(i).stroke_width(width(c)),
-        ))
-        .map_err(err)?;
+            axes.colour(i),
+            WIDTH,
+            Stroke::of_plant(&c.plant),
+        )?;
     }
     Ok(())
 }
 
-/// (b) The disturbance: b̂ solid, the true b dashed, the range set by the steady state.
+/// (b) The disturbance: b̂ in each run's line, the true b as a band (engine) or dots (model),
+/// the range set by the steady state.
 fn draw_disturbance<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     fig: &RunFigure,
@@ -256,7 +329,8 @@ fn draw_disturbance<DB: DrawingBackend>(
     let mut ch = time_panel(
         area,
         &format!(
-            "disturbance: estimate b_est (solid), true lumped b (dashed); range from t ≥ {t_skip:.3} s"
+            "disturbance: estimate b_est, true lumped b (band: engine, dots: model); range from t ≥ {} s",
+            tick_label(t_skip, t_range.1 - t_range.0)
         ),
         &axis("b", &fig.b_unit),
         false,
@@ -266,20 +340,32 @@ fn draw_disturbance<DB: DrawingBackend>(
     let clip = |pts: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
         pts.into_iter().map(|(t, b)| (t, b.clamp(b0, b1))).collect()
     };
-    for (i, c) in fig.runs.iter().enumerate() {
-        ch.draw_series(DashedLineSeries::new(
+    // The truths first (the engine's bands under the model's dots), the estimates on them.
+    let order = drawing_order(fig);
+    for &i in &order {
+        let c = &fig.runs[i];
+        let stroke = match Stroke::of_plant(&c.plant) {
+            Stroke::Solid => Stroke::Band,
+            _ => Stroke::Dotted,
+        };
+        draw_line(
+            &mut ch,
             clip(envelope(&c.t, &c.truth)),
-            5,
-            4,
-            colour(i).mix(0.8).stroke_width(1),
-        ))
-        .map_err(err)?;
+            axes.colour(i),
+            WIDTH,
+            stroke,
+        )?;
+    }
+    for &i in &order {
+        let c = &fig.runs[i];
         if let Some(e) = &c.estimate {
-            ch.draw_series(LineSeries::new(
+            draw_line(
+                &mut ch,
                 clip(envelope(&c.t, e)),
-                colour(i).stroke_width(width(c)),
-            ))
-            .map_err(err)?;
+                axes.colour(i),
+                WIDTH,
+                Stroke::of_plant(&c.plant),
+            )?;
         }
     }
     Ok(())
@@ -295,17 +381,20 @@ fn draw_effort<DB: DrawingBackend>(
     let mut ch = time_panel(
         area,
         "control effort u (applied)",
-        &axis("u", &fig.u_unit),
+        &effort_axis(&fig.u_unit),
         true,
         axes.t,
         u,
     )?;
-    for (i, c) in fig.runs.iter().enumerate() {
-        ch.draw_series(LineSeries::new(
+    for i in drawing_order(fig) {
+        let c = &fig.runs[i];
+        draw_line(
+            &mut ch,
             envelope(&c.t, &c.u),
-            colour(i).stroke_width(width(c)),
-        ))
-        .map_err(err)?;
+            axes.colour(i),
+            WIDTH,
+            Stroke::of_plant(&c.plant),
+        )?;
     }
     Ok(())
 }

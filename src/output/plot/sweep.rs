@@ -1,14 +1,19 @@
 //! A sweep's picture: a summary metric against the swept value, one curve per (plant,
-//! controller), Monte Carlo points as dots around their mean (a heat map of two keys:
-//! `heat_map`).
+//! controller) — a colour per controller, the plant by the line's style — and per value of a
+//! second swept key, Monte Carlo points as dots around their mean, the runs that never settle
+//! marked at the top (a heat map of two keys: `heat_map`).
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor as text;
 
-use super::{DrawResult, LEGEND_W, axis_label, colour, draw_legend, err, range_of};
+use super::{
+    Chart, DrawResult, Entry, LEGEND_W, Stroke, axis_label, colour, cut_to, draw_legend,
+    draw_line, err, fitting_size, log_ticks, range_of, tick_label,
+};
 use crate::output::Failure;
 
 /// A sweep's rows as read back.
@@ -20,6 +25,82 @@ pub struct SweepTable {
     pub metrics: Vec<String>,
     /// Each row: swept values (text), plant, controller, status, metrics (NaN when empty).
     pub rows: Vec<SweepRow>,
+    /// What the metrics are of and in, as the CSV's last columns say.
+    pub about: SweepAbout,
+}
+
+/// A sweep's scenario, output and units, from the CSV's last columns
+/// ([`crate::output::csv::SWEEP_TAIL`]): each `None` where a CSV has no such column or its rows
+/// differ (a sweep over `model.kind`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SweepAbout {
+    /// The scenario's name.
+    pub scenario: Option<String>,
+    /// The output the metrics are of (`position`, `velocity`, a formula model's state).
+    pub output: Option<String>,
+    /// Its unit.
+    pub output_unit: Option<String>,
+    /// The unit of u.
+    pub input_unit: Option<String>,
+    /// The unit of the disturbance.
+    pub disturbance_unit: Option<String>,
+}
+
+/// `unit` in a compound: parenthesised when it is itself one (`m/s` → `(m/s)`).
+fn factor(unit: &str) -> String {
+    if unit.contains(['/', '*', '·', ' ']) {
+        format!("({unit})")
+    } else {
+        unit.to_owned()
+    }
+}
+
+impl SweepAbout {
+    /// A metric's unit: the output's for the output's metrics (`m·s` for the IAE of a
+    /// position), u's for `max_abs_u` (none for a command without one), the disturbance's;
+    /// else by the name's suffix ([`super::unit_of`]). Without the CSV's say: the family's
+    /// possibilities.
+    pub fn unit(&self, metric: &str) -> String {
+        let y = self.output_unit.as_deref();
+        match metric {
+            "final_output" | "final_error" | "steady_state_error" | "peak_output" => {
+                y.unwrap_or("m or m/s").to_owned()
+            }
+            "iae" => y.map_or("m·s or m".into(), |y| match y {
+                "" => "s".into(),
+                y => format!("{}·s", factor(y)),
+            }),
+            "ise" => y.map_or("m²·s or m²/s".into(), |y| match y {
+                "" => "s".into(),
+                y => format!("{}²·s", factor(y)),
+            }),
+            "max_abs_u" => match self.input_unit.as_deref() {
+                None | Some("u") => String::new(),
+                Some(u) => u.to_owned(),
+            },
+            "final_disturbance_estimate_n" | "final_true_disturbance_n" => {
+                self.disturbance_unit.clone().unwrap_or_else(|| "N".into())
+            }
+            _ => super::unit_of(metric).to_owned(),
+        }
+    }
+
+    /// A metric's axis label: `name of output [unit]` for the output's metrics, else
+    /// `name [unit]` (`name` without a unit).
+    pub fn label(&self, metric: &str) -> String {
+        let of = match (metric, &self.output) {
+            (
+                "final_output" | "final_error" | "steady_state_error" | "peak_output" | "iae"
+                | "ise",
+                Some(o),
+            ) => format!("{metric} of {o}"),
+            _ => metric.to_owned(),
+        };
+        match self.unit(metric) {
+            u if u.is_empty() => of,
+            u => format!("{of} [{u}]"),
+        }
+    }
 }
 
 /// One row of a sweep table.
@@ -74,10 +155,26 @@ pub(super) struct SweepPlan {
     pub(super) x: usize,
     pub(super) y: Option<usize>,
     pub(super) log: bool,
-    /// The series: (plant, controller), in first-appearance order.
-    pub(super) series: Vec<(String, String)>,
+    /// A second swept key drawn as one curve per value (a curve plot only).
+    pub(super) group: Option<usize>,
+    /// The series: (plant, controller, the group key's value or empty), in first-appearance
+    /// order.
+    pub(super) series: Vec<Series>,
     /// Each row's series (an index into `series`).
     pub(super) series_of: Vec<usize>,
+}
+
+/// A series: (plant, controller, the value of the key its curves are split by, or empty).
+pub(super) type Series = (String, String, String);
+
+/// The most values a second swept key may take to be drawn as one curve per value beside
+/// `--x` (beyond it: a heat map, `--y`).
+pub const MAX_CURVE_GROUPS: usize = 8;
+
+/// Whether a row never settled: an `ok` run without a settling time (it did not stay within
+/// 2 % by its end), drawn as "never" rather than left out.
+pub(super) fn never_settled(plan: &SweepPlan, r: &SweepRow) -> bool {
+    plan.metric_name == "settling_time_s" && r.status == "ok" && r.metrics[plan.metric].is_nan()
 }
 
 pub(super) fn plan_sweep(
@@ -142,31 +239,107 @@ pub(super) fn plan_sweep(
         )));
     }
     let log = how.log.unwrap_or_else(|| spans_decades(&values));
-    let (series, series_of) = series_of_rows(t);
+    let group = match y {
+        Some(_) => None,
+        None => curve_group(path, t, x)?,
+    };
+    let (series, series_of) = series_of_rows(t, group);
     Ok(SweepPlan {
         metric,
         metric_name,
         x,
         y,
         log,
+        group,
         series,
         series_of,
     })
 }
 
-/// The series (plant, controller) in first-appearance order, and each row's series: one hash
-/// look-up a row.
-fn series_of_rows(t: &SweepTable) -> (Vec<(String, String)>, Vec<usize>) {
-    let mut series: Vec<(String, String)> = Vec::new();
-    let mut index: HashMap<(&str, &str), usize> = HashMap::new();
+/// How many distinct texts key `k` takes.
+fn distinct(t: &SweepTable, k: usize) -> usize {
+    let mut v: Vec<&str> = t.rows.iter().map(|r| r.values[k].as_str()).collect();
+    v.sort_unstable();
+    v.dedup();
+    v.len()
+}
+
+/// The keys of a grid that vary: not `monte_carlo_run`, and not drawn per Monte Carlo run (a
+/// drawn key takes more values than the grid has points: about one per row).
+fn grid_keys_varied(t: &SweepTable) -> Vec<usize> {
+    let mc = t.keys.iter().position(|k| k == "monte_carlo_run");
+    let runs = mc.map_or(1, |k| distinct(t, k));
+    let (series, _) = series_of_rows(t, None);
+    let per_series = t.rows.len() / series.len().max(1);
+    (0..t.keys.len())
+        .filter(|&k| Some(k) != mc)
+        .filter(|&k| {
+            let d = distinct(t, k);
+            d > 1 && d * runs <= per_series
+        })
+        .collect()
+}
+
+/// Whether key `k` takes more than one value among the rows of one (plant, controller) at
+/// one value of key `x`: a curve against `x` alone would pool them.
+fn pooled(t: &SweepTable, x: usize, k: usize) -> bool {
+    let mut first: HashMap<(&str, &str, &str), &str> = HashMap::new();
+    t.rows.iter().any(|r| {
+        let v = r.values[k].as_str();
+        let at = (r.plant.as_str(), r.controller.as_str(), r.values[x].as_str());
+        *first.entry(at).or_insert(v) != v
+    })
+}
+
+/// The second grid key that varies beside `--x` alone (and would be pooled: see [`pooled`]),
+/// drawn as one curve per value; refused (naming it and `--y`) where it takes more than
+/// [`MAX_CURVE_GROUPS`] values, or where more than one other key would be pooled.
+fn curve_group(path: &Path, t: &SweepTable, x: usize) -> Result<Option<usize>, Failure> {
+    let others: Vec<usize> = grid_keys_varied(t)
+        .into_iter()
+        .filter(|&k| k != x && pooled(t, x, k))
+        .collect();
+    let named = |ks: &[usize]| {
+        ks.iter()
+            .map(|&k| format!("{} ({} values)", t.keys[k], distinct(t, k)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match others.as_slice() {
+        [] => Ok(None),
+        [k] if distinct(t, *k) <= MAX_CURVE_GROUPS => Ok(Some(*k)),
+        [k] => Err(Failure::BadInput(format!(
+            "--x {}: {} also sweeps {}, more than {MAX_CURVE_GROUPS} curves per controller; \
+             draw a heat map with --y {}",
+            t.keys[x],
+            path.display(),
+            named(&others),
+            t.keys[*k]
+        ))),
+        _ => Err(Failure::BadInput(format!(
+            "--x {}: {} also sweeps {}; their rows would be pooled into one curve: a curve \
+             per value takes one other key, a heat map takes --y KEY (one of them)",
+            t.keys[x],
+            path.display(),
+            named(&others)
+        ))),
+    }
+}
+
+/// The series (plant, controller, the `group` key's value) in first-appearance order, and
+/// each row's series: one hash look-up a row.
+fn series_of_rows(t: &SweepTable, group: Option<usize>) -> (Vec<Series>, Vec<usize>) {
+    let mut series: Vec<Series> = Vec::new();
+    let mut index: HashMap<(&str, &str, &str), usize> = HashMap::new();
     let of = t
         .rows
         .iter()
         .map(|r| {
+            let g = group.map_or("", |k| r.values[k].as_str());
             *index
-                .entry((r.plant.as_str(), r.controller.as_str()))
+                .entry((r.plant.as_str(), r.controller.as_str(), g))
                 .or_insert_with(|| {
-                    series.push((r.plant.clone(), r.controller.clone()));
+                    series.push((r.plant.clone(), r.controller.clone(), g.to_owned()));
                     series.len() - 1
                 })
         })
@@ -233,15 +406,14 @@ fn choose_axes(
             ))
         })
     };
-    let distinct = |i: usize| {
-        let mut v: Vec<&str> = t.rows.iter().map(|r| r.values[i].as_str()).collect();
-        v.sort_unstable();
-        v.dedup();
-        v.len()
+    let distinct = |i: usize| distinct(t, i);
+    // The grid's keys that vary; a Monte Carlo sweep without a grid: its drawn keys.
+    let varied = match grid_keys_varied(t) {
+        g if g.is_empty() => (0..t.keys.len())
+            .filter(|&i| t.keys[i] != "monte_carlo_run" && distinct(i) > 1)
+            .collect(),
+        g => g,
     };
-    let varied: Vec<usize> = (0..t.keys.len())
-        .filter(|&i| t.keys[i] != "monte_carlo_run" && distinct(i) > 1)
-        .collect();
     Ok(match (&how.x, &how.y) {
         (Some(x), y) => (
             key(x, "--x")?,
@@ -309,6 +481,29 @@ pub(super) fn shown_metric(t: &SweepTable, plan: &SweepPlan) -> Vec<f64> {
     ms.iter().map(|&v| shown(v, plan.log, floor)).collect()
 }
 
+/// The colour of each series: one per (controller, group value), the plants sharing it.
+fn series_colours(plan: &SweepPlan) -> (Vec<usize>, Vec<(String, String)>) {
+    let mut kinds: Vec<(String, String)> = Vec::new();
+    let of = plan
+        .series
+        .iter()
+        .map(|(_, c, g)| {
+            let k = (c.clone(), g.clone());
+            match kinds.iter().position(|x| *x == k) {
+                Some(i) => i,
+                None => {
+                    kinds.push(k);
+                    kinds.len() - 1
+                }
+            }
+        })
+        .collect();
+    (of, kinds)
+}
+
+/// The curves of a sweep: per series the mean at each x (Monte Carlo runs as dots around it),
+/// a colour per (controller, group value), the plant by the line's style; the runs that never
+/// settle as triangles on a line marked `never` at the top.
 pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     t: &SweepTable,
@@ -322,80 +517,210 @@ pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
         .map(|r| r.values[plan.x].parse().unwrap_or(f64::NAN))
         .collect();
     let shown_ms = shown_metric(t, plan);
+    let never: Vec<bool> = t.rows.iter().map(|r| never_settled(plan, r)).collect();
     let (x0, x1) = range_of(xs.iter());
-    let (y0, y1) = range_of(shown_ms.iter());
-    let key = &t.keys[plan.x];
-    let mut ch = ChartBuilder::on(&plots)
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(95)
-        .caption(
-            format!("{} against {key}", plan.metric_name),
-            ("sans-serif", 20),
-        )
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    let log = plan.log;
-    let y_label = |v: &f64| {
-        if log {
-            format!("1e{v:.0}")
-        } else {
-            format!("{v:.3e}")
-        }
-    };
-    ch.configure_mesh()
-        .x_desc(axis_label(key))
-        .y_desc(if log {
-            format!("{} (log scale)", axis_label(&plan.metric_name))
-        } else {
-            axis_label(&plan.metric_name)
-        })
-        .y_label_formatter(&y_label)
-        .label_style(("sans-serif", 13))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
-    let mut entries = Vec::new();
-    for ((si, s), rows) in plan.series.iter().enumerate().zip(rows_by_series(plan)) {
-        let c = colour(si);
-        let pts: Vec<(f64, f64)> = rows
+    let (y0, mut y1) = range_of(shown_ms.iter());
+    let any_never = never.iter().any(|n| *n);
+    // Room at the top for the runs that never settle.
+    let y_never = y1 + 0.04 * (y1 - y0);
+    if any_never {
+        y1 += 0.08 * (y1 - y0);
+    }
+    let mut ch = sweep_chart(&plots, t, plan, (x0, x1), (y0, y1))?;
+    if any_never {
+        never_line(&plots, &mut ch, (x0, x1), y_never)?;
+    }
+    let (colour_of, kinds) = series_colours(plan);
+    let mut order: Vec<usize> = (0..plan.series.len()).collect();
+    order.sort_by_key(|&s| Stroke::of_plant(&plan.series[s].0) == Stroke::Dashed);
+    let rows = rows_by_series(plan);
+    for si in order {
+        let s = &plan.series[si];
+        let c = colour(colour_of[si]);
+        let pts: Vec<(f64, f64)> = rows[si]
             .iter()
             .map(|&i| (xs[i], shown_ms[i]))
             .filter(|(x, m)| x.is_finite() && m.is_finite())
             .collect();
         // The mean at each x (Monte Carlo points around it).
         let by_x = means_by_x(&pts);
-        let several = by_x.iter().any(|e| e.2 > 1);
-        if several {
+        if by_x.iter().any(|e| e.2 > 1) {
             ch.draw_series(pts.iter().map(|&p| Circle::new(p, 2, c.mix(0.35).filled())))
                 .map_err(err)?;
         }
-        // The model plant's curves narrower: where both plants agree, both show.
-        let (width, dot) = if s.0 == "model" { (1, 3) } else { (3, 5) };
-        ch.draw_series(LineSeries::new(
-            by_x.iter().map(|e| (e.0, e.1 / e.2 as f64)),
-            c.stroke_width(width),
-        ))
-        .map_err(err)?;
+        let means: Vec<(f64, f64)> = by_x.iter().map(|e| (e.0, e.1 / e.2 as f64)).collect();
+        draw_line(&mut ch, means.clone(), c, 2, Stroke::of_plant(&s.0))?;
+        let dot = if s.0 == "engine" { 5 } else { 3 };
+        ch.draw_series(means.iter().map(|&p| Circle::new(p, dot, c.filled())))
+            .map_err(err)?;
         ch.draw_series(
-            by_x.iter()
-                .map(|e| Circle::new((e.0, e.1 / e.2 as f64), dot, c.filled())),
+            rows[si]
+                .iter()
+                .filter(|&&i| never[i] && xs[i].is_finite())
+                .map(|&i| TriangleMarker::new((xs[i], y_never), 5, c.filled())),
         )
         .map_err(err)?;
-        entries.push((
-            format!("{} / {}", s.0, s.1),
-            c.stroke_width(width + 1),
-            false,
-        ));
     }
-    let mut notes = vec!["model plant: the narrower line"];
+    let never_count = never.iter().filter(|n| **n).count();
+    draw_sweep_legend(&legend, t, plan, &kinds, never_count)
+}
+
+/// The chart of a sweep's curves: its caption (the scenario, the metric, the key; shrunk to
+/// fit), the axes labelled with the key's and the metric's names and units, a log axis ticked
+/// at whole decades or 1-2-5 steps.
+fn sweep_chart<'a, DB: DrawingBackend>(
+    plots: &'a DrawingArea<DB, Shift>,
+    t: &SweepTable,
+    plan: &SweepPlan,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<Chart<'a, DB>, String> {
+    let key = &t.keys[plan.x];
+    let caption = match &t.about.scenario {
+        Some(sc) => format!("{sc}: {} against {key}", plan.metric_name),
+        None => format!("{} against {key}", plan.metric_name),
+    };
+    let (pw, _) = plots.dim_in_pixel();
+    let size = fitting_size(plots, &caption, 20, 11, pw.saturating_sub(30)).unwrap_or(11);
+    let mut ch = ChartBuilder::on(plots)
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(95)
+        .caption(
+            cut_to(plots, &caption, size, pw.saturating_sub(30)),
+            ("sans-serif", size),
+        )
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    let log = plan.log;
+    let (x_span, y_span) = (x1 - x0, y1 - y0);
+    let (x_fmt, y_fmt) = (
+        |v: &f64| tick_label(*v, x_span),
+        |v: &f64| tick_label(*v, y_span),
+    );
+    let mut mesh = ch.configure_mesh();
+    mesh.x_desc(axis_label(key))
+        .y_desc(if log {
+            format!("{} (log scale)", t.about.label(&plan.metric_name))
+        } else {
+            t.about.label(&plan.metric_name)
+        })
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .label_style(("sans-serif", 13))
+        .light_line_style(RGBColor(235, 235, 235));
     if log {
-        notes.push("values ≤ 0 drawn at the smallest > 0");
+        // Labelled at whole decades (or 1-2-5 steps) below, not at plotters' steps.
+        mesh.y_labels(0);
+    }
+    mesh.draw().map_err(err)?;
+    if log {
+        log_axis(plots, &mut ch, (x0, x1), (y0, y1))?;
+    }
+    Ok(ch)
+}
+
+/// The line the runs that never settle are drawn on, at `y`, labelled `never` left of the axis.
+fn never_line<DB: DrawingBackend>(
+    plots: &DrawingArea<DB, Shift>,
+    ch: &mut Chart<'_, DB>,
+    (x0, x1): (f64, f64),
+    y: f64,
+) -> DrawResult {
+    let left = ch.backend_coord(&(x0, y));
+    let (bx, by) = plots.get_base_pixel();
+    plots
+        .draw(&Text::new(
+            "never",
+            (left.0 - bx - 6, left.1 - by),
+            ("sans-serif", 13)
+                .into_font()
+                .color(&BLACK)
+                .pos(text::Pos::new(text::HPos::Right, text::VPos::Center)),
+        ))
+        .map_err(err)?;
+    ch.draw_series(DashedLineSeries::new(
+        [(x0, y), (x1, y)],
+        3,
+        3,
+        RGBColor(170, 170, 170).stroke_width(1),
+    ))
+    .map_err(err)?;
+    Ok(())
+}
+
+/// A sweep's legend: a colour per (controller, group value), a line style per plant, and notes
+/// on the log scale, the Monte Carlo dots and the `never_count` runs that never settle.
+fn draw_sweep_legend<DB: DrawingBackend>(
+    legend: &DrawingArea<DB, Shift>,
+    t: &SweepTable,
+    plan: &SweepPlan,
+    kinds: &[(String, String)],
+    never_count: usize,
+) -> DrawResult {
+    let group = plan.group.map(|k| t.keys[k].rsplit('.').next().unwrap_or(""));
+    let mut entries: Vec<Entry> = kinds
+        .iter()
+        .enumerate()
+        .map(|(i, (c, g))| {
+            let text = match group {
+                Some(k) => format!("{c}, {k} = {g}"),
+                None => c.clone(),
+            };
+            (text, colour(i), 3, Stroke::Solid)
+        })
+        .collect();
+    let mut plants: Vec<&str> = plan.series.iter().map(|s| s.0.as_str()).collect();
+    plants.sort_unstable();
+    plants.dedup();
+    for p in plants {
+        entries.push((format!("{p} plant"), BLACK, 2, Stroke::of_plant(p)));
+    }
+    let mut notes: Vec<String> = Vec::new();
+    if plan.log {
+        notes.push("values ≤ 0 drawn at the smallest > 0".into());
     }
     if t.keys.iter().any(|k| k == "monte_carlo_run") {
-        notes.push("dots: Monte Carlo runs; line: their mean");
+        notes.push("dots: Monte Carlo runs; line: their mean".into());
     }
-    draw_legend(&legend, "plant / controller", &entries, &notes)
+    if never_count > 0 {
+        notes.push(format!(
+            "▲ at \"never\": {never_count} run(s) that never settle (not within 2 % at the end)"
+        ));
+    }
+    draw_legend(legend, "controller", &entries, &notes)
+}
+
+/// A log10 axis's ticks at whole decades or 1-2-5 steps ([`log_ticks`]): a light line across
+/// the plot and the label left of the axis.
+fn log_axis<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    ch: &mut Chart<'_, DB>,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> DrawResult {
+    for (v, label) in log_ticks(y0, y1) {
+        if v < y0 || v > y1 {
+            continue;
+        }
+        ch.draw_series(LineSeries::new(
+            [(x0, v), (x1, v)],
+            RGBColor(220, 220, 220).stroke_width(1),
+        ))
+        .map_err(err)?;
+        let p = ch.backend_coord(&(x0, v));
+        let (bx, by) = area.get_base_pixel();
+        area.draw(&Text::new(
+            label,
+            (p.0 - bx - 6, p.1 - by),
+            ("sans-serif", 13)
+                .into_font()
+                .color(&BLACK)
+                .pos(text::Pos::new(text::HPos::Right, text::VPos::Center)),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -467,10 +792,10 @@ mod tests {
             ],
             ..Default::default()
         };
-        let (series, of) = series_of_rows(&t);
+        let (series, of) = series_of_rows(&t, None);
         let names: Vec<(&str, &str)> = series
             .iter()
-            .map(|(p, c)| (p.as_str(), c.as_str()))
+            .map(|(p, c, _)| (p.as_str(), c.as_str()))
             .collect();
         assert_eq!(names, [("model", "b"), ("engine", "a"), ("model", "a")]);
         assert_eq!(of, [0, 1, 0, 2]);

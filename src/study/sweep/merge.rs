@@ -62,7 +62,9 @@ impl Shard {
             .next_any()?
             .cloned()
             .ok_or_else(|| bad(path, "no column header after its first line"))?;
-        let keys = columns.len().checked_sub(5 + Summary::METRICS.len());
+        let keys = columns
+            .len()
+            .checked_sub(5 + Summary::METRICS.len() + csv::SWEEP_TAIL.len());
         let want = keys.map(|nk| {
             let keys: Vec<String> = columns.iter().skip(1).take(nk).map(str::to_owned).collect();
             csv::sweep_header(&keys)
@@ -98,7 +100,7 @@ impl Shard {
                 rec.get(0).unwrap_or_default()
             )));
         }
-        let at = width - 4 - Summary::METRICS.len();
+        let at = width - 4 - Summary::METRICS.len() - csv::SWEEP_TAIL.len();
         let status = rec.get(at + 3).unwrap_or_default();
         if !FINISHED.contains(&status) {
             return Err(here(if matches!(status, "interrupted" | "skipped") {

@@ -17,7 +17,8 @@ pub struct Row {
 
 impl Row {
     /// The row's CSV cells: `variant`, the swept values, `plant,controller,kind,status`, the
-    /// metrics (empty where a run has none). A swept string is its text.
+    /// metrics (empty where a run has none), then [`csv::SWEEP_TAIL`]: the scenario, the
+    /// output and the units. A swept string is its text.
     pub fn cells(&self) -> Vec<String> {
         let v = serde_json::to_value(&self.summary).expect("a summary serialises");
         let mut cells = vec![self.variant.to_string()];
@@ -34,6 +35,17 @@ impl Row {
                 _ => String::new(),
             });
         }
+        let s = &self.summary;
+        cells.extend(
+            [
+                &s.scenario,
+                &s.output,
+                &s.output_unit,
+                &s.input_unit,
+                &s.disturbance_unit,
+            ]
+            .map(String::clone),
+        );
         cells
     }
 
