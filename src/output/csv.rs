@@ -209,12 +209,7 @@ pub struct CsvSegment {
 }
 
 impl CsvSegment {
-    fn create(
-        dir: &Path,
-        cols: &[Signal],
-        scenario: &str,
-        run: &RunDesc,
-    ) -> std::io::Result<Self> {
+    fn create(dir: &Path, cols: &[Signal], scenario: &str, run: &RunDesc) -> std::io::Result<Self> {
         let file = tempfile::Builder::new()
             .prefix(".ngpc-csv-run.")
             .suffix(".partial")

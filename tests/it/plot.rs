@@ -542,7 +542,9 @@ fn svg_lines(svg: &str) -> Vec<SvgLine> {
             Some(SvgLine {
                 stroke: attr(tag, "stroke")?.to_owned(),
                 width: attr(tag, "stroke-width")?.parse().ok()?,
-                opacity: attr(tag, "opacity").and_then(|o| o.parse().ok()).unwrap_or(1.0),
+                opacity: attr(tag, "opacity")
+                    .and_then(|o| o.parse().ok())
+                    .unwrap_or(1.0),
                 points,
             })
         })
@@ -685,7 +687,10 @@ fn a_log_heat_map_writes_a_zero_cell_as_0_and_hatches_it() {
     }
     // The "0" is written inside that cell, and the legend says what the hatch means.
     let zero = svg_texts(&svg).into_iter().find(|t| t.text == "0").unwrap();
-    assert!(zero.x > x0 && zero.x < x1 && zero.y > y0 && zero.y < y1, "{zero:?}");
+    assert!(
+        zero.x > x0 && zero.x < x1 && zero.y > y0 && zero.y < y1,
+        "{zero:?}"
+    );
     assert!(
         texts.iter().any(|t| t.contains("hatched")),
         "no note on the hatch: {texts:?}"
@@ -712,11 +717,16 @@ fn heat_map_labels_stay_inside_their_panels_and_clear_of_each_other() {
     let xs: Vec<String> = (0..14)
         .map(|k| format!("{}", 0.123456789 + k as f64 * 1.0000001))
         .collect();
-    let ys: Vec<String> = (0..9).map(|k| format!("{}", 1e-7 * (k + 1) as f64 / 3.0)).collect();
+    let ys: Vec<String> = (0..9)
+        .map(|k| format!("{}", 1e-7 * (k + 1) as f64 / 3.0))
+        .collect();
     let xr: Vec<&str> = xs.iter().map(String::as_str).collect();
     let yr: Vec<&str> = ys.iter().map(String::as_str).collect();
     let series = [
-        ("engine", "ngpc-integral, back-calculation with a long label"),
+        (
+            "engine",
+            "ngpc-integral, back-calculation with a long label",
+        ),
         ("engine", "pid-predictive"),
         ("model", "ngpc-integral, back-calculation with a long label"),
         ("model", "pid-predictive"),
@@ -772,16 +782,33 @@ fn a_runs_picture_gives_each_controller_a_colour_and_each_plant_a_line_style() {
     let sc = crate::common::scenario_copy(
         d,
         "coulomb-friction",
-        &[("[reference]", extra), ("duration_s = 10.0", "duration_s = 1.0")],
+        &[
+            ("[reference]", extra),
+            ("duration_s = 10.0", "duration_s = 1.0"),
+        ],
     );
     let (code, _, err) = ngpc(
         d,
-        &["compare", &sc, "--no-save", "--plot", "five.svg", "--csv", "five.csv"],
+        &[
+            "compare",
+            &sc,
+            "--no-save",
+            "--plot",
+            "five.svg",
+            "--csv",
+            "five.csv",
+        ],
     );
     assert_eq!(code, 0, "{err}");
     let svg = std::fs::read_to_string(d.join("five.svg")).unwrap();
     let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
-    let names = ["ngpc", "pid-predictive", "ngpc-observer", "ngpc-integral", "pid"];
+    let names = [
+        "ngpc",
+        "pid-predictive",
+        "ngpc-observer",
+        "ngpc-integral",
+        "pid",
+    ];
     for n in names {
         assert_eq!(
             texts.iter().filter(|t| *t == n).count(),
@@ -789,7 +816,12 @@ fn a_runs_picture_gives_each_controller_a_colour_and_each_plant_a_line_style() {
             "one legend entry for {n}: {texts:?}"
         );
     }
-    for t in ["engine plant", "model plant", "true b, engine", "true b, model"] {
+    for t in [
+        "engine plant",
+        "model plant",
+        "true b, engine",
+        "true b, model",
+    ] {
         assert!(texts.iter().any(|x| x == t), "no `{t}` in {texts:?}");
     }
     let lines = svg_lines(&svg);
@@ -847,10 +879,20 @@ fn runs_that_never_settle_are_marked_never_on_a_settling_time_plot() {
     );
     let svg = plot_svg(
         d,
-        &["plot", "s.csv", "-o", "s.svg", "--metric", "settling_time_s"],
+        &[
+            "plot",
+            "s.csv",
+            "-o",
+            "s.svg",
+            "--metric",
+            "settling_time_s",
+        ],
     );
     let texts = svg_texts(&svg);
-    let mark = texts.iter().find(|t| t.text == "never").expect("a `never` mark");
+    let mark = texts
+        .iter()
+        .find(|t| t.text == "never")
+        .expect("a `never` mark");
     // At the top of the axis: above every numeric tick label.
     let ticks: Vec<&SvgText> = texts
         .iter()
@@ -884,7 +926,14 @@ fn runs_that_never_settle_are_marked_never_on_a_settling_time_plot() {
     );
     let svg = plot_svg(
         d,
-        &["plot", "h.csv", "-o", "h.svg", "--metric", "settling_time_s"],
+        &[
+            "plot",
+            "h.csv",
+            "-o",
+            "h.svg",
+            "--metric",
+            "settling_time_s",
+        ],
     );
     // In the panel (left of the colour bar, whose one tick is the flat metric's 0.400).
     let texts: Vec<String> = svg_texts(&svg)
@@ -892,8 +941,16 @@ fn runs_that_never_settle_are_marked_never_on_a_settling_time_plot() {
         .filter(|t| t.x < 930.0)
         .map(|t| t.text)
         .collect();
-    assert_eq!(texts.iter().filter(|t| *t == "never").count(), 1, "{texts:?}");
-    assert_eq!(texts.iter().filter(|t| *t == "0.400").count(), 3, "{texts:?}");
+    assert_eq!(
+        texts.iter().filter(|t| *t == "never").count(),
+        1,
+        "{texts:?}"
+    );
+    assert_eq!(
+        texts.iter().filter(|t| *t == "0.400").count(),
+        3,
+        "{texts:?}"
+    );
 }
 
 #[test]
@@ -924,16 +981,29 @@ fn a_second_swept_key_is_one_curve_per_value_or_refused_by_name() {
             .filter(|l| l.stroke == hex(*c) && l.width == 2)
             .collect();
         assert!(mine.iter().any(|l| l.points.len() == 3), "a solid curve");
-        assert!(mine.iter().filter(|l| l.points.len() == 2).count() > 10, "dashes");
+        assert!(
+            mine.iter().filter(|l| l.points.len() == 2).count() > 10,
+            "dashes"
+        );
     }
     // No Monte Carlo note: nothing was pooled.
-    assert!(!texts.iter().any(|t| t.contains("Monte Carlo")), "{texts:?}");
+    assert!(
+        !texts.iter().any(|t| t.contains("Monte Carlo")),
+        "{texts:?}"
+    );
     // More values than curves can be told apart: refused, naming the key and --y.
-    let nine: Vec<String> = (0..9).map(|k| format!("{}", 0.5 + 0.1 * k as f64)).collect();
+    let nine: Vec<String> = (0..9)
+        .map(|k| format!("{}", 0.5 + 0.1 * k as f64))
+        .collect();
     let nr: Vec<&str> = nine.iter().map(String::as_str).collect();
-    grid_csv(d, "nine.csv", &["0", "0.1"], &nr, &[("model", "ngpc")], |_, _, _| {
-        ("1e-3".into(), "0.5".into())
-    });
+    grid_csv(
+        d,
+        "nine.csv",
+        &["0", "0.1"],
+        &nr,
+        &[("model", "ngpc")],
+        |_, _, _| ("1e-3".into(), "0.5".into()),
+    );
     let (code, _, err) = ngpc(d, &["plot", "nine.csv", "--x", "plant.coulomb_n"]);
     assert_eq!(code, 2, "{err}");
     assert!(
@@ -977,7 +1047,10 @@ fn axes_carry_the_model_s_names_and_units_and_whole_ticks() {
         assert!(!texts.iter().any(|x| x == bad), "`{bad}` in {texts:?}");
     }
     // The time axis ends on its last tick: 2 s is labelled.
-    assert!(texts.iter().any(|x| x == "2.0"), "no tick at 2 s: {texts:?}");
+    assert!(
+        texts.iter().any(|x| x == "2.0"),
+        "no tick at 2 s: {texts:?}"
+    );
     // `ngpc plot` takes the scenario's name from the CSV, not the file's: the same picture.
     let (code, _, err) = ngpc(d, &["plot", "not-the-scenario-name.csv", "-o", "csv.svg"]);
     assert_eq!(code, 0, "{err}");
@@ -987,7 +1060,9 @@ fn axes_carry_the_model_s_names_and_units_and_whole_ticks() {
     let svg = plot_svg(d, &["plot", "b0.csv", "-o", "b0.svg", "--linear"]);
     let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
     assert!(
-        texts.iter().any(|t| t == "steady_state_error of position [m]"),
+        texts
+            .iter()
+            .any(|t| t == "steady_state_error of position [m]"),
         "{texts:?}"
     );
     assert!(

@@ -287,10 +287,7 @@ fn draw_panel<DB: DrawingBackend>(
     };
     let x_fmt = |i: &SegmentValue<usize>| label(&x_texts, x_every, i);
     let y_fmt = |i: &SegmentValue<usize>| label(&y_texts, y_every, i);
-    let (x_desc, y_desc) = (
-        axis_label(&g.t.keys[g.plan.x]),
-        axis_label(&g.t.keys[g.yk]),
-    );
+    let (x_desc, y_desc) = (axis_label(&g.t.keys[g.plan.x]), axis_label(&g.t.keys[g.yk]));
     let x_desc_size = fitting_size(area, &x_desc, 12, MIN_SIZE, plot_w).unwrap_or(MIN_SIZE);
     let y_desc_size = fitting_size(area, &y_desc, 12, MIN_SIZE, plot_h).unwrap_or(MIN_SIZE);
     let desc_size = x_desc_size.min(y_desc_size);
@@ -356,7 +353,10 @@ fn fill_cells<DB: DrawingBackend>(
     };
     for i in 0..xv.len() {
         for j in 0..yv.len() {
-            if cells[j * xv.len() + i].mean().is_some_and(|m| g.off_scale(m)) {
+            if cells[j * xv.len() + i]
+                .mean()
+                .is_some_and(|m| g.off_scale(m))
+            {
                 hatch(area, corner(i, j + 1), corner(i + 1, j))?;
             }
         }
@@ -474,10 +474,7 @@ fn draw_colour_bar<DB: DrawingBackend>(
     let (lo, hi) = (g.lo, g.hi);
     let (bw, bh) = bar.dim_in_pixel();
     let room = bw.saturating_sub(10);
-    let note_lines: Vec<String> = notes
-        .iter()
-        .flat_map(|n| wrap(bar, n, 11, room))
-        .collect();
+    let note_lines: Vec<String> = notes.iter().flat_map(|n| wrap(bar, n, 11, room)).collect();
     let (top, bottom) = (60_i32, bh as i32 - 40 - 14 * note_lines.len() as i32);
     let steps = 100;
     for k in 0..steps {

@@ -5,8 +5,8 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::{Curves, RunFigure, SweepAbout, SweepRow, SweepTable};
-use crate::output::Failure;
 use crate::model::SliderOutput;
+use crate::output::Failure;
 use crate::output::csv::{
     CsvReader, RUN_KEYS, RUN_SCENARIO, SWEEP_RUN, SWEEP_TAIL, SWEEP_VARIANT, parse_heading,
 };
@@ -297,7 +297,11 @@ mod tests {
         );
         assert_eq!(r.status, "ok");
         assert_eq!(r.metrics[3], 3.0);
-        assert_eq!(r.metrics.len(), Summary::METRICS.len(), "the tail is not a metric");
+        assert_eq!(
+            r.metrics.len(),
+            Summary::METRICS.len(),
+            "the tail is not a metric"
+        );
         assert_eq!(t.about.scenario.as_deref(), Some("friction"));
         assert_eq!(t.about.unit("iae"), "(m/s)·s");
         assert_eq!(t.about.unit("max_abs_u"), "V");
@@ -330,7 +334,10 @@ mod tests {
         };
         assert_eq!((fig.y_unit.as_str(), fig.u_unit.as_str()), ("m/s", "u"));
         assert_eq!(fig.y_name, "velocity");
-        assert_eq!(fig.title, "my scenario", "the scenario's name, not the file's");
+        assert_eq!(
+            fig.title, "my scenario",
+            "the scenario's name, not the file's"
+        );
         let c = &fig.runs[0];
         assert_eq!(c.label, "pid, tuned");
         assert_eq!(

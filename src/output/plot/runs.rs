@@ -131,7 +131,10 @@ fn time_panel<'a, DB: DrawingBackend>(
         .margin(8)
         .x_label_area_size(if last { 40 } else { 30 })
         .y_label_area_size(80)
-        .caption(cut_to(area, caption, size, w.saturating_sub(20)), ("sans-serif", size))
+        .caption(
+            cut_to(area, caption, size, w.saturating_sub(20)),
+            ("sans-serif", size),
+        )
         .build_cartesian_2d(t.0..t.1, y.0..y.1)
         .map_err(err)?;
     let (t_span, y_span) = (t.1 - t.0, y.1 - y.0);
@@ -241,12 +244,7 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
     plants.sort_unstable();
     plants.dedup();
     for p in plants {
-        entries.push((
-            format!("{p} plant"),
-            BLACK,
-            WIDTH,
-            Stroke::of_plant(p),
-        ));
+        entries.push((format!("{p} plant"), BLACK, WIDTH, Stroke::of_plant(p)));
     }
     entries.push(("reference y_d".into(), REFERENCE, 1, Stroke::Solid));
     entries.push(("true b, engine".into(), BLACK, 1, Stroke::Band));

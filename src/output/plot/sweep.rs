@@ -11,8 +11,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor as text;
 
 use super::{
-    Chart, DrawResult, Entry, LEGEND_W, Stroke, axis_label, colour, cut_to, draw_legend,
-    draw_line, err, fitting_size, log_ticks, range_of, tick_label,
+    Chart, DrawResult, Entry, LEGEND_W, Stroke, axis_label, colour, cut_to, draw_legend, draw_line,
+    err, fitting_size, log_ticks, range_of, tick_label,
 };
 use crate::output::Failure;
 
@@ -286,7 +286,11 @@ fn pooled(t: &SweepTable, x: usize, k: usize) -> bool {
     let mut first: HashMap<(&str, &str, &str), &str> = HashMap::new();
     t.rows.iter().any(|r| {
         let v = r.values[k].as_str();
-        let at = (r.plant.as_str(), r.controller.as_str(), r.values[x].as_str());
+        let at = (
+            r.plant.as_str(),
+            r.controller.as_str(),
+            r.values[x].as_str(),
+        );
         *first.entry(at).or_insert(v) != v
     })
 }
@@ -658,7 +662,9 @@ fn draw_sweep_legend<DB: DrawingBackend>(
     kinds: &[(String, String)],
     never_count: usize,
 ) -> DrawResult {
-    let group = plan.group.map(|k| t.keys[k].rsplit('.').next().unwrap_or(""));
+    let group = plan
+        .group
+        .map(|k| t.keys[k].rsplit('.').next().unwrap_or(""));
     let mut entries: Vec<Entry> = kinds
         .iter()
         .enumerate()
