@@ -201,7 +201,8 @@ fn a_one_state_formula_model_s_outputs_carry_its_state_s_name_and_unit_and_no_ve
         "output h and reference y_d",
         "\nh [m]\n",
         "\nb [u]\n",
-        "\nu [u]\n",
+        // u has no unit of its own: the axis says so rather than `u [u]`.
+        "\nu (actuator command, no unit)\n",
     ] {
         assert!(svg.contains(label), "no {label:?} in the picture");
     }
@@ -380,6 +381,7 @@ fn the_families_keep_their_names_and_units() {
         "controller_state[state]",
         "measured_position[m]",
         "measured_velocity[m/s]",
+        "scenario",
     ];
     assert_eq!(family_headings("default"), position);
     let velocity: Vec<String> = position
