@@ -1,8 +1,11 @@
 //! Outputs written as a whole or not at all: each under a temporary name beside its target,
-//! synced, and renamed over the target only when every output of the job is complete.
+//! synced, and renamed over the target only when every output of the job is complete; several
+//! targets are renamed all or none ([`commit_all`]). Every temporary file is registered so that
+//! a process stopped at once (a second SIGINT or SIGTERM) removes them first ([`undo_all_and_hold`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
 
 use super::Failure;
 
@@ -15,6 +18,104 @@ pub fn sync(file: &std::fs::File) -> std::io::Result<()> {
     }
 }
 
+/// What to undo before the process stops at once, or when a commit of several targets fails.
+enum Undo {
+    /// A temporary file or folder: removed.
+    Remove(PathBuf),
+    /// A target already renamed into place: its earlier contents put back from `backup`, or
+    /// the target removed where there was none.
+    Restore {
+        target: PathBuf,
+        backup: Option<PathBuf>,
+    },
+}
+
+impl Undo {
+    /// Does it (errors ignored: the path may be gone already).
+    fn run(&self) {
+        match self {
+            Undo::Remove(p) => {
+                let _ = if p.is_dir() {
+                    std::fs::remove_dir_all(p)
+                } else {
+                    std::fs::remove_file(p)
+                };
+            }
+            Undo::Restore {
+                target,
+                backup: Some(b),
+            } => {
+                let _ = std::fs::rename(b, target);
+            }
+            Undo::Restore {
+                target,
+                backup: None,
+            } => {
+                let _ = std::fs::remove_file(target);
+            }
+        }
+    }
+}
+
+/// Every temporary path of the process with what to undo, by registration number.
+struct Registry {
+    next: u64,
+    undo: Vec<(u64, Undo)>,
+}
+
+static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
+    next: 0,
+    undo: Vec::new(),
+});
+
+fn registry() -> MutexGuard<'static, Registry> {
+    REGISTRY.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl Registry {
+    fn add(&mut self, undo: Undo) -> Registered {
+        let id = self.next;
+        self.next += 1;
+        self.undo.push((id, undo));
+        Registered(id)
+    }
+}
+
+/// A temporary path in the registry; dropping it takes it out (its owner removes or keeps the
+/// path itself).
+#[derive(Debug)]
+pub struct Registered(u64);
+
+impl Drop for Registered {
+    fn drop(&mut self) {
+        registry().undo.retain(|(id, _)| *id != self.0);
+    }
+}
+
+/// Creates a temporary file or folder with `create` and registers the path `path_of` gives
+/// for removal should the process stop at once, under one lock: a stop cannot fall between
+/// the creation and the registration.
+pub fn create_partial<T>(
+    create: impl FnOnce() -> std::io::Result<T>,
+    path_of: impl FnOnce(&T) -> PathBuf,
+) -> std::io::Result<(T, Registered)> {
+    let mut reg = registry();
+    let it = create()?;
+    let path = path_of(&it);
+    Ok((it, reg.add(Undo::Remove(path))))
+}
+
+/// Removes every registered temporary file and folder and puts back every target a commit in
+/// progress had already replaced, newest first; then keeps the registry locked, so that no
+/// thread creates another: for a process about to exit at once (a second signal).
+pub fn undo_all_and_hold() {
+    let reg = registry();
+    for (_, u) in reg.undo.iter().rev() {
+        u.run();
+    }
+    std::mem::forget(reg);
+}
+
 /// Where one output goes: a temporary file beside its target, renamed over it when every
 /// output is complete, or — for a target that exists and is not a regular file (a device, a
 /// pipe) — the target itself.
@@ -25,6 +126,8 @@ pub enum Target {
         tmp: tempfile::NamedTempFile,
         /// The target.
         path: PathBuf,
+        /// The temporary file in the registry (after `tmp`: it is removed, then forgotten).
+        registered: Registered,
     },
     /// The target itself (a device, a pipe).
     Direct {
@@ -51,23 +154,29 @@ impl Target {
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_default();
-                let tmp = tempfile::Builder::new()
-                    .prefix(&format!(".{name}."))
-                    .suffix(".partial")
-                    .permissions(std::os::unix::fs::PermissionsExt::from_mode(
-                        0o666 & !umask(),
+                let (tmp, registered) = create_partial(
+                    || {
+                        tempfile::Builder::new()
+                            .prefix(&format!(".{name}."))
+                            .suffix(".partial")
+                            .permissions(std::os::unix::fs::PermissionsExt::from_mode(
+                                0o666 & !umask(),
+                            ))
+                            .tempfile_in(&dir)
+                    },
+                    |t| t.path().to_owned(),
+                )
+                .map_err(|e| {
+                    Failure::Failed(format!(
+                        "{}: cannot create a file in {}: {e}",
+                        path.display(),
+                        dir.display()
                     ))
-                    .tempfile_in(&dir)
-                    .map_err(|e| {
-                        Failure::Failed(format!(
-                            "{}: cannot create a file in {}: {e}",
-                            path.display(),
-                            dir.display()
-                        ))
-                    })?;
+                })?;
                 Ok(Target::Temp {
                     tmp,
                     path: path.to_owned(),
+                    registered,
                 })
             }
         }
@@ -116,14 +225,113 @@ impl Target {
 
     /// Renames the temporary file over the target.
     pub fn commit(self) -> Result<(), Failure> {
-        match self {
-            Target::Temp { tmp, path } => tmp
-                .persist(&path)
-                .map(|_| ())
-                .map_err(|e| Failure::cannot_write(&path, e.error)),
-            Target::Direct { .. } => Ok(()),
-        }
+        commit_all([self])
     }
+}
+
+/// A target renamed into place by [`commit_all`], with how to undo it.
+struct Replaced {
+    target: PathBuf,
+    backup: Option<PathBuf>,
+    _registered: Registered,
+}
+
+/// Keeps `path`'s present contents beside it (`.NAME.PID.N.backup`: a hard link, or a copy
+/// where the file system has none), if it is a regular file.
+fn backup_of(path: &Path) -> Result<Option<PathBuf>, Failure> {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_file() => {}
+        _ => return Ok(None),
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let backup = folder_of(path).join(format!(".{name}.{}.{n}.backup", std::process::id()));
+    std::fs::hard_link(path, &backup)
+        .or_else(|_| std::fs::copy(path, &backup).map(|_| ()))
+        .map_err(|e| {
+            Failure::Failed(format!(
+                "{}: cannot keep its earlier contents ({}) while replacing it: {e}",
+                path.display(),
+                backup.display()
+            ))
+        })?;
+    Ok(Some(backup))
+}
+
+/// Renames every target into place, all or none: before a file is replaced its earlier
+/// contents are kept beside it, and when a later rename fails every target renamed before it
+/// is put back from what was kept, byte for byte (or removed where there was no file), the
+/// later temporary files are removed, and the error is returned. A device or pipe written
+/// directly has nothing to rename (nor to put back).
+pub fn commit_all(targets: impl IntoIterator<Item = Target>) -> Result<(), Failure> {
+    let mut replaced: Vec<Replaced> = Vec::new();
+    let undo = |replaced: &mut Vec<Replaced>| {
+        for r in replaced.drain(..).rev() {
+            Undo::Restore {
+                target: r.target,
+                backup: r.backup,
+            }
+            .run();
+        }
+    };
+    for t in targets {
+        let Target::Temp { tmp, path, .. } = t else {
+            continue;
+        };
+        // The backup made and registered under one lock: a stop cannot fall between them.
+        let kept = {
+            let mut reg = registry();
+            backup_of(&path).map(|backup| {
+                let registered = reg.add(Undo::Restore {
+                    target: path.clone(),
+                    backup: backup.clone(),
+                });
+                (backup, registered)
+            })
+        };
+        let (backup, registered) = match kept {
+            Ok(k) => k,
+            Err(e) => {
+                undo(&mut replaced);
+                return Err(e);
+            }
+        };
+        let entry = Replaced {
+            target: path.clone(),
+            backup,
+            _registered: registered,
+        };
+        if let Err(e) = tmp.persist(&path) {
+            if let Some(b) = &entry.backup {
+                let _ = std::fs::remove_file(b);
+            }
+            drop(entry);
+            undo(&mut replaced);
+            return Err(Failure::cannot_write(&path, e.error));
+        }
+        replaced.push(entry);
+    }
+    // Committed: under one lock every target's undo becomes the removal of its backup (a stop
+    // from here on keeps all of the new files and leaves no backup), then the backups go.
+    let backups: Vec<(PathBuf, Registered)> = {
+        let mut reg = registry();
+        reg.undo
+            .retain(|(id, _)| !replaced.iter().any(|r| r._registered.0 == *id));
+        replaced
+            .iter()
+            .filter_map(|r| r.backup.clone())
+            .map(|b| (b.clone(), reg.add(Undo::Remove(b))))
+            .collect()
+    };
+    drop(replaced);
+    for (b, _registered) in backups {
+        let _ = std::fs::remove_file(&b);
+    }
+    Ok(())
 }
 
 /// Writes `bytes` to `path` as a whole or not at all: under a temporary name beside it (with

@@ -174,14 +174,16 @@ impl Output for RunCsv {
         super::atomic::sync(&file).map_err(|e| Failure::cannot_write(&self.path, e))
     }
 
-    fn commit(self: Box<Self>) -> Result<(), Failure> {
-        self.target.map_or(Ok(()), Target::commit)
+    fn into_target(self: Box<Self>) -> Option<Target> {
+        self.target
     }
 }
 
 /// One run's CSV rows, in a temporary file of their own until they are joined (its row sink).
 pub struct CsvSegment {
     file: tempfile::NamedTempFile,
+    /// The file in the registry of temporary files (after `file`: removed, then forgotten).
+    _registered: super::atomic::Registered,
     rows: csv::Writer<std::fs::File>,
     cols: Vec<Signal>,
     plant: PlantKind,
@@ -192,16 +194,22 @@ pub struct CsvSegment {
 
 impl CsvSegment {
     fn create(dir: &Path, cols: &[Signal], run: &RunDesc) -> std::io::Result<Self> {
-        let file = tempfile::Builder::new()
-            .prefix(".ngpc-csv-run.")
-            .suffix(".partial")
-            .tempfile_in(dir)?;
+        let (file, registered) = super::atomic::create_partial(
+            || {
+                tempfile::Builder::new()
+                    .prefix(".ngpc-csv-run.")
+                    .suffix(".partial")
+                    .tempfile_in(dir)
+            },
+            |f| f.path().to_owned(),
+        )?;
         let rows = csv::WriterBuilder::new()
             .terminator(csv::Terminator::Any(b'\n'))
             .buffer_capacity(1 << 20)
             .from_writer(file.reopen()?);
         Ok(Self {
             file,
+            _registered: registered,
             rows,
             cols: cols.to_vec(),
             plant: run.plant,

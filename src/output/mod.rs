@@ -6,7 +6,8 @@
 //! that sees the rows while the run runs ([`Output::sink`]), gets the sink back with the run's
 //! summary row when the run has ended ([`Output::collect`]), and writes what is left into its
 //! target ([`Output::finish`]); the job commits every target only when every output has
-//! finished ([`Output::commit`]), so a job leaves all of its outputs or none. A new output is
+//! finished ([`Output::into_target`], [`atomic::commit_all`]), so a job leaves all of its outputs
+//! or none, a failing rename putting back the ones before it. A new output is
 //! a file implementing the trait and a flag that asks for it (a field of the job's `Outputs`,
 //! which lists it).
 
@@ -80,6 +81,8 @@ pub trait Output {
     fn collect(&mut self, run: &RunDesc, row: &Summary, sink: Option<Box<dyn RunSink>>);
     /// Writes what is left into the target; an error fails the job and nothing is committed.
     fn finish(&mut self) -> Result<(), Failure>;
-    /// Renames the target into place (once every output of the job has finished).
-    fn commit(self: Box<Self>) -> Result<(), Failure>;
+    /// Its target, to be renamed into place with every other output's, all or none
+    /// ([`atomic::commit_all`], once every output of the job has finished; `None`: it wrote
+    /// no file).
+    fn into_target(self: Box<Self>) -> Option<atomic::Target>;
 }

@@ -141,8 +141,8 @@ impl Output for SummaryJson {
             .expect("planned")
             .write_all(json.as_bytes())
     }
-    fn commit(self: Box<Self>) -> Result<(), Failure> {
-        self.target.map_or(Ok(()), Target::commit)
+    fn into_target(self: Box<Self>) -> Option<Target> {
+        self.target
     }
 }
 

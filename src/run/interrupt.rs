@@ -4,21 +4,42 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicUsize;
 
 /// SIGINT and SIGTERM, caught: the loop stops at its next tick and the job finishes its
-/// outputs. A second SIGINT while the first is being handled exits at once (status 130).
+/// outputs. A second one while the first is being handled stops the process at once: every
+/// temporary file is removed first (and a commit in progress put back,
+/// [`crate::output::atomic::undo_all_and_hold`]), then it exits with 128 + the second
+/// signal's number (130 for SIGINT, 143 for SIGTERM).
 #[derive(Clone, Debug)]
 pub struct Interrupt(Arc<AtomicUsize>);
 
 impl Interrupt {
-    /// Installs the handlers (once per process).
+    /// Installs the handlers (once per process): the handler itself only sets the token; a
+    /// thread of its own counts the signals and does the second one's clean-up (removing
+    /// files is not for a signal handler).
     pub fn install() -> std::io::Result<Self> {
         use signal_hook::consts::{SIGINT, SIGTERM};
         let which = Arc::new(AtomicUsize::new(0));
-        let armed = Arc::new(std::sync::atomic::AtomicBool::new(false));
         for sig in [SIGINT, SIGTERM] {
-            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, armed.clone())?;
-            signal_hook::flag::register(sig, armed.clone())?;
             signal_hook::flag::register_usize(sig, which.clone(), sig as usize)?;
         }
+        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+        std::thread::Builder::new()
+            .name("ngpc-signals".into())
+            .spawn(move || {
+                let mut seen = 0;
+                for sig in signals.forever() {
+                    seen += 1;
+                    if seen >= 2 {
+                        crate::output::atomic::undo_all_and_hold();
+                        eprintln!(
+                            "ngpc: a second {}: stopped at once, its temporary files removed",
+                            signal_name(sig)
+                        );
+                        // SAFETY: `_exit` ends the process without running anything more; the
+                        // other threads' files were removed above and none can make another.
+                        unsafe { libc::_exit(128 + sig) };
+                    }
+                }
+            })?;
         Ok(Self(which))
     }
 

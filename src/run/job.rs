@@ -76,6 +76,10 @@ pub struct Job {
     pub interrupt: Option<Interrupt>,
     /// Threads for the runs (0: one per core); the results are the same whatever it is.
     pub threads: usize,
+    /// A physics step too coarse for the plant's stiffness ([`Scenario::check_step`]) fails
+    /// that plant's runs (their rows `failed`, with the refusal as the reason) instead of
+    /// refusing the job (exit 2): a sweep's variant. Off by default.
+    pub coarse_step_fails_runs: bool,
 }
 
 /// A job done: its runs and their summaries, and where the recording went.
@@ -483,8 +487,9 @@ fn collect(
     done
 }
 
-/// Finishes every output, then commits them all, or none (the temporary files of an output
-/// not committed are removed as it drops).
+/// Finishes every output, then commits them all, or none: a rename that fails puts back the
+/// targets renamed before it (the temporary files of an output not committed are removed as it
+/// drops).
 fn finish(outputs: Vec<Box<dyn Output>>) -> Result<(), Failure> {
     let mut outputs = outputs;
     let mut first_error = None;
@@ -498,10 +503,7 @@ fn finish(outputs: Vec<Box<dyn Output>>) -> Result<(), Failure> {
     if let Some(e) = first_error {
         return Err(e);
     }
-    for o in outputs {
-        o.commit()?;
-    }
-    Ok(())
+    crate::output::atomic::commit_all(outputs.into_iter().filter_map(|o| o.into_target()))
 }
 
 /// Runs a job: every (plant, controller) run, the recording and the CSV streamed while they
@@ -525,6 +527,13 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
              {{ position, velocity, mass, force }}` says which states are the carriage's",
             sc.source.display()
         )));
+    }
+    // A step too coarse for the plant's spring is bad input, found before anything runs.
+    if !job.coarse_step_fails_runs {
+        for &plant in &job.plants {
+            sc.check_step(plant)
+                .map_err(|e| Failure::BadInput(e.to_string()))?;
+        }
     }
     // A carriage that does not rest on its rail is bad input, found before anything runs.
     if job.plants.contains(&PlantKind::Engine) {

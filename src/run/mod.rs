@@ -203,6 +203,10 @@ pub fn run(
             sc.nominal.kind()
         )));
     }
+    // A step too coarse for the plant's stiffness (`ngpc run` refuses it before anything
+    // runs; a sweep's variant fails its rows with it).
+    sc.check_step(plant)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     let ctrl = build_controller(spec, &sc.nominal).map_err(|e| RunError::Setup(e.to_string()))?;
     let mut sensor = sc.sensor();
     let mode = match plant {
@@ -302,6 +306,10 @@ pub(crate) fn run_model_loop(
 pub fn run_engine_batch(
     items: Vec<(&Scenario, &ControllerSpec, RunOptions<'_>)>,
 ) -> Result<Vec<Result<RunResult, RunError>>, RunError> {
+    for (sc, _, _) in &items {
+        sc.check_step(PlantKind::Engine)
+            .map_err(|e| RunError::Setup(e.to_string()))?;
+    }
     let mut batch = crate::plant::EngineBatch::try_new(
         items.iter().map(|(sc, _, _)| sc.engine_config()).collect(),
     )

@@ -77,7 +77,11 @@ fn controller(
     )?;
     let label = label(&mut e, kind, cx.line(kind_v.span()), earlier)?;
     refuse_gains(&e, row)?;
-    let law = Law::new(kind, tuning(&mut e, row, g2)?);
+    let tuning = tuning(&mut e, row, g2)?;
+    if tuning.gains.is_some() {
+        refuse_tuning_keys(&e, &lines)?;
+    }
+    let law = Law::new(kind, tuning);
     refuse_anti_windup(&e, row)?;
     let anti_windup = anti_windup(&mut e, horizon_s)?;
     let kind_key = e.key("kind");
@@ -240,6 +244,27 @@ fn tuning(e: &mut Entries<'_>, row: &KindKeys, g2: f64) -> Result<Tuning, Scenar
         t.gains = given_gains(e)?;
     }
     Ok(t)
+}
+
+/// With given gains `kp`, `ki`, `kd` the `pid` uses them alone: `order`, `horizon_s` and `p0`
+/// (what the pole-matched tuning is made from) would be ignored, so they are refused at their
+/// line (`lines`: where each was, taken before the table was read).
+fn refuse_tuning_keys(
+    e: &Entries<'_>,
+    lines: &[(&str, Option<usize>)],
+) -> Result<(), ScenarioError> {
+    for (k, line) in lines {
+        if let Some(line) = *line {
+            return Err(e.cx.err(
+                line,
+                &e.key(k),
+                "given",
+                "with kp, ki, kd given the pid uses those gains alone: order, horizon_s and p0 \
+                 are for its pole-matched tuning (without kp, ki, kd); remove it, or the gains",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// `kp`, `ki`, `kd`: all three, or none for the pole-matched tuning.

@@ -19,6 +19,7 @@ mod plant;
 mod read;
 mod reference;
 mod sensor;
+mod stiffness;
 mod timing;
 
 use std::path::{Path, PathBuf};
@@ -40,6 +41,7 @@ use crate::sim::sensor::SensorSpec;
 pub use controllers::MAX_CONTROLLERS;
 pub use error::ScenarioError;
 pub use formula::{FormulaSetup, read_formula, warnings as formula_warnings};
+pub use stiffness::{ENGINE_OMEGA_H, RK4_OMEGA_H};
 pub use timing::{MAX_DURATION_S, MAX_STEP_S, MAX_STEPS, MIN_STEP_S, check_duration};
 
 use read::{Ctx, RawTable};
@@ -114,6 +116,12 @@ pub struct Scenario {
     pub reference: Reference,
     /// Physics step in s.
     pub step_s: f64,
+    /// The line of `timing.step_s` in the file (where a step too coarse for the plant's
+    /// stiffness is refused: [`Scenario::check_step`]).
+    pub step_line: usize,
+    /// Whether the step is checked against the plant's stiffness (`[timing] check_step`,
+    /// default true; false runs a step the check refuses, to watch the integrator go unstable).
+    pub step_check: bool,
     /// Control period in physics steps.
     pub period_steps: u32,
     /// Duration in s.
@@ -281,6 +289,8 @@ impl Scenario {
             controllers,
             reference,
             step_s: timing.step_s,
+            step_line: timing.step_line,
+            step_check: timing.check_step,
             period_steps: timing.period_steps,
             duration_s: timing.duration_s,
             model_loop: timing.model_loop,

@@ -17,14 +17,19 @@ pub(super) struct RawTiming {
     control_period_s: Spanned<f64>,
     duration_s: Spanned<f64>,
     model_loop: Option<Spanned<LoopMode>>,
+    check_step: Option<bool>,
 }
 
 /// `[timing]`, validated.
 pub(super) struct Timing {
     pub(super) step_s: f64,
+    /// The line of `step_s` (a refusal of the step against the plant's stiffness names it).
+    pub(super) step_line: usize,
     pub(super) period_steps: u32,
     pub(super) duration_s: f64,
     pub(super) model_loop: LoopMode,
+    /// Whether the step is checked against the plant's stiffness (default true).
+    pub(super) check_step: bool,
 }
 
 impl Timing {
@@ -109,6 +114,7 @@ pub(super) fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioErro
         .map_err(|e| cx.bad("timing.duration_s", &t.duration_s, e))?;
     Ok(Timing {
         step_s,
+        step_line: cx.line(t.step_s.span()),
         period_steps: n as u32,
         duration_s,
         model_loop: t
@@ -116,5 +122,6 @@ pub(super) fn timing(cx: &Ctx<'_>, t: &RawTiming) -> Result<Timing, ScenarioErro
             .as_ref()
             .map(|m| *m.get_ref())
             .unwrap_or_default(),
+        check_step: t.check_step.unwrap_or(true),
     })
 }

@@ -405,11 +405,9 @@ pub fn bless_all(
     for (b, text) in plan.iter().zip(&texts) {
         b.target.write_all(text.as_bytes())?;
     }
-    for b in plan {
-        let path = b.target.path().to_owned();
-        b.target.commit()?;
-        done.written.push(path);
-    }
+    let paths: Vec<PathBuf> = plan.iter().map(|b| b.target.path().to_owned()).collect();
+    crate::output::atomic::commit_all(plan.into_iter().map(|b| b.target))?;
+    done.written.extend(paths);
     Ok(done)
 }
 

@@ -364,12 +364,13 @@ pub fn stderr_of(child: &mut Child) -> String {
 
 /// A scenario whose joint-locked engine carriage flies through its joint limits within a step:
 /// a cubic spring of 1e9 N/m^3 released at 0.3 m (stiffness 3·f3·x² = 2.7e8 N/m) and a 10 ms
-/// step, far outside the engine's stability region. The model plant holds its end stop and
-/// runs to the end. Written to `dir/diverge.toml`, `duration_s` long.
+/// step, far outside the engine's stability region (`check_step = false`: the step check
+/// would refuse it). The model plant holds its end stop and runs to the end. Written to
+/// `dir/diverge.toml`, `duration_s` long.
 pub fn diverging_scenario(dir: &Path, duration_s: f64) -> PathBuf {
     let urdf = root().join("models/slider.urdf");
     let text = format!(
-        "[plant]\nurdf = \"{}\"\nconstruction = \"joint-locked\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = {duration_s:?}\n",
+        "[plant]\nurdf = \"{}\"\nconstruction = \"joint-locked\"\ninitial_position_m = 0.3\nf3_n_m3 = 1e9\ncoulomb_n = 0.0\n\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 0.0\nkt_n_per_u = 1.0\n\n[[controller]]\nkind = \"ngpc\"\n\n[reference]\nkind = \"step\"\namplitude_m = 0.01\n\n[timing]\nstep_s = 0.01\ncontrol_period_s = 0.01\nduration_s = {duration_s:?}\ncheck_step = false\n",
         urdf.display().to_string().replace('\\', "/")
     );
     let path = dir.join("diverge.toml");

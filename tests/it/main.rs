@@ -30,6 +30,7 @@ mod real_urdfs;
 mod recording;
 mod robustness;
 mod scenario_errors;
+mod stiff_and_outputs;
 mod sweep;
 mod sweep_promise;
 mod tune_tables;

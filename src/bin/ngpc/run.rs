@@ -153,6 +153,7 @@ fn execute(
         outputs: out.job_outputs(),
         interrupt: Some(cli::catch_signals()?),
         threads: out.threads as usize,
+        coarse_step_fails_runs: false,
     };
     let done = run::execute(&sc, &job)?;
     let mut o = sc.describe_plant().join("\n") + "\n";

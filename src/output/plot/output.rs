@@ -72,7 +72,7 @@ impl Output for RunPlot {
         self.target.as_ref().expect("planned").write_all(&bytes)
     }
 
-    fn commit(self: Box<Self>) -> Result<(), Failure> {
-        self.target.map_or(Ok(()), Target::commit)
+    fn into_target(self: Box<Self>) -> Option<Target> {
+        self.target
     }
 }

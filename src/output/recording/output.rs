@@ -87,7 +87,7 @@ impl Output for RecordingOutput {
             .map_err(|e| Failure::Failed(format!("{e:#}")))
     }
 
-    fn commit(self: Box<Self>) -> Result<(), Failure> {
-        self.target.map_or(Ok(()), Target::commit)
+    fn into_target(self: Box<Self>) -> Option<Target> {
+        self.target
     }
 }

@@ -327,6 +327,8 @@ impl Slider {
             steps: 0,
             truth: Truth::default(),
             pending: None,
+            max_mismatch_m_s: 0.0,
+            inconsistent: None,
             cfg,
         })
     }

@@ -15,6 +15,16 @@ use crate::plant::urdf::Support;
 /// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
 pub const LIMIT_TOLERANCE_M: f64 = 0.01;
 
+/// How far the velocity the engine reports after a step may differ from the position's change
+/// over it, `|(x1 − x0)/h − v1|`, before the run is `diverged`, in m/s (default 1 m/s). With one
+/// solver iteration the step is symplectic Euler, `x1 = x0 + h·v1` to rounding; a contact (an
+/// end stop, the rail) adds its penetration correction to the position's motion but not to the
+/// reported velocity, and friction solved after the position moved shifts the velocity by
+/// `h·F/m`: measured on every shipped scenario and baseline at most 0.0 m/s (README, "What the
+/// exit code promises"). A step too coarse for the spring, bypassing the step check, gave
+/// hundreds of m/s (a carriage pinned at its end stop while its velocity read −400 m/s).
+pub const CONSISTENCY_TOLERANCE_M_S: f64 = 1.0;
+
 /// How far the body-locked carriage may leave its axis (laterally or vertically off its rest)
 /// before it is a fault, m.
 const OFF_AXIS_TOLERANCE_M: f64 = 1e-3;
@@ -60,6 +70,11 @@ pub(super) struct Slider {
     pub(super) steps: u64,
     pub(super) truth: Truth,
     pub(super) pending: Option<Pending>,
+    /// The largest `|(x1 − x0)/h − v1|` of the steps so far, m/s.
+    pub(super) max_mismatch_m_s: f64,
+    /// The first step whose velocity disagreed with its motion beyond
+    /// [`CONSISTENCY_TOLERANCE_M_S`], as a fault.
+    pub(super) inconsistent: Option<String>,
 }
 
 impl Slider {
@@ -134,6 +149,7 @@ impl Slider {
         self.advance_actuator(x, p.command_n);
         let after = self.measure(world);
         let h = self.cfg.step_s;
+        self.check_consistency(&m, &after);
         let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
         // The output's ρ-th derivative: ∇(L_f^{ρ-1} h)·ẋ of the true model along the engine's
         // motion over the step (its measured acceleration, the actuator's own rates).
@@ -164,6 +180,36 @@ impl Slider {
         };
     }
 
+    /// The velocity after the step against the position's change over it (the first
+    /// disagreement beyond [`CONSISTENCY_TOLERANCE_M_S`] is kept as a fault).
+    fn check_consistency(&mut self, before: &StateVector, after: &StateVector) {
+        let h = self.cfg.step_s;
+        let moved = (after.position_m() - before.position_m()) / h;
+        let mismatch = (moved - after.velocity_m_s()).abs();
+        // NaN compares false: a non-finite state is the loop's own fault.
+        if mismatch > self.max_mismatch_m_s {
+            self.max_mismatch_m_s = mismatch;
+        }
+        if mismatch > CONSISTENCY_TOLERANCE_M_S && self.inconsistent.is_none() {
+            self.inconsistent = Some(format!(
+                "the engine reports v = {:.4e} m/s at x = {:.4} m, but the carriage moved at \
+                 {moved:.4e} m/s over the step (from x = {:.4} m in {} s): more than \
+                 {CONSISTENCY_TOLERANCE_M_S} m/s apart, the engine's solution is not consistent \
+                 (a spring too stiff for the step?)",
+                after.velocity_m_s(),
+                after.position_m(),
+                before.position_m(),
+                h
+            ));
+        }
+    }
+
+    /// The largest disagreement so far between the reported velocity and the position's
+    /// change over a step, m/s.
+    pub(super) fn max_mismatch_m_s(&self) -> f64 {
+        self.max_mismatch_m_s
+    }
+
     /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
     /// position and velocity held at the step's start (the lag does not depend on them).
     fn advance_actuator(&mut self, x: &[f64], command_n: f64) {
@@ -182,6 +228,9 @@ impl Slider {
     }
 
     pub(super) fn fault(&self, world: &PhysicsWorld) -> Option<String> {
+        if let Some(f) = &self.inconsistent {
+            return Some(f.clone());
+        }
         let d = world.bodies[self.slider].translation() - self.origin;
         let x = d.dot(self.axis);
         if let Some(rest) = self.rest_across {

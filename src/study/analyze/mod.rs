@@ -916,8 +916,6 @@ pub fn run(path: &std::path::Path, opts: &Options<'_>, out: &Outputs) -> Result<
     if let Some(r) = rec {
         r.finish()?;
     }
-    for t in [json, plot].into_iter().flatten() {
-        t.commit()?;
-    }
+    crate::output::atomic::commit_all([json, plot].into_iter().flatten())?;
     Ok(report)
 }

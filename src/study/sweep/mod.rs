@@ -396,6 +396,8 @@ fn run_variant(
         },
         threads: 1,
         interrupt: sw.interrupt.clone(),
+        // A variant too stiff for its step is that variant's failure, not the sweep's.
+        coarse_step_fails_runs: true,
         ..Default::default()
     };
     let d = run::execute(&v.scenario, &job)?;

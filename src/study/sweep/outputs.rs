@@ -8,7 +8,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::rows::{Row, ShardHeader};
-use crate::output::atomic::{Target, canonical, check_distinct, sync};
+use crate::output::atomic::{Registered, Target, canonical, check_distinct, create_partial, sync};
 use crate::output::csv;
 use crate::run::Failure;
 
@@ -31,7 +31,7 @@ pub const RECORD_MARKER: &str = ".ngpc-sweep";
 pub(super) struct Planned {
     csv: Option<(Target, ::csv::Writer<BufWriter<std::fs::File>>)>,
     json: Option<(Target, BufWriter<std::fs::File>, usize)>,
-    record: Option<(PathBuf, tempfile::TempDir)>,
+    record: Option<(PathBuf, tempfile::TempDir, Registered)>,
 }
 
 fn flagged(flag: &str, e: Failure) -> Failure {
@@ -98,7 +98,8 @@ impl Planned {
             Some(dir) => {
                 let others: Vec<(&str, &Path)> = named.iter().chain(inputs).copied().collect();
                 check_record_dir(dir, &others)?;
-                Some((dir.clone(), temp_dir_beside(dir)?))
+                let (tmp, registered) = temp_dir_beside(dir)?;
+                Some((dir.clone(), tmp, registered))
             }
             None => None,
         };
@@ -129,7 +130,7 @@ impl Planned {
 
     /// The folder a variant's recording goes to while the sweep runs.
     pub(super) fn record_dir(&self) -> Option<&Path> {
-        self.record.as_ref().map(|(_, t)| t.path())
+        self.record.as_ref().map(|(_, t, _)| t.path())
     }
 
     /// Writes one row to every output.
@@ -177,22 +178,21 @@ impl Planned {
             }
             None => None,
         };
-        if let Some((dir, tmp)) = &self.record {
+        if let Some((dir, tmp, _)) = &self.record {
             std::fs::write(tmp.path().join(RECORD_MARKER), marker)
                 .map_err(|e| Failure::cannot_write(dir, e))?;
         }
-        for t in [csv, json].into_iter().flatten() {
-            t.commit()?;
-        }
-        if let Some((dir, tmp)) = self.record {
+        crate::output::atomic::commit_all([csv, json].into_iter().flatten())?;
+        if let Some((dir, tmp, _registered)) = self.record {
             replace_dir(&dir, tmp)?;
         }
         Ok(())
     }
 }
 
-/// A temporary folder beside `dir` (its parent made where missing).
-fn temp_dir_beside(dir: &Path) -> Result<tempfile::TempDir, Failure> {
+/// A temporary folder beside `dir` (its parent made where missing), registered for removal
+/// should the process stop at once.
+fn temp_dir_beside(dir: &Path) -> Result<(tempfile::TempDir, Registered), Failure> {
     let parent = match dir.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
         _ => PathBuf::from("."),
@@ -203,10 +203,15 @@ fn temp_dir_beside(dir: &Path) -> Result<tempfile::TempDir, Failure> {
         .unwrap_or_else(|| "recordings".into());
     std::fs::create_dir_all(&parent)
         .and_then(|()| {
-            tempfile::Builder::new()
-                .prefix(&format!(".{name}."))
-                .suffix(".partial")
-                .tempdir_in(&parent)
+            create_partial(
+                || {
+                    tempfile::Builder::new()
+                        .prefix(&format!(".{name}."))
+                        .suffix(".partial")
+                        .tempdir_in(&parent)
+                },
+                |t| t.path().to_owned(),
+            )
         })
         .map_err(|e| {
             Failure::Failed(format!(
@@ -230,7 +235,8 @@ fn replace_dir(dir: &Path, tmp: tempfile::TempDir) -> Result<(), Failure> {
     let tmp = tmp.keep();
     for _ in 0..3 {
         let aside = if dir.exists() {
-            let a = temp_dir_beside(dir)?.keep();
+            // The earlier folder moved aside is not removed on a stop: it is the user's.
+            let a = temp_dir_beside(dir)?.0.keep();
             std::fs::remove_dir(&a).map_err(fail)?;
             std::fs::rename(dir, &a).map_err(fail)?;
             Some(a)
