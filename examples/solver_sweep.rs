@@ -87,6 +87,8 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
     // Closed-loop speed on the default scenario (median of 3 runs of 20 s, no trace kept).
     let mut sc = Scenario::load(&root().join("models/scenarios/default.toml"))?;
     sc.solver_iterations = iters;
+    // Several iterations add energy to the spring (the step check refuses them): measured here.
+    sc.step_check = false;
     let mut rates = Vec::new();
     for _ in 0..3 {
         let mut sc2 = sc.clone();

@@ -13,13 +13,15 @@ use crate::input::Num;
 use crate::model::ModelSpec;
 use crate::plant::PlantKind;
 
-use super::{Scenario, ScenarioError};
+use super::{MIN_STEP_S, Scenario, ScenarioError};
 
-/// The engine's stable bound on ω·h for an undamped spring with one solver iteration: its
-/// step is symplectic Euler (the testbed's spring, damping and actuator forces computed from
-/// the step's start, the velocity updated, then the position from the new velocity), stable
-/// for ω·h < 2. Measured with rapier (`tests/it/stiff_and_outputs.rs`, a free 1 kg carriage on
-/// the body-locked slide, no friction, 1 ms step): bounded at ω·h = 1.99, growing at 2.01.
+/// The engine's stable bound on ω·h for an undamped spring with one solver iteration (the
+/// default): its step is symplectic Euler (the testbed's spring, damping and actuator forces
+/// computed from the step's start, the velocity updated, then the position from the new
+/// velocity), stable for ω·h < 2. Measured with rapier, not assumed
+/// (`tests/it/stiff_and_outputs.rs`: a free 1 kg carriage on the body-locked slide, no
+/// friction, 1 ms step, bisected to 1e-4): bounded to ω·h = 1.9999, growing beyond. With n > 1
+/// solver iterations the undamped spring grows at every step (see [`engine_stable`]).
 pub const ENGINE_OMEGA_H: f64 = 2.0;
 
 /// The model plant's bound on ω·h, RK4's stability bound on the real axis (|R(−2.7853)| = 1,
@@ -52,14 +54,17 @@ impl Stiffness {
 /// (substep) holds the step's forces, so the position advances by `h·v0 + β·h²·a` with
 /// `β = (n+1)/(2n)` (β = 1: symplectic Euler). In (x, h·v) the step's matrix has trace
 /// `2 − β·w² − γ` and determinant `1 − γ + (1−β)·w²` (w = ω·h, γ = c·h/m); its roots stay in the
-/// unit circle against the flip (a root through −1) while `w² < n·(4 − 2γ)` and the
-/// determinant ≥ −1. (With n > 1 the determinant exceeds 1 for light damping: the slow energy
-/// pumping of several iterations, measured in the README, which no step cures; not refused.)
+/// unit circle while `w² < n·(4 − 2γ)` (no root through −1) and the determinant is at most 1:
+/// with n > 1 only damping `γ >= (1−β)·w²` keeps the iterations from adding energy. Measured
+/// with rapier at n = 2 (undamped, from 0.1 mm to 10 mm): 3706 steps at ω·h = 0.1, 157 at 0.5,
+/// 44 at 1, where a growth of √det a step predicts 3689, 152 and 41; at n = 4, 2481 at 0.1
+/// (2461 predicted).
 fn engine_stable(s: &Stiffness, h: f64, n: f64) -> bool {
     let w2 = s.k_n_m / s.mass_kg * h * h;
     let gamma = s.c_ns_m / s.mass_kg * h;
     let beta = (n + 1.0) / (2.0 * n);
-    w2 < n * (4.0 - 2.0 * gamma) && 1.0 - gamma + (1.0 - beta) * w2 >= -1.0
+    let det = 1.0 - gamma + (1.0 - beta) * w2;
+    w2 < n * (4.0 - 2.0 * gamma) && (-1.0..=1.0).contains(&det)
 }
 
 /// |R(z)| of classical RK4, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24, at z = (re, im).
@@ -107,6 +112,25 @@ fn largest_stable(h: f64, stable: impl Fn(f64) -> bool) -> f64 {
 fn round_down(h: f64) -> f64 {
     let p = 10f64.powi(1 - h.log10().floor() as i32);
     (h * p).floor() / p
+}
+
+/// What to do instead: the step to use, or — where no step the file may have (at least
+/// [`MIN_STEP_S`]) holds the spring — one solver iteration on the engine, or a softer plant.
+fn suggestion(h_max: f64, plant: PlantKind, n: f64) -> String {
+    if h_max >= MIN_STEP_S {
+        format!("use timing.step_s <= {} s", Num(h_max))
+    } else if plant == PlantKind::Engine && n > 1.0 {
+        format!(
+            "no step of at least {} s holds it with {n} solver iterations: use [plant] \
+             solver_iterations = 1 (symplectic Euler, stable to ω·h = {ENGINE_OMEGA_H})",
+            Num(MIN_STEP_S)
+        )
+    } else {
+        format!(
+            "no step of at least {} s holds it: a softer spring or a heavier carriage",
+            Num(MIN_STEP_S)
+        )
+    }
 }
 
 impl Scenario {
@@ -165,12 +189,19 @@ impl Scenario {
         let h = self.step_s;
         let n = self.solver_iterations.max(1) as f64;
         let (stable, scheme): (Box<dyn Fn(f64) -> bool>, String) = match plant {
+            PlantKind::Engine if n > 1.0 => (
+                Box::new(move |h| engine_stable(&s, h, n)),
+                format!(
+                    "with {n} solver iterations the engine's step adds energy to a spring unless \
+                     the damping outweighs it, c·h/m >= (n−1)/(2n)·(ω·h)²; with 1 iteration, \
+                     symplectic Euler, it is stable to ω·h = {ENGINE_OMEGA_H} undamped"
+                ),
+            ),
             PlantKind::Engine => (
                 Box::new(move |h| engine_stable(&s, h, n)),
                 format!(
-                    "the engine's step with {n} solver iteration(s), symplectic Euler with the \
-                     spring and damping as forces, is stable to ω·h = {} undamped",
-                    Num(ENGINE_OMEGA_H * n.sqrt())
+                    "the engine's step, symplectic Euler with the spring and damping as forces, \
+                     is stable to ω·h = {ENGINE_OMEGA_H} undamped (measured)"
                 ),
             ),
             PlantKind::Model => (
@@ -185,7 +216,7 @@ impl Scenario {
             return Ok(());
         }
         let limit = largest_stable(h, &stable);
-        let h_max = round_down(limit);
+        let h_max = if limit > 0.0 { round_down(limit) } else { 0.0 };
         // The measure of the step that crosses the bound: ω·h for a spring, c·h/m for a
         // damper alone.
         let (what, rate) = if s.k_n_m > 0.0 {
@@ -206,7 +237,7 @@ impl Scenario {
             allowed: format!(
                 "{} s is too coarse for this plant on the {plant}: {what} = {:.3} > {:.3}{damping} \
                  ({scheme}); ω = √(k_eff/m) = {:.4e} rad/s, k_eff = f1 + 3·f3·x_max² = {} + 3·{}·{}² \
-                 = {:.4e} N/m over the travel |x| <= {} m ({}), m = {} kg; use timing.step_s <= {} s",
+                 = {:.4e} N/m over the travel |x| <= {} m ({}), m = {} kg; {}",
                 Num(h),
                 rate * h,
                 rate * limit,
@@ -218,7 +249,7 @@ impl Scenario {
                 Num(s.x_max_m),
                 s.x_from,
                 Num(s.mass_kg),
-                Num(h_max),
+                suggestion(h_max, plant, n),
             ),
         })
     }
@@ -260,6 +291,20 @@ mod tests {
         let d = spring(0.0, 1000.0);
         let h = largest_stable(0.1, |h| rk4_stable(&d, h));
         assert!((1000.0 * h - RK4_OMEGA_H).abs() < 1e-4, "{}", 1000.0 * h);
+    }
+
+    #[test]
+    fn several_solver_iterations_hold_a_spring_only_with_enough_damping() {
+        // β = 3/4 at n = 2: stable while c·h/m >= (ω·h)²/4 (and no flip).
+        let s = spring(1e4, 0.0);
+        assert!(
+            !engine_stable(&s, 1e-6, 2.0),
+            "undamped: energy added at every step"
+        );
+        let d = spring(1e4, 5.0);
+        let h = largest_stable(0.1, |h| engine_stable(&d, h, 2.0));
+        assert!((h - 5.0 / (0.25 * 1e4)).abs() < 1e-9, "{h}");
+        assert!(suggestion(0.0, PlantKind::Engine, 2.0).contains("solver_iterations = 1"));
     }
 
     #[test]

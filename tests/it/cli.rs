@@ -212,8 +212,9 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
     let n = ngpc_testbed::output::recording::verify(&rrd).unwrap();
     assert!(n > 10, "{n} messages");
 
-    // The body-locked construction's end stops hold the same carriage: it runs to the end and
-    // rests against the upper stop (0.5 m) like the model plant.
+    // The body-locked construction's end stops hold the same carriage at the upper stop, but
+    // its velocity then reads the spring's push of the step (h·F/m, far beyond the step's
+    // motion): the consistency fault ends it as diverged.
     std::fs::write(
         &sc,
         std::fs::read_to_string(&sc)
@@ -231,14 +232,12 @@ fn a_diverging_run_exits_1_and_keeps_what_was_good() {
         ])
         .output()
         .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let x = read_json(&json)[0]["final_output"].as_f64().unwrap();
-    assert!((x - 0.5).abs() < 0.01, "at the stop: {x}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let row = &read_json(&json)[0];
+    assert_eq!(row["status"], "diverged", "{row}");
+    let reason = row["reason"].as_str().unwrap();
+    assert!(reason.contains("not consistent"), "{reason}");
 }
 
 #[test]

@@ -157,14 +157,14 @@ fn engine_runs(sc: &Scenario, duration_s: f64) -> Vec<(Result<(), RunError>, f64
                 &sc.reference,
                 LoopOptions::new(sc.period_steps, duration_s),
             );
-            (r.map(|_| ()), plant.max_velocity_mismatch_m_s())
+            (r.map(|_| ()), plant.max_velocity_mismatch_m())
         })
         .collect()
 }
 
 #[test]
 fn the_engine_velocity_agrees_with_its_motion_on_every_shipped_scenario_and_not_when_too_stiff() {
-    let tol = ngpc_testbed::plant::engine::CONSISTENCY_TOLERANCE_M_S;
+    let tol = ngpc_testbed::plant::engine::CONSISTENCY_TOLERANCE_M;
     let mut worst = (0.0_f64, String::new());
     for e in std::fs::read_dir(root().join("models/scenarios")).unwrap() {
         let path = e.unwrap().path();
@@ -180,21 +180,49 @@ fn the_engine_velocity_agrees_with_its_motion_on_every_shipped_scenario_and_not_
         }
     }
     eprintln!(
-        "largest |(x1 - x0)/h - v1| on the shipped scenarios: {:.3e} m/s ({})",
+        "largest |x1 - x0 - h*v1| on the shipped scenarios: {:.3e} m ({})",
         worst.0, worst.1
     );
     assert!(worst.0 < tol / 10.0, "{worst:?}");
-    // The stiff plant with the step check off: the engine's solution explodes and the
-    // consistency fault ends it as diverged.
+    // The stiff plant with the step check off: pinned at its end stop while its
+    // velocity reads -400 m/s, which the consistency fault ends as diverged.
     let sc = Scenario::parse(&stiff_text(false), &scenario_path("default")).unwrap();
     let (r, mismatch) = engine_runs(&sc, 10.0).remove(0);
     match r {
         Err(RunError::Diverged { what, .. }) => {
-            assert!(what.contains("not consistent"), "{what}");
+            assert!(
+                what.contains("not consistent") && what.contains("v = -4.0000e2 m/s"),
+                "{what}"
+            );
         }
         other => panic!("{other:?}"),
     }
     assert!(mismatch > tol, "{mismatch}");
+    // From the command line: exit 1, the row `diverged` with the reason.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stiff.toml");
+    std::fs::write(&path, stiff_text(false)).unwrap();
+    let args = [
+        "run",
+        path.to_str().unwrap(),
+        "--plant",
+        "engine",
+        "--no-save",
+        "--summary",
+        "s.json",
+    ];
+    let (code, _, err) = ngpc_in(dir.path(), &args);
+    assert_eq!(code, 1, "{err}");
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(rows[0]["status"], "diverged", "{rows}");
+    assert!(
+        rows[0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("not consistent"),
+        "{rows}"
+    );
 }
 
 /// A free carriage (no friction, no damping, a linear spring chosen for ω·h on a 1 ms step,
@@ -412,4 +440,43 @@ fn a_pid_with_given_gains_refuses_order_horizon_and_p0_at_their_line() {
         &[("kind = \"pid-predictive\"", "kind = \"pid\"")],
     );
     Scenario::parse(&text, &path).unwrap();
+}
+
+/// A 1 kg carriage without spring pushed with 50 N (the URDF's effort limit) into its upper
+/// end stop for 3 s at step `h`: the largest |x1 − x0 − h·v1|, m, and the fault if any.
+fn pushed_into_the_stop(joint_locked: bool, h: f64) -> (f64, Option<String>) {
+    let construction = if joint_locked {
+        "[plant]\nconstruction = \"joint-locked\"\n"
+    } else {
+        "[plant]\n"
+    };
+    let text = scenario_text("default", &[]).replacen("[plant]\n", construction, 1);
+    let sc = Scenario::parse(&text, &scenario_path("default")).unwrap();
+    let mut cfg = sc.engine_config().with_duffing(|p| {
+        p.f1_n_m = 0.0;
+        p.f3_n_m3 = 0.0;
+    });
+    cfg.step_s = h;
+    let mut plant = EnginePlant::new(cfg);
+    plant.command(50.0);
+    let mut x_max = 0.0_f64;
+    for _ in 0..(3.0 / h) as usize {
+        plant.step();
+        x_max = x_max.max(plant.measure().position_m());
+    }
+    assert!(x_max > 0.5, "it reached the stop: {x_max}");
+    (plant.max_velocity_mismatch_m(), plant.fault())
+}
+
+#[test]
+fn a_carriage_pushed_against_its_end_stop_is_not_an_inconsistency() {
+    // The contact's own corrections (measured 2.2 mm and 5.5 mm when the constant was set) stay
+    // within the tolerance; they are not zero, so the check does see them.
+    let tol = ngpc_testbed::plant::engine::CONSISTENCY_TOLERANCE_M;
+    for (joint_locked, h) in [(true, 0.001), (false, 0.01)] {
+        let (mismatch, fault) = pushed_into_the_stop(joint_locked, h);
+        eprintln!("pushed into the stop, joint-locked {joint_locked}, h = {h} s: {mismatch:.3e} m");
+        assert!(fault.is_none(), "{fault:?}");
+        assert!(mismatch > 1e-4 && mismatch < tol, "{mismatch}");
+    }
 }

@@ -327,7 +327,7 @@ impl Slider {
             steps: 0,
             truth: Truth::default(),
             pending: None,
-            max_mismatch_m_s: 0.0,
+            max_mismatch_m: 0.0,
             inconsistent: None,
             cfg,
         })

@@ -43,7 +43,7 @@ pub use config::{
     Construction, DEFAULT_SOLVER_ITERATIONS, EngineConfig, GRAVITY_M_S2, SolverSettings,
 };
 pub use contact::REST_TOLERANCE_M;
-pub use slider::{CONSISTENCY_TOLERANCE_M_S, LIMIT_TOLERANCE_M};
+pub use slider::{CONSISTENCY_TOLERANCE_M, LIMIT_TOLERANCE_M};
 
 use rapier3d_f64::prelude::*;
 
@@ -97,11 +97,11 @@ impl EnginePlant {
         &self.s.cfg
     }
 
-    /// The largest disagreement so far, over the steps taken, between the velocity the engine
-    /// reported after a step and the position's change over it, `|(x1 − x0)/h − v1|`, in m/s
-    /// (beyond [`CONSISTENCY_TOLERANCE_M_S`] the run is `diverged`).
-    pub fn max_velocity_mismatch_m_s(&self) -> f64 {
-        self.s.max_mismatch_m_s()
+    /// The largest disagreement so far, over the steps taken, between the position's change
+    /// over a step and what the velocity the engine reported after it explains,
+    /// `|x1 − x0 − h·v1|`, in m (beyond [`CONSISTENCY_TOLERANCE_M`] the run is `diverged`).
+    pub fn max_velocity_mismatch_m(&self) -> f64 {
+        self.s.max_mismatch_m()
     }
 }
 

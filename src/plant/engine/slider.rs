@@ -15,15 +15,18 @@ use crate::plant::urdf::Support;
 /// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
 pub const LIMIT_TOLERANCE_M: f64 = 0.01;
 
-/// How far the velocity the engine reports after a step may differ from the position's change
-/// over it, `|(x1 − x0)/h − v1|`, before the run is `diverged`, in m/s (default 1 m/s). With one
-/// solver iteration the step is symplectic Euler, `x1 = x0 + h·v1` to rounding; a contact (an
-/// end stop, the rail) adds its penetration correction to the position's motion but not to the
-/// reported velocity, and friction solved after the position moved shifts the velocity by
-/// `h·F/m`: measured on every shipped scenario and baseline at most 0.0 m/s (README, "What the
-/// exit code promises"). A step too coarse for the spring, bypassing the step check, gave
-/// hundreds of m/s (a carriage pinned at its end stop while its velocity read −400 m/s).
-pub const CONSISTENCY_TOLERANCE_M_S: f64 = 1.0;
+/// How far the position's change over a step may differ from what the velocity the engine
+/// reports after it explains, `|x1 − x0 − h·v1|`, before the run is `diverged`, in m (default
+/// 0.01 m, the end stops' own tolerance [`LIMIT_TOLERANCE_M`]). Free, the step is symplectic
+/// Euler (`x1 = x0 + h·v1` to rounding: at most 2.8e-17 m over every shipped scenario,
+/// `tests/it/stiff_and_outputs.rs`); a contact moves the position without the velocity by its
+/// penetration correction, and a carriage pushed against an end stop reports the step's push
+/// `h·F/m` as velocity while it stands. Measured (1 kg, pushed into the upper stop): joint-locked
+/// at 1 ms, 1.2 mm with 50 N and 2.2 mm hitting it at 3 m/s; body-locked with 50 N at 10 ms,
+/// 5.5 mm.
+/// The issue's stiff plant (f1 = 1e6 N/m, f3 = 1e9 N/m³ at 50 ms) pinned at its end stop
+/// reports −400 m/s: 19.5 m.
+pub const CONSISTENCY_TOLERANCE_M: f64 = 0.01;
 
 /// How far the body-locked carriage may leave its axis (laterally or vertically off its rest)
 /// before it is a fault, m.
@@ -70,10 +73,10 @@ pub(super) struct Slider {
     pub(super) steps: u64,
     pub(super) truth: Truth,
     pub(super) pending: Option<Pending>,
-    /// The largest `|(x1 − x0)/h − v1|` of the steps so far, m/s.
-    pub(super) max_mismatch_m_s: f64,
+    /// The largest `|x1 − x0 − h·v1|` of the steps so far, m.
+    pub(super) max_mismatch_m: f64,
     /// The first step whose velocity disagreed with its motion beyond
-    /// [`CONSISTENCY_TOLERANCE_M_S`], as a fault.
+    /// [`CONSISTENCY_TOLERANCE_M`], as a fault.
     pub(super) inconsistent: Option<String>,
 }
 
@@ -181,33 +184,34 @@ impl Slider {
     }
 
     /// The velocity after the step against the position's change over it (the first
-    /// disagreement beyond [`CONSISTENCY_TOLERANCE_M_S`] is kept as a fault).
+    /// disagreement beyond [`CONSISTENCY_TOLERANCE_M`] is kept as a fault).
     fn check_consistency(&mut self, before: &StateVector, after: &StateVector) {
         let h = self.cfg.step_s;
-        let moved = (after.position_m() - before.position_m()) / h;
-        let mismatch = (moved - after.velocity_m_s()).abs();
+        let (x0, x1, v1) = (
+            before.position_m(),
+            after.position_m(),
+            after.velocity_m_s(),
+        );
+        let mismatch = (x1 - x0 - h * v1).abs();
         // NaN compares false: a non-finite state is the loop's own fault.
-        if mismatch > self.max_mismatch_m_s {
-            self.max_mismatch_m_s = mismatch;
+        if mismatch > self.max_mismatch_m {
+            self.max_mismatch_m = mismatch;
         }
-        if mismatch > CONSISTENCY_TOLERANCE_M_S && self.inconsistent.is_none() {
+        if mismatch > CONSISTENCY_TOLERANCE_M && self.inconsistent.is_none() {
             self.inconsistent = Some(format!(
-                "the engine reports v = {:.4e} m/s at x = {:.4} m, but the carriage moved at \
-                 {moved:.4e} m/s over the step (from x = {:.4} m in {} s): more than \
-                 {CONSISTENCY_TOLERANCE_M_S} m/s apart, the engine's solution is not consistent \
-                 (a spring too stiff for the step?)",
-                after.velocity_m_s(),
-                after.position_m(),
-                before.position_m(),
-                h
+                "the engine reports v = {v1:.4e} m/s at x = {x1:.4} m, but the carriage moved at \
+                 {:.4e} m/s over the step (from x = {x0:.4} m in {h} s): {mismatch:.3e} m of \
+                 motion the velocity does not explain, more than {CONSISTENCY_TOLERANCE_M} m; \
+                 the engine's solution is not consistent (a spring too stiff or a push too \
+                 strong for the step?)",
+                (x1 - x0) / h
             ));
         }
     }
 
-    /// The largest disagreement so far between the reported velocity and the position's
-    /// change over a step, m/s.
-    pub(super) fn max_mismatch_m_s(&self) -> f64 {
-        self.max_mismatch_m_s
+    /// The largest `|x1 − x0 − h·v1|` so far, m.
+    pub(super) fn max_mismatch_m(&self) -> f64 {
+        self.max_mismatch_m
     }
 
     /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
