@@ -31,6 +31,7 @@ mod recording;
 mod robustness;
 mod scenario_errors;
 mod set_override;
+mod stiff_and_outputs;
 mod sweep;
 mod sweep_promise;
 mod tune_scenario;

@@ -150,6 +150,7 @@ fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> R
         outputs: out.job_outputs(),
         interrupt: Some(cli::catch_signals()?),
         threads: out.threads as usize,
+        coarse_step_fails_runs: false,
     };
     let done = run::execute(sc, &job)?;
     for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {

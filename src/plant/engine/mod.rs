@@ -43,7 +43,7 @@ pub use config::{
     Construction, DEFAULT_SOLVER_ITERATIONS, EngineConfig, GRAVITY_M_S2, SolverSettings,
 };
 pub use contact::REST_TOLERANCE_M;
-pub use slider::LIMIT_TOLERANCE_M;
+pub use slider::{CONSISTENCY_TOLERANCE_M, LIMIT_TOLERANCE_M};
 
 use rapier3d_f64::prelude::*;
 
@@ -95,6 +95,13 @@ impl EnginePlant {
     /// The configuration.
     pub fn config(&self) -> &EngineConfig {
         &self.s.cfg
+    }
+
+    /// The largest disagreement so far, over the steps taken, between the position's change
+    /// over a step and what the velocity the engine reported after it explains,
+    /// `|x1 − x0 − h·v1|`, in m (beyond [`CONSISTENCY_TOLERANCE_M`] the run is `diverged`).
+    pub fn max_velocity_mismatch_m(&self) -> f64 {
+        self.s.max_mismatch_m()
     }
 }
 

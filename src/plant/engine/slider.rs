@@ -15,6 +15,19 @@ use crate::plant::urdf::Support;
 /// (a held limit overshoots by the step's motion; far beyond it the solution has exploded).
 pub const LIMIT_TOLERANCE_M: f64 = 0.01;
 
+/// How far the position's change over a step may differ from what the velocity the engine
+/// reports after it explains, `|x1 − x0 − h·v1|`, before the run is `diverged`, in m (default
+/// 0.01 m, the end stops' own tolerance [`LIMIT_TOLERANCE_M`]). Free, the step is symplectic
+/// Euler (`x1 = x0 + h·v1` to rounding: at most 2.8e-17 m over every shipped scenario,
+/// `tests/it/stiff_and_outputs.rs`); a contact moves the position without the velocity by its
+/// penetration correction, and a carriage pushed against an end stop reports the step's push
+/// `h·F/m` as velocity while it stands. Measured (1 kg, pushed into the upper stop): joint-locked
+/// at 1 ms, 1.2 mm with 50 N and 2.2 mm hitting it at 3 m/s; body-locked with 50 N at 10 ms,
+/// 5.5 mm.
+/// The issue's stiff plant (f1 = 1e6 N/m, f3 = 1e9 N/m³ at 50 ms) pinned at its end stop
+/// reports −400 m/s: 19.5 m.
+pub const CONSISTENCY_TOLERANCE_M: f64 = 0.01;
+
 /// How far the body-locked carriage may leave its axis (laterally or vertically off its rest)
 /// before it is a fault, m.
 const OFF_AXIS_TOLERANCE_M: f64 = 1e-3;
@@ -60,6 +73,11 @@ pub(super) struct Slider {
     pub(super) steps: u64,
     pub(super) truth: Truth,
     pub(super) pending: Option<Pending>,
+    /// The largest `|x1 − x0 − h·v1|` of the steps so far, m.
+    pub(super) max_mismatch_m: f64,
+    /// The first step whose velocity disagreed with its motion beyond
+    /// [`CONSISTENCY_TOLERANCE_M`], as a fault.
+    pub(super) inconsistent: Option<String>,
 }
 
 impl Slider {
@@ -134,6 +152,7 @@ impl Slider {
         self.advance_actuator(x, p.command_n);
         let after = self.measure(world);
         let h = self.cfg.step_s;
+        self.check_consistency(&m, &after);
         let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
         // The output's ρ-th derivative: ∇(L_f^{ρ-1} h)·ẋ of the true model along the engine's
         // motion over the step (its measured acceleration, the actuator's own rates).
@@ -164,6 +183,37 @@ impl Slider {
         };
     }
 
+    /// The velocity after the step against the position's change over it (the first
+    /// disagreement beyond [`CONSISTENCY_TOLERANCE_M`] is kept as a fault).
+    fn check_consistency(&mut self, before: &StateVector, after: &StateVector) {
+        let h = self.cfg.step_s;
+        let (x0, x1, v1) = (
+            before.position_m(),
+            after.position_m(),
+            after.velocity_m_s(),
+        );
+        let mismatch = (x1 - x0 - h * v1).abs();
+        // NaN compares false: a non-finite state is the loop's own fault.
+        if mismatch > self.max_mismatch_m {
+            self.max_mismatch_m = mismatch;
+        }
+        if mismatch > CONSISTENCY_TOLERANCE_M && self.inconsistent.is_none() {
+            self.inconsistent = Some(format!(
+                "the engine reports v = {v1:.4e} m/s at x = {x1:.4} m, but the carriage moved at \
+                 {:.4e} m/s over the step (from x = {x0:.4} m in {h} s): {mismatch:.3e} m of \
+                 motion the velocity does not explain, more than {CONSISTENCY_TOLERANCE_M} m; \
+                 the engine's solution is not consistent (a spring too stiff or a push too \
+                 strong for the step?)",
+                (x1 - x0) / h
+            ));
+        }
+    }
+
+    /// The largest `|x1 − x0 − h·v1|` so far, m.
+    pub(super) fn max_mismatch_m(&self) -> f64 {
+        self.max_mismatch_m
+    }
+
     /// Advances the actuator's own states `x[2..n]` over one step by RK4, with the carriage's
     /// position and velocity held at the step's start (the lag does not depend on them).
     fn advance_actuator(&mut self, x: &[f64], command_n: f64) {
@@ -182,6 +232,9 @@ impl Slider {
     }
 
     pub(super) fn fault(&self, world: &PhysicsWorld) -> Option<String> {
+        if let Some(f) = &self.inconsistent {
+            return Some(f.clone());
+        }
         let d = world.bodies[self.slider].translation() - self.origin;
         let x = d.dot(self.axis);
         if let Some(rest) = self.rest_across {

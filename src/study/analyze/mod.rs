@@ -909,8 +909,6 @@ pub fn run(sc: &Scenario, opts: &Options<'_>, out: &Outputs) -> Result<Report, F
     if let Some(r) = rec {
         r.finish()?;
     }
-    for t in [json, plot].into_iter().flatten() {
-        t.commit()?;
-    }
+    crate::output::atomic::commit_all([json, plot].into_iter().flatten())?;
     Ok(report)
 }
