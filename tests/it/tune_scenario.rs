@@ -223,3 +223,36 @@ fn tune_scenario_refuses_what_it_cannot_answer() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// `tune --scenario --set` answers for the overridden scenario: the same report, byte for byte,
+/// as for an edited copy (here pid-predictive's bumpless start, which moves the recommendation).
+#[test]
+fn tune_set_equals_an_edited_copy() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = scenario_copy(
+        dir.path(),
+        "coulomb-friction",
+        &[("p0 = 20.0", "p0 = 20.0\nstart = \"bumpless\"")],
+    );
+    let shipped = root().join("models/scenarios/coulomb-friction.toml");
+    let spec = ["--settling-s", "1", "--overshoot-max", "5", "--json"];
+    let mut by_set = vec![
+        "tune",
+        "--scenario",
+        shipped.to_str().unwrap(),
+        "--set",
+        "controller[pid-predictive].start=bumpless",
+    ];
+    by_set.extend(spec);
+    let mut by_copy = vec!["tune", "--scenario", copy.as_str()];
+    by_copy.extend(spec);
+    let (code, a, err) = ngpc_in(dir.path(), &by_set);
+    assert_eq!(code, 0, "{err}");
+    let (code, b, err) = ngpc_in(dir.path(), &by_copy);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(a, b);
+    assert!(a.contains("\"horizon_s\": 1.52"), "{a}");
+    let (code, _, err) = ngpc_in(dir.path(), &["tune", "--set", "plant.coulomb_n=0.1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--scenario"), "{err}");
+}

@@ -5,13 +5,12 @@ use std::fmt::Write as _;
 
 use std::path::PathBuf;
 
-use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::study::tune::scenario::{self as on_scenario, DEFAULT_MARGIN_PCT};
 use ngpc_testbed::study::tune::{self, Choice, StepShape};
 
 use crate::cli::{self, Failure};
 
-pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json\n  ngpc tune --scenario models/scenarios/default.toml\n  ngpc tune --scenario models/scenarios/coulomb-friction.toml --settling-s 1 --overshoot-max 5";
+pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json\n  ngpc tune --scenario models/scenarios/default.toml\n  ngpc tune --scenario models/scenarios/coulomb-friction.toml --settling-s 1 --overshoot-max 5\n  ngpc tune --scenario models/scenarios/coulomb-friction.toml --set controller[pid-predictive].start=bumpless --settling-s 1";
 
 #[derive(clap::Args, Debug)]
 pub struct TuneArgs {
@@ -34,6 +33,8 @@ pub struct TuneArgs {
     /// the spec less --margin, each checked on the plants, and the best per controller.
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
+    #[command(flatten)]
+    set: cli::SetArgs,
     /// With --scenario --settling-s: the safety margin on the settling time, % (0 <= PCT <
     /// 100): the design aims at settling within (1 - PCT/100)·S, the runs must meet S.
     #[arg(long, value_name = "PCT", default_value_t = DEFAULT_MARGIN_PCT, requires = "scenario", value_parser = margin_pct, allow_negative_numbers = true)]
@@ -76,6 +77,11 @@ fn settling_s(text: &str) -> Result<f64, String> {
 }
 
 pub fn exec(args: TuneArgs) -> Result<(), Failure> {
+    if !args.set.set.is_empty() && args.scenario.is_none() {
+        return Err(cli::bad_input(
+            "--set overrides a key of the scenario: it needs --scenario FILE",
+        ));
+    }
     if let Some(path) = &args.scenario {
         return scenario_table(path, &args);
     }
@@ -101,7 +107,7 @@ pub fn exec(args: TuneArgs) -> Result<(), Failure> {
 
 /// `--scenario FILE [--settling-s S [--overshoot-max PCT] [--margin PCT]]`.
 fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
-    let sc = Scenario::load(path).map_err(cli::bad_input)?;
+    let sc = args.set.load(Some(path))?;
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
