@@ -80,6 +80,9 @@ pub struct Job {
     /// that plant's runs (their rows `failed`, with the refusal as the reason) instead of
     /// refusing the job (exit 2): a sweep's variant. Off by default.
     pub coarse_step_fails_runs: bool,
+    /// Keep every run's rows in [`Done::runs`] (memory grows with the duration; the Python
+    /// bindings hand them over as arrays). Default: only the metrics.
+    pub keep_traces: bool,
 }
 
 /// A job done: its runs and their summaries, and where the recording went.
@@ -375,7 +378,7 @@ impl Dispatch<'_> {
     fn opts<'t>(&self, tee: &'t mut Tee, stop: Option<&'t AtomicUsize>) -> RunOptions<'t> {
         RunOptions {
             duration_s: self.duration_s,
-            keep_trace: false,
+            keep_trace: self.job.keep_traces,
             sink: if tee.is_empty() {
                 None
             } else {

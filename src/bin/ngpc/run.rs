@@ -151,6 +151,7 @@ fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> R
         interrupt: Some(cli::catch_signals()?),
         threads: out.threads as usize,
         coarse_step_fails_runs: false,
+        keep_traces: false,
     };
     let done = run::execute(sc, &job)?;
     for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {

@@ -49,6 +49,17 @@ impl Overridden {
             Some(p) => scenario::read_file(p).map_err(|e| Failure::BadInput(e.to_string()))?,
             None => Scenario::builtin_text().to_owned(),
         };
+        Self::new(original, path, settings)
+    }
+
+    /// The scenario written in `original`, named in messages by `path` (its URDF resolves from
+    /// `path`'s folder; `None`: the built-in default's text), with `settings` spliced in (each
+    /// a fixed one: [`parse_fixed`]). The Python bindings' scenarios from a string or a dict.
+    pub fn new(
+        original: String,
+        path: Option<&Path>,
+        settings: &[Setting],
+    ) -> Result<Self, Failure> {
         let file = path.unwrap_or(Path::new(BUILTIN_NAME));
         let mut values = Vec::new();
         let mut shown = Vec::new();

@@ -1,0 +1,530 @@
+//! `ngpc_testbed._native`: the testbed's library for Python (pyo3). The Python package
+//! `ngpc_testbed` wraps these calls in typed functions and classes; each call here is the
+//! library's own workflow (the one the `ngpc` command line runs), so the numbers are the
+//! command line's. Bad input raises `ScenarioError` (a `ValueError`) with the command line's
+//! message, a failed run `RunError`; the long calls run without the GIL and stop at Ctrl-C.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use numpy::PyArray1;
+use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use ngpc_testbed::output::Failure;
+use ngpc_testbed::plant::PlantKind;
+use ngpc_testbed::run::{self, Interrupt, Job, Outputs};
+use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::study::sweep::{self, Overridden};
+
+pyo3::create_exception!(
+    ngpc_testbed,
+    ScenarioError,
+    PyValueError,
+    "A scenario, an argument or a setting that is not allowed: the command line's located \
+     message (file, line, key, what is allowed)."
+);
+pyo3::create_exception!(
+    ngpc_testbed,
+    RunError,
+    PyRuntimeError,
+    "A run that failed (diverged, non-finite, left its joint limits) or an output that could \
+     not be written."
+);
+pyo3::create_exception!(
+    ngpc_testbed,
+    NativeInterrupt,
+    PyException,
+    "Ctrl-C stopped the call: args = (message, what finished)."
+);
+
+/// SIGINT's number, as the runs' interrupt token records it.
+const SIGINT: usize = 2;
+
+/// How often the thread holding the call looks for Ctrl-C while the work runs, in ms.
+const SIGNAL_POLL_MS: u64 = 20;
+
+fn py_err(f: Failure) -> PyErr {
+    match f {
+        Failure::BadInput(m) => ScenarioError::new_err(m),
+        Failure::Failed(m) => RunError::new_err(m),
+    }
+}
+
+fn bad(m: impl Into<String>) -> PyErr {
+    ScenarioError::new_err(m.into())
+}
+
+/// A scenario as Python holds it: its text and where it is read from (its file, or a name in
+/// the folder a relative URDF path is resolved against), checked when it was made.
+#[pyclass(name = "Scenario", module = "ngpc_testbed._native", frozen)]
+struct PyScenario {
+    text: String,
+    path: PathBuf,
+    /// The text is the file's at `path` (not a string or a dict).
+    file: bool,
+    #[pyo3(get)]
+    name: String,
+    #[pyo3(get)]
+    plants: Vec<String>,
+    #[pyo3(get)]
+    controllers: Vec<String>,
+}
+
+impl PyScenario {
+    fn checked(text: String, path: PathBuf, file: bool) -> PyResult<Self> {
+        let sc = Overridden::new(text.clone(), Some(&path), &[])
+            .and_then(|o| o.scenario())
+            .map_err(py_err)?;
+        Ok(Self {
+            name: sc.name.clone(),
+            plants: sc.plants().iter().map(|p| p.name().to_owned()).collect(),
+            controllers: sc.controllers.iter().map(|c| c.label.clone()).collect(),
+            text,
+            path,
+            file,
+        })
+    }
+
+    /// The scenario with `set`'s `KEY=VALUE` overrides spliced in, as `--set` does (its
+    /// messages name the `--set` argument and the user's line).
+    fn overridden(&self, set: &[(String, String)]) -> Result<Overridden, Failure> {
+        let settings = set
+            .iter()
+            .map(|(k, v)| sweep::parse_fixed(&format!("{k}={v}")))
+            .collect::<Result<Vec<_>, _>>()?;
+        Overridden::new(self.text.clone(), Some(&self.path), &settings)
+    }
+
+    fn load(&self, set: &[(String, String)]) -> Result<Scenario, Failure> {
+        self.overridden(set)?.scenario()
+    }
+
+    /// A file holding the scenario, for the calls that read one: its own, or a temporary copy
+    /// (kept alive by the returned folder) whose URDF path still reaches the URDF.
+    fn materialise(&self) -> PyResult<(Option<tempfile::TempDir>, PathBuf)> {
+        if self.file {
+            return Ok((None, self.path.clone()));
+        }
+        let o = self.overridden(&[]).map_err(py_err)?;
+        let sc = o.scenario().map_err(py_err)?;
+        let dir = tempfile::tempdir().map_err(|e| RunError::new_err(e.to_string()))?;
+        let text = o
+            .resolved_toml(&sc, dir.path(), "a temporary copy's folder")
+            .map_err(py_err)?;
+        let path = dir
+            .path()
+            .join(format!("{}.toml", run::file_name_for(&self.name)));
+        std::fs::write(&path, text).map_err(|e| RunError::new_err(e.to_string()))?;
+        Ok((Some(dir), path))
+    }
+}
+
+#[pymethods]
+impl PyScenario {
+    /// The scenario in the TOML file `path`.
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<Self> {
+        let text = ngpc_testbed::scenario::read_file(&path).map_err(|e| bad(e.to_string()))?;
+        Self::checked(text, path, true)
+    }
+
+    /// The scenario written in `text`; a relative URDF path is read from `base_dir` (`""`:
+    /// the current folder).
+    #[staticmethod]
+    fn from_toml(text: String, base_dir: PathBuf) -> PyResult<Self> {
+        Self::checked(text, base_dir.join("<toml>"), false)
+    }
+
+    /// The scenario whose tables are the JSON object `text` (a dict, as Python's `json`
+    /// writes it).
+    #[staticmethod]
+    fn from_json(text: &str, base_dir: PathBuf) -> PyResult<Self> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| bad(format!("the scenario dict: {e}")))?;
+        let table = toml::Value::try_from(value)
+            .map_err(|e| bad(format!("the scenario dict is not a TOML table: {e}")))?;
+        let text = toml::to_string(&table)
+            .map_err(|e| bad(format!("the scenario dict is not a TOML table: {e}")))?;
+        Self::checked(text, base_dir.join("<dict>"), false)
+    }
+}
+
+fn plants(names: &[String], what: &str) -> PyResult<Vec<PlantKind>> {
+    let mut out = Vec::new();
+    for n in names {
+        let p = match n.as_str() {
+            "engine" => PlantKind::Engine,
+            "model" => PlantKind::Model,
+            _ => {
+                return Err(bad(format!(
+                    "{what} {n:?}: a plant is \"engine\" or \"model\""
+                )));
+            }
+        };
+        if !out.contains(&p) {
+            out.push(p);
+        }
+    }
+    Ok(out)
+}
+
+/// Runs `work` on a thread of its own while this one waits without the GIL, looking for Ctrl-C
+/// every [`SIGNAL_POLL_MS`]: on one, `interrupt` is set (the work stops at its next tick and
+/// returns what finished) and the Python error is handed back beside the result.
+fn without_gil<T: Send>(
+    py: Python<'_>,
+    interrupt: &Interrupt,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<(T, Option<PyErr>)> {
+    let finished = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let handle = s.spawn(|| {
+            let out = work();
+            finished.store(true, Ordering::Release);
+            out
+        });
+        let mut caught = None;
+        while !finished.load(Ordering::Acquire) {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(SIGNAL_POLL_MS)));
+            if caught.is_none()
+                && let Err(e) = py.check_signals()
+            {
+                interrupt.token().store(SIGINT, Ordering::Relaxed);
+                caught = Some(e);
+            }
+        }
+        match handle.join() {
+            Ok(out) => Ok((out, caught)),
+            Err(_) => Err(RunError::new_err(
+                "the run panicked (a bug: please report it)",
+            )),
+        }
+    })
+}
+
+type RawRun<'py> = (
+    String,
+    String,
+    String,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+);
+
+fn raw_runs<'py>(py: Python<'py>, sc: &Scenario, done: &run::Done) -> PyResult<Vec<RawRun<'py>>> {
+    let mut out = Vec::new();
+    for r in &done.runs {
+        let Some(summary) = done
+            .summaries
+            .iter()
+            .find(|s| s.plant == r.plant && s.controller == r.label)
+        else {
+            continue;
+        };
+        let signals = PyDict::new(py);
+        let units = PyDict::new(py);
+        for s in ngpc_testbed::output::csv::columns(&[r.trace.info]) {
+            let name = sc.naming.name(s);
+            signals.set_item(&*name, PyArray1::from_slice(py, r.trace.col(s)))?;
+            units.set_item(&*name, &*sc.naming.unit(s))?;
+        }
+        out.push((
+            r.plant.name().to_owned(),
+            r.label.clone(),
+            json(summary)?,
+            signals,
+            units,
+        ));
+    }
+    Ok(out)
+}
+
+/// `ngpc run`: every (plant, controller) run of the scenario, each with its summary (the CLI
+/// JSON's object) and its signals.
+#[pyfunction(name = "run")]
+#[pyo3(signature = (scenario, plants, controllers, duration, set, save, threads))]
+#[allow(clippy::too_many_arguments)]
+fn run_job<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    plants: Vec<String>,
+    controllers: Vec<String>,
+    duration: Option<f64>,
+    set: Vec<(String, String)>,
+    save: Option<PathBuf>,
+    threads: usize,
+) -> PyResult<Vec<RawRun<'py>>> {
+    let sc = scenario.load(&set).map_err(py_err)?;
+    let asked = self::plants(&plants, "plant")?;
+    let interrupt = Interrupt::manual();
+    let job = Job {
+        plants: if asked.is_empty() {
+            sc.plants()[..1].to_vec()
+        } else {
+            asked
+        },
+        only: controllers,
+        duration_s: duration,
+        outputs: Outputs {
+            no_recording: save.is_none(),
+            recording: save.map(ngpc_testbed::output::recording::Sink::File),
+            ..Outputs::default()
+        },
+        interrupt: Some(interrupt.clone()),
+        threads,
+        keep_traces: true,
+        coarse_step_fails_runs: false,
+    };
+    let (done, caught) = without_gil(py, &interrupt, || run::execute(&sc, &job))?;
+    let done = done.map_err(py_err)?;
+    let runs = raw_runs(py, &sc, &done)?;
+    if caught.is_some() {
+        let runs = runs.into_pyobject(py)?.unbind();
+        return Err(NativeInterrupt::new_err((
+            "interrupted by Ctrl-C: the runs hold what they reached".to_owned(),
+            runs,
+        )));
+    }
+    if !done.failures.is_empty() {
+        let all: Vec<String> = done.failures.iter().map(|e| e.to_string()).collect();
+        return Err(RunError::new_err(all.join("; ")));
+    }
+    Ok(runs)
+}
+
+/// The sweep CSV's columns: `variant` as integers, the metrics and numeric swept values as
+/// float64 (NaN for an empty cell), the run's names and units and text values as str.
+fn columns<'py>(
+    py: Python<'py>,
+    header: &[String],
+    rows: &[Vec<String>],
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    use ngpc_testbed::output::csv::{SWEEP_RUN, SWEEP_TAIL};
+    let text = |name: &str| SWEEP_RUN.contains(&name) || SWEEP_TAIL.contains(&name);
+    for (j, name) in header.iter().enumerate() {
+        let cells: Vec<&str> = rows.iter().map(|r| r[j].as_str()).collect();
+        let numbers: Option<Vec<f64>> = cells
+            .iter()
+            .map(|c| {
+                if c.is_empty() {
+                    Some(f64::NAN)
+                } else {
+                    c.parse().ok()
+                }
+            })
+            .collect();
+        if j == 0 {
+            let ints: Vec<i64> = cells.iter().map(|c| c.parse().unwrap_or(-1)).collect();
+            out.set_item(name, PyArray1::from_vec(py, ints))?;
+        } else if let (Some(v), false) = (numbers, text(name)) {
+            out.set_item(name, PyArray1::from_vec(py, v))?;
+        } else {
+            out.set_item(name, cells)?;
+        }
+    }
+    Ok(out)
+}
+
+/// `ngpc sweep`: the rows as the sweep CSV's columns.
+#[pyfunction(name = "sweep")]
+#[pyo3(signature = (scenario, set, monte_carlo, plants, threads))]
+fn sweep_study<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    set: Vec<(String, String)>,
+    monte_carlo: usize,
+    plants: Vec<String>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    use ngpc_testbed::study::sweep as sw;
+    let (_keep, path) = scenario.materialise()?;
+    let settings = set
+        .iter()
+        .map(|(k, v)| sw::parse_setting(&format!("{k}={v}")))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(py_err)?;
+    let asked = self::plants(&plants, "plant")?;
+    let interrupt = Interrupt::manual();
+    let sweep = sw::Sweep {
+        plants: if asked.is_empty() {
+            sw::default_plants(&path)
+        } else {
+            asked
+        },
+        scenario: path,
+        settings,
+        monte_carlo,
+        shard: None,
+        threads,
+        interrupt: Some(interrupt.clone()),
+        outputs: sw::SweepOutputs::default(),
+        keep_rows: usize::MAX,
+    };
+    let keys = sw::Plan::new(&sweep).map_err(py_err)?.value_keys();
+    let header = ngpc_testbed::output::csv::sweep_header(&keys);
+    let (done, caught) = without_gil(py, &interrupt, || sw::run(&sweep, &|_| {}))?;
+    let done = done.map_err(py_err)?;
+    let rows: Vec<Vec<String>> = done.rows.iter().map(sw::Row::cells).collect();
+    let table = columns(py, &header, &rows)?;
+    if caught.is_some() {
+        let msg = format!(
+            "interrupted by Ctrl-C: {} of {} variants started; the table holds the {} rows that \
+             finished or stopped",
+            done.started, done.variants, done.row_count
+        );
+        return Err(NativeInterrupt::new_err((msg, table.unbind())));
+    }
+    if let Some(f) = done.failures() {
+        return Err(RunError::new_err(f));
+    }
+    Ok(table)
+}
+
+/// `ngpc gains --json`.
+#[pyfunction]
+fn gains(rho: usize, order: usize, horizon: f64) -> PyResult<String> {
+    let g =
+        ngpc_testbed::control::Gains::new(rho, order, horizon).map_err(|e| bad(e.to_string()))?;
+    json(&g)
+}
+
+/// `ngpc model --json`.
+#[pyfunction]
+fn model(scenario: &PyScenario, at: Vec<(String, f64)>) -> PyResult<String> {
+    let o = scenario.overridden(&[]).map_err(py_err)?;
+    let at: Vec<String> = at.iter().map(|(k, v)| format!("{k}={v:?}")).collect();
+    let at = (!at.is_empty()).then(|| at.join(","));
+    let r = ngpc_testbed::study::model::report(&o, at.as_deref()).map_err(py_err)?;
+    json(&r)
+}
+
+fn json<T: serde::Serialize>(value: &T) -> PyResult<String> {
+    serde_json::to_string(value).map_err(|e| RunError::new_err(e.to_string()))
+}
+
+/// `ngpc analyze --json`: linearised at rest, and measured on `plants` unless `linear_only`.
+#[pyfunction]
+#[pyo3(signature = (scenario, controllers, plants, linear_only, frequencies, threads))]
+fn analyze(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    controllers: Vec<String>,
+    plants: Vec<String>,
+    linear_only: bool,
+    frequencies: Option<String>,
+    threads: usize,
+) -> PyResult<String> {
+    use ngpc_testbed::study::analyze as an;
+    let sc = scenario.load(&[]).map_err(py_err)?;
+    let asked = self::plants(&plants, "plant")?;
+    let plants = if linear_only {
+        Vec::new()
+    } else if asked.is_empty() {
+        sc.plants()
+    } else {
+        asked
+    };
+    let frequencies = frequencies.as_deref().map(parse_frequencies).transpose()?;
+    let interrupt = Interrupt::manual();
+    let opts = an::Options {
+        controllers,
+        frequencies,
+        plants,
+        amplitudes: Vec::new(),
+        threads,
+        stop: Some(interrupt.token()),
+        at: an::At::Rest,
+    };
+    let (report, caught) = without_gil(py, &interrupt, || {
+        an::run(&sc, &opts, &an::Outputs::default())
+    })?;
+    if let Some(e) = caught {
+        return Err(e);
+    }
+    json(&report.map_err(py_err)?)
+}
+
+/// `LO:HI:N` (rad/s, N points), as `--frequencies`.
+fn parse_frequencies(s: &str) -> PyResult<(f64, f64, usize)> {
+    let err = || {
+        bad(format!(
+            "frequencies {s:?}: expected \"LO:HI:N\", e.g. \"1:1000:30\" (rad/s, N points)"
+        ))
+    };
+    let parts: Vec<&str> = s.split(':').map(str::trim).collect();
+    let [lo, hi, n] = parts[..] else {
+        return Err(err());
+    };
+    Ok((
+        lo.parse().map_err(|_| err())?,
+        hi.parse().map_err(|_| err())?,
+        n.parse().map_err(|_| err())?,
+    ))
+}
+
+/// `ngpc check` (or `--bless`): each baseline with what moved, worst first.
+#[pyfunction]
+fn check(
+    py: Python<'_>,
+    scenarios: Vec<PathBuf>,
+    baseline: PathBuf,
+    bless: bool,
+) -> PyResult<String> {
+    use ngpc_testbed::study::check as ck;
+    let interrupt = Interrupt::manual();
+    if bless {
+        let (done, caught) = without_gil(py, &interrupt, || {
+            ck::bless_all(&scenarios, &baseline, &[], Some(&interrupt))
+        })?;
+        if let Some(e) = caught {
+            return Err(e);
+        }
+        let done = done.map_err(py_err)?;
+        return json(&serde_json::json!({
+            "ok": true,
+            "blessed": done.written,
+            "planned": done.planned,
+        }));
+    }
+    let plan = ck::plan_check(&scenarios, &baseline).map_err(py_err)?;
+    let (done, caught) = without_gil(py, &interrupt, || {
+        ck::check_all(&plan, Some(&interrupt), &mut |_| {})
+    })?;
+    if let Some(e) = caught {
+        return Err(e);
+    }
+    let done = done.map_err(py_err)?;
+    let mut ok = true;
+    let mut baselines = Vec::new();
+    for mut r in done.results {
+        ck::worst_first(&mut r.moved);
+        ok &= r.moved.is_empty();
+        baselines.push(serde_json::json!({
+            "baseline": r.path,
+            "ok": r.moved.is_empty(),
+            "changed_since_blessed": r.changed,
+            "moved": r.moved,
+        }));
+    }
+    json(&serde_json::json!({ "ok": ok, "planned": done.planned, "baselines": baselines }))
+}
+
+/// The extension module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("ScenarioError", py.get_type::<ScenarioError>())?;
+    m.add("RunError", py.get_type::<RunError>())?;
+    m.add("NativeInterrupt", py.get_type::<NativeInterrupt>())?;
+    m.add_class::<PyScenario>()?;
+    m.add_function(wrap_pyfunction!(run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_study, m)?)?;
+    m.add_function(wrap_pyfunction!(gains, m)?)?;
+    m.add_function(wrap_pyfunction!(model, m)?)?;
+    m.add_function(wrap_pyfunction!(analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    Ok(())
+}
