@@ -377,3 +377,21 @@ pub fn diverging_scenario(dir: &Path, duration_s: f64) -> PathBuf {
     std::fs::write(&path, text).unwrap();
     path
 }
+
+/// Pushes the engine's carriage with `force_n` for `steps` ms; its acceleration over the
+/// last half and the contact normal force and friction at the end.
+pub fn push(sc: &ngpc_testbed::scenario::Scenario, force_n: f64, steps: usize) -> (f64, f64, f64) {
+    use ngpc_testbed::plant::Plant;
+    let mut p = sc.try_engine_plant().unwrap();
+    p.command(force_n);
+    let mut v_mid = 0.0;
+    for k in 0..steps {
+        p.step();
+        if k == steps / 2 {
+            v_mid = p.measure().velocity_m_s();
+        }
+    }
+    let a = (p.measure().velocity_m_s() - v_mid) / ((steps - steps / 2 - 1) as f64 * 1e-3);
+    let t = p.truth();
+    (a, t.normal_force_n, t.friction_force_n)
+}

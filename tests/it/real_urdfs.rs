@@ -13,6 +13,8 @@ use ngpc_testbed::plant::{Plant, PlantKind};
 use ngpc_testbed::run::{RunOptions, run};
 use ngpc_testbed::scenario::Scenario;
 
+use crate::common::push;
+
 /// A cart on a rail in the style of a ros2_control demo: `world` → fixed → `base` (the rail),
 /// `base` → prismatic → `cart`; Gazebo, ros2_control and transmission markup; `extra` goes
 /// inside `<robot>`, `cart_collision` is the cart's collision geometry.
@@ -78,23 +80,6 @@ fn scenario(dir: &Path, urdf: &str, plant: &str) -> Result<Scenario, String> {
     let path = dir.join("s.toml");
     std::fs::write(&path, text).unwrap();
     Scenario::load(&path).map_err(|e| e.to_string())
-}
-
-/// Pushes the engine's carriage with `force_n` for `steps` ms; its acceleration over the
-/// last half and the contact normal force and friction at the end.
-fn push(sc: &Scenario, force_n: f64, steps: usize) -> (f64, f64, f64) {
-    let mut p = sc.try_engine_plant().unwrap();
-    p.command(force_n);
-    let mut v_mid = 0.0;
-    for k in 0..steps {
-        p.step();
-        if k == steps / 2 {
-            v_mid = p.measure().velocity_m_s();
-        }
-    }
-    let a = (p.measure().velocity_m_s() - v_mid) / ((steps - steps / 2 - 1) as f64 * 1e-3);
-    let t = p.truth();
-    (a, t.normal_force_n, t.friction_force_n)
 }
 
 #[test]

@@ -11,6 +11,8 @@ use ngpc_testbed::plant::Plant;
 use ngpc_testbed::plant::engine::GRAVITY_M_S2;
 use ngpc_testbed::plant::urdf::{SliderOptions, Support, parse_slider_with};
 use ngpc_testbed::scenario::Scenario;
+
+use crate::common::push;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -296,23 +298,6 @@ fn load(dir: &Path, urdf: &str, plant: &str) -> Result<Scenario, String> {
 /// The URDF's path as messages print it.
 fn urdf_name(dir: &Path) -> String {
     dir.join("robot.urdf").display().to_string()
-}
-
-/// Pushes the engine's carriage with `force_n` for `steps` 1 ms steps: its acceleration over
-/// the last half, and the contact normal force and friction at the end.
-fn push(sc: &Scenario, force_n: f64, steps: usize) -> (f64, f64, f64) {
-    let mut p = sc.try_engine_plant().unwrap();
-    p.command(force_n);
-    let mut v_mid = 0.0;
-    for k in 0..steps {
-        p.step();
-        if k == steps / 2 {
-            v_mid = p.measure().velocity_m_s();
-        }
-    }
-    let a = (p.measure().velocity_m_s() - v_mid) / ((steps - steps / 2 - 1) as f64 * 1e-3);
-    let t = p.truth();
-    (a, t.normal_force_n, t.friction_force_n)
 }
 
 /// `text` with `from` replaced once (it must be there).
