@@ -102,3 +102,17 @@ def test_gains_equal_the_cli_and_the_closed_form(tmp_path: pathlib.Path) -> None
     k = g["k"]
     assert math.isclose(k[0], 10.0 / (3.0 * 0.25), rel_tol=1e-15)
     assert math.isclose(k[1], 5.0 / (2.0 * 0.5), rel_tol=1e-15)
+
+
+def test_save_writes_the_recording_the_cli_writes(tmp_path: pathlib.Path) -> None:
+    mine = tmp_path / "mine.rrd"
+    runs = nt.run(FRICTION, plant="model", duration=0.5, save=mine)
+    cli = tmp_path / "cli.rrd"
+    ngpc("run", str(FRICTION), "--plant", "model", "--duration", "0.5", "--save", str(cli),
+         cwd=tmp_path)
+    assert len(runs) == 2
+    # An .rrd file (Rerun's magic), as large as the command line's to within its header's
+    # timestamps.
+    assert mine.read_bytes()[:4] == cli.read_bytes()[:4] == b"RRF2"
+    assert abs(mine.stat().st_size - cli.stat().st_size) < 1024
+    assert not list(tmp_path.glob("*.partial"))
