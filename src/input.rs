@@ -21,6 +21,18 @@ use std::path::{Path, PathBuf};
 
 pub use ngpc_core::echo::Num;
 
+/// `v` rounded down to `digits` significant digits, for a value a message suggests (a step to
+/// use, a T to write): never above `v`, so a bound it keeps still holds (`v` itself where the
+/// rounding would reach 0 or `v` is 0, negative or not finite).
+pub fn floor_sig(v: f64, digits: i32) -> f64 {
+    if !(v.is_finite() && v > 0.0) {
+        return v;
+    }
+    let scale = 10f64.powi(digits - 1 - v.log10().floor() as i32);
+    let r = (v * scale).floor() / scale;
+    if r > v || r <= 0.0 { v } else { r }
+}
+
 /// The UTF-8 byte-order mark.
 const BOM: &[u8; 3] = b"\xEF\xBB\xBF";
 

@@ -426,7 +426,11 @@ fn analyze(
     } else {
         asked
     };
-    let frequencies = frequencies.as_deref().map(parse_frequencies).transpose()?;
+    let frequencies = frequencies
+        .as_deref()
+        .map(an::parse_frequencies)
+        .transpose()
+        .map_err(py_err)?;
     let interrupt = Interrupt::manual();
     let opts = an::Options {
         controllers,
@@ -444,24 +448,6 @@ fn analyze(
         return Err(e);
     }
     json(&report.map_err(py_err)?)
-}
-
-/// `LO:HI:N` (rad/s, N points), as `--frequencies`.
-fn parse_frequencies(s: &str) -> PyResult<(f64, f64, usize)> {
-    let err = || {
-        bad(format!(
-            "frequencies {s:?}: expected \"LO:HI:N\", e.g. \"1:1000:30\" (rad/s, N points)"
-        ))
-    };
-    let parts: Vec<&str> = s.split(':').map(str::trim).collect();
-    let [lo, hi, n] = parts[..] else {
-        return Err(err());
-    };
-    Ok((
-        lo.parse().map_err(|_| err())?,
-        hi.parse().map_err(|_| err())?,
-        n.parse().map_err(|_| err())?,
-    ))
 }
 
 /// `ngpc check` (or `--bless`): each baseline with what moved, worst first.

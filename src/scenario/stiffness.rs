@@ -110,8 +110,7 @@ fn largest_stable(h: f64, stable: impl Fn(f64) -> bool) -> f64 {
 
 /// `h` rounded down to two significant digits (a step to suggest).
 fn round_down(h: f64) -> f64 {
-    let p = 10f64.powi(1 - h.log10().floor() as i32);
-    (h * p).floor() / p
+    crate::input::floor_sig(h, 2)
 }
 
 /// What to do instead: the step to use, or — where no step the file may have (at least

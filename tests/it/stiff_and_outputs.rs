@@ -370,13 +370,18 @@ fn a_failing_rename_puts_back_every_target_renamed_before_it() {
     let d = dir.path();
     let (a, b, c) = (d.join("a.json"), d.join("b.csv"), d.join("c.png"));
     std::fs::write(&a, "the earlier a\n").unwrap();
-    let targets: Vec<Target> = [&a, &b, &c]
-        .iter()
-        .map(|p| Target::plan(p).unwrap())
-        .collect();
-    for (t, text) in targets.iter().zip(["new a", "new b", "new c"]) {
-        t.write_all(text.as_bytes()).unwrap();
-    }
+    // Each target planned and its new text written, not yet committed.
+    let written = || -> Vec<Target> {
+        let targets: Vec<Target> = [&a, &b, &c]
+            .iter()
+            .map(|p| Target::plan(p).unwrap())
+            .collect();
+        for (t, text) in targets.iter().zip(["new a", "new b", "new c"]) {
+            t.write_all(text.as_bytes()).unwrap();
+        }
+        targets
+    };
+    let targets = written();
     // The last target becomes a folder with a file in it: its rename must fail.
     std::fs::create_dir(&c).unwrap();
     std::fs::write(c.join("inside"), "kept").unwrap();
@@ -397,13 +402,7 @@ fn a_failing_rename_puts_back_every_target_renamed_before_it() {
     );
     // Without the folder in the way, all three are committed.
     std::fs::remove_dir_all(&c).unwrap();
-    let targets: Vec<Target> = [&a, &b, &c]
-        .iter()
-        .map(|p| Target::plan(p).unwrap())
-        .collect();
-    for (t, text) in targets.iter().zip(["new a", "new b", "new c"]) {
-        t.write_all(text.as_bytes()).unwrap();
-    }
+    let targets = written();
     commit_all(targets).unwrap();
     for (p, text) in [(&a, "new a"), (&b, "new b"), (&c, "new c")] {
         assert_eq!(std::fs::read_to_string(p).unwrap(), text);

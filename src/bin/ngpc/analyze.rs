@@ -52,24 +52,6 @@ pub struct AnalyzeArgs {
     save: Option<PathBuf>,
 }
 
-/// `LO:HI:N`.
-fn frequencies(s: &str) -> Result<(f64, f64, usize), Failure> {
-    let bad = || {
-        cli::bad_input(format!(
-            "--frequencies {s}: expected LO:HI:N, e.g. 1:1000:30 (rad/s, N points)"
-        ))
-    };
-    let parts: Vec<&str> = s.split(':').collect();
-    let [lo, hi, n] = parts[..] else {
-        return Err(bad());
-    };
-    Ok((
-        lo.trim().parse().map_err(|_| bad())?,
-        hi.trim().parse().map_err(|_| bad())?,
-        n.trim().parse().map_err(|_| bad())?,
-    ))
-}
-
 /// `t=S`.
 fn at_time(s: &str) -> Result<f64, Failure> {
     s.strip_prefix("t=")
@@ -102,7 +84,11 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
     };
     let opts = analyze::Options {
         controllers: args.controllers,
-        frequencies: args.frequencies.as_deref().map(frequencies).transpose()?,
+        frequencies: args
+            .frequencies
+            .as_deref()
+            .map(analyze::parse_frequencies)
+            .transpose()?,
         plants,
         amplitudes: args.amplitudes,
         threads: args.threads,

@@ -202,6 +202,25 @@ pub fn rest_point(sc: &Scenario) -> Result<OperatingPoint, Failure> {
     )?)
 }
 
+/// `--frequencies LO:HI:N`: `(lo, hi, n)` in rad/s, as [`Options::frequencies`] takes it
+/// (each part parsed; the range itself is checked where it is used).
+pub fn parse_frequencies(s: &str) -> Result<(f64, f64, usize), Failure> {
+    let bad = || {
+        Failure::BadInput(format!(
+            "--frequencies {s}: expected LO:HI:N, e.g. 1:1000:30 (rad/s, N points)"
+        ))
+    };
+    let parts: Vec<&str> = s.split(':').collect();
+    let [lo, hi, n] = parts[..] else {
+        return Err(bad());
+    };
+    Ok((
+        lo.trim().parse().map_err(|_| bad())?,
+        hi.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    ))
+}
+
 /// `n` log-spaced frequencies from `lo` to `hi`.
 pub fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if n <= 1 {

@@ -137,13 +137,6 @@ fn round_sig(v: f64, digits: i32) -> f64 {
     if r.is_finite() { r } else { v }
 }
 
-/// `t` rounded down to 4 significant digits.
-fn round_down_4(t: f64) -> f64 {
-    let scale = 10f64.powi(3 - t.log10().floor() as i32);
-    let r = (t * scale).floor() / scale;
-    if r > t || r <= 0.0 { t } else { r }
-}
-
 /// `tune --scenario`'s answer.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Report {
@@ -455,7 +448,7 @@ fn recommend(req: &Request<'_>, rows: &[Row]) -> Vec<Recommendation> {
             Recommendation {
                 controller: c.label.clone(),
                 order: best.map(|r| r.order),
-                horizon_s: best.map(|r| round_down_4(r.horizon_s)),
+                horizon_s: best.map(|r| crate::input::floor_sig(r.horizon_s, 4)),
                 paper_start: starts_as_printed(c),
             }
         })
