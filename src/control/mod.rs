@@ -5,6 +5,7 @@
 //! Nothing here knows a physics engine: a controller sees the plant only through the measured
 //! state it is handed, and knows only the nominal model it was built with.
 
+pub mod equilibrium;
 pub mod gains;
 mod spec;
 

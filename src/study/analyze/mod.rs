@@ -146,6 +146,12 @@ impl From<LinearError> for Failure {
     }
 }
 
+impl From<linear::EquilibriumError> for Failure {
+    fn from(e: linear::EquilibriumError) -> Self {
+        LinearError::from(e).into()
+    }
+}
+
 /// The controllers `names` picks (all when empty), in the scenario's order, each once: a name
 /// is a label, or else a kind (every controller of that kind).
 pub fn pick_controllers<'a>(
