@@ -8,12 +8,13 @@
 pub mod equilibrium;
 pub mod gains;
 mod spec;
+pub mod zero_dynamics;
 
 pub use gains::{GainError, Gains};
 pub use ngpc_core::control::{
     AntiWindup, ControlError, ControlInput, ControlOutput, Controller, ControllerKind,
-    DisturbanceMode, LawGains, LinearPid, Ngpc, PiPredictive, PidGains, PidPredictive, Poles,
-    RefSample, Start, StateProbe, WithAntiWindup,
+    DisturbanceMode, DuffingPidPredictive, LawGains, LinearPid, Ngpc, PiPredictive, PidGains,
+    PidPredictive, Poles, RefSample, Start, StateProbe, WithAntiWindup,
 };
 pub use spec::{
     BuildError, ControllerSpec, Estimate, KindKeys, Law, Tuning, build_controller, build_for,

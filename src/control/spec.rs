@@ -5,8 +5,8 @@
 use std::any::Any;
 
 use super::{
-    ControlError, Controller, ControllerKind, DisturbanceMode, GainError, Gains, LinearPid, Ngpc,
-    PiPredictive, PidGains, PidPredictive, Start,
+    ControlError, Controller, ControllerKind, DisturbanceMode, DuffingPidPredictive, GainError,
+    Gains, LinearPid, Ngpc, PiPredictive, PidGains, PidPredictive, Start,
 };
 use crate::model::{
     DuffingModel, ModelFamily, ModelSpec, ModelVisitor, SliderDynamics, SliderOutput,
@@ -56,7 +56,8 @@ pub enum Law {
     NgpcIntegral(Estimate),
     /// The nonlinear PI predictive controller (eq. 40), relative degree 1.
     PiPredictive(Estimate),
-    /// The nonlinear PID predictive controller (eq. 41 with ERRATA E3, E4), the Duffing slider.
+    /// The nonlinear PID predictive controller (eq. 41 with ERRATA E3, E4), relative degree 2
+    /// (the Duffing family in its closed form, every other model from its Lie derivatives).
     PidPredictive(Estimate),
     /// A linear PID: given gains, or pole-matched to pid-predictive on the Duffing slider.
     Pid {
@@ -370,8 +371,20 @@ fn build_law<M: SliderDynamics + Clone + 'static>(
             Box::new(PiPredictive::new(model.clone(), &gains()?, p0, start)?)
         }
         Law::PidPredictive(Estimate { p0, start }) => {
-            let d = duffing(&model)?;
-            Box::new(PidPredictive::new(&d, &gains()?, p0, start)?)
+            if model.relative_degree() != 2 {
+                return Err(ControlError::RelativeDegree {
+                    kind,
+                    needed: 2,
+                    got: model.relative_degree(),
+                }
+                .into());
+            }
+            // The Duffing family keeps its closed form (eq. 43's terms, a second formulation of
+            // the generic law, which equals it to rounding: tests/it/pid_predictive.rs).
+            match (&model as &dyn Any).downcast_ref::<DuffingModel>() {
+                Some(d) => Box::new(DuffingPidPredictive::new(d, &gains()?, p0, start)?),
+                None => Box::new(PidPredictive::new(model.clone(), &gains()?, p0, start)?),
+            }
         }
         Law::Pid { p0, gains: given } => {
             // e = y_d − x and ė = ẏ_d − ẋ from the measured position and velocity: a position

@@ -32,10 +32,11 @@ pub(super) fn controllers(
             format!("give 1 to {MAX_CONTROLLERS} [[controller]] tables"),
         ));
     }
-    let zeros = [0.0; MAX_STATE];
-    let g2 = nominal
-        .slider()
-        .disturbance_gain(&zeros[..nominal.slider().state_dim()]);
+    // G2 where the model runs (its nominal state), whose sign p0 must have.
+    let m = nominal.slider();
+    let mut x = [0.0; MAX_STATE];
+    m.nominal_state(&mut x[..m.state_dim()]);
+    let g2 = m.disturbance_gain(&x[..m.state_dim()]);
     let mut out: Vec<ControllerSpec> = Vec::new();
     for (idx, table) in tables.into_iter().enumerate() {
         let e = Entries::new(cx, format!("controller[{idx}]"), table);
@@ -77,7 +78,15 @@ fn controller(
     )?;
     let label = label(&mut e, kind, cx.line(kind_v.span()), earlier)?;
     refuse_gains(&e, row)?;
-    let tuning = tuning(&mut e, row, g2)?;
+    // The observer's rate p0·G2 a p0 example gives: twice the design's natural rate
+    // k0^(1/ρ) (the geometric mean of the error polynomial's pole magnitudes), as the paper's
+    // p0 = 20 on the slider (G2 = 1/m = 1, k0 = 280/3, ρ = 2: 2·9.66).
+    let rho = nominal.slider().relative_degree();
+    let design_rate = crate::control::Gains::new(rho, order, horizon_s)
+        .ok()
+        .and_then(|g| g.k.first().map(|k0| k0.abs().powf(1.0 / rho as f64)))
+        .filter(|w| w.is_finite() && *w > 0.0);
+    let tuning = tuning(&mut e, row, g2, design_rate)?;
     if tuning.gains.is_some() {
         refuse_tuning_keys(&e, &lines)?;
     }
@@ -215,8 +224,29 @@ fn refuse_gains(e: &Entries<'_>, row: &KindKeys) -> Result<(), ScenarioError> {
     Ok(())
 }
 
+/// `, e.g. p0 = …` for a model whose disturbance gain is `g2`: the sign of G2 and the size that
+/// puts the observer's rate p0·G2 at twice the design's natural rate (nothing when G2 is 0 or
+/// not finite: no p0 is right then).
+fn p0_example(g2: f64, design_rate: Option<f64>) -> String {
+    if !(g2.is_finite() && g2 != 0.0) {
+        return String::new();
+    }
+    let rate = 2.0 * design_rate.unwrap_or(10.0);
+    let p0 = crate::input::floor_sig(rate / g2.abs(), 2).copysign(g2);
+    format!(
+        ", e.g. p0 = {} (an observer rate p0·G2 = {} 1/s, twice the design's k0^(1/rho))",
+        crate::input::Num(p0),
+        crate::input::Num(p0 * g2)
+    )
+}
+
 /// The kind's own keys: `disturbance_n`, `p0`, `start`, or the given gains `kp`, `ki`, `kd`.
-fn tuning(e: &mut Entries<'_>, row: &KindKeys, g2: f64) -> Result<Tuning, ScenarioError> {
+fn tuning(
+    e: &mut Entries<'_>,
+    row: &KindKeys,
+    g2: f64,
+    design_rate: Option<f64>,
+) -> Result<Tuning, ScenarioError> {
     let mut t: Tuning = row.default_tuning();
     if row.takes("disturbance_n") {
         t.disturbance_n = e.opt_num("disturbance_n", 0.0, |_| true, "any finite force in N")?;
@@ -224,8 +254,9 @@ fn tuning(e: &mut Entries<'_>, row: &KindKeys, g2: f64) -> Result<Tuning, Scenar
     if row.takes("p0") {
         let allowed = format!(
             "p0 must be non-zero with the sign of G2 = {} (Lemma 1: the estimate converges at \
-             the rate p0·G2 > 0), e.g. 20",
-            crate::input::Num(g2)
+             the rate p0·G2 > 0){}",
+            crate::input::Num(g2),
+            p0_example(g2, design_rate)
         );
         t.p0 = e.opt_num(
             "p0",

@@ -16,6 +16,7 @@ use ngpc_core::formula::{FormulaError, FormulaModel, FormulaText, Where};
 use toml::Spanned;
 
 use super::error::ScenarioError;
+use crate::control::zero_dynamics::{Zeros, check_zeros};
 use crate::input::Num;
 use crate::model::{ControlAffineModel, MAX_STATE};
 use crate::sim::naming::{ModelNames, Naming};
@@ -40,6 +41,12 @@ pub struct FormulaSetup {
     pub samples: Vec<Vec<f64>>,
     /// What the user should know (internal dynamics, a disturbance the observer cannot remove).
     pub warnings: Vec<String>,
+    /// The zero dynamics at the operating point, where n > ρ and they could be found.
+    pub zeros: Option<Zeros>,
+    /// The refusal of a model whose zero dynamics are unstable, told at `[model] h`, for the
+    /// scenario to raise when a controller of the paper's family would invert it (the linear
+    /// PID does not, and gets a warning).
+    pub unstable_zeros: Option<ScenarioError>,
 }
 
 type Strings = Spanned<Vec<Spanned<String>>>;
@@ -212,6 +219,148 @@ fn samples(
         }
     }
     out
+}
+
+/// The output state's levels `(from, to)` the reference names (`initial_*`, `amplitude_*`), if
+/// the output is a state and they differ.
+fn levels(
+    output_state: Option<usize>,
+    x0: &[f64],
+    reference: Option<&toml::Table>,
+) -> Option<(usize, f64, f64)> {
+    let (j, r) = (output_state?, reference?);
+    let level = |prefix: &str| {
+        r.iter()
+            .find(|(k, _)| k.starts_with(prefix))
+            .and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+    };
+    let from = level("initial_").unwrap_or(x0[j]);
+    let to = from + level("amplitude_").unwrap_or(0.0);
+    (from.is_finite() && to.is_finite()).then_some((j, from, to))
+}
+
+/// Points per segment of [`check_gain_along`]'s scan.
+const GAIN_SCAN_POINTS: usize = 1024;
+
+/// G1 = L_g L_f^{ρ−1} h keeps one sign along the way the run goes: from the initial state to the
+/// reference's first level, then to its last (the output state moved, the others at x0), scanned
+/// at [`GAIN_SCAN_POINTS`] points a segment and bisected where the sign changes. A model whose
+/// G1 vanishes between two states it meets has no relative degree there (assumption A2), and
+/// every law of the paper divides by G1.
+fn check_gain_along(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    m: &FormulaModel,
+    x0: &[f64],
+    output_state: Option<usize>,
+    span: Option<(usize, f64, f64)>,
+    names: &[String],
+) -> Result<(), ScenarioError> {
+    let Some((j, from, to)) = span else {
+        return Ok(());
+    };
+    let at = |v: f64| {
+        let mut x = x0.to_vec();
+        x[j] = v;
+        x
+    };
+    let g1 = |v: f64| m.input_gain(&at(v));
+    let _ = output_state;
+    let describe = |x: &[f64]| -> String {
+        names
+            .iter()
+            .zip(x)
+            .map(|(k, v)| format!("{k} = {}", Num(*v)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (a, b) in [(x0[j], from), (from, to)] {
+        if a == b {
+            continue;
+        }
+        let mut prev = (a, g1(a));
+        for k in 1..=GAIN_SCAN_POINTS {
+            let v = a + (b - a) * k as f64 / GAIN_SCAN_POINTS as f64;
+            let g = g1(v);
+            let bad_here = !(g.is_finite() && g != 0.0);
+            if bad_here || g.signum() != prev.1.signum() {
+                // Bisect between the last good point and this one.
+                let (mut lo, mut hi) = (prev.0, v);
+                let s0 = prev.1.signum();
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if mid == lo || mid == hi {
+                        break;
+                    }
+                    let gm = g1(mid);
+                    if gm.is_finite() && gm != 0.0 && gm.signum() == s0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                let x = at(hi);
+                let text = raw.g.get_ref().iter().map(|g| g.get_ref().clone());
+                let value = toml::Value::Array(text.map(toml::Value::String).collect());
+                return Err(cx.err(
+                    raw.g.span(),
+                    "model.g",
+                    value.to_string(),
+                    format!(
+                        "the input gain G1 = L_g L_f^(rho-1) h is {} at the state ({}) but {} at                          ({}), on the way from the initial state ({}) to the reference's level                          {}: G1 {} near ({}), where the input stops reaching the output                          (assumption A2) and every law of the paper divides by it; keep the                          states the run meets on one side of it",
+                        Num(prev.1),
+                        describe(&at(prev.0)),
+                        Num(g),
+                        describe(&at(v)),
+                        describe(x0),
+                        Num(b),
+                        if g.is_finite() && g != 0.0 {
+                            "changes sign"
+                        } else {
+                            "vanishes or is not finite"
+                        },
+                        describe(&x),
+                    ),
+                ));
+            }
+            prev = (v, g);
+        }
+    }
+    Ok(())
+}
+
+/// The zero dynamics at the operating point (the output at the reference's last level, else at
+/// the initial state's), for a model with n > ρ: the zeros, the warning to print and the
+/// refusal to raise when they are unstable.
+fn zero_dynamics(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    m: &FormulaModel,
+    x0: &[f64],
+    output_state: Option<usize>,
+    span: Option<(usize, f64, f64)>,
+    names: &[String],
+) -> (Option<Zeros>, Option<String>, Option<ScenarioError>) {
+    let mut guess = x0.to_vec();
+    let output = match (span, output_state) {
+        (Some((j, _, to)), _) => {
+            guess[j] = to;
+            to
+        }
+        _ => m.output_of(x0),
+    };
+    let Some(r) = check_zeros(m, &guess, output, names) else {
+        return (None, None, None);
+    };
+    let refusal = r.refusal.map(|why| {
+        cx.err(
+            raw.h.span(),
+            "model.h",
+            toml::Value::String(raw.h.get_ref().clone()).to_string(),
+            why,
+        )
+    });
+    (r.zeros, r.warning, refusal)
 }
 
 /// What a relative degree that cannot be used says.
@@ -469,7 +618,18 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         d => return Err(degree_error(&cx, raw, "disturbance's", &d, &def.states)),
     };
     check_slider(&cx, raw, &model, &xs, &def.states)?;
-    let nominal = model.with_relative_degree(rho);
+    let nominal = model.with_relative_degree(rho).with_nominal_state(&initial);
+    let output_state = nominal.output_formula().as_state();
+    let span = levels(output_state, &initial, doc.reference.as_ref());
+    check_gain_along(
+        &cx,
+        raw,
+        &nominal,
+        &initial,
+        output_state,
+        span,
+        &def.states,
+    )?;
     let mut true_model = nominal.clone();
     if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
         for (k, v) in p.get_ref() {
@@ -496,7 +656,17 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         check_slider(&cx, raw, &true_model, &xs, &def.states)
             .map_err(|e| retarget(e, &cx, p.span()))?;
     }
+    let (zeros, zero_warning, unstable_zeros) = zero_dynamics(
+        &cx,
+        raw,
+        &nominal,
+        &initial,
+        output_state,
+        span,
+        &def.states,
+    );
     let mut warnings = warnings(n, rho, disturbance_rho);
+    warnings.extend(zero_warning);
     let unused: Vec<&str> = nominal
         .params()
         .enumerate()
@@ -519,6 +689,8 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         disturbance_rho,
         samples: xs,
         warnings,
+        zeros,
+        unstable_zeros,
     };
     check_names(&cx, raw, setup.names())?;
     Ok(setup)
@@ -651,17 +823,14 @@ fn check_slider(
 /// What a formula model's relative degrees mean for its control.
 pub fn warnings(n: usize, rho: usize, rho_d: Option<usize>) -> Vec<String> {
     let mut w = Vec::new();
-    if n > rho {
-        w.push(format!(
-            "n − ρ = {} internal state(s): their dynamics (the zero dynamics) must be stable for \
-             the loop to be; they are not checked",
-            n - rho
-        ));
-    }
+    let _ = n;
     match rho_d {
         Some(d) if d < rho => w.push(format!(
-            "the disturbance's relative degree ρ_d = {d} is below ρ = {rho}: the observer cannot \
-             remove that disturbance (the paper, section 8, leaves this case open)"
+            "the disturbance's relative degree ρ_d = {d} is below ρ = {rho} (the paper, section \
+             8, leaves this case open): ngpc and ngpc-observer leave an offset under a constant \
+             disturbance; the integral forms (ngpc-integral, and pi-/pid-predictive where ρ \
+             fits) remove it, their b̂ then being the equivalent input disturbance their \
+             integral holds (the run's table shows it as b_eq), not b in y^(ρ)'s frame as b_true"
         )),
         Some(d) if d > rho => w.push(format!(
             "ρ_d = {d} > ρ = {rho}: the disturbance does not reach y^(ρ), so NGPC rejects it \

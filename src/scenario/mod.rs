@@ -268,11 +268,24 @@ impl Scenario {
             .unwrap_or_else(|| Spanned::new(0..0, RawTable::new()));
         let plant = plant::plant(&cx, plant_table, &nominal, formula.as_ref())?;
         let controllers = controllers::controllers(&cx, raw.controllers, &nominal)?;
+        // Unstable zero dynamics: every controller but the linear pid inverts the model.
+        if let Some(e) = formula.as_ref().and_then(|f| f.unstable_zeros.clone())
+            && controllers
+                .iter()
+                .any(|c| c.kind() != crate::control::ControllerKind::Pid)
+        {
+            return Err(e);
+        }
         let mut warnings = plant.slider.warnings.clone();
         warnings.extend(formula.iter().flat_map(|f| f.warnings.iter().cloned()));
         warnings.extend(plant::mismatches(&plant.true_model, &nominal));
         let output = nominal.slider().output();
-        let reference = reference::reference(&cx, raw.reference, output, &plant.slider)?;
+        // A formula model's output in its own unit (`units`), for the reference's level keys.
+        let own_unit = formula.as_ref().and_then(|f| {
+            let j = f.nominal.output_formula().as_state()?;
+            f.units.get(&f.nominal.states()[j]).map(String::as_str)
+        });
+        let reference = reference::reference(&cx, raw.reference, output, &plant.slider, own_unit)?;
         let sensor = sensor::SensorTables::read(&cx, raw.noise, raw.sensor, &plant.slider)?;
         let load = loads::loads(&cx, raw.loads, timing.duration_s)?;
         sensor.check_loop(&cx, timing.model_loop)?;
@@ -284,7 +297,8 @@ impl Scenario {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "scenario".into())
         });
-        Ok(Scenario {
+        let family = formula.is_none();
+        let mut sc = Scenario {
             name,
             description: raw.description.unwrap_or_default(),
             source: path.to_owned(),
@@ -322,7 +336,57 @@ impl Scenario {
                 .unwrap_or_default(),
             naming,
             set: Vec::new(),
-        })
+        };
+        // A family whose disturbance enters below the input (the actuator lag's force on the
+        // carriage) is told what a formula model is told.
+        if family {
+            let (rho, rho_d) = sc.relative_degrees();
+            if rho_d.is_some_and(|d| d < rho) {
+                sc.warnings.extend(formula::warnings(0, rho, rho_d));
+            }
+        }
+        Ok(sc)
+    }
+
+    /// The nominal model's relative degrees at its initial state: ρ (the input's) and ρ_d (the
+    /// disturbance's; `None` where it never reaches the output).
+    pub fn relative_degrees(&self) -> (usize, Option<usize>) {
+        use ngpc_core::ad::{Degree, relative_degree};
+        struct Rd<'a>(&'a [f64]);
+        impl crate::model::ModelVisitor for Rd<'_> {
+            type Output = Option<usize>;
+            fn visit<M: crate::model::ModelFamily>(self, m: M) -> Option<usize> {
+                let n = ngpc_core::ad::Fields::dim(&m);
+                match relative_degree(&m, &[&self.0[..n]], true) {
+                    Degree::Is(r) => Some(r),
+                    _ => None,
+                }
+            }
+            fn visit_formula(
+                self,
+                m: std::sync::Arc<ngpc_core::formula::FormulaModel>,
+            ) -> Option<usize> {
+                let n = crate::model::ControlAffineModel::state_dim(&*m);
+                match relative_degree(&*m, &[&self.0[..n]], true) {
+                    Degree::Is(r) => Some(r),
+                    _ => None,
+                }
+            }
+        }
+        let x = self.initial_state();
+        let rho = self.nominal.slider().relative_degree();
+        (rho, self.nominal.visit(Rd(&x)))
+    }
+
+    /// With ρ_d < ρ, the kinds whose estimate b̂ is the equivalent input disturbance their
+    /// integral holds (eq. 29), not b in y^(ρ)'s frame as b_true and the observer's are: the
+    /// integral forms. Empty when ρ_d ≥ ρ (every estimate is then in b_true's frame).
+    pub fn equivalent_estimate_kinds(&self) -> &'static [crate::control::ControllerKind] {
+        use crate::control::ControllerKind as K;
+        match self.relative_degrees() {
+            (rho, Some(d)) if d < rho => &[K::NgpcIntegral, K::PiPredictive, K::PidPredictive],
+            _ => &[],
+        }
     }
 
     /// Whether its plant is a carriage on a rail: a family's, or a formula model's `slider`

@@ -28,6 +28,7 @@ pub(super) fn reference(
     table: Spanned<RawTable>,
     output: SliderOutput,
     slider: &SliderSpec,
+    own_unit: Option<&str>,
 ) -> Result<Reference, ScenarioError> {
     let mut e = Entries::new(cx, "reference", table);
     let kinds: Vec<&str> = REFERENCE_KINDS.iter().map(|k| k.0).collect();
@@ -44,14 +45,58 @@ pub(super) fn reference(
     let kind = *kind_v.get_ref();
     let kind_line = cx.line(kind_v.span());
     let (amp, init) = level_keys(&e, output)?;
-    let unit = output.unit();
+    let aliases = own_unit.and_then(|u| unit_keys(u, (amp, init)));
+    // A formula model's output in its own unit: `amplitude_<unit>` / `initial_<unit>` beside
+    // the slider's names (one of each pair).
+    let (amp, init): (&str, &str) = match &aliases {
+        Some((a, i)) => (
+            pick(&e, amp, a)?,
+            if e.map.contains_key(i.as_str()) {
+                i.as_str()
+            } else {
+                init
+            },
+        ),
+        None => (amp, init),
+    };
+    if let Some((_, i)) = &aliases
+        && init == i.as_str()
+        && e.map.contains_key(level_keys(&e, output)?.1)
+    {
+        return Err(both(&e, level_keys(&e, output)?.1, i));
+    }
+    let unit = own_unit.unwrap_or(output.unit());
     let within = format!("within ±{LIMIT} {unit}");
     let Some(amp_v) = e.f64(amp)? else {
+        let mut allowed = vec![amp.to_owned()];
+        allowed.extend(aliases.iter().map(|(a, _)| a.clone()));
+        let allowed = allowed.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>();
+        // A level key in another unit is named, with the keys this output takes.
+        if let Some((k, v)) = e
+            .map
+            .iter()
+            .filter(|(k, _)| k.starts_with("amplitude_"))
+            .min_by_key(|(_, v)| v.span().start)
+        {
+            return Err(cx.err(
+                cx.line(v.span()),
+                &e.key(k),
+                v.get_ref().to_string(),
+                format!(
+                    "not a key of the reference: the output is in {unit}, so its amplitude is \
+                     {}",
+                    allowed.join(" or ")
+                ),
+            ));
+        }
         return Err(cx.err(
             kind_line,
             &e.key(amp),
             "missing",
-            format!("the reference needs its amplitude in {unit}"),
+            format!(
+                "the reference needs its amplitude in {unit} ({})",
+                allowed.join(" or ")
+            ),
         ));
     };
     let amplitude = cx.num(
@@ -206,6 +251,44 @@ fn level_keys(
         }
     }
     Ok((amp, init))
+}
+
+/// The level keys in a formula model's own output unit (`rad` → `amplitude_rad`,
+/// `initial_rad`; `m/s` → `amplitude_m_s`), when they differ from the slider's `names`.
+fn unit_keys(unit: &str, names: (&str, &str)) -> Option<(String, String)> {
+    let mut suffix = String::new();
+    for c in unit.chars() {
+        if c.is_ascii_alphanumeric() {
+            suffix.push(c);
+        } else if !suffix.ends_with('_') && !suffix.is_empty() {
+            suffix.push('_');
+        }
+    }
+    let suffix = suffix.trim_end_matches('_');
+    if suffix.is_empty() {
+        return None;
+    }
+    let (a, i) = (format!("amplitude_{suffix}"), format!("initial_{suffix}"));
+    (a != names.0).then_some((a, i))
+}
+
+/// The amplitude key given: the slider's `canonical` or the output unit's `alias`, not both.
+fn pick<'k>(e: &Entries<'_>, canonical: &'k str, alias: &'k str) -> Result<&'k str, ScenarioError> {
+    match (e.map.contains_key(canonical), e.map.contains_key(alias)) {
+        (true, true) => Err(both(e, canonical, alias)),
+        (false, true) => Ok(alias),
+        _ => Ok(canonical),
+    }
+}
+
+fn both(e: &Entries<'_>, canonical: &str, alias: &str) -> ScenarioError {
+    let v = &e.map[alias];
+    e.cx.err(
+        e.cx.line(v.span()),
+        &e.key(alias),
+        v.get_ref().to_string(),
+        format!("`{canonical}` is given too: they name one level, give one of them"),
+    )
 }
 
 /// A smooth step's start (`time_s`) and the `duration_s` it needs (missing: at the kind's

@@ -11,6 +11,8 @@ pub mod signals;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::control::{ControlInput, ControlOutput, Controller, Running};
+use crate::input::Num;
+use crate::model::MAX_STATE;
 use crate::plant::{
     Actuator, ContinuousPlant, Drive, EngineBatch, Plant, PlantKind, StateVector, Truth,
 };
@@ -182,6 +184,61 @@ fn check(plant: PlantKind, ctrl: &str, t: f64, m: &StateVector, u: f64) -> Resul
         None => return Ok(()),
     };
     Err(diverged(plant, ctrl, t, format!("{what} is not finite")))
+}
+
+/// How far a state may grow, as a multiple of its scale (the larger of 1, its initial size and
+/// the reference's size), before the run ends `diverged`: an internal state that runs away
+/// (unstable zero dynamics) stays finite for a long time while the output tracks.
+pub const STATE_BOUND_FACTOR: f64 = 1e6;
+
+/// What ends a run whose numbers are all finite but whose law no longer holds: the input gain
+/// G1 changing sign or vanishing on the way (assumption A2 fails between two states the run
+/// met: the law divides by G1), or a state past [`STATE_BOUND_FACTOR`] times its scale.
+struct Guard {
+    /// The sign of G1 at the first tick (0 before it, or for a law without G1).
+    g1_first: f64,
+    /// Each state's bound.
+    bound: [f64; MAX_STATE],
+}
+
+impl Guard {
+    fn new(x0: &StateVector, reference: &Reference, t0: f64) -> Self {
+        let r = reference.sample(t0).d[0].abs();
+        let mut bound = [f64::INFINITY; MAX_STATE];
+        for (b, x) in bound.iter_mut().zip(x0.state()) {
+            *b = STATE_BOUND_FACTOR * 1f64.max(x.abs()).max(r);
+        }
+        Self {
+            g1_first: 0.0,
+            bound,
+        }
+    }
+
+    /// Why the run must end at this tick, if it must.
+    fn check(&mut self, out: &ControlOutput, m: &StateVector) -> Option<String> {
+        if let Some(g1) = out.input_gain {
+            if self.g1_first == 0.0 && g1.is_finite() && g1 != 0.0 {
+                self.g1_first = g1.signum();
+            } else if !(g1.is_finite() && g1.signum() == self.g1_first) {
+                return Some(format!(
+                    "the input gain G1 = L_g L_f^(rho-1) h is {} at the state {:?}, {} at the                      start: it changed sign or vanished on the way (assumption A2 fails there),                      and the law divides by it",
+                    Num(g1),
+                    m.state(),
+                    if self.g1_first > 0.0 { "> 0" } else { "< 0" },
+                ));
+            }
+        }
+        let i = m
+            .state()
+            .iter()
+            .zip(&self.bound)
+            .position(|(x, b)| x.abs() > *b)?;
+        Some(format!(
+            "state {} (of the model's state vector) reached {}, more than {STATE_BOUND_FACTOR:e}              times its scale (the larger of 1, its initial size and the reference's): it grows              without bound (an internal state, the zero dynamics, unstable?)",
+            i + 1,
+            Num(m.state()[i]),
+        ))
+    }
 }
 
 /// The signal that asked the loop to stop, if one did.
@@ -502,6 +559,8 @@ pub(crate) struct Sampled<'r, 'o> {
     t0: f64,
     /// The tick in progress.
     tick: Option<TickRow>,
+    /// Set at the first tick.
+    guard: Option<Guard>,
 }
 
 impl<'r, 'o> Sampled<'r, 'o> {
@@ -522,6 +581,7 @@ impl<'r, 'o> Sampled<'r, 'o> {
             period,
             n,
             tick: None,
+            guard: None,
             opts,
         })
     }
@@ -561,6 +621,13 @@ impl<'r, 'o> Sampled<'r, 'o> {
         };
         let out = self.ctrl.update(&input);
         if let Err(e) = check(plant.kind(), self.log.label(), t, &m, out.u) {
+            return Err(self.log.fail(e));
+        }
+        let guard = self
+            .guard
+            .get_or_insert_with(|| Guard::new(&m, self.reference, t));
+        if let Some(what) = guard.check(&out, &m) {
+            let e = diverged(plant.kind(), self.log.label(), t, what);
             return Err(self.log.fail(e));
         }
         let xi = self.ctrl.state();
@@ -672,6 +739,7 @@ fn run_continuous(
         };
         plant.set_controller_state(controller.initial_state(&input));
     }
+    let mut guard = Guard::new(&plant.measure(), reference, t0);
     for k in 0..n {
         if let Some(sig) = stopped(opts.stop) {
             log.trace.interrupted = Some(sig);
@@ -683,6 +751,9 @@ fn run_continuous(
         let (out, _, u_applied, _) = drive.at(t, m.state(), xi);
         if let Err(e) = check(PlantKind::Model, log.label(), t, &m, out.u) {
             return Err(log.fail(e));
+        }
+        if let Some(what) = guard.check(&out, &m) {
+            return Err(log.fail(diverged(PlantKind::Model, log.label(), t, what)));
         }
         for _ in 0..opts.period_steps {
             plant.step_driven(&mut drive);

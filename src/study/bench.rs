@@ -33,12 +33,13 @@ pub struct BenchOptions {
 pub const BATCH: usize = 64;
 
 /// The controller kinds measured on the formula model: those a model of relative degree 2
-/// that is not the Duffing family takes (pid-predictive and the pole-matched pid need the
-/// family's parameters; pi-predictive needs relative degree 1).
-pub const FORMULA_KINDS: [ControllerKind; 3] = [
+/// that is not the Duffing family takes (the pole-matched pid needs the family's parameters;
+/// pi-predictive needs relative degree 1).
+pub const FORMULA_KINDS: [ControllerKind; 4] = [
     ControllerKind::Ngpc,
     ControllerKind::NgpcObserver,
     ControllerKind::NgpcIntegral,
+    ControllerKind::PidPredictive,
 ];
 
 /// The measurements of [`measure`], medians over the repetitions. The engine's are `None`

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use ngpc_core::ad::{Degree, Fields, relative_degree};
 
 use super::sweep::Overridden;
+use crate::input::Num;
 use crate::model::{ControlAffineModel, ModelFamily, ModelVisitor};
 use crate::run::Failure;
 use crate::scenario::{self, Scenario};
@@ -90,6 +91,16 @@ fn fill<M: ControlAffineModel + ?Sized>(r: &mut ModelReport, m: &M, x: &[f64]) {
     r.input_gain = d.g1 + 0.0;
     r.disturbance_gain = d.g2 + 0.0;
     r.observer_gradient = d.grad[..n].iter().map(|v| v + 0.0).collect();
+    if !(d.g1.is_finite() && d.g1 != 0.0) {
+        r.warnings.push(format!(
+            "at this state G1 = L_g L_f^{} h = {}: the input does not reach y^(ρ) here, so the \
+             relative degree ρ = {} found at the sampled states does not hold at this state \
+             (assumption A2 fails), and every law of the paper divides by G1",
+            r.rho - 1,
+            Num(d.g1),
+            r.rho
+        ));
+    }
 }
 
 /// The report for a formula model.
@@ -201,6 +212,9 @@ fn family_report(sc: &Scenario, at: Option<&str>) -> Result<ModelReport, Failure
                 observer_gradient: Vec::new(),
                 warnings: scenario::formula_warnings(n, rho, disturbance_rho),
             };
+            let zero_check =
+                crate::control::zero_dynamics::check_zeros(&m, &x0, m.output_of(&x0), &r.states);
+            r.warnings.extend(zero_check.and_then(|z| z.warning));
             let x = match at {
                 Some(a) => state_at(a, &r.states, &x0)?,
                 None => x0,
@@ -241,7 +255,6 @@ pub fn report(o: &Overridden, at: Option<&str>) -> Result<ModelReport, Failure> 
 impl ModelReport {
     /// The report as `ngpc model` prints it.
     pub fn text(&self) -> String {
-        use crate::input::Num;
         use std::fmt::Write as _;
         let mut o = String::new();
         let unit = |s: &str| self.units.get(s).map_or(String::new(), |u| format!(" {u}"));

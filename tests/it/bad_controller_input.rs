@@ -1,7 +1,7 @@
 //! Bad controller input gives clear errors, never a panic.
 
 use ngpc_testbed::control::{
-    ControlError, DisturbanceMode, Gains, Ngpc, PiPredictive, PidPredictive, Start,
+    ControlError, DisturbanceMode, DuffingPidPredictive, Gains, Ngpc, PiPredictive, Start,
 };
 use ngpc_testbed::model::{ControlAffineModel, CubicDamper, DuffingModel, DuffingParams};
 
@@ -31,7 +31,7 @@ fn p0_of_the_wrong_sign_or_zero_is_refused() {
             assert!(matches!(e, ControlError::ObserverGain { .. }), "{e}");
             assert!(e.to_string().contains("sign of G2"), "{e}");
         }
-        let e = PidPredictive::new(&model(1.0), &g, p0, Start::Paper).unwrap_err();
+        let e = DuffingPidPredictive::new(&model(1.0), &g, p0, Start::Paper).unwrap_err();
         assert!(e.to_string().contains("p0"), "{e}");
     }
 }
@@ -42,7 +42,7 @@ fn zero_input_gain_is_refused() {
     let e = Ngpc::new(model(0.0), g.clone(), DisturbanceMode::Known { b_n: 0.0 }).unwrap_err();
     assert!(matches!(e, ControlError::InputGain { .. }), "{e}");
     assert!(e.to_string().contains("G1"), "{e}");
-    let e = PidPredictive::new(&model(0.0), &g, 20.0, Start::Paper).unwrap_err();
+    let e = DuffingPidPredictive::new(&model(0.0), &g, 20.0, Start::Paper).unwrap_err();
     assert!(e.to_string().contains("G1"), "{e}");
     let damper = CubicDamper {
         mass_kg: 1.0,
@@ -113,7 +113,7 @@ fn non_hurwitz_gains_are_refused_unless_allowed() {
 #[test]
 fn wrong_relative_degree_is_refused() {
     let g1 = Gains::new(1, 0, 1.0).unwrap();
-    let e = PidPredictive::new(&model(1.0), &g1, 20.0, Start::Paper).unwrap_err();
+    let e = DuffingPidPredictive::new(&model(1.0), &g1, 20.0, Start::Paper).unwrap_err();
     assert!(e.to_string().contains("relative degree 2"), "{e}");
     let e = PiPredictive::new(model(1.0), &g1, 20.0, Start::Paper).unwrap_err();
     assert!(e.to_string().contains("relative degree 1"), "{e}");

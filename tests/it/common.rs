@@ -8,7 +8,7 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use ngpc_testbed::control::{
-    Controller, DisturbanceMode, Gains, LinearPid, Ngpc, PidGains, PidPredictive, Start,
+    Controller, DisturbanceMode, DuffingPidPredictive, Gains, LinearPid, Ngpc, PidGains, Start,
 };
 use ngpc_testbed::model::{DuffingModel, DuffingParams};
 use ngpc_testbed::plant::{ModelPlant, ModelPlantConfig, Plant};
@@ -56,7 +56,7 @@ pub fn integral(start: Start) -> Box<dyn Controller> {
 }
 
 pub fn pid_predictive(start: Start) -> Box<dyn Controller> {
-    Box::new(PidPredictive::new(&nominal(), gains(), P0, start).unwrap())
+    Box::new(DuffingPidPredictive::new(&nominal(), gains(), P0, start).unwrap())
 }
 
 pub fn pid() -> Box<dyn Controller> {

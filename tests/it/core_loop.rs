@@ -6,7 +6,7 @@ use crate::common::*;
 
 use std::path::Path;
 
-use ngpc_core::control::{DisturbanceMode, LawGains, Ngpc, PidPredictive, Start};
+use ngpc_core::control::{DisturbanceMode, DuffingPidPredictive, LawGains, Ngpc, Start};
 use ngpc_core::model::{DuffingModel, DuffingParams};
 use ngpc_testbed::control::Controller;
 use ngpc_testbed::plant::urdf::load_slider;
@@ -120,7 +120,8 @@ fn the_bare_observer_loop_commands_the_testbeds_u_on_the_engine() {
 
 #[test]
 fn the_bare_pid_predictive_loop_commands_the_testbeds_u_on_the_model_plant() {
-    let bare = PidPredictive::new(&nominal_core(), paper_gains(), P0, Start::Bumpless).unwrap();
+    let bare =
+        DuffingPidPredictive::new(&nominal_core(), paper_gains(), P0, Start::Bumpless).unwrap();
     let fresh = || model_plant(DuffingParams::PAPER_PLUS_20, 1e-4);
     let (a, b) = both_loops(fresh, bare, pid_predictive(Start::Bumpless), 10);
     assert_bitwise(&a, &b);

@@ -25,6 +25,7 @@ mod harsh_world;
 mod layout;
 mod model_families;
 mod model_plant_loop;
+mod pid_predictive;
 mod plot;
 mod real_urdfs;
 mod recording;

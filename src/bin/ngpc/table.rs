@@ -58,9 +58,27 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
     let saturated = rows
         .iter()
         .any(|r| r.metrics.as_ref().is_some_and(|m| m.saturated_time_s > 0.0));
+    // With ρ_d < ρ an integral form's estimate is not b in b_true's frame: its own column.
+    let eq_kinds: Vec<&str> = sc
+        .equivalent_estimate_kinds()
+        .iter()
+        .map(|k| k.name())
+        .collect();
+    let equivalent = |r: &Summary| eq_kinds.contains(&r.kind.as_str());
+    let eq_col = rows.iter().any(equivalent);
+    if eq_col {
+        let (rho, rho_d) = sc.relative_degrees();
+        let _ = writeln!(
+            o,
+            "rho_d = {} < rho = {rho}: b_hat and b_true are b as it enters y^(rho) (the \
+             observer's estimate); b_eq is an integral form's estimate (eq. 29), the equivalent \
+             input disturbance its integral holds, in the same unit but not b_true's frame",
+            rho_d.unwrap_or(0)
+        );
+    }
     let _ = writeln!(
         o,
-        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}",
+        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}{}",
         "plant",
         "controller",
         with(&format!("final {y}"), unit),
@@ -79,17 +97,23 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
         u_name,
         with("b_hat", b_unit),
         with("b_true", b_unit),
+        if eq_col {
+            format!(" {:>10}", with("b_eq", b_unit))
+        } else {
+            String::new()
+        },
         if saturated { "    sat [s]" } else { "" }
     );
     for r in rows {
-        row(&mut o, r, w, saturated);
+        row(&mut o, r, w, saturated, eq_col.then(|| equivalent(r)));
     }
     o
 }
 
 /// One summary row, `w` wide in the controller column; a run without metrics shows its status
-/// and reason instead.
-fn row(o: &mut String, r: &Summary, w: usize, saturated: bool) {
+/// and reason instead. `equivalent`: with a `b_eq` column, whether this row's estimate goes
+/// there (not under `b_hat`).
+fn row(o: &mut String, r: &Summary, w: usize, saturated: bool, equivalent: Option<bool>) {
     let Some(m) = &r.metrics else {
         let _ = writeln!(
             o,
@@ -103,7 +127,7 @@ fn row(o: &mut String, r: &Summary, w: usize, saturated: bool) {
     };
     let _ = writeln!(
         o,
-        "{:<7} {:<w$} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}{}",
+        "{:<7} {:<w$} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}{}{}",
         r.plant.name(),
         r.controller,
         m.final_output,
@@ -113,8 +137,17 @@ fn row(o: &mut String, r: &Summary, w: usize, saturated: bool) {
         opt(m.settling_time_s, 3),
         m.iae,
         Num(m.max_abs_u),
-        opt(m.final_disturbance_estimate_n, 4),
+        opt(
+            m.final_disturbance_estimate_n
+                .filter(|_| equivalent != Some(true)),
+            4
+        ),
         opt(r.final_true_disturbance_n, 4),
+        match equivalent {
+            Some(true) => format!(" {:>10}", opt(m.final_disturbance_estimate_n, 4)),
+            Some(false) => format!(" {:>10}", "-"),
+            None => String::new(),
+        },
         if saturated {
             format!(" {:>10.3}", Num(m.saturated_time_s))
         } else {

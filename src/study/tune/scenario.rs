@@ -337,10 +337,41 @@ pub fn scenario_table(req: &Request<'_>) -> Result<Report, Failure> {
     }
     let specs = candidates(req, rho)?;
     if specs.is_empty() {
-        return Err(Failure::BadInput(format!(
-            "{}: no controller of the scenario is tuned by (r, T)",
-            sc.source.display()
-        )));
+        if tunable(sc).is_empty() {
+            return Err(Failure::BadInput(format!(
+                "{}: no controller of the scenario is tuned by (r, T)",
+                sc.source.display()
+            )));
+        }
+        // Controllers to tune, but no control order meets the spec's overshoot bound.
+        let max = req
+            .spec
+            .and_then(|s| s.overshoot_max_pct)
+            .unwrap_or(f64::INFINITY);
+        let least = (0..=req.max_order)
+            .filter_map(|r| {
+                StepShape::of(rho, r)
+                    .ok()
+                    .flatten()
+                    .map(|s| (r, s.overshoot_pct))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        return Err(Failure::BadInput(match least {
+            Some((r, o)) => format!(
+                "--overshoot-max {}: no control order r = 0..={} meets it for rho = {rho} (the \
+                 least overshoot of the nominal step is {} % at r = {r}); raise \
+                 --overshoot-max to at least that, or --max-order",
+                Num(max),
+                req.max_order,
+                Num(o)
+            ),
+            None => format!(
+                "--overshoot-max {}: no control order r = 0..={} gives a Hurwitz error \
+                 polynomial for rho = {rho}",
+                Num(max),
+                req.max_order
+            ),
+        }));
     }
     if let Some(spec) = req.spec
         && step_time_s + spec.settling_s > sc.duration_s

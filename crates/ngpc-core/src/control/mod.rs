@@ -14,7 +14,7 @@ mod windup;
 pub use law_gains::{LawGains, Poles};
 pub use ngpc::{DisturbanceMode, Ngpc, Start};
 pub use pid::{LinearPid, PidGains};
-pub use predictive_pid::{PiPredictive, PidPredictive};
+pub use predictive_pid::{DuffingPidPredictive, PiPredictive, PidPredictive};
 pub use windup::{AntiWindup, WithAntiWindup};
 
 use crate::model::{MAX_RELATIVE_DEGREE, MAX_STATE, ModelError};
@@ -85,6 +85,11 @@ pub struct ControlOutput<T = f64> {
     /// The disturbance estimate b̂ in N (the observer's, or the one implied by eq. 29), if the
     /// controller has one.
     pub disturbance_estimate: Option<T>,
+    /// The input gain `G1(x) = L_g L_f^{ρ-1} h(x)` the law divided by at the measured state
+    /// (`None` for a law that does not use it, the linear PID). The loop ends a run whose G1
+    /// changes sign or vanishes (assumption A2 fails on the way).
+    #[serde(skip)]
+    pub input_gain: Option<T>,
 }
 
 /// Names of the controllers, as used in scenario files and on the command line.
@@ -196,7 +201,8 @@ pub enum ControlError {
     /// The input does not reach the output: `G1(x) = 0` (or not finite).
     #[error(
         "G1(x) = L_g1 L_f^(rho-1) h(x) = {} at x = {x:?}: the input must reach the output at \
-         the relative degree (assumption A2); check kt and the mass",
+         the relative degree (assumption A2): the model's input field g must move the states \
+         its output's rho-th derivative depends on, with a finite non-zero gain where it runs",
         crate::echo::Num(*.g1)
     )]
     InputGain {
@@ -221,7 +227,7 @@ pub enum ControlError {
     #[error(
         "{kind} is written for the model kind \"{needs}\"; this nominal model is \"{got}\" \
          (ngpc, ngpc-observer and ngpc-integral work for every model, pi-predictive for every \
-         model of relative degree 1)"
+         model of relative degree 1, pid-predictive for every model of relative degree 2)"
     )]
     ModelKind {
         /// The controller.

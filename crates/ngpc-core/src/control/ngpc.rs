@@ -105,7 +105,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
         if !gains.hurwitz && !allow_unstable {
             return Err(ControlError::NotHurwitz { gains });
         }
-        let x0 = [0.0; MAX_STATE];
+        let x0 = nominal_state(&model);
         let x0 = &x0[..model.state_dim()];
         check_input_gain(&model, x0)?;
         match mode {
@@ -191,6 +191,15 @@ fn kind_of(mode: &DisturbanceMode) -> ControllerKind {
         DisturbanceMode::Observer { .. } => ControllerKind::NgpcObserver,
         DisturbanceMode::Integral { .. } => ControllerKind::NgpcIntegral,
     }
+}
+
+/// Where a controller checks its model at build: the model's [nominal
+/// state](ControlAffineModel::nominal_state).
+pub(super) fn nominal_state<M: ControlAffineModel>(model: &M) -> [f64; MAX_STATE] {
+    let mut x = [0.0; MAX_STATE];
+    let n = model.state_dim().min(MAX_STATE);
+    model.nominal_state(&mut x[..n]);
+    x
 }
 
 /// Refuses a model whose input does not reach the output at the probe state `x0`:
@@ -327,6 +336,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
                         DisturbanceMode::Observer { .. } => Some(b),
                         _ => None,
                     },
+                    input_gain: Some(q.g1),
                 }
             }
             DisturbanceMode::Integral { p0, .. } => {
@@ -354,6 +364,7 @@ impl<M: ControlAffineModel> Ngpc<M> {
                     gain_d: if rho >= 2 { coef(2) } else { zero },
                     pred_n: -n,
                     disturbance_estimate: Some((xi.mul_cst(self.k[0]) + weighted).mul_cst(-p0)),
+                    input_gain: Some(q.g1),
                 }
             }
         }

@@ -136,6 +136,7 @@ impl LinearPid {
             gain_d: S::cst(self.gains.kd),
             pred_n: zero,
             disturbance_estimate: None,
+            input_gain: None,
         }
     }
 }

@@ -111,6 +111,8 @@ pub struct FormulaModel {
     p_given: bool,
     rho: usize,
     slider: Option<SliderMap>,
+    /// Where the model is meant to run (its initial state; zeros unless set).
+    nominal: Vec<f64>,
 }
 
 /// A name a state or parameter may have: a letter or `_`, then letters, digits, `_`; not a
@@ -234,6 +236,7 @@ impl FormulaModel {
             p_given: def.disturbance.is_some(),
             rho: 1,
             slider,
+            nominal: alloc::vec![0.0; def.states.len()],
         })
     }
 
@@ -252,6 +255,15 @@ impl FormulaModel {
             m * fv - sl.force.eval::<f64>(x, &self.values),
             (m * fv).abs(),
         ))
+    }
+
+    /// The same model meant to run from the state `x` (one value per state, else ignored): where
+    /// controllers check their gains at build ([`ControlAffineModel::nominal_state`]).
+    pub fn with_nominal_state(mut self, x: &[f64]) -> Self {
+        if x.len() == self.states.len() {
+            self.nominal = x.to_vec();
+        }
+        self
     }
 
     /// The same model with relative degree `rho` (found by [`relative_degrees`]).
@@ -446,6 +458,11 @@ impl ControlAffineModel for FormulaModel {
     }
     fn relative_degree(&self) -> usize {
         self.rho
+    }
+    fn nominal_state(&self, out: &mut [f64]) {
+        let n = out.len().min(self.nominal.len());
+        out[..n].copy_from_slice(&self.nominal[..n]);
+        out[n..].fill(0.0);
     }
     #[inline]
     fn derivatives(&self, x: &[f64]) -> Derivatives {

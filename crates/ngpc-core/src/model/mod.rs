@@ -137,6 +137,14 @@ pub trait ControlAffineModel: Send + Sync {
     /// `l(x) = p0·∂(L_f^{ρ-1} h)/∂x` (eq. 26, ERRATA E6).
     fn observer_gradient(&self, x: &[f64], out: &mut [f64]);
 
+    /// A state where the model is meant to run — its initial state, zeros unless the model says
+    /// otherwise — written into `out[..n]`. A controller checks at build that G1 and G2 can be
+    /// used there (a model singular at the zero state, such as a levitation written in absolute
+    /// gap coordinates, names a state away from the singularity).
+    fn nominal_state(&self, out: &mut [f64]) {
+        out.fill(0.0);
+    }
+
     /// The output `y = h(x)`.
     fn output_of(&self, x: &[f64]) -> f64 {
         let mut lie = [0.0; MAX_RELATIVE_DEGREE + 1];
@@ -217,6 +225,9 @@ impl<M: ControlAffineModel + ?Sized> ControlAffineModel for alloc::boxed::Box<M>
     }
     fn output_of(&self, x: &[f64]) -> f64 {
         (**self).output_of(x)
+    }
+    fn nominal_state(&self, out: &mut [f64]) {
+        (**self).nominal_state(out)
     }
     fn lumped_disturbance(&self, x: &[f64], y_rho: f64, u: f64) -> f64 {
         (**self).lumped_disturbance(x, y_rho, u)
