@@ -87,8 +87,15 @@ pub fn operating_point(
             };
             return check_input_gain(model, op);
         }
-        let Some(step) = jac.lu().solve(&value) else {
-            return Err(fail(it, "the Jacobian of (f + g·u, h) is singular".into()));
+        // An isolated equilibrium: Newton's step. A manifold of them (an internal state the
+        // equilibrium does not fix, such as a position under a velocity output's integrator):
+        // the least-norm step, which stays near the guess along the manifold.
+        let step = match jac.clone().lu().solve(&value) {
+            Some(step) => step,
+            None => jac
+                .svd(true, true)
+                .solve(&value, 1e-12 * scale)
+                .map_err(|_| fail(it, "the Jacobian of (f + g·u, h) is singular".into()))?,
         };
         for (zi, si) in z.iter_mut().zip(step.iter()) {
             *zi -= si;

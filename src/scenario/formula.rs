@@ -221,8 +221,8 @@ fn samples(
     out
 }
 
-/// The output state's levels `(from, to)` the reference names (`initial_*`, `amplitude_*`), if
-/// the output is a state and they differ.
+/// The output state's range `(from, to)` the reference spans (`initial_*`, `amplitude_*`; a
+/// sine's both ways about its initial value), if the output is a state.
 fn levels(
     output_state: Option<usize>,
     x0: &[f64],
@@ -234,8 +234,13 @@ fn levels(
             .find(|(k, _)| k.starts_with(prefix))
             .and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
     };
-    let from = level("initial_").unwrap_or(x0[j]);
-    let to = from + level("amplitude_").unwrap_or(0.0);
+    let initial = level("initial_").unwrap_or(x0[j]);
+    let amplitude = level("amplitude_").unwrap_or(0.0);
+    // A sine swings both ways about its initial value; a step goes from it to the sum.
+    let (from, to) = match r.get("kind").and_then(|k| k.as_str()) {
+        Some("sine") => (initial - amplitude.abs(), initial + amplitude.abs()),
+        _ => (initial, initial + amplitude),
+    };
     (from.is_finite() && to.is_finite()).then_some((j, from, to))
 }
 
@@ -307,7 +312,11 @@ fn check_gain_along(
                     "model.g",
                     value.to_string(),
                     format!(
-                        "the input gain G1 = L_g L_f^(rho-1) h is {} at the state ({}) but {} at                          ({}), on the way from the initial state ({}) to the reference's level                          {}: G1 {} near ({}), where the input stops reaching the output                          (assumption A2) and every law of the paper divides by it; keep the                          states the run meets on one side of it",
+                        "the input gain G1 = L_g L_f^(rho-1) h is {} at the state ({}) but {} at \
+                         ({}), on the way from the initial state ({}) to the reference's level \
+                         {}: G1 {} near ({}), where the input stops reaching the output \
+                         (assumption A2) and every law of the paper divides by it; keep the \
+                         states the run meets on one side of it",
                         Num(prev.1),
                         describe(&at(prev.0)),
                         Num(g),
@@ -630,32 +639,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         span,
         &def.states,
     )?;
-    let mut true_model = nominal.clone();
-    if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
-        for (k, v) in p.get_ref() {
-            if !true_model.set_param(k, *v.get_ref()) || !v.get_ref().is_finite() {
-                let names: Vec<&str> = nominal.params().map(|(k, _)| k).collect();
-                return Err(cx.err(
-                    v.span(),
-                    &format!("plant.params.{k}"),
-                    Num(*v.get_ref()).to_string(),
-                    format!(
-                        "a finite value of a parameter of [model] params ({})",
-                        if names.is_empty() {
-                            "none".to_owned()
-                        } else {
-                            names.join(", ")
-                        }
-                    ),
-                ));
-            }
-        }
-    }
-    if let Some(p) = doc.plant.as_ref().and_then(|p| p.params.as_ref()) {
-        check_finite(&cx, raw, &true_model, &xs, &def.states)?;
-        check_slider(&cx, raw, &true_model, &xs, &def.states)
-            .map_err(|e| retarget(e, &cx, p.span()))?;
-    }
+    let true_model = true_model(&cx, raw, doc.plant.as_ref(), &nominal, &xs, &def.states)?;
     let (zeros, zero_warning, unstable_zeros) = zero_dynamics(
         &cx,
         raw,
@@ -694,6 +678,44 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
     };
     check_names(&cx, raw, setup.names())?;
     Ok(setup)
+}
+
+/// The true plant's model: the nominal one with `[plant] params` (each a parameter the model
+/// has, finite), checked at the sampled states `xs` as the nominal one is.
+fn true_model(
+    cx: &Cx<'_>,
+    raw: &RawFormula,
+    plant: Option<&RawPlant>,
+    nominal: &FormulaModel,
+    xs: &[Vec<f64>],
+    names: &[String],
+) -> Result<FormulaModel, ScenarioError> {
+    let mut true_model = nominal.clone();
+    if let Some(p) = plant.and_then(|p| p.params.as_ref()) {
+        for (k, v) in p.get_ref() {
+            if !true_model.set_param(k, *v.get_ref()) || !v.get_ref().is_finite() {
+                let names: Vec<&str> = nominal.params().map(|(k, _)| k).collect();
+                return Err(cx.err(
+                    v.span(),
+                    &format!("plant.params.{k}"),
+                    Num(*v.get_ref()).to_string(),
+                    format!(
+                        "a finite value of a parameter of [model] params ({})",
+                        if names.is_empty() {
+                            "none".to_owned()
+                        } else {
+                            names.join(", ")
+                        }
+                    ),
+                ));
+            }
+        }
+    }
+    if let Some(p) = plant.and_then(|p| p.params.as_ref()) {
+        check_finite(cx, raw, &true_model, xs, names)?;
+        check_slider(cx, raw, &true_model, xs, names).map_err(|e| retarget(e, cx, p.span()))?;
+    }
+    Ok(true_model)
 }
 
 /// An error about the true plant's model told at `[plant] params`.

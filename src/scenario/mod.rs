@@ -184,6 +184,24 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
+/// Unstable zero dynamics: refused when a controller inverts the model (every kind but the
+/// linear pid).
+fn refuse_unstable_zeros(
+    formula: Option<&FormulaSetup>,
+    controllers: &[ControllerSpec],
+) -> Result<(), ScenarioError> {
+    match formula.and_then(|f| f.unstable_zeros.clone()) {
+        Some(e)
+            if controllers
+                .iter()
+                .any(|c| c.kind() != crate::control::ControllerKind::Pid) =>
+        {
+            Err(e)
+        }
+        _ => Ok(()),
+    }
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
@@ -268,14 +286,7 @@ impl Scenario {
             .unwrap_or_else(|| Spanned::new(0..0, RawTable::new()));
         let plant = plant::plant(&cx, plant_table, &nominal, formula.as_ref())?;
         let controllers = controllers::controllers(&cx, raw.controllers, &nominal)?;
-        // Unstable zero dynamics: every controller but the linear pid inverts the model.
-        if let Some(e) = formula.as_ref().and_then(|f| f.unstable_zeros.clone())
-            && controllers
-                .iter()
-                .any(|c| c.kind() != crate::control::ControllerKind::Pid)
-        {
-            return Err(e);
-        }
+        refuse_unstable_zeros(formula.as_ref(), &controllers)?;
         let mut warnings = plant.slider.warnings.clone();
         warnings.extend(formula.iter().flat_map(|f| f.warnings.iter().cloned()));
         warnings.extend(plant::mismatches(&plant.true_model, &nominal));
@@ -298,7 +309,7 @@ impl Scenario {
                 .unwrap_or_else(|| "scenario".into())
         });
         let family = formula.is_none();
-        let mut sc = Scenario {
+        let sc = Scenario {
             name,
             description: raw.description.unwrap_or_default(),
             source: path.to_owned(),
@@ -337,15 +348,26 @@ impl Scenario {
             naming,
             set: Vec::new(),
         };
-        // A family whose disturbance enters below the input (the actuator lag's force on the
-        // carriage) is told what a formula model is told.
-        if family {
-            let (rho, rho_d) = sc.relative_degrees();
-            if rho_d.is_some_and(|d| d < rho) {
-                sc.warnings.extend(formula::warnings(0, rho, rho_d));
+        Ok(sc.with_carriage_warnings(family))
+    }
+
+    /// A carriage's forces entering below the input (the actuator lag's friction on the
+    /// carriage, ρ_d = 2 < ρ = 3) are told as a formula model's ρ_d < ρ is (`family`: the model
+    /// itself was not already told).
+    fn with_carriage_warnings(mut self, family: bool) -> Self {
+        let (rho, model_rho_d) = self.relative_degrees();
+        let d = self.effective_disturbance_rho();
+        let told = !family && model_rho_d.is_some_and(|m| m < rho);
+        if d.is_some_and(|d| d < rho) && !told {
+            let mut w = formula::warnings(0, rho, d);
+            if model_rho_d != d {
+                for s in &mut w {
+                    *s = format!("the carriage's forces (friction, loads): {s}");
+                }
             }
+            self.warnings.extend(w);
         }
-        Ok(sc)
+        self
     }
 
     /// The nominal model's relative degrees at its initial state: ρ (the input's) and ρ_d (the
@@ -378,13 +400,31 @@ impl Scenario {
         (rho, self.nominal.visit(Rd(&x)))
     }
 
-    /// With ρ_d < ρ, the kinds whose estimate b̂ is the equivalent input disturbance their
-    /// integral holds (eq. 29), not b in y^(ρ)'s frame as b_true and the observer's are: the
-    /// integral forms. Empty when ρ_d ≥ ρ (every estimate is then in b_true's frame).
+    /// The lowest relative degree at which a disturbance of the run reaches the output: the
+    /// model's ρ_d, or lower where the plant is a carriage, whose forces (friction, loads, the
+    /// true plant's own spring) enter at its acceleration: y^(2) for a position output, y^(1)
+    /// for a velocity (the actuator-lag slider's friction is below its ρ = 3).
+    pub fn effective_disturbance_rho(&self) -> Option<usize> {
+        let model = self.relative_degrees().1;
+        if !self.has_carriage() {
+            return model;
+        }
+        let carriage = match self.nominal.slider().output() {
+            crate::model::SliderOutput::Position => 2,
+            crate::model::SliderOutput::Velocity => 1,
+        };
+        Some(model.map_or(carriage, |d| d.min(carriage)))
+    }
+
+    /// With ρ_d < ρ (the [effective](Self::effective_disturbance_rho) ρ_d), the kinds whose
+    /// estimate b̂ is the equivalent input disturbance their integral holds (eq. 29), not b in
+    /// y^(ρ)'s frame as b_true and the observer's are: the integral forms. Empty when ρ_d ≥ ρ
+    /// (every estimate is then in b_true's frame).
     pub fn equivalent_estimate_kinds(&self) -> &'static [crate::control::ControllerKind] {
         use crate::control::ControllerKind as K;
-        match self.relative_degrees() {
-            (rho, Some(d)) if d < rho => &[K::NgpcIntegral, K::PiPredictive, K::PidPredictive],
+        let rho = self.relative_degrees().0;
+        match self.effective_disturbance_rho() {
+            Some(d) if d < rho => &[K::NgpcIntegral, K::PiPredictive, K::PidPredictive],
             _ => &[],
         }
     }

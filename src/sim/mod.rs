@@ -221,7 +221,9 @@ impl Guard {
                 self.g1_first = g1.signum();
             } else if !(g1.is_finite() && g1.signum() == self.g1_first) {
                 return Some(format!(
-                    "the input gain G1 = L_g L_f^(rho-1) h is {} at the state {:?}, {} at the                      start: it changed sign or vanished on the way (assumption A2 fails there),                      and the law divides by it",
+                    "the input gain G1 = L_g L_f^(rho-1) h is {} at the state {:?}, {} at the \
+                     start: it changed sign or vanished on the way (assumption A2 fails there), \
+                     and the law divides by it",
                     Num(g1),
                     m.state(),
                     if self.g1_first > 0.0 { "> 0" } else { "< 0" },
@@ -234,7 +236,9 @@ impl Guard {
             .zip(&self.bound)
             .position(|(x, b)| x.abs() > *b)?;
         Some(format!(
-            "state {} (of the model's state vector) reached {}, more than {STATE_BOUND_FACTOR:e}              times its scale (the larger of 1, its initial size and the reference's): it grows              without bound (an internal state, the zero dynamics, unstable?)",
+            "state {} (of the model's state vector) reached {}, more than {STATE_BOUND_FACTOR:e} \
+             times its scale (the larger of 1, its initial size and the reference's): it grows \
+             without bound (an internal state, the zero dynamics, unstable?)",
             i + 1,
             Num(m.state()[i]),
         ))

@@ -44,6 +44,8 @@ pub struct ModelReport {
     pub disturbance_gain: f64,
     /// `∂(L_f^{ρ−1} h)/∂x`.
     pub observer_gradient: Vec<f64>,
+    /// The zero dynamics at the operating point (n > ρ, where they could be found).
+    pub zero_dynamics: Option<crate::control::zero_dynamics::Zeros>,
     /// What the user should know.
     pub warnings: Vec<String>,
 }
@@ -123,6 +125,7 @@ fn formula_report(o: &Overridden, at: Option<&str>) -> Result<ModelReport, Failu
         input_gain: 0.0,
         disturbance_gain: 0.0,
         observer_gradient: Vec::new(),
+        zero_dynamics: s.zeros.clone(),
         warnings: s.warnings.clone(),
     };
     let x = match at {
@@ -210,11 +213,15 @@ fn family_report(sc: &Scenario, at: Option<&str>) -> Result<ModelReport, Failure
                 input_gain: 0.0,
                 disturbance_gain: 0.0,
                 observer_gradient: Vec::new(),
+                zero_dynamics: None,
                 warnings: scenario::formula_warnings(n, rho, disturbance_rho),
             };
             let zero_check =
                 crate::control::zero_dynamics::check_zeros(&m, &x0, m.output_of(&x0), &r.states);
-            r.warnings.extend(zero_check.and_then(|z| z.warning));
+            if let Some(z) = zero_check {
+                r.zero_dynamics = z.zeros;
+                r.warnings.extend(z.warning);
+            }
             let x = match at {
                 Some(a) => state_at(a, &r.states, &x0)?,
                 None => x0,
@@ -304,6 +311,26 @@ impl ModelReport {
             .map(|v| Num(*v).to_string())
             .collect();
         let _ = writeln!(o, "  ∂(L_f^{r1} h)/∂x = [{}]", grad.join(", "));
+        if let Some(z) = &self.zero_dynamics {
+            let list: Vec<String> = z
+                .zeros
+                .iter()
+                .map(|(re, im)| match *im {
+                    0.0 => Num(*re).to_string(),
+                    im => format!("{} ± {}j", Num(*re), Num(im.abs())),
+                })
+                .collect();
+            let _ = writeln!(
+                o,
+                "zero dynamics at the operating point: zero(s) {} rad/s ({})",
+                list.join(", "),
+                match z.verdict {
+                    crate::control::zero_dynamics::Verdict::Stable => "stable",
+                    crate::control::zero_dynamics::Verdict::Marginal => "marginal",
+                    crate::control::zero_dynamics::Verdict::Unstable => "unstable",
+                }
+            );
+        }
         for w in &self.warnings {
             let _ = writeln!(o, "warning: {w}");
         }

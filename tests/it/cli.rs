@@ -770,7 +770,7 @@ fn bench_json_reports_the_formula_models_update_time_per_kind_from_any_folder() 
         ),
         (
             "formula_controller_ns_per_update",
-            &["ngpc", "ngpc-integral", "ngpc-observer"][..],
+            &["ngpc", "ngpc-integral", "ngpc-observer", "pid-predictive"][..],
         ),
     ] {
         let map = v[field]

@@ -104,11 +104,11 @@ fn the_shipped_formula_models_have_the_derivatives_worked_by_hand() {
         numbers(&r["lie_derivatives"])[2],
         -5.0 * 0.1 - 100.0 * 0.01 + 0.5,
     );
-    let w = r["warnings"].to_string();
-    assert!(
-        w.contains("Theorem 1") && w.contains("internal state"),
-        "{w}"
-    );
+    assert!(r["warnings"].to_string().contains("Theorem 1"), "{r}");
+    let (z, tau) = (&r["zero_dynamics"], 0.05); // τ·ẇ = −w whatever y does: a zero at −1/τ
+    assert_eq!(z["verdict"], "stable", "{z}");
+    let z0 = z["zeros"][0][0].as_f64().unwrap();
+    close("decoupling zero", z0, -1.0 / tau);
     // A disturbance entering the position (ρ_d = 1 < ρ = 2): the run warns, naming both.
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(d.join("models/scenarios/formula-duffing.toml")).unwrap();

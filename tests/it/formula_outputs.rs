@@ -567,7 +567,7 @@ fn bench_on_a_formula_scenario_measures_what_it_can_run_and_says_which() {
         r["controllers_refused"]["pid-predictive"]
             .as_str()
             .unwrap()
-            .contains("\"duffing\""),
+            .contains("needs a model of relative degree 2"),
         "{}",
         r["controllers_refused"]
     );

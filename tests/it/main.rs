@@ -23,6 +23,7 @@ mod fuzz_parsers;
 mod gains_exact;
 mod harsh_world;
 mod layout;
+mod model_checks;
 mod model_families;
 mod model_plant_loop;
 mod pid_predictive;

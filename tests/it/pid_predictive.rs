@@ -93,7 +93,7 @@ fn on_the_maglev_eq_41_is_the_integral_form_32_and_the_observer_form_whatever_g2
             let observer = trace(&maglev(d, "ngpc-observer", model_loop), PlantKind::Model);
             let g = gap(&pid, &observer, step);
             assert!(
-                g <= 1e-7,
+                g <= 1e-12,
                 "(41) against the observer form: {g:e} of the step"
             );
             eprintln!("maglev continuous: pid-predictive against ngpc-observer {g:e} of the step");

@@ -366,13 +366,16 @@ fn a_parameter_of_another_kind_names_the_kind_and_its_keys() {
 
 #[test]
 fn a_controller_that_does_not_fit_the_model_says_which_does() {
-    // pid-predictive is written for the Duffing slider (eq. 41).
+    // pid-predictive is eq. (41), for relative degree 2; the actuator-lag slider has 3.
     let m = err(&with_model(lag_model()));
     assert!(
         m.contains("`controller[0].kind` = \"pid-predictive\""),
         "{m}"
     );
-    assert!(m.contains("written for the model kind \"duffing\""), "{m}");
+    assert!(
+        m.contains("needs a model of relative degree 2; this model has relative degree 3"),
+        "{m}"
+    );
     assert!(m.contains("ngpc-integral"), "{m}");
     // A key of another controller kind is named as such.
     let m = err(&with("p0 = 20.0", "p0 = 20.0\ndisturbance_n = 0.1"));

@@ -67,7 +67,7 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
     let equivalent = |r: &Summary| eq_kinds.contains(&r.kind.as_str());
     let eq_col = rows.iter().any(equivalent);
     if eq_col {
-        let (rho, rho_d) = sc.relative_degrees();
+        let (rho, rho_d) = (sc.relative_degrees().0, sc.effective_disturbance_rho());
         let _ = writeln!(
             o,
             "rho_d = {} < rho = {rho}: b_hat and b_true are b as it enters y^(rho) (the \

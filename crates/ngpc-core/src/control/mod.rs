@@ -213,7 +213,8 @@ pub enum ControlError {
     },
     /// The controller needs a model of another relative degree.
     #[error(
-        "{kind} needs a model of relative degree {needed}; this model has relative degree {got}"
+        "{kind} needs a model of relative degree {needed}; this model has relative degree {got} \
+         (ngpc, ngpc-observer and ngpc-integral work for every relative degree)"
     )]
     RelativeDegree {
         /// The controller.
