@@ -9,6 +9,7 @@ mod interface;
 pub mod load;
 pub(crate) mod model_plant;
 mod rk4;
+pub mod stiff_guard;
 pub mod urdf;
 
 pub use actuator::Actuator;
@@ -17,3 +18,4 @@ pub use formula_plant::{FormulaPlant, FormulaPlantConfig};
 pub use interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
 pub use load::{Load, LoadProfile};
 pub use model_plant::{ModelPlant, ModelPlantConfig};
+pub use stiff_guard::StiffGuard;

@@ -16,6 +16,7 @@ use super::actuator::Actuator;
 use super::interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
 use super::load::LoadProfile;
 use super::rk4;
+use super::stiff_guard::StiffGuard;
 use crate::model::{
     ControlAffineModel, DuffingModel, DuffingParams, MAX_STATE, ModelSpec, SliderDynamics,
 };
@@ -45,6 +46,9 @@ pub struct ModelPlantConfig<M> {
     /// The velocity limit in m/s: no actuator force in the direction that exceeds it (decided
     /// at each step's start; infinite for none).
     pub velocity_limit_m_s: f64,
+    /// The run-time stiff-step guard: the first step that ends beyond its travel is a fault
+    /// (none by default; a scenario's plant has one, `Scenario::stiff_guard`).
+    pub stiff_guard: Option<StiffGuard>,
 }
 
 impl ModelPlantConfig<DuffingModel> {
@@ -73,6 +77,7 @@ impl<M: SliderDynamics> ModelPlantConfig<M> {
             initial_state: [0.0; MAX_STATE],
             limits_m: [f64::NEG_INFINITY, f64::INFINITY],
             velocity_limit_m_s: f64::INFINITY,
+            stiff_guard: None,
         }
     }
 }
@@ -112,6 +117,8 @@ pub struct ModelPlant<M> {
     last: (Aug, f64, f64),
     /// The load profile's force over the current step, N.
     profile_n: f64,
+    /// The first step that ended where the spring is too stiff for the step, as a fault.
+    too_stiff: Option<String>,
 }
 
 impl<M: SliderDynamics> ModelPlant<M> {
@@ -141,6 +148,7 @@ impl<M: SliderDynamics> ModelPlant<M> {
             command_n: 0.0,
             last: (s, 0.0, 0.0),
             profile_n: cfg.load.at(0.0),
+            too_stiff: None,
             cfg,
         }
     }
@@ -274,6 +282,11 @@ impl<M: SliderDynamics> ModelPlant<M> {
             s[0] = lo;
             s[1] = s[1].max(0.0);
         }
+        if self.too_stiff.is_none()
+            && let Some(g) = &self.cfg.stiff_guard
+        {
+            self.too_stiff = g.check(s[0]);
+        }
         self.s = s;
         self.steps += 1;
         self.t = self.steps as f64 * h;
@@ -367,6 +380,9 @@ impl<M: SliderDynamics> Plant for ModelPlant<M> {
             load_force_n: self.profile_n,
             lumped_disturbance_n: self.nominal.lumped_disturbance(&start[..n], y_rho, u0),
         }
+    }
+    fn fault(&self) -> Option<String> {
+        self.too_stiff.clone()
     }
     fn continuous(&mut self) -> Option<&mut dyn ContinuousPlant> {
         Some(self)

@@ -166,6 +166,7 @@ impl Scenario {
         cfg.initial_position_m = self.initial_position_m;
         cfg.construction = self.construction;
         cfg.load = self.load.clone();
+        cfg.stiff_guard = self.stiff_guard(PlantKind::Engine);
         cfg
     }
 
@@ -180,6 +181,7 @@ impl Scenario {
         cfg.limits_m = [self.slider.lower_m, self.slider.upper_m];
         cfg.velocity_limit_m_s = self.slider.velocity_limit_m_s;
         cfg.load = self.load.clone();
+        cfg.stiff_guard = self.stiff_guard(PlantKind::Model);
         // Gravity along the axis (a vertical or inclined slide) is a constant load.
         cfg.gravity_n = cfg.model.mass_kg()
             * self

@@ -26,6 +26,7 @@ mod layout;
 mod model_families;
 mod model_plant_loop;
 mod plot;
+mod real_files_round3;
 mod real_urdfs;
 mod recording;
 mod robustness;

@@ -335,10 +335,17 @@ fn a_carriage_inside_or_above_its_rail_is_refused_with_what_was_found() {
 #[test]
 fn urdf_conventions_that_are_not_urdf_s_are_named() {
     let dir = tempfile::tempdir().unwrap();
+    // Bullet's free joint (lower above upper): no travel limit, with a warning naming the
+    // convention (issue 29; `real_files_round3.rs` runs one).
     let bullet =
         cart(BOX, "", "").replace("lower=\"-0.8\" upper=\"0.8\"", "lower=\"1\" upper=\"-1\"");
-    let e = scenario(dir.path(), &bullet, "").unwrap_err();
-    assert!(e.contains("Bullet's \"no limit\" convention"), "{e}");
+    let sc = scenario(dir.path(), &bullet, "").unwrap();
+    assert!(!sc.slider.has_limit && sc.slider.upper_m == f64::INFINITY);
+    assert!(
+        sc.warnings.iter().any(|w| w.contains("Bullet's convention")),
+        "{:?}",
+        sc.warnings
+    );
     let zero = cart(BOX, "", "").replace("effort=\"50\"", "effort=\"0\"");
     let e = scenario(dir.path(), &zero, "").unwrap_err();
     assert!(
@@ -350,7 +357,18 @@ fn urdf_conventions_that_are_not_urdf_s_are_named() {
         "",
         "",
     );
-    let e = scenario(dir.path(), &mesh, "").unwrap_err();
+    // A cart whose only collision is a mesh has no contact surface: the joint carries it, the
+    // mesh is left out with a warning (issue 29); asked to rest on the rail, it is refused.
+    let sc = scenario(dir.path(), &mesh, "").unwrap();
+    assert_eq!(sc.slider.support, Support::Joint);
+    assert!(
+        sc.warnings.iter().any(|w| w
+            .contains("<mesh filename=\"package://cart/meshes/cart.dae\">")
+            && w.contains("left out of the contact")),
+        "{:?}",
+        sc.warnings
+    );
+    let e = scenario(dir.path(), &mesh, "support = \"contact\"").unwrap_err();
     assert!(
         e.contains("<mesh filename=\"package://cart/meshes/cart.dae\">") && e.contains("<box>"),
         "{e}"

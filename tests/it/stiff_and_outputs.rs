@@ -54,8 +54,14 @@ fn a_spring_too_stiff_for_the_step_is_refused_at_its_line_with_the_step_to_use()
     let path = dir.path().join("stiff.toml");
     std::fs::write(&path, &text).unwrap();
     let p = path.to_str().unwrap();
-    // ω = √(k_eff/m) with k_eff = f1 + 3·f3·x_max² over the travel |x| <= 0.5 m, m = 1 kg.
-    let omega = (1e6_f64 + 3.0 * 1e9 * 0.25).sqrt();
+    // ω = √(k_eff/m) with k_eff = f1 + 3·f3·x_max² over the travel the 50 N actuator can
+    // reach (f1·x + f3·x³ = 50 N, by Cardano's formula: |x| = 5.0e-5 m), m = 1 kg.
+    let x_max = {
+        let (p, q) = (1e6_f64 / 1e9, -50.0 / 1e9);
+        let d = (q * q / 4.0 + p * p * p / 27.0).sqrt();
+        (-q / 2.0 + d).cbrt() + (-q / 2.0 - d).cbrt()
+    };
+    let omega = (1e6_f64 + 3.0 * 1e9 * x_max * x_max).sqrt();
     for (plant, bound) in [("engine", ENGINE_OMEGA_H), ("model", RK4_OMEGA_H)] {
         let (code, _, err) = ngpc_in(dir.path(), &["run", p, "--plant", plant, "--no-save"]);
         assert_eq!(code, 2, "{plant}: {err}");
@@ -108,12 +114,13 @@ fn a_spring_too_stiff_for_the_step_is_refused_at_its_line_with_the_step_to_use()
 #[test]
 fn a_sweep_variant_too_stiff_for_its_step_fails_its_own_rows() {
     let dir = tempfile::tempdir().unwrap();
-    // The paper's spring: ω = √(100 + 3·5e5·0.25) = 612.5 rad/s over the travel, so a 1 ms step
-    // (ω·h = 0.61) runs and a 5 ms step (3.06 > 2) is too coarse for the engine.
+    // The paper's spring over the travel its 50 N actuator can reach (100·x + 5e5·x³ = 50 at
+    // |x| = 0.045 m): ω = √(100 + 3·5e5·0.045²) = 56 rad/s, so a 1 ms step (ω·h = 0.056) runs
+    // and a 50 ms step (2.80 > 2) is too coarse for the engine.
     let text = scenario_text(
         "default",
         &[
-            ("control_period_s = 0.001", "control_period_s = 0.01"),
+            ("control_period_s = 0.001", "control_period_s = 0.05"),
             ("duration_s = 10.0", "duration_s = 0.2"),
         ],
     );
@@ -124,7 +131,7 @@ fn a_sweep_variant_too_stiff_for_its_step_fails_its_own_rows() {
         "sweep",
         sc.to_str().unwrap(),
         "--set",
-        "timing.step_s=0.001,0.005",
+        "timing.step_s=0.001,0.05",
         "--csv",
         csv.to_str().unwrap(),
     ];

@@ -153,14 +153,22 @@ fn non_unit_axis_is_normalised() {
 }
 
 #[test]
-fn lower_above_upper() {
-    let m = err(&with(
-        "lower=\"-0.5\" upper=\"0.5\"",
-        "lower=\"0.5\" upper=\"-0.5\"",
-    ));
+fn lower_above_upper_is_bullet_s_free_joint_with_a_warning() {
+    let s = parse_slider(
+        &with(
+            "lower=\"-0.5\" upper=\"0.5\"",
+            "lower=\"0.5\" upper=\"-0.5\"",
+        ),
+        Path::new("ok.urdf"),
+        None,
+    )
+    .unwrap();
+    assert!(!s.has_limit && s.lower_m == f64::NEG_INFINITY && s.upper_m == f64::INFINITY);
     assert!(
-        m.contains("<limit>: lower = 0.5 m is above upper = -0.5 m"),
-        "{m}"
+        s.warnings.iter().any(|w| w
+            .contains("<limit> lower = 0.5 m is above upper = -0.5 m: read as no travel limit")),
+        "{:?}",
+        s.warnings
     );
 }
 
@@ -199,11 +207,33 @@ fn negative_damping() {
 }
 
 #[test]
-fn a_mesh_collision_is_refused_with_a_primitive_suggested() {
-    let m = err(&with(
+fn a_mesh_contact_surface_is_refused_with_a_primitive_suggested() {
+    let text = with(
         "<collision>\n      <geometry><box size=\"0.1 0.1 0.05\"/></geometry>",
         "<collision>\n      <geometry><mesh filename=\"package://cart/cart.stl\"/></geometry>",
-    ));
+    );
+    // Its only collision a mesh, the carriage has no contact surface: the joint carries it and
+    // the mesh is left out, warned (issue 29).
+    let s = parse_slider(&text, Path::new("bad.urdf"), None).unwrap();
+    assert_eq!(s.support, ngpc_testbed::plant::urdf::Support::Joint);
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("package://cart/cart.stl") && w.contains("left out")),
+        "{:?}",
+        s.warnings
+    );
+    // Asked to rest on the rail, the mesh would be the contact surface: refused.
+    let m = ngpc_testbed::plant::urdf::parse_slider_with(
+        &text,
+        Path::new("bad.urdf"),
+        &ngpc_testbed::plant::urdf::SliderOptions {
+            support: Some(ngpc_testbed::plant::urdf::Support::Contact),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         m.contains(
             "<link name=\"carriage\">/<collision>: a <mesh filename=\"package://cart/cart.stl\">"

@@ -329,6 +329,7 @@ impl Slider {
             pending: None,
             max_mismatch_m: 0.0,
             inconsistent: None,
+            too_stiff: None,
             cfg,
         })
     }

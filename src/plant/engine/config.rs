@@ -3,6 +3,7 @@
 
 use crate::model::{DuffingModel, DuffingParams, MAX_STATE, ModelSpec};
 use crate::plant::load::LoadProfile;
+use crate::plant::stiff_guard::StiffGuard;
 use crate::plant::urdf::SliderSpec;
 
 /// Standard gravity in m/s².
@@ -44,6 +45,9 @@ pub struct EngineConfig {
     pub construction: Construction,
     /// An external load profile along the axis, sampled at each step's start (none by default).
     pub load: LoadProfile,
+    /// The run-time stiff-step guard: the first step that ends beyond its travel is a fault
+    /// (none by default; a scenario's plant has one, `Scenario::stiff_guard`).
+    pub stiff_guard: Option<StiffGuard>,
 }
 
 /// How the slider is built in rapier (both give the same contact physics within the accuracy
@@ -87,17 +91,29 @@ impl EngineConfig {
             initial_actuator_state: [0.0; MAX_STATE],
             construction: Construction::default(),
             load: Default::default(),
+            stiff_guard: None,
             spec,
         }
     }
 
-    /// The same plant with its Duffing parameters changed by `change` (a Duffing slider only).
+    /// The same plant with its Duffing parameters changed by `change` (a Duffing slider only;
+    /// a stiff-step guard is rebuilt for the new spring).
     pub fn with_duffing(mut self, change: impl FnOnce(&mut DuffingParams)) -> Self {
         let mut p = self
             .duffing_params()
             .expect("with_duffing needs a Duffing slider");
         change(&mut p);
         self.model = ModelSpec::Duffing(DuffingModel::new(p).expect("valid Duffing parameters"));
+        self.stiff_guard = self.stiff_guard.and_then(|g| {
+            StiffGuard::new(
+                g.integrator,
+                p.mass_kg,
+                p.damping_ns_m,
+                [p.f1_n_m, p.f3_n_m3],
+                g.step_s,
+                g.x_reach_m,
+            )
+        });
         self
     }
 

@@ -78,6 +78,9 @@ pub(super) struct Slider {
     /// The first step whose velocity disagreed with its motion beyond
     /// [`CONSISTENCY_TOLERANCE_M`], as a fault.
     pub(super) inconsistent: Option<String>,
+    /// The first step that ended where the spring is too stiff for the step (the
+    /// configuration's stiff-step guard), as a fault.
+    pub(super) too_stiff: Option<String>,
 }
 
 impl Slider {
@@ -153,6 +156,11 @@ impl Slider {
         let after = self.measure(world);
         let h = self.cfg.step_s;
         self.check_consistency(&m, &after);
+        if self.too_stiff.is_none()
+            && let Some(g) = &self.cfg.stiff_guard
+        {
+            self.too_stiff = g.check(after.position_m());
+        }
         let a = (after.velocity_m_s() - m.velocity_m_s()) / h;
         // The output's ρ-th derivative: ∇(L_f^{ρ-1} h)·ẋ of the true model along the engine's
         // motion over the step (its measured acceleration, the actuator's own rates).
@@ -232,7 +240,7 @@ impl Slider {
     }
 
     pub(super) fn fault(&self, world: &PhysicsWorld) -> Option<String> {
-        if let Some(f) = &self.inconsistent {
+        if let Some(f) = self.too_stiff.as_ref().or(self.inconsistent.as_ref()) {
             return Some(f.clone());
         }
         let d = world.bodies[self.slider].translation() - self.origin;

@@ -13,9 +13,29 @@ pub(super) struct Contact {
     pub(super) support: Support,
 }
 
+/// A collision left out of the contact: a mesh (the testbed loads no mesh file) or a capsule.
+struct Skipped {
+    /// The link it belongs to.
+    link: String,
+    /// Whether that link is a contact surface (the slide's parent or child).
+    surface: bool,
+    /// The line of its `<collision>`.
+    line: u32,
+    /// Why it cannot be a contact surface (for the refusal where it would be one).
+    refusal: String,
+    /// What it is, for the warning.
+    what: String,
+}
+
 /// The base's and the carriage's shapes, and the support: the `asked` one, or the contact for a
-/// horizontal axis (`axis_base`, the slide axis in the base frame) with rail and carriage
-/// collisions, the joint otherwise. A contact needs both and a horizontal axis.
+/// horizontal axis (`axis_base`, the slide axis in the base frame) with primitive rail and
+/// carriage collisions, the joint otherwise. A contact needs both and a horizontal axis.
+///
+/// Only the contact surfaces must be primitives: the collisions of the slide's parent link
+/// (the rail) and child link (the carriage) where the contact carries the weight. A mesh (or
+/// capsule) anywhere else — a gripper carried by the slide, an arm's links under the base —
+/// is warned and left out of the contact; the link's mass and inertia are kept.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn contact(
     tree: &LinkTree<'_>,
     base: &[Placed],
@@ -23,17 +43,20 @@ pub(super) fn contact(
     j: &urdf_rs::Joint,
     axis_base: [f64; 3],
     asked: Option<Support>,
+    warnings: &mut Vec<String>,
     cx: &Context<'_>,
 ) -> Result<Contact, UrdfError> {
-    let shapes = |links: &[Placed]| -> Result<Vec<ShapeSpec>, UrdfError> {
-        let per_link = links
-            .iter()
-            .map(|(name, frame)| shapes_of(tree.link(name), *frame, cx))
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(per_link.concat())
+    let mut skipped = Vec::new();
+    let mut shapes = |links: &[Placed], surface: &str| -> Result<Vec<ShapeSpec>, UrdfError> {
+        let mut out = Vec::new();
+        for (name, frame) in links {
+            let link = tree.link(name);
+            out.extend(shapes_of(link, *frame, name == surface, &mut skipped, cx)?);
+        }
+        Ok(out)
     };
-    let base_shapes = shapes(base)?;
-    let carriage_shapes = shapes(carriage)?;
+    let base_shapes = shapes(base, &j.parent.link)?;
+    let carriage_shapes = shapes(carriage, &j.child.link)?;
     let horizontal = axis_base[2].abs() <= 1e-9;
     let support = match asked {
         Some(s) => s,
@@ -47,7 +70,24 @@ pub(super) fn contact(
         Some(_) => cx.asked("support", element, problem),
         None => cx.invalid(element, problem),
     };
+    let refuse_at = |line: u32, element: String, problem: String| match asked {
+        Some(_) => UrdfError::Asked {
+            key: "support",
+            file: cx.file.to_owned(),
+            line,
+            element,
+            problem,
+        },
+        None => cx.invalid_at(line, element, problem),
+    };
     if support == Support::Contact {
+        if let Some(k) = skipped.iter().find(|k| k.surface) {
+            return Err(refuse_at(
+                k.line,
+                format!("<link name=\"{}\">/<collision>", k.link),
+                k.refusal.clone(),
+            ));
+        }
         if !horizontal {
             return Err(refuse(
                 format!("<joint name=\"{}\">/<axis>", j.name),
@@ -73,6 +113,21 @@ pub(super) fn contact(
             }
         }
     }
+    for k in skipped {
+        let role = if k.surface {
+            "the joint carries the weight, so it is no contact surface"
+        } else {
+            "a link the slide carries or its base, not a contact surface"
+        };
+        warnings.push(format!(
+            "{}:{}: <link name=\"{}\">/<collision>: {} left out of the contact ({role}); the \
+             link's mass and inertia are kept",
+            cx.file.display(),
+            k.line,
+            k.link,
+            k.what
+        ));
+    }
     Ok(Contact {
         base_shapes,
         carriage_shapes,
@@ -80,18 +135,30 @@ pub(super) fn contact(
     })
 }
 
-/// A link's collision elements as primitives placed in the frame `frame` is the link's pose in.
+/// A link's collision elements as primitives placed in the frame `frame` is the link's pose in;
+/// a mesh or a capsule is put in `skipped` (`surface`: the link is a contact surface) instead.
 fn shapes_of(
     link: &urdf_rs::Link,
     frame: Option<Frame>,
+    surface: bool,
+    skipped: &mut Vec<Skipped>,
     cx: &Context<'_>,
 ) -> Result<Vec<ShapeSpec>, UrdfError> {
     let el = format!("<link name=\"{}\">/<collision>", link.name);
     let positive = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
     let mut out = Vec::new();
     for (i, c) in link.collision.iter().enumerate() {
-        let invalid =
-            |problem: String| cx.invalid_at(cx.collision_line(&link.name, i), el.clone(), problem);
+        let line = cx.collision_line(&link.name, i);
+        let invalid = |problem: String| cx.invalid_at(line, el.clone(), problem);
+        let mut skip = |refusal: String, what: String| {
+            skipped.push(Skipped {
+                link: link.name.clone(),
+                surface,
+                line,
+                refusal,
+                what,
+            })
+        };
         let geometry = match &c.geometry {
             urdf_rs::Geometry::Box { size } if positive(&size.0) => Geometry::Box(size.0),
             urdf_rs::Geometry::Cylinder { radius, length } if positive(&[*radius, *length]) => {
@@ -104,15 +171,29 @@ fn shapes_of(
                 Geometry::Sphere(*radius)
             }
             urdf_rs::Geometry::Mesh { filename, .. } => {
-                return Err(invalid(format!(
-                    "a <mesh filename=\"{filename}\"> cannot be a contact surface here: give the \
-                     link a <box>, <cylinder> or <sphere> collision that bounds it"
-                )));
+                skip(
+                    format!(
+                        "a <mesh filename=\"{filename}\"> cannot be a contact surface here: give \
+                         the link a <box>, <cylinder> or <sphere> collision that bounds it (or set \
+                         [plant] support = \"joint\" if the joint carries the weight)"
+                    ),
+                    format!(
+                        "a <mesh filename=\"{filename}\"> (the testbed loads no mesh file{})",
+                        if filename.starts_with("package://") {
+                            ", and resolves no package:// path"
+                        } else {
+                            ""
+                        }
+                    ),
+                );
+                continue;
             }
             urdf_rs::Geometry::Capsule { .. } => {
-                return Err(invalid(
+                skip(
                     "<capsule> is not supported: use a <cylinder> or <sphere>".into(),
-                ));
+                    "a <capsule> (not supported as a contact shape)".into(),
+                );
+                continue;
             }
             other => {
                 return Err(invalid(format!(

@@ -74,6 +74,8 @@ pub(super) fn slide(
         )
     };
     let (damping_ns_m, friction_n) = dynamics(j.dynamics.as_ref(), &jel, cx)?;
+    // A travel limit only where the range is one (not Bullet's free joint).
+    let has_limit = has_limit && lower_m.is_finite();
     Ok(Slide {
         axis,
         axis_base: joint_origin.rotate(axis),
@@ -104,15 +106,21 @@ fn limits(
             Num(lim.upper)
         )));
     }
-    if lim.lower > lim.upper {
-        return Err(err(format!(
-            "lower = {} m is above upper = {} m: that is Bullet's \"no limit\" convention, not \
-             URDF's; leave <limit> out (or give a wide range) for unlimited travel",
+    // Bullet's parser defaults a <limit> to lower 0, upper −1 and reads a lower above the
+    // upper as no limit (bullet3 pull request #802); PyBullet's files write `lower="1"
+    // upper="-1"` (or leave the range out) for a free joint. Read as Bullet does, and say so.
+    let free = lim.lower > lim.upper;
+    if free {
+        warnings.push(format!(
+            "{}: {jel}/<limit> lower = {} m is above upper = {} m: read as no travel limit, \
+             Bullet's convention (its parser defaults lower 0, upper -1, and a lower above the \
+             upper means a free joint; URDF gives it no meaning); the effort and velocity \
+             limits are kept",
+            cx.at(jel),
             Num(lim.lower),
             Num(lim.upper)
-        )));
-    }
-    if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
+        ));
+    } else if !(lim.lower <= 0.0 && 0.0 <= lim.upper) {
         return Err(err(format!(
             "the range [{}, {}] m must contain the joint origin 0",
             Num(lim.lower),
@@ -149,7 +157,12 @@ fn limits(
     } else {
         lim.velocity
     };
-    Ok((lim.lower, lim.upper, lim.effort, velocity_limit_m_s))
+    let (lower, upper) = if free {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        (lim.lower, lim.upper)
+    };
+    Ok((lower, upper, lim.effort, velocity_limit_m_s))
 }
 
 /// `<dynamics>`: `(damping in N·s/m, Coulomb friction in N if non-zero)`, both finite and ≥ 0.

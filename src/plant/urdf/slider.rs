@@ -58,7 +58,7 @@ pub fn parse_slider_with(
     let mut warnings = facts.warnings.clone();
 
     let tree = LinkTree::new(&robot, &cx)?;
-    let (base, parent_frame) = base_of(&tree, j, &cx)?;
+    let (base, parent_frame) = base_of(&tree, j, opts.lock, &mut warnings, &cx)?;
     let carriage = carriage_of(&tree, j, opts.lock, &mut warnings, &cx)?;
     let mimic = mimic::mimics(&robot, &tree, j, &base, &mut warnings, &cx)?;
     warn_unused_branches(&robot, &base, &carriage, &mimic.links, &mut warnings, &cx);
@@ -72,6 +72,7 @@ pub fn parse_slider_with(
         j,
         slide.axis_base,
         opts.support,
+        &mut warnings,
         &cx,
     )?;
     let lateral_friction = mimic::lateral_friction(
@@ -278,28 +279,54 @@ fn check_references(
     Ok(())
 }
 
-/// The base: the root and every link fixed to it, with the slide's parent among them (its
-/// frame in the root's is returned beside).
+/// The base: the root and every link fixed or locked (`lock`) to it, with the slide's parent
+/// among them (its frame in the root's is returned beside). A locked joint is welded at its
+/// zero position, so an arm whose joints are all locked is a fixed base for the slide at its
+/// end (a Panda's finger with the seven arm joints in `lock`).
 fn base_of(
     tree: &LinkTree<'_>,
     j: &urdf_rs::Joint,
+    lock: &[String],
+    warnings: &mut Vec<String>,
     cx: &Context<'_>,
 ) -> Result<(Vec<Placed>, Option<Frame>), UrdfError> {
+    let mut welded = Vec::new();
     let base = tree.closure(tree.root(), |c| {
-        c.joint_type == urdf_rs::JointType::Fixed && c.name != j.name
+        if c.name == j.name {
+            return false;
+        }
+        let locked = c.joint_type != urdf_rs::JointType::Fixed && lock.contains(&c.name);
+        if locked {
+            welded.push(format!(
+                "{}: joint `{}` ({:?}) is locked at 0 by [plant] lock: welded into the slide's \
+                 fixed base",
+                cx.at(&format!("<joint name=\"{}\">", c.name)),
+                c.name,
+                c.joint_type
+            ));
+        }
+        c.joint_type == urdf_rs::JointType::Fixed || locked
     });
     let Some(parent_frame) = base.iter().find(|(l, _)| *l == j.parent.link).map(|b| b.1) else {
+        let moving = tree.moving_above(&j.parent.link, lock);
+        let locks: Vec<String> = moving
+            .iter()
+            .map(|m| format!("\"{}\"", m.split('`').nth(1).unwrap_or("")))
+            .collect();
         return Err(cx.invalid(
             format!("<joint name=\"{}\">", j.name),
             format!(
                 "parent link `{}` moves (joint {} above it): the slide needs a fixed base, \
-                 joined to the root `{}` by fixed joints only",
+                 joined to the root `{}` by fixed or locked joints only; weld them at their zero \
+                 position with [plant] lock = [{}]",
                 j.parent.link,
-                tree.moving_above(&j.parent.link).join(", "),
-                tree.root()
+                moving.join(", "),
+                tree.root(),
+                locks.join(", ")
             ),
         ));
     };
+    warnings.extend(welded);
     Ok((base, parent_frame))
 }
 

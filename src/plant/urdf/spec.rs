@@ -138,7 +138,8 @@ pub struct SliderSpec {
     pub support: Support,
     /// Coulomb friction of `<dynamics friction>` in N, if given.
     pub joint_friction_n: Option<f64>,
-    /// Whether the joint has a `<limit>` (without one the travel is unlimited).
+    /// Whether the travel is limited: a `<limit>` with a range (without one, or with Bullet's
+    /// free range `lower > upper`, the travel is unlimited).
     pub has_limit: bool,
     /// What was skipped or assumed, one line each (`file:line: element …`).
     pub warnings: Vec<String>,

@@ -122,12 +122,13 @@ impl<'r> LinkTree<'r> {
         self.children.get(link).map_or(&[], Vec::as_slice)
     }
 
-    /// The moving joints between `link` and the root, nearest first, as `` `name` (Type) ``.
-    pub(super) fn moving_above(&self, link: &str) -> Vec<String> {
+    /// The moving joints between `link` and the root that are not in `lock`, nearest first,
+    /// as `` `name` (Type) ``.
+    pub(super) fn moving_above(&self, link: &str, lock: &[String]) -> Vec<String> {
         let mut moving = Vec::new();
         let mut at = link;
         while let Some(pj) = self.parent.get(at) {
-            if pj.joint_type != urdf_rs::JointType::Fixed {
+            if pj.joint_type != urdf_rs::JointType::Fixed && !lock.contains(&pj.name) {
                 moving.push(format!("`{}` ({:?})", pj.name, pj.joint_type));
             }
             at = pj.parent.link.as_str();
