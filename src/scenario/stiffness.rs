@@ -139,9 +139,8 @@ impl Scenario {
     fn push_and_limits(&self, mass_kg: f64) -> (f64, f64, f64, f64) {
         let s = &self.slider;
         let loads: f64 = self.load.parts.iter().map(load_peak_n).sum();
-        let gravity = (mass_kg
-            * s.gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2))
-        .abs();
+        let gravity =
+            (mass_kg * s.gravity_along_axis_m_s2(crate::plant::engine::GRAVITY_M_S2)).abs();
         let limits = if s.lower_m.is_finite() && s.upper_m.is_finite() {
             s.lower_m.abs().max(s.upper_m.abs())
         } else {
@@ -344,7 +343,10 @@ mod tests {
         assert_eq!(spring_reach_m(100.0, -1.0, 50.0), f64::INFINITY);
         // A negative linear term (a double well): the outer root.
         let x = spring_reach_m(-100.0, 1e4, 10.0);
-        assert!((-100.0 * x + 1e4 * x * x * x - 10.0).abs() < 1e-9 && x > 0.1, "{x}");
+        assert!(
+            (-100.0 * x + 1e4 * x * x * x - 10.0).abs() < 1e-9 && x > 0.1,
+            "{x}"
+        );
     }
 
     #[test]
@@ -357,7 +359,10 @@ mod tests {
         assert!((x - (4.0 * 1000.0 / 5e5_f64).cbrt()).abs() < 1e-12, "{x}");
         // From a start at x0 the path back through 0 counts.
         let x = throw_reach_m(100.0, 1e-30, 50.0, 0.2);
-        assert!((50.0 * (x * x - 0.04) - 50.0 * (x + 0.2)).abs() < 1e-6, "{x}");
+        assert!(
+            (50.0 * (x * x - 0.04) - 50.0 * (x + 0.2)).abs() < 1e-6,
+            "{x}"
+        );
     }
 
     #[test]

@@ -342,7 +342,9 @@ fn urdf_conventions_that_are_not_urdf_s_are_named() {
     let sc = scenario(dir.path(), &bullet, "").unwrap();
     assert!(!sc.slider.has_limit && sc.slider.upper_m == f64::INFINITY);
     assert!(
-        sc.warnings.iter().any(|w| w.contains("Bullet's convention")),
+        sc.warnings
+            .iter()
+            .any(|w| w.contains("Bullet's convention")),
         "{:?}",
         sc.warnings
     );
