@@ -525,6 +525,20 @@ fn the_guard_refuses_a_reachable_stiff_travel_and_names_what_bounded_it() {
     );
 }
 
+/// The ROS cart without its pole (1 kg), its actuator 1950 N and no velocity limit to speak
+/// of.
+fn thrown_cart() -> String {
+    let urdf = ROS_CARTPOLE
+        .replace("effort=\"1000\"", "effort=\"1950\"")
+        .replace("velocity=\"5\"", "velocity=\"100\"");
+    let start = urdf.find("<link name=\"pole\">").unwrap();
+    let end = start + urdf[start..].find("</link>").unwrap() + "</link>".len();
+    let cut = format!("{}{}", &urdf[..start], &urdf[end..]);
+    let js = cut.find("<joint name=\"cart_to_pole\"").unwrap();
+    let je = js + cut[js..].find("</joint>").unwrap() + "</joint>".len();
+    format!("{}{}", &cut[..js], &cut[je..])
+}
+
 /// A scenario on `urdf` with a `pid` of given gains: proportional only, `kp` N/m (u = kp·e).
 fn write_p_scenario(dir: &Path, urdf: &str, kp: f64, amplitude_m: f64, step_s: f64) -> PathBuf {
     let path = write_scenario(dir, urdf, &paper_plant(""), 1.0, amplitude_m, step_s, 0.5);
@@ -555,17 +569,7 @@ fn a_run_that_reaches_a_stiffer_state_than_the_check_assumed_ends_diverged_with_
     // stiff P (kp = 1e5) throws the carriage from rest at the full 1950 N: it overshoots the
     // static reach towards (4·F/f3)^(1/3) ≈ 0.249 m (the exact motion), where ω·h = 3.06.
     // The engine's first step already lands at h²·F/m = 0.195 m, past its bound at 0.161 m.
-    let urdf = ROS_CARTPOLE
-        .replace("effort=\"1000\"", "effort=\"1950\"")
-        .replace("velocity=\"5\"", "velocity=\"100\"");
-    let urdf = {
-        let start = urdf.find("<link name=\"pole\">").unwrap();
-        let end = start + urdf[start..].find("</link>").unwrap() + "</link>".len();
-        let cut = format!("{}{}", &urdf[..start], &urdf[end..]);
-        let js = cut.find("<joint name=\"cart_to_pole\"").unwrap();
-        let je = js + cut[js..].find("</joint>").unwrap() + "</joint>".len();
-        format!("{}{}", &cut[..js], &cut[je..])
-    };
+    let urdf = thrown_cart();
     let path = write_p_scenario(d, &urdf, 1e5, 0.5, 0.01);
     let sc = Scenario::load(&path).unwrap();
     let reach = cardano(F1, F3, 1950.0);
@@ -641,9 +645,23 @@ fn a_run_that_reaches_a_stiffer_state_than_the_check_assumed_ends_diverged_with_
         peak > reach && peak < 1.2 * thrown,
         "thrown past the static reach: {peak}"
     );
-    // The model plant: its RK4 damps the throw at this step (it is stable to ω·h = 2.785), so
-    // the same start stays inside its bound; a carriage struck to 30 m/s at the start is
-    // thrown past it in the first step (RK4 lands at 0.30 m; its bound is at 0.227 m).
+}
+
+#[test]
+fn on_the_model_plant_a_carriage_struck_past_the_bound_ends_diverged_with_the_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&write_p_scenario(
+        dir.path(),
+        &thrown_cart(),
+        1e5,
+        0.5,
+        0.01,
+    ))
+    .unwrap();
+    // The model plant's RK4 damps the throw of the test above at this step (it is stable to
+    // ω·h = 2.785), so the same start stays inside its bound; a carriage struck to 30 m/s at
+    // the start is thrown past it in the first step (RK4 lands at 0.30 m; its bound, where
+    // ω·h = 2.7853, is at √(((2.7853/h)² − f1)/(3·f3)) = 0.227 m).
     let model = sc.stiff_guard(PlantKind::Model).unwrap();
     assert!((model.x_limit_m - 0.2273).abs() < 1e-3, "{model:?}");
     let ngpc_testbed::model::ModelSpec::Duffing(m) = sc.true_model.clone() else {
