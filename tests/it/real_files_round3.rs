@@ -805,6 +805,19 @@ fn a_panda_finger_runs_with_the_seven_arm_joints_locked() {
     );
     let (code, rows, err) = run_both(d, &path);
     assert_tracks("Panda finger", code, &rows, &err, 0.04 + 1e-3);
+    // The second finger locked too (PyBullet reads no <mimic>): welded into the base, it no
+    // longer moves with the slide, and its mass is not the carriage's.
+    let keys = keys.replace(
+        "\"panda_joint7\"]",
+        "\"panda_joint7\", \"panda_finger_joint2\"]",
+    );
+    let sc = push_scenario(d, &urdf, &keys, 0.1);
+    assert!(sc.slider.mimic_links.is_empty() && (sc.slider.mass_kg - 0.1).abs() < 1e-12);
+    assert!(
+        sc.slider
+            .base_links
+            .contains(&"panda_rightfinger".to_owned())
+    );
 }
 
 #[test]

@@ -42,7 +42,10 @@ pub(super) fn mimics(
             continue;
         };
         let on_base = base.iter().any(|(l, _)| *l == o.parent.link);
-        if o.joint_type != urdf_rs::JointType::Prismatic || !on_base {
+        // A mimic joint in `[plant] lock` is welded into the base (its child is there): it does
+        // not move with the slide.
+        let welded = base.iter().any(|(l, _)| *l == o.child.link);
+        if o.joint_type != urdf_rs::JointType::Prismatic || !on_base || welded {
             continue;
         }
         let el = format!("<joint name=\"{}\">", o.name);
