@@ -28,6 +28,7 @@ mod model_families;
 mod model_plant_loop;
 mod pid_predictive;
 mod plot;
+mod real_files_round3;
 mod real_urdfs;
 mod recording;
 mod robustness;
