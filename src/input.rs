@@ -13,7 +13,9 @@
 //! one); text that is not UTF-8 is refused, naming the line and column of the first bad byte.
 //!
 //! [`Num`] is how a number the user gave is echoed in a message or a table (`1e308`, not 309
-//! digits).
+//! digits); [`window`] is how a text is (a formula of 100 000 characters is echoed as the 120
+//! around the column at fault); [`is_hidden_control`] is the test a text that is printed back
+//! (a unit) passes: no control, format or bidirectional-override character.
 
 use std::fmt;
 use std::io::{self, Read};
@@ -31,6 +33,87 @@ pub fn floor_sig(v: f64, digits: i32) -> f64 {
     let scale = 10f64.powi(digits - 1 - v.log10().floor() as i32);
     let r = (v * scale).floor() / scale;
     if r > v || r <= 0.0 { v } else { r }
+}
+
+/// A TOML value as the program writes it into a scenario's text and echoes it (a `--set`
+/// override, a sweep's swept value, the `set:` line of a run's header): TOML's own text, but a
+/// float outside [`Num`]'s plain range in exponent form (`1e300`, `1.5e-7`: TOML floats that read
+/// back to the same number), not the 301 digits TOML writes for 1e300.
+pub fn toml_text(v: &toml::Value) -> String {
+    use ngpc_core::echo::{EXPONENT_BELOW, EXPONENT_FROM};
+    match v {
+        toml::Value::Float(x)
+            if x.is_finite()
+                && *x != 0.0
+                && (x.abs() >= EXPONENT_FROM || x.abs() < EXPONENT_BELOW) =>
+        {
+            format!("{x:e}")
+        }
+        other => other.to_string(),
+    }
+}
+
+/// The widest piece of a user's text a message echoes, in characters.
+pub const MAX_ECHO_CHARS: usize = 120;
+
+/// `text` as a message echoes it: whole up to [`MAX_ECHO_CHARS`] characters; beyond, the
+/// [`MAX_ECHO_CHARS`] characters around character `column` (1-based; from the start where it
+/// is `None`), with `…` where text is left out on either side.
+pub fn window(text: &str, column: Option<usize>) -> String {
+    let n = text.chars().count();
+    if n <= MAX_ECHO_CHARS {
+        return text.to_owned();
+    }
+    let at = column.unwrap_or(1).clamp(1, n) - 1;
+    let from = at
+        .saturating_sub(MAX_ECHO_CHARS / 2)
+        .min(n - MAX_ECHO_CHARS);
+    let to = from + MAX_ECHO_CHARS;
+    let mut out = String::with_capacity(4 * MAX_ECHO_CHARS + 6);
+    if from > 0 {
+        out.push('…');
+    }
+    out.extend(text.chars().skip(from).take(MAX_ECHO_CHARS));
+    if to < n {
+        out.push('…');
+    }
+    out
+}
+
+/// Whether `c` is a character a text printed back to the user must not have: a control
+/// character (Unicode Cc), a format character (Cf: the bidirectional embeddings, overrides and
+/// isolates U+202A–U+202E and U+2066–U+2069, the marks U+200E, U+200F and U+061C, zero-width
+/// characters, soft hyphens …), or a line or paragraph separator (U+2028, U+2029). A unit with
+/// U+202E would print the rest of its line right to left, so `m/s` could be made to read `s/m`.
+pub fn is_hidden_control(c: char) -> bool {
+    if c.is_control() {
+        return true;
+    }
+    // Unicode 16's general category Cf, with Zl and Zp.
+    matches!(
+        c,
+        '\u{ad}'
+            | '\u{600}'..='\u{605}'
+            | '\u{61c}'
+            | '\u{6dd}'
+            | '\u{70f}'
+            | '\u{890}'..='\u{891}'
+            | '\u{8e2}'
+            | '\u{180e}'
+            | '\u{200b}'..='\u{200f}'
+            | '\u{2028}'..='\u{202e}'
+            | '\u{2060}'..='\u{2064}'
+            | '\u{2066}'..='\u{206f}'
+            | '\u{feff}'
+            | '\u{fff9}'..='\u{fffb}'
+            | '\u{110bd}'
+            | '\u{110cd}'
+            | '\u{13430}'..='\u{1343f}'
+            | '\u{1bca0}'..='\u{1bca3}'
+            | '\u{1d173}'..='\u{1d17a}'
+            | '\u{e0001}'
+            | '\u{e0020}'..='\u{e007f}'
+    )
 }
 
 /// The UTF-8 byte-order mark.
@@ -435,6 +518,105 @@ mod tests {
             r.error(&e, 7),
             InputError::RecordTooLong { line: 7, .. }
         ));
+    }
+
+    #[test]
+    fn toml_floats_are_short_and_read_back_exactly() {
+        for x in [
+            1e300,
+            -1e300,
+            1e-7,
+            1.5e-300,
+            1e9,
+            123456789.0,
+            0.1,
+            3.0,
+            1e-6,
+            f64::MAX,
+        ] {
+            let t = toml_text(&toml::Value::Float(x));
+            assert!(t.len() <= 25, "{x:e}: {t}");
+            let back: toml::Table = toml::from_str(&format!("v = {t}")).unwrap();
+            assert_eq!(back["v"].as_float(), Some(x), "{t}");
+        }
+        assert_eq!(toml_text(&toml::Value::Float(1e300)), "1e300");
+        assert_eq!(toml_text(&toml::Value::Float(3.0)), "3.0");
+        assert_eq!(toml_text(&toml::Value::Integer(3)), "3");
+    }
+
+    #[test]
+    fn a_long_text_is_echoed_as_a_window_around_its_column() {
+        let short = "x + 1";
+        assert_eq!(window(short, Some(3)), short);
+        // Numbers in a row: every stretch of 120 characters occurs once.
+        let long: String = (0..30_000)
+            .map(|i: u32| format!("{i},"))
+            .collect::<String>()
+            .chars()
+            .take(100_000)
+            .collect();
+        for col in [
+            None,
+            Some(1),
+            Some(4097),
+            Some(99_999),
+            Some(100_000),
+            Some(10_000_000),
+        ] {
+            let w = window(&long, col);
+            let inner = w.trim_matches('…');
+            assert_eq!(inner.chars().count(), MAX_ECHO_CHARS, "{col:?}");
+            // The window is the text's own characters, around the column where there is room.
+            let at = long.find(inner).unwrap();
+            let c = col.unwrap_or(1).min(100_000) - 1;
+            assert!(at <= c && c < at + MAX_ECHO_CHARS, "{col:?}: {at}");
+            assert_eq!(w.starts_with('…'), at > 0, "{col:?}");
+            assert_eq!(w.ends_with('…'), at + MAX_ECHO_CHARS < 100_000, "{col:?}");
+        }
+        // Characters, not bytes: a window never splits one.
+        let wide = "é".repeat(1000);
+        assert_eq!(
+            window(&wide, Some(500)).trim_matches('…'),
+            "é".repeat(MAX_ECHO_CHARS)
+        );
+    }
+
+    #[test]
+    fn bidi_and_format_characters_are_hidden_controls() {
+        let refused = [
+            '\u{0}',
+            '\n',
+            '\u{7f}',
+            '\u{85}',
+            '\u{202a}',
+            '\u{202b}',
+            '\u{202c}',
+            '\u{202d}',
+            '\u{202e}',
+            '\u{2066}',
+            '\u{2067}',
+            '\u{2068}',
+            '\u{2069}',
+            '\u{200e}',
+            '\u{200f}',
+            '\u{61c}',
+            '\u{200b}',
+            '\u{200d}',
+            '\u{2060}',
+            '\u{feff}',
+            '\u{ad}',
+            '\u{2028}',
+            '\u{2029}',
+            '\u{e0001}',
+        ];
+        for c in refused {
+            assert!(is_hidden_control(c), "U+{:04X}", c as u32);
+        }
+        for c in [
+            'm', '/', '°', 'µ', 'Ω', '²', '·', ' ', '₀', 'é', '中', '\u{2070}', '\u{2065}',
+        ] {
+            assert!(!is_hidden_control(c), "U+{:04X}", c as u32);
+        }
     }
 
     #[test]

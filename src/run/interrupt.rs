@@ -1,5 +1,6 @@
 //! SIGINT and SIGTERM, caught: the runs stop at their next tick and the job finishes its outputs.
 
+use std::io::Write as _;
 use std::sync::Arc;
 use std::sync::atomic::AtomicUsize;
 
@@ -30,7 +31,9 @@ impl Interrupt {
                     seen += 1;
                     if seen >= 2 {
                         crate::output::atomic::undo_all_and_hold();
-                        eprintln!(
+                        // Not `eprintln!`: a panic on a closed stderr would skip the exit.
+                        let _ = writeln!(
+                            std::io::stderr(),
                             "ngpc: a second {}: stopped at once, its temporary files removed",
                             signal_name(sig)
                         );

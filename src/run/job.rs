@@ -13,7 +13,7 @@ use crate::control::ControllerSpec;
 use crate::output::atomic::check_distinct;
 use crate::output::csv::RunCsv;
 use crate::output::plot::RunPlot;
-use crate::output::recording::{RecordingOutput, Sink};
+use crate::output::recording::{RecordingOutput, Sink, ViewerSlot, Waited, connect};
 use crate::output::{Failure, Output, RunDesc, RunSink, SummaryJson};
 use crate::plant::PlantKind;
 use crate::scenario::Scenario;
@@ -38,7 +38,11 @@ pub struct Outputs {
 impl Outputs {
     /// The outputs asked for, in the order they are checked, planned and finished (the
     /// recording goes to `recording`, checked by [`recording_sink`]).
-    fn list(&self, recording: Option<Sink>) -> Result<Vec<Box<dyn Output>>, Failure> {
+    fn list(
+        &self,
+        recording: Option<Sink>,
+        viewer: &ViewerSlot,
+    ) -> Result<Vec<Box<dyn Output>>, Failure> {
         let mut list: Vec<Box<dyn Output>> = Vec::new();
         if let Some(sink) = recording {
             let what = if self.recording.is_some() {
@@ -46,7 +50,9 @@ impl Outputs {
             } else {
                 "the recording"
             };
-            list.push(Box::new(RecordingOutput::new(sink, what)));
+            list.push(Box::new(
+                RecordingOutput::new(sink, what).with_viewer(viewer.clone()),
+            ));
         }
         if let Some(p) = &self.summary {
             list.push(Box::new(SummaryJson::new(p)));
@@ -97,6 +103,9 @@ pub struct Done {
     pub failures: Vec<RunError>,
     /// The signal that stopped the job, if one did.
     pub interrupted: Option<i32>,
+    /// Whether the outputs were written: `false` only when a signal came while the job waited
+    /// for a viewer (`--connect`), before anything ran.
+    pub written: bool,
 }
 
 /// The longest file name derived from a scenario's name (without the extension).
@@ -130,6 +139,21 @@ fn failed_row(sc: &Scenario, plant: PlantKind, spec: &ControllerSpec, e: &RunErr
         _ => (Status::Failed, 0.0),
     };
     row_without_metrics(sc, plant, spec, status, e.to_string(), time)
+}
+
+/// A job a signal stopped before any run started and any output was made: every row skipped.
+fn not_run(sc: &Scenario, plan: &[Planned<'_>], sig: i32) -> Done {
+    Done {
+        runs: Vec::new(),
+        summaries: plan
+            .iter()
+            .map(|p| skipped_row(sc, p.desc.plant, p.spec, sig))
+            .collect(),
+        recording: None,
+        failures: Vec::new(),
+        interrupted: Some(sig),
+        written: false,
+    }
 }
 
 /// The row of a run that a signal kept from starting.
@@ -216,12 +240,14 @@ fn recording_sink(sc: &Scenario, job: &Job) -> Result<Option<Sink>, Failure> {
             Sink::File(PathBuf::from("recordings").join(format!("{}.rrd", file_name_for(&sc.name))))
         }))
     };
-    if let Some(Sink::Connect(Some(url))) = &sink {
-        url.parse::<rerun::external::re_uri::ProxyUri>().map_err(|e| {
-            Failure::BadInput(format!(
-                "--connect {url}: not a viewer address ({e}); e.g. rerun+http://127.0.0.1:9876/proxy"
-            ))
-        })?;
+    if let Some(Sink::Connect(v)) = &sink {
+        v.uri()?;
+        if !(v.timeout_s.is_finite() && v.timeout_s > 0.0) {
+            return Err(Failure::BadInput(format!(
+                "--connect-timeout {}: the wait for a viewer is a finite number of seconds > 0",
+                crate::input::Num(v.timeout_s)
+            )));
+        }
     }
     Ok(sink)
 }
@@ -250,18 +276,22 @@ fn plan_runs<'s>(sc: &Scenario, job: &Job, specs: &[&'s ControllerSpec]) -> Vec<
         .collect()
 }
 
-/// Plans the outputs: distinct from each other and from the inputs, each beside its target.
-fn plan_outputs(
-    sc: &Scenario,
-    outputs: &mut [Box<dyn Output>],
-    plan: &[Planned<'_>],
-) -> Result<(), Failure> {
+/// Checks the outputs: distinct from each other and from the inputs.
+fn check_outputs(sc: &Scenario, outputs: &[Box<dyn Output>]) -> Result<(), Failure> {
     let named: Vec<(&str, &Path)> = outputs.iter().filter_map(|o| o.file()).collect();
     let mut inputs: Vec<(&str, &Path)> = vec![("the URDF", &sc.slider.source)];
     if sc.source.exists() {
         inputs.push(("the scenario", &sc.source));
     }
-    check_distinct(&named, &inputs)?;
+    check_distinct(&named, &inputs)
+}
+
+/// Plans the outputs, each beside its target (checked first: [`check_outputs`]).
+fn plan_outputs(
+    sc: &Scenario,
+    outputs: &mut [Box<dyn Output>],
+    plan: &[Planned<'_>],
+) -> Result<(), Failure> {
     let descs: Vec<RunDesc> = plan.iter().map(|p| p.desc.clone()).collect();
     for o in outputs.iter_mut() {
         o.plan(sc, &descs)?;
@@ -459,6 +489,7 @@ fn collect(
         recording: None,
         failures: Vec::new(),
         interrupted,
+        written: true,
     };
     for e in ended {
         let p = &plan[e.index];
@@ -547,8 +578,24 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, Failure> {
         Some(Sink::File(p)) => Some(p.clone()),
         _ => None,
     };
-    let mut outputs = job.outputs.list(sink)?;
+    let viewer = match &sink {
+        Some(Sink::Connect(v)) => Some(v.clone()),
+        _ => None,
+    };
+    let slot = ViewerSlot::default();
+    let mut outputs = job.outputs.list(sink, &slot)?;
     let plan = plan_runs(sc, job, &specs);
+    check_outputs(sc, &outputs)?;
+    // A viewer is waited for before any output's file is made: a job that times out or is
+    // stopped meanwhile leaves nothing behind.
+    if let Some(v) = viewer {
+        match connect(&v, job.interrupt.as_ref().map(Interrupt::token))? {
+            Waited::Connected(c) => {
+                *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(c);
+            }
+            Waited::Interrupted(sig) => return Ok(not_run(sc, &plan, sig)),
+        }
+    }
     plan_outputs(sc, &mut outputs, &plan)?;
 
     // Dispatch, collect in order, finish.

@@ -24,8 +24,9 @@ pub enum ScenarioError {
         /// toml/serde's message.
         message: String,
     },
-    /// A value outside what is allowed.
-    #[error("{file}:{line}: `{key}` = {value}: {allowed}")]
+    /// A value outside what is allowed (a value longer than a window is echoed as its start:
+    /// [`echoed`]).
+    #[error("{file}:{line}: `{key}` = {}: {allowed}", echoed(.value))]
     Value {
         /// File.
         file: PathBuf,
@@ -53,8 +54,17 @@ pub enum ScenarioError {
     },
 }
 
-/// The widest line of input a message echoes, in characters.
-const MAX_ECHO_CHARS: usize = 120;
+use crate::input::MAX_ECHO_CHARS;
+
+/// A value as an error echoes it: whole where it is short (as a window of a long formula
+/// already is), else its first [`MAX_ECHO_CHARS`] characters.
+fn echoed(value: &str) -> std::borrow::Cow<'_, str> {
+    if value.chars().count() <= 2 * MAX_ECHO_CHARS {
+        value.into()
+    } else {
+        crate::input::window(value, None).into()
+    }
+}
 
 /// toml's message with every echoed line cut to a window around the error's column (its `^`
 /// marker on the next line), so that a 1 MB line gives a short message.

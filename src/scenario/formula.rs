@@ -165,9 +165,10 @@ fn locate(cx: &Cx<'_>, raw: &RawFormula, e: FormulaError) -> ScenarioError {
             (format!("model.{k}"), span)
         }
     };
+    // A long formula is echoed as a window around its column (the column counts in the whole).
     let value = e.text.as_ref().map_or_else(
         || "…".to_owned(),
-        |t| toml::Value::String(t.clone()).to_string(),
+        |t| toml::Value::String(crate::input::window(t, e.column)).to_string(),
     );
     let allowed = match e.column {
         Some(c) => format!("column {c}: {}", e.message),
@@ -305,7 +306,8 @@ const MAX_UNIT_CHARS: usize = 32;
 
 /// `units`: each for a state, or for the input (`u`) and the disturbance (`d`) where no state
 /// has that name; each 1 to [`MAX_UNIT_CHARS`] characters, no brackets (a CSV heading is
-/// `name[unit]`) and no control character.
+/// `name[unit]`) and no control, format or bidirectional control character
+/// ([`crate::input::is_hidden_control`]: a unit is printed in every table and heading).
 fn units_of(
     cx: &Cx<'_>,
     raw: &RawFormula,
@@ -327,7 +329,9 @@ fn units_of(
             cx.err(
                 v.span(),
                 &format!("model.units.{k}"),
-                toml::Value::String(text.clone()).to_string(),
+                // Escaped as Rust writes strings: a bidi override shows as `\u{202e}` and does
+                // not turn the message around.
+                format!("{:?}", crate::input::window(text, None)),
                 allowed,
             )
         };
@@ -339,8 +343,15 @@ fn units_of(
             )));
         }
         let n = text.chars().count();
-        if n == 0 || n > MAX_UNIT_CHARS || text.chars().any(|c| c.is_control() || "[]".contains(c))
-        {
+        if let Some(c) = text.chars().find(|c| crate::input::is_hidden_control(*c)) {
+            return Err(bad(format!(
+                "character U+{:04X} is a control, format or bidirectional control character, \
+                 which would print as nothing or turn the text around it; a unit is 1 to \
+                 {MAX_UNIT_CHARS} printable characters without `[` or `]`",
+                c as u32
+            )));
+        }
+        if n == 0 || n > MAX_UNIT_CHARS || text.chars().any(|c| "[]".contains(c)) {
             return Err(bad(format!(
                 "a unit is 1 to {MAX_UNIT_CHARS} characters, without `[`, `]` or control \
                  characters (a CSV heading is name[unit]); leave the key out for none"

@@ -46,9 +46,24 @@ pub use timing::{MAX_DURATION_S, MAX_STEP_S, MAX_STEPS, MIN_STEP_S, check_durati
 
 use read::{Ctx, RawTable};
 
+/// The keys a scenario has at its top level that are values, not tables (`--set seed=3`).
+pub const TOP_LEVEL_KEYS: [&str; 3] = ["name", "description", "seed"];
+
+/// The tables (and arrays of tables) a scenario has at its top level (`--set plant.KEY=…`).
+pub const TOP_LEVEL_TABLES: [&str; 8] = [
+    "plant",
+    "model",
+    "controller",
+    "reference",
+    "timing",
+    "noise",
+    "sensor",
+    "load",
+];
+
 /// The file as written: the tables whose keys do not depend on a kind are typed (serde checks
 /// them); the others are read with spans by their validators. The field order is the order
-/// serde lists the allowed keys in.
+/// serde lists the allowed keys in ([`TOP_LEVEL_KEYS`], then [`TOP_LEVEL_TABLES`]).
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
@@ -450,5 +465,30 @@ impl Scenario {
             s[..self.formula_initial.len()].copy_from_slice(&self.formula_initial);
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_top_level_key_lists_are_the_ones_serde_reads() {
+        // serde's refusal of an unknown top-level key lists every field the file may have.
+        let e = toml::from_str::<RawScenario>("zzz = 1")
+            .unwrap_err()
+            .message()
+            .to_owned();
+        let listed: Vec<&str> = TOP_LEVEL_KEYS
+            .iter()
+            .chain(TOP_LEVEL_TABLES.iter())
+            .copied()
+            .collect();
+        for k in &listed {
+            assert!(e.contains(&format!("`{k}`")), "{k}: {e}");
+        }
+        let expected = e.matches('`').count() / 2;
+        // `zzz` itself is quoted once more.
+        assert_eq!(expected, listed.len() + 1, "{e}");
     }
 }

@@ -1,9 +1,10 @@
 //! Numbers echoed back to a user, in messages and tables: [`Num`].
 //!
 //! `{}` of an `f64` never uses an exponent: `1e308` prints as 309 digits and `1e-300` as 302
-//! characters, which turns a one-line refusal into a screenful. [`Num`] keeps the plain digits
-//! where they are short and switches to the exponent form beyond, so an echoed number is at most
-//! about 25 characters whatever the user wrote.
+//! characters, which turns a one-line refusal into a screenful; and `{:.4}` of `1e-7` prints
+//! `0.0000`, which reads as zero. [`Num`] keeps the plain digits where they are short and show
+//! the number, and switches to the exponent form beyond, so an echoed number is at most about
+//! 25 characters whatever the user wrote, and a number that is not zero never reads as zero.
 
 use core::fmt;
 
@@ -12,13 +13,15 @@ use core::fmt;
 pub const EXPONENT_FROM: f64 = 1e9;
 
 /// Below this magnitude (and above 0), a number without a precision is written in exponent
-/// form (`1e-7`; `1e-6` is still `0.000001`). With a precision (`{:.3}`) small numbers keep
-/// the plain form: they round to `0.000`, which is short already.
+/// form (`1e-7`; `1e-6` is still `0.000001`). With a precision `p` (`{:.3}`) the bound is
+/// `10^-p` instead: a number whose first significant digit the fixed form would not show
+/// (`0.0004` at 3 decimals, which reads `0.000`) is written `4.000e-4`.
 pub const EXPONENT_BELOW: f64 = 1e-6;
 
-/// An `f64` as a message echoes it: `{}` between [`EXPONENT_BELOW`] and [`EXPONENT_FROM`] in
-/// magnitude (and for 0, infinities and NaN), `{:e}` beyond; a precision (`{:.3}`) applies to
-/// either form and a width (`{:>10}`) pads the result.
+/// An `f64` as a message or a table echoes it: `{}` between [`EXPONENT_BELOW`] and
+/// [`EXPONENT_FROM`] in magnitude (and for 0, infinities and NaN), `{:e}` beyond; a precision
+/// (`{:.3}`) applies to either form (and moves the lower bound to `10^-p`) and a width
+/// (`{:>10}`) pads the result.
 ///
 /// ```
 /// use ngpc_core::echo::Num;
@@ -27,15 +30,22 @@ pub const EXPONENT_BELOW: f64 = 1e-6;
 /// assert_eq!(Num(-1.5e-300).to_string(), "-1.5e-300");
 /// assert_eq!(format!("{:>8.3}", Num(2.0)), "   2.000");
 /// assert_eq!(format!("{:.3}", Num(1e308)), "1.000e308");
+/// assert_eq!(format!("{:.4}", Num(1e-7)), "1.0000e-7");
+/// assert_eq!(format!("{:.4}", Num(0.0)), "0.0000");
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Num(pub f64);
 
 impl Num {
-    /// Whether `x` is written in exponent form (`precise`: a precision was asked for).
-    fn exponent(x: f64, precise: bool) -> bool {
+    /// Whether `x` is written in exponent form (`precision`: the decimals asked for, if any).
+    fn exponent(x: f64, precision: Option<usize>) -> bool {
         let a = x.abs();
-        x.is_finite() && (a >= EXPONENT_FROM || (!precise && a != 0.0 && a < EXPONENT_BELOW))
+        let below = match precision {
+            // 10^-p, exactly as the fixed form's last decimal (0 for a precision beyond f64's).
+            Some(p) => 10f64.powi(-(p.min(400) as i32)),
+            None => EXPONENT_BELOW,
+        };
+        x.is_finite() && (a >= EXPONENT_FROM || (a != 0.0 && a < below))
     }
 }
 
@@ -65,7 +75,7 @@ impl fmt::Display for Num {
             bytes: [0; 64],
             len: 0,
         };
-        let exponent = Self::exponent(x, f.precision().is_some());
+        let exponent = Self::exponent(x, f.precision());
         let written = match (f.precision(), exponent) {
             (Some(p), true) => write!(buf, "{x:.p$e}"),
             (Some(p), false) => write!(buf, "{x:.p$}"),
@@ -141,7 +151,33 @@ mod tests {
         assert_eq!(format!("{:>10.6}", Num(0.0125)), "  0.012500");
         assert_eq!(format!("{:>10.3}", Num(1e300)), " 1.000e300");
         assert_eq!(format!("{:<6}|", Num(2.5)), "2.5   |");
-        assert_eq!(format!("{:.3}", Num(1e-9)), "0.000");
         assert_eq!(format!("{:>4}", Num(123456.0)), "123456");
+    }
+
+    #[test]
+    fn a_number_that_is_not_zero_never_reads_as_zero() {
+        // With a precision, a number whose first digit the decimals would not show.
+        assert_eq!(format!("{:.3}", Num(1e-9)), "1.000e-9");
+        assert_eq!(format!("{:.4}", Num(-4.2e-5)), "-4.2000e-5");
+        assert_eq!(format!("{:.3}", Num(0.001)), "0.001");
+        assert_eq!(format!("{:.3}", Num(0.00099)), "9.900e-4");
+        assert_eq!(format!("{:.0}", Num(0.4)), "4e-1");
+        assert_eq!(format!("{:.2}", Num(0.0)), "0.00");
+        assert_eq!(format!("{:>10.4}", Num(1e-300)), "1.0000e-300");
+        // Every precision and magnitude: the text parses back within its last digit, and
+        // reads as zero only for zero.
+        for p in 0..8usize {
+            for k in -320..=308 {
+                let x = 1.234 * 10f64.powi(k);
+                if !x.is_finite() || x == 0.0 {
+                    continue;
+                }
+                let s = format!("{:.p$}", Num(x));
+                let back: f64 = s.parse().unwrap();
+                assert!(back != 0.0, "{x:e} at {p}: {s}");
+                assert!(s.len() <= 25 + p, "{x:e} at {p}: {s}");
+                assert!((back - x).abs() <= x.abs() * 0.5, "{x:e} at {p}: {s}");
+            }
+        }
     }
 }

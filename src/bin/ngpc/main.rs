@@ -11,6 +11,25 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// `eprintln!` for the whole binary (declared before the modules, so every one of them uses
+/// it): std's panics when stderr is a closed pipe (`ngpc … 2>&1 | head -0`), which turns an
+/// error's exit 2 into a panic's 101. This one writes through [`stderr_line`], which ignores
+/// a failure to write: what cannot be said is lost, the exit code stays.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        $crate::stderr_line(format_args!($($arg)*))
+    };
+}
+
+/// Writes one line to stderr; a closed pipe (or any other failure) is ignored.
+fn stderr_line(args: std::fmt::Arguments<'_>) {
+    use std::io::Write as _;
+    let mut e = std::io::stderr().lock();
+    let _ = e.write_fmt(args);
+    let _ = e.write_all(b"\n");
+    let _ = e.flush();
+}
+
 mod analyze;
 mod bench;
 mod check;

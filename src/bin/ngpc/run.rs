@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use ngpc_testbed::output::recording::Sink;
+use ngpc_testbed::output::recording::{Sink, Viewer};
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{self, Job};
 use ngpc_testbed::scenario::Scenario;
@@ -64,9 +64,16 @@ struct Outputs {
     /// Save the recording, then open it in the Rerun viewer (must match rerun 0.36.3).
     #[arg(long, conflicts_with_all = ["connect"])]
     spawn: bool,
-    /// Stream the recording to a running viewer instead of a file (default URL if none given).
+    /// Stream the recording to a running viewer instead of a file (default URL if none given:
+    /// rerun+http://127.0.0.1:9876/proxy, where `rerun` listens); nothing runs until it answers.
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
     connect: Option<String>,
+    /// With --connect: how long to wait for the viewer to answer before failing (exit 1, nothing
+    /// run or written).
+    #[arg(long, value_name = "SECONDS", requires = "connect",
+          default_value_t = ngpc_testbed::output::recording::DEFAULT_CONNECT_TIMEOUT_S,
+          value_parser = seconds)]
+    connect_timeout: f64,
     /// Write the summary as a JSON array, one object per run.
     #[arg(long, value_name = "FILE.json")]
     summary: Option<PathBuf>,
@@ -88,10 +95,9 @@ impl Outputs {
     /// What the job writes: `--connect` wins over `--save` (clap keeps them apart anyway).
     fn job_outputs(&self) -> run::Outputs {
         let recording = match (&self.connect, &self.save) {
-            (Some(url), _) => Some(Sink::Connect(if url.is_empty() {
-                None
-            } else {
-                Some(url.clone())
+            (Some(url), _) => Some(Sink::Connect(Viewer {
+                url: (!url.is_empty()).then(|| url.clone()),
+                timeout_s: self.connect_timeout,
             })),
             (None, Some(p)) => Some(Sink::File(p.clone())),
             (None, None) => None,
@@ -103,6 +109,14 @@ impl Outputs {
             csv: self.csv.clone(),
             plot: self.plot.clone(),
         }
+    }
+}
+
+/// A wait in seconds: a finite number > 0.
+fn seconds(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err("a wait in seconds: a finite number > 0, e.g. 30".to_owned()),
     }
 }
 
@@ -172,12 +186,21 @@ fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> R
         ("csv", &out.csv),
         ("summary", &out.summary),
     ] {
-        if let Some(p) = p {
+        if let Some(p) = p.as_ref().filter(|_| done.written) {
             let _ = writeln!(o, "{what}: {}", p.display());
         }
     }
     // A closed stdout does not hide a failure or an interrupt: they decide the exit first.
     let emitted = cli::emit(&o);
+    if let Some(sig) = done.interrupted
+        && !done.written
+    {
+        eprintln!(
+            "interrupted by {} while waiting for the viewer: nothing ran and nothing was written",
+            run::signal_name(sig)
+        );
+        return Err(cli::interrupted(sig));
+    }
     if let Some(sig) = done.interrupted {
         // The time the interrupted runs reached (the skipped ones did not start).
         let t = done

@@ -66,8 +66,11 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
         find(Signal::Reference)?,
         find(Signal::Error)?,
     );
-    let (est, truth, u) = (
-        find(Signal::DisturbanceEstimate)?,
+    // Only controllers with an estimate log it: the CSV of a job without one has no column.
+    let est = header
+        .iter()
+        .position(|h| parse_heading(h).0 == Signal::DisturbanceEstimate.name());
+    let (truth, u) = (
         find(Signal::TrueLumpedDisturbance)?,
         find(Signal::UApplied)?,
     );
@@ -121,9 +124,10 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
         c.t.push(num(t)?);
         c.r.push(rv);
         c.y.push(rv - ev);
-        let b = num(est)?;
-        if !cells[est].is_empty() {
-            c.estimate.get_or_insert_with(Vec::new).push(b);
+        if let Some(est) = est
+            && !cells[est].is_empty()
+        {
+            c.estimate.get_or_insert_with(Vec::new).push(num(est)?);
         }
         c.truth.push(num(truth)?);
         c.u.push(num(u)?);
@@ -131,7 +135,9 @@ fn read_runs(path: &Path, header: &[String], mut r: CsvReader) -> Result<RunFigu
     if fig.runs.is_empty() {
         return Err(r.bad("no rows"));
     }
-    let columns = [t, ref_col, e, est, truth, u].map(|i| header[i].as_str());
+    let estimate = est.map_or(Signal::DisturbanceEstimate.name(), |i| header[i].as_str());
+    let [t, ref_col, e, truth, u] = [t, ref_col, e, truth, u].map(|i| header[i].as_str());
+    let columns = [t, ref_col, e, estimate, truth, u];
     for c in &fig.runs {
         drawable(c, columns).map_err(|what| r.bad(what))?;
     }
@@ -345,5 +351,31 @@ mod tests {
             (0.0, 1.0, 0.75, 0.5, 2.0)
         );
         assert!(c.estimate.is_none(), "an empty cell is no estimate");
+    }
+
+    #[test]
+    fn a_run_csv_without_an_estimate_column_reads() {
+        // What `ngpc run --csv` writes for a job whose controllers have no estimate (ngpc, pid).
+        let cols = [
+            Signal::Time,
+            Signal::Reference,
+            Signal::Error,
+            Signal::TrueLumpedDisturbance,
+            Signal::UApplied,
+        ];
+        let mut text = line(run_header(&cols, &Naming::family(SliderOutput::Position)));
+        text.push_str(&line([
+            "engine", "ngpc", "0", "0.01", "0.01", "0.5", "2", "s",
+        ]));
+        text.push_str(&line([
+            "engine", "ngpc", "0.001", "0.01", "0.009", "0.5", "3", "s",
+        ]));
+        let Table::Runs(fig) = read_text(&text) else {
+            panic!("runs")
+        };
+        let c = &fig.runs[0];
+        assert_eq!(c.t, [0.0, 0.001]);
+        assert_eq!(c.u, [2.0, 3.0]);
+        assert!(c.estimate.is_none());
     }
 }

@@ -14,7 +14,10 @@ mod stream;
 
 pub use crate::output::style::DISTURBANCE_RANGE_FROM;
 pub use crate::output::{BATCH_ROWS, RunDesc};
-pub use file::{APP_ID, Sink, recording_id, verify};
-pub use output::RecordingOutput;
+pub use file::{
+    APP_ID, Connection, DEFAULT_CONNECT_TIMEOUT_S, Sink, Viewer, Waited, connect, recording_id,
+    verify,
+};
+pub use output::{RecordingOutput, ViewerSlot};
 pub use scene::{FRAME_PERIOD_S, TIMELINE, entity_path};
 pub use stream::{LogFn, StreamSink, Streamer};

@@ -3,11 +3,14 @@
 
 use std::path::Path;
 
-use super::file::Sink;
+use super::file::{Connection, Sink};
 use super::stream::Streamer;
 use crate::output::atomic::Target;
 use crate::output::{Failure, Output, RunDesc, RunSink, Status, Summary};
 use crate::scenario::Scenario;
+
+/// Where a job puts the viewer that answered `--connect`, for its recording to stream to.
+pub type ViewerSlot = std::sync::Arc<std::sync::Mutex<Option<Connection>>>;
 
 /// A job's recording: to a file (written under a temporary name, renamed when the job
 /// commits) or to a viewer.
@@ -17,6 +20,9 @@ pub struct RecordingOutput {
     what: &'static str,
     target: Option<Target>,
     scenario: Option<Scenario>,
+    /// The viewer that answered, for `--connect`: put in the slot by the job once it has
+    /// waited for it ([`super::connect`]), taken when the recorder starts.
+    viewer: ViewerSlot,
     streamer: Option<Streamer>,
     /// The runs that ran (or began), in order: the blueprint's.
     ran: Vec<RunDesc>,
@@ -30,9 +36,16 @@ impl RecordingOutput {
             what,
             target: None,
             scenario: None,
+            viewer: ViewerSlot::default(),
             streamer: None,
             ran: Vec::new(),
         }
+    }
+
+    /// Streams to the viewer the job puts in `slot` before the first run.
+    pub fn with_viewer(mut self, slot: ViewerSlot) -> Self {
+        self.viewer = slot;
+        self
     }
 
     /// The recorder, started with the first run (so that nothing is sent to a viewer before
@@ -44,7 +57,9 @@ impl RecordingOutput {
                 (other, _) => other.clone(),
             };
             let sc = self.scenario.as_ref().expect("planned");
-            let s = Streamer::start(sc, &sink).map_err(|e| Failure::Failed(format!("{e:#}")))?;
+            let viewer = self.viewer.lock().unwrap_or_else(|p| p.into_inner()).take();
+            let s = Streamer::start_with(sc, &sink, viewer)
+                .map_err(|e| Failure::Failed(format!("{e:#}")))?;
             self.streamer = Some(s);
         }
         Ok(self.streamer.as_ref().expect("just started"))

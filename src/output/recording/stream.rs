@@ -4,7 +4,7 @@
 use std::sync::{Arc, Mutex};
 
 use super::blueprint::send_blueprint;
-use super::file::{Recording, Sink, open};
+use super::file::{Connection, Recording, Sink, open};
 use super::legend::Extents;
 use super::scene::{Rows, log_rows, log_scene};
 use crate::output::{BATCH_ROWS, RunDesc};
@@ -51,7 +51,16 @@ struct Batch {
 impl Streamer {
     /// Opens the sink and logs the static scene.
     pub fn start(sc: &Scenario, sink: &Sink) -> anyhow::Result<Self> {
-        let recording = open(sc, sink)?;
+        Self::start_with(sc, sink, None)
+    }
+
+    /// [`Streamer::start`] on a viewer that has answered ([`super::connect`]).
+    pub fn start_with(
+        sc: &Scenario,
+        sink: &Sink,
+        viewer: Option<Connection>,
+    ) -> anyhow::Result<Self> {
+        let recording = open(sc, sink, viewer)?;
         log_scene(&recording.rec, sc)?;
         // A few batches in flight: enough to keep both threads busy, little memory.
         let (tx, rx) = std::sync::mpsc::sync_channel::<Msg>(4);

@@ -72,8 +72,9 @@ impl Overridden {
                     }));
                 }
             };
-            values.push(v.to_string());
+            let v = crate::input::toml_text(v);
             shown.push(format!("{} = {v}", s.key));
+            values.push(v);
         }
         let spliced = if settings.is_empty() {
             None
@@ -186,7 +187,7 @@ impl Overridden {
             ];
             for (k, v) in fill {
                 if !has("plant", k) {
-                    keys.push((k, v.to_string()));
+                    keys.push((k, crate::input::toml_text(&v)));
                 }
             }
         }

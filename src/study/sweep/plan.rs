@@ -156,7 +156,7 @@ impl Plan {
         let (mut g, _) = (index / self.mc, index % self.mc);
         // The last axis varies fastest.
         for (i, vals) in self.axes.iter().rev() {
-            by_setting[*i] = vals[g % vals.len()].to_string();
+            by_setting[*i] = crate::input::toml_text(&vals[g % vals.len()]);
             g /= vals.len();
         }
         if !self.dists.is_empty() {
@@ -173,7 +173,7 @@ impl Plan {
                         .unwrap_or(low),
                     Spec::Values(_) => unreachable!("axes are not distributions"),
                 };
-                by_setting[*i] = toml::Value::Float(x).to_string();
+                by_setting[*i] = crate::input::toml_text(&toml::Value::Float(x));
             }
         }
         by_setting

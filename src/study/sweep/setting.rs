@@ -36,7 +36,43 @@ pub struct Setting {
 }
 
 fn bad(arg: &str, why: impl std::fmt::Display) -> Failure {
-    Failure::BadInput(format!("--set {arg}: {why}"))
+    Failure::BadInput(format!("--set {}: {why}", shown(arg)))
+}
+
+/// An argument as a message echoes it: on one line (a control character written as its
+/// escape, `\n`) and at most a window long ([`crate::input::window`]).
+pub fn shown(arg: &str) -> String {
+    let one_line: String = arg
+        .chars()
+        .map(|c| {
+            if crate::input::is_hidden_control(c) {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect();
+    crate::input::window(&one_line, None)
+}
+
+/// A key that is not a dotted path: one of the scenario's top-level values
+/// ([`crate::scenario::TOP_LEVEL_KEYS`]), or why not.
+fn top_level(key: &str) -> Result<(), String> {
+    use crate::scenario::{TOP_LEVEL_KEYS, TOP_LEVEL_TABLES};
+    if TOP_LEVEL_KEYS.contains(&key) {
+        return Ok(());
+    }
+    let listed = TOP_LEVEL_KEYS.join(", ");
+    if TOP_LEVEL_TABLES.contains(&key) {
+        return Err(format!(
+            "`{key}` is a table: set one of its keys (e.g. plant.coulomb_n, \
+             controller.horizon_s, timing.duration_s); the top-level values are {listed}"
+        ));
+    }
+    Err(format!(
+        "a scenario has no top-level key `{key}`: the keys are {listed} at the top, the \
+         others dotted paths such as plant.coulomb_n or controller.horizon_s"
+    ))
 }
 
 fn value(s: &str) -> toml::Value {
@@ -143,11 +179,29 @@ pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
         ));
     };
     let key = key.trim();
-    if key.is_empty() || !key.contains('.') {
+    if let Some(c) = key.chars().find(|c| crate::input::is_hidden_control(*c)) {
+        let what = match c {
+            '\n' | '\r' | '\u{2028}' | '\u{2029}' | '\u{85}' => "a line break",
+            _ => "a control character",
+        };
         return Err(bad(
             arg,
-            "the key is a dotted path such as plant.coulomb_n or controller.horizon_s",
+            format!(
+                "the key has {what} ({}): a key is one line of names and dots, such as \
+                 plant.coulomb_n",
+                c.escape_default()
+            ),
         ));
+    }
+    if key.is_empty() {
+        return Err(bad(
+            arg,
+            "no key before the `=`: write KEY=VALUE, the key a dotted path such as \
+             plant.coulomb_n or a top-level key (seed, name)",
+        ));
+    }
+    if !key.contains('.') {
+        top_level(key).map_err(|why| bad(arg, why))?;
     }
     Ok(Setting {
         key: key.to_owned(),
@@ -159,6 +213,39 @@ pub fn parse_setting(arg: &str) -> Result<Setting, Failure> {
 #[cfg(test)]
 mod grid_tests {
     use super::*;
+
+    #[test]
+    fn top_level_keys_are_keys_and_tables_and_line_breaks_are_named() {
+        for arg in ["seed=3", "name=run-7", "description=a b", " seed = 4"] {
+            let s = parse_setting(arg).unwrap();
+            assert!(!s.key.contains('.'), "{arg}");
+        }
+        assert!(matches!(
+            parse_setting("seed=1,2,3").unwrap().spec,
+            Spec::Values(ref v) if v.len() == 3
+        ));
+        let e = |arg: &str| parse_setting(arg).err().unwrap().to_string();
+        let m = e("plant=3");
+        assert!(m.contains("`plant` is a table"), "{m}");
+        let m = e("sede=3");
+        assert!(
+            m.contains("no top-level key `sede`") && m.contains("seed"),
+            "{m}"
+        );
+        let m = e("plant.coulomb\n_n=3");
+        assert!(m.contains("a line break") && m.contains("\\n"), "{m}");
+        assert!(!m.contains('\n'), "one line: {m}");
+        let m = e("plant.\u{202e}x=3");
+        assert!(
+            m.contains("a control character") && !m.contains('\u{202e}'),
+            "{m}"
+        );
+        let m = e("=3");
+        assert!(m.contains("no key before"), "{m}");
+        // A long argument is echoed as a window.
+        let m = e(&format!("plant.{}~weird(1)", "x".repeat(100_000)));
+        assert!(m.len() < 1000, "{}", m.len());
+    }
 
     #[test]
     fn grid_points_land_on_the_decimals_of_their_ends() {

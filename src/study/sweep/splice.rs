@@ -127,13 +127,15 @@ impl Template {
         };
         let mut sites: Vec<Vec<Site>> = Vec::new();
         for (arg, key) in keys {
+            let shown = super::setting::shown;
             let s = resolve_key(&text, root.get_ref(), &top, key)
-                .map_err(|e| format!("--set {arg}: {e}"))?;
+                .map_err(|e| format!("--set {}: {e}", shown(arg)))?;
             for (other, earlier) in keys.iter().zip(&sites) {
                 if s.iter().any(|x| earlier.contains(x)) {
                     return Err(format!(
-                        "--set {arg} and --set {}: both set one key; give each key once",
-                        other.0
+                        "--set {} and --set {}: both set one key; give each key once",
+                        shown(arg),
+                        shown(other.0)
                     ));
                 }
             }
@@ -222,7 +224,10 @@ impl Template {
     /// A variant's error told in the user's terms: its lines the user's, and the `--set`
     /// argument named where a setting's value is on the line it blames.
     pub(super) fn explain(&self, s: &Spliced, e: ScenarioError, args: &[&str]) -> String {
-        let named = |o: Origin| o.setting.map(|i| format!("--set {}: ", args[i]));
+        let named = |o: Origin| {
+            o.setting
+                .map(|i| format!("--set {}: ", super::setting::shown(args[i])))
+        };
         match e {
             ScenarioError::Value {
                 file,
@@ -245,6 +250,21 @@ impl Template {
                 let (o, message) = relined(&message, |n| self.origin(s, n));
                 let e = ScenarioError::Syntax { file, message };
                 format!("{}{e}", o.and_then(named).unwrap_or_default())
+            }
+            ScenarioError::Urdf {
+                file,
+                line,
+                key,
+                source,
+            } => {
+                let o = self.origin(s, line);
+                let e = ScenarioError::Urdf {
+                    file,
+                    line: o.line,
+                    key,
+                    source,
+                };
+                format!("{}{e}", named(o).unwrap_or_default())
             }
             other => other.to_string(),
         }
@@ -271,7 +291,10 @@ fn relined(message: &str, origin: impl Fn(usize) -> Origin) -> (Option<Origin>, 
 
 /// The sites of one `--set` key.
 fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Vec<Site>, String> {
-    let (head, rest) = key.split_once('.').ok_or("a dotted key")?;
+    // A top-level key (`seed`): a site in the top-level table.
+    let Some((head, rest)) = key.split_once('.') else {
+        return Ok(vec![resolve(text, root, top, &[key])?]);
+    };
     let label = head
         .strip_prefix("controller[")
         .and_then(|h| h.strip_suffix(']'));
@@ -418,6 +441,20 @@ mod tests {
         assert_eq!((o.line, o.setting), (4, Some(0)));
         let o = t.origin(&s, line("fric.no"));
         assert_eq!((o.line, o.setting), (1, Some(2)));
+    }
+
+    #[test]
+    fn top_level_keys_are_replaced_or_inserted_before_the_first_table() {
+        let (t, s) = spliced(&["seed", "name"], &["3", "\"run 7\""]);
+        let doc: toml::Table = toml::from_str(&s.text).unwrap();
+        assert_eq!(doc["seed"].as_integer(), Some(3));
+        assert_eq!(doc["name"].as_str(), Some("run 7"));
+        assert_eq!(doc["plant"]["coulomb_n"].as_float(), Some(0.2));
+        let line = |needle: &str| s.text.lines().position(|l| l.contains(needle)).unwrap() + 1;
+        let o = t.origin(&s, line("seed = 3"));
+        assert_eq!((o.line, o.setting), (1, Some(0)));
+        let o = t.origin(&s, line("name = "));
+        assert_eq!((o.line, o.setting), (1, Some(1)));
     }
 
     #[test]

@@ -272,29 +272,37 @@ impl Parser<'_> {
         r
     }
 
-    /// power := atom ('^' unary)?   (right-associative: `a^b^c = a^(b^c)`, `a^-1` allowed)
+    /// power := atom ('^' unary)?   (right-associative: `a^b^c = a^(b^c)`, `a^-1` allowed;
+    /// each exponent is one level deeper, so a tower `2^2^…^2` is held to [`MAX_DEPTH`] as
+    /// nested parentheses are)
     fn power(&mut self) -> Result<(), ParseError> {
         self.atom()?;
         if self.peek_sym('^') {
             self.at += 1;
             let mark = self.ops.len();
-            self.unary()?;
+            self.deeper()?;
+            let r = self.unary();
+            self.depth -= 1;
+            r?;
             // An integer constant exponent is a product (any sign of the base).
             let small_int = |k: f64| {
                 let i = k as i32;
                 (i as f64 == k && (-64..=64).contains(&i)).then_some(i)
             };
-            // A constant exponent is computed now (`3^2` in `2^3^2` is 9, so `2^9` a product).
-            if !self.ops[mark..]
-                .iter()
-                .any(|o| matches!(o, Op::State(_) | Op::Param(_)))
+            // A constant exponent is computed now (`3^2` in `2^3^2` is 9, so `2^9` a product),
+            // on a stack its depth fits: an exponent deeper than [`MAX_DEPTH`] is left as it
+            // is, for the depth check of the whole formula to refuse.
+            let folded_depth = depth(&self.ops[mark..]).filter(|d| *d <= MAX_DEPTH);
+            if let Some(d) = folded_depth
                 && self.ops.len() > mark + 1
+                && !self.ops[mark..]
+                    .iter()
+                    .any(|o| matches!(o, Op::State(_) | Op::Param(_)))
             {
-                let ops = self.ops[mark..].to_vec();
                 let p = Program {
                     text: String::new(),
-                    depth: depth(&ops).unwrap_or(MAX_DEPTH).min(MAX_DEPTH),
-                    ops,
+                    depth: d,
+                    ops: self.ops[mark..].to_vec(),
                 };
                 let v = p.eval::<f64>(&[], &[]);
                 if v.is_finite() {
@@ -549,6 +557,7 @@ impl Program {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use alloc::format;
     use alloc::vec;
 
     fn names() -> (Vec<String>, Vec<String>) {
@@ -610,5 +619,35 @@ mod tests {
         let deep = "(".repeat(70) + "x" + &")".repeat(70);
         bad(&deep, 65, "nested too deep");
         bad(&"-".repeat(100), 64, "nested too deep");
+    }
+
+    #[test]
+    fn towers_of_constant_powers_are_refused_as_nested_too_deep_not_folded() {
+        // 69 twos (137 characters): the tower that panicked in the constant folding.
+        let tower = |n: usize| vec!["2"; n].join("^");
+        let e = eval(&tower(69), [0.0, 0.0]).unwrap_err();
+        assert!(e.message.contains("nested too deep"), "{e:?}");
+        assert_eq!(tower(69).len(), 137);
+        // Every length from the deepest allowed on: refused, never a panic.
+        for n in 60..200 {
+            match eval(&tower(n), [0.0, 0.0]) {
+                Ok(v) => assert!(n <= MAX_DEPTH && v == f64::INFINITY, "{n}: {v}"),
+                Err(e) => assert!(e.message.contains("nested too deep"), "{n}: {e:?}"),
+            }
+        }
+        // Short towers fold to the number they are: 2^2^2^2 = 2^16.
+        assert_eq!(eval(&tower(4), [0.0, 0.0]).unwrap(), 65536.0);
+        assert_eq!(eval("x^2^3", [2.0, 0.0]).unwrap(), 256.0);
+        // A constant exponent whose stack is deeper than its nesting (two operands a level):
+        // within the nesting limit, beyond the stack's; refused, not folded on too small a stack.
+        let mut inner = String::from("1");
+        for _ in 0..40 {
+            inner = format!("1+1*({inner})");
+        }
+        let e = eval(&format!("x^({inner})"), [1.0, 0.0]).unwrap_err();
+        assert!(e.message.contains("nested too deep"), "{e:?}");
+        // The same with a state in it is refused alike (nothing is folded there).
+        let e = eval(&format!("x^({})", inner.replacen('1', "x", 1)), [1.0, 0.0]).unwrap_err();
+        assert!(e.message.contains("nested too deep"), "{e:?}");
     }
 }
