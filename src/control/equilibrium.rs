@@ -174,3 +174,4 @@ pub fn linearise(
     }
     Ok((a, b))
 }
+
