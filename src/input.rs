@@ -23,6 +23,16 @@ use std::path::{Path, PathBuf};
 
 pub use ngpc_core::echo::Num;
 
+/// A state told by its states' names, `x = 0.01, v = 0` (the values as [`Num`] writes them).
+pub fn named_state<S: AsRef<str>>(names: &[S], x: &[f64]) -> String {
+    names
+        .iter()
+        .zip(x)
+        .map(|(k, v)| format!("{} = {}", k.as_ref(), Num(*v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// `v` rounded down to `digits` significant digits, for a value a message suggests (a step to
 /// use, a T to write): never above `v`, so a bound it keeps still holds (`v` itself where the
 /// rounding would reach 0 or `v` is 0, negative or not finite).

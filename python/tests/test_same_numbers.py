@@ -116,3 +116,24 @@ def test_save_writes_the_recording_the_cli_writes(tmp_path: pathlib.Path) -> Non
     assert mine.read_bytes()[:4] == cli.read_bytes()[:4] == b"RRF2"
     assert abs(mine.stat().st_size - cli.stat().st_size) < 1024
     assert not list(tmp_path.glob("*.partial"))
+
+
+def test_pid_predictive_on_a_formula_model_equals_the_cli_bit_for_bit(tmp_path: pathlib.Path) -> None:
+    """pid-predictive (eq. 41) on the maglev written as formulas: a dict scenario through the
+    bindings gives the run CSV the command line writes for the same file."""
+    data = tomllib.loads((SCENARIOS / "maglev.toml").read_text())
+    data["controller"][0]["kind"] = "pid-predictive"
+    path = tmp_path / "maglev.toml"
+    text = (SCENARIOS / "maglev.toml").read_text().replace(
+        'kind = "ngpc-integral"', 'kind = "pid-predictive"'
+    )
+    path.write_text(text)
+    csv_path = tmp_path / "runs.csv"
+    ngpc("run", str(path), "--no-save", "--csv", str(csv_path), cwd=tmp_path)
+    cli = run_csv_columns(csv_path)
+    runs = nt.run(data, plant="model")
+    assert [(r.plant, r.controller) for r in runs] == [("model", "pid-predictive")]
+    r = runs[0]
+    assert r.summary["status"] == "ok"
+    for name, values in r.signals.items():
+        assert np.array_equal(bits(values), bits(cli[(r.plant, r.controller)][name])), name

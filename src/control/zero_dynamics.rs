@@ -158,12 +158,7 @@ pub fn check_zeros(
         })
         .collect::<Vec<_>>()
         .join(", ");
-    let at = names
-        .iter()
-        .zip(&op.state)
-        .map(|(k, v)| format!("{k} = {}", Num(*v)))
-        .collect::<Vec<_>>()
-        .join(", ");
+    let at = crate::input::named_state(names, &op.state);
     let what = format!(
         "n − ρ = {internal} internal state(s); the zero dynamics (assumption A1) linearised at \
          the operating point ({at}, u = {}) have the zero(s) {list} rad/s",

@@ -17,7 +17,7 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use crate::control::zero_dynamics::{Zeros, check_zeros};
-use crate::input::Num;
+use crate::input::{Num, named_state};
 use crate::model::{ControlAffineModel, MAX_STATE};
 use crate::sim::naming::{ModelNames, Naming};
 
@@ -272,14 +272,7 @@ fn check_gain_along(
     };
     let g1 = |v: f64| m.input_gain(&at(v));
     let _ = output_state;
-    let describe = |x: &[f64]| -> String {
-        names
-            .iter()
-            .zip(x)
-            .map(|(k, v)| format!("{k} = {}", Num(*v)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let describe = |x: &[f64]| named_state(names, x);
     for (a, b) in [(x0[j], from), (from, to)] {
         if a == b {
             continue;
@@ -389,11 +382,7 @@ fn degree_error(
             value,
             order,
         } => {
-            let at: Vec<String> = names
-                .iter()
-                .zip(state)
-                .map(|(n, v)| format!("{n} = {}", Num(*v)))
-                .collect();
+            let at = named_state(names, state);
             let deg = |r: &Option<usize>| r.map_or("none".to_owned(), |r| r.to_string());
             let field = if which == "input's" { "g" } else { "p" };
             if !value.is_finite() {
@@ -401,7 +390,7 @@ fn degree_error(
                     "L_{field} L_f^{order} h is not finite at ({}): a formula's derivative is \
                      not finite there (a square root at 0, a division by 0, …); write the model \
                      so that it is smooth over the states it meets",
-                    at.join(", ")
+                    at
                 )
             } else {
                 format!(
@@ -410,7 +399,7 @@ fn degree_error(
                      controller needs one relative degree over the states it meets",
                     deg(first),
                     deg(here),
-                    at.join(", "),
+                    at,
                     Num(*value)
                 )
             }
@@ -777,11 +766,7 @@ fn check_finite(
             })
             .or_else(|| (!h.is_finite()).then_some((Where::Output, h)));
         if let Some((at, v)) = bad {
-            let state: Vec<String> = names
-                .iter()
-                .zip(x)
-                .map(|(k, v)| format!("{k} = {}", Num(*v)))
-                .collect();
+            let state = named_state(names, x);
             let e = FormulaError {
                 at,
                 text: None,
@@ -790,7 +775,7 @@ fn check_finite(
                     "{} at the state ({}), one of those sampled (the initial state and beside \
                      it); a model's formulas must be finite over the states it meets",
                     Num(v),
-                    state.join(", ")
+                    state
                 ),
             };
             let mut e = locate(cx, raw, e);
@@ -831,11 +816,7 @@ fn check_slider(
             continue;
         };
         if gap.abs() > 1e-9 * size.max(1e-12) {
-            let at: Vec<String> = names
-                .iter()
-                .zip(x)
-                .map(|(n, v)| format!("{n} = {}", Num(*v)))
-                .collect();
+            let at = named_state(names, x);
             let t = sl.get_ref().force.get_ref().clone();
             return Err(cx.err(
                 sl.get_ref().force.span(),
@@ -845,7 +826,7 @@ fn check_slider(
                     "it must be the model's own force on the carriage, mass·f[1] ({} off at {}): \
                      the engine applies it beside the actuator's mass·g[1]·u",
                     Num(gap),
-                    at.join(", ")
+                    at
                 ),
             ));
         }

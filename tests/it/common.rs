@@ -395,3 +395,21 @@ pub fn push(sc: &ngpc_testbed::scenario::Scenario, force_n: f64, steps: usize) -
     let t = p.truth();
     (a, t.normal_force_n, t.friction_force_n)
 }
+
+/// The paper's Duffing slider as `kind = "duffing"` (nominal = true plant, 0.2 N of contact
+/// friction), one controller of `kind` with the paper's design, a 10 mm step for 5 s, the model
+/// plant's loop `model_loop`: written to `dir/fam.toml` and loaded. The family side of the
+/// tests that hold a formula model against it.
+pub fn duffing_family(
+    dir: &Path,
+    kind: &str,
+    model_loop: &str,
+) -> ngpc_testbed::scenario::Scenario {
+    let text = format!(
+        "name = \"f\"\n[plant]\nurdf = \"{}\"\ncoulomb_n = 0.2\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 500000.0\nkt_n_per_u = 1.0\n[[controller]]\nkind = \"{kind}\"\norder = 3\nhorizon_s = 1.0\np0 = 20.0\n[reference]\nkind = \"step\"\ninitial_m = 0.0\namplitude_m = 0.01\ntime_s = 0.0\n[timing]\nstep_s = 0.001\ncontrol_period_s = 0.001\nduration_s = 5.0\nmodel_loop = \"{model_loop}\"\n",
+        root().join("models/slider.urdf").display(),
+    );
+    let path = dir.join("fam.toml");
+    std::fs::write(&path, text).unwrap();
+    ngpc_testbed::scenario::Scenario::load(&path).unwrap()
+}

@@ -18,7 +18,7 @@ use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::sim::signals::{Signal, Trace};
 use ngpc_testbed::sim::{LoopMode, LoopOptions, run_loop};
 
-use crate::common::{ngpc_in, root, scenario_copy};
+use crate::common::{ngpc_in, scenario_copy};
 
 fn load(dir: &Path, name: &str, edits: &[(&str, &str)]) -> Scenario {
     Scenario::load(Path::new(&scenario_copy(dir, name, edits))).unwrap()
@@ -229,13 +229,7 @@ fn the_duffing_slider_written_as_formulas_runs_pid_predictive_as_kind_duffing_on
         (PlantKind::Model, "sampled"),
         (PlantKind::Engine, "sampled"),
     ] {
-        let fam_text = format!(
-            "name = \"f\"\n[plant]\nurdf = \"{}\"\ncoulomb_n = 0.2\n[model]\nmass_kg = 1.0\ndamping_ns_m = 5.0\nf1_n_m = 100.0\nf3_n_m3 = 500000.0\nkt_n_per_u = 1.0\n[[controller]]\nkind = \"pid-predictive\"\norder = 3\nhorizon_s = 1.0\np0 = 20.0\n[reference]\nkind = \"step\"\ninitial_m = 0.0\namplitude_m = 0.01\ntime_s = 0.0\n[timing]\nstep_s = 0.001\ncontrol_period_s = 0.001\nduration_s = 5.0\nmodel_loop = \"{loop_mode}\"\n",
-            root().join("models/slider.urdf").display(),
-        );
-        let fam_path = d.join("fam.toml");
-        std::fs::write(&fam_path, fam_text).unwrap();
-        let family = Scenario::load(&fam_path).unwrap();
+        let family = crate::common::duffing_family(d, "pid-predictive", loop_mode);
         let mut formula = formula.clone();
         formula.model_loop = family.model_loop;
         let (a, b) = (trace(&formula, plant), trace(&family, plant));
