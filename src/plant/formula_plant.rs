@@ -116,6 +116,12 @@ impl Plant for FormulaPlant {
     fn kind(&self) -> PlantKind {
         PlantKind::Model
     }
+    fn state_name(&self, i: usize) -> String {
+        match self.cfg.model.states().get(i) {
+            Some(name) => format!("the state `{name}`"),
+            None => format!("state {}", i + 1),
+        }
+    }
     fn step_s(&self) -> f64 {
         self.cfg.step_s
     }

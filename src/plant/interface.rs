@@ -147,6 +147,15 @@ pub trait Plant {
     fn continuous(&mut self) -> Option<&mut dyn ContinuousPlant> {
         None
     }
+    /// The name of state `i` in messages: a formula model's own, else the slider's.
+    fn state_name(&self, i: usize) -> String {
+        match i {
+            0 => "the position".into(),
+            1 => "the velocity".into(),
+            2 => "the actuator force".into(),
+            i => format!("state {}", i + 1),
+        }
+    }
 }
 
 /// What drives a plant within a step in the continuous loop: the control law evaluated at the

@@ -214,8 +214,13 @@ impl Guard {
         }
     }
 
-    /// Why the run must end at this tick, if it must.
-    fn check(&mut self, out: &ControlOutput, m: &StateVector) -> Option<String> {
+    /// Why the run must end at this tick, if it must (`name`: a state's name in messages).
+    fn check(
+        &mut self,
+        out: &ControlOutput,
+        m: &StateVector,
+        name: impl Fn(usize) -> String,
+    ) -> Option<String> {
         if let Some(g1) = out.input_gain {
             if self.g1_first == 0.0 && g1.is_finite() && g1 != 0.0 {
                 self.g1_first = g1.signum();
@@ -236,10 +241,10 @@ impl Guard {
             .zip(&self.bound)
             .position(|(x, b)| x.abs() > *b)?;
         Some(format!(
-            "state {} (of the model's state vector) reached {}, more than {STATE_BOUND_FACTOR:e} \
-             times its scale (the larger of 1, its initial size and the reference's): it grows \
-             without bound (an internal state, the zero dynamics, unstable?)",
-            i + 1,
+            "{} reached {}, more than {STATE_BOUND_FACTOR:e} times its scale (the larger of 1, \
+             its initial size and the reference's): it grows without bound (an internal state, \
+             the zero dynamics, unstable?)",
+            name(i),
             Num(m.state()[i]),
         ))
     }
@@ -630,7 +635,7 @@ impl<'r, 'o> Sampled<'r, 'o> {
         let guard = self
             .guard
             .get_or_insert_with(|| Guard::new(&m, self.reference, t));
-        if let Some(what) = guard.check(&out, &m) {
+        if let Some(what) = guard.check(&out, &m, |i| plant.state_name(i)) {
             let e = diverged(plant.kind(), self.log.label(), t, what);
             return Err(self.log.fail(e));
         }
@@ -756,7 +761,7 @@ fn run_continuous(
         if let Err(e) = check(PlantKind::Model, log.label(), t, &m, out.u) {
             return Err(log.fail(e));
         }
-        if let Some(what) = guard.check(&out, &m) {
+        if let Some(what) = guard.check(&out, &m, |i| plant.state_name(i)) {
             return Err(log.fail(diverged(PlantKind::Model, log.label(), t, what)));
         }
         for _ in 0..opts.period_steps {
