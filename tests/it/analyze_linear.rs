@@ -140,8 +140,8 @@ fn a_pid_on_the_duffing_slider_sees_the_spring_linearised_at_the_operating_point
         .map(|w| 1.0 / (1.0 + closed(w)).norm())
         .fold(0.0, f64::max);
     assert!(
-        (l.margins.ms - ms).abs() < 1e-6 * ms,
-        "{} vs {ms}",
+        (l.margins.ms.unwrap() - ms).abs() < 1e-6 * ms,
+        "{:?} vs {ms}",
         l.margins.ms
     );
 }
@@ -342,12 +342,14 @@ fn a_sensor_delay_of_d_ticks_multiplies_the_sampled_loop_by_z_to_the_minus_d() {
             let want = l_of(l0, w) * Complex::from_polar(1.0, -3.0 * w * t);
             assert!(rel(l_of(l3, w), want) < 1e-9, "{} at {w}", l0.controller);
         }
-        // The delay line adds 3 ticks × 2 states (which the loop moves off z = 0).
+        // The delay line adds one state per tick (the delay on the loop's scalar u, which the
+        // loop moves off z = 0), and the JSON's matrices are that realisation.
         let (z0, z3) = (
             l0.closed_loop_poles_z.as_ref().unwrap(),
             l3.closed_loop_poles_z.as_ref().unwrap(),
         );
-        assert_eq!(z3.len(), z0.len() + 6, "{}", l3.controller);
+        assert_eq!(z3.len(), z0.len() + 3, "{}", l3.controller);
+        assert_eq!(l3.matrices.a.len(), l0.matrices.a.len() + 3);
     }
 }
 

@@ -414,7 +414,10 @@ fn engine_results_do_not_depend_on_the_threads_or_on_the_other_points() {
     let two = measure::measure(&sc, &spec, PlantKind::Engine, &op, &pts, &opts(2)).unwrap();
     let alone: Vec<Measured> = pts
         .iter()
-        .map(|p| measure::measure(&sc, &spec, PlantKind::Engine, &op, &[*p], &opts(1)).unwrap()[0])
+        .map(|p| {
+            measure::measure(&sc, &spec, PlantKind::Engine, &op, &[*p], &opts(1)).unwrap()[0]
+                .clone()
+        })
         .collect();
     let bits = |m: &[Measured]| -> Vec<[u64; 3]> {
         m.iter()

@@ -5,6 +5,7 @@
 mod ad_lie;
 mod analyze_linear;
 mod analyze_measure;
+mod analyze_promise;
 mod bad_controller_input;
 mod bode_plot;
 mod bounded_input;

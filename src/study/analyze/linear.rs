@@ -9,8 +9,10 @@
 //! `(1 + L)⁻¹` (python-control's `margin(L)` convention). Run sampled (the default) the loop
 //! is linearised in discrete time at the control period: the plant by zero-order hold
 //! (`e^{A·T}`, exact), the controller's update as the code advances it, the sensor's
-//! difference and filter and its delay line exactly (one state per delayed value); run
-//! continuous (`model_loop = "continuous"`) it is the continuous loop.
+//! difference and filter exactly, and its delay line of d ticks as the factor `z^-d` it is
+//! (the controller is linear at the point, so delaying all it measures by d ticks delays its
+//! u by d ticks: `L = z^-d·L0` exactly, [`StateSpace::delay_ticks`]); run continuous
+//! (`model_loop = "continuous"`) it is the continuous loop.
 
 use nalgebra::{Complex, DMatrix, DVector};
 use ngpc_core::control::{Controller, RefSample};
@@ -48,7 +50,8 @@ pub enum LinearError {
     },
 }
 
-/// A linear state-space system `x⁺ = A·x + B·u`, `y = C·x + D·u` (x⁺ = ẋ when continuous).
+/// A linear state-space system `x⁺ = A·x + B·u`, `y = C·x + D·u` (x⁺ = ẋ when continuous),
+/// its output delayed by [`StateSpace::delay_ticks`] samples when sampled.
 #[derive(Clone, Debug)]
 pub struct StateSpace {
     /// A.
@@ -61,12 +64,27 @@ pub struct StateSpace {
     pub d: DMatrix<f64>,
     /// The sample time in s; `None` when continuous.
     pub sample_time_s: Option<f64>,
+    /// The output delayed by this many samples (a sampled system only): the transfer is
+    /// `z^-d·(C·(zI − A)⁻¹·B + D)`, the delay kept as the factor it is rather than as d
+    /// states ([`StateSpace::realised`] builds those).
+    pub delay_ticks: usize,
 }
 
 impl StateSpace {
     /// The transfer at the angular frequency ω: `C·(sI − A)⁻¹·B + D` at `s = jω`, or at
-    /// `z = e^{jωT}` when sampled.
+    /// `z = e^{jωT}` when sampled (times `z^-d` for the delay).
     pub fn response(&self, omega_rad_s: f64) -> Complex<f64> {
+        let l = self.undelayed(omega_rad_s);
+        match self.sample_time_s {
+            Some(t) if self.delay_ticks > 0 => {
+                l * Complex::from_polar(1.0, -(self.delay_ticks as f64) * omega_rad_s * t)
+            }
+            _ => l,
+        }
+    }
+
+    /// The transfer without the output delay (whose gain is 1 at every frequency).
+    pub fn undelayed(&self, omega_rad_s: f64) -> Complex<f64> {
         let n = self.a.nrows();
         let s = match self.sample_time_s {
             None => Complex::new(0.0, omega_rad_s),
@@ -87,9 +105,44 @@ impl StateSpace {
         }
     }
 
-    /// The closed loop's state matrix with `u = −y` (negative unity feedback; D = 0).
+    /// The same transfer with the delay as states: `w_1⁺ = C·x + D·u`, `w_{j+1}⁺ = w_j`,
+    /// `y = w_d` (d states, one per tick: the delay on the scalar output); itself when there
+    /// is no delay.
+    pub fn realised(&self) -> StateSpace {
+        let d = self.delay_ticks;
+        if d == 0 || self.sample_time_s.is_none() {
+            return StateSpace {
+                delay_ticks: 0,
+                ..self.clone()
+            };
+        }
+        let n = self.a.nrows();
+        let mut a = DMatrix::zeros(n + d, n + d);
+        let mut b = DMatrix::zeros(n + d, 1);
+        let mut c = DMatrix::zeros(1, n + d);
+        a.view_mut((0, 0), (n, n)).copy_from(&self.a);
+        b.view_mut((0, 0), (n, 1)).copy_from(&self.b);
+        a.view_mut((n, 0), (1, n)).copy_from(&self.c);
+        b[(n, 0)] = self.d[(0, 0)];
+        for j in 1..d {
+            a[(n + j, n + j - 1)] = 1.0;
+        }
+        c[(0, n + d - 1)] = 1.0;
+        StateSpace {
+            a,
+            b,
+            c,
+            d: DMatrix::zeros(1, 1),
+            sample_time_s: self.sample_time_s,
+            delay_ticks: 0,
+        }
+    }
+
+    /// The closed loop's state matrix with `u = −y` (negative unity feedback; D = 0), the
+    /// delay realised.
     pub fn closed_loop(&self) -> DMatrix<f64> {
-        &self.a - &self.b * &self.c
+        let r = self.realised();
+        &r.a - &r.b * &r.c
     }
 
     /// Eigenvalues of a square matrix, sorted by real then imaginary part.
@@ -234,7 +287,8 @@ pub fn controller(
 
 /// The sensor as a discrete linear system from the true state x (n) to the state the
 /// controller sees (n): `σ⁺ = Aσ·σ + Bσ·x`, `s = Cσ·σ + Dσ·x`. The position and the other
-/// states pass; the velocity is measured, differenced or filtered; then the delay line.
+/// states pass; the velocity is measured, differenced or filtered. Its delay line
+/// (`spec.delay_ticks`) is not in it: [`loop_transfer`] takes it as the loop's `z^-d`.
 /// Bias, noise and the encoder's rounding are not linear and are left out (the caller notes
 /// them).
 pub fn sensor(spec: &SensorSpec, n: usize, period_s: f64) -> StateSpaceMimo {
@@ -269,26 +323,7 @@ pub fn sensor(spec: &SensorSpec, n: usize, period_s: f64) -> StateSpaceMimo {
             }
         }
     }
-    let delay = spec.delay_ticks as usize;
-    if delay == 0 {
-        return m;
-    }
-    // Delay line: D_1⁺ = meas, D_{j+1}⁺ = D_j, seen = D_d.
-    let (ns, nd) = (m.a.nrows(), n * delay);
-    let mut out = StateSpaceMimo::zeros(ns + nd, n, n);
-    out.a.view_mut((0, 0), (ns, ns)).copy_from(&m.a);
-    out.b.view_mut((0, 0), (ns, n)).copy_from(&m.b);
-    out.a.view_mut((ns, 0), (n, ns)).copy_from(&m.c);
-    out.b.view_mut((ns, 0), (n, n)).copy_from(&m.d);
-    for j in 1..delay {
-        for i in 0..n {
-            out.a[(ns + j * n + i, ns + (j - 1) * n + i)] = 1.0;
-        }
-    }
-    for i in 0..n {
-        out.c[(i, ns + (delay - 1) * n + i)] = 1.0;
-    }
-    out
+    m
 }
 
 /// A linear system with several inputs and outputs (the sensor).
@@ -337,15 +372,17 @@ pub fn zero_order_hold(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> (DMatrix<f
 }
 
 /// The loop transfer `L = −u_c/u_p` of the plant `(A, B)` (continuous) under the controller
-/// `k` seeing the state through `sensor`, sampled at `period_s` or continuous.
+/// `k` seeing the state through `sensor` and `delay_ticks` ticks of delay, sampled at
+/// `period_s` or continuous (no delay).
 ///
 /// State: `[x; ξ; σ]`. Sampled: `x⁺ = Ad·x + Bd·u_p`, `s = Cσ·σ + Dσ·x`,
-/// `u_c = Kx·s + Kξ·ξ`, `ξ⁺ = Nx·s + Nξ·ξ + Nu·u_c`, `σ⁺ = Aσ·σ + Bσ·x`. Continuous: the same
-/// with the rates (no sensor dynamics).
+/// `u_c = Kx·s + Kξ·ξ`, `ξ⁺ = Nx·s + Nξ·ξ + Nu·u_c`, `σ⁺ = Aσ·σ + Bσ·x`, then `z^-d`.
+/// Continuous: the same with the rates (no sensor dynamics).
 pub fn loop_transfer(
     plant: (&DMatrix<f64>, &DMatrix<f64>),
     k: &ControllerJacobian,
     sensor: &StateSpaceMimo,
+    delay_ticks: usize,
     period_s: Option<f64>,
 ) -> StateSpace {
     let (a, b) = plant;
@@ -400,5 +437,6 @@ pub fn loop_transfer(
         c: -u_row,
         d: DMatrix::zeros(1, 1),
         sample_time_s: period_s,
+        delay_ticks: if period_s.is_some() { delay_ticks } else { 0 },
     }
 }

@@ -50,7 +50,7 @@ use crate::reference::Reference;
 use crate::scenario::{MAX_DURATION_S, MAX_STEPS, Scenario};
 use crate::sim::signals::{RowSink, Signal, Trace};
 use crate::sim::{BatchRun, Injection, LoopMode, LoopOptions, RunError};
-use fit::Basis;
+use fit::Accumulator;
 
 /// One point of a measurement: the injection's frequency and amplitude.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -103,7 +103,7 @@ impl Default for MeasureOptions<'_> {
 pub const WINDOW_MISMATCH_TARGET: f64 = 1e-4;
 
 /// The measured loop transfer at one point.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Measured {
     /// The plant it was measured on.
     pub plant: PlantKind,
@@ -138,7 +138,20 @@ pub struct Measured {
     /// The share of the window's ticks at which the effort limit cut u_plant (the injection
     /// then is not all the plant got).
     pub saturated_fraction: f64,
+    /// How far the loop transfer fitted over the window's first half is from the one over its
+    /// second half, as a share of |L|: ~0 for a steady response; a start-up transient (or
+    /// noise) that the window has not outlasted makes the halves part.
+    pub halves_mismatch: f64,
+    /// Why the point is not a measurement of the loop (`null`: it is): what the fit leaves of
+    /// u_controller has an RMS above the injection's amplitude (a transient or noise swamps
+    /// the response), or the halves part by more than [`UNSTEADY_ABOVE`]. (`halves_mismatch` is NaN, JSON `null`, where a half
+    /// is too short to fit.)
+    pub unreliable: Option<String>,
 }
+
+/// A point whose halves part by more than this share of |L| (5 %) is marked unreliable: the
+/// window is not a steady response to the injection.
+pub const UNSTEADY_ABOVE: f64 = 0.05;
 
 /// Why a measurement could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -172,6 +185,27 @@ pub enum MeasureError {
         value: f64,
         /// What is allowed.
         allowed: &'static str,
+    },
+    /// A frequency below π/T that the window's ticks still alias onto π/T.
+    #[error(
+        "point {index}: ω = {} rad/s is too close to the control rate's Nyquist frequency π/T = {} \
+         rad/s (T = {} s): on the {ticks} ticks of its window the sine and the cosine at ω are \
+         one column, so its phase cannot be told; measure at most {} rad/s",
+        Num(*.omega_rad_s), Num(*.nyquist_rad_s), Num(*.period_s), Num(*.highest_rad_s)
+    )]
+    NearNyquist {
+        /// The point's position in the list.
+        index: usize,
+        /// Its frequency, rad/s.
+        omega_rad_s: f64,
+        /// π/T, rad/s.
+        nyquist_rad_s: f64,
+        /// The control period T, s.
+        period_s: f64,
+        /// The window's ticks.
+        ticks: usize,
+        /// A frequency below it that its window does separate, rad/s.
+        highest_rad_s: f64,
     },
     /// A frequency so low that its run would exceed the simulation's bounds.
     #[error(
@@ -224,6 +258,7 @@ impl From<MeasureError> for Failure {
     fn from(e: MeasureError) -> Self {
         match e {
             MeasureError::AboveNyquist { .. }
+            | MeasureError::NearNyquist { .. }
             | MeasureError::Point { .. }
             | MeasureError::TooLong { .. }
             | MeasureError::BadInput(_) => Failure::BadInput(e.to_string()),
@@ -371,14 +406,55 @@ fn plan(
             lowest_rad_s: per_rad / (limit_s - o.settle_s).max(f64::MIN_POSITIVE),
         });
     }
-    let (periods, window_ticks, mismatch) = window(period_of_sine / period_s, o.window_periods);
-    Ok(Planned {
-        point: p,
-        settle_ticks: (settle_s / period_s).ceil() as usize,
-        periods,
-        window_ticks,
-        mismatch,
-    })
+    let planned = |omega: f64| {
+        let period_of_sine = std::f64::consts::TAU / omega;
+        let settle_s = o.settle_s.max(o.settle_periods as f64 * period_of_sine);
+        let (periods, window_ticks, mismatch) = window(period_of_sine / period_s, o.window_periods);
+        Planned {
+            point: Point {
+                omega_rad_s: omega,
+                amplitude: p.amplitude,
+            },
+            settle_ticks: (settle_s / period_s).ceil() as usize,
+            periods,
+            window_ticks,
+            mismatch,
+        }
+    };
+    let separates = |q: &Planned| {
+        fit::separable(
+            q.settle_ticks,
+            q.window_ticks,
+            q.point.omega_rad_s,
+            period_s,
+        )
+    };
+    let planned_here = planned(p.omega_rad_s);
+    if !separates(&planned_here) {
+        // Step down from π/T by doubling gaps to a frequency whose own window separates.
+        let mut gap = nyquist_rad_s - p.omega_rad_s;
+        let mut highest = f64::NAN;
+        for _ in 0..80 {
+            gap *= 2.0;
+            let w = nyquist_rad_s - gap;
+            if w <= 0.0 {
+                break;
+            }
+            if separates(&planned(w)) {
+                highest = w;
+                break;
+            }
+        }
+        return Err(MeasureError::NearNyquist {
+            index,
+            omega_rad_s: p.omega_rad_s,
+            nyquist_rad_s,
+            period_s,
+            ticks: planned_here.window_ticks,
+            highest_rad_s: highest,
+        });
+    }
+    Ok(planned_here)
 }
 
 /// The options checked.
@@ -520,12 +596,12 @@ struct Job<'a> {
     opts: &'a MeasureOptions<'a>,
 }
 
-/// One run's window, gathered from its rows while it runs; its rows handed on to a recording.
+/// One run's window, its sums accumulated from its rows while it runs (no tick kept); its
+/// rows handed on to a recording.
 struct Collect {
     plan: Planned,
     period_s: f64,
-    u_controller: Vec<f64>,
-    u_plant: Vec<f64>,
+    sums: Accumulator,
     saturated: usize,
     forward: Option<StreamSink>,
 }
@@ -543,8 +619,7 @@ impl RowSink for Collect {
         for r in range.clone() {
             let k = trace.first_tick() + r;
             if (from..to).contains(&k) {
-                self.u_controller.push(uc[r]);
-                self.u_plant.push(up[r]);
+                self.sums.push(k, [uc[r], up[r]]);
                 let asked = uc[r] + inj.at(k as f64 * self.period_s);
                 if asked.to_bits() != up[r].to_bits() {
                     self.saturated += 1;
@@ -562,28 +637,41 @@ impl Collect {
         Self {
             plan,
             period_s,
-            u_controller: Vec::with_capacity(plan.window_ticks),
-            u_plant: Vec::with_capacity(plan.window_ticks),
+            sums: Accumulator::new(
+                plan.settle_ticks,
+                plan.window_ticks,
+                plan.point.omega_rad_s,
+                period_s,
+            ),
             saturated: 0,
             forward,
         }
     }
 
-    /// The window's samples, once its run has ended.
+    /// The window's sums, once its run has ended.
     fn window(self) -> Window {
         Window {
-            u_controller: self.u_controller,
-            u_plant: self.u_plant,
+            sums: self.sums,
             saturated: self.saturated,
         }
     }
 }
 
-/// One run's window: u_controller and u_plant at each of its ticks.
+/// One run's window: the sums of u_controller and u_plant over its ticks.
 struct Window {
-    u_controller: Vec<f64>,
-    u_plant: Vec<f64>,
+    sums: Accumulator,
     saturated: usize,
+}
+
+/// `L = −C/P` from the phasors of u_controller and u_plant (`None`: P is 0).
+fn loop_of(c: (f64, f64), q: (f64, f64)) -> Option<(f64, f64)> {
+    let (pr, pi) = q;
+    let den = pr * pr + pi * pi;
+    if den == 0.0 {
+        return None;
+    }
+    let (cr, ci) = c;
+    Some((-(cr * pr + ci * pi) / den, -(ci * pr - cr * pi) / den))
 }
 
 impl Window {
@@ -602,28 +690,46 @@ impl Window {
                 Num(amplitude)
             ))
         };
-        if self.u_plant.len() != p.window_ticks {
+        if self.sums.seen() != p.window_ticks {
             return Err(fail(format!(
                 "the run gave {} of its window's {} ticks",
-                self.u_plant.len(),
+                self.sums.seen(),
                 p.window_ticks
             )));
         }
-        let basis = Basis::new(p.settle_ticks, p.window_ticks, omega, period_s).ok_or_else(|| {
-            fail("the window's ticks cannot tell its sine from its cosine (too close to 0 or π/T)".into())
+        let [c, q] = self.sums.fit().ok_or_else(|| {
+            fail(
+                "the window's ticks cannot tell its sine from its cosine (too close to 0 or π/T)"
+                    .into(),
+            )
         })?;
-        let c = basis.fundamental(&self.u_controller);
-        let q = basis.fundamental(&self.u_plant);
-        let (pr, pi) = q.phasor;
-        let den = pr * pr + pi * pi;
-        if den == 0.0 {
-            return Err(fail(
-                "u_plant has no fundamental (the effort limit holds it)".into(),
-            ));
-        }
-        let (cr, ci) = c.phasor;
         // L = −C/P.
-        let (re, im) = (-(cr * pr + ci * pi) / den, -(ci * pr - cr * pi) / den);
+        let (re, im) = loop_of(c.phasor, q.phasor)
+            .ok_or_else(|| fail("u_plant has no fundamental (the effort limit holds it)".into()))?;
+        let halves_mismatch = self
+            .sums
+            .fit_halves()
+            .and_then(|[a, b]| {
+                let (ar, ai) = loop_of(a[0].phasor, a[1].phasor)?;
+                let (br, bi) = loop_of(b[0].phasor, b[1].phasor)?;
+                Some((ar - br).hypot(ai - bi) / re.hypot(im))
+            })
+            // Halves that cannot be fitted are not compared (NaN: not checked).
+            .unwrap_or(f64::NAN);
+        let unreliable = if c.residual_rms > amplitude {
+            Some(format!(
+                "swamped: the part of u_controller not at ω (RMS {:.3e}) is larger than the injection ({}): a start-up transient or noise, not the loop's response (a larger amplitude or a longer settling helps)",
+                c.residual_rms,
+                Num(amplitude)
+            ))
+        } else if halves_mismatch > UNSTEADY_ABOVE {
+            Some(format!(
+                "not a steady response: the loop fitted over the window's two halves differs by {:.1} % of |L| (a start-up transient, or noise, larger than the injection's response; a larger amplitude or a longer settling helps)",
+                100.0 * halves_mismatch
+            ))
+        } else {
+            None
+        };
         let mut phase_deg = im.atan2(re).to_degrees();
         if phase_deg > 0.0 {
             phase_deg -= 360.0;
@@ -645,6 +751,8 @@ impl Window {
             window_ticks: p.window_ticks,
             window_mismatch: p.mismatch,
             saturated_fraction: self.saturated as f64 / p.window_ticks as f64,
+            halves_mismatch,
+            unreliable,
         })
     }
 }

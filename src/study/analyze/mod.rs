@@ -8,7 +8,7 @@ pub mod margins;
 pub mod measure;
 pub mod moment;
 
-use std::sync::atomic::AtomicUsize;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{Complex, DMatrix};
 
@@ -28,6 +28,12 @@ pub const DEFAULT_FREQUENCIES: usize = 30;
 /// `max(|u*|, k0·|Δr|/|G1|)`, the holding u and the first controller's first command on the
 /// reference's step ([`default_amplitude`]).
 pub const DEFAULT_AMPLITUDE_SHARE: f64 = 0.05;
+
+/// The longest sensor delay `analyze` takes, in control ticks. The delay's frequency response
+/// is `z^-d` exactly and costs nothing, but the closed loop's poles (and the matrices the
+/// JSON exports for python-control) hold one state per tick of it: their eigenvalues are
+/// O(d³) work that no signal can stop partway.
+pub const MAX_DELAY_TICKS: u32 = 256;
 
 /// What to analyse.
 #[derive(Clone, Debug, Default)]
@@ -56,8 +62,8 @@ pub enum At {
     /// At rest with the output at the reference's final value (an equilibrium).
     #[default]
     Rest,
-    /// Frozen at this time of each controller's run on the model plant, in s
-    /// ([`moment::moment`]).
+    /// Frozen at the control tick in force at this time of each controller's run on the
+    /// model plant, in s ([`moment::moment`]).
     Time(f64),
 }
 
@@ -109,7 +115,9 @@ pub struct LoopReport {
     pub closed_loop_poles_z: Option<Vec<[f64; 2]>>,
     /// The roots of the design polynomial `s^ρ + k_{ρ−1}s^{ρ−1} + … + k_0` (the NGPC family's).
     pub design_poles: Option<Vec<[f64; 2]>>,
-    /// Margins, peaks, bandwidth and notes.
+    /// Whether the closed loop is stable, said before any margin.
+    pub stability: Stability,
+    /// Margins, peaks, bandwidth and notes (`null` margins for an unstable loop).
     #[serde(flatten)]
     pub margins: Margins,
     /// L at the table's frequencies.
@@ -121,6 +129,181 @@ pub struct LoopReport {
     pub system: Option<StateSpace>,
 }
 
+/// Whether a closed loop is stable, and why it is said to be.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Stability {
+    /// "stable" (every pole inside the unit circle, or in the left half-plane), "marginal"
+    /// (the rest on it, see `reason`) or "unstable" (a pole outside).
+    pub verdict: &'static str,
+    /// Which poles decide it.
+    pub reason: String,
+}
+
+/// A pole this close to the stability boundary (|z| = 1, or Re s = 0 relative to the closed
+/// loop's size) is on it.
+const ON_BOUNDARY: f64 = 1e-9;
+
+/// A mode is unobservable (uncontrollable) when the smallest singular value of
+/// `[λI − A; C]` (`[λI − A, B]`) is below this share of the matrix's size.
+const RANK_TOL: f64 = 1e-9;
+
+/// The smallest singular value of a complex matrix.
+fn smallest_singular(m: DMatrix<Complex<f64>>) -> f64 {
+    m.svd(false, false)
+        .singular_values
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The closed loop's verdict from its poles: a pole outside the boundary is "unstable"; one on
+/// it is "marginal", and said for what it is — a mode the loop does not feed back (its state
+/// unobservable from the controller's u, or one u_p does not move) neither grows nor decays,
+/// it keeps what it starts with (a position integrating a velocity loop's velocity).
+pub fn stability(sys: &StateSpace) -> Stability {
+    let r = sys.realised();
+    let acl = r.closed_loop();
+    let n = acl.nrows();
+    let eig = StateSpace::eigenvalues(&acl);
+    let sampled = sys.sample_time_s.is_some();
+    let scale = 1.0 + acl.norm();
+    let (tol, what) = if sampled {
+        (ON_BOUNDARY, "outside the unit circle")
+    } else {
+        (ON_BOUNDARY * scale, "in the right half-plane")
+    };
+    let edge = |p: &Complex<f64>| if sampled { p.norm() - 1.0 } else { p.re };
+    let show = |p: &Complex<f64>| {
+        let v = if p.im == 0.0 {
+            format!("{}", Num(p.re))
+        } else {
+            format!(
+                "{}{}{}i",
+                Num(p.re),
+                if p.im < 0.0 { "-" } else { "+" },
+                Num(p.im.abs())
+            )
+        };
+        if sampled {
+            format!("z = {v}")
+        } else {
+            format!("s = {v}")
+        }
+    };
+    let outside: Vec<&Complex<f64>> = eig.iter().filter(|p| edge(p) > tol).collect();
+    if let Some(worst) = outside.iter().max_by(|a, b| edge(a).total_cmp(&edge(b))) {
+        let size = if sampled {
+            format!(" (|z| = {})", Num(worst.norm()))
+        } else {
+            String::new()
+        };
+        return Stability {
+            verdict: "unstable",
+            reason: format!(
+                "{} closed-loop pole{} {what}, the farthest at {}{size}",
+                outside.len(),
+                if outside.len() == 1 { "" } else { "s" },
+                show(worst)
+            ),
+        };
+    }
+    let on: Vec<Complex<f64>> = eig
+        .iter()
+        .filter(|p| edge(p).abs() <= tol)
+        .copied()
+        .collect();
+    if on.is_empty() {
+        return Stability {
+            verdict: "stable",
+            reason: format!(
+                "every closed-loop pole {}",
+                if sampled {
+                    "inside the unit circle"
+                } else {
+                    "in the left half-plane"
+                }
+            ),
+        };
+    }
+    let mut said = Vec::new();
+    for p in &on {
+        // A pole at z = 1 (s = 0) computed to rounding is taken as the integrator it is.
+        let exact = if sampled {
+            Complex::new(1.0, 0.0)
+        } else {
+            Complex::new(0.0, 0.0)
+        };
+        let lam = if (p - exact).norm() <= 1e-6 * scale {
+            exact
+        } else {
+            *p
+        };
+        let shifted = DMatrix::from_fn(n, n, |i, j| {
+            let v = Complex::new(-acl[(i, j)], 0.0);
+            if i == j { v + lam } else { v }
+        });
+        let mut obs = DMatrix::zeros(n + 1, n);
+        obs.view_mut((0, 0), (n, n)).copy_from(&shifted);
+        for j in 0..n {
+            obs[(n, j)] = Complex::new(r.c[(0, j)], 0.0);
+        }
+        let mut ctr = DMatrix::zeros(n, n + 1);
+        ctr.view_mut((0, 0), (n, n)).copy_from(&shifted);
+        for i in 0..n {
+            ctr[(i, n)] = Complex::new(r.b[(i, 0)], 0.0);
+        }
+        let unobservable = smallest_singular(obs) <= RANK_TOL * scale;
+        let uncontrollable = smallest_singular(ctr) <= RANK_TOL * scale;
+        let kind = if lam == exact {
+            if sampled {
+                "an integrator (z = 1, s = 0)"
+            } else {
+                "an integrator (s = 0)"
+            }
+        } else {
+            "an undamped mode"
+        };
+        said.push(match (unobservable, uncontrollable) {
+            (true, true) => format!(
+                "{kind} at {} that the loop does not feed back and u_p does not move (unobservable from the controller's u, uncontrollable from the plant input)",
+                show(&lam)
+            ),
+            (true, false) => format!(
+                "{kind} at {} that the loop does not feed back (unobservable from the controller's u: its law does not read that state)",
+                show(&lam)
+            ),
+            (false, true) => format!(
+                "{kind} at {} that u_p does not move (uncontrollable from the plant input)",
+                show(&lam)
+            ),
+            (false, false) => format!("{kind} at {} in the loop itself", show(&lam)),
+        });
+    }
+    Stability {
+        verdict: "marginal",
+        reason: format!(
+            "no pole {what}; {} on the boundary: {}; such a mode keeps what it starts with, neither growing nor decaying; it is not unstable",
+            on.len(),
+            said.join("; ")
+        ),
+    }
+}
+
+/// The failure of an analysis a signal stopped.
+fn interrupted(stop: Option<&AtomicUsize>) -> Failure {
+    let sig = stop.map_or(0, |s| s.load(Ordering::Relaxed)) as i32;
+    Failure::Failed(format!("interrupted by {}", crate::run::signal_name(sig)))
+}
+
+/// `Err` once a signal has set `stop`.
+fn check_stop(stop: Option<&AtomicUsize>) -> Result<(), Failure> {
+    if stop.is_some_and(|s| s.load(Ordering::Relaxed) != 0) {
+        Err(interrupted(stop))
+    } else {
+        Ok(())
+    }
+}
+
 /// The analysis of a scenario.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Report {
@@ -128,8 +311,11 @@ pub struct Report {
     pub scenario: String,
     /// Where the loop is linearised: at rest, or (`--at t=S`) the first controller's point.
     pub operating_point: OperatingPoint,
-    /// The moment the loops are frozen at (`--at t=S`; `null`: at rest).
+    /// The moment the loops are frozen at (`--at t=S`: the time of the control tick in force
+    /// at S; `null`: at rest).
     pub at_time_s: Option<f64>,
+    /// That tick's number (`at_time_s = at_tick·T`).
+    pub at_tick: Option<u64>,
     /// The control period in s (the sampled loop's sample time).
     pub period_s: f64,
     /// "sampled" or "continuous".
@@ -369,19 +555,33 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
     if let Some((lo, hi, n)) = opts.frequencies {
         check_frequencies(lo, hi, n, sampled.then_some(period))?;
     }
+    let delay = sc.sensor_spec.delay_ticks;
+    if sampled && delay > MAX_DELAY_TICKS {
+        return Err(Failure::BadInput(format!(
+            "{}: [sensor] delay_ticks = {delay}: analyze takes at most {MAX_DELAY_TICKS} ticks of \
+             delay. The delay's own response is z^-d and costs nothing, but the closed loop's \
+             poles (and the loop's matrices in the JSON) hold one state per tick, and their \
+             eigenvalues are O(d^3) work that a signal cannot stop partway; analyse at most \
+             {MAX_DELAY_TICKS} ticks (a longer control period counts the same delay in fewer)",
+            sc.source.display()
+        )));
+    }
+    check_stop(opts.stop)?;
     let rest = match opts.at {
         At::Rest => Some(rest_point(sc)?),
         At::Time(_) => None,
     };
     let model = sc.nominal.slider();
     let n = model.state_dim();
-    let sensor = if sampled {
-        linear::sensor(&sc.sensor_spec, n, period)
+    let (sensor, delay) = if sampled {
+        (linear::sensor(&sc.sensor_spec, n, period), delay as usize)
     } else {
-        linear::sensor(&Default::default(), n, period)
+        (linear::sensor(&Default::default(), n, period), 0)
     };
     let mut loops = Vec::new();
+    let mut at_tick = None;
     for spec in pick_controllers(sc, &opts.controllers)? {
+        check_stop(opts.stop)?;
         let ctrl = build_controller(spec, &sc.nominal)
             .map_err(|e| Failure::BadInput(format!("{}: {e}", spec.label)))?;
         let (op, k) = match (&rest, opts.at) {
@@ -390,7 +590,9 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
                 linear::controller(ctrl.as_ref(), &spec.label, op, period)?,
             ),
             (None, at) => {
-                let (op, xi, reference) = moment::moment(sc, spec, t_of(at).unwrap_or(0.0))?;
+                let (op, xi, reference, tick) =
+                    moment::moment(sc, spec, t_of(at).unwrap_or(0.0), opts.stop)?;
+                at_tick = Some(tick);
                 let at = linear::ControllerPoint {
                     state: &op.state,
                     reference: &reference,
@@ -409,24 +611,38 @@ pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Report, Failure> {
             op,
             &k,
             (&a, &b),
-            &sensor,
+            (&sensor, delay),
             (period, sampled),
             opts,
         )?);
     }
+    check_stop(opts.stop)?;
     let operating_point = match (rest, loops.first()) {
         (Some(op), _) => op,
         (None, Some(l)) => l.operating_point.clone(),
         (None, None) => unreachable!("a scenario has a controller"),
     };
+    let mut notes = scenario_notes(sc, sampled);
+    let at_time_s = at_tick.map(|k| k as f64 * period);
+    if let (Some(asked), Some(k), Some(t)) = (t_of(opts.at), at_tick, at_time_s)
+        && (asked - t).abs() > 1e-9 * period
+    {
+        notes.push(format!(
+            "--at t={}: not a control tick (T = {} s); frozen at the tick in force then, tick {k} at t = {} s",
+            Num(asked),
+            Num(period),
+            Num(t)
+        ));
+    }
     Ok(Report {
         scenario: sc.name.clone(),
         operating_point,
-        at_time_s: t_of(opts.at),
+        at_time_s,
+        at_tick,
         period_s: period,
         loop_mode: if sampled { "sampled" } else { "continuous" },
         controllers: loops,
-        notes: scenario_notes(sc, sampled),
+        notes,
     })
 }
 
@@ -445,19 +661,26 @@ fn loop_report(
     op: OperatingPoint,
     k: &linear::ControllerJacobian,
     plant: (&DMatrix<f64>, &DMatrix<f64>),
-    sensor: &linear::StateSpaceMimo,
+    (sensor, delay): (&linear::StateSpaceMimo, usize),
     (period_s, sampled): (f64, bool),
     opts: &Options<'_>,
 ) -> Result<LoopReport, Failure> {
     let period = sampled.then_some(period_s);
-    let sys = linear::loop_transfer(plant, k, sensor, period);
+    let sys = linear::loop_transfer(plant, k, sensor, delay, period);
+    check_stop(opts.stop)?;
     let (poles, poles_z) = closed_poles(&sys);
+    let stability = stability(&sys);
+    check_stop(opts.stop)?;
     let (lo, hi) = search_range(&sys, &poles);
-    let mut m = margins::margins(&|w| sys.response(w), lo, hi);
-    if poles.iter().any(|p| p[0] >= 0.0)
-        || poles_z.iter().flatten().any(|z| z[0].hypot(z[1]) >= 1.0)
-    {
-        m.notes.push("the closed loop is unstable at this point (a pole in the right half-plane or outside the unit circle)".into());
+    let hints = margins::hints(&sys);
+    let stopped = || opts.stop.is_some_and(|s| s.load(Ordering::Relaxed) != 0);
+    let mut m = margins::margins_with(&|w| sys.response(w), lo, hi, &hints, &stopped)
+        .ok_or_else(|| interrupted(opts.stop))?;
+    if stability.verdict == "unstable" {
+        m.withhold(&format!(
+            "the closed loop is unstable ({})",
+            stability.reason
+        ));
     }
     let (flo, fhi, fnum) = opts.frequencies.unwrap_or_else(|| {
         // Below the control rate's Nyquist frequency even for a continuous loop, whose
@@ -469,20 +692,22 @@ fn loop_report(
         .ok()
         .filter(|_| spec.kind() != ngpc_core::control::ControllerKind::Pid)
         .map(|g| g.poles);
+    let full = sys.realised();
     Ok(LoopReport {
         controller: spec.label.clone(),
         matrices: LoopMatrices {
-            a: rows(&sys.a),
-            b: rows(&sys.b),
-            c: rows(&sys.c),
-            d: rows(&sys.d),
-            dt: sys.sample_time_s,
+            a: rows(&full.a),
+            b: rows(&full.b),
+            c: rows(&full.c),
+            d: rows(&full.d),
+            dt: full.sample_time_s,
         },
         operating_point: op,
         controller_state: k.has_state.then_some(k.xi),
         closed_loop_poles: poles,
         closed_loop_poles_z: poles_z,
         design_poles,
+        stability,
         margins: m,
         linear: response(&sys, &log_space(flo, fhi, fnum)),
         measured: Vec::new(),
@@ -537,9 +762,10 @@ pub const STUCK_BELOW_DB: f64 = -200.0;
 /// A measured point as reported: its phase put on the turn of the linear curve at its
 /// frequency (so JSON, table and picture agree), a gain below [`STUCK_BELOW_DB`] made −∞
 /// ("stuck"), and a point at which the effort limit cut u_plant (`saturated_fraction` > 0)
-/// given no gain or phase: the loop measured there is not the linear one.
+/// or whose window is not steady (`unreliable`, a start-up transient that swamps the
+/// injection) given no gain or phase: what was measured there is not the loop.
 fn settle_point(mut m: measure::Measured, linear: &[FrequencyPoint]) -> measure::Measured {
-    if m.saturated_fraction > 0.0 || m.gain_db < STUCK_BELOW_DB {
+    if m.saturated_fraction > 0.0 || m.gain_db < STUCK_BELOW_DB || m.unreliable.is_some() {
         m.gain_db = f64::NEG_INFINITY;
         m.phase_deg = f64::NAN;
         m.loop_re = f64::NAN;
@@ -678,7 +904,11 @@ impl Report {
         let state: Vec<String> = op.state.iter().map(|v| Num(*v).to_string()).collect();
         let at = match self.at_time_s {
             None => "at rest".to_owned(),
-            Some(t) => format!("frozen at t = {} s of each run (the first's point)", Num(t)),
+            Some(t) => format!(
+                "frozen at t = {} s (tick {}) of each run (the first's point)",
+                Num(t),
+                self.at_tick.unwrap_or(0)
+            ),
         };
         out += &format!(
             "{}: {} loop, T = {} s, linearised {at}: output {}, state [{}], u = {}\n",
@@ -699,6 +929,24 @@ impl Report {
     }
 }
 
+/// Crossings shown in the table (the JSON lists them all).
+const CROSSINGS_SHOWN: usize = 12;
+
+/// A line listing crossings, the first [`CROSSINGS_SHOWN`] of them.
+fn crossings_text(what: &str, items: impl ExactSizeIterator<Item = String>) -> String {
+    let n = items.len();
+    if n == 0 {
+        return format!("  {what}: none\n");
+    }
+    let shown: Vec<String> = items.take(CROSSINGS_SHOWN).collect();
+    let more = if n > CROSSINGS_SHOWN {
+        format!(", and {} more (all in the JSON)", n - CROSSINGS_SHOWN)
+    } else {
+        String::new()
+    };
+    format!("  {what}: {n}: {}{more}\n", shown.join(", "))
+}
+
 fn opt(v: Option<f64>, unit: &str) -> String {
     v.map_or("inf".to_owned(), |v| format!("{v:.4} {unit}"))
 }
@@ -717,25 +965,60 @@ impl LoopReport {
             self.controller_state
                 .map_or(String::new(), |x| format!(", controller state {}", Num(x)))
         );
-        out += &format!(
-            "  gain margin   {} at {}\n  phase margin  {} at {}\n  delay margin  {}\n",
-            opt(m.gain_margin_db, "dB"),
-            opt(m.phase_crossover_rad_s, "rad/s"),
-            opt(m.phase_margin_deg, "deg"),
-            opt(m.gain_crossover_rad_s, "rad/s"),
-            opt(m.delay_margin_s, "s"),
-        );
-        out += &format!(
-            "  disk margin   {:.4} (gain {}, phase +/-{:.2} deg)\n  Ms {:.4} at {:.4} rad/s, Mt {:.4}, bandwidth {}\n",
-            m.disk_margin,
-            m.disk_gain_margin_db
-                .map_or("any".to_owned(), |g| format!("+/-{g:.2} dB")),
-            m.disk_phase_margin_deg,
-            m.ms,
-            m.ms_rad_s,
-            m.mt,
-            opt(m.bandwidth_rad_s, "rad/s"),
-        );
+        let st = &self.stability;
+        if st.verdict == "unstable" {
+            out += &format!("  UNSTABLE: {}\n", st.reason);
+            out += "  gain, phase, delay and disk margins, Ms, Mt: none (an unstable loop has no margin)\n";
+        } else {
+            out += &format!("  stability: {}: {}\n", st.verdict, st.reason);
+            out += &format!(
+                "  gain margin   {} at {}\n  phase margin  {} at {}\n  delay margin  {}\n",
+                opt(m.gain_margin_db, "dB"),
+                opt(m.phase_crossover_rad_s, "rad/s"),
+                opt(m.phase_margin_deg, "deg"),
+                opt(m.gain_crossover_rad_s, "rad/s"),
+                opt(m.delay_margin_s, "s"),
+            );
+            if let (Some(dm), Some(dp), Some(ms), Some(ms_w), Some(mt)) = (
+                m.disk_margin,
+                m.disk_phase_margin_deg,
+                m.ms,
+                m.ms_rad_s,
+                m.mt,
+            ) {
+                out += &format!(
+                    "  disk margin   {:.4} (gain {}, phase +/-{:.2} deg)\n  Ms {:.4} at {:.4} rad/s, Mt {:.4}, bandwidth {}\n",
+                    dm,
+                    m.disk_gain_margin_db
+                        .map_or("any".to_owned(), |g| format!("+/-{g:.2} dB")),
+                    dp,
+                    ms,
+                    ms_w,
+                    mt,
+                    opt(m.bandwidth_rad_s, "rad/s"),
+                );
+            }
+            out += &crossings_text(
+                "gain crossings (|L| = 1)",
+                m.gain_crossings.iter().map(|c| {
+                    format!(
+                        "{} rad/s (PM {:.2} deg)",
+                        Num(c.omega_rad_s),
+                        c.phase_margin_deg
+                    )
+                }),
+            );
+            out += &crossings_text(
+                "phase crossings (-180 deg)",
+                m.phase_crossings.iter().map(|c| {
+                    format!(
+                        "{} rad/s (GM {:.2} dB)",
+                        Num(c.omega_rad_s),
+                        c.gain_margin_db
+                    )
+                }),
+            );
+        }
         let poles: Vec<String> = self
             .closed_loop_poles
             .iter()
@@ -774,7 +1057,9 @@ impl LoopReport {
         for m in &self.measured {
             let lin = self.linear.iter().find(|p| p.omega_rad_s == m.omega_rad_s);
             let (lg, lp) = lin.map_or((f64::NAN, f64::NAN), |p| (p.gain_db, p.phase_deg));
-            let row = if m.saturated_fraction > 0.0 {
+            let row = if let Some(why) = &m.unreliable {
+                format!("    unreliable: {why} (linear {lg:.3} dB)")
+            } else if m.saturated_fraction > 0.0 {
                 format!(
                     "    saturated: the effort limit cut u_plant at {:.0} % of the window's ticks (linear {lg:.3} dB)",
                     100.0 * m.saturated_fraction
@@ -864,7 +1149,7 @@ pub fn picture(report: &Report, format: crate::output::plot::Format) -> Result<V
                 phase_crossover_rad_s: l.margins.phase_crossover_rad_s,
                 phase_margin_deg: l.margins.phase_margin_deg,
                 gain_crossover_rad_s: l.margins.gain_crossover_rad_s,
-                disk_margin: Some(l.margins.disk_margin),
+                disk_margin: l.margins.disk_margin,
             },
         })
         .collect();
@@ -923,6 +1208,7 @@ pub fn run(sc: &Scenario, opts: &Options<'_>, out: &Outputs) -> Result<Report, F
         .transpose()?;
     let mut report = analyze(sc, opts)?;
     measure_loops(sc, &mut report, opts, rec.as_mut())?;
+    check_stop(opts.stop)?;
     if let Some(t) = &json {
         let text =
             serde_json::to_string_pretty(&report).map_err(|e| Failure::Failed(e.to_string()))?;
@@ -931,9 +1217,11 @@ pub fn run(sc: &Scenario, opts: &Options<'_>, out: &Outputs) -> Result<Report, F
     if let (Some(t), Some(f)) = (&plot, format) {
         t.write_all(&picture(&report, f)?)?;
     }
-    if let Some(r) = rec {
-        r.finish()?;
-    }
-    crate::output::atomic::commit_all([json, plot].into_iter().flatten())?;
+    let save = rec.map(measure::Recorder::finish_uncommitted).transpose()?;
+    // The last look: a signal that came while the outputs were written keeps the old ones.
+    check_stop(opts.stop)?;
+    // The recording joins the JSON and the picture: all three renamed into place, or none
+    // (a failed rename puts back those renamed before it).
+    crate::output::atomic::commit_all([json, plot, save].into_iter().flatten())?;
     Ok(report)
 }

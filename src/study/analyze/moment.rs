@@ -1,10 +1,13 @@
-//! `ngpc analyze --at t=S`: the loop frozen at a moment of its run. Each controller runs the
-//! scenario on the model plant up to S (sampled, the sensor ideal); its state there, the
+//! `ngpc analyze --at t=S`: the loop frozen at a moment of its run. S names the control tick
+//! in force at S (`k = ⌊S/T⌋`, the u computed there is held until `(k + 1)·T`), and the loop
+//! is frozen at that tick, whose time `k·T` the report gives. Each controller runs the
+//! scenario on the model plant up to it (sampled, the sensor ideal); its state there, the
 //! controller's ξ after its last update and the u its law gives at S make the point, with the
 //! reference's value and derivatives at S. The point is not an equilibrium: the linearisation
 //! is the frozen-time one, which says how the loop responds to small perturbations near that
 //! moment while the reference and the state move slowly against the loop's own dynamics.
 
+use std::sync::atomic::AtomicUsize;
 use std::sync::{Arc, Mutex};
 
 use ngpc_core::control::{ControlInput, ControlOutput, Controller, ControllerKind};
@@ -51,17 +54,31 @@ impl Controller for Spy {
     }
 }
 
-/// The point of `spec`'s loop at `t_s` of its run: the operating point (the state, the u the
-/// law gives there, the output), ξ, and the reference sample.
-pub type Moment = (OperatingPoint, f64, RefSample);
+/// The point of `spec`'s loop at a tick of its run: the operating point (the state, the u the
+/// law gives there, the output), ξ, the reference sample, and the tick.
+pub type Moment = (OperatingPoint, f64, RefSample, u64);
+
+/// The control tick in force at `t_s` with the period `period_s`: `⌊S/T⌋`, a time within
+/// 1e-9 of a period below a tick counted as that tick (S = 0.3 at T = 0.1 is tick 3, though
+/// 0.3/0.1 = 2.9999999999999996).
+pub fn tick_of(t_s: f64, period_s: f64) -> u64 {
+    (t_s / period_s + 1e-9).floor().max(0.0) as u64
+}
 
 fn build(sc: &Scenario, spec: &ControllerSpec) -> Result<Box<dyn Controller>, Failure> {
     build_controller(spec, &sc.nominal)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", spec.label)))
 }
 
-/// The moment `t_s` of `spec`'s run on the model plant.
-pub fn moment(sc: &Scenario, spec: &ControllerSpec, t_s: f64) -> Result<Moment, Failure> {
+/// The moment `t_s` of `spec`'s run on the model plant (the tick in force then,
+/// [`tick_of`]); the run to it stops at its next tick once `stop` is set (a signal number),
+/// with [`Failure::Failed`] "interrupted".
+pub fn moment(
+    sc: &Scenario,
+    spec: &ControllerSpec,
+    t_s: f64,
+    stop: Option<&AtomicUsize>,
+) -> Result<Moment, Failure> {
     let period = sc.period_s();
     if sc.model_loop == LoopMode::Continuous {
         return Err(Failure::BadInput(format!(
@@ -79,12 +96,12 @@ pub fn moment(sc: &Scenario, spec: &ControllerSpec, t_s: f64) -> Result<Moment, 
             Num(sc.duration_s)
         )));
     }
-    let ticks = (t_s / period).round();
-    let t = ticks * period;
+    let tick = tick_of(t_s, period);
+    let t = tick as f64 * period;
     let last = Arc::new(Mutex::new(None));
     let n = sc.nominal.slider().state_dim();
     let x0 = sc.initial_state();
-    let (state, xi) = if ticks == 0.0 {
+    let (state, xi) = if tick == 0 {
         (x0[..n].to_vec(), None)
     } else {
         let spy = Spy {
@@ -93,10 +110,18 @@ pub fn moment(sc: &Scenario, spec: &ControllerSpec, t_s: f64) -> Result<Moment, 
         };
         let mut lo = LoopOptions::new(sc.period_steps, t);
         lo.keep_trace = false;
+        lo.stop = stop;
         let trace =
             crate::run::run_model_loop(sc, x0, Box::new(spy), &sc.reference, lo).map_err(|e| {
                 Failure::Failed(format!("--at t={}: the run to S failed: {e}", Num(t_s)))
             })?;
+        if let Some(sig) = trace.interrupted {
+            return Err(Failure::Failed(format!(
+                "--at t={}: interrupted by {} in the run to S",
+                Num(t_s),
+                crate::run::signal_name(sig)
+            )));
+        }
         let xi = *last.lock().expect("the run has ended");
         (trace.final_state.state()[..n].to_vec(), xi)
     };
@@ -115,5 +140,5 @@ pub fn moment(sc: &Scenario, spec: &ControllerSpec, t_s: f64) -> Result<Moment, 
     };
     let u = ctrl.law(&input, xi).u;
     let output = sc.nominal.slider().output_of(&state);
-    Ok((OperatingPoint { state, u, output }, xi, reference))
+    Ok((OperatingPoint { state, u, output }, xi, reference, tick))
 }

@@ -131,12 +131,19 @@ impl Recorder {
     }
 
     /// Sends the layout, completes the file and renames it into place.
-    pub fn finish(mut self) -> Result<(), MeasureError> {
+    pub fn finish(self) -> Result<(), MeasureError> {
+        self.finish_uncommitted()?.commit().map_err(from_failure)
+    }
+
+    /// Sends the layout and completes the file under its temporary name: the target, for the
+    /// caller to commit with its other outputs, all or none
+    /// ([`crate::output::atomic::commit_all`]).
+    pub fn finish_uncommitted(mut self) -> Result<Target, MeasureError> {
         let streamer = self.streamer.take().expect("finished once");
         streamer
             .finish(&self.runs)
             .map_err(|e| MeasureError::Output(format!("{e:#}")))?;
-        self.target.commit().map_err(from_failure)
+        Ok(self.target)
     }
 }
 
