@@ -268,7 +268,7 @@ fn grid(
     let mut evals = 0usize;
     let mut at = |x: f64| -> Option<Complex<f64>> {
         evals += 1;
-        if evals % EVALS_PER_LOOK == 0 && stop() {
+        if evals.is_multiple_of(EVALS_PER_LOOK) && stop() {
             return None;
         }
         Some(l(x))

@@ -140,8 +140,10 @@ pub struct Stability {
 }
 
 /// A pole this close to the stability boundary (|z| = 1, or Re s = 0 relative to the closed
-/// loop's size) is on it.
-const ON_BOUNDARY: f64 = 1e-9;
+/// loop's size) is on it: a few hundred times the rounding of the eigenvalues, far below the
+/// slowest real pole of a loop (a PI's integral at s = −1e-7 rad/s sits at |z| = 1 − 1e-11 at
+/// T = 0.1 ms, and is stable).
+const ON_BOUNDARY: f64 = 1e-13;
 
 /// A mode is unobservable (uncontrollable) when the smallest singular value of
 /// `[λI − A; C]` (`[λI − A, B]`) is below this share of the matrix's size.
@@ -213,10 +215,25 @@ pub fn stability(sys: &StateSpace) -> Stability {
         .copied()
         .collect();
     if on.is_empty() {
+        let slowest = eig
+            .iter()
+            .max_by(|a, b| edge(a).total_cmp(&edge(b)))
+            .map(|p| {
+                let s = match sys.sample_time_s {
+                    Some(t) => p.ln() / t,
+                    None => *p,
+                };
+                format!(
+                    " (the slowest at {}: a time constant of {} s)",
+                    show(p),
+                    Num(-1.0 / s.re)
+                )
+            })
+            .unwrap_or_default();
         return Stability {
             verdict: "stable",
             reason: format!(
-                "every closed-loop pole {}",
+                "every closed-loop pole {}{slowest}",
                 if sampled {
                     "inside the unit circle"
                 } else {
