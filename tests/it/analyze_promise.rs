@@ -324,11 +324,21 @@ fn l_of_json(m: &serde_json::Value, w: f64) -> Complex<f64> {
 
 #[test]
 fn every_gain_crossing_of_a_light_resonance_is_found() {
-    // python-control 0.10.2 on the exported matrices (the command in the report):
-    //   L = control.ss(a, b, c, d, dt); control.stability_margins(L, returnall=True)
-    // kp = 10, c = 0.02: PM 11.26 deg at 100.049 rad/s; kp = 1, c = 1e-4: PM 0.29 deg.
-    let cases = [(0.02, 10.0, 11.26, 100.049), (1e-4, 1.0, 0.29, 100.005)];
-    for (c, kp, pc_pm, pc_w) in cases {
+    // python-control 0.10.2 on the exported matrices, on a dense grid (its default
+    // `stability_margins(L)` misses these crossings: the 'poly' method loses them to
+    // rounding, the 'frd' fallback to its grid):
+    //   L = control.ss(a, b, c, d, dt)
+    //   w = np.sort(np.concatenate([np.logspace(-9, 4.49, 200000),
+    //                               np.linspace(99.9, 100.1, 200001)]))
+    //   control.stability_margins(control.frd(L, w), returnall=True)
+    // kp = 10, c = 0.02: PM 90.057, 168.182, 11.256 deg at 1.0e-7, 99.951, 100.049 rad/s; GM
+    // 39.993 (32.04 dB) at 101.980 rad/s. kp = 1, c = 1e-4: PM 90.006, 179.140, 0.286 deg at
+    // 1.0e-7, 99.995, 100.005 rad/s; GM 1.99603 (6.003 dB) at 100.00998 rad/s.
+    let cases = [
+        (0.02, 10.0, 11.256, 100.049, 39.993_f64, 101.980),
+        (1e-4, 1.0, 0.286, 100.005, 1.99603, 100.00998),
+    ];
+    for (c, kp, pc_pm, pc_w, pc_gm, pc_wpc) in cases {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("resonance.toml");
         std::fs::write(&path, resonance(c, kp)).unwrap();
@@ -405,6 +415,13 @@ fn every_gain_crossing_of_a_light_resonance_is_found() {
         // The delay margin is the smallest over the crossings: far below the slow one's.
         assert!(l["delay_margin_s"].as_f64().unwrap() < 1.0);
         assert!(out.contains("gain crossings (|L| = 1): 3:"), "{out}");
+        let gm = l["gain_margin_db"].as_f64().unwrap();
+        assert!(
+            (gm - 20.0 * pc_gm.log10()).abs() < 1e-3,
+            "GM {gm} dB vs {pc_gm}"
+        );
+        let wpc = l["phase_crossover_rad_s"].as_f64().unwrap();
+        assert!((wpc - pc_wpc).abs() < 1e-4 * pc_wpc, "{wpc} vs {pc_wpc}");
     }
 }
 

@@ -165,7 +165,6 @@ fn smallest_singular(m: DMatrix<Complex<f64>>) -> f64 {
 pub fn stability(sys: &StateSpace) -> Stability {
     let r = sys.realised();
     let acl = r.closed_loop();
-    let n = acl.nrows();
     let eig = StateSpace::eigenvalues(&acl);
     let sampled = sys.sample_time_s.is_some();
     let scale = 1.0 + acl.norm();
@@ -175,23 +174,7 @@ pub fn stability(sys: &StateSpace) -> Stability {
         (ON_BOUNDARY * scale, "in the right half-plane")
     };
     let edge = |p: &Complex<f64>| if sampled { p.norm() - 1.0 } else { p.re };
-    let show = |p: &Complex<f64>| {
-        let v = if p.im == 0.0 {
-            format!("{}", Num(p.re))
-        } else {
-            format!(
-                "{}{}{}i",
-                Num(p.re),
-                if p.im < 0.0 { "-" } else { "+" },
-                Num(p.im.abs())
-            )
-        };
-        if sampled {
-            format!("z = {v}")
-        } else {
-            format!("s = {v}")
-        }
-    };
+    let show = |p: &Complex<f64>| show_pole(p, sampled);
     let outside: Vec<&Complex<f64>> = eig.iter().filter(|p| edge(p) > tol).collect();
     if let Some(worst) = outside.iter().max_by(|a, b| edge(a).total_cmp(&edge(b))) {
         let size = if sampled {
@@ -242,60 +225,10 @@ pub fn stability(sys: &StateSpace) -> Stability {
             ),
         };
     }
-    let mut said = Vec::new();
-    for p in &on {
-        // A pole at z = 1 (s = 0) computed to rounding is taken as the integrator it is.
-        let exact = if sampled {
-            Complex::new(1.0, 0.0)
-        } else {
-            Complex::new(0.0, 0.0)
-        };
-        let lam = if (p - exact).norm() <= 1e-6 * scale {
-            exact
-        } else {
-            *p
-        };
-        let shifted = DMatrix::from_fn(n, n, |i, j| {
-            let v = Complex::new(-acl[(i, j)], 0.0);
-            if i == j { v + lam } else { v }
-        });
-        let mut obs = DMatrix::zeros(n + 1, n);
-        obs.view_mut((0, 0), (n, n)).copy_from(&shifted);
-        for j in 0..n {
-            obs[(n, j)] = Complex::new(r.c[(0, j)], 0.0);
-        }
-        let mut ctr = DMatrix::zeros(n, n + 1);
-        ctr.view_mut((0, 0), (n, n)).copy_from(&shifted);
-        for i in 0..n {
-            ctr[(i, n)] = Complex::new(r.b[(i, 0)], 0.0);
-        }
-        let unobservable = smallest_singular(obs) <= RANK_TOL * scale;
-        let uncontrollable = smallest_singular(ctr) <= RANK_TOL * scale;
-        let kind = if lam == exact {
-            if sampled {
-                "an integrator (z = 1, s = 0)"
-            } else {
-                "an integrator (s = 0)"
-            }
-        } else {
-            "an undamped mode"
-        };
-        said.push(match (unobservable, uncontrollable) {
-            (true, true) => format!(
-                "{kind} at {} that the loop does not feed back and u_p does not move (unobservable from the controller's u, uncontrollable from the plant input)",
-                show(&lam)
-            ),
-            (true, false) => format!(
-                "{kind} at {} that the loop does not feed back (unobservable from the controller's u: its law does not read that state)",
-                show(&lam)
-            ),
-            (false, true) => format!(
-                "{kind} at {} that u_p does not move (uncontrollable from the plant input)",
-                show(&lam)
-            ),
-            (false, false) => format!("{kind} at {} in the loop itself", show(&lam)),
-        });
-    }
+    let said: Vec<String> = on
+        .iter()
+        .map(|p| boundary_pole(&r, &acl, *p, scale))
+        .collect();
     Stability {
         verdict: "marginal",
         reason: format!(
@@ -303,6 +236,77 @@ pub fn stability(sys: &StateSpace) -> Stability {
             on.len(),
             said.join("; ")
         ),
+    }
+}
+
+/// `z = …` (sampled) or `s = …`.
+fn show_pole(p: &Complex<f64>, sampled: bool) -> String {
+    let v = if p.im == 0.0 {
+        format!("{}", Num(p.re))
+    } else {
+        format!(
+            "{}{}{}i",
+            Num(p.re),
+            if p.im < 0.0 { "-" } else { "+" },
+            Num(p.im.abs())
+        )
+    };
+    if sampled {
+        format!("z = {v}")
+    } else {
+        format!("s = {v}")
+    }
+}
+
+/// What a closed-loop pole `p` on the boundary is, by the PBH tests on the closed loop of `r`
+/// (state matrix `acl`): whether the controller's u reads it and whether u_p moves it.
+fn boundary_pole(r: &StateSpace, acl: &DMatrix<f64>, p: Complex<f64>, scale: f64) -> String {
+    let sampled = r.sample_time_s.is_some();
+    let n = acl.nrows();
+    // A pole at z = 1 (s = 0) computed to rounding is taken as the integrator it is.
+    let exact = if sampled {
+        Complex::new(1.0, 0.0)
+    } else {
+        Complex::new(0.0, 0.0)
+    };
+    let lam = if (p - exact).norm() <= 1e-6 * scale {
+        exact
+    } else {
+        p
+    };
+    let shifted = DMatrix::from_fn(n, n, |i, j| {
+        let v = Complex::new(-acl[(i, j)], 0.0);
+        if i == j { v + lam } else { v }
+    });
+    let mut obs = DMatrix::zeros(n + 1, n);
+    obs.view_mut((0, 0), (n, n)).copy_from(&shifted);
+    for j in 0..n {
+        obs[(n, j)] = Complex::new(r.c[(0, j)], 0.0);
+    }
+    let mut ctr = DMatrix::zeros(n, n + 1);
+    ctr.view_mut((0, 0), (n, n)).copy_from(&shifted);
+    for i in 0..n {
+        ctr[(i, n)] = Complex::new(r.b[(i, 0)], 0.0);
+    }
+    let unobservable = smallest_singular(obs) <= RANK_TOL * scale;
+    let uncontrollable = smallest_singular(ctr) <= RANK_TOL * scale;
+    let kind = if lam == exact {
+        "an integrator"
+    } else {
+        "an undamped mode"
+    };
+    let at = show_pole(&lam, sampled);
+    match (unobservable, uncontrollable) {
+        (true, true) => format!(
+            "{kind} at {at} that the loop does not feed back and u_p does not move (unobservable from the controller's u, uncontrollable from the plant input)"
+        ),
+        (true, false) => format!(
+            "{kind} at {at} that the loop does not feed back (unobservable from the controller's u: its law does not read that state)"
+        ),
+        (false, true) => {
+            format!("{kind} at {at} that u_p does not move (uncontrollable from the plant input)")
+        }
+        (false, false) => format!("{kind} at {at} in the loop itself"),
     }
 }
 
