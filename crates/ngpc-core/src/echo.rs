@@ -42,7 +42,7 @@ impl Num {
         let a = x.abs();
         let below = match precision {
             // 10^-p, exactly as the fixed form's last decimal (0 for a precision beyond f64's).
-            Some(p) => 10f64.powi(-(p.min(400) as i32)),
+            Some(p) => crate::math::powi(10.0, -(p.min(400) as i32)),
             None => EXPONENT_BELOW,
         };
         x.is_finite() && (a >= EXPONENT_FROM || (a != 0.0 && a < below))
