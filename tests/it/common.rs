@@ -413,3 +413,24 @@ pub fn duffing_family(
     std::fs::write(&path, text).unwrap();
     ngpc_testbed::scenario::Scenario::load(&path).unwrap()
 }
+
+/// `ngpc run SCENARIO --no-save --summary dir/summary.json` with `args` after the scenario:
+/// the exit code, stdout, stderr and the summary's rows (`null` where none was written).
+pub fn run_summary(
+    dir: &Path,
+    scenario: &str,
+    args: &[&str],
+) -> (i32, String, String, serde_json::Value) {
+    let summary = dir.join("summary.json");
+    let _ = std::fs::remove_file(&summary);
+    let mut all = vec!["run", scenario, "--no-save", "--summary"];
+    all.push(summary.to_str().unwrap());
+    all.extend_from_slice(args);
+    let (code, out, err) = ngpc_in(dir, &all);
+    let rows = if summary.exists() {
+        read_json(&summary)
+    } else {
+        serde_json::Value::Null
+    };
+    (code, out, err, rows)
+}

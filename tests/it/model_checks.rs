@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use crate::common::{ngpc_in, read_json};
+use crate::common::ngpc_in;
 
 /// A formula scenario: the `[model]` body, one controller table body, the reference body and
 /// the timing, written to `dir/<name>.toml`; its path.
@@ -24,25 +24,9 @@ fn write(dir: &Path, name: &str, model: &str, controller: &str, reference: &str)
     path.display().to_string()
 }
 
-/// Runs `file` with a summary; (exit code, stderr, the first run's summary object).
+/// Runs `file` with a summary; (exit code, stdout and stderr, the first run's summary object).
 fn run_summary(dir: &Path, file: &str) -> (i32, String, serde_json::Value) {
-    let summary = dir.join("summary.json");
-    let _ = std::fs::remove_file(&summary);
-    let (code, out, err) = ngpc_in(
-        dir,
-        &[
-            "run",
-            file,
-            "--no-save",
-            "--summary",
-            summary.to_str().unwrap(),
-        ],
-    );
-    let rows = if summary.exists() {
-        read_json(&summary)
-    } else {
-        serde_json::Value::Null
-    };
+    let (code, out, err, rows) = crate::common::run_summary(dir, file, &[]);
     (code, format!("{out}\n{err}"), rows[0].clone())
 }
 

@@ -14,7 +14,7 @@ use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::plant::urdf::Support;
 use ngpc_testbed::scenario::Scenario;
 
-use crate::common::{ngpc_in, push, read_json};
+use crate::common::{ngpc_in, push, run_summary};
 
 /// The paper's spring (eq. 42), f1 = 100 N/m, f3 = 5e5 N/m³.
 const F1: f64 = 100.0;
@@ -355,27 +355,8 @@ fn push_scenario(dir: &Path, urdf: &str, keys: &str, mass_kg: f64) -> Scenario {
 
 /// `ngpc run` of `scenario` on both plants: the exit code, the summary's rows, stderr.
 fn run_both(dir: &Path, scenario: &Path) -> (i32, serde_json::Value, String) {
-    let summary = dir.join("summary.json");
-    let _ = std::fs::remove_file(&summary);
-    let (code, _, err) = ngpc_in(
-        dir,
-        &[
-            "run",
-            scenario.to_str().unwrap(),
-            "--plant",
-            "engine",
-            "--plant",
-            "model",
-            "--no-save",
-            "--summary",
-            summary.to_str().unwrap(),
-        ],
-    );
-    let rows = if summary.exists() {
-        read_json(&summary)
-    } else {
-        serde_json::Value::Null
-    };
+    let args = ["--plant", "engine", "--plant", "model"];
+    let (code, _, err, rows) = crate::common::run_summary(dir, scenario.to_str().unwrap(), &args);
     (code, rows, err)
 }
 
@@ -588,21 +569,9 @@ fn a_run_that_reaches_a_stiffer_state_than_the_check_assumed_ends_diverged_with_
         (engine.k_max_n_m - k_max).abs() < 1e-6 * k_max,
         "{engine:?}"
     );
-    let summary = d.join("engine.json");
-    let (code, _, err) = ngpc_in(
-        d,
-        &[
-            "run",
-            path.to_str().unwrap(),
-            "--plant",
-            "engine",
-            "--no-save",
-            "--summary",
-            summary.to_str().unwrap(),
-        ],
-    );
+    let engine_only = ["--plant", "engine"];
+    let (code, _, err, rows) = run_summary(d, path.to_str().unwrap(), &engine_only);
     assert_eq!(code, 1, "diverged: {err}");
-    let rows = read_json(&summary);
     let r = &rows[0];
     assert_eq!(r["status"], "diverged", "{r}");
     let why = r["reason"].as_str().unwrap();
@@ -625,20 +594,9 @@ fn a_run_that_reaches_a_stiffer_state_than_the_check_assumed_ends_diverged_with_
     // At that step the same file runs to its end: the carriage, thrown to and fro between 0
     // and 0.25 m under the saturated P, stays where the step is stable.
     let path = write_p_scenario(d, &urdf, 1e5, 0.5, h);
-    let (code, _, err) = ngpc_in(
-        d,
-        &[
-            "run",
-            path.to_str().unwrap(),
-            "--plant",
-            "engine",
-            "--no-save",
-            "--summary",
-            summary.to_str().unwrap(),
-        ],
-    );
+    let (code, _, err, rows) = run_summary(d, path.to_str().unwrap(), &engine_only);
     assert_eq!(code, 0, "at {h} s: {err}");
-    let r = &read_json(&summary)[0];
+    let r = &rows[0];
     assert_eq!(r["status"], "ok", "{r}");
     let peak = r["peak_output"].as_f64().unwrap();
     assert!(
