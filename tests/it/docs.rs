@@ -70,27 +70,177 @@ fn the_readme_synopsis_lists_every_flag_of_every_subcommand() {
     let block = &block[block.find("```text").unwrap()..];
     let block = &block[..block[7..].find("```").unwrap() + 7];
     let dir = tempfile::tempdir().unwrap();
+    let flags_of = |cmd: &str| -> Vec<String> {
+        let help = crate::common::ngpc_ok(dir.path(), &[cmd, "--help"]);
+        let options = &help[help.find("Options:").unwrap_or(0)..];
+        options
+            .split(|c: char| c.is_whitespace() || c == ',' || c == '[' || c == '=' || c == '<')
+            .filter(|w| w.starts_with("--") && w.len() > 2 && *w != "--help" && *w != "--version")
+            .map(|f| f.trim_end_matches(['.', ']', ')', ':']).to_owned())
+            .collect()
+    };
+    let run_flags = flags_of("run");
+    let mut checked = 0;
     for cmd in [
         "run", "compare", "gains", "tune", "sweep", "plot", "check", "bench", "model", "analyze",
         "scenario",
     ] {
-        let help = crate::common::ngpc_ok(dir.path(), &[cmd, "--help"]);
-        let options = &help[help.find("Options:").unwrap_or(0)..];
-        let flags: Vec<&str> = options
-            .split(|c: char| c.is_whitespace() || c == ',' || c == '[' || c == '=' || c == '<')
-            .filter(|w| w.starts_with("--") && w.len() > 2 && *w != "--help" && *w != "--version")
-            .collect();
-        for f in flags {
-            let f = f.trim_end_matches(['.', ']', ')', ':']);
+        for f in flags_of(cmd) {
             let said = block.contains(&format!("{f} "))
                 || block.contains(&format!("{f}]"))
                 || block.contains(&format!("{f}\n"))
                 || block.contains(&format!("{f}|"))
                 || block.contains(&format!("{f}="));
-            let same = cmd == "compare"; // "[same outputs]" as run's
+            // compare's line says "[same outputs]": its flags run's synopsis lists count.
+            let same =
+                cmd == "compare" && block.contains("[same outputs]") && run_flags.contains(&f);
             assert!(said || same, "the README's synopsis lacks `ngpc {cmd} {f}`");
+            checked += 1;
         }
     }
+    assert!(
+        checked > 50,
+        "only {checked} flags found in the --help texts"
+    );
+}
+
+/// The files the project tracks, below the root, that can cite an erratum or a document.
+fn cited_texts() -> Vec<(std::path::PathBuf, String)> {
+    let root = root();
+    let mut out = Vec::new();
+    for top in [
+        "src", "crates", "tests", "docs", "python", "benches", "examples", ".ci",
+    ] {
+        for p in crate::common::walk(&root.join(top)) {
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+            if ["rs", "md", "toml", "py", "sh"].contains(&ext) || p.ends_with(".ci/run") {
+                out.push((p.clone(), std::fs::read_to_string(&p).unwrap_or_default()));
+            }
+        }
+    }
+    for f in ["README.md", "Cargo.toml"] {
+        out.push((root.join(f), std::fs::read_to_string(root.join(f)).unwrap()));
+    }
+    out
+}
+
+/// Every erratum the code, the tests, the README or the docs cite (`ERRATA E3`, `E3, E4`) has
+/// its row in docs/errata.md, every `docs/….md` they name exists, and nothing cites a file the
+/// repository does not hold (the paper's errata sheet, the engine notes of another tree).
+#[test]
+fn every_cited_erratum_and_document_is_in_the_repository() {
+    let root = root();
+    let errata = std::fs::read_to_string(root.join("docs/errata.md")).unwrap();
+    let mut ids = 0;
+    for (path, text) in cited_texts() {
+        let shown = path.strip_prefix(&root).unwrap().display().to_string();
+        for (at, _) in text.match_indices("ERRATA ") {
+            // The ids after it: `E1`, `E3, E4`, `E5, E6, E8`.
+            let rest = &text[at + 7..];
+            let list: String = rest
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == ',' || *c == ' ')
+                .collect();
+            for id in list
+                .split([',', ' '])
+                .filter(|w| w.starts_with('E') && w.len() > 1)
+            {
+                let id = id.trim_end_matches(|c: char| !c.is_ascii_digit());
+                assert!(
+                    errata.contains(&format!("| {id} |")),
+                    "{shown} cites ERRATA {id}, which docs/errata.md does not have"
+                );
+                ids += 1;
+            }
+        }
+        // Written in two pieces so that this file does not cite them itself.
+        let outside = [
+            concat!("ENGINE", "-NOTES"),
+            concat!("ERRATA", ".md"),
+            concat!("shared", "/paper"),
+            concat!("shared", "/design"),
+        ];
+        for bad in outside {
+            assert!(
+                !text.contains(bad),
+                "{shown} cites `{bad}`, which is not in the repository"
+            );
+        }
+        for (at, _) in text.match_indices("docs/") {
+            let name: String = text[at..]
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '-' | '_' | '.'))
+                .collect();
+            let name = name.trim_end_matches('.');
+            if name.ends_with(".md") {
+                assert!(
+                    root.join(name).is_file(),
+                    "{shown} names {name}, which does not exist"
+                );
+            }
+        }
+    }
+    assert!(ids >= 10, "only {ids} erratum citations found");
+}
+
+/// GitHub's anchor for a heading: lower case, punctuation but `-` and `_` dropped, spaces as `-`.
+fn anchor_of(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || matches!(c, ' ' | '-' | '_'))
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+/// Every relative link in the README and the docs resolves: its file exists, and its anchor is
+/// one of that file's headings.
+#[test]
+fn every_relative_link_and_anchor_in_the_readme_and_the_docs_resolves() {
+    let root = root();
+    let mut pages = vec![root.join("README.md")];
+    pages.extend(crate::common::walk(&root.join("docs")));
+    let mut links = 0;
+    for page in pages
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+    {
+        let text = std::fs::read_to_string(page).unwrap();
+        let shown = page.strip_prefix(&root).unwrap().display().to_string();
+        for (at, _) in text.match_indices("](") {
+            let target: String = text[at + 2..].chars().take_while(|c| *c != ')').collect();
+            // A link's target is a path or an anchor; `e^[i](0)` in a formula is neither.
+            let is_link = target.starts_with('#') || target.contains('.');
+            if !is_link || target.contains("://") || target.contains(char::is_whitespace) {
+                continue;
+            }
+            let (file, anchor) = target.split_once('#').unwrap_or((&target, ""));
+            let file_path = if file.is_empty() {
+                page.clone()
+            } else {
+                page.parent().unwrap().join(file)
+            };
+            assert!(
+                file_path.exists(),
+                "{shown}: link ({target}) to a missing file"
+            );
+            if !anchor.is_empty() {
+                let body = std::fs::read_to_string(&file_path).unwrap();
+                let found = body
+                    .lines()
+                    .filter_map(|l| l.strip_prefix('#'))
+                    .map(|h| anchor_of(h.trim_start_matches('#')))
+                    .any(|a| a == anchor);
+                assert!(
+                    found,
+                    "{shown}: link ({target}): no heading with that anchor"
+                );
+            }
+            links += 1;
+        }
+    }
+    assert!(links >= 20, "only {links} links found");
 }
 
 /// "Adding a model" is a complete checklist: every shipped family sits in every place it names
