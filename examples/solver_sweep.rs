@@ -18,7 +18,9 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn free(b0: f64, iters: usize, s: SolverSettings) -> EnginePlant {
+/// A free carriage on the shipped slider; `Err` where the settings do not let it rest on the
+/// rail (the plant refuses to start: its contact does not carry the weight after settling).
+fn free(b0: f64, iters: usize, s: SolverSettings) -> Result<EnginePlant, String> {
     let mut spec = load_slider(&root().join("models/slider.urdf"), None).unwrap();
     spec.damping_ns_m = 0.0;
     let mut cfg = EngineConfig::from_spec(spec, 1e-3).with_duffing(|p| {
@@ -30,14 +32,24 @@ fn free(b0: f64, iters: usize, s: SolverSettings) -> EnginePlant {
     cfg.solver = s;
     // The table is of the joint-locked construction, whose stabilisation passes it sweeps.
     cfg.construction = ngpc_testbed::plant::Construction::JointLocked;
-    EnginePlant::new(cfg)
+    EnginePlant::try_new(cfg)
 }
 
 fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
+    let settings = format!(
+        "| {iters} | {} | {} | {} |",
+        s.pgs_iterations,
+        s.stabilization_iterations,
+        if s.contact_recycling { "on" } else { "off" }
+    );
+    if let Err(why) = free(0.2, iters, s) {
+        println!("{settings} refused: {why} |");
+        return Ok(());
+    }
     // Stuck: the largest |v| after the 10 ms onset, and the friction's error against the push.
     let (mut creep, mut stuck_err) = (0.0f64, 0.0f64);
     for f in [0.05, 0.1, 0.19] {
-        let mut p = free(0.2, iters, s);
+        let mut p = free(0.2, iters, s).map_err(anyhow::Error::msg)?;
         p.command(f);
         for k in 0..2000 {
             p.step();
@@ -50,7 +62,7 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
     // Sliding: friction against b0, normal force against m·g.
     let (mut slide_err, mut normal_err) = (0.0f64, 0.0f64);
     for f in [0.3, 1.0] {
-        let mut p = free(0.2, iters, s);
+        let mut p = free(0.2, iters, s).map_err(anyhow::Error::msg)?;
         p.command(f);
         for k in 0..1000 {
             p.step();
@@ -99,10 +111,7 @@ fn row(iters: usize, s: SolverSettings) -> anyhow::Result<()> {
     }
     rates.sort_by(f64::total_cmp);
     println!(
-        "| {iters} | {} | {} | {} | {:>9.0} | {creep:.1e} | {:.2} | {:.3} | {:.3} | {:.3} |",
-        s.pgs_iterations,
-        s.stabilization_iterations,
-        if s.contact_recycling { "on" } else { "off" },
+        "{settings} {:>9.0} | {creep:.1e} | {:.2} | {:.3} | {:.3} | {:.3} |",
         rates[1],
         stuck_err * 100.0,
         slide_err * 100.0,

@@ -18,6 +18,7 @@ mod docs;
 mod engine_batch;
 mod engine_closed_loop;
 mod engine_open_loop;
+mod examples;
 mod formula_models;
 mod formula_outputs;
 mod formula_runs;
