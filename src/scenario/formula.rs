@@ -258,7 +258,6 @@ fn check_gain_along(
     raw: &RawFormula,
     m: &FormulaModel,
     x0: &[f64],
-    output_state: Option<usize>,
     span: Option<(usize, f64, f64)>,
     names: &[String],
 ) -> Result<(), ScenarioError> {
@@ -271,7 +270,6 @@ fn check_gain_along(
         x
     };
     let g1 = |v: f64| m.input_gain(&at(v));
-    let _ = output_state;
     let describe = |x: &[f64]| named_state(names, x);
     for (a, b) in [(x0[j], from), (from, to)] {
         if a == b {
@@ -630,15 +628,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
     let nominal = model.with_relative_degree(rho).with_nominal_state(&initial);
     let output_state = nominal.output_formula().as_state();
     let span = levels(output_state, &initial, doc.reference.as_ref());
-    check_gain_along(
-        &cx,
-        raw,
-        &nominal,
-        &initial,
-        output_state,
-        span,
-        &def.states,
-    )?;
+    check_gain_along(&cx, raw, &nominal, &initial, span, &def.states)?;
     let true_model = true_model(&cx, raw, doc.plant.as_ref(), &nominal, &xs, &def.states)?;
     let (zeros, zero_warning, unstable_zeros) = zero_dynamics(
         &cx,
@@ -649,7 +639,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         span,
         &def.states,
     );
-    let mut warnings = warnings(n, rho, disturbance_rho);
+    let mut warnings = warnings(rho, disturbance_rho);
     warnings.extend(zero_warning);
     let unused: Vec<&str> = nominal
         .params()
@@ -835,9 +825,8 @@ fn check_slider(
 }
 
 /// What a formula model's relative degrees mean for its control.
-pub fn warnings(n: usize, rho: usize, rho_d: Option<usize>) -> Vec<String> {
+pub fn warnings(rho: usize, rho_d: Option<usize>) -> Vec<String> {
     let mut w = Vec::new();
-    let _ = n;
     match rho_d {
         Some(d) if d < rho => w.push(format!(
             "the disturbance's relative degree ρ_d = {d} is below ρ = {rho} (the paper, section \

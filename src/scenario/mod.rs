@@ -374,7 +374,7 @@ impl Scenario {
         let d = self.effective_disturbance_rho();
         let told = !family && model_rho_d.is_some_and(|m| m < rho);
         if d.is_some_and(|d| d < rho) && !told {
-            let mut w = formula::warnings(0, rho, d);
+            let mut w = formula::warnings(rho, d);
             if model_rho_d != d {
                 for s in &mut w {
                     *s = format!("the carriage's forces (friction, loads): {s}");

@@ -1,7 +1,7 @@
 //! The logged signals of a run, defined once: one row per signal in [`signals!`]'s invocation
 //! below (name, units, entity path, shade, what it is in terms of the model, how it is read
 //! from a tick, when a run has it), from which the CSV columns, the recording's entity paths,
-//! styles and plots, the pictures' axes and the README's table follow. A signal a run does not
+//! styles and plots, the pictures' axes and the table in docs/outputs.md follow. A signal a run does not
 //! have (a lag force on a slider without a lag, a contact normal on the model plant, an estimate
 //! of a controller without one, a second state of a one-state model) is absent, not zero.
 //!
@@ -120,7 +120,7 @@ pub struct SignalDef {
     pub shade: Shade,
     /// What it is in terms of the model (a formula model's name and unit follow from it).
     pub role: Role,
-    /// What it means (README).
+    /// What it means (docs/outputs.md).
     pub doc: &'static str,
     /// How it is read from a tick.
     pub read: fn(&Tick) -> f64,
@@ -464,7 +464,7 @@ pub trait RowSink {
     fn rows(&mut self, trace: &Trace, range: std::ops::Range<usize>);
 }
 
-/// What a formula model makes of a row (the README table's last column).
+/// What a formula model makes of a row (the last column of docs/outputs.md's table).
 fn formula_form(def: &SignalDef) -> String {
     let wide = |plant, carriage| RunInfo {
         plant,
@@ -501,7 +501,7 @@ fn formula_form(def: &SignalDef) -> String {
     }
 }
 
-/// The README's entity table, rendered from the signal table (a test keeps the README equal
+/// The entity table of docs/outputs.md, rendered from the signal table (a test keeps that page equal
 /// to it). A formula model's further states (the third to the eighth) are one row.
 pub fn markdown_table() -> String {
     let mut s = String::from(

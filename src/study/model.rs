@@ -214,7 +214,7 @@ fn family_report(sc: &Scenario, at: Option<&str>) -> Result<ModelReport, Failure
                 disturbance_gain: 0.0,
                 observer_gradient: Vec::new(),
                 zero_dynamics: None,
-                warnings: scenario::formula_warnings(n, rho, disturbance_rho),
+                warnings: scenario::formula_warnings(rho, disturbance_rho),
             };
             let zero_check =
                 crate::control::zero_dynamics::check_zeros(&m, &x0, m.output_of(&x0), &r.states);

@@ -87,7 +87,7 @@ fn ngpc_loop(omega: f64, t: f64) -> Complex<f64> {
     -(x * kx + v * kv)
 }
 
-/// The sampled loop's L of the linear PID pole-matched to pid-predictive (README: Kp =
+/// The sampled loop's L of the linear PID pole-matched to pid-predictive (docs/controllers.md: Kp =
 /// (m·k0 + k1·p0 − f1)/kt, Ki = k0·p0/kt, Kd = (m·k1 + p0 − c)/kt), its integral advanced by
 /// a forward-Euler step per tick (ξ_{k+1} = ξ_k + T·e_k, so Ξ = T/(z − 1)·E): with e = −x̃ and
 /// ė = −v, u_c = −(Kp + Ki·T/(z − 1))·X − Kd·V.

@@ -1,24 +1,27 @@
-//! The README tells the truth about the code: its signal table is the one the code logs, its
-//! layout section names the files that exist, and it lists every shipped scenario.
+//! The documents tell the truth about the code: the outputs page's signal table is the one the
+//! code logs, ARCHITECTURE.md's layout names the files that exist, the scenarios page lists
+//! every shipped scenario, the command-line page every flag, and every citation and link
+//! resolves.
 
 use crate::common::root;
 
-fn readme() -> String {
-    std::fs::read_to_string(root().join("README.md")).unwrap()
+/// The text of the document at `path`, from the checkout's root.
+fn doc(path: &str) -> String {
+    std::fs::read_to_string(root().join(path)).unwrap()
 }
 
 #[test]
-fn the_readme_entity_table_is_the_signal_table() {
+fn the_outputs_page_s_entity_table_is_the_signal_table() {
     let table = ngpc_testbed::sim::signals::markdown_table();
     assert!(
-        readme().contains(&table),
-        "README.md's entity table differs from the signal table; replace it with:\n{table}"
+        doc("docs/outputs.md").contains(&table),
+        "docs/outputs.md's entity table differs from the signal table; replace it with:\n{table}"
     );
 }
 
 #[test]
-fn the_readme_layout_names_the_tree() {
-    let text = readme();
+fn the_architecture_layout_names_the_tree() {
+    let text = doc("ARCHITECTURE.md");
     let start = text.find("## Layout").expect("a layout section");
     let block = &text[start..];
     let block = &block[block.find("```text").unwrap() + 7..];
@@ -36,7 +39,7 @@ fn the_readme_layout_names_the_tree() {
         };
         assert!(
             root.join(path).exists(),
-            "README layout names {path}, which does not exist"
+            "ARCHITECTURE.md's layout names {path}, which does not exist"
         );
         named.push(path.trim_end_matches('/').to_owned());
     }
@@ -44,29 +47,32 @@ fn the_readme_layout_names_the_tree() {
     for entry in std::fs::read_dir(root.join("src")).unwrap() {
         let p = entry.unwrap().path();
         let rel = p.strip_prefix(root).unwrap().display().to_string();
-        assert!(named.contains(&rel), "README layout does not name {rel}");
-    }
-}
-
-#[test]
-fn the_readme_lists_every_shipped_scenario() {
-    let text = readme();
-    for entry in std::fs::read_dir(root().join("models/scenarios")).unwrap() {
-        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
         assert!(
-            text.contains(&format!("`{name}`")),
-            "README does not list {name}"
+            named.contains(&rel),
+            "ARCHITECTURE.md's layout does not name {rel}"
         );
     }
 }
 
 #[test]
-fn the_readme_synopsis_lists_every_flag_of_every_subcommand() {
-    // The synopsis is the README's "Command line" block; each subcommand's flags are what its
+fn the_scenarios_page_lists_every_shipped_scenario() {
+    let text = doc("docs/scenarios.md");
+    for entry in std::fs::read_dir(root().join("models/scenarios")).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(
+            text.contains(&format!("`{name}`")),
+            "docs/scenarios.md does not list {name}"
+        );
+    }
+}
+
+#[test]
+fn the_command_line_synopsis_lists_every_flag_of_every_subcommand() {
+    // The synopsis is docs/cli.md's "Command line" block; each subcommand's flags are what its
     // own --help lists (clap's, so the synopsis cannot drift from the parser).
-    let readme = readme();
-    let start = readme.find("## Command line").unwrap();
-    let block = &readme[start..];
+    let page = doc("docs/cli.md");
+    let start = page.find("## Command line").unwrap();
+    let block = &page[start..];
     let block = &block[block.find("```text").unwrap()..];
     let block = &block[..block[7..].find("```").unwrap() + 7];
     let dir = tempfile::tempdir().unwrap();
@@ -94,7 +100,10 @@ fn the_readme_synopsis_lists_every_flag_of_every_subcommand() {
             // compare's line says "[same outputs]": its flags run's synopsis lists count.
             let same =
                 cmd == "compare" && block.contains("[same outputs]") && run_flags.contains(&f);
-            assert!(said || same, "the README's synopsis lacks `ngpc {cmd} {f}`");
+            assert!(
+                said || same,
+                "docs/cli.md's synopsis lacks `ngpc {cmd} {f}`"
+            );
             checked += 1;
         }
     }
@@ -118,7 +127,7 @@ fn cited_texts() -> Vec<(std::path::PathBuf, String)> {
             }
         }
     }
-    for f in ["README.md", "Cargo.toml"] {
+    for f in ["README.md", "ARCHITECTURE.md", "Cargo.toml"] {
         out.push((root.join(f), std::fs::read_to_string(root.join(f)).unwrap()));
     }
     out
@@ -199,7 +208,7 @@ fn anchor_of(heading: &str) -> String {
 #[test]
 fn every_relative_link_and_anchor_in_the_readme_and_the_docs_resolves() {
     let root = root();
-    let mut pages = vec![root.join("README.md")];
+    let mut pages = vec![root.join("README.md"), root.join("ARCHITECTURE.md")];
     pages.extend(crate::common::walk(&root.join("docs")));
     let mut links = 0;
     for page in pages
@@ -250,8 +259,9 @@ fn every_relative_link_and_anchor_in_the_readme_and_the_docs_resolves() {
 fn every_shipped_family_sits_in_every_place_the_model_checklist_names() {
     use ngpc_testbed::model::ModelSpec;
     use ngpc_testbed::scenario::Scenario;
-    let text = readme();
-    let section = section_of(&text, "## Adding a model");
+    let section_page = doc("docs/models.md");
+    let section = section_of(&section_page, "## Adding a model");
+    let text = doc("docs/scenarios.md");
     for place in [
         "crates/ngpc-core/src/model/my_model.rs",
         "Fields for MyModel",
@@ -317,7 +327,7 @@ fn every_shipped_family_sits_in_every_place_the_model_checklist_names() {
     }
 }
 
-/// The README's text from the heading `head` to the next heading of the same level.
+/// A page's text from the heading `head` to the next heading of the same level.
 fn section_of<'a>(text: &'a str, head: &str) -> &'a str {
     let start = text.find(&format!("\n{head}\n")).expect(head) + 1;
     let rest = &text[start + head.len()..];

@@ -352,7 +352,7 @@ fn family_headings(name: &str) -> Vec<String> {
 
 #[test]
 fn the_families_keep_their_names_and_units() {
-    // The README's signal table for a position output (the default scenario: pid-predictive,
+    // docs/outputs.md's signal table for a position output (the default scenario: pid-predictive,
     // with its estimate) and a velocity output (the damper: ngpc and pi-predictive), word for
     // word.
     let position = [

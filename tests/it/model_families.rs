@@ -42,7 +42,7 @@ fn families() -> Vec<ModelSpec> {
 }
 
 /// Every registered family is among those held to their identities below (the checklist's
-/// step 5, "Adding a model" in the README).
+/// step 5, "Adding a model" in docs/models.md).
 #[test]
 fn families_holds_every_registered_kind() {
     let held: Vec<&str> = families().iter().map(|f| f.kind()).collect();

@@ -15,7 +15,7 @@ use ngpc_testbed::sim::signals::Signal;
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
-/// The README's entity table, per run: `/<plant>/<controller>/<suffix>`.
+/// docs/outputs.md's entity table, per run: `/<plant>/<controller>/<suffix>`.
 const PER_RUN: &[&str] = &[
     "position",
     "velocity",
