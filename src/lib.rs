@@ -14,20 +14,17 @@
 //!                                    └─▶ truths (friction, normal force, lumped b) ─▶ recordings
 //! ```
 //!
-//! The layers, each a folder, dependencies pointing down only (a test checks there is no import
-//! cycle):
+//! The layers are crates (ARCHITECTURE.md has the table): each depends only on those below
+//! it, so an arrow pointing up does not compile. This crate re-exports them under one name:
 //!
-//! | layer | what it is |
-//! |---|---|
-//! | [`model`], [`reference`] | the `no_std` core crate's ([`ngpc_core`]): the control-affine abstraction, the model families (Duffing slider, lagged Duffing slider, damper), their registry; references with analytic derivatives |
-//! | [`control`] | the core crate's laws behind [`control::Controller`], with the exact gain design and the scenario's per-kind [`control::ControllerSpec`] |
-//! | [`plant`] | the [`plant::Plant`] trait, the actuator, load profiles, the RK4 model plant, the rapier engine plant and URDF loading |
-//! | [`sim`] | the fixed-step loop (sampled or continuous), the sensor, the one table of logged signals and the trace, metrics accumulated online |
-//! | [`input`] | every input file read within its limit (UTF-8, a BOM skipped), and numbers echoed back in messages |
-//! | [`scenario`] | scenario files → a validated [`scenario::Scenario`] |
-//! | [`output`] | what a run leaves behind: CSV, summary, Rerun recording, pictures |
-//! | [`run`] | a run per (plant, controller), and the job of `run` and `compare` |
-//! | [`study`] | sweeps, regression baselines, tuning tables |
+//! | module | crate | what it is |
+//! |---|---|---|
+//! | [`model`], [`reference`] | `ngpc-core` (`no_std`) | the control-affine abstraction, the model families and their registry, formula models; references with analytic derivatives; the laws |
+//! | [`control`], [`plant`], [`input`], [`sim`] | `ngpc-sim` | the exact gain design and the per-kind [`control::ControllerSpec`]; the [`plant::Plant`] trait, the RK4 model plant, the rapier engine plant and URDF import; every input file read within its limit; the fixed-step loop, the sensor, the one table of logged signals |
+//! | [`scenario`] | `ngpc-scenario` | scenario files → a validated [`scenario::Scenario`], `--set` and its splice into the user's text |
+//! | [`output`] | `ngpc-output` | what a run leaves behind: CSV, summary, Rerun recording, pictures, committed atomically |
+//! | [`run`], [`study`] | `ngpc-study` | a run per (plant, controller) and a job of runs; sweeps, regression baselines, tuning, analysis, benchmarks |
+//! | [`app`] | `ngpc-app` | what the CLI and the Python bindings both call: each command's rules and the exit codes |
 //!
 //! ```
 //! use ngpc_testbed::control::{Controller, DisturbanceMode, Gains, Ngpc};
@@ -50,13 +47,11 @@
 
 #![warn(missing_docs)]
 
-pub mod control;
-pub mod input;
-pub use ngpc_core::model;
-pub mod output;
-pub mod plant;
-pub use ngpc_core::reference;
-pub mod run;
-pub mod scenario;
-pub mod sim;
-pub mod study;
+pub use ngpc_app as app;
+pub use ngpc_core::{model, reference};
+pub use ngpc_output as output;
+pub use ngpc_scenario as scenario;
+pub use ngpc_sim as sim;
+pub use ngpc_sim::{control, input, plant};
+pub use ngpc_study as study;
+pub use ngpc_study::run;

@@ -12,9 +12,9 @@ use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use ngpc_testbed::output::Failure;
+use ngpc_testbed::app::{self, Failure};
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::run::{self, Interrupt, Job, Outputs};
+use ngpc_testbed::run::{self, Interrupt, Outputs};
 use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::study::sweep::{self, Overridden};
 
@@ -45,10 +45,14 @@ const SIGINT: usize = 2;
 /// How often the thread holding the call looks for Ctrl-C while the work runs, in ms.
 const SIGNAL_POLL_MS: u64 = 20;
 
-fn py_err(f: Failure) -> PyErr {
-    match f {
-        Failure::BadInput(m) => ScenarioError::new_err(m),
-        Failure::Failed(m) => RunError::new_err(m),
+/// A library error as Python raises it: bad input (the app layer's exit 2) as `ScenarioError`,
+/// anything else as `RunError`.
+fn py_err(f: impl Into<Failure>) -> PyErr {
+    let f = f.into();
+    if f.is_bad_input() {
+        ScenarioError::new_err(f.message)
+    } else {
+        RunError::new_err(f.message)
     }
 }
 
@@ -94,11 +98,15 @@ impl PyScenario {
             .iter()
             .map(|(k, v)| sweep::parse_fixed(&format!("{k}={v}")))
             .collect::<Result<Vec<_>, _>>()?;
-        Overridden::new(self.text.clone(), Some(&self.path), &settings)
+        Ok(Overridden::new(
+            self.text.clone(),
+            Some(&self.path),
+            &settings,
+        )?)
     }
 
     fn load(&self, set: &[(String, String)]) -> Result<Scenario, Failure> {
-        self.overridden(set)?.scenario()
+        Ok(self.overridden(set)?.scenario()?)
     }
 
     /// A file holding the scenario, for the calls that read one: its own, or a temporary copy
@@ -152,22 +160,10 @@ impl PyScenario {
 }
 
 fn plants(names: &[String], what: &str) -> PyResult<Vec<PlantKind>> {
-    let mut out = Vec::new();
-    for n in names {
-        let p = match n.as_str() {
-            "engine" => PlantKind::Engine,
-            "model" => PlantKind::Model,
-            _ => {
-                return Err(bad(format!(
-                    "{what} {n:?}: a plant is \"engine\" or \"model\""
-                )));
-            }
-        };
-        if !out.contains(&p) {
-            out.push(p);
-        }
-    }
-    Ok(out)
+    let named = names.iter().map(|n| app::plants::named(n, what));
+    Ok(app::plants::once(
+        named.collect::<Result<Vec<_>, _>>().map_err(py_err)?,
+    ))
 }
 
 /// Runs `work` on a thread of its own while this one waits without the GIL, looking for Ctrl-C
@@ -258,12 +254,8 @@ fn run_job<'py>(
     let sc = scenario.load(&set).map_err(py_err)?;
     let asked = self::plants(&plants, "plant")?;
     let interrupt = Interrupt::manual();
-    let job = Job {
-        plants: if asked.is_empty() {
-            sc.plants()[..1].to_vec()
-        } else {
-            asked
-        },
+    let req = app::run::Request {
+        plants: app::plants::for_run(&sc, &asked),
         only: controllers,
         duration_s: duration,
         outputs: Outputs {
@@ -271,12 +263,11 @@ fn run_job<'py>(
             recording: save.map(ngpc_testbed::output::recording::Sink::File),
             ..Outputs::default()
         },
-        interrupt: Some(interrupt.clone()),
+        interrupt: interrupt.clone(),
         threads,
         keep_traces: true,
-        coarse_step_fails_runs: false,
     };
-    let (done, caught) = without_gil(py, &interrupt, || run::execute(&sc, &job))?;
+    let (done, caught) = without_gil(py, &interrupt, || app::run::execute(&sc, req))?;
     let done = done.map_err(py_err)?;
     let runs = raw_runs(py, &sc, &done)?;
     if caught.is_some() {
@@ -286,9 +277,8 @@ fn run_job<'py>(
             runs,
         )));
     }
-    if !done.failures.is_empty() {
-        let all: Vec<String> = done.failures.iter().map(|e| e.to_string()).collect();
-        return Err(RunError::new_err(all.join("; ")));
+    if let Some(all) = app::run::failures(&done) {
+        return Err(RunError::new_err(all));
     }
     Ok(runs)
 }
@@ -348,11 +338,7 @@ fn sweep_study<'py>(
     let asked = self::plants(&plants, "plant")?;
     let interrupt = Interrupt::manual();
     let sweep = sw::Sweep {
-        plants: if asked.is_empty() {
-            sw::default_plants(&path)
-        } else {
-            asked
-        },
+        plants: app::plants::for_sweep(&path, &asked),
         scenario: path,
         settings,
         monte_carlo,
@@ -419,13 +405,7 @@ fn analyze(
     use ngpc_testbed::study::analyze as an;
     let sc = scenario.load(&[]).map_err(py_err)?;
     let asked = self::plants(&plants, "plant")?;
-    let plants = if linear_only {
-        Vec::new()
-    } else if asked.is_empty() {
-        sc.plants()
-    } else {
-        asked
-    };
+    let plants = app::plants::for_analyze(&sc, &asked, !linear_only);
     let frequencies = frequencies
         .as_deref()
         .map(an::parse_frequencies)

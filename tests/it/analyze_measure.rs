@@ -8,10 +8,11 @@
 use std::path::Path;
 
 use nalgebra::{Complex, Matrix2, Matrix3, Vector2};
+use ngpc_testbed::app::Failure;
 use ngpc_testbed::control::{ControllerKind, ControllerSpec, Gains};
-use ngpc_testbed::output::Failure;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::study::StudyError;
 use ngpc_testbed::study::analyze::measure::{
     self, MeasureError, MeasureOptions, Measured, OperatingPoint, Point, Record, Recorder,
 };
@@ -347,7 +348,7 @@ fn a_frequency_at_or_above_the_control_rate_s_nyquist_frequency_is_refused() {
         let msg = e.to_string();
         assert!(msg.contains(&format!("{omega}")), "{msg}");
         assert!(msg.contains("3141.59"), "{msg}");
-        assert_eq!(Failure::from(e).exit_code(), 2);
+        assert_eq!(Failure::from(StudyError::from(e)).code, 2);
     }
     for (p, field) in [
         ((0.0, 0.1), "omega_rad_s"),
@@ -369,7 +370,7 @@ fn a_frequency_at_or_above_the_control_rate_s_nyquist_frequency_is_refused() {
         )
         .unwrap_err();
         assert!(e.to_string().contains(field), "{e}");
-        assert_eq!(Failure::from(e).exit_code(), 2);
+        assert_eq!(Failure::from(StudyError::from(e)).code, 2);
     }
     // A frequency whose periods would outlast any run.
     let pts = [Point {

@@ -9,7 +9,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use ngpc_testbed::output::Failure;
+use ngpc_testbed::app::Failure;
 use ngpc_testbed::output::plot::{
     Complex64, FREQUENCY_SIZE, Format, LoopCurve, Margins, MeasuredPoint, frequency_picture,
     frequency_pictures,
@@ -517,7 +517,7 @@ fn a_png_is_written_whole_with_every_controller_s_colour_and_the_same_each_time(
 }
 
 fn refused(path: &Path, curves: &[LoopCurve]) -> Failure {
-    frequency_pictures(path, "t", "N", curves).unwrap_err()
+    Failure::from(frequency_pictures(path, "t", "N", curves).unwrap_err())
 }
 
 #[test]
@@ -528,30 +528,30 @@ fn a_bad_path_or_no_curves_is_one_clear_error() {
     let d = dir.path();
     // A picture is .png or .svg: exit 2, naming the file.
     let e = refused(&d.join("bode.jpg"), &curves);
-    assert_eq!(e.exit_code(), 2);
+    assert_eq!(e.code, 2);
     assert!(
         e.to_string()
             .contains("bode.jpg: a picture is .png or .svg"),
         "{e}"
     );
     let e = refused(&d.join("bode"), &curves);
-    assert_eq!(e.exit_code(), 2, "{e}");
+    assert_eq!(e.code, 2, "{e}");
     // A folder of that name: exit 2.
     std::fs::create_dir(d.join("dir.svg")).unwrap();
     let e = refused(&d.join("dir.svg"), &curves);
-    assert_eq!(e.exit_code(), 2);
+    assert_eq!(e.code, 2);
     assert!(e.to_string().contains("is a folder"), "{e}");
     // Under a regular file: cannot be written (exit 1), naming what is in the way.
     std::fs::write(d.join("file"), "x").unwrap();
     let e = refused(&d.join("file/bode.png"), &curves);
-    assert_eq!(e.exit_code(), 1);
+    assert_eq!(e.code, 1);
     assert!(
         e.to_string().contains("file: cannot create the folder"),
         "{e}"
     );
     // Nothing to draw.
     let e = refused(&d.join("empty.png"), &[]);
-    assert_eq!(e.exit_code(), 2);
+    assert_eq!(e.code, 2);
     assert!(e.to_string().contains("no loop curves"), "{e}");
     assert!(!d.join("empty.png").exists() && !d.join("bode.jpg").exists());
 }

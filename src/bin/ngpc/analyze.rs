@@ -75,13 +75,8 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
             "--at t=S freezes a moving loop, which has no steady sine response to measure: drop --plant (the linearisation only), or measure --at-rest",
         ));
     }
-    let plants = if args.linear_only || at != analyze::At::Rest {
-        Vec::new()
-    } else if args.plants.is_empty() {
-        sc.plants()
-    } else {
-        cli::plants(&args.plants)
-    };
+    let measured = !args.linear_only && at == analyze::At::Rest;
+    let plants = ngpc_testbed::app::plants::for_analyze(&sc, &cli::plants(&args.plants), measured);
     let opts = analyze::Options {
         controllers: args.controllers,
         frequencies: args

@@ -10,44 +10,21 @@ use ngpc_testbed::run;
 use ngpc_testbed::scenario::Scenario;
 use ngpc_testbed::study::sweep::{self, Overridden, Setting};
 
-/// A failure with its exit code; an empty message prints nothing (a closed pipe, a signal).
-pub struct Failure {
-    pub code: u8,
-    pub message: String,
-}
+pub use ngpc_testbed::app::Failure;
 
 /// Bad input: usage, scenario, URDF, colliding outputs (exit 2).
 pub fn bad_input(e: impl std::fmt::Display) -> Failure {
-    Failure {
-        code: 2,
-        message: e.to_string(),
-    }
+    Failure::bad_input(e)
 }
 
 /// A run or an output that failed (exit 1).
 pub fn failed(e: impl std::fmt::Display) -> Failure {
-    Failure {
-        code: 1,
-        message: e.to_string(),
-    }
+    Failure::failed(e)
 }
 
-impl From<run::Failure> for Failure {
-    fn from(e: run::Failure) -> Self {
-        Failure {
-            code: e.exit_code(),
-            message: e.to_string(),
-        }
-    }
-}
-
-/// Stopped by signal `sig`: the shell's 128 + sig, with nothing more to say (the handler has
-/// already said what the outputs keep).
+/// Stopped by signal `sig` (the handler has already said what the outputs keep).
 pub fn interrupted(sig: i32) -> Failure {
-    Failure {
-        code: (128 + sig) as u8,
-        message: String::new(),
-    }
+    Failure::interrupted(sig)
 }
 
 /// Writes to stdout; a closed pipe (`ngpc … | head -1`) ends the program quietly, any other
@@ -56,10 +33,7 @@ pub fn emit(text: &str) -> Result<(), Failure> {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure {
-            code: 0,
-            message: String::new(),
-        }),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure::quiet()),
         Err(e) => Err(failed(format!("cannot write to stdout: {e}"))),
     }
 }
@@ -90,17 +64,9 @@ impl From<PlantArg> for PlantKind {
     }
 }
 
-/// The plants asked for, each once, in the order first given (`--plant model --plant model`
-/// runs once).
+/// The plants asked for, each once, in the order first given.
 pub fn plants(args: &[PlantArg]) -> Vec<PlantKind> {
-    let mut v: Vec<PlantKind> = Vec::new();
-    for p in args {
-        let p = PlantKind::from(*p);
-        if !v.contains(&p) {
-            v.push(p);
-        }
-    }
-    v
+    ngpc_testbed::app::plants::once(args.iter().map(|p| PlantKind::from(*p)))
 }
 
 // `--set KEY=VALUE`, repeatable, for every command that reads a scenario: flatten it into the

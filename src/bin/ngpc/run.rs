@@ -4,9 +4,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use ngpc_testbed::app::{plants, run as app_run};
 use ngpc_testbed::output::recording::{Sink, Viewer};
 use ngpc_testbed::plant::PlantKind;
-use ngpc_testbed::run::{self, Job};
+use ngpc_testbed::run;
 use ngpc_testbed::scenario::Scenario;
 
 use crate::cli::{self, Failure, PlantArg};
@@ -122,52 +123,36 @@ fn seconds(s: &str) -> Result<f64, String> {
 
 /// `ngpc run`.
 pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
-    let plants = if args.plant.is_empty() {
-        Plants::Default
-    } else {
-        Plants::Given(cli::plants(&args.plant))
-    };
     let sc = args.set.load(args.scenario.as_deref())?;
+    let plants = plants::for_run(&sc, &cli::plants(&args.plant));
     execute(&sc, plants, args.controller, &args.out)
 }
 
 /// `ngpc compare`: every controller on both plants (a formula model's on the model plant).
 pub fn exec_compare(args: CompareArgs) -> Result<(), Failure> {
     let sc = args.set.load(Some(&args.scenario))?;
-    execute(&sc, Plants::All, Vec::new(), &args.out)
+    execute(&sc, plants::for_compare(&sc), Vec::new(), &args.out)
 }
 
-/// Which plants a job runs on.
-enum Plants {
-    /// Those asked for.
-    Given(Vec<PlantKind>),
-    /// The engine (the model plant for a formula model).
-    Default,
-    /// Every plant the scenario's model runs on.
-    All,
-}
-
-fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> Result<(), Failure> {
-    // A formula model without a slider reading runs on the model plant only.
-    let plants = match plants {
-        Plants::Given(p) => p,
-        Plants::Default => sc.plants()[..1].to_vec(),
-        Plants::All => sc.plants(),
-    };
+fn execute(
+    sc: &Scenario,
+    plants: Vec<PlantKind>,
+    only: Vec<String>,
+    out: &Outputs,
+) -> Result<(), Failure> {
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
-    let job = Job {
+    let req = app_run::Request {
         plants,
         only,
         duration_s: out.duration,
         outputs: out.job_outputs(),
-        interrupt: Some(cli::catch_signals()?),
+        interrupt: cli::catch_signals()?,
         threads: out.threads as usize,
-        coarse_step_fails_runs: false,
         keep_traces: false,
     };
-    let done = run::execute(sc, &job)?;
+    let done = app_run::execute(sc, req)?;
     for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {
         eprintln!("warning: {w}");
     }
@@ -203,23 +188,16 @@ fn execute(sc: &Scenario, plants: Plants, only: Vec<String>, out: &Outputs) -> R
     }
     if let Some(sig) = done.interrupted {
         // The time the interrupted runs reached (the skipped ones did not start).
-        let t = done
-            .summaries
-            .iter()
-            .filter(|s| s.status == run::Status::Interrupted)
-            .map(|s| s.sim_time_s)
-            .fold(0.0, f64::max);
+        let t = app_run::interrupted_at_s(&done);
         eprintln!(
             "interrupted by {} at t = {t} s: the outputs hold the runs up to there",
             run::signal_name(sig)
         );
         return Err(cli::interrupted(sig));
     }
-    if !done.failures.is_empty() {
-        let all: Vec<String> = done.failures.iter().map(|e| e.to_string()).collect();
+    if let Some(all) = app_run::failures(&done) {
         return Err(cli::failed(format!(
-            "{} (the other runs' results and the outputs up to the failure are kept)",
-            all.join("; ")
+            "{all} (the other runs' results and the outputs up to the failure are kept)"
         )));
     }
     emitted?;

@@ -68,11 +68,7 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
             .map(|a| sweep::parse_setting(a))
             .collect::<Result<_, _>>()?,
         monte_carlo: args.monte_carlo.unwrap_or(0),
-        plants: if args.plant.is_empty() {
-            sweep::default_plants(scenario)
-        } else {
-            cli::plants(&args.plant)
-        },
+        plants: ngpc_testbed::app::plants::for_sweep(scenario, &cli::plants(&args.plant)),
         shard,
         threads: args.threads.map_or(0, usize::from),
         interrupt: Some(cli::catch_signals()?),

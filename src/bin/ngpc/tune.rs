@@ -111,18 +111,7 @@ fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
-    let plants = if args.plants.is_empty() {
-        sc.plants()
-    } else {
-        cli::plants(&args.plants)
-    };
-    if let Some(p) = plants.iter().find(|p| !sc.plants().contains(p)) {
-        return Err(cli::bad_input(format!(
-            "--plant {}: {} runs on the model plant only (its model has no slider)",
-            p.name(),
-            path.display()
-        )));
-    }
+    let plants = ngpc_testbed::app::plants::for_tune(&sc, &cli::plants(&args.plants), path)?;
     let req = on_scenario::Request {
         scenario: &sc,
         plants,

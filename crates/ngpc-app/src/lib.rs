@@ -1,0 +1,18 @@
+//! The app layer: what both front ends, the `ngpc` binary and the Python bindings, call to do a
+//! command, so that neither repeats a rule.
+//!
+//! - [`Failure`]: what a library error means to a process: its exit code (2: bad input;
+//!   1: a run or an output that failed; 128 + n: stopped by signal n), decided here and nowhere
+//!   else. The library crates say what went wrong in their own terms
+//!   ([`ngpc_study::StudyError`], [`ngpc_scenario::ScenarioError`],
+//!   [`ngpc_output::OutputError`]) and know no exit code.
+//! - [`plants`]: which plants each command runs on when none is asked for, and a plant's name.
+//! - [`run`]: the job of `run` and `compare`, and how its runs' failures are told.
+//!
+//! The binary parses arguments and prints; the Python module converts values; both call this.
+
+mod failure;
+pub mod plants;
+pub mod run;
+
+pub use failure::{Failure, exit_code};
