@@ -422,7 +422,7 @@ fn analyze(
         at: an::At::Rest,
     };
     let (report, caught) = without_gil(py, &interrupt, || {
-        an::run(&sc, &opts, &an::Outputs::default())
+        app::analyze::run(&sc, &opts, &app::analyze::Outputs::default())
     })?;
     if let Some(e) = caught {
         return Err(e);

@@ -43,8 +43,10 @@ fn the_architecture_layout_names_the_tree() {
         );
         named.push(path.trim_end_matches('/').to_owned());
     }
-    // Every source file and folder is named (a folder covers what is inside it).
-    for entry in std::fs::read_dir(root.join("src")).unwrap() {
+    // Every source file and folder, and every crate, is named (a folder covers what is inside
+    // it).
+    let crates = std::fs::read_dir(root.join("crates")).unwrap();
+    for entry in std::fs::read_dir(root.join("src")).unwrap().chain(crates) {
         let p = entry.unwrap().path();
         let rel = p.strip_prefix(root).unwrap().display().to_string();
         assert!(
@@ -127,7 +129,12 @@ fn cited_texts() -> Vec<(std::path::PathBuf, String)> {
             }
         }
     }
-    for f in ["README.md", "ARCHITECTURE.md", "Cargo.toml"] {
+    for f in [
+        "README.md",
+        "ARCHITECTURE.md",
+        "CONTRIBUTING.md",
+        "Cargo.toml",
+    ] {
         out.push((root.join(f), std::fs::read_to_string(root.join(f)).unwrap()));
     }
     out
@@ -208,7 +215,11 @@ fn anchor_of(heading: &str) -> String {
 #[test]
 fn every_relative_link_and_anchor_in_the_readme_and_the_docs_resolves() {
     let root = root();
-    let mut pages = vec![root.join("README.md"), root.join("ARCHITECTURE.md")];
+    let mut pages = vec![
+        root.join("README.md"),
+        root.join("ARCHITECTURE.md"),
+        root.join("CONTRIBUTING.md"),
+    ];
     pages.extend(crate::common::walk(&root.join("docs")));
     let mut links = 0;
     for page in pages

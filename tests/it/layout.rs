@@ -1,5 +1,6 @@
-//! The house keeps its rooms: no function over 120 lines outside plain data tables, and no
-//! import cycle between the library's modules (dependencies point down only).
+//! The house keeps its rooms where crate walls cannot: no function over 120 lines outside plain
+//! data tables, and inside each crate no import cycle between its modules. Which crate may use
+//! which is each crate's manifest (a wrong dependency does not compile).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -203,6 +204,8 @@ fn uses_of(text: &str, modules: &BTreeSet<String>) -> BTreeSet<String> {
             }
             if !best.is_empty() {
                 out.insert(best);
+            } else if !path.is_empty() {
+                out.insert(ROOT.to_owned());
             }
             rest = &tail[end..];
         }
@@ -273,48 +276,81 @@ fn the_cycle_finder_finds_cycles() {
     assert_eq!(find_cycle(&g(&[("a", "b"), ("b", "c"), ("a", "c")])), None);
 }
 
-/// The graph of the library's modules, edges from a module to those it names (a module and its
-/// own parent or children are one room: `mod.rs` re-exports what its files define).
-fn module_graph() -> BTreeMap<String, BTreeSet<String>> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+/// The name the graph gives a crate's root (`lib.rs` and what it defines itself).
+const ROOT: &str = "(root)";
+
+/// The graph of one crate's modules (`src` is its source folder), edges from a module to those
+/// it names (a module and its own parent or children are one room: `mod.rs` re-exports what
+/// its files define; a path to an item of the crate root is an edge to [`ROOT`]).
+fn module_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
     let mut files = Vec::new();
-    rust_files(&src, &mut files);
+    rust_files(src, &mut files);
     files.retain(|f| !f.starts_with(src.join("bin")));
-    let modules: BTreeSet<String> = files.iter().map(|f| module_of(&src, f)).collect();
+    let mut modules: BTreeSet<String> = files.iter().map(|f| module_of(src, f)).collect();
+    modules.remove("");
     let mut graph = BTreeMap::new();
     for f in &files {
-        let m = module_of(&src, f);
+        let m = module_of(src, f);
+        let m = if m.is_empty() { ROOT.to_owned() } else { m };
         let text = std::fs::read_to_string(f).unwrap();
         // Unit tests may reach anywhere.
         let text = text.split("#[cfg(test)]").next().unwrap();
         let uses: BTreeSet<String> = uses_of(text, &modules)
             .into_iter()
-            .filter(|u| !related(&m, u))
+            .filter(|u| !related(&m, u) && *u != m)
             .collect();
-        graph.insert(m, uses);
+        graph.entry(m).or_insert_with(BTreeSet::new).extend(uses);
     }
     graph
 }
 
+/// Every library crate's source folder: the testbed's `src/` and each `crates/*/src`.
+fn crate_sources() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut v = vec![root.join("src")];
+    for e in std::fs::read_dir(root.join("crates")).unwrap() {
+        let src = e.unwrap().path().join("src");
+        if src.join("lib.rs").exists() {
+            v.push(src);
+        }
+    }
+    v.sort();
+    v
+}
+
+/// Crate walls say which crate may use which (a wrong one does not compile); inside a crate,
+/// this says it: no cycle among its modules, nor among its top-level modules.
 #[test]
-fn no_module_of_the_library_imports_in_a_cycle() {
-    let graph = module_graph();
-    assert!(graph.contains_key("sim::signals") && graph.contains_key("plant"));
-    if let Some(cycle) = find_cycle(&graph) {
-        panic!("import cycle: {}", cycle.join(" → "));
+fn no_module_of_any_crate_imports_in_a_cycle() {
+    let sources = crate_sources();
+    assert!(sources.len() >= 7, "{sources:?}");
+    for src in &sources {
+        let graph = module_graph(src);
+        let name = src.parent().unwrap().display();
+        if let Some(cycle) = find_cycle(&graph) {
+            panic!("{name}: import cycle: {}", cycle.join(" → "));
+        }
+        // Layers as well as files: the top-level modules form no cycle either.
+        let mut layers: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        let top = |m: &str| m.split("::").next().unwrap().to_owned();
+        for (m, uses) in &graph {
+            let entry = layers.entry(top(m)).or_default();
+            entry.extend(
+                uses.iter()
+                    .map(|u| top(u))
+                    .filter(|u| *u != top(m) && !u.is_empty()),
+            );
+        }
+        if let Some(cycle) = find_cycle(&layers) {
+            panic!("{name}: layer cycle: {}", cycle.join(" → "));
+        }
     }
-    // Layers as well as files: the top-level modules form no cycle either.
-    let mut layers: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    let top = |m: &str| m.split("::").next().unwrap().to_owned();
-    for (m, uses) in &graph {
-        let entry = layers.entry(top(m)).or_default();
-        entry.extend(
-            uses.iter()
-                .map(|u| top(u))
-                .filter(|u| *u != top(m) && !u.is_empty()),
-        );
-    }
-    if let Some(cycle) = find_cycle(&layers) {
-        panic!("layer cycle: {}", cycle.join(" → "));
-    }
+}
+
+#[test]
+fn the_module_graph_sees_a_crates_modules_and_its_root() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let graph = module_graph(&root.join("crates/ngpc-sim/src"));
+    assert!(graph.contains_key("signals") && graph.contains_key("plant::urdf"));
+    assert!(graph[ROOT].contains("control"), "{:?}", graph[ROOT]);
 }

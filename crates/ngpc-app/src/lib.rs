@@ -8,11 +8,17 @@
 //!   [`ngpc_output::OutputError`]) and know no exit code.
 //! - [`plants`]: which plants each command runs on when none is asked for, and a plant's name.
 //! - [`run`]: the job of `run` and `compare`, and how its runs' failures are told.
+//! - [`analyze`]: `ngpc analyze` with its JSON, picture and recording, all written or none.
+//! - [`signals`]: SIGINT and SIGTERM caught for a job; a second one stops the process (128 + n).
+//! - [`bench`]: `ngpc bench --rss`, the peak memory of the binary run as a child.
 //!
 //! The binary parses arguments and prints; the Python module converts values; both call this.
 
+pub mod analyze;
+pub mod bench;
 mod failure;
 pub mod plants;
 pub mod run;
+pub mod signals;
 
 pub use failure::{Failure, exit_code};

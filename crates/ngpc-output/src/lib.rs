@@ -10,6 +10,16 @@
 //! or none, a failing rename putting back the ones before it. A new output is
 //! a file implementing the trait and a flag that asks for it (a field of the job's `Outputs`,
 //! which lists it).
+//!
+//! ## Its wall
+//!
+//! Its manifest names the crates below it, the recorder (rerun) and the plotting crates,
+//! nothing above it: the studies and the app layer are out of its reach, so code here that
+//! reached up would not compile:
+//!
+//! ```compile_fail,E0433
+//! let _ = ngpc_study::run::signal_name(2);
+//! ```
 
 pub mod atomic;
 pub mod csv;

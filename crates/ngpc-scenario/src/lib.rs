@@ -11,6 +11,16 @@
 //! `[[controller]]`, `[reference]`, `[sensor]` or `[[load]]` table may have depend on its
 //! `kind` (or on the nominal model's), so those tables are read as maps with spans and checked
 //! against the kind's own key list.
+//!
+//! ## Its wall
+//!
+//! Its manifest names the core crate, the plant and simulation crate and TOML, nothing above
+//! it: the outputs, the studies and the app layer are out of its reach, so code here that
+//! reached up would not compile:
+//!
+//! ```compile_fail,E0433
+//! let _ = ngpc_output::csv::MAX_CSV_BYTES;
+//! ```
 
 mod controllers;
 mod error;

@@ -2,6 +2,16 @@
 //! control period an integer multiple of the physics step (zero-order hold), or the continuous
 //! loop of the paper's simulations (the law evaluated inside the integrator's stages). One call,
 //! [`run_loop`], for both, on any [`Plant`].
+//!
+//! ## Its wall
+//!
+//! Its manifest names the core crate and the engine's, URDF's and linear algebra's crates,
+//! nothing above it: the scenario reader, the outputs, the studies and the app layer are out of
+//! its reach, so code here that reached up would not compile:
+//!
+//! ```compile_fail,E0433
+//! let _ = ngpc_scenario::Scenario::builtin_default();
+//! ```
 
 pub mod control;
 pub mod input;

@@ -1,6 +1,16 @@
-//! Studies that run many loops: sweeps (grids, Monte Carlo, shards and their merge),
-//! regression baselines (`ngpc check`), the design look-up tables (`ngpc tune`), the
-//! benchmarks (`ngpc bench`) and the loop's frequency response (`analyze`).
+//! Runs and the studies that run many loops: a run per (plant, controller) and the job of
+//! `ngpc run` / `compare` ([`run`]), sweeps (grids, Monte Carlo, shards and their merge),
+//! regression baselines (`ngpc check`), the design look-up tables (`ngpc tune`), the in-process
+//! benchmarks (`ngpc bench`), `ngpc model` and the loop's frequency response (`analyze`).
+//!
+//! ## Its wall
+//!
+//! Its manifest names the crates below it, nothing above it: the app layer (which alone
+//! knows exit codes) is out of its reach, so code here that reached up would not compile:
+//!
+//! ```compile_fail,E0433
+//! let _ = ngpc_app::exit_code;
+//! ```
 
 pub mod analyze;
 pub mod bench;

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use ngpc_testbed::app::analyze as app_analyze;
 use ngpc_testbed::study::analyze;
 
 use crate::cli::{self, Failure};
@@ -90,12 +91,12 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
         stop: Some(interrupt.token()),
         at,
     };
-    let out = analyze::Outputs {
+    let out = app_analyze::Outputs {
         json: args.json.clone(),
         plot: args.plot.clone(),
         save: args.save.clone(),
     };
-    let report = match analyze::run(&sc, &opts, &out) {
+    let report = match app_analyze::run(&sc, &opts, &out) {
         Err(_) if interrupt.caught().is_some() => {
             eprintln!("interrupted: nothing written");
             return Err(cli::interrupted(interrupt.caught().unwrap_or(2)));

@@ -1,8 +1,9 @@
 //! `ngpc bench`: parses its flags and prints what `ngpc_testbed::study::bench` measures.
 
+use ngpc_testbed::app::bench::{self as app_bench, RssReport};
 use ngpc_testbed::run::{Interrupt, signal_name};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::study::bench::{self, BenchError, BenchOptions, Report, RssReport};
+use ngpc_testbed::study::bench::{self, BenchError, BenchOptions, Report};
 
 use crate::cli::{self, Failure};
 
@@ -74,7 +75,7 @@ fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), Ben
     if let Some(seconds) = args.rss {
         let exe = std::env::current_exe()?;
         let plant = sc.plants()[0];
-        let report = bench::rss(
+        let report = app_bench::rss(
             &exe,
             args.scenario.as_deref(),
             &args.set.set,

@@ -45,7 +45,8 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
 
 /// Catches SIGINT/SIGTERM for a job that keeps its outputs when stopped.
 pub fn catch_signals() -> Result<run::Interrupt, Failure> {
-    run::Interrupt::install().map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))
+    ngpc_testbed::app::signals::catch()
+        .map_err(|e| failed(format!("cannot catch SIGINT/SIGTERM: {e}")))
 }
 
 /// `--plant engine|model`.

@@ -20,4 +20,4 @@ pub use file::{
 };
 pub use output::{RecordingOutput, ViewerSlot};
 pub use scene::{FRAME_PERIOD_S, TIMELINE, entity_path};
-pub use stream::{LogFn, StreamSink, Streamer};
+pub use stream::{LogFn, StreamSink, Streamer, markdown, series};

@@ -38,6 +38,39 @@ enum Msg {
 /// Something to log on the recording thread, given the recording's stream.
 pub type LogFn = Box<dyn FnOnce(&rerun::RecordingStream) -> anyhow::Result<()> + Send>;
 
+/// What logs a markdown document at `path`, once (static), for a recording's side panels.
+pub fn markdown(path: String, text: String) -> LogFn {
+    Box::new(move |rec| {
+        rec.log_static(path.as_str(), &rerun::TextDocument::from_markdown(text))?;
+        Ok(())
+    })
+}
+
+/// What logs one series at `path` beside a run's signals: its name, colour and a 1 px line
+/// (static), then `values` at `times_s` on the recording's timeline, as one column.
+pub fn series(
+    path: String,
+    name: String,
+    rgb: [u8; 3],
+    times_s: Vec<f64>,
+    values: Vec<f64>,
+) -> LogFn {
+    Box::new(move |rec| {
+        let [r, g, b] = rgb;
+        rec.log_static(
+            path.as_str(),
+            &rerun::SeriesLines::new()
+                .with_names([name])
+                .with_colors([rerun::Color::from_rgb(r, g, b)])
+                .with_widths([1.0]),
+        )?;
+        let times = rerun::TimeColumn::new_duration_secs(super::TIMELINE, times_s);
+        let values = rerun::Scalars::new(values);
+        rec.send_columns(path.as_str(), [times], values.columns_of_unit_batches()?)?;
+        Ok(())
+    })
+}
+
 /// An owned batch of rows for the recording thread.
 struct Batch {
     label: String,

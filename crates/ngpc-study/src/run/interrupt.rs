@@ -1,49 +1,18 @@
 //! SIGINT and SIGTERM, caught: the runs stop at their next tick and the job finishes its outputs.
 
-use std::io::Write as _;
 use std::sync::Arc;
 use std::sync::atomic::AtomicUsize;
 
-/// SIGINT and SIGTERM, caught: the loop stops at its next tick and the job finishes its
-/// outputs. A second one while the first is being handled stops the process at once: every
-/// temporary file is removed first (and a commit in progress put back,
-/// [`ngpc_output::atomic::undo_all_and_hold`]), then it exits with 128 + the second
-/// signal's number (130 for SIGINT, 143 for SIGTERM).
+/// What stops the runs: a signal's number once one is caught (the loop stops at its next tick
+/// and the job finishes its outputs), 0 until then.
 #[derive(Clone, Debug)]
 pub struct Interrupt(Arc<AtomicUsize>);
 
 impl Interrupt {
-    /// Installs the handlers (once per process): the handler itself only sets the token; a
-    /// thread of its own counts the signals and does the second one's clean-up (removing
-    /// files is not for a signal handler).
-    pub fn install() -> std::io::Result<Self> {
-        use signal_hook::consts::{SIGINT, SIGTERM};
-        let which = Arc::new(AtomicUsize::new(0));
-        for sig in [SIGINT, SIGTERM] {
-            signal_hook::flag::register_usize(sig, which.clone(), sig as usize)?;
-        }
-        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
-        std::thread::Builder::new()
-            .name("ngpc-signals".into())
-            .spawn(move || {
-                let mut seen = 0;
-                for sig in signals.forever() {
-                    seen += 1;
-                    if seen >= 2 {
-                        ngpc_output::atomic::undo_all_and_hold();
-                        // Not `eprintln!`: a panic on a closed stderr would skip the exit.
-                        let _ = writeln!(
-                            std::io::stderr(),
-                            "ngpc: a second {}: stopped at once, its temporary files removed",
-                            signal_name(sig)
-                        );
-                        // SAFETY: `_exit` ends the process without running anything more; the
-                        // other threads' files were removed above and none can make another.
-                        unsafe { libc::_exit(128 + sig) };
-                    }
-                }
-            })?;
-        Ok(Self(which))
+    /// The token `which`, shared with whatever sets it: a signal handler (the app layer's
+    /// `ngpc_app::signals::catch`), or Python's Ctrl-C watch.
+    pub fn shared(which: Arc<AtomicUsize>) -> Self {
+        Self(which)
     }
 
     /// A token no signal sets (tests set it by hand).

@@ -5,7 +5,7 @@
 //! # How the slide is built
 //!
 //! The stock prismatic joint locks the axis normal to the contact, so the joint carries the
-//! weight and the contact's normal force, hence its friction, is zero (docs/engine.md). The slide
+//! weight and the contact's normal force, hence its friction, is zero (docs/engine-notes.md). The slide
 //! is built so that the contact normal stays free: gravity presses the carriage on the rail,
 //! the contact carries `m·g`, and Coulomb friction is `μ·m·g` with `μ = b0/(m·g)` on both the
 //! rail and the carriage; the rail's `Max` combine rule makes the effective coefficient exactly

@@ -11,7 +11,7 @@ use std::path::Path;
 use super::{MeasureError, MeasureOptions, Measured, OperatingPoint, Planned, Point};
 use ngpc_output::OutputError;
 use ngpc_output::atomic::Target;
-use ngpc_output::recording::{RunDesc, Sink, StreamSink, Streamer, TIMELINE};
+use ngpc_output::recording::{self, RunDesc, Sink, StreamSink, Streamer};
 use ngpc_scenario::Scenario;
 use ngpc_sim::control::ControllerSpec;
 use ngpc_sim::input::Num;
@@ -77,10 +77,7 @@ impl Recorder {
         let m = super::measure_with(sc, controller, plant, op, points, opts, Some(self))?;
         let table = results_table(&m);
         let path = format!("{}/{}/measured", plant.name(), controller.label);
-        self.streamer().log_with(Box::new(move |rec| {
-            rec.log_static(path.as_str(), &rerun::TextDocument::from_markdown(table))?;
-            Ok(())
-        }));
+        self.streamer().log_with(recording::markdown(path, table));
         Ok(m)
     }
 
@@ -156,23 +153,11 @@ fn injection_series(
 ) -> ngpc_output::recording::LogFn {
     let path = format!("{}/{label}/injection", plant.name());
     let name = format!("{}/{label}: injection [u]", plant.name());
-    let [r, g, b] = ngpc_output::style::run_colour(index);
     let inj = p.injection();
-    let ticks = p.ticks();
-    Box::new(move |rec| {
-        rec.log_static(
-            path.as_str(),
-            &rerun::SeriesLines::new()
-                .with_names([name])
-                .with_colors([rerun::Color::from_rgb(r, g, b)])
-                .with_widths([1.0]),
-        )?;
-        let t = (0..ticks).map(|k| k as f64 * period_s);
-        let times = rerun::TimeColumn::new_duration_secs(TIMELINE, t.clone());
-        let values = rerun::Scalars::new(t.map(|t| inj.at(t)));
-        rec.send_columns(path.as_str(), [times], values.columns_of_unit_batches()?)?;
-        Ok(())
-    })
+    let times_s: Vec<f64> = (0..p.ticks()).map(|k| k as f64 * period_s).collect();
+    let values = times_s.iter().map(|&t| inj.at(t)).collect();
+    let colour = ngpc_output::style::run_colour(index);
+    recording::series(path, name, colour, times_s, values)
 }
 
 /// The results as a markdown table.
