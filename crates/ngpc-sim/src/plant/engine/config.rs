@@ -12,7 +12,7 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 /// Default number of solver iterations (rapier's substeps). One: the spring, damping and
 /// actuator forces are computed once per step from the measured state and held over the
 /// substeps, and holding them over several substeps pumps energy into the oscillation (the
-/// docs/urdf-and-engine-notes.md's table); with one the step is symplectic Euler.
+/// docs/urdf-and-engine.md's table); with one the step is symplectic Euler.
 pub const DEFAULT_SOLVER_ITERATIONS: usize = 1;
 
 /// Configuration of an [`EnginePlant`](super::EnginePlant).
@@ -51,7 +51,7 @@ pub struct EngineConfig {
 }
 
 /// How the slider is built in rapier (both give the same contact physics within the accuracy
-/// bars of `tests/it/engine_open_loop.rs`; docs/urdf-and-engine-notes.md's engine table compares them).
+/// bars of `tests/it/engine_open_loop.rs`; docs/urdf-and-engine.md's engine table compares them).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Construction {
@@ -152,7 +152,7 @@ pub struct SolverSettings {
 }
 
 impl Default for SolverSettings {
-    /// The testbed's defaults, chosen by measurement (docs/urdf-and-engine-notes.md, "Engine solver settings"); they
+    /// The testbed's defaults, chosen by measurement (docs/urdf-and-engine.md, "Engine solver settings"); they
     /// depart from rapier's in these:
     /// - contact recycling off: a recycled sliding contact keeps its stale friction after the
     ///   carriage stops (in a coast-down it went on pushing at −b0 and drove the carriage
