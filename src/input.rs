@@ -33,17 +33,8 @@ pub fn named_state<S: AsRef<str>>(names: &[S], x: &[f64]) -> String {
         .join(", ")
 }
 
-/// `v` rounded down to `digits` significant digits, for a value a message suggests (a step to
-/// use, a T to write): never above `v`, so a bound it keeps still holds (`v` itself where the
-/// rounding would reach 0 or `v` is 0, negative or not finite).
-pub fn floor_sig(v: f64, digits: i32) -> f64 {
-    if !(v.is_finite() && v > 0.0) {
-        return v;
-    }
-    let scale = 10f64.powi(digits - 1 - v.log10().floor() as i32);
-    let r = (v * scale).floor() / scale;
-    if r > v || r <= 0.0 { v } else { r }
-}
+/// `v` rounded down to `digits` significant digits, for a value a message suggests.
+pub use crate::numbers::floor_sig;
 
 /// A TOML value as the program writes it into a scenario's text and echoes it (a `--set`
 /// override, a sweep's swept value, the `set:` line of a run's header): TOML's own text, but a

@@ -53,6 +53,7 @@
 pub mod control;
 pub mod input;
 pub use ngpc_core::model;
+pub mod numbers;
 pub mod output;
 pub mod plant;
 pub use ngpc_core::reference;

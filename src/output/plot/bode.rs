@@ -17,6 +17,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::{DrawResult, Format, colour, err, range_of};
+use crate::numbers::{decade_ticks, linear_ticks, sig_text};
 use crate::output::Failure;
 
 /// A complex number of f64 (nalgebra's re-export of num-complex's `Complex<f64>`).
@@ -383,63 +384,6 @@ fn finite_span(v: &[f64]) -> Option<(f64, f64)> {
     Some(it.fold((first, first), |(lo, hi), x| (lo.min(x), hi.max(x))))
 }
 
-/// A number to `sig` significant digits, trailing zeros dropped (1e5 and beyond, and below
-/// 1e−3, in exponent form).
-fn fmt_sig(x: f64, sig: usize) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let e = x.abs().log10().floor() as i32;
-    if !(-3..5).contains(&e) {
-        return format!("{:.*e}", sig.saturating_sub(1), x);
-    }
-    let decimals = (sig as i32 - 1 - e).max(0) as usize;
-    let s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_owned()
-    } else {
-        s
-    }
-}
-
-/// Ticks at multiples of the first step of `steps` that gives at most 8 over `range`.
-fn ticks(range: (f64, f64), steps: &[f64]) -> Vec<f64> {
-    let span = range.1 - range.0;
-    let step = steps
-        .iter()
-        .copied()
-        .find(|s| span / s <= 8.0)
-        .unwrap_or_else(|| {
-            let last = steps.last().copied().unwrap_or(1.0);
-            last * (span / last / 8.0).ceil()
-        });
-    let first = (range.0 / step).ceil() as i64;
-    let last = (range.1 / step).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
-}
-
-/// The log10 ω axis's ticks: (labelled, light): each decade, with 2× and 5× labelled too when
-/// the range holds fewer than two decades, and 2..9× as light lines.
-fn decade_ticks(lw: (f64, f64)) -> (Vec<f64>, Vec<f64>) {
-    let (d0, d1) = (lw.0.floor() as i32, lw.1.ceil() as i32);
-    let within = |v: &f64| *v >= lw.0 && *v <= lw.1;
-    let decades: Vec<f64> = (d0..=d1).map(f64::from).filter(within).collect();
-    let at = |m: f64| -> Vec<f64> {
-        (d0..=d1)
-            .map(|d| f64::from(d) + m.log10())
-            .filter(within)
-            .collect()
-    };
-    let mut bold = decades;
-    if bold.len() < 2 {
-        bold.extend(at(2.0));
-        bold.extend(at(5.0));
-        bold.sort_by(f64::total_cmp);
-    }
-    let light: Vec<f64> = (2..=9).flat_map(|m| at(f64::from(m))).collect();
-    (bold, light)
-}
-
 /// A linear axis whose ticks are given: labelled (with a bold mesh line) and light lines.
 #[derive(Clone)]
 struct Axis {
@@ -497,7 +441,7 @@ pub(super) fn draw_frequency<DB: DrawingBackend>(
     draw_nyquist(
         &whole,
         fig,
-        &format!("(b) Nyquist: L(jω), |L| ≤ {}", fmt_sig(NYQUIST_MAX_ABS, 3)),
+        &format!("(b) Nyquist: L(jω), |L| ≤ {}", sig_text(NYQUIST_MAX_ABS, 3)),
         whole_box,
     )?;
     draw_nyquist(&zoom, fig, "Nyquist around the critical point −1", ZOOM_BOX)?;
@@ -526,11 +470,11 @@ fn bode_panel<'a, DB: DrawingBackend>(
             Axis::new(y, y_ticks, Vec::new()),
         )
         .map_err(err)?;
-    let omega = |v: &f64| fmt_sig(10f64.powf(*v), 2);
+    let omega = |v: &f64| sig_text(10f64.powf(*v), 2);
     let mut mesh = ch.configure_mesh();
     mesh.y_desc(y_desc)
         .x_label_formatter(&omega)
-        .y_label_formatter(&|v| fmt_sig(*v, 4))
+        .y_label_formatter(&|v| sig_text(*v, 4))
         .label_style(("sans-serif", 13))
         .light_line_style(RGBColor(238, 238, 238));
     if last {
@@ -600,7 +544,7 @@ fn draw_gain<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) ->
         "(a) Bode: gain |L(jω)| (lines: linear; markers: measured)",
         "gain [dB]",
         fig.db,
-        ticks(fig.db, &[5.0, 10.0, 20.0, 40.0, 50.0, 100.0]),
+        linear_ticks(fig.db, &[5.0, 10.0, 20.0, 40.0, 50.0, 100.0]),
         false,
     )?;
     guide(&mut ch, fig.lw, 0.0)?;
@@ -638,7 +582,7 @@ fn draw_phase<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -
         "phase ∠L(jω), unwrapped along ω",
         "phase [deg]",
         fig.deg,
-        ticks(
+        linear_ticks(
             fig.deg,
             &[15.0, 30.0, 45.0, 90.0, 180.0, 360.0, 720.0, 1440.0],
         ),
@@ -753,8 +697,8 @@ fn plane<'a, DB: DrawingBackend>(
     ch.configure_mesh()
         .x_desc("Re L")
         .y_desc("Im L")
-        .x_label_formatter(&|v| fmt_sig(*v, 3))
-        .y_label_formatter(&|v| fmt_sig(*v, 3))
+        .x_label_formatter(&|v| sig_text(*v, 3))
+        .y_label_formatter(&|v| sig_text(*v, 3))
         .label_style(("sans-serif", 13))
         .light_line_style(TRANSPARENT)
         .draw()
@@ -1057,8 +1001,12 @@ fn fit<DB: DrawingBackend>(
 /// A margin's text: its value and where, ∞ without a crossing.
 fn margin_text(name: &str, value: Option<f64>, unit: &str, at: Option<f64>) -> String {
     match (value, at) {
-        (Some(v), Some(w)) => format!("{name} {}{unit} at {} rad/s", fmt_sig(v, 3), fmt_sig(w, 3)),
-        (Some(v), None) => format!("{name} {}{unit}", fmt_sig(v, 3)),
+        (Some(v), Some(w)) => format!(
+            "{name} {}{unit} at {} rad/s",
+            sig_text(v, 3),
+            sig_text(w, 3)
+        ),
+        (Some(v), None) => format!("{name} {}{unit}", sig_text(v, 3)),
         (None, _) => format!("{name} ∞ (no crossing)"),
     }
 }
@@ -1094,7 +1042,7 @@ fn draw_frequency_legend<DB: DrawingBackend>(
         let gm = margin_text("GM", m.gain_margin_db, " dB", m.phase_crossover_rad_s);
         let pm = margin_text("PM", m.phase_margin_deg, "°", m.gain_crossover_rad_s);
         let dm = match m.disk_margin {
-            Some(a) => format!("disk margin α {}", fmt_sig(a, 3)),
+            Some(a) => format!("disk margin α {}", sig_text(a, 3)),
             None => "disk margin: none given".to_owned(),
         };
         for s in [gm, pm, dm] {
@@ -1166,7 +1114,7 @@ fn measured_legend<DB: DrawingBackend>(
             .map_err(err)?;
         let unit = fig.amplitude_unit;
         text(
-            &format!("amplitude {} {unit}", fmt_sig(fig.amplitudes[a], 3)),
+            &format!("amplitude {} {unit}", sig_text(fig.amplitudes[a], 3)),
             48,
             y,
             &small,
@@ -1310,30 +1258,5 @@ mod tests {
             .sum::<f64>()
             / 2.0;
         assert!((area - 4.0).abs() < 1e-12, "{sq:?}");
-    }
-
-    #[test]
-    fn numbers_and_ticks_read_well() {
-        assert_eq!(fmt_sig(12.345, 3), "12.3");
-        assert_eq!(fmt_sig(0.5, 3), "0.5");
-        assert_eq!(fmt_sig(100.0, 2), "100");
-        assert_eq!(fmt_sig(1e6, 2), "1.0e6");
-        // The first step that gives at most 8 ticks: 120° / 15° = 8; 300° needs 45°.
-        assert_eq!(
-            ticks((-200.0, -80.0), &[15.0, 30.0, 45.0, 90.0]),
-            [
-                -195.0, -180.0, -165.0, -150.0, -135.0, -120.0, -105.0, -90.0
-            ]
-        );
-        assert_eq!(
-            ticks((-300.0, 0.0), &[15.0, 30.0, 45.0, 90.0]),
-            [-270.0, -225.0, -180.0, -135.0, -90.0, -45.0, 0.0]
-        );
-        let (bold, light) = decade_ticks((-1.2, 2.3));
-        assert_eq!(bold, [-1.0, 0.0, 1.0, 2.0]);
-        assert!(light.iter().all(|v| *v > -1.2 && *v < 2.3));
-        // Under two decades: 2× and 5× are labelled too.
-        let (bold, _) = decade_ticks((0.1, 0.9));
-        assert_eq!(bold.len(), 2, "{bold:?}");
     }
 }

@@ -6,9 +6,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor as text;
 
 use super::sweep::{Series, SweepPlan, axis_values, never_settled, shown_metric};
-use super::{
-    DrawResult, SweepTable, axis_label, cut_to, err, fitting_size, log_ticks, text_width, wrap,
-};
+use super::{DrawResult, SweepTable, axis_label, cut_to, err, fitting_size, text_width, wrap};
+use crate::numbers::{log_ticks, shortest_text, sig_text_fixed};
 
 /// Viridis, by linear interpolation between nine of its colours; `f` in [0, 1].
 fn viridis(f: f64) -> RGBColor {
@@ -192,13 +191,6 @@ const TICK_SIZE: u32 = 12;
 /// The smallest font size a label is shrunk to, px (below it, labels are thinned or left out).
 const MIN_SIZE: u32 = 8;
 
-/// A value on a heat map's axis: its shortest text that reads back as the value (plain, or in
-/// exponent form where that is shorter: `3.3333333333333334e-8`).
-fn value_text(v: f64) -> String {
-    let (plain, exp) = (format!("{v}"), format!("{v:e}"));
-    if exp.len() < plain.len() { exp } else { plain }
-}
-
 /// The labels of an axis with `values` along `length` px: the font size at which the widest
 /// fits its share (`room`: the px each label may take; `across`: the labels lie side by side
 /// along the axis), and every how many-th value is labelled (1: all).
@@ -212,7 +204,7 @@ fn fit_axis<DB: DrawingBackend>(
     let widest = |size: u32| {
         values
             .iter()
-            .map(|v| text_width(area, &value_text(*v), size))
+            .map(|v| text_width(area, &shortest_text(*v), size))
             .max()
             .unwrap_or(0)
     };
@@ -251,12 +243,12 @@ fn draw_panel<DB: DrawingBackend>(
         .rev()
         .find(|&sz| {
             yv.iter()
-                .all(|v| text_width(area, &value_text(*v), sz) + 28 <= y_room)
+                .all(|v| text_width(area, &shortest_text(*v), sz) + 28 <= y_room)
         })
         .unwrap_or(MIN_SIZE);
     let y_label_w = yv
         .iter()
-        .map(|v| text_width(area, &value_text(*v), y_size))
+        .map(|v| text_width(area, &shortest_text(*v), y_size))
         .max()
         .unwrap_or(0)
         .min(y_room.saturating_sub(28));
@@ -276,10 +268,10 @@ fn draw_panel<DB: DrawingBackend>(
     let (_, y_every) = fit_axis(area, yv, plot_h, false);
     // Every `every`-th value labelled; a y label cut to its area's width. Measured here: while
     // the mesh is drawn, the backend cannot measure text.
-    let x_texts: Vec<String> = xv.iter().map(|v| value_text(*v)).collect();
+    let x_texts: Vec<String> = xv.iter().map(|v| shortest_text(*v)).collect();
     let y_texts: Vec<String> = yv
         .iter()
-        .map(|v| cut_to(area, &value_text(*v), y_size, y_label_w))
+        .map(|v| cut_to(area, &shortest_text(*v), y_size, y_label_w))
         .collect();
     let label = |texts: &[String], every: usize, i: &SegmentValue<usize>| match i {
         SegmentValue::CenterOf(i) if i % every == 0 => texts.get(*i).cloned().unwrap_or_default(),
@@ -376,6 +368,9 @@ fn write_values<DB: DrawingBackend>(
     let (xv, yv) = (&g.xv, &g.yv);
     let cell_w = plot_w / xv.len().max(1) as u32;
     let cell_h = plot_h / yv.len().max(1) as u32;
+    // A cell's value: to 2 significant digits on a log scale (in exponent form), 3 on a linear one.
+    let log = g.plan.log;
+    let cell_text = |m: f64| sig_text_fixed(m, if log { 2 } else { 3 }, log);
     let texts: Vec<(usize, usize, String, RGBColor)> = (0..xv.len())
         .flat_map(|i| (0..yv.len()).map(move |j| (i, j)))
         .filter_map(|(i, j)| {
@@ -383,11 +378,8 @@ fn write_values<DB: DrawingBackend>(
             let (text, ink) = match c.mean() {
                 None if c.never > 0 => ("never".to_owned(), BLACK),
                 None => return None,
-                Some(m) if g.off_scale(m) => (cell_text(m, g.plan.log), BLACK),
-                Some(m) => (
-                    cell_text(m, g.plan.log),
-                    if g.frac(m) > 0.6 { BLACK } else { WHITE },
-                ),
+                Some(m) if g.off_scale(m) => (cell_text(m), BLACK),
+                Some(m) => (cell_text(m), if g.frac(m) > 0.6 { BLACK } else { WHITE }),
             };
             let text = if c.never > 0 && c.n > 0 {
                 format!("{text}*")
@@ -424,21 +416,6 @@ fn write_values<DB: DrawingBackend>(
 const OFF_SCALE: RGBColor = RGBColor(245, 245, 245);
 /// The hatch of a cell off the log scale.
 pub const HATCH: RGBColor = RGBColor(150, 150, 150);
-
-/// A cell's value as written in it: `0` for zero, else to 2 significant digits on a log
-/// scale, 3 on a linear one (plain from 0.01 to 1e4, else in exponent form).
-fn cell_text(m: f64, log: bool) -> String {
-    if m == 0.0 {
-        "0".into()
-    } else if log {
-        format!("{m:.1e}")
-    } else if (1e-2..1e4).contains(&m.abs()) {
-        let d = (2 - m.abs().log10().floor() as i32).max(0) as usize;
-        format!("{m:.d$}")
-    } else {
-        format!("{m:.2e}")
-    }
-}
 
 /// Diagonal lines 7 px apart across the box from `(x0, y0)` (top left) to `(x1, y1)`, in
 /// `area`'s pixels.
@@ -495,7 +472,7 @@ fn draw_colour_bar<DB: DrawingBackend>(
         (0..=n)
             .map(|k| {
                 let v = lo + k as f64 / n.max(1) as f64 * (hi - lo);
-                (v, cell_text(v, false))
+                (v, sig_text_fixed(v, 3, false))
             })
             .collect()
     };
@@ -542,21 +519,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_axis_value_is_its_shortest_text_that_reads_back() {
-        for (v, want) in [
-            (0.3, "0.3"),
-            (0.1 + 0.2, "0.30000000000000004"),
-            (1e-7 / 3.0, "3.3333333333333334e-8"),
-            (2.0, "2"),
-            (1e21, "1e21"),
-            (-0.25, "-0.25"),
-        ] {
-            assert_eq!(value_text(v), want);
-            assert_eq!(value_text(v).parse::<f64>().unwrap(), v);
-        }
-    }
-
-    #[test]
     fn a_cell_is_found_where_the_search_of_the_axis_finds_it() {
         // An axis as `axis_values` makes it: sorted by total_cmp, equal values once; with the
         // NaNs of a text "NaN" or "-NaN" at its ends.
@@ -588,23 +550,6 @@ mod tests {
             assert_eq!(index_of(&axis, x), search, "x = {x}");
         }
         assert_eq!(index_of(&[], 1.0), None);
-    }
-
-    #[test]
-    fn log_ticks_are_whole_decades_or_1_2_5_steps() {
-        let labels = |lo: f64, hi: f64| -> Vec<String> {
-            log_ticks(lo, hi).into_iter().map(|(_, l)| l).collect()
-        };
-        assert_eq!(labels(-1.4, 2.6), ["1e-1", "1e0", "1e1", "1e2"]);
-        assert_eq!(labels(-3.2, -2.1), ["1e-3", "2e-3", "5e-3"]);
-        assert_eq!(labels(-12.0, 12.0).len(), 5);
-        // Less than a factor 2: the ends, to 2 digits.
-        assert_eq!(labels(0.1, 0.2), ["1.3e0", "1.6e0"]);
-        for (v, l) in log_ticks(-3.2, -2.1) {
-            let (d, e) = l.split_once('e').unwrap();
-            let want = d.parse::<f64>().unwrap().log10() + e.parse::<f64>().unwrap();
-            assert!((v - want).abs() < 1e-12);
-        }
     }
 
     #[test]

@@ -23,6 +23,8 @@ pub use bode::{
     disk_margin_region, frequency_pictures, unwrap_phase_deg,
 };
 pub use output::RunPlot;
+// The pictures' ticks and their labels, shared with every picture (the numbers module's).
+pub(crate) use crate::numbers::{log_ticks, tick_label};
 pub use read::{Table, read_csv};
 pub use runs::{CurveSink, Curves, RunFigure};
 pub use sweep::{SweepAbout, SweepPlot, SweepRow, SweepTable};
@@ -273,37 +275,6 @@ fn range_of<'a>(values: impl Iterator<Item = &'a f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Ticks of a log10 axis from `lo` to `hi` (in decades), at values a reader can read: every
-/// integer exponent (`1e-3`), thinned to at most 6; where fewer than two fit, the 1-2-5 steps;
-/// where fewer than two of those fit either, the ends, each the value to 2 digits. Each is
-/// (its log10, its label).
-pub(crate) fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
-    if !(lo.is_finite() && hi.is_finite()) || hi < lo {
-        return Vec::new();
-    }
-    let decades: Vec<i32> = ((lo.ceil() as i32)..=(hi.floor() as i32)).collect();
-    if decades.len() >= 2 {
-        let every = decades.len().div_ceil(6);
-        return decades
-            .iter()
-            .step_by(every)
-            .map(|&e| (e as f64, format!("1e{e}")))
-            .collect();
-    }
-    let steps: Vec<(f64, String)> = ((lo.floor() as i32)..=(hi.ceil() as i32))
-        .flat_map(|e| [1.0, 2.0, 5.0].map(|d: f64| (e, d)))
-        .map(|(e, d)| ((d.log10() + e as f64), format!("{d}e{e}")))
-        .filter(|(v, _)| *v >= lo - 1e-12 && *v <= hi + 1e-12)
-        .collect();
-    if steps.len() >= 2 {
-        return steps;
-    }
-    [lo, hi]
-        .iter()
-        .map(|&v| (v, format!("{:.1e}", 10f64.powf(v))))
-        .collect()
-}
-
 /// How a line is drawn: the plant of a run by its style (engine solid, model dashed), the true
 /// disturbance as a pale band (engine) or dotted (model).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -404,32 +375,6 @@ pub(crate) fn cut_to<DB: DrawingBackend>(
         .map(|n| format!("{}…", chars[..n].iter().collect::<String>()))
         .find(|t| text_width(area, t, size) <= width)
         .unwrap_or_default()
-}
-
-/// A tick's label on a linear axis spanning `span`: as many decimals as the ticks' spacing
-/// (about a tenth of the span) needs, more where the value needs them (a 0.25 step), in
-/// exponent form for a span below 1e-3 or values beyond 1e5; a value that rounds to zero is
-/// `0` (never `-0.0`).
-pub(crate) fn tick_label(v: f64, span: f64) -> String {
-    if !v.is_finite() {
-        return String::new();
-    }
-    let span = if span.is_finite() && span > 0.0 {
-        span
-    } else {
-        v.abs().max(1.0)
-    };
-    if v.abs() <= span * 1e-9 {
-        return "0".into();
-    }
-    if span < 1e-3 || v.abs() >= 1e5 {
-        return format!("{v:.2e}");
-    }
-    let base = (-(span / 10.0).log10()).ceil().max(0.0) as usize;
-    (base..base + 4)
-        .map(|d| format!("{v:.d$}"))
-        .find(|t| t.parse::<f64>().is_ok_and(|p| (p - v).abs() <= span * 1e-6))
-        .unwrap_or_else(|| format!("{v:.*}", base + 3))
 }
 
 /// A legend entry: its text, colour, line width and stroke.

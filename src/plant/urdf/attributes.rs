@@ -208,7 +208,7 @@ pub(super) fn check_attributes(n: roxmltree::Node) -> Result<Vec<String>, BadAtt
         }
         let near = missing
             .iter()
-            .find(|(k, _)| edit_distance(a.name(), k) <= 2);
+            .find(|(k, _)| strsim::levenshtein(a.name(), k) <= 2);
         match near {
             Some((k, need)) if *need != Need::Optional => {
                 return Err(bad(
@@ -267,22 +267,4 @@ fn check_value(v: &str, kind: Attr) -> Result<(), String> {
             Ok(())
         }
     }
-}
-
-/// Levenshtein distance, for telling a misspelt URDF name from an extension.
-pub(super) fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur.push(
-                (prev[j] + usize::from(ca != *cb))
-                    .min(prev[j + 1] + 1)
-                    .min(cur[j] + 1),
-            );
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }

@@ -9,7 +9,7 @@
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
-use super::attributes::{check_attributes, edit_distance};
+use super::attributes::check_attributes;
 use super::error::UrdfError;
 use super::spec::SliderExtension;
 
@@ -215,7 +215,10 @@ impl<'a, 'input> Doc<'a, 'input> {
             .map(|(p, _)| format!("<{p}>"))
             .collect();
         let ecosystem = tag == "robot" && ECOSYSTEM.contains(&name);
-        if homes.is_empty() && !ecosystem && allowed.iter().any(|k| edit_distance(name, k) <= 2) {
+        if homes.is_empty()
+            && !ecosystem
+            && allowed.iter().any(|k| strsim::levenshtein(name, k) <= 2)
+        {
             return Err(UrdfError::UnknownElement {
                 file: self.file.to_owned(),
                 line: self.line(c),

@@ -126,17 +126,6 @@ pub struct Recommendation {
     pub paper_start: bool,
 }
 
-/// `v` rounded to `digits` significant digits (for echoing a difference: 0.2, not
-/// 0.19999999999999996).
-fn round_sig(v: f64, digits: i32) -> f64 {
-    if v == 0.0 || !v.is_finite() {
-        return v;
-    }
-    let scale = 10f64.powi(digits - 1 - v.abs().log10().floor() as i32);
-    let r = (v * scale).round() / scale;
-    if r.is_finite() { r } else { v }
-}
-
 /// `tune --scenario`'s answer.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Report {
@@ -479,7 +468,7 @@ fn recommend(req: &Request<'_>, rows: &[Row]) -> Vec<Recommendation> {
             Recommendation {
                 controller: c.label.clone(),
                 order: best.map(|r| r.order),
-                horizon_s: best.map(|r| crate::input::floor_sig(r.horizon_s, 4)),
+                horizon_s: best.map(|r| crate::numbers::floor_sig(r.horizon_s, 4)),
                 paper_start: starts_as_printed(c),
             }
         })
@@ -503,7 +492,7 @@ impl Report {
             "tune {}: rho = {}, a step of {} {unit}, on {}",
             self.scenario,
             self.rho,
-            Num(round_sig(self.step, 12)),
+            Num(crate::numbers::round_sig(self.step, 12)),
             plants.join(" and ")
         );
         if let Some(s) = &self.spec {
