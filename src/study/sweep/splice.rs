@@ -1,58 +1,69 @@
-//! A variant's scenario text: the user's own text with each swept value spliced in where its key
-//! is (a key the file lacks goes on a line of its own under its table's header), and for every
-//! line of the result the user's line it came from, so that a variant's error quotes the user's
-//! file and names the `--set` argument behind the line it blames.
+//! A variant's scenario text: the user's own text with each swept value written where its key
+//! is by `toml_edit`, which keeps the user's layout and comments (a key the file lacks goes
+//! first in its table: on a line of its own under a header, or after an inline table's `{`; in
+//! a table made by dotted keys, first among that table's keys, which toml_edit keeps together),
+//! and for every line of the result the user's line it came from (read back from the result's
+//! spans), so that a variant's error quotes the user's file and names the `--set` argument
+//! behind the line it blames.
 
 use std::ops::Range;
 use std::path::Path;
 
 use toml::de::{DeTable, DeValue};
+use toml_edit::{DocumentMut, InlineTable, Item, Table, Value};
 
 use crate::scenario::ScenarioError;
 
-/// Where a setting writes in the user's text.
+/// One step from a table to the next.
 #[derive(Clone, Debug, PartialEq)]
-enum Site {
-    /// The key is there: its value's bytes are replaced.
-    Replace(Range<usize>),
-    /// The key is not: `key = value` is inserted at byte `at` (after a table's header line, at
-    /// the start of the file, or inside an inline table's braces).
-    Insert {
-        at: usize,
-        key: String,
-        inline: Inline,
-        /// The line of the table it goes into (1 for the top level).
-        table_line: usize,
-    },
+enum Step {
+    /// The table under a key.
+    Key(String),
+    /// An element of an array of tables (a `[[controller]]`).
+    Element(usize),
 }
 
-/// How an inserted key is written.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Inline {
-    /// On a line of its own.
-    No,
-    /// Inside `{ … }` that already holds keys (a comma follows).
-    BeforeOthers,
-    /// Inside `{}`.
-    Alone,
+/// What the user's text holds where a setting writes.
+#[derive(Clone, Debug, PartialEq)]
+enum Held {
+    /// The key is there: its value's bytes, replaced.
+    Value(Range<usize>),
+    /// The key is not: it goes first into its table, whose line is `table_line` (1 for the top
+    /// level).
+    Missing { inline: bool, table_line: usize },
+}
+
+/// Where a setting writes.
+#[derive(Clone, Debug, PartialEq)]
+struct Site {
+    /// The table its key is written in (the top level, a header's, an inline table's; or, for
+    /// a key that is there, a table made by dotted keys).
+    table: Vec<Step>,
+    /// The keys from that table to the value: one, or (a key the file lacks) the dotted path
+    /// through tables made by dotted keys or that the file lacks too.
+    keys: Vec<String>,
+    held: Held,
 }
 
 /// The table a key is looked up in: how a key the file lacks is inserted there.
 #[derive(Clone, Debug)]
 struct Anchor {
-    /// Byte where an inserted key goes.
-    at: usize,
-    inline: Inline,
+    /// The table an inserted key goes into (a table made by dotted keys has no header of its
+    /// own: its keys go into the table above, by their dotted path).
+    path: Vec<Step>,
+    /// Whether it is an inline table (`{ … }`).
+    inline: bool,
     /// The table's line.
     line: usize,
-    /// The dotted path from the anchor's table to this one (a table made by dotted keys has no
-    /// header of its own).
+    /// The dotted path from the anchor's table to this one.
     prefix: Vec<String>,
 }
 
 /// The user's scenario text with every setting's sites resolved once.
 pub(super) struct Template {
     text: String,
+    /// The text as `toml_edit` holds it, each variant's values written into a copy.
+    doc: DocumentMut,
     /// For each setting, where it writes (several sites for `controller.KEY`).
     sites: Vec<Vec<Site>>,
 }
@@ -69,17 +80,20 @@ pub(super) struct Origin {
 /// A variant's text and where its pieces came from.
 pub(super) struct Spliced {
     pub text: String,
-    /// Each piece's first byte in `text` and where it came from, in order.
-    pieces: Vec<(usize, Source)>,
+    /// What each setting wrote, in the text's order: its bytes in `text` (an inserted key's
+    /// whole line where it has one of its own), the setting, and the user's line it stands for.
+    written: Vec<Written>,
 }
 
-/// Where a piece of a variant's text came from.
-#[derive(Clone, Copy, Debug)]
-enum Source {
-    /// The user's text from this byte on.
-    User(usize),
-    /// Setting `setting`'s value, written at the user's byte `at`.
-    Set { setting: usize, at: usize },
+/// The bytes a setting wrote at one site.
+#[derive(Clone, Debug)]
+struct Written {
+    bytes: Range<usize>,
+    setting: usize,
+    /// The user's line: the key's, or its table's for an inserted key.
+    user_line: usize,
+    /// The line ends of the user's value it replaced (0 for an inserted key).
+    user_newlines: usize,
 }
 
 fn line_of(text: &str, byte: usize) -> usize {
@@ -90,17 +104,8 @@ fn line_of(text: &str, byte: usize) -> usize {
         + 1
 }
 
-/// A key segment as TOML writes it: bare where it can be, quoted otherwise.
-fn key_text(seg: &str) -> String {
-    if !seg.is_empty()
-        && seg
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-    {
-        seg.to_owned()
-    } else {
-        toml::Value::String(seg.to_owned()).to_string()
-    }
+fn newlines(text: &str, r: Range<usize>) -> usize {
+    text.get(r).map_or(0, |s| s.matches('\n').count())
 }
 
 impl Template {
@@ -112,16 +117,18 @@ impl Template {
         if !text.ends_with('\n') {
             text.push('\n');
         }
-        let root = DeTable::parse(&text).map_err(|e| {
+        let not_toml = |e: String| {
             format!(
                 "{}: {}",
                 path.display(),
-                e.to_string().lines().next().unwrap_or("not TOML")
+                e.lines().next().unwrap_or("not TOML")
             )
-        })?;
+        };
+        let root = DeTable::parse(&text).map_err(|e| not_toml(e.to_string()))?;
+        let doc: DocumentMut = text.parse().map_err(|e| not_toml(format!("{e}")))?;
         let top = Anchor {
-            at: 0,
-            inline: Inline::No,
+            path: Vec::new(),
+            inline: false,
             line: 1,
             prefix: Vec::new(),
         };
@@ -141,54 +148,95 @@ impl Template {
             }
             sites.push(s);
         }
-        Ok(Self { text, sites })
+        // Every site takes a value (one --set going through a key another sets to a value
+        // does not), so that no variant's value is left out.
+        let mut trial = doc.clone();
+        for ((arg, _), sites) in keys.iter().zip(&sites) {
+            if sites
+                .iter()
+                .any(|s| write(&mut trial, s, &Value::from(0)).is_none())
+            {
+                return Err(format!(
+                    "--set {}: it goes through a key another --set sets to a value",
+                    super::setting::shown(arg)
+                ));
+            }
+        }
+        Ok(Self { text, doc, sites })
     }
 
     /// The text with `values[i]` (TOML text) written at setting `i`'s sites.
     pub(super) fn splice(&self, values: &[String]) -> Spliced {
-        let mut edits: Vec<(usize, usize, String, usize)> = Vec::new();
-        for (i, (sites, v)) in self.sites.iter().zip(values).enumerate() {
+        let mut doc = self.doc.clone();
+        let mut anchors: Vec<&[Step]> = Vec::new();
+        for (sites, v) in self.sites.iter().zip(values) {
+            // The program's own TOML text of a value (`input::toml_text`): it parses. Were it
+            // not to, the value goes in as a string and the scenario's reader says its type
+            // is wrong, naming the `--set`.
+            let value: Value = v.parse().unwrap_or_else(|_| Value::from(v.as_str()));
             for s in sites {
-                edits.push(match s {
-                    Site::Replace(r) => (r.start, r.end, v.clone(), i),
-                    Site::Insert {
-                        at, key, inline, ..
-                    } => {
-                        let t = match inline {
-                            Inline::No => format!("{key} = {v}\n"),
-                            Inline::BeforeOthers => format!(" {key} = {v},"),
-                            Inline::Alone => format!(" {key} = {v} "),
-                        };
-                        (*at, *at, t, i)
+                // Every site takes a value: `new` tried them all.
+                let _ = write(&mut doc, s, &value);
+                if matches!(s.held, Held::Missing { .. }) && !anchors.contains(&&s.table[..]) {
+                    anchors.push(&s.table);
+                }
+            }
+        }
+        for a in anchors {
+            inserted_first(&mut doc, a);
+        }
+        let text = doc.to_string();
+        let written = self.written(&text);
+        Spliced { text, written }
+    }
+
+    /// Where each setting's value is in a variant's `text` (read back with its spans).
+    fn written(&self, text: &str) -> Vec<Written> {
+        let Ok(root) = DeTable::parse(text) else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for (setting, sites) in self.sites.iter().enumerate() {
+            for s in sites {
+                let path: Vec<Step> = s
+                    .table
+                    .iter()
+                    .cloned()
+                    .chain(s.keys.iter().cloned().map(Step::Key))
+                    .collect();
+                let Some(v) = value_at(root.get_ref(), &path) else {
+                    continue;
+                };
+                let v = v.span();
+                let (bytes, user_line, user_newlines) = match &s.held {
+                    Held::Value(r) => (
+                        v,
+                        line_of(&self.text, r.start),
+                        newlines(&self.text, r.clone()),
+                    ),
+                    Held::Missing {
+                        inline: true,
+                        table_line,
+                    } => (v, *table_line, 0),
+                    // A line of its own: from its start through its line end.
+                    Held::Missing { table_line, .. } => {
+                        let start = text[..v.start].rfind('\n').map_or(0, |k| k + 1);
+                        let end = text[v.end..]
+                            .find('\n')
+                            .map_or(text.len(), |k| v.end + k + 1);
+                        (start..end, *table_line, 0)
                     }
+                };
+                out.push(Written {
+                    bytes,
+                    setting,
+                    user_line,
+                    user_newlines,
                 });
             }
         }
-        edits.sort_by_key(|e| (e.0, e.3));
-        let mut out = String::with_capacity(self.text.len() + 64);
-        let mut pieces = Vec::new();
-        let mut cursor = 0;
-        for (start, end, t, setting) in edits {
-            pieces.push((out.len(), Source::User(cursor)));
-            out.push_str(&self.text[cursor..start]);
-            pieces.push((out.len(), Source::Set { setting, at: start }));
-            out.push_str(&t);
-            cursor = end;
-        }
-        pieces.push((out.len(), Source::User(cursor)));
-        out.push_str(&self.text[cursor..]);
-        Spliced { text: out, pieces }
-    }
-
-    /// Where setting `i`'s first site is in the user's file (the key's line, or its table's).
-    fn site_line(&self, i: usize, at_user_byte: usize) -> usize {
-        match self.sites[i].iter().find(|s| match s {
-            Site::Replace(r) => r.start == at_user_byte,
-            Site::Insert { at, .. } => *at == at_user_byte,
-        }) {
-            Some(Site::Insert { table_line, .. }) => *table_line,
-            _ => line_of(&self.text, at_user_byte),
-        }
+        out.sort_by_key(|w| (w.bytes.start, w.setting));
+        out
     }
 
     /// The origin of line `line` (1-based) of a variant's text.
@@ -205,20 +253,27 @@ impl Template {
             .find('\n')
             .map_or(s.text.len(), |k| start + k);
         // The setting whose bytes fall on this line, if any.
-        let setting = s.pieces.iter().enumerate().find_map(|(k, (p0, src))| {
-            let p_end = s.pieces.get(k + 1).map_or(s.text.len(), |q| q.0);
-            match src {
-                Source::Set { setting, .. } if *p0 <= end && p_end > start => Some(*setting),
-                _ => None,
-            }
+        let setting = s
+            .written
+            .iter()
+            .find(|w| w.bytes.start <= end && w.bytes.end > start)
+            .map(|w| w.setting);
+        // A line that starts in what a setting wrote stands for that setting's line; any
+        // other is the user's, counted past what the settings wrote and replaced before it.
+        if let Some(w) = s.written.iter().find(|w| w.bytes.contains(&start)) {
+            return Origin {
+                line: w.user_line,
+                setting,
+            };
+        }
+        let before = s.written.iter().filter(|w| w.bytes.end <= start);
+        let (ours, theirs) = before.fold((0, 0), |(o, t), w| {
+            (o + newlines(&s.text, w.bytes.clone()), t + w.user_newlines)
         });
-        // The piece the line starts in.
-        let k = s.pieces.partition_point(|p| p.0 <= start).saturating_sub(1);
-        let line = match s.pieces[k] {
-            (p0, Source::User(from)) => line_of(&self.text, from + (start - p0)),
-            (_, Source::Set { setting, at }) => self.site_line(setting, at),
-        };
-        Origin { line, setting }
+        Origin {
+            line: line_of(&s.text, start) - ours + theirs,
+            setting,
+        }
     }
 
     /// A variant's error told in the user's terms: its lines the user's, and the `--set`
@@ -289,18 +344,147 @@ fn relined(message: &str, origin: impl Fn(usize) -> Origin) -> (Option<Origin>, 
     (Some(o), format!("{}line {}{rest}", &message[..k], o.line))
 }
 
+/// Writes `value` at site `s` of `doc`: in place of the value there (its spacing and comment
+/// kept), or under a new key (through tables made by dotted keys).
+fn write(doc: &mut DocumentMut, s: &Site, value: &Value) -> Option<()> {
+    let (leaf, path) = s.keys.split_last()?;
+    match table_at(TableMut::Table(doc.as_table_mut()), &s.table)? {
+        TableMut::Table(mut t) => {
+            if let Held::Value(_) = s.held {
+                let old = t.get_mut(leaf)?.as_value_mut()?;
+                *old = with_decor(value, old);
+                return Some(());
+            }
+            for k in path {
+                t = t
+                    .entry(k)
+                    .or_insert_with(|| {
+                        let mut d = Table::new();
+                        d.set_dotted(true);
+                        Item::Table(d)
+                    })
+                    .as_table_mut()?;
+            }
+            t.insert(leaf, Item::Value(fresh(value)));
+        }
+        TableMut::Inline(mut t) => {
+            if let Held::Value(_) = s.held {
+                let old = t.get_mut(leaf)?;
+                *old = with_decor(value, old);
+                return Some(());
+            }
+            for k in path {
+                t = t
+                    .entry(k.as_str())
+                    .or_insert_with(|| {
+                        let mut d = InlineTable::new();
+                        d.set_dotted(true);
+                        Value::InlineTable(d)
+                    })
+                    .as_inline_table_mut()?;
+            }
+            t.insert(leaf.as_str(), fresh(value));
+        }
+    }
+    Some(())
+}
+
+/// `value` with `old`'s spacing and comment around it.
+fn with_decor(value: &Value, old: &Value) -> Value {
+    let mut v = value.clone();
+    *v.decor_mut() = old.decor().clone();
+    v
+}
+
+/// `value` spaced as `toml_edit` spaces a new key's.
+fn fresh(value: &Value) -> Value {
+    let mut v = value.clone();
+    v.decor_mut().clear();
+    v
+}
+
+/// Puts the keys inserted into table `path` first, in the order they were inserted (a key the
+/// user wrote has its text; an inserted one has none), as if each were written just under the
+/// table's header or after its `{`.
+fn inserted_first(doc: &mut DocumentMut, path: &[Step]) {
+    let new_first =
+        |a: &toml_edit::Key, b: &toml_edit::Key| a.as_repr().is_some().cmp(&b.as_repr().is_some());
+    match table_at(TableMut::Table(doc.as_table_mut()), path) {
+        Some(TableMut::Table(t)) => t.sort_values_by(|a, _, b, _| new_first(a, b)),
+        Some(TableMut::Inline(t)) => t.sort_values_by(|a, _, b, _| new_first(a, b)),
+        None => {}
+    }
+}
+
+/// A table of a `toml_edit` document, with a header or inline.
+enum TableMut<'a> {
+    Table(&'a mut Table),
+    Inline(&'a mut InlineTable),
+}
+
+/// The table at `path` under `t`.
+fn table_at<'a>(t: TableMut<'a>, path: &[Step]) -> Option<TableMut<'a>> {
+    let Some((Step::Key(k), rest)) = path.split_first() else {
+        return if path.is_empty() { Some(t) } else { None };
+    };
+    let element = match rest.first() {
+        Some(Step::Element(n)) => Some(*n),
+        _ => None,
+    };
+    let rest = if element.is_some() { &rest[1..] } else { rest };
+    let next = match t {
+        TableMut::Table(t) => match (t.get_mut(k)?, element) {
+            (Item::ArrayOfTables(a), Some(n)) => TableMut::Table(a.get_mut(n)?),
+            (Item::Table(t), None) => TableMut::Table(t),
+            (Item::Value(v), e) => inline_at(v, e)?,
+            _ => return None,
+        },
+        TableMut::Inline(t) => inline_at(t.get_mut(k)?, element)?,
+    };
+    table_at(next, rest)
+}
+
+/// The inline table `v` is (or its element `element`, of an array of inline tables).
+fn inline_at(v: &mut Value, element: Option<usize>) -> Option<TableMut<'_>> {
+    match (v, element) {
+        (Value::InlineTable(t), None) => Some(TableMut::Inline(t)),
+        (Value::Array(a), Some(n)) => match a.get_mut(n)? {
+            Value::InlineTable(t) => Some(TableMut::Inline(t)),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// The value at `path` in a parsed text, with its span.
+fn value_at<'a, 'i>(t: &'a DeTable<'i>, path: &[Step]) -> Option<&'a toml::Spanned<DeValue<'i>>> {
+    let (Step::Key(k), rest) = path.split_first()? else {
+        return None;
+    };
+    let v = t.get(k.as_str())?;
+    match (rest.first(), v.get_ref()) {
+        (None, _) => Some(v),
+        (Some(Step::Element(n)), DeValue::Array(a)) => match a.get(*n)?.get_ref() {
+            DeValue::Table(inner) => value_at(inner, &rest[1..]),
+            _ => None,
+        },
+        (Some(Step::Key(_)), DeValue::Table(inner)) => value_at(inner, rest),
+        _ => None,
+    }
+}
+
 /// The sites of one `--set` key.
 fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Vec<Site>, String> {
     // A top-level key (`seed`): a site in the top-level table.
     let Some((head, rest)) = key.split_once('.') else {
-        return Ok(vec![resolve(text, root, top, &[key])?]);
+        return Ok(vec![resolve(text, root, top, &[], &[key])?]);
     };
     let label = head
         .strip_prefix("controller[")
         .and_then(|h| h.strip_suffix(']'));
     if label.is_none() && head != "controller" {
         let segs: Vec<&str> = key.split('.').collect();
-        return Ok(vec![resolve(text, root, top, &segs)?]);
+        return Ok(vec![resolve(text, root, top, &[], &segs)?]);
     }
     let list = match root.get("controller").map(|v| v.get_ref()) {
         Some(DeValue::Array(a)) => a,
@@ -308,7 +492,7 @@ fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Ve
     };
     let segs: Vec<&str> = rest.split('.').collect();
     let mut sites = Vec::new();
-    for c in list.iter() {
+    for (n, c) in list.iter().enumerate() {
         let DeValue::Table(t) = c.get_ref() else {
             continue;
         };
@@ -322,8 +506,9 @@ fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Ve
         if label.is_some_and(|l| l != name) {
             continue;
         }
-        let anchor = anchor_of(text, c.span(), t, top, "controller");
-        sites.push(resolve(text, t, &anchor, &segs)?);
+        let here = [Step::Key("controller".into()), Step::Element(n)];
+        let anchor = anchor_of(text, c.span(), top, &here, "controller");
+        sites.push(resolve(text, t, &anchor, &here, &segs)?);
     }
     match label {
         Some(l) if sites.is_empty() => Err(format!("no controller labelled `{l}`")),
@@ -331,28 +516,14 @@ fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Ve
     }
 }
 
-/// How keys are inserted into table `t`, whose value spans `span` (its `[header]`, its
-/// `{ … }`, or — for a table made by dotted keys — the key itself).
-fn anchor_of(text: &str, span: Range<usize>, t: &DeTable, parent: &Anchor, seg: &str) -> Anchor {
+/// How keys are inserted into the table at `here`, whose value spans `span` (its `[header]`,
+/// its `{ … }`, or — for a table made by dotted keys — the key itself).
+fn anchor_of(text: &str, span: Range<usize>, parent: &Anchor, here: &[Step], seg: &str) -> Anchor {
     let head = &text[span.clone()];
-    if head.starts_with('[') {
-        let at = text[span.end..]
-            .find('\n')
-            .map_or(text.len(), |k| span.end + k + 1);
+    if head.starts_with('[') || head.starts_with('{') {
         Anchor {
-            at,
-            inline: Inline::No,
-            line: line_of(text, span.start),
-            prefix: Vec::new(),
-        }
-    } else if head.starts_with('{') {
-        Anchor {
-            at: span.start + 1,
-            inline: if t.is_empty() {
-                Inline::Alone
-            } else {
-                Inline::BeforeOthers
-            },
+            path: here.to_vec(),
+            inline: head.starts_with('{'),
             line: line_of(text, span.start),
             prefix: Vec::new(),
         }
@@ -363,36 +534,55 @@ fn anchor_of(text: &str, span: Range<usize>, t: &DeTable, parent: &Anchor, seg: 
     }
 }
 
-/// The site of `segs` in table `t` (reached through `anchor`).
-fn resolve(text: &str, t: &DeTable, anchor: &Anchor, segs: &[&str]) -> Result<Site, String> {
+/// The site of `segs` in table `t` (at `here`, reached through `anchor`).
+fn resolve(
+    text: &str,
+    t: &DeTable,
+    anchor: &Anchor,
+    here: &[Step],
+    segs: &[&str],
+) -> Result<Site, String> {
     let (seg, rest) = segs.split_first().ok_or("an empty key")?;
     match t.get(*seg) {
         Some(v) if rest.is_empty() => match v.get_ref() {
             DeValue::Table(_) => Err(format!("`{seg}` is a table: set one of its keys")),
-            _ => Ok(Site::Replace(v.span())),
+            DeValue::Array(a)
+                if text[v.span()].starts_with("[[")
+                    && a.iter().any(|e| matches!(e.get_ref(), DeValue::Table(_))) =>
+            {
+                Err(format!(
+                    "`{seg}` is an array of tables (`[[{seg}]]`), not a value: write its tables \
+                     in the file"
+                ))
+            }
+            _ => Ok(Site {
+                table: here.to_vec(),
+                keys: vec![(*seg).to_owned()],
+                held: Held::Value(v.span()),
+            }),
         },
         Some(v) => match v.get_ref() {
             DeValue::Table(inner) => {
-                let a = anchor_of(text, v.span(), inner, anchor, seg);
-                resolve(text, inner, &a, rest)
+                let mut next = here.to_vec();
+                next.push(Step::Key((*seg).to_owned()));
+                let a = anchor_of(text, v.span(), anchor, &next, seg);
+                resolve(text, inner, &a, &next, rest)
             }
             _ => Err(format!("`{seg}` is not a table")),
         },
-        None => {
-            let key: Vec<String> = anchor
+        None => Ok(Site {
+            table: anchor.path.clone(),
+            keys: anchor
                 .prefix
                 .iter()
-                .map(String::as_str)
-                .chain(segs.iter().copied())
-                .map(key_text)
-                .collect();
-            Ok(Site::Insert {
-                at: anchor.at,
-                key: key.join("."),
+                .cloned()
+                .chain(segs.iter().map(|s| (*s).to_owned()))
+                .collect(),
+            held: Held::Missing {
                 inline: anchor.inline,
                 table_line: anchor.line,
-            })
-        }
+            },
+        }),
     }
 }
 
@@ -474,5 +664,70 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.contains("no controller labelled `zz`"), "{e}");
+    }
+
+    #[test]
+    fn the_users_layout_and_comments_stay_around_a_replaced_value() {
+        let text = "# top\nseed = 1   # the seed\n[plant]\nk = [\n  1,\n  2,\n] # after\nq = 3\n";
+        let keys = [("plant.k", "plant.k"), ("seed", "seed")];
+        let t = Template::new(text, Path::new("s.toml"), &keys).unwrap();
+        let s = t.splice(&["[5]".into(), "2".into()]);
+        assert_eq!(
+            s.text,
+            "# top\nseed = 2   # the seed\n[plant]\nk = [5] # after\nq = 3\n"
+        );
+        // `q` is the user's line 8, three lines down in the variant; `k` its line 4.
+        let o = t.origin(&s, 5);
+        assert_eq!((o.line, o.setting), (8, None));
+        let o = t.origin(&s, 4);
+        assert_eq!((o.line, o.setting), (4, Some(0)));
+        let o = t.origin(&s, 2);
+        assert_eq!((o.line, o.setting), (2, Some(1)));
+    }
+
+    #[test]
+    fn a_new_key_of_a_dotted_table_goes_beside_its_keys_and_blames_the_header() {
+        // toml_edit keeps a dotted table's keys together: `fric.nu` goes first among them,
+        // before `fric.mu` (the hand-written splice put it under `[plant]`).
+        let (t, s) = spliced(&["plant.fric.nu"], &["8"]);
+        assert!(
+            s.text
+                .contains("coulomb_n = 0.2\nfric.nu = 8\nfric.mu = 1\n"),
+            "{}",
+            s.text
+        );
+        let line = s.text.lines().position(|l| l == "fric.nu = 8").unwrap() + 1;
+        let o = t.origin(&s, line);
+        assert_eq!((o.line, o.setting), (2, Some(0)));
+        let o = t.origin(&s, line + 1);
+        assert_eq!((o.line, o.setting), (5, None));
+    }
+
+    #[test]
+    fn two_new_keys_of_an_empty_inline_table_make_toml() {
+        let (t, s) = spliced(&["model.e.c", "model.e.d"], &["6", "7"]);
+        assert!(s.text.contains("e = { c = 6, d = 7 }\n"), "{}", s.text);
+        let doc: toml::Table = toml::from_str(&s.text).unwrap();
+        assert_eq!(doc["model"]["e"]["d"].as_integer(), Some(7));
+        let line = s.text.lines().position(|l| l.starts_with("e = ")).unwrap() + 1;
+        assert_eq!(t.origin(&s, line).setting, Some(0));
+    }
+
+    #[test]
+    fn an_array_of_tables_or_a_key_through_a_set_value_is_refused() {
+        let text = "[[load]]\nkind = \"step\"\n[plant]\nk = 1\n";
+        let e = Template::new(text, Path::new("s.toml"), &[("load=3", "load")])
+            .err()
+            .unwrap();
+        assert_eq!(
+            e,
+            "--set load=3: `load` is an array of tables (`[[load]]`), not a value: write its \
+             tables in the file"
+        );
+        let keys = [("plant.a=1", "plant.a"), ("plant.a.b=2", "plant.a.b")];
+        let e = Template::new(text, Path::new("s.toml"), &keys)
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--set plant.a.b=2: it goes through"), "{e}");
     }
 }
