@@ -8,6 +8,7 @@
 
 use std::ops::Range;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use toml::de::{DeTable, DeValue};
 use toml_edit::{DocumentMut, InlineTable, Item, Table, Value};
@@ -81,8 +82,9 @@ pub(super) struct Origin {
 pub(super) struct Spliced {
     pub text: String,
     /// What each setting wrote, in the text's order: its bytes in `text` (an inserted key's
-    /// whole line where it has one of its own), the setting, and the user's line it stands for.
-    written: Vec<Written>,
+    /// whole line where it has one of its own), the setting, and the user's line it stands for;
+    /// read from `text` the first time a line's origin is asked (for an error only).
+    written: OnceLock<Vec<Written>>,
 }
 
 /// The bytes a setting wrote at one site.
@@ -185,9 +187,10 @@ impl Template {
         for a in anchors {
             inserted_first(&mut doc, a);
         }
-        let text = doc.to_string();
-        let written = self.written(&text);
-        Spliced { text, written }
+        Spliced {
+            text: doc.to_string(),
+            written: OnceLock::new(),
+        }
     }
 
     /// Where each setting's value is in a variant's `text` (read back with its spans).
@@ -252,21 +255,21 @@ impl Template {
         let end = s.text[start..]
             .find('\n')
             .map_or(s.text.len(), |k| start + k);
+        let written = s.written.get_or_init(|| self.written(&s.text));
         // The setting whose bytes fall on this line, if any.
-        let setting = s
-            .written
+        let setting = written
             .iter()
             .find(|w| w.bytes.start <= end && w.bytes.end > start)
             .map(|w| w.setting);
         // A line that starts in what a setting wrote stands for that setting's line; any
         // other is the user's, counted past what the settings wrote and replaced before it.
-        if let Some(w) = s.written.iter().find(|w| w.bytes.contains(&start)) {
+        if let Some(w) = written.iter().find(|w| w.bytes.contains(&start)) {
             return Origin {
                 line: w.user_line,
                 setting,
             };
         }
-        let before = s.written.iter().filter(|w| w.bytes.end <= start);
+        let before = written.iter().filter(|w| w.bytes.end <= start);
         let (ours, theirs) = before.fold((0, 0), |(o, t), w| {
             (o + newlines(&s.text, w.bytes.clone()), t + w.user_newlines)
         });
