@@ -17,6 +17,7 @@ pub mod control;
 pub mod input;
 pub mod metrics;
 pub mod naming;
+pub mod numbers;
 pub mod plant;
 pub mod sensor;
 pub mod signals;
