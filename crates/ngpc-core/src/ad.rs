@@ -7,17 +7,22 @@
 //! coefficients are found one order at a time (Taylor-mode AD: [`Jet`], truncated power series
 //! in t), each coefficient a [`Grad`] (a value and its gradient in x), so one pass gives every
 //! `L_f^i h` for `i < ρ` with its gradient; then `L_f^ρ h = ∇(L_f^{ρ−1} h)·f`, `G1 = ∇(…)·g`,
-//! `G2 = ∇(…)·p`. [`Fields::relative_degree_at`] finds ρ as the first i with
-//! `L_g L_f^{i−1} h ≠ 0` from one such pass.
+//! `G2 = ∇(…)·p`. [`relative_degree`] finds ρ as the first i with `L_g L_f^{i−1} h ≠ 0` at
+//! each of a set of states, from one such pass per state.
+//!
+//! This is the crate's one differentiation engine. A control update runs it on `f64`
+//! ([`derivatives`]); the exact linearisation runs the same pass on a [`Dual`] state
+//! ([`derivatives_of`]), so each quantity comes with its derivative along the state's
+//! direction, and a control law, written once over a [`Scalar`], reads [`Quantities`] of either.
 //!
 //! These types are the crate's own, fixed-size and allocation-free, because the controllers
-//! that call them run in `no_std` (the well-kept AD crates need std and an allocator); the
-//! testbed checks them against `num-dual`, an independent implementation.
+//! that call them run in `no_std` (the well-kept AD crates need std and an allocator). The
+//! tests below check them against derivatives worked by hand and against finite differences.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
+use crate::dims::{MAX_RELATIVE_DEGREE, MAX_STATE};
 use crate::math;
-use crate::model::{MAX_RELATIVE_DEGREE, MAX_STATE};
 
 /// A number a model's formulas can be evaluated on: `f64`, a [`Grad`], a [`Jet`] of them.
 pub trait Scalar:
@@ -170,64 +175,65 @@ impl Scalar for f64 {
     }
 }
 
-/// A value and its gradient with respect to N variables.
+/// A value and its gradient with respect to N variables, in any [`Scalar`] (`f64` in a
+/// control update, a [`Dual`] in the exact linearisation).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Grad<const N: usize> {
+pub struct Grad<const N: usize, T = f64> {
     /// The value.
-    pub v: f64,
+    pub v: T,
     /// `∂/∂x_i`.
-    pub d: [f64; N],
+    pub d: [T; N],
 }
 
-impl<const N: usize> Grad<N> {
+impl<const N: usize, T: Scalar> Grad<N, T> {
     /// Variable `i` at the value `v` (its gradient the i-th unit vector).
     #[inline]
-    pub fn var(v: f64, i: usize) -> Self {
-        let mut d = [0.0; N];
-        d[i] = 1.0;
+    pub fn var(v: T, i: usize) -> Self {
+        let mut d = [T::cst(0.0); N];
+        d[i] = T::cst(1.0);
         Self { v, d }
     }
 
     /// `φ(v)` with `φ'(v) = slope`, by the chain rule.
     #[inline]
-    fn chain(self, value: f64, slope: f64) -> Self {
+    fn chain(self, value: T, slope: T) -> Self {
         let mut d = self.d;
         for x in &mut d {
-            *x *= slope;
+            *x = *x * slope;
         }
         Self { v: value, d }
     }
 }
 
-impl<const N: usize> Add for Grad<N> {
+impl<const N: usize, T: Scalar> Add for Grad<N, T> {
     type Output = Self;
     #[inline]
     fn add(mut self, o: Self) -> Self {
-        self.v += o.v;
+        self.v = self.v + o.v;
         for (a, b) in self.d.iter_mut().zip(o.d) {
-            *a += b;
+            *a = *a + b;
         }
         self
     }
 }
 
-impl<const N: usize> Sub for Grad<N> {
+impl<const N: usize, T: Scalar> Sub for Grad<N, T> {
     type Output = Self;
     #[inline]
     fn sub(mut self, o: Self) -> Self {
-        self.v -= o.v;
+        self.v = self.v - o.v;
         for (a, b) in self.d.iter_mut().zip(o.d) {
-            *a -= b;
+            *a = *a - b;
         }
         self
     }
 }
 
-impl<const N: usize> Mul for Grad<N> {
+impl<const N: usize, T: Scalar> Mul for Grad<N, T> {
     type Output = Self;
     #[inline]
     fn mul(self, o: Self) -> Self {
-        let mut d = [0.0; N];
+        let mut d = [T::cst(0.0); N];
         for (i, x) in d.iter_mut().enumerate() {
             *x = self.d[i] * o.v + self.v * o.d[i];
         }
@@ -235,12 +241,12 @@ impl<const N: usize> Mul for Grad<N> {
     }
 }
 
-impl<const N: usize> Div for Grad<N> {
+impl<const N: usize, T: Scalar> Div for Grad<N, T> {
     type Output = Self;
     #[inline]
     fn div(self, o: Self) -> Self {
         let q = self.v / o.v;
-        let mut d = [0.0; N];
+        let mut d = [T::cst(0.0); N];
         for (i, x) in d.iter_mut().enumerate() {
             *x = (self.d[i] - q * o.d[i]) / o.v;
         }
@@ -248,78 +254,81 @@ impl<const N: usize> Div for Grad<N> {
     }
 }
 
-impl<const N: usize> Neg for Grad<N> {
+impl<const N: usize, T: Scalar> Neg for Grad<N, T> {
     type Output = Self;
     #[inline]
     fn neg(self) -> Self {
-        self.chain(-self.v, -1.0)
+        self.chain(-self.v, T::cst(-1.0))
     }
 }
 
-impl<const N: usize> Scalar for Grad<N> {
+impl<const N: usize, T: Scalar> Scalar for Grad<N, T> {
     #[inline]
     fn cst(x: f64) -> Self {
-        Self { v: x, d: [0.0; N] }
+        Self {
+            v: T::cst(x),
+            d: [T::cst(0.0); N],
+        }
     }
     #[inline]
     fn value(self) -> f64 {
-        self.v
+        self.v.value()
     }
     #[inline]
     fn sqrt(self) -> Self {
-        let r = math::sqrt(self.v);
-        self.chain(r, 0.5 / r)
+        let r = self.v.sqrt();
+        self.chain(r, T::cst(0.5) / r)
     }
     #[inline]
     fn exp(self) -> Self {
-        let e = math::exp(self.v);
+        let e = self.v.exp();
         self.chain(e, e)
     }
     #[inline]
     fn exp_m1(self) -> Self {
-        self.chain(math::exp_m1(self.v), math::exp(self.v))
+        self.chain(self.v.exp_m1(), self.v.exp())
     }
     #[inline]
     fn ln(self) -> Self {
-        self.chain(math::ln(self.v), 1.0 / self.v)
+        self.chain(self.v.ln(), T::cst(1.0) / self.v)
     }
     #[inline]
     fn sin(self) -> Self {
-        self.chain(math::sin(self.v), math::cos(self.v))
+        self.chain(self.v.sin(), self.v.cos())
     }
     #[inline]
     fn cos(self) -> Self {
-        self.chain(math::cos(self.v), -math::sin(self.v))
+        self.chain(self.v.cos(), -self.v.sin())
     }
     #[inline]
     fn tan(self) -> Self {
-        let t = math::tan(self.v);
-        self.chain(t, 1.0 + t * t)
+        let t = self.v.tan();
+        self.chain(t, T::cst(1.0) + t * t)
     }
     #[inline]
     fn tanh(self) -> Self {
-        let t = math::tanh(self.v);
-        self.chain(t, 1.0 - t * t)
+        let t = self.v.tanh();
+        self.chain(t, T::cst(1.0) - t * t)
     }
     #[inline]
     fn atan(self) -> Self {
-        self.chain(math::atan(self.v), 1.0 / (1.0 + self.v * self.v))
+        self.chain(self.v.atan(), T::cst(1.0) / (T::cst(1.0) + self.v * self.v))
     }
     #[inline]
     fn add_cst(mut self, c: f64) -> Self {
-        self.v += c;
+        self.v = self.v.add_cst(c);
         self
     }
     #[inline]
     fn mul_cst(self, c: f64) -> Self {
-        self.chain(self.v * c, c)
+        self.chain(self.v.mul_cst(c), T::cst(c))
     }
     #[inline]
     fn powi(self, n: i32) -> Self {
         match n {
             0 => Self::cst(1.0),
             1 => self,
-            _ => self.chain(math::powi(self.v, n), n as f64 * math::powi(self.v, n - 1)),
+            _ => self.chain(self.v.powi(n), T::cst(n as f64) * self.v.powi(n - 1)),
         }
     }
 }
@@ -534,34 +543,78 @@ pub trait Fields {
     fn h<S: Scalar>(&self, x: &[S]) -> S;
 }
 
-/// Everything the controllers need of a model at one state, from one AD pass.
+/// Everything the controllers need of a model at one state, from one AD pass, in the scalar
+/// the state was given in.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Derivatives {
+pub struct Derivatives<T = f64> {
     /// `L_f^i h(x)` for `i = 0..=ρ`.
-    pub lie: [f64; MAX_RELATIVE_DEGREE + 1],
+    pub lie: [T; MAX_RELATIVE_DEGREE + 1],
     /// `G1 = L_g L_f^{ρ−1} h(x)`.
-    pub g1: f64,
+    pub g1: T,
     /// `G2 = L_p L_f^{ρ−1} h(x)`.
-    pub g2: f64,
+    pub g2: T,
     /// `∂(L_f^{ρ−1} h)/∂x` in `[..n]`: with it the observer's `l(x)·f = p0·L_f^ρ h`,
     /// `l(x)·g = p0·G1`, `l(x)·p = p0·G2` are the three numbers above.
-    pub grad: [f64; MAX_STATE],
+    pub grad: [T; MAX_STATE],
+}
+
+/// A dual number `v + d·ε` (ε² = 0): a value and one directional derivative.
+pub type Dual = Jet<f64, 2>;
+
+/// The dual number `v + d·ε`.
+#[inline]
+pub fn dual(v: f64, d: f64) -> Dual {
+    Jet { c: [v, d] }
+}
+
+/// What a control law reads of its model at one state, in any scalar: the part of
+/// [`Derivatives`] the laws use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quantities<T> {
+    /// `L_f^i h(x)` for `i = 0..=ρ` (zero above).
+    pub lie: [T; MAX_RELATIVE_DEGREE + 1],
+    /// `G1 = L_g L_f^{ρ−1} h(x)`.
+    pub g1: T,
+    /// `G2 = L_p L_f^{ρ−1} h(x)`.
+    pub g2: T,
+}
+
+impl<T: Copy> From<&Derivatives<T>> for Quantities<T> {
+    #[inline]
+    fn from(d: &Derivatives<T>) -> Self {
+        Self {
+            lie: d.lie,
+            g1: d.g1,
+            g2: d.g2,
+        }
+    }
+}
+
+/// Where [`fields`] writes f, g and p (each `[..n]`).
+pub type FieldsOut<'a> = (&'a mut [Dual], &'a mut [Dual], &'a mut [Dual]);
+
+/// f, g and p of a model at a dual state, into `out.0`, `out.1`, `out.2` (`[..n]`).
+pub fn fields<M: Fields + ?Sized>(m: &M, x: &[Dual], out: FieldsOut<'_>) {
+    let n = m.dim();
+    m.f(&x[..n], &mut out.0[..n]);
+    m.g(&x[..n], &mut out.1[..n]);
+    m.p(&x[..n], &mut out.2[..n]);
 }
 
 /// The flow's Taylor coefficients to order K − 1 with gradients, and h along it: the jet of
 /// `y(t) = h(x(t))` along `ẋ = f(x)` from `x`, and f(x) with its Jacobian.
 #[inline]
-fn output_jet<M: Fields + ?Sized, const N: usize, const K: usize>(
+fn output_jet<M: Fields + ?Sized, T: Scalar, const N: usize, const K: usize>(
     m: &M,
-    x: &[f64],
-) -> (Jet<Grad<N>, K>, [Grad<N>; N]) {
-    let mut xs = [Jet::<Grad<N>, K>::cst(0.0); N];
+    x: &[T],
+) -> (Jet<Grad<N, T>, K>, [Grad<N, T>; N]) {
+    let mut xs = [Jet::<Grad<N, T>, K>::cst(0.0); N];
     for (i, xi) in xs.iter_mut().enumerate() {
         xi.c[0] = Grad::var(x[i], i);
     }
-    let mut f0 = [Grad::<N>::cst(0.0); N];
+    let mut f0 = [Grad::<N, T>::cst(0.0); N];
     m.f(&xs.map(|j| j.c[0])[..], &mut f0[..]);
-    let mut fx = [Jet::<Grad<N>, K>::cst(0.0); N];
+    let mut fx = [Jet::<Grad<N, T>, K>::cst(0.0); N];
     for k in 0..K.saturating_sub(1) {
         if k == 0 {
             for i in 0..N {
@@ -583,32 +636,44 @@ fn factorial(n: usize) -> f64 {
     (1..=n).map(|k| k as f64).product()
 }
 
+/// `a·b`, summed from −0 as `f64`'s `Sum` does.
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| p * q).sum()
+fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
+    a.iter().zip(b).fold(T::cst(-0.0), |s, (p, q)| s + *p * *q)
 }
 
 /// Every derivative a controller needs at `x`, for a model of N states and relative degree
-/// `K = ρ`, from one Taylor-mode pass.
+/// `K = ρ`, from one Taylor-mode pass: [`derivatives_of`] on `f64`.
 #[inline]
 pub fn derivatives<M: Fields + ?Sized, const N: usize, const K: usize>(
     m: &M,
     x: &[f64],
 ) -> Derivatives {
-    let (y, f0) = output_jet::<M, N, K>(m, x);
+    derivatives_of::<M, f64, N, K>(m, x)
+}
+
+/// [`derivatives`] at a state given in any scalar: on a [`Dual`] state (a point and a
+/// direction) each quantity's derivative part is its directional derivative there.
+#[inline]
+pub fn derivatives_of<M: Fields + ?Sized, T: Scalar, const N: usize, const K: usize>(
+    m: &M,
+    x: &[T],
+) -> Derivatives<T> {
+    let (y, f0) = output_jet::<M, T, N, K>(m, x);
+    let zero = T::cst(0.0);
     let mut out = Derivatives {
-        lie: [0.0; MAX_RELATIVE_DEGREE + 1],
-        g1: 0.0,
-        g2: 0.0,
-        grad: [0.0; MAX_STATE],
+        lie: [zero; MAX_RELATIVE_DEGREE + 1],
+        g1: zero,
+        g2: zero,
+        grad: [zero; MAX_STATE],
     };
     for i in 0..K {
-        out.lie[i] = y.c[i].v * factorial(i);
+        out.lie[i] = y.c[i].v.mul_cst(factorial(i));
     }
     let scale = factorial(K - 1);
-    let (mut f, mut g, mut p) = ([0.0; N], [0.0; N], [0.0; N]);
+    let (mut f, mut g, mut p) = ([zero; N], [zero; N], [zero; N]);
     for (i, fi) in f0.iter().enumerate() {
-        out.grad[i] = y.c[K - 1].d[i] * scale;
+        out.grad[i] = y.c[K - 1].d[i].mul_cst(scale);
         f[i] = fi.v;
     }
     m.g(&x[..N], &mut g);
@@ -626,7 +691,7 @@ pub fn field_gains<M: Fields + ?Sized, const N: usize>(
     x: &[f64],
     field: impl Fn(&M, &[f64], &mut [f64]),
 ) -> [f64; MAX_RELATIVE_DEGREE] {
-    let (y, _) = output_jet::<M, N, MAX_RELATIVE_DEGREE>(m, x);
+    let (y, _) = output_jet::<M, f64, N, MAX_RELATIVE_DEGREE>(m, x);
     let mut v = [0.0; N];
     field(m, &x[..N], &mut v);
     let mut out = [0.0; MAX_RELATIVE_DEGREE];
@@ -759,8 +824,106 @@ mod tests {
         assert!((d.lie[2] - lf2).abs() < 1e-14);
         assert!((d.g1 - dlf_db).abs() < 1e-14);
         // The same L_f² h from the third-order pass's coefficient.
-        let (y, _) = output_jet::<Toy, 2, 3>(&Toy, &[a, b]);
+        let (y, _) = output_jet::<Toy, f64, 2, 3>(&Toy, &[a, b]);
         assert!((y.c[2].v * 2.0 - lf2).abs() < 1e-14);
+    }
+
+    #[test]
+    fn a_dual_state_gives_the_derivatives_worked_by_hand() {
+        // Toy at (a, b) moved along (da, db): L_f h's derivative is its gradient worked by hand
+        // (exact), G1 = 2·cos a·b's is (−2·sin a·b, 2·cos a) (exact); L_f² h's is a central
+        // difference of its formula worked by hand (h = 1e-5: truncation ~1e-10, rounding
+        // ~1e-11, so 1e-8).
+        let (a, b) = (0.3_f64, -0.7_f64);
+        let lf2 = |a: f64, b: f64| {
+            let dlf_da = -a.sin() * b * b - a.cos() * a.powi(3) - 3.0 * a.sin() * a * a;
+            let dlf_db = 2.0 * a.cos() * b;
+            dlf_da * b + dlf_db * (-a.powi(3))
+        };
+        let dlf_da = -a.sin() * b * b - a.cos() * a.powi(3) - 3.0 * a.sin() * a * a;
+        let dlf_db = 2.0 * a.cos() * b;
+        let step = 1e-5;
+        for (da, db) in [(1.0, 0.0), (0.0, 1.0), (0.6, -0.8)] {
+            let d = derivatives_of::<Toy, Dual, 2, 2>(&Toy, &[dual(a, da), dual(b, db)]);
+            let along = |v: f64, w: f64| v * da + w * db;
+            assert!((d.lie[1].c[1] - along(dlf_da, dlf_db)).abs() < 1e-14);
+            assert!((d.g1.c[1] - along(-2.0 * a.sin() * b, 2.0 * a.cos())).abs() < 1e-14);
+            let fd = (lf2(a + step * da, b + step * db) - lf2(a - step * da, b - step * db))
+                / (2.0 * step);
+            assert!(
+                (d.lie[2].c[1] - fd).abs() < 1e-8,
+                "{} vs {fd}",
+                d.lie[2].c[1]
+            );
+            // The value parts are the f64 pass's numbers.
+            let f = derivatives::<Toy, 2, 2>(&Toy, &[a, b]);
+            assert!((d.lie[2].c[0] - f.lie[2]).abs() < 1e-15);
+            assert!((d.g1.c[0] - f.g1).abs() < 1e-15);
+        }
+    }
+
+    /// A 3-state model with every kind of term: `ẋ0 = x1`, `ẋ1 = x2 − sin x0·x1`,
+    /// `ẋ2 = −x2 + x0²`, `g = (0, 0, 1 + x0²)`, `p = (0, 1, 0)`, `y = x0 + 0.1·x0³`.
+    struct Chain;
+    impl Fields for Chain {
+        fn dim(&self) -> usize {
+            3
+        }
+        fn f<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+            out[0] = x[1];
+            out[1] = x[2] - x[0].sin() * x[1];
+            out[2] = -x[2] + x[0] * x[0];
+        }
+        fn g<S: Scalar>(&self, x: &[S], out: &mut [S]) {
+            out[0] = S::cst(0.0);
+            out[1] = S::cst(0.0);
+            out[2] = (x[0] * x[0]).add_cst(1.0);
+        }
+        fn p<S: Scalar>(&self, _x: &[S], out: &mut [S]) {
+            out[0] = S::cst(0.0);
+            out[1] = S::cst(1.0);
+            out[2] = S::cst(0.0);
+        }
+        fn h<S: Scalar>(&self, x: &[S]) -> S {
+            x[0] + x[0].powi(3).mul_cst(0.1)
+        }
+    }
+
+    #[test]
+    fn a_dual_state_differentiates_every_quantity_as_a_finite_difference_does() {
+        // Each quantity's derivative along a direction against a central difference of the f64
+        // values (h = 1e-5: its error here is ~1e-9, so 1e-6).
+        let x = [0.3, -0.2, 0.5];
+        let h = 1e-5;
+        for dir in [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.5, -0.3, 0.8],
+        ] {
+            let xd = [0, 1, 2].map(|i| dual(x[i], dir[i]));
+            let q = derivatives_of::<Chain, Dual, 3, 3>(&Chain, &xd);
+            let at = |s: f64| {
+                let y = [0, 1, 2].map(|i| x[i] + s * dir[i]);
+                derivatives::<Chain, 3, 3>(&Chain, &y)
+            };
+            let (a, b) = (at(h), at(-h));
+            let fd = |p: f64, m: f64| (p - m) / (2.0 * h);
+            for i in 0..=3 {
+                assert!(
+                    (q.lie[i].c[1] - fd(a.lie[i], b.lie[i])).abs() < 1e-6,
+                    "lie {i}"
+                );
+            }
+            assert!((q.g1.c[1] - fd(a.g1, b.g1)).abs() < 1e-6);
+            assert!((q.g2.c[1] - fd(a.g2, b.g2)).abs() < 1e-6);
+            for i in 0..3 {
+                assert!(
+                    (q.grad[i].c[1] - fd(a.grad[i], b.grad[i])).abs() < 1e-6,
+                    "grad {i}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -13,6 +13,10 @@
 //! `alloc` adds `Box<dyn Controller>` and boxed models. The exact gain design (big rationals)
 //! lives in the testbed; a deployed controller is given its gains as numbers.
 //!
+//! Where the code departs from the paper's print it cites the item of the project's errata,
+//! `docs/errata.md` in the repository (`ERRATA E1` … `E9`: what the print says, what is right,
+//! the test that holds it).
+//!
 //! ```
 //! use ngpc_core::control::{Controller, ControlInput, DisturbanceMode, LawGains, Ngpc, RefSample};
 //! use ngpc_core::model::{DuffingModel, DuffingParams};
@@ -27,6 +31,33 @@
 //! assert!((ngpc.law(&input, 0.0).u - 280.0 / 3.0 * 0.01).abs() < 1e-12);
 //! # Ok::<(), ngpc_core::control::ControlError>(())
 //! ```
+//!
+//! ## Layers
+//!
+//! The top-level modules, lowest first; a module uses only modules of lower layers (through
+//! `crate::` paths), never one beside or above it. `tests/modules.rs` reads the graph from the
+//! source and holds this table to it, both ways.
+//!
+//! | layer | module | uses |
+//! |---|---|---|
+//! | 0 | `math` | — |
+//! | 0 | `dims` | — |
+//! | 1 | `echo` | `math` |
+//! | 1 | `ad` | `dims`, `math` |
+//! | 1 | `reference` | `dims`, `math` |
+//! | 2 | `model` | `ad`, `dims`, `echo` |
+//! | 3 | `control` | `ad`, `dims`, `echo`, `model`, `reference` |
+//! | 4 | `tangent` | `ad`, `control` |
+//!
+//! - `math` (private): the float functions, std's or `libm`'s; [`dims`]: the two size
+//!   limits every buffer is sized by.
+//! - [`echo`]: numbers echoed back in messages and tables; [`ad`]: the one automatic
+//!   differentiation (Taylor mode with gradients, on `f64` or dual numbers); [`reference`]:
+//!   references with analytic derivatives and their samples.
+//! - [`model`]: the control-affine abstraction, the families, the formula models
+//!   ([`model::formula`]) and the registry.
+//! - [`control`]: the laws, their gains, anti-windup and their exact linearisation's types.
+//! - [`tangent`]: the old path of the linearisation's types (re-exports only).
 
 #![no_std]
 #![warn(missing_docs)]
@@ -41,10 +72,13 @@ extern crate std;
 
 pub mod ad;
 pub mod control;
+pub mod dims;
 pub mod echo;
-#[cfg(feature = "alloc")]
-pub mod formula;
 mod math;
 pub mod model;
 pub mod reference;
 pub mod tangent;
+
+/// Models written as formulas, under the path they had before they moved into [`model`].
+#[cfg(feature = "alloc")]
+pub use model::formula;

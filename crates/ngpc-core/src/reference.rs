@@ -1,7 +1,23 @@
-//! Reference signals with analytic derivatives: step, smooth step, sine.
+//! Reference signals with analytic derivatives: step, smooth step, sine, and the sample of
+//! one at an instant that a controller reads ([`RefSample`]).
 
-use crate::control::RefSample;
-use crate::model::MAX_RELATIVE_DEGREE;
+use crate::dims::MAX_RELATIVE_DEGREE;
+
+/// The reference and its time derivatives at one instant: `d[i]` is `y_d^{[i]}(t)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefSample {
+    /// `y_d`, `ẏ_d`, … up to order [`MAX_RELATIVE_DEGREE`].
+    pub d: [f64; MAX_RELATIVE_DEGREE + 1],
+}
+
+impl RefSample {
+    /// A constant reference (all derivatives zero).
+    pub fn constant(y: f64) -> Self {
+        let mut d = [0.0; MAX_RELATIVE_DEGREE + 1];
+        d[0] = y;
+        Self { d }
+    }
+}
 
 /// Smoothness of [`Reference::SmoothStep`]: derivatives up to this order are continuous
 /// everywhere (the transition is the degree-`2n+1` "smoothstep" polynomial).

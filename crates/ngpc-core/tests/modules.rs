@@ -200,11 +200,17 @@ fn the_scanner_sees_every_kind_of_reference() {
         ["dims", "math", "model"]
     );
     assert_eq!(crate_paths("$crate::ad::derivatives::<Self, 2, 2>"), ["ad"]);
-    assert_eq!(crate_paths("x: &[crate::ad::Dual], y: crate::echo::Num(v)"), ["ad", "echo"]);
+    assert_eq!(
+        crate_paths("x: &[crate::ad::Dual], y: crate::echo::Num(v)"),
+        ["ad", "echo"]
+    );
     assert!(crate_paths("use ngpc_testbed_crate::x; mycrate::y").is_empty());
     assert_eq!(code_of("let a = 1; // crate::model"), "let a = 1; ");
     assert_eq!(code_of("/// [`crate::model`]"), "");
-    assert_eq!(code_of(r#"let s = "a // b"; crate::ad"#), r#"let s = "a // b"; crate::ad"#);
+    assert_eq!(
+        code_of(r#"let s = "a // b"; crate::ad"#),
+        r#"let s = "a // b"; crate::ad"#
+    );
     // A cycle is found and printed edge by edge; a chain is not a cycle.
     let edge = |to: &str| Edge {
         to: to.to_string(),
@@ -275,10 +281,16 @@ fn the_layer_table_in_lib_rs_is_the_module_graph() {
             if layer_of.get(e.to.as_str()).is_some_and(|l| l >= layer) {
                 wrong.push(format!(
                     "`{m}` (layer {layer}) uses `{}` (layer {}) at {}",
-                    e.to, layer_of[e.to.as_str()], e.at
+                    e.to,
+                    layer_of[e.to.as_str()],
+                    e.at
                 ));
             }
         }
     }
-    assert!(wrong.is_empty(), "lib.rs's layer table is not true:\n  {}", wrong.join("\n  "));
+    assert!(
+        wrong.is_empty(),
+        "lib.rs's layer table is not true:\n  {}",
+        wrong.join("\n  ")
+    );
 }

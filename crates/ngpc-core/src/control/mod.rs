@@ -9,32 +9,20 @@ mod law_gains;
 mod ngpc;
 mod pid;
 mod predictive_pid;
+mod tangent;
 mod windup;
 
 pub use law_gains::{LawGains, Poles};
 pub use ngpc::{DisturbanceMode, Ngpc, Start};
 pub use pid::{LinearPid, PidGains};
 pub use predictive_pid::{DuffingPidPredictive, PiPredictive, PidPredictive};
+pub use tangent::{Tangent, TangentInput};
 pub use windup::{AntiWindup, WithAntiWindup};
 
-use crate::model::{MAX_RELATIVE_DEGREE, MAX_STATE, ModelError};
-use crate::tangent::{Tangent, TangentInput};
+pub use crate::reference::RefSample;
 
-/// The reference and its time derivatives at one instant: `d[i]` is `y_d^{[i]}(t)`.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RefSample {
-    /// `y_d`, `ẏ_d`, … up to order [`MAX_RELATIVE_DEGREE`].
-    pub d: [f64; MAX_RELATIVE_DEGREE + 1],
-}
-
-impl RefSample {
-    /// A constant reference (all derivatives zero).
-    pub fn constant(y: f64) -> Self {
-        let mut d = [0.0; MAX_RELATIVE_DEGREE + 1];
-        d[0] = y;
-        Self { d }
-    }
-}
+use crate::dims::{MAX_RELATIVE_DEGREE, MAX_STATE};
+use crate::model::ModelError;
 
 /// What a controller receives at an update.
 #[derive(Clone, Copy, Debug)]
@@ -59,7 +47,7 @@ pub struct ControlInput<'a> {
 /// - `n`: the prediction term `−N(x) = −L_f^ρ h/G1` (zero for the linear PID).
 ///
 /// Every law is written once, generic over the scalar `T`: `f64` in a control update, a
-/// [`Dual`](crate::tangent::Dual) in its exact linearisation ([`Controller::tangent`]).
+/// [`Dual`](crate::ad::Dual) in its exact linearisation ([`Controller::tangent`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct ControlOutput<T = f64> {
     /// The commanded control signal.

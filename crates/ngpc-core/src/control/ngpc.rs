@@ -5,11 +5,12 @@ use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
     StateProbe,
 };
+use super::{Tangent, TangentInput};
+use crate::ad::Quantities;
 use crate::ad::Scalar;
 #[cfg(doc)]
 use crate::model::ObserverTerms;
 use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE};
-use crate::tangent::{Quantities, Tangent, TangentInput};
 
 /// How the start-up value of the disturbance estimate is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

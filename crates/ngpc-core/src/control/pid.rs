@@ -3,9 +3,10 @@
 use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
 };
+use super::{Tangent, TangentInput};
+use crate::ad::Dual;
 use crate::ad::Scalar;
 use crate::model::DuffingParams;
-use crate::tangent::{Dual, Tangent, TangentInput};
 
 /// Gains of the linear PID `u = Kp·e + Ki·∫e + Kd·ė`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

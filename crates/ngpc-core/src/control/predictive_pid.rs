@@ -10,9 +10,10 @@ use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
     Start, StateProbe,
 };
+use super::{Tangent, TangentInput};
 use crate::ad::Scalar;
+use crate::ad::{Dual, Quantities};
 use crate::model::{ControlAffineModel, DuffingModel, DuffingParams};
-use crate::tangent::{Dual, Quantities, Tangent, TangentInput};
 
 /// The nonlinear PID predictive controller written for the Duffing slider (eq. 41 with ERRATA
 /// E3, E4):

@@ -13,8 +13,8 @@
 //!   term back towards what the actuator gives with time constant `T_t`.
 
 use super::{ControlInput, ControlOutput, Controller, ControllerKind};
+use super::{Tangent, TangentInput};
 use crate::ad::Scalar;
-use crate::tangent::{Tangent, TangentInput};
 
 /// The anti-windup of an integral form (`anti_windup` in a scenario).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]

@@ -59,16 +59,17 @@ macro_rules! control_affine_by_ad {
             }
             fn tangent_quantities(
                 &self,
-                x: &[$crate::tangent::Dual],
-            ) -> Option<$crate::tangent::Quantities<$crate::tangent::Dual>> {
-                Some($crate::tangent::quantities(self, x, $rho))
+                x: &[$crate::ad::Dual],
+            ) -> Option<$crate::ad::Quantities<$crate::ad::Dual>> {
+                let d = $crate::ad::derivatives_of::<Self, $crate::ad::Dual, $n, $rho>(self, x);
+                Some($crate::ad::Quantities::from(&d))
             }
             fn tangent_fields(
                 &self,
-                x: &[$crate::tangent::Dual],
-                out: $crate::tangent::FieldsOut<'_>,
+                x: &[$crate::ad::Dual],
+                out: $crate::ad::FieldsOut<'_>,
             ) -> bool {
-                $crate::tangent::fields(self, x, out);
+                $crate::ad::fields(self, x, out);
                 true
             }
         }
@@ -79,16 +80,19 @@ mod damper;
 mod duffing;
 mod duffing_lag;
 #[cfg(feature = "alloc")]
+pub mod formula;
+#[cfg(feature = "alloc")]
 #[macro_use]
 mod registry;
 
 pub use crate::ad::{Derivatives, Fields};
-#[cfg(feature = "alloc")]
-pub use crate::formula::FormulaModel;
-use crate::tangent::{Dual, FieldsOut, Quantities};
+use crate::ad::{Dual, FieldsOut, Quantities};
+pub use crate::dims::{MAX_RELATIVE_DEGREE, MAX_STATE};
 pub use damper::CubicDamper;
 pub use duffing::{DuffingModel, DuffingParams};
 pub use duffing_lag::DuffingLagModel;
+#[cfg(feature = "alloc")]
+pub use formula::FormulaModel;
 #[cfg(feature = "alloc")]
 pub use registry::ModelVisitor;
 
@@ -99,13 +103,6 @@ model_registry! {
     DuffingLag => DuffingLagModel,
     Damper => CubicDamper,
 }
-
-/// Largest state dimension a [`ControlAffineModel`] may have (stack buffers are this size).
-pub const MAX_STATE: usize = 8;
-
-/// Largest relative degree a controller can be built for (reference derivatives are carried up
-/// to this order).
-pub const MAX_RELATIVE_DEGREE: usize = 8;
 
 /// A single-input single-output control-affine model (eq. 1):
 ///

@@ -11,7 +11,10 @@ pub trait ModelVisitor {
     /// Does it with the model.
     fn visit<M: ModelFamily>(self, model: M) -> Self::Output;
     /// Does it with a model written as formulas (not a family: its parameters are its own).
-    fn visit_formula(self, model: alloc::sync::Arc<crate::formula::FormulaModel>) -> Self::Output;
+    fn visit_formula(
+        self,
+        model: alloc::sync::Arc<crate::model::formula::FormulaModel>,
+    ) -> Self::Output;
 }
 
 /// Declares the registry: the enum of families and its dispatch.
@@ -27,7 +30,7 @@ macro_rules! model_registry {
                 $variant($ty),
             )*
             /// `kind = "formula"`: a model written as formulas in the scenario.
-            Formula(alloc::sync::Arc<$crate::formula::FormulaModel>),
+            Formula(alloc::sync::Arc<$crate::model::formula::FormulaModel>),
         }
 
         impl ModelSpec {

@@ -7,7 +7,7 @@ use alloc::string::String;
 use alloc::vec::Vec;
 
 use super::expr::{FUNCTIONS, Names, ParseError, Program};
-use crate::ad::{self, Derivatives, Fields, Scalar};
+use crate::ad::{self, Derivatives, Dual, Fields, Quantities, Scalar};
 #[cfg(test)]
 use crate::ad::{Degree, relative_degree};
 use crate::model::{
@@ -401,13 +401,14 @@ impl Fields for FormulaModel {
     }
 }
 
-/// [`ad::derivatives`] for a model of `n` states and relative degree `k` known only at run time:
-/// one statically sized pass per (n, ρ) with ρ ≤ n ≤ [`MAX_STATE`].
-fn derivatives_sized(m: &FormulaModel, n: usize, k: usize, x: &[f64]) -> Derivatives {
+/// [`ad::derivatives_of`] for a model of `n` states and relative degree `k` known only at run
+/// time: one statically sized pass per (n, ρ) with ρ ≤ n ≤ [`MAX_STATE`], on `f64` in a control
+/// update, on [`Dual`] in the exact linearisation.
+fn derivatives_sized<T: Scalar>(m: &FormulaModel, n: usize, k: usize, x: &[T]) -> Derivatives<T> {
     macro_rules! sized {
         ($(($n:literal, $k:literal)),* $(,)?) => {
             match (n, k) {
-                $(($n, $k) => ad::derivatives::<FormulaModel, $n, $k>(m, x),)*
+                $(($n, $k) => ad::derivatives_of::<FormulaModel, T, $n, $k>(m, x),)*
                 _ => unreachable!("1 <= rho <= n <= MAX_STATE"),
             }
         };
@@ -494,18 +495,12 @@ impl ControlAffineModel for FormulaModel {
     fn output_of(&self, x: &[f64]) -> f64 {
         self.h.eval(x, &self.values)
     }
-    fn tangent_quantities(
-        &self,
-        x: &[crate::tangent::Dual],
-    ) -> Option<crate::tangent::Quantities<crate::tangent::Dual>> {
-        Some(crate::tangent::quantities(self, x, self.rho))
+    fn tangent_quantities(&self, x: &[Dual]) -> Option<Quantities<Dual>> {
+        let d = derivatives_sized(self, self.states.len(), self.rho, x);
+        Some(Quantities::from(&d))
     }
-    fn tangent_fields(
-        &self,
-        x: &[crate::tangent::Dual],
-        out: crate::tangent::FieldsOut<'_>,
-    ) -> bool {
-        crate::tangent::fields(self, x, out);
+    fn tangent_fields(&self, x: &[Dual], out: ad::FieldsOut<'_>) -> bool {
+        ad::fields(self, x, out);
         true
     }
 }
