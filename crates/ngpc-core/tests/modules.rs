@@ -170,10 +170,10 @@ fn find_cycle(g: &BTreeMap<String, Vec<Edge>>) -> Option<Vec<(String, Edge)>> {
     }
     let mut done = BTreeSet::new();
     for m in g.keys() {
-        if !done.contains(m) {
-            if let Some(c) = visit(m, g, &mut Vec::new(), &mut done) {
-                return Some(c);
-            }
+        if !done.contains(m)
+            && let Some(c) = visit(m, g, &mut Vec::new(), &mut done)
+        {
+            return Some(c);
         }
     }
     None
