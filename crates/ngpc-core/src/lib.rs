@@ -52,10 +52,10 @@
 //! - `math` (private): the float functions, std's or `libm`'s; [`dims`]: the two size
 //!   limits every buffer is sized by.
 //! - [`echo`]: numbers echoed back in messages and tables; [`ad`]: the one automatic
-//!   differentiation (Taylor mode with gradients, on `f64` or dual numbers); [`reference`]:
-//!   references with analytic derivatives and their samples.
+//!   differentiation (Taylor mode with gradients, on `f64` or dual numbers);
+//!   [`reference`](mod@reference): references with analytic derivatives and their samples.
 //! - [`model`]: the control-affine abstraction, the families, the formula models
-//!   ([`model::formula`]) and the registry.
+//!   (`model::formula`, with `alloc`) and the registry.
 //! - [`control`]: the laws, their gains, anti-windup and their exact linearisation's types.
 //! - [`tangent`]: the old path of the linearisation's types (re-exports only).
 

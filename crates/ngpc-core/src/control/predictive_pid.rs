@@ -283,7 +283,7 @@ impl<M: ControlAffineModel> PiPredictive<M> {
 /// differentiation for the families and formula models). This is (31)–(32) for ρ = 2 term by
 /// term: the printed (32) already multiplies ∫e by G2(x)·p0·k0/G1(x), so (41) and (32) are one
 /// law whether G2/G1 is constant or not, and with the paper's start both equal the observer form
-/// (20)–(23) in continuous time (the observer's b̂ obeys (27), d b̂/dt = −p0·Σ k_i e^[i], for any
+/// (20)–(23) in continuous time (the observer's b̂ obeys (27), `d b̂/dt = −p0·Σ k_i e^[i]`, for any
 /// G2(x)). What differs when G2/G1 depends on the state is a *scheduled* integral, ∫ I(x)·e dτ,
 /// which is not the paper's law (the project's documentation, `docs/controllers.md`, derives
 /// it and gives the measured difference on the levitation).

@@ -151,7 +151,7 @@ pub trait ControlAffineModel: Send + Sync {
 
     /// Everything a control update needs at `x` at once: the Lie derivatives, G1, G2, the
     /// observer's gradient and the three fields. The families compute it in one automatic
-    /// differentiation pass ([`ad::derivatives`]); this default assembles it from the methods
+    /// differentiation pass ([`crate::ad::derivatives`]); this default assembles it from the methods
     /// above, for a model written by hand.
     fn derivatives(&self, x: &[f64]) -> Derivatives {
         let n = self.state_dim();
@@ -385,7 +385,8 @@ pub trait ModelFamily:
 {
     /// The `kind` a scenario names it by.
     const KIND: &'static str;
-    /// Its parameters, in the order of [`ModelFamily::values`].
+    /// Its parameters, in the order [`ModelFamily::from_values`] reads and
+    /// [`ModelFamily::write_values`] writes them.
     const PARAMS: &'static [ParamDef];
     /// Builds the model from values in [`ModelFamily::PARAMS`] order (validated).
     fn from_values(values: &[f64]) -> Result<Self, ModelError>;

@@ -266,7 +266,7 @@ impl FormulaModel {
         self
     }
 
-    /// The same model with relative degree `rho` (found by [`relative_degrees`]).
+    /// The same model with relative degree `rho` (found by [`relative_degree`](crate::ad::relative_degree)).
     pub fn with_relative_degree(mut self, rho: usize) -> Self {
         self.rho = rho.clamp(1, self.states.len().min(MAX_RELATIVE_DEGREE));
         self
