@@ -179,13 +179,56 @@ fn find_cycle(g: &BTreeMap<String, Vec<Edge>>) -> Option<Vec<(String, Edge)>> {
     None
 }
 
+/// The modules that reach each other (the strongly connected components with more than one
+/// module), each with the edges among its members (the first place each is written).
+fn tangles(g: &BTreeMap<String, Vec<Edge>>) -> Vec<Vec<(String, Edge)>> {
+    let reach = |from: &str| -> BTreeSet<String> {
+        let mut seen = BTreeSet::new();
+        let mut todo = vec![from.to_string()];
+        while let Some(m) = todo.pop() {
+            for e in &g[&m] {
+                if seen.insert(e.to.clone()) {
+                    todo.push(e.to.clone());
+                }
+            }
+        }
+        seen
+    };
+    let reaches: BTreeMap<&String, BTreeSet<String>> = g.keys().map(|m| (m, reach(m))).collect();
+    let mut placed = BTreeSet::new();
+    let mut out = Vec::new();
+    for m in g.keys() {
+        if placed.contains(m) || !reaches[m].contains(m) {
+            continue;
+        }
+        let members: BTreeSet<&String> = g
+            .keys()
+            .filter(|o| reaches[m].contains(*o) && reaches[*o].contains(m))
+            .collect();
+        let mut edges: Vec<(String, Edge)> = Vec::new();
+        for from in &members {
+            for e in &g[*from] {
+                let seen = edges.iter().any(|(f, x)| f == *from && x.to == e.to);
+                if members.contains(&e.to) && !seen {
+                    edges.push(((*from).clone(), e.clone()));
+                }
+            }
+        }
+        placed.extend(members.into_iter().cloned());
+        out.push(edges);
+    }
+    out
+}
+
 #[test]
 fn the_top_level_modules_form_no_cycle() {
     let g = graph();
     if let Some(cycle) = find_cycle(&g) {
-        let mut text = String::new();
-        for (from, e) in &cycle {
-            text.push_str(&format!("\n  {from} -> {} ({})", e.to, e.at));
+        let line = |(from, e): &(String, Edge)| format!("\n  {from} -> {} ({})", e.to, e.at);
+        let mut text: String = cycle.iter().map(line).collect();
+        for (i, tangle) in tangles(&g).iter().enumerate() {
+            text.push_str(&format!("\nmodules that reach each other ({}):", i + 1));
+            text.extend(tangle.iter().map(line));
         }
         panic!("the core crate's modules import each other in a circle:{text}");
     }
@@ -228,6 +271,14 @@ fn the_scanner_sees_every_kind_of_reference() {
         .map(|(f, e)| format!("{f}->{}", e.to))
         .collect();
     assert_eq!(names, ["a->b", "b->c", "c->a"]);
+    // d reaches the circle but is not in it.
+    g.insert("d".into(), vec![edge("a")]);
+    let tangle: Vec<_> = tangles(&g)[0]
+        .iter()
+        .map(|(f, e)| format!("{f}->{}", e.to))
+        .collect();
+    assert_eq!(tangle, ["a->b", "b->c", "c->a"]);
+    assert_eq!(tangles(&g).len(), 1);
 }
 
 /// The layer table of lib.rs's docs: rows `//! | layer | `module`, … | uses |`, the uses a
