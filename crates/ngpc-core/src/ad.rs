@@ -660,6 +660,34 @@ pub fn derivatives_of<M: Fields + ?Sized, T: Scalar, const N: usize, const K: us
     x: &[T],
 ) -> Derivatives<T> {
     let (y, f0) = output_jet::<M, T, N, K>(m, x);
+    assemble::<M, T, N, K>(m, &x[..N], &y, &f0, N)
+}
+
+/// [`derivatives_of`] for a model whose `n ≤ N` states are known only at run time, by one pass
+/// sized for N: the state padded with zeros from n on. Each lane of a [`Grad`] is computed
+/// from its own lane and the values alone, so the padding changes none of the numbers of the
+/// first n (the result is [`derivatives_of`]'s for N = n, bit for bit); the model must read and
+/// write only `[..n]`.
+pub fn derivatives_padded<M: Fields + ?Sized, T: Scalar, const N: usize, const K: usize>(
+    m: &M,
+    x: &[T],
+    n: usize,
+) -> Derivatives<T> {
+    let mut xp = [T::cst(0.0); N];
+    xp[..n].copy_from_slice(&x[..n]);
+    let (y, f0) = output_jet::<M, T, N, K>(m, &xp);
+    assemble::<M, T, N, K>(m, &xp, &y, &f0, n)
+}
+
+/// The [`Derivatives`] from the pass's jet `y` and `f0 = f(x)` for a state in `x[..n]`.
+#[inline]
+fn assemble<M: Fields + ?Sized, T: Scalar, const N: usize, const K: usize>(
+    m: &M,
+    x: &[T],
+    y: &Jet<Grad<N, T>, K>,
+    f0: &[Grad<N, T>; N],
+    n: usize,
+) -> Derivatives<T> {
     let zero = T::cst(0.0);
     let mut out = Derivatives {
         lie: [zero; MAX_RELATIVE_DEGREE + 1],
@@ -672,15 +700,15 @@ pub fn derivatives_of<M: Fields + ?Sized, T: Scalar, const N: usize, const K: us
     }
     let scale = factorial(K - 1);
     let (mut f, mut g, mut p) = ([zero; N], [zero; N], [zero; N]);
-    for (i, fi) in f0.iter().enumerate() {
+    for (i, fi) in f0.iter().enumerate().take(n) {
         out.grad[i] = y.c[K - 1].d[i].mul_cst(scale);
         f[i] = fi.v;
     }
     m.g(&x[..N], &mut g);
     m.p(&x[..N], &mut p);
-    out.lie[K] = dot(&out.grad[..N], &f);
-    out.g1 = dot(&out.grad[..N], &g);
-    out.g2 = dot(&out.grad[..N], &p);
+    out.lie[K] = dot(&out.grad[..n], &f[..n]);
+    out.g1 = dot(&out.grad[..n], &g[..n]);
+    out.g2 = dot(&out.grad[..n], &p[..n]);
     out
 }
 
@@ -859,6 +887,32 @@ mod tests {
             let f = derivatives::<Toy, 2, 2>(&Toy, &[a, b]);
             assert!((d.lie[2].c[0] - f.lie[2]).abs() < 1e-15);
             assert!((d.g1.c[0] - f.g1).abs() < 1e-15);
+        }
+    }
+
+    /// Every number of a [`Derivatives`] as bits (value and derivative part).
+    fn bits<T: Copy>(d: &Derivatives<T>, b: fn(T) -> [u64; 2]) -> [[u64; 2]; 19] {
+        let mut out = [[0; 2]; 19];
+        let all = d.lie.iter().chain([&d.g1, &d.g2]).chain(&d.grad);
+        for (o, v) in out.iter_mut().zip(all) {
+            *o = b(*v);
+        }
+        out
+    }
+
+    #[test]
+    fn a_padded_pass_gives_the_sized_pass_s_numbers_bit_for_bit() {
+        // Chain (3 states) in a pass sized for 8, on f64 and on duals.
+        let of_f64 = |v: f64| [v.to_bits(), 0];
+        let of_dual = |v: Dual| [v.c[0].to_bits(), v.c[1].to_bits()];
+        for x in [[0.3, -0.2, 0.5], [-1.1, 0.7, 0.0], [0.0, 0.0, 0.0]] {
+            let a = derivatives_of::<Chain, f64, 3, 3>(&Chain, &x);
+            let b = derivatives_padded::<Chain, f64, 8, 3>(&Chain, &x, 3);
+            assert_eq!(bits(&a, of_f64), bits(&b, of_f64));
+            let xd = [0, 1, 2].map(|i| dual(x[i], [0.5, -0.3, 0.8][i]));
+            let a = derivatives_of::<Chain, Dual, 3, 3>(&Chain, &xd);
+            let b = derivatives_padded::<Chain, Dual, 8, 3>(&Chain, &xd, 3);
+            assert_eq!(bits(&a, of_dual), bits(&b, of_dual));
         }
     }
 

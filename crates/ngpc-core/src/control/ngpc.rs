@@ -3,11 +3,9 @@
 
 use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
-    StateProbe,
+    StateProbe, Tangent, TangentInput,
 };
-use super::{Tangent, TangentInput};
-use crate::ad::Quantities;
-use crate::ad::Scalar;
+use crate::ad::{Quantities, Scalar};
 #[cfg(doc)]
 use crate::model::ObserverTerms;
 use crate::model::{ControlAffineModel, MAX_RELATIVE_DEGREE, MAX_STATE};

@@ -2,10 +2,9 @@
 
 use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
+    Tangent, TangentInput,
 };
-use super::{Tangent, TangentInput};
-use crate::ad::Dual;
-use crate::ad::Scalar;
+use crate::ad::{Dual, Scalar};
 use crate::model::DuffingParams;
 
 /// Gains of the linear PID `u = Kp·e + Ki·∫e + Kd·ė`.

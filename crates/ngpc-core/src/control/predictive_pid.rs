@@ -8,11 +8,9 @@
 use super::ngpc::{check_input_gain, check_p0, nominal_state};
 use super::{
     ControlError, ControlInput, ControlOutput, Controller, ControllerKind, LawGains, RefSample,
-    Start, StateProbe,
+    Start, StateProbe, Tangent, TangentInput,
 };
-use super::{Tangent, TangentInput};
-use crate::ad::Scalar;
-use crate::ad::{Dual, Quantities};
+use crate::ad::{Dual, Quantities, Scalar};
 use crate::model::{ControlAffineModel, DuffingModel, DuffingParams};
 
 /// The nonlinear PID predictive controller written for the Duffing slider (eq. 41 with ERRATA

@@ -12,8 +12,7 @@
 //! - **back-calculation**: `ξ̇ = e + (u_applied − u)/(gain_i·T_t)`, which drives the integral
 //!   term back towards what the actuator gives with time constant `T_t`.
 
-use super::{ControlInput, ControlOutput, Controller, ControllerKind};
-use super::{Tangent, TangentInput};
+use super::{ControlInput, ControlOutput, Controller, ControllerKind, Tangent, TangentInput};
 use crate::ad::Scalar;
 
 /// The anti-windup of an integral form (`anti_windup` in a scenario).

@@ -266,7 +266,7 @@ impl FormulaModel {
         self
     }
 
-    /// The same model with relative degree `rho` (found by [`relative_degree`](crate::ad::relative_degree)).
+    /// The same model with relative degree `rho` (found by [`crate::ad::relative_degree`]).
     pub fn with_relative_degree(mut self, rho: usize) -> Self {
         self.rho = rho.clamp(1, self.states.len().min(MAX_RELATIVE_DEGREE));
         self
@@ -401,14 +401,13 @@ impl Fields for FormulaModel {
     }
 }
 
-/// [`ad::derivatives_of`] for a model of `n` states and relative degree `k` known only at run
-/// time: one statically sized pass per (n, ρ) with ρ ≤ n ≤ [`MAX_STATE`], on `f64` in a control
-/// update, on [`Dual`] in the exact linearisation.
-fn derivatives_sized<T: Scalar>(m: &FormulaModel, n: usize, k: usize, x: &[T]) -> Derivatives<T> {
+/// [`ad::derivatives`] for a model of `n` states and relative degree `k` known only at run time:
+/// one statically sized pass per (n, ρ) with ρ ≤ n ≤ [`MAX_STATE`].
+fn derivatives_sized(m: &FormulaModel, n: usize, k: usize, x: &[f64]) -> Derivatives {
     macro_rules! sized {
         ($(($n:literal, $k:literal)),* $(,)?) => {
             match (n, k) {
-                $(($n, $k) => ad::derivatives_of::<FormulaModel, T, $n, $k>(m, x),)*
+                $(($n, $k) => ad::derivatives::<FormulaModel, $n, $k>(m, x),)*
                 _ => unreachable!("1 <= rho <= n <= MAX_STATE"),
             }
         };
@@ -496,8 +495,18 @@ impl ControlAffineModel for FormulaModel {
         self.h.eval(x, &self.values)
     }
     fn tangent_quantities(&self, x: &[Dual]) -> Option<Quantities<Dual>> {
-        let d = derivatives_sized(self, self.states.len(), self.rho, x);
-        Some(Quantities::from(&d))
+        // One pass sized for MAX_STATE per ρ (the linearisation is not the hot path; the
+        // control update's f64 pass is sized exactly, above).
+        let n = self.states.len();
+        macro_rules! padded {
+            ($($k:literal),*) => {
+                match self.rho {
+                    $($k => ad::derivatives_padded::<Self, Dual, MAX_STATE, $k>(self, x, n),)*
+                    _ => unreachable!("1 <= rho <= MAX_RELATIVE_DEGREE"),
+                }
+            };
+        }
+        Some(Quantities::from(&padded!(1, 2, 3, 4, 5, 6, 7, 8)))
     }
     fn tangent_fields(&self, x: &[Dual], out: ad::FieldsOut<'_>) -> bool {
         ad::fields(self, x, out);
