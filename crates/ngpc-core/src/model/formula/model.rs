@@ -7,7 +7,7 @@ use alloc::string::String;
 use alloc::vec::Vec;
 
 use super::expr::{FUNCTIONS, Names, ParseError, Program};
-use crate::ad::{self, Derivatives, Fields, Scalar};
+use crate::ad::{self, Derivatives, Dual, Fields, Quantities, Scalar};
 #[cfg(test)]
 use crate::ad::{Degree, relative_degree};
 use crate::model::{
@@ -266,7 +266,7 @@ impl FormulaModel {
         self
     }
 
-    /// The same model with relative degree `rho` (found by [`relative_degrees`]).
+    /// The same model with relative degree `rho` (found by [`crate::ad::relative_degree`]).
     pub fn with_relative_degree(mut self, rho: usize) -> Self {
         self.rho = rho.clamp(1, self.states.len().min(MAX_RELATIVE_DEGREE));
         self
@@ -494,18 +494,22 @@ impl ControlAffineModel for FormulaModel {
     fn output_of(&self, x: &[f64]) -> f64 {
         self.h.eval(x, &self.values)
     }
-    fn tangent_quantities(
-        &self,
-        x: &[crate::tangent::Dual],
-    ) -> Option<crate::tangent::Quantities<crate::tangent::Dual>> {
-        Some(crate::tangent::quantities(self, x, self.rho))
+    fn tangent_quantities(&self, x: &[Dual]) -> Option<Quantities<Dual>> {
+        // One pass sized for MAX_STATE per ρ (the linearisation is not the hot path; the
+        // control update's f64 pass is sized exactly, above).
+        let n = self.states.len();
+        macro_rules! padded {
+            ($($k:literal),*) => {
+                match self.rho {
+                    $($k => ad::derivatives_padded::<Self, Dual, MAX_STATE, $k>(self, x, n),)*
+                    _ => unreachable!("1 <= rho <= MAX_RELATIVE_DEGREE"),
+                }
+            };
+        }
+        Some(Quantities::from(&padded!(1, 2, 3, 4, 5, 6, 7, 8)))
     }
-    fn tangent_fields(
-        &self,
-        x: &[crate::tangent::Dual],
-        out: crate::tangent::FieldsOut<'_>,
-    ) -> bool {
-        crate::tangent::fields(self, x, out);
+    fn tangent_fields(&self, x: &[Dual], out: ad::FieldsOut<'_>) -> bool {
+        ad::fields(self, x, out);
         true
     }
 }
