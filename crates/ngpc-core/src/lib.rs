@@ -47,7 +47,6 @@
 //! | 1 | `reference` | `dims`, `math` |
 //! | 2 | `model` | `ad`, `dims`, `echo` |
 //! | 3 | `control` | `ad`, `dims`, `echo`, `model`, `reference` |
-//! | 4 | `tangent` | `ad`, `control` |
 //!
 //! - `math` (private): the float functions, std's or `libm`'s; [`dims`]: the two size
 //!   limits every buffer is sized by.
@@ -57,7 +56,15 @@
 //! - [`model`]: the control-affine abstraction, the families, the formula models
 //!   (`model::formula`, with `alloc`) and the registry.
 //! - [`control`]: the laws, their gains, anti-windup and their exact linearisation's types.
-//! - [`tangent`]: the old path of the linearisation's types (re-exports only).
+//!
+//! ## Its wall
+//!
+//! Its manifest names no engine, recorder, URDF, CLI or plotting crate, and none of the
+//! testbed's crates: a controller that reached for the plant would not compile:
+//!
+//! ```compile_fail,E0433
+//! let _ = ngpc_sim::plant::PlantKind::Engine;
+//! ```
 
 #![no_std]
 #![warn(missing_docs)]
@@ -77,7 +84,6 @@ pub mod echo;
 mod math;
 pub mod model;
 pub mod reference;
-pub mod tangent;
 
 /// Models written as formulas, under the path they had before they moved into [`model`].
 #[cfg(feature = "alloc")]

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 use ngpc_core::ad::Scalar;
 use ngpc_core::model::SliderDynamics;
-use ngpc_core::tangent::{Dual, dual};
+use ngpc_core::ad::{Dual, dual};
 
 use crate::input::Num;
 

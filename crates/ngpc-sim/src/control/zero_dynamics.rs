@@ -13,7 +13,7 @@
 
 use nalgebra::DMatrix;
 use ngpc_core::model::SliderDynamics;
-use ngpc_core::tangent::{Dual, dual};
+use ngpc_core::ad::{Dual, dual};
 
 use super::equilibrium::{EquilibriumError, OperatingPoint, linearise, operating_point};
 use crate::input::Num;

@@ -1,6 +1,6 @@
 //! The exact linearisation of a loop at an operating point: the nominal model's f, g and each
 //! controller's law, rate and update differentiated by forward-mode AD
-//! ([`ngpc_core::tangent`]), never by finite differences, and assembled into the loop transfer
+//! ([`ngpc_core::ad::derivatives_of`] on dual numbers), never by finite differences, and assembled into the loop transfer
 //! broken at the plant input.
 //!
 //! The loop: the plant receives `u_p`, the controller commands `u_c` (its own state reads the
@@ -17,7 +17,8 @@
 use nalgebra::{Complex, DMatrix, DVector};
 use ngpc_core::control::{Controller, RefSample};
 use ngpc_core::model::MAX_STATE;
-use ngpc_core::tangent::{TangentInput, dual};
+use ngpc_core::ad::dual;
+use ngpc_core::control::TangentInput;
 
 pub use ngpc_sim::control::equilibrium::{
     EquilibriumError, OperatingPoint, linearise as plant, operating_point,
@@ -204,7 +205,7 @@ fn tangent_at(
     label: &str,
     at: &ControllerPoint<'_>,
     dir: Option<usize>,
-) -> Result<ngpc_core::tangent::Tangent, LinearError> {
+) -> Result<ngpc_core::control::Tangent, LinearError> {
     let n = at.state.len();
     let d = |k: usize| if dir == Some(k) { 1.0 } else { 0.0 };
     let mut x = [dual(0.0, 0.0); MAX_STATE];

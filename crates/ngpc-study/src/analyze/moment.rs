@@ -11,7 +11,7 @@ use std::sync::atomic::AtomicUsize;
 use std::sync::{Arc, Mutex};
 
 use ngpc_core::control::{ControlInput, ControlOutput, Controller, ControllerKind};
-use ngpc_core::tangent::{Tangent, TangentInput};
+use ngpc_core::control::{Tangent, TangentInput};
 
 use super::linear::OperatingPoint;
 use crate::run::StudyError;
