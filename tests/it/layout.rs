@@ -304,6 +304,63 @@ fn module_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
     graph
 }
 
+/// The graph of a crate's top-level modules: each with the other top-level modules (and the
+/// root) its files name.
+fn top_level(graph: &BTreeMap<String, BTreeSet<String>>) -> BTreeMap<String, BTreeSet<String>> {
+    let mut layers: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let top = |m: &str| m.split("::").next().unwrap().to_owned();
+    for (m, uses) in graph {
+        let entry = layers.entry(top(m)).or_default();
+        entry.extend(uses.iter().map(|u| top(u)).filter(|u| *u != top(m)));
+    }
+    layers
+}
+
+/// The core crate draws its layers in its lib.rs docs, a row `| layer | module | uses |` per
+/// top-level module: each row lists exactly the modules its files name, each of them in a
+/// lower layer, and every module has its row.
+#[test]
+fn the_core_crates_layer_table_is_its_module_graph() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ngpc-core/src");
+    let mut graph = top_level(&module_graph(&src));
+    graph.remove(ROOT);
+    let lib = std::fs::read_to_string(src.join("lib.rs")).unwrap();
+    let mut rows: BTreeMap<String, (usize, BTreeSet<String>)> = BTreeMap::new();
+    for line in lib.lines() {
+        let cells: Vec<&str> = line
+            .trim_start_matches("//!")
+            .split('|')
+            .map(str::trim)
+            .collect();
+        let [_, layer, module, uses, _] = cells[..] else {
+            continue;
+        };
+        let Ok(layer) = layer.parse::<usize>() else {
+            continue;
+        };
+        let uses = uses
+            .split(',')
+            .map(|u| u.trim().trim_matches('`').to_owned())
+            .filter(|u| !u.is_empty() && u != "—")
+            .collect();
+        rows.insert(module.trim_matches('`').to_owned(), (layer, uses));
+    }
+    assert_eq!(
+        rows.keys().collect::<Vec<_>>(),
+        graph.keys().collect::<Vec<_>>(),
+        "the layer table's modules are not the crate's"
+    );
+    for (m, (layer, uses)) in &rows {
+        assert_eq!(uses, &graph[m], "lib.rs's layer table: the row of `{m}`");
+        for u in uses {
+            assert!(
+                rows[u].0 < *layer,
+                "`{m}` (layer {layer}) uses `{u}`, not below it"
+            );
+        }
+    }
+}
+
 /// Every library crate's source folder: the testbed's `src/` and each `crates/*/src`.
 fn crate_sources() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -331,17 +388,7 @@ fn no_module_of_any_crate_imports_in_a_cycle() {
             panic!("{name}: import cycle: {}", cycle.join(" → "));
         }
         // Layers as well as files: the top-level modules form no cycle either.
-        let mut layers: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-        let top = |m: &str| m.split("::").next().unwrap().to_owned();
-        for (m, uses) in &graph {
-            let entry = layers.entry(top(m)).or_default();
-            entry.extend(
-                uses.iter()
-                    .map(|u| top(u))
-                    .filter(|u| *u != top(m) && !u.is_empty()),
-            );
-        }
-        if let Some(cycle) = find_cycle(&layers) {
+        if let Some(cycle) = find_cycle(&top_level(&graph)) {
             panic!("{name}: layer cycle: {}", cycle.join(" → "));
         }
     }

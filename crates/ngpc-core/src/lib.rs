@@ -35,8 +35,8 @@
 //! ## Layers
 //!
 //! The top-level modules, lowest first; a module uses only modules of lower layers (through
-//! `crate::` paths), never one beside or above it. `tests/modules.rs` reads the graph from the
-//! source and holds this table to it, both ways.
+//! `crate::` paths), never one beside or above it. The testbed's `tests/it/layout.rs` reads
+//! the graph from the source and holds this table to it, both ways.
 //!
 //! | layer | module | uses |
 //! |---|---|---|

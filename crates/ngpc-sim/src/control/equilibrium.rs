@@ -4,8 +4,8 @@
 
 use nalgebra::{DMatrix, DVector};
 use ngpc_core::ad::Scalar;
-use ngpc_core::model::SliderDynamics;
 use ngpc_core::ad::{Dual, dual};
+use ngpc_core::model::SliderDynamics;
 
 use crate::input::Num;
 

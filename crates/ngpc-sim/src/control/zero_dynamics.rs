@@ -12,8 +12,8 @@
 //! of `Ā` restricted there: `Nᵀ·Ā·N` for an orthonormal `N`.
 
 use nalgebra::DMatrix;
-use ngpc_core::model::SliderDynamics;
 use ngpc_core::ad::{Dual, dual};
+use ngpc_core::model::SliderDynamics;
 
 use super::equilibrium::{EquilibriumError, OperatingPoint, linearise, operating_point};
 use crate::input::Num;

@@ -15,10 +15,10 @@
 //! (`model_loop = "continuous"`) it is the continuous loop.
 
 use nalgebra::{Complex, DMatrix, DVector};
-use ngpc_core::control::{Controller, RefSample};
-use ngpc_core::model::MAX_STATE;
 use ngpc_core::ad::dual;
 use ngpc_core::control::TangentInput;
+use ngpc_core::control::{Controller, RefSample};
+use ngpc_core::model::MAX_STATE;
 
 pub use ngpc_sim::control::equilibrium::{
     EquilibriumError, OperatingPoint, linearise as plant, operating_point,
