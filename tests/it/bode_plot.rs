@@ -555,3 +555,119 @@ fn a_bad_path_or_no_curves_is_one_clear_error() {
     assert!(e.to_string().contains("no loop curves"), "{e}");
     assert!(!d.join("empty.png").exists() && !d.join("bode.jpg").exists());
 }
+
+/// The numeric tick labels of one axis: `(value, pixel)` of the texts at `fixed` on the other
+/// coordinate (`x` for a gain or phase axis's labels, `y` for the frequency axis's) between
+/// `lo` and `hi` on their own. A label is drawn at its tick: its anchor is the gridline's pixel.
+fn ticks(els: &[El], along_y: bool, fixed: f64, (lo, hi): (f64, f64)) -> Vec<(f64, f64)> {
+    let (own, other) = if along_y { ("y", "x") } else { ("x", "y") };
+    els.iter()
+        .filter(|e| e.tag == "text" && e.num(other) == fixed)
+        .filter_map(|e| Some((e.text.parse::<f64>().ok()?, e.num(own))))
+        .filter(|&(_, p)| p >= lo && p <= hi)
+        .collect()
+}
+
+/// The value at pixel `p` on an axis of ticks `(value, pixel)`, linear in `f(value)`.
+fn read_axis(ticks: &[(f64, f64)], p: f64, f: fn(f64) -> f64, inv: fn(f64) -> f64) -> f64 {
+    let (a, b) = (ticks[0], ticks[ticks.len() - 1]);
+    inv(f(a.0) + (f(b.0) - f(a.0)) * (p - a.1) / (b.1 - a.1))
+}
+
+/// `ngpc analyze --plot` as a user runs it: the picture's gain and phase curves, read back
+/// through the picture's own axis labels, are the JSON's linear response at every frequency of
+/// its table, and its margin legend is the JSON's phase margin and crossover.
+#[test]
+fn ngpc_analyze_plot_draws_the_loop_its_json_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = crate::common::scenario_path("default");
+    let args = ["analyze", sc.to_str().unwrap(), "--linear-only"];
+    let out = crate::common::ngpc_ok(
+        d,
+        &[&args[..], &["--json", "a.json", "--plot", "a.svg"]].concat(),
+    );
+    assert!(out.contains("picture: a.svg"), "{out}");
+    let json = crate::common::read_json(&d.join("a.json"));
+    let c = &json["controllers"][0];
+    let els = elements(&std::fs::read_to_string(d.join("a.svg")).unwrap());
+    // The Bode panels: gain above phase, both over the frequency axis; labels at x = 60.
+    let y_label = els
+        .iter()
+        .find(|e| e.tag == "text" && e.text.starts_with("phase ∠L"))
+        .unwrap()
+        .num("y");
+    let label_x = els
+        .iter()
+        .find(|e| e.tag == "text" && e.text == "0")
+        .unwrap()
+        .num("x");
+    let gain_axis = ticks(&els, true, label_x, (0.0, y_label));
+    let phase_axis = ticks(&els, true, label_x, (y_label, 940.0));
+    let freq_row = els
+        .iter()
+        .find(|e| e.tag == "text" && e.text == "100")
+        .unwrap()
+        .num("y");
+    let freq_axis = ticks(&els, false, freq_row, (0.0, 700.0));
+    assert!(gain_axis.len() >= 3 && phase_axis.len() >= 3 && freq_axis.len() >= 2);
+    let curves = curves_of(&els, BLUE);
+    let (gain, phase) = (&curves[0], &curves[1]);
+    let x_of = |w: f64| {
+        let (a, b) = (freq_axis[0], freq_axis[freq_axis.len() - 1]);
+        a.1 + (b.1 - a.1) * (w.log10() - a.0.log10()) / (b.0.log10() - a.0.log10())
+    };
+    let id = |v: f64| v;
+    let mut compared = 0;
+    for p in c["linear"].as_array().unwrap() {
+        let w = p["omega_rad_s"].as_f64().unwrap();
+        let (Some(yg), Some(yp)) = (y_at(gain, x_of(w)), y_at(phase, x_of(w))) else {
+            continue;
+        };
+        let (db, deg) = (
+            p["gain_db"].as_f64().unwrap(),
+            p["phase_deg"].as_f64().unwrap(),
+        );
+        // One pixel is 0.12 dB and 0.6°: the curve is drawn on whole pixels.
+        let drawn_db = read_axis(&gain_axis, yg, id, id);
+        let drawn_deg = read_axis(&phase_axis, yp, id, id);
+        assert!(
+            (drawn_db - db).abs() < 0.5,
+            "at {w} rad/s: drawn {drawn_db} dB, JSON {db} dB"
+        );
+        assert!(
+            (drawn_deg - deg).abs() < 2.5,
+            "at {w} rad/s: drawn {drawn_deg}°, JSON {deg}°"
+        );
+        compared += 1;
+    }
+    assert!(
+        compared >= 20,
+        "only {compared} of the table's frequencies are on the picture"
+    );
+    // The legend's phase margin and crossover, read back, are the JSON's to its 3 digits.
+    let pm = c["phase_margin_deg"].as_f64().unwrap();
+    let wc = c["gain_crossover_rad_s"].as_f64().unwrap();
+    let legend = els
+        .iter()
+        .find_map(|e| e.text.strip_prefix("PM "))
+        .expect("a phase margin in the legend");
+    let (deg, at) = legend.split_once("° at ").unwrap();
+    let (deg, at): (f64, f64) = (
+        deg.parse().unwrap(),
+        at.trim_end_matches(" rad/s").parse().unwrap(),
+    );
+    assert!(
+        (deg / pm - 1.0).abs() < 5e-3 && (at / wc - 1.0).abs() < 5e-3,
+        "legend `PM {legend}`, JSON {pm}° at {wc}"
+    );
+    // The crossover's ring sits on the gain curve at 0 dB, at the JSON's crossover frequency.
+    let ring = stroked(&els, "circle", BLUE, "2")[0];
+    let ring_w = read_axis(&freq_axis, ring.num("cx"), f64::log10, |v| 10f64.powf(v));
+    let ring_db = read_axis(&gain_axis, ring.num("cy"), id, id);
+    assert!(
+        (ring_w / wc - 1.0).abs() < 0.02,
+        "ring at {ring_w} rad/s, JSON {wc}"
+    );
+    assert!(ring_db.abs() < 0.3, "ring at {ring_db} dB");
+}

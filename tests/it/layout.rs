@@ -165,8 +165,8 @@ fn no_function_is_longer_than_120_lines_outside_tables() {
     );
 }
 
-/// The module path of a library file: `src/sim/signals.rs` → `sim::signals`,
-/// `src/sim/mod.rs` → `sim`.
+/// The module path of a library file: `src/plant/urdf/tree.rs` → `plant::urdf::tree`,
+/// `src/plant/mod.rs` → `plant`.
 fn module_of(src: &Path, file: &Path) -> String {
     let rel = file.strip_prefix(src).unwrap().with_extension("");
     let mut parts: Vec<String> = rel

@@ -4,7 +4,7 @@
 //! injection (`/<plant>/<controller>/point-<k>/injection`, u), and the results of every point
 //! as a text document (`/<plant>/<controller>/measured`). u_controller is the run's
 //! `control/commanded`, u_plant its `control/applied`. The file is written under a temporary
-//! name beside its target and renamed into place when complete (`src/output/atomic.rs`).
+//! name beside its target and renamed into place when complete (`crates/ngpc-output/src/atomic.rs`).
 
 use std::path::Path;
 
