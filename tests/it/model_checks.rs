@@ -338,3 +338,33 @@ fn messages_come_from_the_users_model() {
     cases += 1;
     assert_eq!(cases, 3);
 }
+
+/// A formula model whose output is not its first state is refused for a run at the line of its
+/// `h`, read from the key's own place in the file (here two lines lower than in the shipped
+/// file, after a comment about `h`).
+#[test]
+fn an_output_that_is_not_the_first_state_is_refused_at_the_line_of_h() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = crate::common::scenario_text(
+        "formula-duffing",
+        &[
+            ("h = \"x\"", "h = \"v\""),
+            (
+                "[model]",
+                "[model]\n# h is the output below\n# h = \"x\" would run",
+            ),
+        ],
+    );
+    let line = 1 + text
+        .lines()
+        .position(|l| l.starts_with("h = \"v\""))
+        .unwrap();
+    std::fs::write(dir.path().join("h.toml"), &text).unwrap();
+    let (code, _, err) = ngpc_in(dir.path(), &["run", "h.toml", "--no-save"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(&format!("h.toml:{line}: `model.h`")),
+        "line {line}: {err}"
+    );
+    assert!(err.contains("the output is the first state"), "{err}");
+}

@@ -47,6 +47,8 @@ pub struct FormulaSetup {
     /// scenario to raise when a controller of the paper's family would invert it (the linear
     /// PID does not, and gets a warning).
     pub unstable_zeros: Option<ScenarioError>,
+    /// The line of `[model] h` in the file (for a refusal that blames the output).
+    pub h_line: usize,
 }
 
 type Strings = Spanned<Vec<Spanned<String>>>;
@@ -97,34 +99,8 @@ struct RawDoc {
     reference: Option<toml::Table>,
 }
 
-struct Cx<'a> {
-    file: &'a Path,
-    text: &'a str,
-}
-
-impl Cx<'_> {
-    fn line(&self, span: std::ops::Range<usize>) -> usize {
-        self.text[..span.start.min(self.text.len())]
-            .matches('\n')
-            .count()
-            + 1
-    }
-    fn err(
-        &self,
-        span: std::ops::Range<usize>,
-        key: &str,
-        value: String,
-        allowed: String,
-    ) -> ScenarioError {
-        ScenarioError::Value {
-            file: self.file.to_owned(),
-            line: self.line(span),
-            key: key.to_owned(),
-            value,
-            allowed,
-        }
-    }
-}
+/// The formula reader reads in the scenario reader's context (file, text, lines).
+use super::read::Ctx as Cx;
 
 fn texts(v: &Strings) -> Vec<String> {
     v.get_ref().iter().map(|s| s.get_ref().clone()).collect()
@@ -181,7 +157,7 @@ fn locate(cx: &Cx<'_>, raw: &RawFormula, e: FormulaError) -> ScenarioError {
         Some(c) => format!("column {c}: {}", e.message),
         None => e.message,
     };
-    cx.err(span, &key, value, allowed)
+    cx.err_at(span, &key, value, allowed)
 }
 
 /// The states the relative degrees are checked at (see the module's documentation).
@@ -299,7 +275,7 @@ fn check_gain_along(
                 let x = at(hi);
                 let text = raw.g.get_ref().iter().map(|g| g.get_ref().clone());
                 let value = toml::Value::Array(text.map(toml::Value::String).collect());
-                return Err(cx.err(
+                return Err(cx.err_at(
                     raw.g.span(),
                     "model.g",
                     value.to_string(),
@@ -354,7 +330,7 @@ fn zero_dynamics(
         return (None, None, None);
     };
     let refusal = r.refusal.map(|why| {
-        cx.err(
+        cx.err_at(
             raw.h.span(),
             "model.h",
             toml::Value::String(raw.h.get_ref().clone()).to_string(),
@@ -408,7 +384,7 @@ fn degree_error(
             ngpc_core::model::MAX_RELATIVE_DEGREE
         ),
     };
-    cx.err(
+    cx.err_at(
         raw.h.span(),
         "model.h",
         toml::Value::String(raw.h.get_ref().clone()).to_string(),
@@ -471,7 +447,7 @@ fn units_of(
     for (k, v) in u.get_ref() {
         let text = v.get_ref();
         let bad = |allowed: String| {
-            cx.err(
+            cx.err_at(
                 v.span(),
                 &format!("model.units.{k}"),
                 // Escaped as Rust writes strings: a bidi override shows as `\u{202e}` and does
@@ -551,7 +527,7 @@ fn check_names(cx: &Cx<'_>, raw: &RawFormula, names: ModelNames) -> Result<(), S
         .get_ref()
         .get(i)
         .map_or(raw.states.span(), |s| s.span());
-    Err(cx.err(
+    Err(cx.err_at(
         span,
         &format!("model.states[{i}]"),
         toml::Value::String(names.states[i].clone()).to_string(),
@@ -565,7 +541,7 @@ fn check_names(cx: &Cx<'_>, raw: &RawFormula, names: ModelNames) -> Result<(), S
 
 /// Reads `[model] kind = "formula"` of scenario `text` (read from `file`).
 pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioError> {
-    let cx = Cx { file, text };
+    let cx = Cx::of(file, text);
     // toml's message on one line: the line and column of its span, then what it says.
     let doc: RawDoc = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
         file: file.to_owned(),
@@ -587,7 +563,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
     let n = def.states.len();
     let initial = match &raw.initial {
         Some(v) if v.get_ref().len() != n => {
-            return Err(cx.err(
+            return Err(cx.err_at(
                 v.span(),
                 "model.initial",
                 format!("{} values", v.get_ref().len()),
@@ -603,11 +579,11 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         .flat_map(|v| v.get_ref())
         .find(|x| !x.get_ref().is_finite())
     {
-        return Err(cx.err(
+        return Err(cx.err_at(
             bad.span(),
             "model.initial",
             Num(*bad.get_ref()).to_string(),
-            "finite numbers".into(),
+            "finite numbers",
         ));
     }
     let units = units_of(&cx, raw, &def.states)?;
@@ -668,6 +644,7 @@ pub fn read_formula(text: &str, file: &Path) -> Result<FormulaSetup, ScenarioErr
         warnings,
         zeros,
         unstable_zeros,
+        h_line: cx.line(raw.h.span()),
     };
     check_names(&cx, raw, setup.names())?;
     Ok(setup)
@@ -688,7 +665,7 @@ fn true_model(
         for (k, v) in p.get_ref() {
             if !true_model.set_param(k, *v.get_ref()) || !v.get_ref().is_finite() {
                 let names: Vec<&str> = nominal.params().map(|(k, _)| k).collect();
-                return Err(cx.err(
+                return Err(cx.err_at(
                     v.span(),
                     &format!("plant.params.{k}"),
                     Num(*v.get_ref()).to_string(),
@@ -797,7 +774,7 @@ fn check_slider(
     let mass = m.mass_kg();
     if !(mass.is_finite() && mass > 0.0) {
         let t = sl.get_ref().mass.get_ref().clone();
-        return Err(cx.err(
+        return Err(cx.err_at(
             sl.get_ref().mass.span(),
             "model.slider.mass",
             toml::Value::String(t).to_string(),
@@ -811,7 +788,7 @@ fn check_slider(
         if gap.abs() > 1e-9 * size.max(1e-12) {
             let at = named_state(names, x);
             let t = sl.get_ref().force.get_ref().clone();
-            return Err(cx.err(
+            return Err(cx.err_at(
                 sl.get_ref().force.span(),
                 "model.slider.force",
                 toml::Value::String(t).to_string(),
@@ -850,22 +827,14 @@ pub fn warnings(rho: usize, rho_d: Option<usize>) -> Vec<String> {
 
 /// What a run needs of a formula model beyond `ngpc model`: its output is its first state (the
 /// loop logs and scores the first state as the output).
-pub(super) fn check_runnable(
-    f: &FormulaSetup,
-    text: &str,
-    file: &Path,
-) -> Result<(), ScenarioError> {
+pub(super) fn check_runnable(f: &FormulaSetup, file: &Path) -> Result<(), ScenarioError> {
     let h = f.nominal.output_formula();
     if h.as_state() == Some(0) {
         return Ok(());
     }
-    let at = text
-        .find("\nh ")
-        .or_else(|| text.find("\nh="))
-        .map_or(0, |k| k + 1);
     Err(ScenarioError::Value {
         file: file.to_owned(),
-        line: text[..at].matches('\n').count() + 1,
+        line: f.h_line,
         key: "model.h".into(),
         value: toml::Value::String(h.text.clone()).to_string(),
         allowed: format!(

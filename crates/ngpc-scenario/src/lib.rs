@@ -292,7 +292,7 @@ impl Scenario {
         // A model written as formulas is read (and its relative degrees found) first.
         let formula = if is_formula(text) {
             let f = formula::read_formula(text, path)?;
-            formula::check_runnable(&f, text, path)?;
+            formula::check_runnable(&f, path)?;
             Some(f)
         } else {
             None

@@ -27,7 +27,31 @@ pub(super) struct Ctx<'a> {
     pub(super) duration_s: f64,
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    /// The context of `text` read from `file` before `[timing]` is known (a formula model read
+    /// alone, as `ngpc model` does).
+    pub(super) fn of(file: &'a Path, text: &'a str) -> Self {
+        Ctx {
+            file,
+            text,
+            builtin_urdf: None,
+            period_s: 0.0,
+            step_s: 0.0,
+            duration_s: 0.0,
+        }
+    }
+
+    /// [`Ctx::err`] at the line where `span` starts.
+    pub(super) fn err_at(
+        &self,
+        span: Range<usize>,
+        key: &str,
+        value: impl Into<String>,
+        allowed: impl Into<String>,
+    ) -> ScenarioError {
+        self.err(self.line(span), key, value, allowed)
+    }
+
     /// The 1-based line where `span` starts.
     pub(super) fn line(&self, span: Range<usize>) -> usize {
         self.text[..span.start.min(self.text.len())]
