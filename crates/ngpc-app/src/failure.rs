@@ -20,12 +20,13 @@ pub struct Failure {
 }
 
 /// The exit code a study's error means: 2 for what was refused before any work (bad input),
-/// 1 for work that failed.
+/// 1 for work that failed, 128 + n for work signal n stopped.
 pub fn exit_code(e: &StudyError) -> u8 {
     match e {
         StudyError::Refused(_) | StudyError::Scenario(_) => BAD_INPUT,
         StudyError::Output(o) => output_code(o),
         StudyError::Failed(_) => FAILED,
+        StudyError::Interrupted(sig) => (128 + sig) as u8,
     }
 }
 
@@ -124,5 +125,6 @@ mod tests {
             assert_eq!((f.code, f.message.as_str()), (code, e.to_string().as_str()));
         }
         assert_eq!(Failure::interrupted(15).code, 143);
+        assert_eq!(Failure::from(StudyError::Interrupted(2)).code, 130);
     }
 }

@@ -406,10 +406,7 @@ pub fn check(path: &Path) -> Result<Vec<Moved>, StudyError> {
     let p = plan_one(path.to_owned(), None)?;
     match summaries(&p.scenario, None).map_err(|e| of_baseline(path, e))? {
         Ran::Done(now) => Ok(compare(&p.baseline, &now)),
-        Ran::Interrupted(sig) => Err(StudyError::Failed(format!(
-            "interrupted by {}",
-            run::signal_name(sig)
-        ))),
+        Ran::Interrupted(sig) => Err(StudyError::Interrupted(sig)),
     }
 }
 

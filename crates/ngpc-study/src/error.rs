@@ -16,6 +16,10 @@ pub enum StudyError {
     /// measurement that could not be taken, a file that could not be written.
     #[error("{0}")]
     Failed(String),
+    /// A signal (its number) stopped the work before it was done; what it wrote is said by the
+    /// work that stopped.
+    #[error("interrupted by {}", crate::run::signal_name(*.0))]
+    Interrupted(i32),
     /// The scenario (or a `--set` on it) was refused.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
@@ -36,6 +40,7 @@ impl StudyError {
         match self {
             StudyError::Refused(m) => StudyError::Refused(format!("{prefix}{m}")),
             StudyError::Failed(m) => StudyError::Failed(format!("{prefix}{m}")),
+            StudyError::Interrupted(sig) => StudyError::Interrupted(sig),
             StudyError::Scenario(e) => StudyError::Refused(format!("{prefix}{e}")),
             StudyError::Output(e) => StudyError::Output(e.prefixed(prefix)),
         }

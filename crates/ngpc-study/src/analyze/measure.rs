@@ -253,8 +253,8 @@ pub enum MeasureError {
 }
 
 impl From<MeasureError> for StudyError {
-    /// Bad input (a point, the operating point, the options) is exit 2; a run that failed, an
-    /// interrupt or a recording that could not be written exit 1.
+    /// Bad input (a point, the operating point, the options) is refused; a run that failed or
+    /// a recording that could not be written failed; a signal interrupted it.
     fn from(e: MeasureError) -> Self {
         match e {
             MeasureError::AboveNyquist { .. }
@@ -262,10 +262,10 @@ impl From<MeasureError> for StudyError {
             | MeasureError::Point { .. }
             | MeasureError::TooLong { .. }
             | MeasureError::BadInput(_) => StudyError::Refused(e.to_string()),
-            MeasureError::Run { .. }
-            | MeasureError::Unmeasurable(_)
-            | MeasureError::Interrupted(_)
-            | MeasureError::Output(_) => StudyError::Failed(e.to_string()),
+            MeasureError::Interrupted(sig) => StudyError::Interrupted(sig),
+            MeasureError::Run { .. } | MeasureError::Unmeasurable(_) | MeasureError::Output(_) => {
+                StudyError::Failed(e.to_string())
+            }
         }
     }
 }

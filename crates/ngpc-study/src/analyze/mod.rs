@@ -313,7 +313,7 @@ fn boundary_pole(r: &StateSpace, acl: &DMatrix<f64>, p: Complex<f64>, scale: f64
 /// The failure of an analysis a signal stopped.
 fn interrupted(stop: Option<&AtomicUsize>) -> StudyError {
     let sig = stop.map_or(0, |s| s.load(Ordering::Relaxed)) as i32;
-    StudyError::Failed(format!("interrupted by {}", crate::run::signal_name(sig)))
+    StudyError::Interrupted(sig)
 }
 
 /// `Err` once a signal has set `stop`.
