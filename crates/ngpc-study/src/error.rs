@@ -18,7 +18,7 @@ pub enum StudyError {
     Failed(String),
     /// A signal (its number) stopped the work before it was done; what it wrote is said by the
     /// work that stopped.
-    #[error("interrupted by {}", crate::run::signal_name(*.0))]
+    #[error("interrupted by {}", crate::signal::signal_name(*.0))]
     Interrupted(i32),
     /// The scenario (or a `--set` on it) was refused.
     #[error(transparent)]

@@ -18,6 +18,7 @@ pub mod check;
 mod error;
 pub mod model;
 pub mod run;
+mod signal;
 pub mod sweep;
 pub mod tune;
 

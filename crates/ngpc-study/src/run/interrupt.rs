@@ -3,6 +3,8 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicUsize;
 
+pub use crate::signal::signal_name;
+
 /// What stops the runs: a signal's number once one is caught (the loop stops at its next tick
 /// and the job finishes its outputs), 0 until then.
 #[derive(Clone, Debug)]
@@ -31,14 +33,5 @@ impl Interrupt {
             0 => None,
             s => Some(s as i32),
         }
-    }
-}
-
-/// The signal's name.
-pub fn signal_name(sig: i32) -> &'static str {
-    match sig {
-        signal_hook::consts::SIGINT => "SIGINT",
-        signal_hook::consts::SIGTERM => "SIGTERM",
-        _ => "a signal",
     }
 }
