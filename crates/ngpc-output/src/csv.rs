@@ -316,7 +316,7 @@ impl CsvReader {
         })
     }
 
-    /// "`path`: `what`" (bad input, exit 2).
+    /// "`path`: `what`" (refused).
     pub fn bad(&self, what: impl std::fmt::Display) -> OutputError {
         bad(&self.path, what)
     }

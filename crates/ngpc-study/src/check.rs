@@ -7,7 +7,7 @@
 //! blessed with, and a hash of what makes the runs (the scenario's keys and values with the
 //! overrides and its URDF's text: [`Overridden::content_hash`], no absolute path in it). When
 //! the hash differs the check still compares, and says the scenario changed since it was
-//! blessed, so that a move is read as the scenario's and not the code's; the exit code is the
+//! blessed, so that a move is read as the scenario's and not the code's; the verdict is the
 //! comparison's alone.
 //!
 //! Both plan before they run, as `ngpc run` does: every baseline is read and every scenario
@@ -186,7 +186,7 @@ fn bad(e: impl std::fmt::Display) -> StudyError {
     StudyError::Refused(e.to_string())
 }
 
-/// `e` told as baseline `path`'s (its exit code kept).
+/// `e` told as baseline `path`'s (refused or failed as it was).
 fn of_baseline(path: &Path, e: StudyError) -> StudyError {
     e.prefixed(&format!("baseline {}: ", path.display()))
 }

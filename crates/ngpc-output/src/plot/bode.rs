@@ -83,8 +83,8 @@ const MARKER_PX: (i32, i32) = (3, 8);
 /// written whole or not at all. `title` heads the picture; `amplitude_unit` is the unit of
 /// the measured points' amplitudes (the legend's).
 ///
-/// Refused (exit 2): an extension other than `.png`/`.svg`, a folder, no curves. A file that
-/// cannot be written fails (exit 1) naming it.
+/// Refused: an extension other than `.png`/`.svg`, a folder, no curves. A file that
+/// cannot be written fails naming it.
 pub fn frequency_pictures(
     path: &Path,
     title: &str,

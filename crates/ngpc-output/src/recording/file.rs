@@ -68,7 +68,7 @@ impl Viewer {
             .unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_owned())
     }
 
-    /// The address parsed (a bad one is bad input, exit 2).
+    /// The address parsed (a bad one is refused).
     pub fn uri(&self) -> Result<rerun::external::re_uri::ProxyUri, OutputError> {
         let url = self.url();
         url.parse::<rerun::external::re_uri::ProxyUri>()
@@ -108,7 +108,7 @@ pub enum Waited {
 
 /// Waits for the viewer to answer: after [`TELL_AFTER_S`] says on stderr which address it waits
 /// at and what to start; a signal on `stop` ends the wait ([`Waited::Interrupted`]); no answer
-/// within the viewer's timeout, or a refusal, fails (exit 1). Nothing is sent before the viewer
+/// within the viewer's timeout, or a refusal, fails. Nothing is sent before the viewer
 /// answers, so a job that fails here has run nothing and written nothing.
 pub fn connect(viewer: &Viewer, stop: Option<&AtomicUsize>) -> Result<Waited, OutputError> {
     use rerun::sink::GrpcSinkConnectionState as State;

@@ -85,7 +85,7 @@ pub struct Job {
     pub threads: usize,
     /// A physics step too coarse for the plant's stiffness ([`Scenario::check_step`]) fails
     /// that plant's runs (their rows `failed`, with the refusal as the reason) instead of
-    /// refusing the job (exit 2): a sweep's variant. Off by default.
+    /// refusing the job: a sweep's variant. Off by default.
     pub coarse_step_fails_runs: bool,
     /// Keep every run's rows in [`Done::runs`] (memory grows with the duration; the Python
     /// bindings hand them over as arrays). Default: only the metrics.

@@ -212,7 +212,7 @@ fn open_all(files: &[PathBuf]) -> Result<Vec<Shard>, StudyError> {
 }
 
 /// Joins shard CSVs into `out`, which then holds what the whole sweep writes: one header, rows
-/// by variant. Refuses (exit 2, nothing written) unless the shards are every slice of one
+/// by variant. Refuses (nothing written) unless the shards are every slice of one
 /// sweep, each whole.
 pub fn merge(files: &[PathBuf], out: &Path) -> Result<Merged, StudyError> {
     let inputs: Vec<(&str, &Path)> = files.iter().map(|f| ("a shard", f.as_path())).collect();
