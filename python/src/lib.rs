@@ -330,24 +330,21 @@ fn sweep_study<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use ngpc_testbed::study::sweep as sw;
     let (_keep, path) = scenario.materialise()?;
-    let settings = set
-        .iter()
-        .map(|(k, v)| sw::parse_setting(&format!("{k}={v}")))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(py_err)?;
+    let settings: Vec<String> = set.iter().map(|(k, v)| format!("{k}={v}")).collect();
     let asked = self::plants(&plants, "plant")?;
     let interrupt = Interrupt::manual();
-    let sweep = sw::Sweep {
-        plants: app::plants::for_sweep(&path, &asked),
-        scenario: path,
-        settings,
+    let sweep = app::sweep::sweep_of(app::sweep::Request {
+        scenario: &path,
+        settings: &settings,
         monte_carlo,
+        plants: &asked,
         shard: None,
         threads,
-        interrupt: Some(interrupt.clone()),
+        interrupt: interrupt.clone(),
         outputs: sw::SweepOutputs::default(),
         keep_rows: usize::MAX,
-    };
+    })
+    .map_err(py_err)?;
     let keys = sw::Plan::new(&sweep).map_err(py_err)?.value_keys();
     let header = ngpc_testbed::output::csv::sweep_header(&keys);
     let (done, caught) = without_gil(py, &interrupt, || sw::run(&sweep, &|_| {}))?;

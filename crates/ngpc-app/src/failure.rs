@@ -98,6 +98,16 @@ impl From<ScenarioError> for Failure {
     }
 }
 
+impl From<ngpc_study::bench::BenchError> for Failure {
+    fn from(e: ngpc_study::bench::BenchError) -> Self {
+        use ngpc_study::bench::BenchError;
+        match e {
+            BenchError::Interrupted(sig) => Failure::interrupted(sig),
+            BenchError::Failed(e) => Failure::failed(e),
+        }
+    }
+}
+
 impl From<OutputError> for Failure {
     fn from(e: OutputError) -> Self {
         Failure {

@@ -9,10 +9,21 @@
 //! - [`plants`]: which plants each command runs on when none is asked for, and a plant's name.
 //! - [`run`]: the job of `run` and `compare`, and how its runs' failures are told.
 //! - [`analyze`]: `ngpc analyze` with its JSON, picture and recording, all written or none.
+//! - [`sweep`]: the request of a sweep (its settings, its plants), for both front ends.
 //! - [`signals`]: SIGINT and SIGTERM caught for a job; a second one stops the process (128 + n).
 //! - [`bench`]: `ngpc bench --rss`, the peak memory of the binary run as a child.
 //!
 //! The binary parses arguments and prints; the Python module converts values; both call this.
+//!
+//! ## Its wall
+//!
+//! Its manifest names the library crates below it, nothing above it: the front ends (the
+//! `ngpc` binary's package, the Python module) are out of its reach, so code here that reached
+//! up would not compile:
+//!
+//! ```compile_fail,E0433
+//! let _ = ngpc_testbed::app::exit_code;
+//! ```
 
 pub mod analyze;
 pub mod bench;
@@ -20,5 +31,6 @@ mod failure;
 pub mod plants;
 pub mod run;
 pub mod signals;
+pub mod sweep;
 
 pub use failure::{Failure, exit_code};

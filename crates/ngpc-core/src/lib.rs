@@ -11,7 +11,8 @@
 //! [`model::MAX_STATE`] entries), the gains a fixed-size [`control::LawGains`]. Without the
 //! default `std` feature the crate needs neither std nor an allocator (floats through `libm`);
 //! `alloc` adds `Box<dyn Controller>` and boxed models. The exact gain design (big rationals)
-//! lives in the testbed; a deployed controller is given its gains as numbers.
+//! lives in the testbed (`ngpc-sim`'s `control::gains`); a deployed controller is given its
+//! gains as numbers.
 //!
 //! Where the code departs from the paper's print it cites the item of the project's errata,
 //! `docs/errata.md` in the repository (`ERRATA E1` … `E9`: what the print says, what is right,

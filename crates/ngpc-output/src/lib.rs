@@ -1,6 +1,6 @@
 //! What a job leaves behind, each output behind the one [`Output`] trait: the summary JSON,
-//! the CSV, the Rerun recording, the picture; with the error type of jobs and outputs and the
-//! atomic files they are written through.
+//! the CSV, the Rerun recording, the picture; with the outputs' error type ([`OutputError`])
+//! and the atomic files they are written through.
 //!
 //! An output plans its target before any run ([`Output::plan`]), gives each run a row sink
 //! that sees the rows while the run runs ([`Output::sink`]), gets the sink back with the run's

@@ -65,16 +65,16 @@ pub fn exec(args: BenchArgs) -> Result<(), Failure> {
                 "interrupted by {}: nothing measured; {kept}",
                 signal_name(sig)
             );
-            Err(cli::interrupted(sig))
+            Err(BenchError::Interrupted(sig).into())
         }
-        Err(BenchError::Failed(e)) => Err(cli::failed(e)),
+        Err(e) => Err(e.into()),
     }
 }
 
 fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), BenchError> {
     if let Some(seconds) = args.rss {
         let exe = std::env::current_exe()?;
-        let plant = sc.plants()[0];
+        let plant = ngpc_testbed::app::plants::for_run(sc, &[])[0];
         let report = app_bench::rss(
             &exe,
             args.scenario.as_deref(),

@@ -1,9 +1,9 @@
-//! `ngpc`: the testbed's command line. Parsing, printing and exit codes only; the work is in
-//! the library. This file holds the command table; each subcommand is a file with its
+//! `ngpc`: the testbed's command line. Parsing and printing only; the work is in the library,
+//! what a failure means (its exit code) in the app layer (`ngpc_app::Failure`). This file holds the command table; each subcommand is a file with its
 //! arguments and an `exec` (run.rs: `exec_run`, `exec_compare`); what they share is in
 //! [`cli`], the run summary table in [`table`].
 //!
-//! Exit codes: 0 success; 2 bad input (usage, scenario, URDF, colliding outputs); 1 a run that
+//! Exit codes (as the app layer decides them): 0 success; 2 bad input (usage, scenario, URDF, colliding outputs); 1 a run that
 //! failed (diverged, non-finite state) or an output that could not be written; 130/143
 //! stopped by SIGINT/SIGTERM (each command says on stderr what it kept).
 
@@ -102,10 +102,14 @@ fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            // `--help` and `--version` are clap "errors" printed to stdout: exit 0.
-            let code = if e.use_stderr() { 2 } else { 0 };
+            // `--help` and `--version` are clap "errors" printed to stdout: nothing wrong.
+            let f = if e.use_stderr() {
+                cli::bad_input("")
+            } else {
+                cli::Failure::quiet()
+            };
             let _ = e.print();
-            return ExitCode::from(code);
+            return ExitCode::from(f.code);
         }
     };
     let result = match cli.command {

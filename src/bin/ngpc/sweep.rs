@@ -60,25 +60,21 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
     };
     // The shard is checked before the settings, as it always was: the first error reported.
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
-    let sw = sweep::Sweep {
-        scenario: scenario.clone(),
-        settings: args
-            .settings
-            .iter()
-            .map(|a| sweep::parse_setting(a))
-            .collect::<Result<_, _>>()?,
+    let sw = ngpc_testbed::app::sweep::sweep_of(ngpc_testbed::app::sweep::Request {
+        scenario,
+        settings: &args.settings,
         monte_carlo: args.monte_carlo.unwrap_or(0),
-        plants: ngpc_testbed::app::plants::for_sweep(scenario, &cli::plants(&args.plant)),
+        plants: &cli::plants(&args.plant),
         shard,
         threads: args.threads.map_or(0, usize::from),
-        interrupt: Some(cli::catch_signals()?),
+        interrupt: cli::catch_signals()?,
         outputs: sweep::SweepOutputs {
             csv: args.csv,
             json: args.json,
             record: args.record,
         },
         keep_rows: SHOWN_ROWS,
-    };
+    })?;
     let bar = indicatif::ProgressBar::new(0);
     let style = |what: &str| {
         indicatif::ProgressStyle::with_template(&format!(
