@@ -16,7 +16,7 @@ use ngpc_testbed::app::{self, Failure};
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{self, Interrupt, Outputs};
 use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::study::sweep::{self, Overridden};
+use ngpc_testbed::scenario::{self as sc_crate, Overridden};
 
 pyo3::create_exception!(
     ngpc_testbed,
@@ -96,7 +96,7 @@ impl PyScenario {
     fn overridden(&self, set: &[(String, String)]) -> Result<Overridden, Failure> {
         let settings = set
             .iter()
-            .map(|(k, v)| sweep::parse_fixed(&format!("{k}={v}")))
+            .map(|(k, v)| sc_crate::parse_fixed(&format!("{k}={v}")))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Overridden::new(
             self.text.clone(),

@@ -7,8 +7,7 @@ use std::path::{Path, PathBuf};
 use clap::ValueEnum;
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run;
-use ngpc_testbed::scenario::Scenario;
-use ngpc_testbed::study::sweep::{self, Overridden, Setting};
+use ngpc_testbed::scenario::{self, Overridden, Scenario, Setting};
 
 pub use ngpc_testbed::app::Failure;
 
@@ -88,7 +87,7 @@ impl SetArgs {
         Ok(self
             .set
             .iter()
-            .map(|a| sweep::parse_fixed(a))
+            .map(|a| scenario::parse_fixed(a))
             .collect::<Result<_, _>>()?)
     }
 
