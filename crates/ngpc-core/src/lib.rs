@@ -47,6 +47,7 @@
 //! | 1 | `ad` | `dims`, `math` |
 //! | 1 | `reference` | `dims`, `math` |
 //! | 2 | `model` | `ad`, `dims`, `echo` |
+//! | 2 | `rigid` | `ad`, `math` |
 //! | 3 | `control` | `ad`, `dims`, `echo`, `model`, `reference` |
 //!
 //! - `math` (private): the float functions, std's or `libm`'s; [`dims`]: the two size
@@ -56,6 +57,8 @@
 //!   [`reference`](mod@reference): references with analytic derivatives and their samples.
 //! - [`model`]: the control-affine abstraction, the families, the formula models
 //!   (`model::formula`, with `alloc`) and the registry.
+//! - [`rigid`]: a serial chain's rigid-body dynamics (M, C q̇ + g by Newton–Euler), for the
+//!   robot work to come.
 //! - [`control`]: the laws, their gains, anti-windup and their exact linearisation's types.
 //!
 //! ## Its wall
@@ -85,6 +88,7 @@ pub mod echo;
 mod math;
 pub mod model;
 pub mod reference;
+pub mod rigid;
 
 /// Models written as formulas, under the path they had before they moved into [`model`].
 #[cfg(feature = "alloc")]
