@@ -56,32 +56,42 @@ fn spawn_analyze(dir: &Path, extra: &[&str]) -> std::process::Child {
         .unwrap()
 }
 
-#[test]
-fn a_failed_commit_leaves_the_old_recording_json_and_picture() {
-    // The loss: the JSON's or the picture's rename fails after the recording was
-    // renamed into place. The binary is held at a point the test knows (writing to a FIFO,
-    // after every output is planned and the measurement done), while the test puts a folder
-    // where one target goes: that rename must fail, and every old file stay, byte for byte.
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    // Case 1: the JSON goes to a FIFO; the picture's rename fails; the old recording stays.
-    std::fs::write(d.join("r.rrd"), b"the old recording").unwrap();
-    fifo(&d.join("a.json"));
+/// `ngpc analyze` with all three outputs, held where the test knows: `fifo` is a FIFO (the
+/// binary blocks writing it, after every output is planned and the measurement done); once the
+/// temporary file of `blocked` is there, a folder is put where `blocked` goes, so its rename
+/// fails. The exit status, stderr, and what the FIFO got.
+fn commit_blocked(d: &Path, fifo_at: &str, blocked: &str) -> (Option<i32>, String, String) {
+    fifo(&d.join(fifo_at));
     let mut child = spawn_analyze(
         d,
         &["--json", "a.json", "--plot", "a.svg", "--save", "r.rrd"],
     );
-    wait_until(&mut child, "the picture planned", || {
+    wait_until(&mut child, "the blocked output planned", || {
         partial_files(d)
             .iter()
-            .any(|p| p.to_string_lossy().contains(".a.svg."))
+            .any(|p| p.to_string_lossy().contains(&format!(".{blocked}.")))
     });
-    std::fs::create_dir(d.join("a.svg")).unwrap();
-    std::fs::write(d.join("a.svg/inside"), b"kept").unwrap();
-    let json = std::fs::read_to_string(d.join("a.json")).unwrap();
+    let target = d.join(blocked);
+    if target.is_file() {
+        std::fs::remove_file(&target).unwrap();
+    }
+    std::fs::create_dir(&target).unwrap();
+    std::fs::write(target.join("inside"), b"kept").unwrap();
+    let got = std::fs::read_to_string(d.join(fifo_at)).unwrap();
     let status = child.wait().unwrap();
-    let err = stderr_of(&mut child);
-    assert_eq!(status.code(), Some(1), "{err}");
+    (status.code(), stderr_of(&mut child), got)
+}
+
+#[test]
+fn a_failed_commit_leaves_the_old_recording_json_and_picture() {
+    // The loss: the JSON's or the picture's rename fails after the recording was
+    // renamed into place: that rename must fail, and every old file stay, byte for byte.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Case 1: the JSON goes to a FIFO; the picture's rename fails; the old recording stays.
+    std::fs::write(d.join("r.rrd"), b"the old recording").unwrap();
+    let (code, err, json) = commit_blocked(d, "a.json", "a.svg");
+    assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("a.svg"), "{err}");
     assert!(json.contains("\"controllers\""), "the FIFO got the JSON");
     assert_eq!(
@@ -96,23 +106,8 @@ fn a_failed_commit_leaves_the_old_recording_json_and_picture() {
     let d = dir.path();
     std::fs::write(d.join("a.json"), b"the old json").unwrap();
     std::fs::write(d.join("r.rrd"), b"the old recording").unwrap();
-    fifo(&d.join("a.svg"));
-    let mut child = spawn_analyze(
-        d,
-        &["--json", "a.json", "--plot", "a.svg", "--save", "r.rrd"],
-    );
-    wait_until(&mut child, "the recording planned", || {
-        partial_files(d)
-            .iter()
-            .any(|p| p.to_string_lossy().contains(".r.rrd."))
-    });
-    std::fs::remove_file(d.join("r.rrd")).unwrap();
-    std::fs::create_dir(d.join("r.rrd")).unwrap();
-    std::fs::write(d.join("r.rrd/inside"), b"kept").unwrap();
-    let svg = std::fs::read_to_string(d.join("a.svg")).unwrap();
-    let status = child.wait().unwrap();
-    let err = stderr_of(&mut child);
-    assert_eq!(status.code(), Some(1), "{err}");
+    let (code, err, svg) = commit_blocked(d, "a.svg", "r.rrd");
+    assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("r.rrd"), "{err}");
     assert!(svg.contains("<svg"), "the FIFO got the picture");
     assert_eq!(std::fs::read(d.join("a.json")).unwrap(), b"the old json");
