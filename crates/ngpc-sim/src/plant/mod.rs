@@ -3,6 +3,7 @@
 //! [`Actuator`] both use, and the URDF loading that describes the engine's slider.
 
 mod actuator;
+pub mod arm;
 pub mod engine;
 mod formula_plant;
 mod interface;
@@ -13,6 +14,7 @@ pub mod stiff_guard;
 pub mod urdf;
 
 pub use actuator::Actuator;
+pub use arm::{ArmJoint, ArmPlant, ArmSpec, ArmState, ArmVisual};
 pub use engine::{BatchSlider, Construction, EngineBatch, EngineConfig, EnginePlant};
 pub use formula_plant::{FormulaPlant, FormulaPlantConfig};
 pub use interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};
