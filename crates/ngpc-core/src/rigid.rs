@@ -118,6 +118,53 @@ fn matmul<S: Scalar>(a: &M3<S>, b: &M3<S>) -> M3<S> {
     out
 }
 
+fn transpose<S: Scalar>(m: &M3<S>) -> M3<S> {
+    [
+        [m[0][0], m[1][0], m[2][0]],
+        [m[0][1], m[1][1], m[2][1]],
+        [m[0][2], m[1][2], m[2][2]],
+    ]
+}
+
+fn add_m3<S: Scalar>(a: M3<S>, b: M3<S>) -> M3<S> {
+    [add(a[0], b[0]), add(a[1], b[1]), add(a[2], b[2])]
+}
+
+/// `S(x) = |x|²·1 − x xᵀ`, scaled by `k`.
+fn parallel<S: Scalar>(x: V<S>, k: S) -> M3<S> {
+    let xx = dot(x, x);
+    let mut out = [[S::cst(0.0); 3]; 3];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, o) in row.iter_mut().enumerate() {
+            let d = if i == j { xx } else { S::cst(0.0) };
+            *o = (d - x[i] * x[j]) * k;
+        }
+    }
+    out
+}
+
+/// Steiner: the inertia about the frame's origin of a body of mass `m` whose inertia about its
+/// centre of mass `c` is `ic`, `I_o = I_c + m·S(c)`.
+fn steiner<S: Scalar>(ic: M3<S>, m: S, c: V<S>) -> M3<S> {
+    add_m3(ic, parallel(c, m))
+}
+
+/// A body's inertia `io` about its frame's origin (mass `m`, first moment `h`, all in the
+/// parent's coordinates), moved to the parent's origin, the body's origin at `p`:
+/// `I_O' = I_O + m·(S(c + p) − S(c))`, which in m and h = m·c is
+/// `2(h·p)·1 − (h pᵀ + p hᵀ) + m·S(p)`, linear in (m, h) and safe at m = 0.
+fn add_moved<S: Scalar>(io: M3<S>, m: S, h: V<S>, p: V<S>) -> M3<S> {
+    let hp = dot(h, p);
+    let mut out = parallel(p, m);
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, o) in row.iter_mut().enumerate() {
+            let d = if i == j { hp + hp } else { S::cst(0.0) };
+            *o = *o + io[i][j] + d - h[i] * p[j] - p[i] * h[j];
+        }
+    }
+    out
+}
+
 fn mat<S: Scalar>(m: [[f64; 3]; 3]) -> M3<S> {
     [v(m[0]), v(m[1]), v(m[2])]
 }
@@ -206,11 +253,7 @@ impl Chain {
         for i in 0..self.n {
             let j = &self.joints[i];
             let z = v::<S>(j.axis);
-            let r0 = mat::<S>(j.origin_rot);
-            let (rot, pos) = match j.kind {
-                JointKind::Revolute => (matmul(&r0, &rotation(j.axis, q[i])), v(j.origin_xyz)),
-                JointKind::Prismatic => (r0, add(v(j.origin_xyz), mul(&r0, scale(z, q[i])))),
-            };
+            let (rot, pos) = self.joint_transform(i, q[i]);
             // The parent's origin acceleration carried to this link's origin, in this frame.
             let carried = add(add(a, cross(dw, pos)), cross(w, cross(w, pos)));
             let (w_in, dw_in) = (mul_t(&rot, w), mul_t(&rot, dw));
@@ -267,8 +310,108 @@ impl Chain {
         tau
     }
 
-    /// M(q): column j is the inverse dynamics of q̈ = e_j, at rest, without gravity.
+    /// M(q) by the composite-rigid-body algorithm: each link's composite inertia (itself and
+    /// every link it carries, about its own origin, in its own frame), then column j is the
+    /// force a unit acceleration of joint j asks of composite j, carried down to each joint
+    /// below it. O(n²), against the n inverse-dynamics passes of
+    /// [`Chain::mass_matrix_by_columns`], which the tests hold it to.
     pub fn mass_matrix<S: Scalar>(&self, q: &[S]) -> [[S; MAX_DOF]; MAX_DOF] {
+        let zero = S::cst(0.0);
+        let n = self.n;
+        // Each link's frame in its parent's: rotation (columns = its axes) and origin.
+        let mut rot = [[[zero; 3]; 3]; MAX_DOF];
+        let mut pos = [[zero; 3]; MAX_DOF];
+        for i in 0..n {
+            (rot[i], pos[i]) = self.joint_transform(i, q[i]);
+        }
+        // Composite inertias about each link's origin, as (mass, first moment m·c, I_o): the
+        // form in which two bodies' inertias add.
+        let mut comp = [(zero, [zero; 3], [[zero; 3]; 3]); MAX_DOF];
+        for i in (0..n).rev() {
+            let j = &self.joints[i];
+            let m = S::cst(j.mass);
+            let h = scale(v::<S>(j.com), m);
+            let io = steiner(mat::<S>(j.inertia), m, v::<S>(j.com));
+            let mut c = (m, h, io);
+            if i + 1 < n {
+                let (mc, hc, ic) = comp[i + 1];
+                let (r, p) = (&rot[i + 1], pos[i + 1]);
+                // The child's composite in this frame: turned, then moved by p.
+                let hr = mul(r, hc);
+                let ir = matmul(&matmul(r, &ic), &transpose(r));
+                let moved = add_moved(ir, mc, hr, p);
+                c.0 = c.0 + mc;
+                c.1 = add(c.1, add(hr, scale(p, mc)));
+                c.2 = add_m3(c.2, moved);
+            }
+            comp[i] = c;
+        }
+        let mut mm = [[zero; MAX_DOF]; MAX_DOF];
+        for j in 0..n {
+            let (m, h, io) = comp[j];
+            let z = v::<S>(self.joints[j].axis);
+            // The spatial force (moment about the origin, force) of a unit motion along s_j.
+            let (mut nn, mut f) = match self.joints[j].kind {
+                JointKind::Revolute => (mul(&io, z), cross(z, h)),
+                JointKind::Prismatic => (cross(h, z), scale(z, m)),
+            };
+            for i in (0..=j).rev() {
+                let zi = v::<S>(self.joints[i].axis);
+                let x = match self.joints[i].kind {
+                    JointKind::Revolute => dot(nn, zi),
+                    JointKind::Prismatic => dot(f, zi),
+                };
+                mm[i][j] = x;
+                mm[j][i] = x;
+                if i > 0 {
+                    // Into the parent's frame.
+                    let fr = mul(&rot[i], f);
+                    nn = add(mul(&rot[i], nn), cross(pos[i], fr));
+                    f = fr;
+                }
+            }
+        }
+        mm
+    }
+
+    /// Link i's frame in its parent's at `qi`: the rotation (columns = its axes) and origin.
+    fn joint_transform<S: Scalar>(&self, i: usize, qi: S) -> (M3<S>, V<S>) {
+        let j = &self.joints[i];
+        let r0 = mat::<S>(j.origin_rot);
+        match j.kind {
+            JointKind::Revolute => (matmul(&r0, &rotation(j.axis, qi)), v(j.origin_xyz)),
+            JointKind::Prismatic => (r0, add(v(j.origin_xyz), mul(&r0, scale(v(j.axis), qi)))),
+        }
+    }
+
+    /// The joints, base to tip.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints[..self.n]
+    }
+
+    /// Gravity in the base frame, m/s².
+    pub fn gravity(&self) -> [f64; 3] {
+        self.gravity
+    }
+
+    /// The pose of each link's frame in the base frame at `q`: origin and rotation (columns =
+    /// the link's axes in base coordinates).
+    pub fn link_poses(&self, q: &[f64]) -> [([f64; 3], [[f64; 3]; 3]); MAX_DOF] {
+        let mut out = [([0.0; 3], [[0.0; 3]; 3]); MAX_DOF];
+        let mut r: M3<f64> = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut p = [0.0; 3];
+        for (i, slot) in out.iter_mut().enumerate().take(self.n) {
+            let (ri, pi) = self.joint_transform(i, q[i]);
+            p = add(p, mul(&r, pi));
+            r = matmul(&r, &ri);
+            *slot = (p, r);
+        }
+        out
+    }
+
+    /// M(q) column by column: column j is the inverse dynamics of q̈ = e_j, at rest, without
+    /// gravity (n passes; the second formulation [`Chain::mass_matrix`] is held to).
+    pub fn mass_matrix_by_columns<S: Scalar>(&self, q: &[S]) -> [[S; MAX_DOF]; MAX_DOF] {
         let zero = [S::cst(0.0); MAX_DOF];
         let mut m = [zero; MAX_DOF];
         for j in 0..self.n {
@@ -420,6 +563,99 @@ mod tests {
         let ch = Chain::new(&[j], [0.0, 0.0, -9.81]).unwrap();
         let tau = ch.inverse_dynamics(&[0.7], &[-0.4], &[1.5], true);
         assert!((tau[0] - 2.5 * (1.5 + 9.81)).abs() < 1e-12, "{}", tau[0]);
+    }
+
+    /// CRBA against the n inverse-dynamics passes, on spatial chains of 1 to 8 joints with
+    /// turned origins, tilted axes, both kinds and full inertia tensors: to 1e-12, symmetric.
+    #[test]
+    fn the_composite_rigid_body_mass_matrix_is_the_column_by_column_one() {
+        for n in 1..=MAX_DOF {
+            let ch = spatial_chain(n, 17 + n as u64);
+            let q: [f64; MAX_DOF] = core::array::from_fn(|i| 0.37 * i as f64 - 1.1);
+            let (a, b) = (ch.mass_matrix(&q), ch.mass_matrix_by_columns(&q));
+            for i in 0..n {
+                for j in 0..n {
+                    let scale = 1.0 + b[i][j].abs();
+                    assert!(
+                        (a[i][j] - b[i][j]).abs() < 1e-12 * scale,
+                        "n {n}: M[{i}][{j}]"
+                    );
+                    assert!((a[i][j] - a[j][i]).abs() < 1e-12 * scale, "n {n}: symmetry");
+                }
+            }
+        }
+    }
+
+    /// The kinetic energy ½ q̇ᵀ M q̇ equals Σ ½ (m |v_c|² + ωᵀ I ω) over the links, with the
+    /// link velocities from the poses by finite differences (a third reading of M).
+    #[test]
+    fn half_qd_m_qd_is_the_links_kinetic_energy() {
+        let ch = spatial_chain(6, 5);
+        let q: [f64; MAX_DOF] = core::array::from_fn(|i| 0.21 * i as f64 - 0.4);
+        let qd: [f64; MAX_DOF] = core::array::from_fn(|i| 0.5 - 0.13 * i as f64);
+        let m = ch.mass_matrix(&q);
+        let want: f64 = (0..6)
+            .map(|i| (0..6).map(|j| 0.5 * qd[i] * m[i][j] * qd[j]).sum::<f64>())
+            .sum();
+        let h = 1e-6;
+        let at = |s: f64| {
+            ch.link_poses(&core::array::from_fn::<f64, MAX_DOF, _>(|i| {
+                q[i] + s * qd[i]
+            }))
+        };
+        let (p1, p0) = (at(h), at(-h));
+        let mut got = 0.0;
+        for (i, j) in ch.joints().iter().enumerate() {
+            let (o1, r1) = p1[i];
+            let (o0, r0) = p0[i];
+            let c1 = add(o1, mul(&r1, j.com));
+            let c0 = add(o0, mul(&r0, j.com));
+            let vc = [0, 1, 2].map(|k| (c1[k] - c0[k]) / (2.0 * h));
+            // ω× = Ṙ Rᵀ (base coordinates), then into the link's frame.
+            let (_, r) = ch.link_poses(&q)[i];
+            let rd: [[f64; 3]; 3] = core::array::from_fn(|a| {
+                core::array::from_fn(|b| (r1[a][b] - r0[a][b]) / (2.0 * h))
+            });
+            let w = matmul(&rd, &transpose(&r));
+            let w_link = mul_t(&r, [w[2][1], w[0][2], w[1][0]]);
+            got += 0.5 * j.mass * dot(vc, vc) + 0.5 * dot(w_link, mul(&j.inertia, w_link));
+        }
+        assert!((got - want).abs() < 1e-7 * want, "{got} against {want}");
+    }
+
+    /// A deterministic spatial chain of `n` joints (a small LCG picks the numbers).
+    pub(crate) fn spatial_chain(n: usize, seed: u64) -> Chain {
+        let mut x = seed;
+        let mut r = move || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let joints: [Joint; MAX_DOF] = core::array::from_fn(|_| {
+            let axis = {
+                let a = [r(), r(), 1.0 + r().abs()];
+                let l = crate::math::sqrt(dot(a, a));
+                a.map(|c| c / l)
+            };
+            let turn = rotation([0.0, 0.0, 1.0], r() * 3.0);
+            let tilt = rotation([1.0, 0.0, 0.0], r() * 1.5);
+            let (a, b, c) = (0.02 + 0.02 * r().abs(), 0.03 + 0.02 * r().abs(), 0.01 * r());
+            Joint {
+                kind: if r() > 0.3 {
+                    JointKind::Prismatic
+                } else {
+                    JointKind::Revolute
+                },
+                origin_xyz: [0.3 * r(), 0.2 * r(), 0.1 + 0.3 * r().abs()],
+                origin_rot: matmul(&turn, &tilt),
+                axis,
+                mass: 0.5 + 2.0 * r().abs(),
+                com: [0.1 * r(), 0.1 * r(), 0.15 * r()],
+                inertia: [[a, c, 0.0], [c, b, 0.0], [0.0, 0.0, a + 0.01]],
+            }
+        });
+        Chain::new(&joints[..n], [0.0, 0.0, -9.81]).unwrap()
     }
 
     #[test]
