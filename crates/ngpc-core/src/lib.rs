@@ -48,6 +48,7 @@
 //! | 1 | `reference` | `dims`, `math` |
 //! | 2 | `model` | `ad`, `dims`, `echo` |
 //! | 2 | `rigid` | `ad`, `math` |
+//! | 3 | `arm` | `ad`, `math`, `reference`, `rigid` |
 //! | 3 | `control` | `ad`, `dims`, `echo`, `model`, `reference` |
 //!
 //! - `math` (private): the float functions, std's or `libm`'s; [`dims`]: the two size
@@ -57,8 +58,10 @@
 //!   [`reference`](mod@reference): references with analytic derivatives and their samples.
 //! - [`model`]: the control-affine abstraction, the families, the formula models
 //!   (`model::formula`, with `alloc`) and the registry.
-//! - [`rigid`]: a serial chain's rigid-body dynamics (M, C q̇ + g by Newton–Euler), for the
-//!   robot work to come.
+//! - [`rigid`]: a serial chain's rigid-body dynamics (M by the composite-rigid-body
+//!   algorithm, C q̇ + g by Newton–Euler).
+//! - [`arm`]: the paper's controllers on a serial chain, MIMO (NGPC, ref. [30]'s observer,
+//!   integral action, the matrix PID predictive form, a PID per joint).
 //! - [`control`]: the laws, their gains, anti-windup and their exact linearisation's types.
 //!
 //! ## Its wall
@@ -82,6 +85,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod ad;
+pub mod arm;
 pub mod control;
 pub mod dims;
 pub mod echo;
