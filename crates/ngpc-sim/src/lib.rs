@@ -13,6 +13,7 @@
 //! let _ = ngpc_scenario::Scenario::builtin_default();
 //! ```
 
+pub mod arm;
 pub mod control;
 pub mod input;
 pub mod metrics;

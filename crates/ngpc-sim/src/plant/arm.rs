@@ -100,6 +100,9 @@ pub trait ArmPlant {
     /// Holds the joint efforts `tau` (N·m or N, one per joint) from now on; returns what is
     /// applied (clamped at the effort limits).
     fn command(&mut self, tau: &[f64]) -> [f64; MAX_DOF];
+    /// Holds the external joint loads `load` (N·m or N, one per joint; not clamped, not part
+    /// of τ) from now on: the loads a scenario puts on the joints.
+    fn set_load(&mut self, load: &[f64]);
     /// Advances one physics step.
     fn step(&mut self);
     /// The joint friction (viscous and Coulomb) each joint felt over the last step, N·m or N,

@@ -9,7 +9,7 @@ mod formula_plant;
 mod interface;
 pub mod load;
 pub(crate) mod model_plant;
-mod rk4;
+pub(crate) mod rk4;
 pub mod stiff_guard;
 pub mod urdf;
 

@@ -1,0 +1,344 @@
+//! The arm's closed loop: a serial chain ([`ArmPlant`]: the rapier multibody or the RK4 model
+//! plant) under a joint-space controller ([`ArmController`], `ngpc_core::arm`), one reference
+//! and one load per joint, each joint's signals kept and its metrics accumulated.
+//!
+//! As the slider's loop does, it runs sampled (the controller at its period, the efforts held
+//! between ticks, a zero-order hold) or continuous (the law in every RK4 stage of the model
+//! plant, the paper's simulations).
+
+mod model_plant;
+mod reference;
+
+pub use model_plant::{ArmModelConfig, ArmModelError, ArmModelPlant};
+pub use reference::JointReference;
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use ngpc_core::arm::linalg::Vec8;
+use ngpc_core::arm::{ArmController, ArmError, ArmRef};
+use ngpc_core::rigid::{Chain, MAX_DOF};
+
+use crate::LoopMode;
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::plant::LoadProfile;
+use crate::plant::arm::ArmPlant;
+
+/// What one arm run needs besides its plant and controller.
+pub struct ArmJob<'a> {
+    /// One reference per joint.
+    pub references: &'a [JointReference],
+    /// One load profile per joint (N·m or N; empty: none).
+    pub loads: &'a [LoadProfile],
+    /// The nominal chain, for the true disturbance d = M(q)q̈ + C q̇ + g − τ against it.
+    pub nominal: &'a Chain,
+    /// Control period as a number of physics steps (≥ 1).
+    pub period_steps: u32,
+    /// Length of the run in s.
+    pub duration_s: f64,
+    /// Sampled or continuous (model plant only).
+    pub mode: LoopMode,
+    /// Keep each tick's signals (for CSV, recordings and pictures); metrics are kept anyway.
+    pub keep_trace: bool,
+    /// Keep the body poses every this many ticks (0: never), for the 3D scene.
+    pub poses_every: usize,
+    /// Set to a signal number to stop at the next tick.
+    pub stop: Option<&'a AtomicUsize>,
+}
+
+/// One tick's signals, per joint (the first `dof` entries).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmRow {
+    /// Time, s.
+    pub t: f64,
+    /// Joint positions.
+    pub q: Vec8,
+    /// Joint velocities.
+    pub qd: Vec8,
+    /// The references y_d.
+    pub q_ref: Vec8,
+    /// The efforts applied (after the effort limits).
+    pub tau: Vec8,
+    /// The efforts the law asked for.
+    pub tau_commanded: Vec8,
+    /// The disturbance estimate (NaN without one).
+    pub d_hat: Vec8,
+    /// The true lumped disturbance against the nominal model, with q̈ the mean acceleration
+    /// over the physics step after the tick.
+    pub d_true: Vec8,
+    /// The load on each joint.
+    pub load: Vec8,
+    /// The joint friction and damping the plant exerted over that step.
+    pub friction: Vec8,
+}
+
+/// The body poses at one time, for the 3D scene: origin and rotation per moving body.
+pub type Poses = (f64, [([f64; 3], [[f64; 3]; 3]); MAX_DOF]);
+
+/// What a run leaves.
+#[derive(Clone, Debug)]
+pub struct ArmTrace {
+    /// How many joints.
+    pub dof: usize,
+    /// Control period, s.
+    pub period_s: f64,
+    /// Each tick's signals (when kept).
+    pub rows: Vec<ArmRow>,
+    /// The body poses (when kept).
+    pub poses: Vec<Poses>,
+    /// Each joint's metrics.
+    pub metrics: Vec<Metrics>,
+    /// The signal that stopped the run, if one did.
+    pub interrupted: Option<usize>,
+    /// The last row, kept or not.
+    pub last: Option<ArmRow>,
+}
+
+/// Why an arm run stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum ArmRunError {
+    /// The controller failed (a nominal M that does not factor).
+    #[error("at t = {time_s} s: {source}")]
+    Control {
+        /// When.
+        time_s: f64,
+        /// Why.
+        source: ArmError,
+    },
+    /// The state left the finite numbers.
+    #[error("at t = {time_s} s joint {joint}'s state is not finite: the loop diverged")]
+    Diverged {
+        /// When.
+        time_s: f64,
+        /// Which joint (its index).
+        joint: usize,
+    },
+    /// The continuous loop runs on the model plant only.
+    #[error("the continuous loop needs the model plant")]
+    ContinuousNeedsModel,
+}
+
+fn sample(job: &ArmJob<'_>, n: usize, t: f64) -> ArmRef {
+    let mut r = ArmRef::default();
+    for i in 0..n {
+        r.set(i, &job.references[i].sample(t));
+    }
+    r
+}
+
+fn load_at(job: &ArmJob<'_>, n: usize, t: f64) -> Vec8 {
+    core::array::from_fn(|i| if i < n { job.loads.get(i).map_or(0.0, |l| l.at(t)) } else { 0.0 })
+}
+
+/// d = M(q)q̈ + C q̇ + g − τ on the nominal chain.
+fn true_disturbance(nominal: &Chain, q: &Vec8, qd: &Vec8, qdd: &Vec8, tau: &Vec8) -> Vec8 {
+    let id = nominal.inverse_dynamics(q, qd, qdd, true);
+    core::array::from_fn(|i| if i < nominal.dof() { id[i] - tau[i] } else { 0.0 })
+}
+
+struct Recorder {
+    acc: Vec<MetricsAccumulator>,
+    trace: ArmTrace,
+    keep: bool,
+    poses_every: usize,
+}
+
+impl Recorder {
+    fn new(job: &ArmJob<'_>, n: usize, t0: f64, period_s: f64) -> Self {
+        let acc = (0..n)
+            .map(|i| {
+                MetricsAccumulator::new(
+                    &job.references[i].for_metrics(),
+                    t0,
+                    t0 + job.duration_s,
+                    period_s,
+                )
+            })
+            .collect();
+        Self {
+            acc,
+            trace: ArmTrace {
+                dof: n,
+                period_s,
+                rows: Vec::new(),
+                poses: Vec::new(),
+                metrics: Vec::new(),
+                interrupted: None,
+                last: None,
+            },
+            keep: job.keep_trace,
+            poses_every: job.poses_every,
+        }
+    }
+
+    fn push(&mut self, k: usize, row: ArmRow, plant: &dyn ArmPlant) {
+        for (i, a) in self.acc.iter_mut().enumerate() {
+            let est = (!row.d_hat[i].is_nan()).then_some(row.d_hat[i]);
+            a.push(
+                row.t,
+                row.q[i],
+                row.q_ref[i] - row.q[i],
+                (row.tau_commanded[i], row.tau[i]),
+                est,
+            );
+        }
+        if self.keep {
+            self.trace.rows.push(row);
+        }
+        if self.poses_every > 0 && k % self.poses_every == 0 {
+            self.trace.poses.push((row.t, plant.body_poses()));
+        }
+        self.trace.last = Some(row);
+    }
+
+    fn finish(mut self, job: &ArmJob<'_>, end_s: f64, state: (&Vec8, usize)) -> ArmTrace {
+        let (q, n) = state;
+        self.trace.metrics = (0..n)
+            .map(|i| {
+                let r = job.references[i].sample(end_s).d[0];
+                self.acc[i].finish(q[i], r, end_s)
+            })
+            .collect();
+        self.trace
+    }
+}
+
+/// Runs the sampled loop: at each tick the plant is measured, the law evaluated at the tick's
+/// reference, its efforts held for `period_steps` physics steps, the controller's state
+/// advanced over the period with the efforts the plant applied.
+pub fn run_arm(
+    plant: &mut dyn ArmPlant,
+    ctrl: &mut ArmController,
+    job: &ArmJob<'_>,
+) -> Result<ArmTrace, ArmRunError> {
+    let n = ctrl.chain().dof();
+    let h = plant.step_s();
+    let period = h * job.period_steps as f64;
+    let t0 = plant.time_s();
+    let ticks = (job.duration_s / period).round() as usize;
+    let mut rec = Recorder::new(job, n, t0, period);
+    let s0 = plant.measure();
+    ctrl.start(&s0.q, &s0.qd, &sample(job, n, t0));
+    for k in 0..=ticks {
+        let t = t0 + k as f64 * period;
+        if let Some(sig) = job.stop.map(|s| s.load(Ordering::Relaxed)).filter(|&s| s != 0) {
+            rec.trace.interrupted = Some(sig);
+            break;
+        }
+        let s = plant.measure();
+        if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
+            return Err(ArmRunError::Diverged { time_s: t, joint });
+        }
+        let r = sample(job, n, t);
+        let out = ctrl.law(&s.q, &s.qd, &r);
+        let tau = plant.command(&out.tau);
+        let load = load_at(job, n, t);
+        plant.set_load(&load);
+        let mut row = ArmRow {
+            t,
+            q: s.q,
+            qd: s.qd,
+            q_ref: r.q,
+            tau,
+            tau_commanded: out.tau,
+            d_hat: out.d_hat,
+            d_true: [0.0; MAX_DOF],
+            load,
+            friction: [0.0; MAX_DOF],
+        };
+        if k == ticks {
+            rec.push(k, row, plant);
+            break;
+        }
+        ctrl.advance(&s.q, &s.qd, &r, &tau, period)
+            .map_err(|source| ArmRunError::Control { time_s: t, source })?;
+        for step in 0..job.period_steps {
+            if step > 0 {
+                plant.set_load(&load_at(job, n, plant.time_s()));
+            }
+            plant.step();
+            if step == 0 {
+                let after = plant.measure();
+                let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - s.qd[i]) / h);
+                row.d_true = true_disturbance(job.nominal, &s.q, &s.qd, &qdd, &tau);
+                row.friction = plant.joint_friction();
+            }
+        }
+        rec.push(k, row, plant);
+    }
+    let end = plant.measure();
+    let end_s = rec.trace.last.map_or(t0, |r| r.t);
+    Ok(rec.finish(job, end_s, (&end.q, n)))
+}
+
+/// Runs the continuous loop on the model plant: the law in every RK4 stage, the controller's
+/// state integrated with the plant's; a tick every physics step.
+pub fn run_arm_continuous(
+    plant: &mut ArmModelPlant,
+    ctrl: &mut ArmController,
+    job: &ArmJob<'_>,
+) -> Result<ArmTrace, ArmRunError> {
+    let n = ctrl.chain().dof();
+    let h = plant.step_s();
+    let t0 = plant.time_s();
+    let ticks = (job.duration_s / h).round() as usize;
+    let mut rec = Recorder::new(job, n, t0, h);
+    let s0 = plant.measure();
+    ctrl.start(&s0.q, &s0.qd, &sample(job, n, t0));
+    let reference = |t: f64| sample(job, n, t);
+    let load = |t: f64| load_at(job, n, t);
+    for k in 0..=ticks {
+        let t = t0 + k as f64 * h;
+        if let Some(sig) = job.stop.map(|s| s.load(Ordering::Relaxed)).filter(|&s| s != 0) {
+            rec.trace.interrupted = Some(sig);
+            break;
+        }
+        let s = plant.measure();
+        if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
+            return Err(ArmRunError::Diverged { time_s: t, joint });
+        }
+        let r = sample(job, n, t);
+        if k == ticks {
+            let out = ctrl.law(&s.q, &s.qd, &r);
+            let tau = plant.command(&out.tau);
+            let row = row_of(t, &s, &r, &out, tau, load(t));
+            rec.push(k, row, plant);
+            break;
+        }
+        let out = plant.step_closed(ctrl, &reference, &load);
+        let tau = plant.command(&out.tau);
+        let mut row = row_of(t, &s, &r, &out, tau, load(t));
+        let after = plant.measure();
+        let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - s.qd[i]) / h);
+        row.d_true = true_disturbance(job.nominal, &s.q, &s.qd, &qdd, &tau);
+        row.friction = plant.joint_friction();
+        rec.push(k, row, plant);
+    }
+    let end = plant.measure();
+    let end_s = rec.trace.last.map_or(t0, |r| r.t);
+    Ok(rec.finish(job, end_s, (&end.q, n)))
+}
+
+fn row_of(
+    t: f64,
+    s: &crate::plant::arm::ArmState,
+    r: &ArmRef,
+    out: &ngpc_core::arm::ArmOutput,
+    tau: Vec8,
+    load: Vec8,
+) -> ArmRow {
+    ArmRow {
+        t,
+        q: s.q,
+        qd: s.qd,
+        q_ref: r.q,
+        tau,
+        tau_commanded: out.tau,
+        d_hat: out.d_hat,
+        d_true: [0.0; MAX_DOF],
+        load,
+        friction: [0.0; MAX_DOF],
+    }
+}
+
+#[cfg(test)]
+mod tests;
