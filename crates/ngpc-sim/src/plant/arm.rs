@@ -2,7 +2,7 @@
 //! what a URDF arm is read into ([`ArmSpec`]). Two plants implement it: the rapier multibody
 //! chain (`arm_engine`) and the RK4 model plant over a [`Chain`] (`arm_model`).
 
-use ngpc_core::rigid::{Chain, JointKind, MAX_DOF};
+use ngpc_core::rigid::{Chain, Joint, JointKind, MAX_DOF};
 
 use super::urdf::{Geometry, PoseSpec};
 
@@ -74,6 +74,9 @@ pub struct ArmSpec {
     pub name: String,
     /// The nominal rigid-body chain (its joint `i` is `joints[i]`).
     pub chain: Chain,
+    /// What `chain` was built from (its origins, axes and lumped bodies; [`Chain`] does not
+    /// give them back): the engine builds its bodies from these.
+    pub chain_joints: Vec<Joint>,
     /// The controlled joints, base to tip.
     pub joints: Vec<ArmJoint>,
     /// The joints held at a position (name, position), in file order.

@@ -314,6 +314,9 @@ impl<'a, 'i> Doc<'a, 'i> {
         let limit = match child(&kids, "limit") {
             Some(l) => {
                 facts.joints_with_limit.insert(name.clone());
+                if l.attribute("effort").is_none() {
+                    facts.joints_without_effort.insert(name.clone());
+                }
                 let v = |k, d| number(l, k).unwrap_or(d);
                 let acceleration = v("acceleration", f64::INFINITY);
                 urdf_rs::JointLimit {

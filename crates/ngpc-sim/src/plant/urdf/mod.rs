@@ -29,9 +29,12 @@
 //! (`joint`), the lumped inertia (`inertia`), the shapes and the support (`collision`), what
 //! moves with the carriage besides its links and PyBullet's friction (`mimic`); `frame`
 //! composes the poses, `context` locates messages, `spec` and `error` hold what comes out.
+//! `chain` reads a serial arm into an [`ArmSpec`](crate::plant::ArmSpec) over the same tree,
+//! lumping and framing its bodies with `inertia` and `frame`.
 
 mod attributes;
 mod build;
+mod chain;
 mod collision;
 mod context;
 mod error;
@@ -46,6 +49,7 @@ mod xml;
 
 use std::path::{Path, PathBuf};
 
+pub use chain::{ArmOptions, load_arm, parse_arm};
 pub use error::UrdfError;
 pub use joint::MAX_EFFORT_N;
 pub use slider::{MAX_URDF_BYTES, MAX_XML_DEPTH, SliderOptions, parse_slider_with};

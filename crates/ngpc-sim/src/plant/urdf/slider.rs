@@ -116,7 +116,7 @@ pub fn parse_slider_with(
 }
 
 /// The guards before any parsing: the text's size and its nesting depth.
-fn check_size(text: &str, file: &Path) -> Result<(), UrdfError> {
+pub(super) fn check_size(text: &str, file: &Path) -> Result<(), UrdfError> {
     if text.len() as u64 > MAX_URDF_BYTES {
         let e = crate::input::InputError::TooLarge {
             file: file.to_owned(),
@@ -149,14 +149,14 @@ fn link_names(robot: &urdf_rs::Robot) -> String {
 }
 
 /// `a, b, c` of the joints' names.
-fn joint_names<'j>(joints: impl IntoIterator<Item = &'j urdf_rs::Joint>) -> String {
+pub(super) fn joint_names<'j>(joints: impl IntoIterator<Item = &'j urdf_rs::Joint>) -> String {
     let names: Vec<&str> = joints.into_iter().map(|j| j.name.as_str()).collect();
     names.join(", ")
 }
 
 /// Unique link and joint names, and every joint's parent and child an existing link (what
 /// urdf-rs does not check), joint by joint in file order.
-fn check_names(robot: &urdf_rs::Robot, cx: &Context<'_>) -> Result<(), UrdfError> {
+pub(super) fn check_names(robot: &urdf_rs::Robot, cx: &Context<'_>) -> Result<(), UrdfError> {
     // A second element of a name: the error is at its line, naming the first's.
     let again = |el: String, what: &str| {
         let mut at = cx.lines.iter().filter(|(k, _)| *k == el).map(|l| l.1);

@@ -117,6 +117,11 @@ impl<'r> LinkTree<'r> {
             .expect("checked above")
     }
 
+    /// The joint `link` hangs from (`None` for the root).
+    pub(super) fn parent_joint(&self, link: &str) -> Option<&'r urdf_rs::Joint> {
+        self.parent.get(link).copied()
+    }
+
     /// The joints whose parent is `link`, in file order.
     pub(super) fn children(&self, link: &str) -> &[&'r urdf_rs::Joint] {
         self.children.get(link).map_or(&[], Vec::as_slice)

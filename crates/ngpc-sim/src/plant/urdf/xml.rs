@@ -71,6 +71,8 @@ pub(super) struct XmlFacts {
     pub(super) values: SliderExtension,
     /// The joints that have a `<limit>` (a joint without one has zero limits in the robot).
     pub(super) joints_with_limit: HashSet<String>,
+    /// The joints whose `<limit>` has no `effort` (read as [`MAX_EFFORT_N`](super::MAX_EFFORT_N)).
+    pub(super) joints_without_effort: HashSet<String>,
     /// `(joint named by an extension element, element, line)`.
     pub(super) ext_joints: Vec<(String, String, u32)>,
     /// One line per element or attribute skipped or assumed, each `file:line: …`.
