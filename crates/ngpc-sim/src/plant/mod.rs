@@ -4,6 +4,7 @@
 
 mod actuator;
 pub mod arm;
+pub mod arm_engine;
 pub mod engine;
 mod formula_plant;
 mod interface;
@@ -15,6 +16,7 @@ pub mod urdf;
 
 pub use actuator::Actuator;
 pub use arm::{ArmJoint, ArmPlant, ArmSpec, ArmState, ArmVisual};
+pub use arm_engine::{ArmEngine, ArmEngineConfig};
 pub use engine::{BatchSlider, Construction, EngineBatch, EngineConfig, EnginePlant};
 pub use formula_plant::{FormulaPlant, FormulaPlantConfig};
 pub use interface::{ContinuousPlant, Drive, Plant, PlantKind, StateVector, Truth};

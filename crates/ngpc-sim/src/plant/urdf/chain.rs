@@ -310,12 +310,13 @@ fn controlled_joints<'r>(
                         (n, j)
                     })
                     // The first of the deepest in file order.
-                    .fold(None, |best: Option<(usize, &urdf_rs::Joint)>, (n, j)| {
-                        match best {
+                    .fold(
+                        None,
+                        |best: Option<(usize, &urdf_rs::Joint)>, (n, j)| match best {
                             Some((b, _)) if b >= n => best,
                             _ => Some((n, j)),
-                        }
-                    })
+                        },
+                    )
                     .map(|(_, j)| j.child.link.clone()),
             };
             end.map(|e| {
@@ -432,8 +433,7 @@ fn motion(kind: &JointType, axis: [f64; 3], q: f64) -> Frame {
             t: a * q,
         },
         _ => Frame {
-            r: *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(a), q)
-                .matrix(),
+            r: *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(a), q).matrix(),
             t: nalgebra::Vector3::zeros(),
         },
     }
@@ -595,10 +595,7 @@ fn arm_joint(
         lim.velocity
     };
     let d = j.dynamics.as_ref();
-    let (damping, friction) = (
-        d.map_or(0.0, |d| d.damping),
-        d.map_or(0.0, |d| d.friction),
-    );
+    let (damping, friction) = (d.map_or(0.0, |d| d.damping), d.map_or(0.0, |d| d.friction));
     for (what, v) in [("damping", damping), ("friction", friction)] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(cx.invalid(
@@ -637,7 +634,12 @@ fn visuals(
                         .iter()
                         .enumerate()
                         .map(|(i, c)| {
-                            ("collision", cx.collision_line(name, i), &c.origin, &c.geometry)
+                            (
+                                "collision",
+                                cx.collision_line(name, i),
+                                &c.origin,
+                                &c.geometry,
+                            )
                         })
                         .collect()
                 } else {

@@ -76,14 +76,23 @@ fn the_two_link_urdf_is_the_textbook_closed_form_to_1e_12() {
         let grav = spec.chain.bias(&q, &[0.0, 0.0]);
         for r in 0..2 {
             for c in 0..2 {
-                assert!((got_m[r][c] - mm[r][c]).abs() < 1e-12, "M[{r}][{c}] at {q:?}");
+                assert!(
+                    (got_m[r][c] - mm[r][c]).abs() < 1e-12,
+                    "M[{r}][{c}] at {q:?}"
+                );
             }
             assert!((grav[r] - g[r]).abs() < 1e-12, "g[{r}] at {q:?}");
-            assert!(((bias[r] - grav[r]) - cqd[r]).abs() < 1e-12, "Cq̇[{r}] at {q:?}");
+            assert!(
+                ((bias[r] - grav[r]) - cqd[r]).abs() < 1e-12,
+                "Cq̇[{r}] at {q:?}"
+            );
         }
     }
     let j = &spec.joints[0];
-    assert_eq!((j.limits, j.effort, j.velocity), (Some([-3.1, 3.1]), 100.0, 10.0));
+    assert_eq!(
+        (j.limits, j.effort, j.velocity),
+        (Some([-3.1, 3.1]), 100.0, 10.0)
+    );
     assert_eq!((j.damping, j.friction), (0.1, 0.2));
 }
 
@@ -213,7 +222,9 @@ fn every_shipped_arm_loads_without_a_warning() {
     let names: Vec<&str> = panda.joints.iter().map(|j| j.name.as_str()).collect();
     assert_eq!(
         names,
-        (1..=7).map(|k| format!("panda_joint{k}")).collect::<Vec<_>>()
+        (1..=7)
+            .map(|k| format!("panda_joint{k}"))
+            .collect::<Vec<_>>()
     );
     // The hand and both fingers ride on the last body: 0.54 + 0.73 + 2 × 0.015 kg.
     let last = panda.chain_joints[6];
@@ -279,7 +290,10 @@ fn a_branch_is_refused_naming_the_joint_off_the_path() {
             ..Default::default()
         },
     );
-    assert!(e.contains("panda_joint2") && e.contains("base to tip"), "{e}");
+    assert!(
+        e.contains("panda_joint2") && e.contains("base to tip"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -302,10 +316,7 @@ fn an_effort_of_zero_or_none_is_refused_naming_the_joint() {
     let end = start + two[start..].find("/>").unwrap() + 2;
     let no_limit = format!("{}{}", &two[..start], &two[end..]);
     let e = err(&no_limit, &ArmOptions::default());
-    assert!(
-        e.contains("<joint name=\"elbow\">/<limit>: missing"),
-        "{e}"
-    );
+    assert!(e.contains("<joint name=\"elbow\">/<limit>: missing"), "{e}");
 }
 
 #[test]
@@ -350,7 +361,10 @@ fn a_joint_or_link_that_does_not_exist_is_refused_with_the_nearest_name() {
             ..Default::default()
         },
     );
-    assert!(e.contains("<joint name=\"elbow\">: position 3 is outside"), "{e}");
+    assert!(
+        e.contains("<joint name=\"elbow\">: position 3 is outside"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -411,7 +425,10 @@ fn meshes_are_resolved_against_the_package_and_warned_when_missing() {
         length_m: 0.2,
     };
     assert_eq!((v[0].geometry, v[0].origin.xyz), (bound, [0.0, 0.0, 0.1]));
-    assert_eq!(v[1].mesh.as_deref(), Some("package://my_arm/meshes/gone.dae"));
+    assert_eq!(
+        v[1].mesh.as_deref(),
+        Some("package://my_arm/meshes/gone.dae")
+    );
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     assert!(
         warnings[0].contains("mesh `package://my_arm/meshes/gone.dae` not found")
