@@ -26,6 +26,7 @@
 //! ```
 
 pub mod analyze;
+pub mod arm;
 pub mod bench;
 mod failure;
 pub mod plants;

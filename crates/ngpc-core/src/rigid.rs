@@ -384,6 +384,38 @@ impl Chain {
         }
     }
 
+    /// The same chain with every link's mass and inertia scaled by `k` (a stated model error).
+    pub fn scaled(&self, k: f64) -> Self {
+        let mut out = *self;
+        for j in out.joints.iter_mut().take(self.n) {
+            j.mass *= k;
+            j.inertia = j.inertia.map(|row| row.map(|x| x * k));
+        }
+        out
+    }
+
+    /// The same chain with a point mass `mass` (kg) fixed at `at` (m) in the frame of the link
+    /// joint `i` moves (a payload): that link's mass, centre of mass and inertia about it
+    /// combined with the point's by Steiner's theorem.
+    pub fn with_point_mass(&self, i: usize, mass: f64, at: [f64; 3]) -> Self {
+        let mut out = *self;
+        if i >= self.n || mass == 0.0 {
+            return out;
+        }
+        let j = &mut out.joints[i];
+        let total = j.mass + mass;
+        let com: [f64; 3] = core::array::from_fn(|k| (j.mass * j.com[k] + mass * at[k]) / total);
+        let d_link: [f64; 3] = core::array::from_fn(|k| j.com[k] - com[k]);
+        let d_point: [f64; 3] = core::array::from_fn(|k| at[k] - com[k]);
+        let a = parallel::<f64>(d_link, j.mass);
+        let b = parallel::<f64>(d_point, mass);
+        j.inertia =
+            core::array::from_fn(|r| core::array::from_fn(|c| j.inertia[r][c] + a[r][c] + b[r][c]));
+        j.mass = total;
+        j.com = com;
+        out
+    }
+
     /// The joints, base to tip.
     pub fn joints(&self) -> &[Joint] {
         &self.joints[..self.n]
@@ -656,6 +688,47 @@ pub(crate) mod tests {
             }
         });
         Chain::new(&joints[..n], [0.0, 0.0, -9.81]).unwrap()
+    }
+
+    /// A point mass adds mass·Jᵀ J to M (J its point's Jacobian, by finite differences of the
+    /// link poses), and a scaled chain's M and bias scale with it.
+    #[test]
+    fn a_payload_adds_its_jacobian_inertia_and_a_scale_scales() {
+        let ch = spatial_chain(4, 9);
+        let (mp, at) = (0.7, [0.1, -0.05, 0.2]);
+        let with = ch.with_point_mass(2, mp, at);
+        let q = [0.3, -0.2, 0.5, 1.1, 0.0, 0.0, 0.0, 0.0];
+        let point = |q: &[f64; MAX_DOF]| {
+            let (o, r) = ch.link_poses(q)[2];
+            add(o, mul(&r, at))
+        };
+        let h = 1e-6;
+        let jac: [[f64; 3]; 4] = core::array::from_fn(|k| {
+            let (mut a, mut b) = (q, q);
+            a[k] += h;
+            b[k] -= h;
+            let (pa, pb) = (point(&a), point(&b));
+            [0, 1, 2].map(|c| (pa[c] - pb[c]) / (2.0 * h))
+        });
+        let (m0, m1) = (ch.mass_matrix(&q), with.mass_matrix(&q));
+        for i in 0..4 {
+            for j in 0..4 {
+                let want = m0[i][j] + mp * dot(jac[i], jac[j]);
+                assert!(
+                    (m1[i][j] - want).abs() < 1e-8,
+                    "M[{i}][{j}]: {} against {want}",
+                    m1[i][j]
+                );
+            }
+        }
+        let s = ch.scaled(1.2);
+        let (ms, bs, b0) = (s.mass_matrix(&q), s.bias(&q, &q), ch.bias(&q, &q));
+        for i in 0..4 {
+            assert!((bs[i] - 1.2 * b0[i]).abs() < 1e-12 * (1.0 + b0[i].abs()));
+            for j in 0..4 {
+                assert!((ms[i][j] - 1.2 * m0[i][j]).abs() < 1e-12 * (1.0 + m0[i][j].abs()));
+            }
+        }
     }
 
     #[test]

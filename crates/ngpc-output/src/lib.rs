@@ -21,6 +21,7 @@
 //! let _ = ngpc_study::run::signal_name(2);
 //! ```
 
+pub mod arm;
 pub mod atomic;
 pub mod csv;
 mod error;

@@ -22,6 +22,7 @@
 //! let _ = ngpc_output::csv::MAX_CSV_BYTES;
 //! ```
 
+pub mod arm;
 mod controllers;
 mod error;
 mod formula;

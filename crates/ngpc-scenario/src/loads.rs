@@ -81,9 +81,18 @@ pub(super) fn loads(
             format!("at most {MAX_LOADS} [[load]] entries"),
         ));
     }
+    loads_indexed(cx, tables.into_iter().enumerate().collect(), duration_s)
+}
+
+/// `[[load]]` entries given with their index in the file (an arm's, grouped by joint).
+pub(super) fn loads_indexed(
+    cx: &Ctx<'_>,
+    tables: Vec<(usize, Spanned<RawTable>)>,
+    duration_s: f64,
+) -> Result<LoadProfile, ScenarioError> {
     let limits = Limits::new(duration_s);
     let mut parts = Vec::new();
-    for (i, table) in tables.into_iter().enumerate() {
+    for (i, table) in tables {
         let e = Entries::new(cx, format!("load[{i}]"), table);
         parts.push(load(e, &limits)?);
     }

@@ -13,6 +13,7 @@
 //! ```
 
 pub mod analyze;
+pub mod arm;
 pub mod bench;
 pub mod check;
 mod error;

@@ -31,6 +31,7 @@ fn stderr_line(args: std::fmt::Arguments<'_>) {
 }
 
 mod analyze;
+mod arm;
 mod bench;
 mod check;
 mod cli;

@@ -123,6 +123,30 @@ fn seconds(s: &str) -> Result<f64, String> {
 
 /// `ngpc run`.
 pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
+    if let Some(p) = &args.scenario
+        && ngpc_testbed::app::arm::is_arm_file(p)
+    {
+        let o = &args.out;
+        let other = [
+            (o.connect.is_some(), "--connect"),
+            (o.spawn, "--spawn"),
+            (o.plot.is_some(), "--plot"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag));
+        let a = crate::arm::ArmArgs {
+            plants: cli::plants(&args.plant),
+            only: args.controller.clone(),
+            set: &args.set.set,
+            duration_s: o.duration,
+            save: o.save.clone(),
+            no_save: o.no_save,
+            csv: o.csv.clone(),
+            summary: o.summary.clone(),
+            other,
+        };
+        return crate::arm::exec(p, a);
+    }
     let sc = args.set.load(args.scenario.as_deref())?;
     let plants = plants::for_run(&sc, &cli::plants(&args.plant));
     execute(&sc, plants, args.controller, &args.out)

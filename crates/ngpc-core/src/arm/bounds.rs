@@ -9,6 +9,8 @@
 //! X + Xᵀ − XᵀṀX ≥ Γ > 0, which needs a bound on Ṁ; [`ObserverBound::gamma_30`] reports
 //! its smallest Γ at the URDF's velocity limits.
 
+#![allow(clippy::needless_range_loop)] // matrix code reads best with indices
+
 use super::linalg::{self, Mat, Vec8};
 use super::{ArmDesign, ArmError, JointPid};
 use crate::ad::dual;

@@ -2,6 +2,8 @@
 //! Cholesky solve of a symmetric positive-definite system and the symmetric eigenproblem
 //! (cyclic Jacobi). No allocation; `n` ≤ `MAX_DOF` rows are read.
 
+#![allow(clippy::needless_range_loop)] // matrix code reads best with indices
+
 use crate::math;
 use crate::rigid::MAX_DOF;
 

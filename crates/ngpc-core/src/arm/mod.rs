@@ -23,6 +23,8 @@
 //! The derivations are in `docs/robots.md`; the tests below and the testbed's arm tests hold
 //! them.
 
+#![allow(clippy::needless_range_loop)] // joint-indexed code reads best with indices
+
 mod bounds;
 pub mod linalg;
 
@@ -379,7 +381,7 @@ impl ArmController {
                     }
                 }
                 let (lam, v) = linalg::sym_eigen(&sms, n);
-                if let Some(j) = (0..n).find(|&j| !(lam[j] > 0.0)) {
+                if let Some(j) = (0..n).find(|&j| lam[j].is_nan() || lam[j] <= 0.0) {
                     return Err(ArmError::Singular { joint: j });
                 }
                 // y = S (z − w), then V e^{−h/λ} Vᵀ y, then S⁻¹.

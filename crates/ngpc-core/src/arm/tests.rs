@@ -1,5 +1,7 @@
 //! The joint-space laws held to the closed-loop dynamics they promise, on the exact model.
 
+#![allow(clippy::needless_range_loop)] // matrix code reads best with indices
+
 use super::*;
 use crate::rigid::tests::spatial_chain;
 

@@ -199,9 +199,14 @@ impl Recording {
 /// Opens a recording stream for a scenario: to a file, or to a viewer that answered
 /// (`viewer`, from [`connect`]; a [`Sink::Connect`] without one connects without waiting).
 pub fn open(sc: &Scenario, sink: &Sink, viewer: Option<Connection>) -> anyhow::Result<Recording> {
+    open_id(recording_id(sc), sink, viewer)
+}
+
+/// [`open`] with the recording id given (an arm scenario's).
+pub fn open_id(id: String, sink: &Sink, viewer: Option<Connection>) -> anyhow::Result<Recording> {
     // Enabled whatever the RERUN environment variable says: a recording asked for is written.
     let b = RecordingStreamBuilder::new(APP_ID)
-        .recording_id(recording_id(sc))
+        .recording_id(id)
         .enabled(true);
     let (rec, file) = match (sink, viewer) {
         (Sink::File(p), _) => {

@@ -126,13 +126,25 @@ fn sample(job: &ArmJob<'_>, n: usize, t: f64) -> ArmRef {
 }
 
 fn load_at(job: &ArmJob<'_>, n: usize, t: f64) -> Vec8 {
-    core::array::from_fn(|i| if i < n { job.loads.get(i).map_or(0.0, |l| l.at(t)) } else { 0.0 })
+    core::array::from_fn(|i| {
+        if i < n {
+            job.loads.get(i).map_or(0.0, |l| l.at(t))
+        } else {
+            0.0
+        }
+    })
 }
 
 /// d = M(q)q̈ + C q̇ + g − τ on the nominal chain.
 fn true_disturbance(nominal: &Chain, q: &Vec8, qd: &Vec8, qdd: &Vec8, tau: &Vec8) -> Vec8 {
     let id = nominal.inverse_dynamics(q, qd, qdd, true);
-    core::array::from_fn(|i| if i < nominal.dof() { id[i] - tau[i] } else { 0.0 })
+    core::array::from_fn(|i| {
+        if i < nominal.dof() {
+            id[i] - tau[i]
+        } else {
+            0.0
+        }
+    })
 }
 
 struct Recorder {
@@ -184,7 +196,7 @@ impl Recorder {
         if self.keep {
             self.trace.rows.push(row);
         }
-        if self.poses_every > 0 && k % self.poses_every == 0 {
+        if self.poses_every > 0 && k.is_multiple_of(self.poses_every) {
             self.trace.poses.push((row.t, plant.body_poses()));
         }
         self.trace.last = Some(row);
@@ -220,7 +232,11 @@ pub fn run_arm(
     ctrl.start(&s0.q, &s0.qd, &sample(job, n, t0));
     for k in 0..=ticks {
         let t = t0 + k as f64 * period;
-        if let Some(sig) = job.stop.map(|s| s.load(Ordering::Relaxed)).filter(|&s| s != 0) {
+        if let Some(sig) = job
+            .stop
+            .map(|s| s.load(Ordering::Relaxed))
+            .filter(|&s| s != 0)
+        {
             rec.trace.interrupted = Some(sig);
             break;
         }
@@ -288,7 +304,11 @@ pub fn run_arm_continuous(
     let load = |t: f64| load_at(job, n, t);
     for k in 0..=ticks {
         let t = t0 + k as f64 * h;
-        if let Some(sig) = job.stop.map(|s| s.load(Ordering::Relaxed)).filter(|&s| s != 0) {
+        if let Some(sig) = job
+            .stop
+            .map(|s| s.load(Ordering::Relaxed))
+            .filter(|&s| s != 0)
+        {
             rec.trace.interrupted = Some(sig);
             break;
         }

@@ -145,17 +145,13 @@ impl ArmModelPlant {
             let qdd = acceleration(self.chain_at(ts), &q, &qd, &push, &self.cfg.damping);
             let zd = ctrl.rate(&q, &qd, &r, &tau).unwrap_or([f64::NAN; MAX_DOF]);
             let mut d = [0.0; 3 * MAX_DOF];
-            for i in 0..n {
-                d[i] = qd[i];
-                d[MAX_DOF + i] = qdd[i];
-                d[2 * MAX_DOF + i] = zd[i];
-            }
+            d[..n].copy_from_slice(&qd[..n]);
+            d[MAX_DOF..MAX_DOF + n].copy_from_slice(&qdd[..n]);
+            d[2 * MAX_DOF..2 * MAX_DOF + n].copy_from_slice(&zd[..n]);
             d
         });
-        for i in 0..n {
-            self.q[i] = next[i];
-            self.qd[i] = next[MAX_DOF + i];
-        }
+        self.q[..n].copy_from_slice(&next[..n]);
+        self.qd[..n].copy_from_slice(&next[MAX_DOF..MAX_DOF + n]);
         ctrl.set_state(&core::array::from_fn(|i| next[2 * MAX_DOF + i]));
         self.tau = self.clamp(&first.tau);
         self.load = load(t);
@@ -205,16 +201,12 @@ impl ArmPlant for ArmModelPlant {
             let qd: Vec8 = core::array::from_fn(|i| s[MAX_DOF + i]);
             let qdd = acceleration(&chain, &q, &qd, &push, &self.cfg.damping);
             let mut d = [0.0; 2 * MAX_DOF];
-            for i in 0..n {
-                d[i] = qd[i];
-                d[MAX_DOF + i] = qdd[i];
-            }
+            d[..n].copy_from_slice(&qd[..n]);
+            d[MAX_DOF..MAX_DOF + n].copy_from_slice(&qdd[..n]);
             d
         });
-        for i in 0..n {
-            self.q[i] = next[i];
-            self.qd[i] = next[MAX_DOF + i];
-        }
+        self.q[..n].copy_from_slice(&next[..n]);
+        self.qd[..n].copy_from_slice(&next[MAX_DOF..MAX_DOF + n]);
         self.steps += 1;
     }
 

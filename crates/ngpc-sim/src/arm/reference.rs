@@ -48,7 +48,8 @@ impl JointReference {
                 out.d[0] = from + a * s3 * (10.0 - 15.0 * s + 6.0 * s2);
                 if s > 0.0 && s < 1.0 {
                     out.d[1] = a * 30.0 * s2 * (1.0 - s) * (1.0 - s) / duration_s;
-                    out.d[2] = a * 60.0 * s * (1.0 - 3.0 * s + 2.0 * s2) / (duration_s * duration_s);
+                    out.d[2] =
+                        a * 60.0 * s * (1.0 - 3.0 * s + 2.0 * s2) / (duration_s * duration_s);
                 }
                 out
             }
@@ -106,8 +107,14 @@ mod tests {
         let h = 1e-5;
         for t in [0.6, 0.9, 1.25, 1.7, 1.99] {
             let (a, b, c) = (r.sample(t - h), r.sample(t), r.sample(t + h));
-            assert!(((c.d[0] - a.d[0]) / (2.0 * h) - b.d[1]).abs() < 1e-8, "ẏ at {t}");
-            assert!(((c.d[1] - a.d[1]) / (2.0 * h) - b.d[2]).abs() < 1e-6, "ÿ at {t}");
+            assert!(
+                ((c.d[0] - a.d[0]) / (2.0 * h) - b.d[1]).abs() < 1e-8,
+                "ẏ at {t}"
+            );
+            assert!(
+                ((c.d[1] - a.d[1]) / (2.0 * h) - b.d[2]).abs() < 1e-6,
+                "ÿ at {t}"
+            );
         }
         assert_eq!(r.sample(0.0).d[0], 0.2);
         assert!((r.sample(2.0).d[0] + 0.7).abs() < 1e-15);

@@ -26,8 +26,14 @@ fn design(chain: &Chain, order: usize, horizon_s: f64, rate: f64) -> ArmDesign {
     let g = Gains::new(2, order, horizon_s).unwrap();
     let (k0, k1) = (g.k[0], g.k[1]);
     let n = chain.dof();
-    let b = observer_bound(chain, &[[-3.2, 3.2]; MAX_DOF][..n], &[2.0; MAX_DOF][..n], rate, 64)
-        .unwrap();
+    let b = observer_bound(
+        chain,
+        &[[-3.2, 3.2]; MAX_DOF][..n],
+        &[2.0; MAX_DOF][..n],
+        rate,
+        64,
+    )
+    .unwrap();
     ArmDesign {
         k0: [k0; MAX_DOF],
         k1: [k1; MAX_DOF],
@@ -73,8 +79,16 @@ fn ngpc_in_the_continuous_loop_gives_each_joint_its_error_polynomial() {
     let (a, w) = (-k1 / 2.0, (k0 - k1 * k1 / 4.0).sqrt());
     for row in &trace.rows {
         let want = 0.2 * (a * row.t).exp() * ((w * row.t).cos() - a / w * (w * row.t).sin());
-        assert!(((row.q_ref[0] - row.q[0]) - want).abs() < 1e-9 * 0.2, "t {}", row.t);
-        assert!((row.q[1] + 0.4).abs() < 1e-9 * 0.2, "joint 2 moved at {}", row.t);
+        assert!(
+            ((row.q_ref[0] - row.q[0]) - want).abs() < 1e-9 * 0.2,
+            "t {}",
+            row.t
+        );
+        assert!(
+            (row.q[1] + 0.4).abs() < 1e-9 * 0.2,
+            "joint 2 moved at {}",
+            row.t
+        );
     }
 }
 
@@ -130,5 +144,8 @@ fn the_integral_form_removes_a_constant_load_that_ngpc_leaves() {
         );
     }
     let off = ngpc.last.unwrap();
-    assert!((off.q_ref[0] - off.q[0]).abs() > 1e-3, "ngpc keeps an offset");
+    assert!(
+        (off.q_ref[0] - off.q[0]).abs() > 1e-3,
+        "ngpc keeps an offset"
+    );
 }

@@ -96,6 +96,10 @@ pub struct ArmEngine {
     /// The velocities before the last step.
     qd_before: [f64; MAX_DOF],
     steps: u64,
+    /// The external joint loads held (not clamped).
+    load: [f64; MAX_DOF],
+    /// A payload to pick up: when (s), which body (joint index), its lumped mass properties.
+    pickup: Option<(f64, usize, MassProperties)>,
 }
 
 impl std::fmt::Debug for ArmEngine {
@@ -246,7 +250,27 @@ impl ArmEngine {
             tau: [0.0; MAX_DOF],
             qd_before: cfg.qd0,
             steps: 0,
+            load: [0.0; MAX_DOF],
+            pickup: None,
         })
+    }
+
+    /// Picks up a point mass `mass_kg` at `com_m` (in the frame of the link joint `body`
+    /// moves) at `at_s`: from the first step at or after it, that body's mass properties are
+    /// its own and the point's lumped (Steiner), as [`ngpc_core::rigid::Chain::with_point_mass`]
+    /// lumps them for the model plant.
+    pub fn pick_up(&mut self, at_s: f64, body: usize, mass_kg: f64, com_m: [f64; 3]) {
+        if body >= self.spec.dof() {
+            return;
+        }
+        let j = self
+            .spec
+            .chain
+            .with_point_mass(body, mass_kg, com_m)
+            .joints()[body];
+        let inertia = DMat3::from_cols(vec3(j.inertia[0]), vec3(j.inertia[1]), vec3(j.inertia[2]));
+        let mp = MassProperties::with_inertia_matrix(vec3(j.com), j.mass, inertia);
+        self.pickup = Some((at_s, body, mp));
     }
 
     /// The configuration.
@@ -283,11 +307,12 @@ impl ArmEngine {
             let a = *child.rotation() * vec3(j.axis);
             match j.kind {
                 JointKind::Revolute => {
-                    torque[i + 1] += a * self.tau[i];
-                    torque[i] -= a * self.tau[i];
+                    let t = self.tau[i] + self.load[i];
+                    torque[i + 1] += a * t;
+                    torque[i] -= a * t;
                 }
                 JointKind::Prismatic => {
-                    let f = a * self.tau[i];
+                    let f = a * (self.tau[i] + self.load[i]);
                     force[i + 1] += f;
                     force[i] -= f;
                     if i > 0 {
@@ -347,7 +372,24 @@ impl ArmPlant for ArmEngine {
         self.tau
     }
 
+    fn set_load(&mut self, load: &[f64]) {
+        for (i, l) in self.load.iter_mut().enumerate().take(self.spec.dof()) {
+            *l = load
+                .get(i)
+                .copied()
+                .filter(|x| x.is_finite())
+                .unwrap_or(0.0);
+        }
+    }
+
     fn step(&mut self) {
+        if let Some((at, body, mp)) = self.pickup
+            && self.time_s() >= at
+        {
+            let rb = &mut self.world.bodies[self.bodies[body + 1]];
+            rb.set_additional_mass_properties(mp, true);
+            self.pickup = None;
+        }
         self.qd_before = self.measure().qd;
         self.apply_efforts();
         self.world.step();

@@ -1,0 +1,454 @@
+//! What an arm job leaves: the CSV (one row per tick, every signal of every joint), the summary
+//! JSON (each joint's metrics and their worst), and the Rerun recording (each joint's series
+//! and the 3D scene of the arm from its URDF's shapes). Every signal an arm run logs is defined
+//! once, in [`ARM_SIGNALS`].
+
+use std::path::Path;
+
+use ngpc_scenario::arm::{ArmScenario, joint_unit};
+use ngpc_sim::arm::{ArmRow, ArmTrace};
+use ngpc_sim::metrics::Metrics;
+use ngpc_sim::numbers::shortest_text;
+use ngpc_sim::plant::PlantKind;
+use ngpc_sim::plant::urdf::Geometry;
+
+use crate::OutputError;
+use crate::atomic::Target;
+
+/// One run of an arm job.
+pub struct ArmRun<'a> {
+    /// Its controller's label.
+    pub label: &'a str,
+    /// The plant.
+    pub plant: PlantKind,
+    /// What it left.
+    pub trace: &'a ArmTrace,
+}
+
+/// One logged signal of a joint: its column and entity suffix, its meaning, its unit kind
+/// (position, velocity or effort), how it is read from a row.
+pub struct ArmSignal {
+    /// The CSV column's stem (`<stem>_<joint>`) and the entity's last part.
+    pub name: &'static str,
+    /// What it is.
+    pub meaning: &'static str,
+    /// 0: the joint's position unit, 1: its velocity unit, 2: its effort unit.
+    pub unit: u8,
+    /// Whether the forms without an estimate leave it out (NaN).
+    pub estimate: bool,
+    read: fn(&ArmRow, usize) -> f64,
+}
+
+impl ArmSignal {
+    /// The value in `row` for joint `i`.
+    pub fn of(&self, row: &ArmRow, i: usize) -> f64 {
+        (self.read)(row, i)
+    }
+}
+
+/// Every signal an arm run logs per joint, in column order.
+pub const ARM_SIGNALS: [ArmSignal; 9] = [
+    ArmSignal {
+        name: "q",
+        meaning: "joint position",
+        unit: 0,
+        estimate: false,
+        read: |r, i| r.q[i],
+    },
+    ArmSignal {
+        name: "q_ref",
+        meaning: "reference y_d",
+        unit: 0,
+        estimate: false,
+        read: |r, i| r.q_ref[i],
+    },
+    ArmSignal {
+        name: "qd",
+        meaning: "joint velocity",
+        unit: 1,
+        estimate: false,
+        read: |r, i| r.qd[i],
+    },
+    ArmSignal {
+        name: "tau",
+        meaning: "effort applied (after the effort limit)",
+        unit: 2,
+        estimate: false,
+        read: |r, i| r.tau[i],
+    },
+    ArmSignal {
+        name: "tau_cmd",
+        meaning: "effort the law asked for",
+        unit: 2,
+        estimate: false,
+        read: |r, i| r.tau_commanded[i],
+    },
+    ArmSignal {
+        name: "d_hat",
+        meaning: "disturbance estimate",
+        unit: 2,
+        estimate: true,
+        read: |r, i| r.d_hat[i],
+    },
+    ArmSignal {
+        name: "d_true",
+        meaning: "true lumped disturbance against the nominal model",
+        unit: 2,
+        estimate: false,
+        read: |r, i| r.d_true[i],
+    },
+    ArmSignal {
+        name: "load",
+        meaning: "external load on the joint",
+        unit: 2,
+        estimate: false,
+        read: |r, i| r.load[i],
+    },
+    ArmSignal {
+        name: "friction",
+        meaning: "joint friction and damping",
+        unit: 2,
+        estimate: false,
+        read: |r, i| r.friction[i],
+    },
+];
+
+fn unit_of(sc: &ArmScenario, joint: usize, s: &ArmSignal) -> String {
+    let (pos, effort) = joint_unit(sc.spec.joints[joint].kind);
+    match s.unit {
+        0 => pos.to_owned(),
+        1 => format!("{pos}/s"),
+        _ => effort.to_owned(),
+    }
+}
+
+/// The CSV's header: scenario, controller, plant, t_s, then each signal of each joint.
+pub fn csv_header(sc: &ArmScenario) -> Vec<String> {
+    let mut h = vec![
+        "scenario".to_owned(),
+        "controller".into(),
+        "plant".into(),
+        "t_s".into(),
+    ];
+    for (i, j) in sc.spec.joints.iter().enumerate() {
+        for s in &ARM_SIGNALS {
+            h.push(format!("{}_{}[{}]", s.name, j.name, unit_of(sc, i, s)));
+        }
+    }
+    h
+}
+
+fn cell(x: f64) -> String {
+    if x.is_nan() {
+        String::new()
+    } else {
+        shortest_text(x)
+    }
+}
+
+/// Writes the CSV of `runs` to `path`, whole or not at all.
+pub fn write_csv(
+    path: &Path,
+    sc: &ArmScenario,
+    runs: &[ArmRun<'_>],
+) -> Result<Target, OutputError> {
+    let target = Target::plan(path)?;
+    let mut out = Vec::new();
+    {
+        let mut w = crate::csv::writer(&mut out);
+        let fail = |e: csv::Error| OutputError::Write(format!("{}: {e}", path.display()));
+        w.write_record(csv_header(sc)).map_err(fail)?;
+        for run in runs {
+            for row in &run.trace.rows {
+                let mut rec = vec![
+                    sc.name.clone(),
+                    run.label.to_owned(),
+                    run.plant.name().to_owned(),
+                    shortest_text(row.t),
+                ];
+                for i in 0..sc.spec.dof() {
+                    rec.extend(ARM_SIGNALS.iter().map(|s| cell(s.of(row, i))));
+                }
+                w.write_record(&rec).map_err(fail)?;
+            }
+        }
+        w.flush().map_err(|e| OutputError::cannot_write(path, e))?;
+    }
+    target.write_all(&out)?;
+    Ok(target)
+}
+
+/// One joint's metrics in the summary.
+#[derive(serde::Serialize)]
+struct JointSummary<'a> {
+    joint: &'a str,
+    unit: &'static str,
+    #[serde(flatten)]
+    metrics: &'a Metrics,
+}
+
+/// The worst of the joints' metrics (largest errors, longest settling, largest effort).
+#[derive(serde::Serialize, Clone, Copy, Debug, PartialEq)]
+pub struct Worst {
+    /// Largest steady-state |e| over the joints.
+    pub steady_state_error: f64,
+    /// Largest IAE.
+    pub iae: f64,
+    /// Longest 2 % settling time (None: a joint never settles).
+    pub settling_time_s: Option<f64>,
+    /// Largest |τ| over the joints.
+    pub max_abs_u: f64,
+}
+
+/// The worst over a run's joints.
+pub fn worst(m: &[Metrics]) -> Worst {
+    let settle = m
+        .iter()
+        .try_fold(0.0f64, |a, x| x.settling_time_s.map(|s| a.max(s)));
+    Worst {
+        steady_state_error: m.iter().map(|x| x.steady_state_error).fold(0.0, f64::max),
+        iae: m.iter().map(|x| x.iae).fold(0.0, f64::max),
+        settling_time_s: settle,
+        max_abs_u: m.iter().map(|x| x.max_abs_u).fold(0.0, f64::max),
+    }
+}
+
+#[derive(serde::Serialize)]
+struct RunSummary<'a> {
+    scenario: &'a str,
+    controller: &'a str,
+    plant: &'static str,
+    interrupted: bool,
+    joints: Vec<JointSummary<'a>>,
+    worst: Worst,
+}
+
+/// The summary JSON of `runs`: one object per run, each joint's metrics and their worst.
+pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
+    let all: Vec<RunSummary<'_>> = runs
+        .iter()
+        .map(|r| RunSummary {
+            scenario: &sc.name,
+            controller: r.label,
+            plant: r.plant.name(),
+            interrupted: r.trace.interrupted.is_some(),
+            joints: sc
+                .spec
+                .joints
+                .iter()
+                .zip(&r.trace.metrics)
+                .map(|(j, m)| JointSummary {
+                    joint: &j.name,
+                    unit: joint_unit(j.kind).0,
+                    metrics: m,
+                })
+                .collect(),
+            worst: worst(&r.trace.metrics),
+        })
+        .collect();
+    serde_json::to_string_pretty(&all).unwrap_or_default() + "\n"
+}
+
+/// Writes the summary JSON to `path`, whole or not at all.
+pub fn write_summary(
+    path: &Path,
+    sc: &ArmScenario,
+    runs: &[ArmRun<'_>],
+) -> Result<Target, OutputError> {
+    let target = Target::plan(path)?;
+    target.write_all(summary_json(sc, runs).as_bytes())?;
+    Ok(target)
+}
+
+fn color(i: usize) -> rerun::Color {
+    let [r, g, b] = crate::style::run_colour(i);
+    rerun::Color::from_rgb(r, g, b)
+}
+
+/// Writes the recording of `runs` to `path`: per run and joint every signal as a series at
+/// `<plant>/<controller>/<joint>/<signal>`, and the 3D scene `world/<plant>/<controller>`: each
+/// moving body's pose over time (every kept pose) with its shapes from the URDF.
+pub fn write_recording(
+    path: &Path,
+    sc: &ArmScenario,
+    runs: &[ArmRun<'_>],
+) -> Result<Target, OutputError> {
+    let target = Target::plan(path)?;
+    let fail = |e: anyhow::Error| OutputError::Write(format!("{}: {e:#}", path.display()));
+    let id = format!("{}-{:016x}", sc.name, sc.text_hash);
+    let rec = crate::recording::open_id(
+        id,
+        &crate::recording::Sink::File(target.write_path().to_owned()),
+        None,
+    )
+    .map_err(fail)?;
+    for (k, run) in runs.iter().enumerate() {
+        log_run(&rec.rec, sc, k, run).map_err(fail)?;
+    }
+    rec.close().map_err(fail)?;
+    Ok(target)
+}
+
+fn log_run(
+    rec: &rerun::RecordingStream,
+    sc: &ArmScenario,
+    k: usize,
+    run: &ArmRun<'_>,
+) -> anyhow::Result<()> {
+    use crate::recording::TIMELINE;
+    let base = format!("{}/{}", run.plant.name(), run.label);
+    let rows = &run.trace.rows;
+    let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    for (i, j) in sc.spec.joints.iter().enumerate() {
+        for s in &ARM_SIGNALS {
+            let v: Vec<f64> = rows.iter().map(|r| s.of(r, i)).collect();
+            if v.iter().all(|x| x.is_nan()) {
+                continue;
+            }
+            let path = format!("{base}/{}/{}", j.name, s.name);
+            rec.log_static(
+                path.as_str(),
+                &rerun::SeriesLines::new()
+                    .with_names([format!(
+                        "{base} {}: {} [{}]",
+                        j.name,
+                        s.name,
+                        unit_of(sc, i, s)
+                    )])
+                    .with_colors([color(k)])
+                    .with_widths([1.5]),
+            )?;
+            rec.send_columns(
+                path.as_str(),
+                [rerun::TimeColumn::new_duration_secs(
+                    TIMELINE,
+                    t.iter().copied(),
+                )],
+                rerun::Scalars::new(v).columns_of_unit_batches()?,
+            )?;
+        }
+    }
+    log_scene(rec, sc, k, run, &base)
+}
+
+fn f32s(a: [f64; 3]) -> [f32; 3] {
+    a.map(|x| x as f32)
+}
+
+fn quat(r: [[f64; 3]; 3]) -> rerun::Quaternion {
+    // A rotation matrix (row-major) to a unit quaternion (x, y, z, w).
+    let tr = r[0][0] + r[1][1] + r[2][2];
+    let (x, y, z, w) = if tr > 0.0 {
+        let s = (tr + 1.0).sqrt() * 2.0;
+        (
+            (r[2][1] - r[1][2]) / s,
+            (r[0][2] - r[2][0]) / s,
+            (r[1][0] - r[0][1]) / s,
+            0.25 * s,
+        )
+    } else if r[0][0] > r[1][1] && r[0][0] > r[2][2] {
+        let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
+        (
+            0.25 * s,
+            (r[0][1] + r[1][0]) / s,
+            (r[0][2] + r[2][0]) / s,
+            (r[2][1] - r[1][2]) / s,
+        )
+    } else if r[1][1] > r[2][2] {
+        let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
+        (
+            (r[0][1] + r[1][0]) / s,
+            0.25 * s,
+            (r[1][2] + r[2][1]) / s,
+            (r[0][2] - r[2][0]) / s,
+        )
+    } else {
+        let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
+        (
+            (r[0][2] + r[2][0]) / s,
+            (r[1][2] + r[2][1]) / s,
+            0.25 * s,
+            (r[1][0] - r[0][1]) / s,
+        )
+    };
+    rerun::Quaternion::from_xyzw([x as f32, y as f32, z as f32, w as f32])
+}
+
+fn log_scene(
+    rec: &rerun::RecordingStream,
+    sc: &ArmScenario,
+    k: usize,
+    run: &ArmRun<'_>,
+    base: &str,
+) -> anyhow::Result<()> {
+    use crate::recording::TIMELINE;
+    let world = format!("world/{base}");
+    let c = color(k);
+    // The shapes, static, each under its body with its own pose.
+    for (v_i, v) in sc.spec.visuals.iter().enumerate() {
+        let body = if v.body == 0 {
+            format!("{world}/base")
+        } else {
+            format!("{world}/body{}", v.body)
+        };
+        let path = format!("{body}/shape{v_i}");
+        rec.log_static(
+            path.as_str(),
+            &rerun::Transform3D::from_translation_rotation(
+                f32s(v.origin.xyz),
+                quat(v.origin.rotation()),
+            ),
+        )?;
+        match (&v.mesh, v.geometry) {
+            (Some(m), _) if Path::new(m).is_file() => {
+                rec.log_static(path.as_str(), &rerun::Asset3D::from_file_path(m)?)?;
+            }
+            (_, Geometry::Box(s)) => {
+                rec.log_static(
+                    path.as_str(),
+                    &rerun::Boxes3D::from_sizes([f32s(s)])
+                        .with_colors([c])
+                        .with_fill_mode(rerun::FillMode::Solid),
+                )?;
+            }
+            (_, Geometry::Cylinder { radius_m, length_m }) => {
+                rec.log_static(
+                    path.as_str(),
+                    &rerun::Cylinders3D::from_lengths_and_radii(
+                        [length_m as f32],
+                        [radius_m as f32],
+                    )
+                    .with_colors([c])
+                    .with_fill_mode(rerun::FillMode::Solid),
+                )?;
+            }
+            (_, Geometry::Sphere(r)) => {
+                rec.log_static(
+                    path.as_str(),
+                    &rerun::Ellipsoids3D::from_radii([r as f32])
+                        .with_colors([c])
+                        .with_fill_mode(rerun::FillMode::Solid),
+                )?;
+            }
+        }
+    }
+    let poses = &run.trace.poses;
+    if poses.is_empty() {
+        return Ok(());
+    }
+    for b in 0..sc.spec.dof() {
+        let path = format!("{world}/body{}", b + 1);
+        let times = rerun::TimeColumn::new_duration_secs(TIMELINE, poses.iter().map(|p| p.0));
+        let tr: Vec<[f32; 3]> = poses.iter().map(|p| f32s(p.1[b].0)).collect();
+        let rot: Vec<rerun::Quaternion> = poses.iter().map(|p| quat(p.1[b].1)).collect();
+        rec.send_columns(
+            path.as_str(),
+            [times],
+            rerun::Transform3D::update_fields()
+                .with_many_translation(tr)
+                .with_many_quaternion(rot)
+                .columns_of_unit_batches()?,
+        )?;
+    }
+    Ok(())
+}
