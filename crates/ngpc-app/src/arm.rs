@@ -34,6 +34,8 @@ pub struct ArmRequest {
     pub summary: Option<PathBuf>,
     /// What stops it.
     pub interrupt: Interrupt,
+    /// Keep every run's rows (Python hands them back; the CLI does not).
+    pub keep_traces: bool,
 }
 
 /// What the job did and where its recording went.
@@ -56,18 +58,21 @@ pub fn execute(sc: &ArmScenario, req: ArmRequest) -> Result<ArmFinished, Failure
             PathBuf::from("recordings").join(format!("{}.rrd", file_name_for(&sc.name)))
         })
     });
-    let done = arm::run_all(
-        sc,
-        &plants,
-        &req.only,
-        req.duration_s,
-        Some(req.interrupt.token()),
-    )?;
     let outputs = ArmOutputs {
         recording: recording.clone(),
         csv: req.csv,
         summary: req.summary,
     };
-    arm::write_outputs(sc, &done, &outputs)?;
+    let done = arm::execute(
+        sc,
+        &arm::ArmJobRequest {
+            plants: &plants,
+            only: &req.only,
+            duration_s: req.duration_s,
+            stop: Some(req.interrupt.token()),
+            outputs: &outputs,
+            keep_traces: req.keep_traces,
+        },
+    )?;
     Ok(ArmFinished { done, recording })
 }

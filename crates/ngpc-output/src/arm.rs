@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use ngpc_scenario::arm::{ArmScenario, joint_unit};
-use ngpc_sim::arm::{ArmRow, ArmTrace};
+use ngpc_sim::arm::{ArmRow, ArmTrace, Poses};
 use ngpc_sim::metrics::Metrics;
 use ngpc_sim::numbers::shortest_text;
 use ngpc_sim::plant::PlantKind;
@@ -146,20 +146,75 @@ fn cell(x: f64) -> String {
     }
 }
 
-/// Writes the CSV of `runs` to `path`, whole or not at all.
-pub fn write_csv(
-    path: &Path,
-    sc: &ArmScenario,
-    runs: &[ArmRun<'_>],
-) -> Result<Target, OutputError> {
-    let target = Target::plan(path)?;
-    let mut out = Vec::new();
-    {
-        let mut w = crate::csv::writer(&mut out);
-        let fail = |e: csv::Error| OutputError::Write(format!("{}: {e}", path.display()));
-        w.write_record(csv_header(sc)).map_err(fail)?;
-        for run in runs {
-            for row in &run.trace.rows {
+/// Which run a batch belongs to.
+#[derive(Clone, Copy, Debug)]
+pub struct RunTag<'a> {
+    /// Its position in the job (its colour).
+    pub index: usize,
+    /// Its controller's label.
+    pub label: &'a str,
+    /// The plant.
+    pub plant: PlantKind,
+}
+
+/// The outputs of an arm job, open: each planned before any run (a temporary file beside its
+/// target), fed batch by batch while the runs run, committed all or none by the job.
+pub struct ArmWriter {
+    csv: Option<(Target, csv::Writer<std::io::BufWriter<std::fs::File>>)>,
+    rec: Option<(Target, crate::recording::Recording)>,
+    summary: Option<Target>,
+}
+
+fn write_err(path: &Path) -> impl Fn(anyhow::Error) -> OutputError + '_ {
+    move |e| OutputError::Write(format!("{}: {e:#}", path.display()))
+}
+
+impl ArmWriter {
+    /// Plans the outputs asked for and opens them.
+    pub fn open(
+        sc: &ArmScenario,
+        csv_path: Option<&Path>,
+        summary: Option<&Path>,
+        recording: Option<&Path>,
+    ) -> Result<Self, OutputError> {
+        let csv = match csv_path {
+            None => None,
+            Some(p) => {
+                let t = Target::plan(p)?;
+                let f = t.open()?;
+                let mut w = crate::csv::writer(std::io::BufWriter::with_capacity(1 << 20, f));
+                w.write_record(csv_header(sc))
+                    .map_err(|e| OutputError::Write(format!("{}: {e}", p.display())))?;
+                Some((t, w))
+            }
+        };
+        let rec = match recording {
+            None => None,
+            Some(p) => {
+                let t = Target::plan(p)?;
+                let id = format!("{}-{:016x}", sc.name, sc.text_hash);
+                let sink = crate::recording::Sink::File(t.write_path().to_owned());
+                let r = crate::recording::open_id(id, &sink, None).map_err(write_err(p))?;
+                Some((t, r))
+            }
+        };
+        let summary = summary.map(Target::plan).transpose()?;
+        Ok(Self { csv, rec, summary })
+    }
+
+    /// A batch of a run's rows and kept poses; the first batch of a run (`first`) also logs
+    /// its series' styles and its arm's shapes.
+    pub fn rows(
+        &mut self,
+        sc: &ArmScenario,
+        run: RunTag<'_>,
+        first: bool,
+        rows: &[ArmRow],
+        poses: &[Poses],
+    ) -> Result<(), OutputError> {
+        if let Some((t, w)) = &mut self.csv {
+            let fail = |e: csv::Error| OutputError::Write(format!("{}: {e}", t.path().display()));
+            for row in rows {
                 let mut rec = vec![
                     sc.name.clone(),
                     run.label.to_owned(),
@@ -172,10 +227,36 @@ pub fn write_csv(
                 w.write_record(&rec).map_err(fail)?;
             }
         }
-        w.flush().map_err(|e| OutputError::cannot_write(path, e))?;
+        if let Some((t, r)) = &self.rec {
+            log_batch(&r.rec, sc, run, first, rows, poses).map_err(write_err(t.path()))?;
+        }
+        Ok(())
     }
-    target.write_all(&out)?;
-    Ok(target)
+
+    /// Writes what is left (the summary of `runs`), closes every file and hands back the
+    /// targets for the job to commit.
+    pub fn finish(self, sc: &ArmScenario, runs: &[ArmRun<'_>]) -> Result<Vec<Target>, OutputError> {
+        let mut targets = Vec::new();
+        if let Some((t, w)) = self.csv {
+            let buf = w
+                .into_inner()
+                .map_err(|e| OutputError::cannot_write(t.path(), e.error()))?;
+            let f = buf
+                .into_inner()
+                .map_err(|e| OutputError::cannot_write(t.path(), e.error()))?;
+            crate::atomic::sync(&f).map_err(|e| OutputError::cannot_write(t.path(), e))?;
+            targets.push(t);
+        }
+        if let Some((t, r)) = self.rec {
+            r.close().map_err(write_err(t.path()))?;
+            targets.push(t);
+        }
+        if let Some(t) = self.summary {
+            t.write_all(summary_json(sc, runs).as_bytes())?;
+            targets.push(t);
+        }
+        Ok(targets)
+    }
 }
 
 /// One joint's metrics in the summary.
@@ -249,75 +330,46 @@ pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
     serde_json::to_string_pretty(&all).unwrap_or_default() + "\n"
 }
 
-/// Writes the summary JSON to `path`, whole or not at all.
-pub fn write_summary(
-    path: &Path,
-    sc: &ArmScenario,
-    runs: &[ArmRun<'_>],
-) -> Result<Target, OutputError> {
-    let target = Target::plan(path)?;
-    target.write_all(summary_json(sc, runs).as_bytes())?;
-    Ok(target)
-}
-
 fn color(i: usize) -> rerun::Color {
     let [r, g, b] = crate::style::run_colour(i);
     rerun::Color::from_rgb(r, g, b)
 }
 
-/// Writes the recording of `runs` to `path`: per run and joint every signal as a series at
-/// `<plant>/<controller>/<joint>/<signal>`, and the 3D scene `world/<plant>/<controller>`: each
-/// moving body's pose over time (every kept pose) with its shapes from the URDF.
-pub fn write_recording(
-    path: &Path,
-    sc: &ArmScenario,
-    runs: &[ArmRun<'_>],
-) -> Result<Target, OutputError> {
-    let target = Target::plan(path)?;
-    let fail = |e: anyhow::Error| OutputError::Write(format!("{}: {e:#}", path.display()));
-    let id = format!("{}-{:016x}", sc.name, sc.text_hash);
-    let rec = crate::recording::open_id(
-        id,
-        &crate::recording::Sink::File(target.write_path().to_owned()),
-        None,
-    )
-    .map_err(fail)?;
-    for (k, run) in runs.iter().enumerate() {
-        log_run(&rec.rec, sc, k, run).map_err(fail)?;
-    }
-    rec.close().map_err(fail)?;
-    Ok(target)
-}
-
-fn log_run(
+/// One batch of a run in the recording: per joint every signal as a series at
+/// `<plant>/<controller>/<joint>/<signal>`, and the 3D scene `world/<plant>/<controller>`, each
+/// moving body's pose at the kept poses, under which its URDF shapes are logged once.
+fn log_batch(
     rec: &rerun::RecordingStream,
     sc: &ArmScenario,
-    k: usize,
-    run: &ArmRun<'_>,
+    run: RunTag<'_>,
+    first: bool,
+    rows: &[ArmRow],
+    poses: &[Poses],
 ) -> anyhow::Result<()> {
     use crate::recording::TIMELINE;
     let base = format!("{}/{}", run.plant.name(), run.label);
-    let rows = &run.trace.rows;
     let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
     for (i, j) in sc.spec.joints.iter().enumerate() {
         for s in &ARM_SIGNALS {
-            let v: Vec<f64> = rows.iter().map(|r| s.of(r, i)).collect();
-            if v.iter().all(|x| x.is_nan()) {
+            if s.estimate && !rows.iter().any(|r| !s.of(r, i).is_nan()) {
                 continue;
             }
             let path = format!("{base}/{}/{}", j.name, s.name);
-            rec.log_static(
-                path.as_str(),
-                &rerun::SeriesLines::new()
-                    .with_names([format!(
-                        "{base} {}: {} [{}]",
-                        j.name,
-                        s.name,
-                        unit_of(sc, i, s)
-                    )])
-                    .with_colors([color(k)])
-                    .with_widths([1.5]),
-            )?;
+            if first {
+                rec.log_static(
+                    path.as_str(),
+                    &rerun::SeriesLines::new()
+                        .with_names([format!(
+                            "{base} {}: {} [{}]",
+                            j.name,
+                            s.name,
+                            unit_of(sc, i, s)
+                        )])
+                        .with_colors([color(run.index)])
+                        .with_widths([1.5]),
+                )?;
+            }
+            let v: Vec<f64> = rows.iter().map(|r| s.of(r, i)).collect();
             rec.send_columns(
                 path.as_str(),
                 [rerun::TimeColumn::new_duration_secs(
@@ -328,7 +380,11 @@ fn log_run(
             )?;
         }
     }
-    log_scene(rec, sc, k, run, &base)
+    let world = format!("world/{base}");
+    if first {
+        log_shapes(rec, sc, run.index, &world)?;
+    }
+    log_poses(rec, sc, poses, &world)
 }
 
 fn f32s(a: [f64; 3]) -> [f32; 3] {
@@ -374,17 +430,13 @@ fn quat(r: [[f64; 3]; 3]) -> rerun::Quaternion {
     rerun::Quaternion::from_xyzw([x as f32, y as f32, z as f32, w as f32])
 }
 
-fn log_scene(
+fn log_shapes(
     rec: &rerun::RecordingStream,
     sc: &ArmScenario,
     k: usize,
-    run: &ArmRun<'_>,
-    base: &str,
+    world: &str,
 ) -> anyhow::Result<()> {
-    use crate::recording::TIMELINE;
-    let world = format!("world/{base}");
     let c = color(k);
-    // The shapes, static, each under its body with its own pose.
     for (v_i, v) in sc.spec.visuals.iter().enumerate() {
         let body = if v.body == 0 {
             format!("{world}/base")
@@ -432,7 +484,16 @@ fn log_scene(
             }
         }
     }
-    let poses = &run.trace.poses;
+    Ok(())
+}
+
+fn log_poses(
+    rec: &rerun::RecordingStream,
+    sc: &ArmScenario,
+    poses: &[Poses],
+    world: &str,
+) -> anyhow::Result<()> {
+    use crate::recording::TIMELINE;
     if poses.is_empty() {
         return Ok(());
     }

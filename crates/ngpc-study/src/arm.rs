@@ -6,10 +6,13 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicUsize;
 
 use ngpc_core::arm::ArmController;
-use ngpc_output::arm::{self as out, ArmRun};
+use ngpc_output::arm::{ArmRun, ArmWriter, RunTag};
 use ngpc_scenario::arm::ArmScenario;
 use ngpc_sim::LoopMode;
-use ngpc_sim::arm::{ArmJob, ArmModelConfig, ArmModelPlant, ArmTrace, run_arm, run_arm_continuous};
+use ngpc_sim::arm::{
+    ArmJob, ArmModelConfig, ArmModelPlant, ArmRow, ArmRunError, ArmSink, ArmTrace, Poses, run_arm,
+    run_arm_continuous,
+};
 use ngpc_sim::plant::PlantKind;
 use ngpc_sim::plant::arm_engine::{ArmEngine, ArmEngineConfig};
 
@@ -41,6 +44,8 @@ pub struct ArmResult {
 
 /// What an arm job did.
 pub struct ArmDone {
+    /// What the job warns of (a plant that leaves out what the scenario asks).
+    pub warnings: Vec<String>,
     /// The runs that ran, in order (plant, then controller).
     pub runs: Vec<ArmResult>,
     /// The runs that failed, told.
@@ -62,14 +67,15 @@ pub fn engine_plant(sc: &ArmScenario) -> Result<ArmEngine, StudyError> {
     let mut e = ArmEngine::new(&sc.spec, cfg).map_err(|m| {
         StudyError::Failed(format!("{}: the engine plant: {m}", sc.source.display()))
     })?;
-    if let (Some((at, _)), Some(p)) = (sc.picked_up, &sc.payload) {
+    // A payload from the start is picked up before the first step.
+    if let Some(p) = &sc.payload {
         let body = sc
             .spec
             .joints
             .iter()
             .position(|j| j.link == p.link)
             .unwrap_or(0);
-        e.pick_up(at, body, p.mass_kg, p.com_m);
+        e.pick_up(p.at_s, body, p.mass_kg, p.com_m);
     }
     Ok(e)
 }
@@ -88,16 +94,51 @@ pub fn model_plant(sc: &ArmScenario) -> ArmModelPlant {
     ArmModelPlant::new(sc.plant_chain, cfg)
 }
 
-/// Runs every controller (or those labelled in `only`) on each of `plants` for `duration_s`
-/// (the scenario's when `None`), keeping what `keep` says.
-pub fn run_all(
-    sc: &ArmScenario,
-    plants: &[PlantKind],
-    only: &[String],
-    duration_s: Option<f64>,
-    stop: Option<&AtomicUsize>,
-) -> Result<ArmDone, StudyError> {
-    if let Some(l) = only
+/// What an arm job is asked to do.
+pub struct ArmJobRequest<'a> {
+    /// The plants, in order.
+    pub plants: &'a [PlantKind],
+    /// Only these controller labels (empty: all).
+    pub only: &'a [String],
+    /// Instead of the scenario's duration, s.
+    pub duration_s: Option<f64>,
+    /// What stops it.
+    pub stop: Option<&'a AtomicUsize>,
+    /// What it writes.
+    pub outputs: &'a ArmOutputs,
+    /// Keep every run's rows in [`ArmDone::runs`] (else only their metrics and last row).
+    pub keep_traces: bool,
+}
+
+/// The row sink of one run: its batches to the open outputs.
+struct ToWriter<'a> {
+    writer: &'a mut ArmWriter,
+    sc: &'a ArmScenario,
+    index: usize,
+    label: &'a str,
+    plant: PlantKind,
+    first: bool,
+}
+
+impl ArmSink for ToWriter<'_> {
+    fn rows(&mut self, rows: &[ArmRow], poses: &[Poses]) -> Result<(), String> {
+        let tag = RunTag {
+            index: self.index,
+            label: self.label,
+            plant: self.plant,
+        };
+        let first = std::mem::take(&mut self.first);
+        self.writer
+            .rows(self.sc, tag, first, rows, poses)
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Runs every controller (or those labelled in `only`) on each plant, the outputs planned
+/// before any run and fed while the runs run, then committed all or none.
+pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, StudyError> {
+    if let Some(l) = req
+        .only
         .iter()
         .find(|l| !sc.controllers.iter().any(|c| &c.label == *l))
     {
@@ -107,76 +148,98 @@ pub fn run_all(
             labels.join(", ")
         )));
     }
+    let o = req.outputs;
+    let mut writer = ArmWriter::open(
+        sc,
+        o.csv.as_deref(),
+        o.summary.as_deref(),
+        o.recording.as_deref(),
+    )?;
     let mut done = ArmDone {
+        warnings: Vec::new(),
         runs: Vec::new(),
         failures: Vec::new(),
         interrupted: None,
     };
-    let duration = duration_s.unwrap_or(sc.duration_s);
-    for &plant in plants {
-        for c in sc
-            .controllers
-            .iter()
-            .filter(|c| only.is_empty() || only.contains(&c.label))
-        {
-            let mut ctrl = ArmController::new(sc.nominal, c.form, c.design)
-                .map_err(|e| StudyError::Failed(format!("{}: {e}", c.label)))?;
-            let period = sc.step_s * sc.period_steps as f64;
-            let job = ArmJob {
-                references: &sc.references,
-                loads: &sc.loads,
-                nominal: &sc.nominal,
-                period_steps: sc.period_steps,
-                duration_s: duration,
-                mode: if plant == PlantKind::Model {
-                    sc.model_loop
-                } else {
-                    LoopMode::Sampled
-                },
-                keep_trace: true,
-                poses_every: ((FRAME_PERIOD_S / period).round() as usize).max(1),
-                stop,
-            };
-            let result = match (plant, job.mode) {
-                (PlantKind::Engine, _) => {
-                    let mut p = engine_plant(sc)?;
-                    run_arm(&mut p, &mut ctrl, &job)
-                }
-                (PlantKind::Model, LoopMode::Continuous) => {
-                    run_arm_continuous(&mut model_plant(sc), &mut ctrl, &job)
-                }
-                (PlantKind::Model, LoopMode::Sampled) => {
-                    run_arm(&mut model_plant(sc), &mut ctrl, &job)
-                }
-            };
-            match result {
-                Ok(trace) => {
-                    let stopped = trace.interrupted;
-                    done.runs.push(ArmResult {
-                        label: c.label.clone(),
-                        plant,
-                        trace,
-                    });
-                    if stopped.is_some() {
-                        done.interrupted = stopped;
-                        return Ok(done);
-                    }
-                }
-                Err(e) => done
-                    .failures
-                    .push(format!("{} on the {plant} plant: {e}", c.label)),
+    if req.plants.contains(&PlantKind::Model)
+        && sc.friction
+        && sc.spec.joints.iter().any(|j| j.friction > 0.0)
+    {
+        done.warnings.push(format!(
+            "{}: the model plant has no Coulomb joint friction (the URDF's <dynamics friction> acts \
+             on the engine plant only); its runs go without it",
+            sc.source.display()
+        ));
+    }
+    let duration = req.duration_s.unwrap_or(sc.duration_s);
+    let chosen = sc
+        .controllers
+        .iter()
+        .filter(|c| req.only.is_empty() || req.only.contains(&c.label));
+    let runs: Vec<_> = req
+        .plants
+        .iter()
+        .flat_map(|&p| chosen.clone().map(move |c| (p, c)))
+        .collect();
+    for (index, (plant, c)) in runs.into_iter().enumerate() {
+        let mut ctrl = ArmController::new(sc.nominal, c.form, c.design)
+            .map_err(|e| StudyError::Failed(format!("{}: {e}", c.label)))?;
+        let period = sc.step_s * sc.period_steps as f64;
+        let mut sink = ToWriter {
+            writer: &mut writer,
+            sc,
+            index,
+            label: &c.label,
+            plant,
+            first: true,
+        };
+        let mut job = ArmJob {
+            references: &sc.references,
+            loads: &sc.loads,
+            nominal: &sc.nominal,
+            period_steps: sc.period_steps,
+            duration_s: duration,
+            mode: if plant == PlantKind::Model {
+                sc.model_loop
+            } else {
+                LoopMode::Sampled
+            },
+            keep_trace: req.keep_traces,
+            poses_every: ((FRAME_PERIOD_S / period).round() as usize).max(1),
+            stop: req.stop,
+            sink: Some(&mut sink),
+        };
+        let result = match (plant, job.mode) {
+            (PlantKind::Engine, _) => {
+                let mut p = engine_plant(sc)?;
+                run_arm(&mut p, &mut ctrl, &mut job)
             }
+            (PlantKind::Model, LoopMode::Continuous) => {
+                run_arm_continuous(&mut model_plant(sc), &mut ctrl, &mut job)
+            }
+            (PlantKind::Model, LoopMode::Sampled) => {
+                run_arm(&mut model_plant(sc), &mut ctrl, &mut job)
+            }
+        };
+        match result {
+            Ok(trace) => {
+                let stopped = trace.interrupted;
+                done.runs.push(ArmResult {
+                    label: c.label.clone(),
+                    plant,
+                    trace,
+                });
+                if stopped.is_some() {
+                    done.interrupted = stopped;
+                    break;
+                }
+            }
+            Err(ArmRunError::Output(e)) => return Err(StudyError::Failed(e)),
+            Err(e) => done
+                .failures
+                .push(format!("{} on the {plant} plant: {e}", c.label)),
         }
     }
-    Ok(done)
-}
-
-/// Writes the outputs of `done`, every one or none.
-pub fn write_outputs(
-    sc: &ArmScenario,
-    done: &ArmDone,
-    outputs: &ArmOutputs,
-) -> Result<(), StudyError> {
     let runs: Vec<ArmRun<'_>> = done
         .runs
         .iter()
@@ -186,16 +249,7 @@ pub fn write_outputs(
             trace: &r.trace,
         })
         .collect();
-    let mut targets = Vec::new();
-    if let Some(p) = &outputs.csv {
-        targets.push(out::write_csv(p, sc, &runs)?);
-    }
-    if let Some(p) = &outputs.summary {
-        targets.push(out::write_summary(p, sc, &runs)?);
-    }
-    if let Some(p) = &outputs.recording {
-        targets.push(out::write_recording(p, sc, &runs)?);
-    }
+    let targets = writer.finish(sc, &runs)?;
     ngpc_output::atomic::commit_all(targets)?;
-    Ok(())
+    Ok(done)
 }

@@ -105,8 +105,12 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
         csv: a.csv.clone(),
         summary: a.summary.clone(),
         interrupt: cli::catch_signals()?,
+        keep_traces: false,
     };
     let fin = app_arm::execute(&sc, req)?;
+    for w in &fin.done.warnings {
+        eprintln!("warning: {w}");
+    }
     let mut o = sc.describe().join("\n") + "\n";
     o.push_str(&table(&sc, &fin.done));
     if let Some(p) = &fin.recording {

@@ -15,8 +15,8 @@ mod stream;
 pub use crate::style::DISTURBANCE_RANGE_FROM;
 pub use crate::{BATCH_ROWS, RunDesc};
 pub use file::{
-    APP_ID, Connection, DEFAULT_CONNECT_TIMEOUT_S, Sink, Viewer, Waited, connect, open, open_id,
-    recording_id, verify,
+    APP_ID, Connection, DEFAULT_CONNECT_TIMEOUT_S, Recording, Sink, Viewer, Waited, connect, open,
+    open_id, recording_id, verify,
 };
 pub use output::{RecordingOutput, ViewerSlot};
 pub use scene::{FRAME_PERIOD_S, TIMELINE, entity_path};

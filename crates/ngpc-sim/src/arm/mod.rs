@@ -23,6 +23,16 @@ use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::plant::LoadProfile;
 use crate::plant::arm::ArmPlant;
 
+/// Rows per batch an [`ArmSink`] receives while the run runs.
+pub const ARM_BATCH_ROWS: usize = 4096;
+
+/// Receives an arm run's rows (and its kept poses) in batches while it runs, so that outputs
+/// stream and memory does not grow with the run.
+pub trait ArmSink {
+    /// One batch; an error stops the run.
+    fn rows(&mut self, rows: &[ArmRow], poses: &[Poses]) -> Result<(), String>;
+}
+
 /// What one arm run needs besides its plant and controller.
 pub struct ArmJob<'a> {
     /// One reference per joint.
@@ -43,6 +53,9 @@ pub struct ArmJob<'a> {
     pub poses_every: usize,
     /// Set to a signal number to stop at the next tick.
     pub stop: Option<&'a AtomicUsize>,
+    /// Receives the rows while the run runs (`keep_trace` false then drops each batch once
+    /// the sink has it).
+    pub sink: Option<&'a mut dyn ArmSink>,
 }
 
 /// One tick's signals, per joint (the first `dof` entries).
@@ -112,23 +125,23 @@ pub enum ArmRunError {
         /// Which joint (its index).
         joint: usize,
     },
-    /// The continuous loop runs on the model plant only.
-    #[error("the continuous loop needs the model plant")]
-    ContinuousNeedsModel,
+    /// An output that receives the rows failed.
+    #[error("{0}")]
+    Output(String),
 }
 
-fn sample(job: &ArmJob<'_>, n: usize, t: f64) -> ArmRef {
+fn sample(refs: &[JointReference], n: usize, t: f64) -> ArmRef {
     let mut r = ArmRef::default();
-    for i in 0..n {
-        r.set(i, &job.references[i].sample(t));
+    for (i, joint) in refs.iter().enumerate().take(n) {
+        r.set(i, &joint.sample(t));
     }
     r
 }
 
-fn load_at(job: &ArmJob<'_>, n: usize, t: f64) -> Vec8 {
+fn load_at(loads: &[LoadProfile], n: usize, t: f64) -> Vec8 {
     core::array::from_fn(|i| {
         if i < n {
-            job.loads.get(i).map_or(0.0, |l| l.at(t))
+            loads.get(i).map_or(0.0, |l| l.at(t))
         } else {
             0.0
         }
@@ -152,6 +165,9 @@ struct Recorder {
     trace: ArmTrace,
     keep: bool,
     poses_every: usize,
+    /// Rows and poses not yet given to the sink.
+    sent_rows: usize,
+    sent_poses: usize,
 }
 
 impl Recorder {
@@ -177,9 +193,33 @@ impl Recorder {
                 interrupted: None,
                 last: None,
             },
-            keep: job.keep_trace,
+            keep: job.keep_trace || job.sink.is_some(),
             poses_every: job.poses_every,
+            sent_rows: 0,
+            sent_poses: 0,
         }
+    }
+
+    /// Gives the rows and poses not yet sent to the sink (when there are `at_least`); drops
+    /// them where the trace is not kept.
+    fn flush(&mut self, job: &mut ArmJob<'_>, at_least: usize) -> Result<(), ArmRunError> {
+        let Some(sink) = job.sink.as_deref_mut() else {
+            return Ok(());
+        };
+        let t = &mut self.trace;
+        if at_least > 0 && t.rows.len() - self.sent_rows < at_least {
+            return Ok(());
+        }
+        sink.rows(&t.rows[self.sent_rows..], &t.poses[self.sent_poses..])
+            .map_err(ArmRunError::Output)?;
+        if job.keep_trace {
+            self.sent_rows = t.rows.len();
+            self.sent_poses = t.poses.len();
+        } else {
+            t.rows.clear();
+            t.poses.clear();
+        }
+        Ok(())
     }
 
     fn push(&mut self, k: usize, row: ArmRow, plant: &dyn ArmPlant) {
@@ -202,7 +242,13 @@ impl Recorder {
         self.trace.last = Some(row);
     }
 
-    fn finish(mut self, job: &ArmJob<'_>, end_s: f64, state: (&Vec8, usize)) -> ArmTrace {
+    fn finish(
+        mut self,
+        job: &mut ArmJob<'_>,
+        end_s: f64,
+        state: (&Vec8, usize),
+    ) -> Result<ArmTrace, ArmRunError> {
+        self.flush(job, 0)?;
         let (q, n) = state;
         self.trace.metrics = (0..n)
             .map(|i| {
@@ -210,7 +256,7 @@ impl Recorder {
                 self.acc[i].finish(q[i], r, end_s)
             })
             .collect();
-        self.trace
+        Ok(self.trace)
     }
 }
 
@@ -220,7 +266,7 @@ impl Recorder {
 pub fn run_arm(
     plant: &mut dyn ArmPlant,
     ctrl: &mut ArmController,
-    job: &ArmJob<'_>,
+    job: &mut ArmJob<'_>,
 ) -> Result<ArmTrace, ArmRunError> {
     let n = ctrl.chain().dof();
     let h = plant.step_s();
@@ -229,7 +275,7 @@ pub fn run_arm(
     let ticks = (job.duration_s / period).round() as usize;
     let mut rec = Recorder::new(job, n, t0, period);
     let s0 = plant.measure();
-    ctrl.start(&s0.q, &s0.qd, &sample(job, n, t0));
+    ctrl.start(&s0.q, &s0.qd, &sample(job.references, n, t0));
     for k in 0..=ticks {
         let t = t0 + k as f64 * period;
         if let Some(sig) = job
@@ -244,10 +290,10 @@ pub fn run_arm(
         if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
             return Err(ArmRunError::Diverged { time_s: t, joint });
         }
-        let r = sample(job, n, t);
+        let r = sample(job.references, n, t);
         let out = ctrl.law(&s.q, &s.qd, &r);
         let tau = plant.command(&out.tau);
-        let load = load_at(job, n, t);
+        let load = load_at(job.loads, n, t);
         plant.set_load(&load);
         let mut row = ArmRow {
             t,
@@ -269,7 +315,7 @@ pub fn run_arm(
             .map_err(|source| ArmRunError::Control { time_s: t, source })?;
         for step in 0..job.period_steps {
             if step > 0 {
-                plant.set_load(&load_at(job, n, plant.time_s()));
+                plant.set_load(&load_at(job.loads, n, plant.time_s()));
             }
             plant.step();
             if step == 0 {
@@ -280,10 +326,11 @@ pub fn run_arm(
             }
         }
         rec.push(k, row, plant);
+        rec.flush(job, ARM_BATCH_ROWS)?;
     }
     let end = plant.measure();
     let end_s = rec.trace.last.map_or(t0, |r| r.t);
-    Ok(rec.finish(job, end_s, (&end.q, n)))
+    rec.finish(job, end_s, (&end.q, n))
 }
 
 /// Runs the continuous loop on the model plant: the law in every RK4 stage, the controller's
@@ -291,7 +338,7 @@ pub fn run_arm(
 pub fn run_arm_continuous(
     plant: &mut ArmModelPlant,
     ctrl: &mut ArmController,
-    job: &ArmJob<'_>,
+    job: &mut ArmJob<'_>,
 ) -> Result<ArmTrace, ArmRunError> {
     let n = ctrl.chain().dof();
     let h = plant.step_s();
@@ -299,9 +346,10 @@ pub fn run_arm_continuous(
     let ticks = (job.duration_s / h).round() as usize;
     let mut rec = Recorder::new(job, n, t0, h);
     let s0 = plant.measure();
-    ctrl.start(&s0.q, &s0.qd, &sample(job, n, t0));
-    let reference = |t: f64| sample(job, n, t);
-    let load = |t: f64| load_at(job, n, t);
+    ctrl.start(&s0.q, &s0.qd, &sample(job.references, n, t0));
+    let (refs, loads) = (job.references, job.loads);
+    let reference = |t: f64| sample(refs, n, t);
+    let load = |t: f64| load_at(loads, n, t);
     for k in 0..=ticks {
         let t = t0 + k as f64 * h;
         if let Some(sig) = job
@@ -316,7 +364,7 @@ pub fn run_arm_continuous(
         if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
             return Err(ArmRunError::Diverged { time_s: t, joint });
         }
-        let r = sample(job, n, t);
+        let r = sample(job.references, n, t);
         if k == ticks {
             let out = ctrl.law(&s.q, &s.qd, &r);
             let tau = plant.command(&out.tau);
@@ -332,10 +380,11 @@ pub fn run_arm_continuous(
         row.d_true = true_disturbance(job.nominal, &s.q, &s.qd, &qdd, &tau);
         row.friction = plant.joint_friction();
         rec.push(k, row, plant);
+        rec.flush(job, ARM_BATCH_ROWS)?;
     }
     let end = plant.measure();
     let end_s = rec.trace.last.map_or(t0, |r| r.t);
-    Ok(rec.finish(job, end_s, (&end.q, n)))
+    rec.finish(job, end_s, (&end.q, n))
 }
 
 fn row_of(

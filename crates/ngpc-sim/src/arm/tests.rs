@@ -61,7 +61,7 @@ fn ngpc_in_the_continuous_loop_gives_each_joint_its_error_polynomial() {
     let d = design(&chain, 3, 1.0, 20.0);
     let q0 = [0.1, -0.4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     let refs = steps(&[(0.1, 0.3), (-0.4, -0.4)]);
-    let job = ArmJob {
+    let mut job = ArmJob {
         references: &refs,
         loads: &[],
         nominal: &chain,
@@ -71,10 +71,11 @@ fn ngpc_in_the_continuous_loop_gives_each_joint_its_error_polynomial() {
         keep_trace: true,
         poses_every: 0,
         stop: None,
+        sink: None,
     };
     let mut plant = ArmModelPlant::new(chain, ArmModelConfig::at_rest(q0));
     let mut c = ArmController::new(chain, ArmForm::Ngpc, d).unwrap();
-    let trace = run_arm_continuous(&mut plant, &mut c, &job).unwrap();
+    let trace = run_arm_continuous(&mut plant, &mut c, &mut job).unwrap();
     let (k0, k1) = (d.k0[0], d.k1[0]);
     let (a, w) = (-k1 / 2.0, (k0 - k1 * k1 / 4.0).sqrt());
     for row in &trace.rows {
@@ -111,7 +112,7 @@ fn the_integral_form_removes_a_constant_load_that_ngpc_leaves() {
         LoadProfile::default(),
     ];
     let run = |form| {
-        let job = ArmJob {
+        let mut job = ArmJob {
             references: &refs,
             loads: &loads,
             nominal: &nominal,
@@ -121,10 +122,11 @@ fn the_integral_form_removes_a_constant_load_that_ngpc_leaves() {
             keep_trace: true,
             poses_every: 0,
             stop: None,
+            sink: None,
         };
         let mut plant = ArmModelPlant::new(truth, ArmModelConfig::at_rest(q0));
         let mut c = ArmController::new(nominal, form, d).unwrap();
-        run_arm(&mut plant, &mut c, &job).unwrap()
+        run_arm(&mut plant, &mut c, &mut job).unwrap()
     };
     let integral = run(ArmForm::NgpcIntegral);
     let observer = run(ArmForm::NgpcObserver);
