@@ -290,6 +290,18 @@ impl Scenario {
         }
         // As a file is read (`ngpc_sim::input`): a leading byte-order mark is not part of the text.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        if arm::is_arm(text) {
+            let at = text.find(arm::ARM_MODEL_KIND).unwrap_or(0);
+            return Err(ScenarioError::Value {
+                file: path.to_owned(),
+                line: text[..at].matches('\n').count() + 1,
+                key: "model.kind".to_owned(),
+                value: format!("\"{}\"", arm::ARM_MODEL_KIND),
+                allowed: "an arm scenario: this command reads slider and formula scenarios; \
+                          `ngpc run` runs an arm scenario"
+                    .to_owned(),
+            });
+        }
         // A model written as formulas is read (and its relative degrees found) first.
         let formula = if is_formula(text) {
             let f = formula::read_formula(text, path)?;
