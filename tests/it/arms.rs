@@ -34,7 +34,7 @@ fn arms() -> Vec<(&'static str, ngpc_testbed::plant::ArmSpec, Vec8)> {
         (
             "panda-like",
             fingers,
-            vec![0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
+            vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785],
         ),
     ]
     .into_iter()
@@ -54,7 +54,7 @@ fn arms() -> Vec<(&'static str, ngpc_testbed::plant::ArmSpec, Vec8)> {
 }
 
 /// r = 3, T = 1 s on every joint (the paper's k0 = 280/3, k1 = 16), X for `rate`.
-fn design(spec: &ngpc_testbed::plant::ArmSpec, rate: f64) -> ArmDesign {
+fn design(spec: &ngpc_testbed::plant::ArmSpec, q0: &Vec8, rate: f64) -> ArmDesign {
     let g = Gains::new(2, 3, 1.0).unwrap();
     let n = spec.dof();
     let ranges: Vec<[f64; 2]> = spec
@@ -62,7 +62,7 @@ fn design(spec: &ngpc_testbed::plant::ArmSpec, rate: f64) -> ArmDesign {
         .iter()
         .map(|j| j.limits.unwrap_or([-3.1, 3.1]))
         .collect();
-    let b = observer_bound(&spec.chain, &ranges, &vec![1.0; n], rate, 256).unwrap();
+    let b = observer_bound(&spec.chain, &q0[..n], &ranges, &vec![1.0; n], rate, 256).unwrap();
     ArmDesign {
         k0: [g.k[0]; MAX_DOF],
         k1: [g.k[1]; MAX_DOF],
@@ -111,7 +111,7 @@ fn job<'a>(
 fn ngpc_decouples_every_joint_of_the_shipped_arms() {
     for (name, spec, start) in arms() {
         let n = spec.dof();
-        let d = design(&spec, 20.0);
+        let d = design(&spec, &start, 20.0);
         let (k0, k1) = (d.k0[0], d.k1[0]);
         let (a, w) = (-k1 / 2.0, (k0 - k1 * k1 / 4.0).sqrt());
         for j in 0..n {
@@ -167,8 +167,9 @@ fn the_observer_converges_at_least_at_its_guaranteed_rate_on_the_seven_joint_arm
     let n = spec.dof();
     let rate = 20.0;
     let ranges: Vec<[f64; 2]> = spec.joints.iter().map(|j| j.limits.unwrap()).collect();
-    let bound = observer_bound(&spec.chain, &ranges, &vec![1.0; n], rate, 512).unwrap();
-    let d = design(&spec, rate);
+    let bound =
+        observer_bound(&spec.chain, &start[..n], &ranges, &vec![1.0; n], rate, 512).unwrap();
+    let d = design(&spec, &start, rate);
     let dist: Vec8 = core::array::from_fn(|i| if i < n { 2.0 - 0.3 * i as f64 } else { 0.0 });
     let loads: Vec<LoadProfile> = (0..n)
         .map(|i| LoadProfile {
@@ -272,11 +273,13 @@ fn predicted_offset(sc: &ArmScenario, q: &Vec8, f: &Vec8) -> Vec8 {
 }
 
 /// The friction and payload table on the engine (the two-link arm, 1.2 kg carried where the
-/// model has 1.0 kg, joint Coulomb friction on): the observer and integral forms end within
-/// 1e-6 rad; NGPC alone keeps the offset −K0⁻¹M⁻¹d. Friction off, d is the payload's weight
-/// error alone and the offset is predicted to 0.1 %; friction on, the friction that would
-/// explain the measured offset is one the joints can give (|f_i| ≤ the URDF's level). The
-/// per-joint PID runs beside them.
+/// model has 1.0 kg, joint Coulomb friction on, observer rate 40 /s): the observer and integral
+/// forms end within 1e-6 rad; NGPC alone keeps the offset −K0⁻¹M⁻¹d. Friction off, d is the
+/// payload's weight error alone and the offset is predicted to 0.1 %; friction on, the friction
+/// that would explain the measured offset is one the joints can give (|f_i| ≤ the URDF's
+/// level). The per-joint PID runs beside them. On the SCARA and the seven-joint arm the two
+/// forms take out at least 95 % of NGPC's offset (their stuck joints, light against their
+/// friction, approach the last microradians slowly: docs/robots.md gives the numbers).
 #[test]
 fn on_the_engine_the_observer_and_integral_forms_remove_friction_and_payload_error() {
     let mut sc =
@@ -326,6 +329,28 @@ fn on_the_engine_the_observer_and_integral_forms_remove_friction_and_payload_err
                 }
             }
             _ => {}
+        }
+    }
+    for arm in ["scara", "panda"] {
+        let other = ArmScenario::load(
+            &root().join(format!("models/scenarios/arms/{arm}-payload-error.toml")),
+        )
+        .unwrap();
+        let done = run(&other);
+        let worst = |label: &str| {
+            let r = done.runs.iter().find(|r| r.label == label).unwrap();
+            let last = r.trace.last.unwrap();
+            (0..other.spec.dof())
+                .map(|i| (last.q_ref[i] - last.q[i]).abs())
+                .fold(0.0, f64::max)
+        };
+        let ngpc = worst("ngpc");
+        for label in ["ngpc-observer", "ngpc-integral"] {
+            eprintln!(
+                "{arm}: {label} final |e| {:.3e}, ngpc {ngpc:.3e}",
+                worst(label)
+            );
+            assert!(worst(label) <= 0.05 * ngpc, "{arm}: {label}");
         }
     }
     sc.friction = false;

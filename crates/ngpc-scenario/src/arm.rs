@@ -274,7 +274,7 @@ impl ArmScenario {
         for c in self.controllers.iter().filter(|c| c.form.has_estimate()) {
             let b = &c.bound;
             out.push(format!(
-                "{}: M over the joint ranges ({} poses): eigenvalues {}..{}; X = 1/({} /s · max M_ii); \
+                "{}: M over the joint ranges ({} poses): eigenvalues {}..{}; X = 1/({} /s · M_ii(start)); \
                  guaranteed observer rate {} /s; ref. [30]'s condition at the velocity limits: \
                  min Γ = {} ({})",
                 c.label,
@@ -926,8 +926,8 @@ fn read_controllers(
             k0[i] = g.k[0];
             k1[i] = g.k[1];
         }
-        let bound =
-            observer_bound(nominal, &ranges, &qd_max, rate, BOUND_SAMPLES).map_err(|err| {
+        let bound = observer_bound(nominal, &start[..n], &ranges, &qd_max, rate, BOUND_SAMPLES)
+            .map_err(|err| {
                 cx.err(
                     line,
                     &format!("controller[{ci}]"),

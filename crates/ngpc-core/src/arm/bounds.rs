@@ -25,7 +25,8 @@ pub struct ObserverBound {
     pub m_max: f64,
     /// Each joint's largest M_ii over the samples.
     pub m_diag_max: Vec8,
-    /// The X chosen: x_i = 1/(rate·max M_ii).
+    /// The X chosen: x_i = 1/(rate·M_ii(q0)), the rate asked for on each joint's own inertia
+    /// at the start pose.
     pub x: Vec8,
     /// The rate (1/s) X guarantees: γ = 1/max λ_max(X^{1/2} M X^{1/2}), in the norm |X^{1/2}ε|.
     pub rate: f64,
@@ -54,10 +55,12 @@ fn halton(mut i: u32, base: u32) -> f64 {
 
 /// Samples M over the box `ranges` (one `[lo, hi]` per joint; a continuous joint's is
 /// `[−π, π]`) at `samples` Halton points and the box's centre, picks X for the observer rate
-/// `rate` (1/s) and reports what it guarantees; `qd_max` (per joint) bounds Ṁ for ref. [30]'s
+/// `rate` (1/s) on each joint's inertia at the start pose `q0` and reports what it guarantees
+/// over the whole box; `qd_max` (per joint) bounds Ṁ for ref. [30]'s
 /// condition. Refused when M is not positive definite at a sampled pose.
 pub fn observer_bound(
     chain: &Chain,
+    q0: &[f64],
     ranges: &[[f64; 2]],
     qd_max: &[f64],
     rate: f64,
@@ -109,8 +112,9 @@ pub fn observer_bound(
             out.m_diag_max[i] = out.m_diag_max[i].max(m[i][i]);
         }
     }
+    let m0 = chain.mass_matrix(q0);
     for i in 0..n {
-        out.x[i] = 1.0 / (rate * out.m_diag_max[i]);
+        out.x[i] = 1.0 / (rate * m0[i][i]);
     }
     let (x_min, x_max) = out.x[..n]
         .iter()

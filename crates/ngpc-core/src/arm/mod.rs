@@ -174,6 +174,17 @@ pub struct ArmController {
     form: ArmForm,
     design: ArmDesign,
     z: Vec8,
+    /// The sampled observer's last period, waiting for the measurement that ends it.
+    pending: Option<Period>,
+}
+
+/// One control period of the sampled observer: the state and efforts at its start, its length.
+#[derive(Clone, Copy, Debug)]
+struct Period {
+    q: Vec8,
+    qd: Vec8,
+    tau: Vec8,
+    h: f64,
 }
 
 /// The model's quantities at one measured state.
@@ -217,6 +228,7 @@ impl ArmController {
             form,
             design,
             z: [0.0; MAX_DOF],
+            pending: None,
         })
     }
 
@@ -264,6 +276,7 @@ impl ArmController {
     /// The start that makes d̂(0) = 0 (bumpless: the loop starts as plain NGPC would); the
     /// PID's integral starts at 0.
     pub fn start(&mut self, q: &[f64], qd: &[f64], r: &ArmRef) {
+        self.pending = None;
         let n = self.chain.dof();
         let s = self.at(q, qd, r, false);
         let d = &self.design;
@@ -354,11 +367,10 @@ impl ArmController {
         }
     }
 
-    /// Advances the state over one control period `h` with the state and the applied efforts
-    /// `tau` held (the sampled loop): the integral by Euler as the SISO integral is; the
-    /// observer's linear ODE solved exactly over the period, as the SISO observer is,
-    /// z⁺ = w + e^{−Lh}(z − w) with e^{−Lh} = S⁻¹ V e^{−hΛ⁻¹} Vᵀ S (S = X^{1/2},
-    /// S M S = V Λ Vᵀ), stable for any period.
+    /// Advances the state over one control period `h` with the applied efforts `tau` held
+    /// (the sampled loop): the integral by Euler, as the SISO integral is. The observer's
+    /// period is closed by the next [`ArmController::measure`], which sees how the velocity
+    /// changed over it.
     pub fn advance(
         &mut self,
         q: &[f64],
@@ -371,35 +383,15 @@ impl ArmController {
         match self.form {
             ArmForm::Ngpc => {}
             ArmForm::NgpcObserver => {
-                let x = &self.design.x;
-                let s = self.at(q, qd, r, true);
-                let sq: Vec8 = core::array::from_fn(|i| if i < n { libm_sqrt(x[i]) } else { 0.0 });
-                let mut sms = [[0.0; MAX_DOF]; MAX_DOF];
-                for i in 0..n {
-                    for j in 0..n {
-                        sms[i][j] = sq[i] * s.m[i][j] * sq[j];
-                    }
-                }
-                let (lam, v) = linalg::sym_eigen(&sms, n);
-                if let Some(j) = (0..n).find(|&j| lam[j].is_nan() || lam[j] <= 0.0) {
-                    return Err(ArmError::Singular { joint: j });
-                }
-                // y = S (z − w), then V e^{−h/λ} Vᵀ y, then S⁻¹.
-                let mut y = [0.0; MAX_DOF];
-                let mut w = [0.0; MAX_DOF];
-                for i in 0..n {
-                    w[i] = s.bias[i] - tau[i] - qd[i] / x[i];
-                    y[i] = sq[i] * (self.z[i] - w[i]);
-                }
-                let mut c = [0.0; MAX_DOF];
-                for k in 0..n {
-                    let proj: f64 = (0..n).map(|i| v[i][k] * y[i]).sum();
-                    c[k] = proj * crate::math::exp(-h / lam[k]);
-                }
-                for i in 0..n {
-                    let back: f64 = (0..n).map(|k| v[i][k] * c[k]).sum();
-                    self.z[i] = w[i] + back / sq[i];
-                }
+                let take = |v: &[f64]| -> Vec8 {
+                    core::array::from_fn(|i| if i < n { v[i] } else { 0.0 })
+                };
+                self.pending = Some(Period {
+                    q: take(q),
+                    qd: take(qd),
+                    tau: take(tau),
+                    h,
+                });
             }
             _ => {
                 let s = self.at(q, qd, r, false);
@@ -407,6 +399,56 @@ impl ArmController {
                     self.z[i] += s.e[i] * h;
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// The sampled observer's update at a new measurement `qd` (a no-op for the other forms
+    /// and before the first period): over the period just ended, with q and τ held, the
+    /// disturbance the velocity change shows is d_k = M(q_k)(q̇_{k+1} − q̇_k)/h + C q̇_k + g − τ_k,
+    /// and the estimate moves towards it as the observer's ODE d̂̇ = L(d − d̂) moves it over h
+    /// with d held: d̂⁺ = d̂ + (1 − e^{−Lh})(d_k − d̂), with e^{−Lh} = S⁻¹ V e^{−hΛ⁻¹} Vᵀ S
+    /// (S = X^{1/2}, S M S = V Λ Vᵀ). The gain 1 − e^{−Lh} lies between 0 and 1 in every
+    /// direction, so the update is stable for any period and any spread of M's eigenvalues
+    /// (integrating [30]'s z with q̇ held is not: its error grows by h·L where h·L ≫ 1). As
+    /// h → 0 it is the continuous observer; the state kept is [30]'s z = d̂ − X⁻¹q̇.
+    pub fn measure(&mut self, qd: &[f64]) -> Result<(), ArmError> {
+        let Some(p) = self.pending.take() else {
+            return Ok(());
+        };
+        let n = self.chain.dof();
+        let x = &self.design.x;
+        let m = self.chain.mass_matrix(&p.q);
+        let b = self.chain.bias(&p.q, &p.qd);
+        let dv: Vec8 = core::array::from_fn(|i| if i < n { (qd[i] - p.qd[i]) / p.h } else { 0.0 });
+        let mdv = linalg::mul(&m, &dv, n);
+        let sq: Vec8 = core::array::from_fn(|i| if i < n { libm_sqrt(x[i]) } else { 0.0 });
+        let mut sms = [[0.0; MAX_DOF]; MAX_DOF];
+        for i in 0..n {
+            for j in 0..n {
+                sms[i][j] = sq[i] * m[i][j] * sq[j];
+            }
+        }
+        let (lam, v) = linalg::sym_eigen(&sms, n);
+        if let Some(j) = (0..n).find(|&j| lam[j].is_nan() || lam[j] <= 0.0) {
+            return Err(ArmError::Singular { joint: j });
+        }
+        // y = S (d_k − d̂), then V (1 − e^{−h/λ}) Vᵀ y, then S⁻¹.
+        let mut d_hat = [0.0; MAX_DOF];
+        let mut y = [0.0; MAX_DOF];
+        for i in 0..n {
+            d_hat[i] = self.z[i] + p.qd[i] / x[i];
+            let d_k = mdv[i] + b[i] - p.tau[i];
+            y[i] = sq[i] * (d_k - d_hat[i]);
+        }
+        let mut c = [0.0; MAX_DOF];
+        for k in 0..n {
+            let proj: f64 = (0..n).map(|i| v[i][k] * y[i]).sum();
+            c[k] = -proj * crate::math::exp_m1(-p.h / lam[k]);
+        }
+        for i in 0..n {
+            let step: f64 = (0..n).map(|k| v[i][k] * c[k]).sum();
+            self.z[i] = d_hat[i] + step / sq[i] - qd[i] / x[i];
         }
         Ok(())
     }

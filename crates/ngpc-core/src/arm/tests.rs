@@ -11,7 +11,16 @@ fn design(n: usize, rate: f64, chain: &Chain) -> ArmDesign {
     let k0 = core::array::from_fn(|i| 280.0 / 3.0 * (1.0 + i as f64 / 8.0).powi(2));
     let k1 = core::array::from_fn(|i| 16.0 * (1.0 + i as f64 / 8.0));
     let ranges = [[-1.5, 1.5]; MAX_DOF];
-    let b = observer_bound(chain, &ranges[..n], &[1.0; MAX_DOF][..n], rate, 64).unwrap();
+    let q0 = [0.1; MAX_DOF];
+    let b = observer_bound(
+        chain,
+        &q0[..n],
+        &ranges[..n],
+        &[1.0; MAX_DOF][..n],
+        rate,
+        64,
+    )
+    .unwrap();
     ArmDesign {
         k0,
         k1,
@@ -194,7 +203,15 @@ fn the_observer_converges_at_least_at_the_guaranteed_rate() {
     for n in [2, 7] {
         let ch = spatial_chain(n, 11);
         let ranges = [[-1.5, 1.5]; MAX_DOF];
-        let b = observer_bound(&ch, &ranges[..n], &[1.0; MAX_DOF][..n], 8.0, 256).unwrap();
+        let b = observer_bound(
+            &ch,
+            &[0.1; MAX_DOF][..n],
+            &ranges[..n],
+            &[1.0; MAX_DOF][..n],
+            8.0,
+            256,
+        )
+        .unwrap();
         assert!(b.rate > 0.0 && b.rate <= 8.0 + 1e-9, "γ = {}", b.rate);
         let d = design(n, 8.0, &ch);
         let mut c = ArmController::new(ch, ArmForm::NgpcObserver, d).unwrap();
@@ -221,42 +238,80 @@ fn the_observer_converges_at_least_at_the_guaranteed_rate() {
     }
 }
 
-/// The sampled observer step is the exact solution of its linear ODE with q, q̇, τ held.
+/// The sampled observer on a velocity that changes by exactly h·M⁻¹(τ + d − C q̇ − g) over
+/// each period (d constant): its error contracts by e^{−Lh} per period, L = X⁻¹M⁻¹ — checked
+/// against the matrix exponential by a 40-term Taylor series — and stays bounded however far
+/// h·λ_max(L) is beyond 1 (where integrating z with q̇ held grows).
 #[test]
-fn the_sampled_observer_step_solves_its_ode_exactly() {
+fn the_sampled_observer_contracts_by_e_to_the_minus_l_h_at_any_period() {
     let ch = spatial_chain(4, 21);
-    let d = design(4, 30.0, &ch);
-    let mut c = ArmController::new(ch, ArmForm::NgpcObserver, d).unwrap();
+    let n = 4;
     let q: Vec8 = core::array::from_fn(|i| 0.3 * i as f64);
-    let qd: Vec8 = core::array::from_fn(|i| 0.2 - 0.1 * i as f64);
-    let tau: Vec8 = core::array::from_fn(|i| 1.0 + i as f64);
-    let r = ArmRef::default();
-    let z0: Vec8 = core::array::from_fn(|i| -0.5 + 0.4 * i as f64);
-    c.set_state(&z0);
-    let h = 0.01;
-    c.advance(&q, &qd, &r, &tau, h).unwrap();
-    let exact = *c.state();
-    // RK4 with 1000 substeps of ż = rate(z).
-    let mut z = z0;
-    let k = 1000;
-    let dt = h / k as f64;
-    for _ in 0..k {
-        let rate = |z: &Vec8, c: &mut ArmController| {
-            c.set_state(z);
-            c.rate(&q, &qd, &r, &tau).unwrap()
-        };
-        let k1 = rate(&z, &mut c);
-        let k2 = rate(&core::array::from_fn(|i| z[i] + dt / 2.0 * k1[i]), &mut c);
-        let k3 = rate(&core::array::from_fn(|i| z[i] + dt / 2.0 * k2[i]), &mut c);
-        let k4 = rate(&core::array::from_fn(|i| z[i] + dt * k3[i]), &mut c);
-        z = core::array::from_fn(|i| z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-    }
-    for i in 0..4 {
+    let qd: Vec8 = core::array::from_fn(|i| if i < n { 0.2 - 0.1 * i as f64 } else { 0.0 });
+    let tau: Vec8 = core::array::from_fn(|i| if i < n { 1.0 + i as f64 } else { 0.0 });
+    let dist: Vec8 = core::array::from_fn(|i| if i < n { 0.5 - 0.2 * i as f64 } else { 0.0 });
+    let m = ch.mass_matrix(&q);
+    let b = ch.bias(&q, &qd);
+    let l = linalg::cholesky(&m, n).unwrap();
+    let acc = linalg::cholesky_solve(&l, &core::array::from_fn(|i| tau[i] + dist[i] - b[i]), n);
+    for (rate, h) in [(30.0, 1e-3), (30.0, 0.2), (3000.0, 0.05)] {
+        let d = design(n, rate, &ch);
+        let mut c = ArmController::new(ch, ArmForm::NgpcObserver, d).unwrap();
+        let z0: Vec8 = core::array::from_fn(|i| -0.5 + 0.4 * i as f64);
+        c.set_state(&z0);
+        c.advance(&q, &qd, &ArmRef::default(), &tau, h).unwrap();
+        let qd1: Vec8 = core::array::from_fn(|i| qd[i] + h * acc[i]);
+        c.measure(&qd1).unwrap();
+        let before: Vec8 = core::array::from_fn(|i| {
+            if i < n {
+                z0[i] + qd[i] / d.x[i] - dist[i]
+            } else {
+                0.0
+            }
+        });
+        let after: Vec8 = core::array::from_fn(|i| {
+            if i < n {
+                c.state()[i] + qd1[i] / d.x[i] - dist[i]
+            } else {
+                0.0
+            }
+        });
+        // e^{−Lh}·before by the Taylor series of −h X⁻¹M⁻¹ (in the scaled coordinates it is
+        // symmetric, and its terms shrink for these periods only where h·λ is modest; the
+        // large-period cases are checked for contraction instead).
+        let lmax = 1.0
+            / (0..n)
+                .map(|i| d.x[i] * m[i][i])
+                .fold(f64::INFINITY, f64::min);
+        if h * lmax < 5.0 {
+            let mut term = before;
+            let mut sum = before;
+            for k in 1..60 {
+                let y = linalg::cholesky_solve(&l, &term, n);
+                term = core::array::from_fn(|i| {
+                    if i < n {
+                        -h * y[i] / d.x[i] / k as f64
+                    } else {
+                        0.0
+                    }
+                });
+                for i in 0..n {
+                    sum[i] += term[i];
+                }
+            }
+            for i in 0..n {
+                assert!(
+                    (after[i] - sum[i]).abs() < 1e-9 * (1.0 + sum[i].abs()),
+                    "h {h}: ε[{i}] {} {}",
+                    after[i],
+                    sum[i]
+                );
+            }
+        }
+        let norm = |e: &Vec8| (0..n).map(|i| d.x[i] * e[i] * e[i]).sum::<f64>().sqrt();
         assert!(
-            (z[i] - exact[i]).abs() < 1e-10 * (1.0 + z[i].abs()),
-            "z[{i}]: {} {}",
-            z[i],
-            exact[i]
+            norm(&after) <= norm(&before) * (1.0 + 1e-12),
+            "h {h}: it must contract"
         );
     }
 }

@@ -28,6 +28,7 @@ fn design(chain: &Chain, order: usize, horizon_s: f64, rate: f64) -> ArmDesign {
     let n = chain.dof();
     let b = observer_bound(
         chain,
+        &[0.0; MAX_DOF][..n],
         &[[-3.2, 3.2]; MAX_DOF][..n],
         &[2.0; MAX_DOF][..n],
         rate,
