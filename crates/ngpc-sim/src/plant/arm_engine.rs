@@ -49,6 +49,9 @@ use super::engine::GRAVITY_M_S2;
 /// h·a·1e-7; this makes it negligible (< 1e-15 of the free velocity change).
 pub const JOINT_SOFTNESS_HZ: f64 = 1e12;
 
+/// The default Gauss–Seidel passes over the joint constraints ([`ArmEngineConfig::pgs_iterations`]).
+pub const DEFAULT_PGS_ITERATIONS: usize = 10;
+
 /// How the arm engine is set up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArmEngineConfig {
@@ -64,6 +67,10 @@ pub struct ArmEngineConfig {
     pub q0: [f64; MAX_DOF],
     /// The start velocities.
     pub qd0: [f64; MAX_DOF],
+    /// Gauss–Seidel passes over the joint constraints (friction, limits) within the one solver
+    /// iteration: the joints' constraints are coupled through M(q), so one pass leaves joints
+    /// that friction should hold creeping (default [`DEFAULT_PGS_ITERATIONS`]).
+    pub pgs_iterations: usize,
 }
 
 impl Default for ArmEngineConfig {
@@ -75,6 +82,7 @@ impl Default for ArmEngineConfig {
             limits: true,
             q0: [0.0; MAX_DOF],
             qd0: [0.0; MAX_DOF],
+            pgs_iterations: DEFAULT_PGS_ITERATIONS,
         }
     }
 }
@@ -150,6 +158,7 @@ impl ArmEngine {
         let ip = &mut world.integration_parameters;
         ip.dt = cfg.step_s;
         ip.num_solver_iterations = 1;
+        ip.num_internal_pgs_iterations = cfg.pgs_iterations.max(1);
 
         let base = world.insert_body(RigidBodyBuilder::fixed());
         let mut bodies = vec![base];
@@ -217,8 +226,8 @@ impl ArmEngine {
             // Rapier takes a new multibody's root for a free body until forward kinematics
             // sees it is fixed (dropping its six DoFs): only then are the indices final.
             mb.forward_kinematics(rbs, false);
-            for i in 0..n {
-                dofs[i] = mb.link(links[i]).expect("a link").assembly_id();
+            for (d, l) in dofs.iter_mut().zip(&links).take(n) {
+                *d = mb.link(*l).expect("a link").assembly_id();
             }
             let ndofs = mb.ndofs();
             let mut disp = vec![0.0; ndofs];
@@ -229,8 +238,8 @@ impl ArmEngine {
                 mb.armature_mut()[dofs[i]] = 0.0;
             }
             mb.apply_displacements(&disp);
-            for i in 0..n {
-                mb.generalized_velocity_mut()[dofs[i]] = cfg.qd0[i];
+            for (d, qd) in dofs.iter().zip(&cfg.qd0).take(n) {
+                mb.generalized_velocity_mut()[*d] = *qd;
             }
             mb.forward_kinematics(rbs, false);
             mb.update_rigid_bodies(rbs, false);

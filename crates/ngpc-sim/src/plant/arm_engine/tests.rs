@@ -44,6 +44,7 @@ fn bare(q: &[f64], step_s: f64) -> ArmEngineConfig {
         limits: false,
         q0,
         qd0: [0.0; MAX_DOF],
+        ..Default::default()
     }
 }
 
@@ -124,8 +125,8 @@ fn body_poses_are_the_link_frames() {
     let e = ArmEngine::new(&spec, bare(&[0.6, -0.4], 1e-3)).unwrap();
     let p = e.body_poses();
     let want = [0.5 * 0.6f64.cos(), 0.0, 1.0 - 0.5 * 0.6f64.sin()];
-    for k in 0..3 {
-        assert!((p[1].0[k] - want[k]).abs() < 1e-12, "{:?}", p[1].0);
+    for (got, want) in p[1].0.iter().zip(want) {
+        assert!((got - want).abs() < 1e-12, "{:?}", p[1].0);
     }
     // The forearm's x axis is turned by q1 + q2 about y.
     let c = 0.2f64.cos();
@@ -371,20 +372,112 @@ fn arm_engine_speed() {
         q0: [0.1, -0.3, 0.2, -1.8, 0.1, 1.6, 0.4, 0.0],
         ..Default::default()
     };
-    let mut e = ArmEngine::new(&spec, cfg).unwrap();
-    let g = spec.chain.bias(&cfg.q0, &[0.0; MAX_DOF]);
-    let n = 20_000;
-    let start = std::time::Instant::now();
-    let mut sum = 0.0;
-    for _ in 0..n {
-        e.command(&g[..7]);
-        e.step();
-        sum += e.measure().q[0];
+    for pgs in [1, DEFAULT_PGS_ITERATIONS] {
+        let cfg = ArmEngineConfig {
+            pgs_iterations: pgs,
+            ..cfg
+        };
+        let mut e = ArmEngine::new(&spec, cfg).unwrap();
+        let g = spec.chain.bias(&cfg.q0, &[0.0; MAX_DOF]);
+        let n = 20_000;
+        let start = std::time::Instant::now();
+        let mut sum = 0.0;
+        for _ in 0..n {
+            e.command(&g[..7]);
+            e.step();
+            sum += e.measure().q[0];
+        }
+        let dt = start.elapsed().as_secs_f64();
+        println!(
+            "7-joint arm engine, pgs {pgs}: {n} steps in {dt:.3} s, {:.0} steps/s ({:.2} µs a step; checksum {sum:.6})",
+            n as f64 / dt,
+            dt / n as f64 * 1e6
+        );
     }
-    let dt = start.elapsed().as_secs_f64();
+}
+
+/// Every Panda joint held by friction (gravity held, then half the friction level on top):
+/// the joints' friction constraints are coupled through M(q) and solved by Gauss–Seidel passes,
+/// so they creep; measured: 1.7e-3 rad in 1 s with 1 pass, 2.5e-4 with 10 (the default),
+/// 2.1e-7 with 100. A single joint is held exactly (the SCARA test above).
+#[test]
+fn joints_held_together_by_friction_creep_as_the_passes_allow() {
+    let spec = panda();
+    let q: [f64; 8] = [0.1, -0.3, 0.2, -1.8, 0.1, 1.6, 0.4, 0.0];
+    let g = spec.chain.bias(&q, &[0.0; MAX_DOF]);
+    let tau: Vec<f64> = (0..7)
+        .map(|i| g[i] + 0.5 * spec.joints[i].friction * if i % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
+    let drift = |pgs: usize| {
+        let cfg = ArmEngineConfig {
+            q0: q,
+            damping: false,
+            limits: false,
+            pgs_iterations: pgs,
+            ..Default::default()
+        };
+        let mut e = ArmEngine::new(&spec, cfg).unwrap();
+        e.command(&tau);
+        for _ in 0..1000 {
+            e.step();
+        }
+        let s = e.measure();
+        (0..7).fold(0.0f64, |a, i| a.max((s.q[i] - q[i]).abs()))
+    };
+    let (d1, d10, d100) = (drift(1), drift(DEFAULT_PGS_ITERATIONS), drift(100));
+    println!("held by friction, drift in 1 s: {d1:.2e} (1 pass), {d10:.2e} (10), {d100:.2e} (100)");
+    assert!(d10 < 5e-4 && d100 < 1e-6 && d1 > d10, "{d1}, {d10}, {d100}");
+    // Without friction the same torques move the arm by far more.
+    let cfg = ArmEngineConfig {
+        q0: q,
+        friction: false,
+        damping: false,
+        limits: false,
+        ..Default::default()
+    };
+    let mut e = ArmEngine::new(&spec, cfg).unwrap();
+    e.command(&tau);
+    for _ in 0..1000 {
+        e.step();
+    }
+    let s = e.measure();
+    assert!((0..7).any(|i| (s.q[i] - q[i]).abs() > 0.05));
+}
+
+/// The SCARA's quill (0.8 kg, sliding down along −z, friction 5 N below its 7.8 N weight)
+/// falls onto its lower end stop, q = 0.2 m, and rests there with limits on; without them it
+/// falls through.
+#[test]
+fn the_quill_stops_at_its_urdf_limit() {
+    let spec = arm("scara-rrp.urdf", ArmOptions::default());
+    let fall = |limits: bool| {
+        let mut q0 = [0.0; MAX_DOF];
+        q0[2] = 0.1;
+        let mut e = ArmEngine::new(
+            &spec,
+            ArmEngineConfig {
+                limits,
+                q0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        for _ in 0..1000 {
+            e.step();
+        }
+        (e.measure(), e.joint_friction())
+    };
+    let (s, f) = fall(true);
     println!(
-        "7-joint arm engine: {n} steps in {dt:.3} s, {:.0} steps/s ({:.2} µs a step; checksum {sum:.6})",
-        n as f64 / dt,
-        dt / n as f64 * 1e6
+        "quill on its limit: q = {:.6} m, q̇ = {:.2e} m/s, friction read {:.4} N",
+        s.q[2], s.qd[2], f[2]
     );
+    assert!(
+        (s.q[2] - 0.2).abs() < 1e-3 && s.qd[2].abs() < 1e-6,
+        "{:?}",
+        s
+    );
+    assert!(f[2].abs() <= spec.joints[2].friction);
+    let (s, _) = fall(false);
+    assert!(s.q[2] > 0.5, "{:?}", s);
 }

@@ -98,7 +98,9 @@ fn the_two_link_urdf_is_the_textbook_closed_form_to_1e_12() {
 
 /// `(mass, com, inertia)` of parts given in one frame, lumped about their centre of mass by
 /// the parallel-axis theorem (written out here, apart from the loader's).
-fn lump(parts: &[(f64, [f64; 3], [[f64; 3]; 3])]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+type Body = (f64, [f64; 3], [[f64; 3]; 3]);
+
+fn lump(parts: &[Body]) -> Body {
     let m: f64 = parts.iter().map(|p| p.0).sum();
     let c = [0, 1, 2].map(|k| parts.iter().map(|p| p.0 * p.1[k]).sum::<f64>() / m);
     let mut i = [[0.0; 3]; 3];
