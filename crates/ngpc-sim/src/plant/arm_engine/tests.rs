@@ -481,3 +481,33 @@ fn the_quill_stops_at_its_urdf_limit() {
     let (s, _) = fall(false);
     assert!(s.q[2] > 0.5, "{:?}", s);
 }
+
+/// A massless body between two joints (a two-axis wrist) steps as the nominal model says.
+#[test]
+fn a_massless_body_between_joints_steps_as_the_model_says() {
+    let text = r#"<robot name="wrist">
+  <link name="base"/>
+  <joint name="pitch" type="revolute"><parent link="base"/><child link="mid"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+  <link name="mid"/>
+  <joint name="roll" type="revolute"><origin xyz="0 0 0.05"/><parent link="mid"/><child link="tool"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+  <link name="tool"><inertial><origin xyz="0.02 0 0.1"/><mass value="0.5"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005"/></inertial></link>
+</robot>"#;
+    let spec = crate::plant::urdf::parse_arm(text, Path::new("w.urdf"), &ArmOptions::default())
+        .unwrap()
+        .0;
+    let q = [0.4, -0.7];
+    let mut e = ArmEngine::new(&spec, bare(&q, 1e-3)).unwrap();
+    e.command(&[0.3, -0.01]);
+    e.step();
+    let want = forward(&spec, &q, &[0.0; 2], &[0.3, -0.01]);
+    let got = e.measure().qd;
+    for i in 0..2 {
+        assert!(
+            (got[i] / 1e-3 - want[i]).abs() < 1e-9 * want[i].abs().max(1.0),
+            "{got:?} {want:?}"
+        );
+    }
+}

@@ -19,7 +19,8 @@
 //! - **A moving body** is the child link of a controlled joint with everything folded into it:
 //!   its mass, centre of mass and inertia are the links' `<inertial>`s lumped about their common
 //!   centre of mass (parallel axes, each inertia turned into the body's frame). A body of mass 0
-//!   is refused.
+//!   (a massless link between two joints) is allowed; a joint that carries no mass at all (no
+//!   inertia about its axis) is refused, as the mass matrix would be singular.
 //! - **The chain**: for each controlled joint, its origin in the previous moving body's frame
 //!   (the base for the first), the welded transforms between composed; its unit axis; the
 //!   lumped body it moves ([`Chain`]'s conventions).
@@ -114,7 +115,7 @@ pub fn parse_arm(
     for (i, j) in controlled.iter().enumerate() {
         let aj = arm_joint(j, &facts, &cx)?;
         let axis = unit_axis(j, &cx)?;
-        let body = inertia::lumped(&tree, &walk.bodies[i + 1], &j.child.link, &cx)?;
+        let body = lumped(&tree, &walk.bodies[i + 1], &j.child.link, &cx)?;
         let [xx, xy, xz, yy, yz, zz] = body.inertia;
         let o = &walk.origins[i];
         chain_joints.push(Joint {
@@ -130,6 +131,7 @@ pub fn parse_arm(
     }
     let chain = Chain::new(&chain_joints, [0.0, 0.0, -GRAVITY_M_S2])
         .map_err(|e| cx.invalid("<robot>".into(), e.to_string()))?;
+    check_moves_something(&chain, &controlled, &joints, &cx)?;
     let visuals = visuals(&tree, &walk.bodies, &cx, &mut warnings)?;
     let mut locked = opts.locked.clone();
     locked.sort_by_key(|(n, _)| robot.joints.iter().position(|j| j.name == *n));
@@ -144,6 +146,66 @@ pub fn parse_arm(
         },
         warnings,
     ))
+}
+
+/// A body's links lumped (see `inertia::lumped`); a body whose links all have mass 0 (a
+/// massless link between two joints, as some files model a two-axis wrist) is a body of mass 0
+/// and inertia 0 rather than an error: [`check_moves_something`] refuses a joint that carries
+/// nothing.
+fn lumped(
+    tree: &LinkTree<'_>,
+    links: &[Placed],
+    first: &str,
+    cx: &Context<'_>,
+) -> Result<inertia::Lumped, UrdfError> {
+    match inertia::lumped(tree, links, first, cx) {
+        Err(_)
+            if links
+                .iter()
+                .all(|(l, _)| tree.link(l).inertial.mass.value == 0.0) =>
+        {
+            Ok(inertia::Lumped {
+                mass_kg: 0.0,
+                com_m: [0.0; 3],
+                inertia: [0.0; 6],
+            })
+        }
+        other => other,
+    }
+}
+
+/// Every controlled joint moves some mass: M(q)'s diagonal is > 0 at the middle of the joints'
+/// ranges (0 for a continuous joint), else the joint carries no mass (no inertia about its
+/// axis) and M(q) is singular; refused naming the joint.
+fn check_moves_something(
+    chain: &Chain,
+    controlled: &[&urdf_rs::Joint],
+    joints: &[ArmJoint],
+    cx: &Context<'_>,
+) -> Result<(), UrdfError> {
+    let q: Vec<f64> = joints
+        .iter()
+        .map(|j| j.limits.map_or(0.0, |[lo, hi]| 0.5 * (lo + hi)))
+        .collect();
+    let m = chain.mass_matrix(&q);
+    for (i, j) in controlled.iter().enumerate() {
+        if m[i][i].is_nan() || m[i][i] <= 1e-12 {
+            return Err(cx.invalid(
+                format!("<joint name=\"{}\">", j.name),
+                format!(
+                    "moves nothing: the links it carries (from `{}` on) have no mass{}, so the \
+                     arm's mass matrix is singular; give them their <inertial>",
+                    j.child.link,
+                    if joints[i].kind == JointKind::Revolute {
+                        " or inertia about its axis"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Whether a joint type moves with one coordinate (what can be controlled or locked).

@@ -438,3 +438,33 @@ fn meshes_are_resolved_against_the_package_and_warned_when_missing() {
         "{warnings:?}"
     );
 }
+
+/// A massless link between two joints (a two-axis wrist written as two joints) is a body of
+/// mass 0; a joint that carries no mass at all is refused.
+#[test]
+fn a_massless_link_between_joints_is_allowed_but_a_joint_carrying_nothing_is_not() {
+    let text = r#"<robot name="wrist">
+  <link name="base"/>
+  <joint name="pitch" type="revolute"><parent link="base"/><child link="mid"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+  <link name="mid"/>
+  <joint name="roll" type="revolute"><origin xyz="0 0 0.05"/><parent link="mid"/><child link="tool"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+  <link name="tool"><inertial><origin xyz="0.02 0 0.1"/><mass value="0.5"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005"/></inertial></link>
+</robot>"#;
+    let (spec, _) = parse(text, &ArmOptions::default()).unwrap();
+    assert_eq!(spec.dof(), 2);
+    assert_eq!(spec.chain_joints[0].mass, 0.0);
+    let empty = text
+        .replace(r#"<mass value="0.5"/>"#, r#"<mass value="0"/>"#)
+        .replace(
+            r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005""#,
+            r#"ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0""#,
+        );
+    let e = err(&empty, &ArmOptions::default());
+    assert!(
+        e.contains("<joint name=\"pitch\">: moves nothing: the links it carries (from `mid` on)"),
+        "{e}"
+    );
+}
