@@ -126,33 +126,40 @@ fn quat_of(m: &[[f64; 3]; 3]) -> DQuat {
     DQuat::from_mat3(&DMat3::from_cols(col(0), col(1), col(2))).normalize()
 }
 
+/// The step is finite and > 0, the start pose and velocity finite, and the start positions
+/// inside the limits when they are on.
+fn check_start(spec: &ArmSpec, cfg: &ArmEngineConfig) -> Result<(), String> {
+    if !(cfg.step_s.is_finite() && cfg.step_s > 0.0) {
+        return Err(format!("step {} s must be finite and > 0", cfg.step_s));
+    }
+    for (i, j) in spec.joints.iter().enumerate() {
+        let (q, qd) = (cfg.q0[i], cfg.qd0[i]);
+        if !(q.is_finite() && qd.is_finite()) {
+            return Err(format!(
+                "joint `{}`: start position {q} and velocity {qd} must be finite",
+                j.name
+            ));
+        }
+        if cfg.limits
+            && let Some([lo, hi]) = j.limits
+            && !(lo <= q && q <= hi)
+        {
+            return Err(format!(
+                "joint `{}`: start position {q} is outside its limits [{lo}, {hi}]",
+                j.name
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl ArmEngine {
     /// Builds the chain of `spec` with `cfg` at its start pose. Refused: a step that is not
     /// finite and > 0, a start pose or velocity that is not finite, a start position outside a
     /// joint's limits when they are on.
     pub fn new(spec: &ArmSpec, cfg: ArmEngineConfig) -> Result<Self, String> {
         let n = spec.dof();
-        if !(cfg.step_s.is_finite() && cfg.step_s > 0.0) {
-            return Err(format!("step {} s must be finite and > 0", cfg.step_s));
-        }
-        for (i, j) in spec.joints.iter().enumerate() {
-            let (q, qd) = (cfg.q0[i], cfg.qd0[i]);
-            if !(q.is_finite() && qd.is_finite()) {
-                return Err(format!(
-                    "joint `{}`: start position {q} and velocity {qd} must be finite",
-                    j.name
-                ));
-            }
-            if cfg.limits
-                && let Some([lo, hi]) = j.limits
-                && !(lo <= q && q <= hi)
-            {
-                return Err(format!(
-                    "joint `{}`: start position {q} is outside its limits [{lo}, {hi}]",
-                    j.name
-                ));
-            }
-        }
+        check_start(spec, &cfg)?;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
         let ip = &mut world.integration_parameters;

@@ -343,6 +343,47 @@ fn path_to<'r>(tree: &LinkTree<'r>, link: &str) -> Vec<&'r urdf_rs::Joint> {
     out
 }
 
+/// Every revolute, continuous or prismatic joint not locked on the path from the root to the
+/// tip, or without a tip to the child of the deepest such joint (the first in file order of
+/// those with the most such joints above them).
+fn default_joints<'r>(
+    robot: &'r urdf_rs::Robot,
+    tree: &LinkTree<'r>,
+    opts: &ArmOptions,
+) -> Vec<&'r urdf_rs::Joint> {
+    let locked = |j: &urdf_rs::Joint| opts.locked.iter().any(|(l, _)| *l == j.name);
+    let controllable = |j: &urdf_rs::Joint| one_dof(&j.joint_type) && !locked(j);
+    let end = match &opts.tip {
+        Some(t) => Some(t.clone()),
+        None => robot
+            .joints
+            .iter()
+            .filter(|j| controllable(j))
+            .map(|j| {
+                let n = path_to(tree, &j.child.link)
+                    .iter()
+                    .filter(|p| controllable(p))
+                    .count();
+                (n, j)
+            })
+            .fold(
+                None,
+                |best: Option<(usize, &urdf_rs::Joint)>, (n, j)| match best {
+                    Some((b, _)) if b >= n => best,
+                    _ => Some((n, j)),
+                },
+            )
+            .map(|(_, j)| j.child.link.clone()),
+    };
+    end.map(|e| {
+        path_to(tree, &e)
+            .into_iter()
+            .filter(|j| controllable(j))
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
 /// The controlled joints, base to tip (see the module's documentation).
 fn controlled_joints<'r>(
     robot: &'r urdf_rs::Robot,
@@ -350,45 +391,12 @@ fn controlled_joints<'r>(
     opts: &ArmOptions,
     cx: &Context<'_>,
 ) -> Result<Vec<&'r urdf_rs::Joint>, UrdfError> {
-    let locked = |j: &urdf_rs::Joint| opts.locked.iter().any(|(l, _)| *l == j.name);
-    let controllable = |j: &urdf_rs::Joint| one_dof(&j.joint_type) && !locked(j);
     let chosen: Vec<&urdf_rs::Joint> = match &opts.joints {
         Some(names) => names
             .iter()
             .map(|n| robot.joints.iter().find(|j| j.name == *n).expect("checked"))
             .collect(),
-        None => {
-            let end = match &opts.tip {
-                Some(t) => Some(t.clone()),
-                None => robot
-                    .joints
-                    .iter()
-                    .filter(|j| controllable(j))
-                    .map(|j| {
-                        let n = path_to(tree, &j.child.link)
-                            .iter()
-                            .filter(|p| controllable(p))
-                            .count();
-                        (n, j)
-                    })
-                    // The first of the deepest in file order.
-                    .fold(
-                        None,
-                        |best: Option<(usize, &urdf_rs::Joint)>, (n, j)| match best {
-                            Some((b, _)) if b >= n => best,
-                            _ => Some((n, j)),
-                        },
-                    )
-                    .map(|(_, j)| j.child.link.clone()),
-            };
-            end.map(|e| {
-                path_to(tree, &e)
-                    .into_iter()
-                    .filter(|j| controllable(j))
-                    .collect()
-            })
-            .unwrap_or_default()
-        }
+        None => default_joints(robot, tree, opts),
     };
     if chosen.is_empty() {
         return Err(cx.invalid(
