@@ -49,7 +49,7 @@ mod xml;
 
 use std::path::{Path, PathBuf};
 
-pub use chain::{ArmOptions, load_arm, parse_arm};
+pub use chain::{ArmOptions, MAX_BOX_M, MIN_BOX_M, load_arm, parse_arm};
 pub use error::UrdfError;
 pub use joint::MAX_EFFORT_N;
 pub use slider::{MAX_URDF_BYTES, MAX_XML_DEPTH, SliderOptions, parse_slider_with};

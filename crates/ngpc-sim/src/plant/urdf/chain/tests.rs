@@ -1,4 +1,7 @@
+use std::path::PathBuf;
+
 use super::*;
+use crate::plant::urdf::Geometry;
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
@@ -466,5 +469,41 @@ fn a_massless_link_between_joints_is_allowed_but_a_joint_carrying_nothing_is_not
     assert!(
         e.contains("<joint name=\"pitch\">: moves nothing: the links it carries (from `mid` on)"),
         "{e}"
+    );
+}
+
+/// A mesh with neither a primitive collision nor a scale is drawn as a box with its link's mass
+/// and inertia, kept small where the inertia is a placeholder (0.3 kg·m² on 10 g).
+#[test]
+fn a_mesh_without_a_bound_is_a_small_inertia_box() {
+    let text = r#"<robot name="m">
+  <link name="base"/>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit effort="5" velocity="1"/></joint>
+  <link name="l1"><inertial><origin xyz="0 0 0.05"/><mass value="2.0"/>
+      <inertia ixx="0.0027333333" ixy="0" ixz="0" iyy="0.0027333333" iyz="0" izz="0.0021333333"/></inertial>
+    <visual><geometry><mesh filename="meshes/l1.dae"/></geometry></visual></link>
+  <joint name="f" type="fixed"><parent link="l1"/><child link="finger"/></joint>
+  <link name="finger"><inertial><mass value="0.01"/>
+      <inertia ixx="0.3" ixy="0" ixz="0" iyy="0.3" iyz="0" izz="0.3"/></inertial>
+    <visual><geometry><mesh filename="meshes/finger.dae" scale="0.01 0.02 0.03"/></geometry></visual>
+    <visual><geometry><mesh filename="meshes/finger.dae"/></geometry></visual></link>
+</robot>"#;
+    let (spec, warnings) = parse(text, &ArmOptions::default()).unwrap();
+    let v = &spec.visuals;
+    // A solid box of 2 kg with these inertias is 0.08 × 0.08 × 0.1 m, at the centre of mass.
+    let Geometry::Box(s) = v[0].geometry else {
+        panic!("{v:?}")
+    };
+    for (got, want) in s.iter().zip([0.08, 0.08, 0.1]) {
+        assert!((got - want).abs() < 1e-4, "{s:?}");
+    }
+    assert_eq!(v[0].origin.xyz, [0.0, 0.0, 0.05]);
+    assert_eq!(v[1].geometry, Geometry::Box([0.01, 0.02, 0.03]));
+    assert_eq!(v[2].geometry, Geometry::Box([MAX_BOX_M; 3]));
+    assert_eq!(warnings.len(), 3, "{warnings:?}");
+    assert!(
+        warnings.iter().all(|w| w.contains("not found")),
+        "{warnings:?}"
     );
 }
