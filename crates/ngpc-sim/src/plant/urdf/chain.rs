@@ -12,7 +12,8 @@
 //!   it, the first in file order on a tie). A controlled joint off that path is a branch and is
 //!   refused by name.
 //! - **Every other joint** is fixed (welded), locked ([`ArmOptions::locked`]: welded at its
-//!   locked position), or refused by name: a joint that would move must be controlled or locked.
+//!   locked position; a joint that `<mimic>`s a locked joint is held where the mimic puts it),
+//!   or refused by name: a joint that would move must be controlled or locked.
 //!   Side branches (the fingers of a hand) are folded into the body they hang from when their
 //!   joints are fixed or locked. The tip only chooses the path: what hangs below it is folded or
 //!   refused like any other link.
@@ -343,16 +344,15 @@ fn path_to<'r>(tree: &LinkTree<'r>, link: &str) -> Vec<&'r urdf_rs::Joint> {
     out
 }
 
-/// Every revolute, continuous or prismatic joint not locked on the path from the root to the
-/// tip, or without a tip to the child of the deepest such joint (the first in file order of
+/// Every revolute, continuous or prismatic joint not held (locked, or mimicking a locked
+/// joint) on the path from the root to the tip, or without a tip to the child of the deepest such joint (the first in file order of
 /// those with the most such joints above them).
 fn default_joints<'r>(
     robot: &'r urdf_rs::Robot,
     tree: &LinkTree<'r>,
     opts: &ArmOptions,
 ) -> Vec<&'r urdf_rs::Joint> {
-    let locked = |j: &urdf_rs::Joint| opts.locked.iter().any(|(l, _)| *l == j.name);
-    let controllable = |j: &urdf_rs::Joint| one_dof(&j.joint_type) && !locked(j);
+    let controllable = |j: &urdf_rs::Joint| one_dof(&j.joint_type) && held_at(j, opts).is_none();
     let end = match &opts.tip {
         Some(t) => Some(t.clone()),
         None => robot
@@ -550,8 +550,9 @@ fn walk(
                 todo.push((c.child.link.clone(), i + 1, None));
             } else if c.joint_type == JointType::Fixed {
                 todo.push((c.child.link.clone(), body, Some(at)));
-            } else if let Some((_, q)) = opts.locked.iter().find(|(l, _)| *l == c.name) {
+            } else if let Some(q) = held_at(c, opts) {
                 let axis = unit_axis(c, cx)?;
+                let q = &q;
                 let moved = then(Some(at), motion(&c.joint_type, axis, *q));
                 todo.push((c.child.link.clone(), body, Some(moved)));
             } else {
@@ -572,6 +573,17 @@ fn walk(
             .into_iter()
             .map(|o| o.expect("every controlled joint is on the path"))
             .collect(),
+    })
+}
+
+/// Where a joint is held: its locked position, or for a one-coordinate joint that mimics a
+/// locked joint (`<mimic joint multiplier offset>`, a second finger) the leader's position
+/// times the multiplier (default 1) plus the offset (default 0).
+fn held_at(j: &urdf_rs::Joint, opts: &ArmOptions) -> Option<f64> {
+    let locked = |name: &str| opts.locked.iter().find(|(l, _)| l == name).map(|l| l.1);
+    locked(&j.name).or_else(|| {
+        let m = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type))?;
+        Some(locked(&m.joint)? * m.multiplier.unwrap_or(1.0) + m.offset.unwrap_or(0.0))
     })
 }
 

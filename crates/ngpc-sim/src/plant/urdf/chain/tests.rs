@@ -507,3 +507,37 @@ fn a_mesh_without_a_bound_is_a_small_inertia_box() {
         "{warnings:?}"
     );
 }
+
+/// A finger that mimics a locked finger is held where the mimic puts it, as published Panda
+/// files write the second finger.
+#[test]
+fn a_joint_mimicking_a_locked_joint_is_held_with_it() {
+    let text = panda_text().replace(
+        "<child link=\"panda_rightfinger\"/>",
+        "<child link=\"panda_rightfinger\"/>\n    <mimic joint=\"panda_finger_joint1\"/>",
+    );
+    let one = ArmOptions {
+        locked: vec![("panda_finger_joint1".into(), 0.03)],
+        ..Default::default()
+    };
+    let (a, _) = parse(&text, &one).unwrap();
+    let both = ArmOptions {
+        locked: vec![
+            ("panda_finger_joint1".into(), 0.03),
+            ("panda_finger_joint2".into(), 0.03),
+        ],
+        ..Default::default()
+    };
+    let (b, _) = parse(&text, &both).unwrap();
+    assert_eq!(a.dof(), 7);
+    assert_eq!(a.chain_joints, b.chain_joints);
+    // Without the lead locked the mimic would move: refused.
+    let e = err(
+        &text,
+        &ArmOptions {
+            joints: Some((1..=7).map(|k| format!("panda_joint{k}")).collect()),
+            ..Default::default()
+        },
+    );
+    assert!(e.contains("would move"), "{e}");
+}
