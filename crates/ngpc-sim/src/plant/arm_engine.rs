@@ -37,7 +37,7 @@
 //! `P = (M + h·diag(b)) (q̇₁ − q̇₀ − h a)`; friction is `P/h` (clamped to ±F: at a limit the
 //! limit's reaction is in P too) and damping `−b q̇₁`.
 
-use ngpc_core::rigid::{Joint, JointKind, MAX_DOF};
+use ngpc_core::rigid::{Chain, Joint, JointKind, MAX_DOF};
 use rapier3d_f64::glamx::{DMat3, DQuat};
 use rapier3d_f64::prelude::*;
 
@@ -270,9 +270,49 @@ impl ArmEngine {
         &self.cfg
     }
 
-    /// The arm.
+    /// The arm: its `chain_joints` (and `chain`) carry any payload added since.
     pub fn spec(&self) -> &ArmSpec {
         &self.spec
+    }
+
+    /// Fixes a point mass of `mass_kg` at `at` (m, in the frame of moving body `body`, 1..=dof)
+    /// onto that body from the next step on: the body's mass, centre of mass and inertia become
+    /// the lumped ones (parallel axes), in the engine and in [`ArmEngine::spec`]. Refused: a
+    /// body out of range, a mass that is not finite and > 0, a point that is not finite.
+    pub fn add_payload(&mut self, body: usize, mass_kg: f64, at: [f64; 3]) -> Result<(), String> {
+        let n = self.spec.dof();
+        if !(1..=n).contains(&body) {
+            return Err(format!("body {body}: the arm's moving bodies are 1 to {n}"));
+        }
+        if !(mass_kg.is_finite() && mass_kg > 0.0 && at.iter().all(|v| v.is_finite())) {
+            return Err(format!(
+                "payload {mass_kg} kg at {at:?} m: the mass must be finite and > 0, the point finite"
+            ));
+        }
+        let j = &mut self.spec.chain_joints[body - 1];
+        let m = j.mass + mass_kg;
+        let com: [f64; 3] = [0, 1, 2].map(|k| (j.mass * j.com[k] + mass_kg * at[k]) / m);
+        let mut inertia = j.inertia;
+        for (part_m, part_c) in [(j.mass, j.com), (mass_kg, at)] {
+            let d = [0, 1, 2].map(|k| part_c[k] - com[k]);
+            let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            for (r, row) in inertia.iter_mut().enumerate() {
+                for (c, x) in row.iter_mut().enumerate() {
+                    let delta = if r == c { 1.0 } else { 0.0 };
+                    *x += part_m * (dd * delta - d[r] * d[c]);
+                }
+            }
+        }
+        (j.mass, j.com, j.inertia) = (m, com, inertia);
+        let props = MassProperties::with_inertia_matrix(
+            vec3(com),
+            m,
+            DMat3::from_cols(vec3(inertia[0]), vec3(inertia[1]), vec3(inertia[2])),
+        );
+        self.world.bodies[self.bodies[body]].set_additional_mass_properties(props, false);
+        self.spec.chain = Chain::new(&self.spec.chain_joints, [0.0, 0.0, -GRAVITY_M_S2])
+            .map_err(|e| e.to_string())?;
+        Ok(())
     }
 
     fn mb(&self) -> &Multibody {

@@ -511,3 +511,30 @@ fn a_massless_body_between_joints_steps_as_the_model_says() {
         );
     }
 }
+
+/// A payload picked up mid-run: 0.5 kg at the SCARA quill's tip. Its one-step response from
+/// rest is that of the chain with the payload lumped in (by the engine's `spec`), and differs
+/// from the bare chain's.
+#[test]
+fn a_payload_added_mid_run_changes_the_dynamics_as_lumped() {
+    let spec = arm("scara-rrp.urdf", ArmOptions::default());
+    let q = [0.3, -0.8, 0.1];
+    let tau = [2.0, -1.0, 5.0];
+    let mut e = ArmEngine::new(&spec, bare(&q, 1e-3)).unwrap();
+    e.add_payload(3, 0.5, [0.0, 0.0, -0.1]).unwrap();
+    assert!((e.spec().chain_joints[2].mass - 1.3).abs() < 1e-15);
+    e.command(&tau);
+    e.step();
+    let got = e.measure().qd;
+    let want = forward(e.spec(), &q, &[0.0; 3], &tau);
+    let bare_model = forward(&spec, &q, &[0.0; 3], &tau);
+    for i in 0..3 {
+        assert!(
+            (got[i] / 1e-3 - want[i]).abs() < 1e-9 * want[i].abs().max(1.0),
+            "{got:?} {want:?}"
+        );
+    }
+    assert!((want[2] - bare_model[2]).abs() > 0.1 * bare_model[2].abs());
+    assert!(e.add_payload(4, 1.0, [0.0; 3]).is_err());
+    assert!(e.add_payload(1, 0.0, [0.0; 3]).is_err());
+}
