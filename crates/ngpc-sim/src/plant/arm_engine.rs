@@ -37,7 +37,7 @@
 //! `P = (M + h·diag(b)) (q̇₁ − q̇₀ − h a)`; friction is `P/h` (clamped to ±F: at a limit the
 //! limit's reaction is in P too) and damping `−b q̇₁`.
 
-use ngpc_core::rigid::{Joint, JointKind, MAX_DOF};
+use ngpc_core::rigid::{Chain, Joint, JointKind, MAX_DOF};
 use rapier3d_f64::glamx::{DMat3, DQuat};
 use rapier3d_f64::prelude::*;
 
@@ -48,6 +48,9 @@ use super::engine::GRAVITY_M_S2;
 /// leaves a constraint-force mixing that lets a joint held by friction creep at about
 /// h·a·1e-7; this makes it negligible (< 1e-15 of the free velocity change).
 pub const JOINT_SOFTNESS_HZ: f64 = 1e12;
+
+/// The default Gauss–Seidel passes over the joint constraints ([`ArmEngineConfig::pgs_iterations`]).
+pub const DEFAULT_PGS_ITERATIONS: usize = 10;
 
 /// How the arm engine is set up.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,6 +67,10 @@ pub struct ArmEngineConfig {
     pub q0: [f64; MAX_DOF],
     /// The start velocities.
     pub qd0: [f64; MAX_DOF],
+    /// Gauss–Seidel passes over the joint constraints (friction, limits) within the one solver
+    /// iteration: the joints' constraints are coupled through M(q), so one pass leaves joints
+    /// that friction should hold creeping (default [`DEFAULT_PGS_ITERATIONS`]).
+    pub pgs_iterations: usize,
 }
 
 impl Default for ArmEngineConfig {
@@ -75,6 +82,7 @@ impl Default for ArmEngineConfig {
             limits: true,
             q0: [0.0; MAX_DOF],
             qd0: [0.0; MAX_DOF],
+            pgs_iterations: DEFAULT_PGS_ITERATIONS,
         }
     }
 }
@@ -122,38 +130,46 @@ fn quat_of(m: &[[f64; 3]; 3]) -> DQuat {
     DQuat::from_mat3(&DMat3::from_cols(col(0), col(1), col(2))).normalize()
 }
 
+/// The step is finite and > 0, the start pose and velocity finite, and the start positions
+/// inside the limits when they are on.
+fn check_start(spec: &ArmSpec, cfg: &ArmEngineConfig) -> Result<(), String> {
+    if !(cfg.step_s.is_finite() && cfg.step_s > 0.0) {
+        return Err(format!("step {} s must be finite and > 0", cfg.step_s));
+    }
+    for (i, j) in spec.joints.iter().enumerate() {
+        let (q, qd) = (cfg.q0[i], cfg.qd0[i]);
+        if !(q.is_finite() && qd.is_finite()) {
+            return Err(format!(
+                "joint `{}`: start position {q} and velocity {qd} must be finite",
+                j.name
+            ));
+        }
+        if cfg.limits
+            && let Some([lo, hi]) = j.limits
+            && !(lo <= q && q <= hi)
+        {
+            return Err(format!(
+                "joint `{}`: start position {q} is outside its limits [{lo}, {hi}]",
+                j.name
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl ArmEngine {
     /// Builds the chain of `spec` with `cfg` at its start pose. Refused: a step that is not
     /// finite and > 0, a start pose or velocity that is not finite, a start position outside a
     /// joint's limits when they are on.
     pub fn new(spec: &ArmSpec, cfg: ArmEngineConfig) -> Result<Self, String> {
         let n = spec.dof();
-        if !(cfg.step_s.is_finite() && cfg.step_s > 0.0) {
-            return Err(format!("step {} s must be finite and > 0", cfg.step_s));
-        }
-        for (i, j) in spec.joints.iter().enumerate() {
-            let (q, qd) = (cfg.q0[i], cfg.qd0[i]);
-            if !(q.is_finite() && qd.is_finite()) {
-                return Err(format!(
-                    "joint `{}`: start position {q} and velocity {qd} must be finite",
-                    j.name
-                ));
-            }
-            if cfg.limits
-                && let Some([lo, hi]) = j.limits
-                && !(lo <= q && q <= hi)
-            {
-                return Err(format!(
-                    "joint `{}`: start position {q} is outside its limits [{lo}, {hi}]",
-                    j.name
-                ));
-            }
-        }
+        check_start(spec, &cfg)?;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
         let ip = &mut world.integration_parameters;
         ip.dt = cfg.step_s;
         ip.num_solver_iterations = 1;
+        ip.num_internal_pgs_iterations = cfg.pgs_iterations.max(1);
 
         let base = world.insert_body(RigidBodyBuilder::fixed());
         let mut bodies = vec![base];
@@ -221,8 +237,8 @@ impl ArmEngine {
             // Rapier takes a new multibody's root for a free body until forward kinematics
             // sees it is fixed (dropping its six DoFs): only then are the indices final.
             mb.forward_kinematics(rbs, false);
-            for i in 0..n {
-                dofs[i] = mb.link(links[i]).expect("a link").assembly_id();
+            for (d, l) in dofs.iter_mut().zip(&links).take(n) {
+                *d = mb.link(*l).expect("a link").assembly_id();
             }
             let ndofs = mb.ndofs();
             let mut disp = vec![0.0; ndofs];
@@ -233,8 +249,8 @@ impl ArmEngine {
                 mb.armature_mut()[dofs[i]] = 0.0;
             }
             mb.apply_displacements(&disp);
-            for i in 0..n {
-                mb.generalized_velocity_mut()[dofs[i]] = cfg.qd0[i];
+            for (d, qd) in dofs.iter().zip(&cfg.qd0).take(n) {
+                mb.generalized_velocity_mut()[*d] = *qd;
             }
             mb.forward_kinematics(rbs, false);
             mb.update_rigid_bodies(rbs, false);
@@ -278,9 +294,49 @@ impl ArmEngine {
         &self.cfg
     }
 
-    /// The arm.
+    /// The arm: its `chain_joints` (and `chain`) carry any payload added since.
     pub fn spec(&self) -> &ArmSpec {
         &self.spec
+    }
+
+    /// Fixes a point mass of `mass_kg` at `at` (m, in the frame of moving body `body`, 1..=dof)
+    /// onto that body from the next step on: the body's mass, centre of mass and inertia become
+    /// the lumped ones (parallel axes), in the engine and in [`ArmEngine::spec`]. Refused: a
+    /// body out of range, a mass that is not finite and > 0, a point that is not finite.
+    pub fn add_payload(&mut self, body: usize, mass_kg: f64, at: [f64; 3]) -> Result<(), String> {
+        let n = self.spec.dof();
+        if !(1..=n).contains(&body) {
+            return Err(format!("body {body}: the arm's moving bodies are 1 to {n}"));
+        }
+        if !(mass_kg.is_finite() && mass_kg > 0.0 && at.iter().all(|v| v.is_finite())) {
+            return Err(format!(
+                "payload {mass_kg} kg at {at:?} m: the mass must be finite and > 0, the point finite"
+            ));
+        }
+        let j = &mut self.spec.chain_joints[body - 1];
+        let m = j.mass + mass_kg;
+        let com: [f64; 3] = [0, 1, 2].map(|k| (j.mass * j.com[k] + mass_kg * at[k]) / m);
+        let mut inertia = j.inertia;
+        for (part_m, part_c) in [(j.mass, j.com), (mass_kg, at)] {
+            let d = [0, 1, 2].map(|k| part_c[k] - com[k]);
+            let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            for (r, row) in inertia.iter_mut().enumerate() {
+                for (c, x) in row.iter_mut().enumerate() {
+                    let delta = if r == c { 1.0 } else { 0.0 };
+                    *x += part_m * (dd * delta - d[r] * d[c]);
+                }
+            }
+        }
+        (j.mass, j.com, j.inertia) = (m, com, inertia);
+        let props = MassProperties::with_inertia_matrix(
+            vec3(com),
+            m,
+            DMat3::from_cols(vec3(inertia[0]), vec3(inertia[1]), vec3(inertia[2])),
+        );
+        self.world.bodies[self.bodies[body]].set_additional_mass_properties(props, false);
+        self.spec.chain = Chain::new(&self.spec.chain_joints, [0.0, 0.0, -GRAVITY_M_S2])
+            .map_err(|e| e.to_string())?;
+        Ok(())
     }
 
     fn mb(&self) -> &Multibody {

@@ -12,14 +12,16 @@
 //!   it, the first in file order on a tie). A controlled joint off that path is a branch and is
 //!   refused by name.
 //! - **Every other joint** is fixed (welded), locked ([`ArmOptions::locked`]: welded at its
-//!   locked position), or refused by name: a joint that would move must be controlled or locked.
+//!   locked position; a joint that `<mimic>`s a locked joint is held where the mimic puts it),
+//!   or refused by name: a joint that would move must be controlled or locked.
 //!   Side branches (the fingers of a hand) are folded into the body they hang from when their
 //!   joints are fixed or locked. The tip only chooses the path: what hangs below it is folded or
 //!   refused like any other link.
 //! - **A moving body** is the child link of a controlled joint with everything folded into it:
 //!   its mass, centre of mass and inertia are the links' `<inertial>`s lumped about their common
 //!   centre of mass (parallel axes, each inertia turned into the body's frame). A body of mass 0
-//!   is refused.
+//!   (a massless link between two joints) is allowed; a joint that carries no mass at all (no
+//!   inertia about its axis) is refused, as the mass matrix would be singular.
 //! - **The chain**: for each controlled joint, its origin in the previous moving body's frame
 //!   (the base for the first), the welded transforms between composed; its unit axis; the
 //!   lumped body it moves ([`Chain`]'s conventions).
@@ -34,12 +36,13 @@
 //!   folder is named `pkg`, else `<dir>/pkg/rest`), `file://` as a path, a relative name against
 //!   the URDF's folder. It is drawn as a bounding primitive: the link's first primitive
 //!   collision where it has one, else a box of the mesh's `scale` where it is stated, else a box
-//!   with the link's mass and inertia (a 5 cm cube for a massless link). A mesh found keeps its
+//!   with the link's mass and inertia, each side within [2 cm, 25 cm] (a 5 cm cube for a
+//!   massless link). A mesh found keeps its
 //!   path in [`ArmVisual::mesh`] (no warning unless it falls back to the inertia box); one not
 //!   found is warned, naming the file, and keeps its name as written.
 
 use std::collections::HashSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ngpc_core::rigid::{Chain, Joint, JointKind, MAX_DOF};
 use urdf_rs::JointType;
@@ -50,11 +53,10 @@ use super::frame::{Frame, finite_pose, pose};
 use super::inertia;
 use super::joint::MAX_EFFORT_N;
 use super::slider::{MAX_URDF_BYTES, check_names, check_size, joint_names};
-use super::spec::{Geometry, PoseSpec};
 use super::tree::{LinkTree, Placed};
 use super::xml::{XmlFacts, check_xml};
 use crate::input::Num;
-use crate::plant::arm::{ArmJoint, ArmSpec, ArmVisual};
+use crate::plant::arm::{ArmJoint, ArmSpec};
 use crate::plant::engine::GRAVITY_M_S2;
 
 /// How to read a serial chain out of a URDF.
@@ -114,7 +116,7 @@ pub fn parse_arm(
     for (i, j) in controlled.iter().enumerate() {
         let aj = arm_joint(j, &facts, &cx)?;
         let axis = unit_axis(j, &cx)?;
-        let body = inertia::lumped(&tree, &walk.bodies[i + 1], &j.child.link, &cx)?;
+        let body = lumped(&tree, &walk.bodies[i + 1], &j.child.link, &cx)?;
         let [xx, xy, xz, yy, yz, zz] = body.inertia;
         let o = &walk.origins[i];
         chain_joints.push(Joint {
@@ -130,6 +132,7 @@ pub fn parse_arm(
     }
     let chain = Chain::new(&chain_joints, [0.0, 0.0, -GRAVITY_M_S2])
         .map_err(|e| cx.invalid("<robot>".into(), e.to_string()))?;
+    check_moves_something(&chain, &controlled, &joints, &cx)?;
     let visuals = visuals(&tree, &walk.bodies, &cx, &mut warnings)?;
     let mut locked = opts.locked.clone();
     locked.sort_by_key(|(n, _)| robot.joints.iter().position(|j| j.name == *n));
@@ -144,6 +147,66 @@ pub fn parse_arm(
         },
         warnings,
     ))
+}
+
+/// A body's links lumped (see `inertia::lumped`); a body whose links all have mass 0 (a
+/// massless link between two joints, as some files model a two-axis wrist) is a body of mass 0
+/// and inertia 0 rather than an error: [`check_moves_something`] refuses a joint that carries
+/// nothing.
+fn lumped(
+    tree: &LinkTree<'_>,
+    links: &[Placed],
+    first: &str,
+    cx: &Context<'_>,
+) -> Result<inertia::Lumped, UrdfError> {
+    match inertia::lumped(tree, links, first, cx) {
+        Err(_)
+            if links
+                .iter()
+                .all(|(l, _)| tree.link(l).inertial.mass.value == 0.0) =>
+        {
+            Ok(inertia::Lumped {
+                mass_kg: 0.0,
+                com_m: [0.0; 3],
+                inertia: [0.0; 6],
+            })
+        }
+        other => other,
+    }
+}
+
+/// Every controlled joint moves some mass: M(q)'s diagonal is > 0 at the middle of the joints'
+/// ranges (0 for a continuous joint), else the joint carries no mass (no inertia about its
+/// axis) and M(q) is singular; refused naming the joint.
+fn check_moves_something(
+    chain: &Chain,
+    controlled: &[&urdf_rs::Joint],
+    joints: &[ArmJoint],
+    cx: &Context<'_>,
+) -> Result<(), UrdfError> {
+    let q: Vec<f64> = joints
+        .iter()
+        .map(|j| j.limits.map_or(0.0, |[lo, hi]| 0.5 * (lo + hi)))
+        .collect();
+    let m = chain.mass_matrix(&q);
+    for (i, j) in controlled.iter().enumerate() {
+        if m[i][i].is_nan() || m[i][i] <= 1e-12 {
+            return Err(cx.invalid(
+                format!("<joint name=\"{}\">", j.name),
+                format!(
+                    "moves nothing: the links it carries (from `{}` on) have no mass{}, so the \
+                     arm's mass matrix is singular; give them their <inertial>",
+                    j.child.link,
+                    if joints[i].kind == JointKind::Revolute {
+                        " or inertia about its axis"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Whether a joint type moves with one coordinate (what can be controlled or locked).
@@ -281,6 +344,46 @@ fn path_to<'r>(tree: &LinkTree<'r>, link: &str) -> Vec<&'r urdf_rs::Joint> {
     out
 }
 
+/// Every revolute, continuous or prismatic joint not held (locked, or mimicking a locked
+/// joint) on the path from the root to the tip, or without a tip to the child of the deepest such joint (the first in file order of
+/// those with the most such joints above them).
+fn default_joints<'r>(
+    robot: &'r urdf_rs::Robot,
+    tree: &LinkTree<'r>,
+    opts: &ArmOptions,
+) -> Vec<&'r urdf_rs::Joint> {
+    let controllable = |j: &urdf_rs::Joint| one_dof(&j.joint_type) && held_at(j, opts).is_none();
+    let end = match &opts.tip {
+        Some(t) => Some(t.clone()),
+        None => robot
+            .joints
+            .iter()
+            .filter(|j| controllable(j))
+            .map(|j| {
+                let n = path_to(tree, &j.child.link)
+                    .iter()
+                    .filter(|p| controllable(p))
+                    .count();
+                (n, j)
+            })
+            .fold(
+                None,
+                |best: Option<(usize, &urdf_rs::Joint)>, (n, j)| match best {
+                    Some((b, _)) if b >= n => best,
+                    _ => Some((n, j)),
+                },
+            )
+            .map(|(_, j)| j.child.link.clone()),
+    };
+    end.map(|e| {
+        path_to(tree, &e)
+            .into_iter()
+            .filter(|j| controllable(j))
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
 /// The controlled joints, base to tip (see the module's documentation).
 fn controlled_joints<'r>(
     robot: &'r urdf_rs::Robot,
@@ -288,45 +391,12 @@ fn controlled_joints<'r>(
     opts: &ArmOptions,
     cx: &Context<'_>,
 ) -> Result<Vec<&'r urdf_rs::Joint>, UrdfError> {
-    let locked = |j: &urdf_rs::Joint| opts.locked.iter().any(|(l, _)| *l == j.name);
-    let controllable = |j: &urdf_rs::Joint| one_dof(&j.joint_type) && !locked(j);
     let chosen: Vec<&urdf_rs::Joint> = match &opts.joints {
         Some(names) => names
             .iter()
             .map(|n| robot.joints.iter().find(|j| j.name == *n).expect("checked"))
             .collect(),
-        None => {
-            let end = match &opts.tip {
-                Some(t) => Some(t.clone()),
-                None => robot
-                    .joints
-                    .iter()
-                    .filter(|j| controllable(j))
-                    .map(|j| {
-                        let n = path_to(tree, &j.child.link)
-                            .iter()
-                            .filter(|p| controllable(p))
-                            .count();
-                        (n, j)
-                    })
-                    // The first of the deepest in file order.
-                    .fold(
-                        None,
-                        |best: Option<(usize, &urdf_rs::Joint)>, (n, j)| match best {
-                            Some((b, _)) if b >= n => best,
-                            _ => Some((n, j)),
-                        },
-                    )
-                    .map(|(_, j)| j.child.link.clone()),
-            };
-            end.map(|e| {
-                path_to(tree, &e)
-                    .into_iter()
-                    .filter(|j| controllable(j))
-                    .collect()
-            })
-            .unwrap_or_default()
-        }
+        None => default_joints(robot, tree, opts),
     };
     if chosen.is_empty() {
         return Err(cx.invalid(
@@ -480,8 +550,9 @@ fn walk(
                 todo.push((c.child.link.clone(), i + 1, None));
             } else if c.joint_type == JointType::Fixed {
                 todo.push((c.child.link.clone(), body, Some(at)));
-            } else if let Some((_, q)) = opts.locked.iter().find(|(l, _)| *l == c.name) {
+            } else if let Some(q) = held_at(c, opts) {
                 let axis = unit_axis(c, cx)?;
+                let q = &q;
                 let moved = then(Some(at), motion(&c.joint_type, axis, *q));
                 todo.push((c.child.link.clone(), body, Some(moved)));
             } else {
@@ -502,6 +573,17 @@ fn walk(
             .into_iter()
             .map(|o| o.expect("every controlled joint is on the path"))
             .collect(),
+    })
+}
+
+/// Where a joint is held: its locked position, or for a one-coordinate joint that mimics a
+/// locked joint (`<mimic joint multiplier offset>`, a second finger) the leader's position
+/// times the multiplier (default 1) plus the offset (default 0).
+fn held_at(j: &urdf_rs::Joint, opts: &ArmOptions) -> Option<f64> {
+    let locked = |name: &str| opts.locked.iter().find(|(l, _)| l == name).map(|l| l.1);
+    locked(&j.name).or_else(|| {
+        let m = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type))?;
+        Some(locked(&m.joint)? * m.multiplier.unwrap_or(1.0) + m.offset.unwrap_or(0.0))
     })
 }
 
@@ -616,186 +698,10 @@ fn arm_joint(
     })
 }
 
-/// Every link's visuals (else collisions) as primitives in its body's frame.
-fn visuals(
-    tree: &LinkTree<'_>,
-    bodies: &[Vec<Placed>],
-    cx: &Context<'_>,
-    warnings: &mut Vec<String>,
-) -> Result<Vec<ArmVisual>, UrdfError> {
-    let mut out = Vec::new();
-    for (b, links) in bodies.iter().enumerate() {
-        for (name, frame) in links {
-            let link = tree.link(name);
-            let lel = format!("<link name=\"{name}\">");
-            let shapes: Vec<(&str, u32, &urdf_rs::Pose, &urdf_rs::Geometry)> =
-                if link.visual.is_empty() {
-                    link.collision
-                        .iter()
-                        .enumerate()
-                        .map(|(i, c)| {
-                            (
-                                "collision",
-                                cx.collision_line(name, i),
-                                &c.origin,
-                                &c.geometry,
-                            )
-                        })
-                        .collect()
-                } else {
-                    let line = cx.line_of(&lel);
-                    link.visual
-                        .iter()
-                        .map(|v| ("visual", line, &v.origin, &v.geometry))
-                        .collect()
-                };
-            for (tag, line, origin, geometry) in shapes {
-                let el = format!("{lel}/<{tag}>");
-                let origin = pose(origin);
-                finite_pose(&origin).map_err(|p| cx.invalid_at(line, el.clone(), p))?;
-                let (geometry, at, mesh) = match primitive(geometry) {
-                    Some(Ok(g)) => (g, origin, None),
-                    Some(Err(p)) => return Err(cx.invalid_at(line, el, p)),
-                    None => {
-                        let urdf_rs::Geometry::Mesh { filename, scale } = geometry else {
-                            unreachable!("primitive() takes every other shape")
-                        };
-                        let found = resolve_mesh(filename, cx.file);
-                        let (g, at, how) = mesh_bound(link, origin, scale.as_ref().map(|s| s.0));
-                        match &found {
-                            None => warnings.push(format!(
-                                "{}:{line}: {el}: mesh `{filename}` not found (looked beside the \
-                                 URDF{}): drawn as {how}",
-                                cx.file.display(),
-                                if filename.starts_with("package://") {
-                                    " and in the folders above it"
-                                } else {
-                                    ""
-                                }
-                            )),
-                            Some(_) if how.starts_with("a box with the link's") => {
-                                warnings.push(format!(
-                                    "{}:{line}: {el}: mesh `{filename}` has no scale and the \
-                                     link no primitive collision: drawn as {how}",
-                                    cx.file.display()
-                                ))
-                            }
-                            Some(_) => {}
-                        }
-                        let shown = found.map_or(filename.clone(), |p| p.display().to_string());
-                        (g, at, Some(shown))
-                    }
-                };
-                out.push(ArmVisual {
-                    body: b,
-                    geometry,
-                    origin: Frame::place(*frame, &at),
-                    mesh,
-                });
-            }
-        }
-    }
-    Ok(out)
-}
+mod visual;
 
-/// A primitive shape (a capsule as the cylinder around it), or what is wrong with its sizes;
-/// `None` for a mesh.
-fn primitive(g: &urdf_rs::Geometry) -> Option<Result<Geometry, String>> {
-    let positive = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
-    let shape = match g {
-        urdf_rs::Geometry::Box { size } if positive(&size.0) => Geometry::Box(size.0),
-        urdf_rs::Geometry::Cylinder { radius, length } if positive(&[*radius, *length]) => {
-            Geometry::Cylinder {
-                radius_m: *radius,
-                length_m: *length,
-            }
-        }
-        urdf_rs::Geometry::Capsule { radius, length } if positive(&[*radius, *length]) => {
-            Geometry::Cylinder {
-                radius_m: *radius,
-                length_m: *length + 2.0 * radius,
-            }
-        }
-        urdf_rs::Geometry::Sphere { radius } if positive(&[*radius]) => Geometry::Sphere(*radius),
-        urdf_rs::Geometry::Mesh { .. } => return None,
-        other => {
-            return Some(Err(format!(
-                "{other:?}: every size must be finite and > 0 m"
-            )));
-        }
-    };
-    Some(Ok(shape))
-}
-
-/// The primitive a mesh of `link` is drawn as, its pose in the link's frame and how it was
-/// chosen (see the module's documentation).
-fn mesh_bound(
-    link: &urdf_rs::Link,
-    origin: PoseSpec,
-    scale: Option<[f64; 3]>,
-) -> (Geometry, PoseSpec, String) {
-    for c in &link.collision {
-        if let Some(Ok(g)) = primitive(&c.geometry) {
-            let p = pose(&c.origin);
-            if finite_pose(&p).is_ok() {
-                return (g, p, "the link's collision primitive".into());
-            }
-        }
-    }
-    if let Some(s) = scale
-        && s.iter().all(|v| v.is_finite() && *v > 0.0)
-    {
-        return (
-            Geometry::Box(s),
-            origin,
-            format!("a box of the mesh's scale {s:?} m"),
-        );
-    }
-    let m = link.inertial.mass.value;
-    let i = &link.inertial.inertia;
-    // A solid box of mass m: ixx = m (b² + c²) / 12, so a² = 6 (iyy + izz − ixx) / m.
-    let side = |a: f64, b: f64, c: f64| (6.0 * (b + c - a) / m).max(0.0).sqrt().max(0.01);
-    let size = if m.is_finite() && m > 0.0 {
-        [
-            side(i.ixx, i.iyy, i.izz),
-            side(i.iyy, i.izz, i.ixx),
-            side(i.izz, i.ixx, i.iyy),
-        ]
-    } else {
-        [0.05; 3]
-    };
-    let at = pose(&link.inertial.origin);
-    (
-        Geometry::Box(size),
-        if finite_pose(&at).is_ok() { at } else { origin },
-        format!("a box with the link's mass and inertia, {size:.3?} m"),
-    )
-}
-
-/// Where the mesh `filename` of the URDF `file` is, if it exists (see the module's
-/// documentation).
-fn resolve_mesh(filename: &str, file: &Path) -> Option<PathBuf> {
-    let dir = match file.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    let candidates: Vec<PathBuf> = if let Some(rest) = filename.strip_prefix("package://") {
-        let (pkg, sub) = rest.split_once('/').unwrap_or((rest, ""));
-        let mut c = Vec::new();
-        for a in dir.ancestors() {
-            if a.file_name().is_some_and(|n| n == pkg) {
-                c.push(a.join(sub));
-            }
-            c.push(a.join(pkg).join(sub));
-        }
-        c
-    } else if let Some(p) = filename.strip_prefix("file://") {
-        vec![PathBuf::from(p)]
-    } else {
-        vec![dir.join(filename)]
-    };
-    candidates.into_iter().find(|p| p.is_file())
-}
+use visual::visuals;
+pub use visual::{MAX_BOX_M, MIN_BOX_M};
 
 #[cfg(test)]
 mod tests;

@@ -1,4 +1,7 @@
+use std::path::PathBuf;
+
 use super::*;
+use crate::plant::urdf::Geometry;
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
@@ -98,7 +101,9 @@ fn the_two_link_urdf_is_the_textbook_closed_form_to_1e_12() {
 
 /// `(mass, com, inertia)` of parts given in one frame, lumped about their centre of mass by
 /// the parallel-axis theorem (written out here, apart from the loader's).
-fn lump(parts: &[(f64, [f64; 3], [[f64; 3]; 3])]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+type Body = (f64, [f64; 3], [[f64; 3]; 3]);
+
+fn lump(parts: &[Body]) -> Body {
     let m: f64 = parts.iter().map(|p| p.0).sum();
     let c = [0, 1, 2].map(|k| parts.iter().map(|p| p.0 * p.1[k]).sum::<f64>() / m);
     let mut i = [[0.0; 3]; 3];
@@ -435,4 +440,104 @@ fn meshes_are_resolved_against_the_package_and_warned_when_missing() {
             && warnings[0].contains("drawn as the link's collision primitive"),
         "{warnings:?}"
     );
+}
+
+/// A massless link between two joints (a two-axis wrist written as two joints) is a body of
+/// mass 0; a joint that carries no mass at all is refused.
+#[test]
+fn a_massless_link_between_joints_is_allowed_but_a_joint_carrying_nothing_is_not() {
+    let text = r#"<robot name="wrist">
+  <link name="base"/>
+  <joint name="pitch" type="revolute"><parent link="base"/><child link="mid"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+  <link name="mid"/>
+  <joint name="roll" type="revolute"><origin xyz="0 0 0.05"/><parent link="mid"/><child link="tool"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+  <link name="tool"><inertial><origin xyz="0.02 0 0.1"/><mass value="0.5"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005"/></inertial></link>
+</robot>"#;
+    let (spec, _) = parse(text, &ArmOptions::default()).unwrap();
+    assert_eq!(spec.dof(), 2);
+    assert_eq!(spec.chain_joints[0].mass, 0.0);
+    let empty = text
+        .replace(r#"<mass value="0.5"/>"#, r#"<mass value="0"/>"#)
+        .replace(
+            r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005""#,
+            r#"ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0""#,
+        );
+    let e = err(&empty, &ArmOptions::default());
+    assert!(
+        e.contains("<joint name=\"pitch\">: moves nothing: the links it carries (from `mid` on)"),
+        "{e}"
+    );
+}
+
+/// A mesh with neither a primitive collision nor a scale is drawn as a box with its link's mass
+/// and inertia, kept small where the inertia is a placeholder (0.3 kg·m² on 10 g).
+#[test]
+fn a_mesh_without_a_bound_is_a_small_inertia_box() {
+    let text = r#"<robot name="m">
+  <link name="base"/>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit effort="5" velocity="1"/></joint>
+  <link name="l1"><inertial><origin xyz="0 0 0.05"/><mass value="2.0"/>
+      <inertia ixx="0.0027333333" ixy="0" ixz="0" iyy="0.0027333333" iyz="0" izz="0.0021333333"/></inertial>
+    <visual><geometry><mesh filename="meshes/l1.dae"/></geometry></visual></link>
+  <joint name="f" type="fixed"><parent link="l1"/><child link="finger"/></joint>
+  <link name="finger"><inertial><mass value="0.01"/>
+      <inertia ixx="0.3" ixy="0" ixz="0" iyy="0.3" iyz="0" izz="0.3"/></inertial>
+    <visual><geometry><mesh filename="meshes/finger.dae" scale="0.01 0.02 0.03"/></geometry></visual>
+    <visual><geometry><mesh filename="meshes/finger.dae"/></geometry></visual></link>
+</robot>"#;
+    let (spec, warnings) = parse(text, &ArmOptions::default()).unwrap();
+    let v = &spec.visuals;
+    // A solid box of 2 kg with these inertias is 0.08 × 0.08 × 0.1 m, at the centre of mass.
+    let Geometry::Box(s) = v[0].geometry else {
+        panic!("{v:?}")
+    };
+    for (got, want) in s.iter().zip([0.08, 0.08, 0.1]) {
+        assert!((got - want).abs() < 1e-4, "{s:?}");
+    }
+    assert_eq!(v[0].origin.xyz, [0.0, 0.0, 0.05]);
+    assert_eq!(v[1].geometry, Geometry::Box([0.01, 0.02, 0.03]));
+    assert_eq!(v[2].geometry, Geometry::Box([MAX_BOX_M; 3]));
+    assert_eq!(warnings.len(), 3, "{warnings:?}");
+    assert!(
+        warnings.iter().all(|w| w.contains("not found")),
+        "{warnings:?}"
+    );
+}
+
+/// A finger that mimics a locked finger is held where the mimic puts it, as published Panda
+/// files write the second finger.
+#[test]
+fn a_joint_mimicking_a_locked_joint_is_held_with_it() {
+    let text = panda_text().replace(
+        "<child link=\"panda_rightfinger\"/>",
+        "<child link=\"panda_rightfinger\"/>\n    <mimic joint=\"panda_finger_joint1\"/>",
+    );
+    let one = ArmOptions {
+        locked: vec![("panda_finger_joint1".into(), 0.03)],
+        ..Default::default()
+    };
+    let (a, _) = parse(&text, &one).unwrap();
+    let both = ArmOptions {
+        locked: vec![
+            ("panda_finger_joint1".into(), 0.03),
+            ("panda_finger_joint2".into(), 0.03),
+        ],
+        ..Default::default()
+    };
+    let (b, _) = parse(&text, &both).unwrap();
+    assert_eq!(a.dof(), 7);
+    assert_eq!(a.chain_joints, b.chain_joints);
+    // Without the lead locked the mimic would move: refused.
+    let e = err(
+        &text,
+        &ArmOptions {
+            joints: Some((1..=7).map(|k| format!("panda_joint{k}")).collect()),
+            ..Default::default()
+        },
+    );
+    assert!(e.contains("would move"), "{e}");
 }
