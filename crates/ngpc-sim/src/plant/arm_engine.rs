@@ -107,7 +107,7 @@ pub struct ArmEngine {
     /// The external joint loads held (not clamped).
     load: [f64; MAX_DOF],
     /// A payload to pick up: when (s), which body (joint index), its lumped mass properties.
-    pickup: Option<(f64, usize, MassProperties)>,
+    pickup: Option<(f64, usize, f64, [f64; 3])>,
 }
 
 impl std::fmt::Debug for ArmEngine {
@@ -276,17 +276,7 @@ impl ArmEngine {
     /// its own and the point's lumped (Steiner), as [`ngpc_core::rigid::Chain::with_point_mass`]
     /// lumps them for the model plant.
     pub fn pick_up(&mut self, at_s: f64, body: usize, mass_kg: f64, com_m: [f64; 3]) {
-        if body >= self.spec.dof() {
-            return;
-        }
-        let j = self
-            .spec
-            .chain
-            .with_point_mass(body, mass_kg, com_m)
-            .joints()[body];
-        let inertia = DMat3::from_cols(vec3(j.inertia[0]), vec3(j.inertia[1]), vec3(j.inertia[2]));
-        let mp = MassProperties::with_inertia_matrix(vec3(j.com), j.mass, inertia);
-        self.pickup = Some((at_s, body, mp));
+        self.pickup = Some((at_s, body, mass_kg, com_m));
     }
 
     /// The configuration.
@@ -313,25 +303,21 @@ impl ArmEngine {
                 "payload {mass_kg} kg at {at:?} m: the mass must be finite and > 0, the point finite"
             ));
         }
-        let j = &mut self.spec.chain_joints[body - 1];
-        let m = j.mass + mass_kg;
-        let com: [f64; 3] = [0, 1, 2].map(|k| (j.mass * j.com[k] + mass_kg * at[k]) / m);
-        let mut inertia = j.inertia;
-        for (part_m, part_c) in [(j.mass, j.com), (mass_kg, at)] {
-            let d = [0, 1, 2].map(|k| part_c[k] - com[k]);
-            let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            for (r, row) in inertia.iter_mut().enumerate() {
-                for (c, x) in row.iter_mut().enumerate() {
-                    let delta = if r == c { 1.0 } else { 0.0 };
-                    *x += part_m * (dd * delta - d[r] * d[c]);
-                }
-            }
-        }
-        (j.mass, j.com, j.inertia) = (m, com, inertia);
+        // Lumped as the model plant's payload is (Steiner, `Chain::with_point_mass`).
+        let lumped = self
+            .spec
+            .chain
+            .with_point_mass(body - 1, mass_kg, at)
+            .joints()[body - 1];
+        self.spec.chain_joints[body - 1] = lumped;
         let props = MassProperties::with_inertia_matrix(
-            vec3(com),
-            m,
-            DMat3::from_cols(vec3(inertia[0]), vec3(inertia[1]), vec3(inertia[2])),
+            vec3(lumped.com),
+            lumped.mass,
+            DMat3::from_cols(
+                vec3(lumped.inertia[0]),
+                vec3(lumped.inertia[1]),
+                vec3(lumped.inertia[2]),
+            ),
         );
         self.world.bodies[self.bodies[body]].set_additional_mass_properties(props, false);
         self.spec.chain = Chain::new(&self.spec.chain_joints, [0.0, 0.0, -GRAVITY_M_S2])
@@ -439,12 +425,12 @@ impl ArmPlant for ArmEngine {
     }
 
     fn step(&mut self) {
-        if let Some((at, body, mp)) = self.pickup
+        if let Some((at, body, mass_kg, com_m)) = self.pickup
             && self.time_s() >= at
         {
-            let rb = &mut self.world.bodies[self.bodies[body + 1]];
-            rb.set_additional_mass_properties(mp, true);
             self.pickup = None;
+            // Checked by the scenario's reader (a moving link, a finite mass ≥ 0).
+            let _ = self.add_payload(body + 1, mass_kg, com_m);
         }
         self.qd_before = self.measure().qd;
         self.apply_efforts();
