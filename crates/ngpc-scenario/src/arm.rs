@@ -149,6 +149,8 @@ pub struct ArmScenario {
     pub damping: bool,
     /// The URDF's joint limits on (engine plant).
     pub limits: bool,
+    /// The engine's Gauss–Seidel passes over the joint constraints (`[plant] solver_passes`).
+    pub solver_passes: usize,
     /// The start pose.
     pub start: Vec8,
     /// The controllers.
@@ -234,6 +236,7 @@ impl ArmScenario {
             friction: plant.friction,
             damping: plant.damping,
             limits: plant.limits,
+            solver_passes: plant.passes,
             start: plant.start,
             controllers,
             references,
@@ -300,6 +303,7 @@ fn sig(x: f64) -> String {
 }
 
 struct Plant {
+    passes: usize,
     spec: ArmSpec,
     chain: Chain,
     picked_up: Option<(f64, Chain)>,
@@ -311,9 +315,20 @@ struct Plant {
     warnings: Vec<String>,
 }
 
-const PLANT_KEYS: [&str; 8] = [
-    "urdf", "joints", "lock", "start", "friction", "damping", "limits", "payload",
+const PLANT_KEYS: [&str; 9] = [
+    "urdf",
+    "joints",
+    "lock",
+    "start",
+    "friction",
+    "damping",
+    "limits",
+    "payload",
+    "solver_passes",
 ];
+
+/// The most Gauss–Seidel passes `solver_passes` may ask of the engine.
+pub const MAX_SOLVER_PASSES: i64 = 1000;
 
 fn resolve(cx: &Ctx<'_>, rel: &str) -> PathBuf {
     cx.file.parent().unwrap_or(Path::new(".")).join(rel)
@@ -367,6 +382,13 @@ fn read_plant(cx: &Ctx<'_>, table: Spanned<RawTable>) -> Result<Plant, ScenarioE
     let damping = bool_key(&mut e, "damping", true)?;
     let limits = bool_key(&mut e, "limits", true)?;
     let payload_v = e.map.remove("payload");
+    let passes = e
+        .int_in(
+            "solver_passes",
+            1..=MAX_SOLVER_PASSES,
+            &format!("the engine's Gauss–Seidel passes over the joint constraints: 1 to {MAX_SOLVER_PASSES} (default {})", ngpc_sim::plant::arm_engine::DEFAULT_PGS_ITERATIONS),
+        )?
+        .map_or(ngpc_sim::plant::arm_engine::DEFAULT_PGS_ITERATIONS, |p| p as usize);
     e.finish(&PLANT_KEYS, "an arm's plant")?;
     let opts = ArmOptions {
         joints: (!joints.is_empty()).then_some(joints),
@@ -391,6 +413,7 @@ fn read_plant(cx: &Ctx<'_>, table: Spanned<RawTable>) -> Result<Plant, ScenarioE
     };
     let _ = n;
     Ok(Plant {
+        passes,
         spec,
         chain,
         picked_up,

@@ -62,6 +62,7 @@ pub fn engine_plant(sc: &ArmScenario) -> Result<ArmEngine, StudyError> {
         damping: sc.damping,
         limits: sc.limits,
         q0: sc.start,
+        pgs_iterations: sc.solver_passes,
         ..ArmEngineConfig::default()
     };
     let mut e = ArmEngine::new(&sc.spec, cfg).map_err(|m| {
