@@ -176,15 +176,20 @@ pub struct ArmController {
     z: Vec8,
     /// The sampled observer's last period, waiting for the measurement that ends it.
     pending: Option<Period>,
+    /// M and C q̇ + g at the last [`ArmController::update`]'s state (the observer's next
+    /// period starts there).
+    cache: Option<(Mat, Vec8)>,
 }
 
 /// One control period of the sampled observer: the state and efforts at its start, its length.
 #[derive(Clone, Copy, Debug)]
 struct Period {
-    q: Vec8,
     qd: Vec8,
     tau: Vec8,
     h: f64,
+    /// M and C q̇ + g at the period's start.
+    m: Mat,
+    bias: Vec8,
 }
 
 /// The model's quantities at one measured state.
@@ -229,6 +234,7 @@ impl ArmController {
             design,
             z: [0.0; MAX_DOF],
             pending: None,
+            cache: None,
         })
     }
 
@@ -277,6 +283,7 @@ impl ArmController {
     /// PID's integral starts at 0.
     pub fn start(&mut self, q: &[f64], qd: &[f64], r: &ArmRef) {
         self.pending = None;
+        self.cache = None;
         let n = self.chain.dof();
         let s = self.at(q, qd, r, false);
         let d = &self.design;
@@ -295,9 +302,24 @@ impl ArmController {
 
     /// The law at the measured `q`, `qd` with the reference `r`, at the present state.
     pub fn law(&self, q: &[f64], qd: &[f64], r: &ArmRef) -> ArmOutput {
+        let s = self.at(q, qd, r, self.form != ArmForm::Pid);
+        self.law_at(&s, qd, r)
+    }
+
+    /// One tick of the sampled loop at the measured `q`, `qd`: the observer's last period
+    /// closed by this measurement ([`ArmController::measure`]), then the law — M(q) and
+    /// C q̇ + g computed once for both and kept for the next period.
+    pub fn update(&mut self, q: &[f64], qd: &[f64], r: &ArmRef) -> Result<ArmOutput, ArmError> {
+        self.measure(qd)?;
+        let s = self.at(q, qd, r, self.form != ArmForm::Pid);
+        let out = self.law_at(&s, qd, r);
+        self.cache = Some((s.m, s.bias));
+        Ok(out)
+    }
+
+    fn law_at(&self, s: &AtState, qd: &[f64], r: &ArmRef) -> ArmOutput {
         let n = self.chain.dof();
         let d = &self.design;
-        let s = self.at(q, qd, r, self.form != ArmForm::Pid);
         let mut tau = [0.0; MAX_DOF];
         let mut d_hat = [f64::NAN; MAX_DOF];
         match self.form {
@@ -386,11 +408,16 @@ impl ArmController {
                 let take = |v: &[f64]| -> Vec8 {
                     core::array::from_fn(|i| if i < n { v[i] } else { 0.0 })
                 };
+                let (m, bias) = match self.cache.take() {
+                    Some(c) => c,
+                    None => (self.chain.mass_matrix(q), self.chain.bias(q, qd)),
+                };
                 self.pending = Some(Period {
-                    q: take(q),
                     qd: take(qd),
                     tau: take(tau),
                     h,
+                    m,
+                    bias,
                 });
             }
             _ => {
@@ -404,12 +431,13 @@ impl ArmController {
     }
 
     /// The sampled observer's update at a new measurement `qd` (a no-op for the other forms
-    /// and before the first period): over the period just ended, with q and τ held, the
-    /// disturbance the velocity change shows is d_k = M(q_k)(q̇_{k+1} − q̇_k)/h + C q̇_k + g − τ_k,
-    /// and the estimate moves towards it as the observer's ODE d̂̇ = L(d − d̂) moves it over h
-    /// with d held: d̂⁺ = d̂ + (1 − e^{−Lh})(d_k − d̂), with e^{−Lh} = S⁻¹ V e^{−hΛ⁻¹} Vᵀ S
-    /// (S = X^{1/2}, S M S = V Λ Vᵀ). The gain 1 − e^{−Lh} lies between 0 and 1 in every
-    /// direction, so the update is stable for any period and any spread of M's eigenvalues
+    /// and before the first period). Over the period just ended, with q and τ held, the
+    /// disturbance the velocity change shows is d_k = M(q_k)(q̇_{k+1} − q̇_k)/h + C q̇_k + g − τ_k;
+    /// the estimate moves towards it as the observer's ODE d̂̇ = L(d − d̂), L = X⁻¹M⁻¹, moves it
+    /// over h by backward Euler: d̂⁺ = d̂ + (I + hL)⁻¹hL (d_k − d̂), computed as
+    /// h X⁻¹(M + hX⁻¹)⁻¹(d_k − d̂) with one Cholesky factorisation. The gain's eigenvalues
+    /// hλ/(1 + hλ) lie between 0 and 1 in every direction (the exact 1 − e^{−hλ} to first
+    /// order), so the update is stable for any period and any spread of M's eigenvalues
     /// (integrating [30]'s z with q̇ held is not: its error grows by h·L where h·L ≫ 1). As
     /// h → 0 it is the continuous observer; the state kept is [30]'s z = d̂ − X⁻¹q̇.
     pub fn measure(&mut self, qd: &[f64]) -> Result<(), ArmError> {
@@ -418,44 +446,25 @@ impl ArmController {
         };
         let n = self.chain.dof();
         let x = &self.design.x;
-        let m = self.chain.mass_matrix(&p.q);
-        let b = self.chain.bias(&p.q, &p.qd);
         let dv: Vec8 = core::array::from_fn(|i| if i < n { (qd[i] - p.qd[i]) / p.h } else { 0.0 });
-        let mdv = linalg::mul(&m, &dv, n);
-        let sq: Vec8 = core::array::from_fn(|i| if i < n { libm_sqrt(x[i]) } else { 0.0 });
-        let mut sms = [[0.0; MAX_DOF]; MAX_DOF];
+        let mdv = linalg::mul(&p.m, &dv, n);
+        let mut a = p.m;
         for i in 0..n {
-            for j in 0..n {
-                sms[i][j] = sq[i] * m[i][j] * sq[j];
-            }
+            a[i][i] += p.h / x[i];
         }
-        let (lam, v) = linalg::sym_eigen(&sms, n);
-        if let Some(j) = (0..n).find(|&j| lam[j].is_nan() || lam[j] <= 0.0) {
-            return Err(ArmError::Singular { joint: j });
-        }
-        // y = S (d_k − d̂), then V (1 − e^{−h/λ}) Vᵀ y, then S⁻¹.
+        let l = linalg::cholesky(&a, n).ok_or_else(|| singular(&p.m, n))?;
         let mut d_hat = [0.0; MAX_DOF];
-        let mut y = [0.0; MAX_DOF];
+        let mut gap = [0.0; MAX_DOF];
         for i in 0..n {
             d_hat[i] = self.z[i] + p.qd[i] / x[i];
-            let d_k = mdv[i] + b[i] - p.tau[i];
-            y[i] = sq[i] * (d_k - d_hat[i]);
+            gap[i] = mdv[i] + p.bias[i] - p.tau[i] - d_hat[i];
         }
-        let mut c = [0.0; MAX_DOF];
-        for k in 0..n {
-            let proj: f64 = (0..n).map(|i| v[i][k] * y[i]).sum();
-            c[k] = -proj * crate::math::exp_m1(-p.h / lam[k]);
-        }
+        let u = linalg::cholesky_solve(&l, &gap, n);
         for i in 0..n {
-            let step: f64 = (0..n).map(|k| v[i][k] * c[k]).sum();
-            self.z[i] = d_hat[i] + step / sq[i] - qd[i] / x[i];
+            self.z[i] = d_hat[i] + p.h * u[i] / x[i] - qd[i] / x[i];
         }
         Ok(())
     }
-}
-
-fn libm_sqrt(x: f64) -> f64 {
-    crate::math::sqrt(x)
 }
 
 /// The refusal for an M that does not factor: the first joint whose pivot fails.

@@ -168,7 +168,7 @@ fn the_observer_in_the_loop_is_the_integral_form() {
     let run = |form| {
         let mut c = ArmController::new(ch, form, d).unwrap();
         let mut qs = std::vec::Vec::new();
-        simulate(&mut c, &q0, &r, &dist, 2.0, |_, q, _, o| {
+        simulate(&mut c, &q0, &r, &dist, 6.0, |_, q, _, o| {
             qs.push((*q, o.d_hat))
         });
         qs
@@ -239,11 +239,11 @@ fn the_observer_converges_at_least_at_the_guaranteed_rate() {
 }
 
 /// The sampled observer on a velocity that changes by exactly h·M⁻¹(τ + d − C q̇ − g) over
-/// each period (d constant): its error contracts by e^{−Lh} per period, L = X⁻¹M⁻¹ — checked
-/// against the matrix exponential by a 40-term Taylor series — and stays bounded however far
-/// h·λ_max(L) is beyond 1 (where integrating z with q̇ held grows).
+/// each period (d constant): its error ε = d̂ − d contracts as backward Euler of
+/// ε̇ = −X⁻¹M⁻¹ε says, (I + hX⁻¹M⁻¹) ε⁺ = ε, and in the norm |X^{1/2}ε| it shrinks however far
+/// h·λ_max(X⁻¹M⁻¹) is beyond 1 (where integrating [30]'s z with q̇ held grows).
 #[test]
-fn the_sampled_observer_contracts_by_e_to_the_minus_l_h_at_any_period() {
+fn the_sampled_observer_contracts_as_backward_euler_at_any_period() {
     let ch = spatial_chain(4, 21);
     let n = 4;
     let q: Vec8 = core::array::from_fn(|i| 0.3 * i as f64);
@@ -276,43 +276,16 @@ fn the_sampled_observer_contracts_by_e_to_the_minus_l_h_at_any_period() {
                 0.0
             }
         });
-        // e^{−Lh}·before by the Taylor series of −h X⁻¹M⁻¹ (in the scaled coordinates it is
-        // symmetric, and its terms shrink for these periods only where h·λ is modest; the
-        // large-period cases are checked for contraction instead).
-        let lmax = 1.0
-            / (0..n)
-                .map(|i| d.x[i] * m[i][i])
-                .fold(f64::INFINITY, f64::min);
-        if h * lmax < 5.0 {
-            let mut term = before;
-            let mut sum = before;
-            for k in 1..60 {
-                let y = linalg::cholesky_solve(&l, &term, n);
-                term = core::array::from_fn(|i| {
-                    if i < n {
-                        -h * y[i] / d.x[i] / k as f64
-                    } else {
-                        0.0
-                    }
-                });
-                for i in 0..n {
-                    sum[i] += term[i];
-                }
-            }
-            for i in 0..n {
-                assert!(
-                    (after[i] - sum[i]).abs() < 1e-9 * (1.0 + sum[i].abs()),
-                    "h {h}: ε[{i}] {} {}",
-                    after[i],
-                    sum[i]
-                );
-            }
+        let m_inv_after = linalg::cholesky_solve(&l, &after, n);
+        for i in 0..n {
+            let back = after[i] + h * m_inv_after[i] / d.x[i];
+            assert!(
+                (back - before[i]).abs() < 1e-10 * (1.0 + before[i].abs()),
+                "h {h}: ε[{i}]"
+            );
         }
         let norm = |e: &Vec8| (0..n).map(|i| d.x[i] * e[i] * e[i]).sum::<f64>().sqrt();
-        assert!(
-            norm(&after) <= norm(&before) * (1.0 + 1e-12),
-            "h {h}: it must contract"
-        );
+        assert!(norm(&after) < norm(&before), "h {h}: it must contract");
     }
 }
 

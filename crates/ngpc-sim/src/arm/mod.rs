@@ -290,10 +290,10 @@ pub fn run_arm(
         if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
             return Err(ArmRunError::Diverged { time_s: t, joint });
         }
-        ctrl.measure(&s.qd)
-            .map_err(|source| ArmRunError::Control { time_s: t, source })?;
         let r = sample(job.references, n, t);
-        let out = ctrl.law(&s.q, &s.qd, &r);
+        let out = ctrl
+            .update(&s.q, &s.qd, &r)
+            .map_err(|source| ArmRunError::Control { time_s: t, source })?;
         let tau = plant.command(&out.tau);
         let load = load_at(job.loads, n, t);
         plant.set_load(&load);
