@@ -248,6 +248,21 @@ impl ArmWriter {
             targets.push(t);
         }
         if let Some((t, r)) = self.rec {
+            let joints: Vec<(String, String, String)> = sc
+                .spec
+                .joints
+                .iter()
+                .map(|j| {
+                    let (pos, effort) = joint_unit(j.kind);
+                    (j.name.clone(), pos.to_owned(), effort.to_owned())
+                })
+                .collect();
+            let bases: Vec<String> = runs
+                .iter()
+                .map(|r| format!("{}/{}", r.plant.name(), r.label))
+                .collect();
+            crate::recording::send_arm_blueprint(&r.rec, &joints, &bases)
+                .map_err(write_err(t.path()))?;
             r.close().map_err(write_err(t.path()))?;
             targets.push(t);
         }
@@ -330,6 +345,26 @@ pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
     serde_json::to_string_pretty(&all).unwrap_or_default() + "\n"
 }
 
+/// A run's colour for one of its signals: the reference grey, the truths darker, the
+/// commanded effort and the friction lighter (as the slider's recording shades them).
+fn shade(c: rerun::Color, signal: &str) -> rerun::Color {
+    let [r, g, b, _] = c.to_array();
+    let mix = |x: u8, to: u8, k: f32| (x as f32 + (to as f32 - x as f32) * k) as u8;
+    match signal {
+        "q_ref" => rerun::Color::from_rgb(128, 128, 128),
+        "d_true" | "load" => {
+            rerun::Color::from_rgb(mix(r, 0, 0.45), mix(g, 0, 0.45), mix(b, 0, 0.45))
+        }
+        "tau_cmd" | "friction" => {
+            rerun::Color::from_rgb(mix(r, 255, 0.45), mix(g, 255, 0.45), mix(b, 255, 0.45))
+        }
+        _ => c,
+    }
+}
+
+/// The distance between two runs' arms in the 3D scene, m.
+pub const LANE_M: f64 = 1.0;
+
 fn color(i: usize) -> rerun::Color {
     let [r, g, b] = crate::style::run_colour(i);
     rerun::Color::from_rgb(r, g, b)
@@ -365,7 +400,7 @@ fn log_batch(
                             s.name,
                             unit_of(sc, i, s)
                         )])
-                        .with_colors([color(run.index)])
+                        .with_colors([shade(color(run.index), s.name)])
                         .with_widths([1.5]),
                 )?;
             }
@@ -382,6 +417,10 @@ fn log_batch(
     }
     let world = format!("world/{base}");
     if first {
+        // Each run's arm on its own lane, LANE_M apart along y, so that overlays do not hide
+        // each other.
+        let lane = [0.0, (LANE_M * run.index as f64) as f32, 0.0];
+        rec.log_static(world.as_str(), &rerun::Transform3D::from_translation(lane))?;
         log_shapes(rec, sc, run.index, &world)?;
     }
     log_poses(rec, sc, poses, &world)

@@ -220,6 +220,83 @@ pub fn send_blueprint(
     Ok(())
 }
 
+/// An arm recording's layout: the 3D view of every run's arm beside one row per joint of
+/// three plots — the joint's position with its reference, its effort, its disturbance
+/// estimate with the true disturbance — each plot showing every run (`bases`:
+/// `<plant>/<controller>`), written as [`send_blueprint`] writes the slider's.
+pub fn send_arm_blueprint(
+    rec: &RecordingStream,
+    joints: &[(String, String, String)],
+    bases: &[String],
+) -> anyhow::Result<()> {
+    let seed = rec
+        .store_info()
+        .map(|i| i.store_id.recording_id().to_string())
+        .unwrap_or_default();
+    let (bp, storage) = RecordingStreamBuilder::new(APP_ID)
+        .recording_id(format!("{seed}-blueprint"))
+        .blueprint()
+        .memory()?;
+    bp.set_time_sequence("blueprint", 0);
+    let mut layout = Layout { bp, seed, next: 0 };
+    let mut rows = Vec::new();
+    for (joint, pos_unit, effort_unit) in joints {
+        let mut cells = Vec::new();
+        for (title, signals) in [
+            (
+                format!("{joint}: q and y_d [{pos_unit}]"),
+                &["q", "q_ref"][..],
+            ),
+            (format!("{joint}: tau [{effort_unit}]"), &["tau"][..]),
+            (
+                format!("{joint}: d^ and true d [{effort_unit}]"),
+                &["d_hat", "d_true"][..],
+            ),
+        ] {
+            let contents = bases
+                .iter()
+                .flat_map(|b| signals.iter().map(move |s| format!("+ /{b}/{joint}/{s}")))
+                .collect();
+            let path = layout.view("TimeSeries", &title, "/", contents)?;
+            // The run names once per row, on its position plot (a legend on every plot of a
+            // seven-joint arm would cover the data).
+            let first = cells.is_empty();
+            layout.bp.log(
+                format!("{path}/PlotLegend"),
+                &PlotLegend::new()
+                    .with_corner(Corner2D::RightBottom)
+                    .with_visible(first),
+            )?;
+            cells.push(path);
+        }
+        let row = layout.id();
+        let row_path = format!("container/{}", row.0);
+        layout.bp.log(
+            row_path.as_str(),
+            &ContainerBlueprint::new(ContainerKind::Horizontal)
+                .with_contents(cells.iter().map(|p| IncludedContent(p.as_str().into()))),
+        )?;
+        rows.push(row_path);
+    }
+    let view3d = layout.view("3D", "arm", "/world", vec!["$origin/**".into()])?;
+    layout.arrange(Some(&view3d), &rows)?;
+    layout.bp.flush_blocking()?;
+    let msgs = storage.take();
+    let blueprint_id = msgs
+        .first()
+        .map(|m| m.store_id().clone())
+        .ok_or_else(|| anyhow::anyhow!("the blueprint stream is empty"))?;
+    rec.send_blueprint(
+        msgs,
+        rerun::external::re_log_types::BlueprintActivationCommand {
+            blueprint_id,
+            make_active: true,
+            make_default: true,
+        },
+    );
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,6 +14,7 @@ mod stream;
 
 pub use crate::style::DISTURBANCE_RANGE_FROM;
 pub use crate::{BATCH_ROWS, RunDesc};
+pub use blueprint::send_arm_blueprint;
 pub use file::{
     APP_ID, Connection, DEFAULT_CONNECT_TIMEOUT_S, Recording, Sink, Viewer, Waited, connect, open,
     open_id, recording_id, verify,
