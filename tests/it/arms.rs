@@ -467,3 +467,38 @@ fn an_arm_scenario_with_a_wrong_joint_or_flag_is_refused_by_name() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("arm scenario"), "{err}");
 }
+
+/// A published Panda URDF (franka_ros's, as PyBullet ships it: meshes not present, a mimic
+/// finger, safety controllers, materials in collisions) run as published: the seven arm
+/// joints controlled, the fingers locked; every missing mesh is a warning naming it, and NGPC
+/// tracks its quintic on the engine.
+#[test]
+fn a_published_seven_joint_urdf_with_meshes_runs_as_published() {
+    let dir = scratch();
+    let sc = root().join("tests/fixtures/public-panda/panda-published.toml");
+    let (code, out, err) = ngpc_in(
+        dir.path(),
+        &[
+            "run",
+            sc.to_str().unwrap(),
+            "--controller",
+            "ngpc",
+            "--no-save",
+            "--summary",
+            "s.json",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("7 joints: panda_joint1,"), "{out}");
+    assert!(
+        err.contains("mesh `package://meshes/visual/link1.obj` not found"),
+        "{err}"
+    );
+    assert!(
+        err.contains("panda.urdf:"),
+        "warnings name the file and line: {err}"
+    );
+    let json = read_json(&dir.path().join("s.json"));
+    let worst = json[0]["worst"]["steady_state_error"].as_f64().unwrap();
+    assert!(worst < 1e-6, "worst steady-state error {worst}");
+}
