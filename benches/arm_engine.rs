@@ -53,7 +53,7 @@ fn arm_engine(c: &mut Criterion) {
 /// the state's advance, as the sampled loop calls them at a tick.
 fn arm_update(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let sc = ArmScenario::load(&root.join("models/scenarios/arms/panda-friction.toml")).unwrap();
+    let sc = ArmScenario::load(&root.join("models/arms/panda-friction.toml")).unwrap();
     let mut group = c.benchmark_group("arm_update");
     let q: [f64; 8] = core::array::from_fn(|i| sc.start[i] + 0.01 * i as f64);
     let qd: [f64; 8] = core::array::from_fn(|i| 0.05 * i as f64);
@@ -93,7 +93,7 @@ fn arm_update(c: &mut Criterion) {
 /// seven-joint arm with friction, damping and limits on.
 fn arm_closed_loop(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let sc = ArmScenario::load(&root.join("models/scenarios/arms/panda-friction.toml")).unwrap();
+    let sc = ArmScenario::load(&root.join("models/arms/panda-friction.toml")).unwrap();
     let spec = sc
         .controllers
         .iter()

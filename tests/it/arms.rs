@@ -3,6 +3,8 @@
 //! engine against the model plant, the friction and payload table on the engine, and `ngpc
 //! run` on an arm scenario as a user meets it.
 
+#![allow(clippy::needless_range_loop)] // joint-indexed checks read best with indices
+
 use std::path::PathBuf;
 
 use ngpc_core::arm::linalg::{self, Vec8};
@@ -216,7 +218,7 @@ fn the_observer_converges_at_least_at_its_guaranteed_rate_on_the_seven_joint_arm
 /// loop; their difference is the engine's first-order integrator: it halves with the step.
 #[test]
 fn engine_and_model_plant_agree_to_the_engines_order_with_friction_off() {
-    let sc = ArmScenario::load(&root().join("models/scenarios/arms/two-link-exact.toml")).unwrap();
+    let sc = ArmScenario::load(&root().join("models/arms/two-link-exact.toml")).unwrap();
     let diff = |step_s: f64| {
         let mut sc = sc.clone();
         sc.step_s = step_s;
@@ -283,8 +285,7 @@ fn predicted_offset(sc: &ArmScenario, q: &Vec8, f: &Vec8) -> Vec8 {
 #[test]
 fn on_the_engine_the_observer_and_integral_forms_remove_friction_and_payload_error() {
     let mut sc =
-        ArmScenario::load(&root().join("models/scenarios/arms/two-link-payload-error.toml"))
-            .unwrap();
+        ArmScenario::load(&root().join("models/arms/two-link-payload-error.toml")).unwrap();
     let run = |sc: &ArmScenario| {
         let req = ArmJobRequest {
             plants: &[ngpc_testbed::plant::PlantKind::Engine],
@@ -332,10 +333,9 @@ fn on_the_engine_the_observer_and_integral_forms_remove_friction_and_payload_err
         }
     }
     for arm in ["scara", "panda"] {
-        let other = ArmScenario::load(
-            &root().join(format!("models/scenarios/arms/{arm}-payload-error.toml")),
-        )
-        .unwrap();
+        let other =
+            ArmScenario::load(&root().join(format!("models/arms/{arm}-payload-error.toml")))
+                .unwrap();
         let done = run(&other);
         let worst = |label: &str| {
             let r = done.runs.iter().find(|r| r.label == label).unwrap();
@@ -377,7 +377,7 @@ fn scratch() -> tempfile::TempDir {
 #[test]
 fn ngpc_run_on_an_arm_scenario_writes_every_joint() {
     let dir = scratch();
-    let sc = root().join("models/scenarios/arms/two-link-friction.toml");
+    let sc = root().join("models/arms/two-link-friction.toml");
     let (code, out, err) = ngpc_in(
         dir.path(),
         &[
@@ -428,10 +428,10 @@ fn ngpc_run_on_an_arm_scenario_writes_every_joint() {
 #[test]
 fn an_arm_scenario_with_a_wrong_joint_or_flag_is_refused_by_name() {
     let dir = scratch();
-    let text = std::fs::read_to_string(root().join("models/scenarios/arms/two-link-friction.toml"))
+    let text = std::fs::read_to_string(root().join("models/arms/two-link-friction.toml"))
         .unwrap()
         .replace(
-            "../../two-link-arm.urdf",
+            "../two-link-arm.urdf",
             &root()
                 .join("models/two-link-arm.urdf")
                 .display()
@@ -448,7 +448,7 @@ fn an_arm_scenario_with_a_wrong_joint_or_flag_is_refused_by_name() {
     );
     assert!(err.contains("`shoulder`, `elbow`"), "{err}");
     assert!(!dir.path().join("x.csv").exists());
-    let sc = root().join("models/scenarios/arms/two-link-exact.toml");
+    let sc = root().join("models/arms/two-link-exact.toml");
     let (code, _, err) = ngpc_in(
         dir.path(),
         &["run", sc.to_str().unwrap(), "--set", "controller.order=2"],

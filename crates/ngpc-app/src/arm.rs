@@ -10,10 +10,13 @@ use ngpc_study::run::{Interrupt, file_name_for};
 
 use crate::Failure;
 
-/// Whether the file at `path` is an arm scenario (`[model] kind = "rigid-chain"`); a file
-/// that cannot be read is not (its reader then says why).
+/// Whether the file at `path` is an arm scenario (`[model] kind = "rigid-chain"`). Only a
+/// regular file is looked into: a FIFO or a device can be read once, and its one reading is
+/// the scenario reader's (which then says what it is); a file that cannot be read is not an
+/// arm scenario either (its reader says why).
 pub fn is_arm_file(path: &Path) -> bool {
-    ngpc_scenario::read_file(path).is_ok_and(|t| is_arm(&t))
+    std::fs::metadata(path).is_ok_and(|m| m.is_file())
+        && ngpc_scenario::read_file(path).is_ok_and(|t| is_arm(&t))
 }
 
 /// What a front end asks of an arm job.

@@ -713,91 +713,98 @@ fn read_references(
                 )
             })?
             .into_inner();
-        let in_run = format!(
-            "from 0 s to before the end of the run ({} s)",
-            Num(cx.duration_s)
-        );
-        let during = |x: f64| (0.0..cx.duration_s).contains(&x);
-        let level = "a joint position in rad (m for a prismatic joint), within ±100";
-        let (r, keys): (JointReference, &[&str]) = match kind {
-            "step" | "smooth-step" | "sine" => {
-                let amplitude = e.opt_num("amplitude", 0.0, |x| x.abs() <= 100.0, level)?;
-                let r = match kind {
-                    "step" => Reference::Step {
-                        amplitude,
-                        time_s: e.opt_num("time_s", 0.0, during, &in_run)?,
-                        initial: start[i],
-                    },
-                    "smooth-step" => Reference::SmoothStep {
-                        amplitude,
-                        start_s: e.opt_num("time_s", 0.0, during, &in_run)?,
-                        duration_s: e.opt_num(
-                            "duration_s",
-                            1.0,
-                            |x| x > 0.0 && x <= cx.duration_s,
-                            "the transition's length: > 0 s, at most the run's",
-                        )?,
-                        initial: start[i],
-                    },
-                    _ => Reference::Sine {
-                        amplitude,
-                        frequency_hz: e.opt_num(
-                            "frequency_hz",
-                            1.0,
-                            |x| x > 0.0 && x < cx.control_nyquist_hz(),
-                            &format!(
-                                "> 0 Hz and below the control rate's Nyquist frequency ({} Hz)",
-                                Num(cx.control_nyquist_hz())
-                            ),
-                        )?,
-                        phase_rad: e.opt_num(
-                            "phase_rad",
-                            0.0,
-                            |x| x.abs() <= 1e3,
-                            "a phase in rad, within ±1000",
-                        )?,
-                        offset: start[i],
-                    },
-                };
-                (
-                    JointReference::Path(r),
-                    &[
-                        "kind",
-                        "amplitude",
-                        "time_s",
-                        "duration_s",
-                        "frequency_hz",
-                        "phase_rad",
-                    ],
-                )
-            }
-            "quintic" => {
-                let to = e.need_f64(
-                    "target",
-                    "a quintic needs its target (rad, or m for a prismatic joint)",
-                )?;
-                let to = cx.num(&e.key("target"), &to, |x| x.abs() <= 100.0, level)?;
-                (
-                    JointReference::Quintic {
-                        from: start[i],
-                        to,
-                        start_s: e.opt_num("time_s", 0.0, during, &in_run)?,
-                        duration_s: e.opt_num(
-                            "duration_s",
-                            1.0,
-                            |x| x > 0.0 && x <= cx.duration_s,
-                            "the motion's length: > 0 s, at most the run's",
-                        )?,
-                    },
-                    &["kind", "target", "time_s", "duration_s"],
-                )
-            }
-            _ => (read_table(&mut e)?, &["kind", "time_s", "value"]),
-        };
+        let (r, keys) = one_reference(&mut e, kind, start[i])?;
         e.finish(keys, &format!("a {kind} reference"))?;
         out[i] = r;
     }
     Ok(out)
+}
+
+/// One joint's `[reference.<joint>]` of `kind`, from the joint's start `from`, with the keys
+/// its kind has.
+fn one_reference(
+    e: &mut Entries<'_>,
+    kind: &str,
+    from: f64,
+) -> Result<(JointReference, &'static [&'static str]), ScenarioError> {
+    let cx = e.cx;
+    let in_run = format!(
+        "from 0 s to before the end of the run ({} s)",
+        Num(cx.duration_s)
+    );
+    let during = |x: f64| (0.0..cx.duration_s).contains(&x);
+    let level = "a joint position in rad (m for a prismatic joint), within ±100";
+    let (r, keys): (JointReference, &[&str]) = match kind {
+        "step" | "smooth-step" | "sine" => {
+            let amplitude = e.opt_num("amplitude", 0.0, |x| x.abs() <= 100.0, level)?;
+            let r = match kind {
+                "step" => Reference::Step {
+                    amplitude,
+                    time_s: e.opt_num("time_s", 0.0, during, &in_run)?,
+                    initial: from,
+                },
+                "smooth-step" => Reference::SmoothStep {
+                    amplitude,
+                    start_s: e.opt_num("time_s", 0.0, during, &in_run)?,
+                    duration_s: e.opt_num(
+                        "duration_s",
+                        1.0,
+                        |x| x > 0.0 && x <= cx.duration_s,
+                        "the transition's length: > 0 s, at most the run's",
+                    )?,
+                    initial: from,
+                },
+                _ => Reference::Sine {
+                    amplitude,
+                    frequency_hz: e.opt_num(
+                        "frequency_hz",
+                        1.0,
+                        |x| x > 0.0 && x < cx.control_nyquist_hz(),
+                        &format!(
+                            "> 0 Hz and below the control rate's Nyquist frequency ({} Hz)",
+                            Num(cx.control_nyquist_hz())
+                        ),
+                    )?,
+                    phase_rad: e.opt_num(
+                        "phase_rad",
+                        0.0,
+                        |x| x.abs() <= 1e3,
+                        "a phase in rad, within ±1000",
+                    )?,
+                    offset: from,
+                },
+            };
+            let keys: &[&str] = match kind {
+                "step" => &["kind", "amplitude", "time_s"],
+                "smooth-step" => &["kind", "amplitude", "time_s", "duration_s"],
+                _ => &["kind", "amplitude", "frequency_hz", "phase_rad"],
+            };
+            (JointReference::Path(r), keys)
+        }
+        "quintic" => {
+            let to = e.need_f64(
+                "target",
+                "a quintic needs its target (rad, or m for a prismatic joint)",
+            )?;
+            let to = cx.num(&e.key("target"), &to, |x| x.abs() <= 100.0, level)?;
+            (
+                JointReference::Quintic {
+                    from,
+                    to,
+                    start_s: e.opt_num("time_s", 0.0, during, &in_run)?,
+                    duration_s: e.opt_num(
+                        "duration_s",
+                        1.0,
+                        |x| x > 0.0 && x <= cx.duration_s,
+                        "the motion's length: > 0 s, at most the run's",
+                    )?,
+                },
+                &["kind", "target", "time_s", "duration_s"],
+            )
+        }
+        _ => (read_table(e)?, &["kind", "time_s", "value"]),
+    };
+    Ok((r, keys))
 }
 
 fn read_table(e: &mut Entries<'_>) -> Result<JointReference, ScenarioError> {
@@ -865,6 +872,29 @@ fn read_loads(
         .collect()
 }
 
+/// The box M is sampled over (the URDF's limits; [−π, π] for a continuous joint) and the
+/// velocity limits (the URDF's; [`DEFAULT_VELOCITY_LIMIT`] where it states 0).
+fn joint_bounds(spec: &ArmSpec) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let pi = std::f64::consts::PI;
+    let ranges = spec
+        .joints
+        .iter()
+        .map(|j| j.limits.unwrap_or([-pi, pi]))
+        .collect();
+    let qd_max = spec
+        .joints
+        .iter()
+        .map(|j| {
+            if j.velocity > 0.0 {
+                j.velocity
+            } else {
+                DEFAULT_VELOCITY_LIMIT
+            }
+        })
+        .collect();
+    (ranges, qd_max)
+}
+
 fn read_controllers(
     cx: &Ctx<'_>,
     tables: Spanned<Vec<Spanned<RawTable>>>,
@@ -877,25 +907,7 @@ fn read_controllers(
     if tables.is_empty() {
         return Err(cx.err(1, "controller", "none", "at least one [[controller]]"));
     }
-    let ranges: Vec<[f64; 2]> = spec
-        .joints
-        .iter()
-        .map(|j| {
-            j.limits
-                .unwrap_or([-std::f64::consts::PI, std::f64::consts::PI])
-        })
-        .collect();
-    let qd_max: Vec<f64> = spec
-        .joints
-        .iter()
-        .map(|j| {
-            if j.velocity > 0.0 {
-                j.velocity
-            } else {
-                DEFAULT_VELOCITY_LIMIT
-            }
-        })
-        .collect();
+    let (ranges, qd_max) = joint_bounds(spec);
     let kinds: Vec<&str> = ArmForm::ALL.iter().map(|f| f.name()).collect();
     let mut out: Vec<ArmControllerSpec> = Vec::new();
     for (ci, table) in tables.into_iter().enumerate() {

@@ -209,6 +209,23 @@ pub(crate) fn is_formula(text: &str) -> bool {
         })
 }
 
+/// An arm scenario is refused by the slider's reader, by name and line.
+fn refuse_arm(text: &str, path: &Path) -> Result<(), ScenarioError> {
+    if !arm::is_arm(text) {
+        return Ok(());
+    }
+    let at = text.find(arm::ARM_MODEL_KIND).unwrap_or(0);
+    Err(ScenarioError::Value {
+        file: path.to_owned(),
+        line: text[..at].matches('\n').count() + 1,
+        key: "model.kind".to_owned(),
+        value: format!("\"{}\"", arm::ARM_MODEL_KIND),
+        allowed: "an arm scenario: this command reads slider and formula scenarios; \
+                  `ngpc run` runs an arm scenario"
+            .to_owned(),
+    })
+}
+
 /// FNV-1a over `bytes`.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -290,18 +307,7 @@ impl Scenario {
         }
         // As a file is read (`ngpc_sim::input`): a leading byte-order mark is not part of the text.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        if arm::is_arm(text) {
-            let at = text.find(arm::ARM_MODEL_KIND).unwrap_or(0);
-            return Err(ScenarioError::Value {
-                file: path.to_owned(),
-                line: text[..at].matches('\n').count() + 1,
-                key: "model.kind".to_owned(),
-                value: format!("\"{}\"", arm::ARM_MODEL_KIND),
-                allowed: "an arm scenario: this command reads slider and formula scenarios; \
-                          `ngpc run` runs an arm scenario"
-                    .to_owned(),
-            });
-        }
+        refuse_arm(text, path)?;
         // A model written as formulas is read (and its relative degrees found) first.
         let formula = if is_formula(text) {
             let f = formula::read_formula(text, path)?;
