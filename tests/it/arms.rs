@@ -149,6 +149,11 @@ fn ngpc_decouples_every_joint_of_the_shipped_arms() {
                     }
                 }
             }
+            eprintln!(
+                "{name} joint {j}: own {:.2e}, others {:.2e} of the step",
+                own / step,
+                others / step
+            );
             assert!(
                 own <= 1e-9 * step,
                 "{name} joint {j}: its error is {own} off its polynomial"
