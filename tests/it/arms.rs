@@ -396,11 +396,25 @@ fn ngpc_run_on_an_arm_scenario_writes_every_joint() {
             "a.json",
             "--save",
             "a.rrd",
+            "--plot",
+            "a.svg",
             "--duration",
             "1",
         ],
     );
     assert_eq!(code, 0, "{err}");
+    // The picture: a row per joint, each with its three plots, the legend naming what is drawn.
+    let svg = std::fs::read_to_string(dir.path().join("a.svg")).unwrap();
+    for text in [
+        "shoulder: q and reference y_d",
+        "elbow: d^ and true d",
+        "elbow: effort tau (applied)",
+        "ngpc-observer",
+        "true d, engine",
+    ] {
+        assert!(svg.contains(text), "{text} in the picture");
+    }
+    assert!(!svg.contains("true d, model"), "no model plant ran");
     assert!(out.contains("ngpc-observer    engine  shoulder"), "{out}");
     assert!(out.contains("(worst)"), "{out}");
     assert!(out.contains("guaranteed observer rate"), "{out}");

@@ -35,6 +35,8 @@ pub struct ArmRequest {
     pub csv: Option<PathBuf>,
     /// The summary JSON.
     pub summary: Option<PathBuf>,
+    /// The picture.
+    pub plot: Option<PathBuf>,
     /// What stops it.
     pub interrupt: Interrupt,
     /// Keep every run's rows (Python hands them back; the CLI does not).
@@ -65,6 +67,7 @@ pub fn execute(sc: &ArmScenario, req: ArmRequest) -> Result<ArmFinished, Failure
         recording: recording.clone(),
         csv: req.csv,
         summary: req.summary,
+        plot: req.plot,
     };
     let done = arm::execute(
         sc,

@@ -160,6 +160,8 @@ pub struct RunTag<'a> {
 /// The outputs of an arm job, open: each planned before any run (a temporary file beside its
 /// target), fed batch by batch while the runs run, committed all or none by the job.
 pub struct ArmWriter {
+    /// The picture: its target, format and the curves gathered (one per run, in order).
+    plot: Option<(Target, crate::plot::Format, Vec<crate::plot::ArmCurves>)>,
     csv: Option<(Target, csv::Writer<std::io::BufWriter<std::fs::File>>)>,
     rec: Option<(Target, crate::recording::Recording)>,
     summary: Option<Target>,
@@ -176,7 +178,15 @@ impl ArmWriter {
         csv_path: Option<&Path>,
         summary: Option<&Path>,
         recording: Option<&Path>,
+        plot: Option<&Path>,
     ) -> Result<Self, OutputError> {
+        let plot = match plot {
+            None => None,
+            Some(p) => {
+                let format = crate::plot::Format::of(p)?;
+                Some((Target::plan(p)?, format, Vec::new()))
+            }
+        };
         let csv = match csv_path {
             None => None,
             Some(p) => {
@@ -199,7 +209,12 @@ impl ArmWriter {
             }
         };
         let summary = summary.map(Target::plan).transpose()?;
-        Ok(Self { csv, rec, summary })
+        Ok(Self {
+            plot,
+            csv,
+            rec,
+            summary,
+        })
     }
 
     /// A batch of a run's rows and kept poses; the first batch of a run (`first`) also logs
@@ -229,6 +244,9 @@ impl ArmWriter {
         }
         if let Some((t, r)) = &self.rec {
             log_batch(&r.rec, sc, run, first, rows, poses).map_err(write_err(t.path()))?;
+        }
+        if let Some((_, _, curves)) = &mut self.plot {
+            gather(sc, run, first, rows, curves);
         }
         Ok(())
     }
@@ -266,11 +284,60 @@ impl ArmWriter {
             r.close().map_err(write_err(t.path()))?;
             targets.push(t);
         }
+        if let Some((t, format, curves)) = self.plot {
+            let fig = crate::plot::ArmFigure {
+                title: format!("{}: {}", sc.name, sc.description),
+                joints: sc
+                    .spec
+                    .joints
+                    .iter()
+                    .map(|j| {
+                        let (pos, effort) = joint_unit(j.kind);
+                        (j.name.clone(), pos.to_owned(), effort.to_owned())
+                    })
+                    .collect(),
+                runs: curves,
+            };
+            t.write_all(&crate::plot::arm_picture(&fig, format)?)?;
+            targets.push(t);
+        }
         if let Some(t) = self.summary {
             t.write_all(summary_json(sc, runs).as_bytes())?;
             targets.push(t);
         }
         Ok(targets)
+    }
+}
+
+/// Adds a batch of a run's rows to the picture's curves (a new run's curves on its first batch).
+fn gather(
+    sc: &ArmScenario,
+    run: RunTag<'_>,
+    first: bool,
+    rows: &[ArmRow],
+    curves: &mut Vec<crate::plot::ArmCurves>,
+) {
+    let n = sc.spec.dof();
+    if first || curves.is_empty() {
+        curves.push(crate::plot::ArmCurves {
+            plant: run.plant.name().to_owned(),
+            label: run.label.to_owned(),
+            t: Vec::new(),
+            joints: (0..n).map(|_| Default::default()).collect(),
+        });
+    }
+    let Some(c) = curves.last_mut() else {
+        return;
+    };
+    c.t.extend(rows.iter().map(|r| r.t));
+    for (i, j) in c.joints.iter_mut().enumerate() {
+        j[0].extend(rows.iter().map(|r| r.q[i]));
+        j[1].extend(rows.iter().map(|r| r.q_ref[i]));
+        if rows.iter().any(|r| !r.d_hat[i].is_nan()) {
+            j[2].extend(rows.iter().map(|r| r.d_hat[i]));
+        }
+        j[3].extend(rows.iter().map(|r| r.d_true[i]));
+        j[4].extend(rows.iter().map(|r| r.tau[i]));
     }
 }
 

@@ -30,6 +30,8 @@ pub struct ArmOutputs {
     pub csv: Option<PathBuf>,
     /// The summary JSON.
     pub summary: Option<PathBuf>,
+    /// The picture (PNG or SVG): one row per joint.
+    pub plot: Option<PathBuf>,
 }
 
 /// One finished run.
@@ -155,6 +157,7 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
         o.csv.as_deref(),
         o.summary.as_deref(),
         o.recording.as_deref(),
+        o.plot.as_deref(),
     )?;
     let mut done = ArmDone {
         warnings: Vec::new(),

@@ -23,6 +23,7 @@ pub struct ArmArgs<'a> {
     pub no_save: bool,
     pub csv: Option<PathBuf>,
     pub summary: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
     pub other: Option<&'static str>,
 }
 
@@ -81,7 +82,7 @@ pub fn table(sc: &ArmScenario, done: &ngpc_testbed::study::arm::ArmDone) -> Stri
 pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
     if let Some(flag) = a.other {
         return Err(cli::bad_input(format!(
-            "{}: an arm scenario: `ngpc run` writes its recording, --csv and --summary; {flag} is \
+            "{}: an arm scenario: `ngpc run` writes its recording, --csv, --summary and --plot; {flag} is \
              for slider scenarios",
             path.display()
         )));
@@ -104,6 +105,7 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
         no_recording: a.no_save,
         csv: a.csv.clone(),
         summary: a.summary.clone(),
+        plot: a.plot.clone(),
         interrupt: cli::catch_signals()?,
         keep_traces: false,
     };
@@ -116,7 +118,11 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
     if let Some(p) = &fin.recording {
         let _ = writeln!(o, "recording: {}", p.display());
     }
-    for (what, p) in [("csv", &a.csv), ("summary", &a.summary)] {
+    for (what, p) in [
+        ("picture", &a.plot),
+        ("csv", &a.csv),
+        ("summary", &a.summary),
+    ] {
         if let Some(p) = p {
             let _ = writeln!(o, "{what}: {}", p.display());
         }

@@ -127,13 +127,9 @@ pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
         && ngpc_testbed::app::arm::is_arm_file(p)
     {
         let o = &args.out;
-        let other = [
-            (o.connect.is_some(), "--connect"),
-            (o.spawn, "--spawn"),
-            (o.plot.is_some(), "--plot"),
-        ]
-        .into_iter()
-        .find_map(|(given, flag)| given.then_some(flag));
+        let other = [(o.connect.is_some(), "--connect"), (o.spawn, "--spawn")]
+            .into_iter()
+            .find_map(|(given, flag)| given.then_some(flag));
         let a = crate::arm::ArmArgs {
             plants: cli::plants(&args.plant),
             only: args.controller.clone(),
@@ -143,6 +139,7 @@ pub fn exec_run(args: RunArgs) -> Result<(), Failure> {
             no_save: o.no_save,
             csv: o.csv.clone(),
             summary: o.summary.clone(),
+            plot: o.plot.clone(),
             other,
         };
         return crate::arm::exec(p, a);

@@ -11,6 +11,7 @@
 //!
 //! The font (DejaVu Sans) is embedded, so a picture is the same on every machine.
 
+mod arm;
 mod bode;
 mod heat_map;
 mod output;
@@ -24,6 +25,7 @@ pub use bode::{
 };
 pub use output::RunPlot;
 // The pictures' ticks and their labels, shared with every picture (the numbers module's).
+pub use arm::{ArmCurves, ArmFigure, arm_size};
 pub(crate) use ngpc_sim::numbers::{log_ticks, tick_label};
 pub use read::{Table, read_csv};
 pub use runs::{CurveSink, Curves, RunFigure};
@@ -173,6 +175,14 @@ pub fn run_picture(fig: &RunFigure, format: Format) -> Result<Vec<u8>, OutputErr
         return Err(OutputError::Refused("nothing to plot: no runs".into()));
     }
     render_with!(format, RUN_SIZE, runs::draw_runs, fig)
+}
+
+/// The arm figure as a picture in `format`: its bytes (one row per joint).
+pub fn arm_picture(fig: &ArmFigure, format: Format) -> Result<Vec<u8>, OutputError> {
+    if fig.runs.is_empty() {
+        return Err(OutputError::Refused("nothing to plot: no runs".into()));
+    }
+    render_with!(format, arm_size(fig.joints.len()), arm::draw_arm, fig)
 }
 
 /// The sweep picture in `format`: its bytes.

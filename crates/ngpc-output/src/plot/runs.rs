@@ -117,7 +117,7 @@ fn effort_axis(unit: &str) -> String {
 /// One of a run figure's plots against time: its caption (shrunk to the panel's width), the y
 /// axis's label, the time axis's label on the `last` one only; ticks labelled by
 /// [`tick_label`].
-fn time_panel<'a, DB: DrawingBackend>(
+pub(super) fn time_panel<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     caption: &str,
     y_desc: &str,

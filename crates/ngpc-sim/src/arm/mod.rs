@@ -76,11 +76,12 @@ pub struct ArmRow {
     /// The disturbance estimate (NaN without one).
     pub d_hat: Vec8,
     /// The true lumped disturbance against the nominal model, with q̈ the mean acceleration
-    /// over the physics step after the tick.
+    /// over the physics step after the tick (NaN on the run's last tick, which has no step
+    /// after it).
     pub d_true: Vec8,
     /// The load on each joint.
     pub load: Vec8,
-    /// The joint friction and damping the plant exerted over that step.
+    /// The joint friction and damping the plant exerted over that step (NaN on the last tick).
     pub friction: Vec8,
 }
 
@@ -305,9 +306,9 @@ pub fn run_arm(
             tau,
             tau_commanded: out.tau,
             d_hat: out.d_hat,
-            d_true: [0.0; MAX_DOF],
+            d_true: [f64::NAN; MAX_DOF],
             load,
-            friction: [0.0; MAX_DOF],
+            friction: [f64::NAN; MAX_DOF],
         };
         if k == ticks {
             rec.push(k, row, plant);
@@ -405,9 +406,9 @@ fn row_of(
         tau,
         tau_commanded: out.tau,
         d_hat: out.d_hat,
-        d_true: [0.0; MAX_DOF],
+        d_true: [f64::NAN; MAX_DOF],
         load,
-        friction: [0.0; MAX_DOF],
+        friction: [f64::NAN; MAX_DOF],
     }
 }
 

@@ -1,0 +1,221 @@
+//! The arm figure: one row per joint — its position with the reference, its disturbance
+//! estimate against the true lumped disturbance, its applied effort — one colour per
+//! controller, the plant by the line's style (engine solid, model dashed), the legend in its
+//! own column.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::runs::time_panel;
+use super::{
+    DrawResult, Entry, LEGEND_W, Stroke, colour, cut_to, draw_legend, draw_line, envelope, err,
+    fitting_size, range_of,
+};
+
+/// One run's curves, per joint.
+#[derive(Clone, Debug, Default)]
+pub struct ArmCurves {
+    /// `engine` or `model`.
+    pub plant: String,
+    /// The controller's label.
+    pub label: String,
+    /// Time of each point, s.
+    pub t: Vec<f64>,
+    /// Per joint: q, y_d, d̂ (empty without an estimate), true d, τ applied.
+    pub joints: Vec<[Vec<f64>; 5]>,
+}
+
+/// An arm figure.
+#[derive(Clone, Debug, Default)]
+pub struct ArmFigure {
+    /// Drawn above the rows.
+    pub title: String,
+    /// Per joint: its name, its position unit, its effort unit.
+    pub joints: Vec<(String, String, String)>,
+    /// The runs, in legend order.
+    pub runs: Vec<ArmCurves>,
+}
+
+/// The height of one joint's row, px.
+pub const ROW_H: u32 = 250;
+
+/// The figure's size for `joints` rows.
+pub fn arm_size(joints: usize) -> (u32, u32) {
+    (1500, 60 + ROW_H * joints.max(1) as u32)
+}
+
+/// The reference's colour: grey, under the runs.
+const REFERENCE: RGBColor = RGBColor(120, 120, 120);
+
+fn controllers(fig: &ArmFigure) -> (Vec<&str>, Vec<usize>) {
+    let mut names: Vec<&str> = Vec::new();
+    let of = fig
+        .runs
+        .iter()
+        .map(|c| match names.iter().position(|n| *n == c.label) {
+            Some(i) => i,
+            None => {
+                names.push(&c.label);
+                names.len() - 1
+            }
+        })
+        .collect();
+    (names, of)
+}
+
+pub(super) fn draw_arm<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &ArmFigure,
+) -> DrawResult {
+    root.fill(&WHITE).map_err(err)?;
+    let (w, _) = root.dim_in_pixel();
+    let title_size = fitting_size(root, &fig.title, 24, 12, w.saturating_sub(20)).unwrap_or(12);
+    let root = root
+        .titled(
+            &cut_to(root, &fig.title, title_size, w.saturating_sub(20)),
+            ("sans-serif", title_size),
+        )
+        .map_err(err)?;
+    let (plots, legend) = root.split_horizontally(w.saturating_sub(LEGEND_W));
+    let rows = plots.split_evenly((fig.joints.len().max(1), 3));
+    let t0 = fig
+        .runs
+        .iter()
+        .filter_map(|c| c.t.first().copied())
+        .fold(f64::INFINITY, f64::min);
+    let t1 = fig
+        .runs
+        .iter()
+        .filter_map(|c| c.t.last().copied())
+        .fold(0.0_f64, f64::max);
+    let t = (t0.min(t1), t1.max(t0 + 1e-9));
+    let (names, of) = controllers(fig);
+    // The engine's runs first, so the model's dashes lie on them.
+    let mut order: Vec<usize> = (0..fig.runs.len()).collect();
+    order.sort_by_key(|&i| Stroke::of_plant(&fig.runs[i].plant) == Stroke::Dashed);
+    let last_row = fig.joints.len().saturating_sub(1);
+    for (j, (name, pos, effort)) in fig.joints.iter().enumerate() {
+        let cell = |k: usize| &rows[3 * j + k];
+        let last = j == last_row;
+        // Position and reference.
+        let y = range_of(
+            fig.runs
+                .iter()
+                .flat_map(|c| c.joints[j][0].iter().chain(&c.joints[j][1])),
+        );
+        let mut ch = time_panel(
+            cell(0),
+            &format!("{name}: q and reference y_d"),
+            &format!("q [{pos}]"),
+            last,
+            t,
+            y,
+        )?;
+        for &i in &order {
+            let c = &fig.runs[i];
+            draw_line(
+                &mut ch,
+                envelope(&c.t, &c.joints[j][0]),
+                colour(of[i]),
+                2,
+                Stroke::of_plant(&c.plant),
+            )?;
+        }
+        let r = &fig.runs[0];
+        // The reference on top, dashed fine, in a colour no controller has.
+        draw_line(
+            &mut ch,
+            envelope(&r.t, &r.joints[j][1]),
+            REFERENCE,
+            1,
+            Stroke::Dotted,
+        )?;
+        // Disturbance: estimates in each run's line, truths as bands (engine) or dots (model).
+        let d = range_of(
+            fig.runs
+                .iter()
+                .flat_map(|c| c.joints[j][2].iter().chain(&c.joints[j][3])),
+        );
+        let mut ch = time_panel(
+            cell(1),
+            &format!("{name}: d^ and true d"),
+            &format!("d [{effort}]"),
+            last,
+            t,
+            d,
+        )?;
+        for &i in &order {
+            let c = &fig.runs[i];
+            let band = if Stroke::of_plant(&c.plant) == Stroke::Solid {
+                Stroke::Band
+            } else {
+                Stroke::Dotted
+            };
+            draw_line(
+                &mut ch,
+                envelope(&c.t, &c.joints[j][3]),
+                colour(of[i]),
+                2,
+                band,
+            )?;
+        }
+        for &i in &order {
+            let c = &fig.runs[i];
+            if !c.joints[j][2].is_empty() {
+                draw_line(
+                    &mut ch,
+                    envelope(&c.t, &c.joints[j][2]),
+                    colour(of[i]),
+                    2,
+                    Stroke::of_plant(&c.plant),
+                )?;
+            }
+        }
+        // Effort.
+        let u = range_of(fig.runs.iter().flat_map(|c| c.joints[j][4].iter()));
+        let mut ch = time_panel(
+            cell(2),
+            &format!("{name}: effort tau (applied)"),
+            &format!("tau [{effort}]"),
+            last,
+            t,
+            u,
+        )?;
+        for &i in &order {
+            let c = &fig.runs[i];
+            draw_line(
+                &mut ch,
+                envelope(&c.t, &c.joints[j][4]),
+                colour(of[i]),
+                2,
+                Stroke::of_plant(&c.plant),
+            )?;
+        }
+    }
+    let mut entries: Vec<Entry> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.to_string(), colour(i), 3, Stroke::Solid))
+        .collect();
+    let mut plants: Vec<&str> = fig.runs.iter().map(|c| c.plant.as_str()).collect();
+    plants.sort_unstable();
+    plants.dedup();
+    for p in &plants {
+        entries.push((format!("{p} plant"), BLACK, 2, Stroke::of_plant(p)));
+    }
+    entries.push(("reference y_d".into(), REFERENCE, 1, Stroke::Dotted));
+    for p in &plants {
+        let s = if *p == "engine" {
+            Stroke::Band
+        } else {
+            Stroke::Dotted
+        };
+        entries.push((format!("true d, {p}"), BLACK, 1, s));
+    }
+    draw_legend(
+        &legend,
+        "controller",
+        &entries,
+        &["d^: the run's own line".into()],
+    )
+}
