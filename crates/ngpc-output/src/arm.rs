@@ -341,13 +341,48 @@ fn gather(
     }
 }
 
-/// One joint's metrics in the summary.
+/// One joint's metrics in the summary, named for a joint: positions in its unit (rad or m),
+/// efforts in its effort unit (N·m or N).
 #[derive(serde::Serialize)]
 struct JointSummary<'a> {
     joint: &'a str,
     unit: &'static str,
-    #[serde(flatten)]
-    metrics: &'a Metrics,
+    effort_unit: &'static str,
+    final_output: f64,
+    final_error: f64,
+    steady_state_error: f64,
+    peak_output: f64,
+    overshoot_pct: Option<f64>,
+    settling_time_s: Option<f64>,
+    iae: f64,
+    ise: f64,
+    max_abs_tau: f64,
+    final_disturbance_estimate: Option<f64>,
+    saturated_fraction: f64,
+    saturated_time_s: f64,
+}
+
+impl<'a> JointSummary<'a> {
+    fn of(joint: &'a ngpc_sim::plant::ArmJoint, m: &Metrics) -> Self {
+        let (unit, effort_unit) = joint_unit(joint.kind);
+        Self {
+            joint: &joint.name,
+            unit,
+            effort_unit,
+            final_output: m.final_output,
+            final_error: m.final_error,
+            steady_state_error: m.steady_state_error,
+            peak_output: m.peak_output,
+            overshoot_pct: m.overshoot_pct,
+            settling_time_s: m.settling_time_s,
+            iae: m.iae,
+            ise: m.ise,
+            max_abs_tau: m.max_abs_u,
+            final_disturbance_estimate: m.final_disturbance_estimate_n,
+            saturated_fraction: m.saturated_fraction,
+            saturated_time_s: m.saturated_time_s,
+        }
+    }
 }
 
 /// The worst of the joints' metrics (largest errors, longest settling, largest effort).
@@ -360,7 +395,7 @@ pub struct Worst {
     /// Longest 2 % settling time (None: a joint never settles).
     pub settling_time_s: Option<f64>,
     /// Largest |τ| over the joints.
-    pub max_abs_u: f64,
+    pub max_abs_tau: f64,
 }
 
 /// The worst over a run's joints.
@@ -372,7 +407,7 @@ pub fn worst(m: &[Metrics]) -> Worst {
         steady_state_error: m.iter().map(|x| x.steady_state_error).fold(0.0, f64::max),
         iae: m.iter().map(|x| x.iae).fold(0.0, f64::max),
         settling_time_s: settle,
-        max_abs_u: m.iter().map(|x| x.max_abs_u).fold(0.0, f64::max),
+        max_abs_tau: m.iter().map(|x| x.max_abs_u).fold(0.0, f64::max),
     }
 }
 
@@ -400,11 +435,7 @@ pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
                 .joints
                 .iter()
                 .zip(&r.trace.metrics)
-                .map(|(j, m)| JointSummary {
-                    joint: &j.name,
-                    unit: joint_unit(j.kind).0,
-                    metrics: m,
-                })
+                .map(|(j, m)| JointSummary::of(j, m))
                 .collect(),
             worst: worst(&r.trace.metrics),
         })

@@ -71,7 +71,7 @@ pub fn table(sc: &ArmScenario, done: &ngpc_testbed::study::arm::ArmDone) -> Stri
             num(w.iae),
             num(w.steady_state_error),
             opt(w.settling_time_s),
-            num(w.max_abs_u),
+            num(w.max_abs_tau),
             "",
         );
     }
