@@ -16,6 +16,7 @@ use ngpc_testbed::app::{self, Failure};
 use ngpc_testbed::plant::PlantKind;
 use ngpc_testbed::run::{self, Interrupt, Outputs};
 use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::scenario::arm::ArmScenario;
 use ngpc_testbed::scenario::{self as sc_crate, Overridden};
 
 pyo3::create_exception!(
@@ -78,6 +79,17 @@ struct PyScenario {
 
 impl PyScenario {
     fn checked(text: String, path: PathBuf, file: bool) -> PyResult<Self> {
+        if sc_crate::arm::is_arm(&text) {
+            let arm = ArmScenario::parse(&text, &path).map_err(py_err)?;
+            return Ok(Self {
+                name: arm.name.clone(),
+                plants: vec!["engine".into(), "model".into()],
+                controllers: arm.controllers.iter().map(|c| c.label.clone()).collect(),
+                text,
+                path,
+                file,
+            });
+        }
         let sc = Overridden::new(text.clone(), Some(&path), &[])
             .and_then(|o| o.scenario())
             .map_err(py_err)?;
@@ -251,6 +263,23 @@ fn run_job<'py>(
     save: Option<PathBuf>,
     threads: usize,
 ) -> PyResult<Vec<RawRun<'py>>> {
+    if sc_crate::arm::is_arm(&scenario.text) {
+        if !set.is_empty() {
+            return Err(bad(format!(
+                "{}: an arm scenario: set= is for slider scenarios; edit the arm scenario",
+                scenario.path.display()
+            )));
+        }
+        let arm = ArmScenario::parse(&scenario.text, &scenario.path).map_err(py_err)?;
+        return run_arm(
+            py,
+            &arm,
+            self::plants(&plants, "plant")?,
+            controllers,
+            duration,
+            save,
+        );
+    }
     let sc = scenario.load(&set).map_err(py_err)?;
     let asked = self::plants(&plants, "plant")?;
     let interrupt = Interrupt::manual();
@@ -281,6 +310,82 @@ fn run_job<'py>(
         return Err(RunError::new_err(all));
     }
     Ok(runs)
+}
+
+/// `ngpc run` on an arm scenario: per run its summary (the CLI JSON's object) and its signals,
+/// named as the CLI CSV's columns without their unit (`time`, `q_shoulder`, …).
+fn run_arm<'py>(
+    py: Python<'py>,
+    sc: &ArmScenario,
+    plants: Vec<PlantKind>,
+    only: Vec<String>,
+    duration_s: Option<f64>,
+    save: Option<PathBuf>,
+) -> PyResult<Vec<RawRun<'py>>> {
+    let interrupt = Interrupt::manual();
+    let req = app::arm::ArmRequest {
+        plants,
+        only,
+        duration_s,
+        no_recording: save.is_none(),
+        recording: save,
+        csv: None,
+        summary: None,
+        plot: None,
+        interrupt: interrupt.clone(),
+        keep_traces: true,
+    };
+    let (fin, caught) = without_gil(py, &interrupt, || app::arm::execute(sc, req))?;
+    let fin = fin.map_err(py_err)?;
+    let mut out = Vec::new();
+    use ngpc_testbed::output::arm::{ARM_SIGNALS, summary_runs};
+    let views: Vec<ngpc_testbed::output::arm::ArmRun<'_>> = fin
+        .done
+        .runs
+        .iter()
+        .map(|r| ngpc_testbed::output::arm::ArmRun {
+            label: &r.label,
+            plant: r.plant,
+            trace: &r.trace,
+        })
+        .collect();
+    let summaries = summary_runs(sc, &views);
+    for (r, summary) in fin.done.runs.iter().zip(summaries) {
+        let signals = PyDict::new(py);
+        let units = PyDict::new(py);
+        let rows = &r.trace.rows;
+        signals.set_item(
+            "time",
+            PyArray1::from_vec(py, rows.iter().map(|x| x.t).collect()),
+        )?;
+        units.set_item("time", "s")?;
+        for (i, j) in sc.spec.joints.iter().enumerate() {
+            for s in &ARM_SIGNALS {
+                let name = format!("{}_{}", s.name, j.name);
+                let v: Vec<f64> = rows.iter().map(|x| s.of(x, i)).collect();
+                signals.set_item(&name, PyArray1::from_vec(py, v))?;
+                units.set_item(&name, ngpc_testbed::output::arm::unit_of(sc, i, s))?;
+            }
+        }
+        out.push((
+            r.plant.name().to_owned(),
+            r.label.clone(),
+            summary,
+            signals,
+            units,
+        ));
+    }
+    if caught.is_some() {
+        let runs = out.into_pyobject(py)?.unbind();
+        return Err(NativeInterrupt::new_err((
+            "interrupted by Ctrl-C: the runs hold what they reached".to_owned(),
+            runs,
+        )));
+    }
+    if !fin.done.failures.is_empty() {
+        return Err(RunError::new_err(fin.done.failures.join("; ")));
+    }
+    Ok(out)
 }
 
 /// The sweep CSV's columns: `variant` as integers, the metrics and numeric swept values as

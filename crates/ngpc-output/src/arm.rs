@@ -113,7 +113,8 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
     },
 ];
 
-fn unit_of(sc: &ArmScenario, joint: usize, s: &ArmSignal) -> String {
+/// The unit of signal `s` of joint `joint`.
+pub fn unit_of(sc: &ArmScenario, joint: usize, s: &ArmSignal) -> String {
     let (pos, effort) = joint_unit(sc.spec.joints[joint].kind);
     match s.unit {
         0 => pos.to_owned(),
@@ -421,10 +422,16 @@ struct RunSummary<'a> {
     worst: Worst,
 }
 
-/// The summary JSON of `runs`: one object per run, each joint's metrics and their worst.
-pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
-    let all: Vec<RunSummary<'_>> = runs
+/// Each run's summary as a JSON object (its joints' metrics and their worst), in order.
+pub fn summary_runs(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> Vec<String> {
+    summaries(sc, runs)
         .iter()
+        .map(|r| serde_json::to_string(r).unwrap_or_default())
+        .collect()
+}
+
+fn summaries<'a>(sc: &'a ArmScenario, runs: &'a [ArmRun<'_>]) -> Vec<RunSummary<'a>> {
+    runs.iter()
         .map(|r| RunSummary {
             scenario: &sc.name,
             controller: r.label,
@@ -439,8 +446,12 @@ pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
                 .collect(),
             worst: worst(&r.trace.metrics),
         })
-        .collect();
-    serde_json::to_string_pretty(&all).unwrap_or_default() + "\n"
+        .collect()
+}
+
+/// The summary JSON of `runs`: one object per run, each joint's metrics and their worst.
+pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
+    serde_json::to_string_pretty(&summaries(sc, runs)).unwrap_or_default() + "\n"
 }
 
 /// A run's colour for one of its signals: the reference grey, the truths darker, the
@@ -448,14 +459,12 @@ pub fn summary_json(sc: &ArmScenario, runs: &[ArmRun<'_>]) -> String {
 fn shade(c: rerun::Color, signal: &str) -> rerun::Color {
     let [r, g, b, _] = c.to_array();
     let mix = |x: u8, to: u8, k: f32| (x as f32 + (to as f32 - x as f32) * k) as u8;
+    let towards =
+        |to: u8| rerun::Color::from_rgb(mix(r, to, 0.45), mix(g, to, 0.45), mix(b, to, 0.45));
     match signal {
         "q_ref" => rerun::Color::from_rgb(128, 128, 128),
-        "d_true" | "load" => {
-            rerun::Color::from_rgb(mix(r, 0, 0.45), mix(g, 0, 0.45), mix(b, 0, 0.45))
-        }
-        "tau_cmd" | "friction" => {
-            rerun::Color::from_rgb(mix(r, 255, 0.45), mix(g, 255, 0.45), mix(b, 255, 0.45))
-        }
+        "d_true" | "load" => towards(0),
+        "tau_cmd" | "friction" => towards(255),
         _ => c,
     }
 }

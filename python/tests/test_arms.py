@@ -1,0 +1,46 @@
+"""An arm scenario through the bindings: the runs' arrays are the command line's CSV (every
+joint's every signal, exactly: the CSV writes shortest round-trip numbers and no negative zero,
+so the values compare equal as numbers, NaN where the CSV cell is empty), and the summary is
+the command line's JSON object per run."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import ngpc_testbed as nt
+
+from conftest import ROOT, ngpc, read_csv
+
+ARM = ROOT / "models" / "arms" / "two-link-friction.toml"
+
+
+def test_arm_run_arrays_equal_the_cli_csv(tmp_path: pathlib.Path) -> None:
+    csv_path, summary = tmp_path / "arm.csv", tmp_path / "arm.json"
+    ngpc("run", str(ARM), "--plant", "engine", "--plant", "model", "--duration", "0.5",
+         "--no-save", "--csv", str(csv_path), "--summary", str(summary), cwd=tmp_path)
+    header, rows = read_csv(csv_path)
+    names = ["time" if h == "t_s" else h.split("[", 1)[0] for h in header]
+    runs = nt.run(ARM, plant=["engine", "model"], duration=0.5)
+    assert len(runs) == 8
+    for r in runs:
+        mine = [row for row in rows if row[1] == r.controller and row[2] == r.plant]
+        assert len(mine) == len(r.time), (r.plant, r.controller)
+        for j, name in enumerate(names[3:], start=3):
+            want = np.array([float(row[j]) if row[j] else np.nan for row in mine])
+            got = r.signals[name]
+            assert got.dtype == np.float64
+            assert np.array_equal(got, want, equal_nan=True), (r.plant, r.controller, name)
+        assert r.units["q_shoulder"] == "rad" and r.units["tau_elbow"] == "N·m"
+    cli = json.loads(summary.read_text())
+    assert [r.summary for r in runs] == cli
+
+
+def test_an_arm_scenario_refuses_set() -> None:
+    try:
+        nt.run(ARM, set={"controller.order": 2})
+    except nt.ScenarioError as e:
+        assert "arm scenario" in str(e)
+    else:
+        raise AssertionError("set= on an arm scenario must be refused")
