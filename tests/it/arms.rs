@@ -521,3 +521,64 @@ fn a_published_seven_joint_urdf_with_meshes_runs_as_published() {
     let worst = json[0]["worst"]["steady_state_error"].as_f64().unwrap();
     assert!(worst < 1e-6, "worst steady-state error {worst}");
 }
+
+/// What a held-out probe of public arms found, each now told by name: a joint whose damping
+/// the model plant's RK4 cannot integrate at the step (refused before any run, with the step
+/// that fits; the engine runs it), a controlled joint that mimics another controlled one
+/// (refused: the laws do not couple joints), a reference beyond a joint's limits (warned).
+#[test]
+fn a_stiff_damping_a_coupled_mimic_and_an_unreachable_reference_are_told_by_name() {
+    let dir = scratch();
+    let urdf = std::fs::read_to_string(root().join("models/two-link-arm.urdf")).unwrap();
+    let scenario = std::fs::read_to_string(root().join("models/arms/two-link-friction.toml"))
+        .unwrap()
+        .replace("../two-link-arm.urdf", "arm.urdf");
+    let run = |urdf_text: String, scenario_text: String, plant: &str| {
+        std::fs::write(dir.path().join("arm.urdf"), urdf_text).unwrap();
+        std::fs::write(dir.path().join("arm.toml"), scenario_text).unwrap();
+        ngpc_in(
+            dir.path(),
+            &[
+                "run",
+                "arm.toml",
+                "--plant",
+                plant,
+                "--no-save",
+                "--duration",
+                "0.5",
+            ],
+        )
+    };
+    let stiff = urdf.replace(
+        r#"damping="0.05" friction="0.1""#,
+        r#"damping="500" friction="0.1""#,
+    );
+    assert_ne!(stiff, urdf);
+    let (code, _, err) = run(stiff.clone(), scenario.clone(), "model");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("joint `elbow`") && err.contains("timing.step_s <="),
+        "{err}"
+    );
+    let (code, _, err) = run(stiff, scenario.clone(), "engine");
+    assert_eq!(code, 0, "the engine treats damping implicitly: {err}");
+    let coupled = urdf.replace(
+        r#"<dynamics damping="0.05" friction="0.1"/>"#,
+        r#"<dynamics damping="0.05" friction="0.1"/><mimic joint="shoulder"/>"#,
+    );
+    assert_ne!(coupled, urdf);
+    let (code, _, err) = run(coupled, scenario.clone(), "engine");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("arm.urdf") && err.contains("mimics `shoulder`"),
+        "{err}"
+    );
+    let far = scenario.replace("amplitude = -0.4", "amplitude = -3.5");
+    assert_ne!(far, scenario);
+    let (code, _, err) = run(urdf, far, "engine");
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("reference.elbow spans -3.5 to 0, beyond the joint's URDF limits"),
+        "{err}"
+    );
+}

@@ -215,6 +215,8 @@ impl ArmScenario {
         let names: Vec<&str> = plant.spec.joints.iter().map(|j| j.name.as_str()).collect();
         let references = read_references(&cx, raw.reference, &names, &plant.start)?;
         let loads = read_loads(&cx, raw.loads, &names)?;
+        let mut warnings = plant.warnings.clone();
+        warnings.extend(beyond_limits(&cx, &plant.spec, &references));
         let controllers =
             read_controllers(&cx, raw.controllers, &plant.spec, &nominal, &plant.start)?;
         let name = raw.name.unwrap_or_else(|| {
@@ -245,7 +247,7 @@ impl ArmScenario {
             period_steps: t.period_steps,
             duration_s: t.duration_s,
             model_loop: t.model_loop,
-            warnings: plant.warnings,
+            warnings,
         })
     }
 
@@ -805,6 +807,35 @@ fn one_reference(
         _ => (read_table(e)?, &["kind", "time_s", "value"]),
     };
     Ok((r, keys))
+}
+
+/// A warning for each reference that leaves its joint's URDF limits (sampled at 1000 times over
+/// the run): the engine's joint stops at its limit, so the error there cannot close.
+fn beyond_limits(cx: &Ctx<'_>, spec: &ArmSpec, refs: &[JointReference]) -> Vec<String> {
+    let mut out = Vec::new();
+    for (j, r) in spec.joints.iter().zip(refs) {
+        let Some([lo, hi]) = j.limits else {
+            continue;
+        };
+        let (a, b) = (0..=1000)
+            .map(|k| r.sample(cx.duration_s * k as f64 / 1000.0).d[0])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                (a.min(y), b.max(y))
+            });
+        if a < lo || b > hi {
+            out.push(format!(
+                "{}: reference.{} spans {} to {}, beyond the joint's URDF limits {} to {}: on \
+                 the engine plant the joint stops at its limit and the error there stays",
+                cx.file.display(),
+                j.name,
+                Num(a),
+                Num(b),
+                Num(lo),
+                Num(hi)
+            ));
+        }
+    }
+    out
 }
 
 fn read_table(e: &mut Entries<'_>) -> Result<JointReference, ScenarioError> {

@@ -97,6 +97,41 @@ pub fn model_plant(sc: &ArmScenario) -> ArmModelPlant {
     ArmModelPlant::new(sc.plant_chain, cfg)
 }
 
+/// The largest h·λ of a decay ẋ = −λx that classical RK4 integrates stably (its stability
+/// region meets the negative real axis at −2.785).
+pub const RK4_DECAY_LIMIT: f64 = 2.785;
+
+/// The model plant integrates joint damping explicitly: joint i's decay rate b_i/M_ii(q0) times
+/// the step must stay inside RK4's stability limit, else the plant (not the controller)
+/// diverges. Refused before any run, naming the joint and the step that fits (the engine plant
+/// treats damping implicitly and needs none).
+fn model_step_fits(sc: &ArmScenario) -> Result<(), StudyError> {
+    if !sc.damping {
+        return Ok(());
+    }
+    let m = sc.plant_chain.mass_matrix(&sc.start);
+    for (i, j) in sc.spec.joints.iter().enumerate() {
+        let rate = j.damping / m[i][i];
+        if sc.step_s * rate > RK4_DECAY_LIMIT {
+            return Err(StudyError::Refused(format!(
+                "{}: the model plant cannot run this arm at timing.step_s = {} s: joint `{}`'s \
+                 damping {} against its inertia M = {:.3e} at the start pose decays at {:.4e} /s, \
+                 and RK4 is stable only up to h·rate = {RK4_DECAY_LIMIT}: use timing.step_s <= \
+                 {:.3e} s, `[plant] damping = false`, or the engine plant alone (it treats \
+                 damping implicitly)",
+                sc.source.display(),
+                sc.step_s,
+                j.name,
+                j.damping,
+                m[i][i],
+                rate,
+                RK4_DECAY_LIMIT / rate
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// What an arm job is asked to do.
 pub struct ArmJobRequest<'a> {
     /// The plants, in order.
@@ -150,6 +185,9 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
             "--controller {l}: the scenario has no controller labelled so; it has {}",
             labels.join(", ")
         )));
+    }
+    if req.plants.contains(&PlantKind::Model) {
+        model_step_fits(sc)?;
     }
     let o = req.outputs;
     let mut writer = ArmWriter::open(
@@ -239,6 +277,12 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
                 }
             }
             Err(ArmRunError::Output(e)) => return Err(StudyError::Failed(e)),
+            Err(ArmRunError::Diverged { time_s, joint }) => done.failures.push(format!(
+                "{} on the {plant} plant: at t = {time_s} s joint `{}`'s state is not finite: \
+                 the run diverged",
+                c.label,
+                sc.spec.joints.get(joint).map_or("?", |j| j.name.as_str())
+            )),
             Err(e) => done
                 .failures
                 .push(format!("{} on the {plant} plant: {e}", c.label)),

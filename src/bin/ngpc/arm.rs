@@ -38,17 +38,34 @@ fn opt(x: Option<f64>) -> String {
 /// The table: a row per run and joint, then the run's worst.
 pub fn table(sc: &ArmScenario, done: &ngpc_testbed::study::arm::ArmDone) -> String {
     let mut o = String::new();
+    // The joint column as wide as the longest joint name (and "(worst)").
+    let w = sc
+        .spec
+        .joints
+        .iter()
+        .map(|j| j.name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(14);
     let _ = writeln!(
         o,
-        "{:<16} {:<7} {:<14} {:>5} {:>11} {:>11} {:>10} {:>11} {:>11}",
-        "controller", "plant", "joint", "unit", "IAE", "ss |e|", "settle", "max |tau|", "final d^"
+        "{:<16} {:<7} {:<w$} {:>5} {:>11} {:>11} {:>10} {:>11} {:>11}",
+        "controller",
+        "plant",
+        "joint",
+        "unit",
+        "IAE",
+        "ss |e|",
+        "settle",
+        "max|tau cmd|",
+        "final d^"
     );
     for r in &done.runs {
         for (i, (j, m)) in sc.spec.joints.iter().zip(&r.trace.metrics).enumerate() {
             let _ = i;
             let _ = writeln!(
                 o,
-                "{:<16} {:<7} {:<14} {:>5} {:>11} {:>11} {:>10} {:>11} {:>11}",
+                "{:<16} {:<7} {:<w$} {:>5} {:>11} {:>11} {:>10} {:>11} {:>11}",
                 r.label,
                 r.plant.name(),
                 j.name,
@@ -60,18 +77,18 @@ pub fn table(sc: &ArmScenario, done: &ngpc_testbed::study::arm::ArmDone) -> Stri
                 opt(m.final_disturbance_estimate_n),
             );
         }
-        let w = worst(&r.trace.metrics);
+        let all = worst(&r.trace.metrics);
         let _ = writeln!(
             o,
-            "{:<16} {:<7} {:<14} {:>5} {:>11} {:>11} {:>10} {:>11} {:>11}",
+            "{:<16} {:<7} {:<w$} {:>5} {:>11} {:>11} {:>10} {:>11} {:>11}",
             r.label,
             r.plant.name(),
             "(worst)",
             "",
-            num(w.iae),
-            num(w.steady_state_error),
-            opt(w.settling_time_s),
-            num(w.max_abs_tau),
+            num(all.iae),
+            num(all.steady_state_error),
+            opt(all.settling_time_s),
+            num(all.max_abs_tau),
             "",
         );
     }

@@ -94,103 +94,19 @@ pub(super) fn draw_arm<DB: DrawingBackend>(
     let mut order: Vec<usize> = (0..fig.runs.len()).collect();
     order.sort_by_key(|&i| Stroke::of_plant(&fig.runs[i].plant) == Stroke::Dashed);
     let last_row = fig.joints.len().saturating_sub(1);
-    for (j, (name, pos, effort)) in fig.joints.iter().enumerate() {
-        let cell = |k: usize| &rows[3 * j + k];
-        let last = j == last_row;
-        // Position and reference.
-        let y = range_of(
-            fig.runs
-                .iter()
-                .flat_map(|c| c.joints[j][0].iter().chain(&c.joints[j][1])),
-        );
-        let mut ch = time_panel(
-            cell(0),
-            &format!("{name}: q and reference y_d"),
-            &format!("q [{pos}]"),
-            last,
-            t,
-            y,
+    for j in 0..fig.joints.len() {
+        let cells = [&rows[3 * j], &rows[3 * j + 1], &rows[3 * j + 2]];
+        draw_row(
+            cells,
+            fig,
+            j,
+            &Row {
+                t,
+                of: &of,
+                order: &order,
+                last: j == last_row,
+            },
         )?;
-        for &i in &order {
-            let c = &fig.runs[i];
-            draw_line(
-                &mut ch,
-                envelope(&c.t, &c.joints[j][0]),
-                colour(of[i]),
-                2,
-                Stroke::of_plant(&c.plant),
-            )?;
-        }
-        let r = &fig.runs[0];
-        // The reference on top, dashed fine, in a colour no controller has.
-        draw_line(
-            &mut ch,
-            envelope(&r.t, &r.joints[j][1]),
-            REFERENCE,
-            1,
-            Stroke::Dotted,
-        )?;
-        // Disturbance: estimates in each run's line, truths as bands (engine) or dots (model).
-        let d = range_of(
-            fig.runs
-                .iter()
-                .flat_map(|c| c.joints[j][2].iter().chain(&c.joints[j][3])),
-        );
-        let mut ch = time_panel(
-            cell(1),
-            &format!("{name}: d^ and true d"),
-            &format!("d [{effort}]"),
-            last,
-            t,
-            d,
-        )?;
-        for &i in &order {
-            let c = &fig.runs[i];
-            let band = if Stroke::of_plant(&c.plant) == Stroke::Solid {
-                Stroke::Band
-            } else {
-                Stroke::Dotted
-            };
-            draw_line(
-                &mut ch,
-                envelope(&c.t, &c.joints[j][3]),
-                colour(of[i]),
-                2,
-                band,
-            )?;
-        }
-        for &i in &order {
-            let c = &fig.runs[i];
-            if !c.joints[j][2].is_empty() {
-                draw_line(
-                    &mut ch,
-                    envelope(&c.t, &c.joints[j][2]),
-                    colour(of[i]),
-                    2,
-                    Stroke::of_plant(&c.plant),
-                )?;
-            }
-        }
-        // Effort.
-        let u = range_of(fig.runs.iter().flat_map(|c| c.joints[j][4].iter()));
-        let mut ch = time_panel(
-            cell(2),
-            &format!("{name}: effort tau (applied)"),
-            &format!("tau [{effort}]"),
-            last,
-            t,
-            u,
-        )?;
-        for &i in &order {
-            let c = &fig.runs[i];
-            draw_line(
-                &mut ch,
-                envelope(&c.t, &c.joints[j][4]),
-                colour(of[i]),
-                2,
-                Stroke::of_plant(&c.plant),
-            )?;
-        }
     }
     let mut entries: Vec<Entry> = names
         .iter()
@@ -218,4 +134,118 @@ pub(super) fn draw_arm<DB: DrawingBackend>(
         &entries,
         &["d^: the run's own line".into()],
     )
+}
+
+/// What every joint's row shares: the time axis, each run's colour, the drawing order, and
+/// whether it is the last row (which labels the time axis).
+struct Row<'a> {
+    t: (f64, f64),
+    of: &'a [usize],
+    order: &'a [usize],
+    last: bool,
+}
+
+/// Joint `j`'s row: its position with the reference, its disturbance, its effort.
+fn draw_row<DB: DrawingBackend>(
+    cells: [&DrawingArea<DB, Shift>; 3],
+    fig: &ArmFigure,
+    j: usize,
+    row: &Row<'_>,
+) -> DrawResult {
+    let (name, pos, effort) = &fig.joints[j];
+    // Position and reference.
+    let y = range_of(
+        fig.runs
+            .iter()
+            .flat_map(|c| c.joints[j][0].iter().chain(&c.joints[j][1])),
+    );
+    let mut ch = time_panel(
+        cells[0],
+        &format!("{name}: q and reference y_d"),
+        &format!("q [{pos}]"),
+        row.last,
+        row.t,
+        y,
+    )?;
+    for &i in row.order {
+        let c = &fig.runs[i];
+        draw_line(
+            &mut ch,
+            envelope(&c.t, &c.joints[j][0]),
+            colour(row.of[i]),
+            2,
+            Stroke::of_plant(&c.plant),
+        )?;
+    }
+    let r = &fig.runs[0];
+    // The reference on top, dashed fine, in a colour no controller has.
+    draw_line(
+        &mut ch,
+        envelope(&r.t, &r.joints[j][1]),
+        REFERENCE,
+        1,
+        Stroke::Dotted,
+    )?;
+    // Disturbance: estimates in each run's line, truths as bands (engine) or dots (model).
+    let d = range_of(
+        fig.runs
+            .iter()
+            .flat_map(|c| c.joints[j][2].iter().chain(&c.joints[j][3])),
+    );
+    let mut ch = time_panel(
+        cells[1],
+        &format!("{name}: d^ and true d"),
+        &format!("d [{effort}]"),
+        row.last,
+        row.t,
+        d,
+    )?;
+    for &i in row.order {
+        let c = &fig.runs[i];
+        let band = if Stroke::of_plant(&c.plant) == Stroke::Solid {
+            Stroke::Band
+        } else {
+            Stroke::Dotted
+        };
+        draw_line(
+            &mut ch,
+            envelope(&c.t, &c.joints[j][3]),
+            colour(row.of[i]),
+            2,
+            band,
+        )?;
+    }
+    for &i in row.order {
+        let c = &fig.runs[i];
+        if !c.joints[j][2].is_empty() {
+            draw_line(
+                &mut ch,
+                envelope(&c.t, &c.joints[j][2]),
+                colour(row.of[i]),
+                2,
+                Stroke::of_plant(&c.plant),
+            )?;
+        }
+    }
+    // Effort.
+    let u = range_of(fig.runs.iter().flat_map(|c| c.joints[j][4].iter()));
+    let mut ch = time_panel(
+        cells[2],
+        &format!("{name}: effort tau (applied)"),
+        &format!("tau [{effort}]"),
+        row.last,
+        row.t,
+        u,
+    )?;
+    for &i in row.order {
+        let c = &fig.runs[i];
+        draw_line(
+            &mut ch,
+            envelope(&c.t, &c.joints[j][4]),
+            colour(row.of[i]),
+            2,
+            Stroke::of_plant(&c.plant),
+        )?;
+    }
+    Ok(())
 }

@@ -413,6 +413,22 @@ fn controlled_joints<'r>(
             },
         ));
     }
+    // A controlled joint that mimics another controlled one would be coupled to it; the laws
+    // control every joint on its own, so the coupling is refused rather than dropped.
+    if let Some((j, m)) = chosen.iter().find_map(|j| {
+        let m = j.mimic.as_ref()?;
+        chosen.iter().any(|c| c.name == m.joint).then_some((j, m))
+    }) {
+        return Err(cx.invalid(
+            format!("<joint name=\"{}\">/<mimic>", j.name),
+            format!(
+                "joint `{}` mimics `{}`, which is controlled too: the testbed controls every \
+                 joint on its own and does not couple two of them; lock `{}` (it then follows \
+                 `{}` only if that one is locked too), or drop its <mimic>",
+                j.name, m.joint, j.name, m.joint
+            ),
+        ));
+    }
     if chosen.len() > MAX_DOF {
         let names: Vec<&str> = chosen.iter().map(|j| j.name.as_str()).collect();
         return Err(cx.invalid(
@@ -555,13 +571,27 @@ fn walk(
                 let q = &q;
                 let moved = then(Some(at), motion(&c.joint_type, axis, *q));
                 todo.push((c.child.link.clone(), body, Some(moved)));
+            } else if !one_dof(&c.joint_type) {
+                return Err(cx.invalid(
+                    jel,
+                    format!(
+                        "joint `{}` is {}: an arm is a fixed-base serial chain of revolute, \
+                         continuous, prismatic and fixed joints (a {} joint can be neither \
+                         controlled nor locked here; make it fixed, or take it out)",
+                        c.name,
+                        urdf_type(&c.joint_type),
+                        urdf_type(&c.joint_type)
+                    ),
+                ));
             } else {
                 return Err(cx.invalid(
                     jel,
                     format!(
-                        "joint `{}` ({:?}, child `{}`) would move: control it (name it among the \
+                        "joint `{}` ({}, child `{}`) would move: control it (name it among the \
                          controlled joints) or lock it at a position",
-                        c.name, c.joint_type, c.child.link
+                        c.name,
+                        urdf_type(&c.joint_type),
+                        c.child.link
                     ),
                 ));
             }
@@ -574,6 +604,19 @@ fn walk(
             .map(|o| o.expect("every controlled joint is on the path"))
             .collect(),
     })
+}
+
+/// A joint type as URDF spells it.
+fn urdf_type(t: &JointType) -> &'static str {
+    match t {
+        JointType::Revolute => "revolute",
+        JointType::Continuous => "continuous",
+        JointType::Prismatic => "prismatic",
+        JointType::Fixed => "fixed",
+        JointType::Floating => "floating",
+        JointType::Planar => "planar",
+        JointType::Spherical => "spherical",
+    }
 }
 
 /// Where a joint is held: its locked position, or for a one-coordinate joint that mimics a

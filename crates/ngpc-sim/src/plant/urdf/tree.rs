@@ -53,10 +53,16 @@ impl<'r> LinkTree<'r> {
             _ => {
                 return Err(cx.invalid(
                     "<robot>".into(),
-                    format!(
-                        "the links must form one tree; its roots are {}",
-                        roots.join(", ")
-                    ),
+                    if roots.is_empty() {
+                        "the links must form one tree; here every link has a parent, so the \
+                         joints close a loop (URDF describes trees: drop one joint of the loop)"
+                            .to_owned()
+                    } else {
+                        format!(
+                            "the links must form one tree; its roots are {}",
+                            roots.join(", ")
+                        )
+                    },
                 ));
             }
         };
