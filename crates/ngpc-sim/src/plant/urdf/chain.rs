@@ -261,8 +261,8 @@ fn check_asked(
                 "joints",
                 format!("<joint name=\"{name}\">"),
                 format!(
-                    "type is {:?}: a controlled joint is revolute, continuous or prismatic",
-                    j.joint_type
+                    "type is {}: a controlled joint is revolute, continuous or prismatic",
+                    urdf_type(&j.joint_type)
                 ),
             ));
         }
@@ -286,9 +286,9 @@ fn check_asked(
                 "lock",
                 el,
                 format!(
-                    "type is {:?}: only a revolute, continuous or prismatic joint can be locked \
+                    "type is {}: only a revolute, continuous or prismatic joint can be locked \
                      at a position",
-                    j.joint_type
+                    urdf_type(&j.joint_type)
                 ),
             ));
         }

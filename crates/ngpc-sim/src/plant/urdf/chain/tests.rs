@@ -259,7 +259,7 @@ fn a_moving_joint_neither_controlled_nor_locked_is_refused_by_name() {
     );
     assert!(e.starts_with("t.urdf:"), "{e}");
     assert!(
-        e.contains("joint `panda_finger_joint1` (Prismatic, child `panda_leftfinger`) would move: control it"),
+        e.contains("joint `panda_finger_joint1` (prismatic, child `panda_leftfinger`) would move: control it"),
         "{e}"
     );
     // Without a list the deepest path runs through the first finger: the second is refused.
