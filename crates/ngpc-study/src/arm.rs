@@ -172,6 +172,56 @@ impl ArmSink for ToWriter<'_> {
     }
 }
 
+/// One run of the job: the controller built, the plant built, the loop run with its rows to
+/// the open outputs.
+fn run_one(
+    sc: &ArmScenario,
+    req: &ArmJobRequest<'_>,
+    writer: &mut ArmWriter,
+    index: usize,
+    (plant, c): (PlantKind, &ngpc_scenario::arm::ArmControllerSpec),
+    duration: f64,
+) -> Result<Result<ArmTrace, ArmRunError>, StudyError> {
+    let mut ctrl = ArmController::new(sc.nominal, c.form, c.design)
+        .map_err(|e| StudyError::Failed(format!("{}: {e}", c.label)))?;
+    let period = sc.step_s * sc.period_steps as f64;
+    let mut sink = ToWriter {
+        writer,
+        sc,
+        index,
+        label: &c.label,
+        plant,
+        first: true,
+    };
+    let mut job = ArmJob {
+        references: &sc.references,
+        loads: &sc.loads,
+        nominal: &sc.nominal,
+        period_steps: sc.period_steps,
+        duration_s: duration,
+        mode: if plant == PlantKind::Model {
+            sc.model_loop
+        } else {
+            LoopMode::Sampled
+        },
+        keep_trace: req.keep_traces,
+        poses_every: ((FRAME_PERIOD_S / period).round() as usize).max(1),
+        stop: req.stop,
+        sink: Some(&mut sink),
+    };
+    let result = match (plant, job.mode) {
+        (PlantKind::Engine, _) => {
+            let mut p = engine_plant(sc)?;
+            run_arm(&mut p, &mut ctrl, &mut job)
+        }
+        (PlantKind::Model, LoopMode::Continuous) => {
+            run_arm_continuous(&mut model_plant(sc), &mut ctrl, &mut job)
+        }
+        (PlantKind::Model, LoopMode::Sampled) => run_arm(&mut model_plant(sc), &mut ctrl, &mut job),
+    };
+    Ok(result)
+}
+
 /// Runs every controller (or those labelled in `only`) on each plant, the outputs planned
 /// before any run and fed while the runs run, then committed all or none.
 pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, StudyError> {
@@ -224,45 +274,7 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
         .flat_map(|&p| chosen.clone().map(move |c| (p, c)))
         .collect();
     for (index, (plant, c)) in runs.into_iter().enumerate() {
-        let mut ctrl = ArmController::new(sc.nominal, c.form, c.design)
-            .map_err(|e| StudyError::Failed(format!("{}: {e}", c.label)))?;
-        let period = sc.step_s * sc.period_steps as f64;
-        let mut sink = ToWriter {
-            writer: &mut writer,
-            sc,
-            index,
-            label: &c.label,
-            plant,
-            first: true,
-        };
-        let mut job = ArmJob {
-            references: &sc.references,
-            loads: &sc.loads,
-            nominal: &sc.nominal,
-            period_steps: sc.period_steps,
-            duration_s: duration,
-            mode: if plant == PlantKind::Model {
-                sc.model_loop
-            } else {
-                LoopMode::Sampled
-            },
-            keep_trace: req.keep_traces,
-            poses_every: ((FRAME_PERIOD_S / period).round() as usize).max(1),
-            stop: req.stop,
-            sink: Some(&mut sink),
-        };
-        let result = match (plant, job.mode) {
-            (PlantKind::Engine, _) => {
-                let mut p = engine_plant(sc)?;
-                run_arm(&mut p, &mut ctrl, &mut job)
-            }
-            (PlantKind::Model, LoopMode::Continuous) => {
-                run_arm_continuous(&mut model_plant(sc), &mut ctrl, &mut job)
-            }
-            (PlantKind::Model, LoopMode::Sampled) => {
-                run_arm(&mut model_plant(sc), &mut ctrl, &mut job)
-            }
-        };
+        let result = run_one(sc, req, &mut writer, index, (plant, c), duration)?;
         match result {
             Ok(trace) => {
                 let stopped = trace.interrupted;
