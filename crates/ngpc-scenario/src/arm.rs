@@ -23,7 +23,7 @@
 //! kind = "ngpc"                    # ngpc, ngpc-observer, ngpc-integral, pid-predictive, pid
 //! order = 3                        # the paper's r (default 3)
 //! horizon_s = 1.0                  # the paper's T, one for all or one per joint
-//! observer_rate = 20.0             # 1/s: X = diag(1/(rate·max M_ii)) (default 20)
+//! observer_rate = 20.0             # 1/s, one for all or one per joint: x_i = 1/(rate_i·M_ii(start)) (default 20)
 //!
 //! [reference.shoulder]             # one per joint; a joint without one holds its start
 //! kind = "quintic"                 # step, smooth-step, sine, quintic, table
@@ -53,7 +53,7 @@ use super::read::{Ctx, Entries, RawTable, quoted};
 use super::timing;
 use ngpc_core::arm::linalg::Vec8;
 use ngpc_core::arm::{
-    ArmDesign, ArmForm, JointPid, ObserverBound, observer_bound, pole_matched_pid,
+    ArmDesign, ArmForm, JointPid, ObserverBound, observer_bound_per_joint, pole_matched_pid,
 };
 use ngpc_core::reference::Reference;
 use ngpc_core::rigid::{Chain, JointKind, MAX_DOF};
@@ -973,12 +973,8 @@ fn read_controllers(
             )?
             .unwrap_or(3) as usize;
         let horizon_s = read_horizons(&mut e, n)?;
-        let rate = e.opt_num(
-            "observer_rate",
-            DEFAULT_OBSERVER_RATE,
-            |x| x > 0.0 && x <= 1e5,
-            "the observer's rate in 1/s: > 0 and <= 1e5",
-        )?;
+        let rates = read_rates(&mut e, n)?;
+        let rate = rates[0];
         let (line, order_key) = (e.line, e.key("order"));
         e.finish(
             &["kind", "label", "order", "horizon_s", "observer_rate"],
@@ -992,15 +988,22 @@ fn read_controllers(
             k0[i] = g.k[0];
             k1[i] = g.k[1];
         }
-        let bound = observer_bound(nominal, &start[..n], &ranges, &qd_max, rate, BOUND_SAMPLES)
-            .map_err(|err| {
-                cx.err(
-                    line,
-                    &format!("controller[{ci}]"),
-                    form.name(),
-                    arm_error(spec, err),
-                )
-            })?;
+        let bound = observer_bound_per_joint(
+            nominal,
+            &start[..n],
+            &ranges,
+            &qd_max,
+            &rates,
+            BOUND_SAMPLES,
+        )
+        .map_err(|err| {
+            cx.err(
+                line,
+                &format!("controller[{ci}]"),
+                form.name(),
+                arm_error(spec, err),
+            )
+        })?;
         let mut design = ArmDesign {
             k0,
             k1,
@@ -1028,6 +1031,32 @@ fn read_controllers(
         });
     }
     Ok(out)
+}
+
+/// `observer_rate`: one rate for every joint or one per joint, 1/s (default
+/// [`DEFAULT_OBSERVER_RATE`]).
+fn read_rates(e: &mut Entries<'_>, n: usize) -> Result<Vec<f64>, ScenarioError> {
+    let allowed =
+        format!("the observer's rate in 1/s (> 0 and <= 1e5): one number, or {n}, one per joint");
+    match e.map.remove("observer_rate") {
+        None => Ok(vec![DEFAULT_OBSERVER_RATE; n]),
+        Some(v) => {
+            let xs = match v.get_ref() {
+                toml::Value::Float(x) => Some(vec![*x; n]),
+                toml::Value::Integer(i) => Some(vec![*i as f64; n]),
+                other => numbers(other).filter(|x| x.len() == n),
+            };
+            xs.filter(|x| x.iter().all(|r| r.is_finite() && *r > 0.0 && *r <= 1e5))
+                .ok_or_else(|| {
+                    e.cx.err_at(
+                        v.span(),
+                        &e.key("observer_rate"),
+                        v.get_ref().to_string(),
+                        allowed,
+                    )
+                })
+        }
+    }
 }
 
 fn read_horizons(e: &mut Entries<'_>, n: usize) -> Result<Vec<f64>, ScenarioError> {

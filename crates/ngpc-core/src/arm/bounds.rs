@@ -66,12 +66,30 @@ pub fn observer_bound(
     rate: f64,
     samples: usize,
 ) -> Result<ObserverBound, ArmError> {
+    observer_bound_per_joint(chain, q0, ranges, qd_max, &[rate; MAX_DOF], samples)
+}
+
+/// [`observer_bound`] with a rate of its own for each joint (`rates[i]`, 1/s): x_i =
+/// 1/(rates[i]·M_ii(q0)).
+pub fn observer_bound_per_joint(
+    chain: &Chain,
+    q0: &[f64],
+    ranges: &[[f64; 2]],
+    qd_max: &[f64],
+    rates: &[f64],
+    samples: usize,
+) -> Result<ObserverBound, ArmError> {
     let n = chain.dof();
-    if !(rate.is_finite() && rate > 0.0) {
+    if let Some((joint, &value)) = rates
+        .iter()
+        .take(n)
+        .enumerate()
+        .find(|(_, r)| !(r.is_finite() && **r > 0.0))
+    {
         return Err(ArmError::Gain {
             name: "observer rate",
-            joint: 0,
-            value: rate,
+            joint,
+            value,
         });
     }
     let pose = |k: usize| -> Vec8 {
@@ -114,7 +132,7 @@ pub fn observer_bound(
     }
     let m0 = chain.mass_matrix(q0);
     for i in 0..n {
-        out.x[i] = 1.0 / (rate * m0[i][i]);
+        out.x[i] = 1.0 / (rates[i] * m0[i][i]);
     }
     let (x_min, x_max) = out.x[..n]
         .iter()

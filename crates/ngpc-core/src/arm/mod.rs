@@ -28,7 +28,7 @@
 mod bounds;
 pub mod linalg;
 
-pub use bounds::{ObserverBound, observer_bound, pole_matched_pid};
+pub use bounds::{ObserverBound, observer_bound, observer_bound_per_joint, pole_matched_pid};
 
 use crate::reference::RefSample;
 use crate::rigid::{Chain, MAX_DOF};
