@@ -264,13 +264,10 @@ fn run_job<'py>(
     threads: usize,
 ) -> PyResult<Vec<RawRun<'py>>> {
     if sc_crate::arm::is_arm(&scenario.text) {
-        if !set.is_empty() {
-            return Err(bad(format!(
-                "{}: an arm scenario: set= is for slider scenarios; edit the arm scenario",
-                scenario.path.display()
-            )));
-        }
-        let arm = ArmScenario::parse(&scenario.text, &scenario.path).map_err(py_err)?;
+        let arm = scenario
+            .overridden(&set)
+            .and_then(|o| Ok(o.arm_scenario()?))
+            .map_err(py_err)?;
         return run_arm(
             py,
             &arm,
@@ -338,7 +335,7 @@ fn run_arm<'py>(
     let (fin, caught) = without_gil(py, &interrupt, || app::arm::execute(sc, req))?;
     let fin = fin.map_err(py_err)?;
     let mut out = Vec::new();
-    use ngpc_testbed::output::arm::{ARM_SIGNALS, summary_runs};
+    use ngpc_testbed::output::arm::{arm_signals, summary_runs};
     let views: Vec<ngpc_testbed::output::arm::ArmRun<'_>> = fin
         .done
         .runs
@@ -360,7 +357,7 @@ fn run_arm<'py>(
         )?;
         units.set_item("time", "s")?;
         for (i, j) in sc.spec.joints.iter().enumerate() {
-            for s in &ARM_SIGNALS {
+            for s in arm_signals(sc) {
                 let name = format!("{}_{}", s.name, j.name);
                 let v: Vec<f64> = rows.iter().map(|x| s.of(x, i)).collect();
                 signals.set_item(&name, PyArray1::from_vec(py, v))?;
@@ -383,7 +380,8 @@ fn run_arm<'py>(
         )));
     }
     if !fin.done.failures.is_empty() {
-        return Err(RunError::new_err(fin.done.failures.join("; ")));
+        let told: Vec<String> = fin.done.failures.iter().map(ToString::to_string).collect();
+        return Err(RunError::new_err(told.join("; ")));
     }
     Ok(out)
 }

@@ -103,6 +103,8 @@ fn job<'a>(
         poses_every: 0,
         stop: None,
         sink: None,
+        sensors: &[],
+        seed: 0,
     }
 }
 
@@ -479,21 +481,13 @@ fn an_arm_scenario_with_a_wrong_joint_or_flag_is_refused_by_name() {
     let sc = root().join("models/arms/two-link-exact.toml");
     let (code, _, err) = ngpc_in(
         dir.path(),
-        &["run", sc.to_str().unwrap(), "--set", "controller.order=2"],
+        &["run", sc.to_str().unwrap(), "--set", "controller.ordr=2"],
     );
     assert_eq!(code, 2);
-    assert!(err.contains("--set"), "{err}");
-    let (code, _, err) = ngpc_in(
-        dir.path(),
-        &[
-            "sweep",
-            sc.to_str().unwrap(),
-            "--set",
-            "controller.order=2,3",
-        ],
+    assert!(
+        err.contains("--set controller.ordr=2") && err.contains("order"),
+        "{err}"
     );
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("arm scenario"), "{err}");
 }
 
 /// A published Panda URDF (franka_ros's, as PyBullet ships it: meshes not present, a mimic

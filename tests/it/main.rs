@@ -6,6 +6,7 @@ mod ad_lie;
 mod analyze_linear;
 mod analyze_measure;
 mod analyze_promise;
+mod arm_studies;
 mod arms;
 mod bad_controller_input;
 mod bode_plot;

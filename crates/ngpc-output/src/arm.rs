@@ -36,6 +36,9 @@ pub struct ArmSignal {
     pub unit: u8,
     /// Whether the forms without an estimate leave it out (NaN).
     pub estimate: bool,
+    /// Whether it is what a sensor gave the controller: logged only for a scenario with a
+    /// sensor model ([`arm_signals`]).
+    pub sensed: bool,
     read: fn(&ArmRow, usize) -> f64,
 }
 
@@ -47,12 +50,13 @@ impl ArmSignal {
 }
 
 /// Every signal an arm run logs per joint, in column order.
-pub const ARM_SIGNALS: [ArmSignal; 9] = [
+pub const ARM_SIGNALS: [ArmSignal; 11] = [
     ArmSignal {
         name: "q",
         meaning: "joint position",
         unit: 0,
         estimate: false,
+        sensed: false,
         read: |r, i| r.q[i],
     },
     ArmSignal {
@@ -60,6 +64,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "reference y_d",
         unit: 0,
         estimate: false,
+        sensed: false,
         read: |r, i| r.q_ref[i],
     },
     ArmSignal {
@@ -67,6 +72,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "joint velocity",
         unit: 1,
         estimate: false,
+        sensed: false,
         read: |r, i| r.qd[i],
     },
     ArmSignal {
@@ -74,6 +80,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "effort applied (after the effort limit)",
         unit: 2,
         estimate: false,
+        sensed: false,
         read: |r, i| r.tau[i],
     },
     ArmSignal {
@@ -81,6 +88,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "effort the law asked for",
         unit: 2,
         estimate: false,
+        sensed: false,
         read: |r, i| r.tau_commanded[i],
     },
     ArmSignal {
@@ -88,6 +96,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "disturbance estimate",
         unit: 2,
         estimate: true,
+        sensed: false,
         read: |r, i| r.d_hat[i],
     },
     ArmSignal {
@@ -95,6 +104,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "true lumped disturbance against the nominal model",
         unit: 2,
         estimate: false,
+        sensed: false,
         read: |r, i| r.d_true[i],
     },
     ArmSignal {
@@ -102,6 +112,7 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "external load on the joint",
         unit: 2,
         estimate: false,
+        sensed: false,
         read: |r, i| r.load[i],
     },
     ArmSignal {
@@ -109,9 +120,33 @@ pub const ARM_SIGNALS: [ArmSignal; 9] = [
         meaning: "joint friction and damping",
         unit: 2,
         estimate: false,
+        sensed: false,
         read: |r, i| r.friction[i],
     },
+    ArmSignal {
+        name: "q_meas",
+        meaning: "joint position the controller saw (its sensor)",
+        unit: 0,
+        estimate: false,
+        sensed: true,
+        read: |r, i| r.q_meas[i],
+    },
+    ArmSignal {
+        name: "qd_meas",
+        meaning: "joint velocity the controller saw (its sensor)",
+        unit: 1,
+        estimate: false,
+        sensed: true,
+        read: |r, i| r.qd_meas[i],
+    },
 ];
+
+/// The signals `sc`'s runs log per joint, in column order: every one of [`ARM_SIGNALS`], but
+/// what the sensors gave only where a joint has a sensor model (else it is the truth).
+pub fn arm_signals(sc: &ArmScenario) -> impl Iterator<Item = &'static ArmSignal> + Clone {
+    let sensed = sc.sensors.iter().any(|s| !s.is_ideal());
+    ARM_SIGNALS.iter().filter(move |s| sensed || !s.sensed)
+}
 
 /// The unit of signal `s` of joint `joint`.
 pub fn unit_of(sc: &ArmScenario, joint: usize, s: &ArmSignal) -> String {
@@ -132,7 +167,7 @@ pub fn csv_header(sc: &ArmScenario) -> Vec<String> {
         "t_s".into(),
     ];
     for (i, j) in sc.spec.joints.iter().enumerate() {
-        for s in &ARM_SIGNALS {
+        for s in arm_signals(sc) {
             h.push(format!("{}_{}[{}]", s.name, j.name, unit_of(sc, i, s)));
         }
     }
@@ -238,7 +273,7 @@ impl ArmWriter {
                     shortest_text(row.t),
                 ];
                 for i in 0..sc.spec.dof() {
-                    rec.extend(ARM_SIGNALS.iter().map(|s| cell(s.of(row, i))));
+                    rec.extend(arm_signals(sc).map(|s| cell(s.of(row, i))));
                 }
                 w.write_record(&rec).map_err(fail)?;
             }
@@ -386,6 +421,40 @@ impl<'a> JointSummary<'a> {
     }
 }
 
+/// The per-joint metrics of the summary JSON (every number of a joint's object), in its order:
+/// what a baseline keeps of an arm's run for each joint.
+pub const JOINT_METRICS: &[&str] = &[
+    "final_output",
+    "final_error",
+    "steady_state_error",
+    "peak_output",
+    "overshoot_pct",
+    "settling_time_s",
+    "iae",
+    "ise",
+    "max_abs_tau",
+    "final_disturbance_estimate",
+    "saturated_fraction",
+    "saturated_time_s",
+];
+
+/// A run's metrics per joint as `(JOINT.METRIC, value)`, joints base to tip and
+/// [`JOINT_METRICS`] in order (`None` where the metric has no value: a joint that never
+/// settles), read from the summary JSON's own objects.
+pub fn joint_metrics(sc: &ArmScenario, metrics: &[Metrics]) -> Vec<(String, Option<f64>)> {
+    let mut out = Vec::new();
+    for (j, m) in sc.spec.joints.iter().zip(metrics) {
+        let v = serde_json::to_value(JointSummary::of(j, m)).unwrap_or_default();
+        for k in JOINT_METRICS {
+            out.push((
+                format!("{}.{k}", j.name),
+                v.get(*k).and_then(|x| x.as_f64()),
+            ));
+        }
+    }
+    out
+}
+
 /// The worst of the joints' metrics (largest errors, longest settling, largest effort).
 #[derive(serde::Serialize, Clone, Copy, Debug, PartialEq)]
 pub struct Worst {
@@ -492,7 +561,7 @@ fn log_batch(
     let base = format!("{}/{}", run.plant.name(), run.label);
     let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
     for (i, j) in sc.spec.joints.iter().enumerate() {
-        for s in &ARM_SIGNALS {
+        for s in arm_signals(sc) {
             if s.estimate && !rows.iter().any(|r| !s.of(r, i).is_nan()) {
                 continue;
             }

@@ -3,6 +3,8 @@
 //! computed from a URDF).
 //!
 //! ```toml
+//! seed = 0                         # the sensors' noise (the same seed, the same run)
+//!
 //! [plant]
 //! urdf = "../two-link-arm.urdf"
 //! joints = ["shoulder", "elbow"]   # the controlled joints, base to tip (default: all that move)
@@ -36,10 +38,17 @@
 //! time_s = 2.0
 //! force_n = 0.5
 //!
+//! [sensor.shoulder]                # what the controller sees of a joint, in its units
+//! counts_per_rev = 4096            # an encoder (counts_per_m for a prismatic joint)
+//! position_std = 1e-4              # noise, rad; position_bias, velocity_std, velocity_bias
+//! velocity = "backward-difference" # measured (default), backward-difference, filtered-difference
+//! delay_ticks = 1                  # [sensor.all]: every joint without its own table
+//!
 //! [timing]
 //! step_s = 0.001
 //! control_period_s = 0.001
 //! duration_s = 4.0
+//! model_loop = "sampled"           # the model plant's loop; a sensor model needs "sampled"
 //! ```
 
 use std::collections::BTreeMap;
@@ -63,6 +72,7 @@ use ngpc_sim::control::Gains;
 use ngpc_sim::input::Num;
 use ngpc_sim::plant::urdf::{ArmOptions, load_arm};
 use ngpc_sim::plant::{ArmSpec, LoadProfile};
+use ngpc_sim::sensor::SensorSpec;
 
 /// The `[model] kind` of an arm scenario.
 pub const ARM_MODEL_KIND: &str = "rigid-chain";
@@ -169,6 +179,16 @@ pub struct ArmScenario {
     pub model_loop: LoopMode,
     /// What the URDF or the reader warns of.
     pub warnings: Vec<String>,
+    /// The URDF files the runs are made from: the plant's, then the model's where it is
+    /// another file.
+    pub urdfs: Vec<PathBuf>,
+    /// The `--set` overrides it was read with, each as `key = value` (none: the file as
+    /// written).
+    pub set: Vec<String>,
+    /// What the controller sees of each joint (`[sensor.<joint>]`; ideal where none is given).
+    pub sensors: Vec<SensorSpec>,
+    /// The seed of the sensors' noise.
+    pub seed: u64,
 }
 
 #[derive(Deserialize)]
@@ -187,6 +207,8 @@ struct RawArm {
     timing: timing::RawTiming,
     #[serde(rename = "load", default)]
     loads: Vec<Spanned<RawTable>>,
+    #[serde(default)]
+    sensor: BTreeMap<Spanned<String>, Spanned<RawTable>>,
 }
 
 impl ArmScenario {
@@ -202,7 +224,6 @@ impl ArmScenario {
             file: path.to_owned(),
             message: error::shorten_snippet(e.to_string().trim_end()),
         })?;
-        let _ = raw.seed;
         let mut cx = Ctx::of(path, text);
         let t = timing::timing(&cx, &raw.timing)?;
         cx.period_s = t.period_s();
@@ -211,10 +232,21 @@ impl ArmScenario {
         let cx = cx;
         let plant = read_plant(&cx, raw.plant)?;
         let n = plant.spec.dof();
-        let (nominal, nominal_source) = read_model(&cx, raw.model, &plant.spec)?;
+        let (nominal, nominal_source, model_file) = read_model(&cx, raw.model, &plant.spec)?;
         let names: Vec<&str> = plant.spec.joints.iter().map(|j| j.name.as_str()).collect();
         let references = read_references(&cx, raw.reference, &names, &plant.start)?;
         let loads = read_loads(&cx, raw.loads, &names)?;
+        let sensors = super::arm_sensor::read_sensors(&cx, raw.sensor, &plant.spec)?;
+        if t.model_loop == LoopMode::Continuous && sensors.iter().any(|s| !s.is_ideal()) {
+            let at = text.find("[sensor").unwrap_or(0);
+            return Err(cx.err(
+                cx.line(at..at + 1),
+                "sensor",
+                "given",
+                "a sensor model (noise, encoder, estimated velocity, bias, delay) needs \
+                 timing.model_loop = \"sampled\" (the continuous loop has no samples to corrupt)",
+            ));
+        }
         let mut warnings = plant.warnings.clone();
         warnings.extend(beyond_limits(&cx, &plant.spec, &references));
         let controllers =
@@ -248,6 +280,10 @@ impl ArmScenario {
             duration_s: t.duration_s,
             model_loop: t.model_loop,
             warnings,
+            urdfs: std::iter::once(plant.urdf).chain(model_file).collect(),
+            set: Vec::new(),
+            sensors,
+            seed: raw.seed,
         })
     }
 
@@ -276,6 +312,14 @@ impl ArmScenario {
             ));
         }
         out.push(format!("nominal: {}", self.nominal_source));
+        if !self.set.is_empty() {
+            out.push(format!("set: {}", self.set.join(", ")));
+        }
+        for (j, s) in self.spec.joints.iter().zip(&self.sensors) {
+            if let Some(d) = super::arm_sensor::describe(s, j.kind) {
+                out.push(format!("sensor {}: {d}", j.name));
+            }
+        }
         for c in self.controllers.iter().filter(|c| c.form.has_estimate()) {
             let b = &c.bound;
             out.push(format!(
@@ -305,6 +349,7 @@ fn sig(x: f64) -> String {
 }
 
 struct Plant {
+    urdf: PathBuf,
     passes: usize,
     spec: ArmSpec,
     chain: Chain,
@@ -397,8 +442,9 @@ fn read_plant(cx: &Ctx<'_>, table: Spanned<RawTable>) -> Result<Plant, ScenarioE
         locked: lock,
         tip: None,
     };
-    let (spec, warnings) = load_arm(&resolve(cx, urdf.get_ref()), &opts)
-        .map_err(|err| urdf_err(cx, urdf_line, "urdf", err))?;
+    let urdf_path = resolve(cx, urdf.get_ref());
+    let (spec, warnings) =
+        load_arm(&urdf_path, &opts).map_err(|err| urdf_err(cx, urdf_line, "urdf", err))?;
     let n = spec.dof();
     let start = read_start(cx, start_v, &spec)?;
     let payload = match payload_v {
@@ -415,6 +461,7 @@ fn read_plant(cx: &Ctx<'_>, table: Spanned<RawTable>) -> Result<Plant, ScenarioE
     };
     let _ = n;
     Ok(Plant {
+        urdf: urdf_path,
         passes,
         spec,
         chain,
@@ -622,7 +669,7 @@ fn read_model(
     cx: &Ctx<'_>,
     table: Spanned<RawTable>,
     plant: &ArmSpec,
-) -> Result<(Chain, String), ScenarioError> {
+) -> Result<(Chain, String, Option<PathBuf>), ScenarioError> {
     let mut e = Entries::new(cx, "model", table);
     let _ = e.string("kind")?;
     let other = e.string("urdf")?;
@@ -638,6 +685,7 @@ fn read_model(
         "a rigid-chain model",
     )?;
     let mut words = Vec::new();
+    let mut model_file = None;
     let (spec, chain) = match &other {
         None => {
             words.push("the plant's URDF".to_owned());
@@ -650,8 +698,10 @@ fn read_model(
                 locked: plant.locked.clone(),
                 tip: None,
             };
-            let (s, _) = load_arm(&resolve(cx, u.get_ref()), &opts)
+            let file = resolve(cx, u.get_ref());
+            let (s, _) = load_arm(&file, &opts)
                 .map_err(|err| urdf_err(cx, cx.line(u.span()), "urdf", err))?;
+            model_file = Some(file);
             words.push(format!("the URDF {}", u.get_ref()));
             let c = s.chain;
             (s, c)
@@ -667,7 +717,7 @@ fn read_model(
         chain = with_payload(&spec, &chain, &p);
         words.push(format!("a {} kg payload at {}", Num(p.mass_kg), p.link));
     }
-    Ok((chain, words.join(", ")))
+    Ok((chain, words.join(", "), model_file))
 }
 
 const REFERENCE_KINDS: [&str; 5] = ["step", "smooth-step", "sine", "quintic", "table"];

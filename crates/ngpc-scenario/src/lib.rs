@@ -23,6 +23,7 @@
 //! ```
 
 pub mod arm;
+mod arm_sensor;
 mod controllers;
 mod error;
 mod formula;

@@ -6,6 +6,7 @@
 
 use std::path::{Component, Path, PathBuf};
 
+use crate::arm::ArmScenario;
 use crate::setting::{Setting, Spec, parse_setting};
 use crate::splice::{Spliced, Template};
 use crate::{Scenario, ScenarioError};
@@ -130,22 +131,48 @@ impl Overridden {
         Ok(sc)
     }
 
+    /// The validated arm scenario (`[model] kind = "rigid-chain"`), its overrides listed in
+    /// [`ArmScenario::set`]. Its errors, as a slider's, quote the user's line and name the
+    /// `--set` behind it.
+    pub fn arm_scenario(&self) -> Result<ArmScenario, ScenarioError> {
+        let mut sc = ArmScenario::parse(self.text(), self.file()).map_err(|e| self.explain(e))?;
+        sc.set = self.shown.clone();
+        Ok(sc)
+    }
+
+    /// Whether the text (with its overrides) is an arm scenario.
+    pub fn is_arm(&self) -> bool {
+        crate::arm::is_arm(self.text())
+    }
+
     /// A hash of what makes the scenario's runs that does not depend on where the files are
     /// or how they are laid out (FNV-1a): the scenario's keys and values with its overrides
     /// (its TOML parsed and written again, so a comment or a blank line changes nothing), and
     /// its URDF's text (line ends as `\n`).
     pub fn content_hash(&self, sc: &Scenario) -> u64 {
+        let urdf = sc.has_carriage().then_some(sc.slider.source.as_path());
+        self.hash_with(urdf.as_slice())
+    }
+
+    /// [`Self::content_hash`] of an arm scenario: its keys and values, and the text of every
+    /// URDF its runs are made from (the plant's, the model's).
+    pub fn arm_content_hash(&self, sc: &ArmScenario) -> u64 {
+        let urdfs: Vec<&Path> = sc.urdfs.iter().map(PathBuf::as_path).collect();
+        self.hash_with(&urdfs)
+    }
+
+    fn hash_with(&self, urdfs: &[&Path]) -> u64 {
         let text = self.text();
         let canonical = toml::from_str::<toml::Table>(text)
             .ok()
             .and_then(|t| toml::to_string(&t).ok())
             .unwrap_or_else(|| text.to_owned());
         let mut bytes = canonical.into_bytes();
-        if sc.has_carriage()
-            && let Ok(urdf) = std::fs::read_to_string(&sc.slider.source)
-        {
-            bytes.push(0);
-            bytes.extend(urdf.replace("\r\n", "\n").into_bytes());
+        for u in urdfs {
+            if let Ok(urdf) = std::fs::read_to_string(u) {
+                bytes.push(0);
+                bytes.extend(urdf.replace("\r\n", "\n").into_bytes());
+            }
         }
         crate::fnv1a(&bytes)
     }

@@ -217,7 +217,7 @@ fn read_sensor(
 
 /// `velocity` (measured unless given) and the filtered difference's `velocity_cutoff_hz`, at
 /// most the Nyquist frequency of the control rate.
-fn velocity_source(e: &mut Entries<'_>) -> Result<VelocitySource, ScenarioError> {
+pub(super) fn velocity_source(e: &mut Entries<'_>) -> Result<VelocitySource, ScenarioError> {
     let cx = e.cx;
     let source = e.named(
         "velocity",
@@ -232,19 +232,20 @@ fn velocity_source(e: &mut Entries<'_>) -> Result<VelocitySource, ScenarioError>
     )?;
     let cutoff = e.f64("velocity_cutoff_hz")?;
     let nyquist = cx.control_nyquist_hz();
+    let cutoff_key = e.key("velocity_cutoff_hz");
     match source.map(Spanned::into_inner) {
         Some(VelocitySource::FilteredDifference { .. }) => {
             let c = cutoff.as_ref().ok_or_else(|| {
                 cx.err(
                     e.line,
-                    "sensor.velocity_cutoff_hz",
+                    &cutoff_key,
                     "missing",
                     "a filtered difference needs its cut-off frequency in Hz",
                 )
             })?;
             Ok(VelocitySource::FilteredDifference {
                 cutoff_hz: cx.num(
-                    "sensor.velocity_cutoff_hz",
+                    &cutoff_key,
                     c,
                     |x| x > 0.0 && x <= nyquist,
                     &format!(
@@ -257,7 +258,7 @@ fn velocity_source(e: &mut Entries<'_>) -> Result<VelocitySource, ScenarioError>
         other => {
             if let Some(c) = &cutoff {
                 return Err(cx.bad(
-                    "sensor.velocity_cutoff_hz",
+                    &cutoff_key,
                     c,
                     "the cut-off is the filtered difference's: set velocity = \"filtered-difference\"",
                 ));

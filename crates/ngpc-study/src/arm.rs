@@ -17,6 +17,7 @@ use ngpc_sim::plant::PlantKind;
 use ngpc_sim::plant::arm_engine::{ArmEngine, ArmEngineConfig};
 
 use crate::StudyError;
+use ngpc_output::{Status, Summary};
 
 /// The 3D scene's frame period in simulated s, as the slider's.
 pub const FRAME_PERIOD_S: f64 = 0.01;
@@ -42,6 +43,35 @@ pub struct ArmResult {
     pub plant: PlantKind,
     /// What it left.
     pub trace: ArmTrace,
+    /// Its wall-clock time, s.
+    pub wall_s: f64,
+}
+
+/// A run that did not finish.
+#[derive(Clone, Debug)]
+pub struct ArmFailure {
+    /// The controller's label.
+    pub label: String,
+    /// The plant.
+    pub plant: PlantKind,
+    /// Whether its state left the finite numbers (else it failed otherwise: a nominal M that
+    /// did not factor).
+    pub diverged: bool,
+    /// What happened, told.
+    pub message: String,
+}
+
+impl ArmFailure {
+    /// `diverged` or `failed`, as a slider run's status says it.
+    pub fn status(&self) -> &'static str {
+        if self.diverged { "diverged" } else { "failed" }
+    }
+}
+
+impl std::fmt::Display for ArmFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
 }
 
 /// What an arm job did.
@@ -50,8 +80,8 @@ pub struct ArmDone {
     pub warnings: Vec<String>,
     /// The runs that ran, in order (plant, then controller).
     pub runs: Vec<ArmResult>,
-    /// The runs that failed, told.
-    pub failures: Vec<String>,
+    /// The runs that failed.
+    pub failures: Vec<ArmFailure>,
     /// The signal that stopped the job, if one did.
     pub interrupted: Option<usize>,
 }
@@ -208,6 +238,8 @@ fn run_one(
         poses_every: ((FRAME_PERIOD_S / period).round() as usize).max(1),
         stop: req.stop,
         sink: Some(&mut sink),
+        sensors: &sc.sensors,
+        seed: sc.seed,
     };
     let result = match (plant, job.mode) {
         (PlantKind::Engine, _) => {
@@ -274,6 +306,7 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
         .flat_map(|&p| chosen.clone().map(move |c| (p, c)))
         .collect();
     for (index, (plant, c)) in runs.into_iter().enumerate() {
+        let started = std::time::Instant::now();
         let result = run_one(sc, req, &mut writer, index, (plant, c), duration)?;
         match result {
             Ok(trace) => {
@@ -282,6 +315,7 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
                     label: c.label.clone(),
                     plant,
                     trace,
+                    wall_s: started.elapsed().as_secs_f64(),
                 });
                 if stopped.is_some() {
                     done.interrupted = stopped;
@@ -289,15 +323,26 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
                 }
             }
             Err(ArmRunError::Output(e)) => return Err(StudyError::Failed(e)),
-            Err(ArmRunError::Diverged { time_s, joint }) => done.failures.push(format!(
-                "{} on the {plant} plant: at t = {time_s} s joint `{}`'s state is not finite: \
-                 the run diverged",
-                c.label,
-                sc.spec.joints.get(joint).map_or("?", |j| j.name.as_str())
-            )),
-            Err(e) => done
-                .failures
-                .push(format!("{} on the {plant} plant: {e}", c.label)),
+            Err(e) => {
+                let (diverged, message) = match e {
+                    ArmRunError::Diverged { time_s, joint } => (
+                        true,
+                        format!(
+                            "{} on the {plant} plant: at t = {time_s} s joint `{}`'s state is not \
+                             finite: the run diverged",
+                            c.label,
+                            sc.spec.joints.get(joint).map_or("?", |j| j.name.as_str())
+                        ),
+                    ),
+                    e => (false, format!("{} on the {plant} plant: {e}", c.label)),
+                };
+                done.failures.push(ArmFailure {
+                    label: c.label.clone(),
+                    plant,
+                    diverged,
+                    message,
+                });
+            }
         }
     }
     let runs: Vec<ArmRun<'_>> = done
@@ -312,4 +357,68 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
     let targets = writer.finish(sc, &runs)?;
     ngpc_output::atomic::commit_all(targets)?;
     Ok(done)
+}
+
+/// The summary rows of a job of every controller on each of `plants`, as a sweep writes them:
+/// one per (plant, controller, joint) in that order, each joint's metrics as a slider run's
+/// (`output` the joint, its units; `max_abs_u` the joint's largest commanded effort), a run
+/// that failed or diverged with its reason and no metrics, one a signal kept from starting
+/// `skipped`.
+pub fn summaries(sc: &ArmScenario, plants: &[PlantKind], done: &ArmDone) -> Vec<Summary> {
+    let mut out = Vec::new();
+    for &plant in plants {
+        for c in &sc.controllers {
+            let ran = done
+                .runs
+                .iter()
+                .find(|r| r.plant == plant && r.label == c.label);
+            let failed = done
+                .failures
+                .iter()
+                .find(|f| f.plant == plant && f.label == c.label);
+            for (i, j) in sc.spec.joints.iter().enumerate() {
+                let (unit, effort_unit) = ngpc_scenario::arm::joint_unit(j.kind);
+                let mut s = Summary {
+                    scenario: sc.name.clone(),
+                    plant,
+                    controller: c.label.clone(),
+                    kind: c.form.name().to_owned(),
+                    model: ngpc_scenario::arm::ARM_MODEL_KIND.to_owned(),
+                    output: j.name.clone(),
+                    output_unit: unit.to_owned(),
+                    input_unit: effort_unit.to_owned(),
+                    disturbance_unit: effort_unit.to_owned(),
+                    status: Status::Skipped,
+                    reason: None,
+                    steps: 0,
+                    sim_time_s: 0.0,
+                    metrics: None,
+                    final_true_disturbance_n: None,
+                    wall_time_s: 0.0,
+                    warnings: sc.warnings.iter().chain(&done.warnings).cloned().collect(),
+                };
+                if let Some(r) = ran {
+                    let t = r.trace.last.as_ref().map_or(0.0, |l| l.t);
+                    s.status = if r.trace.interrupted.is_some() {
+                        Status::Interrupted
+                    } else {
+                        Status::Ok
+                    };
+                    s.sim_time_s = t;
+                    s.steps = (t / sc.step_s).round() as u64;
+                    s.metrics = r.trace.metrics.get(i).cloned();
+                    s.wall_time_s = r.wall_s;
+                } else if let Some(f) = failed {
+                    s.status = if f.diverged {
+                        Status::Diverged
+                    } else {
+                        Status::Failed
+                    };
+                    s.reason = Some(f.message.clone());
+                }
+                out.push(s);
+            }
+        }
+    }
+    out
 }

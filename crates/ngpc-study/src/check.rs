@@ -21,9 +21,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::sweep::{Overridden, Setting, parse_fixed, relative_path};
+use crate::Subject;
 use crate::run::{self, Interrupt, Job, StudyError, Summary};
 use ngpc_output::atomic::{Target, check_distinct};
-use ngpc_scenario::Scenario;
+use ngpc_scenario::arm::ArmScenario;
 use ngpc_sim::plant::PlantKind;
 
 /// The largest baseline file read, in bytes (1 MiB, as a scenario; one of the shipped ones
@@ -32,6 +33,10 @@ pub const MAX_BASELINE_BYTES: u64 = 1 << 20;
 
 /// The summary fields a baseline holds (the summary's metrics, [`Summary::METRICS`]).
 pub const METRICS: &[&str] = Summary::METRICS;
+
+/// The metrics an arm's baseline holds for each joint, as `JOINT.METRIC` (the summary JSON's
+/// per-joint metrics); its tolerances name the metric and hold for every joint.
+pub const ARM_METRICS: &[&str] = ngpc_output::arm::JOINT_METRICS;
 
 /// How far a metric may move: `|now − baseline| ≤ abs + rel·max(|baseline|, |now|)` (near zero
 /// the relative part vanishes and the absolute tolerance alone decides).
@@ -143,7 +148,11 @@ enum Ran {
     Interrupted(i32),
 }
 
-fn summaries(sc: &Scenario, interrupt: Option<&Interrupt>) -> Result<Ran, StudyError> {
+fn summaries(sc: &Subject, interrupt: Option<&Interrupt>) -> Result<Ran, StudyError> {
+    let sc = match sc {
+        Subject::Slider(sc) => sc,
+        Subject::Arm(sc) => return arm_summaries(sc, interrupt),
+    };
     let job = Job {
         plants: sc.plants(),
         outputs: run::Outputs {
@@ -158,6 +167,46 @@ fn summaries(sc: &Scenario, interrupt: Option<&Interrupt>) -> Result<Ran, StudyE
         Some(sig) => Ran::Interrupted(sig),
         None => Ran::Done(runs_of(&done.summaries)),
     })
+}
+
+/// An arm scenario's runs as a baseline holds them: each controller on the engine plant (as
+/// `ngpc run` runs it), its metrics per joint as `JOINT.METRIC` ([`ARM_METRICS`]), a run that
+/// did not finish with its status and no metrics.
+fn arm_summaries(sc: &ArmScenario, interrupt: Option<&Interrupt>) -> Result<Ran, StudyError> {
+    let plants = [PlantKind::Engine];
+    let done = crate::arm::execute(
+        sc,
+        &crate::arm::ArmJobRequest {
+            plants: &plants,
+            only: &[],
+            duration_s: None,
+            stop: interrupt.map(Interrupt::token),
+            outputs: &crate::arm::ArmOutputs::default(),
+            keep_traces: false,
+        },
+    )?;
+    if let Some(sig) = done.interrupted {
+        return Ok(Ran::Interrupted(sig as i32));
+    }
+    let mut runs: Vec<BaselineRun> = done
+        .runs
+        .iter()
+        .map(|r| BaselineRun {
+            plant: r.plant,
+            controller: r.label.clone(),
+            status: "ok".to_owned(),
+            metrics: ngpc_output::arm::joint_metrics(sc, &r.trace.metrics)
+                .into_iter()
+                .collect(),
+        })
+        .collect();
+    runs.extend(done.failures.iter().map(|f| BaselineRun {
+        plant: f.plant,
+        controller: f.label.clone(),
+        status: f.status().to_owned(),
+        metrics: BTreeMap::new(),
+    }));
+    Ok(Ran::Done(runs))
 }
 
 fn runs_of(rows: &[Summary]) -> Vec<BaselineRun> {
@@ -177,9 +226,9 @@ fn runs_of(rows: &[Summary]) -> Vec<BaselineRun> {
         .collect()
 }
 
-/// The baseline file of `sc` in `dir`.
-pub fn baseline_path(dir: &Path, sc: &Scenario) -> PathBuf {
-    dir.join(format!("{}.json", run::file_name_for(&sc.name)))
+/// The baseline file of a scenario named `name` in `dir`.
+pub fn baseline_path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{}.json", run::file_name_for(name)))
 }
 
 fn bad(e: impl std::fmt::Display) -> StudyError {
@@ -191,17 +240,27 @@ fn of_baseline(path: &Path, e: StudyError) -> StudyError {
     e.prefixed(&format!("baseline {}: ", path.display()))
 }
 
+/// The metrics a baseline of `sc` holds (its tolerances name them).
+fn metrics_of(sc: &Subject) -> &'static [&'static str] {
+    match sc {
+        Subject::Slider(_) => METRICS,
+        Subject::Arm(_) => ARM_METRICS,
+    }
+}
+
 /// A scenario loaded with its overrides, and the hash of what makes its runs.
 struct Loaded {
-    scenario: Scenario,
+    scenario: Subject,
     hash: String,
 }
 
 fn load(path: &Path, settings: &[Setting]) -> Result<Loaded, StudyError> {
     let o = Overridden::read(Some(path), settings)?;
-    let scenario = o.scenario()?;
-    let hash = format!("{:016x}", o.content_hash(&scenario));
-    Ok(Loaded { scenario, hash })
+    let (scenario, hash) = Subject::overridden(&o)?;
+    Ok(Loaded {
+        scenario,
+        hash: format!("{hash:016x}"),
+    })
 }
 
 /// The scenarios named, loaded with `settings`, each file once (one named twice is refused).
@@ -229,7 +288,7 @@ pub struct Planned {
     /// The baseline file.
     pub path: PathBuf,
     baseline: Baseline,
-    scenario: Scenario,
+    scenario: Subject,
     /// Whether the scenario changed since it was blessed (its hash differs).
     pub changed: bool,
 }
@@ -318,12 +377,12 @@ pub fn plan_check(scenarios: &[PathBuf], dir: &Path) -> Result<Vec<Planned>, Stu
         let loaded = load_scenarios(scenarios, &[])?;
         let mut v = Vec::new();
         for (sc, p) in loaded.iter().zip(scenarios) {
-            let b = baseline_path(dir, &sc.scenario);
+            let b = baseline_path(dir, sc.scenario.name());
             if !b.exists() {
                 return Err(bad(format!(
                     "{}: no baseline for scenario `{}` ({}); {}",
                     b.display(),
-                    sc.scenario.name,
+                    sc.scenario.name(),
                     p.display(),
                     bless_hint(&p.display().to_string(), dir)
                 )));
@@ -425,7 +484,7 @@ pub struct Blessed {
 /// A baseline `--bless` will write: its file planned, its scenario and its tolerances.
 struct ToBless {
     target: Target,
-    scenario: Scenario,
+    scenario: Subject,
     scenario_file: String,
     hash: String,
     tolerances: BTreeMap<String, Tolerance>,
@@ -446,7 +505,7 @@ fn plan_bless(
     let scenarios = load_scenarios(paths, settings)?;
     let targets: Vec<PathBuf> = scenarios
         .iter()
-        .map(|sc| baseline_path(dir, &sc.scenario))
+        .map(|sc| baseline_path(dir, sc.scenario.name()))
         .collect();
     for (i, t) in targets.iter().enumerate() {
         if let Some(j) = targets[..i].iter().position(|u| u == t) {
@@ -455,7 +514,7 @@ fn plan_bless(
                  another `name`, or bless them into separate folders",
                 paths[j].display(),
                 paths[i].display(),
-                scenarios[i].scenario.name,
+                scenarios[i].scenario.name(),
                 t.display()
             )));
         }
@@ -467,12 +526,12 @@ fn plan_bless(
     let mut inputs: Vec<(&str, &Path)> = Vec::new();
     for (sc, p) in scenarios.iter().zip(paths) {
         inputs.push(("a scenario", p));
-        inputs.push(("a URDF", &sc.scenario.slider.source));
+        inputs.extend(sc.scenario.urdfs().into_iter().map(|u| ("a URDF", u)));
     }
     check_distinct(&outputs, &inputs)?;
     let mut out = Vec::new();
     for ((sc, p), path) in scenarios.into_iter().zip(paths).zip(targets) {
-        let mut tolerances: BTreeMap<String, Tolerance> = METRICS
+        let mut tolerances: BTreeMap<String, Tolerance> = metrics_of(&sc.scenario)
             .iter()
             .map(|m| (m.to_string(), default_tolerance(m)))
             .collect();
@@ -530,7 +589,7 @@ pub fn bless_all(
         };
         done.run += 1;
         let baseline = Baseline {
-            scenario: b.scenario.name.clone(),
+            scenario: b.scenario.name().to_owned(),
             scenario_file: b.scenario_file.clone(),
             set: settings.iter().map(|s| s.arg.clone()).collect(),
             scenario_hash: Some(b.hash.clone()),
@@ -567,11 +626,13 @@ pub fn read(path: &Path) -> Result<Baseline, StudyError> {
     let b: Baseline = serde_json::from_str(&text)
         .map_err(|e| StudyError::Refused(format!("{}: not a baseline: {e}", path.display())))?;
     for (key, t) in &b.tolerances {
-        if !METRICS.contains(&key.as_str()) {
+        if !METRICS.contains(&key.as_str()) && !ARM_METRICS.contains(&key.as_str()) {
             return Err(StudyError::Refused(format!(
-                "{}: tolerances.{key}: not a metric of the summary; allowed: {}",
+                "{}: tolerances.{key}: not a metric of the summary; allowed: {} (an arm's, for \
+                 every joint: {})",
                 path.display(),
-                METRICS.join(", ")
+                METRICS.join(", "),
+                ARM_METRICS.join(", ")
             )));
         }
         for (field, v) in [("abs", t.abs), ("rel", t.rel)] {
@@ -649,11 +710,14 @@ fn compare(b: &Baseline, now: &[BaselineRun]) -> Vec<Moved> {
                 moved.push(mv(old, m, show(*base), "absent".into()));
                 continue;
             }
+            // An arm's `JOINT.METRIC` takes the tolerance of its METRIC.
+            let kind = m.rsplit_once('.').map_or(m.as_str(), |(_, k)| k);
             let tol = b
                 .tolerances
                 .get(m)
+                .or_else(|| b.tolerances.get(kind))
                 .copied()
-                .unwrap_or_else(|| default_tolerance(m));
+                .unwrap_or_else(|| default_tolerance(kind));
             let cur = new.metrics.get(m).copied().flatten();
             if let Some((change, bound, excess)) = judge(tol, *base, cur) {
                 moved.push(Moved {

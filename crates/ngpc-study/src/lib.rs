@@ -14,13 +14,16 @@
 
 pub mod analyze;
 pub mod arm;
+pub mod arm_bench;
 pub mod bench;
 pub mod check;
 mod error;
 pub mod model;
 pub mod run;
 mod signal;
+pub mod subject;
 pub mod sweep;
 pub mod tune;
 
 pub use error::StudyError;
+pub use subject::Subject;

@@ -104,13 +104,12 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
             path.display()
         )));
     }
-    if !a.set.is_empty() {
-        return Err(cli::bad_input(format!(
-            "{}: an arm scenario: --set is for slider scenarios; edit the arm scenario's file",
-            path.display()
-        )));
-    }
-    let sc = ArmScenario::load(path)?;
+    let settings = a
+        .set
+        .iter()
+        .map(|s| ngpc_testbed::scenario::parse_fixed(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let sc = ngpc_testbed::scenario::Overridden::read(Some(path), &settings)?.arm_scenario()?;
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
@@ -155,7 +154,12 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
     if !fin.done.failures.is_empty() {
         return Err(cli::failed(format!(
             "{} (the other runs' results and the outputs are kept)",
-            fin.done.failures.join("; ")
+            fin.done
+                .failures
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
         )));
     }
     emitted

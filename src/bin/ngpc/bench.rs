@@ -3,6 +3,8 @@
 use ngpc_testbed::app::bench::{self as app_bench, RssReport};
 use ngpc_testbed::run::{Interrupt, signal_name};
 use ngpc_testbed::scenario::Scenario;
+use ngpc_testbed::scenario::arm::ArmScenario;
+use ngpc_testbed::study::arm_bench::{self, ArmReport};
 use ngpc_testbed::study::bench::{self, BenchError, BenchOptions, Report};
 
 use crate::cli::{self, Failure};
@@ -51,9 +53,14 @@ pub fn exec(args: BenchArgs) -> Result<(), Failure> {
         )));
     }
     // The scenario too (the --rss child would refuse it only after the folder is made).
-    let sc = args.set.load(args.scenario.as_deref())?;
+    let o = args.set.overridden(args.scenario.as_deref())?;
+    let subject = if o.is_arm() {
+        Measured::Arm(Box::new(o.arm_scenario()?))
+    } else {
+        Measured::Slider(Box::new(o.scenario()?))
+    };
     let interrupt = cli::catch_signals()?;
-    match run(&args, &sc, &interrupt) {
+    match run(&args, &subject, &interrupt) {
         Ok(()) => Ok(()),
         Err(BenchError::Interrupted(sig)) => {
             let kept = if args.rss.is_some() {
@@ -71,10 +78,19 @@ pub fn exec(args: BenchArgs) -> Result<(), Failure> {
     }
 }
 
-fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), BenchError> {
+/// What `ngpc bench` measures: a slider (or formula) scenario, or an arm's.
+enum Measured {
+    Slider(Box<Scenario>),
+    Arm(Box<ArmScenario>),
+}
+
+fn run(args: &BenchArgs, sc: &Measured, interrupt: &Interrupt) -> Result<(), BenchError> {
     if let Some(seconds) = args.rss {
         let exe = std::env::current_exe()?;
-        let plant = ngpc_testbed::app::plants::for_run(sc, &[])[0];
+        let plant = match sc {
+            Measured::Slider(sc) => ngpc_testbed::app::plants::for_run(sc, &[])[0],
+            Measured::Arm(_) => ngpc_testbed::plant::PlantKind::Engine,
+        };
         let report = app_bench::rss(
             &exe,
             args.scenario.as_deref(),
@@ -89,10 +105,48 @@ fn run(args: &BenchArgs, sc: &Scenario, interrupt: &Interrupt) -> Result<(), Ben
         steps: args.steps,
         repeat: args.repeat,
     };
-    Ok(print_report(
-        &bench::measure(sc, options, interrupt)?,
-        args.json,
-    )?)
+    match sc {
+        Measured::Slider(sc) => Ok(print_report(
+            &bench::measure(sc, options, interrupt)?,
+            args.json,
+        )?),
+        Measured::Arm(sc) => Ok(print_arm_report(
+            &arm_bench::measure(sc, options, interrupt)?,
+            args.json,
+        )?),
+    }
+}
+
+/// An arm's report as one JSON object or as a table.
+fn print_arm_report(r: &ArmReport, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(r)?);
+        return Ok(());
+    }
+    println!(
+        "ngpc bench: arm scenario {} ({} joints), controller {} ({}) in the closed loops, {} steps x {} (median)",
+        r.scenario, r.joints, r.controller, r.controller_kind, r.steps, r.repeat
+    );
+    println!(
+        "  engine closed loop, recording off : {:>12.0} steps/s ({:.2} µs a step)",
+        r.engine_steps_per_s,
+        1e6 / r.engine_steps_per_s
+    );
+    println!(
+        "  engine closed loop, recording on  : {:>12.0} steps/s ({:+.1} % time)",
+        r.engine_recorded_steps_per_s, r.recording_overhead_pct
+    );
+    match (r.model_steps_per_s, &r.model_refused) {
+        (Some(m), _) => println!("  model plant closed loop           : {m:>12.0} steps/s"),
+        (None, why) => println!(
+            "  model plant: not measured: {}",
+            why.as_deref().unwrap_or("refused")
+        ),
+    }
+    for (k, v) in &r.controller_ns_per_update {
+        println!("  {k:<16} update              : {v:>12.1} ns");
+    }
+    Ok(())
 }
 
 /// The memory report as one JSON object or as three lines.

@@ -178,13 +178,19 @@ fn shown_rows(done: &sweep::SweepDone) -> String {
     for r in &done.rows {
         let v: Vec<String> = r.values.iter().map(|(k, x)| format!("{k}={x}")).collect();
         let m = r.summary.metrics.as_ref();
+        // An arm's rows are per joint: the joint beside the controller.
+        let who = if r.summary.model == ngpc_testbed::scenario::arm::ARM_MODEL_KIND {
+            format!("{} {}", r.summary.controller, r.summary.output)
+        } else {
+            r.summary.controller.clone()
+        };
         let _ = writeln!(
             o,
             "{:>5} {:<40} {:<7} {:<16} ss |e| {}",
             r.variant,
             v.join(" "),
             r.summary.plant.name(),
-            r.summary.controller,
+            who,
             m.map_or("-".into(), |m| format!("{:.3e}", m.steady_state_error))
         );
     }

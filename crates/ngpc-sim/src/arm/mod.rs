@@ -21,7 +21,9 @@ use ngpc_core::rigid::{Chain, MAX_DOF};
 use crate::LoopMode;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::plant::LoadProfile;
-use crate::plant::arm::ArmPlant;
+use crate::plant::StateVector;
+use crate::plant::arm::{ArmPlant, ArmState};
+use crate::sensor::{Sensor, SensorSpec};
 
 /// Rows per batch an [`ArmSink`] receives while the run runs.
 pub const ARM_BATCH_ROWS: usize = 4096;
@@ -56,6 +58,40 @@ pub struct ArmJob<'a> {
     /// Receives the rows while the run runs (`keep_trace` false then drops each batch once
     /// the sink has it).
     pub sink: Option<&'a mut dyn ArmSink>,
+    /// What the controller sees of each joint (empty: the truth), the sampled loop only.
+    pub sensors: &'a [SensorSpec],
+    /// The seed of the sensors' noise (joint i's generator is seeded by `seed` and i).
+    pub seed: u64,
+}
+
+/// The sensors of `specs` at control period `period_s`: one per joint, joint i's noise seeded
+/// from `seed` and i (so that joints' noises are independent and a seed gives the same noise
+/// bit for bit); `None` for the truth itself (no spec, or every one ideal).
+fn joint_sensors(specs: &[SensorSpec], period_s: f64, seed: u64) -> Option<Vec<Sensor>> {
+    if specs.iter().all(SensorSpec::is_ideal) {
+        return None;
+    }
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let joint_seed = seed ^ (i as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+            Sensor::new(*s, period_s, joint_seed)
+        })
+        .collect()
+}
+
+/// What the controller sees of state `s` through `sensors` (the truth without them).
+fn seen(sensors: Option<&mut Vec<Sensor>>, s: &ArmState, n: usize) -> ArmState {
+    let mut out = *s;
+    if let Some(sensors) = sensors {
+        for (i, sensor) in sensors.iter_mut().enumerate().take(n) {
+            let m = sensor.read(&StateVector::new(&[s.q[i], s.qd[i]]));
+            out.q[i] = m.state()[0];
+            out.qd[i] = m.state()[1];
+        }
+    }
+    out
 }
 
 /// One tick's signals, per joint (the first `dof` entries).
@@ -83,6 +119,10 @@ pub struct ArmRow {
     pub load: Vec8,
     /// The joint friction and damping the plant exerted over that step (NaN on the last tick).
     pub friction: Vec8,
+    /// The positions the controller saw (through the joint's sensor; the truth without one).
+    pub q_meas: Vec8,
+    /// The velocities the controller saw.
+    pub qd_meas: Vec8,
 }
 
 /// The body poses at one time, for the 3D scene: origin and rotation per moving body.
@@ -275,8 +315,7 @@ pub fn run_arm(
     let t0 = plant.time_s();
     let ticks = (job.duration_s / period).round() as usize;
     let mut rec = Recorder::new(job, n, t0, period);
-    let s0 = plant.measure();
-    ctrl.start(&s0.q, &s0.qd, &sample(job.references, n, t0));
+    let mut sensors = joint_sensors(job.sensors, period, job.seed);
     for k in 0..=ticks {
         let t = t0 + k as f64 * period;
         if let Some(sig) = job
@@ -287,11 +326,17 @@ pub fn run_arm(
             rec.trace.interrupted = Some(sig);
             break;
         }
-        let s = plant.measure();
-        if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
+        let truth = plant.measure();
+        if let Some(joint) = (0..n).find(|&i| !(truth.q[i].is_finite() && truth.qd[i].is_finite()))
+        {
             return Err(ArmRunError::Diverged { time_s: t, joint });
         }
+        let s = seen(sensors.as_mut(), &truth, n);
         let r = sample(job.references, n, t);
+        if k == 0 {
+            // Bumpless from what the controller sees first.
+            ctrl.start(&s.q, &s.qd, &r);
+        }
         let out = ctrl
             .update(&s.q, &s.qd, &r)
             .map_err(|source| ArmRunError::Control { time_s: t, source })?;
@@ -300,8 +345,8 @@ pub fn run_arm(
         plant.set_load(&load);
         let mut row = ArmRow {
             t,
-            q: s.q,
-            qd: s.qd,
+            q: truth.q,
+            qd: truth.qd,
             q_ref: r.q,
             tau,
             tau_commanded: out.tau,
@@ -309,6 +354,8 @@ pub fn run_arm(
             d_true: [f64::NAN; MAX_DOF],
             load,
             friction: [f64::NAN; MAX_DOF],
+            q_meas: s.q,
+            qd_meas: s.qd,
         };
         if k == ticks {
             rec.push(k, row, plant);
@@ -323,8 +370,8 @@ pub fn run_arm(
             plant.step();
             if step == 0 {
                 let after = plant.measure();
-                let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - s.qd[i]) / h);
-                row.d_true = true_disturbance(job.nominal, &s.q, &s.qd, &qdd, &tau);
+                let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - truth.qd[i]) / h);
+                row.d_true = true_disturbance(job.nominal, &truth.q, &truth.qd, &qdd, &tau);
                 row.friction = plant.joint_friction();
             }
         }
@@ -409,6 +456,8 @@ fn row_of(
         d_true: [f64::NAN; MAX_DOF],
         load,
         friction: [f64::NAN; MAX_DOF],
+        q_meas: s.q,
+        qd_meas: s.qd,
     }
 }
 

@@ -73,6 +73,8 @@ fn ngpc_in_the_continuous_loop_gives_each_joint_its_error_polynomial() {
         poses_every: 0,
         stop: None,
         sink: None,
+        sensors: &[],
+        seed: 0,
     };
     let mut plant = ArmModelPlant::new(chain, ArmModelConfig::at_rest(q0));
     let mut c = ArmController::new(chain, ArmForm::Ngpc, d).unwrap();
@@ -124,6 +126,8 @@ fn the_integral_form_removes_a_constant_load_that_ngpc_leaves() {
             poses_every: 0,
             stop: None,
             sink: None,
+            sensors: &[],
+            seed: 0,
         };
         let mut plant = ArmModelPlant::new(truth, ArmModelConfig::at_rest(q0));
         let mut c = ArmController::new(nominal, form, d).unwrap();

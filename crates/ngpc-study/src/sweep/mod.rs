@@ -31,8 +31,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex};
 
+use crate::Subject;
 use crate::run::{self, Job, Status, StudyError};
 use ngpc_output::recording::Sink;
+use ngpc_scenario::arm::ArmScenario;
 use ngpc_sim::plant::PlantKind;
 
 /// A sweep: the scenario, its settings, how many Monte Carlo runs, the plants, its outputs.
@@ -176,7 +178,7 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn(Progress) + Sync)) -> Result<SweepDone
     let plan = Plan::new(sw)?;
     let indices: Vec<usize> = plan.indices().collect();
     let first = plan.variant(indices.first().copied().unwrap_or(0), &sw.scenario)?;
-    let urdf = first.scenario.slider.source.clone();
+    let urdf = first.scenario.urdfs()[0].to_owned();
     let inputs: Vec<(&str, &Path)> = vec![("the scenario", &sw.scenario), ("the URDF", &urdf)];
     let shard = sw.shard.map(|shard| ShardHeader {
         shard,
@@ -193,8 +195,9 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn(Progress) + Sync)) -> Result<SweepDone
     progress(Progress::Checking(indices.len()));
     let engine = sw.plants.contains(&PlantKind::Engine);
     let each = |v: &Variant| -> Result<(), StudyError> {
-        if v.scenario.slider.source != urdf {
-            let u = [("the URDF", v.scenario.slider.source.as_path())];
+        let u = v.scenario.urdfs();
+        if u[0] != urdf {
+            let u = [("the URDF", u[0])];
             let named: Vec<(&str, &Path)> =
                 [("--csv", &sw.outputs.csv), ("--json", &sw.outputs.json)]
                     .into_iter()
@@ -202,10 +205,14 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn(Progress) + Sync)) -> Result<SweepDone
                     .collect();
             ngpc_output::atomic::check_distinct(&named, &u)?;
         }
-        if engine {
-            v.scenario.try_engine_plant().map_err(|e| {
-                StudyError::Refused(format!("variant {}: plant.urdf: {e}", v.index))
-            })?;
+        match &v.scenario {
+            Subject::Slider(sc) if engine => {
+                sc.try_engine_plant().map_err(|e| {
+                    StudyError::Refused(format!("variant {}: plant.urdf: {e}", v.index))
+                })?;
+            }
+            Subject::Slider(_) => {}
+            Subject::Arm(a) => check_arm_variant(&plan, v.index, a, engine)?,
         }
         Ok(())
     };
@@ -230,6 +237,29 @@ pub fn run(sw: &Sweep, progress: &(dyn Fn(Progress) + Sync)) -> Result<SweepDone
     done.interrupted = caught();
     outputs.finish(&marker(sw, &plan, &done))?;
     Ok(done)
+}
+
+/// An arm's variant checked before any runs: as many joints as the first (its rows are per
+/// joint), its engine plant built when the sweep runs one.
+fn check_arm_variant(
+    plan: &Plan,
+    index: usize,
+    a: &ArmScenario,
+    engine: bool,
+) -> Result<(), StudyError> {
+    if plan.arm_joints != Some(a.spec.dof()) {
+        return Err(StudyError::Refused(format!(
+            "variant {index}: {} joints ({}) where the sweep's first variant has {}: a sweep's \
+             variants of an arm keep its joints (its rows are per joint)",
+            a.spec.dof(),
+            a.joint_names().join(", "),
+            plan.arm_joints.unwrap_or(0)
+        )));
+    }
+    if engine {
+        crate::arm::engine_plant(a).map_err(|e| e.prefixed(&format!("variant {index}: ")))?;
+    }
+    Ok(())
 }
 
 /// The recordings' folder's marker: which sweep wrote it.
@@ -380,27 +410,49 @@ fn run_variant(
 ) -> Result<Vec<Row>, StudyError> {
     let v = plan.variant(index, &sw.scenario)?;
     let recording = record.map(|dir| {
-        Sink::File(dir.join(format!(
+        dir.join(format!(
             "{}-v{}.rrd",
-            run::file_name_for(&v.scenario.name),
+            run::file_name_for(v.scenario.name()),
             v.index
-        )))
+        ))
     });
-    let job = Job {
-        plants: sw.plants.clone(),
-        outputs: run::Outputs {
-            no_recording: recording.is_none(),
-            recording,
-            ..Default::default()
-        },
-        threads: 1,
-        interrupt: sw.interrupt.clone(),
-        // A variant too stiff for its step is that variant's failure, not the sweep's.
-        coarse_step_fails_runs: true,
-        ..Default::default()
+    let summaries = match &v.scenario {
+        Subject::Slider(sc) => {
+            let job = Job {
+                plants: sw.plants.clone(),
+                outputs: run::Outputs {
+                    no_recording: recording.is_none(),
+                    recording: recording.map(Sink::File),
+                    ..Default::default()
+                },
+                threads: 1,
+                interrupt: sw.interrupt.clone(),
+                // A variant too stiff for its step is that variant's failure, not the sweep's.
+                coarse_step_fails_runs: true,
+                ..Default::default()
+            };
+            run::execute(sc, &job)?.summaries
+        }
+        Subject::Arm(a) => {
+            let outputs = crate::arm::ArmOutputs {
+                recording,
+                ..Default::default()
+            };
+            let done = crate::arm::execute(
+                a,
+                &crate::arm::ArmJobRequest {
+                    plants: &sw.plants,
+                    only: &[],
+                    duration_s: None,
+                    stop: sw.interrupt.as_ref().map(run::Interrupt::token),
+                    outputs: &outputs,
+                    keep_traces: false,
+                },
+            )?;
+            crate::arm::summaries(a, &sw.plants, &done)
+        }
     };
-    let d = run::execute(&v.scenario, &job)?;
-    Ok(d.summaries
+    Ok(summaries
         .into_iter()
         .map(|summary| Row {
             variant: v.index,

@@ -8,9 +8,10 @@ use rand::SeedableRng;
 use rand_distr::Distribution;
 
 use super::{Spec, Sweep};
+use crate::Subject;
 use crate::run::{Interrupt, StudyError};
+use ngpc_scenario;
 use ngpc_scenario::Template;
-use ngpc_scenario::{self, Scenario};
 
 /// The most variants a sweep may have.
 pub const MAX_VARIANTS: usize = 1_000_000;
@@ -21,8 +22,8 @@ pub struct Variant {
     pub index: usize,
     /// The swept keys' values (and `monte_carlo_run` for a Monte Carlo sweep).
     pub values: Vec<(String, String)>,
-    /// The validated scenario.
-    pub scenario: Scenario,
+    /// The validated scenario (a slider's or an arm's, as the text's `[model] kind` says).
+    pub scenario: Subject,
 }
 
 /// The sweep laid out.
@@ -43,8 +44,11 @@ pub struct Plan {
     pub total: usize,
     /// This slice `(K, N)`.
     pub shard: Option<(usize, usize)>,
-    /// Rows per variant: plants × controllers.
+    /// Rows per variant: plants × controllers (× joints for an arm: [`Subject::rows_per_variant`]).
     pub rows_per_variant: usize,
+    /// The joints of an arm's variants (every variant must have as many: its rows are the
+    /// shards' unit); `None` for a slider.
+    pub arm_joints: Option<usize>,
     /// The hash of what makes the sweep's rows: the scenario's text, the settings, the Monte
     /// Carlo count, the plants and this program's version (not the shard, threads or outputs).
     pub hash: u64,
@@ -109,7 +113,7 @@ impl Plan {
             )
             .bytes(),
         );
-        Ok(Self {
+        let mut plan = Self {
             template,
             args: sw.settings.iter().map(|s| s.arg.clone()).collect(),
             keys: sw.settings.iter().map(|s| s.key.clone()).collect(),
@@ -120,8 +124,21 @@ impl Plan {
             total,
             shard: sw.shard,
             rows_per_variant: sw.plants.len() * controllers,
+            arm_joints: None,
             hash: ngpc_scenario::fnv1a(&h),
-        })
+        };
+        // An arm's rows are per joint: as many as its first variant has (a variant that
+        // cannot be read leaves it for the check of every variant to report).
+        if ngpc_scenario::arm::is_arm(&text) {
+            let first = plan.indices().next().unwrap_or(0);
+            if let Ok(v) = plan.variant(first, &sw.scenario)
+                && let Subject::Arm(a) = &v.scenario
+            {
+                plan.arm_joints = Some(a.spec.dof());
+                plan.rows_per_variant = v.scenario.rows_per_variant(&sw.plants);
+            }
+        }
+        Ok(plan)
     }
 
     /// The indices of this sweep's variants (its shard's), in order.
@@ -194,7 +211,7 @@ impl Plan {
             values.push(("monte_carlo_run".into(), (index % self.mc).to_string()));
         }
         let spliced = self.template.splice(&by_setting);
-        let scenario = Scenario::parse(&spliced.text, path).map_err(|e| {
+        let scenario = Subject::parse(&spliced.text, path).map_err(|e| {
             let args: Vec<&str> = self.args.iter().map(String::as_str).collect();
             let what: Vec<String> = values.iter().map(|(k, v)| format!("{k}={v}")).collect();
             StudyError::Refused(format!(
