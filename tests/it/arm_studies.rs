@@ -519,3 +519,133 @@ fn a_wrong_sensor_table_is_refused_by_name() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("model_loop = \"sampled\""), "{err}");
 }
+
+/// The loop transfer of NGPC on the exact two-link arm broken at joint i, in closed form:
+/// linearised at rest, the plant is `M0 δq̈ + G δq = τ_p` and the law `τ_c = (G − M0(K0 +
+/// K1 s)) δq` (G = ∂g/∂q, by dual numbers); with joint i's input free (τ_p = τ_c but τ_p,i = w)
+/// `M0 D(s) δq = e_i (w − τ_c,i)`, D = diag(s² + k1 s + k0), so `τ_c,i = H (w − τ_c,i)` with
+/// `H = e_iᵀ(G − M0(K0 + K1 s)) D⁻¹ M0⁻¹ e_i`, and `L_i = −τ_c,i / w = −H / (1 + H)`.
+fn closed_form_loop(
+    sc: &ngpc_testbed::scenario::arm::ArmScenario,
+    q: &[f64],
+    i: usize,
+) -> impl Fn(f64) -> nalgebra::Complex<f64> {
+    use nalgebra::{Complex, DMatrix};
+    let n = sc.spec.dof();
+    let chain = sc.nominal;
+    let m = chain.mass_matrix(q);
+    let mut g = DMatrix::<f64>::zeros(n, n);
+    for k in 0..n {
+        let qd: [_; 8] = core::array::from_fn(|j| {
+            ngpc_core::ad::dual(
+                q.get(j).copied().unwrap_or(0.0),
+                if j == k { 1.0 } else { 0.0 },
+            )
+        });
+        let b = chain.bias(&qd, &[ngpc_core::ad::dual(0.0, 0.0); 8]);
+        for r in 0..n {
+            g[(r, k)] = b[r].c[1];
+        }
+    }
+    let d = sc
+        .controllers
+        .iter()
+        .find(|c| c.label == "ngpc")
+        .unwrap()
+        .design;
+    let m0 = DMatrix::from_fn(n, n, |r, c| Complex::new(m[r][c], 0.0));
+    let m0_inv = m0.clone().try_inverse().unwrap();
+    move |w: f64| {
+        let s = Complex::new(0.0, w);
+        let kk = DMatrix::from_fn(n, n, |r, c| {
+            if r == c {
+                d.k0[r] + d.k1[r] * s
+            } else {
+                Complex::new(0.0, 0.0)
+            }
+        });
+        let dinv = DMatrix::from_fn(n, n, |r, c| {
+            if r == c {
+                1.0 / (s * s + d.k1[r] * s + d.k0[r])
+            } else {
+                Complex::new(0.0, 0.0)
+            }
+        });
+        let gc = g.map(|x| Complex::new(x, 0.0));
+        let h = (gc - &m0 * kk) * dinv * &m0_inv;
+        let h = h[(i, i)];
+        -h / (1.0 + h)
+    }
+}
+
+/// `ngpc analyze` on an arm: NGPC's loop on the exact two-link arm, broken at each joint with
+/// the other closed, is its closed form (to 1e-6 at every frequency), its closed-loop poles are
+/// the design's (each joint's roots of s² + k1 s + k0), and its phase margin is the closed
+/// form's; through the binary it writes its JSON and refuses the slider's flags.
+#[test]
+fn analyze_of_ngpc_on_the_exact_two_link_arm_is_its_closed_form() {
+    use ngpc_testbed::study::analyze::margins;
+    use ngpc_testbed::study::arm_analyze::{analyze, loop_at};
+    let dir = two_link_copy();
+    let d = dir.path();
+    let path = d.join("arms/two-link-exact.toml");
+    edit(&path, "start = [0.0, 0.0]", "start = [0.3, -0.4]");
+    let sc = ngpc_testbed::scenario::arm::ArmScenario::load(&path).unwrap();
+    let report = analyze(&sc, &["ngpc".to_owned()], None).unwrap();
+    let ngpc = &report.controllers[0];
+    assert_eq!(ngpc.stability, "stable");
+    let design = sc.controllers[0].design;
+    let mut want: Vec<[f64; 2]> = Vec::new();
+    for j in 0..2 {
+        let (k0, k1) = (design.k0[j], design.k1[j]);
+        let disc = k1 * k1 - 4.0 * k0;
+        assert!(disc < 0.0, "complex design poles");
+        for sign in [-1.0, 1.0] {
+            want.push([-k1 / 2.0, sign * (-disc).sqrt() / 2.0]);
+        }
+    }
+    let key = |p: &[f64; 2]| (p[1] * 1e6).round() as i64;
+    let mut got = ngpc.poles.clone();
+    got.sort_by_key(key);
+    want.sort_by_key(key);
+    for (g, w) in got.iter().zip(&want) {
+        assert!(
+            (g[0] - w[0]).abs() < 1e-6 && (g[1] - w[1]).abs() < 1e-6,
+            "{got:?} {want:?}"
+        );
+    }
+    for i in 0..2 {
+        let (sys, q) = loop_at(&sc, "ngpc", i).unwrap();
+        assert!(
+            (q[0] - 0.3).abs() < 1e-12 && (q[1] + 0.4).abs() < 1e-12,
+            "rest at the start"
+        );
+        let cf = closed_form_loop(&sc, &q, i);
+        for k in 0..25 {
+            let w = 0.1 * 10f64.powf(4.0 * k as f64 / 24.0);
+            let (a, b) = (sys.response(w), cf(w));
+            assert!(
+                (a - b).norm() <= 1e-6 * b.norm(),
+                "joint {i} at {w} rad/s: {a} vs {b}"
+            );
+        }
+        let m = margins::margins(&cf, 1e-2, 1e5);
+        let pm = ngpc.loops[i].margins.phase_margin_deg.unwrap();
+        assert!((pm - m.phase_margin_deg.unwrap()).abs() < 1e-6, "{pm}");
+    }
+    let (code, out, err) = ngpc_in(
+        d,
+        &["analyze", "arms/two-link-exact.toml", "--json", "a.json"],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("broken at one joint's input"), "{out}");
+    let j = read_json(&d.join("a.json"));
+    assert_eq!(j["controllers"].as_array().unwrap().len(), 2);
+    assert_eq!(j["controllers"][1]["loops"][1]["joint"], "elbow");
+    let (code, _, err) = ngpc_in(
+        d,
+        &["analyze", "arms/two-link-exact.toml", "--plot", "a.svg"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--plot is for slider scenarios"), "{err}");
+}

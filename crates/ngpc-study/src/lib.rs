@@ -14,6 +14,7 @@
 
 pub mod analyze;
 pub mod arm;
+pub mod arm_analyze;
 pub mod arm_bench;
 pub mod bench;
 pub mod check;

@@ -65,6 +65,9 @@ fn at_time(s: &str) -> Result<f64, Failure> {
 }
 
 pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
+    if ngpc_testbed::app::arm::is_arm_file(&args.scenario.scenario) {
+        return exec_arm(&args);
+    }
     let sc = args.scenario.load()?;
     let interrupt = cli::catch_signals()?;
     let at = match args.at.as_deref().map(at_time).transpose()? {
@@ -114,4 +117,77 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
         }
     }
     cli::emit(&text)
+}
+
+/// `ngpc analyze` on an arm scenario: each controller's loop broken at one joint at a time
+/// (the others closed), linearised at rest; its margins per joint, the text table or JSON.
+fn exec_arm(args: &AnalyzeArgs) -> Result<(), Failure> {
+    let path = &args.scenario.scenario;
+    let given = [
+        (args.frequencies.is_some(), "--frequencies"),
+        (args.at.is_some(), "--at"),
+        (!args.plants.is_empty(), "--plant"),
+        (!args.amplitudes.is_empty(), "--amplitude"),
+        (args.plot.is_some(), "--plot"),
+        (args.save.is_some(), "--save"),
+    ];
+    if let Some((_, flag)) = given.iter().find(|(g, _)| *g) {
+        return Err(cli::bad_input(format!(
+            "{}: an arm scenario: `ngpc analyze` gives each joint's loop margins from the \
+             linearised loop at rest (--controller, --json); {flag} is for slider scenarios",
+            path.display()
+        )));
+    }
+    let sc = args.scenario.set.overridden(Some(path))?.arm_scenario()?;
+    let interrupt = cli::catch_signals()?;
+    let report =
+        ngpc_testbed::study::arm_analyze::analyze(&sc, &args.controllers, Some(interrupt.token()))?;
+    let mut text = arm_text(&report);
+    if let Some(p) = &args.json {
+        let json = serde_json::to_string_pretty(&report).expect("a report serialises") + "\n";
+        ngpc_testbed::output::atomic::write_file(p, json.as_bytes())?;
+        text += &format!("json: {}\n", p.display());
+    }
+    cli::emit(&text)
+}
+
+/// The arm report as text: the convention, then per controller its rest point, stability and
+/// a row per joint.
+fn arm_text(r: &ngpc_testbed::study::arm_analyze::ArmAnalysis) -> String {
+    use ngpc_testbed::numbers::sig_text;
+    let num = |x: Option<f64>| x.map_or("-".to_owned(), |v| sig_text(v, 4));
+    let mut o = format!("{}: {}\n", r.scenario, r.convention);
+    for c in &r.controllers {
+        o += &format!(
+            "{} ({}): closed loop {} ({}); rest q* = [{}]\n",
+            c.controller,
+            c.kind,
+            c.stability,
+            c.stability_reason,
+            c.rest
+                .iter()
+                .map(|v| sig_text(*v, 6))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        o += &format!(
+            "  {:<16} {:>9} {:>11} {:>9} {:>11} {:>10} {:>8} {:>8}\n",
+            "joint", "GM [dB]", "at [rad/s]", "PM [deg]", "at [rad/s]", "DM [s]", "disk a", "Ms"
+        );
+        for l in &c.loops {
+            let m = &l.margins;
+            o += &format!(
+                "  {:<16} {:>9} {:>11} {:>9} {:>11} {:>10} {:>8} {:>8}\n",
+                l.joint,
+                num(m.gain_margin_db),
+                num(m.phase_crossover_rad_s),
+                num(m.phase_margin_deg),
+                num(m.gain_crossover_rad_s),
+                num(m.delay_margin_s),
+                num(m.disk_margin),
+                num(m.ms),
+            );
+        }
+    }
+    o
 }

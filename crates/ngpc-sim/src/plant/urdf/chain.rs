@@ -134,6 +134,7 @@ pub fn parse_arm(
         .map_err(|e| cx.invalid("<robot>".into(), e.to_string()))?;
     check_moves_something(&chain, &controlled, &joints, &cx)?;
     let visuals = visuals(&tree, &walk.bodies, &cx, &mut warnings)?;
+    warnings.extend(unphysical_inertias(&tree, &walk.bodies, &cx));
     let mut locked = opts.locked.clone();
     locked.sort_by_key(|(n, _)| robot.joints.iter().position(|j| j.name == *n));
     Ok((
@@ -147,6 +148,56 @@ pub fn parse_arm(
         },
         warnings,
     ))
+}
+
+/// Relative slack of the physical checks of an inertia (rounding in a file's printed digits).
+const INERTIA_SLACK: f64 = 1e-6;
+
+/// A warning for each moving link whose `<inertia>` no rigid body has: a principal moment < 0
+/// (not positive semi-definite), or one larger than the sum of the other two (the triangle
+/// inequality every mass distribution keeps, since I₁ + I₂ − I₃ = 2∫x₃² dm ≥ 0). The
+/// dynamics use the values as written (the chain's M(q) may still be positive definite); a
+/// singular M(q) is refused where it is found.
+fn unphysical_inertias(
+    tree: &LinkTree<'_>,
+    bodies: &[Vec<Placed>],
+    cx: &Context<'_>,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    // The base (bodies[0]) does not move.
+    for (name, _) in bodies.iter().skip(1).flatten() {
+        let i = &tree.link(name).inertial.inertia;
+        let m = nalgebra::Matrix3::new(
+            i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+        );
+        if !m.iter().all(|v| v.is_finite()) || m.iter().all(|v| *v == 0.0) {
+            continue;
+        }
+        let mut p: Vec<f64> = m.symmetric_eigenvalues().iter().copied().collect();
+        p.sort_by(f64::total_cmp);
+        let slack = INERTIA_SLACK * p[2].abs();
+        let why = if p[0] < -slack {
+            Some("a principal moment is negative (the tensor is not positive semi-definite)")
+        } else if p[2] > p[0] + p[1] + slack {
+            Some(
+                "the largest principal moment exceeds the sum of the other two (the triangle inequality I1 + I2 >= I3 every mass distribution keeps)",
+            )
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            out.push(format!(
+                "{}:{}: <link name=\"{name}\">/<inertial>/<inertia>: principal moments {}, {}, {} \
+                 kg·m²: {why}; no rigid body has this inertia, and the dynamics use it as written",
+                cx.file.display(),
+                cx.line_of(&format!("<link name=\"{name}\">")),
+                Num(p[0]),
+                Num(p[1]),
+                Num(p[2])
+            ));
+        }
+    }
+    out
 }
 
 /// A body's links lumped (see `inertia::lumped`); a body whose links all have mass 0 (a

@@ -541,3 +541,36 @@ fn a_joint_mimicking_a_locked_joint_is_held_with_it() {
     );
     assert!(e.contains("would move"), "{e}");
 }
+
+/// A moving link's inertia that no rigid body has is told by name and line: one that breaks
+/// the triangle inequality, one with a negative principal moment; a physical one (the shipped
+/// file's) is not.
+#[test]
+fn an_unphysical_link_inertia_is_warned_of_by_name() {
+    let two = std::fs::read_to_string(model("two-link-arm.urdf")).unwrap();
+    let good = r#"ixx="0.000213333" ixy="0" ixz="0" iyy="0.010773333" iyz="0" izz="0.010773333""#;
+    assert!(two.contains(good));
+    let (_, w) = parse(&two, &ArmOptions::default()).unwrap();
+    assert!(w.is_empty(), "{w:?}");
+    for (bad, says) in [
+        (
+            r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01""#,
+            "triangle inequality",
+        ),
+        (
+            r#"ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
+            "not positive semi-definite",
+        ),
+    ] {
+        let (spec, w) = parse(&two.replace(good, bad), &ArmOptions::default()).unwrap();
+        assert_eq!(spec.dof(), 2);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("t.urdf:")
+                && w[0].contains("<link name=\"forearm\">")
+                && w[0].contains(says),
+            "{}",
+            w[0]
+        );
+    }
+}
