@@ -649,3 +649,119 @@ fn analyze_of_ngpc_on_the_exact_two_link_arm_is_its_closed_form() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--plot is for slider scenarios"), "{err}");
 }
+
+/// The two-link arm's exact scenario with steps (0.3 rad, −0.4 rad at 0.2 s) instead of its
+/// quintics, on the model plant's continuous loop (the paper's simulations).
+fn two_link_steps() -> tempfile::TempDir {
+    let dir = two_link_copy();
+    let path = dir.path().join("arms/two-link-exact.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let a = text.find("[reference.shoulder]").unwrap();
+    let b = text.find("[timing]").unwrap();
+    let steps = "[reference.shoulder]\nkind = \"step\"\namplitude = 0.3\ntime_s = 0.2\n\n\
+                 [reference.elbow]\nkind = \"step\"\namplitude = -0.4\ntime_s = 0.2\n\n";
+    let text = format!("{}{steps}{}", &text[..a], &text[b..]).replace(
+        "duration_s = 4.0",
+        "duration_s = 4.0\nmodel_loop = \"continuous\"",
+    );
+    std::fs::write(&path, text).unwrap();
+    dir
+}
+
+/// `ngpc tune --scenario` on an arm: NGPC on the exact model in the continuous loop decouples
+/// the joints into the table's error dynamics, so its worst joint's measured overshoot and
+/// settling time are the table's promise; with a spec, the (r, T) it recommends, applied with
+/// the `--set` it prints, settles every joint within the spec in `ngpc run`; a reference that
+/// is not a step is refused by name.
+#[test]
+fn tune_on_an_arm_measures_the_tables_promise_on_every_joint() {
+    let dir = two_link_steps();
+    let d = dir.path();
+    let out = ok(
+        d,
+        &[
+            "tune",
+            "--scenario",
+            "arms/two-link-exact.toml",
+            "--plant",
+            "model",
+            "--json",
+        ],
+    );
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let row = &r["rows"][0];
+    assert_eq!(row["controller"], "ngpc");
+    let (os, settle) = (
+        row["runs"][0]["overshoot_pct"].as_f64().unwrap(),
+        row["runs"][0]["settling_s"].as_f64().unwrap(),
+    );
+    let (nos, nsettle) = (
+        row["nominal_overshoot_pct"].as_f64().unwrap(),
+        row["nominal_settling_s"].as_f64().unwrap(),
+    );
+    assert!(
+        (os - nos).abs() < 1e-3,
+        "overshoot {os} % against the table's {nos} %"
+    );
+    assert!(
+        (settle - nsettle).abs() <= 1.5e-3,
+        "settling {settle} s against {nsettle} s"
+    );
+
+    let out = ok(
+        d,
+        &[
+            "tune",
+            "--scenario",
+            "arms/two-link-exact.toml",
+            "--plant",
+            "model",
+            "--settling-s",
+            "0.5",
+            "--overshoot-max",
+            "2",
+        ],
+    );
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("recommended for ngpc:"))
+        .unwrap_or_else(|| panic!("{out}"));
+    let sets: Vec<&str> = line
+        .split("--set ")
+        .skip(1)
+        .map(|s| s.trim_end_matches(')').trim())
+        .collect();
+    assert_eq!(sets.len(), 2, "{line}");
+    let mut args = vec![
+        "run",
+        "arms/two-link-exact.toml",
+        "--plant",
+        "model",
+        "--controller",
+        "ngpc",
+        "--no-save",
+        "--summary",
+        "rec.json",
+    ];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    ok(d, &args);
+    let s = read_json(&d.join("rec.json"));
+    for j in s[0]["joints"].as_array().unwrap() {
+        let t = j["settling_time_s"].as_f64().unwrap() - 0.2;
+        assert!(t <= 0.5, "{} settles in {t} s", j["joint"]);
+        assert!(j["overshoot_pct"].as_f64().unwrap() <= 2.0, "{j}");
+    }
+
+    let quintic = two_link_copy();
+    let (code, _, err) = ngpc_in(
+        quintic.path(),
+        &["tune", "--scenario", "arms/two-link-exact.toml"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("reference.shoulder") && err.contains("\"step\""),
+        "{err}"
+    );
+}

@@ -107,6 +107,9 @@ pub fn exec(args: TuneArgs) -> Result<(), Failure> {
 
 /// `--scenario FILE [--settling-s S [--overshoot-max PCT] [--margin PCT]]`.
 fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
+    if ngpc_testbed::app::arm::is_arm_file(path) {
+        return arm_table(path, args);
+    }
     let sc = args.set.load(Some(path))?;
     for w in &sc.warnings {
         eprintln!("warning: {w}");
@@ -244,4 +247,35 @@ fn shape_tables(tables: &[Vec<StepShape>]) -> String {
         }
     }
     o
+}
+
+/// `--scenario ARM.toml`: the arm's table, its worst joint per run.
+fn arm_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
+    use ngpc_testbed::study::tune::arm;
+    let settings = args.set.settings()?;
+    let asked = cli::plants(&args.plants);
+    let plants = if asked.is_empty() {
+        vec![ngpc_testbed::plant::PlantKind::Engine]
+    } else {
+        ngpc_testbed::app::plants::once(asked)
+    };
+    let report = arm::arm_table(&arm::ArmRequest {
+        path,
+        settings: &settings,
+        plants,
+        spec: args.settling_s.map(|settling_s| on_scenario::Spec {
+            settling_s,
+            overshoot_max_pct: args.overshoot_max,
+            margin_pct: args.margin,
+        }),
+        max_order: args.max_order as usize,
+    })?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    if args.json {
+        cli::emit(&(serde_json::to_string_pretty(&report).map_err(cli::failed)? + "\n"))
+    } else {
+        cli::emit(&report.text())
+    }
 }

@@ -13,6 +13,7 @@
 
 use nalgebra::DMatrix;
 
+pub mod arm;
 pub mod scenario;
 
 use ngpc_sim::control::{GainError, Gains};

@@ -44,7 +44,7 @@ impl Spec {
     }
 
     /// Whether a measured (overshoot, settling from the step) meets the spec itself.
-    fn met_by(&self, m: &Measured) -> bool {
+    pub(super) fn met_by(&self, m: &Measured) -> bool {
         let settled = m.settling_s.is_some_and(|s| s <= self.settling_s);
         let overshoot = match (self.overshoot_max_pct, m.overshoot_pct) {
             (None, _) => true,
@@ -240,7 +240,11 @@ fn row_notes(sc: &Scenario, row: &mut Row, step: f64, g1: Option<f64>) {
 }
 
 /// The nominal shape of (ρ, r) at T, in s, and k0 at T.
-fn promised(rho: usize, order: usize, horizon_s: f64) -> Result<(StepShape, f64), StudyError> {
+pub(super) fn promised(
+    rho: usize,
+    order: usize,
+    horizon_s: f64,
+) -> Result<(StepShape, f64), StudyError> {
     let shape = StepShape::of(rho, order)
         .map_err(|e| StudyError::Refused(e.to_string()))?
         .ok_or_else(|| {
@@ -476,7 +480,7 @@ fn recommend(req: &Request<'_>, rows: &[Row]) -> Vec<Recommendation> {
 }
 
 /// A measured value with `prec` decimals, or `never`/`-` where it has none.
-fn cell(v: Option<f64>, prec: usize, none: &str) -> String {
+pub(super) fn cell(v: Option<f64>, prec: usize, none: &str) -> String {
     v.map_or_else(|| none.to_owned(), |x| format!("{:.prec$}", Num(x)))
 }
 
