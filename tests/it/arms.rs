@@ -286,10 +286,10 @@ fn predicted_offset(sc: &ArmScenario, q: &Vec8, f: &Vec8) -> Vec8 {
 /// forms end within 1e-6 rad; NGPC alone keeps the offset −K0⁻¹M⁻¹d. Friction off, d is the
 /// payload's weight error alone and the offset is predicted to 0.1 %; friction on, the friction
 /// that would explain the measured offset is one the joints can give (|f_i| ≤ the URDF's
-/// level). The per-joint PID runs beside them. On the SCARA (its quill's observer at 200 /s) the
-/// observer ends within 1e-6 rad too; there and on the seven-joint arm both forms take out at
-/// least 95 % of NGPC's offset (their stuck joints, light against their
-/// friction, approach the last microradians slowly: docs/robots.md gives the numbers).
+/// level). The per-joint PID runs beside them. On the SCARA (its quill's observer at 200 /s)
+/// and the seven-joint arm (its wrist at 400 and 800 /s) both forms end within 1e-6 rad on
+/// every joint too, in 40 s runs: their light joints stick against their friction and take the
+/// last microradians in stick-slip (docs/robots.md gives the numbers).
 #[test]
 fn on_the_engine_the_observer_and_integral_forms_remove_friction_and_payload_error() {
     let mut sc =
@@ -353,20 +353,14 @@ fn on_the_engine_the_observer_and_integral_forms_remove_friction_and_payload_err
                 .fold(0.0, f64::max)
         };
         let ngpc = worst("ngpc");
-        if arm == "scara" {
-            // Its quill's observer at 200 /s (`observer_rate` per joint) reaches the tolerance.
-            assert!(
-                worst("ngpc-observer") <= 1e-6,
-                "scara observer: {}",
-                worst("ngpc-observer")
-            );
-        }
+        // Their light joints (the SCARA's quill, the wrist) at a faster `observer_rate` per
+        // joint, and 40 s: the last microradians are stick-slip.
         for label in ["ngpc-observer", "ngpc-integral"] {
             eprintln!(
                 "{arm}: {label} final |e| {:.3e}, ngpc {ngpc:.3e}",
                 worst(label)
             );
-            assert!(worst(label) <= 0.05 * ngpc, "{arm}: {label}");
+            assert!(worst(label) <= 1e-6, "{arm}: {label}: {}", worst(label));
         }
     }
     sc.friction = false;
