@@ -40,6 +40,7 @@ mod recording;
 mod robustness;
 mod scenario_errors;
 mod set_override;
+mod shell;
 mod stiff_and_outputs;
 mod sweep;
 mod sweep_promise;

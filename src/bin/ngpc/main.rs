@@ -40,6 +40,7 @@ mod model;
 mod plot;
 mod run;
 mod scenario;
+mod shell;
 mod sweep;
 mod table;
 mod tune;
@@ -48,9 +49,9 @@ mod tune;
 #[command(
     name = "ngpc",
     version,
-    about = "Nonlinear PID predictive control on a URDF slider in rapier, recorded for Rerun"
+    about = "Nonlinear PID predictive control on URDF sliders and arms in rapier, recorded for Rerun"
 )]
-struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }
@@ -97,6 +98,12 @@ enum Command {
     /// the URDF path written for where it goes, printed as TOML (or written with --out).
     #[command(after_help = scenario::EXAMPLES)]
     Scenario(scenario::ScenarioArgs),
+    /// The completion script for a shell (bash, zsh, fish, powershell, elvish), on stdout.
+    #[command(after_help = shell::COMPLETIONS_EXAMPLES)]
+    Completions(shell::CompletionsArgs),
+    /// The manual pages: `ngpc.1` on stdout, or every page into a folder (--out DIR).
+    #[command(after_help = shell::MAN_EXAMPLES)]
+    Man(shell::ManArgs),
 }
 
 fn main() -> ExitCode {
@@ -125,6 +132,8 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::exec(args),
         Command::Bench(args) => bench::exec(args),
         Command::Scenario(args) => scenario::exec(args),
+        Command::Completions(args) => shell::completions(args),
+        Command::Man(args) => shell::man(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,100 @@
+//! The habits of a command-line tool: shell completions that a shell sources and that complete
+//! a command and a flag, and manual pages that `man` renders, made from the command table.
+
+use std::process::Command;
+
+use crate::common::{ngpc_ok, root};
+
+/// Completion replies of bash for the words typed (the last one being completed).
+fn bash_completes(script: &std::path::Path, words: &[&str]) -> Vec<String> {
+    let line = words.join(" ");
+    let quoted: Vec<String> = words.iter().map(|w| format!("'{w}'")).collect();
+    let prog = format!(
+        "source '{}' || exit 3; COMP_WORDS=({}); COMP_CWORD={}; COMP_LINE='{line}'; \
+         COMP_POINT={}; _ngpc ngpc '{}' '{}'; printf '%s\\n' \"${{COMPREPLY[@]}}\"",
+        script.display(),
+        quoted.join(" "),
+        words.len() - 1,
+        line.len(),
+        words[words.len() - 1],
+        words[words.len() - 2],
+    );
+    let out = Command::new("bash").arg("-c").arg(prog).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::to_owned)
+        .collect()
+}
+
+#[test]
+fn the_bash_completion_sources_and_completes_a_command_and_a_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("ngpc.bash");
+    std::fs::write(&script, ngpc_ok(&root(), &["completions", "bash"])).unwrap();
+    assert_eq!(bash_completes(&script, &["ngpc", "ru"]), ["run"]);
+    let flags = bash_completes(&script, &["ngpc", "sweep", "--pl"]);
+    assert_eq!(flags, ["--plant"]);
+    let all = bash_completes(&script, &["ngpc", ""]);
+    for c in ["run", "sweep", "analyze", "completions", "man"] {
+        assert!(all.iter().any(|x| x == c), "{c} in {all:?}");
+    }
+    for shell in ["zsh", "fish", "powershell", "elvish"] {
+        let s = ngpc_ok(&root(), &["completions", shell]);
+        assert!(s.contains("ngpc") && s.contains("sweep"), "{shell}");
+    }
+}
+
+/// `man -l FILE` of a page: its text, as a reader sees it.
+fn man(page: &std::path::Path) -> String {
+    let out = Command::new("man")
+        .arg("-l")
+        .arg(page)
+        .env("MANWIDTH", "100")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The text without a terminal's overstrikes (bold as `N\bN`, underline as `_\bx`).
+    let mut text = String::new();
+    for c in String::from_utf8_lossy(&out.stdout).chars() {
+        if c == '\u{8}' {
+            text.pop();
+        } else {
+            text.push(c);
+        }
+    }
+    text
+}
+
+#[test]
+fn the_man_pages_render_with_man() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("ngpc.1");
+    std::fs::write(&one, ngpc_ok(&root(), &["man"])).unwrap();
+    let text = man(&one);
+    for s in ["NAME", "SYNOPSIS", "ngpc-run(1)", "ngpc-sweep(1)"] {
+        assert!(text.contains(s), "{s} in {text}");
+    }
+    let pages = dir.path().join("man1");
+    let said = ngpc_ok(&root(), &["man", "--out", pages.to_str().unwrap()]);
+    assert!(said.contains("man pages:"), "{said}");
+    let run = man(&pages.join("ngpc-run.1"));
+    assert!(
+        run.contains("--plant") && run.contains("--summary"),
+        "{run}"
+    );
+    assert!(pages.join("ngpc-sweep.1").exists() && pages.join("ngpc.1").exists());
+}
