@@ -1,5 +1,7 @@
 //! The habits of a command-line tool: shell completions that a shell sources and that complete
-//! a command and a flag, and manual pages that `man` renders, made from the command table.
+//! a command and a flag, manual pages that `man` renders (both made from the command table), a
+//! recommendation printed as the command that applies it, help that defines the table's
+//! columns, and a flag of another command answered with what this one does.
 
 use std::process::Command;
 
@@ -97,4 +99,98 @@ fn the_man_pages_render_with_man() {
         "{run}"
     );
     assert!(pages.join("ngpc-sweep.1").exists() && pages.join("ngpc.1").exists());
+}
+
+/// The words of a pasted shell command, for the quoting `apply:` uses (single quotes).
+fn shell_words(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let (mut word, mut quoted, mut any) = (String::new(), false, false);
+    for c in line.chars() {
+        match c {
+            '\'' => {
+                quoted = !quoted;
+                any = true;
+            }
+            ' ' if !quoted => {
+                if any || !word.is_empty() {
+                    out.push(std::mem::take(&mut word));
+                }
+                any = false;
+            }
+            c => word.push(c),
+        }
+    }
+    if any || !word.is_empty() {
+        out.push(word);
+    }
+    out
+}
+
+/// `tune --scenario` prints the command that applies its recommendation, ready to paste: run
+/// as printed, it runs the scenario with the user's own `--set` and the recommended (r, T),
+/// which the run's header lists.
+#[test]
+fn tune_prints_the_command_that_applies_its_recommendation() {
+    let out = ngpc_ok(
+        &root(),
+        &[
+            "tune",
+            "--scenario",
+            "models/scenarios/default.toml",
+            "--set",
+            "controller[pid-predictive].start=bumpless",
+            "--settling-s",
+            "2",
+            "--overshoot-max",
+            "5",
+        ],
+    );
+    let line = out
+        .lines()
+        .find_map(|l| l.strip_prefix("apply: "))
+        .unwrap_or_else(|| panic!("{out}"));
+    let words = shell_words(line);
+    assert_eq!(words[..2], ["ngpc", "run"], "{line}");
+    let mut args: Vec<&str> = words[1..].iter().map(String::as_str).collect();
+    args.extend(["--no-save", "--duration", "1"]);
+    let ran = ngpc_ok(&root(), &args);
+    let set = ran
+        .lines()
+        .find(|l| l.starts_with("set:"))
+        .unwrap_or_else(|| panic!("{ran}"));
+    for want in [
+        "controller[pid-predictive].start = \"bumpless\"",
+        "controller[pid-predictive].order = ",
+        "controller[pid-predictive].horizon_s = ",
+    ] {
+        assert!(set.contains(want), "{want} in {set}");
+    }
+}
+
+/// `run --help` defines the table's columns; `sweep --no-save` says what a sweep records.
+#[test]
+fn the_help_defines_the_columns_and_sweep_says_what_it_records() {
+    let help = ngpc_ok(&root(), &["run", "--help"]);
+    for col in [
+        "ss |e|      mean |reference - output| over the control ticks of the last 10 %",
+        "settle [s]  the first time after which the output stays within 2 %",
+        "(- : it never settles",
+    ] {
+        assert!(help.contains(col), "{col} in {help}");
+    }
+    let (code, _, err) = crate::common::ngpc_in(
+        &root(),
+        &[
+            "sweep",
+            "models/scenarios/default.toml",
+            "--set",
+            "plant.coulomb_n=0.1",
+            "--no-save",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--record DIR") && err.lines().count() == 1,
+        "{err}"
+    );
 }

@@ -19,7 +19,23 @@ pub const RUN_EXAMPLES: &str = "Examples:
   ngpc run models/scenarios/coulomb-friction.toml --controller ngpc --summary out.json --csv out.csv
   ngpc run --spawn                            # also open the Rerun viewer on the recording
   ngpc run --save /some/where/run.rrd --duration 3
-  ngpc run models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0.3 --set controller.horizon_s=0.8";
+  ngpc run models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0.3 --set controller.horizon_s=0.8
+
+The table's columns (one row per plant and controller; `-` where a value is not defined):
+  final x     the output at the end of the run
+  ss |e|      mean |reference - output| over the control ticks of the last 10 % of the run
+  peak        the output furthest in the direction of the step
+  overshoot%  beyond the final reference, in % of the step (- for a sine or a zero step)
+  settle [s]  the first time after which the output stays within 2 % of the step of its final
+              value (- : it never settles, or the reference does not settle)
+  IAE         the integral of |e| over the run
+  max|u|      the largest effort the law asked for
+  b_hat       the controller's disturbance estimate at the end (- : it has none)
+  b_true      the true lumped disturbance against the nominal model at the end
+  b_eq        (rho_d < rho) an integral form's equivalent input disturbance
+  sat [s]     the time the effort limit cut u (shown when any run saturated)
+An arm scenario's table has a row per run and joint, and each run's worst: IAE, ss |e|, settle
+and max|tau cmd| per joint, the final d^ (its disturbance estimate).";
 
 pub const COMPARE_EXAMPLES: &str = "Examples:
   ngpc compare models/scenarios/coulomb-friction.toml     # the paper's Figure 5

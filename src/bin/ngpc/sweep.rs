@@ -43,9 +43,18 @@ pub struct SweepArgs {
     /// Threads (default 0: one per core); the rows do not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(0..=256))]
     threads: Option<u16>,
+    /// `run`'s flag, taken to say what a sweep does instead.
+    #[arg(long, hide = true)]
+    no_save: bool,
 }
 
 pub fn exec(args: SweepArgs) -> Result<(), Failure> {
+    if args.no_save {
+        return Err(cli::bad_input(
+            "--no-save: a sweep writes no recording unless asked: it records each variant only \
+             with --record DIR; drop --no-save",
+        ));
+    }
     if args
         .inputs
         .first()

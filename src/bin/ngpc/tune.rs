@@ -133,8 +133,50 @@ fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure
     if args.json {
         cli::emit(&(serde_json::to_string_pretty(&report).map_err(cli::failed)? + "\n"))
     } else {
-        cli::emit(&report.text())
+        let picks: Vec<(&str, Option<usize>, Option<f64>)> = report
+            .recommended
+            .iter()
+            .map(|r| (r.controller.as_str(), r.order, r.horizon_s))
+            .collect();
+        cli::emit(&(report.text() + &apply_line(path, &args.set.set, &picks)))
     }
+}
+
+/// The command that runs the scenario with every recommendation applied: the user's own
+/// `--set` arguments, then each recommended controller's order and horizon, ready to paste
+/// (empty when nothing is recommended).
+fn apply_line(
+    path: &std::path::Path,
+    own: &[String],
+    picks: &[(&str, Option<usize>, Option<f64>)],
+) -> String {
+    let mut sets: Vec<String> = own.to_vec();
+    for (label, order, horizon) in picks {
+        if let (Some(r), Some(t)) = (order, horizon) {
+            sets.push(format!("controller[{label}].order={r}"));
+            sets.push(format!(
+                "controller[{label}].horizon_s={}",
+                ngpc_testbed::input::Num(*t)
+            ));
+        }
+    }
+    if sets.len() == own.len() {
+        return String::new();
+    }
+    let quote = |s: &str| {
+        if s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "._-/=:,".contains(c))
+        {
+            s.to_owned()
+        } else {
+            format!("'{}'", s.replace('\'', "'\\''"))
+        }
+    };
+    let mut line = format!("apply: ngpc run {}", quote(&path.display().to_string()));
+    for s in &sets {
+        line += &format!(" --set {}", quote(s));
+    }
+    line + "\n"
 }
 
 /// `--settling-s S [--overshoot-max PCT]`: the (r, T) meeting them for each rho, best first.
@@ -276,6 +318,11 @@ fn arm_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
     if args.json {
         cli::emit(&(serde_json::to_string_pretty(&report).map_err(cli::failed)? + "\n"))
     } else {
-        cli::emit(&report.text())
+        let picks: Vec<(&str, Option<usize>, Option<f64>)> = report
+            .recommended
+            .iter()
+            .map(|r| (r.controller.as_str(), r.order, r.horizon_s))
+            .collect();
+        cli::emit(&(report.text() + &apply_line(path, &args.set.set, &picks)))
     }
 }

@@ -317,8 +317,9 @@ pub fn scenario_table(req: &Request<'_>) -> Result<Report, StudyError> {
         if starts_as_printed(c) {
             warnings.push(format!(
                 "{} starts as printed (start = \"paper\", eq. 33), not bumpless as the table \
-                 assumes: expect overshoot the table does not show; start = \"bumpless\" follows it",
-                c.label
+                 assumes: expect overshoot the table does not show; start = \"bumpless\" \
+                 follows it: --set controller[{}].start=bumpless",
+                c.label, c.label
             ));
         }
         if matches!(c.law, Law::Pid { gains: Some(_), .. }) {
@@ -568,17 +569,23 @@ impl Report {
                 (Some(r), Some(t)) => {
                     let _ = writeln!(
                         o,
-                        "recommended for {}: r = {r}, T = {} s (order = {r}, horizon_s = {} in its [[controller]])",
+                        "recommended for {}: r = {r}, T = {} s (--set controller[{}].order={r} --set \
+                         controller[{}].horizon_s={})",
                         rec.controller,
                         Num(t),
+                        rec.controller,
+                        rec.controller,
                         Num(t)
                     );
                 }
                 _ => {
                     let hint = if rec.paper_start {
-                        "start = \"bumpless\" follows the table"
+                        format!(
+                            "start = \"bumpless\" follows the table: --set controller[{}].start=bumpless",
+                            rec.controller
+                        )
                     } else {
-                        "relax the spec, or see the notes"
+                        "relax the spec, or see the notes".to_owned()
                     };
                     let _ = writeln!(
                         o,
