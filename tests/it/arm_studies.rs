@@ -765,3 +765,95 @@ fn tune_on_an_arm_measures_the_tables_promise_on_every_joint() {
         "{err}"
     );
 }
+
+/// What a hostile-input probe of the arm commands found, held: a duration that is not one is
+/// refused; a per-joint array is one `--set` value and an integer range sweeps an integer key;
+/// `tune --settling-s` offers only the (r, T) an arm controller takes; an encoder in
+/// `[sensor.all]` that fits no joint is refused; a label that does not exist is named with the
+/// scenario's, and a label with a dot can be addressed.
+#[test]
+fn what_the_probe_found_is_refused_or_taken() {
+    let dir = two_link_copy();
+    let d = dir.path();
+    let sc = "arms/two-link-exact.toml";
+    for bad in ["-1", "0", "nan", "inf", "0.0004"] {
+        let (code, _, err) = ngpc_in(d, &["run", sc, "--no-save", &format!("--duration={bad}")]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.contains("--duration"), "{bad}: {err}");
+    }
+    let out = ok(
+        d,
+        &[
+            "run",
+            sc,
+            "--no-save",
+            "--duration",
+            "0.5",
+            "--set",
+            "plant.start=[0.1,0.2]",
+        ],
+    );
+    assert!(out.contains("set: plant.start = [0.1, 0.2]"), "{out}");
+    let out = ok(
+        d,
+        &[
+            "sweep",
+            sc,
+            "--set",
+            "controller[ngpc].order=1:3:3",
+            "--set",
+            "timing.duration_s=2",
+            "--set",
+            "plant.start=[0.0,0.0],[0.1,-0.1]",
+        ],
+    );
+    assert!(out.starts_with("6 variants, 24 rows"), "{out}");
+    let (code, out, err) = ngpc_in(
+        d,
+        &["run", sc, "--no-save", "--set", "controller[nope].order=2"],
+    );
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("`ngpc`, `pid`"), "{err}");
+    let path = d.join(sc);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        &path,
+        text.replacen("kind = \"ngpc\"", "kind = \"ngpc\"\nlabel = \"a.b\"", 1),
+    )
+    .unwrap();
+    let out = ok(
+        d,
+        &[
+            "run",
+            sc,
+            "--no-save",
+            "--duration",
+            "0.5",
+            "--set",
+            "controller[a.b].order=2",
+        ],
+    );
+    assert!(out.contains("controller[a.b].order = 2"), "{out}");
+    std::fs::write(&path, format!("{text}\n[sensor.all]\ncounts_per_m = 1e5\n")).unwrap();
+    let (code, _, err) = ngpc_in(d, &["run", sc, "--no-save"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("sensor.all.counts_per_m") && err.contains("prismatic"),
+        "{err}"
+    );
+
+    let steps = two_link_steps();
+    let out = ok(
+        steps.path(),
+        &[
+            "tune",
+            "--scenario",
+            sc,
+            "--plant",
+            "model",
+            "--settling-s",
+            "0.3",
+        ],
+    );
+    assert!(out.contains("recommended for ngpc: r = "), "{out}");
+}

@@ -77,6 +77,12 @@ use ngpc_sim::sensor::SensorSpec;
 /// The `[model] kind` of an arm scenario.
 pub const ARM_MODEL_KIND: &str = "rigid-chain";
 
+/// The largest control order r an arm controller takes (r from 1).
+pub const MAX_ARM_ORDER: usize = 12;
+
+/// The longest predictive time T an arm controller takes, s.
+pub const MAX_ARM_HORIZON_S: f64 = 1000.0;
+
 /// The default observer rate, 1/s.
 pub const DEFAULT_OBSERVER_RATE: f64 = 20.0;
 
@@ -1018,8 +1024,8 @@ fn read_controllers(
         let order = e
             .int_in(
                 "order",
-                1..=12,
-                "the control order r: an integer from 1 to 12",
+                1..=MAX_ARM_ORDER as i64,
+                &format!("the control order r: an integer from 1 to {MAX_ARM_ORDER}"),
             )?
             .unwrap_or(3) as usize;
         let horizon_s = read_horizons(&mut e, n)?;
@@ -1110,8 +1116,10 @@ fn read_rates(e: &mut Entries<'_>, n: usize) -> Result<Vec<f64>, ScenarioError> 
 }
 
 fn read_horizons(e: &mut Entries<'_>, n: usize) -> Result<Vec<f64>, ScenarioError> {
-    let allowed =
-        format!("the predictive time T in s (> 0 and <= 1000): one number, or {n}, one per joint");
+    let allowed = format!(
+        "the predictive time T in s (> 0 and <= {MAX_ARM_HORIZON_S}): one number, or {n}, one \
+         per joint"
+    );
     match e.map.remove("horizon_s") {
         None => Ok(vec![1.0; n]),
         Some(v) => {
@@ -1120,15 +1128,18 @@ fn read_horizons(e: &mut Entries<'_>, n: usize) -> Result<Vec<f64>, ScenarioErro
                 toml::Value::Integer(i) => Some(vec![*i as f64; n]),
                 other => numbers(other).filter(|x| x.len() == n),
             };
-            xs.filter(|x| x.iter().all(|t| t.is_finite() && *t > 0.0 && *t <= 1000.0))
-                .ok_or_else(|| {
-                    e.cx.err_at(
-                        v.span(),
-                        &e.key("horizon_s"),
-                        v.get_ref().to_string(),
-                        allowed,
-                    )
-                })
+            xs.filter(|x| {
+                x.iter()
+                    .all(|t| t.is_finite() && *t > 0.0 && *t <= MAX_ARM_HORIZON_S)
+            })
+            .ok_or_else(|| {
+                e.cx.err_at(
+                    v.span(),
+                    &e.key("horizon_s"),
+                    v.get_ref().to_string(),
+                    allowed,
+                )
+            })
         }
     }
 }

@@ -81,6 +81,31 @@ pub(super) fn read_sensors(
             }
         }
     }
+    // An encoder in `all` must fit a joint it reaches: counts_per_rev a revolute one,
+    // counts_per_m a prismatic one (else it would be dropped unsaid).
+    if let Some(table) = &all {
+        for (key, prismatic) in [("counts_per_rev", false), ("counts_per_m", true)] {
+            let Some(v) = table.get_ref().get(key) else {
+                continue;
+            };
+            let fits = own
+                .iter()
+                .zip(&spec.joints)
+                .any(|(o, j)| o.is_none() && (j.kind == JointKind::Prismatic) == prismatic);
+            if !fits {
+                return Err(cx.err(
+                    cx.line(v.span()),
+                    &format!("sensor.{ALL_JOINTS}.{key}"),
+                    v.get_ref().to_string(),
+                    format!(
+                        "no {} joint without a sensor table of its own takes it (an encoder is \
+                         counts_per_rev on a revolute joint, counts_per_m on a prismatic one)",
+                        if prismatic { "prismatic" } else { "revolute" }
+                    ),
+                ));
+            }
+        }
+    }
     let mut out = Vec::with_capacity(names.len());
     for (i, s) in own.into_iter().enumerate() {
         out.push(match (s, &all) {

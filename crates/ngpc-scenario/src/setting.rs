@@ -77,6 +77,13 @@ fn top_level(key: &str) -> Result<(), String> {
 
 fn value(s: &str) -> toml::Value {
     let s = s.trim();
+    // An array or an inline table (a per-joint list, a payload) as TOML writes it.
+    if ((s.starts_with('[') && s.ends_with(']')) || (s.starts_with('{') && s.ends_with('}')))
+        && let Ok(t) = toml::from_str::<toml::Table>(&format!("v = {s}"))
+        && let Some(v) = t.get("v")
+    {
+        return v.clone();
+    }
     if let Ok(i) = s.parse::<i64>() {
         return toml::Value::Integer(i);
     }
@@ -90,12 +97,85 @@ fn value(s: &str) -> toml::Value {
     }
 }
 
+/// `v` split at its commas outside brackets, braces and quotes: `a,b,c` is three values,
+/// `[0.1,0.2],[0.3,0.4]` two arrays.
+fn split_top(v: &str) -> Vec<&str> {
+    let (mut out, mut depth, mut quote, mut start) = (Vec::new(), 0i32, None::<char>, 0);
+    for (i, c) in v.char_indices() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '[' | '{') => depth += 1,
+            (None, ']' | '}') => depth -= 1,
+            (None, ',') if depth == 0 => {
+                out.push(&v[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(&v[start..]);
+    out
+}
+
+/// Whether `text` is written as an integer (no point, no exponent).
+fn is_integer_text(text: &str) -> bool {
+    text.trim().parse::<i64>().is_ok()
+}
+
 /// The grid point a share `f` of the way from `start` to `stop`, rounded to 15 significant
 /// digits: `0.1:0.5:5` gives 0.3, not the 0.30000000000000004 of the arithmetic (the rounding
 /// moves a value by at most 5e-15 of it, and lands on the decimal a user typed the ends in).
 pub fn grid_point(start: f64, stop: f64, f: f64) -> f64 {
     let v = start + (stop - start) * f;
     format!("{v:.14e}").parse().unwrap_or(v)
+}
+
+/// `start:stop:count`: `count` evenly spaced values, both ends included (integers when the
+/// ends are integers a whole step apart).
+fn range_spec(arg: &str, parts: &[&str]) -> Result<Spec, ScenarioError> {
+    let nums: Vec<f64> = parts
+        .iter()
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad(arg, "start:stop:count takes three numbers"))?;
+    let n = nums[2];
+    if !(nums[0].is_finite() && nums[1].is_finite())
+        || n.fract() != 0.0
+        || !(1.0..=100_000.0).contains(&n)
+    {
+        return Err(bad(
+            arg,
+            "start:stop:count needs finite ends and a count from 1 to 100000",
+        ));
+    }
+    let n = n as usize;
+    // Integer ends a whole step apart give integers (`order=1:5:5`: an integer key).
+    let step = if n > 1 {
+        (nums[1] - nums[0]) / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let integers = is_integer_text(parts[0])
+        && is_integer_text(parts[1])
+        && step.fract() == 0.0
+        && nums[0].abs().max(nums[1].abs()) < 9e15;
+    Ok(Spec::Values(
+        (0..n)
+            .map(|i| {
+                if integers {
+                    return toml::Value::Integer(nums[0] as i64 + i as i64 * step as i64);
+                }
+                let f = if n == 1 {
+                    0.0
+                } else {
+                    i as f64 / (n - 1) as f64
+                };
+                toml::Value::Float(grid_point(nums[0], nums[1], f))
+            })
+            .collect(),
+    ))
 }
 
 /// Parses `KEY=SPEC` / `KEY~normal(m,s)` / `KEY~uniform(a,b)`.
@@ -140,36 +220,9 @@ pub fn parse_setting(arg: &str) -> Result<Setting, ScenarioError> {
     } else if let Some((k, v)) = arg.split_once('=') {
         let parts: Vec<&str> = v.split(':').collect();
         let spec = if parts.len() == 3 {
-            let nums: Vec<f64> = parts
-                .iter()
-                .map(|p| p.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| bad(arg, "start:stop:count takes three numbers"))?;
-            let n = nums[2];
-            if !(nums[0].is_finite() && nums[1].is_finite())
-                || n.fract() != 0.0
-                || !(1.0..=100_000.0).contains(&n)
-            {
-                return Err(bad(
-                    arg,
-                    "start:stop:count needs finite ends and a count from 1 to 100000",
-                ));
-            }
-            let n = n as usize;
-            Spec::Values(
-                (0..n)
-                    .map(|i| {
-                        let f = if n == 1 {
-                            0.0
-                        } else {
-                            i as f64 / (n - 1) as f64
-                        };
-                        toml::Value::Float(grid_point(nums[0], nums[1], f))
-                    })
-                    .collect(),
-            )
+            range_spec(arg, &parts)?
         } else {
-            Spec::Values(v.split(',').map(value).collect())
+            Spec::Values(split_top(v).into_iter().map(value).collect())
         };
         (k, spec)
     } else {
@@ -245,6 +298,29 @@ mod grid_tests {
         // A long argument is echoed as a window.
         let m = e(&format!("plant.{}~weird(1)", "x".repeat(100_000)));
         assert!(m.len() < 1000, "{}", m.len());
+    }
+
+    #[test]
+    fn integer_ranges_give_integers_and_lists_keep_arrays_whole() {
+        let vals = |arg: &str| match parse_setting(arg).unwrap().spec {
+            Spec::Values(v) => v.iter().map(|x| x.to_string()).collect::<Vec<_>>(),
+            s => panic!("{s:?}"),
+        };
+        assert_eq!(vals("controller.order=1:5:5"), ["1", "2", "3", "4", "5"]);
+        assert_eq!(vals("seed=0:10:3"), ["0", "5", "10"]);
+        // Not a whole step, or written as decimals: numbers as before.
+        assert_eq!(vals("controller.order=1:2:3"), ["1.0", "1.5", "2.0"]);
+        assert_eq!(vals("plant.coulomb_n=0.0:2.0:3"), ["0.0", "1.0", "2.0"]);
+        assert_eq!(vals("plant.start=[0.1, 0.2]"), ["[0.1, 0.2]"]);
+        assert_eq!(
+            vals("plant.start=[0.1,0.2],[0.3,-0.4]"),
+            ["[0.1, 0.2]", "[0.3, -0.4]"]
+        );
+        assert_eq!(vals("name=\"a,b\",c"), ["\"a,b\"", "\"c\""]);
+        assert_eq!(
+            vals("plant.payload={ link = \"l\", mass_kg = 1.0 }"),
+            ["{ link = \"l\", mass_kg = 1.0 }"]
+        );
     }
 
     #[test]

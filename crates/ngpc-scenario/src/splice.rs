@@ -478,10 +478,16 @@ fn value_at<'a, 'i>(t: &'a DeTable<'i>, path: &[Step]) -> Option<&'a toml::Spann
 
 /// The sites of one `--set` key.
 fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Vec<Site>, String> {
-    // A top-level key (`seed`): a site in the top-level table.
-    let Some((head, rest)) = key.split_once('.') else {
+    // A top-level key (`seed`): a site in the top-level table. A label in brackets may hold
+    // dots of its own (`controller[a.b].order`): the key's path starts after its `]`.
+    let split = match key.strip_prefix("controller[").and_then(|r| r.find("].")) {
+        Some(end) => Some(key.split_at("controller[".len() + end + 1)),
+        None => key.split_once('.'),
+    };
+    let Some((head, rest)) = split else {
         return Ok(vec![resolve(text, root, top, &[], &[key])?]);
     };
+    let rest = rest.strip_prefix('.').unwrap_or(rest);
     let label = head
         .strip_prefix("controller[")
         .and_then(|h| h.strip_suffix(']'));
@@ -495,6 +501,7 @@ fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Ve
     };
     let segs: Vec<&str> = rest.split('.').collect();
     let mut sites = Vec::new();
+    let mut names = Vec::new();
     for (n, c) in list.iter().enumerate() {
         let DeValue::Table(t) = c.get_ref() else {
             continue;
@@ -506,6 +513,7 @@ fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Ve
                 _ => None,
             })
             .unwrap_or_default();
+        names.push(format!("`{name}`"));
         if label.is_some_and(|l| l != name) {
             continue;
         }
@@ -514,7 +522,11 @@ fn resolve_key(text: &str, root: &DeTable, top: &Anchor, key: &str) -> Result<Ve
         sites.push(resolve(text, t, &anchor, &here, &segs)?);
     }
     match label {
-        Some(l) if sites.is_empty() => Err(format!("no controller labelled `{l}`")),
+        Some(l) if sites.is_empty() => Err(format!(
+            "no controller labelled `{l}`; the scenario's are {} (a controller's `label`, or \
+             its `kind` where it has none)",
+            names.join(", ")
+        )),
         _ => Ok(sites),
     }
 }

@@ -268,6 +268,12 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
             labels.join(", ")
         )));
     }
+    if let Some(d) = req.duration_s {
+        let period = sc.step_s * sc.period_steps as f64;
+        ngpc_scenario::check_duration(d, sc.step_s, period).map_err(|e| {
+            StudyError::Refused(format!("--duration {}: {e}", ngpc_sim::input::Num(d)))
+        })?;
+    }
     if req.plants.contains(&PlantKind::Model) {
         model_step_fits(sc)?;
     }

@@ -9,8 +9,9 @@
 //! ωT/2 of phase lag at a crossover ω (0.9° at 30 rad/s and 1 ms), not included.
 //!
 //! **The rest point.** References held at the start pose; the rest point `(q*, z*)` is where
-//! the plant is at rest under the controller (`τ_c = g(q*)`, `ż = 0`), found by Newton's method
-//! from the start pose and the controller's bumpless start. NGPC on a model that differs from
+//! the plant is at rest under the controller (`τ_c = g(q*)`, `ż = 0`): where the continuous loop
+//! on the model plant comes to rest from the start pose (run 30 s), made exact by Newton's
+//! method (damped); from the start pose itself when that loop does not come to rest. NGPC on a model that differs from
 //! the plant rests away from the start pose (its offset); the integral forms at it.
 //!
 //! **Broken at joint i** (the convention of a loop broken at one plant input with the others
@@ -173,13 +174,71 @@ fn steps(x: &[f64]) -> Vec<f64> {
     x.iter().map(|v| 1e-6 * v.abs().max(1.0)).collect()
 }
 
-/// The rest point `(q*, z*)` by Newton's method from the start pose and the bumpless start.
-fn rest_point(l: &mut Loop<'_>, q0: &[f64]) -> Result<(Vec<f64>, Vec<f64>), StudyError> {
+/// How long the loop is run to find where it rests, s.
+const SETTLE_S: f64 = 30.0;
+
+/// Where the loop of controller `c` comes to rest with the references held at the start pose:
+/// the continuous loop on the model plant (the true chain) run for [`SETTLE_S`] from the start
+/// pose; `None` when it has not come to rest by then (|q̇| above 1e-6) or did not run.
+fn settle(
+    sc: &ArmScenario,
+    c: &ngpc_scenario::arm::ArmControllerSpec,
+    states: usize,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    use ngpc_sim::arm::{ArmJob, JointReference, run_arm_continuous};
+    let n = sc.spec.dof();
+    let refs: Vec<JointReference> = (0..n)
+        .map(|i| {
+            JointReference::Path(ngpc_core::reference::Reference::Step {
+                amplitude: 0.0,
+                time_s: 0.0,
+                initial: sc.start[i],
+            })
+        })
+        .collect();
+    let mut ctrl = ArmController::new(sc.nominal, c.form, c.design).ok()?;
+    let mut plant = crate::arm::model_plant(sc);
+    let mut job = ArmJob {
+        references: &refs,
+        loads: &[],
+        nominal: &sc.nominal,
+        period_steps: 1,
+        duration_s: SETTLE_S,
+        mode: ngpc_sim::LoopMode::Continuous,
+        keep_trace: false,
+        poses_every: 0,
+        stop: None,
+        sink: None,
+        sensors: &[],
+        seed: 0,
+    };
+    let trace = run_arm_continuous(&mut plant, &mut ctrl, &mut job).ok()?;
+    let last = trace.last?;
+    if !(0..n).all(|i| last.qd[i].abs() < 1e-6) {
+        return None;
+    }
+    Some((last.q[..n].to_vec(), ctrl.state()[..states].to_vec()))
+}
+
+/// The rest point `(q*, z*)` by Newton's method (damped) from `guess`, or from the start pose
+/// and the bumpless start without one.
+fn rest_point(
+    l: &mut Loop<'_>,
+    q0: &[f64],
+    guess: Option<(Vec<f64>, Vec<f64>)>,
+) -> Result<(Vec<f64>, Vec<f64>), StudyError> {
     let (n, ns) = (l.n, l.states);
     let zero = vec![0.0; n];
-    l.ctrl.start(q0, &zero, &l.r);
-    let mut x: Vec<f64> = q0.to_vec();
-    x.extend_from_slice(&l.ctrl.state()[..ns]);
+    let mut x: Vec<f64> = match guess {
+        Some((q, z)) => q.into_iter().chain(z).collect(),
+        None => {
+            l.ctrl.start(q0, &zero, &l.r);
+            q0.iter()
+                .copied()
+                .chain(l.ctrl.state()[..ns].iter().copied())
+                .collect()
+        }
+    };
     let residual = |l: &mut Loop<'_>, x: &[f64]| -> Result<Vec<f64>, StudyError> {
         let (q, z) = x.split_at(n);
         let tau = l.tau(q, &zero, z);
@@ -187,9 +246,10 @@ fn rest_point(l: &mut Loop<'_>, q0: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Stud
         r.extend(l.zdot(q, &zero, z, &tau)?);
         Ok(r)
     };
-    for _ in 0..50 {
+    let norm = |r: &[f64]| r.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    for _ in 0..100 {
         let r = residual(l, &x)?;
-        let size = r.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let size = norm(&r);
         if size < 1e-12 {
             return Ok((x[..n].to_vec(), x[n..].to_vec()));
         }
@@ -203,12 +263,20 @@ fn rest_point(l: &mut Loop<'_>, q0: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Stud
                         .into(),
                 )
             })?;
-        for (xi, d) in x.iter_mut().zip(dx.iter()) {
-            *xi -= d;
+        // Damped: the step halved until the residual shrinks (from far away a full Newton
+        // step on the chain's trigonometry can overshoot).
+        let mut t = 1.0;
+        loop {
+            let y: Vec<f64> = x.iter().zip(dx.iter()).map(|(xi, d)| xi - t * d).collect();
+            if norm(&residual(l, &y)?) < size || t < 1e-6 {
+                x = y;
+                break;
+            }
+            t *= 0.5;
         }
     }
     Err(StudyError::Refused(
-        "no rest point near the start pose: Newton's method did not converge in 50 steps".into(),
+        "no rest point near the start pose: Newton's method did not converge in 100 steps".into(),
     ))
 }
 
@@ -303,7 +371,8 @@ pub fn loop_at(
         .find(|c| c.label == label)
         .ok_or_else(|| StudyError::Refused(format!("no controller labelled {label}")))?;
     let (mut l, q0) = loop_of(sc, c)?;
-    let (q, z) = rest_point(&mut l, &q0)?;
+    let guess = settle(sc, c, l.states);
+    let (q, z) = rest_point(&mut l, &q0, guess)?;
     let j = jacobians(&mut l, &q, &z)?;
     Ok((broken(&j, l.n, l.states, Some(i)), q))
 }
@@ -358,6 +427,31 @@ fn range(poles: &[[f64; 2]]) -> (f64, f64) {
     }
 }
 
+/// The report of a controller whose loop has no rest point near the start pose.
+fn no_rest_point(
+    sc: &ArmScenario,
+    c: &ngpc_scenario::arm::ArmControllerSpec,
+    e: &StudyError,
+) -> ArmLoopReport {
+    ArmLoopReport {
+        controller: c.label.clone(),
+        kind: c.form.name().to_owned(),
+        rest: Vec::new(),
+        rest_effort: Vec::new(),
+        rest_state: Vec::new(),
+        stability: "no rest point".to_owned(),
+        stability_reason: format!(
+            "{e}: the loop has no equilibrium near the start pose to linearise at (a model far \
+             from the plant, or a law that does not hold it); `ngpc run {} --plant model \
+             --controller {}` shows where it goes",
+            sc.source.display(),
+            c.label
+        ),
+        poles: Vec::new(),
+        loops: Vec::new(),
+    }
+}
+
 /// Analyses each controller (or those labelled in `only`): its rest point, its closed-loop
 /// poles and stability, and each joint's loop's margins. A signal set in `stop` stops it.
 pub fn analyze(
@@ -383,7 +477,17 @@ pub fn analyze(
         .filter(|c| only.is_empty() || only.contains(&c.label))
     {
         let (mut l, q0) = loop_of(sc, c)?;
-        let (q, z) = rest_point(&mut l, &q0).map_err(|e| e.prefixed(&format!("{}: ", c.label)))?;
+        let guess = settle(sc, c, l.states);
+        let settled = guess.is_some();
+        let (q, z) = match rest_point(&mut l, &q0, guess) {
+            Ok(p) => p,
+            Err(e) => {
+                // This controller's loop has no rest point to linearise at; the others are
+                // still analysed.
+                out.push(no_rest_point(sc, c, &e));
+                continue;
+            }
+        };
         let zero = vec![0.0; l.n];
         let tau = l.tau(&q, &zero, &z);
         let j = jacobians(&mut l, &q, &z)?;
@@ -431,7 +535,16 @@ pub fn analyze(
             rest_effort: tau,
             rest_state: z,
             stability: st.verdict.to_owned(),
-            stability_reason: st.reason,
+            stability_reason: if settled {
+                st.reason
+            } else {
+                format!(
+                    "{}; the loop did not come to rest on the model plant in {SETTLE_S} s: this \
+                     is the rest point Newton's method found from the start pose, which the loop \
+                     may never reach",
+                    st.reason
+                )
+            },
             poles,
             loops,
         });

@@ -158,6 +158,13 @@ fn arm_text(r: &ngpc_testbed::study::arm_analyze::ArmAnalysis) -> String {
     let num = |x: Option<f64>| x.map_or("-".to_owned(), |v| sig_text(v, 4));
     let mut o = format!("{}: {}\n", r.scenario, r.convention);
     for c in &r.controllers {
+        if c.loops.is_empty() {
+            o += &format!(
+                "{} ({}): {}: {}\n",
+                c.controller, c.kind, c.stability, c.stability_reason
+            );
+            continue;
+        }
         o += &format!(
             "{} ({}): closed loop {} ({}); rest q* = [{}]\n",
             c.controller,

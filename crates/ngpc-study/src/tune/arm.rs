@@ -17,7 +17,7 @@ use super::{TuneError, choose};
 use crate::StudyError;
 use crate::arm::{ArmJobRequest, ArmOutputs, execute};
 use ngpc_core::reference::Reference;
-use ngpc_scenario::arm::ArmScenario;
+use ngpc_scenario::arm::{ArmScenario, MAX_ARM_HORIZON_S, MAX_ARM_ORDER};
 use ngpc_scenario::{Overridden, Setting, parse_fixed};
 use ngpc_sim::arm::JointReference;
 use ngpc_sim::input::Num;
@@ -192,13 +192,20 @@ fn measure(
     Ok((sc, runs))
 }
 
-/// The table for an arm scenario: each row's promise and its runs' worst joint per plant.
-pub fn arm_table(req: &ArmRequest<'_>) -> Result<ArmReport, StudyError> {
-    let sc = scenario_with(req, &[])?;
-    let steps = steps_of(&sc)?;
-    let mut warnings = Vec::new();
-    let labels: Vec<String> = sc.controllers.iter().map(|c| c.label.clone()).collect();
-    let mut candidates: Vec<(String, Option<(usize, f64)>)> = Vec::new();
+/// A controller's label and the (r, T) to run it at (`None`: its own).
+type Candidate = (String, Option<(usize, f64)>);
+
+/// The (controller, (r, T)) to run: each controller at its own (`None`), or with a spec every
+/// choice of the tables an arm controller takes, as each controller (what is left out, and a
+/// run too short for the spec, in `warnings`).
+fn candidates(
+    req: &ArmRequest<'_>,
+    sc: &ArmScenario,
+    labels: &[String],
+    steps: &[(usize, JointStep)],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Candidate>, StudyError> {
+    let mut candidates: Vec<Candidate> = Vec::new();
     match req.spec {
         None => candidates.extend(labels.iter().map(|l| (l.clone(), None))),
         Some(spec) => {
@@ -210,15 +217,38 @@ pub fn arm_table(req: &ArmRequest<'_>) -> Result<ArmReport, StudyError> {
                     }
                     e => StudyError::Refused(e.to_string()),
                 })?;
-            if choices.is_empty() {
+            // The choices an arm controller takes: r from 1 (r = 0 is the slider's), T within
+            // the reader's range.
+            let (taken, left): (Vec<_>, Vec<_>) = choices.into_iter().partition(|c| {
+                (1..=MAX_ARM_ORDER).contains(&c.shape.order) && c.horizon_s <= MAX_ARM_HORIZON_S
+            });
+            for c in &left {
+                warnings.push(format!(
+                    "r = {}, T = {} s is not offered: an arm controller takes r from 1 to \
+                     {MAX_ARM_ORDER} and T up to {MAX_ARM_HORIZON_S} s",
+                    c.shape.order,
+                    Num(c.horizon_s)
+                ));
+            }
+            if taken.is_empty() {
+                let asked = match spec.overshoot_max_pct {
+                    Some(m) => format!(
+                        "--settling-s {} --overshoot-max {}",
+                        Num(spec.settling_s),
+                        Num(m)
+                    ),
+                    None => format!("--settling-s {}", Num(spec.settling_s)),
+                };
                 return Err(StudyError::Refused(format!(
-                    "--overshoot-max {}: no control order r = 0..={} meets it for rho = 2",
-                    Num(max),
-                    req.max_order
+                    "{asked}: no (r, T) an arm controller takes (r = 1..={}, T <= \
+                     {MAX_ARM_HORIZON_S} s) meets it for rho = 2; relax the spec or raise \
+                     --max-order",
+                    req.max_order.min(MAX_ARM_ORDER)
                 )));
             }
+            let choices = taken;
             for c in &choices {
-                for l in &labels {
+                for l in labels {
                     candidates.push((l.clone(), Some((c.shape.order, c.horizon_s))));
                 }
             }
@@ -235,6 +265,16 @@ pub fn arm_table(req: &ArmRequest<'_>) -> Result<ArmReport, StudyError> {
             }
         }
     }
+    Ok(candidates)
+}
+
+/// The table for an arm scenario: each row's promise and its runs' worst joint per plant.
+pub fn arm_table(req: &ArmRequest<'_>) -> Result<ArmReport, StudyError> {
+    let sc = scenario_with(req, &[])?;
+    let steps = steps_of(&sc)?;
+    let mut warnings = Vec::new();
+    let labels: Vec<String> = sc.controllers.iter().map(|c| c.label.clone()).collect();
+    let candidates = candidates(req, &sc, &labels, &steps, &mut warnings)?;
     let mut rows = Vec::new();
     for (label, oh) in &candidates {
         let (run_sc, runs) = measure(req, label, *oh, &steps)?;
