@@ -21,7 +21,7 @@ use toml::Spanned;
 
 use super::error::ScenarioError;
 use super::read::{Ctx, Entries, RawTable, quoted};
-use super::sensor::velocity_source;
+use super::sensor::{delay_ticks, velocity_source};
 use ngpc_core::rigid::JointKind;
 use ngpc_sim::input::Num;
 use ngpc_sim::plant::ArmSpec;
@@ -45,9 +45,6 @@ pub const ALL_JOINTS: &str = "all";
 
 /// The finest encoder, in counts per rad or per m (as the slider's: an exact count number).
 const MAX_COUNTS: f64 = 1e12;
-
-/// The longest delay, in control ticks.
-const MAX_DELAY_TICKS: i64 = 10_000;
 
 /// Each joint's sensor (ideal where none is written), from the `[sensor.*]` tables.
 pub(super) fn read_sensors(
@@ -215,20 +212,7 @@ fn read_one(
         |x| x.abs() <= 10.0,
         &format!("a constant offset in {rate}, |bias| <= 10"),
     )?;
-    let run_ticks = cx.run_ticks();
-    let max_delay = MAX_DELAY_TICKS.min(run_ticks as i64 - 1).max(0);
-    spec.delay_ticks = e
-        .int_in(
-            "delay_ticks",
-            0..=max_delay,
-            &format!(
-                "the delay in whole control ticks, from 0 to {MAX_DELAY_TICKS} and shorter than \
-                 the run ({} ticks of {} s): here at most {max_delay}",
-                Num(run_ticks),
-                Num(cx.period_s)
-            ),
-        )?
-        .map_or(0, |n| n as u32);
+    spec.delay_ticks = delay_ticks(&mut e)?;
     e.finish(KEYS, "a joint's sensor, in the joint's units")?;
     Ok(spec)
 }

@@ -196,23 +196,29 @@ fn read_sensor(
         |x| x.abs() <= 10.0,
         "a constant offset in m/s, |bias| <= 10",
     )?;
-    // A delay of the run's length or more hands the controller its first measurement only.
-    let run_ticks = cx.run_ticks();
-    let max_delay = MAX_DELAY_TICKS.min(run_ticks as i64 - 1).max(0);
-    spec.delay_ticks = e
-        .int_in(
-            "delay_ticks",
-            0..=max_delay,
-            &format!(
-                "the delay in whole control ticks, an integer from 0 to {MAX_DELAY_TICKS} and \
-                 shorter than the run ({} ticks of {} s): here at most {max_delay}",
-                Num(run_ticks),
-                Num(cx.period_s)
-            ),
-        )?
-        .map_or(0, |n| n as u32);
+    spec.delay_ticks = delay_ticks(&mut e)?;
     e.finish(SENSOR_KEYS, "the sensor; its noise is in [noise]")?;
     Ok(spec)
+}
+
+/// `delay_ticks`: whole control ticks from 0, shorter than the run (a delay of the run's
+/// length or more would hand the controller its first measurement only) and at most
+/// [`MAX_DELAY_TICKS`]; 0 when not given.
+pub(super) fn delay_ticks(e: &mut Entries<'_>) -> Result<u32, ScenarioError> {
+    let cx = e.cx;
+    let run_ticks = cx.run_ticks();
+    let max_delay = MAX_DELAY_TICKS.min(run_ticks as i64 - 1).max(0);
+    Ok(e.int_in(
+        "delay_ticks",
+        0..=max_delay,
+        &format!(
+            "the delay in whole control ticks, an integer from 0 to {MAX_DELAY_TICKS} and \
+             shorter than the run ({} ticks of {} s): here at most {max_delay}",
+            Num(run_ticks),
+            Num(cx.period_s)
+        ),
+    )?
+    .map_or(0, |n| n as u32))
 }
 
 /// `velocity` (measured unless given) and the filtered difference's `velocity_cutoff_hz`, at

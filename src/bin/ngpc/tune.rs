@@ -127,19 +127,38 @@ fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure
         threads: args.threads,
     };
     let report = on_scenario::scenario_table(&req)?;
-    for w in &report.warnings {
+    let text = report.text();
+    show(
+        &report,
+        &report.warnings,
+        &report.recommended,
+        text,
+        path,
+        args,
+    )
+}
+
+/// A `tune --scenario` report printed: its warnings on stderr, then the JSON, or the table
+/// with the command that applies its recommendations.
+fn show(
+    report: &impl serde::Serialize,
+    warnings: &[String],
+    recommended: &[on_scenario::Recommendation],
+    text: String,
+    path: &std::path::Path,
+    args: &TuneArgs,
+) -> Result<(), Failure> {
+    for w in warnings {
         eprintln!("warning: {w}");
     }
     if args.json {
-        cli::emit(&(serde_json::to_string_pretty(&report).map_err(cli::failed)? + "\n"))
-    } else {
-        let picks: Vec<(&str, Option<usize>, Option<f64>)> = report
-            .recommended
-            .iter()
-            .map(|r| (r.controller.as_str(), r.order, r.horizon_s))
-            .collect();
-        cli::emit(&(report.text() + &apply_line(path, &args.set.set, &picks)))
+        return cli::emit(&(serde_json::to_string_pretty(report).map_err(cli::failed)? + "\n"));
     }
+    let picks: Vec<(&str, Option<usize>, Option<f64>)> = recommended
+        .iter()
+        .map(|r| (r.controller.as_str(), r.order, r.horizon_s))
+        .collect();
+    cli::emit(&(text + &apply_line(path, &args.set.set, &picks)))
 }
 
 /// The command that runs the scenario with every recommendation applied: the user's own
@@ -312,17 +331,13 @@ fn arm_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
         }),
         max_order: args.max_order as usize,
     })?;
-    for w in &report.warnings {
-        eprintln!("warning: {w}");
-    }
-    if args.json {
-        cli::emit(&(serde_json::to_string_pretty(&report).map_err(cli::failed)? + "\n"))
-    } else {
-        let picks: Vec<(&str, Option<usize>, Option<f64>)> = report
-            .recommended
-            .iter()
-            .map(|r| (r.controller.as_str(), r.order, r.horizon_s))
-            .collect();
-        cli::emit(&(report.text() + &apply_line(path, &args.set.set, &picks)))
-    }
+    let text = report.text();
+    show(
+        &report,
+        &report.warnings,
+        &report.recommended,
+        text,
+        path,
+        args,
+    )
 }

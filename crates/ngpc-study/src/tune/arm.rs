@@ -12,7 +12,7 @@
 
 use std::path::Path;
 
-use super::scenario::{Measured, Recommendation, Row, Spec, cell, promised};
+use super::scenario::{Measured, Recommendation, Row, Spec, promised, rows_table};
 use super::{TuneError, choose};
 use crate::StudyError;
 use crate::arm::{ArmJobRequest, ArmOutputs, execute};
@@ -381,51 +381,7 @@ impl ArmReport {
             "nominal: each joint's error dynamics from a bumpless start; measured: the worst \
              stepping joint of this scenario's runs (settling from its step)"
         );
-        let w = self
-            .rows
-            .iter()
-            .map(|r| r.controller.len())
-            .max()
-            .unwrap_or(0)
-            .max(10);
-        let mut head = format!(
-            "{:<w$} {:>2} {:>8} {:>10} | {:>6} {:>8}",
-            "controller", "r", "T [s]", "k0", "os %", "settle s"
-        );
-        for p in &plants {
-            let _ = write!(head, " | {:>6} {:>8}", format!("{p} os%"), "settle s");
-        }
-        if self.spec.is_some() {
-            head += " | meets";
-        }
-        let _ = writeln!(o, "{head}");
-        for r in &self.rows {
-            let mut line = format!(
-                "{:<w$} {:>2} {:>8.4} {:>10.4e} | {:>6.2} {:>8.3}",
-                r.controller,
-                r.order,
-                Num(r.horizon_s),
-                r.k0,
-                r.nominal_overshoot_pct,
-                r.nominal_settling_s
-            );
-            for m in &r.runs {
-                let os = if m.failure.is_some() {
-                    "failed".to_owned()
-                } else {
-                    cell(m.overshoot_pct, 2, "-")
-                };
-                let settle = cell(m.settling_s, 3, "never");
-                let _ = write!(line, " | {os:>6} {settle:>8}");
-            }
-            if let Some(meets) = r.meets {
-                line += if meets { " | yes" } else { " | no" };
-            }
-            let _ = writeln!(o, "{line}");
-            for n in &r.notes {
-                let _ = writeln!(o, "{:<w$}   note: {n}", "");
-            }
-        }
+        rows_table(&mut o, &self.rows, &plants, self.spec.is_some());
         for rec in &self.recommended {
             match (rec.order, rec.horizon_s) {
                 (Some(r), Some(t)) => {

@@ -480,6 +480,56 @@ fn recommend(req: &Request<'_>, rows: &[Row]) -> Vec<Recommendation> {
         .collect()
 }
 
+/// The table's header and a line per row (its notes under it): the promise, each plant's
+/// measured overshoot and settling, whether it meets the spec (`with_spec`).
+pub(super) fn rows_table(o: &mut String, rows: &[Row], plants: &[&str], with_spec: bool) {
+    use std::fmt::Write as _;
+    let w = rows
+        .iter()
+        .map(|r| r.controller.len())
+        .max()
+        .unwrap_or(0)
+        .max(10);
+    let mut head = format!(
+        "{:<w$} {:>2} {:>8} {:>10} | {:>6} {:>8}",
+        "controller", "r", "T [s]", "k0", "os %", "settle s"
+    );
+    for p in plants {
+        let _ = write!(head, " | {:>6} {:>8}", format!("{p} os%"), "settle s");
+    }
+    if with_spec {
+        head += " | meets";
+    }
+    let _ = writeln!(o, "{head}");
+    for r in rows {
+        let mut line = format!(
+            "{:<w$} {:>2} {:>8.4} {:>10.4e} | {:>6.2} {:>8.3}",
+            r.controller,
+            r.order,
+            Num(r.horizon_s),
+            r.k0,
+            r.nominal_overshoot_pct,
+            r.nominal_settling_s
+        );
+        for m in &r.runs {
+            let os = if m.failure.is_some() {
+                "failed".to_owned()
+            } else {
+                cell(m.overshoot_pct, 2, "-")
+            };
+            let settle = cell(m.settling_s, 3, "never");
+            let _ = write!(line, " | {os:>6} {settle:>8}");
+        }
+        if let Some(meets) = r.meets {
+            line += if meets { " | yes" } else { " | no" };
+        }
+        let _ = writeln!(o, "{line}");
+        for n in &r.notes {
+            let _ = writeln!(o, "{:<w$}   note: {n}", "");
+        }
+    }
+}
+
 /// A measured value with `prec` decimals, or `never`/`-` where it has none.
 pub(super) fn cell(v: Option<f64>, prec: usize, none: &str) -> String {
     v.map_or_else(|| none.to_owned(), |x| format!("{:.prec$}", Num(x)))
@@ -519,51 +569,7 @@ impl Report {
             "nominal: the error dynamics from a bumpless start, no friction or saturation; \
              measured: this scenario's runs (settling from the step)"
         );
-        let w = self
-            .rows
-            .iter()
-            .map(|r| r.controller.len())
-            .max()
-            .unwrap_or(0)
-            .max(10);
-        let mut head = format!(
-            "{:<w$} {:>2} {:>8} {:>10} | {:>6} {:>8}",
-            "controller", "r", "T [s]", "k0", "os %", "settle s"
-        );
-        for p in &plants {
-            let _ = write!(head, " | {:>6} {:>8}", format!("{p} os%"), "settle s");
-        }
-        if self.spec.is_some() {
-            head += " | meets";
-        }
-        let _ = writeln!(o, "{head}");
-        for r in &self.rows {
-            let mut line = format!(
-                "{:<w$} {:>2} {:>8.4} {:>10.4e} | {:>6.2} {:>8.3}",
-                r.controller,
-                r.order,
-                Num(r.horizon_s),
-                r.k0,
-                r.nominal_overshoot_pct,
-                r.nominal_settling_s
-            );
-            for m in &r.runs {
-                let os = if m.failure.is_some() {
-                    "failed".to_owned()
-                } else {
-                    cell(m.overshoot_pct, 2, "-")
-                };
-                let settle = cell(m.settling_s, 3, "never");
-                let _ = write!(line, " | {os:>6} {settle:>8}");
-            }
-            if let Some(meets) = r.meets {
-                line += if meets { " | yes" } else { " | no" };
-            }
-            let _ = writeln!(o, "{line}");
-            for n in &r.notes {
-                let _ = writeln!(o, "{:<w$}   note: {n}", "");
-            }
-        }
+        rows_table(&mut o, &self.rows, &plants, self.spec.is_some());
         for rec in &self.recommended {
             match (rec.order, rec.horizon_s) {
                 (Some(r), Some(t)) => {
