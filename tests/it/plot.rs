@@ -1071,3 +1071,58 @@ fn axes_carry_the_model_s_names_and_units_and_whole_ticks() {
     );
     assert!(!texts.iter().any(|t| t.contains("m or m/s")), "{texts:?}");
 }
+
+/// A run's picture draws the reference on top (black, dashed, a colour no controller has),
+/// lists only the truths it draws, and cuts an estimate that leaves the disturbance panel's
+/// range where it leaves, marking the stretch off scale with its furthest value (the
+/// estimate's minimum in the run's CSV) instead of a flat line along the edge.
+#[test]
+fn the_reference_is_on_top_and_what_is_off_scale_is_marked_not_flattened() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "run",
+            "--no-save",
+            "--duration",
+            "2",
+            "--plot",
+            "a.svg",
+            "--csv",
+            "a.csv",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(d.join("a.svg")).unwrap();
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    assert!(texts.iter().any(|t| t == "true b, engine"), "{texts:?}");
+    assert!(
+        !texts.iter().any(|t| t == "true b, model"),
+        "no model run: {texts:?}"
+    );
+    let csv = std::fs::read_to_string(d.join("a.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = head
+        .iter()
+        .position(|h| *h == "disturbance_estimate[N]")
+        .unwrap();
+    let min = lines
+        .filter_map(|l| l.split(',').nth(k)?.parse::<f64>().ok())
+        .fold(f64::INFINITY, f64::min);
+    let want = format!("▼ {} off scale", ngpc_testbed::numbers::sig_text(min, 3));
+    assert!(texts.contains(&want), "{want} in {texts:?}");
+    // The reference: black and dashed (many short pieces), drawn after every run's curve.
+    let lines = svg_lines(&svg);
+    let black: Vec<usize> = lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.stroke == "#000000" && l.width == 2)
+        .map(|(i, _)| i)
+        .collect();
+    assert!(black.len() > 20, "dashed: {} pieces", black.len());
+    let blue = hex(CONTROLLER_COLOURS[0]);
+    let first_output = lines.iter().position(|l| l.stroke == blue).unwrap();
+    assert!(black[0] > first_output, "the reference after the output");
+}

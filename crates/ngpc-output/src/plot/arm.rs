@@ -8,8 +8,8 @@ use plotters::prelude::*;
 
 use super::runs::time_panel;
 use super::{
-    DrawResult, Entry, LEGEND_W, Stroke, colour, cut_to, draw_legend, draw_line, envelope, err,
-    fitting_size, range_of,
+    DrawResult, Entry, LEGEND_W, REFERENCE, REFERENCE_WIDTH, Stroke, colour, cut_to, draw_legend,
+    draw_line, envelope, err, fitting_size, range_of,
 };
 
 /// One run's curves, per joint.
@@ -43,9 +43,6 @@ pub const ROW_H: u32 = 250;
 pub fn arm_size(joints: usize) -> (u32, u32) {
     (1500, 60 + ROW_H * joints.max(1) as u32)
 }
-
-/// The reference's colour: grey, under the runs.
-const REFERENCE: RGBColor = RGBColor(120, 120, 120);
 
 fn controllers(fig: &ArmFigure) -> (Vec<&str>, Vec<usize>) {
     let mut names: Vec<&str> = Vec::new();
@@ -119,7 +116,12 @@ pub(super) fn draw_arm<DB: DrawingBackend>(
     for p in &plants {
         entries.push((format!("{p} plant"), BLACK, 2, Stroke::of_plant(p)));
     }
-    entries.push(("reference y_d".into(), REFERENCE, 1, Stroke::Dotted));
+    entries.push((
+        "reference y_d".into(),
+        REFERENCE,
+        REFERENCE_WIDTH,
+        Stroke::Dashed,
+    ));
     for p in &plants {
         let s = if *p == "engine" {
             Stroke::Band
@@ -178,13 +180,13 @@ fn draw_row<DB: DrawingBackend>(
         )?;
     }
     let r = &fig.runs[0];
-    // The reference on top, dashed fine, in a colour no controller has.
+    // The reference on top, dashed, in a colour no controller has.
     draw_line(
         &mut ch,
         envelope(&r.t, &r.joints[j][1]),
         REFERENCE,
-        1,
-        Stroke::Dotted,
+        REFERENCE_WIDTH,
+        Stroke::Dashed,
     )?;
     // Disturbance: estimates in each run's line, truths as bands (engine) or dots (model).
     let d = range_of(

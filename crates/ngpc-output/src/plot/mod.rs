@@ -387,6 +387,71 @@ pub(crate) fn cut_to<DB: DrawingBackend>(
         .unwrap_or_default()
 }
 
+/// A stretch of a curve off the plot's range: where it leaves, and its furthest value there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct OffScale {
+    /// When it leaves the range.
+    pub(crate) t: f64,
+    /// Its furthest value while off it.
+    pub(crate) extreme: f64,
+    /// Above the range (else below).
+    pub(crate) above: bool,
+}
+
+/// `pts` cut where they leave `[lo, hi]`: the stretches inside (each drawn as its own line,
+/// never a flat line along the edge that was not there) and each stretch outside.
+pub(crate) fn within(
+    pts: &[(f64, f64)],
+    lo: f64,
+    hi: f64,
+) -> (Vec<Vec<(f64, f64)>>, Vec<OffScale>) {
+    let (mut inside, mut off) = (Vec::new(), Vec::new());
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut out: Option<OffScale> = None;
+    for &(t, v) in pts {
+        if (lo..=hi).contains(&v) {
+            if let Some(o) = out.take() {
+                off.push(o);
+            }
+            run.push((t, v));
+            continue;
+        }
+        if !run.is_empty() {
+            inside.push(std::mem::take(&mut run));
+        }
+        let above = v > hi;
+        match &mut out {
+            Some(o) if o.above == above => {
+                if (above && v > o.extreme) || (!above && v < o.extreme) {
+                    o.extreme = v;
+                }
+            }
+            _ => {
+                if let Some(o) = out.take() {
+                    off.push(o);
+                }
+                out = Some(OffScale {
+                    t,
+                    extreme: v,
+                    above,
+                });
+            }
+        }
+    }
+    if !run.is_empty() {
+        inside.push(run);
+    }
+    off.extend(out);
+    (inside, off)
+}
+
+/// The reference's colour in every time plot: black, a colour no controller has (the palette
+/// has none), drawn dashed on top of the runs so that an output on it does not hide it.
+pub(crate) const REFERENCE: RGBColor = RGBColor(0, 0, 0);
+
+/// The reference's width, px.
+pub(crate) const REFERENCE_WIDTH: u32 = 2;
+
 /// A legend entry: its text, colour, line width and stroke.
 pub(crate) type Entry = (String, RGBColor, u32, Stroke);
 
@@ -484,6 +549,27 @@ pub(crate) fn wrap<DB: DrawingBackend>(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_curve_off_the_range_is_cut_there_and_its_extreme_kept() {
+        let pts = [
+            (0.0, -5.0),
+            (1.0, -3.0),
+            (2.0, 0.5),
+            (3.0, 0.9),
+            (4.0, 7.0),
+            (5.0, 2.0),
+            (6.0, 0.1),
+        ];
+        let (inside, off) = super::within(&pts, -1.0, 1.0);
+        assert_eq!(inside, [vec![(2.0, 0.5), (3.0, 0.9)], vec![(6.0, 0.1)]]);
+        let o: Vec<(f64, f64, bool)> = off.iter().map(|o| (o.t, o.extreme, o.above)).collect();
+        assert_eq!(o, [(0.0, -5.0, false), (4.0, 7.0, true)]);
+        // All inside: one stretch, nothing off.
+        let (inside, off) = super::within(&pts[2..4], -1.0, 1.0);
+        assert_eq!((inside.len(), off.len()), (1, 0));
+    }
+
     use super::*;
 
     #[test]

@@ -6,10 +6,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    Chart, DrawResult, Entry, LEGEND_W, Stroke, colour, cut_to, draw_legend, draw_line, envelope,
-    err, fitting_size, range_of, tick_label,
+    Chart, DrawResult, Entry, LEGEND_W, OffScale, REFERENCE, REFERENCE_WIDTH, Stroke, colour,
+    cut_to, draw_legend, draw_line, envelope, err, fitting_size, range_of, tick_label, within,
 };
 use crate::style::DISTURBANCE_RANGE_FROM;
+use ngpc_sim::numbers::sig_text;
 use ngpc_sim::signals::{RowSink, Signal, Trace};
 
 /// The curves of one run that a figure draws.
@@ -246,19 +247,34 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
     for p in plants {
         entries.push((format!("{p} plant"), BLACK, WIDTH, Stroke::of_plant(p)));
     }
-    entries.push(("reference y_d".into(), REFERENCE, 1, Stroke::Solid));
-    entries.push(("true b, engine".into(), BLACK, 1, Stroke::Band));
-    entries.push(("true b, model".into(), BLACK, 1, Stroke::Dotted));
-    draw_legend(
-        &legend,
-        "controller",
-        &entries,
-        &["b_est: the run's own line; true b: a pale band (engine), dots (model)".into()],
-    )
+    entries.push((
+        "reference y_d".into(),
+        REFERENCE,
+        REFERENCE_WIDTH,
+        Stroke::Dashed,
+    ));
+    // Only the truths drawn: a plant's where one of its runs has a finite true b.
+    let truth_of = |plant: &str| {
+        fig.runs
+            .iter()
+            .any(|c| c.plant == plant && c.truth.iter().any(|b| b.is_finite()))
+    };
+    let mut said = Vec::new();
+    if truth_of("engine") {
+        entries.push(("true b, engine".into(), BLACK, 1, Stroke::Band));
+        said.push("a pale band (engine)");
+    }
+    if truth_of("model") {
+        entries.push(("true b, model".into(), BLACK, 1, Stroke::Dotted));
+        said.push("dots (model)");
+    }
+    let note = if said.is_empty() {
+        "b_est: the run's own line".to_owned()
+    } else {
+        format!("b_est: the run's own line; true b: {}", said.join(", "))
+    };
+    draw_legend(&legend, "controller", &entries, &[note])
 }
-
-/// The reference's colour: grey, under the runs.
-const REFERENCE: RGBColor = RGBColor(120, 120, 120);
 
 /// (a) The output and the reference.
 fn draw_output<DB: DrawingBackend>(
@@ -275,14 +291,6 @@ fn draw_output<DB: DrawingBackend>(
         axes.t,
         y,
     )?;
-    let reference = &fig.runs[0];
-    draw_line(
-        &mut ch,
-        envelope(&reference.t, &reference.r),
-        REFERENCE,
-        1,
-        Stroke::Solid,
-    )?;
     for i in drawing_order(fig) {
         let c = &fig.runs[i];
         draw_line(
@@ -293,6 +301,15 @@ fn draw_output<DB: DrawingBackend>(
             Stroke::of_plant(&c.plant),
         )?;
     }
+    // The reference last, on top.
+    let reference = &fig.runs[0];
+    draw_line(
+        &mut ch,
+        envelope(&reference.t, &reference.r),
+        REFERENCE,
+        REFERENCE_WIDTH,
+        Stroke::Dashed,
+    )?;
     Ok(())
 }
 
@@ -327,7 +344,7 @@ fn draw_disturbance<DB: DrawingBackend>(
     let mut ch = time_panel(
         area,
         &format!(
-            "disturbance: estimate b_est, true lumped b (band: engine, dots: model); range from t ≥ {} s",
+            "disturbance: estimate b_est, true lumped b; range from t ≥ {} s",
             tick_label(t_skip, t_range.1 - t_range.0)
         ),
         &axis("b", &fig.b_unit),
@@ -335,8 +352,15 @@ fn draw_disturbance<DB: DrawingBackend>(
         t_range,
         (b0, b1),
     )?;
-    let clip = |pts: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
-        pts.into_iter().map(|(t, b)| (t, b.clamp(b0, b1))).collect()
+    // What leaves the range is cut there and marked at the edge with its furthest value.
+    let mut marks: Vec<(OffScale, RGBColor)> = Vec::new();
+    let mut draw = |ch: &mut Chart<'_, DB>, pts: Vec<(f64, f64)>, colour: RGBColor, stroke| {
+        let (inside, off) = within(&pts, b0, b1);
+        for part in inside {
+            draw_line(ch, part, colour, WIDTH, stroke)?;
+        }
+        marks.extend(off.into_iter().map(|o| (o, colour)));
+        Ok::<(), String>(())
     };
     // The truths first (the engine's bands under the model's dots), the estimates on them.
     let order = drawing_order(fig);
@@ -346,25 +370,59 @@ fn draw_disturbance<DB: DrawingBackend>(
             Stroke::Solid => Stroke::Band,
             _ => Stroke::Dotted,
         };
-        draw_line(
-            &mut ch,
-            clip(envelope(&c.t, &c.truth)),
-            axes.colour(i),
-            WIDTH,
-            stroke,
-        )?;
+        draw(&mut ch, envelope(&c.t, &c.truth), axes.colour(i), stroke)?;
     }
     for &i in &order {
         let c = &fig.runs[i];
         if let Some(e) = &c.estimate {
-            draw_line(
+            draw(
                 &mut ch,
-                clip(envelope(&c.t, e)),
+                envelope(&c.t, e),
                 axes.colour(i),
-                WIDTH,
                 Stroke::of_plant(&c.plant),
             )?;
         }
+    }
+    draw_off_scale(&mut ch, &marks, (b0, b1), t_range)
+}
+
+/// Each stretch off the range marked where it leaves: an arrow at the edge it crossed and its
+/// furthest value ("▼ -0.29 off scale"); marks of one colour closer than 8 % of the time range
+/// are one (the furthest value of them).
+fn draw_off_scale<DB: DrawingBackend>(
+    ch: &mut Chart<'_, DB>,
+    marks: &[(OffScale, RGBColor)],
+    (b0, b1): (f64, f64),
+    (t0, t1): (f64, f64),
+) -> DrawResult {
+    let mut kept: Vec<(OffScale, RGBColor)> = Vec::new();
+    for &(m, c) in marks {
+        match kept
+            .iter_mut()
+            .find(|(k, kc)| *kc == c && k.above == m.above && (k.t - m.t).abs() < 0.08 * (t1 - t0))
+        {
+            Some((k, _)) => {
+                if (m.above && m.extreme > k.extreme) || (!m.above && m.extreme < k.extreme) {
+                    k.extreme = m.extreme;
+                }
+            }
+            None => kept.push((m, c)),
+        }
+    }
+    let span = b1 - b0;
+    for (m, c) in kept {
+        let (arrow, y) = if m.above {
+            ("▲", b1 - 0.02 * span)
+        } else {
+            ("▼", b0 + 0.1 * span)
+        };
+        let label = format!("{arrow} {} off scale", sig_text(m.extreme, 3));
+        ch.draw_series(std::iter::once(Text::new(
+            label,
+            (m.t, y),
+            ("sans-serif", 12).into_font().color(&c),
+        )))
+        .map_err(err)?;
     }
     Ok(())
 }
