@@ -1126,3 +1126,66 @@ fn the_reference_is_on_top_and_what_is_off_scale_is_marked_not_flattened() {
     let first_output = lines.iter().position(|l| l.stroke == blue).unwrap();
     assert!(black[0] > first_output, "the reference after the output");
 }
+
+/// `ngpc plot a.csv b.csv` overlays run CSVs: each run labelled by its scenario and
+/// controller (by its file where two share a scenario), each source's reference drawn; a
+/// sweep CSV among them is refused by name.
+#[test]
+fn several_run_csvs_overlay_in_one_figure_labelled_by_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = |name: &str| crate::common::root().join(format!("models/scenarios/{name}.toml"));
+    for (name, csv) in [("coulomb-friction", "a.csv"), ("model-error", "b.csv")] {
+        let (code, _, err) = ngpc(
+            d,
+            &[
+                "run",
+                sc(name).to_str().unwrap(),
+                "--no-save",
+                "--duration",
+                "1",
+                "--csv",
+                csv,
+            ],
+        );
+        assert_eq!(code, 0, "{err}");
+    }
+    let (code, out, err) = ngpc(d, &["plot", "a.csv", "b.csv", "-o", "ab.svg"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let svg = std::fs::read_to_string(d.join("ab.svg")).unwrap();
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    for want in [
+        "coulomb-friction vs model-error",
+        "coulomb-friction: ngpc",
+        "coulomb-friction: pid-predictive",
+        "model-error: ngpc",
+        "model-error: pid-predictive",
+    ] {
+        assert!(texts.iter().any(|t| t == want), "{want} in {texts:?}");
+    }
+    // The same scenario twice: told apart by file.
+    std::fs::copy(d.join("a.csv"), d.join("c.csv")).unwrap();
+    let (code, _, err) = ngpc(d, &["plot", "a.csv", "c.csv", "-o", "ac.svg"]);
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(d.join("ac.svg")).unwrap();
+    assert!(svg.contains("a.csv: ngpc") && svg.contains("c.csv: ngpc"));
+    // A sweep CSV among them.
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "sweep",
+            sc("default").to_str().unwrap(),
+            "--set",
+            "plant.coulomb_n=0.1,0.2",
+            "--set",
+            "timing.duration_s=0.5",
+            "--csv",
+            "s.csv",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = ngpc(d, &["plot", "a.csv", "s.csv", "-o", "as.svg"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("s.csv: a sweep CSV"), "{err}");
+    assert!(!d.join("as.svg").exists());
+}

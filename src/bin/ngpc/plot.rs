@@ -12,8 +12,10 @@ pub const EXAMPLES: &str = "Examples:\n  ngpc compare models/scenarios/coulomb-f
 
 #[derive(clap::Args, Debug)]
 pub struct PlotArgs {
-    /// A CSV of `ngpc run/compare --csv` or of `ngpc sweep --csv`.
-    input: PathBuf,
+    /// A CSV of `ngpc run/compare --csv` or of `ngpc sweep --csv`; several run CSVs are
+    /// overlaid in one figure, each run labelled by its scenario and controller.
+    #[arg(required = true, num_args = 1..)]
+    inputs: Vec<PathBuf>,
     /// The picture: FILE.png or FILE.svg (default: the input's name with .png).
     #[arg(short, long, value_name = "FILE.png")]
     out: Option<PathBuf>,
@@ -35,7 +37,10 @@ pub struct PlotArgs {
 }
 
 pub fn exec(args: PlotArgs) -> Result<(), Failure> {
-    let input = args.input.as_path();
+    if args.inputs.len() > 1 {
+        return overlay(&args);
+    }
+    let input = args.inputs[0].as_path();
     let out = args
         .out
         .clone()
@@ -81,8 +86,42 @@ fn refuse_sweep_flags(args: &PlotArgs) -> Result<(), Failure> {
         Some((flag, _)) => Err(cli::bad_input(format!(
             "{flag}: only for a sweep CSV; {} is a run CSV (`ngpc run --csv`), drawn as the \
              paper's figure",
-            args.input.display()
+            args.inputs[0].display()
         ))),
         None => Ok(()),
     }
+}
+
+/// Several run CSVs overlaid: one figure, each run labelled by its source and controller.
+fn overlay(args: &PlotArgs) -> Result<(), Failure> {
+    refuse_sweep_flags(args)?;
+    let first = args.inputs[0].as_path();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| first.with_extension("png"));
+    let format = plot::Format::of(&out)?;
+    let inputs: Vec<(&str, &std::path::Path)> = args
+        .inputs
+        .iter()
+        .map(|p| ("an input", p.as_path()))
+        .collect();
+    check_distinct(&[("-o", &out)], &inputs)?;
+    let mut figs = Vec::new();
+    for p in &args.inputs {
+        match plot::read_csv(p)? {
+            plot::Table::Runs(fig) => figs.push((p.display().to_string(), fig)),
+            plot::Table::Sweep(_) => {
+                return Err(cli::bad_input(format!(
+                    "{}: a sweep CSV: several inputs overlay run CSVs (`ngpc run --csv`); plot a \
+                     sweep CSV alone",
+                    p.display()
+                )));
+            }
+        }
+    }
+    let fig = plot::overlay(figs).map_err(cli::bad_input)?;
+    let bytes = plot::run_picture(&fig, format)?;
+    cli::write_file(&out, &bytes)?;
+    cli::emit(&format!("wrote {}\n", out.display()))
 }

@@ -32,6 +32,9 @@ pub struct Curves {
     pub truth: Vec<f64>,
     /// The applied effort u.
     pub u: Vec<f64>,
+    /// Which of the overlaid run CSVs it came from (0 for a figure of one job): each source's
+    /// reference is drawn.
+    pub source: usize,
 }
 
 /// A run figure: its title, names, units and runs.
@@ -301,15 +304,19 @@ fn draw_output<DB: DrawingBackend>(
             Stroke::of_plant(&c.plant),
         )?;
     }
-    // The reference last, on top.
-    let reference = &fig.runs[0];
-    draw_line(
-        &mut ch,
-        envelope(&reference.t, &reference.r),
-        REFERENCE,
-        REFERENCE_WIDTH,
-        Stroke::Dashed,
-    )?;
+    // The reference last, on top: each source's (its first run's).
+    for (k, reference) in fig.runs.iter().enumerate() {
+        if fig.runs[..k].iter().any(|c| c.source == reference.source) {
+            continue;
+        }
+        draw_line(
+            &mut ch,
+            envelope(&reference.t, &reference.r),
+            REFERENCE,
+            REFERENCE_WIDTH,
+            Stroke::Dashed,
+        )?;
+    }
     Ok(())
 }
 
@@ -453,4 +460,65 @@ fn draw_effort<DB: DrawingBackend>(
         )?;
     }
     Ok(())
+}
+
+/// Several run CSVs' figures as one: each run labelled by its source (the scenario's name, or
+/// the file's where two sources share it) and its controller, a colour per such label, each
+/// source's reference drawn. Refused (naming both files) when their units differ: one axis
+/// cannot carry two units.
+pub fn overlay(figs: Vec<(String, RunFigure)>) -> Result<RunFigure, String> {
+    let Some((first_file, first)) = figs.first() else {
+        return Err("no run CSV to overlay".into());
+    };
+    for (file, f) in &figs[1..] {
+        for (what, a, b) in [
+            ("the output", &first.y_unit, &f.y_unit),
+            ("the disturbance", &first.b_unit, &f.b_unit),
+            ("the effort", &first.u_unit, &f.u_unit),
+        ] {
+            if a != b || (what == "the output" && first.y_name != f.y_name) {
+                return Err(format!(
+                    "{file}: {what} is `{} [{b}]` where {first_file} has `{} [{a}]`: runs on one \
+                     axis must share its quantity and unit",
+                    if what == "the output" {
+                        &f.y_name
+                    } else {
+                        what
+                    },
+                    if what == "the output" {
+                        &first.y_name
+                    } else {
+                        what
+                    },
+                ));
+            }
+        }
+    }
+    let names: Vec<String> = figs
+        .iter()
+        .map(|(file, f)| {
+            let shared = figs.iter().filter(|(_, g)| g.title == f.title).count() > 1;
+            if shared || f.title.is_empty() {
+                file.clone()
+            } else {
+                f.title.clone()
+            }
+        })
+        .collect();
+    let mut out = RunFigure {
+        title: names.join(" vs "),
+        y_name: first.y_name.clone(),
+        y_unit: first.y_unit.clone(),
+        b_unit: first.b_unit.clone(),
+        u_unit: first.u_unit.clone(),
+        runs: Vec::new(),
+    };
+    for (k, ((_, f), name)) in figs.into_iter().zip(&names).enumerate() {
+        for mut c in f.runs {
+            c.label = format!("{name}: {}", c.label);
+            c.source = k;
+            out.runs.push(c);
+        }
+    }
+    Ok(out)
 }
