@@ -194,3 +194,27 @@ fn the_help_defines_the_columns_and_sweep_says_what_it_records() {
         "{err}"
     );
 }
+
+/// The run's header prints no negative zero (a rounding residue of −1e-16 is no direction).
+#[test]
+fn the_run_header_prints_no_negative_zero() {
+    for sc in [
+        "models/scenarios/default.toml",
+        "models/scenarios/formula-duffing.toml",
+    ] {
+        let out = ngpc_ok(&root(), &["run", sc, "--no-save", "--duration", "0.2"]);
+        let header: Vec<&str> = out
+            .lines()
+            .take_while(|l| !l.starts_with("plant "))
+            .collect();
+        for l in &header {
+            assert!(!l.contains("-0.000"), "{sc}: {l}");
+        }
+        assert!(
+            header
+                .iter()
+                .any(|l| l.contains("gravity along it 0.0000 m/s^2")),
+            "{out}"
+        );
+    }
+}

@@ -210,6 +210,13 @@ pub(crate) fn is_formula(text: &str) -> bool {
         })
 }
 
+/// `x` rounded to `decimals` with the sign of a rounded zero dropped: printed with that many
+/// decimals it never reads `-0.000` (a rounding residue of −1e-16 is not a direction).
+fn no_negative_zero(x: f64, decimals: i32) -> f64 {
+    let p = 10f64.powi(decimals);
+    (x * p).round() / p + 0.0
+}
+
 /// An arm scenario is refused by the slider's reader, by name and line.
 fn refuse_arm(text: &str, path: &Path) -> Result<(), ScenarioError> {
     if !arm::is_arm(text) {
@@ -557,10 +564,13 @@ impl Scenario {
             ),
             format!(
                 "         axis ({:.3}, {:.3}, {:.3}), gravity along it {:.4} m/s^2, m = {} kg",
-                axis[0],
-                axis[1],
-                axis[2],
-                s.gravity_along_axis_m_s2(ngpc_sim::plant::engine::GRAVITY_M_S2),
+                no_negative_zero(axis[0], 3),
+                no_negative_zero(axis[1], 3),
+                no_negative_zero(axis[2], 3),
+                no_negative_zero(
+                    s.gravity_along_axis_m_s2(ngpc_sim::plant::engine::GRAVITY_M_S2),
+                    4
+                ),
                 Num(m.mass_kg())
             ),
             format!("nominal: {}", self.nominal.describe()),

@@ -154,7 +154,11 @@ fn row(o: &mut String, r: &Summary, w: usize, saturated: bool, equivalent: Optio
             String::new()
         },
         match r.status {
-            Status::Interrupted => format!("  (interrupted at t = {} s)", Num(r.sim_time_s)),
+            // The time as the run's ticks reach it, not its sum's last digits.
+            Status::Interrupted => format!(
+                "  (interrupted at t = {} s)",
+                Num(ngpc_testbed::numbers::round_sig(r.sim_time_s, 12))
+            ),
             _ => String::new(),
         }
     );

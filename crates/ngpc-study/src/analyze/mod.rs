@@ -538,7 +538,10 @@ fn scenario_notes(sc: &Scenario, sampled: bool) -> Vec<String> {
              up to the Nyquist frequency {} rad/s; the delay margin is a continuous delay added \
              to it",
             Num(sc.period_s()),
-            Num(std::f64::consts::PI / sc.period_s())
+            Num(ngpc_sim::numbers::round_sig(
+                std::f64::consts::PI / sc.period_s(),
+                6
+            ))
         ));
     }
     notes
