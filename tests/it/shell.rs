@@ -218,3 +218,33 @@ fn the_run_header_prints_no_negative_zero() {
         );
     }
 }
+
+/// `check` says how far it is on a terminal (indicatif, on stderr), and writes nothing of it
+/// into a pipe: run under `script` (a pseudo-terminal) the bar is there, piped it is not.
+#[test]
+fn check_shows_its_progress_on_a_terminal_only() {
+    let args = [
+        "check",
+        "models/scenarios/default.toml",
+        "models/scenarios/damper.toml",
+        "--baseline",
+        "models/baselines",
+    ];
+    let (code, out, err) = crate::common::ngpc_in(&root(), &args);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(err.is_empty(), "nothing on a piped stderr: {err:?}");
+    assert_eq!(out.matches("ok ").count(), 2, "{out}");
+    let line = format!("{} {}", env!("CARGO_BIN_EXE_ngpc"), args.join(" "));
+    let tty = Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(
+        tty.status.success(),
+        "{}",
+        String::from_utf8_lossy(&tty.stderr)
+    );
+    let seen = String::from_utf8_lossy(&tty.stdout);
+    assert!(seen.contains("baselines checked"), "{seen}");
+}

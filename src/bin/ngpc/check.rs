@@ -46,6 +46,15 @@ pub fn exec(args: CheckArgs) -> Result<(), Failure> {
     // Each baseline's line as it is checked; a closed stdout does not stop the check, and
     // does not hide what moved or an interrupt.
     let mut emitted = Ok(());
+    // How far it is, on stderr and only on a terminal (indicatif draws nothing into a pipe or
+    // a file), the baselines' lines printed above it.
+    let bar = indicatif::ProgressBar::new(plan.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} baselines checked, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let mut each = |r: &CheckResult| {
         if emitted.is_ok() {
             let ok = if r.moved.is_empty() { "ok" } else { "MOVED" };
@@ -54,10 +63,13 @@ pub fn exec(args: CheckArgs) -> Result<(), Failure> {
             } else {
                 ""
             };
-            emitted = cli::emit(&format!("{ok:<4} {}{note}\n", r.path.display()));
+            emitted = bar.suspend(|| cli::emit(&format!("{ok:<4} {}{note}\n", r.path.display())));
         }
+        bar.inc(1);
     };
-    let done = check::check_all(&plan, Some(&interrupt), &mut each)?;
+    let done = check::check_all(&plan, Some(&interrupt), &mut each);
+    bar.finish_and_clear();
+    let done = done?;
     let checked = done.results.len();
     let named = |keep: fn(&CheckResult) -> bool| -> Vec<String> {
         let r = done.results.iter().filter(|r| keep(r));
