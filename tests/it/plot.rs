@@ -737,14 +737,30 @@ fn heat_map_labels_stay_inside_their_panels_and_clear_of_each_other() {
     let svg = plot_svg(d, &["plot", "long.csv", "-o", "long.svg"]);
     let texts = svg_texts(&svg);
     assert!(texts.len() > 40, "{} texts", texts.len());
-    // The picture: 1100 × 650, the colour bar the last 170 px, the panels 2 × 2 beside it.
-    let (pw, ph) = (930.0 / 2.0, 650.0 / 2.0);
+    // The picture: 1100 × 650, its title across the top, under it the colour bar the last
+    // 170 px and the panels 2 × 2 beside it.
+    let title = texts
+        .iter()
+        .find(|t| {
+            t.text
+                .starts_with("steady_state_error over plant.coulomb_n and")
+        })
+        .unwrap_or_else(|| {
+            panic!(
+                "a title in {:?}",
+                texts.iter().map(|t| &t.text).collect::<Vec<_>>()
+            )
+        });
+    let top = title.bbox.3;
+    let (pw, ph) = (930.0 / 2.0, (650.0 - top) / 2.0);
     for t in &texts {
-        let panel = if t.x >= 930.0 {
-            (930.0, 0.0, 1100.0, 650.0)
+        let panel = if std::ptr::eq(t, title) {
+            (0.0, 0.0, 1100.0, top)
+        } else if t.x >= 930.0 {
+            (930.0, top, 1100.0, 650.0)
         } else {
-            let (c, r) = ((t.x / pw).floor(), (t.y / ph).floor());
-            (c * pw, r * ph, (c + 1.0) * pw, (r + 1.0) * ph)
+            let (c, r) = ((t.x / pw).floor(), ((t.y - top) / ph).floor());
+            (c * pw, top + r * ph, (c + 1.0) * pw, top + (r + 1.0) * ph)
         };
         assert!(
             inside(t.bbox, panel, 1.0),

@@ -142,6 +142,24 @@ pub(super) fn draw_heat_maps<DB: DrawingBackend>(
     yk: usize,
 ) -> DrawResult {
     let (w, _) = root.dim_in_pixel();
+    // The figure's title: the metric over both keys, and the scenario where the CSV says it.
+    let title = match &t.about.scenario {
+        Some(sc) => format!(
+            "{} over {} and {} ({sc})",
+            plan.metric_name, t.keys[plan.x], t.keys[yk]
+        ),
+        None => format!(
+            "{} over {} and {}",
+            plan.metric_name, t.keys[plan.x], t.keys[yk]
+        ),
+    };
+    let size = fitting_size(root, &title, 20, 11, w.saturating_sub(20)).unwrap_or(11);
+    let root = root
+        .titled(
+            &cut_to(root, &title, size, w.saturating_sub(20)),
+            ("sans-serif", size),
+        )
+        .map_err(err)?;
     let (plots, bar) = root.split_horizontally(w.saturating_sub(170));
     let n = plan.series.len().max(1);
     let cols = (n as f64).sqrt().ceil() as usize;
@@ -184,6 +202,35 @@ pub(super) fn draw_heat_maps<DB: DrawingBackend>(
         notes.push("*: some runs never settle (the mean of the others)".to_owned());
     }
     draw_colour_bar(&bar, &grid, &notes)
+}
+
+/// A linear colour bar's ticks: round values (a step of 1, 2 or 5 times a power of ten, four
+/// to ten of them) inside `[lo, hi]`, each labelled to the step's digits; one for a flat metric.
+fn round_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
+    if !(hi > lo && lo.is_finite() && hi.is_finite()) {
+        return vec![(lo, sig_text_fixed(lo, 3, false))];
+    }
+    let raw = (hi - lo) / 5.0;
+    let p = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * p);
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last)
+        .map(|k| {
+            let v = k as f64 * step + 0.0;
+            let text = if (1e-3..1e6).contains(&step) {
+                format!("{v:.decimals$}")
+            } else {
+                sig_text_fixed(v, 3, false)
+            };
+            (v, text)
+        })
+        .collect()
 }
 
 /// The font size of a heat map's tick labels, px, before they are shrunk to fit.
@@ -467,14 +514,7 @@ fn draw_colour_bar<DB: DrawingBackend>(
     let ticks: Vec<(f64, String)> = if plan.log {
         log_ticks(lo, hi)
     } else {
-        // Five ticks; a flat metric has one.
-        let n = if hi > lo { 4 } else { 0 };
-        (0..=n)
-            .map(|k| {
-                let v = lo + k as f64 / n.max(1) as f64 * (hi - lo);
-                (v, sig_text_fixed(v, 3, false))
-            })
-            .collect()
+        round_ticks(lo, hi)
     };
     for (v, text) in ticks {
         let f = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
@@ -550,6 +590,20 @@ mod tests {
             assert_eq!(index_of(&axis, x), search, "x = {x}");
         }
         assert_eq!(index_of(&[], 1.0), None);
+    }
+
+    #[test]
+    fn a_linear_colour_bar_reads_round_values() {
+        let texts =
+            |lo, hi| -> Vec<String> { round_ticks(lo, hi).into_iter().map(|(_, t)| t).collect() };
+        // The bar: 4.54 to 8.87 reads 5, 6, 7, 8 (not 4.54, 5.62, 6.71, …).
+        assert_eq!(texts(4.54, 8.87), ["5", "6", "7", "8"]);
+        assert_eq!(texts(0.0, 1.0), ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
+        assert_eq!(texts(-0.013, 0.021), ["-0.01", "0.00", "0.01", "0.02"]);
+        assert_eq!(texts(3.0, 3.0).len(), 1);
+        for (v, _) in round_ticks(4.54, 8.87) {
+            assert!((4.54..=8.87).contains(&v));
+        }
     }
 
     #[test]
