@@ -671,3 +671,30 @@ fn ngpc_analyze_plot_draws_the_loop_its_json_reports() {
     );
     assert!(ring_db.abs() < 0.3, "ring at {ring_db} dB");
 }
+
+/// `ngpc analyze --plot` of a formula model says its units: the measured points' amplitudes
+/// in u's unit (`units.u = "A^2"` on the maglev), the operating point with the output's.
+#[test]
+fn the_loop_picture_says_the_models_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = crate::common::root().join("models/scenarios/maglev.toml");
+    let (code, out, err) = crate::common::ngpc_in(
+        dir.path(),
+        &["analyze", sc.to_str().unwrap(), "--plot", "l.svg"],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let svg = std::fs::read_to_string(dir.path().join("l.svg")).unwrap();
+    let amplitudes: Vec<&str> = svg
+        .split("amplitude ")
+        .skip(1)
+        .map(|rest| rest.split('<').next().unwrap_or("").trim())
+        .collect();
+    assert!(!amplitudes.is_empty(), "a legend of amplitudes");
+    for a in &amplitudes {
+        assert!(a.ends_with(" A^2"), "`amplitude {a}` in u's unit, A^2");
+    }
+    assert!(
+        svg.contains("at rest at -0.002 m ("),
+        "the operating point with its unit"
+    );
+}

@@ -27,7 +27,11 @@ pub struct Outputs {
 pub const PICTURE_POINTS: usize = 600;
 
 /// The picture of `report`: each loop's linear L over its table's range, measured points.
-pub fn picture(report: &Report, format: ngpc_output::plot::Format) -> Result<Vec<u8>, OutputError> {
+pub fn picture(
+    report: &Report,
+    (output_unit, input_unit): (&str, &str),
+    format: ngpc_output::plot::Format,
+) -> Result<Vec<u8>, OutputError> {
     use ngpc_output::plot::{LoopCurve, Margins as PlotMargins, MeasuredPoint, frequency_picture};
     let lines: Vec<Vec<(f64, Complex<f64>)>> = report
         .controllers
@@ -78,14 +82,19 @@ pub fn picture(report: &Report, format: ngpc_output::plot::Format) -> Result<Vec
             },
         })
         .collect();
+    // The output's value with its unit (none for a formula model without one), and the
+    // injection's amplitudes in u's own unit.
+    let at = match output_unit {
+        "" => format!("{}", Num(report.operating_point.output)),
+        unit => format!("{} {unit}", Num(report.operating_point.output)),
+    };
     let title = format!(
-        "{}: loop L = -u_c/u_p at rest at {} ({} loop, T = {} s)",
+        "{}: loop L = -u_c/u_p at rest at {at} ({} loop, T = {} s)",
         report.scenario,
-        Num(report.operating_point.output),
         report.loop_mode,
         Num(report.period_s)
     );
-    frequency_picture(&title, "u", &curves, format)
+    frequency_picture(&title, input_unit, &curves, format)
 }
 
 /// `ngpc analyze` of a loaded scenario: linearises and measures its loops, and writes the
@@ -140,7 +149,8 @@ pub fn run(sc: &Scenario, opts: &Options<'_>, out: &Outputs) -> Result<Report, F
         t.write_all((text + "\n").as_bytes())?;
     }
     if let (Some(t), Some(f)) = (&plot, format) {
-        t.write_all(&picture(&report, f)?)?;
+        let units = (sc.naming.output_unit(), sc.naming.input_unit());
+        t.write_all(&picture(&report, units, f)?)?;
     }
     let save = rec
         .map(measure::Recorder::finish_uncommitted)
