@@ -234,7 +234,9 @@ fn raw_runs<'py>(py: Python<'py>, sc: &Scenario, done: &run::Done) -> PyResult<V
         let units = PyDict::new(py);
         for s in ngpc_testbed::output::csv::columns(&[r.trace.info]) {
             let name = sc.naming.name(s);
-            signals.set_item(&*name, PyArray1::from_slice(py, r.trace.col(s)))?;
+            // As the CSV writes them: no negative zero (+ 0.0 changes nothing else).
+            let v: Vec<f64> = r.trace.col(s).iter().map(|x| x + 0.0).collect();
+            signals.set_item(&*name, PyArray1::from_vec(py, v))?;
             units.set_item(&*name, &*sc.naming.unit(s))?;
         }
         out.push((
@@ -359,7 +361,7 @@ fn run_arm<'py>(
         for (i, j) in sc.spec.joints.iter().enumerate() {
             for s in arm_signals(sc) {
                 let name = format!("{}_{}", s.name, j.name);
-                let v: Vec<f64> = rows.iter().map(|x| s.of(x, i)).collect();
+                let v: Vec<f64> = rows.iter().map(|x| s.of(x, i) + 0.0).collect();
                 signals.set_item(&name, PyArray1::from_vec(py, v))?;
                 units.set_item(&name, ngpc_testbed::output::arm::unit_of(sc, i, s))?;
             }

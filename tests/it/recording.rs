@@ -497,7 +497,8 @@ fn check_latest_at(entity: &str, samples: &[(i64, f64)], ticks: &[(i64, &str)]) 
             );
         } else {
             let want: f64 = cell.parse().unwrap();
-            assert_eq!(got.to_bits(), want.to_bits(), "{entity} tick {k}");
+            // Bit for bit, but the CSV writes a −0.0 as 0 (no negative zero in a file).
+            assert_eq!((got + 0.0).to_bits(), want.to_bits(), "{entity} tick {k}");
         }
     }
     samples.len()

@@ -248,3 +248,30 @@ fn check_shows_its_progress_on_a_terminal_only() {
     let seen = String::from_utf8_lossy(&tty.stdout);
     assert!(seen.contains("baselines checked"), "{seen}");
 }
+
+/// A run CSV holds no negative zero, a slider's or an arm's: a cell of −0.0 is written `0`.
+#[test]
+fn a_run_csv_holds_no_negative_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    for (sc, csv) in [
+        ("models/scenarios/default.toml", "s.csv"),
+        ("models/arms/two-link-exact.toml", "a.csv"),
+    ] {
+        let sc = root().join(sc).display().to_string();
+        crate::common::ngpc_ok(
+            dir.path(),
+            &["run", &sc, "--no-save", "--duration", "2", "--csv", csv],
+        );
+        let text = std::fs::read_to_string(dir.path().join(csv)).unwrap();
+        let zeros = text
+            .lines()
+            .flat_map(|l| l.split(','))
+            .filter(|c| *c == "-0" || *c == "-0.0")
+            .count();
+        assert_eq!(zeros, 0, "{csv}");
+        assert!(
+            text.lines().flat_map(|l| l.split(',')).any(|c| c == "0"),
+            "{csv} has zeros"
+        );
+    }
+}

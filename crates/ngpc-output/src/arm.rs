@@ -178,7 +178,8 @@ fn cell(x: f64) -> String {
     if x.is_nan() {
         String::new()
     } else {
-        shortest_text(x)
+        // No negative zero in a file (+ 0.0 turns −0.0 into 0.0 and nothing else).
+        shortest_text(x + 0.0)
     }
 }
 

@@ -246,7 +246,8 @@ impl CsvSegment {
         for s in &self.cols {
             self.cell.clear();
             if trace.has(*s) {
-                let v = trace.col(*s)[k];
+                // No negative zero in a file (+ 0.0 turns −0.0 into 0.0 and nothing else).
+                let v = trace.col(*s)[k] + 0.0;
                 if v.is_finite() {
                     let _ = write!(self.cell, "{v}");
                 } else {
