@@ -254,20 +254,28 @@ fn run_one(
     Ok(result)
 }
 
-/// Runs every controller (or those labelled in `only`) on each plant, the outputs planned
-/// before any run and fed while the runs run, then committed all or none.
-pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, StudyError> {
-    if let Some(l) = req
-        .only
+/// Every label in `only` (`--controller`) is one of the scenario's controllers, else the
+/// refusal lists them.
+pub(crate) fn check_labels(sc: &ArmScenario, only: &[String]) -> Result<(), StudyError> {
+    match only
         .iter()
         .find(|l| !sc.controllers.iter().any(|c| &c.label == *l))
     {
-        let labels: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
-        return Err(StudyError::Refused(format!(
-            "--controller {l}: the scenario has no controller labelled so; it has {}",
-            labels.join(", ")
-        )));
+        Some(l) => {
+            let labels: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
+            Err(StudyError::Refused(format!(
+                "--controller {l}: the scenario has no controller labelled so; it has {}",
+                labels.join(", ")
+            )))
+        }
+        None => Ok(()),
     }
+}
+
+/// Runs every controller (or those labelled in `only`) on each plant, the outputs planned
+/// before any run and fed while the runs run, then committed all or none.
+pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, StudyError> {
+    check_labels(sc, req.only)?;
     if let Some(d) = req.duration_s {
         let period = sc.step_s * sc.period_steps as f64;
         ngpc_scenario::check_duration(d, sc.step_s, period).map_err(|e| {

@@ -459,16 +459,7 @@ pub fn analyze(
     only: &[String],
     stop: Option<&AtomicUsize>,
 ) -> Result<ArmAnalysis, StudyError> {
-    if let Some(l) = only
-        .iter()
-        .find(|l| !sc.controllers.iter().any(|c| &c.label == *l))
-    {
-        let labels: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
-        return Err(StudyError::Refused(format!(
-            "--controller {l}: the scenario has no controller labelled so; it has {}",
-            labels.join(", ")
-        )));
-    }
+    crate::arm::check_labels(sc, only)?;
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed) != 0);
     let mut out = Vec::new();
     for c in sc

@@ -8,8 +8,8 @@ use plotters::prelude::*;
 
 use super::runs::time_panel;
 use super::{
-    DrawResult, Entry, LEGEND_W, REFERENCE, REFERENCE_WIDTH, Stroke, colour, cut_to, draw_legend,
-    draw_line, envelope, err, fitting_size, range_of,
+    DrawResult, Entry, LEGEND_W, REFERENCE, REFERENCE_WIDTH, Stroke, colour, draw_legend,
+    draw_line, envelope, first_appearance, range_of, titled_figure,
 };
 
 /// One run's curves, per joint.
@@ -45,34 +45,15 @@ pub fn arm_size(joints: usize) -> (u32, u32) {
 }
 
 fn controllers(fig: &ArmFigure) -> (Vec<&str>, Vec<usize>) {
-    let mut names: Vec<&str> = Vec::new();
-    let of = fig
-        .runs
-        .iter()
-        .map(|c| match names.iter().position(|n| *n == c.label) {
-            Some(i) => i,
-            None => {
-                names.push(&c.label);
-                names.len() - 1
-            }
-        })
-        .collect();
-    (names, of)
+    first_appearance(fig.runs.iter().map(|c| c.label.as_str()))
 }
 
 pub(super) fn draw_arm<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     fig: &ArmFigure,
 ) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
     let (w, _) = root.dim_in_pixel();
-    let title_size = fitting_size(root, &fig.title, 24, 12, w.saturating_sub(20)).unwrap_or(12);
-    let root = root
-        .titled(
-            &cut_to(root, &fig.title, title_size, w.saturating_sub(20)),
-            ("sans-serif", title_size),
-        )
-        .map_err(err)?;
+    let root = titled_figure(root, &fig.title)?;
     let (plots, legend) = root.split_horizontally(w.saturating_sub(LEGEND_W));
     let rows = plots.split_evenly((fig.joints.len().max(1), 3));
     let t0 = fig

@@ -452,6 +452,40 @@ pub(crate) const REFERENCE: RGBColor = RGBColor(0, 0, 0);
 /// The reference's width, px.
 pub(crate) const REFERENCE_WIDTH: u32 = 2;
 
+/// A time figure's area: white, `title` across its top (shrunk from 24 px to fit, cut below
+/// 12 px), the rest of it returned for the plots and the legend.
+pub(crate) fn titled_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    root.fill(&WHITE).map_err(err)?;
+    let (w, _) = root.dim_in_pixel();
+    let size = fitting_size(root, title, 24, 12, w.saturating_sub(20)).unwrap_or(12);
+    root.titled(
+        &cut_to(root, title, size, w.saturating_sub(20)),
+        ("sans-serif", size),
+    )
+    .map_err(err)
+}
+
+/// The distinct `labels` in first-appearance order, and each label's index among them (a
+/// colour per controller, whatever its plant).
+pub(crate) fn first_appearance<'a>(
+    labels: impl Iterator<Item = &'a str>,
+) -> (Vec<&'a str>, Vec<usize>) {
+    let mut names: Vec<&str> = Vec::new();
+    let of = labels
+        .map(|l| match names.iter().position(|n| *n == l) {
+            Some(i) => i,
+            None => {
+                names.push(l);
+                names.len() - 1
+            }
+        })
+        .collect();
+    (names, of)
+}
+
 /// A legend entry: its text, colour, line width and stroke.
 pub(crate) type Entry = (String, RGBColor, u32, Stroke);
 

@@ -7,7 +7,8 @@ use plotters::prelude::*;
 
 use super::{
     Chart, DrawResult, Entry, LEGEND_W, OffScale, REFERENCE, REFERENCE_WIDTH, Stroke, colour,
-    cut_to, draw_legend, draw_line, envelope, err, fitting_size, range_of, tick_label, within,
+    cut_to, draw_legend, draw_line, envelope, err, first_appearance, fitting_size, range_of,
+    tick_label, titled_figure, within,
 };
 use crate::style::DISTURBANCE_RANGE_FROM;
 use ngpc_sim::numbers::sig_text;
@@ -177,19 +178,7 @@ const WIDTH: u32 = 2;
 
 /// The controllers of `fig` in first-appearance order, and each run's index among them.
 fn controllers(fig: &RunFigure) -> (Vec<&str>, Vec<usize>) {
-    let mut names: Vec<&str> = Vec::new();
-    let of = fig
-        .runs
-        .iter()
-        .map(|c| match names.iter().position(|n| *n == c.label) {
-            Some(i) => i,
-            None => {
-                names.push(&c.label);
-                names.len() - 1
-            }
-        })
-        .collect();
-    (names, of)
+    first_appearance(fig.runs.iter().map(|c| c.label.as_str()))
 }
 
 /// The runs in drawing order: the engine's first, so the model's dashes lie on them and the
@@ -204,15 +193,8 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     fig: &RunFigure,
 ) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
     let (w, _) = root.dim_in_pixel();
-    let title_size = fitting_size(root, &fig.title, 24, 12, w.saturating_sub(20)).unwrap_or(12);
-    let root = root
-        .titled(
-            &cut_to(root, &fig.title, title_size, w.saturating_sub(20)),
-            ("sans-serif", title_size),
-        )
-        .map_err(err)?;
+    let root = titled_figure(root, &fig.title)?;
     let (plots, legend) = root.split_horizontally(w.saturating_sub(LEGEND_W));
     let panels = plots.split_evenly((3, 1));
     let last = |c: &Curves| {

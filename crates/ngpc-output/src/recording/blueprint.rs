@@ -173,18 +173,11 @@ impl Layout {
     }
 }
 
-/// The layout, logged to a blueprint store of its own and sent through `rec`: the 3D view
-/// (where `scene`: a carriage on a rail) beside three linked plots (the output with its
-/// reference; the disturbance estimate with its truths; the control effort), named as
-/// `naming` names the signals, each plot's legend in the corner its data crosses least, the
-/// disturbance plot's range on its steady state. Written with the blueprint archetypes
-/// (rerun 0.36's `TimeSeriesView` has no setter for a legend or an axis).
-pub fn send_blueprint(
+/// A blueprint for `rec`: a layout to build (by `build`), then sent as the recording's active
+/// and default blueprint.
+fn with_layout(
     rec: &RecordingStream,
-    runs: &[RunDesc],
-    extents: &Extents,
-    naming: &Naming,
-    scene: bool,
+    build: impl FnOnce(&mut Layout) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
     let seed = rec
         .store_info()
@@ -196,13 +189,7 @@ pub fn send_blueprint(
         .memory()?;
     bp.set_time_sequence("blueprint", 0);
     let mut layout = Layout { bp, seed, next: 0 };
-    let plot_paths = layout.plots(runs, extents, naming)?;
-    let view3d = if scene {
-        Some(layout.view("3D", "slider", "/world", vec!["$origin/**".into()])?)
-    } else {
-        None
-    };
-    layout.arrange(view3d.as_deref(), &plot_paths)?;
+    build(&mut layout)?;
     layout.bp.flush_blocking()?;
     let msgs = storage.take();
     let blueprint_id = msgs
@@ -220,6 +207,31 @@ pub fn send_blueprint(
     Ok(())
 }
 
+/// The layout, logged to a blueprint store of its own and sent through `rec`: the 3D view
+/// (where `scene`: a carriage on a rail) beside three linked plots (the output with its
+/// reference; the disturbance estimate with its truths; the control effort), named as
+/// `naming` names the signals, each plot's legend in the corner its data crosses least, the
+/// disturbance plot's range on its steady state. Written with the blueprint archetypes
+/// (rerun 0.36's `TimeSeriesView` has no setter for a legend or an axis).
+pub fn send_blueprint(
+    rec: &RecordingStream,
+    runs: &[RunDesc],
+    extents: &Extents,
+    naming: &Naming,
+    scene: bool,
+) -> anyhow::Result<()> {
+    with_layout(rec, |layout| {
+        let plot_paths = layout.plots(runs, extents, naming)?;
+        let view3d = if scene {
+            Some(layout.view("3D", "slider", "/world", vec!["$origin/**".into()])?)
+        } else {
+            None
+        };
+        layout.arrange(view3d.as_deref(), &plot_paths)?;
+        Ok(())
+    })
+}
+
 /// An arm recording's layout: the 3D view of every run's arm beside one row per joint of
 /// three plots — the joint's position with its reference, its effort, its disturbance
 /// estimate with the true disturbance — each plot showing every run (`bases`:
@@ -229,72 +241,50 @@ pub fn send_arm_blueprint(
     joints: &[(String, String, String)],
     bases: &[String],
 ) -> anyhow::Result<()> {
-    let seed = rec
-        .store_info()
-        .map(|i| i.store_id.recording_id().to_string())
-        .unwrap_or_default();
-    let (bp, storage) = RecordingStreamBuilder::new(APP_ID)
-        .recording_id(format!("{seed}-blueprint"))
-        .blueprint()
-        .memory()?;
-    bp.set_time_sequence("blueprint", 0);
-    let mut layout = Layout { bp, seed, next: 0 };
-    let mut rows = Vec::new();
-    for (joint, pos_unit, effort_unit) in joints {
-        let mut cells = Vec::new();
-        for (title, signals) in [
-            (
-                format!("{joint}: q and y_d [{pos_unit}]"),
-                &["q", "q_ref"][..],
-            ),
-            (format!("{joint}: tau [{effort_unit}]"), &["tau"][..]),
-            (
-                format!("{joint}: d^ and true d [{effort_unit}]"),
-                &["d_hat", "d_true"][..],
-            ),
-        ] {
-            let contents = bases
-                .iter()
-                .flat_map(|b| signals.iter().map(move |s| format!("+ /{b}/{joint}/{s}")))
-                .collect();
-            let path = layout.view("TimeSeries", &title, "/", contents)?;
-            // The run names once per row, on its position plot (a legend on every plot of a
-            // seven-joint arm would cover the data).
-            let first = cells.is_empty();
+    with_layout(rec, |layout| {
+        let mut rows = Vec::new();
+        for (joint, pos_unit, effort_unit) in joints {
+            let mut cells = Vec::new();
+            for (title, signals) in [
+                (
+                    format!("{joint}: q and y_d [{pos_unit}]"),
+                    &["q", "q_ref"][..],
+                ),
+                (format!("{joint}: tau [{effort_unit}]"), &["tau"][..]),
+                (
+                    format!("{joint}: d^ and true d [{effort_unit}]"),
+                    &["d_hat", "d_true"][..],
+                ),
+            ] {
+                let contents = bases
+                    .iter()
+                    .flat_map(|b| signals.iter().map(move |s| format!("+ /{b}/{joint}/{s}")))
+                    .collect();
+                let path = layout.view("TimeSeries", &title, "/", contents)?;
+                // The run names once per row, on its position plot (a legend on every plot of a
+                // seven-joint arm would cover the data).
+                let first = cells.is_empty();
+                layout.bp.log(
+                    format!("{path}/PlotLegend"),
+                    &PlotLegend::new()
+                        .with_corner(Corner2D::RightBottom)
+                        .with_visible(first),
+                )?;
+                cells.push(path);
+            }
+            let row = layout.id();
+            let row_path = format!("container/{}", row.0);
             layout.bp.log(
-                format!("{path}/PlotLegend"),
-                &PlotLegend::new()
-                    .with_corner(Corner2D::RightBottom)
-                    .with_visible(first),
+                row_path.as_str(),
+                &ContainerBlueprint::new(ContainerKind::Horizontal)
+                    .with_contents(cells.iter().map(|p| IncludedContent(p.as_str().into()))),
             )?;
-            cells.push(path);
+            rows.push(row_path);
         }
-        let row = layout.id();
-        let row_path = format!("container/{}", row.0);
-        layout.bp.log(
-            row_path.as_str(),
-            &ContainerBlueprint::new(ContainerKind::Horizontal)
-                .with_contents(cells.iter().map(|p| IncludedContent(p.as_str().into()))),
-        )?;
-        rows.push(row_path);
-    }
-    let view3d = layout.view("3D", "arm", "/world", vec!["$origin/**".into()])?;
-    layout.arrange(Some(&view3d), &rows)?;
-    layout.bp.flush_blocking()?;
-    let msgs = storage.take();
-    let blueprint_id = msgs
-        .first()
-        .map(|m| m.store_id().clone())
-        .ok_or_else(|| anyhow::anyhow!("the blueprint stream is empty"))?;
-    rec.send_blueprint(
-        msgs,
-        rerun::external::re_log_types::BlueprintActivationCommand {
-            blueprint_id,
-            make_active: true,
-            make_default: true,
-        },
-    );
-    Ok(())
+        let view3d = layout.view("3D", "arm", "/world", vec!["$origin/**".into()])?;
+        layout.arrange(Some(&view3d), &rows)?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

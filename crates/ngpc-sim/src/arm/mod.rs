@@ -318,19 +318,12 @@ pub fn run_arm(
     let mut sensors = joint_sensors(job.sensors, period, job.seed);
     for k in 0..=ticks {
         let t = t0 + k as f64 * period;
-        if let Some(sig) = job
-            .stop
-            .map(|s| s.load(Ordering::Relaxed))
-            .filter(|&s| s != 0)
-        {
+        if let Some(sig) = stop_signal(job) {
             rec.trace.interrupted = Some(sig);
             break;
         }
         let truth = plant.measure();
-        if let Some(joint) = (0..n).find(|&i| !(truth.q[i].is_finite() && truth.qd[i].is_finite()))
-        {
-            return Err(ArmRunError::Diverged { time_s: t, joint });
-        }
+        check_finite(&truth, n, t)?;
         let s = seen(sensors.as_mut(), &truth, n);
         let r = sample(job.references, n, t);
         if k == 0 {
@@ -343,20 +336,7 @@ pub fn run_arm(
         let tau = plant.command(&out.tau);
         let load = load_at(job.loads, n, t);
         plant.set_load(&load);
-        let mut row = ArmRow {
-            t,
-            q: truth.q,
-            qd: truth.qd,
-            q_ref: r.q,
-            tau,
-            tau_commanded: out.tau,
-            d_hat: out.d_hat,
-            d_true: [f64::NAN; MAX_DOF],
-            load,
-            friction: [f64::NAN; MAX_DOF],
-            q_meas: s.q,
-            qd_meas: s.qd,
-        };
+        let mut row = row_of(t, (&truth, &s), &r, &out, tau, load);
         if k == ticks {
             rec.push(k, row, plant);
             break;
@@ -369,10 +349,7 @@ pub fn run_arm(
             }
             plant.step();
             if step == 0 {
-                let after = plant.measure();
-                let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - truth.qd[i]) / h);
-                row.d_true = true_disturbance(job.nominal, &truth.q, &truth.qd, &qdd, &tau);
-                row.friction = plant.joint_friction();
+                after_step(&mut row, job.nominal, plant, &truth, h);
             }
         }
         rec.push(k, row, plant);
@@ -402,33 +379,24 @@ pub fn run_arm_continuous(
     let load = |t: f64| load_at(loads, n, t);
     for k in 0..=ticks {
         let t = t0 + k as f64 * h;
-        if let Some(sig) = job
-            .stop
-            .map(|s| s.load(Ordering::Relaxed))
-            .filter(|&s| s != 0)
-        {
+        if let Some(sig) = stop_signal(job) {
             rec.trace.interrupted = Some(sig);
             break;
         }
         let s = plant.measure();
-        if let Some(joint) = (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
-            return Err(ArmRunError::Diverged { time_s: t, joint });
-        }
+        check_finite(&s, n, t)?;
         let r = sample(job.references, n, t);
         if k == ticks {
             let out = ctrl.law(&s.q, &s.qd, &r);
             let tau = plant.command(&out.tau);
-            let row = row_of(t, &s, &r, &out, tau, load(t));
+            let row = row_of(t, (&s, &s), &r, &out, tau, load(t));
             rec.push(k, row, plant);
             break;
         }
         let out = plant.step_closed(ctrl, &reference, &load);
         let tau = plant.command(&out.tau);
-        let mut row = row_of(t, &s, &r, &out, tau, load(t));
-        let after = plant.measure();
-        let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - s.qd[i]) / h);
-        row.d_true = true_disturbance(job.nominal, &s.q, &s.qd, &qdd, &tau);
-        row.friction = plant.joint_friction();
+        let mut row = row_of(t, (&s, &s), &r, &out, tau, load(t));
+        after_step(&mut row, job.nominal, plant, &s, h);
         rec.push(k, row, plant);
         rec.flush(job, ARM_BATCH_ROWS)?;
     }
@@ -437,9 +405,27 @@ pub fn run_arm_continuous(
     rec.finish(job, end_s, (&end.q, n))
 }
 
+/// The signal set in the job's stop token, if one is.
+fn stop_signal(job: &ArmJob<'_>) -> Option<usize> {
+    job.stop
+        .map(|s| s.load(Ordering::Relaxed))
+        .filter(|&s| s != 0)
+}
+
+/// The run's divergence at time `t`: the first joint whose state is not finite.
+fn check_finite(s: &ArmState, n: usize, t: f64) -> Result<(), ArmRunError> {
+    match (0..n).find(|&i| !(s.q[i].is_finite() && s.qd[i].is_finite())) {
+        Some(joint) => Err(ArmRunError::Diverged { time_s: t, joint }),
+        None => Ok(()),
+    }
+}
+
+/// A tick's row: the `truth` and what the controller saw (`seen`), the reference, the law's
+/// output, the efforts applied and the loads; the truths of the step after it are
+/// [`after_step`]'s.
 fn row_of(
     t: f64,
-    s: &crate::plant::arm::ArmState,
+    (truth, seen): (&ArmState, &ArmState),
     r: &ArmRef,
     out: &ngpc_core::arm::ArmOutput,
     tau: Vec8,
@@ -447,8 +433,8 @@ fn row_of(
 ) -> ArmRow {
     ArmRow {
         t,
-        q: s.q,
-        qd: s.qd,
+        q: truth.q,
+        qd: truth.qd,
         q_ref: r.q,
         tau,
         tau_commanded: out.tau,
@@ -456,9 +442,18 @@ fn row_of(
         d_true: [f64::NAN; MAX_DOF],
         load,
         friction: [f64::NAN; MAX_DOF],
-        q_meas: s.q,
-        qd_meas: s.qd,
+        q_meas: seen.q,
+        qd_meas: seen.qd,
     }
+}
+
+/// After the first physics step of a tick from `before`: the true lumped disturbance with
+/// q̈ that step's mean acceleration, and the joint friction the plant exerted.
+fn after_step(row: &mut ArmRow, nominal: &Chain, plant: &dyn ArmPlant, before: &ArmState, h: f64) {
+    let after = plant.measure();
+    let qdd: Vec8 = core::array::from_fn(|i| (after.qd[i] - before.qd[i]) / h);
+    row.d_true = true_disturbance(nominal, &before.q, &before.qd, &qdd, &row.tau);
+    row.friction = plant.joint_friction();
 }
 
 #[cfg(test)]
