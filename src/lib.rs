@@ -52,6 +52,6 @@ pub use ngpc_core::{model, reference};
 pub use ngpc_output as output;
 pub use ngpc_scenario as scenario;
 pub use ngpc_sim as sim;
-pub use ngpc_sim::{control, input, numbers, plant};
+pub use ngpc_sim::{control, input, numbers, plant, progress};
 pub use ngpc_study as study;
 pub use ngpc_study::run;

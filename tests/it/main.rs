@@ -32,6 +32,7 @@ mod layout;
 mod model_checks;
 mod model_families;
 mod model_plant_loop;
+mod numbers;
 mod pid_predictive;
 mod plot;
 mod real_files_round3;

@@ -249,6 +249,39 @@ fn check_shows_its_progress_on_a_terminal_only() {
     assert!(seen.contains("baselines checked"), "{seen}");
 }
 
+/// A long `run` shows the simulated time done of that planned on a terminal (after its first
+/// second) and nothing piped; a short one shows nothing even on a terminal.
+#[test]
+fn a_long_run_shows_its_progress_on_a_terminal_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = root()
+        .join("models/scenarios/default.toml")
+        .display()
+        .to_string();
+    // About 2.5 s of work on this machine: 600 simulated seconds.
+    let args = ["run", &sc, "--no-save", "--duration", "600"];
+    let (code, out, err) = crate::common::ngpc_in(dir.path(), &args);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(
+        !err.contains("simulated"),
+        "nothing on a piped stderr: {err:?}"
+    );
+    let tty = |args: &[&str]| {
+        let line = format!("{} {}", env!("CARGO_BIN_EXE_ngpc"), args.join(" "));
+        let o = Command::new("script")
+            .args(["-qec", &line, "/dev/null"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let seen = tty(&args);
+    assert!(seen.contains("of 600 s simulated (runs)"), "{seen}");
+    let short = tty(&["run", &sc, "--no-save", "--duration", "1"]);
+    assert!(!short.contains("simulated (runs)"), "{short}");
+}
+
 /// A run CSV holds no negative zero, a slider's or an arm's: a cell of −0.0 is written `0`.
 #[test]
 fn a_run_csv_holds_no_negative_zero() {

@@ -99,7 +99,8 @@ fn friction_and_the_printed_start_are_named_and_the_margin_makes_the_spec_hold()
                 "r = {}: {note}",
                 row.order
             );
-            assert!(note.contains(&format!("{band:.4}")), "{note} vs {band}");
+            let shown = ngpc_testbed::input::Sig::new(band).to_string();
+            assert!(note.contains(&shown), "{note} vs {band}");
             let engine = &row.runs[0];
             assert_eq!(engine.settling_s, None);
             assert_eq!(row.meets, Some(false));

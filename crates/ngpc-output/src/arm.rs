@@ -570,7 +570,7 @@ fn log_batch(
             if first {
                 rec.log_static(
                     path.as_str(),
-                    &rerun::SeriesLines::new()
+                    &crate::recording::series_style()
                         .with_names([format!(
                             "{base} {}: {} [{}]",
                             j.name,

@@ -21,7 +21,7 @@ use std::fmt;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
-pub use ngpc_core::echo::Num;
+pub use ngpc_core::echo::{DIGITS, Num, Sig};
 
 /// A state told by its states' names, `x = 0.01, v = 0` (the values as [`Num`] writes them).
 pub fn named_state<S: AsRef<str>>(names: &[S], x: &[f64]) -> String {

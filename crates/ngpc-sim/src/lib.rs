@@ -20,6 +20,7 @@ pub mod metrics;
 pub mod naming;
 pub mod numbers;
 pub mod plant;
+pub mod progress;
 pub mod sensor;
 pub mod signals;
 
@@ -587,6 +588,8 @@ pub(crate) struct Sampled<'r, 'o> {
     tick: Option<TickRow>,
     /// Set at the first tick.
     guard: Option<Guard>,
+    /// The process's progress meter's share of this run.
+    meter: progress::Ticker,
 }
 
 impl<'r, 'o> Sampled<'r, 'o> {
@@ -608,6 +611,7 @@ impl<'r, 'o> Sampled<'r, 'o> {
             n,
             tick: None,
             guard: None,
+            meter: progress::Ticker::new(period),
             opts,
         })
     }
@@ -632,6 +636,7 @@ impl<'r, 'o> Sampled<'r, 'o> {
             self.log.trace.interrupted = Some(sig);
             return Ok(false);
         }
+        self.meter.tick();
         let t = self.t0 + k as f64 * self.period;
         let m = plant.measure();
         let seen = match self.opts.sensor.as_deref_mut() {
@@ -766,11 +771,13 @@ fn run_continuous(
         plant.set_controller_state(controller.initial_state(&input));
     }
     let mut guard = Guard::new(&plant.measure(), reference, t0);
+    let mut meter = progress::Ticker::new(period);
     for k in 0..n {
         if let Some(sig) = stopped(opts.stop) {
             log.trace.interrupted = Some(sig);
             break;
         }
+        meter.tick();
         let t = t0 + k as f64 * period;
         let m = plant.measure();
         let xi = plant.controller_state();

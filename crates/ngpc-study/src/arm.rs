@@ -319,6 +319,7 @@ pub fn execute(sc: &ArmScenario, req: &ArmJobRequest<'_>) -> Result<ArmDone, Stu
         .iter()
         .flat_map(|&p| chosen.clone().map(move |c| (p, c)))
         .collect();
+    ngpc_sim::progress::plan(duration * runs.len() as f64);
     for (index, (plant, c)) in runs.into_iter().enumerate() {
         let started = std::time::Instant::now();
         let result = run_one(sc, req, &mut writer, index, (plant, c), duration)?;

@@ -212,6 +212,7 @@ fn settle(
         sensors: &[],
         seed: 0,
     };
+    ngpc_sim::progress::plan(SETTLE_S);
     let trace = run_arm_continuous(&mut plant, &mut ctrl, &mut job).ok()?;
     let last = trace.last?;
     if !(0..n).all(|i| last.qd[i].abs() < 1e-6) {

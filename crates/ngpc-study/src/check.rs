@@ -25,6 +25,7 @@ use crate::Subject;
 use crate::run::{self, Interrupt, Job, StudyError, Summary};
 use ngpc_output::atomic::{Target, check_distinct};
 use ngpc_scenario::arm::ArmScenario;
+use ngpc_sim::input::Sig;
 use ngpc_sim::plant::PlantKind;
 
 /// The largest baseline file read, in bytes (1 MiB, as a scenario; one of the shipped ones
@@ -661,14 +662,15 @@ fn judge(t: Tolerance, base: Option<f64>, now: Option<f64>) -> Option<(String, S
             }
             // From 0 the relative change is infinite, signed.
             let change = if x != 0.0 {
-                format!("{:+.2e}", (y - x) / x.abs())
+                let c = (y - x) / x.abs();
+                format!("{}{}", if c > 0.0 { "+" } else { "" }, Sig::digits(c, 3))
             } else if y > 0.0 {
                 "+inf".into()
             } else {
                 "-inf".into()
             };
             let excess = if b > 0.0 { d / b } else { f64::INFINITY };
-            Some((change, format!("{b:.1e}"), excess))
+            Some((change, Sig::digits(b, 2).to_string(), excess))
         }
         _ => Some(("-".into(), "-".into(), f64::INFINITY)),
     }
@@ -753,7 +755,7 @@ mod tests {
         // A real overshoot moving by 1e-5 of itself is.
         let (change, bound, excess) = judge(o, Some(24.3), Some(24.3 * (1.0 + 1e-5))).unwrap();
         assert_eq!(change, "+1.00e-5");
-        assert_eq!(bound, format!("{:.1e}", 1e-6 + 1e-6 * 24.3 * (1.0 + 1e-5)));
+        assert_eq!(bound, "2.5e-5");
         assert!(excess > 9.0 && excess < 10.0, "{excess}");
         // 1e-6 of a value is within, 1e-12 absolute near zero is within, 2e-12 is not.
         let d = DEFAULT_TOLERANCE;

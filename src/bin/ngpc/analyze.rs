@@ -99,7 +99,10 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
         plot: args.plot.clone(),
         save: args.save.clone(),
     };
-    let report = match app_analyze::run(&sc, &opts, &out) {
+    let progress = crate::progress::Simulated::start("measured");
+    let report = app_analyze::run(&sc, &opts, &out);
+    drop(progress);
+    let report = match report {
         Err(_) if interrupt.caught().is_some() => {
             eprintln!("interrupted: nothing written");
             return Err(cli::interrupted(interrupt.caught().unwrap_or(2)));
@@ -140,8 +143,11 @@ fn exec_arm(args: &AnalyzeArgs) -> Result<(), Failure> {
     }
     let sc = args.scenario.set.overridden(Some(path))?.arm_scenario()?;
     let interrupt = cli::catch_signals()?;
+    let progress = crate::progress::Simulated::start("settling to rest");
     let report =
-        ngpc_testbed::study::arm_analyze::analyze(&sc, &args.controllers, Some(interrupt.token()))?;
+        ngpc_testbed::study::arm_analyze::analyze(&sc, &args.controllers, Some(interrupt.token()));
+    drop(progress);
+    let report = report?;
     let mut text = arm_text(&report);
     if let Some(p) = &args.json {
         let json = serde_json::to_string_pretty(&report).expect("a report serialises") + "\n";

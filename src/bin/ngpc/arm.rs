@@ -125,7 +125,10 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
         interrupt: cli::catch_signals()?,
         keep_traces: false,
     };
-    let fin = app_arm::execute(&sc, req)?;
+    let progress = crate::progress::Simulated::start("runs");
+    let fin = app_arm::execute(&sc, req);
+    drop(progress);
+    let fin = fin?;
     for w in &fin.done.warnings {
         eprintln!("warning: {w}");
     }

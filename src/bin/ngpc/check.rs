@@ -8,6 +8,7 @@ use ngpc_testbed::run;
 use ngpc_testbed::study::check::{self, CheckResult, Moved};
 
 use crate::cli::{self, Failure};
+use ngpc_testbed::input::Sig;
 
 pub const EXAMPLES: &str = "Examples:\n  ngpc check --baseline models/baselines            # every baseline there\n  ngpc check models/scenarios/default.toml --baseline models/baselines\n  ngpc check models/scenarios/*.toml --baseline models/baselines --bless\n  ngpc check models/scenarios/coulomb-friction.toml --set plant.coulomb_n=0.3 --baseline my-baselines --bless";
 
@@ -49,12 +50,9 @@ pub fn exec(args: CheckArgs) -> Result<(), Failure> {
     // How far it is, on stderr and only on a terminal (indicatif draws nothing into a pipe or
     // a file), the baselines' lines printed above it.
     let bar = indicatif::ProgressBar::new(plan.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} baselines checked, ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    bar.set_style(crate::progress::style(
+        "{bar:40} {pos}/{len} baselines checked, ETA {eta}",
+    ));
     let mut each = |r: &CheckResult| {
         if emitted.is_ok() {
             let ok = if r.moved.is_empty() { "ok" } else { "MOVED" };
@@ -148,22 +146,22 @@ fn moved_table(o: &mut String, moved: &[Moved]) {
         // How many times its bound it moved (what orders the table); `-` for a run, a status
         // or a metric that appeared or vanished.
         let times = if m.excess.is_finite() {
-            format!("{:.1e}", m.excess)
+            Sig::digits(m.excess, 2).to_string()
         } else {
             "-".into()
+        };
+        // Two numbers to the digits that tell them apart (the JSON keeps every digit).
+        let (baseline, now) = match (m.baseline.parse::<f64>(), m.now.parse::<f64>()) {
+            (Ok(a), Ok(b)) => {
+                let (a, b) = Sig::apart(a, b);
+                (a.to_string(), b.to_string())
+            }
+            _ => (m.baseline.clone(), m.now.clone()),
         };
         let _ = writeln!(
             o,
             "{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>9} {:>8} {:>7}",
-            m.scenario,
-            m.plant,
-            m.controller,
-            m.metric,
-            m.baseline,
-            m.now,
-            m.change,
-            m.bound,
-            times
+            m.scenario, m.plant, m.controller, m.metric, baseline, now, m.change, m.bound, times
         );
     }
     if moved.len() > SHOWN_MOVES {

@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 
 use ngpc_testbed::control::Gains;
+use ngpc_testbed::input::{Num, Sig};
 
 use crate::cli::{self, Failure};
 
@@ -36,13 +37,19 @@ pub fn exec(args: GainsArgs) -> Result<(), Failure> {
             "NGPC gains for rho = {}, r = {}, T = {} s (ERRATA E1: first row of M1^-1 M2)",
             g.rho,
             g.order,
-            ngpc_testbed::input::Num(g.horizon_s)
+            Num(g.horizon_s)
         );
-        let _ = writeln!(o, "{:>4}  {:>24}", "i", "k_i");
+        // The gain to the tables' digits, and the f64 the laws use, in the shortest text that
+        // reads back as it (to paste into code; --json has the same).
+        let _ = writeln!(
+            o,
+            "{:>4}  {:>10}  {:>24}",
+            "i", "k_i", "as f64 (every digit)"
+        );
         for (i, k) in g.k.iter().enumerate() {
-            let _ = writeln!(o, "{:>4}  {:>24.17e}", i, k);
+            let _ = writeln!(o, "{:>4}  {:>10}  {:>24}", i, Sig::digits(*k, 6), Num(*k));
         }
-        let _ = writeln!(o, "{:>4}  {:>24}", g.rho, "1 (k_rho)");
+        let _ = writeln!(o, "{:>4}  {:>10}  {:>24}", g.rho, "1", "1 (k_rho)");
         let _ = writeln!(o, "error polynomial poles: {}", g.poles_string());
         let _ = writeln!(
             o,

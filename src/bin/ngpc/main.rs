@@ -38,6 +38,7 @@ mod cli;
 mod gains;
 mod model;
 mod plot;
+mod progress;
 mod run;
 mod scenario;
 mod shell;

@@ -189,7 +189,10 @@ fn execute(
         threads: out.threads as usize,
         keep_traces: false,
     };
-    let done = app_run::execute(sc, req)?;
+    let progress = crate::progress::Simulated::start("runs");
+    let done = app_run::execute(sc, req);
+    drop(progress);
+    let done = done?;
     for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {
         eprintln!("warning: {w}");
     }

@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use ngpc_testbed::input::Sig;
 use ngpc_testbed::run;
 use ngpc_testbed::study::sweep::{self, Progress};
 
@@ -86,10 +87,9 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
     })?;
     let bar = indicatif::ProgressBar::new(0);
     let style = |what: &str| {
-        indicatif::ProgressStyle::with_template(&format!(
-            "{{bar:40}} {{pos}}/{{len}} variants {what}, {{per_sec}}, ETA {{eta}}"
+        crate::progress::style(&format!(
+            "{{bar:40}} {{pos}}/{{len}} variants {what}, {{rate}}, ETA {{eta}}"
         ))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
     };
     let done = sweep::run(&sw, &|p| match p {
         Progress::Checking(n) | Progress::Running(n) => {
@@ -200,7 +200,7 @@ fn shown_rows(done: &sweep::SweepDone) -> String {
             v.join(" "),
             r.summary.plant.name(),
             who,
-            m.map_or("-".into(), |m| format!("{:.3e}", m.steady_state_error))
+            m.map_or("-".into(), |m| Sig::new(m.steady_state_error).to_string())
         );
     }
     if done.row_count > done.rows.len() {

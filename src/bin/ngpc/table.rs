@@ -2,15 +2,15 @@
 
 use std::fmt::Write as _;
 
-use ngpc_testbed::input::Num;
+use ngpc_testbed::input::{Num, Sig};
 use ngpc_testbed::run::{Status, Summary};
 use ngpc_testbed::scenario::Scenario;
 
-/// `v` with `prec` decimals (an exponent where it is huge), or `-` when the metric is
-/// undefined (no overshoot, never settled).
-fn opt(v: Option<f64>, prec: usize) -> String {
+/// `v` to the tables' significant digits, or `-` when the metric is undefined (no overshoot,
+/// never settled).
+fn opt(v: Option<f64>) -> String {
     match v {
-        Some(x) => format!("{:.prec$}", Num(x)),
+        Some(x) => Sig::new(x).to_string(),
         None => "-".into(),
     }
 }
@@ -127,29 +127,27 @@ fn row(o: &mut String, r: &Summary, w: usize, saturated: bool, equivalent: Optio
     };
     let _ = writeln!(
         o,
-        "{:<7} {:<w$} {:>12.6e} {:>12.3e} {:>10.6} {:>10} {:>10} {:>11.4e} {:>9.3} {:>10} {:>10}{}{}{}",
+        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}{}{}",
         r.plant.name(),
         r.controller,
-        m.final_output,
-        m.steady_state_error,
-        Num(m.peak_output),
-        opt(m.overshoot_pct, 2),
-        opt(m.settling_time_s, 3),
-        m.iae,
-        Num(m.max_abs_u),
-        opt(
-            m.final_disturbance_estimate_n
-                .filter(|_| equivalent != Some(true)),
-            4
-        ),
-        opt(r.final_true_disturbance_n, 4),
+        Sig::new(m.final_output),
+        Sig::new(m.steady_state_error),
+        Sig::new(m.peak_output),
+        opt(m.overshoot_pct),
+        opt(m.settling_time_s),
+        Sig::new(m.iae),
+        Sig::new(m.max_abs_u),
+        opt(m
+            .final_disturbance_estimate_n
+            .filter(|_| equivalent != Some(true))),
+        opt(r.final_true_disturbance_n),
         match equivalent {
-            Some(true) => format!(" {:>10}", opt(m.final_disturbance_estimate_n, 4)),
+            Some(true) => format!(" {:>10}", opt(m.final_disturbance_estimate_n)),
             Some(false) => format!(" {:>10}", "-"),
             None => String::new(),
         },
         if saturated {
-            format!(" {:>10.3}", Num(m.saturated_time_s))
+            format!(" {:>10}", Sig::new(m.saturated_time_s))
         } else {
             String::new()
         },

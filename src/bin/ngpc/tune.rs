@@ -9,6 +9,7 @@ use ngpc_testbed::study::tune::scenario::{self as on_scenario, DEFAULT_MARGIN_PC
 use ngpc_testbed::study::tune::{self, Choice, StepShape};
 
 use crate::cli::{self, Failure};
+use ngpc_testbed::input::{Num, Sig};
 
 pub const EXAMPLES: &str = "Examples:\n  ngpc tune --rho 2\n  ngpc tune --rho 2 --overshoot-max 5 --settling-s 0.8\n  ngpc tune --json\n  ngpc tune --scenario models/scenarios/default.toml\n  ngpc tune --scenario models/scenarios/coulomb-friction.toml --settling-s 1 --overshoot-max 5\n  ngpc tune --scenario models/scenarios/coulomb-friction.toml --set controller[pid-predictive].start=bumpless --settling-s 1";
 
@@ -126,7 +127,10 @@ fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure
         max_order: args.max_order as usize,
         threads: args.threads,
     };
-    let report = on_scenario::scenario_table(&req)?;
+    let progress = crate::progress::Simulated::start("runs");
+    let report = on_scenario::scenario_table(&req);
+    drop(progress);
+    let report = report?;
     let text = report.text();
     show(
         &report,
@@ -173,10 +177,7 @@ fn apply_line(
     for (label, order, horizon) in picks {
         if let (Some(r), Some(t)) = (order, horizon) {
             sets.push(format!("controller[{label}].order={r}"));
-            sets.push(format!(
-                "controller[{label}].horizon_s={}",
-                ngpc_testbed::input::Num(*t)
-            ));
+            sets.push(format!("controller[{label}].horizon_s={}", Num(*t)));
         }
     }
     if sets.len() == own.len() {
@@ -246,17 +247,17 @@ fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
         let k: Vec<String> = c
             .gains_at_horizon()
             .iter()
-            .map(|k| format!("{k:.4e}"))
+            .map(|k| Sig::new(*k).to_string())
             .collect();
         let _ = writeln!(
             o,
-            "{:>4} {:>3} {:>10} {:>11.3} {:>10} {:>10}  [{}]",
+            "{:>4} {:>3} {:>10} {:>11} {:>10} {:>10}  [{}]",
             c.shape.rho,
             c.shape.order,
-            fixed4(t),
-            c.shape.overshoot_pct,
-            fixed4(c.settling_s),
-            fixed4(c.rise_s),
+            Sig::new(t),
+            Sig::new(c.shape.overshoot_pct),
+            Sig::new(c.settling_s),
+            Sig::new(c.rise_s),
             k.join(", ")
         );
     }
@@ -266,22 +267,9 @@ fn choice_table(all: &[Choice], overshoot_max: f64, settling_s: f64) -> String {
     o
 }
 
-/// A number as typed, in exponent form beyond 1e-3..1e6 (1e300 is not 301 digits).
+/// A number as the user typed it (1e300 is not 301 digits).
 fn num(v: f64) -> String {
-    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
-/// Four decimals, in exponent form beyond 1e-3..1e6.
-fn fixed4(v: f64) -> String {
-    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
-        format!("{v:.4}")
-    } else {
-        format!("{v:.4e}")
-    }
+    Num(v).to_string()
 }
 
 /// One table per rho of the step response's shape, times in units of T.
@@ -302,8 +290,11 @@ fn shape_tables(tables: &[Vec<StepShape>]) -> String {
         for s in t {
             let _ = writeln!(
                 o,
-                "{:>3} {:>11.3} {:>12.4} {:>10.4}",
-                s.order, s.overshoot_pct, s.settling_per_t, s.rise_per_t
+                "{:>3} {:>11} {:>12} {:>10}",
+                s.order,
+                Sig::new(s.overshoot_pct),
+                Sig::new(s.settling_per_t),
+                Sig::new(s.rise_per_t)
             );
         }
     }
@@ -320,6 +311,7 @@ fn arm_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
     } else {
         ngpc_testbed::app::plants::once(asked)
     };
+    let progress = crate::progress::Simulated::start("runs");
     let report = arm::arm_table(&arm::ArmRequest {
         path,
         settings: &settings,
@@ -330,7 +322,9 @@ fn arm_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
             margin_pct: args.margin,
         }),
         max_order: args.max_order as usize,
-    })?;
+    });
+    drop(progress);
+    let report = report?;
     let text = report.text();
     show(
         &report,

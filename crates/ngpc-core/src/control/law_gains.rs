@@ -26,7 +26,8 @@ impl Poles {
 }
 
 impl core::fmt::Display for Poles {
-    /// `a±bi` with six decimals, comma-separated; "not computed" when there are none.
+    /// `a±bi` to the tables' significant digits ([`crate::echo::Sig`]), comma-separated; "not
+    /// computed" when there are none.
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         if self.len == 0 {
             return f.write_str("not computed");
@@ -35,12 +36,13 @@ impl core::fmt::Display for Poles {
             if i > 0 {
                 f.write_str(", ")?;
             }
+            let (re, abs_im) = (crate::echo::Sig::new(re), crate::echo::Sig::new(im.abs()));
             if im == 0.0 {
-                write!(f, "{re:.6}")?;
+                write!(f, "{re}")?;
             } else if im > 0.0 {
-                write!(f, "{re:.6}+{im:.6}i")?;
+                write!(f, "{re}+{abs_im}i")?;
             } else {
-                write!(f, "{re:.6}-{:.6}i", -im)?;
+                write!(f, "{re}-{abs_im}i")?;
             }
         }
         Ok(())

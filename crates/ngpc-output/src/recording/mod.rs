@@ -22,3 +22,12 @@ pub use file::{
 pub use output::{RecordingOutput, ViewerSlot};
 pub use scene::{FRAME_PERIOD_S, TIMELINE, entity_path};
 pub use stream::{LogFn, StreamSink, Streamer, markdown, series};
+
+/// The style every time series starts from: min–max aggregation where a pixel holds several
+/// samples, so that a step (a load switched on, a reference stepped) reads as a vertical edge at
+/// every zoom. Rerun's default averages a pixel's samples, and with the recording's repeated
+/// values dropped (lossless, see `scene::kept_samples`) it drew a step at 2.5 s as a ramp from
+/// about 2.1 s.
+pub fn series_style() -> rerun::SeriesLines {
+    rerun::SeriesLines::new().with_aggregation_policy(rerun::components::AggregationPolicy::MinMax)
+}

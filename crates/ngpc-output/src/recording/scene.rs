@@ -157,7 +157,7 @@ fn log_series(
         let path = format!("{base}/{suffix}");
         if rows.first {
             let name = format!("{base}: {}", naming.label(s));
-            let style = rerun::SeriesLines::new()
+            let style = super::series_style()
                 .with_names([name])
                 .with_colors([shade(c, s)])
                 .with_widths([1.5]);

@@ -59,7 +59,7 @@ pub fn series(
         let [r, g, b] = rgb;
         rec.log_static(
             path.as_str(),
-            &rerun::SeriesLines::new()
+            &super::series_style()
                 .with_names([name])
                 .with_colors([rerun::Color::from_rgb(r, g, b)])
                 .with_widths([1.0]),

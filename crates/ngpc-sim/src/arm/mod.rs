@@ -209,6 +209,8 @@ struct Recorder {
     /// Rows and poses not yet given to the sink.
     sent_rows: usize,
     sent_poses: usize,
+    /// The process's progress meter's share of this run.
+    meter: crate::progress::Ticker,
 }
 
 impl Recorder {
@@ -238,6 +240,7 @@ impl Recorder {
             poses_every: job.poses_every,
             sent_rows: 0,
             sent_poses: 0,
+            meter: crate::progress::Ticker::new(period_s),
         }
     }
 
@@ -264,6 +267,7 @@ impl Recorder {
     }
 
     fn push(&mut self, k: usize, row: ArmRow, plant: &dyn ArmPlant) {
+        self.meter.tick();
         for (i, a) in self.acc.iter_mut().enumerate() {
             let est = (!row.d_hat[i].is_nan()).then_some(row.d_hat[i]);
             a.push(

@@ -571,6 +571,8 @@ fn measure_with(
         },
         opts,
     };
+    let period = sc.period_s();
+    ngpc_sim::progress::plan(plans.iter().map(|p| p.ticks() as f64 * period).sum());
     let mut sinks: Vec<Option<StreamSink>> = match rec {
         Some(r) => r.sinks(sc, controller, plant, &plans)?,
         None => plans.iter().map(|_| None).collect(),

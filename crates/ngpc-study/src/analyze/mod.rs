@@ -18,7 +18,11 @@ use margins::Margins;
 use ngpc_scenario::Scenario;
 use ngpc_sim::LoopMode;
 use ngpc_sim::control::{ControllerSpec, Gains, build_controller};
-use ngpc_sim::input::Num;
+use ngpc_sim::input::{Num, Sig};
+
+/// The significant digits of a pole in z (near the unit circle the tables' four would read
+/// 0.99996 as 1).
+const Z_DIGITS: usize = 6;
 use ngpc_sim::plant::PlantKind;
 
 /// Frequencies of the linear table when none are asked for.
@@ -178,7 +182,7 @@ pub fn stability(sys: &StateSpace) -> Stability {
     let outside: Vec<&Complex<f64>> = eig.iter().filter(|p| edge(p) > tol).collect();
     if let Some(worst) = outside.iter().max_by(|a, b| edge(a).total_cmp(&edge(b))) {
         let size = if sampled {
-            format!(" (|z| = {})", Num(worst.norm()))
+            format!(" (|z| = {})", Sig::digits(worst.norm(), Z_DIGITS))
         } else {
             String::new()
         };
@@ -209,7 +213,7 @@ pub fn stability(sys: &StateSpace) -> Stability {
                 format!(
                     " (the slowest at {}: a time constant of {} s)",
                     show(p),
-                    Num(-1.0 / s.re)
+                    Sig::new(-1.0 / s.re)
                 )
             })
             .unwrap_or_default();
@@ -240,15 +244,22 @@ pub fn stability(sys: &StateSpace) -> Stability {
 }
 
 /// `z = …` (sampled) or `s = …`.
+/// A pole as a message shows it: to the tables' digits in s, to [`Z_DIGITS`] in z (where
+/// 0.99996 is not 1).
 fn show_pole(p: &Complex<f64>, sampled: bool) -> String {
+    let d = if sampled {
+        Z_DIGITS
+    } else {
+        ngpc_sim::input::DIGITS
+    };
     let v = if p.im == 0.0 {
-        format!("{}", Num(p.re))
+        Sig::digits(p.re, d).to_string()
     } else {
         format!(
             "{}{}{}i",
-            Num(p.re),
+            Sig::digits(p.re, d),
             if p.im < 0.0 { "-" } else { "+" },
-            Num(p.im.abs())
+            Sig::digits(p.im.abs(), d)
         )
     };
     if sampled {
@@ -977,7 +988,37 @@ fn crossings_text(what: &str, items: impl ExactSizeIterator<Item = String>) -> S
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
-    v.map_or("inf".to_owned(), |v| format!("{v:.4} {unit}"))
+    v.map_or("inf".to_owned(), |v| format!("{} {unit}", Sig::new(v)))
+}
+
+/// What a gain crossing means: its phase margin, where L is on the unit circle, and which way
+/// and how far its phase must turn to reach −1 (a crossing with L near +1 is far from −1
+/// either way, not a loop about to go unstable).
+fn gain_crossing_text(c: &margins::GainCrossing) -> String {
+    let pm = c.phase_margin_deg;
+    // ∠L = PM − 180°, wrapped to (−180°, 180°].
+    let mut phase = pm - 180.0;
+    if phase <= -180.0 {
+        phase += 360.0;
+    }
+    let near_plus_one = if phase.abs() < 30.0 { ", near +1" } else { "" };
+    let turn = if pm >= 0.0 { "lag" } else { "lead" };
+    format!(
+        "{} rad/s (PM {} deg: L at {} deg{near_plus_one}, {} deg more {turn} reaches -1)",
+        Sig::new(c.omega_rad_s),
+        Sig::new(pm),
+        Sig::new(phase),
+        Sig::new(pm.abs())
+    )
+}
+
+/// `re ± im i` to the tables' digits.
+fn complex_text(re: f64, im: f64) -> String {
+    if im == 0.0 {
+        return Sig::new(re).to_string();
+    }
+    let sign = if im < 0.0 { "-" } else { "+" };
+    format!("{}{sign}{}i", Sig::new(re), Sig::new(im.abs()))
 }
 
 impl LoopReport {
@@ -1016,34 +1057,28 @@ impl LoopReport {
                 m.mt,
             ) {
                 out += &format!(
-                    "  disk margin   {:.4} (gain {}, phase +/-{:.2} deg)\n  Ms {:.4} at {:.4} rad/s, Mt {:.4}, bandwidth {}\n",
-                    dm,
+                    "  disk margin   {} (gain {}, phase +/-{} deg)\n  Ms {} at {} rad/s, Mt {}, bandwidth {}\n",
+                    Sig::new(dm),
                     m.disk_gain_margin_db
-                        .map_or("any".to_owned(), |g| format!("+/-{g:.2} dB")),
-                    dp,
-                    ms,
-                    ms_w,
-                    mt,
+                        .map_or("any".to_owned(), |g| format!("+/-{} dB", Sig::new(g))),
+                    Sig::new(dp),
+                    Sig::new(ms),
+                    Sig::new(ms_w),
+                    Sig::new(mt),
                     opt(m.bandwidth_rad_s, "rad/s"),
                 );
             }
             out += &crossings_text(
                 "gain crossings (|L| = 1)",
-                m.gain_crossings.iter().map(|c| {
-                    format!(
-                        "{} rad/s (PM {:.2} deg)",
-                        Num(c.omega_rad_s),
-                        c.phase_margin_deg
-                    )
-                }),
+                m.gain_crossings.iter().map(gain_crossing_text),
             );
             out += &crossings_text(
                 "phase crossings (-180 deg)",
                 m.phase_crossings.iter().map(|c| {
                     format!(
-                        "{} rad/s (GM {:.2} dB)",
-                        Num(c.omega_rad_s),
-                        c.gain_margin_db
+                        "{} rad/s (GM {} dB)",
+                        Sig::new(c.omega_rad_s),
+                        Sig::new(c.gain_margin_db)
                     )
                 }),
             );
@@ -1051,14 +1086,11 @@ impl LoopReport {
         let poles: Vec<String> = self
             .closed_loop_poles
             .iter()
-            .map(|p| format!("{:.4}{:+.4}i", p[0], p[1]))
+            .map(|p| complex_text(p[0], p[1]))
             .collect();
         out += &format!("  closed-loop poles  {}\n", poles.join("  "));
         if let Some(d) = &self.design_poles {
-            let d: Vec<String> = d
-                .iter()
-                .map(|p| format!("{:.4}{:+.4}i", p[0], p[1]))
-                .collect();
+            let d: Vec<String> = d.iter().map(|p| complex_text(p[0], p[1])).collect();
             out += &format!("  design poles       {}\n", d.join("  "));
         }
         for n in &m.notes {
@@ -1067,8 +1099,10 @@ impl LoopReport {
         out += "  omega [rad/s]   |L| [dB]   phase [deg]\n";
         for p in &self.linear {
             out += &format!(
-                "  {:>13.4}  {:>9.3}  {:>12.3}\n",
-                p.omega_rad_s, p.gain_db, p.phase_deg
+                "  {:>13}  {:>9}  {:>12}\n",
+                Sig::new(p.omega_rad_s),
+                Sig::new(p.gain_db),
+                Sig::new(p.phase_deg)
             );
         }
         if !self.measured.is_empty() {
@@ -1087,26 +1121,34 @@ impl LoopReport {
             let lin = self.linear.iter().find(|p| p.omega_rad_s == m.omega_rad_s);
             let (lg, lp) = lin.map_or((f64::NAN, f64::NAN), |p| (p.gain_db, p.phase_deg));
             let row = if let Some(why) = &m.unreliable {
-                format!("    unreliable: {why} (linear {lg:.3} dB)")
+                format!("    unreliable: {why} (linear {} dB)", Sig::new(lg))
             } else if m.saturated_fraction > 0.0 {
                 format!(
-                    "    saturated: the effort limit cut u_plant at {:.0} % of the window's ticks (linear {lg:.3} dB)",
-                    100.0 * m.saturated_fraction
+                    "    saturated: the effort limit cut u_plant at {} % of the window's ticks (linear {} dB)",
+                    Sig::digits(100.0 * m.saturated_fraction, 2).trim(),
+                    Sig::new(lg)
                 )
             } else if m.gain_db.is_finite() {
                 let ph = m.phase_deg;
                 format!(
-                    "{:>9.3} ({:>8.3})  {:>10.3} ({:>9.3})  {:>9.4}",
-                    m.gain_db, lg, ph, lp, m.distortion
+                    "{:>9} ({:>8})  {:>10} ({:>9})  {:>9}",
+                    Sig::new(m.gain_db),
+                    Sig::new(lg),
+                    Sig::new(ph),
+                    Sig::new(lp),
+                    Sig::new(m.distortion)
                 )
             } else {
-                format!("    stuck: the controller's u has no fundamental (linear {lg:.3} dB)")
+                format!(
+                    "    stuck: the controller's u has no fundamental (linear {} dB)",
+                    Sig::new(lg)
+                )
             };
             out += &format!(
-                "  {:>6} {:>10.4} {:>14.4}  {row}\n",
+                "  {:>6} {:>10} {:>14}  {row}\n",
                 m.plant.name(),
-                m.amplitude,
-                m.omega_rad_s
+                Sig::new(m.amplitude),
+                Sig::new(m.omega_rad_s)
             );
         }
         out

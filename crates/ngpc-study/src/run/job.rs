@@ -601,6 +601,7 @@ pub fn execute(sc: &Scenario, job: &Job) -> Result<Done, StudyError> {
         }
     }
     plan_outputs(sc, &mut outputs, &plan)?;
+    ngpc_sim::progress::plan(duration_s * plan.len() as f64);
 
     // Dispatch, collect in order, finish.
     let d = Dispatch {

@@ -305,6 +305,7 @@ pub fn run_many(
     threads: usize,
 ) -> Vec<Result<RunResult, RunError>> {
     use rayon::prelude::*;
+    ngpc_sim::progress::plan(duration_s * jobs.len() as f64);
     on_pool(threads, || {
         jobs.par_iter()
             .map(|(plant, spec)| {

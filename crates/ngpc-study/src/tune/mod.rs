@@ -155,10 +155,13 @@ pub enum TuneError {
     /// The settling time asks for a predictive time T whose gains [`Gains::new`] refuses (the
     /// check `ngpc gains --horizon T` makes): they do not fit an `f64`.
     #[error(
-        "the 2 % settling time {settling_s:e} s gives T = {horizon_s:.4e} s for rho = {rho}, \
+        "the 2 % settling time {} s gives T = {} s for rho = {rho}, \
          r = {order}, whose gains do not fit an f64 (`ngpc gains` refuses that T); for \
-         rho = {rho}, r = {order} the settling time must be within {:.3e} and {:.3e} s",
-        settling_range_s.0, settling_range_s.1
+         rho = {rho}, r = {order} the settling time must be within {} and {} s",
+        ngpc_sim::input::Num(*settling_s),
+        ngpc_sim::input::Sig::new(*horizon_s),
+        ngpc_sim::input::Sig::new(settling_range_s.0),
+        ngpc_sim::input::Sig::new(settling_range_s.1)
     )]
     Horizon {
         /// Relative degree.

@@ -14,7 +14,7 @@ use crate::run::{StudyError, run_many};
 use ngpc_core::reference::Reference;
 use ngpc_scenario::Scenario;
 use ngpc_sim::control::{ControllerKind, ControllerSpec, Gains, Law, Start};
-use ngpc_sim::input::Num;
+use ngpc_sim::input::{Num, Sig};
 use ngpc_sim::plant::PlantKind;
 
 use super::{StepShape, TuneError, choose};
@@ -211,17 +211,17 @@ fn row_notes(sc: &Scenario, row: &mut Row, step: f64, g1: Option<f64>) {
         let unit = sc.naming.output_unit();
         if band >= step.abs() {
             row.notes.push(format!(
-                "friction band b0·G1/(kt·k0) = {:.4} {unit} > the step {} {unit}: plain ngpc \
+                "friction band b0·G1/(kt·k0) = {} {unit} > the step {} {unit}: plain ngpc \
                  never breaks away from b0 = {} N",
-                Num(band),
+                Sig::new(band),
                 Num(step.abs()),
                 Num(sc.coulomb_n)
             ));
         } else if band > 0.02 * step.abs() {
             row.notes.push(format!(
-                "friction band b0·G1/(kt·k0) = {:.4} {unit} > 2 % of the step: plain ngpc may \
+                "friction band b0·G1/(kt·k0) = {} {unit} > 2 % of the step: plain ngpc may \
                  stop outside the settling band",
-                Num(band)
+                Sig::new(band)
             ));
         }
     }
@@ -503,21 +503,21 @@ pub(super) fn rows_table(o: &mut String, rows: &[Row], plants: &[&str], with_spe
     let _ = writeln!(o, "{head}");
     for r in rows {
         let mut line = format!(
-            "{:<w$} {:>2} {:>8.4} {:>10.4e} | {:>6.2} {:>8.3}",
+            "{:<w$} {:>2} {:>8} {:>10} | {:>6} {:>8}",
             r.controller,
             r.order,
-            Num(r.horizon_s),
-            r.k0,
-            r.nominal_overshoot_pct,
-            r.nominal_settling_s
+            Sig::new(r.horizon_s),
+            Sig::new(r.k0),
+            Sig::new(r.nominal_overshoot_pct),
+            Sig::new(r.nominal_settling_s)
         );
         for m in &r.runs {
             let os = if m.failure.is_some() {
                 "failed".to_owned()
             } else {
-                cell(m.overshoot_pct, 2, "-")
+                cell(m.overshoot_pct, "-")
             };
-            let settle = cell(m.settling_s, 3, "never");
+            let settle = cell(m.settling_s, "never");
             let _ = write!(line, " | {os:>6} {settle:>8}");
         }
         if let Some(meets) = r.meets {
@@ -530,9 +530,9 @@ pub(super) fn rows_table(o: &mut String, rows: &[Row], plants: &[&str], with_spe
     }
 }
 
-/// A measured value with `prec` decimals, or `never`/`-` where it has none.
-pub(super) fn cell(v: Option<f64>, prec: usize, none: &str) -> String {
-    v.map_or_else(|| none.to_owned(), |x| format!("{:.prec$}", Num(x)))
+/// A measured value to the tables' digits, or `never`/`-` where it has none.
+pub(super) fn cell(v: Option<f64>, none: &str) -> String {
+    v.map_or_else(|| none.to_owned(), |x| Sig::new(x).to_string())
 }
 
 impl Report {
