@@ -1205,3 +1205,124 @@ fn several_run_csvs_overlay_in_one_figure_labelled_by_scenario() {
     assert!(err.contains("s.csv: a sweep CSV"), "{err}");
     assert!(!d.join("as.svg").exists());
 }
+
+/// `ngpc plot SWEEP.csv --variant K --record DIR` draws the time responses a sweep's `--record`
+/// folder kept, one figure, each run labelled by its variant's swept values; the curves are the
+/// variants' own (the two frictions end at different outputs, each the value the sweep's row
+/// has), and a variant the sweep does not have, or a folder without its CSV, is refused.
+#[test]
+fn a_sweep_s_variants_time_responses_overlay_labelled_by_their_swept_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = crate::common::root().join("models/scenarios/coulomb-friction.toml");
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "sweep",
+            sc.to_str().unwrap(),
+            "--set",
+            "plant.coulomb_n=0,0.4",
+            "--set",
+            "timing.duration_s=2",
+            "--csv",
+            "s.csv",
+            "--record",
+            "rec",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = ngpc(
+        d,
+        &[
+            "plot",
+            "s.csv",
+            "--variant",
+            "0",
+            "--variant",
+            "1",
+            "--record",
+            "rec",
+            "-o",
+            "v.svg",
+        ],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let svg = std::fs::read_to_string(d.join("v.svg")).unwrap();
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    for want in [
+        "coulomb-friction: sweep variants 0, 1",
+        "plant.coulomb_n=0: ngpc",
+        "plant.coulomb_n=0.4: ngpc",
+    ] {
+        assert!(texts.iter().any(|t| t == want), "{want} in {texts:?}");
+    }
+    // The variants' CSVs are their runs: each ends (its last tick, 1 ms before the end) where
+    // the sweep's row says the run ended, and the two frictions end apart.
+    let mut ends = Vec::new();
+    let sweep = std::fs::read_to_string(d.join("s.csv")).unwrap();
+    let header: Vec<&str> = sweep.lines().next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    for line in sweep.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let (variant, controller) = (cells[0], cells[col("controller")]);
+        let run = std::fs::read_to_string(d.join(format!("rec/coulomb-friction-v{variant}.csv")))
+            .unwrap();
+        let rh: Vec<&str> = run.lines().next().unwrap().split(',').collect();
+        let (c_col, y_col) = (
+            rh.iter().position(|h| *h == "controller").unwrap(),
+            rh.iter().position(|h| h.starts_with("position[")).unwrap(),
+        );
+        let last = run
+            .lines()
+            .filter(|l| l.split(',').nth(c_col) == Some(controller))
+            .last()
+            .unwrap();
+        let y: f64 = last.split(',').nth(y_col).unwrap().parse().unwrap();
+        let want: f64 = cells[col("final_output")].parse().unwrap();
+        assert!(
+            (y - want).abs() < 1e-7,
+            "variant {variant} {controller}: {y} vs {want}"
+        );
+        if controller == "ngpc" {
+            ends.push(want);
+        }
+    }
+    assert!((ends[0] - ends[1]).abs() > 1e-5, "{ends:?}");
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "plot",
+            "s.csv",
+            "--variant",
+            "7",
+            "--record",
+            "rec",
+            "-o",
+            "x.svg",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--variant 7: s.csv has no such variant (it has 0 to 1)"),
+        "{err}"
+    );
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "plot",
+            "s.csv",
+            "--variant",
+            "0",
+            "--record",
+            ".",
+            "-o",
+            "x.svg",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--variant 0: no ./coulomb-friction-v0.csv"),
+        "{err}"
+    );
+    assert!(!d.join("x.svg").exists());
+}

@@ -38,7 +38,7 @@ pub struct SweepArgs {
     /// Write the rows as JSON.
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
-    /// Keep each variant's recording in this folder (`<scenario>-v<index>.rrd`).
+    /// Keep each variant's recording and run CSV in this folder (`<scenario>-v<index>.rrd`, `.csv`; `ngpc plot SWEEP.csv --variant K --record DIR` draws them).
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
     /// Threads (default 0: one per core); the rows do not depend on it.

@@ -28,7 +28,7 @@ pub use output::RunPlot;
 pub use arm::{ArmCurves, ArmFigure, arm_size};
 pub(crate) use ngpc_sim::numbers::{log_ticks, tick_label};
 pub use read::{Table, read_csv};
-pub use runs::{CurveSink, Curves, RunFigure, overlay};
+pub use runs::{CurveSink, Curves, RunFigure, overlay, overlay_named};
 pub use sweep::{SweepAbout, SweepPlot, SweepRow, SweepTable};
 
 use std::path::Path;

@@ -235,7 +235,15 @@ fn read_sweep(header: &[String], mut r: CsvReader) -> Result<SweepTable, OutputE
                 }
             })
             .collect::<Result<Vec<f64>, OutputError>>()?;
+        let variant = cells[0].parse().map_err(|_| {
+            r.bad(format!(
+                "line {}: {SWEEP_VARIANT}: `{}` is not a variant's index",
+                r.line(),
+                &cells[0]
+            ))
+        })?;
         t.rows.push(SweepRow {
+            variant,
             values: cells
                 .iter()
                 .take(plant)

@@ -449,6 +449,29 @@ fn draw_effort<DB: DrawingBackend>(
 /// source's reference drawn. Refused (naming both files) when their units differ: one axis
 /// cannot carry two units.
 pub fn overlay(figs: Vec<(String, RunFigure)>) -> Result<RunFigure, String> {
+    let names: Vec<String> = figs
+        .iter()
+        .map(|(file, f)| {
+            let shared = figs.iter().filter(|(_, g)| g.title == f.title).count() > 1;
+            if shared || f.title.is_empty() {
+                file.clone()
+            } else {
+                f.title.clone()
+            }
+        })
+        .collect();
+    let title = names.join(" vs ");
+    overlay_named(figs, &names, title)
+}
+
+/// Run figures as one, each run labelled `NAME: controller` by its figure's name in `names`
+/// (a sweep variant's swept values), under `title`. Refused (naming both files) when their
+/// units differ.
+pub fn overlay_named(
+    figs: Vec<(String, RunFigure)>,
+    names: &[String],
+    title: String,
+) -> Result<RunFigure, String> {
     let Some((first_file, first)) = figs.first() else {
         return Err("no run CSV to overlay".into());
     };
@@ -476,26 +499,15 @@ pub fn overlay(figs: Vec<(String, RunFigure)>) -> Result<RunFigure, String> {
             }
         }
     }
-    let names: Vec<String> = figs
-        .iter()
-        .map(|(file, f)| {
-            let shared = figs.iter().filter(|(_, g)| g.title == f.title).count() > 1;
-            if shared || f.title.is_empty() {
-                file.clone()
-            } else {
-                f.title.clone()
-            }
-        })
-        .collect();
     let mut out = RunFigure {
-        title: names.join(" vs "),
+        title,
         y_name: first.y_name.clone(),
         y_unit: first.y_unit.clone(),
         b_unit: first.b_unit.clone(),
         u_unit: first.u_unit.clone(),
         runs: Vec::new(),
     };
-    for (k, ((_, f), name)) in figs.into_iter().zip(&names).enumerate() {
+    for (k, ((_, f), name)) in figs.into_iter().zip(names).enumerate() {
         for mut c in f.runs {
             c.label = format!("{name}: {}", c.label);
             c.source = k;

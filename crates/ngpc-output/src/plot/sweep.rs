@@ -106,6 +106,8 @@ impl SweepAbout {
 /// One row of a sweep table.
 #[derive(Clone, Debug, Default)]
 pub struct SweepRow {
+    /// The variant's index (the CSV's first column).
+    pub variant: usize,
     /// The swept keys' values, as written.
     pub values: Vec<String>,
     /// `engine` or `model`.

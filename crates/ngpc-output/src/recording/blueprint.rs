@@ -17,6 +17,17 @@ use super::scene::entity_path;
 use crate::RunDesc;
 use ngpc_sim::naming::Naming;
 
+/// A slider plot below the first shows its legend with at most this many entries (the first,
+/// which names the runs, always does).
+const LEGEND_MAX_ENTRIES: usize = 4;
+
+/// How a plot's shades read when its legend is hidden (by plot: output, disturbance, effort).
+const SHADES: [&str; 3] = [
+    "",
+    "a run's colour its estimate, darker its true lumped b, lighter the load",
+    "a run's colour darkened its applied u, lightened its command where the limit cut it",
+];
+
 /// A blueprint id: a UUID's text and bytes, derived from the recording id and a counter, so
 /// the same scenario's recording has the same layout ids.
 fn blueprint_uuid(seed: &str, k: u64) -> (String, [u8; 16]) {
@@ -103,6 +114,15 @@ impl Layout {
                         .map(|p| format!("+ /{p}"))
                 })
                 .collect();
+            // A legend longer than [`LEGEND_MAX_ENTRIES`] covers a quarter of a plot (and is cut
+            // off): below the first plot, which names the runs, a long one is hidden and the
+            // title says how the shades read.
+            let legend = k == 0 || contents.len() <= LEGEND_MAX_ENTRIES;
+            let title = if legend {
+                title
+            } else {
+                format!("{title}: {}", SHADES[k])
+            };
             let path = self.view("TimeSeries", &title, "/", contents)?;
             let corner = match corners[k] {
                 Corner::LeftTop => Corner2D::LeftTop,
@@ -112,7 +132,7 @@ impl Layout {
             };
             self.bp.log(
                 format!("{path}/PlotLegend"),
-                &PlotLegend::new().with_corner(corner).with_visible(true),
+                &PlotLegend::new().with_corner(corner).with_visible(legend),
             )?;
             if k == 1
                 && let Some((lo, hi)) = extents.disturbance_range()

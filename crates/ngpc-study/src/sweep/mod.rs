@@ -401,7 +401,15 @@ impl Queue {
     }
 }
 
-/// Runs one variant as `ngpc run` would (on this thread), its recording in `record` if given.
+/// The file of variant `index` of a sweep of `scenario` in a `--record` folder, by `ext`
+/// (`rrd`, `csv`).
+pub fn variant_file(dir: &Path, scenario: &str, index: usize, ext: &str) -> PathBuf {
+    dir.join(format!("{}-v{index}.{ext}", run::file_name_for(scenario)))
+}
+
+/// Runs one variant as `ngpc run` would (on this thread), its recording and its run CSV in
+/// `record` if given (`<scenario>-v<index>.rrd` and `.csv`: `ngpc plot SWEEP.csv --variant K
+/// --record DIR` draws the CSVs' time responses).
 fn run_variant(
     plan: &Plan,
     sw: &Sweep,
@@ -409,13 +417,8 @@ fn run_variant(
     record: Option<&Path>,
 ) -> Result<Vec<Row>, StudyError> {
     let v = plan.variant(index, &sw.scenario)?;
-    let recording = record.map(|dir| {
-        dir.join(format!(
-            "{}-v{}.rrd",
-            run::file_name_for(v.scenario.name()),
-            v.index
-        ))
-    });
+    let recording = record.map(|dir| variant_file(dir, v.scenario.name(), v.index, "rrd"));
+    let csv = record.map(|dir| variant_file(dir, v.scenario.name(), v.index, "csv"));
     let summaries = match &v.scenario {
         Subject::Slider(sc) => {
             let job = Job {
@@ -423,6 +426,7 @@ fn run_variant(
                 outputs: run::Outputs {
                     no_recording: recording.is_none(),
                     recording: recording.map(Sink::File),
+                    csv,
                     ..Default::default()
                 },
                 threads: 1,
@@ -436,6 +440,7 @@ fn run_variant(
         Subject::Arm(a) => {
             let outputs = crate::arm::ArmOutputs {
                 recording,
+                csv,
                 ..Default::default()
             };
             let done = crate::arm::execute(

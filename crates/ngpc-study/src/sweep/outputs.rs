@@ -19,7 +19,8 @@ pub struct SweepOutputs {
     pub csv: Option<PathBuf>,
     /// The rows as a JSON array.
     pub json: Option<PathBuf>,
-    /// A folder for each variant's recording (`<scenario>-v<index>.rrd`), replaced whole.
+    /// A folder for each variant's recording and run CSV (`<scenario>-v<index>.rrd`, `.csv`),
+    /// replaced whole.
     pub record: Option<PathBuf>,
 }
 
@@ -63,7 +64,9 @@ fn check_record_dir(dir: &Path, others: &[(&str, &Path)]) -> Result<(), StudyErr
     for e in entries.flatten() {
         let name = e.file_name();
         let name = name.to_string_lossy();
-        let is_recording = name.ends_with(".rrd") && e.file_type().is_ok_and(|t| t.is_file());
+        // A variant's recording or run CSV.
+        let is_recording = (name.ends_with(".rrd") || name.ends_with(".csv"))
+            && e.file_type().is_ok_and(|t| t.is_file());
         if name != RECORD_MARKER && !is_recording {
             return Err(StudyError::Refused(format!(
                 "--record {shown}: holds `{name}`, which no sweep wrote; the sweep replaces \
