@@ -427,9 +427,10 @@ fn a_log_heat_maps_colour_bar_reads_whole_decades_or_1_2_5_steps() {
         .filter_map(|t| t.split('>').nth(1)?.split('<').next())
         .map(str::trim)
         .collect();
-    // The colour bar's: 8.8e-4 to 1.1e-2 spans the decades 1e-3 and 1e-2.
+    // The colour bar's: 8.8e-4 to 1.1e-2 spans the decades 1e-3 and 1e-2, written as the
+    // tables write them.
     assert!(
-        texts.contains(&"1e-3") && texts.contains(&"1e-2"),
+        texts.contains(&"0.001") && texts.contains(&"0.01"),
         "{texts:?}"
     );
     let ticks: Vec<&&str> = texts
@@ -1325,4 +1326,74 @@ fn a_sweep_s_variants_time_responses_overlay_labelled_by_their_swept_values() {
         "{err}"
     );
     assert!(!d.join("x.svg").exists());
+}
+
+/// On a log metric axis the values ≤ 0 are drawn at the floor, and the picture says so inside
+/// the plot with their count and the floor (read back from the SVG); the axis reads 1 and 10,
+/// not 1e0 and 1e1. A sweep without zeros has no such note.
+#[test]
+fn a_log_sweep_axis_says_where_its_zeros_are_drawn() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = crate::common::root().join("models/scenarios/coulomb-friction.toml");
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "sweep",
+            sc.to_str().unwrap(),
+            "--set",
+            "plant.coulomb_n=0:0.5:3",
+            "--set",
+            "timing.duration_s=3",
+            "--csv",
+            "s.csv",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    // ngpc does not overshoot (0 %), pid-predictive does: zeros beside values over a decade.
+    let sweep = std::fs::read_to_string(d.join("s.csv")).unwrap();
+    let header: Vec<&str> = sweep.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "overshoot_pct").unwrap();
+    let values: Vec<f64> = sweep
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    let zeros = values.iter().filter(|v| **v <= 0.0).count();
+    let floor = values
+        .iter()
+        .copied()
+        .filter(|v| *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    assert!(zeros > 0, "{values:?}");
+    let (code, _, err) = ngpc(
+        d,
+        &[
+            "plot",
+            "s.csv",
+            "--metric",
+            "overshoot_pct",
+            "--log",
+            "-o",
+            "o.svg",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(d.join("o.svg")).unwrap();
+    let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
+    let want = format!(
+        "{zeros} value{} ≤ 0 drawn at the floor {} (log axis)",
+        if zeros == 1 { "" } else { "s" },
+        ngpc_testbed::input::Sig::digits(floor, 3).trim()
+    );
+    assert!(texts.iter().any(|t| *t == want), "{want} in {texts:?}");
+    assert!(texts.iter().any(|t| t == "10"), "{texts:?}");
+    assert!(!texts.iter().any(|t| t.starts_with("1e")), "{texts:?}");
+    let (code, _, err) = ngpc(
+        d,
+        &["plot", "s.csv", "--metric", "iae", "--log", "-o", "i.svg"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(d.join("i.svg")).unwrap();
+    assert!(!svg.contains("drawn at the floor"));
 }

@@ -324,12 +324,19 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
             .map(|(_, v)| v.clone())
     };
     let mut views = BTreeMap::new();
+    let mut hidden = BTreeMap::new();
     for path in bp
         .keys()
         .filter(|p| p.starts_with("/view/") && p.matches('/').count() == 2)
     {
         let name = strings(&component(path, "ViewBlueprint:display_name").unwrap())[0].clone();
-        views.insert(name, path.clone());
+        // A plot whose legend is hidden says in its title how its shades read.
+        let (plot, shades) = match name.split_once(": a run's") {
+            Some((plot, _)) => (plot.to_owned(), true),
+            None => (name.clone(), false),
+        };
+        hidden.insert(plot.clone(), shades);
+        views.insert(plot, path.clone());
     }
     assert_eq!(
         views.keys().cloned().collect::<Vec<_>>(),
@@ -340,8 +347,10 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
             "slider"
         ]
     );
-    // Every plot has a legend; the position plot's, for a step response that settles at the
-    // top of the plot, in the right-bottom corner (Corner2D 4).
+    // Every plot has a legend in a corner, shown where it has at most four entries (always on
+    // the position plot, which names the runs) and hidden where its title says how the shades
+    // read; the position plot's, for a step response that settles at the top of the plot, in
+    // the right-bottom corner (Corner2D 4).
     for (name, path) in &views {
         if name == "slider" {
             continue;
@@ -349,6 +358,17 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
         let legend = component(&format!("{path}/PlotLegend"), "PlotLegend:corner")
             .unwrap_or_else(|| panic!("{name}: no legend"));
         assert!(legend.contains("UInt8"), "{legend}");
+        let visible = component(&format!("{path}/PlotLegend"), "PlotLegend:visible")
+            .unwrap_or_else(|| panic!("{name}: no legend visibility"));
+        let entries =
+            strings(&component(&format!("{path}/ViewContents"), "ViewContents:query").unwrap())
+                .len();
+        let shown = name == "position and reference" || entries <= 4;
+        assert_eq!(hidden[name], !shown, "{name}: {entries} entries");
+        assert!(
+            visible.contains(if shown { "true" } else { "false" }),
+            "{name}: {visible}"
+        );
     }
     let corner = component(
         &format!("{}/PlotLegend", views["position and reference"]),

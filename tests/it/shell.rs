@@ -195,6 +195,34 @@ fn the_help_defines_the_columns_and_sweep_says_what_it_records() {
     );
 }
 
+/// A formula model's header gives its true and its nominal parameters, as a family's does: the
+/// maglev's ball is 10 % heavier than the controller thinks.
+#[test]
+fn a_formula_model_s_header_prints_its_true_and_nominal_parameters() {
+    let out = ngpc_ok(
+        &root(),
+        &[
+            "run",
+            "models/scenarios/maglev.toml",
+            "--no-save",
+            "--duration",
+            "0.1",
+        ],
+    );
+    let line = |head: &str| {
+        out.lines()
+            .find(|l| l.starts_with(head))
+            .unwrap_or_else(|| panic!("no `{head}` in {out}"))
+            .to_owned()
+    };
+    assert!(line("plant:").contains("m = 0.055"), "{out}");
+    let nominal = line("nominal:");
+    assert!(
+        nominal.contains("m = 0.05,") && nominal.contains("k = 0.0001"),
+        "{out}"
+    );
+}
+
 /// The run's header prints no negative zero (a rounding residue of −1e-16 is no direction).
 #[test]
 fn the_run_header_prints_no_negative_zero() {

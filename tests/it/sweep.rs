@@ -376,6 +376,10 @@ fn sigint_to_a_sweep_keeps_the_variants_started_and_exits_130() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     recs.sort();
+    // Each variant's run CSV beside its recording.
+    let csvs = recs.iter().filter(|n| n.ends_with(".csv")).count();
+    recs.retain(|n| !n.ends_with(".csv"));
+    assert_eq!(csvs, recs.len() - 1, "{recs:?}");
     assert_eq!(recs.len(), started + 1, "{recs:?}");
     assert!(recs.contains(&".ngpc-sweep".to_owned()), "{recs:?}");
     let partial = std::fs::read_dir(d)

@@ -186,7 +186,11 @@ fn a_recordings_folder_holds_one_sweep_whole_even_when_two_write_it_at_once() {
             let s = c.wait().unwrap();
             assert!(s.success(), "round {round}: {}", stderr_of(c));
         }
-        let names = files(&d.join("recs"));
+        let mut names = files(&d.join("recs"));
+        // Each variant's recording has its run CSV beside it.
+        let csvs = names.iter().filter(|n| n.ends_with(".csv")).count();
+        names.retain(|n| !n.ends_with(".csv"));
+        assert_eq!(csvs + 1, names.len(), "round {round}: {names:?}");
         let marker = std::fs::read_to_string(d.join("recs/.ngpc-sweep")).unwrap();
         let want = if marker.contains("0,0.1,0.2\n") { 3 } else { 5 };
         assert_eq!(names.len(), want + 1, "round {round}: {names:?}\n{marker}");
@@ -204,7 +208,10 @@ fn a_recordings_folder_holds_one_sweep_whole_even_when_two_write_it_at_once() {
         &["--plant", "model", "--record", "recs"],
     );
     assert_eq!(code, 0, "{err}");
-    assert_eq!(files(&d.join("recs")), [".ngpc-sweep", "default-v0.rrd"]);
+    assert_eq!(
+        files(&d.join("recs")),
+        [".ngpc-sweep", "default-v0.csv", "default-v0.rrd"]
+    );
 }
 
 /// Shards 1/2 and 2/2 of the small sweep, and the whole sweep's CSV, in `d`.

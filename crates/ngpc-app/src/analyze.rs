@@ -26,21 +26,29 @@ pub struct Outputs {
 /// Points of each linear curve in the picture (log-spaced over the table's range).
 pub const PICTURE_POINTS: usize = 600;
 
-/// The picture of `report`: each loop's linear L over its table's range, measured points.
+/// The picture of `report`: each loop's linear L over the union of the loops' table ranges,
+/// measured points.
 pub fn picture(
     report: &Report,
     (output_unit, input_unit): (&str, &str),
     format: ngpc_output::plot::Format,
 ) -> Result<Vec<u8>, OutputError> {
     use ngpc_output::plot::{LoopCurve, Margins as PlotMargins, MeasuredPoint, frequency_picture};
+    // Every loop's line over the union of the loops' ranges, so that controllers whose
+    // default grids do not overlap (ngpc 0.2–80 rad/s, ngpc-observer 19–2827 rad/s on the
+    // default plant) are compared over one span.
+    let (lo, hi) = report
+        .controllers
+        .iter()
+        .filter_map(|l| Some((l.linear.first()?.omega_rad_s, l.linear.last()?.omega_rad_s)))
+        .fold(None, |acc: Option<(f64, f64)>, (a, b)| {
+            Some(acc.map_or((a, b), |(lo, hi)| (lo.min(a), hi.max(b))))
+        })
+        .unwrap_or((1.0, 10.0));
     let lines: Vec<Vec<(f64, Complex<f64>)>> = report
         .controllers
         .iter()
         .map(|l| {
-            let (lo, hi) = match (l.linear.first(), l.linear.last()) {
-                (Some(a), Some(b)) => (a.omega_rad_s, b.omega_rad_s),
-                _ => (1.0, 10.0),
-            };
             let sys = l.system.as_ref().expect("an analysed loop has its system");
             analyze::log_space(lo, hi, PICTURE_POINTS)
                 .into_iter()

@@ -516,10 +516,14 @@ impl Scenario {
         if let ngpc_core::model::ModelSpec::Formula(m) = &self.true_model
             && !m.has_slider()
         {
-            let mut out = vec![format!(
-                "plant:   {} on the formula plant (RK4 of f + g·u + p·d; no slider)",
-                self.true_model.describe()
-            )];
+            // The true and the nominal parameters, as a family's header gives them.
+            let mut out = vec![
+                format!(
+                    "plant:   {} on the formula plant (RK4 of f + g·u + p·d; no slider)",
+                    self.true_model.describe()
+                ),
+                format!("nominal: {}", self.nominal.describe()),
+            ];
             if !self.set.is_empty() {
                 out.push(format!("set:     {}", self.set.join(", ")));
             }

@@ -7,6 +7,8 @@
 //! heat map's cells keep them so neighbouring cells read alike (`0.500`), an axis value of a
 //! sweep is the shortest text that reads back as the value (`0.30000000000000004`).
 
+use ngpc_core::echo::Sig;
+
 /// The decimal exponent of `x`'s leading digit: ⌊log10 |x|⌋ (`x` finite and not 0).
 fn exponent(x: f64) -> i32 {
     x.abs().log10().floor() as i32
@@ -165,12 +167,12 @@ pub fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
         return decades
             .iter()
             .step_by(every)
-            .map(|&e| (e as f64, format!("1e{e}")))
+            .map(|&e| (e as f64, power_label(1.0, e)))
             .collect();
     }
     let steps: Vec<(f64, String)> = ((lo.floor() as i32)..=(hi.ceil() as i32))
         .flat_map(|e| [1.0, 2.0, 5.0].map(|d: f64| (e, d)))
-        .map(|(e, d)| ((d.log10() + e as f64), format!("{d}e{e}")))
+        .map(|(e, d)| ((d.log10() + e as f64), power_label(d, e)))
         .filter(|(v, _)| *v >= lo - 1e-12 && *v <= hi + 1e-12)
         .collect();
     if steps.len() >= 2 {
@@ -178,8 +180,14 @@ pub fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
     }
     [lo, hi]
         .iter()
-        .map(|&v| (v, format!("{:.1e}", 10f64.powf(v))))
+        .map(|&v| (v, Sig::digits(10f64.powf(v), 2).to_string()))
         .collect()
+}
+
+/// `d`·10^`e` as the tables write it (`0.1`, `10`, `0.002`, `1e-5`), not `1e1`.
+fn power_label(d: f64, e: i32) -> String {
+    let v: f64 = format!("{d}e{e}").parse().unwrap_or(f64::NAN);
+    Sig::digits(v, 1).trim().to_string()
 }
 
 #[cfg(test)]
@@ -295,16 +303,19 @@ mod tests {
         let labels = |lo: f64, hi: f64| -> Vec<String> {
             log_ticks(lo, hi).into_iter().map(|(_, l)| l).collect()
         };
-        assert_eq!(labels(-1.4, 2.6), ["1e-1", "1e0", "1e1", "1e2"]);
-        assert_eq!(labels(-3.2, -2.1), ["1e-3", "2e-3", "5e-3"]);
+        assert_eq!(labels(-1.4, 2.6), ["0.1", "1", "10", "100"]);
+        assert_eq!(labels(-3.2, -2.1), ["0.001", "0.002", "0.005"]);
+        assert_eq!(labels(-7.2, -6.1), ["1e-7", "2e-7", "5e-7"]);
         assert_eq!(labels(-12.0, 12.0).len(), 5);
         // Less than a factor 2: the ends, to 2 digits.
-        assert_eq!(labels(0.1, 0.2), ["1.3e0", "1.6e0"]);
+        assert_eq!(labels(0.1, 0.2), ["1.3", "1.6"]);
         assert!(labels(1.0, 0.0).is_empty());
-        for (v, l) in log_ticks(-3.2, -2.1) {
-            let (d, e) = l.split_once('e').unwrap();
-            let want = d.parse::<f64>().unwrap().log10() + e.parse::<f64>().unwrap();
-            assert!((v - want).abs() < 1e-12);
+        for (v, l) in log_ticks(-3.2, -2.1)
+            .into_iter()
+            .chain(log_ticks(-7.2, -6.1))
+        {
+            let want = l.parse::<f64>().unwrap().log10();
+            assert!((v - want).abs() < 1e-12, "{v} {l}");
         }
     }
 }

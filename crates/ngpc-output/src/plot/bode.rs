@@ -550,17 +550,22 @@ fn draw_gain<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) ->
         false,
     )?;
     guide(&mut ch, fig.lw, 0.0)?;
+    // Every loop's markers under every line: the measured points never hide a linear curve.
     for (i, l) in fig.loops.iter().enumerate() {
-        let c = colour(i);
-        ch.draw_series(LineSeries::new(
-            l.linear.iter().map(|p| (p.lw, p.db)),
-            c.stroke_width(2),
-        ))
-        .map_err(err)?;
         for m in &l.measured {
             let s = marker_size(fig, m.amplitude);
-            marker(ch.plotting_area(), m.plant, (m.pt.lw, m.pt.db), s, c)?;
+            marker(
+                ch.plotting_area(),
+                m.plant,
+                (m.pt.lw, m.pt.db),
+                s,
+                colour(i),
+            )?;
         }
+    }
+    for (i, l) in fig.loops.iter().enumerate() {
+        let c = colour(i);
+        line_on_halo(&mut ch, l.linear.iter().map(|p| (p.lw, p.db)), c)?;
         let m = &l.margins;
         if let (Some(gm), Some(w)) = (m.gain_margin_db, m.phase_crossover_rad_s) {
             margin_bar(&mut ch, w.log10(), 0.0, -gm, c)?;
@@ -596,16 +601,20 @@ fn draw_phase<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -
         guide(&mut ch, fig.lw, -180.0 + 360.0 * k as f64)?;
     }
     for (i, l) in fig.loops.iter().enumerate() {
-        let c = colour(i);
-        ch.draw_series(LineSeries::new(
-            l.linear.iter().map(|p| (p.lw, p.deg)),
-            c.stroke_width(2),
-        ))
-        .map_err(err)?;
         for m in &l.measured {
             let s = marker_size(fig, m.amplitude);
-            marker(ch.plotting_area(), m.plant, (m.pt.lw, m.pt.deg), s, c)?;
+            marker(
+                ch.plotting_area(),
+                m.plant,
+                (m.pt.lw, m.pt.deg),
+                s,
+                colour(i),
+            )?;
         }
+    }
+    for (i, l) in fig.loops.iter().enumerate() {
+        let c = colour(i);
+        line_on_halo(&mut ch, l.linear.iter().map(|p| (p.lw, p.deg)), c)?;
         // The −180° turn nearest the curve where the margin is read.
         let turn = |lw: f64| {
             let p = phase_at(&l.linear, lw).unwrap_or(-180.0);
@@ -623,6 +632,20 @@ fn draw_phase<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -
                 .map_err(err)?;
         }
     }
+    Ok(())
+}
+
+/// A linear curve drawn over the markers: a white halo, then the line, so that it reads where
+/// markers of its own colour lie under it.
+fn line_on_halo<DB: DrawingBackend>(
+    ch: &mut BodeChart<DB>,
+    points: impl Iterator<Item = (f64, f64)> + Clone,
+    c: RGBColor,
+) -> DrawResult {
+    ch.draw_series(LineSeries::new(points.clone(), WHITE.stroke_width(4)))
+        .map_err(err)?;
+    ch.draw_series(LineSeries::new(points, c.stroke_width(2)))
+        .map_err(err)?;
     Ok(())
 }
 

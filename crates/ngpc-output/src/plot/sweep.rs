@@ -15,6 +15,7 @@ use super::{
     err, fitting_size, log_ticks, range_of, tick_label,
 };
 use crate::OutputError;
+use ngpc_sim::input::Sig;
 
 /// A sweep's rows as read back.
 #[derive(Clone, Debug, Default)]
@@ -533,6 +534,9 @@ pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
         y1 += 0.08 * (y1 - y0);
     }
     let mut ch = sweep_chart(&plots, t, plan, (x0, x1), (y0, y1))?;
+    if plan.log {
+        floor_note(&plots, &ch, t, plan)?;
+    }
     if any_never {
         never_line(&plots, &mut ch, (x0, x1), y_never)?;
     }
@@ -626,6 +630,41 @@ fn sweep_chart<'a, DB: DrawingBackend>(
     Ok(ch)
 }
 
+/// On a log axis, the values ≤ 0 (an offset rejected exactly, no overshoot) are drawn at the
+/// floor, the smallest positive value: said on the picture, inside the plot's top left, with
+/// how many there are, so that a point at the floor is not read as that value.
+fn floor_note<DB: DrawingBackend>(
+    plots: &DrawingArea<DB, Shift>,
+    ch: &Chart<'_, DB>,
+    t: &SweepTable,
+    plan: &SweepPlan,
+) -> DrawResult {
+    let ms: Vec<f64> = t.rows.iter().map(|r| r.metrics[plan.metric]).collect();
+    let zeros = ms.iter().filter(|v| **v <= 0.0).count();
+    if zeros == 0 {
+        return Ok(());
+    }
+    let floor = ms
+        .iter()
+        .copied()
+        .filter(|v| *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let (x, y) = ch.plotting_area().get_base_pixel();
+    let (bx, by) = plots.get_base_pixel();
+    let text = format!(
+        "{zeros} value{} ≤ 0 drawn at the floor {} (log axis)",
+        if zeros == 1 { "" } else { "s" },
+        Sig::digits(floor, 3).trim()
+    );
+    plots
+        .draw(&Text::new(
+            text,
+            (x - bx + 8, y - by + 6),
+            ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
+        ))
+        .map_err(err)
+}
+
 /// The line the runs that never settle are drawn on, at `y`, labelled `never` left of the axis.
 fn never_line<DB: DrawingBackend>(
     plots: &DrawingArea<DB, Shift>,
@@ -684,10 +723,8 @@ fn draw_sweep_legend<DB: DrawingBackend>(
     for p in plants {
         entries.push((format!("{p} plant"), BLACK, 2, Stroke::of_plant(p)));
     }
+    // (Values ≤ 0 on a log axis are noted inside the plot, with their count: `floor_note`.)
     let mut notes: Vec<String> = Vec::new();
-    if plan.log {
-        notes.push("values ≤ 0 drawn at the smallest > 0".into());
-    }
     if t.keys.iter().any(|k| k == "monte_carlo_run") {
         notes.push("dots: Monte Carlo runs; line: their mean".into());
     }

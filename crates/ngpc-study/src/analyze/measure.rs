@@ -720,14 +720,14 @@ impl Window {
             .unwrap_or(f64::NAN);
         let unreliable = if c.residual_rms > amplitude {
             Some(format!(
-                "swamped: the part of u_controller not at ω (RMS {:.3e}) is larger than the injection ({}): a start-up transient or noise, not the loop's response (a larger amplitude or a longer settling helps)",
-                c.residual_rms,
-                Num(amplitude)
+                "swamped: the part of u_controller not at ω (RMS {}) is larger than the injection ({}): a start-up transient or noise, not the loop's response (a larger amplitude or a longer settling helps)",
+                ngpc_sim::input::Sig::new(c.residual_rms),
+                ngpc_sim::input::Sig::new(amplitude)
             ))
         } else if halves_mismatch > UNSTEADY_ABOVE {
             Some(format!(
-                "not a steady response: the loop fitted over the window's two halves differs by {:.1} % of |L| (a start-up transient, or noise, larger than the injection's response; a larger amplitude or a longer settling helps)",
-                100.0 * halves_mismatch
+                "not a steady response: the loop fitted over the window's two halves differs by {} % of |L| (a start-up transient, or noise, larger than the injection's response; a larger amplitude or a longer settling helps)",
+                ngpc_sim::input::Sig::new(100.0 * halves_mismatch)
             ))
         } else {
             None

@@ -14,7 +14,7 @@ use ngpc_output::atomic::Target;
 use ngpc_output::recording::{self, RunDesc, Sink, StreamSink, Streamer};
 use ngpc_scenario::Scenario;
 use ngpc_sim::control::ControllerSpec;
-use ngpc_sim::input::Num;
+use ngpc_sim::input::Sig;
 use ngpc_sim::plant::PlantKind;
 
 /// Which points' runs a recording gets.
@@ -168,13 +168,13 @@ fn results_table(m: &[Measured]) -> String {
     );
     for (k, r) in m.iter().enumerate() {
         s.push_str(&format!(
-            "| {k} | {} | {} | {:.3} | {:.2} | {:.2e} | {} | {} periods, {} ticks |\n",
-            Num(r.omega_rad_s),
-            Num(r.amplitude),
-            r.gain_db,
-            r.phase_deg,
-            r.distortion,
-            Num(r.settle_s),
+            "| {k} | {} | {} | {} | {} | {} | {} | {} periods, {} ticks |\n",
+            Sig::new(r.omega_rad_s),
+            Sig::new(r.amplitude),
+            Sig::new(r.gain_db),
+            Sig::new(r.phase_deg),
+            Sig::new(r.distortion),
+            Sig::new(r.settle_s),
             r.window_periods,
             r.window_ticks
         ));
