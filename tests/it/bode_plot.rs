@@ -698,3 +698,101 @@ fn the_loop_picture_says_the_models_units() {
         "the operating point with its unit"
     );
 }
+
+/// `ngpc analyze --plot` of a scenario whose controllers' default grids barely overlap (ngpc's
+/// loop crosses near 9 rad/s, the observer's near 36 rad/s): every loop's gain curve spans
+/// the same frequencies, so the controllers compare on one picture; and each linear curve is
+/// drawn after every marker, so no measured point hides it.
+#[test]
+fn analyze_draws_every_loop_over_one_span_and_its_lines_over_the_markers() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = crate::common::root().join("models/scenarios/load-step.toml");
+    let out = crate::common::ngpc_ok(
+        dir.path(),
+        &[
+            "analyze",
+            sc.to_str().unwrap(),
+            "--controller",
+            "ngpc",
+            "--controller",
+            "ngpc-observer",
+            "--plant",
+            "model",
+            "--plot",
+            "a.svg",
+        ],
+    );
+    assert!(out.contains("picture: a.svg"), "{out}");
+    let svg = std::fs::read_to_string(dir.path().join("a.svg")).unwrap();
+    let els = elements(&svg);
+    let (blue, orange) = (curves_of(&els, BLUE), curves_of(&els, ORANGE));
+    // The first curve of each colour is its gain in panel (a).
+    let span = |c: &[(f64, f64)]| {
+        c.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.0), hi.max(p.0))
+            })
+    };
+    let (b, o) = (span(&blue[0]), span(&orange[0]));
+    assert!(
+        (b.0 - o.0).abs() < 1.0 && (b.1 - o.1).abs() < 1.0,
+        "{b:?} vs {o:?}"
+    );
+    let is_marker = |e: &El| {
+        (e.tag == "circle" || e.tag == "polygon")
+            && e.attr.get("fill").is_some_and(|f| f == BLUE || f == ORANGE)
+    };
+    let last_marker = els.iter().rposition(is_marker);
+    let first_line = els.iter().position(|e| {
+        e.tag == "polyline"
+            && e.attr.get("stroke").is_some_and(|s| s == BLUE)
+            && e.attr.get("stroke-width").is_some_and(|w| w == "2")
+    });
+    // Panel (a)'s markers precede its first line (drawn line-then-markers, none would).
+    let l = first_line.expect("a gain line");
+    assert!(last_marker.is_some(), "no measured markers");
+    assert!(
+        els[..l].iter().any(is_marker),
+        "markers under the gain lines"
+    );
+}
+
+/// Each gain crossing says what it means: where L is on the unit circle and how far its phase
+/// must turn, which way, to reach −1; a crossing with L near +1 says so (the default loop has
+/// one at 8.931 rad/s, phase margin −172.3°, L at 7.718°).
+#[test]
+fn each_gain_crossing_says_where_l_is_and_how_far_it_is_from_minus_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = crate::common::root().join("models/scenarios/default.toml");
+    let out = crate::common::ngpc_ok(
+        dir.path(),
+        &["analyze", sc.to_str().unwrap(), "--json", "l.json"],
+    );
+    let line = out
+        .lines()
+        .find(|l| l.contains("gain crossings (|L| = 1)"))
+        .unwrap_or_else(|| panic!("{out}"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("l.json")).unwrap()).unwrap();
+    let crossings = json["controllers"][0]["gain_crossings"].as_array().unwrap();
+    assert!(crossings.len() >= 2, "{crossings:?}");
+    for c in crossings {
+        let pm = c["phase_margin_deg"].as_f64().unwrap();
+        let mut phase = pm - 180.0;
+        if phase <= -180.0 {
+            phase += 360.0;
+        }
+        let sig = |v: f64| ngpc_testbed::input::Sig::new(v).to_string();
+        let want = format!(
+            "{} rad/s (PM {} deg: L at {} deg{}, {} deg more {} reaches -1)",
+            sig(c["omega_rad_s"].as_f64().unwrap()),
+            sig(pm),
+            sig(phase),
+            if phase.abs() < 30.0 { ", near +1" } else { "" },
+            sig(pm.abs()),
+            if pm >= 0.0 { "lag" } else { "lead" }
+        );
+        assert!(line.contains(&want), "{want} in {line}");
+    }
+    assert!(line.contains("near +1"), "{line}");
+}
