@@ -1207,6 +1207,19 @@ fn several_run_csvs_overlay_in_one_figure_labelled_by_scenario() {
     assert!(!d.join("as.svg").exists());
 }
 
+/// `ngpc sweep` of the shipped friction scenario in `d` with `sets` (each a `--set`) and `extra`
+/// flags, its CSV `s.csv`.
+fn friction_sweep(d: &Path, sets: &[&str], extra: &[&str]) {
+    let sc = crate::common::root().join("models/scenarios/coulomb-friction.toml");
+    let mut args = vec!["sweep", sc.to_str().unwrap(), "--csv", "s.csv"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    args.extend(extra);
+    let (code, _, err) = ngpc(d, &args);
+    assert_eq!(code, 0, "{err}");
+}
+
 /// `ngpc plot SWEEP.csv --variant K --record DIR` draws the time responses a sweep's `--record`
 /// folder kept, one figure, each run labelled by its variant's swept values; the curves are the
 /// variants' own (the two frictions end at different outputs, each the value the sweep's row
@@ -1215,23 +1228,11 @@ fn several_run_csvs_overlay_in_one_figure_labelled_by_scenario() {
 fn a_sweep_s_variants_time_responses_overlay_labelled_by_their_swept_values() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = crate::common::root().join("models/scenarios/coulomb-friction.toml");
-    let (code, _, err) = ngpc(
+    friction_sweep(
         d,
-        &[
-            "sweep",
-            sc.to_str().unwrap(),
-            "--set",
-            "plant.coulomb_n=0,0.4",
-            "--set",
-            "timing.duration_s=2",
-            "--csv",
-            "s.csv",
-            "--record",
-            "rec",
-        ],
+        &["plant.coulomb_n=0,0.4", "timing.duration_s=2"],
+        &["--record", "rec"],
     );
-    assert_eq!(code, 0, "{err}");
     let (code, out, err) = ngpc(
         d,
         &[
@@ -1275,8 +1276,7 @@ fn a_sweep_s_variants_time_responses_overlay_labelled_by_their_swept_values() {
         );
         let last = run
             .lines()
-            .filter(|l| l.split(',').nth(c_col) == Some(controller))
-            .last()
+            .rfind(|l| l.split(',').nth(c_col) == Some(controller))
             .unwrap();
         let y: f64 = last.split(',').nth(y_col).unwrap().parse().unwrap();
         let want: f64 = cells[col("final_output")].parse().unwrap();
@@ -1335,21 +1335,7 @@ fn a_sweep_s_variants_time_responses_overlay_labelled_by_their_swept_values() {
 fn a_log_sweep_axis_says_where_its_zeros_are_drawn() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = crate::common::root().join("models/scenarios/coulomb-friction.toml");
-    let (code, _, err) = ngpc(
-        d,
-        &[
-            "sweep",
-            sc.to_str().unwrap(),
-            "--set",
-            "plant.coulomb_n=0:0.5:3",
-            "--set",
-            "timing.duration_s=3",
-            "--csv",
-            "s.csv",
-        ],
-    );
-    assert_eq!(code, 0, "{err}");
+    friction_sweep(d, &["plant.coulomb_n=0:0.5:3", "timing.duration_s=3"], &[]);
     // ngpc does not overshoot (0 %), pid-predictive does: zeros beside values over a decade.
     let sweep = std::fs::read_to_string(d.join("s.csv")).unwrap();
     let header: Vec<&str> = sweep.lines().next().unwrap().split(',').collect();
@@ -1386,7 +1372,7 @@ fn a_log_sweep_axis_says_where_its_zeros_are_drawn() {
         if zeros == 1 { "" } else { "s" },
         ngpc_testbed::input::Sig::digits(floor, 3).trim()
     );
-    assert!(texts.iter().any(|t| *t == want), "{want} in {texts:?}");
+    assert!(texts.contains(&want), "{want} in {texts:?}");
     assert!(texts.iter().any(|t| t == "10"), "{texts:?}");
     assert!(!texts.iter().any(|t| t.starts_with("1e")), "{texts:?}");
     let (code, _, err) = ngpc(
