@@ -347,29 +347,9 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
             "slider"
         ]
     );
-    // Every plot has a legend in a corner, shown where it has at most four entries (always on
-    // the position plot, which names the runs) and hidden where its title says how the shades
-    // read; the position plot's, for a step response that settles at the top of the plot, in
+    legends_follow_their_entries(&views, &hidden, &component);
+    // The position plot's legend, for a step response that settles at the top of the plot, in
     // the right-bottom corner (Corner2D 4).
-    for (name, path) in &views {
-        if name == "slider" {
-            continue;
-        }
-        let legend = component(&format!("{path}/PlotLegend"), "PlotLegend:corner")
-            .unwrap_or_else(|| panic!("{name}: no legend"));
-        assert!(legend.contains("UInt8"), "{legend}");
-        let visible = component(&format!("{path}/PlotLegend"), "PlotLegend:visible")
-            .unwrap_or_else(|| panic!("{name}: no legend visibility"));
-        let entries =
-            strings(&component(&format!("{path}/ViewContents"), "ViewContents:query").unwrap())
-                .len();
-        let shown = name == "position and reference" || entries <= 4;
-        assert_eq!(hidden[name], !shown, "{name}: {entries} entries");
-        assert!(
-            visible.contains(if shown { "true" } else { "false" }),
-            "{name}: {visible}"
-        );
-    }
     let corner = component(
         &format!("{}/PlotLegend", views["position and reference"]),
         "PlotLegend:corner",
@@ -425,6 +405,34 @@ fn the_blueprint_puts_each_legend_off_its_data_and_the_disturbance_on_its_steady
         early_min < lo,
         "the transient ({early_min}) is clipped below {lo}"
     );
+}
+
+/// Every plot has a legend in a corner, shown where it has at most four entries (always on the
+/// position plot, which names the runs) and hidden where its title says how the shades read.
+fn legends_follow_their_entries(
+    views: &BTreeMap<String, String>,
+    hidden: &BTreeMap<String, bool>,
+    component: &dyn Fn(&str, &str) -> Option<String>,
+) {
+    for (name, path) in views {
+        if name == "slider" {
+            continue;
+        }
+        let legend = component(&format!("{path}/PlotLegend"), "PlotLegend:corner")
+            .unwrap_or_else(|| panic!("{name}: no legend"));
+        assert!(legend.contains("UInt8"), "{legend}");
+        let visible = component(&format!("{path}/PlotLegend"), "PlotLegend:visible")
+            .unwrap_or_else(|| panic!("{name}: no legend visibility"));
+        let entries =
+            strings(&component(&format!("{path}/ViewContents"), "ViewContents:query").unwrap())
+                .len();
+        let shown = name == "position and reference" || entries <= 4;
+        assert_eq!(hidden[name], !shown, "{name}: {entries} entries");
+        assert!(
+            visible.contains(if shown { "true" } else { "false" }),
+            "{name}: {visible}"
+        );
+    }
 }
 
 /// A run CSV read with a plain split (no cell of these scenarios needs quoting).
