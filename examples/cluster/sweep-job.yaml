@@ -1,8 +1,12 @@
 # A sweep as a Kubernetes Indexed Job: each pod runs one deterministic slice of the same sweep
-# (its JOB_COMPLETION_INDEX is 0-based, --shard is 1-based) and writes it to a shared volume;
-# then `ngpc sweep merge /out/part-*.csv --csv /out/sweep.csv` joins the slices into exactly
-# what the whole sweep writes. Build an image with `ngpc` on its PATH and the scenario files in
-# /work (e.g. `cargo install --path .` in a Rust image), and a ReadWriteMany claim `ngpc-out`.
+# (`--shard auto/8` reads the pod's JOB_COMPLETION_INDEX, 0-based, as slice index + 1 of 8: the
+# Job's completions is not in the pods' environment, so N is written here and must equal
+# `completions`) and writes it to a shared volume; then
+# `ngpc sweep merge /out/part-*.csv --csv /out/sweep.csv` joins the slices into exactly what the
+# whole sweep writes. tests/it/cluster.rs runs this container's command as the Job would, once
+# per index with JOB_COMPLETION_INDEX set. Build an image with `ngpc` on its PATH and the
+# scenario files in /work (e.g. `cargo install --path .` in a Rust image), and a ReadWriteMany
+# claim `ngpc-out`.
 apiVersion: batch/v1
 kind: Job
 metadata:
@@ -19,16 +23,13 @@ spec:
         - name: sweep
           image: ngpc-testbed:latest
           workingDir: /work
-          env:
-            - name: SLICES
-              value: "8"  # keep equal to completions
           command: ["/bin/sh", "-c"]
           args:
             - >-
               ngpc sweep models/scenarios/coulomb-friction.toml
               --set plant.coulomb_n=0:0.5:21 --plant engine --plant model
-              --shard $((JOB_COMPLETION_INDEX + 1))/$SLICES --threads 2
-              --csv /out/part-$((JOB_COMPLETION_INDEX + 1)).csv
+              --shard auto/8 --threads 2
+              --csv ${OUT:-/out}/part-{shard}.csv
           resources:
             requests:
               cpu: "2"

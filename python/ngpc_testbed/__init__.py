@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -35,10 +35,12 @@ __all__ = [
     "RunError",
     "Scenario",
     "ScenarioError",
+    "ShardTable",
     "Table",
     "analyze",
     "check",
     "gains",
+    "merge",
     "model",
     "run",
     "sweep",
@@ -99,6 +101,15 @@ class Scenario:
 
     def __repr__(self) -> str:
         return f"Scenario({self.name!r})"
+
+    def __reduce__(self) -> Any:
+        # Pickled as its text and path, and checked again where it is unpickled (another
+        # process of a cluster reads the same URDF there: one machine or a shared file system).
+        return (_scenario_from_parts, self._native.parts())
+
+
+def _scenario_from_parts(text: str, path: str, file: bool) -> "Scenario":
+    return Scenario(_native.Scenario.from_parts(text, path, file))
 
 
 ScenarioLike = Union[PathLike, Scenario, Mapping[str, Any]]
@@ -224,6 +235,27 @@ class Table:
         return f"Table({len(self)} rows, columns={list(self.columns)})"
 
 
+class ShardTable(Table):
+    """One shard of a sweep (``sweep(..., shard=(k, n))``): its rows as a :class:`Table`, and
+    ``csv``, the text ``ngpc sweep --shard K/N --csv`` writes (its shard line first), which
+    :func:`merge` proves whole. It pickles (it travels between the processes of a cluster) and
+    its ``to_pandas()`` works after the trip."""
+
+    __slots__ = ("shard", "csv")
+
+    def __init__(self, columns: Dict[str, np.ndarray], shard: tuple, csv: str) -> None:
+        super().__init__(columns)
+        self.shard = shard
+        self.csv = csv
+
+    def __reduce__(self) -> Any:
+        return (ShardTable, (self.columns, self.shard, self.csv))
+
+    def __repr__(self) -> str:
+        k, n = self.shard
+        return f"ShardTable({k}/{n}, {len(self)} rows, columns={list(self.columns)})"
+
+
 class Interrupted(KeyboardInterrupt):
     """Ctrl-C stopped a run or a sweep. What finished before it is kept: ``table`` (a sweep's
     finished rows) or ``runs`` (a run's runs, each up to where it stopped)."""
@@ -294,24 +326,53 @@ def sweep(
     monte_carlo: Optional[int] = None,
     plant: Union[None, str, Sequence[str]] = None,
     threads: Optional[int] = None,
+    shard: Optional[Tuple[int, int]] = None,
 ) -> Table:
     """A study, as ``ngpc sweep``: ``set`` maps dotted keys to specs (``"0:0.5:11"``, a list
     ``"a,b,c"``, one value, ``"~normal(mean,std)"``); ``monte_carlo`` runs per grid point. The
     sweep runs without the GIL; Ctrl-C raises :class:`Interrupted` whose ``table`` holds the rows
-    that finished."""
+    that finished.
+
+    ``shard=(k, n)``: only the k-th of n deterministic slices (``--shard k/n``), returned as a
+    :class:`ShardTable` whose ``csv`` is the text the command line writes; :func:`merge` joins
+    the n of them into this whole table (``ngpc_testbed.dask.sweep`` runs them on a cluster)."""
     sc = _scenario(scenario)
+    if shard is not None:
+        if (
+            not isinstance(shard, tuple)
+            or len(shard) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in shard)
+        ):
+            raise TypeError(f"shard: a tuple (k, n) of two ints, not {shard!r}")
     try:
-        raw = _native.sweep(
+        raw, text = _native.sweep(
             sc,
             _settings(set),
             monte_carlo or 0,
             _names(plant, "plant"),
             threads or 0,
+            shard,
         )
     except _native.NativeInterrupt as e:
         message, raw_table = e.args
         raise Interrupted(message, table=_table(raw_table)) from None
+    if shard is not None:
+        return ShardTable(_table(raw).columns, shard, text)
     return _table(raw)
+
+
+def merge(tables: Sequence["ShardTable"]) -> Table:
+    """The shards of one sweep (``sweep(..., shard=(k, n))``, in any order) joined into the whole
+    sweep's table, with ``ngpc sweep merge``'s proofs: a shard given twice, one missing, one of
+    another sweep, or one cut short is refused (:class:`ScenarioError`, a ``ValueError``,
+    naming it ``shards[i]`` by its place in the list), and nothing is returned."""
+    tables = list(tables)
+    for i, t in enumerate(tables):
+        if not isinstance(t, ShardTable):
+            raise TypeError(
+                f"shards[{i}]: a ShardTable (sweep(..., shard=(k, n))), not {type(t).__name__}"
+            )
+    return _table(_native.merge([t.csv for t in tables]))
 
 
 def gains(rho: int, order: int, horizon: float) -> Dict[str, Any]:

@@ -143,6 +143,18 @@ impl PyScenario {
 
 #[pymethods]
 impl PyScenario {
+    /// What a pickle keeps: the text, its path and whether the text is that file's (so that
+    /// a scenario travels to another process as it is, read from the same files there).
+    fn parts(&self) -> (String, PathBuf, bool) {
+        (self.text.clone(), self.path.clone(), self.file)
+    }
+
+    /// The scenario of [`PyScenario::parts`], checked again.
+    #[staticmethod]
+    fn from_parts(text: String, path: PathBuf, file: bool) -> PyResult<Self> {
+        Self::checked(text, path, file)
+    }
+
     /// The scenario in the TOML file `path`.
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Self> {
@@ -422,9 +434,11 @@ fn columns<'py>(
     Ok(out)
 }
 
-/// `ngpc sweep`: the rows as the sweep CSV's columns.
+/// `ngpc sweep`: the rows as the sweep CSV's columns; with `shard = (K, N)` that slice only,
+/// and beside its columns the CSV text `ngpc sweep --shard K/N --csv` writes (its shard line
+/// first), for `merge`.
 #[pyfunction(name = "sweep")]
-#[pyo3(signature = (scenario, set, monte_carlo, plants, threads))]
+#[pyo3(signature = (scenario, set, monte_carlo, plants, threads, shard=None))]
 fn sweep_study<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
@@ -432,21 +446,35 @@ fn sweep_study<'py>(
     monte_carlo: usize,
     plants: Vec<String>,
     threads: usize,
-) -> PyResult<Bound<'py, PyDict>> {
+    shard: Option<(usize, usize)>,
+) -> PyResult<(Bound<'py, PyDict>, Option<String>)> {
     use ngpc_testbed::study::sweep as sw;
     let (_keep, path) = scenario.materialise()?;
     let settings: Vec<String> = set.iter().map(|(k, v)| format!("{k}={v}")).collect();
     let asked = self::plants(&plants, "plant")?;
     let interrupt = Interrupt::manual();
+    if let Some((k, n)) = shard
+        && !(n >= 1 && (1..=n).contains(&k))
+    {
+        return Err(bad(format!(
+            "shard ({k}, {n}): (K, N) with 1 <= K <= N, as --shard K/N"
+        )));
+    }
+    // A shard's table is also its CSV, as the command line writes it.
+    let csv_dir = tempfile::tempdir().map_err(|e| RunError::new_err(e.to_string()))?;
+    let csv = shard.map(|(k, n)| csv_dir.path().join(format!("shard-{k}-of-{n}.csv")));
     let sweep = app::sweep::sweep_of(app::sweep::Request {
         scenario: &path,
         settings: &settings,
         monte_carlo,
         plants: &asked,
-        shard: None,
+        shard,
         threads,
         interrupt: interrupt.clone(),
-        outputs: sw::SweepOutputs::default(),
+        outputs: sw::SweepOutputs {
+            csv: csv.clone(),
+            ..Default::default()
+        },
         keep_rows: usize::MAX,
     })
     .map_err(py_err)?;
@@ -467,7 +495,45 @@ fn sweep_study<'py>(
     if let Some(f) = done.failures() {
         return Err(RunError::new_err(f));
     }
-    Ok(table)
+    let text = csv
+        .map(|p| std::fs::read_to_string(&p).map_err(|e| RunError::new_err(e.to_string())))
+        .transpose()?;
+    Ok((table, text))
+}
+
+/// `ngpc sweep merge`: the shards' CSV texts (each a `sweep(shard=…)` table's) joined into the
+/// whole sweep's columns, with the command line's proofs and messages; a shard is named
+/// `shards[i]` by its place in the list.
+#[pyfunction]
+fn merge<'py>(py: Python<'py>, texts: Vec<String>) -> PyResult<Bound<'py, PyDict>> {
+    if texts.is_empty() {
+        return Err(bad("merge: no shard tables given".to_owned()));
+    }
+    let dir = tempfile::tempdir().map_err(|e| RunError::new_err(e.to_string()))?;
+    let mut files = Vec::new();
+    for (i, t) in texts.iter().enumerate() {
+        let p = dir.path().join(format!("shards[{i}]"));
+        std::fs::write(&p, t).map_err(|e| RunError::new_err(e.to_string()))?;
+        files.push(p);
+    }
+    let out = dir.path().join("merged.csv");
+    // The messages name the shards as the caller knows them, not the temporary files.
+    let prefix = format!("{}{}", dir.path().display(), std::path::MAIN_SEPARATOR);
+    ngpc_testbed::study::sweep::merge(&files, &out)
+        .map_err(|e| bad(e.to_string().replace(&prefix, "")))?;
+    let mut reader = csv::Reader::from_path(&out).map_err(|e| RunError::new_err(e.to_string()))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| RunError::new_err(e.to_string()))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let rows = reader
+        .records()
+        .map(|r| r.map(|r| r.iter().map(str::to_owned).collect::<Vec<String>>()))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| RunError::new_err(e.to_string()))?;
+    columns(py, &header, &rows)
 }
 
 /// `ngpc gains --json`.
@@ -590,6 +656,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_function(wrap_pyfunction!(run_job, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_study, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(gains, m)?)?;
     m.add_function(wrap_pyfunction!(model, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;

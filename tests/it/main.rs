@@ -13,6 +13,7 @@ mod bode_plot;
 mod bounded_input;
 mod check_baselines;
 mod cli;
+mod cluster;
 mod common;
 mod connect;
 mod core_loop;

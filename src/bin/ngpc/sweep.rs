@@ -29,8 +29,10 @@ pub struct SweepArgs {
     /// Plant(s); repeat for both (default engine; model for a formula model without `slider`).
     #[arg(long, value_enum)]
     plant: Vec<PlantArg>,
-    /// Only the K-th of N deterministic slices of the sweep ("K/N").
-    #[arg(long, value_name = "K/N")]
+    /// Only the K-th of N deterministic slices of the sweep ("K/N"); "auto" in a Slurm array
+    /// task (SLURM_ARRAY_TASK_ID, _MIN, _STEP, _COUNT), "auto/N" in a Kubernetes Indexed Job
+    /// (JOB_COMPLETION_INDEX, 0-based). `{shard}` in --csv/--json/--record is replaced by K.
+    #[arg(long, value_name = "K/N|auto[/N]")]
     shard: Option<String>,
     /// Write the rows as CSV.
     #[arg(long, value_name = "FILE.csv")]
@@ -69,7 +71,15 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         ));
     };
     // The shard is checked before the settings, as it always was: the first error reported.
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(|s| {
+            ngpc_testbed::app::sweep::parse_shard(s, &|name| std::env::var(name).ok())
+                .map_err(cli::bad_input)
+        })
+        .transpose()?;
+    let slice = |p: Option<PathBuf>| p.map(|p| ngpc_testbed::app::sweep::shard_path(&p, shard));
     let sw = ngpc_testbed::app::sweep::sweep_of(ngpc_testbed::app::sweep::Request {
         scenario,
         settings: &args.settings,
@@ -79,9 +89,9 @@ pub fn exec(args: SweepArgs) -> Result<(), Failure> {
         threads: args.threads.map_or(0, usize::from),
         interrupt: cli::catch_signals()?,
         outputs: sweep::SweepOutputs {
-            csv: args.csv,
-            json: args.json,
-            record: args.record,
+            csv: slice(args.csv),
+            json: slice(args.json),
+            record: slice(args.record),
         },
         keep_rows: SHOWN_ROWS,
     })?;
@@ -165,19 +175,6 @@ fn interrupted_note(sig: i32, done: &sweep::SweepDone) -> String {
         done.count(run::Status::Interrupted),
         done.variants - done.started
     )
-}
-
-/// `--shard K/N` with 1 <= K <= N.
-fn parse_shard(s: &str) -> Result<(usize, usize), Failure> {
-    let parsed = s
-        .split_once('/')
-        .and_then(|(k, n)| Some((k.parse::<usize>().ok()?, n.parse::<usize>().ok()?)));
-    match parsed {
-        Some((k, n)) if n >= 1 && (1..=n).contains(&k) => Ok((k, n)),
-        _ => Err(cli::bad_input(format!(
-            "--shard {s}: write K/N with 1 <= K <= N"
-        ))),
-    }
 }
 
 /// The count line and the first [`SHOWN_ROWS`] rows: swept values, plant, controller, ss |e|.

@@ -1,0 +1,90 @@
+"""A sweep on Dask (issue 33): 400 variants as shard tasks on a LocalCluster of two worker
+processes, one worker killed mid-run, merged equal to the single-machine sweep bit for bit in
+every column; Ctrl-C while the shards run cancels them and merges nothing. Skipped where the
+optional extra (``pip install './python[dask]'``) is not installed; CI installs it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+import ngpc_testbed as nt
+
+from conftest import SCENARIOS, bits
+
+distributed = pytest.importorskip("distributed")
+
+from ngpc_testbed.dask import sweep as dask_sweep  # noqa: E402
+
+SCENARIO = SCENARIOS / "default.toml"
+GRID = {"plant.coulomb_n": "0:0.4:400", "timing.duration_s": "1"}
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+        silence_logs=40,
+    )
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def same_table(a: nt.Table, b: nt.Table) -> None:
+    assert list(a.columns) == list(b.columns)
+    for name in a.columns:
+        x, y = a[name], b[name]
+        if x.dtype.kind == "f":
+            assert np.array_equal(bits(x), bits(y)), name
+        else:
+            assert list(x) == list(y), name
+
+
+def test_a_400_variant_sweep_on_two_workers_one_killed_equals_the_whole(client) -> None:
+    whole = nt.sweep(SCENARIO, set=GRID)
+    assert len(whole) == 400
+    pids = list(client.run(os.getpid).values())
+    assert len(pids) == 2
+
+    def kill_one() -> None:
+        # Once both workers have a shard in hand, the first one's process is killed: its shard
+        # is lost mid-run and Dask runs it again on a restarted worker.
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if sum(len(v) for v in client.processing().values()) >= 2:
+                break
+            time.sleep(0.01)
+        time.sleep(0.2)
+        os.kill(pids[0], signal.SIGKILL)
+
+    killer = threading.Thread(target=kill_one)
+    killer.start()
+    merged = dask_sweep(client, SCENARIO, set=GRID, shards=8)
+    killer.join()
+    same_table(merged, whole)
+    # The killed worker is gone: the nanny started another process in its place.
+    assert pids[0] not in client.run(os.getpid).values()
+
+
+def test_ctrl_c_cancels_the_shards_and_merges_nothing(client) -> None:
+    grid = {"plant.coulomb_n": "0:0.4:400", "timing.duration_s": "10"}
+    timer = threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(nt.Interrupted) as e:
+            dask_sweep(client, SCENARIO, set=grid, shards=16)
+    finally:
+        timer.cancel()
+    assert "cancelled" in str(e.value) and "nothing was merged" in str(e.value)
+    assert e.value.table is None
+    # Nothing of it is left running on the cluster.
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(client.processing().values()):
+        time.sleep(0.1)
+    assert not any(client.processing().values())
