@@ -16,7 +16,7 @@ from ngpc_testbed.dask import sweep as dask_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "models" / "scenarios" / "default.toml"
-GRID = {"plant.coulomb_n": "0:0.4:400", "timing.duration_s": "1"}
+GRID = {"plant.coulomb_n": "0:0.4:400", "timing.duration_s": "3"}
 
 
 def best(f, n=3):

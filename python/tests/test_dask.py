@@ -21,7 +21,7 @@ distributed = pytest.importorskip("distributed")
 from ngpc_testbed.dask import sweep as dask_sweep  # noqa: E402
 
 SCENARIO = SCENARIOS / "default.toml"
-GRID = {"plant.coulomb_n": "0:0.4:400", "timing.duration_s": "1"}
+GRID = {"plant.coulomb_n": "0:0.4:400", "timing.duration_s": "3"}
 
 
 @pytest.fixture(scope="module")
@@ -49,27 +49,34 @@ def same_table(a: nt.Table, b: nt.Table) -> None:
 def test_a_400_variant_sweep_on_two_workers_one_killed_equals_the_whole(client) -> None:
     whole = nt.sweep(SCENARIO, set=GRID)
     assert len(whole) == 400
-    pids = list(client.run(os.getpid).values())
-    assert len(pids) == 2
+    workers = client.run(os.getpid)  # {address: pid}
+    assert len(workers) == 2
+    victim, pid = next(iter(workers.items()))
+    killed = {}
 
-    def kill_one() -> None:
-        # Once both workers have a shard in hand, the first one's process is killed: its shard
-        # is lost mid-run and Dask runs it again on a restarted worker.
+    def kill_busy() -> None:
+        # Once the victim has a shard in hand (and has run it a while), its process is killed:
+        # the shard is lost mid-run, and Dask runs it again on the restarted worker.
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            if sum(len(v) for v in client.processing().values()) >= 2:
-                break
-            time.sleep(0.01)
-        time.sleep(0.2)
-        os.kill(pids[0], signal.SIGKILL)
+            if client.processing().get(victim):
+                time.sleep(0.1)
+                killed["busy"] = bool(client.processing().get(victim))
+                os.kill(pid, signal.SIGKILL)
+                killed["at"] = time.monotonic()
+                return
+            time.sleep(0.005)
 
-    killer = threading.Thread(target=kill_one)
+    killer = threading.Thread(target=kill_busy)
     killer.start()
     merged = dask_sweep(client, SCENARIO, set=GRID, shards=8)
+    returned = time.monotonic()
     killer.join()
+    assert killed.get("busy"), "the worker was killed while it held a shard"
+    assert killed["at"] < returned, "and before the sweep's shards were all in"
     same_table(merged, whole)
     # The killed worker is gone: the nanny started another process in its place.
-    assert pids[0] not in client.run(os.getpid).values()
+    assert pid not in client.run(os.getpid).values()
 
 
 def test_ctrl_c_cancels_the_shards_and_merges_nothing(client) -> None:

@@ -1258,6 +1258,22 @@ fn a_sweep_s_variants_time_responses_overlay_labelled_by_their_swept_values() {
     ] {
         assert!(texts.iter().any(|t| t == want), "{want} in {texts:?}");
     }
+    // Two runs leave the disturbance panel at its start: their off-scale marks are stacked, not
+    // printed over each other.
+    let marks: Vec<SvgText> = svg_texts(&svg)
+        .into_iter()
+        .filter(|t| t.text.contains("off scale"))
+        .collect();
+    assert!(marks.len() >= 2, "{marks:?}");
+    for (i, a) in marks.iter().enumerate() {
+        for b in &marks[i + 1..] {
+            let apart = a.bbox.2 <= b.bbox.0
+                || b.bbox.2 <= a.bbox.0
+                || a.bbox.3 <= b.bbox.1
+                || b.bbox.3 <= a.bbox.1;
+            assert!(apart, "{a:?} overlaps {b:?}");
+        }
+    }
     // The variants' CSVs are their runs: each ends (its last tick, 1 ms before the end) where
     // the sweep's row says the run ended, and the two frictions end apart.
     let mut ends = Vec::new();

@@ -375,6 +375,12 @@ fn draw_disturbance<DB: DrawingBackend>(
     draw_off_scale(&mut ch, &marks, (b0, b1), t_range)
 }
 
+/// The share of a panel's time range an off-scale label takes (about 110 px of 800).
+const OFF_SCALE_LABEL_SHARE: f64 = 0.15;
+
+/// The share of a panel's value range between two stacked off-scale labels (a line of text).
+const OFF_SCALE_ROW_SHARE: f64 = 0.09;
+
 /// Each stretch off the range marked where it leaves: an arrow at the edge it crossed and its
 /// furthest value ("▼ -0.29 off scale"); marks of one colour closer than 8 % of the time range
 /// are one (the furthest value of them).
@@ -399,11 +405,25 @@ fn draw_off_scale<DB: DrawingBackend>(
         }
     }
     let span = b1 - b0;
+    // Marks on one edge nearer in time than a label's width are stacked a line apart, inwards,
+    // so that two runs' marks never print over each other.
+    let mut placed: Vec<(bool, f64, usize)> = Vec::new();
     for (m, c) in kept {
+        let row = (0..)
+            .find(|r| {
+                !placed.iter().any(|&(above, t, pr)| {
+                    above == m.above
+                        && pr == *r
+                        && (t - m.t).abs() < OFF_SCALE_LABEL_SHARE * (t1 - t0)
+                })
+            })
+            .unwrap_or(0);
+        placed.push((m.above, m.t, row));
+        let step = OFF_SCALE_ROW_SHARE * span * row as f64;
         let (arrow, y) = if m.above {
-            ("▲", b1 - 0.02 * span)
+            ("▲", b1 - 0.02 * span - step)
         } else {
-            ("▼", b0 + 0.1 * span)
+            ("▼", b0 + 0.1 * span + step)
         };
         let label = format!("{arrow} {} off scale", sig_text(m.extreme, 3));
         ch.draw_series(std::iter::once(Text::new(
