@@ -574,3 +574,78 @@ fn a_continuous_loop_is_measured_below_the_control_rates_nyquist_frequency() {
         "{out}"
     );
 }
+
+/// A sampled loop whose phase reaches −180° only at the Nyquist frequency π/T (a DC motor under
+/// the PID predictive law at T = 1 ms: L(e^{jπ}) is real and negative there): the gain margin
+/// is read at the grid's end, and equals −|L| in dB at π/T as the linear table gives it
+/// (evaluated independently, at a frequency a hair below π/T). Before, the last grid point was
+/// dropped by rounding and the margin reported infinite.
+#[test]
+fn a_phase_crossover_at_the_nyquist_frequency_gives_the_gain_margin() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("motor.toml");
+    std::fs::write(
+        &sc,
+        r#"name = "dc-motor"
+[model]
+kind = "formula"
+states = ["theta", "w"]
+params = { J = 0.01, b = 0.1, K = 0.05, R = 1.0 }
+f = ["w", "(-b*w - K*K*w/R)/J"]
+g = ["0", "K/(R*J)"]
+h = "theta"
+disturbance = ["0", "1/J"]
+[[controller]]
+kind = "pid-predictive"
+order = 3
+horizon_s = 1.0
+p0 = 5.0
+[reference]
+kind = "step"
+amplitude_m = 1.0
+[timing]
+step_s = 0.001
+control_period_s = 0.001
+duration_s = 3.0
+"#,
+    )
+    .unwrap();
+    let sc = sc.to_str().unwrap();
+    crate::common::ngpc_ok(
+        dir.path(),
+        &["analyze", sc, "--linear-only", "--json", "a.json"],
+    );
+    crate::common::ngpc_ok(
+        dir.path(),
+        &[
+            "analyze",
+            sc,
+            "--linear-only",
+            "--frequencies",
+            "3141.59:3141.5926:2",
+            "--json",
+            "end.json",
+        ],
+    );
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(f)).unwrap()).unwrap()
+    };
+    let (a, end) = (read("a.json"), read("end.json"));
+    let c = &a["controllers"][0];
+    let gm = c["gain_margin_db"].as_f64().expect("a gain margin");
+    let w = c["phase_crossover_rad_s"].as_f64().unwrap();
+    assert!((w - std::f64::consts::PI / 1e-3).abs() < 1e-3, "{w}");
+    let last = end["controllers"][0]["linear"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .clone();
+    assert!(
+        (last["phase_deg"].as_f64().unwrap() + 180.0).abs() < 1e-4,
+        "{last}"
+    );
+    let want = -last["gain_db"].as_f64().unwrap();
+    assert!((gm - want).abs() < 1e-6, "GM {gm} dB against {want} dB");
+    assert!(gm > 11.0 && gm < 13.0, "{gm}");
+}

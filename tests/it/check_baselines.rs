@@ -436,15 +436,14 @@ fn a_baseline_blessed_into_a_new_folder_survives_a_move_and_tells_a_changed_scen
     assert!(table.len() <= 22, "at most a screen: {out}");
     // Worst first: each row's |now − baseline| / bound is no larger than the row before's
     // (a row without a numeric bound, a metric that appeared or vanished, counts as infinite).
+    // (baseline and now are shown to the digits that tell them apart, too few to recompute the
+    // move from; the JSON's values are checked against the bound in the unit tests.)
     let excess = |l: &str| {
         let w: Vec<&str> = l.split_whitespace().collect();
-        let num = |s: &str| s.parse::<f64>().ok();
-        match (num(w[4]), num(w[5]), num(w[7])) {
-            (Some(base), Some(now), Some(bound)) => (now - base).abs() / bound,
-            _ => f64::INFINITY,
-        }
+        w[8].parse::<f64>().unwrap_or(f64::INFINITY)
     };
-    let rows: Vec<f64> = table[1..]
+    assert!(table[1].starts_with("(rel change:"), "{out}");
+    let rows: Vec<f64> = table[2..]
         .iter()
         .filter(|l| !l.starts_with('…'))
         .map(|l| excess(l))

@@ -1384,11 +1384,19 @@ fn a_log_sweep_axis_says_where_its_zeros_are_drawn() {
     let svg = std::fs::read_to_string(d.join("o.svg")).unwrap();
     let texts: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.text).collect();
     let want = format!(
-        "{zeros} value{} ≤ 0 drawn at the floor {} (log axis)",
+        "{zeros} value{} ≤ 0 drawn as rings at the floor {} (log axis)",
         if zeros == 1 { "" } else { "s" },
         ngpc_testbed::input::Sig::digits(floor, 3).trim()
     );
     assert!(texts.contains(&want), "{want} in {texts:?}");
+    // Each point at the floor is a ring (an unfilled circle), each other point a dot.
+    let rings = svg
+        .split("<circle")
+        .skip(1)
+        .map(|c| c.split('>').next().unwrap_or(""))
+        .filter(|c| c.contains("fill=\"none\"") && c.contains("r=\"5\""))
+        .count();
+    assert_eq!(rings, zeros, "{svg}");
     assert!(texts.iter().any(|t| t == "10"), "{texts:?}");
     assert!(!texts.iter().any(|t| t.starts_with("1e")), "{texts:?}");
     let (code, _, err) = ngpc(

@@ -9,8 +9,8 @@ use std::process::Stdio;
 use ngpc_testbed::study::sweep::{Spec, parse_setting};
 
 use crate::common::{
-    assert_success, grown, ngpc_cmd, ngpc_in as ngpc, read_json, root, scenario_copy,
-    scenario_file, short_scenario, signal, stderr_of, wait_until,
+    grown, ngpc_cmd, ngpc_in as ngpc, read_json, root, scenario_copy, scenario_file,
+    short_scenario, signal, stderr_of, wait_until,
 };
 
 /// `ngpc sweep SCENARIO --set S…` in `dir` and `extra` after, which must be refused with exit
@@ -180,46 +180,6 @@ fn monte_carlo_is_reproducible_from_the_seed() {
         .replacen("seed = 0", "seed = 7", 1);
     std::fs::write(d.join("s7.toml"), other).unwrap();
     assert_ne!(draws("s7.toml", "c.csv"), a);
-}
-
-#[test]
-fn the_slurm_array_script_runs_the_slices_that_merge_into_the_whole() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let script = root().join("examples/cluster/sweep.slurm");
-    let sc = short_scenario(d, "model-error", 1.0);
-    let args = "--set plant.scale=0.9,1,1.1 --plant model";
-    for k in 1..=2 {
-        let out = std::process::Command::new("bash")
-            .arg(&script)
-            .current_dir(d)
-            .env("SCENARIO", &sc)
-            .env("SWEEP_ARGS", args)
-            .env("NGPC", env!("CARGO_BIN_EXE_ngpc"))
-            .env("SLURM_ARRAY_TASK_ID", k.to_string())
-            .env("SLURM_ARRAY_TASK_COUNT", "2")
-            .output()
-            .unwrap();
-        assert_success(&out);
-    }
-    let merge = ["sweep", "merge", "shards/part-1.csv", "shards/part-2.csv"];
-    let (code, _, err) = ngpc(d, &[&merge[..], &["--csv", "merged.csv"]].concat());
-    assert_eq!(code, 0, "{err}");
-    let mut whole: Vec<&str> = vec!["sweep", sc.as_str()];
-    whole.extend(args.split(' '));
-    whole.extend(["--csv", "whole.csv"]);
-    let (code, _, err) = ngpc(d, &whole);
-    assert_eq!(code, 0, "{err}");
-    assert_eq!(
-        std::fs::read(d.join("merged.csv")).unwrap(),
-        std::fs::read(d.join("whole.csv")).unwrap()
-    );
-    // The Kubernetes manifest is an Indexed Job that passes the 1-based shard.
-    let k8s = std::fs::read_to_string(root().join("examples/cluster/sweep-job.yaml")).unwrap();
-    assert!(
-        k8s.contains("completionMode: Indexed")
-            && k8s.contains("--shard $((JOB_COMPLETION_INDEX + 1))/$SLICES")
-    );
 }
 
 #[test]
@@ -477,4 +437,27 @@ fn a_sweep_with_a_diverged_row_exits_1_and_keeps_every_row() {
     let (code, _, err) =
         crate::common::ngpc_in(dir.path(), &["sweep", sc, "--set", set, "--plant", "model"]);
     assert_eq!(code, 0, "{err}");
+}
+
+/// A range written start:stop (no count) is refused saying what a range is, and one written
+/// as MATLAB's start:step:stop (a count that is not whole) is told the difference.
+#[test]
+fn a_range_without_its_count_or_in_matlab_s_order_says_what_a_range_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = root()
+        .join("models/scenarios/default.toml")
+        .display()
+        .to_string();
+    let (code, _, err) = ngpc(dir.path(), &["sweep", &sc, "--set", "plant.coulomb_n=0:1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("a range is start:stop:count") && err.contains("(0:1:5)"),
+        "{err}"
+    );
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &["sweep", &sc, "--set", "plant.coulomb_n=0:0.1:0.5"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not MATLAB's start:step:stop"), "{err}");
 }

@@ -228,7 +228,7 @@ impl ArmScenario {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let raw: RawArm = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
             file: path.to_owned(),
-            message: error::shorten_snippet(e.to_string().trim_end()),
+            message: error::toml_error(text, &e),
         })?;
         let mut cx = Ctx::of(path, text);
         let t = timing::timing(&cx, &raw.timing)?;

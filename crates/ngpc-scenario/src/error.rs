@@ -123,3 +123,41 @@ pub(super) fn shorten_snippet(message: &str) -> String {
     }
     out.join("\n")
 }
+
+/// toml's error as the scenario's other errors read: `line N, column C, in [table]: what` on one
+/// line (the table whose header is the last before the error), then toml's quote of the line
+/// with its marker, cut to a window ([`shorten_snippet`]).
+pub(super) fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let whole = shorten_snippet(e.to_string().trim_end());
+    let Some(span) = e.span() else {
+        return whole;
+    };
+    let msg = e.message().trim_end();
+    let start = span.start.min(text.len());
+    let before = &text[..start];
+    let line = before.matches('\n').count() + 1;
+    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
+        .chars()
+        .count()
+        + 1;
+    let table = before.lines().rev().find_map(|l| {
+        let t = l.split('#').next().unwrap_or("").trim();
+        (t.starts_with('[') && t.ends_with(']')).then(|| t.to_owned())
+    });
+    let place = match table {
+        Some(t) => format!("line {line}, column {col}, in {t}"),
+        None => format!("line {line}, column {col}, at the top level"),
+    };
+    // toml's quote: the lines between its header line and its message.
+    let lines: Vec<&str> = whole.lines().collect();
+    let msg_lines = msg.lines().count().max(1);
+    let quote = lines
+        .get(1..lines.len().saturating_sub(msg_lines))
+        .unwrap_or(&[])
+        .join("\n");
+    if quote.is_empty() {
+        format!("{place}: {msg}")
+    } else {
+        format!("{place}: {msg}\n{quote}")
+    }
+}

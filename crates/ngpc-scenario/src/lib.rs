@@ -326,7 +326,7 @@ impl Scenario {
         };
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Syntax {
             file: path.to_owned(),
-            message: error::shorten_snippet(e.to_string().trim_end()),
+            message: error::toml_error(text, &e),
         })?;
         let mut cx = Ctx {
             file: path,

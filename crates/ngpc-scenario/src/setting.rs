@@ -147,7 +147,9 @@ fn range_spec(arg: &str, parts: &[&str]) -> Result<Spec, ScenarioError> {
     {
         return Err(bad(
             arg,
-            "start:stop:count needs finite ends and a count from 1 to 100000",
+            "start:stop:count needs finite ends and a count from 1 to 100000 (the count of \
+             values, both ends included: 0:0.5:6 is 0, 0.1, …, 0.5; not MATLAB's \
+             start:step:stop)",
         ));
     }
     let n = n as usize;
@@ -221,6 +223,19 @@ pub fn parse_setting(arg: &str) -> Result<Setting, ScenarioError> {
         let parts: Vec<&str> = v.split(':').collect();
         let spec = if parts.len() == 3 {
             range_spec(arg, &parts)?
+        } else if parts.len() == 2 && parts.iter().all(|p| p.trim().parse::<f64>().is_ok()) {
+            return Err(bad(
+                arg,
+                format!(
+                    "a range is start:stop:count, {} values from {} to {} for instance \
+                     ({}:{}:5); start:stop alone has no count",
+                    5,
+                    parts[0].trim(),
+                    parts[1].trim(),
+                    parts[0].trim(),
+                    parts[1].trim()
+                ),
+            ));
         } else {
             Spec::Values(split_top(v).into_iter().map(value).collect())
         };

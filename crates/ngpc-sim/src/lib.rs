@@ -136,7 +136,10 @@ impl<'a> LoopOptions<'a> {
 #[non_exhaustive]
 pub enum RunError {
     /// A state or control became non-finite (the loop diverged).
-    #[error("the {plant}/{controller} run diverged at t = {time_s} s: {what}")]
+    #[error(
+        "the {plant}/{controller} run diverged at t = {} s: {what}",
+        Num(crate::numbers::round_sig(*time_s, 12))
+    )]
     Diverged {
         /// Plant.
         plant: PlantKind,
@@ -260,10 +263,11 @@ impl Guard {
             .position(|(x, b)| x.abs() > *b)?;
         Some(format!(
             "{} reached {}, more than {STATE_BOUND_FACTOR:e} times its scale (the larger of 1, \
-             its initial size and the reference's): it grows without bound (an internal state, \
-             the zero dynamics, unstable?)",
+             its initial size and the reference's): it grows without bound (the closed loop is \
+             unstable, `ngpc analyze` gives its poles and margins; or, with more states than the \
+             relative degree, the zero dynamics are)",
             name(i),
-            Num(m.state()[i]),
+            ngpc_core::echo::Sig::new(m.state()[i]),
         ))
     }
 }

@@ -139,8 +139,20 @@ fn moved_table(o: &mut String, moved: &[Moved]) {
     }
     let _ = writeln!(
         o,
-        "\n{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>9} {:>8} {:>7}",
-        "scenario", "plant", "controller", "metric", "baseline", "now", "change", "bound", "×bound"
+        "\n{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>10} {:>11} {:>11}",
+        "scenario",
+        "plant",
+        "controller",
+        "metric",
+        "baseline",
+        "now",
+        "rel change",
+        "abs bound",
+        "|now-b|/bd"
+    );
+    let _ = writeln!(
+        o,
+        "(rel change: (now - baseline)/|baseline|; abs bound: the tolerance, abs + rel·max(|baseline|, |now|), in the metric's unit; the last column how many bounds it moved, which orders the table)"
     );
     for m in moved.iter().take(SHOWN_MOVES) {
         // How many times its bound it moved (what orders the table); `-` for a run, a status
@@ -160,7 +172,7 @@ fn moved_table(o: &mut String, moved: &[Moved]) {
         };
         let _ = writeln!(
             o,
-            "{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>9} {:>8} {:>7}",
+            "{:<18} {:<7} {:<16} {:<28} {:>23} {:>23} {:>10} {:>11} {:>11}",
             m.scenario, m.plant, m.controller, m.metric, baseline, now, m.change, m.bound, times
         );
     }

@@ -31,7 +31,7 @@ pub struct SweepArgs {
     plant: Vec<PlantArg>,
     /// Only the K-th of N deterministic slices of the sweep ("K/N"); "auto" in a Slurm array
     /// task (SLURM_ARRAY_TASK_ID, _MIN, _STEP, _COUNT), "auto/N" in a Kubernetes Indexed Job
-    /// (JOB_COMPLETION_INDEX, 0-based). `{shard}` in --csv/--json/--record is replaced by K.
+    /// (JOB_COMPLETION_INDEX, 0-based). `{shard}` in an output's path is replaced by K.
     #[arg(long, value_name = "K/N|auto[/N]")]
     shard: Option<String>,
     /// Write the rows as CSV.

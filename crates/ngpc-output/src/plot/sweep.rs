@@ -561,8 +561,24 @@ pub(super) fn draw_sweep_curves<DB: DrawingBackend>(
         let means: Vec<(f64, f64)> = by_x.iter().map(|e| (e.0, e.1 / e.2 as f64)).collect();
         draw_line(&mut ch, means.clone(), c, 2, Stroke::of_plant(&s.0))?;
         let dot = if s.0 == "engine" { 5 } else { 3 };
-        ch.draw_series(means.iter().map(|&p| Circle::new(p, dot, c.filled())))
-            .map_err(err)?;
+        // A point whose every value is ≤ 0 sits at a log axis's floor, not at its value: a ring,
+        // not a dot, so it is not read as the floor's value (`floor_note` says so in words).
+        let floored = |x: f64| {
+            plan.log
+                && rows[si]
+                    .iter()
+                    .filter(|&&i| xs[i] == x)
+                    .all(|&i| t.rows[i].metrics[plan.metric] <= 0.0)
+        };
+        for &p in &means {
+            let style = if floored(p.0) {
+                c.stroke_width(2)
+            } else {
+                c.filled()
+            };
+            ch.draw_series(std::iter::once(Circle::new(p, dot, style)))
+                .map_err(err)?;
+        }
         ch.draw_series(
             rows[si]
                 .iter()
@@ -652,7 +668,7 @@ fn floor_note<DB: DrawingBackend>(
     let (x, y) = ch.plotting_area().get_base_pixel();
     let (bx, by) = plots.get_base_pixel();
     let text = format!(
-        "{zeros} value{} ≤ 0 drawn at the floor {} (log axis)",
+        "{zeros} value{} ≤ 0 drawn as rings at the floor {} (log axis)",
         if zeros == 1 { "" } else { "s" },
         Sig::digits(floor, 3).trim()
     );

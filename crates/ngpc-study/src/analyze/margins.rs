@@ -263,6 +263,10 @@ fn grid(
         }
     }
     w.retain(|x| *x >= lo && *x <= hi && x.is_finite());
+    // The ends themselves: lo·(hi/lo)^1 can round an ulp past hi and be dropped above, and a
+    // sampled loop's last point (a hair below its Nyquist frequency, where L is real) is where
+    // a phase crossover at the Nyquist frequency is read.
+    w.extend([lo, hi]);
     w.sort_by(f64::total_cmp);
     w.dedup();
     let mut evals = 0usize;
@@ -359,6 +363,10 @@ pub fn margins_with(
     }
     Some(m)
 }
+
+/// L at the grid's last point (a hair below a sampled loop's Nyquist frequency) counts as real
+/// when |Im L| is at most this share of |L|.
+const END_REAL_SHARE: f64 = 1e-6;
 
 /// Crossings closer than this (relative) are one.
 const SAME_CROSSING: f64 = 1e-9;
@@ -460,8 +468,11 @@ fn phase_crossings(
         }
         add(w, lw, &mut all);
     }
+    // The grid ends a hair below the Nyquist frequency (π/T·(1 − 1e-9)), where ∠L is off
+    // −180° by about that share of π times the phase's slope: 1e-6 of |L| allows for a slope of
+    // hundreds and is still −180° to 1e-4 degrees.
     let lw1 = l(ends[1]);
-    if lw1.re < 0.0 && lw1.re.is_finite() && lw1.im.abs() <= 1e-9 * lw1.norm() {
+    if lw1.re < 0.0 && lw1.re.is_finite() && lw1.im.abs() <= END_REAL_SHARE * lw1.norm() {
         add(ends[1], lw1, &mut all);
     }
     let best = all
