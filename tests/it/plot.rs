@@ -102,8 +102,8 @@ fn an_svg_carries_the_legend_and_the_units() {
     for text in [
         "ngpc",
         "pid-predictive",
-        "engine plant",
-        "model plant",
+        "engine plant (line style)",
+        "model plant (line style)",
         "reference y_d",
         "position [m]",
         "b [N]",
@@ -834,8 +834,8 @@ fn a_runs_picture_gives_each_controller_a_colour_and_each_plant_a_line_style() {
         );
     }
     for t in [
-        "engine plant",
-        "model plant",
+        "engine plant (line style)",
+        "model plant (line style)",
         "true b, engine",
         "true b, model",
     ] {

@@ -95,7 +95,12 @@ pub(super) fn draw_arm<DB: DrawingBackend>(
     plants.sort_unstable();
     plants.dedup();
     for p in &plants {
-        entries.push((format!("{p} plant"), BLACK, 2, Stroke::of_plant(p)));
+        entries.push((
+            super::style_key(p),
+            super::STYLE_KEY,
+            2,
+            Stroke::of_plant(p),
+        ));
     }
     entries.push((
         "reference y_d".into(),

@@ -445,6 +445,16 @@ pub(crate) fn within(
     (inside, off)
 }
 
+/// The colour of a legend's line-style keys (solid: the engine plant, dashed: the model plant):
+/// a grey no curve is drawn in, so that a key is not read as a black line on the panels (the
+/// reference is black).
+pub(super) const STYLE_KEY: RGBColor = RGBColor(130, 130, 130);
+
+/// A plant's line-style key in a legend: `engine plant (line style)`.
+pub(super) fn style_key(plant: &str) -> String {
+    format!("{plant} plant (line style)")
+}
+
 /// The reference's colour in every time plot: black, a colour no controller has (the palette
 /// has none), drawn dashed on top of the runs so that an output on it does not hide it.
 pub(crate) const REFERENCE: RGBColor = RGBColor(0, 0, 0);

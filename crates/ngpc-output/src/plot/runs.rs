@@ -230,7 +230,12 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
     plants.sort_unstable();
     plants.dedup();
     for p in plants {
-        entries.push((format!("{p} plant"), BLACK, WIDTH, Stroke::of_plant(p)));
+        entries.push((
+            super::style_key(p),
+            super::STYLE_KEY,
+            WIDTH,
+            Stroke::of_plant(p),
+        ));
     }
     entries.push((
         "reference y_d".into(),

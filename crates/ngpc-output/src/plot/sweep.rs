@@ -737,7 +737,12 @@ fn draw_sweep_legend<DB: DrawingBackend>(
     plants.sort_unstable();
     plants.dedup();
     for p in plants {
-        entries.push((format!("{p} plant"), BLACK, 2, Stroke::of_plant(p)));
+        entries.push((
+            super::style_key(p),
+            super::STYLE_KEY,
+            2,
+            Stroke::of_plant(p),
+        ));
     }
     // (Values ≤ 0 on a log axis are noted inside the plot, with their count: `floor_note`.)
     let mut notes: Vec<String> = Vec::new();

@@ -506,7 +506,9 @@ pub(super) fn rows_table(o: &mut String, rows: &[Row], plants: &[&str], with_spe
             "{:<w$} {:>2} {:>8} {:>10} | {:>6} {:>8}",
             r.controller,
             r.order,
-            Sig::new(r.horizon_s),
+            // T as the recommendation gives it: rounded down to four digits, so that the
+            // settling bound it was chosen for still holds (and the table and `apply:` agree).
+            Sig::new(ngpc_sim::numbers::floor_sig(r.horizon_s, 4)),
             Sig::new(r.k0),
             Sig::new(r.nominal_overshoot_pct),
             Sig::new(r.nominal_settling_s)
