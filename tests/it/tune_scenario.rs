@@ -257,3 +257,48 @@ fn tune_set_equals_an_edited_copy() {
     assert_eq!(code, 2);
     assert!(err.contains("--scenario"), "{err}");
 }
+
+/// With a spec the table reads best first: each controller's rows together, in the scenario's
+/// order, those that meet the spec before those that do not, and the recommendation the first
+/// row that meets it (Figure 5's friction: ngpc meets none, pid-predictive some).
+#[test]
+fn with_a_spec_the_rows_that_meet_it_come_first_per_controller() {
+    let spec = Spec {
+        settling_s: 1.0,
+        overshoot_max_pct: Some(30.0),
+        margin_pct: 10.0,
+    };
+    let sc = scenario("coulomb-friction", &[]);
+    let r = table(&sc, &[PlantKind::Engine], Some(spec));
+    let labels: Vec<&str> = sc.controllers.iter().map(|c| c.label.as_str()).collect();
+    let mut seen: Vec<&str> = Vec::new();
+    for row in &r.rows {
+        if seen.last() != Some(&row.controller.as_str()) {
+            assert!(
+                !seen.contains(&row.controller.as_str()),
+                "{} split",
+                row.controller
+            );
+            seen.push(&row.controller);
+        }
+    }
+    assert_eq!(seen, labels);
+    let mut met_some = false;
+    for c in &labels {
+        let meets: Vec<bool> = r
+            .rows
+            .iter()
+            .filter(|row| row.controller == *c)
+            .map(|row| row.meets == Some(true))
+            .collect();
+        assert!(meets.windows(2).all(|w| w[0] || !w[1]), "{c}: {meets:?}");
+        let rec = r.recommended.iter().find(|x| x.controller == *c).unwrap();
+        let first = r
+            .rows
+            .iter()
+            .find(|row| row.controller == *c && row.meets == Some(true));
+        assert_eq!(rec.order, first.map(|row| row.order), "{c}");
+        met_some |= first.is_some();
+    }
+    assert!(met_some, "{:?}", r.rows);
+}

@@ -378,7 +378,20 @@ pub fn scenario_table(req: &Request<'_>) -> Result<Report, StudyError> {
             Num(spec.settling_s)
         ));
     }
-    let rows = run_rows(req, &specs, rho, step, step_time_s, g1)?;
+    let mut rows = run_rows(req, &specs, rho, step, step_time_s, g1)?;
+    // With a spec, each controller's rows that meet it first (each group still by its smallest
+    // k0), the controllers in their order, so the table reads best first; the recommendation
+    // is the first that meets it either way.
+    let first_of: Vec<String> = rows.iter().fold(Vec::new(), |mut v, r| {
+        if !v.contains(&r.controller) {
+            v.push(r.controller.clone());
+        }
+        v
+    });
+    rows.sort_by_key(|r| {
+        let c = first_of.iter().position(|c| *c == r.controller);
+        (c, r.meets == Some(false))
+    });
     let recommended = recommend(req, &rows);
     Ok(Report {
         scenario: sc.name.clone(),
