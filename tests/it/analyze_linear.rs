@@ -583,33 +583,7 @@ fn a_continuous_loop_is_measured_below_the_control_rates_nyquist_frequency() {
 #[test]
 fn a_phase_crossover_at_the_nyquist_frequency_gives_the_gain_margin() {
     let dir = tempfile::tempdir().unwrap();
-    let sc = dir.path().join("motor.toml");
-    std::fs::write(
-        &sc,
-        r#"name = "dc-motor"
-[model]
-kind = "formula"
-states = ["theta", "w"]
-params = { J = 0.01, b = 0.1, K = 0.05, R = 1.0 }
-f = ["w", "(-b*w - K*K*w/R)/J"]
-g = ["0", "K/(R*J)"]
-h = "theta"
-disturbance = ["0", "1/J"]
-[[controller]]
-kind = "pid-predictive"
-order = 3
-horizon_s = 1.0
-p0 = 5.0
-[reference]
-kind = "step"
-amplitude_m = 1.0
-[timing]
-step_s = 0.001
-control_period_s = 0.001
-duration_s = 3.0
-"#,
-    )
-    .unwrap();
+    let sc = crate::common::root().join("tests/fixtures/dc-motor.toml");
     let sc = sc.to_str().unwrap();
     crate::common::ngpc_ok(
         dir.path(),

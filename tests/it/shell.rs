@@ -336,3 +336,41 @@ fn a_run_csv_holds_no_negative_zero() {
         );
     }
 }
+
+/// A formula model's names and units make headings longer than the default columns (`final
+/// theta [rad]`): each column widens to its heading, so every value ends where its heading does.
+#[test]
+fn every_value_of_the_run_table_ends_under_its_heading() {
+    let sc = root().join("tests/fixtures/dc-motor.toml");
+    let out = ngpc_ok(
+        &root(),
+        &[
+            "run",
+            sc.to_str().unwrap(),
+            "--no-save",
+            "--duration",
+            "0.5",
+        ],
+    );
+    let lines: Vec<&str> = out.lines().collect();
+    let h = lines.iter().position(|l| l.starts_with("plant ")).unwrap();
+    let (head, row): (Vec<char>, Vec<char>) =
+        (lines[h].chars().collect(), lines[h + 1].chars().collect());
+    assert!(lines[h].contains("final theta [rad]"), "{out}");
+    // The value cells after plant and controller: each ends (a non-space followed by a space
+    // or the line's end) at a column where a heading ends too.
+    let ends = |l: &[char]| -> Vec<usize> {
+        (0..l.len())
+            .filter(|&i| l[i] != ' ' && l.get(i + 1).is_none_or(|c| *c == ' '))
+            .collect()
+    };
+    let value_ends: Vec<usize> = ends(&row).into_iter().skip(2).collect();
+    assert_eq!(value_ends.len(), 9, "{out}");
+    let head_ends = ends(&head);
+    for e in value_ends {
+        assert!(
+            head_ends.contains(&e),
+            "a value ends at column {e}, no heading does:\n{out}"
+        );
+    }
+}

@@ -76,44 +76,58 @@ pub fn runs(sc: &Scenario, duration_s: f64, rows: &[Summary]) -> String {
             rho_d.unwrap_or(0)
         );
     }
-    let _ = writeln!(
-        o,
-        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}{}",
-        "plant",
-        "controller",
+    let heads = [
         with(&format!("final {y}"), unit),
         with("ss |e|", unit),
         with("peak", unit),
-        "overshoot%",
-        "settle [s]",
+        "overshoot%".to_owned(),
+        "settle [s]".to_owned(),
         with(
             "IAE",
             &if unit.is_empty() {
                 String::new()
             } else {
                 format!("{unit}*s")
-            }
+            },
         ),
         u_name,
         with("b_hat", b_unit),
         with("b_true", b_unit),
-        if eq_col {
-            format!(" {:>10}", with("b_eq", b_unit))
-        } else {
-            String::new()
-        },
-        if saturated { "    sat [s]" } else { "" }
-    );
+    ];
+    // Each column as wide as its heading where a model's names and units make it longer than
+    // the default (`final theta [rad]`), so that every value ends under its heading's end.
+    let ws: [usize; 9] = std::array::from_fn(|i| COLUMN_WIDTHS[i].max(heads[i].chars().count()));
+    let mut line = format!("{:<7} {:<w$}", "plant", "controller");
+    for (h, cw) in heads.iter().zip(ws) {
+        line += &format!(" {h:>cw$}");
+    }
+    if eq_col {
+        line += &format!(" {:>10}", with("b_eq", b_unit));
+    }
+    if saturated {
+        line += "    sat [s]";
+    }
+    let _ = writeln!(o, "{line}");
     for r in rows {
-        row(&mut o, r, w, saturated, eq_col.then(|| equivalent(r)));
+        row(&mut o, r, (w, ws), saturated, eq_col.then(|| equivalent(r)));
     }
     o
 }
 
+/// The value columns' widths when their headings are no longer (final y, ss |e|, peak,
+/// overshoot%, settle, IAE, max|u|, b_hat, b_true).
+const COLUMN_WIDTHS: [usize; 9] = [12, 12, 10, 10, 10, 11, 9, 10, 10];
+
 /// One summary row, `w` wide in the controller column; a run without metrics shows its status
 /// and reason instead. `equivalent`: with a `b_eq` column, whether this row's estimate goes
 /// there (not under `b_hat`).
-fn row(o: &mut String, r: &Summary, w: usize, saturated: bool, equivalent: Option<bool>) {
+fn row(
+    o: &mut String,
+    r: &Summary,
+    (w, ws): (usize, [usize; 9]),
+    saturated: bool,
+    equivalent: Option<bool>,
+) {
     let Some(m) = &r.metrics else {
         let _ = writeln!(
             o,
@@ -125,22 +139,28 @@ fn row(o: &mut String, r: &Summary, w: usize, saturated: bool, equivalent: Optio
         );
         return;
     };
-    let _ = writeln!(
-        o,
-        "{:<7} {:<w$} {:>12} {:>12} {:>10} {:>10} {:>10} {:>11} {:>9} {:>10} {:>10}{}{}{}",
-        r.plant.name(),
-        r.controller,
-        Sig::new(m.final_output),
-        Sig::new(m.steady_state_error),
-        Sig::new(m.peak_output),
+    let cells = [
+        Sig::new(m.final_output).to_string(),
+        Sig::new(m.steady_state_error).to_string(),
+        Sig::new(m.peak_output).to_string(),
         opt(m.overshoot_pct),
         opt(m.settling_time_s),
-        Sig::new(m.iae),
-        Sig::new(m.max_abs_u),
+        Sig::new(m.iae).to_string(),
+        Sig::new(m.max_abs_u).to_string(),
         opt(m
             .final_disturbance_estimate_n
             .filter(|_| equivalent != Some(true))),
         opt(r.final_true_disturbance_n),
+    ];
+    let mut values = String::new();
+    for (c, cw) in cells.iter().zip(ws) {
+        values += &format!(" {c:>cw$}");
+    }
+    let _ = writeln!(
+        o,
+        "{:<7} {:<w$}{values}{}{}{}",
+        r.plant.name(),
+        r.controller,
         match equivalent {
             Some(true) => format!(" {:>10}", opt(m.final_disturbance_estimate_n)),
             Some(false) => format!(" {:>10}", "-"),
