@@ -796,3 +796,53 @@ fn each_gain_crossing_says_where_l_is_and_how_far_it_is_from_minus_one() {
     }
     assert!(line.contains("near +1"), "{line}");
 }
+
+/// Two controllers with one loop (on load-step, pid-predictive's L is ngpc-integral's, as the
+/// paper's equivalence of the integral and PID predictive forms says): the later curve lies
+/// under the earlier, and its legend says whose L it is; a loop that differs is named plainly.
+#[test]
+fn a_loop_equal_to_another_says_so_in_the_legend() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = crate::common::root().join("models/scenarios/load-step.toml");
+    crate::common::ngpc_ok(
+        dir.path(),
+        &[
+            "analyze",
+            sc.to_str().unwrap(),
+            "--linear-only",
+            "--plot",
+            "a.svg",
+            "--json",
+            "a.json",
+        ],
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("a.json")).unwrap()).unwrap();
+    let gain = |label: &str| -> Vec<f64> {
+        json["controllers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["controller"] == label)
+            .unwrap()["linear"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["gain_db"].as_f64().unwrap())
+            .collect()
+    };
+    assert_eq!(gain("pid-predictive"), gain("ngpc-integral"));
+    let svg = std::fs::read_to_string(dir.path().join("a.svg")).unwrap();
+    let texts: Vec<String> = elements(&svg)
+        .into_iter()
+        .filter(|e| e.tag == "text")
+        .map(|e| e.text.replace("&apos;", "'"))
+        .collect();
+    assert!(
+        texts
+            .iter()
+            .any(|t| t == "pid-predictive (L = ngpc-integral's)"),
+        "{texts:?}"
+    );
+    assert!(texts.iter().any(|t| t == "ngpc"), "{texts:?}");
+}

@@ -72,13 +72,37 @@ pub fn picture(
                 .collect()
         })
         .collect();
+    // A loop whose L equals an earlier one's (to 1e-6 at every point: far below a pixel) is
+    // hidden under it: its legend says whose L it is, so that the curve is not read as missing.
+    let names: Vec<String> = report
+        .controllers
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let same = (0..i).find(|&j| {
+                lines[j].len() == lines[i].len()
+                    && lines[j]
+                        .iter()
+                        .zip(&lines[i])
+                        .all(|(a, b)| (a.1 - b.1).norm() <= 1e-6 * a.1.norm().max(1e-300))
+            });
+            match same {
+                Some(j) => format!(
+                    "{} (L = {}'s)",
+                    l.controller, report.controllers[j].controller
+                ),
+                None => l.controller.clone(),
+            }
+        })
+        .collect();
     let curves: Vec<LoopCurve<'_>> = report
         .controllers
         .iter()
+        .zip(&names)
         .zip(&lines)
         .zip(&points)
-        .map(|((l, line), pts)| LoopCurve {
-            controller: &l.controller,
+        .map(|(((l, name), line), pts)| LoopCurve {
+            controller: name,
             linear: line,
             measured: pts,
             margins: PlotMargins {
