@@ -1407,3 +1407,37 @@ fn a_log_sweep_axis_says_where_its_zeros_are_drawn() {
     let svg = std::fs::read_to_string(d.join("i.svg")).unwrap();
     assert!(!svg.contains("drawn at the floor"));
 }
+
+/// A heat map's cells are written in one form: where any value needs the exponent form (an IAE
+/// of 8.8e-4 beside 1.1e-2), every cell has it, so that neighbours read alike.
+#[test]
+fn a_heat_map_writes_every_cell_in_one_form() {
+    let dir = tmp();
+    sweep_csv(
+        dir.path(),
+        "grid.csv",
+        &["plant.coulomb_n=0,0.25,0.5", "controller.horizon_s=0.5,1"],
+    );
+    let (code, _, err) = ngpc(
+        dir.path(),
+        &[
+            "plot", "grid.csv", "-o", "g.svg", "--metric", "iae", "--linear",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(dir.path().join("g.svg")).unwrap();
+    // The cells: the numbers written to three significant digits (the axes' and the colour
+    // bar's ticks are round: 0.5, 1, 0.005).
+    let cells: Vec<String> = svg_texts(&svg)
+        .into_iter()
+        .map(|t| t.text)
+        .filter(|t| {
+            let m = t.split('e').next().unwrap_or("");
+            let digits: String = m.chars().filter(char::is_ascii_digit).collect();
+            t.parse::<f64>().is_ok() && digits.trim_start_matches('0').len() == 3
+        })
+        .collect();
+    assert!(cells.len() >= 6, "{cells:?}");
+    let exp = cells.iter().filter(|c| c.contains('e')).count();
+    assert!(exp == 0 || exp == cells.len(), "mixed forms: {cells:?}");
+}

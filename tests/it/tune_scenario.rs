@@ -302,3 +302,62 @@ fn with_a_spec_the_rows_that_meet_it_come_first_per_controller() {
     }
     assert!(met_some, "{:?}", r.rows);
 }
+
+/// The printed start (eq. 33) is warned of only where it shows: a step at the run's first tick.
+/// With the step at 0.5 s the estimate has settled at rest before it, and the bumpless start it
+/// would suggest changes nothing (the rows are the same numbers either way).
+#[test]
+fn the_printed_start_is_warned_of_only_for_a_step_at_the_start() {
+    let spec = Spec {
+        settling_s: 1.0,
+        overshoot_max_pct: None,
+        margin_pct: 10.0,
+    };
+    let at_start = table(
+        &scenario("coulomb-friction", &[]),
+        &[PlantKind::Model],
+        Some(spec),
+    );
+    assert!(
+        at_start
+            .warnings
+            .iter()
+            .any(|w| w.contains("starts as printed"))
+    );
+    let edits = [("[reference]\n", "[reference]\ntime_s = 0.5\n")];
+    let later = |start: &str| {
+        let mut e = edits.to_vec();
+        let line = format!("kind = \"pid-predictive\"\nstart = \"{start}\"\n");
+        e.push(("kind = \"pid-predictive\"\n", &line));
+        table(
+            &scenario("coulomb-friction", &e),
+            &[PlantKind::Model],
+            Some(spec),
+        )
+    };
+    // (the owned line lives through the call)
+    let paper = later("paper");
+    assert!(
+        !paper
+            .warnings
+            .iter()
+            .any(|w| w.contains("starts as printed")),
+        "{:?}",
+        paper.warnings
+    );
+    let bumpless = later("bumpless");
+    let os = |r: &Report| -> Vec<Option<f64>> {
+        r.rows
+            .iter()
+            .filter(|x| x.kind == "pid-predictive")
+            .map(|x| x.runs[0].overshoot_pct)
+            .collect()
+    };
+    let (a, b) = (os(&paper), os(&bumpless));
+    for (x, y) in a.iter().zip(&b) {
+        match (x, y) {
+            (Some(x), Some(y)) => assert!((x - y).abs() < 0.05, "{a:?} vs {b:?}"),
+            (x, y) => assert_eq!(x, y),
+        }
+    }
+}

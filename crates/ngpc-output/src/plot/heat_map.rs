@@ -415,9 +415,16 @@ fn write_values<DB: DrawingBackend>(
     let (xv, yv) = (&g.xv, &g.yv);
     let cell_w = plot_w / xv.len().max(1) as u32;
     let cell_h = plot_h / yv.len().max(1) as u32;
-    // A cell's value: to 2 significant digits on a log scale (in exponent form), 3 on a linear one.
+    // A cell's value: to 2 significant digits on a log scale, 3 on a linear one; in one form
+    // for the whole map (the exponent form where any cell needs it, or on a log scale), so
+    // that neighbouring cells read alike (never `3.52e-3` beside `0.0105`).
     let log = g.plan.log;
-    let cell_text = |m: f64| sig_text_fixed(m, if log { 2 } else { 3 }, log);
+    let exponent = log
+        || cells
+            .iter()
+            .filter_map(|c| c.mean())
+            .any(|m| m != 0.0 && !(1e-2..1e4).contains(&m.abs()));
+    let cell_text = |m: f64| sig_text_fixed(m, if log { 2 } else { 3 }, exponent);
     let texts: Vec<(usize, usize, String, RGBColor)> = (0..xv.len())
         .flat_map(|i| (0..yv.len()).map(move |j| (i, j)))
         .filter_map(|(i, j)| {

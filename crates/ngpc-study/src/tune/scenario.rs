@@ -162,9 +162,12 @@ fn tunable(sc: &Scenario) -> Vec<&ControllerSpec> {
         .collect()
 }
 
-/// Whether `c` starts its estimate as printed (eq. 33), not bumpless as the tables assume.
-fn starts_as_printed(c: &ControllerSpec) -> bool {
-    c.law.estimate().is_some_and(|e| e.start == Start::Paper)
+/// Whether `c` starts its estimate as printed (eq. 33), not bumpless as the tables assume, and
+/// that shows in the step response: the step comes at the run's first tick. A step later than
+/// that meets an estimate already settled at rest, whatever its start.
+fn starts_as_printed(sc: &Scenario, c: &ControllerSpec) -> bool {
+    let step_at_start = step_of(sc).is_ok_and(|(_, t)| t < sc.period_s());
+    step_at_start && c.law.estimate().is_some_and(|e| e.start == Start::Paper)
 }
 
 /// The step of `sc`'s reference and when it happens: a `step` reference only (the tables
@@ -314,7 +317,7 @@ pub fn scenario_table(req: &Request<'_>) -> Result<Report, StudyError> {
         }
     };
     for c in &sc.controllers {
-        if starts_as_printed(c) {
+        if starts_as_printed(sc, c) {
             warnings.push(format!(
                 "{} starts as printed (start = \"paper\", eq. 33), not bumpless as the table \
                  assumes: expect overshoot the table does not show; start = \"bumpless\" \
@@ -379,19 +382,7 @@ pub fn scenario_table(req: &Request<'_>) -> Result<Report, StudyError> {
         ));
     }
     let mut rows = run_rows(req, &specs, rho, step, step_time_s, g1)?;
-    // With a spec, each controller's rows that meet it first (each group still by its smallest
-    // k0), the controllers in their order, so the table reads best first; the recommendation
-    // is the first that meets it either way.
-    let first_of: Vec<String> = rows.iter().fold(Vec::new(), |mut v, r| {
-        if !v.contains(&r.controller) {
-            v.push(r.controller.clone());
-        }
-        v
-    });
-    rows.sort_by_key(|r| {
-        let c = first_of.iter().position(|c| *c == r.controller);
-        (c, r.meets == Some(false))
-    });
+    best_first(&mut rows);
     let recommended = recommend(req, &rows);
     Ok(Report {
         scenario: sc.name.clone(),
@@ -471,6 +462,22 @@ fn run_rows(
     Ok(rows)
 }
 
+/// With a spec, each controller's rows that meet it first (each group still by its smallest
+/// k0), the controllers in their order, so that the table reads best first; the
+/// recommendation is the first row that meets it either way.
+fn best_first(rows: &mut [Row]) {
+    let first_of: Vec<String> = rows.iter().fold(Vec::new(), |mut v, r| {
+        if !v.contains(&r.controller) {
+            v.push(r.controller.clone());
+        }
+        v
+    });
+    rows.sort_by_key(|r| {
+        let c = first_of.iter().position(|c| *c == r.controller);
+        (c, r.meets == Some(false))
+    });
+}
+
 /// Per controller, the first row (the table's order: the smallest k0 first) that meets the
 /// spec on every plant.
 fn recommend(req: &Request<'_>, rows: &[Row]) -> Vec<Recommendation> {
@@ -487,7 +494,7 @@ fn recommend(req: &Request<'_>, rows: &[Row]) -> Vec<Recommendation> {
                 controller: c.label.clone(),
                 order: best.map(|r| r.order),
                 horizon_s: best.map(|r| ngpc_sim::numbers::floor_sig(r.horizon_s, 4)),
-                paper_start: starts_as_printed(c),
+                paper_start: starts_as_printed(req.scenario, c),
             }
         })
         .collect()
