@@ -60,3 +60,15 @@ def run_csv_columns(path: pathlib.Path) -> Dict[Tuple[str, str], Dict[str, np.nd
 def bits(a: np.ndarray) -> np.ndarray:
     """The float64 values' bit patterns (equal bits: equal numbers, NaN and -0.0 included)."""
     return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+def same_table(a, b) -> None:
+    """Two tables (``ngpc_testbed.Table``) with every column equal, floats bit for bit (NaN for
+    NaN), the rest value for value."""
+    assert list(a.columns) == list(b.columns)
+    for name in a.columns:
+        x, y = a[name], b[name]
+        if x.dtype.kind == "f":
+            assert np.array_equal(bits(x), bits(y)), name
+        else:
+            assert list(x) == list(y), name

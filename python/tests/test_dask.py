@@ -10,11 +10,10 @@ import signal
 import threading
 import time
 
-import numpy as np
 import pytest
 import ngpc_testbed as nt
 
-from conftest import SCENARIOS, bits
+from conftest import SCENARIOS, same_table
 
 distributed = pytest.importorskip("distributed")
 
@@ -34,16 +33,6 @@ def client():
     yield c
     c.close()
     cluster.close()
-
-
-def same_table(a: nt.Table, b: nt.Table) -> None:
-    assert list(a.columns) == list(b.columns)
-    for name in a.columns:
-        x, y = a[name], b[name]
-        if x.dtype.kind == "f":
-            assert np.array_equal(bits(x), bits(y)), name
-        else:
-            assert list(x) == list(y), name
 
 
 def test_a_400_variant_sweep_on_two_workers_one_killed_equals_the_whole(client) -> None:

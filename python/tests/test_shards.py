@@ -8,26 +8,14 @@ from __future__ import annotations
 import pathlib
 import pickle
 
-import numpy as np
 import pytest
 import ngpc_testbed as nt
 
-from conftest import SCENARIOS, bits, ngpc
+from conftest import SCENARIOS, ngpc, same_table
 
 GRID = {"plant.coulomb_n": "0:0.5:7", "timing.duration_s": "0.5"}
 SET_ARGS = ["--set", "plant.coulomb_n=0:0.5:7", "--set", "timing.duration_s=0.5"]
 SCENARIO = SCENARIOS / "coulomb-friction.toml"
-
-
-def same_table(a: nt.Table, b: nt.Table) -> None:
-    """Every column equal, floats bit for bit (NaN for NaN)."""
-    assert list(a.columns) == list(b.columns)
-    for name in a.columns:
-        x, y = a[name], b[name]
-        if x.dtype.kind == "f":
-            assert np.array_equal(bits(x), bits(y)), name
-        else:
-            assert list(x) == list(y), name
 
 
 def test_a_shard_is_the_command_line_s_slice_byte_for_byte(tmp_path: pathlib.Path) -> None:

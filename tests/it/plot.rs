@@ -404,8 +404,9 @@ fn run_names_the_picture_and_the_tables_it_wrote_as_it_names_the_recording() {
     assert!(dir.path().join("p.svg").is_file());
 }
 
-#[test]
-fn a_log_heat_maps_colour_bar_reads_whole_decades_or_1_2_5_steps() {
+/// The SVG of the IAE heat map over friction and horizon (a 2 s copy of Figure 5's scenario on
+/// the model plant), its colour scale `--log` or `--linear`.
+fn iae_heat_map(scale: &str) -> String {
     let dir = tmp();
     sweep_csv(
         dir.path(),
@@ -415,11 +416,16 @@ fn a_log_heat_maps_colour_bar_reads_whole_decades_or_1_2_5_steps() {
     let (code, _, err) = ngpc(
         dir.path(),
         &[
-            "plot", "grid.csv", "-o", "grid.svg", "--metric", "iae", "--log",
+            "plot", "grid.csv", "-o", "grid.svg", "--metric", "iae", scale,
         ],
     );
     assert_eq!(code, 0, "{err}");
-    let svg = std::fs::read_to_string(dir.path().join("grid.svg")).unwrap();
+    std::fs::read_to_string(dir.path().join("grid.svg")).unwrap()
+}
+
+#[test]
+fn a_log_heat_maps_colour_bar_reads_whole_decades_or_1_2_5_steps() {
+    let svg = iae_heat_map("--log");
     // Every label of the form <digits>e<exponent> has a whole exponent (no "1e-1.4").
     let texts: Vec<&str> = svg
         .split("<text")
@@ -1412,20 +1418,7 @@ fn a_log_sweep_axis_says_where_its_zeros_are_drawn() {
 /// of 8.8e-4 beside 1.1e-2), every cell has it, so that neighbours read alike.
 #[test]
 fn a_heat_map_writes_every_cell_in_one_form() {
-    let dir = tmp();
-    sweep_csv(
-        dir.path(),
-        "grid.csv",
-        &["plant.coulomb_n=0,0.25,0.5", "controller.horizon_s=0.5,1"],
-    );
-    let (code, _, err) = ngpc(
-        dir.path(),
-        &[
-            "plot", "grid.csv", "-o", "g.svg", "--metric", "iae", "--linear",
-        ],
-    );
-    assert_eq!(code, 0, "{err}");
-    let svg = std::fs::read_to_string(dir.path().join("g.svg")).unwrap();
+    let svg = iae_heat_map("--linear");
     // The cells: the numbers written to three significant digits (the axes' and the colour
     // bar's ticks are round: 0.5, 1, 0.005).
     let cells: Vec<String> = svg_texts(&svg)
