@@ -310,6 +310,39 @@ fn a_long_run_shows_its_progress_on_a_terminal_only() {
     assert!(!short.contains("simulated (runs)"), "{short}");
 }
 
+/// `analyze`'s measurement plans its whole simulated time before it starts: every frame of its
+/// bar on a terminal shows one total, over every controller, amplitude and plant.
+#[test]
+fn analyze_s_progress_is_planned_for_the_whole_measurement() {
+    let sc = root()
+        .join("models/scenarios/load-step.toml")
+        .display()
+        .to_string();
+    // Four controllers, two amplitudes, the engine: about 2.5 s of work on this machine.
+    let line = format!(
+        "{} analyze {sc} --amplitude 0.05 --amplitude 0.1",
+        env!("CARGO_BIN_EXE_ngpc")
+    );
+    let o = Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let seen = String::from_utf8_lossy(&o.stdout);
+    let mut totals: Vec<&str> = seen
+        .split(" s simulated (measured)")
+        .filter_map(|chunk| chunk.rsplit(" of ").next())
+        .filter(|t| t.parse::<f64>().is_ok())
+        .collect();
+    assert!(!totals.is_empty(), "no progress shown: {seen}");
+    totals.dedup();
+    assert_eq!(
+        totals.len(),
+        1,
+        "the total changed while it ran: {totals:?}"
+    );
+}
+
 /// A run CSV holds no negative zero, a slider's or an arm's: a cell of −0.0 is written `0`.
 #[test]
 fn a_run_csv_holds_no_negative_zero() {

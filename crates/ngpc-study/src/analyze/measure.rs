@@ -535,6 +535,18 @@ pub fn measure(
     measure_with(sc, controller, plant, op, points, opts, None)
 }
 
+/// The simulated time a measurement of `points` runs (each point's settling and window), s, for
+/// a progress meter planned before the measurements start; a point the measurement would refuse
+/// counts 0 (the measurement says why).
+pub fn planned_time_s(sc: &Scenario, points: &[Point], opts: &MeasureOptions<'_>) -> f64 {
+    points
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| plan(i, *p, sc, opts).ok())
+        .map(|p| p.ticks() as f64 * sc.period_s())
+        .sum()
+}
+
 /// [`measure`], the runs of the points it picks recorded by `rec` when given.
 fn measure_with(
     sc: &Scenario,
@@ -571,8 +583,6 @@ fn measure_with(
         },
         opts,
     };
-    let period = sc.period_s();
-    ngpc_sim::progress::plan(plans.iter().map(|p| p.ticks() as f64 * period).sum());
     let mut sinks: Vec<Option<StreamSink>> = match rec {
         Some(r) => r.sinks(sc, controller, plant, &plans)?,
         None => plans.iter().map(|_| None).collect(),

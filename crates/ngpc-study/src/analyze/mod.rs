@@ -870,28 +870,43 @@ pub fn measure_loops(
     } else {
         opts.amplitudes.clone()
     };
-    for lp in &mut report.controllers {
+    // Every controller's points and options first, so that the progress meter is planned for
+    // the whole measurement before it starts.
+    let work: Vec<(Vec<measure::Point>, measure::MeasureOptions<'_>)> = report
+        .controllers
+        .iter()
+        .map(|lp| {
+            let points: Vec<measure::Point> = amplitudes
+                .iter()
+                .flat_map(|&a| {
+                    lp.linear.iter().map(move |f| measure::Point {
+                        omega_rad_s: f.omega_rad_s,
+                        amplitude: a,
+                    })
+                })
+                .collect();
+            let mopts = measure::MeasureOptions {
+                settle_s: settle_s(&lp.closed_loop_poles),
+                // More threads than points cannot help (and thousands would only cost memory).
+                threads: opts.threads.min(points.len()),
+                stop: opts.stop,
+                ..Default::default()
+            };
+            (points, mopts)
+        })
+        .collect();
+    ngpc_sim::progress::plan(
+        work.iter()
+            .map(|(p, o)| measure::planned_time_s(sc, p, o))
+            .sum::<f64>()
+            * opts.plants.len() as f64,
+    );
+    for (lp, (points, mopts)) in report.controllers.iter_mut().zip(work) {
         let spec = sc
             .controllers
             .iter()
             .find(|c| c.label == lp.controller)
             .expect("the report's controllers are the scenario's");
-        let points: Vec<measure::Point> = amplitudes
-            .iter()
-            .flat_map(|&a| {
-                lp.linear.iter().map(move |f| measure::Point {
-                    omega_rad_s: f.omega_rad_s,
-                    amplitude: a,
-                })
-            })
-            .collect();
-        let mopts = measure::MeasureOptions {
-            settle_s: settle_s(&lp.closed_loop_poles),
-            // More threads than points cannot help (and thousands would only cost memory).
-            threads: opts.threads.min(points.len()),
-            stop: opts.stop,
-            ..Default::default()
-        };
         for &plant in &opts.plants {
             let m = match rec.as_deref_mut() {
                 Some(r) => r.measure(sc, spec, plant, &op, &points, &mopts)?,
