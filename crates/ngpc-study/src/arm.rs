@@ -145,17 +145,18 @@ fn model_step_fits(sc: &ArmScenario) -> Result<(), StudyError> {
         if sc.step_s * rate > RK4_DECAY_LIMIT {
             return Err(StudyError::Refused(format!(
                 "{}: the model plant cannot run this arm at timing.step_s = {} s: joint `{}`'s \
-                 damping {} against its inertia M = {:.3e} at the start pose decays at {:.4e} /s, \
+                 damping {} against its inertia M = {} at the start pose decays at {} /s, \
                  and RK4 is stable only up to h·rate = {RK4_DECAY_LIMIT}: use timing.step_s <= \
-                 {:.3e} s, `[plant] damping = false`, or the engine plant alone (it treats \
+                 {} s, `[plant] damping = false`, or the engine plant alone (it treats \
                  damping implicitly)",
                 sc.source.display(),
-                sc.step_s,
+                ngpc_sim::input::Num(sc.step_s),
                 j.name,
-                j.damping,
-                m[i][i],
-                rate,
-                RK4_DECAY_LIMIT / rate
+                ngpc_sim::input::Num(j.damping),
+                ngpc_sim::input::Sig::new(m[i][i]),
+                ngpc_sim::input::Sig::new(rate),
+                // Rounded down: a step it suggests keeps the bound.
+                ngpc_sim::input::Num(ngpc_sim::numbers::floor_sig(RK4_DECAY_LIMIT / rate, 3))
             )));
         }
     }
