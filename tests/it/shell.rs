@@ -247,6 +247,19 @@ fn the_run_header_prints_no_negative_zero() {
     }
 }
 
+/// What `ngpc ARGS` shows on a terminal, run in `dir` under `script(1)` (a pseudo-terminal): its
+/// stdout and stderr as the terminal got them; it must succeed.
+fn on_a_terminal(dir: &std::path::Path, args: &[&str]) -> String {
+    let line = format!("{} {}", env!("CARGO_BIN_EXE_ngpc"), args.join(" "));
+    let o = Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 /// `check` says how far it is on a terminal (indicatif, on stderr), and writes nothing of it
 /// into a pipe: run under `script` (a pseudo-terminal) the bar is there, piped it is not.
 #[test]
@@ -262,18 +275,7 @@ fn check_shows_its_progress_on_a_terminal_only() {
     assert_eq!(code, 0, "{out}{err}");
     assert!(err.is_empty(), "nothing on a piped stderr: {err:?}");
     assert_eq!(out.matches("ok ").count(), 2, "{out}");
-    let line = format!("{} {}", env!("CARGO_BIN_EXE_ngpc"), args.join(" "));
-    let tty = Command::new("script")
-        .args(["-qec", &line, "/dev/null"])
-        .current_dir(root())
-        .output()
-        .unwrap();
-    assert!(
-        tty.status.success(),
-        "{}",
-        String::from_utf8_lossy(&tty.stderr)
-    );
-    let seen = String::from_utf8_lossy(&tty.stdout);
+    let seen = on_a_terminal(&root(), &args);
     assert!(seen.contains("baselines checked"), "{seen}");
 }
 
@@ -294,19 +296,9 @@ fn a_long_run_shows_its_progress_on_a_terminal_only() {
         !err.contains("simulated"),
         "nothing on a piped stderr: {err:?}"
     );
-    let tty = |args: &[&str]| {
-        let line = format!("{} {}", env!("CARGO_BIN_EXE_ngpc"), args.join(" "));
-        let o = Command::new("script")
-            .args(["-qec", &line, "/dev/null"])
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
-    let seen = tty(&args);
+    let seen = on_a_terminal(dir.path(), &args);
     assert!(seen.contains("of 600 s simulated (runs)"), "{seen}");
-    let short = tty(&["run", &sc, "--no-save", "--duration", "1"]);
+    let short = on_a_terminal(dir.path(), &["run", &sc, "--no-save", "--duration", "1"]);
     assert!(!short.contains("simulated (runs)"), "{short}");
 }
 
@@ -319,16 +311,10 @@ fn analyze_s_progress_is_planned_for_the_whole_measurement() {
         .display()
         .to_string();
     // Four controllers, two amplitudes, the engine: about 2.5 s of work on this machine.
-    let line = format!(
-        "{} analyze {sc} --amplitude 0.05 --amplitude 0.1",
-        env!("CARGO_BIN_EXE_ngpc")
+    let seen = on_a_terminal(
+        &root(),
+        &["analyze", &sc, "--amplitude", "0.05", "--amplitude", "0.1"],
     );
-    let o = Command::new("script")
-        .args(["-qec", &line, "/dev/null"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let seen = String::from_utf8_lossy(&o.stdout);
     let mut totals: Vec<&str> = seen
         .split(" s simulated (measured)")
         .filter_map(|chunk| chunk.rsplit(" of ").next())

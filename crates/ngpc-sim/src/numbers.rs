@@ -48,21 +48,15 @@ pub fn floor_sig(v: f64, digits: i32) -> f64 {
     if r > v || r <= 0.0 { v } else { r }
 }
 
-/// A number to `sig` significant digits, trailing zeros dropped (1e5 and beyond, and below
-/// 1e−3, in exponent form: `1.0e6`).
+/// A number to `sig` significant digits, trailing zeros dropped, as a message writes it: the
+/// house's one formatter ([`Sig`]), its plain form trimmed (`0.5`); 1e5 and beyond, and below
+/// 1e−3, in exponent form with its digits (`1.0e6`).
 pub fn sig_text(x: f64, sig: usize) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    if !(-3..5).contains(&exponent(x)) {
-        return format!("{:.*e}", sig.saturating_sub(1), x);
-    }
-    let decimals = sig_decimals(x, sig);
-    let s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    let full = Sig::digits(x, sig).to_string();
+    if full.contains('e') {
+        full
     } else {
-        s
+        Sig::digits(x, sig).trim().to_string()
     }
 }
 

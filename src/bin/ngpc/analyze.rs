@@ -99,9 +99,7 @@ pub fn exec(args: AnalyzeArgs) -> Result<(), Failure> {
         plot: args.plot.clone(),
         save: args.save.clone(),
     };
-    let progress = crate::progress::Simulated::start("measured");
-    let report = app_analyze::run(&sc, &opts, &out);
-    drop(progress);
+    let report = crate::progress::during("measured", || app_analyze::run(&sc, &opts, &out));
     let report = match report {
         Err(_) if interrupt.caught().is_some() => {
             eprintln!("interrupted: nothing written");
@@ -143,11 +141,9 @@ fn exec_arm(args: &AnalyzeArgs) -> Result<(), Failure> {
     }
     let sc = args.scenario.set.overridden(Some(path))?.arm_scenario()?;
     let interrupt = cli::catch_signals()?;
-    let progress = crate::progress::Simulated::start("settling to rest");
-    let report =
-        ngpc_testbed::study::arm_analyze::analyze(&sc, &args.controllers, Some(interrupt.token()));
-    drop(progress);
-    let report = report?;
+    let report = crate::progress::during("settling to rest", || {
+        ngpc_testbed::study::arm_analyze::analyze(&sc, &args.controllers, Some(interrupt.token()))
+    })?;
     let mut text = arm_text(&report);
     if let Some(p) = &args.json {
         let json = serde_json::to_string_pretty(&report).expect("a report serialises") + "\n";

@@ -125,10 +125,7 @@ pub fn exec(path: &Path, a: ArmArgs<'_>) -> Result<(), Failure> {
         interrupt: cli::catch_signals()?,
         keep_traces: false,
     };
-    let progress = crate::progress::Simulated::start("runs");
-    let fin = app_arm::execute(&sc, req);
-    drop(progress);
-    let fin = fin?;
+    let fin = crate::progress::during("runs", || app_arm::execute(&sc, req))?;
     for w in &fin.done.warnings {
         eprintln!("warning: {w}");
     }

@@ -1,8 +1,7 @@
 //! How far long work is: a bar on stderr, only on a terminal (indicatif draws nothing into a
 //! pipe or a file), its rates in the house's significant digits.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
@@ -27,39 +26,53 @@ const POLL_S: f64 = 0.1;
 /// The simulated time done of that planned (`ngpc_testbed::progress`), shown while the work
 /// runs: nothing for the first [`SHOW_AFTER_S`], nothing off a terminal, cleared at the end.
 pub struct Simulated {
-    stop: Arc<AtomicBool>,
+    /// Dropped to stop the watcher: it wakes at once, not at its next poll.
+    stop: Option<mpsc::Sender<()>>,
     worker: Option<std::thread::JoinHandle<()>>,
+}
+
+/// `work` run with its simulated time shown ([`Simulated`]; `what` names it: `runs`,
+/// `measured`), the bar cleared before its result is returned.
+pub fn during<T>(what: &'static str, work: impl FnOnce() -> T) -> T {
+    let bar = Simulated::start(what);
+    let out = work();
+    drop(bar);
+    out
 }
 
 impl Simulated {
     /// Resets the meter and starts watching it; `what` names the work (`runs`, `measured`).
-    pub fn start(what: &'static str) -> Self {
+    fn start(what: &'static str) -> Self {
         ngpc_testbed::progress::reset();
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = Arc::clone(&stop);
+        let (stop, stopped) = mpsc::channel();
         let worker = std::thread::Builder::new()
             .name("progress".into())
-            .spawn(move || watch(what, &flag))
+            .spawn(move || watch(what, &stopped))
             .ok();
-        Self { stop, worker }
+        Self {
+            stop: Some(stop),
+            worker,
+        }
     }
 }
 
 impl Drop for Simulated {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
+        drop(self.stop.take());
         if let Some(w) = self.worker.take() {
             let _ = w.join();
         }
     }
 }
 
-fn watch(what: &str, stop: &AtomicBool) {
+fn watch(what: &str, stopped: &mpsc::Receiver<()>) {
     let started = Instant::now();
     let bar = ProgressBar::hidden();
     let mut shown = false;
-    while !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_secs_f64(POLL_S));
+    // Until the sender is dropped (the work is done), every POLL_S.
+    while let Err(mpsc::RecvTimeoutError::Timeout) =
+        stopped.recv_timeout(Duration::from_secs_f64(POLL_S))
+    {
         let (done, planned) = ngpc_testbed::progress::snapshot();
         if !shown && started.elapsed().as_secs_f64() >= SHOW_AFTER_S && planned > 0.0 {
             bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());

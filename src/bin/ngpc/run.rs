@@ -189,10 +189,7 @@ fn execute(
         threads: out.threads as usize,
         keep_traces: false,
     };
-    let progress = crate::progress::Simulated::start("runs");
-    let done = app_run::execute(sc, req);
-    drop(progress);
-    let done = done?;
+    let done = crate::progress::during("runs", || app_run::execute(sc, req))?;
     for w in done.summaries.iter().filter_map(|s| s.saturation_warning()) {
         eprintln!("warning: {w}");
     }

@@ -127,10 +127,7 @@ fn scenario_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure
         max_order: args.max_order as usize,
         threads: args.threads,
     };
-    let progress = crate::progress::Simulated::start("runs");
-    let report = on_scenario::scenario_table(&req);
-    drop(progress);
-    let report = report?;
+    let report = crate::progress::during("runs", || on_scenario::scenario_table(&req))?;
     let text = report.text();
     show(
         &report,
@@ -311,20 +308,19 @@ fn arm_table(path: &std::path::Path, args: &TuneArgs) -> Result<(), Failure> {
     } else {
         ngpc_testbed::app::plants::once(asked)
     };
-    let progress = crate::progress::Simulated::start("runs");
-    let report = arm::arm_table(&arm::ArmRequest {
-        path,
-        settings: &settings,
-        plants,
-        spec: args.settling_s.map(|settling_s| on_scenario::Spec {
-            settling_s,
-            overshoot_max_pct: args.overshoot_max,
-            margin_pct: args.margin,
-        }),
-        max_order: args.max_order as usize,
-    });
-    drop(progress);
-    let report = report?;
+    let report = crate::progress::during("runs", || {
+        arm::arm_table(&arm::ArmRequest {
+            path,
+            settings: &settings,
+            plants,
+            spec: args.settling_s.map(|settling_s| on_scenario::Spec {
+                settling_s,
+                overshoot_max_pct: args.overshoot_max,
+                margin_pct: args.margin,
+            }),
+            max_order: args.max_order as usize,
+        })
+    })?;
     let text = report.text();
     show(
         &report,

@@ -91,23 +91,9 @@ pub(super) fn draw_arm<DB: DrawingBackend>(
         .enumerate()
         .map(|(i, n)| (n.to_string(), colour(i), 3, Stroke::Solid))
         .collect();
-    let mut plants: Vec<&str> = fig.runs.iter().map(|c| c.plant.as_str()).collect();
-    plants.sort_unstable();
-    plants.dedup();
-    for p in &plants {
-        entries.push((
-            super::style_key(p),
-            super::STYLE_KEY,
-            2,
-            Stroke::of_plant(p),
-        ));
-    }
-    entries.push((
-        "reference y_d".into(),
-        REFERENCE,
-        REFERENCE_WIDTH,
-        Stroke::Dashed,
-    ));
+    let plants = super::plants_of(fig.runs.iter().map(|c| c.plant.as_str()));
+    entries.extend(super::style_keys(&plants, 2));
+    entries.push(super::reference_entry());
     for p in &plants {
         let s = if *p == "engine" {
             Stroke::Band

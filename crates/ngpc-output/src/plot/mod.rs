@@ -450,9 +450,38 @@ pub(crate) fn within(
 /// reference is black).
 pub(super) const STYLE_KEY: RGBColor = RGBColor(130, 130, 130);
 
-/// A plant's line-style key in a legend: `engine plant (line style)`.
-pub(super) fn style_key(plant: &str) -> String {
-    format!("{plant} plant (line style)")
+/// The plants of a figure's runs, each once, in name order (`engine`, `model`).
+pub(super) fn plants_of<'a>(plants: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut v: Vec<&str> = plants.collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// Each plant's line-style key in a legend (`engine plant (line style)`, solid or dashed as
+/// its runs are drawn, `width` px), in [`STYLE_KEY`]'s grey.
+pub(super) fn style_keys(plants: &[&str], width: u32) -> Vec<Entry> {
+    plants
+        .iter()
+        .map(|p| {
+            (
+                format!("{p} plant (line style)"),
+                STYLE_KEY,
+                width,
+                Stroke::of_plant(p),
+            )
+        })
+        .collect()
+}
+
+/// The reference's legend entry: black, bold, dashed, as every time plot draws it.
+pub(super) fn reference_entry() -> Entry {
+    (
+        "reference y_d".into(),
+        REFERENCE,
+        REFERENCE_WIDTH,
+        Stroke::Dashed,
+    )
 }
 
 /// The reference's colour in every time plot: black, a colour no controller has (the palette

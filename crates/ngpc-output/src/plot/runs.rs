@@ -226,23 +226,9 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
         .enumerate()
         .map(|(i, n)| (n.to_string(), colour(i), WIDTH + 1, Stroke::Solid))
         .collect();
-    let mut plants: Vec<&str> = fig.runs.iter().map(|c| c.plant.as_str()).collect();
-    plants.sort_unstable();
-    plants.dedup();
-    for p in plants {
-        entries.push((
-            super::style_key(p),
-            super::STYLE_KEY,
-            WIDTH,
-            Stroke::of_plant(p),
-        ));
-    }
-    entries.push((
-        "reference y_d".into(),
-        REFERENCE,
-        REFERENCE_WIDTH,
-        Stroke::Dashed,
-    ));
+    let plants = super::plants_of(fig.runs.iter().map(|c| c.plant.as_str()));
+    entries.extend(super::style_keys(&plants, WIDTH));
+    entries.push(super::reference_entry());
     // Only the truths drawn: a plant's where one of its runs has a finite true b.
     let truth_of = |plant: &str| {
         fig.runs

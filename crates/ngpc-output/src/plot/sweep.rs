@@ -733,17 +733,8 @@ fn draw_sweep_legend<DB: DrawingBackend>(
             (text, colour(i), 3, Stroke::Solid)
         })
         .collect();
-    let mut plants: Vec<&str> = plan.series.iter().map(|s| s.0.as_str()).collect();
-    plants.sort_unstable();
-    plants.dedup();
-    for p in plants {
-        entries.push((
-            super::style_key(p),
-            super::STYLE_KEY,
-            2,
-            Stroke::of_plant(p),
-        ));
-    }
+    let plants = super::plants_of(plan.series.iter().map(|s| s.0.as_str()));
+    entries.extend(super::style_keys(&plants, 2));
     // (Values ≤ 0 on a log axis are noted inside the plot, with their count: `floor_note`.)
     let mut notes: Vec<String> = Vec::new();
     if t.keys.iter().any(|k| k == "monte_carlo_run") {
